@@ -1,0 +1,145 @@
+"""The ``biogait`` command. Each subcommand is a thin layer over the library.
+
+Exit codes: 0 success, 1 a check failed (e.g. ``regenerate --check`` found stale files),
+2 bad input (one line on stderr naming the file, field and value).
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from .model import DEFAULT_MODEL, GENERATED_ROOT, model_file
+
+EXAMPLE_SOURCE = Path(__file__).resolve().parent / "examples" / "model_example.c"
+
+
+class UsageError(Exception):
+    """Bad input from the user: printed as one line, exit code 2."""
+
+
+def _model_path(args) -> Path:
+    return Path(args.model) if args.model else model_file(DEFAULT_MODEL)
+
+
+def cmd_regenerate(args) -> int:
+    from .codegen.emit import differences, regenerate
+
+    root = Path(args.out) if args.out else GENERATED_ROOT
+    path = _model_path(args)
+    if args.check:
+        start = time.perf_counter()
+        stale = differences(path, root)
+        if stale:
+            print(f"generated/ is stale ({len(stale)} file(s) differ from the generator's "
+                  "output; run `biogait regenerate`):", file=sys.stderr)
+            for name in stale:
+                print(f"  {name}", file=sys.stderr)
+            return 1
+        print(f"{root}: up to date with {path} ({time.perf_counter() - start:.1f} s)")
+        return 0
+    start = time.perf_counter()
+    report = regenerate(path, root)
+    total = time.perf_counter() - start
+    state = "written" if report.changed else "unchanged (already up to date)"
+    print(f"{report.model}: {report.target} {state}")
+    print(f"  derivation {report.derive_seconds:.2f} s, emission {report.emit_seconds:.2f} s, "
+          f"total {total:.2f} s")
+    for name, count in report.instructions.items():
+        print(f"  {name:<20} {count:6d} instructions")
+    return 0
+
+
+def cmd_build(args) -> int:
+    from .clib import shared_library
+    from .model import load
+
+    print(shared_library(load(args.model_name)))
+    return 0
+
+
+def cmd_example(args) -> int:
+    """Compile the example C program against the generated model and run it at a state."""
+    import numpy as np
+
+    from .clib import compile_cached
+    from .model import load
+
+    model = load(args.model_name)
+    executable = compile_cached(
+        [EXAMPLE_SOURCE, model.c_source], f"{model.name}_example",
+        ("-O2", f'-DMODEL_HEADER="{model.name}.h"'), include_dirs=(model.folder,),
+        libraries=("-lm",))
+    n = model.n_coordinates
+    state = np.zeros(2 * n) if args.state is None else np.array(args.state, dtype=float)
+    if state.size != 2 * n:
+        raise UsageError(f"--state: {state.size} numbers given, {2 * n} needed (q then qd)")
+    print(f"$ {executable} {' '.join(repr(float(v)) for v in state)}")
+    result = subprocess.run([str(executable), *[repr(float(v)) for v in state]])
+    return result.returncode
+
+
+def cmd_bench(args) -> int:
+    from .bench import run_model_benchmark
+
+    run_model_benchmark(repeats=args.repeats)
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="biogait", description="Model-based simulation and optimization of human walking.")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    p = sub.add_parser("regenerate", help="derive a model's equations and write generated/",
+                       description="Derive the equations of motion of a model file with SymPy "
+                       "and write its CasADi functions, C code and manifest to "
+                       "generated/<model>/ (atomically; unchanged models are left alone).")
+    p.add_argument("--model", metavar="FILE", help="model file (default: the shipped "
+                   f"{DEFAULT_MODEL}.toml)")
+    p.add_argument("--out", metavar="DIR", help=f"generated root (default: {GENERATED_ROOT})")
+    p.add_argument("--check", action="store_true", help="write nothing; exit 1 if generated/ "
+                   "differs from what the generator produces now")
+    p.set_defaults(run=cmd_regenerate)
+
+    p = sub.add_parser("build", help="compile a generated model to a shared library",
+                       description="Compile generated/<model>/<model>.c with the system C "
+                       "compiler into the cache (~/.cache/biogait or $BIOGAIT_CACHE) and print "
+                       "the library's path.")
+    p.add_argument("model_name", nargs="?", default=DEFAULT_MODEL, metavar="MODEL")
+    p.set_defaults(run=cmd_build)
+
+    p = sub.add_parser("example", help="build and run the example C program that links a model",
+                       description="Compile biogait/examples/model_example.c against the "
+                       "generated C model and run it: prints M(q) and the forward-dynamics "
+                       "accelerations at a state (default: all zeros).")
+    p.add_argument("model_name", nargs="?", default=DEFAULT_MODEL, metavar="MODEL")
+    p.add_argument("--state", nargs="+", type=float, metavar="X",
+                   help="q then qd (2n numbers, SI units)")
+    p.set_defaults(run=cmd_example)
+
+    p = sub.add_parser("bench", help="benchmark the generated model against Pinocchio",
+                       description="Per-call times of the generated functions (C loop and "
+                       "CasADi from Python) beside Pinocchio's crba, nonLinearEffects and aba "
+                       "on the same model, measured in the same run.")
+    p.add_argument("--repeats", type=int, default=7, help="timing repeats (median reported)")
+    p.set_defaults(run=cmd_bench)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    from .codegen.model_file import ModelFileError
+
+    args = build_parser().parse_args(argv)
+    try:
+        return args.run(args)
+    except (ModelFileError, UsageError) as err:
+        print(f"biogait: error: {err}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

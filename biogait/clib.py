@@ -1,0 +1,129 @@
+"""The generated C model as a shared library: compiled on demand, cached, called via ctypes.
+
+The library is built with the system C compiler (``$CC``, default ``cc``) from
+``generated/<model>/<model>.c`` into a cache folder outside the repository
+(``$BIOGAIT_CACHE``, default ``~/.cache/biogait``), keyed by a hash of the source, the
+flags and the compiler's version, so a rebuild happens only when one of those changes.
+Builds go to a temporary name and are renamed into place (safe for parallel processes).
+
+Every function follows CasADi's C API (see the generated header): dense inputs and
+outputs, column-major, ``double`` values.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import os
+import platform
+import subprocess
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from .model import GeneratedModel
+
+CFLAGS = ("-O3", "-fPIC", "-shared", "-march=native")
+
+
+def cache_dir() -> Path:
+    return Path(os.environ.get("BIOGAIT_CACHE", Path.home() / ".cache" / "biogait"))
+
+
+def compiler() -> str:
+    return os.environ.get("CC", "cc")
+
+
+def _compiler_identity() -> bytes:
+    try:
+        return subprocess.run([compiler(), "--version"], capture_output=True,
+                              check=True).stdout
+    except (OSError, subprocess.CalledProcessError) as err:
+        raise RuntimeError(f"C compiler {compiler()!r} not usable: {err}") from None
+
+
+def build_key(sources: list[Path], flags: tuple[str, ...]) -> str:
+    """Hash of the sources' bytes, the flags, the compiler and the machine."""
+    digest = hashlib.sha256()
+    for path in sources:
+        digest.update(path.read_bytes())
+    digest.update(" ".join(flags).encode())
+    digest.update(_compiler_identity())
+    digest.update(platform.machine().encode())
+    return digest.hexdigest()[:16]
+
+
+def compile_cached(sources: list[Path], output_name: str, flags: tuple[str, ...],
+                   include_dirs: tuple[Path, ...] = (), libraries: tuple[str, ...] = ()) -> Path:
+    """Compile ``sources`` to ``cache_dir()/<key>/<output_name>`` unless already there."""
+    key = build_key(sources, flags + tuple(str(d) for d in include_dirs) + libraries)
+    folder = cache_dir() / key
+    target = folder / output_name
+    if target.exists():
+        return target
+    folder.mkdir(parents=True, exist_ok=True)
+    fd, temporary = tempfile.mkstemp(prefix=f".{output_name}.", dir=folder)
+    os.close(fd)
+    command = [compiler(), *flags, *[f"-I{d}" for d in include_dirs], *map(str, sources),
+               "-o", temporary, *libraries]
+    result = subprocess.run(command, capture_output=True, text=True)
+    if result.returncode != 0:
+        os.unlink(temporary)
+        raise RuntimeError(f"compiling {output_name} failed: {' '.join(command)}\n"
+                           f"{result.stderr}")
+    os.replace(temporary, target)
+    return target
+
+
+def shared_library(model: GeneratedModel) -> Path:
+    """Path of the compiled shared library of ``model`` (built if needed)."""
+    return compile_cached([model.c_source], f"lib{model.name}.so", CFLAGS + ("-lm",))
+
+
+class CLibrary:
+    """ctypes access to a model's compiled functions, e.g. ``lib("mass_matrix", q, p)``."""
+
+    def __init__(self, model: GeneratedModel):
+        self.model = model
+        self.path = shared_library(model)
+        self._lib = ctypes.CDLL(str(self.path))
+        self._calls = {}
+
+    def _prepare(self, name: str):
+        lib = self._lib
+        spec = self.model.manifest["functions"][name]
+        work = getattr(lib, f"{name}_work")
+        sizes = [ctypes.c_longlong() for _ in range(4)]
+        if work(*[ctypes.byref(s) for s in sizes]) != 0:
+            raise RuntimeError(f"{name}_work failed")
+        sz_arg, sz_res, sz_iw, sz_w = (s.value for s in sizes)
+        function = getattr(lib, name)
+        function.restype = ctypes.c_int
+        iw = (ctypes.c_longlong * max(sz_iw, 1))()
+        w = (ctypes.c_double * max(sz_w, 1))()
+        shapes_in = [tuple(io["shape"]) for io in spec["inputs"]]
+        shapes_out = [tuple(io["shape"]) for io in spec["outputs"]]
+        arg = (ctypes.POINTER(ctypes.c_double) * max(sz_arg, 1))()
+        res = (ctypes.POINTER(ctypes.c_double) * max(sz_res, 1))()
+        self._calls[name] = (function, arg, res, iw, w, shapes_in, shapes_out)
+
+    def __call__(self, name: str, *inputs) -> list[np.ndarray]:
+        """Call function ``name`` with dense inputs; returns dense outputs (numpy arrays of
+        the manifest's shapes)."""
+        if name not in self._calls:
+            self._prepare(name)
+        function, arg, res, iw, w, shapes_in, shapes_out = self._calls[name]
+        if len(inputs) != len(shapes_in):
+            raise TypeError(f"{name} takes {len(shapes_in)} inputs, got {len(inputs)}")
+        buffers_in = []
+        for i, (value, shape) in enumerate(zip(inputs, shapes_in)):
+            array = np.ascontiguousarray(np.asarray(value, dtype=float).reshape(shape).T)
+            buffers_in.append(array)
+            arg[i] = array.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+        outputs = [np.zeros(shape[::-1]) for shape in shapes_out]
+        for i, out in enumerate(outputs):
+            res[i] = out.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+        if function(arg, res, iw, w, 0) != 0:
+            raise RuntimeError(f"{name} returned an error")
+        return [out.T.copy() for out in outputs]

@@ -1,0 +1,88 @@
+"""Runtime access to a generated model: its manifest, parameter vector and CasADi functions.
+
+    >>> from biogait.model import load
+    >>> model = load()                      # the default model, amini2025
+    >>> M = model["mass_matrix"](q, model.default_parameters)
+
+Nothing here derives anything: the functions are loaded from ``generated/<name>/``.
+"""
+
+from __future__ import annotations
+
+import json
+from functools import cached_property
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+import biogait.codegen
+import biogait.generated
+
+GENERATED_ROOT = Path(biogait.generated.__file__).resolve().parent
+MODELS_DIR = Path(biogait.codegen.__file__).resolve().parent / "models"
+DEFAULT_MODEL = "amini2025"
+
+
+def model_file(name: str = DEFAULT_MODEL) -> Path:
+    """The shipped model file of that name."""
+    return MODELS_DIR / f"{name}.toml"
+
+
+class GeneratedModel:
+    """A model in ``generated/<name>/``. Index it by function name to get the
+    ``casadi.Function`` (loaded once)."""
+
+    def __init__(self, folder: Path):
+        self.folder = Path(folder)
+        manifest_path = self.folder / "manifest.json"
+        if not manifest_path.exists():
+            raise FileNotFoundError(f"{manifest_path}: no generated model here "
+                                    "(run `biogait regenerate`)")
+        self.manifest = json.loads(manifest_path.read_text())
+        self.name: str = self.manifest["model"]
+        self.coordinates: list[str] = self.manifest["coordinates"]
+        self.actuated: list[str] = self.manifest["actuated"]
+        self.unactuated: list[str] = self.manifest["unactuated"]
+        self.point_names: list[str] = [pt["name"] for pt in self.manifest["points"]]
+        self.parameter_names: list[str] = [par["name"] for par in self.manifest["parameters"]]
+        self.default_parameters = np.array([par["default"]
+                                            for par in self.manifest["parameters"]])
+        self._functions: dict[str, ca.Function] = {}
+
+    @property
+    def n_coordinates(self) -> int:
+        return len(self.coordinates)
+
+    @cached_property
+    def actuated_index(self) -> np.ndarray:
+        return np.array([self.coordinates.index(c) for c in self.actuated])
+
+    @cached_property
+    def unactuated_index(self) -> np.ndarray:
+        return np.array([self.coordinates.index(c) for c in self.unactuated])
+
+    def parameters(self, overrides: dict[str, float] | None = None) -> np.ndarray:
+        """The default parameter vector with some entries replaced by name."""
+        p = self.default_parameters.copy()
+        for name, value in (overrides or {}).items():
+            if name not in self.parameter_names:
+                raise KeyError(f"{self.name}: no parameter {name!r}")
+            p[self.parameter_names.index(name)] = value
+        return p
+
+    def __getitem__(self, function: str) -> ca.Function:
+        if function not in self._functions:
+            if function not in self.manifest["functions"]:
+                raise KeyError(f"{self.name}: no generated function {function!r}")
+            self._functions[function] = ca.Function.load(str(self.folder / f"{function}.casadi"))
+        return self._functions[function]
+
+    @property
+    def c_source(self) -> Path:
+        return self.folder / f"{self.name}.c"
+
+
+def load(name: str = DEFAULT_MODEL, generated_root: Path = GENERATED_ROOT) -> GeneratedModel:
+    """Load ``generated_root/<name>/``."""
+    return GeneratedModel(Path(generated_root) / name)

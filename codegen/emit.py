@@ -1,0 +1,167 @@
+"""Write (or check) ``generated/<model>/``: CasADi serializations, C source and header,
+and ``manifest.json``.
+
+Output is deterministic: the same model file and generator sources give the same bytes
+on any machine. The one exception is the manifest's ``timing`` entry (how long the
+derivation took), a measurement rather than an output: comparisons ignore it, and an
+unchanged model is not rewritten, so regenerating twice leaves git clean.
+
+Writing is atomic: everything goes to a temporary folder beside the target, which then
+replaces the old folder by rename; a failure before that leaves the old files untouched.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import shutil
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import casadi as ca
+import sympy as sp
+
+from .casadi_functions import FUNCTION_NAMES, build_functions
+from .derive import derive
+from .model_file import Model, load_model
+
+GENERATOR_DIR = Path(__file__).resolve().parent
+VOLATILE_KEY = "timing"
+PACKAGE_INIT = '"""Generated model files, one folder per model: see ``biogait regenerate``."""\n'
+
+
+@dataclass
+class Report:
+    """What a regeneration did: the model, whether files changed, and the timings (s)."""
+
+    model: str
+    target: Path
+    changed: bool
+    derive_seconds: float
+    emit_seconds: float
+    instructions: dict[str, int]
+
+
+def generator_hash() -> str:
+    """SHA-256 over the generator's sources (file names and bytes, sorted by name)."""
+    digest = hashlib.sha256()
+    for path in sorted(GENERATOR_DIR.glob("*.py")):
+        digest.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
+    return digest.hexdigest()
+
+
+def _io(fn: ca.Function, inputs: bool) -> list[dict]:
+    count = fn.n_in() if inputs else fn.n_out()
+    name = fn.name_in if inputs else fn.name_out
+    sparsity = fn.sparsity_in if inputs else fn.sparsity_out
+    return [{"name": name(i), "shape": list(sparsity(i).shape)} for i in range(count)]
+
+
+def _manifest(model: Model, model_bytes: bytes, sym, functions: dict[str, ca.Function],
+              timing: dict[str, float]) -> dict:
+    return {
+        "model": model.name,
+        "model_file_sha256": hashlib.sha256(model_bytes).hexdigest(),
+        "generator_sha256": generator_hash(),
+        "casadi_version": ca.__version__,
+        "sympy_version": sp.__version__,
+        "coordinates": list(model.coordinates),
+        "actuated": list(model.actuated),
+        "unactuated": list(model.unactuated),
+        "base": {"body": model.base.body, "rotation": model.base.rotation,
+                 "x": model.base.x, "y": model.base.y},
+        "bodies": [{"name": b.name, "parent": b.parent, "joint": b.joint, "length": b.length}
+                   for b in model.bodies],
+        "points": [{"name": pt.name, "body": pt.body, "radius": pt.radius}
+                   for pt in model.points],
+        "contact": None if model.contact is None else dict(sorted(vars(model.contact).items())),
+        "parameters": [{"name": par.name, "default": par.default} for par in sym.parameters],
+        "functions": {
+            name: {"inputs": _io(fn, True), "outputs": _io(fn, False),
+                   "instructions": fn.n_instructions(), "nodes": fn.n_nodes()}
+            for name, fn in functions.items()},
+        "layout": "dense, column-major; f stacks (fx, fy, mz) per point in the ground frame",
+        VOLATILE_KEY: {k: round(v, 3) for k, v in timing.items()},
+    }
+
+
+def _write_outputs(model: Model, model_bytes: bytes, folder: Path) -> tuple[dict, dict]:
+    start = time.perf_counter()
+    sym = derive(model)
+    functions = build_functions(sym)
+    derived = time.perf_counter()
+    for name in FUNCTION_NAMES:
+        functions[name].save(str(folder / f"{name}.casadi"))
+    generator = ca.CodeGenerator(f"{model.name}.c", {"with_header": True})
+    for name in FUNCTION_NAMES:
+        generator.add(functions[name])
+    generator.generate(str(folder) + "/")
+    timing = {"derive_seconds": derived - start, "emit_seconds": time.perf_counter() - derived}
+    manifest = _manifest(model, model_bytes, sym, functions, timing)
+    (folder / "manifest.json").write_text(json.dumps(manifest, indent=2) + "\n")
+    return manifest, functions
+
+
+def _comparable(folder: Path) -> dict[str, bytes]:
+    """Every file's bytes, the manifest without its timing entry."""
+    files = {}
+    for path in sorted(folder.iterdir()):
+        data = path.read_bytes()
+        if path.name == "manifest.json":
+            manifest = json.loads(data)
+            manifest.pop(VOLATILE_KEY, None)
+            data = json.dumps(manifest, indent=2).encode()
+        files[path.name] = data
+    return files
+
+
+def _package_init_current(generated_root: Path) -> bool:
+    init = generated_root / "__init__.py"
+    return init.exists() and init.read_text() == PACKAGE_INIT
+
+
+def differences(model_path: Path, generated_root: Path) -> list[str]:
+    """Files of ``generated_root/<model>/`` that differ from what the generator produces
+    now (empty when up to date)."""
+    model = load_model(model_path)
+    target = generated_root / model.name
+    with tempfile.TemporaryDirectory() as scratch:
+        _write_outputs(model, Path(model_path).read_bytes(), Path(scratch))
+        fresh = _comparable(Path(scratch))
+    problems = [] if _package_init_current(generated_root) else [str(generated_root / "__init__.py")]
+    current = _comparable(target) if target.is_dir() else {}
+    for name in sorted(set(fresh) | set(current)):
+        if fresh.get(name) != current.get(name):
+            problems.append(str(target / name))
+    return problems
+
+
+def regenerate(model_path: Path, generated_root: Path) -> Report:
+    """Derive and emit the model into ``generated_root/<model>/`` atomically; leave the
+    folder untouched if its content would not change."""
+    model = load_model(model_path)
+    model_bytes = Path(model_path).read_bytes()
+    generated_root.mkdir(parents=True, exist_ok=True)
+    target = generated_root / model.name
+    scratch = Path(tempfile.mkdtemp(prefix=f".{model.name}.new-", dir=generated_root))
+    scratch.chmod(0o755)
+    try:
+        manifest, functions = _write_outputs(model, model_bytes, scratch)
+        changed = not target.is_dir() or _comparable(target) != _comparable(scratch)
+        if changed:
+            retired = generated_root / f".{model.name}.old"
+            shutil.rmtree(retired, ignore_errors=True)
+            if target.exists():
+                target.rename(retired)
+            scratch.rename(target)
+            shutil.rmtree(retired, ignore_errors=True)
+    finally:
+        shutil.rmtree(scratch, ignore_errors=True)
+    if not _package_init_current(generated_root):
+        (generated_root / "__init__.py").write_text(PACKAGE_INIT)
+    timing = manifest[VOLATILE_KEY]
+    return Report(model=model.name, target=target, changed=changed,
+                  derive_seconds=timing["derive_seconds"], emit_seconds=timing["emit_seconds"],
+                  instructions={n: f.n_instructions() for n, f in functions.items()})

@@ -1,0 +1,335 @@
+"""Model files: a TOML description of a planar tree, loaded into validated, typed objects.
+
+A model is one floating planar base body and any number of bodies, each joined to a parent
+by a revolute joint, plus named points on bodies (contact spheres, push points). Frames
+and signs: x forward, y up, angles counter-clockwise about z; a body's frame has its
+origin at its joint with the parent and its absolute angle is the parent's plus its joint
+coordinate. Units are SI (kg, m, kg m^2, rad).
+
+Every problem with a file raises :class:`ModelFileError`, whose message is one line that
+names the file, the field and the offending value.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+_IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]{0,63}\Z")
+
+# C keywords (and CasADi's reserved prefix) cannot be names: names end up in generated C.
+_RESERVED = frozenset(
+    "auto break case char const continue default do double else enum extern float for "
+    "goto if inline int long register restrict return short signed sizeof static struct "
+    "switch typedef union unsigned void volatile while".split()
+)
+
+
+class ModelFileError(ValueError):
+    """A model file that cannot be used; ``str()`` is one line naming file, field and value."""
+
+    def __init__(self, path: Path | str, field: str, value: Any, problem: str):
+        self.path, self.field, self.value, self.problem = str(path), field, value, problem
+        super().__init__(f"{path}: {field} = {value!r}: {problem}")
+
+
+@dataclass(frozen=True)
+class Body:
+    """A rigid body. ``com`` is in the body frame (m), ``inertia`` is about the centre of
+    mass (kg m^2). For the base, ``parent``, ``joint`` and ``joint_in_parent`` are None;
+    otherwise ``joint_in_parent`` is the joint centre in the parent's frame (m) and
+    ``joint`` the name of the joint's coordinate (rad, child angle = parent angle + q)."""
+
+    name: str
+    mass: float
+    com: tuple[float, float]
+    inertia: float
+    parent: str | None = None
+    joint: str | None = None
+    joint_in_parent: tuple[float, float] | None = None
+    length: float | None = None  # for drawing only
+
+
+@dataclass(frozen=True)
+class Point:
+    """A named point fixed on a body, ``position`` in the body frame (m). A point with a
+    ``radius`` (m) is the centre of a contact sphere."""
+
+    name: str
+    body: str
+    position: tuple[float, float]
+    radius: float | None = None
+
+
+@dataclass(frozen=True)
+class Base:
+    """The floating planar base: its body and the names of its three coordinates
+    (rotation in rad, x and y translation of the body-frame origin in the ground frame, m)."""
+
+    body: str
+    rotation: str
+    x: str
+    y: str
+
+    @property
+    def coordinates(self) -> tuple[str, str, str]:
+        return (self.rotation, self.x, self.y)
+
+
+@dataclass(frozen=True)
+class ContactParameters:
+    """Constants of the smooth Hunt-Crossley sphere/half-space law (OpenSim's
+    SmoothSphereHalfSpaceForce), shared by every contact sphere."""
+
+    stiffness: float  # N/m^2
+    dissipation: float  # s/m
+    static_friction: float
+    dynamic_friction: float
+    viscous_friction: float  # s/m
+    transition_velocity: float  # m/s
+    hertz_smoothing: float  # 1/m
+    hunt_crossley_smoothing: float  # s/m
+
+
+@dataclass(frozen=True)
+class Model:
+    """A validated planar tree model. ``bodies`` are ordered parents before children."""
+
+    name: str
+    gravity: float
+    coordinates: tuple[str, ...]
+    base: Base
+    bodies: tuple[Body, ...]
+    points: tuple[Point, ...]
+    contact: ContactParameters | None
+    source: str
+
+    @property
+    def actuated(self) -> tuple[str, ...]:
+        """The joint coordinates, in coordinate order (the base is unactuated)."""
+        return tuple(c for c in self.coordinates if c not in self.base.coordinates)
+
+    @property
+    def unactuated(self) -> tuple[str, ...]:
+        return tuple(c for c in self.coordinates if c in self.base.coordinates)
+
+    def body(self, name: str) -> Body:
+        return next(b for b in self.bodies if b.name == name)
+
+    def body_of_coordinate(self, coordinate: str) -> Body:
+        return next(b for b in self.bodies if b.joint == coordinate)
+
+
+_BODY_KEYS = {"name", "mass", "com", "inertia", "parent", "joint", "joint_in_parent", "length"}
+_POINT_KEYS = {"name", "body", "position", "radius"}
+_CONTACT_KEYS = set(ContactParameters.__dataclass_fields__)
+
+
+class _Reader:
+    """Checks of single fields, each raising a ModelFileError that names the field."""
+
+    def __init__(self, path: Path):
+        self.path = path
+
+    def fail(self, field: str, value: Any, problem: str):
+        raise ModelFileError(self.path, field, value, problem)
+
+    def table(self, data: Any, field: str) -> dict:
+        if not isinstance(data, dict):
+            self.fail(field, data, "must be a table")
+        return data
+
+    def keys(self, data: dict, field: str, allowed: set[str], required: set[str]):
+        for key in sorted(data):
+            if key not in allowed:
+                self.fail(f"{field}.{key}", data[key], "unknown field")
+        for key in sorted(required):
+            if key not in data:
+                self.fail(f"{field}.{key}", None, "missing")
+
+    def name(self, value: Any, field: str) -> str:
+        if not isinstance(value, str) or not _IDENTIFIER.match(value) or value in _RESERVED:
+            self.fail(field, value, "must be a plain identifier (letters, digits, _; at most "
+                      "64 characters; not starting with a digit; not a C keyword)")
+        return value
+
+    def number(self, value: Any, field: str, *, positive: bool = False,
+               nonnegative: bool = False) -> float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            self.fail(field, value, "must be a number")
+        if not math.isfinite(value):
+            self.fail(field, value, "must be finite")
+        if positive and value <= 0:
+            self.fail(field, value, "must be positive")
+        if nonnegative and value < 0:
+            self.fail(field, value, "must not be negative")
+        return float(value)
+
+    def vector2(self, value: Any, field: str) -> tuple[float, float]:
+        if not isinstance(value, list) or len(value) != 2:
+            self.fail(field, value, "must be a list of 2 numbers [x, y]")
+        return (self.number(value[0], f"{field}[0]"), self.number(value[1], f"{field}[1]"))
+
+
+def load_model(path: str | Path) -> Model:
+    """Read and validate a model file. Raises ModelFileError (one line) on any problem."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ModelFileError(path, "file", str(path), "no such file") from None
+    except (OSError, UnicodeDecodeError) as err:
+        raise ModelFileError(path, "file", str(path), f"cannot be read ({err})") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise ModelFileError(path, "toml", str(err).split("\n")[0], "TOML syntax error") from None
+    return _parse(data, path)
+
+
+def _parse(data: dict, path: Path) -> Model:
+    r = _Reader(path)
+    r.keys(data, "<top>", {"model", "base", "bodies", "points", "contact"},
+           {"model", "base", "bodies"})
+    header = r.table(data["model"], "model")
+    r.keys(header, "model", {"name", "gravity", "coordinates"}, {"name", "gravity", "coordinates"})
+    name = r.name(header["name"], "model.name")
+    gravity = r.number(header["gravity"], "model.gravity", nonnegative=True)
+    coordinates = header["coordinates"]
+    if not isinstance(coordinates, list) or not coordinates:
+        r.fail("model.coordinates", coordinates, "must be a non-empty list of names")
+    coordinates = [r.name(c, f"model.coordinates[{i}]") for i, c in enumerate(coordinates)]
+    _no_duplicates(r, coordinates, "model.coordinates")
+
+    base_table = r.table(data["base"], "base")
+    r.keys(base_table, "base", {"body", "rotation", "x", "y"}, {"body", "rotation", "x", "y"})
+    base = Base(**{k: r.name(base_table[k], f"base.{k}") for k in ("body", "rotation", "x", "y")})
+
+    bodies = _parse_bodies(r, data["bodies"], base)
+    body_names = [b.name for b in bodies]
+    if base.body not in body_names:
+        r.fail("base.body", base.body, "no body of that name")
+
+    points = _parse_points(r, data.get("points", []), set(body_names))
+    _no_duplicates(r, body_names + [p.name for p in points], "bodies/points name")
+
+    joints = [b.joint for b in bodies if b.joint is not None]
+    _no_duplicates(r, joints + list(base.coordinates), "joint/base coordinate")
+    declared = set(coordinates)
+    for i, b in enumerate(bodies):
+        if b.joint is not None and b.joint not in declared:
+            r.fail(f"bodies[{i}].joint", b.joint, "not listed in model.coordinates")
+    for key, coordinate in zip(("rotation", "x", "y"), base.coordinates):
+        if coordinate not in declared:
+            r.fail(f"base.{key}", coordinate, "not listed in model.coordinates")
+    for i, c in enumerate(coordinates):
+        if c not in set(joints) | set(base.coordinates):
+            r.fail(f"model.coordinates[{i}]", c, "is neither a joint nor a base coordinate")
+
+    contact = None
+    if "contact" in data:
+        table = r.table(data["contact"], "contact")
+        r.keys(table, "contact", _CONTACT_KEYS, _CONTACT_KEYS)
+        contact = ContactParameters(**{
+            k: r.number(table[k], f"contact.{k}", nonnegative=True) for k in sorted(_CONTACT_KEYS)})
+        for k in ("stiffness", "transition_velocity", "hertz_smoothing", "hunt_crossley_smoothing"):
+            if getattr(contact, k) <= 0:
+                r.fail(f"contact.{k}", getattr(contact, k), "must be positive")
+
+    return Model(name=name, gravity=gravity, coordinates=tuple(coordinates), base=base,
+                 bodies=_topological(r, bodies, base), points=tuple(points),
+                 contact=contact, source=str(path))
+
+
+def _no_duplicates(r: _Reader, names: list[str], field: str):
+    seen = set()
+    for n in names:
+        if n in seen:
+            r.fail(field, n, "duplicate name")
+        seen.add(n)
+
+
+def _parse_bodies(r: _Reader, raw: Any, base: Base) -> list[Body]:
+    if not isinstance(raw, list) or not raw:
+        r.fail("bodies", raw, "must be a non-empty array of tables [[bodies]]")
+    bodies = []
+    for i, entry in enumerate(raw):
+        f = f"bodies[{i}]"
+        entry = r.table(entry, f)
+        name = r.name(entry.get("name"), f"{f}.name")
+        is_base = name == base.body
+        required = {"name", "mass", "com", "inertia"}
+        if not is_base:
+            required |= {"parent", "joint", "joint_in_parent"}
+        r.keys(entry, f, _BODY_KEYS, required)
+        if is_base:
+            for key in ("parent", "joint", "joint_in_parent"):
+                if key in entry:
+                    r.fail(f"{f}.{key}", entry[key], "the base body has no parent joint")
+        length = entry.get("length")
+        bodies.append(Body(
+            name=name,
+            mass=r.number(entry["mass"], f"{f}.mass", positive=True),
+            com=r.vector2(entry["com"], f"{f}.com"),
+            inertia=r.number(entry["inertia"], f"{f}.inertia", positive=True),
+            parent=None if is_base else r.name(entry["parent"], f"{f}.parent"),
+            joint=None if is_base else r.name(entry["joint"], f"{f}.joint"),
+            joint_in_parent=None if is_base else r.vector2(entry["joint_in_parent"],
+                                                           f"{f}.joint_in_parent"),
+            length=None if length is None else r.number(length, f"{f}.length", positive=True),
+        ))
+    return bodies
+
+
+def _parse_points(r: _Reader, raw: Any, body_names: set[str]) -> list[Point]:
+    if not isinstance(raw, list):
+        r.fail("points", raw, "must be an array of tables [[points]]")
+    points = []
+    for i, entry in enumerate(raw):
+        f = f"points[{i}]"
+        entry = r.table(entry, f)
+        r.keys(entry, f, _POINT_KEYS, {"name", "body", "position"})
+        body = r.name(entry["body"], f"{f}.body")
+        if body not in body_names:
+            r.fail(f"{f}.body", body, "no body of that name")
+        radius = entry.get("radius")
+        points.append(Point(
+            name=r.name(entry["name"], f"{f}.name"),
+            body=body,
+            position=r.vector2(entry["position"], f"{f}.position"),
+            radius=None if radius is None else r.number(radius, f"{f}.radius", positive=True),
+        ))
+    return points
+
+
+def _topological(r: _Reader, bodies: list[Body], base: Base) -> tuple[Body, ...]:
+    """Order bodies parents-first; fail on an unknown parent or a cycle."""
+    by_name = {b.name: b for b in bodies}
+    index = {b.name: i for i, b in enumerate(bodies)}
+    for b in bodies:
+        if b.parent is not None and b.parent not in by_name:
+            r.fail(f"bodies[{index[b.name]}].parent", b.parent, "no body of that name")
+    ordered: list[Body] = []
+    placed: set[str] = set()
+    for b in bodies:
+        chain, node = [], b
+        while node.name not in placed:
+            if node in chain:
+                r.fail(f"bodies[{index[b.name]}].parent", b.parent,
+                       "the parent chain forms a cycle: " + " -> ".join(c.name for c in chain))
+            chain.append(node)
+            if node.parent is None:
+                break
+            node = by_name[node.parent]
+        for node in reversed(chain):
+            if node.name not in placed:
+                ordered.append(node)
+                placed.add(node.name)
+    roots = [b.name for b in bodies if b.parent is None]
+    if roots != [base.body]:
+        r.fail("bodies", roots, f"exactly one body, the base {base.body!r}, may lack a parent")
+    return tuple(ordered)

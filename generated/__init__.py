@@ -1,0 +1,1 @@
+"""Generated model files, one folder per model: see ``biogait regenerate``."""
