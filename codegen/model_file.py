@@ -34,7 +34,8 @@ class ModelFileError(ValueError):
 
     def __init__(self, path: Path | str, field: str, value: Any, problem: str):
         self.path, self.field, self.value, self.problem = str(path), field, value, problem
-        super().__init__(f"{path}: {field} = {value!r}: {problem}")
+        shown = "" if value is None else f" = {value!r}"
+        super().__init__(f"{path}: {field}{shown}: {problem}")
 
 
 @dataclass(frozen=True)
