@@ -1,0 +1,110 @@
+"""Benchmark of the generated model against Pinocchio, every figure measured in one run.
+
+Rows: derivation + emission time of the generator; per-call time of mass_matrix, bias and
+forward_dynamics compiled to C and called in a C loop; the same through CasADi from Python;
+and Pinocchio's crba, nonLinearEffects and aba on the same model (from Python, so its time
+includes the binding's call overhead). Ratios are against Pinocchio in the same run.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import tempfile
+import time
+import timeit
+from pathlib import Path
+
+import numpy as np
+
+from .clib import CFLAGS, compile_cached
+from .model import GeneratedModel, load, model_file
+
+BENCH_SOURCE = Path(__file__).resolve().parent / "bench_calls.c"
+PEERS = {"mass_matrix": "crba", "bias": "nonLinearEffects", "forward_dynamics": "aba"}
+
+
+def _median_seconds(call, number: int, repeats: int) -> float:
+    return float(np.median(timeit.repeat(call, number=number, repeat=repeats)) / number)
+
+
+def time_generation(repeats: int) -> tuple[float, float]:
+    """Median wall time (s) of a full regeneration into a scratch folder, and its spread."""
+    from .codegen.emit import regenerate
+
+    times = []
+    for _ in range(repeats):
+        with tempfile.TemporaryDirectory() as scratch:
+            start = time.perf_counter()
+            regenerate(model_file(), Path(scratch))
+            times.append(time.perf_counter() - start)
+    return float(np.median(times)), float(np.max(times) - np.min(times))
+
+
+def time_c_calls(model: GeneratedModel, calls: int, repeats: int) -> dict[str, float]:
+    """Median ns per call of each benchmarked function, called in a C loop."""
+    flags = tuple(f for f in CFLAGS if f not in ("-shared", "-fPIC")) + (
+        f'-DMODEL_HEADER="{model.name}.h"',)
+    executable = compile_cached([BENCH_SOURCE, model.c_source], f"{model.name}_bench", flags,
+                                include_dirs=(model.folder,), libraries=("-lm",))
+    out = subprocess.run([str(executable), str(calls), str(repeats)], capture_output=True,
+                         text=True, check=True).stdout
+    return {line.split()[0]: float(line.split()[1]) for line in out.splitlines()}
+
+
+def time_casadi_calls(model: GeneratedModel, repeats: int) -> dict[str, float]:
+    """Median ns per call through CasADi's Python interface (numpy in, DM out)."""
+    rng = np.random.default_rng(0)
+    n, k = model.n_coordinates, len(model.point_names)
+    q, qd, p = rng.uniform(-1, 1, n), rng.uniform(-1, 1, n), model.default_parameters
+    tau, f = rng.uniform(-1, 1, len(model.actuated)), np.zeros(3 * k)
+    calls = {"mass_matrix": lambda: model["mass_matrix"](q, p),
+             "bias": lambda: model["bias"](q, qd, p),
+             "forward_dynamics": lambda: model["forward_dynamics"](q, qd, tau, f, p)}
+    return {name: 1e9 * _median_seconds(call, 2000, repeats) for name, call in calls.items()}
+
+
+def time_pinocchio(model: GeneratedModel, repeats: int) -> dict[str, float] | None:
+    """Median ns per call of Pinocchio's crba, nonLinearEffects and aba (None if absent)."""
+    try:
+        import pinocchio as pin
+    except ImportError:
+        return None
+    from .codegen.model_file import load_model
+    from .pinocchio_model import build_pinocchio
+
+    pm = build_pinocchio(load_model(model_file(model.name)))
+    data = pm.createData()
+    rng = np.random.default_rng(0)
+    q, v, tau = (rng.uniform(-1, 1, pm.nv) for _ in range(3))
+    calls = {"crba": lambda: pin.crba(pm, data, q),
+             "nonLinearEffects": lambda: pin.nonLinearEffects(pm, data, q, v),
+             "aba": lambda: pin.aba(pm, data, q, v, tau)}
+    return {name: 1e9 * _median_seconds(call, 20000, repeats) for name, call in calls.items()}
+
+
+def run_model_benchmark(repeats: int = 7, out: Path | None = None) -> dict:
+    """Run every row, print the table and return it (and write JSON to ``out``)."""
+    model = load()
+    generation, generation_spread = time_generation(max(3, repeats // 2))
+    c_ns = time_c_calls(model, 200_000, repeats)
+    casadi_ns = time_casadi_calls(model, repeats)
+    pin_ns = time_pinocchio(model, repeats)
+    result = {"model": model.name, "regenerate_seconds": generation,
+              "regenerate_spread_seconds": generation_spread, "c_ns": c_ns,
+              "casadi_python_ns": casadi_ns, "pinocchio_python_ns": pin_ns}
+    print(f"model {model.name}: regenerate (derive + emit) {generation:.2f} s "
+          f"(spread {generation_spread:.2f} s over {max(3, repeats // 2)} runs)")
+    header = f"{'function':<18}{'C loop ns':>11}{'CasADi/Python ns':>18}{'Pinocchio':>18}" \
+             f"{'Pinocchio ns':>14}{'Pinocchio / C':>15}"
+    print(header)
+    print("-" * len(header))
+    for name, peer in PEERS.items():
+        peer_ns = pin_ns[peer] if pin_ns else float("nan")
+        print(f"{name:<18}{c_ns[name]:>11.0f}{casadi_ns[name]:>18.0f}{peer:>18}"
+              f"{peer_ns:>14.0f}{peer_ns / c_ns[name]:>14.1f}x")
+    print(f"(medians of {repeats} repeats; Pinocchio is called from Python, its times "
+          "include the binding's overhead)")
+    if out is not None:
+        Path(out).write_text(json.dumps(result, indent=2) + "\n")
+    return result
