@@ -94,6 +94,7 @@ class ContactParameters:
     transition_velocity: float  # m/s
     hertz_smoothing: float  # 1/m
     hunt_crossley_smoothing: float  # s/m
+    constant_contact_force: float  # N (also smooths the slip speed, m/s)
 
 
 @dataclass(frozen=True)
@@ -237,7 +238,8 @@ def _parse(data: dict, path: Path) -> Model:
         r.keys(table, "contact", _CONTACT_KEYS, _CONTACT_KEYS)
         contact = ContactParameters(**{
             k: r.number(table[k], f"contact.{k}", nonnegative=True) for k in sorted(_CONTACT_KEYS)})
-        for k in ("stiffness", "transition_velocity", "hertz_smoothing", "hunt_crossley_smoothing"):
+        for k in ("stiffness", "dissipation", "transition_velocity", "hertz_smoothing",
+                  "hunt_crossley_smoothing", "constant_contact_force"):
             if getattr(contact, k) <= 0:
                 r.fail(f"contact.{k}", getattr(contact, k), "must be positive")
 

@@ -1,0 +1,94 @@
+"""Smooth Hunt–Crossley foot contact: sphere against ground, written once as a CasADi
+expression so the simulation and the collocation use the same law.
+
+The law is that of OpenSim's SmoothSphereHalfSpaceForce (Serrancolí et al. 2019, as
+implemented in Simbody), for a sphere of radius R whose centre is at c with velocity v and
+whose body turns at ω (planar, ground frame, x forward, y up):
+
+    n        unit normal of the ground at the sphere, pointing up (out of the ground)
+    δ        = R − (c − g)·n                      indentation (m), g the ground point below c
+    p        = c − (R − δ/2) n                    contact point, midway into the overlap
+    v_p      = v + ω × (p − c)                    velocity of the sphere at p
+    v_n      = −v_p·n,  v_t = v_p + v_n n          speed into the ground, tangential velocity
+    k        = E^(2/3) / 2
+    F_H      = 4/3 k √(R k) (δ² + cf)^(3/4) (1/2 + 1/2 tanh(b_d δ))           Hertz
+    F_N      = F_H (1 + 3/2 c v_n) (1/2 + 1/2 tanh(b_v (v_n + 2/(3 c))))        Hunt–Crossley
+    s        = √(|v_t|² + cf),  r = s / v_tr
+    F_f      = F_N (min(r, 1) (μ_d + 2 (μ_s − μ_d)/(1 + r²)) + μ_v s)            friction
+    force on the sphere = F_N n − F_f v_t / s, applied at p
+
+Units: E (``stiffness``) N/m², c (``dissipation``) s/m, b_d 1/m, b_v s/m, cf N, v_tr m/s.
+Everything is C∞ except the friction's min(r, 1), which (as in OpenSim) has a kink in its
+slope at slip speed = transition velocity.
+
+The wrench returned is (fx, fy, mz) about the sphere centre, the named point of the model,
+so it enters the generated ``forward_dynamics`` directly through the point's Jacobian.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+
+
+@dataclass(frozen=True)
+class LevelGround:
+    """Ground of constant height (m). Ground models give, for a point's x, the height of
+    the surface below it and the surface's upward unit normal there."""
+
+    height: float = 0.0
+
+    def surface(self, x):
+        """(height, normal) of the ground below horizontal position x."""
+        return self.height, (0.0, 1.0)
+
+
+CONTACT_CONSTANTS = ("stiffness", "dissipation", "static_friction", "dynamic_friction",
+                     "viscous_friction", "transition_velocity", "constant_contact_force",
+                     "hertz_smoothing", "hunt_crossley_smoothing")
+
+
+def sphere_wrench(center, velocity, omega, radius, constants: dict, ground=LevelGround()):
+    """Wrench (fx, fy, mz) on a contact sphere, about its centre, in the ground frame (N,
+    N m). ``center`` and ``velocity`` are 2-vectors (m, m/s), ``omega`` the angular velocity
+    of the sphere's body (rad/s, counter-clockwise); works on numbers, SX and MX alike."""
+    E = constants["stiffness"]
+    c = constants["dissipation"]
+    mu_s, mu_d = constants["static_friction"], constants["dynamic_friction"]
+    mu_v = constants["viscous_friction"]
+    v_tr = constants["transition_velocity"]
+    cf = constants["constant_contact_force"]
+    b_d, b_v = constants["hertz_smoothing"], constants["hunt_crossley_smoothing"]
+
+    height, (nx, ny) = ground.surface(center[0])
+    indentation = radius - (center[1] - height) * ny  # distance to the tangent plane
+    # lever from the centre to the contact point, and the point's velocity
+    lever = -(radius - indentation / 2)
+    rx, ry = lever * nx, lever * ny
+    vpx, vpy = velocity[0] - omega * ry, velocity[1] + omega * rx
+    v_normal = -(vpx * nx + vpy * ny)
+    vtx, vty = vpx + v_normal * nx, vpy + v_normal * ny
+
+    k = 0.5 * E ** (2.0 / 3.0)
+    hertz = (4.0 / 3.0) * k * ca.sqrt(radius * k) * (indentation ** 2 + cf) ** 0.75 \
+        * (0.5 + 0.5 * ca.tanh(b_d * indentation))
+    normal = hertz * (1 + 1.5 * c * v_normal) \
+        * (0.5 + 0.5 * ca.tanh(b_v * (v_normal + 2.0 / (3.0 * c))))
+    slip = ca.sqrt(vtx ** 2 + vty ** 2 + cf)
+    ratio = slip / v_tr
+    friction = normal * (ca.fmin(ratio, 1) * (mu_d + 2 * (mu_s - mu_d) / (1 + ratio ** 2))
+                         + mu_v * slip)
+    fx = normal * nx - friction * vtx / slip
+    fy = normal * ny - friction * vty / slip
+    return fx, fy, rx * fy - ry * fx
+
+
+def sphere_wrench_function(constants: dict, ground=LevelGround()) -> ca.Function:
+    """``sphere_wrench`` as a CasADi function (center[2], velocity[2], omega, radius) →
+    wrench[3], built once."""
+    center, velocity = ca.SX.sym("center", 2), ca.SX.sym("velocity", 2)
+    omega, radius = ca.SX.sym("omega"), ca.SX.sym("radius")
+    wrench = ca.vertcat(*sphere_wrench(center, velocity, omega, radius, constants, ground))
+    return ca.Function("sphere_wrench", [center, velocity, omega, radius], [wrench],
+                       ["center", "velocity", "omega", "radius"], ["wrench"])

@@ -1,0 +1,45 @@
+"""The contact law against OpenSim 4.6's SmoothSphereHalfSpaceForce, computed in a worker
+process (OpenSim and CasADi cannot share one)."""
+
+from __future__ import annotations
+
+import importlib.util
+
+import numpy as np
+import pytest
+
+from biogait.controller.contact import CONTACT_CONSTANTS, sphere_wrench_function
+
+pytestmark = pytest.mark.skipif(importlib.util.find_spec("opensim") is None,
+                                reason="opensim is not installed")
+
+
+def test_sphere_contact_matches_opensim(model):
+    from biogait.opensim_worker import run_task
+
+    constants = {k: model.manifest["contact"][k] for k in CONTACT_CONSTANTS}
+    wrench = sphere_wrench_function(constants)
+    radii = sorted({pt["radius"] for pt in model.manifest["points"] if pt["radius"]})
+    rng = np.random.default_rng(41)
+    cases = []
+    for i in range(60):
+        radius = radii[i % len(radii)]
+        cases.append({"radius": radius, "angle": rng.uniform(-1, 1),
+                      "center": [rng.uniform(-1, 1), radius - rng.uniform(0.0, 0.03)],
+                      "velocity": list(rng.uniform(-1.5, 1.5, 2)),
+                      "omega": rng.uniform(-6, 6)})
+    expected = np.array(run_task("sphere_contact",
+                                 {"constants": constants, "cases": cases})["wrenches"])
+    ours = np.array([np.array(wrench(c["center"], c["velocity"], c["omega"], c["radius"]))
+                     .ravel() for c in cases])
+    assert np.abs(expected[:, 1]).min() > 1e-3  # every case is in contact
+    relative = np.abs(ours - expected).max(axis=1) / np.abs(expected).max(axis=1)
+    assert relative.max() <= 1e-8
+
+
+def test_contact_pushes_up_and_opposes_slip(model):
+    constants = {k: model.manifest["contact"][k] for k in CONTACT_CONSTANTS}
+    wrench = sphere_wrench_function(constants)
+    fx, fy, _ = np.array(wrench([0, 0.04], [0.5, 0], 0, 0.05)).ravel()
+    assert fy > 0 and fx < 0
+    assert np.allclose(np.array(wrench([0, 0.2], [0.5, -1], 3, 0.05)).ravel(), 0, atol=1e-9)
