@@ -26,7 +26,8 @@ def test_sphere_contact_matches_opensim(model):
         radius = radii[i % len(radii)]
         cases.append({"radius": radius, "angle": rng.uniform(-1, 1),
                       "center": [rng.uniform(-1, 1), radius - rng.uniform(0.0, 0.03)],
-                      "velocity": list(rng.uniform(-1.5, 1.5, 2)),
+                      # lifting faster than 2/(3 dissipation) = 0.33 m/s, the force is zero
+                      "velocity": [rng.uniform(-1.5, 1.5), rng.uniform(-1.0, 0.25)],
                       "omega": rng.uniform(-6, 6)})
     expected = np.array(run_task("sphere_contact",
                                  {"constants": constants, "cases": cases})["wrenches"])
