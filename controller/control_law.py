@@ -1,0 +1,80 @@
+"""The paper's bio-inspired gait controller (eqs. 6-13), as CasADi expressions built once
+from the generated model functions.
+
+With a = actuated joints, u = the unactuated base (pelvis tilt, tx, ty), the model
+M q̈ + h = Sᵀτ + Jᵀf gives, eliminating q̈_u (Schur complement of M_uu):
+
+    τ = M* P + b*,   M* = M_aa − M_au M_uu⁻¹ M_ua,   b* = g_a − M_au M_uu⁻¹ g_u,   g = h − Jᵀf
+
+so that, on a perfect model with the measured wrenches f, q̈_a = P exactly. (The paper's
+V* + H* is b*: its H = G + J_eᵀF_e has F_e the force on the environment, −f here.)
+
+    P   = P_a + s Π P_u
+    P_a = q̈_ref − Λd (q̇_a − q̇_ref) − Λp (q_a − q_ref)
+    P_u = −Λd_u θ̇ − Λp_u (θ − θ_set)            θ the pelvis tilt
+
+Π (per actuated joint) is the phase-weighted balance distribution (:mod:`.phases`).
+The sign s: the paper writes +1, its reference implementation applies −1. With x forward
+and angles counter-clockwise, a forward-leaning trunk (θ < θ_set, P_u > 0) is pulled back
+by accelerating the stance hip and ankle angles negatively, so s = −1 (BALANCE_SIGN); a
+test shows the tilt acceleration each sign produces.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+
+from ..model import GeneratedModel
+from .parameters import PHASES
+from .phases import phase_weights
+
+BALANCE_SIGN = -1.0
+
+
+def split_controller_vector(c, n_joints: int):
+    """kp, kd, kp_tilt, kd_tilt, tilt_target, bdc (n_joints × phases) from the flat vector
+    of ControllerParameters.vector()."""
+    kp, kd = c[:n_joints], c[n_joints:2 * n_joints]
+    kp_tilt, kd_tilt, tilt_target = c[2 * n_joints], c[2 * n_joints + 1], c[2 * n_joints + 2]
+    bdc = ca.reshape(c[2 * n_joints + 3:], n_joints, len(PHASES))
+    return kp, kd, kp_tilt, kd_tilt, tilt_target, bdc
+
+
+def control_torque(model: GeneratedModel, q, qd, f, reference, c, p,
+                   balance_sign: float = BALANCE_SIGN):
+    """Joint torques τ (N m, actuated order), P_u (rad/s²) and the phase weights.
+
+    ``reference`` stacks q_ref, q̇_ref, q̈_ref of the actuated joints; ``f`` the measured
+    wrenches at every model point (ground frame); ``c`` the controller vector; ``p`` the
+    model parameters. Symbolic (SX/MX) or numeric."""
+    a, u = model.actuated_index, model.unactuated_index
+    n_a = len(a)
+    tilt = model.coordinates.index(model.manifest["base"]["rotation"])
+    kp, kd, kp_tilt, kd_tilt, tilt_target, bdc = split_controller_vector(c, n_a)
+    q_ref, qd_ref, qdd_ref = reference[:n_a], reference[n_a:2 * n_a], reference[2 * n_a:]
+
+    M = model["mass_matrix"](q, p)
+    g = model["bias"](q, qd, p) - ca.mtimes(model["jacobians"](q, p).T, f)
+    M_aa, M_au, M_uu = M[a, a], M[a, u], M[u, u]
+    coupling = ca.solve(M_uu, ca.horzcat(M[u, a], g[u]))  # M_uu⁻¹ [M_ua, g_u]
+    M_star = M_aa - ca.mtimes(M_au, coupling[:, :n_a])
+    b_star = g[a] - ca.mtimes(M_au, coupling[:, n_a])
+
+    P_a = qdd_ref - kd * (qd[a] - qd_ref) - kp * (q[a] - q_ref)
+    P_u = -kd_tilt * qd[tilt] - kp_tilt * (q[tilt] - tilt_target)
+    weights = phase_weights(model, f)
+    Pi = ca.mtimes(bdc, weights)
+    P = P_a + balance_sign * Pi * P_u
+    return ca.mtimes(M_star, P) + b_star, P_u, weights
+
+
+def control_function(model: GeneratedModel, balance_sign: float = BALANCE_SIGN) -> ca.Function:
+    """control(q, qd, f, reference, c, p) -> (tau, P_u, phase_weights), built once."""
+    n, k, n_a = model.n_coordinates, len(model.point_names), len(model.actuated)
+    q, qd, f = ca.SX.sym("q", n), ca.SX.sym("qd", n), ca.SX.sym("f", 3 * k)
+    reference = ca.SX.sym("reference", 3 * n_a)
+    c = ca.SX.sym("c", 2 * n_a + 3 + n_a * len(PHASES))
+    p = ca.SX.sym("p", len(model.parameter_names))
+    tau, P_u, weights = control_torque(model, q, qd, f, reference, c, p, balance_sign)
+    return ca.Function("control", [q, qd, f, reference, c, p], [tau, P_u, weights],
+                       ["q", "qd", "f", "reference", "c", "p"], ["tau", "P_u", "phase"])

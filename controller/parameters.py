@@ -1,0 +1,130 @@
+"""Controller parameter files (TOML): gains, tilt set point and balance distribution
+coefficients (BDC), loaded into a validated object.
+
+Problems raise :class:`ControllerFileError`, one line naming the file, field and value.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .reference import DATA_DIR
+
+BASELINE = DATA_DIR / "baseline.toml"
+PHASES = ("early_stance", "mid_stance", "terminal_stance", "swing")
+# Legs that must carry no BDC in a phase (in swing): the right leg's swing is "swing".
+SWING_LEG = {"mid_stance": "_l", "swing": "_r"}
+
+
+class ControllerFileError(ValueError):
+    def __init__(self, path, field: str, value, problem: str):
+        shown = "" if value is None else f" = {value!r}"
+        super().__init__(f"{path}: {field}{shown}: {problem}")
+
+
+@dataclass(frozen=True)
+class ControllerParameters:
+    """Gains (Λp, Λd per actuated joint, 1/s² and 1/s), tilt gains and set point (rad), and
+    ``bdc`` (n_actuated × 4): column j holds the coefficients of PHASES[j]."""
+
+    joints: tuple[str, ...]
+    kp: np.ndarray
+    kd: np.ndarray
+    kp_tilt: float
+    kd_tilt: float
+    tilt_target: float
+    bdc: np.ndarray
+    source: str = ""
+
+    def vector(self) -> np.ndarray:
+        """Flat parameter vector: kp, kd, kp_tilt, kd_tilt, tilt_target, bdc (column-major)."""
+        return np.concatenate([self.kp, self.kd, [self.kp_tilt, self.kd_tilt, self.tilt_target],
+                               self.bdc.T.ravel()])
+
+
+def parameter_count(n_joints: int) -> int:
+    return 2 * n_joints + 3 + n_joints * len(PHASES)
+
+
+def load_controller(path: Path | str, joints: tuple[str, ...]) -> ControllerParameters:
+    """Read and validate a controller file for the actuated ``joints`` (model order)."""
+    path = Path(path)
+
+    def fail(field, value, problem):
+        raise ControllerFileError(path, field, value, problem)
+
+    try:
+        data = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        fail("file", str(path), "no such file")
+    except tomllib.TOMLDecodeError as err:
+        fail("toml", str(err).split("\n")[0], "TOML syntax error")
+    for key in sorted(data):
+        if key not in ("gains", "bdc"):
+            fail(key, None, "unknown section")
+    gains = data.get("gains")
+    if not isinstance(gains, dict):
+        fail("gains", gains, "missing section")
+
+    def number(value, field):
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or \
+                not math.isfinite(value):
+            fail(field, value, "must be a finite number")
+        return float(value)
+
+    def gain(value, field):
+        value = number(value, field)
+        if value < 0:
+            fail(field, value, "gains must not be negative")
+        return value
+
+    for key in sorted(gains):
+        if key not in ("kp", "kd", "kp_tilt", "kd_tilt", "tilt_target"):
+            fail(f"gains.{key}", gains[key], "unknown field")
+    vectors = {}
+    for key in ("kp", "kd"):
+        if key not in gains:
+            fail(f"gains.{key}", None, "missing")
+        values = gains[key]
+        if not isinstance(values, list) or len(values) != len(joints):
+            fail(f"gains.{key}", values, f"must be a list of {len(joints)} gains "
+                 f"({', '.join(joints)})")
+        vectors[key] = np.array([gain(v, f"gains.{key}[{i}]") for i, v in enumerate(values)])
+    scalars = {}
+    for key in ("kp_tilt", "kd_tilt", "tilt_target"):
+        if key not in gains:
+            fail(f"gains.{key}", None, "missing")
+        scalars[key] = number(gains[key], f"gains.{key}") if key == "tilt_target" \
+            else gain(gains[key], f"gains.{key}")
+
+    bdc_table = data.get("bdc")
+    if not isinstance(bdc_table, dict):
+        fail("bdc", bdc_table, "missing section")
+    bdc = np.zeros((len(joints), len(PHASES)))
+    for key in sorted(bdc_table):
+        if key not in PHASES:
+            fail(f"bdc.{key}", None, f"unknown phase (phases: {', '.join(PHASES)})")
+    for j, phase in enumerate(PHASES):
+        entries = bdc_table.get(phase)
+        if not isinstance(entries, dict):
+            fail(f"bdc.{phase}", entries, "missing table of joint = coefficient")
+        for joint, value in entries.items():
+            field = f"bdc.{phase}.{joint}"
+            if joint not in joints:
+                fail(field, value, f"unknown joint (joints: {', '.join(joints)})")
+            value = number(value, field)
+            if not 0 <= value <= 1:
+                fail(field, value, "must lie in [0, 1]")
+            if phase in SWING_LEG and joint.endswith(SWING_LEG[phase]) and value != 0:
+                fail(field, value, "a leg in swing gets no balance coefficient")
+            bdc[joints.index(joint), j] = value
+        total = bdc[:, j].sum()
+        if abs(total - 1) > 1e-3:
+            fail(f"bdc.{phase}", round(total, 6), "coefficients must sum to 1")
+    return ControllerParameters(joints=tuple(joints), kp=vectors["kp"], kd=vectors["kd"],
+                                bdc=bdc, source=str(path), **scalars)

@@ -1,0 +1,193 @@
+"""Closed-loop forward simulation: generated model + contact + the controller, compiled.
+
+State x = (q, q̇) (rad, m; rad/s, m/s). Every point with a radius is a contact sphere
+(:mod:`.contact`); the model's ``push`` point takes a horizontal force. The integrator is
+classical RK4 with a fixed step; the controller runs either
+
+* ``held``: updated every ``control_period`` (1 ms, as the paper), torques held between
+  updates, the contact forces it measures those at the update instant; or
+* ``continuous``: evaluated at every RK4 stage (the mode the collocation agrees with).
+
+Everything from one control update to the next — and ``updates_per_chunk`` of those — is
+one CasADi function, generated to C and compiled once (cached by hash), so the inner loop
+runs without Python; Python only checks for a fall between chunks.
+"""
+
+from __future__ import annotations
+
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from ..clib import CFLAGS, compile_cached
+from ..model import GeneratedModel
+from .contact import CONTACT_CONSTANTS, LevelGround, sphere_wrench
+from .control_law import BALANCE_SIGN, control_torque
+from .parameters import PHASES, parameter_count
+from .reference import FourierGait
+
+TILT_LIMITS = (np.deg2rad(-12.0), np.deg2rad(10.0))  # rad, outside: a fall
+MIN_PELVIS_HEIGHT = 0.5  # m
+
+
+@dataclass(frozen=True)
+class Push:
+    """Horizontal force (N, + forward) on the model's push point from ``start`` for
+    ``duration`` seconds."""
+
+    force: float = 0.0
+    start: float = 1.5
+    duration: float = 0.2
+
+
+def point_wrenches(model: GeneratedModel, q, qd, p, push_force, ground=LevelGround()):
+    """Wrenches (fx, fy, mz) on every model point, stacked (3k): contact forces on the
+    spheres, the push on the push point, zero elsewhere."""
+    constants = {k: model.manifest["contact"][k] for k in CONTACT_CONSTANTS}
+    pos, vel, _, omega = model["points"](q, qd, p)
+    wrenches = []
+    for i, pt in enumerate(model.manifest["points"]):
+        if pt["radius"] is not None:
+            radius = p[model.parameter_names.index(f"{pt['name']}.radius")]
+            wrenches += list(sphere_wrench(pos[:, i], vel[:, i], omega[i], radius, constants,
+                                           ground))
+        elif pt["name"] == "push":
+            wrenches += [push_force, 0, 0]
+        else:
+            wrenches += [0, 0, 0]
+    return ca.vertcat(*wrenches)
+
+
+class ClosedLoop:
+    """The compiled closed loop for one model, reference form and integrator setting."""
+
+    def __init__(self, model: GeneratedModel, reference: FourierGait, step: float = 1e-4,
+                 control_period: float = 1e-3, mode: str = "held",
+                 updates_per_chunk: int = 100, balance_sign: float = BALANCE_SIGN):
+        if mode not in ("held", "continuous"):
+            raise ValueError(f"mode must be 'held' or 'continuous', not {mode!r}")
+        substeps = round(control_period / step)
+        if substeps < 1 or abs(substeps * step - control_period) > 1e-12:
+            raise ValueError(f"control period {control_period} s is not a multiple of the "
+                             f"step {step} s")
+        self.model, self.reference, self.mode = model, reference, mode
+        self.step, self.control_period, self.substeps = step, control_period, substeps
+        self.updates_per_chunk = updates_per_chunk
+        n, n_a = model.n_coordinates, len(model.actuated)
+        self.n_controller = parameter_count(n_a)
+
+        x, t = ca.SX.sym("x", 2 * n), ca.SX.sym("t")
+        c, p = ca.SX.sym("c", self.n_controller), ca.SX.sym("p", len(model.parameter_names))
+        push = ca.SX.sym("push", 3)  # force, start, stop
+        tau_in = ca.SX.sym("tau", n_a)
+        q, qd = x[:n], x[n:]
+        push_force = push[0] * (t >= push[1]) * (t < push[2])
+        f = point_wrenches(model, q, qd, p, push_force)
+        angle, velocity, acceleration = reference.evaluate(t, ca)
+        rows = [reference.coordinates.index(j) for j in model.actuated]
+        ref = ca.vertcat(angle[rows], velocity[rows], acceleration[rows])
+        tau, P_u, weights = control_torque(model, q, qd, f, ref, c, p, balance_sign)
+        rate_held = ca.Function("rate_held", [x, t, tau_in, p, push], [ca.vertcat(
+            qd, model["forward_dynamics"](q, qd, tau_in, f, p))])
+        rate_continuous = ca.Function("rate_continuous", [x, t, c, p, push], [ca.vertcat(
+            qd, model["forward_dynamics"](q, qd, tau, f, p))])
+        outputs = ca.Function("outputs", [x, t, c, p, push], [tau, f, P_u, weights])
+
+        # one control period: `substeps` RK4 steps (MX graph calling the SX functions)
+        X, T = ca.MX.sym("x", 2 * n), ca.MX.sym("t")
+        C, P, PUSH = ca.MX.sym("c", self.n_controller), ca.MX.sym("p", p.shape[0]), ca.MX.sym("push", 3)
+        tau_now, f_now, pu_now, w_now = outputs(X, T, C, P, PUSH)
+        h = step
+        if mode == "held":
+            def rate(state, time):
+                return rate_held(state, time, tau_now, P, PUSH)
+        else:
+            def rate(state, time):
+                return rate_continuous(state, time, C, P, PUSH)
+        state = X
+        for s in range(substeps):
+            time = T + s * h
+            k1 = rate(state, time)
+            k2 = rate(state + h / 2 * k1, time + h / 2)
+            k3 = rate(state + h / 2 * k2, time + h / 2)
+            k4 = rate(state + h * k3, time + h)
+            state = state + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        period_fn = ca.Function("control_period", [X, T, C, P, PUSH],
+                                [state, tau_now, f_now, pu_now, w_now])
+        chunk = period_fn.mapaccum("chunk", updates_per_chunk, [0], [0])
+        self._chunk = _compiled(chunk, f"biogait_chunk_{mode}")
+        self.n_wrench = f.shape[0]
+
+    def run(self, x0, duration: float, c, p, push: Push = Push()):
+        """Simulate from x0 (at t = 0) for ``duration`` s or until a fall. Returns a dict of
+        arrays sampled at every control update (t, x, tau, f, P_u, phase) and the fall time
+        (None if it walked)."""
+        n = self.model.n_coordinates
+        tilt = self.model.coordinates.index(self.model.manifest["base"]["rotation"])
+        height = self.model.coordinates.index(self.model.manifest["base"]["y"])
+        chunk_time = self.updates_per_chunk * self.control_period
+        push_vector = [push.force, push.start, push.start + push.duration]
+        x = np.asarray(x0, dtype=float)
+        records = {"t": [], "x": [], "tau": [], "f": [], "P_u": [], "phase": []}
+        fall_time = None
+        t0 = 0.0
+        while t0 < duration - 1e-12 and fall_time is None:
+            times = t0 + self.control_period * np.arange(self.updates_per_chunk)
+            xs, tau, f, pu, w = (np.array(v) for v in
+                                 self._chunk(x, times[None, :], c, p, push_vector))
+            starts = np.hstack([x[:, None], xs[:, :-1]])
+            q_tilt, q_height = starts[tilt], starts[height]
+            bad = ~np.isfinite(starts).all(axis=0) | (q_tilt < TILT_LIMITS[0]) | \
+                (q_tilt > TILT_LIMITS[1]) | (q_height < MIN_PELVIS_HEIGHT) | \
+                ~np.isfinite(tau).all(axis=0)
+            keep = len(times) if not bad.any() else int(np.argmax(bad))
+            keep = min(keep, int(np.ceil((duration - t0) / self.control_period - 1e-9)))
+            if bad.any() and int(np.argmax(bad)) <= keep:
+                fall_time = float(times[int(np.argmax(bad))])
+            for key, value in (("x", starts), ("tau", tau), ("f", f), ("P_u", pu), ("phase", w)):
+                records[key].append(value[:, :keep])
+            records["t"].append(times[:keep])
+            x = xs[:, -1]
+            t0 += chunk_time
+        result = {k: (np.concatenate(v, axis=-1) if v else np.zeros((0,))) for k, v in
+                  records.items()}
+        result["fall_time"] = fall_time
+        return result
+
+
+def _compiled(function: ca.Function, name: str) -> ca.Function:
+    """Generate C for ``function``, compile it (cached by hash) and load it back."""
+    with tempfile.TemporaryDirectory() as scratch:
+        generator = ca.CodeGenerator(f"{name}.c")
+        generator.add(function)
+        generator.generate(scratch + "/")
+        source = Path(scratch) / f"{name}.c"
+        library = compile_cached([source], f"lib{name}.so", CFLAGS + ("-lm",))
+    return ca.external(function.name(), str(library))
+
+
+def initial_state(model: GeneratedModel, reference: FourierGait, tilt: float,
+                  forward_speed: float, sinkage: float) -> np.ndarray:
+    """A state consistent with the geometry at t = 0: joints on the reference, the given
+    pelvis tilt (rad) and forward speed (m/s), and the pelvis height that puts the lowest
+    contact sphere ``sinkage`` m into level ground, its vertical speed zero."""
+    n = model.n_coordinates
+    q, qd = np.zeros(n), np.zeros(n)
+    angle, velocity, _ = reference.evaluate(0.0)
+    for j, name in enumerate(model.actuated):
+        row = reference.coordinates.index(name)
+        q[model.actuated_index[j]], qd[model.actuated_index[j]] = angle[row], velocity[row]
+    base = model.manifest["base"]
+    tilt_i, x_i, y_i = (model.coordinates.index(base[k]) for k in ("rotation", "x", "y"))
+    q[tilt_i], qd[x_i] = tilt, forward_speed
+    p = model.default_parameters
+    radii = np.array([pt["radius"] or np.nan for pt in model.manifest["points"]])
+    pos, vel, _, _ = (np.array(v) for v in model["points"](q, qd, p))
+    bottoms = pos[1] - radii
+    lowest = int(np.nanargmin(bottoms))
+    q[y_i] = -sinkage - bottoms[lowest]
+    qd[y_i] = -vel[1, lowest]
+    return np.concatenate([q, qd])

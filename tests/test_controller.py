@@ -1,0 +1,142 @@
+"""The control law: Schur complement and torque law, the balance sign, the reference gait,
+controller files, and the closed loop's known behaviour with the raw reference."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from biogait.controller.control_law import control_function
+from biogait.controller.parameters import BASELINE, ControllerFileError, load_controller
+from biogait.controller.reference import load_fourier_csv
+from biogait.controller.simulation import ClosedLoop, initial_state
+from conftest import random_states
+
+REF_TILT = np.deg2rad(-6.0)
+REF_SPEED = 1.44877063  # m/s, the reference implementation's initial forward speed
+
+
+@pytest.fixture(scope="module")
+def baseline(model):
+    return load_controller(BASELINE, tuple(model.actuated))
+
+
+@pytest.fixture(scope="module")
+def raw_reference():
+    return load_fourier_csv()
+
+
+def test_perfect_model_without_balance_tracks_P_a_exactly(model, baseline):
+    """q̈_a = P_a to 1e-9 when the balance term is off and the plant is the model."""
+    control = control_function(model)
+    c = baseline.vector().copy()
+    n_a = len(model.actuated)
+    c[2 * n_a:2 * n_a + 2] = 0.0  # tilt gains off: P_u = 0
+    rng = np.random.default_rng(51)
+    p = model.default_parameters
+    for q, qd in random_states(model.n_coordinates, 30, seed=52):
+        f = rng.normal(0, 300, 3 * len(model.point_names))
+        reference = rng.normal(0, 1, 3 * n_a)
+        tau, _, _ = control(q, qd, f, reference, c, p)
+        qdd = np.array(model["forward_dynamics"](q, qd, tau, f, p)).ravel()
+        a = model.actuated_index
+        P_a = reference[2 * n_a:] - baseline.kd * (qd[a] - reference[n_a:2 * n_a]) \
+            - baseline.kp * (q[a] - reference[:n_a])
+        assert np.abs(qdd[a] - P_a).max() <= 1e-9 * max(1, np.abs(P_a).max())
+
+
+def test_balance_term_adds_pi_times_P_u(model, baseline):
+    """With the tilt gains on, q̈_a − P_a = −Π P_u (the sign BALANCE_SIGN = −1)."""
+    control = control_function(model)
+    c = baseline.vector()
+    rng = np.random.default_rng(53)
+    p = model.default_parameters
+    q, qd = next(random_states(model.n_coordinates, 1, seed=54))
+    f = np.zeros(3 * len(model.point_names))
+    f[1::3] = 400.0  # every sphere loaded: double support
+    reference = rng.normal(0, 1, 3 * len(model.actuated))
+    tau_on, P_u, weights = control(q, qd, f, reference, c, p)
+    c_off = c.copy()
+    c_off[12:14] = 0
+    tau_off, _, _ = control(q, qd, f, reference, c_off, p)
+    a = model.actuated_index
+    qdd_on = np.array(model["forward_dynamics"](q, qd, tau_on, f, p)).ravel()[a]
+    qdd_off = np.array(model["forward_dynamics"](q, qd, tau_off, f, p)).ravel()[a]
+    Pi = baseline.bdc @ np.array(weights).ravel()
+    np.testing.assert_allclose(qdd_on - qdd_off, -Pi * float(P_u), atol=1e-8)
+    assert abs(np.array(weights).sum() - 1) < 1e-9
+
+
+@pytest.mark.parametrize("sign", [-1.0, 1.0])
+def test_which_balance_sign_pulls_a_tilted_pelvis_back(model, raw_reference, baseline, sign):
+    """Start in double support with the pelvis 3° behind its set point. P = P_a − Π P_u
+    (the reference implementation) brings it back; P = P_a + Π P_u (the paper as printed)
+    drives it further away."""
+    loop = ClosedLoop(model, raw_reference, balance_sign=sign, updates_per_chunk=50)
+    x0 = initial_state(model, raw_reference, REF_TILT + np.deg2rad(3), REF_SPEED, 0.015)
+    run = loop.run(x0, 0.1, baseline.vector(), model.default_parameters)
+    tilt = run["x"][model.coordinates.index("pelvis_tilt")]
+    error_start, error_end = abs(tilt[0] - REF_TILT), abs(tilt[-1] - REF_TILT)
+    if sign < 0:
+        assert run["fall_time"] is None and error_end < 0.75 * error_start
+    else:
+        assert run["fall_time"] is not None or error_end > error_start
+
+
+def test_raw_reference_falls_within_one_step(model, raw_reference, baseline):
+    """SPEC's prototype: with the data as the reference, the baseline falls (tilt −12°)
+    near 1 s. Our compiled closed loop reproduces it."""
+    loop = ClosedLoop(model, raw_reference)
+    x0 = initial_state(model, raw_reference, REF_TILT, REF_SPEED, 0.015)
+    run = loop.run(x0, 3.0, baseline.vector(), model.default_parameters)
+    assert run["fall_time"] is not None and 0.8 < run["fall_time"] < 1.2
+    assert np.isfinite(run["x"]).all()
+    assert np.rad2deg(run["x"][model.coordinates.index("pelvis_tilt")]).min() < -11
+
+
+def test_initial_state_touches_ground_at_the_sinkage(model, raw_reference):
+    x0 = initial_state(model, raw_reference, REF_TILT, REF_SPEED, 0.015)
+    n = model.n_coordinates
+    pos, vel, _, _ = (np.array(v) for v in model["points"](x0[:n], x0[n:],
+                                                           model.default_parameters))
+    radii = np.array([pt["radius"] or np.nan for pt in model.manifest["points"]])
+    assert np.nanmin(pos[1] - radii) == pytest.approx(-0.015, abs=1e-12)
+    assert 0.88 < x0[model.coordinates.index("pelvis_ty")] < 0.95  # REF's 0.86 is 6 cm low
+
+
+def test_reference_derivatives_are_analytic(raw_reference):
+    t, h = 0.37, 1e-5
+    angle, velocity, acceleration = raw_reference.evaluate(t)
+    plus, minus = raw_reference.evaluate(t + h), raw_reference.evaluate(t - h)
+    np.testing.assert_allclose((plus[0] - minus[0]) / (2 * h), velocity, atol=1e-8)
+    np.testing.assert_allclose((plus[1] - minus[1]) / (2 * h), acceleration, atol=1e-6)
+    np.testing.assert_allclose(raw_reference.evaluate(t + 1.12)[0], angle, atol=1e-12)
+
+
+BAD_CONTROLLER = {
+    "missing gain": ("kp_tilt = 277.331957339034", "", "gains.kp_tilt"),
+    "negative gain": ("kd_tilt = 1137.33093212631", "kd_tilt = -1.0", "gains.kd_tilt"),
+    "bdc above one": ("mid_stance      = { ankle_angle_r = 0.5606, hip_flexion_r = 0.4394 }",
+                      "mid_stance      = { ankle_angle_r = 1.5606, hip_flexion_r = 0.4394 }",
+                      "bdc.mid_stance.ankle_angle_r"),
+    "bdc not summing to one": ("hip_flexion_r = 0.4394 }\nterminal",
+                               "hip_flexion_r = 0.3394 }\nterminal", "bdc.mid_stance"),
+    "unknown joint": ("swing           = { ankle_angle_l", "swing           = { wrist_l",
+                      "bdc.swing.wrist_l"),
+    "swing leg with bdc": ("mid_stance      = { ankle_angle_r = 0.5606, hip_flexion_r = 0.4394 }",
+                           "mid_stance      = { ankle_angle_r = 0.5606, hip_flexion_l = 0.4394 }",
+                           "bdc.mid_stance.hip_flexion_l"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD_CONTROLLER))
+def test_bad_controller_file(case, tmp_path, model):
+    old, new, field = BAD_CONTROLLER[case]
+    text = BASELINE.read_text()
+    assert old in text
+    path = tmp_path / "bad.toml"
+    path.write_text(text.replace(old, new))
+    with pytest.raises(ControllerFileError) as err:
+        load_controller(path, tuple(model.actuated))
+    message = str(err.value)
+    assert str(path) in message and field in message and "\n" not in message
