@@ -82,6 +82,51 @@ def cmd_example(args) -> int:
     return result.returncode
 
 
+def cmd_simulate(args) -> int:
+    import numpy as np
+
+    from .controller.parameters import BASELINE, load_controller
+    from .controller.reference import load_fourier_csv
+    from .controller.results import metrics, write_results
+    from .controller.simulation import ClosedLoop, Push, initial_state
+    from .model import load
+
+    if args.cycles <= 0:
+        raise UsageError(f"--cycles = {args.cycles}: must be positive")
+    if args.push_duration < 0:
+        raise UsageError(f"--push-duration = {args.push_duration}: must not be negative")
+    if args.sinkage < 0:
+        raise UsageError(f"--sinkage = {args.sinkage}: must not be negative")
+    model = load()
+    controller = load_controller(args.params or BASELINE, tuple(model.actuated))
+    data = load_fourier_csv()
+    reference = data  # the only reference until `fit-reference` ships a consistent one
+    duration = args.cycles * reference.period
+    start = time.perf_counter()
+    loop = ClosedLoop(model, reference, mode=args.mode)
+    built = time.perf_counter()
+    x0 = initial_state(model, reference, controller.tilt_target, args.speed, args.sinkage)
+    push = Push(args.push, args.push_start, args.push_duration)
+    run = loop.run(x0, duration, controller.vector(), model.default_parameters, push)
+    wall = time.perf_counter() - built
+    summary = metrics(model, run, data, reference, duration)
+    summary.update({
+        "wall_time": wall, "build_time": built - start, "mode": args.mode,
+        "reference": args.reference, "push": vars(push),
+        "controller_file": str(args.params or BASELINE), "controller": controller.vector().tolist(),
+        "model": model.name, "model_file_sha256": model.manifest["model_file_sha256"],
+        "initial_state": np.asarray(x0).tolist(),
+    })
+    write_results(Path(args.out), summary, model, run)
+    fell = f"fell at {summary['fall_time']:.3f} s" if summary["fall_time"] is not None \
+        else "walked"
+    print(f"{fell}; simulated {summary['simulated_time']:.2f} s in {wall * 1e3:.1f} ms "
+          f"(+{(built - start):.1f} s build); mean speed {summary['mean_speed']:.3f} m/s; "
+          f"tilt {summary['pelvis_tilt_deg']['min']:.1f}..{summary['pelvis_tilt_deg']['max']:.1f} deg")
+    print(f"results in {args.out}/ (metrics.json, trajectory.csv)")
+    return 0
+
+
 def cmd_bench(args) -> int:
     from .bench import run_model_benchmark
 
@@ -121,6 +166,30 @@ def build_parser() -> argparse.ArgumentParser:
                    help="q then qd (2n numbers, SI units)")
     p.set_defaults(run=cmd_example)
 
+    p = sub.add_parser("simulate", help="simulate the gait controller in closed loop",
+                       description="Closed-loop forward simulation of the bio-inspired gait "
+                       "controller on the generated model with smooth foot contact, from a "
+                       "state derived from the geometry; stops on a fall (pelvis tilt outside "
+                       "[-12, +10] deg, pelvis below 0.5 m, or a non-finite state).")
+    p.add_argument("--cycles", type=float, default=6, help="gait cycles of 1.12 s (default 6)")
+    p.add_argument("--params", metavar="FILE", help="controller file (default: the baseline, "
+                   "the reference implementation's numbers)")
+    p.add_argument("--reference", choices=["raw"], default="raw",
+                   help="reference gait: 'raw' = the human data as given")
+    p.add_argument("--mode", choices=["held", "continuous"], default="held",
+                   help="controller updated at 1 kHz with torques held (default), or "
+                   "evaluated at every integration stage")
+    p.add_argument("--push", type=float, default=0.0, metavar="N",
+                   help="horizontal push on the trunk point, N (+ forward)")
+    p.add_argument("--push-start", type=float, default=1.5, metavar="S")
+    p.add_argument("--push-duration", type=float, default=0.2, metavar="S")
+    p.add_argument("--speed", type=float, default=1.44877063, metavar="M/S",
+                   help="initial forward speed (default: the reference implementation's)")
+    p.add_argument("--sinkage", type=float, default=0.015, metavar="M",
+                   help="initial depth of the lowest contact sphere in the ground")
+    p.add_argument("--out", metavar="DIR", default="results/simulate")
+    p.set_defaults(run=cmd_simulate)
+
     p = sub.add_parser("bench", help="benchmark the generated model against Pinocchio",
                        description="Per-call times of the generated functions (C loop and "
                        "CasADi from Python) beside Pinocchio's crba, nonLinearEffects and aba "
@@ -132,11 +201,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     from .codegen.model_file import ModelFileError
+    from .controller.parameters import ControllerFileError
 
     args = build_parser().parse_args(argv)
     try:
         return args.run(args)
-    except (ModelFileError, UsageError) as err:
+    except (ModelFileError, ControllerFileError, UsageError) as err:
         print(f"biogait: error: {err}", file=sys.stderr)
         return 2
 

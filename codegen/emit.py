@@ -23,6 +23,7 @@ from pathlib import Path
 import casadi as ca
 import sympy as sp
 
+from ..atomic import replace_directory
 from .casadi_functions import FUNCTION_NAMES, build_functions
 from .derive import derive
 from .model_file import Model, load_model
@@ -151,12 +152,7 @@ def regenerate(model_path: Path, generated_root: Path) -> Report:
         manifest, functions = _write_outputs(model, model_bytes, scratch)
         changed = not target.is_dir() or _comparable(target) != _comparable(scratch)
         if changed:
-            retired = generated_root / f".{model.name}.old"
-            shutil.rmtree(retired, ignore_errors=True)
-            if target.exists():
-                target.rename(retired)
-            scratch.rename(target)
-            shutil.rmtree(retired, ignore_errors=True)
+            replace_directory(scratch, target)
     finally:
         shutil.rmtree(scratch, ignore_errors=True)
     if not _package_init_current(generated_root):
