@@ -26,7 +26,7 @@ from ..clib import CFLAGS, compile_cached
 from ..model import GeneratedModel
 from .contact import CONTACT_CONSTANTS, LevelGround, sphere_wrench
 from .control_law import BALANCE_SIGN, control_torque
-from .parameters import PHASES, parameter_count
+from .parameters import parameter_count
 from .reference import FourierGait
 
 TILT_LIMITS = (np.deg2rad(-12.0), np.deg2rad(10.0))  # rad, outside: a fall
@@ -125,7 +125,6 @@ class ClosedLoop:
         """Simulate from x0 (at t = 0) for ``duration`` s or until a fall. Returns a dict of
         arrays sampled at every control update (t, x, tau, f, P_u, phase) and the fall time
         (None if it walked)."""
-        n = self.model.n_coordinates
         tilt = self.model.coordinates.index(self.model.manifest["base"]["rotation"])
         height = self.model.coordinates.index(self.model.manifest["base"]["y"])
         chunk_time = self.updates_per_chunk * self.control_period
