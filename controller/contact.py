@@ -49,6 +49,11 @@ CONTACT_CONSTANTS = ("stiffness", "dissipation", "static_friction", "dynamic_fri
                      "hertz_smoothing", "hunt_crossley_smoothing")
 
 
+def contact_constants(manifest: dict) -> dict:
+    """The contact law's constants from a generated model's manifest."""
+    return {k: manifest["contact"][k] for k in CONTACT_CONSTANTS}
+
+
 def sphere_wrench(center, velocity, omega, radius, constants: dict, ground=LevelGround()):
     """Wrench (fx, fy, mz) on a contact sphere, about its centre, in the ground frame (N,
     N m). ``center`` and ``velocity`` are 2-vectors (m, m/s), ``omega`` the angular velocity

@@ -24,7 +24,7 @@ import numpy as np
 
 from ..clib import CFLAGS, compile_cached
 from ..model import GeneratedModel
-from .contact import CONTACT_CONSTANTS, LevelGround, sphere_wrench
+from .contact import LevelGround, contact_constants, sphere_wrench
 from .control_law import BALANCE_SIGN, control_torque
 from .parameters import parameter_count
 from .reference import FourierGait
@@ -46,7 +46,7 @@ class Push:
 def point_wrenches(model: GeneratedModel, q, qd, p, push_force, ground=LevelGround()):
     """Wrenches (fx, fy, mz) on every model point, stacked (3k): contact forces on the
     spheres, the push on the push point, zero elsewhere."""
-    constants = {k: model.manifest["contact"][k] for k in CONTACT_CONSTANTS}
+    constants = contact_constants(model.manifest)
     pos, vel, _, omega = model["points"](q, qd, p)
     wrenches = []
     for i, pt in enumerate(model.manifest["points"]):
@@ -142,10 +142,10 @@ class ClosedLoop:
             bad = ~np.isfinite(starts).all(axis=0) | (q_tilt < TILT_LIMITS[0]) | \
                 (q_tilt > TILT_LIMITS[1]) | (q_height < MIN_PELVIS_HEIGHT) | \
                 ~np.isfinite(tau).all(axis=0)
-            keep = len(times) if not bad.any() else int(np.argmax(bad))
-            keep = min(keep, int(np.ceil((duration - t0) / self.control_period - 1e-9)))
-            if bad.any() and int(np.argmax(bad)) <= keep:
-                fall_time = float(times[int(np.argmax(bad))])
+            keep = min(len(times), int(np.ceil((duration - t0) / self.control_period - 1e-9)))
+            first_bad = int(np.argmax(bad)) if bad.any() else None
+            if first_bad is not None and first_bad < keep:
+                fall_time, keep = float(times[first_bad]), first_bad
             for key, value in (("x", starts), ("tau", tau), ("f", f), ("P_u", pu), ("phase", w)):
                 records[key].append(value[:, :keep])
             records["t"].append(times[:keep])

@@ -8,7 +8,7 @@ import importlib.util
 import numpy as np
 import pytest
 
-from biogait.controller.contact import CONTACT_CONSTANTS, sphere_wrench_function
+from biogait.controller.contact import contact_constants, sphere_wrench_function
 
 pytestmark = pytest.mark.skipif(importlib.util.find_spec("opensim") is None,
                                 reason="opensim is not installed")
@@ -17,7 +17,7 @@ pytestmark = pytest.mark.skipif(importlib.util.find_spec("opensim") is None,
 def test_sphere_contact_matches_opensim(model):
     from biogait.opensim_worker import run_task
 
-    constants = {k: model.manifest["contact"][k] for k in CONTACT_CONSTANTS}
+    constants = contact_constants(model.manifest)
     wrench = sphere_wrench_function(constants)
     radii = sorted({pt["radius"] for pt in model.manifest["points"] if pt["radius"]})
     rng = np.random.default_rng(41)
@@ -39,7 +39,7 @@ def test_sphere_contact_matches_opensim(model):
 
 
 def test_contact_pushes_up_and_opposes_slip(model):
-    constants = {k: model.manifest["contact"][k] for k in CONTACT_CONSTANTS}
+    constants = contact_constants(model.manifest)
     wrench = sphere_wrench_function(constants)
     fx, fy, _ = np.array(wrench([0, 0.04], [0.5, 0], 0, 0.05)).ravel()
     assert fy > 0 and fx < 0
