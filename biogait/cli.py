@@ -82,13 +82,60 @@ def cmd_example(args) -> int:
     return result.returncode
 
 
+def _reference(choice: str):
+    """The reference the controller tracks: 'consistent' (shipped, fitted), 'raw' (the data)
+    or a reference file."""
+    from .controller.reference import CONSISTENT_REFERENCE, RAW_REFERENCE, load_fourier_csv
+
+    path = {"consistent": CONSISTENT_REFERENCE, "raw": RAW_REFERENCE}.get(choice, Path(choice))
+    if not path.is_file():
+        raise UsageError(f"--reference = {choice!r}: no such file")
+    try:
+        return load_fourier_csv(path)
+    except (ValueError, IndexError) as err:
+        raise UsageError(f"{path}: not a Fourier reference file ({err})") from None
+
+
+def cmd_fit_reference(args) -> int:
+    import numpy as np
+
+    from .controller.reference import RAW_REFERENCE, load_fourier_csv, write_fourier_csv
+    from .controller.reference_fit import FitSettings, fit_reference, provenance
+    from .model import load
+
+    for name in ("sinkage", "clearance", "samples"):
+        if getattr(args, name) <= 0:
+            raise UsageError(f"--{name} = {getattr(args, name)}: must be positive")
+    model = load()
+    settings = FitSettings(sinkage=args.sinkage, clearance=args.clearance,
+                           tilt=np.deg2rad(args.tilt), samples=args.samples)
+    print(f"fitting a consistent reference on {model.name} (Ipopt, every 10th iteration):")
+    start = time.perf_counter()
+    result = fit_reference(model, load_fourier_csv(), settings, print_level=5,
+                           ipopt_options={"ipopt.print_frequency_iter": 10})
+    wall = time.perf_counter() - start
+    if result.status != "Solve_Succeeded":
+        print(f"biogait: fit-reference failed: Ipopt {result.status} after "
+              f"{result.iterations} iterations; {args.out} left untouched", file=sys.stderr)
+        return 1
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    write_fourier_csv(out, result.reference, provenance(result, model, RAW_REFERENCE))
+    print(f"{result.status} in {result.iterations} iterations, {wall:.1f} s; "
+          f"mean speed {result.speed:.3f} m/s")
+    print("distance from the data (deg):  " + "  ".join(
+        f"{j} {result.rmse_deg[j]:.2f} (max {result.max_deg[j]:.2f})" for j in model.actuated))
+    print(f"written {out}")
+    return 0
+
+
 def cmd_simulate(args) -> int:
     import numpy as np
 
     from .controller.parameters import BASELINE, load_controller
     from .controller.reference import load_fourier_csv
     from .controller.results import metrics, write_results
-    from .controller.simulation import ClosedLoop, Push, initial_state
+    from .controller.simulation import ClosedLoop, Push, initial_state, reference_state
     from .model import load
 
     if args.cycles <= 0:
@@ -100,14 +147,20 @@ def cmd_simulate(args) -> int:
     model = load()
     controller = load_controller(args.params or BASELINE, tuple(model.actuated))
     data = load_fourier_csv()
-    reference = data  # the only reference until `fit-reference` ships a consistent one
+    reference = _reference(args.reference)
+    if not reference.has(model.actuated):
+        missing = [j for j in model.actuated if j not in reference.coordinates]
+        raise UsageError(f"--reference = {args.reference!r}: no row for {missing[0]}")
     duration = args.cycles * reference.period
     start = time.perf_counter()
-    loop = ClosedLoop(model, reference, mode=args.mode)
+    loop = ClosedLoop(model, reference.harmonics, reference.period, mode=args.mode)
     built = time.perf_counter()
-    x0 = initial_state(model, reference, controller.tilt_target, args.speed, args.sinkage)
+    if reference.has(model.coordinates):
+        x0 = reference_state(model, reference)
+    else:
+        x0 = initial_state(model, reference, controller.tilt_target, args.speed, args.sinkage)
     push = Push(args.push, args.push_start, args.push_duration)
-    run = loop.run(x0, duration, controller.vector(), model.default_parameters, push)
+    run = loop.run(x0, duration, controller.vector(), reference, model.default_parameters, push)
     wall = time.perf_counter() - built
     summary = metrics(model, run, data, reference, duration)
     summary.update({
@@ -174,8 +227,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--cycles", type=float, default=6, help="gait cycles of 1.12 s (default 6)")
     p.add_argument("--params", metavar="FILE", help="controller file (default: the baseline, "
                    "the reference implementation's numbers)")
-    p.add_argument("--reference", choices=["raw"], default="raw",
-                   help="reference gait: 'raw' = the human data as given")
+    p.add_argument("--reference", default="consistent", metavar="NAME|FILE",
+                   help="reference gait the controller tracks: 'consistent' (default, the "
+                   "shipped fit of `biogait fit-reference`, which also gives the initial "
+                   "state), 'raw' (the human data as given) or a reference file")
     p.add_argument("--mode", choices=["held", "continuous"], default="held",
                    help="controller updated at 1 kHz with torques held (default), or "
                    "evaluated at every integration stage")
@@ -184,11 +239,32 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--push-start", type=float, default=1.5, metavar="S")
     p.add_argument("--push-duration", type=float, default=0.2, metavar="S")
     p.add_argument("--speed", type=float, default=1.44877063, metavar="M/S",
-                   help="initial forward speed (default: the reference implementation's)")
+                   help="initial forward speed for a joints-only reference such as 'raw' "
+                   "(default: the reference implementation's)")
     p.add_argument("--sinkage", type=float, default=0.015, metavar="M",
-                   help="initial depth of the lowest contact sphere in the ground")
+                   help="initial depth of the lowest contact sphere in the ground, for a "
+                   "joints-only reference")
     p.add_argument("--out", metavar="DIR", default="results/simulate")
     p.set_defaults(run=cmd_simulate)
+
+    p = sub.add_parser("fit-reference", help="fit a reference gait consistent with the model",
+                       description="Refit the data's Fourier reference (CasADi, Ipopt) as "
+                       "close to the data as possible such that the feet meet level ground at "
+                       "the contact law's sinkage where the data's gait events say, the swing "
+                       "foot clears the ground and the pelvis tilt is at the set point. The "
+                       "shipped controller/data/reference_gait_consistent.csv is this "
+                       "command's output with the defaults.")
+    p.add_argument("--sinkage", type=float, default=0.015, metavar="M",
+                   help="depth of the loaded spheres in the ground (default 0.015 m, what the "
+                   "contact law sinks a stance foot)")
+    p.add_argument("--clearance", type=float, default=0.01, metavar="M",
+                   help="least swing-foot clearance (default 0.01 m)")
+    p.add_argument("--tilt", type=float, default=-6.0, metavar="DEG",
+                   help="pelvis tilt, the controller's set point (default -6 deg, the baseline)")
+    p.add_argument("--samples", type=int, default=224, help="samples over the cycle (default "
+                   "224, every 5 ms)")
+    p.add_argument("--out", metavar="FILE", default="results/reference_gait_consistent.csv")
+    p.set_defaults(run=cmd_fit_reference)
 
     p = sub.add_parser("bench", help="benchmark the generated model against Pinocchio",
                        description="Per-call times of the generated functions (C loop and "

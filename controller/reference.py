@@ -1,71 +1,121 @@
-"""Reference gait: periodic Fourier series of the actuated joint angles.
+"""Reference gait: periodic Fourier series of joint angles (and, optionally, of the base).
 
-    angle(t) = a0 + Σ_{k=1..K} a_k cos(k ω t) + b_k sin(k ω t),   ω = 2π / period
+    angle(t) = r t + a0 + Σ_{k=1..K} a_k cos(k ω t) + b_k sin(k ω t),   ω = 2π / period
 
-with analytic first and second derivatives. The shipped data (``data/
-reference_gait_fourier.csv``) are the seed paper's 8-harmonic fits of healthy gait
-(Bovi et al. 2011), period 1.12 s, t = 0 at right heel strike, angles in rad, OpenSim signs;
-the file's header carries the provenance.
+with analytic first and second derivatives. The rate r is zero for every angle; only a
+fitted reference's pelvis_tx row has one (the mean forward speed, m/s).
+
+Two references ship in ``data/``:
+
+* ``reference_gait_fourier.csv``: the seed paper's 8-harmonic fits of healthy gait (Bovi
+  et al. 2011), period 1.12 s, t = 0 at right heel strike, angles in rad, OpenSim signs;
+  the file's header carries the provenance. "The data" everywhere in biogait.
+* ``reference_gait_consistent.csv``: the same form fitted by ``biogait fit-reference`` so
+  that the feet meet level ground on this model (:mod:`.reference_fit`); its header states
+  how, and how far it is from the data. It also has the pelvis rows (tilt, tx, ty), which
+  give the simulation a consistent initial state.
+
+A file is '#' comment lines, a header ``coordinate,a0..aK,b1..bK[,rate]`` and one row per
+coordinate.
 """
 
 from __future__ import annotations
 
 import csv
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 DATA_DIR = Path(__file__).resolve().parent / "data"
 RAW_REFERENCE = DATA_DIR / "reference_gait_fourier.csv"
+CONSISTENT_REFERENCE = DATA_DIR / "reference_gait_consistent.csv"
 RAW_PERIOD = 1.12  # s, the data's gait cycle (w = 25 pi / 14 rad/s)
+
+
+def fourier_basis(t, harmonics: int, period: float, xp=np):
+    """Basis rows (value, first and second time derivative), each of length 2K+1, such that
+    angle(t) = coefficients @ value for coefficients ordered a0, a1..aK, b1..bK. ``xp`` is
+    the math module: numpy for numbers, casadi for a symbolic t (then column vectors)."""
+    omega = 2 * np.pi / period
+    rate = np.arange(1, harmonics + 1) * omega
+    if xp is np:
+        cos, sin = np.cos(rate * t), np.sin(rate * t)
+        cat = np.concatenate
+        zero, one = np.zeros(1), np.ones(1)
+    else:
+        cos = xp.vertcat(*[xp.cos(r * t) for r in rate])
+        sin = xp.vertcat(*[xp.sin(r * t) for r in rate])
+        rate, zero, one = xp.DM(rate), xp.DM.zeros(1), xp.DM.ones(1)
+
+        def cat(parts):
+            return xp.vertcat(*parts)
+    value = cat([one, cos, sin])
+    first = cat([zero, -rate * sin, rate * cos])
+    second = cat([zero, -rate ** 2 * cos, -rate ** 2 * sin])
+    return value, first, second
 
 
 @dataclass(frozen=True)
 class FourierGait:
-    """Fourier series per coordinate: ``cos_coefficients`` (n × K+1, a0..aK) and
-    ``sin_coefficients`` (n × K, b1..bK), period in s."""
+    """Fourier series per coordinate: ``coefficients`` (n × 2K+1: a0, a1..aK, b1..bK),
+    ``rates`` (n, the linear term r; zeros unless given), period in s."""
 
     coordinates: tuple[str, ...]
-    cos_coefficients: np.ndarray
-    sin_coefficients: np.ndarray
+    coefficients: np.ndarray
     period: float
+    rates: np.ndarray = field(default=None)
+
+    def __post_init__(self):
+        if self.rates is None:
+            object.__setattr__(self, "rates", np.zeros(len(self.coordinates)))
 
     @property
     def harmonics(self) -> int:
-        return self.sin_coefficients.shape[1]
+        return (self.coefficients.shape[1] - 1) // 2
 
-    def evaluate(self, t, xp=np):
-        """(angles, velocities, accelerations) at time t (s), each of length n (rad,
-        rad/s, rad/s²). ``xp`` is the math module: numpy, or casadi for symbolic t."""
-        omega = 2 * np.pi / self.period
-        rate = np.arange(1, self.harmonics + 1) * omega  # k ω
-        a0, a, b = self.cos_coefficients[:, 0], self.cos_coefficients[:, 1:], self.sin_coefficients
-        if xp is np:
-            cos, sin = np.cos(rate * t), np.sin(rate * t)
-            dot = np.dot
-        else:
-            cos = xp.vertcat(*[xp.cos(r * t) for r in rate])
-            sin = xp.vertcat(*[xp.sin(r * t) for r in rate])
-            rate, dot = xp.DM(rate), xp.mtimes
-        angle = a0 + dot(a, cos) + dot(b, sin)
-        velocity = dot(b, rate * cos) - dot(a, rate * sin)
-        acceleration = -dot(a, rate ** 2 * cos) - dot(b, rate ** 2 * sin)
-        return angle, velocity, acceleration
+    def evaluate(self, t: float):
+        """(angles, velocities, accelerations) at time t (s), each of length n (rad or m,
+        per s, per s²)."""
+        value, first, second = fourier_basis(t, self.harmonics, self.period)
+        C = self.coefficients
+        return C @ value + self.rates * t, C @ first + self.rates, C @ second
+
+    def sample(self, times) -> np.ndarray:
+        """Angles at many times: an (n × len(times)) array."""
+        return np.array([self.evaluate(t)[0] for t in np.atleast_1d(times)]).T
 
     def select(self, coordinates) -> "FourierGait":
         rows = [self.coordinates.index(c) for c in coordinates]
-        return FourierGait(tuple(coordinates), self.cos_coefficients[rows],
-                           self.sin_coefficients[rows], self.period)
+        return FourierGait(tuple(coordinates), self.coefficients[rows], self.period,
+                           self.rates[rows])
+
+    def has(self, coordinates) -> bool:
+        return all(c in self.coordinates for c in coordinates)
 
 
 def load_fourier_csv(path: Path = RAW_REFERENCE, period: float = RAW_PERIOD) -> FourierGait:
-    """Read a Fourier-coefficient file: '#' comment lines, then a header
-    ``coordinate,a0..aK,b1..bK`` and one row per coordinate."""
+    """Read a Fourier-coefficient file (see the module docstring)."""
     with open(path, newline="") as handle:
         rows = list(csv.reader(line for line in handle if not line.startswith("#")))
     header, body = rows[0], rows[1:]
-    n_cos = sum(1 for h in header if h.startswith("a"))
+    has_rate = header[-1] == "rate"
     values = np.array([[float(v) for v in row[1:]] for row in body])
-    return FourierGait(tuple(row[0] for row in body), values[:, :n_cos], values[:, n_cos:],
-                       period)
+    coefficients = values[:, :-1] if has_rate else values
+    rates = values[:, -1] if has_rate else None
+    return FourierGait(tuple(row[0] for row in body), coefficients, period, rates)
+
+
+def write_fourier_csv(path: Path, reference: FourierGait, comments: list[str]):
+    """Write ``reference`` in the file format above, ``comments`` as its '#' header, to a
+    temporary name renamed into place."""
+    path = Path(path)
+    K = reference.harmonics
+    header = (["coordinate"] + [f"a{k}" for k in range(K + 1)] + [f"b{k}" for k in range(1, K + 1)]
+              + ["rate"])
+    lines = [f"# {c}".rstrip() for c in comments] + [",".join(header)]
+    for name, row, rate in zip(reference.coordinates, reference.coefficients, reference.rates):
+        lines.append(",".join([name] + [f"{v:.10g}" for v in row] + [f"{rate:.10g}"]))
+    scratch = path.with_name(f".{path.name}.tmp")
+    scratch.write_text("\n".join(lines) + "\n")
+    scratch.replace(path)

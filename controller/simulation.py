@@ -27,7 +27,7 @@ from ..model import GeneratedModel
 from .contact import LevelGround, contact_constants, sphere_wrench
 from .control_law import BALANCE_SIGN, control_torque
 from .parameters import parameter_count
-from .reference import FourierGait
+from .reference import RAW_PERIOD, FourierGait, fourier_basis
 
 TILT_LIMITS = (np.deg2rad(-12.0), np.deg2rad(10.0))  # rad, outside: a fall
 MIN_PELVIS_HEIGHT = 0.5  # m
@@ -64,8 +64,8 @@ def point_wrenches(model: GeneratedModel, q, qd, p, push_force, ground=LevelGrou
 class ClosedLoop:
     """The compiled closed loop for one model, reference form and integrator setting."""
 
-    def __init__(self, model: GeneratedModel, reference: FourierGait, step: float = 1e-4,
-                 control_period: float = 1e-3, mode: str = "held",
+    def __init__(self, model: GeneratedModel, harmonics: int = 8, period: float = RAW_PERIOD,
+                 step: float = 1e-4, control_period: float = 1e-3, mode: str = "held",
                  updates_per_chunk: int = 100, balance_sign: float = BALANCE_SIGN):
         if mode not in ("held", "continuous"):
             raise ValueError(f"mode must be 'held' or 'continuous', not {mode!r}")
@@ -73,7 +73,8 @@ class ClosedLoop:
         if substeps < 1 or abs(substeps * step - control_period) > 1e-12:
             raise ValueError(f"control period {control_period} s is not a multiple of the "
                              f"step {step} s")
-        self.model, self.reference, self.mode = model, reference, mode
+        self.model, self.mode = model, mode
+        self.harmonics, self.period = harmonics, period
         self.step, self.control_period, self.substeps = step, control_period, substeps
         self.updates_per_chunk = updates_per_chunk
         n, n_a = model.n_coordinates, len(model.actuated)
@@ -81,32 +82,33 @@ class ClosedLoop:
 
         x, t = ca.SX.sym("x", 2 * n), ca.SX.sym("t")
         c, p = ca.SX.sym("c", self.n_controller), ca.SX.sym("p", len(model.parameter_names))
+        r = ca.SX.sym("r", n_a, 2 * harmonics + 1)  # reference coefficients, actuated order
         push = ca.SX.sym("push", 3)  # force, start, stop
         tau_in = ca.SX.sym("tau", n_a)
         q, qd = x[:n], x[n:]
         push_force = push[0] * (t >= push[1]) * (t < push[2])
         f = point_wrenches(model, q, qd, p, push_force)
-        angle, velocity, acceleration = reference.evaluate(t, ca)
-        rows = [reference.coordinates.index(j) for j in model.actuated]
-        ref = ca.vertcat(angle[rows], velocity[rows], acceleration[rows])
+        basis = fourier_basis(t, harmonics, period, ca)
+        ref = ca.vertcat(*[ca.mtimes(r, b) for b in basis])
         tau, P_u, weights = control_torque(model, q, qd, f, ref, c, p, balance_sign)
         rate_held = ca.Function("rate_held", [x, t, tau_in, p, push], [ca.vertcat(
             qd, model["forward_dynamics"](q, qd, tau_in, f, p))])
-        rate_continuous = ca.Function("rate_continuous", [x, t, c, p, push], [ca.vertcat(
+        rate_continuous = ca.Function("rate_continuous", [x, t, c, r, p, push], [ca.vertcat(
             qd, model["forward_dynamics"](q, qd, tau, f, p))])
-        outputs = ca.Function("outputs", [x, t, c, p, push], [tau, f, P_u, weights])
+        outputs = ca.Function("outputs", [x, t, c, r, p, push], [tau, f, P_u, weights])
 
         # one control period: `substeps` RK4 steps (MX graph calling the SX functions)
         X, T = ca.MX.sym("x", 2 * n), ca.MX.sym("t")
-        C, P, PUSH = ca.MX.sym("c", self.n_controller), ca.MX.sym("p", p.shape[0]), ca.MX.sym("push", 3)
-        tau_now, f_now, pu_now, w_now = outputs(X, T, C, P, PUSH)
+        C, R = ca.MX.sym("c", self.n_controller), ca.MX.sym("r", *r.shape)
+        P, PUSH = ca.MX.sym("p", p.shape[0]), ca.MX.sym("push", 3)
+        tau_now, f_now, pu_now, w_now = outputs(X, T, C, R, P, PUSH)
         h = step
         if mode == "held":
             def rate(state, time):
                 return rate_held(state, time, tau_now, P, PUSH)
         else:
             def rate(state, time):
-                return rate_continuous(state, time, C, P, PUSH)
+                return rate_continuous(state, time, C, R, P, PUSH)
         state = X
         for s in range(substeps):
             time = T + s * h
@@ -115,16 +117,22 @@ class ClosedLoop:
             k3 = rate(state + h / 2 * k2, time + h / 2)
             k4 = rate(state + h * k3, time + h)
             state = state + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        period_fn = ca.Function("control_period", [X, T, C, P, PUSH],
+        period_fn = ca.Function("control_period", [X, T, C, R, P, PUSH],
                                 [state, tau_now, f_now, pu_now, w_now])
         chunk = period_fn.mapaccum("chunk", updates_per_chunk, [0], [0])
         self._chunk = _compiled(chunk, f"biogait_chunk_{mode}")
         self.n_wrench = f.shape[0]
 
-    def run(self, x0, duration: float, c, p, push: Push = Push()):
-        """Simulate from x0 (at t = 0) for ``duration`` s or until a fall. Returns a dict of
-        arrays sampled at every control update (t, x, tau, f, P_u, phase) and the fall time
-        (None if it walked)."""
+    def run(self, x0, duration: float, c, reference: FourierGait, p, push: Push = Push()):
+        """Simulate from x0 (at t = 0) for ``duration`` s or until a fall, the controller
+        tracking ``reference`` (its actuated rows; of this loop's harmonics and period).
+        Returns a dict of arrays sampled at every control update (t, x, tau, f, P_u, phase)
+        and the fall time (None if it walked)."""
+        if reference.harmonics != self.harmonics or reference.period != self.period:
+            raise ValueError(f"reference of {reference.harmonics} harmonics and period "
+                             f"{reference.period} s; this loop was built for "
+                             f"{self.harmonics} and {self.period} s")
+        r = reference.select(self.model.actuated).coefficients
         tilt = self.model.coordinates.index(self.model.manifest["base"]["rotation"])
         height = self.model.coordinates.index(self.model.manifest["base"]["y"])
         chunk_time = self.updates_per_chunk * self.control_period
@@ -136,7 +144,7 @@ class ClosedLoop:
         while t0 < duration - 1e-12 and fall_time is None:
             times = t0 + self.control_period * np.arange(self.updates_per_chunk)
             xs, tau, f, pu, w = (np.array(v) for v in
-                                 self._chunk(x, times[None, :], c, p, push_vector))
+                                 self._chunk(x, times[None, :], c, r, p, push_vector))
             starts = np.hstack([x[:, None], xs[:, :-1]])
             q_tilt, q_height = starts[tilt], starts[height]
             bad = ~np.isfinite(starts).all(axis=0) | (q_tilt < TILT_LIMITS[0]) | \
@@ -170,15 +178,14 @@ def _compiled(function: ca.Function, name: str) -> ca.Function:
 
 def initial_state(model: GeneratedModel, reference: FourierGait, tilt: float,
                   forward_speed: float, sinkage: float) -> np.ndarray:
-    """A state consistent with the geometry at t = 0: joints on the reference, the given
-    pelvis tilt (rad) and forward speed (m/s), and the pelvis height that puts the lowest
-    contact sphere ``sinkage`` m into level ground, its vertical speed zero."""
+    """A state consistent with the geometry at t = 0 for a reference of the joints only (the
+    data): joints on the reference, the given pelvis tilt (rad) and forward speed (m/s), and
+    the pelvis height that puts the lowest contact sphere ``sinkage`` m into level ground,
+    its vertical speed zero."""
     n = model.n_coordinates
     q, qd = np.zeros(n), np.zeros(n)
-    angle, velocity, _ = reference.evaluate(0.0)
-    for j, name in enumerate(model.actuated):
-        row = reference.coordinates.index(name)
-        q[model.actuated_index[j]], qd[model.actuated_index[j]] = angle[row], velocity[row]
+    angle, velocity, _ = reference.select(model.actuated).evaluate(0.0)
+    q[model.actuated_index], qd[model.actuated_index] = angle, velocity
     base = model.manifest["base"]
     tilt_i, x_i, y_i = (model.coordinates.index(base[k]) for k in ("rotation", "x", "y"))
     q[tilt_i], qd[x_i] = tilt, forward_speed
@@ -189,4 +196,12 @@ def initial_state(model: GeneratedModel, reference: FourierGait, tilt: float,
     lowest = int(np.nanargmin(bottoms))
     q[y_i] = -sinkage - bottoms[lowest]
     qd[y_i] = -vel[1, lowest]
+    return np.concatenate([q, qd])
+
+
+def reference_state(model: GeneratedModel, reference: FourierGait, t: float = 0.0) -> np.ndarray:
+    """The state (q, q̇) a reference of every coordinate (a fitted one, whose feet meet the
+    ground at the contact law's sinkage) gives at time t, pelvis tx shifted to 0."""
+    q, qd, _ = reference.select(model.coordinates).evaluate(t)
+    q[model.coordinates.index(model.manifest["base"]["x"])] = 0.0
     return np.concatenate([q, qd])

@@ -72,9 +72,9 @@ def test_which_balance_sign_pulls_a_tilted_pelvis_back(model, raw_reference, bas
     """Start in double support with the pelvis 3° behind its set point. P = P_a − Π P_u
     (the reference implementation) brings it back; P = P_a + Π P_u (the paper as printed)
     drives it further away."""
-    loop = ClosedLoop(model, raw_reference, balance_sign=sign, updates_per_chunk=50)
+    loop = ClosedLoop(model, balance_sign=sign, updates_per_chunk=50)
     x0 = initial_state(model, raw_reference, REF_TILT + np.deg2rad(3), REF_SPEED, 0.015)
-    run = loop.run(x0, 0.1, baseline.vector(), model.default_parameters)
+    run = loop.run(x0, 0.1, baseline.vector(), raw_reference, model.default_parameters)
     tilt = run["x"][model.coordinates.index("pelvis_tilt")]
     error_start, error_end = abs(tilt[0] - REF_TILT), abs(tilt[-1] - REF_TILT)
     if sign < 0:
@@ -86,9 +86,9 @@ def test_which_balance_sign_pulls_a_tilted_pelvis_back(model, raw_reference, bas
 def test_raw_reference_falls_within_one_step(model, raw_reference, baseline):
     """SPEC's prototype: with the data as the reference, the baseline falls (tilt −12°)
     near 1 s. Our compiled closed loop reproduces it."""
-    loop = ClosedLoop(model, raw_reference)
+    loop = ClosedLoop(model)
     x0 = initial_state(model, raw_reference, REF_TILT, REF_SPEED, 0.015)
-    run = loop.run(x0, 3.0, baseline.vector(), model.default_parameters)
+    run = loop.run(x0, 3.0, baseline.vector(), raw_reference, model.default_parameters)
     assert run["fall_time"] is not None and 0.8 < run["fall_time"] < 1.2
     assert np.isfinite(run["x"]).all()
     assert np.rad2deg(run["x"][model.coordinates.index("pelvis_tilt")]).min() < -11

@@ -13,7 +13,7 @@ from biogait.controller.parameters import BASELINE
 
 def test_simulate_writes_metrics_and_trajectory(tmp_path, capsys):
     out = tmp_path / "run"
-    assert main(["simulate", "--cycles", "2", "--out", str(out)]) == 0
+    assert main(["simulate", "--cycles", "2", "--reference", "raw", "--out", str(out)]) == 0
     summary = json.loads((out / "metrics.json").read_text())
     assert summary["status"] == "fell" and 0.8 < summary["fall_time"] < 1.2
     assert set(summary["rmse_deg"]) == {"ankle_angle_r", "knee_angle_r", "hip_flexion_r",
