@@ -182,8 +182,14 @@ def cmd_simulate(args) -> int:
 
 def cmd_bench(args) -> int:
     from .bench import run_model_benchmark
+    from .bench_simulation import run_simulation_benchmark
 
-    run_model_benchmark(repeats=args.repeats)
+    if args.only in (None, "model"):
+        run_model_benchmark(repeats=args.repeats)
+    if args.only in (None, "simulation"):
+        if args.only is None:
+            print()
+        run_simulation_benchmark(repeats=args.repeats)
     return 0
 
 
@@ -266,11 +272,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", metavar="FILE", default="results/reference_gait_consistent.csv")
     p.set_defaults(run=cmd_fit_reference)
 
-    p = sub.add_parser("bench", help="benchmark the generated model against Pinocchio",
+    p = sub.add_parser("bench", help="benchmark the model against Pinocchio and the "
+                       "simulation against MuJoCo",
                        description="Per-call times of the generated functions (C loop and "
                        "CasADi from Python) beside Pinocchio's crba, nonLinearEffects and aba "
-                       "on the same model, measured in the same run.")
+                       "on the same model; then wall time per simulated gait cycle of the "
+                       "closed loop beside MuJoCo on the same model, all in the same run.")
     p.add_argument("--repeats", type=int, default=7, help="timing repeats (median reported)")
+    p.add_argument("--only", choices=["model", "simulation"],
+                   help="run one benchmark: the model functions vs Pinocchio, or the "
+                   "closed-loop simulation vs MuJoCo (default: both)")
     p.set_defaults(run=cmd_bench)
     return parser
 

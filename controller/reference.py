@@ -43,9 +43,14 @@ def fourier_basis(t, harmonics: int, period: float, xp=np):
         cos, sin = np.cos(rate * t), np.sin(rate * t)
         cat = np.concatenate
         zero, one = np.zeros(1), np.ones(1)
-    else:
-        cos = xp.vertcat(*[xp.cos(r * t) for r in rate])
-        sin = xp.vertcat(*[xp.sin(r * t) for r in rate])
+    else:  # two trigonometric calls, the higher harmonics by the angle-addition formulas
+        c1, s1 = xp.cos(omega * t), xp.sin(omega * t)
+        cos, sin = [c1], [s1]
+        for _ in range(1, harmonics):
+            ck, sk = cos[-1], sin[-1]
+            cos.append(ck * c1 - sk * s1)
+            sin.append(sk * c1 + ck * s1)
+        cos, sin = xp.vertcat(*cos), xp.vertcat(*sin)
         rate, zero, one = xp.DM(rate), xp.DM.zeros(1), xp.DM.ones(1)
 
         def cat(parts):

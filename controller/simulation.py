@@ -29,6 +29,10 @@ from .control_law import BALANCE_SIGN, control_torque
 from .parameters import parameter_count
 from .reference import RAW_PERIOD, FourierGait, fourier_basis
 
+# RK4 step (s) per controller mode, from the convergence check (tests/test_simulation_
+# convergence.py): halving it changes no joint RMSE by 1 % and the final pelvis tx by 1 mm.
+# Held torques need the finer step: the stiff contact is not cancelled between updates.
+DEFAULT_STEPS = {"held": 2e-4, "continuous": 1e-3}
 TILT_LIMITS = (np.deg2rad(-12.0), np.deg2rad(10.0))  # rad, outside: a fall
 MIN_PELVIS_HEIGHT = 0.5  # m
 
@@ -65,10 +69,11 @@ class ClosedLoop:
     """The compiled closed loop for one model, reference form and integrator setting."""
 
     def __init__(self, model: GeneratedModel, harmonics: int = 8, period: float = RAW_PERIOD,
-                 step: float = 1e-4, control_period: float = 1e-3, mode: str = "held",
+                 step: float | None = None, control_period: float = 1e-3, mode: str = "held",
                  updates_per_chunk: int = 100, balance_sign: float = BALANCE_SIGN):
         if mode not in ("held", "continuous"):
             raise ValueError(f"mode must be 'held' or 'continuous', not {mode!r}")
+        step = DEFAULT_STEPS[mode] if step is None else step
         substeps = round(control_period / step)
         if substeps < 1 or abs(substeps * step - control_period) > 1e-12:
             raise ValueError(f"control period {control_period} s is not a multiple of the "
@@ -92,10 +97,11 @@ class ClosedLoop:
         ref = ca.vertcat(*[ca.mtimes(r, b) for b in basis])
         tau, P_u, weights = control_torque(model, q, qd, f, ref, c, p, balance_sign)
         rate_held = ca.Function("rate_held", [x, t, tau_in, p, push], [ca.vertcat(
-            qd, model["forward_dynamics"](q, qd, tau_in, f, p))])
+            qd, model["forward_dynamics"](q, qd, tau_in, f, p))], {"cse": True})
         rate_continuous = ca.Function("rate_continuous", [x, t, c, r, p, push], [ca.vertcat(
-            qd, model["forward_dynamics"](q, qd, tau, f, p))])
-        outputs = ca.Function("outputs", [x, t, c, r, p, push], [tau, f, P_u, weights])
+            qd, model["forward_dynamics"](q, qd, tau, f, p))], {"cse": True})
+        outputs = ca.Function("outputs", [x, t, c, r, p, push], [tau, f, P_u, weights],
+                              {"cse": True})
 
         # one control period: `substeps` RK4 steps (MX graph calling the SX functions)
         X, T = ca.MX.sym("x", 2 * n), ca.MX.sym("t")

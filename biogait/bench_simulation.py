@@ -1,0 +1,119 @@
+"""Benchmark of the closed-loop walking simulation against MuJoCo, measured in one run.
+
+Ours: the compiled closed loop (:class:`biogait.controller.simulation.ClosedLoop`), baseline
+controller on the consistent reference, 6 gait cycles, in both controller modes at their
+default steps (the steps of the convergence check). MuJoCo: the same model
+(:mod:`biogait.mujoco_model`) with its own contact and position servos, the same simulated
+time from the same state, stepped in C by ``mujoco.rollout``, at MuJoCo's default 2 ms step
+and at our held-mode step (its implicitfast integrator). Build and compile times are excluded from both. Figures are
+medians of ``repeats`` runs with their spread (max − min); the paper's MATLAB + OpenSim
+simulation took about 120 s per gait cycle.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from .controller.parameters import BASELINE, load_controller
+from .controller.reference import CONSISTENT_REFERENCE, load_fourier_csv
+from .controller.simulation import DEFAULT_STEPS, ClosedLoop, reference_state
+from .model import load, model_file
+from .mujoco_model import mjcf
+
+PAPER_SECONDS_PER_CYCLE = 120.0
+CYCLES = 6
+
+
+def _median_and_spread(run, repeats: int) -> tuple[float, float]:
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        run()
+        times.append(time.perf_counter() - start)
+    return float(np.median(times)), float(np.max(times) - np.min(times))
+
+
+def time_ours(repeats: int) -> dict:
+    model = load()
+    reference = load_fourier_csv(CONSISTENT_REFERENCE)
+    c = load_controller(BASELINE, tuple(model.actuated)).vector()
+    x0 = reference_state(model, reference)
+    duration = CYCLES * reference.period
+    rows = {}
+    for mode, step in DEFAULT_STEPS.items():
+        loop = ClosedLoop(model, mode=mode)
+        result = loop.run(x0, duration, c, reference, model.default_parameters)
+        if result["fall_time"] is not None:
+            raise RuntimeError(f"benchmark gait fell at {result['fall_time']} s ({mode})")
+        median, spread = _median_and_spread(
+            lambda: loop.run(x0, duration, c, reference, model.default_parameters), repeats)
+        rows[f"biogait {mode}, RK4 {step * 1e3:g} ms"] = (median, spread, duration)
+    return rows, x0
+
+
+def time_mujoco(x0: np.ndarray, repeats: int) -> dict | None:
+    try:
+        import mujoco
+        from mujoco import rollout
+    except ImportError:
+        return None
+    from .codegen.model_file import load_model
+
+    description = load_model(model_file())
+    gen = load()
+    duration = CYCLES * 1.12
+    rows = {}
+    for step in (0.002, DEFAULT_STEPS["held"]):
+        mj = mujoco.MjModel.from_xml_string(mjcf(description, step))
+        data = mujoco.MjData(mj)
+        n = gen.n_coordinates
+        for i, name in enumerate(gen.coordinates):
+            joint = mj.joint(name)
+            data.qpos[joint.qposadr[0]] = x0[i]
+            data.qvel[joint.dofadr[0]] = x0[n + i]
+        mujoco.mj_forward(mj, data)
+        if data.ncon == 0:
+            raise RuntimeError("MuJoCo model starts without ground contact")
+        spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+        state = np.empty(mujoco.mj_stateSize(mj, spec))
+        mujoco.mj_getState(mj, data, state, spec)
+        nstep = round(duration / step)
+        control = np.array([x0[gen.coordinates.index(j)] for j in gen.actuated])
+        controls = np.tile(control, (1, nstep, 1))
+        states, _ = rollout.rollout(mj, data, state[None, :], controls)  # warm-up
+        if not np.isfinite(states).all():
+            raise RuntimeError(f"MuJoCo diverged at a {step} s step")
+        median, spread = _median_and_spread(
+            lambda: rollout.rollout(mj, data, state[None, :], controls), repeats)
+        rows[f"MuJoCo {mujoco.__version__}, implicitfast {step * 1e3:g} ms"] = (median, spread, duration)
+    return rows
+
+
+def run_simulation_benchmark(repeats: int = 5) -> dict:
+    """Time both, print the table and return its rows (ms per simulated gait cycle)."""
+    ours, x0 = time_ours(repeats)
+    peers = time_mujoco(x0, repeats) or {}
+    cycle = 1.12
+    table = {}
+    print(f"closed-loop simulation, {CYCLES} gait cycles ({CYCLES * cycle:.2f} s simulated), "
+          f"median of {repeats} runs:")
+    header = f"{'simulator':<34}{'ms / cycle':>12}{'spread':>9}{'vs paper':>11}"
+    print(header)
+    print("-" * len(header))
+    for name, (median, spread, duration) in {**ours, **peers}.items():
+        per_cycle = median / (duration / cycle)
+        table[name] = {"ms_per_cycle": per_cycle * 1e3,
+                       "spread_ms_per_cycle": spread / (duration / cycle) * 1e3}
+        print(f"{name:<34}{per_cycle * 1e3:>12.2f}{spread / (duration / cycle) * 1e3:>9.2f}"
+              f"{PAPER_SECONDS_PER_CYCLE / per_cycle:>10.0f}x")
+    if peers:
+        print("ratios, biogait / MuJoCo at the same step and at MuJoCo's default step:")
+        for ours_name in ours:
+            for peer_name in peers:
+                ratio = table[ours_name]["ms_per_cycle"] / table[peer_name]["ms_per_cycle"]
+                print(f"  {ours_name} / {peer_name}: {ratio:.2f}")
+    print("(MuJoCo runs its own contact and position servos on the same model; biogait runs "
+          "the controller, Hunt-Crossley contact and records every 1 ms.)")
+    return table
