@@ -82,6 +82,17 @@ def cmd_example(args) -> int:
     return result.returncode
 
 
+def _progress(label: str):
+    """A progress callback that redraws one line on a terminal (nothing otherwise)."""
+    if not sys.stderr.isatty():
+        return None
+
+    def show(done: float, total: float):
+        end = "\n" if done >= total else ""
+        print(f"\r{label} {done:6.2f} / {total:.2f} s", end=end, file=sys.stderr, flush=True)
+    return show
+
+
 def _reference(choice: str):
     """The reference the controller tracks: 'consistent' (shipped, fitted), 'raw' (the data)
     or a reference file."""
@@ -134,6 +145,7 @@ def cmd_simulate(args) -> int:
 
     from .controller.parameters import BASELINE, load_controller
     from .controller.reference import load_fourier_csv
+    from .controller.figures import draw_run_figures
     from .controller.results import metrics, write_results
     from .controller.simulation import ClosedLoop, Push, initial_state, reference_state
     from .model import load
@@ -160,9 +172,14 @@ def cmd_simulate(args) -> int:
     else:
         x0 = initial_state(model, reference, controller.tilt_target, args.speed, args.sinkage)
     push = Push(args.push, args.push_start, args.push_duration)
-    run = loop.run(x0, duration, controller.vector(), reference, model.default_parameters, push)
+    run = loop.run(x0, duration, controller.vector(), reference, model.default_parameters, push,
+                   progress=_progress("simulating"))
     wall = time.perf_counter() - built
-    summary = metrics(model, run, data, reference, duration)
+    nominal = None
+    if push.force:  # the unpushed run, whose tilt and speed bands define recovery
+        nominal = loop.run(x0, duration, controller.vector(), reference,
+                           model.default_parameters)
+    summary = metrics(model, run, data, reference, duration, push, nominal)
     summary.update({
         "wall_time": wall, "build_time": built - start, "mode": args.mode,
         "reference": args.reference, "push": vars(push),
@@ -170,13 +187,19 @@ def cmd_simulate(args) -> int:
         "model": model.name, "model_file_sha256": model.manifest["model_file_sha256"],
         "initial_state": np.asarray(x0).tolist(),
     })
-    write_results(Path(args.out), summary, model, run)
+    write_results(Path(args.out), summary, model, run, lambda folder: draw_run_figures(
+        folder, model, run, data, reference, push))
     fell = f"fell at {summary['fall_time']:.3f} s" if summary["fall_time"] is not None \
         else "walked"
     print(f"{fell}; simulated {summary['simulated_time']:.2f} s in {wall * 1e3:.1f} ms "
           f"(+{(built - start):.1f} s build); mean speed {summary['mean_speed']:.3f} m/s; "
           f"tilt {summary['pelvis_tilt_deg']['min']:.1f}..{summary['pelvis_tilt_deg']['max']:.1f} deg")
-    print(f"results in {args.out}/ (metrics.json, trajectory.csv)")
+    if push.force:
+        recovery = summary["recovery_time"]
+        print(f"push {push.force:g} N: " + ("fell" if summary["fall_time"] is not None else
+              "tilt and speed back in the unpushed run's bands %.2f s after it" % recovery
+              if recovery is not None else "not back in the unpushed run's bands by the end"))
+    print(f"results in {args.out}/ (metrics.json, trajectory.csv, motion.mot, PNG figures)")
     return 0
 
 

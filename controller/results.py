@@ -16,9 +16,44 @@ from ..model import GeneratedModel
 from .reference import FourierGait
 
 
+def recovery_time(t, signals, bands, push_end: float):
+    """Seconds after the push ends until every signal (tilt, speed, ...) is back inside its
+    band (lo, hi) for good; None if they are still outside at the end of the run."""
+    outside = np.zeros_like(t, dtype=bool)
+    for signal, (lo, hi) in zip(signals, bands):
+        outside |= (signal < lo) | (signal > hi)
+    last_out = np.nonzero(outside & (t >= push_end))[0]
+    if not len(last_out):
+        return 0.0
+    if last_out[-1] == len(t) - 1:
+        return None
+    return float(t[last_out[-1] + 1] - push_end)
+
+
+def _tilt_and_speed(model: GeneratedModel, x):
+    base = model.manifest["base"]
+    n = model.n_coordinates
+    return (np.rad2deg(x[model.coordinates.index(base["rotation"])]),
+            x[n + model.coordinates.index(base["x"])])
+
+
+def nominal_bands(model: GeneratedModel, nominal: dict, period: float, margin: float = 0.1):
+    """Bands of pelvis tilt (deg) and forward speed (m/s) of the unpushed run after its
+    first gait cycle: its range widened by ``margin`` of the width on each side."""
+    keep = nominal["t"] >= period
+    bands = []
+    for signal in _tilt_and_speed(model, nominal["x"][:, keep]):
+        lo, hi = signal.min(), signal.max()
+        bands.append((lo - margin * (hi - lo), hi + margin * (hi - lo)))
+    return bands
+
+
 def metrics(model: GeneratedModel, run: dict, data: FourierGait, tracked: FourierGait,
-            duration: float) -> dict:
-    """Gait metrics of a run (angles in degrees, speeds m/s, forces N)."""
+            duration: float, push=None, nominal: dict | None = None) -> dict:
+    """Gait metrics of a run (angles in degrees, speeds m/s, forces N). With a ``push``
+    (force, start, duration) and the ``nominal`` run without it, also the recovery time:
+    seconds from the push's end until pelvis tilt and speed are back for good in the
+    bands the nominal run keeps to (:func:`nominal_bands`)."""
     n = model.n_coordinates
     t, x = run["t"], run["x"]
     joints = model.actuated
@@ -45,6 +80,11 @@ def metrics(model: GeneratedModel, run: dict, data: FourierGait, tracked: Fourie
         fy = run["f"][[3 * i + 1 for i in rows]].sum(axis=0)
         peak_grf[side] = {"vertical": float(fy.max()), "horizontal": float(np.abs(fx).max())}
     elapsed = float(t[-1] - t[0]) if len(t) > 1 else 0.0
+    recovery = None
+    if push is not None and push.force != 0 and run["fall_time"] is None and nominal:
+        recovery = recovery_time(t, _tilt_and_speed(model, x),
+                                 nominal_bands(model, nominal, data.period),
+                                 push.start + push.duration)
     return {
         "status": "fell" if run["fall_time"] is not None else "walked",
         "fall_time": run["fall_time"],
@@ -58,11 +98,29 @@ def metrics(model: GeneratedModel, run: dict, data: FourierGait, tracked: Fourie
         "mechanical_work": work,
         "cost_of_transport": work / (total_mass * 9.81 * distance) if distance > 0 else None,
         "peak_grf": peak_grf,
+        "recovery_time": recovery,
     }
 
 
-def write_results(out: Path, summary: dict, model: GeneratedModel, run: dict):
-    """Write ``out/metrics.json`` and ``out/trajectory.csv`` atomically."""
+def write_motion(path: Path, model: GeneratedModel, run: dict):
+    """The coordinates in OpenSim's motion-file format (.mot): angles in degrees,
+    translations in metres, one row per control update."""
+    translations = (model.manifest["base"]["x"], model.manifest["base"]["y"])
+    n = model.n_coordinates
+    columns = np.array(run["x"][:n])
+    for i, name in enumerate(model.coordinates):
+        if name not in translations:
+            columns[i] = np.rad2deg(columns[i])
+    lines = [path.stem, "version=1", f"nRows={len(run['t'])}", f"nColumns={n + 1}",
+             "inDegrees=yes", "endheader", "\t".join(["time"] + list(model.coordinates))]
+    lines += ["\t".join(f"{v:.8g}" for v in row)
+              for row in np.vstack([run["t"][None, :], columns]).T]
+    path.write_text("\n".join(lines) + "\n")
+
+
+def write_results(out: Path, summary: dict, model: GeneratedModel, run: dict, figures=None):
+    """Write ``out/metrics.json``, ``out/trajectory.csv``, ``out/motion.mot`` and the PNGs
+    that ``figures(folder)`` draws, all atomically."""
     out = Path(out)
     values = [run["x"], run["tau"], run["f"], run["P_u"], run["phase"]]
     if not all(np.isfinite(v).all() for v in values):
@@ -80,6 +138,9 @@ def write_results(out: Path, summary: dict, model: GeneratedModel, run: dict):
             writer = csv.writer(handle)
             writer.writerow(header)
             writer.writerows(np.round(table, 9).tolist())
+        write_motion(scratch / "motion.mot", model, run)
+        if figures is not None:
+            figures(scratch)
         replace_directory(scratch, out)
     finally:
         shutil.rmtree(scratch, ignore_errors=True)

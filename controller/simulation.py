@@ -129,11 +129,13 @@ class ClosedLoop:
         self._chunk = _compiled(chunk, f"biogait_chunk_{mode}")
         self.n_wrench = f.shape[0]
 
-    def run(self, x0, duration: float, c, reference: FourierGait, p, push: Push = Push()):
+    def run(self, x0, duration: float, c, reference: FourierGait, p, push: Push = Push(),
+            progress=None):
         """Simulate from x0 (at t = 0) for ``duration`` s or until a fall, the controller
         tracking ``reference`` (its actuated rows; of this loop's harmonics and period).
         Returns a dict of arrays sampled at every control update (t, x, tau, f, P_u, phase)
-        and the fall time (None if it walked)."""
+        and the fall time (None if it walked). ``progress(t, duration)`` is called after
+        every chunk if given."""
         if reference.harmonics != self.harmonics or reference.period != self.period:
             raise ValueError(f"reference of {reference.harmonics} harmonics and period "
                              f"{reference.period} s; this loop was built for "
@@ -165,6 +167,8 @@ class ClosedLoop:
             records["t"].append(times[:keep])
             x = xs[:, -1]
             t0 += chunk_time
+            if progress is not None:
+                progress(min(t0, duration), duration)
         result = {k: (np.concatenate(v, axis=-1) if v else np.zeros((0,))) for k, v in
                   records.items()}
         result["fall_time"] = fall_time

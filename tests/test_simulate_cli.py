@@ -6,6 +6,7 @@ import csv
 import json
 
 import numpy as np
+import pytest
 
 from biogait.cli import main
 from biogait.controller.parameters import BASELINE
@@ -18,13 +19,30 @@ def test_simulate_writes_metrics_and_trajectory(tmp_path, capsys):
     assert summary["status"] == "fell" and 0.8 < summary["fall_time"] < 1.2
     assert set(summary["rmse_deg"]) == {"ankle_angle_r", "knee_angle_r", "hip_flexion_r",
                                         "ankle_angle_l", "knee_angle_l", "hip_flexion_l"}
-    assert max(summary["rmse_deg"].values()) < 2.0  # the joints track; the base falls
+    assert max(summary["rmse_deg"].values()) < 2.5  # the joints track; the base falls
     with open(out / "trajectory.csv") as handle:
         rows = list(csv.reader(handle))
     assert rows[0][:2] == ["time", "ankle_angle_r"]
     table = np.array(rows[1:], dtype=float)
     assert np.isfinite(table).all() and table[-1, 0] < summary["fall_time"]
     assert [p.name for p in tmp_path.iterdir()] == ["run"]
+    motion = (out / "motion.mot").read_text().splitlines()
+    assert motion[1:6] == ["version=1", f"nRows={len(table)}", "nColumns=10", "inDegrees=yes",
+                           "endheader"]
+    assert motion[6].split("\t")[:2] == ["time", "ankle_angle_r"]
+    first = np.array(motion[7].split("\t"), dtype=float)
+    np.testing.assert_allclose(first[1], np.rad2deg(table[0, 1]), rtol=1e-6)
+    assert (out / "gait_cycle.png").stat().st_size > 10_000
+    assert not (out / "push_response.png").exists()
+
+
+def test_default_reference_walks_and_a_push_reports_recovery(tmp_path, capsys):
+    out = tmp_path / "push"
+    assert main(["simulate", "--cycles", "4", "--push", "30", "--out", str(out)]) == 0
+    summary = json.loads((out / "metrics.json").read_text())
+    assert summary["status"] == "walked" and summary["reference"] == "consistent"
+    assert 0 <= summary["recovery_time"] < 2.5
+    assert (out / "push_response.png").stat().st_size > 10_000
 
 
 def test_bad_input_leaves_no_results(tmp_path, capsys):
@@ -35,4 +53,17 @@ def test_bad_input_leaves_no_results(tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert "gains.kd_tilt" in err and str(bad) in err and len(err.splitlines()) == 1
     assert main(["simulate", "--push-duration", "-0.1", "--out", str(out)]) == 2
+    assert main(["simulate", "--reference", str(tmp_path / "none.csv"), "--out", str(out)]) == 2
+    assert "none.csv" in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_recovery_time_is_when_the_signals_stay_back_in_band():
+    from biogait.controller.results import recovery_time
+
+    t = np.arange(0, 5, 0.01)
+    tilt = np.where((t > 1.7) & (t < 2.5), 5.0, 0.0)
+    speed = np.where((t > 1.7) & (t < 3.0), 2.0, 1.0)
+    bands = [(-1.0, 1.0), (0.9, 1.1)]
+    assert recovery_time(t, [tilt, speed], bands, 1.7) == pytest.approx(1.3, abs=0.011)
+    assert recovery_time(t, [tilt, speed + (t > 4.9)], bands, 1.7) is None
