@@ -93,6 +93,19 @@ def _progress(label: str):
     return show
 
 
+def _state_from_file(model, state: dict, path) -> "np.ndarray":
+    """x0 = (q, q̇) from a controller file's [initial_state], every coordinate required."""
+    import numpy as np
+
+    values = []
+    for key in ("q", "qd"):
+        for name in model.coordinates:
+            if name not in state[key]:
+                raise UsageError(f"{path}: initial_state.{key}.{name}: missing")
+            values.append(state[key][name])
+    return np.array(values)
+
+
 def _reference(choice: str):
     """The reference the controller tracks: 'consistent' (shipped, fitted), 'raw' (the data)
     or a reference file."""
@@ -159,7 +172,11 @@ def cmd_simulate(args) -> int:
     model = load()
     controller = load_controller(args.params or BASELINE, tuple(model.actuated))
     data = load_fourier_csv()
-    reference = _reference(args.reference)
+    if args.reference is None and controller.reference is not None:
+        reference, reference_name = controller.reference, f"{args.params} [reference]"
+    else:
+        reference_name = args.reference or "consistent"
+        reference = _reference(reference_name)
     if not reference.has(model.actuated):
         missing = [j for j in model.actuated if j not in reference.coordinates]
         raise UsageError(f"--reference = {args.reference!r}: no row for {missing[0]}")
@@ -167,7 +184,9 @@ def cmd_simulate(args) -> int:
     start = time.perf_counter()
     loop = ClosedLoop(model, reference.harmonics, reference.period, mode=args.mode)
     built = time.perf_counter()
-    if reference.has(model.coordinates):
+    if controller.initial_state is not None:
+        x0 = _state_from_file(model, controller.initial_state, args.params)
+    elif reference.has(model.coordinates):
         x0 = reference_state(model, reference)
     else:
         x0 = initial_state(model, reference, controller.tilt_target, args.speed, args.sinkage)
@@ -182,7 +201,7 @@ def cmd_simulate(args) -> int:
     summary = metrics(model, run, data, reference, duration, push, nominal)
     summary.update({
         "wall_time": wall, "build_time": built - start, "mode": args.mode,
-        "reference": args.reference, "push": vars(push),
+        "reference": reference_name, "push": vars(push),
         "controller_file": str(args.params or BASELINE), "controller": controller.vector().tolist(),
         "model": model.name, "model_file_sha256": model.manifest["model_file_sha256"],
         "initial_state": np.asarray(x0).tolist(),
@@ -200,6 +219,93 @@ def cmd_simulate(args) -> int:
               "tilt and speed back in the unpushed run's bands %.2f s after it" % recovery
               if recovery is not None else "not back in the unpushed run's bands by the end"))
     print(f"results in {args.out}/ (metrics.json, trajectory.csv, motion.mot, PNG figures)")
+    return 0
+
+
+GUESSES = ("default", "halved", "uniform")
+
+
+def cmd_optimize(args) -> int:
+    """Co-optimize gains, BDCs and the reference by collocation; see optimize/problem.py."""
+    import numpy as np
+
+    from .controller.parameters import BASELINE, load_controller
+    from .controller.reference import CONSISTENT_REFERENCE, load_fourier_csv
+    from .model import load
+    from .optimize.guess import simulated_cycle
+    from .optimize.output import write_optimization
+    from .optimize.problem import GaitProblem
+    from .optimize.solve import solve
+    from .optimize.weights import DEFAULT_WEIGHTS, load_weights
+
+    if args.mesh < 4:
+        raise UsageError(f"--mesh = {args.mesh}: at least 4 intervals")
+    if args.max_iter < 1:
+        raise UsageError(f"--max-iter = {args.max_iter}: must be positive")
+    model = load()
+    weights = load_weights(args.weights or DEFAULT_WEIGHTS)
+    start_params = load_controller(args.params or BASELINE, tuple(model.actuated))
+    data = load_fourier_csv()
+    consistent = load_fourier_csv(CONSISTENT_REFERENCE)
+    reference = start_params.reference or consistent
+    start = time.perf_counter()
+    problem = GaitProblem(model, data, mesh=args.mesh, weights=weights,
+                          compile_c=args.hessian != "exact")
+    build = time.perf_counter() - start
+    print(f"NLP: {problem.layout.size} variables, {problem.nlp['g'].shape[0]} constraints, "
+          f"mesh {args.mesh} x Radau {problem.degree}; built in {build:.1f} s")
+    states = simulated_cycle(problem, start_params.vector(), reference, consistent)
+    c = start_params.vector()
+    n_a = len(model.actuated)
+    if args.guess == "halved":
+        c[:2 * n_a + 2] *= 0.5
+    elif args.guess == "uniform":
+        free = problem.free_bdc()
+        c[2 * n_a + 3:] = (free / free.sum(axis=0)).T.ravel()
+    guess = problem.pack(states, c, reference)
+    solution = solve(problem, guess, hessian=args.hessian,
+                     options={"ipopt.max_iter": args.max_iter,
+                              "ipopt.print_frequency_iter": args.print_every},
+                     build_time=build, template=start_params)
+    if not solution.success:
+        print(f"biogait: optimize failed: Ipopt {solution.status} after "
+              f"{solution.iterations} iterations; {args.out} left untouched", file=sys.stderr)
+        return 1
+    joints = model.actuated
+    fine = np.linspace(0, data.period, 1121)[:-1]
+    moved = np.rad2deg(solution.controller.reference.sample(fine)
+                       - data.select(joints).sample(fine))
+    collocated = np.rad2deg(solution.states[model.actuated_index]
+                            - data.select(joints).sample(solution.times))
+    metrics = {
+        "status": solution.status, "iterations": solution.iterations,
+        "wall_time": solution.wall_time, "build_time": solution.build_time,
+        "objective": solution.objective, "tracking_deg2": solution.tracking,
+        "energy_W": solution.energy, "constraint_violation": solution.constraint_violation,
+        "weights": vars(weights), "mesh": args.mesh, "degree": problem.degree,
+        "hessian": args.hessian, "guess": args.guess,
+        "mean_speed": float(solution.states[model.coordinates.index("pelvis_tx"), -1]
+                            / data.period),
+        "collocated_rmse_deg": dict(zip(joints, np.sqrt(np.mean(collocated ** 2, axis=1))
+                                        .round(4).tolist())),
+        "reference_from_data_rmse_deg": dict(zip(joints, np.sqrt(np.mean(moved ** 2, axis=1))
+                                                 .round(4).tolist())),
+        "model": model.name, "model_file_sha256": model.manifest["model_file_sha256"],
+    }
+    comments = [
+        f"Controller co-optimized by `biogait optimize` (Ipopt {solution.status}, "
+        f"{solution.iterations} iterations): mesh {args.mesh} x Radau {problem.degree}, "
+        f"weights tracking {weights.tracking:g}/deg^2, energy {weights.energy:g}/W;",
+        f"started from {start_params.source} ({args.guess} guess). J = {solution.objective:.6g} "
+        f"(J_TE {solution.tracking:.4g} deg^2, J_ME {solution.energy:.4g} W).",
+        "Gains as in baseline.toml; [reference] is the optimized reference the controller "
+        "tracks, [initial_state] the collocated cycle's start.",
+    ]
+    write_optimization(Path(args.out), problem, solution, metrics, comments)
+    print(f"{solution.status}: J = {solution.objective:.5g} (J_TE {solution.tracking:.4g} "
+          f"deg^2, J_ME {solution.energy:.4g} W) in {solution.iterations} iterations, "
+          f"{solution.wall_time:.1f} s; mean speed {metrics['mean_speed']:.3f} m/s")
+    print(f"results in {args.out}/ (controller.toml, solution.csv, metrics.json, bdc_phases.png)")
     return 0
 
 
@@ -256,10 +362,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--cycles", type=float, default=6, help="gait cycles of 1.12 s (default 6)")
     p.add_argument("--params", metavar="FILE", help="controller file (default: the baseline, "
                    "the reference implementation's numbers)")
-    p.add_argument("--reference", default="consistent", metavar="NAME|FILE",
-                   help="reference gait the controller tracks: 'consistent' (default, the "
-                   "shipped fit of `biogait fit-reference`, which also gives the initial "
-                   "state), 'raw' (the human data as given) or a reference file")
+    p.add_argument("--reference", metavar="NAME|FILE",
+                   help="reference gait the controller tracks: 'consistent' (the shipped fit "
+                   "of `biogait fit-reference`, which also gives the initial state; the "
+                   "default unless the --params file has a [reference]), 'raw' (the human "
+                   "data as given) or a reference file")
     p.add_argument("--mode", choices=["held", "continuous"], default="held",
                    help="controller updated at 1 kHz with torques held (default), or "
                    "evaluated at every integration stage")
@@ -294,6 +401,28 @@ def build_parser() -> argparse.ArgumentParser:
                    "224, every 5 ms)")
     p.add_argument("--out", metavar="FILE", default="results/reference_gait_consistent.csv")
     p.set_defaults(run=cmd_fit_reference)
+
+    p = sub.add_parser("optimize", help="co-optimize gains, BDCs and reference (Ipopt)",
+                       description="One periodic gait cycle of the closed loop by Radau "
+                       "collocation; decision variables: states, the controller's gains, "
+                       "balance coefficients and reference; objective: tracking of the human "
+                       "data plus mechanical energy (optimize/problem.py). Ipopt's progress is "
+                       "printed; a failed solve exits 1 and leaves --out untouched.")
+    p.add_argument("--mesh", type=int, default=50, help="collocation intervals over the "
+                   "1.12 s cycle (default 50, Radau degree 3: 22 ms intervals)")
+    p.add_argument("--weights", metavar="FILE", help="objective weights (default: "
+                   "optimize/data/weights.toml)")
+    p.add_argument("--params", metavar="FILE", help="controller to start from (default: the "
+                   "baseline; its [reference], if any, is the starting reference)")
+    p.add_argument("--guess", choices=GUESSES, default="default", help="initial guess of the "
+                   "controller: as given, gains halved, or BDCs uniform")
+    p.add_argument("--hessian", choices=["limited-memory", "exact"], default="limited-memory",
+                   help="Ipopt's Hessian: L-BFGS (default, faster here) or exact")
+    p.add_argument("--max-iter", type=int, default=3000)
+    p.add_argument("--print-every", type=int, default=10, metavar="N",
+                   help="print every Nth Ipopt iteration")
+    p.add_argument("--out", metavar="DIR", default="results/optimize")
+    p.set_defaults(run=cmd_optimize)
 
     p = sub.add_parser("bench", help="benchmark the model against Pinocchio and the "
                        "simulation against MuJoCo",

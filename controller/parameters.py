@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .reference import DATA_DIR
+from .reference import DATA_DIR, FourierGait
 
 BASELINE = DATA_DIR / "baseline.toml"
 PHASES = ("early_stance", "mid_stance", "terminal_stance", "swing")
@@ -40,6 +40,8 @@ class ControllerParameters:
     tilt_target: float
     bdc: np.ndarray
     source: str = ""
+    reference: FourierGait | None = None  # the joints' reference, if the file has one
+    initial_state: dict | None = None  # {"q": {coordinate: value}, "qd": {...}}, if given
 
     def vector(self) -> np.ndarray:
         """Flat parameter vector: kp, kd, kp_tilt, kd_tilt, tilt_target, bdc (column-major)."""
@@ -65,7 +67,7 @@ def load_controller(path: Path | str, joints: tuple[str, ...]) -> ControllerPara
     except tomllib.TOMLDecodeError as err:
         fail("toml", str(err).split("\n")[0], "TOML syntax error")
     for key in sorted(data):
-        if key not in ("gains", "bdc"):
+        if key not in ("gains", "bdc", "reference", "initial_state"):
             fail(key, None, "unknown section")
     gains = data.get("gains")
     if not isinstance(gains, dict):
@@ -126,5 +128,83 @@ def load_controller(path: Path | str, joints: tuple[str, ...]) -> ControllerPara
         total = bdc[:, j].sum()
         if abs(total - 1) > 1e-3:
             fail(f"bdc.{phase}", round(total, 6), "coefficients must sum to 1")
+    reference = _reference_section(data.get("reference"), joints, fail, number)
+    initial = _initial_state_section(data.get("initial_state"), fail, number)
     return ControllerParameters(joints=tuple(joints), kp=vectors["kp"], kd=vectors["kd"],
-                                bdc=bdc, source=str(path), **scalars)
+                                bdc=bdc, source=str(path), reference=reference,
+                                initial_state=initial, **scalars)
+
+
+def _reference_section(table, joints, fail, number) -> FourierGait | None:
+    """[reference]: ``period`` (s) and, per joint, its Fourier coefficients a0, a1..aK,
+    b1..bK (rad)."""
+    if table is None:
+        return None
+    if not isinstance(table, dict):
+        fail("reference", table, "must be a table")
+    period = number(table.get("period"), "reference.period")
+    if period <= 0:
+        fail("reference.period", period, "must be positive")
+    for key in sorted(table):
+        if key != "period" and key not in joints:
+            fail(f"reference.{key}", None, f"unknown joint (joints: {', '.join(joints)})")
+    rows = []
+    for joint in joints:
+        values = table.get(joint)
+        field = f"reference.{joint}"
+        if not isinstance(values, list) or len(values) % 2 != 1:
+            fail(field, values, "must be a list of 2K+1 Fourier coefficients")
+        if rows and len(values) != len(rows[0]):
+            fail(field, len(values), f"coefficients, the other joints have {len(rows[0])}")
+        rows.append([number(v, f"{field}[{i}]") for i, v in enumerate(values)])
+    return FourierGait(tuple(joints), np.array(rows), period)
+
+
+def _initial_state_section(table, fail, number) -> dict | None:
+    """[initial_state]: tables ``q`` and ``qd`` of coordinate = value (rad, m; per s)."""
+    if table is None:
+        return None
+    state = {}
+    for key in ("q", "qd"):
+        entries = table.get(key) if isinstance(table, dict) else None
+        if not isinstance(entries, dict):
+            fail(f"initial_state.{key}", entries, "missing table of coordinate = value")
+        state[key] = {name: number(v, f"initial_state.{key}.{name}") for name, v in
+                      entries.items()}
+    return state
+
+
+def write_controller(path: Path, params: ControllerParameters, comments: list[str]):
+    """Write a controller file that :func:`load_controller` reads back (gains and BDCs
+    clipped into their bounds against solver round-off), via a temporary name."""
+    joints = params.joints
+
+    def numbers(values):
+        return "[" + ", ".join(repr(float(v)) for v in values) + "]"
+
+    lines = [f"# {c}".rstrip() for c in comments] + [
+        "", "[gains]",
+        f"kp = {numbers(np.maximum(params.kp, 0))}   # Lambda_p^a (1/s^2), {', '.join(joints)}",
+        f"kd = {numbers(np.maximum(params.kd, 0))}   # Lambda_d^a (1/s)",
+        f"kp_tilt = {max(params.kp_tilt, 0.0)!r}",
+        f"kd_tilt = {max(params.kd_tilt, 0.0)!r}",
+        f"tilt_target = {float(params.tilt_target)!r}   # rad", "", "[bdc]"]
+    for j, phase in enumerate(PHASES):
+        column = np.clip(params.bdc[:, j], 0, 1)
+        entries = [f"{joint} = {float(v)!r}" for joint, v in zip(joints, column) if v > 0]
+        lines.append(f"{phase} = {{ {', '.join(entries)} }}")
+    if params.reference is not None:
+        ref = params.reference.select(joints)
+        lines += ["", "# the controller's reference: a0, a1..aK, b1..bK per joint (rad)",
+                  "[reference]", f"period = {ref.period!r}"]
+        lines += [f"{joint} = {numbers(row)}" for joint, row in zip(joints, ref.coefficients)]
+    if params.initial_state is not None:
+        lines += ["", "[initial_state]"]
+        for key in ("q", "qd"):
+            entries = ", ".join(f"{name} = {float(v)!r}"
+                                for name, v in params.initial_state[key].items())
+            lines.append(f"{key} = {{ {entries} }}")
+    path = Path(path)
+    scratch = path.with_name(f".{path.name}.tmp")
+    scratch.write_text("\n".join(lines) + "\n")
+    scratch.replace(path)

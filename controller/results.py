@@ -102,6 +102,20 @@ def metrics(model: GeneratedModel, run: dict, data: FourierGait, tracked: Fourie
     }
 
 
+def write_trajectory_csv(path: Path, model: GeneratedModel, t, x, tau, f, P_u, phase):
+    """One row per time: t, q, q̇, joint torques, wrenches (fx, fy, mz) at every point,
+    P_u and the four phase weights (SI units, rad)."""
+    header = (["time"] + list(model.coordinates) + [f"{c}_speed" for c in model.coordinates]
+              + [f"tau_{j}" for j in model.actuated]
+              + [f"{pt}_{axis}" for pt in model.point_names for axis in ("fx", "fy", "mz")]
+              + ["P_u", "phase_ES", "phase_MS", "phase_TS", "phase_S"])
+    table = np.vstack([np.asarray(t)[None, :], x, tau, f, P_u, phase]).T
+    with open(path, "w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(header)
+        writer.writerows(np.round(table, 9).tolist())
+
+
 def write_motion(path: Path, model: GeneratedModel, run: dict):
     """The coordinates in OpenSim's motion-file format (.mot): angles in degrees,
     translations in metres, one row per control update."""
@@ -129,15 +143,7 @@ def write_results(out: Path, summary: dict, model: GeneratedModel, run: dict, fi
     scratch = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
     try:
         (scratch / "metrics.json").write_text(json.dumps(summary, indent=2) + "\n")
-        header = (["time"] + list(model.coordinates) + [f"{c}_speed" for c in model.coordinates]
-                  + [f"tau_{j}" for j in model.actuated]
-                  + [f"{pt}_{axis}" for pt in model.point_names for axis in ("fx", "fy", "mz")]
-                  + ["P_u", "phase_ES", "phase_MS", "phase_TS", "phase_S"])
-        table = np.vstack([run["t"][None, :], *values]).T
-        with open(scratch / "trajectory.csv", "w", newline="") as handle:
-            writer = csv.writer(handle)
-            writer.writerow(header)
-            writer.writerows(np.round(table, 9).tolist())
+        write_trajectory_csv(scratch / "trajectory.csv", model, run["t"], *values)
         write_motion(scratch / "motion.mot", model, run)
         if figures is not None:
             figures(scratch)

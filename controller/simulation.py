@@ -65,6 +65,38 @@ def point_wrenches(model: GeneratedModel, q, qd, p, push_force, ground=LevelGrou
     return ca.vertcat(*wrenches)
 
 
+def closed_loop_functions(model: GeneratedModel, harmonics: int, period: float,
+                          balance_sign: float = BALANCE_SIGN) -> dict[str, ca.Function]:
+    """The closed loop's SX functions, built once; the simulation and the collocation both
+    use them, so their dynamics are the same expressions.
+
+    * ``rate_held(x, t, tau, p, push) → ẋ``: the plant under given joint torques;
+    * ``rate_continuous(x, t, c, r, p, push) → ẋ``: the plant under the control law;
+    * ``outputs(x, t, c, r, p, push) → (tau, f, P_u, phase)``: what the controller computes.
+
+    x = (q, q̇); c the controller vector; r the reference coefficients (actuated joints ×
+    2K+1); p the model parameters; push = (force N, start s, stop s) on the push point."""
+    n, n_a = model.n_coordinates, len(model.actuated)
+    x, t = ca.SX.sym("x", 2 * n), ca.SX.sym("t")
+    c, p = ca.SX.sym("c", parameter_count(n_a)), ca.SX.sym("p", len(model.parameter_names))
+    r = ca.SX.sym("r", n_a, 2 * harmonics + 1)
+    push = ca.SX.sym("push", 3)
+    tau_in = ca.SX.sym("tau", n_a)
+    q, qd = x[:n], x[n:]
+    push_force = push[0] * (t >= push[1]) * (t < push[2])
+    f = point_wrenches(model, q, qd, p, push_force)
+    ref = ca.vertcat(*[ca.mtimes(r, b) for b in fourier_basis(t, harmonics, period, ca)])
+    tau, P_u, weights = control_torque(model, q, qd, f, ref, c, p, balance_sign)
+    return {
+        "rate_held": ca.Function("rate_held", [x, t, tau_in, p, push], [ca.vertcat(
+            qd, model["forward_dynamics"](q, qd, tau_in, f, p))], {"cse": True}),
+        "rate_continuous": ca.Function("rate_continuous", [x, t, c, r, p, push], [ca.vertcat(
+            qd, model["forward_dynamics"](q, qd, tau, f, p))], {"cse": True}),
+        "outputs": ca.Function("outputs", [x, t, c, r, p, push], [tau, f, P_u, weights],
+                               {"cse": True}),
+    }
+
+
 class ClosedLoop:
     """The compiled closed loop for one model, reference form and integrator setting."""
 
@@ -85,28 +117,15 @@ class ClosedLoop:
         n, n_a = model.n_coordinates, len(model.actuated)
         self.n_controller = parameter_count(n_a)
 
-        x, t = ca.SX.sym("x", 2 * n), ca.SX.sym("t")
-        c, p = ca.SX.sym("c", self.n_controller), ca.SX.sym("p", len(model.parameter_names))
-        r = ca.SX.sym("r", n_a, 2 * harmonics + 1)  # reference coefficients, actuated order
-        push = ca.SX.sym("push", 3)  # force, start, stop
-        tau_in = ca.SX.sym("tau", n_a)
-        q, qd = x[:n], x[n:]
-        push_force = push[0] * (t >= push[1]) * (t < push[2])
-        f = point_wrenches(model, q, qd, p, push_force)
-        basis = fourier_basis(t, harmonics, period, ca)
-        ref = ca.vertcat(*[ca.mtimes(r, b) for b in basis])
-        tau, P_u, weights = control_torque(model, q, qd, f, ref, c, p, balance_sign)
-        rate_held = ca.Function("rate_held", [x, t, tau_in, p, push], [ca.vertcat(
-            qd, model["forward_dynamics"](q, qd, tau_in, f, p))], {"cse": True})
-        rate_continuous = ca.Function("rate_continuous", [x, t, c, r, p, push], [ca.vertcat(
-            qd, model["forward_dynamics"](q, qd, tau, f, p))], {"cse": True})
-        outputs = ca.Function("outputs", [x, t, c, r, p, push], [tau, f, P_u, weights],
-                              {"cse": True})
+        functions = closed_loop_functions(model, harmonics, period, balance_sign)
+        rate_held, rate_continuous = functions["rate_held"], functions["rate_continuous"]
+        outputs = functions["outputs"]
+        n_params = len(model.parameter_names)
 
         # one control period: `substeps` RK4 steps (MX graph calling the SX functions)
         X, T = ca.MX.sym("x", 2 * n), ca.MX.sym("t")
-        C, R = ca.MX.sym("c", self.n_controller), ca.MX.sym("r", *r.shape)
-        P, PUSH = ca.MX.sym("p", p.shape[0]), ca.MX.sym("push", 3)
+        C, R = ca.MX.sym("c", self.n_controller), ca.MX.sym("r", n_a, 2 * harmonics + 1)
+        P, PUSH = ca.MX.sym("p", n_params), ca.MX.sym("push", 3)
         tau_now, f_now, pu_now, w_now = outputs(X, T, C, R, P, PUSH)
         h = step
         if mode == "held":
@@ -127,7 +146,7 @@ class ClosedLoop:
                                 [state, tau_now, f_now, pu_now, w_now])
         chunk = period_fn.mapaccum("chunk", updates_per_chunk, [0], [0])
         self._chunk = _compiled(chunk, f"biogait_chunk_{mode}")
-        self.n_wrench = f.shape[0]
+        self.n_wrench = 3 * len(model.point_names)
 
     def run(self, x0, duration: float, c, reference: FourierGait, p, push: Push = Push(),
             progress=None):

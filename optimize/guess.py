@@ -1,0 +1,34 @@
+"""Initial guesses for the gait NLP: a cycle of the closed loop itself.
+
+The baseline controller on the consistent reference walks, though not exactly periodically;
+one of its later cycles, simulated in continuous mode (the NLP's dynamics), sampled at the
+NLP's points and shifted to start at pelvis tx = 0, is the default guess.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..controller.reference import FourierGait
+from ..controller.simulation import ClosedLoop, reference_state
+from .problem import GaitProblem
+
+GUESS_CYCLE = 4  # the simulated cycle (from 0) taken as the guess
+
+
+def simulated_cycle(problem: GaitProblem, c: np.ndarray, reference: FourierGait,
+                    start_from: FourierGait, cycle: int = GUESS_CYCLE) -> np.ndarray:
+    """States at the problem's points (2n × points): cycle ``cycle`` of a continuous-mode
+    simulation tracking ``reference``, started from ``start_from``'s state at t = 0."""
+    model, period = problem.model, problem.period
+    loop = ClosedLoop(model, problem.harmonics, period, mode="continuous")
+    run = loop.run(reference_state(model, start_from), (cycle + 1) * period, c, reference,
+                   model.default_parameters)
+    if run["fall_time"] is not None:
+        raise ValueError(f"the guess's simulation fell at {run['fall_time']:.3f} s")
+    times = cycle * period + problem.times
+    t, x = run["t"], run["x"]
+    states = np.array([np.interp(times, t, row) for row in x])
+    tx = model.coordinates.index(model.manifest["base"]["x"])
+    states[tx] -= states[tx, 0]
+    return states

@@ -1,0 +1,78 @@
+"""Result files of an optimization, written into a folder atomically: ``controller.toml``
+(loadable by ``biogait simulate --params``), ``solution.csv`` (the collocated cycle),
+``metrics.json`` and ``bdc_phases.png`` (the paper's Fig. 3)."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import tempfile
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from ..atomic import replace_directory  # noqa: E402
+from ..controller.parameters import PHASES, write_controller  # noqa: E402
+from ..controller.results import write_trajectory_csv  # noqa: E402
+from .problem import GaitProblem  # noqa: E402
+from .solve import Solution  # noqa: E402
+
+
+def collocated_outputs(problem: GaitProblem, solution: Solution):
+    """Torques, point wrenches, P_u and phase weights at every point of the solution."""
+    c = solution.controller.vector()
+    r = solution.controller.reference.select(problem.model.actuated).coefficients
+    p = problem.model.default_parameters
+    rows = [problem.outputs(x, t, c, r, p, [0, 0, 0]) for x, t in
+            zip(solution.states.T, solution.times)]
+    return [np.hstack([np.array(row[k]) for row in rows]) for k in range(4)]
+
+
+def bdc_figure(path: Path, problem: GaitProblem, solution: Solution, P_u, phase):
+    joints = problem.model.actuated
+    fig, (bars, pu) = plt.subplots(1, 2, figsize=(12, 4.5))
+    width = 0.8 / len(joints)
+    for i, joint in enumerate(joints):
+        bars.bar(np.arange(len(PHASES)) + (i - len(joints) / 2 + 0.5) * width,
+                 solution.controller.bdc[i], width, label=joint)
+    bars.set_xticks(range(len(PHASES)), [p.replace("_", " ") for p in PHASES])
+    bars.set_ylabel("balance distribution coefficient")
+    bars.set_ylim(0, 1)
+    bars.legend(fontsize=7)
+    bars.set_title("optimal BDCs by gait phase of the right leg")
+    percent = 100 * solution.times / problem.period
+    pu.plot(percent, np.rad2deg(P_u.ravel()), "k", lw=1.0, label="P_u")
+    dominant = np.argmax(phase, axis=0)
+    for j, name in enumerate(PHASES):
+        pu.fill_between(percent, 0, 1, where=dominant == j, alpha=0.15, step="mid",
+                        transform=pu.get_xaxis_transform(), label=name.replace("_", " "))
+    pu.set_xlabel("gait cycle (%)")
+    pu.set_ylabel("P_u (deg/s²)")
+    pu.set_title("P_u over the collocated cycle, phases shaded")
+    pu.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def write_optimization(out: Path, problem: GaitProblem, solution: Solution, metrics: dict,
+                       comments: list[str]):
+    """Write the four result files into ``out`` atomically."""
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    scratch = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    model = problem.model
+    try:
+        write_controller(scratch / "controller.toml", solution.controller, comments)
+        tau, f, P_u, phase = collocated_outputs(problem, solution)
+        write_trajectory_csv(scratch / "solution.csv", model, solution.times, solution.states,
+                             tau, f, P_u, phase)
+        (scratch / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+        bdc_figure(scratch / "bdc_phases.png", problem, solution, P_u, phase)
+        replace_directory(scratch, out)
+    finally:
+        shutil.rmtree(scratch, ignore_errors=True)

@@ -1,0 +1,227 @@
+"""The co-optimization NLP: one periodic gait cycle of the closed loop by Radau collocation,
+with the controller's gains, balance coefficients and reference as decision variables.
+
+    minimise   J = w_track J_TE + w_energy J_ME
+      J_TE = (1/T) ∫ Σ_j (q_j − d_j(t))² dt     deg², d the human data (not the reference)
+      J_ME = (1/T) ∫ Σ_j |τ_j q̇_j| dt           W, |·| smoothed as √(·² + ε²) − ε
+    over       the states at every mesh and collocation point, the controller vector c
+               (Λp, Λd, Λp_u, Λd_u, θ_set, BDCs) and the reference coefficients r
+    subject to the collocation equations of ẋ = rate_continuous(x, t, c, r) — the very
+               function the simulation integrates in continuous mode, torques by the control
+               law, contact by the Hunt–Crossley law, gait phases by the same smooth
+               weights —; periodicity x(T) = x(0) except pelvis tx, which starts at 0;
+               gains in [0, 10⁴]; BDCs in [0, 1], knees and swing legs 0, each phase's
+               coefficients summing to 1; pelvis tilt inside the fall limits.
+
+Everything that runs per collocation point is one CasADi function (state, time, c, r) →
+(ẋ, integrands), generated to C with its Jacobian, compiled once (cached) and mapped over
+the points; the NLP is built once from it.
+"""
+
+from __future__ import annotations
+
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from ..clib import CFLAGS, compile_cached
+from ..controller.parameters import PHASES, SWING_LEG, parameter_count
+from ..controller.reference import FourierGait, fourier_basis
+from ..controller.simulation import TILT_LIMITS, closed_loop_functions
+from ..model import GeneratedModel
+from .collocation import radau
+
+POWER_SMOOTHING = 1.0  # W, ε of the smoothed |τ q̇|
+GAIN_BOUNDS = (0.0, 1e4)  # the paper's bounds on every gain
+GAIN_SCALE = 1e3  # gains are optimized in units of 1000 s⁻² or s⁻¹
+
+
+@dataclass(frozen=True)
+class Weights:
+    """Objective weights: per deg² of summed mean-squared joint error, per W of mean
+    absolute joint power."""
+
+    tracking: float = 1.0
+    energy: float = 0.01
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Where each block lives in the decision vector."""
+
+    n_state: int
+    n_points: int  # mesh and collocation points, N·d + 1
+    n_controller: int
+    reference_shape: tuple[int, int]
+
+    @property
+    def states(self) -> slice:
+        return slice(0, self.n_state * self.n_points)
+
+    @property
+    def controller(self) -> slice:
+        start = self.states.stop
+        return slice(start, start + self.n_controller)
+
+    @property
+    def reference(self) -> slice:
+        start = self.controller.stop
+        return slice(start, start + self.reference_shape[0] * self.reference_shape[1])
+
+    @property
+    def size(self) -> int:
+        return self.reference.stop
+
+
+def controller_scale(n_joints: int) -> np.ndarray:
+    """Scale of each controller-vector entry (its value = scale × decision variable)."""
+    scale = np.ones(parameter_count(n_joints))
+    scale[:2 * n_joints + 2] = GAIN_SCALE
+    scale[2 * n_joints + 2] = 0.1  # tilt set point, rad
+    return scale
+
+
+def bdc_index(n_joints: int, joint: int, phase: int) -> int:
+    return 2 * n_joints + 3 + phase * n_joints + joint
+
+
+def point_function(model: GeneratedModel, data: FourierGait, harmonics: int, period: float,
+                   functions: dict[str, ca.Function]) -> ca.Function:
+    """(x, t, c, r) → (ẋ, tracking integrand deg², power integrand W) at one point."""
+    n, n_a = model.n_coordinates, len(model.actuated)
+    x, t = ca.SX.sym("x", 2 * n), ca.SX.sym("t")
+    c, r = ca.SX.sym("c", parameter_count(n_a)), ca.SX.sym("r", n_a, 2 * harmonics + 1)
+    p, no_push = model.default_parameters, ca.DM([0.0, 0.0, 0.0])
+    rate = functions["rate_continuous"](x, t, c, r, p, no_push)
+    tau = functions["outputs"](x, t, c, r, p, no_push)[0]
+    d = ca.mtimes(data.select(model.actuated).coefficients,
+                  fourier_basis(t, data.harmonics, data.period, ca)[0])
+    error = (x[model.actuated_index] - d) * (180 / np.pi)
+    power = tau * x[n + model.actuated_index]
+    smooth_abs = ca.sqrt(power ** 2 + POWER_SMOOTHING ** 2) - POWER_SMOOTHING
+    return ca.Function("collocation_point", [x, t, c, r],
+                       [rate, ca.sumsqr(error), ca.sum1(smooth_abs)], {"cse": True})
+
+
+def compiled(function: ca.Function) -> ca.Function:
+    """``function`` and its Jacobian generated to C, compiled (cached by hash), loaded."""
+    with tempfile.TemporaryDirectory() as scratch:
+        name = f"biogait_{function.name()}"
+        generator = ca.CodeGenerator(f"{name}.c")
+        generator.add(function)
+        generator.add(function.jacobian())
+        generator.generate(scratch + "/")
+        library = compile_cached([Path(scratch) / f"{name}.c"], f"lib{name}.so",
+                                 CFLAGS + ("-lm",))
+    return ca.external(function.name(), str(library))
+
+
+class GaitProblem:
+    """The NLP of one periodic gait cycle on ``mesh`` intervals of Radau ``degree``."""
+
+    def __init__(self, model: GeneratedModel, data: FourierGait, mesh: int = 50,
+                 degree: int = 3, weights: Weights = Weights(), harmonics: int = 8,
+                 period: float = 1.12, compile_c: bool = True):
+        self.model, self.data, self.mesh, self.degree = model, data, mesh, degree
+        self.weights, self.harmonics, self.period = weights, harmonics, period
+        n, n_a = model.n_coordinates, len(model.actuated)
+        self.n_joints = n_a
+        self.layout = Layout(2 * n, mesh * degree + 1, parameter_count(n_a),
+                             (n_a, 2 * harmonics + 1))
+        tau, D, w = radau(degree)
+        h = period / mesh
+        self.times = np.concatenate([[0.0], ((np.arange(mesh)[:, None] + tau[None, 1:]) * h)
+                                     .ravel()])
+        functions = closed_loop_functions(model, harmonics, period)
+        point = point_function(model, data, harmonics, period, functions)
+        self.point = compiled(point) if compile_c else point
+        self.outputs = functions["outputs"]
+
+        L = self.layout
+        z = ca.MX.sym("z", L.size)
+        X = ca.reshape(z[L.states], L.n_state, L.n_points)
+        c = z[L.controller] * controller_scale(n_a)
+        r = ca.reshape(z[L.reference], *L.reference_shape)
+        mapped = self.point.map(L.n_points - 1)
+        rates, track, power = mapped(X[:, 1:], self.times[None, 1:], c, r)
+        # collocation: Σ_l D[l, j] X_{k,l} = h ẋ_{k,j}, one sparse matrix for all intervals
+        derivative = np.zeros((L.n_points, L.n_points - 1))
+        for k in range(mesh):
+            derivative[k * degree:(k + 1) * degree + 1, k * degree:(k + 1) * degree] = D[:, 1:]
+        collocation = ca.mtimes(X, ca.sparsify(ca.DM(derivative))) - h * rates
+        quadrature = np.tile(w, mesh) * h / period  # mean over the cycle
+        self.tracking = ca.mtimes(track, quadrature)
+        self.energy = ca.mtimes(power, quadrature)
+        objective = weights.tracking * self.tracking + weights.energy * self.energy
+
+        tx = model.coordinates.index(model.manifest["base"]["x"])
+        periodic = [i for i in range(L.n_state) if i != tx]
+        bdc_rows = self._bdc_sums(c)
+        g = ca.vertcat(ca.vec(collocation), X[periodic, -1] - X[periodic, 0], bdc_rows)
+        self.n_dynamics = collocation.numel()
+        self.g_bounds = (np.zeros(g.shape[0]), np.zeros(g.shape[0]))
+        self.nlp = {"x": z, "f": objective, "g": g}
+        self.terms = ca.Function("terms", [z], [self.tracking, self.energy])
+        self.lbx, self.ubx = self._variable_bounds()
+
+    def _bdc_sums(self, c):
+        """Σ BDC − 1 for each phase (all four: the swing phase is the left leg's stance)."""
+        n_a = self.n_joints
+        return ca.vertcat(*[sum(c[bdc_index(n_a, i, j)] for i in range(n_a)) - 1
+                            for j in range(len(PHASES))])
+
+    def free_bdc(self) -> np.ndarray:
+        """Mask of the BDC entries that may be nonzero: hips and ankles of a leg in stance."""
+        joints = self.model.actuated
+        free = np.zeros((self.n_joints, len(PHASES)), dtype=bool)
+        for j, phase in enumerate(PHASES):
+            for i, name in enumerate(joints):
+                knee = name.startswith("knee")
+                swinging = phase in SWING_LEG and name.endswith(SWING_LEG[phase])
+                free[i, j] = not knee and not swinging
+        return free
+
+    def _variable_bounds(self):
+        L, model, n_a = self.layout, self.model, self.n_joints
+        n = model.n_coordinates
+        lo, hi = -np.inf * np.ones(L.size), np.inf * np.ones(L.size)
+        state_lo = np.r_[-np.pi * np.ones(n), -50 * np.ones(n)]
+        state_hi = np.r_[np.pi * np.ones(n), 50 * np.ones(n)]
+        base = model.manifest["base"]
+        tilt, tx, ty = (model.coordinates.index(base[k]) for k in ("rotation", "x", "y"))
+        state_lo[tilt], state_hi[tilt] = TILT_LIMITS
+        state_lo[tx], state_hi[tx] = -1.0, 5.0
+        state_lo[ty], state_hi[ty] = 0.6, 1.2
+        lo[L.states] = np.tile(state_lo, L.n_points)
+        hi[L.states] = np.tile(state_hi, L.n_points)
+        lo[tx] = hi[tx] = 0.0  # the cycle starts at pelvis tx = 0
+        scale = controller_scale(n_a)
+        c_lo, c_hi = np.zeros(L.n_controller), np.zeros(L.n_controller)
+        c_lo[:2 * n_a + 2], c_hi[:2 * n_a + 2] = GAIN_BOUNDS
+        c_lo[2 * n_a + 2], c_hi[2 * n_a + 2] = TILT_LIMITS
+        free = self.free_bdc()
+        for j in range(len(PHASES)):
+            for i in range(n_a):
+                c_hi[bdc_index(n_a, i, j)] = 1.0 if free[i, j] else 0.0
+        lo[L.controller], hi[L.controller] = c_lo / scale, c_hi / scale
+        lo[L.reference], hi[L.reference] = -2.0, 2.0
+        return lo, hi
+
+    def pack(self, states: np.ndarray, c: np.ndarray, reference: FourierGait) -> np.ndarray:
+        """Decision vector from states at the points (2n × points), the controller vector
+        and a reference (its actuated rows)."""
+        r = reference.select(self.model.actuated).coefficients
+        return np.concatenate([states.T.ravel(), c / controller_scale(self.n_joints),
+                               r.T.ravel()])
+
+    def unpack(self, z) -> tuple[np.ndarray, np.ndarray, FourierGait]:
+        """(states 2n × points, controller vector, reference of the actuated joints)."""
+        L = self.layout
+        z = np.asarray(z, dtype=float).ravel()
+        states = z[L.states].reshape(L.n_points, L.n_state).T
+        c = z[L.controller] * controller_scale(self.n_joints)
+        r = z[L.reference].reshape(L.reference_shape[1], L.reference_shape[0]).T
+        return states, c, FourierGait(tuple(self.model.actuated), r, self.period)

@@ -1,0 +1,88 @@
+"""Solving the gait NLP with Ipopt: options, the initial guess, and the result.
+
+Ipopt (CasADi's bundled build, MUMPS) with exact first derivatives; the Hessian is a
+limited-memory (L-BFGS) approximation by default, or exact (``hessian="exact"``, the
+collocation point function then kept as an SX graph CasADi differentiates twice).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from ..controller.parameters import ControllerParameters
+from ..controller.reference import FourierGait
+from .problem import GaitProblem
+
+DEFAULT_OPTIONS = {
+    "ipopt.tol": 1e-6,
+    "ipopt.constr_viol_tol": 1e-6,
+    "ipopt.acceptable_tol": 1e-4,
+    "ipopt.acceptable_iter": 10,
+    "ipopt.max_iter": 3000,
+    "ipopt.nlp_scaling_method": "gradient-based",
+    "ipopt.mu_strategy": "adaptive",
+}
+
+
+@dataclass
+class Solution:
+    status: str
+    success: bool
+    iterations: int
+    wall_time: float  # s, Ipopt's solve (the build excluded)
+    build_time: float  # s
+    objective: float
+    tracking: float  # deg², summed mean-squared joint error from the data
+    energy: float  # W, mean absolute joint power
+    constraint_violation: float
+    states: np.ndarray  # 2n × points
+    times: np.ndarray  # s, the points
+    controller: ControllerParameters
+
+
+def solve(problem: GaitProblem, guess: np.ndarray, hessian: str = "limited-memory",
+          options: dict | None = None, print_level: int = 5, build_time: float = 0.0,
+          template: ControllerParameters | None = None) -> Solution:
+    """Solve from ``guess`` (a decision vector, :meth:`GaitProblem.pack`). ``template``
+    gives the joint names and the source for the controller returned."""
+    opts = dict(DEFAULT_OPTIONS)
+    opts.update({"ipopt.hessian_approximation": hessian, "ipopt.print_level": print_level,
+                 "print_time": False})
+    opts.update(options or {})
+    solver = ca.nlpsol("gait", "ipopt", problem.nlp, opts)
+    start = time.perf_counter()
+    result = solver(x0=guess, lbx=problem.lbx, ubx=problem.ubx, lbg=problem.g_bounds[0],
+                    ubg=problem.g_bounds[1])
+    wall = time.perf_counter() - start
+    stats = solver.stats()
+    z = np.array(result["x"]).ravel()
+    tracking, energy = (float(v) for v in problem.terms(z))
+    g = np.array(result["g"]).ravel()
+    violation = float(max(np.max(problem.g_bounds[0] - g), np.max(g - problem.g_bounds[1]), 0))
+    states, c, reference = problem.unpack(z)
+    return Solution(
+        status=stats["return_status"], success=bool(stats["success"]),
+        iterations=int(stats["iter_count"]), wall_time=wall, build_time=build_time,
+        objective=float(result["f"]), tracking=tracking, energy=energy,
+        constraint_violation=violation, states=states, times=problem.times,
+        controller=controller_from_vector(problem, c, reference, states, template))
+
+
+def controller_from_vector(problem: GaitProblem, c: np.ndarray, reference: FourierGait,
+                           states: np.ndarray, template: ControllerParameters | None):
+    """The controller parameters of an NLP point, with its reference and the cycle's
+    initial state."""
+    n_a, model = problem.n_joints, problem.model
+    n = model.n_coordinates
+    bdc = c[2 * n_a + 3:].reshape(len(c[2 * n_a + 3:]) // n_a, n_a).T
+    initial = {"q": dict(zip(model.coordinates, states[:n, 0].tolist())),
+               "qd": dict(zip(model.coordinates, states[n:, 0].tolist()))}
+    return ControllerParameters(
+        joints=tuple(model.actuated), kp=c[:n_a], kd=c[n_a:2 * n_a], kp_tilt=float(c[2 * n_a]),
+        kd_tilt=float(c[2 * n_a + 1]), tilt_target=float(c[2 * n_a + 2]), bdc=bdc,
+        source=template.source if template else "", reference=reference,
+        initial_state=initial)

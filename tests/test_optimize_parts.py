@@ -1,0 +1,71 @@
+"""The collocation NLP's parts: Radau coefficients, that its dynamics are the simulation's,
+controller files carrying a reference and an initial state, objective-weight files."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from biogait.controller.parameters import (BASELINE, ControllerFileError, load_controller,
+                                           write_controller)
+from biogait.controller.reference import CONSISTENT_REFERENCE, load_fourier_csv
+from biogait.controller.simulation import closed_loop_functions
+from biogait.optimize.collocation import radau
+from biogait.optimize.problem import Weights, point_function
+from biogait.optimize.weights import load_weights
+from conftest import random_states
+
+
+@pytest.mark.parametrize("degree", [1, 2, 3])
+def test_radau_differentiates_and_integrates_polynomials_exactly(degree):
+    tau, D, w = radau(degree)
+    assert tau[-1] == pytest.approx(1.0)
+    for power in range(degree + 1):
+        np.testing.assert_allclose(tau ** power @ D[:, 1:], power * tau[1:] ** max(power - 1, 0)
+                                   if power else 0 * tau[1:], atol=1e-12)
+    for power in range(2 * degree - 1):  # Radau: exact to degree 2d − 2
+        assert w @ tau[1:] ** power == pytest.approx(1 / (power + 1), abs=1e-12)
+
+
+def test_collocation_dynamics_are_the_simulations(model):
+    data = load_fourier_csv()
+    reference = load_fourier_csv(CONSISTENT_REFERENCE).select(model.actuated)
+    functions = closed_loop_functions(model, 8, 1.12)
+    point = point_function(model, data, 8, 1.12, functions)
+    c = load_controller(BASELINE, tuple(model.actuated)).vector()
+    r = reference.coefficients
+    for (q, qd), t in zip(random_states(model.n_coordinates, 10, seed=3), np.linspace(0, 1.1, 10)):
+        x = np.concatenate([q, qd])
+        rate, track, power = point(x, t, c, r)
+        expected = functions["rate_continuous"](x, t, c, r, model.default_parameters, [0, 0, 0])
+        np.testing.assert_allclose(np.array(rate), np.array(expected), rtol=1e-8, atol=1e-9)  # same expressions, reordered
+        error = np.rad2deg(q[model.actuated_index] - data.select(model.actuated).evaluate(t)[0])
+        assert float(track) == pytest.approx(np.sum(error ** 2), rel=1e-10)
+        assert float(power) >= 0
+
+
+def test_controller_file_round_trip_with_reference_and_state(model, tmp_path):
+    base = load_controller(BASELINE, tuple(model.actuated))
+    reference = load_fourier_csv(CONSISTENT_REFERENCE).select(model.actuated)
+    state = {"q": dict(zip(model.coordinates, np.linspace(-0.5, 0.9, 9))),
+             "qd": dict(zip(model.coordinates, np.linspace(-1, 1, 9)))}
+    from dataclasses import replace
+    written = replace(base, reference=reference, initial_state=state)
+    path = tmp_path / "controller.toml"
+    write_controller(path, written, ["a test"])
+    again = load_controller(path, tuple(model.actuated))
+    np.testing.assert_array_equal(again.vector(), base.vector())
+    np.testing.assert_array_equal(again.reference.coefficients, reference.coefficients)
+    assert again.initial_state == state
+    bad = path.read_text().replace("period = 1.12", "period = -1.0")
+    path.write_text(bad)
+    with pytest.raises(ControllerFileError, match=r"reference\.period = -1\.0"):
+        load_controller(path, tuple(model.actuated))
+
+
+def test_weight_files(tmp_path):
+    assert load_weights() == Weights(tracking=1.0, energy=0.01)
+    bad = tmp_path / "w.toml"
+    bad.write_text("[objective]\ntracking = 1.0\nenergy = -2\n")
+    with pytest.raises(ControllerFileError, match=r"w\.toml: objective\.energy = -2"):
+        load_weights(bad)
