@@ -11,7 +11,15 @@ with the controller's gains, balance coefficients and reference as decision vari
                law, contact by the Hunt–Crossley law, gait phases by the same smooth
                weights —; periodicity x(T) = x(0) except pelvis tx, which starts at 0;
                gains in [0, 10⁴]; BDCs in [0, 1], knees and swing legs 0, each phase's
-               coefficients summing to 1; pelvis tilt inside the fall limits.
+               coefficients summing to 1; pelvis tilt inside the fall limits; every
+               joint within REFERENCE_RMS_LIMIT (RMS over the cycle) of its reference, so
+               the controller tracks what it is given; and the held-torque sampling
+               bound below, so the paper's 1 kHz controller is stable with the gains.
+
+Held-torque bound. With torques held for Δt = 1 ms, a joint under q̈ = −Λp e − Λd ė is
+stable only if Λp Δt / 2 < Λd < 2 / Δt (the Jury conditions of the sampled double
+integrator). The NLP keeps Λp Δt ≤ Λd ≤ HELD_DAMPING_LIMIT / Δt, and Λd_u likewise (its
+balance term reaches the joints through BDCs ≤ 1); the baseline's largest Λd Δt is 1.94.
 
 Everything that runs per collocation point is one CasADi function (state, time, c, r) →
 (ẋ, integrands), generated to C with its Jacobian, compiled once (cached) and mapped over
@@ -37,6 +45,9 @@ from .collocation import radau
 POWER_SMOOTHING = 1.0  # W, ε of the smoothed |τ q̇|
 GAIN_BOUNDS = (0.0, 1e4)  # the paper's bounds on every gain
 GAIN_SCALE = 1e3  # gains are optimized in units of 1000 s⁻² or s⁻¹
+CONTROL_PERIOD = 1e-3  # s, the held-torque controller's period
+HELD_DAMPING_LIMIT = 1.95  # largest Λd Δt (2 is the edge of stability)
+REFERENCE_RMS_LIMIT = 0.8  # deg, largest RMS distance of a joint from its reference
 
 
 @dataclass(frozen=True)
@@ -90,7 +101,8 @@ def bdc_index(n_joints: int, joint: int, phase: int) -> int:
 
 def point_function(model: GeneratedModel, data: FourierGait, harmonics: int, period: float,
                    functions: dict[str, ca.Function]) -> ca.Function:
-    """(x, t, c, r) → (ẋ, tracking integrand deg², power integrand W) at one point."""
+    """(x, t, c, r) → (ẋ, tracking integrand deg², power integrand W, squared distance of
+    each joint from its reference deg²) at one point."""
     n, n_a = model.n_coordinates, len(model.actuated)
     x, t = ca.SX.sym("x", 2 * n), ca.SX.sym("t")
     c, r = ca.SX.sym("c", parameter_count(n_a)), ca.SX.sym("r", n_a, 2 * harmonics + 1)
@@ -100,10 +112,12 @@ def point_function(model: GeneratedModel, data: FourierGait, harmonics: int, per
     d = ca.mtimes(data.select(model.actuated).coefficients,
                   fourier_basis(t, data.harmonics, data.period, ca)[0])
     error = (x[model.actuated_index] - d) * (180 / np.pi)
+    own = (x[model.actuated_index] - ca.mtimes(r, fourier_basis(t, harmonics, period, ca)[0])) \
+        * (180 / np.pi)
     power = tau * x[n + model.actuated_index]
     smooth_abs = ca.sqrt(power ** 2 + POWER_SMOOTHING ** 2) - POWER_SMOOTHING
     return ca.Function("collocation_point", [x, t, c, r],
-                       [rate, ca.sumsqr(error), ca.sum1(smooth_abs)], {"cse": True})
+                       [rate, ca.sumsqr(error), ca.sum1(smooth_abs), own ** 2], {"cse": True})
 
 
 def compiled(function: ca.Function) -> ca.Function:
@@ -146,7 +160,7 @@ class GaitProblem:
         c = z[L.controller] * controller_scale(n_a)
         r = ca.reshape(z[L.reference], *L.reference_shape)
         mapped = self.point.map(L.n_points - 1)
-        rates, track, power = mapped(X[:, 1:], self.times[None, 1:], c, r)
+        rates, track, power, own = mapped(X[:, 1:], self.times[None, 1:], c, r)
         # collocation: Σ_l D[l, j] X_{k,l} = h ẋ_{k,j}, one sparse matrix for all intervals
         derivative = np.zeros((L.n_points, L.n_points - 1))
         for k in range(mesh):
@@ -159,10 +173,15 @@ class GaitProblem:
 
         tx = model.coordinates.index(model.manifest["base"]["x"])
         periodic = [i for i in range(L.n_state) if i != tx]
-        bdc_rows = self._bdc_sums(c)
-        g = ca.vertcat(ca.vec(collocation), X[periodic, -1] - X[periodic, 0], bdc_rows)
+        equalities = ca.vertcat(ca.vec(collocation), X[periodic, -1] - X[periodic, 0],
+                                self._bdc_sums(c))
+        inequalities = ca.vertcat(ca.mtimes(own, quadrature), self._held_bounds(c))
+        g = ca.vertcat(equalities, inequalities)
         self.n_dynamics = collocation.numel()
-        self.g_bounds = (np.zeros(g.shape[0]), np.zeros(g.shape[0]))
+        n_eq, n_in = equalities.shape[0], inequalities.shape[0]
+        self.g_bounds = (np.r_[np.zeros(n_eq), -np.inf * np.ones(n_in)],
+                         np.r_[np.zeros(n_eq), REFERENCE_RMS_LIMIT ** 2 * np.ones(n_a),
+                               np.zeros(n_in - n_a)])
         self.nlp = {"x": z, "f": objective, "g": g}
         self.terms = ca.Function("terms", [z], [self.tracking, self.energy])
         self.lbx, self.ubx = self._variable_bounds()
@@ -172,6 +191,14 @@ class GaitProblem:
         n_a = self.n_joints
         return ca.vertcat(*[sum(c[bdc_index(n_a, i, j)] for i in range(n_a)) - 1
                             for j in range(len(PHASES))])
+
+    def _held_bounds(self, c):
+        """≤ 0 rows: Λp Δt − Λd and Λd Δt − HELD_DAMPING_LIMIT per joint, and the latter
+        for Λd_u."""
+        n_a = self.n_joints
+        kp, kd, kd_tilt = c[:n_a], c[n_a:2 * n_a], c[2 * n_a + 1]
+        return ca.vertcat(kp * CONTROL_PERIOD - kd, kd * CONTROL_PERIOD - HELD_DAMPING_LIMIT,
+                          kd_tilt * CONTROL_PERIOD - HELD_DAMPING_LIMIT)
 
     def free_bdc(self) -> np.ndarray:
         """Mask of the BDC entries that may be nonzero: hips and ankles of a leg in stance."""
