@@ -309,6 +309,60 @@ def cmd_optimize(args) -> int:
     return 0
 
 
+def cmd_demo(args) -> int:
+    """Optimize with the defaults, then simulate baseline and optimized controllers for 6
+    cycles with the paper's 150 N push; print the comparison."""
+    import json
+
+    out = Path(args.out)
+    optimize = ["optimize", "--out", str(out / "optimize"), "--mesh", str(args.mesh)]
+    status = main(optimize + (["--robust"] if args.robust else []))
+    if status != 0:
+        return status
+    runs = {
+        "baseline": ["--out", str(out / "baseline")],
+        "optimized": ["--params", str(out / "optimize" / "controller.toml"),
+                      "--out", str(out / "optimized")],
+    }
+    for name, extra in runs.items():
+        for mode in ("held", "continuous"):
+            folder = extra[-1] + ("" if mode == "held" else "-continuous")
+            status = main(["simulate", "--cycles", "6", "--push", "150", "--mode", mode]
+                          + extra[:-1] + [folder])
+            if status != 0:
+                return status
+    summary = {name: json.loads((out / name / "metrics.json").read_text()) for name in
+               ("baseline", "optimized", "baseline-continuous", "optimized-continuous")}
+    solve = json.loads((out / "optimize" / "metrics.json").read_text())
+    print(f"\noptimization: {solve['status']}, {solve['iterations']} iterations, "
+          f"{solve['wall_time']:.1f} s; J = {solve['objective']:.4g}")
+    print("6 cycles with the paper's 150 N push (1.5-1.7 s), controller held at 1 kHz "
+          "(continuous in brackets):")
+    joints = list(summary["baseline"]["rmse_deg"])
+    header = f"{'':<22}{'baseline':>24}{'optimized':>24}"
+    print(header)
+    print("-" * len(header))
+
+    def cell(name, value):
+        other = summary[f"{name}-continuous"]
+        return f"{value(summary[name])} ({value(other)})"
+
+    def outcome(m):
+        return "walked" if m["status"] == "walked" else f"fell {m['fall_time']:.2f}s"
+
+    rows = [("outcome", outcome)]
+    rows += [(f"RMSE {j} deg", lambda m, j=j: f"{m['rmse_deg'][j]:.2f}") for j in joints]
+    rows += [("mean speed m/s", lambda m: f"{m['mean_speed']:.3f}"),
+             ("cost of transport", lambda m: f"{m['cost_of_transport']:.2f}"
+              if m["cost_of_transport"] else "-"),
+             ("recovery time s", lambda m: f"{m['recovery_time']:.2f}"
+              if m["recovery_time"] is not None else "-")]
+    for label, value in rows:
+        print(f"{label:<22}{cell('baseline', value):>24}{cell('optimized', value):>24}")
+    print(f"all figures and metrics in {out}/")
+    return 0
+
+
 def cmd_bench(args) -> int:
     from .bench import run_model_benchmark
     from .bench_simulation import run_simulation_benchmark
@@ -423,6 +477,17 @@ def build_parser() -> argparse.ArgumentParser:
                    help="print every Nth Ipopt iteration")
     p.add_argument("--out", metavar="DIR", default="results/optimize")
     p.set_defaults(run=cmd_optimize)
+
+    p = sub.add_parser("demo", help="optimize, then compare baseline and optimized under the "
+                       "paper's 150 N push",
+                       description="Runs `biogait optimize` with the defaults, then simulates "
+                       "the baseline and the optimized controller for 6 cycles with the paper's "
+                       "150 N push (held torques and continuous), writes every result into DIR "
+                       "and prints a summary table.")
+    p.add_argument("--out", metavar="DIR", default="results/demo")
+    p.add_argument("--mesh", type=int, default=50)
+    p.add_argument("--robust", action="store_true", help="optimize with the push scenarios")
+    p.set_defaults(run=cmd_demo)
 
     p = sub.add_parser("bench", help="benchmark the model against Pinocchio and the "
                        "simulation against MuJoCo",

@@ -60,6 +60,20 @@ class Weights:
 
 
 @dataclass(frozen=True)
+class PushScenario:
+    """A push the gait must recover from: the trajectory starts on the nominal cycle at
+    ``onset`` (s into the cycle, snapped to the nominal mesh), takes ``force`` (N, +
+    forward, on the push point) for ``duration`` s, and must be back on the nominal cycle
+    (every state but pelvis tx) ``cycles`` gait cycles later. Defaults: the paper's 150 N
+    from 1.5 s (0.38 s into the second cycle) for 0.2 s."""
+
+    force: float = 150.0
+    onset: float = 0.38
+    duration: float = 0.2
+    cycles: int = 2
+
+
+@dataclass(frozen=True)
 class Layout:
     """Where each block lives in the decision vector."""
 
@@ -67,6 +81,7 @@ class Layout:
     n_points: int  # mesh and collocation points, N·d + 1
     n_controller: int
     reference_shape: tuple[int, int]
+    scenario_points: tuple[int, ...] = ()
 
     @property
     def states(self) -> slice:
@@ -82,9 +97,13 @@ class Layout:
         start = self.controller.stop
         return slice(start, start + self.reference_shape[0] * self.reference_shape[1])
 
+    def scenario(self, i: int) -> slice:
+        start = self.reference.stop + self.n_state * sum(self.scenario_points[:i])
+        return slice(start, start + self.n_state * self.scenario_points[i])
+
     @property
     def size(self) -> int:
-        return self.reference.stop
+        return self.reference.stop + self.n_state * sum(self.scenario_points)
 
 
 def controller_scale(n_joints: int) -> np.ndarray:
@@ -101,14 +120,16 @@ def bdc_index(n_joints: int, joint: int, phase: int) -> int:
 
 def point_function(model: GeneratedModel, data: FourierGait, harmonics: int, period: float,
                    functions: dict[str, ca.Function]) -> ca.Function:
-    """(x, t, c, r) → (ẋ, tracking integrand deg², power integrand W, squared distance of
-    each joint from its reference deg²) at one point."""
+    """(x, t, c, r, push) → (ẋ, tracking integrand deg², power integrand W, squared
+    distance of each joint from its reference deg²) at one point; push = (force N, start s,
+    stop s) as in the simulation."""
     n, n_a = model.n_coordinates, len(model.actuated)
     x, t = ca.SX.sym("x", 2 * n), ca.SX.sym("t")
     c, r = ca.SX.sym("c", parameter_count(n_a)), ca.SX.sym("r", n_a, 2 * harmonics + 1)
-    p, no_push = model.default_parameters, ca.DM([0.0, 0.0, 0.0])
-    rate = functions["rate_continuous"](x, t, c, r, p, no_push)
-    tau = functions["outputs"](x, t, c, r, p, no_push)[0]
+    push = ca.SX.sym("push", 3)
+    p = model.default_parameters
+    rate = functions["rate_continuous"](x, t, c, r, p, push)
+    tau = functions["outputs"](x, t, c, r, p, push)[0]
     d = ca.mtimes(data.select(model.actuated).coefficients,
                   fourier_basis(t, data.harmonics, data.period, ca)[0])
     error = (x[model.actuated_index] - d) * (180 / np.pi)
@@ -116,7 +137,7 @@ def point_function(model: GeneratedModel, data: FourierGait, harmonics: int, per
         * (180 / np.pi)
     power = tau * x[n + model.actuated_index]
     smooth_abs = ca.sqrt(power ** 2 + POWER_SMOOTHING ** 2) - POWER_SMOOTHING
-    return ca.Function("collocation_point", [x, t, c, r],
+    return ca.Function("collocation_point", [x, t, c, r, push],
                        [rate, ca.sumsqr(error), ca.sum1(smooth_abs), own ** 2], {"cse": True})
 
 
@@ -133,22 +154,39 @@ def compiled(function: ca.Function) -> ca.Function:
     return ca.external(function.name(), str(library))
 
 
+def radau_mesh(boundaries: np.ndarray, degree: int):
+    """Point times (the first boundary, then d Radau points per interval, the last being
+    the interval's end), each collocation point's interval length, and the sparse matrix
+    D such that X D = (h ẋ at every collocation point) for states X at the points."""
+    tau, D, w = radau(degree)
+    h = np.diff(boundaries)
+    times = np.concatenate([[boundaries[0]], (boundaries[:-1, None] + h[:, None] * tau[None, 1:])
+                            .ravel()])
+    n_points = len(times)
+    derivative = np.zeros((n_points, n_points - 1))
+    for k in range(len(h)):
+        derivative[k * degree:(k + 1) * degree + 1, k * degree:(k + 1) * degree] = D[:, 1:]
+    return times, np.repeat(h, degree), ca.sparsify(ca.DM(derivative)), np.tile(w, len(h))
+
+
 class GaitProblem:
-    """The NLP of one periodic gait cycle on ``mesh`` intervals of Radau ``degree``."""
+    """The NLP of one periodic gait cycle on ``mesh`` intervals of Radau ``degree``, with
+    optional push-recovery ``scenarios`` sharing its controller and reference."""
 
     def __init__(self, model: GeneratedModel, data: FourierGait, mesh: int = 50,
                  degree: int = 3, weights: Weights = Weights(), harmonics: int = 8,
-                 period: float = 1.12, compile_c: bool = True):
+                 period: float = 1.12, compile_c: bool = True,
+                 scenarios: tuple[PushScenario, ...] = ()):
         self.model, self.data, self.mesh, self.degree = model, data, mesh, degree
         self.weights, self.harmonics, self.period = weights, harmonics, period
         n, n_a = model.n_coordinates, len(model.actuated)
         self.n_joints = n_a
-        self.layout = Layout(2 * n, mesh * degree + 1, parameter_count(n_a),
-                             (n_a, 2 * harmonics + 1))
-        tau, D, w = radau(degree)
         h = period / mesh
-        self.times = np.concatenate([[0.0], ((np.arange(mesh)[:, None] + tau[None, 1:]) * h)
-                                     .ravel()])
+        self.times, steps, derivative, w = radau_mesh(h * np.arange(mesh + 1), degree)
+        self.scenarios = tuple(self._snap(s, h) for s in scenarios)
+        meshes = [self._scenario_mesh(s, h) for s in self.scenarios]
+        self.layout = Layout(2 * n, mesh * degree + 1, parameter_count(n_a),
+                             (n_a, 2 * harmonics + 1), tuple(len(m[0]) for m in meshes))
         functions = closed_loop_functions(model, harmonics, period)
         point = point_function(model, data, harmonics, period, functions)
         self.point = compiled(point) if compile_c else point
@@ -159,22 +197,32 @@ class GaitProblem:
         X = ca.reshape(z[L.states], L.n_state, L.n_points)
         c = z[L.controller] * controller_scale(n_a)
         r = ca.reshape(z[L.reference], *L.reference_shape)
-        mapped = self.point.map(L.n_points - 1)
-        rates, track, power, own = mapped(X[:, 1:], self.times[None, 1:], c, r)
-        # collocation: Σ_l D[l, j] X_{k,l} = h ẋ_{k,j}, one sparse matrix for all intervals
-        derivative = np.zeros((L.n_points, L.n_points - 1))
-        for k in range(mesh):
-            derivative[k * degree:(k + 1) * degree + 1, k * degree:(k + 1) * degree] = D[:, 1:]
-        collocation = ca.mtimes(X, ca.sparsify(ca.DM(derivative))) - h * rates
-        quadrature = np.tile(w, mesh) * h / period  # mean over the cycle
+        no_push = ca.DM.zeros(3)
+        rates, track, power, own = self.point.map(L.n_points - 1)(
+            X[:, 1:], self.times[None, 1:], c, r, no_push)
+        # collocation: Σ_l D[l, j] X_{k,l} = h_k ẋ_{k,j}, one sparse matrix for all intervals
+        collocation = ca.mtimes(X, derivative) - ca.mtimes(rates, ca.diag(ca.DM(steps)))
+        quadrature = w * steps / period  # mean over the cycle
         self.tracking = ca.mtimes(track, quadrature)
         self.energy = ca.mtimes(power, quadrature)
         objective = weights.tracking * self.tracking + weights.energy * self.energy
 
         tx = model.coordinates.index(model.manifest["base"]["x"])
         periodic = [i for i in range(L.n_state) if i != tx]
-        equalities = ca.vertcat(ca.vec(collocation), X[periodic, -1] - X[periodic, 0],
-                                self._bdc_sums(c))
+        equalities = [ca.vec(collocation), X[periodic, -1] - X[periodic, 0], self._bdc_sums(c)]
+        self.scenario_times = []
+        for i, (scenario, (times, scenario_steps, scenario_derivative)) in enumerate(
+                zip(self.scenarios, meshes)):
+            Y = ca.reshape(z[L.scenario(i)], L.n_state, len(times))
+            push = ca.DM([scenario.force, scenario.onset,
+                          scenario.onset + scenario.duration + 1e-9])
+            y_rates = self.point.map(len(times) - 1)(Y[:, 1:], times[None, 1:], c, r, push)[0]
+            start = self._onset_point(scenario, h)
+            equalities += [ca.vec(ca.mtimes(Y, scenario_derivative)
+                                  - ca.mtimes(y_rates, ca.diag(ca.DM(scenario_steps)))),
+                           Y[:, 0] - X[:, start], Y[periodic, -1] - X[periodic, start]]
+            self.scenario_times.append(times)
+        equalities = ca.vertcat(*equalities)
         inequalities = ca.vertcat(ca.mtimes(own, quadrature), self._held_bounds(c))
         g = ca.vertcat(equalities, inequalities)
         self.n_dynamics = collocation.numel()
@@ -191,6 +239,28 @@ class GaitProblem:
         n_a = self.n_joints
         return ca.vertcat(*[sum(c[bdc_index(n_a, i, j)] for i in range(n_a)) - 1
                             for j in range(len(PHASES))])
+
+    def _onset_point(self, scenario: PushScenario, h: float) -> int:
+        return round(scenario.onset / h) * self.degree
+
+    @staticmethod
+    def _snap(scenario: PushScenario, h: float) -> PushScenario:
+        """The scenario with its onset moved onto the nominal mesh."""
+        from dataclasses import replace
+
+        return replace(scenario, onset=round(scenario.onset / h) * h)
+
+    def _scenario_mesh(self, scenario: PushScenario, h: float):
+        """Points, step lengths and D of a scenario: the push on whole intervals of about
+        h, then uniform intervals of about h to the end of the horizon."""
+        horizon = scenario.cycles * self.period
+        pushed = max(1, round(scenario.duration / h))
+        after = max(1, round((horizon - scenario.duration) / h))
+        boundaries = scenario.onset + np.concatenate([
+            np.linspace(0, scenario.duration, pushed + 1),
+            np.linspace(scenario.duration, horizon, after + 1)[1:]])
+        times, steps, derivative, _ = radau_mesh(boundaries, self.degree)
+        return times, steps, derivative
 
     def _held_bounds(self, c):
         """≤ 0 rows: Λp Δt − Λd and Λd Δt − HELD_DAMPING_LIMIT per joint, and the latter
@@ -235,14 +305,25 @@ class GaitProblem:
                 c_hi[bdc_index(n_a, i, j)] = 1.0 if free[i, j] else 0.0
         lo[L.controller], hi[L.controller] = c_lo / scale, c_hi / scale
         lo[L.reference], hi[L.reference] = -2.0, 2.0
+        for i, points in enumerate(L.scenario_points):
+            lo[L.scenario(i)] = np.tile(state_lo, points)
+            hi[L.scenario(i)] = np.tile(state_hi, points)
         return lo, hi
 
     def pack(self, states: np.ndarray, c: np.ndarray, reference: FourierGait) -> np.ndarray:
         """Decision vector from states at the points (2n × points), the controller vector
-        and a reference (its actuated rows)."""
+        and a reference (its actuated rows); each scenario's guess is the nominal cycle
+        repeated over its horizon."""
         r = reference.select(self.model.actuated).coefficients
-        return np.concatenate([states.T.ravel(), c / controller_scale(self.n_joints),
-                               r.T.ravel()])
+        tx = self.model.coordinates.index(self.model.manifest["base"]["x"])
+        advance = states[tx, -1] - states[tx, 0]
+        parts = [states.T.ravel(), c / controller_scale(self.n_joints), r.T.ravel()]
+        for times in self.scenario_times:
+            phase = np.mod(times, self.period)
+            repeated = np.array([np.interp(phase, self.times, row) for row in states])
+            repeated[tx] += np.floor(times / self.period) * advance
+            parts.append(repeated.T.ravel())
+        return np.concatenate(parts)
 
     def unpack(self, z) -> tuple[np.ndarray, np.ndarray, FourierGait]:
         """(states 2n × points, controller vector, reference of the actuated joints)."""

@@ -36,7 +36,7 @@ def test_collocation_dynamics_are_the_simulations(model):
     r = reference.coefficients
     for (q, qd), t in zip(random_states(model.n_coordinates, 10, seed=3), np.linspace(0, 1.1, 10)):
         x = np.concatenate([q, qd])
-        rate, track, power, own = point(x, t, c, r)
+        rate, track, power, own = point(x, t, c, r, [0, 0, 0])
         expected = functions["rate_continuous"](x, t, c, r, model.default_parameters, [0, 0, 0])
         np.testing.assert_allclose(np.array(rate), np.array(expected), rtol=1e-8, atol=1e-9)  # same expressions, reordered
         error = np.rad2deg(q[model.actuated_index] - data.select(model.actuated).evaluate(t)[0])
