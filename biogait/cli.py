@@ -93,8 +93,9 @@ def _progress(label: str):
     return show
 
 
-def _state_from_file(model, state: dict, path) -> "np.ndarray":
-    """x0 = (q, q̇) from a controller file's [initial_state], every coordinate required."""
+def _state_from_file(model, state: dict, path):
+    """x0 = (q, q̇), an array, from a controller file's [initial_state]; every coordinate
+    required."""
     import numpy as np
 
     values = []
@@ -223,6 +224,7 @@ def cmd_simulate(args) -> int:
 
 
 GUESSES = ("default", "halved", "uniform")
+ROBUST_FORCES = (150.0, -150.0)  # N, the push scenarios of `optimize --robust`
 
 
 def cmd_optimize(args) -> int:
@@ -234,7 +236,7 @@ def cmd_optimize(args) -> int:
     from .model import load
     from .optimize.guess import simulated_cycle
     from .optimize.output import write_optimization
-    from .optimize.problem import GaitProblem
+    from .optimize.problem import GaitProblem, PushScenario
     from .optimize.solve import solve
     from .optimize.weights import DEFAULT_WEIGHTS, load_weights
 
@@ -263,10 +265,21 @@ def cmd_optimize(args) -> int:
         free = problem.free_bdc()
         c[2 * n_a + 3:] = (free / free.sum(axis=0)).T.ravel()
     guess = problem.pack(states, c, reference)
-    solution = solve(problem, guess, hessian=args.hessian,
-                     options={"ipopt.max_iter": args.max_iter,
-                              "ipopt.print_frequency_iter": args.print_every},
+    options = {"ipopt.max_iter": args.max_iter, "ipopt.print_frequency_iter": args.print_every}
+    solution = solve(problem, guess, hessian=args.hessian, options=options,
                      build_time=build, template=start_params)
+    if args.robust and solution.success:
+        print(f"nominal cycle: {solution.status}, J = {solution.objective:.5g}; adding the "
+              f"push scenarios {', '.join(f'{f:+g} N' for f in ROBUST_FORCES)}")
+        start = time.perf_counter()
+        problem = GaitProblem(model, data, mesh=args.mesh, weights=weights,
+                              compile_c=args.hessian != "exact",
+                              scenarios=tuple(PushScenario(force=f) for f in ROBUST_FORCES))
+        guess = problem.pack(solution.states, solution.controller.vector(),
+                             solution.controller.reference)
+        solution = solve(problem, guess, hessian=args.hessian, options=options,
+                         build_time=build + time.perf_counter() - start,
+                         template=start_params)
     if not solution.success:
         print(f"biogait: optimize failed: Ipopt {solution.status} after "
               f"{solution.iterations} iterations; {args.out} left untouched", file=sys.stderr)
@@ -284,6 +297,7 @@ def cmd_optimize(args) -> int:
         "energy_W": solution.energy, "constraint_violation": solution.constraint_violation,
         "weights": vars(weights), "mesh": args.mesh, "degree": problem.degree,
         "hessian": args.hessian, "guess": args.guess,
+        "scenarios": [vars(s) for s in problem.scenarios],
         "mean_speed": float(solution.states[model.coordinates.index("pelvis_tx"), -1]
                             / data.period),
         "collocated_rmse_deg": dict(zip(joints, np.sqrt(np.mean(collocated ** 2, axis=1))
@@ -472,6 +486,9 @@ def build_parser() -> argparse.ArgumentParser:
                    "controller: as given, gains halved, or BDCs uniform")
     p.add_argument("--hessian", choices=["limited-memory", "exact"], default="limited-memory",
                    help="Ipopt's Hessian: L-BFGS (default, faster here) or exact")
+    p.add_argument("--robust", action="store_true", help="after the nominal cycle, add the "
+                   "push scenarios (+150 N and -150 N at 1.5 s, back on the cycle within 2 "
+                   "cycles) sharing its controller and reference, and solve again")
     p.add_argument("--max-iter", type=int, default=3000)
     p.add_argument("--print-every", type=int, default=10, metavar="N",
                    help="print every Nth Ipopt iteration")

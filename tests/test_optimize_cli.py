@@ -1,0 +1,53 @@
+"""`biogait optimize`: a failed solve exits non-zero with Ipopt's status in one line and
+leaves earlier results untouched; the collocation of a simulated cycle is consistent."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from biogait.cli import main
+from biogait.controller.parameters import BASELINE, load_controller
+from biogait.controller.reference import CONSISTENT_REFERENCE, load_fourier_csv
+from biogait.optimize.guess import simulated_cycle
+from biogait.optimize.problem import GaitProblem
+
+
+@pytest.fixture(scope="module")
+def problem(model):
+    return GaitProblem(model, load_fourier_csv(), mesh=50)
+
+
+def test_failed_solve_exits_1_and_leaves_results_alone(tmp_path, capsys):
+    out = tmp_path / "opt"
+    out.mkdir()
+    (out / "controller.toml").write_text("earlier result\n")
+    assert main(["optimize", "--max-iter", "3", "--out", str(out)]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "Maximum_Iterations_Exceeded" in err[0]
+    assert (out / "controller.toml").read_text() == "earlier result\n"
+    assert [p.name for p in out.iterdir()] == ["controller.toml"]
+
+
+def test_bad_mesh_is_one_line(tmp_path, capsys):
+    assert main(["optimize", "--mesh", "2", "--out", str(tmp_path / "o")]) == 2
+    assert "--mesh = 2" in capsys.readouterr().err
+
+
+def test_a_simulated_cycle_nearly_satisfies_the_collocation(model, problem):
+    """The NLP's dynamics are the simulation's: a continuous-mode cycle sampled at the
+    points leaves collocation defects far below its state changes per interval."""
+    base = load_controller(BASELINE, tuple(model.actuated)).vector()
+    reference = load_fourier_csv(CONSISTENT_REFERENCE)
+    states = simulated_cycle(problem, base, reference, reference)
+    z = problem.pack(states, base, reference)
+    import casadi as ca
+    g = np.array(ca.Function("g", [problem.nlp["x"]], [problem.nlp["g"]])(z)).ravel()
+    defects = g[:problem.n_dynamics].reshape(-1, problem.layout.n_state)
+    change = np.abs(np.diff(states, axis=1)).T
+    position = slice(0, model.n_coordinates)  # q̇ h against the change of q
+    assert np.median(np.abs(defects[:, position])) < 0.02 * np.median(change[:, position])
+    # the guess respects the controller bounds of the NLP
+    controller = z[problem.layout.controller]
+    lo, hi = problem.lbx[problem.layout.controller], problem.ubx[problem.layout.controller]
+    assert np.all(controller >= lo - 1e-12) and np.all(controller <= hi + 1e-12)
