@@ -379,14 +379,17 @@ def cmd_demo(args) -> int:
 
 def cmd_bench(args) -> int:
     from .bench import run_model_benchmark
+    from .bench_optimize import run_optimize_benchmark
     from .bench_simulation import run_simulation_benchmark
 
     if args.only in (None, "model"):
         run_model_benchmark(repeats=args.repeats)
+        print()
     if args.only in (None, "simulation"):
-        if args.only is None:
-            print()
         run_simulation_benchmark(repeats=args.repeats)
+        print()
+    if args.only in (None, "optimize"):
+        run_optimize_benchmark(max_iter=args.max_iter, evaluations=args.evaluations)
     return 0
 
 
@@ -513,9 +516,14 @@ def build_parser() -> argparse.ArgumentParser:
                        "on the same model; then wall time per simulated gait cycle of the "
                        "closed loop beside MuJoCo on the same model, all in the same run.")
     p.add_argument("--repeats", type=int, default=7, help="timing repeats (median reported)")
-    p.add_argument("--only", choices=["model", "simulation"],
-                   help="run one benchmark: the model functions vs Pinocchio, or the "
-                   "closed-loop simulation vs MuJoCo (default: both)")
+    p.add_argument("--only", choices=["model", "simulation", "optimize"],
+                   help="run one benchmark: the model functions vs Pinocchio, the "
+                   "closed-loop simulation vs MuJoCo, or the collocation solve vs CMA-ES "
+                   "over simulations (default: all)")
+    p.add_argument("--max-iter", type=int, default=400, help="Ipopt iterations of the "
+                   "collocation benchmark (default 400)")
+    p.add_argument("--evaluations", type=int, default=600, help="simulations of the CMA-ES "
+                   "benchmark (default 600)")
     p.set_defaults(run=cmd_bench)
     return parser
 

@@ -149,8 +149,9 @@ class ClosedLoop:
         self.n_wrench = 3 * len(model.point_names)
 
     def run(self, x0, duration: float, c, reference: FourierGait, p, push: Push = Push(),
-            progress=None):
-        """Simulate from x0 (at t = 0) for ``duration`` s or until a fall, the controller
+            progress=None, start_time: float = 0.0):
+        """Simulate from x0 at ``start_time`` (s; the reference and the push see absolute
+        time) for ``duration`` s or until a fall, the controller
         tracking ``reference`` (its actuated rows; of this loop's harmonics and period).
         Returns a dict of arrays sampled at every control update (t, x, tau, f, P_u, phase)
         and the fall time (None if it walked). ``progress(t, duration)`` is called after
@@ -167,8 +168,8 @@ class ClosedLoop:
         x = np.asarray(x0, dtype=float)
         records = {"t": [], "x": [], "tau": [], "f": [], "P_u": [], "phase": []}
         fall_time = None
-        t0 = 0.0
-        while t0 < duration - 1e-12 and fall_time is None:
+        t0, end = start_time, start_time + duration
+        while t0 < end - 1e-12 and fall_time is None:
             times = t0 + self.control_period * np.arange(self.updates_per_chunk)
             xs, tau, f, pu, w = (np.array(v) for v in
                                  self._chunk(x, times[None, :], c, r, p, push_vector))
@@ -177,7 +178,7 @@ class ClosedLoop:
             bad = ~np.isfinite(starts).all(axis=0) | (q_tilt < TILT_LIMITS[0]) | \
                 (q_tilt > TILT_LIMITS[1]) | (q_height < MIN_PELVIS_HEIGHT) | \
                 ~np.isfinite(tau).all(axis=0)
-            keep = min(len(times), int(np.ceil((duration - t0) / self.control_period - 1e-9)))
+            keep = min(len(times), int(np.ceil((end - t0) / self.control_period - 1e-9)))
             first_bad = int(np.argmax(bad)) if bad.any() else None
             if first_bad is not None and first_bad < keep:
                 fall_time, keep = float(times[first_bad]), first_bad
@@ -187,7 +188,7 @@ class ClosedLoop:
             x = xs[:, -1]
             t0 += chunk_time
             if progress is not None:
-                progress(min(t0, duration), duration)
+                progress(min(t0, end) - start_time, duration)
         result = {k: (np.concatenate(v, axis=-1) if v else np.zeros((0,))) for k, v in
                   records.items()}
         result["fall_time"] = fall_time

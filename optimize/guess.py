@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..controller.reference import FourierGait
-from ..controller.simulation import ClosedLoop, reference_state
+from ..controller.simulation import ClosedLoop, Push, reference_state
 from .problem import GaitProblem
 
 GUESS_CYCLE = 4  # the simulated cycle (from 0) taken as the guess
@@ -32,3 +32,25 @@ def simulated_cycle(problem: GaitProblem, c: np.ndarray, reference: FourierGait,
     tx = model.coordinates.index(model.manifest["base"]["x"])
     states[tx] -= states[tx, 0]
     return states
+
+
+def simulated_scenarios(problem: GaitProblem, c: np.ndarray, reference: FourierGait,
+                        states: np.ndarray) -> list[np.ndarray]:
+    """A guess for each push scenario: the continuous-mode simulation of the push from the
+    nominal cycle's state at the onset, sampled at the scenario's points; after a fall,
+    the nominal cycle repeated (the simulation is then no guide)."""
+    model, period = problem.model, problem.period
+    loop = ClosedLoop(model, problem.harmonics, period, mode="continuous")
+    guesses = []
+    for scenario, times in zip(problem.scenarios, problem.scenario_times):
+        start = int(np.argmin(np.abs(problem.times - scenario.onset)))
+        repeated = problem.repeat_cycle(states, times)
+        run = loop.run(states[:, start], times[-1] - times[0] + 1e-3, c, reference,
+                       model.default_parameters,
+                       Push(scenario.force, scenario.onset, scenario.duration),
+                       start_time=times[0])
+        t, x = run["t"], run["x"]
+        simulated = np.array([np.interp(times, t, row) for row in x])
+        valid = times <= (run["fall_time"] if run["fall_time"] is not None else np.inf) - 0.05
+        guesses.append(np.where(valid[None, :], simulated, repeated))
+    return guesses

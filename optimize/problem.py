@@ -310,20 +310,24 @@ class GaitProblem:
             hi[L.scenario(i)] = np.tile(state_hi, points)
         return lo, hi
 
-    def pack(self, states: np.ndarray, c: np.ndarray, reference: FourierGait) -> np.ndarray:
-        """Decision vector from states at the points (2n × points), the controller vector
-        and a reference (its actuated rows); each scenario's guess is the nominal cycle
-        repeated over its horizon."""
-        r = reference.select(self.model.actuated).coefficients
+    def repeat_cycle(self, states: np.ndarray, times: np.ndarray) -> np.ndarray:
+        """The cycle's states (at the points) at other times, pelvis tx advancing."""
         tx = self.model.coordinates.index(self.model.manifest["base"]["x"])
-        advance = states[tx, -1] - states[tx, 0]
+        repeated = np.array([np.interp(np.mod(times, self.period), self.times, row)
+                             for row in states])
+        repeated[tx] += np.floor(times / self.period) * (states[tx, -1] - states[tx, 0])
+        return repeated
+
+    def pack(self, states: np.ndarray, c: np.ndarray, reference: FourierGait,
+             scenario_states: list[np.ndarray] | None = None) -> np.ndarray:
+        """Decision vector from states at the points (2n × points), the controller vector,
+        a reference (its actuated rows) and each scenario's states (default: the cycle
+        repeated over its horizon)."""
+        r = reference.select(self.model.actuated).coefficients
+        if scenario_states is None:
+            scenario_states = [self.repeat_cycle(states, t) for t in self.scenario_times]
         parts = [states.T.ravel(), c / controller_scale(self.n_joints), r.T.ravel()]
-        for times in self.scenario_times:
-            phase = np.mod(times, self.period)
-            repeated = np.array([np.interp(phase, self.times, row) for row in states])
-            repeated[tx] += np.floor(times / self.period) * advance
-            parts.append(repeated.T.ravel())
-        return np.concatenate(parts)
+        return np.concatenate(parts + [y.T.ravel() for y in scenario_states])
 
     def unpack(self, z) -> tuple[np.ndarray, np.ndarray, FourierGait]:
         """(states 2n × points, controller vector, reference of the actuated joints)."""

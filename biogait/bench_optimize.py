@@ -1,0 +1,125 @@
+"""Benchmark of the tuning: the collocation solve against a derivative-free search over
+whole simulations (the paper's approach, here CMA-ES from the ``cma`` package), measured
+in the same run.
+
+Collocation: ``biogait optimize`` with the defaults and an iteration budget, run in a
+child process so that its peak memory (max RSS) is its own. CMA-ES: the same variables
+(the free gains, BDCs, tilt set point and the reference coefficients), started from the
+same baseline and consistent reference, the same objective J = w_track J_TE + w_energy J_ME
+measured on the second of two simulated cycles (continuous mode; a fall costs
+FALL_PENALTY plus the time it left), for a fixed number of simulations.
+"""
+
+from __future__ import annotations
+
+import json
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+FALL_PENALTY = 1e4
+
+
+def time_collocation(max_iter: int) -> dict:
+    with tempfile.TemporaryDirectory() as scratch:
+        start = time.perf_counter()
+        process = subprocess.run([sys.executable, "-m", "biogait.cli", "optimize",
+                                  "--max-iter", str(max_iter), "--print-every", "1000",
+                                  "--out", f"{scratch}/out"], capture_output=True, text=True)
+        wall = time.perf_counter() - start
+        peak_mb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
+        metrics_file = Path(scratch) / "out" / "metrics.json"
+        metrics = json.loads(metrics_file.read_text()) if metrics_file.exists() else None
+    last = [line for line in process.stdout.splitlines() if "Objective..." in line]
+    objective = metrics["objective"] if metrics else (
+        float(last[-1].split()[-1]) if last else float("nan"))
+    return {"wall_time": wall, "peak_memory_mb": peak_mb, "objective": objective,
+            "status": metrics["status"] if metrics else process.stderr.strip()[-120:]}
+
+
+def time_cma(evaluations: int, seed: int = 1) -> dict:
+    import cma
+
+    from .controller.parameters import BASELINE, load_controller
+    from .controller.reference import CONSISTENT_REFERENCE, FourierGait, load_fourier_csv
+    from .controller.simulation import ClosedLoop, reference_state
+    from .model import load
+    from .optimize.problem import GaitProblem, controller_scale
+    from .optimize.weights import load_weights
+
+    model, data = load(), load_fourier_csv()
+    reference = load_fourier_csv(CONSISTENT_REFERENCE)
+    weights = load_weights()
+    base = load_controller(BASELINE, tuple(model.actuated)).vector()
+    problem = GaitProblem(model, data, mesh=8)  # for its bounds and layout only
+    L = problem.layout
+    lo = np.r_[problem.lbx[L.controller], problem.lbx[L.reference]]
+    hi = np.r_[problem.ubx[L.controller], problem.ubx[L.reference]]
+    free = lo < hi
+    scale = controller_scale(problem.n_joints)
+    r0 = reference.select(model.actuated).coefficients
+    x_start = np.r_[base / scale, r0.T.ravel()]
+    loop = ClosedLoop(model, mode="continuous")
+    x0 = reference_state(model, reference)
+    period = reference.period
+    joints = model.actuated_index
+    data_angles = None
+
+    def objective(values):
+        nonlocal data_angles
+        x = x_start.copy()
+        x[free] = np.clip(values, lo[free], hi[free])
+        c = x[:L.n_controller] * scale
+        n_a = problem.n_joints
+        bdc = c[2 * n_a + 3:].reshape(-1, n_a)
+        bdc /= np.maximum(bdc.sum(axis=1, keepdims=True), 1e-9)  # sum to one per phase
+        c[2 * n_a + 3:] = bdc.ravel()
+        r = x[L.controller.stop - L.controller.start:].reshape(-1, n_a).T
+        run = loop.run(x0, 2 * period, c, FourierGait(tuple(model.actuated), r, period),
+                       model.default_parameters)
+        if run["fall_time"] is not None:
+            return FALL_PENALTY + 2 * period - run["fall_time"]
+        second = run["t"] >= period
+        t, q = run["t"][second], run["x"][:, second]
+        if data_angles is None:
+            data_angles = data.select(model.actuated).sample(t)
+        error = np.rad2deg(q[joints] - data_angles)
+        power = np.abs(run["tau"][:, second] * q[model.n_coordinates + joints])
+        return (weights.tracking * np.mean(np.sum(error ** 2, axis=0))
+                + weights.energy * np.mean(np.sum(power, axis=0)))
+
+    start = time.perf_counter()
+    first = objective(x_start[free])
+    search = cma.CMAEvolutionStrategy(x_start[free], 0.05, {
+        "bounds": [lo[free], hi[free]], "seed": seed, "verbose": -9,
+        "maxfevals": evaluations})
+    while not search.stop():
+        candidates = search.ask()
+        search.tell(candidates, [objective(v) for v in candidates])
+    wall = time.perf_counter() - start
+    return {"wall_time": wall, "objective": float(search.result.fbest),
+            "start_objective": float(first), "evaluations": int(search.result.evaluations),
+            "peak_memory_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
+
+
+def run_optimize_benchmark(max_iter: int = 400, evaluations: int = 600) -> dict:
+    colloc = time_collocation(max_iter)
+    search = time_cma(evaluations)
+    print("tuning benchmark (same objective J, same variables, started from the baseline):")
+    header = f"{'method':<44}{'wall s':>9}{'peak MB':>9}{'final J':>11}"
+    print(header)
+    print("-" * len(header))
+    print(f"{'collocation + Ipopt, ' + str(max_iter) + ' iterations':<44}"
+          f"{colloc['wall_time']:>9.1f}{colloc['peak_memory_mb']:>9.0f}"
+          f"{colloc['objective']:>11.4g}   ({colloc['status']})")
+    print(f"{'CMA-ES over simulations, ' + str(search['evaluations']) + ' runs':<44}"
+          f"{search['wall_time']:>9.1f}{search['peak_memory_mb']:>9.0f}"
+          f"{search['objective']:>11.4g}   (start J {search['start_objective']:.4g})")
+    print("(the paper: about 24 h of genetic algorithm; CMA-ES's J is measured on a simulated "
+          "second cycle, the collocation's on its periodic cycle)")
+    return {"collocation": colloc, "cma": search}
