@@ -56,7 +56,7 @@ class Weights:
     absolute joint power."""
 
     tracking: float = 1.0
-    energy: float = 0.01
+    energy: float = 0.1
 
 
 @dataclass(frozen=True)

@@ -17,11 +17,19 @@ from ..controller.parameters import ControllerParameters
 from ..controller.reference import FourierGait
 from .problem import GaitProblem
 
+# With the L-BFGS Hessian, Ipopt drives the constraint violation to 1e-9 and the objective
+# to a standstill, but its scaled dual infeasibility stays near 1 on this problem (the
+# contact law's friction has a kink; measured, see README). The acceptable-level stop
+# therefore asks for feasibility (1e-6) and an objective that changed by less than 1e-6
+# (relative) for 15 consecutive iterations; Ipopt then reports Solved_To_Acceptable_Level.
 DEFAULT_OPTIONS = {
     "ipopt.tol": 1e-6,
     "ipopt.constr_viol_tol": 1e-6,
-    "ipopt.acceptable_tol": 1e-4,
-    "ipopt.acceptable_iter": 10,
+    "ipopt.acceptable_tol": 1e2,
+    "ipopt.acceptable_constr_viol_tol": 1e-6,
+    "ipopt.acceptable_obj_change_tol": 1e-6,
+    "ipopt.acceptable_iter": 15,
+    "ipopt.limited_memory_max_history": 30,
     "ipopt.max_iter": 3000,
     "ipopt.nlp_scaling_method": "gradient-based",
     "ipopt.mu_strategy": "adaptive",

@@ -66,7 +66,7 @@ def test_controller_file_round_trip_with_reference_and_state(model, tmp_path):
 
 
 def test_weight_files(tmp_path):
-    assert load_weights() == Weights(tracking=1.0, energy=0.01)
+    assert load_weights() == Weights()  # the file and the code's default agree
     bad = tmp_path / "w.toml"
     bad.write_text("[objective]\ntracking = 1.0\nenergy = -2\n")
     with pytest.raises(ControllerFileError, match=r"w\.toml: objective\.energy = -2"):
