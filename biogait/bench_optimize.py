@@ -13,6 +13,7 @@ FALL_PENALTY plus the time it left), for a fixed number of simulations.
 from __future__ import annotations
 
 import json
+import re
 import resource
 import subprocess
 import sys
@@ -38,8 +39,10 @@ def time_collocation(max_iter: int) -> dict:
     last = [line for line in process.stdout.splitlines() if "Objective..." in line]
     objective = metrics["objective"] if metrics else (
         float(last[-1].split()[-1]) if last else float("nan"))
+    failed = re.search(r"Ipopt (\S+)", process.stderr)
+    status = metrics["status"] if metrics else (failed.group(1) if failed else "error")
     return {"wall_time": wall, "peak_memory_mb": peak_mb, "objective": objective,
-            "status": metrics["status"] if metrics else process.stderr.strip()[-120:]}
+            "status": status}
 
 
 def time_cma(evaluations: int, seed: int = 1) -> dict:
@@ -95,9 +98,12 @@ def time_cma(evaluations: int, seed: int = 1) -> dict:
 
     start = time.perf_counter()
     first = objective(x_start[free])
-    search = cma.CMAEvolutionStrategy(x_start[free], 0.05, {
+    # steps: 100 s⁻² on gains (scaled by 1000), 0.05 on BDCs, 0.3° on reference coefficients
+    steps = np.r_[np.full(L.n_controller, 0.05), np.full(x_start.size - L.n_controller, 0.005)]
+    steps[:2 * problem.n_joints + 2] = 0.1
+    search = cma.CMAEvolutionStrategy(x_start[free], 1.0, {
         "bounds": [lo[free], hi[free]], "seed": seed, "verbose": -9,
-        "maxfevals": evaluations})
+        "maxfevals": evaluations, "CMA_stds": steps[free]})
     while not search.stop():
         candidates = search.ask()
         search.tell(candidates, [objective(v) for v in candidates])
