@@ -223,6 +223,30 @@ def cmd_simulate(args) -> int:
     return 0
 
 
+def cmd_export_osim(args) -> int:
+    """Write the model as an OpenSim model, in a worker process (OpenSim and CasADi cannot
+    share one), to a temporary name renamed into place."""
+    from .codegen.model_file import load_model
+    from .opensim_worker import run_task
+
+    path = _model_path(args)
+    load_model(path)  # bad model files fail here, with one line
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    scratch = out.with_name(f".{out.name}.tmp")
+    try:
+        answer = run_task("export_osim", {"model_file": str(path), "out": str(scratch)})
+        scratch.replace(out)
+    finally:
+        scratch.unlink(missing_ok=True)
+    warnings = [line for line in answer["log"] if "[warning]" in line or "[error]" in line]
+    for line in warnings:
+        print(line, file=sys.stderr)
+    print(f"{out}: OpenSim {answer['opensim_version']} model of {path.name}"
+          f"{' (with warnings)' if warnings else ', loads without warnings'}")
+    return 0
+
+
 GUESSES = ("default", "halved", "uniform")
 ROBUST_FORCES = (150.0, -150.0)  # N, the push scenarios of `optimize --robust`
 
@@ -497,6 +521,16 @@ def build_parser() -> argparse.ArgumentParser:
                    help="print every Nth Ipopt iteration")
     p.add_argument("--out", metavar="DIR", default="results/optimize")
     p.set_defaults(run=cmd_optimize)
+
+    p = sub.add_parser("export-osim", help="write the model as an OpenSim model (.osim)",
+                       description="Bodies with mass, centre of mass and inertia, a planar "
+                       "joint for the base, pin joints, the contact spheres as "
+                       "SmoothSphereHalfSpaceForce against a ground half-space and coordinate "
+                       "actuators on the joints; coordinate names and signs as biogait's. "
+                       "Runs OpenSim in a worker process.")
+    p.add_argument("--model", metavar="FILE", help="model file (default: the shipped one)")
+    p.add_argument("--out", metavar="MODEL.osim", required=True)
+    p.set_defaults(run=cmd_export_osim)
 
     p = sub.add_parser("demo", help="optimize, then compare baseline and optimized under the "
                        "paper's 150 N push",

@@ -9,6 +9,9 @@ Tasks:
   ``sphere_contact``  OpenSim's SmoothSphereHalfSpaceForce on a sphere at given positions
                       and velocities against level ground (y = 0, solid below): the force
                       on the sphere (fx, fy) and the moment about its centre (mz).
+  ``export_osim``     write a model file as an OpenSim model (.osim), see export_osim.
+  ``osim_dynamics``   Simbody's M, bias, point kinematics and contact forces of an .osim
+                      model at given states, in biogait's coordinate order.
 """
 
 from __future__ import annotations
@@ -34,10 +37,7 @@ def sphere_contact(request: dict) -> dict:
     for radius in sorted({case["radius"] for case in request["cases"]}):
         sphere = osim.ContactSphere(radius, osim.Vec3(0), ball, f"sphere_{len(forces)}")
         model.addContactGeometry(sphere)
-        # the half-space's x axis, rotated by -90 deg about z, points down into the ground
-        ground = osim.ContactHalfSpace(osim.Vec3(0), osim.Vec3(0, 0, -0.5 * math.pi),
-                                       model.getGround(), f"floor_{len(forces)}")
-        model.addContactGeometry(ground)
+        ground = _ground_half_space(osim, model, f"floor_{len(forces)}")
         force = osim.SmoothSphereHalfSpaceForce(f"contact_{len(forces)}", sphere, ground)
         for name, value in constants.items():
             getattr(force, f"set_{name}")(value)
@@ -59,22 +59,168 @@ def sphere_contact(request: dict) -> dict:
     return {"wrenches": results, "opensim_version": osim.GetVersion()}
 
 
-TASKS = {"sphere_contact": sphere_contact}
+def _ground_half_space(osim, model, name: str):
+    """Level ground y = 0, solid below: the half-space's x axis (its outward normal is -x)
+    rotated by -90 deg about z points down."""
+    ground = osim.ContactHalfSpace(osim.Vec3(0), osim.Vec3(0, 0, -0.5 * math.pi),
+                                   model.getGround(), name)
+    model.addContactGeometry(ground)
+    return ground
+
+
+def build_osim(osim, description):
+    """An OpenSim model of a biogait model description (codegen.model_file.Model): bodies
+    with mass, centre of mass and inertia (Izz; Ixx = Iyy = Izz, irrelevant in the plane),
+    a planar joint for the base, pin joints about z at each body's joint (so angles and
+    signs are biogait's), the contact spheres as SmoothSphereHalfSpaceForce against the
+    ground half-space, and a coordinate actuator on every joint."""
+    model = osim.Model()
+    model.setName(description.name)
+    model.setGravity(osim.Vec3(0, -description.gravity, 0))
+    bodies = {}
+    for b in description.bodies:
+        body = osim.Body(b.name, b.mass, osim.Vec3(b.com[0], b.com[1], 0),
+                         osim.Inertia(b.inertia, b.inertia, b.inertia))
+        model.addBody(body)
+        bodies[b.name] = body
+        if b.parent is None:
+            joint = osim.PlanarJoint(f"{b.name}_base", model.getGround(), body)
+            names = (description.base.rotation, description.base.x, description.base.y)
+            for i, name in enumerate(names):
+                joint.upd_coordinates(i).setName(name)
+        else:
+            x, y = b.joint_in_parent
+            joint = osim.PinJoint(f"{b.joint}_joint", bodies[b.parent], osim.Vec3(x, y, 0),
+                                  osim.Vec3(0), body, osim.Vec3(0), osim.Vec3(0))
+            joint.upd_coordinates(0).setName(b.joint)
+            joint.upd_coordinates(0).setRangeMin(-math.pi)
+            joint.upd_coordinates(0).setRangeMax(math.pi)
+        model.addJoint(joint)
+    if any(pt.radius is not None for pt in description.points):
+        ground = _ground_half_space(osim, model, "ground_contact")
+    for pt in description.points:
+        if pt.radius is None:
+            continue
+        sphere = osim.ContactSphere(pt.radius, osim.Vec3(pt.position[0], pt.position[1], 0),
+                                    bodies[pt.body], f"{pt.name}_sphere")
+        model.addContactGeometry(sphere)
+        force = osim.SmoothSphereHalfSpaceForce(f"{pt.name}_contact", sphere, ground)
+        for name, value in vars(description.contact).items():
+            getattr(force, f"set_{name}")(value)
+        model.addForce(force)
+    for b in description.bodies:
+        if b.parent is not None:
+            actuator = osim.CoordinateActuator(b.joint)
+            actuator.setName(f"{b.joint}_torque")
+            actuator.setOptimalForce(1.0)
+            model.addForce(actuator)
+    model.finalizeConnections()
+    return model
+
+
+def export_osim(request: dict) -> dict:
+    import opensim as osim
+
+    from .codegen.model_file import load_model
+
+    model = build_osim(osim, load_model(request["model_file"]))
+    model.initSystem()
+    model.printToXML(request["out"])
+    osim.Model(request["out"]).initSystem()  # loads back (its log goes to the caller)
+    return {"out": request["out"], "opensim_version": osim.GetVersion()}
+
+
+def osim_dynamics(request: dict) -> dict:
+    """At each state (q, q̇ in biogait's ``coordinates`` order): M, the bias h (Coriolis,
+    centrifugal and gravity: inverse dynamics at zero acceleration with contact off), the
+    position and velocity of each named point (a contact sphere's centre or a body
+    station; those with a ``radius`` are the contact spheres, in the order of the model),
+    and each sphere's contact wrench about its centre."""
+    import opensim as osim
+
+    model = osim.Model(request["osim"])
+    state = model.initSystem()
+    coordinates = [model.getCoordinateSet().get(name) for name in request["coordinates"]]
+    # the mobility (u) index of each coordinate, found by setting its speed alone
+    u_index = []
+    for coordinate in coordinates:
+        for other in coordinates:
+            other.setSpeedValue(state, 0.0)
+        coordinate.setSpeedValue(state, 1.0)
+        u = state.getU()
+        u_index.append(max(range(u.size()), key=lambda i: abs(u.get(i))))
+    contacts = [model.getForceSet().get(i) for i in range(model.getForceSet().getSize())
+                if model.getForceSet().get(i).getConcreteClassName() ==
+                "SmoothSphereHalfSpaceForce"]
+    points = []
+    for point in request["points"]:
+        body = model.getBodySet().get(point["body"])
+        points.append((body, osim.Vec3(point["position"][0], point["position"][1], 0)))
+    matter = model.getMatterSubsystem()
+    solver = osim.InverseDynamicsSolver(model)
+    n = len(coordinates)
+    results = []
+    for q, qd in request["states"]:
+        for coordinate, value, speed in zip(coordinates, q, qd):
+            coordinate.setValue(state, value, False)
+            coordinate.setSpeedValue(state, speed)
+        model.realizeAcceleration(state)
+        M = osim.Matrix()
+        matter.calcM(state, M)
+        mass = [[M.get(u_index[i], u_index[j]) for j in range(n)] for i in range(n)]
+        positions, velocities = [], []
+        for body, station in points:
+            p = body.findStationLocationInGround(state, station)
+            v = body.findStationVelocityInGround(state, station)
+            positions.append([p.get(0), p.get(1)])
+            velocities.append([v.get(0), v.get(1)])
+        wrenches = []
+        spheres = [i for i, point in enumerate(request["points"]) if point.get("radius")]
+        for force, i in zip(contacts, spheres):
+            values = force.getRecordValues(state)  # force, then torque about the body origin
+            fx, fy, mz = values.get(0), values.get(1), values.get(5)
+            origin = points[i][0].findStationLocationInGround(state, osim.Vec3(0))
+            rx, ry = positions[i][0] - origin.get(0), positions[i][1] - origin.get(1)
+            wrenches.append([fx, fy, mz - (rx * fy - ry * fx)])  # about the sphere centre
+        for force in contacts:
+            force.setAppliesForce(state, False)
+        zero = osim.Vector(state.getNU(), 0.0)
+        tau = solver.solve(state, zero)
+        for force in contacts:
+            force.setAppliesForce(state, True)
+        results.append({"M": mass, "bias": [tau.get(u_index[i]) for i in range(n)],
+                        "positions": positions, "velocities": velocities,
+                        "wrenches": wrenches})
+    return {"states": results, "opensim_version": osim.GetVersion()}
+
+
+TASKS = {"sphere_contact": sphere_contact, "export_osim": export_osim,
+         "osim_dynamics": osim_dynamics}
+
+
+RESULT_MARK = "biogait-result: "
 
 
 def run_task(task: str, request: dict, timeout: float = 300) -> dict:
-    """Run ``task`` in a fresh Python process (OpenSim imported there only)."""
+    """Run ``task`` in a fresh Python process (OpenSim imported there only). The answer's
+    ``log`` holds what OpenSim printed."""
     result = subprocess.run([sys.executable, "-m", "biogait.opensim_worker", task],
                             input=json.dumps(request), capture_output=True, text=True,
                             timeout=timeout)
     if result.returncode != 0:
         raise RuntimeError(f"OpenSim worker task {task!r} failed:\n{result.stderr.strip()}")
-    return json.loads(result.stdout)
+    lines = [line for line in result.stdout.splitlines() if line.startswith(RESULT_MARK)]
+    if not lines:
+        raise RuntimeError(f"OpenSim worker task {task!r} returned nothing:\n{result.stdout}")
+    answer = json.loads(lines[-1][len(RESULT_MARK):])
+    answer["log"] = [line for line in result.stdout.splitlines() + result.stderr.splitlines()
+                     if line and not line.startswith(RESULT_MARK)]
+    return answer
 
 
 def main() -> int:
     task = sys.argv[1]
-    print(json.dumps(TASKS[task](json.load(sys.stdin))))
+    print(RESULT_MARK + json.dumps(TASKS[task](json.load(sys.stdin))))  # OpenSim logs too
     return 0
 
 
