@@ -20,10 +20,6 @@ Held-torque bound. With torques held for Δt = 1 ms, a joint under q̈ = −Λp 
 stable only if Λp Δt / 2 < Λd < 2 / Δt (the Jury conditions of the sampled double
 integrator). The NLP keeps Λp Δt ≤ Λd ≤ HELD_DAMPING_LIMIT / Δt, and Λd_u likewise (its
 balance term reaches the joints through BDCs ≤ 1); the baseline's largest Λd Δt is 1.94.
-Damping. Each joint's loop e'' = −Λp e − Λd e' is kept at least critically damped,
-Λd² ≥ 4 ζ² Λp with ζ = DAMPING_RATIO_MIN (the baseline's ratios are 2.3–21): without it
-the energy term drives Λd to the sampling bound (ζ ≈ 0.04 at the ankles) and the
-collocated cycle is orbitally unstable.
 
 Everything that runs per collocation point is one CasADi function (state, time, c, r) →
 (ẋ, integrands), generated to C with its Jacobian, compiled once (cached) and mapped over
@@ -52,7 +48,6 @@ GAIN_SCALE = 1e3  # gains are optimized in units of 1000 s⁻² or s⁻¹
 CONTROL_PERIOD = 1e-3  # s, the held-torque controller's period
 HELD_DAMPING_LIMIT = 1.95  # largest Λd Δt (2 is the edge of stability)
 REFERENCE_RMS_LIMIT = 0.8  # deg, largest RMS distance of a joint from its reference
-DAMPING_RATIO_MIN = 1.0  # least damping ratio Λd / (2 √Λp) of every joint's servo loop
 
 
 @dataclass(frozen=True)
@@ -268,13 +263,12 @@ class GaitProblem:
         return times, steps, derivative
 
     def _held_bounds(self, c):
-        """≤ 0 rows: Λp Δt − Λd and Λd Δt − HELD_DAMPING_LIMIT per joint, the latter for
-        Λd_u, and the damping bound 4 ζ² Λp − Λd² per joint (in units of 10⁶ s⁻²)."""
+        """≤ 0 rows: Λp Δt − Λd and Λd Δt − HELD_DAMPING_LIMIT per joint, and the latter
+        for Λd_u."""
         n_a = self.n_joints
         kp, kd, kd_tilt = c[:n_a], c[n_a:2 * n_a], c[2 * n_a + 1]
         return ca.vertcat(kp * CONTROL_PERIOD - kd, kd * CONTROL_PERIOD - HELD_DAMPING_LIMIT,
-                          kd_tilt * CONTROL_PERIOD - HELD_DAMPING_LIMIT,
-                          (4 * DAMPING_RATIO_MIN ** 2 * kp - kd ** 2) / GAIN_SCALE ** 2)
+                          kd_tilt * CONTROL_PERIOD - HELD_DAMPING_LIMIT)
 
     def free_bdc(self) -> np.ndarray:
         """Mask of the BDC entries that may be nonzero: hips and ankles of a leg in stance."""
