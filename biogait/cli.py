@@ -247,6 +247,27 @@ def cmd_export_osim(args) -> int:
     return 0
 
 
+def cmd_import_osim(args) -> int:
+    """Turn a planar OpenSim model into a model file (checked by loading it back)."""
+    from .codegen.model_file import load_model
+    from .osim_import import import_osim
+
+    text = import_osim(args.osim)
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    scratch = out.with_name(f".{out.name}.tmp")
+    try:
+        scratch.write_text(text)
+        description = load_model(scratch)  # the generator must accept it
+        scratch.replace(out)
+    finally:
+        scratch.unlink(missing_ok=True)
+    print(f"{out}: {description.name}, {len(description.bodies)} bodies, "
+          f"{len(description.coordinates)} coordinates, {len(description.points)} points "
+          f"(next: biogait regenerate --model {out})")
+    return 0
+
+
 GUESSES = ("default", "halved", "uniform")
 ROBUST_FORCES = (150.0, -150.0)  # N, the push scenarios of `optimize --robust`
 
@@ -532,6 +553,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", metavar="MODEL.osim", required=True)
     p.set_defaults(run=cmd_export_osim)
 
+    p = sub.add_parser("import-osim", help="turn a planar OpenSim model into a model file",
+                       description="Reads the .osim XML: a planar base joint, pin joints, "
+                       "contact spheres and markers as points; locked coordinates and welded "
+                       "bodies are merged into their parents (parallel-axis theorem). A model "
+                       "that cannot be represented fails with one line naming the joint.")
+    p.add_argument("osim", metavar="MODEL.osim")
+    p.add_argument("--out", metavar="MODEL.toml", required=True)
+    p.set_defaults(run=cmd_import_osim)
+
     p = sub.add_parser("demo", help="optimize, then compare baseline and optimized under the "
                        "paper's 150 N push",
                        description="Runs `biogait optimize` with the defaults, then simulates "
@@ -565,11 +595,12 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     from .codegen.model_file import ModelFileError
     from .controller.parameters import ControllerFileError
+    from .osim_import import OsimImportError
 
     args = build_parser().parse_args(argv)
     try:
         return args.run(args)
-    except (ModelFileError, ControllerFileError, UsageError) as err:
+    except (ModelFileError, ControllerFileError, OsimImportError, UsageError) as err:
         print(f"biogait: error: {err}", file=sys.stderr)
         return 2
 

@@ -73,7 +73,8 @@ def build_osim(osim, description):
     with mass, centre of mass and inertia (Izz; Ixx = Iyy = Izz, irrelevant in the plane),
     a planar joint for the base, pin joints about z at each body's joint (so angles and
     signs are biogait's), the contact spheres as SmoothSphereHalfSpaceForce against the
-    ground half-space, and a coordinate actuator on every joint."""
+    ground half-space, every other point as a marker, and a coordinate actuator on every
+    joint."""
     model = osim.Model()
     model.setName(description.name)
     model.setGravity(osim.Vec3(0, -description.gravity, 0))
@@ -99,7 +100,9 @@ def build_osim(osim, description):
     if any(pt.radius is not None for pt in description.points):
         ground = _ground_half_space(osim, model, "ground_contact")
     for pt in description.points:
-        if pt.radius is None:
+        if pt.radius is None:  # a plain point (such as the push point): a marker
+            model.addMarker(osim.Marker(pt.name, bodies[pt.body],
+                                        osim.Vec3(pt.position[0], pt.position[1], 0)))
             continue
         sphere = osim.ContactSphere(pt.radius, osim.Vec3(pt.position[0], pt.position[1], 0),
                                     bodies[pt.body], f"{pt.name}_sphere")

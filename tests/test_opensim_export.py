@@ -78,3 +78,71 @@ def test_simbody_agrees_with_the_generated_model(model, exported):
         assert np.abs(ours - np.array(theirs["wrenches"])).max() <= 1e-9 * scale
         in_contact += np.abs(ours[:, 1]).max() > 10
     assert in_contact >= 5  # the contact forces were really compared
+
+
+def test_round_trip_export_import_regenerate(model, exported, tmp_path):
+    """export-osim, import-osim, regenerate: the same dynamics to 1e-12 (coordinates
+    matched by name; the imported file orders them from the tree)."""
+    from biogait.model import load
+
+    toml = tmp_path / "round_trip.toml"
+    assert main(["import-osim", str(exported), "--out", str(toml)]) == 0
+    assert main(["regenerate", "--model", str(toml), "--out", str(tmp_path / "gen")]) == 0
+    again = load(model.name, tmp_path / "gen")
+    order = [again.coordinates.index(c) for c in model.coordinates]
+    rng = np.random.default_rng(11)
+    for _ in range(20):
+        q, qd = rng.uniform(-1, 1, model.n_coordinates), rng.uniform(-2, 2, model.n_coordinates)
+        q2, qd2 = np.zeros_like(q), np.zeros_like(qd)
+        q2[order], qd2[order] = q, qd
+        M = np.array(model["mass_matrix"](q, model.default_parameters))
+        M2 = np.array(again["mass_matrix"](q2, again.default_parameters))[np.ix_(order, order)]
+        h = np.array(model["bias"](q, qd, model.default_parameters)).ravel()
+        h2 = np.array(again["bias"](q2, qd2, again.default_parameters)).ravel()[order]
+        np.testing.assert_allclose(M2, M, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(h2, h, rtol=1e-12, atol=1e-11)
+    assert sorted(again.point_names) == sorted(model.point_names)
+
+
+def test_welded_body_is_merged_by_the_parallel_axis_theorem(model, exported, tmp_path):
+    """Locking the right ankle welds the foot to the shank: one body fewer, same total
+    mass, and the merged inertia about the merged centre of mass."""
+    text = exported.read_text().replace(
+        '<Coordinate name="ankle_angle_r">', '<Coordinate name="ankle_angle_r">'
+        "<locked>true</locked>")
+    locked = tmp_path / "locked.osim"
+    locked.write_text(text)
+    toml = tmp_path / "locked.toml"
+    assert main(["import-osim", str(locked), "--out", str(toml)]) == 0
+    from biogait.codegen.model_file import load_model
+    from biogait.model import model_file
+
+    merged = load_model(toml)
+    original = load_model(model_file())
+    assert len(merged.bodies) == len(original.bodies) - 1
+    assert "ankle_angle_r" not in merged.coordinates
+    assert sum(b.mass for b in merged.bodies) == pytest.approx(sum(b.mass for b in
+                                                                   original.bodies))
+    shank = next(b for b in merged.bodies if b.name == "shank_r")
+    s, f = (next(b for b in original.bodies if b.name == n) for n in ("shank_r", "foot_r"))
+    ox, oy = f.joint_in_parent
+    com = ((s.mass * np.array(s.com) + f.mass * (np.array(f.com) + [ox, oy]))
+           / (s.mass + f.mass))
+    np.testing.assert_allclose(shank.com, com, atol=1e-12)
+    expected = (s.inertia + s.mass * np.sum((np.array(s.com) - com) ** 2) + f.inertia
+                + f.mass * np.sum((np.array(f.com) + [ox, oy] - com) ** 2))
+    assert shank.inertia == pytest.approx(expected, rel=1e-12)
+
+
+def test_unrepresentable_joint_fails_naming_it(exported, tmp_path, capsys):
+    text = exported.read_text()
+    start = text.index('<PinJoint name="knee_angle_l_joint">')
+    end = text.index("</PinJoint>", start) + len("</PinJoint>")
+    ball = text[start:end].replace("PinJoint", "BallJoint")
+    bad = tmp_path / "ball.osim"
+    bad.write_text(text[:start] + ball + text[end:])
+    out = tmp_path / "ball.toml"
+    assert main(["import-osim", str(bad), "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "joint knee_angle_l_joint" in err and "BallJoint" in err
+    assert len(err.splitlines()) == 1 and not out.exists()
