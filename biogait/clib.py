@@ -76,6 +76,20 @@ def compile_cached(sources: list[Path], output_name: str, flags: tuple[str, ...]
     return target
 
 
+def compile_casadi(functions, name: str) -> Path:
+    """Generate C for CasADi ``functions`` into one file, compile it to a shared library
+    (cached by hash) and return its path (load a function back with ``casadi.external``,
+    or call it through ctypes with CasADi's C API)."""
+    import casadi as ca
+
+    with tempfile.TemporaryDirectory() as scratch:
+        generator = ca.CodeGenerator(f"{name}.c")
+        for function in functions:
+            generator.add(function)
+        generator.generate(scratch + "/")
+        return compile_cached([Path(scratch) / f"{name}.c"], f"lib{name}.so", CFLAGS + ("-lm",))
+
+
 def shared_library(model: GeneratedModel) -> Path:
     """Path of the compiled shared library of ``model`` (built if needed)."""
     return compile_cached([model.c_source], f"lib{model.name}.so", CFLAGS + ("-lm",))

@@ -15,14 +15,12 @@ runs without Python; Python only checks for a fall between chunks.
 
 from __future__ import annotations
 
-import tempfile
 from dataclasses import dataclass
-from pathlib import Path
 
 import casadi as ca
 import numpy as np
 
-from ..clib import CFLAGS, compile_cached
+from ..clib import compile_casadi
 from ..model import GeneratedModel
 from .contact import LevelGround, contact_constants, sphere_wrench
 from .control_law import BALANCE_SIGN, control_torque
@@ -196,14 +194,8 @@ class ClosedLoop:
 
 
 def _compiled(function: ca.Function, name: str) -> ca.Function:
-    """Generate C for ``function``, compile it (cached by hash) and load it back."""
-    with tempfile.TemporaryDirectory() as scratch:
-        generator = ca.CodeGenerator(f"{name}.c")
-        generator.add(function)
-        generator.generate(scratch + "/")
-        source = Path(scratch) / f"{name}.c"
-        library = compile_cached([source], f"lib{name}.so", CFLAGS + ("-lm",))
-    return ca.external(function.name(), str(library))
+    """``function`` generated to C, compiled (cached by hash) and loaded back."""
+    return ca.external(function.name(), str(compile_casadi([function], name)))
 
 
 def initial_state(model: GeneratedModel, reference: FourierGait, tilt: float,

@@ -28,14 +28,12 @@ the points; the NLP is built once from it.
 
 from __future__ import annotations
 
-import tempfile
 from dataclasses import dataclass
-from pathlib import Path
 
 import casadi as ca
 import numpy as np
 
-from ..clib import CFLAGS, compile_cached
+from ..clib import compile_casadi
 from ..controller.parameters import PHASES, SWING_LEG, parameter_count
 from ..controller.reference import FourierGait, fourier_basis
 from ..controller.simulation import TILT_LIMITS, closed_loop_functions
@@ -143,14 +141,7 @@ def point_function(model: GeneratedModel, data: FourierGait, harmonics: int, per
 
 def compiled(function: ca.Function) -> ca.Function:
     """``function`` and its Jacobian generated to C, compiled (cached by hash), loaded."""
-    with tempfile.TemporaryDirectory() as scratch:
-        name = f"biogait_{function.name()}"
-        generator = ca.CodeGenerator(f"{name}.c")
-        generator.add(function)
-        generator.add(function.jacobian())
-        generator.generate(scratch + "/")
-        library = compile_cached([Path(scratch) / f"{name}.c"], f"lib{name}.so",
-                                 CFLAGS + ("-lm",))
+    library = compile_casadi([function, function.jacobian()], f"biogait_{function.name()}")
     return ca.external(function.name(), str(library))
 
 
