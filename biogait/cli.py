@@ -192,8 +192,16 @@ def cmd_simulate(args) -> int:
     else:
         x0 = initial_state(model, reference, controller.tilt_target, args.speed, args.sinkage)
     push = Push(args.push, args.push_start, args.push_duration)
-    run = loop.run(x0, duration, controller.vector(), reference, model.default_parameters, push,
-                   progress=_progress("simulating"))
+    if args.plant == "opensim":
+        from .controller.opensim_plant import run_opensim_plant
+
+        if push.force or args.mode != "held":
+            raise UsageError("--plant opensim: held torques only, and no push yet")
+        print(f"OpenSim plant: {duration:.2f} s at 1 kHz in a worker process ...")
+        run = run_opensim_plant(model, x0, duration, controller.vector(), reference)
+    else:
+        run = loop.run(x0, duration, controller.vector(), reference, model.default_parameters,
+                       push, progress=_progress("simulating"))
     wall = time.perf_counter() - built
     nominal = None
     if push.force:  # the unpushed run, whose tilt and speed bands define recovery
@@ -202,6 +210,7 @@ def cmd_simulate(args) -> int:
     summary = metrics(model, run, data, reference, duration, push, nominal)
     summary.update({
         "wall_time": wall, "build_time": built - start, "mode": args.mode,
+        "plant": args.plant,
         "reference": reference_name, "push": vars(push),
         "controller_file": str(args.params or BASELINE), "controller": controller.vector().tolist(),
         "model": model.name, "model_file_sha256": model.manifest["model_file_sha256"],
@@ -486,6 +495,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--mode", choices=["held", "continuous"], default="held",
                    help="controller updated at 1 kHz with torques held (default), or "
                    "evaluated at every integration stage")
+    p.add_argument("--plant", choices=["biogait", "opensim"], default="biogait",
+                   help="forward dynamics: our compiled model (default) or OpenSim's, the "
+                   "controller compiled and called from an OpenSim worker (held torques)")
     p.add_argument("--push", type=float, default=0.0, metavar="N",
                    help="horizontal push on the trunk point, N (+ forward)")
     p.add_argument("--push-start", type=float, default=1.5, metavar="S")

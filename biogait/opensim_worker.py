@@ -12,6 +12,7 @@ Tasks:
   ``export_osim``     write a model file as an OpenSim model (.osim), see export_osim.
   ``osim_dynamics``   Simbody's M, bias, point kinematics and contact forces of an .osim
                       model at given states, in biogait's coordinate order.
+  ``opensim_plant``   our compiled controller driving OpenSim's forward dynamics.
 """
 
 from __future__ import annotations
@@ -197,8 +198,92 @@ def osim_dynamics(request: dict) -> dict:
     return {"states": results, "opensim_version": osim.GetVersion()}
 
 
+class CasadiCFunction:
+    """A CasADi-generated C function called through ctypes (CasADi's C API), so the
+    worker runs our compiled controller without importing casadi."""
+
+    def __init__(self, library: str, name: str, input_sizes, output_sizes):
+        import ctypes
+
+        self.ct = ctypes
+        lib = ctypes.CDLL(library)
+        self.function = getattr(lib, name)
+        sizes = [ctypes.c_longlong() for _ in range(4)]
+        getattr(lib, f"{name}_work")(*[ctypes.byref(v) for v in sizes])
+        n_arg, n_res, n_iw, n_w = (v.value for v in sizes)
+        self.inputs = [(ctypes.c_double * max(n, 1))() for n in input_sizes]
+        self.outputs = [(ctypes.c_double * max(n, 1))() for n in output_sizes]
+        self.arg = (ctypes.POINTER(ctypes.c_double) * max(n_arg, 1))(*[
+            ctypes.cast(a, ctypes.POINTER(ctypes.c_double)) for a in self.inputs])
+        self.res = (ctypes.POINTER(ctypes.c_double) * max(n_res, 1))(*[
+            ctypes.cast(r, ctypes.POINTER(ctypes.c_double)) for r in self.outputs])
+        self.iw = (ctypes.c_longlong * max(n_iw, 1))()
+        self.w = (ctypes.c_double * max(n_w, 1))()
+
+    def __call__(self, *values):
+        for buffer, value in zip(self.inputs, values):
+            for i, v in enumerate(value):
+                buffer[i] = v
+        if self.function(self.arg, self.res, self.iw, self.w, 0):
+            raise RuntimeError("the compiled controller failed")
+        return [list(out) for out in self.outputs]
+
+
+def opensim_plant(request: dict) -> dict:
+    """Our controller (a CasADi-generated C library, ``outputs(x, t, c, r, p, push)``)
+    against OpenSim's forward dynamics: the torques computed every ``control_period`` from
+    OpenSim's state and held (actuator overrides) while OpenSim's integrator runs to the
+    next update, as the paper did. Returns the states at every update."""
+    import time
+
+    import opensim as osim
+
+    osim.Logger.setLevelString("warn")  # not ten lines per control period
+    model = osim.Model(request["osim"])
+    actuators = [osim.CoordinateActuator.safeDownCast(model.getForceSet().get(f"{j}_torque"))
+                 for j in request["actuated"]]
+    state = model.initSystem()
+    for actuator in actuators:
+        actuator.overrideActuation(state, True)
+    coordinates = [model.getCoordinateSet().get(name) for name in request["coordinates"]]
+    n = len(coordinates)
+    x0 = request["x0"]
+    for i, coordinate in enumerate(coordinates):
+        coordinate.setValue(state, x0[i], False)
+        coordinate.setSpeedValue(state, x0[n + i])
+    controller = CasadiCFunction(request["library"], request["function"],
+                                 request["input_sizes"], request["output_sizes"])
+    c, r, p, push = request["c"], request["r"], request["p"], request["push"]
+    dt, steps = request["control_period"], request["steps"]
+    states, torques = [], []
+    fall_time = None
+    start = time.perf_counter()
+    t = 0.0
+    for k in range(steps):
+        x = [co.getValue(state) for co in coordinates] + \
+            [co.getSpeedValue(state) for co in coordinates]
+        tilt = x[request["tilt_index"]]
+        if not (request["tilt_limits"][0] <= tilt <= request["tilt_limits"][1]) or \
+                x[request["height_index"]] < request["min_height"]:
+            fall_time = t
+            break
+        tau = controller(x, [t], c, r, p, push)[0]
+        states.append(x)
+        torques.append(tau)
+        for actuator, value in zip(actuators, tau):
+            actuator.setOverrideActuation(state, value)
+        manager = osim.Manager(model)
+        manager.setIntegratorAccuracy(request["accuracy"])
+        state.setTime(t)
+        manager.initialize(state)
+        t = (k + 1) * dt
+        state = osim.State(manager.integrate(t))  # a copy: the manager's dies with it
+    return {"x": states, "tau": torques, "fall_time": fall_time,
+            "wall_time": time.perf_counter() - start, "opensim_version": osim.GetVersion()}
+
+
 TASKS = {"sphere_contact": sphere_contact, "export_osim": export_osim,
-         "osim_dynamics": osim_dynamics}
+         "osim_dynamics": osim_dynamics, "opensim_plant": opensim_plant}
 
 
 RESULT_MARK = "biogait-result: "

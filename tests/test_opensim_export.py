@@ -146,3 +146,24 @@ def test_unrepresentable_joint_fails_naming_it(exported, tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert "joint knee_angle_l_joint" in err and "BallJoint" in err
     assert len(err.splitlines()) == 1 and not out.exists()
+
+
+def test_opensim_as_the_plant_agrees_with_ours(model):
+    """One gait cycle of the baseline on the consistent reference, our controller at 1 kHz
+    (held) against OpenSim's integrator and against our compiled plant."""
+    from biogait.controller.opensim_plant import run_opensim_plant
+    from biogait.controller.parameters import BASELINE, load_controller
+    from biogait.controller.reference import CONSISTENT_REFERENCE, load_fourier_csv
+    from biogait.controller.simulation import ClosedLoop, reference_state
+
+    reference = load_fourier_csv(CONSISTENT_REFERENCE)
+    c = load_controller(BASELINE, tuple(model.actuated)).vector()
+    x0 = reference_state(model, reference)
+    theirs = run_opensim_plant(model, x0, 1.12, c, reference)
+    ours = ClosedLoop(model).run(x0, 1.12, c, reference, model.default_parameters)
+    assert theirs["fall_time"] is None and theirs["x"].shape == ours["x"].shape
+    a = model.actuated_index
+    assert np.rad2deg(np.abs(theirs["x"][a] - ours["x"][a])).max() < 0.05
+    tx = model.coordinates.index("pelvis_tx")
+    assert abs(theirs["x"][tx, -1] / ours["x"][tx, -1] - 1) < 0.005
+    np.testing.assert_allclose(theirs["tau"], ours["tau"], atol=5.0)

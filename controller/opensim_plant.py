@@ -1,0 +1,57 @@
+"""OpenSim as the plant: our compiled controller against OpenSim's forward dynamics.
+
+The model is exported to an .osim (``export_osim``), the control law (``outputs`` of
+:func:`closed_loop_functions`) generated to C, and both handed to an OpenSim worker process
+(OpenSim and CasADi cannot share one). The worker calls the controller through ctypes every
+control period from OpenSim's state and holds the torques (actuator overrides) while
+OpenSim's integrator (RungeKuttaMerson, ``accuracy``) runs to the next update, as the paper
+did. The result has the shape of :meth:`ClosedLoop.run`'s; the contact wrenches, P_u and
+phases are recomputed here from the states with the same functions.
+"""
+
+from __future__ import annotations
+
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from ..clib import compile_casadi
+from ..model import GeneratedModel, model_file
+from ..opensim_worker import run_task
+from .reference import FourierGait
+from .simulation import MIN_PELVIS_HEIGHT, TILT_LIMITS, closed_loop_functions
+
+ACCURACY = 1e-5  # OpenSim integrator accuracy
+
+
+def run_opensim_plant(model: GeneratedModel, x0, duration: float, c, reference: FourierGait,
+                      control_period: float = 1e-3, accuracy: float = ACCURACY) -> dict:
+    outputs = closed_loop_functions(model, reference.harmonics, reference.period)["outputs"]
+    library = compile_casadi([outputs], "biogait_controller_outputs")
+    r = reference.select(model.actuated).coefficients
+    base = model.manifest["base"]
+    with tempfile.TemporaryDirectory() as scratch:
+        osim_file = Path(scratch) / f"{model.name}.osim"
+        run_task("export_osim", {"model_file": str(model_file(model.name)),
+                                 "out": str(osim_file)})
+        answer = run_task("opensim_plant", {
+            "osim": str(osim_file), "actuated": model.actuated,
+            "coordinates": model.coordinates, "x0": np.asarray(x0, dtype=float).tolist(),
+            "library": str(library), "function": outputs.name(),
+            "input_sizes": [outputs.numel_in(i) for i in range(outputs.n_in())],
+            "output_sizes": [outputs.numel_out(i) for i in range(outputs.n_out())],
+            "c": np.asarray(c, dtype=float).tolist(), "r": r.T.ravel().tolist(),
+            "p": model.default_parameters.tolist(), "push": [0.0, 0.0, 0.0],
+            "control_period": control_period, "steps": int(round(duration / control_period)),
+            "accuracy": accuracy, "tilt_index": model.coordinates.index(base["rotation"]),
+            "height_index": model.coordinates.index(base["y"]),
+            "tilt_limits": list(TILT_LIMITS), "min_height": MIN_PELVIS_HEIGHT,
+        }, timeout=max(600.0, 200 * duration))
+    x = np.array(answer["x"]).T
+    t = control_period * np.arange(x.shape[1])
+    mapped = outputs.map(x.shape[1])
+    tau, f, P_u, phase = (np.array(v) for v in mapped(x, t[None, :], c, r,
+                                                      model.default_parameters, [0, 0, 0]))
+    return {"t": t, "x": x, "tau": tau, "f": f, "P_u": P_u, "phase": phase,
+            "fall_time": answer["fall_time"], "wall_time": answer["wall_time"]}
