@@ -167,3 +167,15 @@ def test_opensim_as_the_plant_agrees_with_ours(model):
     tx = model.coordinates.index("pelvis_tx")
     assert abs(theirs["x"][tx, -1] / ours["x"][tx, -1] - 1) < 0.005
     np.testing.assert_allclose(theirs["tau"], ours["tau"], atol=5.0)
+
+
+def test_kinematic_constraint_fails_naming_it(exported, tmp_path, capsys):
+    text = exported.read_text()
+    at = text.index("<ForceSet")  # a ConstraintSet is a child of Model, like ForceSet
+    constrained = (text[:at] + '<ConstraintSet name="constraintset"><objects>'
+                   '<PointOnLineConstraint name="rail" /></objects></ConstraintSet>' + text[at:])
+    bad = tmp_path / "rail.osim"
+    bad.write_text(constrained)
+    assert main(["import-osim", str(bad), "--out", str(tmp_path / "rail.toml")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "constraint rail" in err and "PointOnLineConstraint" in err
