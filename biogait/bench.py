@@ -64,8 +64,9 @@ def time_casadi_calls(model: GeneratedModel, repeats: int) -> dict[str, float]:
     return {name: 1e9 * _median_seconds(call, 2000, repeats) for name, call in calls.items()}
 
 
-def time_pinocchio(model: GeneratedModel, repeats: int) -> dict[str, float] | None:
-    """Median ns per call of Pinocchio's crba, nonLinearEffects and aba (None if absent)."""
+def time_pinocchio(path: Path, repeats: int) -> dict[str, float] | None:
+    """Median ns per call of Pinocchio's crba, nonLinearEffects and aba on the model file
+    at ``path`` (None if Pinocchio is absent)."""
     try:
         import pinocchio as pin
     except ImportError:
@@ -73,7 +74,7 @@ def time_pinocchio(model: GeneratedModel, repeats: int) -> dict[str, float] | No
     from .codegen.model_file import load_model
     from .pinocchio_model import build_pinocchio
 
-    pm = build_pinocchio(load_model(model_file(model.name)))
+    pm = build_pinocchio(load_model(path))
     data = pm.createData()
     rng = np.random.default_rng(0)
     q, v, tau = (rng.uniform(-1, 1, pm.nv) for _ in range(3))
@@ -89,7 +90,7 @@ def run_model_benchmark(repeats: int = 7, out: Path | None = None) -> dict:
     generation, generation_spread = time_generation(max(3, repeats // 2))
     c_ns = time_c_calls(model, 200_000, repeats)
     casadi_ns = time_casadi_calls(model, repeats)
-    pin_ns = time_pinocchio(model, repeats)
+    pin_ns = time_pinocchio(model_file(model.name), repeats)
     result = {"model": model.name, "regenerate_seconds": generation,
               "regenerate_spread_seconds": generation_spread, "c_ns": c_ns,
               "casadi_python_ns": casadi_ns, "pinocchio_python_ns": pin_ns}

@@ -442,6 +442,11 @@ def cmd_bench(args) -> int:
     if args.only in (None, "simulation"):
         run_simulation_benchmark(repeats=args.repeats)
         print()
+    if args.only in (None, "scaling"):
+        from .bench_scaling import run_scaling_benchmark
+
+        run_scaling_benchmark(repeats=args.repeats)
+        print()
     if args.only in (None, "optimize"):
         run_optimize_benchmark(max_iter=args.max_iter, evaluations=args.evaluations)
     return 0
@@ -592,10 +597,11 @@ def build_parser() -> argparse.ArgumentParser:
                        "on the same model; then wall time per simulated gait cycle of the "
                        "closed loop beside MuJoCo on the same model, all in the same run.")
     p.add_argument("--repeats", type=int, default=7, help="timing repeats (median reported)")
-    p.add_argument("--only", choices=["model", "simulation", "optimize"],
+    p.add_argument("--only", choices=["model", "simulation", "scaling", "optimize"],
                    help="run one benchmark: the model functions vs Pinocchio, the "
-                   "closed-loop simulation vs MuJoCo, or the collocation solve vs CMA-ES "
-                   "over simulations (default: all)")
+                   "closed-loop simulation vs MuJoCo, the generator on chains of 5-40 links "
+                   "vs Pinocchio, or the collocation solve vs CMA-ES over simulations "
+                   "(default: all)")
     p.add_argument("--max-iter", type=int, default=400, help="Ipopt iterations of the "
                    "collocation benchmark (default 400)")
     p.add_argument("--evaluations", type=int, default=600, help="simulations of the CMA-ES "
