@@ -277,6 +277,21 @@ def cmd_import_osim(args) -> int:
     return 0
 
 
+def cmd_animate(args) -> int:
+    from .controller.animation import animate
+    from .model import load
+
+    run = Path(args.run_dir)
+    if not (run / "trajectory.csv").is_file():
+        raise UsageError(f"{run}: no trajectory.csv (a `biogait simulate --out` folder)")
+    if args.fps <= 0 or args.speed <= 0:
+        raise UsageError(f"--fps = {args.fps}, --speed = {args.speed}: must be positive")
+    files = animate(load(), run, Path(args.out) if args.out else run / "animation.gif",
+                    args.fps, args.speed)
+    print("written " + ", ".join(str(f) for f in files))
+    return 0
+
+
 GUESSES = ("default", "halved", "uniform")
 ROBUST_FORCES = (150.0, -150.0)  # N, the push scenarios of `optimize --robust`
 
@@ -578,6 +593,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("osim", metavar="MODEL.osim")
     p.add_argument("--out", metavar="MODEL.toml", required=True)
     p.set_defaults(run=cmd_import_osim)
+
+    p = sub.add_parser("animate", help="stick-figure animation of a simulation run (GIF)",
+                       description="Draws the run in RUN_DIR/trajectory.csv as a stick figure "
+                       "with the ground reaction forces and the push as arrows; GIF, and MP4 "
+                       "too where ffmpeg is installed.")
+    p.add_argument("run_dir", metavar="RUN_DIR")
+    p.add_argument("--out", metavar="FILE.gif", help="default: RUN_DIR/animation.gif")
+    p.add_argument("--fps", type=int, default=25)
+    p.add_argument("--speed", type=float, default=1.0, help="simulated seconds per second")
+    p.set_defaults(run=cmd_animate)
 
     p = sub.add_parser("demo", help="optimize, then compare baseline and optimized under the "
                        "paper's 150 N push",

@@ -1,0 +1,123 @@
+"""Stick-figure animation of a simulation run (GIF; MP4 too where ffmpeg is present).
+
+Reads a run folder's ``trajectory.csv``. The bodies are drawn from joint to joint by
+planar forward kinematics of the model manifest: a body's angle is its parent's plus its
+joint's, and a joint sits at ``joint_in_parent`` in the parent's frame; a body is also drawn
+from its origin to each of its plain points (the trunk to the push point). Each foot's ground
+reaction force is an arrow from its loaded spheres (1 m per 2 kN), and a push on the push
+point is an arrow (1 m per 500 N) while it acts.
+"""
+
+from __future__ import annotations
+
+import csv
+import shutil
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.animation import FFMpegWriter, FuncAnimation, PillowWriter  # noqa: E402
+
+from ..model import GeneratedModel  # noqa: E402
+
+GRF_SCALE = 1 / 2000.0  # m per N
+PUSH_SCALE = 1 / 500.0  # m per N
+
+
+def read_trajectory(path: Path) -> dict[str, np.ndarray]:
+    with open(path, newline="") as handle:
+        rows = list(csv.reader(handle))
+    table = np.array(rows[1:], dtype=float)
+    return {name: table[:, i] for i, name in enumerate(rows[0])}
+
+
+def body_frames(model: GeneratedModel, q: np.ndarray):
+    """{body: (origin (2,), angle)} in the ground frame for coordinates q."""
+    p = dict(zip(model.parameter_names, model.default_parameters))
+    base = model.manifest["base"]
+    frames = {}
+    for body in model.manifest["bodies"]:  # parents come before their children
+        name = body["name"]
+        if body["parent"] is None:
+            origin = np.array([q[model.coordinates.index(base["x"])],
+                               q[model.coordinates.index(base["y"])]])
+            frames[name] = (origin, q[model.coordinates.index(base["rotation"])])
+            continue
+        parent_origin, parent_angle = frames[body["parent"]]
+        c, s = np.cos(parent_angle), np.sin(parent_angle)
+        offset = np.array([p[f"{name}.joint_x"], p[f"{name}.joint_y"]])
+        origin = parent_origin + np.array([[c, -s], [s, c]]) @ offset
+        frames[name] = (origin, parent_angle + q[model.coordinates.index(body["joint"])])
+    return frames
+
+
+def animate(model: GeneratedModel, run_dir: Path, out: Path, fps: int = 25,
+            speed: float = 1.0) -> list[Path]:
+    """Write ``out`` (a .gif) and, with ffmpeg, the same as .mp4; returns the files."""
+    data = read_trajectory(Path(run_dir) / "trajectory.csv")
+    t = data["time"]
+    frame_times = np.arange(t[0], t[-1], speed / fps)
+    rows = np.searchsorted(t, frame_times)
+    q_all = np.array([data[c] for c in model.coordinates])
+    points = model.manifest["points"]
+    p = model.default_parameters
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+
+    def draw(k):
+        ax.clear()
+        i = rows[k]
+        q = q_all[:, i]
+        frames = body_frames(model, q)
+        for body in model.manifest["bodies"]:
+            if body["parent"] is not None:
+                a, b = frames[body["parent"]][0], frames[body["name"]][0]
+                ax.plot([a[0], b[0]], [a[1], b[1]], "k-", lw=2)
+        positions = np.array(model["points"](q, np.zeros_like(q), p)[0])
+        for j, pt in enumerate(points):  # the trunk and any other body up to its points
+            if pt["radius"] is None:
+                origin = frames[pt["body"]][0]
+                ax.plot([origin[0], positions[0, j]], [origin[1], positions[1, j]], "k-",
+                        lw=3)
+        for side, color in (("r", "C0"), ("l", "C1")):
+            body = next(b["name"] for b in model.manifest["bodies"]
+                        if b["joint"] == f"ankle_angle_{side}")
+            ids = [j for j, pt in enumerate(points) if pt["body"] == body]
+            origin = frames[body][0]
+            for j in ids:  # the foot: ankle to each sphere
+                ax.plot([origin[0], positions[0, j]], [origin[1], positions[1, j]], "-",
+                        color=color, lw=2)
+            fx = sum(data[f"{points[j]['name']}_fx"][i] for j in ids)
+            fy = sum(data[f"{points[j]['name']}_fy"][i] for j in ids)
+            if fy > 1:
+                at = positions[:, ids].mean(axis=1)
+                ax.arrow(at[0], 0, fx * GRF_SCALE, fy * GRF_SCALE, color=color,
+                         width=0.005, length_includes_head=True)
+        push = next((j for j, pt in enumerate(points) if pt["name"] == "push"), None)
+        if push is not None and abs(data["push_fx"][i]) > 0:
+            at = positions[:, push]
+            ax.arrow(at[0] - data["push_fx"][i] * PUSH_SCALE, at[1],
+                     data["push_fx"][i] * PUSH_SCALE, 0, color="C3", width=0.01,
+                     length_includes_head=True)
+        ax.axhline(0, color="0.5", lw=1)
+        centre = q[model.coordinates.index(model.manifest["base"]["x"])]
+        ax.set_xlim(centre - 1.0, centre + 1.0)
+        ax.set_ylim(-0.1, 1.6)
+        ax.set_aspect("equal")
+        ax.set_title(f"t = {t[i]:.2f} s")
+
+    movie = FuncAnimation(fig, draw, frames=len(rows))
+    out = Path(out)
+    written = []
+    scratch = out.with_name(f".{out.stem}.tmp.gif")
+    movie.save(scratch, writer=PillowWriter(fps=fps))
+    scratch.replace(out)
+    written.append(out)
+    if shutil.which("ffmpeg"):
+        mp4 = out.with_suffix(".mp4")
+        movie.save(mp4, writer=FFMpegWriter(fps=fps))
+        written.append(mp4)
+    plt.close(fig)
+    return written

@@ -1,0 +1,33 @@
+"""The stick figure's forward kinematics agree with the generated model; `biogait animate`
+writes a GIF of a run and refuses a folder without a trajectory."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from biogait.cli import main
+from biogait.controller.animation import body_frames
+from conftest import random_states
+
+
+def test_stick_figure_kinematics_match_the_model(model):
+    p = dict(zip(model.parameter_names, model.default_parameters))
+    for q, qd in random_states(model.n_coordinates, 10, seed=5):
+        frames = body_frames(model, q)
+        positions = np.array(model["points"](q, qd, model.default_parameters)[0])
+        for j, pt in enumerate(model.manifest["points"]):
+            origin, angle = frames[pt["body"]]
+            c, s = np.cos(angle), np.sin(angle)
+            local = np.array([p[f"{pt['name']}.x"], p[f"{pt['name']}.y"]])
+            np.testing.assert_allclose(origin + np.array([[c, -s], [s, c]]) @ local,
+                                       positions[:, j], atol=1e-12)
+
+
+def test_animate_writes_a_gif(tmp_path, capsys):
+    run = tmp_path / "run"
+    assert main(["simulate", "--cycles", "0.3", "--out", str(run)]) == 0
+    assert main(["animate", str(run), "--fps", "10"]) == 0
+    gif = run / "animation.gif"
+    assert gif.read_bytes()[:6] in (b"GIF89a", b"GIF87a") and gif.stat().st_size > 5000
+    assert main(["animate", str(tmp_path), "--fps", "10"]) == 2
+    assert "no trajectory.csv" in capsys.readouterr().err
