@@ -23,8 +23,16 @@ import subprocess
 import sys
 
 
+def _opensim():
+    """The opensim module, its log file (opensim.log in the working folder) switched off."""
+    import opensim
+
+    opensim.Logger.removeFileSink()
+    return opensim
+
+
 def sphere_contact(request: dict) -> dict:
-    import opensim as osim
+    osim = _opensim()
 
     constants = request["constants"]
     model = osim.Model()
@@ -123,7 +131,7 @@ def build_osim(osim, description):
 
 
 def export_osim(request: dict) -> dict:
-    import opensim as osim
+    osim = _opensim()
 
     from .codegen.model_file import load_model
 
@@ -140,7 +148,7 @@ def osim_dynamics(request: dict) -> dict:
     position and velocity of each named point (a contact sphere's centre or a body
     station; those with a ``radius`` are the contact spheres, in the order of the model),
     and each sphere's contact wrench about its centre."""
-    import opensim as osim
+    osim = _opensim()
 
     model = osim.Model(request["osim"])
     state = model.initSystem()
@@ -236,8 +244,7 @@ def opensim_plant(request: dict) -> dict:
     next update, as the paper did. Returns the states at every update."""
     import time
 
-    import opensim as osim
-
+    osim = _opensim()
     osim.Logger.setLevelString("warn")  # not ten lines per control period
     model = osim.Model(request["osim"])
     actuators = [osim.CoordinateActuator.safeDownCast(model.getForceSet().get(f"{j}_torque"))
