@@ -292,6 +292,38 @@ def cmd_animate(args) -> int:
     return 0
 
 
+def cmd_stability(args) -> int:
+    """Floquet multipliers of the cycle that starts at the controller file's initial state
+    (or the consistent reference's state)."""
+    import numpy as np
+
+    from .controller.parameters import BASELINE, load_controller
+    from .controller.reference import CONSISTENT_REFERENCE, load_fourier_csv
+    from .controller.simulation import reference_state
+    from .controller.stability import floquet
+    from .model import load
+
+    model = load()
+    controller = load_controller(args.params or BASELINE, tuple(model.actuated))
+    consistent = load_fourier_csv(CONSISTENT_REFERENCE)
+    reference = controller.reference or consistent
+    if controller.initial_state is not None:
+        x0 = _state_from_file(model, controller.initial_state, args.params)
+    else:
+        x0 = reference_state(model, consistent)
+    result = floquet(model, x0, controller.vector(), reference)
+    moduli = np.abs(result.multipliers)
+    print(f"Floquet multipliers of the one-cycle map ({controller.source}), pelvis tx removed:")
+    print("  " + "  ".join(f"{m:.4g}" for m in result.multipliers[:8]) +
+          (" ..." if len(moduli) > 8 else ""))
+    print(f"largest |lambda| = {moduli[0]:.4g}: " + (
+        f"locally stable, a perturbation shrinks to {moduli[0]:.3g} of itself per cycle"
+        if result.stable else "unstable, a perturbation grows that much per cycle"))
+    print(f"(the cycle from this state misses periodicity by {result.periodicity_error:.3g} "
+          "in the worst state; multipliers describe a periodic orbit only if that is small)")
+    return 0
+
+
 GUESSES = ("default", "halved", "uniform")
 ROBUST_FORCES = (150.0, -150.0)  # N, the push scenarios of `optimize --robust`
 
@@ -603,6 +635,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--fps", type=int, default=25)
     p.add_argument("--speed", type=float, default=1.0, help="simulated seconds per second")
     p.set_defaults(run=cmd_animate)
+
+    p = sub.add_parser("stability", help="Floquet multipliers of a periodic gait",
+                       description="Eigenvalues of the monodromy matrix of the one-cycle map "
+                       "(continuous mode, CasADi forward sensitivities of the simulation's "
+                       "RK4), pelvis tx removed, from the controller file's [initial_state] "
+                       "(an optimized cycle) or the consistent reference's state.")
+    p.add_argument("--params", metavar="FILE", help="controller file (default: the baseline)")
+    p.set_defaults(run=cmd_stability)
 
     p = sub.add_parser("demo", help="optimize, then compare baseline and optimized under the "
                        "paper's 150 N push",
