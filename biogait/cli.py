@@ -479,23 +479,33 @@ def cmd_demo(args) -> int:
 
 
 def cmd_bench(args) -> int:
+    import json
+
     from .bench import run_model_benchmark
     from .bench_optimize import run_optimize_benchmark
+    from .bench_report import BENCHMARKS, write_report
+    from .bench_scaling import run_scaling_benchmark
     from .bench_simulation import run_simulation_benchmark
 
-    if args.only in (None, "model"):
-        run_model_benchmark(repeats=args.repeats)
+    names = [args.only] if args.only else list(BENCHMARKS)
+    if args.out:
+        extra = ["--repeats", str(args.repeats), "--max-iter", str(args.max_iter),
+                 "--evaluations", str(args.evaluations)]
+        write_report(Path(args.out), names, extra)
+        print(f"report in {args.out}/ (bench.md, bench.json)")
+        return 0
+    runs = {"model": lambda: run_model_benchmark(repeats=args.repeats),
+            "simulation": lambda: run_simulation_benchmark(repeats=args.repeats),
+            "scaling": lambda: run_scaling_benchmark(repeats=args.repeats),
+            "optimize": lambda: run_optimize_benchmark(max_iter=args.max_iter,
+                                                       evaluations=args.evaluations)}
+    figures = {}
+    for name in names:
+        figures[name] = runs[name]()
         print()
-    if args.only in (None, "simulation"):
-        run_simulation_benchmark(repeats=args.repeats)
-        print()
-    if args.only in (None, "scaling"):
-        from .bench_scaling import run_scaling_benchmark
-
-        run_scaling_benchmark(repeats=args.repeats)
-        print()
-    if args.only in (None, "optimize"):
-        run_optimize_benchmark(max_iter=args.max_iter, evaluations=args.evaluations)
+    if args.json:
+        Path(args.json).write_text(json.dumps(figures[names[0]] if len(names) == 1 else figures,
+                                              indent=2, default=float) + "\n")
     return 0
 
 
@@ -669,6 +679,10 @@ def build_parser() -> argparse.ArgumentParser:
                    "(default: all)")
     p.add_argument("--max-iter", type=int, default=400, help="Ipopt iterations of the "
                    "collocation benchmark (default 400)")
+    p.add_argument("--out", metavar="DIR", help="run each benchmark in a process of its own "
+                   "and write one report, DIR/bench.md and DIR/bench.json, with the peak "
+                   "memory of each")
+    p.add_argument("--json", metavar="FILE", help="also write the figures as JSON")
     p.add_argument("--evaluations", type=int, default=600, help="simulations of the CMA-ES "
                    "benchmark (default 600)")
     p.set_defaults(run=cmd_bench)
