@@ -293,14 +293,14 @@ def cmd_animate(args) -> int:
 
 
 def cmd_stability(args) -> int:
-    """Floquet multipliers of the cycle that starts at the controller file's initial state
-    (or the consistent reference's state)."""
+    """Floquet multipliers of the periodic gait found by Newton's method from the
+    controller file's initial state (or the consistent reference's state)."""
     import numpy as np
 
     from .controller.parameters import BASELINE, load_controller
     from .controller.reference import CONSISTENT_REFERENCE, load_fourier_csv
     from .controller.simulation import reference_state
-    from .controller.stability import floquet
+    from .controller.stability import floquet, periodic_orbit
     from .model import load
 
     model = load()
@@ -311,7 +311,10 @@ def cmd_stability(args) -> int:
         x0 = _state_from_file(model, controller.initial_state, args.params)
     else:
         x0 = reference_state(model, consistent)
-    result = floquet(model, x0, controller.vector(), reference)
+    x_star, iterations, residual = periodic_orbit(model, x0, controller.vector(), reference)
+    print(f"periodic orbit: Newton on the one-cycle map, {iterations} iterations, "
+          f"max |P(x) - x| = {residual:.2g}")
+    result = floquet(model, x_star, controller.vector(), reference)
     moduli = np.abs(result.multipliers)
     print(f"Floquet multipliers of the one-cycle map ({controller.source}), pelvis tx removed:")
     print("  " + "  ".join(f"{m:.4g}" for m in result.multipliers[:8]) +
@@ -319,8 +322,6 @@ def cmd_stability(args) -> int:
     print(f"largest |lambda| = {moduli[0]:.4g}: " + (
         f"locally stable, a perturbation shrinks to {moduli[0]:.3g} of itself per cycle"
         if result.stable else "unstable, a perturbation grows that much per cycle"))
-    print(f"(the cycle from this state misses periodicity by {result.periodicity_error:.3g} "
-          "in the worst state; multipliers describe a periodic orbit only if that is small)")
     return 0
 
 
@@ -407,6 +408,28 @@ def cmd_optimize(args) -> int:
                                                  .round(4).tolist())),
         "model": model.name, "model_file_sha256": model.manifest["model_file_sha256"],
     }
+    # the simulation's own periodic orbit next to the collocated cycle: the collocation's
+    # discretization error (largest at the impacts) leaves its start a little off it
+    from dataclasses import replace
+
+    from .controller.stability import floquet, periodic_orbit
+
+    c_opt, ref_opt = solution.controller.vector(), solution.controller.reference
+    x_collocated = solution.states[:, 0]
+    x_star, newton_iterations, residual = periodic_orbit(model, x_collocated, c_opt, ref_opt)
+    if residual < 1e-8:
+        n = model.n_coordinates
+        solution.controller = replace(solution.controller, initial_state={
+            "q": dict(zip(model.coordinates, x_star[:n].tolist())),
+            "qd": dict(zip(model.coordinates, x_star[n:].tolist()))})
+        multipliers = np.abs(floquet(model, x_star, c_opt, ref_opt).multipliers)
+        metrics["simulated_orbit"] = {
+            "newton_iterations": newton_iterations, "residual": residual,
+            "distance_from_collocated_start": float(np.abs(x_star - x_collocated).max()),
+            "largest_floquet_multiplier": float(multipliers[0])}
+        print(f"the simulation's periodic orbit: {newton_iterations} Newton iterations, "
+              f"{np.abs(x_star - x_collocated).max():.3g} from the collocated start; "
+              f"largest Floquet multiplier {multipliers[0]:.3g}")
     comments = [
         f"Controller co-optimized by `biogait optimize` (Ipopt {solution.status}, "
         f"{solution.iterations} iterations): mesh {args.mesh} x Radau {problem.degree}, "
@@ -414,7 +437,8 @@ def cmd_optimize(args) -> int:
         f"started from {start_params.source} ({args.guess} guess). J = {solution.objective:.6g} "
         f"(J_TE {solution.tracking:.4g} deg^2, J_ME {solution.energy:.4g} W).",
         "Gains as in baseline.toml; [reference] is the optimized reference the controller "
-        "tracks, [initial_state] the collocated cycle's start.",
+        "tracks; [initial_state] is on the simulation's periodic orbit next to the collocated "
+        "cycle (Newton on the continuous-mode one-cycle map; metrics.json says how far).",
     ]
     write_optimization(Path(args.out), problem, solution, metrics, comments)
     print(f"{solution.status}: J = {solution.objective:.5g} (J_TE {solution.tracking:.4g} "
@@ -649,8 +673,9 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("stability", help="Floquet multipliers of a periodic gait",
                        description="Eigenvalues of the monodromy matrix of the one-cycle map "
                        "(continuous mode, CasADi forward sensitivities of the simulation's "
-                       "RK4), pelvis tx removed, from the controller file's [initial_state] "
-                       "(an optimized cycle) or the consistent reference's state.")
+                       "RK4), pelvis tx removed, at the periodic orbit that Newton's method "
+                       "finds from the controller file's [initial_state] (an optimized cycle) "
+                       "or the consistent reference's state.")
     p.add_argument("--params", metavar="FILE", help="controller file (default: the baseline)")
     p.set_defaults(run=cmd_stability)
 

@@ -8,6 +8,9 @@ from CasADi's forward sensitivities of the same RK4 integration the simulation r
 not enter the dynamics: a neutral direction with multiplier 1). The eigenvalues of the
 rest are the Floquet multipliers: the gait is locally stable if all |λ| < 1, and a small
 perturbation shrinks by about max |λ| per cycle.
+
+The periodic orbit itself is found by Newton's method on P(x) − x = 0 (tx excluded), with
+the same Jacobian: x ← x − (Φ − I)⁻¹ (P(x) − x). It converges to unstable orbits too.
 """
 
 from __future__ import annotations
@@ -59,13 +62,34 @@ def one_cycle_map(model: GeneratedModel, reference: FourierGait,
     return ca.Function("one_cycle", [X0, c, r], [end, ca.jacobian(end, X0)])
 
 
+def _without_tx(model: GeneratedModel, size: int) -> list[int]:
+    tx = model.coordinates.index(model.manifest["base"]["x"])
+    return [i for i in range(size) if i != tx]
+
+
+def periodic_orbit(model: GeneratedModel, x0, c, reference: FourierGait,
+                   tolerance: float = 1e-10, max_iterations: int = 12):
+    """(x*, iterations, residual): a state whose cycle returns to it (every state but tx,
+    to ``tolerance``), by Newton's method from x0; residual is max |P(x*) − x*|."""
+    r = reference.select(model.actuated).coefficients
+    cycle = one_cycle_map(model, reference)
+    x = np.array(x0, dtype=float)
+    keep = _without_tx(model, len(x))
+    for iteration in range(max_iterations + 1):
+        end, jacobian = (np.array(v) for v in cycle(x, c, r))
+        residual = (end.ravel() - x)[keep]
+        if np.abs(residual).max() < tolerance or iteration == max_iterations:
+            return x, iteration, float(np.abs(residual).max())
+        step = np.linalg.solve(jacobian[np.ix_(keep, keep)] - np.eye(len(keep)), -residual)
+        x[keep] += step
+
+
 def floquet(model: GeneratedModel, x0, c, reference: FourierGait) -> Floquet:
     """Floquet multipliers of the cycle started at x0 (see the module docstring)."""
     r = reference.select(model.actuated).coefficients
     end, jacobian = (np.array(v) for v in one_cycle_map(model, reference)(x0, c, r))
     end = end.ravel()
-    tx = model.coordinates.index(model.manifest["base"]["x"])
-    keep = [i for i in range(len(end)) if i != tx]
+    keep = _without_tx(model, len(end))
     reduced = jacobian[np.ix_(keep, keep)]
     multipliers = np.linalg.eigvals(reduced)
     order = np.argsort(-np.abs(multipliers))

@@ -35,3 +35,29 @@ def test_monodromy_matches_finite_differences_of_the_simulation(model):
     assert np.abs(finite - result.monodromy).max() <= 1e-3 * np.abs(result.monodromy).max()
     moduli = np.abs(result.multipliers)
     assert np.all(np.diff(moduli) <= 1e-12) and len(moduli) == len(keep)
+
+
+def test_multipliers_predict_the_decay_of_a_perturbation(model):
+    """Newton finds the baseline's periodic orbit; a small perturbation of it then shrinks
+    per cycle, over 7 cycles, as the largest Floquet multiplier says (within 10 %)."""
+    from biogait.controller.stability import periodic_orbit
+
+    reference = load_fourier_csv(CONSISTENT_REFERENCE)
+    c = load_controller(BASELINE, tuple(model.actuated)).vector()
+    x_star, _, residual = periodic_orbit(model, reference_state(model, reference), c, reference)
+    assert residual < 1e-9
+    largest = np.abs(floquet(model, x_star, c, reference).multipliers[0])
+    assert largest < 1  # the baseline's gait is locally stable
+    loop = ClosedLoop(model, mode="continuous", updates_per_chunk=112)
+    keep = [i for i in range(len(x_star)) if i != model.coordinates.index("pelvis_tx")]
+    delta = np.zeros_like(x_star)
+    delta[keep] = np.random.default_rng(0).normal(size=len(keep))
+    delta *= 1e-4 / np.linalg.norm(delta)
+    cycles = 8
+    nominal = loop.run(x_star, cycles * 1.12 + 1e-3, c, reference, model.default_parameters)
+    pushed = loop.run(x_star + delta, cycles * 1.12 + 1e-3, c, reference,
+                      model.default_parameters)
+    at = [int(round(k * 1.12 / 1e-3)) for k in (1, cycles)]
+    deviation = [np.linalg.norm((pushed["x"][:, i] - nominal["x"][:, i])[keep]) for i in at]
+    measured = (deviation[1] / deviation[0]) ** (1 / (cycles - 1))
+    assert abs(measured / largest - 1) < 0.10
