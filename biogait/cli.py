@@ -325,6 +325,55 @@ def cmd_stability(args) -> int:
     return 0
 
 
+def _numbers(text: str, option: str) -> list[float]:
+    try:
+        values = [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise UsageError(f"{option} = {text!r}: a comma-separated list of numbers") from None
+    if not values:
+        raise UsageError(f"{option} = {text!r}: empty list")
+    return values
+
+
+def cmd_robustness(args) -> int:
+    import time as clock
+    from concurrent.futures import ProcessPoolExecutor
+
+    from .controller.parameters import BASELINE, load_controller
+    from .controller.robustness import SweepSetup, sweep, write_sweep
+    from .model import load
+
+    amplitudes = _numbers(args.amplitudes, "--amplitudes")
+    onsets = _numbers(args.onsets, "--onsets")
+    if min(amplitudes) < 0:
+        raise UsageError(f"--amplitudes: {min(amplitudes)} is negative (the direction is "
+                         "--directions)")
+    directions = {"forward": 1.0, "backward": -1.0}
+    chosen = [d.strip() for d in args.directions.split(",") if d.strip()]
+    if not chosen or any(d not in directions for d in chosen):
+        raise UsageError(f"--directions = {args.directions!r}: forward, backward or both")
+    params = str(args.params or BASELINE)
+    load_controller(params, tuple(load().actuated))  # bad files fail here, with one line
+    setup = SweepSetup(params, args.mode, args.cycles)
+    start = clock.perf_counter()
+    with ProcessPoolExecutor(max_workers=args.workers) as executor:
+        runs, survivable = sweep(setup, amplitudes, onsets, [directions[d] for d in chosen],
+                                 executor)
+    wall = clock.perf_counter() - start
+    summary = {"controller_file": params, "mode": args.mode, "cycles": args.cycles,
+               "amplitudes": amplitudes, "onsets": onsets, "directions": chosen,
+               "runs": len(runs), "fell": sum(r["fell"] for r in runs),
+               "survivable": survivable, "wall_time": wall}
+    write_sweep(Path(args.out), runs, survivable, summary)
+    print(f"{len(runs)} runs + bisections in {wall:.1f} s ({args.workers or 'all'} workers); "
+          f"{summary['fell']} of {len(runs)} fell")
+    for row in survivable:
+        print(f"  onset {row['onset']:.2f} s, {row['direction']:<8}: survives up to "
+              f"{row['largest_survivable_push']:.0f} N")
+    print(f"results in {args.out}/ (runs.csv, survivable.csv, metrics.json, PNG figures)")
+    return 0
+
+
 GUESSES = ("default", "halved", "uniform")
 ROBUST_FORCES = (150.0, -150.0)  # N, the push scenarios of `optimize --robust`
 
@@ -678,6 +727,20 @@ def build_parser() -> argparse.ArgumentParser:
                        "or the consistent reference's state.")
     p.add_argument("--params", metavar="FILE", help="controller file (default: the baseline)")
     p.set_defaults(run=cmd_stability)
+
+    p = sub.add_parser("robustness", help="push sweeps: what the controller survives",
+                       description="Simulates one push per run over amplitudes, onsets and "
+                       "directions (0.2 s each), and finds for each onset and direction the "
+                       "largest survivable push by bisection to 5 N, in a process pool.")
+    p.add_argument("--params", metavar="FILE", help="controller file (default: the baseline)")
+    p.add_argument("--amplitudes", default="0,30,60,90,120,150,200,250,300", metavar="N,N,..")
+    p.add_argument("--onsets", default="1.12,1.26,1.4,1.5,1.68,1.82,1.96,2.1", metavar="S,S,..")
+    p.add_argument("--directions", default="forward,backward")
+    p.add_argument("--mode", choices=["held", "continuous"], default="held")
+    p.add_argument("--cycles", type=float, default=6)
+    p.add_argument("--workers", type=int, help="processes (default: all cores)")
+    p.add_argument("--out", metavar="DIR", default="results/robustness")
+    p.set_defaults(run=cmd_robustness)
 
     p = sub.add_parser("demo", help="optimize, then compare baseline and optimized under the "
                        "paper's 150 N push",

@@ -1,0 +1,180 @@
+"""Push sweeps: which pushes a controller survives, run on any concurrent.futures executor.
+
+Each run simulates ``cycles`` gait cycles with one horizontal push (amplitude N, onset s,
+duration 0.2 s, forward + or backward −) and reports whether it fell, the recovery time
+of tilt and speed (against the unpushed run's bands), the peak tilt deviation from the
+unpushed run and the joint-angle RMSE from the data. For each onset and direction the
+largest survivable push is found by bisection to ``resolution`` N. Every run is a pure
+function of its inputs, so the results do not depend on the executor or the order.
+"""
+
+from __future__ import annotations
+
+from concurrent.futures import Executor, ProcessPoolExecutor
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..model import load
+from .parameters import load_controller
+from .reference import CONSISTENT_REFERENCE, load_fourier_csv
+from .results import metrics
+from .simulation import ClosedLoop, Push, reference_state
+
+PUSH_DURATION = 0.2  # s, the paper's
+MAX_PUSH = 1000.0  # N, the bisection's upper end
+
+
+@dataclass(frozen=True)
+class SweepSetup:
+    """What every run shares: the controller file, mode and length."""
+
+    params: str
+    mode: str = "held"
+    cycles: float = 6.0
+
+
+_WORKER: dict = {}
+
+
+def _context(setup: SweepSetup):
+    """The model, loop, controller, reference, start and unpushed run, built once per
+    process."""
+    if _WORKER.get("setup") != setup:
+        model = load()
+        controller = load_controller(setup.params, tuple(model.actuated))
+        consistent = load_fourier_csv(CONSISTENT_REFERENCE)
+        reference = controller.reference or consistent
+        if controller.initial_state is not None:
+            state = controller.initial_state
+            x0 = np.array([state["q"][c] for c in model.coordinates]
+                          + [state["qd"][c] for c in model.coordinates])
+        else:
+            x0 = reference_state(model, consistent)
+        loop = ClosedLoop(model, reference.harmonics, reference.period, mode=setup.mode)
+        duration = setup.cycles * reference.period
+        nominal = loop.run(x0, duration, controller.vector(), reference,
+                           model.default_parameters)
+        _WORKER.update(setup=setup, model=model, loop=loop, c=controller.vector(),
+                       reference=reference, x0=x0, duration=duration, nominal=nominal,
+                       data=load_fourier_csv())
+    return _WORKER
+
+
+def run_push(setup: SweepSetup, force: float, onset: float) -> dict:
+    """One pushed run's outcome (force N signed, onset s)."""
+    w = _context(setup)
+    model, push = w["model"], Push(force, onset, PUSH_DURATION)
+    run = w["loop"].run(w["x0"], w["duration"], w["c"], w["reference"],
+                        model.default_parameters, push)
+    summary = metrics(model, run, w["data"], w["reference"], w["duration"], push, w["nominal"])
+    tilt = model.coordinates.index(model.manifest["base"]["rotation"])
+    steps = run["x"].shape[1]
+    deviation = np.abs(run["x"][tilt] - w["nominal"]["x"][tilt, :steps])
+    return {"force": force, "onset": onset, "fell": run["fall_time"] is not None,
+            "fall_time": run["fall_time"], "recovery_time": summary["recovery_time"],
+            "peak_tilt_deviation_deg": float(np.rad2deg(deviation.max())),
+            "mean_tilt_deg": summary["pelvis_tilt_deg"]["mean"],
+            "mean_speed": summary["mean_speed"],
+            "rmse_deg": float(np.mean(list(summary["rmse_deg"].values())))}
+
+
+def largest_survivable(setup: SweepSetup, onset: float, direction: float,
+                       resolution: float = 5.0) -> float:
+    """The largest push (N, magnitude) of that direction and onset the gait survives."""
+    low, high = 0.0, MAX_PUSH
+    if not run_push(setup, direction * high, onset)["fell"]:
+        return high
+    while high - low > resolution:
+        middle = 0.5 * (low + high)
+        if run_push(setup, direction * middle, onset)["fell"]:
+            high = middle
+        else:
+            low = middle
+    return low
+
+
+def sweep(setup: SweepSetup, amplitudes, onsets, directions, executor: Executor | None = None,
+          resolution: float = 5.0) -> tuple[list[dict], list[dict]]:
+    """Every (amplitude, onset, direction) run, and the bisection per (onset, direction)."""
+    own = executor is None
+    executor = executor or ProcessPoolExecutor()
+    try:
+        cases = [(d * a, o) for d in directions for o in onsets for a in amplitudes]
+        runs = list(executor.map(run_push, [setup] * len(cases), *zip(*cases)))
+        pairs = [(o, d) for d in directions for o in onsets]
+        limits = list(executor.map(largest_survivable, [setup] * len(pairs),
+                                   *zip(*pairs), [resolution] * len(pairs)))
+    finally:
+        if own:
+            executor.shutdown()
+    survivable = [{"onset": o, "direction": "forward" if d > 0 else "backward",
+                   "largest_survivable_push": limit} for (o, d), limit in zip(pairs, limits)]
+    return runs, survivable
+
+
+def write_sweep(out, runs: list[dict], survivable: list[dict], summary: dict):
+    """``out/runs.csv``, ``out/survivable.csv``, ``out/metrics.json`` and the figures (the
+    paper's Fig. 6: joint RMSE against amplitude with linear fits and R², mean tilt and
+    speed against amplitude; the survivable push against onset), atomically."""
+    import csv
+    import json
+    import shutil
+    import tempfile
+    from pathlib import Path
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from ..atomic import replace_directory
+
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    scratch = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    try:
+        for name, rows in (("runs.csv", runs), ("survivable.csv", survivable)):
+            with open(scratch / name, "w", newline="") as handle:
+                writer = csv.DictWriter(handle, fieldnames=list(rows[0]))
+                writer.writeheader()
+                writer.writerows(rows)
+        (scratch / "metrics.json").write_text(json.dumps(summary, indent=2) + "\n")
+        fig, axes = plt.subplots(1, 3, figsize=(14, 4))
+        for sign, label in ((1, "forward"), (-1, "backward")):
+            walked = [r for r in runs if np.sign(r["force"]) in (sign, 0) and not r["fell"]]
+            if len(walked) < 2:
+                continue
+            a = np.abs([r["force"] for r in walked])
+            for ax, key in zip(axes, ("rmse_deg", "mean_tilt_deg", "mean_speed")):
+                y = np.array([r[key] for r in walked])
+                ax.plot(a, y, "o", label=label, alpha=0.6)
+                if key == "rmse_deg" and np.ptp(a) > 0:
+                    slope, intercept = np.polyfit(a, y, 1)
+                    fit = slope * a + intercept
+                    r2 = 1 - np.sum((y - fit) ** 2) / max(np.sum((y - y.mean()) ** 2), 1e-30)
+                    ax.plot(np.sort(a), slope * np.sort(a) + intercept, "-",
+                            label=f"{label} fit, R² = {r2:.2f}")
+        for ax, title in zip(axes, ("joint-angle RMSE (deg, mean of joints)",
+                                    "mean pelvis tilt (deg)", "mean speed (m/s)")):
+            ax.set_xlabel("push amplitude (N), walked runs")
+            ax.set_title(title)
+            if ax.get_legend_handles_labels()[0]:
+                ax.legend(fontsize=7)
+        fig.tight_layout()
+        fig.savefig(scratch / "push_amplitude.png", dpi=110)
+        plt.close(fig)
+        fig, ax = plt.subplots(figsize=(7, 4))
+        for label in ("forward", "backward"):
+            rows = [s for s in survivable if s["direction"] == label]
+            ax.plot([s["onset"] for s in rows], [s["largest_survivable_push"] for s in rows],
+                    "o-", label=label)
+        ax.set_xlabel("push onset (s)")
+        ax.set_ylabel("largest survivable push (N)")
+        ax.legend()
+        fig.tight_layout()
+        fig.savefig(scratch / "survivable_push.png", dpi=110)
+        plt.close(fig)
+        replace_directory(scratch, out)
+    finally:
+        shutil.rmtree(scratch, ignore_errors=True)
