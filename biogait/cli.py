@@ -356,9 +356,19 @@ def cmd_robustness(args) -> int:
     load_controller(params, tuple(load().actuated))  # bad files fail here, with one line
     setup = SweepSetup(params, args.mode, args.cycles)
     start = clock.perf_counter()
-    with ProcessPoolExecutor(max_workers=args.workers) as executor:
-        runs, survivable = sweep(setup, amplitudes, onsets, [directions[d] for d in chosen],
-                                 executor)
+    if args.scheduler:
+        from .controller.robustness import SchedulerError, dask_executor
+
+        try:
+            with dask_executor(args.scheduler) as executor:
+                runs, survivable = sweep(setup, amplitudes, onsets,
+                                         [directions[d] for d in chosen], executor)
+        except SchedulerError as err:
+            raise UsageError(str(err)) from None
+    else:
+        with ProcessPoolExecutor(max_workers=args.workers) as executor:
+            runs, survivable = sweep(setup, amplitudes, onsets,
+                                     [directions[d] for d in chosen], executor)
     wall = clock.perf_counter() - start
     summary = {"controller_file": params, "mode": args.mode, "cycles": args.cycles,
                "amplitudes": amplitudes, "onsets": onsets, "directions": chosen,
@@ -739,6 +749,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--mode", choices=["held", "continuous"], default="held")
     p.add_argument("--cycles", type=float, default=6)
     p.add_argument("--workers", type=int, help="processes (default: all cores)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask distributed cluster "
+                   "(e.g. tcp://host:8786) instead of local processes")
     p.add_argument("--out", metavar="DIR", default="results/robustness")
     p.set_defaults(run=cmd_robustness)
 

@@ -94,6 +94,31 @@ def largest_survivable(setup: SweepSetup, onset: float, direction: float,
     return low
 
 
+class SchedulerError(ValueError):
+    """No Dask scheduler answers at the address given."""
+
+
+def dask_executor(address: str, timeout: float = 10.0):
+    """A concurrent.futures executor on the Dask cluster at ``address`` (a context manager
+    that closes the client)."""
+    from contextlib import contextmanager
+
+    from distributed import Client
+
+    @contextmanager
+    def executor():
+        try:
+            client = Client(address, timeout=timeout)
+        except (OSError, TimeoutError) as err:
+            raise SchedulerError(f"--scheduler = {address!r}: no Dask scheduler answers "
+                                 f"({type(err).__name__})") from None
+        try:
+            yield client.get_executor()
+        finally:
+            client.close()
+    return executor()
+
+
 def sweep(setup: SweepSetup, amplitudes, onsets, directions, executor: Executor | None = None,
           resolution: float = 5.0) -> tuple[list[dict], list[dict]]:
     """Every (amplitude, onset, direction) run, and the bisection per (onset, direction)."""

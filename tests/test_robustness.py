@@ -5,6 +5,8 @@ from __future__ import annotations
 
 from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 
+import pytest
+
 from biogait.cli import main
 from biogait.controller.parameters import BASELINE
 from biogait.controller.robustness import SweepSetup, sweep
@@ -41,3 +43,24 @@ def test_bad_sweep_input_is_one_line(tmp_path, capsys):
         assert main(["robustness", *bad, "--out", str(out)]) == 2
         assert len(capsys.readouterr().err.strip().splitlines()) == 1
     assert not out.exists()
+
+
+def test_dask_cluster_gives_the_same_results(tmp_path):
+    """The same sweep on a Dask LocalCluster as on a local process pool."""
+    distributed = pytest.importorskip("distributed")  # the `cluster` extra; CI installs it
+    arguments = (SETUP, [0.0, 300.0], [1.5], [1.0])
+    with ProcessPoolExecutor(max_workers=2) as pool:
+        local = sweep(*arguments, executor=pool, resolution=100.0)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster:
+        with distributed.Client(cluster) as client:
+            remote = sweep(*arguments, executor=client.get_executor(), resolution=100.0)
+    assert remote == local
+
+
+def test_a_scheduler_that_does_not_answer_is_one_line(tmp_path, capsys):
+    out = tmp_path / "r"
+    assert main(["robustness", "--amplitudes", "0", "--onsets", "1.5", "--scheduler",
+                 "tcp://127.0.0.1:9", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "tcp://127.0.0.1:9" in err and len(err.splitlines()) == 1 and not out.exists()
