@@ -335,6 +335,9 @@ def _numbers(text: str, option: str) -> list[float]:
     return values
 
 
+PAPER_PUSHES, PAPER_ONSET = (30.0, 150.0, 300.0), 1.5  # N, s: the paper's Fig. 5
+
+
 def cmd_robustness(args) -> int:
     import time as clock
     from concurrent.futures import ProcessPoolExecutor
@@ -374,13 +377,17 @@ def cmd_robustness(args) -> int:
                "amplitudes": amplitudes, "onsets": onsets, "directions": chosen,
                "runs": len(runs), "fell": sum(r["fell"] for r in runs),
                "survivable": survivable, "wall_time": wall}
-    write_sweep(Path(args.out), runs, survivable, summary)
+    from .controller.robustness import time_histories
+
+    histories = time_histories(setup, PAPER_PUSHES, PAPER_ONSET)
+    write_sweep(Path(args.out), runs, survivable, summary, histories)
     print(f"{len(runs)} runs + bisections in {wall:.1f} s ({args.workers or 'all'} workers); "
           f"{summary['fell']} of {len(runs)} fell")
     for row in survivable:
         print(f"  onset {row['onset']:.2f} s, {row['direction']:<8}: survives up to "
               f"{row['largest_survivable_push']:.0f} N")
-    print(f"results in {args.out}/ (runs.csv, survivable.csv, metrics.json, PNG figures)")
+    print(f"results in {args.out}/ (runs.csv, survivable.csv, metrics.json, "
+          "push_histories.png (Fig. 5), push_amplitude.png (Fig. 6), survivable_push.png)")
     return 0
 
 

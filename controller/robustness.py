@@ -79,6 +79,26 @@ def run_push(setup: SweepSetup, force: float, onset: float) -> dict:
             "rmse_deg": float(np.mean(list(summary["rmse_deg"].values())))}
 
 
+def time_histories(setup: SweepSetup, forces, onset: float) -> list[dict]:
+    """Time, pelvis tilt (deg), forward speed (m/s) and mean absolute joint-angle error
+    from the data (deg) of one pushed run per force (the paper's Fig. 5)."""
+    w = _context(setup)
+    model = w["model"]
+    base = model.manifest["base"]
+    tilt = model.coordinates.index(base["rotation"])
+    speed = model.n_coordinates + model.coordinates.index(base["x"])
+    histories = []
+    for force in forces:
+        run = w["loop"].run(w["x0"], w["duration"], w["c"], w["reference"],
+                            model.default_parameters, Push(force, onset, PUSH_DURATION))
+        data = w["data"].select(model.actuated).sample(run["t"])
+        error = np.rad2deg(np.abs(run["x"][model.actuated_index] - data)).mean(axis=0)
+        histories.append({"force": force, "t": run["t"], "tilt": np.rad2deg(run["x"][tilt]),
+                          "speed": run["x"][speed], "error": error,
+                          "fall_time": run["fall_time"]})
+    return histories
+
+
 def largest_survivable(setup: SweepSetup, onset: float, direction: float,
                        resolution: float = 5.0) -> float:
     """The largest push (N, magnitude) of that direction and onset the gait survives."""
@@ -138,10 +158,12 @@ def sweep(setup: SweepSetup, amplitudes, onsets, directions, executor: Executor 
     return runs, survivable
 
 
-def write_sweep(out, runs: list[dict], survivable: list[dict], summary: dict):
+def write_sweep(out, runs: list[dict], survivable: list[dict], summary: dict,
+                histories: list[dict] = ()):
     """``out/runs.csv``, ``out/survivable.csv``, ``out/metrics.json`` and the figures (the
-    paper's Fig. 6: joint RMSE against amplitude with linear fits and R², mean tilt and
-    speed against amplitude; the survivable push against onset), atomically."""
+    paper's Fig. 5 from ``histories``: tilt, speed and joint error over time per push; its
+    Fig. 6: joint RMSE against amplitude with linear fits and R², mean tilt and speed
+    against amplitude; the survivable push against onset), atomically."""
     import csv
     import json
     import shutil
@@ -189,6 +211,21 @@ def write_sweep(out, runs: list[dict], survivable: list[dict], summary: dict):
         fig.tight_layout()
         fig.savefig(scratch / "push_amplitude.png", dpi=110)
         plt.close(fig)
+        if histories:
+            fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
+            for h in histories:
+                fate = f"fell at {h['fall_time']:.2f} s" if h["fall_time"] is not None \
+                    else "walked"
+                for ax, key in zip(axes, ("error", "tilt", "speed")):
+                    ax.plot(h["t"], h[key], lw=0.8, label=f"{h['force']:g} N, {fate}")
+            for ax, label in zip(axes, ("mean |angle - data| (deg)", "pelvis tilt (deg)",
+                                        "forward speed (m/s)")):
+                ax.set_ylabel(label)
+            axes[0].legend(fontsize=7)
+            axes[2].set_xlabel("time (s)")
+            fig.tight_layout()
+            fig.savefig(scratch / "push_histories.png", dpi=110)
+            plt.close(fig)
         fig, ax = plt.subplots(figsize=(7, 4))
         for label in ("forward", "backward"):
             rows = [s for s in survivable if s["direction"] == label]

@@ -34,7 +34,8 @@ def test_sweep_cli_twice_gives_identical_csv(tmp_path):
                      "--out", str(out)]) == 0
     for name in ("runs.csv", "survivable.csv"):
         assert (outs[0] / name).read_text() == (outs[1] / name).read_text()
-    assert (outs[0] / "push_amplitude.png").exists()
+    for figure in ("push_amplitude.png", "push_histories.png", "survivable_push.png"):
+        assert (outs[0] / figure).stat().st_size > 10_000
 
 
 def test_bad_sweep_input_is_one_line(tmp_path, capsys):
