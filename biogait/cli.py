@@ -93,20 +93,6 @@ def _progress(label: str):
     return show
 
 
-def _state_from_file(model, state: dict, path):
-    """x0 = (q, q̇), an array, from a controller file's [initial_state]; every coordinate
-    required."""
-    import numpy as np
-
-    values = []
-    for key in ("q", "qd"):
-        for name in model.coordinates:
-            if name not in state[key]:
-                raise UsageError(f"{path}: initial_state.{key}.{name}: missing")
-            values.append(state[key][name])
-    return np.array(values)
-
-
 def _reference(choice: str):
     """The reference the controller tracks: 'consistent' (shipped, fitted), 'raw' (the data)
     or a reference file."""
@@ -185,11 +171,10 @@ def cmd_simulate(args) -> int:
     start = time.perf_counter()
     loop = ClosedLoop(model, reference.harmonics, reference.period, mode=args.mode)
     built = time.perf_counter()
-    if controller.initial_state is not None:
-        x0 = _state_from_file(model, controller.initial_state, args.params)
-    elif reference.has(model.coordinates):
+    x0 = controller.start_state(model.coordinates)
+    if x0 is None and reference.has(model.coordinates):
         x0 = reference_state(model, reference)
-    else:
+    elif x0 is None:
         x0 = initial_state(model, reference, controller.tilt_target, args.speed, args.sinkage)
     push = Push(args.push, args.push_start, args.push_duration)
     if args.plant == "opensim":
@@ -307,9 +292,8 @@ def cmd_stability(args) -> int:
     controller = load_controller(args.params or BASELINE, tuple(model.actuated))
     consistent = load_fourier_csv(CONSISTENT_REFERENCE)
     reference = controller.reference or consistent
-    if controller.initial_state is not None:
-        x0 = _state_from_file(model, controller.initial_state, args.params)
-    else:
+    x0 = controller.start_state(model.coordinates)
+    if x0 is None:
         x0 = reference_state(model, consistent)
     x_star, iterations, residual = periodic_orbit(model, x0, controller.vector(), reference)
     print(f"periodic orbit: Newton on the one-cycle map, {iterations} iterations, "

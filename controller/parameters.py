@@ -43,6 +43,20 @@ class ControllerParameters:
     reference: FourierGait | None = None  # the joints' reference, if the file has one
     initial_state: dict | None = None  # {"q": {coordinate: value}, "qd": {...}}, if given
 
+    def start_state(self, coordinates) -> np.ndarray | None:
+        """x0 = (q, q̇) in the given coordinate order from the file's [initial_state] (None
+        if it has none); every coordinate is required."""
+        if self.initial_state is None:
+            return None
+        values = []
+        for key in ("q", "qd"):
+            for name in coordinates:
+                if name not in self.initial_state[key]:
+                    raise ControllerFileError(self.source, f"initial_state.{key}.{name}", None,
+                                              "missing")
+                values.append(self.initial_state[key][name])
+        return np.array(values)
+
     def vector(self) -> np.ndarray:
         """Flat parameter vector: kp, kd, kp_tilt, kd_tilt, tilt_target, bdc (column-major)."""
         return np.concatenate([self.kp, self.kd, [self.kp_tilt, self.kd_tilt, self.tilt_target],

@@ -45,11 +45,8 @@ def _context(setup: SweepSetup):
         controller = load_controller(setup.params, tuple(model.actuated))
         consistent = load_fourier_csv(CONSISTENT_REFERENCE)
         reference = controller.reference or consistent
-        if controller.initial_state is not None:
-            state = controller.initial_state
-            x0 = np.array([state["q"][c] for c in model.coordinates]
-                          + [state["qd"][c] for c in model.coordinates])
-        else:
+        x0 = controller.start_state(model.coordinates)
+        if x0 is None:
             x0 = reference_state(model, consistent)
         loop = ClosedLoop(model, reference.harmonics, reference.period, mode=setup.mode)
         duration = setup.cycles * reference.period

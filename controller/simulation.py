@@ -144,7 +144,6 @@ class ClosedLoop:
                                 [state, tau_now, f_now, pu_now, w_now])
         chunk = period_fn.mapaccum("chunk", updates_per_chunk, [0], [0])
         self._chunk = _compiled(chunk, f"biogait_chunk_{mode}")
-        self.n_wrench = 3 * len(model.point_names)
 
     def run(self, x0, duration: float, c, reference: FourierGait, p, push: Push = Push(),
             progress=None, start_time: float = 0.0):

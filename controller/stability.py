@@ -30,7 +30,6 @@ class Floquet:
     multipliers: np.ndarray  # complex, sorted by decreasing modulus
     monodromy: np.ndarray  # (2n − 1) square, pelvis tx removed
     end_state: np.ndarray  # x(T) from x(0)
-    periodicity_error: float  # max |x(T) − x(0)| over the states but tx
 
     @property
     def stable(self) -> bool:
@@ -93,5 +92,4 @@ def floquet(model: GeneratedModel, x0, c, reference: FourierGait) -> Floquet:
     reduced = jacobian[np.ix_(keep, keep)]
     multipliers = np.linalg.eigvals(reduced)
     order = np.argsort(-np.abs(multipliers))
-    return Floquet(multipliers[order], reduced, end,
-                   float(np.max(np.abs(end[keep] - np.asarray(x0)[keep]))))
+    return Floquet(multipliers[order], reduced, end)

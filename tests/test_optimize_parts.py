@@ -71,3 +71,17 @@ def test_weight_files(tmp_path):
     bad.write_text("[objective]\ntracking = 1.0\nenergy = -2\n")
     with pytest.raises(ControllerFileError, match=r"w\.toml: objective\.energy = -2"):
         load_weights(bad)
+
+
+def test_start_state_needs_every_coordinate(model, tmp_path):
+    from dataclasses import replace
+
+    base = load_controller(BASELINE, tuple(model.actuated))
+    assert base.start_state(model.coordinates) is None
+    full = {"q": dict(zip(model.coordinates, range(9))), "qd": dict(zip(model.coordinates,
+                                                                        range(9, 18)))}
+    np.testing.assert_array_equal(replace(base, initial_state=full).start_state(
+        model.coordinates), np.arange(18.0))
+    del full["qd"]["pelvis_ty"]
+    with pytest.raises(ControllerFileError, match=r"initial_state\.qd\.pelvis_ty: missing"):
+        replace(base, initial_state=full).start_state(model.coordinates)
