@@ -2,9 +2,11 @@
 
 All derived expressions go through one SymPy common-subexpression elimination, then are
 translated node by node into one shared CasADi SX graph; each contract function is a view
-of that graph on its own inputs. Forward dynamics solves M q̈ = Sᵀτ + Jᵀf − h with a
-symbolic LDLᵀ factorisation in an elimination order that causes no fill for a tree
-(every body's joint before its parent's joint, the base last), skipping structural zeros.
+of that graph on its own inputs. Forward dynamics, by the model file's
+``model.forward_dynamics``: the articulated-body recursion of ``articulated.py`` (O(n),
+the default above 16 coordinates), or M q̈ = Sᵀτ + Jᵀf − h solved by a symbolic LDLᵀ factorisation in an
+elimination order that causes no fill for a tree (every body's joint before its parent's
+joint, the base last), skipping structural zeros.
 
 Contract (dense outputs, column-major; n coordinates, a actuated, k points):
 
@@ -26,7 +28,9 @@ from __future__ import annotations
 import casadi as ca
 import sympy as sp
 
+from .articulated import articulated_forward_dynamics
 from .derive import SymbolicModel
+from .ldl import ldl_solve
 
 FUNCTION_NAMES = ("mass_matrix", "bias", "coriolis", "gravity", "points", "jacobians",
                   "forward_dynamics", "inverse_dynamics", "com", "energy", "default_parameters")
@@ -68,42 +72,6 @@ def _translate(expr: sp.Expr, env: dict) -> ca.SX:
         raise TypeError(f"cannot translate {type(expr).__name__}: {expr}")
     env[expr] = result
     return result
-
-
-def _ldl_solve(M: ca.SX, b: ca.SX, order: list[int]) -> ca.SX:
-    """Solve M x = b for symmetric positive definite M by LDLᵀ of M permuted to ``order``,
-    skipping entries that are structurally zero."""
-    n = len(order)
-    A = [[M[order[i], order[j]] for j in range(n)] for i in range(n)]
-    L = [[None] * n for _ in range(n)]
-    D = [None] * n
-    for k in range(n):
-        d = A[k][k]
-        for i in range(k):
-            if L[k][i] is not None:
-                d = d - L[k][i] * L[k][i] * D[i]
-        D[k] = d
-        for j in range(k + 1, n):
-            s = A[j][k]
-            for i in range(k):
-                if L[j][i] is not None and L[k][i] is not None:
-                    s = s - L[j][i] * L[k][i] * D[i]
-            if not (isinstance(s, ca.SX) and s.is_zero()):
-                L[j][k] = s / D[k]
-    y = [b[order[i]] for i in range(n)]
-    for i in range(n):
-        for j in range(i):
-            if L[i][j] is not None:
-                y[i] = y[i] - L[i][j] * y[j]
-    x = [y[i] / D[i] for i in range(n)]
-    for i in reversed(range(n)):
-        for j in range(i + 1, n):
-            if L[j][i] is not None:
-                x[i] = x[i] - L[j][i] * x[j]
-    result = [None] * n
-    for i, k in enumerate(order):
-        result[k] = x[i]
-    return ca.vertcat(*result)
 
 
 def elimination_order(sym: SymbolicModel) -> list[int]:
@@ -166,7 +134,11 @@ def build_functions(sym: SymbolicModel) -> dict[str, ca.Function]:
         selection[model.coordinates.index(name), a] = 1
     generalized_external = ca.mtimes(sx["J"].T, f) if k else ca.SX(n, 1)
     rhs = ca.mtimes(selection, tau) + generalized_external - h
-    accel = _ldl_solve(sx["M"], rhs, elimination_order(sym))
+    if model.forward_dynamics_method == "articulated-body":
+        accel = articulated_forward_dynamics(model, q, qd, tau, f, p,
+                                             [par.name for par in sym.parameters])
+    else:
+        accel = ldl_solve(sx["M"], rhs, elimination_order(sym))
     inverse = ca.mtimes(sx["M"], qdd) + h - generalized_external
 
     opts = {"cse": True}

@@ -83,6 +83,7 @@ def _manifest(model: Model, model_bytes: bytes, sym, functions: dict[str, ca.Fun
             name: {"inputs": _io(fn, True), "outputs": _io(fn, False),
                    "instructions": fn.n_instructions(), "nodes": fn.n_nodes()}
             for name, fn in functions.items()},
+        "forward_dynamics_method": model.forward_dynamics_method,
         "layout": "dense, column-major; f stacks (fx, fy, mz) per point in the ground frame",
         VOLATILE_KEY: {k: round(v, 3) for k, v in timing.items()},
     }

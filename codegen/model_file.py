@@ -109,6 +109,7 @@ class Model:
     points: tuple[Point, ...]
     contact: ContactParameters | None
     source: str
+    forward_dynamics: str = "auto"  # one of FORWARD_DYNAMICS_METHODS
 
     @property
     def actuated(self) -> tuple[str, ...]:
@@ -119,12 +120,31 @@ class Model:
     def unactuated(self) -> tuple[str, ...]:
         return tuple(c for c in self.coordinates if c in self.base.coordinates)
 
+    @property
+    def forward_dynamics_method(self) -> str:
+        """The method ``forward_dynamics`` resolves to ("auto" decided by size)."""
+        if self.forward_dynamics != "auto":
+            return self.forward_dynamics
+        if len(self.coordinates) > ARTICULATED_BODY_ABOVE:
+            return "articulated-body"
+        return "mass-matrix-ldl"
+
     def body(self, name: str) -> Body:
         return next(b for b in self.bodies if b.name == name)
 
     def body_of_coordinate(self, coordinate: str) -> Body:
         return next(b for b in self.bodies if b.joint == coordinate)
 
+
+# How the generator computes forward_dynamics: Featherstone's O(n) articulated-body
+# recursion (codegen/articulated.py), or a sparse symbolic LDLᵀ of the derived M, O(n³),
+# or "auto": the LDLᵀ up to ARTICULATED_BODY_ABOVE coordinates, the recursion above.
+# The threshold is the crossover of `biogait bench --only scaling` (C loop, this machine):
+# LDLᵀ 120 vs 143 ns at 7 coordinates and 147 vs 168 ns on the 9-DOF human model, even
+# on the 16-coordinate humanoid tree (327 vs 322 ns), the recursion 315 vs 426 ns at 12
+# coordinates of a serial chain and 5× faster at 42.
+FORWARD_DYNAMICS_METHODS = ("auto", "articulated-body", "mass-matrix-ldl")
+ARTICULATED_BODY_ABOVE = 16
 
 _BODY_KEYS = {"name", "mass", "com", "inertia", "parent", "joint", "joint_in_parent", "length"}
 _POINT_KEYS = {"name", "body", "position", "radius"}
@@ -198,7 +218,12 @@ def _parse(data: dict, path: Path) -> Model:
     r.keys(data, "<top>", {"model", "base", "bodies", "points", "contact"},
            {"model", "base", "bodies"})
     header = r.table(data["model"], "model")
-    r.keys(header, "model", {"name", "gravity", "coordinates"}, {"name", "gravity", "coordinates"})
+    r.keys(header, "model", {"name", "gravity", "coordinates", "forward_dynamics"},
+           {"name", "gravity", "coordinates"})
+    method = header.get("forward_dynamics", FORWARD_DYNAMICS_METHODS[0])
+    if method not in FORWARD_DYNAMICS_METHODS:
+        r.fail("model.forward_dynamics", method,
+               "must be one of " + ", ".join(f'"{m}"' for m in FORWARD_DYNAMICS_METHODS))
     name = r.name(header["name"], "model.name")
     gravity = r.number(header["gravity"], "model.gravity", nonnegative=True)
     coordinates = header["coordinates"]
@@ -245,7 +270,7 @@ def _parse(data: dict, path: Path) -> Model:
 
     return Model(name=name, gravity=gravity, coordinates=tuple(coordinates), base=base,
                  bodies=_topological(r, bodies, base), points=tuple(points),
-                 contact=contact, source=str(path))
+                 contact=contact, source=str(path), forward_dynamics=method)
 
 
 def _no_duplicates(r: _Reader, names: list[str], field: str):
