@@ -24,8 +24,11 @@ BENCH_SOURCE = Path(__file__).resolve().parent / "bench_calls.c"
 PEERS = {"mass_matrix": "crba", "bias": "nonLinearEffects", "forward_dynamics": "aba"}
 
 
-def _median_seconds(call, number: int, repeats: int) -> float:
-    return float(np.median(timeit.repeat(call, number=number, repeat=repeats)) / number)
+def _per_call_ns(call, number: int, repeats: int) -> tuple[float, float]:
+    """Median ns per call over ``repeats`` batches of ``number`` calls, and the spread
+    (max − min) of the batches."""
+    batches = 1e9 * np.array(timeit.repeat(call, number=number, repeat=repeats)) / number
+    return float(np.median(batches)), float(np.ptp(batches))
 
 
 def time_generation(repeats: int) -> tuple[float, float]:
@@ -41,19 +44,26 @@ def time_generation(repeats: int) -> tuple[float, float]:
     return float(np.median(times)), float(np.max(times) - np.min(times))
 
 
-def time_c_calls(model: GeneratedModel, calls: int, repeats: int) -> dict[str, float]:
-    """Median ns per call of each benchmarked function, called in a C loop."""
+def time_c_calls(model: GeneratedModel, calls: int, repeats: int) -> tuple[dict, dict]:
+    """Median ns per call of each benchmarked function called in a C loop, and the spread
+    (max − min) over the repeats."""
     flags = tuple(f for f in CFLAGS if f not in ("-shared", "-fPIC")) + (
         f'-DMODEL_HEADER="{model.name}.h"',)
     executable = compile_cached([BENCH_SOURCE, model.c_source], f"{model.name}_bench", flags,
                                 include_dirs=(model.folder,), libraries=("-lm",))
     out = subprocess.run([str(executable), str(calls), str(repeats)], capture_output=True,
                          text=True, check=True).stdout
-    return {line.split()[0]: float(line.split()[1]) for line in out.splitlines()}
+    rows = [line.split() for line in out.splitlines()]
+    return ({r[0]: float(r[1]) for r in rows}, {r[0]: float(r[3]) - float(r[2]) for r in rows})
 
 
-def time_casadi_calls(model: GeneratedModel, repeats: int) -> dict[str, float]:
-    """Median ns per call through CasADi's Python interface (numpy in, DM out)."""
+def _split(timings: dict[str, tuple[float, float]]) -> tuple[dict, dict]:
+    return ({k: v[0] for k, v in timings.items()}, {k: v[1] for k, v in timings.items()})
+
+
+def time_casadi_calls(model: GeneratedModel, repeats: int) -> tuple[dict, dict]:
+    """Median ns per call through CasADi's Python interface (numpy in, DM out), and the
+    spread."""
     rng = np.random.default_rng(0)
     n, k = model.n_coordinates, len(model.point_names)
     q, qd, p = rng.uniform(-1, 1, n), rng.uniform(-1, 1, n), model.default_parameters
@@ -61,12 +71,12 @@ def time_casadi_calls(model: GeneratedModel, repeats: int) -> dict[str, float]:
     calls = {"mass_matrix": lambda: model["mass_matrix"](q, p),
              "bias": lambda: model["bias"](q, qd, p),
              "forward_dynamics": lambda: model["forward_dynamics"](q, qd, tau, f, p)}
-    return {name: 1e9 * _median_seconds(call, 2000, repeats) for name, call in calls.items()}
+    return _split({name: _per_call_ns(call, 2000, repeats) for name, call in calls.items()})
 
 
-def time_pinocchio(path: Path, repeats: int) -> dict[str, float] | None:
+def time_pinocchio(path: Path, repeats: int) -> tuple[dict, dict] | None:
     """Median ns per call of Pinocchio's crba, nonLinearEffects and aba on the model file
-    at ``path`` (None if Pinocchio is absent)."""
+    at ``path``, and the spread (None if Pinocchio is absent)."""
     try:
         import pinocchio as pin
     except ImportError:
@@ -81,19 +91,21 @@ def time_pinocchio(path: Path, repeats: int) -> dict[str, float] | None:
     calls = {"crba": lambda: pin.crba(pm, data, q),
              "nonLinearEffects": lambda: pin.nonLinearEffects(pm, data, q, v),
              "aba": lambda: pin.aba(pm, data, q, v, tau)}
-    return {name: 1e9 * _median_seconds(call, 20000, repeats) for name, call in calls.items()}
+    return _split({name: _per_call_ns(call, 20000, repeats) for name, call in calls.items()})
 
 
 def run_model_benchmark(repeats: int = 7, out: Path | None = None) -> dict:
     """Run every row, print the table and return it (and write JSON to ``out``)."""
     model = load()
     generation, generation_spread = time_generation(max(3, repeats // 2))
-    c_ns = time_c_calls(model, 200_000, repeats)
-    casadi_ns = time_casadi_calls(model, repeats)
-    pin_ns = time_pinocchio(model_file(model.name), repeats)
-    result = {"model": model.name, "regenerate_seconds": generation,
-              "regenerate_spread_seconds": generation_spread, "c_ns": c_ns,
-              "casadi_python_ns": casadi_ns, "pinocchio_python_ns": pin_ns}
+    c_ns, c_spread = time_c_calls(model, 200_000, repeats)
+    casadi_ns, casadi_spread = time_casadi_calls(model, repeats)
+    pin_ns, pin_spread = time_pinocchio(model_file(model.name), repeats) or (None, None)
+    result = {"model": model.name, "repeats": repeats, "regenerate_seconds": generation,
+              "regenerate_spread_seconds": generation_spread,
+              "c_ns": c_ns, "c_spread_ns": c_spread,
+              "casadi_python_ns": casadi_ns, "casadi_python_spread_ns": casadi_spread,
+              "pinocchio_python_ns": pin_ns, "pinocchio_python_spread_ns": pin_spread}
     print(f"model {model.name}: regenerate (derive + emit) {generation:.2f} s "
           f"(spread {generation_spread:.2f} s over {max(3, repeats // 2)} runs)")
     header = f"{'function':<18}{'C loop ns':>11}{'CasADi/Python ns':>18}{'Pinocchio':>18}" \

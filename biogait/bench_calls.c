@@ -1,6 +1,6 @@
 /* Per-call time of generated model functions, called in a C loop.
  * Build: cc -O3 -march=native -DMODEL_HEADER='"NAME.h"' -I<dir> bench_calls.c NAME.c -lm
- * Run:   ./bench_calls CALLS REPEATS    prints "function median_ns min_ns" per function.
+ * Run:   ./bench_calls CALLS REPEATS    prints "function median_ns min_ns max_ns" per function.
  * Inputs are random numbers in [-1, 1] (the parameter vector: the model's defaults); one
  * input entry changes slightly between calls so nothing can be cached.
  */
@@ -62,7 +62,8 @@ static void bench(const char *name, model_fn fn, work_fn work, sparsity_fn sp_in
     times[r] = (now_ns() - start) / calls;
   }
   qsort(times, repeats, sizeof(double), compare);
-  printf("%s %.1f %.1f %g\n", name, times[repeats / 2], times[0], sink * 0);
+  printf("%s %.1f %.1f %.1f %g\n", name, times[repeats / 2], times[0], times[repeats - 1],
+         sink * 0);
   free(times);
 }
 

@@ -1,6 +1,6 @@
 """One benchmark report: every benchmark run in a child process of its own (so its peak
 memory, max RSS from ``os.wait4``, is its own), its printed table and its figures collected
-into ``DIR/bench.json`` and ``DIR/bench.md``."""
+into ``DIR/bench.json`` and ``DIR/bench.md`` (tables rendered by ``bench_markdown``)."""
 
 from __future__ import annotations
 
@@ -13,7 +13,9 @@ import tempfile
 import time
 from pathlib import Path
 
-BENCHMARKS = ("model", "simulation", "scaling", "optimize")
+from .bench_markdown import render
+
+BENCHMARKS = ("model", "simulation", "scaling", "optimize", "sweep")
 
 
 def run_child(name: str, extra: list[str]) -> dict:
@@ -41,15 +43,9 @@ def write_report(out: Path, names, extra: list[str]) -> dict:
         report["benchmarks"][name] = run_child(name, extra)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    lines = ["# biogait benchmark report", "",
-             f"`biogait bench --out {out}` on {report['machine']['system']}, "
-             f"{report['machine']['cpus']} CPUs, Python {report['machine']['python']}. "
-             "Each benchmark ran in its own process; every figure is a median of repeats "
-             "with its spread where the table says so.", ""]
+    lines = ["# biogait benchmark report", "", render(report), "## Printed tables", ""]
     for name, entry in report["benchmarks"].items():
-        lines += [f"## {name}", "", f"wall time {entry['wall_seconds']:.1f} s, peak memory "
-                  f"{entry['peak_memory_mb']:.0f} MB", "", "```",
-                  entry["table"].rstrip(), "```", ""]
+        lines += [f"### {name}", "", "```", entry["table"].rstrip(), "```", ""]
     for file, text in (("bench.json", json.dumps(report, indent=2, default=float) + "\n"),
                        ("bench.md", "\n".join(lines))):
         scratch = out / f".{file}.tmp"

@@ -148,6 +148,9 @@ def _measure(model_text: str, scratch: Path, timeout: float, repeats: int) -> di
     seconds, counts = generated
     model = load(name, scratch / "generated")
     compile_s = _compile_seconds(model.c_source)
-    ours = time_c_calls(model, max(2000, 2_000_000 // counts["forward_dynamics"]), repeats)
+    ours, spread = time_c_calls(model, max(2000, 2_000_000 // counts["forward_dynamics"]),
+                                repeats)
+    peers, peer_spread = time_pinocchio(path, repeats) or ({}, {})
     return {"derive_seconds": seconds, "instructions": counts, "compile_seconds": compile_s,
-            "ns": ours, "pinocchio_ns": time_pinocchio(path, repeats) or {}}
+            "ns": ours, "spread_ns": spread, "pinocchio_ns": peers,
+            "pinocchio_spread_ns": peer_spread}

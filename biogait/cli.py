@@ -319,15 +319,13 @@ def _numbers(text: str, option: str) -> list[float]:
     return values
 
 
-PAPER_PUSHES, PAPER_ONSET = (30.0, 150.0, 300.0), 1.5  # N, s: the paper's Fig. 5
-
-
 def cmd_robustness(args) -> int:
     import time as clock
     from concurrent.futures import ProcessPoolExecutor
 
     from .controller.parameters import BASELINE, load_controller
-    from .controller.robustness import SweepSetup, sweep, write_sweep
+    from .controller.robustness import (PAPER_ONSET, PAPER_PUSHES, SweepSetup, sweep,
+                                        time_histories, write_sweep)
     from .model import load
 
     amplitudes = _numbers(args.amplitudes, "--amplitudes")
@@ -361,8 +359,6 @@ def cmd_robustness(args) -> int:
                "amplitudes": amplitudes, "onsets": onsets, "directions": chosen,
                "runs": len(runs), "fell": sum(r["fell"] for r in runs),
                "survivable": survivable, "wall_time": wall}
-    from .controller.robustness import time_histories
-
     histories = time_histories(setup, PAPER_PUSHES, PAPER_ONSET)
     write_sweep(Path(args.out), runs, survivable, summary, histories)
     print(f"{len(runs)} runs + bisections in {wall:.1f} s ({args.workers or 'all'} workers); "
@@ -552,6 +548,16 @@ def cmd_demo(args) -> int:
     return 0
 
 
+def _update_readme(readme: Path, report: dict) -> None:
+    from .bench_markdown import ReportError, render, update_readme
+
+    try:
+        update_readme(readme, render(report))
+    except (ReportError, OSError) as err:
+        raise UsageError(str(err)) from None
+    print(f"{readme}: performance section regenerated from the report")
+
+
 def cmd_bench(args) -> int:
     import json
 
@@ -560,19 +566,36 @@ def cmd_bench(args) -> int:
     from .bench_report import BENCHMARKS, write_report
     from .bench_scaling import run_scaling_benchmark
     from .bench_simulation import run_simulation_benchmark
+    from .bench_sweep import run_sweep_benchmark
 
     names = [args.only] if args.only else list(BENCHMARKS)
+    if args.from_report:
+        if not args.readme:
+            raise UsageError("--from-report needs --readme FILE (the README to update)")
+        try:
+            report = json.loads(Path(args.from_report).read_text())
+        except (OSError, ValueError) as err:
+            raise UsageError(f"--from-report = {args.from_report!r}: cannot be read "
+                             f"({type(err).__name__})") from None
+        _update_readme(Path(args.readme), report)
+        return 0
+    if args.readme and not args.out:
+        raise UsageError("--readme needs --out DIR (the report it is generated from) or "
+                         "--from-report FILE")
     if args.out:
         extra = ["--repeats", str(args.repeats), "--max-iter", str(args.max_iter),
                  "--evaluations", str(args.evaluations)]
-        write_report(Path(args.out), names, extra)
+        report = write_report(Path(args.out), names, extra)
         print(f"report in {args.out}/ (bench.md, bench.json)")
+        if args.readme:
+            _update_readme(Path(args.readme), report)
         return 0
     runs = {"model": lambda: run_model_benchmark(repeats=args.repeats),
             "simulation": lambda: run_simulation_benchmark(repeats=args.repeats),
             "scaling": lambda: run_scaling_benchmark(repeats=args.repeats),
             "optimize": lambda: run_optimize_benchmark(max_iter=args.max_iter,
-                                                       evaluations=args.evaluations)}
+                                                       evaluations=args.evaluations),
+            "sweep": lambda: run_sweep_benchmark(repeats=max(3, args.repeats // 2))}
     figures = {}
     for name in names:
         figures[name] = runs[name]()
@@ -763,17 +786,22 @@ def build_parser() -> argparse.ArgumentParser:
                        "on the same model; then wall time per simulated gait cycle of the "
                        "closed loop beside MuJoCo on the same model, all in the same run.")
     p.add_argument("--repeats", type=int, default=7, help="timing repeats (median reported)")
-    p.add_argument("--only", choices=["model", "simulation", "scaling", "optimize"],
+    p.add_argument("--only", choices=["model", "simulation", "scaling", "optimize", "sweep"],
                    help="run one benchmark: the model functions vs Pinocchio, the "
                    "closed-loop simulation vs MuJoCo, the generator on chains of 5-40 links "
-                   "vs Pinocchio, or the collocation solve vs CMA-ES over simulations "
-                   "(default: all)")
+                   "vs Pinocchio, the collocation solve vs CMA-ES over simulations, or the "
+                   "push-sweep throughput on 1 and 2 workers (default: all)")
     p.add_argument("--max-iter", type=int, default=400, help="Ipopt iterations of the "
                    "collocation benchmark (default 400)")
     p.add_argument("--out", metavar="DIR", help="run each benchmark in a process of its own "
                    "and write one report, DIR/bench.md and DIR/bench.json, with the peak "
                    "memory of each")
     p.add_argument("--json", metavar="FILE", help="also write the figures as JSON")
+    p.add_argument("--readme", metavar="FILE", help="with --out or --from-report: rewrite "
+                   "FILE's performance section (between its bench-report markers) from the "
+                   "report")
+    p.add_argument("--from-report", metavar="FILE", help="write no benchmark: render "
+                   "FILE (a bench.json) into --readme")
     p.add_argument("--evaluations", type=int, default=600, help="simulations of the CMA-ES "
                    "benchmark (default 600)")
     p.set_defaults(run=cmd_bench)

@@ -22,6 +22,7 @@ from .results import metrics
 from .simulation import ClosedLoop, Push, reference_state
 
 PUSH_DURATION = 0.2  # s, the paper's
+PAPER_PUSHES, PAPER_ONSET = (30.0, 150.0, 300.0), 1.5  # N, s: the paper's Fig. 5
 MAX_PUSH = 1000.0  # N, the bisection's upper end
 
 

@@ -1,20 +1,53 @@
 """`biogait bench --out DIR`: each benchmark in its own process, one markdown and one JSON
-report with its peak memory."""
+report with its peak memory, and the README section generated from the report."""
 
 from __future__ import annotations
 
 import json
 
+import pytest
+
+from biogait.bench_markdown import BEGIN, END
 from biogait.cli import main
 
 
-def test_report_of_the_model_benchmark(tmp_path, capsys):
-    out = tmp_path / "bench"
+@pytest.fixture(scope="module")
+def model_report(tmp_path_factory):
+    out = tmp_path_factory.mktemp("bench")
     assert main(["bench", "--only", "model", "--repeats", "1", "--out", str(out)]) == 0
-    report = json.loads((out / "bench.json").read_text())
+    return out
+
+
+def test_report_of_the_model_benchmark(model_report):
+    report = json.loads((model_report / "bench.json").read_text())
     model = report["benchmarks"]["model"]
     assert model["peak_memory_mb"] > 10 and model["wall_seconds"] > 0
     assert set(model["figures"]["c_ns"]) == {"mass_matrix", "bias", "forward_dynamics"}
     assert all(v > 0 for v in model["figures"]["c_ns"].values())
-    text = (out / "bench.md").read_text()
-    assert "## model" in text and "forward_dynamics" in text and "peak memory" in text
+    assert all(v >= 0 for v in model["figures"]["c_spread_ns"].values())
+    text = (model_report / "bench.md").read_text()
+    assert "#### model" in text and "forward_dynamics vs aba" in text and "peak memory" in text
+
+
+def test_readme_section_is_regenerated_from_the_report(model_report, tmp_path):
+    readme = tmp_path / "README.md"
+    readme.write_text(f"# title\n\nbefore\n{BEGIN}\nstale figures\n{END}\nafter\n")
+    assert main(["bench", "--from-report", str(model_report / "bench.json"),
+                 "--readme", str(readme)]) == 0
+    text = readme.read_text()
+    figures = json.loads((model_report / "bench.json").read_text())["benchmarks"]["model"]
+    c_ns = figures["figures"]["c_ns"]["forward_dynamics"]
+    assert "stale figures" not in text and text.startswith("# title\n\nbefore\n")
+    assert text.endswith(f"{END}\nafter\n")
+    assert f"{c_ns:,.0f} ns" in text and "| function | C loop |" in text
+
+
+def test_readme_without_markers_fails_in_one_line_and_is_left_alone(model_report, tmp_path,
+                                                                    capsys):
+    readme = tmp_path / "README.md"
+    readme.write_text("# no markers\n")
+    code = main(["bench", "--from-report", str(model_report / "bench.json"),
+                 "--readme", str(readme)])
+    assert code != 0 and readme.read_text() == "# no markers\n"
+    err = capsys.readouterr().err.strip()
+    assert str(readme) in err and "bench-report:begin" in err and "\n" not in err

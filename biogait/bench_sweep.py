@@ -1,0 +1,53 @@
+"""Throughput of push sweeps (``biogait robustness``): simulations per second on process
+pools of 1 and 2 workers, in one run.
+
+Each sweep is the same fixed set of pushed runs of the baseline controller (6 held-torque
+gait cycles each), mapped over the pool by :func:`biogait.controller.robustness.sweep`'s
+worker function. Every pool is warmed up first (each worker builds its compiled loop and
+unpushed run once, which is timed apart), so the figure is the steady rate of a long sweep.
+Figures are medians of ``repeats`` sweeps with their spread (max − min).
+"""
+
+from __future__ import annotations
+
+import time
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+
+from .controller.parameters import BASELINE
+from .controller.robustness import PAPER_ONSET, SweepSetup, run_push
+
+PUSHES = tuple(float(f) for f in (30, 60, 90, 120, 150, 180, -30, -60, -90, -120, -150, -180))
+WORKER_COUNTS = (1, 2)
+
+
+def time_sweeps(workers: int, repeats: int) -> dict:
+    """Warm-up seconds, and the median and spread of simulations per second."""
+    setup = SweepSetup(str(BASELINE))
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        start = time.perf_counter()
+        list(pool.map(run_push, [setup] * workers, PUSHES[:workers], [PAPER_ONSET] * workers))
+        warm_up = time.perf_counter() - start
+        rates = []
+        for _ in range(repeats):
+            start = time.perf_counter()
+            list(pool.map(run_push, [setup] * len(PUSHES), PUSHES, [PAPER_ONSET] * len(PUSHES)))
+            rates.append(len(PUSHES) / (time.perf_counter() - start))
+    return {"warm_up_seconds": warm_up, "simulations_per_second": float(np.median(rates)),
+            "spread": float(np.max(rates) - np.min(rates))}
+
+
+def run_sweep_benchmark(repeats: int = 3) -> dict:
+    """Time the sweep on each pool size, print the table and return its rows."""
+    rows = {workers: time_sweeps(workers, repeats) for workers in WORKER_COUNTS}
+    print(f"push-sweep throughput: {len(PUSHES)} pushed runs of 6 held-torque cycles per sweep, "
+          f"median of {repeats} sweeps")
+    header = f"{'workers':>8}{'simulations / s':>17}{'spread':>9}{'speed-up':>10}{'warm-up s':>11}"
+    print(header)
+    print("-" * len(header))
+    single = rows[WORKER_COUNTS[0]]["simulations_per_second"]
+    for workers, row in rows.items():
+        print(f"{workers:>8}{row['simulations_per_second']:>17.2f}{row['spread']:>9.2f}"
+              f"{row['simulations_per_second'] / single:>9.2f}x{row['warm_up_seconds']:>11.2f}")
+    return {str(workers): row for workers, row in rows.items()}
