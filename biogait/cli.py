@@ -285,7 +285,8 @@ def cmd_stability(args) -> int:
     from .controller.parameters import BASELINE, load_controller
     from .controller.reference import CONSISTENT_REFERENCE, load_fourier_csv
     from .controller.simulation import reference_state
-    from .controller.stability import floquet, periodic_orbit
+    from .controller.robustness import PUSH_DURATION
+    from .controller.stability import PushSensitivity, gait_sensitivity_norm, periodic_orbit
     from .model import load
 
     model = load()
@@ -295,10 +296,10 @@ def cmd_stability(args) -> int:
     x0 = controller.start_state(model.coordinates)
     if x0 is None:
         x0 = reference_state(model, consistent)
-    x_star, iterations, residual = periodic_orbit(model, x0, controller.vector(), reference)
+    x_star, iterations, residual, result = periodic_orbit(model, x0, controller.vector(),
+                                                          reference)
     print(f"periodic orbit: Newton on the one-cycle map, {iterations} iterations, "
           f"max |P(x) - x| = {residual:.2g}")
-    result = floquet(model, x_star, controller.vector(), reference)
     moduli = np.abs(result.multipliers)
     print(f"Floquet multipliers of the one-cycle map ({controller.source}), pelvis tx removed:")
     print("  " + "  ".join(f"{m:.4g}" for m in result.multipliers[:8]) +
@@ -306,6 +307,18 @@ def cmd_stability(args) -> int:
     print(f"largest |lambda| = {moduli[0]:.4g}: " + (
         f"locally stable, a perturbation shrinks to {moduli[0]:.3g} of itself per cycle"
         if result.stable else "unstable, a perturbation grows that much per cycle"))
+    phases = _numbers(args.push_phases, "--push-phases") if args.push_phases else []
+    sensitivity = PushSensitivity(model, reference)
+    if phases:
+        print("gait sensitivity norm (Hobbelen & Wisse 2007) of a 0.2 s horizontal push, "
+              "indicators pelvis tilt (deg) and forward speed (dm/s) per cycle, per newton:")
+    for phase in phases:
+        if not 0 <= phase < reference.period:
+            raise UsageError(f"--push-phases: {phase} is outside one cycle "
+                             f"[0, {reference.period:g}) s")
+        norm = gait_sensitivity_norm(sensitivity, x_star, controller.vector(), phase,
+                                     PUSH_DURATION, result.monodromy).norm
+        print(f"  push at {phase:.2f} s into the cycle: {norm:.4f} per N")
     return 0
 
 
@@ -324,8 +337,9 @@ def cmd_robustness(args) -> int:
     from concurrent.futures import ProcessPoolExecutor
 
     from .controller.parameters import BASELINE, load_controller
-    from .controller.robustness import (PAPER_ONSET, PAPER_PUSHES, SweepSetup, sweep,
-                                        time_histories, write_sweep)
+    from .controller.robustness import (PAPER_ONSET, PAPER_PUSHES, SweepSetup,
+                                        stability_measures, sweep, time_histories,
+                                        which_tracks_survivable, write_sweep)
     from .model import load
 
     amplitudes = _numbers(args.amplitudes, "--amplitudes")
@@ -359,13 +373,28 @@ def cmd_robustness(args) -> int:
                "amplitudes": amplitudes, "onsets": onsets, "directions": chosen,
                "runs": len(runs), "fell": sum(r["fell"] for r in runs),
                "survivable": survivable, "wall_time": wall}
+    if args.stability:
+        measures = stability_measures(setup, onsets)
+        summary["stability"] = measures
+        summary["which_tracks_survivable_push"] = which_tracks_survivable(measures, survivable)
     histories = time_histories(setup, PAPER_PUSHES, PAPER_ONSET)
     write_sweep(Path(args.out), runs, survivable, summary, histories)
     print(f"{len(runs)} runs + bisections in {wall:.1f} s ({args.workers or 'all'} workers); "
           f"{summary['fell']} of {len(runs)} fell")
+    norms = {g["onset"]: g["norm_per_newton"]
+             for g in summary.get("stability", {}).get("gait_sensitivity_norm", [])}
     for row in survivable:
+        gsn = f"  (gait sensitivity norm {norms[row['onset']]:.3f} /N)" if norms else ""
         print(f"  onset {row['onset']:.2f} s, {row['direction']:<8}: survives up to "
-              f"{row['largest_survivable_push']:.0f} N")
+              f"{row['largest_survivable_push']:.0f} N{gsn}")
+    if args.stability:
+        print(f"largest Floquet multiplier {summary['stability']['largest_floquet_multiplier']:.3f}"
+              " (one for every onset); Spearman rho of the survivable push across onsets:")
+        for direction, rho in summary["which_tracks_survivable_push"].items():
+            shown = {k: "undefined (constant)" if v is None else f"{v:+.2f}"
+                     for k, v in rho.items()}
+            print(f"  {direction:<8}: with -GSN {shown['spearman_gait_sensitivity_norm']}, "
+                  f"with -max|lambda| {shown['spearman_floquet']}")
     print(f"results in {args.out}/ (runs.csv, survivable.csv, metrics.json, "
           "push_histories.png (Fig. 5), push_amplitude.png (Fig. 6), survivable_push.png)")
     return 0
@@ -458,17 +487,18 @@ def cmd_optimize(args) -> int:
     # discretization error (largest at the impacts) leaves its start a little off it
     from dataclasses import replace
 
-    from .controller.stability import floquet, periodic_orbit
+    from .controller.stability import periodic_orbit
 
     c_opt, ref_opt = solution.controller.vector(), solution.controller.reference
     x_collocated = solution.states[:, 0]
-    x_star, newton_iterations, residual = periodic_orbit(model, x_collocated, c_opt, ref_opt)
+    x_star, newton_iterations, residual, orbit = periodic_orbit(model, x_collocated, c_opt,
+                                                                ref_opt)
     if residual < 1e-8:
         n = model.n_coordinates
         solution.controller = replace(solution.controller, initial_state={
             "q": dict(zip(model.coordinates, x_star[:n].tolist())),
             "qd": dict(zip(model.coordinates, x_star[n:].tolist()))})
-        multipliers = np.abs(floquet(model, x_star, c_opt, ref_opt).multipliers)
+        multipliers = np.abs(orbit.multipliers)
         metrics["simulated_orbit"] = {
             "newton_iterations": newton_iterations, "residual": residual,
             "distance_from_collocated_start": float(np.abs(x_star - x_collocated).max()),
@@ -743,13 +773,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--speed", type=float, default=1.0, help="simulated seconds per second")
     p.set_defaults(run=cmd_animate)
 
-    p = sub.add_parser("stability", help="Floquet multipliers of a periodic gait",
+    p = sub.add_parser("stability", help="Floquet multipliers and gait sensitivity norms of "
+                       "a periodic gait",
                        description="Eigenvalues of the monodromy matrix of the one-cycle map "
                        "(continuous mode, CasADi forward sensitivities of the simulation's "
                        "RK4), pelvis tx removed, at the periodic orbit that Newton's method "
                        "finds from the controller file's [initial_state] (an optimized cycle) "
                        "or the consistent reference's state.")
     p.add_argument("--params", metavar="FILE", help="controller file (default: the baseline)")
+    p.add_argument("--push-phases", default="0,0.14,0.28,0.42,0.56,0.7,0.84,0.98",
+                   metavar="S,S,..", help="also the gait sensitivity norm of a 0.2 s push "
+                   "starting this many seconds into the cycle ('' for none)")
     p.set_defaults(run=cmd_stability)
 
     p = sub.add_parser("robustness", help="push sweeps: what the controller survives",
@@ -762,6 +796,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--directions", default="forward,backward")
     p.add_argument("--mode", choices=["held", "continuous"], default="held")
     p.add_argument("--cycles", type=float, default=6)
+    p.add_argument("--no-stability", dest="stability", action="store_false",
+                   help="skip the Floquet multiplier and the gait sensitivity norm per onset "
+                   "(continuous-mode linearisation on the periodic orbit, about 2 s per "
+                   "onset) and their rank correlation with the survivable push")
     p.add_argument("--workers", type=int, help="processes (default: all cores)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask distributed cluster "
                    "(e.g. tcp://host:8786) instead of local processes")

@@ -112,6 +112,62 @@ def largest_survivable(setup: SweepSetup, onset: float, direction: float,
     return low
 
 
+def stability_measures(setup: SweepSetup, onsets) -> dict:
+    """The controller's periodic orbit (Newton from its start state, continuous mode), its
+    largest Floquet multiplier and the gait sensitivity norm of a push at each onset's
+    phase in the cycle (see :mod:`.stability`)."""
+    from .stability import PushSensitivity, gait_sensitivity_norm, periodic_orbit
+
+    w = _context(setup)
+    model, c, reference = w["model"], w["c"], w["reference"]
+    x_star, iterations, residual, multipliers = periodic_orbit(model, w["x0"], c, reference)
+    sensitivity = PushSensitivity(model, reference)
+    norms = [gait_sensitivity_norm(sensitivity, x_star, c, onset % reference.period,
+                                   PUSH_DURATION, multipliers.monodromy).norm
+             for onset in onsets]
+    return {"orbit_newton_iterations": iterations, "orbit_residual": residual,
+            "largest_floquet_multiplier": float(np.abs(multipliers.multipliers[0])),
+            "gait_sensitivity_norm": [{"onset": o, "norm_per_newton": g}
+                                      for o, g in zip(onsets, norms)]}
+
+
+def _ranks(values) -> np.ndarray:
+    """Ranks from 1, ties sharing their mean rank."""
+    values = np.asarray(values, dtype=float)
+    order = np.argsort(values, kind="stable")
+    ranks = np.empty(len(values))
+    ranks[order] = np.arange(1, len(values) + 1)
+    for v in np.unique(values):
+        ranks[values == v] = ranks[values == v].mean()
+    return ranks
+
+
+def spearman(x, y) -> float | None:
+    """Spearman's rank correlation of x and y (None when either is constant)."""
+    rx, ry = _ranks(x), _ranks(y)
+    if np.ptp(rx) == 0 or np.ptp(ry) == 0:
+        return None
+    return float(np.corrcoef(rx, ry)[0, 1])
+
+
+def which_tracks_survivable(measures: dict, survivable: list[dict]) -> dict:
+    """Per direction, how well each stability measure ranks the onsets by the largest
+    push survived: Spearman's ρ of the survivable push with −GSN (a smaller norm should
+    survive more) and with −max |λ| (one value for the whole gait: it cannot rank onsets,
+    ρ is None)."""
+    norm = {g["onset"]: g["norm_per_newton"] for g in measures["gait_sensitivity_norm"]}
+    result = {}
+    for direction in sorted({s["direction"] for s in survivable}):
+        rows = [s for s in survivable if s["direction"] == direction]
+        pushes = [s["largest_survivable_push"] for s in rows]
+        result[direction] = {
+            "spearman_gait_sensitivity_norm": spearman([-norm[s["onset"]] for s in rows],
+                                                       pushes),
+            "spearman_floquet": spearman([-measures["largest_floquet_multiplier"]] * len(rows),
+                                         pushes)}
+    return result
+
+
 class SchedulerError(ValueError):
     """No Dask scheduler answers at the address given."""
 
@@ -161,7 +217,8 @@ def write_sweep(out, runs: list[dict], survivable: list[dict], summary: dict,
     """``out/runs.csv``, ``out/survivable.csv``, ``out/metrics.json`` and the figures (the
     paper's Fig. 5 from ``histories``: tilt, speed and joint error over time per push; its
     Fig. 6: joint RMSE against amplitude with linear fits and R², mean tilt and speed
-    against amplitude; the survivable push against onset), atomically."""
+    against amplitude; the survivable push against onset, with the gait sensitivity norm
+    when ``summary`` has the stability measures), atomically."""
     import csv
     import json
     import shutil
@@ -231,7 +288,17 @@ def write_sweep(out, runs: list[dict], survivable: list[dict], summary: dict,
                     "o-", label=label)
         ax.set_xlabel("push onset (s)")
         ax.set_ylabel("largest survivable push (N)")
-        ax.legend()
+        ax.legend(loc="upper left")
+        if "stability" in summary:
+            norms = summary["stability"]["gait_sensitivity_norm"]
+            twin = ax.twinx()
+            twin.plot([g["onset"] for g in norms], [g["norm_per_newton"] for g in norms],
+                      "k--", lw=1, label="gait sensitivity norm")
+            twin.set_ylabel("gait sensitivity norm (per N)")
+            twin.legend(loc="upper right")
+            ax.set_title("largest Floquet multiplier "
+                         f"{summary['stability']['largest_floquet_multiplier']:.3f} at every onset",
+                         fontsize=9)
         fig.tight_layout()
         fig.savefig(scratch / "survivable_push.png", dpi=110)
         plt.close(fig)

@@ -36,29 +36,48 @@ class Floquet:
         return bool(np.abs(self.multipliers[0]) < 1)
 
 
-def one_cycle_map(model: GeneratedModel, reference: FourierGait,
-                  step: float = DEFAULT_STEPS["continuous"]) -> ca.Function:
-    """x(0), c, r ↦ x(T): RK4 over one period in continuous mode (an MX graph of the SX
-    rate function, built once; differentiable)."""
+def _integration(model: GeneratedModel, reference: FourierGait, cycles: int, step: float):
+    """Symbols (x0, c, r, push) and x(cycles·T): RK4 in continuous mode from t = 0 (an MX
+    graph of the SX rate function; differentiable)."""
     functions = closed_loop_functions(model, reference.harmonics, reference.period)
     rate = functions["rate_continuous"]
     n, n_a = model.n_coordinates, len(model.actuated)
     x, t = ca.MX.sym("x", 2 * n), ca.MX.sym("t")
     c = ca.MX.sym("c", rate.size1_in(2))
     r = ca.MX.sym("r", n_a, 2 * reference.harmonics + 1)
-    p, push = model.default_parameters, ca.DM.zeros(3)
-    h = step
+    push = ca.MX.sym("push", 3)
+    p, h = model.default_parameters, step
     k1 = rate(x, t, c, r, p, push)
     k2 = rate(x + h / 2 * k1, t + h / 2, c, r, p, push)
     k3 = rate(x + h / 2 * k2, t + h / 2, c, r, p, push)
     k4 = rate(x + h * k3, t + h, c, r, p, push)
-    rk4 = ca.Function("rk4", [x, t, c, r], [x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)])
-    steps = round(reference.period / step)
-    cycle = rk4.mapaccum("cycle", steps, [0], [0])
+    rk4 = ca.Function("rk4", [x, t, c, r, push], [x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)])
+    steps = round(cycles * reference.period / step)
+    integrate = rk4.mapaccum("cycles", steps, [0], [0])
     X0 = ca.MX.sym("x0", 2 * n)
-    states = cycle(X0, ca.DM(step * np.arange(steps)).T, c, r)
-    end = states[:, -1]
+    states = integrate(X0, ca.DM(step * np.arange(steps)).T, c, r, push)
+    return X0, c, r, push, states[:, -1]
+
+
+def one_cycle_map(model: GeneratedModel, reference: FourierGait,
+                  step: float = DEFAULT_STEPS["continuous"]) -> ca.Function:
+    """x(0), c, r ↦ x(T), ∂x(T)/∂x(0) without a push (built once; see the module
+    docstring)."""
+    X0, c, r, push, end = _integration(model, reference, 1, step)
+    end = ca.substitute(end, push, ca.DM.zeros(3))
     return ca.Function("one_cycle", [X0, c, r], [end, ca.jacobian(end, X0)])
+
+
+def push_map(model: GeneratedModel, reference: FourierGait, cycles: int,
+             step: float = DEFAULT_STEPS["continuous"]) -> ca.Function:
+    """x(0), c, r, onset (s), duration (s) ↦ ∂x(cycles·T)/∂F: how a horizontal push of
+    F newtons on the push point, from ``onset`` for ``duration``, moves the state
+    ``cycles`` periods later (at F = 0)."""
+    X0, c, r, push, end = _integration(model, reference, cycles, step)
+    force, onset, duration = ca.MX.sym("force"), ca.MX.sym("onset"), ca.MX.sym("duration")
+    end = ca.substitute(end, push, ca.vertcat(force, onset, onset + duration))
+    sensitivity = ca.substitute(ca.jacobian(end, force), force, 0)
+    return ca.Function("push_map", [X0, c, r, onset, duration], [sensitivity])
 
 
 def _without_tx(model: GeneratedModel, size: int) -> list[int]:
@@ -66,10 +85,20 @@ def _without_tx(model: GeneratedModel, size: int) -> list[int]:
     return [i for i in range(size) if i != tx]
 
 
+def _floquet_of(model: GeneratedModel, end, jacobian) -> Floquet:
+    end = np.asarray(end).ravel()
+    keep = _without_tx(model, len(end))
+    reduced = np.asarray(jacobian)[np.ix_(keep, keep)]
+    multipliers = np.linalg.eigvals(reduced)
+    order = np.argsort(-np.abs(multipliers))
+    return Floquet(multipliers[order], reduced, end)
+
+
 def periodic_orbit(model: GeneratedModel, x0, c, reference: FourierGait,
                    tolerance: float = 1e-10, max_iterations: int = 12):
-    """(x*, iterations, residual): a state whose cycle returns to it (every state but tx,
-    to ``tolerance``), by Newton's method from x0; residual is max |P(x*) − x*|."""
+    """(x*, iterations, residual, Floquet multipliers at x*): a state whose cycle returns
+    to it (every state but tx, to ``tolerance``), by Newton's method from x0; residual is
+    max |P(x*) − x*|. The multipliers come from the last Newton evaluation, at x*."""
     r = reference.select(model.actuated).coefficients
     cycle = one_cycle_map(model, reference)
     x = np.array(x0, dtype=float)
@@ -78,7 +107,8 @@ def periodic_orbit(model: GeneratedModel, x0, c, reference: FourierGait,
         end, jacobian = (np.array(v) for v in cycle(x, c, r))
         residual = (end.ravel() - x)[keep]
         if np.abs(residual).max() < tolerance or iteration == max_iterations:
-            return x, iteration, float(np.abs(residual).max())
+            return x, iteration, float(np.abs(residual).max()), _floquet_of(model, end,
+                                                                             jacobian)
         step = np.linalg.solve(jacobian[np.ix_(keep, keep)] - np.eye(len(keep)), -residual)
         x[keep] += step
 
@@ -86,10 +116,64 @@ def periodic_orbit(model: GeneratedModel, x0, c, reference: FourierGait,
 def floquet(model: GeneratedModel, x0, c, reference: FourierGait) -> Floquet:
     """Floquet multipliers of the cycle started at x0 (see the module docstring)."""
     r = reference.select(model.actuated).coefficients
-    end, jacobian = (np.array(v) for v in one_cycle_map(model, reference)(x0, c, r))
-    end = end.ravel()
-    keep = _without_tx(model, len(end))
-    reduced = jacobian[np.ix_(keep, keep)]
-    multipliers = np.linalg.eigvals(reduced)
-    order = np.argsort(-np.abs(multipliers))
-    return Floquet(multipliers[order], reduced, end)
+    return _floquet_of(model, *one_cycle_map(model, reference)(x0, c, r))
+
+
+# Gait indicators of the gait sensitivity norm: pelvis tilt and forward pelvis speed at
+# each cycle boundary, the two quantities the paper's recovery watches (the fall test is
+# on the tilt). Scaled so that 1° of tilt and 10 cm/s of speed (about 10 % of walking
+# speed, the width of the recovery band) count alike: tilt in deg, speed in dm/s.
+INDICATOR_SCALES = {"rotation": np.rad2deg(1.0), "x_speed": 10.0}
+
+
+@dataclass(frozen=True)
+class GaitSensitivity:
+    onset_phase: float  # s into the cycle at which the push starts
+    norm: float  # sqrt(Σ_k |g_k|²) per newton of push (deg/N and (dm/s)/N combined)
+    indicators: np.ndarray  # g_k, (cycles, 2): tilt deg/N and speed (dm/s)/N per cycle
+
+
+class PushSensitivity:
+    """b = ∂x/∂F at the first cycle boundary after a push of F newtons (0.2 s or any
+    duration) starting ``onset_phase`` s into a cycle, from a state at a cycle start. One
+    :func:`push_map` per number of cycles a push spans, built on first use and reused for
+    every onset (the onset is an input of the map)."""
+
+    def __init__(self, model: GeneratedModel, reference: FourierGait):
+        self.model, self.reference = model, reference
+        self._maps: dict[int, ca.Function] = {}
+
+    def __call__(self, x_star, c, onset_phase: float, duration: float) -> np.ndarray:
+        spanned = int(np.ceil((onset_phase + duration) / self.reference.period - 1e-9))
+        if spanned not in self._maps:
+            self._maps[spanned] = push_map(self.model, self.reference, spanned)
+        r = self.reference.select(self.model.actuated).coefficients
+        return np.array(self._maps[spanned](x_star, c, r, onset_phase, duration)).ravel()
+
+
+def gait_sensitivity_norm(sensitivity: PushSensitivity, x_star, c, onset_phase: float,
+                          duration: float, monodromy: np.ndarray,
+                          cycles: int = 40) -> GaitSensitivity:
+    """Hobbelen & Wisse's (2007) gait sensitivity norm of the periodic gait through x_star
+    for a push of ``duration`` s starting ``onset_phase`` s into a cycle.
+
+    Linearised on the orbit, a push of F newtons moves the state at the first cycle
+    boundary after it by b F (:class:`PushSensitivity`); then each cycle maps the deviation
+    by the monodromy matrix Φ (pelvis tx removed). The gait indicators g_k = C Φᵏ b (pelvis
+    tilt and forward speed, scaled by INDICATOR_SCALES) over ``cycles`` cycles give the
+    norm sqrt(Σ_k |g_k|²): how much one newton of push disturbs the gait, summed until it
+    has died out (Floquet multipliers, one set per gait, cannot depend on when the push
+    comes)."""
+    model = sensitivity.model
+    b = sensitivity(x_star, c, onset_phase, duration)
+    keep = _without_tx(model, len(b))
+    base = model.manifest["base"]
+    rows = [keep.index(model.coordinates.index(base["rotation"])),
+            keep.index(model.n_coordinates + model.coordinates.index(base["x"]))]
+    scales = np.array([INDICATOR_SCALES["rotation"], INDICATOR_SCALES["x_speed"]])
+    deviation, indicators = b[keep], []
+    for _ in range(cycles):
+        indicators.append(scales * deviation[rows])
+        deviation = monodromy @ deviation
+    indicators = np.array(indicators)
+    return GaitSensitivity(onset_phase, float(np.sqrt(np.sum(indicators ** 2))), indicators)

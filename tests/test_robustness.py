@@ -31,7 +31,7 @@ def test_sweep_cli_twice_gives_identical_csv(tmp_path):
     for out in outs:
         assert main(["robustness", "--amplitudes", "0,150", "--onsets", "1.5",
                      "--directions", "backward", "--cycles", "2.5", "--workers", "2",
-                     "--out", str(out)]) == 0
+                     "--no-stability", "--out", str(out)]) == 0
     for name in ("runs.csv", "survivable.csv"):
         assert (outs[0] / name).read_text() == (outs[1] / name).read_text()
     for figure in ("push_amplitude.png", "push_histories.png", "survivable_push.png"):
@@ -65,3 +65,24 @@ def test_a_scheduler_that_does_not_answer_is_one_line(tmp_path, capsys):
                  "tcp://127.0.0.1:9", "--out", str(out)]) == 2
     err = capsys.readouterr().err.strip()
     assert "tcp://127.0.0.1:9" in err and len(err.splitlines()) == 1 and not out.exists()
+
+
+def test_spearman_ranks_with_ties_and_constant_inputs():
+    from biogait.controller.robustness import spearman
+
+    assert spearman([1, 2, 3, 4], [10, 20, 30, 40]) == pytest.approx(1.0)
+    assert spearman([1, 2, 3, 4], [4, 3, 2, 1]) == pytest.approx(-1.0)
+    assert spearman([1, 1, 2, 3], [5, 5, 6, 7]) == pytest.approx(1.0)  # shared mean ranks
+    assert spearman([1, 2, 3], [7, 7, 7]) is None
+
+
+def test_floquet_cannot_rank_onsets_and_the_gait_sensitivity_norm_can():
+    from biogait.controller.robustness import which_tracks_survivable
+
+    measures = {"largest_floquet_multiplier": 0.46, "gait_sensitivity_norm": [
+        {"onset": o, "norm_per_newton": g} for o, g in ((1.0, 0.03), (1.2, 0.01), (1.4, 0.02))]}
+    survivable = [{"onset": o, "direction": "forward", "largest_survivable_push": f}
+                  for o, f in ((1.0, 50.0), (1.2, 150.0), (1.4, 100.0))]
+    rho = which_tracks_survivable(measures, survivable)["forward"]
+    assert rho["spearman_gait_sensitivity_norm"] == pytest.approx(1.0)
+    assert rho["spearman_floquet"] is None
