@@ -53,6 +53,7 @@ def time_cma(evaluations: int, seed: int = 1) -> dict:
     from .controller.simulation import ClosedLoop, reference_state
     from .model import load
     from .optimize.problem import GaitProblem, controller_scale
+    from .optimize.robust_tuning import simulated_objective
     from .optimize.weights import load_weights
 
     model, data = load(), load_fourier_csv()
@@ -70,11 +71,8 @@ def time_cma(evaluations: int, seed: int = 1) -> dict:
     loop = ClosedLoop(model, mode="continuous")
     x0 = reference_state(model, reference)
     period = reference.period
-    joints = model.actuated_index
-    data_angles = None
 
     def objective(values):
-        nonlocal data_angles
         x = x_start.copy()
         x[free] = np.clip(values, lo[free], hi[free])
         c = x[:L.n_controller] * scale
@@ -87,14 +85,7 @@ def time_cma(evaluations: int, seed: int = 1) -> dict:
                        model.default_parameters)
         if run["fall_time"] is not None:
             return FALL_PENALTY + 2 * period - run["fall_time"]
-        second = run["t"] >= period
-        t, q = run["t"][second], run["x"][:, second]
-        if data_angles is None:
-            data_angles = data.select(model.actuated).sample(t)
-        error = np.rad2deg(q[joints] - data_angles)
-        power = np.abs(run["tau"][:, second] * q[model.n_coordinates + joints])
-        return (weights.tracking * np.mean(np.sum(error ** 2, axis=0))
-                + weights.energy * np.mean(np.sum(power, axis=0)))
+        return simulated_objective(model, run, data, weights, after=period)
 
     start = time.perf_counter()
     first = objective(x_start[free])

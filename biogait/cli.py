@@ -400,6 +400,72 @@ def cmd_robustness(args) -> int:
     return 0
 
 
+def cmd_robustify(args) -> int:
+    """Tune the gains of a controller file for push survival by CMA-ES over simulations;
+    see optimize/robust_tuning.py."""
+    import dataclasses
+
+    import numpy as np
+
+    from .controller.parameters import BASELINE, load_controller
+    from .model import load
+    from .optimize.robust_tuning import TuningSetup, gain_count, tune
+    from .optimize.tuning_output import write_tuning
+    from .optimize.weights import DEFAULT_WEIGHTS, load_weights
+
+    model = load()
+    params = str(args.params or BASELINE)
+    controller = load_controller(params, tuple(model.actuated))  # bad files fail here
+    weights = str(args.weights or DEFAULT_WEIGHTS)
+    load_weights(weights)
+    pushes = tuple(_numbers(args.pushes, "--pushes"))
+    if args.evaluations < 1:
+        raise UsageError(f"--evaluations = {args.evaluations}: must be positive")
+    setup = TuningSetup(params, pushes, args.onset, args.mode, args.cycles, weights)
+    print(f"robust tuning of {params}: {len(pushes)} pushes of 0.2 s at {args.onset:g} s "
+          f"({', '.join(f'{f:+g} N' for f in pushes)}), {args.mode} torques, "
+          f"{args.cycles:g} cycles, CMA-ES over {gain_count(len(model.actuated))} log gains, "
+          f"{args.evaluations} gain sets")
+    result = tune(setup, args.evaluations, args.workers, args.seed)
+    n_a = len(model.actuated)
+    g = result["gains"]
+    tuned = dataclasses.replace(controller, kp=g[:n_a], kd=g[n_a:2 * n_a],
+                                kp_tilt=float(g[2 * n_a]), kd_tilt=float(g[2 * n_a + 1]))
+
+    def plain(evaluation):
+        return {k: v for k, v in evaluation.items()}
+
+    metrics = {"controller_file": params, "pushes": list(pushes), "onset": args.onset,
+               "mode": args.mode, "cycles": args.cycles, "weights_file": weights,
+               "start": plain(result["start"]), "tuned": plain(result["best"]),
+               "start_gains": result["start_gains"].tolist(), "tuned_gains": g.tolist(),
+               "objective_scale": result["objective_scale"],
+               "search": {"method": "CMA-ES (cma), log gains", "seed": args.seed,
+                          "evaluations": result["history"][-1]["evaluations"],
+                          "wall_time": result["wall_time"], "history": result["history"]}}
+    comments = [f"Gains tuned for push survival by `biogait robustify` from {params}:",
+                f"CMA-ES over simulated pushes {', '.join(f'{f:+g} N' for f in pushes)} at "
+                f"{args.onset:g} s ({args.mode} torques, {args.cycles:g} cycles, seed "
+                f"{args.seed}). BDCs, tilt set point, reference and start state are the "
+                "input file's."]
+    write_tuning(Path(args.out), tuned, metrics, comments)
+    print(f"{'push':>8}{'start':>22}{'tuned':>22}")
+    for before, after in zip(result["start"]["pushes"], result["best"]["pushes"]):
+        print(f"{before['force']:>+7g}N{_outcome(before):>22}{_outcome(after):>22}")
+    print(f"J of the unpushed run: {result['start']['objective']:.4g} -> "
+          f"{result['best']['objective']:.4g}; results in {args.out}/ (controller.toml, "
+          "metrics.json, tuning.png)")
+    return 0 if np.isfinite(result["best"]["cost"]) else 1
+
+
+def _outcome(push: dict) -> str:
+    if push["fall_time"] is not None:
+        return f"fell at {push['fall_time']:.2f} s"
+    if push["recovery_time"] is None:
+        return "walked, not recovered"
+    return f"recovered in {push['recovery_time']:.2f} s"
+
+
 GUESSES = ("default", "halved", "uniform")
 ROBUST_FORCES = (150.0, -150.0)  # N, the push scenarios of `optimize --robust`
 
@@ -718,6 +784,26 @@ def build_parser() -> argparse.ArgumentParser:
                    "224, every 5 ms)")
     p.add_argument("--out", metavar="FILE", default="results/reference_gait_consistent.csv")
     p.set_defaults(run=cmd_fit_reference)
+
+    p = sub.add_parser("robustify", help="tune the gains for push survival (CMA-ES over "
+                       "simulations)",
+                       description="Second stage after `biogait optimize`: search the 14 "
+                       "gains (log space, 1..10000) of a controller file by CMA-ES so that "
+                       "the simulated gait survives a set of pushes and recovers within 2 s, "
+                       "then walks with the least J. BDCs, tilt set point, reference and "
+                       "start state stay the file's.")
+    p.add_argument("--params", metavar="FILE", help="controller file (default: the baseline)")
+    p.add_argument("--pushes", default="30,-30,150,-150,300,-300", metavar="N,N,..",
+                   help="push forces, + forward (default: the paper's, both ways)")
+    p.add_argument("--onset", type=float, default=1.5, help="push start (s; the paper's 1.5)")
+    p.add_argument("--mode", choices=["held", "continuous"], default="held")
+    p.add_argument("--cycles", type=float, default=6)
+    p.add_argument("--weights", metavar="FILE", help="objective weights (default: shipped)")
+    p.add_argument("--evaluations", type=int, default=600, help="gain sets to simulate")
+    p.add_argument("--workers", type=int, help="processes (default: all cores)")
+    p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--out", metavar="DIR", default="results/robustify")
+    p.set_defaults(run=cmd_robustify)
 
     p = sub.add_parser("optimize", help="co-optimize gains, BDCs and reference (Ipopt)",
                        description="One periodic gait cycle of the closed loop by Radau "

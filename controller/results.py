@@ -30,7 +30,8 @@ def recovery_time(t, signals, bands, push_end: float):
     return float(t[last_out[-1] + 1] - push_end)
 
 
-def _tilt_and_speed(model: GeneratedModel, x):
+def tilt_and_speed(model: GeneratedModel, x):
+    """Pelvis tilt (deg) and forward pelvis speed (m/s) along the states ``x`` (2n × m)."""
     base = model.manifest["base"]
     n = model.n_coordinates
     return (np.rad2deg(x[model.coordinates.index(base["rotation"])]),
@@ -42,7 +43,7 @@ def nominal_bands(model: GeneratedModel, nominal: dict, period: float, margin: f
     first gait cycle: its range widened by ``margin`` of the width on each side."""
     keep = nominal["t"] >= period
     bands = []
-    for signal in _tilt_and_speed(model, nominal["x"][:, keep]):
+    for signal in tilt_and_speed(model, nominal["x"][:, keep]):
         lo, hi = signal.min(), signal.max()
         bands.append((lo - margin * (hi - lo), hi + margin * (hi - lo)))
     return bands
@@ -82,7 +83,7 @@ def metrics(model: GeneratedModel, run: dict, data: FourierGait, tracked: Fourie
     elapsed = float(t[-1] - t[0]) if len(t) > 1 else 0.0
     recovery = None
     if push is not None and push.force != 0 and run["fall_time"] is None and nominal:
-        recovery = recovery_time(t, _tilt_and_speed(model, x),
+        recovery = recovery_time(t, tilt_and_speed(model, x),
                                  nominal_bands(model, nominal, data.period),
                                  push.start + push.duration)
     return {

@@ -38,7 +38,7 @@ class SweepSetup:
 _WORKER: dict = {}
 
 
-def _context(setup: SweepSetup):
+def run_context(setup: SweepSetup):
     """The model, loop, controller, reference, start and unpushed run, built once per
     process."""
     if _WORKER.get("setup") != setup:
@@ -61,7 +61,7 @@ def _context(setup: SweepSetup):
 
 def run_push(setup: SweepSetup, force: float, onset: float) -> dict:
     """One pushed run's outcome (force N signed, onset s)."""
-    w = _context(setup)
+    w = run_context(setup)
     model, push = w["model"], Push(force, onset, PUSH_DURATION)
     run = w["loop"].run(w["x0"], w["duration"], w["c"], w["reference"],
                         model.default_parameters, push)
@@ -80,7 +80,7 @@ def run_push(setup: SweepSetup, force: float, onset: float) -> dict:
 def time_histories(setup: SweepSetup, forces, onset: float) -> list[dict]:
     """Time, pelvis tilt (deg), forward speed (m/s) and mean absolute joint-angle error
     from the data (deg) of one pushed run per force (the paper's Fig. 5)."""
-    w = _context(setup)
+    w = run_context(setup)
     model = w["model"]
     base = model.manifest["base"]
     tilt = model.coordinates.index(base["rotation"])
@@ -118,7 +118,7 @@ def stability_measures(setup: SweepSetup, onsets) -> dict:
     phase in the cycle (see :mod:`.stability`)."""
     from .stability import PushSensitivity, gait_sensitivity_norm, periodic_orbit
 
-    w = _context(setup)
+    w = run_context(setup)
     model, c, reference = w["model"], w["c"], w["reference"]
     x_star, iterations, residual, multipliers = periodic_orbit(model, w["x0"], c, reference)
     sensitivity = PushSensitivity(model, reference)

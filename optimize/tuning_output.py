@@ -1,0 +1,43 @@
+"""Result files of a robust tuning (:mod:`.robust_tuning`), written into a folder
+atomically: ``controller.toml`` (the tuned gains with the input file's BDCs, reference and
+start state; loadable by ``biogait simulate --params``), ``metrics.json`` (every push's
+outcome before and after, J, the search) and ``tuning.png`` (the best cost against the
+number of simulated gain sets)."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import tempfile
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+from ..atomic import replace_directory  # noqa: E402
+from ..controller.parameters import ControllerParameters, write_controller  # noqa: E402
+
+
+def write_tuning(out: Path, tuned: ControllerParameters, metrics: dict, comments: list[str]):
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    scratch = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    try:
+        write_controller(scratch / "controller.toml", tuned, comments)
+        (scratch / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+        history = metrics["search"]["history"]
+        fig, ax = plt.subplots(figsize=(7, 4))
+        ax.semilogy([h["evaluations"] for h in history], [h["best_cost"] for h in history],
+                    "k.-")
+        ax.axhline(metrics["start"]["cost"], color="tab:red", lw=0.8, label="start")
+        ax.set_xlabel("simulated gain sets")
+        ax.set_ylabel("best cost (falls, late recoveries, J / J_start)")
+        ax.legend()
+        fig.tight_layout()
+        fig.savefig(scratch / "tuning.png", dpi=110)
+        plt.close(fig)
+        replace_directory(scratch, out)
+    finally:
+        shutil.rmtree(scratch, ignore_errors=True)

@@ -1,0 +1,52 @@
+"""`biogait robustify`: CMA-ES over pushed simulations of the gains; the cost of a gain set,
+the written controller file, and bad input."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from biogait.cli import main
+from biogait.controller.parameters import BASELINE, load_controller
+from biogait.optimize.robust_tuning import FALL_COST, TuningSetup, evaluate, gain_count
+
+SHORT = dict(cycles=2.5)
+
+
+def test_cost_counts_falls_and_late_recoveries(model):
+    setup = TuningSetup(str(BASELINE), pushes=(30.0, 150.0), **SHORT)
+    gains = load_controller(BASELINE, tuple(model.actuated)).vector()[:gain_count(6)]
+    result = evaluate(setup, gains)
+    survived, fell = result["pushes"]
+    assert survived["fall_time"] is None and fell["fall_time"] is not None  # 150 N topples
+    late = max(0.0, (survived["recovery_time"] if survived["recovery_time"] is not None
+                     else 2.5 * 1.12 - 1.7) - 2.0)
+    expected = (result["objective"] + FALL_COST + 2.5 * 1.12 - fell["fall_time"] + late)
+    assert result["cost"] == pytest.approx(expected)
+    assert evaluate(setup, gains) == result  # a pure function
+
+
+def test_robustify_writes_a_loadable_controller_no_worse_than_its_start(model, tmp_path):
+    out = tmp_path / "tuned"
+    assert main(["robustify", "--pushes", "150", "--cycles", "2.5", "--evaluations", "12",
+                 "--workers", "2", "--out", str(out)]) == 0
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["tuned"]["cost"] <= metrics["start"]["cost"]
+    tuned = load_controller(out / "controller.toml", tuple(model.actuated))
+    gains = np.r_[tuned.kp, tuned.kd, tuned.kp_tilt, tuned.kd_tilt]
+    np.testing.assert_allclose(gains, metrics["tuned_gains"], rtol=1e-12)
+    assert np.all((gains >= 1) & (gains <= 10000))
+    baseline = load_controller(BASELINE, tuned.joints)
+    np.testing.assert_array_equal(tuned.bdc, baseline.bdc)  # only the gains move
+    assert (out / "tuning.png").stat().st_size > 5_000
+
+
+@pytest.mark.parametrize("bad", [["--pushes", ""], ["--pushes", "a,b"],
+                                 ["--evaluations", "0"], ["--params", "missing.toml"]])
+def test_bad_input_is_one_line_and_writes_nothing(tmp_path, capsys, bad):
+    out = tmp_path / "tuned"
+    assert main(["robustify", *bad, "--out", str(out)]) != 0
+    err = capsys.readouterr().err.strip()
+    assert err and "\n" not in err and not out.exists()
