@@ -47,12 +47,15 @@ def _model(f: dict) -> list[str]:
 
 
 def _simulation(f: dict) -> list[str]:
+    peers = [name for name in f if name.startswith("MuJoCo")]
     rows = [[name, f"{row['ms_per_cycle']:.2f} ± {row['spread_ms_per_cycle'] / 2:.2f}",
-             f"{PAPER_SECONDS_PER_CYCLE * 1e3 / row['ms_per_cycle']:,.0f}×"]
+             f"{PAPER_SECONDS_PER_CYCLE * 1e3 / row['ms_per_cycle']:,.0f}×",
+             *(f"{row['ms_per_cycle'] / f[peer]['ms_per_cycle']:.2f}" for peer in peers)]
             for name, row in f.items()]
     return ["Closed-loop simulation, 6 gait cycles, ms per simulated gait cycle (median of "
-            "repeats ± half the spread):", ""] + _table(
-        ["simulator", "ms / cycle", "faster than the paper's 120 s"], rows)
+            "repeats ± half the spread), and time ratios against each MuJoCo run:", ""
+            ] + _table(["simulator", "ms / cycle", "faster than the paper's 120 s",
+                        *(f"÷ {peer}" for peer in peers)], rows)
 
 
 def _scaling(rows: list[dict]) -> list[str]:

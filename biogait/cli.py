@@ -409,7 +409,7 @@ def cmd_robustify(args) -> int:
 
     from .controller.parameters import BASELINE, load_controller
     from .model import load
-    from .optimize.robust_tuning import TuningSetup, gain_count, tune
+    from .optimize.robust_tuning import ROBUST_PUSHES, TuningSetup, gain_count, tune
     from .optimize.tuning_output import write_tuning
     from .optimize.weights import DEFAULT_WEIGHTS, load_weights
 
@@ -418,44 +418,50 @@ def cmd_robustify(args) -> int:
     controller = load_controller(params, tuple(model.actuated))  # bad files fail here
     weights = str(args.weights or DEFAULT_WEIGHTS)
     load_weights(weights)
-    pushes = tuple(_numbers(args.pushes, "--pushes"))
+    pushes = ROBUST_PUSHES if args.pushes is None else tuple(_numbers(args.pushes, "--pushes"))
     if args.evaluations < 1:
         raise UsageError(f"--evaluations = {args.evaluations}: must be positive")
-    setup = TuningSetup(params, pushes, args.onset, args.mode, args.cycles, weights)
+    modes = ("held", "continuous") if args.mode == "both" else (args.mode,)
+    setup = TuningSetup(params, pushes, args.onset, modes, args.cycles, weights)
     print(f"robust tuning of {params}: {len(pushes)} pushes of 0.2 s at {args.onset:g} s "
-          f"({', '.join(f'{f:+g} N' for f in pushes)}), {args.mode} torques, "
+          f"({', '.join(f'{f:+g} N' for f in pushes)}), {' and '.join(modes)} torques, "
           f"{args.cycles:g} cycles, CMA-ES over {gain_count(len(model.actuated))} log gains, "
           f"{args.evaluations} gain sets")
     result = tune(setup, args.evaluations, args.workers, args.seed)
     n_a = len(model.actuated)
-    g = result["gains"]
-    tuned = dataclasses.replace(controller, kp=g[:n_a], kd=g[n_a:2 * n_a],
-                                kp_tilt=float(g[2 * n_a]), kd_tilt=float(g[2 * n_a + 1]))
-
-    def plain(evaluation):
-        return {k: v for k, v in evaluation.items()}
-
+    g = result["best"]["gains"]
+    tuned = dataclasses.replace(controller, kp=np.array(g[:n_a]), kd=np.array(g[n_a:2 * n_a]),
+                                kp_tilt=g[2 * n_a], kd_tilt=g[2 * n_a + 1])
     metrics = {"controller_file": params, "pushes": list(pushes), "onset": args.onset,
-               "mode": args.mode, "cycles": args.cycles, "weights_file": weights,
-               "start": plain(result["start"]), "tuned": plain(result["best"]),
-               "start_gains": result["start_gains"].tolist(), "tuned_gains": g.tolist(),
+               "modes": list(modes), "cycles": args.cycles, "weights_file": weights,
+               "start": result["start"], "tuned": result["best"],
                "objective_scale": result["objective_scale"],
                "search": {"method": "CMA-ES (cma), log gains", "seed": args.seed,
                           "evaluations": result["history"][-1]["evaluations"],
                           "wall_time": result["wall_time"], "history": result["history"]}}
     comments = [f"Gains tuned for push survival by `biogait robustify` from {params}:",
                 f"CMA-ES over simulated pushes {', '.join(f'{f:+g} N' for f in pushes)} at "
-                f"{args.onset:g} s ({args.mode} torques, {args.cycles:g} cycles, seed "
-                f"{args.seed}). BDCs, tilt set point, reference and start state are the "
+                f"{args.onset:g} s ({' and '.join(modes)} torques, {args.cycles:g} cycles, "
+                f"seed {args.seed}). BDCs, tilt set point, reference and start state are the "
                 "input file's."]
     write_tuning(Path(args.out), tuned, metrics, comments)
-    print(f"{'push':>8}{'start':>22}{'tuned':>22}")
-    for before, after in zip(result["start"]["pushes"], result["best"]["pushes"]):
-        print(f"{before['force']:>+7g}N{_outcome(before):>22}{_outcome(after):>22}")
-    print(f"J of the unpushed run: {result['start']['objective']:.4g} -> "
-          f"{result['best']['objective']:.4g}; results in {args.out}/ (controller.toml, "
-          "metrics.json, tuning.png)")
-    return 0 if np.isfinite(result["best"]["cost"]) else 1
+    print(f"{'mode':<12}{'push':>8}{'start':>24}{'tuned':>24}")
+    for mode in modes:
+        before, after = result["start"]["modes"][mode], result["best"]["modes"][mode]
+        print(f"{mode:<12}{'none':>8}{_objective(before):>24}{_objective(after):>24}")
+        for index, force in enumerate(pushes):
+            cells = [_outcome(e["pushes"][index]) if e["pushes"] else "-"
+                     for e in (before, after)]
+            print(f"{'':<12}{force:>+7g}N{cells[0]:>24}{cells[1]:>24}")
+    print(f"(J of the unpushed run on the 'none' rows); results in {args.out}/ "
+          "(controller.toml, metrics.json, tuning.png)")
+    return 0
+
+
+def _objective(mode_evaluation: dict) -> str:
+    if mode_evaluation["objective"] is None:
+        return f"fell at {mode_evaluation['nominal_fall_time']:.2f} s"
+    return f"walked, J = {mode_evaluation['objective']:.4g}"
 
 
 def _outcome(push: dict) -> str:
@@ -790,13 +796,16 @@ def build_parser() -> argparse.ArgumentParser:
                        description="Second stage after `biogait optimize`: search the 14 "
                        "gains (log space, 1..10000) of a controller file by CMA-ES so that "
                        "the simulated gait survives a set of pushes and recovers within 2 s, "
-                       "then walks with the least J. BDCs, tilt set point, reference and "
-                       "start state stay the file's.")
+                       "then walks with the least J; the gains are kept inside the held-torque "
+                       "bound. BDCs, tilt set point, reference and start state stay the file's.")
     p.add_argument("--params", metavar="FILE", help="controller file (default: the baseline)")
-    p.add_argument("--pushes", default="30,-30,150,-150,300,-300", metavar="N,N,..",
-                   help="push forces, + forward (default: the paper's, both ways)")
+    p.add_argument("--pushes", metavar="N,N,..",
+                   help="push forces, + forward (default: the paper's 30, 150 and 300 N, and "
+                   "backward 30 and 150 N)")
     p.add_argument("--onset", type=float, default=1.5, help="push start (s; the paper's 1.5)")
-    p.add_argument("--mode", choices=["held", "continuous"], default="held")
+    p.add_argument("--mode", choices=["both", "held", "continuous"], default="both",
+                   help="controller modes every gain set is simulated in (default both; "
+                   "their costs add)")
     p.add_argument("--cycles", type=float, default=6)
     p.add_argument("--weights", metavar="FILE", help="objective weights (default: shipped)")
     p.add_argument("--evaluations", type=int, default=600, help="gain sets to simulate")

@@ -35,13 +35,13 @@ class SweepSetup:
     cycles: float = 6.0
 
 
-_WORKER: dict = {}
+_CONTEXTS: dict[SweepSetup, dict] = {}
 
 
-def run_context(setup: SweepSetup):
-    """The model, loop, controller, reference, start and unpushed run, built once per
-    process."""
-    if _WORKER.get("setup") != setup:
+def run_context(setup: SweepSetup) -> dict:
+    """The model, loop, controller, reference, start and unpushed run of ``setup``, built
+    once per process (and kept for every setup the process has seen)."""
+    if setup not in _CONTEXTS:
         model = load()
         controller = load_controller(setup.params, tuple(model.actuated))
         consistent = load_fourier_csv(CONSISTENT_REFERENCE)
@@ -53,10 +53,10 @@ def run_context(setup: SweepSetup):
         duration = setup.cycles * reference.period
         nominal = loop.run(x0, duration, controller.vector(), reference,
                            model.default_parameters)
-        _WORKER.update(setup=setup, model=model, loop=loop, c=controller.vector(),
-                       reference=reference, x0=x0, duration=duration, nominal=nominal,
-                       data=load_fourier_csv())
-    return _WORKER
+        _CONTEXTS[setup] = dict(model=model, loop=loop, c=controller.vector(),
+                                reference=reference, x0=x0, duration=duration,
+                                nominal=nominal, data=load_fourier_csv())
+    return _CONTEXTS[setup]
 
 
 def run_push(setup: SweepSetup, force: float, onset: float) -> dict:

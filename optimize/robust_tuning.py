@@ -8,16 +8,21 @@ the paper did, by simulating the pushes, with a derivative-free search (CMA-ES, 
 ``cma`` package, instead of the paper's genetic algorithm).
 
 Variables: the 12 joint gains and the 2 tilt gains (Λp, Λd of each, 1/s² and 1/s), searched
-in log space within [1, 10000] (the paper's bounds, without exact zeros). Fixed: the BDCs,
-the tilt set point, the reference and the start state of the input controller file.
+in log space within [1, 10000] (the paper's bounds, without exact zeros) and projected onto
+the held-torque bound of the collocation (:func:`held_feasible`), so that the gains stay
+stable with the paper's 1 kHz held torques. Fixed: the BDCs, the tilt set point, the
+reference and the start state of the input controller file. By default every gain set is
+simulated in both controller modes (held at 1 kHz, and continuous), and their costs add.
 
-Cost of a gain set: each push of the scenario set (force N at ``onset`` s, 0.2 s) that
+Cost of a gain set, per mode: each push of the scenario set (force N at ``onset`` s, 0.2 s) that
 fells the model costs FALL_COST plus the seconds it had left; a survived push costs the
 seconds its recovery took beyond RECOVERY_LIMIT (the paper's 2 s; the recovery is that of
 :func:`biogait.controller.results.recovery_time`, against the bands of the same gains'
 unpushed run). Added to that is the unpushed run's J = w_track J_TE + w_energy J_ME after
 its first cycle (the collocation's objective, weights from the same file), divided by J
-of the starting gains, so that among robust gain sets the better-walking one wins.
+of the starting gains (unscaled if those fall unpushed), so that among robust gain sets
+the better-walking one wins. A gain set that falls unpushed costs FALL_COST per push and
+once more, plus the seconds its unpushed run had left.
 Every evaluation is a pure function of its inputs: results do not depend on the workers.
 """
 
@@ -33,9 +38,11 @@ from ..controller.reference import FourierGait
 from ..controller.results import nominal_bands, recovery_time, tilt_and_speed
 from ..controller.robustness import PAPER_ONSET, PUSH_DURATION, SweepSetup, run_context
 from ..controller.simulation import Push
+from .problem import CONTROL_PERIOD, HELD_DAMPING_LIMIT
 from .weights import DEFAULT_WEIGHTS, load_weights
 
-ROBUST_PUSHES = (30.0, -30.0, 150.0, -150.0, 300.0, -300.0)  # N: the paper's, both ways
+# N: the paper's three (forward) pushes, and backward the two the prototype was tried with
+ROBUST_PUSHES = (30.0, 150.0, 300.0, -30.0, -150.0)
 FALL_COST = 100.0
 RECOVERY_LIMIT = 2.0  # s
 GAIN_BOUNDS = (1.0, 10000.0)
@@ -43,23 +50,34 @@ GAIN_BOUNDS = (1.0, 10000.0)
 
 @dataclass(frozen=True)
 class TuningSetup:
-    """What every evaluation shares: the controller file, the pushes and the run."""
+    """What every evaluation shares: the controller file, the pushes and the runs."""
 
     params: str
     pushes: tuple[float, ...] = ROBUST_PUSHES
     onset: float = PAPER_ONSET
-    mode: str = "held"
+    modes: tuple[str, ...] = ("held", "continuous")
     cycles: float = 6.0
     weights: str = str(DEFAULT_WEIGHTS)
 
-    @property
-    def runs(self) -> SweepSetup:
-        return SweepSetup(self.params, self.mode, self.cycles)
+    def runs(self, mode: str) -> SweepSetup:
+        return SweepSetup(self.params, mode, self.cycles)
 
 
 def gain_count(n_joints: int) -> int:
     """The gains lead the controller vector: kp, kd per joint, then kp_tilt, kd_tilt."""
     return 2 * n_joints + 2
+
+
+def held_feasible(gains) -> np.ndarray:
+    """The gains clipped into [1, 10000] and onto the held-torque bound of
+    :mod:`.problem`: Λd ≤ HELD_DAMPING_LIMIT / Δt for every joint and the tilt, and
+    Λp ≤ Λd / Δt for every joint."""
+    gains = np.clip(np.asarray(gains, dtype=float), *GAIN_BOUNDS)
+    n = (len(gains) - 2) // 2
+    kd = np.minimum(gains[n:2 * n], HELD_DAMPING_LIMIT / CONTROL_PERIOD)
+    kp = np.minimum(gains[:n], np.maximum(kd / CONTROL_PERIOD, GAIN_BOUNDS[0]))
+    kd_tilt = min(gains[2 * n + 1], HELD_DAMPING_LIMIT / CONTROL_PERIOD)
+    return np.r_[kp, kd, gains[2 * n], kd_tilt]
 
 
 def simulated_objective(model, run: dict, data: FourierGait, weights, after: float) -> float:
@@ -74,21 +92,21 @@ def simulated_objective(model, run: dict, data: FourierGait, weights, after: flo
                  + weights.energy * np.mean(np.sum(power, axis=0)))
 
 
-def evaluate(setup: TuningSetup, gains, objective_scale: float = 1.0) -> dict:
-    """Cost of one gain set (see the module docstring) and what went into it."""
-    w = run_context(setup.runs)
+def _evaluate_mode(setup: TuningSetup, mode: str, gains: np.ndarray, scale: float) -> dict:
+    w = run_context(setup.runs(mode))
     model, loop, reference = w["model"], w["loop"], w["reference"]
     p = model.default_parameters
     c = np.array(w["c"], dtype=float)
     c[:len(gains)] = gains
     nominal = loop.run(w["x0"], w["duration"], c, reference, p)
     if nominal["fall_time"] is not None:
-        return {"cost": FALL_COST * (len(setup.pushes) + 1), "objective": None,
-                "pushes": [], "nominal_fall_time": nominal["fall_time"]}
+        return {"cost": FALL_COST * (len(setup.pushes) + 1) + w["duration"]
+                - nominal["fall_time"], "objective": None, "pushes": [],
+                "nominal_fall_time": nominal["fall_time"]}
     objective = simulated_objective(model, nominal, w["data"], load_weights(setup.weights),
                                     reference.period)
     bands = nominal_bands(model, nominal, reference.period)
-    cost, outcomes = objective / objective_scale, []
+    cost, outcomes = objective / scale, []
     for force in setup.pushes:
         run = loop.run(w["x0"], w["duration"], c, reference, p,
                        Push(force, setup.onset, PUSH_DURATION))
@@ -106,39 +124,54 @@ def evaluate(setup: TuningSetup, gains, objective_scale: float = 1.0) -> dict:
             "nominal_fall_time": None}
 
 
+def evaluate(setup: TuningSetup, gains, objective_scale: float = 1.0) -> dict:
+    """Cost of one gain set, projected by :func:`held_feasible` (see the module
+    docstring), the sum over the modes, and what went into it per mode."""
+    gains = held_feasible(gains)
+    modes = {mode: _evaluate_mode(setup, mode, gains, objective_scale)
+             for mode in setup.modes}
+    return {"cost": float(sum(m["cost"] for m in modes.values())), "gains": gains.tolist(),
+            "modes": modes}
+
+
+def falls(evaluation: dict) -> int:
+    """Pushes that fell, and unpushed runs that fell, over the modes of an evaluation."""
+    return sum(sum(o["fall_time"] is not None for o in m["pushes"])
+               + (m["objective"] is None) for m in evaluation["modes"].values())
+
+
 def tune(setup: TuningSetup, evaluations: int = 600, workers: int | None = None,
          seed: int = 1, sigma: float = 0.7, progress=print) -> dict:
-    """CMA-ES over log gains from the file's gains; returns the best gains, their
-    evaluation, the start's evaluation and the search history."""
+    """CMA-ES over log gains from the file's gains; returns the best evaluation, the
+    start's evaluation and the search history."""
     import cma
 
-    context = run_context(setup.runs)
-    start_gains = np.clip(context["c"][:gain_count(len(context["model"].actuated))],
-                          *GAIN_BOUNDS)
+    context = run_context(setup.runs(setup.modes[0]))
+    start_gains = held_feasible(context["c"][:gain_count(len(context["model"].actuated))])
     begin = time.perf_counter()
     start = evaluate(setup, start_gains)
-    scale = start["objective"] or 1.0
+    walking = [m["objective"] for m in start["modes"].values() if m["objective"] is not None]
+    scale = min(walking) if walking else 1.0
+    if not walking:
+        progress("  the start falls unpushed in every mode: J enters the cost unscaled")
     start = evaluate(setup, start_gains, scale)
     search = cma.CMAEvolutionStrategy(np.log(start_gains), sigma, {
         "bounds": [np.log(GAIN_BOUNDS[0]), np.log(GAIN_BOUNDS[1])], "seed": seed,
         "verbose": -9, "maxfevals": evaluations})
-    best_gains, best, history = start_gains, start, []
+    best, history = start, []
+    total = len(setup.modes) * (len(setup.pushes) + 1)
     with ProcessPoolExecutor(max_workers=workers) as pool:
         while not search.stop():
             candidates = search.ask()
-            gains = [np.exp(z) for z in candidates]
-            results = list(pool.map(evaluate, [setup] * len(gains), gains,
-                                    [scale] * len(gains)))
+            results = list(pool.map(evaluate, [setup] * len(candidates),
+                                    [np.exp(z) for z in candidates],
+                                    [scale] * len(candidates)))
             search.tell(candidates, [r["cost"] for r in results])
-            for g, r in zip(gains, results):
-                if r["cost"] < best["cost"]:
-                    best_gains, best = g, r
+            best = min([best, *results], key=lambda r: r["cost"])
             history.append({"evaluations": int(search.result.evaluations),
-                            "best_cost": best["cost"],
-                            "falls": sum(o["fall_time"] is not None for o in best["pushes"])})
+                            "best_cost": best["cost"], "falls": falls(best)})
             progress(f"  {history[-1]['evaluations']:>5} simulated gain sets: best cost "
-                     f"{best['cost']:.4g}, {history[-1]['falls']} of {len(setup.pushes)} "
-                     f"pushes fall ({time.perf_counter() - begin:.0f} s)")
-    return {"gains": np.asarray(best_gains), "best": best, "start": start,
-            "start_gains": start_gains, "history": history,
+                     f"{best['cost']:.4g}, {falls(best)} of {total} runs fall "
+                     f"({time.perf_counter() - begin:.0f} s)")
+    return {"best": best, "start": start, "history": history,
             "wall_time": time.perf_counter() - begin, "objective_scale": scale}

@@ -10,20 +10,22 @@ import pytest
 
 from biogait.cli import main
 from biogait.controller.parameters import BASELINE, load_controller
-from biogait.optimize.robust_tuning import FALL_COST, TuningSetup, evaluate, gain_count
+from biogait.optimize.robust_tuning import (FALL_COST, TuningSetup, evaluate, gain_count,
+                                            held_feasible)
 
-SHORT = dict(cycles=2.5)
+SHORT = dict(cycles=2.5, modes=("held",))
 
 
 def test_cost_counts_falls_and_late_recoveries(model):
     setup = TuningSetup(str(BASELINE), pushes=(30.0, 150.0), **SHORT)
     gains = load_controller(BASELINE, tuple(model.actuated)).vector()[:gain_count(6)]
     result = evaluate(setup, gains)
-    survived, fell = result["pushes"]
+    held = result["modes"]["held"]
+    survived, fell = held["pushes"]
     assert survived["fall_time"] is None and fell["fall_time"] is not None  # 150 N topples
     late = max(0.0, (survived["recovery_time"] if survived["recovery_time"] is not None
                      else 2.5 * 1.12 - 1.7) - 2.0)
-    expected = (result["objective"] + FALL_COST + 2.5 * 1.12 - fell["fall_time"] + late)
+    expected = (held["objective"] + FALL_COST + 2.5 * 1.12 - fell["fall_time"] + late)
     assert result["cost"] == pytest.approx(expected)
     assert evaluate(setup, gains) == result  # a pure function
 
@@ -31,13 +33,14 @@ def test_cost_counts_falls_and_late_recoveries(model):
 def test_robustify_writes_a_loadable_controller_no_worse_than_its_start(model, tmp_path):
     out = tmp_path / "tuned"
     assert main(["robustify", "--pushes", "150", "--cycles", "2.5", "--evaluations", "12",
-                 "--workers", "2", "--out", str(out)]) == 0
+                 "--mode", "held", "--workers", "2", "--out", str(out)]) == 0
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["tuned"]["cost"] <= metrics["start"]["cost"]
     tuned = load_controller(out / "controller.toml", tuple(model.actuated))
     gains = np.r_[tuned.kp, tuned.kd, tuned.kp_tilt, tuned.kd_tilt]
-    np.testing.assert_allclose(gains, metrics["tuned_gains"], rtol=1e-12)
+    np.testing.assert_allclose(gains, metrics["tuned"]["gains"], rtol=1e-12)
     assert np.all((gains >= 1) & (gains <= 10000))
+    np.testing.assert_array_equal(held_feasible(gains), gains)  # inside the held bound
     baseline = load_controller(BASELINE, tuned.joints)
     np.testing.assert_array_equal(tuned.bdc, baseline.bdc)  # only the gains move
     assert (out / "tuning.png").stat().st_size > 5_000
@@ -50,3 +53,13 @@ def test_bad_input_is_one_line_and_writes_nothing(tmp_path, capsys, bad):
     assert main(["robustify", *bad, "--out", str(out)]) != 0
     err = capsys.readouterr().err.strip()
     assert err and "\n" not in err and not out.exists()
+
+
+def test_held_feasible_projects_onto_the_held_torque_bound():
+    from biogait.optimize.problem import CONTROL_PERIOD, HELD_DAMPING_LIMIT
+
+    gains = np.r_[[9000.0, 50.0], [3000.0, 4.0], 20000.0, 5000.0]  # 2 joints, then tilt
+    kp, kd, kp_tilt, kd_tilt = np.split(held_feasible(gains), [2, 4, 5])
+    assert np.all(kd <= HELD_DAMPING_LIMIT / CONTROL_PERIOD)
+    assert np.all(kp * CONTROL_PERIOD <= kd * (1 + 1e-12)) and kp[1] == 50.0
+    assert kp_tilt[0] == 10000.0 and kd_tilt[0] == HELD_DAMPING_LIMIT / CONTROL_PERIOD
