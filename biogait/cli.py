@@ -143,7 +143,7 @@ def cmd_fit_reference(args) -> int:
 def cmd_simulate(args) -> int:
     import numpy as np
 
-    from .controller.parameters import BASELINE, load_controller
+    from .controller.parameters import controller_path, load_controller
     from .controller.reference import load_fourier_csv
     from .controller.figures import draw_run_figures
     from .controller.results import metrics, write_results
@@ -157,7 +157,7 @@ def cmd_simulate(args) -> int:
     if args.sinkage < 0:
         raise UsageError(f"--sinkage = {args.sinkage}: must not be negative")
     model = load()
-    controller = load_controller(args.params or BASELINE, tuple(model.actuated))
+    controller = load_controller(controller_path(args.params), tuple(model.actuated))
     data = load_fourier_csv()
     if args.reference is None and controller.reference is not None:
         reference, reference_name = controller.reference, f"{args.params} [reference]"
@@ -197,7 +197,7 @@ def cmd_simulate(args) -> int:
         "wall_time": wall, "build_time": built - start, "mode": args.mode,
         "plant": args.plant,
         "reference": reference_name, "push": vars(push),
-        "controller_file": str(args.params or BASELINE), "controller": controller.vector().tolist(),
+        "controller_file": str(controller_path(args.params)), "controller": controller.vector().tolist(),
         "model": model.name, "model_file_sha256": model.manifest["model_file_sha256"],
         "initial_state": np.asarray(x0).tolist(),
     })
@@ -282,7 +282,7 @@ def cmd_stability(args) -> int:
     controller file's initial state (or the consistent reference's state)."""
     import numpy as np
 
-    from .controller.parameters import BASELINE, load_controller
+    from .controller.parameters import controller_path, load_controller
     from .controller.reference import CONSISTENT_REFERENCE, load_fourier_csv
     from .controller.simulation import reference_state
     from .controller.robustness import PUSH_DURATION
@@ -290,23 +290,29 @@ def cmd_stability(args) -> int:
     from .model import load
 
     model = load()
-    controller = load_controller(args.params or BASELINE, tuple(model.actuated))
+    controller = load_controller(controller_path(args.params), tuple(model.actuated))
     consistent = load_fourier_csv(CONSISTENT_REFERENCE)
     reference = controller.reference or consistent
     x0 = controller.start_state(model.coordinates)
     if x0 is None:
         x0 = reference_state(model, consistent)
-    x_star, iterations, residual, result = periodic_orbit(model, x0, controller.vector(),
-                                                          reference)
-    print(f"periodic orbit: Newton on the one-cycle map, {iterations} iterations, "
-          f"max |P(x) - x| = {residual:.2g}")
-    moduli = np.abs(result.multipliers)
-    print(f"Floquet multipliers of the one-cycle map ({controller.source}), pelvis tx removed:")
-    print("  " + "  ".join(f"{m:.4g}" for m in result.multipliers[:8]) +
+    orbit = periodic_orbit(model, x0, controller.vector(), reference)
+    if orbit is None:
+        print("biogait: stability: no periodic orbit found (the gait falls or diverges "
+              "from this start)", file=sys.stderr)
+        return 1
+    print(f"periodic orbit of period {orbit.cycles} cycle(s): Newton on the "
+          f"{orbit.cycles}-cycle map, {orbit.iterations} iterations (settling cycles "
+          f"included), max |P(x) - x| = {orbit.residual:.2g}")
+    moduli = np.abs(orbit.multipliers)
+    print(f"Floquet multipliers of the {orbit.cycles}-cycle map ({controller.source}), "
+          "pelvis tx removed:")
+    print("  " + "  ".join(f"{m:.4g}" for m in orbit.multipliers[:8]) +
           (" ..." if len(moduli) > 8 else ""))
+    per_cycle = orbit.largest_per_cycle
     print(f"largest |lambda| = {moduli[0]:.4g}: " + (
-        f"locally stable, a perturbation shrinks to {moduli[0]:.3g} of itself per cycle"
-        if result.stable else "unstable, a perturbation grows that much per cycle"))
+        f"locally stable, a perturbation shrinks to {per_cycle:.3g} of itself per cycle"
+        if orbit.stable else f"unstable, a perturbation grows {per_cycle:.3g}x per cycle"))
     phases = _numbers(args.push_phases, "--push-phases") if args.push_phases else []
     sensitivity = PushSensitivity(model, reference)
     if phases:
@@ -316,8 +322,8 @@ def cmd_stability(args) -> int:
         if not 0 <= phase < reference.period:
             raise UsageError(f"--push-phases: {phase} is outside one cycle "
                              f"[0, {reference.period:g}) s")
-        norm = gait_sensitivity_norm(sensitivity, x_star, controller.vector(), phase,
-                                     PUSH_DURATION, result.monodromy).norm
+        norm = gait_sensitivity_norm(sensitivity, orbit, controller.vector(), phase,
+                                     PUSH_DURATION).norm
         print(f"  push at {phase:.2f} s into the cycle: {norm:.4f} per N")
     return 0
 
@@ -336,7 +342,7 @@ def cmd_robustness(args) -> int:
     import time as clock
     from concurrent.futures import ProcessPoolExecutor
 
-    from .controller.parameters import BASELINE, load_controller
+    from .controller.parameters import controller_path, load_controller
     from .controller.robustness import (PAPER_ONSET, PAPER_PUSHES, SweepSetup,
                                         stability_measures, sweep, time_histories,
                                         which_tracks_survivable, write_sweep)
@@ -351,7 +357,7 @@ def cmd_robustness(args) -> int:
     chosen = [d.strip() for d in args.directions.split(",") if d.strip()]
     if not chosen or any(d not in directions for d in chosen):
         raise UsageError(f"--directions = {args.directions!r}: forward, backward or both")
-    params = str(args.params or BASELINE)
+    params = str(controller_path(args.params))
     load_controller(params, tuple(load().actuated))  # bad files fail here, with one line
     setup = SweepSetup(params, args.mode, args.cycles)
     start = clock.perf_counter()
@@ -376,7 +382,12 @@ def cmd_robustness(args) -> int:
     if args.stability:
         measures = stability_measures(setup, onsets)
         summary["stability"] = measures
-        summary["which_tracks_survivable_push"] = which_tracks_survivable(measures, survivable)
+        if measures["largest_floquet_multiplier"] is None:
+            print(f"no periodic orbit found (residual {measures['orbit_residual']:.2g}): "
+                  "no Floquet multipliers or gait sensitivity norms")
+        else:
+            summary["which_tracks_survivable_push"] = which_tracks_survivable(measures,
+                                                                              survivable)
     histories = time_histories(setup, PAPER_PUSHES, PAPER_ONSET)
     write_sweep(Path(args.out), runs, survivable, summary, histories)
     print(f"{len(runs)} runs + bisections in {wall:.1f} s ({args.workers or 'all'} workers); "
@@ -387,7 +398,7 @@ def cmd_robustness(args) -> int:
         gsn = f"  (gait sensitivity norm {norms[row['onset']]:.3f} /N)" if norms else ""
         print(f"  onset {row['onset']:.2f} s, {row['direction']:<8}: survives up to "
               f"{row['largest_survivable_push']:.0f} N{gsn}")
-    if args.stability:
+    if "which_tracks_survivable_push" in summary:
         print(f"largest Floquet multiplier {summary['stability']['largest_floquet_multiplier']:.3f}"
               " (one for every onset); Spearman rho of the survivable push across onsets:")
         for direction, rho in summary["which_tracks_survivable_push"].items():
@@ -407,14 +418,14 @@ def cmd_robustify(args) -> int:
 
     import numpy as np
 
-    from .controller.parameters import BASELINE, load_controller
+    from .controller.parameters import controller_path, load_controller
     from .model import load
     from .optimize.robust_tuning import ROBUST_PUSHES, TuningSetup, gain_count, tune
     from .optimize.tuning_output import write_tuning
     from .optimize.weights import DEFAULT_WEIGHTS, load_weights
 
     model = load()
-    params = str(args.params or BASELINE)
+    params = str(controller_path(args.params))
     controller = load_controller(params, tuple(model.actuated))  # bad files fail here
     weights = str(args.weights or DEFAULT_WEIGHTS)
     load_weights(weights)
@@ -473,6 +484,7 @@ def _outcome(push: dict) -> str:
 
 
 GUESSES = ("default", "halved", "uniform")
+SHIPPED_CONTROLLERS = "baseline, optimized, robust"  # controller/parameters.py: SHIPPED
 ROBUST_FORCES = (150.0, -150.0)  # N, the push scenarios of `optimize --robust`
 
 
@@ -480,7 +492,7 @@ def cmd_optimize(args) -> int:
     """Co-optimize gains, BDCs and the reference by collocation; see optimize/problem.py."""
     import numpy as np
 
-    from .controller.parameters import BASELINE, load_controller
+    from .controller.parameters import controller_path, load_controller
     from .controller.reference import CONSISTENT_REFERENCE, load_fourier_csv
     from .model import load
     from .optimize.guess import simulated_cycle
@@ -495,7 +507,7 @@ def cmd_optimize(args) -> int:
         raise UsageError(f"--max-iter = {args.max_iter}: must be positive")
     model = load()
     weights = load_weights(args.weights or DEFAULT_WEIGHTS)
-    start_params = load_controller(args.params or BASELINE, tuple(model.actuated))
+    start_params = load_controller(controller_path(args.params), tuple(model.actuated))
     data = load_fourier_csv()
     consistent = load_fourier_csv(CONSISTENT_REFERENCE)
     reference = start_params.reference or consistent
@@ -563,16 +575,17 @@ def cmd_optimize(args) -> int:
 
     c_opt, ref_opt = solution.controller.vector(), solution.controller.reference
     x_collocated = solution.states[:, 0]
-    x_star, newton_iterations, residual, orbit = periodic_orbit(model, x_collocated, c_opt,
-                                                                ref_opt)
-    if residual < 1e-8:
+    orbit = periodic_orbit(model, x_collocated, c_opt, ref_opt)
+    if orbit is not None:
+        x_star, newton_iterations = orbit.states[0], orbit.iterations
         n = model.n_coordinates
         solution.controller = replace(solution.controller, initial_state={
             "q": dict(zip(model.coordinates, x_star[:n].tolist())),
             "qd": dict(zip(model.coordinates, x_star[n:].tolist()))})
         multipliers = np.abs(orbit.multipliers)
         metrics["simulated_orbit"] = {
-            "newton_iterations": newton_iterations, "residual": residual,
+            "cycles": orbit.cycles, "newton_iterations": newton_iterations,
+            "residual": orbit.residual,
             "distance_from_collocated_start": float(np.abs(x_star - x_collocated).max()),
             "largest_floquet_multiplier": float(multipliers[0])}
         print(f"the simulation's periodic orbit: {newton_iterations} Newton iterations, "
@@ -597,8 +610,9 @@ def cmd_optimize(args) -> int:
 
 
 def cmd_demo(args) -> int:
-    """Optimize with the defaults, then simulate baseline and optimized controllers for 6
-    cycles with the paper's 150 N push; print the comparison."""
+    """Optimize with the defaults, tune the optimum's gains for pushes, then simulate the
+    baseline, optimized and robust controllers for 6 cycles with the paper's 150 N push;
+    print the comparison."""
     import json
 
     out = Path(args.out)
@@ -606,33 +620,36 @@ def cmd_demo(args) -> int:
     status = main(optimize + (["--robust"] if args.robust else []))
     if status != 0:
         return status
-    runs = {
-        "baseline": ["--out", str(out / "baseline")],
-        "optimized": ["--params", str(out / "optimize" / "controller.toml"),
-                      "--out", str(out / "optimized")],
-    }
-    for name, extra in runs.items():
+    status = main(["robustify", "--params", str(out / "optimize" / "controller.toml"),
+                   "--evaluations", str(args.evaluations), "--out", str(out / "robustify")])
+    if status != 0:
+        return status
+    controllers = {"baseline": [],
+                   "optimized": ["--params", str(out / "optimize" / "controller.toml")],
+                   "robust": ["--params", str(out / "robustify" / "controller.toml")]}
+    for name, params in controllers.items():
         for mode in ("held", "continuous"):
-            folder = extra[-1] + ("" if mode == "held" else "-continuous")
+            folder = out / (name + ("" if mode == "held" else "-continuous"))
             status = main(["simulate", "--cycles", "6", "--push", "150", "--mode", mode]
-                          + extra[:-1] + [folder])
+                          + params + ["--out", str(folder)])
             if status != 0:
                 return status
-    summary = {name: json.loads((out / name / "metrics.json").read_text()) for name in
-               ("baseline", "optimized", "baseline-continuous", "optimized-continuous")}
+    summary = {folder.name: json.loads((folder / "metrics.json").read_text())
+               for name in controllers for folder in (out / name, out / f"{name}-continuous")}
     solve = json.loads((out / "optimize" / "metrics.json").read_text())
+    tuning = json.loads((out / "robustify" / "metrics.json").read_text())
     print(f"\noptimization: {solve['status']}, {solve['iterations']} iterations, "
-          f"{solve['wall_time']:.1f} s; J = {solve['objective']:.4g}")
+          f"{solve['wall_time']:.1f} s; J = {solve['objective']:.4g}; robust tuning: "
+          f"{tuning['search']['evaluations']} gain sets, {tuning['search']['wall_time']:.0f} s")
     print("6 cycles with the paper's 150 N push (1.5-1.7 s), controller held at 1 kHz "
           "(continuous in brackets):")
     joints = list(summary["baseline"]["rmse_deg"])
-    header = f"{'':<22}{'baseline':>24}{'optimized':>24}"
+    header = f"{'':<22}" + "".join(f"{name:>24}" for name in controllers)
     print(header)
     print("-" * len(header))
 
     def cell(name, value):
-        other = summary[f"{name}-continuous"]
-        return f"{value(summary[name])} ({value(other)})"
+        return f"{value(summary[name])} ({value(summary[f'{name}-continuous'])})"
 
     def outcome(m):
         return "walked" if m["status"] == "walked" else f"fell {m['fall_time']:.2f}s"
@@ -645,7 +662,7 @@ def cmd_demo(args) -> int:
              ("recovery time s", lambda m: f"{m['recovery_time']:.2f}"
               if m["recovery_time"] is not None else "-")]
     for label, value in rows:
-        print(f"{label:<22}{cell('baseline', value):>24}{cell('optimized', value):>24}")
+        print(f"{label:<22}" + "".join(f"{cell(name, value):>24}" for name in controllers))
     print(f"all figures and metrics in {out}/")
     return 0
 
@@ -746,8 +763,9 @@ def build_parser() -> argparse.ArgumentParser:
                        "state derived from the geometry; stops on a fall (pelvis tilt outside "
                        "[-12, +10] deg, pelvis below 0.5 m, or a non-finite state).")
     p.add_argument("--cycles", type=float, default=6, help="gait cycles of 1.12 s (default 6)")
-    p.add_argument("--params", metavar="FILE", help="controller file (default: the baseline, "
-                   "the reference implementation's numbers)")
+    p.add_argument("--params", metavar="FILE|NAME", help="controller file, or a shipped one: "
+                   f"{SHIPPED_CONTROLLERS} (default: baseline, the reference "
+                   "implementation's numbers)")
     p.add_argument("--reference", metavar="NAME|FILE",
                    help="reference gait the controller tracks: 'consistent' (the shipped fit "
                    "of `biogait fit-reference`, which also gives the initial state; the "
@@ -798,7 +816,8 @@ def build_parser() -> argparse.ArgumentParser:
                        "the simulated gait survives a set of pushes and recovers within 2 s, "
                        "then walks with the least J; the gains are kept inside the held-torque "
                        "bound. BDCs, tilt set point, reference and start state stay the file's.")
-    p.add_argument("--params", metavar="FILE", help="controller file (default: the baseline)")
+    p.add_argument("--params", metavar="FILE|NAME", help="controller file, or a shipped one: "
+                   f"{SHIPPED_CONTROLLERS} (default: baseline)")
     p.add_argument("--pushes", metavar="N,N,..",
                    help="push forces, + forward (default: the paper's 30, 150 and 300 N, and "
                    "backward 30 and 150 N)")
@@ -824,8 +843,9 @@ def build_parser() -> argparse.ArgumentParser:
                    "1.12 s cycle (default 50, Radau degree 3: 22 ms intervals)")
     p.add_argument("--weights", metavar="FILE", help="objective weights (default: "
                    "optimize/data/weights.toml)")
-    p.add_argument("--params", metavar="FILE", help="controller to start from (default: the "
-                   "baseline; its [reference], if any, is the starting reference)")
+    p.add_argument("--params", metavar="FILE|NAME", help="controller to start from, a file or "
+                   f"{SHIPPED_CONTROLLERS} (default: baseline; its [reference], if any, is the "
+                   "starting reference)")
     p.add_argument("--guess", choices=GUESSES, default="default", help="initial guess of the "
                    "controller: as given, gains halved, or BDCs uniform")
     p.add_argument("--hessian", choices=["limited-memory", "exact"], default="limited-memory",
@@ -875,7 +895,8 @@ def build_parser() -> argparse.ArgumentParser:
                        "RK4), pelvis tx removed, at the periodic orbit that Newton's method "
                        "finds from the controller file's [initial_state] (an optimized cycle) "
                        "or the consistent reference's state.")
-    p.add_argument("--params", metavar="FILE", help="controller file (default: the baseline)")
+    p.add_argument("--params", metavar="FILE|NAME", help="controller file, or a shipped one: "
+                   f"{SHIPPED_CONTROLLERS} (default: baseline)")
     p.add_argument("--push-phases", default="0,0.14,0.28,0.42,0.56,0.7,0.84,0.98",
                    metavar="S,S,..", help="also the gait sensitivity norm of a 0.2 s push "
                    "starting this many seconds into the cycle ('' for none)")
@@ -885,7 +906,8 @@ def build_parser() -> argparse.ArgumentParser:
                        description="Simulates one push per run over amplitudes, onsets and "
                        "directions (0.2 s each), and finds for each onset and direction the "
                        "largest survivable push by bisection to 5 N, in a process pool.")
-    p.add_argument("--params", metavar="FILE", help="controller file (default: the baseline)")
+    p.add_argument("--params", metavar="FILE|NAME", help="controller file, or a shipped one: "
+                   f"{SHIPPED_CONTROLLERS} (default: baseline)")
     p.add_argument("--amplitudes", default="0,30,60,90,120,150,200,250,300", metavar="N,N,..")
     p.add_argument("--onsets", default="1.12,1.26,1.4,1.5,1.68,1.82,1.96,2.1", metavar="S,S,..")
     p.add_argument("--directions", default="forward,backward")
@@ -901,15 +923,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", metavar="DIR", default="results/robustness")
     p.set_defaults(run=cmd_robustness)
 
-    p = sub.add_parser("demo", help="optimize, then compare baseline and optimized under the "
-                       "paper's 150 N push",
-                       description="Runs `biogait optimize` with the defaults, then simulates "
-                       "the baseline and the optimized controller for 6 cycles with the paper's "
-                       "150 N push (held torques and continuous), writes every result into DIR "
-                       "and prints a summary table.")
+    p = sub.add_parser("demo", help="optimize, tune for pushes, then compare baseline, "
+                       "optimized and robust under the paper's 150 N push",
+                       description="Runs `biogait optimize` with the defaults and `biogait "
+                       "robustify` on its optimum, then simulates the baseline, the optimized "
+                       "and the robust controller for 6 cycles with the paper's 150 N push "
+                       "(held torques and continuous), writes every result into DIR and "
+                       "prints a summary table.")
     p.add_argument("--out", metavar="DIR", default="results/demo")
     p.add_argument("--mesh", type=int, default=50)
-    p.add_argument("--robust", action="store_true", help="optimize with the push scenarios")
+    p.add_argument("--evaluations", type=int, default=600, help="gain sets the robust tuning "
+                   "simulates (default 600)")
+    p.add_argument("--robust", action="store_true", help="optimize with the push scenarios "
+                   "(multi-scenario collocation)")
     p.set_defaults(run=cmd_demo)
 
     p = sub.add_parser("bench", help="benchmark the model against Pinocchio and the "

@@ -16,6 +16,11 @@ import numpy as np
 from .reference import DATA_DIR, FourierGait
 
 BASELINE = DATA_DIR / "baseline.toml"
+# Controllers shipped with the package, by name: the paper's baseline, the co-optimized
+# controller of `biogait optimize` and its push-tuned gains of `biogait robustify` (each
+# file says how it was made).
+SHIPPED = {"baseline": BASELINE, "optimized": DATA_DIR / "optimized.toml",
+           "robust": DATA_DIR / "robust.toml"}
 PHASES = ("early_stance", "mid_stance", "terminal_stance", "swing")
 # Legs that must carry no BDC in a phase (in swing): the right leg's swing is "swing".
 SWING_LEG = {"mid_stance": "_l", "swing": "_r"}
@@ -61,6 +66,14 @@ class ControllerParameters:
         """Flat parameter vector: kp, kd, kp_tilt, kd_tilt, tilt_target, bdc (column-major)."""
         return np.concatenate([self.kp, self.kd, [self.kp_tilt, self.kd_tilt, self.tilt_target],
                                self.bdc.T.ravel()])
+
+
+def controller_path(name_or_path: str | Path | None) -> Path:
+    """The file of a shipped controller's name (see SHIPPED), or the path given; None is
+    the baseline."""
+    if name_or_path is None:
+        return BASELINE
+    return SHIPPED.get(str(name_or_path), Path(name_or_path))
 
 
 def parameter_count(n_joints: int) -> int:

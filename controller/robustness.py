@@ -115,18 +115,24 @@ def largest_survivable(setup: SweepSetup, onset: float, direction: float,
 def stability_measures(setup: SweepSetup, onsets) -> dict:
     """The controller's periodic orbit (Newton from its start state, continuous mode), its
     largest Floquet multiplier and the gait sensitivity norm of a push at each onset's
-    phase in the cycle (see :mod:`.stability`)."""
+    phase in the cycle (see :mod:`.stability`); the latter two None and empty when no
+    orbit is found. The Floquet multiplier is per orbit period (k cycles)."""
     from .stability import PushSensitivity, gait_sensitivity_norm, periodic_orbit
 
     w = run_context(setup)
     model, c, reference = w["model"], w["c"], w["reference"]
-    x_star, iterations, residual, multipliers = periodic_orbit(model, w["x0"], c, reference)
+    orbit = periodic_orbit(model, w["x0"], c, reference)
+    if orbit is None:
+        return {"orbit_found": False, "largest_floquet_multiplier": None,
+                "gait_sensitivity_norm": []}
     sensitivity = PushSensitivity(model, reference)
-    norms = [gait_sensitivity_norm(sensitivity, x_star, c, onset % reference.period,
-                                   PUSH_DURATION, multipliers.monodromy).norm
-             for onset in onsets]
-    return {"orbit_newton_iterations": iterations, "orbit_residual": residual,
-            "largest_floquet_multiplier": float(np.abs(multipliers.multipliers[0])),
+    norms = [gait_sensitivity_norm(sensitivity, orbit, c, onset % reference.period,
+                                   PUSH_DURATION).norm for onset in onsets]
+    return {"orbit_found": True, "orbit_cycles": orbit.cycles,
+            "orbit_newton_iterations": orbit.iterations, "orbit_residual": orbit.residual,
+            "orbit_stable": orbit.stable,
+            "largest_floquet_multiplier": float(np.abs(orbit.multipliers[0])),
+            "largest_multiplier_per_cycle": orbit.largest_per_cycle,
             "gait_sensitivity_norm": [{"onset": o, "norm_per_newton": g}
                                       for o, g in zip(onsets, norms)]}
 
@@ -289,7 +295,7 @@ def write_sweep(out, runs: list[dict], survivable: list[dict], summary: dict,
         ax.set_xlabel("push onset (s)")
         ax.set_ylabel("largest survivable push (N)")
         ax.legend(loc="upper left")
-        if "stability" in summary:
+        if summary.get("stability", {}).get("largest_floquet_multiplier") is not None:
             norms = summary["stability"]["gait_sensitivity_norm"]
             twin = ax.twinx()
             twin.plot([g["onset"] for g in norms], [g["norm_per_newton"] for g in norms],

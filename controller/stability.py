@@ -9,8 +9,14 @@ not enter the dynamics: a neutral direction with multiplier 1). The eigenvalues 
 rest are the Floquet multipliers: the gait is locally stable if all |λ| < 1, and a small
 perturbation shrinks by about max |λ| per cycle.
 
-The periodic orbit itself is found by Newton's method on P(x) − x = 0 (tx excluded), with
-the same Jacobian: x ← x − (Φ − I)⁻¹ (P(x) − x). It converges to unstable orbits too.
+The periodic orbit itself is found by Newton's method on Pᵏ(x) − x = 0 (tx excluded),
+with the chain rule's Jacobian Φ_{k−1}···Φ_0: x ← x − (Φ − I)⁻¹ (Pᵏ(x) − x). Newton
+converges to unstable orbits too. A gait need not repeat every cycle: past a flip
+bifurcation (a multiplier below −1) the period-1 orbit is unstable and the gait settles on
+a period-2 orbit, alternating two slightly different strides. :func:`periodic_orbit`
+therefore tries k = 1, then k = 2 from a state the simulation has walked to, and keeps the
+first stable orbit. Its multipliers are those of Pᵏ; a perturbation shrinks by about
+max |λ|^(1/k) per cycle.
 """
 
 from __future__ import annotations
@@ -94,23 +100,91 @@ def _floquet_of(model: GeneratedModel, end, jacobian) -> Floquet:
     return Floquet(multipliers[order], reduced, end)
 
 
+@dataclass(frozen=True)
+class PeriodicOrbit:
+    """A period-k orbit of the one-cycle map: its k cycle-start states, the monodromy
+    matrix of each of its cycles (pelvis tx removed), and how Newton found it."""
+
+    states: np.ndarray  # (k, 2n), x*_0 .. x*_{k-1}; x*_0 is the one Newton solved for
+    monodromies: tuple  # k matrices (2n − 1) square: Φ_j = ∂P/∂x at x*_j
+    iterations: int
+    residual: float  # max |Pᵏ(x*) − x*| (tx excluded)
+    multipliers: np.ndarray  # of Pᵏ, complex, by decreasing modulus
+
+    @property
+    def cycles(self) -> int:
+        return len(self.states)
+
+    @property
+    def largest_per_cycle(self) -> float:
+        """max |λ|^(1/k): how much a perturbation grows or shrinks per cycle."""
+        return float(np.abs(self.multipliers[0]) ** (1 / self.cycles))
+
+    @property
+    def stable(self) -> bool:
+        return bool(np.abs(self.multipliers[0]) < 1)
+
+
+def _newton(model, cycle, x0, c, r, period: int, tolerance: float, max_iterations: int):
+    """Newton on Pᵏ(x) = x (tx excluded); a PeriodicOrbit, or None on a non-finite step."""
+    keep = _without_tx(model, len(x0))
+    x = np.array(x0, dtype=float)
+    for iteration in range(max_iterations + 1):
+        states, jacobians, current = [], [], x
+        for _ in range(period):
+            end, jacobian = (np.array(v) for v in cycle(current, c, r))
+            states.append(current)
+            jacobians.append(jacobian)
+            current = end.ravel()
+        residual = (current - x)[keep]
+        if not np.all(np.isfinite(residual)):
+            return None
+        product = np.eye(len(x))
+        for jacobian in jacobians:
+            product = jacobian @ product
+        reduced = product[np.ix_(keep, keep)]
+        worst = float(np.abs(residual).max())
+        if worst < tolerance or iteration == max_iterations:
+            multipliers = np.linalg.eigvals(reduced)
+            return PeriodicOrbit(np.array(states), tuple(j[np.ix_(keep, keep)] for j in jacobians),
+                                 iteration, worst, multipliers[np.argsort(-np.abs(multipliers))])
+        x[keep] += np.linalg.solve(reduced - np.eye(len(keep)), -residual)
+
+
 def periodic_orbit(model: GeneratedModel, x0, c, reference: FourierGait,
-                   tolerance: float = 1e-10, max_iterations: int = 12):
-    """(x*, iterations, residual, Floquet multipliers at x*): a state whose cycle returns
-    to it (every state but tx, to ``tolerance``), by Newton's method from x0; residual is
-    max |P(x*) − x*|. The multipliers come from the last Newton evaluation, at x*."""
+                   tolerance: float = 1e-10, max_iterations: int = 12,
+                   settle_cycles: int = 8) -> PeriodicOrbit | None:
+    """The gait's periodic orbit near x0 (see the module docstring): Newton for period 1
+    from x0; if that fails or is unstable, the simulation walks ``settle_cycles`` cycles
+    from x0 and Newton starts again there, for period 1 and then period 2. Returns the
+    first stable orbit found, else the best unstable one, else None. ``iterations``
+    counts the settling cycles too."""
     r = reference.select(model.actuated).coefficients
     cycle = one_cycle_map(model, reference)
-    x = np.array(x0, dtype=float)
-    keep = _without_tx(model, len(x))
-    for iteration in range(max_iterations + 1):
-        end, jacobian = (np.array(v) for v in cycle(x, c, r))
-        residual = (end.ravel() - x)[keep]
-        if np.abs(residual).max() < tolerance or iteration == max_iterations:
-            return x, iteration, float(np.abs(residual).max()), _floquet_of(model, end,
-                                                                             jacobian)
-        step = np.linalg.solve(jacobian[np.ix_(keep, keep)] - np.eye(len(keep)), -residual)
-        x[keep] += step
+    keep = _without_tx(model, len(x0))
+    found = []
+
+    def attempt(start, period, spent):
+        orbit = _newton(model, cycle, start, c, r, period, tolerance, max_iterations)
+        if orbit is not None and orbit.residual < tolerance:
+            orbit = PeriodicOrbit(orbit.states, orbit.monodromies, orbit.iterations + spent,
+                                  orbit.residual, orbit.multipliers)
+            found.append(orbit)
+            return orbit.stable
+        return False
+
+    if attempt(x0, 1, 0):
+        return found[-1]
+    x, walked = np.array(x0, dtype=float), 0
+    for _ in range(settle_cycles):
+        end = np.array(cycle(x, c, r)[0]).ravel()
+        if not np.all(np.isfinite(end)):
+            break
+        x[keep], walked = end[keep], walked + 1
+    for period in (1, 2):
+        if attempt(x, period, walked):
+            return found[-1]
+    return min(found, key=lambda o: np.abs(o.multipliers[0])) if found else None
 
 
 def floquet(model: GeneratedModel, x0, c, reference: FourierGait) -> Floquet:
@@ -151,29 +225,36 @@ class PushSensitivity:
         return np.array(self._maps[spanned](x_star, c, r, onset_phase, duration)).ravel()
 
 
-def gait_sensitivity_norm(sensitivity: PushSensitivity, x_star, c, onset_phase: float,
-                          duration: float, monodromy: np.ndarray,
+def gait_sensitivity_norm(sensitivity: PushSensitivity, orbit: PeriodicOrbit, c,
+                          onset_phase: float, duration: float,
                           cycles: int = 40) -> GaitSensitivity:
-    """Hobbelen & Wisse's (2007) gait sensitivity norm of the periodic gait through x_star
-    for a push of ``duration`` s starting ``onset_phase`` s into a cycle.
+    """Hobbelen & Wisse's (2007) gait sensitivity norm of a periodic gait for a push of
+    ``duration`` s starting ``onset_phase`` s into a cycle.
 
     Linearised on the orbit, a push of F newtons moves the state at the first cycle
     boundary after it by b F (:class:`PushSensitivity`); then each cycle maps the deviation
-    by the monodromy matrix Φ (pelvis tx removed). The gait indicators g_k = C Φᵏ b (pelvis
-    tilt and forward speed, scaled by INDICATOR_SCALES) over ``cycles`` cycles give the
-    norm sqrt(Σ_k |g_k|²): how much one newton of push disturbs the gait, summed until it
-    has died out (Floquet multipliers, one set per gait, cannot depend on when the push
-    comes)."""
+    by its monodromy matrix Φ_j (pelvis tx removed). The gait indicators g_k = C Φ···Φ b
+    (pelvis tilt and forward speed, scaled by INDICATOR_SCALES) over ``cycles`` cycles
+    give the norm sqrt(Σ_k |g_k|²): how much one newton of push disturbs the gait, summed
+    until it has died out. On a period-k orbit the push may come in any of its k cycles;
+    the norm is the largest of the k (and ``indicators`` those of that one). Floquet
+    multipliers, one set per gait, cannot depend on when the push comes."""
     model = sensitivity.model
-    b = sensitivity(x_star, c, onset_phase, duration)
-    keep = _without_tx(model, len(b))
+    keep = _without_tx(model, 2 * model.n_coordinates)
     base = model.manifest["base"]
     rows = [keep.index(model.coordinates.index(base["rotation"])),
             keep.index(model.n_coordinates + model.coordinates.index(base["x"]))]
     scales = np.array([INDICATOR_SCALES["rotation"], INDICATOR_SCALES["x_speed"]])
-    deviation, indicators = b[keep], []
-    for _ in range(cycles):
-        indicators.append(scales * deviation[rows])
-        deviation = monodromy @ deviation
-    indicators = np.array(indicators)
-    return GaitSensitivity(onset_phase, float(np.sqrt(np.sum(indicators ** 2))), indicators)
+    spanned = int(np.ceil((onset_phase + duration) / sensitivity.reference.period - 1e-9))
+    worst = None
+    for pushed in range(orbit.cycles):
+        deviation = sensitivity(orbit.states[pushed], c, onset_phase, duration)[keep]
+        indicators = []
+        for k in range(cycles):
+            indicators.append(scales * deviation[rows])
+            deviation = orbit.monodromies[(pushed + spanned + k) % orbit.cycles] @ deviation
+        indicators = np.array(indicators)
+        norm = float(np.sqrt(np.sum(indicators ** 2)))
+        if worst is None or norm > worst.norm:
+            worst = GaitSensitivity(onset_phase, norm, indicators)
+    return worst

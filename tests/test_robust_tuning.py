@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from biogait.cli import main
-from biogait.controller.parameters import BASELINE, load_controller
+from biogait.controller.parameters import BASELINE, controller_path, load_controller
 from biogait.optimize.robust_tuning import (FALL_COST, TuningSetup, evaluate, gain_count,
                                             held_feasible)
 
@@ -63,3 +63,33 @@ def test_held_feasible_projects_onto_the_held_torque_bound():
     assert np.all(kd <= HELD_DAMPING_LIMIT / CONTROL_PERIOD)
     assert np.all(kp * CONTROL_PERIOD <= kd * (1 + 1e-12)) and kp[1] == 50.0
     assert kp_tilt[0] == 10000.0 and kd_tilt[0] == HELD_DAMPING_LIMIT / CONTROL_PERIOD
+
+
+@pytest.mark.parametrize("mode", ["held", "continuous"])
+def test_shipped_robust_controller_survives_the_papers_pushes(model, mode):
+    """controller/data/robust.toml (from `biogait robustify --params optimized`): the
+    paper's 30, 150 and 300 N pushes at 1.5 s, and 30 and 150 N backward, are survived in
+    both controller modes, with tilt and speed back in their bands within 2 s; the
+    optimized controller it started from falls under each of them in continuous mode."""
+    robust = evaluate(TuningSetup(str(controller_path("robust")), modes=(mode,)),
+                      load_controller(controller_path("robust"),
+                                      tuple(model.actuated)).vector()[:gain_count(6)])
+    outcome = robust["modes"][mode]
+    assert outcome["objective"] is not None  # walks unpushed
+    for push in outcome["pushes"]:
+        assert push["fall_time"] is None, push
+        assert push["recovery_time"] is not None and push["recovery_time"] <= 2.0, push
+    assert [p["force"] for p in outcome["pushes"]] == [30.0, 150.0, 300.0, -30.0, -150.0]
+    if mode == "continuous":
+        optimized = evaluate(TuningSetup(str(controller_path("optimized")), modes=(mode,)),
+                             load_controller(controller_path("optimized"),
+                                             tuple(model.actuated)).vector()[:gain_count(6)])
+        assert all(p["fall_time"] is not None for p in optimized["modes"][mode]["pushes"])
+
+
+def test_shipped_controller_names_match_the_command_line_help():
+    from biogait.cli import SHIPPED_CONTROLLERS
+    from biogait.controller.parameters import SHIPPED
+
+    assert SHIPPED_CONTROLLERS.split(", ") == list(SHIPPED)
+    assert all(path.exists() for path in SHIPPED.values())

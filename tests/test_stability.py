@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from biogait.controller.parameters import BASELINE, load_controller
+from biogait.controller.parameters import BASELINE, controller_path, load_controller
 from biogait.controller.reference import CONSISTENT_REFERENCE, load_fourier_csv
 from biogait.controller.simulation import ClosedLoop, Push, reference_state
 from biogait.controller.stability import (PushSensitivity, floquet, gait_sensitivity_norm,
@@ -39,35 +39,53 @@ def test_monodromy_matches_finite_differences_of_the_simulation(model):
     assert np.all(np.diff(moduli) <= 1e-12) and len(moduli) == len(keep)
 
 
+def _orbit(model, name):
+    controller = load_controller(controller_path(name), tuple(model.actuated))
+    reference = controller.reference or load_fourier_csv(CONSISTENT_REFERENCE)
+    x0 = controller.start_state(model.coordinates)
+    if x0 is None:
+        x0 = reference_state(model, reference)
+    return reference, controller.vector(), periodic_orbit(model, x0, controller.vector(),
+                                                          reference)
+
+
 @pytest.fixture(scope="module")
 def baseline_orbit(model):
     """The baseline's periodic orbit by Newton, and its Floquet multipliers."""
-    reference = load_fourier_csv(CONSISTENT_REFERENCE)
-    c = load_controller(BASELINE, tuple(model.actuated)).vector()
-    x_star, _, residual, multipliers = periodic_orbit(model, reference_state(model, reference),
-                                                      c, reference)
-    return reference, c, x_star, residual, multipliers
+    return _orbit(model, "baseline")
 
 
-def test_multipliers_predict_the_decay_of_a_perturbation(model, baseline_orbit):
-    """Newton finds the baseline's periodic orbit; a small perturbation of it then shrinks
-    per cycle, over 7 cycles, as the largest Floquet multiplier says (within 10 %)."""
-    reference, c, x_star, residual, result = baseline_orbit
-    assert residual < 1e-9
-    largest = np.abs(result.multipliers[0])
-    assert largest < 1  # the baseline's gait is locally stable
+# The shipped controllers: the baseline and the optimized gait repeat every cycle; the
+# robust gains walk a period-2 gait (their period-1 orbit has a multiplier of -2.87).
+@pytest.mark.parametrize("name, period", [("baseline", 1), ("optimized", 1), ("robust", 2)])
+def test_multipliers_predict_the_decay_of_a_perturbation(model, baseline_orbit, name, period):
+    """Newton finds the gait's periodic orbit; a small perturbation of it then shrinks per
+    period, over 3 more periods, as the largest Floquet multiplier says (within 10 %)."""
+    reference, c, orbit = baseline_orbit if name == "baseline" else _orbit(model, name)
+    assert orbit.residual < 1e-9 and orbit.cycles == period
+    largest = np.abs(orbit.multipliers[0])
+    assert orbit.stable
+    x_star = orbit.states[0]
     loop = ClosedLoop(model, mode="continuous", updates_per_chunk=112)
     keep = [i for i in range(len(x_star)) if i != model.coordinates.index("pelvis_tx")]
     delta = np.zeros_like(x_star)
-    delta[keep] = np.random.default_rng(0).normal(size=len(keep))
+    product = np.linalg.multi_dot([*reversed(orbit.monodromies), np.eye(len(keep))])
+    values, vectors = np.linalg.eig(product)
+    dominant = np.argmax(np.abs(values))
+    if abs(values[dominant].imag) < 1e-9:
+        # a real dominant multiplier with a close second (the robust gait's 0.471 and
+        # |0.394 ± 0.059j|): perturb along its eigenvector, or the two decays mix
+        delta[keep] = vectors[:, dominant].real
+    else:  # a complex pair: a random perturbation, its norm rotating in the pair's plane
+        delta[keep] = np.random.default_rng(0).normal(size=len(keep))
     delta *= 1e-4 / np.linalg.norm(delta)
-    cycles = 8
-    nominal = loop.run(x_star, cycles * 1.12 + 1e-3, c, reference, model.default_parameters)
-    pushed = loop.run(x_star + delta, cycles * 1.12 + 1e-3, c, reference,
-                      model.default_parameters)
-    at = [int(round(k * 1.12 / 1e-3)) for k in (1, cycles)]
+    periods = 8 if period == 1 else 4
+    duration = periods * period * 1.12 + 1e-3
+    nominal = loop.run(x_star, duration, c, reference, model.default_parameters)
+    pushed = loop.run(x_star + delta, duration, c, reference, model.default_parameters)
+    at = [int(round(k * period * 1.12 / 1e-3)) for k in (1, periods)]
     deviation = [np.linalg.norm((pushed["x"][:, i] - nominal["x"][:, i])[keep]) for i in at]
-    measured = (deviation[1] / deviation[0]) ** (1 / (cycles - 1))
+    measured = (deviation[1] / deviation[0]) ** (1 / (periods - 1))
     assert abs(measured / largest - 1) < 0.10
 
 
@@ -79,9 +97,10 @@ def test_gait_sensitivity_indicators_match_a_simulated_small_push(model, baselin
     """The linearised push response behind the gait sensitivity norm equals the tilt and
     speed deviations of ±0.1 mN pushes in the simulation (central difference), cycle after
     cycle. (Contact makes the response nonlinear early: at ±0.01 N it is 0.25 % off.)"""
-    reference, c, x_star, _, result = baseline_orbit
-    sensitivity = gait_sensitivity_norm(PushSensitivity(model, reference), x_star, c,
-                                        onset_phase, 0.2, result.monodromy)
+    reference, c, orbit = baseline_orbit
+    x_star = orbit.states[0]
+    sensitivity = gait_sensitivity_norm(PushSensitivity(model, reference), orbit, c,
+                                        onset_phase, 0.2)
     loop = ClosedLoop(model, mode="continuous", updates_per_chunk=112)
     cycles = 4
     forward, backward = (loop.run(x_star, cycles * 1.12 + 1e-3, c, reference,
