@@ -28,8 +28,12 @@ def _table(header: list[str], rows: list[list[str]]) -> list[str]:
 
 
 def _ns(value: float, spread: float | None = None) -> str:
-    text = f"{value:,.0f} ns" if value < 10_000 else f"{value / 1e3:,.1f} µs"
-    return text if spread is None else f"{text} ± {spread / 2:,.0f}"
+    """A time in ns, or µs from 10 µs on, ± half the spread in the same unit."""
+    unit, scale, digits = ("ns", 1.0, 0) if value < 10_000 else ("µs", 1e3, 1)
+    text = f"{value / scale:,.{digits}f}"
+    if spread is not None:
+        text += f" ± {spread / 2 / scale:,.{digits}f}"
+    return f"{text} {unit}"
 
 
 def _model(f: dict) -> list[str]:

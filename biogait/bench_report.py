@@ -41,7 +41,12 @@ def write_report(out: Path, names, extra: list[str]) -> dict:
                           "cpus": os.cpu_count()}, "benchmarks": {}}
     for name in names:
         report["benchmarks"][name] = run_child(name, extra)
-    out = Path(out)
+    write_report_files(Path(out), report)
+    return report
+
+
+def write_report_files(out: Path, report: dict) -> None:
+    """``out/bench.json`` and ``out/bench.md`` of a report, each via a temporary name."""
     out.mkdir(parents=True, exist_ok=True)
     lines = ["# biogait benchmark report", "", render(report), "## Printed tables", ""]
     for name, entry in report["benchmarks"].items():
@@ -51,4 +56,3 @@ def write_report(out: Path, names, extra: list[str]) -> dict:
         scratch = out / f".{file}.tmp"
         scratch.write_text(text)
         scratch.replace(out / file)
-    return report

@@ -140,9 +140,9 @@ class Model:
 # recursion (codegen/articulated.py), or a sparse symbolic LDLᵀ of the derived M, O(n³),
 # or "auto": the LDLᵀ up to ARTICULATED_BODY_ABOVE coordinates, the recursion above.
 # The threshold is the crossover of `biogait bench --only scaling` (C loop, this machine):
-# LDLᵀ 120 vs 143 ns at 7 coordinates and 147 vs 168 ns on the 9-DOF human model, even
-# on the 16-coordinate humanoid tree (327 vs 322 ns), the recursion 315 vs 426 ns at 12
-# coordinates of a serial chain and 5× faster at 42.
+# LDLᵀ 120 vs 143 ns at 7 coordinates and 147 vs 168 ns on the 9-DOF human model, about
+# even on the 16-coordinate humanoid tree (327 vs 322 ns, 397 vs 372 ns in another run),
+# the recursion 315 vs 426 ns at 12 coordinates of a serial chain and 14× faster at 42.
 FORWARD_DYNAMICS_METHODS = ("auto", "articulated-body", "mass-matrix-ldl")
 ARTICULATED_BODY_ABOVE = 16
 

@@ -39,7 +39,7 @@ def test_readme_section_is_regenerated_from_the_report(model_report, tmp_path):
     c_ns = figures["figures"]["c_ns"]["forward_dynamics"]
     assert "stale figures" not in text and text.startswith("# title\n\nbefore\n")
     assert text.endswith(f"{END}\nafter\n")
-    assert f"{c_ns:,.0f} ns" in text and "| function | C loop |" in text
+    assert f"| {c_ns:,.0f} ±" in text and "| function | C loop |" in text
 
 
 def test_readme_without_markers_fails_in_one_line_and_is_left_alone(model_report, tmp_path,
