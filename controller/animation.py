@@ -1,4 +1,5 @@
-"""Stick-figure animation of a simulation run (GIF; MP4 too where ffmpeg is present).
+"""Stick-figure animation of a simulation run (GIF; MP4 too where ffmpeg is present, on
+the PATH or from the ``video`` extra's imageio-ffmpeg).
 
 Reads a run folder's ``trajectory.csv``. The bodies are drawn from joint to joint by
 planar forward kinematics of the model manifest: a body's angle is its parent's plus its
@@ -52,6 +53,19 @@ def body_frames(model: GeneratedModel, q: np.ndarray):
         origin = parent_origin + np.array([[c, -s], [s, c]]) @ offset
         frames[name] = (origin, parent_angle + q[model.coordinates.index(body["joint"])])
     return frames
+
+
+def ffmpeg_executable() -> str | None:
+    """ffmpeg on the PATH, else the one the ``imageio-ffmpeg`` package ships (the
+    ``video`` extra), else None."""
+    found = shutil.which("ffmpeg")
+    if found:
+        return found
+    try:
+        import imageio_ffmpeg
+    except ImportError:
+        return None
+    return imageio_ffmpeg.get_ffmpeg_exe()
 
 
 def animate(model: GeneratedModel, run_dir: Path, out: Path, fps: int = 25,
@@ -115,9 +129,13 @@ def animate(model: GeneratedModel, run_dir: Path, out: Path, fps: int = 25,
     movie.save(scratch, writer=PillowWriter(fps=fps))
     scratch.replace(out)
     written.append(out)
-    if shutil.which("ffmpeg"):
+    ffmpeg = ffmpeg_executable()
+    if ffmpeg:
         mp4 = out.with_suffix(".mp4")
-        movie.save(mp4, writer=FFMpegWriter(fps=fps))
+        scratch = out.with_name(f".{out.stem}.tmp.mp4")
+        with plt.rc_context({"animation.ffmpeg_path": ffmpeg}):
+            movie.save(scratch, writer=FFMpegWriter(fps=fps))
+        scratch.replace(mp4)
         written.append(mp4)
     plt.close(fig)
     return written

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from biogait.cli import main
-from biogait.controller.animation import body_frames
+from biogait.controller.animation import body_frames, ffmpeg_executable
 from conftest import random_states
 
 
@@ -29,5 +29,8 @@ def test_animate_writes_a_gif(tmp_path, capsys):
     assert main(["animate", str(run), "--fps", "10"]) == 0
     gif = run / "animation.gif"
     assert gif.read_bytes()[:6] in (b"GIF89a", b"GIF87a") and gif.stat().st_size > 5000
+    if ffmpeg_executable():  # CI has it (the video extra); it may lack elsewhere
+        mp4 = run / "animation.mp4"
+        assert mp4.read_bytes()[4:8] == b"ftyp" and mp4.stat().st_size > 5000
     assert main(["animate", str(tmp_path), "--fps", "10"]) == 2
     assert "no trajectory.csv" in capsys.readouterr().err
