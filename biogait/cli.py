@@ -450,7 +450,8 @@ def cmd_robustify(args) -> int:
                "search": {"method": "CMA-ES (cma), log gains", "seed": args.seed,
                           "evaluations": result["history"][-1]["evaluations"],
                           "wall_time": result["wall_time"], "history": result["history"]}}
-    comments = [f"Gains tuned for push survival by `biogait robustify` from {params}:",
+    comments = [f"Gains tuned for push survival by `biogait robustify` from "
+                f"{args.params or 'baseline'}:",
                 f"CMA-ES over simulated pushes {', '.join(f'{f:+g} N' for f in pushes)} at "
                 f"{args.onset:g} s ({' and '.join(modes)} torques, {args.cycles:g} cycles, "
                 f"seed {args.seed}). BDCs, tilt set point, reference and start state are the "
@@ -819,8 +820,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--params", metavar="FILE|NAME", help="controller file, or a shipped one: "
                    f"{SHIPPED_CONTROLLERS} (default: baseline)")
     p.add_argument("--pushes", metavar="N,N,..",
-                   help="push forces, + forward (default: the paper's 30, 150 and 300 N, and "
-                   "backward 30 and 150 N)")
+                   help="push forces, + forward (default: 30, 50 and 100 to 300 N in 50 N "
+                   "steps forward, 30, 50, 100 and 150 N backward)")
     p.add_argument("--onset", type=float, default=1.5, help="push start (s; the paper's 1.5)")
     p.add_argument("--mode", choices=["both", "held", "continuous"], default="both",
                    help="controller modes every gain set is simulated in (default both; "

@@ -151,6 +151,15 @@ def _newton(model, cycle, x0, c, r, period: int, tolerance: float, max_iteration
         x[keep] += np.linalg.solve(reduced - np.eye(len(keep)), -residual)
 
 
+def orbit_of_period(model: GeneratedModel, x0, c, reference: FourierGait, period: int,
+                    tolerance: float = 1e-10, max_iterations: int = 12) -> PeriodicOrbit | None:
+    """Newton on the ``period``-cycle map from x0 alone (no settling); None if a step goes
+    non-finite. (A period-1 orbit is a period-k orbit too, with multipliers λᵏ.)"""
+    r = reference.select(model.actuated).coefficients
+    return _newton(model, one_cycle_map(model, reference), x0, c, r, period, tolerance,
+                   max_iterations)
+
+
 def periodic_orbit(model: GeneratedModel, x0, c, reference: FourierGait,
                    tolerance: float = 1e-10, max_iterations: int = 12,
                    settle_cycles: int = 8) -> PeriodicOrbit | None:

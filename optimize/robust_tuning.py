@@ -41,8 +41,11 @@ from ..controller.simulation import Push
 from .problem import CONTROL_PERIOD, HELD_DAMPING_LIMIT
 from .weights import DEFAULT_WEIGHTS, load_weights
 
-# N: the paper's three (forward) pushes, and backward the two the prototype was tried with
-ROBUST_PUSHES = (30.0, 150.0, 300.0, -30.0, -150.0)
+# N: the paper's three (forward) pushes with 50 N steps between them, and backward up to
+# the prototype's 150 N. Survival is not monotone in the amplitude (contact timing shifts
+# with the push), so gains tuned on the paper's three amplitudes alone fell at some in
+# between (130, 160, 240, 250 N held); these steps leave fewer such windows.
+ROBUST_PUSHES = (30.0, 50.0, 100.0, 150.0, 200.0, 250.0, 300.0, -30.0, -50.0, -100.0, -150.0)
 FALL_COST = 100.0
 RECOVERY_LIMIT = 2.0  # s
 GAIN_BOUNDS = (1.0, 10000.0)

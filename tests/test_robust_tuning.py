@@ -10,8 +10,8 @@ import pytest
 
 from biogait.cli import main
 from biogait.controller.parameters import BASELINE, controller_path, load_controller
-from biogait.optimize.robust_tuning import (FALL_COST, TuningSetup, evaluate, gain_count,
-                                            held_feasible)
+from biogait.optimize.robust_tuning import (FALL_COST, ROBUST_PUSHES, TuningSetup, evaluate,
+                                            gain_count, held_feasible)
 
 SHORT = dict(cycles=2.5, modes=("held",))
 
@@ -68,9 +68,10 @@ def test_held_feasible_projects_onto_the_held_torque_bound():
 @pytest.mark.parametrize("mode", ["held", "continuous"])
 def test_shipped_robust_controller_survives_the_papers_pushes(model, mode):
     """controller/data/robust.toml (from `biogait robustify --params optimized`): the
-    paper's 30, 150 and 300 N pushes at 1.5 s, and 30 and 150 N backward, are survived in
-    both controller modes, with tilt and speed back in their bands within 2 s; the
-    optimized controller it started from falls under each of them in continuous mode."""
+    pushes it was tuned for at 1.5 s (the paper's 30, 150 and 300 N among them, and up to
+    150 N backward) are survived in both controller modes, with tilt and speed back in
+    their bands within 2 s; the optimized controller it started from falls under each of
+    them in continuous mode."""
     robust = evaluate(TuningSetup(str(controller_path("robust")), modes=(mode,)),
                       load_controller(controller_path("robust"),
                                       tuple(model.actuated)).vector()[:gain_count(6)])
@@ -79,7 +80,7 @@ def test_shipped_robust_controller_survives_the_papers_pushes(model, mode):
     for push in outcome["pushes"]:
         assert push["fall_time"] is None, push
         assert push["recovery_time"] is not None and push["recovery_time"] <= 2.0, push
-    assert [p["force"] for p in outcome["pushes"]] == [30.0, 150.0, 300.0, -30.0, -150.0]
+    assert [p["force"] for p in outcome["pushes"]] == list(ROBUST_PUSHES)
     if mode == "continuous":
         optimized = evaluate(TuningSetup(str(controller_path("optimized")), modes=(mode,)),
                              load_controller(controller_path("optimized"),

@@ -10,7 +10,7 @@ from biogait.controller.parameters import BASELINE, controller_path, load_contro
 from biogait.controller.reference import CONSISTENT_REFERENCE, load_fourier_csv
 from biogait.controller.simulation import ClosedLoop, Push, reference_state
 from biogait.controller.stability import (PushSensitivity, floquet, gait_sensitivity_norm,
-                                          periodic_orbit)
+                                          orbit_of_period, periodic_orbit)
 
 
 def test_monodromy_matches_finite_differences_of_the_simulation(model):
@@ -55,9 +55,9 @@ def baseline_orbit(model):
     return _orbit(model, "baseline")
 
 
-# The shipped controllers: the baseline and the optimized gait repeat every cycle; the
-# robust gains walk a period-2 gait (their period-1 orbit has a multiplier of -2.87).
-@pytest.mark.parametrize("name, period", [("baseline", 1), ("optimized", 1), ("robust", 2)])
+# The shipped controllers' gaits all repeat every cycle (the robust one found after the
+# gait settles for 8 cycles from its file's start state, the optimized gait's orbit).
+@pytest.mark.parametrize("name, period", [("baseline", 1), ("optimized", 1), ("robust", 1)])
 def test_multipliers_predict_the_decay_of_a_perturbation(model, baseline_orbit, name, period):
     """Newton finds the gait's periodic orbit; a small perturbation of it then shrinks per
     period, over 3 more periods, as the largest Floquet multiplier says (within 10 %)."""
@@ -73,8 +73,8 @@ def test_multipliers_predict_the_decay_of_a_perturbation(model, baseline_orbit, 
     values, vectors = np.linalg.eig(product)
     dominant = np.argmax(np.abs(values))
     if abs(values[dominant].imag) < 1e-9:
-        # a real dominant multiplier with a close second (the robust gait's 0.471 and
-        # |0.394 ± 0.059j|): perturb along its eigenvector, or the two decays mix
+        # a real dominant multiplier: perturb along its eigenvector, or a close second
+        # multiplier's decay mixes in
         delta[keep] = vectors[:, dominant].real
     else:  # a complex pair: a random perturbation, its norm rotating in the pair's plane
         delta[keep] = np.random.default_rng(0).normal(size=len(keep))
@@ -117,3 +117,18 @@ def test_gait_sensitivity_indicators_match_a_simulated_small_push(model, baselin
     expected = sensitivity.indicators[:len(simulated)]
     np.testing.assert_allclose(simulated, expected, rtol=0, atol=1e-3 * np.abs(expected).max())
     assert sensitivity.norm >= np.linalg.norm(expected)
+
+
+def test_newton_on_the_two_cycle_map_squares_the_multipliers(model, baseline_orbit):
+    """The k-cycle machinery (Newton with the chain rule's Jacobian, per-cycle monodromies)
+    on the baseline's period-1 orbit: as a period-2 orbit its multipliers are λ², and both
+    of its cycle-start states are the period-1 state."""
+    reference, c, orbit = baseline_orbit
+    doubled = orbit_of_period(model, orbit.states[0], c, reference, 2)
+    assert doubled.cycles == 2 and doubled.residual < 1e-9
+    tx = model.coordinates.index("pelvis_tx")
+    keep = [i for i in range(doubled.states.shape[1]) if i != tx]
+    np.testing.assert_allclose(doubled.states[1][keep], orbit.states[0][keep], atol=1e-8)
+    np.testing.assert_allclose(np.sort(np.abs(doubled.multipliers)),
+                               np.sort(np.abs(orbit.multipliers) ** 2), atol=1e-8)
+    assert doubled.largest_per_cycle == pytest.approx(np.abs(orbit.multipliers[0]), rel=1e-8)
