@@ -84,16 +84,20 @@ def _scaling(rows: list[dict]) -> list[str]:
 
 def _optimize(f: dict) -> list[str]:
     c, s = f["collocation"], f["cma"]
-    rows = [["collocation + Ipopt", f"{c['wall_time']:.1f} s", f"{c['peak_memory_mb']:.0f} MB",
+
+    def wall(run):
+        return f"{run['wall_time']:.1f} ± {run['wall_time_spread'] / 2:.1f} s"
+
+    rows = [["collocation + Ipopt", wall(c), f"{c['peak_memory_mb']:.0f} MB",
              f"{c['objective']:.4g} ({c['status']})",
              f"{PAPER_TUNING_SECONDS / c['wall_time']:,.0f}×"],
-            [f"CMA-ES, {s['evaluations']} simulations", f"{s['wall_time']:.1f} s",
+            [f"CMA-ES, {s['evaluations']} simulations", wall(s),
              f"{s['peak_memory_mb']:.0f} MB",
              f"{s['objective']:.4g} (from {s['start_objective']:.4g})",
              f"{PAPER_TUNING_SECONDS / s['wall_time']:,.0f}×"]]
-    return ["Tuning, the same objective J and variables from the same start (one run each):",
-            ""] + _table(["method", "wall time", "peak memory", "final J",
-                          "faster than the paper's 24 h"], rows)
+    return [f"Tuning, the same objective J and variables from the same start (median wall "
+            f"time of {c['repeats']} runs each ± half the spread):", ""] + _table(
+        ["method", "wall time", "peak memory", "final J", "faster than the paper's 24 h"], rows)
 
 
 def _sweep(f: dict) -> list[str]:

@@ -104,19 +104,32 @@ def time_cma(evaluations: int, seed: int = 1) -> dict:
             "peak_memory_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
 
 
-def run_optimize_benchmark(max_iter: int = 400, evaluations: int = 600) -> dict:
-    colloc = time_collocation(max_iter)
-    search = time_cma(evaluations)
-    print("tuning benchmark (same objective J, same variables, started from the baseline):")
-    header = f"{'method':<44}{'wall s':>9}{'peak MB':>9}{'final J':>11}"
+def _repeated(run, repeats: int) -> dict:
+    """The first run's figures, with the median wall time of ``repeats`` runs and their
+    spread (max − min; the objective is deterministic)."""
+    runs = [run() for _ in range(repeats)]
+    walls = [r["wall_time"] for r in runs]
+    return {**runs[0], "wall_time": float(np.median(walls)),
+            "wall_time_spread": float(np.ptp(walls)), "repeats": repeats,
+            "peak_memory_mb": max(r["peak_memory_mb"] for r in runs)}
+
+
+def run_optimize_benchmark(max_iter: int = 400, evaluations: int = 600,
+                           repeats: int = 3) -> dict:
+    colloc = _repeated(lambda: time_collocation(max_iter), repeats)
+    search = _repeated(lambda: time_cma(evaluations), repeats)
+    print("tuning benchmark (same objective J, same variables, started from the baseline; "
+          f"median wall time of {repeats} runs):")
+    header = f"{'method':<44}{'wall s':>9}{'spread':>8}{'peak MB':>9}{'final J':>11}"
     print(header)
     print("-" * len(header))
     print(f"{'collocation + Ipopt, ' + str(max_iter) + ' iterations':<44}"
-          f"{colloc['wall_time']:>9.1f}{colloc['peak_memory_mb']:>9.0f}"
-          f"{colloc['objective']:>11.4g}   ({colloc['status']})")
+          f"{colloc['wall_time']:>9.1f}{colloc['wall_time_spread']:>8.1f}"
+          f"{colloc['peak_memory_mb']:>9.0f}{colloc['objective']:>11.4g}   ({colloc['status']})")
     print(f"{'CMA-ES over simulations, ' + str(search['evaluations']) + ' runs':<44}"
-          f"{search['wall_time']:>9.1f}{search['peak_memory_mb']:>9.0f}"
-          f"{search['objective']:>11.4g}   (start J {search['start_objective']:.4g})")
+          f"{search['wall_time']:>9.1f}{search['wall_time_spread']:>8.1f}"
+          f"{search['peak_memory_mb']:>9.0f}{search['objective']:>11.4g}   "
+          f"(start J {search['start_objective']:.4g})")
     print("(the paper: about 24 h of genetic algorithm; CMA-ES's J is measured on a simulated "
           "second cycle, the collocation's on its periodic cycle)")
     return {"collocation": colloc, "cma": search}
