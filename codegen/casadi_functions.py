@@ -4,9 +4,9 @@ All derived expressions go through one SymPy common-subexpression elimination, t
 translated node by node into one shared CasADi SX graph; each contract function is a view
 of that graph on its own inputs. Forward dynamics, by the model file's
 ``model.forward_dynamics``: the articulated-body recursion of ``articulated.py`` (O(n),
-the default above 16 coordinates), or M q̈ = Sᵀτ + Jᵀf − h solved by a symbolic LDLᵀ factorisation in an
-elimination order that causes no fill for a tree (every body's joint before its parent's
-joint, the base last), skipping structural zeros.
+the default above 10 coordinates), or M q̈ = Sᵀτ + Jᵀf − h solved by a symbolic LDLᵀ
+factorisation in an elimination order that causes no fill for a tree (every body's joint
+before its parent's joint, the base last), skipping structural zeros.
 
 Contract (dense outputs, column-major; n coordinates, a actuated, k points):
 

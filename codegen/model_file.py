@@ -139,12 +139,13 @@ class Model:
 # How the generator computes forward_dynamics: Featherstone's O(n) articulated-body
 # recursion (codegen/articulated.py), or a sparse symbolic LDLᵀ of the derived M, O(n³),
 # or "auto": the LDLᵀ up to ARTICULATED_BODY_ABOVE coordinates, the recursion above.
-# The threshold is the crossover of `biogait bench --only scaling` (C loop, this machine):
-# LDLᵀ 120 vs 143 ns at 7 coordinates and 147 vs 168 ns on the 9-DOF human model, about
-# even on the 16-coordinate humanoid tree (327 vs 322 ns, 397 vs 372 ns in another run),
-# the recursion 315 vs 426 ns at 12 coordinates of a serial chain and 14× faster at 42.
+# The threshold is the crossover of `biogait bench --only scaling` (C loop, this machine,
+# benchmarks/bench.json): the LDLᵀ is faster at 7 coordinates (140 vs 178 ns) and on the
+# 9-DOF human model (147 vs 168 ns); the recursion at 12 coordinates of a serial chain
+# (377 vs 498 ns) and 13× at 42; the two are even on the 16-coordinate humanoid tree
+# (372 vs 374 ns).
 FORWARD_DYNAMICS_METHODS = ("auto", "articulated-body", "mass-matrix-ldl")
-ARTICULATED_BODY_ABOVE = 16
+ARTICULATED_BODY_ABOVE = 10
 
 _BODY_KEYS = {"name", "mass", "com", "inertia", "parent", "joint", "joint_in_parent", "length"}
 _POINT_KEYS = {"name", "body", "position", "radius"}

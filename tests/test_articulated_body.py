@@ -71,10 +71,10 @@ def test_articulated_body_matches_pinocchio_aba(tree):
         np.testing.assert_allclose(qdd, expected, rtol=0, atol=1e-9 * np.abs(expected).max())
 
 
-def test_auto_picks_the_recursion_above_sixteen_coordinates(tmp_path):
+def test_auto_picks_the_recursion_above_ten_coordinates(tmp_path):
     small, large = tmp_path / "small.toml", tmp_path / "large.toml"
-    small.write_text(chain_model(14))  # 16 coordinates
-    large.write_text(chain_model(15))  # 17 coordinates
+    small.write_text(chain_model(8))  # 10 coordinates
+    large.write_text(chain_model(9))  # 11 coordinates
     assert load_model(small).forward_dynamics_method == "mass-matrix-ldl"
     assert load_model(large).forward_dynamics_method == "articulated-body"
 
