@@ -5,13 +5,11 @@ from __future__ import annotations
 
 import csv
 import json
-import shutil
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
-from ..atomic import replace_directory
+from ..atomic import written_directory
 from ..model import GeneratedModel
 from .reference import FourierGait
 
@@ -140,14 +138,9 @@ def write_results(out: Path, summary: dict, model: GeneratedModel, run: dict, fi
     values = [run["x"], run["tau"], run["f"], run["P_u"], run["phase"]]
     if not all(np.isfinite(v).all() for v in values):
         raise ValueError("the run produced non-finite values; nothing written")
-    out.parent.mkdir(parents=True, exist_ok=True)
-    scratch = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
-    try:
+    with written_directory(out) as scratch:
         (scratch / "metrics.json").write_text(json.dumps(summary, indent=2) + "\n")
         write_trajectory_csv(scratch / "trajectory.csv", model, run["t"], *values)
         write_motion(scratch / "motion.mot", model, run)
         if figures is not None:
             figures(scratch)
-        replace_directory(scratch, out)
-    finally:
-        shutil.rmtree(scratch, ignore_errors=True)

@@ -227,21 +227,15 @@ def write_sweep(out, runs: list[dict], survivable: list[dict], summary: dict,
     when ``summary`` has the stability measures), atomically."""
     import csv
     import json
-    import shutil
-    import tempfile
-    from pathlib import Path
 
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from ..atomic import replace_directory
+    from ..atomic import written_directory
 
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    scratch = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
-    try:
+    with written_directory(out) as scratch:
         for name, rows in (("runs.csv", runs), ("survivable.csv", survivable)):
             with open(scratch / name, "w", newline="") as handle:
                 writer = csv.DictWriter(handle, fieldnames=list(rows[0]))
@@ -308,6 +302,3 @@ def write_sweep(out, runs: list[dict], survivable: list[dict], summary: dict,
         fig.tight_layout()
         fig.savefig(scratch / "survivable_push.png", dpi=110)
         plt.close(fig)
-        replace_directory(scratch, out)
-    finally:
-        shutil.rmtree(scratch, ignore_errors=True)

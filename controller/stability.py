@@ -65,13 +65,21 @@ def _integration(model: GeneratedModel, reference: FourierGait, cycles: int, ste
     return X0, c, r, push, states[:, -1]
 
 
-def one_cycle_map(model: GeneratedModel, reference: FourierGait,
-                  step: float = DEFAULT_STEPS["continuous"]) -> ca.Function:
-    """x(0), c, r ↦ x(T), ∂x(T)/∂x(0) without a push (built once; see the module
-    docstring)."""
+def one_cycle_maps(model: GeneratedModel, reference: FourierGait,
+                   step: float = DEFAULT_STEPS["continuous"]) -> tuple[ca.Function, ca.Function]:
+    """Two functions of one graph, without a push: x(0), c, r ↦ x(T), and x(0), c, r ↦
+    x(T), ∂x(T)/∂x(0) (see the module docstring). The first is about 40× cheaper: use it
+    where the Jacobian is not needed."""
     X0, c, r, push, end = _integration(model, reference, 1, step)
     end = ca.substitute(end, push, ca.DM.zeros(3))
-    return ca.Function("one_cycle", [X0, c, r], [end, ca.jacobian(end, X0)])
+    return (ca.Function("cycle_end", [X0, c, r], [end]),
+            ca.Function("one_cycle", [X0, c, r], [end, ca.jacobian(end, X0)]))
+
+
+def one_cycle_map(model: GeneratedModel, reference: FourierGait,
+                  step: float = DEFAULT_STEPS["continuous"]) -> ca.Function:
+    """x(0), c, r ↦ x(T), ∂x(T)/∂x(0) without a push."""
+    return one_cycle_maps(model, reference, step)[1]
 
 
 def push_map(model: GeneratedModel, reference: FourierGait, cycles: int,
@@ -169,7 +177,7 @@ def periodic_orbit(model: GeneratedModel, x0, c, reference: FourierGait,
     first stable orbit found, else the best unstable one, else None. ``iterations``
     counts the settling cycles too."""
     r = reference.select(model.actuated).coefficients
-    cycle = one_cycle_map(model, reference)
+    cycle_end, cycle = one_cycle_maps(model, reference)
     keep = _without_tx(model, len(x0))
     found = []
 
@@ -186,7 +194,7 @@ def periodic_orbit(model: GeneratedModel, x0, c, reference: FourierGait,
         return found[-1]
     x, walked = np.array(x0, dtype=float), 0
     for _ in range(settle_cycles):
-        end = np.array(cycle(x, c, r)[0]).ravel()
+        end = np.array(cycle_end(x, c, r)).ravel()
         if not np.all(np.isfinite(end)):
             break
         x[keep], walked = end[keep], walked + 1
@@ -226,8 +234,12 @@ class PushSensitivity:
         self.model, self.reference = model, reference
         self._maps: dict[int, ca.Function] = {}
 
+    def cycles_spanned(self, onset_phase: float, duration: float) -> int:
+        """Cycle boundaries from the cycle's start to the first one after the push ends."""
+        return int(np.ceil((onset_phase + duration) / self.reference.period - 1e-9))
+
     def __call__(self, x_star, c, onset_phase: float, duration: float) -> np.ndarray:
-        spanned = int(np.ceil((onset_phase + duration) / self.reference.period - 1e-9))
+        spanned = self.cycles_spanned(onset_phase, duration)
         if spanned not in self._maps:
             self._maps[spanned] = push_map(self.model, self.reference, spanned)
         r = self.reference.select(self.model.actuated).coefficients
@@ -254,7 +266,7 @@ def gait_sensitivity_norm(sensitivity: PushSensitivity, orbit: PeriodicOrbit, c,
     rows = [keep.index(model.coordinates.index(base["rotation"])),
             keep.index(model.n_coordinates + model.coordinates.index(base["x"]))]
     scales = np.array([INDICATOR_SCALES["rotation"], INDICATOR_SCALES["x_speed"]])
-    spanned = int(np.ceil((onset_phase + duration) / sensitivity.reference.period - 1e-9))
+    spanned = sensitivity.cycles_spanned(onset_phase, duration)
     worst = None
     for pushed in range(orbit.cycles):
         deviation = sensitivity(orbit.states[pushed], c, onset_phase, duration)[keep]

@@ -5,8 +5,6 @@
 from __future__ import annotations
 
 import json
-import shutil
-import tempfile
 from pathlib import Path
 
 import matplotlib
@@ -15,7 +13,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from ..atomic import replace_directory  # noqa: E402
+from ..atomic import written_directory  # noqa: E402
 from ..controller.parameters import PHASES, write_controller  # noqa: E402
 from ..controller.results import write_trajectory_csv  # noqa: E402
 from .problem import GaitProblem  # noqa: E402
@@ -62,17 +60,11 @@ def bdc_figure(path: Path, problem: GaitProblem, solution: Solution, P_u, phase)
 def write_optimization(out: Path, problem: GaitProblem, solution: Solution, metrics: dict,
                        comments: list[str]):
     """Write the four result files into ``out`` atomically."""
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    scratch = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
     model = problem.model
-    try:
+    with written_directory(out) as scratch:
         write_controller(scratch / "controller.toml", solution.controller, comments)
         tau, f, P_u, phase = collocated_outputs(problem, solution)
         write_trajectory_csv(scratch / "solution.csv", model, solution.times, solution.states,
                              tau, f, P_u, phase)
         (scratch / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
         bdc_figure(scratch / "bdc_phases.png", problem, solution, P_u, phase)
-        replace_directory(scratch, out)
-    finally:
-        shutil.rmtree(scratch, ignore_errors=True)

@@ -7,8 +7,6 @@ number of simulated gain sets)."""
 from __future__ import annotations
 
 import json
-import shutil
-import tempfile
 from pathlib import Path
 
 import matplotlib
@@ -16,15 +14,12 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from ..atomic import replace_directory  # noqa: E402
+from ..atomic import written_directory  # noqa: E402
 from ..controller.parameters import ControllerParameters, write_controller  # noqa: E402
 
 
 def write_tuning(out: Path, tuned: ControllerParameters, metrics: dict, comments: list[str]):
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    scratch = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
-    try:
+    with written_directory(out) as scratch:
         write_controller(scratch / "controller.toml", tuned, comments)
         (scratch / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
         history = metrics["search"]["history"]
@@ -38,6 +33,3 @@ def write_tuning(out: Path, tuned: ControllerParameters, metrics: dict, comments
         fig.tight_layout()
         fig.savefig(scratch / "tuning.png", dpi=110)
         plt.close(fig)
-        replace_directory(scratch, out)
-    finally:
-        shutil.rmtree(scratch, ignore_errors=True)

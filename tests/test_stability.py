@@ -55,8 +55,8 @@ def baseline_orbit(model):
     return _orbit(model, "baseline")
 
 
-# The shipped controllers' gaits all repeat every cycle (the robust one found after the
-# gait settles for 8 cycles from its file's start state, the optimized gait's orbit).
+# The shipped controllers' gaits all repeat every cycle (the robust one's orbit is 11
+# Newton iterations from its file's start state, the optimized gait's orbit).
 @pytest.mark.parametrize("name, period", [("baseline", 1), ("optimized", 1), ("robust", 1)])
 def test_multipliers_predict_the_decay_of_a_perturbation(model, baseline_orbit, name, period):
     """Newton finds the gait's periodic orbit; a small perturbation of it then shrinks per
