@@ -88,7 +88,7 @@ def _optimize(f: dict) -> list[str]:
     def wall(run):
         return f"{run['wall_time']:.1f} ± {run['wall_time_spread'] / 2:.1f} s"
 
-    rows = [["collocation + Ipopt", wall(c), f"{c['peak_memory_mb']:.0f} MB",
+    rows = [[f"collocation + Ipopt, {c.get('iterations', '?')} iterations", wall(c), f"{c['peak_memory_mb']:.0f} MB",
              f"{c['objective']:.4g} ({c['status']})",
              f"{PAPER_TUNING_SECONDS / c['wall_time']:,.0f}×"],
             [f"CMA-ES, {s['evaluations']} simulations", wall(s),
@@ -96,7 +96,8 @@ def _optimize(f: dict) -> list[str]:
              f"{s['objective']:.4g} (from {s['start_objective']:.4g})",
              f"{PAPER_TUNING_SECONDS / s['wall_time']:,.0f}×"]]
     return [f"Tuning, the same objective J and variables from the same start (median wall "
-            f"time of {c['repeats']} runs each ± half the spread):", ""] + _table(
+            f"time of {c['repeats']} solve(s) and {s['repeats']} searches ± half the spread; "
+            f"the solve's wall time includes its process start and build):", ""] + _table(
         ["method", "wall time", "peak memory", "final J", "faster than the paper's 24 h"], rows)
 
 

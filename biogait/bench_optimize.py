@@ -2,8 +2,8 @@
 whole simulations (the paper's approach, here CMA-ES from the ``cma`` package), measured
 in the same run.
 
-Collocation: ``biogait optimize`` with the defaults and an iteration budget, run in a
-child process so that its peak memory (max RSS) is its own. CMA-ES: the same variables
+Collocation: ``biogait optimize`` with the defaults (its default iteration budget: the
+default solve), run in a child process so that its peak memory (max RSS) is its own. CMA-ES: the same variables
 (the free gains, BDCs, tilt set point and the reference coefficients), started from the
 same baseline and consistent reference, the same objective J = w_track J_TE + w_energy J_ME
 measured on the second of two simulated cycles (continuous mode; a fall costs
@@ -42,7 +42,8 @@ def time_collocation(max_iter: int) -> dict:
     failed = re.search(r"Ipopt (\S+)", process.stderr)
     status = metrics["status"] if metrics else (failed.group(1) if failed else "error")
     return {"wall_time": wall, "peak_memory_mb": peak_mb, "objective": objective,
-            "status": status}
+            "status": status, "iterations": metrics["iterations"] if metrics else max_iter,
+            "solve_time": metrics["wall_time"] if metrics else float("nan")}
 
 
 def time_cma(evaluations: int, seed: int = 1) -> dict:
@@ -62,8 +63,8 @@ def time_cma(evaluations: int, seed: int = 1) -> dict:
     base = load_controller(BASELINE, tuple(model.actuated)).vector()
     problem = GaitProblem(model, data, mesh=8)  # for its bounds and layout only
     L = problem.layout
-    lo = np.r_[problem.lbx[L.controller], problem.lbx[L.reference]]
-    hi = np.r_[problem.ubx[L.controller], problem.ubx[L.reference]]
+    lo = np.r_[problem.lbx[L.controller], problem.lbx[L.coefficients]]
+    hi = np.r_[problem.ubx[L.controller], problem.ubx[L.coefficients]]
     free = lo < hi
     scale = controller_scale(problem.n_joints)
     r0 = reference.select(model.actuated).coefficients
@@ -114,16 +115,18 @@ def _repeated(run, repeats: int) -> dict:
             "peak_memory_mb": max(r["peak_memory_mb"] for r in runs)}
 
 
-def run_optimize_benchmark(max_iter: int = 400, evaluations: int = 600,
-                           repeats: int = 3) -> dict:
-    colloc = _repeated(lambda: time_collocation(max_iter), repeats)
+def run_optimize_benchmark(max_iter: int = 3000, evaluations: int = 600,
+                           repeats: int = 3, solve_repeats: int = 1) -> dict:
+    """The collocation solve (``solve_repeats`` runs of about 8 minutes) against CMA-ES
+    (``repeats`` runs), wall time including the process start and the problem's build."""
+    colloc = _repeated(lambda: time_collocation(max_iter), solve_repeats)
     search = _repeated(lambda: time_cma(evaluations), repeats)
     print("tuning benchmark (same objective J, same variables, started from the baseline; "
-          f"median wall time of {repeats} runs):")
+          f"median wall time of {solve_repeats} solves and {repeats} searches):")
     header = f"{'method':<44}{'wall s':>9}{'spread':>8}{'peak MB':>9}{'final J':>11}"
     print(header)
     print("-" * len(header))
-    print(f"{'collocation + Ipopt, ' + str(max_iter) + ' iterations':<44}"
+    print(f"{'collocation + Ipopt, ' + str(colloc['iterations']) + ' iterations':<44}"
           f"{colloc['wall_time']:>9.1f}{colloc['wall_time_spread']:>8.1f}"
           f"{colloc['peak_memory_mb']:>9.0f}{colloc['objective']:>11.4g}   ({colloc['status']})")
     print(f"{'CMA-ES over simulations, ' + str(search['evaluations']) + ' runs':<44}"

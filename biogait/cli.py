@@ -485,8 +485,25 @@ def _outcome(push: dict) -> str:
 
 
 GUESSES = ("default", "halved", "uniform")
+HESSIANS = ("two-stage", "limited-memory", "exact")  # optimize/solve.py: HESSIANS
 SHIPPED_CONTROLLERS = "baseline, optimized, robust"  # controller/parameters.py: SHIPPED
 ROBUST_FORCES = (150.0, -150.0)  # N, the push scenarios of `optimize --robust`
+
+
+def ipopt_options(settings: list[str]) -> dict:
+    """{"ipopt.NAME": value} from NAME=VALUE strings, numbers as numbers."""
+    options = {}
+    for setting in settings:
+        name, sep, value = setting.partition("=")
+        if not sep or not name or not value:
+            raise UsageError(f"--ipopt {setting!r}: expected NAME=VALUE")
+        for kind in (int, float, str):
+            try:
+                options[f"ipopt.{name}"] = kind(value)
+                break
+            except ValueError:
+                continue
+    return options
 
 
 def cmd_optimize(args) -> int:
@@ -513,8 +530,7 @@ def cmd_optimize(args) -> int:
     consistent = load_fourier_csv(CONSISTENT_REFERENCE)
     reference = start_params.reference or consistent
     start = time.perf_counter()
-    problem = GaitProblem(model, data, mesh=args.mesh, weights=weights,
-                          compile_c=args.hessian != "exact")
+    problem = GaitProblem(model, data, mesh=args.mesh, weights=weights)
     build = time.perf_counter() - start
     print(f"NLP: {problem.layout.size} variables, {problem.nlp['g'].shape[0]} constraints, "
           f"mesh {args.mesh} x Radau {problem.degree}; built in {build:.1f} s")
@@ -527,21 +543,22 @@ def cmd_optimize(args) -> int:
         free = problem.free_bdc()
         c[2 * n_a + 3:] = (free / free.sum(axis=0)).T.ravel()
     guess = problem.pack(states, c, reference)
-    options = {"ipopt.max_iter": args.max_iter, "ipopt.print_frequency_iter": args.print_every}
+    options = {"ipopt.max_iter": args.max_iter, "ipopt.print_frequency_iter": args.print_every,
+               **ipopt_options(args.ipopt)}
     solution = solve(problem, guess, hessian=args.hessian, options=options,
-                     build_time=build, template=start_params)
+                     build_time=build, template=start_params,
+                     first_stage_iterations=args.first_stage_iter)
     if args.robust and solution.success:
         print(f"nominal cycle: {solution.status}, J = {solution.objective:.5g}; adding the "
               f"push scenarios {', '.join(f'{f:+g} N' for f in ROBUST_FORCES)}")
         start = time.perf_counter()
         problem = GaitProblem(model, data, mesh=args.mesh, weights=weights,
-                              compile_c=args.hessian != "exact",
                               scenarios=tuple(PushScenario(force=f) for f in ROBUST_FORCES))
         guess = problem.pack(solution.states, solution.controller.vector(),
                              solution.controller.reference)
         solution = solve(problem, guess, hessian=args.hessian, options=options,
                          build_time=build + time.perf_counter() - start,
-                         template=start_params)
+                         template=start_params, first_stage_iterations=args.first_stage_iter)
     if not solution.success:
         print(f"biogait: optimize failed: Ipopt {solution.status} after "
               f"{solution.iterations} iterations; {args.out} left untouched", file=sys.stderr)
@@ -559,6 +576,7 @@ def cmd_optimize(args) -> int:
         "energy_W": solution.energy, "constraint_violation": solution.constraint_violation,
         "weights": vars(weights), "mesh": args.mesh, "degree": problem.degree,
         "hessian": args.hessian, "guess": args.guess,
+        "stages": [vars(stage) for stage in solution.stages],
         "scenarios": [vars(s) for s in problem.scenarios],
         "mean_speed": float(solution.states[model.coordinates.index("pelvis_tx"), -1]
                             / data.period),
@@ -849,12 +867,19 @@ def build_parser() -> argparse.ArgumentParser:
                    "starting reference)")
     p.add_argument("--guess", choices=GUESSES, default="default", help="initial guess of the "
                    "controller: as given, gains halved, or BDCs uniform")
-    p.add_argument("--hessian", choices=["limited-memory", "exact"], default="limited-memory",
-                   help="Ipopt's Hessian: L-BFGS (default, faster here) or exact")
+    p.add_argument("--hessian", choices=HESSIANS, default="two-stage",
+                   help="Ipopt's Hessian: two-stage (default: L-BFGS to its acceptable "
+                   "level, then exact to Solve_Succeeded), limited-memory (L-BFGS only) or "
+                   "exact (throughout)")
+    p.add_argument("--first-stage-iter", type=int, metavar="N", help="two-stage: end the "
+                   "L-BFGS stage after N iterations (default: at its acceptable level)")
     p.add_argument("--robust", action="store_true", help="after the nominal cycle, add the "
                    "push scenarios (+150 N and -150 N at 1.5 s, back on the cycle within 2 "
                    "cycles) sharing its controller and reference, and solve again")
     p.add_argument("--max-iter", type=int, default=3000)
+    p.add_argument("--ipopt", action="append", default=[], metavar="NAME=VALUE",
+                   help="an Ipopt option, e.g. --ipopt mu_strategy=monotone (repeatable; "
+                   "over the defaults of optimize/solve.py)")
     p.add_argument("--print-every", type=int, default=10, metavar="N",
                    help="print every Nth Ipopt iteration")
     p.add_argument("--out", metavar="DIR", default="results/optimize")
@@ -951,8 +976,8 @@ def build_parser() -> argparse.ArgumentParser:
                    "closed-loop simulation vs MuJoCo, the generator on chains of 5-40 links "
                    "vs Pinocchio, the collocation solve vs CMA-ES over simulations, or the "
                    "push-sweep throughput on 1 and 2 workers (default: all)")
-    p.add_argument("--max-iter", type=int, default=400, help="Ipopt iterations of the "
-                   "collocation benchmark (default 400)")
+    p.add_argument("--max-iter", type=int, default=3000, help="Ipopt's iteration limit in "
+                   "the collocation benchmark (default 3000, the default solve's)")
     p.add_argument("--out", metavar="DIR", help="run each benchmark in a process of its own "
                    "and write one report, DIR/bench.md and DIR/bench.json, with the peak "
                    "memory of each")

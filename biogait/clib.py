@@ -76,10 +76,11 @@ def compile_cached(sources: list[Path], output_name: str, flags: tuple[str, ...]
     return target
 
 
-def compile_casadi(functions, name: str) -> Path:
+def compile_casadi(functions, name: str, optimization: str = "-O3") -> Path:
     """Generate C for CasADi ``functions`` into one file, compile it to a shared library
     (cached by hash) and return its path (load a function back with ``casadi.external``,
-    or call it through ctypes with CasADi's C API)."""
+    or call it through ctypes with CasADi's C API). ``optimization`` replaces -O3 for
+    very large sources, where gcc's time grows faster than the code gets faster."""
     import casadi as ca
 
     with tempfile.TemporaryDirectory() as scratch:
@@ -87,7 +88,8 @@ def compile_casadi(functions, name: str) -> Path:
         for function in functions:
             generator.add(function)
         generator.generate(scratch + "/")
-        return compile_cached([Path(scratch) / f"{name}.c"], f"lib{name}.so", CFLAGS + ("-lm",))
+        flags = tuple(optimization if flag == "-O3" else flag for flag in CFLAGS)
+        return compile_cached([Path(scratch) / f"{name}.c"], f"lib{name}.so", flags + ("-lm",))
 
 
 def shared_library(model: GeneratedModel) -> Path:

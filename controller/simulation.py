@@ -63,10 +63,28 @@ def point_wrenches(model: GeneratedModel, q, qd, p, push_force, ground=LevelGrou
     return ca.vertcat(*wrenches)
 
 
+def closed_loop_expressions(model: GeneratedModel, x, c, reference, p, push_force,
+                            balance_sign: float = BALANCE_SIGN):
+    """(ẋ, τ, f, P_u, phase weights) of the closed loop as expressions in symbols of the
+    caller: x = (q, q̇); c the controller vector; ``reference`` stacks q_ref, q̇_ref, q̈_ref
+    of the actuated joints; p the model parameters; ``push_force`` (N, + forward) on the
+    push point. The one place the plant, contact and control law are put together."""
+    n = model.n_coordinates
+    q, qd = x[:n], x[n:]
+    f = point_wrenches(model, q, qd, p, push_force)
+    tau, P_u, weights = control_torque(model, q, qd, f, reference, c, p, balance_sign)
+    rate = ca.vertcat(qd, model["forward_dynamics"](q, qd, tau, f, p))
+    return rate, tau, f, P_u, weights
+
+
+def reference_stack(t, r, harmonics: int, period: float):
+    """q_ref, q̇_ref, q̈_ref stacked (3 n_a) at time t from Fourier coefficients r."""
+    return ca.vertcat(*[ca.mtimes(r, b) for b in fourier_basis(t, harmonics, period, ca)])
+
+
 def closed_loop_functions(model: GeneratedModel, harmonics: int, period: float,
                           balance_sign: float = BALANCE_SIGN) -> dict[str, ca.Function]:
-    """The closed loop's SX functions, built once; the simulation and the collocation both
-    use them, so their dynamics are the same expressions.
+    """The closed loop's SX functions, built once from :func:`closed_loop_expressions`.
 
     * ``rate_held(x, t, tau, p, push) → ẋ``: the plant under given joint torques;
     * ``rate_continuous(x, t, c, r, p, push) → ẋ``: the plant under the control law;
@@ -82,14 +100,13 @@ def closed_loop_functions(model: GeneratedModel, harmonics: int, period: float,
     tau_in = ca.SX.sym("tau", n_a)
     q, qd = x[:n], x[n:]
     push_force = push[0] * (t >= push[1]) * (t < push[2])
-    f = point_wrenches(model, q, qd, p, push_force)
-    ref = ca.vertcat(*[ca.mtimes(r, b) for b in fourier_basis(t, harmonics, period, ca)])
-    tau, P_u, weights = control_torque(model, q, qd, f, ref, c, p, balance_sign)
+    rate, tau, f, P_u, weights = closed_loop_expressions(
+        model, x, c, reference_stack(t, r, harmonics, period), p, push_force, balance_sign)
     return {
         "rate_held": ca.Function("rate_held", [x, t, tau_in, p, push], [ca.vertcat(
             qd, model["forward_dynamics"](q, qd, tau_in, f, p))], {"cse": True}),
-        "rate_continuous": ca.Function("rate_continuous", [x, t, c, r, p, push], [ca.vertcat(
-            qd, model["forward_dynamics"](q, qd, tau, f, p))], {"cse": True}),
+        "rate_continuous": ca.Function("rate_continuous", [x, t, c, r, p, push], [rate],
+                                       {"cse": True}),
         "outputs": ca.Function("outputs", [x, t, c, r, p, push], [tau, f, P_u, weights],
                                {"cse": True}),
     }

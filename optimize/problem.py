@@ -21,9 +21,12 @@ stable only if Λp Δt / 2 < Λd < 2 / Δt (the Jury conditions of the sampled d
 integrator). The NLP keeps Λp Δt ≤ Λd ≤ HELD_DAMPING_LIMIT / Δt, and Λd_u likewise (its
 balance term reaches the joints through BDCs ≤ 1); the baseline's largest Λd Δt is 1.94.
 
-Everything that runs per collocation point is one CasADi function (state, time, c, r) →
-(ẋ, integrands), generated to C with its Jacobian, compiled once (cached) and mapped over
-the points; the NLP is built once from it.
+Compiled parts. Everything nonlinear happens per collocation point, in two CasADi
+functions built once (:func:`point_functions`): the point's (ẋ, integrands), generated to
+C with its Jacobian for CasADi's first derivatives, and the Hessian of the point's share
+of the Lagrangian, generated to C (about 8 MB, compiled at -O1) and summed into Ipopt's
+``hess_lag`` by :meth:`GaitProblem.hessian_function`. Both are compiled once (cached by
+hash) and mapped over the points; the NLP is built once.
 """
 
 from __future__ import annotations
@@ -36,7 +39,8 @@ import numpy as np
 from ..clib import compile_casadi
 from ..controller.parameters import PHASES, SWING_LEG, parameter_count
 from ..controller.reference import FourierGait, fourier_basis
-from ..controller.simulation import TILT_LIMITS, closed_loop_functions
+from ..controller.simulation import (TILT_LIMITS, closed_loop_expressions,
+                                     closed_loop_functions, reference_stack)
 from ..model import GeneratedModel
 from .collocation import radau
 
@@ -72,36 +76,62 @@ class PushScenario:
 
 
 @dataclass(frozen=True)
-class Layout:
-    """Where each block lives in the decision vector."""
+class Segment:
+    """One collocated trajectory, the nominal cycle or a push scenario, on a Radau mesh."""
 
-    n_state: int
-    n_points: int  # mesh and collocation points, N·d + 1
-    n_controller: int
-    reference_shape: tuple[int, int]
-    scenario_points: tuple[int, ...] = ()
+    times: np.ndarray  # s, every point: the first boundary, then d points per interval
+    steps: np.ndarray  # s, the length of each collocation point's interval
+    derivative: ca.DM  # X D = (h ẋ at every collocation point) for states X at the points
+    quadrature: np.ndarray  # weight of each collocation point in the cycle mean (0: none)
+    push: np.ndarray  # N, the push force at each collocation point
 
     @property
-    def states(self) -> slice:
-        return slice(0, self.n_state * self.n_points)
+    def n_points(self) -> int:
+        return len(self.times)
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Where each block lives in the decision vector: the nominal cycle's states at every
+    point, the controller vector, the reference coefficients, then each scenario's states."""
+
+    n_state: int
+    n_controller: int
+    coefficient_shape: tuple[int, int]
+    segment_points: tuple[int, ...]  # the nominal cycle's, then each scenario's
+
+    def states(self, i: int = 0) -> slice:
+        start = 0 if i == 0 else (self.coefficients.stop
+                                  + self.n_state * sum(self.segment_points[1:i]))
+        return slice(start, start + self.n_state * self.segment_points[i])
+
+    @property
+    def n_points(self) -> int:
+        return self.segment_points[0]
 
     @property
     def controller(self) -> slice:
-        start = self.states.stop
+        start = self.n_state * self.n_points
         return slice(start, start + self.n_controller)
 
     @property
-    def reference(self) -> slice:
+    def coefficients(self) -> slice:
         start = self.controller.stop
-        return slice(start, start + self.reference_shape[0] * self.reference_shape[1])
-
-    def scenario(self, i: int) -> slice:
-        start = self.reference.stop + self.n_state * sum(self.scenario_points[:i])
-        return slice(start, start + self.n_state * self.scenario_points[i])
+        return slice(start, start + self.coefficient_shape[0] * self.coefficient_shape[1])
 
     @property
     def size(self) -> int:
-        return self.reference.stop + self.n_state * sum(self.scenario_points)
+        return self.states(len(self.segment_points) - 1).stop if len(self.segment_points) > 1 \
+            else self.coefficients.stop
+
+    def point_variables(self, i: int) -> np.ndarray:
+        """Decision-vector index of each entry of (x, c, vec r) at each collocation point of
+        segment i, (points − 1) × (n_state + n_controller + coefficients): the variables
+        of the point Hessian, in its order."""
+        k = np.arange(self.segment_points[i] - 1)[:, None]
+        states = self.states(i).start + (k + 1) * self.n_state + np.arange(self.n_state)
+        shared = np.r_[self.controller.start:self.coefficients.stop]
+        return np.hstack([states, np.broadcast_to(shared, (len(k), len(shared)))])
 
 
 def controller_scale(n_joints: int) -> np.ndarray:
@@ -116,32 +146,69 @@ def bdc_index(n_joints: int, joint: int, phase: int) -> int:
     return 2 * n_joints + 3 + phase * n_joints + joint
 
 
-def point_function(model: GeneratedModel, data: FourierGait, harmonics: int, period: float,
-                   functions: dict[str, ca.Function]) -> ca.Function:
-    """(x, t, c, r, push) → (ẋ, tracking integrand deg², power integrand W, squared
-    distance of each joint from its reference deg²) at one point; push = (force N, start s,
-    stop s) as in the simulation."""
+def point_functions(model: GeneratedModel, data: FourierGait, harmonics: int,
+                    period: float) -> tuple[ca.Function, ca.Function, ca.Function]:
+    """The closed loop at one collocation point, the Jacobian of what the constraints use
+    of it, and the Hessian of its Lagrangian.
+
+    ``collocation_point(x, t, c, r, push) → (ẋ, tracking integrand deg², power integrand
+    W, squared distance of each joint from its reference deg²)``: c the scaled controller
+    vector (decision-variable units, :func:`controller_scale`), r the reference
+    coefficients (actuated joints × 2K+1), push the force on the push point (N).
+
+    ``collocation_point_jacobian(x, t, c, r, push) → ∂(ẋ, distance²)/∂(x, c, vec r)``.
+
+    ``collocation_point_hessian(x, t, c, r, push, λ, σ_track, σ_power, μ) → triu ∇²ℓ``
+    over (x, c, vec r), ℓ = λ·ẋ + σ_track·tracking + σ_power·power + μ·distance²: every
+    term of the NLP's Lagrangian that is not linear, for one point. The point sees r only
+    through ref = (q_ref, q̇_ref, q̈_ref) = T(t) vec r, so ℓ is differentiated twice over
+    (x, c, ref), 75 numbers, and the r rows follow by the chain rule (T ref-Hessian Tᵀ)."""
     n, n_a = model.n_coordinates, len(model.actuated)
     x, t = ca.SX.sym("x", 2 * n), ca.SX.sym("t")
     c, r = ca.SX.sym("c", parameter_count(n_a)), ca.SX.sym("r", n_a, 2 * harmonics + 1)
-    push = ca.SX.sym("push", 3)
-    p = model.default_parameters
-    rate = functions["rate_continuous"](x, t, c, r, p, push)
-    tau = functions["outputs"](x, t, c, r, p, push)[0]
+    push, ref = ca.SX.sym("push"), ca.SX.sym("ref", 3 * n_a)
+    rate, tau, *_ = closed_loop_expressions(model, x, c * controller_scale(n_a), ref,
+                                            model.default_parameters, push)
     d = ca.mtimes(data.select(model.actuated).coefficients,
                   fourier_basis(t, data.harmonics, data.period, ca)[0])
     error = (x[model.actuated_index] - d) * (180 / np.pi)
-    own = (x[model.actuated_index] - ca.mtimes(r, fourier_basis(t, harmonics, period, ca)[0])) \
-        * (180 / np.pi)
+    own = (x[model.actuated_index] - ref[:n_a]) * (180 / np.pi)
     power = tau * x[n + model.actuated_index]
-    smooth_abs = ca.sqrt(power ** 2 + POWER_SMOOTHING ** 2) - POWER_SMOOTHING
-    return ca.Function("collocation_point", [x, t, c, r, push],
-                       [rate, ca.sumsqr(error), ca.sum1(smooth_abs), own ** 2], {"cse": True})
+    tracking = ca.sumsqr(error)
+    smooth_abs = ca.sum1(ca.sqrt(power ** 2 + POWER_SMOOTHING ** 2) - POWER_SMOOTHING)
+
+    reference = reference_stack(t, r, harmonics, period)
+    inputs = [x, t, c, r, push]
+    rate_r, tracking_r, power_r, own_r = ca.substitute(
+        [rate, tracking, smooth_abs, own ** 2], [ref], [reference])
+    point = ca.Function("collocation_point", inputs, [rate_r, tracking_r, power_r, own_r],
+                        {"cse": True})
+    point_jacobian = ca.Function("collocation_point_jacobian", inputs, [ca.jacobian(
+        ca.vertcat(rate_r, own_r), ca.vertcat(x, c, ca.vec(r)))], {"cse": True})
+
+    lam, mu = ca.SX.sym("lam", 2 * n), ca.SX.sym("mu", n_a)
+    sigma_track, sigma_power = ca.SX.sym("sigma_track"), ca.SX.sym("sigma_power")
+    lagrangian = (ca.dot(lam, rate) + sigma_track * tracking + sigma_power * smooth_abs
+                  + ca.dot(mu, own ** 2))
+    local = ca.hessian(lagrangian, ca.vertcat(x, c, ref))[0]
+    m = 2 * n + parameter_count(n_a)
+    T = ca.jacobian(reference, ca.vec(r))  # constant in r: the Fourier basis at t
+    hessian = ca.blockcat([[local[:m, :m], ca.mtimes(local[:m, m:], T)],
+                           [ca.mtimes(T.T, local[m:, :m]),
+                            ca.mtimes([T.T, local[m:, m:], T])]])
+    hessian = ca.substitute(ca.triu(hessian), ref, reference)
+    point_hessian = ca.Function("collocation_point_hessian",
+                                inputs + [lam, sigma_track, sigma_power, mu], [hessian],
+                                {"cse": True})
+    return point, point_jacobian, point_hessian
 
 
-def compiled(function: ca.Function) -> ca.Function:
-    """``function`` and its Jacobian generated to C, compiled (cached by hash), loaded."""
-    library = compile_casadi([function, function.jacobian()], f"biogait_{function.name()}")
+def compiled(function: ca.Function, derivatives: bool = True,
+             optimization: str = "-O3") -> ca.Function:
+    """``function`` (and its Jacobian, for CasADi's first derivatives) generated to C,
+    compiled (cached by hash), loaded."""
+    functions = [function, function.jacobian()] if derivatives else [function]
+    library = compile_casadi(functions, f"biogait_{function.name()}", optimization)
     return ca.external(function.name(), str(library))
 
 
@@ -170,60 +237,191 @@ class GaitProblem:
                  scenarios: tuple[PushScenario, ...] = ()):
         self.model, self.data, self.mesh, self.degree = model, data, mesh, degree
         self.weights, self.harmonics, self.period = weights, harmonics, period
+        self.compile_c = compile_c
         n, n_a = model.n_coordinates, len(model.actuated)
         self.n_joints = n_a
         h = period / mesh
-        self.times, steps, derivative, w = radau_mesh(h * np.arange(mesh + 1), degree)
         self.scenarios = tuple(self._snap(s, h) for s in scenarios)
-        meshes = [self._scenario_mesh(s, h) for s in self.scenarios]
-        self.layout = Layout(2 * n, mesh * degree + 1, parameter_count(n_a),
-                             (n_a, 2 * harmonics + 1), tuple(len(m[0]) for m in meshes))
-        functions = closed_loop_functions(model, harmonics, period)
-        point = point_function(model, data, harmonics, period, functions)
+        self.segments = [self._segment(h * np.arange(mesh + 1), objective=True)] + [
+            self._segment(self._scenario_boundaries(s, h), push=s) for s in self.scenarios]
+        self.times = self.segments[0].times
+        self.scenario_times = [segment.times for segment in self.segments[1:]]
+        self.layout = Layout(2 * n, parameter_count(n_a), (n_a, 2 * harmonics + 1),
+                             tuple(segment.n_points for segment in self.segments))
+        point, self._point_jacobian, self._point_hessian = point_functions(
+            model, data, harmonics, period)
         self.point = compiled(point) if compile_c else point
-        self.outputs = functions["outputs"]
+        self.outputs = closed_loop_functions(model, harmonics, period)["outputs"]
+        self._hessian = self._jacobian = None
 
         L = self.layout
         z = ca.MX.sym("z", L.size)
-        X = ca.reshape(z[L.states], L.n_state, L.n_points)
-        c = z[L.controller] * controller_scale(n_a)
-        r = ca.reshape(z[L.reference], *L.reference_shape)
-        no_push = ca.DM.zeros(3)
-        rates, track, power, own = self.point.map(L.n_points - 1)(
-            X[:, 1:], self.times[None, 1:], c, r, no_push)
-        # collocation: Σ_l D[l, j] X_{k,l} = h_k ẋ_{k,j}, one sparse matrix for all intervals
-        collocation = ca.mtimes(X, derivative) - ca.mtimes(rates, ca.diag(ca.DM(steps)))
-        quadrature = w * steps / period  # mean over the cycle
-        self.tracking = ca.mtimes(track, quadrature)
-        self.energy = ca.mtimes(power, quadrature)
+        c, r = z[L.controller], ca.reshape(z[L.coefficients], *L.coefficient_shape)
+        outputs = [self.point.map(segment.n_points - 1)(
+            self._states(z, i)[:, 1:], segment.times[None, 1:], c, r, segment.push[None, :])
+            for i, segment in enumerate(self.segments)]
+        quadrature = self.segments[0].quadrature
+        self.tracking = ca.mtimes(outputs[0][1], quadrature)
+        self.energy = ca.mtimes(outputs[0][2], quadrature)
+        # g is linear in z and in the point outputs it uses (each segment's rates, the
+        # nominal cycle's squared reference distances): built once over placeholders
+        self._placeholders = [ca.MX.sym(f"rates_{i}", L.n_state, segment.n_points - 1)
+                              for i, segment in enumerate(self.segments)] + [
+            ca.MX.sym("own", n_a, self.segments[0].n_points - 1)]
+        self._linear_g = self._constraints(z, self._placeholders[:-1], self._placeholders[-1])
+        constraints = ca.Function("constraints", [z] + self._placeholders, [self._linear_g])
+        g = constraints(z, *[output[0] for output in outputs], outputs[0][3])
         objective = weights.tracking * self.tracking + weights.energy * self.energy
-
-        tx = model.coordinates.index(model.manifest["base"]["x"])
-        periodic = [i for i in range(L.n_state) if i != tx]
-        equalities = [ca.vec(collocation), X[periodic, -1] - X[periodic, 0], self._bdc_sums(c)]
-        self.scenario_times = []
-        for i, (scenario, (times, scenario_steps, scenario_derivative)) in enumerate(
-                zip(self.scenarios, meshes)):
-            Y = ca.reshape(z[L.scenario(i)], L.n_state, len(times))
-            push = ca.DM([scenario.force, scenario.onset,
-                          scenario.onset + scenario.duration + 1e-9])
-            y_rates = self.point.map(len(times) - 1)(Y[:, 1:], times[None, 1:], c, r, push)[0]
-            start = self._onset_point(scenario, h)
-            equalities += [ca.vec(ca.mtimes(Y, scenario_derivative)
-                                  - ca.mtimes(y_rates, ca.diag(ca.DM(scenario_steps)))),
-                           Y[:, 0] - X[:, start], Y[periodic, -1] - X[periodic, start]]
-            self.scenario_times.append(times)
-        equalities = ca.vertcat(*equalities)
-        inequalities = ca.vertcat(ca.mtimes(own, quadrature), self._held_bounds(c))
-        g = ca.vertcat(equalities, inequalities)
-        self.n_dynamics = collocation.numel()
-        n_eq, n_in = equalities.shape[0], inequalities.shape[0]
-        self.g_bounds = (np.r_[np.zeros(n_eq), -np.inf * np.ones(n_in)],
-                         np.r_[np.zeros(n_eq), REFERENCE_RMS_LIMIT ** 2 * np.ones(n_a),
-                               np.zeros(n_in - n_a)])
         self.nlp = {"x": z, "f": objective, "g": g}
         self.terms = ca.Function("terms", [z], [self.tracking, self.energy])
         self.lbx, self.ubx = self._variable_bounds()
+
+    def _constraints(self, z, rates: list, own):
+        """g from the decision vector and the point outputs (``rates`` per segment, ``own``
+        of the nominal cycle); sets the bounds and the rows of each block."""
+        L, model, n_a = self.layout, self.model, self.n_joints
+        h = self.period / self.mesh
+        c = z[L.controller] * controller_scale(n_a)
+        rows = {}  # name → rows of g, for the derivatives' multipliers
+        equalities, n_rows = [], 0
+
+        def add(name, expression):
+            nonlocal n_rows
+            rows[name] = slice(n_rows, n_rows + expression.numel())
+            n_rows += expression.numel()
+            equalities.append(ca.vec(expression))
+
+        tx = model.coordinates.index(model.manifest["base"]["x"])
+        periodic = [i for i in range(L.n_state) if i != tx]
+        X = self._states(z, 0)
+        for i, segment in enumerate(self.segments):
+            Y = self._states(z, i)
+            # collocation: Σ_l D[l, j] Y_{k,l} = h_k ẋ_{k,j}, one sparse matrix for all
+            add(("collocation", i), ca.mtimes(Y, segment.derivative)
+                - ca.mtimes(rates[i], ca.diag(ca.DM(segment.steps))))
+            if i == 0:
+                add("periodic", X[periodic, -1] - X[periodic, 0])
+            else:
+                start = self._onset_point(self.scenarios[i - 1], h)
+                add(("start", i), Y[:, 0] - X[:, start])
+                add(("end", i), Y[periodic, -1] - X[periodic, start])
+        add("bdc sums", self._bdc_sums(c))
+        self.n_dynamics = rows[("collocation", 0)].stop
+        rows["own"] = slice(n_rows, n_rows + n_a)
+        self._rows = rows
+        inequalities = ca.vertcat(ca.mtimes(own, self.segments[0].quadrature),
+                                  self._held_bounds(c))
+        n_in = inequalities.shape[0]
+        self.g_bounds = (np.r_[np.zeros(n_rows), -np.inf * np.ones(n_in)],
+                         np.r_[np.zeros(n_rows), REFERENCE_RMS_LIMIT ** 2 * np.ones(n_a),
+                               np.zeros(n_in - n_a)])
+        return ca.vertcat(*equalities, inequalities)
+
+    def jacobian_function(self) -> ca.Function:
+        """Ipopt's ``jac_g`` (x, p) → (g, ∂g/∂x): the constant Jacobian of g's linear form
+        plus its placeholders' Jacobian times the point Jacobians (generated C), mapped
+        over the points and scattered into place. CasADi's own forward sweeps through the
+        mapped points cost about half of each L-BFGS iteration (measured)."""
+        if self._jacobian is None:
+            self._jacobian = self._assemble_jacobian()
+        return self._jacobian
+
+    def _assemble_jacobian(self) -> ca.Function:
+        L, n_a = self.layout, self.n_joints
+        point_jacobian = (compiled(self._point_jacobian, derivatives=False)
+                          if self.compile_c else self._point_jacobian)
+        z, p = self.nlp["x"], ca.MX.sym("p", 0)
+        c, r = z[L.controller], ca.reshape(z[L.coefficients], *L.coefficient_shape)
+        placeholders = ca.vertcat(*[ca.vec(P) for P in self._placeholders])
+        constant = ca.Function("constant", [z] + self._placeholders, [
+            ca.jacobian(self._linear_g, z), ca.jacobian(self._linear_g, placeholders)])
+        linear_z, linear_v = constant(np.zeros(L.size), *[np.zeros(P.shape)
+                                                          for P in self._placeholders])
+        offsets = np.cumsum([0] + [P.numel() for P in self._placeholders])
+        local_rows, local_cols = (np.array(i) for i in
+                                  point_jacobian.sparsity_out(0).get_triplet())
+        rate_entry = local_rows < L.n_state
+        values, rows, cols = [], [], []
+        for i, segment in enumerate(self.segments):
+            k = segment.n_points - 1
+            blocks = point_jacobian.map(k)(self._states(z, i)[:, 1:], segment.times[None, 1:],
+                                           c, r, segment.push[None, :])
+            values.append(blocks.nz[:])
+            point = np.arange(k)[:, None]
+            row = np.where(rate_entry, offsets[i] + point * L.n_state + local_rows,
+                           offsets[-2] + point * n_a + local_rows - L.n_state)
+            kept = np.broadcast_to(rate_entry | (i == 0), row.shape)
+            rows.append(np.where(kept, row, -1).ravel())
+            cols.append(L.point_variables(i)[:, local_cols].ravel())
+        rows, cols = np.concatenate(rows), np.concatenate(cols)
+        kept = np.flatnonzero(rows >= 0)  # scenarios' reference distances are not used
+        n_v = int(offsets[-1])
+        keys, target = np.unique(cols[kept] * n_v + rows[kept], return_inverse=True)
+        pattern = ca.Sparsity.triplet(n_v, L.size, (keys % n_v).tolist(),
+                                      (keys // n_v).tolist())
+        scatter = ca.DM(ca.Sparsity.triplet(len(keys), len(rows), target.tolist(),
+                                            kept.tolist()), 1.0)
+        outputs_z = ca.MX(pattern, ca.mtimes(scatter, ca.vertcat(*values)))
+        jacobian = ca.sparsify(linear_z) + ca.mtimes(ca.sparsify(linear_v), outputs_z)
+        return ca.Function("jac_g", [z, p], [self.nlp["g"], jacobian], ["x", "p"],
+                           ["g", "jac_g_x"])
+
+    def _states(self, z, i: int):
+        return ca.reshape(z[self.layout.states(i)], self.layout.n_state,
+                          self.layout.segment_points[i])
+
+    def _segment(self, boundaries: np.ndarray, objective: bool = False,
+                 push: PushScenario | None = None) -> Segment:
+        times, steps, derivative, w = radau_mesh(boundaries, self.degree)
+        points = times[1:]
+        force = np.zeros(len(points)) if push is None else push.force * (
+            (points >= push.onset) & (points < push.onset + push.duration + 1e-9))
+        return Segment(times, steps, derivative,
+                       w * steps / self.period if objective else np.zeros(len(points)),
+                       force)
+
+    def hessian_function(self) -> ca.Function:
+        """Ipopt's ``hess_lag`` (x, p, lam_f, lam_g) → triu ∇²(lam_f f + lam_g·g): the
+        point Hessians (generated C, compiled once), mapped over every collocation point
+        and summed into the NLP's sparsity; the other constraints are linear."""
+        if self._hessian is None:
+            self._hessian = self._assemble_hessian()
+        return self._hessian
+
+    def _assemble_hessian(self) -> ca.Function:
+        L, w = self.layout, self.weights
+        point_hessian = (compiled(self._point_hessian, derivatives=False, optimization="-O1")
+                         if self.compile_c else self._point_hessian)
+        z, p = self.nlp["x"], ca.MX.sym("p", 0)
+        lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", self.nlp["g"].shape[0])
+        c, r = z[L.controller], ca.reshape(z[L.coefficients], *L.coefficient_shape)
+        local_rows, local_cols = point_hessian.sparsity_out(0).get_triplet()
+        values, rows, cols = [], [], []
+        for i, segment in enumerate(self.segments):
+            k = segment.n_points - 1
+            lam = ca.reshape(lam_g[self._rows[("collocation", i)]], L.n_state, k)
+            quadrature = ca.DM(segment.quadrature).T
+            blocks = point_hessian.map(k)(
+                self._states(z, i)[:, 1:], segment.times[None, 1:], c, r,
+                segment.push[None, :],
+                ca.mtimes(lam, ca.diag(ca.DM(-segment.steps))),
+                lam_f * w.tracking * quadrature, lam_f * w.energy * quadrature,
+                ca.mtimes(lam_g[self._rows["own"]], quadrature))
+            values.append(blocks.nz[:])
+            index = L.point_variables(i)
+            first, second = index[:, local_rows], index[:, local_cols]
+            rows.append(np.minimum(first, second).ravel())
+            cols.append(np.maximum(first, second).ravel())
+        rows, cols = np.concatenate(rows), np.concatenate(cols)
+        # sum the entries that land on the same element (the shared c and r blocks)
+        keys, target = np.unique(cols * L.size + rows, return_inverse=True)
+        pattern = ca.Sparsity.triplet(L.size, L.size, (keys % L.size).tolist(),
+                                      (keys // L.size).tolist())
+        summation = ca.DM(ca.Sparsity.triplet(len(keys), len(target), target.tolist(),
+                                              list(range(len(target)))), 1.0)
+        hessian = ca.MX(pattern, ca.mtimes(summation, ca.vertcat(*values)))
+        return ca.Function("hess_lag", [z, p, lam_f, lam_g], [hessian],
+                           ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
 
     def _bdc_sums(self, c):
         """Σ BDC − 1 for each phase (all four: the swing phase is the left leg's stance)."""
@@ -241,17 +439,15 @@ class GaitProblem:
 
         return replace(scenario, onset=round(scenario.onset / h) * h)
 
-    def _scenario_mesh(self, scenario: PushScenario, h: float):
-        """Points, step lengths and D of a scenario: the push on whole intervals of about
-        h, then uniform intervals of about h to the end of the horizon."""
+    def _scenario_boundaries(self, scenario: PushScenario, h: float) -> np.ndarray:
+        """Mesh of a scenario: the push on whole intervals of about h, then uniform
+        intervals of about h to the end of the horizon."""
         horizon = scenario.cycles * self.period
         pushed = max(1, round(scenario.duration / h))
         after = max(1, round((horizon - scenario.duration) / h))
-        boundaries = scenario.onset + np.concatenate([
+        return scenario.onset + np.concatenate([
             np.linspace(0, scenario.duration, pushed + 1),
             np.linspace(scenario.duration, horizon, after + 1)[1:]])
-        times, steps, derivative, _ = radau_mesh(boundaries, self.degree)
-        return times, steps, derivative
 
     def _held_bounds(self, c):
         """≤ 0 rows: Λp Δt − Λd and Λd Δt − HELD_DAMPING_LIMIT per joint, and the latter
@@ -283,8 +479,9 @@ class GaitProblem:
         state_lo[tilt], state_hi[tilt] = TILT_LIMITS
         state_lo[tx], state_hi[tx] = -1.0, 5.0
         state_lo[ty], state_hi[ty] = 0.6, 1.2
-        lo[L.states] = np.tile(state_lo, L.n_points)
-        hi[L.states] = np.tile(state_hi, L.n_points)
+        for i, points in enumerate(L.segment_points):
+            lo[L.states(i)] = np.tile(state_lo, points)
+            hi[L.states(i)] = np.tile(state_hi, points)
         lo[tx] = hi[tx] = 0.0  # the cycle starts at pelvis tx = 0
         scale = controller_scale(n_a)
         c_lo, c_hi = np.zeros(L.n_controller), np.zeros(L.n_controller)
@@ -295,10 +492,7 @@ class GaitProblem:
             for i in range(n_a):
                 c_hi[bdc_index(n_a, i, j)] = 1.0 if free[i, j] else 0.0
         lo[L.controller], hi[L.controller] = c_lo / scale, c_hi / scale
-        lo[L.reference], hi[L.reference] = -2.0, 2.0
-        for i, points in enumerate(L.scenario_points):
-            lo[L.scenario(i)] = np.tile(state_lo, points)
-            hi[L.scenario(i)] = np.tile(state_hi, points)
+        lo[L.coefficients], hi[L.coefficients] = -2.0, 2.0
         return lo, hi
 
     def repeat_cycle(self, states: np.ndarray, times: np.ndarray) -> np.ndarray:
@@ -324,7 +518,8 @@ class GaitProblem:
         """(states 2n × points, controller vector, reference of the actuated joints)."""
         L = self.layout
         z = np.asarray(z, dtype=float).ravel()
-        states = z[L.states].reshape(L.n_points, L.n_state).T
+        states = z[L.states(0)].reshape(L.n_points, L.n_state).T
         c = z[L.controller] * controller_scale(self.n_joints)
-        r = z[L.reference].reshape(L.reference_shape[1], L.reference_shape[0]).T
+        shape = L.coefficient_shape
+        r = z[L.coefficients].reshape(shape[1], shape[0]).T
         return states, c, FourierGait(tuple(self.model.actuated), r, self.period)

@@ -51,3 +51,14 @@ def test_a_simulated_cycle_nearly_satisfies_the_collocation(model, problem):
     controller = z[problem.layout.controller]
     lo, hi = problem.lbx[problem.layout.controller], problem.ubx[problem.layout.controller]
     assert np.all(controller >= lo - 1e-12) and np.all(controller <= hi + 1e-12)
+
+
+def test_cli_choices_are_the_solvers():
+    from biogait import cli
+    from biogait.optimize import solve
+
+    assert cli.HESSIANS == solve.HESSIANS
+    assert cli.ipopt_options(["mu_init=1e-4", "max_iter=5", "mu_strategy=monotone"]) == {
+        "ipopt.mu_init": 1e-4, "ipopt.max_iter": 5, "ipopt.mu_strategy": "monotone"}
+    with pytest.raises(cli.UsageError, match="--ipopt 'mu_init': expected NAME=VALUE"):
+        cli.ipopt_options(["mu_init"])

@@ -11,7 +11,8 @@ from biogait.controller.parameters import (BASELINE, ControllerFileError, load_c
 from biogait.controller.reference import CONSISTENT_REFERENCE, load_fourier_csv
 from biogait.controller.simulation import closed_loop_functions
 from biogait.optimize.collocation import radau
-from biogait.optimize.problem import Weights, point_function
+from biogait.optimize.problem import (GaitProblem, PushScenario, Weights,
+                                      controller_scale, point_functions)
 from biogait.optimize.weights import load_weights
 from conftest import random_states
 
@@ -31,12 +32,13 @@ def test_collocation_dynamics_are_the_simulations(model):
     data = load_fourier_csv()
     reference = load_fourier_csv(CONSISTENT_REFERENCE).select(model.actuated)
     functions = closed_loop_functions(model, 8, 1.12)
-    point = point_function(model, data, 8, 1.12, functions)
+    point, _, _ = point_functions(model, data, 8, 1.12)
     c = load_controller(BASELINE, tuple(model.actuated)).vector()
     r = reference.coefficients
+    scaled = c / controller_scale(len(model.actuated))
     for (q, qd), t in zip(random_states(model.n_coordinates, 10, seed=3), np.linspace(0, 1.1, 10)):
         x = np.concatenate([q, qd])
-        rate, track, power, own = point(x, t, c, r, [0, 0, 0])
+        rate, track, power, own = point(x, t, scaled, r, 0)
         expected = functions["rate_continuous"](x, t, c, r, model.default_parameters, [0, 0, 0])
         np.testing.assert_allclose(np.array(rate), np.array(expected), rtol=1e-8, atol=1e-9)  # same expressions, reordered
         error = np.rad2deg(q[model.actuated_index] - data.select(model.actuated).evaluate(t)[0])
@@ -44,6 +46,34 @@ def test_collocation_dynamics_are_the_simulations(model):
         assert float(power) >= 0
         own_error = np.rad2deg(q[model.actuated_index] - reference.evaluate(t)[0])
         np.testing.assert_allclose(np.array(own).ravel(), own_error ** 2, rtol=1e-10)
+
+
+def test_assembled_derivatives_are_casadis(model):
+    """The hand-assembled ``jac_g`` and ``hess_lag`` (point derivatives mapped and
+    scattered) equal CasADi's Jacobian of g and Hessian of the whole Lagrangian, on a
+    small mesh with a push scenario, at a random point with random multipliers."""
+    import casadi as ca
+
+    problem = GaitProblem(model, load_fourier_csv(), mesh=4, compile_c=False,
+                          scenarios=(PushScenario(cycles=1),))
+    z, g = problem.nlp["x"], problem.nlp["g"]
+    lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", g.shape[0])
+    whole = ca.Function("whole", [z, lam_f, lam_g], [ca.jacobian(g, z), ca.triu(ca.hessian(
+        lam_f * problem.nlp["f"] + ca.dot(lam_g, g), z)[0])])
+    rng = np.random.default_rng(0)
+    point = 0.1 * rng.normal(size=problem.layout.size)
+    c = load_controller(BASELINE, tuple(model.actuated)).vector()
+    point[problem.layout.controller] = c / controller_scale(len(model.actuated))
+    multipliers = rng.normal(size=g.shape[0])
+    jacobian, hessian = (np.array(ca.densify(m)) for m in whole(point, 0.7, multipliers))
+    g_value, assembled_jacobian = problem.jacobian_function()(point, [])
+    np.testing.assert_allclose(np.array(ca.densify(assembled_jacobian)), jacobian,
+                               rtol=1e-9, atol=1e-8)
+    np.testing.assert_allclose(np.array(g_value).ravel(), np.array(
+        ca.Function("g", [z], [g])(point)).ravel(), rtol=1e-12, atol=1e-12)
+    assembled = np.array(ca.densify(problem.hessian_function()(point, [], 0.7, multipliers)))
+    assert np.abs(hessian).max() > 1e3  # the test point exercises the dynamics
+    np.testing.assert_allclose(assembled, hessian, rtol=1e-9, atol=1e-6)
 
 
 def test_controller_file_round_trip_with_reference_and_state(model, tmp_path):
