@@ -485,7 +485,7 @@ def _outcome(push: dict) -> str:
 
 
 GUESSES = ("default", "halved", "uniform")
-HESSIANS = ("two-stage", "limited-memory", "exact")  # optimize/solve.py: HESSIANS
+HESSIANS = ("limited-memory", "exact")  # optimize/solve.py: HESSIANS
 SHIPPED_CONTROLLERS = "baseline, optimized, robust"  # controller/parameters.py: SHIPPED
 ROBUST_FORCES = (150.0, -150.0)  # N, the push scenarios of `optimize --robust`
 
@@ -546,8 +546,7 @@ def cmd_optimize(args) -> int:
     options = {"ipopt.max_iter": args.max_iter, "ipopt.print_frequency_iter": args.print_every,
                **ipopt_options(args.ipopt)}
     solution = solve(problem, guess, hessian=args.hessian, options=options,
-                     build_time=build, template=start_params,
-                     first_stage_iterations=args.first_stage_iter)
+                     build_time=build, template=start_params)
     if args.robust and solution.success:
         print(f"nominal cycle: {solution.status}, J = {solution.objective:.5g}; adding the "
               f"push scenarios {', '.join(f'{f:+g} N' for f in ROBUST_FORCES)}")
@@ -558,7 +557,7 @@ def cmd_optimize(args) -> int:
                              solution.controller.reference)
         solution = solve(problem, guess, hessian=args.hessian, options=options,
                          build_time=build + time.perf_counter() - start,
-                         template=start_params, first_stage_iterations=args.first_stage_iter)
+                         template=start_params)
     if not solution.success:
         print(f"biogait: optimize failed: Ipopt {solution.status} after "
               f"{solution.iterations} iterations; {args.out} left untouched", file=sys.stderr)
@@ -576,7 +575,6 @@ def cmd_optimize(args) -> int:
         "energy_W": solution.energy, "constraint_violation": solution.constraint_violation,
         "weights": vars(weights), "mesh": args.mesh, "degree": problem.degree,
         "hessian": args.hessian, "guess": args.guess,
-        "stages": [vars(stage) for stage in solution.stages],
         "scenarios": [vars(s) for s in problem.scenarios],
         "mean_speed": float(solution.states[model.coordinates.index("pelvis_tx"), -1]
                             / data.period),
@@ -867,12 +865,9 @@ def build_parser() -> argparse.ArgumentParser:
                    "starting reference)")
     p.add_argument("--guess", choices=GUESSES, default="default", help="initial guess of the "
                    "controller: as given, gains halved, or BDCs uniform")
-    p.add_argument("--hessian", choices=HESSIANS, default="two-stage",
-                   help="Ipopt's Hessian: two-stage (default: L-BFGS to its acceptable "
-                   "level, then exact to Solve_Succeeded), limited-memory (L-BFGS only) or "
-                   "exact (throughout)")
-    p.add_argument("--first-stage-iter", type=int, metavar="N", help="two-stage: end the "
-                   "L-BFGS stage after N iterations (default: at its acceptable level)")
+    p.add_argument("--hessian", choices=HESSIANS, default="limited-memory",
+                   help="Ipopt's Hessian: L-BFGS (default, faster here) or exact (assembled "
+                   "from compiled point Hessians)")
     p.add_argument("--robust", action="store_true", help="after the nominal cycle, add the "
                    "push scenarios (+150 N and -150 N at 1.5 s, back on the cycle within 2 "
                    "cycles) sharing its controller and reference, and solve again")

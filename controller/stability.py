@@ -134,7 +134,8 @@ class PeriodicOrbit:
 
 
 def _newton(model, cycle, x0, c, r, period: int, tolerance: float, max_iterations: int):
-    """Newton on Pᵏ(x) = x (tx excluded); a PeriodicOrbit, or None on a non-finite step."""
+    """Newton on Pᵏ(x) = x (tx excluded); a PeriodicOrbit, or None on a non-finite or
+    singular step (a multiplier of exactly 1: no isolated orbit there)."""
     keep = _without_tx(model, len(x0))
     x = np.array(x0, dtype=float)
     for iteration in range(max_iterations + 1):
@@ -156,7 +157,10 @@ def _newton(model, cycle, x0, c, r, period: int, tolerance: float, max_iteration
             multipliers = np.linalg.eigvals(reduced)
             return PeriodicOrbit(np.array(states), tuple(j[np.ix_(keep, keep)] for j in jacobians),
                                  iteration, worst, multipliers[np.argsort(-np.abs(multipliers))])
-        x[keep] += np.linalg.solve(reduced - np.eye(len(keep)), -residual)
+        try:
+            x[keep] += np.linalg.solve(reduced - np.eye(len(keep)), -residual)
+        except np.linalg.LinAlgError:
+            return None
 
 
 def orbit_of_period(model: GeneratedModel, x0, c, reference: FourierGait, period: int,
