@@ -36,9 +36,14 @@ def run_child(name: str, extra: list[str]) -> dict:
             "peak_memory_mb": usage.ru_maxrss / 1024}
 
 
-def write_report(out: Path, names, extra: list[str]) -> dict:
+def write_report(out: Path, names, extra: list[str], keep_others: bool = False) -> dict:
+    """Run ``names`` into ``out``'s report. With ``keep_others`` an existing
+    ``out/bench.json`` keeps its other benchmarks' entries (a rerun of some of them)."""
     report = {"machine": {"python": platform.python_version(), "system": platform.platform(),
                           "cpus": os.cpu_count()}, "benchmarks": {}}
+    existing = Path(out) / "bench.json"
+    if keep_others and existing.exists():
+        report["benchmarks"] = json.loads(existing.read_text())["benchmarks"]
     for name in names:
         report["benchmarks"][name] = run_child(name, extra)
     write_report_files(Path(out), report)

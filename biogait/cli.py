@@ -627,22 +627,30 @@ def cmd_optimize(args) -> int:
 
 
 def cmd_demo(args) -> int:
-    """Optimize with the defaults, tune the optimum's gains for pushes, then simulate the
-    baseline, optimized and robust controllers for 6 cycles with the paper's 150 N push;
-    print the comparison."""
+    """Optimize with the defaults from each of the three guesses and keep the lowest J
+    (the NLP has nearby local optima), tune that optimum's gains for pushes, then simulate
+    the baseline, optimized and robust controllers for 6 cycles with the paper's 150 N
+    push; print the comparison."""
     import json
 
     out = Path(args.out)
-    optimize = ["optimize", "--out", str(out / "optimize"), "--mesh", str(args.mesh)]
-    status = main(optimize + (["--robust"] if args.robust else []))
+    solves = {}
+    for guess in GUESSES:
+        folder = out / f"optimize-{guess}"
+        status = main(["optimize", "--guess", guess, "--out", str(folder), "--mesh",
+                       str(args.mesh)] + (["--robust"] if args.robust else []))
+        if status == 0:
+            solves[guess] = json.loads((folder / "metrics.json").read_text())
+    if not solves:
+        print("biogait: demo: no guess converged", file=sys.stderr)
+        return 1
+    best = min(solves, key=lambda guess: solves[guess]["objective"])
+    optimum = out / f"optimize-{best}" / "controller.toml"
+    status = main(["robustify", "--params", str(optimum), "--evaluations",
+                   str(args.evaluations), "--out", str(out / "robustify")])
     if status != 0:
         return status
-    status = main(["robustify", "--params", str(out / "optimize" / "controller.toml"),
-                   "--evaluations", str(args.evaluations), "--out", str(out / "robustify")])
-    if status != 0:
-        return status
-    controllers = {"baseline": [],
-                   "optimized": ["--params", str(out / "optimize" / "controller.toml")],
+    controllers = {"baseline": [], "optimized": ["--params", str(optimum)],
                    "robust": ["--params", str(out / "robustify" / "controller.toml")]}
     for name, params in controllers.items():
         for mode in ("held", "continuous"):
@@ -653,11 +661,13 @@ def cmd_demo(args) -> int:
                 return status
     summary = {folder.name: json.loads((folder / "metrics.json").read_text())
                for name in controllers for folder in (out / name, out / f"{name}-continuous")}
-    solve = json.loads((out / "optimize" / "metrics.json").read_text())
     tuning = json.loads((out / "robustify" / "metrics.json").read_text())
-    print(f"\noptimization: {solve['status']}, {solve['iterations']} iterations, "
-          f"{solve['wall_time']:.1f} s; J = {solve['objective']:.4g}; robust tuning: "
-          f"{tuning['search']['evaluations']} gain sets, {tuning['search']['wall_time']:.0f} s")
+    print("\noptimization, per guess: " + "; ".join(
+        f"{guess} {solve['status']}, {solve['iterations']} iterations, "
+        f"{solve['wall_time']:.0f} s, J = {solve['objective']:.4g}"
+        for guess, solve in solves.items()) + f"; kept: {best}")
+    print(f"robust tuning of it: {tuning['search']['evaluations']} gain sets, "
+          f"{tuning['search']['wall_time']:.0f} s")
     print("6 cycles with the paper's 150 N push (1.5-1.7 s), controller held at 1 kHz "
           "(continuous in brackets):")
     joints = list(summary["baseline"]["rmse_deg"])
@@ -721,7 +731,7 @@ def cmd_bench(args) -> int:
     if args.out:
         extra = ["--repeats", str(args.repeats), "--max-iter", str(args.max_iter),
                  "--evaluations", str(args.evaluations)]
-        report = write_report(Path(args.out), names, extra)
+        report = write_report(Path(args.out), names, extra, keep_others=bool(args.only))
         print(f"report in {args.out}/ (bench.md, bench.json)")
         if args.readme:
             _update_readme(Path(args.readme), report)
@@ -946,8 +956,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("demo", help="optimize, tune for pushes, then compare baseline, "
                        "optimized and robust under the paper's 150 N push",
-                       description="Runs `biogait optimize` with the defaults and `biogait "
-                       "robustify` on its optimum, then simulates the baseline, the optimized "
+                       description="Runs `biogait optimize` with the defaults from each "
+                       "guess (default, halved, uniform; DIR/optimize-GUESS), `biogait "
+                       "robustify` on the lowest J, then simulates the baseline, the optimized "
                        "and the robust controller for 6 cycles with the paper's 150 N push "
                        "(held torques and continuous), writes every result into DIR and "
                        "prints a summary table.")
@@ -975,7 +986,8 @@ def build_parser() -> argparse.ArgumentParser:
                    "the collocation benchmark (default 3000, the default solve's)")
     p.add_argument("--out", metavar="DIR", help="run each benchmark in a process of its own "
                    "and write one report, DIR/bench.md and DIR/bench.json, with the peak "
-                   "memory of each")
+                   "memory of each (with --only, the other benchmarks of an existing report "
+                   "are kept)")
     p.add_argument("--json", metavar="FILE", help="also write the figures as JSON")
     p.add_argument("--readme", metavar="FILE", help="with --out or --from-report: rewrite "
                    "FILE's performance section (between its bench-report markers) from the "

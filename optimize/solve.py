@@ -21,10 +21,10 @@ from .problem import GaitProblem
 
 # Convergence. Ipopt's scaled optimality error (tol) is 1e-3, feasibility 1e-6 absolute.
 # L-BFGS drives the constraint violation to 1e-8 and below, but its scaled dual
-# infeasibility levels off near 1e-3 (measured: 8.8e-4 at the default optimum, and no lower
-# after 800 further iterations with tol = 1e-4). Should it stall above tol, the
-# acceptable-level stop ends the solve once the objective changed by less than 1e-4
-# (relative) for 15 consecutive feasible iterations (Solved_To_Acceptable_Level).
+# infeasibility levels off near 1e-3 (measured: 8.8e-4 at the default optimum; with
+# tol = 1e-4 the solve had not converged after 807 iterations). Should it stall above
+# tol, the acceptable-level stop ends the solve once the objective changed by less than
+# 1e-4 (relative) for 15 consecutive feasible iterations (Solved_To_Acceptable_Level).
 DEFAULT_OPTIONS = {
     "ipopt.tol": 1e-3,
     "ipopt.constr_viol_tol": 1e-6,

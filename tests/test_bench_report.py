@@ -4,6 +4,8 @@ report with its peak memory, and the README section generated from the report.""
 from __future__ import annotations
 
 import json
+import shutil
+from pathlib import Path
 
 import pytest
 
@@ -11,11 +13,24 @@ from biogait.bench_markdown import BEGIN, END
 from biogait.cli import main
 
 
+COMMITTED = Path(__file__).resolve().parents[1] / "benchmarks" / "bench.json"
+
+
 @pytest.fixture(scope="module")
 def model_report(tmp_path_factory):
+    """The model benchmark rerun into a copy of the committed report."""
     out = tmp_path_factory.mktemp("bench")
+    shutil.copy(COMMITTED, out / "bench.json")
     assert main(["bench", "--only", "model", "--repeats", "1", "--out", str(out)]) == 0
     return out
+
+
+def test_a_rerun_keeps_the_reports_other_benchmarks(model_report):
+    committed = json.loads(COMMITTED.read_text())["benchmarks"]
+    rerun = json.loads((model_report / "bench.json").read_text())["benchmarks"]
+    assert set(rerun) == set(committed)
+    assert all(rerun[name] == committed[name] for name in committed if name != "model")
+    assert rerun["model"] != committed["model"]  # measured again: the timings differ
 
 
 def test_report_of_the_model_benchmark(model_report):
