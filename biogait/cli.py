@@ -516,13 +516,17 @@ def cmd_optimize(args) -> int:
     from .optimize.guess import simulated_cycle
     from .optimize.output import write_optimization
     from .optimize.problem import GaitProblem, PushScenario
-    from .optimize.solve import solve
+    from .optimize.solve import check_options, solve
     from .optimize.weights import DEFAULT_WEIGHTS, load_weights
 
     if args.mesh < 4:
         raise UsageError(f"--mesh = {args.mesh}: at least 4 intervals")
     if args.max_iter < 1:
         raise UsageError(f"--max-iter = {args.max_iter}: must be positive")
+    options = ipopt_options(args.ipopt)
+    complaint = check_options(options)
+    if complaint:
+        raise UsageError(f"--ipopt {' '.join(args.ipopt)}: {complaint}")
     model = load()
     weights = load_weights(args.weights or DEFAULT_WEIGHTS)
     start_params = load_controller(controller_path(args.params), tuple(model.actuated))
@@ -544,7 +548,7 @@ def cmd_optimize(args) -> int:
         c[2 * n_a + 3:] = (free / free.sum(axis=0)).T.ravel()
     guess = problem.pack(states, c, reference)
     options = {"ipopt.max_iter": args.max_iter, "ipopt.print_frequency_iter": args.print_every,
-               **ipopt_options(args.ipopt)}
+               **options}
     solution = solve(problem, guess, hessian=args.hessian, options=options,
                      build_time=build, template=start_params)
     if args.robust and solution.success:

@@ -58,6 +58,18 @@ class Solution:
 HESSIANS = ("limited-memory", "exact")
 
 
+def check_options(options: dict) -> str | None:
+    """Ipopt's complaint about ``options`` (an unknown name or a bad value), or None: a
+    one-variable problem built with them, before the real one is."""
+    x = ca.SX.sym("x")
+    try:
+        ca.nlpsol("check", "ipopt", {"x": x, "f": x ** 2},
+                  {**options, "ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False})
+    except RuntimeError as err:
+        return str(err).strip().splitlines()[-1].split(": ", 1)[-1]
+    return None
+
+
 def solve(problem: GaitProblem, guess: np.ndarray, hessian: str = "limited-memory",
           options: dict | None = None, print_level: int = 5, build_time: float = 0.0,
           template: ControllerParameters | None = None) -> Solution:

@@ -62,3 +62,10 @@ def test_cli_choices_are_the_solvers():
         "ipopt.mu_init": 1e-4, "ipopt.max_iter": 5, "ipopt.mu_strategy": "monotone"}
     with pytest.raises(cli.UsageError, match="--ipopt 'mu_init': expected NAME=VALUE"):
         cli.ipopt_options(["mu_init"])
+
+
+def test_unknown_ipopt_option_is_one_line(tmp_path, capsys):
+    assert main(["optimize", "--ipopt", "nosuchoption=1", "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["biogait: error: --ipopt nosuchoption=1: No such IPOPT option: nosuchoption"]
+    assert not (tmp_path / "o").exists()
