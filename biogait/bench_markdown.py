@@ -86,6 +86,8 @@ def _optimize(f: dict) -> list[str]:
     c, s = f["collocation"], f["cma"]
 
     def wall(run):
+        if run.get("repeats", 1) == 1:
+            return f"{run['wall_time']:.1f} s (one run)"
         return f"{run['wall_time']:.1f} ± {run['wall_time_spread'] / 2:.1f} s"
 
     rows = [[f"collocation + Ipopt, {c.get('iterations', '?')} iterations", wall(c), f"{c['peak_memory_mb']:.0f} MB",
@@ -97,7 +99,9 @@ def _optimize(f: dict) -> list[str]:
              f"{PAPER_TUNING_SECONDS / s['wall_time']:,.0f}×"]]
     return [f"Tuning, the same objective J and variables from the same start (median wall "
             f"time of {c['repeats']} solve(s) and {s['repeats']} searches ± half the spread; "
-            f"the solve's wall time includes its process start and build):", ""] + _table(
+            f"the solve's wall time is the whole `biogait optimize` run: process start, build, "
+            f"the guess's simulation, Ipopt ({c.get('solve_time', float('nan')):.1f} s), the "
+            f"orbit search and the result files):", ""] + _table(
         ["method", "wall time", "peak memory", "final J", "faster than the paper's 24 h"], rows)
 
 
