@@ -21,12 +21,13 @@ stable only if Λp Δt / 2 < Λd < 2 / Δt (the Jury conditions of the sampled d
 integrator). The NLP keeps Λp Δt ≤ Λd ≤ HELD_DAMPING_LIMIT / Δt, and Λd_u likewise (its
 balance term reaches the joints through BDCs ≤ 1); the baseline's largest Λd Δt is 1.94.
 
-Compiled parts. Everything nonlinear happens per collocation point, in two CasADi
-functions built once (:func:`point_functions`): the point's (ẋ, integrands), generated to
-C with its Jacobian for CasADi's first derivatives, and the Hessian of the point's share
-of the Lagrangian, generated to C (about 8 MB, compiled at -O1) and summed into Ipopt's
-``hess_lag`` by :meth:`GaitProblem.hessian_function`. Both are compiled once (cached by
-hash) and mapped over the points; the NLP is built once.
+Compiled parts. Everything nonlinear happens per collocation point, in three CasADi
+functions built once (:func:`point_functions`), generated to C, compiled once (cached by
+hash) and mapped over the points: the point's (ẋ, integrands), with its Jacobian for
+CasADi's objective gradient; the Jacobian of what the constraints use of it, scattered
+into Ipopt's ``jac_g`` (:meth:`GaitProblem.jacobian_function`); and the Hessian of the
+point's share of the Lagrangian (about 8 MB of C, compiled at -O1), summed into Ipopt's
+``hess_lag`` (:meth:`GaitProblem.hessian_function`). The NLP is built once.
 """
 
 from __future__ import annotations
