@@ -122,8 +122,7 @@ class Layout:
 
     @property
     def size(self) -> int:
-        return self.states(len(self.segment_points) - 1).stop if len(self.segment_points) > 1 \
-            else self.coefficients.stop
+        return max(self.coefficients.stop, self.states(len(self.segment_points) - 1).stop)
 
     def point_variables(self, i: int) -> np.ndarray:
         """Decision-vector index of each entry of (x, c, vec r) at each collocation point of
@@ -202,6 +201,19 @@ def point_functions(model: GeneratedModel, data: FourierGait, harmonics: int,
                                 inputs + [lam, sigma_track, sigma_power, mu], [hessian],
                                 {"cse": True})
     return point, point_jacobian, point_hessian
+
+
+def scattered(shape: tuple[int, int], rows: np.ndarray, cols: np.ndarray, values) -> ca.MX:
+    """The sparse MX matrix with ``values[m]`` added at (rows[m], cols[m]) for every m
+    whose row is not negative (dropped); entries landing on one element are summed. The
+    pattern and the summing matrix are built once, here."""
+    kept = np.flatnonzero(rows >= 0)
+    n_rows = shape[0]
+    keys, target = np.unique(cols[kept] * n_rows + rows[kept], return_inverse=True)
+    pattern = ca.Sparsity.triplet(*shape, (keys % n_rows).tolist(), (keys // n_rows).tolist())
+    summation = ca.DM(ca.Sparsity.triplet(len(keys), len(rows), target.tolist(),
+                                          kept.tolist()), 1.0)
+    return ca.MX(pattern, ca.mtimes(summation, values))
 
 
 def compiled(function: ca.Function, derivatives: bool = True,
@@ -354,15 +366,9 @@ class GaitProblem:
             kept = np.broadcast_to(rate_entry | (i == 0), row.shape)
             rows.append(np.where(kept, row, -1).ravel())
             cols.append(L.point_variables(i)[:, local_cols].ravel())
-        rows, cols = np.concatenate(rows), np.concatenate(cols)
-        kept = np.flatnonzero(rows >= 0)  # scenarios' reference distances are not used
-        n_v = int(offsets[-1])
-        keys, target = np.unique(cols[kept] * n_v + rows[kept], return_inverse=True)
-        pattern = ca.Sparsity.triplet(n_v, L.size, (keys % n_v).tolist(),
-                                      (keys // n_v).tolist())
-        scatter = ca.DM(ca.Sparsity.triplet(len(keys), len(rows), target.tolist(),
-                                            kept.tolist()), 1.0)
-        outputs_z = ca.MX(pattern, ca.mtimes(scatter, ca.vertcat(*values)))
+        # rows −1: the scenarios' reference distances, which no constraint uses
+        outputs_z = scattered((int(offsets[-1]), L.size), np.concatenate(rows),
+                              np.concatenate(cols), ca.vertcat(*values))
         jacobian = ca.sparsify(linear_z) + ca.mtimes(ca.sparsify(linear_v), outputs_z)
         return ca.Function("jac_g", [z, p], [self.nlp["g"], jacobian], ["x", "p"],
                            ["g", "jac_g_x"])
@@ -413,14 +419,9 @@ class GaitProblem:
             first, second = index[:, local_rows], index[:, local_cols]
             rows.append(np.minimum(first, second).ravel())
             cols.append(np.maximum(first, second).ravel())
-        rows, cols = np.concatenate(rows), np.concatenate(cols)
-        # sum the entries that land on the same element (the shared c and r blocks)
-        keys, target = np.unique(cols * L.size + rows, return_inverse=True)
-        pattern = ca.Sparsity.triplet(L.size, L.size, (keys % L.size).tolist(),
-                                      (keys // L.size).tolist())
-        summation = ca.DM(ca.Sparsity.triplet(len(keys), len(target), target.tolist(),
-                                              list(range(len(target)))), 1.0)
-        hessian = ca.MX(pattern, ca.mtimes(summation, ca.vertcat(*values)))
+        # the points' shares of the c and r blocks land on the same elements: summed
+        hessian = scattered((L.size, L.size), np.concatenate(rows), np.concatenate(cols),
+                            ca.vertcat(*values))
         return ca.Function("hess_lag", [z, p, lam_f, lam_g], [hessian],
                            ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
 

@@ -78,11 +78,11 @@ def solve(problem: GaitProblem, guess: np.ndarray, hessian: str = "limited-memor
     "limited-memory" (L-BFGS) or "exact" (the problem's assembled point Hessians)."""
     if hessian not in HESSIANS:
         raise ValueError(f"hessian must be one of {', '.join(HESSIANS)}, not {hessian!r}")
+    clock = time.perf_counter()  # the derivatives: built (compiled if not cached) once
     opts = dict(DEFAULT_OPTIONS, jac_g=problem.jacobian_function())
-    if hessian == "exact":  # built (and compiled, if not cached) once per problem
-        clock = time.perf_counter()
+    if hessian == "exact":
         opts["hess_lag"] = problem.hessian_function()
-        build_time += time.perf_counter() - clock
+    build_time += time.perf_counter() - clock
     opts.update({"ipopt.hessian_approximation": hessian, "ipopt.print_level": print_level,
                  "print_time": False})
     opts.update(options or {})
