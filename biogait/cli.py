@@ -513,7 +513,7 @@ def cmd_optimize(args) -> int:
     from .controller.parameters import controller_path, load_controller
     from .controller.reference import CONSISTENT_REFERENCE, load_fourier_csv
     from .model import load
-    from .optimize.guess import simulated_cycle
+    from .optimize.guess import simulated_cycle, simulated_scenarios
     from .optimize.output import write_optimization
     from .optimize.problem import GaitProblem, PushScenario
     from .optimize.solve import check_options, solve
@@ -557,8 +557,10 @@ def cmd_optimize(args) -> int:
         start = time.perf_counter()
         problem = GaitProblem(model, data, mesh=args.mesh, weights=weights,
                               scenarios=tuple(PushScenario(force=f) for f in ROBUST_FORCES))
-        guess = problem.pack(solution.states, solution.controller.vector(),
-                             solution.controller.reference)
+        c_nominal, reference_nominal = solution.controller.vector(), solution.controller.reference
+        guess = problem.pack(solution.states, c_nominal, reference_nominal,
+                             simulated_scenarios(problem, c_nominal, reference_nominal,
+                                                 solution.states))
         solution = solve(problem, guess, hessian=args.hessian, options=options,
                          build_time=build + time.perf_counter() - start,
                          template=start_params)

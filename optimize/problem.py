@@ -22,7 +22,7 @@ integrator). The NLP keeps Λp Δt ≤ Λd ≤ HELD_DAMPING_LIMIT / Δt, and Λd
 balance term reaches the joints through BDCs ≤ 1); the baseline's largest Λd Δt is 1.94.
 
 Compiled parts. Everything nonlinear happens per collocation point, in three CasADi
-functions built once (:func:`point_functions`), generated to C, compiled once (cached by
+functions built once (:class:`PointFunctions`), generated to C, compiled once (cached by
 hash) and mapped over the points: the point's (ẋ, integrands), with its Jacobian for
 CasADi's objective gradient; the Jacobian of what the constraints use of it, scattered
 into Ipopt's ``jac_g`` (:meth:`GaitProblem.jacobian_function`); and the Hessian of the
@@ -146,61 +146,72 @@ def bdc_index(n_joints: int, joint: int, phase: int) -> int:
     return 2 * n_joints + 3 + phase * n_joints + joint
 
 
-def point_functions(model: GeneratedModel, data: FourierGait, harmonics: int,
-                    period: float) -> tuple[ca.Function, ca.Function, ca.Function]:
+class PointFunctions:
     """The closed loop at one collocation point, the Jacobian of what the constraints use
-    of it, and the Hessian of its Lagrangian.
+    of it, and the Hessian of its Lagrangian; each SX function is built on first use (the
+    Hessian is the large one, needed only with ``--hessian exact``).
 
-    ``collocation_point(x, t, c, r, push) → (ẋ, tracking integrand deg², power integrand
-    W, squared distance of each joint from its reference deg²)``: c the scaled controller
-    vector (decision-variable units, :func:`controller_scale`), r the reference
+    ``point`` = ``collocation_point(x, t, c, r, push) → (ẋ, tracking integrand deg², power
+    integrand W, squared distance of each joint from its reference deg²)``: c the scaled
+    controller vector (decision-variable units, :func:`controller_scale`), r the reference
     coefficients (actuated joints × 2K+1), push the force on the push point (N).
 
-    ``collocation_point_jacobian(x, t, c, r, push) → ∂(ẋ, distance²)/∂(x, c, vec r)``.
+    ``jacobian()`` = ``collocation_point_jacobian(x, t, c, r, push) → ∂(ẋ, distance²)/∂(x,
+    c, vec r)``.
 
-    ``collocation_point_hessian(x, t, c, r, push, λ, σ_track, σ_power, μ) → triu ∇²ℓ``
-    over (x, c, vec r), ℓ = λ·ẋ + σ_track·tracking + σ_power·power + μ·distance²: every
-    term of the NLP's Lagrangian that is not linear, for one point. The point sees r only
-    through ref = (q_ref, q̇_ref, q̈_ref) = T(t) vec r, so ℓ is differentiated twice over
-    (x, c, ref), 75 numbers, and the r rows follow by the chain rule (T ref-Hessian Tᵀ)."""
-    n, n_a = model.n_coordinates, len(model.actuated)
-    x, t = ca.SX.sym("x", 2 * n), ca.SX.sym("t")
-    c, r = ca.SX.sym("c", parameter_count(n_a)), ca.SX.sym("r", n_a, 2 * harmonics + 1)
-    push, ref = ca.SX.sym("push"), ca.SX.sym("ref", 3 * n_a)
-    rate, tau, *_ = closed_loop_expressions(model, x, c * controller_scale(n_a), ref,
-                                            model.default_parameters, push)
-    d = ca.mtimes(data.select(model.actuated).coefficients,
-                  fourier_basis(t, data.harmonics, data.period, ca)[0])
-    error = (x[model.actuated_index] - d) * (180 / np.pi)
-    own = (x[model.actuated_index] - ref[:n_a]) * (180 / np.pi)
-    power = tau * x[n + model.actuated_index]
-    tracking = ca.sumsqr(error)
-    smooth_abs = ca.sum1(ca.sqrt(power ** 2 + POWER_SMOOTHING ** 2) - POWER_SMOOTHING)
+    ``hessian()`` = ``collocation_point_hessian(x, t, c, r, push, λ, σ_track, σ_power, μ) →
+    triu ∇²ℓ`` over (x, c, vec r), ℓ = λ·ẋ + σ_track·tracking + σ_power·power +
+    μ·distance²: every term of the NLP's Lagrangian that is not linear, for one point. The
+    point sees r only through ref = (q_ref, q̇_ref, q̈_ref) = T(t) vec r, so ℓ is
+    differentiated twice over (x, c, ref), 75 numbers, and the r rows follow by the chain
+    rule (T ref-Hessian Tᵀ)."""
 
-    reference = reference_stack(t, r, harmonics, period)
-    inputs = [x, t, c, r, push]
-    rate_r, tracking_r, power_r, own_r = ca.substitute(
-        [rate, tracking, smooth_abs, own ** 2], [ref], [reference])
-    point = ca.Function("collocation_point", inputs, [rate_r, tracking_r, power_r, own_r],
-                        {"cse": True})
-    point_jacobian = ca.Function("collocation_point_jacobian", inputs, [ca.jacobian(
-        ca.vertcat(rate_r, own_r), ca.vertcat(x, c, ca.vec(r)))], {"cse": True})
+    def __init__(self, model: GeneratedModel, data: FourierGait, harmonics: int,
+                 period: float):
+        n, n_a = model.n_coordinates, len(model.actuated)
+        x, t = ca.SX.sym("x", 2 * n), ca.SX.sym("t")
+        c, r = ca.SX.sym("c", parameter_count(n_a)), ca.SX.sym("r", n_a, 2 * harmonics + 1)
+        push, ref = ca.SX.sym("push"), ca.SX.sym("ref", 3 * n_a)
+        rate, tau, *_ = closed_loop_expressions(model, x, c * controller_scale(n_a), ref,
+                                                model.default_parameters, push)
+        d = ca.mtimes(data.select(model.actuated).coefficients,
+                      fourier_basis(t, data.harmonics, data.period, ca)[0])
+        error = (x[model.actuated_index] - d) * (180 / np.pi)
+        own = (x[model.actuated_index] - ref[:n_a]) * (180 / np.pi)
+        power = tau * x[n + model.actuated_index]
+        self._terms = (rate, ca.sumsqr(error),
+                       ca.sum1(ca.sqrt(power ** 2 + POWER_SMOOTHING ** 2) - POWER_SMOOTHING),
+                       own ** 2)
+        self._x, self._c, self._r, self._ref = x, c, r, ref
+        self._reference = reference_stack(t, r, harmonics, period)
+        self._inputs = [x, t, c, r, push]
+        rate_r, tracking_r, power_r, own_r = ca.substitute(
+            list(self._terms), [ref], [self._reference])
+        self.point = ca.Function("collocation_point", self._inputs,
+                                 [rate_r, tracking_r, power_r, own_r], {"cse": True})
+        self._constrained = ca.vertcat(rate_r, own_r)
 
-    lam, mu = ca.SX.sym("lam", 2 * n), ca.SX.sym("mu", n_a)
-    sigma_track, sigma_power = ca.SX.sym("sigma_track"), ca.SX.sym("sigma_power")
-    lagrangian = (ca.dot(lam, rate) + sigma_track * tracking + sigma_power * smooth_abs
-                  + ca.dot(mu, own ** 2))
-    local = ca.hessian(lagrangian, ca.vertcat(x, c, ref))[0]
-    m = 2 * n + parameter_count(n_a)
-    T = ca.jacobian(reference, ca.vec(r))  # constant in r: the Fourier basis at t
-    hessian = ca.blockcat([[local[:m, :m], ca.mtimes(local[:m, m:], T)],
-                           [ca.mtimes(T.T, local[m:, :m]),
-                            ca.mtimes([T.T, local[m:, m:], T])]])
-    hessian = ca.substitute(ca.triu(hessian), ref, reference)
-    point_hessian = ca.Function("collocation_point_hessian",
-                                inputs + [lam, sigma_track, sigma_power, mu], [hessian],
-                                {"cse": True})
-    return point, point_jacobian, point_hessian
+    def jacobian(self) -> ca.Function:
+        return ca.Function("collocation_point_jacobian", self._inputs, [ca.jacobian(
+            self._constrained, ca.vertcat(self._x, self._c, ca.vec(self._r)))],
+            {"cse": True})
+
+    def hessian(self) -> ca.Function:
+        (rate, tracking, smooth_abs, own_squared), ref = self._terms, self._ref
+        lam, mu = ca.SX.sym("lam", rate.numel()), ca.SX.sym("mu", own_squared.numel())
+        sigma_track, sigma_power = ca.SX.sym("sigma_track"), ca.SX.sym("sigma_power")
+        lagrangian = (ca.dot(lam, rate) + sigma_track * tracking + sigma_power * smooth_abs
+                      + ca.dot(mu, own_squared))
+        local = ca.hessian(lagrangian, ca.vertcat(self._x, self._c, ref))[0]
+        m = self._x.numel() + self._c.numel()
+        T = ca.jacobian(self._reference, ca.vec(self._r))  # constant in r: the basis at t
+        hessian = ca.blockcat([[local[:m, :m], ca.mtimes(local[:m, m:], T)],
+                               [ca.mtimes(T.T, local[m:, :m]),
+                                ca.mtimes([T.T, local[m:, m:], T])]])
+        hessian = ca.substitute(ca.triu(hessian), ref, self._reference)
+        return ca.Function("collocation_point_hessian",
+                           self._inputs + [lam, sigma_track, sigma_power, mu], [hessian],
+                           {"cse": True})
 
 
 def scattered(shape: tuple[int, int], rows: np.ndarray, cols: np.ndarray, values) -> ca.MX:
@@ -261,8 +272,8 @@ class GaitProblem:
         self.scenario_times = [segment.times for segment in self.segments[1:]]
         self.layout = Layout(2 * n, parameter_count(n_a), (n_a, 2 * harmonics + 1),
                              tuple(segment.n_points for segment in self.segments))
-        point, self._point_jacobian, self._point_hessian = point_functions(
-            model, data, harmonics, period)
+        self._point_functions = PointFunctions(model, data, harmonics, period)
+        point = self._point_functions.point
         self.point = compiled(point) if compile_c else point
         self.outputs = closed_loop_functions(model, harmonics, period)["outputs"]
         self._hessian = self._jacobian = None
@@ -341,8 +352,9 @@ class GaitProblem:
 
     def _assemble_jacobian(self) -> ca.Function:
         L, n_a = self.layout, self.n_joints
-        point_jacobian = (compiled(self._point_jacobian, derivatives=False)
-                          if self.compile_c else self._point_jacobian)
+        point_jacobian = self._point_functions.jacobian()
+        if self.compile_c:
+            point_jacobian = compiled(point_jacobian, derivatives=False)
         z, p = self.nlp["x"], ca.MX.sym("p", 0)
         c, r = z[L.controller], ca.reshape(z[L.coefficients], *L.coefficient_shape)
         placeholders = ca.vertcat(*[ca.vec(P) for P in self._placeholders])
@@ -397,8 +409,9 @@ class GaitProblem:
 
     def _assemble_hessian(self) -> ca.Function:
         L, w = self.layout, self.weights
-        point_hessian = (compiled(self._point_hessian, derivatives=False, optimization="-O1")
-                         if self.compile_c else self._point_hessian)
+        point_hessian = self._point_functions.hessian()
+        if self.compile_c:
+            point_hessian = compiled(point_hessian, derivatives=False, optimization="-O1")
         z, p = self.nlp["x"], ca.MX.sym("p", 0)
         lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", self.nlp["g"].shape[0])
         c, r = z[L.controller], ca.reshape(z[L.coefficients], *L.coefficient_shape)

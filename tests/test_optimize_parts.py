@@ -11,8 +11,8 @@ from biogait.controller.parameters import (BASELINE, ControllerFileError, load_c
 from biogait.controller.reference import CONSISTENT_REFERENCE, load_fourier_csv
 from biogait.controller.simulation import closed_loop_functions
 from biogait.optimize.collocation import radau
-from biogait.optimize.problem import (GaitProblem, PushScenario, Weights,
-                                      controller_scale, point_functions)
+from biogait.optimize.problem import (GaitProblem, PointFunctions, PushScenario, Weights,
+                                      controller_scale)
 from biogait.optimize.weights import load_weights
 from conftest import random_states
 
@@ -32,7 +32,7 @@ def test_collocation_dynamics_are_the_simulations(model):
     data = load_fourier_csv()
     reference = load_fourier_csv(CONSISTENT_REFERENCE).select(model.actuated)
     functions = closed_loop_functions(model, 8, 1.12)
-    point, _, _ = point_functions(model, data, 8, 1.12)
+    point = PointFunctions(model, data, 8, 1.12).point
     c = load_controller(BASELINE, tuple(model.actuated)).vector()
     r = reference.coefficients
     scaled = c / controller_scale(len(model.actuated))
