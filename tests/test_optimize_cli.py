@@ -69,3 +69,19 @@ def test_unknown_ipopt_option_is_one_line(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert err == ["biogait: error: --ipopt nosuchoption=1: No such IPOPT option: nosuchoption"]
     assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("option, message", [
+    ("mu_strategy=often", '"often" is not a valid setting of mu_strategy '
+                          '(valid: monotone, adaptive)'),
+    ("tol=-1", '"-1" is not a valid setting of tol (valid: 0 < tol <= +inf)'),
+    ("linear_solver=ma27", "libhsl.so: cannot open shared object file"),
+])
+def test_bad_ipopt_value_is_one_line_with_ipopts_reason(tmp_path, capfd, option, message):
+    assert main(["optimize", "--ipopt", option, "--out", str(tmp_path / "o")]) == 2
+    printed = capfd.readouterr()
+    assert printed.err.strip().splitlines() == [
+        f"biogait: error: --ipopt {option}: {message}" + (
+            ": No such file or directory" if option.startswith("linear_solver") else "")]
+    assert "Check the option documentation" not in printed.out
+    assert not (tmp_path / "o").exists()
