@@ -513,6 +513,7 @@ def cmd_optimize(args) -> int:
     from .controller.parameters import controller_path, load_controller
     from .controller.reference import CONSISTENT_REFERENCE, load_fourier_csv
     from .model import load
+    from .controller.simulation import reference_state
     from .optimize.guess import simulated_cycle, simulated_scenarios
     from .optimize.output import write_optimization
     from .optimize.problem import GaitProblem, PushScenario
@@ -538,7 +539,16 @@ def cmd_optimize(args) -> int:
     build = time.perf_counter() - start
     print(f"NLP: {problem.layout.size} variables, {problem.nlp['g'].shape[0]} constraints, "
           f"mesh {args.mesh} x Radau {problem.degree}; built in {build:.1f} s")
-    states = simulated_cycle(problem, start_params.vector(), reference, consistent)
+    # the guess's cycle: the controller file's own start, if it has one, else cycle 4 of
+    # a walk from the consistent reference's state (the baseline needs that to settle)
+    x_start = start_params.start_state(model.coordinates)
+    try:
+        states = (simulated_cycle(problem, start_params.vector(), reference, x_start, cycle=0)
+                  if x_start is not None else
+                  simulated_cycle(problem, start_params.vector(), reference,
+                                  reference_state(model, consistent)))
+    except ValueError as err:
+        raise UsageError(f"--params {args.params or 'baseline'}: {err}") from None
     c = start_params.vector()
     n_a = len(model.actuated)
     if args.guess == "halved":
@@ -614,6 +624,14 @@ def cmd_optimize(args) -> int:
         print(f"the simulation's periodic orbit: {newton_iterations} Newton iterations, "
               f"{np.abs(x_star - x_collocated).max():.3g} from the collocated start; "
               f"largest Floquet multiplier {multipliers[0]:.3g}")
+    from .optimize.mesh_check import refined_cycle
+
+    check = refined_cycle(problem, solution)
+    metrics["mesh_check"] = check
+    worst = max(check["largest_difference_deg"], key=check["largest_difference_deg"].get)
+    print(f"mesh check, the controller held on {check['mesh']} intervals: {check['status']}, "
+          f"J = {check['objective']:.5g} ({check['objective_change']:+.1%}); the cycles "
+          f"differ by up to {check['largest_difference_deg'][worst]:.2f} deg ({worst})")
     comments = [
         f"Controller co-optimized by `biogait optimize` (Ipopt {solution.status}, "
         f"{solution.iterations} iterations): mesh {args.mesh} x Radau {problem.degree}, "

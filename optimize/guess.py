@@ -10,22 +10,23 @@ from __future__ import annotations
 import numpy as np
 
 from ..controller.reference import FourierGait
-from ..controller.simulation import ClosedLoop, Push, reference_state
+from ..controller.simulation import ClosedLoop, Push
 from .problem import GaitProblem
 
 GUESS_CYCLE = 4  # the simulated cycle (from 0) taken as the guess
 
 
 def simulated_cycle(problem: GaitProblem, c: np.ndarray, reference: FourierGait,
-                    start_from: FourierGait, cycle: int = GUESS_CYCLE) -> np.ndarray:
+                    start: np.ndarray, cycle: int = GUESS_CYCLE) -> np.ndarray:
     """States at the problem's points (2n × points): cycle ``cycle`` of a continuous-mode
-    simulation tracking ``reference``, started from ``start_from``'s state at t = 0."""
+    simulation tracking ``reference``, started from the state ``start`` at t = 0. Raises
+    ValueError if the simulation falls first (then it is no guess)."""
     model, period = problem.model, problem.period
     loop = ClosedLoop(model, problem.harmonics, period, mode="continuous")
-    run = loop.run(reference_state(model, start_from), (cycle + 1) * period, c, reference,
-                   model.default_parameters)
+    run = loop.run(start, (cycle + 1) * period, c, reference, model.default_parameters)
     if run["fall_time"] is not None:
-        raise ValueError(f"the guess's simulation fell at {run['fall_time']:.3f} s")
+        raise ValueError(f"the guess's simulation fell at {run['fall_time']:.3f} s, before "
+                         f"its cycle {cycle}")
     times = cycle * period + problem.times
     t, x = run["t"], run["x"]
     states = np.array([np.interp(times, t, row) for row in x])

@@ -67,13 +67,15 @@ class PushScenario:
     """A push the gait must recover from: the trajectory starts on the nominal cycle at
     ``onset`` (s into the cycle, snapped to the nominal mesh), takes ``force`` (N, +
     forward, on the push point) for ``duration`` s, and must be back on the nominal cycle
-    (every state but pelvis tx) ``cycles`` gait cycles later. Defaults: the paper's 150 N
-    from 1.5 s (0.38 s into the second cycle) for 0.2 s."""
+    (every state but pelvis tx) ``cycles`` gait cycles later: within ``band`` of it (rad
+    or m; per s, ten times that), or exactly with band 0. Defaults: the paper's 150 N from
+    1.5 s (0.38 s into the second cycle) for 0.2 s, exactly back 2 cycles later."""
 
     force: float = 150.0
     onset: float = 0.38
     duration: float = 0.2
     cycles: int = 2
+    band: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -306,14 +308,15 @@ class GaitProblem:
         L, model, n_a = self.layout, self.model, self.n_joints
         h = self.period / self.mesh
         c = z[L.controller] * controller_scale(n_a)
-        rows = {}  # name → rows of g, for the derivatives' multipliers
-        equalities, n_rows = [], 0
+        rows = {}  # name → rows of g: the derivatives' and warm starts' multipliers
+        blocks, lower, upper = [], [], []
 
-        def add(name, expression):
-            nonlocal n_rows
-            rows[name] = slice(n_rows, n_rows + expression.numel())
-            n_rows += expression.numel()
-            equalities.append(ca.vec(expression))
+        def add(name, expression, low=0.0, high=0.0):
+            start = sum(block.numel() for block in blocks)
+            rows[name] = slice(start, start + expression.numel())
+            blocks.append(ca.vec(expression))
+            lower.append(np.broadcast_to(low, (expression.numel(),)))
+            upper.append(np.broadcast_to(high, (expression.numel(),)))
 
         tx = model.coordinates.index(model.manifest["base"]["x"])
         periodic = [i for i in range(L.n_state) if i != tx]
@@ -326,20 +329,25 @@ class GaitProblem:
             if i == 0:
                 add("periodic", X[periodic, -1] - X[periodic, 0])
             else:
-                start = self._onset_point(self.scenarios[i - 1], h)
+                scenario = self.scenarios[i - 1]
+                start = self._onset_point(scenario, h)
+                band = self._recovery_band(scenario)[periodic]
                 add(("start", i), Y[:, 0] - X[:, start])
-                add(("end", i), Y[periodic, -1] - X[periodic, start])
+                add(("end", i), Y[periodic, -1] - X[periodic, start], -band, band)
         add("bdc sums", self._bdc_sums(c))
         self.n_dynamics = rows[("collocation", 0)].stop
-        rows["own"] = slice(n_rows, n_rows + n_a)
-        self._rows = rows
-        inequalities = ca.vertcat(ca.mtimes(own, self.segments[0].quadrature),
-                                  self._held_bounds(c))
-        n_in = inequalities.shape[0]
-        self.g_bounds = (np.r_[np.zeros(n_rows), -np.inf * np.ones(n_in)],
-                         np.r_[np.zeros(n_rows), REFERENCE_RMS_LIMIT ** 2 * np.ones(n_a),
-                               np.zeros(n_in - n_a)])
-        return ca.vertcat(*equalities, inequalities)
+        add("own", ca.mtimes(own, self.segments[0].quadrature), -np.inf,
+            REFERENCE_RMS_LIMIT ** 2)
+        add("held", self._held_bounds(c), -np.inf)
+        self.rows = rows
+        self.g_bounds = (np.concatenate(lower), np.concatenate(upper))
+        return ca.vertcat(*blocks)
+
+    def _recovery_band(self, scenario: "PushScenario") -> np.ndarray:
+        """How far from the nominal cycle each state may end a scenario: the scenario's
+        band for coordinates (rad, m) and ten times it for speeds (per s)."""
+        n = self.model.n_coordinates
+        return np.r_[np.full(n, scenario.band), np.full(n, 10 * scenario.band)]
 
     def jacobian_function(self) -> ca.Function:
         """Ipopt's ``jac_g`` (x, p) → (g, ∂g/∂x): the constant Jacobian of g's linear form
@@ -419,14 +427,14 @@ class GaitProblem:
         values, rows, cols = [], [], []
         for i, segment in enumerate(self.segments):
             k = segment.n_points - 1
-            lam = ca.reshape(lam_g[self._rows[("collocation", i)]], L.n_state, k)
+            lam = ca.reshape(lam_g[self.rows[("collocation", i)]], L.n_state, k)
             quadrature = ca.DM(segment.quadrature).T
             blocks = point_hessian.map(k)(
                 self._states(z, i)[:, 1:], segment.times[None, 1:], c, r,
                 segment.push[None, :],
                 ca.mtimes(lam, ca.diag(ca.DM(-segment.steps))),
                 lam_f * w.tracking * quadrature, lam_f * w.energy * quadrature,
-                ca.mtimes(lam_g[self._rows["own"]], quadrature))
+                ca.mtimes(lam_g[self.rows["own"]], quadrature))
             values.append(blocks.nz[:])
             index = L.point_variables(i)
             first, second = index[:, local_rows], index[:, local_cols]
@@ -509,6 +517,19 @@ class GaitProblem:
         lo[L.controller], hi[L.controller] = c_lo / scale, c_hi / scale
         lo[L.coefficients], hi[L.coefficients] = -2.0, 2.0
         return lo, hi
+
+    def hold_controller(self, c: np.ndarray, reference: FourierGait):
+        """Fix the controller vector and the reference coefficients at these values (their
+        bounds closed) and lift the bound on each joint's distance from its reference: the
+        NLP becomes the periodic boundary-value problem of that one controller. The BDC
+        sums, constant now, are no longer constraints."""
+        L = self.layout
+        fixed = self.pack(np.zeros((L.n_state, L.n_points)), c, reference)
+        for block in (L.controller, L.coefficients):
+            self.lbx[block] = self.ubx[block] = fixed[block]
+        self.g_bounds[1][self.rows["own"]] = np.inf
+        self.g_bounds[0][self.rows["bdc sums"]] = -np.inf
+        self.g_bounds[1][self.rows["bdc sums"]] = np.inf
 
     def repeat_cycle(self, states: np.ndarray, times: np.ndarray) -> np.ndarray:
         """The cycle's states (at the points) at other times, pelvis tx advancing."""

@@ -9,6 +9,7 @@ import pytest
 from biogait.cli import main
 from biogait.controller.parameters import BASELINE, load_controller
 from biogait.controller.reference import CONSISTENT_REFERENCE, load_fourier_csv
+from biogait.controller.simulation import reference_state
 from biogait.optimize.guess import simulated_cycle
 from biogait.optimize.problem import GaitProblem
 
@@ -39,7 +40,7 @@ def test_a_simulated_cycle_nearly_satisfies_the_collocation(model, problem):
     points leaves collocation defects far below its state changes per interval."""
     base = load_controller(BASELINE, tuple(model.actuated)).vector()
     reference = load_fourier_csv(CONSISTENT_REFERENCE)
-    states = simulated_cycle(problem, base, reference, reference)
+    states = simulated_cycle(problem, base, reference, reference_state(model, reference))
     z = problem.pack(states, base, reference)
     import casadi as ca
     g = np.array(ca.Function("g", [problem.nlp["x"]], [problem.nlp["g"]])(z)).ravel()

@@ -76,6 +76,29 @@ def test_assembled_derivatives_are_casadis(model):
     np.testing.assert_allclose(assembled, hessian, rtol=1e-9, atol=1e-6)
 
 
+def test_push_scenario_ends_within_its_band(model):
+    """A scenario's end rows are bounded by its band (rad or m; ten times that per s),
+    every other block keeps its bounds, and band 0 is an exact return."""
+    data = load_fourier_csv()
+    exact = GaitProblem(model, data, mesh=4, compile_c=False,
+                        scenarios=(PushScenario(cycles=1),))
+    banded = GaitProblem(model, data, mesh=4, compile_c=False,
+                         scenarios=(PushScenario(cycles=1, band=0.02),))
+    end = banded.rows[("end", 1)]
+    assert end == exact.rows[("end", 1)]
+    n = model.n_coordinates
+    expected = np.r_[np.full(n - 1, 0.02), np.full(n, 0.2)]  # pelvis tx is free
+    np.testing.assert_allclose(banded.g_bounds[1][end], expected)
+    np.testing.assert_allclose(banded.g_bounds[0][end], -expected)
+    assert not exact.g_bounds[0][end].any() and not exact.g_bounds[1][end].any()
+    others = np.ones(len(banded.g_bounds[0]), dtype=bool)
+    others[end] = False
+    for bound in (0, 1):
+        np.testing.assert_array_equal(banded.g_bounds[bound][others],
+                                      exact.g_bounds[bound][others])
+    assert np.isinf(exact.g_bounds[0][exact.rows["own"]]).all()
+
+
 def test_controller_file_round_trip_with_reference_and_state(model, tmp_path):
     base = load_controller(BASELINE, tuple(model.actuated))
     reference = load_fourier_csv(CONSISTENT_REFERENCE).select(model.actuated)
@@ -115,3 +138,45 @@ def test_start_state_needs_every_coordinate(model, tmp_path):
     del full["qd"]["pelvis_ty"]
     with pytest.raises(ControllerFileError, match=r"initial_state\.qd\.pelvis_ty: missing"):
         replace(base, initial_state=full).start_state(model.coordinates)
+
+
+def test_mesh_check_refines_towards_the_simulation(model):
+    """The shipped optimum's controller held fixed: its periodic cycle collocated on 50
+    intervals, then refined on 100 (optimize/mesh_check.py). The refined cycle is the
+    closer one to the simulation's (RK4, converged step), and J moves by little."""
+    from biogait.controller.parameters import controller_path
+    from biogait.controller.simulation import ClosedLoop
+    from biogait.optimize.mesh_check import refined_cycle
+    from biogait.optimize.solve import solve
+
+    shipped = load_controller(controller_path("optimized"), tuple(model.actuated))
+    c, reference = shipped.vector(), shipped.reference
+    loop = ClosedLoop(model, reference.harmonics, reference.period, mode="continuous")
+    p = model.default_parameters
+    walk = loop.run(shipped.start_state(model.coordinates), reference.period + 0.002, c,
+                    reference, p)
+    coarse = GaitProblem(model, load_fourier_csv(), mesh=50)
+    coarse.hold_controller(c, reference)
+    assert np.all(coarse.lbx[coarse.layout.controller] == coarse.ubx[coarse.layout.controller])
+    states = np.array([np.interp(coarse.times, walk["t"], row) for row in walk["x"]])
+    solution = solve(coarse, coarse.pack(states, c, reference), print_level=0,
+                     template=shipped)
+    assert solution.success
+    check = refined_cycle(coarse, solution)
+    assert check["status"] == "Solve_Succeeded" and check["mesh"] == 100
+    assert abs(check["objective_change"]) < 0.05
+
+    def distance_from_simulation(problem_times, cycle):
+        run = loop.run(cycle[:, 0], reference.period + 0.002, c, reference, p)
+        simulated = np.array([np.interp(problem_times, run["t"], row) for row in run["x"]])
+        return np.abs(simulated - cycle)[model.actuated_index].max()
+
+    fine = GaitProblem(model, load_fourier_csv(), mesh=100)
+    fine.hold_controller(c, reference)
+    refined = solve(fine, fine.pack(coarse.repeat_cycle(solution.states, fine.times), c,
+                                    reference), print_level=0, template=shipped)
+    assert max(check["largest_difference_deg"].values()) == pytest.approx(np.rad2deg(np.abs(
+        fine.repeat_cycle(refined.states, coarse.times) - solution.states)[
+        list(model.actuated_index) + [model.coordinates.index("pelvis_tilt")]]).max(), abs=1e-4)
+    assert distance_from_simulation(fine.times, refined.states) < \
+        distance_from_simulation(coarse.times, solution.states)

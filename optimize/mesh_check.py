@@ -1,0 +1,39 @@
+"""The collocation's discretization error at an optimum, measured by refining the mesh.
+
+The optimum's controller and reference are held fixed, and its periodic cycle is
+collocated again on a mesh ``factor`` times finer, started from the cycle itself (a few
+Ipopt iterations). How far the refined cycle lies from the collocated one (deg, joints and
+pelvis tilt), and how much J changes, say how well the mesh resolves the optimum: the
+simulation, whose RK4 step is converged, follows the refined cycle.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .problem import GaitProblem
+from .solve import Solution, solve
+
+
+def refined_cycle(problem: GaitProblem, solution: Solution, factor: int = 2) -> dict:
+    """The check above for a nominal ``solution`` of ``problem`` (its scenarios are left
+    out); a dict for metrics.json."""
+    refined = GaitProblem(problem.model, problem.data, mesh=factor * problem.mesh,
+                          degree=problem.degree, weights=problem.weights,
+                          harmonics=problem.harmonics, period=problem.period,
+                          compile_c=problem.compile_c)
+    c, reference = solution.controller.vector(), solution.controller.reference
+    refined.hold_controller(c, reference)
+    guess = refined.pack(problem.repeat_cycle(solution.states, refined.times), c, reference)
+    result = solve(refined, guess, print_level=0, template=solution.controller)
+    model = problem.model
+    tilt = model.coordinates.index(model.manifest["base"]["rotation"])
+    rows = list(model.actuated_index) + [tilt]
+    apart = np.rad2deg(np.abs(refined.repeat_cycle(result.states, problem.times)
+                              - solution.states)[rows]).max(axis=1)
+    names = list(model.actuated) + [model.coordinates[tilt]]
+    return {"mesh": refined.mesh, "status": result.status, "iterations": result.iterations,
+            "objective": result.objective, "tracking_deg2": result.tracking,
+            "energy_W": result.energy,
+            "objective_change": (result.objective - solution.objective) / solution.objective,
+            "largest_difference_deg": dict(zip(names, apart.round(4).tolist()))}
