@@ -487,7 +487,6 @@ def _outcome(push: dict) -> str:
 GUESSES = ("default", "halved", "uniform")
 HESSIANS = ("limited-memory", "exact")  # optimize/solve.py: HESSIANS
 SHIPPED_CONTROLLERS = "baseline, optimized, robust"  # controller/parameters.py: SHIPPED
-ROBUST_FORCES = (150.0, -150.0)  # N, the push scenarios of `optimize --robust`
 
 
 def ipopt_options(settings: list[str]) -> dict:
@@ -514,9 +513,10 @@ def cmd_optimize(args) -> int:
     from .controller.reference import CONSISTENT_REFERENCE, load_fourier_csv
     from .model import load
     from .controller.simulation import reference_state
-    from .optimize.guess import simulated_cycle, simulated_scenarios
+    from .optimize.guess import simulated_cycle
     from .optimize.output import write_optimization
-    from .optimize.problem import GaitProblem, PushScenario
+    from .optimize.problem import GaitProblem
+    from .optimize.push_continuation import ROBUST_RAMP, solve_with_pushes
     from .optimize.solve import check_options, solve
     from .optimize.weights import DEFAULT_WEIGHTS, load_weights
 
@@ -561,19 +561,12 @@ def cmd_optimize(args) -> int:
                **options}
     solution = solve(problem, guess, hessian=args.hessian, options=options,
                      build_time=build, template=start_params)
+    stages = []
     if args.robust and solution.success:
-        print(f"nominal cycle: {solution.status}, J = {solution.objective:.5g}; adding the "
-              f"push scenarios {', '.join(f'{f:+g} N' for f in ROBUST_FORCES)}")
-        start = time.perf_counter()
-        problem = GaitProblem(model, data, mesh=args.mesh, weights=weights,
-                              scenarios=tuple(PushScenario(force=f) for f in ROBUST_FORCES))
-        c_nominal, reference_nominal = solution.controller.vector(), solution.controller.reference
-        guess = problem.pack(solution.states, c_nominal, reference_nominal,
-                             simulated_scenarios(problem, c_nominal, reference_nominal,
-                                                 solution.states))
-        solution = solve(problem, guess, hessian=args.hessian, options=options,
-                         build_time=build + time.perf_counter() - start,
-                         template=start_params)
+        print(f"nominal cycle: {solution.status}, J = {solution.objective:.5g}; adding push "
+              f"scenarios of ±{', '.join(f'{f:g}' for f in ROBUST_RAMP)} N in turn")
+        problem, solution, stages = solve_with_pushes(
+            problem, solution, hessian=args.hessian, options=options, template=start_params)
     if not solution.success:
         print(f"biogait: optimize failed: Ipopt {solution.status} after "
               f"{solution.iterations} iterations; {args.out} left untouched", file=sys.stderr)
@@ -591,7 +584,7 @@ def cmd_optimize(args) -> int:
         "energy_W": solution.energy, "constraint_violation": solution.constraint_violation,
         "weights": vars(weights), "mesh": args.mesh, "degree": problem.degree,
         "hessian": args.hessian, "guess": args.guess,
-        "scenarios": [vars(s) for s in problem.scenarios],
+        "scenarios": [vars(s) for s in problem.scenarios], "push_stages": stages,
         "mean_speed": float(solution.states[model.coordinates.index("pelvis_tx"), -1]
                             / data.period),
         "collocated_rmse_deg": dict(zip(joints, np.sqrt(np.mean(collocated ** 2, axis=1))
@@ -902,9 +895,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--hessian", choices=HESSIANS, default="limited-memory",
                    help="Ipopt's Hessian: L-BFGS (default, faster here) or exact (assembled "
                    "from compiled point Hessians)")
-    p.add_argument("--robust", action="store_true", help="after the nominal cycle, add the "
-                   "push scenarios (+150 N and -150 N at 1.5 s, back on the cycle within 2 "
-                   "cycles) sharing its controller and reference, and solve again")
+    p.add_argument("--robust", action="store_true", help="after the nominal cycle, add push "
+                   "scenarios of +-F N at 1.5 s for 0.2 s, back near the cycle 2 cycles later, "
+                   "sharing its controller and reference; F grows 10, 30, 60, 100, 150 N, "
+                   "each stage warm-started from the last (optimize/push_continuation.py)")
     p.add_argument("--max-iter", type=int, default=3000)
     p.add_argument("--ipopt", action="append", default=[], metavar="NAME=VALUE",
                    help="an Ipopt option, e.g. --ipopt mu_strategy=monotone (repeatable; "

@@ -59,6 +59,8 @@ class Solution:
     states: np.ndarray  # 2n × points
     times: np.ndarray  # s, the points
     controller: ControllerParameters
+    decision: np.ndarray  # the decision vector z at the end
+    multipliers: tuple[np.ndarray, np.ndarray]  # Ipopt's (λ_g, λ_x) at the end
 
 
 HESSIANS = ("limited-memory", "exact")
@@ -122,12 +124,25 @@ def _captured_stdout():
             printed.append(scratch.read() + python.getvalue())
 
 
+# Options of a solve started from a neighbouring solution and its multipliers (see
+# :func:`warm_start`): the barrier starts small and nothing is pushed off its bounds, so
+# gains and BDCs that sit on a bound stay there.
+WARM_START_OPTIONS = {
+    "ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-6,
+    "ipopt.warm_start_bound_push": 1e-9, "ipopt.warm_start_mult_bound_push": 1e-9,
+    "ipopt.warm_start_slack_bound_push": 1e-9,
+}
+
+
 def solve(problem: GaitProblem, guess: np.ndarray, hessian: str = "limited-memory",
           options: dict | None = None, print_level: int = 5, build_time: float = 0.0,
-          template: ControllerParameters | None = None) -> Solution:
+          template: ControllerParameters | None = None,
+          multipliers: tuple[np.ndarray, np.ndarray] | None = None) -> Solution:
     """Solve from ``guess`` (a decision vector, :meth:`GaitProblem.pack`). ``template``
     gives the joint names and the source for the controller returned. ``hessian``:
-    "limited-memory" (L-BFGS) or "exact" (the problem's assembled point Hessians)."""
+    "limited-memory" (L-BFGS) or "exact" (the problem's assembled point Hessians).
+    ``multipliers`` (λ_g, λ_x), from :func:`warm_start`, make it a warm start
+    (WARM_START_OPTIONS, under ``options``)."""
     if hessian not in HESSIANS:
         raise ValueError(f"hessian must be one of {', '.join(HESSIANS)}, not {hessian!r}")
     clock = time.perf_counter()  # the derivatives: built (compiled if not cached) once
@@ -137,11 +152,15 @@ def solve(problem: GaitProblem, guess: np.ndarray, hessian: str = "limited-memor
     build_time += time.perf_counter() - clock
     opts.update({"ipopt.hessian_approximation": hessian, "ipopt.print_level": print_level,
                  "print_time": False})
+    start_values = {}
+    if multipliers is not None:
+        opts.update(WARM_START_OPTIONS)
+        start_values = {"lam_g0": multipliers[0], "lam_x0": multipliers[1]}
     opts.update(options or {})
     solver = ca.nlpsol("gait", "ipopt", problem.nlp, opts)
     start = time.perf_counter()
     result = solver(x0=guess, lbx=problem.lbx, ubx=problem.ubx, lbg=problem.g_bounds[0],
-                    ubg=problem.g_bounds[1])
+                    ubg=problem.g_bounds[1], **start_values)
     wall = time.perf_counter() - start
     stats = solver.stats()
     z = np.array(result["x"]).ravel()
@@ -154,7 +173,28 @@ def solve(problem: GaitProblem, guess: np.ndarray, hessian: str = "limited-memor
         iterations=int(stats["iter_count"]), wall_time=wall, build_time=build_time,
         objective=float(result["f"]), tracking=tracking, energy=energy,
         constraint_violation=violation, states=states, times=problem.times,
-        controller=controller_from_vector(problem, c, reference, states, template))
+        controller=controller_from_vector(problem, c, reference, states, template),
+        decision=z, multipliers=(np.array(result["lam_g"]).ravel(),
+                                 np.array(result["lam_x"]).ravel()))
+
+
+def warm_start(problem: GaitProblem, previous: GaitProblem, solution: Solution):
+    """Multipliers (λ_g, λ_x) for ``problem`` from a ``solution`` of ``previous``, the same
+    cycle with other push scenarios: each block of constraints the two share by name and
+    size (and each shared block of variables) keeps its multipliers, the rest start at 0."""
+    lam_g, lam_x = np.zeros(problem.nlp["g"].shape[0]), np.zeros(problem.layout.size)
+    old_g, old_x = solution.multipliers
+    for name, rows in problem.rows.items():
+        before = previous.rows.get(name)
+        if before is not None and before.stop - before.start == rows.stop - rows.start:
+            lam_g[rows] = old_g[before]
+    new, old = problem.layout, previous.layout
+    for i in range(min(len(new.segment_points), len(old.segment_points))):
+        if new.segment_points[i] == old.segment_points[i]:
+            lam_x[new.states(i)] = old_x[old.states(i)]
+    lam_x[new.controller], lam_x[new.coefficients] = (old_x[old.controller],
+                                                      old_x[old.coefficients])
+    return lam_g, lam_x
 
 
 def controller_from_vector(problem: GaitProblem, c: np.ndarray, reference: FourierGait,

@@ -180,3 +180,52 @@ def test_mesh_check_refines_towards_the_simulation(model):
         list(model.actuated_index) + [model.coordinates.index("pelvis_tilt")]]).max(), abs=1e-4)
     assert distance_from_simulation(fine.times, refined.states) < \
         distance_from_simulation(coarse.times, solution.states)
+
+
+def test_warm_start_carries_the_shared_multipliers(model):
+    """From a nominal problem to one with push scenarios: the blocks both have keep their
+    multipliers (constraints by name, variables by block), the scenarios' start at 0."""
+    from types import SimpleNamespace
+
+    from biogait.optimize.solve import warm_start
+
+    data = load_fourier_csv()
+    nominal = GaitProblem(model, data, mesh=4, compile_c=False)
+    pushed = GaitProblem(model, data, mesh=4, compile_c=False,
+                         scenarios=(PushScenario(cycles=1, band=0.02),))
+    rng = np.random.default_rng(2)
+    old = SimpleNamespace(multipliers=(rng.normal(size=nominal.nlp["g"].shape[0]),
+                                       rng.normal(size=nominal.layout.size)))
+    lam_g, lam_x = warm_start(pushed, nominal, old)
+    for name, rows in nominal.rows.items():
+        np.testing.assert_array_equal(lam_g[pushed.rows[name]], old.multipliers[0][rows])
+    for name in (("collocation", 1), ("start", 1), ("end", 1)):
+        assert not lam_g[pushed.rows[name]].any()
+    new, before = pushed.layout, nominal.layout
+    for block, old_block in ((new.states(0), before.states(0)),
+                             (new.controller, before.controller),
+                             (new.coefficients, before.coefficients)):
+        np.testing.assert_array_equal(lam_x[block], old.multipliers[1][old_block])
+    assert not lam_x[new.states(1)].any()
+
+
+def test_push_continuation_stops_at_the_first_failed_stage(model):
+    from types import SimpleNamespace
+
+    from biogait.controller.parameters import controller_path
+    from biogait.optimize.push_continuation import solve_with_pushes
+
+    shipped = load_controller(controller_path("optimized"), tuple(model.actuated))
+    nominal = GaitProblem(model, load_fourier_csv(), mesh=4, compile_c=False)
+    states = np.tile(shipped.start_state(model.coordinates)[:, None], nominal.layout.n_points)
+    start = SimpleNamespace(controller=shipped, states=states, multipliers=(
+        np.zeros(nominal.nlp["g"].shape[0]), np.zeros(nominal.layout.size)))
+    said = []
+    problem, solution, stages = solve_with_pushes(
+        nominal, start, forces=(10.0, 30.0), progress=said.append, print_level=0,
+        options={"ipopt.max_iter": 1}, template=shipped)
+    assert [s["force"] for s in stages] == [10.0]  # 30 N never tried
+    assert stages[0]["status"] == solution.status == "Maximum_Iterations_Exceeded"
+    assert [s.force for s in problem.scenarios] == [10.0, -10.0]
+    assert all(s.band == 0.02 for s in problem.scenarios)
+    assert said[-1].startswith("push scenarios ±10 N: Maximum_Iterations_Exceeded")

@@ -1,0 +1,51 @@
+"""Multi-scenario collocation reached by continuation in the push force
+(``biogait optimize --robust``).
+
+Each push scenario (:class:`.problem.PushScenario`) starts on the nominal cycle, takes a
+push of ±F, and must end within ROBUST_BAND of the cycle (rad or m; ten times that per s)
+two cycles later; all share the controller and the reference. Solving for the paper's
+150 N in one step from the nominal optimum diverged (the objective grew to 10²–10³): the
+optimum sits on bounds, and a cold L-BFGS start throws it off them. So the force grows
+over ROBUST_RAMP, and every stage starts from the stage before: its states, controller and
+reference, each scenario's guess simulated (:func:`.guess.simulated_scenarios`), and the
+multipliers of every constraint the two stages share (:func:`.solve.warm_start`).
+"""
+
+from __future__ import annotations
+
+from .guess import simulated_scenarios
+from .problem import GaitProblem, PushScenario
+from .solve import Solution, solve, warm_start
+
+ROBUST_RAMP = (10.0, 30.0, 60.0, 100.0, 150.0)  # N, forward and backward in each stage
+ROBUST_BAND = 0.02  # rad or m; ×10 per s
+
+
+def solve_with_pushes(nominal: GaitProblem, solution: Solution, forces=ROBUST_RAMP,
+                      band: float = ROBUST_BAND, progress=print, **solve_options):
+    """The stages over ``forces`` from a nominal ``solution``; stops at the first that
+    fails. Returns (the last stage's problem, its solution, one dict per stage).
+    ``solve_options`` go to :func:`.solve.solve` (hessian, options, template)."""
+    problem, stages = nominal, []
+    for force in forces:
+        staged = GaitProblem(nominal.model, nominal.data, mesh=nominal.mesh,
+                             degree=nominal.degree, weights=nominal.weights,
+                             harmonics=nominal.harmonics, period=nominal.period,
+                             compile_c=nominal.compile_c,
+                             scenarios=(PushScenario(force=force, band=band),
+                                        PushScenario(force=-force, band=band)))
+        c, reference = solution.controller.vector(), solution.controller.reference
+        guess = staged.pack(solution.states, c, reference,
+                            simulated_scenarios(staged, c, reference, solution.states))
+        progress(f"push scenarios ±{force:g} N ({staged.layout.size} variables)")
+        solution = solve(staged, guess, multipliers=warm_start(staged, problem, solution),
+                         **solve_options)
+        problem = staged
+        stages.append({"force": force, "status": solution.status,
+                       "iterations": solution.iterations, "wall_time": solution.wall_time,
+                       "objective": solution.objective})
+        progress(f"push scenarios ±{force:g} N: {solution.status}, {solution.iterations} "
+                 f"iterations, {solution.wall_time:.0f} s, J = {solution.objective:.5g}")
+        if not solution.success:
+            break
+    return problem, solution, stages
