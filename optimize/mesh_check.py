@@ -2,7 +2,7 @@
 
 The optimum's controller and reference are held fixed, and its periodic cycle is
 collocated again on a mesh ``factor`` times finer, started from the cycle itself (a few
-Ipopt iterations). How far the refined cycle lies from the collocated one (deg, joints and
+Ipopt iterations; the status says if the finer mesh has no cycle near it). How far the refined cycle lies from the collocated one (deg, joints and
 pelvis tilt), and how much J changes, say how well the mesh resolves the optimum: the
 simulation, whose RK4 step is converged, follows the refined cycle.
 """
@@ -13,6 +13,10 @@ import numpy as np
 
 from .problem import GaitProblem
 from .solve import Solution, solve
+
+# The refined cycle starts next to the collocated one and converges in a few Newton-like
+# steps (6-7 measured); not within this many, it is reported as not found.
+MAX_ITERATIONS = 100
 
 
 def refined_cycle(problem: GaitProblem, solution: Solution, factor: int = 2) -> dict:
@@ -25,7 +29,8 @@ def refined_cycle(problem: GaitProblem, solution: Solution, factor: int = 2) -> 
     c, reference = solution.controller.vector(), solution.controller.reference
     refined.hold_controller(c, reference)
     guess = refined.pack(problem.repeat_cycle(solution.states, refined.times), c, reference)
-    result = solve(refined, guess, print_level=0, template=solution.controller)
+    result = solve(refined, guess, print_level=0, template=solution.controller,
+                   options={"ipopt.max_iter": MAX_ITERATIONS})
     model = problem.model
     tilt = model.coordinates.index(model.manifest["base"]["rotation"])
     rows = list(model.actuated_index) + [tilt]
