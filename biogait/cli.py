@@ -681,7 +681,8 @@ def cmd_demo(args) -> int:
     tuning = json.loads((out / "robustify" / "metrics.json").read_text())
     print("\noptimization, per guess: " + "; ".join(
         f"{guess} {solve['status']}, {solve['iterations']} iterations, "
-        f"{solve['wall_time']:.0f} s, J = {solve['objective']:.4g}"
+        f"{solve['wall_time']:.0f} s, J = {solve['objective']:.4g} "
+        f"({solve['mesh_check']['objective']:.4g} on mesh {solve['mesh_check']['mesh']})"
         for guess, solve in solves.items()) + f"; kept: {best}")
     print(f"robust tuning of it: {tuning['search']['evaluations']} gain sets, "
           f"{tuning['search']['wall_time']:.0f} s")
