@@ -511,9 +511,10 @@ def cmd_optimize(args) -> int:
 
     from .controller.parameters import controller_path, load_controller
     from .controller.reference import CONSISTENT_REFERENCE, load_fourier_csv
-    from .model import load
     from .controller.simulation import reference_state
+    from .model import load
     from .optimize.guess import simulated_cycle
+    from .optimize.mesh_check import refined_cycle
     from .optimize.output import write_optimization
     from .optimize.problem import GaitProblem
     from .optimize.push_continuation import ROBUST_RAMP, solve_with_pushes
@@ -617,8 +618,6 @@ def cmd_optimize(args) -> int:
         print(f"the simulation's periodic orbit: {newton_iterations} Newton iterations, "
               f"{np.abs(x_star - x_collocated).max():.3g} from the collocated start; "
               f"largest Floquet multiplier {multipliers[0]:.3g}")
-    from .optimize.mesh_check import refined_cycle
-
     check = refined_cycle(problem, solution)
     metrics["mesh_check"] = check
     worst = max(check["largest_difference_deg"], key=check["largest_difference_deg"].get)

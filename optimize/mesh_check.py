@@ -2,9 +2,10 @@
 
 The optimum's controller and reference are held fixed, and its periodic cycle is
 collocated again on a mesh ``factor`` times finer, started from the cycle itself (a few
-Ipopt iterations; the status says if the finer mesh has no cycle near it). How far the refined cycle lies from the collocated one (deg, joints and
-pelvis tilt), and how much J changes, say how well the mesh resolves the optimum: the
-simulation, whose RK4 step is converged, follows the refined cycle.
+Ipopt iterations; the status says if the finer mesh has no cycle near it). How far the
+refined cycle lies from the collocated one (deg, joints and pelvis tilt), and how much J
+changes, say how well the mesh resolves the optimum: the simulation, whose RK4 step is
+converged, follows the refined cycle.
 """
 
 from __future__ import annotations
@@ -22,10 +23,7 @@ MAX_ITERATIONS = 100
 def refined_cycle(problem: GaitProblem, solution: Solution, factor: int = 2) -> dict:
     """The check above for a nominal ``solution`` of ``problem`` (its scenarios are left
     out); a dict for metrics.json."""
-    refined = GaitProblem(problem.model, problem.data, mesh=factor * problem.mesh,
-                          degree=problem.degree, weights=problem.weights,
-                          harmonics=problem.harmonics, period=problem.period,
-                          compile_c=problem.compile_c)
+    refined = problem.alike(mesh=factor * problem.mesh)
     c, reference = solution.controller.vector(), solution.controller.reference
     refined.hold_controller(c, reference)
     guess = refined.pack(problem.repeat_cycle(solution.states, refined.times), c, reference)

@@ -33,6 +33,7 @@ point's share of the Lagrangian (about 8 MB of C, compiled at -O1), summed into 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import casadi as ca
 import numpy as np
@@ -150,18 +151,20 @@ def bdc_index(n_joints: int, joint: int, phase: int) -> int:
 
 class PointFunctions:
     """The closed loop at one collocation point, the Jacobian of what the constraints use
-    of it, and the Hessian of its Lagrangian; each SX function is built on first use (the
-    Hessian is the large one, needed only with ``--hessian exact``).
+    of it, and the Hessian of its Lagrangian; each is built on first use (the Hessian is
+    the large one, needed only with ``--hessian exact``), generated to C and compiled if
+    ``compile_c`` (cached by hash), and kept: problems made by :meth:`GaitProblem.alike`
+    share them.
 
     ``point`` = ``collocation_point(x, t, c, r, push) → (ẋ, tracking integrand deg², power
     integrand W, squared distance of each joint from its reference deg²)``: c the scaled
     controller vector (decision-variable units, :func:`controller_scale`), r the reference
     coefficients (actuated joints × 2K+1), push the force on the push point (N).
 
-    ``jacobian()`` = ``collocation_point_jacobian(x, t, c, r, push) → ∂(ẋ, distance²)/∂(x,
+    ``jacobian`` = ``collocation_point_jacobian(x, t, c, r, push) → ∂(ẋ, distance²)/∂(x,
     c, vec r)``.
 
-    ``hessian()`` = ``collocation_point_hessian(x, t, c, r, push, λ, σ_track, σ_power, μ) →
+    ``hessian`` = ``collocation_point_hessian(x, t, c, r, push, λ, σ_track, σ_power, μ) →
     triu ∇²ℓ`` over (x, c, vec r), ℓ = λ·ẋ + σ_track·tracking + σ_power·power +
     μ·distance²: every term of the NLP's Lagrangian that is not linear, for one point. The
     point sees r only through ref = (q_ref, q̇_ref, q̈_ref) = T(t) vec r, so ℓ is
@@ -169,7 +172,8 @@ class PointFunctions:
     rule (T ref-Hessian Tᵀ)."""
 
     def __init__(self, model: GeneratedModel, data: FourierGait, harmonics: int,
-                 period: float):
+                 period: float, compile_c: bool = True):
+        self.compile_c = compile_c
         n, n_a = model.n_coordinates, len(model.actuated)
         x, t = ca.SX.sym("x", 2 * n), ca.SX.sym("t")
         c, r = ca.SX.sym("c", parameter_count(n_a)), ca.SX.sym("r", n_a, 2 * harmonics + 1)
@@ -189,15 +193,22 @@ class PointFunctions:
         self._inputs = [x, t, c, r, push]
         rate_r, tracking_r, power_r, own_r = ca.substitute(
             list(self._terms), [ref], [self._reference])
-        self.point = ca.Function("collocation_point", self._inputs,
-                                 [rate_r, tracking_r, power_r, own_r], {"cse": True})
+        self.symbolic_point = ca.Function("collocation_point", self._inputs,
+                                          [rate_r, tracking_r, power_r, own_r], {"cse": True})
         self._constrained = ca.vertcat(rate_r, own_r)
 
+    @cached_property
+    def point(self) -> ca.Function:
+        return compiled(self.symbolic_point) if self.compile_c else self.symbolic_point
+
+    @cached_property
     def jacobian(self) -> ca.Function:
-        return ca.Function("collocation_point_jacobian", self._inputs, [ca.jacobian(
+        jacobian = ca.Function("collocation_point_jacobian", self._inputs, [ca.jacobian(
             self._constrained, ca.vertcat(self._x, self._c, ca.vec(self._r)))],
             {"cse": True})
+        return compiled(jacobian, derivatives=False) if self.compile_c else jacobian
 
+    @cached_property
     def hessian(self) -> ca.Function:
         (rate, tracking, smooth_abs, own_squared), ref = self._terms, self._ref
         lam, mu = ca.SX.sym("lam", rate.numel()), ca.SX.sym("mu", own_squared.numel())
@@ -211,9 +222,11 @@ class PointFunctions:
                                [ca.mtimes(T.T, local[m:, :m]),
                                 ca.mtimes([T.T, local[m:, m:], T])]])
         hessian = ca.substitute(ca.triu(hessian), ref, self._reference)
-        return ca.Function("collocation_point_hessian",
-                           self._inputs + [lam, sigma_track, sigma_power, mu], [hessian],
-                           {"cse": True})
+        hessian = ca.Function("collocation_point_hessian",
+                              self._inputs + [lam, sigma_track, sigma_power, mu], [hessian],
+                              {"cse": True})
+        return (compiled(hessian, derivatives=False, optimization="-O1") if self.compile_c
+                else hessian)
 
 
 def scattered(shape: tuple[int, int], rows: np.ndarray, cols: np.ndarray, values) -> ca.MX:
@@ -260,7 +273,8 @@ class GaitProblem:
     def __init__(self, model: GeneratedModel, data: FourierGait, mesh: int = 50,
                  degree: int = 3, weights: Weights = Weights(), harmonics: int = 8,
                  period: float = 1.12, compile_c: bool = True,
-                 scenarios: tuple[PushScenario, ...] = ()):
+                 scenarios: tuple[PushScenario, ...] = (),
+                 point_functions: PointFunctions | None = None):
         self.model, self.data, self.mesh, self.degree = model, data, mesh, degree
         self.weights, self.harmonics, self.period = weights, harmonics, period
         self.compile_c = compile_c
@@ -274,9 +288,9 @@ class GaitProblem:
         self.scenario_times = [segment.times for segment in self.segments[1:]]
         self.layout = Layout(2 * n, parameter_count(n_a), (n_a, 2 * harmonics + 1),
                              tuple(segment.n_points for segment in self.segments))
-        self._point_functions = PointFunctions(model, data, harmonics, period)
-        point = self._point_functions.point
-        self.point = compiled(point) if compile_c else point
+        self._point_functions = point_functions or PointFunctions(model, data, harmonics,
+                                                                  period, compile_c)
+        self.point = self._point_functions.point
         self.outputs = closed_loop_functions(model, harmonics, period)["outputs"]
         self._hessian = self._jacobian = None
 
@@ -343,7 +357,7 @@ class GaitProblem:
         self.g_bounds = (np.concatenate(lower), np.concatenate(upper))
         return ca.vertcat(*blocks)
 
-    def _recovery_band(self, scenario: "PushScenario") -> np.ndarray:
+    def _recovery_band(self, scenario: PushScenario) -> np.ndarray:
         """How far from the nominal cycle each state may end a scenario: the scenario's
         band for coordinates (rad, m) and ten times it for speeds (per s)."""
         n = self.model.n_coordinates
@@ -360,9 +374,7 @@ class GaitProblem:
 
     def _assemble_jacobian(self) -> ca.Function:
         L, n_a = self.layout, self.n_joints
-        point_jacobian = self._point_functions.jacobian()
-        if self.compile_c:
-            point_jacobian = compiled(point_jacobian, derivatives=False)
+        point_jacobian = self._point_functions.jacobian
         z, p = self.nlp["x"], ca.MX.sym("p", 0)
         c, r = z[L.controller], ca.reshape(z[L.coefficients], *L.coefficient_shape)
         placeholders = ca.vertcat(*[ca.vec(P) for P in self._placeholders])
@@ -417,9 +429,7 @@ class GaitProblem:
 
     def _assemble_hessian(self) -> ca.Function:
         L, w = self.layout, self.weights
-        point_hessian = self._point_functions.hessian()
-        if self.compile_c:
-            point_hessian = compiled(point_hessian, derivatives=False, optimization="-O1")
+        point_hessian = self._point_functions.hessian
         z, p = self.nlp["x"], ca.MX.sym("p", 0)
         lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", self.nlp["g"].shape[0])
         c, r = z[L.controller], ca.reshape(z[L.coefficients], *L.coefficient_shape)
@@ -517,6 +527,15 @@ class GaitProblem:
         lo[L.controller], hi[L.controller] = c_lo / scale, c_hi / scale
         lo[L.coefficients], hi[L.coefficients] = -2.0, 2.0
         return lo, hi
+
+    def alike(self, mesh: int | None = None,
+              scenarios: tuple[PushScenario, ...] = ()) -> "GaitProblem":
+        """The same problem on another ``mesh`` (default: this one) and with other push
+        ``scenarios`` (default: none), sharing this one's compiled point functions."""
+        return GaitProblem(self.model, self.data, mesh=mesh or self.mesh, degree=self.degree,
+                           weights=self.weights, harmonics=self.harmonics,
+                           period=self.period, compile_c=self.compile_c,
+                           scenarios=scenarios, point_functions=self._point_functions)
 
     def hold_controller(self, c: np.ndarray, reference: FourierGait):
         """Fix the controller vector and the reference coefficients at these values (their

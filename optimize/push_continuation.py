@@ -28,12 +28,8 @@ def solve_with_pushes(nominal: GaitProblem, solution: Solution, forces=ROBUST_RA
     ``solve_options`` go to :func:`.solve.solve` (hessian, options, template)."""
     problem, stages = nominal, []
     for force in forces:
-        staged = GaitProblem(nominal.model, nominal.data, mesh=nominal.mesh,
-                             degree=nominal.degree, weights=nominal.weights,
-                             harmonics=nominal.harmonics, period=nominal.period,
-                             compile_c=nominal.compile_c,
-                             scenarios=(PushScenario(force=force, band=band),
-                                        PushScenario(force=-force, band=band)))
+        staged = nominal.alike(scenarios=(PushScenario(force=force, band=band),
+                                          PushScenario(force=-force, band=band)))
         c, reference = solution.controller.vector(), solution.controller.reference
         guess = staged.pack(solution.states, c, reference,
                             simulated_scenarios(staged, c, reference, solution.states))

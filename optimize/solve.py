@@ -59,7 +59,6 @@ class Solution:
     states: np.ndarray  # 2n × points
     times: np.ndarray  # s, the points
     controller: ControllerParameters
-    decision: np.ndarray  # the decision vector z at the end
     multipliers: tuple[np.ndarray, np.ndarray]  # Ipopt's (λ_g, λ_x) at the end
 
 
@@ -174,7 +173,7 @@ def solve(problem: GaitProblem, guess: np.ndarray, hessian: str = "limited-memor
         objective=float(result["f"]), tracking=tracking, energy=energy,
         constraint_violation=violation, states=states, times=problem.times,
         controller=controller_from_vector(problem, c, reference, states, template),
-        decision=z, multipliers=(np.array(result["lam_g"]).ravel(),
+        multipliers=(np.array(result["lam_g"]).ravel(),
                                  np.array(result["lam_x"]).ravel()))
 
 

@@ -32,7 +32,7 @@ def test_collocation_dynamics_are_the_simulations(model):
     data = load_fourier_csv()
     reference = load_fourier_csv(CONSISTENT_REFERENCE).select(model.actuated)
     functions = closed_loop_functions(model, 8, 1.12)
-    point = PointFunctions(model, data, 8, 1.12).point
+    point = PointFunctions(model, data, 8, 1.12, compile_c=False).point
     c = load_controller(BASELINE, tuple(model.actuated)).vector()
     r = reference.coefficients
     scaled = c / controller_scale(len(model.actuated))
