@@ -214,6 +214,89 @@ def floquet(model: GeneratedModel, x0, c, reference: FourierGait) -> Floquet:
     return _floquet_of(model, *one_cycle_map(model, reference)(x0, c, r))
 
 
+@dataclass(frozen=True)
+class MultiplierGradient:
+    """The largest Floquet multipliers of a period-1 orbit and how their moduli change with
+    the controller: ``gradients[i] = ∂|λ_i|/∂p`` with p = (controller vector c, the
+    reference coefficients r column by column), the orbit moving with p. A complex pair
+    counts once."""
+
+    moduli: np.ndarray  # |λ_i|, decreasing
+    gradients: np.ndarray  # (len(moduli), len(c) + r.size)
+
+
+class MultiplierSensitivity:
+    """∂|λ|/∂p of the Floquet multipliers (see :class:`MultiplierGradient`), from second
+    derivatives of the one-cycle map P (x, p) ↦ x(T), the RK4 integration above.
+
+    For a simple multiplier λ with right and left eigenvectors v, w of Φ = ∂P/∂x at the
+    orbit x*, dλ = wᵀ dΦ v / wᵀv, and Φ changes with p directly and through the orbit,
+    dx* = (I − Φ)⁻¹ ∂P/∂p dp. So one reverse sweep of the scalar Re wᵀ (∂P/∂x) v gives its
+    gradient in x and p (a second one Im of a complex pair), and one Jacobian ∂P/∂p the
+    orbit's motion. The graph is built once per reference harmonics and period (about
+    7 s) and evaluated for any c, r."""
+
+    def __init__(self, model: GeneratedModel, reference: FourierGait,
+                 step: float = DEFAULT_STEPS["continuous"]):
+        self.model = model
+        X0, c, r, push, end = _integration(model, reference, 1, step)
+        end = ca.substitute(end, push, ca.DM.zeros(3))
+        V, W = ca.MX.sym("V", end.numel(), 2), ca.MX.sym("W", end.numel(), 2)
+        curvature = ca.sum1(ca.sum2(W * ca.jtimes(end, X0, V)))  # Σ_k W_kᵀ (∂P/∂x) V_k
+        self._curvature = ca.Function(
+            "multiplier_curvature", [X0, c, r, V, W],
+            [ca.gradient(curvature, X0), ca.gradient(curvature, c), ca.gradient(curvature, r)])
+        self._parameter_jacobian = ca.Function(
+            "cycle_parameter_jacobian", [X0, c, r], [ca.jacobian(end, c), ca.jacobian(end, r)])
+
+    def __call__(self, orbit: PeriodicOrbit, c, r, lowest: float) -> MultiplierGradient:
+        """The multipliers of ``orbit`` (period 1, tracking coefficients r) whose modulus
+        is at least ``lowest``, and their gradients."""
+        if orbit.cycles != 1:
+            raise ValueError(f"multiplier gradients need a period-1 orbit, not {orbit.cycles}")
+        c, r = np.asarray(c, dtype=float), np.asarray(r, dtype=float)
+        x_star, monodromy = orbit.states[0], orbit.monodromies[0]
+        keep = _without_tx(self.model, len(x_star))
+        values, right = np.linalg.eig(monodromy)
+        left_values, left = np.linalg.eig(monodromy.T)
+        jacobian_c, jacobian_r = (np.array(j) for j in self._parameter_jacobian(x_star, c, r))
+        orbit_motion = np.linalg.solve(np.eye(len(keep)) - monodromy,
+                                       np.hstack([jacobian_c, jacobian_r])[keep])
+        moduli, gradients, seen = [], [], []
+        for k in np.argsort(-np.abs(values)):
+            if np.abs(values[k]) < lowest:
+                break
+            if any(abs(values[k] - np.conj(s)) < 1e-9 for s in seen):
+                continue  # the other of a complex pair
+            seen.append(values[k])
+            v = right[:, k]
+            w = left[:, np.argmin(np.abs(left_values - values[k]))]
+            # wᵀ dΦ v: real part Σ (w_re, v_re), (−w_im, v_im), imaginary part (w_re, v_im),
+            # (w_im, v_re); a real λ has no imaginary part
+            parts = [((v.real, v.imag), (w.real, -w.imag), 1.0)]
+            if np.iscomplex(values[k]):
+                parts.append(((v.imag, v.real), (w.real, w.imag), 1j))
+            d_x, d_p = np.zeros(len(keep), complex), np.zeros(len(c) + r.size, complex)
+            for v_parts, w_parts, factor in parts:
+                V = np.column_stack([self._full(u, keep) for u in v_parts])
+                W = np.column_stack([self._full(u, keep) for u in w_parts])
+                g_x, g_c, g_r = (np.array(g).ravel(order="F")
+                                 for g in self._curvature(x_star, c, r, V, W))
+                d_x += factor * g_x[keep]
+                d_p += factor * np.r_[g_c, g_r]
+            d_value = (d_p + d_x @ orbit_motion) / (w @ v)
+            moduli.append(np.abs(values[k]))
+            gradients.append(np.real(np.conj(values[k]) * d_value) / np.abs(values[k]))
+        return MultiplierGradient(np.array(moduli), np.array(gradients).reshape(len(moduli), -1))
+
+    @staticmethod
+    def _full(reduced: np.ndarray, keep: list[int]) -> np.ndarray:
+        """A vector over all states from one without pelvis tx (tx = 0)."""
+        full = np.zeros(len(keep) + 1)
+        full[keep] = reduced
+        return full
+
+
 # Gait indicators of the gait sensitivity norm: pelvis tilt and forward pelvis speed at
 # each cycle boundary, the two quantities the paper's recovery watches (the fall test is
 # on the tilt). Scaled so that 1° of tilt and 10 cm/s of speed (about 10 % of walking

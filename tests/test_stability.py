@@ -1,5 +1,6 @@
 """Floquet multipliers: the differentiable one-cycle map equals the compiled simulation,
-and its monodromy matrix (CasADi sensitivities) equals finite differences of it."""
+its monodromy matrix (CasADi sensitivities) equals finite differences of it, and so do the
+multipliers' gradients in the controller and the reference."""
 
 from __future__ import annotations
 
@@ -7,10 +8,11 @@ import numpy as np
 import pytest
 
 from biogait.controller.parameters import BASELINE, controller_path, load_controller
-from biogait.controller.reference import CONSISTENT_REFERENCE, load_fourier_csv
+from biogait.controller.reference import CONSISTENT_REFERENCE, FourierGait, load_fourier_csv
 from biogait.controller.simulation import ClosedLoop, Push, reference_state
-from biogait.controller.stability import (PushSensitivity, floquet, gait_sensitivity_norm,
-                                          orbit_of_period, periodic_orbit)
+from biogait.controller.stability import (MultiplierSensitivity, PushSensitivity, floquet,
+                                          gait_sensitivity_norm, orbit_of_period,
+                                          periodic_orbit)
 
 
 def test_monodromy_matches_finite_differences_of_the_simulation(model):
@@ -132,3 +134,34 @@ def test_newton_on_the_two_cycle_map_squares_the_multipliers(model, baseline_orb
     np.testing.assert_allclose(np.sort(np.abs(doubled.multipliers)),
                                np.sort(np.abs(orbit.multipliers) ** 2), atol=1e-8)
     assert doubled.largest_per_cycle == pytest.approx(np.abs(orbit.multipliers[0]), rel=1e-8)
+
+
+def test_multiplier_gradient_matches_finite_differences(model):
+    """∂|λ|/∂p (second derivatives of the one-cycle map, the orbit moving with p) against
+    central differences of the largest |λ| of orbits found by Newton, on the shipped
+    optimum (a complex pair): a step along the gradient's controller part, and one along
+    its reference part, each predicted to change |λ| by 1e-3."""
+    controller = load_controller(controller_path("optimized"), tuple(model.actuated))
+    reference = controller.reference.select(model.actuated)
+    c = controller.vector()
+    orbit = orbit_of_period(model, controller.start_state(model.coordinates), c, reference, 1)
+    assert orbit.residual < 1e-9 and np.iscomplex(orbit.multipliers[0])
+    result = MultiplierSensitivity(model, reference)(orbit, c, reference.coefficients,
+                                                     lowest=0.3)
+    assert len(result.moduli) == 1  # the pair counted once; the next |λ| is below 0.3
+    np.testing.assert_allclose(result.moduli[0], np.abs(orbit.multipliers[0]), rtol=1e-12)
+
+    def largest(step):
+        moved = FourierGait(reference.coordinates, reference.coefficients
+                            + step[len(c):].reshape(reference.coefficients.shape, order="F"),
+                            reference.period)
+        found = orbit_of_period(model, orbit.states[0], c + step[:len(c)], moved, 1,
+                                tolerance=1e-12)
+        return np.abs(found.multipliers[0])
+
+    for part in (slice(0, len(c)), slice(len(c), None)):
+        direction = np.zeros_like(result.gradients[0])
+        direction[part] = result.gradients[0][part]
+        step = 1e-3 * direction / (direction @ direction)
+        change = (largest(step) - largest(-step)) / 2
+        assert change == pytest.approx(1e-3, rel=0.01)
