@@ -80,6 +80,26 @@ class PushScenario:
 
 
 @dataclass(frozen=True)
+class ParameterCuts:
+    """Linear constraints on the controller and the reference, ``rows`` (p − ``at``) ≤
+    ``upper``, with p = (controller vector c, reference coefficients r column by column):
+    the order of :class:`~biogait.controller.stability.MultiplierGradient`."""
+
+    rows: np.ndarray  # (m, len(c) + r.size)
+    at: np.ndarray  # (len(c) + r.size,)
+    upper: np.ndarray  # (m,)
+
+
+# A box around a controller and reference per unit radius (:meth:`GaitProblem.confine`):
+# gains relative to their value (at least CONFINE_GAIN_FLOOR s⁻² or s⁻¹), the tilt set
+# point and the reference coefficients in rad, the BDCs absolute.
+CONFINE_GAIN_FLOOR = 50.0
+CONFINE_TILT = 0.005
+CONFINE_BDC = 0.5
+CONFINE_COEFFICIENT = 0.05
+
+
+@dataclass(frozen=True)
 class Segment:
     """One collocated trajectory, the nominal cycle or a push scenario, on a Radau mesh."""
 
@@ -274,8 +294,10 @@ class GaitProblem:
                  degree: int = 3, weights: Weights = Weights(), harmonics: int = 8,
                  period: float = 1.12, compile_c: bool = True,
                  scenarios: tuple[PushScenario, ...] = (),
-                 point_functions: PointFunctions | None = None):
+                 point_functions: PointFunctions | None = None,
+                 cuts: ParameterCuts | None = None):
         self.model, self.data, self.mesh, self.degree = model, data, mesh, degree
+        self.cuts = cuts
         self.weights, self.harmonics, self.period = weights, harmonics, period
         self.compile_c = compile_c
         n, n_a = model.n_coordinates, len(model.actuated)
@@ -353,6 +375,10 @@ class GaitProblem:
         add("own", ca.mtimes(own, self.segments[0].quadrature), -np.inf,
             REFERENCE_RMS_LIMIT ** 2)
         add("held", self._held_bounds(c), -np.inf)
+        if self.cuts is not None:
+            p = ca.vertcat(c, z[L.coefficients])
+            add("cuts", ca.mtimes(ca.DM(self.cuts.rows), p - ca.DM(self.cuts.at)), -np.inf,
+                self.cuts.upper)
         self.rows = rows
         self.g_bounds = (np.concatenate(lower), np.concatenate(upper))
         return ca.vertcat(*blocks)
@@ -528,24 +554,40 @@ class GaitProblem:
         lo[L.coefficients], hi[L.coefficients] = -2.0, 2.0
         return lo, hi
 
-    def alike(self, mesh: int | None = None,
-              scenarios: tuple[PushScenario, ...] = ()) -> "GaitProblem":
-        """The same problem on another ``mesh`` (default: this one) and with other push
-        ``scenarios`` (default: none), sharing this one's compiled point functions."""
+    def alike(self, mesh: int | None = None, scenarios: tuple[PushScenario, ...] = (),
+              cuts: ParameterCuts | None = None) -> "GaitProblem":
+        """The same problem on another ``mesh`` (default: this one), with other push
+        ``scenarios`` and ``cuts`` (default: none), sharing this one's compiled point
+        functions."""
         return GaitProblem(self.model, self.data, mesh=mesh or self.mesh, degree=self.degree,
                            weights=self.weights, harmonics=self.harmonics,
                            period=self.period, compile_c=self.compile_c,
-                           scenarios=scenarios, point_functions=self._point_functions)
+                           scenarios=scenarios, point_functions=self._point_functions,
+                           cuts=cuts)
+
+    def confine(self, c: np.ndarray, reference: FourierGait, radius: float):
+        """Narrow the bounds of the controller vector and the reference coefficients to a
+        box around these values, ``radius`` times the CONFINE_* widths (a trust region;
+        radius 0 fixes them)."""
+        L, n_a = self.layout, self.n_joints
+        width = np.r_[radius * np.maximum(np.abs(c[:2 * n_a + 2]), CONFINE_GAIN_FLOOR),
+                      radius * CONFINE_TILT, np.full(len(c) - 2 * n_a - 3, radius * CONFINE_BDC)]
+        centre = self.pack(np.zeros((L.n_state, L.n_points)), c, reference)
+        shared = slice(L.controller.start, L.coefficients.stop)
+        width = np.r_[width / controller_scale(n_a),
+                      np.full(L.coefficients.stop - L.coefficients.start,
+                              radius * CONFINE_COEFFICIENT)]
+        self.lbx[shared] = np.minimum(np.maximum(self.lbx[shared], centre[shared] - width),
+                                      centre[shared])
+        self.ubx[shared] = np.maximum(np.minimum(self.ubx[shared], centre[shared] + width),
+                                      centre[shared])
 
     def hold_controller(self, c: np.ndarray, reference: FourierGait):
         """Fix the controller vector and the reference coefficients at these values (their
         bounds closed) and lift the bound on each joint's distance from its reference: the
         NLP becomes the periodic boundary-value problem of that one controller. The BDC
         sums, constant now, are no longer constraints."""
-        L = self.layout
-        fixed = self.pack(np.zeros((L.n_state, L.n_points)), c, reference)
-        for block in (L.controller, L.coefficients):
-            self.lbx[block] = self.ubx[block] = fixed[block]
+        self.confine(c, reference, 0.0)
         self.g_bounds[1][self.rows["own"]] = np.inf
         self.g_bounds[0][self.rows["bdc sums"]] = -np.inf
         self.g_bounds[1][self.rows["bdc sums"]] = np.inf

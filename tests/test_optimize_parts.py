@@ -11,8 +11,8 @@ from biogait.controller.parameters import (BASELINE, ControllerFileError, load_c
 from biogait.controller.reference import CONSISTENT_REFERENCE, load_fourier_csv
 from biogait.controller.simulation import closed_loop_functions
 from biogait.optimize.collocation import radau
-from biogait.optimize.problem import (GaitProblem, PointFunctions, PushScenario, Weights,
-                                      controller_scale)
+from biogait.optimize.problem import (GaitProblem, ParameterCuts, PointFunctions,
+                                      PushScenario, Weights, controller_scale)
 from biogait.optimize.weights import load_weights
 from conftest import random_states
 
@@ -51,16 +51,19 @@ def test_collocation_dynamics_are_the_simulations(model):
 def test_assembled_derivatives_are_casadis(model):
     """The hand-assembled ``jac_g`` and ``hess_lag`` (point derivatives mapped and
     scattered) equal CasADi's Jacobian of g and Hessian of the whole Lagrangian, on a
-    small mesh with a push scenario, at a random point with random multipliers."""
+    small mesh with a push scenario and two parameter cuts, at a random point with random
+    multipliers."""
     import casadi as ca
 
+    n_p = len(controller_scale(len(model.actuated))) + 6 * 17
+    rng = np.random.default_rng(0)
+    cuts = ParameterCuts(rng.normal(size=(2, n_p)), rng.normal(size=n_p), np.zeros(2))
     problem = GaitProblem(model, load_fourier_csv(), mesh=4, compile_c=False,
-                          scenarios=(PushScenario(cycles=1),))
+                          scenarios=(PushScenario(cycles=1),), cuts=cuts)
     z, g = problem.nlp["x"], problem.nlp["g"]
     lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", g.shape[0])
     whole = ca.Function("whole", [z, lam_f, lam_g], [ca.jacobian(g, z), ca.triu(ca.hessian(
         lam_f * problem.nlp["f"] + ca.dot(lam_g, g), z)[0])])
-    rng = np.random.default_rng(0)
     point = 0.1 * rng.normal(size=problem.layout.size)
     c = load_controller(BASELINE, tuple(model.actuated)).vector()
     point[problem.layout.controller] = c / controller_scale(len(model.actuated))
@@ -97,6 +100,49 @@ def test_push_scenario_ends_within_its_band(model):
         np.testing.assert_array_equal(banded.g_bounds[bound][others],
                                       exact.g_bounds[bound][others])
     assert np.isinf(exact.g_bounds[0][exact.rows["own"]]).all()
+
+
+def test_parameter_cuts_and_the_trust_region(model):
+    """A cut's rows are rows · (p − at) ≤ upper with p = (controller vector, reference
+    coefficients column by column); confine boxes the controller and the reference around
+    a point (gains relative, at least the floor) inside the paper's bounds, and radius 0
+    fixes them."""
+    import casadi as ca
+
+    from biogait.optimize.problem import CONFINE_BDC, CONFINE_COEFFICIENT, CONFINE_GAIN_FLOOR
+
+    data = load_fourier_csv()
+    controller = load_controller(BASELINE, tuple(model.actuated))
+    c, reference = controller.vector(), load_fourier_csv(CONSISTENT_REFERENCE)
+    r = reference.select(model.actuated).coefficients
+    n_p, rng = len(c) + r.size, np.random.default_rng(1)
+    cuts = ParameterCuts(rng.normal(size=(3, n_p)), rng.normal(size=n_p), np.arange(3.0))
+    problem = GaitProblem(model, data, mesh=4, compile_c=False, cuts=cuts)
+    states = rng.normal(size=(problem.layout.n_state, problem.layout.n_points))
+    z = problem.pack(states, c, reference)
+    g = np.array(ca.Function("g", [problem.nlp["x"]], [problem.nlp["g"]])(z)).ravel()
+    rows = problem.rows["cuts"]
+    np.testing.assert_allclose(g[rows], cuts.rows @ (np.r_[c, r.ravel(order="F")] - cuts.at),
+                               rtol=1e-12)
+    np.testing.assert_array_equal(problem.g_bounds[1][rows], cuts.upper)
+    assert np.isinf(problem.g_bounds[0][rows]).all()
+
+    wide = GaitProblem(model, data, mesh=4, compile_c=False)
+    wide.confine(c, reference, 0.1)
+    L, n_a = wide.layout, len(model.actuated)
+    low, high = wide.unpack(wide.lbx)[1:], wide.unpack(wide.ubx)[1:]
+    gains = slice(0, 2 * n_a + 2)
+    np.testing.assert_allclose(high[0][gains] - c[gains], np.minimum(
+        0.1 * np.maximum(c[gains], CONFINE_GAIN_FLOOR), 1e4 - c[gains]), rtol=1e-12)
+    assert np.all(low[0][gains] >= 0)
+    bdc = slice(2 * n_a + 3, None)
+    assert np.all(high[0][bdc] - low[0][bdc] <= 2 * 0.1 * CONFINE_BDC + 1e-12)
+    np.testing.assert_allclose(high[1].coefficients - r, 0.1 * CONFINE_COEFFICIENT, rtol=1e-9)
+    held = GaitProblem(model, data, mesh=4, compile_c=False)
+    held.confine(c, reference, 0.0)
+    shared = slice(L.controller.start, L.coefficients.stop)
+    np.testing.assert_array_equal(held.lbx[shared], held.ubx[shared])
+    np.testing.assert_allclose(held.lbx[shared], z[shared])
 
 
 def test_controller_file_round_trip_with_reference_and_state(model, tmp_path):
