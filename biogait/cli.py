@@ -486,6 +486,7 @@ def _outcome(push: dict) -> str:
 
 GUESSES = ("default", "halved", "uniform")
 HESSIANS = ("limited-memory", "exact")  # optimize/solve.py: HESSIANS
+STABLE_TARGET = 0.8  # optimize/stabilize.py: STABLE_TARGET
 SHIPPED_CONTROLLERS = "baseline, optimized, robust"  # controller/parameters.py: SHIPPED
 
 
@@ -519,12 +520,16 @@ def cmd_optimize(args) -> int:
     from .optimize.problem import GaitProblem
     from .optimize.push_continuation import ROBUST_RAMP, solve_with_pushes
     from .optimize.solve import check_options, solve
+    from .optimize.stabilize import stabilize
+    from dataclasses import asdict, replace
     from .optimize.weights import DEFAULT_WEIGHTS, load_weights
 
     if args.mesh < 4:
         raise UsageError(f"--mesh = {args.mesh}: at least 4 intervals")
     if args.max_iter < 1:
         raise UsageError(f"--max-iter = {args.max_iter}: must be positive")
+    if not 0 < args.stable_target:
+        raise UsageError(f"--stable-target = {args.stable_target}: must be positive")
     options = ipopt_options(args.ipopt)
     complaint = check_options(options)
     if complaint:
@@ -568,6 +573,13 @@ def cmd_optimize(args) -> int:
               f"scenarios of ±{', '.join(f'{f:g}' for f in ROBUST_RAMP)} N in turn")
         problem, solution, stages = solve_with_pushes(
             problem, solution, hessian=args.hessian, options=options, template=start_params)
+    steps = []
+    if args.stabilize and solution.success:
+        print(f"J = {solution.objective:.5g}; stabilizing the simulation's orbit (largest "
+              f"|multiplier| to {args.stable_target:g})")
+        problem, solution, steps = stabilize(problem, solution, args.stable_target,
+                                             hessian=args.hessian, options=options,
+                                             template=start_params, print_level=0)
     if not solution.success:
         print(f"biogait: optimize failed: Ipopt {solution.status} after "
               f"{solution.iterations} iterations; {args.out} left untouched", file=sys.stderr)
@@ -586,6 +598,7 @@ def cmd_optimize(args) -> int:
         "weights": vars(weights), "mesh": args.mesh, "degree": problem.degree,
         "hessian": args.hessian, "guess": args.guess,
         "scenarios": [vars(s) for s in problem.scenarios], "push_stages": stages,
+        "stabilize_steps": [asdict(step) for step in steps],
         "mean_speed": float(solution.states[model.coordinates.index("pelvis_tx"), -1]
                             / data.period),
         "collocated_rmse_deg": dict(zip(joints, np.sqrt(np.mean(collocated ** 2, axis=1))
@@ -596,7 +609,6 @@ def cmd_optimize(args) -> int:
     }
     # the simulation's own periodic orbit next to the collocated cycle: the collocation's
     # discretization error (largest at the impacts) leaves its start a little off it
-    from dataclasses import replace
 
     from .controller.stability import periodic_orbit
 
@@ -899,6 +911,13 @@ def build_parser() -> argparse.ArgumentParser:
                    "scenarios of +-F N at 1.5 s for 0.2 s, back near the cycle 2 cycles later, "
                    "sharing its controller and reference; F grows 10, 30, 60, 100, 150 N, "
                    "each stage warm-started from the last (optimize/push_continuation.py)")
+    p.add_argument("--stabilize", action="store_true", help="then cut the simulation's "
+                   "largest Floquet multiplier down to --stable-target by linear constraints "
+                   "on the controller and reference, one re-solve per step "
+                   "(optimize/stabilize.py)")
+    p.add_argument("--stable-target", type=float, default=STABLE_TARGET, metavar="LAMBDA",
+                   help=f"largest |multiplier| --stabilize asks for (default {STABLE_TARGET}; "
+                   "below 1 is stable)")
     p.add_argument("--max-iter", type=int, default=3000)
     p.add_argument("--ipopt", action="append", default=[], metavar="NAME=VALUE",
                    help="an Ipopt option, e.g. --ipopt mu_strategy=monotone (repeatable; "

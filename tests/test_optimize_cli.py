@@ -56,9 +56,10 @@ def test_a_simulated_cycle_nearly_satisfies_the_collocation(model, problem):
 
 def test_cli_choices_are_the_solvers():
     from biogait import cli
-    from biogait.optimize import solve
+    from biogait.optimize import solve, stabilize
 
     assert cli.HESSIANS == solve.HESSIANS
+    assert cli.STABLE_TARGET == stabilize.STABLE_TARGET
     assert cli.ipopt_options(["mu_init=1e-4", "max_iter=5", "mu_strategy=monotone"]) == {
         "ipopt.mu_init": 1e-4, "ipopt.max_iter": 5, "ipopt.mu_strategy": "monotone"}
     with pytest.raises(cli.UsageError, match="--ipopt 'mu_init': expected NAME=VALUE"):

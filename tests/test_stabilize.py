@@ -1,0 +1,47 @@
+"""`optimize --stabilize`: a cut step lowers the simulation's largest Floquet multiplier,
+and its optimum satisfies the cut."""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from biogait.controller.parameters import controller_path, load_controller
+from biogait.controller.reference import load_fourier_csv
+from biogait.controller.simulation import ClosedLoop
+from biogait.controller.stability import orbit_of_period
+from biogait.optimize import stabilize as stabilize_module
+from biogait.optimize.problem import GaitProblem
+from biogait.optimize.solve import solve
+
+
+def test_a_cut_step_lowers_the_largest_multiplier(model, monkeypatch):
+    """From the shipped optimum's collocated cycle (its controller held), one step asking
+    for a largest |λ| of 0.5 (the orbit's is 0.61): the step is kept, the simulation's
+    largest multiplier falls, and the cut NLP's rows hold at its optimum."""
+    shipped = load_controller(controller_path("optimized"), tuple(model.actuated))
+    c, reference = shipped.vector(), shipped.reference
+    start = shipped.start_state(model.coordinates)
+    loop = ClosedLoop(model, reference.harmonics, reference.period, mode="continuous")
+    walk = loop.run(start, reference.period + 0.002, c, reference, model.default_parameters)
+    held = GaitProblem(model, load_fourier_csv(), mesh=50)
+    held.hold_controller(c, reference)
+    states = np.array([np.interp(held.times, walk["t"], row) for row in walk["x"]])
+    cycle = solve(held, held.pack(states, c, reference), print_level=0, template=shipped)
+    before = np.abs(orbit_of_period(model, start, c, reference, 1).multipliers[0])
+
+    monkeypatch.setattr(stabilize_module, "MAX_STEPS", 1)
+    problem, solution, steps = stabilize_module.stabilize(
+        held, cycle, target=0.5, progress=lambda line: None, print_level=0,
+        template=shipped)
+    assert len(steps) == 1
+    step = steps[0]
+    assert abs(step.before - before) < 1e-6 and step.goal == max(0.5 * 0.95, 0.75 * before)
+    assert step.kept and step.after < step.before and solution.success
+    after = orbit_of_period(model, solution.states[:, 0], solution.controller.vector(),
+                            solution.controller.reference, 1)
+    assert abs(np.abs(after.multipliers[0]) - step.after) < 1e-6
+    z = problem.pack(solution.states, solution.controller.vector(),
+                     solution.controller.reference)
+    g = np.array(ca.Function("g", [problem.nlp["x"]], [problem.nlp["g"]])(z)).ravel()
+    assert np.all(g[problem.rows["cuts"]] <= problem.g_bounds[1][problem.rows["cuts"]] + 1e-6)
