@@ -112,6 +112,39 @@ def closed_loop_functions(model: GeneratedModel, harmonics: int, period: float,
     }
 
 
+def control_update(model: GeneratedModel, harmonics: int, period: float, mode: str,
+                   step: float, substeps: int, balance_sign: float = BALANCE_SIGN) -> ca.Function:
+    """One control period of the closed loop, ``substeps`` RK4 steps of ``step`` s, as an
+    MX function (calling the SX functions of :func:`closed_loop_functions`):
+    (x, t, c, r, p, push) ↦ (x at t + substeps·step, τ, f, P_u, phase weights at t).
+    ``mode`` "held": the torques computed at t are held over the period (the paper's
+    controller); "continuous": the control law is evaluated at every RK4 stage."""
+    n, n_a = model.n_coordinates, len(model.actuated)
+    functions = closed_loop_functions(model, harmonics, period, balance_sign)
+    rate_held, rate_continuous = functions["rate_held"], functions["rate_continuous"]
+    X, T = ca.MX.sym("x", 2 * n), ca.MX.sym("t")
+    C, R = ca.MX.sym("c", parameter_count(n_a)), ca.MX.sym("r", n_a, 2 * harmonics + 1)
+    P, PUSH = ca.MX.sym("p", len(model.parameter_names)), ca.MX.sym("push", 3)
+    tau_now, f_now, pu_now, w_now = functions["outputs"](X, T, C, R, P, PUSH)
+    h = step
+    if mode == "held":
+        def rate(state, time):
+            return rate_held(state, time, tau_now, P, PUSH)
+    else:
+        def rate(state, time):
+            return rate_continuous(state, time, C, R, P, PUSH)
+    state = X
+    for s in range(substeps):
+        time = T + s * h
+        k1 = rate(state, time)
+        k2 = rate(state + h / 2 * k1, time + h / 2)
+        k3 = rate(state + h / 2 * k2, time + h / 2)
+        k4 = rate(state + h * k3, time + h)
+        state = state + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return ca.Function("control_period", [X, T, C, R, P, PUSH],
+                       [state, tau_now, f_now, pu_now, w_now])
+
+
 class ClosedLoop:
     """The compiled closed loop for one model, reference form and integrator setting."""
 
@@ -129,36 +162,9 @@ class ClosedLoop:
         self.harmonics, self.period = harmonics, period
         self.step, self.control_period, self.substeps = step, control_period, substeps
         self.updates_per_chunk = updates_per_chunk
-        n, n_a = model.n_coordinates, len(model.actuated)
-        self.n_controller = parameter_count(n_a)
-
-        functions = closed_loop_functions(model, harmonics, period, balance_sign)
-        rate_held, rate_continuous = functions["rate_held"], functions["rate_continuous"]
-        outputs = functions["outputs"]
-        n_params = len(model.parameter_names)
-
-        # one control period: `substeps` RK4 steps (MX graph calling the SX functions)
-        X, T = ca.MX.sym("x", 2 * n), ca.MX.sym("t")
-        C, R = ca.MX.sym("c", self.n_controller), ca.MX.sym("r", n_a, 2 * harmonics + 1)
-        P, PUSH = ca.MX.sym("p", n_params), ca.MX.sym("push", 3)
-        tau_now, f_now, pu_now, w_now = outputs(X, T, C, R, P, PUSH)
-        h = step
-        if mode == "held":
-            def rate(state, time):
-                return rate_held(state, time, tau_now, P, PUSH)
-        else:
-            def rate(state, time):
-                return rate_continuous(state, time, C, R, P, PUSH)
-        state = X
-        for s in range(substeps):
-            time = T + s * h
-            k1 = rate(state, time)
-            k2 = rate(state + h / 2 * k1, time + h / 2)
-            k3 = rate(state + h / 2 * k2, time + h / 2)
-            k4 = rate(state + h * k3, time + h)
-            state = state + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        period_fn = ca.Function("control_period", [X, T, C, R, P, PUSH],
-                                [state, tau_now, f_now, pu_now, w_now])
+        self.n_controller = parameter_count(len(model.actuated))
+        period_fn = control_update(model, harmonics, period, mode, step, substeps,
+                                   balance_sign)
         chunk = period_fn.mapaccum("chunk", updates_per_chunk, [0], [0])
         self._chunk = _compiled(chunk, f"biogait_chunk_{mode}")
 

@@ -1,11 +1,13 @@
 """Orbital stability of a periodic gait: Floquet multipliers of the one-cycle map.
 
-The closed loop in continuous mode is periodic in time with the reference's period T, so
-the stroboscopic map P: x(0) ↦ x(T) has the periodic gait as a fixed point (pelvis tx
-aside, which only advances). Its Jacobian, the monodromy matrix Φ = ∂x(T)/∂x(0), comes
-from CasADi's forward sensitivities of the same RK4 integration the simulation runs
-(1 ms steps of ``rate_continuous``); the row and column of pelvis tx are removed (tx does
-not enter the dynamics: a neutral direction with multiplier 1). The eigenvalues of the
+The closed loop is periodic in time with the reference's period T, so the stroboscopic
+map P: x(0) ↦ x(T) has the periodic gait as a fixed point (pelvis tx aside, which only
+advances). Its Jacobian, the monodromy matrix Φ = ∂x(T)/∂x(0), comes from CasADi's
+forward sensitivities of the same control periods the simulation runs, in either of its
+modes (continuous: RK4 at 1 ms with the control law at every stage, the default; held:
+torques held for 1 ms over 0.2 ms RK4 steps, five times the work); the row and column of
+pelvis tx are removed (tx does not enter the dynamics: a neutral direction with
+multiplier 1). The eigenvalues of the
 rest are the Floquet multipliers: the gait is locally stable if all |λ| < 1, and a small
 perturbation shrinks by about max |λ| per cycle.
 
@@ -28,7 +30,7 @@ import numpy as np
 
 from ..model import GeneratedModel
 from .reference import FourierGait
-from .simulation import DEFAULT_STEPS, closed_loop_functions
+from .simulation import DEFAULT_STEPS, control_update
 
 
 @dataclass(frozen=True)
@@ -42,52 +44,53 @@ class Floquet:
         return bool(np.abs(self.multipliers[0]) < 1)
 
 
-def _integration(model: GeneratedModel, reference: FourierGait, cycles: int, step: float):
-    """Symbols (x0, c, r, push) and x(cycles·T): RK4 in continuous mode from t = 0 (an MX
-    graph of the SX rate function; differentiable)."""
-    functions = closed_loop_functions(model, reference.harmonics, reference.period)
-    rate = functions["rate_continuous"]
+CONTROL_PERIOD = 1e-3  # s, the controller's update in held mode (the simulation's default)
+
+
+def _integration(model: GeneratedModel, reference: FourierGait, cycles: int, mode: str):
+    """Symbols (x0, c, r, push) and x(cycles·T) from t = 0: the simulation's own control
+    periods (:func:`~.simulation.control_update`, RK4 at DEFAULT_STEPS[mode]) in ``mode``,
+    mapped over the cycles (an MX graph; differentiable)."""
+    step = DEFAULT_STEPS[mode]
+    substeps = round(CONTROL_PERIOD / step)
+    update = control_update(model, reference.harmonics, reference.period, mode, step,
+                            substeps)
     n, n_a = model.n_coordinates, len(model.actuated)
-    x, t = ca.MX.sym("x", 2 * n), ca.MX.sym("t")
-    c = ca.MX.sym("c", rate.size1_in(2))
+    c = ca.MX.sym("c", update.size1_in(2))
     r = ca.MX.sym("r", n_a, 2 * reference.harmonics + 1)
     push = ca.MX.sym("push", 3)
-    p, h = model.default_parameters, step
-    k1 = rate(x, t, c, r, p, push)
-    k2 = rate(x + h / 2 * k1, t + h / 2, c, r, p, push)
-    k3 = rate(x + h / 2 * k2, t + h / 2, c, r, p, push)
-    k4 = rate(x + h * k3, t + h, c, r, p, push)
-    rk4 = ca.Function("rk4", [x, t, c, r, push], [x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)])
-    steps = round(cycles * reference.period / step)
-    integrate = rk4.mapaccum("cycles", steps, [0], [0])
+    x, t = ca.MX.sym("x", 2 * n), ca.MX.sym("t")
+    period_end = ca.Function("period_end", [x, t, c, r, push],
+                             [update(x, t, c, r, model.default_parameters, push)[0]])
+    updates = round(cycles * reference.period / CONTROL_PERIOD)
+    integrate = period_end.mapaccum("cycles", updates, [0], [0])
     X0 = ca.MX.sym("x0", 2 * n)
-    states = integrate(X0, ca.DM(step * np.arange(steps)).T, c, r, push)
+    states = integrate(X0, ca.DM(CONTROL_PERIOD * np.arange(updates)).T, c, r, push)
     return X0, c, r, push, states[:, -1]
 
 
 def one_cycle_maps(model: GeneratedModel, reference: FourierGait,
-                   step: float = DEFAULT_STEPS["continuous"]) -> tuple[ca.Function, ca.Function]:
+                   mode: str = "continuous") -> tuple[ca.Function, ca.Function]:
     """Two functions of one graph, without a push: x(0), c, r ↦ x(T), and x(0), c, r ↦
     x(T), ∂x(T)/∂x(0) (see the module docstring). The first is about 40× cheaper: use it
     where the Jacobian is not needed."""
-    X0, c, r, push, end = _integration(model, reference, 1, step)
+    X0, c, r, push, end = _integration(model, reference, 1, mode)
     end = ca.substitute(end, push, ca.DM.zeros(3))
     return (ca.Function("cycle_end", [X0, c, r], [end]),
             ca.Function("one_cycle", [X0, c, r], [end, ca.jacobian(end, X0)]))
 
 
 def one_cycle_map(model: GeneratedModel, reference: FourierGait,
-                  step: float = DEFAULT_STEPS["continuous"]) -> ca.Function:
+                  mode: str = "continuous") -> ca.Function:
     """x(0), c, r ↦ x(T), ∂x(T)/∂x(0) without a push."""
-    return one_cycle_maps(model, reference, step)[1]
+    return one_cycle_maps(model, reference, mode)[1]
 
 
-def push_map(model: GeneratedModel, reference: FourierGait, cycles: int,
-             step: float = DEFAULT_STEPS["continuous"]) -> ca.Function:
+def push_map(model: GeneratedModel, reference: FourierGait, cycles: int) -> ca.Function:
     """x(0), c, r, onset (s), duration (s) ↦ ∂x(cycles·T)/∂F: how a horizontal push of
     F newtons on the push point, from ``onset`` for ``duration``, moves the state
     ``cycles`` periods later (at F = 0)."""
-    X0, c, r, push, end = _integration(model, reference, cycles, step)
+    X0, c, r, push, end = _integration(model, reference, cycles, "continuous")
     force, onset, duration = ca.MX.sym("force"), ca.MX.sym("onset"), ca.MX.sym("duration")
     end = ca.substitute(end, push, ca.vertcat(force, onset, onset + duration))
     sensitivity = ca.substitute(ca.jacobian(end, force), force, 0)
@@ -164,11 +167,12 @@ def _newton(model, cycle, x0, c, r, period: int, tolerance: float, max_iteration
 
 
 def orbit_of_period(model: GeneratedModel, x0, c, reference: FourierGait, period: int,
-                    tolerance: float = 1e-10, max_iterations: int = 12) -> PeriodicOrbit | None:
+                    tolerance: float = 1e-10, max_iterations: int = 12,
+                    mode: str = "continuous") -> PeriodicOrbit | None:
     """Newton on the ``period``-cycle map from x0 alone (no settling); None if a step goes
     non-finite. (A period-1 orbit is a period-k orbit too, with multipliers λᵏ.)"""
     r = reference.select(model.actuated).coefficients
-    return _newton(model, one_cycle_map(model, reference), x0, c, r, period, tolerance,
+    return _newton(model, one_cycle_map(model, reference, mode), x0, c, r, period, tolerance,
                    max_iterations)
 
 
@@ -208,10 +212,12 @@ def periodic_orbit(model: GeneratedModel, x0, c, reference: FourierGait,
     return min(found, key=lambda o: np.abs(o.multipliers[0])) if found else None
 
 
-def floquet(model: GeneratedModel, x0, c, reference: FourierGait) -> Floquet:
-    """Floquet multipliers of the cycle started at x0 (see the module docstring)."""
+def floquet(model: GeneratedModel, x0, c, reference: FourierGait,
+            mode: str = "continuous") -> Floquet:
+    """Floquet multipliers of the cycle started at x0 in ``mode`` (see the module
+    docstring)."""
     r = reference.select(model.actuated).coefficients
-    return _floquet_of(model, *one_cycle_map(model, reference)(x0, c, r))
+    return _floquet_of(model, *one_cycle_map(model, reference, mode)(x0, c, r))
 
 
 @dataclass(frozen=True)
@@ -237,9 +243,9 @@ class MultiplierSensitivity:
     7 s) and evaluated for any c, r."""
 
     def __init__(self, model: GeneratedModel, reference: FourierGait,
-                 step: float = DEFAULT_STEPS["continuous"]):
+                 mode: str = "continuous"):
         self.model = model
-        X0, c, r, push, end = _integration(model, reference, 1, step)
+        X0, c, r, push, end = _integration(model, reference, 1, mode)
         end = ca.substitute(end, push, ca.DM.zeros(3))
         V, W = ca.MX.sym("V", end.numel(), 2), ca.MX.sym("W", end.numel(), 2)
         curvature = ca.sum1(ca.sum2(W * ca.jtimes(end, X0, V)))  # Σ_k W_kᵀ (∂P/∂x) V_k

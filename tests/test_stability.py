@@ -15,12 +15,13 @@ from biogait.controller.stability import (MultiplierSensitivity, PushSensitivity
                                           periodic_orbit)
 
 
-def test_monodromy_matches_finite_differences_of_the_simulation(model):
+@pytest.mark.parametrize("mode", ["continuous", "held"])
+def test_monodromy_matches_finite_differences_of_the_simulation(model, mode):
     reference = load_fourier_csv(CONSISTENT_REFERENCE)
     c = load_controller(BASELINE, tuple(model.actuated)).vector()
     x0 = reference_state(model, reference)
-    result = floquet(model, x0, c, reference)
-    loop = ClosedLoop(model, mode="continuous", updates_per_chunk=112)
+    result = floquet(model, x0, c, reference, mode)
+    loop = ClosedLoop(model, mode=mode, updates_per_chunk=112)
 
     def end(x):
         run = loop.run(x, 1.121, c, reference, model.default_parameters)
