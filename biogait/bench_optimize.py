@@ -2,8 +2,8 @@
 whole simulations (the paper's approach, here CMA-ES from the ``cma`` package), measured
 in the same run.
 
-Collocation: ``biogait optimize`` with the defaults (its default iteration budget: the
-default solve), run in a child process so that its peak memory (max RSS) is its own. CMA-ES: the same variables
+Collocation: ``biogait optimize`` with the defaults (its default iteration budget and the
+stabilization steps: the default solve), run in a child process so that its peak memory (max RSS) is its own. CMA-ES: the same variables
 (the free gains, BDCs, tilt set point and the reference coefficients), started from the
 same baseline and consistent reference, the same objective J = w_track J_TE + w_energy J_ME
 measured on the second of two simulated cycles (continuous mode; a fall costs
@@ -42,8 +42,9 @@ def time_collocation(max_iter: int) -> dict:
     failed = re.search(r"Ipopt (\S+)", process.stderr)
     status = metrics["status"] if metrics else (failed.group(1) if failed else "error")
     return {"wall_time": wall, "peak_memory_mb": peak_mb, "objective": objective,
-            "status": status, "iterations": metrics["iterations"] if metrics else max_iter,
-            "solve_time": metrics["wall_time"] if metrics else float("nan")}
+            "status": status,
+            "iterations": metrics["total_iterations"] if metrics else max_iter,
+            "solve_time": metrics["total_ipopt_time"] if metrics else float("nan")}
 
 
 def time_cma(evaluations: int, seed: int = 1) -> dict:

@@ -567,6 +567,8 @@ def cmd_optimize(args) -> int:
                **options}
     solution = solve(problem, guess, hessian=args.hessian, options=options,
                      build_time=build, template=start_params)
+    nominal = {"status": solution.status, "iterations": solution.iterations,
+               "wall_time": solution.wall_time, "objective": solution.objective}
     stages = []
     if args.robust and solution.success:
         print(f"nominal cycle: {solution.status}, J = {solution.objective:.5g}; adding push "
@@ -597,8 +599,12 @@ def cmd_optimize(args) -> int:
         "energy_W": solution.energy, "constraint_violation": solution.constraint_violation,
         "weights": vars(weights), "mesh": args.mesh, "degree": problem.degree,
         "hessian": args.hessian, "guess": args.guess,
-        "scenarios": [vars(s) for s in problem.scenarios], "push_stages": stages,
-        "stabilize_steps": [asdict(step) for step in steps],
+        "scenarios": [vars(s) for s in problem.scenarios], "nominal_solve": nominal,
+        "push_stages": stages, "stabilize_steps": [asdict(step) for step in steps],
+        "total_iterations": sum(part["iterations"] for part in [nominal, *stages]) + sum(
+            step.iterations for step in steps),
+        "total_ipopt_time": sum(part["wall_time"] for part in [nominal, *stages]) + sum(
+            step.wall_time for step in steps),
         "mean_speed": float(solution.states[model.coordinates.index("pelvis_tx"), -1]
                             / data.period),
         "collocated_rmse_deg": dict(zip(joints, np.sqrt(np.mean(collocated ** 2, axis=1))
@@ -646,10 +652,16 @@ def cmd_optimize(args) -> int:
         "tracks; [initial_state] is on the simulation's periodic orbit next to the collocated "
         "cycle (Newton on the continuous-mode one-cycle map; metrics.json says how far).",
     ]
+    if steps:
+        kept = [step for step in steps if step.kept]
+        comments.append(f"Stabilized in {len(steps)} cut steps ({len(kept)} kept): largest "
+                        f"Floquet multiplier {steps[0].before:.3g} -> "
+                        f"{kept[-1].after if kept else steps[0].before:.3g}.")
     write_optimization(Path(args.out), problem, solution, metrics, comments)
     print(f"{solution.status}: J = {solution.objective:.5g} (J_TE {solution.tracking:.4g} "
-          f"deg^2, J_ME {solution.energy:.4g} W) in {solution.iterations} iterations, "
-          f"{solution.wall_time:.1f} s; mean speed {metrics['mean_speed']:.3f} m/s")
+          f"deg^2, J_ME {solution.energy:.4g} W) in {metrics['total_iterations']} Ipopt "
+          f"iterations, {metrics['total_ipopt_time']:.1f} s; mean speed "
+          f"{metrics['mean_speed']:.3f} m/s")
     print(f"results in {args.out}/ (controller.toml, solution.csv, metrics.json, bdc_phases.png)")
     return 0
 
@@ -691,9 +703,10 @@ def cmd_demo(args) -> int:
                for name in controllers for folder in (out / name, out / f"{name}-continuous")}
     tuning = json.loads((out / "robustify" / "metrics.json").read_text())
     print("\noptimization, per guess: " + "; ".join(
-        f"{guess} {solve['status']}, {solve['iterations']} iterations, "
-        f"{solve['wall_time']:.0f} s, J = {solve['objective']:.4g} "
-        f"({solve['mesh_check']['objective']:.4g} on mesh {solve['mesh_check']['mesh']})"
+        f"{guess} {solve['status']}, {solve['total_iterations']} iterations, "
+        f"{solve['total_ipopt_time']:.0f} s, J = {solve['objective']:.4g} "
+        f"({solve['mesh_check']['objective']:.4g} on mesh {solve['mesh_check']['mesh']}), "
+        f"largest Floquet multiplier {_largest_multiplier(solve)}"
         for guess, solve in solves.items()) + f"; kept: {best}")
     print(f"robust tuning of it: {tuning['search']['evaluations']} gain sets, "
           f"{tuning['search']['wall_time']:.0f} s")
@@ -721,6 +734,12 @@ def cmd_demo(args) -> int:
         print(f"{label:<22}" + "".join(f"{cell(name, value):>24}" for name in controllers))
     print(f"all figures and metrics in {out}/")
     return 0
+
+
+def _largest_multiplier(metrics: dict) -> str:
+    """The simulation's orbit's largest |Floquet multiplier| from optimize's metrics."""
+    orbit = metrics.get("simulated_orbit")
+    return f"{orbit['largest_floquet_multiplier']:.3g}" if orbit else "(no orbit)"
 
 
 def _update_readme(readme: Path, report: dict) -> None:
@@ -911,10 +930,10 @@ def build_parser() -> argparse.ArgumentParser:
                    "scenarios of +-F N at 1.5 s for 0.2 s, back near the cycle 2 cycles later, "
                    "sharing its controller and reference; F grows 10, 30, 60, 100, 150 N, "
                    "each stage warm-started from the last (optimize/push_continuation.py)")
-    p.add_argument("--stabilize", action="store_true", help="then cut the simulation's "
-                   "largest Floquet multiplier down to --stable-target by linear constraints "
-                   "on the controller and reference, one re-solve per step "
-                   "(optimize/stabilize.py)")
+    p.add_argument("--stabilize", action=argparse.BooleanOptionalAction, default=True,
+                   help="then cut the simulation's largest Floquet multiplier (continuous "
+                   "mode) down to --stable-target by linear constraints on the controller and "
+                   "reference, one re-solve per step (optimize/stabilize.py; default on)")
     p.add_argument("--stable-target", type=float, default=STABLE_TARGET, metavar="LAMBDA",
                    help=f"largest |multiplier| --stabilize asks for (default {STABLE_TARGET}; "
                    "below 1 is stable)")
