@@ -515,7 +515,7 @@ def cmd_optimize(args) -> int:
     from .controller.simulation import reference_state
     from .model import load
     from .optimize.guess import simulated_cycle
-    from .optimize.mesh_check import refined_cycle
+    from .optimize.mesh_check import refined_cycle, simulated_difference
     from .optimize.output import write_optimization
     from .optimize.problem import GaitProblem
     from .optimize.push_continuation import ROBUST_RAMP, solve_with_pushes
@@ -636,6 +636,14 @@ def cmd_optimize(args) -> int:
         print(f"the simulation's periodic orbit: {newton_iterations} Newton iterations, "
               f"{np.abs(x_star - x_collocated).max():.3g} from the collocated start; "
               f"largest Floquet multiplier {multipliers[0]:.3g}")
+        difference = simulated_difference(problem, solution, x_star)
+        metrics["simulation_vs_collocation_deg"] = difference
+        if "fell_at" in difference:
+            print(f"from the orbit's start the simulation falls at {difference['fell_at']:.3f} s")
+        else:
+            worst = max(difference, key=difference.get)
+            print(f"simulated from there, the cycle differs from the collocated one by up to "
+                  f"{difference[worst]:.2f} deg ({worst})")
     check = refined_cycle(problem, solution)
     metrics["mesh_check"] = check
     worst = max(check["largest_difference_deg"], key=check["largest_difference_deg"].get)

@@ -192,7 +192,7 @@ def test_mesh_check_refines_towards_the_simulation(model):
     closer one to the simulation's (RK4, converged step), and J moves by little."""
     from biogait.controller.parameters import controller_path
     from biogait.controller.simulation import ClosedLoop
-    from biogait.optimize.mesh_check import refined_cycle
+    from biogait.optimize.mesh_check import refined_cycle, simulated_difference
     from biogait.optimize.solve import solve
 
     shipped = load_controller(controller_path("optimized"), tuple(model.actuated))
@@ -226,6 +226,11 @@ def test_mesh_check_refines_towards_the_simulation(model):
         list(model.actuated_index) + [model.coordinates.index("pelvis_tilt")]]).max(), abs=1e-4)
     assert distance_from_simulation(fine.times, refined.states) < \
         distance_from_simulation(coarse.times, solution.states)
+    difference = simulated_difference(coarse, solution, solution.states[:, 0])
+    joints = [difference[name] for name in model.actuated]
+    assert max(joints) == pytest.approx(
+        np.rad2deg(distance_from_simulation(coarse.times, solution.states)), abs=1e-3)
+    assert max(difference.values()) < 1.0  # the issue's bound, met by the shipped optimum
 
 
 def test_warm_start_carries_the_shared_multipliers(model):
