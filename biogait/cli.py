@@ -530,6 +530,10 @@ def cmd_optimize(args) -> int:
         raise UsageError(f"--max-iter = {args.max_iter}: must be positive")
     if not 0 < args.stable_target:
         raise UsageError(f"--stable-target = {args.stable_target}: must be positive")
+    modes = tuple(mode.strip() for mode in args.stable_modes.split(","))
+    if not modes or any(mode not in ("continuous", "held") for mode in modes):
+        raise UsageError(f"--stable-modes = {args.stable_modes!r}: a comma-separated list of "
+                         "continuous, held")
     options = ipopt_options(args.ipopt)
     complaint = check_options(options)
     if complaint:
@@ -577,10 +581,10 @@ def cmd_optimize(args) -> int:
             problem, solution, hessian=args.hessian, options=options, template=start_params)
     steps = []
     if args.stabilize and solution.success:
-        print(f"J = {solution.objective:.5g}; stabilizing the simulation's orbit (largest "
-              f"|multiplier| to {args.stable_target:g})")
+        print(f"J = {solution.objective:.5g}; stabilizing the simulation's orbit in "
+              f"{', '.join(modes)} mode (largest |multiplier| to {args.stable_target:g})")
         problem, solution, steps = stabilize(problem, solution, args.stable_target,
-                                             hessian=args.hessian, options=options,
+                                             modes, hessian=args.hessian, options=options,
                                              template=start_params, print_level=0)
     if not solution.success:
         print(f"biogait: optimize failed: Ipopt {solution.status} after "
@@ -662,9 +666,11 @@ def cmd_optimize(args) -> int:
     ]
     if steps:
         kept = [step for step in steps if step.kept]
+        final = kept[-1].after if kept else steps[0].before
         comments.append(f"Stabilized in {len(steps)} cut steps ({len(kept)} kept): largest "
-                        f"Floquet multiplier {steps[0].before:.3g} -> "
-                        f"{kept[-1].after if kept else steps[0].before:.3g}.")
+                        "Floquet multiplier " + ", ".join(
+                            f"{mode} {steps[0].before[mode]:.3g} -> {final[mode]:.3g}"
+                            for mode in final) + ".")
     write_optimization(Path(args.out), problem, solution, metrics, comments)
     print(f"{solution.status}: J = {solution.objective:.5g} (J_TE {solution.tracking:.4g} "
           f"deg^2, J_ME {solution.energy:.4g} W) in {metrics['total_iterations']} Ipopt "
@@ -945,6 +951,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--stable-target", type=float, default=STABLE_TARGET, metavar="LAMBDA",
                    help=f"largest |multiplier| --stabilize asks for (default {STABLE_TARGET}; "
                    "below 1 is stable)")
+    p.add_argument("--stable-modes", default="continuous", metavar="MODES",
+                   help="the controller modes whose orbits --stabilize cuts: continuous "
+                   "(default; the NLP's dynamics) and/or held (1 kHz held torques; its "
+                   "sensitivities cost about 5x), comma-separated")
     p.add_argument("--max-iter", type=int, default=3000)
     p.add_argument("--ipopt", action="append", default=[], metavar="NAME=VALUE",
                    help="an Ipopt option, e.g. --ipopt mu_strategy=monotone (repeatable; "

@@ -26,6 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..controller.simulation import ClosedLoop
 from ..controller.stability import MultiplierSensitivity, orbit_of_period
 from .guess import simulated_scenarios
 from .problem import GaitProblem, ParameterCuts
@@ -41,11 +42,12 @@ ORBIT_TOLERANCE = 1e-8  # max |P(x) − x| of an orbit found
 
 @dataclass(frozen=True)
 class Step:
-    """One cut solve: the largest |λ| before and after, the goal, and the NLP's outcome."""
+    """One cut solve: the largest |λ| of each controller mode's orbit before and after
+    (inf: no period-1 orbit found), the goals, and the NLP's outcome."""
 
-    before: float
-    goal: float
-    after: float  # inf if the simulation has no period-1 orbit there
+    before: dict  # mode → largest |λ|
+    goal: dict
+    after: dict
     radius: float
     status: str
     iterations: int
@@ -55,60 +57,91 @@ class Step:
 
 
 def stabilize(problem: GaitProblem, solution: Solution, target: float = STABLE_TARGET,
-              progress=print, **solve_options) -> tuple[GaitProblem, Solution, list[Step]]:
+              modes: tuple[str, ...] = ("continuous",), progress=print,
+              **solve_options) -> tuple[GaitProblem, Solution, list[Step]]:
     """Cut steps (see the module docstring) from ``solution`` of ``problem`` until the
-    simulation's largest Floquet multiplier is below ``target``, MAX_STEPS, or the trust
-    region's smallest radius. Returns the last kept step's problem and solution (the input
-    ones if none was kept) and every step. ``solve_options`` go to :func:`.solve.solve`."""
+    largest Floquet multiplier of the simulation's orbit in each of ``modes``
+    ("continuous", "held") is below ``target``, MAX_STEPS, or the trust region's smallest
+    radius. A mode already below the target keeps a cut at the target. Returns the last
+    kept step's problem and solution (the input ones if none was kept) and every step.
+    ``solve_options`` go to :func:`.solve.solve`."""
     model = problem.model
     c, reference = solution.controller.vector(), solution.controller.reference
-    orbit = _orbit_near(model, solution)
-    if orbit is None:
-        progress("stabilize: the simulation has no period-1 orbit next to the collocated "
-                 "cycle; nothing to cut")
+    orbits = {mode: _orbit_near(model, solution, mode) for mode in modes}
+    missing = [mode for mode, orbit in orbits.items() if orbit is None]
+    if missing:
+        progress(f"stabilize: the simulation has no period-1 orbit in {', '.join(missing)} "
+                 "mode next to the collocated cycle; nothing to cut")
         return problem, solution, []
-    sensitivity = MultiplierSensitivity(model, reference)
+    sensitivities = {mode: MultiplierSensitivity(model, reference, mode) for mode in modes}
     radius, steps = RADIUS[0], []
     while len(steps) < MAX_STEPS and radius >= RADIUS[1]:
-        largest = float(np.abs(orbit.multipliers[0]))
-        if largest <= target:
+        largest = {mode: float(np.abs(orbit.multipliers[0])) for mode, orbit in orbits.items()}
+        if max(largest.values()) <= target:
             break
-        goal = max(target * 0.95, SHRINK * largest)
+        goals = {mode: max(target * 0.95, SHRINK * value) if value > target else target
+                 for mode, value in largest.items()}
         r = reference.select(model.actuated).coefficients
-        gradient = sensitivity(orbit, c, r, lowest=CONSIDERED * goal)
-        cuts = ParameterCuts(gradient.gradients, np.r_[c, r.ravel(order="F")],
-                             goal - gradient.moduli)
+        rows, upper = [], []
+        for mode in modes:
+            gradient = sensitivities[mode](orbits[mode], c, r, lowest=CONSIDERED * goals[mode])
+            rows.append(gradient.gradients)
+            upper.append(goals[mode] - gradient.moduli)
+        cuts = ParameterCuts(np.vstack(rows), np.r_[c, r.ravel(order="F")],
+                             np.concatenate(upper))
         staged = problem.alike(scenarios=problem.scenarios, cuts=cuts)
         staged.confine(c, reference, radius)
         scenario_guesses = (simulated_scenarios(staged, c, reference, solution.states)
                             if staged.scenarios else None)
         result = solve(staged, staged.pack(solution.states, c, reference, scenario_guesses),
                        **solve_options)
-        moved = _orbit_near(model, result, orbit.states[0])
-        after = float(np.abs(moved.multipliers[0])) if moved is not None else np.inf
-        kept = result.success and after < largest
-        steps.append(Step(largest, goal, after, radius, result.status, result.iterations,
+        moved = {mode: _orbit_near(model, result, mode, orbits[mode].states[0])
+                 for mode in modes}
+        after = {mode: float(np.abs(orbit.multipliers[0])) if orbit is not None else np.inf
+                 for mode, orbit in moved.items()}
+        kept = result.success and max(after.values()) < max(largest.values())
+        steps.append(Step(largest, goals, after, radius, result.status, result.iterations,
                           result.wall_time, result.objective, kept))
-        progress(f"stabilize step {len(steps)}: largest |multiplier| {largest:.3f} -> "
-                 f"{after:.3f} (goal {goal:.3f}, trust radius {radius:.3g}); {result.status}, "
-                 f"{result.iterations} iterations, J = {result.objective:.5g}"
-                 + ("" if kept else "; step rejected"))
+        change = ", ".join(f"{mode} {largest[mode]:.3f} -> {after[mode]:.3f} (goal "
+                           f"{goals[mode]:.3f})" for mode in modes)
+        progress(f"stabilize step {len(steps)}: largest |multiplier| {change}, trust radius "
+                 f"{radius:.3g}; {result.status}, {result.iterations} iterations, "
+                 f"J = {result.objective:.5g}" + ("" if kept else "; step rejected"))
         if kept:
-            problem, solution, orbit = staged, result, moved
+            problem, solution, orbits = staged, result, moved
             c, reference = result.controller.vector(), result.controller.reference
-            if after <= goal * 1.1:
+            if all(after[mode] <= goals[mode] * 1.1 for mode in modes):
                 radius = min(radius * 1.5, RADIUS[2])
         else:
             radius *= 0.5
     return problem, solution, steps
 
 
-def _orbit_near(model, solution: Solution, *starts):
-    """The simulation's period-1 orbit by Newton from the collocated cycle's start, else
-    from each of ``starts``; None if none converges."""
+def _orbit_near(model, solution: Solution, mode: str, *starts):
+    """The simulation's period-1 orbit in ``mode`` by Newton from the collocated cycle's
+    start, else from each of ``starts``, else from where one simulated cycle from the
+    collocated start ends; None if none converges."""
     c, reference = solution.controller.vector(), solution.controller.reference
-    for start in (solution.states[:, 0], *starts):
-        orbit = orbit_of_period(model, start, c, reference, 1)
+    for start in (solution.states[:, 0], *starts, None):
+        if start is None:  # let the simulation settle for one cycle
+            start = _one_cycle_later(model, solution, mode)
+            if start is None:
+                return None
+        orbit = orbit_of_period(model, start, c, reference, 1, mode=mode)
         if orbit is not None and orbit.residual <= ORBIT_TOLERANCE:
             return orbit
     return None
+
+
+def _one_cycle_later(model, solution: Solution, mode: str):
+    """The state one simulated cycle after the collocated start, pelvis tx at 0 (None if
+    the simulation falls first)."""
+    c, reference = solution.controller.vector(), solution.controller.reference
+    loop = ClosedLoop(model, reference.harmonics, reference.period, mode=mode)
+    run = loop.run(solution.states[:, 0], reference.period + 2 * loop.control_period, c,
+                   reference, model.default_parameters)
+    if run["fall_time"] is not None:
+        return None
+    state = run["x"][:, int(round(reference.period / loop.control_period))].copy()
+    state[model.coordinates.index(model.manifest["base"]["x"])] = 0.0
+    return state

@@ -35,6 +35,13 @@ def test_bad_mesh_is_one_line(tmp_path, capsys):
     assert "--mesh = 2" in capsys.readouterr().err
 
 
+def test_bad_stable_modes_is_one_line(tmp_path, capsys):
+    assert main(["optimize", "--stable-modes", "continuous,often", "--out",
+                 str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--stable-modes = 'continuous,often'" in err[0]
+
+
 def test_a_simulated_cycle_nearly_satisfies_the_collocation(model, problem):
     """The NLP's dynamics are the simulation's: a continuous-mode cycle sampled at the
     points leaves collocation defects far below its state changes per interval."""

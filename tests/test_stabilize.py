@@ -36,11 +36,12 @@ def test_a_cut_step_lowers_the_largest_multiplier(model, monkeypatch):
         template=shipped)
     assert len(steps) == 1
     step = steps[0]
-    assert abs(step.before - before) < 1e-6 and step.goal == max(0.5 * 0.95, 0.75 * before)
-    assert step.kept and step.after < step.before and solution.success
+    assert abs(step.before["continuous"] - before) < 1e-6
+    assert step.goal["continuous"] == max(0.5 * 0.95, 0.75 * before)
+    assert step.kept and step.after["continuous"] < before and solution.success
     after = orbit_of_period(model, solution.states[:, 0], solution.controller.vector(),
                             solution.controller.reference, 1)
-    assert abs(np.abs(after.multipliers[0]) - step.after) < 1e-6
+    assert abs(np.abs(after.multipliers[0]) - step.after["continuous"]) < 1e-6
     z = problem.pack(solution.states, solution.controller.vector(),
                      solution.controller.reference)
     g = np.array(ca.Function("g", [problem.nlp["x"]], [problem.nlp["g"]])(z)).ravel()
