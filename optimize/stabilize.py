@@ -6,18 +6,20 @@ simulation, and on mesh 50 the Radau discretization does not even see the instab
 (for one optimum its multipliers were −0.95 ± 0.25i, the simulation's −4.69; mesh 100
 gave −5.25). So stability is measured where it is true, on the simulation's own periodic
 orbit (:func:`~biogait.controller.stability.orbit_of_period`, RK4 at 1 ms), and brought to
-the NLP as linear constraints on the controller and the reference:
+the NLP as linear constraints on the controller and the reference, for each controller
+mode asked for (continuous, the NLP's own dynamics; held, the 1 kHz controller):
 
     |λ_i|(p₀) + ∇|λ_i|(p₀) · (p − p₀) ≤ goal        for every |λ_i| ≥ CONSIDERED × goal
 
-(:class:`~biogait.controller.stability.MultiplierSensitivity`), with goal = max(target,
-SHRINK × the largest |λ|), inside a trust region around p₀
+(:class:`~biogait.controller.stability.MultiplierSensitivity`), with goal = max(0.95
+target, SHRINK × the largest |λ|), inside a trust region around p₀
 (:meth:`~.problem.GaitProblem.confine`). The cut NLP is solved from the last optimum; the
-step is kept if it succeeds and the simulation's largest multiplier fell; otherwise the
-trust region halves. A step that meets its goal widens it. The optimum's J hardly moves
-along the way (measured: 16.459 → 16.47 while the largest multiplier went from 4.69 to
-below 1): the gains and the reference trade off with the orbit nearly unchanged, and the
-multipliers vary along that trade.
+step is kept if it succeeds and the largest multiplier over the modes fell; otherwise the
+trust region halves. A step that meets its goals widens it. The optimum's J hardly moves
+along the way (measured in session 6: 16.812 → 16.812 for the default guess while its
+largest multiplier went from 3.41 to 0.605; at most +0.55 % over the three guesses): the
+gains and the reference trade off with the orbit nearly unchanged, and the multipliers
+vary along that trade.
 """
 
 from __future__ import annotations
