@@ -667,9 +667,11 @@ def cmd_optimize(args) -> int:
     if steps:
         kept = [step for step in steps if step.kept]
         final = kept[-1].after if kept else steps[0].before
+        first = steps[0].before
         comments.append(f"Stabilized in {len(steps)} cut steps ({len(kept)} kept): largest "
                         "Floquet multiplier " + ", ".join(
-                            f"{mode} {steps[0].before[mode]:.3g} -> {final[mode]:.3g}"
+                            f"{mode} {first[mode]:.3g} -> {final[mode]:.3g}" if mode in first
+                            else f"{mode} (no orbit at first) -> {final[mode]:.3g}"
                             for mode in final) + ".")
     write_optimization(Path(args.out), problem, solution, metrics, comments)
     print(f"{solution.status}: J = {solution.objective:.5g} (J_TE {solution.tracking:.4g} "

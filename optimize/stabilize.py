@@ -64,28 +64,31 @@ def stabilize(problem: GaitProblem, solution: Solution, target: float = STABLE_T
     """Cut steps (see the module docstring) from ``solution`` of ``problem`` until the
     largest Floquet multiplier of the simulation's orbit in each of ``modes``
     ("continuous", "held") is below ``target``, MAX_STEPS, or the trust region's smallest
-    radius. A mode already below the target keeps a cut at the target. Returns the last
+    radius. A mode already below the target keeps a cut at the target; a mode without a
+    period-1 orbit is left out until a kept step has one. Returns the last
     kept step's problem and solution (the input ones if none was kept) and every step.
     ``solve_options`` go to :func:`.solve.solve`."""
     model = problem.model
     c, reference = solution.controller.vector(), solution.controller.reference
     orbits = {mode: _orbit_near(model, solution, mode) for mode in modes}
-    missing = [mode for mode, orbit in orbits.items() if orbit is None]
-    if missing:
-        progress(f"stabilize: the simulation has no period-1 orbit in {', '.join(missing)} "
-                 "mode next to the collocated cycle; nothing to cut")
-        return problem, solution, []
+    for mode in modes:
+        if orbits[mode] is None:
+            progress(f"stabilize: no period-1 orbit in {mode} mode next to the collocated "
+                     "cycle; it is looked for again after every kept step")
     sensitivities = {mode: MultiplierSensitivity(model, reference, mode) for mode in modes}
     radius, steps = RADIUS[0], []
     while len(steps) < MAX_STEPS and radius >= RADIUS[1]:
-        largest = {mode: float(np.abs(orbit.multipliers[0])) for mode, orbit in orbits.items()}
+        active = [mode for mode in modes if orbits[mode] is not None]
+        if not active:
+            break
+        largest = {mode: float(np.abs(orbits[mode].multipliers[0])) for mode in active}
         if max(largest.values()) <= target:
             break
         goals = {mode: max(target * 0.95, SHRINK * value) if value > target else target
                  for mode, value in largest.items()}
         r = reference.select(model.actuated).coefficients
         rows, upper = [], []
-        for mode in modes:
+        for mode in active:
             gradient = sensitivities[mode](orbits[mode], c, r, lowest=CONSIDERED * goals[mode])
             rows.append(gradient.gradients)
             upper.append(goals[mode] - gradient.moduli)
@@ -97,22 +100,25 @@ def stabilize(problem: GaitProblem, solution: Solution, target: float = STABLE_T
                             if staged.scenarios else None)
         result = solve(staged, staged.pack(solution.states, c, reference, scenario_guesses),
                        **solve_options)
-        moved = {mode: _orbit_near(model, result, mode, orbits[mode].states[0])
-                 for mode in modes}
+        moved = {mode: _orbit_near(model, result, mode, *(
+            [orbits[mode].states[0]] if orbits[mode] is not None else [])) for mode in modes}
         after = {mode: float(np.abs(orbit.multipliers[0])) if orbit is not None else np.inf
                  for mode, orbit in moved.items()}
-        kept = result.success and max(after.values()) < max(largest.values())
+        kept = result.success and max(after[mode] for mode in active) < max(largest.values())
         steps.append(Step(largest, goals, after, radius, result.status, result.iterations,
                           result.wall_time, result.objective, kept))
         change = ", ".join(f"{mode} {largest[mode]:.3f} -> {after[mode]:.3f} (goal "
-                           f"{goals[mode]:.3f})" for mode in modes)
+                           f"{goals[mode]:.3f})" for mode in active)
+        found = [mode for mode in modes if mode not in active and moved[mode] is not None]
         progress(f"stabilize step {len(steps)}: largest |multiplier| {change}, trust radius "
                  f"{radius:.3g}; {result.status}, {result.iterations} iterations, "
-                 f"J = {result.objective:.5g}" + ("" if kept else "; step rejected"))
+                 f"J = {result.objective:.5g}" + ("" if kept else "; step rejected")
+                 + "".join(f"; {mode} orbit found, |multiplier| {after[mode]:.3f}"
+                           for mode in found))
         if kept:
             problem, solution, orbits = staged, result, moved
             c, reference = result.controller.vector(), result.controller.reference
-            if all(after[mode] <= goals[mode] * 1.1 for mode in modes):
+            if all(after[mode] <= goals[mode] * 1.1 for mode in active):
                 radius = min(radius * 1.5, RADIUS[2])
         else:
             radius *= 0.5
