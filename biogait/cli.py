@@ -508,6 +508,8 @@ def ipopt_options(settings: list[str]) -> dict:
 
 def cmd_optimize(args) -> int:
     """Co-optimize gains, BDCs and the reference by collocation; see optimize/problem.py."""
+    from dataclasses import asdict, replace
+
     import numpy as np
 
     from .controller.parameters import controller_path, load_controller
@@ -521,7 +523,6 @@ def cmd_optimize(args) -> int:
     from .optimize.push_continuation import ROBUST_RAMP, solve_with_pushes
     from .optimize.solve import check_options, solve
     from .optimize.stabilize import stabilize
-    from dataclasses import asdict, replace
     from .optimize.weights import DEFAULT_WEIGHTS, load_weights
 
     if args.mesh < 4:

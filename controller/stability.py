@@ -168,12 +168,14 @@ def _newton(model, cycle, x0, c, r, period: int, tolerance: float, max_iteration
 
 def orbit_of_period(model: GeneratedModel, x0, c, reference: FourierGait, period: int,
                     tolerance: float = 1e-10, max_iterations: int = 12,
-                    mode: str = "continuous") -> PeriodicOrbit | None:
+                    mode: str = "continuous",
+                    cycle: ca.Function | None = None) -> PeriodicOrbit | None:
     """Newton on the ``period``-cycle map from x0 alone (no settling); None if a step goes
-    non-finite. (A period-1 orbit is a period-k orbit too, with multipliers λᵏ.)"""
+    non-finite. (A period-1 orbit is a period-k orbit too, with multipliers λᵏ.) ``cycle``:
+    :func:`one_cycle_map` of this reference and mode, if the caller built it already."""
     r = reference.select(model.actuated).coefficients
-    return _newton(model, one_cycle_map(model, reference, mode), x0, c, r, period, tolerance,
-                   max_iterations)
+    cycle = cycle if cycle is not None else one_cycle_map(model, reference, mode)
+    return _newton(model, cycle, x0, c, r, period, tolerance, max_iterations)
 
 
 def periodic_orbit(model: GeneratedModel, x0, c, reference: FourierGait,

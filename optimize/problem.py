@@ -570,13 +570,13 @@ class GaitProblem:
         box around these values, ``radius`` times the CONFINE_* widths (a trust region;
         radius 0 fixes them)."""
         L, n_a = self.layout, self.n_joints
-        width = np.r_[radius * np.maximum(np.abs(c[:2 * n_a + 2]), CONFINE_GAIN_FLOOR),
-                      radius * CONFINE_TILT, np.full(len(c) - 2 * n_a - 3, radius * CONFINE_BDC)]
+        controller_width = np.r_[np.maximum(np.abs(c[:2 * n_a + 2]), CONFINE_GAIN_FLOOR),
+                                 CONFINE_TILT, np.full(len(c) - 2 * n_a - 3, CONFINE_BDC)]
+        coefficient_width = np.full(L.coefficients.stop - L.coefficients.start,
+                                    CONFINE_COEFFICIENT)
+        width = radius * np.r_[controller_width / controller_scale(n_a), coefficient_width]
         centre = self.pack(np.zeros((L.n_state, L.n_points)), c, reference)
         shared = slice(L.controller.start, L.coefficients.stop)
-        width = np.r_[width / controller_scale(n_a),
-                      np.full(L.coefficients.stop - L.coefficients.start,
-                              radius * CONFINE_COEFFICIENT)]
         self.lbx[shared] = np.minimum(np.maximum(self.lbx[shared], centre[shared] - width),
                                       centre[shared])
         self.ubx[shared] = np.maximum(np.minimum(self.ubx[shared], centre[shared] + width),

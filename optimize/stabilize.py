@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..controller.simulation import ClosedLoop
-from ..controller.stability import MultiplierSensitivity, orbit_of_period
+from ..controller.stability import MultiplierSensitivity, one_cycle_map, orbit_of_period
 from .guess import simulated_scenarios
 from .problem import GaitProblem, ParameterCuts
 from .solve import Solution, solve
@@ -70,7 +70,8 @@ def stabilize(problem: GaitProblem, solution: Solution, target: float = STABLE_T
     ``solve_options`` go to :func:`.solve.solve`."""
     model = problem.model
     c, reference = solution.controller.vector(), solution.controller.reference
-    orbits = {mode: _orbit_near(model, solution, mode) for mode in modes}
+    finders = {mode: _OrbitFinder(model, reference, mode) for mode in modes}
+    orbits = {mode: finders[mode].near(solution) for mode in modes}
     for mode in modes:
         if orbits[mode] is None:
             progress(f"stabilize: no period-1 orbit in {mode} mode next to the collocated "
@@ -100,7 +101,7 @@ def stabilize(problem: GaitProblem, solution: Solution, target: float = STABLE_T
                             if staged.scenarios else None)
         result = solve(staged, staged.pack(solution.states, c, reference, scenario_guesses),
                        **solve_options)
-        moved = {mode: _orbit_near(model, result, mode, *(
+        moved = {mode: finders[mode].near(result, *(
             [orbits[mode].states[0]] if orbits[mode] is not None else [])) for mode in modes}
         after = {mode: float(np.abs(orbit.multipliers[0])) if orbit is not None else np.inf
                  for mode, orbit in moved.items()}
@@ -125,31 +126,40 @@ def stabilize(problem: GaitProblem, solution: Solution, target: float = STABLE_T
     return problem, solution, steps
 
 
-def _orbit_near(model, solution: Solution, mode: str, *starts):
-    """The simulation's period-1 orbit in ``mode`` by Newton from the collocated cycle's
-    start, else from each of ``starts``, else from where one simulated cycle from the
-    collocated start ends; None if none converges."""
-    c, reference = solution.controller.vector(), solution.controller.reference
-    for start in (solution.states[:, 0], *starts, None):
-        if start is None:  # let the simulation settle for one cycle
-            start = _one_cycle_later(model, solution, mode)
-            if start is None:
-                return None
-        orbit = orbit_of_period(model, start, c, reference, 1, mode=mode)
-        if orbit is not None and orbit.residual <= ORBIT_TOLERANCE:
-            return orbit
-    return None
+class _OrbitFinder:
+    """The simulation's period-1 orbit in one controller mode, near a solution of the NLP.
+    Its one-cycle map and its simulation are built once (per reference harmonics, period
+    and mode) and reused at every step."""
 
+    def __init__(self, model, reference, mode: str):
+        self.model = model
+        self.cycle = one_cycle_map(model, reference, mode)
+        self.loop = ClosedLoop(model, reference.harmonics, reference.period, mode=mode)
 
-def _one_cycle_later(model, solution: Solution, mode: str):
-    """The state one simulated cycle after the collocated start, pelvis tx at 0 (None if
-    the simulation falls first)."""
-    c, reference = solution.controller.vector(), solution.controller.reference
-    loop = ClosedLoop(model, reference.harmonics, reference.period, mode=mode)
-    run = loop.run(solution.states[:, 0], reference.period + 2 * loop.control_period, c,
-                   reference, model.default_parameters)
-    if run["fall_time"] is not None:
+    def near(self, solution: Solution, *starts):
+        """Newton from the collocated cycle's start, else from each of ``starts``, else
+        from where one simulated cycle from the collocated start ends; None if none
+        converges."""
+        c, reference = solution.controller.vector(), solution.controller.reference
+        for start in (solution.states[:, 0], *starts, None):
+            if start is None:  # let the simulation settle for one cycle
+                start = self._one_cycle_later(solution)
+                if start is None:
+                    return None
+            orbit = orbit_of_period(self.model, start, c, reference, 1, cycle=self.cycle)
+            if orbit is not None and orbit.residual <= ORBIT_TOLERANCE:
+                return orbit
         return None
-    state = run["x"][:, int(round(reference.period / loop.control_period))].copy()
-    state[model.coordinates.index(model.manifest["base"]["x"])] = 0.0
-    return state
+
+    def _one_cycle_later(self, solution: Solution):
+        """The state one simulated cycle after the collocated start, pelvis tx at 0 (None
+        if the simulation falls first)."""
+        model, loop = self.model, self.loop
+        c, reference = solution.controller.vector(), solution.controller.reference
+        run = loop.run(solution.states[:, 0], reference.period + 2 * loop.control_period, c,
+                       reference, model.default_parameters)
+        if run["fall_time"] is not None:
+            return None
+        state = run["x"][:, int(round(reference.period / loop.control_period))].copy()
+        state[model.coordinates.index(model.manifest["base"]["x"])] = 0.0
+        return state

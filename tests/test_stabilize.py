@@ -39,8 +39,11 @@ def test_a_cut_step_lowers_the_largest_multiplier(model, monkeypatch):
     assert abs(step.before["continuous"] - before) < 1e-6
     assert step.goal["continuous"] == max(0.5 * 0.95, 0.75 * before)
     assert step.kept and step.after["continuous"] < before and solution.success
-    after = orbit_of_period(model, solution.states[:, 0], solution.controller.vector(),
+    # Newton from the shipped orbit's start (the step's optimum moved the orbit only a
+    # little; from the new collocated start Newton need not converge)
+    after = orbit_of_period(model, start, solution.controller.vector(),
                             solution.controller.reference, 1)
+    assert after.residual < 1e-9
     assert abs(np.abs(after.multipliers[0]) - step.after["continuous"]) < 1e-6
     z = problem.pack(solution.states, solution.controller.vector(),
                      solution.controller.reference)
