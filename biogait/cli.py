@@ -487,6 +487,7 @@ def _outcome(push: dict) -> str:
 GUESSES = ("default", "halved", "uniform")
 HESSIANS = ("limited-memory", "exact")  # optimize/solve.py: HESSIANS
 STABLE_TARGET = 0.8  # optimize/stabilize.py: STABLE_TARGET
+STABLE_MODES = "continuous,held"  # optimize/stabilize.py: STABLE_MODES
 SHIPPED_CONTROLLERS = "baseline, optimized, robust"  # controller/parameters.py: SHIPPED
 
 
@@ -948,16 +949,16 @@ def build_parser() -> argparse.ArgumentParser:
                    "sharing its controller and reference; F grows 10, 30, 60, 100, 150 N, "
                    "each stage warm-started from the last (optimize/push_continuation.py)")
     p.add_argument("--stabilize", action=argparse.BooleanOptionalAction, default=True,
-                   help="then cut the simulation's largest Floquet multiplier (continuous "
-                   "mode) down to --stable-target by linear constraints on the controller and "
+                   help="then cut the simulation's largest Floquet multiplier (in each of "
+                   "--stable-modes) down to --stable-target by linear constraints on the controller and "
                    "reference, one re-solve per step (optimize/stabilize.py; default on)")
     p.add_argument("--stable-target", type=float, default=STABLE_TARGET, metavar="LAMBDA",
                    help=f"largest |multiplier| --stabilize asks for (default {STABLE_TARGET}; "
                    "below 1 is stable)")
-    p.add_argument("--stable-modes", default="continuous", metavar="MODES",
-                   help="the controller modes whose orbits --stabilize cuts: continuous "
-                   "(default; the NLP's dynamics) and/or held (1 kHz held torques; its "
-                   "sensitivities cost about 5x), comma-separated")
+    p.add_argument("--stable-modes", default=STABLE_MODES, metavar="MODES",
+                   help="the controller modes whose orbits --stabilize cuts, comma-separated: "
+                   "continuous (the NLP's dynamics) and/or held (1 kHz held torques; its "
+                   f"sensitivities cost about 5x); default {STABLE_MODES}")
     p.add_argument("--max-iter", type=int, default=3000)
     p.add_argument("--ipopt", action="append", default=[], metavar="NAME=VALUE",
                    help="an Ipopt option, e.g. --ipopt mu_strategy=monotone (repeatable; "

@@ -35,6 +35,7 @@ from .problem import GaitProblem, ParameterCuts
 from .solve import Solution, solve
 
 STABLE_TARGET = 0.8  # the largest |λ| asked for: a perturbation shrinks to 0.8 per cycle
+STABLE_MODES = ("continuous", "held")  # both: the held orbit is unstable when left out
 SHRINK = 0.75  # each step asks for this fraction of the current largest |λ|
 CONSIDERED = 0.6  # multipliers above this fraction of the goal are cut too
 RADIUS = (0.1, 0.01, 0.3)  # the trust region's start, smallest and largest radius
@@ -59,7 +60,7 @@ class Step:
 
 
 def stabilize(problem: GaitProblem, solution: Solution, target: float = STABLE_TARGET,
-              modes: tuple[str, ...] = ("continuous",), progress=print,
+              modes: tuple[str, ...] = STABLE_MODES, progress=print,
               **solve_options) -> tuple[GaitProblem, Solution, list[Step]]:
     """Cut steps (see the module docstring) from ``solution`` of ``problem`` until the
     largest Floquet multiplier of the simulation's orbit in each of ``modes``

@@ -67,6 +67,7 @@ def test_cli_choices_are_the_solvers():
 
     assert cli.HESSIANS == solve.HESSIANS
     assert cli.STABLE_TARGET == stabilize.STABLE_TARGET
+    assert tuple(cli.STABLE_MODES.split(",")) == stabilize.STABLE_MODES
     assert cli.ipopt_options(["mu_init=1e-4", "max_iter=5", "mu_strategy=monotone"]) == {
         "ipopt.mu_init": 1e-4, "ipopt.max_iter": 5, "ipopt.mu_strategy": "monotone"}
     with pytest.raises(cli.UsageError, match="--ipopt 'mu_init': expected NAME=VALUE"):

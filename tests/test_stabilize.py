@@ -32,7 +32,8 @@ def test_a_cut_step_lowers_the_largest_multiplier(model, monkeypatch):
 
     monkeypatch.setattr(stabilize_module, "MAX_STEPS", 1)
     problem, solution, steps = stabilize_module.stabilize(
-        held, cycle, target=0.5, progress=lambda line: None, print_level=0,
+        held, cycle, target=0.5, modes=("continuous",), progress=lambda line: None,
+        print_level=0,
         template=shipped)
     assert len(steps) == 1
     step = steps[0]
