@@ -488,6 +488,7 @@ GUESSES = ("default", "halved", "uniform")
 HESSIANS = ("limited-memory", "exact")  # optimize/solve.py: HESSIANS
 STABLE_TARGET = 0.8  # optimize/stabilize.py: STABLE_TARGET
 STABLE_MODES = "continuous,held"  # optimize/stabilize.py: STABLE_MODES
+PUSH_DIRECTIONS = {"both": (1.0, -1.0), "forward": (1.0,), "backward": (-1.0,)}
 SHIPPED_CONTROLLERS = "baseline, optimized, robust"  # controller/parameters.py: SHIPPED
 
 
@@ -578,9 +579,11 @@ def cmd_optimize(args) -> int:
     stages = []
     if args.robust and solution.success:
         print(f"nominal cycle: {solution.status}, J = {solution.objective:.5g}; adding push "
-              f"scenarios of ±{', '.join(f'{f:g}' for f in ROBUST_RAMP)} N in turn")
+              f"scenarios ({args.push_directions}) of {', '.join(f'{f:g}' for f in ROBUST_RAMP)}"
+              " N in turn")
         problem, solution, stages = solve_with_pushes(
-            problem, solution, hessian=args.hessian, options=options, template=start_params)
+            problem, solution, directions=PUSH_DIRECTIONS[args.push_directions],
+            hessian=args.hessian, options=options, template=start_params)
     steps = []
     if args.stabilize and solution.success:
         print(f"J = {solution.objective:.5g}; stabilizing the simulation's orbit in "
@@ -948,6 +951,9 @@ def build_parser() -> argparse.ArgumentParser:
                    "scenarios of +-F N at 1.5 s for 0.2 s, back near the cycle 2 cycles later, "
                    "sharing its controller and reference; F grows 10, 30, 60, 100, 150 N, "
                    "each stage warm-started from the last (optimize/push_continuation.py)")
+    p.add_argument("--push-directions", choices=tuple(PUSH_DIRECTIONS), default="both",
+                   help="the push scenarios of --robust: forward (+F, the paper's push), "
+                   "backward (-F) or both (default)")
     p.add_argument("--stabilize", action=argparse.BooleanOptionalAction, default=True,
                    help="then cut the simulation's largest Floquet multiplier (in each of "
                    "--stable-modes) down to --stable-target by linear constraints on the controller and "

@@ -22,25 +22,28 @@ ROBUST_BAND = 0.02  # rad or m; ×10 per s
 
 
 def solve_with_pushes(nominal: GaitProblem, solution: Solution, forces=ROBUST_RAMP,
-                      band: float = ROBUST_BAND, progress=print, **solve_options):
-    """The stages over ``forces`` from a nominal ``solution``; stops at the first that
-    fails. Returns (the last stage's problem, its solution, one dict per stage).
-    ``solve_options`` go to :func:`.solve.solve` (hessian, options, template)."""
+                      band: float = ROBUST_BAND, directions=(1.0, -1.0), progress=print,
+                      **solve_options):
+    """The stages over ``forces`` from a nominal ``solution``, one scenario per push
+    direction (+1 forward, −1 backward); stops at the first stage that fails. Returns (the
+    last stage's problem, its solution, one dict per stage). ``solve_options`` go to
+    :func:`.solve.solve` (hessian, options, template)."""
     problem, stages = nominal, []
     for force in forces:
-        staged = nominal.alike(scenarios=(PushScenario(force=force, band=band),
-                                          PushScenario(force=-force, band=band)))
+        staged = nominal.alike(scenarios=tuple(PushScenario(force=sign * force, band=band)
+                                               for sign in directions))
         c, reference = solution.controller.vector(), solution.controller.reference
         guess = staged.pack(solution.states, c, reference,
                             simulated_scenarios(staged, c, reference, solution.states))
-        progress(f"push scenarios ±{force:g} N ({staged.layout.size} variables)")
+        pushes = ", ".join(f"{s.force:+g}" for s in staged.scenarios)
+        progress(f"push scenarios {pushes} N ({staged.layout.size} variables)")
         solution = solve(staged, guess, multipliers=warm_start(staged, problem, solution),
                          **solve_options)
         problem = staged
         stages.append({"force": force, "status": solution.status,
                        "iterations": solution.iterations, "wall_time": solution.wall_time,
                        "objective": solution.objective})
-        progress(f"push scenarios ±{force:g} N: {solution.status}, {solution.iterations} "
+        progress(f"push scenarios {pushes} N: {solution.status}, {solution.iterations} "
                  f"iterations, {solution.wall_time:.0f} s, J = {solution.objective:.5g}")
         if not solution.success:
             break

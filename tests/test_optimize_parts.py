@@ -279,4 +279,8 @@ def test_push_continuation_stops_at_the_first_failed_stage(model):
     assert stages[0]["status"] == solution.status == "Maximum_Iterations_Exceeded"
     assert [s.force for s in problem.scenarios] == [10.0, -10.0]
     assert all(s.band == 0.02 for s in problem.scenarios)
-    assert said[-1].startswith("push scenarios ±10 N: Maximum_Iterations_Exceeded")
+    assert said[-1].startswith("push scenarios +10, -10 N: Maximum_Iterations_Exceeded")
+    forward, _, _ = solve_with_pushes(nominal, start, forces=(10.0,), directions=(1.0,),
+                                      progress=said.append, print_level=0,
+                                      options={"ipopt.max_iter": 1}, template=shipped)
+    assert [s.force for s in forward.scenarios] == [10.0]
