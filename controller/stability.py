@@ -12,8 +12,8 @@ rest are the Floquet multipliers: the gait is locally stable if all |λ| < 1, an
 perturbation shrinks by about max |λ| per cycle.
 
 The periodic orbit itself is found by Newton's method on Pᵏ(x) − x = 0 (tx excluded),
-with the chain rule's Jacobian Φ_{k−1}···Φ_0: x ← x − (Φ − I)⁻¹ (Pᵏ(x) − x). Newton
-converges to unstable orbits too. A gait need not repeat every cycle: past a flip
+with the chain rule's Jacobian Φ_{k−1}···Φ_0: x ← x − α (Φ − I)⁻¹ (Pᵏ(x) − x), the step
+length α halved until the residual falls. Newton converges to unstable orbits too. A gait need not repeat every cycle: past a flip
 bifurcation (a multiplier below −1) the period-1 orbit is unstable and the gait settles on
 a period-2 orbit, alternating two slightly different strides. :func:`periodic_orbit`
 therefore tries k = 1, then k = 2 from a state the simulation has walked to, and keeps the
@@ -31,6 +31,9 @@ import numpy as np
 from ..model import GeneratedModel
 from .reference import FourierGait
 from .simulation import DEFAULT_STEPS, control_update
+
+
+NEWTON_SHORTEST = 1 / 64  # the shortest fraction of a Newton step tried
 
 
 @dataclass(frozen=True)
@@ -136,19 +139,27 @@ class PeriodicOrbit:
         return bool(np.abs(self.multipliers[0]) < 1)
 
 
+def _cycles(cycle, x, c, r, period: int):
+    """The k cycle-start states from x, their monodromies and the end state Pᵏ(x)."""
+    states, jacobians, current = [], [], x
+    for _ in range(period):
+        end, jacobian = (np.array(v) for v in cycle(current, c, r))
+        states.append(current)
+        jacobians.append(jacobian)
+        current = end.ravel()
+    return states, jacobians, current
+
+
 def _newton(model, cycle, x0, c, r, period: int, tolerance: float, max_iterations: int):
-    """Newton on Pᵏ(x) = x (tx excluded); a PeriodicOrbit, or None on a non-finite or
-    singular step (a multiplier of exactly 1: no isolated orbit there)."""
+    """Damped Newton on Pᵏ(x) = x (tx excluded); a PeriodicOrbit, or None on a non-finite
+    or singular step (a multiplier of exactly 1: no isolated orbit there). A step is
+    halved (down to NEWTON_SHORTEST) until it lowers max |Pᵏ(x) − x|; the impacts make the
+    map far from linear a few degrees off the orbit, where full steps overshoot."""
     keep = _without_tx(model, len(x0))
     x = np.array(x0, dtype=float)
+    states, jacobians, end = _cycles(cycle, x, c, r, period)
     for iteration in range(max_iterations + 1):
-        states, jacobians, current = [], [], x
-        for _ in range(period):
-            end, jacobian = (np.array(v) for v in cycle(current, c, r))
-            states.append(current)
-            jacobians.append(jacobian)
-            current = end.ravel()
-        residual = (current - x)[keep]
+        residual = (end - x)[keep]
         if not np.all(np.isfinite(residual)):
             return None
         product = np.eye(len(x))
@@ -161,13 +172,23 @@ def _newton(model, cycle, x0, c, r, period: int, tolerance: float, max_iteration
             return PeriodicOrbit(np.array(states), tuple(j[np.ix_(keep, keep)] for j in jacobians),
                                  iteration, worst, multipliers[np.argsort(-np.abs(multipliers))])
         try:
-            x[keep] += np.linalg.solve(reduced - np.eye(len(keep)), -residual)
+            step = np.linalg.solve(reduced - np.eye(len(keep)), -residual)
         except np.linalg.LinAlgError:
             return None
+        length = 1.0
+        while True:
+            trial = x.copy()
+            trial[keep] += length * step
+            states, jacobians, end = _cycles(cycle, trial, c, r, period)
+            lower = np.abs(end - trial)[keep].max() < worst  # False if not finite
+            if lower or length <= NEWTON_SHORTEST:
+                break
+            length *= 0.5
+        x = trial
 
 
 def orbit_of_period(model: GeneratedModel, x0, c, reference: FourierGait, period: int,
-                    tolerance: float = 1e-10, max_iterations: int = 12,
+                    tolerance: float = 1e-10, max_iterations: int = 20,
                     mode: str = "continuous",
                     cycle: ca.Function | None = None) -> PeriodicOrbit | None:
     """Newton on the ``period``-cycle map from x0 alone (no settling); None if a step goes
@@ -179,7 +200,7 @@ def orbit_of_period(model: GeneratedModel, x0, c, reference: FourierGait, period
 
 
 def periodic_orbit(model: GeneratedModel, x0, c, reference: FourierGait,
-                   tolerance: float = 1e-10, max_iterations: int = 12,
+                   tolerance: float = 1e-10, max_iterations: int = 20,
                    settle_cycles: int = 8) -> PeriodicOrbit | None:
     """The gait's periodic orbit near x0 (see the module docstring): Newton for period 1
     from x0; if that fails or is unstable, the simulation walks ``settle_cycles`` cycles
