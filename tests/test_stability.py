@@ -166,3 +166,26 @@ def test_multiplier_gradient_matches_finite_differences(model):
         step = 1e-3 * direction / (direction @ direction)
         change = (largest(step) - largest(-step)) / 2
         assert change == pytest.approx(1e-3, rel=0.01)
+
+
+def test_damped_newton_converges_where_full_steps_overshoot(model):
+    """A map whose fixed-point residual is −atan(x − a): full Newton steps diverge from
+    |x − a| > 1.39 (each overshoots further), the damped ones converge to a."""
+    import casadi as ca
+
+    from biogait.controller.stability import _newton
+
+    size = 2 * model.n_coordinates
+    a = np.linspace(-0.5, 0.5, size)
+    x, c, r = ca.SX.sym("x", size), ca.SX.sym("c"), ca.SX.sym("r")
+    end = x - ca.atan(x - a)
+    cycle = ca.Function("cycle", [x, c, r], [end, ca.jacobian(end, x)])
+    start = a + 2.0
+    full_step = start + np.arctan(2.0) * (1 + 2.0 ** 2)  # x − g/g′ with g = −atan(x − a)
+    assert np.abs(np.arctan(full_step - a)).max() > np.arctan(2.0)  # the residual grew
+    orbit = _newton(model, cycle, start, 0.0, 0.0, 1, 1e-12, 30)
+    tx = model.coordinates.index("pelvis_tx")
+    keep = [i for i in range(size) if i != tx]
+    assert orbit.residual < 1e-12
+    np.testing.assert_allclose(orbit.states[0][keep], a[keep], atol=1e-12)
+    assert orbit.stable and np.allclose(np.abs(orbit.multipliers), 0.0, atol=1e-9)
