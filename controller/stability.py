@@ -316,7 +316,8 @@ class MultiplierSensitivity:
             d_value = (d_p + d_x @ orbit_motion) / (w @ v)
             moduli.append(np.abs(values[k]))
             gradients.append(np.real(np.conj(values[k]) * d_value) / np.abs(values[k]))
-        return MultiplierGradient(np.array(moduli), np.array(gradients).reshape(len(moduli), -1))
+        return MultiplierGradient(np.array(moduli),
+                                  np.array(gradients).reshape(len(moduli), len(c) + r.size))
 
     @staticmethod
     def _full(reduced: np.ndarray, keep: list[int]) -> np.ndarray:

@@ -147,9 +147,11 @@ def test_multiplier_gradient_matches_finite_differences(model):
     c = controller.vector()
     orbit = orbit_of_period(model, controller.start_state(model.coordinates), c, reference, 1)
     assert orbit.residual < 1e-9 and np.iscomplex(orbit.multipliers[0])
-    result = MultiplierSensitivity(model, reference)(orbit, c, reference.coefficients,
-                                                     lowest=0.3)
+    sensitivity = MultiplierSensitivity(model, reference)
+    result = sensitivity(orbit, c, reference.coefficients, lowest=0.3)
     assert len(result.moduli) == 1  # the pair counted once; the next |λ| is below 0.3
+    none = sensitivity(orbit, c, reference.coefficients, lowest=1.0)  # all |λ| below 1
+    assert none.moduli.shape == (0,) and none.gradients.shape == (0, result.gradients.shape[1])
     np.testing.assert_allclose(result.moduli[0], np.abs(orbit.multipliers[0]), rtol=1e-12)
 
     def largest(step):
