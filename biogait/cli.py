@@ -7,6 +7,7 @@ Exit codes: 0 success, 1 a check failed (e.g. ``regenerate --check`` found stale
 from __future__ import annotations
 
 import argparse
+import math
 import subprocess
 import sys
 import time
@@ -673,6 +674,7 @@ def cmd_optimize(args) -> int:
         kept = [step for step in steps if step.kept]
         final = kept[-1].after if kept else steps[0].before
         first = steps[0].before
+        metrics["stabilized_multipliers"] = final
         comments.append(f"Stabilized in {len(steps)} cut steps ({len(kept)} kept): largest "
                         "Floquet multiplier " + ", ".join(
                             f"{mode} {first[mode]:.3g} -> {final[mode]:.3g}" if mode in first
@@ -758,7 +760,12 @@ def cmd_demo(args) -> int:
 
 
 def _largest_multiplier(metrics: dict) -> str:
-    """The simulation's orbit's largest |Floquet multiplier| from optimize's metrics."""
+    """The simulation's orbits' largest |Floquet multiplier| from optimize's metrics: per
+    controller mode after the stabilization, else the continuous orbit's."""
+    stabilized = metrics.get("stabilized_multipliers")
+    if stabilized:
+        return ", ".join(f"{mode} {value:.3g}" if math.isfinite(value) else f"{mode} (no orbit)"
+                         for mode, value in stabilized.items())
     orbit = metrics.get("simulated_orbit")
     return f"{orbit['largest_floquet_multiplier']:.3g}" if orbit else "(no orbit)"
 

@@ -95,3 +95,14 @@ def test_bad_ipopt_value_is_one_line_with_ipopts_reason(tmp_path, capfd, option,
             ": No such file or directory" if option.startswith("linear_solver") else "")]
     assert "Check the option documentation" not in printed.out
     assert not (tmp_path / "o").exists()
+
+
+def test_demo_line_gives_each_modes_multiplier():
+    from biogait.cli import _largest_multiplier
+
+    assert _largest_multiplier({"stabilized_multipliers": {"continuous": 0.5431,
+                                                           "held": float("inf")}}) == \
+        "continuous 0.543, held (no orbit)"
+    assert _largest_multiplier({"simulated_orbit": {"largest_floquet_multiplier": 3.41}}) \
+        == "3.41"
+    assert _largest_multiplier({}) == "(no orbit)"
