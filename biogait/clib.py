@@ -92,6 +92,17 @@ def compile_casadi(functions, name: str, optimization: str = "-O3") -> Path:
         return compile_cached([Path(scratch) / f"{name}.c"], f"lib{name}.so", flags + ("-lm",))
 
 
+def compiled_function(function, name: str, optimization: str = "-O3",
+                      derivatives: bool = False):
+    """``function`` (and its Jacobian if ``derivatives``, for CasADi's first derivatives)
+    generated to C as library ``name``, compiled (cached by hash) and loaded back as a
+    CasADi function."""
+    import casadi as ca
+
+    functions = [function, function.jacobian()] if derivatives else [function]
+    return ca.external(function.name(), str(compile_casadi(functions, name, optimization)))
+
+
 def shared_library(model: GeneratedModel) -> Path:
     """Path of the compiled shared library of ``model`` (built if needed)."""
     return compile_cached([model.c_source], f"lib{model.name}.so", CFLAGS + ("-lm",))

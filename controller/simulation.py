@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from ..clib import compile_casadi
+from ..clib import compiled_function
 from ..model import GeneratedModel
 from .contact import LevelGround, contact_constants, sphere_wrench
 from .control_law import BALANCE_SIGN, control_torque
@@ -166,7 +166,7 @@ class ClosedLoop:
         period_fn = control_update(model, harmonics, period, mode, step, substeps,
                                    balance_sign)
         chunk = period_fn.mapaccum("chunk", updates_per_chunk, [0], [0])
-        self._chunk = _compiled(chunk, f"biogait_chunk_{mode}")
+        self._chunk = compiled_function(chunk, f"biogait_chunk_{mode}")
 
     def run(self, x0, duration: float, c, reference: FourierGait, p, push: Push = Push(),
             progress=None, start_time: float = 0.0):
@@ -213,11 +213,6 @@ class ClosedLoop:
                   records.items()}
         result["fall_time"] = fall_time
         return result
-
-
-def _compiled(function: ca.Function, name: str) -> ca.Function:
-    """``function`` generated to C, compiled (cached by hash) and loaded back."""
-    return ca.external(function.name(), str(compile_casadi([function], name)))
 
 
 def initial_state(model: GeneratedModel, reference: FourierGait, tilt: float,

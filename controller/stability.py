@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from ..clib import compiled_function
 from ..model import GeneratedModel
 from .reference import FourierGait
 from .simulation import DEFAULT_STEPS, control_update
@@ -48,6 +49,7 @@ class Floquet:
 
 
 CONTROL_PERIOD = 1e-3  # s, the controller's update in held mode (the simulation's default)
+SENSITIVITY_FLAGS = "-O1"  # gcc for the one-cycle derivatives: 20-30 s, then 5-11x the VM
 
 
 def _integration(model: GeneratedModel, reference: FourierGait, cycles: int, mode: str):
@@ -75,12 +77,13 @@ def _integration(model: GeneratedModel, reference: FourierGait, cycles: int, mod
 def one_cycle_maps(model: GeneratedModel, reference: FourierGait,
                    mode: str = "continuous") -> tuple[ca.Function, ca.Function]:
     """Two functions of one graph, without a push: x(0), c, r ↦ x(T), and x(0), c, r ↦
-    x(T), ∂x(T)/∂x(0) (see the module docstring). The first is about 40× cheaper: use it
-    where the Jacobian is not needed."""
+    x(T), ∂x(T)/∂x(0) (see the module docstring), the second compiled to C. The first is
+    still cheaper: use it where the Jacobian is not needed."""
     X0, c, r, push, end = _integration(model, reference, 1, mode)
     end = ca.substitute(end, push, ca.DM.zeros(3))
+    one_cycle = ca.Function("one_cycle", [X0, c, r], [end, ca.jacobian(end, X0)])
     return (ca.Function("cycle_end", [X0, c, r], [end]),
-            ca.Function("one_cycle", [X0, c, r], [end, ca.jacobian(end, X0)]))
+            compiled_function(one_cycle, f"biogait_one_cycle_{mode}", SENSITIVITY_FLAGS))
 
 
 def one_cycle_map(model: GeneratedModel, reference: FourierGait,
@@ -272,11 +275,13 @@ class MultiplierSensitivity:
         end = ca.substitute(end, push, ca.DM.zeros(3))
         V, W = ca.MX.sym("V", end.numel(), 2), ca.MX.sym("W", end.numel(), 2)
         curvature = ca.sum1(ca.sum2(W * ca.jtimes(end, X0, V)))  # Σ_k W_kᵀ (∂P/∂x) V_k
-        self._curvature = ca.Function(
+        self._curvature = compiled_function(ca.Function(
             "multiplier_curvature", [X0, c, r, V, W],
-            [ca.gradient(curvature, X0), ca.gradient(curvature, c), ca.gradient(curvature, r)])
-        self._parameter_jacobian = ca.Function(
-            "cycle_parameter_jacobian", [X0, c, r], [ca.jacobian(end, c), ca.jacobian(end, r)])
+            [ca.gradient(curvature, X0), ca.gradient(curvature, c), ca.gradient(curvature, r)]),
+            f"biogait_multiplier_curvature_{mode}", SENSITIVITY_FLAGS)
+        self._parameter_jacobian = compiled_function(ca.Function(
+            "cycle_parameter_jacobian", [X0, c, r], [ca.jacobian(end, c), ca.jacobian(end, r)]),
+            f"biogait_cycle_parameter_jacobian_{mode}", SENSITIVITY_FLAGS)
 
     def __call__(self, orbit: PeriodicOrbit, c, r, lowest: float) -> MultiplierGradient:
         """The multipliers of ``orbit`` (period 1, tracking coefficients r) whose modulus

@@ -38,7 +38,7 @@ from functools import cached_property
 import casadi as ca
 import numpy as np
 
-from ..clib import compile_casadi
+from ..clib import compiled_function
 from ..controller.parameters import PHASES, SWING_LEG, parameter_count
 from ..controller.reference import FourierGait, fourier_basis
 from ..controller.simulation import (TILT_LIMITS, closed_loop_expressions,
@@ -219,14 +219,17 @@ class PointFunctions:
 
     @cached_property
     def point(self) -> ca.Function:
-        return compiled(self.symbolic_point) if self.compile_c else self.symbolic_point
+        return (compiled_function(self.symbolic_point, f"biogait_{self.symbolic_point.name()}",
+                                  derivatives=True)
+                if self.compile_c else self.symbolic_point)
 
     @cached_property
     def jacobian(self) -> ca.Function:
         jacobian = ca.Function("collocation_point_jacobian", self._inputs, [ca.jacobian(
             self._constrained, ca.vertcat(self._x, self._c, ca.vec(self._r)))],
             {"cse": True})
-        return compiled(jacobian, derivatives=False) if self.compile_c else jacobian
+        return (compiled_function(jacobian, f"biogait_{jacobian.name()}") if self.compile_c
+                else jacobian)
 
     @cached_property
     def hessian(self) -> ca.Function:
@@ -245,7 +248,7 @@ class PointFunctions:
         hessian = ca.Function("collocation_point_hessian",
                               self._inputs + [lam, sigma_track, sigma_power, mu], [hessian],
                               {"cse": True})
-        return (compiled(hessian, derivatives=False, optimization="-O1") if self.compile_c
+        return (compiled_function(hessian, f"biogait_{hessian.name()}", "-O1") if self.compile_c
                 else hessian)
 
 
@@ -260,15 +263,6 @@ def scattered(shape: tuple[int, int], rows: np.ndarray, cols: np.ndarray, values
     summation = ca.DM(ca.Sparsity.triplet(len(keys), len(rows), target.tolist(),
                                           kept.tolist()), 1.0)
     return ca.MX(pattern, ca.mtimes(summation, values))
-
-
-def compiled(function: ca.Function, derivatives: bool = True,
-             optimization: str = "-O3") -> ca.Function:
-    """``function`` (and its Jacobian, for CasADi's first derivatives) generated to C,
-    compiled (cached by hash), loaded."""
-    functions = [function, function.jacobian()] if derivatives else [function]
-    library = compile_casadi(functions, f"biogait_{function.name()}", optimization)
-    return ca.external(function.name(), str(library))
 
 
 def radau_mesh(boundaries: np.ndarray, degree: int):
