@@ -100,8 +100,9 @@ def _optimize(f: dict) -> list[str]:
     return [f"Tuning, the same objective J and variables from the same start (median wall "
             f"time of {c['repeats']} solve(s) and {s['repeats']} searches ± half the spread; "
             f"the solve's wall time is the whole `biogait optimize` run: process start, build, "
-            f"the guess's simulation, Ipopt ({c.get('solve_time', float('nan')):.1f} s), the "
-            f"orbit search and the result files):", ""] + _table(
+            f"the guess's simulation, Ipopt ({c.get('solve_time', float('nan')):.1f} s over the "
+            f"nominal solve and the stabilization's steps), the orbit searches and multiplier "
+            f"gradients, the mesh check and the result files):", ""] + _table(
         ["method", "wall time", "peak memory", "final J", "faster than the paper's 24 h"], rows)
 
 
