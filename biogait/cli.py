@@ -963,8 +963,9 @@ def build_parser() -> argparse.ArgumentParser:
                    "backward (-F) or both (default)")
     p.add_argument("--stabilize", action=argparse.BooleanOptionalAction, default=True,
                    help="then cut the simulation's largest Floquet multiplier (in each of "
-                   "--stable-modes) down to --stable-target by linear constraints on the controller and "
-                   "reference, one re-solve per step (optimize/stabilize.py; default on)")
+                   "--stable-modes) down to --stable-target by linear constraints on the "
+                   "controller and reference, one re-solve per step (optimize/stabilize.py; "
+                   "default on)")
     p.add_argument("--stable-target", type=float, default=STABLE_TARGET, metavar="LAMBDA",
                    help=f"largest |multiplier| --stabilize asks for (default {STABLE_TARGET}; "
                    "below 1 is stable)")

@@ -13,11 +13,11 @@ perturbation shrinks by about max |λ| per cycle.
 
 The periodic orbit itself is found by Newton's method on Pᵏ(x) − x = 0 (tx excluded),
 with the chain rule's Jacobian Φ_{k−1}···Φ_0: x ← x − α (Φ − I)⁻¹ (Pᵏ(x) − x), the step
-length α halved until the residual falls. Newton converges to unstable orbits too. A gait need not repeat every cycle: past a flip
-bifurcation (a multiplier below −1) the period-1 orbit is unstable and the gait settles on
-a period-2 orbit, alternating two slightly different strides. :func:`periodic_orbit`
-therefore tries k = 1, then k = 2 from a state the simulation has walked to, and keeps the
-first stable orbit. Its multipliers are those of Pᵏ; a perturbation shrinks by about
+length α halved until the residual falls. Newton converges to unstable orbits too. A gait
+need not repeat every cycle: past a flip bifurcation (a multiplier below −1) the period-1
+orbit is unstable and the gait settles on a period-2 orbit, alternating two slightly
+different strides. :func:`periodic_orbit` therefore tries k = 1, then k = 2 from a state
+the simulation has walked to, and keeps the first stable orbit. Its multipliers are those of Pᵏ; a perturbation shrinks by about
 max |λ|^(1/k) per cycle.
 """
 
@@ -292,6 +292,8 @@ class MultiplierSensitivity:
         x_star, monodromy = orbit.states[0], orbit.monodromies[0]
         keep = _without_tx(self.model, len(x_star))
         values, right = np.linalg.eig(monodromy)
+        if np.abs(values).max() < lowest:  # nothing to differentiate
+            return MultiplierGradient(np.zeros(0), np.zeros((0, len(c) + r.size)))
         left_values, left = np.linalg.eig(monodromy.T)
         jacobian_c, jacobian_r = (np.array(j) for j in self._parameter_jacobian(x_star, c, r))
         orbit_motion = np.linalg.solve(np.eye(len(keep)) - monodromy,
