@@ -493,6 +493,24 @@ PUSH_DIRECTIONS = {"both": (1.0, -1.0), "forward": (1.0,), "backward": (-1.0,)}
 SHIPPED_CONTROLLERS = "baseline, optimized, robust"  # controller/parameters.py: SHIPPED
 
 
+def parse_balance_gains(text: str | None) -> tuple[float, float] | None:
+    """--balance-gains KP,KD: two gains in the paper's bounds, Λd_u within the held-torque
+    bound."""
+    from .optimize.problem import CONTROL_PERIOD, GAIN_BOUNDS, HELD_DAMPING_LIMIT
+
+    if text is None:
+        return None
+    try:
+        kp, kd = (float(v) for v in text.split(","))
+    except ValueError:
+        raise UsageError(f"--balance-gains = {text!r}: two numbers KP,KD (1/s^2, 1/s)") from None
+    top = HELD_DAMPING_LIMIT / CONTROL_PERIOD
+    if not (GAIN_BOUNDS[0] < kp <= GAIN_BOUNDS[1] and GAIN_BOUNDS[0] < kd <= top):
+        raise UsageError(f"--balance-gains = {text!r}: KP in (0, {GAIN_BOUNDS[1]:g}], "
+                         f"KD in (0, {top:g}] (the paper's bounds; the held-torque bound)")
+    return kp, kd
+
+
 def ipopt_options(settings: list[str]) -> dict:
     """{"ipopt.NAME": value} from NAME=VALUE strings, numbers as numbers."""
     options = {}
@@ -519,6 +537,7 @@ def cmd_optimize(args) -> int:
     from .controller.reference import CONSISTENT_REFERENCE, load_fourier_csv
     from .controller.simulation import reference_state
     from .model import load
+    from .optimize.balance import rebalance
     from .optimize.guess import simulated_cycle
     from .optimize.mesh_check import refined_cycle, simulated_difference
     from .optimize.output import write_optimization
@@ -538,6 +557,7 @@ def cmd_optimize(args) -> int:
     if not modes or any(mode not in ("continuous", "held") for mode in modes):
         raise UsageError(f"--stable-modes = {args.stable_modes!r}: a comma-separated list of "
                          "continuous, held")
+    balance_gains = parse_balance_gains(args.balance_gains)
     options = ipopt_options(args.ipopt)
     complaint = check_options(options)
     if complaint:
@@ -585,6 +605,17 @@ def cmd_optimize(args) -> int:
         problem, solution, stages = solve_with_pushes(
             problem, solution, directions=PUSH_DIRECTIONS[args.push_directions],
             hessian=args.hessian, options=options, template=start_params)
+    if balance_gains is not None and solution.success:
+        print(f"J = {solution.objective:.5g}; tilt gains held at {balance_gains[0]:g} 1/s^2, "
+              f"{balance_gains[1]:g} 1/s, the tilt reference's oscillation keeping the "
+              "balance term")
+        problem, solution = rebalance(problem, solution, *balance_gains, hessian=args.hessian,
+                                      options=options, template=start_params)
+        balance = [{"gains": list(balance_gains), "status": solution.status,
+                    "iterations": solution.iterations, "wall_time": solution.wall_time,
+                    "objective": solution.objective}]
+    else:
+        balance = []
     steps = []
     if args.stabilize and solution.success:
         print(f"J = {solution.objective:.5g}; stabilizing the simulation's orbit in "
@@ -598,7 +629,7 @@ def cmd_optimize(args) -> int:
         return 1
     joints = model.actuated
     fine = np.linspace(0, data.period, 1121)[:-1]
-    moved = np.rad2deg(solution.controller.reference.sample(fine)
+    moved = np.rad2deg(solution.controller.reference.select(joints).sample(fine)
                        - data.select(joints).sample(fine))
     collocated = np.rad2deg(solution.states[model.actuated_index]
                             - data.select(joints).sample(solution.times))
@@ -610,11 +641,12 @@ def cmd_optimize(args) -> int:
         "weights": vars(weights), "mesh": args.mesh, "degree": problem.degree,
         "hessian": args.hessian, "guess": args.guess,
         "scenarios": [vars(s) for s in problem.scenarios], "nominal_solve": nominal,
-        "push_stages": stages, "stabilize_steps": [asdict(step) for step in steps],
-        "total_iterations": sum(part["iterations"] for part in [nominal, *stages]) + sum(
-            step.iterations for step in steps),
-        "total_ipopt_time": sum(part["wall_time"] for part in [nominal, *stages]) + sum(
-            step.wall_time for step in steps),
+        "push_stages": stages, "balance_solve": balance[0] if balance else None,
+        "stabilize_steps": [asdict(step) for step in steps],
+        "total_iterations": sum(part["iterations"] for part in [nominal, *stages, *balance])
+        + sum(step.iterations for step in steps),
+        "total_ipopt_time": sum(part["wall_time"] for part in [nominal, *stages, *balance])
+        + sum(step.wall_time for step in steps),
         "mean_speed": float(solution.states[model.coordinates.index("pelvis_tx"), -1]
                             / data.period),
         "collocated_rmse_deg": dict(zip(joints, np.sqrt(np.mean(collocated ** 2, axis=1))
@@ -961,6 +993,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--push-directions", choices=tuple(PUSH_DIRECTIONS), default="both",
                    help="the push scenarios of --robust: forward (+F, the paper's push), "
                    "backward (-F) or both (default)")
+    p.add_argument("--balance-gains", metavar="KP,KD", help="after the nominal cycle, hold "
+                   "the tilt gains at these (1/s^2, 1/s) and free the tilt reference's "
+                   "oscillation, which keeps the cycle's balance term: gains for pushes "
+                   "without moving the gait (optimize/balance.py; default: the tilt gains "
+                   "optimized with a constant set point, as in the paper)")
     p.add_argument("--stabilize", action=argparse.BooleanOptionalAction, default=True,
                    help="then cut the simulation's largest Floquet multiplier (in each of "
                    "--stable-modes) down to --stable-target by linear constraints on the "

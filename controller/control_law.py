@@ -11,7 +11,13 @@ V* + H* is b*: its H = G + J_eᵀF_e has F_e the force on the environment, −f 
 
     P   = P_a + s Π P_u
     P_a = q̈_ref − Λd (q̇_a − q̇_ref) − Λp (q_a − q_ref)
-    P_u = −Λd_u θ̇ − Λp_u (θ − θ_set)            θ the pelvis tilt
+    P_u = −Λd_u (θ̇ − θ̃̇) − Λp_u (θ − θ_set − θ̃)   θ the pelvis tilt
+
+θ̃(t) is the periodic part of the tilt reference (the reference's TILT_OSCILLATION row;
+zero, the paper's constant set point, unless the controller file gives one). With it the
+balance loop can follow the gait's own tilt: on the nominal cycle P_u is then whatever the
+reference makes it, for any Λp_u, Λd_u, so the tilt gains can be raised for pushes without
+moving the gait (``biogait optimize --balance-gains``).
 
 Π (per actuated joint) is the phase-weighted balance distribution (:mod:`.phases`).
 The sign s: the paper writes +1, its reference implementation applies −1. With x forward
@@ -31,6 +37,11 @@ from .phases import phase_weights
 BALANCE_SIGN = -1.0
 
 
+def reference_rows(n_joints: int) -> int:
+    """Rows of the controller's reference coefficients: the joints', then θ̃'s."""
+    return n_joints + 1
+
+
 def split_controller_vector(c, n_joints: int):
     """kp, kd, kp_tilt, kd_tilt, tilt_target, bdc (n_joints × phases) from the flat vector
     of ControllerParameters.vector()."""
@@ -44,14 +55,18 @@ def control_torque(model: GeneratedModel, q, qd, f, reference, c, p,
                    balance_sign: float = BALANCE_SIGN):
     """Joint torques τ (N m, actuated order), P_u (rad/s²) and the phase weights.
 
-    ``reference`` stacks q_ref, q̇_ref, q̈_ref of the actuated joints; ``f`` the measured
+    ``reference`` stacks q_ref, q̇_ref, q̈_ref of the controller's rows (the actuated
+    joints, then θ̃: :meth:`~.reference.FourierGait.controller_rows`); ``f`` the measured
     wrenches at every model point (ground frame); ``c`` the controller vector; ``p`` the
     model parameters. Symbolic (SX/MX) or numeric."""
     a, u = model.actuated_index, model.unactuated_index
     n_a = len(a)
     tilt = model.coordinates.index(model.manifest["base"]["rotation"])
     kp, kd, kp_tilt, kd_tilt, tilt_target, bdc = split_controller_vector(c, n_a)
-    q_ref, qd_ref, qdd_ref = reference[:n_a], reference[n_a:2 * n_a], reference[2 * n_a:]
+    rows = reference_rows(n_a)
+    q_ref, qd_ref = reference[:n_a], reference[rows:rows + n_a]
+    qdd_ref = reference[2 * rows:2 * rows + n_a]
+    tilt_oscillation, tilt_oscillation_rate = reference[n_a], reference[rows + n_a]
 
     M = model["mass_matrix"](q, p)
     g = model["bias"](q, qd, p) - ca.mtimes(model["jacobians"](q, p).T, f)
@@ -61,7 +76,8 @@ def control_torque(model: GeneratedModel, q, qd, f, reference, c, p,
     b_star = g[a] - ca.mtimes(M_au, coupling[:, n_a])
 
     P_a = qdd_ref - kd * (qd[a] - qd_ref) - kp * (q[a] - q_ref)
-    P_u = -kd_tilt * qd[tilt] - kp_tilt * (q[tilt] - tilt_target)
+    P_u = (-kd_tilt * (qd[tilt] - tilt_oscillation_rate)
+           - kp_tilt * (q[tilt] - tilt_target - tilt_oscillation))
     weights = phase_weights(model, f)
     Pi = ca.mtimes(bdc, weights)
     P = P_a + balance_sign * Pi * P_u
@@ -72,7 +88,7 @@ def control_function(model: GeneratedModel, balance_sign: float = BALANCE_SIGN) 
     """control(q, qd, f, reference, c, p) -> (tau, P_u, phase_weights), built once."""
     n, k, n_a = model.n_coordinates, len(model.point_names), len(model.actuated)
     q, qd, f = ca.SX.sym("q", n), ca.SX.sym("qd", n), ca.SX.sym("f", 3 * k)
-    reference = ca.SX.sym("reference", 3 * n_a)
+    reference = ca.SX.sym("reference", 3 * reference_rows(n_a))
     c = ca.SX.sym("c", 2 * n_a + 3 + n_a * len(PHASES))
     p = ca.SX.sym("p", len(model.parameter_names))
     tau, P_u, weights = control_torque(model, q, qd, f, reference, c, p, balance_sign)

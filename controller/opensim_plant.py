@@ -29,7 +29,7 @@ def run_opensim_plant(model: GeneratedModel, x0, duration: float, c, reference: 
                       control_period: float = 1e-3, accuracy: float = ACCURACY) -> dict:
     outputs = closed_loop_functions(model, reference.harmonics, reference.period)["outputs"]
     library = compile_casadi([outputs], "biogait_controller_outputs")
-    r = reference.select(model.actuated).coefficients
+    r = reference.controller_rows(model.actuated).coefficients
     base = model.manifest["base"]
     with tempfile.TemporaryDirectory() as scratch:
         osim_file = Path(scratch) / f"{model.name}.osim"

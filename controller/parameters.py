@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .reference import DATA_DIR, FourierGait
+from .reference import DATA_DIR, TILT_OSCILLATION, FourierGait
 
 BASELINE = DATA_DIR / "baseline.toml"
 # Controllers shipped with the package, by name: the paper's baseline, the co-optimized
@@ -45,7 +45,7 @@ class ControllerParameters:
     tilt_target: float
     bdc: np.ndarray
     source: str = ""
-    reference: FourierGait | None = None  # the joints' reference, if the file has one
+    reference: FourierGait | None = None  # the joints' (and θ̃'s) reference, if given
     initial_state: dict | None = None  # {"q": {coordinate: value}, "qd": {...}}, if given
 
     def start_state(self, coordinates) -> np.ndarray | None:
@@ -164,7 +164,7 @@ def load_controller(path: Path | str, joints: tuple[str, ...]) -> ControllerPara
 
 def _reference_section(table, joints, fail, number) -> FourierGait | None:
     """[reference]: ``period`` (s) and, per joint, its Fourier coefficients a0, a1..aK,
-    b1..bK (rad)."""
+    b1..bK (rad); optionally the same for TILT_OSCILLATION, θ̃ of the tilt reference."""
     if table is None:
         return None
     if not isinstance(table, dict):
@@ -173,10 +173,12 @@ def _reference_section(table, joints, fail, number) -> FourierGait | None:
     if period <= 0:
         fail("reference.period", period, "must be positive")
     for key in sorted(table):
-        if key != "period" and key not in joints:
-            fail(f"reference.{key}", None, f"unknown joint (joints: {', '.join(joints)})")
+        if key not in ("period", TILT_OSCILLATION) and key not in joints:
+            fail(f"reference.{key}", None, f"unknown joint (joints: {', '.join(joints)}; "
+                 f"or {TILT_OSCILLATION})")
     rows = []
-    for joint in joints:
+    names = tuple(joints) + ((TILT_OSCILLATION,) if TILT_OSCILLATION in table else ())
+    for joint in names:
         values = table.get(joint)
         field = f"reference.{joint}"
         if not isinstance(values, list) or len(values) % 2 != 1:
@@ -184,7 +186,7 @@ def _reference_section(table, joints, fail, number) -> FourierGait | None:
         if rows and len(values) != len(rows[0]):
             fail(field, len(values), f"coefficients, the other joints have {len(rows[0])}")
         rows.append([number(v, f"{field}[{i}]") for i, v in enumerate(values)])
-    return FourierGait(tuple(joints), np.array(rows), period)
+    return FourierGait(names, np.array(rows), period)
 
 
 def _initial_state_section(table, fail, number) -> dict | None:
@@ -221,10 +223,13 @@ def write_controller(path: Path, params: ControllerParameters, comments: list[st
         entries = [f"{joint} = {float(v)!r}" for joint, v in zip(joints, column) if v > 0]
         lines.append(f"{phase} = {{ {', '.join(entries)} }}")
     if params.reference is not None:
-        ref = params.reference.select(joints)
-        lines += ["", "# the controller's reference: a0, a1..aK, b1..bK per joint (rad)",
+        ref = params.reference.controller_rows(joints)
+        names = list(joints) + ([TILT_OSCILLATION] if ref.coefficients[-1].any() else [])
+        lines += ["", "# the controller's reference: a0, a1..aK, b1..bK per joint (rad)"
+                  + (f"; {TILT_OSCILLATION}: the tilt reference about tilt_target"
+                     if len(names) > len(joints) else ""),
                   "[reference]", f"period = {ref.period!r}"]
-        lines += [f"{joint} = {numbers(row)}" for joint, row in zip(joints, ref.coefficients)]
+        lines += [f"{name} = {numbers(row)}" for name, row in zip(names, ref.coefficients)]
     if params.initial_state is not None:
         lines += ["", "[initial_state]"]
         for key in ("q", "qd"):

@@ -15,6 +15,10 @@ Two references ship in ``data/``:
   how, and how far it is from the data. It also has the pelvis rows (tilt, tx, ty), which
   give the simulation a consistent initial state.
 
+A controller's reference may also hold a row named TILT_OSCILLATION: the periodic part of
+its tilt reference, θ_ref(t) = θ_set + θ̃(t) (:mod:`.control_law`); without one, θ̃ = 0
+and the tilt set point is the paper's constant.
+
 A file is '#' comment lines, a header ``coordinate,a0..aK,b1..bK[,rate]`` and one row per
 coordinate.
 """
@@ -31,6 +35,7 @@ DATA_DIR = Path(__file__).resolve().parent / "data"
 RAW_REFERENCE = DATA_DIR / "reference_gait_fourier.csv"
 CONSISTENT_REFERENCE = DATA_DIR / "reference_gait_consistent.csv"
 RAW_PERIOD = 1.12  # s, the data's gait cycle (w = 25 pi / 14 rad/s)
+TILT_OSCILLATION = "tilt_oscillation"  # row of θ̃(t), rad: the tilt reference about θ_set
 
 
 def fourier_basis(t, harmonics: int, period: float, xp=np):
@@ -94,6 +99,16 @@ class FourierGait:
         rows = [self.coordinates.index(c) for c in coordinates]
         return FourierGait(tuple(coordinates), self.coefficients[rows], self.period,
                            self.rates[rows])
+
+    def controller_rows(self, joints) -> "FourierGait":
+        """The rows the controller tracks: the joints', then TILT_OSCILLATION's (zeros if
+        this reference has none)."""
+        rows = self.select(joints)
+        tilt = (self.select([TILT_OSCILLATION]).coefficients if self.has([TILT_OSCILLATION])
+                else np.zeros((1, self.coefficients.shape[1])))
+        return FourierGait(tuple(joints) + (TILT_OSCILLATION,),
+                           np.vstack([rows.coefficients, tilt]), self.period,
+                           np.r_[rows.rates, 0.0])
 
     def has(self, coordinates) -> bool:
         return all(c in self.coordinates for c in coordinates)

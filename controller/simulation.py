@@ -23,7 +23,7 @@ import numpy as np
 from ..clib import compiled_function
 from ..model import GeneratedModel
 from .contact import LevelGround, contact_constants, sphere_wrench
-from .control_law import BALANCE_SIGN, control_torque
+from .control_law import BALANCE_SIGN, control_torque, reference_rows
 from .parameters import parameter_count
 from .reference import RAW_PERIOD, FourierGait, fourier_basis
 
@@ -67,7 +67,7 @@ def closed_loop_expressions(model: GeneratedModel, x, c, reference, p, push_forc
                             balance_sign: float = BALANCE_SIGN):
     """(ẋ, τ, f, P_u, phase weights) of the closed loop as expressions in symbols of the
     caller: x = (q, q̇); c the controller vector; ``reference`` stacks q_ref, q̇_ref, q̈_ref
-    of the actuated joints; p the model parameters; ``push_force`` (N, + forward) on the
+    of the controller's rows (the actuated joints, then θ̃); p the model parameters; ``push_force`` (N, + forward) on the
     push point. The one place the plant, contact and control law are put together."""
     n = model.n_coordinates
     q, qd = x[:n], x[n:]
@@ -78,7 +78,8 @@ def closed_loop_expressions(model: GeneratedModel, x, c, reference, p, push_forc
 
 
 def reference_stack(t, r, harmonics: int, period: float):
-    """q_ref, q̇_ref, q̈_ref stacked (3 n_a) at time t from Fourier coefficients r."""
+    """Values, first and second time derivatives of r's rows, stacked, at time t from
+    Fourier coefficients r."""
     return ca.vertcat(*[ca.mtimes(r, b) for b in fourier_basis(t, harmonics, period, ca)])
 
 
@@ -90,12 +91,13 @@ def closed_loop_functions(model: GeneratedModel, harmonics: int, period: float,
     * ``rate_continuous(x, t, c, r, p, push) → ẋ``: the plant under the control law;
     * ``outputs(x, t, c, r, p, push) → (tau, f, P_u, phase)``: what the controller computes.
 
-    x = (q, q̇); c the controller vector; r the reference coefficients (actuated joints ×
-    2K+1); p the model parameters; push = (force N, start s, stop s) on the push point."""
+    x = (q, q̇); c the controller vector; r the reference coefficients (the controller's
+    rows, :meth:`~.reference.FourierGait.controller_rows`, × 2K+1); p the model parameters;
+    push = (force N, start s, stop s) on the push point."""
     n, n_a = model.n_coordinates, len(model.actuated)
     x, t = ca.SX.sym("x", 2 * n), ca.SX.sym("t")
     c, p = ca.SX.sym("c", parameter_count(n_a)), ca.SX.sym("p", len(model.parameter_names))
-    r = ca.SX.sym("r", n_a, 2 * harmonics + 1)
+    r = ca.SX.sym("r", reference_rows(n_a), 2 * harmonics + 1)
     push = ca.SX.sym("push", 3)
     tau_in = ca.SX.sym("tau", n_a)
     q, qd = x[:n], x[n:]
@@ -123,7 +125,8 @@ def control_update(model: GeneratedModel, harmonics: int, period: float, mode: s
     functions = closed_loop_functions(model, harmonics, period, balance_sign)
     rate_held, rate_continuous = functions["rate_held"], functions["rate_continuous"]
     X, T = ca.MX.sym("x", 2 * n), ca.MX.sym("t")
-    C, R = ca.MX.sym("c", parameter_count(n_a)), ca.MX.sym("r", n_a, 2 * harmonics + 1)
+    C = ca.MX.sym("c", parameter_count(n_a))
+    R = ca.MX.sym("r", reference_rows(n_a), 2 * harmonics + 1)
     P, PUSH = ca.MX.sym("p", len(model.parameter_names)), ca.MX.sym("push", 3)
     tau_now, f_now, pu_now, w_now = functions["outputs"](X, T, C, R, P, PUSH)
     h = step
@@ -172,7 +175,7 @@ class ClosedLoop:
             progress=None, start_time: float = 0.0):
         """Simulate from x0 at ``start_time`` (s; the reference and the push see absolute
         time) for ``duration`` s or until a fall, the controller
-        tracking ``reference`` (its actuated rows; of this loop's harmonics and period).
+        tracking ``reference`` (its controller rows; of this loop's harmonics and period).
         Returns a dict of arrays sampled at every control update (t, x, tau, f, P_u, phase)
         and the fall time (None if it walked). ``progress(t, duration)`` is called after
         every chunk if given."""
@@ -180,7 +183,7 @@ class ClosedLoop:
             raise ValueError(f"reference of {reference.harmonics} harmonics and period "
                              f"{reference.period} s; this loop was built for "
                              f"{self.harmonics} and {self.period} s")
-        r = reference.select(self.model.actuated).coefficients
+        r = reference.controller_rows(self.model.actuated).coefficients
         tilt = self.model.coordinates.index(self.model.manifest["base"]["rotation"])
         height = self.model.coordinates.index(self.model.manifest["base"]["y"])
         chunk_time = self.updates_per_chunk * self.control_period

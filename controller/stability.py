@@ -31,6 +31,7 @@ import numpy as np
 from ..clib import compiled_function
 from ..model import GeneratedModel
 from .reference import FourierGait
+from .control_law import reference_rows
 from .simulation import DEFAULT_STEPS, control_update
 
 
@@ -62,7 +63,7 @@ def _integration(model: GeneratedModel, reference: FourierGait, cycles: int, mod
                             substeps)
     n, n_a = model.n_coordinates, len(model.actuated)
     c = ca.MX.sym("c", update.size1_in(2))
-    r = ca.MX.sym("r", n_a, 2 * reference.harmonics + 1)
+    r = ca.MX.sym("r", reference_rows(n_a), 2 * reference.harmonics + 1)
     push = ca.MX.sym("push", 3)
     x, t = ca.MX.sym("x", 2 * n), ca.MX.sym("t")
     period_end = ca.Function("period_end", [x, t, c, r, push],
@@ -197,7 +198,7 @@ def orbit_of_period(model: GeneratedModel, x0, c, reference: FourierGait, period
     """Newton on the ``period``-cycle map from x0 alone (no settling); None if a step goes
     non-finite. (A period-1 orbit is a period-k orbit too, with multipliers λᵏ.) ``cycle``:
     :func:`one_cycle_map` of this reference and mode, if the caller built it already."""
-    r = reference.select(model.actuated).coefficients
+    r = reference.controller_rows(model.actuated).coefficients
     cycle = cycle if cycle is not None else one_cycle_map(model, reference, mode)
     return _newton(model, cycle, x0, c, r, period, tolerance, max_iterations)
 
@@ -210,7 +211,7 @@ def periodic_orbit(model: GeneratedModel, x0, c, reference: FourierGait,
     from x0 and Newton starts again there, for period 1 and then period 2. Returns the
     first stable orbit found, else the best unstable one, else None. ``iterations``
     counts the settling cycles too."""
-    r = reference.select(model.actuated).coefficients
+    r = reference.controller_rows(model.actuated).coefficients
     cycle_end, cycle = one_cycle_maps(model, reference)
     keep = _without_tx(model, len(x0))
     found = []
@@ -242,7 +243,7 @@ def floquet(model: GeneratedModel, x0, c, reference: FourierGait,
             mode: str = "continuous") -> Floquet:
     """Floquet multipliers of the cycle started at x0 in ``mode`` (see the module
     docstring)."""
-    r = reference.select(model.actuated).coefficients
+    r = reference.controller_rows(model.actuated).coefficients
     return _floquet_of(model, *one_cycle_map(model, reference, mode)(x0, c, r))
 
 
@@ -366,7 +367,7 @@ class PushSensitivity:
         spanned = self.cycles_spanned(onset_phase, duration)
         if spanned not in self._maps:
             self._maps[spanned] = push_map(self.model, self.reference, spanned)
-        r = self.reference.select(self.model.actuated).coefficients
+        r = self.reference.controller_rows(self.model.actuated).coefficients
         return np.array(self._maps[spanned](x_star, c, r, onset_phase, duration)).ravel()
 
 

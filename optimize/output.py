@@ -17,17 +17,7 @@ from ..atomic import written_directory  # noqa: E402
 from ..controller.parameters import PHASES, write_controller  # noqa: E402
 from ..controller.results import write_trajectory_csv  # noqa: E402
 from .problem import GaitProblem  # noqa: E402
-from .solve import Solution  # noqa: E402
-
-
-def collocated_outputs(problem: GaitProblem, solution: Solution):
-    """Torques, point wrenches, P_u and phase weights at every point of the solution."""
-    c = solution.controller.vector()
-    r = solution.controller.reference.select(problem.model.actuated).coefficients
-    p = problem.model.default_parameters
-    rows = [problem.outputs(x, t, c, r, p, [0, 0, 0]) for x, t in
-            zip(solution.states.T, solution.times)]
-    return [np.hstack([np.array(row[k]) for row in rows]) for k in range(4)]
+from .solve import Solution, collocated_outputs  # noqa: E402
 
 
 def bdc_figure(path: Path, problem: GaitProblem, solution: Solution, P_u, phase):

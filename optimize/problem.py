@@ -5,7 +5,8 @@ with the controller's gains, balance coefficients and reference as decision vari
       J_TE = (1/T) ∫ Σ_j (q_j − d_j(t))² dt     deg², d the human data (not the reference)
       J_ME = (1/T) ∫ Σ_j |τ_j q̇_j| dt           W, |·| smoothed as √(·² + ε²) − ε
     over       the states at every mesh and collocation point, the controller vector c
-               (Λp, Λd, Λp_u, Λd_u, θ_set, BDCs) and the reference coefficients r
+               (Λp, Λd, Λp_u, Λd_u, θ_set, BDCs) and the reference coefficients r (the
+               joints', and θ̃ of the tilt reference with ``balance_gains``; else θ̃ = 0)
     subject to the collocation equations of ẋ = rate_continuous(x, t, c, r) — the very
                function the simulation integrates in continuous mode, torques by the control
                law, contact by the Hunt–Crossley law, gait phases by the same smooth
@@ -39,8 +40,9 @@ import casadi as ca
 import numpy as np
 
 from ..clib import compiled_function
+from ..controller.control_law import reference_rows
 from ..controller.parameters import PHASES, SWING_LEG, parameter_count
-from ..controller.reference import FourierGait, fourier_basis
+from ..controller.reference import TILT_OSCILLATION, FourierGait, fourier_basis
 from ..controller.simulation import (TILT_LIMITS, closed_loop_expressions,
                                      closed_loop_functions, reference_stack)
 from ..model import GeneratedModel
@@ -179,7 +181,8 @@ class PointFunctions:
     ``point`` = ``collocation_point(x, t, c, r, push) → (ẋ, tracking integrand deg², power
     integrand W, squared distance of each joint from its reference deg²)``: c the scaled
     controller vector (decision-variable units, :func:`controller_scale`), r the reference
-    coefficients (actuated joints × 2K+1), push the force on the push point (N).
+    coefficients (the controller's rows: actuated joints and θ̃, × 2K+1), push the force on
+    the push point (N).
 
     ``jacobian`` = ``collocation_point_jacobian(x, t, c, r, push) → ∂(ẋ, distance²)/∂(x,
     c, vec r)``.
@@ -187,8 +190,8 @@ class PointFunctions:
     ``hessian`` = ``collocation_point_hessian(x, t, c, r, push, λ, σ_track, σ_power, μ) →
     triu ∇²ℓ`` over (x, c, vec r), ℓ = λ·ẋ + σ_track·tracking + σ_power·power +
     μ·distance²: every term of the NLP's Lagrangian that is not linear, for one point. The
-    point sees r only through ref = (q_ref, q̇_ref, q̈_ref) = T(t) vec r, so ℓ is
-    differentiated twice over (x, c, ref), 75 numbers, and the r rows follow by the chain
+    point sees r only through ref = (q_ref, q̇_ref, q̈_ref of every row) = T(t) vec r, so ℓ
+    is differentiated twice over (x, c, ref), 78 numbers, and the r rows follow by the chain
     rule (T ref-Hessian Tᵀ)."""
 
     def __init__(self, model: GeneratedModel, data: FourierGait, harmonics: int,
@@ -196,8 +199,9 @@ class PointFunctions:
         self.compile_c = compile_c
         n, n_a = model.n_coordinates, len(model.actuated)
         x, t = ca.SX.sym("x", 2 * n), ca.SX.sym("t")
-        c, r = ca.SX.sym("c", parameter_count(n_a)), ca.SX.sym("r", n_a, 2 * harmonics + 1)
-        push, ref = ca.SX.sym("push"), ca.SX.sym("ref", 3 * n_a)
+        rows = reference_rows(n_a)
+        c, r = ca.SX.sym("c", parameter_count(n_a)), ca.SX.sym("r", rows, 2 * harmonics + 1)
+        push, ref = ca.SX.sym("push"), ca.SX.sym("ref", 3 * rows)
         rate, tau, *_ = closed_loop_expressions(model, x, c * controller_scale(n_a), ref,
                                                 model.default_parameters, push)
         d = ca.mtimes(data.select(model.actuated).coefficients,
@@ -282,16 +286,20 @@ def radau_mesh(boundaries: np.ndarray, degree: int):
 
 class GaitProblem:
     """The NLP of one periodic gait cycle on ``mesh`` intervals of Radau ``degree``, with
-    optional push-recovery ``scenarios`` sharing its controller and reference."""
+    optional push-recovery ``scenarios`` sharing its controller and reference.
+    ``balance_gains`` (Λp_u s⁻², Λd_u s⁻¹): the tilt gains held at these values and the
+    tilt reference's oscillation θ̃ free (:mod:`.balance`); by default the tilt gains are
+    free and θ̃ = 0, the paper's constant set point."""
 
     def __init__(self, model: GeneratedModel, data: FourierGait, mesh: int = 50,
                  degree: int = 3, weights: Weights = Weights(), harmonics: int = 8,
                  period: float = 1.12, compile_c: bool = True,
                  scenarios: tuple[PushScenario, ...] = (),
                  point_functions: PointFunctions | None = None,
-                 cuts: ParameterCuts | None = None):
+                 cuts: ParameterCuts | None = None,
+                 balance_gains: tuple[float, float] | None = None):
         self.model, self.data, self.mesh, self.degree = model, data, mesh, degree
-        self.cuts = cuts
+        self.cuts, self.balance_gains = cuts, balance_gains
         self.weights, self.harmonics, self.period = weights, harmonics, period
         self.compile_c = compile_c
         n, n_a = model.n_coordinates, len(model.actuated)
@@ -302,7 +310,8 @@ class GaitProblem:
             self._segment(self._scenario_boundaries(s, h), push=s) for s in self.scenarios]
         self.times = self.segments[0].times
         self.scenario_times = [segment.times for segment in self.segments[1:]]
-        self.layout = Layout(2 * n, parameter_count(n_a), (n_a, 2 * harmonics + 1),
+        self.layout = Layout(2 * n, parameter_count(n_a),
+                             (reference_rows(n_a), 2 * harmonics + 1),
                              tuple(segment.n_points for segment in self.segments))
         self._point_functions = point_functions or PointFunctions(model, data, harmonics,
                                                                   period, compile_c)
@@ -540,24 +549,34 @@ class GaitProblem:
         c_lo, c_hi = np.zeros(L.n_controller), np.zeros(L.n_controller)
         c_lo[:2 * n_a + 2], c_hi[:2 * n_a + 2] = GAIN_BOUNDS
         c_lo[2 * n_a + 2], c_hi[2 * n_a + 2] = TILT_LIMITS
+        if self.balance_gains is not None:
+            c_lo[2 * n_a:2 * n_a + 2] = c_hi[2 * n_a:2 * n_a + 2] = self.balance_gains
         free = self.free_bdc()
         for j in range(len(PHASES)):
             for i in range(n_a):
                 c_hi[bdc_index(n_a, i, j)] = 1.0 if free[i, j] else 0.0
         lo[L.controller], hi[L.controller] = c_lo / scale, c_hi / scale
-        lo[L.coefficients], hi[L.coefficients] = -2.0, 2.0
+        coefficient_lo = np.full(L.coefficient_shape, -2.0)
+        coefficient_hi = np.full(L.coefficient_shape, 2.0)
+        # θ̃: its mean is θ_set's; the rest is free only with balance_gains
+        tilt_free = slice(1, None) if self.balance_gains is not None else slice(0, 0)
+        coefficient_lo[-1], coefficient_hi[-1] = 0.0, 0.0
+        coefficient_lo[-1, tilt_free], coefficient_hi[-1, tilt_free] = -2.0, 2.0
+        lo[L.coefficients] = coefficient_lo.T.ravel()
+        hi[L.coefficients] = coefficient_hi.T.ravel()
         return lo, hi
 
     def alike(self, mesh: int | None = None, scenarios: tuple[PushScenario, ...] = (),
-              cuts: ParameterCuts | None = None) -> "GaitProblem":
+              cuts: ParameterCuts | None = None,
+              balance_gains: tuple[float, float] | None = None) -> "GaitProblem":
         """The same problem on another ``mesh`` (default: this one), with other push
-        ``scenarios`` and ``cuts`` (default: none), sharing this one's compiled point
-        functions."""
+        ``scenarios`` and ``cuts`` (default: none) and held ``balance_gains`` (default:
+        this one's), sharing this one's compiled point functions."""
         return GaitProblem(self.model, self.data, mesh=mesh or self.mesh, degree=self.degree,
                            weights=self.weights, harmonics=self.harmonics,
                            period=self.period, compile_c=self.compile_c,
                            scenarios=scenarios, point_functions=self._point_functions,
-                           cuts=cuts)
+                           cuts=cuts, balance_gains=balance_gains or self.balance_gains)
 
     def confine(self, c: np.ndarray, reference: FourierGait, radius: float):
         """Narrow the bounds of the controller vector and the reference coefficients to a
@@ -597,20 +616,22 @@ class GaitProblem:
     def pack(self, states: np.ndarray, c: np.ndarray, reference: FourierGait,
              scenario_states: list[np.ndarray] | None = None) -> np.ndarray:
         """Decision vector from states at the points (2n × points), the controller vector,
-        a reference (its actuated rows) and each scenario's states (default: the cycle
+        a reference (its controller rows) and each scenario's states (default: the cycle
         repeated over its horizon)."""
-        r = reference.select(self.model.actuated).coefficients
+        r = reference.controller_rows(self.model.actuated).coefficients
         if scenario_states is None:
             scenario_states = [self.repeat_cycle(states, t) for t in self.scenario_times]
         parts = [states.T.ravel(), c / controller_scale(self.n_joints), r.T.ravel()]
         return np.concatenate(parts + [y.T.ravel() for y in scenario_states])
 
     def unpack(self, z) -> tuple[np.ndarray, np.ndarray, FourierGait]:
-        """(states 2n × points, controller vector, reference of the actuated joints)."""
+        """(states 2n × points, controller vector, reference: the actuated joints' rows and
+        θ̃'s)."""
         L = self.layout
         z = np.asarray(z, dtype=float).ravel()
         states = z[L.states(0)].reshape(L.n_points, L.n_state).T
         c = z[L.controller] * controller_scale(self.n_joints)
         shape = L.coefficient_shape
         r = z[L.coefficients].reshape(shape[1], shape[0]).T
-        return states, c, FourierGait(tuple(self.model.actuated), r, self.period)
+        return states, c, FourierGait(tuple(self.model.actuated) + (TILT_OSCILLATION,), r,
+                                      self.period)

@@ -196,6 +196,17 @@ def warm_start(problem: GaitProblem, previous: GaitProblem, solution: Solution):
     return lam_g, lam_x
 
 
+def collocated_outputs(problem: GaitProblem, solution: Solution):
+    """Torques (N m), point wrenches (N, N m), P_u (rad/s²) and phase weights at every point
+    of the solution, each an array with one column per point."""
+    c = solution.controller.vector()
+    r = solution.controller.reference.controller_rows(problem.model.actuated).coefficients
+    p = problem.model.default_parameters
+    rows = [problem.outputs(x, t, c, r, p, [0, 0, 0]) for x, t in
+            zip(solution.states.T, solution.times)]
+    return [np.hstack([np.array(row[k]) for row in rows]) for k in range(4)]
+
+
 def controller_from_vector(problem: GaitProblem, c: np.ndarray, reference: FourierGait,
                            states: np.ndarray, template: ControllerParameters | None):
     """The controller parameters of an NLP point, with its reference and the cycle's

@@ -88,7 +88,7 @@ def stabilize(problem: GaitProblem, solution: Solution, target: float = STABLE_T
             break
         goals = {mode: max(target * 0.95, SHRINK * value) if value > target else target
                  for mode, value in largest.items()}
-        r = reference.select(model.actuated).coefficients
+        r = reference.controller_rows(model.actuated).coefficients
         rows, upper = [], []
         for mode in active:
             gradient = sensitivities[mode](orbits[mode], c, r, lowest=CONSIDERED * goals[mode])

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from biogait.controller.control_law import control_function
+from biogait.controller.control_law import control_function, reference_rows
 from biogait.controller.parameters import BASELINE, ControllerFileError, load_controller
 from biogait.controller.reference import load_fourier_csv
 from biogait.controller.simulation import ClosedLoop, initial_state
@@ -36,11 +36,13 @@ def test_perfect_model_without_balance_tracks_P_a_exactly(model, baseline):
     p = model.default_parameters
     for q, qd in random_states(model.n_coordinates, 30, seed=52):
         f = rng.normal(0, 300, 3 * len(model.point_names))
-        reference = rng.normal(0, 1, 3 * n_a)
+        rows = reference_rows(n_a)
+        reference = rng.normal(0, 1, 3 * rows)
         tau, _, _ = control(q, qd, f, reference, c, p)
         qdd = np.array(model["forward_dynamics"](q, qd, tau, f, p)).ravel()
         a = model.actuated_index
-        P_a = reference[2 * n_a:] - baseline.kd * (qd[a] - reference[n_a:2 * n_a]) \
+        P_a = reference[2 * rows:2 * rows + n_a] \
+            - baseline.kd * (qd[a] - reference[rows:rows + n_a]) \
             - baseline.kp * (q[a] - reference[:n_a])
         assert np.abs(qdd[a] - P_a).max() <= 1e-9 * max(1, np.abs(P_a).max())
 
@@ -54,7 +56,7 @@ def test_balance_term_adds_pi_times_P_u(model, baseline):
     q, qd = next(random_states(model.n_coordinates, 1, seed=54))
     f = np.zeros(3 * len(model.point_names))
     f[1::3] = 400.0  # every sphere loaded: double support
-    reference = rng.normal(0, 1, 3 * len(model.actuated))
+    reference = rng.normal(0, 1, 3 * reference_rows(len(model.actuated)))
     tau_on, P_u, weights = control(q, qd, f, reference, c, p)
     c_off = c.copy()
     c_off[12:14] = 0
@@ -65,6 +67,27 @@ def test_balance_term_adds_pi_times_P_u(model, baseline):
     Pi = baseline.bdc @ np.array(weights).ravel()
     np.testing.assert_allclose(qdd_on - qdd_off, -Pi * float(P_u), atol=1e-8)
     assert abs(np.array(weights).sum() - 1) < 1e-9
+
+
+def test_tilt_reference_is_the_set_point_plus_the_oscillation(model, baseline):
+    """P_u = −Λd_u (θ̇ − θ̃̇) − Λp_u (θ − θ_set − θ̃), θ̃ and θ̃̇ the last row of the
+    reference's values and rates; θ̃ = 0 is the paper's constant set point."""
+    control = control_function(model)
+    c, n_a = baseline.vector(), len(model.actuated)
+    rows = reference_rows(n_a)
+    rng = np.random.default_rng(55)
+    q, qd = next(random_states(model.n_coordinates, 1, seed=56))
+    f = np.zeros(3 * len(model.point_names))
+    reference = rng.normal(0, 1, 3 * rows)
+    _, P_u, _ = control(q, qd, f, reference, c, model.default_parameters)
+    tilt = model.coordinates.index("pelvis_tilt")
+    expected = (-baseline.kd_tilt * (qd[tilt] - reference[rows + n_a])
+                - baseline.kp_tilt * (q[tilt] - baseline.tilt_target - reference[n_a]))
+    assert float(P_u) == pytest.approx(expected, rel=1e-12)
+    reference[[n_a, rows + n_a]] = 0.0
+    _, P_u, _ = control(q, qd, f, reference, c, model.default_parameters)
+    assert float(P_u) == pytest.approx(-baseline.kd_tilt * qd[tilt] - baseline.kp_tilt * (
+        q[tilt] - baseline.tilt_target), rel=1e-12)
 
 
 @pytest.mark.parametrize("sign", [-1.0, 1.0])

@@ -3,12 +3,16 @@ controller files carrying a reference and an initial state, objective-weight fil
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
 from biogait.controller.parameters import (BASELINE, ControllerFileError, load_controller,
                                            write_controller)
-from biogait.controller.reference import CONSISTENT_REFERENCE, load_fourier_csv
+from biogait.controller.control_law import reference_rows
+from biogait.controller.reference import (CONSISTENT_REFERENCE, TILT_OSCILLATION, FourierGait,
+                                          load_fourier_csv)
 from biogait.controller.simulation import closed_loop_functions
 from biogait.optimize.collocation import radau
 from biogait.optimize.problem import (GaitProblem, ParameterCuts, PointFunctions,
@@ -29,12 +33,15 @@ def test_radau_differentiates_and_integrates_polynomials_exactly(degree):
 
 
 def test_collocation_dynamics_are_the_simulations(model):
+    """The point function's rates are the simulation's (a tilt reference included), its
+    integrands the squared errors from the data and from the joints' reference."""
     data = load_fourier_csv()
     reference = load_fourier_csv(CONSISTENT_REFERENCE).select(model.actuated)
     functions = closed_loop_functions(model, 8, 1.12)
     point = PointFunctions(model, data, 8, 1.12, compile_c=False).point
     c = load_controller(BASELINE, tuple(model.actuated)).vector()
-    r = reference.coefficients
+    tilt_oscillation = np.r_[0.0, np.random.default_rng(4).normal(0, 0.01, 16)]
+    r = np.vstack([reference.coefficients, tilt_oscillation])
     scaled = c / controller_scale(len(model.actuated))
     for (q, qd), t in zip(random_states(model.n_coordinates, 10, seed=3), np.linspace(0, 1.1, 10)):
         x = np.concatenate([q, qd])
@@ -55,11 +62,13 @@ def test_assembled_derivatives_are_casadis(model):
     multipliers."""
     import casadi as ca
 
-    n_p = len(controller_scale(len(model.actuated))) + 6 * 17
+    n_a = len(model.actuated)
+    n_p = len(controller_scale(n_a)) + reference_rows(n_a) * 17
     rng = np.random.default_rng(0)
     cuts = ParameterCuts(rng.normal(size=(2, n_p)), rng.normal(size=n_p), np.zeros(2))
     problem = GaitProblem(model, load_fourier_csv(), mesh=4, compile_c=False,
                           scenarios=(PushScenario(cycles=1),), cuts=cuts)
+    assert problem.layout.coefficient_shape == (n_a + 1, 17)  # the joints' rows and θ̃
     z, g = problem.nlp["x"], problem.nlp["g"]
     lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", g.shape[0])
     whole = ca.Function("whole", [z, lam_f, lam_g], [ca.jacobian(g, z), ca.triu(ca.hessian(
@@ -106,7 +115,7 @@ def test_parameter_cuts_and_the_trust_region(model):
     """A cut's rows are rows · (p − at) ≤ upper with p = (controller vector, reference
     coefficients column by column); confine boxes the controller and the reference around
     a point (gains relative, at least the floor) inside the paper's bounds, and radius 0
-    fixes them."""
+    fixes them. Balance gains hold the tilt gains and free θ̃ but its mean."""
     import casadi as ca
 
     from biogait.optimize.problem import CONFINE_BDC, CONFINE_COEFFICIENT, CONFINE_GAIN_FLOOR
@@ -114,7 +123,7 @@ def test_parameter_cuts_and_the_trust_region(model):
     data = load_fourier_csv()
     controller = load_controller(BASELINE, tuple(model.actuated))
     c, reference = controller.vector(), load_fourier_csv(CONSISTENT_REFERENCE)
-    r = reference.select(model.actuated).coefficients
+    r = reference.controller_rows(model.actuated).coefficients
     n_p, rng = len(c) + r.size, np.random.default_rng(1)
     cuts = ParameterCuts(rng.normal(size=(3, n_p)), rng.normal(size=n_p), np.arange(3.0))
     problem = GaitProblem(model, data, mesh=4, compile_c=False, cuts=cuts)
@@ -137,7 +146,15 @@ def test_parameter_cuts_and_the_trust_region(model):
     assert np.all(low[0][gains] >= 0)
     bdc = slice(2 * n_a + 3, None)
     assert np.all(high[0][bdc] - low[0][bdc] <= 2 * 0.1 * CONFINE_BDC + 1e-12)
-    np.testing.assert_allclose(high[1].coefficients - r, 0.1 * CONFINE_COEFFICIENT, rtol=1e-9)
+    np.testing.assert_allclose(high[1].coefficients[:n_a] - r[:n_a], 0.1 * CONFINE_COEFFICIENT,
+                               rtol=1e-9)
+    assert not high[1].coefficients[n_a].any()  # θ̃ = 0 without balance gains
+    balanced = GaitProblem(model, data, mesh=4, compile_c=False, balance_gains=(9000.0, 1500.0))
+    low, high = balanced.unpack(balanced.lbx)[1:], balanced.unpack(balanced.ubx)[1:]
+    for bound in (low, high):
+        np.testing.assert_array_equal(bound[0][2 * n_a:2 * n_a + 2], [9000.0, 1500.0])
+    assert low[1].coefficients[n_a, 0] == high[1].coefficients[n_a, 0] == 0  # θ̃'s mean: θ_set
+    assert np.all(low[1].coefficients[n_a, 1:] < 0) and np.all(high[1].coefficients[n_a, 1:] > 0)
     held = GaitProblem(model, data, mesh=4, compile_c=False)
     held.confine(c, reference, 0.0)
     shared = slice(L.controller.start, L.coefficients.stop)
@@ -146,17 +163,23 @@ def test_parameter_cuts_and_the_trust_region(model):
 
 
 def test_controller_file_round_trip_with_reference_and_state(model, tmp_path):
+    """A controller file keeps the reference (θ̃ only where it is not zero) and the
+    initial state; a bad period is a one-line error naming it."""
     base = load_controller(BASELINE, tuple(model.actuated))
-    reference = load_fourier_csv(CONSISTENT_REFERENCE).select(model.actuated)
+    joints = load_fourier_csv(CONSISTENT_REFERENCE).select(model.actuated)
+    path = tmp_path / "controller.toml"
+    write_controller(path, replace(base, reference=joints), ["a test"])
+    assert TILT_OSCILLATION not in path.read_text()
+    reference = FourierGait(joints.coordinates + (TILT_OSCILLATION,), np.vstack(
+        [joints.coefficients, np.r_[0.0, np.linspace(-0.02, 0.02, 16)]]), joints.period)
     state = {"q": dict(zip(model.coordinates, np.linspace(-0.5, 0.9, 9))),
              "qd": dict(zip(model.coordinates, np.linspace(-1, 1, 9)))}
-    from dataclasses import replace
     written = replace(base, reference=reference, initial_state=state)
-    path = tmp_path / "controller.toml"
     write_controller(path, written, ["a test"])
     again = load_controller(path, tuple(model.actuated))
     np.testing.assert_array_equal(again.vector(), base.vector())
     np.testing.assert_array_equal(again.reference.coefficients, reference.coefficients)
+    assert again.reference.coordinates == reference.coordinates
     assert again.initial_state == state
     bad = path.read_text().replace("period = 1.12", "period = -1.0")
     path.write_text(bad)

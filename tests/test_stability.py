@@ -143,7 +143,7 @@ def test_multiplier_gradient_matches_finite_differences(model):
     optimum (a complex pair): a step along the gradient's controller part, and one along
     its reference part, each predicted to change |λ| by 1e-3."""
     controller = load_controller(controller_path("optimized"), tuple(model.actuated))
-    reference = controller.reference.select(model.actuated)
+    reference = controller.reference.controller_rows(model.actuated)
     c = controller.vector()
     orbit = orbit_of_period(model, controller.start_state(model.coordinates), c, reference, 1)
     assert orbit.residual < 1e-9 and np.iscomplex(orbit.multipliers[0])
