@@ -606,14 +606,12 @@ def cmd_optimize(args) -> int:
             problem, solution, directions=PUSH_DIRECTIONS[args.push_directions],
             hessian=args.hessian, options=options, template=start_params)
     if balance_gains is not None and solution.success:
-        print(f"J = {solution.objective:.5g}; tilt gains held at {balance_gains[0]:g} 1/s^2, "
-              f"{balance_gains[1]:g} 1/s, the tilt reference's oscillation keeping the "
-              "balance term")
-        problem, solution = rebalance(problem, solution, *balance_gains, hessian=args.hessian,
-                                      options=options, template=start_params)
-        balance = [{"gains": list(balance_gains), "status": solution.status,
-                    "iterations": solution.iterations, "wall_time": solution.wall_time,
-                    "objective": solution.objective}]
+        print(f"J = {solution.objective:.5g}; raising the tilt gains to {balance_gains[0]:g} "
+              f"1/s^2, {balance_gains[1]:g} 1/s, the tilt reference's oscillation keeping "
+              "the balance term")
+        problem, solution, balance = rebalance(problem, solution, *balance_gains,
+                                               hessian=args.hessian, options=options,
+                                               template=start_params, print_level=0)
     else:
         balance = []
     steps = []
@@ -641,7 +639,7 @@ def cmd_optimize(args) -> int:
         "weights": vars(weights), "mesh": args.mesh, "degree": problem.degree,
         "hessian": args.hessian, "guess": args.guess,
         "scenarios": [vars(s) for s in problem.scenarios], "nominal_solve": nominal,
-        "push_stages": stages, "balance_solve": balance[0] if balance else None,
+        "push_stages": stages, "balance_stages": balance,
         "stabilize_steps": [asdict(step) for step in steps],
         "total_iterations": sum(part["iterations"] for part in [nominal, *stages, *balance])
         + sum(step.iterations for step in steps),

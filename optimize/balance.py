@@ -13,7 +13,7 @@ is fitted by the reference's Fourier series (least squares over the collocation 
 θ_set' is chosen so that θ̃ has zero mean. So :func:`rebalance` moves the optimum to the
 given tilt gains without moving its cycle (up to that fit), then re-solves the NLP with the
 gains held and θ̃ free (:class:`~.problem.GaitProblem` ``balance_gains``), which makes it
-an exact optimum again. The gains themselves are the user's: the NLP knows nothing of
+an exact optimum again; in stages, the gains growing by at most STAGE_RATIO per stage. The gains themselves are the user's: the NLP knows nothing of
 pushes, and J does not change with them.
 """
 
@@ -26,6 +26,8 @@ import numpy as np
 from ..controller.reference import TILT_OSCILLATION, FourierGait, fourier_basis
 from .problem import GaitProblem
 from .solve import Solution, collocated_outputs, solve
+
+STAGE_RATIO = 3.0  # the most a tilt gain changes from one re-solve to the next
 
 
 def tilt_oscillation(times, tilt, tilt_rate, P_u, kp_tilt: float, kd_tilt: float,
@@ -64,13 +66,37 @@ def rebalanced_controller(problem: GaitProblem, solution: Solution, kp_tilt: flo
                    tilt_target=float(target), reference=reference)
 
 
+def gain_stages(start, end, ratio: float = STAGE_RATIO) -> list[tuple[float, float]]:
+    """Tilt gains (Λp_u, Λd_u) from ``start`` (excluded; a gain below 1 counts as 1) to
+    ``end``, evenly in log scale, neither gain changing by more than ``ratio`` per stage."""
+    start, end = np.maximum(np.asarray(start, dtype=float), 1.0), np.asarray(end, dtype=float)
+    count = max(1, int(np.ceil(np.abs(np.log(end / start)).max() / np.log(ratio) - 1e-9)))
+    return [tuple(float(v) for v in start * (end / start) ** (k / count))
+            for k in range(1, count + 1)]
+
+
 def rebalance(problem: GaitProblem, solution: Solution, kp_tilt: float, kd_tilt: float,
-              **solve_options) -> tuple[GaitProblem, Solution]:
-    """The optimum with the tilt gains held at (``kp_tilt``, ``kd_tilt``) and θ̃ free,
-    solved from :func:`rebalanced_controller` of ``solution``; ``solve_options`` go to
-    :func:`.solve.solve`."""
-    held = problem.alike(scenarios=problem.scenarios, cuts=problem.cuts,
-                         balance_gains=(kp_tilt, kd_tilt))
-    controller = rebalanced_controller(problem, solution, kp_tilt, kd_tilt)
-    guess = held.pack(solution.states, controller.vector(), controller.reference)
-    return held, solve(held, guess, **solve_options)
+              progress=print, **solve_options) -> tuple[GaitProblem, Solution, list[dict]]:
+    """The optimum with the tilt gains held at (``kp_tilt``, ``kd_tilt``) and θ̃ free. The
+    gains get there by :func:`gain_stages`, each stage solved from
+    :func:`rebalanced_controller` of the last (a large jump starts the solve far from
+    feasible: the fit's error grows with the gains). Returns the last stage's problem and
+    solution (the last one that succeeded, or the failed one) and a record per stage;
+    ``solve_options`` go to :func:`.solve.solve`."""
+    controller = solution.controller
+    records = []
+    for gains in gain_stages((controller.kp_tilt, controller.kd_tilt), (kp_tilt, kd_tilt)):
+        held = problem.alike(scenarios=problem.scenarios, cuts=problem.cuts,
+                             balance_gains=gains)
+        moved = rebalanced_controller(problem, solution, *gains)
+        result = solve(held, held.pack(solution.states, moved.vector(), moved.reference),
+                       **solve_options)
+        records.append({"gains": list(gains), "status": result.status,
+                        "iterations": result.iterations, "wall_time": result.wall_time,
+                        "objective": result.objective})
+        progress(f"balance gains {gains[0]:.4g} 1/s^2, {gains[1]:.4g} 1/s: {result.status}, "
+                 f"{result.iterations} iterations, J = {result.objective:.5g}")
+        problem, solution = held, result
+        if not result.success:
+            break
+    return problem, solution, records

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import casadi as ca
 import numpy as np
+import pytest
 
 from biogait.controller.parameters import controller_path, load_controller
 from biogait.controller.reference import load_fourier_csv
@@ -16,9 +17,10 @@ from biogait.optimize.solve import solve
 
 
 def test_a_cut_step_lowers_the_largest_multiplier(model, monkeypatch):
-    """From the shipped optimum's collocated cycle (its controller held), one step asking
-    for a largest |λ| of 0.5 (the orbit's is 0.61): the step is kept, the simulation's
-    largest multiplier falls, and the cut NLP's rows hold at its optimum."""
+    """From the shipped optimum's collocated cycle (its controller held), steps asking for
+    a largest |λ| of 0.5 (the orbit's is 0.61), at most three: each rejected step halves
+    the trust radius, one is kept, the simulation's largest multiplier falls, and the cut
+    NLP's rows hold at its optimum."""
     shipped = load_controller(controller_path("optimized"), tuple(model.actuated))
     c, reference = shipped.vector(), shipped.reference
     start = shipped.start_state(model.coordinates)
@@ -30,20 +32,25 @@ def test_a_cut_step_lowers_the_largest_multiplier(model, monkeypatch):
     cycle = solve(held, held.pack(states, c, reference), print_level=0, template=shipped)
     before = np.abs(orbit_of_period(model, start, c, reference, 1).multipliers[0])
 
-    monkeypatch.setattr(stabilize_module, "MAX_STEPS", 1)
+    monkeypatch.setattr(stabilize_module, "MAX_STEPS", 3)
     problem, solution, steps = stabilize_module.stabilize(
         held, cycle, target=0.5, modes=("continuous",), progress=lambda line: None,
         print_level=0,
         template=shipped)
-    assert len(steps) == 1
-    step = steps[0]
-    assert abs(step.before["continuous"] - before) < 1e-6
-    assert step.goal["continuous"] == max(0.5 * 0.95, 0.75 * before)
-    assert step.kept and step.after["continuous"] < before and solution.success
-    # Newton from the shipped orbit's start (the step's optimum moved the orbit only a
-    # little; from the new collocated start Newton need not converge)
-    after = orbit_of_period(model, start, solution.controller.vector(),
-                            solution.controller.reference, 1)
+    first = steps[0]
+    assert abs(first.before["continuous"] - before) < 1e-6
+    assert first.goal["continuous"] == max(0.5 * 0.95, 0.75 * before)
+    for earlier, later in zip(steps, steps[1:]):
+        if not earlier.kept:  # a rejected step halves the trust radius
+            assert later.radius == pytest.approx(0.5 * earlier.radius)
+    kept = [step for step in steps if step.kept]
+    assert kept and solution.success
+    assert kept[0].after["continuous"] < before
+    step = kept[-1]  # the one whose solution is returned
+    # the returned solution's orbit is the one the kept step measured (found the way
+    # stabilize finds it: from the collocated start, else from the shipped orbit's)
+    finder = stabilize_module._OrbitFinder(model, solution.controller.reference, "continuous")
+    after = finder.near(solution, start)
     assert after.residual < 1e-9
     assert abs(np.abs(after.multipliers[0]) - step.after["continuous"]) < 1e-6
     z = problem.pack(solution.states, solution.controller.vector(),
