@@ -72,6 +72,6 @@ def test_gain_stages_are_geometric_and_end_at_the_target():
     assert len(stages) == 4 and stages[-1] == (1e4, 1950.0)
     ratios = np.diff(np.log(np.array([(209.0, 263.0)] + stages)), axis=0)
     assert np.all(ratios <= np.log(3.0) + 1e-12)
-    np.testing.assert_allclose(ratios, ratios[0])  # evenly in log scale
+    np.testing.assert_allclose(ratios, np.broadcast_to(ratios[0], ratios.shape))  # evenly
     assert len(gain_stages((0.0, 263.0), (1e4, 1950.0), ratio=3.0)) == 9
     assert gain_stages((1e4, 1950.0), (1e4, 1950.0)) == [(1e4, 1950.0)]
