@@ -28,6 +28,7 @@ from .problem import GaitProblem
 from .solve import Solution, collocated_outputs, solve
 
 STAGE_RATIO = 3.0  # the most a tilt gain changes from one re-solve to the next
+BALANCE_RADIUS = 0.3  # each stage's trust region, in units of problem.CONFINE_*
 
 
 def tilt_oscillation(times, tilt, tilt_rate, P_u, kp_tilt: float, kd_tilt: float,
@@ -76,11 +77,14 @@ def gain_stages(start, end, ratio: float = STAGE_RATIO) -> list[tuple[float, flo
 
 
 def rebalance(problem: GaitProblem, solution: Solution, kp_tilt: float, kd_tilt: float,
-              progress=print, **solve_options) -> tuple[GaitProblem, Solution, list[dict]]:
+              radius: float = BALANCE_RADIUS, progress=print,
+              **solve_options) -> tuple[GaitProblem, Solution, list[dict]]:
     """The optimum with the tilt gains held at (``kp_tilt``, ``kd_tilt``) and θ̃ free. The
     gains get there by :func:`gain_stages`, each stage solved from
     :func:`rebalanced_controller` of the last (a large jump starts the solve far from
-    feasible: the fit's error grows with the gains). Returns the last stage's problem and
+    feasible: the fit's error grows with the gains) inside a trust region of ``radius``
+    around it (:meth:`~.problem.GaitProblem.confine`; unconfined, a solve from an optimum
+    wanders: 3000 iterations without converging). Returns the last stage's problem and
     solution (the last one that succeeded, or the failed one) and a record per stage;
     ``solve_options`` go to :func:`.solve.solve`."""
     controller = solution.controller
@@ -89,6 +93,7 @@ def rebalance(problem: GaitProblem, solution: Solution, kp_tilt: float, kd_tilt:
         held = problem.alike(scenarios=problem.scenarios, cuts=problem.cuts,
                              balance_gains=gains)
         moved = rebalanced_controller(problem, solution, *gains)
+        held.confine(moved.vector(), moved.reference, radius)
         result = solve(held, held.pack(solution.states, moved.vector(), moved.reference),
                        **solve_options)
         records.append({"gains": list(gains), "status": result.status,
