@@ -51,8 +51,7 @@ def time_cma(evaluations: int, seed: int = 1) -> dict:
     import cma
 
     from .controller.parameters import BASELINE, load_controller
-    from .controller.reference import (CONSISTENT_REFERENCE, TILT_OSCILLATION, FourierGait,
-                                       load_fourier_csv)
+    from .controller.reference import CONSISTENT_REFERENCE, FourierGait, load_fourier_csv
     from .controller.simulation import ClosedLoop, reference_state
     from .model import load
     from .optimize.problem import GaitProblem, controller_scale
@@ -69,7 +68,7 @@ def time_cma(evaluations: int, seed: int = 1) -> dict:
     hi = np.r_[problem.ubx[L.controller], problem.ubx[L.coefficients]]
     free = lo < hi
     scale = controller_scale(problem.n_joints)
-    r0 = reference.controller_rows(model.actuated).coefficients
+    r0 = problem.coefficients_of(reference)
     x_start = np.r_[base / scale, r0.T.ravel()]
     loop = ClosedLoop(model, mode="continuous")
     x0 = reference_state(model, reference)
@@ -84,8 +83,7 @@ def time_cma(evaluations: int, seed: int = 1) -> dict:
         bdc /= np.maximum(bdc.sum(axis=1, keepdims=True), 1e-9)  # sum to one per phase
         c[2 * n_a + 3:] = bdc.ravel()
         r = x[L.controller.stop - L.controller.start:].reshape(-1, L.coefficient_shape[0]).T
-        rows = tuple(model.actuated) + (TILT_OSCILLATION,)
-        run = loop.run(x0, 2 * period, c, FourierGait(rows, r, period),
+        run = loop.run(x0, 2 * period, c, FourierGait(problem.reference_names, r, period),
                        model.default_parameters)
         if run["fall_time"] is not None:
             return FALL_PENALTY + 2 * period - run["fall_time"]

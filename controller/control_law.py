@@ -55,18 +55,21 @@ def control_torque(model: GeneratedModel, q, qd, f, reference, c, p,
                    balance_sign: float = BALANCE_SIGN):
     """Joint torques τ (N m, actuated order), P_u (rad/s²) and the phase weights.
 
-    ``reference`` stacks q_ref, q̇_ref, q̈_ref of the controller's rows (the actuated
-    joints, then θ̃: :meth:`~.reference.FourierGait.controller_rows`); ``f`` the measured
+    ``reference`` stacks q_ref, q̇_ref, q̈_ref of the controller's rows: the actuated
+    joints, then θ̃ (:meth:`~.reference.FourierGait.controller_rows`), or the joints alone
+    (θ̃ = 0; the collocation's form without balance gains); ``f`` the measured
     wrenches at every model point (ground frame); ``c`` the controller vector; ``p`` the
     model parameters. Symbolic (SX/MX) or numeric."""
     a, u = model.actuated_index, model.unactuated_index
     n_a = len(a)
     tilt = model.coordinates.index(model.manifest["base"]["rotation"])
     kp, kd, kp_tilt, kd_tilt, tilt_target, bdc = split_controller_vector(c, n_a)
-    rows = reference_rows(n_a)
+    rows = reference.shape[0] // 3
+    if rows not in (n_a, reference_rows(n_a)):
+        raise ValueError(f"reference of {reference.shape[0]} entries: 3 x {n_a} joints, or 3 x "
+                         f"{reference_rows(n_a)} with the tilt reference")
     q_ref, qd_ref = reference[:n_a], reference[rows:rows + n_a]
     qdd_ref = reference[2 * rows:2 * rows + n_a]
-    tilt_oscillation, tilt_oscillation_rate = reference[n_a], reference[rows + n_a]
 
     M = model["mass_matrix"](q, p)
     g = model["bias"](q, qd, p) - ca.mtimes(model["jacobians"](q, p).T, f)
@@ -76,8 +79,12 @@ def control_torque(model: GeneratedModel, q, qd, f, reference, c, p,
     b_star = g[a] - ca.mtimes(M_au, coupling[:, n_a])
 
     P_a = qdd_ref - kd * (qd[a] - qd_ref) - kp * (q[a] - q_ref)
-    P_u = (-kd_tilt * (qd[tilt] - tilt_oscillation_rate)
-           - kp_tilt * (q[tilt] - tilt_target - tilt_oscillation))
+    if rows == n_a:  # the paper's constant set point
+        P_u = -kd_tilt * qd[tilt] - kp_tilt * (q[tilt] - tilt_target)
+    else:
+        tilt_oscillation, tilt_oscillation_rate = reference[n_a], reference[rows + n_a]
+        P_u = (-kd_tilt * (qd[tilt] - tilt_oscillation_rate)
+               - kp_tilt * (q[tilt] - tilt_target - tilt_oscillation))
     weights = phase_weights(model, f)
     Pi = ca.mtimes(bdc, weights)
     P = P_a + balance_sign * Pi * P_u

@@ -181,8 +181,8 @@ class PointFunctions:
     ``point`` = ``collocation_point(x, t, c, r, push) → (ẋ, tracking integrand deg², power
     integrand W, squared distance of each joint from its reference deg²)``: c the scaled
     controller vector (decision-variable units, :func:`controller_scale`), r the reference
-    coefficients (the controller's rows: actuated joints and θ̃, × 2K+1), push the force on
-    the push point (N).
+    coefficients (the actuated joints', then θ̃'s if ``tilt_reference``; × 2K+1), push the
+    force on the push point (N).
 
     ``jacobian`` = ``collocation_point_jacobian(x, t, c, r, push) → ∂(ẋ, distance²)/∂(x,
     c, vec r)``.
@@ -191,15 +191,15 @@ class PointFunctions:
     triu ∇²ℓ`` over (x, c, vec r), ℓ = λ·ẋ + σ_track·tracking + σ_power·power +
     μ·distance²: every term of the NLP's Lagrangian that is not linear, for one point. The
     point sees r only through ref = (q_ref, q̇_ref, q̈_ref of every row) = T(t) vec r, so ℓ
-    is differentiated twice over (x, c, ref), 78 numbers, and the r rows follow by the chain
+    is differentiated twice over (x, c, ref), 75 numbers (78 with θ̃), and the r rows follow by the chain
     rule (T ref-Hessian Tᵀ)."""
 
     def __init__(self, model: GeneratedModel, data: FourierGait, harmonics: int,
-                 period: float, compile_c: bool = True):
-        self.compile_c = compile_c
+                 period: float, compile_c: bool = True, tilt_reference: bool = False):
+        self.compile_c, self.tilt_reference = compile_c, tilt_reference
         n, n_a = model.n_coordinates, len(model.actuated)
         x, t = ca.SX.sym("x", 2 * n), ca.SX.sym("t")
-        rows = reference_rows(n_a)
+        rows = reference_rows(n_a) if tilt_reference else n_a
         c, r = ca.SX.sym("c", parameter_count(n_a)), ca.SX.sym("r", rows, 2 * harmonics + 1)
         push, ref = ca.SX.sym("push"), ca.SX.sym("ref", 3 * rows)
         rate, tau, *_ = closed_loop_expressions(model, x, c * controller_scale(n_a), ref,
@@ -310,11 +310,16 @@ class GaitProblem:
             self._segment(self._scenario_boundaries(s, h), push=s) for s in self.scenarios]
         self.times = self.segments[0].times
         self.scenario_times = [segment.times for segment in self.segments[1:]]
+        tilt_reference = balance_gains is not None
+        self.reference_names = tuple(model.actuated) + ((TILT_OSCILLATION,) if tilt_reference
+                                                        else ())
         self.layout = Layout(2 * n, parameter_count(n_a),
-                             (reference_rows(n_a), 2 * harmonics + 1),
+                             (len(self.reference_names), 2 * harmonics + 1),
                              tuple(segment.n_points for segment in self.segments))
-        self._point_functions = point_functions or PointFunctions(model, data, harmonics,
-                                                                  period, compile_c)
+        if point_functions is None or point_functions.tilt_reference != tilt_reference:
+            point_functions = PointFunctions(model, data, harmonics, period, compile_c,
+                                             tilt_reference)
+        self._point_functions = point_functions
         self.point = self._point_functions.point
         self.outputs = closed_loop_functions(model, harmonics, period)["outputs"]
         self._hessian = self._jacobian = None
@@ -558,10 +563,8 @@ class GaitProblem:
         lo[L.controller], hi[L.controller] = c_lo / scale, c_hi / scale
         coefficient_lo = np.full(L.coefficient_shape, -2.0)
         coefficient_hi = np.full(L.coefficient_shape, 2.0)
-        # θ̃: its mean is θ_set's; the rest is free only with balance_gains
-        tilt_free = slice(1, None) if self.balance_gains is not None else slice(0, 0)
-        coefficient_lo[-1], coefficient_hi[-1] = 0.0, 0.0
-        coefficient_lo[-1, tilt_free], coefficient_hi[-1, tilt_free] = -2.0, 2.0
+        if self.balance_gains is not None:  # θ̃'s mean is θ_set's
+            coefficient_lo[-1, 0] = coefficient_hi[-1, 0] = 0.0
         lo[L.coefficients] = coefficient_lo.T.ravel()
         hi[L.coefficients] = coefficient_hi.T.ravel()
         return lo, hi
@@ -616,22 +619,34 @@ class GaitProblem:
     def pack(self, states: np.ndarray, c: np.ndarray, reference: FourierGait,
              scenario_states: list[np.ndarray] | None = None) -> np.ndarray:
         """Decision vector from states at the points (2n × points), the controller vector,
-        a reference (its controller rows) and each scenario's states (default: the cycle
-        repeated over its horizon)."""
-        r = reference.controller_rows(self.model.actuated).coefficients
+        a reference (its rows of ``reference_names``; θ̃ zero if it has none) and each
+        scenario's states (default: the cycle repeated over its horizon)."""
+        r = self.coefficients_of(reference)
         if scenario_states is None:
             scenario_states = [self.repeat_cycle(states, t) for t in self.scenario_times]
         parts = [states.T.ravel(), c / controller_scale(self.n_joints), r.T.ravel()]
         return np.concatenate(parts + [y.T.ravel() for y in scenario_states])
 
     def unpack(self, z) -> tuple[np.ndarray, np.ndarray, FourierGait]:
-        """(states 2n × points, controller vector, reference: the actuated joints' rows and
-        θ̃'s)."""
+        """(states 2n × points, controller vector, reference of ``reference_names``)."""
         L = self.layout
         z = np.asarray(z, dtype=float).ravel()
         states = z[L.states(0)].reshape(L.n_points, L.n_state).T
         c = z[L.controller] * controller_scale(self.n_joints)
         shape = L.coefficient_shape
         r = z[L.coefficients].reshape(shape[1], shape[0]).T
-        return states, c, FourierGait(tuple(self.model.actuated) + (TILT_OSCILLATION,), r,
-                                      self.period)
+        return states, c, FourierGait(self.reference_names, r, self.period)
+
+    def coefficients_of(self, reference: FourierGait) -> np.ndarray:
+        """The reference coefficients this NLP optimizes, rows ``reference_names``."""
+        return reference.controller_rows(self.model.actuated).coefficients[
+            :len(self.reference_names)]
+
+    def parameter_columns(self) -> np.ndarray:
+        """Columns of (c, the controller's rows column by column), the order of
+        :class:`~biogait.controller.stability.MultiplierGradient`, that are this NLP's
+        (c, r): all but θ̃'s without balance gains."""
+        rows, columns = reference_rows(self.n_joints), self.layout.coefficient_shape[1]
+        kept = np.arange(rows * columns).reshape(columns, rows)[:, :len(self.reference_names)]
+        return np.r_[np.arange(self.layout.n_controller),
+                     self.layout.n_controller + kept.ravel()]

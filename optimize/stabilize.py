@@ -94,7 +94,8 @@ def stabilize(problem: GaitProblem, solution: Solution, target: float = STABLE_T
             gradient = sensitivities[mode](orbits[mode], c, r, lowest=CONSIDERED * goals[mode])
             rows.append(gradient.gradients)
             upper.append(goals[mode] - gradient.moduli)
-        cuts = ParameterCuts(np.vstack(rows), np.r_[c, r.ravel(order="F")],
+        columns = problem.parameter_columns()  # the gradients' columns the NLP has
+        cuts = ParameterCuts(np.vstack(rows)[:, columns], np.r_[c, r.ravel(order="F")][columns],
                              np.concatenate(upper))
         staged = problem.alike(scenarios=problem.scenarios, cuts=cuts)
         staged.confine(c, reference, radius)

@@ -55,20 +55,23 @@ def test_collocation_dynamics_are_the_simulations(model):
         np.testing.assert_allclose(np.array(own).ravel(), own_error ** 2, rtol=1e-10)
 
 
-def test_assembled_derivatives_are_casadis(model):
+@pytest.mark.parametrize("balance_gains", [None, (9000.0, 1500.0)])
+def test_assembled_derivatives_are_casadis(model, balance_gains):
     """The hand-assembled ``jac_g`` and ``hess_lag`` (point derivatives mapped and
     scattered) equal CasADi's Jacobian of g and Hessian of the whole Lagrangian, on a
     small mesh with a push scenario and two parameter cuts, at a random point with random
-    multipliers."""
+    multipliers; without and with balance gains (θ̃ among the variables)."""
     import casadi as ca
 
     n_a = len(model.actuated)
-    n_p = len(controller_scale(n_a)) + reference_rows(n_a) * 17
+    rows = n_a if balance_gains is None else reference_rows(n_a)  # θ̃ with balance gains
+    n_p = len(controller_scale(n_a)) + rows * 17
     rng = np.random.default_rng(0)
     cuts = ParameterCuts(rng.normal(size=(2, n_p)), rng.normal(size=n_p), np.zeros(2))
     problem = GaitProblem(model, load_fourier_csv(), mesh=4, compile_c=False,
-                          scenarios=(PushScenario(cycles=1),), cuts=cuts)
-    assert problem.layout.coefficient_shape == (n_a + 1, 17)  # the joints' rows and θ̃
+                          scenarios=(PushScenario(cycles=1),), cuts=cuts,
+                          balance_gains=balance_gains)
+    assert problem.layout.coefficient_shape == (rows, 17)
     z, g = problem.nlp["x"], problem.nlp["g"]
     lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", g.shape[0])
     whole = ca.Function("whole", [z, lam_f, lam_g], [ca.jacobian(g, z), ca.triu(ca.hessian(
@@ -123,7 +126,7 @@ def test_parameter_cuts_and_the_trust_region(model):
     data = load_fourier_csv()
     controller = load_controller(BASELINE, tuple(model.actuated))
     c, reference = controller.vector(), load_fourier_csv(CONSISTENT_REFERENCE)
-    r = reference.controller_rows(model.actuated).coefficients
+    r = reference.select(model.actuated).coefficients
     n_p, rng = len(c) + r.size, np.random.default_rng(1)
     cuts = ParameterCuts(rng.normal(size=(3, n_p)), rng.normal(size=n_p), np.arange(3.0))
     problem = GaitProblem(model, data, mesh=4, compile_c=False, cuts=cuts)
@@ -146,9 +149,10 @@ def test_parameter_cuts_and_the_trust_region(model):
     assert np.all(low[0][gains] >= 0)
     bdc = slice(2 * n_a + 3, None)
     assert np.all(high[0][bdc] - low[0][bdc] <= 2 * 0.1 * CONFINE_BDC + 1e-12)
-    np.testing.assert_allclose(high[1].coefficients[:n_a] - r[:n_a], 0.1 * CONFINE_COEFFICIENT,
-                               rtol=1e-9)
-    assert not high[1].coefficients[n_a].any()  # θ̃ = 0 without balance gains
+    np.testing.assert_allclose(high[1].coefficients - r, 0.1 * CONFINE_COEFFICIENT, rtol=1e-9)
+    assert wide.layout.coefficient_shape == (n_a, 17)  # no θ̃ without balance gains
+    columns = wide.parameter_columns()  # of (c, the controller's 7 rows) the NLP's
+    assert len(columns) == n_p and columns[len(c) + n_a] == len(c) + n_a + 1
     balanced = GaitProblem(model, data, mesh=4, compile_c=False, balance_gains=(9000.0, 1500.0))
     low, high = balanced.unpack(balanced.lbx)[1:], balanced.unpack(balanced.ubx)[1:]
     for bound in (low, high):
