@@ -32,20 +32,24 @@ def test_radau_differentiates_and_integrates_polynomials_exactly(degree):
         assert w @ tau[1:] ** power == pytest.approx(1 / (power + 1), abs=1e-12)
 
 
-def test_collocation_dynamics_are_the_simulations(model):
-    """The point function's rates are the simulation's (a tilt reference included), its
-    integrands the squared errors from the data and from the joints' reference."""
+@pytest.mark.parametrize("tilt_reference", [False, True])
+def test_collocation_dynamics_are_the_simulations(model, tilt_reference):
+    """The point function's rates are the simulation's (with a tilt reference, or with
+    θ̃ = 0 as the point function without one assumes), its integrands the squared errors
+    from the data and from the joints' reference."""
     data = load_fourier_csv()
     reference = load_fourier_csv(CONSISTENT_REFERENCE).select(model.actuated)
     functions = closed_loop_functions(model, 8, 1.12)
-    point = PointFunctions(model, data, 8, 1.12, compile_c=False).point
+    point = PointFunctions(model, data, 8, 1.12, compile_c=False,
+                           tilt_reference=tilt_reference).point
     c = load_controller(BASELINE, tuple(model.actuated)).vector()
-    tilt_oscillation = np.r_[0.0, np.random.default_rng(4).normal(0, 0.01, 16)]
-    r = np.vstack([reference.coefficients, tilt_oscillation])
+    tilt_oscillation = (np.r_[0.0, np.random.default_rng(4).normal(0, 0.01, 16)]
+                        if tilt_reference else np.zeros(17))
+    r = np.vstack([reference.coefficients, tilt_oscillation])  # the simulation's rows
     scaled = c / controller_scale(len(model.actuated))
     for (q, qd), t in zip(random_states(model.n_coordinates, 10, seed=3), np.linspace(0, 1.1, 10)):
         x = np.concatenate([q, qd])
-        rate, track, power, own = point(x, t, scaled, r, 0)
+        rate, track, power, own = point(x, t, scaled, r if tilt_reference else r[:-1], 0)
         expected = functions["rate_continuous"](x, t, c, r, model.default_parameters, [0, 0, 0])
         np.testing.assert_allclose(np.array(rate), np.array(expected), rtol=1e-8, atol=1e-9)  # same expressions, reordered
         error = np.rad2deg(q[model.actuated_index] - data.select(model.actuated).evaluate(t)[0])
