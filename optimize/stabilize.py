@@ -14,8 +14,10 @@ mode asked for (continuous, the NLP's own dynamics; held, the 1 kHz controller):
 (:class:`~biogait.controller.stability.MultiplierSensitivity`), with goal = max(0.95
 target, SHRINK × the largest |λ|), inside a trust region around p₀
 (:meth:`~.problem.GaitProblem.confine`). The cut NLP is solved from the last optimum; the
-step is kept if it succeeds and the largest multiplier over the modes fell; otherwise the
-trust region halves. A step that meets its goals widens it. The optimum's J hardly moves
+step is kept if it succeeds, the largest multiplier over the modes fell and J rose by at
+most J_RISE (the states are not confined: a cut solve once ended on another cycle, J
++7 %, with the parameters inside a box of radius 0.025); otherwise the trust region
+halves. A step that meets its goals widens it. The optimum's J hardly moves
 along the way (measured in session 6: 16.812 → 16.812 for the default guess while its
 largest multiplier went from 3.41 to 0.605; at most +0.55 % over the three guesses): the
 gains and the reference trade off with the orbit nearly unchanged, and the multipliers
@@ -40,6 +42,7 @@ SHRINK = 0.75  # each step asks for this fraction of the current largest |λ|
 CONSIDERED = 0.6  # multipliers above this fraction of the goal are cut too
 RADIUS = (0.1, 0.01, 0.3)  # the trust region's start, smallest and largest radius
 MAX_STEPS = 20
+J_RISE = 0.01  # a step that raises J by more than this fraction is rejected
 ORBIT_TOLERANCE = 1e-8  # max |P(x) − x| of an orbit found
 
 
@@ -107,7 +110,9 @@ def stabilize(problem: GaitProblem, solution: Solution, target: float = STABLE_T
             [orbits[mode].states[0]] if orbits[mode] is not None else [])) for mode in modes}
         after = {mode: float(np.abs(orbit.multipliers[0])) if orbit is not None else np.inf
                  for mode, orbit in moved.items()}
-        kept = result.success and max(after[mode] for mode in active) < max(largest.values())
+        rise = result.objective / solution.objective - 1
+        kept = (result.success and max(after[mode] for mode in active) < max(largest.values())
+                and rise <= J_RISE)
         steps.append(Step(largest, goals, after, radius, result.status, result.iterations,
                           result.wall_time, result.objective, kept))
         change = ", ".join(f"{mode} {largest[mode]:.3f} -> {after[mode]:.3f} (goal "
@@ -116,6 +121,7 @@ def stabilize(problem: GaitProblem, solution: Solution, target: float = STABLE_T
         progress(f"stabilize step {len(steps)}: largest |multiplier| {change}, trust radius "
                  f"{radius:.3g}; {result.status}, {result.iterations} iterations, "
                  f"J = {result.objective:.5g}" + ("" if kept else "; step rejected")
+                 + (f" (J rose {100 * rise:.1f} %)" if rise > J_RISE else "")
                  + "".join(f"; {mode} orbit found, |multiplier| {after[mode]:.3f}"
                            for mode in found))
         if kept:

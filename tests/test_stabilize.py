@@ -45,6 +45,11 @@ def test_a_cut_step_lowers_the_largest_multiplier(model, monkeypatch):
             assert later.radius == pytest.approx(0.5 * earlier.radius)
     kept = [step for step in steps if step.kept]
     assert kept and solution.success
+    best = cycle.objective  # a kept step raises J by at most J_RISE over the last kept
+    for step in steps:
+        if step.kept:
+            assert step.objective <= best * (1 + stabilize_module.J_RISE)
+            best = step.objective
     assert kept[0].after["continuous"] < before
     step = kept[-1]  # the one whose solution is returned
     # the returned solution's orbit is the one the kept step measured (found the way
