@@ -67,8 +67,8 @@ def closed_loop_expressions(model: GeneratedModel, x, c, reference, p, push_forc
                             balance_sign: float = BALANCE_SIGN):
     """(ẋ, τ, f, P_u, phase weights) of the closed loop as expressions in symbols of the
     caller: x = (q, q̇); c the controller vector; ``reference`` stacks q_ref, q̇_ref, q̈_ref
-    of the controller's rows (the actuated joints, then θ̃); p the model parameters; ``push_force`` (N, + forward) on the
-    push point. The one place the plant, contact and control law are put together."""
+    of the controller's rows (the actuated joints, then θ̃, or the joints alone); p the
+    model parameters; ``push_force`` (N, + forward) on the push point. The one place the plant, contact and control law are put together."""
     n = model.n_coordinates
     q, qd = x[:n], x[n:]
     f = point_wrenches(model, q, qd, p, push_force)

@@ -17,8 +17,8 @@ length α halved until the residual falls. Newton converges to unstable orbits t
 need not repeat every cycle: past a flip bifurcation (a multiplier below −1) the period-1
 orbit is unstable and the gait settles on a period-2 orbit, alternating two slightly
 different strides. :func:`periodic_orbit` therefore tries k = 1, then k = 2 from a state
-the simulation has walked to, and keeps the first stable orbit. Its multipliers are those of Pᵏ; a perturbation shrinks by about
-max |λ|^(1/k) per cycle.
+the simulation has walked to, and keeps the first stable orbit. Its multipliers are those
+of Pᵏ; a perturbation shrinks by about max |λ|^(1/k) per cycle.
 """
 
 from __future__ import annotations
@@ -30,8 +30,8 @@ import numpy as np
 
 from ..clib import compiled_function
 from ..model import GeneratedModel
-from .reference import FourierGait
 from .control_law import reference_rows
+from .reference import FourierGait
 from .simulation import DEFAULT_STEPS, control_update
 
 

@@ -13,8 +13,9 @@ is fitted by the reference's Fourier series (least squares over the collocation 
 θ_set' is chosen so that θ̃ has zero mean. So :func:`rebalance` moves the optimum to the
 given tilt gains without moving its cycle (up to that fit), then re-solves the NLP with the
 gains held and θ̃ free (:class:`~.problem.GaitProblem` ``balance_gains``), which makes it
-an exact optimum again; in stages, the gains growing by at most STAGE_RATIO per stage. The gains themselves are the user's: the NLP knows nothing of
-pushes, and J does not change with them.
+an exact optimum again; in stages, the gains growing by at most STAGE_RATIO per stage. The
+gains themselves are the user's: the NLP knows nothing of pushes, and J hardly changes with
+them (measured in session 8: 16.495 → 16.467 at 10⁴ s⁻², 1950 s⁻¹).
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from ..controller.reference import TILT_OSCILLATION, FourierGait, fourier_basis
+from ..controller.reference import fourier_basis
 from .problem import GaitProblem
 from .solve import Solution, collocated_outputs, solve
 
@@ -60,9 +61,10 @@ def rebalanced_controller(problem: GaitProblem, solution: Solution, kp_tilt: flo
         solution.times[once], solution.states[tilt, once],
         solution.states[model.n_coordinates + tilt, once], P_u.ravel()[once], kp_tilt,
         kd_tilt, problem.harmonics, problem.period)
-    joints = solution.controller.reference.select(model.actuated)
-    reference = FourierGait(joints.coordinates + (TILT_OSCILLATION,),
-                            np.vstack([joints.coefficients, row]), joints.period)
+    rows = solution.controller.reference.controller_rows(model.actuated)
+    coefficients = rows.coefficients.copy()
+    coefficients[-1] = row  # the last row is θ̃'s
+    reference = replace(rows, coefficients=coefficients)
     return replace(solution.controller, kp_tilt=float(kp_tilt), kd_tilt=float(kd_tilt),
                    tilt_target=float(target), reference=reference)
 
@@ -85,7 +87,8 @@ def rebalance(problem: GaitProblem, solution: Solution, kp_tilt: float, kd_tilt:
     feasible: the fit's error grows with the gains) inside a trust region of ``radius``
     around it (:meth:`~.problem.GaitProblem.confine`; unconfined, a solve from an optimum
     wanders: 3000 iterations without converging). Returns the last stage's problem and
-    solution (the last one that succeeded, or the failed one) and a record per stage;
+    solution (the failed one, if a stage fails: the stages stop there) and a record per
+    stage;
     ``solve_options`` go to :func:`.solve.solve`."""
     controller = solution.controller
     records = []

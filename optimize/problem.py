@@ -191,7 +191,8 @@ class PointFunctions:
     triu ∇²ℓ`` over (x, c, vec r), ℓ = λ·ẋ + σ_track·tracking + σ_power·power +
     μ·distance²: every term of the NLP's Lagrangian that is not linear, for one point. The
     point sees r only through ref = (q_ref, q̇_ref, q̈_ref of every row) = T(t) vec r, so ℓ
-    is differentiated twice over (x, c, ref), 75 numbers (78 with θ̃), and the r rows follow by the chain
+    is differentiated twice over (x, c, ref), 75 numbers (78 with θ̃), and the r rows
+    follow by the chain
     rule (T ref-Hessian Tᵀ)."""
 
     def __init__(self, model: GeneratedModel, data: FourierGait, harmonics: int,

@@ -38,8 +38,8 @@ def test_tilt_oscillation_keeps_P_u_exactly_on_a_fourier_cycle():
 def test_rebalanced_controller_walks_the_same_cycle(model):
     """The shipped optimum's cycle, simulated with its tilt gains replaced (θ_set and θ̃
     from :func:`rebalanced_controller` on that cycle at the NLP's points), stays within
-    0.3° of the original over a cycle (joints and tilt); with the new gains alone (θ̃ = 0, θ_set kept) it
-    does not (5.8°)."""
+    0.3° of the original over a cycle (joints and tilt); with the new gains alone (θ̃ = 0,
+    θ_set kept) it does not (5.8°)."""
     shipped = load_controller(controller_path("optimized"), tuple(model.actuated))
     start = shipped.start_state(model.coordinates)
     loop = ClosedLoop(model, mode="continuous")
