@@ -511,6 +511,26 @@ def parse_balance_gains(text: str | None) -> tuple[float, float] | None:
     return kp, kd
 
 
+def parse_tilt_band(text: str | None) -> tuple[float, float]:
+    """--tilt-band LO,HI in degrees, inside the fall limits; as radians (default: the fall
+    limits)."""
+    import numpy as np
+
+    from .controller.simulation import TILT_LIMITS
+
+    if text is None:
+        return TILT_LIMITS
+    low, high = np.rad2deg(TILT_LIMITS)
+    try:
+        lo, hi = (float(v) for v in text.split(","))
+    except ValueError:
+        raise UsageError(f"--tilt-band = {text!r}: two numbers LO,HI (deg)") from None
+    if not low <= lo < hi <= high:
+        raise UsageError(f"--tilt-band = {text!r}: need {low:g} <= LO < HI <= {high:g} deg "
+                         "(the fall limits)")
+    return float(np.deg2rad(lo)), float(np.deg2rad(hi))
+
+
 def ipopt_options(settings: list[str]) -> dict:
     """{"ipopt.NAME": value} from NAME=VALUE strings, numbers as numbers."""
     options = {}
@@ -558,6 +578,7 @@ def cmd_optimize(args) -> int:
         raise UsageError(f"--stable-modes = {args.stable_modes!r}: a comma-separated list of "
                          "continuous, held")
     balance_gains = parse_balance_gains(args.balance_gains)
+    tilt_band = parse_tilt_band(args.tilt_band)
     options = ipopt_options(args.ipopt)
     complaint = check_options(options)
     if complaint:
@@ -569,7 +590,7 @@ def cmd_optimize(args) -> int:
     consistent = load_fourier_csv(CONSISTENT_REFERENCE)
     reference = start_params.reference or consistent
     start = time.perf_counter()
-    problem = GaitProblem(model, data, mesh=args.mesh, weights=weights)
+    problem = GaitProblem(model, data, mesh=args.mesh, weights=weights, tilt_band=tilt_band)
     build = time.perf_counter() - start
     print(f"NLP: {problem.layout.size} variables, {problem.nlp['g'].shape[0]} constraints, "
           f"mesh {args.mesh} x Radau {problem.degree}; built in {build:.1f} s")
@@ -637,6 +658,7 @@ def cmd_optimize(args) -> int:
         "objective": solution.objective, "tracking_deg2": solution.tracking,
         "energy_W": solution.energy, "constraint_violation": solution.constraint_violation,
         "weights": vars(weights), "mesh": args.mesh, "degree": problem.degree,
+        "tilt_band_deg": np.rad2deg(problem.tilt_band).round(6).tolist(),
         "hessian": args.hessian, "guess": args.guess,
         "scenarios": [vars(s) for s in problem.scenarios], "nominal_solve": nominal,
         "push_stages": stages, "balance_stages": balance,
@@ -996,6 +1018,9 @@ def build_parser() -> argparse.ArgumentParser:
                    "oscillation, which keeps the cycle's balance term: gains for pushes "
                    "without moving the gait (optimize/balance.py; default: the tilt gains "
                    "optimized with a constant set point, as in the paper)")
+    p.add_argument("--tilt-band", metavar="LO,HI", help="keep the cycle's pelvis tilt in "
+                   "[LO, HI] deg, a margin from the fall limits for pushes (default: the "
+                   "fall limits, -12,10)")
     p.add_argument("--stabilize", action=argparse.BooleanOptionalAction, default=True,
                    help="then cut the simulation's largest Floquet multiplier (in each of "
                    "--stable-modes) down to --stable-target by linear constraints on the "

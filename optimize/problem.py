@@ -290,7 +290,9 @@ class GaitProblem:
     optional push-recovery ``scenarios`` sharing its controller and reference.
     ``balance_gains`` (Λp_u s⁻², Λd_u s⁻¹): the tilt gains held at these values and the
     tilt reference's oscillation θ̃ free (:mod:`.balance`); by default the tilt gains are
-    free and θ̃ = 0, the paper's constant set point."""
+    free and θ̃ = 0, the paper's constant set point. ``tilt_band`` (rad): the range of
+    the nominal cycle's pelvis tilt (default the fall limits; push scenarios keep those),
+    a margin for pushes."""
 
     def __init__(self, model: GeneratedModel, data: FourierGait, mesh: int = 50,
                  degree: int = 3, weights: Weights = Weights(), harmonics: int = 8,
@@ -298,9 +300,11 @@ class GaitProblem:
                  scenarios: tuple[PushScenario, ...] = (),
                  point_functions: PointFunctions | None = None,
                  cuts: ParameterCuts | None = None,
-                 balance_gains: tuple[float, float] | None = None):
+                 balance_gains: tuple[float, float] | None = None,
+                 tilt_band: tuple[float, float] = TILT_LIMITS):
         self.model, self.data, self.mesh, self.degree = model, data, mesh, degree
         self.cuts, self.balance_gains = cuts, balance_gains
+        self.tilt_band = tilt_band
         self.weights, self.harmonics, self.period = weights, harmonics, period
         self.compile_c = compile_c
         n, n_a = model.n_coordinates, len(model.actuated)
@@ -550,6 +554,8 @@ class GaitProblem:
         for i, points in enumerate(L.segment_points):
             lo[L.states(i)] = np.tile(state_lo, points)
             hi[L.states(i)] = np.tile(state_hi, points)
+        lo[L.states(0)][tilt::2 * n] = self.tilt_band[0]
+        hi[L.states(0)][tilt::2 * n] = self.tilt_band[1]
         lo[tx] = hi[tx] = 0.0  # the cycle starts at pelvis tx = 0
         scale = controller_scale(n_a)
         c_lo, c_hi = np.zeros(L.n_controller), np.zeros(L.n_controller)
@@ -580,7 +586,8 @@ class GaitProblem:
                            weights=self.weights, harmonics=self.harmonics,
                            period=self.period, compile_c=self.compile_c,
                            scenarios=scenarios, point_functions=self._point_functions,
-                           cuts=cuts, balance_gains=balance_gains or self.balance_gains)
+                           cuts=cuts, balance_gains=balance_gains or self.balance_gains,
+                           tilt_band=self.tilt_band)
 
     def confine(self, c: np.ndarray, reference: FourierGait, radius: float):
         """Narrow the bounds of the controller vector and the reference coefficients to a

@@ -118,6 +118,33 @@ def test_push_scenario_ends_within_its_band(model):
     assert np.isinf(exact.g_bounds[0][exact.rows["own"]]).all()
 
 
+def test_tilt_band_bounds_the_nominal_cycle_only(model):
+    """--tilt-band narrows the pelvis tilt's bounds at every point of the nominal cycle, the
+    refined mesh keeps it, and push scenarios keep the fall limits; bad bands are refused
+    in one line."""
+    from biogait.cli import UsageError, parse_tilt_band
+    from biogait.controller.simulation import TILT_LIMITS
+
+    band = parse_tilt_band("-6,4")
+    np.testing.assert_allclose(band, np.deg2rad([-6.0, 4.0]))
+    assert parse_tilt_band(None) == TILT_LIMITS
+    for bad in ("-13,4", "4,-6", "5"):
+        with pytest.raises(UsageError, match="--tilt-band"):
+            parse_tilt_band(bad)
+    problem = GaitProblem(model, load_fourier_csv(), mesh=4, compile_c=False,
+                          scenarios=(PushScenario(cycles=1),), tilt_band=band)
+    L, n = problem.layout, model.n_coordinates
+    tilt = model.coordinates.index("pelvis_tilt")
+    for refined in (problem, problem.alike(mesh=8)):
+        lo = refined.lbx[refined.layout.states(0)].reshape(-1, 2 * n)
+        hi = refined.ubx[refined.layout.states(0)].reshape(-1, 2 * n)
+        assert len(lo) == refined.layout.segment_points[0]
+        np.testing.assert_array_equal(lo[:, tilt], band[0])
+        np.testing.assert_array_equal(hi[:, tilt], band[1])
+    pushed = problem.lbx[L.states(1)].reshape(-1, 2 * n)[:, tilt]
+    np.testing.assert_array_equal(pushed, TILT_LIMITS[0])
+
+
 def test_parameter_cuts_and_the_trust_region(model):
     """A cut's rows are rows · (p − at) ≤ upper with p = (controller vector, reference
     coefficients column by column); confine boxes the controller and the reference around
