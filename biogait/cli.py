@@ -561,7 +561,7 @@ def cmd_optimize(args) -> int:
     from .optimize.guess import simulated_cycle
     from .optimize.mesh_check import refined_cycle, simulated_difference
     from .optimize.output import write_optimization
-    from .optimize.problem import GaitProblem
+    from .optimize.problem import GaitProblem, held_bound_violations
     from .optimize.push_continuation import ROBUST_RAMP, solve_with_pushes
     from .optimize.solve import check_options, solve
     from .optimize.stabilize import stabilize
@@ -590,7 +590,16 @@ def cmd_optimize(args) -> int:
     consistent = load_fourier_csv(CONSISTENT_REFERENCE)
     reference = start_params.reference or consistent
     start = time.perf_counter()
-    problem = GaitProblem(model, data, mesh=args.mesh, weights=weights, tilt_band=tilt_band)
+    c = start_params.vector()
+    n_a = len(model.actuated)
+    if args.guess == "halved":
+        c[:2 * n_a + 2] *= 0.5
+    broken = held_bound_violations(c[:2 * n_a + 2], tuple(model.actuated))
+    if args.hold_gains and broken:
+        raise UsageError(f"--hold-gains: {start_params.source}: gains outside the held-torque "
+                         f"bound the NLP keeps: {'; '.join(broken)}")
+    problem = GaitProblem(model, data, mesh=args.mesh, weights=weights, tilt_band=tilt_band,
+                          held_gains=c[:2 * n_a + 2] if args.hold_gains else None)
     build = time.perf_counter() - start
     print(f"NLP: {problem.layout.size} variables, {problem.nlp['g'].shape[0]} constraints, "
           f"mesh {args.mesh} x Radau {problem.degree}; built in {build:.1f} s")
@@ -604,11 +613,7 @@ def cmd_optimize(args) -> int:
                                   reference_state(model, consistent)))
     except ValueError as err:
         raise UsageError(f"--params {args.params or 'baseline'}: {err}") from None
-    c = start_params.vector()
-    n_a = len(model.actuated)
-    if args.guess == "halved":
-        c[:2 * n_a + 2] *= 0.5
-    elif args.guess == "uniform":
+    if args.guess == "uniform":
         free = problem.free_bdc()
         c[2 * n_a + 3:] = (free / free.sum(axis=0)).T.ravel()
     guess = problem.pack(states, c, reference)
@@ -659,7 +664,7 @@ def cmd_optimize(args) -> int:
         "energy_W": solution.energy, "constraint_violation": solution.constraint_violation,
         "weights": vars(weights), "mesh": args.mesh, "degree": problem.degree,
         "tilt_band_deg": np.rad2deg(problem.tilt_band).round(6).tolist(),
-        "hessian": args.hessian, "guess": args.guess,
+        "hessian": args.hessian, "guess": args.guess, "hold_gains": args.hold_gains,
         "scenarios": [vars(s) for s in problem.scenarios], "nominal_solve": nominal,
         "push_stages": stages, "balance_stages": balance,
         "stabilize_steps": [asdict(step) for step in steps],
@@ -1018,6 +1023,9 @@ def build_parser() -> argparse.ArgumentParser:
                    "oscillation, which keeps the cycle's balance term: gains for pushes "
                    "without moving the gait (optimize/balance.py; default: the tilt gains "
                    "optimized with a constant set point, as in the paper)")
+    p.add_argument("--hold-gains", action="store_true", help="hold the 12 joint gains and the "
+                   "2 tilt gains at the guess's (--params, e.g. from `biogait robustify`) and "
+                   "optimize the BDCs, tilt set point and reference for them")
     p.add_argument("--tilt-band", metavar="LO,HI", help="keep the cycle's pelvis tilt in "
                    "[LO, HI] deg, a margin from the fall limits for pushes (default: the "
                    "fall limits, -12,10)")

@@ -159,6 +159,20 @@ class Layout:
         return np.hstack([states, np.broadcast_to(shared, (len(k), len(shared)))])
 
 
+def held_bound_violations(gains: np.ndarray, joints: tuple[str, ...]) -> list[str]:
+    """What of the 14 gains (Λp, Λd of ``joints``, Λp_u, Λd_u; s⁻², s⁻¹) breaks the
+    held-torque bound the NLP keeps, one phrase each (empty if none)."""
+    n_a = len(joints)
+    kp, kd, kd_tilt = gains[:n_a], gains[n_a:2 * n_a], gains[2 * n_a + 1]
+    top = HELD_DAMPING_LIMIT / CONTROL_PERIOD
+    complaints = [f"{name} kd {d:g} < kp dt {p * CONTROL_PERIOD:g}"
+                  for name, p, d in zip(joints, kp, kd) if p * CONTROL_PERIOD > d]
+    complaints += [f"{name} kd {d:g} > {top:g}" for name, d in zip(joints, kd) if d > top]
+    if kd_tilt > top:
+        complaints.append(f"kd_tilt {kd_tilt:g} > {top:g}")
+    return complaints
+
+
 def controller_scale(n_joints: int) -> np.ndarray:
     """Scale of each controller-vector entry (its value = scale × decision variable)."""
     scale = np.ones(parameter_count(n_joints))
@@ -292,7 +306,9 @@ class GaitProblem:
     tilt reference's oscillation θ̃ free (:mod:`.balance`); by default the tilt gains are
     free and θ̃ = 0, the paper's constant set point. ``tilt_band`` (rad): the range of
     the nominal cycle's pelvis tilt (default the fall limits; push scenarios keep those),
-    a margin for pushes."""
+    a margin for pushes. ``held_gains``: the 14 gains (Λp, Λd of the joints, Λp_u, Λd_u;
+    s⁻², s⁻¹) held at these values, e.g. gains tuned for pushes, so that only the BDCs,
+    θ_set and the reference are optimized (``balance_gains`` still set the tilt gains)."""
 
     def __init__(self, model: GeneratedModel, data: FourierGait, mesh: int = 50,
                  degree: int = 3, weights: Weights = Weights(), harmonics: int = 8,
@@ -301,10 +317,11 @@ class GaitProblem:
                  point_functions: PointFunctions | None = None,
                  cuts: ParameterCuts | None = None,
                  balance_gains: tuple[float, float] | None = None,
-                 tilt_band: tuple[float, float] = TILT_LIMITS):
+                 tilt_band: tuple[float, float] = TILT_LIMITS,
+                 held_gains: np.ndarray | None = None):
         self.model, self.data, self.mesh, self.degree = model, data, mesh, degree
         self.cuts, self.balance_gains = cuts, balance_gains
-        self.tilt_band = tilt_band
+        self.tilt_band, self.held_gains = tilt_band, held_gains
         self.weights, self.harmonics, self.period = weights, harmonics, period
         self.compile_c = compile_c
         n, n_a = model.n_coordinates, len(model.actuated)
@@ -561,6 +578,8 @@ class GaitProblem:
         c_lo, c_hi = np.zeros(L.n_controller), np.zeros(L.n_controller)
         c_lo[:2 * n_a + 2], c_hi[:2 * n_a + 2] = GAIN_BOUNDS
         c_lo[2 * n_a + 2], c_hi[2 * n_a + 2] = TILT_LIMITS
+        if self.held_gains is not None:
+            c_lo[:2 * n_a + 2] = c_hi[:2 * n_a + 2] = self.held_gains
         if self.balance_gains is not None:
             c_lo[2 * n_a:2 * n_a + 2] = c_hi[2 * n_a:2 * n_a + 2] = self.balance_gains
         free = self.free_bdc()
@@ -587,7 +606,7 @@ class GaitProblem:
                            period=self.period, compile_c=self.compile_c,
                            scenarios=scenarios, point_functions=self._point_functions,
                            cuts=cuts, balance_gains=balance_gains or self.balance_gains,
-                           tilt_band=self.tilt_band)
+                           tilt_band=self.tilt_band, held_gains=self.held_gains)
 
     def confine(self, c: np.ndarray, reference: FourierGait, radius: float):
         """Narrow the bounds of the controller vector and the reference coefficients to a

@@ -145,6 +145,44 @@ def test_tilt_band_bounds_the_nominal_cycle_only(model):
     np.testing.assert_array_equal(pushed, TILT_LIMITS[0])
 
 
+def test_held_gains_fix_the_gains_and_nothing_else(model, tmp_path, capsys):
+    """--hold-gains fixes the 14 gains at the guess's (on every mesh of the problem), leaves
+    θ_set and the BDCs free, and refuses gains the held-torque bound excludes in one line
+    that names the file and the gain."""
+    from biogait.cli import main
+    from biogait.optimize.problem import held_bound_violations
+
+    joints = tuple(model.actuated)
+    c = load_controller(BASELINE, joints).vector()
+    n_a = len(joints)
+    assert held_bound_violations(c[:2 * n_a + 2], joints) == []
+    data = load_fourier_csv()
+    free = GaitProblem(model, data, mesh=4, compile_c=False)
+    problem = GaitProblem(model, data, mesh=4, compile_c=False, held_gains=c[:2 * n_a + 2])
+    scale = controller_scale(n_a)
+    for held in (problem, problem.alike(mesh=8)):
+        L = held.layout
+        lo, hi = held.lbx[L.controller] * scale, held.ubx[L.controller] * scale
+        np.testing.assert_allclose(lo[:2 * n_a + 2], c[:2 * n_a + 2], rtol=1e-12)
+        np.testing.assert_allclose(hi[:2 * n_a + 2], c[:2 * n_a + 2], rtol=1e-12)
+        for bounds in ("lbx", "ubx"):
+            np.testing.assert_array_equal(getattr(held, bounds)[L.controller][2 * n_a + 2:],
+                                          getattr(free, bounds)[free.layout.controller]
+                                          [2 * n_a + 2:])
+    soft = load_controller(BASELINE, joints)
+    kd = list(soft.kd)
+    kd[0] = 0.5 * soft.kp[0] * 1e-3  # below Λp Δt
+    path = tmp_path / "soft.toml"
+    write_controller(path, replace(soft, kd=np.array(kd)), ["test"])
+    assert held_bound_violations(load_controller(path, joints).vector()[:2 * n_a + 2],
+                                 joints) == [f"{joints[0]} kd {kd[0]:g} < kp dt "
+                                             f"{soft.kp[0] * 1e-3:g}"]
+    assert main(["optimize", "--hold-gains", "--params", str(path), "--out",
+                 str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and str(path) in err[0] and f"{joints[0]} kd" in err[0]
+
+
 def test_parameter_cuts_and_the_trust_region(model):
     """A cut's rows are rows · (p − at) ≤ upper with p = (controller vector, reference
     coefficients column by column); confine boxes the controller and the reference around
