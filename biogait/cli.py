@@ -486,6 +486,7 @@ def _outcome(push: dict) -> str:
 
 
 GUESSES = ("default", "halved", "uniform")
+DEMO_ROUNDS = 2  # robustify + refit rounds: one left the refit falling at +150 N (README)
 HESSIANS = ("limited-memory", "exact")  # optimize/solve.py: HESSIANS
 STABLE_TARGET = 0.8  # optimize/stabilize.py: STABLE_TARGET
 STABLE_MODES = "continuous,held"  # optimize/stabilize.py: STABLE_MODES
@@ -748,11 +749,14 @@ def cmd_optimize(args) -> int:
 
 def cmd_demo(args) -> int:
     """Optimize with the defaults from each of the three guesses and keep the lowest J
-    (the NLP has nearby local optima), tune that optimum's gains for pushes, then simulate
-    the baseline, optimized and robust controllers for 6 cycles with the paper's 150 N
-    push; print the comparison."""
+    (the NLP has nearby local optima). Then --rounds times: tune the gains for pushes
+    (robustify), and refit the BDCs, tilt set point and reference to them (optimize
+    --hold-gains). Simulate the baseline, the optimum, the last tuning and the last refit
+    for 6 cycles with the paper's 150 N push; print the comparison."""
     import json
 
+    if args.rounds < 0:
+        raise UsageError(f"--rounds = {args.rounds}: must be 0 or more")
     out = Path(args.out)
     solves = {}
     for guess in GUESSES:
@@ -766,30 +770,44 @@ def cmd_demo(args) -> int:
         return 1
     best = min(solves, key=lambda guess: solves[guess]["objective"])
     optimum = out / f"optimize-{best}" / "controller.toml"
-    status = main(["robustify", "--params", str(optimum), "--evaluations",
-                   str(args.evaluations), "--out", str(out / "robustify")])
-    if status != 0:
-        return status
-    controllers = {"baseline": [], "optimized": ["--params", str(optimum)],
-                   "robust": ["--params", str(out / "robustify" / "controller.toml")]}
-    for name, params in controllers.items():
+    params, rounds = optimum, []
+    for k in range(1, args.rounds + 1):  # gains for pushes, then the gait refit to them
+        tuned, refit = out / f"robustify-{k}", out / f"refit-{k}"
+        status = main(["robustify", "--params", str(params), "--evaluations",
+                       str(args.evaluations), "--out", str(tuned)])
+        if status == 0:
+            status = main(["optimize", "--hold-gains", "--params", str(tuned / "controller.toml"),
+                           "--mesh", str(args.mesh), "--out", str(refit)])
+        if status != 0:
+            return status
+        rounds.append((json.loads((tuned / "metrics.json").read_text()),
+                       json.loads((refit / "metrics.json").read_text())))
+        params = refit / "controller.toml"
+    controllers = {"baseline": [], "optimized": ["--params", str(optimum)]}
+    if rounds:
+        controllers["robust"] = ["--params", str(tuned / "controller.toml")]
+        controllers["refit"] = ["--params", str(params)]
+    for name, arguments in controllers.items():
         for mode in ("held", "continuous"):
             folder = out / (name + ("" if mode == "held" else "-continuous"))
             status = main(["simulate", "--cycles", "6", "--push", "150", "--mode", mode]
-                          + params + ["--out", str(folder)])
+                          + arguments + ["--out", str(folder)])
             if status != 0:
                 return status
     summary = {folder.name: json.loads((folder / "metrics.json").read_text())
                for name in controllers for folder in (out / name, out / f"{name}-continuous")}
-    tuning = json.loads((out / "robustify" / "metrics.json").read_text())
     print("\noptimization, per guess: " + "; ".join(
         f"{guess} {solve['status']}, {solve['total_iterations']} iterations, "
         f"{solve['total_ipopt_time']:.0f} s, J = {solve['objective']:.4g} "
         f"({solve['mesh_check']['objective']:.4g} on mesh {solve['mesh_check']['mesh']}), "
         f"largest Floquet multiplier {_largest_multiplier(solve)}"
         for guess, solve in solves.items()) + f"; kept: {best}")
-    print(f"robust tuning of it: {tuning['search']['evaluations']} gain sets, "
-          f"{tuning['search']['wall_time']:.0f} s")
+    for k, (tuning, refit) in enumerate(rounds, start=1):
+        print(f"round {k}: robust tuning, {tuning['search']['evaluations']} gain sets in "
+              f"{tuning['search']['wall_time']:.0f} s; the gait refit to its gains, "
+              f"{refit['status']}, {refit['total_iterations']} iterations, J = "
+              f"{refit['objective']:.4g}, largest Floquet multiplier "
+              f"{_largest_multiplier(refit)}")
     print("6 cycles with the paper's 150 N push (1.5-1.7 s), controller held at 1 kHz "
           "(continuous in brackets):")
     joints = list(summary["baseline"]["rmse_deg"])
@@ -1114,18 +1132,22 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", metavar="DIR", default="results/robustness")
     p.set_defaults(run=cmd_robustness)
 
-    p = sub.add_parser("demo", help="optimize, tune for pushes, then compare baseline, "
-                       "optimized and robust under the paper's 150 N push",
+    p = sub.add_parser("demo", help="optimize, tune for pushes and refit, then compare "
+                       "under the paper's 150 N push",
                        description="Runs `biogait optimize` with the defaults from each "
-                       "guess (default, halved, uniform; DIR/optimize-GUESS), `biogait "
-                       "robustify` on the lowest J, then simulates the baseline, the optimized "
-                       "and the robust controller for 6 cycles with the paper's 150 N push "
-                       "(held torques and continuous), writes every result into DIR and "
-                       "prints a summary table.")
+                       "guess (default, halved, uniform; DIR/optimize-GUESS) and keeps the "
+                       "lowest J. Then, --rounds times, `biogait robustify` (DIR/robustify-K: "
+                       "gains for pushes) and `biogait optimize --hold-gains` (DIR/refit-K: "
+                       "BDCs, tilt set point and reference refit to those gains). Simulates "
+                       "the baseline, the optimum, the last tuning and the last refit for 6 "
+                       "cycles with the paper's 150 N push (held torques and continuous), "
+                       "writes every result into DIR and prints a summary table.")
     p.add_argument("--out", metavar="DIR", default="results/demo")
     p.add_argument("--mesh", type=int, default=50)
     p.add_argument("--evaluations", type=int, default=600, help="gain sets the robust tuning "
                    "simulates (default 600)")
+    p.add_argument("--rounds", type=int, default=DEMO_ROUNDS, help="robust tuning + refit "
+                   f"rounds after the optimization (default {DEMO_ROUNDS}; 0: none)")
     p.add_argument("--robust", action="store_true", help="optimize with the push scenarios "
                    "(multi-scenario collocation)")
     p.set_defaults(run=cmd_demo)

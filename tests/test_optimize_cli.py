@@ -35,6 +35,13 @@ def test_bad_mesh_is_one_line(tmp_path, capsys):
     assert "--mesh = 2" in capsys.readouterr().err
 
 
+def test_bad_demo_rounds_is_one_line(tmp_path, capsys):
+    assert main(["demo", "--rounds", "-1", "--out", str(tmp_path / "d")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--rounds = -1" in err[0]
+    assert not (tmp_path / "d").exists()
+
+
 def test_bad_stable_modes_is_one_line(tmp_path, capsys):
     assert main(["optimize", "--stable-modes", "continuous,often", "--out",
                  str(tmp_path / "o")]) == 2
