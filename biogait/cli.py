@@ -491,7 +491,7 @@ HESSIANS = ("limited-memory", "exact")  # optimize/solve.py: HESSIANS
 STABLE_TARGET = 0.8  # optimize/stabilize.py: STABLE_TARGET
 STABLE_MODES = "continuous,held"  # optimize/stabilize.py: STABLE_MODES
 PUSH_DIRECTIONS = {"both": (1.0, -1.0), "forward": (1.0,), "backward": (-1.0,)}
-SHIPPED_CONTROLLERS = "baseline, optimized, robust"  # controller/parameters.py: SHIPPED
+SHIPPED_CONTROLLERS = "baseline, optimized, robust, refit"  # controller/parameters.py: SHIPPED
 
 
 def parse_balance_gains(text: str | None) -> tuple[float, float] | None:

@@ -17,10 +17,11 @@ from .reference import DATA_DIR, TILT_OSCILLATION, FourierGait
 
 BASELINE = DATA_DIR / "baseline.toml"
 # Controllers shipped with the package, by name: the paper's baseline, the co-optimized
-# controller of `biogait optimize` and its push-tuned gains of `biogait robustify` (each
-# file says how it was made).
+# controller of `biogait optimize`, its push-tuned gains of `biogait robustify`, and a gait
+# refit to push-tuned gains by `biogait optimize --hold-gains` (each file says how it was
+# made).
 SHIPPED = {"baseline": BASELINE, "optimized": DATA_DIR / "optimized.toml",
-           "robust": DATA_DIR / "robust.toml"}
+           "robust": DATA_DIR / "robust.toml", "refit": DATA_DIR / "refit.toml"}
 PHASES = ("early_stance", "mid_stance", "terminal_stance", "swing")
 # Legs that must carry no BDC in a phase (in swing): the right leg's swing is "swing".
 SWING_LEG = {"mid_stance": "_l", "swing": "_r"}

@@ -60,7 +60,8 @@ def baseline_orbit(model):
 
 # The shipped controllers' gaits all repeat every cycle (the robust one's orbit is 11
 # Newton iterations from its file's start state, the optimized gait's orbit).
-@pytest.mark.parametrize("name, period", [("baseline", 1), ("optimized", 1), ("robust", 1)])
+@pytest.mark.parametrize("name, period", [("baseline", 1), ("optimized", 1), ("robust", 1),
+                                          ("refit", 1)])
 def test_multipliers_predict_the_decay_of_a_perturbation(model, baseline_orbit, name, period):
     """Newton finds the gait's periodic orbit; a small perturbation of it then shrinks per
     period, over 3 more periods, as the largest Floquet multiplier says (within 10 %)."""
