@@ -486,6 +486,7 @@ def _outcome(push: dict) -> str:
 
 
 GUESSES = ("default", "halved", "uniform")
+ORBIT_MATCH = 1.0  # deg: a simulated orbit farther from the collocated cycle is another one
 DEMO_ROUNDS = 2  # robustify + refit rounds: one left the refit falling at +150 N (README)
 HESSIANS = ("limited-memory", "exact")  # optimize/solve.py: HESSIANS
 STABLE_TARGET = 0.8  # optimize/stabilize.py: STABLE_TARGET
@@ -682,19 +683,17 @@ def cmd_optimize(args) -> int:
         "model": model.name, "model_file_sha256": model.manifest["model_file_sha256"],
     }
     # the simulation's own periodic orbit next to the collocated cycle: the collocation's
-    # discretization error (largest at the impacts) leaves its start a little off it
+    # discretization error (largest at the impacts) leaves its start a little off it. The
+    # orbit Newton finds may be another one; then the file starts on the collocated cycle.
 
     from .controller.stability import periodic_orbit
 
     c_opt, ref_opt = solution.controller.vector(), solution.controller.reference
-    x_collocated = solution.states[:, 0]
+    x_collocated = x_start = solution.states[:, 0]
     orbit = periodic_orbit(model, x_collocated, c_opt, ref_opt)
+    start_on = "the collocated cycle's start (no periodic orbit of the simulation next to it)"
     if orbit is not None:
         x_star, newton_iterations = orbit.states[0], orbit.iterations
-        n = model.n_coordinates
-        solution.controller = replace(solution.controller, initial_state={
-            "q": dict(zip(model.coordinates, x_star[:n].tolist())),
-            "qd": dict(zip(model.coordinates, x_star[n:].tolist()))})
         multipliers = np.abs(orbit.multipliers)
         metrics["simulated_orbit"] = {
             "cycles": orbit.cycles, "newton_iterations": newton_iterations,
@@ -712,6 +711,18 @@ def cmd_optimize(args) -> int:
             worst = max(difference, key=difference.get)
             print(f"simulated from there, the cycle differs from the collocated one by up to "
                   f"{difference[worst]:.2f} deg ({worst})")
+        if "fell_at" not in difference and max(difference.values()) <= ORBIT_MATCH:
+            x_start = x_star
+            start_on = ("the simulation's periodic orbit next to the collocated cycle (Newton "
+                        "on the continuous-mode one-cycle map; metrics.json says how far)")
+        else:
+            start_on = (f"the collocated cycle's start: the simulation's periodic orbit Newton "
+                        f"found is another cycle (more than {ORBIT_MATCH:g} deg from it)")
+    n = model.n_coordinates
+    solution.controller = replace(solution.controller, initial_state={
+        "q": dict(zip(model.coordinates, x_start[:n].tolist())),
+        "qd": dict(zip(model.coordinates, x_start[n:].tolist()))})
+    metrics["initial_state"] = "orbit" if x_start is not x_collocated else "collocated"
     check = refined_cycle(problem, solution)
     metrics["mesh_check"] = check
     worst = max(check["largest_difference_deg"], key=check["largest_difference_deg"].get)
@@ -725,8 +736,7 @@ def cmd_optimize(args) -> int:
         f"started from {start_params.source} ({args.guess} guess). J = {solution.objective:.6g} "
         f"(J_TE {solution.tracking:.4g} deg^2, J_ME {solution.energy:.4g} W).",
         "Gains as in baseline.toml; [reference] is the optimized reference the controller "
-        "tracks; [initial_state] is on the simulation's periodic orbit next to the collocated "
-        "cycle (Newton on the continuous-mode one-cycle map; metrics.json says how far).",
+        f"tracks; [initial_state] is {start_on}.",
     ]
     if steps:
         kept = [step for step in steps if step.kept]
