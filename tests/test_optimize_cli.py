@@ -30,6 +30,30 @@ def test_failed_solve_exits_1_and_leaves_results_alone(tmp_path, capsys):
     assert [p.name for p in out.iterdir()] == ["controller.toml"]
 
 
+def test_a_refit_from_its_own_optimum_converges_and_writes_its_results(model, tmp_path):
+    """`optimize --hold-gains` from the shipped refit controller: Solve_Succeeded at the
+    file's J with the gains held; the four result files; the controller file loads, and
+    starts on the simulation's orbit, which follows the collocated cycle within 1 deg."""
+    import json
+
+    from biogait.controller.parameters import controller_path
+
+    out = tmp_path / "refit"
+    assert main(["optimize", "--hold-gains", "--params", "refit", "--no-stabilize",
+                 "--print-every", "100", "--out", str(out)]) == 0
+    assert sorted(p.name for p in out.iterdir()) == ["bdc_phases.png", "controller.toml",
+                                                    "metrics.json", "solution.csv"]
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["status"] == "Solve_Succeeded" and metrics["hold_gains"]
+    assert metrics["objective"] == pytest.approx(23.339, rel=2e-3)  # the file's header
+    joints = tuple(model.actuated)
+    written = load_controller(out / "controller.toml", joints).vector()
+    shipped = load_controller(controller_path("refit"), joints).vector()
+    np.testing.assert_allclose(written[:14], shipped[:14], rtol=1e-12)
+    assert metrics["initial_state"] == "orbit"
+    assert max(metrics["simulation_vs_collocation_deg"].values()) <= 1.0
+
+
 def test_bad_mesh_is_one_line(tmp_path, capsys):
     assert main(["optimize", "--mesh", "2", "--out", str(tmp_path / "o")]) == 2
     assert "--mesh = 2" in capsys.readouterr().err
