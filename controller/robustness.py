@@ -99,7 +99,10 @@ def time_histories(setup: SweepSetup, forces, onset: float) -> list[dict]:
 
 def largest_survivable(setup: SweepSetup, onset: float, direction: float,
                        resolution: float = 5.0) -> float:
-    """The largest push (N, magnitude) of that direction and onset the gait survives."""
+    """The largest push (N, magnitude) of that direction and onset the gait survives, by
+    bisection on [0, MAX_PUSH]. Bisection assumes survival is monotone in the force, and it
+    is not always: the shipped refit controller survives −150 N in held mode but falls at
+    −125 N, and this reports 121 N. Read it as a threshold below which the probes held."""
     low, high = 0.0, MAX_PUSH
     if not run_push(setup, direction * high, onset)["fell"]:
         return high
