@@ -591,15 +591,16 @@ def cmd_optimize(args) -> int:
     data = load_fourier_csv()
     consistent = load_fourier_csv(CONSISTENT_REFERENCE)
     reference = start_params.reference or consistent
-    start = time.perf_counter()
     c = start_params.vector()
     n_a = len(model.actuated)
     if args.guess == "halved":
         c[:2 * n_a + 2] *= 0.5
-    broken = held_bound_violations(c[:2 * n_a + 2], tuple(model.actuated))
-    if args.hold_gains and broken:
+    broken = held_bound_violations(c[:2 * n_a + 2], tuple(model.actuated)) \
+        if args.hold_gains else []
+    if broken:
         raise UsageError(f"--hold-gains: {start_params.source}: gains outside the held-torque "
                          f"bound the NLP keeps: {'; '.join(broken)}")
+    start = time.perf_counter()
     problem = GaitProblem(model, data, mesh=args.mesh, weights=weights, tilt_band=tilt_band,
                           held_gains=c[:2 * n_a + 2] if args.hold_gains else None)
     build = time.perf_counter() - start
@@ -690,6 +691,7 @@ def cmd_optimize(args) -> int:
 
     c_opt, ref_opt = solution.controller.vector(), solution.controller.reference
     x_collocated = x_start = solution.states[:, 0]
+    on_orbit = False
     orbit = periodic_orbit(model, x_collocated, c_opt, ref_opt)
     start_on = "the collocated cycle's start (no periodic orbit of the simulation next to it)"
     if orbit is not None:
@@ -712,7 +714,7 @@ def cmd_optimize(args) -> int:
             print(f"simulated from there, the cycle differs from the collocated one by up to "
                   f"{difference[worst]:.2f} deg ({worst})")
         if "fell_at" not in difference and max(difference.values()) <= ORBIT_MATCH:
-            x_start = x_star
+            x_start, on_orbit = x_star, True
             start_on = ("the simulation's periodic orbit next to the collocated cycle (Newton "
                         "on the continuous-mode one-cycle map; metrics.json says how far)")
         else:
@@ -722,7 +724,7 @@ def cmd_optimize(args) -> int:
     solution.controller = replace(solution.controller, initial_state={
         "q": dict(zip(model.coordinates, x_start[:n].tolist())),
         "qd": dict(zip(model.coordinates, x_start[n:].tolist()))})
-    metrics["initial_state"] = "orbit" if x_start is not x_collocated else "collocated"
+    metrics["initial_state"] = "orbit" if on_orbit else "collocated"
     check = refined_cycle(problem, solution)
     metrics["mesh_check"] = check
     worst = max(check["largest_difference_deg"], key=check["largest_difference_deg"].get)

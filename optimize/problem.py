@@ -159,18 +159,27 @@ class Layout:
         return np.hstack([states, np.broadcast_to(shared, (len(k), len(shared)))])
 
 
+def held_bound_rows(c, n_joints: int):
+    """≤ 0 rows of the held-torque bound on the controller vector ``c`` (physical units;
+    symbolic or numeric): Λp Δt − Λd and Λd Δt − HELD_DAMPING_LIMIT per joint, and the
+    latter for Λd_u."""
+    kp, kd, kd_tilt = c[:n_joints], c[n_joints:2 * n_joints], c[2 * n_joints + 1]
+    return ca.vertcat(kp * CONTROL_PERIOD - kd, kd * CONTROL_PERIOD - HELD_DAMPING_LIMIT,
+                      kd_tilt * CONTROL_PERIOD - HELD_DAMPING_LIMIT)
+
+
 def held_bound_violations(gains: np.ndarray, joints: tuple[str, ...]) -> list[str]:
-    """What of the 14 gains (Λp, Λd of ``joints``, Λp_u, Λd_u; s⁻², s⁻¹) breaks the
-    held-torque bound the NLP keeps, one phrase each (empty if none)."""
+    """What of the 14 gains (Λp, Λd of ``joints``, Λp_u, Λd_u; s⁻², s⁻¹) breaks
+    :func:`held_bound_rows`, one phrase each (empty if none)."""
     n_a = len(joints)
-    kp, kd, kd_tilt = gains[:n_a], gains[n_a:2 * n_a], gains[2 * n_a + 1]
+    kp, kd = gains[:n_a], gains[n_a:2 * n_a]
     top = HELD_DAMPING_LIMIT / CONTROL_PERIOD
-    complaints = [f"{name} kd {d:g} < kp dt {p * CONTROL_PERIOD:g}"
-                  for name, p, d in zip(joints, kp, kd) if p * CONTROL_PERIOD > d]
-    complaints += [f"{name} kd {d:g} > {top:g}" for name, d in zip(joints, kd) if d > top]
-    if kd_tilt > top:
-        complaints.append(f"kd_tilt {kd_tilt:g} > {top:g}")
-    return complaints
+    phrases = ([f"{name} kd {d:g} < kp dt {p * CONTROL_PERIOD:g}"
+                for name, p, d in zip(joints, kp, kd)]
+               + [f"{name} kd {d:g} > {top:g}" for name, d in zip(joints, kd)]
+               + [f"kd_tilt {gains[2 * n_a + 1]:g} > {top:g}"])
+    rows = np.array(held_bound_rows(np.asarray(gains, dtype=float), n_a)).ravel()
+    return [phrase for phrase, row in zip(phrases, rows) if row > 0]
 
 
 def controller_scale(n_joints: int) -> np.ndarray:
@@ -404,7 +413,7 @@ class GaitProblem:
         self.n_dynamics = rows[("collocation", 0)].stop
         add("own", ca.mtimes(own, self.segments[0].quadrature), -np.inf,
             REFERENCE_RMS_LIMIT ** 2)
-        add("held", self._held_bounds(c), -np.inf)
+        add("held", held_bound_rows(c, n_a), -np.inf)
         if self.cuts is not None:
             p = ca.vertcat(c, z[L.coefficients])
             add("cuts", ca.mtimes(ca.DM(self.cuts.rows), p - ca.DM(self.cuts.at)), -np.inf,
@@ -537,14 +546,6 @@ class GaitProblem:
         return scenario.onset + np.concatenate([
             np.linspace(0, scenario.duration, pushed + 1),
             np.linspace(scenario.duration, horizon, after + 1)[1:]])
-
-    def _held_bounds(self, c):
-        """≤ 0 rows: Λp Δt − Λd and Λd Δt − HELD_DAMPING_LIMIT per joint, and the latter
-        for Λd_u."""
-        n_a = self.n_joints
-        kp, kd, kd_tilt = c[:n_a], c[n_a:2 * n_a], c[2 * n_a + 1]
-        return ca.vertcat(kp * CONTROL_PERIOD - kd, kd * CONTROL_PERIOD - HELD_DAMPING_LIMIT,
-                          kd_tilt * CONTROL_PERIOD - HELD_DAMPING_LIMIT)
 
     def free_bdc(self) -> np.ndarray:
         """Mask of the BDC entries that may be nonzero: hips and ankles of a leg in stance."""
