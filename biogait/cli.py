@@ -487,7 +487,7 @@ def _outcome(push: dict) -> str:
 
 GUESSES = ("default", "halved", "uniform")
 ORBIT_MATCH = 1.0  # deg: a simulated orbit farther from the collocated cycle is another one
-DEMO_ROUNDS = 2  # robustify + refit rounds: one left the refit falling at +150 N (README)
+DEMO_ROUNDS = 1  # robustify + refit rounds after the refit to the shipped robust gains (README)
 HESSIANS = ("limited-memory", "exact")  # optimize/solve.py: HESSIANS
 STABLE_TARGET = 0.8  # optimize/stabilize.py: STABLE_TARGET
 STABLE_MODES = "continuous,held"  # optimize/stabilize.py: STABLE_MODES
@@ -555,7 +555,7 @@ def cmd_optimize(args) -> int:
 
     import numpy as np
 
-    from .controller.parameters import controller_path, load_controller
+    from .controller.parameters import controller_path, load_controller, with_gains
     from .controller.reference import CONSISTENT_REFERENCE, load_fourier_csv
     from .controller.simulation import reference_state
     from .model import load
@@ -588,6 +588,9 @@ def cmd_optimize(args) -> int:
     model = load()
     weights = load_weights(args.weights or DEFAULT_WEIGHTS)
     start_params = load_controller(controller_path(args.params), tuple(model.actuated))
+    if args.gains:
+        start_params = with_gains(start_params, load_controller(controller_path(args.gains),
+                                                                tuple(model.actuated)))
     data = load_fourier_csv()
     consistent = load_fourier_csv(CONSISTENT_REFERENCE)
     reference = start_params.reference or consistent
@@ -760,18 +763,28 @@ def cmd_optimize(args) -> int:
 
 
 def cmd_demo(args) -> int:
-    """Optimize with the defaults from each of the three guesses and keep the lowest J
-    (the NLP has nearby local optima). Then --rounds times: tune the gains for pushes
-    (robustify), and refit the BDCs, tilt set point and reference to them (optimize
-    --hold-gains). Simulate the baseline, the optimum, the last tuning and the last refit
-    for 6 cycles with the paper's 150 N push; print the comparison."""
+    """Optimize with the defaults from each of --guesses and keep the lowest J (the NLP has
+    nearby local optima). Then the push branch: refit the optimum's gait to the
+    --refit-gains (DIR/refit-0, `optimize --hold-gains --gains`), and --rounds times tune
+    the gains for pushes (DIR/robustify-K) and refit the BDCs, tilt set point and
+    reference to them (DIR/refit-K). Simulate the baseline, the optimum, the last tuning
+    and the last refit for 6 cycles with the paper's 150 N push; print the comparison."""
     import json
 
     if args.rounds < 0:
         raise UsageError(f"--rounds = {args.rounds}: must be 0 or more")
+    guesses = [guess.strip() for guess in args.guesses.split(",")]
+    if not guesses or any(guess not in GUESSES for guess in guesses):
+        raise UsageError(f"--guesses = {args.guesses!r}: a comma-separated list of "
+                         f"{', '.join(GUESSES)}")
+    if args.refit_gains != "optimum":  # a bad file is refused now, not after the solves
+        from .controller.parameters import controller_path, load_controller
+        from .model import load
+
+        load_controller(controller_path(args.refit_gains), tuple(load().actuated))
     out = Path(args.out)
     solves = {}
-    for guess in GUESSES:
+    for guess in guesses:
         folder = out / f"optimize-{guess}"
         status = main(["optimize", "--guess", guess, "--out", str(folder), "--mesh",
                        str(args.mesh)] + (["--robust"] if args.robust else []))
@@ -782,22 +795,35 @@ def cmd_demo(args) -> int:
         return 1
     best = min(solves, key=lambda guess: solves[guess]["objective"])
     optimum = out / f"optimize-{best}" / "controller.toml"
-    params, rounds = optimum, []
+
+    def refit(params: Path, folder: Path, gains: list[str]) -> int:
+        # the gains held: their multiplier does not move with the BDCs and the reference,
+        # so stabilization cuts would be infeasible (README, Held gains)
+        return main(["optimize", "--hold-gains", "--no-stabilize", "--params", str(params),
+                     *gains, "--mesh", str(args.mesh), "--out", str(folder)])
+
+    params, rounds, tuned = optimum, [], None
+    if args.refit_gains != "optimum":
+        status = refit(optimum, out / "refit-0", ["--gains", args.refit_gains])
+        if status != 0:
+            return status
+        params = out / "refit-0" / "controller.toml"
+        rounds.append((None, json.loads((out / "refit-0" / "metrics.json").read_text())))
     for k in range(1, args.rounds + 1):  # gains for pushes, then the gait refit to them
-        tuned, refit = out / f"robustify-{k}", out / f"refit-{k}"
+        tuned = out / f"robustify-{k}"
         status = main(["robustify", "--params", str(params), "--evaluations",
                        str(args.evaluations), "--out", str(tuned)])
         if status == 0:
-            status = main(["optimize", "--hold-gains", "--params", str(tuned / "controller.toml"),
-                           "--mesh", str(args.mesh), "--out", str(refit)])
+            status = refit(tuned / "controller.toml", out / f"refit-{k}", [])
         if status != 0:
             return status
         rounds.append((json.loads((tuned / "metrics.json").read_text()),
-                       json.loads((refit / "metrics.json").read_text())))
-        params = refit / "controller.toml"
+                       json.loads((out / f"refit-{k}" / "metrics.json").read_text())))
+        params = out / f"refit-{k}" / "controller.toml"
     controllers = {"baseline": [], "optimized": ["--params", str(optimum)]}
-    if rounds:
+    if tuned is not None:
         controllers["robust"] = ["--params", str(tuned / "controller.toml")]
+    if rounds:
         controllers["refit"] = ["--params", str(params)]
     for name, arguments in controllers.items():
         for mode in ("held", "continuous"):
@@ -814,12 +840,13 @@ def cmd_demo(args) -> int:
         f"({solve['mesh_check']['objective']:.4g} on mesh {solve['mesh_check']['mesh']}), "
         f"largest Floquet multiplier {_largest_multiplier(solve)}"
         for guess, solve in solves.items()) + f"; kept: {best}")
-    for k, (tuning, refit) in enumerate(rounds, start=1):
-        print(f"round {k}: robust tuning, {tuning['search']['evaluations']} gain sets in "
-              f"{tuning['search']['wall_time']:.0f} s; the gait refit to its gains, "
-              f"{refit['status']}, {refit['total_iterations']} iterations, J = "
-              f"{refit['objective']:.4g}, largest Floquet multiplier "
-              f"{_largest_multiplier(refit)}")
+    for k, (tuning, fit) in enumerate(rounds, start=0 if args.refit_gains != "optimum" else 1):
+        tuning_text = (f"the gains of {args.refit_gains}" if tuning is None else
+                       f"robust tuning, {tuning['search']['evaluations']} gain sets in "
+                       f"{tuning['search']['wall_time']:.0f} s")
+        print(f"round {k}: {tuning_text}; the gait refit to those gains, {fit['status']}, "
+              f"{fit['total_iterations']} iterations, J = {fit['objective']:.4g}, largest "
+              f"Floquet multiplier {_largest_multiplier(fit)}")
     print("6 cycles with the paper's 150 N push (1.5-1.7 s), controller held at 1 kHz "
           "(continuous in brackets):")
     joints = list(summary["baseline"]["rmse_deg"])
@@ -1036,6 +1063,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--params", metavar="FILE|NAME", help="controller to start from, a file or "
                    f"{SHIPPED_CONTROLLERS} (default: baseline; its [reference], if any, is the "
                    "starting reference)")
+    p.add_argument("--gains", metavar="FILE|NAME", help="the guess's 12 joint gains and 2 "
+                   "tilt gains from this controller file instead (e.g. --hold-gains --gains "
+                   "robust: the --params gait refit to the shipped push-tuned gains)")
     p.add_argument("--guess", choices=GUESSES, default="default", help="initial guess of the "
                    "controller: as given, gains halved, or BDCs uniform")
     p.add_argument("--hessian", choices=HESSIANS, default="limited-memory",
@@ -1147,10 +1177,12 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("demo", help="optimize, tune for pushes and refit, then compare "
                        "under the paper's 150 N push",
                        description="Runs `biogait optimize` with the defaults from each "
-                       "guess (default, halved, uniform; DIR/optimize-GUESS) and keeps the "
-                       "lowest J. Then, --rounds times, `biogait robustify` (DIR/robustify-K: "
-                       "gains for pushes) and `biogait optimize --hold-gains` (DIR/refit-K: "
-                       "BDCs, tilt set point and reference refit to those gains). Simulates "
+                       "of --guesses (DIR/optimize-GUESS) and keeps the lowest J. Then refits "
+                       "its gait to --refit-gains (`biogait optimize --hold-gains --gains`, "
+                       "DIR/refit-0), and --rounds times, `biogait robustify` "
+                       "(DIR/robustify-K: gains for pushes) and `biogait optimize "
+                       "--hold-gains` (DIR/refit-K: BDCs, tilt set point and reference refit "
+                       "to those gains). Simulates "
                        "the baseline, the optimum, the last tuning and the last refit for 6 "
                        "cycles with the paper's 150 N push (held torques and continuous), "
                        "writes every result into DIR and prints a summary table.")
@@ -1158,6 +1190,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--mesh", type=int, default=50)
     p.add_argument("--evaluations", type=int, default=600, help="gain sets the robust tuning "
                    "simulates (default 600)")
+    p.add_argument("--guesses", default="default", metavar="G,G,..", help="the guesses "
+                   f"optimized, the lowest J kept: any of {', '.join(GUESSES)} (default: "
+                   "default; the three reach optima within 1%% of J, README)")
+    p.add_argument("--refit-gains", default="robust", metavar="FILE|NAME",
+                   help="gains the optimum's gait is first refit to (DIR/refit-0), where the "
+                   "robust tuning starts: a controller file or a shipped one (default robust, "
+                   "the shipped push-tuned gains; 'optimum': none, the tuning starts from the "
+                   "optimum's own gains)")
     p.add_argument("--rounds", type=int, default=DEMO_ROUNDS, help="robust tuning + refit "
                    f"rounds after the optimization (default {DEMO_ROUNDS}; 0: none)")
     p.add_argument("--robust", action="store_true", help="optimize with the push scenarios "

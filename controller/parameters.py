@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 import tomllib
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -67,6 +67,15 @@ class ControllerParameters:
         """Flat parameter vector: kp, kd, kp_tilt, kd_tilt, tilt_target, bdc (column-major)."""
         return np.concatenate([self.kp, self.kd, [self.kp_tilt, self.kd_tilt, self.tilt_target],
                                self.bdc.T.ravel()])
+
+
+def with_gains(params: ControllerParameters, donor: ControllerParameters
+               ) -> ControllerParameters:
+    """``params`` with the joint and tilt gains (Λp, Λd, Λp_u, Λd_u) of ``donor``; the tilt
+    set point, BDCs, reference and start state stay ``params``'s."""
+    return replace(params, kp=donor.kp, kd=donor.kd, kp_tilt=donor.kp_tilt,
+                   kd_tilt=donor.kd_tilt,
+                   source=f"{params.source} with the gains of {donor.source}")
 
 
 def controller_path(name_or_path: str | Path | None) -> Path:

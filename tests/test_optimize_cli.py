@@ -31,24 +31,32 @@ def test_failed_solve_exits_1_and_leaves_results_alone(tmp_path, capsys):
 
 
 def test_a_refit_from_its_own_optimum_converges_and_writes_its_results(model, tmp_path):
-    """`optimize --hold-gains` from the shipped refit controller: Solve_Succeeded at the
-    file's J with the gains held; the four result files; the controller file loads, and
-    starts on the simulation's orbit, which follows the collocated cycle within 1 deg."""
+    """`optimize --hold-gains` from the shipped refit controller, its gains given by
+    --gains (--params has the baseline's): Solve_Succeeded at the file's J with the gains
+    held; the four result files; the controller file loads, and starts on the simulation's
+    orbit, which follows the collocated cycle within 1 deg."""
     import json
+    from dataclasses import replace
 
-    from biogait.controller.parameters import controller_path
+    from biogait.controller.parameters import controller_path, write_controller
 
+    joints = tuple(model.actuated)
+    shipped_refit = load_controller(controller_path("refit"), joints)
+    baseline = load_controller(BASELINE, joints)
+    other_gains = tmp_path / "refit-gait-baseline-gains.toml"
+    write_controller(other_gains, replace(shipped_refit, kp=baseline.kp, kd=baseline.kd,
+                                          kp_tilt=baseline.kp_tilt,
+                                          kd_tilt=baseline.kd_tilt), ["test"])
     out = tmp_path / "refit"
-    assert main(["optimize", "--hold-gains", "--params", "refit", "--no-stabilize",
-                 "--print-every", "100", "--out", str(out)]) == 0
+    assert main(["optimize", "--hold-gains", "--params", str(other_gains), "--gains", "refit",
+                 "--no-stabilize", "--print-every", "100", "--out", str(out)]) == 0
     assert sorted(p.name for p in out.iterdir()) == ["bdc_phases.png", "controller.toml",
                                                     "metrics.json", "solution.csv"]
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["status"] == "Solve_Succeeded" and metrics["hold_gains"]
     assert metrics["objective"] == pytest.approx(23.339, rel=2e-3)  # the file's header
-    joints = tuple(model.actuated)
     written = load_controller(out / "controller.toml", joints).vector()
-    shipped = load_controller(controller_path("refit"), joints).vector()
+    shipped = shipped_refit.vector()
     np.testing.assert_allclose(written[:14], shipped[:14], rtol=1e-12)
     assert metrics["initial_state"] == "orbit"
     assert max(metrics["simulation_vs_collocation_deg"].values()) <= 1.0
@@ -63,6 +71,17 @@ def test_bad_demo_rounds_is_one_line(tmp_path, capsys):
     assert main(["demo", "--rounds", "-1", "--out", str(tmp_path / "d")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--rounds = -1" in err[0]
+    assert not (tmp_path / "d").exists()
+
+
+@pytest.mark.parametrize("option, value, shown", [
+    ("--guesses", "default,often", "--guesses = 'default,often'"),
+    ("--refit-gains", "nowhere.toml", "nowhere.toml")])
+def test_bad_demo_choices_are_one_line_before_any_solve(tmp_path, capsys, option, value,
+                                                        shown):
+    assert main(["demo", option, value, "--out", str(tmp_path / "d")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and shown in err[0]
     assert not (tmp_path / "d").exists()
 
 
