@@ -845,8 +845,10 @@ def cmd_demo(args) -> int:
                        f"robust tuning, {tuning['search']['evaluations']} gain sets in "
                        f"{tuning['search']['wall_time']:.0f} s")
         print(f"round {k}: {tuning_text}; the gait refit to those gains, {fit['status']}, "
-              f"{fit['total_iterations']} iterations, J = {fit['objective']:.4g}, largest "
-              f"Floquet multiplier {_largest_multiplier(fit)}")
+              f"{fit['total_iterations']} iterations, J = {fit['objective']:.4g} "
+              f"({fit['mesh_check']['objective_change']:+.1%} on mesh "
+              f"{fit['mesh_check']['mesh']}), {_orbit_agreement(fit)}, largest Floquet "
+              f"multiplier {_largest_multiplier(fit)}")
     print("6 cycles with the paper's 150 N push (1.5-1.7 s), controller held at 1 kHz "
           "(continuous in brackets):")
     joints = list(summary["baseline"]["rmse_deg"])
@@ -871,6 +873,17 @@ def cmd_demo(args) -> int:
         print(f"{label:<22}" + "".join(f"{cell(name, value):>24}" for name in controllers))
     print(f"all figures and metrics in {out}/")
     return 0
+
+
+def _orbit_agreement(metrics: dict) -> str:
+    """How far the simulation's periodic orbit lies from the collocated cycle, from
+    optimize's metrics."""
+    difference = metrics.get("simulation_vs_collocation_deg")
+    if difference is None:
+        return "no periodic orbit of the simulation found"
+    if "fell_at" in difference:
+        return f"the simulation from its orbit falls at {difference['fell_at']:.2f} s"
+    return f"simulated cycle within {max(difference.values()):.2f} deg of the collocated one"
 
 
 def _largest_multiplier(metrics: dict) -> str:

@@ -156,3 +156,14 @@ def test_demo_line_gives_each_modes_multiplier():
     assert _largest_multiplier({"simulated_orbit": {"largest_floquet_multiplier": 3.41}}) \
         == "3.41"
     assert _largest_multiplier({}) == "(no orbit)"
+
+
+def test_demo_line_says_how_far_the_orbit_is_from_the_collocated_cycle():
+    from biogait.cli import _orbit_agreement
+
+    assert _orbit_agreement({"simulation_vs_collocation_deg": {"ankle_angle_l": 14.66,
+                                                               "knee_angle_l": 0.2}}) == \
+        "simulated cycle within 14.66 deg of the collocated one"
+    assert _orbit_agreement({"simulation_vs_collocation_deg": {"fell_at": 0.061}}) == \
+        "the simulation from its orbit falls at 0.06 s"
+    assert _orbit_agreement({}) == "no periodic orbit of the simulation found"
