@@ -487,6 +487,7 @@ def _outcome(push: dict) -> str:
 
 GUESSES = ("default", "halved", "uniform")
 ORBIT_MATCH = 1.0  # deg: a simulated orbit farther from the collocated cycle is another one
+REFIT_MESH = 100  # demo: the refits to tuned gains (README, Held gains)
 DEMO_ROUNDS = 1  # robustify + refit rounds after the refit to the shipped robust gains (README)
 HESSIANS = ("limited-memory", "exact")  # optimize/solve.py: HESSIANS
 STABLE_TARGET = 0.8  # optimize/stabilize.py: STABLE_TARGET
@@ -773,6 +774,9 @@ def cmd_demo(args) -> int:
 
     if args.rounds < 0:
         raise UsageError(f"--rounds = {args.rounds}: must be 0 or more")
+    for name, mesh in (("--mesh", args.mesh), ("--refit-mesh", args.refit_mesh)):
+        if mesh < 4:
+            raise UsageError(f"{name} = {mesh}: at least 4 intervals")
     guesses = [guess.strip() for guess in args.guesses.split(",")]
     if not guesses or any(guess not in GUESSES for guess in guesses):
         raise UsageError(f"--guesses = {args.guesses!r}: a comma-separated list of "
@@ -796,15 +800,15 @@ def cmd_demo(args) -> int:
     best = min(solves, key=lambda guess: solves[guess]["objective"])
     optimum = out / f"optimize-{best}" / "controller.toml"
 
-    def refit(params: Path, folder: Path, gains: list[str]) -> int:
+    def refit(params: Path, folder: Path, mesh: int, gains: list[str]) -> int:
         # the gains held: their multiplier does not move with the BDCs and the reference,
         # so stabilization cuts would be infeasible (README, Held gains)
         return main(["optimize", "--hold-gains", "--no-stabilize", "--params", str(params),
-                     *gains, "--mesh", str(args.mesh), "--out", str(folder)])
+                     *gains, "--mesh", str(mesh), "--out", str(folder)])
 
     params, rounds, tuned = optimum, [], None
     if args.refit_gains != "optimum":
-        status = refit(optimum, out / "refit-0", ["--gains", args.refit_gains])
+        status = refit(optimum, out / "refit-0", args.mesh, ["--gains", args.refit_gains])
         if status != 0:
             return status
         params = out / "refit-0" / "controller.toml"
@@ -814,7 +818,7 @@ def cmd_demo(args) -> int:
         status = main(["robustify", "--params", str(params), "--evaluations",
                        str(args.evaluations), "--out", str(tuned)])
         if status == 0:
-            status = refit(tuned / "controller.toml", out / f"refit-{k}", [])
+            status = refit(tuned / "controller.toml", out / f"refit-{k}", args.refit_mesh, [])
         if status != 0:
             return status
         rounds.append((json.loads((tuned / "metrics.json").read_text()),
@@ -1200,7 +1204,12 @@ def build_parser() -> argparse.ArgumentParser:
                        "cycles with the paper's 150 N push (held torques and continuous), "
                        "writes every result into DIR and prints a summary table.")
     p.add_argument("--out", metavar="DIR", default="results/demo")
-    p.add_argument("--mesh", type=int, default=50)
+    p.add_argument("--mesh", type=int, default=50, help="collocation intervals of the "
+                   "optimization and of the first refit (default 50)")
+    p.add_argument("--refit-mesh", type=int, default=REFIT_MESH, help="collocation intervals "
+                   "of the refits to the tuned gains, the results (default "
+                   f"{REFIT_MESH}: on 50 a tuned gain set's refit was a cycle of the mesh "
+                   "alone, README)")
     p.add_argument("--evaluations", type=int, default=600, help="gain sets the robust tuning "
                    "simulates (default 600)")
     p.add_argument("--guesses", default="default", metavar="G,G,..", help="the guesses "

@@ -76,7 +76,8 @@ def test_bad_demo_rounds_is_one_line(tmp_path, capsys):
 
 @pytest.mark.parametrize("option, value, shown", [
     ("--guesses", "default,often", "--guesses = 'default,often'"),
-    ("--refit-gains", "nowhere.toml", "nowhere.toml")])
+    ("--refit-gains", "nowhere.toml", "nowhere.toml"),
+    ("--refit-mesh", "3", "--refit-mesh = 3")])
 def test_bad_demo_choices_are_one_line_before_any_solve(tmp_path, capsys, option, value,
                                                         shown):
     assert main(["demo", option, value, "--out", str(tmp_path / "d")]) == 2
