@@ -739,7 +739,9 @@ def cmd_optimize(args) -> int:
         f"Controller co-optimized by `biogait optimize` (Ipopt {solution.status}, "
         f"{solution.iterations} iterations): mesh {args.mesh} x Radau {problem.degree}, "
         f"weights tracking {weights.tracking:g}/deg^2, energy {weights.energy:g}/W;",
-        f"started from {start_params.source} ({args.guess} guess). J = {solution.objective:.6g} "
+        f"started from {args.params or 'baseline'}"  # as given: no installation's path
+        + (f" with the gains of {args.gains}" if args.gains else "")
+        + f" ({args.guess} guess). J = {solution.objective:.6g} "
         f"(J_TE {solution.tracking:.4g} deg^2, J_ME {solution.energy:.4g} W).",
         "Gains as in baseline.toml; [reference] is the optimized reference the controller "
         f"tracks; [initial_state] is {start_on}.",

@@ -55,6 +55,9 @@ def test_a_refit_from_its_own_optimum_converges_and_writes_its_results(model, tm
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["status"] == "Solve_Succeeded" and metrics["hold_gains"]
     assert metrics["objective"] == pytest.approx(23.339, rel=2e-3)  # the file's header
+    header = (out / "controller.toml").read_text()
+    assert f"started from {other_gains} with the gains of refit (default guess)" in header
+    assert "site-packages" not in header
     written = load_controller(out / "controller.toml", joints).vector()
     shipped = shipped_refit.vector()
     np.testing.assert_allclose(written[:14], shipped[:14], rtol=1e-12)
