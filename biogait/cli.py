@@ -783,7 +783,8 @@ def cmd_demo(args) -> int:
     if not guesses or any(guess not in GUESSES for guess in guesses):
         raise UsageError(f"--guesses = {args.guesses!r}: a comma-separated list of "
                          f"{', '.join(GUESSES)}")
-    if args.refit_gains != "optimum":  # a bad file is refused now, not after the solves
+    seeded = args.refit_gains != "optimum"  # the push branch starts from other gains
+    if seeded:  # a bad file is refused now, not after the solves
         from .controller.parameters import controller_path, load_controller
         from .model import load
 
@@ -809,7 +810,7 @@ def cmd_demo(args) -> int:
                      *gains, "--mesh", str(mesh), "--out", str(folder)])
 
     params, rounds, tuned = optimum, [], None
-    if args.refit_gains != "optimum":
+    if seeded:
         status = refit(optimum, out / "refit-0", args.mesh, ["--gains", args.refit_gains])
         if status != 0:
             return status
@@ -846,7 +847,7 @@ def cmd_demo(args) -> int:
         f"({solve['mesh_check']['objective']:.4g} on mesh {solve['mesh_check']['mesh']}), "
         f"largest Floquet multiplier {_largest_multiplier(solve)}"
         for guess, solve in solves.items()) + f"; kept: {best}")
-    for k, (tuning, fit) in enumerate(rounds, start=0 if args.refit_gains != "optimum" else 1):
+    for k, (tuning, fit) in enumerate(rounds, start=0 if seeded else 1):
         tuning_text = (f"the gains of {args.refit_gains}" if tuning is None else
                        f"robust tuning, {tuning['search']['evaluations']} gain sets in "
                        f"{tuning['search']['wall_time']:.0f} s")
