@@ -488,6 +488,7 @@ def _outcome(push: dict) -> str:
 GUESSES = ("default", "halved", "uniform")
 ORBIT_MATCH = 1.0  # deg: a simulated orbit farther from the collocated cycle is another one
 REFIT_MESH = 100  # demo: the refits to tuned gains (README, Held gains)
+REFIT_RADIUS = 1.0  # demo: their trust radius around the tuned controller (README, Held gains)
 DEMO_ROUNDS = 1  # robustify + refit rounds after the refit to the shipped robust gains (README)
 HESSIANS = ("limited-memory", "exact")  # optimize/solve.py: HESSIANS
 STABLE_TARGET = 0.8  # optimize/stabilize.py: STABLE_TARGET
@@ -561,7 +562,7 @@ def cmd_optimize(args) -> int:
     from .controller.simulation import reference_state
     from .model import load
     from .optimize.balance import rebalance
-    from .optimize.guess import simulated_cycle
+    from .optimize.guess import GUESS_CYCLE, simulated_cycle
     from .optimize.mesh_check import refined_cycle, simulated_difference
     from .optimize.output import write_optimization
     from .optimize.problem import GaitProblem, held_bound_violations
@@ -574,8 +575,12 @@ def cmd_optimize(args) -> int:
         raise UsageError(f"--mesh = {args.mesh}: at least 4 intervals")
     if args.max_iter < 1:
         raise UsageError(f"--max-iter = {args.max_iter}: must be positive")
+    if args.guess_cycle is not None and args.guess_cycle < 0:
+        raise UsageError(f"--guess-cycle = {args.guess_cycle}: must be 0 or more")
     if not 0 < args.stable_target:
         raise UsageError(f"--stable-target = {args.stable_target}: must be positive")
+    if args.trust_radius is not None and not args.trust_radius > 0:
+        raise UsageError(f"--trust-radius = {args.trust_radius}: must be positive")
     modes = tuple(mode.strip() for mode in args.stable_modes.split(","))
     if not modes or any(mode not in ("continuous", "held") for mode in modes):
         raise UsageError(f"--stable-modes = {args.stable_modes!r}: a comma-separated list of "
@@ -610,19 +615,24 @@ def cmd_optimize(args) -> int:
     build = time.perf_counter() - start
     print(f"NLP: {problem.layout.size} variables, {problem.nlp['g'].shape[0]} constraints, "
           f"mesh {args.mesh} x Radau {problem.degree}; built in {build:.1f} s")
-    # the guess's cycle: the controller file's own start, if it has one, else cycle 4 of
-    # a walk from the consistent reference's state (the baseline needs that to settle)
+    # the guess's cycle: of a walk from the controller file's own start, if it has one
+    # (by default its first cycle, the file's own), else from the consistent reference's
+    # state (by default cycle GUESS_CYCLE: the baseline needs that to settle)
     x_start = start_params.start_state(model.coordinates)
+    if x_start is None:
+        x_start = reference_state(model, consistent)
+        cycle = GUESS_CYCLE if args.guess_cycle is None else args.guess_cycle
+    else:
+        cycle = args.guess_cycle or 0
     try:
-        states = (simulated_cycle(problem, start_params.vector(), reference, x_start, cycle=0)
-                  if x_start is not None else
-                  simulated_cycle(problem, start_params.vector(), reference,
-                                  reference_state(model, consistent)))
+        states = simulated_cycle(problem, start_params.vector(), reference, x_start, cycle)
     except ValueError as err:
         raise UsageError(f"--params {args.params or 'baseline'}: {err}") from None
     if args.guess == "uniform":
         free = problem.free_bdc()
         c[2 * n_a + 3:] = (free / free.sum(axis=0)).T.ravel()
+    if args.trust_radius is not None:  # the nominal solve only; later stages have their own
+        problem.confine(c, reference, args.trust_radius)
     guess = problem.pack(states, c, reference)
     options = {"ipopt.max_iter": args.max_iter, "ipopt.print_frequency_iter": args.print_every,
                **options}
@@ -672,6 +682,7 @@ def cmd_optimize(args) -> int:
         "weights": vars(weights), "mesh": args.mesh, "degree": problem.degree,
         "tilt_band_deg": np.rad2deg(problem.tilt_band).round(6).tolist(),
         "hessian": args.hessian, "guess": args.guess, "hold_gains": args.hold_gains,
+        "guess_cycle": cycle, "trust_radius": args.trust_radius,
         "scenarios": [vars(s) for s in problem.scenarios], "nominal_solve": nominal,
         "push_stages": stages, "balance_stages": balance,
         "stabilize_steps": [asdict(step) for step in steps],
@@ -741,7 +752,9 @@ def cmd_optimize(args) -> int:
         f"weights tracking {weights.tracking:g}/deg^2, energy {weights.energy:g}/W;",
         f"started from {args.params or 'baseline'}"  # as given: no installation's path
         + (f" with the gains of {args.gains}" if args.gains else "")
-        + f" ({args.guess} guess). J = {solution.objective:.6g} "
+        + f" ({args.guess} guess, cycle {cycle} of its walk"
+        + (f", within trust radius {args.trust_radius:g} of it" if args.trust_radius else "")
+        + f"). J = {solution.objective:.6g} "
         f"(J_TE {solution.tracking:.4g} deg^2, J_ME {solution.energy:.4g} W).",
         "Gains as in baseline.toml; [reference] is the optimized reference the controller "
         f"tracks; [initial_state] is {start_on}.",
@@ -770,15 +783,20 @@ def cmd_demo(args) -> int:
     nearby local optima). Then the push branch: refit the optimum's gait to the
     --refit-gains (DIR/refit-0, `optimize --hold-gains --gains`), and --rounds times tune
     the gains for pushes (DIR/robustify-K) and refit the BDCs, tilt set point and
-    reference to them (DIR/refit-K). Simulate the baseline, the optimum, the last tuning
+    reference to them within --refit-radius of the tuned controller (DIR/refit-K). Simulate the baseline, the optimum, the last tuning
     and the last refit for 6 cycles with the paper's 150 N push; print the comparison."""
     import json
+
+    from .optimize.guess import GUESS_CYCLE
 
     if args.rounds < 0:
         raise UsageError(f"--rounds = {args.rounds}: must be 0 or more")
     for name, mesh in (("--mesh", args.mesh), ("--refit-mesh", args.refit_mesh)):
         if mesh < 4:
             raise UsageError(f"{name} = {mesh}: at least 4 intervals")
+    if not args.refit_radius >= 0:
+        raise UsageError(f"--refit-radius = {args.refit_radius}: must be 0 (no trust region) "
+                         "or positive")
     guesses = [guess.strip() for guess in args.guesses.split(",")]
     if not guesses or any(guess not in GUESSES for guess in guesses):
         raise UsageError(f"--guesses = {args.guesses!r}: a comma-separated list of "
@@ -821,7 +839,11 @@ def cmd_demo(args) -> int:
         status = main(["robustify", "--params", str(params), "--evaluations",
                        str(args.evaluations), "--out", str(tuned)])
         if status == 0:
-            status = refit(tuned / "controller.toml", out / f"refit-{k}", args.refit_mesh, [])
+            # from the tuned gains' settled gait: robustify keeps its input's start state
+            status = refit(tuned / "controller.toml", out / f"refit-{k}", args.refit_mesh,
+                           ["--guess-cycle", str(GUESS_CYCLE)]
+                           + (["--trust-radius", str(args.refit_radius)] if args.refit_radius
+                              else []))
         if status != 0:
             return status
         rounds.append((json.loads((tuned / "metrics.json").read_text()),
@@ -1088,6 +1110,11 @@ def build_parser() -> argparse.ArgumentParser:
                    "robust: the --params gait refit to the shipped push-tuned gains)")
     p.add_argument("--guess", choices=GUESSES, default="default", help="initial guess of the "
                    "controller: as given, gains halved, or BDCs uniform")
+    p.add_argument("--guess-cycle", type=int, metavar="K", help="the guess's states: cycle K "
+                   "of a continuous-mode walk of the --params controller from its "
+                   "[initial_state] (default 0), or from the consistent reference's state if "
+                   "it has none (default 4). A later cycle for a controller whose gains "
+                   "changed since its start state was set (`biogait robustify` keeps it)")
     p.add_argument("--hessian", choices=HESSIANS, default="limited-memory",
                    help="Ipopt's Hessian: L-BFGS (default, faster here) or exact (assembled "
                    "from compiled point Hessians)")
@@ -1106,6 +1133,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--hold-gains", action="store_true", help="hold the 12 joint gains and the "
                    "2 tilt gains at the guess's (--params, e.g. from `biogait robustify`) and "
                    "optimize the BDCs, tilt set point and reference for them")
+    p.add_argument("--trust-radius", type=float, metavar="R", help="keep the nominal solve's "
+                   "controller and reference within R times the box of GaitProblem.confine "
+                   "around the guess's (default: no box). With --hold-gains, a refit that "
+                   "stays near the gait the gains were tuned on (README, Held gains)")
     p.add_argument("--tilt-band", metavar="LO,HI", help="keep the cycle's pelvis tilt in "
                    "[LO, HI] deg, a margin from the fall limits for pushes (default: the "
                    "fall limits, -12,10)")
@@ -1201,8 +1232,8 @@ def build_parser() -> argparse.ArgumentParser:
                        "its gait to --refit-gains (`biogait optimize --hold-gains --gains`, "
                        "DIR/refit-0), and --rounds times, `biogait robustify` "
                        "(DIR/robustify-K: gains for pushes) and `biogait optimize "
-                       "--hold-gains` (DIR/refit-K: BDCs, tilt set point and reference refit "
-                       "to those gains). Simulates "
+                       "--hold-gains --trust-radius` (DIR/refit-K: BDCs, tilt set point and "
+                       "reference refit to those gains, near the tuned gait). Simulates "
                        "the baseline, the optimum, the last tuning and the last refit for 6 "
                        "cycles with the paper's 150 N push (held torques and continuous), "
                        "writes every result into DIR and prints a summary table.")
@@ -1213,6 +1244,10 @@ def build_parser() -> argparse.ArgumentParser:
                    "of the refits to the tuned gains, the results (default "
                    f"{REFIT_MESH}: on 50 a tuned gain set's refit was a cycle of the mesh "
                    "alone, README)")
+    p.add_argument("--refit-radius", type=float, default=REFIT_RADIUS, metavar="R",
+                   help="trust radius of those refits around the tuned controller (`optimize "
+                   f"--trust-radius`; default {REFIT_RADIUS:g}; 0: none, the refit moved the "
+                   "gait off the one the gains were tuned on, README)")
     p.add_argument("--evaluations", type=int, default=600, help="gain sets the robust tuning "
                    "simulates (default 600)")
     p.add_argument("--guesses", default="default", metavar="G,G,..", help="the guesses "

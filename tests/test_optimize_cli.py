@@ -56,7 +56,8 @@ def test_a_refit_from_its_own_optimum_converges_and_writes_its_results(model, tm
     assert metrics["status"] == "Solve_Succeeded" and metrics["hold_gains"]
     assert metrics["objective"] == pytest.approx(23.339, rel=2e-3)  # the file's header
     header = (out / "controller.toml").read_text()
-    assert f"started from {other_gains} with the gains of refit (default guess)" in header
+    assert (f"started from {other_gains} with the gains of refit (default guess, cycle 0 of "
+            "its walk)") in header
     assert "site-packages" not in header
     written = load_controller(out / "controller.toml", joints).vector()
     shipped = shipped_refit.vector()
@@ -65,9 +66,45 @@ def test_a_refit_from_its_own_optimum_converges_and_writes_its_results(model, tm
     assert max(metrics["simulation_vs_collocation_deg"].values()) <= 1.0
 
 
-def test_bad_mesh_is_one_line(tmp_path, capsys):
-    assert main(["optimize", "--mesh", "2", "--out", str(tmp_path / "o")]) == 2
-    assert "--mesh = 2" in capsys.readouterr().err
+def test_a_trust_region_refit_stays_in_its_box(model, problem, tmp_path):
+    """`optimize --hold-gains --trust-radius 0.1`: the shipped refit's gait refit to the
+    shipped robust gains, whose own optimum lies farther off (J 21.59 with its reference
+    over 0.01 rad away, README). The BDCs, tilt set point and reference coefficients end
+    within the box of GaitProblem.confine at radius 0.1, on its edge somewhere, and the
+    files say so."""
+    import json
+
+    from biogait.controller.parameters import controller_path
+    from biogait.optimize.problem import CONFINE_BDC, CONFINE_COEFFICIENT, CONFINE_TILT
+
+    joints, radius = tuple(model.actuated), 0.1
+    start = load_controller(controller_path("refit"), joints)
+    out = tmp_path / "near"
+    assert main(["optimize", "--hold-gains", "--params", "refit", "--gains", "robust",
+                 "--trust-radius", str(radius), "--no-stabilize", "--print-every", "100",
+                 "--out", str(out)]) == 0
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["status"] == "Solve_Succeeded" and metrics["trust_radius"] == radius
+    assert "within trust radius 0.1 of it" in (out / "controller.toml").read_text()
+    written = load_controller(out / "controller.toml", joints)
+    tilt_moved = abs(written.tilt_target - start.tilt_target) / (radius * CONFINE_TILT)
+    bdc_moved = np.abs(written.bdc - start.bdc).max() / (radius * CONFINE_BDC)
+    coefficients_moved = np.abs(problem.coefficients_of(written.reference)
+                                - problem.coefficients_of(start.reference)).max() \
+        / (radius * CONFINE_COEFFICIENT)
+    moved = np.array([tilt_moved, bdc_moved, coefficients_moved])
+    assert np.all(moved <= 1 + 1e-5)  # in the box, but for Ipopt's bound relaxation (1e-8)
+    assert moved.max() >= 1 - 1e-3  # and held back by it
+
+
+@pytest.mark.parametrize("option, value, shown", [
+    ("--mesh", "2", "--mesh = 2"), ("--trust-radius", "0", "--trust-radius = 0.0"),
+    ("--guess-cycle", "-1", "--guess-cycle = -1")])
+def test_bad_optimize_numbers_are_one_line(tmp_path, capsys, option, value, shown):
+    assert main(["optimize", option, value, "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and shown in err[0]
+    assert not (tmp_path / "o").exists()
 
 
 def test_bad_demo_rounds_is_one_line(tmp_path, capsys):
@@ -80,7 +117,8 @@ def test_bad_demo_rounds_is_one_line(tmp_path, capsys):
 @pytest.mark.parametrize("option, value, shown", [
     ("--guesses", "default,often", "--guesses = 'default,often'"),
     ("--refit-gains", "nowhere.toml", "nowhere.toml"),
-    ("--refit-mesh", "3", "--refit-mesh = 3")])
+    ("--refit-mesh", "3", "--refit-mesh = 3"),
+    ("--refit-radius", "-1", "--refit-radius = -1.0")])
 def test_bad_demo_choices_are_one_line_before_any_solve(tmp_path, capsys, option, value,
                                                         shown):
     assert main(["demo", option, value, "--out", str(tmp_path / "d")]) == 2
