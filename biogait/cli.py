@@ -491,6 +491,7 @@ REFIT_MESH = 100  # demo: the refits to tuned gains (README, Held gains)
 REFIT_RADIUS = 1.0  # demo: their trust radius around the tuned controller (README, Held gains)
 DEMO_ROUNDS = 1  # robustify + refit rounds after the refit to the shipped robust gains (README)
 HESSIANS = ("limited-memory", "exact")  # optimize/solve.py: HESSIANS
+GUESS_CYCLE = 4  # optimize/guess.py: GUESS_CYCLE
 STABLE_TARGET = 0.8  # optimize/stabilize.py: STABLE_TARGET
 STABLE_MODES = "continuous,held"  # optimize/stabilize.py: STABLE_MODES
 PUSH_DIRECTIONS = {"both": (1.0, -1.0), "forward": (1.0,), "backward": (-1.0,)}
@@ -562,7 +563,7 @@ def cmd_optimize(args) -> int:
     from .controller.simulation import reference_state
     from .model import load
     from .optimize.balance import rebalance
-    from .optimize.guess import GUESS_CYCLE, simulated_cycle
+    from .optimize.guess import simulated_cycle
     from .optimize.mesh_check import refined_cycle, simulated_difference
     from .optimize.output import write_optimization
     from .optimize.problem import GaitProblem, held_bound_violations
@@ -783,11 +784,10 @@ def cmd_demo(args) -> int:
     nearby local optima). Then the push branch: refit the optimum's gait to the
     --refit-gains (DIR/refit-0, `optimize --hold-gains --gains`), and --rounds times tune
     the gains for pushes (DIR/robustify-K) and refit the BDCs, tilt set point and
-    reference to them within --refit-radius of the tuned controller (DIR/refit-K). Simulate the baseline, the optimum, the last tuning
-    and the last refit for 6 cycles with the paper's 150 N push; print the comparison."""
+    reference to them within --refit-radius of the tuned controller (DIR/refit-K).
+    Simulate the baseline, the optimum, the last tuning and the last refit for 6 cycles
+    with the paper's 150 N push; print the comparison."""
     import json
-
-    from .optimize.guess import GUESS_CYCLE
 
     if args.rounds < 0:
         raise UsageError(f"--rounds = {args.rounds}: must be 0 or more")
@@ -1113,8 +1113,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--guess-cycle", type=int, metavar="K", help="the guess's states: cycle K "
                    "of a continuous-mode walk of the --params controller from its "
                    "[initial_state] (default 0), or from the consistent reference's state if "
-                   "it has none (default 4). A later cycle for a controller whose gains "
-                   "changed since its start state was set (`biogait robustify` keeps it)")
+                   f"it has none (default {GUESS_CYCLE}). A later cycle for a controller "
+                   "whose gains changed since its start state was set (`biogait robustify` "
+                   "keeps it)")
     p.add_argument("--hessian", choices=HESSIANS, default="limited-memory",
                    help="Ipopt's Hessian: L-BFGS (default, faster here) or exact (assembled "
                    "from compiled point Hessians)")

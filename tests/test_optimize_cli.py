@@ -155,9 +155,10 @@ def test_a_simulated_cycle_nearly_satisfies_the_collocation(model, problem):
 
 def test_cli_choices_are_the_solvers():
     from biogait import cli
-    from biogait.optimize import solve, stabilize
+    from biogait.optimize import guess, solve, stabilize
 
     assert cli.HESSIANS == solve.HESSIANS
+    assert cli.GUESS_CYCLE == guess.GUESS_CYCLE
     assert cli.STABLE_TARGET == stabilize.STABLE_TARGET
     assert tuple(cli.STABLE_MODES.split(",")) == stabilize.STABLE_MODES
     assert cli.ipopt_options(["mu_init=1e-4", "max_iter=5", "mu_strategy=monotone"]) == {
