@@ -495,6 +495,7 @@ GUESS_CYCLE = 4  # optimize/guess.py: GUESS_CYCLE
 STABLE_TARGET = 0.8  # optimize/stabilize.py: STABLE_TARGET
 STABLE_MODES = "continuous,held"  # optimize/stabilize.py: STABLE_MODES
 PUSH_DIRECTIONS = {"both": (1.0, -1.0), "forward": (1.0,), "backward": (-1.0,)}
+ROBUST_RAMP = "10,30,60,100,150"  # optimize/push_continuation.py: ROBUST_RAMP
 SHIPPED_CONTROLLERS = "baseline, optimized, robust, refit"  # controller/parameters.py: SHIPPED
 
 
@@ -536,6 +537,18 @@ def parse_tilt_band(text: str | None) -> tuple[float, float]:
     return float(np.deg2rad(lo)), float(np.deg2rad(hi))
 
 
+def parse_push_forces(text: str) -> tuple[float, ...]:
+    """--push-forces F,F,.. in N: the stages of --robust, each positive."""
+    try:
+        forces = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        raise UsageError(f"--push-forces = {text!r}: comma-separated forces in N") from None
+    if not all(force > 0 for force in forces):
+        raise UsageError(f"--push-forces = {text!r}: each force must be positive (N; the "
+                         "direction is --push-directions)")
+    return forces
+
+
 def ipopt_options(settings: list[str]) -> dict:
     """{"ipopt.NAME": value} from NAME=VALUE strings, numbers as numbers."""
     options = {}
@@ -567,7 +580,7 @@ def cmd_optimize(args) -> int:
     from .optimize.mesh_check import refined_cycle, simulated_difference
     from .optimize.output import write_optimization
     from .optimize.problem import GaitProblem, held_bound_violations
-    from .optimize.push_continuation import ROBUST_RAMP, solve_with_pushes
+    from .optimize.push_continuation import solve_with_pushes
     from .optimize.solve import check_options, solve
     from .optimize.stabilize import stabilize
     from .optimize.weights import DEFAULT_WEIGHTS, load_weights
@@ -587,6 +600,7 @@ def cmd_optimize(args) -> int:
         raise UsageError(f"--stable-modes = {args.stable_modes!r}: a comma-separated list of "
                          "continuous, held")
     balance_gains = parse_balance_gains(args.balance_gains)
+    push_forces = parse_push_forces(args.push_forces)
     tilt_band = parse_tilt_band(args.tilt_band)
     options = ipopt_options(args.ipopt)
     complaint = check_options(options)
@@ -644,10 +658,11 @@ def cmd_optimize(args) -> int:
     stages = []
     if args.robust and solution.success:
         print(f"nominal cycle: {solution.status}, J = {solution.objective:.5g}; adding push "
-              f"scenarios ({args.push_directions}) of {', '.join(f'{f:g}' for f in ROBUST_RAMP)}"
+              f"scenarios ({args.push_directions}) of {', '.join(f'{f:g}' for f in push_forces)}"
               " N in turn")
         problem, solution, stages = solve_with_pushes(
-            problem, solution, directions=PUSH_DIRECTIONS[args.push_directions],
+            problem, solution, forces=push_forces,
+            directions=PUSH_DIRECTIONS[args.push_directions],
             hessian=args.hessian, options=options, template=start_params)
     if balance_gains is not None and solution.success:
         print(f"J = {solution.objective:.5g}; raising the tilt gains to {balance_gains[0]:g} "
@@ -1121,8 +1136,10 @@ def build_parser() -> argparse.ArgumentParser:
                    "from compiled point Hessians)")
     p.add_argument("--robust", action="store_true", help="after the nominal cycle, add push "
                    "scenarios of +-F N at 1.5 s for 0.2 s, back near the cycle 2 cycles later, "
-                   "sharing its controller and reference; F grows 10, 30, 60, 100, 150 N, "
+                   "sharing its controller and reference; F grows over --push-forces, "
                    "each stage warm-started from the last (optimize/push_continuation.py)")
+    p.add_argument("--push-forces", default=ROBUST_RAMP, metavar="F,F,..",
+                   help=f"the stages of --robust, N (default {ROBUST_RAMP})")
     p.add_argument("--push-directions", choices=tuple(PUSH_DIRECTIONS), default="both",
                    help="the push scenarios of --robust: forward (+F, the paper's push), "
                    "backward (-F) or both (default)")

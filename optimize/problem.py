@@ -626,6 +626,15 @@ class GaitProblem:
         self.ubx[shared] = np.maximum(np.minimum(self.ubx[shared], centre[shared] + width),
                                       centre[shared])
 
+    def bound_parameters_as(self, other: "GaitProblem"):
+        """Give the controller vector and the reference coefficients the bounds they have
+        in ``other``, the same NLP but for its scenarios (a trust region set by
+        :meth:`confine` carries over; the layouts agree up to the scenarios' states)."""
+        shared = slice(self.layout.controller.start, self.layout.coefficients.stop)
+        if shared != slice(other.layout.controller.start, other.layout.coefficients.stop):
+            raise ValueError("bound_parameters_as: another mesh or controller layout")
+        self.lbx[shared], self.ubx[shared] = other.lbx[shared], other.ubx[shared]
+
     def hold_controller(self, c: np.ndarray, reference: FourierGait):
         """Fix the controller vector and the reference coefficients at these values (their
         bounds closed) and lift the bound on each joint's distance from its reference: the

@@ -8,7 +8,9 @@ two cycles later; all share the controller and the reference. Solving for the pa
 optimum sits on bounds, and a cold L-BFGS start throws it off them. So the force grows
 over ROBUST_RAMP, and every stage starts from the stage before: its states, controller and
 reference, each scenario's guess simulated (:func:`.guess.simulated_scenarios`), and the
-multipliers of every constraint the two stages share (:func:`.solve.warm_start`).
+multipliers of every constraint the two stages share (:func:`.solve.warm_start`). The
+stages keep the nominal problem's bounds on the controller and the reference (held gains,
+a trust region: ``--trust-radius``).
 """
 
 from __future__ import annotations
@@ -32,6 +34,7 @@ def solve_with_pushes(nominal: GaitProblem, solution: Solution, forces=ROBUST_RA
     for force in forces:
         staged = nominal.alike(scenarios=tuple(PushScenario(force=sign * force, band=band)
                                                for sign in directions))
+        staged.bound_parameters_as(nominal)
         c, reference = solution.controller.vector(), solution.controller.reference
         guess = staged.pack(solution.states, c, reference,
                             simulated_scenarios(staged, c, reference, solution.states))

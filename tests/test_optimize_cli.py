@@ -99,7 +99,9 @@ def test_a_trust_region_refit_stays_in_its_box(model, problem, tmp_path):
 
 @pytest.mark.parametrize("option, value, shown", [
     ("--mesh", "2", "--mesh = 2"), ("--trust-radius", "0", "--trust-radius = 0.0"),
-    ("--guess-cycle", "-1", "--guess-cycle = -1")])
+    ("--guess-cycle", "-1", "--guess-cycle = -1"),
+    ("--push-forces", "10,-5", "--push-forces = '10,-5'"),
+    ("--push-forces", "10,lots", "--push-forces = '10,lots'")])
 def test_bad_optimize_numbers_are_one_line(tmp_path, capsys, option, value, shown):
     assert main(["optimize", option, value, "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
@@ -155,10 +157,11 @@ def test_a_simulated_cycle_nearly_satisfies_the_collocation(model, problem):
 
 def test_cli_choices_are_the_solvers():
     from biogait import cli
-    from biogait.optimize import guess, solve, stabilize
+    from biogait.optimize import guess, push_continuation, solve, stabilize
 
     assert cli.HESSIANS == solve.HESSIANS
     assert cli.GUESS_CYCLE == guess.GUESS_CYCLE
+    assert cli.parse_push_forces(cli.ROBUST_RAMP) == push_continuation.ROBUST_RAMP
     assert cli.STABLE_TARGET == stabilize.STABLE_TARGET
     assert tuple(cli.STABLE_MODES.split(",")) == stabilize.STABLE_MODES
     assert cli.ipopt_options(["mu_init=1e-4", "max_iter=5", "mu_strategy=monotone"]) == {

@@ -376,7 +376,16 @@ def test_push_continuation_stops_at_the_first_failed_stage(model):
     assert [s.force for s in problem.scenarios] == [10.0, -10.0]
     assert all(s.band == 0.02 for s in problem.scenarios)
     assert said[-1].startswith("push scenarios +10, -10 N: Maximum_Iterations_Exceeded")
+    # a trust region on the nominal problem (--trust-radius) holds in every stage
+    unconfined = nominal.alike()
+    nominal.confine(shipped.vector(), shipped.reference or load_fourier_csv(CONSISTENT_REFERENCE),
+                    0.1)
     forward, _, _ = solve_with_pushes(nominal, start, forces=(10.0,), directions=(1.0,),
                                       progress=said.append, print_level=0,
                                       options={"ipopt.max_iter": 1}, template=shipped)
     assert [s.force for s in forward.scenarios] == [10.0]
+    shared = slice(nominal.layout.controller.start, nominal.layout.coefficients.stop)
+    np.testing.assert_array_equal(forward.lbx[shared], nominal.lbx[shared])
+    np.testing.assert_array_equal(forward.ubx[shared], nominal.ubx[shared])
+    box, bounds = (p.ubx[shared] - p.lbx[shared] for p in (nominal, unconfined))
+    assert np.all(box <= bounds) and box.sum() < 0.5 * bounds.sum()  # a box, not the bounds
