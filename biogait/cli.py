@@ -646,7 +646,7 @@ def cmd_optimize(args) -> int:
     if args.guess == "uniform":
         free = problem.free_bdc()
         c[2 * n_a + 3:] = (free / free.sum(axis=0)).T.ravel()
-    if args.trust_radius is not None:  # the nominal solve only; later stages have their own
+    if args.trust_radius is not None:  # kept by the push stages; the cut steps have their own
         problem.confine(c, reference, args.trust_radius)
     guess = problem.pack(states, c, reference)
     options = {"ipopt.max_iter": args.max_iter, "ipopt.print_frequency_iter": args.print_every,
@@ -1151,10 +1151,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--hold-gains", action="store_true", help="hold the 12 joint gains and the "
                    "2 tilt gains at the guess's (--params, e.g. from `biogait robustify`) and "
                    "optimize the BDCs, tilt set point and reference for them")
-    p.add_argument("--trust-radius", type=float, metavar="R", help="keep the nominal solve's "
-                   "controller and reference within R times the box of GaitProblem.confine "
-                   "around the guess's (default: no box). With --hold-gains, a refit that "
-                   "stays near the gait the gains were tuned on (README, Held gains)")
+    p.add_argument("--trust-radius", type=float, metavar="R", help="keep the controller and "
+                   "reference of the nominal solve and of --robust's push stages within R "
+                   "times the box of GaitProblem.confine around the guess's (default: no "
+                   "box). With --hold-gains, a refit that stays near the gait the gains were "
+                   "tuned on (README, Held gains)")
     p.add_argument("--tilt-band", metavar="LO,HI", help="keep the cycle's pelvis tilt in "
                    "[LO, HI] deg, a margin from the fall limits for pushes (default: the "
                    "fall limits, -12,10)")

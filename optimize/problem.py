@@ -146,6 +146,11 @@ class Layout:
         return slice(start, start + self.coefficient_shape[0] * self.coefficient_shape[1])
 
     @property
+    def parameters(self) -> slice:
+        """The controller vector and the reference coefficients, which every segment shares."""
+        return slice(self.controller.start, self.coefficients.stop)
+
+    @property
     def size(self) -> int:
         return max(self.coefficients.stop, self.states(len(self.segment_points) - 1).stop)
 
@@ -155,7 +160,7 @@ class Layout:
         of the point Hessian, in its order."""
         k = np.arange(self.segment_points[i] - 1)[:, None]
         states = self.states(i).start + (k + 1) * self.n_state + np.arange(self.n_state)
-        shared = np.r_[self.controller.start:self.coefficients.stop]
+        shared = np.r_[self.parameters]
         return np.hstack([states, np.broadcast_to(shared, (len(k), len(shared)))])
 
 
@@ -620,7 +625,7 @@ class GaitProblem:
                                     CONFINE_COEFFICIENT)
         width = radius * np.r_[controller_width / controller_scale(n_a), coefficient_width]
         centre = self.pack(np.zeros((L.n_state, L.n_points)), c, reference)
-        shared = slice(L.controller.start, L.coefficients.stop)
+        shared = L.parameters
         self.lbx[shared] = np.minimum(np.maximum(self.lbx[shared], centre[shared] - width),
                                       centre[shared])
         self.ubx[shared] = np.maximum(np.minimum(self.ubx[shared], centre[shared] + width),
@@ -630,8 +635,8 @@ class GaitProblem:
         """Give the controller vector and the reference coefficients the bounds they have
         in ``other``, the same NLP but for its scenarios (a trust region set by
         :meth:`confine` carries over; the layouts agree up to the scenarios' states)."""
-        shared = slice(self.layout.controller.start, self.layout.coefficients.stop)
-        if shared != slice(other.layout.controller.start, other.layout.coefficients.stop):
+        shared = self.layout.parameters
+        if shared != other.layout.parameters:
             raise ValueError("bound_parameters_as: another mesh or controller layout")
         self.lbx[shared], self.ubx[shared] = other.lbx[shared], other.ubx[shared]
 

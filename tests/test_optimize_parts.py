@@ -230,7 +230,7 @@ def test_parameter_cuts_and_the_trust_region(model):
     assert np.all(low[1].coefficients[n_a, 1:] < 0) and np.all(high[1].coefficients[n_a, 1:] > 0)
     held = GaitProblem(model, data, mesh=4, compile_c=False)
     held.confine(c, reference, 0.0)
-    shared = slice(L.controller.start, L.coefficients.stop)
+    shared = L.parameters
     np.testing.assert_array_equal(held.lbx[shared], held.ubx[shared])
     np.testing.assert_allclose(held.lbx[shared], z[shared])
 
@@ -384,7 +384,7 @@ def test_push_continuation_stops_at_the_first_failed_stage(model):
                                       progress=said.append, print_level=0,
                                       options={"ipopt.max_iter": 1}, template=shipped)
     assert [s.force for s in forward.scenarios] == [10.0]
-    shared = slice(nominal.layout.controller.start, nominal.layout.coefficients.stop)
+    shared = nominal.layout.parameters
     np.testing.assert_array_equal(forward.lbx[shared], nominal.lbx[shared])
     np.testing.assert_array_equal(forward.ubx[shared], nominal.ubx[shared])
     box, bounds = (p.ubx[shared] - p.lbx[shared] for p in (nominal, unconfined))
