@@ -31,18 +31,20 @@ def run_child(name: str, extra: list[str]) -> dict:
         if os.waitstatus_to_exitcode(status) != 0:
             raise RuntimeError(f"benchmark {name} failed:\n{stderr.read_text().strip()}")
         table, result = stdout.read_text(), json.loads(figures.read_text())
+        result.pop("written_by", None)
     print(table, end="")
     return {"table": table, "figures": result, "wall_seconds": wall,
             "peak_memory_mb": usage.ru_maxrss / 1024}
 
 
-def write_report(out: Path, names, extra: list[str], keep_others: bool = False) -> dict:
-    """Run ``names`` into ``out``'s report. With ``keep_others`` an existing
-    ``out/bench.json`` keeps its other benchmarks' entries (a rerun of some of them)."""
+def write_report(out: Path, names, extra: list[str], previous: Path | None = None) -> dict:
+    """Run ``names`` into a report written into the existing folder ``out`` (a
+    :class:`~biogait.atomic.ResultFolder`'s scratch). With ``previous``, a report folder,
+    its bench.json's other benchmarks' entries are kept (a rerun of some of them)."""
     report = {"machine": {"python": platform.python_version(), "system": platform.platform(),
                           "cpus": os.cpu_count()}, "benchmarks": {}}
-    existing = Path(out) / "bench.json"
-    if keep_others and existing.exists():
+    existing = None if previous is None else Path(previous) / "bench.json"
+    if existing is not None and existing.is_file():
         report["benchmarks"] = json.loads(existing.read_text())["benchmarks"]
     for name in names:
         report["benchmarks"][name] = run_child(name, extra)
@@ -51,13 +53,10 @@ def write_report(out: Path, names, extra: list[str], keep_others: bool = False) 
 
 
 def write_report_files(out: Path, report: dict) -> None:
-    """``out/bench.json`` and ``out/bench.md`` of a report, each via a temporary name."""
-    out.mkdir(parents=True, exist_ok=True)
+    """``bench.json`` and ``bench.md`` of a report into the existing folder ``out``."""
     lines = ["# biogait benchmark report", "", render(report), "## Printed tables", ""]
     for name, entry in report["benchmarks"].items():
         lines += [f"### {name}", "", "```", entry["table"].rstrip(), "```", ""]
     for file, text in (("bench.json", json.dumps(report, indent=2, default=float) + "\n"),
                        ("bench.md", "\n".join(lines))):
-        scratch = out / f".{file}.tmp"
-        scratch.write_text(text)
-        scratch.replace(out / file)
+        (out / file).write_text(text)

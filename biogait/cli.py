@@ -13,13 +13,39 @@ import sys
 import time
 from pathlib import Path
 
+from .atomic import SIGNATURE, OutputError, ResultFile, ResultFolder
+from .checks import MAX_CYCLES, MAX_FORCE, Inconsistent, number, number_list, push_inside_run
 from .model import DEFAULT_MODEL, GENERATED_ROOT, model_file
 
 EXAMPLE_SOURCE = Path(__file__).resolve().parent / "examples" / "model_example.c"
+CYCLES = number(0.1, MAX_CYCLES)  # gait cycles of a simulation
+WORKERS = number(1, 256, integer=True)
+EVALUATIONS = number(1, 1_000_000, integer=True)
+MESH = number(4, 1000, integer=True)
 
 
 class UsageError(Exception):
     """Bad input from the user: printed as one line, exit code 2."""
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse with a one-line error (the usage is in --help), exit code 2."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def _output(args, kind=ResultFolder, *inputs, option="--out", target=None):
+    """The command's output, checked now, before any computation (atomic.py); None on
+    --dry-run, which then says so and writes nothing."""
+    output = kind(args.out if target is None else target, option, inputs)
+    if kind is ResultFolder:
+        output.command = " ".join(["biogait", *args.command_line])
+    output.check()
+    if args.dry_run:
+        print(f"dry run: the options and inputs are valid; {output.target} may be written")
+        return None
+    return output
 
 
 def _model_path(args) -> Path:
@@ -42,8 +68,17 @@ def cmd_regenerate(args) -> int:
             return 1
         print(f"{root}: up to date with {path} ({time.perf_counter() - start:.1f} s)")
         return 0
+    if args.dry_run:
+        from .codegen.emit import GeneratedFolder, check_package_init
+        from .codegen.model_file import load_model
+
+        check_package_init(root)
+        GeneratedFolder(root / load_model(path).name, "--out", [path]).check()
+        print(f"dry run: {path} is a valid model file; {root} may be written")
+        return 0
     start = time.perf_counter()
-    report = regenerate(path, root)
+    report = regenerate(path, root, progress=lambda text: print(f"  {text} ...",
+                                                                file=sys.stderr))
     total = time.perf_counter() - start
     state = "written" if report.changed else "unchanged (already up to date)"
     print(f"{report.model}: {report.target} {state}")
@@ -54,11 +89,24 @@ def cmd_regenerate(args) -> int:
     return 0
 
 
-def cmd_build(args) -> int:
-    from .clib import shared_library
+def _generated(name: str):
+    """The generated model of that name, or a one-line refusal."""
     from .model import load
 
-    print(shared_library(load(args.model_name)))
+    if not (name.isidentifier() and (GENERATED_ROOT / name / "manifest.json").is_file()):
+        raise UsageError(f"MODEL = {name!r}: no generated model of that name in "
+                         f"{GENERATED_ROOT} (run `biogait regenerate --model FILE`)")
+    return load(name)
+
+
+def cmd_build(args) -> int:
+    from .clib import shared_library
+
+    model = _generated(args.model_name)
+    if args.dry_run:
+        print(f"dry run: {model.name} would be compiled")
+        return 0
+    print(shared_library(model))
     return 0
 
 
@@ -67,9 +115,8 @@ def cmd_example(args) -> int:
     import numpy as np
 
     from .clib import compile_cached
-    from .model import load
 
-    model = load(args.model_name)
+    model = _generated(args.model_name)
     executable = compile_cached(
         [EXAMPLE_SOURCE, model.c_source], f"{model.name}_example",
         ("-O2", f'-DMODEL_HEADER="{model.name}.h"'), include_dirs=(model.folder,),
@@ -78,6 +125,9 @@ def cmd_example(args) -> int:
     state = np.zeros(2 * n) if args.state is None else np.array(args.state, dtype=float)
     if state.size != 2 * n:
         raise UsageError(f"--state: {state.size} numbers given, {2 * n} needed (q then qd)")
+    if args.dry_run:
+        print("dry run: the options are valid")
+        return 0
     print(f"$ {executable} {' '.join(repr(float(v)) for v in state)}")
     result = subprocess.run([str(executable), *[repr(float(v)) for v in state]])
     return result.returncode
@@ -94,20 +144,6 @@ def _progress(label: str):
     return show
 
 
-def _reference(choice: str):
-    """The reference the controller tracks: 'consistent' (shipped, fitted), 'raw' (the data)
-    or a reference file."""
-    from .controller.reference import CONSISTENT_REFERENCE, RAW_REFERENCE, load_fourier_csv
-
-    path = {"consistent": CONSISTENT_REFERENCE, "raw": RAW_REFERENCE}.get(choice, Path(choice))
-    if not path.is_file():
-        raise UsageError(f"--reference = {choice!r}: no such file")
-    try:
-        return load_fourier_csv(path)
-    except (ValueError, IndexError) as err:
-        raise UsageError(f"{path}: not a Fourier reference file ({err})") from None
-
-
 def cmd_fit_reference(args) -> int:
     import numpy as np
 
@@ -115,24 +151,25 @@ def cmd_fit_reference(args) -> int:
     from .controller.reference_fit import FitSettings, fit_reference, provenance
     from .model import load
 
-    for name in ("sinkage", "clearance", "samples"):
-        if getattr(args, name) <= 0:
-            raise UsageError(f"--{name} = {getattr(args, name)}: must be positive")
+    output = _output(args, ResultFile, RAW_REFERENCE)
+    if output is None:
+        return 0
     model = load()
     settings = FitSettings(sinkage=args.sinkage, clearance=args.clearance,
                            tilt=np.deg2rad(args.tilt), samples=args.samples)
-    print(f"fitting a consistent reference on {model.name} (Ipopt, every 10th iteration):")
-    start = time.perf_counter()
-    result = fit_reference(model, load_fourier_csv(), settings, print_level=5,
-                           ipopt_options={"ipopt.print_frequency_iter": 10})
-    wall = time.perf_counter() - start
-    if result.status != "Solve_Succeeded":
-        print(f"biogait: fit-reference failed: Ipopt {result.status} after "
-              f"{result.iterations} iterations; {args.out} left untouched", file=sys.stderr)
-        return 1
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    write_fourier_csv(out, result.reference, provenance(result, model, RAW_REFERENCE))
+    with output:
+        print(f"fitting a consistent reference on {model.name} (Ipopt, every 10th iteration):")
+        start = time.perf_counter()
+        result = fit_reference(model, load_fourier_csv(), settings, print_level=5,
+                               ipopt_options={"ipopt.print_frequency_iter": 10})
+        wall = time.perf_counter() - start
+        if result.status != "Solve_Succeeded":
+            output.discard()
+            print(f"biogait: fit-reference failed: Ipopt {result.status} after "
+                  f"{result.iterations} iterations; {args.out} left untouched", file=sys.stderr)
+            return 1
+        write_fourier_csv(output.path, result.reference,
+                          provenance(result, model, RAW_REFERENCE))
     print(f"{result.status} in {result.iterations} iterations, {wall:.1f} s; "
           f"mean speed {result.speed:.3f} m/s")
     print("distance from the data (deg):  " + "  ".join(
@@ -141,69 +178,116 @@ def cmd_fit_reference(args) -> int:
     return 0
 
 
-def cmd_simulate(args) -> int:
-    import numpy as np
+def _reference(choice: str, model):
+    """The reference the controller tracks: 'consistent' (shipped, fitted), 'raw' (the data)
+    or a reference file, checked against the model: its rows are model coordinates (or the
+    tilt oscillation), every actuated joint among them, and the base rows all or none."""
+    from .controller.reference import (CONSISTENT_REFERENCE, RAW_REFERENCE, TILT_OSCILLATION,
+                                       load_fourier_csv)
+    from .input_files import InputFileError
 
-    from .controller.parameters import controller_path, load_controller
-    from .controller.reference import load_fourier_csv
-    from .controller.figures import draw_run_figures
-    from .controller.results import metrics, write_results
-    from .controller.simulation import ClosedLoop, Push, initial_state, reference_state
-    from .model import load
+    path = {"consistent": CONSISTENT_REFERENCE, "raw": RAW_REFERENCE}.get(choice, Path(choice))
+    try:
+        reference = load_fourier_csv(path)
+    except InputFileError as err:
+        raise UsageError(f"--reference = {choice!r}: {err}") from None
+    for name in reference.coordinates:
+        if name not in model.coordinates and name != TILT_OSCILLATION:
+            raise UsageError(f"--reference = {choice!r}: row {name!r} is not a coordinate of "
+                             f"{model.name}")
+    missing = [j for j in model.actuated if j not in reference.coordinates]
+    if missing:
+        raise UsageError(f"--reference = {choice!r}: no row for {missing[0]}")
+    base = [c for c in model.coordinates if c not in model.actuated]
+    given = [c for c in base if c in reference.coordinates]
+    if given and len(given) != len(base):
+        raise UsageError(f"--reference = {choice!r}: base rows {', '.join(given)} without "
+                         f"{', '.join(c for c in base if c not in given)} (give all or none)")
+    return path, reference
 
-    if args.cycles <= 0:
-        raise UsageError(f"--cycles = {args.cycles}: must be positive")
-    if args.push_duration < 0:
-        raise UsageError(f"--push-duration = {args.push_duration}: must not be negative")
-    if args.sinkage < 0:
-        raise UsageError(f"--sinkage = {args.sinkage}: must not be negative")
-    model = load()
-    controller = load_controller(controller_path(args.params), tuple(model.actuated))
-    data = load_fourier_csv()
-    if args.reference is None and controller.reference is not None:
-        reference, reference_name = controller.reference, f"{args.params} [reference]"
-    else:
-        reference_name = args.reference or "consistent"
-        reference = _reference(reference_name)
-    if not reference.has(model.actuated):
-        missing = [j for j in model.actuated if j not in reference.coordinates]
-        raise UsageError(f"--reference = {args.reference!r}: no row for {missing[0]}")
-    duration = args.cycles * reference.period
-    start = time.perf_counter()
-    loop = ClosedLoop(model, reference.harmonics, reference.period, mode=args.mode)
-    built = time.perf_counter()
+
+def _start_state(model, controller, reference, speed: float, sinkage: float):
+    """The run's initial state: the controller file's [initial_state], else the reference's
+    own (when it has the base rows), else one built from the geometry at ``speed`` (m/s)
+    and ``sinkage`` (m)."""
+    from .controller.simulation import initial_state, reference_state
+
     x0 = controller.start_state(model.coordinates)
     if x0 is None and reference.has(model.coordinates):
         x0 = reference_state(model, reference)
     elif x0 is None:
-        x0 = initial_state(model, reference, controller.tilt_target, args.speed, args.sinkage)
-    push = Push(args.push, args.push_start, args.push_duration)
-    if args.plant == "opensim":
-        from .controller.opensim_plant import run_opensim_plant
+        x0 = initial_state(model, reference, controller.tilt_target, speed, sinkage)
+    return x0
 
-        if push.force or args.mode != "held":
-            raise UsageError("--plant opensim: held torques only, and no push yet")
-        print(f"OpenSim plant: {duration:.2f} s at 1 kHz in a worker process ...")
-        run = run_opensim_plant(model, x0, duration, controller.vector(), reference)
+
+def cmd_simulate(args) -> int:
+    import numpy as np
+
+    from .controller.parameters import controller_path, load_controller
+    from .controller.reference import RAW_REFERENCE, load_fourier_csv
+    from .controller.figures import draw_run_figures
+    from .controller.results import metrics, write_results
+    from .controller.simulation import ClosedLoop, Push
+    from .model import load
+    from .provenance import provenance
+
+    if args.plant == "opensim" and (args.push or args.mode != "held"):
+        raise UsageError("--plant opensim: held torques only, and no push yet")
+    model = load()
+    params_path = controller_path(args.params)
+    controller = load_controller(params_path, tuple(model.actuated))
+    data = load_fourier_csv()
+    if args.reference is None and controller.reference is not None:
+        reference_path, reference = params_path, controller.reference
+        reference_name = f"{args.params or 'baseline'} [reference]"
     else:
-        run = loop.run(x0, duration, controller.vector(), reference, model.default_parameters,
-                       push, progress=_progress("simulating"))
-    wall = time.perf_counter() - built
-    nominal = None
-    if push.force:  # the unpushed run, whose tilt and speed bands define recovery
-        nominal = loop.run(x0, duration, controller.vector(), reference,
-                           model.default_parameters)
-    summary = metrics(model, run, data, reference, duration, push, nominal)
-    summary.update({
-        "wall_time": wall, "build_time": built - start, "mode": args.mode,
-        "plant": args.plant,
-        "reference": reference_name, "push": vars(push),
-        "controller_file": str(controller_path(args.params)), "controller": controller.vector().tolist(),
-        "model": model.name, "model_file_sha256": model.manifest["model_file_sha256"],
-        "initial_state": np.asarray(x0).tolist(),
-    })
-    write_results(Path(args.out), summary, model, run, lambda folder: draw_run_figures(
-        folder, model, run, data, reference, push))
+        reference_name = args.reference or "consistent"
+        reference_path, reference = _reference(reference_name, model)
+    x0 = _start_state(model, controller, reference, args.speed, args.sinkage)
+    if not np.all(np.isfinite(x0)):
+        raise UsageError(f"--speed = {args.speed:g}, --sinkage = {args.sinkage:g}: no finite "
+                         "initial state")
+    duration = args.cycles * reference.period
+    push = Push(args.push, args.push_start, args.push_duration)
+    if push.force:
+        try:
+            push_inside_run(push.start, push.duration, duration, "--push-start")
+        except Inconsistent as err:
+            raise UsageError(str(err)) from None
+    output = _output(args, ResultFolder, params_path, reference_path)
+    if output is None:
+        return 0
+    with output:
+        start = time.perf_counter()
+        loop = ClosedLoop(model, reference.harmonics, reference.period, mode=args.mode)
+        built = time.perf_counter()
+        if args.plant == "opensim":
+            from .controller.opensim_plant import run_opensim_plant
+
+            print(f"OpenSim plant: {duration:.2f} s at 1 kHz in a worker process ...")
+            run = run_opensim_plant(model, x0, duration, controller.vector(), reference)
+        else:
+            run = loop.run(x0, duration, controller.vector(), reference,
+                           model.default_parameters, push, progress=_progress("simulating"))
+        wall = time.perf_counter() - built
+        nominal = None
+        if push.force:  # the unpushed run, whose tilt and speed bands define recovery
+            nominal = loop.run(x0, duration, controller.vector(), reference,
+                               model.default_parameters)
+        summary = metrics(model, run, data, reference, duration, push, nominal)
+        summary.update({
+            "wall_time": wall, "build_time": built - start, "mode": args.mode,
+            "plant": args.plant, "cycles": args.cycles,
+            "reference": reference_name, "push": vars(push),
+            "controller_file": str(params_path), "controller": controller.vector().tolist(),
+            "model": model.name, "model_file_sha256": model.manifest["model_file_sha256"],
+            "initial_state": np.asarray(x0).tolist(),
+            "provenance": provenance({"controller": params_path, "reference": reference_path,
+                                      "data": RAW_REFERENCE}, model,
+                                     step=loop.step, mode=args.mode, argv=args.command_line),
+        })
+        write_results(output.path, summary, model, run, lambda folder: draw_run_figures(
+            folder, model, run, data, reference, push))
     fell = f"fell at {summary['fall_time']:.3f} s" if summary["fall_time"] is not None \
         else "walked"
     print(f"{fell}; simulated {summary['simulated_time']:.2f} s in {wall * 1e3:.1f} ms "
@@ -221,23 +305,23 @@ def cmd_simulate(args) -> int:
 def cmd_export_osim(args) -> int:
     """Write the model as an OpenSim model, in a worker process (OpenSim and CasADi cannot
     share one), to a temporary name renamed into place."""
+    from .atomic import SIGNATURE
     from .codegen.model_file import load_model
     from .opensim_worker import run_task
 
     path = _model_path(args)
     load_model(path)  # bad model files fail here, with one line
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    scratch = out.with_name(f".{out.name}.tmp")
-    try:
-        answer = run_task("export_osim", {"model_file": str(path), "out": str(scratch)})
-        scratch.replace(out)
-    finally:
-        scratch.unlink(missing_ok=True)
+    output = _output(args, ResultFile, path)
+    if output is None:
+        return 0
+    with output:
+        answer = run_task("export_osim", {"model_file": str(path), "out": str(output.path)})
+        declaration, rest = output.path.read_text().split("\n", 1)
+        output.path.write_text(f"{declaration}\n<!-- {SIGNATURE} from {path.name} -->\n{rest}")
     warnings = [line for line in answer["log"] if "[warning]" in line or "[error]" in line]
     for line in warnings:
         print(line, file=sys.stderr)
-    print(f"{out}: OpenSim {answer['opensim_version']} model of {path.name}"
+    print(f"{output.target}: OpenSim {answer['opensim_version']} model of {path.name}"
           f"{' (with warnings)' if warnings else ', loads without warnings'}")
     return 0
 
@@ -248,33 +332,48 @@ def cmd_import_osim(args) -> int:
     from .osim_import import import_osim
 
     text = import_osim(args.osim)
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    scratch = out.with_name(f".{out.name}.tmp")
-    try:
-        scratch.write_text(text)
-        description = load_model(scratch)  # the generator must accept it
-        scratch.replace(out)
-    finally:
-        scratch.unlink(missing_ok=True)
-    print(f"{out}: {description.name}, {len(description.bodies)} bodies, "
+    output = _output(args, ResultFile, Path(args.osim))
+    if output is None:
+        return 0
+    with output:
+        output.path.write_text(text)
+        description = load_model(output.path)  # the generator must accept it
+    print(f"{output.target}: {description.name}, {len(description.bodies)} bodies, "
           f"{len(description.coordinates)} coordinates, {len(description.points)} points "
-          f"(next: biogait regenerate --model {out})")
+          f"(next: biogait regenerate --model {output.target})")
     return 0
 
 
 def cmd_animate(args) -> int:
-    from .controller.animation import animate
+    from .controller.animation import animate, ffmpeg_executable
+    from .input_files import InputFileError, read_text
     from .model import load
 
     run = Path(args.run_dir)
-    if not (run / "trajectory.csv").is_file():
-        raise UsageError(f"{run}: no trajectory.csv (a `biogait simulate --out` folder)")
-    if args.fps <= 0 or args.speed <= 0:
-        raise UsageError(f"--fps = {args.fps}, --speed = {args.speed}: must be positive")
-    files = animate(load(), run, Path(args.out) if args.out else run / "animation.gif",
-                    args.fps, args.speed)
-    print("written " + ", ".join(str(f) for f in files))
+    trajectory = run / "trajectory.csv"
+    try:
+        read_text(trajectory)
+    except InputFileError as err:
+        raise UsageError(f"RUN_DIR = {str(run)!r}: no trajectory.csv to read ({err.problem}); "
+                         "name a `biogait simulate --out` folder") from None
+    gif = Path(args.out) if args.out else run / "animation.gif"
+    if gif.suffix.lower() != ".gif":
+        raise UsageError(f"--out = {str(gif)!r}: name a .gif file (an .mp4 goes beside it)")
+    gif_output = _output(args, ResultFile, trajectory, target=gif)
+    if gif_output is None:
+        return 0
+    video = ResultFile(gif.with_suffix(".mp4"), "--out (its .mp4)", [trajectory]) \
+        if ffmpeg_executable() else None
+    if video is not None:
+        video.check()
+    with gif_output:
+        if video is None:
+            animate(load(), run, gif_output.path, args.fps, args.speed)
+        else:
+            with video:
+                animate(load(), run, gif_output.path, args.fps, args.speed, video.path)
+    print("written " + ", ".join(str(output.target) for output in (gif_output, video)
+                                 if output is not None))
     return 0
 
 
@@ -297,6 +396,13 @@ def cmd_stability(args) -> int:
     x0 = controller.start_state(model.coordinates)
     if x0 is None:
         x0 = reference_state(model, consistent)
+    for phase in args.push_phases:
+        if not phase < reference.period:
+            raise UsageError(f"--push-phases: {phase:g} is outside one cycle "
+                             f"[0, {reference.period:g}) s")
+    if args.dry_run:
+        print("dry run: the options and inputs are valid (stability writes no files)")
+        return 0
     orbit = periodic_orbit(model, x0, controller.vector(), reference)
     if orbit is None:
         print("biogait: stability: no periodic orbit found (the gait falls or diverges "
@@ -314,83 +420,85 @@ def cmd_stability(args) -> int:
     print(f"largest |lambda| = {moduli[0]:.4g}: " + (
         f"locally stable, a perturbation shrinks to {per_cycle:.3g} of itself per cycle"
         if orbit.stable else f"unstable, a perturbation grows {per_cycle:.3g}x per cycle"))
-    phases = _numbers(args.push_phases, "--push-phases") if args.push_phases else []
+    phases = args.push_phases
     sensitivity = PushSensitivity(model, reference)
     if phases:
         print("gait sensitivity norm (Hobbelen & Wisse 2007) of a 0.2 s horizontal push, "
               "indicators pelvis tilt (deg) and forward speed (dm/s) per cycle, per newton:")
     for phase in phases:
-        if not 0 <= phase < reference.period:
-            raise UsageError(f"--push-phases: {phase} is outside one cycle "
-                             f"[0, {reference.period:g}) s")
         norm = gait_sensitivity_norm(sensitivity, orbit, controller.vector(), phase,
                                      PUSH_DURATION).norm
         print(f"  push at {phase:.2f} s into the cycle: {norm:.4f} per N")
     return 0
 
 
-def _numbers(text: str, option: str) -> list[float]:
-    try:
-        values = [float(v) for v in text.split(",") if v.strip()]
-    except ValueError:
-        raise UsageError(f"{option} = {text!r}: a comma-separated list of numbers") from None
-    if not values:
-        raise UsageError(f"{option} = {text!r}: empty list")
-    return values
-
-
 def cmd_robustness(args) -> int:
-    import time as clock
     from concurrent.futures import ProcessPoolExecutor
 
     from .controller.parameters import controller_path, load_controller
-    from .controller.robustness import (PAPER_ONSET, PAPER_PUSHES, SweepSetup,
+    from .controller.reference import RAW_PERIOD
+    from .controller.simulation import DEFAULT_STEPS
+    from .controller.robustness import (PAPER_ONSET, PAPER_PUSHES, PUSH_DURATION, SweepSetup,
                                         stability_measures, sweep, time_histories,
                                         which_tracks_survivable, write_sweep)
     from .model import load
+    from .provenance import provenance
 
-    amplitudes = _numbers(args.amplitudes, "--amplitudes")
-    onsets = _numbers(args.onsets, "--onsets")
-    if min(amplitudes) < 0:
-        raise UsageError(f"--amplitudes: {min(amplitudes)} is negative (the direction is "
-                         "--directions)")
+    amplitudes, onsets = list(args.amplitudes), list(args.onsets)
     directions = {"forward": 1.0, "backward": -1.0}
-    chosen = [d.strip() for d in args.directions.split(",") if d.strip()]
-    if not chosen or any(d not in directions for d in chosen):
-        raise UsageError(f"--directions = {args.directions!r}: forward, backward or both")
-    params = str(controller_path(args.params))
-    load_controller(params, tuple(load().actuated))  # bad files fail here, with one line
-    setup = SweepSetup(params, args.mode, args.cycles)
-    start = clock.perf_counter()
-    if args.scheduler:
-        from .controller.robustness import SchedulerError, dask_executor
+    chosen = ["forward", "backward"] if args.directions.strip() == "both" else \
+        [d.strip() for d in args.directions.split(",") if d.strip()]
+    if not chosen or any(d not in directions for d in chosen) or len(set(chosen)) < len(chosen):
+        raise UsageError(f"--directions = {args.directions!r}: forward, backward, "
+                         "forward,backward or both")
+    params = controller_path(args.params)
+    model = load()
+    controller = load_controller(params, tuple(model.actuated))  # bad files fail here
+    controller.start_state(model.coordinates)
+    run = args.cycles * (controller.reference.period if controller.reference else RAW_PERIOD)
+    for onset, option in ((max(onsets), "--onsets"), (PAPER_ONSET, "--cycles")):
+        try:  # the sweep's pushes, and the paper's Fig. 5 pushes at 1.5 s
+            push_inside_run(onset, PUSH_DURATION, run, option)
+        except Inconsistent as err:
+            raise UsageError(str(err)) from None
+    output = _output(args, ResultFolder, params)
+    if output is None:
+        return 0
+    setup = SweepSetup(str(params), args.mode, args.cycles)
+    with output:
+        start = time.perf_counter()
+        if args.scheduler:
+            from .controller.robustness import SchedulerError, dask_executor
 
-        try:
-            with dask_executor(args.scheduler) as executor:
+            try:
+                with dask_executor(args.scheduler) as executor:
+                    runs, survivable = sweep(setup, amplitudes, onsets,
+                                             [directions[d] for d in chosen], executor)
+            except SchedulerError as err:
+                raise UsageError(str(err)) from None
+        else:
+            with ProcessPoolExecutor(max_workers=args.workers) as executor:
                 runs, survivable = sweep(setup, amplitudes, onsets,
                                          [directions[d] for d in chosen], executor)
-        except SchedulerError as err:
-            raise UsageError(str(err)) from None
-    else:
-        with ProcessPoolExecutor(max_workers=args.workers) as executor:
-            runs, survivable = sweep(setup, amplitudes, onsets,
-                                     [directions[d] for d in chosen], executor)
-    wall = clock.perf_counter() - start
-    summary = {"controller_file": params, "mode": args.mode, "cycles": args.cycles,
-               "amplitudes": amplitudes, "onsets": onsets, "directions": chosen,
-               "runs": len(runs), "fell": sum(r["fell"] for r in runs),
-               "survivable": survivable, "wall_time": wall}
-    if args.stability:
-        measures = stability_measures(setup, onsets)
-        summary["stability"] = measures
-        if measures["largest_floquet_multiplier"] is None:
-            print(f"no periodic orbit found (residual {measures['orbit_residual']:.2g}): "
-                  "no Floquet multipliers or gait sensitivity norms")
-        else:
-            summary["which_tracks_survivable_push"] = which_tracks_survivable(measures,
-                                                                              survivable)
-    histories = time_histories(setup, PAPER_PUSHES, PAPER_ONSET)
-    write_sweep(Path(args.out), runs, survivable, summary, histories)
+        wall = time.perf_counter() - start
+        summary = {"controller_file": str(params), "mode": args.mode, "cycles": args.cycles,
+                   "amplitudes": amplitudes, "onsets": onsets, "directions": chosen,
+                   "runs": len(runs), "fell": sum(r["fell"] for r in runs),
+                   "survivable": survivable, "wall_time": wall,
+                   "provenance": provenance({"controller": params}, model,
+                                            step=DEFAULT_STEPS[args.mode], mode=args.mode,
+                                            argv=args.command_line)}
+        if args.stability:
+            measures = stability_measures(setup, onsets)
+            summary["stability"] = measures
+            if measures["largest_floquet_multiplier"] is None:
+                print(f"no periodic orbit found (residual {measures['orbit_residual']:.2g}): "
+                      "no Floquet multipliers or gait sensitivity norms")
+            else:
+                summary["which_tracks_survivable_push"] = which_tracks_survivable(measures,
+                                                                                  survivable)
+        histories = time_histories(setup, PAPER_PUSHES, PAPER_ONSET)
+        write_sweep(output.path, runs, survivable, summary, histories)
     print(f"{len(runs)} runs + bisections in {wall:.1f} s ({args.workers or 'all'} workers); "
           f"{summary['fell']} of {len(runs)} fell")
     norms = {g["onset"]: g["norm_per_newton"]
@@ -425,39 +533,56 @@ def cmd_robustify(args) -> int:
     from .optimize.tuning_output import write_tuning
     from .optimize.weights import DEFAULT_WEIGHTS, load_weights
 
+    from .controller.reference import RAW_PERIOD
+    from .controller.robustness import PUSH_DURATION
+    from .controller.simulation import DEFAULT_STEPS
+    from .provenance import provenance
+
     model = load()
-    params = str(controller_path(args.params))
+    params_path = controller_path(args.params)
+    params = str(params_path)
     controller = load_controller(params, tuple(model.actuated))  # bad files fail here
+    controller.start_state(model.coordinates)
     weights = str(args.weights or DEFAULT_WEIGHTS)
     load_weights(weights)
-    pushes = ROBUST_PUSHES if args.pushes is None else tuple(_numbers(args.pushes, "--pushes"))
-    if args.evaluations < 1:
-        raise UsageError(f"--evaluations = {args.evaluations}: must be positive")
+    pushes = ROBUST_PUSHES if args.pushes is None else args.pushes
+    run = args.cycles * (controller.reference.period if controller.reference else RAW_PERIOD)
+    try:
+        push_inside_run(args.onset, PUSH_DURATION, run, "--onset")
+    except Inconsistent as err:
+        raise UsageError(str(err)) from None
     modes = ("held", "continuous") if args.mode == "both" else (args.mode,)
-    setup = TuningSetup(params, pushes, args.onset, modes, args.cycles, weights)
-    print(f"robust tuning of {params}: {len(pushes)} pushes of 0.2 s at {args.onset:g} s "
-          f"({', '.join(f'{f:+g} N' for f in pushes)}), {' and '.join(modes)} torques, "
-          f"{args.cycles:g} cycles, CMA-ES over {gain_count(len(model.actuated))} log gains, "
-          f"{args.evaluations} gain sets")
-    result = tune(setup, args.evaluations, args.workers, args.seed)
-    n_a = len(model.actuated)
-    g = result["best"]["gains"]
-    tuned = dataclasses.replace(controller, kp=np.array(g[:n_a]), kd=np.array(g[n_a:2 * n_a]),
-                                kp_tilt=g[2 * n_a], kd_tilt=g[2 * n_a + 1])
-    metrics = {"controller_file": params, "pushes": list(pushes), "onset": args.onset,
-               "modes": list(modes), "cycles": args.cycles, "weights_file": weights,
-               "start": result["start"], "tuned": result["best"],
-               "objective_scale": result["objective_scale"],
-               "search": {"method": "CMA-ES (cma), log gains", "seed": args.seed,
-                          "evaluations": result["history"][-1]["evaluations"],
-                          "wall_time": result["wall_time"], "history": result["history"]}}
-    comments = [f"Gains tuned for push survival by `biogait robustify` from "
-                f"{args.params or 'baseline'}:",
-                f"CMA-ES over simulated pushes {', '.join(f'{f:+g} N' for f in pushes)} at "
-                f"{args.onset:g} s ({' and '.join(modes)} torques, {args.cycles:g} cycles, "
-                f"seed {args.seed}). BDCs, tilt set point, reference and start state are the "
-                "input file's."]
-    write_tuning(Path(args.out), tuned, metrics, comments)
+    output = _output(args, ResultFolder, params_path, Path(weights))
+    if output is None:
+        return 0
+    with output:
+        setup = TuningSetup(params, pushes, args.onset, modes, args.cycles, weights)
+        print(f"robust tuning of {params}: {len(pushes)} pushes of 0.2 s at {args.onset:g} s "
+              f"({', '.join(f'{f:+g} N' for f in pushes)}), {' and '.join(modes)} torques, "
+              f"{args.cycles:g} cycles, CMA-ES over {gain_count(len(model.actuated))} log gains, "
+              f"{args.evaluations} gain sets")
+        result = tune(setup, args.evaluations, args.workers, args.seed)
+        n_a = len(model.actuated)
+        g = result["best"]["gains"]
+        tuned = dataclasses.replace(controller, kp=np.array(g[:n_a]), kd=np.array(g[n_a:2 * n_a]),
+                                    kp_tilt=g[2 * n_a], kd_tilt=g[2 * n_a + 1])
+        metrics = {"controller_file": params, "pushes": list(pushes), "onset": args.onset,
+                   "modes": list(modes), "cycles": args.cycles, "weights_file": weights,
+                   "start": result["start"], "tuned": result["best"],
+                   "objective_scale": result["objective_scale"],
+                   "search": {"method": "CMA-ES (cma), log gains", "seed": args.seed,
+                              "evaluations": result["history"][-1]["evaluations"],
+                              "wall_time": result["wall_time"], "history": result["history"]}}
+        comments = [f"Gains tuned for push survival by `biogait robustify` from "
+                    f"{args.params or 'baseline'}:",
+                    f"CMA-ES over simulated pushes {', '.join(f'{f:+g} N' for f in pushes)} at "
+                    f"{args.onset:g} s ({' and '.join(modes)} torques, {args.cycles:g} cycles, "
+                    f"seed {args.seed}). BDCs, tilt set point, reference and start state are the "
+                    "input file's."]
+        metrics["provenance"] = provenance({"controller": params_path, "weights": weights}, model,
+                                           step=DEFAULT_STEPS[modes[0]], mode=",".join(modes),
+                                           argv=args.command_line)
+        write_tuning(output.path, tuned, metrics, comments)
     print(f"{'mode':<12}{'push':>8}{'start':>24}{'tuned':>24}")
     for mode in modes:
         before, after = result["start"]["modes"][mode], result["best"]["modes"][mode]
@@ -502,7 +627,8 @@ SHIPPED_CONTROLLERS = "baseline, optimized, robust, refit"  # controller/paramet
 def parse_balance_gains(text: str | None) -> tuple[float, float] | None:
     """--balance-gains KP,KD: two gains in the paper's bounds, Λd_u within the held-torque
     bound."""
-    from .optimize.problem import CONTROL_PERIOD, GAIN_BOUNDS, HELD_DAMPING_LIMIT
+    from .controller.parameters import GAIN_BOUNDS
+    from .optimize.problem import CONTROL_PERIOD, HELD_DAMPING_LIMIT
 
     if text is None:
         return None
@@ -537,18 +663,6 @@ def parse_tilt_band(text: str | None) -> tuple[float, float]:
     return float(np.deg2rad(lo)), float(np.deg2rad(hi))
 
 
-def parse_push_forces(text: str) -> tuple[float, ...]:
-    """--push-forces F,F,.. in N: the stages of --robust, each positive."""
-    try:
-        forces = tuple(float(v) for v in text.split(","))
-    except ValueError:
-        raise UsageError(f"--push-forces = {text!r}: comma-separated forces in N") from None
-    if not all(force > 0 for force in forces):
-        raise UsageError(f"--push-forces = {text!r}: each force must be positive (N; the "
-                         "direction is --push-directions)")
-    return forces
-
-
 def ipopt_options(settings: list[str]) -> dict:
     """{"ipopt.NAME": value} from NAME=VALUE strings, numbers as numbers."""
     options = {}
@@ -562,6 +676,9 @@ def ipopt_options(settings: list[str]) -> dict:
                 break
             except ValueError:
                 continue
+        if isinstance(options[f"ipopt.{name}"], float) and \
+                not math.isfinite(options[f"ipopt.{name}"]):
+            raise UsageError(f"--ipopt {setting!r}: {value} is not a finite number")
     return options
 
 
@@ -585,32 +702,28 @@ def cmd_optimize(args) -> int:
     from .optimize.stabilize import stabilize
     from .optimize.weights import DEFAULT_WEIGHTS, load_weights
 
-    if args.mesh < 4:
-        raise UsageError(f"--mesh = {args.mesh}: at least 4 intervals")
-    if args.max_iter < 1:
-        raise UsageError(f"--max-iter = {args.max_iter}: must be positive")
-    if args.guess_cycle is not None and args.guess_cycle < 0:
-        raise UsageError(f"--guess-cycle = {args.guess_cycle}: must be 0 or more")
-    if not 0 < args.stable_target:
-        raise UsageError(f"--stable-target = {args.stable_target}: must be positive")
-    if args.trust_radius is not None and not args.trust_radius > 0:
-        raise UsageError(f"--trust-radius = {args.trust_radius}: must be positive")
+    from .provenance import provenance
+
     modes = tuple(mode.strip() for mode in args.stable_modes.split(","))
     if not modes or any(mode not in ("continuous", "held") for mode in modes):
         raise UsageError(f"--stable-modes = {args.stable_modes!r}: a comma-separated list of "
                          "continuous, held")
     balance_gains = parse_balance_gains(args.balance_gains)
-    push_forces = parse_push_forces(args.push_forces)
+    push_forces = args.push_forces
     tilt_band = parse_tilt_band(args.tilt_band)
     options = ipopt_options(args.ipopt)
     complaint = check_options(options)
     if complaint:
         raise UsageError(f"--ipopt {' '.join(args.ipopt)}: {complaint}")
     model = load()
-    weights = load_weights(args.weights or DEFAULT_WEIGHTS)
-    start_params = load_controller(controller_path(args.params), tuple(model.actuated))
+    weights_path = Path(args.weights) if args.weights else DEFAULT_WEIGHTS
+    weights = load_weights(weights_path)
+    params_path = controller_path(args.params)
+    gains_path = controller_path(args.gains) if args.gains else None
+    start_params = load_controller(params_path, tuple(model.actuated))
+    start_params.start_state(model.coordinates)
     if args.gains:
-        start_params = with_gains(start_params, load_controller(controller_path(args.gains),
+        start_params = with_gains(start_params, load_controller(gains_path,
                                                                 tuple(model.actuated)))
     data = load_fourier_csv()
     consistent = load_fourier_csv(CONSISTENT_REFERENCE)
@@ -624,168 +737,177 @@ def cmd_optimize(args) -> int:
     if broken:
         raise UsageError(f"--hold-gains: {start_params.source}: gains outside the held-torque "
                          f"bound the NLP keeps: {'; '.join(broken)}")
-    start = time.perf_counter()
-    problem = GaitProblem(model, data, mesh=args.mesh, weights=weights, tilt_band=tilt_band,
-                          held_gains=c[:2 * n_a + 2] if args.hold_gains else None)
-    build = time.perf_counter() - start
-    print(f"NLP: {problem.layout.size} variables, {problem.nlp['g'].shape[0]} constraints, "
-          f"mesh {args.mesh} x Radau {problem.degree}; built in {build:.1f} s")
-    # the guess's cycle: of a walk from the controller file's own start, if it has one
-    # (by default its first cycle, the file's own), else from the consistent reference's
-    # state (by default cycle GUESS_CYCLE: the baseline needs that to settle)
-    x_start = start_params.start_state(model.coordinates)
-    if x_start is None:
-        x_start = reference_state(model, consistent)
-        cycle = GUESS_CYCLE if args.guess_cycle is None else args.guess_cycle
-    else:
-        cycle = args.guess_cycle or 0
-    try:
-        states = simulated_cycle(problem, start_params.vector(), reference, x_start, cycle)
-    except ValueError as err:
-        raise UsageError(f"--params {args.params or 'baseline'}: {err}") from None
-    if args.guess == "uniform":
-        free = problem.free_bdc()
-        c[2 * n_a + 3:] = (free / free.sum(axis=0)).T.ravel()
-    if args.trust_radius is not None:  # kept by the push stages; the cut steps have their own
-        problem.confine(c, reference, args.trust_radius)
-    guess = problem.pack(states, c, reference)
-    options = {"ipopt.max_iter": args.max_iter, "ipopt.print_frequency_iter": args.print_every,
-               **options}
-    solution = solve(problem, guess, hessian=args.hessian, options=options,
-                     build_time=build, template=start_params)
-    nominal = {"status": solution.status, "iterations": solution.iterations,
-               "wall_time": solution.wall_time, "objective": solution.objective}
-    stages = []
-    if args.robust and solution.success:
-        print(f"nominal cycle: {solution.status}, J = {solution.objective:.5g}; adding push "
-              f"scenarios ({args.push_directions}) of {', '.join(f'{f:g}' for f in push_forces)}"
-              " N in turn")
-        problem, solution, stages = solve_with_pushes(
-            problem, solution, forces=push_forces,
-            directions=PUSH_DIRECTIONS[args.push_directions],
-            hessian=args.hessian, options=options, template=start_params)
-    if balance_gains is not None and solution.success:
-        print(f"J = {solution.objective:.5g}; raising the tilt gains to {balance_gains[0]:g} "
-              f"1/s^2, {balance_gains[1]:g} 1/s, the tilt reference's oscillation keeping "
-              "the balance term")
-        problem, solution, balance = rebalance(problem, solution, *balance_gains,
-                                               hessian=args.hessian, options=options,
-                                               template=start_params, print_level=0)
-    else:
-        balance = []
-    steps = []
-    if args.stabilize and solution.success:
-        print(f"J = {solution.objective:.5g}; stabilizing the simulation's orbit in "
-              f"{', '.join(modes)} mode (largest |multiplier| to {args.stable_target:g})")
-        problem, solution, steps = stabilize(problem, solution, args.stable_target,
-                                             modes, hessian=args.hessian, options=options,
-                                             template=start_params, print_level=0)
-    if not solution.success:
-        print(f"biogait: optimize failed: Ipopt {solution.status} after "
-              f"{solution.iterations} iterations; {args.out} left untouched", file=sys.stderr)
-        return 1
-    joints = model.actuated
-    fine = np.linspace(0, data.period, 1121)[:-1]
-    moved = np.rad2deg(solution.controller.reference.select(joints).sample(fine)
-                       - data.select(joints).sample(fine))
-    collocated = np.rad2deg(solution.states[model.actuated_index]
-                            - data.select(joints).sample(solution.times))
-    metrics = {
-        "status": solution.status, "iterations": solution.iterations,
-        "wall_time": solution.wall_time, "build_time": solution.build_time,
-        "objective": solution.objective, "tracking_deg2": solution.tracking,
-        "energy_W": solution.energy, "constraint_violation": solution.constraint_violation,
-        "weights": vars(weights), "mesh": args.mesh, "degree": problem.degree,
-        "tilt_band_deg": np.rad2deg(problem.tilt_band).round(6).tolist(),
-        "hessian": args.hessian, "guess": args.guess, "hold_gains": args.hold_gains,
-        "guess_cycle": cycle, "trust_radius": args.trust_radius,
-        "scenarios": [vars(s) for s in problem.scenarios], "nominal_solve": nominal,
-        "push_stages": stages, "balance_stages": balance,
-        "stabilize_steps": [asdict(step) for step in steps],
-        "total_iterations": sum(part["iterations"] for part in [nominal, *stages, *balance])
-        + sum(step.iterations for step in steps),
-        "total_ipopt_time": sum(part["wall_time"] for part in [nominal, *stages, *balance])
-        + sum(step.wall_time for step in steps),
-        "mean_speed": float(solution.states[model.coordinates.index("pelvis_tx"), -1]
-                            / data.period),
-        "collocated_rmse_deg": dict(zip(joints, np.sqrt(np.mean(collocated ** 2, axis=1))
-                                        .round(4).tolist())),
-        "reference_from_data_rmse_deg": dict(zip(joints, np.sqrt(np.mean(moved ** 2, axis=1))
-                                                 .round(4).tolist())),
-        "model": model.name, "model_file_sha256": model.manifest["model_file_sha256"],
-    }
-    # the simulation's own periodic orbit next to the collocated cycle: the collocation's
-    # discretization error (largest at the impacts) leaves its start a little off it. The
-    # orbit Newton finds may be another one; then the file starts on the collocated cycle.
-
-    from .controller.stability import periodic_orbit
-
-    c_opt, ref_opt = solution.controller.vector(), solution.controller.reference
-    x_collocated = x_start = solution.states[:, 0]
-    on_orbit = False
-    orbit = periodic_orbit(model, x_collocated, c_opt, ref_opt)
-    start_on = "the collocated cycle's start (no periodic orbit of the simulation next to it)"
-    if orbit is not None:
-        x_star, newton_iterations = orbit.states[0], orbit.iterations
-        multipliers = np.abs(orbit.multipliers)
-        metrics["simulated_orbit"] = {
-            "cycles": orbit.cycles, "newton_iterations": newton_iterations,
-            "residual": orbit.residual,
-            "distance_from_collocated_start": float(np.abs(x_star - x_collocated).max()),
-            "largest_floquet_multiplier": float(multipliers[0])}
-        print(f"the simulation's periodic orbit: {newton_iterations} Newton iterations, "
-              f"{np.abs(x_star - x_collocated).max():.3g} from the collocated start; "
-              f"largest Floquet multiplier {multipliers[0]:.3g}")
-        difference = simulated_difference(problem, solution, x_star)
-        metrics["simulation_vs_collocation_deg"] = difference
-        if "fell_at" in difference:
-            print(f"from the orbit's start the simulation falls at {difference['fell_at']:.3f} s")
+    output = _output(args, ResultFolder, params_path, gains_path, weights_path)
+    if output is None:
+        return 0
+    with output:
+        start = time.perf_counter()
+        problem = GaitProblem(model, data, mesh=args.mesh, weights=weights, tilt_band=tilt_band,
+                              held_gains=c[:2 * n_a + 2] if args.hold_gains else None)
+        build = time.perf_counter() - start
+        print(f"NLP: {problem.layout.size} variables, {problem.nlp['g'].shape[0]} constraints, "
+              f"mesh {args.mesh} x Radau {problem.degree}; built in {build:.1f} s")
+        # the guess's cycle: of a walk from the controller file's own start, if it has one
+        # (by default its first cycle, the file's own), else from the consistent reference's
+        # state (by default cycle GUESS_CYCLE: the baseline needs that to settle)
+        x_start = start_params.start_state(model.coordinates)
+        if x_start is None:
+            x_start = reference_state(model, consistent)
+            cycle = GUESS_CYCLE if args.guess_cycle is None else args.guess_cycle
         else:
-            worst = max(difference, key=difference.get)
-            print(f"simulated from there, the cycle differs from the collocated one by up to "
-                  f"{difference[worst]:.2f} deg ({worst})")
-        if "fell_at" not in difference and max(difference.values()) <= ORBIT_MATCH:
-            x_start, on_orbit = x_star, True
-            start_on = ("the simulation's periodic orbit next to the collocated cycle (Newton "
-                        "on the continuous-mode one-cycle map; metrics.json says how far)")
+            cycle = args.guess_cycle or 0
+        try:
+            states = simulated_cycle(problem, start_params.vector(), reference, x_start, cycle)
+        except ValueError as err:
+            raise UsageError(f"--params {args.params or 'baseline'}: {err}") from None
+        if args.guess == "uniform":
+            free = problem.free_bdc()
+            c[2 * n_a + 3:] = (free / free.sum(axis=0)).T.ravel()
+        if args.trust_radius is not None:  # kept by the push stages; the cut steps have their own
+            problem.confine(c, reference, args.trust_radius)
+        guess = problem.pack(states, c, reference)
+        options = {"ipopt.max_iter": args.max_iter, "ipopt.print_frequency_iter": args.print_every,
+                   **options}
+        solution = solve(problem, guess, hessian=args.hessian, options=options,
+                         build_time=build, template=start_params)
+        nominal = {"status": solution.status, "iterations": solution.iterations,
+                   "wall_time": solution.wall_time, "objective": solution.objective}
+        stages = []
+        if args.robust and solution.success:
+            print(f"nominal cycle: {solution.status}, J = {solution.objective:.5g}; adding push "
+                  f"scenarios ({args.push_directions}) of {', '.join(f'{f:g}' for f in push_forces)}"
+                  " N in turn")
+            problem, solution, stages = solve_with_pushes(
+                problem, solution, forces=push_forces,
+                directions=PUSH_DIRECTIONS[args.push_directions],
+                hessian=args.hessian, options=options, template=start_params)
+        if balance_gains is not None and solution.success:
+            print(f"J = {solution.objective:.5g}; raising the tilt gains to {balance_gains[0]:g} "
+                  f"1/s^2, {balance_gains[1]:g} 1/s, the tilt reference's oscillation keeping "
+                  "the balance term")
+            problem, solution, balance = rebalance(problem, solution, *balance_gains,
+                                                   hessian=args.hessian, options=options,
+                                                   template=start_params, print_level=0)
         else:
-            start_on = (f"the collocated cycle's start: the simulation's periodic orbit Newton "
-                        f"found is another cycle (more than {ORBIT_MATCH:g} deg from it)")
-    n = model.n_coordinates
-    solution.controller = replace(solution.controller, initial_state={
-        "q": dict(zip(model.coordinates, x_start[:n].tolist())),
-        "qd": dict(zip(model.coordinates, x_start[n:].tolist()))})
-    metrics["initial_state"] = "orbit" if on_orbit else "collocated"
-    check = refined_cycle(problem, solution)
-    metrics["mesh_check"] = check
-    worst = max(check["largest_difference_deg"], key=check["largest_difference_deg"].get)
-    print(f"mesh check, the controller held on {check['mesh']} intervals: {check['status']}, "
-          f"J = {check['objective']:.5g} ({check['objective_change']:+.1%}); the cycles "
-          f"differ by up to {check['largest_difference_deg'][worst]:.2f} deg ({worst})")
-    comments = [
-        f"Controller co-optimized by `biogait optimize` (Ipopt {solution.status}, "
-        f"{solution.iterations} iterations): mesh {args.mesh} x Radau {problem.degree}, "
-        f"weights tracking {weights.tracking:g}/deg^2, energy {weights.energy:g}/W;",
-        f"started from {args.params or 'baseline'}"  # as given: no installation's path
-        + (f" with the gains of {args.gains}" if args.gains else "")
-        + f" ({args.guess} guess, cycle {cycle} of its walk"
-        + (f", within trust radius {args.trust_radius:g} of it" if args.trust_radius else "")
-        + f"). J = {solution.objective:.6g} "
-        f"(J_TE {solution.tracking:.4g} deg^2, J_ME {solution.energy:.4g} W).",
-        "Gains as in baseline.toml; [reference] is the optimized reference the controller "
-        f"tracks; [initial_state] is {start_on}.",
-    ]
-    if steps:
-        kept = [step for step in steps if step.kept]
-        final = kept[-1].after if kept else steps[0].before
-        first = steps[0].before
-        metrics["stabilized_multipliers"] = final
-        comments.append(f"Stabilized in {len(steps)} cut steps ({len(kept)} kept): largest "
-                        "Floquet multiplier " + ", ".join(
-                            f"{mode} {first[mode]:.3g} -> {final[mode]:.3g}" if mode in first
-                            else f"{mode} (no orbit at first) -> {final[mode]:.3g}"
-                            for mode in final) + ".")
-    write_optimization(Path(args.out), problem, solution, metrics, comments)
+            balance = []
+        steps = []
+        if args.stabilize and solution.success:
+            print(f"J = {solution.objective:.5g}; stabilizing the simulation's orbit in "
+                  f"{', '.join(modes)} mode (largest |multiplier| to {args.stable_target:g})")
+            problem, solution, steps = stabilize(problem, solution, args.stable_target,
+                                                 modes, hessian=args.hessian, options=options,
+                                                 template=start_params, print_level=0)
+        if not solution.success:
+            output.discard()
+            print(f"biogait: optimize failed: Ipopt {solution.status} after "
+                  f"{solution.iterations} iterations; {args.out} left untouched", file=sys.stderr)
+            return 1
+        joints = model.actuated
+        fine = np.linspace(0, data.period, 1121)[:-1]
+        moved = np.rad2deg(solution.controller.reference.select(joints).sample(fine)
+                           - data.select(joints).sample(fine))
+        collocated = np.rad2deg(solution.states[model.actuated_index]
+                                - data.select(joints).sample(solution.times))
+        metrics = {
+            "status": solution.status, "iterations": solution.iterations,
+            "wall_time": solution.wall_time, "build_time": solution.build_time,
+            "objective": solution.objective, "tracking_deg2": solution.tracking,
+            "energy_W": solution.energy, "constraint_violation": solution.constraint_violation,
+            "weights": vars(weights), "mesh": args.mesh, "degree": problem.degree,
+            "tilt_band_deg": np.rad2deg(problem.tilt_band).round(6).tolist(),
+            "hessian": args.hessian, "guess": args.guess, "hold_gains": args.hold_gains,
+            "guess_cycle": cycle, "trust_radius": args.trust_radius,
+            "scenarios": [vars(s) for s in problem.scenarios], "nominal_solve": nominal,
+            "push_stages": stages, "balance_stages": balance,
+            "stabilize_steps": [asdict(step) for step in steps],
+            "total_iterations": sum(part["iterations"] for part in [nominal, *stages, *balance])
+            + sum(step.iterations for step in steps),
+            "total_ipopt_time": sum(part["wall_time"] for part in [nominal, *stages, *balance])
+            + sum(step.wall_time for step in steps),
+            "mean_speed": float(solution.states[model.coordinates.index("pelvis_tx"), -1]
+                                / data.period),
+            "collocated_rmse_deg": dict(zip(joints, np.sqrt(np.mean(collocated ** 2, axis=1))
+                                            .round(4).tolist())),
+            "reference_from_data_rmse_deg": dict(zip(joints, np.sqrt(np.mean(moved ** 2, axis=1))
+                                                     .round(4).tolist())),
+            "model": model.name, "model_file_sha256": model.manifest["model_file_sha256"],
+        }
+        # the simulation's own periodic orbit next to the collocated cycle: the collocation's
+        # discretization error (largest at the impacts) leaves its start a little off it. The
+        # orbit Newton finds may be another one; then the file starts on the collocated cycle.
+
+        from .controller.stability import periodic_orbit
+
+        c_opt, ref_opt = solution.controller.vector(), solution.controller.reference
+        x_collocated = x_start = solution.states[:, 0]
+        on_orbit = False
+        orbit = periodic_orbit(model, x_collocated, c_opt, ref_opt)
+        start_on = "the collocated cycle's start (no periodic orbit of the simulation next to it)"
+        if orbit is not None:
+            x_star, newton_iterations = orbit.states[0], orbit.iterations
+            multipliers = np.abs(orbit.multipliers)
+            metrics["simulated_orbit"] = {
+                "cycles": orbit.cycles, "newton_iterations": newton_iterations,
+                "residual": orbit.residual,
+                "distance_from_collocated_start": float(np.abs(x_star - x_collocated).max()),
+                "largest_floquet_multiplier": float(multipliers[0])}
+            print(f"the simulation's periodic orbit: {newton_iterations} Newton iterations, "
+                  f"{np.abs(x_star - x_collocated).max():.3g} from the collocated start; "
+                  f"largest Floquet multiplier {multipliers[0]:.3g}")
+            difference = simulated_difference(problem, solution, x_star)
+            metrics["simulation_vs_collocation_deg"] = difference
+            if "fell_at" in difference:
+                print(f"from the orbit's start the simulation falls at {difference['fell_at']:.3f} s")
+            else:
+                worst = max(difference, key=difference.get)
+                print(f"simulated from there, the cycle differs from the collocated one by up to "
+                      f"{difference[worst]:.2f} deg ({worst})")
+            if "fell_at" not in difference and max(difference.values()) <= ORBIT_MATCH:
+                x_start, on_orbit = x_star, True
+                start_on = ("the simulation's periodic orbit next to the collocated cycle (Newton "
+                            "on the continuous-mode one-cycle map; metrics.json says how far)")
+            else:
+                start_on = (f"the collocated cycle's start: the simulation's periodic orbit Newton "
+                            f"found is another cycle (more than {ORBIT_MATCH:g} deg from it)")
+        n = model.n_coordinates
+        solution.controller = replace(solution.controller, initial_state={
+            "q": dict(zip(model.coordinates, x_start[:n].tolist())),
+            "qd": dict(zip(model.coordinates, x_start[n:].tolist()))})
+        metrics["initial_state"] = "orbit" if on_orbit else "collocated"
+        check = refined_cycle(problem, solution)
+        metrics["mesh_check"] = check
+        worst = max(check["largest_difference_deg"], key=check["largest_difference_deg"].get)
+        print(f"mesh check, the controller held on {check['mesh']} intervals: {check['status']}, "
+              f"J = {check['objective']:.5g} ({check['objective_change']:+.1%}); the cycles "
+              f"differ by up to {check['largest_difference_deg'][worst]:.2f} deg ({worst})")
+        comments = [
+            f"Controller co-optimized by `biogait optimize` (Ipopt {solution.status}, "
+            f"{solution.iterations} iterations): mesh {args.mesh} x Radau {problem.degree}, "
+            f"weights tracking {weights.tracking:g}/deg^2, energy {weights.energy:g}/W;",
+            f"started from {args.params or 'baseline'}"  # as given: no installation's path
+            + (f" with the gains of {args.gains}" if args.gains else "")
+            + f" ({args.guess} guess, cycle {cycle} of its walk"
+            + (f", within trust radius {args.trust_radius:g} of it" if args.trust_radius else "")
+            + f"). J = {solution.objective:.6g} "
+            f"(J_TE {solution.tracking:.4g} deg^2, J_ME {solution.energy:.4g} W).",
+            "Gains as in baseline.toml; [reference] is the optimized reference the controller "
+            f"tracks; [initial_state] is {start_on}.",
+        ]
+        if steps:
+            kept = [step for step in steps if step.kept]
+            final = kept[-1].after if kept else steps[0].before
+            first = steps[0].before
+            metrics["stabilized_multipliers"] = final
+            comments.append(f"Stabilized in {len(steps)} cut steps ({len(kept)} kept): largest "
+                            "Floquet multiplier " + ", ".join(
+                                f"{mode} {first[mode]:.3g} -> {final[mode]:.3g}" if mode in first
+                                else f"{mode} (no orbit at first) -> {final[mode]:.3g}"
+                                for mode in final) + ".")
+        metrics["provenance"] = provenance(
+            {"controller": params_path, "gains": gains_path, "weights": weights_path}, model,
+            step=data.period / args.mesh, mode="continuous (Radau collocation)",
+            argv=args.command_line)
+        write_optimization(output.path, problem, solution, metrics, comments)
     print(f"{solution.status}: J = {solution.objective:.5g} (J_TE {solution.tracking:.4g} "
           f"deg^2, J_ME {solution.energy:.4g} W) in {metrics['total_iterations']} Ipopt "
           f"iterations, {metrics['total_ipopt_time']:.1f} s; mean speed "
@@ -804,14 +926,6 @@ def cmd_demo(args) -> int:
     with the paper's 150 N push; print the comparison."""
     import json
 
-    if args.rounds < 0:
-        raise UsageError(f"--rounds = {args.rounds}: must be 0 or more")
-    for name, mesh in (("--mesh", args.mesh), ("--refit-mesh", args.refit_mesh)):
-        if mesh < 4:
-            raise UsageError(f"{name} = {mesh}: at least 4 intervals")
-    if not args.refit_radius >= 0:
-        raise UsageError(f"--refit-radius = {args.refit_radius}: must be 0 (no trust region) "
-                         "or positive")
     guesses = [guess.strip() for guess in args.guesses.split(",")]
     if not guesses or any(guess not in GUESSES for guess in guesses):
         raise UsageError(f"--guesses = {args.guesses!r}: a comma-separated list of "
@@ -822,7 +936,24 @@ def cmd_demo(args) -> int:
         from .model import load
 
         load_controller(controller_path(args.refit_gains), tuple(load().actuated))
-    out = Path(args.out)
+    output = _output(args, ResultFolder, controller_path(args.refit_gains) if seeded else None)
+    if output is None:
+        return 0
+    with output:
+        status = _demo(args, output.path, guesses, seeded)
+        if status != 0:
+            output.discard()
+            print(f"biogait: demo: a step failed; {args.out} left untouched", file=sys.stderr)
+    if status == 0:
+        print(f"all figures and metrics in {args.out}/")
+    return status
+
+
+def _demo(args, out: Path, guesses: list[str], seeded: bool) -> int:
+    """The demo's steps, each a `biogait` command writing into ``out``; 0 if all
+    succeeded."""
+    import json
+
     solves = {}
     for guess in guesses:
         folder = out / f"optimize-{guess}"
@@ -915,7 +1046,6 @@ def cmd_demo(args) -> int:
               if m["recovery_time"] is not None else "-")]
     for label, value in rows:
         print(f"{label:<22}" + "".join(f"{cell(name, value):>24}" for name in controllers))
-    print(f"all figures and metrics in {out}/")
     return 0
 
 
@@ -978,7 +1108,12 @@ def cmd_bench(args) -> int:
     if args.out:
         extra = ["--repeats", str(args.repeats), "--max-iter", str(args.max_iter),
                  "--evaluations", str(args.evaluations)]
-        report = write_report(Path(args.out), names, extra, keep_others=bool(args.only))
+        output = _output(args, ResultFolder)
+        if output is None:
+            return 0
+        with output:
+            report = write_report(output.path, names, extra,
+                                  previous=Path(args.out) if args.only else None)
         print(f"report in {args.out}/ (bench.md, bench.json)")
         if args.readme:
             _update_readme(Path(args.readme), report)
@@ -989,18 +1124,35 @@ def cmd_bench(args) -> int:
             "optimize": lambda: run_optimize_benchmark(max_iter=args.max_iter,
                                                        evaluations=args.evaluations),
             "sweep": lambda: run_sweep_benchmark(repeats=max(3, args.repeats // 2))}
+    output = _output(args, ResultFile, target=args.json, option="--json") if args.json \
+        else None
+    if args.json and output is None:
+        return 0
+    if args.dry_run:
+        print("dry run: the options are valid")
+        return 0
     figures = {}
     for name in names:
         figures[name] = runs[name]()
         print()
-    if args.json:
-        Path(args.json).write_text(json.dumps(figures[names[0]] if len(names) == 1 else figures,
-                                              indent=2, default=float) + "\n")
+    if output is not None:
+        from . import __version__
+        from .provenance import strict
+
+        with output:  # the signature, so that a later run may replace the file
+            result = {"written_by": f"{SIGNATURE} {__version__}",
+                      **(figures[names[0]] if len(names) == 1 else figures)}
+            output.path.write_text(json.dumps(strict(result), indent=2) + "\n")
     return 0
 
 
+def _dry_run_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--dry-run", action="store_true", help="check the options, the input "
+                   "files and the output, then stop: nothing is computed or written")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = Parser(
         prog="biogait", description="Model-based simulation and optimization of human walking.")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
@@ -1013,6 +1165,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", metavar="DIR", help=f"generated root (default: {GENERATED_ROOT})")
     p.add_argument("--check", action="store_true", help="write nothing; exit 1 if generated/ "
                    "differs from what the generator produces now")
+    _dry_run_option(p)
     p.set_defaults(run=cmd_regenerate)
 
     p = sub.add_parser("build", help="compile a generated model to a shared library",
@@ -1020,6 +1173,7 @@ def build_parser() -> argparse.ArgumentParser:
                        "compiler into the cache (~/.cache/biogait or $BIOGAIT_CACHE) and print "
                        "the library's path.")
     p.add_argument("model_name", nargs="?", default=DEFAULT_MODEL, metavar="MODEL")
+    _dry_run_option(p)
     p.set_defaults(run=cmd_build)
 
     p = sub.add_parser("example", help="build and run the example C program that links a model",
@@ -1027,8 +1181,9 @@ def build_parser() -> argparse.ArgumentParser:
                        "generated C model and run it: prints M(q) and the forward-dynamics "
                        "accelerations at a state (default: all zeros).")
     p.add_argument("model_name", nargs="?", default=DEFAULT_MODEL, metavar="MODEL")
-    p.add_argument("--state", nargs="+", type=float, metavar="X",
+    p.add_argument("--state", nargs="+", type=number(), metavar="X",
                    help="q then qd (2n numbers, SI units)")
+    _dry_run_option(p)
     p.set_defaults(run=cmd_example)
 
     p = sub.add_parser("simulate", help="simulate the gait controller in closed loop",
@@ -1036,7 +1191,8 @@ def build_parser() -> argparse.ArgumentParser:
                        "controller on the generated model with smooth foot contact, from a "
                        "state derived from the geometry; stops on a fall (pelvis tilt outside "
                        "[-12, +10] deg, pelvis below 0.5 m, or a non-finite state).")
-    p.add_argument("--cycles", type=float, default=6, help="gait cycles of 1.12 s (default 6)")
+    p.add_argument("--cycles", type=CYCLES, default=6, help="gait cycles of 1.12 s, 0.1 to "
+                   f"{MAX_CYCLES} (default 6)")
     p.add_argument("--params", metavar="FILE|NAME", help="controller file, or a shipped one: "
                    f"{SHIPPED_CONTROLLERS} (default: baseline, the reference "
                    "implementation's numbers)")
@@ -1051,17 +1207,21 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plant", choices=["biogait", "opensim"], default="biogait",
                    help="forward dynamics: our compiled model (default) or OpenSim's, the "
                    "controller compiled and called from an OpenSim worker (held torques)")
-    p.add_argument("--push", type=float, default=0.0, metavar="N",
-                   help="horizontal push on the trunk point, N (+ forward)")
-    p.add_argument("--push-start", type=float, default=1.5, metavar="S")
-    p.add_argument("--push-duration", type=float, default=0.2, metavar="S")
-    p.add_argument("--speed", type=float, default=1.44877063, metavar="M/S",
+    p.add_argument("--push", type=number(-MAX_FORCE, MAX_FORCE), default=0.0, metavar="N",
+                   help=f"horizontal push on the trunk point, N (+ forward; |N| <= "
+                   f"{MAX_FORCE:g}; default 0, none)")
+    p.add_argument("--push-start", type=number(0), default=1.5, metavar="S",
+                   help="push start, s; the push must end inside the run (default 1.5)")
+    p.add_argument("--push-duration", type=number(0, 10, open_low=True), default=0.2,
+                   metavar="S", help="push duration, s (default 0.2)")
+    p.add_argument("--speed", type=number(0, 5), default=1.44877063, metavar="M/S",
                    help="initial forward speed for a joints-only reference such as 'raw' "
                    "(default: the reference implementation's)")
-    p.add_argument("--sinkage", type=float, default=0.015, metavar="M",
+    p.add_argument("--sinkage", type=number(0, 0.05), default=0.015, metavar="M",
                    help="initial depth of the lowest contact sphere in the ground, for a "
                    "joints-only reference")
     p.add_argument("--out", metavar="DIR", default="results/simulate")
+    _dry_run_option(p)
     p.set_defaults(run=cmd_simulate)
 
     p = sub.add_parser("fit-reference", help="fit a reference gait consistent with the model",
@@ -1071,16 +1231,18 @@ def build_parser() -> argparse.ArgumentParser:
                        "foot clears the ground and the pelvis tilt is at the set point. The "
                        "shipped controller/data/reference_gait_consistent.csv is this "
                        "command's output with the defaults.")
-    p.add_argument("--sinkage", type=float, default=0.015, metavar="M",
+    p.add_argument("--sinkage", type=number(0, 0.05, open_low=True), default=0.015, metavar="M",
                    help="depth of the loaded spheres in the ground (default 0.015 m, what the "
                    "contact law sinks a stance foot)")
-    p.add_argument("--clearance", type=float, default=0.01, metavar="M",
+    p.add_argument("--clearance", type=number(0, 0.2, open_low=True), default=0.01, metavar="M",
                    help="least swing-foot clearance (default 0.01 m)")
-    p.add_argument("--tilt", type=float, default=-6.0, metavar="DEG",
+    p.add_argument("--tilt", type=number(-30, 30), default=-6.0, metavar="DEG",
                    help="pelvis tilt, the controller's set point (default -6 deg, the baseline)")
-    p.add_argument("--samples", type=int, default=224, help="samples over the cycle (default "
+    p.add_argument("--samples", type=number(16, 10000, integer=True), default=224,
+                   help="samples over the cycle, 16 to 10000 (default "
                    "224, every 5 ms)")
     p.add_argument("--out", metavar="FILE", default="results/reference_gait_consistent.csv")
+    _dry_run_option(p)
     p.set_defaults(run=cmd_fit_reference)
 
     p = sub.add_parser("robustify", help="tune the gains for push survival (CMA-ES over "
@@ -1092,19 +1254,24 @@ def build_parser() -> argparse.ArgumentParser:
                        "bound. BDCs, tilt set point, reference and start state stay the file's.")
     p.add_argument("--params", metavar="FILE|NAME", help="controller file, or a shipped one: "
                    f"{SHIPPED_CONTROLLERS} (default: baseline)")
-    p.add_argument("--pushes", metavar="N,N,..",
+    p.add_argument("--pushes", type=number_list(-MAX_FORCE, MAX_FORCE), metavar="N,N,..",
                    help="push forces, + forward (default: 30, 50 and 100 to 300 N in 50 N "
                    "steps forward, 30, 50, 100 and 150 N backward)")
-    p.add_argument("--onset", type=float, default=1.5, help="push start (s; the paper's 1.5)")
+    p.add_argument("--onset", type=number(0), default=1.5, help="push start (s; the paper's "
+                   "1.5); the pushes must end inside the run")
     p.add_argument("--mode", choices=["both", "held", "continuous"], default="both",
                    help="controller modes every gain set is simulated in (default both; "
                    "their costs add)")
-    p.add_argument("--cycles", type=float, default=6)
+    p.add_argument("--cycles", type=CYCLES, default=6, help=f"gait cycles per simulation, "
+                   f"0.1 to {MAX_CYCLES} (default 6)")
     p.add_argument("--weights", metavar="FILE", help="objective weights (default: shipped)")
-    p.add_argument("--evaluations", type=int, default=600, help="gain sets to simulate")
-    p.add_argument("--workers", type=int, help="processes (default: all cores)")
-    p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--evaluations", type=EVALUATIONS, default=600, help="gain sets to "
+                   "simulate (default 600)")
+    p.add_argument("--workers", type=WORKERS, help="processes (default: all cores)")
+    p.add_argument("--seed", type=number(0, 2 ** 32 - 1, integer=True), default=1,
+                   help="CMA-ES's random seed (default 1)")
     p.add_argument("--out", metavar="DIR", default="results/robustify")
+    _dry_run_option(p)
     p.set_defaults(run=cmd_robustify)
 
     p = sub.add_parser("optimize", help="co-optimize gains, BDCs and reference (Ipopt)",
@@ -1113,8 +1280,8 @@ def build_parser() -> argparse.ArgumentParser:
                        "balance coefficients and reference; objective: tracking of the human "
                        "data plus mechanical energy (optimize/problem.py). Ipopt's progress is "
                        "printed; a failed solve exits 1 and leaves --out untouched.")
-    p.add_argument("--mesh", type=int, default=50, help="collocation intervals over the "
-                   "1.12 s cycle (default 50, Radau degree 3: 22 ms intervals)")
+    p.add_argument("--mesh", type=MESH, default=50, help="collocation intervals over the "
+                   "1.12 s cycle, 4 to 1000 (default 50, Radau degree 3: 22 ms intervals)")
     p.add_argument("--weights", metavar="FILE", help="objective weights (default: "
                    "optimize/data/weights.toml)")
     p.add_argument("--params", metavar="FILE|NAME", help="controller to start from, a file or "
@@ -1125,7 +1292,7 @@ def build_parser() -> argparse.ArgumentParser:
                    "robust: the --params gait refit to the shipped push-tuned gains)")
     p.add_argument("--guess", choices=GUESSES, default="default", help="initial guess of the "
                    "controller: as given, gains halved, or BDCs uniform")
-    p.add_argument("--guess-cycle", type=int, metavar="K", help="the guess's states: cycle K "
+    p.add_argument("--guess-cycle", type=number(0, 100, integer=True), metavar="K", help="the guess's states: cycle K "
                    "of a continuous-mode walk of the --params controller from its "
                    "[initial_state] (default 0), or from the consistent reference's state if "
                    f"it has none (default {GUESS_CYCLE}). A later cycle for a controller "
@@ -1138,7 +1305,8 @@ def build_parser() -> argparse.ArgumentParser:
                    "scenarios of +-F N at 1.5 s for 0.2 s, back near the cycle 2 cycles later, "
                    "sharing its controller and reference; F grows over --push-forces, "
                    "each stage warm-started from the last (optimize/push_continuation.py)")
-    p.add_argument("--push-forces", default=ROBUST_RAMP, metavar="F,F,..",
+    p.add_argument("--push-forces", type=number_list(0, MAX_FORCE, open_low=True),
+                   default=ROBUST_RAMP, metavar="F,F,..",
                    help=f"the stages of --robust, N (default {ROBUST_RAMP})")
     p.add_argument("--push-directions", choices=tuple(PUSH_DIRECTIONS), default="both",
                    help="the push scenarios of --robust: forward (+F, the paper's push), "
@@ -1151,7 +1319,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--hold-gains", action="store_true", help="hold the 12 joint gains and the "
                    "2 tilt gains at the guess's (--params, e.g. from `biogait robustify`) and "
                    "optimize the BDCs, tilt set point and reference for them")
-    p.add_argument("--trust-radius", type=float, metavar="R", help="keep the controller and "
+    p.add_argument("--trust-radius", type=number(0, 1000, open_low=True), metavar="R", help="keep the controller and "
                    "reference of the nominal solve and of --robust's push stages within R "
                    "times the box of GaitProblem.confine around the guess's (default: no "
                    "box). With --hold-gains, a refit that stays near the gait the gains were "
@@ -1164,20 +1332,24 @@ def build_parser() -> argparse.ArgumentParser:
                    "--stable-modes) down to --stable-target by linear constraints on the "
                    "controller and reference, one re-solve per step (optimize/stabilize.py; "
                    "default on)")
-    p.add_argument("--stable-target", type=float, default=STABLE_TARGET, metavar="LAMBDA",
+    p.add_argument("--stable-target", type=number(0, 10, open_low=True), default=STABLE_TARGET,
+                   metavar="LAMBDA",
                    help=f"largest |multiplier| --stabilize asks for (default {STABLE_TARGET}; "
                    "below 1 is stable)")
     p.add_argument("--stable-modes", default=STABLE_MODES, metavar="MODES",
                    help="the controller modes whose orbits --stabilize cuts, comma-separated: "
                    "continuous (the NLP's dynamics) and/or held (1 kHz held torques; its "
                    f"sensitivities cost about 5x); default {STABLE_MODES}")
-    p.add_argument("--max-iter", type=int, default=3000)
+    p.add_argument("--max-iter", type=number(1, 1_000_000, integer=True), default=3000,
+                   help="Ipopt's iteration limit (default 3000)")
     p.add_argument("--ipopt", action="append", default=[], metavar="NAME=VALUE",
                    help="an Ipopt option, e.g. --ipopt mu_strategy=monotone (repeatable; "
                    "over the defaults of optimize/solve.py)")
-    p.add_argument("--print-every", type=int, default=10, metavar="N",
+    p.add_argument("--print-every", type=number(1, 1_000_000, integer=True), default=10,
+                   metavar="N",
                    help="print every Nth Ipopt iteration")
     p.add_argument("--out", metavar="DIR", default="results/optimize")
+    _dry_run_option(p)
     p.set_defaults(run=cmd_optimize)
 
     p = sub.add_parser("export-osim", help="write the model as an OpenSim model (.osim)",
@@ -1188,6 +1360,7 @@ def build_parser() -> argparse.ArgumentParser:
                        "Runs OpenSim in a worker process.")
     p.add_argument("--model", metavar="FILE", help="model file (default: the shipped one)")
     p.add_argument("--out", metavar="MODEL.osim", required=True)
+    _dry_run_option(p)
     p.set_defaults(run=cmd_export_osim)
 
     p = sub.add_parser("import-osim", help="turn a planar OpenSim model into a model file",
@@ -1197,6 +1370,7 @@ def build_parser() -> argparse.ArgumentParser:
                        "that cannot be represented fails with one line naming the joint.")
     p.add_argument("osim", metavar="MODEL.osim")
     p.add_argument("--out", metavar="MODEL.toml", required=True)
+    _dry_run_option(p)
     p.set_defaults(run=cmd_import_osim)
 
     p = sub.add_parser("animate", help="stick-figure animation of a simulation run (GIF)",
@@ -1205,8 +1379,11 @@ def build_parser() -> argparse.ArgumentParser:
                        "too where ffmpeg is installed.")
     p.add_argument("run_dir", metavar="RUN_DIR")
     p.add_argument("--out", metavar="FILE.gif", help="default: RUN_DIR/animation.gif")
-    p.add_argument("--fps", type=int, default=25)
-    p.add_argument("--speed", type=float, default=1.0, help="simulated seconds per second")
+    p.add_argument("--fps", type=number(1, 120, integer=True), default=25,
+                   help="frames per second, 1 to 120 (default 25)")
+    p.add_argument("--speed", type=number(0.01, 100), default=1.0,
+                   help="simulated seconds per second, 0.01 to 100 (default 1)")
+    _dry_run_option(p)
     p.set_defaults(run=cmd_animate)
 
     p = sub.add_parser("stability", help="Floquet multipliers and gait sensitivity norms of "
@@ -1218,9 +1395,11 @@ def build_parser() -> argparse.ArgumentParser:
                        "or the consistent reference's state.")
     p.add_argument("--params", metavar="FILE|NAME", help="controller file, or a shipped one: "
                    f"{SHIPPED_CONTROLLERS} (default: baseline)")
-    p.add_argument("--push-phases", default="0,0.14,0.28,0.42,0.56,0.7,0.84,0.98",
+    p.add_argument("--push-phases", type=number_list(0, empty=True),
+                   default="0,0.14,0.28,0.42,0.56,0.7,0.84,0.98",
                    metavar="S,S,..", help="also the gait sensitivity norm of a 0.2 s push "
                    "starting this many seconds into the cycle ('' for none)")
+    _dry_run_option(p)
     p.set_defaults(run=cmd_stability)
 
     p = sub.add_parser("robustness", help="push sweeps: what the controller survives",
@@ -1229,19 +1408,25 @@ def build_parser() -> argparse.ArgumentParser:
                        "largest survivable push by bisection to 5 N, in a process pool.")
     p.add_argument("--params", metavar="FILE|NAME", help="controller file, or a shipped one: "
                    f"{SHIPPED_CONTROLLERS} (default: baseline)")
-    p.add_argument("--amplitudes", default="0,30,60,90,120,150,200,250,300", metavar="N,N,..")
-    p.add_argument("--onsets", default="1.12,1.26,1.4,1.5,1.68,1.82,1.96,2.1", metavar="S,S,..")
-    p.add_argument("--directions", default="forward,backward")
+    p.add_argument("--amplitudes", type=number_list(0, MAX_FORCE),
+                   default="0,30,60,90,120,150,200,250,300", metavar="N,N,..",
+                   help="push forces, N, each 0 to %g (the direction is --directions)" % MAX_FORCE)
+    p.add_argument("--onsets", type=number_list(0), default="1.12,1.26,1.4,1.5,1.68,1.82,1.96,2.1",
+                   metavar="S,S,..", help="push starts, s; each push must end inside the run")
+    p.add_argument("--directions", default="forward,backward", help="forward, backward, "
+                   "forward,backward or both (default forward,backward)")
     p.add_argument("--mode", choices=["held", "continuous"], default="held")
-    p.add_argument("--cycles", type=float, default=6)
+    p.add_argument("--cycles", type=CYCLES, default=6, help=f"gait cycles per run, 0.1 to "
+                   f"{MAX_CYCLES} (default 6); the pushes must end inside the run")
     p.add_argument("--no-stability", dest="stability", action="store_false",
                    help="skip the Floquet multiplier and the gait sensitivity norm per onset "
                    "(continuous-mode linearisation on the periodic orbit, about 2 s per "
                    "onset) and their rank correlation with the survivable push")
-    p.add_argument("--workers", type=int, help="processes (default: all cores)")
+    p.add_argument("--workers", type=WORKERS, help="processes (default: all cores)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask distributed cluster "
                    "(e.g. tcp://host:8786) instead of local processes")
     p.add_argument("--out", metavar="DIR", default="results/robustness")
+    _dry_run_option(p)
     p.set_defaults(run=cmd_robustness)
 
     p = sub.add_parser("demo", help="optimize, tune for pushes and refit, then compare "
@@ -1257,17 +1442,17 @@ def build_parser() -> argparse.ArgumentParser:
                        "cycles with the paper's 150 N push (held torques and continuous), "
                        "writes every result into DIR and prints a summary table.")
     p.add_argument("--out", metavar="DIR", default="results/demo")
-    p.add_argument("--mesh", type=int, default=50, help="collocation intervals of the "
+    p.add_argument("--mesh", type=MESH, default=50, help="collocation intervals of the "
                    "optimization and of the first refit (default 50)")
-    p.add_argument("--refit-mesh", type=int, default=REFIT_MESH, help="collocation intervals "
+    p.add_argument("--refit-mesh", type=MESH, default=REFIT_MESH, help="collocation intervals "
                    "of the refits to the tuned gains, the results (default "
                    f"{REFIT_MESH}: on 50 a tuned gain set's refit was a cycle of the mesh "
                    "alone, README)")
-    p.add_argument("--refit-radius", type=float, default=REFIT_RADIUS, metavar="R",
+    p.add_argument("--refit-radius", type=number(0, 1000), default=REFIT_RADIUS, metavar="R",
                    help="trust radius of those refits around the tuned controller (`optimize "
                    f"--trust-radius`; default {REFIT_RADIUS:g}; 0: none, the refit moved the "
                    "gait off the one the gains were tuned on, README)")
-    p.add_argument("--evaluations", type=int, default=600, help="gain sets the robust tuning "
+    p.add_argument("--evaluations", type=EVALUATIONS, default=600, help="gain sets the robust tuning "
                    "simulates (default 600)")
     p.add_argument("--guesses", default="default", metavar="G,G,..", help="the guesses "
                    f"optimized, the lowest J kept: any of {', '.join(GUESSES)} (default: "
@@ -1277,10 +1462,11 @@ def build_parser() -> argparse.ArgumentParser:
                    "robust tuning starts: a controller file or a shipped one (default robust, "
                    "the shipped push-tuned gains; 'optimum': none, the tuning starts from the "
                    "optimum's own gains)")
-    p.add_argument("--rounds", type=int, default=DEMO_ROUNDS, help="robust tuning + refit "
+    p.add_argument("--rounds", type=number(0, 100, integer=True), default=DEMO_ROUNDS, help="robust tuning + refit "
                    f"rounds after the optimization (default {DEMO_ROUNDS}; 0: none)")
     p.add_argument("--robust", action="store_true", help="optimize with the push scenarios "
                    "(multi-scenario collocation)")
+    _dry_run_option(p)
     p.set_defaults(run=cmd_demo)
 
     p = sub.add_parser("bench", help="benchmark the model against Pinocchio and the "
@@ -1289,13 +1475,14 @@ def build_parser() -> argparse.ArgumentParser:
                        "CasADi from Python) beside Pinocchio's crba, nonLinearEffects and aba "
                        "on the same model; then wall time per simulated gait cycle of the "
                        "closed loop beside MuJoCo on the same model, all in the same run.")
-    p.add_argument("--repeats", type=int, default=7, help="timing repeats (median reported)")
+    p.add_argument("--repeats", type=number(1, 1000, integer=True), default=7, help="timing repeats (median reported)")
     p.add_argument("--only", choices=["model", "simulation", "scaling", "optimize", "sweep"],
                    help="run one benchmark: the model functions vs Pinocchio, the "
                    "closed-loop simulation vs MuJoCo, the generator on chains of 5-40 links "
                    "vs Pinocchio, the collocation solve vs CMA-ES over simulations, or the "
                    "push-sweep throughput on 1 and 2 workers (default: all)")
-    p.add_argument("--max-iter", type=int, default=3000, help="Ipopt's iteration limit in "
+    p.add_argument("--max-iter", type=number(1, 1_000_000, integer=True), default=3000,
+                   help="Ipopt's iteration limit in "
                    "the collocation benchmark (default 3000, the default solve's)")
     p.add_argument("--out", metavar="DIR", help="run each benchmark in a process of its own "
                    "and write one report, DIR/bench.md and DIR/bench.json, with the peak "
@@ -1307,8 +1494,9 @@ def build_parser() -> argparse.ArgumentParser:
                    "report")
     p.add_argument("--from-report", metavar="FILE", help="write no benchmark: render "
                    "FILE (a bench.json) into --readme")
-    p.add_argument("--evaluations", type=int, default=600, help="simulations of the CMA-ES "
+    p.add_argument("--evaluations", type=EVALUATIONS, default=600, help="simulations of the CMA-ES "
                    "benchmark (default 600)")
+    _dry_run_option(p)
     p.set_defaults(run=cmd_bench)
     return parser
 
@@ -1318,12 +1506,22 @@ def main(argv: list[str] | None = None) -> int:
     from .controller.parameters import ControllerFileError
     from .osim_import import OsimImportError
 
-    args = build_parser().parse_args(argv)
+    from .input_files import InputFileError
+
+    try:
+        args = build_parser().parse_args(argv)
+    except SystemExit as stop:  # --help (0), or a refused option (2; one line printed)
+        return stop.code
+    args.command_line = list(sys.argv[1:] if argv is None else argv)
     try:
         return args.run(args)
-    except (ModelFileError, ControllerFileError, OsimImportError, UsageError) as err:
+    except (ModelFileError, ControllerFileError, OsimImportError, InputFileError, UsageError,
+            OutputError, Inconsistent) as err:
         print(f"biogait: error: {err}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("biogait: interrupted; the output was left as it was", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

@@ -15,6 +15,9 @@ import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from .atomic import signature_line
+from .input_files import InputFileError, read_text
+
 CONTACT_FIELDS = ("stiffness", "dissipation", "static_friction", "dynamic_friction",
                   "viscous_friction", "transition_velocity", "constant_contact_force",
                   "hertz_smoothing", "hunt_crossley_smoothing")
@@ -47,8 +50,10 @@ def import_osim(path: Path | str) -> str:
     """The model file (TOML text) of the planar OpenSim model at ``path``."""
     path = Path(path)
     try:
-        root = ET.parse(path).getroot()
-    except (OSError, ET.ParseError) as err:
+        root = ET.fromstring(read_text(path))
+    except InputFileError as err:
+        raise OsimImportError(path, "file", err.problem) from None
+    except ET.ParseError as err:
         raise OsimImportError(path, "file", f"cannot be read as XML ({err})") from None
     model = root.find("Model")
     if model is None:
@@ -164,7 +169,7 @@ def _toml(name, gravity, base, bodies, contact, path) -> str:
         order.append(bodies[current])
         queue += [b.name for b in bodies.values() if b.parent == current]
     joints = [b.joint for b in order if b.parent is not None]
-    lines = [f"# Imported from {Path(path).name} by `biogait import-osim`.", "",
+    lines = [signature_line(), f"# Imported from {Path(path).name} by `biogait import-osim`.", "",
              "[model]", f'name = "{name}"', f"gravity = {gravity!r}",
              "coordinates = [" + ", ".join(f'"{c}"' for c in joints + [rotation, x, y]) + "]",
              "", "[base]", f'body = "{base_body}"', f'rotation = "{rotation}"', f'x = "{x}"',

@@ -6,15 +6,15 @@ on any machine. The one exception is the manifest's ``timing`` entry (how long t
 derivation took), a measurement rather than an output: comparisons ignore it, and an
 unchanged model is not rewritten, so regenerating twice leaves git clean.
 
-Writing is atomic: everything goes to a temporary folder beside the target, which then
-replaces the old folder by rename; a failure before that leaves the old files untouched.
+Writing is atomic and safe (biogait/atomic.py): everything goes to a scratch folder beside
+the target, which then replaces the old folder in one step; a failure before that leaves
+the old files untouched, and a folder the generator did not write is never replaced.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
-import shutil
 import tempfile
 import time
 from dataclasses import dataclass
@@ -23,7 +23,7 @@ from pathlib import Path
 import casadi as ca
 import sympy as sp
 
-from ..atomic import replace_directory
+from ..atomic import OutputError, ResultFolder, write_text_atomically
 from .casadi_functions import FUNCTION_NAMES, build_functions
 from .derive import derive
 from .model_file import Model, load_model
@@ -89,11 +89,19 @@ def _manifest(model: Model, model_bytes: bytes, sym, functions: dict[str, ca.Fun
     }
 
 
-def _write_outputs(model: Model, model_bytes: bytes, folder: Path) -> tuple[dict, dict]:
+def _write_outputs(model: Model, model_bytes: bytes, folder: Path,
+                   progress=None) -> tuple[dict, dict]:
+    """Derive, build and emit every file into ``folder``; ``progress(text)``, if given, is
+    told of each stage as it starts."""
+    say = progress or (lambda text: None)
     start = time.perf_counter()
+    say(f"deriving {model.name} ({len(model.bodies)} bodies, {len(model.coordinates)} "
+        "coordinates) with SymPy")
     sym = derive(model)
+    say(f"building the CasADi functions ({time.perf_counter() - start:.1f} s so far)")
     functions = build_functions(sym)
     derived = time.perf_counter()
+    say(f"writing the CasADi files and C code ({derived - start:.1f} s so far)")
     for name in FUNCTION_NAMES:
         functions[name].save(str(folder / f"{name}.casadi"))
     generator = ca.CodeGenerator(f"{model.name}.c", {"with_header": True})
@@ -119,9 +127,34 @@ def _comparable(folder: Path) -> dict[str, bytes]:
     return files
 
 
+class GeneratedFolder(ResultFolder):
+    """``generated_root/<model>/`` as a result folder (biogait/atomic.py): biogait's own if
+    its manifest.json is the generator's. It carries no marker file, so that its bytes are
+    the generator's alone."""
+
+    def written_by_biogait(self) -> bool:
+        try:
+            manifest = json.loads((self.target / "manifest.json").read_text())
+        except (OSError, ValueError):
+            return False
+        return isinstance(manifest, dict) and "generator_sha256" in manifest
+
+    def _mark(self) -> None:
+        pass
+
+
 def _package_init_current(generated_root: Path) -> bool:
     init = generated_root / "__init__.py"
     return init.exists() and init.read_text() == PACKAGE_INIT
+
+
+def check_package_init(generated_root: Path) -> None:
+    """generated_root/__init__.py is replaced only if the generator wrote it."""
+    init = generated_root / "__init__.py"
+    if init.is_symlink() or (init.exists() and (
+            not init.is_file() or "biogait regenerate" not in init.read_text(errors="replace"))):
+        raise OutputError(f"--out = {str(generated_root)!r}: its __init__.py is not the "
+                          "generator's; choose another generated root")
 
 
 def differences(model_path: Path, generated_root: Path) -> list[str]:
@@ -140,24 +173,22 @@ def differences(model_path: Path, generated_root: Path) -> list[str]:
     return problems
 
 
-def regenerate(model_path: Path, generated_root: Path) -> Report:
+def regenerate(model_path: Path, generated_root: Path, progress=None) -> Report:
     """Derive and emit the model into ``generated_root/<model>/`` atomically; leave the
-    folder untouched if its content would not change."""
+    folder untouched if its content would not change. ``progress(text)`` hears of each
+    stage. Refuses (OutputError) a target folder or __init__.py that the generator did not
+    write."""
     model = load_model(model_path)
     model_bytes = Path(model_path).read_bytes()
-    generated_root.mkdir(parents=True, exist_ok=True)
     target = generated_root / model.name
-    scratch = Path(tempfile.mkdtemp(prefix=f".{model.name}.new-", dir=generated_root))
-    scratch.chmod(0o755)
-    try:
-        manifest, functions = _write_outputs(model, model_bytes, scratch)
-        changed = not target.is_dir() or _comparable(target) != _comparable(scratch)
-        if changed:
-            replace_directory(scratch, target)
-    finally:
-        shutil.rmtree(scratch, ignore_errors=True)
+    check_package_init(generated_root)
+    with GeneratedFolder(target, "--out", inputs=[model_path]) as output:
+        manifest, functions = _write_outputs(model, model_bytes, output.path, progress)
+        changed = not target.is_dir() or _comparable(target) != _comparable(output.path)
+        if not changed:
+            output.discard()
     if not _package_init_current(generated_root):
-        (generated_root / "__init__.py").write_text(PACKAGE_INIT)
+        write_text_atomically(generated_root / "__init__.py", PACKAGE_INIT)
     timing = manifest[VOLATILE_KEY]
     return Report(model=model.name, target=target, changed=changed,
                   derive_seconds=timing["derive_seconds"], emit_seconds=timing["emit_seconds"],

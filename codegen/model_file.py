@@ -12,12 +12,15 @@ names the file, the field and the offending value.
 
 from __future__ import annotations
 
+import keyword
 import math
 import re
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
+
+from ..input_files import InputFileError, read_text
 
 _IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]{0,63}\Z")
 
@@ -27,6 +30,17 @@ _RESERVED = frozenset(
     "goto if inline int long register restrict return short signed sizeof static struct "
     "switch typedef union unsigned void volatile while".split()
 )
+
+
+# A model's name names its C symbols, CasADi functions and generated folder: CasADi's rule
+# for function names (a letter, then letters, digits and single underscores; not null, jac
+# or hess), and no C or Python keyword.
+_MODEL_NAME = re.compile(r"[A-Za-z](?:_?[A-Za-z0-9])*\Z")
+_RESERVED_MODEL_NAMES = frozenset({"null", "jac", "hess"} | set(keyword.kwlist))
+# The largest model the generator takes: SymPy's derivation grows with the tree's depth
+# (`biogait bench --only scaling` derives chains of up to 40 links).
+MAX_BODIES = 100
+MAX_POINTS = 200
 
 
 class ModelFileError(ValueError):
@@ -202,11 +216,9 @@ def load_model(path: str | Path) -> Model:
     """Read and validate a model file. Raises ModelFileError (one line) on any problem."""
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ModelFileError(path, "file", str(path), "no such file") from None
-    except (OSError, UnicodeDecodeError) as err:
-        raise ModelFileError(path, "file", str(path), f"cannot be read ({err})") from None
+        text = read_text(path)
+    except InputFileError as err:
+        raise ModelFileError(err.path, "file", None, err.problem) from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
@@ -226,6 +238,10 @@ def _parse(data: dict, path: Path) -> Model:
         r.fail("model.forward_dynamics", method,
                "must be one of " + ", ".join(f'"{m}"' for m in FORWARD_DYNAMICS_METHODS))
     name = r.name(header["name"], "model.name")
+    if not _MODEL_NAME.match(name) or name in _RESERVED_MODEL_NAMES:
+        r.fail("model.name", name, "must start with a letter and have no double or leading "
+               "underscore, and not be null, jac, hess or a Python keyword (it names the C "
+               "symbols, CasADi functions and the generated folder)")
     gravity = r.number(header["gravity"], "model.gravity", nonnegative=True)
     coordinates = header["coordinates"]
     if not isinstance(coordinates, list) or not coordinates:
@@ -237,6 +253,11 @@ def _parse(data: dict, path: Path) -> Model:
     r.keys(base_table, "base", {"body", "rotation", "x", "y"}, {"body", "rotation", "x", "y"})
     base = Base(**{k: r.name(base_table[k], f"base.{k}") for k in ("body", "rotation", "x", "y")})
 
+    if isinstance(data["bodies"], list) and len(data["bodies"]) > MAX_BODIES:
+        r.fail("bodies", f"{len(data['bodies'])} bodies", f"at most {MAX_BODIES} (the "
+               "generator's stated limit)")
+    if isinstance(data.get("points"), list) and len(data["points"]) > MAX_POINTS:
+        r.fail("points", f"{len(data['points'])} points", f"at most {MAX_POINTS}")
     bodies = _parse_bodies(r, data["bodies"], base)
     body_names = [b.name for b in bodies]
     if base.body not in body_names:

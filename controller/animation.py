@@ -22,6 +22,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.animation import FFMpegWriter, FuncAnimation, PillowWriter  # noqa: E402
 
+from ..atomic import SIGNATURE  # noqa: E402
 from ..model import GeneratedModel  # noqa: E402
 
 GRF_SCALE = 1 / 2000.0  # m per N
@@ -68,9 +69,22 @@ def ffmpeg_executable() -> str | None:
     return imageio_ffmpeg.get_ffmpeg_exe()
 
 
-def animate(model: GeneratedModel, run_dir: Path, out: Path, fps: int = 25,
-            speed: float = 1.0) -> list[Path]:
-    """Write ``out`` (a .gif) and, with ffmpeg, the same as .mp4; returns the files."""
+def sign_gif(path: Path) -> None:
+    """Put biogait's signature into the GIF at ``path`` as a comment extension block,
+    right after its global colour table (GIF89a)."""
+    data = Path(path).read_bytes()
+    packed = data[10]
+    table = 3 * 2 ** ((packed & 7) + 1) if packed & 0x80 else 0
+    at = 13 + table
+    text = SIGNATURE.encode()
+    Path(path).write_bytes(data[:at] + b"\x21\xfe" + bytes([len(text)]) + text + b"\x00"
+                           + data[at:])
+
+
+def animate(model: GeneratedModel, run_dir: Path, gif: Path, fps: int = 25,
+            speed: float = 1.0, mp4: Path | None = None) -> list[Path]:
+    """Write the run as a .gif at ``gif`` and, if ``mp4`` is given (ffmpeg is needed), as
+    an .mp4 there; both carry biogait's signature. Returns the files."""
     data = read_trajectory(Path(run_dir) / "trajectory.csv")
     t = data["time"]
     frame_times = np.arange(t[0], t[-1], speed / fps)
@@ -123,19 +137,12 @@ def animate(model: GeneratedModel, run_dir: Path, out: Path, fps: int = 25,
         ax.set_title(f"t = {t[i]:.2f} s")
 
     movie = FuncAnimation(fig, draw, frames=len(rows))
-    out = Path(out)
-    written = []
-    scratch = out.with_name(f".{out.stem}.tmp.gif")
-    movie.save(scratch, writer=PillowWriter(fps=fps))
-    scratch.replace(out)
-    written.append(out)
-    ffmpeg = ffmpeg_executable()
-    if ffmpeg:
-        mp4 = out.with_suffix(".mp4")
-        scratch = out.with_name(f".{out.stem}.tmp.mp4")
-        with plt.rc_context({"animation.ffmpeg_path": ffmpeg}):
-            movie.save(scratch, writer=FFMpegWriter(fps=fps))
-        scratch.replace(mp4)
-        written.append(mp4)
+    movie.save(gif, writer=PillowWriter(fps=fps))
+    sign_gif(gif)
+    written = [Path(gif)]
+    if mp4 is not None:
+        with plt.rc_context({"animation.ffmpeg_path": ffmpeg_executable()}):
+            movie.save(mp4, writer=FFMpegWriter(fps=fps, metadata={"comment": SIGNATURE}))
+        written.append(Path(mp4))
     plt.close(fig)
     return written

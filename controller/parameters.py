@@ -13,6 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..atomic import signature_line, write_text_atomically
+from ..input_files import InputFileError, read_text
 from .reference import DATA_DIR, TILT_OSCILLATION, FourierGait
 
 BASELINE = DATA_DIR / "baseline.toml"
@@ -25,6 +27,14 @@ SHIPPED = {"baseline": BASELINE, "optimized": DATA_DIR / "optimized.toml",
 PHASES = ("early_stance", "mid_stance", "terminal_stance", "swing")
 # Legs that must carry no BDC in a phase (in swing): the right leg's swing is "swing".
 SWING_LEG = {"mid_stance": "_l", "swing": "_r"}
+GAIN_BOUNDS = (0.0, 1e4)  # the paper's bounds on every gain (1/s^2 or 1/s)
+
+
+def carries_balance(joint: str, phase: str) -> bool:
+    """Whether ``joint`` may take a balance distribution coefficient in ``phase``: knees
+    never do (the paper), nor the joints of a leg in swing."""
+    swinging = phase in SWING_LEG and joint.endswith(SWING_LEG[phase])
+    return not joint.startswith("knee") and not swinging
 
 
 class ControllerFileError(ValueError):
@@ -51,11 +61,16 @@ class ControllerParameters:
 
     def start_state(self, coordinates) -> np.ndarray | None:
         """x0 = (q, q̇) in the given coordinate order from the file's [initial_state] (None
-        if it has none); every coordinate is required."""
+        if it has none); every coordinate is required, and no other."""
         if self.initial_state is None:
             return None
         values = []
         for key in ("q", "qd"):
+            for name in self.initial_state[key]:
+                if name not in coordinates:
+                    raise ControllerFileError(self.source, f"initial_state.{key}.{name}", None,
+                                              "not a coordinate of the model (coordinates: "
+                                              f"{', '.join(coordinates)})")
             for name in coordinates:
                 if name not in self.initial_state[key]:
                     raise ControllerFileError(self.source, f"initial_state.{key}.{name}", None,
@@ -83,6 +98,9 @@ def controller_path(name_or_path: str | Path | None) -> Path:
     the baseline."""
     if name_or_path is None:
         return BASELINE
+    if str(name_or_path).strip() == "":
+        raise ControllerFileError("''", "file", None, "no controller file named (an empty "
+                                  f"name; shipped: {', '.join(SHIPPED)})")
     return SHIPPED.get(str(name_or_path), Path(name_or_path))
 
 
@@ -98,9 +116,9 @@ def load_controller(path: Path | str, joints: tuple[str, ...]) -> ControllerPara
         raise ControllerFileError(path, field, value, problem)
 
     try:
-        data = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        fail("file", str(path), "no such file")
+        data = tomllib.loads(read_text(path))
+    except InputFileError as err:
+        raise ControllerFileError(err.path, "file", None, err.problem) from None
     except tomllib.TOMLDecodeError as err:
         fail("toml", str(err).split("\n")[0], "TOML syntax error")
     for key in sorted(data):
@@ -118,8 +136,9 @@ def load_controller(path: Path | str, joints: tuple[str, ...]) -> ControllerPara
 
     def gain(value, field):
         value = number(value, field)
-        if value < 0:
-            fail(field, value, "gains must not be negative")
+        if not GAIN_BOUNDS[0] <= value <= GAIN_BOUNDS[1]:
+            fail(field, value, f"gains must lie in [{GAIN_BOUNDS[0]:g}, {GAIN_BOUNDS[1]:g}] "
+                 "(the paper's bounds)")
         return value
 
     for key in sorted(gains):
@@ -130,10 +149,19 @@ def load_controller(path: Path | str, joints: tuple[str, ...]) -> ControllerPara
         if key not in gains:
             fail(f"gains.{key}", None, "missing")
         values = gains[key]
-        if not isinstance(values, list) or len(values) != len(joints):
-            fail(f"gains.{key}", values, f"must be a list of {len(joints)} gains "
-                 f"({', '.join(joints)})")
-        vectors[key] = np.array([gain(v, f"gains.{key}[{i}]") for i, v in enumerate(values)])
+        if isinstance(values, list):
+            fail(f"gains.{key}", None, "a list would be matched to the joints by position; "
+                 f"give a table of joint = gain ({', '.join(joints)})")
+        if not isinstance(values, dict):
+            fail(f"gains.{key}", values, f"must be a table of joint = gain ({', '.join(joints)})")
+        for joint in values:
+            if joint not in joints:
+                fail(f"gains.{key}.{joint}", values[joint], "not an actuated joint of the "
+                     f"model (joints: {', '.join(joints)})")
+        for joint in joints:
+            if joint not in values:
+                fail(f"gains.{key}.{joint}", None, "missing")
+        vectors[key] = np.array([gain(values[joint], f"gains.{key}.{joint}") for joint in joints])
     scalars = {}
     for key in ("kp_tilt", "kd_tilt", "tilt_target"):
         if key not in gains:
@@ -159,8 +187,9 @@ def load_controller(path: Path | str, joints: tuple[str, ...]) -> ControllerPara
             value = number(value, field)
             if not 0 <= value <= 1:
                 fail(field, value, "must lie in [0, 1]")
-            if phase in SWING_LEG and joint.endswith(SWING_LEG[phase]) and value != 0:
-                fail(field, value, "a leg in swing gets no balance coefficient")
+            if not carries_balance(joint, phase) and value != 0:
+                fail(field, value, "knees and the joints of a leg in swing get no balance "
+                     "coefficient")
             bdc[joints.index(joint), j] = value
         total = bdc[:, j].sum()
         if abs(total - 1) > 1e-3:
@@ -221,12 +250,19 @@ def write_controller(path: Path, params: ControllerParameters, comments: list[st
     def numbers(values):
         return "[" + ", ".join(repr(float(v)) for v in values) + "]"
 
-    lines = [f"# {c}".rstrip() for c in comments] + [
+    def by_joint(values):
+        return "{ " + ", ".join(f"{joint} = {float(v)!r}" for joint, v in zip(joints, values)) \
+            + " }"
+
+    def gains(values):
+        return np.clip(values, *GAIN_BOUNDS)
+
+    lines = [signature_line()] + [f"# {c}".rstrip() for c in comments] + [
         "", "[gains]",
-        f"kp = {numbers(np.maximum(params.kp, 0))}   # Lambda_p^a (1/s^2), {', '.join(joints)}",
-        f"kd = {numbers(np.maximum(params.kd, 0))}   # Lambda_d^a (1/s)",
-        f"kp_tilt = {max(params.kp_tilt, 0.0)!r}",
-        f"kd_tilt = {max(params.kd_tilt, 0.0)!r}",
+        f"kp = {by_joint(gains(params.kp))}   # Lambda_p^a (1/s^2)",
+        f"kd = {by_joint(gains(params.kd))}   # Lambda_d^a (1/s)",
+        f"kp_tilt = {float(gains(params.kp_tilt))!r}",
+        f"kd_tilt = {float(gains(params.kd_tilt))!r}",
         f"tilt_target = {float(params.tilt_target)!r}   # rad", "", "[bdc]"]
     for j, phase in enumerate(PHASES):
         column = np.clip(params.bdc[:, j], 0, 1)
@@ -246,7 +282,4 @@ def write_controller(path: Path, params: ControllerParameters, comments: list[st
             entries = ", ".join(f"{name} = {float(v)!r}"
                                 for name, v in params.initial_state[key].items())
             lines.append(f"{key} = {{ {entries} }}")
-    path = Path(path)
-    scratch = path.with_name(f".{path.name}.tmp")
-    scratch.write_text("\n".join(lines) + "\n")
-    scratch.replace(path)
+    write_text_atomically(Path(path), "\n".join(lines) + "\n")

@@ -26,10 +26,14 @@ coordinate.
 from __future__ import annotations
 
 import csv
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+
+from ..atomic import signature_line, write_text_atomically
+from ..input_files import InputFileError, read_text
 
 DATA_DIR = Path(__file__).resolve().parent / "data"
 RAW_REFERENCE = DATA_DIR / "reference_gait_fourier.csv"
@@ -114,28 +118,57 @@ class FourierGait:
         return all(c in self.coordinates for c in coordinates)
 
 
+def fourier_header(harmonics: int, rate: bool) -> list[str]:
+    """The header row of a reference file with K = ``harmonics``."""
+    return (["coordinate"] + [f"a{k}" for k in range(harmonics + 1)]
+            + [f"b{k}" for k in range(1, harmonics + 1)] + (["rate"] if rate else []))
+
+
 def load_fourier_csv(path: Path = RAW_REFERENCE, period: float = RAW_PERIOD) -> FourierGait:
-    """Read a Fourier-coefficient file (see the module docstring)."""
-    with open(path, newline="") as handle:
-        rows = list(csv.reader(line for line in handle if not line.startswith("#")))
-    header, body = rows[0], rows[1:]
-    has_rate = header[-1] == "rate"
-    values = np.array([[float(v) for v in row[1:]] for row in body])
+    """Read a Fourier-coefficient file (see the module docstring), checked against its
+    header: columns ``coordinate,a0..aK,b1..bK[,rate]`` in that order, one row per
+    coordinate, each named once, every value a finite number. Problems raise
+    :class:`~biogait.input_files.InputFileError`."""
+    lines = [line for line in read_text(path).splitlines() if not line.startswith("#")]
+    rows = [row for row in csv.reader(lines) if row]
+    if not rows:
+        raise InputFileError(path, "no header row (coordinate,a0..aK,b1..bK[,rate])")
+    header, body = [cell.strip() for cell in rows[0]], rows[1:]
+    has_rate = header[-1:] == ["rate"]
+    harmonics = (len(header) - 1 - has_rate) // 2
+    if header != fourier_header(harmonics, has_rate):
+        raise InputFileError(path, f"header {','.join(header)!r} is not "
+                             "coordinate,a0..aK,b1..bK[,rate]")
+    if not body:
+        raise InputFileError(path, "no coordinate rows")
+    names, values = [], []
+    for number, row in enumerate(body, start=2):
+        name = row[0].strip()
+        if len(row) != len(header):
+            raise InputFileError(path, f"row {number} ({name!r}): {len(row)} columns, the "
+                                 f"header has {len(header)}")
+        if not name or name in names:
+            raise InputFileError(path, f"row {number}: coordinate {name!r} "
+                                 + ("named twice" if name else "unnamed"))
+        try:
+            numbers = [float(v) for v in row[1:]]
+        except ValueError:
+            raise InputFileError(path, f"row {number} ({name}): not all numbers") from None
+        if not all(math.isfinite(v) for v in numbers):
+            raise InputFileError(path, f"row {number} ({name}): a value is not finite")
+        names.append(name)
+        values.append(numbers)
+    values = np.array(values)
     coefficients = values[:, :-1] if has_rate else values
     rates = values[:, -1] if has_rate else None
-    return FourierGait(tuple(row[0] for row in body), coefficients, period, rates)
+    return FourierGait(tuple(names), coefficients, period, rates)
 
 
 def write_fourier_csv(path: Path, reference: FourierGait, comments: list[str]):
-    """Write ``reference`` in the file format above, ``comments`` as its '#' header, to a
-    temporary name renamed into place."""
-    path = Path(path)
-    K = reference.harmonics
-    header = (["coordinate"] + [f"a{k}" for k in range(K + 1)] + [f"b{k}" for k in range(1, K + 1)]
-              + ["rate"])
-    lines = [f"# {c}".rstrip() for c in comments] + [",".join(header)]
+    """Write ``reference`` in the file format above, ``comments`` as its '#' header (after
+    biogait's signature), to a temporary name renamed into place."""
+    lines = [signature_line()] + [f"# {c}".rstrip() for c in comments] + [
+        ",".join(fourier_header(reference.harmonics, rate=True))]
     for name, row, rate in zip(reference.coordinates, reference.coefficients, reference.rates):
         lines.append(",".join([name] + [f"{v:.10g}" for v in row] + [f"{rate:.10g}"]))
-    scratch = path.with_name(f".{path.name}.tmp")
-    scratch.write_text("\n".join(lines) + "\n")
-    scratch.replace(path)
+    write_text_atomically(Path(path), "\n".join(lines) + "\n")

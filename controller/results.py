@@ -4,12 +4,11 @@ renamed into place: a failed run never leaves a half-written or NaN result)."""
 from __future__ import annotations
 
 import csv
-import json
 from pathlib import Path
 
 import numpy as np
 
-from ..atomic import written_directory
+from ..provenance import write_json
 from ..model import GeneratedModel
 from .reference import FourierGait
 
@@ -38,8 +37,11 @@ def tilt_and_speed(model: GeneratedModel, x):
 
 def nominal_bands(model: GeneratedModel, nominal: dict, period: float, margin: float = 0.1):
     """Bands of pelvis tilt (deg) and forward speed (m/s) of the unpushed run after its
-    first gait cycle: its range widened by ``margin`` of the width on each side."""
+    first gait cycle (all of it if it is no longer than a cycle): its range widened by
+    ``margin`` of the width on each side."""
     keep = nominal["t"] >= period
+    if not keep.any():
+        keep[:] = True
     bands = []
     for signal in tilt_and_speed(model, nominal["x"][:, keep]):
         lo, hi = signal.min(), signal.max()
@@ -131,16 +133,17 @@ def write_motion(path: Path, model: GeneratedModel, run: dict):
     path.write_text("\n".join(lines) + "\n")
 
 
-def write_results(out: Path, summary: dict, model: GeneratedModel, run: dict, figures=None):
-    """Write ``out/metrics.json``, ``out/trajectory.csv``, ``out/motion.mot`` and the PNGs
-    that ``figures(folder)`` draws, all atomically."""
-    out = Path(out)
+def write_results(folder: Path, summary: dict, model: GeneratedModel, run: dict,
+                  figures=None):
+    """Write ``metrics.json``, ``trajectory.csv``, ``motion.mot`` and the PNGs that
+    ``figures(folder)`` draws into the existing ``folder`` (a
+    :class:`~biogait.atomic.ResultFolder`'s scratch, which makes the whole atomic)."""
+    folder = Path(folder)
     values = [run["x"], run["tau"], run["f"], run["P_u"], run["phase"]]
     if not all(np.isfinite(v).all() for v in values):
         raise ValueError("the run produced non-finite values; nothing written")
-    with written_directory(out) as scratch:
-        (scratch / "metrics.json").write_text(json.dumps(summary, indent=2) + "\n")
-        write_trajectory_csv(scratch / "trajectory.csv", model, run["t"], *values)
-        write_motion(scratch / "motion.mot", model, run)
-        if figures is not None:
-            figures(scratch)
+    write_json(folder / "metrics.json", summary)
+    write_trajectory_csv(folder / "trajectory.csv", model, run["t"], *values)
+    write_motion(folder / "motion.mot", model, run)
+    if figures is not None:
+        figures(folder)

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from concurrent.futures import Executor, ProcessPoolExecutor
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -223,85 +224,85 @@ def sweep(setup: SweepSetup, amplitudes, onsets, directions, executor: Executor 
 
 def write_sweep(out, runs: list[dict], survivable: list[dict], summary: dict,
                 histories: list[dict] = ()):
-    """``out/runs.csv``, ``out/survivable.csv``, ``out/metrics.json`` and the figures (the
+    """``runs.csv``, ``survivable.csv``, ``metrics.json`` and the figures (the
     paper's Fig. 5 from ``histories``: tilt, speed and joint error over time per push; its
     Fig. 6: joint RMSE against amplitude with linear fits and R², mean tilt and speed
     against amplitude; the survivable push against onset, with the gait sensitivity norm
-    when ``summary`` has the stability measures), atomically."""
+    when ``summary`` has the stability measures), into the existing folder ``out`` (a
+    :class:`~biogait.atomic.ResultFolder`'s scratch)."""
     import csv
-    import json
 
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from ..atomic import written_directory
+    from ..provenance import write_json
 
-    with written_directory(out) as scratch:
-        for name, rows in (("runs.csv", runs), ("survivable.csv", survivable)):
-            with open(scratch / name, "w", newline="") as handle:
-                writer = csv.DictWriter(handle, fieldnames=list(rows[0]))
-                writer.writeheader()
-                writer.writerows(rows)
-        (scratch / "metrics.json").write_text(json.dumps(summary, indent=2) + "\n")
-        fig, axes = plt.subplots(1, 3, figsize=(14, 4))
-        for sign, label in ((1, "forward"), (-1, "backward")):
-            walked = [r for r in runs if np.sign(r["force"]) in (sign, 0) and not r["fell"]]
-            if len(walked) < 2:
-                continue
-            a = np.abs([r["force"] for r in walked])
-            for ax, key in zip(axes, ("rmse_deg", "mean_tilt_deg", "mean_speed")):
-                y = np.array([r[key] for r in walked])
-                ax.plot(a, y, "o", label=label, alpha=0.6)
-                if key == "rmse_deg" and np.ptp(a) > 0:
-                    slope, intercept = np.polyfit(a, y, 1)
-                    fit = slope * a + intercept
-                    r2 = 1 - np.sum((y - fit) ** 2) / max(np.sum((y - y.mean()) ** 2), 1e-30)
-                    ax.plot(np.sort(a), slope * np.sort(a) + intercept, "-",
-                            label=f"{label} fit, R² = {r2:.2f}")
-        for ax, title in zip(axes, ("joint-angle RMSE (deg, mean of joints)",
-                                    "mean pelvis tilt (deg)", "mean speed (m/s)")):
-            ax.set_xlabel("push amplitude (N), walked runs")
-            ax.set_title(title)
-            if ax.get_legend_handles_labels()[0]:
-                ax.legend(fontsize=7)
+    folder = Path(out)
+    for name, rows in (("runs.csv", runs), ("survivable.csv", survivable)):
+        with open(folder / name, "w", newline="") as handle:
+            writer = csv.DictWriter(handle, fieldnames=list(rows[0]))
+            writer.writeheader()
+            writer.writerows(rows)
+    write_json(folder / "metrics.json", summary)
+    fig, axes = plt.subplots(1, 3, figsize=(14, 4))
+    for sign, label in ((1, "forward"), (-1, "backward")):
+        walked = [r for r in runs if np.sign(r["force"]) in (sign, 0) and not r["fell"]]
+        if len(walked) < 2:
+            continue
+        a = np.abs([r["force"] for r in walked])
+        for ax, key in zip(axes, ("rmse_deg", "mean_tilt_deg", "mean_speed")):
+            y = np.array([r[key] for r in walked])
+            ax.plot(a, y, "o", label=label, alpha=0.6)
+            if key == "rmse_deg" and np.ptp(a) > 0:
+                slope, intercept = np.polyfit(a, y, 1)
+                fit = slope * a + intercept
+                r2 = 1 - np.sum((y - fit) ** 2) / max(np.sum((y - y.mean()) ** 2), 1e-30)
+                ax.plot(np.sort(a), slope * np.sort(a) + intercept, "-",
+                        label=f"{label} fit, R² = {r2:.2f}")
+    for ax, title in zip(axes, ("joint-angle RMSE (deg, mean of joints)",
+                                "mean pelvis tilt (deg)", "mean speed (m/s)")):
+        ax.set_xlabel("push amplitude (N), walked runs")
+        ax.set_title(title)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(folder / "push_amplitude.png", dpi=110)
+    plt.close(fig)
+    if histories:
+        fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
+        for h in histories:
+            fate = f"fell at {h['fall_time']:.2f} s" if h["fall_time"] is not None \
+                else "walked"
+            for ax, key in zip(axes, ("error", "tilt", "speed")):
+                ax.plot(h["t"], h[key], lw=0.8, label=f"{h['force']:g} N, {fate}")
+        for ax, label in zip(axes, ("mean |angle - data| (deg)", "pelvis tilt (deg)",
+                                    "forward speed (m/s)")):
+            ax.set_ylabel(label)
+        axes[0].legend(fontsize=7)
+        axes[2].set_xlabel("time (s)")
         fig.tight_layout()
-        fig.savefig(scratch / "push_amplitude.png", dpi=110)
+        fig.savefig(folder / "push_histories.png", dpi=110)
         plt.close(fig)
-        if histories:
-            fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
-            for h in histories:
-                fate = f"fell at {h['fall_time']:.2f} s" if h["fall_time"] is not None \
-                    else "walked"
-                for ax, key in zip(axes, ("error", "tilt", "speed")):
-                    ax.plot(h["t"], h[key], lw=0.8, label=f"{h['force']:g} N, {fate}")
-            for ax, label in zip(axes, ("mean |angle - data| (deg)", "pelvis tilt (deg)",
-                                        "forward speed (m/s)")):
-                ax.set_ylabel(label)
-            axes[0].legend(fontsize=7)
-            axes[2].set_xlabel("time (s)")
-            fig.tight_layout()
-            fig.savefig(scratch / "push_histories.png", dpi=110)
-            plt.close(fig)
-        fig, ax = plt.subplots(figsize=(7, 4))
-        for label in ("forward", "backward"):
-            rows = [s for s in survivable if s["direction"] == label]
-            ax.plot([s["onset"] for s in rows], [s["largest_survivable_push"] for s in rows],
-                    "o-", label=label)
-        ax.set_xlabel("push onset (s)")
-        ax.set_ylabel("largest survivable push (N)")
-        ax.legend(loc="upper left")
-        if summary.get("stability", {}).get("largest_floquet_multiplier") is not None:
-            norms = summary["stability"]["gait_sensitivity_norm"]
-            twin = ax.twinx()
-            twin.plot([g["onset"] for g in norms], [g["norm_per_newton"] for g in norms],
-                      "k--", lw=1, label="gait sensitivity norm")
-            twin.set_ylabel("gait sensitivity norm (per N)")
-            twin.legend(loc="upper right")
-            ax.set_title("largest Floquet multiplier "
-                         f"{summary['stability']['largest_floquet_multiplier']:.3f} at every onset",
-                         fontsize=9)
-        fig.tight_layout()
-        fig.savefig(scratch / "survivable_push.png", dpi=110)
-        plt.close(fig)
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for label in ("forward", "backward"):
+        rows = [s for s in survivable if s["direction"] == label]
+        ax.plot([s["onset"] for s in rows], [s["largest_survivable_push"] for s in rows],
+                "o-", label=label)
+    ax.set_xlabel("push onset (s)")
+    ax.set_ylabel("largest survivable push (N)")
+    ax.legend(loc="upper left")
+    if summary.get("stability", {}).get("largest_floquet_multiplier") is not None:
+        norms = summary["stability"]["gait_sensitivity_norm"]
+        twin = ax.twinx()
+        twin.plot([g["onset"] for g in norms], [g["norm_per_newton"] for g in norms],
+                  "k--", lw=1, label="gait sensitivity norm")
+        twin.set_ylabel("gait sensitivity norm (per N)")
+        twin.legend(loc="upper right")
+        ax.set_title("largest Floquet multiplier "
+                     f"{summary['stability']['largest_floquet_multiplier']:.3f} at every onset",
+                     fontsize=9)
+    fig.tight_layout()
+    fig.savefig(folder / "survivable_push.png", dpi=110)
+    plt.close(fig)

@@ -4,7 +4,6 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import matplotlib
@@ -13,7 +12,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from ..atomic import written_directory  # noqa: E402
+from ..provenance import write_json  # noqa: E402
 from ..controller.parameters import PHASES, write_controller  # noqa: E402
 from ..controller.results import write_trajectory_csv  # noqa: E402
 from .problem import GaitProblem  # noqa: E402
@@ -49,12 +48,12 @@ def bdc_figure(path: Path, problem: GaitProblem, solution: Solution, P_u, phase)
 
 def write_optimization(out: Path, problem: GaitProblem, solution: Solution, metrics: dict,
                        comments: list[str]):
-    """Write the four result files into ``out`` atomically."""
-    model = problem.model
-    with written_directory(out) as scratch:
-        write_controller(scratch / "controller.toml", solution.controller, comments)
-        tau, f, P_u, phase = collocated_outputs(problem, solution)
-        write_trajectory_csv(scratch / "solution.csv", model, solution.times, solution.states,
-                             tau, f, P_u, phase)
-        (scratch / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
-        bdc_figure(scratch / "bdc_phases.png", problem, solution, P_u, phase)
+    """Write the four result files into the existing folder ``out`` (a
+    :class:`~biogait.atomic.ResultFolder`'s scratch)."""
+    model, out = problem.model, Path(out)
+    write_controller(out / "controller.toml", solution.controller, comments)
+    tau, f, P_u, phase = collocated_outputs(problem, solution)
+    write_trajectory_csv(out / "solution.csv", model, solution.times, solution.states,
+                         tau, f, P_u, phase)
+    write_json(out / "metrics.json", metrics)
+    bdc_figure(out / "bdc_phases.png", problem, solution, P_u, phase)

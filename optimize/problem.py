@@ -41,7 +41,7 @@ import numpy as np
 
 from ..clib import compiled_function
 from ..controller.control_law import reference_rows
-from ..controller.parameters import PHASES, SWING_LEG, parameter_count
+from ..controller.parameters import GAIN_BOUNDS, PHASES, carries_balance, parameter_count
 from ..controller.reference import TILT_OSCILLATION, FourierGait, fourier_basis
 from ..controller.simulation import (TILT_LIMITS, closed_loop_expressions,
                                      closed_loop_functions, reference_stack)
@@ -49,7 +49,6 @@ from ..model import GeneratedModel
 from .collocation import radau
 
 POWER_SMOOTHING = 1.0  # W, ε of the smoothed |τ q̇|
-GAIN_BOUNDS = (0.0, 1e4)  # the paper's bounds on every gain
 GAIN_SCALE = 1e3  # gains are optimized in units of 1000 s⁻² or s⁻¹
 CONTROL_PERIOD = 1e-3  # s, the held-torque controller's period
 HELD_DAMPING_LIMIT = 1.95  # largest Λd Δt (2 is the edge of stability)
@@ -558,9 +557,7 @@ class GaitProblem:
         free = np.zeros((self.n_joints, len(PHASES)), dtype=bool)
         for j, phase in enumerate(PHASES):
             for i, name in enumerate(joints):
-                knee = name.startswith("knee")
-                swinging = phase in SWING_LEG and name.endswith(SWING_LEG[phase])
-                free[i, j] = not knee and not swinging
+                free[i, j] = carries_balance(name, phase)
         return free
 
     def _variable_bounds(self):

@@ -6,7 +6,6 @@ number of simulated gain sets)."""
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import matplotlib
@@ -14,22 +13,24 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from ..atomic import written_directory  # noqa: E402
+from ..provenance import write_json  # noqa: E402
 from ..controller.parameters import ControllerParameters, write_controller  # noqa: E402
 
 
 def write_tuning(out: Path, tuned: ControllerParameters, metrics: dict, comments: list[str]):
-    with written_directory(out) as scratch:
-        write_controller(scratch / "controller.toml", tuned, comments)
-        (scratch / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
-        history = metrics["search"]["history"]
-        fig, ax = plt.subplots(figsize=(7, 4))
-        ax.semilogy([h["evaluations"] for h in history], [h["best_cost"] for h in history],
-                    "k.-")
-        ax.axhline(metrics["start"]["cost"], color="tab:red", lw=0.8, label="start")
-        ax.set_xlabel("simulated gain sets")
-        ax.set_ylabel("best cost (falls, late recoveries, J / J_start)")
-        ax.legend()
-        fig.tight_layout()
-        fig.savefig(scratch / "tuning.png", dpi=110)
-        plt.close(fig)
+    """``controller.toml``, ``metrics.json`` and ``tuning.png`` into the existing folder
+    ``out`` (a :class:`~biogait.atomic.ResultFolder`'s scratch)."""
+    out = Path(out)
+    write_controller(out / "controller.toml", tuned, comments)
+    write_json(out / "metrics.json", metrics)
+    history = metrics["search"]["history"]
+    fig, ax = plt.subplots(figsize=(7, 4))
+    ax.semilogy([h["evaluations"] for h in history], [h["best_cost"] for h in history],
+                "k.-")
+    ax.axhline(metrics["start"]["cost"], color="tab:red", lw=0.8, label="start")
+    ax.set_xlabel("simulated gain sets")
+    ax.set_ylabel("best cost (falls, late recoveries, J / J_start)")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(out / "tuning.png", dpi=110)
+    plt.close(fig)

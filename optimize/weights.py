@@ -8,6 +8,7 @@ import tomllib
 from pathlib import Path
 
 from ..controller.parameters import ControllerFileError
+from ..input_files import InputFileError, read_text
 from .problem import Weights
 
 DEFAULT_WEIGHTS = Path(__file__).resolve().parent / "data" / "weights.toml"
@@ -16,9 +17,9 @@ DEFAULT_WEIGHTS = Path(__file__).resolve().parent / "data" / "weights.toml"
 def load_weights(path: Path | str = DEFAULT_WEIGHTS) -> Weights:
     path = Path(path)
     try:
-        data = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise ControllerFileError(path, "file", str(path), "no such file") from None
+        data = tomllib.loads(read_text(path))
+    except InputFileError as err:
+        raise ControllerFileError(err.path, "file", None, err.problem) from None
     except tomllib.TOMLDecodeError as err:
         raise ControllerFileError(path, "toml", str(err).split("\n")[0],
                                   "TOML syntax error") from None

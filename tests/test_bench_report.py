@@ -9,6 +9,7 @@ from pathlib import Path
 
 import pytest
 
+from biogait.atomic import MARKER
 from biogait.bench_markdown import BEGIN, END
 from biogait.cli import main
 
@@ -18,9 +19,11 @@ COMMITTED = Path(__file__).resolve().parents[1] / "benchmarks" / "bench.json"
 
 @pytest.fixture(scope="module")
 def model_report(tmp_path_factory):
-    """The model benchmark rerun into a copy of the committed report."""
+    """The model benchmark rerun into a copy of the committed report (a result folder:
+    its marker file comes along)."""
     out = tmp_path_factory.mktemp("bench")
-    shutil.copy(COMMITTED, out / "bench.json")
+    for name in ("bench.json", MARKER):
+        shutil.copy(COMMITTED.parent / name, out / name)
     assert main(["bench", "--only", "model", "--repeats", "1", "--out", str(out)]) == 0
     return out
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from biogait.atomic import MARKER
 from biogait.cli import main
 from biogait.controller.parameters import BASELINE, load_controller
 from biogait.controller.reference import CONSISTENT_REFERENCE, load_fourier_csv
@@ -22,12 +23,14 @@ def problem(model):
 def test_failed_solve_exits_1_and_leaves_results_alone(tmp_path, capsys):
     out = tmp_path / "opt"
     out.mkdir()
+    (out / MARKER).write_text("an earlier result folder\n")
     (out / "controller.toml").write_text("earlier result\n")
     assert main(["optimize", "--max-iter", "3", "--out", str(out)]) == 1
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "Maximum_Iterations_Exceeded" in err[0]
     assert (out / "controller.toml").read_text() == "earlier result\n"
-    assert [p.name for p in out.iterdir()] == ["controller.toml"]
+    assert sorted(p.name for p in out.iterdir()) == [MARKER, "controller.toml"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["opt"]
 
 
 def test_a_refit_from_its_own_optimum_converges_and_writes_its_results(model, tmp_path):
