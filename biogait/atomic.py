@@ -145,7 +145,8 @@ class _Output:
         raise OutputError(f"{self.option} = {self.given!r}: {problem}")
 
     def check(self) -> None:
-        """The up-front checks, without touching anything."""
+        """The up-front checks, without touching anything: what the target is, the inputs,
+        and whether the nearest existing parent is a folder that may be written."""
         if self.target.is_symlink():
             self._refuse("is a symbolic link; name the real path")
         for path in self.inputs:
@@ -153,6 +154,12 @@ class _Output:
                 self._refuse(f"holds the input {path}; write the results elsewhere")
         if self.target.exists():
             self._check_target()
+        ancestor = self.target.parent
+        while not ancestor.exists() and ancestor != ancestor.parent:
+            ancestor = ancestor.parent
+        if not ancestor.is_dir() or not os.access(ancestor, os.W_OK | os.X_OK):
+            self._refuse(f"cannot write in {ancestor} (" + (
+                "not a folder" if not ancestor.is_dir() else "no permission") + ")")
 
     # the lifecycle --------------------------------------------------------------------
     def __enter__(self):

@@ -13,7 +13,8 @@ import argparse
 import math
 from dataclasses import dataclass
 
-MAX_CYCLES = 1000  # gait cycles in one simulation: about 0.6 MB of trajectory per cycle
+MAX_CYCLES = 1000  # gait cycles in one simulation: 0.46 MB of trajectory per cycle in
+# memory (51 numbers per 1 ms sample), twice that with a push (the unpushed run too)
 MAX_FORCE = 5000.0  # N: a push of more than 7 body weights is no push
 
 

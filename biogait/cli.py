@@ -22,6 +22,7 @@ CYCLES = number(0.1, MAX_CYCLES)  # gait cycles of a simulation
 WORKERS = number(1, 256, integer=True)
 EVALUATIONS = number(1, 1_000_000, integer=True)
 MESH = number(4, 1000, integer=True)
+PUSH_FORCES = number_list(0, MAX_FORCE, open_low=True)  # N, the stages of optimize --robust
 
 
 class UsageError(Exception):
@@ -181,7 +182,7 @@ def cmd_fit_reference(args) -> int:
 def _reference(choice: str, model):
     """The reference the controller tracks: 'consistent' (shipped, fitted), 'raw' (the data)
     or a reference file, checked against the model: its rows are model coordinates (or the
-    tilt oscillation), every actuated joint among them, and the base rows all or none."""
+    tilt oscillation), every actuated joint among them."""
     from .controller.reference import (CONSISTENT_REFERENCE, RAW_REFERENCE, TILT_OSCILLATION,
                                        load_fourier_csv)
     from .input_files import InputFileError
@@ -198,26 +199,24 @@ def _reference(choice: str, model):
     missing = [j for j in model.actuated if j not in reference.coordinates]
     if missing:
         raise UsageError(f"--reference = {choice!r}: no row for {missing[0]}")
-    base = [c for c in model.coordinates if c not in model.actuated]
-    given = [c for c in base if c in reference.coordinates]
-    if given and len(given) != len(base):
-        raise UsageError(f"--reference = {choice!r}: base rows {', '.join(given)} without "
-                         f"{', '.join(c for c in base if c not in given)} (give all or none)")
     return path, reference
 
 
 def _start_state(model, controller, reference, speed: float, sinkage: float):
-    """The run's initial state: the controller file's [initial_state], else the reference's
-    own (when it has the base rows), else one built from the geometry at ``speed`` (m/s)
-    and ``sinkage`` (m)."""
+    """The run's initial state and where it came from: the controller file's
+    [initial_state], else the reference's own (when it has a row for every coordinate),
+    else one built from the geometry at ``speed`` (m/s) and ``sinkage`` (m)."""
     from .controller.simulation import initial_state, reference_state
 
     x0 = controller.start_state(model.coordinates)
-    if x0 is None and reference.has(model.coordinates):
-        x0 = reference_state(model, reference)
-    elif x0 is None:
-        x0 = initial_state(model, reference, controller.tilt_target, speed, sinkage)
-    return x0
+    if x0 is not None:
+        return x0, "the controller file's [initial_state]"
+    if reference.has(model.coordinates):
+        return reference_state(model, reference), "the reference's state at t = 0"
+    missing = [c for c in model.coordinates if c not in reference.coordinates]
+    return (initial_state(model, reference, controller.tilt_target, speed, sinkage),
+            f"built from the geometry at --speed {speed:g} m/s and --sinkage {sinkage:g} m "
+            f"(the reference has no row for {', '.join(missing)})")
 
 
 def cmd_simulate(args) -> int:
@@ -243,7 +242,7 @@ def cmd_simulate(args) -> int:
     else:
         reference_name = args.reference or "consistent"
         reference_path, reference = _reference(reference_name, model)
-    x0 = _start_state(model, controller, reference, args.speed, args.sinkage)
+    x0, start_from = _start_state(model, controller, reference, args.speed, args.sinkage)
     if not np.all(np.isfinite(x0)):
         raise UsageError(f"--speed = {args.speed:g}, --sinkage = {args.sinkage:g}: no finite "
                          "initial state")
@@ -281,7 +280,7 @@ def cmd_simulate(args) -> int:
             "reference": reference_name, "push": vars(push),
             "controller_file": str(params_path), "controller": controller.vector().tolist(),
             "model": model.name, "model_file_sha256": model.manifest["model_file_sha256"],
-            "initial_state": np.asarray(x0).tolist(),
+            "initial_state": np.asarray(x0).tolist(), "initial_state_from": start_from,
             "provenance": provenance({"controller": params_path, "reference": reference_path,
                                       "data": RAW_REFERENCE}, model,
                                      step=loop.step, mode=args.mode, argv=args.command_line),
@@ -293,6 +292,7 @@ def cmd_simulate(args) -> int:
     print(f"{fell}; simulated {summary['simulated_time']:.2f} s in {wall * 1e3:.1f} ms "
           f"(+{(built - start):.1f} s build); mean speed {summary['mean_speed']:.3f} m/s; "
           f"tilt {summary['pelvis_tilt_deg']['min']:.1f}..{summary['pelvis_tilt_deg']['max']:.1f} deg")
+    print(f"initial state: {start_from}")
     if push.force:
         recovery = summary["recovery_time"]
         print(f"push {push.force:g} N: " + ("fell" if summary["fall_time"] is not None else
@@ -924,7 +924,8 @@ def cmd_demo(args) -> int:
     reference to them within --refit-radius of the tuned controller (DIR/refit-K).
     Simulate the baseline, the optimum, the last tuning and the last refit for 6 cycles
     with the paper's 150 N push; print the comparison."""
-    import json
+    from .controller.parameters import controller_path, load_controller
+    from .model import load
 
     guesses = [guess.strip() for guess in args.guesses.split(",")]
     if not guesses or any(guess not in GUESSES for guess in guesses):
@@ -932,9 +933,6 @@ def cmd_demo(args) -> int:
                          f"{', '.join(GUESSES)}")
     seeded = args.refit_gains != "optimum"  # the push branch starts from other gains
     if seeded:  # a bad file is refused now, not after the solves
-        from .controller.parameters import controller_path, load_controller
-        from .model import load
-
         load_controller(controller_path(args.refit_gains), tuple(load().actuated))
     output = _output(args, ResultFolder, controller_path(args.refit_gains) if seeded else None)
     if output is None:
@@ -1305,8 +1303,7 @@ def build_parser() -> argparse.ArgumentParser:
                    "scenarios of +-F N at 1.5 s for 0.2 s, back near the cycle 2 cycles later, "
                    "sharing its controller and reference; F grows over --push-forces, "
                    "each stage warm-started from the last (optimize/push_continuation.py)")
-    p.add_argument("--push-forces", type=number_list(0, MAX_FORCE, open_low=True),
-                   default=ROBUST_RAMP, metavar="F,F,..",
+    p.add_argument("--push-forces", type=PUSH_FORCES, default=ROBUST_RAMP, metavar="F,F,..",
                    help=f"the stages of --robust, N (default {ROBUST_RAMP})")
     p.add_argument("--push-directions", choices=tuple(PUSH_DIRECTIONS), default="both",
                    help="the push scenarios of --robust: forward (+F, the paper's push), "

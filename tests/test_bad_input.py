@@ -191,7 +191,6 @@ def _rows(lines):
 
 
 @pytest.mark.parametrize("edit, problem", [
-    (lambda ls: [l for l in ls if not l.startswith("pelvis_ty")], "base rows"),
     (lambda ls: ls + [ls[_rows(ls)[0]]], "named twice"),
     (lambda ls: [l.replace("ankle_angle_r,", "ankle_angle_r,nan,", 1)
                  .rsplit(",", 1)[0] if l.startswith("ankle_angle_r") else l for l in ls],
@@ -208,6 +207,17 @@ def test_bad_reference_files_are_refused(tmp_path, capsys, edit, problem):
     err = _refused(capsys, tmp_path, ["simulate", "--reference", str(path), "--out",
                                       str(tmp_path / "o")])
     assert problem in err
+
+
+def test_a_reference_without_the_base_rows_says_where_the_start_state_comes_from(tmp_path,
+                                                                                 capsys):
+    path = _reference_file(tmp_path, lambda ls: [l for l in ls if not l.startswith("pelvis_t")])
+    out = tmp_path / "run"
+    assert main(["simulate", "--reference", str(path), "--cycles", "0.2", "--out",
+                 str(out)]) == 0
+    said = json.loads((out / "metrics.json").read_text())["initial_state_from"]
+    assert "geometry" in said and "pelvis_tilt, pelvis_tx, pelvis_ty" in said
+    assert said in capsys.readouterr().out
 
 
 def test_reference_rows_are_matched_by_name_not_position(tmp_path):

@@ -53,9 +53,14 @@ def test_a_refit_from_its_own_optimum_converges_and_writes_its_results(model, tm
     out = tmp_path / "refit"
     assert main(["optimize", "--hold-gains", "--params", str(other_gains), "--gains", "refit",
                  "--no-stabilize", "--print-every", "100", "--out", str(out)]) == 0
-    assert sorted(p.name for p in out.iterdir()) == ["bdc_phases.png", "controller.toml",
-                                                    "metrics.json", "solution.csv"]
+    assert sorted(p.name for p in out.iterdir()) == [MARKER, "bdc_phases.png",
+                                                    "controller.toml", "metrics.json",
+                                                    "solution.csv"]
     metrics = json.loads((out / "metrics.json").read_text())
+    inputs = metrics["provenance"]["inputs"]
+    assert inputs["controller"]["path"] == str(other_gains)
+    assert inputs["gains"]["path"] == str(controller_path("refit"))
+    assert metrics["provenance"]["integration_step"] == pytest.approx(1.12 / 50)
     assert metrics["status"] == "Solve_Succeeded" and metrics["hold_gains"]
     assert metrics["objective"] == pytest.approx(23.339, rel=2e-3)  # the file's header
     header = (out / "controller.toml").read_text()
@@ -101,10 +106,11 @@ def test_a_trust_region_refit_stays_in_its_box(model, problem, tmp_path):
 
 
 @pytest.mark.parametrize("option, value, shown", [
-    ("--mesh", "2", "--mesh = 2"), ("--trust-radius", "0", "--trust-radius = 0.0"),
-    ("--guess-cycle", "-1", "--guess-cycle = -1"),
-    ("--push-forces", "10,-5", "--push-forces = '10,-5'"),
-    ("--push-forces", "10,lots", "--push-forces = '10,lots'")])
+    ("--mesh", "2", "--mesh: 2 is outside [4, 1000]"),
+    ("--trust-radius", "0", "--trust-radius: 0 is outside (0, 1000]"),
+    ("--guess-cycle", "-1", "--guess-cycle: -1 is outside [0, 100]"),
+    ("--push-forces", "10,-5", "--push-forces: '10,-5': -5 is outside (0, 5000]"),
+    ("--push-forces", "10,lots", "--push-forces: '10,lots': 'lots' is not a number")])
 def test_bad_optimize_numbers_are_one_line(tmp_path, capsys, option, value, shown):
     assert main(["optimize", option, value, "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
@@ -115,15 +121,15 @@ def test_bad_optimize_numbers_are_one_line(tmp_path, capsys, option, value, show
 def test_bad_demo_rounds_is_one_line(tmp_path, capsys):
     assert main(["demo", "--rounds", "-1", "--out", str(tmp_path / "d")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "--rounds = -1" in err[0]
+    assert len(err) == 1 and "--rounds: -1 is outside [0, 100]" in err[0]
     assert not (tmp_path / "d").exists()
 
 
 @pytest.mark.parametrize("option, value, shown", [
     ("--guesses", "default,often", "--guesses = 'default,often'"),
     ("--refit-gains", "nowhere.toml", "nowhere.toml"),
-    ("--refit-mesh", "3", "--refit-mesh = 3"),
-    ("--refit-radius", "-1", "--refit-radius = -1.0")])
+    ("--refit-mesh", "3", "--refit-mesh: 3 is outside [4, 1000]"),
+    ("--refit-radius", "-1", "--refit-radius: -1 is outside [0, 1000]")])
 def test_bad_demo_choices_are_one_line_before_any_solve(tmp_path, capsys, option, value,
                                                         shown):
     assert main(["demo", option, value, "--out", str(tmp_path / "d")]) == 2
@@ -164,7 +170,7 @@ def test_cli_choices_are_the_solvers():
 
     assert cli.HESSIANS == solve.HESSIANS
     assert cli.GUESS_CYCLE == guess.GUESS_CYCLE
-    assert cli.parse_push_forces(cli.ROBUST_RAMP) == push_continuation.ROBUST_RAMP
+    assert cli.PUSH_FORCES(cli.ROBUST_RAMP) == push_continuation.ROBUST_RAMP
     assert cli.STABLE_TARGET == stabilize.STABLE_TARGET
     assert tuple(cli.STABLE_MODES.split(",")) == stabilize.STABLE_MODES
     assert cli.ipopt_options(["mu_init=1e-4", "max_iter=5", "mu_strategy=monotone"]) == {

@@ -307,3 +307,11 @@ def test_a_sigterm_during_simulate_keeps_the_old_result_and_no_scratch(tmp_path)
     assert child.returncode != 0
     assert _tree(out) == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]
+
+
+def test_a_parent_that_cannot_hold_the_output_is_refused_by_the_command(tmp_path, capsys):
+    (tmp_path / "file").write_text("x")
+    for extra in ([], ["--dry-run"]):
+        assert main(["simulate", "--out", str(tmp_path / "file" / "run"), *extra]) == 2
+        assert "cannot write" in capsys.readouterr().err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["file"]
