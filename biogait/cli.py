@@ -278,15 +278,16 @@ def cmd_simulate(args) -> int:
             "wall_time": wall, "build_time": built - start, "mode": args.mode,
             "plant": args.plant, "cycles": args.cycles,
             "reference": reference_name, "push": vars(push),
-            "controller_file": str(params_path), "controller": controller.vector().tolist(),
+            "controller_file": str(params_path), "controller": controller.named(),
             "model": model.name, "model_file_sha256": model.manifest["model_file_sha256"],
             "initial_state": np.asarray(x0).tolist(), "initial_state_from": start_from,
             "provenance": provenance({"controller": params_path, "reference": reference_path,
                                       "data": RAW_REFERENCE}, model,
                                      step=loop.step, mode=args.mode, argv=args.command_line),
         })
+        label = f"{args.params or 'baseline'} controller, {args.mode} torques"
         write_results(output.path, summary, model, run, lambda folder: draw_run_figures(
-            folder, model, run, data, reference, push))
+            folder, model, run, data, reference, label, push, summary["recovery_time"]))
     fell = f"fell at {summary['fall_time']:.3f} s" if summary["fall_time"] is not None \
         else "walked"
     print(f"{fell}; simulated {summary['simulated_time']:.2f} s in {wall * 1e3:.1f} ms "
@@ -612,9 +613,9 @@ def _outcome(push: dict) -> str:
 
 GUESSES = ("default", "halved", "uniform")
 ORBIT_MATCH = 1.0  # deg: a simulated orbit farther from the collocated cycle is another one
-REFIT_MESH = 100  # demo: the refits to tuned gains (README, Held gains)
-REFIT_RADIUS = 1.0  # demo: their trust radius around the tuned controller (README, Held gains)
-DEMO_ROUNDS = 1  # robustify + refit rounds after the refit to the shipped robust gains (README)
+REFIT_MESH = 100  # demo: the refits to tuned gains (docs/collocation.md, Held gains)
+REFIT_RADIUS = 1.0  # demo: their trust radius around the tuned controller (docs/collocation.md, Held gains)
+DEMO_ROUNDS = 1  # robustify + refit rounds after the refit to the shipped robust gains
 HESSIANS = ("limited-memory", "exact")  # optimize/solve.py: HESSIANS
 GUESS_CYCLE = 4  # optimize/guess.py: GUESS_CYCLE
 STABLE_TARGET = 0.8  # optimize/stabilize.py: STABLE_TARGET
@@ -967,7 +968,7 @@ def _demo(args, out: Path, guesses: list[str], seeded: bool) -> int:
 
     def refit(params: Path, folder: Path, mesh: int, gains: list[str]) -> int:
         # the gains held: their multiplier does not move with the BDCs and the reference,
-        # so stabilization cuts would be infeasible (README, Held gains)
+        # so stabilization cuts would be infeasible (docs/collocation.md, Held gains)
         return main(["optimize", "--hold-gains", "--no-stabilize", "--params", str(params),
                      *gains, "--mesh", str(mesh), "--out", str(folder)])
 
@@ -1320,7 +1321,7 @@ def build_parser() -> argparse.ArgumentParser:
                    "reference of the nominal solve and of --robust's push stages within R "
                    "times the box of GaitProblem.confine around the guess's (default: no "
                    "box). With --hold-gains, a refit that stays near the gait the gains were "
-                   "tuned on (README, Held gains)")
+                   "tuned on (docs/collocation.md, Held gains)")
     p.add_argument("--tilt-band", metavar="LO,HI", help="keep the cycle's pelvis tilt in "
                    "[LO, HI] deg, a margin from the fall limits for pushes (default: the "
                    "fall limits, -12,10)")
@@ -1444,16 +1445,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--refit-mesh", type=MESH, default=REFIT_MESH, help="collocation intervals "
                    "of the refits to the tuned gains, the results (default "
                    f"{REFIT_MESH}: on 50 a tuned gain set's refit was a cycle of the mesh "
-                   "alone, README)")
+                   "alone, docs/collocation.md)")
     p.add_argument("--refit-radius", type=number(0, 1000), default=REFIT_RADIUS, metavar="R",
                    help="trust radius of those refits around the tuned controller (`optimize "
                    f"--trust-radius`; default {REFIT_RADIUS:g}; 0: none, the refit moved the "
-                   "gait off the one the gains were tuned on, README)")
+                   "gait off the one the gains were tuned on)")
     p.add_argument("--evaluations", type=EVALUATIONS, default=600, help="gain sets the robust tuning "
                    "simulates (default 600)")
     p.add_argument("--guesses", default="default", metavar="G,G,..", help="the guesses "
                    f"optimized, the lowest J kept: any of {', '.join(GUESSES)} (default: "
-                   "default; the three reach optima within 1%% of J, README)")
+                   "default; the NLP has nearby local optima)")
     p.add_argument("--refit-gains", default="robust", metavar="FILE|NAME",
                    help="gains the optimum's gait is first refit to (DIR/refit-0), where the "
                    "robust tuning starts: a controller file or a shipped one (default robust, "

@@ -24,6 +24,7 @@ from matplotlib.animation import FFMpegWriter, FuncAnimation, PillowWriter  # no
 
 from ..atomic import SIGNATURE  # noqa: E402
 from ..model import GeneratedModel  # noqa: E402
+from .results import column_name  # noqa: E402
 
 GRF_SCALE = 1 / 2000.0  # m per N
 PUSH_SCALE = 1 / 500.0  # m per N
@@ -33,7 +34,7 @@ def read_trajectory(path: Path) -> dict[str, np.ndarray]:
     with open(path, newline="") as handle:
         rows = list(csv.reader(handle))
     table = np.array(rows[1:], dtype=float)
-    return {name: table[:, i] for i, name in enumerate(rows[0])}
+    return {column_name(name): table[:, i] for i, name in enumerate(rows[0])}
 
 
 def body_frames(model: GeneratedModel, q: np.ndarray):

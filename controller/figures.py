@@ -1,10 +1,14 @@
 """Figures of a simulation run as PNG files (matplotlib, no display needed).
 
-* ``gait_cycle.png`` — the paper's Fig. 4: joint angles and joint moments of every complete
-  gait cycle against the controller's reference and the human data, and the ground
-  reaction forces of each foot, over the gait cycle (% from right heel strike).
+* ``gait_cycle.png`` — the paper's Fig. 4: joint angles (deg), joint moments (N m/kg) and
+  the ground reaction forces of each foot (body weights), over the gait cycle (% from right
+  heel strike), as the mean ± one standard deviation of the run's complete unpushed
+  cycles, with the controller's reference and the human data; a pushed cycle is drawn
+  apart, dashed; the pelvis tilt (deg) in the last panel.
 * ``push_response.png`` — the paper's Fig. 5: joint-angle errors from the data, pelvis tilt
-  and forward speed over time, the push shaded.
+  and forward speed over time; the push shaded, the recovery time marked.
+
+Every figure's title names the controller and the mode (``label``).
 """
 
 from __future__ import annotations
@@ -19,62 +23,98 @@ import numpy as np  # noqa: E402
 
 from ..model import GeneratedModel  # noqa: E402
 from .reference import FourierGait  # noqa: E402
+from .results import GRAVITY, body_mass  # noqa: E402
+
+PERCENT = np.linspace(0, 100, 101)  # % of the gait cycle, the figures' abscissa
 
 
 def _foot_forces(model: GeneratedModel, run: dict, side: str):
+    """(fx, fy) of one foot's contact spheres summed, N, ground frame."""
     rows = [i for i, pt in enumerate(model.manifest["points"])
             if pt["radius"] is not None and pt["name"].endswith(f"_{side}")]
     return (run["f"][[3 * i for i in rows]].sum(axis=0),
             run["f"][[3 * i + 1 for i in rows]].sum(axis=0))
 
 
+def _cycles(t: np.ndarray, signal: np.ndarray, period: float, pushed) -> tuple:
+    """``signal`` over each complete cycle, resampled at PERCENT: (unpushed cycles ×
+    101, pushed cycles × 101). ``pushed(k)`` says whether cycle k holds the push."""
+    count = int(np.floor((t[-1] + (t[1] - t[0])) / period + 1e-9)) if len(t) > 1 else 0
+    kept, apart = [], []
+    for k in range(count):
+        inside = (t >= k * period) & (t < (k + 1) * period)
+        if inside.sum() < 2:
+            continue
+        cycle = np.interp(PERCENT, 100 * (t[inside] - k * period) / period, signal[inside])
+        (apart if pushed(k) else kept).append(cycle)
+    return np.array(kept).reshape(-1, len(PERCENT)), np.array(apart).reshape(-1, len(PERCENT))
+
+
+def _band(ax, kept: np.ndarray, apart: np.ndarray, color: str, label: str):
+    """Mean ± SD of the kept cycles, and each pushed cycle dashed."""
+    if len(kept):
+        mean, spread = kept.mean(axis=0), kept.std(axis=0)
+        ax.plot(PERCENT, mean, color=color, lw=1.2, label=f"{label} (mean ± SD)")
+        ax.fill_between(PERCENT, mean - spread, mean + spread, color=color, alpha=0.25, lw=0)
+    for i, cycle in enumerate(apart):
+        ax.plot(PERCENT, cycle, color=color, lw=0.9, ls="--",
+                label=f"{label}, pushed cycle" if i == 0 else None)
+
+
 def gait_cycle_figure(path: Path, model: GeneratedModel, run: dict, data: FourierGait,
-                      tracked: FourierGait):
+                      tracked: FourierGait, label: str, push=None):
+    """Fig. 4 of the run (module docstring); ``label`` names the controller and mode."""
     t, x = run["t"], run["x"]
     period = data.period
-    cycles = int(np.floor((t[-1] + (t[1] - t[0])) / period + 1e-9)) if len(t) > 1 else 0
-    phase = np.linspace(0, period, 200)
+
+    def pushed(k: int) -> bool:
+        return push is not None and push.force != 0 and \
+            push.start < (k + 1) * period and push.start + push.duration > k * period
+
     joints = model.actuated
-    fig, axes = plt.subplots(3, len(joints), figsize=(3.0 * len(joints), 8.5), squeeze=False)
+    mass = body_mass(model)
+    phase = PERCENT / 100 * period
     data_angles = np.rad2deg(data.select(joints).sample(phase))
     ref_angles = np.rad2deg(tracked.select(joints).sample(phase))
-    for k in range(max(cycles, 1)):
-        inside = (t >= k * period) & (t < (k + 1) * period)
-        percent = 100 * (t[inside] - k * period) / period
-        for j, name in enumerate(joints):
-            label = "simulation" if k == 0 else None
-            axes[0, j].plot(percent, np.rad2deg(x[model.actuated_index[j], inside]), "C0",
-                            lw=0.8, alpha=0.7, label=label)
-            axes[1, j].plot(percent, run["tau"][j, inside], "C0", lw=0.8, alpha=0.7)
-        for col, side in enumerate(("r", "l")):
-            fx, fy = _foot_forces(model, run, side)
-            axes[2, col].plot(percent, fy[inside], "C0", lw=0.8, alpha=0.7,
-                              label="vertical" if k == 0 else None)
-            axes[2, col].plot(percent, fx[inside], "C3", lw=0.8, alpha=0.7,
-                              label="horizontal" if k == 0 else None)
+    fig = plt.figure(figsize=(3.0 * len(joints), 9.0))
+    grid = fig.add_gridspec(3, 2 * len(joints))
+    count = 0
     for j, name in enumerate(joints):
-        axes[0, j].plot(100 * phase / period, ref_angles[j], "k--", lw=1.2, label="reference")
-        axes[0, j].plot(100 * phase / period, data_angles[j], "C1", lw=1.2, label="data")
-        axes[0, j].set_title(name)
-        axes[1, j].set_xlabel("gait cycle (%)")
-    axes[0, 0].set_ylabel("angle (deg)")
-    axes[1, 0].set_ylabel("joint moment (N m)")
-    axes[0, 0].legend(fontsize=7)
+        angle = fig.add_subplot(grid[0, 2 * j:2 * j + 2])
+        kept, apart = _cycles(t, np.rad2deg(x[model.actuated_index[j]]), period, pushed)
+        count = len(kept) + len(apart)
+        _band(angle, kept, apart, "C0", "simulation")
+        angle.plot(PERCENT, ref_angles[j], "k--", lw=1.0, label="reference")
+        angle.plot(PERCENT, data_angles[j], "C1", lw=1.2, label="human data")
+        angle.set(title=name, xlabel="gait cycle (%)", ylabel="angle (deg)")
+        moment = fig.add_subplot(grid[1, 2 * j:2 * j + 2])
+        _band(moment, *_cycles(t, run["tau"][j] / mass, period, pushed), "C0", "simulation")
+        moment.set(xlabel="gait cycle (%)", ylabel="joint moment (N m/kg)")
+        if j == 0:
+            angle.legend(fontsize=6)
+    third = len(joints) * 2 // 3
     for col, side in enumerate(("r", "l")):
-        axes[2, col].set_title(f"ground reaction force, {'right' if side == 'r' else 'left'}")
-        axes[2, col].set_xlabel("gait cycle (%)")
-    axes[2, 0].set_ylabel("force (N)")
-    axes[2, 0].legend(fontsize=7)
-    for ax in axes[2, 2:]:
-        ax.axis("off")
-    fig.suptitle(f"{cycles} complete gait cycle(s) from right heel strike")
+        ax = fig.add_subplot(grid[2, col * third:(col + 1) * third])
+        fx, fy = _foot_forces(model, run, side)
+        _band(ax, *_cycles(t, fy / (mass * GRAVITY), period, pushed), "C0", "vertical")
+        _band(ax, *_cycles(t, fx / (mass * GRAVITY), period, pushed), "C3", "horizontal")
+        ax.set(title=f"ground reaction force, {'right' if side == 'r' else 'left'} foot",
+               xlabel="gait cycle (%)", ylabel="force (body weights)")
+        ax.legend(fontsize=6)
+    tilt_axis = fig.add_subplot(grid[2, 2 * third:])
+    tilt = np.rad2deg(x[model.coordinates.index(model.manifest["base"]["rotation"])])
+    _band(tilt_axis, *_cycles(t, tilt, period, pushed), "C2", "pelvis tilt")
+    tilt_axis.set(title="pelvis tilt", xlabel="gait cycle (%)", ylabel="tilt (deg)")
+    fig.suptitle(f"{label}: {count} complete gait cycle(s) from right heel strike; body "
+                 f"mass {mass:.1f} kg")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
 
 def push_response_figure(path: Path, model: GeneratedModel, run: dict, data: FourierGait,
-                         push):
+                         push, label: str, recovery: float | None = None):
+    """Fig. 5 of a pushed run: ``recovery`` (s after the push ends), if any, is marked."""
     t, x = run["t"], run["x"]
     n = model.n_coordinates
     joints = model.actuated
@@ -82,30 +122,43 @@ def push_response_figure(path: Path, model: GeneratedModel, run: dict, data: Fou
     base = model.manifest["base"]
     tilt = np.rad2deg(x[model.coordinates.index(base["rotation"])])
     speed = x[n + model.coordinates.index(base["x"])]
-    fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
+    fig, axes = plt.subplots(3, 1, figsize=(9, 9))
     for j, name in enumerate(joints):
         axes[0].plot(t, errors[j], lw=0.8, label=name)
-    axes[0].set_ylabel("angle - data (deg)")
+    axes[0].set_ylabel("joint angle − data (deg)")
     axes[0].legend(fontsize=7, ncol=3)
     axes[1].plot(t, tilt, "k", lw=0.9)
     axes[1].set_ylabel("pelvis tilt (deg)")
     axes[2].plot(t, speed, "k", lw=0.9)
     axes[2].set_ylabel("pelvis forward speed (m/s)")
-    axes[2].set_xlabel("time (s)")
+    end = push.start + push.duration
     for ax in axes:
-        ax.axvspan(push.start, push.start + push.duration, color="C3", alpha=0.2)
-    fate = "fell at %.2f s" % run["fall_time"] if run["fall_time"] is not None else "walked"
-    axes[0].set_title(f"push of {push.force:g} N from {push.start:g} s for "
-                      f"{push.duration:g} s: {fate}")
+        ax.set_xlabel("time (s)")
+        ax.set_xlim(t[0], t[-1])
+        ax.axvspan(push.start, end, color="C3", alpha=0.2,
+                   label=f"push {push.force:+g} N" if ax is axes[1] else None)
+        if recovery is not None:
+            ax.axvline(end + recovery, color="C2", lw=1.2, ls="--",
+                       label=f"recovered, {recovery:.2f} s after the push"
+                       if ax is axes[1] else None)
+    axes[1].legend(fontsize=7)
+    fate = (f"fell at {run['fall_time']:.2f} s" if run["fall_time"] is not None else
+            "walked, " + (f"recovered {recovery:.2f} s after the push" if recovery is not None
+                          else "not back in the unpushed bands by the end"))
+    axes[0].set_title(f"{label}\npush of {push.force:+g} N from {push.start:g} s for "
+                      f"{push.duration:g} s; {fate}")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
 
 def draw_run_figures(folder: Path, model: GeneratedModel, run: dict, data: FourierGait,
-                     tracked: FourierGait, push=None):
-    """Every figure of a run into ``folder``; the push response only with a push."""
+                     tracked: FourierGait, label: str, push=None,
+                     recovery: float | None = None):
+    """Every figure of a run into ``folder``; the push response only with a push.
+    ``label`` names the controller and the mode in every title."""
     folder = Path(folder)
-    gait_cycle_figure(folder / "gait_cycle.png", model, run, data, tracked)
+    gait_cycle_figure(folder / "gait_cycle.png", model, run, data, tracked, label, push)
     if push is not None and push.force != 0:
-        push_response_figure(folder / "push_response.png", model, run, data, push)
+        push_response_figure(folder / "push_response.png", model, run, data, push, label,
+                             recovery)

@@ -78,6 +78,17 @@ class ControllerParameters:
                 values.append(self.initial_state[key][name])
         return np.array(values)
 
+    def named(self) -> dict:
+        """The controller as named fields (for metrics.json): gains per joint (1/s², 1/s),
+        tilt gains, the tilt set point (rad) and the BDCs per phase and joint."""
+        return {"kp": dict(zip(self.joints, self.kp.tolist())),
+                "kd": dict(zip(self.joints, self.kd.tolist())),
+                "kp_tilt": float(self.kp_tilt), "kd_tilt": float(self.kd_tilt),
+                "tilt_target": float(self.tilt_target),
+                "bdc": {phase: {joint: float(v) for joint, v in zip(self.joints,
+                                                                    self.bdc[:, j]) if v}
+                        for j, phase in enumerate(PHASES)}}
+
     def vector(self) -> np.ndarray:
         """Flat parameter vector: kp, kd, kp_tilt, kd_tilt, tilt_target, bdc (column-major)."""
         return np.concatenate([self.kp, self.kd, [self.kp_tilt, self.kd_tilt, self.tilt_target],

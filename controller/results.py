@@ -27,6 +27,16 @@ def recovery_time(t, signals, bands, push_end: float):
     return float(t[last_out[-1] + 1] - push_end)
 
 
+GRAVITY = 9.81  # m/s², for body weights and the cost of transport
+
+
+def body_mass(model: GeneratedModel) -> float:
+    """kg: the sum of the model's segment masses (default parameters)."""
+    return float(sum(value for name, value in zip(model.parameter_names,
+                                                  model.default_parameters)
+                     if name.endswith(".mass")))
+
+
 def tilt_and_speed(model: GeneratedModel, x):
     """Pelvis tilt (deg) and forward pelvis speed (m/s) along the states ``x`` (2n × m)."""
     base = model.manifest["base"]
@@ -71,8 +81,7 @@ def metrics(model: GeneratedModel, run: dict, data: FourierGait, tracked: Fourie
     power = np.sum(np.abs(tau * qd), axis=0)
     work = float(np.sum(power) * (t[1] - t[0])) if len(t) > 1 else 0.0
     distance = float(tx[-1] - tx[0]) if len(t) else 0.0
-    total_mass = sum(model.default_parameters[i] for i, name in
-                     enumerate(model.parameter_names) if name.endswith(".mass"))
+    total_mass = body_mass(model)
     peak_grf = {}
     for side in ("r", "l"):
         rows = [i for i, pt in enumerate(model.manifest["points"])
@@ -97,19 +106,40 @@ def metrics(model: GeneratedModel, run: dict, data: FourierGait, tracked: Fourie
         "pelvis_tilt_deg": {"mean": float(tilt.mean()), "min": float(tilt.min()),
                             "max": float(tilt.max())},
         "mechanical_work": work,
-        "cost_of_transport": work / (total_mass * 9.81 * distance) if distance > 0 else None,
+        "cost_of_transport": work / (total_mass * GRAVITY * distance) if distance > 0 else None,
         "peak_grf": peak_grf,
         "recovery_time": recovery,
     }
 
 
+def coordinate_unit(model: GeneratedModel, coordinate: str) -> str:
+    """SI unit of a coordinate: m for the base translations, rad for every angle."""
+    return "m" if coordinate in (model.manifest["base"]["x"], model.manifest["base"]["y"]) \
+        else "rad"
+
+
+def trajectory_columns(model: GeneratedModel) -> list[str]:
+    """The header of trajectory.csv and solution.csv, each column ``name [unit]``: time,
+    q, q̇ (``_speed``), joint torques, the wrench (fx, fy in the ground frame, mz) at every
+    point, P_u and the four phase weights."""
+    units = {c: coordinate_unit(model, c) for c in model.coordinates}
+    return (["time [s]"] + [f"{c} [{units[c]}]" for c in model.coordinates]
+            + [f"{c}_speed [{units[c]}/s]" for c in model.coordinates]
+            + [f"tau_{j} [N m]" for j in model.actuated]
+            + [f"{pt}_{axis} [{'N m' if axis == 'mz' else 'N'}]" for pt in model.point_names
+               for axis in ("fx", "fy", "mz")]
+            + ["P_u [rad/s^2]"] + [f"phase_{p} [1]" for p in ("ES", "MS", "TS", "S")])
+
+
+def column_name(header: str) -> str:
+    """A trajectory column's name without its unit: 'time [s]' -> 'time'."""
+    return header.split(" [", 1)[0]
+
+
 def write_trajectory_csv(path: Path, model: GeneratedModel, t, x, tau, f, P_u, phase):
-    """One row per time: t, q, q̇, joint torques, wrenches (fx, fy, mz) at every point,
-    P_u and the four phase weights (SI units, rad)."""
-    header = (["time"] + list(model.coordinates) + [f"{c}_speed" for c in model.coordinates]
-              + [f"tau_{j}" for j in model.actuated]
-              + [f"{pt}_{axis}" for pt in model.point_names for axis in ("fx", "fy", "mz")]
-              + ["P_u", "phase_ES", "phase_MS", "phase_TS", "phase_S"])
+    """One row per time, the columns of :func:`trajectory_columns` (SI units, angles in
+    rad; motion.mot has degrees, as OpenSim expects)."""
+    header = trajectory_columns(model)
     table = np.vstack([np.asarray(t)[None, :], x, tau, f, P_u, phase]).T
     with open(path, "w", newline="") as handle:
         writer = csv.writer(handle)

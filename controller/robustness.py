@@ -240,6 +240,7 @@ def write_sweep(out, runs: list[dict], survivable: list[dict], summary: dict,
     from ..provenance import write_json
 
     folder = Path(out)
+    who = f"{Path(summary['controller_file']).stem} controller, {summary['mode']} torques"
     for name, rows in (("runs.csv", runs), ("survivable.csv", survivable)):
         with open(folder / name, "w", newline="") as handle:
             writer = csv.DictWriter(handle, fieldnames=list(rows[0]))
@@ -247,19 +248,21 @@ def write_sweep(out, runs: list[dict], survivable: list[dict], summary: dict,
             writer.writerows(rows)
     write_json(folder / "metrics.json", summary)
     fig, axes = plt.subplots(1, 3, figsize=(14, 4))
-    for sign, label in ((1, "forward"), (-1, "backward")):
+    for sign, label, color in ((1, "forward", "C0"), (-1, "backward", "C1")):
         walked = [r for r in runs if np.sign(r["force"]) in (sign, 0) and not r["fell"]]
         if len(walked) < 2:
             continue
         a = np.abs([r["force"] for r in walked])
         for ax, key in zip(axes, ("rmse_deg", "mean_tilt_deg", "mean_speed")):
             y = np.array([r[key] for r in walked])
-            ax.plot(a, y, "o", label=label, alpha=0.6)
+            ax.plot(a, y, "o", color=color, label=label, alpha=0.6)
+            ax.set_ylabel({"rmse_deg": "RMSE (deg)", "mean_tilt_deg": "tilt (deg)",
+                           "mean_speed": "speed (m/s)"}[key])
             if key == "rmse_deg" and np.ptp(a) > 0:
                 slope, intercept = np.polyfit(a, y, 1)
                 fit = slope * a + intercept
                 r2 = 1 - np.sum((y - fit) ** 2) / max(np.sum((y - y.mean()) ** 2), 1e-30)
-                ax.plot(np.sort(a), slope * np.sort(a) + intercept, "-",
+                ax.plot(np.sort(a), slope * np.sort(a) + intercept, "--", color=color,
                         label=f"{label} fit, R² = {r2:.2f}")
     for ax, title in zip(axes, ("joint-angle RMSE (deg, mean of joints)",
                                 "mean pelvis tilt (deg)", "mean speed (m/s)")):
@@ -267,6 +270,7 @@ def write_sweep(out, runs: list[dict], survivable: list[dict], summary: dict,
         ax.set_title(title)
         if ax.get_legend_handles_labels()[0]:
             ax.legend(fontsize=7)
+    fig.suptitle(who)
     fig.tight_layout()
     fig.savefig(folder / "push_amplitude.png", dpi=110)
     plt.close(fig)
@@ -281,7 +285,10 @@ def write_sweep(out, runs: list[dict], survivable: list[dict], summary: dict,
                                     "forward speed (m/s)")):
             ax.set_ylabel(label)
         axes[0].legend(fontsize=7)
-        axes[2].set_xlabel("time (s)")
+        for ax in axes:
+            ax.set_xlabel("time (s)")
+            ax.xaxis.set_tick_params(labelbottom=True)
+        fig.suptitle(f"{who}: pushes of 0.2 s")
         fig.tight_layout()
         fig.savefig(folder / "push_histories.png", dpi=110)
         plt.close(fig)
@@ -303,6 +310,7 @@ def write_sweep(out, runs: list[dict], survivable: list[dict], summary: dict,
         ax.set_title("largest Floquet multiplier "
                      f"{summary['stability']['largest_floquet_multiplier']:.3f} at every onset",
                      fontsize=9)
+    fig.suptitle(who)
     fig.tight_layout()
     fig.savefig(folder / "survivable_push.png", dpi=110)
     plt.close(fig)

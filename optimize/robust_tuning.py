@@ -3,7 +3,7 @@
 Why a second stage. The collocated optimum walks, but its basin is small: on its periodic
 orbit a 5 N push at 1.5 s already topples it, and the multi-scenario collocation
 (``biogait optimize --robust``) ends on an unstable orbit: its ±150 N optimum survives
-the push in simulation but falls 2.8 s later (see README). Survival is a property of
+the push in simulation but falls 2.8 s later (see docs/collocation.md). Survival is a property of
 whole nonlinear trajectories with contact changes, so this stage measures it the way the
 paper did, by simulating the pushes, with a derivative-free search (CMA-ES, the
 ``cma`` package, instead of the paper's genetic algorithm).

@@ -4,7 +4,7 @@ Ipopt (CasADi's bundled build, MUMPS) with exact first derivatives, assembled fr
 compiled point Jacobians (:meth:`GaitProblem.jacobian_function`). The Hessian of the
 Lagrangian is a limited-memory (L-BFGS) approximation by default, or exact (the assembled
 point Hessians, :meth:`GaitProblem.hessian_function`); L-BFGS solves faster here (measured;
-see README).
+see docs/collocation.md).
 """
 
 from __future__ import annotations

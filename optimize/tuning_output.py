@@ -31,6 +31,8 @@ def write_tuning(out: Path, tuned: ControllerParameters, metrics: dict, comments
     ax.set_xlabel("simulated gain sets")
     ax.set_ylabel("best cost (falls, late recoveries, J / J_start)")
     ax.legend()
+    ax.set_title(f"robust tuning of {Path(metrics['controller_file']).stem}, "
+                 f"{' and '.join(metrics['modes'])} torques")
     fig.tight_layout()
     fig.savefig(out / "tuning.png", dpi=110)
     plt.close(fig)

@@ -22,7 +22,8 @@ def test_simulate_writes_metrics_and_trajectory(tmp_path, capsys):
     assert max(summary["rmse_deg"].values()) < 2.5  # the joints track; the base falls
     with open(out / "trajectory.csv") as handle:
         rows = list(csv.reader(handle))
-    assert rows[0][:2] == ["time", "ankle_angle_r"]
+    assert rows[0][:2] == ["time [s]", "ankle_angle_r [rad]"]
+    assert "pelvis_tx_speed [m/s]" in rows[0] and "tau_knee_angle_r [N m]" in rows[0]
     table = np.array(rows[1:], dtype=float)
     assert np.isfinite(table).all() and table[-1, 0] < summary["fall_time"]
     assert [p.name for p in tmp_path.iterdir()] == ["run"]

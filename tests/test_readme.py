@@ -1,0 +1,37 @@
+"""The README's quick start runs as written, in a fresh folder, and prints what the README
+says it prints."""
+
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+README = Path(__file__).resolve().parents[1] / "README.md"
+
+
+def quick_start() -> list[str]:
+    text = README.read_text()
+    block = text.split("<!-- quick-start:begin -->")[1].split("<!-- quick-start:end -->")[0]
+    return [line.strip() for line in block.splitlines() if line.strip()]
+
+
+def test_the_quick_start_runs_as_written(tmp_path):
+    commands = quick_start()
+    assert len(commands) >= 3 and all(c.startswith("biogait ") for c in commands)
+    printed = []
+    for command in commands:
+        result = subprocess.run([sys.executable, "-m", "biogait.cli", *command.split()[1:]],
+                                cwd=tmp_path, capture_output=True, text=True, timeout=600)
+        assert result.returncode == 0, (command, result.stderr)
+        printed.append(result.stdout)
+    baseline, push, refit = printed[:3]
+    # what the README says each prints
+    assert baseline.startswith("walked;") and "mean speed 1.072 m/s" in baseline
+    assert re.search(r"tilt -9\.8\.\.-3\.0 deg", baseline)
+    assert "push 150 N: fell" in push
+    assert "push 150 N: tilt and speed back" in refit
+    results = tmp_path / "results"
+    for name in ("metrics.json", "trajectory.csv", "motion.mot", "gait_cycle.png"):
+        assert (results / "baseline" / name).is_file()
+    assert (results / "push150" / "push_response.png").is_file()
+    assert (results / "refit-push150" / "animation.gif").is_file()
