@@ -36,16 +36,23 @@ def _foot_forces(model: GeneratedModel, run: dict, side: str):
             run["f"][[3 * i + 1 for i in rows]].sum(axis=0))
 
 
+def complete_cycles(t: np.ndarray, period: float) -> int:
+    """How many whole gait cycles the samples at times ``t`` (s) cover."""
+    return int(np.floor((t[-1] + (t[1] - t[0])) / period + 1e-9)) if len(t) > 1 else 0
+
+
 def _cycles(t: np.ndarray, signal: np.ndarray, period: float, pushed) -> tuple:
     """``signal`` over each complete cycle, resampled at PERCENT: (unpushed cycles ×
-    101, pushed cycles × 101). ``pushed(k)`` says whether cycle k holds the push."""
-    count = int(np.floor((t[-1] + (t[1] - t[0])) / period + 1e-9)) if len(t) > 1 else 0
+    101, pushed cycles × 101). ``pushed(k)`` says whether cycle k holds the push. A run
+    shorter than a cycle gives its partial first cycle (NaN after its end)."""
+    count = complete_cycles(t, period)
     kept, apart = [], []
-    for k in range(count):
+    for k in range(max(count, 1)):
         inside = (t >= k * period) & (t < (k + 1) * period)
         if inside.sum() < 2:
             continue
-        cycle = np.interp(PERCENT, 100 * (t[inside] - k * period) / period, signal[inside])
+        cycle = np.interp(PERCENT, 100 * (t[inside] - k * period) / period, signal[inside],
+                          right=np.nan)
         (apart if pushed(k) else kept).append(cycle)
     return np.array(kept).reshape(-1, len(PERCENT)), np.array(apart).reshape(-1, len(PERCENT))
 
@@ -53,8 +60,9 @@ def _cycles(t: np.ndarray, signal: np.ndarray, period: float, pushed) -> tuple:
 def _band(ax, kept: np.ndarray, apart: np.ndarray, color: str, label: str):
     """Mean ± SD of the kept cycles, and each pushed cycle dashed."""
     if len(kept):
-        mean, spread = kept.mean(axis=0), kept.std(axis=0)
-        ax.plot(PERCENT, mean, color=color, lw=1.2, label=f"{label} (mean ± SD)")
+        mean, spread = np.nanmean(kept, axis=0), np.nanstd(kept, axis=0)
+        ax.plot(PERCENT, mean, color=color, lw=1.2,
+                label=f"{label} (mean ± SD of {len(kept)})" if len(kept) > 1 else label)
         ax.fill_between(PERCENT, mean - spread, mean + spread, color=color, alpha=0.25, lw=0)
     for i, cycle in enumerate(apart):
         ax.plot(PERCENT, cycle, color=color, lw=0.9, ls="--",
@@ -78,11 +86,10 @@ def gait_cycle_figure(path: Path, model: GeneratedModel, run: dict, data: Fourie
     ref_angles = np.rad2deg(tracked.select(joints).sample(phase))
     fig = plt.figure(figsize=(3.0 * len(joints), 9.0))
     grid = fig.add_gridspec(3, 2 * len(joints))
-    count = 0
+    count = complete_cycles(t, period)
     for j, name in enumerate(joints):
         angle = fig.add_subplot(grid[0, 2 * j:2 * j + 2])
         kept, apart = _cycles(t, np.rad2deg(x[model.actuated_index[j]]), period, pushed)
-        count = len(kept) + len(apart)
         _band(angle, kept, apart, "C0", "simulation")
         angle.plot(PERCENT, ref_angles[j], "k--", lw=1.0, label="reference")
         angle.plot(PERCENT, data_angles[j], "C1", lw=1.2, label="human data")
@@ -105,8 +112,10 @@ def gait_cycle_figure(path: Path, model: GeneratedModel, run: dict, data: Fourie
     tilt = np.rad2deg(x[model.coordinates.index(model.manifest["base"]["rotation"])])
     _band(tilt_axis, *_cycles(t, tilt, period, pushed), "C2", "pelvis tilt")
     tilt_axis.set(title="pelvis tilt", xlabel="gait cycle (%)", ylabel="tilt (deg)")
-    fig.suptitle(f"{label}: {count} complete gait cycle(s) from right heel strike; body "
-                 f"mass {mass:.1f} kg")
+    shown = (f"{count} complete gait cycle(s)" if count else
+             f"the first {100 * (t[-1] - t[0]) / period:.0f} % of a gait cycle (the run is "
+             "shorter)")
+    fig.suptitle(f"{label}: {shown} from right heel strike; body mass {mass:.1f} kg")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
