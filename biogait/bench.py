@@ -48,7 +48,7 @@ def time_c_calls(model: GeneratedModel, calls: int, repeats: int) -> tuple[dict,
     """Median ns per call of each benchmarked function called in a C loop, and the spread
     (max − min) over the repeats."""
     flags = tuple(f for f in CFLAGS if f not in ("-shared", "-fPIC")) + (
-        f'-DMODEL_HEADER="{model.name}.h"',)
+        f'-DMODEL_HEADER="{model.name}.h"', f"-DMODEL_RAW={model.name}_casadi_")
     executable = compile_cached([BENCH_SOURCE, model.c_source], f"{model.name}_bench", flags,
                                 include_dirs=(model.folder,), libraries=("-lm",))
     out = subprocess.run([str(executable), str(calls), str(repeats)], capture_output=True,

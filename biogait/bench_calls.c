@@ -1,5 +1,7 @@
 /* Per-call time of generated model functions, called in a C loop.
- * Build: cc -O3 -march=native -DMODEL_HEADER='"NAME.h"' -I<dir> bench_calls.c NAME.c -lm
+ * Build: cc -O3 -march=native -DMODEL_HEADER='"NAME.h"' -DMODEL_RAW=NAME_casadi_ -I<dir> \
+ *           bench_calls.c NAME.c -lm
+ * (MODEL_RAW: the prefix of CasADi's calling convention in the generated C.)
  * Run:   ./bench_calls CALLS REPEATS    prints "function median_ns min_ns max_ns" per function.
  * Inputs are random numbers in [-1, 1] (the parameter vector: the model's defaults); one
  * input entry changes slightly between calls so nothing can be cached.
@@ -67,23 +69,26 @@ static void bench(const char *name, model_fn fn, work_fn work, sparsity_fn sp_in
   free(times);
 }
 
+#define CAT_(a, b) a##b
+#define CAT(a, b) CAT_(a, b)
+#define RAW(f) CAT(MODEL_RAW, f)
 #define BENCH(f)                                                                       \
-  bench(#f, f, f##_work, f##_sparsity_in, f##_sparsity_out, f##_n_in, f##_n_out, p,    \
-        n_p, calls, repeats)
+  bench(#f, RAW(f), RAW(f##_work), RAW(f##_sparsity_in), RAW(f##_sparsity_out),       \
+        RAW(f##_n_in), RAW(f##_n_out), p, n_p, calls, repeats)
 
 int main(int argc, char **argv) {
   long calls = argc > 1 ? atol(argv[1]) : 200000;
   int repeats = argc > 2 ? atoi(argv[2]) : 7;
-  const casadi_int *sp = default_parameters_sparsity_out(0);
+  const casadi_int *sp = RAW(default_parameters_sparsity_out)(0);
   casadi_int n_p = sp[0] * sp[1];
   casadi_real *p = calloc(n_p, sizeof(casadi_real));
   const casadi_real *no_args[1] = {0};
   casadi_real *out[1] = {p};
   casadi_int sz_arg, sz_res, sz_iw, sz_w;
-  default_parameters_work(&sz_arg, &sz_res, &sz_iw, &sz_w);
+  RAW(default_parameters_work)(&sz_arg, &sz_res, &sz_iw, &sz_w);
   casadi_int *iw = calloc(sz_iw + 1, sizeof(casadi_int));
   casadi_real *w = calloc(sz_w + 1, sizeof(casadi_real));
-  default_parameters(no_args, out, iw, w, 0);
+  RAW(default_parameters)(no_args, out, iw, w, 0);
   BENCH(mass_matrix);
   BENCH(bias);
   BENCH(forward_dynamics);

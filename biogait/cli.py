@@ -101,13 +101,25 @@ def _generated(name: str):
 
 
 def cmd_build(args) -> int:
-    from .clib import shared_library
+    from .clib import install_library, shared_library
 
     model = _generated(args.model_name)
-    if args.dry_run:
-        print(f"dry run: {model.name} would be compiled")
+    if args.out is None:
+        if args.dry_run:
+            print(f"dry run: {model.name} would be compiled")
+            return 0
+        print(shared_library(model))
         return 0
-    print(shared_library(model))
+    output = _output(args, ResultFolder, model.c_source)
+    if output is None:
+        return 0
+    with output:
+        files = install_library(model, output.path)
+    for path in files:
+        print(output.target / path.relative_to(output.path))
+    print(f"link with: pkg-config --cflags --libs {model.name} (PKG_CONFIG_PATH="
+          f"{output.target}/lib/pkgconfig), or CMake's find_package({model.name}) "
+          f"(CMAKE_PREFIX_PATH={output.target}) and {model.name}::{model.name}")
     return 0
 
 
@@ -120,7 +132,8 @@ def cmd_example(args) -> int:
     model = _generated(args.model_name)
     executable = compile_cached(
         [EXAMPLE_SOURCE, model.c_source], f"{model.name}_example",
-        ("-O2", f'-DMODEL_HEADER="{model.name}.h"'), include_dirs=(model.folder,),
+        ("-O2", f'-DMODEL_HEADER="{model.name}.h"', f"-DMODEL={model.name}",
+         f"-DMODEL_UPPER={model.name.upper()}"), include_dirs=(model.folder,),
         libraries=("-lm",))
     n = model.n_coordinates
     state = np.zeros(2 * n) if args.state is None else np.array(args.state, dtype=float)
@@ -1170,8 +1183,12 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("build", help="compile a generated model to a shared library",
                        description="Compile generated/<model>/<model>.c with the system C "
                        "compiler into the cache (~/.cache/biogait or $BIOGAIT_CACHE) and print "
-                       "the library's path.")
+                       "the library's path; with --out, install it there for other "
+                       "projects: lib/lib<model>.so, include/<model>.h, a pkg-config file "
+                       "and a CMake package (target <model>::<model>).")
     p.add_argument("model_name", nargs="?", default=DEFAULT_MODEL, metavar="MODEL")
+    p.add_argument("--out", metavar="DIR", help="the install prefix to write (default: "
+                   "none, the cached library's path is printed)")
     _dry_run_option(p)
     p.set_defaults(run=cmd_build)
 

@@ -120,12 +120,13 @@ class CLibrary:
     def _prepare(self, name: str):
         lib = self._lib
         spec = self.model.manifest["functions"][name]
-        work = getattr(lib, f"{name}_work")
+        raw = self.model.manifest["c_symbols"]["raw"].replace("FUNCTION", name)
+        work = getattr(lib, f"{raw}_work")
         sizes = [ctypes.c_longlong() for _ in range(4)]
         if work(*[ctypes.byref(s) for s in sizes]) != 0:
             raise RuntimeError(f"{name}_work failed")
         sz_arg, sz_res, sz_iw, sz_w = (s.value for s in sizes)
-        function = getattr(lib, name)
+        function = getattr(lib, raw)
         function.restype = ctypes.c_int
         iw = (ctypes.c_longlong * max(sz_iw, 1))()
         w = (ctypes.c_double * max(sz_w, 1))()
@@ -154,3 +155,55 @@ class CLibrary:
         if function(arg, res, iw, w, 0) != 0:
             raise RuntimeError(f"{name} returned an error")
         return [out.T.copy() for out in outputs]
+
+
+def pkg_config_text(model: GeneratedModel) -> str:
+    """A relocatable pkg-config file for the installed library (``${pcfiledir}``)."""
+    from . import __version__
+
+    return (f"# {model.name}: a biogait model; written by biogait {__version__}\n"
+            "prefix=${pcfiledir}/../..\nlibdir=${prefix}/lib\nincludedir=${prefix}/include\n\n"
+            f"Name: {model.name}\nDescription: biogait's generated planar multibody model "
+            f"{model.name}\nVersion: {__version__}\n"
+            f"Libs: -L${{libdir}} -Wl,-rpath,${{libdir}} -l{model.name} -lm\n"
+            "Cflags: -I${includedir}\n")
+
+
+def cmake_config_text(model: GeneratedModel) -> str:
+    """``<model>Config.cmake``: the imported target ``<model>::<model>``, relocatable."""
+    name = model.name
+    return (f"# {name}: a biogait model. find_package({name}) then\n"
+            f"# target_link_libraries(app PRIVATE {name}::{name}); written by biogait\n"
+            'get_filename_component(_biogait_prefix "${CMAKE_CURRENT_LIST_DIR}/../../.." '
+            "ABSOLUTE)\n"
+            f"if(NOT TARGET {name}::{name})\n"
+            f"  add_library({name}::{name} SHARED IMPORTED)\n"
+            f"  set_target_properties({name}::{name} PROPERTIES\n"
+            f'    IMPORTED_LOCATION "${{_biogait_prefix}}/lib/lib{name}.so"\n'
+            f'    IMPORTED_SONAME "lib{name}.so"\n'
+            '    INTERFACE_INCLUDE_DIRECTORIES "${_biogait_prefix}/include"\n'
+            "    INTERFACE_LINK_LIBRARIES m)\n"
+            "endif()\n"
+            f"set({name}_FOUND TRUE)\n")
+
+
+def install_library(model: GeneratedModel, prefix: Path) -> list[Path]:
+    """Write ``lib/lib<model>.so``, ``include/<model>.h``, ``lib/pkgconfig/<model>.pc``
+    and ``lib/cmake/<model>/<model>Config.cmake`` into the existing folder ``prefix`` (a
+    :class:`~biogait.atomic.ResultFolder`'s scratch). Link with ``pkg-config --cflags
+    --libs <model>`` or CMake's ``find_package(<model>)``."""
+    import shutil
+
+    name = model.name
+    library = compile_cached([model.c_source], f"lib{name}.so",
+                             CFLAGS + (f"-Wl,-soname,lib{name}.so", "-lm"))
+    files = {prefix / "lib" / f"lib{name}.so": library.read_bytes(),
+             prefix / "include" / f"{name}.h": (model.folder / f"{name}.h").read_bytes(),
+             prefix / "lib" / "pkgconfig" / f"{name}.pc": pkg_config_text(model).encode(),
+             prefix / "lib" / "cmake" / name / f"{name}Config.cmake":
+                 cmake_config_text(model).encode()}
+    for path, data in files.items():
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_bytes(data)
+    shutil.copymode(library, prefix / "lib" / f"lib{name}.so")
+    return list(files)

@@ -24,6 +24,7 @@ import casadi as ca
 import sympy as sp
 
 from ..atomic import OutputError, ResultFolder, write_text_atomically
+from .c_api import api_code, prefixed, raw_name
 from .casadi_functions import FUNCTION_NAMES, build_functions
 from .derive import derive
 from .model_file import Model, load_model
@@ -85,6 +86,7 @@ def _manifest(model: Model, model_bytes: bytes, sym, functions: dict[str, ca.Fun
             for name, fn in functions.items()},
         "forward_dynamics_method": model.forward_dynamics_method,
         "layout": "dense, column-major; f stacks (fx, fy, mz) per point in the ground frame",
+        "c_symbols": {"raw": raw_name(model.name, "FUNCTION"), "api": f"{model.name}_FUNCTION"},
         VOLATILE_KEY: {k: round(v, 3) for k, v in timing.items()},
     }
 
@@ -105,11 +107,20 @@ def _write_outputs(model: Model, model_bytes: bytes, folder: Path,
     for name in FUNCTION_NAMES:
         functions[name].save(str(folder / f"{name}.casadi"))
     generator = ca.CodeGenerator(f"{model.name}.c", {"with_header": True})
-    for name in FUNCTION_NAMES:
-        generator.add(functions[name])
+    for function in prefixed(model.name, functions):
+        generator.add(function)
     generator.generate(str(folder) + "/")
     timing = {"derive_seconds": derived - start, "emit_seconds": time.perf_counter() - derived}
     manifest = _manifest(model, model_bytes, sym, functions, timing)
+    api_header, api_source = api_code(model, manifest, functions)
+    header = folder / f"{model.name}.h"
+    closing = '#ifdef __cplusplus\n} /* extern "C" */\n#endif\n'
+    text = header.read_text()
+    if not text.endswith(closing):
+        raise RuntimeError(f"{header}: CasADi's header does not end as expected")
+    header.write_text(text[:-len(closing)] + api_header + closing)
+    with open(folder / f"{model.name}.c", "a") as source:
+        source.write(api_source)
     (folder / "manifest.json").write_text(json.dumps(manifest, indent=2) + "\n")
     return manifest, functions
 

@@ -1,9 +1,11 @@
-"""The compiled C model, called from Python (ctypes) and from C (the example program),
-against the CasADi functions."""
+"""The compiled C model, called from Python (ctypes), from C (the example program, two
+models in one program) and from C++ through its CMake package, against the CasADi
+functions; its exported symbols all carry the model's prefix."""
 
 from __future__ import annotations
 
 import subprocess
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -11,6 +13,8 @@ import pytest
 from biogait.cli import main
 from biogait.clib import CLibrary
 from conftest import random_states
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "biogait" / "examples"
 
 
 @pytest.fixture(scope="module")
@@ -39,11 +43,8 @@ def test_ctypes_matches_casadi_for_every_function(model, clib):
                 np.testing.assert_allclose(g, e, rtol=0, atol=1e-12 * max(1, np.abs(e).max()))
 
 
-def test_c_example_prints_casadi_values(model, capfd):
-    q, qd = next(random_states(model.n_coordinates, 1, seed=23))
-    state = [repr(float(v)) for v in np.concatenate([q, qd])]
-    assert main(["example", "--state", *state]) == 0
-    out = capfd.readouterr().out.splitlines()
+def check_printed_model(model, out: list[str], q, qd):
+    """The example programs' output, M then qdd, against CasADi to 1e-12."""
     n = model.n_coordinates
     m_at = out.index("M")
     M = np.array([[float(v) for v in line.split()] for line in out[m_at + 1:m_at + 1 + n]])
@@ -55,6 +56,96 @@ def test_c_example_prints_casadi_values(model, capfd):
     np.testing.assert_allclose(M, M_expected, rtol=0, atol=1e-12 * np.abs(M_expected).max())
     np.testing.assert_allclose(qdd, qdd_expected, rtol=0,
                                atol=1e-12 * np.abs(qdd_expected).max())
+
+
+def test_c_example_prints_casadi_values(model, capfd):
+    q, qd = next(random_states(model.n_coordinates, 1, seed=23))
+    state = [repr(float(v)) for v in np.concatenate([q, qd])]
+    assert main(["example", "--state", *state]) == 0
+    check_printed_model(model, capfd.readouterr().out.splitlines(), q, qd)
+
+
+@pytest.fixture(scope="module")
+def installed(model, tmp_path_factory):
+    prefix = tmp_path_factory.mktemp("install") / "prefix"
+    assert main(["build", model.name, "--out", str(prefix)]) == 0
+    return prefix
+
+
+def test_the_library_exports_only_prefixed_symbols(model, installed):
+    library = installed / "lib" / f"lib{model.name}.so"
+    symbols = subprocess.run(["nm", "-D", "--defined-only", str(library)], check=True,
+                             capture_output=True, text=True).stdout.split("\n")
+    names = [line.split()[-1] for line in symbols if line.strip()]
+    assert len(names) > 100 and f"{model.name}_mass_matrix" in names
+    assert [name for name in names if not name.startswith(f"{model.name}_")] == []
+
+
+def test_a_cpp_program_links_the_cmake_package_and_agrees(model, installed, tmp_path):
+    build = tmp_path / "build"
+    for command in (["cmake", "-S", str(EXAMPLES / "cpp"), "-B", str(build),
+                     f"-DCMAKE_PREFIX_PATH={installed}"], ["cmake", "--build", str(build)]):
+        result = subprocess.run(command, capture_output=True, text=True)
+        assert result.returncode == 0, result.stdout + result.stderr
+    q, qd = next(random_states(model.n_coordinates, 1, seed=24))
+    run = subprocess.run([str(build / "model_example_cpp"),
+                          *[repr(float(v)) for v in np.concatenate([q, qd])]],
+                         capture_output=True, text=True, check=True)
+    check_printed_model(model, run.stdout.splitlines(), q, qd)
+
+
+def test_a_c_program_links_with_one_pkg_config_line(model, installed, tmp_path):
+    source = tmp_path / "one.c"
+    source.write_text(f'#include <stdio.h>\n#include "{model.name}.h"\nint main(void) {{\n'
+                      f"  double p[{len(model.parameter_names)}], q[{model.n_coordinates}] = {{0}},"
+                      f" M[{model.n_coordinates ** 2}];\n"
+                      f"  {model.name}_default_parameters(p);\n"
+                      f"  if ({model.name}_mass_matrix(q, p, M)) return 1;\n"
+                      '  printf("%.17g\\n", M[0]);\n  return 0;\n}\n')
+    flags = subprocess.run(["pkg-config", "--cflags", "--libs", model.name], check=True,
+                           capture_output=True, text=True,
+                           env={"PKG_CONFIG_PATH": str(installed / "lib" / "pkgconfig"),
+                                "PATH": "/usr/bin:/bin"}).stdout.split()
+    subprocess.run(["cc", str(source), "-o", str(tmp_path / "one"), *flags], check=True)
+    printed = float(subprocess.run([str(tmp_path / "one")], check=True, capture_output=True,
+                                   text=True).stdout)
+    q = np.zeros(model.n_coordinates)
+    assert printed == pytest.approx(float(model["mass_matrix"](q, model.default_parameters)[0, 0]),
+                                    rel=1e-14)
+
+
+def test_two_models_link_into_one_program(model, tmp_path):
+    from biogait.model import GeneratedModel
+    from test_regenerate import SMALL_MODEL
+
+    path = tmp_path / "small_tree.toml"
+    path.write_text(SMALL_MODEL)
+    root = tmp_path / "generated"
+    assert main(["regenerate", "--model", str(path), "--out", str(root)]) == 0
+    small = GeneratedModel(root / "small_tree")
+    calls = []
+    for other in (model, small):
+        n = other.n_coordinates
+        calls.append(f"  {{ double q[{n}], M[{n * n}];\n"
+                     f"    for (int i = 0; i < {n}; ++i) q[i] = 0.1 * (i + 1);\n"
+                     f"    if ({other.name}_mass_matrix(q, {other.name}_default_parameter_values, M))"
+                     " return 1;\n"
+                     f"    for (int i = 0; i < {n * n}; ++i) printf(\"%.17g \", M[i]);\n"
+                     '    printf("\\n"); }\n')
+    source = tmp_path / "both.c"
+    source.write_text(f'#include <stdio.h>\n#include "{model.name}.h"\n#include "small_tree.h"\n'
+                      "int main(void) {\n" + "".join(calls) + "  return 0;\n}\n")
+    subprocess.run(["cc", "-O1", f"-I{model.folder}", f"-I{small.folder}", str(source),
+                    str(model.c_source), str(small.c_source), "-lm", "-o", str(tmp_path / "both")],
+                   check=True)
+    lines = subprocess.run([str(tmp_path / "both")], check=True, capture_output=True,
+                           text=True).stdout.splitlines()
+    for line, other in zip(lines, (model, small)):
+        n = other.n_coordinates
+        q = 0.1 * np.arange(1, n + 1)
+        expected = np.array(other["mass_matrix"](q, other.default_parameters)).ravel(order="F")
+        np.testing.assert_allclose(np.array(line.split(), dtype=float), expected, rtol=0,
+                                   atol=1e-12 * np.abs(expected).max())
 
 
 def test_c_example_rejects_wrong_argument_count(model):

@@ -89,7 +89,7 @@ static const casadi_int casadi_s7[3] = {21, 1, 1};
 static const casadi_int casadi_s8[3] = {2, 1, 1};
 static const casadi_int casadi_s9[3] = {1, 1, 1};
 
-/* mass_matrix:(q[9],p[61])->(M[9x9]) */
+/* amini2025_casadi_mass_matrix:(q[9],p[61])->(M[9x9]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -631,34 +631,34 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int mass_matrix(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int amini2025_casadi_mass_matrix(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   return casadi_f0(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int mass_matrix_checkout(void) {
+CASADI_SYMBOL_EXPORT int amini2025_casadi_mass_matrix_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void mass_matrix_release(int mem) {
+CASADI_SYMBOL_EXPORT void amini2025_casadi_mass_matrix_release(int mem) {
 }
 
-CASADI_SYMBOL_EXPORT void mass_matrix_incref(void) {
+CASADI_SYMBOL_EXPORT void amini2025_casadi_mass_matrix_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void mass_matrix_decref(void) {
+CASADI_SYMBOL_EXPORT void amini2025_casadi_mass_matrix_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int mass_matrix_n_in(void) { return 2;}
+CASADI_SYMBOL_EXPORT casadi_int amini2025_casadi_mass_matrix_n_in(void) { return 2;}
 
-CASADI_SYMBOL_EXPORT casadi_int mass_matrix_n_out(void) { return 1;}
+CASADI_SYMBOL_EXPORT casadi_int amini2025_casadi_mass_matrix_n_out(void) { return 1;}
 
-CASADI_SYMBOL_EXPORT casadi_real mass_matrix_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real amini2025_casadi_mass_matrix_default_in(casadi_int i) {
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* mass_matrix_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* amini2025_casadi_mass_matrix_name_in(casadi_int i) {
   switch (i) {
     case 0: return "q";
     case 1: return "p";
@@ -666,14 +666,14 @@ CASADI_SYMBOL_EXPORT const char* mass_matrix_name_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* mass_matrix_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* amini2025_casadi_mass_matrix_name_out(casadi_int i) {
   switch (i) {
     case 0: return "M";
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* mass_matrix_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* amini2025_casadi_mass_matrix_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s1;
@@ -681,14 +681,14 @@ CASADI_SYMBOL_EXPORT const casadi_int* mass_matrix_sparsity_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* mass_matrix_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* amini2025_casadi_mass_matrix_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s2;
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT int mass_matrix_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int amini2025_casadi_mass_matrix_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 2;
   if (sz_res) *sz_res = 1;
   if (sz_iw) *sz_iw = 0;
@@ -696,7 +696,7 @@ CASADI_SYMBOL_EXPORT int mass_matrix_work(casadi_int *sz_arg, casadi_int* sz_res
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int mass_matrix_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int amini2025_casadi_mass_matrix_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
@@ -704,7 +704,7 @@ CASADI_SYMBOL_EXPORT int mass_matrix_work_bytes(casadi_int *sz_arg, casadi_int* 
   return 0;
 }
 
-/* bias:(q[9],qd[9],p[61])->(h[9]) */
+/* amini2025_casadi_bias:(q[9],qd[9],p[61])->(h[9]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -1142,34 +1142,34 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int bias(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int amini2025_casadi_bias(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   return casadi_f1(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int bias_checkout(void) {
+CASADI_SYMBOL_EXPORT int amini2025_casadi_bias_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void bias_release(int mem) {
+CASADI_SYMBOL_EXPORT void amini2025_casadi_bias_release(int mem) {
 }
 
-CASADI_SYMBOL_EXPORT void bias_incref(void) {
+CASADI_SYMBOL_EXPORT void amini2025_casadi_bias_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void bias_decref(void) {
+CASADI_SYMBOL_EXPORT void amini2025_casadi_bias_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int bias_n_in(void) { return 3;}
+CASADI_SYMBOL_EXPORT casadi_int amini2025_casadi_bias_n_in(void) { return 3;}
 
-CASADI_SYMBOL_EXPORT casadi_int bias_n_out(void) { return 1;}
+CASADI_SYMBOL_EXPORT casadi_int amini2025_casadi_bias_n_out(void) { return 1;}
 
-CASADI_SYMBOL_EXPORT casadi_real bias_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real amini2025_casadi_bias_default_in(casadi_int i) {
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* bias_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* amini2025_casadi_bias_name_in(casadi_int i) {
   switch (i) {
     case 0: return "q";
     case 1: return "qd";
@@ -1178,14 +1178,14 @@ CASADI_SYMBOL_EXPORT const char* bias_name_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* bias_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* amini2025_casadi_bias_name_out(casadi_int i) {
   switch (i) {
     case 0: return "h";
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* bias_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* amini2025_casadi_bias_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s0;
@@ -1194,14 +1194,14 @@ CASADI_SYMBOL_EXPORT const casadi_int* bias_sparsity_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* bias_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* amini2025_casadi_bias_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT int bias_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int amini2025_casadi_bias_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 3;
   if (sz_res) *sz_res = 1;
   if (sz_iw) *sz_iw = 0;
@@ -1209,7 +1209,7 @@ CASADI_SYMBOL_EXPORT int bias_work(casadi_int *sz_arg, casadi_int* sz_res, casad
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int bias_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int amini2025_casadi_bias_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 3*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
@@ -1217,7 +1217,7 @@ CASADI_SYMBOL_EXPORT int bias_work_bytes(casadi_int *sz_arg, casadi_int* sz_res,
   return 0;
 }
 
-/* coriolis:(q[9],qd[9],p[61])->(V[9]) */
+/* amini2025_casadi_coriolis:(q[9],qd[9],p[61])->(V[9]) */
 static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -1602,34 +1602,34 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int coriolis(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int amini2025_casadi_coriolis(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   return casadi_f2(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int coriolis_checkout(void) {
+CASADI_SYMBOL_EXPORT int amini2025_casadi_coriolis_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void coriolis_release(int mem) {
+CASADI_SYMBOL_EXPORT void amini2025_casadi_coriolis_release(int mem) {
 }
 
-CASADI_SYMBOL_EXPORT void coriolis_incref(void) {
+CASADI_SYMBOL_EXPORT void amini2025_casadi_coriolis_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void coriolis_decref(void) {
+CASADI_SYMBOL_EXPORT void amini2025_casadi_coriolis_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int coriolis_n_in(void) { return 3;}
+CASADI_SYMBOL_EXPORT casadi_int amini2025_casadi_coriolis_n_in(void) { return 3;}
 
-CASADI_SYMBOL_EXPORT casadi_int coriolis_n_out(void) { return 1;}
+CASADI_SYMBOL_EXPORT casadi_int amini2025_casadi_coriolis_n_out(void) { return 1;}
 
-CASADI_SYMBOL_EXPORT casadi_real coriolis_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real amini2025_casadi_coriolis_default_in(casadi_int i) {
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* coriolis_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* amini2025_casadi_coriolis_name_in(casadi_int i) {
   switch (i) {
     case 0: return "q";
     case 1: return "qd";
@@ -1638,14 +1638,14 @@ CASADI_SYMBOL_EXPORT const char* coriolis_name_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* coriolis_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* amini2025_casadi_coriolis_name_out(casadi_int i) {
   switch (i) {
     case 0: return "V";
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* coriolis_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* amini2025_casadi_coriolis_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s0;
@@ -1654,14 +1654,14 @@ CASADI_SYMBOL_EXPORT const casadi_int* coriolis_sparsity_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* coriolis_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* amini2025_casadi_coriolis_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT int coriolis_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int amini2025_casadi_coriolis_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 3;
   if (sz_res) *sz_res = 1;
   if (sz_iw) *sz_iw = 0;
@@ -1669,7 +1669,7 @@ CASADI_SYMBOL_EXPORT int coriolis_work(casadi_int *sz_arg, casadi_int* sz_res, c
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int coriolis_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int amini2025_casadi_coriolis_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 3*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
@@ -1677,7 +1677,7 @@ CASADI_SYMBOL_EXPORT int coriolis_work_bytes(casadi_int *sz_arg, casadi_int* sz_
   return 0;
 }
 
-/* gravity:(q[9],p[61])->(G[9]) */
+/* amini2025_casadi_gravity:(q[9],p[61])->(G[9]) */
 static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17;
@@ -1875,34 +1875,34 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int gravity(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int amini2025_casadi_gravity(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   return casadi_f3(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int gravity_checkout(void) {
+CASADI_SYMBOL_EXPORT int amini2025_casadi_gravity_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void gravity_release(int mem) {
+CASADI_SYMBOL_EXPORT void amini2025_casadi_gravity_release(int mem) {
 }
 
-CASADI_SYMBOL_EXPORT void gravity_incref(void) {
+CASADI_SYMBOL_EXPORT void amini2025_casadi_gravity_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void gravity_decref(void) {
+CASADI_SYMBOL_EXPORT void amini2025_casadi_gravity_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int gravity_n_in(void) { return 2;}
+CASADI_SYMBOL_EXPORT casadi_int amini2025_casadi_gravity_n_in(void) { return 2;}
 
-CASADI_SYMBOL_EXPORT casadi_int gravity_n_out(void) { return 1;}
+CASADI_SYMBOL_EXPORT casadi_int amini2025_casadi_gravity_n_out(void) { return 1;}
 
-CASADI_SYMBOL_EXPORT casadi_real gravity_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real amini2025_casadi_gravity_default_in(casadi_int i) {
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* gravity_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* amini2025_casadi_gravity_name_in(casadi_int i) {
   switch (i) {
     case 0: return "q";
     case 1: return "p";
@@ -1910,14 +1910,14 @@ CASADI_SYMBOL_EXPORT const char* gravity_name_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* gravity_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* amini2025_casadi_gravity_name_out(casadi_int i) {
   switch (i) {
     case 0: return "G";
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* gravity_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* amini2025_casadi_gravity_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s1;
@@ -1925,14 +1925,14 @@ CASADI_SYMBOL_EXPORT const casadi_int* gravity_sparsity_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* gravity_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* amini2025_casadi_gravity_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT int gravity_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int amini2025_casadi_gravity_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 2;
   if (sz_res) *sz_res = 1;
   if (sz_iw) *sz_iw = 0;
@@ -1940,7 +1940,7 @@ CASADI_SYMBOL_EXPORT int gravity_work(casadi_int *sz_arg, casadi_int* sz_res, ca
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int gravity_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int amini2025_casadi_gravity_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
@@ -1948,7 +1948,7 @@ CASADI_SYMBOL_EXPORT int gravity_work_bytes(casadi_int *sz_arg, casadi_int* sz_r
   return 0;
 }
 
-/* points:(q[9],qd[9],p[61])->(pos[2x7],vel[2x7],angle[1x7],omega[1x7]) */
+/* amini2025_casadi_points:(q[9],qd[9],p[61])->(pos[2x7],vel[2x7],angle[1x7],omega[1x7]) */
 static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -2304,34 +2304,34 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int points(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int amini2025_casadi_points(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   return casadi_f4(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int points_checkout(void) {
+CASADI_SYMBOL_EXPORT int amini2025_casadi_points_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void points_release(int mem) {
+CASADI_SYMBOL_EXPORT void amini2025_casadi_points_release(int mem) {
 }
 
-CASADI_SYMBOL_EXPORT void points_incref(void) {
+CASADI_SYMBOL_EXPORT void amini2025_casadi_points_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void points_decref(void) {
+CASADI_SYMBOL_EXPORT void amini2025_casadi_points_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int points_n_in(void) { return 3;}
+CASADI_SYMBOL_EXPORT casadi_int amini2025_casadi_points_n_in(void) { return 3;}
 
-CASADI_SYMBOL_EXPORT casadi_int points_n_out(void) { return 4;}
+CASADI_SYMBOL_EXPORT casadi_int amini2025_casadi_points_n_out(void) { return 4;}
 
-CASADI_SYMBOL_EXPORT casadi_real points_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real amini2025_casadi_points_default_in(casadi_int i) {
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* points_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* amini2025_casadi_points_name_in(casadi_int i) {
   switch (i) {
     case 0: return "q";
     case 1: return "qd";
@@ -2340,7 +2340,7 @@ CASADI_SYMBOL_EXPORT const char* points_name_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* points_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* amini2025_casadi_points_name_out(casadi_int i) {
   switch (i) {
     case 0: return "pos";
     case 1: return "vel";
@@ -2350,7 +2350,7 @@ CASADI_SYMBOL_EXPORT const char* points_name_out(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* points_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* amini2025_casadi_points_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s0;
@@ -2359,7 +2359,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* points_sparsity_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* points_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* amini2025_casadi_points_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s3;
     case 1: return casadi_s3;
@@ -2369,7 +2369,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* points_sparsity_out(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT int points_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int amini2025_casadi_points_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 3;
   if (sz_res) *sz_res = 4;
   if (sz_iw) *sz_iw = 0;
@@ -2377,7 +2377,7 @@ CASADI_SYMBOL_EXPORT int points_work(casadi_int *sz_arg, casadi_int* sz_res, cas
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int points_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int amini2025_casadi_points_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 3*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 4*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
@@ -2385,7 +2385,7 @@ CASADI_SYMBOL_EXPORT int points_work_bytes(casadi_int *sz_arg, casadi_int* sz_re
   return 0;
 }
 
-/* jacobians:(q[9],p[61])->(J[21x9]) */
+/* amini2025_casadi_jacobians:(q[9],p[61])->(J[21x9]) */
 static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21;
@@ -2781,34 +2781,34 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int jacobians(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int amini2025_casadi_jacobians(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   return casadi_f5(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int jacobians_checkout(void) {
+CASADI_SYMBOL_EXPORT int amini2025_casadi_jacobians_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void jacobians_release(int mem) {
+CASADI_SYMBOL_EXPORT void amini2025_casadi_jacobians_release(int mem) {
 }
 
-CASADI_SYMBOL_EXPORT void jacobians_incref(void) {
+CASADI_SYMBOL_EXPORT void amini2025_casadi_jacobians_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void jacobians_decref(void) {
+CASADI_SYMBOL_EXPORT void amini2025_casadi_jacobians_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int jacobians_n_in(void) { return 2;}
+CASADI_SYMBOL_EXPORT casadi_int amini2025_casadi_jacobians_n_in(void) { return 2;}
 
-CASADI_SYMBOL_EXPORT casadi_int jacobians_n_out(void) { return 1;}
+CASADI_SYMBOL_EXPORT casadi_int amini2025_casadi_jacobians_n_out(void) { return 1;}
 
-CASADI_SYMBOL_EXPORT casadi_real jacobians_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real amini2025_casadi_jacobians_default_in(casadi_int i) {
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* jacobians_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* amini2025_casadi_jacobians_name_in(casadi_int i) {
   switch (i) {
     case 0: return "q";
     case 1: return "p";
@@ -2816,14 +2816,14 @@ CASADI_SYMBOL_EXPORT const char* jacobians_name_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* jacobians_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* amini2025_casadi_jacobians_name_out(casadi_int i) {
   switch (i) {
     case 0: return "J";
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* jacobians_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* amini2025_casadi_jacobians_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s1;
@@ -2831,14 +2831,14 @@ CASADI_SYMBOL_EXPORT const casadi_int* jacobians_sparsity_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* jacobians_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* amini2025_casadi_jacobians_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s5;
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT int jacobians_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int amini2025_casadi_jacobians_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 2;
   if (sz_res) *sz_res = 1;
   if (sz_iw) *sz_iw = 0;
@@ -2846,7 +2846,7 @@ CASADI_SYMBOL_EXPORT int jacobians_work(casadi_int *sz_arg, casadi_int* sz_res, 
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int jacobians_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int amini2025_casadi_jacobians_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
@@ -2854,7 +2854,7 @@ CASADI_SYMBOL_EXPORT int jacobians_work_bytes(casadi_int *sz_arg, casadi_int* sz
   return 0;
 }
 
-/* forward_dynamics:(q[9],qd[9],tau[6],f[21],p[61])->(qdd[9]) */
+/* amini2025_casadi_forward_dynamics:(q[9],qd[9],tau[6],f[21],p[61])->(qdd[9]) */
 static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -4140,34 +4140,34 @@ static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int forward_dynamics(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int amini2025_casadi_forward_dynamics(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   return casadi_f6(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int forward_dynamics_checkout(void) {
+CASADI_SYMBOL_EXPORT int amini2025_casadi_forward_dynamics_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void forward_dynamics_release(int mem) {
+CASADI_SYMBOL_EXPORT void amini2025_casadi_forward_dynamics_release(int mem) {
 }
 
-CASADI_SYMBOL_EXPORT void forward_dynamics_incref(void) {
+CASADI_SYMBOL_EXPORT void amini2025_casadi_forward_dynamics_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void forward_dynamics_decref(void) {
+CASADI_SYMBOL_EXPORT void amini2025_casadi_forward_dynamics_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int forward_dynamics_n_in(void) { return 5;}
+CASADI_SYMBOL_EXPORT casadi_int amini2025_casadi_forward_dynamics_n_in(void) { return 5;}
 
-CASADI_SYMBOL_EXPORT casadi_int forward_dynamics_n_out(void) { return 1;}
+CASADI_SYMBOL_EXPORT casadi_int amini2025_casadi_forward_dynamics_n_out(void) { return 1;}
 
-CASADI_SYMBOL_EXPORT casadi_real forward_dynamics_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real amini2025_casadi_forward_dynamics_default_in(casadi_int i) {
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* forward_dynamics_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* amini2025_casadi_forward_dynamics_name_in(casadi_int i) {
   switch (i) {
     case 0: return "q";
     case 1: return "qd";
@@ -4178,14 +4178,14 @@ CASADI_SYMBOL_EXPORT const char* forward_dynamics_name_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* forward_dynamics_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* amini2025_casadi_forward_dynamics_name_out(casadi_int i) {
   switch (i) {
     case 0: return "qdd";
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* forward_dynamics_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* amini2025_casadi_forward_dynamics_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s0;
@@ -4196,14 +4196,14 @@ CASADI_SYMBOL_EXPORT const casadi_int* forward_dynamics_sparsity_in(casadi_int i
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* forward_dynamics_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* amini2025_casadi_forward_dynamics_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT int forward_dynamics_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int amini2025_casadi_forward_dynamics_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 5;
   if (sz_res) *sz_res = 1;
   if (sz_iw) *sz_iw = 0;
@@ -4211,7 +4211,7 @@ CASADI_SYMBOL_EXPORT int forward_dynamics_work(casadi_int *sz_arg, casadi_int* s
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int forward_dynamics_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int amini2025_casadi_forward_dynamics_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 5*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
@@ -4219,7 +4219,7 @@ CASADI_SYMBOL_EXPORT int forward_dynamics_work_bytes(casadi_int *sz_arg, casadi_
   return 0;
 }
 
-/* inverse_dynamics:(q[9],qd[9],qdd[9],f[21],p[61])->(Q[9]) */
+/* amini2025_casadi_inverse_dynamics:(q[9],qd[9],qdd[9],f[21],p[61])->(Q[9]) */
 static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -5282,34 +5282,34 @@ static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int inverse_dynamics(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int amini2025_casadi_inverse_dynamics(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   return casadi_f7(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int inverse_dynamics_checkout(void) {
+CASADI_SYMBOL_EXPORT int amini2025_casadi_inverse_dynamics_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void inverse_dynamics_release(int mem) {
+CASADI_SYMBOL_EXPORT void amini2025_casadi_inverse_dynamics_release(int mem) {
 }
 
-CASADI_SYMBOL_EXPORT void inverse_dynamics_incref(void) {
+CASADI_SYMBOL_EXPORT void amini2025_casadi_inverse_dynamics_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void inverse_dynamics_decref(void) {
+CASADI_SYMBOL_EXPORT void amini2025_casadi_inverse_dynamics_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int inverse_dynamics_n_in(void) { return 5;}
+CASADI_SYMBOL_EXPORT casadi_int amini2025_casadi_inverse_dynamics_n_in(void) { return 5;}
 
-CASADI_SYMBOL_EXPORT casadi_int inverse_dynamics_n_out(void) { return 1;}
+CASADI_SYMBOL_EXPORT casadi_int amini2025_casadi_inverse_dynamics_n_out(void) { return 1;}
 
-CASADI_SYMBOL_EXPORT casadi_real inverse_dynamics_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real amini2025_casadi_inverse_dynamics_default_in(casadi_int i) {
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* inverse_dynamics_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* amini2025_casadi_inverse_dynamics_name_in(casadi_int i) {
   switch (i) {
     case 0: return "q";
     case 1: return "qd";
@@ -5320,14 +5320,14 @@ CASADI_SYMBOL_EXPORT const char* inverse_dynamics_name_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* inverse_dynamics_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* amini2025_casadi_inverse_dynamics_name_out(casadi_int i) {
   switch (i) {
     case 0: return "Q";
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* inverse_dynamics_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* amini2025_casadi_inverse_dynamics_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s0;
@@ -5338,14 +5338,14 @@ CASADI_SYMBOL_EXPORT const casadi_int* inverse_dynamics_sparsity_in(casadi_int i
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* inverse_dynamics_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* amini2025_casadi_inverse_dynamics_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT int inverse_dynamics_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int amini2025_casadi_inverse_dynamics_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 5;
   if (sz_res) *sz_res = 1;
   if (sz_iw) *sz_iw = 0;
@@ -5353,7 +5353,7 @@ CASADI_SYMBOL_EXPORT int inverse_dynamics_work(casadi_int *sz_arg, casadi_int* s
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int inverse_dynamics_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int amini2025_casadi_inverse_dynamics_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 5*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
@@ -5361,7 +5361,7 @@ CASADI_SYMBOL_EXPORT int inverse_dynamics_work_bytes(casadi_int *sz_arg, casadi_
   return 0;
 }
 
-/* com:(q[9],qd[9],p[61])->(pos[2],vel[2]) */
+/* amini2025_casadi_com:(q[9],qd[9],p[61])->(pos[2],vel[2]) */
 static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -5707,34 +5707,34 @@ static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int com(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int amini2025_casadi_com(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   return casadi_f8(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int com_checkout(void) {
+CASADI_SYMBOL_EXPORT int amini2025_casadi_com_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void com_release(int mem) {
+CASADI_SYMBOL_EXPORT void amini2025_casadi_com_release(int mem) {
 }
 
-CASADI_SYMBOL_EXPORT void com_incref(void) {
+CASADI_SYMBOL_EXPORT void amini2025_casadi_com_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void com_decref(void) {
+CASADI_SYMBOL_EXPORT void amini2025_casadi_com_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int com_n_in(void) { return 3;}
+CASADI_SYMBOL_EXPORT casadi_int amini2025_casadi_com_n_in(void) { return 3;}
 
-CASADI_SYMBOL_EXPORT casadi_int com_n_out(void) { return 2;}
+CASADI_SYMBOL_EXPORT casadi_int amini2025_casadi_com_n_out(void) { return 2;}
 
-CASADI_SYMBOL_EXPORT casadi_real com_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real amini2025_casadi_com_default_in(casadi_int i) {
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* com_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* amini2025_casadi_com_name_in(casadi_int i) {
   switch (i) {
     case 0: return "q";
     case 1: return "qd";
@@ -5743,7 +5743,7 @@ CASADI_SYMBOL_EXPORT const char* com_name_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* com_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* amini2025_casadi_com_name_out(casadi_int i) {
   switch (i) {
     case 0: return "pos";
     case 1: return "vel";
@@ -5751,7 +5751,7 @@ CASADI_SYMBOL_EXPORT const char* com_name_out(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* com_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* amini2025_casadi_com_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s0;
@@ -5760,7 +5760,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* com_sparsity_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* com_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* amini2025_casadi_com_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s8;
     case 1: return casadi_s8;
@@ -5768,7 +5768,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* com_sparsity_out(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT int com_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int amini2025_casadi_com_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 3;
   if (sz_res) *sz_res = 2;
   if (sz_iw) *sz_iw = 0;
@@ -5776,7 +5776,7 @@ CASADI_SYMBOL_EXPORT int com_work(casadi_int *sz_arg, casadi_int* sz_res, casadi
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int com_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int amini2025_casadi_com_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 3*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 2*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
@@ -5784,7 +5784,7 @@ CASADI_SYMBOL_EXPORT int com_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, 
   return 0;
 }
 
-/* energy:(q[9],qd[9],p[61])->(kinetic,potential) */
+/* amini2025_casadi_energy:(q[9],qd[9],p[61])->(kinetic,potential) */
 static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -6160,34 +6160,34 @@ static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int energy(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int amini2025_casadi_energy(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   return casadi_f9(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int energy_checkout(void) {
+CASADI_SYMBOL_EXPORT int amini2025_casadi_energy_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void energy_release(int mem) {
+CASADI_SYMBOL_EXPORT void amini2025_casadi_energy_release(int mem) {
 }
 
-CASADI_SYMBOL_EXPORT void energy_incref(void) {
+CASADI_SYMBOL_EXPORT void amini2025_casadi_energy_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void energy_decref(void) {
+CASADI_SYMBOL_EXPORT void amini2025_casadi_energy_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int energy_n_in(void) { return 3;}
+CASADI_SYMBOL_EXPORT casadi_int amini2025_casadi_energy_n_in(void) { return 3;}
 
-CASADI_SYMBOL_EXPORT casadi_int energy_n_out(void) { return 2;}
+CASADI_SYMBOL_EXPORT casadi_int amini2025_casadi_energy_n_out(void) { return 2;}
 
-CASADI_SYMBOL_EXPORT casadi_real energy_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real amini2025_casadi_energy_default_in(casadi_int i) {
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* energy_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* amini2025_casadi_energy_name_in(casadi_int i) {
   switch (i) {
     case 0: return "q";
     case 1: return "qd";
@@ -6196,7 +6196,7 @@ CASADI_SYMBOL_EXPORT const char* energy_name_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* energy_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* amini2025_casadi_energy_name_out(casadi_int i) {
   switch (i) {
     case 0: return "kinetic";
     case 1: return "potential";
@@ -6204,7 +6204,7 @@ CASADI_SYMBOL_EXPORT const char* energy_name_out(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* energy_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* amini2025_casadi_energy_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s0;
@@ -6213,7 +6213,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* energy_sparsity_in(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* energy_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* amini2025_casadi_energy_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s9;
     case 1: return casadi_s9;
@@ -6221,7 +6221,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* energy_sparsity_out(casadi_int i) {
   }
 }
 
-CASADI_SYMBOL_EXPORT int energy_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int amini2025_casadi_energy_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 3;
   if (sz_res) *sz_res = 2;
   if (sz_iw) *sz_iw = 0;
@@ -6229,7 +6229,7 @@ CASADI_SYMBOL_EXPORT int energy_work(casadi_int *sz_arg, casadi_int* sz_res, cas
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int energy_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int amini2025_casadi_energy_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 3*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 2*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
@@ -6237,7 +6237,7 @@ CASADI_SYMBOL_EXPORT int energy_work_bytes(casadi_int *sz_arg, casadi_int* sz_re
   return 0;
 }
 
-/* default_parameters:()->(p[61]) */
+/* amini2025_casadi_default_parameters:()->(p[61]) */
 static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15;
@@ -6333,60 +6333,60 @@ static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int default_parameters(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int amini2025_casadi_default_parameters(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   return casadi_f10(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int default_parameters_checkout(void) {
+CASADI_SYMBOL_EXPORT int amini2025_casadi_default_parameters_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void default_parameters_release(int mem) {
+CASADI_SYMBOL_EXPORT void amini2025_casadi_default_parameters_release(int mem) {
 }
 
-CASADI_SYMBOL_EXPORT void default_parameters_incref(void) {
+CASADI_SYMBOL_EXPORT void amini2025_casadi_default_parameters_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void default_parameters_decref(void) {
+CASADI_SYMBOL_EXPORT void amini2025_casadi_default_parameters_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int default_parameters_n_in(void) { return 0;}
+CASADI_SYMBOL_EXPORT casadi_int amini2025_casadi_default_parameters_n_in(void) { return 0;}
 
-CASADI_SYMBOL_EXPORT casadi_int default_parameters_n_out(void) { return 1;}
+CASADI_SYMBOL_EXPORT casadi_int amini2025_casadi_default_parameters_n_out(void) { return 1;}
 
-CASADI_SYMBOL_EXPORT casadi_real default_parameters_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real amini2025_casadi_default_parameters_default_in(casadi_int i) {
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* default_parameters_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* amini2025_casadi_default_parameters_name_in(casadi_int i) {
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* default_parameters_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* amini2025_casadi_default_parameters_name_out(casadi_int i) {
   switch (i) {
     case 0: return "p";
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* default_parameters_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* amini2025_casadi_default_parameters_sparsity_in(casadi_int i) {
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* default_parameters_sparsity_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* amini2025_casadi_default_parameters_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s1;
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT int default_parameters_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int amini2025_casadi_default_parameters_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 0;
   if (sz_res) *sz_res = 1;
   if (sz_iw) *sz_iw = 0;
@@ -6394,7 +6394,7 @@ CASADI_SYMBOL_EXPORT int default_parameters_work(casadi_int *sz_arg, casadi_int*
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int default_parameters_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+CASADI_SYMBOL_EXPORT int amini2025_casadi_default_parameters_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 0*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
@@ -6406,3 +6406,146 @@ CASADI_SYMBOL_EXPORT int default_parameters_work_bytes(casadi_int *sz_arg, casad
 #ifdef __cplusplus
 } /* extern "C" */
 #endif
+
+/* ---- amini2025: the convenience API (biogait codegen/c_api.py) ---- */
+const char *const amini2025_coordinate_names[9] = {"ankle_angle_r", "knee_angle_r", "hip_flexion_r", "ankle_angle_l", "knee_angle_l", "hip_flexion_l", "pelvis_tilt", "pelvis_tx", "pelvis_ty"};
+const char *const amini2025_actuated_names[6] = {"ankle_angle_r", "knee_angle_r", "hip_flexion_r", "ankle_angle_l", "knee_angle_l", "hip_flexion_l"};
+const char *const amini2025_point_names[7] = {"heel_r", "metatarsal_r", "toe_r", "heel_l", "metatarsal_l", "toe_l", "push"};
+const char *const amini2025_parameter_names[61] = {"gravity", "hat.mass", "hat.com_x", "hat.com_y", "hat.inertia", "thigh_r.mass", "thigh_r.com_x", "thigh_r.com_y", "thigh_r.inertia", "thigh_r.joint_x", "thigh_r.joint_y", "shank_r.mass", "shank_r.com_x", "shank_r.com_y", "shank_r.inertia", "shank_r.joint_x", "shank_r.joint_y", "foot_r.mass", "foot_r.com_x", "foot_r.com_y", "foot_r.inertia", "foot_r.joint_x", "foot_r.joint_y", "thigh_l.mass", "thigh_l.com_x", "thigh_l.com_y", "thigh_l.inertia", "thigh_l.joint_x", "thigh_l.joint_y", "shank_l.mass", "shank_l.com_x", "shank_l.com_y", "shank_l.inertia", "shank_l.joint_x", "shank_l.joint_y", "foot_l.mass", "foot_l.com_x", "foot_l.com_y", "foot_l.inertia", "foot_l.joint_x", "foot_l.joint_y", "heel_r.x", "heel_r.y", "heel_r.radius", "metatarsal_r.x", "metatarsal_r.y", "metatarsal_r.radius", "toe_r.x", "toe_r.y", "toe_r.radius", "heel_l.x", "heel_l.y", "heel_l.radius", "metatarsal_l.x", "metatarsal_l.y", "metatarsal_l.radius", "toe_l.x", "toe_l.y", "toe_l.radius", "push.x", "push.y"};
+const double amini2025_default_parameter_values[61] = {9.81, 40.8318160410619, -0.0711581, 0.3271717, 1.5805268383106403, 8.25393044065955, 0.0, -0.187014, 0.151634, -0.0711581, -0.0665283, 3.28998291749041, 0.0, -0.178461, 0.0414317, -0.0049502, -0.435434, 1.3014400395931052, 0.07461630878221734, -0.01256739893495158, 0.006200689703884618, 0.0, -0.411025, 8.25393044065955, 0.0, -0.187014, 0.151634, -0.0711581, -0.0665283, 3.28998291749041, 0.0, -0.178461, 0.0414317, -0.0049502, -0.435434, 1.3014400395931052, 0.07461630878221734, -0.01256739893495158, 0.006200689703884618, 0.0, -0.411025, -0.0447026, -0.0184514, 0.05, 0.138036, -0.0154955, 0.025, 0.203036, -0.0154955, 0.025, -0.0447026, -0.0184514, 0.05, 0.138036, -0.0154955, 0.025, 0.203036, -0.0154955, 0.025, -0.0711581, 0.5271717};
+
+int amini2025_mass_matrix(const double q[9], const double p[61], double M[81]) {
+  const casadi_real *arg[2];
+  casadi_real *res[1];
+  casadi_int iw[1];
+  casadi_real w[49];
+  arg[0] = q;
+  arg[1] = p;
+  res[0] = M;
+  return amini2025_casadi_mass_matrix(arg, res, iw, w, 0);
+}
+
+int amini2025_bias(const double q[9], const double qd[9], const double p[61], double h[9]) {
+  const casadi_real *arg[3];
+  casadi_real *res[1];
+  casadi_int iw[1];
+  casadi_real w[46];
+  arg[0] = q;
+  arg[1] = qd;
+  arg[2] = p;
+  res[0] = h;
+  return amini2025_casadi_bias(arg, res, iw, w, 0);
+}
+
+int amini2025_coriolis(const double q[9], const double qd[9], const double p[61], double V[9]) {
+  const casadi_real *arg[3];
+  casadi_real *res[1];
+  casadi_int iw[1];
+  casadi_real w[45];
+  arg[0] = q;
+  arg[1] = qd;
+  arg[2] = p;
+  res[0] = V;
+  return amini2025_casadi_coriolis(arg, res, iw, w, 0);
+}
+
+int amini2025_gravity(const double q[9], const double p[61], double G[9]) {
+  const casadi_real *arg[2];
+  casadi_real *res[1];
+  casadi_int iw[1];
+  casadi_real w[18];
+  arg[0] = q;
+  arg[1] = p;
+  res[0] = G;
+  return amini2025_casadi_gravity(arg, res, iw, w, 0);
+}
+
+int amini2025_points(const double q[9], const double qd[9], const double p[61], double pos[14], double vel[14], double angle[7], double omega[7]) {
+  const casadi_real *arg[3];
+  casadi_real *res[4];
+  casadi_int iw[1];
+  casadi_real w[59];
+  arg[0] = q;
+  arg[1] = qd;
+  arg[2] = p;
+  res[0] = pos;
+  res[1] = vel;
+  res[2] = angle;
+  res[3] = omega;
+  return amini2025_casadi_points(arg, res, iw, w, 0);
+}
+
+int amini2025_jacobians(const double q[9], const double p[61], double J[189]) {
+  const casadi_real *arg[2];
+  casadi_real *res[1];
+  casadi_int iw[1];
+  casadi_real w[22];
+  arg[0] = q;
+  arg[1] = p;
+  res[0] = J;
+  return amini2025_casadi_jacobians(arg, res, iw, w, 0);
+}
+
+int amini2025_forward_dynamics(const double q[9], const double qd[9], const double tau[6], const double f[21], const double p[61], double qdd[9]) {
+  const casadi_real *arg[5];
+  casadi_real *res[1];
+  casadi_int iw[1];
+  casadi_real w[132];
+  arg[0] = q;
+  arg[1] = qd;
+  arg[2] = tau;
+  arg[3] = f;
+  arg[4] = p;
+  res[0] = qdd;
+  return amini2025_casadi_forward_dynamics(arg, res, iw, w, 0);
+}
+
+int amini2025_inverse_dynamics(const double q[9], const double qd[9], const double qdd[9], const double f[21], const double p[61], double Q[9]) {
+  const casadi_real *arg[5];
+  casadi_real *res[1];
+  casadi_int iw[1];
+  casadi_real w[113];
+  arg[0] = q;
+  arg[1] = qd;
+  arg[2] = qdd;
+  arg[3] = f;
+  arg[4] = p;
+  res[0] = Q;
+  return amini2025_casadi_inverse_dynamics(arg, res, iw, w, 0);
+}
+
+int amini2025_com(const double q[9], const double qd[9], const double p[61], double pos[2], double vel[2]) {
+  const casadi_real *arg[3];
+  casadi_real *res[2];
+  casadi_int iw[1];
+  casadi_real w[69];
+  arg[0] = q;
+  arg[1] = qd;
+  arg[2] = p;
+  res[0] = pos;
+  res[1] = vel;
+  return amini2025_casadi_com(arg, res, iw, w, 0);
+}
+
+int amini2025_energy(const double q[9], const double qd[9], const double p[61], double kinetic[1], double potential[1]) {
+  const casadi_real *arg[3];
+  casadi_real *res[2];
+  casadi_int iw[1];
+  casadi_real w[43];
+  arg[0] = q;
+  arg[1] = qd;
+  arg[2] = p;
+  res[0] = kinetic;
+  res[1] = potential;
+  return amini2025_casadi_energy(arg, res, iw, w, 0);
+}
+
+int amini2025_default_parameters(double p[61]) {
+  const casadi_real *arg[1];
+  casadi_real *res[1];
+  casadi_int iw[1];
+  casadi_real w[16];
+  res[0] = p;
+  return amini2025_casadi_default_parameters(arg, res, iw, w, 0);
+}
+

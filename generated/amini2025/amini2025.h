@@ -17,207 +17,314 @@ extern "C" {
 #define casadi_int long long int
 #endif
 
-int mass_matrix(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int mass_matrix_checkout(void);
-void mass_matrix_release(int mem);
-void mass_matrix_incref(void);
-void mass_matrix_decref(void);
-casadi_int mass_matrix_n_in(void);
-casadi_int mass_matrix_n_out(void);
-casadi_real mass_matrix_default_in(casadi_int i);
-const char* mass_matrix_name_in(casadi_int i);
-const char* mass_matrix_name_out(casadi_int i);
-const casadi_int* mass_matrix_sparsity_in(casadi_int i);
-const casadi_int* mass_matrix_sparsity_out(casadi_int i);
-int mass_matrix_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int mass_matrix_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define mass_matrix_SZ_ARG 2
-#define mass_matrix_SZ_RES 1
-#define mass_matrix_SZ_IW 0
-#define mass_matrix_SZ_W 0
-int bias(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int bias_checkout(void);
-void bias_release(int mem);
-void bias_incref(void);
-void bias_decref(void);
-casadi_int bias_n_in(void);
-casadi_int bias_n_out(void);
-casadi_real bias_default_in(casadi_int i);
-const char* bias_name_in(casadi_int i);
-const char* bias_name_out(casadi_int i);
-const casadi_int* bias_sparsity_in(casadi_int i);
-const casadi_int* bias_sparsity_out(casadi_int i);
-int bias_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int bias_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define bias_SZ_ARG 3
-#define bias_SZ_RES 1
-#define bias_SZ_IW 0
-#define bias_SZ_W 0
-int coriolis(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int coriolis_checkout(void);
-void coriolis_release(int mem);
-void coriolis_incref(void);
-void coriolis_decref(void);
-casadi_int coriolis_n_in(void);
-casadi_int coriolis_n_out(void);
-casadi_real coriolis_default_in(casadi_int i);
-const char* coriolis_name_in(casadi_int i);
-const char* coriolis_name_out(casadi_int i);
-const casadi_int* coriolis_sparsity_in(casadi_int i);
-const casadi_int* coriolis_sparsity_out(casadi_int i);
-int coriolis_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int coriolis_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define coriolis_SZ_ARG 3
-#define coriolis_SZ_RES 1
-#define coriolis_SZ_IW 0
-#define coriolis_SZ_W 0
-int gravity(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int gravity_checkout(void);
-void gravity_release(int mem);
-void gravity_incref(void);
-void gravity_decref(void);
-casadi_int gravity_n_in(void);
-casadi_int gravity_n_out(void);
-casadi_real gravity_default_in(casadi_int i);
-const char* gravity_name_in(casadi_int i);
-const char* gravity_name_out(casadi_int i);
-const casadi_int* gravity_sparsity_in(casadi_int i);
-const casadi_int* gravity_sparsity_out(casadi_int i);
-int gravity_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int gravity_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define gravity_SZ_ARG 2
-#define gravity_SZ_RES 1
-#define gravity_SZ_IW 0
-#define gravity_SZ_W 0
-int points(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int points_checkout(void);
-void points_release(int mem);
-void points_incref(void);
-void points_decref(void);
-casadi_int points_n_in(void);
-casadi_int points_n_out(void);
-casadi_real points_default_in(casadi_int i);
-const char* points_name_in(casadi_int i);
-const char* points_name_out(casadi_int i);
-const casadi_int* points_sparsity_in(casadi_int i);
-const casadi_int* points_sparsity_out(casadi_int i);
-int points_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int points_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define points_SZ_ARG 3
-#define points_SZ_RES 4
-#define points_SZ_IW 0
-#define points_SZ_W 0
-int jacobians(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int jacobians_checkout(void);
-void jacobians_release(int mem);
-void jacobians_incref(void);
-void jacobians_decref(void);
-casadi_int jacobians_n_in(void);
-casadi_int jacobians_n_out(void);
-casadi_real jacobians_default_in(casadi_int i);
-const char* jacobians_name_in(casadi_int i);
-const char* jacobians_name_out(casadi_int i);
-const casadi_int* jacobians_sparsity_in(casadi_int i);
-const casadi_int* jacobians_sparsity_out(casadi_int i);
-int jacobians_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int jacobians_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define jacobians_SZ_ARG 2
-#define jacobians_SZ_RES 1
-#define jacobians_SZ_IW 0
-#define jacobians_SZ_W 0
-int forward_dynamics(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int forward_dynamics_checkout(void);
-void forward_dynamics_release(int mem);
-void forward_dynamics_incref(void);
-void forward_dynamics_decref(void);
-casadi_int forward_dynamics_n_in(void);
-casadi_int forward_dynamics_n_out(void);
-casadi_real forward_dynamics_default_in(casadi_int i);
-const char* forward_dynamics_name_in(casadi_int i);
-const char* forward_dynamics_name_out(casadi_int i);
-const casadi_int* forward_dynamics_sparsity_in(casadi_int i);
-const casadi_int* forward_dynamics_sparsity_out(casadi_int i);
-int forward_dynamics_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int forward_dynamics_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define forward_dynamics_SZ_ARG 5
-#define forward_dynamics_SZ_RES 1
-#define forward_dynamics_SZ_IW 0
-#define forward_dynamics_SZ_W 0
-int inverse_dynamics(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int inverse_dynamics_checkout(void);
-void inverse_dynamics_release(int mem);
-void inverse_dynamics_incref(void);
-void inverse_dynamics_decref(void);
-casadi_int inverse_dynamics_n_in(void);
-casadi_int inverse_dynamics_n_out(void);
-casadi_real inverse_dynamics_default_in(casadi_int i);
-const char* inverse_dynamics_name_in(casadi_int i);
-const char* inverse_dynamics_name_out(casadi_int i);
-const casadi_int* inverse_dynamics_sparsity_in(casadi_int i);
-const casadi_int* inverse_dynamics_sparsity_out(casadi_int i);
-int inverse_dynamics_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int inverse_dynamics_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define inverse_dynamics_SZ_ARG 5
-#define inverse_dynamics_SZ_RES 1
-#define inverse_dynamics_SZ_IW 0
-#define inverse_dynamics_SZ_W 0
-int com(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int com_checkout(void);
-void com_release(int mem);
-void com_incref(void);
-void com_decref(void);
-casadi_int com_n_in(void);
-casadi_int com_n_out(void);
-casadi_real com_default_in(casadi_int i);
-const char* com_name_in(casadi_int i);
-const char* com_name_out(casadi_int i);
-const casadi_int* com_sparsity_in(casadi_int i);
-const casadi_int* com_sparsity_out(casadi_int i);
-int com_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int com_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define com_SZ_ARG 3
-#define com_SZ_RES 2
-#define com_SZ_IW 0
-#define com_SZ_W 0
-int energy(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int energy_checkout(void);
-void energy_release(int mem);
-void energy_incref(void);
-void energy_decref(void);
-casadi_int energy_n_in(void);
-casadi_int energy_n_out(void);
-casadi_real energy_default_in(casadi_int i);
-const char* energy_name_in(casadi_int i);
-const char* energy_name_out(casadi_int i);
-const casadi_int* energy_sparsity_in(casadi_int i);
-const casadi_int* energy_sparsity_out(casadi_int i);
-int energy_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int energy_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define energy_SZ_ARG 3
-#define energy_SZ_RES 2
-#define energy_SZ_IW 0
-#define energy_SZ_W 0
-int default_parameters(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int default_parameters_checkout(void);
-void default_parameters_release(int mem);
-void default_parameters_incref(void);
-void default_parameters_decref(void);
-casadi_int default_parameters_n_in(void);
-casadi_int default_parameters_n_out(void);
-casadi_real default_parameters_default_in(casadi_int i);
-const char* default_parameters_name_in(casadi_int i);
-const char* default_parameters_name_out(casadi_int i);
-const casadi_int* default_parameters_sparsity_in(casadi_int i);
-const casadi_int* default_parameters_sparsity_out(casadi_int i);
-int default_parameters_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int default_parameters_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define default_parameters_SZ_ARG 0
-#define default_parameters_SZ_RES 1
-#define default_parameters_SZ_IW 0
-#define default_parameters_SZ_W 0
+int amini2025_casadi_mass_matrix(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int amini2025_casadi_mass_matrix_checkout(void);
+void amini2025_casadi_mass_matrix_release(int mem);
+void amini2025_casadi_mass_matrix_incref(void);
+void amini2025_casadi_mass_matrix_decref(void);
+casadi_int amini2025_casadi_mass_matrix_n_in(void);
+casadi_int amini2025_casadi_mass_matrix_n_out(void);
+casadi_real amini2025_casadi_mass_matrix_default_in(casadi_int i);
+const char* amini2025_casadi_mass_matrix_name_in(casadi_int i);
+const char* amini2025_casadi_mass_matrix_name_out(casadi_int i);
+const casadi_int* amini2025_casadi_mass_matrix_sparsity_in(casadi_int i);
+const casadi_int* amini2025_casadi_mass_matrix_sparsity_out(casadi_int i);
+int amini2025_casadi_mass_matrix_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int amini2025_casadi_mass_matrix_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define amini2025_casadi_mass_matrix_SZ_ARG 2
+#define amini2025_casadi_mass_matrix_SZ_RES 1
+#define amini2025_casadi_mass_matrix_SZ_IW 0
+#define amini2025_casadi_mass_matrix_SZ_W 0
+int amini2025_casadi_bias(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int amini2025_casadi_bias_checkout(void);
+void amini2025_casadi_bias_release(int mem);
+void amini2025_casadi_bias_incref(void);
+void amini2025_casadi_bias_decref(void);
+casadi_int amini2025_casadi_bias_n_in(void);
+casadi_int amini2025_casadi_bias_n_out(void);
+casadi_real amini2025_casadi_bias_default_in(casadi_int i);
+const char* amini2025_casadi_bias_name_in(casadi_int i);
+const char* amini2025_casadi_bias_name_out(casadi_int i);
+const casadi_int* amini2025_casadi_bias_sparsity_in(casadi_int i);
+const casadi_int* amini2025_casadi_bias_sparsity_out(casadi_int i);
+int amini2025_casadi_bias_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int amini2025_casadi_bias_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define amini2025_casadi_bias_SZ_ARG 3
+#define amini2025_casadi_bias_SZ_RES 1
+#define amini2025_casadi_bias_SZ_IW 0
+#define amini2025_casadi_bias_SZ_W 0
+int amini2025_casadi_coriolis(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int amini2025_casadi_coriolis_checkout(void);
+void amini2025_casadi_coriolis_release(int mem);
+void amini2025_casadi_coriolis_incref(void);
+void amini2025_casadi_coriolis_decref(void);
+casadi_int amini2025_casadi_coriolis_n_in(void);
+casadi_int amini2025_casadi_coriolis_n_out(void);
+casadi_real amini2025_casadi_coriolis_default_in(casadi_int i);
+const char* amini2025_casadi_coriolis_name_in(casadi_int i);
+const char* amini2025_casadi_coriolis_name_out(casadi_int i);
+const casadi_int* amini2025_casadi_coriolis_sparsity_in(casadi_int i);
+const casadi_int* amini2025_casadi_coriolis_sparsity_out(casadi_int i);
+int amini2025_casadi_coriolis_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int amini2025_casadi_coriolis_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define amini2025_casadi_coriolis_SZ_ARG 3
+#define amini2025_casadi_coriolis_SZ_RES 1
+#define amini2025_casadi_coriolis_SZ_IW 0
+#define amini2025_casadi_coriolis_SZ_W 0
+int amini2025_casadi_gravity(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int amini2025_casadi_gravity_checkout(void);
+void amini2025_casadi_gravity_release(int mem);
+void amini2025_casadi_gravity_incref(void);
+void amini2025_casadi_gravity_decref(void);
+casadi_int amini2025_casadi_gravity_n_in(void);
+casadi_int amini2025_casadi_gravity_n_out(void);
+casadi_real amini2025_casadi_gravity_default_in(casadi_int i);
+const char* amini2025_casadi_gravity_name_in(casadi_int i);
+const char* amini2025_casadi_gravity_name_out(casadi_int i);
+const casadi_int* amini2025_casadi_gravity_sparsity_in(casadi_int i);
+const casadi_int* amini2025_casadi_gravity_sparsity_out(casadi_int i);
+int amini2025_casadi_gravity_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int amini2025_casadi_gravity_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define amini2025_casadi_gravity_SZ_ARG 2
+#define amini2025_casadi_gravity_SZ_RES 1
+#define amini2025_casadi_gravity_SZ_IW 0
+#define amini2025_casadi_gravity_SZ_W 0
+int amini2025_casadi_points(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int amini2025_casadi_points_checkout(void);
+void amini2025_casadi_points_release(int mem);
+void amini2025_casadi_points_incref(void);
+void amini2025_casadi_points_decref(void);
+casadi_int amini2025_casadi_points_n_in(void);
+casadi_int amini2025_casadi_points_n_out(void);
+casadi_real amini2025_casadi_points_default_in(casadi_int i);
+const char* amini2025_casadi_points_name_in(casadi_int i);
+const char* amini2025_casadi_points_name_out(casadi_int i);
+const casadi_int* amini2025_casadi_points_sparsity_in(casadi_int i);
+const casadi_int* amini2025_casadi_points_sparsity_out(casadi_int i);
+int amini2025_casadi_points_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int amini2025_casadi_points_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define amini2025_casadi_points_SZ_ARG 3
+#define amini2025_casadi_points_SZ_RES 4
+#define amini2025_casadi_points_SZ_IW 0
+#define amini2025_casadi_points_SZ_W 0
+int amini2025_casadi_jacobians(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int amini2025_casadi_jacobians_checkout(void);
+void amini2025_casadi_jacobians_release(int mem);
+void amini2025_casadi_jacobians_incref(void);
+void amini2025_casadi_jacobians_decref(void);
+casadi_int amini2025_casadi_jacobians_n_in(void);
+casadi_int amini2025_casadi_jacobians_n_out(void);
+casadi_real amini2025_casadi_jacobians_default_in(casadi_int i);
+const char* amini2025_casadi_jacobians_name_in(casadi_int i);
+const char* amini2025_casadi_jacobians_name_out(casadi_int i);
+const casadi_int* amini2025_casadi_jacobians_sparsity_in(casadi_int i);
+const casadi_int* amini2025_casadi_jacobians_sparsity_out(casadi_int i);
+int amini2025_casadi_jacobians_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int amini2025_casadi_jacobians_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define amini2025_casadi_jacobians_SZ_ARG 2
+#define amini2025_casadi_jacobians_SZ_RES 1
+#define amini2025_casadi_jacobians_SZ_IW 0
+#define amini2025_casadi_jacobians_SZ_W 0
+int amini2025_casadi_forward_dynamics(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int amini2025_casadi_forward_dynamics_checkout(void);
+void amini2025_casadi_forward_dynamics_release(int mem);
+void amini2025_casadi_forward_dynamics_incref(void);
+void amini2025_casadi_forward_dynamics_decref(void);
+casadi_int amini2025_casadi_forward_dynamics_n_in(void);
+casadi_int amini2025_casadi_forward_dynamics_n_out(void);
+casadi_real amini2025_casadi_forward_dynamics_default_in(casadi_int i);
+const char* amini2025_casadi_forward_dynamics_name_in(casadi_int i);
+const char* amini2025_casadi_forward_dynamics_name_out(casadi_int i);
+const casadi_int* amini2025_casadi_forward_dynamics_sparsity_in(casadi_int i);
+const casadi_int* amini2025_casadi_forward_dynamics_sparsity_out(casadi_int i);
+int amini2025_casadi_forward_dynamics_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int amini2025_casadi_forward_dynamics_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define amini2025_casadi_forward_dynamics_SZ_ARG 5
+#define amini2025_casadi_forward_dynamics_SZ_RES 1
+#define amini2025_casadi_forward_dynamics_SZ_IW 0
+#define amini2025_casadi_forward_dynamics_SZ_W 0
+int amini2025_casadi_inverse_dynamics(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int amini2025_casadi_inverse_dynamics_checkout(void);
+void amini2025_casadi_inverse_dynamics_release(int mem);
+void amini2025_casadi_inverse_dynamics_incref(void);
+void amini2025_casadi_inverse_dynamics_decref(void);
+casadi_int amini2025_casadi_inverse_dynamics_n_in(void);
+casadi_int amini2025_casadi_inverse_dynamics_n_out(void);
+casadi_real amini2025_casadi_inverse_dynamics_default_in(casadi_int i);
+const char* amini2025_casadi_inverse_dynamics_name_in(casadi_int i);
+const char* amini2025_casadi_inverse_dynamics_name_out(casadi_int i);
+const casadi_int* amini2025_casadi_inverse_dynamics_sparsity_in(casadi_int i);
+const casadi_int* amini2025_casadi_inverse_dynamics_sparsity_out(casadi_int i);
+int amini2025_casadi_inverse_dynamics_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int amini2025_casadi_inverse_dynamics_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define amini2025_casadi_inverse_dynamics_SZ_ARG 5
+#define amini2025_casadi_inverse_dynamics_SZ_RES 1
+#define amini2025_casadi_inverse_dynamics_SZ_IW 0
+#define amini2025_casadi_inverse_dynamics_SZ_W 0
+int amini2025_casadi_com(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int amini2025_casadi_com_checkout(void);
+void amini2025_casadi_com_release(int mem);
+void amini2025_casadi_com_incref(void);
+void amini2025_casadi_com_decref(void);
+casadi_int amini2025_casadi_com_n_in(void);
+casadi_int amini2025_casadi_com_n_out(void);
+casadi_real amini2025_casadi_com_default_in(casadi_int i);
+const char* amini2025_casadi_com_name_in(casadi_int i);
+const char* amini2025_casadi_com_name_out(casadi_int i);
+const casadi_int* amini2025_casadi_com_sparsity_in(casadi_int i);
+const casadi_int* amini2025_casadi_com_sparsity_out(casadi_int i);
+int amini2025_casadi_com_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int amini2025_casadi_com_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define amini2025_casadi_com_SZ_ARG 3
+#define amini2025_casadi_com_SZ_RES 2
+#define amini2025_casadi_com_SZ_IW 0
+#define amini2025_casadi_com_SZ_W 0
+int amini2025_casadi_energy(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int amini2025_casadi_energy_checkout(void);
+void amini2025_casadi_energy_release(int mem);
+void amini2025_casadi_energy_incref(void);
+void amini2025_casadi_energy_decref(void);
+casadi_int amini2025_casadi_energy_n_in(void);
+casadi_int amini2025_casadi_energy_n_out(void);
+casadi_real amini2025_casadi_energy_default_in(casadi_int i);
+const char* amini2025_casadi_energy_name_in(casadi_int i);
+const char* amini2025_casadi_energy_name_out(casadi_int i);
+const casadi_int* amini2025_casadi_energy_sparsity_in(casadi_int i);
+const casadi_int* amini2025_casadi_energy_sparsity_out(casadi_int i);
+int amini2025_casadi_energy_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int amini2025_casadi_energy_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define amini2025_casadi_energy_SZ_ARG 3
+#define amini2025_casadi_energy_SZ_RES 2
+#define amini2025_casadi_energy_SZ_IW 0
+#define amini2025_casadi_energy_SZ_W 0
+int amini2025_casadi_default_parameters(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int amini2025_casadi_default_parameters_checkout(void);
+void amini2025_casadi_default_parameters_release(int mem);
+void amini2025_casadi_default_parameters_incref(void);
+void amini2025_casadi_default_parameters_decref(void);
+casadi_int amini2025_casadi_default_parameters_n_in(void);
+casadi_int amini2025_casadi_default_parameters_n_out(void);
+casadi_real amini2025_casadi_default_parameters_default_in(casadi_int i);
+const char* amini2025_casadi_default_parameters_name_in(casadi_int i);
+const char* amini2025_casadi_default_parameters_name_out(casadi_int i);
+const casadi_int* amini2025_casadi_default_parameters_sparsity_in(casadi_int i);
+const casadi_int* amini2025_casadi_default_parameters_sparsity_out(casadi_int i);
+int amini2025_casadi_default_parameters_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int amini2025_casadi_default_parameters_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define amini2025_casadi_default_parameters_SZ_ARG 0
+#define amini2025_casadi_default_parameters_SZ_RES 1
+#define amini2025_casadi_default_parameters_SZ_IW 0
+#define amini2025_casadi_default_parameters_SZ_W 0
 void amini2025_casadi_version(int* major, int* minor, int* patch);
 int amini2025_casadi_int_size(void);
 int amini2025_casadi_real_size(void);
+
+/* ---- amini2025: the convenience API (biogait codegen/c_api.py) ----
+ * Plain dense arrays, column-major; returns 0 on success. Thread-safe: the
+ * work arrays are on the caller's stack. */
+
+#define AMINI2025_N_COORDINATES 9
+#define AMINI2025_N_ACTUATED 6
+#define AMINI2025_N_POINTS 7
+#define AMINI2025_N_PARAMETERS 61
+
+extern const char *const amini2025_coordinate_names[AMINI2025_N_COORDINATES];
+extern const char *const amini2025_actuated_names[AMINI2025_N_ACTUATED];
+extern const char *const amini2025_point_names[AMINI2025_N_POINTS];
+extern const char *const amini2025_parameter_names[AMINI2025_N_PARAMETERS];
+extern const double amini2025_default_parameter_values[AMINI2025_N_PARAMETERS];
+
+/* amini2025_mass_matrix:
+ *   q         [9] in: generalized coordinates (rad; m for the base translations), coordinate order
+ *   p         [61] in: model parameters (SI units), parameter order; <model>_default_parameter_values
+ *   M         [81] out: mass matrix (kg m^2, kg m, kg), column-major
+ */
+int amini2025_mass_matrix(const double q[9], const double p[61], double M[81]);
+
+/* amini2025_bias:
+ *   q         [9] in: generalized coordinates (rad; m for the base translations), coordinate order
+ *   qd        [9] in: generalized velocities (rad/s; m/s)
+ *   p         [61] in: model parameters (SI units), parameter order; <model>_default_parameter_values
+ *   h         [9] out: bias forces: Coriolis, centrifugal and gravity (N m; N)
+ */
+int amini2025_bias(const double q[9], const double qd[9], const double p[61], double h[9]);
+
+/* amini2025_coriolis:
+ *   q         [9] in: generalized coordinates (rad; m for the base translations), coordinate order
+ *   qd        [9] in: generalized velocities (rad/s; m/s)
+ *   p         [61] in: model parameters (SI units), parameter order; <model>_default_parameter_values
+ *   V         [9] out: Coriolis and centrifugal forces (N m; N)
+ */
+int amini2025_coriolis(const double q[9], const double qd[9], const double p[61], double V[9]);
+
+/* amini2025_gravity:
+ *   q         [9] in: generalized coordinates (rad; m for the base translations), coordinate order
+ *   p         [61] in: model parameters (SI units), parameter order; <model>_default_parameter_values
+ *   G         [9] out: gravity forces (N m; N)
+ */
+int amini2025_gravity(const double q[9], const double p[61], double G[9]);
+
+/* amini2025_points:
+ *   q         [9] in: generalized coordinates (rad; m for the base translations), coordinate order
+ *   qd        [9] in: generalized velocities (rad/s; m/s)
+ *   p         [61] in: model parameters (SI units), parameter order; <model>_default_parameter_values
+ *   pos       [14] out: point positions (m), ground frame, 2 x points column-major
+ *   vel       [14] out: point velocities (m/s), ground frame, 2 x points
+ *   angle     [7] out: the angle of each point's body (rad)
+ *   omega     [7] out: the angular velocity of each point's body (rad/s)
+ */
+int amini2025_points(const double q[9], const double qd[9], const double p[61], double pos[14], double vel[14], double angle[7], double omega[7]);
+
+/* amini2025_jacobians:
+ *   q         [9] in: generalized coordinates (rad; m for the base translations), coordinate order
+ *   p         [61] in: model parameters (SI units), parameter order; <model>_default_parameter_values
+ *   J         [189] out: point Jacobians: rows (x, y, angle) per point, a column per coordinate
+ */
+int amini2025_jacobians(const double q[9], const double p[61], double J[189]);
+
+/* amini2025_forward_dynamics:
+ *   q         [9] in: generalized coordinates (rad; m for the base translations), coordinate order
+ *   qd        [9] in: generalized velocities (rad/s; m/s)
+ *   tau       [6] in: joint torques (N m), actuated order
+ *   f         [21] in: wrench (fx N, fy N, mz N m) at every point, ground frame, point order
+ *   p         [61] in: model parameters (SI units), parameter order; <model>_default_parameter_values
+ *   qdd       [9] out: generalized accelerations (rad/s^2; m/s^2)
+ */
+int amini2025_forward_dynamics(const double q[9], const double qd[9], const double tau[6], const double f[21], const double p[61], double qdd[9]);
+
+/* amini2025_inverse_dynamics:
+ *   q         [9] in: generalized coordinates (rad; m for the base translations), coordinate order
+ *   qd        [9] in: generalized velocities (rad/s; m/s)
+ *   qdd       [9] in: generalized accelerations (rad/s^2; m/s^2)
+ *   f         [21] in: wrench (fx N, fy N, mz N m) at every point, ground frame, point order
+ *   p         [61] in: model parameters (SI units), parameter order; <model>_default_parameter_values
+ *   Q         [9] out: generalized forces that produce qdd: M qdd + h - J^T f (N m; N)
+ */
+int amini2025_inverse_dynamics(const double q[9], const double qd[9], const double qdd[9], const double f[21], const double p[61], double Q[9]);
+
+/* amini2025_com:
+ *   q         [9] in: generalized coordinates (rad; m for the base translations), coordinate order
+ *   qd        [9] in: generalized velocities (rad/s; m/s)
+ *   p         [61] in: model parameters (SI units), parameter order; <model>_default_parameter_values
+ *   pos       [2] out: centre of mass position (m), ground frame
+ *   vel       [2] out: centre of mass velocity (m/s), ground frame
+ */
+int amini2025_com(const double q[9], const double qd[9], const double p[61], double pos[2], double vel[2]);
+
+/* amini2025_energy:
+ *   q         [9] in: generalized coordinates (rad; m for the base translations), coordinate order
+ *   qd        [9] in: generalized velocities (rad/s; m/s)
+ *   p         [61] in: model parameters (SI units), parameter order; <model>_default_parameter_values
+ *   kinetic   [1] out: kinetic energy (J)
+ *   potential [1] out: potential energy (J)
+ */
+int amini2025_energy(const double q[9], const double qd[9], const double p[61], double kinetic[1], double potential[1]);
+
+/* amini2025_default_parameters:
+ *   p         [61] out: the model file's parameter values (SI units)
+ */
+int amini2025_default_parameters(double p[61]);
+
 #ifdef __cplusplus
 } /* extern "C" */
 #endif
