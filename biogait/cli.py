@@ -340,6 +340,24 @@ def cmd_export_osim(args) -> int:
     return 0
 
 
+def cmd_export_fmu(args) -> int:
+    """Write an FMI 2.0 model-exchange FMU of the passive model with contact."""
+    from .fmu import export_fmu
+
+    model = _generated(args.model_name)
+    if Path(args.out).suffix != ".fmu":
+        raise UsageError(f"--out = {args.out!r}: name a .fmu file")
+    output = _output(args, ResultFile, model.c_source)
+    if output is None:
+        return 0
+    with output:
+        export_fmu(model, output.path)
+    print(f"{output.target}: FMI 2.0 model exchange, {model.name}: states q and qd, inputs "
+          "the joint torques and the push, outputs the ground reaction forces and the pelvis "
+          "pose, the model's parameters settable")
+    return 0
+
+
 def cmd_import_osim(args) -> int:
     """Turn a planar OpenSim model into a model file (checked by loading it back)."""
     from .codegen.model_file import load_model
@@ -1377,6 +1395,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", metavar="MODEL.osim", required=True)
     _dry_run_option(p)
     p.set_defaults(run=cmd_export_osim)
+
+    p = sub.add_parser("export-fmu", help="write an FMI 2.0 model-exchange FMU of the model",
+                       description="The passive planar model with its smooth foot contact as "
+                       "an FMU (biogait/fmu): states q and qd; inputs the joint torques (N m) "
+                       "and a horizontal push on the push point (N); outputs each foot's "
+                       "ground reaction force (N) and the pelvis pose; the model file's "
+                       "parameters settable. Compiled for linux64 with the system C compiler.")
+    p.add_argument("model_name", nargs="?", default=DEFAULT_MODEL, metavar="MODEL")
+    p.add_argument("--out", metavar="MODEL.fmu", required=True)
+    _dry_run_option(p)
+    p.set_defaults(run=cmd_export_fmu)
 
     p = sub.add_parser("import-osim", help="turn a planar OpenSim model into a model file",
                        description="Reads the .osim XML: a planar base joint, pin joints, "

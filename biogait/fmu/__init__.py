@@ -1,0 +1,227 @@
+"""An FMI 2.0 model-exchange FMU of a generated model: the passive plant with its smooth
+foot contact (:func:`export_fmu`).
+
+Variables, by value reference from 0 (``modelDescription.xml`` lists each with its unit
+and description):
+
+* the states: q, then q̇ (``<coordinate>_speed``), coordinate order;
+* their derivatives ``der(...)``;
+* the inputs: the joint torques ``tau_<joint>`` (N m) and the horizontal ``push`` force
+  on the model's push point (N, + forward);
+* the outputs: each foot's ground reaction force (``grf_<side>_x``, ``grf_<side>_y``, N,
+  ground frame) and the pelvis pose (the base's rotation and translations);
+* the parameters of the model file, settable before initialization.
+
+The derivatives are ``forward_dynamics(q, q̇, τ, f(q, q̇, push), p)``, the contact wrenches
+f from the Hunt–Crossley law that the simulation uses (``controller/contact.py``): one
+CasADi function generated to C at export time and compiled with the FMI glue
+(``fmi2_model_exchange.c``) into ``binaries/linux64/<model>.so``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import subprocess
+import tempfile
+import uuid
+import zipfile
+from pathlib import Path
+from xml.sax.saxutils import quoteattr
+
+import casadi as ca
+import numpy as np
+
+from ..atomic import SIGNATURE
+from ..controller.results import coordinate_unit
+from ..controller.simulation import point_wrenches
+from ..model import GeneratedModel
+
+GLUE = Path(__file__).resolve().parent / "fmi2_model_exchange.c"
+PARAMETER_UNITS = {"mass": "kg", "inertia": "kg.m2", "radius": "m", "gravity": "m/s2"}
+UNITS = ("rad", "m", "rad/s", "m/s", "rad/s2", "m/s2", "N.m", "N", "kg", "kg.m2", "m/s2")
+
+
+def _foot_rows(model: GeneratedModel, side: str) -> list[int]:
+    return [i for i, pt in enumerate(model.manifest["points"])
+            if pt["radius"] is not None and pt["name"].endswith(f"_{side}")]
+
+
+def plant_function(model: GeneratedModel) -> ca.Function:
+    """``<model>_fmu_rate(x, u, p) → (ẋ, y)``: the passive plant with contact (module
+    docstring), x = (q, q̇), u = (τ, push)."""
+    n, n_a = model.n_coordinates, len(model.actuated)
+    x, u = ca.SX.sym("x", 2 * n), ca.SX.sym("u", n_a + 1)
+    p = ca.SX.sym("p", len(model.parameter_names))
+    q, qd = x[:n], x[n:]
+    f = point_wrenches(model, q, qd, p, u[n_a])
+    qdd = model["forward_dynamics"](q, qd, u[:n_a], f, p)
+    grf = []
+    for side in ("r", "l"):
+        rows = _foot_rows(model, side)
+        grf += [sum(f[3 * i] for i in rows), sum(f[3 * i + 1] for i in rows)]
+    base = model.manifest["base"]
+    pose = [q[model.coordinates.index(base[key])] for key in ("rotation", "x", "y")]
+    return ca.Function(f"{model.name}_fmu_rate", [x, u, p],
+                       [ca.vertcat(qd, qdd), ca.vertcat(*grf, *pose)],
+                       ["x", "u", "p"], ["xdot", "y"], {"cse": True})
+
+
+def variables(model: GeneratedModel) -> list[dict]:
+    """Every FMU variable in value-reference order: name, causality, unit, description,
+    start (or None)."""
+    from ..controller.reference import CONSISTENT_REFERENCE, load_fourier_csv
+    from ..controller.simulation import reference_state
+
+    n = model.n_coordinates
+    start = reference_state(model, load_fourier_csv(CONSISTENT_REFERENCE))
+    states = []
+    for i, c in enumerate(model.coordinates):
+        unit = coordinate_unit(model, c)
+        states.append({"name": c, "kind": "state", "unit": unit, "start": float(start[i]),
+                       "description": f"coordinate {c}"})
+    for i, c in enumerate(model.coordinates):
+        unit = coordinate_unit(model, c) + "/s"
+        states.append({"name": f"{c}_speed", "kind": "state", "unit": unit,
+                       "start": float(start[n + i]), "description": f"velocity of {c}"})
+    derivatives = [{"name": f"der({s['name']})", "kind": "derivative", "unit": s["unit"] + "/s"
+                    if not s["unit"].endswith("/s") else s["unit"] + "2",
+                    "start": None, "of": k + 1,
+                    "description": f"time derivative of {s['name']}"}
+                   for k, s in enumerate(states)]
+    inputs = [{"name": f"tau_{j}", "kind": "input", "unit": "N.m", "start": 0.0,
+               "description": f"torque of joint {j}"} for j in model.actuated]
+    inputs.append({"name": "push", "kind": "input", "unit": "N", "start": 0.0,
+                   "description": "horizontal force on the push point, + forward"})
+    base = model.manifest["base"]
+    outputs = [{"name": f"grf_{side}_{axis}", "kind": "output", "unit": "N", "start": None,
+                "description": f"{'right' if side == 'r' else 'left'} foot's ground reaction "
+                f"force, {axis} (ground frame)"} for side in ("r", "l") for axis in ("x", "y")]
+    outputs += [{"name": f"pose_{base[key]}", "kind": "output",
+                 "unit": coordinate_unit(model, base[key]), "start": None,
+                 "description": f"pelvis pose: {base[key]}"} for key in ("rotation", "x", "y")]
+    parameters = [{"name": name, "kind": "parameter", "start": float(value),
+                   "unit": PARAMETER_UNITS.get(name.rsplit(".", 1)[-1], "m"),
+                   "description": f"model parameter {name} (the model file's value)"}
+                  for name, value in zip(model.parameter_names, model.default_parameters)]
+    return states + derivatives + inputs + outputs + parameters
+
+
+def guid(model: GeneratedModel) -> str:
+    from .. import __version__
+
+    digest = hashlib.sha256((model.manifest["model_file_sha256"] + model.manifest[
+        "generator_sha256"] + __version__).encode()).hexdigest()
+    return "{" + str(uuid.UUID(digest[:32])) + "}"
+
+
+def model_description(model: GeneratedModel) -> str:
+    """``modelDescription.xml`` of the FMU."""
+    from .. import __version__
+
+    attributes = {"state": ('causality="local" variability="continuous" initial="exact"'),
+                  "derivative": 'causality="local" variability="continuous" initial="calculated"',
+                  "input": 'causality="input" variability="continuous"',
+                  "output": 'causality="output" variability="continuous" initial="calculated"',
+                  "parameter": 'causality="parameter" variability="fixed" initial="exact"'}
+    lines = ['<?xml version="1.0" encoding="UTF-8"?>', f"<!-- {SIGNATURE} {__version__} -->",
+             f'<fmiModelDescription fmiVersion="2.0" modelName="{model.name}" '
+             f'guid="{guid(model)}" description="biogait model {model.name}: the passive '
+             'planar plant with smooth foot contact" '
+             f'generationTool="biogait {__version__}" variableNamingConvention="flat" '
+             'numberOfEventIndicators="0">',
+             f'  <ModelExchange modelIdentifier="{model.name}" canGetAndSetFMUstate="false" '
+             'canSerializeFMUstate="false" providesDirectionalDerivative="false"/>',
+             "  <UnitDefinitions>"]
+    lines += [f'    <Unit name="{unit}"/>' for unit in sorted(set(UNITS))] + [
+        "  </UnitDefinitions>", "  <ModelVariables>"]
+    every = variables(model)
+    for vr, var in enumerate(every):
+        real = f'unit="{var["unit"]}"'
+        if var["start"] is not None:
+            real += f' start="{var["start"]!r}"'
+        if var["kind"] == "derivative":
+            real += f' derivative="{var["of"]}"'
+        lines += [f'    <ScalarVariable name={quoteattr(var["name"])} valueReference="{vr}" '
+                  f'description={quoteattr(var["description"])} {attributes[var["kind"]]}>',
+                  f"      <Real {real}/>", "    </ScalarVariable>"]
+    index = {kind: [i + 1 for i, v in enumerate(every) if v["kind"] == kind]
+             for kind in ("derivative", "output")}
+    lines += ["  </ModelVariables>", "  <ModelStructure>", "    <Outputs>"]
+    lines += [f'      <Unknown index="{i}"/>' for i in index["output"]]
+    lines += ["    </Outputs>", "    <Derivatives>"]
+    lines += [f'      <Unknown index="{i}"/>' for i in index["derivative"]]
+    lines += ["    </Derivatives>", "    <InitialUnknowns>"]
+    lines += [f'      <Unknown index="{i}"/>' for i in sorted(index["output"]
+                                                            + index["derivative"])]
+    lines += ["    </InitialUnknowns>", "  </ModelStructure>", "</fmiModelDescription>", ""]
+    return "\n".join(lines)
+
+
+def _config(model: GeneratedModel, every: list[dict]) -> str:
+    def values(kind):
+        return "{" + ", ".join(repr(v["start"]) for v in every if v["kind"] == kind) + "}"
+
+    count = {kind: sum(v["kind"] == kind for v in every)
+             for kind in ("state", "input", "output", "parameter")}
+    return "\n".join([
+        f"#define FMU_GUID \"{guid(model)}\"",
+        f"#define FMU_NX {count['state']}", f"#define FMU_NU {count['input']}",
+        f"#define FMU_NY {count['output']}", f"#define FMU_NP {count['parameter']}",
+        f"#define FMU_RATE {model.name}_fmu_rate",
+        f"#define FMU_RATE_WORK {model.name}_fmu_rate_work",
+        f"#define FMU_DEFAULT_STATES {values('state')}",
+        f"#define FMU_DEFAULT_PARAMETERS {values('parameter')}", ""])
+
+
+def export_fmu(model: GeneratedModel, out: Path) -> Path:
+    """Write the FMU to ``out`` (a .fmu; a zip archive whose comment carries biogait's
+    signature): modelDescription.xml, binaries/linux64/<model>.so, and sources/."""
+    every = variables(model)
+    with tempfile.TemporaryDirectory() as scratch:
+        folder = Path(scratch)
+        generator = ca.CodeGenerator(f"{model.name}_fmu_rate.c")
+        generator.add(plant_function(model))
+        generator.generate(str(folder) + "/")
+        (folder / "fmu_config.h").write_text(_config(model, every))
+        (folder / GLUE.name).write_bytes(GLUE.read_bytes())
+        library = folder / f"{model.name}.so"
+        subprocess.run(["cc", "-O2", "-fPIC", "-shared", f"-I{folder}", str(folder / GLUE.name),
+                        str(folder / f"{model.name}_fmu_rate.c"), "-lm", "-o", str(library)],
+                       check=True, capture_output=True, text=True)
+        with zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as archive:
+            archive.writestr("modelDescription.xml", model_description(model))
+            archive.write(library, f"binaries/linux64/{model.name}.so")
+            for name in (GLUE.name, "fmu_config.h", f"{model.name}_fmu_rate.c"):
+                archive.write(folder / name, f"sources/{name}")
+            from .. import __version__
+
+            archive.comment = f"{SIGNATURE} {__version__}".encode()
+    return Path(out)
+
+
+def simulate_plant(model: GeneratedModel, x0: np.ndarray, duration: float,
+                   inputs: np.ndarray | None = None, parameters: np.ndarray | None = None,
+                   step: float = 2e-4) -> tuple[np.ndarray, np.ndarray]:
+    """biogait's own integration of the FMU's plant: RK4 at ``step`` s of the same
+    function, under constant ``inputs`` (τ N m, push N; default zero) and ``parameters``
+    (default the model file's); (times s, states 2n × samples) every 1 ms."""
+    rate = plant_function(model)
+    n_a = len(model.actuated)
+    u = np.zeros(n_a + 1) if inputs is None else np.asarray(inputs, dtype=float)
+    p = model.default_parameters if parameters is None else np.asarray(parameters, dtype=float)
+
+    def f(x):
+        return np.array(rate(x, u, p)[0]).ravel()
+
+    x, samples, times = np.array(x0, dtype=float), [np.array(x0, dtype=float)], [0.0]
+    per_sample = round(1e-3 / step)
+    for k in range(round(duration / 1e-3)):
+        for _ in range(per_sample):
+            k1 = f(x)
+            k2 = f(x + step / 2 * k1)
+            k3 = f(x + step / 2 * k2)
+            k4 = f(x + step * k3)
+            x = x + step / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        samples.append(x.copy())
+        times.append((k + 1) * 1e-3)
+    return np.array(times), np.array(samples).T

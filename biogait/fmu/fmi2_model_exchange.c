@@ -1,0 +1,289 @@
+/* FMI 2.0 model exchange for a biogait model: the glue between an FMI importer and one
+ * CasADi-generated function rate(x, u, p) -> (xdot, y), written once.
+ *
+ * Compiled by `biogait export-fmu` together with the generated rate function and
+ * fmu_config.h, which defines the sizes, the function's name and the value references:
+ *   FMU_NX states x, then their derivatives, FMU_NU inputs u, FMU_NY outputs y, FMU_NP
+ *   parameters p, in that order from value reference 0 (modelDescription.xml says the
+ *   same); FMU_RATE, FMU_RATE_WORK the generated function and its work-size query.
+ * The types are those of the FMI 2.0 standard's fmi2TypesPlatform.h and
+ * fmi2FunctionTypes.h (reals are doubles, booleans ints). No event indicators: the
+ * contact is smooth.
+ */
+#include <stdarg.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "fmu_config.h"
+
+typedef void *fmi2Component;
+typedef void *fmi2ComponentEnvironment;
+typedef void *fmi2FMUstate;
+typedef unsigned int fmi2ValueReference;
+typedef double fmi2Real;
+typedef int fmi2Integer;
+typedef int fmi2Boolean;
+typedef char fmi2Char;
+typedef const fmi2Char *fmi2String;
+typedef char fmi2Byte;
+typedef enum { fmi2OK, fmi2Warning, fmi2Discard, fmi2Error, fmi2Fatal, fmi2Pending } fmi2Status;
+typedef enum { fmi2ModelExchange, fmi2CoSimulation } fmi2Type;
+typedef enum { fmi2DoStepStatus, fmi2PendingStatus, fmi2LastSuccessfulTime, fmi2Terminated } fmi2StatusKind;
+typedef struct {
+  void (*logger)(fmi2ComponentEnvironment, fmi2String, fmi2Status, fmi2String, fmi2String, ...);
+  void *(*allocateMemory)(size_t, size_t);
+  void (*freeMemory)(void *);
+  void (*stepFinished)(fmi2ComponentEnvironment, fmi2Status);
+  fmi2ComponentEnvironment componentEnvironment;
+} fmi2CallbackFunctions;
+typedef struct {
+  fmi2Boolean newDiscreteStatesNeeded;
+  fmi2Boolean terminateSimulation;
+  fmi2Boolean nominalsOfContinuousStatesChanged;
+  fmi2Boolean valuesOfContinuousStatesChanged;
+  fmi2Boolean nextEventTimeDefined;
+  fmi2Real nextEventTime;
+} fmi2EventInfo;
+
+#define EXPORT __attribute__((visibility("default")))
+
+typedef long long int casadi_int;
+int FMU_RATE(const double **arg, double **res, casadi_int *iw, double *w, int mem);
+int FMU_RATE_WORK(casadi_int *sz_arg, casadi_int *sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+
+static const double DEFAULT_PARAMETERS[FMU_NP] = FMU_DEFAULT_PARAMETERS;
+static const double DEFAULT_STATES[FMU_NX] = FMU_DEFAULT_STATES;
+
+enum { VR_X = 0, VR_XDOT = FMU_NX, VR_U = 2 * FMU_NX, VR_Y = 2 * FMU_NX + FMU_NU,
+       VR_P = 2 * FMU_NX + FMU_NU + FMU_NY, VR_END = 2 * FMU_NX + FMU_NU + FMU_NY + FMU_NP };
+
+typedef struct {
+  double time, x[FMU_NX], u[FMU_NU], p[FMU_NP], xdot[FMU_NX], y[FMU_NY];
+  int current; /* xdot and y belong to (time, x, u, p) */
+  const double **arg;
+  double **res, *w;
+  casadi_int *iw;
+  fmi2CallbackFunctions callbacks;
+  char *name;
+} Instance;
+
+static void say(Instance *m, fmi2Status status, const char *text) {
+  if (m->callbacks.logger)
+    m->callbacks.logger(m->callbacks.componentEnvironment, m->name, status,
+                        status == fmi2OK ? "logAll" : "logStatusError", "%s", text);
+}
+
+static fmi2Status evaluate(Instance *m) {
+  if (m->current) return fmi2OK;
+  m->arg[0] = m->x; m->arg[1] = m->u; m->arg[2] = m->p;
+  m->res[0] = m->xdot; m->res[1] = m->y;
+  if (FMU_RATE(m->arg, m->res, m->iw, m->w, 0)) {
+    say(m, fmi2Error, "the model's rate function failed");
+    return fmi2Error;
+  }
+  for (int i = 0; i < FMU_NX; ++i) {
+    if (m->xdot[i] != m->xdot[i]) {
+      say(m, fmi2Discard, "the derivatives are not finite");
+      return fmi2Discard;
+    }
+  }
+  m->current = 1;
+  return fmi2OK;
+}
+
+static double *variable(Instance *m, fmi2ValueReference vr) {
+  if (vr < VR_XDOT) return &m->x[vr];
+  if (vr < VR_U) return &m->xdot[vr - VR_XDOT];
+  if (vr < VR_Y) return &m->u[vr - VR_U];
+  if (vr < VR_P) return &m->y[vr - VR_Y];
+  if (vr < VR_END) return &m->p[vr - VR_P];
+  return NULL;
+}
+
+EXPORT const char *fmi2GetTypesPlatform(void) { return "default"; }
+EXPORT const char *fmi2GetVersion(void) { return "2.0"; }
+EXPORT fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n,
+                                      const fmi2String categories[]) {
+  (void)c; (void)on; (void)n; (void)categories;
+  return fmi2OK;
+}
+
+EXPORT fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid,
+                                     fmi2String location, const fmi2CallbackFunctions *functions,
+                                     fmi2Boolean visible, fmi2Boolean logging) {
+  (void)location; (void)visible; (void)logging;
+  if (type != fmi2ModelExchange || !guid || strcmp(guid, FMU_GUID) != 0) return NULL;
+  Instance *m = calloc(1, sizeof(Instance));
+  if (!m) return NULL;
+  casadi_int sz_arg, sz_res, sz_iw, sz_w;
+  FMU_RATE_WORK(&sz_arg, &sz_res, &sz_iw, &sz_w);
+  m->arg = calloc(sz_arg + 1, sizeof(double *));
+  m->res = calloc(sz_res + 1, sizeof(double *));
+  m->iw = calloc(sz_iw + 1, sizeof(casadi_int));
+  m->w = calloc(sz_w + 1, sizeof(double));
+  m->name = strdup(name ? name : "");
+  if (functions) m->callbacks = *functions;
+  memcpy(m->p, DEFAULT_PARAMETERS, sizeof m->p);
+  memcpy(m->x, DEFAULT_STATES, sizeof m->x);
+  return m;
+}
+
+EXPORT void fmi2FreeInstance(fmi2Component c) {
+  Instance *m = c;
+  if (!m) return;
+  free(m->arg); free(m->res); free(m->iw); free(m->w); free(m->name); free(m);
+}
+
+EXPORT fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tolerance_defined,
+                                      fmi2Real tolerance, fmi2Real start, fmi2Boolean stop_defined,
+                                      fmi2Real stop) {
+  (void)tolerance_defined; (void)tolerance; (void)stop_defined; (void)stop;
+  ((Instance *)c)->time = start;
+  return fmi2OK;
+}
+EXPORT fmi2Status fmi2EnterInitializationMode(fmi2Component c) { (void)c; return fmi2OK; }
+EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component c) { (void)c; return fmi2OK; }
+EXPORT fmi2Status fmi2Terminate(fmi2Component c) { (void)c; return fmi2OK; }
+EXPORT fmi2Status fmi2Reset(fmi2Component c) {
+  Instance *m = c;
+  memcpy(m->p, DEFAULT_PARAMETERS, sizeof m->p);
+  memcpy(m->x, DEFAULT_STATES, sizeof m->x);
+  memset(m->u, 0, sizeof m->u);
+  m->time = 0;
+  m->current = 0;
+  return fmi2OK;
+}
+
+EXPORT fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                              fmi2Real value[]) {
+  Instance *m = c;
+  for (size_t i = 0; i < n; ++i) {
+    if (vr[i] >= VR_XDOT && vr[i] < VR_P && !(vr[i] >= VR_U && vr[i] < VR_Y)) {
+      fmi2Status status = evaluate(m);
+      if (status != fmi2OK) return status;
+    }
+    double *v = variable(m, vr[i]);
+    if (!v) return fmi2Error;
+    value[i] = *v;
+  }
+  return fmi2OK;
+}
+
+EXPORT fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                              const fmi2Real value[]) {
+  Instance *m = c;
+  for (size_t i = 0; i < n; ++i) {
+    double *v = variable(m, vr[i]);
+    if (!v || (vr[i] >= VR_XDOT && vr[i] < VR_U) || (vr[i] >= VR_Y && vr[i] < VR_P)) {
+      say(m, fmi2Error, "that variable cannot be set");
+      return fmi2Error;
+    }
+    *v = value[i];
+  }
+  m->current = 0;
+  return fmi2OK;
+}
+
+EXPORT fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                                 fmi2Integer value[]) {
+  (void)c; (void)vr; (void)value;
+  return n ? fmi2Error : fmi2OK;
+}
+EXPORT fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                                 fmi2Boolean value[]) {
+  (void)c; (void)vr; (void)value;
+  return n ? fmi2Error : fmi2OK;
+}
+EXPORT fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                                fmi2String value[]) {
+  (void)c; (void)vr; (void)value;
+  return n ? fmi2Error : fmi2OK;
+}
+EXPORT fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                                 const fmi2Integer value[]) {
+  (void)c; (void)vr; (void)value;
+  return n ? fmi2Error : fmi2OK;
+}
+EXPORT fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                                 const fmi2Boolean value[]) {
+  (void)c; (void)vr; (void)value;
+  return n ? fmi2Error : fmi2OK;
+}
+EXPORT fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                                const fmi2String value[]) {
+  (void)c; (void)vr; (void)value;
+  return n ? fmi2Error : fmi2OK;
+}
+
+/* FMU states, directional derivatives: not offered (the model description says so). */
+EXPORT fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *s) { (void)c; (void)s; return fmi2Error; }
+EXPORT fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate s) { (void)c; (void)s; return fmi2Error; }
+EXPORT fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *s) { (void)c; (void)s; return fmi2Error; }
+EXPORT fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate s, size_t *n) {
+  (void)c; (void)s; (void)n;
+  return fmi2Error;
+}
+EXPORT fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate s, fmi2Byte b[], size_t n) {
+  (void)c; (void)s; (void)b; (void)n;
+  return fmi2Error;
+}
+EXPORT fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte b[], size_t n,
+                                          fmi2FMUstate *s) {
+  (void)c; (void)b; (void)n; (void)s;
+  return fmi2Error;
+}
+EXPORT fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference u[],
+                                               size_t nu, const fmi2ValueReference z[], size_t nz,
+                                               const fmi2Real dv[], fmi2Real dz[]) {
+  (void)c; (void)u; (void)nu; (void)z; (void)nz; (void)dv; (void)dz;
+  return fmi2Error;
+}
+
+EXPORT fmi2Status fmi2EnterEventMode(fmi2Component c) { (void)c; return fmi2OK; }
+EXPORT fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *info) {
+  (void)c;
+  memset(info, 0, sizeof *info);
+  return fmi2OK;
+}
+EXPORT fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c) { (void)c; return fmi2OK; }
+EXPORT fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean no_set_prior,
+                                              fmi2Boolean *enter_event_mode,
+                                              fmi2Boolean *terminate) {
+  (void)c; (void)no_set_prior;
+  *enter_event_mode = 0;
+  *terminate = 0;
+  return fmi2OK;
+}
+EXPORT fmi2Status fmi2SetTime(fmi2Component c, fmi2Real time) {
+  ((Instance *)c)->time = time;
+  return fmi2OK;
+}
+EXPORT fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t n) {
+  Instance *m = c;
+  if (n != FMU_NX) return fmi2Error;
+  memcpy(m->x, x, sizeof m->x);
+  m->current = 0;
+  return fmi2OK;
+}
+EXPORT fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real xdot[], size_t n) {
+  Instance *m = c;
+  if (n != FMU_NX) return fmi2Error;
+  fmi2Status status = evaluate(m);
+  if (status == fmi2OK) memcpy(xdot, m->xdot, sizeof m->xdot);
+  return status;
+}
+EXPORT fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real z[], size_t n) {
+  (void)c; (void)z;
+  return n ? fmi2Error : fmi2OK;
+}
+EXPORT fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t n) {
+  Instance *m = c;
+  if (n != FMU_NX) return fmi2Error;
+  memcpy(x, m->x, sizeof m->x);
+  return fmi2OK;
+}
+EXPORT fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real nominal[], size_t n) {
+  (void)c;
+  for (size_t i = 0; i < n; ++i) nominal[i] = 1.0;
+  return fmi2OK;
+}

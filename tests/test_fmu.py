@@ -1,0 +1,65 @@
+"""`biogait export-fmu`: an FMI 2.0 model-exchange FMU that FMPy validates, whose
+variables carry units and descriptions, and whose CVode simulation follows biogait's own
+integration of the same plant under the same inputs and parameters."""
+
+import xml.etree.ElementTree as ET
+import zipfile
+
+import numpy as np
+import pytest
+from fmpy import simulate_fmu
+from fmpy.validation import validate_fmu
+
+from biogait.atomic import written_by_biogait
+from biogait.cli import main
+from biogait.fmu import simulate_plant, variables
+
+DURATION = 0.3  # s: the model collapses onto its feet under gravity, then rests on them
+
+
+@pytest.fixture(scope="module")
+def fmu(model, tmp_path_factory):
+    path = tmp_path_factory.mktemp("fmu") / f"{model.name}.fmu"
+    assert main(["export-fmu", "--out", str(path)]) == 0
+    return path
+
+
+def test_fmpy_finds_no_problem_and_every_variable_has_a_unit_and_description(model, fmu):
+    assert validate_fmu(str(fmu)) == []
+    with zipfile.ZipFile(fmu) as archive:
+        root = ET.fromstring(archive.read("modelDescription.xml"))
+        assert f"binaries/linux64/{model.name}.so" in archive.namelist()
+    scalars = root.find("ModelVariables").findall("ScalarVariable")
+    assert len(scalars) == len(variables(model))
+    for scalar in scalars:
+        assert scalar.get("description") and scalar.find("Real").get("unit"), scalar.attrib
+    causality = [s.get("causality") for s in scalars]
+    assert causality.count("input") == len(model.actuated) + 1
+    assert causality.count("parameter") == len(model.parameter_names)
+    assert written_by_biogait(fmu)
+
+
+def _states(model):
+    return [v["name"] for v in variables(model) if v["kind"] == "state"]
+
+
+@pytest.mark.parametrize("inputs, parameters", [
+    ({}, {}),
+    ({"tau_hip_flexion_r": 20.0, "tau_knee_angle_l": -10.0, "push": 80.0}, {"hat.mass": 45.0}),
+])
+def test_cvode_follows_our_integration_of_the_same_plant(model, fmu, inputs, parameters):
+    names = _states(model)
+    start = {**parameters, **inputs}
+    result = simulate_fmu(str(fmu), solver="CVode", stop_time=DURATION, output_interval=1e-3,
+                          relative_tolerance=1e-10, start_values=start, output=names)
+    theirs = np.array([result[name] for name in names])
+    order = [f"tau_{j}" for j in model.actuated] + ["push"]
+    u = np.array([inputs.get(name, 0.0) for name in order])
+    p = model.parameters(parameters)
+    x0 = np.array([v["start"] for v in variables(model) if v["kind"] == "state"])
+    times, ours = simulate_plant(model, x0, DURATION, u, p, step=1e-4)
+    np.testing.assert_allclose(result["time"], times, atol=1e-9)
+    n = model.n_coordinates
+    assert np.abs(ours[:n] - x0[:n, None]).max() > 0.05  # it moved
+    np.testing.assert_allclose(theirs[:n], ours[:n], rtol=0, atol=1e-5)  # rad, m
+    np.testing.assert_allclose(theirs[n:], ours[n:], rtol=0, atol=1e-3)  # rad/s, m/s
