@@ -15,8 +15,10 @@ or :class:`ResultFile` (one file). Both are context managers that do, in this or
    same output is refused while the first holds it.
 3. **Clean stale scratch** of a run that was killed (``.NAME.biogait-tmp-*`` beside it);
    the lock makes that safe.
-4. Hand out ``.path``, the scratch to write into. SIGTERM, like SIGINT, unwinds the block,
-   so the scratch is deleted and the old output stays.
+4. Hand out ``.path``, the scratch to write into. On SIGTERM the scratch is deleted and
+   the process exits (143); SIGINT unwinds the block; either way the old output stays. (A
+   SIGTERM handler of the caller's, or SIGTERM ignored as the process inherited it, is
+   left alone.)
 5. On leaving the block without an error, **replace the output in one step**: a folder by
    ``renameat2(RENAME_EXCHANGE)``, so that a reader finds the old folder or the new one and
    never none (a plain pair of renames where the platform lacks it); a file by
@@ -181,6 +183,8 @@ class _Output:
                 self._refuse(f"cannot write in {self.target.parent} ({err.strerror})")
             self._catch_sigterm()
         except BaseException:
+            if self.path is not None:
+                _remove(self.path)
             self._unlock()
             raise
         return self
@@ -232,14 +236,20 @@ class _Output:
                 _remove(debris)
 
     def _catch_sigterm(self) -> None:
+        """On SIGTERM: delete the scratch, release the lock and exit 143 at once. (An
+        exception raised from the handler could land inside a library's C++ call that
+        swallows it.)"""
         if threading.current_thread() is not threading.main_thread():
             return
         if signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL:
             return
 
-        def unwind(signum, frame):
-            raise SystemExit(128 + signum)
-        self._old_handler = signal.signal(signal.SIGTERM, unwind)
+        def abort(signum, frame):
+            if self.path is not None:
+                _remove(self.path)
+            self._unlock()
+            os._exit(128 + signum)
+        self._old_handler = signal.signal(signal.SIGTERM, abort)
 
     def _restore_sigterm(self) -> None:
         if self._old_handler is not None:

@@ -13,6 +13,7 @@ Every figure's title names the controller and the mode (``label``).
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 import matplotlib
@@ -60,7 +61,9 @@ def _cycles(t: np.ndarray, signal: np.ndarray, period: float, pushed) -> tuple:
 def _band(ax, kept: np.ndarray, apart: np.ndarray, color: str, label: str):
     """Mean ± SD of the kept cycles, and each pushed cycle dashed."""
     if len(kept):
-        mean, spread = np.nanmean(kept, axis=0), np.nanstd(kept, axis=0)
+        with warnings.catch_warnings():  # past a partial cycle's end every value is NaN
+            warnings.simplefilter("ignore", RuntimeWarning)
+            mean, spread = np.nanmean(kept, axis=0), np.nanstd(kept, axis=0)
         ax.plot(PERCENT, mean, color=color, lw=1.2,
                 label=f"{label} (mean ± SD of {len(kept)})" if len(kept) > 1 else label)
         ax.fill_between(PERCENT, mean - spread, mean + spread, color=color, alpha=0.25, lw=0)

@@ -115,14 +115,9 @@ def test_a_c_program_links_with_one_pkg_config_line(model, installed, tmp_path):
 
 
 def test_two_models_link_into_one_program(model, tmp_path):
-    from biogait.model import GeneratedModel
-    from test_regenerate import SMALL_MODEL
+    from test_regenerate import generate_small_tree
 
-    path = tmp_path / "small_tree.toml"
-    path.write_text(SMALL_MODEL)
-    root = tmp_path / "generated"
-    assert main(["regenerate", "--model", str(path), "--out", str(root)]) == 0
-    small = GeneratedModel(root / "small_tree")
+    _, small = generate_small_tree(tmp_path)
     calls = []
     for other in (model, small):
         n = other.n_coordinates

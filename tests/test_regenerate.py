@@ -8,6 +8,7 @@ import os
 import shutil
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -135,12 +136,18 @@ def test_manifest_describes_the_contract(model):
     assert manifest["timing"]["derive_seconds"] > 0
 
 
-def test_any_planar_tree_matches_pinocchio(tmp_path, capsys):
-    path = tmp_path / "small_tree.toml"
+def generate_small_tree(folder: Path) -> tuple[Path, GeneratedModel]:
+    """SMALL_MODEL's file in ``folder``, regenerated into ``folder/generated``."""
+    path = folder / "small_tree.toml"
     path.write_text(SMALL_MODEL)
-    root = tmp_path / "generated"
+    root = folder / "generated"
     assert main(["regenerate", "--model", str(path), "--out", str(root)]) == 0
-    small = GeneratedModel(root / "small_tree")
+    return path, GeneratedModel(root / "small_tree")
+
+
+def test_any_planar_tree_matches_pinocchio(tmp_path, capsys):
+    path, small = generate_small_tree(tmp_path)
+    root = tmp_path / "generated"
     assert small.coordinates == ["base_y", "shoulder", "base_angle", "elbow", "tail", "base_x"]
     assert small.actuated == ["shoulder", "elbow", "tail"]
     oracle = PinocchioModel(load_model(path))

@@ -149,9 +149,17 @@ CHILD = textwrap.dedent("""
 """)
 
 
+def _default_signals():
+    """In the child: SIGTERM and SIGINT as a shell would leave them (the test process may
+    have inherited them ignored, which a child would inherit in turn)."""
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _child(*args) -> subprocess.Popen:
     return subprocess.Popen([sys.executable, "-c", CHILD, *map(str, args)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=_default_signals)
 
 
 def test_two_writers_of_one_output_never_leave_it_missing_or_mixed(tmp_path):
@@ -297,13 +305,18 @@ def test_a_sigterm_during_simulate_keeps_the_old_result_and_no_scratch(tmp_path)
     before = _tree(out)
     child = subprocess.Popen([sys.executable, "-m", "biogait.cli", "simulate", "--cycles",
                               "200", "--out", str(out)], cwd=tmp_path,
-                             stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                             preexec_fn=_default_signals)
     deadline = time.time() + 120
     while not list(tmp_path.glob(".run.biogait-tmp-*")) and time.time() < deadline:
         time.sleep(0.05)  # the scratch exists: the command is past its checks
     assert list(tmp_path.glob(".run.biogait-tmp-*"))
     child.send_signal(signal.SIGTERM)
-    child.communicate(timeout=60)
+    try:
+        child.communicate(timeout=60)
+    except subprocess.TimeoutExpired:
+        child.kill()
+        pytest.fail("SIGTERM did not end simulate: " + child.communicate()[1].decode()[-2000:])
     assert child.returncode != 0
     assert _tree(out) == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]
