@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import csv
 import shutil
+import subprocess
 from pathlib import Path
 
 import matplotlib
@@ -20,7 +21,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from matplotlib.animation import FFMpegWriter, FuncAnimation, PillowWriter  # noqa: E402
+from PIL import Image  # noqa: E402
 
 from ..atomic import SIGNATURE  # noqa: E402
 from ..model import GeneratedModel  # noqa: E402
@@ -68,18 +69,6 @@ def ffmpeg_executable() -> str | None:
     except ImportError:
         return None
     return imageio_ffmpeg.get_ffmpeg_exe()
-
-
-def sign_gif(path: Path) -> None:
-    """Put biogait's signature into the GIF at ``path`` as a comment extension block,
-    right after its global colour table (GIF89a)."""
-    data = Path(path).read_bytes()
-    packed = data[10]
-    table = 3 * 2 ** ((packed & 7) + 1) if packed & 0x80 else 0
-    at = 13 + table
-    text = SIGNATURE.encode()
-    Path(path).write_bytes(data[:at] + b"\x21\xfe" + bytes([len(text)]) + text + b"\x00"
-                           + data[at:])
 
 
 def animate(model: GeneratedModel, run_dir: Path, gif: Path, fps: int = 25,
@@ -137,13 +126,23 @@ def animate(model: GeneratedModel, run_dir: Path, gif: Path, fps: int = 25,
         ax.set_aspect("equal")
         ax.set_title(f"t = {t[i]:.2f} s")
 
-    movie = FuncAnimation(fig, draw, frames=len(rows))
-    movie.save(gif, writer=PillowWriter(fps=fps))
-    sign_gif(gif)
+    images = []  # each frame drawn once, for both files
+    for k in range(len(rows)):
+        draw(k)
+        fig.canvas.draw()
+        images.append(np.asarray(fig.canvas.buffer_rgba())[:, :, :3].copy())
+    plt.close(fig)
+    frames = [Image.fromarray(image) for image in images]
+    frames[0].save(gif, format="GIF", save_all=True, append_images=frames[1:],
+                   duration=round(1000 / fps), loop=0, comment=SIGNATURE.encode())
     written = [Path(gif)]
     if mp4 is not None:
-        with plt.rc_context({"animation.ffmpeg_path": ffmpeg_executable()}):
-            movie.save(mp4, writer=FFMpegWriter(fps=fps, metadata={"comment": SIGNATURE}))
+        height, width = images[0].shape[:2]
+        encoder = [ffmpeg_executable(), "-y", "-loglevel", "error", "-f", "rawvideo",
+                   "-pix_fmt", "rgb24", "-s", f"{width}x{height}", "-r", str(fps), "-i", "-",
+                   "-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2", "-pix_fmt", "yuv420p",
+                   "-metadata", f"comment={SIGNATURE}", "-f", "mp4", str(mp4)]
+        subprocess.run(encoder, input=b"".join(image.tobytes() for image in images),
+                       check=True, capture_output=True)
         written.append(Path(mp4))
-    plt.close(fig)
     return written

@@ -4,7 +4,10 @@ functions; its exported symbols all carry the model's prefix."""
 
 from __future__ import annotations
 
+import os
+import shutil
 import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -15,6 +18,9 @@ from biogait.clib import CLibrary
 from conftest import random_states
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "biogait" / "examples"
+# cmake from the test extra, installed beside this Python (its bin folder may not be on PATH)
+CMAKE = shutil.which("cmake", path=os.pathsep.join([str(Path(sys.executable).parent),
+                                                   os.environ.get("PATH", "")]))
 
 
 @pytest.fixture(scope="module")
@@ -83,8 +89,9 @@ def test_the_library_exports_only_prefixed_symbols(model, installed):
 
 def test_a_cpp_program_links_the_cmake_package_and_agrees(model, installed, tmp_path):
     build = tmp_path / "build"
-    for command in (["cmake", "-S", str(EXAMPLES / "cpp"), "-B", str(build),
-                     f"-DCMAKE_PREFIX_PATH={installed}"], ["cmake", "--build", str(build)]):
+    assert CMAKE, "cmake (the test extra) is not installed"
+    for command in ([CMAKE, "-S", str(EXAMPLES / "cpp"), "-B", str(build),
+                     f"-DCMAKE_PREFIX_PATH={installed}"], [CMAKE, "--build", str(build)]):
         result = subprocess.run(command, capture_output=True, text=True)
         assert result.returncode == 0, result.stdout + result.stderr
     q, qd = next(random_states(model.n_coordinates, 1, seed=24))

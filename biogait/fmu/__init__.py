@@ -32,6 +32,7 @@ import casadi as ca
 import numpy as np
 
 from ..atomic import SIGNATURE
+from ..clib import compiler
 from ..controller.results import coordinate_unit
 from ..controller.simulation import point_wrenches
 from ..model import GeneratedModel
@@ -185,7 +186,7 @@ def export_fmu(model: GeneratedModel, out: Path) -> Path:
         (folder / "fmu_config.h").write_text(_config(model, every))
         (folder / GLUE.name).write_bytes(GLUE.read_bytes())
         library = folder / f"{model.name}.so"
-        subprocess.run(["cc", "-O2", "-fPIC", "-shared", f"-I{folder}", str(folder / GLUE.name),
+        subprocess.run([compiler(), "-O2", "-fPIC", "-shared", f"-I{folder}", str(folder / GLUE.name),
                         str(folder / f"{model.name}_fmu_rate.c"), "-lm", "-o", str(library)],
                        check=True, capture_output=True, text=True)
         with zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as archive:
