@@ -1254,7 +1254,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--sinkage", type=number(0, 0.05), default=0.015, metavar="M",
                    help="initial depth of the lowest contact sphere in the ground, for a "
                    "joints-only reference")
-    p.add_argument("--out", metavar="DIR", default="results/simulate")
+    p.add_argument("--out", metavar="DIR", default="results/simulate",
+                   help="the result folder (default results/simulate); replaced only if biogait wrote it")
     _dry_run_option(p)
     p.set_defaults(run=cmd_simulate)
 
@@ -1275,7 +1276,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--samples", type=number(16, 10000, integer=True), default=224,
                    help="samples over the cycle, 16 to 10000 (default "
                    "224, every 5 ms)")
-    p.add_argument("--out", metavar="FILE", default="results/reference_gait_consistent.csv")
+    p.add_argument("--out", metavar="FILE", default="results/reference_gait_consistent.csv",
+                   help="the result file (default results/reference_gait_consistent.csv); replaced only if biogait wrote it")
     _dry_run_option(p)
     p.set_defaults(run=cmd_fit_reference)
 
@@ -1304,7 +1306,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=WORKERS, help="processes (default: all cores)")
     p.add_argument("--seed", type=number(0, 2 ** 32 - 1, integer=True), default=1,
                    help="CMA-ES's random seed (default 1)")
-    p.add_argument("--out", metavar="DIR", default="results/robustify")
+    p.add_argument("--out", metavar="DIR", default="results/robustify",
+                   help="the result folder (default results/robustify); replaced only if biogait wrote it")
     _dry_run_option(p)
     p.set_defaults(run=cmd_robustify)
 
@@ -1381,7 +1384,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--print-every", type=number(1, 1_000_000, integer=True), default=10,
                    metavar="N",
                    help="print every Nth Ipopt iteration")
-    p.add_argument("--out", metavar="DIR", default="results/optimize")
+    p.add_argument("--out", metavar="DIR", default="results/optimize",
+                   help="the result folder (default results/optimize); replaced only if biogait wrote it")
     _dry_run_option(p)
     p.set_defaults(run=cmd_optimize)
 
@@ -1469,7 +1473,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=WORKERS, help="processes (default: all cores)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask distributed cluster "
                    "(e.g. tcp://host:8786) instead of local processes")
-    p.add_argument("--out", metavar="DIR", default="results/robustness")
+    p.add_argument("--out", metavar="DIR", default="results/robustness",
+                   help="the result folder (default results/robustness); replaced only if biogait wrote it")
     _dry_run_option(p)
     p.set_defaults(run=cmd_robustness)
 
@@ -1485,7 +1490,8 @@ def build_parser() -> argparse.ArgumentParser:
                        "the baseline, the optimum, the last tuning and the last refit for 6 "
                        "cycles with the paper's 150 N push (held torques and continuous), "
                        "writes every result into DIR and prints a summary table.")
-    p.add_argument("--out", metavar="DIR", default="results/demo")
+    p.add_argument("--out", metavar="DIR", default="results/demo",
+                   help="the result folder (default results/demo); replaced only if biogait wrote it")
     p.add_argument("--mesh", type=MESH, default=50, help="collocation intervals of the "
                    "optimization and of the first refit (default 50)")
     p.add_argument("--refit-mesh", type=MESH, default=REFIT_MESH, help="collocation intervals "
