@@ -24,17 +24,9 @@ import numpy as np  # noqa: E402
 
 from ..model import GeneratedModel  # noqa: E402
 from .reference import FourierGait  # noqa: E402
-from .results import GRAVITY, body_mass  # noqa: E402
+from .results import GRAVITY, body_mass, foot_forces  # noqa: E402
 
 PERCENT = np.linspace(0, 100, 101)  # % of the gait cycle, the figures' abscissa
-
-
-def _foot_forces(model: GeneratedModel, run: dict, side: str):
-    """(fx, fy) of one foot's contact spheres summed, N, ground frame."""
-    rows = [i for i, pt in enumerate(model.manifest["points"])
-            if pt["radius"] is not None and pt["name"].endswith(f"_{side}")]
-    return (run["f"][[3 * i for i in rows]].sum(axis=0),
-            run["f"][[3 * i + 1 for i in rows]].sum(axis=0))
 
 
 def complete_cycles(t: np.ndarray, period: float) -> int:
@@ -105,7 +97,7 @@ def gait_cycle_figure(path: Path, model: GeneratedModel, run: dict, data: Fourie
     third = len(joints) * 2 // 3
     for col, side in enumerate(("r", "l")):
         ax = fig.add_subplot(grid[2, col * third:(col + 1) * third])
-        fx, fy = _foot_forces(model, run, side)
+        fx, fy = foot_forces(model, run, side)
         _band(ax, *_cycles(t, fy / (mass * GRAVITY), period, pushed), "C0", "vertical")
         _band(ax, *_cycles(t, fx / (mass * GRAVITY), period, pushed), "C3", "horizontal")
         ax.set(title=f"ground reaction force, {'right' if side == 'r' else 'left'} foot",

@@ -37,6 +37,19 @@ def body_mass(model: GeneratedModel) -> float:
                      if name.endswith(".mass")))
 
 
+def foot_spheres(model: GeneratedModel, side: str) -> list[int]:
+    """Indices of the contact spheres of one foot ("r" or "l") among the model's points."""
+    return [i for i, pt in enumerate(model.manifest["points"])
+            if pt["radius"] is not None and pt["name"].endswith(f"_{side}")]
+
+
+def foot_forces(model: GeneratedModel, run: dict, side: str):
+    """(fx, fy) of one foot's contact spheres summed along a run, N, ground frame."""
+    rows = foot_spheres(model, side)
+    return (run["f"][[3 * i for i in rows]].sum(axis=0),
+            run["f"][[3 * i + 1 for i in rows]].sum(axis=0))
+
+
 def tilt_and_speed(model: GeneratedModel, x):
     """Pelvis tilt (deg) and forward pelvis speed (m/s) along the states ``x`` (2n × m)."""
     base = model.manifest["base"]
@@ -84,10 +97,7 @@ def metrics(model: GeneratedModel, run: dict, data: FourierGait, tracked: Fourie
     total_mass = body_mass(model)
     peak_grf = {}
     for side in ("r", "l"):
-        rows = [i for i, pt in enumerate(model.manifest["points"])
-                if pt["radius"] is not None and pt["name"].endswith(f"_{side}")]
-        fx = run["f"][[3 * i for i in rows]].sum(axis=0)
-        fy = run["f"][[3 * i + 1 for i in rows]].sum(axis=0)
+        fx, fy = foot_forces(model, run, side)
         peak_grf[side] = {"vertical": float(fy.max()), "horizontal": float(np.abs(fx).max())}
     elapsed = float(t[-1] - t[0]) if len(t) > 1 else 0.0
     recovery = None

@@ -15,7 +15,7 @@ given tilt gains without moving its cycle (up to that fit), then re-solves the N
 gains held and θ̃ free (:class:`~.problem.GaitProblem` ``balance_gains``), which makes it
 an exact optimum again; in stages, the gains growing by at most STAGE_RATIO per stage. The
 gains themselves are the user's: the NLP knows nothing of pushes, and J hardly changes with
-them (measured in session 8: 16.495 → 16.467 at 10⁴ s⁻², 1950 s⁻¹).
+them (``optimize --balance-gains`` reports J before and after each stage).
 """
 
 from __future__ import annotations

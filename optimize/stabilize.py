@@ -18,9 +18,8 @@ step is kept if it succeeds, the largest multiplier over the modes fell and J ro
 most J_RISE (the states are not confined: a cut solve once ended on another cycle, J
 +7 %, with the parameters inside a box of radius 0.025); otherwise the trust region
 halves. A step that meets its goals widens it. The optimum's J hardly moves
-along the way (measured in session 6: 16.812 → 16.812 for the default guess while its
-largest multiplier went from 3.41 to 0.605; at most +0.55 % over the three guesses): the
-gains and the reference trade off with the orbit nearly unchanged, and the multipliers
+along the way (``metrics.json: stabilize_steps`` of ``biogait optimize`` lists J and the
+largest multiplier before and after each step): the gains and the reference trade off with the orbit nearly unchanged, and the multipliers
 vary along that trade.
 """
 

@@ -33,18 +33,13 @@ import numpy as np
 
 from ..atomic import SIGNATURE
 from ..clib import compiler
-from ..controller.results import coordinate_unit
+from ..controller.results import coordinate_unit, foot_spheres
 from ..controller.simulation import point_wrenches
 from ..model import GeneratedModel
 
 GLUE = Path(__file__).resolve().parent / "fmi2_model_exchange.c"
 PARAMETER_UNITS = {"mass": "kg", "inertia": "kg.m2", "radius": "m", "gravity": "m/s2"}
 UNITS = ("rad", "m", "rad/s", "m/s", "rad/s2", "m/s2", "N.m", "N", "kg", "kg.m2", "m/s2")
-
-
-def _foot_rows(model: GeneratedModel, side: str) -> list[int]:
-    return [i for i, pt in enumerate(model.manifest["points"])
-            if pt["radius"] is not None and pt["name"].endswith(f"_{side}")]
 
 
 def plant_function(model: GeneratedModel) -> ca.Function:
@@ -58,7 +53,7 @@ def plant_function(model: GeneratedModel) -> ca.Function:
     qdd = model["forward_dynamics"](q, qd, u[:n_a], f, p)
     grf = []
     for side in ("r", "l"):
-        rows = _foot_rows(model, side)
+        rows = foot_spheres(model, side)
         grf += [sum(f[3 * i] for i in rows), sum(f[3 * i + 1] for i in rows)]
     base = model.manifest["base"]
     pose = [q[model.coordinates.index(base[key])] for key in ("rotation", "x", "y")]
@@ -115,8 +110,8 @@ def guid(model: GeneratedModel) -> str:
     return "{" + str(uuid.UUID(digest[:32])) + "}"
 
 
-def model_description(model: GeneratedModel) -> str:
-    """``modelDescription.xml`` of the FMU."""
+def model_description(model: GeneratedModel, every: list[dict]) -> str:
+    """``modelDescription.xml`` of the FMU with its variables ``every`` (:func:`variables`)."""
     from .. import __version__
 
     attributes = {"state": ('causality="local" variability="continuous" initial="exact"'),
@@ -135,7 +130,6 @@ def model_description(model: GeneratedModel) -> str:
              "  <UnitDefinitions>"]
     lines += [f'    <Unit name="{unit}"/>' for unit in sorted(set(UNITS))] + [
         "  </UnitDefinitions>", "  <ModelVariables>"]
-    every = variables(model)
     for vr, var in enumerate(every):
         real = f'unit="{var["unit"]}"'
         if var["start"] is not None:
@@ -190,7 +184,7 @@ def export_fmu(model: GeneratedModel, out: Path) -> Path:
                         str(folder / f"{model.name}_fmu_rate.c"), "-lm", "-o", str(library)],
                        check=True, capture_output=True, text=True)
         with zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as archive:
-            archive.writestr("modelDescription.xml", model_description(model))
+            archive.writestr("modelDescription.xml", model_description(model, every))
             archive.write(library, f"binaries/linux64/{model.name}.so")
             for name in (GLUE.name, "fmu_config.h", f"{model.name}_fmu_rate.c"):
                 archive.write(folder / name, f"sources/{name}")
