@@ -28,6 +28,8 @@ test shows the tilt acceleration each sign produces.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import casadi as ca
 
 from ..model import GeneratedModel
@@ -51,15 +53,34 @@ def split_controller_vector(c, n_joints: int):
     return kp, kd, kp_tilt, kd_tilt, tilt_target, bdc
 
 
-def control_torque(model: GeneratedModel, q, qd, f, reference, c, p,
-                   balance_sign: float = BALANCE_SIGN):
-    """Joint torques τ (N m, actuated order), P_u (rad/s²) and the phase weights.
+@dataclass(frozen=True)
+class ControlLaw:
+    """What the control law computes at one instant, as expressions (or numbers):
+    τ (N m, actuated order), the commanded joint accelerations P (rad/s²), the base
+    accelerations q̈_u (rad/s², m/s²: pelvis tilt, tx, ty in the model's unactuated order)
+    that the plant has under τ when it is the controller's own model with the measured
+    wrenches, P_u (rad/s²) and the phase weights (ES, MS, TS, S)."""
+
+    tau: object
+    P: object
+    base_acceleration: object
+    P_u: object
+    weights: object
+
+
+def control_law(model: GeneratedModel, q, qd, f, reference, c, p,
+                balance_sign: float = BALANCE_SIGN) -> ControlLaw:
+    """The control law at (q, q̇) with measured point wrenches ``f`` (3 per model point,
+    ground frame).
 
     ``reference`` stacks q_ref, q̇_ref, q̈_ref of the controller's rows: the actuated
     joints, then θ̃ (:meth:`~.reference.FourierGait.controller_rows`), or the joints alone
-    (θ̃ = 0; the collocation's form without balance gains); ``f`` the measured
-    wrenches at every model point (ground frame); ``c`` the controller vector; ``p`` the
-    model parameters. Symbolic (SX/MX) or numeric."""
+    (θ̃ = 0; the collocation's form without balance gains); ``c`` the controller vector;
+    ``p`` the model parameters. Symbolic (SX/MX) or numeric.
+
+    On its own model the closed loop's accelerations are q̈_a = P and q̈_u =
+    −M_uu⁻¹ (M_ua P + g_u) exactly, so a continuous-mode rate needs neither τ nor the
+    forward dynamics (:func:`~.simulation.closed_loop_expressions`)."""
     a, u = model.actuated_index, model.unactuated_index
     n_a = len(a)
     tilt = model.coordinates.index(model.manifest["base"]["rotation"])
@@ -88,7 +109,9 @@ def control_torque(model: GeneratedModel, q, qd, f, reference, c, p,
     weights = phase_weights(model, f)
     Pi = ca.mtimes(bdc, weights)
     P = P_a + balance_sign * Pi * P_u
-    return ca.mtimes(M_star, P) + b_star, P_u, weights
+    return ControlLaw(tau=ca.mtimes(M_star, P) + b_star, P=P,
+                      base_acceleration=-(ca.mtimes(coupling[:, :n_a], P) + coupling[:, n_a]),
+                      P_u=P_u, weights=weights)
 
 
 def control_function(model: GeneratedModel, balance_sign: float = BALANCE_SIGN) -> ca.Function:
@@ -98,6 +121,6 @@ def control_function(model: GeneratedModel, balance_sign: float = BALANCE_SIGN) 
     reference = ca.SX.sym("reference", 3 * reference_rows(n_a))
     c = ca.SX.sym("c", 2 * n_a + 3 + n_a * len(PHASES))
     p = ca.SX.sym("p", len(model.parameter_names))
-    tau, P_u, weights = control_torque(model, q, qd, f, reference, c, p, balance_sign)
-    return ca.Function("control", [q, qd, f, reference, c, p], [tau, P_u, weights],
+    law = control_law(model, q, qd, f, reference, c, p, balance_sign)
+    return ca.Function("control", [q, qd, f, reference, c, p], [law.tau, law.P_u, law.weights],
                        ["q", "qd", "f", "reference", "c", "p"], ["tau", "P_u", "phase"])

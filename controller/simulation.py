@@ -23,7 +23,7 @@ import numpy as np
 from ..clib import compiled_function
 from ..model import GeneratedModel
 from .contact import LevelGround, contact_constants, sphere_wrench
-from .control_law import BALANCE_SIGN, control_torque, reference_rows
+from .control_law import BALANCE_SIGN, control_law, reference_rows
 from .parameters import parameter_count
 from .reference import RAW_PERIOD, FourierGait, fourier_basis
 
@@ -68,13 +68,23 @@ def closed_loop_expressions(model: GeneratedModel, x, c, reference, p, push_forc
     """(ẋ, τ, f, P_u, phase weights) of the closed loop as expressions in symbols of the
     caller: x = (q, q̇); c the controller vector; ``reference`` stacks q_ref, q̇_ref, q̈_ref
     of the controller's rows (the actuated joints, then θ̃, or the joints alone); p the
-    model parameters; ``push_force`` (N, + forward) on the push point. The one place the plant, contact and control law are put together."""
+    model parameters; ``push_force`` (N, + forward) on the push point. The one place the
+    plant, contact and control law are put together.
+
+    The plant is the controller's own model, so ẋ is the reduced closed loop: q̈_a = P and
+    the base rows q̈_u = −M_uu⁻¹ (M_ua P + g_u), identical to the forward dynamics under the
+    computed τ (a test compares them) but without the full mass matrix's factorization."""
     n = model.n_coordinates
     q, qd = x[:n], x[n:]
     f = point_wrenches(model, q, qd, p, push_force)
-    tau, P_u, weights = control_torque(model, q, qd, f, reference, c, p, balance_sign)
-    rate = ca.vertcat(qd, model["forward_dynamics"](q, qd, tau, f, p))
-    return rate, tau, f, P_u, weights
+    law = control_law(model, q, qd, f, reference, c, p, balance_sign)
+    qdd = [None] * n
+    for row, i in enumerate(model.actuated_index):
+        qdd[i] = law.P[row]
+    for row, i in enumerate(model.unactuated_index):
+        qdd[i] = law.base_acceleration[row]
+    rate = ca.vertcat(qd, *qdd)
+    return rate, law.tau, f, law.P_u, law.weights
 
 
 def reference_stack(t, r, harmonics: int, period: float):
@@ -89,7 +99,10 @@ def closed_loop_functions(model: GeneratedModel, harmonics: int, period: float,
 
     * ``rate_held(x, t, tau, p, push) → ẋ``: the plant under given joint torques;
     * ``rate_continuous(x, t, c, r, p, push) → ẋ``: the plant under the control law;
-    * ``outputs(x, t, c, r, p, push) → (tau, f, P_u, phase)``: what the controller computes.
+    * ``outputs(x, t, c, r, p, push) → (tau, f, P_u, phase)``: what the controller computes;
+    * ``update(x, t, c, r, p, push) → (ẋ, tau, f, P_u, phase)``: both at a control update,
+      sharing every subexpression (ẋ there is the same in both modes: the torques held
+      from t are those computed at t).
 
     x = (q, q̇); c the controller vector; r the reference coefficients (the controller's
     rows, :meth:`~.reference.FourierGait.controller_rows`, × 2K+1); p the model parameters;
@@ -111,6 +124,8 @@ def closed_loop_functions(model: GeneratedModel, harmonics: int, period: float,
                                        {"cse": True}),
         "outputs": ca.Function("outputs", [x, t, c, r, p, push], [tau, f, P_u, weights],
                                {"cse": True}),
+        "update": ca.Function("update", [x, t, c, r, p, push], [rate, tau, f, P_u, weights],
+                              {"cse": True}),
     }
 
 
@@ -128,7 +143,7 @@ def control_update(model: GeneratedModel, harmonics: int, period: float, mode: s
     C = ca.MX.sym("c", parameter_count(n_a))
     R = ca.MX.sym("r", reference_rows(n_a), 2 * harmonics + 1)
     P, PUSH = ca.MX.sym("p", len(model.parameter_names)), ca.MX.sym("push", 3)
-    tau_now, f_now, pu_now, w_now = functions["outputs"](X, T, C, R, P, PUSH)
+    rate_now, tau_now, f_now, pu_now, w_now = functions["update"](X, T, C, R, P, PUSH)
     h = step
     if mode == "held":
         def rate(state, time):
@@ -139,7 +154,7 @@ def control_update(model: GeneratedModel, harmonics: int, period: float, mode: s
     state = X
     for s in range(substeps):
         time = T + s * h
-        k1 = rate(state, time)
+        k1 = rate_now if s == 0 else rate(state, time)
         k2 = rate(state + h / 2 * k1, time + h / 2)
         k3 = rate(state + h / 2 * k2, time + h / 2)
         k4 = rate(state + h * k3, time + h)

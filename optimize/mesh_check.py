@@ -19,8 +19,13 @@ from .problem import GaitProblem
 from .solve import Solution, solve
 
 # The refined cycle starts next to the collocated one and converges in a few Newton-like
-# steps (6-7 measured); not within this many, it is reported as not found.
+# steps (4-7 measured); not within this many, it is reported as not found.
 MAX_ITERATIONS = 100
+# The held controller's cycle is a square system: no acceptable-level stop, and MUMPS
+# pivots for accuracy (with its default pivot tolerance, 1e-6, the multipliers of the
+# mesh-100 cycle stalled at a dual infeasibility of 0.1-0.4 with steps of 1e-13).
+REFINE_OPTIONS = {"ipopt.max_iter": MAX_ITERATIONS, "ipopt.acceptable_iter": 0,
+                  "ipopt.mumps_pivtol": 1e-4}
 
 
 def refined_cycle(problem: GaitProblem, solution: Solution, factor: int = 2) -> dict:
@@ -31,7 +36,7 @@ def refined_cycle(problem: GaitProblem, solution: Solution, factor: int = 2) -> 
     refined.hold_controller(c, reference)
     guess = refined.pack(problem.repeat_cycle(solution.states, refined.times), c, reference)
     result = solve(refined, guess, print_level=0, template=solution.controller,
-                   options={"ipopt.max_iter": MAX_ITERATIONS})
+                   options=REFINE_OPTIONS)
     model = problem.model
     tilt = model.coordinates.index(model.manifest["base"]["rotation"])
     rows = list(model.actuated_index) + [tilt]

@@ -47,6 +47,37 @@ def test_perfect_model_without_balance_tracks_P_a_exactly(model, baseline):
         assert np.abs(qdd[a] - P_a).max() <= 1e-9 * max(1, np.abs(P_a).max())
 
 
+def test_reduced_closed_loop_is_the_forward_dynamics_under_the_computed_torque(model,
+                                                                             baseline):
+    """The continuous-mode rate (q̈_a = P, q̈_u from the base rows alone) equals the full
+    forward dynamics under the control law's τ and the contact and push it computes, at
+    random states with the feet in the ground, tilt reference on."""
+    from biogait.controller.simulation import closed_loop_functions
+
+    functions = closed_loop_functions(model, 8, 1.12)
+    rate, outputs = functions["rate_continuous"], functions["outputs"]
+    rng = np.random.default_rng(57)
+    p = model.default_parameters
+    r = rng.normal(0, 0.3, (reference_rows(len(model.actuated)), 17))
+    n = model.n_coordinates
+    height = model.coordinates.index("pelvis_ty")
+    radii = np.array([pt["radius"] or np.nan for pt in model.manifest["points"]])
+    worst, loaded = 0.0, 0
+    for q, qd in random_states(n, 20, seed=58):
+        qd = 0.02 * qd  # slow enough that the Hunt–Crossley damping leaves a force
+        bottoms = np.array(model["points"](q, qd, p)[0])[1] - radii
+        q[height] -= np.nanmin(bottoms) + 0.01  # the lowest sphere 1 cm into the ground
+        x, t, push = np.r_[q, qd], rng.uniform(0, 1.12), [120.0, 0.0, 2.0]
+        tau, f, _, _ = outputs(x, t, baseline.vector(), r, p, push)
+        loaded += np.array(f).ravel()[1::3].max() > 10  # N
+        full = np.array(model["forward_dynamics"](q, qd, tau, f, p)).ravel()
+        reduced = np.array(rate(x, t, baseline.vector(), r, p, push)).ravel()
+        np.testing.assert_array_equal(reduced[:n], qd)
+        worst = max(worst, np.abs(reduced[n:] - full).max() / max(1.0, np.abs(full).max()))
+    assert loaded >= 15  # contact is part of the comparison
+    assert worst <= 1e-9
+
+
 def test_balance_term_adds_pi_times_P_u(model, baseline):
     """With the tilt gains on, q̈_a − P_a = −Π P_u (the sign BALANCE_SIGN = −1)."""
     control = control_function(model)
