@@ -103,6 +103,52 @@ def compiled_function(function, name: str, optimization: str = "-O3",
     return ca.external(function.name(), str(compile_casadi(functions, name, optimization)))
 
 
+class CompiledCall:
+    """A CasADi function generated to C, compiled (cached by hash) and called through
+    ctypes with numpy buffers: none of CasADi's per-call conversions, which cost more than
+    a short function itself. Inputs and outputs must be dense; outputs are written into
+    arrays allocated once and reused by every call (copy what you keep)."""
+
+    def __init__(self, function, name: str, optimization: str = "-O3"):
+        library = ctypes.CDLL(str(compile_casadi([function], name, optimization)))
+        symbol = function.name()
+        for i in range(function.n_in()):
+            if not function.sparsity_in(i).is_dense():
+                raise ValueError(f"{symbol}: input {function.name_in(i)} is not dense")
+        for i in range(function.n_out()):
+            if not function.sparsity_out(i).is_dense():
+                raise ValueError(f"{symbol}: output {function.name_out(i)} is not dense")
+        sizes = [ctypes.c_longlong() for _ in range(4)]
+        if getattr(library, f"{symbol}_work")(*[ctypes.byref(size) for size in sizes]) != 0:
+            raise RuntimeError(f"{symbol}_work failed")
+        n_arg, n_res, n_iw, n_w = (size.value for size in sizes)
+        self._library, self._function = library, getattr(library, symbol)
+        self._function.restype = ctypes.c_int
+        self._iw = (ctypes.c_longlong * max(n_iw, 1))()
+        self._w = (ctypes.c_double * max(n_w, 1))()
+        self._arg = (ctypes.POINTER(ctypes.c_double) * max(n_arg, 1))()
+        self._res = (ctypes.POINTER(ctypes.c_double) * max(n_res, 1))()
+        self._shapes_in = [function.size_in(i) for i in range(function.n_in())]
+        # column-major outputs: stored transposed, returned as transposed views
+        self._outputs = [np.zeros(function.size_out(i)[::-1]) for i in range(function.n_out())]
+        for i, out in enumerate(self._outputs):
+            self._res[i] = out.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+        self._name = symbol
+
+    def __call__(self, *inputs) -> list[np.ndarray]:
+        if len(inputs) != len(self._shapes_in):
+            raise TypeError(f"{self._name} takes {len(self._shapes_in)} inputs, got "
+                            f"{len(inputs)}")
+        kept = []  # the column-major copies must outlive the call
+        for i, (value, shape) in enumerate(zip(inputs, self._shapes_in)):
+            array = np.asfortranarray(np.asarray(value, dtype=float).reshape(shape, order="F"))
+            kept.append(array)
+            self._arg[i] = array.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+        if self._function(self._arg, self._res, self._iw, self._w, 0) != 0:
+            raise RuntimeError(f"{self._name} returned an error")
+        return [out.T for out in self._outputs]
+
+
 def shared_library(model: GeneratedModel) -> Path:
     """Path of the compiled shared library of ``model`` (built if needed)."""
     return compile_cached([model.c_source], f"lib{model.name}.so", CFLAGS + ("-lm",))

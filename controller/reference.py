@@ -96,8 +96,12 @@ class FourierGait:
         return C @ value + self.rates * t, C @ first + self.rates, C @ second
 
     def sample(self, times) -> np.ndarray:
-        """Angles at many times: an (n × len(times)) array."""
-        return np.array([self.evaluate(t)[0] for t in np.atleast_1d(times)]).T
+        """Angles at many times (s): an (n × len(times)) array, rad or m."""
+        times = np.atleast_1d(np.asarray(times, dtype=float))
+        rate = np.arange(1, self.harmonics + 1)[:, None] * (2 * np.pi / self.period)
+        basis = np.vstack([np.ones((1, len(times))), np.cos(rate * times),
+                           np.sin(rate * times)])
+        return self.coefficients @ basis + self.rates[:, None] * times
 
     def select(self, coordinates) -> "FourierGait":
         rows = [self.coordinates.index(c) for c in coordinates]

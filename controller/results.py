@@ -83,8 +83,8 @@ def metrics(model: GeneratedModel, run: dict, data: FourierGait, tracked: Fourie
     joints = model.actuated
     a = model.actuated_index
     angles = x[a]
-    data_angles = np.array([data.select(joints).evaluate(ti)[0] for ti in t]).T
-    ref_angles = np.array([tracked.select(joints).evaluate(ti)[0] for ti in t]).T
+    data_angles = data.select(joints).sample(t)
+    ref_angles = tracked.select(joints).sample(t)
     rmse = np.sqrt(np.mean((angles - data_angles) ** 2, axis=1))
     rmse_ref = np.sqrt(np.mean((angles - ref_angles) ** 2, axis=1))
     base = model.manifest["base"]

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from ..clib import compiled_function
+from ..clib import CompiledCall
 from ..model import GeneratedModel
 from .contact import LevelGround, contact_constants, sphere_wrench
 from .control_law import BALANCE_SIGN, control_law, reference_rows
@@ -183,8 +183,11 @@ class ClosedLoop:
         self.n_controller = parameter_count(len(model.actuated))
         period_fn = control_update(model, harmonics, period, mode, step, substeps,
                                    balance_sign)
-        chunk = period_fn.mapaccum("chunk", updates_per_chunk, [0], [0])
-        self._chunk = compiled_function(chunk, f"biogait_chunk_{mode}")
+        updates = period_fn.mapaccum("updates", updates_per_chunk, [0], [0])
+        inputs = [ca.MX.sym(period_fn.name_in(i), period_fn.size_in(i)) for i in range(6)]
+        inputs[1] = ca.MX.sym("t", 1, updates_per_chunk)  # the only input that varies
+        self._chunk = CompiledCall(ca.Function("chunk", inputs, updates(*inputs)),
+                                   f"biogait_chunk_{mode}")
 
     def run(self, x0, duration: float, c, reference: FourierGait, p, push: Push = Push(),
             progress=None, start_time: float = 0.0):
@@ -209,7 +212,7 @@ class ClosedLoop:
         t0, end = start_time, start_time + duration
         while t0 < end - 1e-12 and fall_time is None:
             times = t0 + self.control_period * np.arange(self.updates_per_chunk)
-            xs, tau, f, pu, w = (np.array(v) for v in
+            xs, tau, f, pu, w = (v.copy() for v in
                                  self._chunk(x, times[None, :], c, r, p, push_vector))
             starts = np.hstack([x[:, None], xs[:, :-1]])
             q_tilt, q_height = starts[tilt], starts[height]
