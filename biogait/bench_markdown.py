@@ -52,15 +52,22 @@ def _model(f: dict) -> list[str]:
 
 
 def _simulation(f: dict) -> list[str]:
-    peers = [name for name in f if name.startswith("MuJoCo")]
+    command = f.get("command")
+    runs = {name: row for name, row in f.items() if name != "command"}
+    peers = [name for name in runs if name.startswith("MuJoCo")]
     rows = [[name, f"{row['ms_per_cycle']:.2f} ± {row['spread_ms_per_cycle'] / 2:.2f}",
              f"{PAPER_SECONDS_PER_CYCLE * 1e3 / row['ms_per_cycle']:,.0f}×",
-             *(f"{row['ms_per_cycle'] / f[peer]['ms_per_cycle']:.2f}" for peer in peers)]
-            for name, row in f.items()]
-    return ["Closed-loop simulation, 6 gait cycles, ms per simulated gait cycle (median of "
-            "repeats ± half the spread), and time ratios against each MuJoCo run:", ""
-            ] + _table(["simulator", "ms / cycle", "faster than the paper's 120 s",
-                        *(f"÷ {peer}" for peer in peers)], rows)
+             *(f"{row['ms_per_cycle'] / runs[peer]['ms_per_cycle']:.2f}" for peer in peers)]
+            for name, row in runs.items()]
+    lines = ["Closed-loop simulation, 6 gait cycles, ms per simulated gait cycle (median of "
+             "repeats ± half the spread), and time ratios against each MuJoCo run:", ""
+             ] + _table(["simulator", "ms / cycle", "faster than the paper's 120 s",
+                         *(f"÷ {peer}" for peer in peers)], rows)
+    if command:
+        lines += ["", f"`{' '.join(command['argv'])}` as a whole process (start, imports, "
+                  f"build, simulation, result files and figures): {command['seconds']:.2f} ± "
+                  f"{command['spread_seconds'] / 2:.2f} s."]
+    return lines
 
 
 def _scaling(rows: list[dict]) -> list[str]:

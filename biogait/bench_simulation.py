@@ -5,14 +5,22 @@ controller on the consistent reference, 6 gait cycles, in both controller modes 
 default steps (the steps of the convergence check). MuJoCo: the same model
 (:mod:`biogait.mujoco_model`) with its own contact and position servos, the same simulated
 time from the same state, stepped in C by ``mujoco.rollout``, at MuJoCo's default 2 ms step
-and at our held-mode step (its implicitfast integrator). Build and compile times are excluded from both. Figures are
-medians of ``repeats`` runs with their spread (max − min); the paper's MATLAB + OpenSim
-simulation took about 120 s per gait cycle.
+and at our held-mode step (its implicitfast integrator). Build and compile times are excluded
+from both. Figures are medians of ``repeats`` runs with their spread (max − min); the
+paper's MATLAB + OpenSim simulation took about 120 s per gait cycle.
+
+Also the whole command ``biogait simulate --cycles 6 --out DIR`` as a process of its own:
+the interpreter's start, imports, the build (compiled parts cached by the first run), the
+simulation, the metrics, the result files and the figures.
 """
 
 from __future__ import annotations
 
+import subprocess
+import sys
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -91,10 +99,29 @@ def time_mujoco(x0: np.ndarray, repeats: int) -> dict | None:
     return rows
 
 
+COMMAND = ("simulate", "--cycles", str(CYCLES))
+
+
+def time_command(repeats: int) -> tuple[float, float]:
+    """Median wall time (s) of ``biogait simulate --cycles 6 --out DIR`` as a whole process,
+    after one run that fills the compile cache, and the spread."""
+    with tempfile.TemporaryDirectory() as scratch:
+        out = Path(scratch) / "run"
+
+        def run():
+            subprocess.run([sys.executable, "-m", "biogait.cli", *COMMAND, "--out", str(out)],
+                           check=True, capture_output=True)
+
+        run()
+        return _median_and_spread(run, repeats)
+
+
 def run_simulation_benchmark(repeats: int = 5) -> dict:
-    """Time both, print the table and return its rows (ms per simulated gait cycle)."""
+    """Time both, print the table and return its rows (ms per simulated gait cycle), and
+    the whole command's time under ``"command"``."""
     ours, x0 = time_ours(repeats)
     peers = time_mujoco(x0, repeats) or {}
+    command, command_spread = time_command(max(3, repeats // 2))
     cycle = 1.12
     table = {}
     print(f"closed-loop simulation, {CYCLES} gait cycles ({CYCLES * cycle:.2f} s simulated), "
@@ -116,4 +143,8 @@ def run_simulation_benchmark(repeats: int = 5) -> dict:
                 print(f"  {ours_name} / {peer_name}: {ratio:.2f}")
     print("(MuJoCo runs its own contact and position servos on the same model; biogait runs "
           "the controller, Hunt-Crossley contact and records every 1 ms.)")
+    print(f"biogait {' '.join(COMMAND)} --out DIR, the whole process: {command:.2f} s "
+          f"(spread {command_spread:.2f} s)")
+    table["command"] = {"argv": ["biogait", *COMMAND, "--out", "DIR"], "seconds": command,
+                        "spread_seconds": command_spread}
     return table

@@ -111,7 +111,9 @@ def gait_cycle_figure(path: Path, model: GeneratedModel, run: dict, data: Fourie
              f"the first {100 * (t[-1] - t[0]) / period:.0f} % of a gait cycle (the run is "
              "shorter)")
     fig.suptitle(f"{label}: {shown} from right heel strike; body mass {mass:.1f} kg")
-    fig.tight_layout()
+    # fixed margins: tight_layout measured every tick label and took as long as drawing
+    fig.subplots_adjust(left=0.045, right=0.99, bottom=0.06, top=0.93, wspace=1.1,
+                        hspace=0.42)
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
@@ -151,7 +153,7 @@ def push_response_figure(path: Path, model: GeneratedModel, run: dict, data: Fou
                           else "not back in the unpushed bands by the end"))
     axes[0].set_title(f"{label}\npush of {push.force:+g} N from {push.start:g} s for "
                       f"{push.duration:g} s; {fate}")
-    fig.tight_layout()
+    fig.subplots_adjust(left=0.09, right=0.98, bottom=0.06, top=0.93, hspace=0.3)
     fig.savefig(path, dpi=110)
     plt.close(fig)
 

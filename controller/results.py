@@ -3,7 +3,6 @@ renamed into place: a failed run never leaves a half-written or NaN result)."""
 
 from __future__ import annotations
 
-import csv
 from pathlib import Path
 
 import numpy as np
@@ -149,12 +148,9 @@ def column_name(header: str) -> str:
 def write_trajectory_csv(path: Path, model: GeneratedModel, t, x, tau, f, P_u, phase):
     """One row per time, the columns of :func:`trajectory_columns` (SI units, angles in
     rad; motion.mot has degrees, as OpenSim expects)."""
-    header = trajectory_columns(model)
     table = np.vstack([np.asarray(t)[None, :], x, tau, f, P_u, phase]).T
-    with open(path, "w", newline="") as handle:
-        writer = csv.writer(handle)
-        writer.writerow(header)
-        writer.writerows(np.round(table, 9).tolist())
+    np.savetxt(path, table, fmt="%.10g", delimiter=",",
+               header=",".join(trajectory_columns(model)), comments="")
 
 
 def write_motion(path: Path, model: GeneratedModel, run: dict):

@@ -24,3 +24,17 @@ def random_states(n_coordinates: int, count: int, seed: int = 0):
     rng = np.random.default_rng(seed)
     for _ in range(count):
         yield rng.uniform(-1.5, 1.5, n_coordinates), rng.uniform(-3, 3, n_coordinates)
+
+
+# The longest test files, started first so that the two workers (pytest-xdist, a file per
+# worker) end together instead of one waiting on a long file picked up last.
+LONGEST_FIRST = ("test_stabilize.py", "test_reference_fit.py", "test_readme.py",
+                 "test_stability.py", "test_optimize_cli.py", "test_optimize_parts.py")
+
+
+def pytest_collection_modifyitems(items):
+    def rank(item):
+        name = item.path.name
+        return LONGEST_FIRST.index(name) if name in LONGEST_FIRST else len(LONGEST_FIRST)
+
+    items.sort(key=rank)  # stable: each file's own order is kept

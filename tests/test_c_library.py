@@ -35,6 +35,31 @@ def inputs_for(model, name, q, qd, rng):
     return [values[io["name"]] for io in model.manifest["functions"][name]["inputs"]]
 
 
+def test_a_compiled_call_is_casadis_function_and_refuses_sparse_outputs():
+    """clib.CompiledCall (the simulation's chunk is called this way): matrix inputs in
+    numpy's row-major order and outputs as CasADi computes them; its buffers are reused
+    by the next call; a sparse output is refused."""
+    import casadi as ca
+
+    from biogait.clib import CompiledCall
+
+    a, b = ca.SX.sym("a", 2, 3), ca.SX.sym("b", 3)
+    function = ca.Function("compiled_call_test", [a, b], [ca.mtimes(a, b), ca.sin(a) * 2])
+    call = CompiledCall(function, "biogait_compiled_call_test")
+    rng = np.random.default_rng(23)
+    for _ in range(3):
+        A, B = rng.normal(size=(2, 3)), rng.normal(size=3)
+        product, sines = call(A, B)
+        np.testing.assert_allclose(product.ravel(), A @ B, rtol=1e-14)
+        np.testing.assert_allclose(sines, 2 * np.sin(A), rtol=1e-14)
+    before = product.copy()
+    call(A, -B)
+    np.testing.assert_allclose(product.ravel(), -before.ravel(), rtol=1e-14)
+    with pytest.raises(ValueError, match="not dense"):
+        CompiledCall(ca.Function("compiled_call_sparse", [b], [ca.diag(b)]),
+                     "biogait_compiled_call_sparse")
+
+
 def test_ctypes_matches_casadi_for_every_function(model, clib):
     rng = np.random.default_rng(21)
     for name in model.manifest["functions"]:
