@@ -4,7 +4,8 @@ The library is built with the system C compiler (``$CC``, default ``cc``) from
 ``generated/<model>/<model>.c`` into a cache folder outside the repository
 (``$BIOGAIT_CACHE``, default ``~/.cache/biogait``), keyed by a hash of the source, the
 flags and the compiler's version, so a rebuild happens only when one of those changes.
-Builds go to a temporary name and are renamed into place (safe for parallel processes).
+Builds go to a temporary name and are renamed into place; a process that finds another
+building the same library waits for it (a lock file beside it) instead of building it too.
 
 Every function follows CasADi's C API (see the generated header): dense inputs and
 outputs, column-major, ``double`` values.
@@ -13,6 +14,7 @@ outputs, column-major, ``double`` values.
 from __future__ import annotations
 
 import ctypes
+import fcntl
 import hashlib
 import os
 import platform
@@ -63,16 +65,21 @@ def compile_cached(sources: list[Path], output_name: str, flags: tuple[str, ...]
     if target.exists():
         return target
     folder.mkdir(parents=True, exist_ok=True)
-    fd, temporary = tempfile.mkstemp(prefix=f".{output_name}.", dir=folder)
-    os.close(fd)
-    command = [compiler(), *flags, *[f"-I{d}" for d in include_dirs], *map(str, sources),
-               "-o", temporary, *libraries]
-    result = subprocess.run(command, capture_output=True, text=True)
-    if result.returncode != 0:
-        os.unlink(temporary)
-        raise RuntimeError(f"compiling {output_name} failed: {' '.join(command)}\n"
-                           f"{result.stderr}")
-    os.replace(temporary, target)
+    # one compiler run per library: a process that finds another compiling it waits
+    with open(folder / f".{output_name}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if target.exists():
+            return target
+        fd, temporary = tempfile.mkstemp(prefix=f".{output_name}.", dir=folder)
+        os.close(fd)
+        command = [compiler(), *flags, *[f"-I{d}" for d in include_dirs], *map(str, sources),
+                   "-o", temporary, *libraries]
+        result = subprocess.run(command, capture_output=True, text=True)
+        if result.returncode != 0:
+            os.unlink(temporary)
+            raise RuntimeError(f"compiling {output_name} failed: {' '.join(command)}\n"
+                               f"{result.stderr}")
+        os.replace(temporary, target)
     return target
 
 

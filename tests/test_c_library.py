@@ -182,3 +182,25 @@ def test_c_example_rejects_wrong_argument_count(model):
     assert executables, "the example was built by the previous test"
     result = subprocess.run([str(executables[-1]), "1", "2"], capture_output=True, text=True)
     assert result.returncode == 2 and "usage" in result.stderr
+
+
+def test_parallel_builds_of_one_library_run_the_compiler_once(tmp_path):
+    """Three processes ask for the same uncached library at once: one compiles it, the
+    others wait for it (clib.compile_cached's lock); all three get the same file."""
+    log = tmp_path / "compiler.log"
+    wrapper = tmp_path / "cc"
+    wrapper.write_text(f"#!/bin/sh\ncase \"$*\" in *--version*) ;; *) echo run >> {log}; "
+                       "sleep 1;; esac\nexec cc \"$@\"\n")
+    wrapper.chmod(0o755)
+    source = tmp_path / "answer.c"
+    source.write_text("int answer(void) { return 42; }\n")
+    script = ("import sys; from pathlib import Path; from biogait.clib import compile_cached; "
+              f"print(compile_cached([Path({str(source)!r})], 'libanswer.so', "
+              "('-O1', '-fPIC', '-shared')))")
+    env = {**os.environ, "CC": str(wrapper), "BIOGAIT_CACHE": str(tmp_path / "cache")}
+    children = [subprocess.Popen([sys.executable, "-c", script], env=env,
+                                 stdout=subprocess.PIPE, text=True) for _ in range(3)]
+    paths = {child.communicate()[0].strip() for child in children}
+    assert all(child.returncode == 0 for child in children)
+    assert len(paths) == 1 and Path(paths.pop()).is_file()
+    assert log.read_text().split() == ["run"]
