@@ -16,15 +16,12 @@ from __future__ import annotations
 import warnings
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+from matplotlib.figure import Figure  # no pyplot: no backend to choose, no global state
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from ..model import GeneratedModel  # noqa: E402
-from .reference import FourierGait  # noqa: E402
-from .results import GRAVITY, body_mass, foot_forces  # noqa: E402
+from ..model import GeneratedModel
+from .reference import FourierGait
+from .results import GRAVITY, body_mass, foot_forces
 
 PERCENT = np.linspace(0, 100, 101)  # % of the gait cycle, the figures' abscissa
 
@@ -79,7 +76,7 @@ def gait_cycle_figure(path: Path, model: GeneratedModel, run: dict, data: Fourie
     phase = PERCENT / 100 * period
     data_angles = np.rad2deg(data.select(joints).sample(phase))
     ref_angles = np.rad2deg(tracked.select(joints).sample(phase))
-    fig = plt.figure(figsize=(3.0 * len(joints), 9.0))
+    fig = Figure(figsize=(3.0 * len(joints), 9.0))
     grid = fig.add_gridspec(3, 2 * len(joints))
     count = complete_cycles(t, period)
     for j, name in enumerate(joints):
@@ -115,7 +112,6 @@ def gait_cycle_figure(path: Path, model: GeneratedModel, run: dict, data: Fourie
     fig.subplots_adjust(left=0.045, right=0.99, bottom=0.06, top=0.93, wspace=1.1,
                         hspace=0.42)
     fig.savefig(path, dpi=110)
-    plt.close(fig)
 
 
 def push_response_figure(path: Path, model: GeneratedModel, run: dict, data: FourierGait,
@@ -128,7 +124,8 @@ def push_response_figure(path: Path, model: GeneratedModel, run: dict, data: Fou
     base = model.manifest["base"]
     tilt = np.rad2deg(x[model.coordinates.index(base["rotation"])])
     speed = x[n + model.coordinates.index(base["x"])]
-    fig, axes = plt.subplots(3, 1, figsize=(9, 9))
+    fig = Figure(figsize=(9, 9))
+    axes = fig.subplots(3, 1)
     for j, name in enumerate(joints):
         axes[0].plot(t, errors[j], lw=0.8, label=name)
     axes[0].set_ylabel("joint angle − data (deg)")
@@ -155,7 +152,6 @@ def push_response_figure(path: Path, model: GeneratedModel, run: dict, data: Fou
                       f"{push.duration:g} s; {fate}")
     fig.subplots_adjust(left=0.09, right=0.98, bottom=0.06, top=0.93, hspace=0.3)
     fig.savefig(path, dpi=110)
-    plt.close(fig)
 
 
 def draw_run_figures(folder: Path, model: GeneratedModel, run: dict, data: FourierGait,

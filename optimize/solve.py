@@ -42,6 +42,11 @@ DEFAULT_OPTIONS = {
     "ipopt.max_iter": 3000,
     "ipopt.nlp_scaling_method": "gradient-based",
     "ipopt.mu_strategy": "adaptive",
+    # MUMPS's fill-reducing ordering: METIS. Its automatic choice orders the KKT matrix of
+    # this NLP badly: the first 40 iterations of the default solve took 51 s with it, 17 s
+    # with METIS, 19 s with AMD and QAMD, 45-54 s with AMF and PORD (measured in one
+    # session, see docs/collocation.md).
+    "ipopt.mumps_pivot_order": 5,
 }
 
 
