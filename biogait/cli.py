@@ -1182,8 +1182,11 @@ def _dry_run_option(p: argparse.ArgumentParser) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from . import __version__
+
     parser = Parser(
         prog="biogait", description="Model-based simulation and optimization of human walking.")
+    parser.add_argument("--version", action="version", version=f"biogait {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     p = sub.add_parser("regenerate", help="derive a model's equations and write generated/",
