@@ -27,9 +27,11 @@ def random_states(n_coordinates: int, count: int, seed: int = 0):
 
 
 # The longest test files, started first so that the two workers (pytest-xdist, a file per
-# worker) end together instead of one waiting on a long file picked up last.
-LONGEST_FIRST = ("test_stabilize.py", "test_reference_fit.py", "test_readme.py",
-                 "test_stability.py", "test_optimize_cli.py", "test_optimize_parts.py")
+# worker) end together instead of one waiting on a long file picked up last. With an
+# empty compile cache test_stability.py builds the stability derivatives; test_stabilize.py
+# needs them too, so it comes last, when they are built.
+LONGEST_FIRST = ("test_stability.py", "test_reference_fit.py", "test_optimize_cli.py",
+                 "test_readme.py", "test_optimize_parts.py", "test_stabilize.py")
 
 
 def pytest_collection_modifyitems(items):
