@@ -24,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .casadi_c_api import bind_casadi_symbol
 from .model import GeneratedModel
 
 CFLAGS = ("-O3", "-fPIC", "-shared", "-march=native")
@@ -125,16 +126,9 @@ class CompiledCall:
         for i in range(function.n_out()):
             if not function.sparsity_out(i).is_dense():
                 raise ValueError(f"{symbol}: output {function.name_out(i)} is not dense")
-        sizes = [ctypes.c_longlong() for _ in range(4)]
-        if getattr(library, f"{symbol}_work")(*[ctypes.byref(size) for size in sizes]) != 0:
-            raise RuntimeError(f"{symbol}_work failed")
-        n_arg, n_res, n_iw, n_w = (size.value for size in sizes)
-        self._library, self._function = library, getattr(library, symbol)
-        self._function.restype = ctypes.c_int
-        self._iw = (ctypes.c_longlong * max(n_iw, 1))()
-        self._w = (ctypes.c_double * max(n_w, 1))()
-        self._arg = (ctypes.POINTER(ctypes.c_double) * max(n_arg, 1))()
-        self._res = (ctypes.POINTER(ctypes.c_double) * max(n_res, 1))()
+        self._library = library
+        self._function, self._arg, self._res, self._iw, self._w = bind_casadi_symbol(
+            library, symbol)
         self._shapes_in = [function.size_in(i) for i in range(function.n_in())]
         # column-major outputs: stored transposed, returned as transposed views
         self._outputs = [np.zeros(function.size_out(i)[::-1]) for i in range(function.n_out())]
@@ -174,19 +168,9 @@ class CLibrary:
         lib = self._lib
         spec = self.model.manifest["functions"][name]
         raw = self.model.manifest["c_symbols"]["raw"].replace("FUNCTION", name)
-        work = getattr(lib, f"{raw}_work")
-        sizes = [ctypes.c_longlong() for _ in range(4)]
-        if work(*[ctypes.byref(s) for s in sizes]) != 0:
-            raise RuntimeError(f"{name}_work failed")
-        sz_arg, sz_res, sz_iw, sz_w = (s.value for s in sizes)
-        function = getattr(lib, raw)
-        function.restype = ctypes.c_int
-        iw = (ctypes.c_longlong * max(sz_iw, 1))()
-        w = (ctypes.c_double * max(sz_w, 1))()
+        function, arg, res, iw, w = bind_casadi_symbol(lib, raw)
         shapes_in = [tuple(io["shape"]) for io in spec["inputs"]]
         shapes_out = [tuple(io["shape"]) for io in spec["outputs"]]
-        arg = (ctypes.POINTER(ctypes.c_double) * max(sz_arg, 1))()
-        res = (ctypes.POINTER(ctypes.c_double) * max(sz_res, 1))()
         self._calls[name] = (function, arg, res, iw, w, shapes_in, shapes_out)
 
     def __call__(self, name: str, *inputs) -> list[np.ndarray]:

@@ -213,20 +213,16 @@ class CasadiCFunction:
     def __init__(self, library: str, name: str, input_sizes, output_sizes):
         import ctypes
 
-        self.ct = ctypes
-        lib = ctypes.CDLL(library)
-        self.function = getattr(lib, name)
-        sizes = [ctypes.c_longlong() for _ in range(4)]
-        getattr(lib, f"{name}_work")(*[ctypes.byref(v) for v in sizes])
-        n_arg, n_res, n_iw, n_w = (v.value for v in sizes)
+        from .casadi_c_api import bind_casadi_symbol
+
+        self.function, self.arg, self.res, self.iw, self.w = bind_casadi_symbol(
+            ctypes.CDLL(library), name)
         self.inputs = [(ctypes.c_double * max(n, 1))() for n in input_sizes]
         self.outputs = [(ctypes.c_double * max(n, 1))() for n in output_sizes]
-        self.arg = (ctypes.POINTER(ctypes.c_double) * max(n_arg, 1))(*[
-            ctypes.cast(a, ctypes.POINTER(ctypes.c_double)) for a in self.inputs])
-        self.res = (ctypes.POINTER(ctypes.c_double) * max(n_res, 1))(*[
-            ctypes.cast(r, ctypes.POINTER(ctypes.c_double)) for r in self.outputs])
-        self.iw = (ctypes.c_longlong * max(n_iw, 1))()
-        self.w = (ctypes.c_double * max(n_w, 1))()
+        for i, buffer in enumerate(self.inputs):
+            self.arg[i] = ctypes.cast(buffer, ctypes.POINTER(ctypes.c_double))
+        for i, buffer in enumerate(self.outputs):
+            self.res[i] = ctypes.cast(buffer, ctypes.POINTER(ctypes.c_double))
 
     def __call__(self, *values):
         for buffer, value in zip(self.inputs, values):

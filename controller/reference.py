@@ -45,13 +45,16 @@ TILT_OSCILLATION = "tilt_oscillation"  # row of θ̃(t), rad: the tilt reference
 def fourier_basis(t, harmonics: int, period: float, xp=np):
     """Basis rows (value, first and second time derivative), each of length 2K+1, such that
     angle(t) = coefficients @ value for coefficients ordered a0, a1..aK, b1..bK. ``xp`` is
-    the math module: numpy for numbers, casadi for a symbolic t (then column vectors)."""
+    the math module: numpy for numbers, casadi for a symbolic t (then column vectors).
+    With numpy, t may be an array of times: each basis is then (2K+1) × len(t)."""
     omega = 2 * np.pi / period
     rate = np.arange(1, harmonics + 1) * omega
     if xp is np:
+        t = np.asarray(t, dtype=float)
+        rate = rate.reshape(rate.shape + (1,) * t.ndim)  # one column per time
         cos, sin = np.cos(rate * t), np.sin(rate * t)
         cat = np.concatenate
-        zero, one = np.zeros(1), np.ones(1)
+        zero, one = np.zeros((1,) + t.shape), np.ones((1,) + t.shape)
     else:  # two trigonometric calls, the higher harmonics by the angle-addition formulas
         c1, s1 = xp.cos(omega * t), xp.sin(omega * t)
         cos, sin = [c1], [s1]
@@ -98,10 +101,8 @@ class FourierGait:
     def sample(self, times) -> np.ndarray:
         """Angles at many times (s): an (n × len(times)) array, rad or m."""
         times = np.atleast_1d(np.asarray(times, dtype=float))
-        rate = np.arange(1, self.harmonics + 1)[:, None] * (2 * np.pi / self.period)
-        basis = np.vstack([np.ones((1, len(times))), np.cos(rate * times),
-                           np.sin(rate * times)])
-        return self.coefficients @ basis + self.rates[:, None] * times
+        value = fourier_basis(times, self.harmonics, self.period)[0]
+        return self.coefficients @ value + self.rates[:, None] * times
 
     def select(self, coordinates) -> "FourierGait":
         rows = [self.coordinates.index(c) for c in coordinates]

@@ -9,6 +9,7 @@ import numpy as np
 
 from ..provenance import write_json
 from ..model import GeneratedModel
+from .phases import foot_spheres
 from .reference import FourierGait
 
 
@@ -36,15 +37,9 @@ def body_mass(model: GeneratedModel) -> float:
                      if name.endswith(".mass")))
 
 
-def foot_spheres(model: GeneratedModel, side: str) -> list[int]:
-    """Indices of the contact spheres of one foot ("r" or "l") among the model's points."""
-    return [i for i, pt in enumerate(model.manifest["points"])
-            if pt["radius"] is not None and pt["name"].endswith(f"_{side}")]
-
-
 def foot_forces(model: GeneratedModel, run: dict, side: str):
     """(fx, fy) of one foot's contact spheres summed along a run, N, ground frame."""
-    rows = foot_spheres(model, side)
+    _, rows = foot_spheres(model, side)
     return (run["f"][[3 * i for i in rows]].sum(axis=0),
             run["f"][[3 * i + 1 for i in rows]].sum(axis=0))
 

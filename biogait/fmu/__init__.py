@@ -33,7 +33,8 @@ import numpy as np
 
 from ..atomic import SIGNATURE
 from ..clib import compiler
-from ..controller.results import coordinate_unit, foot_spheres
+from ..controller.phases import foot_spheres
+from ..controller.results import coordinate_unit
 from ..controller.simulation import point_wrenches
 from ..model import GeneratedModel
 
@@ -53,7 +54,7 @@ def plant_function(model: GeneratedModel) -> ca.Function:
     qdd = model["forward_dynamics"](q, qd, u[:n_a], f, p)
     grf = []
     for side in ("r", "l"):
-        rows = foot_spheres(model, side)
+        _, rows = foot_spheres(model, side)
         grf += [sum(f[3 * i] for i in rows), sum(f[3 * i + 1] for i in rows)]
     base = model.manifest["base"]
     pose = [q[model.coordinates.index(base[key])] for key in ("rotation", "x", "y")]
