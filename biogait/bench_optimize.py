@@ -50,7 +50,7 @@ def time_collocation(max_iter: int) -> dict:
 def time_cma(evaluations: int, seed: int = 1) -> dict:
     import cma
 
-    from .controller.parameters import BASELINE, load_controller
+    from .controller.parameters import BASELINE, ParameterLayout, load_controller
     from .controller.reference import CONSISTENT_REFERENCE, FourierGait, load_fourier_csv
     from .controller.simulation import ClosedLoop, reference_state
     from .model import load
@@ -78,10 +78,10 @@ def time_cma(evaluations: int, seed: int = 1) -> dict:
         x = x_start.copy()
         x[free] = np.clip(values, lo[free], hi[free])
         c = x[:L.n_controller] * scale
-        n_a = problem.n_joints
-        bdc = c[2 * n_a + 3:].reshape(-1, n_a)
+        layout = ParameterLayout(problem.n_joints)
+        bdc = c[layout.bdc].reshape(-1, problem.n_joints)  # one row per phase
         bdc /= np.maximum(bdc.sum(axis=1, keepdims=True), 1e-9)  # sum to one per phase
-        c[2 * n_a + 3:] = bdc.ravel()
+        c[layout.bdc] = bdc.ravel()
         r = x[L.controller.stop - L.controller.start:].reshape(-1, L.coefficient_shape[0]).T
         run = loop.run(x0, 2 * period, c, FourierGait(problem.reference_names, r, period),
                        model.default_parameters)

@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from .controller.parameters import BASELINE, load_controller
-from .controller.reference import CONSISTENT_REFERENCE, load_fourier_csv
+from .controller.reference import CONSISTENT_REFERENCE, RAW_PERIOD, load_fourier_csv
 from .controller.simulation import DEFAULT_STEPS, ClosedLoop, reference_state
 from .model import load, model_file
 from .mujoco_model import mjcf
@@ -71,7 +71,7 @@ def time_mujoco(x0: np.ndarray, repeats: int) -> dict | None:
 
     description = load_model(model_file())
     gen = load()
-    duration = CYCLES * 1.12
+    duration = CYCLES * RAW_PERIOD
     rows = {}
     for step in (0.002, DEFAULT_STEPS["held"]):
         mj = mujoco.MjModel.from_xml_string(mjcf(description, step))
@@ -122,7 +122,7 @@ def run_simulation_benchmark(repeats: int = 5) -> dict:
     ours, x0 = time_ours(repeats)
     peers = time_mujoco(x0, repeats) or {}
     command, command_spread = time_command(max(3, repeats // 2))
-    cycle = 1.12
+    cycle = RAW_PERIOD
     table = {}
     print(f"closed-loop simulation, {CYCLES} gait cycles ({CYCLES * cycle:.2f} s simulated), "
           f"median of {repeats} runs:")

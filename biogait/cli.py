@@ -559,9 +559,9 @@ def cmd_robustify(args) -> int:
 
     import numpy as np
 
-    from .controller.parameters import controller_path, load_controller
+    from .controller.parameters import ParameterLayout, controller_path, load_controller
     from .model import load
-    from .optimize.robust_tuning import ROBUST_PUSHES, TuningSetup, gain_count, tune
+    from .optimize.robust_tuning import ROBUST_PUSHES, TuningSetup, tune
     from .optimize.tuning_output import write_tuning
     from .optimize.weights import DEFAULT_WEIGHTS, load_weights
 
@@ -589,15 +589,16 @@ def cmd_robustify(args) -> int:
         return 0
     with output:
         setup = TuningSetup(params, pushes, args.onset, modes, args.cycles, weights)
+        layout = ParameterLayout(len(model.actuated))
         print(f"robust tuning of {params}: {len(pushes)} pushes of 0.2 s at {args.onset:g} s "
               f"({', '.join(f'{f:+g} N' for f in pushes)}), {' and '.join(modes)} torques, "
-              f"{args.cycles:g} cycles, CMA-ES over {gain_count(len(model.actuated))} log gains, "
+              f"{args.cycles:g} cycles, CMA-ES over {layout.n_gains} log gains, "
               f"{args.evaluations} gain sets")
         result = tune(setup, args.evaluations, args.workers, args.seed)
-        n_a = len(model.actuated)
-        g = result["best"]["gains"]
-        tuned = dataclasses.replace(controller, kp=np.array(g[:n_a]), kd=np.array(g[n_a:2 * n_a]),
-                                    kp_tilt=g[2 * n_a], kd_tilt=g[2 * n_a + 1])
+        g = np.array(result["best"]["gains"])
+        tuned = dataclasses.replace(controller, kp=g[layout.kp], kd=g[layout.kd],
+                                    kp_tilt=float(g[layout.kp_tilt]),
+                                    kd_tilt=float(g[layout.kd_tilt]))
         metrics = {"controller_file": params, "pushes": list(pushes), "onset": args.onset,
                    "modes": list(modes), "cycles": args.cycles, "weights_file": weights,
                    "start": result["start"], "tuned": result["best"],
@@ -660,7 +661,8 @@ def parse_balance_gains(text: str | None) -> tuple[float, float] | None:
     """--balance-gains KP,KD: two gains in the paper's bounds, Λd_u within the held-torque
     bound."""
     from .controller.parameters import GAIN_BOUNDS
-    from .optimize.problem import CONTROL_PERIOD, HELD_DAMPING_LIMIT
+    from .controller.simulation import CONTROL_PERIOD
+    from .optimize.problem import HELD_DAMPING_LIMIT
 
     if text is None:
         return None
@@ -720,7 +722,8 @@ def cmd_optimize(args) -> int:
 
     import numpy as np
 
-    from .controller.parameters import controller_path, load_controller, with_gains
+    from .controller.parameters import (ParameterLayout, controller_path, load_controller,
+                                        with_gains)
     from .controller.reference import CONSISTENT_REFERENCE, load_fourier_csv
     from .controller.simulation import reference_state
     from .model import load
@@ -761,10 +764,10 @@ def cmd_optimize(args) -> int:
     consistent = load_fourier_csv(CONSISTENT_REFERENCE)
     reference = start_params.reference or consistent
     c = start_params.vector()
-    n_a = len(model.actuated)
+    layout = ParameterLayout(len(model.actuated))
     if args.guess == "halved":
-        c[:2 * n_a + 2] *= 0.5
-    broken = held_bound_violations(c[:2 * n_a + 2], tuple(model.actuated)) \
+        c[layout.gains] *= 0.5
+    broken = held_bound_violations(c[layout.gains], tuple(model.actuated)) \
         if args.hold_gains else []
     if broken:
         raise UsageError(f"--hold-gains: {start_params.source}: gains outside the held-torque "
@@ -775,7 +778,7 @@ def cmd_optimize(args) -> int:
     with output:
         start = time.perf_counter()
         problem = GaitProblem(model, data, mesh=args.mesh, weights=weights, tilt_band=tilt_band,
-                              held_gains=c[:2 * n_a + 2] if args.hold_gains else None)
+                              held_gains=c[layout.gains] if args.hold_gains else None)
         build = time.perf_counter() - start
         print(f"NLP: {problem.layout.size} variables, {problem.nlp['g'].shape[0]} constraints, "
               f"mesh {args.mesh} x Radau {problem.degree}; built in {build:.1f} s")
@@ -794,7 +797,7 @@ def cmd_optimize(args) -> int:
             raise UsageError(f"--params {args.params or 'baseline'}: {err}") from None
         if args.guess == "uniform":
             free = problem.free_bdc()
-            c[2 * n_a + 3:] = (free / free.sum(axis=0)).T.ravel()
+            c[layout.bdc] = (free / free.sum(axis=0)).T.ravel()
         if args.trust_radius is not None:  # kept by the push stages; the cut steps have their own
             problem.confine(c, reference, args.trust_radius)
         guess = problem.pack(states, c, reference)

@@ -62,6 +62,22 @@ class GeneratedModel:
     def unactuated_index(self) -> np.ndarray:
         return np.array([self.coordinates.index(c) for c in self.unactuated])
 
+    @cached_property
+    def tilt_index(self) -> int:
+        """Index in q of the floating base's rotation (the pelvis tilt; rad,
+        counter-clockwise, with x forward and y up)."""
+        return self.coordinates.index(self.manifest["base"]["rotation"])
+
+    @cached_property
+    def forward_index(self) -> int:
+        """Index in q of the floating base's forward translation (pelvis tx; m, + forward)."""
+        return self.coordinates.index(self.manifest["base"]["x"])
+
+    @cached_property
+    def height_index(self) -> int:
+        """Index in q of the floating base's vertical translation (pelvis ty; m, + up)."""
+        return self.coordinates.index(self.manifest["base"]["y"])
+
     def parameters(self, overrides: dict[str, float] | None = None) -> np.ndarray:
         """The default parameter vector with some entries replaced by name."""
         p = self.default_parameters.copy()

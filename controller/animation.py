@@ -41,14 +41,12 @@ def read_trajectory(path: Path) -> dict[str, np.ndarray]:
 def body_frames(model: GeneratedModel, q: np.ndarray):
     """{body: (origin (2,), angle)} in the ground frame for coordinates q."""
     p = dict(zip(model.parameter_names, model.default_parameters))
-    base = model.manifest["base"]
     frames = {}
     for body in model.manifest["bodies"]:  # parents come before their children
         name = body["name"]
         if body["parent"] is None:
-            origin = np.array([q[model.coordinates.index(base["x"])],
-                               q[model.coordinates.index(base["y"])]])
-            frames[name] = (origin, q[model.coordinates.index(base["rotation"])])
+            origin = np.array([q[model.forward_index], q[model.height_index]])
+            frames[name] = (origin, q[model.tilt_index])
             continue
         parent_origin, parent_angle = frames[body["parent"]]
         c, s = np.cos(parent_angle), np.sin(parent_angle)
@@ -120,7 +118,7 @@ def animate(model: GeneratedModel, run_dir: Path, gif: Path, fps: int = 25,
                      data["push_fx"][i] * PUSH_SCALE, 0, color="C3", width=0.01,
                      length_includes_head=True)
         ax.axhline(0, color="0.5", lw=1)
-        centre = q[model.coordinates.index(model.manifest["base"]["x"])]
+        centre = q[model.forward_index]
         ax.set_xlim(centre - 1.0, centre + 1.0)
         ax.set_ylim(-0.1, 1.6)
         ax.set_aspect("equal")

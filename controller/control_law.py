@@ -33,7 +33,7 @@ from dataclasses import dataclass
 import casadi as ca
 
 from ..model import GeneratedModel
-from .parameters import PHASES
+from .parameters import PHASES, ParameterLayout
 from .phases import phase_weights
 
 BALANCE_SIGN = -1.0
@@ -45,12 +45,12 @@ def reference_rows(n_joints: int) -> int:
 
 
 def split_controller_vector(c, n_joints: int):
-    """kp, kd, kp_tilt, kd_tilt, tilt_target, bdc (n_joints × phases) from the flat vector
-    of ControllerParameters.vector()."""
-    kp, kd = c[:n_joints], c[n_joints:2 * n_joints]
-    kp_tilt, kd_tilt, tilt_target = c[2 * n_joints], c[2 * n_joints + 1], c[2 * n_joints + 2]
-    bdc = ca.reshape(c[2 * n_joints + 3:], n_joints, len(PHASES))
-    return kp, kd, kp_tilt, kd_tilt, tilt_target, bdc
+    """kp, kd, kp_tilt, kd_tilt, tilt_target, bdc (n_joints × phases) from the flat
+    controller vector (:class:`~.parameters.ParameterLayout`); symbolic or numeric."""
+    layout = ParameterLayout(n_joints)
+    bdc = ca.reshape(c[layout.bdc], n_joints, len(PHASES))
+    return (c[layout.kp], c[layout.kd], c[layout.kp_tilt], c[layout.kd_tilt],
+            c[layout.tilt_target], bdc)
 
 
 @dataclass(frozen=True)
@@ -83,7 +83,7 @@ def control_law(model: GeneratedModel, q, qd, f, reference, c, p,
     forward dynamics (:func:`~.simulation.closed_loop_expressions`)."""
     a, u = model.actuated_index, model.unactuated_index
     n_a = len(a)
-    tilt = model.coordinates.index(model.manifest["base"]["rotation"])
+    tilt = model.tilt_index
     kp, kd, kp_tilt, kd_tilt, tilt_target, bdc = split_controller_vector(c, n_a)
     rows = reference.shape[0] // 3
     if rows not in (n_a, reference_rows(n_a)):
@@ -119,7 +119,7 @@ def control_function(model: GeneratedModel, balance_sign: float = BALANCE_SIGN) 
     n, k, n_a = model.n_coordinates, len(model.point_names), len(model.actuated)
     q, qd, f = ca.SX.sym("q", n), ca.SX.sym("qd", n), ca.SX.sym("f", 3 * k)
     reference = ca.SX.sym("reference", 3 * reference_rows(n_a))
-    c = ca.SX.sym("c", 2 * n_a + 3 + n_a * len(PHASES))
+    c = ca.SX.sym("c", ParameterLayout(n_a).size)
     p = ca.SX.sym("p", len(model.parameter_names))
     law = control_law(model, q, qd, f, reference, c, p, balance_sign)
     return ca.Function("control", [q, qd, f, reference, c, p], [law.tau, law.P_u, law.weights],

@@ -101,7 +101,7 @@ def gait_cycle_figure(path: Path, model: GeneratedModel, run: dict, data: Fourie
                xlabel="gait cycle (%)", ylabel="force (body weights)")
         ax.legend(fontsize=6)
     tilt_axis = fig.add_subplot(grid[2, 2 * third:])
-    tilt = np.rad2deg(x[model.coordinates.index(model.manifest["base"]["rotation"])])
+    tilt = np.rad2deg(x[model.tilt_index])
     _band(tilt_axis, *_cycles(t, tilt, period, pushed), "C2", "pelvis tilt")
     tilt_axis.set(title="pelvis tilt", xlabel="gait cycle (%)", ylabel="tilt (deg)")
     shown = (f"{count} complete gait cycle(s)" if count else
@@ -121,9 +121,8 @@ def push_response_figure(path: Path, model: GeneratedModel, run: dict, data: Fou
     n = model.n_coordinates
     joints = model.actuated
     errors = np.rad2deg(x[model.actuated_index] - data.select(joints).sample(t))
-    base = model.manifest["base"]
-    tilt = np.rad2deg(x[model.coordinates.index(base["rotation"])])
-    speed = x[n + model.coordinates.index(base["x"])]
+    tilt = np.rad2deg(x[model.tilt_index])
+    speed = x[n + model.forward_index]
     fig = Figure(figsize=(9, 9))
     axes = fig.subplots(3, 1)
     for j, name in enumerate(joints):

@@ -20,17 +20,17 @@ from ..clib import compile_casadi
 from ..model import GeneratedModel, model_file
 from ..opensim_worker import run_task
 from .reference import FourierGait
-from .simulation import MIN_PELVIS_HEIGHT, TILT_LIMITS, closed_loop_functions
+from .simulation import (CONTROL_PERIOD, MIN_PELVIS_HEIGHT, TILT_LIMITS,
+                         closed_loop_functions)
 
 ACCURACY = 1e-5  # OpenSim integrator accuracy
 
 
 def run_opensim_plant(model: GeneratedModel, x0, duration: float, c, reference: FourierGait,
-                      control_period: float = 1e-3, accuracy: float = ACCURACY) -> dict:
+                      control_period: float = CONTROL_PERIOD, accuracy: float = ACCURACY) -> dict:
     outputs = closed_loop_functions(model, reference.harmonics, reference.period)["outputs"]
     library = compile_casadi([outputs], "biogait_controller_outputs")
     r = reference.controller_rows(model.actuated).coefficients
-    base = model.manifest["base"]
     with tempfile.TemporaryDirectory() as scratch:
         osim_file = Path(scratch) / f"{model.name}.osim"
         run_task("export_osim", {"model_file": str(model_file(model.name)),
@@ -44,8 +44,8 @@ def run_opensim_plant(model: GeneratedModel, x0, duration: float, c, reference: 
             "c": np.asarray(c, dtype=float).tolist(), "r": r.T.ravel().tolist(),
             "p": model.default_parameters.tolist(), "push": [0.0, 0.0, 0.0],
             "control_period": control_period, "steps": int(round(duration / control_period)),
-            "accuracy": accuracy, "tilt_index": model.coordinates.index(base["rotation"]),
-            "height_index": model.coordinates.index(base["y"]),
+            "accuracy": accuracy, "tilt_index": model.tilt_index,
+            "height_index": model.height_index,
             "tilt_limits": list(TILT_LIMITS), "min_height": MIN_PELVIS_HEIGHT,
         }, timeout=max(600.0, 200 * duration))
     x = np.array(answer["x"]).T

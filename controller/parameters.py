@@ -90,9 +90,22 @@ class ControllerParameters:
                         for j, phase in enumerate(PHASES)}}
 
     def vector(self) -> np.ndarray:
-        """Flat parameter vector: kp, kd, kp_tilt, kd_tilt, tilt_target, bdc (column-major)."""
+        """The flat controller vector, in the order of :class:`ParameterLayout`."""
         return np.concatenate([self.kp, self.kd, [self.kp_tilt, self.kd_tilt, self.tilt_target],
                                self.bdc.T.ravel()])
+
+    @classmethod
+    def from_vector(cls, joints: tuple[str, ...], c, **fields) -> "ControllerParameters":
+        """The inverse of :meth:`vector` for the actuated ``joints``; ``fields`` gives the
+        rest (source, reference, initial_state)."""
+        layout, c = ParameterLayout(len(joints)), np.asarray(c, dtype=float)
+        if len(c) != layout.size:
+            raise ValueError(f"a controller vector of {len(c)} entries; {len(joints)} joints "
+                             f"need {layout.size}")
+        return cls(joints=tuple(joints), kp=c[layout.kp].copy(), kd=c[layout.kd].copy(),
+                   kp_tilt=float(c[layout.kp_tilt]), kd_tilt=float(c[layout.kd_tilt]),
+                   tilt_target=float(c[layout.tilt_target]),
+                   bdc=c[layout.bdc].reshape(len(PHASES), len(joints)).T.copy(), **fields)
 
 
 def with_gains(params: ControllerParameters, donor: ControllerParameters
@@ -115,8 +128,63 @@ def controller_path(name_or_path: str | Path | None) -> Path:
     return SHIPPED.get(str(name_or_path), Path(name_or_path))
 
 
-def parameter_count(n_joints: int) -> int:
-    return 2 * n_joints + 3 + n_joints * len(PHASES)
+@dataclass(frozen=True)
+class ParameterLayout:
+    """Where each parameter lives in the flat controller vector c of
+    :meth:`ControllerParameters.vector`, for ``n_joints`` actuated joints (model order):
+
+        c = (Λp per joint (1/s²), Λd per joint (1/s), Λp_u (1/s²), Λd_u (1/s), θ_set (rad),
+             the BDCs phase by phase: n_joints for each of PHASES)
+
+    The first 2 n_joints + 2 entries are the gains (:attr:`gains`)."""
+
+    n_joints: int
+
+    @property
+    def kp(self) -> slice:
+        return slice(0, self.n_joints)
+
+    @property
+    def kd(self) -> slice:
+        return slice(self.n_joints, 2 * self.n_joints)
+
+    @property
+    def kp_tilt(self) -> int:
+        return 2 * self.n_joints
+
+    @property
+    def kd_tilt(self) -> int:
+        return 2 * self.n_joints + 1
+
+    @property
+    def tilt_target(self) -> int:
+        return 2 * self.n_joints + 2
+
+    @property
+    def gains(self) -> slice:
+        """Λp and Λd of every joint, then Λp_u and Λd_u."""
+        return slice(0, 2 * self.n_joints + 2)
+
+    @property
+    def n_gains(self) -> int:
+        return self.gains.stop
+
+    @property
+    def tilt_gains(self) -> slice:
+        """Λp_u and Λd_u."""
+        return slice(2 * self.n_joints, 2 * self.n_joints + 2)
+
+    @property
+    def bdc(self) -> slice:
+        return slice(2 * self.n_joints + 3, self.size)
+
+    @property
+    def size(self) -> int:
+        return 2 * self.n_joints + 3 + self.n_joints * len(PHASES)
+
+    def bdc_index(self, joint: int, phase: int) -> int:
+        """Index of the BDC of actuated joint ``joint`` in phase PHASES[``phase``]."""
+        return self.bdc.start + phase * self.n_joints + joint
 
 
 def load_controller(path: Path | str, joints: tuple[str, ...]) -> ControllerParameters:

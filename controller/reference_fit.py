@@ -102,7 +102,7 @@ class FitResult:
 def _pose(model: GeneratedModel, joint_angles, tilt):
     q = np.zeros(model.n_coordinates)
     q[model.actuated_index] = joint_angles
-    q[model.coordinates.index(model.manifest["base"]["rotation"])] = tilt
+    q[model.tilt_index] = tilt
     return q
 
 
@@ -184,8 +184,7 @@ def _guess(model: GeneratedModel, d: FourierGait, tilt: float, events: GaitEvent
     puts the lowest loaded sphere at −sinkage (pelvis ty samples), at the pelvis speed that
     makes it roll without slip (m/s)."""
     n = model.n_coordinates
-    base = model.manifest["base"]
-    y_i = model.coordinates.index(base["y"])
+    y_i = model.height_index
     heights, speeds = [], []
     for t in times:
         angle, velocity, _ = d.evaluate(t)
@@ -214,8 +213,7 @@ def fit_reference(model: GeneratedModel, data: FourierGait,
     s = settings
     n, K, period = model.n_coordinates, data.harmonics, data.period
     width = 2 * K + 1
-    base = model.manifest["base"]
-    tilt_i, x_i, y_i = (model.coordinates.index(base[k]) for k in ("rotation", "x", "y"))
+    tilt_i, x_i, y_i = model.tilt_index, model.forward_index, model.height_index
     a = model.actuated_index
     events, zeni_right = zeni_events(model, data, s.tilt)
     d = data.select(model.actuated)

@@ -46,10 +46,7 @@ def foot_forces(model: GeneratedModel, run: dict, side: str):
 
 def tilt_and_speed(model: GeneratedModel, x):
     """Pelvis tilt (deg) and forward pelvis speed (m/s) along the states ``x`` (2n × m)."""
-    base = model.manifest["base"]
-    n = model.n_coordinates
-    return (np.rad2deg(x[model.coordinates.index(base["rotation"])]),
-            x[n + model.coordinates.index(base["x"])])
+    return np.rad2deg(x[model.tilt_index]), x[model.n_coordinates + model.forward_index]
 
 
 def nominal_bands(model: GeneratedModel, nominal: dict, period: float, margin: float = 0.1):
@@ -81,9 +78,8 @@ def metrics(model: GeneratedModel, run: dict, data: FourierGait, tracked: Fourie
     ref_angles = tracked.select(joints).sample(t)
     rmse = np.sqrt(np.mean((angles - data_angles) ** 2, axis=1))
     rmse_ref = np.sqrt(np.mean((angles - ref_angles) ** 2, axis=1))
-    base = model.manifest["base"]
-    tilt = np.rad2deg(x[model.coordinates.index(base["rotation"])])
-    tx = x[model.coordinates.index(base["x"])]
+    tilt = np.rad2deg(x[model.tilt_index])
+    tx = x[model.forward_index]
     tau, qd = run["tau"], x[n:][a]
     power = np.sum(np.abs(tau * qd), axis=0)
     work = float(np.sum(power) * (t[1] - t[0])) if len(t) > 1 else 0.0

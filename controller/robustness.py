@@ -67,7 +67,7 @@ def run_push(setup: SweepSetup, force: float, onset: float) -> dict:
     run = w["loop"].run(w["x0"], w["duration"], w["c"], w["reference"],
                         model.default_parameters, push)
     summary = metrics(model, run, w["data"], w["reference"], w["duration"], push, w["nominal"])
-    tilt = model.coordinates.index(model.manifest["base"]["rotation"])
+    tilt = model.tilt_index
     steps = run["x"].shape[1]
     deviation = np.abs(run["x"][tilt] - w["nominal"]["x"][tilt, :steps])
     return {"force": force, "onset": onset, "fell": run["fall_time"] is not None,
@@ -83,9 +83,8 @@ def time_histories(setup: SweepSetup, forces, onset: float) -> list[dict]:
     from the data (deg) of one pushed run per force (the paper's Fig. 5)."""
     w = run_context(setup)
     model = w["model"]
-    base = model.manifest["base"]
-    tilt = model.coordinates.index(base["rotation"])
-    speed = model.n_coordinates + model.coordinates.index(base["x"])
+    tilt = model.tilt_index
+    speed = model.n_coordinates + model.forward_index
     histories = []
     for force in forces:
         run = w["loop"].run(w["x0"], w["duration"], w["c"], w["reference"],

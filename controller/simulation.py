@@ -24,13 +24,14 @@ from ..clib import CompiledCall
 from ..model import GeneratedModel
 from .contact import LevelGround, contact_constants, sphere_wrench
 from .control_law import BALANCE_SIGN, control_law, reference_rows
-from .parameters import parameter_count
+from .parameters import ParameterLayout
 from .reference import RAW_PERIOD, FourierGait, fourier_basis
 
 # RK4 step (s) per controller mode, from the convergence check (tests/test_simulation_
 # convergence.py): halving it changes no joint RMSE by 1 % and the final pelvis tx by 1 mm.
 # Held torques need the finer step: the stiff contact is not cancelled between updates.
 DEFAULT_STEPS = {"held": 2e-4, "continuous": 1e-3}
+CONTROL_PERIOD = 1e-3  # s, the paper's controller update (1 kHz): held mode's period
 TILT_LIMITS = (np.deg2rad(-12.0), np.deg2rad(10.0))  # rad, outside: a fall
 MIN_PELVIS_HEIGHT = 0.5  # m
 
@@ -109,7 +110,7 @@ def closed_loop_functions(model: GeneratedModel, harmonics: int, period: float,
     push = (force N, start s, stop s) on the push point."""
     n, n_a = model.n_coordinates, len(model.actuated)
     x, t = ca.SX.sym("x", 2 * n), ca.SX.sym("t")
-    c, p = ca.SX.sym("c", parameter_count(n_a)), ca.SX.sym("p", len(model.parameter_names))
+    c, p = ca.SX.sym("c", ParameterLayout(n_a).size), ca.SX.sym("p", len(model.parameter_names))
     r = ca.SX.sym("r", reference_rows(n_a), 2 * harmonics + 1)
     push = ca.SX.sym("push", 3)
     tau_in = ca.SX.sym("tau", n_a)
@@ -140,7 +141,7 @@ def control_update(model: GeneratedModel, harmonics: int, period: float, mode: s
     functions = closed_loop_functions(model, harmonics, period, balance_sign)
     rate_held, rate_continuous = functions["rate_held"], functions["rate_continuous"]
     X, T = ca.MX.sym("x", 2 * n), ca.MX.sym("t")
-    C = ca.MX.sym("c", parameter_count(n_a))
+    C = ca.MX.sym("c", ParameterLayout(n_a).size)
     R = ca.MX.sym("r", reference_rows(n_a), 2 * harmonics + 1)
     P, PUSH = ca.MX.sym("p", len(model.parameter_names)), ca.MX.sym("push", 3)
     rate_now, tau_now, f_now, pu_now, w_now = functions["update"](X, T, C, R, P, PUSH)
@@ -167,7 +168,7 @@ class ClosedLoop:
     """The compiled closed loop for one model, reference form and integrator setting."""
 
     def __init__(self, model: GeneratedModel, harmonics: int = 8, period: float = RAW_PERIOD,
-                 step: float | None = None, control_period: float = 1e-3, mode: str = "held",
+                 step: float | None = None, control_period: float = CONTROL_PERIOD, mode: str = "held",
                  updates_per_chunk: int = 100, balance_sign: float = BALANCE_SIGN):
         if mode not in ("held", "continuous"):
             raise ValueError(f"mode must be 'held' or 'continuous', not {mode!r}")
@@ -180,7 +181,7 @@ class ClosedLoop:
         self.harmonics, self.period = harmonics, period
         self.step, self.control_period, self.substeps = step, control_period, substeps
         self.updates_per_chunk = updates_per_chunk
-        self.n_controller = parameter_count(len(model.actuated))
+        self.n_controller = ParameterLayout(len(model.actuated)).size
         period_fn = control_update(model, harmonics, period, mode, step, substeps,
                                    balance_sign)
         updates = period_fn.mapaccum("updates", updates_per_chunk, [0], [0])
@@ -202,8 +203,8 @@ class ClosedLoop:
                              f"{reference.period} s; this loop was built for "
                              f"{self.harmonics} and {self.period} s")
         r = reference.controller_rows(self.model.actuated).coefficients
-        tilt = self.model.coordinates.index(self.model.manifest["base"]["rotation"])
-        height = self.model.coordinates.index(self.model.manifest["base"]["y"])
+        tilt = self.model.tilt_index
+        height = self.model.height_index
         chunk_time = self.updates_per_chunk * self.control_period
         push_vector = [push.force, push.start, push.start + push.duration]
         x = np.asarray(x0, dtype=float)
@@ -246,8 +247,7 @@ def initial_state(model: GeneratedModel, reference: FourierGait, tilt: float,
     q, qd = np.zeros(n), np.zeros(n)
     angle, velocity, _ = reference.select(model.actuated).evaluate(0.0)
     q[model.actuated_index], qd[model.actuated_index] = angle, velocity
-    base = model.manifest["base"]
-    tilt_i, x_i, y_i = (model.coordinates.index(base[k]) for k in ("rotation", "x", "y"))
+    tilt_i, x_i, y_i = model.tilt_index, model.forward_index, model.height_index
     q[tilt_i], qd[x_i] = tilt, forward_speed
     p = model.default_parameters
     radii = np.array([pt["radius"] or np.nan for pt in model.manifest["points"]])
@@ -263,5 +263,5 @@ def reference_state(model: GeneratedModel, reference: FourierGait, t: float = 0.
     """The state (q, q̇) a reference of every coordinate (a fitted one, whose feet meet the
     ground at the contact law's sinkage) gives at time t, pelvis tx shifted to 0."""
     q, qd, _ = reference.select(model.coordinates).evaluate(t)
-    q[model.coordinates.index(model.manifest["base"]["x"])] = 0.0
+    q[model.forward_index] = 0.0
     return np.concatenate([q, qd])

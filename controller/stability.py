@@ -32,7 +32,7 @@ from ..clib import compiled_function
 from ..model import GeneratedModel
 from .control_law import reference_rows
 from .reference import FourierGait
-from .simulation import DEFAULT_STEPS, control_update
+from .simulation import CONTROL_PERIOD, DEFAULT_STEPS, control_update
 
 
 NEWTON_SHORTEST = 1 / 64  # the shortest fraction of a Newton step tried
@@ -49,7 +49,6 @@ class Floquet:
         return bool(np.abs(self.multipliers[0]) < 1)
 
 
-CONTROL_PERIOD = 1e-3  # s, the controller's update in held mode (the simulation's default)
 SENSITIVITY_FLAGS = "-O1"  # gcc for the one-cycle derivatives: 20-30 s, then 5-11x the VM
 
 
@@ -105,7 +104,7 @@ def push_map(model: GeneratedModel, reference: FourierGait, cycles: int) -> ca.F
 
 
 def _without_tx(model: GeneratedModel, size: int) -> list[int]:
-    tx = model.coordinates.index(model.manifest["base"]["x"])
+    tx = model.forward_index
     return [i for i in range(size) if i != tx]
 
 
@@ -387,9 +386,7 @@ def gait_sensitivity_norm(sensitivity: PushSensitivity, orbit: PeriodicOrbit, c,
     multipliers, one set per gait, cannot depend on when the push comes."""
     model = sensitivity.model
     keep = _without_tx(model, 2 * model.n_coordinates)
-    base = model.manifest["base"]
-    rows = [keep.index(model.coordinates.index(base["rotation"])),
-            keep.index(model.n_coordinates + model.coordinates.index(base["x"]))]
+    rows = [keep.index(model.tilt_index), keep.index(model.n_coordinates + model.forward_index)]
     scales = np.array([INDICATOR_SCALES["rotation"], INDICATOR_SCALES["x_speed"]])
     spanned = sensitivity.cycles_spanned(onset_phase, duration)
     worst = None

@@ -54,7 +54,7 @@ def rebalanced_controller(problem: GaitProblem, solution: Solution, kp_tilt: flo
     """The solution's controller with these tilt gains and the θ_set, θ̃ that keep its
     cycle's P_u (:func:`tilt_oscillation`)."""
     model = problem.model
-    tilt = model.coordinates.index(model.manifest["base"]["rotation"])
+    tilt = model.tilt_index
     once = slice(0, -1)  # the last point is the first one again
     _, _, P_u, _ = collocated_outputs(problem, solution)
     target, row = tilt_oscillation(

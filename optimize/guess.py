@@ -30,7 +30,7 @@ def simulated_cycle(problem: GaitProblem, c: np.ndarray, reference: FourierGait,
     times = cycle * period + problem.times
     t, x = run["t"], run["x"]
     states = np.array([np.interp(times, t, row) for row in x])
-    tx = model.coordinates.index(model.manifest["base"]["x"])
+    tx = model.forward_index
     states[tx] -= states[tx, 0]
     return states
 

@@ -38,7 +38,7 @@ def refined_cycle(problem: GaitProblem, solution: Solution, factor: int = 2) -> 
     result = solve(refined, guess, print_level=0, template=solution.controller,
                    options=REFINE_OPTIONS)
     model = problem.model
-    tilt = model.coordinates.index(model.manifest["base"]["rotation"])
+    tilt = model.tilt_index
     rows = list(model.actuated_index) + [tilt]
     apart = np.rad2deg(np.abs(refined.repeat_cycle(result.states, problem.times)
                               - solution.states)[rows]).max(axis=1)
@@ -62,7 +62,7 @@ def simulated_difference(problem: GaitProblem, solution: Solution, start: np.nda
     if run["fall_time"] is not None:
         return {"fell_at": run["fall_time"]}
     simulated = np.array([np.interp(problem.times, run["t"], row) for row in run["x"]])
-    tilt = model.coordinates.index(model.manifest["base"]["rotation"])
+    tilt = model.tilt_index
     rows = list(model.actuated_index) + [tilt]
     apart = np.rad2deg(np.abs(simulated - solution.states)[rows]).max(axis=1)
     return dict(zip(list(model.actuated) + [model.coordinates[tilt]], apart.round(4).tolist()))

@@ -41,16 +41,15 @@ import numpy as np
 
 from ..clib import compiled_function
 from ..controller.control_law import reference_rows
-from ..controller.parameters import GAIN_BOUNDS, PHASES, carries_balance, parameter_count
-from ..controller.reference import TILT_OSCILLATION, FourierGait, fourier_basis
-from ..controller.simulation import (TILT_LIMITS, closed_loop_expressions,
+from ..controller.parameters import GAIN_BOUNDS, PHASES, ParameterLayout, carries_balance
+from ..controller.reference import RAW_PERIOD, TILT_OSCILLATION, FourierGait, fourier_basis
+from ..controller.simulation import (CONTROL_PERIOD, TILT_LIMITS, closed_loop_expressions,
                                      closed_loop_functions, reference_stack)
 from ..model import GeneratedModel
 from .collocation import radau
 
 POWER_SMOOTHING = 1.0  # W, ε of the smoothed |τ q̇|
 GAIN_SCALE = 1e3  # gains are optimized in units of 1000 s⁻² or s⁻¹
-CONTROL_PERIOD = 1e-3  # s, the held-torque controller's period
 HELD_DAMPING_LIMIT = 1.95  # largest Λd Δt (2 is the edge of stability)
 REFERENCE_RMS_LIMIT = 0.8  # deg, largest RMS distance of a joint from its reference
 
@@ -167,7 +166,8 @@ def held_bound_rows(c, n_joints: int):
     """≤ 0 rows of the held-torque bound on the controller vector ``c`` (physical units;
     symbolic or numeric): Λp Δt − Λd and Λd Δt − HELD_DAMPING_LIMIT per joint, and the
     latter for Λd_u."""
-    kp, kd, kd_tilt = c[:n_joints], c[n_joints:2 * n_joints], c[2 * n_joints + 1]
+    layout = ParameterLayout(n_joints)
+    kp, kd, kd_tilt = c[layout.kp], c[layout.kd], c[layout.kd_tilt]
     return ca.vertcat(kp * CONTROL_PERIOD - kd, kd * CONTROL_PERIOD - HELD_DAMPING_LIMIT,
                       kd_tilt * CONTROL_PERIOD - HELD_DAMPING_LIMIT)
 
@@ -175,27 +175,24 @@ def held_bound_rows(c, n_joints: int):
 def held_bound_violations(gains: np.ndarray, joints: tuple[str, ...]) -> list[str]:
     """What of the 14 gains (Λp, Λd of ``joints``, Λp_u, Λd_u; s⁻², s⁻¹) breaks
     :func:`held_bound_rows`, one phrase each (empty if none)."""
-    n_a = len(joints)
-    kp, kd = gains[:n_a], gains[n_a:2 * n_a]
+    n_a, layout = len(joints), ParameterLayout(len(joints))
+    kp, kd = gains[layout.kp], gains[layout.kd]
     top = HELD_DAMPING_LIMIT / CONTROL_PERIOD
     phrases = ([f"{name} kd {d:g} < kp dt {p * CONTROL_PERIOD:g}"
                 for name, p, d in zip(joints, kp, kd)]
                + [f"{name} kd {d:g} > {top:g}" for name, d in zip(joints, kd)]
-               + [f"kd_tilt {gains[2 * n_a + 1]:g} > {top:g}"])
+               + [f"kd_tilt {gains[layout.kd_tilt]:g} > {top:g}"])
     rows = np.array(held_bound_rows(np.asarray(gains, dtype=float), n_a)).ravel()
     return [phrase for phrase, row in zip(phrases, rows) if row > 0]
 
 
 def controller_scale(n_joints: int) -> np.ndarray:
     """Scale of each controller-vector entry (its value = scale × decision variable)."""
-    scale = np.ones(parameter_count(n_joints))
-    scale[:2 * n_joints + 2] = GAIN_SCALE
-    scale[2 * n_joints + 2] = 0.1  # tilt set point, rad
+    layout = ParameterLayout(n_joints)
+    scale = np.ones(layout.size)
+    scale[layout.gains] = GAIN_SCALE
+    scale[layout.tilt_target] = 0.1  # rad
     return scale
-
-
-def bdc_index(n_joints: int, joint: int, phase: int) -> int:
-    return 2 * n_joints + 3 + phase * n_joints + joint
 
 
 class PointFunctions:
@@ -228,7 +225,7 @@ class PointFunctions:
         n, n_a = model.n_coordinates, len(model.actuated)
         x, t = ca.SX.sym("x", 2 * n), ca.SX.sym("t")
         rows = reference_rows(n_a) if tilt_reference else n_a
-        c, r = ca.SX.sym("c", parameter_count(n_a)), ca.SX.sym("r", rows, 2 * harmonics + 1)
+        c, r = ca.SX.sym("c", ParameterLayout(n_a).size), ca.SX.sym("r", rows, 2 * harmonics + 1)
         push, ref = ca.SX.sym("push"), ca.SX.sym("ref", 3 * rows)
         rate, tau, *_ = closed_loop_expressions(model, x, c * controller_scale(n_a), ref,
                                                 model.default_parameters, push)
@@ -325,7 +322,7 @@ class GaitProblem:
 
     def __init__(self, model: GeneratedModel, data: FourierGait, mesh: int = 50,
                  degree: int = 3, weights: Weights = Weights(), harmonics: int = 8,
-                 period: float = 1.12, compile_c: bool = True,
+                 period: float = RAW_PERIOD, compile_c: bool = True,
                  scenarios: tuple[PushScenario, ...] = (),
                  point_functions: PointFunctions | None = None,
                  cuts: ParameterCuts | None = None,
@@ -348,7 +345,7 @@ class GaitProblem:
         tilt_reference = balance_gains is not None
         self.reference_names = tuple(model.actuated) + ((TILT_OSCILLATION,) if tilt_reference
                                                         else ())
-        self.layout = Layout(2 * n, parameter_count(n_a),
+        self.layout = Layout(2 * n, ParameterLayout(n_a).size,
                              (len(self.reference_names), 2 * harmonics + 1),
                              tuple(segment.n_points for segment in self.segments))
         if point_functions is None or point_functions.tilt_reference != tilt_reference:
@@ -397,7 +394,7 @@ class GaitProblem:
             lower.append(np.broadcast_to(low, (expression.numel(),)))
             upper.append(np.broadcast_to(high, (expression.numel(),)))
 
-        tx = model.coordinates.index(model.manifest["base"]["x"])
+        tx = model.forward_index
         periodic = [i for i in range(L.n_state) if i != tx]
         X = self._states(z, 0)
         for i, segment in enumerate(self.segments):
@@ -527,8 +524,8 @@ class GaitProblem:
 
     def _bdc_sums(self, c):
         """Σ BDC − 1 for each phase (all four: the swing phase is the left leg's stance)."""
-        n_a = self.n_joints
-        return ca.vertcat(*[sum(c[bdc_index(n_a, i, j)] for i in range(n_a)) - 1
+        n_a, layout = self.n_joints, ParameterLayout(self.n_joints)
+        return ca.vertcat(*[sum(c[layout.bdc_index(i, j)] for i in range(n_a)) - 1
                             for j in range(len(PHASES))])
 
     def _onset_point(self, scenario: PushScenario, h: float) -> int:
@@ -566,8 +563,7 @@ class GaitProblem:
         lo, hi = -np.inf * np.ones(L.size), np.inf * np.ones(L.size)
         state_lo = np.r_[-np.pi * np.ones(n), -50 * np.ones(n)]
         state_hi = np.r_[np.pi * np.ones(n), 50 * np.ones(n)]
-        base = model.manifest["base"]
-        tilt, tx, ty = (model.coordinates.index(base[k]) for k in ("rotation", "x", "y"))
+        tilt, tx, ty = model.tilt_index, model.forward_index, model.height_index
         state_lo[tilt], state_hi[tilt] = TILT_LIMITS
         state_lo[tx], state_hi[tx] = -1.0, 5.0
         state_lo[ty], state_hi[ty] = 0.6, 1.2
@@ -579,16 +575,17 @@ class GaitProblem:
         lo[tx] = hi[tx] = 0.0  # the cycle starts at pelvis tx = 0
         scale = controller_scale(n_a)
         c_lo, c_hi = np.zeros(L.n_controller), np.zeros(L.n_controller)
-        c_lo[:2 * n_a + 2], c_hi[:2 * n_a + 2] = GAIN_BOUNDS
-        c_lo[2 * n_a + 2], c_hi[2 * n_a + 2] = TILT_LIMITS
+        layout = ParameterLayout(n_a)
+        c_lo[layout.gains], c_hi[layout.gains] = GAIN_BOUNDS
+        c_lo[layout.tilt_target], c_hi[layout.tilt_target] = TILT_LIMITS
         if self.held_gains is not None:
-            c_lo[:2 * n_a + 2] = c_hi[:2 * n_a + 2] = self.held_gains
+            c_lo[layout.gains] = c_hi[layout.gains] = self.held_gains
         if self.balance_gains is not None:
-            c_lo[2 * n_a:2 * n_a + 2] = c_hi[2 * n_a:2 * n_a + 2] = self.balance_gains
+            c_lo[layout.tilt_gains] = c_hi[layout.tilt_gains] = self.balance_gains
         free = self.free_bdc()
         for j in range(len(PHASES)):
             for i in range(n_a):
-                c_hi[bdc_index(n_a, i, j)] = 1.0 if free[i, j] else 0.0
+                c_hi[layout.bdc_index(i, j)] = 1.0 if free[i, j] else 0.0
         lo[L.controller], hi[L.controller] = c_lo / scale, c_hi / scale
         coefficient_lo = np.full(L.coefficient_shape, -2.0)
         coefficient_hi = np.full(L.coefficient_shape, 2.0)
@@ -616,8 +613,9 @@ class GaitProblem:
         box around these values, ``radius`` times the CONFINE_* widths (a trust region;
         radius 0 fixes them)."""
         L, n_a = self.layout, self.n_joints
-        controller_width = np.r_[np.maximum(np.abs(c[:2 * n_a + 2]), CONFINE_GAIN_FLOOR),
-                                 CONFINE_TILT, np.full(len(c) - 2 * n_a - 3, CONFINE_BDC)]
+        layout = ParameterLayout(n_a)
+        controller_width = np.r_[np.maximum(np.abs(c[layout.gains]), CONFINE_GAIN_FLOOR),
+                                 CONFINE_TILT, np.full(len(c[layout.bdc]), CONFINE_BDC)]
         coefficient_width = np.full(L.coefficients.stop - L.coefficients.start,
                                     CONFINE_COEFFICIENT)
         width = radius * np.r_[controller_width / controller_scale(n_a), coefficient_width]
@@ -649,7 +647,7 @@ class GaitProblem:
 
     def repeat_cycle(self, states: np.ndarray, times: np.ndarray) -> np.ndarray:
         """The cycle's states (at the points) at other times, pelvis tx advancing."""
-        tx = self.model.coordinates.index(self.model.manifest["base"]["x"])
+        tx = self.model.forward_index
         repeated = np.array([np.interp(np.mod(times, self.period), self.times, row)
                              for row in states])
         repeated[tx] += np.floor(times / self.period) * (states[tx, -1] - states[tx, 0])

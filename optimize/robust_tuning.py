@@ -35,11 +35,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..controller.parameters import GAIN_BOUNDS, ParameterLayout
 from ..controller.reference import FourierGait
 from ..controller.results import nominal_bands, recovery_time, tilt_and_speed
 from ..controller.robustness import PAPER_ONSET, PUSH_DURATION, SweepSetup, run_context
-from ..controller.simulation import Push
-from .problem import CONTROL_PERIOD, HELD_DAMPING_LIMIT
+from ..controller.simulation import CONTROL_PERIOD, Push
+from .problem import HELD_DAMPING_LIMIT
 from .weights import DEFAULT_WEIGHTS, load_weights
 
 # N: the paper's three (forward) pushes with 50 N steps between them, and backward up to
@@ -49,7 +50,8 @@ from .weights import DEFAULT_WEIGHTS, load_weights
 ROBUST_PUSHES = (30.0, 50.0, 100.0, 150.0, 200.0, 250.0, 300.0, -30.0, -50.0, -100.0, -150.0)
 FALL_COST = 100.0
 RECOVERY_LIMIT = 2.0  # s
-GAIN_BOUNDS = (1.0, 10000.0)
+# the search's bounds on every gain: the paper's, with a positive floor for the log space
+SEARCH_BOUNDS = (1.0, GAIN_BOUNDS[1])
 
 
 @dataclass(frozen=True)
@@ -67,21 +69,16 @@ class TuningSetup:
         return SweepSetup(self.params, mode, self.cycles)
 
 
-def gain_count(n_joints: int) -> int:
-    """The gains lead the controller vector: kp, kd per joint, then kp_tilt, kd_tilt."""
-    return 2 * n_joints + 2
-
-
 def held_feasible(gains) -> np.ndarray:
-    """The gains clipped into [1, 10000] and onto the held-torque bound of
+    """The gains clipped into SEARCH_BOUNDS and onto the held-torque bound of
     :mod:`.problem`: Λd ≤ HELD_DAMPING_LIMIT / Δt for every joint and the tilt, and
     Λp ≤ Λd / Δt for every joint."""
-    gains = np.clip(np.asarray(gains, dtype=float), *GAIN_BOUNDS)
-    n = (len(gains) - 2) // 2
-    kd = np.minimum(gains[n:2 * n], HELD_DAMPING_LIMIT / CONTROL_PERIOD)
-    kp = np.minimum(gains[:n], np.maximum(kd / CONTROL_PERIOD, GAIN_BOUNDS[0]))
-    kd_tilt = min(gains[2 * n + 1], HELD_DAMPING_LIMIT / CONTROL_PERIOD)
-    return np.r_[kp, kd, gains[2 * n], kd_tilt]
+    gains = np.clip(np.asarray(gains, dtype=float), *SEARCH_BOUNDS)
+    layout = ParameterLayout((len(gains) - 2) // 2)
+    kd = np.minimum(gains[layout.kd], HELD_DAMPING_LIMIT / CONTROL_PERIOD)
+    kp = np.minimum(gains[layout.kp], np.maximum(kd / CONTROL_PERIOD, SEARCH_BOUNDS[0]))
+    kd_tilt = min(gains[layout.kd_tilt], HELD_DAMPING_LIMIT / CONTROL_PERIOD)
+    return np.r_[kp, kd, gains[layout.kp_tilt], kd_tilt]
 
 
 def simulated_objective(model, run: dict, data: FourierGait, weights, after: float) -> float:
@@ -151,7 +148,7 @@ def tune(setup: TuningSetup, evaluations: int = 600, workers: int | None = None,
     import cma
 
     context = run_context(setup.runs(setup.modes[0]))
-    start_gains = held_feasible(context["c"][:gain_count(len(context["model"].actuated))])
+    start_gains = held_feasible(context["c"][ParameterLayout(len(context["model"].actuated)).gains])
     begin = time.perf_counter()
     start = evaluate(setup, start_gains)
     walking = [m["objective"] for m in start["modes"].values() if m["objective"] is not None]
@@ -160,7 +157,7 @@ def tune(setup: TuningSetup, evaluations: int = 600, workers: int | None = None,
         progress("  the start falls unpushed in every mode: J enters the cost unscaled")
     start = evaluate(setup, start_gains, scale)
     search = cma.CMAEvolutionStrategy(np.log(start_gains), sigma, {
-        "bounds": [np.log(GAIN_BOUNDS[0]), np.log(GAIN_BOUNDS[1])], "seed": seed,
+        "bounds": [np.log(SEARCH_BOUNDS[0]), np.log(SEARCH_BOUNDS[1])], "seed": seed,
         "verbose": -9, "maxfevals": evaluations})
     best, history = start, []
     total = len(setup.modes) * (len(setup.pushes) + 1)

@@ -216,13 +216,10 @@ def controller_from_vector(problem: GaitProblem, c: np.ndarray, reference: Fouri
                            states: np.ndarray, template: ControllerParameters | None):
     """The controller parameters of an NLP point, with its reference and the cycle's
     initial state."""
-    n_a, model = problem.n_joints, problem.model
+    model = problem.model
     n = model.n_coordinates
-    bdc = c[2 * n_a + 3:].reshape(len(c[2 * n_a + 3:]) // n_a, n_a).T
     initial = {"q": dict(zip(model.coordinates, states[:n, 0].tolist())),
                "qd": dict(zip(model.coordinates, states[n:, 0].tolist()))}
-    return ControllerParameters(
-        joints=tuple(model.actuated), kp=c[:n_a], kd=c[n_a:2 * n_a], kp_tilt=float(c[2 * n_a]),
-        kd_tilt=float(c[2 * n_a + 1]), tilt_target=float(c[2 * n_a + 2]), bdc=bdc,
-        source=template.source if template else "", reference=reference,
-        initial_state=initial)
+    return ControllerParameters.from_vector(
+        tuple(model.actuated), c, source=template.source if template else "",
+        reference=reference, initial_state=initial)

@@ -168,5 +168,5 @@ class _OrbitFinder:
         if run["fall_time"] is not None:
             return None
         state = run["x"][:, int(round(reference.period / loop.control_period))].copy()
-        state[model.coordinates.index(model.manifest["base"]["x"])] = 0.0
+        state[model.forward_index] = 0.0
         return state

@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from biogait.controller.control_law import control_function, reference_rows
-from biogait.controller.parameters import BASELINE, ControllerFileError, load_controller
+from biogait.controller.parameters import (BASELINE, ControllerFileError, ParameterLayout,
+                                           load_controller)
 from biogait.controller.reference import load_fourier_csv
 from biogait.controller.simulation import ClosedLoop, initial_state
 from conftest import random_states
@@ -31,7 +32,7 @@ def test_perfect_model_without_balance_tracks_P_a_exactly(model, baseline):
     control = control_function(model)
     c = baseline.vector().copy()
     n_a = len(model.actuated)
-    c[2 * n_a:2 * n_a + 2] = 0.0  # tilt gains off: P_u = 0
+    c[ParameterLayout(n_a).tilt_gains] = 0.0  # tilt gains off: P_u = 0
     rng = np.random.default_rng(51)
     p = model.default_parameters
     for q, qd in random_states(model.n_coordinates, 30, seed=52):
@@ -194,3 +195,30 @@ def test_bad_controller_file(case, tmp_path, model):
         load_controller(path, tuple(model.actuated))
     message = str(err.value)
     assert str(path) in message and field in message and "\n" not in message
+
+
+def test_parameter_layout_names_every_entry_of_the_controller_vector(baseline):
+    """The layout's slices partition the vector in the documented order, each field lands
+    where the layout says, and from_vector inverts vector()."""
+    n_a = len(baseline.joints)
+    layout = ParameterLayout(n_a)
+    c = baseline.vector()
+    assert len(c) == layout.size == 2 * n_a + 3 + 4 * n_a
+    covered = np.zeros(layout.size, dtype=int)
+    for part in (layout.kp, layout.kd, layout.kp_tilt, layout.kd_tilt, layout.tilt_target,
+                 layout.bdc):
+        covered[part] += 1
+    assert np.all(covered == 1)
+    np.testing.assert_array_equal(c[layout.kp], baseline.kp)
+    np.testing.assert_array_equal(c[layout.kd], baseline.kd)
+    assert (c[layout.kp_tilt], c[layout.kd_tilt], c[layout.tilt_target]) == (
+        baseline.kp_tilt, baseline.kd_tilt, baseline.tilt_target)
+    np.testing.assert_array_equal(c[layout.gains], np.r_[baseline.kp, baseline.kd,
+                                                         baseline.kp_tilt, baseline.kd_tilt])
+    assert c[layout.bdc_index(2, 1)] == baseline.bdc[2, 1]
+    back = type(baseline).from_vector(baseline.joints, c, source="back")
+    np.testing.assert_array_equal(back.vector(), c)
+    np.testing.assert_array_equal(back.bdc, baseline.bdc)
+    assert back.source == "back" and back.reference is None
+    with pytest.raises(ValueError, match=f"{len(c) - 1} entries"):
+        type(baseline).from_vector(baseline.joints, c[:-1])

@@ -8,8 +8,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from biogait.controller.parameters import (BASELINE, ControllerFileError, load_controller,
-                                           write_controller)
+from biogait.controller.parameters import (BASELINE, ControllerFileError, ParameterLayout,
+                                           load_controller, write_controller)
 from biogait.controller.control_law import reference_rows
 from biogait.controller.reference import (CONSISTENT_REFERENCE, TILT_OSCILLATION, FourierGait,
                                           load_fourier_csv)
@@ -154,27 +154,27 @@ def test_held_gains_fix_the_gains_and_nothing_else(model, tmp_path, capsys):
 
     joints = tuple(model.actuated)
     c = load_controller(BASELINE, joints).vector()
-    n_a = len(joints)
-    assert held_bound_violations(c[:2 * n_a + 2], joints) == []
+    n_a, gains = len(joints), ParameterLayout(len(joints)).gains
+    assert held_bound_violations(c[gains], joints) == []
     data = load_fourier_csv()
     free = GaitProblem(model, data, mesh=4, compile_c=False)
-    problem = GaitProblem(model, data, mesh=4, compile_c=False, held_gains=c[:2 * n_a + 2])
+    problem = GaitProblem(model, data, mesh=4, compile_c=False, held_gains=c[gains])
     scale = controller_scale(n_a)
     for held in (problem, problem.alike(mesh=8)):
         L = held.layout
         lo, hi = held.lbx[L.controller] * scale, held.ubx[L.controller] * scale
-        np.testing.assert_allclose(lo[:2 * n_a + 2], c[:2 * n_a + 2], rtol=1e-12)
-        np.testing.assert_allclose(hi[:2 * n_a + 2], c[:2 * n_a + 2], rtol=1e-12)
+        np.testing.assert_allclose(lo[gains], c[gains], rtol=1e-12)
+        np.testing.assert_allclose(hi[gains], c[gains], rtol=1e-12)
         for bounds in ("lbx", "ubx"):
-            np.testing.assert_array_equal(getattr(held, bounds)[L.controller][2 * n_a + 2:],
+            np.testing.assert_array_equal(getattr(held, bounds)[L.controller][gains.stop:],
                                           getattr(free, bounds)[free.layout.controller]
-                                          [2 * n_a + 2:])
+                                          [gains.stop:])
     soft = load_controller(BASELINE, joints)
     kd = list(soft.kd)
     kd[0] = 0.5 * soft.kp[0] * 1e-3  # below Λp Δt
     path = tmp_path / "soft.toml"
     write_controller(path, replace(soft, kd=np.array(kd)), ["test"])
-    assert held_bound_violations(load_controller(path, joints).vector()[:2 * n_a + 2],
+    assert held_bound_violations(load_controller(path, joints).vector()[gains],
                                  joints) == [f"{joints[0]} kd {kd[0]:g} < kp dt "
                                              f"{soft.kp[0] * 1e-3:g}"]
     assert main(["optimize", "--hold-gains", "--params", str(path), "--out",
@@ -212,11 +212,12 @@ def test_parameter_cuts_and_the_trust_region(model):
     wide.confine(c, reference, 0.1)
     L, n_a = wide.layout, len(model.actuated)
     low, high = wide.unpack(wide.lbx)[1:], wide.unpack(wide.ubx)[1:]
-    gains = slice(0, 2 * n_a + 2)
+    layout = ParameterLayout(n_a)
+    gains = layout.gains
     np.testing.assert_allclose(high[0][gains] - c[gains], np.minimum(
         0.1 * np.maximum(c[gains], CONFINE_GAIN_FLOOR), 1e4 - c[gains]), rtol=1e-12)
     assert np.all(low[0][gains] >= 0)
-    bdc = slice(2 * n_a + 3, None)
+    bdc = layout.bdc
     assert np.all(high[0][bdc] - low[0][bdc] <= 2 * 0.1 * CONFINE_BDC + 1e-12)
     np.testing.assert_allclose(high[1].coefficients - r, 0.1 * CONFINE_COEFFICIENT, rtol=1e-9)
     assert wide.layout.coefficient_shape == (n_a, 17)  # no θ̃ without balance gains
@@ -225,7 +226,7 @@ def test_parameter_cuts_and_the_trust_region(model):
     balanced = GaitProblem(model, data, mesh=4, compile_c=False, balance_gains=(9000.0, 1500.0))
     low, high = balanced.unpack(balanced.lbx)[1:], balanced.unpack(balanced.ubx)[1:]
     for bound in (low, high):
-        np.testing.assert_array_equal(bound[0][2 * n_a:2 * n_a + 2], [9000.0, 1500.0])
+        np.testing.assert_array_equal(bound[0][layout.tilt_gains], [9000.0, 1500.0])
     assert low[1].coefficients[n_a, 0] == high[1].coefficients[n_a, 0] == 0  # θ̃'s mean: θ_set
     assert np.all(low[1].coefficients[n_a, 1:] < 0) and np.all(high[1].coefficients[n_a, 1:] > 0)
     held = GaitProblem(model, data, mesh=4, compile_c=False)

@@ -9,16 +9,17 @@ import numpy as np
 import pytest
 
 from biogait.cli import main
-from biogait.controller.parameters import BASELINE, controller_path, load_controller
+from biogait.controller.parameters import (BASELINE, ParameterLayout, controller_path,
+                                           load_controller)
 from biogait.optimize.robust_tuning import (FALL_COST, ROBUST_PUSHES, TuningSetup, evaluate,
-                                            gain_count, held_feasible)
+                                            held_feasible)
 
 SHORT = dict(cycles=2.5, modes=("held",))
 
 
 def test_cost_counts_falls_and_late_recoveries(model):
     setup = TuningSetup(str(BASELINE), pushes=(30.0, 150.0), **SHORT)
-    gains = load_controller(BASELINE, tuple(model.actuated)).vector()[:gain_count(6)]
+    gains = load_controller(BASELINE, tuple(model.actuated)).vector()[ParameterLayout(6).gains]
     result = evaluate(setup, gains)
     held = result["modes"]["held"]
     survived, fell = held["pushes"]
@@ -56,7 +57,8 @@ def test_bad_input_is_one_line_and_writes_nothing(tmp_path, capsys, bad):
 
 
 def test_held_feasible_projects_onto_the_held_torque_bound():
-    from biogait.optimize.problem import CONTROL_PERIOD, HELD_DAMPING_LIMIT
+    from biogait.controller.simulation import CONTROL_PERIOD
+    from biogait.optimize.problem import HELD_DAMPING_LIMIT
 
     gains = np.r_[[9000.0, 50.0], [3000.0, 4.0], 20000.0, 5000.0]  # 2 joints, then tilt
     kp, kd, kp_tilt, kd_tilt = np.split(held_feasible(gains), [2, 4, 5])
@@ -74,7 +76,7 @@ def test_shipped_robust_controller_survives_the_papers_pushes(model, mode):
     them in continuous mode."""
     robust = evaluate(TuningSetup(str(controller_path("robust")), modes=(mode,)),
                       load_controller(controller_path("robust"),
-                                      tuple(model.actuated)).vector()[:gain_count(6)])
+                                      tuple(model.actuated)).vector()[ParameterLayout(6).gains])
     outcome = robust["modes"][mode]
     assert outcome["objective"] is not None  # walks unpushed
     for push in outcome["pushes"]:
@@ -84,7 +86,7 @@ def test_shipped_robust_controller_survives_the_papers_pushes(model, mode):
     if mode == "continuous":
         optimized = evaluate(TuningSetup(str(controller_path("optimized")), modes=(mode,)),
                              load_controller(controller_path("optimized"),
-                                             tuple(model.actuated)).vector()[:gain_count(6)])
+                                             tuple(model.actuated)).vector()[ParameterLayout(6).gains])
         assert all(p["fall_time"] is not None for p in optimized["modes"][mode]["pushes"])
 
 

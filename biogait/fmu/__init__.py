@@ -56,8 +56,7 @@ def plant_function(model: GeneratedModel) -> ca.Function:
     for side in ("r", "l"):
         _, rows = foot_spheres(model, side)
         grf += [sum(f[3 * i] for i in rows), sum(f[3 * i + 1] for i in rows)]
-    base = model.manifest["base"]
-    pose = [q[model.coordinates.index(base[key])] for key in ("rotation", "x", "y")]
+    pose = [q[model.tilt_index], q[model.forward_index], q[model.height_index]]
     return ca.Function(f"{model.name}_fmu_rate", [x, u, p],
                        [ca.vertcat(qd, qdd), ca.vertcat(*grf, *pose)],
                        ["x", "u", "p"], ["xdot", "y"], {"cse": True})
