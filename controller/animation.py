@@ -16,16 +16,14 @@ import shutil
 import subprocess
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure  # no pyplot: no backend to choose, no global state
+from PIL import Image
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from PIL import Image  # noqa: E402
-
-from ..atomic import SIGNATURE  # noqa: E402
-from ..model import GeneratedModel  # noqa: E402
-from .results import column_name  # noqa: E402
+from ..atomic import SIGNATURE
+from ..model import GeneratedModel
+from .results import column_name
 
 GRF_SCALE = 1 / 2000.0  # m per N
 PUSH_SCALE = 1 / 500.0  # m per N
@@ -80,7 +78,9 @@ def animate(model: GeneratedModel, run_dir: Path, gif: Path, fps: int = 25,
     q_all = np.array([data[c] for c in model.coordinates])
     points = model.manifest["points"]
     p = model.default_parameters
-    fig, ax = plt.subplots(figsize=(8, 4.5))
+    fig = Figure(figsize=(8, 4.5))
+    canvas = FigureCanvasAgg(fig)
+    ax = fig.subplots()
 
     def draw(k):
         ax.clear()
@@ -127,9 +127,8 @@ def animate(model: GeneratedModel, run_dir: Path, gif: Path, fps: int = 25,
     images = []  # each frame drawn once, for both files
     for k in range(len(rows)):
         draw(k)
-        fig.canvas.draw()
-        images.append(np.asarray(fig.canvas.buffer_rgba())[:, :, :3].copy())
-    plt.close(fig)
+        canvas.draw()
+        images.append(np.asarray(canvas.buffer_rgba())[:, :, :3].copy())
     frames = [Image.fromarray(image) for image in images]
     frames[0].save(gif, format="GIF", save_all=True, append_images=frames[1:],
                    duration=round(1000 / fps), loop=0, comment=SIGNATURE.encode())

@@ -231,10 +231,7 @@ def write_sweep(out, runs: list[dict], survivable: list[dict], summary: dict,
     :class:`~biogait.atomic.ResultFolder`'s scratch)."""
     import csv
 
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure  # no pyplot: no backend to choose, no global state
 
     from ..provenance import write_json
 
@@ -246,7 +243,8 @@ def write_sweep(out, runs: list[dict], survivable: list[dict], summary: dict,
             writer.writeheader()
             writer.writerows(rows)
     write_json(folder / "metrics.json", summary)
-    fig, axes = plt.subplots(1, 3, figsize=(14, 4))
+    fig = Figure(figsize=(14, 4))
+    axes = fig.subplots(1, 3)
     for sign, label, color in ((1, "forward", "C0"), (-1, "backward", "C1")):
         walked = [r for r in runs if np.sign(r["force"]) in (sign, 0) and not r["fell"]]
         if len(walked) < 2:
@@ -272,9 +270,9 @@ def write_sweep(out, runs: list[dict], survivable: list[dict], summary: dict,
     fig.suptitle(who)
     fig.tight_layout()
     fig.savefig(folder / "push_amplitude.png", dpi=110)
-    plt.close(fig)
     if histories:
-        fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
+        fig = Figure(figsize=(9, 8))
+        axes = fig.subplots(3, 1, sharex=True)
         for h in histories:
             fate = f"fell at {h['fall_time']:.2f} s" if h["fall_time"] is not None \
                 else "walked"
@@ -290,8 +288,8 @@ def write_sweep(out, runs: list[dict], survivable: list[dict], summary: dict,
         fig.suptitle(f"{who}: pushes of 0.2 s")
         fig.tight_layout()
         fig.savefig(folder / "push_histories.png", dpi=110)
-        plt.close(fig)
-    fig, ax = plt.subplots(figsize=(7, 4))
+        fig = Figure(figsize=(7, 4))
+    ax = fig.subplots()
     for label in ("forward", "backward"):
         rows = [s for s in survivable if s["direction"] == label]
         ax.plot([s["onset"] for s in rows], [s["largest_survivable_push"] for s in rows],
@@ -312,4 +310,3 @@ def write_sweep(out, runs: list[dict], survivable: list[dict], summary: dict,
     fig.suptitle(who)
     fig.tight_layout()
     fig.savefig(folder / "survivable_push.png", dpi=110)
-    plt.close(fig)

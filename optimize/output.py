@@ -6,22 +6,20 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+from matplotlib.figure import Figure  # no pyplot: no backend to choose, no global state
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from ..provenance import write_json  # noqa: E402
-from ..controller.parameters import PHASES, write_controller  # noqa: E402
-from ..controller.results import write_trajectory_csv  # noqa: E402
-from .problem import GaitProblem  # noqa: E402
-from .solve import Solution, collocated_outputs  # noqa: E402
+from ..controller.parameters import PHASES, write_controller
+from ..controller.results import write_trajectory_csv
+from ..provenance import write_json
+from .problem import GaitProblem
+from .solve import Solution, collocated_outputs
 
 
 def bdc_figure(path: Path, problem: GaitProblem, solution: Solution, P_u, phase):
     joints = problem.model.actuated
-    fig, (bars, pu) = plt.subplots(1, 2, figsize=(12, 4.5))
+    fig = Figure(figsize=(12, 4.5))
+    bars, pu = fig.subplots(1, 2)
     width = 0.8 / len(joints)
     for i, joint in enumerate(joints):
         bars.bar(np.arange(len(PHASES)) + (i - len(joints) / 2 + 0.5) * width,
@@ -46,7 +44,6 @@ def bdc_figure(path: Path, problem: GaitProblem, solution: Solution, P_u, phase)
                  f"{solution.objective:.4g}")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)
 
 
 def write_optimization(out: Path, problem: GaitProblem, solution: Solution, metrics: dict,

@@ -8,13 +8,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+from matplotlib.figure import Figure  # no pyplot: no backend to choose, no global state
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-
-from ..provenance import write_json  # noqa: E402
-from ..controller.parameters import ControllerParameters, write_controller  # noqa: E402
+from ..controller.parameters import ControllerParameters, write_controller
+from ..provenance import write_json
 
 
 def write_tuning(out: Path, tuned: ControllerParameters, metrics: dict, comments: list[str]):
@@ -24,7 +21,8 @@ def write_tuning(out: Path, tuned: ControllerParameters, metrics: dict, comments
     write_controller(out / "controller.toml", tuned, comments)
     write_json(out / "metrics.json", metrics)
     history = metrics["search"]["history"]
-    fig, ax = plt.subplots(figsize=(7, 4))
+    fig = Figure(figsize=(7, 4))
+    ax = fig.subplots()
     ax.semilogy([h["evaluations"] for h in history], [h["best_cost"] for h in history],
                 "k.-")
     ax.axhline(metrics["start"]["cost"], color="tab:red", lw=0.8, label="start")
@@ -35,4 +33,3 @@ def write_tuning(out: Path, tuned: ControllerParameters, metrics: dict, comments
                  f"{' and '.join(metrics['modes'])} torques")
     fig.tight_layout()
     fig.savefig(out / "tuning.png", dpi=110)
-    plt.close(fig)
