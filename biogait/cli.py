@@ -15,7 +15,9 @@ from pathlib import Path
 
 from .atomic import SIGNATURE, OutputError, ResultFile, ResultFolder
 from .checks import MAX_CYCLES, MAX_FORCE, Inconsistent, number, number_list, push_inside_run
+from .controller.parameters import SHIPPED
 from .model import DEFAULT_MODEL, GENERATED_ROOT, model_file
+from .optimize import defaults
 
 EXAMPLE_SOURCE = Path(__file__).resolve().parent / "examples" / "model_example.c"
 CYCLES = number(0.1, MAX_CYCLES)  # gait cycles of a simulation
@@ -648,13 +650,10 @@ ORBIT_MATCH = 1.0  # deg: a simulated orbit farther from the collocated cycle is
 REFIT_MESH = 100  # demo: the refits to tuned gains (docs/collocation.md, Held gains)
 REFIT_RADIUS = 1.0  # demo: their trust radius around the tuned controller (docs/collocation.md, Held gains)
 DEMO_ROUNDS = 1  # robustify + refit rounds after the refit to the shipped robust gains
-HESSIANS = ("limited-memory", "exact")  # optimize/solve.py: HESSIANS
-GUESS_CYCLE = 4  # optimize/guess.py: GUESS_CYCLE
-STABLE_TARGET = 0.8  # optimize/stabilize.py: STABLE_TARGET
-STABLE_MODES = "continuous,held"  # optimize/stabilize.py: STABLE_MODES
+STABLE_MODES = ",".join(defaults.STABLE_MODES)
 PUSH_DIRECTIONS = {"both": (1.0, -1.0), "forward": (1.0,), "backward": (-1.0,)}
-ROBUST_RAMP = "10,30,60,100,150"  # optimize/push_continuation.py: ROBUST_RAMP
-SHIPPED_CONTROLLERS = "baseline, optimized, robust, refit"  # controller/parameters.py: SHIPPED
+ROBUST_RAMP = ",".join(f"{force:g}" for force in defaults.ROBUST_RAMP)
+SHIPPED_CONTROLLERS = ", ".join(SHIPPED)
 
 
 def parse_balance_gains(text: str | None) -> tuple[float, float] | None:
@@ -788,7 +787,7 @@ def cmd_optimize(args) -> int:
         x_start = start_params.start_state(model.coordinates)
         if x_start is None:
             x_start = reference_state(model, consistent)
-            cycle = GUESS_CYCLE if args.guess_cycle is None else args.guess_cycle
+            cycle = defaults.GUESS_CYCLE if args.guess_cycle is None else args.guess_cycle
         else:
             cycle = args.guess_cycle or 0
         try:
@@ -1020,7 +1019,7 @@ def _demo(args, out: Path, guesses: list[str], seeded: bool) -> int:
         if status == 0:
             # from the tuned gains' settled gait: robustify keeps its input's start state
             status = refit(tuned / "controller.toml", out / f"refit-{k}", args.refit_mesh,
-                           ["--guess-cycle", str(GUESS_CYCLE)]
+                           ["--guess-cycle", str(defaults.GUESS_CYCLE)]
                            + (["--trust-radius", str(args.refit_radius)] if args.refit_radius
                               else []))
         if status != 0:
@@ -1338,10 +1337,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--guess-cycle", type=number(0, 100, integer=True), metavar="K", help="the guess's states: cycle K "
                    "of a continuous-mode walk of the --params controller from its "
                    "[initial_state] (default 0), or from the consistent reference's state if "
-                   f"it has none (default {GUESS_CYCLE}). A later cycle for a controller "
+                   f"it has none (default {defaults.GUESS_CYCLE}). A later cycle for a controller "
                    "whose gains changed since its start state was set (`biogait robustify` "
                    "keeps it)")
-    p.add_argument("--hessian", choices=HESSIANS, default="limited-memory",
+    p.add_argument("--hessian", choices=defaults.HESSIANS, default="limited-memory",
                    help="Ipopt's Hessian: L-BFGS (default, faster here) or exact (assembled "
                    "from compiled point Hessians)")
     p.add_argument("--robust", action="store_true", help="after the nominal cycle, add push "
@@ -1374,10 +1373,10 @@ def build_parser() -> argparse.ArgumentParser:
                    "--stable-modes) down to --stable-target by linear constraints on the "
                    "controller and reference, one re-solve per step (optimize/stabilize.py; "
                    "default on)")
-    p.add_argument("--stable-target", type=number(0, 10, open_low=True), default=STABLE_TARGET,
-                   metavar="LAMBDA",
-                   help=f"largest |multiplier| --stabilize asks for (default {STABLE_TARGET}; "
-                   "below 1 is stable)")
+    p.add_argument("--stable-target", type=number(0, 10, open_low=True),
+                   default=defaults.STABLE_TARGET, metavar="LAMBDA",
+                   help="largest |multiplier| --stabilize asks for (default "
+                   f"{defaults.STABLE_TARGET}; below 1 is stable)")
     p.add_argument("--stable-modes", default=STABLE_MODES, metavar="MODES",
                    help="the controller modes whose orbits --stabilize cuts, comma-separated: "
                    "continuous (the NLP's dynamics) and/or held (1 kHz held torques; its "

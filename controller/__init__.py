@@ -1,1 +1,1 @@
-"""The bio-inspired gait controller, foot contact and closed-loop simulation (issue 3)."""
+"""The bio-inspired gait controller, foot contact and closed-loop simulation."""

@@ -68,8 +68,7 @@ class ControlLaw:
     weights: object
 
 
-def control_law(model: GeneratedModel, q, qd, f, reference, c, p,
-                balance_sign: float = BALANCE_SIGN) -> ControlLaw:
+def control_law(model: GeneratedModel, q, qd, f, reference, c, p) -> ControlLaw:
     """The control law at (q, q̇) with measured point wrenches ``f`` (3 per model point,
     ground frame).
 
@@ -108,19 +107,19 @@ def control_law(model: GeneratedModel, q, qd, f, reference, c, p,
                - kp_tilt * (q[tilt] - tilt_target - tilt_oscillation))
     weights = phase_weights(model, f)
     Pi = ca.mtimes(bdc, weights)
-    P = P_a + balance_sign * Pi * P_u
+    P = P_a + BALANCE_SIGN * Pi * P_u
     return ControlLaw(tau=ca.mtimes(M_star, P) + b_star, P=P,
                       base_acceleration=-(ca.mtimes(coupling[:, :n_a], P) + coupling[:, n_a]),
                       P_u=P_u, weights=weights)
 
 
-def control_function(model: GeneratedModel, balance_sign: float = BALANCE_SIGN) -> ca.Function:
+def control_function(model: GeneratedModel) -> ca.Function:
     """control(q, qd, f, reference, c, p) -> (tau, P_u, phase_weights), built once."""
     n, k, n_a = model.n_coordinates, len(model.point_names), len(model.actuated)
     q, qd, f = ca.SX.sym("q", n), ca.SX.sym("qd", n), ca.SX.sym("f", 3 * k)
     reference = ca.SX.sym("reference", 3 * reference_rows(n_a))
     c = ca.SX.sym("c", ParameterLayout(n_a).size)
     p = ca.SX.sym("p", len(model.parameter_names))
-    law = control_law(model, q, qd, f, reference, c, p, balance_sign)
+    law = control_law(model, q, qd, f, reference, c, p)
     return ca.Function("control", [q, qd, f, reference, c, p], [law.tau, law.P_u, law.weights],
                        ["q", "qd", "f", "reference", "c", "p"], ["tau", "P_u", "phase"])

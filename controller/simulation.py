@@ -23,7 +23,7 @@ import numpy as np
 from ..clib import CompiledCall
 from ..model import GeneratedModel
 from .contact import LevelGround, contact_constants, sphere_wrench
-from .control_law import BALANCE_SIGN, control_law, reference_rows
+from .control_law import control_law, reference_rows
 from .parameters import ParameterLayout
 from .reference import RAW_PERIOD, FourierGait, fourier_basis
 
@@ -64,8 +64,7 @@ def point_wrenches(model: GeneratedModel, q, qd, p, push_force, ground=LevelGrou
     return ca.vertcat(*wrenches)
 
 
-def closed_loop_expressions(model: GeneratedModel, x, c, reference, p, push_force,
-                            balance_sign: float = BALANCE_SIGN):
+def closed_loop_expressions(model: GeneratedModel, x, c, reference, p, push_force):
     """(ẋ, τ, f, P_u, phase weights) of the closed loop as expressions in symbols of the
     caller: x = (q, q̇); c the controller vector; ``reference`` stacks q_ref, q̇_ref, q̈_ref
     of the controller's rows (the actuated joints, then θ̃, or the joints alone); p the
@@ -78,7 +77,7 @@ def closed_loop_expressions(model: GeneratedModel, x, c, reference, p, push_forc
     n = model.n_coordinates
     q, qd = x[:n], x[n:]
     f = point_wrenches(model, q, qd, p, push_force)
-    law = control_law(model, q, qd, f, reference, c, p, balance_sign)
+    law = control_law(model, q, qd, f, reference, c, p)
     qdd = [None] * n
     for row, i in enumerate(model.actuated_index):
         qdd[i] = law.P[row]
@@ -94,8 +93,8 @@ def reference_stack(t, r, harmonics: int, period: float):
     return ca.vertcat(*[ca.mtimes(r, b) for b in fourier_basis(t, harmonics, period, ca)])
 
 
-def closed_loop_functions(model: GeneratedModel, harmonics: int, period: float,
-                          balance_sign: float = BALANCE_SIGN) -> dict[str, ca.Function]:
+def closed_loop_functions(model: GeneratedModel, harmonics: int, period: float
+                          ) -> dict[str, ca.Function]:
     """The closed loop's SX functions, built once from :func:`closed_loop_expressions`.
 
     * ``rate_held(x, t, tau, p, push) → ẋ``: the plant under given joint torques;
@@ -117,7 +116,7 @@ def closed_loop_functions(model: GeneratedModel, harmonics: int, period: float,
     q, qd = x[:n], x[n:]
     push_force = push[0] * (t >= push[1]) * (t < push[2])
     rate, tau, f, P_u, weights = closed_loop_expressions(
-        model, x, c, reference_stack(t, r, harmonics, period), p, push_force, balance_sign)
+        model, x, c, reference_stack(t, r, harmonics, period), p, push_force)
     return {
         "rate_held": ca.Function("rate_held", [x, t, tau_in, p, push], [ca.vertcat(
             qd, model["forward_dynamics"](q, qd, tau_in, f, p))], {"cse": True}),
@@ -131,14 +130,14 @@ def closed_loop_functions(model: GeneratedModel, harmonics: int, period: float,
 
 
 def control_update(model: GeneratedModel, harmonics: int, period: float, mode: str,
-                   step: float, substeps: int, balance_sign: float = BALANCE_SIGN) -> ca.Function:
+                   step: float, substeps: int) -> ca.Function:
     """One control period of the closed loop, ``substeps`` RK4 steps of ``step`` s, as an
     MX function (calling the SX functions of :func:`closed_loop_functions`):
     (x, t, c, r, p, push) ↦ (x at t + substeps·step, τ, f, P_u, phase weights at t).
     ``mode`` "held": the torques computed at t are held over the period (the paper's
     controller); "continuous": the control law is evaluated at every RK4 stage."""
     n, n_a = model.n_coordinates, len(model.actuated)
-    functions = closed_loop_functions(model, harmonics, period, balance_sign)
+    functions = closed_loop_functions(model, harmonics, period)
     rate_held, rate_continuous = functions["rate_held"], functions["rate_continuous"]
     X, T = ca.MX.sym("x", 2 * n), ca.MX.sym("t")
     C = ca.MX.sym("c", ParameterLayout(n_a).size)
@@ -169,7 +168,7 @@ class ClosedLoop:
 
     def __init__(self, model: GeneratedModel, harmonics: int = 8, period: float = RAW_PERIOD,
                  step: float | None = None, control_period: float = CONTROL_PERIOD, mode: str = "held",
-                 updates_per_chunk: int = 100, balance_sign: float = BALANCE_SIGN):
+                 updates_per_chunk: int = 100):
         if mode not in ("held", "continuous"):
             raise ValueError(f"mode must be 'held' or 'continuous', not {mode!r}")
         step = DEFAULT_STEPS[mode] if step is None else step
@@ -182,8 +181,7 @@ class ClosedLoop:
         self.step, self.control_period, self.substeps = step, control_period, substeps
         self.updates_per_chunk = updates_per_chunk
         self.n_controller = ParameterLayout(len(model.actuated)).size
-        period_fn = control_update(model, harmonics, period, mode, step, substeps,
-                                   balance_sign)
+        period_fn = control_update(model, harmonics, period, mode, step, substeps)
         updates = period_fn.mapaccum("updates", updates_per_chunk, [0], [0])
         inputs = [ca.MX.sym(period_fn.name_in(i), period_fn.size_in(i)) for i in range(6)]
         inputs[1] = ca.MX.sym("t", 1, updates_per_chunk)  # the only input that varies

@@ -1,1 +1,1 @@
-"""Direct-collocation co-optimization of the gait controller (issue 4)."""
+"""Direct-collocation co-optimization of the gait controller."""

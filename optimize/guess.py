@@ -11,9 +11,8 @@ import numpy as np
 
 from ..controller.reference import FourierGait
 from ..controller.simulation import ClosedLoop, Push
+from .defaults import GUESS_CYCLE
 from .problem import GaitProblem
-
-GUESS_CYCLE = 4  # the simulated cycle (from 0) taken as the guess
 
 
 def simulated_cycle(problem: GaitProblem, c: np.ndarray, reference: FourierGait,

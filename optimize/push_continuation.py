@@ -15,11 +15,11 @@ a trust region: ``--trust-radius``).
 
 from __future__ import annotations
 
+from .defaults import ROBUST_RAMP
 from .guess import simulated_scenarios
 from .problem import GaitProblem, PushScenario
 from .solve import Solution, solve, warm_start
 
-ROBUST_RAMP = (10.0, 30.0, 60.0, 100.0, 150.0)  # N, forward and backward in each stage
 ROBUST_BAND = 0.02  # rad or m; ×10 per s
 
 

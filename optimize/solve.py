@@ -23,6 +23,7 @@ import numpy as np
 
 from ..controller.parameters import ControllerParameters
 from ..controller.reference import FourierGait
+from .defaults import HESSIANS
 from .problem import GaitProblem
 
 # Convergence. Ipopt's scaled optimality error (tol) is 1e-3, feasibility 1e-6 absolute.
@@ -43,9 +44,8 @@ DEFAULT_OPTIONS = {
     "ipopt.nlp_scaling_method": "gradient-based",
     "ipopt.mu_strategy": "adaptive",
     # MUMPS's fill-reducing ordering: METIS. Its automatic choice orders the KKT matrix of
-    # this NLP badly: the first 40 iterations of the default solve took 51 s with it, 17 s
-    # with METIS, 19 s with AMD and QAMD, 45-54 s with AMF and PORD (measured in one
-    # session, see docs/collocation.md).
+    # this NLP badly: the first 40 iterations of the default solve take about 3 times as
+    # long with it as with METIS, AMD or QAMD (docs/collocation.md).
     "ipopt.mumps_pivot_order": 5,
 }
 
@@ -67,7 +67,6 @@ class Solution:
     multipliers: tuple[np.ndarray, np.ndarray]  # Ipopt's (λ_g, λ_x) at the end
 
 
-HESSIANS = ("limited-memory", "exact")
 
 
 def check_options(options: dict) -> str | None:

@@ -31,12 +31,11 @@ import numpy as np
 
 from ..controller.simulation import ClosedLoop
 from ..controller.stability import MultiplierSensitivity, one_cycle_map, orbit_of_period
+from .defaults import STABLE_MODES, STABLE_TARGET
 from .guess import simulated_scenarios
 from .problem import GaitProblem, ParameterCuts
 from .solve import Solution, solve
 
-STABLE_TARGET = 0.8  # the largest |λ| asked for: a perturbation shrinks to 0.8 per cycle
-STABLE_MODES = ("continuous", "held")  # both: the held orbit is unstable when left out
 SHRINK = 0.75  # each step asks for this fraction of the current largest |λ|
 CONSIDERED = 0.6  # multipliers above this fraction of the goal are cut too
 RADIUS = (0.1, 0.01, 0.3)  # the trust region's start, smallest and largest radius

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from biogait.controller.control_law import control_function, reference_rows
+from biogait.controller.control_law import BALANCE_SIGN, control_function, reference_rows
 from biogait.controller.parameters import (BASELINE, ControllerFileError, ParameterLayout,
                                            load_controller)
 from biogait.controller.reference import load_fourier_csv
@@ -125,11 +125,15 @@ def test_tilt_reference_is_the_set_point_plus_the_oscillation(model, baseline):
 @pytest.mark.parametrize("sign", [-1.0, 1.0])
 def test_which_balance_sign_pulls_a_tilted_pelvis_back(model, raw_reference, baseline, sign):
     """Start in double support with the pelvis 3° behind its set point. P = P_a − Π P_u
-    (the reference implementation) brings it back; P = P_a + Π P_u (the paper as printed)
-    drives it further away."""
-    loop = ClosedLoop(model, balance_sign=sign, updates_per_chunk=50)
+    (the reference implementation, BALANCE_SIGN) brings it back; P = P_a + Π P_u (the
+    paper as printed; the same as BALANCE_SIGN with every BDC negated) drives it further
+    away."""
+    assert BALANCE_SIGN == -1.0
+    loop = ClosedLoop(model, updates_per_chunk=50)
+    c = baseline.vector()
+    c[ParameterLayout(len(model.actuated)).bdc] *= -sign
     x0 = initial_state(model, raw_reference, REF_TILT + np.deg2rad(3), REF_SPEED, 0.015)
-    run = loop.run(x0, 0.1, baseline.vector(), raw_reference, model.default_parameters)
+    run = loop.run(x0, 0.1, c, raw_reference, model.default_parameters)
     tilt = run["x"][model.coordinates.index("pelvis_tilt")]
     error_start, error_end = abs(tilt[0] - REF_TILT), abs(tilt[-1] - REF_TILT)
     if sign < 0:

@@ -164,15 +164,14 @@ def test_a_simulated_cycle_nearly_satisfies_the_collocation(model, problem):
     assert np.all(controller >= lo - 1e-12) and np.all(controller <= hi + 1e-12)
 
 
-def test_cli_choices_are_the_solvers():
+def test_cli_defaults_are_the_libraries():
+    """The optimize command's defaults, as the command line spells them, parse back to the
+    library's (optimize/defaults.py); its Ipopt options parse to CasADi's names."""
     from biogait import cli
-    from biogait.optimize import guess, push_continuation, solve, stabilize
+    from biogait.optimize import defaults
 
-    assert cli.HESSIANS == solve.HESSIANS
-    assert cli.GUESS_CYCLE == guess.GUESS_CYCLE
-    assert cli.PUSH_FORCES(cli.ROBUST_RAMP) == push_continuation.ROBUST_RAMP
-    assert cli.STABLE_TARGET == stabilize.STABLE_TARGET
-    assert tuple(cli.STABLE_MODES.split(",")) == stabilize.STABLE_MODES
+    assert cli.PUSH_FORCES(cli.ROBUST_RAMP) == defaults.ROBUST_RAMP
+    assert tuple(cli.STABLE_MODES.split(",")) == defaults.STABLE_MODES
     assert cli.ipopt_options(["mu_init=1e-4", "max_iter=5", "mu_strategy=monotone"]) == {
         "ipopt.mu_init": 1e-4, "ipopt.max_iter": 5, "ipopt.mu_strategy": "monotone"}
     with pytest.raises(cli.UsageError, match="--ipopt 'mu_init': expected NAME=VALUE"):

@@ -90,9 +90,10 @@ def test_shipped_robust_controller_survives_the_papers_pushes(model, mode):
         assert all(p["fall_time"] is not None for p in optimized["modes"][mode]["pushes"])
 
 
-def test_shipped_controller_names_match_the_command_line_help():
-    from biogait.cli import SHIPPED_CONTROLLERS
+def test_every_shipped_controller_is_there_and_named_in_the_help(capsys):
     from biogait.controller.parameters import SHIPPED
 
-    assert SHIPPED_CONTROLLERS.split(", ") == list(SHIPPED)
     assert all(path.exists() for path in SHIPPED.values())
+    assert main(["simulate", "--help"]) == 0
+    shown = " ".join(capsys.readouterr().out.split())
+    assert ", ".join(SHIPPED) in shown
