@@ -645,8 +645,6 @@ def _outcome(push: dict) -> str:
     return f"recovered in {push['recovery_time']:.2f} s"
 
 
-GUESSES = ("default", "halved", "uniform")
-ORBIT_MATCH = 1.0  # deg: a simulated orbit farther from the collocated cycle is another one
 REFIT_MESH = 100  # demo: the refits to tuned gains (docs/collocation.md, Held gains)
 REFIT_RADIUS = 1.0  # demo: their trust radius around the tuned controller (docs/collocation.md, Held gains)
 DEMO_ROUNDS = 1  # robustify + refit rounds after the refit to the shipped robust gains
@@ -716,232 +714,57 @@ def ipopt_options(settings: list[str]) -> dict:
 
 
 def cmd_optimize(args) -> int:
-    """Co-optimize gains, BDCs and the reference by collocation; see optimize/problem.py."""
-    from dataclasses import asdict, replace
-
-    import numpy as np
-
-    from .controller.parameters import (ParameterLayout, controller_path, load_controller,
-                                        with_gains)
-    from .controller.reference import CONSISTENT_REFERENCE, load_fourier_csv
-    from .controller.simulation import reference_state
-    from .model import load
-    from .optimize.balance import rebalance
-    from .optimize.guess import simulated_cycle
-    from .optimize.mesh_check import refined_cycle, simulated_difference
+    """Co-optimize gains, BDCs and the reference by collocation (optimize/pipeline.py)."""
+    from .controller.parameters import controller_path
     from .optimize.output import write_optimization
-    from .optimize.problem import GaitProblem, held_bound_violations
-    from .optimize.push_continuation import solve_with_pushes
-    from .optimize.solve import check_options, solve
-    from .optimize.stabilize import stabilize
-    from .optimize.weights import DEFAULT_WEIGHTS, load_weights
-
+    from .optimize.pipeline import OptimizeSettings, SettingsError, co_optimize, load_inputs
+    from .optimize.solve import check_options
     from .provenance import provenance
 
     modes = tuple(mode.strip() for mode in args.stable_modes.split(","))
     if not modes or any(mode not in ("continuous", "held") for mode in modes):
         raise UsageError(f"--stable-modes = {args.stable_modes!r}: a comma-separated list of "
                          "continuous, held")
-    balance_gains = parse_balance_gains(args.balance_gains)
-    push_forces = args.push_forces
-    tilt_band = parse_tilt_band(args.tilt_band)
     options = ipopt_options(args.ipopt)
     complaint = check_options(options)
     if complaint:
         raise UsageError(f"--ipopt {' '.join(args.ipopt)}: {complaint}")
-    model = load()
-    weights_path = Path(args.weights) if args.weights else DEFAULT_WEIGHTS
-    weights = load_weights(weights_path)
+    settings = OptimizeSettings(
+        params=args.params, gains=args.gains,
+        weights=Path(args.weights) if args.weights else OptimizeSettings.weights,
+        mesh=args.mesh, guess=args.guess, guess_cycle=args.guess_cycle,
+        trust_radius=args.trust_radius, hessian=args.hessian, robust=args.robust,
+        push_forces=args.push_forces, push_directions=PUSH_DIRECTIONS[args.push_directions],
+        balance_gains=parse_balance_gains(args.balance_gains), hold_gains=args.hold_gains,
+        tilt_band=parse_tilt_band(args.tilt_band), stabilize=args.stabilize,
+        stable_target=args.stable_target, stable_modes=modes, max_iter=args.max_iter,
+        print_every=args.print_every, ipopt=options)
+    try:
+        inputs = load_inputs(settings)
+    except SettingsError as err:
+        raise UsageError(f"--hold-gains: {err}") from None
     params_path = controller_path(args.params)
     gains_path = controller_path(args.gains) if args.gains else None
-    start_params = load_controller(params_path, tuple(model.actuated))
-    start_params.start_state(model.coordinates)
-    if args.gains:
-        start_params = with_gains(start_params, load_controller(gains_path,
-                                                                tuple(model.actuated)))
-    data = load_fourier_csv()
-    consistent = load_fourier_csv(CONSISTENT_REFERENCE)
-    reference = start_params.reference or consistent
-    c = start_params.vector()
-    layout = ParameterLayout(len(model.actuated))
-    if args.guess == "halved":
-        c[layout.gains] *= 0.5
-    broken = held_bound_violations(c[layout.gains], tuple(model.actuated)) \
-        if args.hold_gains else []
-    if broken:
-        raise UsageError(f"--hold-gains: {start_params.source}: gains outside the held-torque "
-                         f"bound the NLP keeps: {'; '.join(broken)}")
-    output = _output(args, ResultFolder, params_path, gains_path, weights_path)
+    output = _output(args, ResultFolder, params_path, gains_path, settings.weights)
     if output is None:
         return 0
     with output:
-        start = time.perf_counter()
-        problem = GaitProblem(model, data, mesh=args.mesh, weights=weights, tilt_band=tilt_band,
-                              held_gains=c[layout.gains] if args.hold_gains else None)
-        build = time.perf_counter() - start
-        print(f"NLP: {problem.layout.size} variables, {problem.nlp['g'].shape[0]} constraints, "
-              f"mesh {args.mesh} x Radau {problem.degree}; built in {build:.1f} s")
-        # the guess's cycle: of a walk from the controller file's own start, if it has one
-        # (by default its first cycle, the file's own), else from the consistent reference's
-        # state (by default cycle GUESS_CYCLE: the baseline needs that to settle)
-        x_start = start_params.start_state(model.coordinates)
-        if x_start is None:
-            x_start = reference_state(model, consistent)
-            cycle = defaults.GUESS_CYCLE if args.guess_cycle is None else args.guess_cycle
-        else:
-            cycle = args.guess_cycle or 0
         try:
-            states = simulated_cycle(problem, start_params.vector(), reference, x_start, cycle)
-        except ValueError as err:
+            result = co_optimize(settings, inputs)
+        except SettingsError as err:
             raise UsageError(f"--params {args.params or 'baseline'}: {err}") from None
-        if args.guess == "uniform":
-            free = problem.free_bdc()
-            c[layout.bdc] = (free / free.sum(axis=0)).T.ravel()
-        if args.trust_radius is not None:  # kept by the push stages; the cut steps have their own
-            problem.confine(c, reference, args.trust_radius)
-        guess = problem.pack(states, c, reference)
-        options = {"ipopt.max_iter": args.max_iter, "ipopt.print_frequency_iter": args.print_every,
-                   **options}
-        solution = solve(problem, guess, hessian=args.hessian, options=options,
-                         build_time=build, template=start_params)
-        nominal = {"status": solution.status, "iterations": solution.iterations,
-                   "wall_time": solution.wall_time, "objective": solution.objective}
-        stages = []
-        if args.robust and solution.success:
-            print(f"nominal cycle: {solution.status}, J = {solution.objective:.5g}; adding push "
-                  f"scenarios ({args.push_directions}) of {', '.join(f'{f:g}' for f in push_forces)}"
-                  " N in turn")
-            problem, solution, stages = solve_with_pushes(
-                problem, solution, forces=push_forces,
-                directions=PUSH_DIRECTIONS[args.push_directions],
-                hessian=args.hessian, options=options, template=start_params)
-        if balance_gains is not None and solution.success:
-            print(f"J = {solution.objective:.5g}; raising the tilt gains to {balance_gains[0]:g} "
-                  f"1/s^2, {balance_gains[1]:g} 1/s, the tilt reference's oscillation keeping "
-                  "the balance term")
-            problem, solution, balance = rebalance(problem, solution, *balance_gains,
-                                                   hessian=args.hessian, options=options,
-                                                   template=start_params, print_level=0)
-        else:
-            balance = []
-        steps = []
-        if args.stabilize and solution.success:
-            print(f"J = {solution.objective:.5g}; stabilizing the simulation's orbit in "
-                  f"{', '.join(modes)} mode (largest |multiplier| to {args.stable_target:g})")
-            problem, solution, steps = stabilize(problem, solution, args.stable_target,
-                                                 modes, hessian=args.hessian, options=options,
-                                                 template=start_params, print_level=0)
+        solution = result.solution
         if not solution.success:
             output.discard()
             print(f"biogait: optimize failed: Ipopt {solution.status} after "
                   f"{solution.iterations} iterations; {args.out} left untouched", file=sys.stderr)
             return 1
-        joints = model.actuated
-        fine = np.linspace(0, data.period, 1121)[:-1]
-        moved = np.rad2deg(solution.controller.reference.select(joints).sample(fine)
-                           - data.select(joints).sample(fine))
-        collocated = np.rad2deg(solution.states[model.actuated_index]
-                                - data.select(joints).sample(solution.times))
-        metrics = {
-            "status": solution.status, "iterations": solution.iterations,
-            "wall_time": solution.wall_time, "build_time": solution.build_time,
-            "objective": solution.objective, "tracking_deg2": solution.tracking,
-            "energy_W": solution.energy, "constraint_violation": solution.constraint_violation,
-            "weights": vars(weights), "mesh": args.mesh, "degree": problem.degree,
-            "tilt_band_deg": np.rad2deg(problem.tilt_band).round(6).tolist(),
-            "hessian": args.hessian, "guess": args.guess, "hold_gains": args.hold_gains,
-            "guess_cycle": cycle, "trust_radius": args.trust_radius,
-            "scenarios": [vars(s) for s in problem.scenarios], "nominal_solve": nominal,
-            "push_stages": stages, "balance_stages": balance,
-            "stabilize_steps": [asdict(step) for step in steps],
-            "total_iterations": sum(part["iterations"] for part in [nominal, *stages, *balance])
-            + sum(step.iterations for step in steps),
-            "total_ipopt_time": sum(part["wall_time"] for part in [nominal, *stages, *balance])
-            + sum(step.wall_time for step in steps),
-            "mean_speed": float(solution.states[model.coordinates.index("pelvis_tx"), -1]
-                                / data.period),
-            "collocated_rmse_deg": dict(zip(joints, np.sqrt(np.mean(collocated ** 2, axis=1))
-                                            .round(4).tolist())),
-            "reference_from_data_rmse_deg": dict(zip(joints, np.sqrt(np.mean(moved ** 2, axis=1))
-                                                     .round(4).tolist())),
-            "model": model.name, "model_file_sha256": model.manifest["model_file_sha256"],
-        }
-        # the simulation's own periodic orbit next to the collocated cycle: the collocation's
-        # discretization error (largest at the impacts) leaves its start a little off it. The
-        # orbit Newton finds may be another one; then the file starts on the collocated cycle.
-
-        from .controller.stability import periodic_orbit
-
-        c_opt, ref_opt = solution.controller.vector(), solution.controller.reference
-        x_collocated = x_start = solution.states[:, 0]
-        on_orbit = False
-        orbit = periodic_orbit(model, x_collocated, c_opt, ref_opt)
-        start_on = "the collocated cycle's start (no periodic orbit of the simulation next to it)"
-        if orbit is not None:
-            x_star, newton_iterations = orbit.states[0], orbit.iterations
-            multipliers = np.abs(orbit.multipliers)
-            metrics["simulated_orbit"] = {
-                "cycles": orbit.cycles, "newton_iterations": newton_iterations,
-                "residual": orbit.residual,
-                "distance_from_collocated_start": float(np.abs(x_star - x_collocated).max()),
-                "largest_floquet_multiplier": float(multipliers[0])}
-            print(f"the simulation's periodic orbit: {newton_iterations} Newton iterations, "
-                  f"{np.abs(x_star - x_collocated).max():.3g} from the collocated start; "
-                  f"largest Floquet multiplier {multipliers[0]:.3g}")
-            difference = simulated_difference(problem, solution, x_star)
-            metrics["simulation_vs_collocation_deg"] = difference
-            if "fell_at" in difference:
-                print(f"from the orbit's start the simulation falls at {difference['fell_at']:.3f} s")
-            else:
-                worst = max(difference, key=difference.get)
-                print(f"simulated from there, the cycle differs from the collocated one by up to "
-                      f"{difference[worst]:.2f} deg ({worst})")
-            if "fell_at" not in difference and max(difference.values()) <= ORBIT_MATCH:
-                x_start, on_orbit = x_star, True
-                start_on = ("the simulation's periodic orbit next to the collocated cycle (Newton "
-                            "on the continuous-mode one-cycle map; metrics.json says how far)")
-            else:
-                start_on = (f"the collocated cycle's start: the simulation's periodic orbit Newton "
-                            f"found is another cycle (more than {ORBIT_MATCH:g} deg from it)")
-        n = model.n_coordinates
-        solution.controller = replace(solution.controller, initial_state={
-            "q": dict(zip(model.coordinates, x_start[:n].tolist())),
-            "qd": dict(zip(model.coordinates, x_start[n:].tolist()))})
-        metrics["initial_state"] = "orbit" if on_orbit else "collocated"
-        check = refined_cycle(problem, solution)
-        metrics["mesh_check"] = check
-        worst = max(check["largest_difference_deg"], key=check["largest_difference_deg"].get)
-        print(f"mesh check, the controller held on {check['mesh']} intervals: {check['status']}, "
-              f"J = {check['objective']:.5g} ({check['objective_change']:+.1%}); the cycles "
-              f"differ by up to {check['largest_difference_deg'][worst]:.2f} deg ({worst})")
-        comments = [
-            f"Controller co-optimized by `biogait optimize` (Ipopt {solution.status}, "
-            f"{solution.iterations} iterations): mesh {args.mesh} x Radau {problem.degree}, "
-            f"weights tracking {weights.tracking:g}/deg^2, energy {weights.energy:g}/W;",
-            f"started from {args.params or 'baseline'}"  # as given: no installation's path
-            + (f" with the gains of {args.gains}" if args.gains else "")
-            + f" ({args.guess} guess, cycle {cycle} of its walk"
-            + (f", within trust radius {args.trust_radius:g} of it" if args.trust_radius else "")
-            + f"). J = {solution.objective:.6g} "
-            f"(J_TE {solution.tracking:.4g} deg^2, J_ME {solution.energy:.4g} W).",
-            "Gains as in baseline.toml; [reference] is the optimized reference the controller "
-            f"tracks; [initial_state] is {start_on}.",
-        ]
-        if steps:
-            kept = [step for step in steps if step.kept]
-            final = kept[-1].after if kept else steps[0].before
-            first = steps[0].before
-            metrics["stabilized_multipliers"] = final
-            comments.append(f"Stabilized in {len(steps)} cut steps ({len(kept)} kept): largest "
-                            "Floquet multiplier " + ", ".join(
-                                f"{mode} {first[mode]:.3g} -> {final[mode]:.3g}" if mode in first
-                                else f"{mode} (no orbit at first) -> {final[mode]:.3g}"
-                                for mode in final) + ".")
+        metrics = result.metrics
         metrics["provenance"] = provenance(
-            {"controller": params_path, "gains": gains_path, "weights": weights_path}, model,
-            step=data.period / args.mesh, mode="continuous (Radau collocation)",
-            argv=args.command_line)
-        write_optimization(output.path, problem, solution, metrics, comments)
+            {"controller": params_path, "gains": gains_path, "weights": settings.weights},
+            inputs.model, step=inputs.data.period / args.mesh,
+            mode="continuous (Radau collocation)", argv=args.command_line)
+        write_optimization(output.path, result.problem, solution, metrics, result.comments)
     print(f"{solution.status}: J = {solution.objective:.5g} (J_TE {solution.tracking:.4g} "
           f"deg^2, J_ME {solution.energy:.4g} W) in {metrics['total_iterations']} Ipopt "
           f"iterations, {metrics['total_ipopt_time']:.1f} s; mean speed "
@@ -962,9 +785,9 @@ def cmd_demo(args) -> int:
     from .model import load
 
     guesses = [guess.strip() for guess in args.guesses.split(",")]
-    if not guesses or any(guess not in GUESSES for guess in guesses):
+    if not guesses or any(guess not in defaults.GUESSES for guess in guesses):
         raise UsageError(f"--guesses = {args.guesses!r}: a comma-separated list of "
-                         f"{', '.join(GUESSES)}")
+                         f"{', '.join(defaults.GUESSES)}")
     seeded = args.refit_gains != "optimum"  # the push branch starts from other gains
     if seeded:  # a bad file is refused now, not after the solves
         load_controller(controller_path(args.refit_gains), tuple(load().actuated))
@@ -1332,7 +1155,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--gains", metavar="FILE|NAME", help="the guess's 12 joint gains and 2 "
                    "tilt gains from this controller file instead (e.g. --hold-gains --gains "
                    "robust: the --params gait refit to the shipped push-tuned gains)")
-    p.add_argument("--guess", choices=GUESSES, default="default", help="initial guess of the "
+    p.add_argument("--guess", choices=defaults.GUESSES, default="default", help="initial guess of the "
                    "controller: as given, gains halved, or BDCs uniform")
     p.add_argument("--guess-cycle", type=number(0, 100, integer=True), metavar="K", help="the guess's states: cycle K "
                    "of a continuous-mode walk of the --params controller from its "
@@ -1381,14 +1204,15 @@ def build_parser() -> argparse.ArgumentParser:
                    help="the controller modes whose orbits --stabilize cuts, comma-separated: "
                    "continuous (the NLP's dynamics) and/or held (1 kHz held torques; its "
                    f"sensitivities cost about 5x); default {STABLE_MODES}")
-    p.add_argument("--max-iter", type=number(1, 1_000_000, integer=True), default=3000,
-                   help="Ipopt's iteration limit (default 3000)")
+    p.add_argument("--max-iter", type=number(1, 1_000_000, integer=True),
+                   default=defaults.MAX_ITER,
+                   help=f"Ipopt's iteration limit (default {defaults.MAX_ITER})")
     p.add_argument("--ipopt", action="append", default=[], metavar="NAME=VALUE",
                    help="an Ipopt option, e.g. --ipopt mu_strategy=monotone (repeatable; "
                    "over the defaults of optimize/solve.py)")
-    p.add_argument("--print-every", type=number(1, 1_000_000, integer=True), default=10,
-                   metavar="N",
-                   help="print every Nth Ipopt iteration")
+    p.add_argument("--print-every", type=number(1, 1_000_000, integer=True),
+                   default=defaults.PRINT_EVERY, metavar="N",
+                   help=f"print every Nth Ipopt iteration (default {defaults.PRINT_EVERY})")
     p.add_argument("--out", metavar="DIR", default="results/optimize",
                    help="the result folder (default results/optimize); replaced only if biogait wrote it")
     _dry_run_option(p)
@@ -1510,7 +1334,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--evaluations", type=EVALUATIONS, default=600, help="gain sets the robust tuning "
                    "simulates (default 600)")
     p.add_argument("--guesses", default="default", metavar="G,G,..", help="the guesses "
-                   f"optimized, the lowest J kept: any of {', '.join(GUESSES)} (default: "
+                   f"optimized, the lowest J kept: any of {', '.join(defaults.GUESSES)} (default: "
                    "default; the NLP has nearby local optima)")
     p.add_argument("--refit-gains", default="robust", metavar="FILE|NAME",
                    help="gains the optimum's gait is first refit to (DIR/refit-0), where the "
@@ -1536,9 +1360,9 @@ def build_parser() -> argparse.ArgumentParser:
                    "closed-loop simulation vs MuJoCo, the generator on chains of 5-40 links "
                    "vs Pinocchio, the collocation solve vs CMA-ES over simulations, or the "
                    "push-sweep throughput on 1 and 2 workers (default: all)")
-    p.add_argument("--max-iter", type=number(1, 1_000_000, integer=True), default=3000,
-                   help="Ipopt's iteration limit in "
-                   "the collocation benchmark (default 3000, the default solve's)")
+    p.add_argument("--max-iter", type=number(1, 1_000_000, integer=True),
+                   default=defaults.MAX_ITER, help="Ipopt's iteration limit in the collocation "
+                   f"benchmark (default {defaults.MAX_ITER}, the default solve's)")
     p.add_argument("--out", metavar="DIR", help="run each benchmark in a process of its own "
                    "and write one report, DIR/bench.md and DIR/bench.json, with the peak "
                    "memory of each (with --only, the other benchmarks of an existing report "

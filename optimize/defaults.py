@@ -2,8 +2,11 @@
 line's options both take them from here. Importing this module loads nothing else, so the
 CLI can show them in its help without loading CasADi's solvers."""
 
+GUESSES = ("default", "halved", "uniform")  # the start's gains, halved, or its BDCs even
 HESSIANS = ("limited-memory", "exact")  # Ipopt's Hessian of the Lagrangian: L-BFGS, or exact
 GUESS_CYCLE = 4  # the simulated cycle (from 0) of the baseline's walk taken as the guess
 ROBUST_RAMP = (10.0, 30.0, 60.0, 100.0, 150.0)  # N, the push stages of --robust, ± each
 STABLE_TARGET = 0.8  # the largest |λ| asked for: a perturbation shrinks to 0.8 per cycle
 STABLE_MODES = ("continuous", "held")  # both: the held orbit is unstable when left out
+MAX_ITER = 3000  # Ipopt's iteration limit of each solve
+PRINT_EVERY = 10  # Ipopt prints one iteration line in this many

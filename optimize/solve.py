@@ -23,7 +23,7 @@ import numpy as np
 
 from ..controller.parameters import ControllerParameters
 from ..controller.reference import FourierGait
-from .defaults import HESSIANS
+from .defaults import HESSIANS, MAX_ITER
 from .problem import GaitProblem
 
 # Convergence. Ipopt's scaled optimality error (tol) is 1e-3, feasibility 1e-6 absolute.
@@ -40,7 +40,7 @@ DEFAULT_OPTIONS = {
     "ipopt.acceptable_obj_change_tol": 1e-4,
     "ipopt.acceptable_iter": 15,
     "ipopt.limited_memory_max_history": 30,
-    "ipopt.max_iter": 3000,
+    "ipopt.max_iter": MAX_ITER,
     "ipopt.nlp_scaling_method": "gradient-based",
     "ipopt.mu_strategy": "adaptive",
     # MUMPS's fill-reducing ordering: METIS. Its automatic choice orders the KKT matrix of

@@ -33,6 +33,34 @@ def test_failed_solve_exits_1_and_leaves_results_alone(tmp_path, capsys):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["opt"]
 
 
+def test_the_workflow_is_a_library_call(tmp_path):
+    """co_optimize returns the solution and its metrics without writing anything; an
+    unfinished solve says so (success False) and runs no later stage; bad settings and gains
+    outside the held-torque bound are refused before any solve."""
+    from dataclasses import replace
+
+    from biogait.controller.parameters import write_controller
+    from biogait.optimize.pipeline import (OptimizeSettings, SettingsError, co_optimize,
+                                           load_inputs)
+
+    settings = OptimizeSettings(max_iter=3, print_every=1000)
+    lines = []
+    result = co_optimize(settings, load_inputs(settings), progress=lines.append)
+    assert not result.solution.success
+    assert result.solution.status == "Maximum_Iterations_Exceeded"
+    assert result.metrics["nominal_solve"]["iterations"] == 3
+    assert result.metrics["total_iterations"] == 3 and result.metrics["stabilize_steps"] == []
+    assert result.comments == [] and result.start_cycle == 4
+    assert len(lines) == 1 and lines[0].startswith("NLP: ")
+    with pytest.raises(ValueError, match="guess 'random'"):
+        OptimizeSettings(guess="random")
+    baseline = load_inputs(OptimizeSettings(hold_gains=True)).start  # its gains: in bounds
+    soft = tmp_path / "soft.toml"
+    write_controller(soft, replace(baseline, kd=baseline.kd * 1e-3), ["test"])
+    with pytest.raises(SettingsError, match=f"{soft}: gains outside the held-torque bound"):
+        load_inputs(OptimizeSettings(params=soft, hold_gains=True))
+
+
 def test_a_refit_from_its_own_optimum_converges_and_writes_its_results(model, tmp_path):
     """`optimize --hold-gains` from the shipped refit controller, its gains given by
     --gains (--params has the baseline's): Solve_Succeeded at the file's J with the gains
