@@ -2,8 +2,10 @@
 whole simulations (the paper's approach, here CMA-ES from the ``cma`` package), measured
 in the same run.
 
-Collocation: ``biogait optimize`` with the defaults (its default iteration budget and the
-stabilization steps: the default solve), run in a child process so that its peak memory (max RSS) is its own. CMA-ES: the same variables
+Collocation: ``biogait optimize``'s workflow with the defaults (its default iteration budget
+and the stabilization steps: the default solve; :func:`..optimize.pipeline.co_optimize`),
+run in a child process of its own, so that its wall time includes the interpreter's start
+and the imports, and its peak memory (max RSS) is its own. CMA-ES: the same variables
 (the free gains, BDCs, tilt set point and the reference coefficients), started from the
 same baseline and consistent reference, the same objective J = w_track J_TE + w_energy J_ME
 measured on the second of two simulated cycles (continuous mode; a fall costs
@@ -12,39 +14,39 @@ FALL_PENALTY plus the time it left), for a fixed number of simulations.
 
 from __future__ import annotations
 
-import json
-import re
 import resource
-import subprocess
-import sys
-import tempfile
 import time
-from pathlib import Path
 
 import numpy as np
 
 FALL_PENALTY = 1e4
 
 
+def _co_optimize_quietly(max_iter: int) -> dict:
+    """In a child process: the default workflow, Ipopt's printing sent to /dev/null; its
+    status, J, iterations, Ipopt's time and the process's peak memory."""
+    import os
+
+    from .optimize.pipeline import OptimizeSettings, co_optimize, load_inputs
+
+    quiet = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(quiet, 1)
+    settings = OptimizeSettings(max_iter=max_iter, print_every=1000)
+    result = co_optimize(settings, load_inputs(settings), progress=lambda line: None)
+    return {"status": result.solution.status, "objective": result.solution.objective,
+            "iterations": result.metrics["total_iterations"],
+            "solve_time": result.metrics["total_ipopt_time"],
+            "peak_memory_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
+
+
 def time_collocation(max_iter: int) -> dict:
-    with tempfile.TemporaryDirectory() as scratch:
-        start = time.perf_counter()
-        process = subprocess.run([sys.executable, "-m", "biogait.cli", "optimize",
-                                  "--max-iter", str(max_iter), "--print-every", "1000",
-                                  "--out", f"{scratch}/out"], capture_output=True, text=True)
-        wall = time.perf_counter() - start
-        peak_mb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
-        metrics_file = Path(scratch) / "out" / "metrics.json"
-        metrics = json.loads(metrics_file.read_text()) if metrics_file.exists() else None
-    last = [line for line in process.stdout.splitlines() if "Objective..." in line]
-    objective = metrics["objective"] if metrics else (
-        float(last[-1].split()[-1]) if last else float("nan"))
-    failed = re.search(r"Ipopt (\S+)", process.stderr)
-    status = metrics["status"] if metrics else (failed.group(1) if failed else "error")
-    return {"wall_time": wall, "peak_memory_mb": peak_mb, "objective": objective,
-            "status": status,
-            "iterations": metrics["total_iterations"] if metrics else max_iter,
-            "solve_time": metrics["total_ipopt_time"] if metrics else float("nan")}
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    start = time.perf_counter()
+    with ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn")) as child:
+        figures = child.submit(_co_optimize_quietly, max_iter).result()
+    return {"wall_time": time.perf_counter() - start, **figures}
 
 
 def time_cma(evaluations: int, seed: int = 1) -> dict:

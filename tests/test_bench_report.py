@@ -69,3 +69,15 @@ def test_readme_without_markers_fails_in_one_line_and_is_left_alone(model_report
     assert code != 0 and readme.read_text() == "# no markers\n"
     err = capsys.readouterr().err.strip()
     assert str(readme) in err and "bench-report:begin" in err and "\n" not in err
+
+
+def test_the_collocation_benchmark_reads_the_library_not_the_output():
+    """The optimize benchmark runs the default workflow in a child process and takes its
+    figures from the result: an iteration limit of 3 ends unfinished after 3 iterations,
+    inside a wall time that includes Ipopt's."""
+    from biogait.bench_optimize import time_collocation
+
+    figures = time_collocation(3)
+    assert figures["status"] == "Maximum_Iterations_Exceeded" and figures["iterations"] == 3
+    assert 0 < figures["solve_time"] < figures["wall_time"]
+    assert figures["objective"] > 16.6 and figures["peak_memory_mb"] > 50

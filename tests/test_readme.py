@@ -1,5 +1,5 @@
-"""The README's quick start runs as written, in a fresh folder, and prints what the README
-says it prints."""
+"""The README's quick start and its Python example run as written, in a fresh folder, and
+print what the README says they print."""
 
 import re
 import subprocess
@@ -35,3 +35,14 @@ def test_the_quick_start_runs_as_written(tmp_path):
         assert (results / "baseline" / name).is_file()
     assert (results / "push150" / "push_response.png").is_file()
     assert (results / "refit-push150" / "animation.gif").is_file()
+
+
+def test_the_python_example_runs_as_written(tmp_path):
+    text = README.read_text()
+    block = text.split("<!-- python:begin -->")[1].split("<!-- python:end -->")[0]
+    code = "\n".join(line[4:] for line in block.splitlines())
+    result = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True,
+                            text=True, timeout=600)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.strip() == "fell at None"
+    assert list(tmp_path.iterdir()) == []  # the library call writes nothing
