@@ -50,9 +50,11 @@ def test_fit_converges_and_is_the_shipped_file(model, data, fitted, shipped, tmp
     assert again.coordinates == shipped.coordinates
     np.testing.assert_allclose(again.coefficients, shipped.coefficients, atol=1e-6)
     np.testing.assert_allclose(again.rates, shipped.rates, atol=1e-6)
-    # close to the data (SPEC's prototype: 2.0-3.1 deg RMSE), at the tilt set point
+    # close to the data (SPEC's prototype: 2.0-3.1 deg RMSE); the shipped file's pelvis
+    # tilt is constant at the set point over the whole cycle
     assert all(0.5 < v < 5.0 for v in fitted.rmse_deg.values())
-    assert fitted.tilt == pytest.approx(np.deg2rad(-6))
+    tilt = shipped.select(["pelvis_tilt"]).sample(np.linspace(0, shipped.period, 57))
+    np.testing.assert_allclose(tilt, np.deg2rad(-6), rtol=0, atol=1e-9)
     header = CONSISTENT_REFERENCE.read_text()
     assert "RMSE " + " ".join(f"{fitted.rmse_deg[j]:.2f}" for j in model.actuated) in header
 

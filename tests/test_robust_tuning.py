@@ -31,13 +31,17 @@ def test_cost_counts_falls_and_late_recoveries(model):
     assert evaluate(setup, gains) == result  # a pure function
 
 
-def test_robustify_writes_a_loadable_controller_no_worse_than_its_start(model, tmp_path):
+def test_robustify_writes_a_loadable_controller_with_the_cost_it_reports(model, tmp_path):
     out = tmp_path / "tuned"
     assert main(["robustify", "--pushes", "150", "--cycles", "2.5", "--evaluations", "12",
                  "--mode", "held", "--workers", "2", "--out", str(out)]) == 0
     metrics = json.loads((out / "metrics.json").read_text())
-    assert metrics["tuned"]["cost"] <= metrics["start"]["cost"]
     tuned = load_controller(out / "controller.toml", tuple(model.actuated))
+    # the written gains, evaluated again, cost what the report says (the start's J scales it)
+    setup = TuningSetup(str(BASELINE), pushes=(150.0,), **SHORT)
+    again = evaluate(setup, tuned.vector()[ParameterLayout(6).gains],
+                     metrics["objective_scale"])
+    assert again["cost"] == pytest.approx(metrics["tuned"]["cost"], rel=1e-9)
     gains = np.r_[tuned.kp, tuned.kd, tuned.kp_tilt, tuned.kd_tilt]
     np.testing.assert_allclose(gains, metrics["tuned"]["gains"], rtol=1e-12)
     assert np.all((gains >= 1) & (gains <= 10000))

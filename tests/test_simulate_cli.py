@@ -43,6 +43,13 @@ def test_default_reference_walks_and_a_push_reports_recovery(tmp_path, capsys):
     summary = json.loads((out / "metrics.json").read_text())
     assert summary["status"] == "walked" and summary["reference"] == "consistent"
     assert 0 <= summary["recovery_time"] < 2.5
+    # the push acted: the run equals the unpushed one up to 1.5 s and leaves it after
+    assert main(["simulate", "--cycles", "4", "--out", str(tmp_path / "none")]) == 0
+    pushed, unpushed = (np.loadtxt(folder / "trajectory.csv", delimiter=",", skiprows=1)
+                        for folder in (out, tmp_path / "none"))
+    before = pushed[:, 0] < 1.5
+    np.testing.assert_array_equal(pushed[before], unpushed[before])
+    assert np.abs(pushed[~before, 1:] - unpushed[~before, 1:]).max() > 1e-3
     assert (out / "push_response.png").stat().st_size > 10_000
 
 

@@ -120,7 +120,7 @@ def test_gait_sensitivity_indicators_match_a_simulated_small_push(model, baselin
         simulated.append([np.rad2deg(d[tilt]), 10 * d[speed]])
     expected = sensitivity.indicators[:len(simulated)]
     np.testing.assert_allclose(simulated, expected, rtol=0, atol=1e-3 * np.abs(expected).max())
-    assert sensitivity.norm >= np.linalg.norm(expected)
+    assert sensitivity.norm == pytest.approx(np.linalg.norm(sensitivity.indicators), rel=1e-12)
 
 
 def test_newton_on_the_two_cycle_map_squares_the_multipliers(model, baseline_orbit):
