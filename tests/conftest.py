@@ -8,6 +8,8 @@ import pytest
 from biogait.codegen.model_file import load_model
 from biogait.model import load, model_file
 
+pytest_plugins = ["no_skips"]  # BIOGAIT_NO_SKIPS: a skip fails (CI)
+
 
 @pytest.fixture(scope="session")
 def model_description():
