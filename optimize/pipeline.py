@@ -153,7 +153,8 @@ def co_optimize(settings: OptimizeSettings, inputs: OptimizeInputs,
     begin = time.perf_counter()
     problem = GaitProblem(model, data, mesh=settings.mesh, weights=inputs.weights,
                           tilt_band=settings.tilt_band,
-                          held_gains=c[layout.gains] if settings.hold_gains else None)
+                          held_gains=c[layout.gains] if settings.hold_gains else None,
+                          prior=start_params.vector())
     build = time.perf_counter() - begin
     progress(f"NLP: {problem.layout.size} variables, {problem.nlp['g'].shape[0]} constraints, "
              f"mesh {settings.mesh} x Radau {problem.degree}; built in {build:.1f} s")
@@ -246,7 +247,8 @@ def _solution_metrics(settings: OptimizeSettings, inputs: OptimizeInputs, proble
     return {
         "status": solution.status, "iterations": solution.iterations,
         "wall_time": solution.wall_time, "build_time": solution.build_time,
-        "objective": solution.objective, "tracking_deg2": solution.tracking,
+        "objective": solution.objective, "regularization": solution.regularization,
+        "tracking_deg2": solution.tracking,
         "energy_W": solution.energy, "constraint_violation": solution.constraint_violation,
         "weights": vars(weights), "mesh": settings.mesh, "degree": problem.degree,
         "tilt_band_deg": np.rad2deg(problem.tilt_band).round(6).tolist(),

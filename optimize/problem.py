@@ -1,9 +1,14 @@
 """The co-optimization NLP: one periodic gait cycle of the closed loop by Radau collocation,
 with the controller's gains, balance coefficients and reference as decision variables.
 
-    minimise   J = w_track J_TE + w_energy J_ME
+    minimise   J + ρ ‖(c − c₀) / s‖²,   J = w_track J_TE + w_energy J_ME
       J_TE = (1/T) ∫ Σ_j (q_j − d_j(t))² dt     deg², d the human data (not the reference)
       J_ME = (1/T) ∫ Σ_j |τ_j q̇_j| dt           W, |·| smoothed as √(·² + ε²) − ε
+      ρ ‖(c − c₀) / s‖²: with a ``prior`` controller c₀ only (the start controller in
+               ``biogait optimize``), ρ = REGULARIZATION, s = controller_scale (gains in
+               units of 1000, θ_set of 0.1 rad, BDCs 1). The cycle leaves most joint gains
+               and, with Λp_u = 0, the tilt set point undetermined: without the term the
+               optimum is not isolated, and Ipopt crawls along those directions.
     over       the states at every mesh and collocation point, the controller vector c
                (Λp, Λd, Λp_u, Λd_u, θ_set, BDCs) and the reference coefficients r (the
                joints', and θ̃ of the tilt reference with ``balance_gains``; else θ̃ = 0)
@@ -52,6 +57,7 @@ POWER_SMOOTHING = 1.0  # W, ε of the smoothed |τ q̇|
 GAIN_SCALE = 1e3  # gains are optimized in units of 1000 s⁻² or s⁻¹
 HELD_DAMPING_LIMIT = 1.95  # largest Λd Δt (2 is the edge of stability)
 REFERENCE_RMS_LIMIT = 0.8  # deg, largest RMS distance of a joint from its reference
+REGULARIZATION = 1e-4  # ρ, per squared unit of the scaled controller's distance from the prior
 
 
 @dataclass(frozen=True)
@@ -318,7 +324,9 @@ class GaitProblem:
     the nominal cycle's pelvis tilt (default the fall limits; push scenarios keep those),
     a margin for pushes. ``held_gains``: the 14 gains (Λp, Λd of the joints, Λp_u, Λd_u;
     s⁻², s⁻¹) held at these values, e.g. gains tuned for pushes, so that only the BDCs,
-    θ_set and the reference are optimized (``balance_gains`` still set the tilt gains)."""
+    θ_set and the reference are optimized (``balance_gains`` still set the tilt gains).
+    ``prior``: a controller vector (physical units) that the objective's regularization
+    pulls towards (module docstring); None, no regularization."""
 
     def __init__(self, model: GeneratedModel, data: FourierGait, mesh: int = 50,
                  degree: int = 3, weights: Weights = Weights(), harmonics: int = 8,
@@ -328,10 +336,11 @@ class GaitProblem:
                  cuts: ParameterCuts | None = None,
                  balance_gains: tuple[float, float] | None = None,
                  tilt_band: tuple[float, float] = TILT_LIMITS,
-                 held_gains: np.ndarray | None = None):
+                 held_gains: np.ndarray | None = None, prior: np.ndarray | None = None):
         self.model, self.data, self.mesh, self.degree = model, data, mesh, degree
         self.cuts, self.balance_gains = cuts, balance_gains
         self.tilt_band, self.held_gains = tilt_band, held_gains
+        self.prior = None if prior is None else np.asarray(prior, dtype=float)
         self.weights, self.harmonics, self.period = weights, harmonics, period
         self.compile_c = compile_c
         n, n_a = model.n_coordinates, len(model.actuated)
@@ -374,6 +383,9 @@ class GaitProblem:
         constraints = ca.Function("constraints", [z] + self._placeholders, [self._linear_g])
         g = constraints(z, *[output[0] for output in outputs], outputs[0][3])
         objective = weights.tracking * self.tracking + weights.energy * self.energy
+        if self.prior is not None:
+            objective += REGULARIZATION * ca.sumsqr(
+                z[L.controller] - self.prior / controller_scale(n_a))
         self.nlp = {"x": z, "f": objective, "g": g}
         self.terms = ca.Function("terms", [z], [self.tracking, self.energy])
         self.lbx, self.ubx = self._variable_bounds()
@@ -519,6 +531,10 @@ class GaitProblem:
         # the points' shares of the c and r blocks land on the same elements: summed
         hessian = scattered((L.size, L.size), np.concatenate(rows), np.concatenate(cols),
                             ca.vertcat(*values))
+        if self.prior is not None:  # the regularization's 2ρ on the controller's diagonal
+            entries = list(range(L.controller.start, L.controller.stop))
+            hessian += lam_f * ca.DM(ca.Sparsity.triplet(L.size, L.size, entries, entries),
+                                     2 * REGULARIZATION)
         return ca.Function("hess_lag", [z, p, lam_f, lam_g], [hessian],
                            ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
 
@@ -606,7 +622,8 @@ class GaitProblem:
                            period=self.period, compile_c=self.compile_c,
                            scenarios=scenarios, point_functions=self._point_functions,
                            cuts=cuts, balance_gains=balance_gains or self.balance_gains,
-                           tilt_band=self.tilt_band, held_gains=self.held_gains)
+                           tilt_band=self.tilt_band, held_gains=self.held_gains,
+                           prior=self.prior)
 
     def confine(self, c: np.ndarray, reference: FourierGait, radius: float):
         """Narrow the bounds of the controller vector and the reference coefficients to a

@@ -57,7 +57,8 @@ class Solution:
     iterations: int
     wall_time: float  # s, Ipopt's solve (the build excluded)
     build_time: float  # s
-    objective: float
+    objective: float  # J = w_track J_TE + w_energy J_ME, without the regularization
+    regularization: float  # the NLP's objective minus J (0 without a prior)
     tracking: float  # deg², summed mean-squared joint error from the data
     energy: float  # W, mean absolute joint power
     constraint_violation: float
@@ -168,13 +169,15 @@ def solve(problem: GaitProblem, guess: np.ndarray, hessian: str = "limited-memor
     stats = solver.stats()
     z = np.array(result["x"]).ravel()
     tracking, energy = (float(v) for v in problem.terms(z))
+    objective = problem.weights.tracking * tracking + problem.weights.energy * energy
     g = np.array(result["g"]).ravel()
     violation = float(max(np.max(problem.g_bounds[0] - g), np.max(g - problem.g_bounds[1]), 0))
     states, c, reference = problem.unpack(z)
     return Solution(
         status=stats["return_status"], success=bool(stats["success"]),
         iterations=int(stats["iter_count"]), wall_time=wall, build_time=build_time,
-        objective=float(result["f"]), tracking=tracking, energy=energy,
+        objective=objective, regularization=float(result["f"]) - objective,
+        tracking=tracking, energy=energy,
         constraint_violation=violation, states=states, times=problem.times,
         controller=controller_from_vector(problem, c, reference, states, template),
         multipliers=(np.array(result["lam_g"]).ravel(),

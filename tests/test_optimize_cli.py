@@ -51,6 +51,17 @@ def test_the_workflow_is_a_library_call(tmp_path):
     assert result.metrics["nominal_solve"]["iterations"] == 3
     assert result.metrics["total_iterations"] == 3 and result.metrics["stabilize_steps"] == []
     assert result.comments == [] and result.start_cycle == 4
+    # J without the regularization, which is ρ‖(c − c₀)/s‖² from the start controller
+    from biogait.optimize.problem import REGULARIZATION, controller_scale
+
+    problem, solution = result.problem, result.solution
+    assert solution.objective == pytest.approx(solution.tracking + 0.1 * solution.energy)
+    scaled = solution.controller.vector() / controller_scale(problem.n_joints)
+    np.testing.assert_allclose(problem.prior, load_controller(BASELINE, tuple(
+        problem.model.actuated)).vector())
+    assert solution.regularization == pytest.approx(REGULARIZATION * np.sum(
+        (scaled - problem.prior / controller_scale(problem.n_joints)) ** 2), rel=1e-6)
+    assert solution.regularization > 0
     assert len(lines) == 1 and lines[0].startswith("NLP: ")
     with pytest.raises(ValueError, match="guess 'random'"):
         OptimizeSettings(guess="random")

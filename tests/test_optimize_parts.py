@@ -63,8 +63,9 @@ def test_collocation_dynamics_are_the_simulations(model, tilt_reference):
 def test_assembled_derivatives_are_casadis(model, balance_gains):
     """The hand-assembled ``jac_g`` and ``hess_lag`` (point derivatives mapped and
     scattered) equal CasADi's Jacobian of g and Hessian of the whole Lagrangian, on a
-    small mesh with a push scenario and two parameter cuts, at a random point with random
-    multipliers; without and with balance gains (θ̃ among the variables)."""
+    small mesh with a push scenario, two parameter cuts and a prior (the regularization),
+    at a random point with random multipliers; without and with balance gains (θ̃ among
+    the variables)."""
     import casadi as ca
 
     n_a = len(model.actuated)
@@ -72,9 +73,11 @@ def test_assembled_derivatives_are_casadis(model, balance_gains):
     n_p = len(controller_scale(n_a)) + rows * 17
     rng = np.random.default_rng(0)
     cuts = ParameterCuts(rng.normal(size=(2, n_p)), rng.normal(size=n_p), np.zeros(2))
+    prior = load_controller(BASELINE, tuple(model.actuated)).vector() * rng.uniform(
+        0.5, 1.5, len(controller_scale(n_a)))
     problem = GaitProblem(model, load_fourier_csv(), mesh=4, compile_c=False,
                           scenarios=(PushScenario(cycles=1),), cuts=cuts,
-                          balance_gains=balance_gains)
+                          balance_gains=balance_gains, prior=prior)
     assert problem.layout.coefficient_shape == (rows, 17)
     z, g = problem.nlp["x"], problem.nlp["g"]
     lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", g.shape[0])
