@@ -34,6 +34,9 @@ def random_states(n_coordinates: int, count: int, seed: int = 0):
 # needs them too, so it comes last, when they are built.
 LONGEST_FIRST = ("test_stability.py", "test_reference_fit.py", "test_optimize_cli.py",
                  "test_readme.py", "test_optimize_parts.py", "test_stabilize.py")
+# Files marked slow (`pytest -m "not slow"` runs the rest, about 2 minutes with a warm
+# compile cache): each spends more than about 30 s solving, fitting or compiling.
+SLOW = LONGEST_FIRST + ("test_articulated_body.py", "test_robustness.py")
 
 
 def pytest_collection_modifyitems(items):
@@ -42,3 +45,6 @@ def pytest_collection_modifyitems(items):
         return LONGEST_FIRST.index(name) if name in LONGEST_FIRST else len(LONGEST_FIRST)
 
     items.sort(key=rank)  # stable: each file's own order is kept
+    for item in items:
+        if item.path.name in SLOW:
+            item.add_marker(pytest.mark.slow)
