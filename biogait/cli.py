@@ -417,19 +417,14 @@ def cmd_stability(args) -> int:
     import numpy as np
 
     from .controller.parameters import controller_path, load_controller
-    from .controller.reference import CONSISTENT_REFERENCE, load_fourier_csv
-    from .controller.simulation import reference_state
     from .controller.robustness import PUSH_DURATION
+    from .controller.simulation import tracked_reference_and_start
     from .controller.stability import PushSensitivity, gait_sensitivity_norm, periodic_orbit
     from .model import load
 
     model = load()
     controller = load_controller(controller_path(args.params), tuple(model.actuated))
-    consistent = load_fourier_csv(CONSISTENT_REFERENCE)
-    reference = controller.reference or consistent
-    x0 = controller.start_state(model.coordinates)
-    if x0 is None:
-        x0 = reference_state(model, consistent)
+    reference, x0, _ = tracked_reference_and_start(model, controller)
     for phase in args.push_phases:
         if not phase < reference.period:
             raise UsageError(f"--push-phases: {phase:g} is outside one cycle "

@@ -18,9 +18,9 @@ import numpy as np
 
 from ..model import load
 from .parameters import load_controller
-from .reference import CONSISTENT_REFERENCE, load_fourier_csv
+from .reference import load_fourier_csv
 from .results import metrics
-from .simulation import ClosedLoop, Push, reference_state
+from .simulation import ClosedLoop, Push, tracked_reference_and_start
 
 PUSH_DURATION = 0.2  # s, the paper's
 PAPER_PUSHES, PAPER_ONSET = (30.0, 150.0, 300.0), 1.5  # N, s: the paper's Fig. 5
@@ -45,11 +45,7 @@ def run_context(setup: SweepSetup) -> dict:
     if setup not in _CONTEXTS:
         model = load()
         controller = load_controller(setup.params, tuple(model.actuated))
-        consistent = load_fourier_csv(CONSISTENT_REFERENCE)
-        reference = controller.reference or consistent
-        x0 = controller.start_state(model.coordinates)
-        if x0 is None:
-            x0 = reference_state(model, consistent)
+        reference, x0, _ = tracked_reference_and_start(model, controller)
         loop = ClosedLoop(model, reference.harmonics, reference.period, mode=setup.mode)
         duration = setup.cycles * reference.period
         nominal = loop.run(x0, duration, controller.vector(), reference,

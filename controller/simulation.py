@@ -263,3 +263,18 @@ def reference_state(model: GeneratedModel, reference: FourierGait, t: float = 0.
     q, qd, _ = reference.select(model.coordinates).evaluate(t)
     q[model.forward_index] = 0.0
     return np.concatenate([q, qd])
+
+
+def tracked_reference_and_start(model: GeneratedModel, controller
+                                ) -> tuple[FourierGait, np.ndarray, bool]:
+    """What a controller file walks by default: the reference it tracks (its own
+    [reference], else the shipped consistent one), its start state (its [initial_state],
+    else the consistent reference's state at t = 0), and whether the start is the file's."""
+    from .reference import CONSISTENT_REFERENCE, load_fourier_csv
+
+    consistent = load_fourier_csv(CONSISTENT_REFERENCE)
+    start = controller.start_state(model.coordinates)
+    own_start = start is not None
+    if not own_start:
+        start = reference_state(model, consistent)
+    return controller.reference or consistent, start, own_start

@@ -22,8 +22,8 @@ import numpy as np
 
 from ..controller.parameters import (ControllerParameters, ParameterLayout, controller_path,
                                      load_controller, with_gains)
-from ..controller.reference import CONSISTENT_REFERENCE, FourierGait, load_fourier_csv
-from ..controller.simulation import TILT_LIMITS, reference_state
+from ..controller.reference import FourierGait, load_fourier_csv
+from ..controller.simulation import TILT_LIMITS, tracked_reference_and_start
 from ..model import GeneratedModel, load
 from .defaults import (GUESS_CYCLE, GUESSES, HESSIANS, MAX_ITER, PRINT_EVERY, ROBUST_RAMP,
                        STABLE_MODES, STABLE_TARGET)
@@ -90,7 +90,6 @@ class OptimizeInputs:
     model: GeneratedModel
     start: ControllerParameters  # the start controller, with the --gains file's gains
     data: FourierGait  # the human data J tracks
-    consistent: FourierGait  # the shipped consistent reference
     weights: Weights
 
 
@@ -123,8 +122,7 @@ def load_inputs(settings: OptimizeSettings) -> OptimizeInputs:
     if broken:
         raise SettingsError(f"{start.source}: gains outside the held-torque bound the NLP "
                             f"keeps: {'; '.join(broken)}")
-    return OptimizeInputs(model, start, load_fourier_csv(),
-                          load_fourier_csv(CONSISTENT_REFERENCE), load_weights(settings.weights))
+    return OptimizeInputs(model, start, load_fourier_csv(), load_weights(settings.weights))
 
 
 def _guess_controller(start: ControllerParameters, settings: OptimizeSettings) -> np.ndarray:
@@ -147,7 +145,7 @@ def co_optimize(settings: OptimizeSettings, inputs: OptimizeInputs,
     from .stabilize import stabilize
 
     model, start_params, data = inputs.model, inputs.start, inputs.data
-    reference = start_params.reference or inputs.consistent
+    reference, x_start, own_start = tracked_reference_and_start(model, start_params)
     layout = ParameterLayout(len(model.actuated))
     c = _guess_controller(start_params, settings)
     begin = time.perf_counter()
@@ -161,12 +159,10 @@ def co_optimize(settings: OptimizeSettings, inputs: OptimizeInputs,
     # the guess's cycle: of a walk from the controller file's own start, if it has one
     # (by default its first cycle, the file's own), else from the consistent reference's
     # state (by default cycle GUESS_CYCLE: the baseline needs that to settle)
-    x_start = start_params.start_state(model.coordinates)
-    if x_start is None:
-        x_start = reference_state(model, inputs.consistent)
-        cycle = GUESS_CYCLE if settings.guess_cycle is None else settings.guess_cycle
-    else:
+    if own_start:
         cycle = settings.guess_cycle or 0
+    else:
+        cycle = GUESS_CYCLE if settings.guess_cycle is None else settings.guess_cycle
     try:
         states = simulated_cycle(problem, start_params.vector(), reference, x_start, cycle)
     except ValueError as err:
