@@ -1027,7 +1027,8 @@ def build_parser() -> argparse.ArgumentParser:
                        "the library's path; with --out, install it there for other "
                        "projects: lib/lib<model>.so, include/<model>.h, a pkg-config file "
                        "and a CMake package (target <model>::<model>).")
-    p.add_argument("model_name", nargs="?", default=DEFAULT_MODEL, metavar="MODEL")
+    p.add_argument("model_name", nargs="?", default=DEFAULT_MODEL, metavar="MODEL",
+                   help=f"a generated model's name (default {DEFAULT_MODEL})")
     p.add_argument("--out", metavar="DIR", help="the install prefix to write (default: "
                    "none, the cached library's path is printed)")
     _dry_run_option(p)
@@ -1037,7 +1038,8 @@ def build_parser() -> argparse.ArgumentParser:
                        description="Compile biogait/examples/model_example.c against the "
                        "generated C model and run it: prints M(q) and the forward-dynamics "
                        "accelerations at a state (default: all zeros).")
-    p.add_argument("model_name", nargs="?", default=DEFAULT_MODEL, metavar="MODEL")
+    p.add_argument("model_name", nargs="?", default=DEFAULT_MODEL, metavar="MODEL",
+                   help=f"a generated model's name (default {DEFAULT_MODEL})")
     p.add_argument("--state", nargs="+", type=number(), metavar="X",
                    help="q then qd (2n numbers, SI units)")
     _dry_run_option(p)
@@ -1076,7 +1078,7 @@ def build_parser() -> argparse.ArgumentParser:
                    "(default: the reference implementation's)")
     p.add_argument("--sinkage", type=number(0, 0.05), default=0.015, metavar="M",
                    help="initial depth of the lowest contact sphere in the ground, for a "
-                   "joints-only reference")
+                   "joints-only reference (default 0.015 m)")
     p.add_argument("--out", metavar="DIR", default="results/simulate",
                    help="the result folder (default results/simulate); replaced only if biogait wrote it")
     _dry_run_option(p)
@@ -1116,8 +1118,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--pushes", type=number_list(-MAX_FORCE, MAX_FORCE), metavar="N,N,..",
                    help="push forces, + forward (default: 30, 50 and 100 to 300 N in 50 N "
                    "steps forward, 30, 50, 100 and 150 N backward)")
-    p.add_argument("--onset", type=number(0), default=1.5, help="push start (s; the paper's "
-                   "1.5); the pushes must end inside the run")
+    p.add_argument("--onset", type=number(0), default=1.5, help="push start, s (default 1.5, "
+                   "the paper's); the pushes must end inside the run")
     p.add_argument("--mode", choices=["both", "held", "continuous"], default="both",
                    help="controller modes every gain set is simulated in (default both; "
                    "their costs add)")
@@ -1151,7 +1153,7 @@ def build_parser() -> argparse.ArgumentParser:
                    "tilt gains from this controller file instead (e.g. --hold-gains --gains "
                    "robust: the --params gait refit to the shipped push-tuned gains)")
     p.add_argument("--guess", choices=defaults.GUESSES, default="default", help="initial guess of the "
-                   "controller: as given, gains halved, or BDCs uniform")
+                   "controller: as given (default), gains halved, or BDCs uniform")
     p.add_argument("--guess-cycle", type=number(0, 100, integer=True), metavar="K", help="the guess's states: cycle K "
                    "of a continuous-mode walk of the --params controller from its "
                    "[initial_state] (default 0), or from the consistent reference's state if "
@@ -1220,7 +1222,8 @@ def build_parser() -> argparse.ArgumentParser:
                        "actuators on the joints; coordinate names and signs as biogait's. "
                        "Runs OpenSim in a worker process.")
     p.add_argument("--model", metavar="FILE", help="model file (default: the shipped one)")
-    p.add_argument("--out", metavar="MODEL.osim", required=True)
+    p.add_argument("--out", metavar="MODEL.osim", required=True,
+                   help="the OpenSim model file to write")
     _dry_run_option(p)
     p.set_defaults(run=cmd_export_osim)
 
@@ -1230,8 +1233,9 @@ def build_parser() -> argparse.ArgumentParser:
                        "and a horizontal push on the push point (N); outputs each foot's "
                        "ground reaction force (N) and the pelvis pose; the model file's "
                        "parameters settable. Compiled for linux64 with the system C compiler.")
-    p.add_argument("model_name", nargs="?", default=DEFAULT_MODEL, metavar="MODEL")
-    p.add_argument("--out", metavar="MODEL.fmu", required=True)
+    p.add_argument("model_name", nargs="?", default=DEFAULT_MODEL, metavar="MODEL",
+                   help=f"a generated model's name (default {DEFAULT_MODEL})")
+    p.add_argument("--out", metavar="MODEL.fmu", required=True, help="the FMU file to write")
     _dry_run_option(p)
     p.set_defaults(run=cmd_export_fmu)
 
@@ -1240,8 +1244,9 @@ def build_parser() -> argparse.ArgumentParser:
                        "contact spheres and markers as points; locked coordinates and welded "
                        "bodies are merged into their parents (parallel-axis theorem). A model "
                        "that cannot be represented fails with one line naming the joint.")
-    p.add_argument("osim", metavar="MODEL.osim")
-    p.add_argument("--out", metavar="MODEL.toml", required=True)
+    p.add_argument("osim", metavar="MODEL.osim", help="the OpenSim model file to read")
+    p.add_argument("--out", metavar="MODEL.toml", required=True,
+                   help="the biogait model file to write")
     _dry_run_option(p)
     p.set_defaults(run=cmd_import_osim)
 
@@ -1249,7 +1254,7 @@ def build_parser() -> argparse.ArgumentParser:
                        description="Draws the run in RUN_DIR/trajectory.csv as a stick figure "
                        "with the ground reaction forces and the push as arrows; GIF, and MP4 "
                        "too where ffmpeg is installed.")
-    p.add_argument("run_dir", metavar="RUN_DIR")
+    p.add_argument("run_dir", metavar="RUN_DIR", help="a result folder of biogait simulate")
     p.add_argument("--out", metavar="FILE.gif", help="default: RUN_DIR/animation.gif")
     p.add_argument("--fps", type=number(1, 120, integer=True), default=25,
                    help="frames per second, 1 to 120 (default 25)")
@@ -1270,7 +1275,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--push-phases", type=number_list(0, empty=True),
                    default="0,0.14,0.28,0.42,0.56,0.7,0.84,0.98",
                    metavar="S,S,..", help="also the gait sensitivity norm of a 0.2 s push "
-                   "starting this many seconds into the cycle ('' for none)")
+                   "starting this many seconds into the cycle ('' for none; default "
+                   "0,0.14,...,0.98, eighths of the cycle)")
     _dry_run_option(p)
     p.set_defaults(run=cmd_stability)
 
@@ -1282,12 +1288,17 @@ def build_parser() -> argparse.ArgumentParser:
                    f"{SHIPPED_CONTROLLERS} (default: baseline)")
     p.add_argument("--amplitudes", type=number_list(0, MAX_FORCE),
                    default="0,30,60,90,120,150,200,250,300", metavar="N,N,..",
-                   help="push forces, N, each 0 to %g (the direction is --directions)" % MAX_FORCE)
-    p.add_argument("--onsets", type=number_list(0), default="1.12,1.26,1.4,1.5,1.68,1.82,1.96,2.1",
-                   metavar="S,S,..", help="push starts, s; each push must end inside the run")
+                   help="push forces, N, each 0 to %g (the direction is --directions; "
+                   "default 0,30,60,90,120,150,200,250,300)" % MAX_FORCE)
+    p.add_argument("--onsets", type=number_list(0),
+                   default="1.12,1.26,1.4,1.5,1.68,1.82,1.96,2.1", metavar="S,S,..",
+                   help="push starts, s; each push must end inside the run (default "
+                   "1.12,1.26,1.4,1.5,1.68,1.82,1.96,2.1: the second cycle in steps of 1/8)")
     p.add_argument("--directions", default="forward,backward", help="forward, backward, "
                    "forward,backward or both (default forward,backward)")
-    p.add_argument("--mode", choices=["held", "continuous"], default="held")
+    p.add_argument("--mode", choices=["held", "continuous"], default="held",
+                   help="controller updated at 1 kHz with torques held (default), or "
+                   "evaluated at every integration stage")
     p.add_argument("--cycles", type=CYCLES, default=6, help=f"gait cycles per run, 0.1 to "
                    f"{MAX_CYCLES} (default 6); the pushes must end inside the run")
     p.add_argument("--no-stability", dest="stability", action="store_false",
@@ -1349,7 +1360,8 @@ def build_parser() -> argparse.ArgumentParser:
                        "CasADi from Python) beside Pinocchio's crba, nonLinearEffects and aba "
                        "on the same model; then wall time per simulated gait cycle of the "
                        "closed loop beside MuJoCo on the same model, all in the same run.")
-    p.add_argument("--repeats", type=number(1, 1000, integer=True), default=7, help="timing repeats (median reported)")
+    p.add_argument("--repeats", type=number(1, 1000, integer=True), default=7,
+                   help="timing repeats, the median reported (default 7)")
     p.add_argument("--only", choices=["model", "simulation", "scaling", "optimize", "sweep"],
                    help="run one benchmark: the model functions vs Pinocchio, the "
                    "closed-loop simulation vs MuJoCo, the generator on chains of 5-40 links "
