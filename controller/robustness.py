@@ -284,7 +284,7 @@ def write_sweep(out, runs: list[dict], survivable: list[dict], summary: dict,
         fig.suptitle(f"{who}: pushes of 0.2 s")
         fig.tight_layout()
         fig.savefig(folder / "push_histories.png", dpi=110)
-        fig = Figure(figsize=(7, 4))
+    fig = Figure(figsize=(7, 4))
     ax = fig.subplots()
     for label in ("forward", "backward"):
         rows = [s for s in survivable if s["direction"] == label]

@@ -86,3 +86,27 @@ def test_floquet_cannot_rank_onsets_and_the_gait_sensitivity_norm_can():
     rho = which_tracks_survivable(measures, survivable)["forward"]
     assert rho["spearman_gait_sensitivity_norm"] == pytest.approx(1.0)
     assert rho["spearman_floquet"] is None
+
+
+def test_each_sweep_figure_is_drawn_on_its_own_canvas(tmp_path):
+    """write_sweep's figures, with and without the time histories: each PNG has its own
+    figure's size (110 dpi), so none is drawn over another."""
+    import numpy as np
+    from PIL import Image
+
+    from biogait.controller.robustness import write_sweep
+
+    runs = [{"force": f, "onset": 1.5, "fell": False, "rmse_deg": 1 + f / 100,
+             "mean_tilt_deg": -6.0, "mean_speed": 1.0} for f in (0.0, 50.0, -50.0, 100.0)]
+    survivable = [{"onset": 1.5, "direction": d, "largest_survivable_push": 120.0}
+                  for d in ("forward", "backward")]
+    summary = {"controller_file": "baseline.toml", "mode": "held"}
+    history = {"force": 50.0, "fall_time": None, "t": np.linspace(0, 3, 4),
+               "tilt": np.zeros(4), "speed": np.ones(4), "error": np.zeros(4)}
+    sizes = {"push_amplitude.png": (1540, 440), "survivable_push.png": (770, 440)}
+    for folder, histories in ((tmp_path / "without", ()), (tmp_path / "with", [history])):
+        folder.mkdir()
+        write_sweep(folder, runs, survivable, summary, histories)
+        expected = dict(sizes, **({"push_histories.png": (990, 880)} if histories else {}))
+        drawn = {p.name: Image.open(p).size for p in folder.glob("*.png")}
+        assert drawn == expected
