@@ -26,19 +26,15 @@ from ..controller.reference import FourierGait
 from .defaults import HESSIANS, MAX_ITER
 from .problem import GaitProblem
 
-# Convergence. Ipopt's scaled optimality error (tol) is 1e-3, feasibility 1e-6 absolute.
-# L-BFGS drives the constraint violation to 1e-8 and below, but its scaled dual
-# infeasibility levels off near 1e-3 (measured: 8.8e-4 at the default optimum; with
-# tol = 1e-4 the solve had not converged after 807 iterations). Should it stall above
-# tol, the acceptable-level stop ends the solve once the objective changed by less than
-# 1e-4 (relative) for 15 consecutive feasible iterations (Solved_To_Acceptable_Level).
+# Convergence: Ipopt's scaled optimality error (tol) 1e-4 and a constraint violation of 1e-6
+# (absolute), with no acceptable-level stop: a solve ends at Solve_Succeeded or fails. The
+# regularization of the controller (problem.py: REGULARIZATION) is what lets L-BFGS get
+# there; without it, the scaled dual infeasibility levelled off near 1e-3 along the
+# undetermined gains.
 DEFAULT_OPTIONS = {
-    "ipopt.tol": 1e-3,
+    "ipopt.tol": 1e-4,
     "ipopt.constr_viol_tol": 1e-6,
-    "ipopt.acceptable_tol": 1e2,
-    "ipopt.acceptable_constr_viol_tol": 1e-6,
-    "ipopt.acceptable_obj_change_tol": 1e-4,
-    "ipopt.acceptable_iter": 15,
+    "ipopt.acceptable_iter": 0,  # no "acceptable" exit
     "ipopt.limited_memory_max_history": 30,
     "ipopt.max_iter": MAX_ITER,
     "ipopt.nlp_scaling_method": "gradient-based",
