@@ -98,7 +98,10 @@ def _optimize(f: dict) -> list[str]:
             return f"{run['wall_time']:.1f} s (one run)"
         return f"{run['wall_time']:.1f} ± {run['wall_time_spread'] / 2:.1f} s"
 
-    rows = [[f"collocation + Ipopt, {c.get('iterations', '?')} iterations", wall(c), f"{c['peak_memory_mb']:.0f} MB",
+    nominal = (f" ({c['nominal_iterations']} in the nominal solve)"
+               if "nominal_iterations" in c else "")
+    rows = [[f"collocation + Ipopt, {c.get('iterations', '?')} iterations{nominal}", wall(c),
+             f"{c['peak_memory_mb']:.0f} MB",
              f"{c['objective']:.4g} ({c['status']})",
              f"{PAPER_TUNING_SECONDS / c['wall_time']:,.0f}×"],
             [f"CMA-ES, {s['evaluations']} simulations", wall(s),
@@ -107,10 +110,12 @@ def _optimize(f: dict) -> list[str]:
              f"{PAPER_TUNING_SECONDS / s['wall_time']:,.0f}×"]]
     return [f"Tuning, the same objective J and variables from the same start (median wall "
             f"time of {c['repeats']} solve(s) and {s['repeats']} searches ± half the spread; "
-            f"the solve's wall time is the whole `biogait optimize` run: process start, build, "
-            f"the guess's simulation, Ipopt ({c.get('solve_time', float('nan')):.1f} s over the "
-            f"nominal solve and the stabilization's steps), the orbit searches and multiplier "
-            f"gradients, the mesh check and the result files):", ""] + _table(
+            f"the solve's wall time is `biogait optimize`'s whole workflow "
+            f"(`optimize.pipeline.co_optimize`) in a process of its own: process start, "
+            f"imports, build, the guess's simulation, Ipopt "
+            f"({c.get('solve_time', float('nan')):.1f} s over the nominal solve and the "
+            f"stabilization's steps), the orbit searches and multiplier gradients and the mesh "
+            f"check; the result files aside):", ""] + _table(
         ["method", "wall time", "peak memory", "final J", "faster than the paper's 24 h"], rows)
 
 

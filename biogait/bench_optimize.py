@@ -35,6 +35,7 @@ def _co_optimize_quietly(max_iter: int) -> dict:
     result = co_optimize(settings, load_inputs(settings), progress=lambda line: None)
     return {"status": result.solution.status, "objective": result.solution.objective,
             "iterations": result.metrics["total_iterations"],
+            "nominal_iterations": result.metrics["nominal_solve"]["iterations"],
             "solve_time": result.metrics["total_ipopt_time"],
             "peak_memory_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
 
