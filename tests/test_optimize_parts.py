@@ -292,7 +292,7 @@ def test_mesh_check_refines_towards_the_simulation(model):
     closer one to the simulation's (RK4, converged step), and J moves by little."""
     from biogait.controller.parameters import controller_path
     from biogait.controller.simulation import ClosedLoop
-    from biogait.optimize.mesh_check import refined_cycle, simulated_difference
+    from biogait.optimize.mesh_check import REFINE_OPTIONS, refined_cycle, simulated_difference
     from biogait.optimize.solve import solve
 
     shipped = load_controller(controller_path("optimized"), tuple(model.actuated))
@@ -305,8 +305,9 @@ def test_mesh_check_refines_towards_the_simulation(model):
     coarse.hold_controller(c, reference)
     assert np.all(coarse.lbx[coarse.layout.controller] == coarse.ubx[coarse.layout.controller])
     states = np.array([np.interp(coarse.times, walk["t"], row) for row in walk["x"]])
+    # a held controller's cycle is a square system: solved as the mesh check solves it
     solution = solve(coarse, coarse.pack(states, c, reference), print_level=0,
-                     template=shipped)
+                     options=REFINE_OPTIONS, template=shipped)
     assert solution.success
     check = refined_cycle(coarse, solution)
     assert check["status"] == "Solve_Succeeded" and check["mesh"] == 100
@@ -320,7 +321,8 @@ def test_mesh_check_refines_towards_the_simulation(model):
     fine = GaitProblem(model, load_fourier_csv(), mesh=100)
     fine.hold_controller(c, reference)
     refined = solve(fine, fine.pack(coarse.repeat_cycle(solution.states, fine.times), c,
-                                    reference), print_level=0, template=shipped)
+                                    reference), print_level=0, options=REFINE_OPTIONS,
+                    template=shipped)
     assert max(check["largest_difference_deg"].values()) == pytest.approx(np.rad2deg(np.abs(
         fine.repeat_cycle(refined.states, coarse.times) - solution.states)[
         list(model.actuated_index) + [model.coordinates.index("pelvis_tilt")]]).max(), abs=1e-4)

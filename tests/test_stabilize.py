@@ -12,6 +12,7 @@ from biogait.controller.reference import load_fourier_csv
 from biogait.controller.simulation import ClosedLoop
 from biogait.controller.stability import orbit_of_period
 from biogait.optimize import stabilize as stabilize_module
+from biogait.optimize.mesh_check import REFINE_OPTIONS
 from biogait.optimize.problem import GaitProblem
 from biogait.optimize.solve import solve
 
@@ -29,14 +30,17 @@ def test_a_cut_step_lowers_the_largest_multiplier(model, monkeypatch):
     held = GaitProblem(model, load_fourier_csv(), mesh=50)
     held.hold_controller(c, reference)
     states = np.array([np.interp(held.times, walk["t"], row) for row in walk["x"]])
-    cycle = solve(held, held.pack(states, c, reference), print_level=0, template=shipped)
+    # the held controller's cycle is a square system: solved as the mesh check solves it
+    cycle = solve(held, held.pack(states, c, reference), print_level=0,
+                  options=REFINE_OPTIONS, template=shipped)
+    assert cycle.success
     before = np.abs(orbit_of_period(model, start, c, reference, 1).multipliers[0])
 
     monkeypatch.setattr(stabilize_module, "MAX_STEPS", 3)
+    # the steps' mechanics, not the solves' accuracy: their re-solves stop at tol 1e-3
     problem, solution, steps = stabilize_module.stabilize(
         held, cycle, target=0.5, modes=("continuous",), progress=lambda line: None,
-        print_level=0,
-        template=shipped)
+        options={"ipopt.tol": 1e-3}, print_level=0, template=shipped)
     first = steps[0]
     assert abs(first.before["continuous"] - before) < 1e-6
     assert first.goal["continuous"] == max(0.5 * 0.95, 0.75 * before)
