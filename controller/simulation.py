@@ -25,7 +25,8 @@ from ..model import GeneratedModel
 from .contact import LevelGround, contact_constants, sphere_wrench
 from .control_law import control_law, reference_rows
 from .parameters import ParameterLayout
-from .reference import RAW_PERIOD, FourierGait, fourier_basis
+from .reference import (CONSISTENT_REFERENCE, RAW_PERIOD, FourierGait, fourier_basis,
+                        load_fourier_csv)
 
 # RK4 step (s) per controller mode, from the convergence check (tests/test_simulation_
 # convergence.py): halving it changes no joint RMSE by 1 % and the final pelvis tx by 1 mm.
@@ -270,8 +271,6 @@ def tracked_reference_and_start(model: GeneratedModel, controller
     """What a controller file walks by default: the reference it tracks (its own
     [reference], else the shipped consistent one), its start state (its [initial_state],
     else the consistent reference's state at t = 0), and whether the start is the file's."""
-    from .reference import CONSISTENT_REFERENCE, load_fourier_csv
-
     consistent = load_fourier_csv(CONSISTENT_REFERENCE)
     start = controller.start_state(model.coordinates)
     own_start = start is not None

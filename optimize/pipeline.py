@@ -24,11 +24,17 @@ from ..controller.parameters import (ControllerParameters, ParameterLayout, cont
                                      load_controller, with_gains)
 from ..controller.reference import FourierGait, load_fourier_csv
 from ..controller.simulation import TILT_LIMITS, tracked_reference_and_start
+from ..controller.stability import periodic_orbit
 from ..model import GeneratedModel, load
+from .balance import rebalance
 from .defaults import (GUESS_CYCLE, GUESSES, HESSIANS, MAX_ITER, PRINT_EVERY, ROBUST_RAMP,
                        STABLE_MODES, STABLE_TARGET)
+from .guess import simulated_cycle
+from .mesh_check import refined_cycle, simulated_difference
 from .problem import GaitProblem, Weights, held_bound_violations
-from .solve import Solution
+from .push_continuation import solve_with_pushes
+from .solve import Solution, solve
+from .stabilize import stabilize
 from .weights import DEFAULT_WEIGHTS, load_weights
 
 ORBIT_MATCH = 1.0  # deg: a simulated orbit farther from the collocated cycle is another one
@@ -138,11 +144,6 @@ def co_optimize(settings: OptimizeSettings, inputs: OptimizeInputs,
     """Run the workflow (module docstring); ``progress`` gets one line per stage. The result's
     ``solution.success`` says whether every solve succeeded; raises SettingsError if the
     start controller falls before its guess cycle."""
-    from .balance import rebalance
-    from .guess import simulated_cycle
-    from .push_continuation import solve_with_pushes
-    from .solve import solve
-    from .stabilize import stabilize
 
     model, start_params, data = inputs.model, inputs.start, inputs.data
     reference, x_start, own_start = tracked_reference_and_start(model, start_params)
@@ -186,13 +187,13 @@ def co_optimize(settings: OptimizeSettings, inputs: OptimizeInputs,
                  f"{', '.join(f'{f:g}' for f in settings.push_forces)} N in turn")
         problem, solution, stages = solve_with_pushes(
             problem, solution, forces=settings.push_forces,
-            directions=settings.push_directions, hessian=settings.hessian, options=options,
-            template=start_params)
+            directions=settings.push_directions, progress=progress, hessian=settings.hessian,
+            options=options, template=start_params)
     if settings.balance_gains is not None and solution.success:
         kp, kd = settings.balance_gains
         progress(f"J = {solution.objective:.5g}; raising the tilt gains to {kp:g} 1/s^2, "
                  f"{kd:g} 1/s, the tilt reference's oscillation keeping the balance term")
-        problem, solution, balance = rebalance(problem, solution, kp, kd,
+        problem, solution, balance = rebalance(problem, solution, kp, kd, progress=progress,
                                                hessian=settings.hessian, options=options,
                                                template=start_params, print_level=0)
     if settings.stabilize and solution.success:
@@ -200,7 +201,8 @@ def co_optimize(settings: OptimizeSettings, inputs: OptimizeInputs,
                  f"{', '.join(settings.stable_modes)} mode (largest |multiplier| to "
                  f"{settings.stable_target:g})")
         problem, solution, steps = stabilize(problem, solution, settings.stable_target,
-                                             settings.stable_modes, hessian=settings.hessian,
+                                             settings.stable_modes, progress=progress,
+                                             hessian=settings.hessian,
                                              options=options, template=start_params,
                                              print_level=0)
     solves = {"nominal_solve": nominal, "push_stages": stages, "balance_stages": balance,
@@ -213,8 +215,6 @@ def co_optimize(settings: OptimizeSettings, inputs: OptimizeInputs,
         return OptimizeResult(problem, solution, solves, [], cycle)
     metrics = _solution_metrics(settings, inputs, problem, solution, cycle, solves)
     solution, start_on = _start_on_the_orbit(problem, solution, metrics, progress)
-    from .mesh_check import refined_cycle
-
     check = refined_cycle(problem, solution)
     metrics["mesh_check"] = check
     worst = max(check["largest_difference_deg"], key=check["largest_difference_deg"].get)
@@ -267,9 +267,6 @@ def _start_on_the_orbit(problem: GaitProblem, solution: Solution, metrics: dict,
     ORBIT_MATCH; else on the collocated start. The collocation's discretization error
     (largest at the impacts) leaves its start a little off the orbit. Adds the orbit and
     the choice to ``metrics``; returns (solution, a phrase saying where it starts)."""
-    from ..controller.stability import periodic_orbit
-    from .mesh_check import simulated_difference
-
     model = problem.model
     c_opt, ref_opt = solution.controller.vector(), solution.controller.reference
     x_collocated = x_start = solution.states[:, 0]
