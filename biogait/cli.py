@@ -239,6 +239,7 @@ def cmd_simulate(args) -> int:
 
     from .controller.parameters import controller_path, load_controller
     from .controller.reference import RAW_REFERENCE, load_fourier_csv
+    from .controller.contact_pattern import contact_pattern, describe, human_pattern, peak_moments
     from .controller.figures import draw_run_figures
     from .controller.results import metrics, write_results
     from .controller.simulation import ClosedLoop, Push
@@ -289,7 +290,11 @@ def cmd_simulate(args) -> int:
             nominal = loop.run(x0, duration, controller.vector(), reference,
                                model.default_parameters)
         summary = metrics(model, run, data, reference, duration, push, nominal)
+        pattern, human = contact_pattern(model, nominal or run), human_pattern(model, data)
         summary.update({
+            "contact_pattern": pattern.as_dict() if pattern else None,
+            "human_contact_pattern": human.as_dict(),
+            "peak_moment_nm_per_kg": peak_moments(model, run),
             "wall_time": wall, "build_time": built - start, "mode": args.mode,
             "plant": args.plant, "cycles": args.cycles,
             "reference": reference_name, "push": vars(push),
@@ -309,6 +314,7 @@ def cmd_simulate(args) -> int:
           f"(+{(built - start):.1f} s build); mean speed {summary['mean_speed']:.3f} m/s; "
           f"tilt {summary['pelvis_tilt_deg']['min']:.1f}..{summary['pelvis_tilt_deg']['max']:.1f} deg")
     print(f"initial state: {start_from}")
+    print(("unpushed " if push.force else "") + describe(pattern, human))
     if push.force:
         recovery = summary["recovery_time"]
         print(f"push {push.force:g} N: " + ("fell" if summary["fall_time"] is not None else
@@ -732,6 +738,7 @@ def cmd_optimize(args) -> int:
         push_forces=args.push_forces, push_directions=PUSH_DIRECTIONS[args.push_directions],
         balance_gains=parse_balance_gains(args.balance_gains), hold_gains=args.hold_gains,
         tilt_band=parse_tilt_band(args.tilt_band), stabilize=args.stabilize,
+        human_contact=args.human_contact,
         stable_target=args.stable_target, stable_modes=modes, max_iter=args.max_iter,
         print_every=args.print_every, ipopt=options)
     try:
@@ -1188,11 +1195,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--tilt-band", metavar="LO,HI", help="keep the cycle's pelvis tilt in "
                    "[LO, HI] deg, a margin from the fall limits for pushes (default: the "
                    "fall limits, -12,10)")
-    p.add_argument("--stabilize", action=argparse.BooleanOptionalAction, default=True,
+    p.add_argument("--human-contact", action=argparse.BooleanOptionalAction,
+                   default=defaults.HUMAN_CONTACT,
+                   help="bound each foot's vertical force on the cycle by the human stance "
+                   "and swing times (Zeni's events of the data), so that the gait's contact "
+                   "pattern is the human one (optimize/contact_targets.py; default "
+                   f"{'on' if defaults.HUMAN_CONTACT else 'off'})")
+    p.add_argument("--stabilize", action=argparse.BooleanOptionalAction,
+                   default=defaults.STABILIZE,
                    help="then cut the simulation's largest Floquet multiplier (in each of "
                    "--stable-modes) down to --stable-target by linear constraints on the "
                    "controller and reference, one re-solve per step (optimize/stabilize.py; "
-                   "default on)")
+                   f"default {'on' if defaults.STABILIZE else 'off'})")
     p.add_argument("--stable-target", type=number(0, 10, open_low=True),
                    default=defaults.STABLE_TARGET, metavar="LAMBDA",
                    help="largest |multiplier| --stabilize asks for (default "

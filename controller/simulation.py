@@ -37,6 +37,11 @@ TILT_LIMITS = (np.deg2rad(-12.0), np.deg2rad(10.0))  # rad, outside: a fall
 MIN_PELVIS_HEIGHT = 0.5  # m
 
 
+# The controller's two implementations: torques held over each 1 ms control period (the
+# paper's), or the control law evaluated continuously (the NLP's dynamics).
+MODES = ("held", "continuous")
+
+
 @dataclass(frozen=True)
 class Push:
     """Horizontal force (N, + forward) on the model's push point from ``start`` for
@@ -170,8 +175,8 @@ class ClosedLoop:
     def __init__(self, model: GeneratedModel, harmonics: int = 8, period: float = RAW_PERIOD,
                  step: float | None = None, control_period: float = CONTROL_PERIOD, mode: str = "held",
                  updates_per_chunk: int = 100):
-        if mode not in ("held", "continuous"):
-            raise ValueError(f"mode must be 'held' or 'continuous', not {mode!r}")
+        if mode not in MODES:
+            raise ValueError(f"mode must be one of {', '.join(MODES)}, not {mode!r}")
         step = DEFAULT_STEPS[mode] if step is None else step
         substeps = round(control_period / step)
         if substeps < 1 or abs(substeps * step - control_period) > 1e-12:

@@ -9,7 +9,8 @@ In order: the guess (a simulated cycle of the start controller), the nominal sol
 optional stages (push scenarios, balance gains, the stabilization's cut steps), the
 simulation's own periodic orbit next to the collocated cycle (the start state written to
 the controller file when it follows the collocated cycle to ORBIT_MATCH), the mesh check,
-and the metrics. Nothing is written: :func:`.output.write_optimization` writes a result.
+the written controller's walk in each controller mode (its angles, contact pattern and
+peak moments; :mod:`..controller.evaluation`), and the metrics. Nothing is written: :func:`.output.write_optimization` writes a result.
 """
 
 from __future__ import annotations
@@ -20,15 +21,17 @@ from pathlib import Path
 
 import numpy as np
 
+from ..controller.contact_pattern import human_pattern
 from ..controller.parameters import (ControllerParameters, ParameterLayout, controller_path,
                                      load_controller, with_gains)
 from ..controller.reference import FourierGait, load_fourier_csv
-from ..controller.simulation import TILT_LIMITS, tracked_reference_and_start
+from ..controller.evaluation import evaluate_walk
+from ..controller.simulation import MODES, TILT_LIMITS, tracked_reference_and_start
 from ..controller.stability import periodic_orbit
 from ..model import GeneratedModel, load
 from .balance import rebalance
-from .defaults import (GUESS_CYCLE, GUESSES, HESSIANS, MAX_ITER, PRINT_EVERY, ROBUST_RAMP,
-                       STABLE_MODES, STABLE_TARGET)
+from .defaults import (GUESS_CYCLE, GUESSES, HESSIANS, HUMAN_CONTACT, MAX_ITER, PRINT_EVERY,
+                       ROBUST_RAMP, STABILIZE, STABLE_MODES, STABLE_TARGET)
 from .guess import simulated_cycle
 from .mesh_check import refined_cycle, simulated_difference
 from .problem import GaitProblem, Weights, held_bound_violations
@@ -57,7 +60,9 @@ class OptimizeSettings:
     :meth:`.GaitProblem.confine`'s box of the guess's; ``push_directions``: the signs of
     the push scenarios of ``robust``; ``balance_gains``: (Λp_u 1/s², Λd_u 1/s) raised to in
     stages (:mod:`.balance`); ``hold_gains``: the 14 gains held at the guess's;
-    ``tilt_band`` (rad): the nominal cycle's pelvis tilt range; ``ipopt``: more Ipopt
+    ``tilt_band`` (rad): the nominal cycle's pelvis tilt range; ``human_contact``: each
+    foot's vertical force bounded by the human stance and swing times
+    (:mod:`.contact_targets`); ``ipopt``: more Ipopt
     options ("ipopt.NAME": value); ``print_every``: Ipopt's iteration lines, one per that
     many."""
 
@@ -75,7 +80,8 @@ class OptimizeSettings:
     balance_gains: tuple[float, float] | None = None
     hold_gains: bool = False
     tilt_band: tuple[float, float] = TILT_LIMITS
-    stabilize: bool = True
+    stabilize: bool = STABILIZE
+    human_contact: bool = HUMAN_CONTACT
     stable_target: float = STABLE_TARGET
     stable_modes: tuple[str, ...] = STABLE_MODES
     max_iter: int = MAX_ITER
@@ -153,7 +159,8 @@ def co_optimize(settings: OptimizeSettings, inputs: OptimizeInputs,
     problem = GaitProblem(model, data, mesh=settings.mesh, weights=inputs.weights,
                           tilt_band=settings.tilt_band,
                           held_gains=c[layout.gains] if settings.hold_gains else None,
-                          prior=start_params.vector())
+                          prior=start_params.vector(),
+                          contact=human_pattern(model, data) if settings.human_contact else None)
     build = time.perf_counter() - begin
     progress(f"NLP: {problem.layout.size} variables, {problem.nlp['g'].shape[0]} constraints, "
              f"mesh {settings.mesh} x Radau {problem.degree}; built in {build:.1f} s")
@@ -221,6 +228,13 @@ def co_optimize(settings: OptimizeSettings, inputs: OptimizeInputs,
     progress(f"mesh check, the controller held on {check['mesh']} intervals: {check['status']}, "
              f"J = {check['objective']:.5g} ({check['objective_change']:+.1%}); the cycles "
              f"differ by up to {check['largest_difference_deg'][worst]:.2f} deg ({worst})")
+    human = human_pattern(model, data)
+    metrics["human_contact_pattern"] = human.as_dict()
+    metrics["walks"] = {}
+    for mode in MODES:  # the written controller as `biogait simulate` runs it
+        walk = evaluate_walk(model, solution.controller, data, mode)
+        metrics["walks"][mode] = walk.as_dict()
+        progress(walk.describe(human))
     comments = _comments(settings, problem, solution, cycle, start_on, steps, inputs.weights)
     if steps:
         kept = [step for step in steps if step.kept]

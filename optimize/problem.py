@@ -19,8 +19,10 @@ with the controller's gains, balance coefficients and reference as decision vari
                gains in [0, 10⁴]; BDCs in [0, 1], knees and swing legs 0, each phase's
                coefficients summing to 1; pelvis tilt inside the fall limits; every
                joint within REFERENCE_RMS_LIMIT (RMS over the cycle) of its reference, so
-               the controller tracks what it is given; and the held-torque sampling
-               bound below, so the paper's 1 kHz controller is stable with the gains.
+               the controller tracks what it is given; the held-torque sampling bound
+               below, so the paper's 1 kHz controller is stable with the gains; and, with
+               a ``contact`` pattern, each foot's vertical ground force at every point of
+               the cycle bounded by its stance and swing times (:mod:`.contact_targets`).
 
 Held-torque bound. With torques held for Δt = 1 ms, a joint under q̈ = −Λp e − Λd ė is
 stable only if Λp Δt / 2 < Λd < 2 / Δt (the Jury conditions of the sampled double
@@ -46,12 +48,16 @@ import numpy as np
 
 from ..clib import compiled_function
 from ..controller.control_law import reference_rows
+from ..controller.contact_pattern import ContactPattern
+from ..controller.phases import SIDES, foot_loads
+from ..controller.results import GRAVITY, body_mass
 from ..controller.parameters import GAIN_BOUNDS, PHASES, ParameterLayout, carries_balance
 from ..controller.reference import RAW_PERIOD, TILT_OSCILLATION, FourierGait, fourier_basis
 from ..controller.simulation import (CONTROL_PERIOD, TILT_LIMITS, closed_loop_expressions,
                                      closed_loop_functions, reference_stack)
 from ..model import GeneratedModel
 from .collocation import radau
+from .contact_targets import foot_load_bounds
 
 POWER_SMOOTHING = 1.0  # W, ε of the smoothed |τ q̇|
 GAIN_SCALE = 1e3  # gains are optimized in units of 1000 s⁻² or s⁻¹
@@ -209,17 +215,18 @@ class PointFunctions:
     share them.
 
     ``point`` = ``collocation_point(x, t, c, r, push) → (ẋ, tracking integrand deg², power
-    integrand W, squared distance of each joint from its reference deg²)``: c the scaled
+    integrand W, squared distance of each joint from its reference deg², vertical ground
+    force on each foot N)``: c the scaled
     controller vector (decision-variable units, :func:`controller_scale`), r the reference
     coefficients (the actuated joints', then θ̃'s if ``tilt_reference``; × 2K+1), push the
     force on the push point (N).
 
-    ``jacobian`` = ``collocation_point_jacobian(x, t, c, r, push) → ∂(ẋ, distance²)/∂(x,
-    c, vec r)``.
+    ``jacobian`` = ``collocation_point_jacobian(x, t, c, r, push) → ∂(ẋ, distance², foot
+    forces)/∂(x, c, vec r)``.
 
-    ``hessian`` = ``collocation_point_hessian(x, t, c, r, push, λ, σ_track, σ_power, μ) →
-    triu ∇²ℓ`` over (x, c, vec r), ℓ = λ·ẋ + σ_track·tracking + σ_power·power +
-    μ·distance²: every term of the NLP's Lagrangian that is not linear, for one point. The
+    ``hessian`` = ``collocation_point_hessian(x, t, c, r, push, λ, σ_track, σ_power, μ, ν)
+    → triu ∇²ℓ`` over (x, c, vec r), ℓ = λ·ẋ + σ_track·tracking + σ_power·power +
+    μ·distance² + ν·foot forces: every term of the NLP's Lagrangian that is not linear, for one point. The
     point sees r only through ref = (q_ref, q̇_ref, q̈_ref of every row) = T(t) vec r, so ℓ
     is differentiated twice over (x, c, ref), 75 numbers (78 with θ̃), and the r rows
     follow by the chain
@@ -233,8 +240,8 @@ class PointFunctions:
         rows = reference_rows(n_a) if tilt_reference else n_a
         c, r = ca.SX.sym("c", ParameterLayout(n_a).size), ca.SX.sym("r", rows, 2 * harmonics + 1)
         push, ref = ca.SX.sym("push"), ca.SX.sym("ref", 3 * rows)
-        rate, tau, *_ = closed_loop_expressions(model, x, c * controller_scale(n_a), ref,
-                                                model.default_parameters, push)
+        rate, tau, f, *_ = closed_loop_expressions(model, x, c * controller_scale(n_a), ref,
+                                                   model.default_parameters, push)
         d = ca.mtimes(data.select(model.actuated).coefficients,
                       fourier_basis(t, data.harmonics, data.period, ca)[0])
         error = (x[model.actuated_index] - d) * (180 / np.pi)
@@ -242,15 +249,16 @@ class PointFunctions:
         power = tau * x[n + model.actuated_index]
         self._terms = (rate, ca.sumsqr(error),
                        ca.sum1(ca.sqrt(power ** 2 + POWER_SMOOTHING ** 2) - POWER_SMOOTHING),
-                       own ** 2)
+                       own ** 2, foot_loads(model, f))
         self._x, self._c, self._r, self._ref = x, c, r, ref
         self._reference = reference_stack(t, r, harmonics, period)
         self._inputs = [x, t, c, r, push]
-        rate_r, tracking_r, power_r, own_r = ca.substitute(
+        rate_r, tracking_r, power_r, own_r, feet_r = ca.substitute(
             list(self._terms), [ref], [self._reference])
         self.symbolic_point = ca.Function("collocation_point", self._inputs,
-                                          [rate_r, tracking_r, power_r, own_r], {"cse": True})
-        self._constrained = ca.vertcat(rate_r, own_r)
+                                          [rate_r, tracking_r, power_r, own_r, feet_r],
+                                          {"cse": True})
+        self._constrained = ca.vertcat(rate_r, own_r, feet_r)
 
     @cached_property
     def point(self) -> ca.Function:
@@ -268,11 +276,12 @@ class PointFunctions:
 
     @cached_property
     def hessian(self) -> ca.Function:
-        (rate, tracking, smooth_abs, own_squared), ref = self._terms, self._ref
+        (rate, tracking, smooth_abs, own_squared, feet), ref = self._terms, self._ref
         lam, mu = ca.SX.sym("lam", rate.numel()), ca.SX.sym("mu", own_squared.numel())
+        nu = ca.SX.sym("nu", feet.numel())
         sigma_track, sigma_power = ca.SX.sym("sigma_track"), ca.SX.sym("sigma_power")
         lagrangian = (ca.dot(lam, rate) + sigma_track * tracking + sigma_power * smooth_abs
-                      + ca.dot(mu, own_squared))
+                      + ca.dot(mu, own_squared) + ca.dot(nu, feet))
         local = ca.hessian(lagrangian, ca.vertcat(self._x, self._c, ref))[0]
         m = self._x.numel() + self._c.numel()
         T = ca.jacobian(self._reference, ca.vec(self._r))  # constant in r: the basis at t
@@ -281,7 +290,8 @@ class PointFunctions:
                                 ca.mtimes([T.T, local[m:, m:], T])]])
         hessian = ca.substitute(ca.triu(hessian), ref, self._reference)
         hessian = ca.Function("collocation_point_hessian",
-                              self._inputs + [lam, sigma_track, sigma_power, mu], [hessian],
+                              self._inputs + [lam, sigma_track, sigma_power, mu, nu],
+                              [hessian],
                               {"cse": True})
         return (compiled_function(hessian, f"biogait_{hessian.name()}", "-O1") if self.compile_c
                 else hessian)
@@ -326,7 +336,9 @@ class GaitProblem:
     s⁻², s⁻¹) held at these values, e.g. gains tuned for pushes, so that only the BDCs,
     θ_set and the reference are optimized (``balance_gains`` still set the tilt gains).
     ``prior``: a controller vector (physical units) that the objective's regularization
-    pulls towards (module docstring); None, no regularization."""
+    pulls towards (module docstring); None, no regularization. ``contact``: the contact
+    pattern whose stance and swing times bound each foot's vertical force on the nominal
+    cycle (:mod:`.contact_targets`); None, no such bounds."""
 
     def __init__(self, model: GeneratedModel, data: FourierGait, mesh: int = 50,
                  degree: int = 3, weights: Weights = Weights(), harmonics: int = 8,
@@ -336,8 +348,10 @@ class GaitProblem:
                  cuts: ParameterCuts | None = None,
                  balance_gains: tuple[float, float] | None = None,
                  tilt_band: tuple[float, float] = TILT_LIMITS,
-                 held_gains: np.ndarray | None = None, prior: np.ndarray | None = None):
+                 held_gains: np.ndarray | None = None, prior: np.ndarray | None = None,
+                 contact: ContactPattern | None = None):
         self.model, self.data, self.mesh, self.degree = model, data, mesh, degree
+        self.contact = contact
         self.cuts, self.balance_gains = cuts, balance_gains
         self.tilt_band, self.held_gains = tilt_band, held_gains
         self.prior = None if prior is None else np.asarray(prior, dtype=float)
@@ -378,10 +392,11 @@ class GaitProblem:
         # nominal cycle's squared reference distances): built once over placeholders
         self._placeholders = [ca.MX.sym(f"rates_{i}", L.n_state, segment.n_points - 1)
                               for i, segment in enumerate(self.segments)] + [
-            ca.MX.sym("own", n_a, self.segments[0].n_points - 1)]
-        self._linear_g = self._constraints(z, self._placeholders[:-1], self._placeholders[-1])
+            ca.MX.sym("own", n_a, self.segments[0].n_points - 1),
+            ca.MX.sym("feet", len(SIDES), self.segments[0].n_points - 1)]
+        self._linear_g = self._constraints(z, self._placeholders[:-2], *self._placeholders[-2:])
         constraints = ca.Function("constraints", [z] + self._placeholders, [self._linear_g])
-        g = constraints(z, *[output[0] for output in outputs], outputs[0][3])
+        g = constraints(z, *[output[0] for output in outputs], outputs[0][3], outputs[0][4])
         objective = weights.tracking * self.tracking + weights.energy * self.energy
         if self.prior is not None:
             objective += REGULARIZATION * ca.sumsqr(
@@ -390,9 +405,10 @@ class GaitProblem:
         self.terms = ca.Function("terms", [z], [self.tracking, self.energy])
         self.lbx, self.ubx = self._variable_bounds()
 
-    def _constraints(self, z, rates: list, own):
+    def _constraints(self, z, rates: list, own, feet):
         """g from the decision vector and the point outputs (``rates`` per segment, ``own``
-        of the nominal cycle); sets the bounds and the rows of each block."""
+        and the ``feet``'s vertical forces of the nominal cycle); sets the bounds and the
+        rows of each block."""
         L, model, n_a = self.layout, self.model, self.n_joints
         h = self.period / self.mesh
         c = z[L.controller] * controller_scale(n_a)
@@ -427,6 +443,10 @@ class GaitProblem:
         add("own", ca.mtimes(own, self.segments[0].quadrature), -np.inf,
             REFERENCE_RMS_LIMIT ** 2)
         add("held", held_bound_rows(c, n_a), -np.inf)
+        if self.contact is not None:
+            least, most = foot_load_bounds(self.contact, self.segments[0].times[1:]
+                                           / self.period, body_mass(model) * GRAVITY)
+            add("contact", feet, least.T.ravel(), most.T.ravel())
         if self.cuts is not None:
             p = ca.vertcat(c, z[L.coefficients])
             add("cuts", ca.mtimes(ca.DM(self.cuts.rows), p - ca.DM(self.cuts.at)), -np.inf,
@@ -464,6 +484,7 @@ class GaitProblem:
         local_rows, local_cols = (np.array(i) for i in
                                   point_jacobian.sparsity_out(0).get_triplet())
         rate_entry = local_rows < L.n_state
+        own_entry = ~rate_entry & (local_rows < L.n_state + n_a)
         values, rows, cols = [], [], []
         for i, segment in enumerate(self.segments):
             k = segment.n_points - 1
@@ -472,11 +493,13 @@ class GaitProblem:
             values.append(blocks.nz[:])
             point = np.arange(k)[:, None]
             row = np.where(rate_entry, offsets[i] + point * L.n_state + local_rows,
-                           offsets[-2] + point * n_a + local_rows - L.n_state)
+                           np.where(own_entry, offsets[-3] + point * n_a + local_rows - L.n_state,
+                                    offsets[-2] + point * len(SIDES) + local_rows
+                                    - L.n_state - n_a))
             kept = np.broadcast_to(rate_entry | (i == 0), row.shape)
             rows.append(np.where(kept, row, -1).ravel())
             cols.append(L.point_variables(i)[:, local_cols].ravel())
-        # rows −1: the scenarios' reference distances, which no constraint uses
+        # rows −1: the scenarios' reference distances and foot forces, which no constraint uses
         outputs_z = scattered((int(offsets[-1]), L.size), np.concatenate(rows),
                               np.concatenate(cols), ca.vertcat(*values))
         jacobian = ca.sparsify(linear_z) + ca.mtimes(ca.sparsify(linear_v), outputs_z)
@@ -517,12 +540,14 @@ class GaitProblem:
             k = segment.n_points - 1
             lam = ca.reshape(lam_g[self.rows[("collocation", i)]], L.n_state, k)
             quadrature = ca.DM(segment.quadrature).T
+            feet = (ca.reshape(lam_g[self.rows["contact"]], len(SIDES), k)
+                    if i == 0 and self.contact is not None else ca.DM.zeros(len(SIDES), k))
             blocks = point_hessian.map(k)(
                 self._states(z, i)[:, 1:], segment.times[None, 1:], c, r,
                 segment.push[None, :],
                 ca.mtimes(lam, ca.diag(ca.DM(-segment.steps))),
                 lam_f * w.tracking * quadrature, lam_f * w.energy * quadrature,
-                ca.mtimes(lam_g[self.rows["own"]], quadrature))
+                ca.mtimes(lam_g[self.rows["own"]], quadrature), feet)
             values.append(blocks.nz[:])
             index = L.point_variables(i)
             first, second = index[:, local_rows], index[:, local_cols]
@@ -623,7 +648,7 @@ class GaitProblem:
                            scenarios=scenarios, point_functions=self._point_functions,
                            cuts=cuts, balance_gains=balance_gains or self.balance_gains,
                            tilt_band=self.tilt_band, held_gains=self.held_gains,
-                           prior=self.prior)
+                           prior=self.prior, contact=self.contact)
 
     def confine(self, c: np.ndarray, reference: FourierGait, radius: float):
         """Narrow the bounds of the controller vector and the reference coefficients to a
@@ -656,11 +681,14 @@ class GaitProblem:
         """Fix the controller vector and the reference coefficients at these values (their
         bounds closed) and lift the bound on each joint's distance from its reference: the
         NLP becomes the periodic boundary-value problem of that one controller. The BDC
-        sums, constant now, are no longer constraints."""
+        sums, constant now, are no longer constraints, nor are the contact pattern's bounds."""
         self.confine(c, reference, 0.0)
         self.g_bounds[1][self.rows["own"]] = np.inf
         self.g_bounds[0][self.rows["bdc sums"]] = -np.inf
         self.g_bounds[1][self.rows["bdc sums"]] = np.inf
+        if self.contact is not None:
+            self.g_bounds[0][self.rows["contact"]] = -np.inf
+            self.g_bounds[1][self.rows["contact"]] = np.inf
 
     def repeat_cycle(self, states: np.ndarray, times: np.ndarray) -> np.ndarray:
         """The cycle's states (at the points) at other times, pelvis tx advancing."""

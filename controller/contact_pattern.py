@@ -1,0 +1,128 @@
+"""The contact pattern of a walk beside the human one: each foot's share of the cycle in
+stance, double support, the four gait events, and the peak vertical ground reaction force.
+
+A foot is in stance while its contact spheres carry more than STANCE_LOAD (N, vertical,
+summed over the foot): the load at which :mod:`.phases` counts a sphere as loaded. A
+swing is a time of at least MIN_SWING without stance; shorter ones are bounces, which
+count against stance but are no events. Cycles run from one right heel strike (the end of
+a right swing) to the next; the first ``settle`` complete cycles of a run are left out.
+The events are fractions of their cycle after its right heel strike:
+
+    LTO  left toe-off      the start of the cycle's left swing (the first one to end in
+                           it; negative if it starts before the right heel strike)
+    LHS  left heel strike  its end
+    RTO  right toe-off     the start of the next right swing
+
+The human pattern is that of the data's events by Zeni's method on this model
+(:func:`.reference_fit.zeni_events`): right heel strike at 0, the data's definition.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from ..model import GeneratedModel
+from .phases import LOAD_THRESHOLD, SIDES
+from .reference import FourierGait
+from .reference_fit import FitSettings, zeni_events
+from .results import GRAVITY, body_mass, foot_forces
+
+STANCE_LOAD = LOAD_THRESHOLD  # N
+EVENTS = ("LTO", "LHS", "RTO")
+MIN_SWING = 0.15  # s: a foot unloaded for less is bouncing, not swinging
+HUMAN_PEAK_VERTICAL_BW = 1.2  # body weights, level walking (../shared/SPEC.md, Winter 2009)
+
+
+@dataclass(frozen=True)
+class ContactPattern:
+    """Fractions of the gait cycle (0–1) and forces in body weights; ``cycles`` how many
+    cycles the means are over (0 for the human pattern)."""
+
+    stance: dict[str, float]  # "r", "l": share of the cycle in stance
+    double_support: float  # share of the cycle with both feet in stance
+    events: dict[str, float]  # EVENTS, fraction of the cycle after right heel strike
+    peak_vertical_bw: dict[str, float | None]  # "r", "l"; None for the human pattern
+    cycles: int
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+    def distance_from(self, other: "ContactPattern") -> dict:
+        """Percentage points by which stance, double support and events differ from
+        ``other``'s (signed: this minus other)."""
+        return {"stance": {s: 100 * (self.stance[s] - other.stance[s]) for s in SIDES},
+                "double_support": 100 * (self.double_support - other.double_support),
+                "events": {e: 100 * (self.events[e] - other.events[e]) for e in EVENTS}}
+
+
+def human_pattern(model: GeneratedModel, data: FourierGait) -> ContactPattern:
+    """The data's contact pattern, its events by Zeni's method on this model."""
+    events, _ = zeni_events(model, data, FitSettings().tilt)
+    T = data.period
+    hs, to = events.heel_strike, events.toe_off
+    stance = {s: ((to[s] - hs[s]) % T) / T for s in SIDES}
+    lto, lhs, rto = to["l"] / T, hs["l"] / T, to["r"] / T
+    return ContactPattern(stance, lto + (rto - lhs), {"LTO": lto, "LHS": lhs, "RTO": rto},
+                          {s: None for s in SIDES}, 0)
+
+
+def _swings(loaded: np.ndarray, t: np.ndarray) -> list[tuple[int, int]]:
+    """(first, end) sample indices of each unloaded run of at least MIN_SWING s: the
+    foot's swings. Shorter ones are bounces, not swings; they count against stance."""
+    change = np.diff(np.r_[1, loaded.astype(int), 1])
+    offs, ons = np.flatnonzero(change == -1), np.flatnonzero(change == 1)
+    return [(a, b) for a, b in zip(offs, ons)
+            if 0 < a and b < len(t) and t[b] - t[a] >= MIN_SWING]
+
+
+def contact_pattern(model: GeneratedModel, run: dict, settle: int = 1) -> ContactPattern | None:
+    """The contact pattern of a simulation ``run`` (``t``, ``f`` as ClosedLoop.run gives
+    them), averaged over its complete cycles after the first ``settle``; None if it has
+    none (too short, fallen, or a foot that never leaves the ground)."""
+    t = run["t"]
+    weight = body_mass(model) * GRAVITY
+    vertical = {s: foot_forces(model, run, s)[1] for s in SIDES}
+    loaded = {s: vertical[s] > STANCE_LOAD for s in SIDES}
+    swings = {s: _swings(loaded[s], t) for s in SIDES}
+    right = swings["r"][settle:]
+    shares, events, peaks = [], [], []
+    for (_, begin), (rto, end) in zip(right[:-1], right[1:]):
+        left = [swing for swing in swings["l"] if begin < swing[1] < end]
+        if not left:
+            return None
+        lto, lhs = left[0]
+        span = slice(begin, end)
+        both = loaded["r"][span] & loaded["l"][span]
+        shares.append([loaded["r"][span].mean(), loaded["l"][span].mean(), both.mean()])
+        events.append([(t[i] - t[begin]) / (t[end] - t[begin]) for i in (lto, lhs, rto)])
+        peaks.append([vertical[s][span].max() / weight for s in SIDES])
+    if not shares:
+        return None
+    right_share, left_share, double = np.mean(shares, axis=0)
+    return ContactPattern({"r": float(right_share), "l": float(left_share)}, float(double),
+                          dict(zip(EVENTS, np.mean(events, axis=0).tolist())),
+                          dict(zip(SIDES, np.max(peaks, axis=0).tolist())), len(shares))
+
+
+def peak_moments(model: GeneratedModel, run: dict) -> dict[str, float]:
+    """Largest |joint moment| of each actuated joint over the run, N m per kg of body mass
+    (human walking: about 1.3–1.6 at the ankle, 0.6–1.0 at the hip; ../shared/SPEC.md)."""
+    mass = body_mass(model)
+    return dict(zip(model.actuated, (np.abs(run["tau"]).max(axis=1) / mass).tolist()))
+
+
+def describe(pattern: ContactPattern | None, human: ContactPattern) -> str:
+    """One line: stance, double support, events and peak force beside the human's."""
+    if pattern is None:
+        return "contact pattern: no complete steady cycle"
+    percent = lambda value: f"{100 * value:.1f}"  # noqa: E731
+    events = ", ".join(f"{e} {percent(pattern.events[e])} ({percent(human.events[e])})"
+                       for e in EVENTS)
+    return (f"contact over {pattern.cycles} cycles, % of the cycle (human): stance right "
+            f"{percent(pattern.stance['r'])} ({percent(human.stance['r'])}), left "
+            f"{percent(pattern.stance['l'])} ({percent(human.stance['l'])}), double support "
+            f"{percent(pattern.double_support)} ({percent(human.double_support)}); {events}; "
+            f"peak vertical GRF right {pattern.peak_vertical_bw['r']:.2f}, left "
+            f"{pattern.peak_vertical_bw['l']:.2f} BW ({HUMAN_PEAK_VERTICAL_BW:g})")

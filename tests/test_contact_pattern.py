@@ -1,0 +1,83 @@
+"""The contact pattern of a walk (stance, double support, events, peak force) and the NLP's
+bounds that ask for the human one."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from biogait.controller.contact_pattern import (ContactPattern, contact_pattern, describe,
+                                                human_pattern)
+from biogait.controller.phases import foot_spheres
+from biogait.controller.reference import load_fourier_csv
+from biogait.controller.results import GRAVITY, body_mass
+from biogait.optimize.contact_targets import (EVENT_MARGIN, PEAK_LOAD, STANCE_MIN_LOAD,
+                                              SWING_MAX_LOAD, foot_load_bounds)
+
+
+def test_human_pattern_is_the_datas_zeni_events(model):
+    """Right heel strike at 0; stance, swing and double support follow from the events."""
+    human = human_pattern(model, load_fourier_csv())
+    e = human.events
+    assert 0 < e["LTO"] < e["LHS"] < e["RTO"] < 1
+    assert human.stance["r"] == pytest.approx(e["RTO"])
+    assert human.stance["l"] == pytest.approx(1 + e["LTO"] - e["LHS"])
+    assert human.double_support == pytest.approx(e["LTO"] + e["RTO"] - e["LHS"])
+    # the walking pattern of the literature: stance about 60 %, double support about 20-35 %
+    assert 0.55 < human.stance["r"] < 0.75 and 0.2 < human.double_support < 0.4
+
+
+def _run(model, period, right_stance, left_stance, bounce, cycles=5, load=600.0):
+    """A run whose feet carry ``load`` N on one sphere each during the given stance
+    intervals (fractions of the cycle, the left one wrapping), with a 50 ms unloaded gap
+    ``bounce`` s after each left heel strike."""
+    t = np.arange(0, cycles * period, 1e-3)
+    phase = np.mod(t / period, 1.0)
+    f = np.zeros((3 * len(model.point_names), len(t)))
+    right = (phase >= right_stance[0]) & (phase < right_stance[1])
+    strike, off = left_stance
+    into = np.mod(phase - strike, 1.0)
+    left = (into < off - strike) & ~((into * period >= bounce) & (into * period < bounce + 0.05))
+    for side, loaded in (("r", right), ("l", left)):
+        sphere = foot_spheres(model, side)[1][0]
+        f[3 * sphere + 1] = load * loaded
+    return {"t": t, "f": f}
+
+
+def test_contact_pattern_of_a_known_walk(model):
+    """Shares, events and peak force of a run with known timings; a short unloaded gap is a
+    bounce (counted against stance), not a swing."""
+    period = 1.12
+    run = _run(model, period, (0.0, 0.62), (0.48, 1.15), bounce=0.02)
+    pattern = contact_pattern(model, run)
+    # of five cycles: the first ends at the first right heel strike the run sees, the
+    # second settles, the fifth has no right heel strike at its end in the run
+    assert pattern.cycles == 2
+    gap = 0.05 / period
+    assert pattern.stance["r"] == pytest.approx(0.62, abs=2e-3)
+    assert pattern.stance["l"] == pytest.approx(0.67 - gap, abs=2e-3)
+    assert pattern.double_support == pytest.approx(0.15 + 0.62 - 0.48 - gap, abs=2e-3)
+    assert pattern.events["LTO"] == pytest.approx(0.15, abs=2e-3)
+    assert pattern.events["LHS"] == pytest.approx(0.48, abs=2e-3)
+    assert pattern.events["RTO"] == pytest.approx(0.62, abs=2e-3)
+    weight = body_mass(model) * GRAVITY
+    assert pattern.peak_vertical_bw["l"] == pytest.approx(600.0 / weight)
+    assert "stance right 62.0" in describe(pattern, human_pattern(model, load_fourier_csv()))
+    standing = {"t": run["t"], "f": 0 * run["f"] + 300.0}
+    assert contact_pattern(model, standing) is None  # no foot ever swings
+
+
+def test_foot_load_bounds_follow_the_stance_times(model):
+    """Mid-stance: at least STANCE_MIN_LOAD; mid-swing: at most SWING_MAX_LOAD; within
+    EVENT_MARGIN of an event: only the peak bound."""
+    pattern = ContactPattern({"r": 0.6, "l": 0.7}, 0.3, {"LTO": 0.15, "LHS": 0.45, "RTO": 0.6},
+                             {"r": None, "l": None}, 0)
+    weight = 650.0
+    phases = np.array([0.3, 0.8, 0.6 + EVENT_MARGIN / 2, 0.05, 0.45 + EVENT_MARGIN / 2,
+                       0.45 + 2 * EVENT_MARGIN])
+    lower, upper = foot_load_bounds(pattern, phases, weight)
+    assert lower[0, 0] == STANCE_MIN_LOAD and upper[0, 1] == SWING_MAX_LOAD  # right
+    assert lower[0, 2] == -np.inf and upper[0, 2] == PEAK_LOAD * weight  # right toe-off
+    assert lower[1, 3] == STANCE_MIN_LOAD  # left stance wraps past right heel strike
+    assert upper[1, 0] == SWING_MAX_LOAD and lower[1, 5] == STANCE_MIN_LOAD
+    assert np.isinf(lower[1, 4]) and upper[1, 4] == PEAK_LOAD * weight  # left heel strike
