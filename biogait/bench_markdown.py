@@ -100,6 +100,13 @@ def _optimize(f: dict) -> list[str]:
 
     nominal = (f" ({c['nominal_iterations']} in the nominal solve)"
                if "nominal_iterations" in c else "")
+    split = ""
+    if "nominal_function_time" in c:
+        per = c["nominal_solve_time"] / max(c["nominal_iterations"], 1)
+        split = (f"; the nominal solve {c['nominal_solve_time']:.1f} s, {per:.3f} s per "
+                 f"iteration, {c['nominal_function_time'] / c['nominal_solve_time']:.0%} of it "
+                 "in the NLP's functions and derivatives, the rest Ipopt's own, mostly its "
+                 "linear algebra")
     rows = [[f"collocation + Ipopt, {c.get('iterations', '?')} iterations{nominal}", wall(c),
              f"{c['peak_memory_mb']:.0f} MB",
              f"{c['objective']:.4g} ({c['status']})",
@@ -113,9 +120,9 @@ def _optimize(f: dict) -> list[str]:
             f"the solve's wall time is `biogait optimize`'s whole workflow "
             f"(`optimize.pipeline.co_optimize`) in a process of its own: process start, "
             f"imports, build, the guess's simulation, Ipopt "
-            f"({c.get('solve_time', float('nan')):.1f} s over the nominal solve and the "
-            f"stabilization's steps), the orbit searches and multiplier gradients and the mesh "
-            f"check; the result files aside):", ""] + _table(
+            f"({c.get('solve_time', float('nan')):.1f} s over all its solves{split}), the "
+            f"simulation's orbit, the mesh check and the walks in both controller modes; the "
+            f"result files aside):", ""] + _table(
         ["method", "wall time", "peak memory", "final J", "faster than the paper's 24 h"], rows)
 
 

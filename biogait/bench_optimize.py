@@ -3,7 +3,7 @@ whole simulations (the paper's approach, here CMA-ES from the ``cma`` package), 
 in the same run.
 
 Collocation: ``biogait optimize``'s workflow with the defaults (its default iteration budget
-and the stabilization steps: the default solve; :func:`..optimize.pipeline.co_optimize`),
+and stages: the default solve; :func:`..optimize.pipeline.co_optimize`),
 run in a child process of its own, so that its wall time includes the interpreter's start
 and the imports, and its peak memory (max RSS) is its own. CMA-ES: the same variables
 (the free gains, BDCs, tilt set point and the reference coefficients), started from the
@@ -24,7 +24,8 @@ FALL_PENALTY = 1e4
 
 def _co_optimize_quietly(max_iter: int) -> dict:
     """In a child process: the default workflow, Ipopt's printing sent to /dev/null; its
-    status, J, iterations, Ipopt's time and the process's peak memory."""
+    status, J, iterations, Ipopt's time (of its nominal solve: the part in the NLP's
+    functions) and the process's peak memory."""
     import os
 
     from .optimize.pipeline import OptimizeSettings, co_optimize, load_inputs
@@ -37,6 +38,8 @@ def _co_optimize_quietly(max_iter: int) -> dict:
             "iterations": result.metrics["total_iterations"],
             "nominal_iterations": result.metrics["nominal_solve"]["iterations"],
             "solve_time": result.metrics["total_ipopt_time"],
+            "nominal_solve_time": result.metrics["nominal_solve"]["wall_time"],
+            "nominal_function_time": result.metrics["nominal_solve"]["function_time"],
             "peak_memory_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
 
 

@@ -186,7 +186,8 @@ def co_optimize(settings: OptimizeSettings, inputs: OptimizeInputs,
     solution = solve(problem, guess, hessian=settings.hessian, options=options,
                      build_time=build, template=start_params)
     nominal = {"status": solution.status, "iterations": solution.iterations,
-               "wall_time": solution.wall_time, "objective": solution.objective}
+               "wall_time": solution.wall_time, "function_time": solution.function_time,
+               "objective": solution.objective}
     stages, balance, steps = [], [], []
     if settings.robust and solution.success:
         progress(f"nominal cycle: {solution.status}, J = {solution.objective:.5g}; adding push "

@@ -52,6 +52,8 @@ class Solution:
     success: bool
     iterations: int
     wall_time: float  # s, Ipopt's solve (the build excluded)
+    function_time: float  # s of wall_time in the NLP's functions and derivatives; the rest
+    # is Ipopt's own work, mostly the linear algebra of its KKT systems
     build_time: float  # s
     objective: float  # J = w_track J_TE + w_energy J_ME, without the regularization
     regularization: float  # the NLP's objective minus J (0 without a prior)
@@ -62,8 +64,6 @@ class Solution:
     times: np.ndarray  # s, the points
     controller: ControllerParameters
     multipliers: tuple[np.ndarray, np.ndarray]  # Ipopt's (λ_g, λ_x) at the end
-
-
 
 
 def check_options(options: dict) -> str | None:
@@ -172,12 +172,13 @@ def solve(problem: GaitProblem, guess: np.ndarray, hessian: str = "limited-memor
     return Solution(
         status=stats["return_status"], success=bool(stats["success"]),
         iterations=int(stats["iter_count"]), wall_time=wall, build_time=build_time,
+        function_time=sum(value for key, value in stats.items()
+                          if key.startswith("t_wall_nlp_")),
         objective=objective, regularization=float(result["f"]) - objective,
         tracking=tracking, energy=energy,
         constraint_violation=violation, states=states, times=problem.times,
         controller=controller_from_vector(problem, c, reference, states, template),
-        multipliers=(np.array(result["lam_g"]).ravel(),
-                                 np.array(result["lam_x"]).ravel()))
+        multipliers=(np.array(result["lam_g"]).ravel(), np.array(result["lam_x"]).ravel()))
 
 
 def warm_start(problem: GaitProblem, previous: GaitProblem, solution: Solution):

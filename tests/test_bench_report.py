@@ -80,4 +80,5 @@ def test_the_collocation_benchmark_reads_the_library_not_the_output():
     figures = time_collocation(3)
     assert figures["status"] == "Maximum_Iterations_Exceeded" and figures["iterations"] == 3
     assert 0 < figures["solve_time"] < figures["wall_time"]
+    assert 0 < figures["nominal_function_time"] < figures["nominal_solve_time"]
     assert figures["objective"] > 16.6 and figures["peak_memory_mb"] > 50
