@@ -33,6 +33,12 @@ STANCE_LOAD = LOAD_THRESHOLD  # N
 EVENTS = ("LTO", "LHS", "RTO")
 MIN_SWING = 0.15  # s: a foot unloaded for less is bouncing, not swinging
 HUMAN_PEAK_VERTICAL_BW = 1.2  # body weights, level walking (../shared/SPEC.md, Winter 2009)
+# The typical two-humped vertical GRF of level walking at 1.2–1.4 m/s, as a range over
+# the stance (fraction of stance, lowest and highest body weights): peaks of 1.1–1.25 BW
+# at loading response and terminal stance, a mid-stance valley of 0.7–0.8 BW (Winter 2009,
+# ch. 5; Perry & Burnfield 2010). A sketch from those ranges, not one subject's curve.
+HUMAN_VERTICAL_GRF_KNOTS = ((0.0, 0.0, 0.0), (0.22, 1.1, 1.25), (0.5, 0.7, 0.8),
+                            (0.78, 1.1, 1.25), (1.0, 0.0, 0.0))
 
 
 @dataclass(frozen=True)
@@ -48,6 +54,13 @@ class ContactPattern:
 
     def as_dict(self) -> dict:
         return asdict(self)
+
+    def stance_interval(self, side: str) -> tuple[float, float]:
+        """(heel strike, toe-off) of a foot, fractions of the cycle after right heel
+        strike; the left foot's toe-off falls in the next cycle (> 1)."""
+        if side == "r":
+            return 0.0, self.events["RTO"]
+        return self.events["LHS"], 1.0 + self.events["LTO"]
 
     def distance_from(self, other: "ContactPattern") -> dict:
         """Percentage points by which stance, double support and events differ from
@@ -66,6 +79,20 @@ def human_pattern(model: GeneratedModel, data: FourierGait) -> ContactPattern:
     lto, lhs, rto = to["l"] / T, hs["l"] / T, to["r"] / T
     return ContactPattern(stance, lto + (rto - lhs), {"LTO": lto, "LHS": lhs, "RTO": rto},
                           {s: None for s in SIDES}, 0)
+
+
+def human_vertical_grf_band(stance_fraction: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(lowest, highest) typical human vertical GRF (body weights) at these fractions of
+    the stance (0 heel strike, 1 toe-off; NaN outside): HUMAN_VERTICAL_GRF_KNOTS joined by
+    half cosines, so that the peaks and the valley are smooth."""
+    knots = np.array(HUMAN_VERTICAL_GRF_KNOTS)
+    s = np.asarray(stance_fraction, dtype=float)
+    segment = np.clip(np.searchsorted(knots[:, 0], s, side="right") - 1, 0, len(knots) - 2)
+    a, b = knots[segment], knots[segment + 1]
+    blend = (1 - np.cos(np.pi * (s - a[..., 0]) / (b[..., 0] - a[..., 0]))) / 2
+    inside = (s >= 0) & (s <= 1)
+    return tuple(np.where(inside, a[..., k] + (b[..., k] - a[..., k]) * blend, np.nan)
+                 for k in (1, 2))
 
 
 def _swings(loaded: np.ndarray, t: np.ndarray) -> list[tuple[int, int]]:

@@ -3,8 +3,9 @@
 * ``gait_cycle.png`` — the paper's Fig. 4: joint angles (deg), joint moments (N m/kg) and
   the ground reaction forces of each foot (body weights), over the gait cycle (% from right
   heel strike), as the mean ± one standard deviation of the run's complete unpushed
-  cycles, with the controller's reference and the human data; a pushed cycle is drawn
-  apart, dashed; the pelvis tilt (deg) in the last panel.
+  cycles, with the controller's reference and the human data (and the typical human
+  vertical force over the data's stance); a pushed cycle is drawn apart, dashed; the
+  pelvis tilt (deg) in the last panel.
 * ``push_response.png`` — the paper's Fig. 5: joint-angle errors from the data, pelvis tilt
   and forward speed over time; the push shaded, the recovery time marked.
 
@@ -20,6 +21,7 @@ import numpy as np
 from matplotlib.figure import Figure  # no pyplot: no backend to choose, no global state
 
 from ..model import GeneratedModel
+from .contact_pattern import human_pattern, human_vertical_grf_band
 from .reference import FourierGait
 from .results import GRAVITY, body_mass, foot_forces
 
@@ -92,11 +94,17 @@ def gait_cycle_figure(path: Path, model: GeneratedModel, run: dict, data: Fourie
         if j == 0:
             angle.legend(fontsize=6)
     third = len(joints) * 2 // 3
+    human = human_pattern(model, data)
     for col, side in enumerate(("r", "l")):
         ax = fig.add_subplot(grid[2, col * third:(col + 1) * third])
         fx, fy = foot_forces(model, run, side)
         _band(ax, *_cycles(t, fy / (mass * GRAVITY), period, pushed), "C0", "vertical")
         _band(ax, *_cycles(t, fx / (mass * GRAVITY), period, pushed), "C3", "horizontal")
+        strike, toe_off = human.stance_interval(side)
+        stance = np.mod(PERCENT / 100 - strike, 1.0) / (toe_off - strike)
+        low, high = human_vertical_grf_band(stance)
+        ax.fill_between(PERCENT, low, high, color="0.5", alpha=0.35, lw=0,
+                        label="typical human vertical (its stance from the data's events)")
         ax.set(title=f"ground reaction force, {'right' if side == 'r' else 'left'} foot",
                xlabel="gait cycle (%)", ylabel="force (body weights)")
         ax.legend(fontsize=6)

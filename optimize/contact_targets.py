@@ -26,14 +26,6 @@ SWING_MAX_LOAD = 10.0  # N, the most load of a foot in swing
 PEAK_LOAD = 1.5  # body weights, the most load of a foot
 
 
-def stance_interval(pattern: ContactPattern, side: str) -> tuple[float, float]:
-    """(heel strike, toe-off) of a foot, fractions of the cycle after right heel strike;
-    the left foot's toe-off falls in the next cycle (> 1)."""
-    if side == "r":
-        return 0.0, pattern.events["RTO"]
-    return pattern.events["LHS"], 1.0 + pattern.events["LTO"]
-
-
 def foot_load_bounds(pattern: ContactPattern, phases: np.ndarray, body_weight: float,
                      margin: float = EVENT_MARGIN) -> tuple[np.ndarray, np.ndarray]:
     """(lower, upper) bounds in N on the vertical load of each foot (rows SIDES) at each
@@ -41,7 +33,7 @@ def foot_load_bounds(pattern: ContactPattern, phases: np.ndarray, body_weight: f
     lower = np.full((len(SIDES), len(phases)), -np.inf)
     upper = np.full((len(SIDES), len(phases)), PEAK_LOAD * body_weight)
     for row, side in enumerate(SIDES):
-        strike, toe_off = stance_interval(pattern, side)
+        strike, toe_off = pattern.stance_interval(side)
         into = np.mod(phases - strike, 1.0)  # fraction of the cycle since heel strike
         stance = toe_off - strike
         lower[row, (into > margin) & (into < stance - margin)] = STANCE_MIN_LOAD

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from biogait.controller.contact_pattern import (ContactPattern, contact_pattern, describe,
-                                                human_pattern)
+                                                human_pattern, human_vertical_grf_band)
 from biogait.controller.phases import foot_spheres
 from biogait.controller.reference import load_fourier_csv
 from biogait.controller.results import GRAVITY, body_mass
@@ -81,3 +81,16 @@ def test_foot_load_bounds_follow_the_stance_times(model):
     assert lower[1, 3] == STANCE_MIN_LOAD  # left stance wraps past right heel strike
     assert upper[1, 0] == SWING_MAX_LOAD and lower[1, 5] == STANCE_MIN_LOAD
     assert np.isinf(lower[1, 4]) and upper[1, 4] == PEAK_LOAD * weight  # left heel strike
+
+
+def test_the_human_vertical_force_band_has_two_humps():
+    """Zero at heel strike and toe-off, peaks of 1.1-1.25 BW, a valley of 0.7-0.8 BW between,
+    nothing outside the stance."""
+    s = np.linspace(0, 1, 501)
+    low, high = human_vertical_grf_band(s)
+    assert low[0] == high[0] == 0 and low[-1] == high[-1] == 0
+    assert np.all(low <= high)
+    first, second = slice(0, 250), slice(250, 501)
+    assert high[first].max() == pytest.approx(1.25) and high[second].max() == pytest.approx(1.25)
+    assert low[200:300].min() == pytest.approx(0.7) and high[250] == pytest.approx(0.8)
+    assert np.isnan(human_vertical_grf_band(np.array([-0.1, 1.1]))[0]).all()
