@@ -38,13 +38,6 @@ def foot_spheres(model, side: str) -> tuple[int, list[int]]:
     return model.point_names.index(f"heel_{side}"), spheres
 
 
-def foot_loads(model, f):
-    """Vertical ground force on each foot (SIDES), N: its spheres' summed, from the point
-    wrenches f (3 per point)."""
-    return ca.vertcat(*[sum(f[3 * i + 1] for i in foot_spheres(model, side)[1])
-                        for side in SIDES])
-
-
 def phase_weights(model, f):
     """(ES, MS, TS, S) weights, a 4-vector, from the point wrenches f (3 per point)."""
     loads, heels = [], []

@@ -21,8 +21,9 @@ with the controller's gains, balance coefficients and reference as decision vari
                joint within REFERENCE_RMS_LIMIT (RMS over the cycle) of its reference, so
                the controller tracks what it is given; the held-torque sampling bound
                below, so the paper's 1 kHz controller is stable with the gains; and, with
-               a ``contact`` pattern, each foot's vertical ground force at every point of
-               the cycle bounded by its stance and swing times (:mod:`.contact_targets`).
+               a ``contact`` pattern, each contact sphere's depth in the ground at every
+               point of the cycle bounded by its foot's stance and swing times
+               (:mod:`.contact_targets`).
 
 Held-torque bound. With torques held for Δt = 1 ms, a joint under q̈ = −Λp e − Λd ė is
 stable only if Λp Δt / 2 < Λd < 2 / Δt (the Jury conditions of the sampled double
@@ -49,15 +50,14 @@ import numpy as np
 from ..clib import compiled_function
 from ..controller.control_law import reference_rows
 from ..controller.contact_pattern import ContactPattern
-from ..controller.phases import SIDES, foot_loads
-from ..controller.results import GRAVITY, body_mass
 from ..controller.parameters import GAIN_BOUNDS, PHASES, ParameterLayout, carries_balance
 from ..controller.reference import RAW_PERIOD, TILT_OSCILLATION, FourierGait, fourier_basis
 from ..controller.simulation import (CONTROL_PERIOD, TILT_LIMITS, closed_loop_expressions,
-                                     closed_loop_functions, reference_stack)
+                                     closed_loop_functions, contact_spheres, reference_stack,
+                                     sphere_indentations)
 from ..model import GeneratedModel
 from .collocation import radau
-from .contact_targets import foot_load_bounds
+from .contact_targets import indentation_bounds
 
 POWER_SMOOTHING = 1.0  # W, ε of the smoothed |τ q̇|
 GAIN_SCALE = 1e3  # gains are optimized in units of 1000 s⁻² or s⁻¹
@@ -215,22 +215,20 @@ class PointFunctions:
     share them.
 
     ``point`` = ``collocation_point(x, t, c, r, push) → (ẋ, tracking integrand deg², power
-    integrand W, squared distance of each joint from its reference deg², vertical ground
-    force on each foot N)``: c the scaled
-    controller vector (decision-variable units, :func:`controller_scale`), r the reference
+    integrand W, squared distance of each joint from its reference deg², depth of each
+    contact sphere in the ground m)``: c the scaled controller vector (decision-variable units, :func:`controller_scale`), r the reference
     coefficients (the actuated joints', then θ̃'s if ``tilt_reference``; × 2K+1), push the
     force on the push point (N).
 
-    ``jacobian`` = ``collocation_point_jacobian(x, t, c, r, push) → ∂(ẋ, distance², foot
-    forces)/∂(x, c, vec r)``.
+    ``jacobian`` = ``collocation_point_jacobian(x, t, c, r, push) → ∂(ẋ, distance²,
+    depths)/∂(x, c, vec r)``.
 
     ``hessian`` = ``collocation_point_hessian(x, t, c, r, push, λ, σ_track, σ_power, μ, ν)
     → triu ∇²ℓ`` over (x, c, vec r), ℓ = λ·ẋ + σ_track·tracking + σ_power·power +
-    μ·distance² + ν·foot forces: every term of the NLP's Lagrangian that is not linear, for one point. The
-    point sees r only through ref = (q_ref, q̇_ref, q̈_ref of every row) = T(t) vec r, so ℓ
-    is differentiated twice over (x, c, ref), 75 numbers (78 with θ̃), and the r rows
-    follow by the chain
-    rule (T ref-Hessian Tᵀ)."""
+    μ·distance² + ν·depths: every term of the NLP's Lagrangian that is not linear, for one
+    point. The point sees r only through ref = (q_ref, q̇_ref, q̈_ref of every row) = T(t)
+    vec r, so ℓ is differentiated twice over (x, c, ref), 75 numbers (78 with θ̃), and the
+    r rows follow by the chain rule (T ref-Hessian Tᵀ)."""
 
     def __init__(self, model: GeneratedModel, data: FourierGait, harmonics: int,
                  period: float, compile_c: bool = True, tilt_reference: bool = False):
@@ -240,8 +238,8 @@ class PointFunctions:
         rows = reference_rows(n_a) if tilt_reference else n_a
         c, r = ca.SX.sym("c", ParameterLayout(n_a).size), ca.SX.sym("r", rows, 2 * harmonics + 1)
         push, ref = ca.SX.sym("push"), ca.SX.sym("ref", 3 * rows)
-        rate, tau, f, *_ = closed_loop_expressions(model, x, c * controller_scale(n_a), ref,
-                                                   model.default_parameters, push)
+        rate, tau, *_ = closed_loop_expressions(model, x, c * controller_scale(n_a), ref,
+                                                model.default_parameters, push)
         d = ca.mtimes(data.select(model.actuated).coefficients,
                       fourier_basis(t, data.harmonics, data.period, ca)[0])
         error = (x[model.actuated_index] - d) * (180 / np.pi)
@@ -249,16 +247,16 @@ class PointFunctions:
         power = tau * x[n + model.actuated_index]
         self._terms = (rate, ca.sumsqr(error),
                        ca.sum1(ca.sqrt(power ** 2 + POWER_SMOOTHING ** 2) - POWER_SMOOTHING),
-                       own ** 2, foot_loads(model, f))
+                       own ** 2, sphere_indentations(model, x[:n], model.default_parameters))
         self._x, self._c, self._r, self._ref = x, c, r, ref
         self._reference = reference_stack(t, r, harmonics, period)
         self._inputs = [x, t, c, r, push]
-        rate_r, tracking_r, power_r, own_r, feet_r = ca.substitute(
+        rate_r, tracking_r, power_r, own_r, depth_r = ca.substitute(
             list(self._terms), [ref], [self._reference])
         self.symbolic_point = ca.Function("collocation_point", self._inputs,
-                                          [rate_r, tracking_r, power_r, own_r, feet_r],
+                                          [rate_r, tracking_r, power_r, own_r, depth_r],
                                           {"cse": True})
-        self._constrained = ca.vertcat(rate_r, own_r, feet_r)
+        self._constrained = ca.vertcat(rate_r, own_r, depth_r)
 
     @cached_property
     def point(self) -> ca.Function:
@@ -276,12 +274,12 @@ class PointFunctions:
 
     @cached_property
     def hessian(self) -> ca.Function:
-        (rate, tracking, smooth_abs, own_squared, feet), ref = self._terms, self._ref
+        (rate, tracking, smooth_abs, own_squared, depths), ref = self._terms, self._ref
         lam, mu = ca.SX.sym("lam", rate.numel()), ca.SX.sym("mu", own_squared.numel())
-        nu = ca.SX.sym("nu", feet.numel())
+        nu = ca.SX.sym("nu", depths.numel())
         sigma_track, sigma_power = ca.SX.sym("sigma_track"), ca.SX.sym("sigma_power")
         lagrangian = (ca.dot(lam, rate) + sigma_track * tracking + sigma_power * smooth_abs
-                      + ca.dot(mu, own_squared) + ca.dot(nu, feet))
+                      + ca.dot(mu, own_squared) + ca.dot(nu, depths))
         local = ca.hessian(lagrangian, ca.vertcat(self._x, self._c, ref))[0]
         m = self._x.numel() + self._c.numel()
         T = ca.jacobian(self._reference, ca.vec(self._r))  # constant in r: the basis at t
@@ -337,7 +335,7 @@ class GaitProblem:
     θ_set and the reference are optimized (``balance_gains`` still set the tilt gains).
     ``prior``: a controller vector (physical units) that the objective's regularization
     pulls towards (module docstring); None, no regularization. ``contact``: the contact
-    pattern whose stance and swing times bound each foot's vertical force on the nominal
+    pattern whose stance and swing times bound the contact spheres' depths on the nominal
     cycle (:mod:`.contact_targets`); None, no such bounds."""
 
     def __init__(self, model: GeneratedModel, data: FourierGait, mesh: int = 50,
@@ -358,7 +356,7 @@ class GaitProblem:
         self.weights, self.harmonics, self.period = weights, harmonics, period
         self.compile_c = compile_c
         n, n_a = model.n_coordinates, len(model.actuated)
-        self.n_joints = n_a
+        self.n_joints, self.n_spheres = n_a, len(contact_spheres(model))
         h = period / mesh
         self.scenarios = tuple(self._snap(s, h) for s in scenarios)
         self.segments = [self._segment(h * np.arange(mesh + 1), objective=True)] + [
@@ -393,7 +391,7 @@ class GaitProblem:
         self._placeholders = [ca.MX.sym(f"rates_{i}", L.n_state, segment.n_points - 1)
                               for i, segment in enumerate(self.segments)] + [
             ca.MX.sym("own", n_a, self.segments[0].n_points - 1),
-            ca.MX.sym("feet", len(SIDES), self.segments[0].n_points - 1)]
+            ca.MX.sym("depths", self.n_spheres, self.segments[0].n_points - 1)]
         self._linear_g = self._constraints(z, self._placeholders[:-2], *self._placeholders[-2:])
         constraints = ca.Function("constraints", [z] + self._placeholders, [self._linear_g])
         g = constraints(z, *[output[0] for output in outputs], outputs[0][3], outputs[0][4])
@@ -405,9 +403,9 @@ class GaitProblem:
         self.terms = ca.Function("terms", [z], [self.tracking, self.energy])
         self.lbx, self.ubx = self._variable_bounds()
 
-    def _constraints(self, z, rates: list, own, feet):
+    def _constraints(self, z, rates: list, own, depths):
         """g from the decision vector and the point outputs (``rates`` per segment, ``own``
-        and the ``feet``'s vertical forces of the nominal cycle); sets the bounds and the
+        and the contact spheres' ``depths`` of the nominal cycle); sets the bounds and the
         rows of each block."""
         L, model, n_a = self.layout, self.model, self.n_joints
         h = self.period / self.mesh
@@ -444,9 +442,11 @@ class GaitProblem:
             REFERENCE_RMS_LIMIT ** 2)
         add("held", held_bound_rows(c, n_a), -np.inf)
         if self.contact is not None:
-            least, most = foot_load_bounds(self.contact, self.segments[0].times[1:]
-                                           / self.period, body_mass(model) * GRAVITY)
-            add("contact", feet, least.T.ravel(), most.T.ravel())
+            least, most = (bound.T.ravel() for bound in indentation_bounds(
+                model, self.contact, self.segments[0].times[1:] / self.period))
+            self._contact_entries = np.flatnonzero(np.isfinite(least) | np.isfinite(most))
+            add("contact", ca.vec(depths)[self._contact_entries],
+                least[self._contact_entries], most[self._contact_entries])
         if self.cuts is not None:
             p = ca.vertcat(c, z[L.coefficients])
             add("cuts", ca.mtimes(ca.DM(self.cuts.rows), p - ca.DM(self.cuts.at)), -np.inf,
@@ -494,12 +494,12 @@ class GaitProblem:
             point = np.arange(k)[:, None]
             row = np.where(rate_entry, offsets[i] + point * L.n_state + local_rows,
                            np.where(own_entry, offsets[-3] + point * n_a + local_rows - L.n_state,
-                                    offsets[-2] + point * len(SIDES) + local_rows
+                                    offsets[-2] + point * self.n_spheres + local_rows
                                     - L.n_state - n_a))
             kept = np.broadcast_to(rate_entry | (i == 0), row.shape)
             rows.append(np.where(kept, row, -1).ravel())
             cols.append(L.point_variables(i)[:, local_cols].ravel())
-        # rows −1: the scenarios' reference distances and foot forces, which no constraint uses
+        # rows −1: the scenarios' reference distances and depths, which no constraint uses
         outputs_z = scattered((int(offsets[-1]), L.size), np.concatenate(rows),
                               np.concatenate(cols), ca.vertcat(*values))
         jacobian = ca.sparsify(linear_z) + ca.mtimes(ca.sparsify(linear_v), outputs_z)
@@ -540,14 +540,20 @@ class GaitProblem:
             k = segment.n_points - 1
             lam = ca.reshape(lam_g[self.rows[("collocation", i)]], L.n_state, k)
             quadrature = ca.DM(segment.quadrature).T
-            feet = (ca.reshape(lam_g[self.rows["contact"]], len(SIDES), k)
-                    if i == 0 and self.contact is not None else ca.DM.zeros(len(SIDES), k))
+            depths = ca.DM.zeros(self.n_spheres, k)
+            if i == 0 and self.contact is not None:  # the bounded entries' multipliers
+                entries = self._contact_entries
+                spread = ca.DM(ca.Sparsity.triplet(self.n_spheres * k, len(entries),
+                                                   entries.tolist(), list(range(len(entries)))),
+                               1.0)
+                depths = ca.reshape(ca.mtimes(spread, lam_g[self.rows["contact"]]),
+                                    self.n_spheres, k)
             blocks = point_hessian.map(k)(
                 self._states(z, i)[:, 1:], segment.times[None, 1:], c, r,
                 segment.push[None, :],
                 ca.mtimes(lam, ca.diag(ca.DM(-segment.steps))),
                 lam_f * w.tracking * quadrature, lam_f * w.energy * quadrature,
-                ca.mtimes(lam_g[self.rows["own"]], quadrature), feet)
+                ca.mtimes(lam_g[self.rows["own"]], quadrature), depths)
             values.append(blocks.nz[:])
             index = L.point_variables(i)
             first, second = index[:, local_rows], index[:, local_cols]

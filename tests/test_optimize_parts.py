@@ -12,10 +12,9 @@ from biogait.controller.parameters import (BASELINE, ControllerFileError, Parame
                                            load_controller, write_controller)
 from biogait.controller.contact_pattern import human_pattern
 from biogait.controller.control_law import reference_rows
-from biogait.controller.phases import SIDES, foot_spheres
 from biogait.controller.reference import (CONSISTENT_REFERENCE, TILT_OSCILLATION, FourierGait,
                                           load_fourier_csv)
-from biogait.controller.simulation import closed_loop_functions
+from biogait.controller.simulation import closed_loop_functions, contact_spheres
 from biogait.optimize.collocation import radau
 from biogait.optimize.problem import (GaitProblem, ParameterCuts, PointFunctions,
                                       PushScenario, Weights, controller_scale)
@@ -38,8 +37,8 @@ def test_radau_differentiates_and_integrates_polynomials_exactly(degree):
 def test_collocation_dynamics_are_the_simulations(model, tilt_reference):
     """The point function's rates are the simulation's (with a tilt reference, or with
     θ̃ = 0 as the point function without one assumes), its integrands the squared errors
-    from the data and from the joints' reference, its foot forces the sums of the
-    simulation's sphere forces."""
+    from the data and from the joints' reference, its depths those of the contact spheres
+    below level ground."""
     data = load_fourier_csv()
     reference = load_fourier_csv(CONSISTENT_REFERENCE).select(model.actuated)
     functions = closed_loop_functions(model, 8, 1.12)
@@ -52,12 +51,13 @@ def test_collocation_dynamics_are_the_simulations(model, tilt_reference):
     scaled = c / controller_scale(len(model.actuated))
     for (q, qd), t in zip(random_states(model.n_coordinates, 10, seed=3), np.linspace(0, 1.1, 10)):
         x = np.concatenate([q, qd])
-        rate, track, power, own, feet = point(x, t, scaled, r if tilt_reference else r[:-1], 0)
+        rate, track, power, own, depths = point(x, t, scaled, r if tilt_reference else r[:-1], 0)
         expected = functions["rate_continuous"](x, t, c, r, model.default_parameters, [0, 0, 0])
-        f = np.array(functions["outputs"](x, t, c, r, model.default_parameters, [0, 0, 0])[1])
-        np.testing.assert_allclose(np.array(feet).ravel(), [
-            f[[3 * i + 1 for i in foot_spheres(model, side)[1]]].sum() for side in SIDES],
-            rtol=1e-10, atol=1e-10)
+        heights = np.array(model["points"](q, qd, model.default_parameters)[0])[1]
+        radii = [pt["radius"] for pt in model.manifest["points"] if pt["radius"] is not None]
+        np.testing.assert_allclose(np.array(depths).ravel(),
+                                   np.array(radii) - heights[contact_spheres(model)],
+                                   rtol=1e-12, atol=1e-12)
         np.testing.assert_allclose(np.array(rate), np.array(expected), rtol=1e-8, atol=1e-9)  # same expressions, reordered
         error = np.rad2deg(q[model.actuated_index] - data.select(model.actuated).evaluate(t)[0])
         assert float(track) == pytest.approx(np.sum(error ** 2), rel=1e-10)
@@ -71,7 +71,7 @@ def test_assembled_derivatives_are_casadis(model, balance_gains):
     """The hand-assembled ``jac_g`` and ``hess_lag`` (point derivatives mapped and
     scattered) equal CasADi's Jacobian of g and Hessian of the whole Lagrangian, on a
     small mesh with a push scenario, two parameter cuts, a prior (the regularization) and
-    the human contact pattern's bounds on the foot forces,
+    the human contact pattern's bounds on the spheres' depths,
     at a random point with random multipliers; without and with balance gains (θ̃ among
     the variables)."""
     import casadi as ca
@@ -88,7 +88,8 @@ def test_assembled_derivatives_are_casadis(model, balance_gains):
                           scenarios=(PushScenario(cycles=1),), cuts=cuts,
                           balance_gains=balance_gains, prior=prior,
                           contact=human_pattern(model, data))
-    assert problem.rows["contact"].stop - problem.rows["contact"].start == 2 * 12
+    contact = problem.rows["contact"]
+    assert 0 < contact.stop - contact.start < problem.n_spheres * 12  # the bounded depths
     assert problem.layout.coefficient_shape == (rows, 17)
     z, g = problem.nlp["x"], problem.nlp["g"]
     lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", g.shape[0])
