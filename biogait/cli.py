@@ -738,7 +738,6 @@ def cmd_optimize(args) -> int:
         push_forces=args.push_forces, push_directions=PUSH_DIRECTIONS[args.push_directions],
         balance_gains=parse_balance_gains(args.balance_gains), hold_gains=args.hold_gains,
         tilt_band=parse_tilt_band(args.tilt_band), stabilize=args.stabilize,
-        human_contact=args.human_contact,
         stable_target=args.stable_target, stable_modes=modes, max_iter=args.max_iter,
         print_every=args.print_every, ipopt=options)
     try:
@@ -1195,12 +1194,6 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--tilt-band", metavar="LO,HI", help="keep the cycle's pelvis tilt in "
                    "[LO, HI] deg, a margin from the fall limits for pushes (default: the "
                    "fall limits, -12,10)")
-    p.add_argument("--human-contact", action=argparse.BooleanOptionalAction,
-                   default=defaults.HUMAN_CONTACT,
-                   help="bound each foot's vertical force on the cycle by the human stance "
-                   "and swing times (Zeni's events of the data), so that the gait's contact "
-                   "pattern is the human one (optimize/contact_targets.py; default "
-                   f"{'on' if defaults.HUMAN_CONTACT else 'off'})")
     p.add_argument("--stabilize", action=argparse.BooleanOptionalAction,
                    default=defaults.STABILIZE,
                    help="then cut the simulation's largest Floquet multiplier (in each of "

@@ -62,13 +62,6 @@ class ContactPattern:
             return 0.0, self.events["RTO"]
         return self.events["LHS"], 1.0 + self.events["LTO"]
 
-    def distance_from(self, other: "ContactPattern") -> dict:
-        """Percentage points by which stance, double support and events differ from
-        ``other``'s (signed: this minus other)."""
-        return {"stance": {s: 100 * (self.stance[s] - other.stance[s]) for s in SIDES},
-                "double_support": 100 * (self.double_support - other.double_support),
-                "events": {e: 100 * (self.events[e] - other.events[e]) for e in EVENTS}}
-
 
 def human_pattern(model: GeneratedModel, data: FourierGait) -> ContactPattern:
     """The data's contact pattern, its events by Zeni's method on this model."""

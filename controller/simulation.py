@@ -70,23 +70,6 @@ def point_wrenches(model: GeneratedModel, q, qd, p, push_force, ground=LevelGrou
     return ca.vertcat(*wrenches)
 
 
-def contact_spheres(model: GeneratedModel) -> list[int]:
-    """Indices (into the model's points) of the contact spheres, in the manifest's order."""
-    return [i for i, pt in enumerate(model.manifest["points"]) if pt["radius"] is not None]
-
-
-def sphere_indentations(model: GeneratedModel, q, p, ground=LevelGround()):
-    """How deep each contact sphere (:func:`contact_spheres`) reaches into the ground, m
-    (positive: indented; negative: its clearance), as a column."""
-    pos = model["points"](q, ca.DM.zeros(model.n_coordinates), p)[0]
-    depths = []
-    for i in contact_spheres(model):
-        radius = p[model.parameter_names.index(f"{model.point_names[i]}.radius")]
-        height, (_, ny) = ground.surface(pos[0, i])
-        depths.append(radius - (pos[1, i] - height) * ny)
-    return ca.vertcat(*depths)
-
-
 def closed_loop_expressions(model: GeneratedModel, x, c, reference, p, push_force):
     """(ẋ, τ, f, P_u, phase weights) of the closed loop as expressions in symbols of the
     caller: x = (q, q̇); c the controller vector; ``reference`` stacks q_ref, q̇_ref, q̈_ref

@@ -6,7 +6,6 @@ GUESSES = ("default", "halved", "uniform")  # the start's gains, halved, or its 
 HESSIANS = ("limited-memory", "exact")  # Ipopt's Hessian of the Lagrangian: L-BFGS, or exact
 GUESS_CYCLE = 4  # the simulated cycle (from 0) of the baseline's walk taken as the guess
 ROBUST_RAMP = (10.0, 30.0, 60.0, 100.0, 150.0)  # N, the push stages of --robust, ± each
-HUMAN_CONTACT = False  # bound the feet's forces by the human stance and swing times
 STABILIZE = False  # the stabilization's cut steps: its held orbit stays unstable; measured
 STABLE_TARGET = 0.8  # the largest |λ| asked for: a perturbation shrinks to 0.8 per cycle
 STABLE_MODES = ("continuous", "held")  # both: the held orbit is unstable when left out

@@ -30,8 +30,8 @@ from ..controller.simulation import MODES, TILT_LIMITS, tracked_reference_and_st
 from ..controller.stability import periodic_orbit
 from ..model import GeneratedModel, load
 from .balance import rebalance
-from .defaults import (GUESS_CYCLE, GUESSES, HESSIANS, HUMAN_CONTACT, MAX_ITER, PRINT_EVERY,
-                       ROBUST_RAMP, STABILIZE, STABLE_MODES, STABLE_TARGET)
+from .defaults import (GUESS_CYCLE, GUESSES, HESSIANS, MAX_ITER, PRINT_EVERY, ROBUST_RAMP,
+                       STABILIZE, STABLE_MODES, STABLE_TARGET)
 from .guess import simulated_cycle
 from .mesh_check import refined_cycle, simulated_difference
 from .problem import GaitProblem, Weights, held_bound_violations
@@ -60,9 +60,7 @@ class OptimizeSettings:
     :meth:`.GaitProblem.confine`'s box of the guess's; ``push_directions``: the signs of
     the push scenarios of ``robust``; ``balance_gains``: (Λp_u 1/s², Λd_u 1/s) raised to in
     stages (:mod:`.balance`); ``hold_gains``: the 14 gains held at the guess's;
-    ``tilt_band`` (rad): the nominal cycle's pelvis tilt range; ``human_contact``: each
-    foot's vertical force bounded by the human stance and swing times
-    (:mod:`.contact_targets`); ``ipopt``: more Ipopt
+    ``tilt_band`` (rad): the nominal cycle's pelvis tilt range; ``ipopt``: more Ipopt
     options ("ipopt.NAME": value); ``print_every``: Ipopt's iteration lines, one per that
     many."""
 
@@ -81,7 +79,6 @@ class OptimizeSettings:
     hold_gains: bool = False
     tilt_band: tuple[float, float] = TILT_LIMITS
     stabilize: bool = STABILIZE
-    human_contact: bool = HUMAN_CONTACT
     stable_target: float = STABLE_TARGET
     stable_modes: tuple[str, ...] = STABLE_MODES
     max_iter: int = MAX_ITER
@@ -159,8 +156,7 @@ def co_optimize(settings: OptimizeSettings, inputs: OptimizeInputs,
     problem = GaitProblem(model, data, mesh=settings.mesh, weights=inputs.weights,
                           tilt_band=settings.tilt_band,
                           held_gains=c[layout.gains] if settings.hold_gains else None,
-                          prior=start_params.vector(),
-                          contact=human_pattern(model, data) if settings.human_contact else None)
+                          prior=start_params.vector())
     build = time.perf_counter() - begin
     progress(f"NLP: {problem.layout.size} variables, {problem.nlp['g'].shape[0]} constraints, "
              f"mesh {settings.mesh} x Radau {problem.degree}; built in {build:.1f} s")
@@ -226,9 +222,14 @@ def co_optimize(settings: OptimizeSettings, inputs: OptimizeInputs,
     check = refined_cycle(problem, solution)
     metrics["mesh_check"] = check
     worst = max(check["largest_difference_deg"], key=check["largest_difference_deg"].get)
-    progress(f"mesh check, the controller held on {check['mesh']} intervals: {check['status']}, "
-             f"J = {check['objective']:.5g} ({check['objective_change']:+.1%}); the cycles "
-             f"differ by up to {check['largest_difference_deg'][worst]:.2f} deg ({worst})")
+    if check["status"] == "Solve_Succeeded":
+        progress(f"mesh check, the controller held on {check['mesh']} intervals: J = "
+                 f"{check['objective']:.5g} ({check['objective_change']:+.1%}); the cycles "
+                 f"differ by up to {check['largest_difference_deg'][worst]:.2f} deg ({worst})")
+    else:
+        progress(f"mesh check: the controller held on {check['mesh']} intervals has no periodic "
+                 f"cycle next to the collocated one (Ipopt {check['status']}): the mesh does "
+                 "not resolve this gait")
     human = human_pattern(model, data)
     metrics["human_contact_pattern"] = human.as_dict()
     metrics["walks"] = {}

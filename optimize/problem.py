@@ -19,11 +19,8 @@ with the controller's gains, balance coefficients and reference as decision vari
                gains in [0, 10⁴]; BDCs in [0, 1], knees and swing legs 0, each phase's
                coefficients summing to 1; pelvis tilt inside the fall limits; every
                joint within REFERENCE_RMS_LIMIT (RMS over the cycle) of its reference, so
-               the controller tracks what it is given; the held-torque sampling bound
-               below, so the paper's 1 kHz controller is stable with the gains; and, with
-               a ``contact`` pattern, each contact sphere's depth in the ground at every
-               point of the cycle bounded by its foot's stance and swing times
-               (:mod:`.contact_targets`).
+               the controller tracks what it is given; and the held-torque sampling
+               bound below, so the paper's 1 kHz controller is stable with the gains.
 
 Held-torque bound. With torques held for Δt = 1 ms, a joint under q̈ = −Λp e − Λd ė is
 stable only if Λp Δt / 2 < Λd < 2 / Δt (the Jury conditions of the sampled double
@@ -49,15 +46,12 @@ import numpy as np
 
 from ..clib import compiled_function
 from ..controller.control_law import reference_rows
-from ..controller.contact_pattern import ContactPattern
 from ..controller.parameters import GAIN_BOUNDS, PHASES, ParameterLayout, carries_balance
 from ..controller.reference import RAW_PERIOD, TILT_OSCILLATION, FourierGait, fourier_basis
 from ..controller.simulation import (CONTROL_PERIOD, TILT_LIMITS, closed_loop_expressions,
-                                     closed_loop_functions, contact_spheres, reference_stack,
-                                     sphere_indentations)
+                                     closed_loop_functions, reference_stack)
 from ..model import GeneratedModel
 from .collocation import radau
-from .contact_targets import indentation_bounds
 
 POWER_SMOOTHING = 1.0  # W, ε of the smoothed |τ q̇|
 GAIN_SCALE = 1e3  # gains are optimized in units of 1000 s⁻² or s⁻¹
@@ -215,20 +209,21 @@ class PointFunctions:
     share them.
 
     ``point`` = ``collocation_point(x, t, c, r, push) → (ẋ, tracking integrand deg², power
-    integrand W, squared distance of each joint from its reference deg², depth of each
-    contact sphere in the ground m)``: c the scaled controller vector (decision-variable units, :func:`controller_scale`), r the reference
+    integrand W, squared distance of each joint from its reference deg²)``: c the scaled
+    controller vector (decision-variable units, :func:`controller_scale`), r the reference
     coefficients (the actuated joints', then θ̃'s if ``tilt_reference``; × 2K+1), push the
     force on the push point (N).
 
-    ``jacobian`` = ``collocation_point_jacobian(x, t, c, r, push) → ∂(ẋ, distance²,
-    depths)/∂(x, c, vec r)``.
+    ``jacobian`` = ``collocation_point_jacobian(x, t, c, r, push) → ∂(ẋ, distance²)/∂(x,
+    c, vec r)``.
 
-    ``hessian`` = ``collocation_point_hessian(x, t, c, r, push, λ, σ_track, σ_power, μ, ν)
-    → triu ∇²ℓ`` over (x, c, vec r), ℓ = λ·ẋ + σ_track·tracking + σ_power·power +
-    μ·distance² + ν·depths: every term of the NLP's Lagrangian that is not linear, for one
-    point. The point sees r only through ref = (q_ref, q̇_ref, q̈_ref of every row) = T(t)
-    vec r, so ℓ is differentiated twice over (x, c, ref), 75 numbers (78 with θ̃), and the
-    r rows follow by the chain rule (T ref-Hessian Tᵀ)."""
+    ``hessian`` = ``collocation_point_hessian(x, t, c, r, push, λ, σ_track, σ_power, μ) →
+    triu ∇²ℓ`` over (x, c, vec r), ℓ = λ·ẋ + σ_track·tracking + σ_power·power +
+    μ·distance²: every term of the NLP's Lagrangian that is not linear, for one point. The
+    point sees r only through ref = (q_ref, q̇_ref, q̈_ref of every row) = T(t) vec r, so ℓ
+    is differentiated twice over (x, c, ref), 75 numbers (78 with θ̃), and the r rows
+    follow by the chain
+    rule (T ref-Hessian Tᵀ)."""
 
     def __init__(self, model: GeneratedModel, data: FourierGait, harmonics: int,
                  period: float, compile_c: bool = True, tilt_reference: bool = False):
@@ -247,16 +242,15 @@ class PointFunctions:
         power = tau * x[n + model.actuated_index]
         self._terms = (rate, ca.sumsqr(error),
                        ca.sum1(ca.sqrt(power ** 2 + POWER_SMOOTHING ** 2) - POWER_SMOOTHING),
-                       own ** 2, sphere_indentations(model, x[:n], model.default_parameters))
+                       own ** 2)
         self._x, self._c, self._r, self._ref = x, c, r, ref
         self._reference = reference_stack(t, r, harmonics, period)
         self._inputs = [x, t, c, r, push]
-        rate_r, tracking_r, power_r, own_r, depth_r = ca.substitute(
+        rate_r, tracking_r, power_r, own_r = ca.substitute(
             list(self._terms), [ref], [self._reference])
         self.symbolic_point = ca.Function("collocation_point", self._inputs,
-                                          [rate_r, tracking_r, power_r, own_r, depth_r],
-                                          {"cse": True})
-        self._constrained = ca.vertcat(rate_r, own_r, depth_r)
+                                          [rate_r, tracking_r, power_r, own_r], {"cse": True})
+        self._constrained = ca.vertcat(rate_r, own_r)
 
     @cached_property
     def point(self) -> ca.Function:
@@ -274,12 +268,11 @@ class PointFunctions:
 
     @cached_property
     def hessian(self) -> ca.Function:
-        (rate, tracking, smooth_abs, own_squared, depths), ref = self._terms, self._ref
+        (rate, tracking, smooth_abs, own_squared), ref = self._terms, self._ref
         lam, mu = ca.SX.sym("lam", rate.numel()), ca.SX.sym("mu", own_squared.numel())
-        nu = ca.SX.sym("nu", depths.numel())
         sigma_track, sigma_power = ca.SX.sym("sigma_track"), ca.SX.sym("sigma_power")
         lagrangian = (ca.dot(lam, rate) + sigma_track * tracking + sigma_power * smooth_abs
-                      + ca.dot(mu, own_squared) + ca.dot(nu, depths))
+                      + ca.dot(mu, own_squared))
         local = ca.hessian(lagrangian, ca.vertcat(self._x, self._c, ref))[0]
         m = self._x.numel() + self._c.numel()
         T = ca.jacobian(self._reference, ca.vec(self._r))  # constant in r: the basis at t
@@ -288,8 +281,7 @@ class PointFunctions:
                                 ca.mtimes([T.T, local[m:, m:], T])]])
         hessian = ca.substitute(ca.triu(hessian), ref, self._reference)
         hessian = ca.Function("collocation_point_hessian",
-                              self._inputs + [lam, sigma_track, sigma_power, mu, nu],
-                              [hessian],
+                              self._inputs + [lam, sigma_track, sigma_power, mu], [hessian],
                               {"cse": True})
         return (compiled_function(hessian, f"biogait_{hessian.name()}", "-O1") if self.compile_c
                 else hessian)
@@ -334,9 +326,7 @@ class GaitProblem:
     s⁻², s⁻¹) held at these values, e.g. gains tuned for pushes, so that only the BDCs,
     θ_set and the reference are optimized (``balance_gains`` still set the tilt gains).
     ``prior``: a controller vector (physical units) that the objective's regularization
-    pulls towards (module docstring); None, no regularization. ``contact``: the contact
-    pattern whose stance and swing times bound the contact spheres' depths on the nominal
-    cycle (:mod:`.contact_targets`); None, no such bounds."""
+    pulls towards (module docstring); None, no regularization."""
 
     def __init__(self, model: GeneratedModel, data: FourierGait, mesh: int = 50,
                  degree: int = 3, weights: Weights = Weights(), harmonics: int = 8,
@@ -346,17 +336,15 @@ class GaitProblem:
                  cuts: ParameterCuts | None = None,
                  balance_gains: tuple[float, float] | None = None,
                  tilt_band: tuple[float, float] = TILT_LIMITS,
-                 held_gains: np.ndarray | None = None, prior: np.ndarray | None = None,
-                 contact: ContactPattern | None = None):
+                 held_gains: np.ndarray | None = None, prior: np.ndarray | None = None):
         self.model, self.data, self.mesh, self.degree = model, data, mesh, degree
-        self.contact = contact
         self.cuts, self.balance_gains = cuts, balance_gains
         self.tilt_band, self.held_gains = tilt_band, held_gains
         self.prior = None if prior is None else np.asarray(prior, dtype=float)
         self.weights, self.harmonics, self.period = weights, harmonics, period
         self.compile_c = compile_c
         n, n_a = model.n_coordinates, len(model.actuated)
-        self.n_joints, self.n_spheres = n_a, len(contact_spheres(model))
+        self.n_joints = n_a
         h = period / mesh
         self.scenarios = tuple(self._snap(s, h) for s in scenarios)
         self.segments = [self._segment(h * np.arange(mesh + 1), objective=True)] + [
@@ -390,11 +378,10 @@ class GaitProblem:
         # nominal cycle's squared reference distances): built once over placeholders
         self._placeholders = [ca.MX.sym(f"rates_{i}", L.n_state, segment.n_points - 1)
                               for i, segment in enumerate(self.segments)] + [
-            ca.MX.sym("own", n_a, self.segments[0].n_points - 1),
-            ca.MX.sym("depths", self.n_spheres, self.segments[0].n_points - 1)]
-        self._linear_g = self._constraints(z, self._placeholders[:-2], *self._placeholders[-2:])
+            ca.MX.sym("own", n_a, self.segments[0].n_points - 1)]
+        self._linear_g = self._constraints(z, self._placeholders[:-1], self._placeholders[-1])
         constraints = ca.Function("constraints", [z] + self._placeholders, [self._linear_g])
-        g = constraints(z, *[output[0] for output in outputs], outputs[0][3], outputs[0][4])
+        g = constraints(z, *[output[0] for output in outputs], outputs[0][3])
         objective = weights.tracking * self.tracking + weights.energy * self.energy
         if self.prior is not None:
             objective += REGULARIZATION * ca.sumsqr(
@@ -403,10 +390,9 @@ class GaitProblem:
         self.terms = ca.Function("terms", [z], [self.tracking, self.energy])
         self.lbx, self.ubx = self._variable_bounds()
 
-    def _constraints(self, z, rates: list, own, depths):
+    def _constraints(self, z, rates: list, own):
         """g from the decision vector and the point outputs (``rates`` per segment, ``own``
-        and the contact spheres' ``depths`` of the nominal cycle); sets the bounds and the
-        rows of each block."""
+        of the nominal cycle); sets the bounds and the rows of each block."""
         L, model, n_a = self.layout, self.model, self.n_joints
         h = self.period / self.mesh
         c = z[L.controller] * controller_scale(n_a)
@@ -441,12 +427,6 @@ class GaitProblem:
         add("own", ca.mtimes(own, self.segments[0].quadrature), -np.inf,
             REFERENCE_RMS_LIMIT ** 2)
         add("held", held_bound_rows(c, n_a), -np.inf)
-        if self.contact is not None:
-            least, most = (bound.T.ravel() for bound in indentation_bounds(
-                model, self.contact, self.segments[0].times[1:] / self.period))
-            self._contact_entries = np.flatnonzero(np.isfinite(least) | np.isfinite(most))
-            add("contact", ca.vec(depths)[self._contact_entries],
-                least[self._contact_entries], most[self._contact_entries])
         if self.cuts is not None:
             p = ca.vertcat(c, z[L.coefficients])
             add("cuts", ca.mtimes(ca.DM(self.cuts.rows), p - ca.DM(self.cuts.at)), -np.inf,
@@ -484,7 +464,6 @@ class GaitProblem:
         local_rows, local_cols = (np.array(i) for i in
                                   point_jacobian.sparsity_out(0).get_triplet())
         rate_entry = local_rows < L.n_state
-        own_entry = ~rate_entry & (local_rows < L.n_state + n_a)
         values, rows, cols = [], [], []
         for i, segment in enumerate(self.segments):
             k = segment.n_points - 1
@@ -493,13 +472,11 @@ class GaitProblem:
             values.append(blocks.nz[:])
             point = np.arange(k)[:, None]
             row = np.where(rate_entry, offsets[i] + point * L.n_state + local_rows,
-                           np.where(own_entry, offsets[-3] + point * n_a + local_rows - L.n_state,
-                                    offsets[-2] + point * self.n_spheres + local_rows
-                                    - L.n_state - n_a))
+                           offsets[-2] + point * n_a + local_rows - L.n_state)
             kept = np.broadcast_to(rate_entry | (i == 0), row.shape)
             rows.append(np.where(kept, row, -1).ravel())
             cols.append(L.point_variables(i)[:, local_cols].ravel())
-        # rows −1: the scenarios' reference distances and depths, which no constraint uses
+        # rows −1: the scenarios' reference distances, which no constraint uses
         outputs_z = scattered((int(offsets[-1]), L.size), np.concatenate(rows),
                               np.concatenate(cols), ca.vertcat(*values))
         jacobian = ca.sparsify(linear_z) + ca.mtimes(ca.sparsify(linear_v), outputs_z)
@@ -540,20 +517,12 @@ class GaitProblem:
             k = segment.n_points - 1
             lam = ca.reshape(lam_g[self.rows[("collocation", i)]], L.n_state, k)
             quadrature = ca.DM(segment.quadrature).T
-            depths = ca.DM.zeros(self.n_spheres, k)
-            if i == 0 and self.contact is not None:  # the bounded entries' multipliers
-                entries = self._contact_entries
-                spread = ca.DM(ca.Sparsity.triplet(self.n_spheres * k, len(entries),
-                                                   entries.tolist(), list(range(len(entries)))),
-                               1.0)
-                depths = ca.reshape(ca.mtimes(spread, lam_g[self.rows["contact"]]),
-                                    self.n_spheres, k)
             blocks = point_hessian.map(k)(
                 self._states(z, i)[:, 1:], segment.times[None, 1:], c, r,
                 segment.push[None, :],
                 ca.mtimes(lam, ca.diag(ca.DM(-segment.steps))),
                 lam_f * w.tracking * quadrature, lam_f * w.energy * quadrature,
-                ca.mtimes(lam_g[self.rows["own"]], quadrature), depths)
+                ca.mtimes(lam_g[self.rows["own"]], quadrature))
             values.append(blocks.nz[:])
             index = L.point_variables(i)
             first, second = index[:, local_rows], index[:, local_cols]
@@ -654,7 +623,7 @@ class GaitProblem:
                            scenarios=scenarios, point_functions=self._point_functions,
                            cuts=cuts, balance_gains=balance_gains or self.balance_gains,
                            tilt_band=self.tilt_band, held_gains=self.held_gains,
-                           prior=self.prior, contact=self.contact)
+                           prior=self.prior)
 
     def confine(self, c: np.ndarray, reference: FourierGait, radius: float):
         """Narrow the bounds of the controller vector and the reference coefficients to a
@@ -687,14 +656,11 @@ class GaitProblem:
         """Fix the controller vector and the reference coefficients at these values (their
         bounds closed) and lift the bound on each joint's distance from its reference: the
         NLP becomes the periodic boundary-value problem of that one controller. The BDC
-        sums, constant now, are no longer constraints, nor are the contact pattern's bounds."""
+        sums, constant now, are no longer constraints."""
         self.confine(c, reference, 0.0)
         self.g_bounds[1][self.rows["own"]] = np.inf
         self.g_bounds[0][self.rows["bdc sums"]] = -np.inf
         self.g_bounds[1][self.rows["bdc sums"]] = np.inf
-        if self.contact is not None:
-            self.g_bounds[0][self.rows["contact"]] = -np.inf
-            self.g_bounds[1][self.rows["contact"]] = np.inf
 
     def repeat_cycle(self, states: np.ndarray, times: np.ndarray) -> np.ndarray:
         """The cycle's states (at the points) at other times, pelvis tx advancing."""

@@ -1,5 +1,5 @@
-"""The contact pattern of a walk (stance, double support, events, peak force) and the NLP's
-bounds that ask for the human one."""
+"""The contact pattern of a walk (stance, double support, events, peak force) beside the
+human one."""
 
 from __future__ import annotations
 
@@ -11,9 +11,6 @@ from biogait.controller.contact_pattern import (ContactPattern, contact_pattern,
 from biogait.controller.phases import foot_spheres
 from biogait.controller.reference import load_fourier_csv
 from biogait.controller.results import GRAVITY, body_mass
-from biogait.controller.simulation import contact_spheres
-from biogait.optimize.contact_targets import (EVENT_MARGIN, STANCE_DEPTH, SWING_DEPTH,
-                                              indentation_bounds)
 
 
 def test_human_pattern_is_the_datas_zeni_events(model):
@@ -66,29 +63,6 @@ def test_contact_pattern_of_a_known_walk(model):
     assert "stance right 62.0" in describe(pattern, human_pattern(model, load_fourier_csv()))
     standing = {"t": run["t"], "f": 0 * run["f"] + 300.0}
     assert contact_pattern(model, standing) is None  # no foot ever swings
-
-
-def test_depth_bounds_follow_the_stance_times(model):
-    """In stance the heel reaches STANCE_DEPTH into the ground over the first HEEL_LOADED of
-    it and the toe from TOE_LOADED on; in swing no sphere of the foot is deeper than
-    SWING_DEPTH; within EVENT_MARGIN of an event the foot is free."""
-    pattern = ContactPattern({"r": 0.6, "l": 0.7}, 0.3, {"LTO": 0.15, "LHS": 0.45, "RTO": 0.6},
-                             {"r": None, "l": None}, 0)
-    phases = np.array([0.1, 0.3, 0.8, 0.6 + EVENT_MARGIN / 2])
-    lower, upper = indentation_bounds(model, pattern, phases)
-    names = [model.point_names[i] for i in contact_spheres(model)]
-    row = {name: names.index(name) for name in names}
-    # 0.1: right early stance (heel and toe); left late stance (toe only)
-    assert lower[row["heel_r"], 0] == lower[row["toe_r"], 0] == STANCE_DEPTH
-    assert lower[row["toe_l"], 0] == STANCE_DEPTH and lower[row["heel_l"], 0] == -np.inf
-    # 0.3: the left foot swings; 0.8: the right foot swings, the left is in mid stance
-    assert all(upper[row[n], 1] == SWING_DEPTH for n in names if n.endswith("_l"))
-    assert all(upper[row[n], 2] == SWING_DEPTH for n in names if n.endswith("_r"))
-    assert lower[row["heel_l"], 2] == lower[row["toe_l"], 2] == STANCE_DEPTH
-    # just after right toe-off: the right foot is free
-    assert all(np.isinf(lower[row[n], 3]) and np.isinf(upper[row[n], 3])
-               for n in names if n.endswith("_r"))
-    assert np.isinf(upper[row["metatarsal_r"], 0]) and np.isinf(lower[row["metatarsal_r"], 0])
 
 
 def test_the_human_vertical_force_band_has_two_humps():

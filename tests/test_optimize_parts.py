@@ -10,11 +10,10 @@ import pytest
 
 from biogait.controller.parameters import (BASELINE, ControllerFileError, ParameterLayout,
                                            load_controller, write_controller)
-from biogait.controller.contact_pattern import human_pattern
 from biogait.controller.control_law import reference_rows
 from biogait.controller.reference import (CONSISTENT_REFERENCE, TILT_OSCILLATION, FourierGait,
                                           load_fourier_csv)
-from biogait.controller.simulation import closed_loop_functions, contact_spheres
+from biogait.controller.simulation import closed_loop_functions
 from biogait.optimize.collocation import radau
 from biogait.optimize.problem import (GaitProblem, ParameterCuts, PointFunctions,
                                       PushScenario, Weights, controller_scale)
@@ -37,8 +36,7 @@ def test_radau_differentiates_and_integrates_polynomials_exactly(degree):
 def test_collocation_dynamics_are_the_simulations(model, tilt_reference):
     """The point function's rates are the simulation's (with a tilt reference, or with
     θ̃ = 0 as the point function without one assumes), its integrands the squared errors
-    from the data and from the joints' reference, its depths those of the contact spheres
-    below level ground."""
+    from the data and from the joints' reference."""
     data = load_fourier_csv()
     reference = load_fourier_csv(CONSISTENT_REFERENCE).select(model.actuated)
     functions = closed_loop_functions(model, 8, 1.12)
@@ -51,13 +49,8 @@ def test_collocation_dynamics_are_the_simulations(model, tilt_reference):
     scaled = c / controller_scale(len(model.actuated))
     for (q, qd), t in zip(random_states(model.n_coordinates, 10, seed=3), np.linspace(0, 1.1, 10)):
         x = np.concatenate([q, qd])
-        rate, track, power, own, depths = point(x, t, scaled, r if tilt_reference else r[:-1], 0)
+        rate, track, power, own = point(x, t, scaled, r if tilt_reference else r[:-1], 0)
         expected = functions["rate_continuous"](x, t, c, r, model.default_parameters, [0, 0, 0])
-        heights = np.array(model["points"](q, qd, model.default_parameters)[0])[1]
-        radii = [pt["radius"] for pt in model.manifest["points"] if pt["radius"] is not None]
-        np.testing.assert_allclose(np.array(depths).ravel(),
-                                   np.array(radii) - heights[contact_spheres(model)],
-                                   rtol=1e-12, atol=1e-12)
         np.testing.assert_allclose(np.array(rate), np.array(expected), rtol=1e-8, atol=1e-9)  # same expressions, reordered
         error = np.rad2deg(q[model.actuated_index] - data.select(model.actuated).evaluate(t)[0])
         assert float(track) == pytest.approx(np.sum(error ** 2), rel=1e-10)
@@ -70,8 +63,7 @@ def test_collocation_dynamics_are_the_simulations(model, tilt_reference):
 def test_assembled_derivatives_are_casadis(model, balance_gains):
     """The hand-assembled ``jac_g`` and ``hess_lag`` (point derivatives mapped and
     scattered) equal CasADi's Jacobian of g and Hessian of the whole Lagrangian, on a
-    small mesh with a push scenario, two parameter cuts, a prior (the regularization) and
-    the human contact pattern's bounds on the spheres' depths,
+    small mesh with a push scenario, two parameter cuts and a prior (the regularization),
     at a random point with random multipliers; without and with balance gains (θ̃ among
     the variables)."""
     import casadi as ca
@@ -83,13 +75,9 @@ def test_assembled_derivatives_are_casadis(model, balance_gains):
     cuts = ParameterCuts(rng.normal(size=(2, n_p)), rng.normal(size=n_p), np.zeros(2))
     prior = load_controller(BASELINE, tuple(model.actuated)).vector() * rng.uniform(
         0.5, 1.5, len(controller_scale(n_a)))
-    data = load_fourier_csv()
-    problem = GaitProblem(model, data, mesh=4, compile_c=False,
+    problem = GaitProblem(model, load_fourier_csv(), mesh=4, compile_c=False,
                           scenarios=(PushScenario(cycles=1),), cuts=cuts,
-                          balance_gains=balance_gains, prior=prior,
-                          contact=human_pattern(model, data))
-    contact = problem.rows["contact"]
-    assert 0 < contact.stop - contact.start < problem.n_spheres * 12  # the bounded depths
+                          balance_gains=balance_gains, prior=prior)
     assert problem.layout.coefficient_shape == (rows, 17)
     z, g = problem.nlp["x"], problem.nlp["g"]
     lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", g.shape[0])
