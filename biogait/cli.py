@@ -824,9 +824,7 @@ def _demo(args, out: Path, guesses: list[str], seeded: bool) -> int:
     optimum = out / f"optimize-{best}" / "controller.toml"
 
     def refit(params: Path, folder: Path, mesh: int, gains: list[str]) -> int:
-        # the gains held: their multiplier does not move with the BDCs and the reference,
-        # so stabilization cuts would be infeasible (docs/collocation.md, Held gains)
-        return main(["optimize", "--hold-gains", "--no-stabilize", "--params", str(params),
+        return main(["optimize", "--hold-gains", "--params", str(params),
                      *gains, "--mesh", str(mesh), "--out", str(folder)])
 
     params, rounds, tuned = optimum, [], None
