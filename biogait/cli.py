@@ -824,8 +824,9 @@ def _demo(args, out: Path, guesses: list[str], seeded: bool) -> int:
     optimum = out / f"optimize-{best}" / "controller.toml"
 
     def refit(params: Path, folder: Path, mesh: int, gains: list[str]) -> int:
-        return main(["optimize", "--hold-gains", "--params", str(params),
-                     *gains, "--mesh", str(mesh), "--out", str(folder)])
+        return main(["optimize", "--hold-gains", "--params", str(params), *gains,
+                     "--ipopt", f"mumps_pivtol={defaults.HELD_PIVTOL}", "--mesh", str(mesh),
+                     "--out", str(folder)])
 
     params, rounds, tuned = optimum, [], None
     if seeded:

@@ -11,3 +11,8 @@ STABLE_TARGET = 0.8  # the largest |λ| asked for: a perturbation shrinks to 0.8
 STABLE_MODES = ("continuous", "held")  # both: the held orbit is unstable when left out
 MAX_ITER = 3000  # Ipopt's iteration limit of each solve
 PRINT_EVERY = 10  # Ipopt prints one iteration line in this many
+# MUMPS's pivot tolerance for the NLPs whose gains are held: the mesh check's square
+# system and the demo's refits to tuned gains. With the default (1e-6) their multipliers
+# stalled (the mesh check: a dual infeasibility of 0.1-0.4 with steps of 1e-13; a mesh-100
+# refit: 2,300 iterations without converging); with 1e-4 they reached Solve_Succeeded.
+HELD_PIVTOL = 1e-4

@@ -15,16 +15,15 @@ from __future__ import annotations
 import numpy as np
 
 from ..controller.simulation import ClosedLoop
+from .defaults import HELD_PIVTOL
 from .problem import GaitProblem
 from .solve import Solution, solve
 
 # The refined cycle starts next to the collocated one and converges in a few Newton-like
 # steps (4-7 measured); not within this many, it is reported as not found.
 MAX_ITERATIONS = 100
-# The held controller's cycle is a square system: MUMPS pivots for accuracy (with its
-# default pivot tolerance, 1e-6, the multipliers of the mesh-100 cycle stall at a dual
-# infeasibility of 0.1-0.4 with steps of 1e-13).
-REFINE_OPTIONS = {"ipopt.max_iter": MAX_ITERATIONS, "ipopt.mumps_pivtol": 1e-4}
+# The held controller's cycle is a square system: MUMPS pivots for accuracy (HELD_PIVTOL).
+REFINE_OPTIONS = {"ipopt.max_iter": MAX_ITERATIONS, "ipopt.mumps_pivtol": HELD_PIVTOL}
 
 
 def refined_cycle(problem: GaitProblem, solution: Solution, factor: int = 2) -> dict:
