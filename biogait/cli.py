@@ -570,7 +570,7 @@ def cmd_robustify(args) -> int:
 
     from .controller.reference import RAW_PERIOD
     from .controller.robustness import PUSH_DURATION
-    from .controller.simulation import DEFAULT_STEPS
+    from .controller.simulation import DEFAULT_STEPS, MODES
     from .provenance import provenance
 
     model = load()
@@ -586,7 +586,7 @@ def cmd_robustify(args) -> int:
         push_inside_run(args.onset, PUSH_DURATION, run, "--onset")
     except Inconsistent as err:
         raise UsageError(str(err)) from None
-    modes = ("held", "continuous") if args.mode == "both" else (args.mode,)
+    modes = MODES if args.mode == "both" else (args.mode,)
     output = _output(args, ResultFolder, params_path, Path(weights))
     if output is None:
         return 0
@@ -717,13 +717,14 @@ def ipopt_options(settings: list[str]) -> dict:
 def cmd_optimize(args) -> int:
     """Co-optimize gains, BDCs and the reference by collocation (optimize/pipeline.py)."""
     from .controller.parameters import controller_path
+    from .controller.simulation import MODES
     from .optimize.output import write_optimization
     from .optimize.pipeline import OptimizeSettings, SettingsError, co_optimize, load_inputs
     from .optimize.solve import check_options
     from .provenance import provenance
 
     modes = tuple(mode.strip() for mode in args.stable_modes.split(","))
-    if not modes or any(mode not in ("continuous", "held") for mode in modes):
+    if not modes or any(mode not in MODES for mode in modes):
         raise UsageError(f"--stable-modes = {args.stable_modes!r}: a comma-separated list of "
                          "continuous, held")
     options = ipopt_options(args.ipopt)
@@ -810,6 +811,8 @@ def _demo(args, out: Path, guesses: list[str], seeded: bool) -> int:
     succeeded."""
     import json
 
+    from .controller.simulation import MODES
+
     solves = {}
     for guess in guesses:
         folder = out / f"optimize-{guess}"
@@ -856,7 +859,7 @@ def _demo(args, out: Path, guesses: list[str], seeded: bool) -> int:
     if rounds:
         controllers["refit"] = ["--params", str(params)]
     for name, arguments in controllers.items():
-        for mode in ("held", "continuous"):
+        for mode in MODES:
             folder = out / (name + ("" if mode == "held" else "-continuous"))
             status = main(["simulate", "--cycles", "6", "--push", "150", "--mode", mode]
                           + arguments + ["--out", str(folder)])

@@ -6,12 +6,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
-
 from ..model import GeneratedModel
 from .contact_pattern import ContactPattern, contact_pattern, describe, peak_moments
 from .parameters import ControllerParameters
 from .reference import FourierGait
+from .results import metrics
 from .simulation import ClosedLoop, tracked_reference_and_start
 
 WALK_CYCLES = 10  # gait cycles of an evaluation walk
@@ -53,8 +52,6 @@ def evaluate_walk(model: GeneratedModel, controller: ControllerParameters, data:
     loop = ClosedLoop(model, reference.harmonics, reference.period, mode=mode)
     run = loop.run(x0, cycles * reference.period, controller.vector(), reference,
                    model.default_parameters)
-    angles = run["x"][model.actuated_index]
-    error = np.rad2deg(angles - data.select(model.actuated).sample(run["t"]))
-    rmse = dict(zip(model.actuated, np.sqrt(np.mean(error ** 2, axis=1)).round(4).tolist()))
+    rmse = metrics(model, run, data, reference, cycles * reference.period)["rmse_deg"]
     return WalkEvaluation(mode, cycles, run["fall_time"], rmse, contact_pattern(model, run),
                           peak_moments(model, run))

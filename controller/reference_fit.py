@@ -114,17 +114,14 @@ def zeni_events(model: GeneratedModel, data: FourierGait, tilt: float,
     joints = data.select(model.actuated)
     heel = {s: model.point_names.index(f"heel_{s}") for s in SIDES}
     toe = {s: model.point_names.index(f"toe_{s}") for s in SIDES}
-    zero = np.zeros(model.n_coordinates)
-    heel_x = {s: [] for s in SIDES}
-    toe_x = {s: [] for s in SIDES}
-    for t in times:
-        q = _pose(model, joints.evaluate(t)[0], tilt)  # pelvis at the origin
-        x = np.array(model["points"](q, zero, model.default_parameters)[0])[0]
-        for s in SIDES:
-            heel_x[s].append(x[heel[s]])
-            toe_x[s].append(x[toe[s]])
-    strike = {s: float(times[np.argmax(heel_x[s])]) for s in SIDES}
-    off = {s: float(times[np.argmin(toe_x[s])]) for s in SIDES}
+    q = np.zeros((model.n_coordinates, len(times)))  # the pelvis at the origin
+    q[model.actuated_index] = joints.sample(times)
+    q[model.tilt_index] = tilt
+    points = model["points"].map(len(times))  # every time in one call
+    x = np.array(points(q, np.zeros_like(q), model.default_parameters)[0])[0].reshape(
+        len(times), len(model.point_names))
+    strike = {s: float(times[np.argmax(x[:, heel[s]])]) for s in SIDES}
+    off = {s: float(times[np.argmin(x[:, toe[s]])]) for s in SIDES}
     zeni_right = strike["r"]
     strike["r"] = 0.0
     return GaitEvents(strike, off), zeni_right

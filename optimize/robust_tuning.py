@@ -39,7 +39,7 @@ from ..controller.parameters import GAIN_BOUNDS, ParameterLayout
 from ..controller.reference import FourierGait
 from ..controller.results import nominal_bands, recovery_time, tilt_and_speed
 from ..controller.robustness import PAPER_ONSET, PUSH_DURATION, SweepSetup, run_context
-from ..controller.simulation import CONTROL_PERIOD, Push
+from ..controller.simulation import CONTROL_PERIOD, MODES, Push
 from .problem import HELD_DAMPING_LIMIT
 from .weights import DEFAULT_WEIGHTS, load_weights
 
@@ -61,7 +61,7 @@ class TuningSetup:
     params: str
     pushes: tuple[float, ...] = ROBUST_PUSHES
     onset: float = PAPER_ONSET
-    modes: tuple[str, ...] = ("held", "continuous")
+    modes: tuple[str, ...] = MODES
     cycles: float = 6.0
     weights: str = str(DEFAULT_WEIGHTS)
 
