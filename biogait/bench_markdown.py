@@ -52,8 +52,7 @@ def _model(f: dict) -> list[str]:
 
 
 def _simulation(f: dict) -> list[str]:
-    command = f.get("command")
-    runs = {name: row for name, row in f.items() if name != "command"}
+    runs = {name: row for name, row in f.items() if name != "commands"}
     peers = [name for name in runs if name.startswith("MuJoCo")]
     rows = [[name, f"{row['ms_per_cycle']:.2f} ± {row['spread_ms_per_cycle'] / 2:.2f}",
              f"{PAPER_SECONDS_PER_CYCLE * 1e3 / row['ms_per_cycle']:,.0f}×",
@@ -63,9 +62,9 @@ def _simulation(f: dict) -> list[str]:
              "repeats ± half the spread), and time ratios against each MuJoCo run:", ""
              ] + _table(["simulator", "ms / cycle", "faster than the paper's 120 s",
                          *(f"÷ {peer}" for peer in peers)], rows)
-    if command:
+    for command in f.get("commands", []):
         lines += ["", f"`{' '.join(command['argv'])}` as a whole process (start, imports, "
-                  f"build, simulation, result files and figures): {command['seconds']:.2f} ± "
+                  f"build, simulation, result files): {command['seconds']:.2f} ± "
                   f"{command['spread_seconds'] / 2:.2f} s."]
     return lines
 

@@ -99,17 +99,19 @@ def time_mujoco(x0: np.ndarray, repeats: int) -> dict | None:
     return rows
 
 
-COMMAND = ("simulate", "--cycles", str(CYCLES))
+# the simulate command as a user runs it: by default, and drawing its figures
+COMMANDS = (("simulate", "--cycles", str(CYCLES)),
+            ("simulate", "--cycles", str(CYCLES), "--figures"))
 
 
-def time_command(repeats: int) -> tuple[float, float]:
-    """Median wall time (s) of ``biogait simulate --cycles 6 --out DIR`` as a whole process,
-    after one run that fills the compile cache, and the spread."""
+def time_command(command: tuple[str, ...], repeats: int) -> tuple[float, float]:
+    """Median wall time (s) of ``biogait COMMAND --out DIR`` as a whole process, after one
+    run that fills the compile cache, and the spread."""
     with tempfile.TemporaryDirectory() as scratch:
         out = Path(scratch) / "run"
 
         def run():
-            subprocess.run([sys.executable, "-m", "biogait.cli", *COMMAND, "--out", str(out)],
+            subprocess.run([sys.executable, "-m", "biogait.cli", *command, "--out", str(out)],
                            check=True, capture_output=True)
 
         run()
@@ -118,10 +120,11 @@ def time_command(repeats: int) -> tuple[float, float]:
 
 def run_simulation_benchmark(repeats: int = 5) -> dict:
     """Time both, print the table and return its rows (ms per simulated gait cycle), and
-    the whole command's time under ``"command"``."""
+    the whole command's times under ``"commands"``."""
     ours, x0 = time_ours(repeats)
     peers = time_mujoco(x0, repeats) or {}
-    command, command_spread = time_command(max(3, repeats // 2))
+    commands = [(command, *time_command(command, max(3, repeats // 2)))
+                for command in COMMANDS]
     cycle = RAW_PERIOD
     table = {}
     print(f"closed-loop simulation, {CYCLES} gait cycles ({CYCLES * cycle:.2f} s simulated), "
@@ -143,8 +146,10 @@ def run_simulation_benchmark(repeats: int = 5) -> dict:
                 print(f"  {ours_name} / {peer_name}: {ratio:.2f}")
     print("(MuJoCo runs its own contact and position servos on the same model; biogait runs "
           "the controller, Hunt-Crossley contact and records every 1 ms.)")
-    print(f"biogait {' '.join(COMMAND)} --out DIR, the whole process: {command:.2f} s "
-          f"(spread {command_spread:.2f} s)")
-    table["command"] = {"argv": ["biogait", *COMMAND, "--out", "DIR"], "seconds": command,
-                        "spread_seconds": command_spread}
+    table["commands"] = []
+    for command, seconds, spread in commands:
+        print(f"biogait {' '.join(command)} --out DIR, the whole process: {seconds:.2f} s "
+              f"(spread {spread:.2f} s)")
+        table["commands"].append({"argv": ["biogait", *command, "--out", "DIR"],
+                                  "seconds": seconds, "spread_seconds": spread})
     return table

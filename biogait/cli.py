@@ -240,7 +240,6 @@ def cmd_simulate(args) -> int:
     from .controller.parameters import controller_path, load_controller
     from .controller.reference import RAW_REFERENCE, load_fourier_csv
     from .controller.contact_pattern import contact_pattern, describe, human_pattern, peak_moments
-    from .controller.figures import draw_run_figures
     from .controller.results import metrics, write_results
     from .controller.simulation import ClosedLoop, Push
     from .model import load
@@ -306,8 +305,14 @@ def cmd_simulate(args) -> int:
                                      step=loop.step, mode=args.mode, argv=args.command_line),
         })
         label = f"{args.params or 'baseline'} controller, {args.mode} torques"
-        write_results(output.path, summary, model, run, lambda folder: draw_run_figures(
-            folder, model, run, data, reference, label, push, summary["recovery_time"]))
+        figures = None
+        if args.figures:
+            from .controller.figures import draw_run_figures  # matplotlib: about a second
+
+            def figures(folder):
+                draw_run_figures(folder, model, run, data, reference, label, push,
+                                 summary["recovery_time"])
+        write_results(output.path, summary, model, run, figures, csv=args.csv)
     fell = f"fell at {summary['fall_time']:.3f} s" if summary["fall_time"] is not None \
         else "walked"
     print(f"{fell}; simulated {summary['simulated_time']:.2f} s in {wall * 1e3:.1f} ms "
@@ -320,7 +325,9 @@ def cmd_simulate(args) -> int:
         print(f"push {push.force:g} N: " + ("fell" if summary["fall_time"] is not None else
               "tilt and speed back in the unpushed run's bands %.2f s after it" % recovery
               if recovery is not None else "not back in the unpushed run's bands by the end"))
-    print(f"results in {args.out}/ (metrics.json, trajectory.csv, motion.mot, PNG figures)")
+    written = ["metrics.json", "trajectory.npz"] + (["trajectory.csv"] if args.csv else []) \
+        + ["motion.mot"] + (["PNG figures"] if args.figures else [])
+    print(f"results in {args.out}/ ({', '.join(written)})")
     return 0
 
 
@@ -385,16 +392,19 @@ def cmd_import_osim(args) -> int:
 
 
 def cmd_animate(args) -> int:
+    import zipfile
+
     from .controller.animation import animate, ffmpeg_executable
-    from .input_files import InputFileError, read_text
+    from .controller.results import TRAJECTORY, read_trajectory
     from .model import load
 
     run = Path(args.run_dir)
-    trajectory = run / "trajectory.csv"
+    trajectory = run / TRAJECTORY
     try:
-        read_text(trajectory)
-    except InputFileError as err:
-        raise UsageError(f"RUN_DIR = {str(run)!r}: no trajectory.csv to read ({err.problem}); "
+        read_trajectory(trajectory)
+    except (OSError, ValueError, KeyError, zipfile.BadZipFile) as err:
+        problem = err.strerror if isinstance(err, OSError) and err.strerror else str(err)
+        raise UsageError(f"RUN_DIR = {str(run)!r}: no {TRAJECTORY} to read ({problem}); "
                          "name a `biogait simulate --out` folder") from None
     gif = Path(args.out) if args.out else run / "animation.gif"
     if gif.suffix.lower() != ".gif":
@@ -861,8 +871,8 @@ def _demo(args, out: Path, guesses: list[str], seeded: bool) -> int:
     for name, arguments in controllers.items():
         for mode in MODES:
             folder = out / (name + ("" if mode == "held" else "-continuous"))
-            status = main(["simulate", "--cycles", "6", "--push", "150", "--mode", mode]
-                          + arguments + ["--out", str(folder)])
+            status = main(["simulate", "--cycles", "6", "--push", "150", "--mode", mode,
+                           "--figures"] + arguments + ["--out", str(folder)])
             if status != 0:
                 return status
     summary = {folder.name: json.loads((folder / "metrics.json").read_text())
@@ -1089,6 +1099,12 @@ def build_parser() -> argparse.ArgumentParser:
                    "joints-only reference (default 0.015 m)")
     p.add_argument("--out", metavar="DIR", default="results/simulate",
                    help="the result folder (default results/simulate); replaced only if biogait wrote it")
+    p.add_argument("--figures", action="store_true",
+                   help="also draw gait_cycle.png (the paper's Fig. 4) and, with a push, "
+                   "push_response.png (Fig. 5); matplotlib adds about 3 s")
+    p.add_argument("--csv", action="store_true",
+                   help="also write the trajectory as text, trajectory.csv (the columns of "
+                   "trajectory.npz)")
     _dry_run_option(p)
     p.set_defaults(run=cmd_simulate)
 

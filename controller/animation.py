@@ -1,7 +1,7 @@
 """Stick-figure animation of a simulation run (GIF; MP4 too where ffmpeg is present, on
 the PATH or from the ``video`` extra's imageio-ffmpeg).
 
-Reads a run folder's ``trajectory.csv``. The bodies are drawn from joint to joint by
+Reads a run folder's ``trajectory.npz``. The bodies are drawn from joint to joint by
 planar forward kinematics of the model manifest: a body's angle is its parent's plus its
 joint's, and a joint sits at ``joint_in_parent`` in the parent's frame; a body is also drawn
 from its origin to each of its plain points (the trunk to the push point). Each foot's ground
@@ -11,7 +11,6 @@ point is an arrow (1 m per 500 N) while it acts.
 
 from __future__ import annotations
 
-import csv
 import shutil
 import subprocess
 from pathlib import Path
@@ -23,17 +22,10 @@ from PIL import Image
 
 from ..atomic import SIGNATURE
 from ..model import GeneratedModel
-from .results import column_name
+from .results import TRAJECTORY, read_trajectory
 
 GRF_SCALE = 1 / 2000.0  # m per N
 PUSH_SCALE = 1 / 500.0  # m per N
-
-
-def read_trajectory(path: Path) -> dict[str, np.ndarray]:
-    with open(path, newline="") as handle:
-        rows = list(csv.reader(handle))
-    table = np.array(rows[1:], dtype=float)
-    return {column_name(name): table[:, i] for i, name in enumerate(rows[0])}
 
 
 def body_frames(model: GeneratedModel, q: np.ndarray):
@@ -71,7 +63,7 @@ def animate(model: GeneratedModel, run_dir: Path, gif: Path, fps: int = 25,
             speed: float = 1.0, mp4: Path | None = None) -> list[Path]:
     """Write the run as a .gif at ``gif`` and, if ``mp4`` is given (ffmpeg is needed), as
     an .mp4 there; both carry biogait's signature. Returns the files."""
-    data = read_trajectory(Path(run_dir) / "trajectory.csv")
+    data = read_trajectory(Path(run_dir) / TRAJECTORY)
     t = data["time"]
     frame_times = np.arange(t[0], t[-1], speed / fps)
     rows = np.searchsorted(t, frame_times)

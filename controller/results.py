@@ -136,12 +136,37 @@ def column_name(header: str) -> str:
     return header.split(" [", 1)[0]
 
 
+def trajectory_table(t, x, tau, f, P_u, phase) -> np.ndarray:
+    """The rows of a trajectory, one per time, in the columns of :func:`trajectory_columns`."""
+    return np.vstack([np.asarray(t)[None, :], x, tau, f, P_u, phase]).T
+
+
 def write_trajectory_csv(path: Path, model: GeneratedModel, t, x, tau, f, P_u, phase):
     """One row per time, the columns of :func:`trajectory_columns` (SI units, angles in
     rad; motion.mot has degrees, as OpenSim expects)."""
-    table = np.vstack([np.asarray(t)[None, :], x, tau, f, P_u, phase]).T
-    np.savetxt(path, table, fmt="%.10g", delimiter=",",
+    np.savetxt(path, trajectory_table(t, x, tau, f, P_u, phase), fmt="%.10g", delimiter=",",
                header=",".join(trajectory_columns(model)), comments="")
+
+
+TRAJECTORY = "trajectory.npz"  # a run folder's full trajectory
+
+
+def write_trajectory_npz(path: Path, model: GeneratedModel, t, x, tau, f, P_u, phase):
+    """The table of :func:`write_trajectory_csv` as numpy's .npz, uncompressed: ``data``
+    (rows × columns, float64) and ``columns`` (the headers, ``name [unit]``). Read it with
+    ``z = numpy.load(path)``, or into pandas with ``pandas.DataFrame(z["data"],
+    columns=z["columns"])``."""
+    with open(path, "wb") as handle:
+        np.savez(handle, data=trajectory_table(t, x, tau, f, P_u, phase),
+                 columns=np.array(trajectory_columns(model)))
+
+
+def read_trajectory(path: Path) -> dict[str, np.ndarray]:
+    """{column name without its unit: values} of a trajectory written by
+    :func:`write_trajectory_npz`."""
+    with np.load(path) as stored:
+        data, columns = stored["data"], stored["columns"]
+    return {column_name(str(name)): data[:, i] for i, name in enumerate(columns)}
 
 
 def write_motion(path: Path, model: GeneratedModel, run: dict):
@@ -161,16 +186,18 @@ def write_motion(path: Path, model: GeneratedModel, run: dict):
 
 
 def write_results(folder: Path, summary: dict, model: GeneratedModel, run: dict,
-                  figures=None):
-    """Write ``metrics.json``, ``trajectory.csv``, ``motion.mot`` and the PNGs that
-    ``figures(folder)`` draws into the existing ``folder`` (a
-    :class:`~biogait.atomic.ResultFolder`'s scratch, which makes the whole atomic)."""
+                  figures=None, csv: bool = False):
+    """Write ``metrics.json``, ``trajectory.npz`` (and ``trajectory.csv`` if ``csv``),
+    ``motion.mot`` and the PNGs that ``figures(folder)`` draws into the existing ``folder``
+    (a :class:`~biogait.atomic.ResultFolder`'s scratch, which makes the whole atomic)."""
     folder = Path(folder)
     values = [run["x"], run["tau"], run["f"], run["P_u"], run["phase"]]
     if not all(np.isfinite(v).all() for v in values):
         raise ValueError("the run produced non-finite values; nothing written")
     write_json(folder / "metrics.json", summary)
-    write_trajectory_csv(folder / "trajectory.csv", model, run["t"], *values)
+    write_trajectory_npz(folder / TRAJECTORY, model, run["t"], *values)
+    if csv:
+        write_trajectory_csv(folder / "trajectory.csv", model, run["t"], *values)
     write_motion(folder / "motion.mot", model, run)
     if figures is not None:
         figures(folder)

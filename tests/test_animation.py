@@ -33,4 +33,4 @@ def test_animate_writes_a_gif(tmp_path, capsys):
         mp4 = run / "animation.mp4"
         assert mp4.read_bytes()[4:8] == b"ftyp" and mp4.stat().st_size > 5000
     assert main(["animate", str(tmp_path), "--fps", "10"]) == 2
-    assert "no trajectory.csv" in capsys.readouterr().err
+    assert "no trajectory.npz" in capsys.readouterr().err

@@ -90,7 +90,7 @@ def test_robustness_takes_both_directions_as_its_message_offers(tmp_path, capsys
 def test_other_commands_refuse_bad_numbers(argv, tmp_path, capsys):
     argv = [str(tmp_path / "run") if a == "RUN" else a for a in argv]
     (tmp_path / "run").mkdir()
-    (tmp_path / "run" / "trajectory.csv").write_text("time\n0\n")
+    (tmp_path / "run" / "trajectory.npz").write_bytes(b"")
     _refused(capsys, tmp_path, argv)
 
 

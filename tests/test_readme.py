@@ -31,7 +31,7 @@ def test_the_quick_start_runs_as_written(tmp_path):
     assert "push 150 N: fell" in push
     assert "push 150 N: tilt and speed back" in refit
     results = tmp_path / "results"
-    for name in ("metrics.json", "trajectory.csv", "motion.mot", "gait_cycle.png"):
+    for name in ("metrics.json", "trajectory.npz", "motion.mot", "gait_cycle.png"):
         assert (results / "baseline" / name).is_file()
     assert (results / "push150" / "push_response.png").is_file()
     assert (results / "refit-push150" / "animation.gif").is_file()

@@ -10,11 +10,13 @@ import pytest
 
 from biogait.cli import main
 from biogait.controller.parameters import BASELINE
+from biogait.controller.results import read_trajectory
 
 
 def test_simulate_writes_metrics_and_trajectory(tmp_path, capsys):
     out = tmp_path / "run"
-    assert main(["simulate", "--cycles", "2", "--reference", "raw", "--out", str(out)]) == 0
+    assert main(["simulate", "--cycles", "2", "--reference", "raw", "--csv", "--figures",
+                 "--out", str(out)]) == 0
     summary = json.loads((out / "metrics.json").read_text())
     assert summary["status"] == "fell" and 0.8 < summary["fall_time"] < 1.2
     assert set(summary["rmse_deg"]) == {"ankle_angle_r", "knee_angle_r", "hip_flexion_r",
@@ -26,6 +28,13 @@ def test_simulate_writes_metrics_and_trajectory(tmp_path, capsys):
     assert "pelvis_tx_speed [m/s]" in rows[0] and "tau_knee_angle_r [N m]" in rows[0]
     table = np.array(rows[1:], dtype=float)
     assert np.isfinite(table).all() and table[-1, 0] < summary["fall_time"]
+    # the binary trajectory holds the same table, to the CSV's 10 significant digits
+    with np.load(out / "trajectory.npz") as stored:
+        assert stored["columns"].tolist() == rows[0]
+        np.testing.assert_allclose(stored["data"], table, rtol=1e-9, atol=1e-12)
+    columns = read_trajectory(out / "trajectory.npz")
+    assert list(columns)[:2] == ["time", "ankle_angle_r"]
+    np.testing.assert_allclose(columns["time"], table[:, 0], rtol=1e-9)
     assert [p.name for p in tmp_path.iterdir()] == ["run"]
     motion = (out / "motion.mot").read_text().splitlines()
     assert motion[1:6] == ["version=1", f"nRows={len(table)}", "nColumns=10", "inDegrees=yes",
@@ -37,15 +46,24 @@ def test_simulate_writes_metrics_and_trajectory(tmp_path, capsys):
     assert not (out / "push_response.png").exists()
 
 
+def test_simulate_writes_text_and_figures_only_on_request(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main(["simulate", "--cycles", "0.5", "--out", str(out)]) == 0
+    assert sorted(p.name for p in out.iterdir()) == [
+        ".biogait-result", "metrics.json", "motion.mot", "trajectory.npz"]
+    assert "(metrics.json, trajectory.npz, motion.mot)" in capsys.readouterr().out
+
+
 def test_default_reference_walks_and_a_push_reports_recovery(tmp_path, capsys):
     out = tmp_path / "push"
-    assert main(["simulate", "--cycles", "4", "--push", "30", "--out", str(out)]) == 0
+    assert main(["simulate", "--cycles", "4", "--push", "30", "--figures", "--out",
+                 str(out)]) == 0
     summary = json.loads((out / "metrics.json").read_text())
     assert summary["status"] == "walked" and summary["reference"] == "consistent"
     assert 0 <= summary["recovery_time"] < 2.5
     # the push acted: the run equals the unpushed one up to 1.5 s and leaves it after
     assert main(["simulate", "--cycles", "4", "--out", str(tmp_path / "none")]) == 0
-    pushed, unpushed = (np.loadtxt(folder / "trajectory.csv", delimiter=",", skiprows=1)
+    pushed, unpushed = (np.load(folder / "trajectory.npz")["data"]
                         for folder in (out, tmp_path / "none"))
     before = pushed[:, 0] < 1.5
     np.testing.assert_array_equal(pushed[before], unpushed[before])
