@@ -206,15 +206,16 @@ def test_a_simulated_cycle_nearly_satisfies_the_collocation(model, problem):
 def test_cli_defaults_are_the_libraries():
     """The optimize command's defaults, as the command line spells them, parse back to the
     library's (optimize/defaults.py); its Ipopt options parse to CasADi's names."""
-    from biogait import cli
+    from biogait.cli import common
+    from biogait.cli import optimize as optimize_command
     from biogait.optimize import defaults
 
-    assert cli.PUSH_FORCES(cli.ROBUST_RAMP) == defaults.ROBUST_RAMP
-    assert tuple(cli.STABLE_MODES.split(",")) == defaults.STABLE_MODES
-    assert cli.ipopt_options(["mu_init=1e-4", "max_iter=5", "mu_strategy=monotone"]) == {
-        "ipopt.mu_init": 1e-4, "ipopt.max_iter": 5, "ipopt.mu_strategy": "monotone"}
-    with pytest.raises(cli.UsageError, match="--ipopt 'mu_init': expected NAME=VALUE"):
-        cli.ipopt_options(["mu_init"])
+    assert common.PUSH_FORCES(optimize_command.ROBUST_RAMP) == defaults.ROBUST_RAMP
+    assert tuple(optimize_command.STABLE_MODES.split(",")) == defaults.STABLE_MODES
+    parsed = optimize_command.ipopt_options(["mu_init=1e-4", "max_iter=5", "mu_strategy=monotone"])
+    assert parsed == {"ipopt.mu_init": 1e-4, "ipopt.max_iter": 5, "ipopt.mu_strategy": "monotone"}
+    with pytest.raises(common.UsageError, match="--ipopt 'mu_init': expected NAME=VALUE"):
+        optimize_command.ipopt_options(["mu_init"])
 
 
 def test_unknown_ipopt_option_is_one_line(tmp_path, capsys):
@@ -241,7 +242,7 @@ def test_bad_ipopt_value_is_one_line_with_ipopts_reason(tmp_path, capfd, option,
 
 
 def test_demo_line_gives_each_modes_multiplier():
-    from biogait.cli import _largest_multiplier
+    from biogait.cli.demo import _largest_multiplier
 
     assert _largest_multiplier({"stabilized_multipliers": {"continuous": 0.5431,
                                                            "held": float("inf")}}) == \
@@ -252,7 +253,7 @@ def test_demo_line_gives_each_modes_multiplier():
 
 
 def test_demo_line_says_how_far_the_orbit_is_from_the_collocated_cycle():
-    from biogait.cli import _orbit_agreement
+    from biogait.cli.demo import _orbit_agreement
 
     assert _orbit_agreement({"simulation_vs_collocation_deg": {"ankle_angle_l": 14.66,
                                                                "knee_angle_l": 0.2}}) == \

@@ -125,7 +125,8 @@ def test_tilt_band_bounds_the_nominal_cycle_only(model):
     """--tilt-band narrows the pelvis tilt's bounds at every point of the nominal cycle, the
     refined mesh keeps it, and push scenarios keep the fall limits; bad bands are refused
     in one line."""
-    from biogait.cli import UsageError, parse_tilt_band
+    from biogait.cli.common import UsageError
+    from biogait.cli.optimize import parse_tilt_band
     from biogait.controller.simulation import TILT_LIMITS
 
     band = parse_tilt_band("-6,4")

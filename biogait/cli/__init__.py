@@ -1,0 +1,53 @@
+"""The ``biogait`` command: one module per group of subcommands, each parsing its options,
+calling the library and printing; :mod:`.common` holds what they share.
+
+Exit codes: 0 success, 1 a check failed (e.g. ``regenerate --check`` found stale files),
+2 bad input (one line on stderr naming the file, field and value).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from ..atomic import OutputError
+from ..checks import Inconsistent
+from . import bench, demo, model_commands, optimize, robustness, simulate
+from .common import Parser, UsageError
+
+# the order of `biogait --help`: the model, one run, the optimization, pushes, the demo, bench
+COMMAND_MODULES = (model_commands, simulate, optimize, robustness, demo, bench)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from .. import __version__
+
+    parser = Parser(
+        prog="biogait", description="Model-based simulation and optimization of human walking.")
+    parser.add_argument("--version", action="version", version=f"biogait {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for module in COMMAND_MODULES:
+        module.add_parsers(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    from ..codegen.model_file import ModelFileError
+    from ..controller.parameters import ControllerFileError
+    from ..input_files import InputFileError
+    from ..osim_import import OsimImportError
+
+    try:
+        args = build_parser().parse_args(argv)
+    except SystemExit as stop:  # --help (0), or a refused option (2; one line printed)
+        return stop.code
+    args.command_line = list(sys.argv[1:] if argv is None else argv)
+    try:
+        return args.run(args)
+    except (ModelFileError, ControllerFileError, OsimImportError, InputFileError, UsageError,
+            OutputError, Inconsistent) as err:
+        print(f"biogait: error: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("biogait: interrupted; the output was left as it was", file=sys.stderr)
+        return 130

@@ -1,0 +1,52 @@
+"""What every command shares: the usage error, the parser class, the checked output,
+the progress line and the option types."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from ..atomic import ResultFolder
+from ..checks import MAX_CYCLES, MAX_FORCE, number, number_list
+from ..controller.parameters import SHIPPED
+from ..model import DEFAULT_MODEL, model_file
+
+CYCLES = number(0.1, MAX_CYCLES)  # gait cycles of a simulation
+WORKERS = number(1, 256, integer=True)
+EVALUATIONS = number(1, 1_000_000, integer=True)
+MESH = number(4, 1000, integer=True)
+PUSH_FORCES = number_list(0, MAX_FORCE, open_low=True)  # N, the stages of optimize --robust
+class UsageError(Exception):
+    """Bad input from the user: printed as one line, exit code 2."""
+class Parser(argparse.ArgumentParser):
+    """argparse with a one-line error (the usage is in --help), exit code 2."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: error: {message}\n")
+def checked_output(args, kind=ResultFolder, *inputs, option="--out", target=None):
+    """The command's output, checked now, before any computation (atomic.py); None on
+    --dry-run, which then says so and writes nothing."""
+    output = kind(args.out if target is None else target, option, inputs)
+    if kind is ResultFolder:
+        output.command = " ".join(["biogait", *args.command_line])
+    output.check()
+    if args.dry_run:
+        print(f"dry run: the options and inputs are valid; {output.target} may be written")
+        return None
+    return output
+def model_path(args) -> Path:
+    return Path(args.model) if args.model else model_file(DEFAULT_MODEL)
+def progress_line(label: str):
+    """A progress callback that redraws one line on a terminal (nothing otherwise)."""
+    if not sys.stderr.isatty():
+        return None
+
+    def show(done: float, total: float):
+        end = "\n" if done >= total else ""
+        print(f"\r{label} {done:6.2f} / {total:.2f} s", end=end, file=sys.stderr, flush=True)
+    return show
+def add_dry_run_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--dry-run", action="store_true", help="check the options, the input "
+                   "files and the output, then stop: nothing is computed or written")
+SHIPPED_CONTROLLERS = ", ".join(SHIPPED)

@@ -1,0 +1,239 @@
+"""The commands on a model file and its generated code: regenerate, build, example,
+export-osim, export-fmu and import-osim."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from ..atomic import ResultFile, ResultFolder
+from ..checks import number
+from ..model import DEFAULT_MODEL, GENERATED_ROOT
+from .common import UsageError, add_dry_run_option, checked_output, model_path
+
+EXAMPLE_SOURCE = Path(__file__).resolve().parents[1] / "examples" / "model_example.c"
+
+
+def _generated(name: str):
+    """The generated model of that name, or a one-line refusal."""
+    from ..model import load
+
+    if not (name.isidentifier() and (GENERATED_ROOT / name / "manifest.json").is_file()):
+        raise UsageError(f"MODEL = {name!r}: no generated model of that name in "
+                         f"{GENERATED_ROOT} (run `biogait regenerate --model FILE`)")
+    return load(name)
+
+
+def cmd_regenerate(args) -> int:
+    from ..codegen.emit import differences, regenerate
+
+    root = Path(args.out) if args.out else GENERATED_ROOT
+    path = model_path(args)
+    if args.check:
+        start = time.perf_counter()
+        stale = differences(path, root)
+        if stale:
+            print(f"generated/ is stale ({len(stale)} file(s) differ from the generator's "
+                  "output; run `biogait regenerate`):", file=sys.stderr)
+            for name in stale:
+                print(f"  {name}", file=sys.stderr)
+            return 1
+        print(f"{root}: up to date with {path} ({time.perf_counter() - start:.1f} s)")
+        return 0
+    if args.dry_run:
+        from ..codegen.emit import GeneratedFolder, check_package_init
+        from ..codegen.model_file import load_model
+
+        check_package_init(root)
+        GeneratedFolder(root / load_model(path).name, "--out", [path]).check()
+        print(f"dry run: {path} is a valid model file; {root} may be written")
+        return 0
+    start = time.perf_counter()
+    report = regenerate(path, root, progress=lambda text: print(f"  {text} ...",
+                                                                file=sys.stderr))
+    total = time.perf_counter() - start
+    state = "written" if report.changed else "unchanged (already up to date)"
+    print(f"{report.model}: {report.target} {state}")
+    print(f"  derivation {report.derive_seconds:.2f} s, emission {report.emit_seconds:.2f} s, "
+          f"total {total:.2f} s")
+    for name, count in report.instructions.items():
+        print(f"  {name:<20} {count:6d} instructions")
+    return 0
+
+
+def cmd_build(args) -> int:
+    from ..clib import install_library, shared_library
+
+    model = _generated(args.model_name)
+    if args.out is None:
+        if args.dry_run:
+            print(f"dry run: {model.name} would be compiled")
+            return 0
+        print(shared_library(model))
+        return 0
+    output = checked_output(args, ResultFolder, model.c_source)
+    if output is None:
+        return 0
+    with output:
+        files = install_library(model, output.path)
+    for path in files:
+        print(output.target / path.relative_to(output.path))
+    print(f"link with: pkg-config --cflags --libs {model.name} (PKG_CONFIG_PATH="
+          f"{output.target}/lib/pkgconfig), or CMake's find_package({model.name}) "
+          f"(CMAKE_PREFIX_PATH={output.target}) and {model.name}::{model.name}")
+    return 0
+
+
+def cmd_example(args) -> int:
+    """Compile the example C program against the generated model and run it at a state."""
+    import numpy as np
+
+    from ..clib import compile_cached
+
+    model = _generated(args.model_name)
+    executable = compile_cached(
+        [EXAMPLE_SOURCE, model.c_source], f"{model.name}_example",
+        ("-O2", f'-DMODEL_HEADER="{model.name}.h"', f"-DMODEL={model.name}",
+         f"-DMODEL_UPPER={model.name.upper()}"), include_dirs=(model.folder,),
+        libraries=("-lm",))
+    n = model.n_coordinates
+    state = np.zeros(2 * n) if args.state is None else np.array(args.state, dtype=float)
+    if state.size != 2 * n:
+        raise UsageError(f"--state: {state.size} numbers given, {2 * n} needed (q then qd)")
+    if args.dry_run:
+        print("dry run: the options are valid")
+        return 0
+    print(f"$ {executable} {' '.join(repr(float(v)) for v in state)}")
+    result = subprocess.run([str(executable), *[repr(float(v)) for v in state]])
+    return result.returncode
+
+
+def cmd_export_osim(args) -> int:
+    """Write the model as an OpenSim model, in a worker process (OpenSim and CasADi cannot
+    share one), to a temporary name renamed into place."""
+    from ..atomic import SIGNATURE
+    from ..codegen.model_file import load_model
+    from ..opensim_worker import run_task
+
+    path = model_path(args)
+    load_model(path)  # bad model files fail here, with one line
+    output = checked_output(args, ResultFile, path)
+    if output is None:
+        return 0
+    with output:
+        answer = run_task("export_osim", {"model_file": str(path), "out": str(output.path)})
+        declaration, rest = output.path.read_text().split("\n", 1)
+        output.path.write_text(f"{declaration}\n<!-- {SIGNATURE} from {path.name} -->\n{rest}")
+    warnings = [line for line in answer["log"] if "[warning]" in line or "[error]" in line]
+    for line in warnings:
+        print(line, file=sys.stderr)
+    print(f"{output.target}: OpenSim {answer['opensim_version']} model of {path.name}"
+          f"{' (with warnings)' if warnings else ', loads without warnings'}")
+    return 0
+
+
+def cmd_export_fmu(args) -> int:
+    """Write an FMI 2.0 model-exchange FMU of the passive model with contact."""
+    from ..fmu import export_fmu
+
+    model = _generated(args.model_name)
+    if Path(args.out).suffix != ".fmu":
+        raise UsageError(f"--out = {args.out!r}: name a .fmu file")
+    output = checked_output(args, ResultFile, model.c_source)
+    if output is None:
+        return 0
+    with output:
+        export_fmu(model, output.path)
+    print(f"{output.target}: FMI 2.0 model exchange, {model.name}: states q and qd, inputs "
+          "the joint torques and the push, outputs the ground reaction forces and the pelvis "
+          "pose, the model's parameters settable")
+    return 0
+
+
+def cmd_import_osim(args) -> int:
+    """Turn a planar OpenSim model into a model file (checked by loading it back)."""
+    from ..codegen.model_file import load_model
+    from ..osim_import import import_osim
+
+    text = import_osim(args.osim)
+    output = checked_output(args, ResultFile, Path(args.osim))
+    if output is None:
+        return 0
+    with output:
+        output.path.write_text(text)
+        description = load_model(output.path)  # the generator must accept it
+    print(f"{output.target}: {description.name}, {len(description.bodies)} bodies, "
+          f"{len(description.coordinates)} coordinates, {len(description.points)} points "
+          f"(next: biogait regenerate --model {output.target})")
+    return 0
+
+
+def add_parsers(sub) -> None:
+    """Add this module's commands to the subparsers ``sub``."""
+    p = sub.add_parser("regenerate", help="derive a model's equations and write generated/",
+                       description="Derive the equations of motion of a model file with SymPy "
+                       "and write its CasADi functions, C code and manifest to "
+                       "generated/<model>/ (atomically; unchanged models are left alone).")
+    p.add_argument("--model", metavar="FILE", help="model file (default: the shipped "
+                   f"{DEFAULT_MODEL}.toml)")
+    p.add_argument("--out", metavar="DIR", help=f"generated root (default: {GENERATED_ROOT})")
+    p.add_argument("--check", action="store_true", help="write nothing; exit 1 if generated/ "
+                   "differs from what the generator produces now")
+    add_dry_run_option(p)
+    p.set_defaults(run=cmd_regenerate)
+    p = sub.add_parser("build", help="compile a generated model to a shared library",
+                       description="Compile generated/<model>/<model>.c with the system C "
+                       "compiler into the cache (~/.cache/biogait or $BIOGAIT_CACHE) and print "
+                       "the library's path; with --out, install it there for other "
+                       "projects: lib/lib<model>.so, include/<model>.h, a pkg-config file "
+                       "and a CMake package (target <model>::<model>).")
+    p.add_argument("model_name", nargs="?", default=DEFAULT_MODEL, metavar="MODEL",
+                   help=f"a generated model's name (default {DEFAULT_MODEL})")
+    p.add_argument("--out", metavar="DIR", help="the install prefix to write (default: "
+                   "none, the cached library's path is printed)")
+    add_dry_run_option(p)
+    p.set_defaults(run=cmd_build)
+    p = sub.add_parser("example", help="build and run the example C program that links a model",
+                       description="Compile biogait/examples/model_example.c against the "
+                       "generated C model and run it: prints M(q) and the forward-dynamics "
+                       "accelerations at a state (default: all zeros).")
+    p.add_argument("model_name", nargs="?", default=DEFAULT_MODEL, metavar="MODEL",
+                   help=f"a generated model's name (default {DEFAULT_MODEL})")
+    p.add_argument("--state", nargs="+", type=number(), metavar="X",
+                   help="q then qd (2n numbers, SI units)")
+    add_dry_run_option(p)
+    p.set_defaults(run=cmd_example)
+    p = sub.add_parser("export-osim", help="write the model as an OpenSim model (.osim)",
+                       description="Bodies with mass, centre of mass and inertia, a planar "
+                       "joint for the base, pin joints, the contact spheres as "
+                       "SmoothSphereHalfSpaceForce against a ground half-space and coordinate "
+                       "actuators on the joints; coordinate names and signs as biogait's. "
+                       "Runs OpenSim in a worker process.")
+    p.add_argument("--model", metavar="FILE", help="model file (default: the shipped one)")
+    p.add_argument("--out", metavar="MODEL.osim", required=True,
+                   help="the OpenSim model file to write")
+    add_dry_run_option(p)
+    p.set_defaults(run=cmd_export_osim)
+    p = sub.add_parser("export-fmu", help="write an FMI 2.0 model-exchange FMU of the model",
+                       description="The passive planar model with its smooth foot contact as "
+                       "an FMU (biogait/fmu): states q and qd; inputs the joint torques (N m) "
+                       "and a horizontal push on the push point (N); outputs each foot's "
+                       "ground reaction force (N) and the pelvis pose; the model file's "
+                       "parameters settable. Compiled for linux64 with the system C compiler.")
+    p.add_argument("model_name", nargs="?", default=DEFAULT_MODEL, metavar="MODEL",
+                   help=f"a generated model's name (default {DEFAULT_MODEL})")
+    p.add_argument("--out", metavar="MODEL.fmu", required=True, help="the FMU file to write")
+    add_dry_run_option(p)
+    p.set_defaults(run=cmd_export_fmu)
+    p = sub.add_parser("import-osim", help="turn a planar OpenSim model into a model file",
+                       description="Reads the .osim XML: a planar base joint, pin joints, "
+                       "contact spheres and markers as points; locked coordinates and welded "
+                       "bodies are merged into their parents (parallel-axis theorem). A model "
+                       "that cannot be represented fails with one line naming the joint.")
+    p.add_argument("osim", metavar="MODEL.osim", help="the OpenSim model file to read")
+    p.add_argument("--out", metavar="MODEL.toml", required=True,
+                   help="the biogait model file to write")
+    add_dry_run_option(p)
+    p.set_defaults(run=cmd_import_osim)

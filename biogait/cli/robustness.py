@@ -1,0 +1,322 @@
+"""The commands on pushes and stability: robustify (tune the gains for pushes), stability
+(Floquet multipliers) and robustness (push sweeps)."""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+from ..atomic import ResultFolder
+from ..checks import MAX_CYCLES, MAX_FORCE, Inconsistent, number, number_list, push_inside_run
+from .common import (CYCLES, EVALUATIONS, SHIPPED_CONTROLLERS, WORKERS, UsageError,
+                     add_dry_run_option, checked_output)
+
+
+def cmd_robustify(args) -> int:
+    """Tune the gains of a controller file for push survival by CMA-ES over simulations;
+    see optimize/robust_tuning.py."""
+    import dataclasses
+
+    import numpy as np
+
+    from ..controller.parameters import ParameterLayout, controller_path, load_controller
+    from ..controller.reference import RAW_PERIOD
+    from ..controller.robustness import PUSH_DURATION
+    from ..controller.simulation import DEFAULT_STEPS, MODES
+    from ..model import load
+    from ..optimize.robust_tuning import ROBUST_PUSHES, TuningSetup, tune
+    from ..optimize.tuning_output import write_tuning
+    from ..optimize.weights import DEFAULT_WEIGHTS, load_weights
+    from ..provenance import provenance
+
+    model = load()
+    params_path = controller_path(args.params)
+    params = str(params_path)
+    controller = load_controller(params, tuple(model.actuated))  # bad files fail here
+    controller.start_state(model.coordinates)
+    weights = str(args.weights or DEFAULT_WEIGHTS)
+    load_weights(weights)
+    pushes = ROBUST_PUSHES if args.pushes is None else args.pushes
+    run = args.cycles * (controller.reference.period if controller.reference else RAW_PERIOD)
+    try:
+        push_inside_run(args.onset, PUSH_DURATION, run, "--onset")
+    except Inconsistent as err:
+        raise UsageError(str(err)) from None
+    modes = MODES if args.mode == "both" else (args.mode,)
+    output = checked_output(args, ResultFolder, params_path, Path(weights))
+    if output is None:
+        return 0
+    with output:
+        setup = TuningSetup(params, pushes, args.onset, modes, args.cycles, weights)
+        layout = ParameterLayout(len(model.actuated))
+        print(f"robust tuning of {params}: {len(pushes)} pushes of 0.2 s at {args.onset:g} s "
+              f"({', '.join(f'{f:+g} N' for f in pushes)}), {' and '.join(modes)} torques, "
+              f"{args.cycles:g} cycles, CMA-ES over {layout.n_gains} log gains, "
+              f"{args.evaluations} gain sets")
+        result = tune(setup, args.evaluations, args.workers, args.seed)
+        g = np.array(result["best"]["gains"])
+        tuned = dataclasses.replace(controller, kp=g[layout.kp], kd=g[layout.kd],
+                                    kp_tilt=float(g[layout.kp_tilt]),
+                                    kd_tilt=float(g[layout.kd_tilt]))
+        metrics = {"controller_file": params, "pushes": list(pushes), "onset": args.onset,
+                   "modes": list(modes), "cycles": args.cycles, "weights_file": weights,
+                   "start": result["start"], "tuned": result["best"],
+                   "objective_scale": result["objective_scale"],
+                   "search": {"method": "CMA-ES (cma), log gains", "seed": args.seed,
+                              "evaluations": result["history"][-1]["evaluations"],
+                              "wall_time": result["wall_time"], "history": result["history"]}}
+        comments = [f"Gains tuned for push survival by `biogait robustify` from "
+                    f"{args.params or 'baseline'}:",
+                    f"CMA-ES over simulated pushes {', '.join(f'{f:+g} N' for f in pushes)} at "
+                    f"{args.onset:g} s ({' and '.join(modes)} torques, {args.cycles:g} cycles, "
+                    f"seed {args.seed}). BDCs, tilt set point, reference and start state are the "
+                    "input file's."]
+        metrics["provenance"] = provenance({"controller": params_path, "weights": weights}, model,
+                                           step=DEFAULT_STEPS[modes[0]], mode=",".join(modes),
+                                           argv=args.command_line)
+        write_tuning(output.path, tuned, metrics, comments)
+    print(f"{'mode':<12}{'push':>8}{'start':>24}{'tuned':>24}")
+    for mode in modes:
+        before, after = result["start"]["modes"][mode], result["best"]["modes"][mode]
+        print(f"{mode:<12}{'none':>8}{_objective(before):>24}{_objective(after):>24}")
+        for index, force in enumerate(pushes):
+            cells = [_outcome(e["pushes"][index]) if e["pushes"] else "-"
+                     for e in (before, after)]
+            print(f"{'':<12}{force:>+7g}N{cells[0]:>24}{cells[1]:>24}")
+    print(f"(J of the unpushed run on the 'none' rows); results in {args.out}/ "
+          "(controller.toml, metrics.json, tuning.png)")
+    return 0
+
+
+def cmd_stability(args) -> int:
+    """Floquet multipliers of the periodic gait found by Newton's method from the
+    controller file's initial state (or the consistent reference's state)."""
+    import numpy as np
+
+    from ..controller.parameters import controller_path, load_controller
+    from ..controller.robustness import PUSH_DURATION
+    from ..controller.simulation import tracked_reference_and_start
+    from ..controller.stability import PushSensitivity, gait_sensitivity_norm, periodic_orbit
+    from ..model import load
+
+    model = load()
+    controller = load_controller(controller_path(args.params), tuple(model.actuated))
+    reference, x0, _ = tracked_reference_and_start(model, controller)
+    for phase in args.push_phases:
+        if not phase < reference.period:
+            raise UsageError(f"--push-phases: {phase:g} is outside one cycle "
+                             f"[0, {reference.period:g}) s")
+    if args.dry_run:
+        print("dry run: the options and inputs are valid (stability writes no files)")
+        return 0
+    orbit = periodic_orbit(model, x0, controller.vector(), reference)
+    if orbit is None:
+        print("biogait: stability: no periodic orbit found (the gait falls or diverges "
+              "from this start)", file=sys.stderr)
+        return 1
+    print(f"periodic orbit of period {orbit.cycles} cycle(s): Newton on the "
+          f"{orbit.cycles}-cycle map, {orbit.iterations} iterations (settling cycles "
+          f"included), max |P(x) - x| = {orbit.residual:.2g}")
+    moduli = np.abs(orbit.multipliers)
+    print(f"Floquet multipliers of the {orbit.cycles}-cycle map ({controller.source}), "
+          "pelvis tx removed:")
+    print("  " + "  ".join(f"{m:.4g}" for m in orbit.multipliers[:8]) +
+          (" ..." if len(moduli) > 8 else ""))
+    per_cycle = orbit.largest_per_cycle
+    print(f"largest |lambda| = {moduli[0]:.4g}: " + (
+        f"locally stable, a perturbation shrinks to {per_cycle:.3g} of itself per cycle"
+        if orbit.stable else f"unstable, a perturbation grows {per_cycle:.3g}x per cycle"))
+    phases = args.push_phases
+    sensitivity = PushSensitivity(model, reference)
+    if phases:
+        print("gait sensitivity norm (Hobbelen & Wisse 2007) of a 0.2 s horizontal push, "
+              "indicators pelvis tilt (deg) and forward speed (dm/s) per cycle, per newton:")
+    for phase in phases:
+        norm = gait_sensitivity_norm(sensitivity, orbit, controller.vector(), phase,
+                                     PUSH_DURATION).norm
+        print(f"  push at {phase:.2f} s into the cycle: {norm:.4f} per N")
+    return 0
+
+
+def cmd_robustness(args) -> int:
+    from concurrent.futures import ProcessPoolExecutor
+
+    from ..controller.parameters import controller_path, load_controller
+    from ..controller.reference import RAW_PERIOD
+    from ..controller.robustness import (PAPER_ONSET, PAPER_PUSHES, PUSH_DURATION, SweepSetup,
+                                         stability_measures, sweep, time_histories,
+                                         which_tracks_survivable, write_sweep)
+    from ..controller.simulation import DEFAULT_STEPS
+    from ..model import load
+    from ..provenance import provenance
+
+    amplitudes, onsets = list(args.amplitudes), list(args.onsets)
+    directions = {"forward": 1.0, "backward": -1.0}
+    chosen = ["forward", "backward"] if args.directions.strip() == "both" else \
+        [d.strip() for d in args.directions.split(",") if d.strip()]
+    if not chosen or any(d not in directions for d in chosen) or len(set(chosen)) < len(chosen):
+        raise UsageError(f"--directions = {args.directions!r}: forward, backward, "
+                         "forward,backward or both")
+    params = controller_path(args.params)
+    model = load()
+    controller = load_controller(params, tuple(model.actuated))  # bad files fail here
+    controller.start_state(model.coordinates)
+    run = args.cycles * (controller.reference.period if controller.reference else RAW_PERIOD)
+    for onset, option in ((max(onsets), "--onsets"), (PAPER_ONSET, "--cycles")):
+        try:  # the sweep's pushes, and the paper's Fig. 5 pushes at 1.5 s
+            push_inside_run(onset, PUSH_DURATION, run, option)
+        except Inconsistent as err:
+            raise UsageError(str(err)) from None
+    output = checked_output(args, ResultFolder, params)
+    if output is None:
+        return 0
+    setup = SweepSetup(str(params), args.mode, args.cycles)
+    with output:
+        start = time.perf_counter()
+        if args.scheduler:
+            from ..controller.robustness import SchedulerError, dask_executor
+
+            try:
+                with dask_executor(args.scheduler) as executor:
+                    runs, survivable = sweep(setup, amplitudes, onsets,
+                                             [directions[d] for d in chosen], executor)
+            except SchedulerError as err:
+                raise UsageError(str(err)) from None
+        else:
+            with ProcessPoolExecutor(max_workers=args.workers) as executor:
+                runs, survivable = sweep(setup, amplitudes, onsets,
+                                         [directions[d] for d in chosen], executor)
+        wall = time.perf_counter() - start
+        summary = {"controller_file": str(params), "mode": args.mode, "cycles": args.cycles,
+                   "amplitudes": amplitudes, "onsets": onsets, "directions": chosen,
+                   "runs": len(runs), "fell": sum(r["fell"] for r in runs),
+                   "survivable": survivable, "wall_time": wall,
+                   "provenance": provenance({"controller": params}, model,
+                                            step=DEFAULT_STEPS[args.mode], mode=args.mode,
+                                            argv=args.command_line)}
+        if args.stability:
+            measures = stability_measures(setup, onsets)
+            summary["stability"] = measures
+            if measures["largest_floquet_multiplier"] is None:
+                print(f"no periodic orbit found (residual {measures['orbit_residual']:.2g}): "
+                      "no Floquet multipliers or gait sensitivity norms")
+            else:
+                summary["which_tracks_survivable_push"] = which_tracks_survivable(measures,
+                                                                                  survivable)
+        histories = time_histories(setup, PAPER_PUSHES, PAPER_ONSET)
+        write_sweep(output.path, runs, survivable, summary, histories)
+    print(f"{len(runs)} runs + bisections in {wall:.1f} s ({args.workers or 'all'} workers); "
+          f"{summary['fell']} of {len(runs)} fell")
+    norms = {g["onset"]: g["norm_per_newton"]
+             for g in summary.get("stability", {}).get("gait_sensitivity_norm", [])}
+    for row in survivable:
+        gsn = f"  (gait sensitivity norm {norms[row['onset']]:.3f} /N)" if norms else ""
+        print(f"  onset {row['onset']:.2f} s, {row['direction']:<8}: survives up to "
+              f"{row['largest_survivable_push']:.0f} N{gsn}")
+    if "which_tracks_survivable_push" in summary:
+        print(f"largest Floquet multiplier {summary['stability']['largest_floquet_multiplier']:.3f}"
+              " (one for every onset); Spearman rho of the survivable push across onsets:")
+        for direction, rho in summary["which_tracks_survivable_push"].items():
+            shown = {k: "undefined (constant)" if v is None else f"{v:+.2f}"
+                     for k, v in rho.items()}
+            print(f"  {direction:<8}: with -GSN {shown['spearman_gait_sensitivity_norm']}, "
+                  f"with -max|lambda| {shown['spearman_floquet']}")
+    print(f"results in {args.out}/ (runs.csv, survivable.csv, metrics.json, "
+          "push_histories.png (Fig. 5), push_amplitude.png (Fig. 6), survivable_push.png)")
+    return 0
+
+
+def _outcome(push: dict) -> str:
+    if push["fall_time"] is not None:
+        return f"fell at {push['fall_time']:.2f} s"
+    if push["recovery_time"] is None:
+        return "walked, not recovered"
+    return f"recovered in {push['recovery_time']:.2f} s"
+
+
+def _objective(mode_evaluation: dict) -> str:
+    if mode_evaluation["objective"] is None:
+        return f"fell at {mode_evaluation['nominal_fall_time']:.2f} s"
+    return f"walked, J = {mode_evaluation['objective']:.4g}"
+
+
+def add_parsers(sub) -> None:
+    """Add this module's commands to the subparsers ``sub``."""
+    p = sub.add_parser("robustify", help="tune the gains for push survival (CMA-ES over "
+                       "simulations)",
+                       description="Second stage after `biogait optimize`: search the 14 "
+                       "gains (log space, 1..10000) of a controller file by CMA-ES so that "
+                       "the simulated gait survives a set of pushes and recovers within 2 s, "
+                       "then walks with the least J; the gains are kept inside the held-torque "
+                       "bound. BDCs, tilt set point, reference and start state stay the file's.")
+    p.add_argument("--params", metavar="FILE|NAME", help="controller file, or a shipped one: "
+                   f"{SHIPPED_CONTROLLERS} (default: baseline)")
+    p.add_argument("--pushes", type=number_list(-MAX_FORCE, MAX_FORCE), metavar="N,N,..",
+                   help="push forces, + forward (default: 30, 50 and 100 to 300 N in 50 N "
+                   "steps forward, 30, 50, 100 and 150 N backward)")
+    p.add_argument("--onset", type=number(0), default=1.5, help="push start, s (default 1.5, "
+                   "the paper's); the pushes must end inside the run")
+    p.add_argument("--mode", choices=["both", "held", "continuous"], default="both",
+                   help="controller modes every gain set is simulated in (default both; "
+                   "their costs add)")
+    p.add_argument("--cycles", type=CYCLES, default=6, help=f"gait cycles per simulation, "
+                   f"0.1 to {MAX_CYCLES} (default 6)")
+    p.add_argument("--weights", metavar="FILE", help="objective weights (default: shipped)")
+    p.add_argument("--evaluations", type=EVALUATIONS, default=600, help="gain sets to "
+                   "simulate (default 600)")
+    p.add_argument("--workers", type=WORKERS, help="processes (default: all cores)")
+    p.add_argument("--seed", type=number(0, 2 ** 32 - 1, integer=True), default=1,
+                   help="CMA-ES's random seed (default 1)")
+    p.add_argument("--out", metavar="DIR", default="results/robustify",
+                   help="the result folder (default results/robustify); replaced only if biogait wrote it")
+    add_dry_run_option(p)
+    p.set_defaults(run=cmd_robustify)
+    p = sub.add_parser("stability", help="Floquet multipliers and gait sensitivity norms of "
+                       "a periodic gait",
+                       description="Eigenvalues of the monodromy matrix of the one-cycle map "
+                       "(continuous mode, CasADi forward sensitivities of the simulation's "
+                       "RK4), pelvis tx removed, at the periodic orbit that Newton's method "
+                       "finds from the controller file's [initial_state] (an optimized cycle) "
+                       "or the consistent reference's state.")
+    p.add_argument("--params", metavar="FILE|NAME", help="controller file, or a shipped one: "
+                   f"{SHIPPED_CONTROLLERS} (default: baseline)")
+    p.add_argument("--push-phases", type=number_list(0, empty=True),
+                   default="0,0.14,0.28,0.42,0.56,0.7,0.84,0.98",
+                   metavar="S,S,..", help="also the gait sensitivity norm of a 0.2 s push "
+                   "starting this many seconds into the cycle ('' for none; default "
+                   "0,0.14,...,0.98, eighths of the cycle)")
+    add_dry_run_option(p)
+    p.set_defaults(run=cmd_stability)
+    p = sub.add_parser("robustness", help="push sweeps: what the controller survives",
+                       description="Simulates one push per run over amplitudes, onsets and "
+                       "directions (0.2 s each), and finds for each onset and direction the "
+                       "largest survivable push by bisection to 5 N, in a process pool.")
+    p.add_argument("--params", metavar="FILE|NAME", help="controller file, or a shipped one: "
+                   f"{SHIPPED_CONTROLLERS} (default: baseline)")
+    p.add_argument("--amplitudes", type=number_list(0, MAX_FORCE),
+                   default="0,30,60,90,120,150,200,250,300", metavar="N,N,..",
+                   help="push forces, N, each 0 to %g (the direction is --directions; "
+                   "default 0,30,60,90,120,150,200,250,300)" % MAX_FORCE)
+    p.add_argument("--onsets", type=number_list(0),
+                   default="1.12,1.26,1.4,1.5,1.68,1.82,1.96,2.1", metavar="S,S,..",
+                   help="push starts, s; each push must end inside the run (default "
+                   "1.12,1.26,1.4,1.5,1.68,1.82,1.96,2.1: the second cycle in steps of 1/8)")
+    p.add_argument("--directions", default="forward,backward", help="forward, backward, "
+                   "forward,backward or both (default forward,backward)")
+    p.add_argument("--mode", choices=["held", "continuous"], default="held",
+                   help="controller updated at 1 kHz with torques held (default), or "
+                   "evaluated at every integration stage")
+    p.add_argument("--cycles", type=CYCLES, default=6, help=f"gait cycles per run, 0.1 to "
+                   f"{MAX_CYCLES} (default 6); the pushes must end inside the run")
+    p.add_argument("--no-stability", dest="stability", action="store_false",
+                   help="skip the Floquet multiplier and the gait sensitivity norm per onset "
+                   "(continuous-mode linearisation on the periodic orbit, about 2 s per "
+                   "onset) and their rank correlation with the survivable push")
+    p.add_argument("--workers", type=WORKERS, help="processes (default: all cores)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask distributed cluster "
+                   "(e.g. tcp://host:8786) instead of local processes")
+    p.add_argument("--out", metavar="DIR", default="results/robustness",
+                   help="the result folder (default results/robustness); replaced only if biogait wrote it")
+    add_dry_run_option(p)
+    p.set_defaults(run=cmd_robustness)

@@ -1,0 +1,302 @@
+"""The commands on one closed-loop run and the reference it tracks: simulate, animate and
+fit-reference."""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+from ..atomic import ResultFile, ResultFolder
+from ..checks import MAX_CYCLES, MAX_FORCE, Inconsistent, number, push_inside_run
+from .common import (CYCLES, SHIPPED_CONTROLLERS, UsageError, add_dry_run_option,
+                     checked_output, progress_line)
+
+
+def _reference(choice: str, model):
+    """The reference the controller tracks: 'consistent' (shipped, fitted), 'raw' (the data)
+    or a reference file, checked against the model: its rows are model coordinates (or the
+    tilt oscillation), every actuated joint among them."""
+    from ..controller.reference import (CONSISTENT_REFERENCE, RAW_REFERENCE, TILT_OSCILLATION,
+                                        load_fourier_csv)
+    from ..input_files import InputFileError
+
+    path = {"consistent": CONSISTENT_REFERENCE, "raw": RAW_REFERENCE}.get(choice, Path(choice))
+    try:
+        reference = load_fourier_csv(path)
+    except InputFileError as err:
+        raise UsageError(f"--reference = {choice!r}: {err}") from None
+    for name in reference.coordinates:
+        if name not in model.coordinates and name != TILT_OSCILLATION:
+            raise UsageError(f"--reference = {choice!r}: row {name!r} is not a coordinate of "
+                             f"{model.name}")
+    missing = [j for j in model.actuated if j not in reference.coordinates]
+    if missing:
+        raise UsageError(f"--reference = {choice!r}: no row for {missing[0]}")
+    return path, reference
+
+
+def _start_state(model, controller, reference, speed: float, sinkage: float):
+    """The run's initial state and where it came from: the controller file's
+    [initial_state], else the reference's own (when it has a row for every coordinate),
+    else one built from the geometry at ``speed`` (m/s) and ``sinkage`` (m)."""
+    from ..controller.simulation import initial_state, reference_state
+
+    x0 = controller.start_state(model.coordinates)
+    if x0 is not None:
+        return x0, "the controller file's [initial_state]"
+    if reference.has(model.coordinates):
+        return reference_state(model, reference), "the reference's state at t = 0"
+    missing = [c for c in model.coordinates if c not in reference.coordinates]
+    return (initial_state(model, reference, controller.tilt_target, speed, sinkage),
+            f"built from the geometry at --speed {speed:g} m/s and --sinkage {sinkage:g} m "
+            f"(the reference has no row for {', '.join(missing)})")
+
+
+def cmd_simulate(args) -> int:
+    import numpy as np
+
+    from ..controller.contact_pattern import (contact_pattern, describe, human_pattern,
+                                              peak_moments)
+    from ..controller.parameters import controller_path, load_controller
+    from ..controller.reference import RAW_REFERENCE, load_fourier_csv
+    from ..controller.results import metrics, write_results
+    from ..controller.simulation import ClosedLoop, Push
+    from ..model import load
+    from ..provenance import provenance
+
+    if args.plant == "opensim" and (args.push or args.mode != "held"):
+        raise UsageError("--plant opensim: held torques only, and no push yet")
+    model = load()
+    params_path = controller_path(args.params)
+    controller = load_controller(params_path, tuple(model.actuated))
+    data = load_fourier_csv()
+    if args.reference is None and controller.reference is not None:
+        reference_path, reference = params_path, controller.reference
+        reference_name = f"{args.params or 'baseline'} [reference]"
+    else:
+        reference_name = args.reference or "consistent"
+        reference_path, reference = _reference(reference_name, model)
+    x0, start_from = _start_state(model, controller, reference, args.speed, args.sinkage)
+    if not np.all(np.isfinite(x0)):
+        raise UsageError(f"--speed = {args.speed:g}, --sinkage = {args.sinkage:g}: no finite "
+                         "initial state")
+    duration = args.cycles * reference.period
+    push = Push(args.push, args.push_start, args.push_duration)
+    if push.force:
+        try:
+            push_inside_run(push.start, push.duration, duration, "--push-start")
+        except Inconsistent as err:
+            raise UsageError(str(err)) from None
+    output = checked_output(args, ResultFolder, params_path, reference_path)
+    if output is None:
+        return 0
+    with output:
+        start = time.perf_counter()
+        loop = ClosedLoop(model, reference.harmonics, reference.period, mode=args.mode)
+        built = time.perf_counter()
+        if args.plant == "opensim":
+            from ..controller.opensim_plant import run_opensim_plant
+
+            print(f"OpenSim plant: {duration:.2f} s at 1 kHz in a worker process ...")
+            run = run_opensim_plant(model, x0, duration, controller.vector(), reference)
+        else:
+            run = loop.run(x0, duration, controller.vector(), reference,
+                           model.default_parameters, push, progress=progress_line("simulating"))
+        wall = time.perf_counter() - built
+        nominal = None
+        if push.force:  # the unpushed run, whose tilt and speed bands define recovery
+            nominal = loop.run(x0, duration, controller.vector(), reference,
+                               model.default_parameters)
+        summary = metrics(model, run, data, reference, duration, push, nominal)
+        pattern, human = contact_pattern(model, nominal or run), human_pattern(model, data)
+        summary.update({
+            "contact_pattern": pattern.as_dict() if pattern else None,
+            "human_contact_pattern": human.as_dict(),
+            "peak_moment_nm_per_kg": peak_moments(model, run),
+            "wall_time": wall, "build_time": built - start, "mode": args.mode,
+            "plant": args.plant, "cycles": args.cycles,
+            "reference": reference_name, "push": vars(push),
+            "controller_file": str(params_path), "controller": controller.named(),
+            "model": model.name, "model_file_sha256": model.manifest["model_file_sha256"],
+            "initial_state": np.asarray(x0).tolist(), "initial_state_from": start_from,
+            "provenance": provenance({"controller": params_path, "reference": reference_path,
+                                      "data": RAW_REFERENCE}, model,
+                                     step=loop.step, mode=args.mode, argv=args.command_line),
+        })
+        label = f"{args.params or 'baseline'} controller, {args.mode} torques"
+        figures = None
+        if args.figures:
+            from ..controller.figures import draw_run_figures  # matplotlib: about a second
+
+            def figures(folder):
+                draw_run_figures(folder, model, run, data, reference, label, push,
+                                 summary["recovery_time"])
+        write_results(output.path, summary, model, run, figures, csv=args.csv)
+    fell = f"fell at {summary['fall_time']:.3f} s" if summary["fall_time"] is not None \
+        else "walked"
+    print(f"{fell}; simulated {summary['simulated_time']:.2f} s in {wall * 1e3:.1f} ms "
+          f"(+{(built - start):.1f} s build); mean speed {summary['mean_speed']:.3f} m/s; "
+          f"tilt {summary['pelvis_tilt_deg']['min']:.1f}..{summary['pelvis_tilt_deg']['max']:.1f} deg")
+    print(f"initial state: {start_from}")
+    print(("unpushed " if push.force else "") + describe(pattern, human))
+    if push.force:
+        recovery = summary["recovery_time"]
+        print(f"push {push.force:g} N: " + ("fell" if summary["fall_time"] is not None else
+              "tilt and speed back in the unpushed run's bands %.2f s after it" % recovery
+              if recovery is not None else "not back in the unpushed run's bands by the end"))
+    written = ["metrics.json", "trajectory.npz"] + (["trajectory.csv"] if args.csv else []) \
+        + ["motion.mot"] + (["PNG figures"] if args.figures else [])
+    print(f"results in {args.out}/ ({', '.join(written)})")
+    return 0
+
+
+def cmd_animate(args) -> int:
+    import zipfile
+
+    from ..controller.animation import animate, ffmpeg_executable
+    from ..controller.results import TRAJECTORY, read_trajectory
+    from ..model import load
+
+    run = Path(args.run_dir)
+    trajectory = run / TRAJECTORY
+    try:
+        read_trajectory(trajectory)
+    except (OSError, ValueError, KeyError, zipfile.BadZipFile) as err:
+        problem = err.strerror if isinstance(err, OSError) and err.strerror else str(err)
+        raise UsageError(f"RUN_DIR = {str(run)!r}: no {TRAJECTORY} to read ({problem}); "
+                         "name a `biogait simulate --out` folder") from None
+    gif = Path(args.out) if args.out else run / "animation.gif"
+    if gif.suffix.lower() != ".gif":
+        raise UsageError(f"--out = {str(gif)!r}: name a .gif file (an .mp4 goes beside it)")
+    gif_output = checked_output(args, ResultFile, trajectory, target=gif)
+    if gif_output is None:
+        return 0
+    video = ResultFile(gif.with_suffix(".mp4"), "--out (its .mp4)", [trajectory]) \
+        if ffmpeg_executable() else None
+    if video is not None:
+        video.check()
+    with gif_output:
+        if video is None:
+            animate(load(), run, gif_output.path, args.fps, args.speed)
+        else:
+            with video:
+                animate(load(), run, gif_output.path, args.fps, args.speed, video.path)
+    print("written " + ", ".join(str(output.target) for output in (gif_output, video)
+                                 if output is not None))
+    return 0
+
+
+def cmd_fit_reference(args) -> int:
+    import numpy as np
+
+    from ..controller.reference import RAW_REFERENCE, load_fourier_csv, write_fourier_csv
+    from ..controller.reference_fit import FitSettings, fit_reference, provenance
+    from ..model import load
+
+    output = checked_output(args, ResultFile, RAW_REFERENCE)
+    if output is None:
+        return 0
+    model = load()
+    settings = FitSettings(sinkage=args.sinkage, clearance=args.clearance,
+                           tilt=np.deg2rad(args.tilt), samples=args.samples)
+    with output:
+        print(f"fitting a consistent reference on {model.name} (Ipopt, every 10th iteration):")
+        start = time.perf_counter()
+        result = fit_reference(model, load_fourier_csv(), settings, print_level=5,
+                               ipopt_options={"ipopt.print_frequency_iter": 10})
+        wall = time.perf_counter() - start
+        if result.status != "Solve_Succeeded":
+            output.discard()
+            print(f"biogait: fit-reference failed: Ipopt {result.status} after "
+                  f"{result.iterations} iterations; {args.out} left untouched", file=sys.stderr)
+            return 1
+        write_fourier_csv(output.path, result.reference,
+                          provenance(result, model, RAW_REFERENCE))
+    print(f"{result.status} in {result.iterations} iterations, {wall:.1f} s; "
+          f"mean speed {result.speed:.3f} m/s")
+    print("distance from the data (deg):  " + "  ".join(
+        f"{j} {result.rmse_deg[j]:.2f} (max {result.max_deg[j]:.2f})" for j in model.actuated))
+    print(f"written {output.target}")
+    return 0
+
+
+def add_parsers(sub) -> None:
+    """Add this module's commands to the subparsers ``sub``."""
+    p = sub.add_parser("simulate", help="simulate the gait controller in closed loop",
+                       description="Closed-loop forward simulation of the bio-inspired gait "
+                       "controller on the generated model with smooth foot contact, from a "
+                       "state derived from the geometry; stops on a fall (pelvis tilt outside "
+                       "[-12, +10] deg, pelvis below 0.5 m, or a non-finite state).")
+    p.add_argument("--cycles", type=CYCLES, default=6, help="gait cycles of 1.12 s, 0.1 to "
+                   f"{MAX_CYCLES} (default 6)")
+    p.add_argument("--params", metavar="FILE|NAME", help="controller file, or a shipped one: "
+                   f"{SHIPPED_CONTROLLERS} (default: baseline, the reference "
+                   "implementation's numbers)")
+    p.add_argument("--reference", metavar="NAME|FILE",
+                   help="reference gait the controller tracks: 'consistent' (the shipped fit "
+                   "of `biogait fit-reference`, which also gives the initial state; the "
+                   "default unless the --params file has a [reference]), 'raw' (the human "
+                   "data as given) or a reference file")
+    p.add_argument("--mode", choices=["held", "continuous"], default="held",
+                   help="controller updated at 1 kHz with torques held (default), or "
+                   "evaluated at every integration stage")
+    p.add_argument("--plant", choices=["biogait", "opensim"], default="biogait",
+                   help="forward dynamics: our compiled model (default) or OpenSim's, the "
+                   "controller compiled and called from an OpenSim worker (held torques)")
+    p.add_argument("--push", type=number(-MAX_FORCE, MAX_FORCE), default=0.0, metavar="N",
+                   help=f"horizontal push on the trunk point, N (+ forward; |N| <= "
+                   f"{MAX_FORCE:g}; default 0, none)")
+    p.add_argument("--push-start", type=number(0), default=1.5, metavar="S",
+                   help="push start, s; the push must end inside the run (default 1.5)")
+    p.add_argument("--push-duration", type=number(0, 10, open_low=True), default=0.2,
+                   metavar="S", help="push duration, s (default 0.2)")
+    p.add_argument("--speed", type=number(0, 5), default=1.44877063, metavar="M/S",
+                   help="initial forward speed for a joints-only reference such as 'raw' "
+                   "(default: the reference implementation's)")
+    p.add_argument("--sinkage", type=number(0, 0.05), default=0.015, metavar="M",
+                   help="initial depth of the lowest contact sphere in the ground, for a "
+                   "joints-only reference (default 0.015 m)")
+    p.add_argument("--out", metavar="DIR", default="results/simulate",
+                   help="the result folder (default results/simulate); replaced only if biogait wrote it")
+    p.add_argument("--figures", action="store_true",
+                   help="also draw gait_cycle.png (the paper's Fig. 4) and, with a push, "
+                   "push_response.png (Fig. 5); matplotlib adds about 3 s")
+    p.add_argument("--csv", action="store_true",
+                   help="also write the trajectory as text, trajectory.csv (the columns of "
+                   "trajectory.npz)")
+    add_dry_run_option(p)
+    p.set_defaults(run=cmd_simulate)
+    p = sub.add_parser("animate", help="stick-figure animation of a simulation run (GIF)",
+                       description="Draws the run in RUN_DIR/trajectory.csv as a stick figure "
+                       "with the ground reaction forces and the push as arrows; GIF, and MP4 "
+                       "too where ffmpeg is installed.")
+    p.add_argument("run_dir", metavar="RUN_DIR", help="a result folder of biogait simulate")
+    p.add_argument("--out", metavar="FILE.gif", help="default: RUN_DIR/animation.gif")
+    p.add_argument("--fps", type=number(1, 120, integer=True), default=25,
+                   help="frames per second, 1 to 120 (default 25)")
+    p.add_argument("--speed", type=number(0.01, 100), default=1.0,
+                   help="simulated seconds per second, 0.01 to 100 (default 1)")
+    add_dry_run_option(p)
+    p.set_defaults(run=cmd_animate)
+    p = sub.add_parser("fit-reference", help="fit a reference gait consistent with the model",
+                       description="Refit the data's Fourier reference (CasADi, Ipopt) as "
+                       "close to the data as possible such that the feet meet level ground at "
+                       "the contact law's sinkage where the data's gait events say, the swing "
+                       "foot clears the ground and the pelvis tilt is at the set point. The "
+                       "shipped controller/data/reference_gait_consistent.csv is this "
+                       "command's output with the defaults.")
+    p.add_argument("--sinkage", type=number(0, 0.05, open_low=True), default=0.015, metavar="M",
+                   help="depth of the loaded spheres in the ground (default 0.015 m, what the "
+                   "contact law sinks a stance foot)")
+    p.add_argument("--clearance", type=number(0, 0.2, open_low=True), default=0.01, metavar="M",
+                   help="least swing-foot clearance (default 0.01 m)")
+    p.add_argument("--tilt", type=number(-30, 30), default=-6.0, metavar="DEG",
+                   help="pelvis tilt, the controller's set point (default -6 deg, the baseline)")
+    p.add_argument("--samples", type=number(16, 10000, integer=True), default=224,
+                   help="samples over the cycle, 16 to 10000 (default "
+                   "224, every 5 ms)")
+    p.add_argument("--out", metavar="FILE", default="results/reference_gait_consistent.csv",
+                   help="the result file (default results/reference_gait_consistent.csv); replaced only if biogait wrote it")
+    add_dry_run_option(p)
+    p.set_defaults(run=cmd_fit_reference)
