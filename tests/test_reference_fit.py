@@ -83,3 +83,16 @@ def test_baseline_walks_six_cycles_on_the_consistent_reference(model, data, ship
     pushed = loop.run(x0, 6 * 1.12, baseline.vector(), shipped, model.default_parameters,
                       Push(150.0))
     assert pushed["fall_time"] is not None and pushed["fall_time"] > 1.5
+
+
+def test_the_command_writes_a_reference_the_simulation_reads(tmp_path, capsys, model):
+    from biogait.cli import main
+
+    out = tmp_path / "fit.csv"
+    assert main(["fit-reference", "--samples", "32", "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert printed.splitlines()[-1] == f"written {out}" and "Solve_Succeeded" in printed
+    fitted = load_fourier_csv(out)
+    assert fitted.has(model.coordinates)
+    assert main(["simulate", "--reference", str(out), "--cycles", "0.5", "--out",
+                 str(tmp_path / "run")]) == 0
