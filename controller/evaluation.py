@@ -1,17 +1,25 @@
-"""How a controller walks, judged as a gait: a simulated walk from its start state in one
-controller mode, with its angles against the human data, its contact pattern against the
-human one, its peak ground force and its peak joint moments."""
+"""How a controller walks, judged as a gait: a simulated run in one controller mode, with its
+angles against the human data, its contact pattern against the human one, its peak ground
+force and its peak joint moments (:func:`simulate_controller`, the run of ``biogait
+simulate``), and the shorter judgement of a walk from a controller's own start state
+(:func:`evaluate_walk`, the walks of ``biogait optimize``)."""
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
+import numpy as np
+
 from ..model import GeneratedModel
-from .contact_pattern import ContactPattern, contact_pattern, describe, peak_moments
+from .contact_pattern import (ContactPattern, contact_pattern, describe, human_pattern,
+                              peak_moments)
 from .parameters import ControllerParameters
 from .reference import FourierGait
 from .results import metrics
-from .simulation import ClosedLoop, tracked_reference_and_start
+from .simulation import ClosedLoop, Push, tracked_reference_and_start
+
+PLANTS = ("biogait", "opensim")  # the forward dynamics: the compiled model's, or OpenSim's
 
 WALK_CYCLES = 10  # gait cycles of an evaluation walk
 
@@ -55,3 +63,60 @@ def evaluate_walk(model: GeneratedModel, controller: ControllerParameters, data:
     rmse = metrics(model, run, data, reference, cycles * reference.period)["rmse_deg"]
     return WalkEvaluation(mode, cycles, run["fall_time"], rmse, contact_pattern(model, run),
                           peak_moments(model, run))
+
+
+@dataclass
+class SimulationResult:
+    """A closed-loop run and its judgement: ``run`` (:meth:`ClosedLoop.run`'s arrays),
+    ``summary`` (metrics.json's figures: :func:`~.results.metrics`, the contact pattern of
+    the unpushed run beside the human one, the peak joint moments, and the run's settings
+    and times), ``pattern`` and ``human`` (the two contact patterns) and ``step`` (the
+    integrator's step, s)."""
+
+    run: dict
+    summary: dict
+    pattern: ContactPattern | None
+    human: ContactPattern
+    step: float
+
+
+def simulate_controller(model: GeneratedModel, controller: ControllerParameters,
+                        reference: FourierGait, x0, cycles: float, data: FourierGait,
+                        mode: str = "held", push: Push = Push(), plant: str = "biogait",
+                        progress=None) -> SimulationResult:
+    """Simulate ``controller`` tracking ``reference`` from state ``x0`` for ``cycles`` gait
+    cycles of the reference's period in controller ``mode``, under ``push`` (the unpushed
+    run too when there is one: its tilt and speed bands define the recovery, its contact
+    pattern is the one reported), on ``plant`` (OpenSim's: held torques without a push
+    only), and judge it against the human ``data``. ``progress(t, duration)`` as for
+    :meth:`ClosedLoop.run`."""
+    if plant not in PLANTS:
+        raise ValueError(f"plant must be one of {', '.join(PLANTS)}, not {plant!r}")
+    if plant == "opensim" and (push.force or mode != "held"):
+        raise ValueError("the OpenSim plant: held torques only, and no push")
+    duration = cycles * reference.period
+    c = controller.vector()
+    start = time.perf_counter()
+    loop = ClosedLoop(model, reference.harmonics, reference.period, mode=mode)
+    built = time.perf_counter()
+    if plant == "opensim":
+        from .opensim_plant import run_opensim_plant
+
+        run = run_opensim_plant(model, x0, duration, c, reference)
+    else:
+        run = loop.run(x0, duration, c, reference, model.default_parameters, push,
+                       progress=progress)
+    wall = time.perf_counter() - built
+    nominal = loop.run(x0, duration, c, reference, model.default_parameters) \
+        if push.force else None
+    summary = metrics(model, run, data, reference, duration, push, nominal)
+    pattern, human = contact_pattern(model, nominal or run), human_pattern(model, data)
+    summary.update({
+        "contact_pattern": pattern.as_dict() if pattern else None,
+        "human_contact_pattern": human.as_dict(),
+        "peak_moment_nm_per_kg": peak_moments(model, run),
+        "wall_time": wall, "build_time": built - start, "mode": mode, "plant": plant,
+        "cycles": cycles, "push": vars(push), "controller": controller.named(),
+        "model": model.name, "model_file_sha256": model.manifest["model_file_sha256"],
+        "initial_state": np.asarray(x0).tolist()})
+    return SimulationResult(run, summary, pattern, human, loop.step)

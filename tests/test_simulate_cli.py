@@ -93,3 +93,29 @@ def test_recovery_time_is_when_the_signals_stay_back_in_band():
     bands = [(-1.0, 1.0), (0.9, 1.1)]
     assert recovery_time(t, [tilt, speed], bands, 1.7) == pytest.approx(1.3, abs=0.011)
     assert recovery_time(t, [tilt, speed + (t > 4.9)], bands, 1.7) is None
+
+
+def test_the_library_run_is_the_commands(model):
+    """`simulate_controller` is what `biogait simulate` runs: a push changes the run only
+    after its start, the contact pattern is the unpushed run's, and OpenSim's plant refuses
+    a push."""
+    from biogait.controller.evaluation import simulate_controller
+    from biogait.controller.parameters import load_controller
+    from biogait.controller.reference import CONSISTENT_REFERENCE, load_fourier_csv
+    from biogait.controller.simulation import Push, reference_state
+
+    controller = load_controller(BASELINE, tuple(model.actuated))
+    reference, data = load_fourier_csv(CONSISTENT_REFERENCE), load_fourier_csv()
+    x0 = reference_state(model, reference)
+    plain = simulate_controller(model, controller, reference, x0, 3, data)
+    pushed = simulate_controller(model, controller, reference, x0, 3, data,
+                                 push=Push(30.0, 1.5, 0.2))
+    assert plain.summary["status"] == pushed.summary["status"] == "walked"
+    assert pushed.summary["recovery_time"] is not None and plain.summary["recovery_time"] is None
+    before = plain.run["t"] < 1.5
+    np.testing.assert_array_equal(pushed.run["x"][:, before], plain.run["x"][:, before])
+    assert np.abs(pushed.run["x"][:, ~before] - plain.run["x"][:, ~before]).max() > 1e-3
+    assert pushed.summary["contact_pattern"] == plain.summary["contact_pattern"]
+    with pytest.raises(ValueError, match="OpenSim plant"):
+        simulate_controller(model, controller, reference, x0, 1, data, push=Push(30.0),
+                            plant="opensim")

@@ -5,12 +5,22 @@ from __future__ import annotations
 
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from ..atomic import ResultFile, ResultFolder
 from ..checks import MAX_CYCLES, MAX_FORCE, Inconsistent, number, push_inside_run
 from .common import (CYCLES, SHIPPED_CONTROLLERS, UsageError, add_dry_run_option,
                      checked_output, progress_line)
+
+if TYPE_CHECKING:
+    import numpy as np
+
+    from ..controller.parameters import ControllerParameters
+    from ..controller.reference import FourierGait
+    from ..controller.simulation import Push
+    from ..model import GeneratedModel
 
 
 def _reference(choice: str, model):
@@ -54,23 +64,65 @@ def _start_state(model, controller, reference, speed: float, sinkage: float):
 
 
 def cmd_simulate(args) -> int:
-    import numpy as np
-
-    from ..controller.contact_pattern import (contact_pattern, describe, human_pattern,
-                                              peak_moments)
-    from ..controller.parameters import controller_path, load_controller
-    from ..controller.reference import RAW_REFERENCE, load_fourier_csv
-    from ..controller.results import metrics, write_results
-    from ..controller.simulation import ClosedLoop, Push
-    from ..model import load
+    from ..controller.evaluation import simulate_controller
+    from ..controller.reference import RAW_REFERENCE
+    from ..controller.results import write_results
     from ..provenance import provenance
 
     if args.plant == "opensim" and (args.push or args.mode != "held"):
         raise UsageError("--plant opensim: held torques only, and no push yet")
+    setup = _simulation_inputs(args)
+    output = checked_output(args, ResultFolder, setup.params_path, setup.reference_path)
+    if output is None:
+        return 0
+    with output:
+        if args.plant == "opensim":
+            print(f"OpenSim plant: {setup.duration:.2f} s at 1 kHz in a worker process ...")
+        result = simulate_controller(setup.model, setup.controller, setup.reference, setup.x0,
+                                     args.cycles, setup.data, args.mode, setup.push,
+                                     args.plant, progress=progress_line("simulating"))
+        summary = result.summary
+        summary.update({
+            "reference": setup.reference_name, "controller_file": str(setup.params_path),
+            "initial_state_from": setup.start_from,
+            "provenance": provenance({"controller": setup.params_path,
+                                      "reference": setup.reference_path, "data": RAW_REFERENCE},
+                                     setup.model, step=result.step, mode=args.mode,
+                                     argv=args.command_line)})
+        write_results(output.path, summary, setup.model, result.run,
+                      _figures(args, setup, result), csv=args.csv)
+    _print_simulation(args, setup, result)
+    return 0
+
+
+@dataclass
+class _SimulationInputs:
+    """What ``biogait simulate``'s options name, loaded and checked."""
+
+    model: GeneratedModel
+    params_path: Path
+    controller: ControllerParameters
+    data: FourierGait  # the human data
+    reference_name: str
+    reference_path: Path
+    reference: FourierGait  # what the controller tracks
+    x0: np.ndarray
+    start_from: str  # where x0 came from, in words
+    push: Push
+    duration: float  # s
+
+
+def _simulation_inputs(args) -> _SimulationInputs:
+    import numpy as np
+
+    from ..controller.parameters import controller_path, load_controller
+    from ..controller.reference import load_fourier_csv
+    from ..controller.simulation import Push
+    from ..model import load
+
     model = load()
     params_path = controller_path(args.params)
     controller = load_controller(params_path, tuple(model.actuated))
-    data = load_fourier_csv()
     if args.reference is None and controller.reference is not None:
         reference_path, reference = params_path, controller.reference
         reference_name = f"{args.params or 'baseline'} [reference]"
@@ -88,58 +140,35 @@ def cmd_simulate(args) -> int:
             push_inside_run(push.start, push.duration, duration, "--push-start")
         except Inconsistent as err:
             raise UsageError(str(err)) from None
-    output = checked_output(args, ResultFolder, params_path, reference_path)
-    if output is None:
-        return 0
-    with output:
-        start = time.perf_counter()
-        loop = ClosedLoop(model, reference.harmonics, reference.period, mode=args.mode)
-        built = time.perf_counter()
-        if args.plant == "opensim":
-            from ..controller.opensim_plant import run_opensim_plant
+    return _SimulationInputs(model, params_path, controller, load_fourier_csv(),
+                             reference_name, reference_path, reference, x0, start_from, push,
+                             duration)
 
-            print(f"OpenSim plant: {duration:.2f} s at 1 kHz in a worker process ...")
-            run = run_opensim_plant(model, x0, duration, controller.vector(), reference)
-        else:
-            run = loop.run(x0, duration, controller.vector(), reference,
-                           model.default_parameters, push, progress=progress_line("simulating"))
-        wall = time.perf_counter() - built
-        nominal = None
-        if push.force:  # the unpushed run, whose tilt and speed bands define recovery
-            nominal = loop.run(x0, duration, controller.vector(), reference,
-                               model.default_parameters)
-        summary = metrics(model, run, data, reference, duration, push, nominal)
-        pattern, human = contact_pattern(model, nominal or run), human_pattern(model, data)
-        summary.update({
-            "contact_pattern": pattern.as_dict() if pattern else None,
-            "human_contact_pattern": human.as_dict(),
-            "peak_moment_nm_per_kg": peak_moments(model, run),
-            "wall_time": wall, "build_time": built - start, "mode": args.mode,
-            "plant": args.plant, "cycles": args.cycles,
-            "reference": reference_name, "push": vars(push),
-            "controller_file": str(params_path), "controller": controller.named(),
-            "model": model.name, "model_file_sha256": model.manifest["model_file_sha256"],
-            "initial_state": np.asarray(x0).tolist(), "initial_state_from": start_from,
-            "provenance": provenance({"controller": params_path, "reference": reference_path,
-                                      "data": RAW_REFERENCE}, model,
-                                     step=loop.step, mode=args.mode, argv=args.command_line),
-        })
-        label = f"{args.params or 'baseline'} controller, {args.mode} torques"
-        figures = None
-        if args.figures:
-            from ..controller.figures import draw_run_figures  # matplotlib: about a second
 
-            def figures(folder):
-                draw_run_figures(folder, model, run, data, reference, label, push,
-                                 summary["recovery_time"])
-        write_results(output.path, summary, model, run, figures, csv=args.csv)
+def _figures(args, setup: _SimulationInputs, result):
+    """The --figures drawing of the run into a folder, or None without --figures."""
+    if not args.figures:
+        return None
+    from ..controller.figures import draw_run_figures  # matplotlib: about a second
+
+    label = f"{args.params or 'baseline'} controller, {args.mode} torques"
+    return lambda folder: draw_run_figures(folder, setup.model, result.run, setup.data,
+                                           setup.reference, label, setup.push,
+                                           result.summary["recovery_time"])
+
+
+def _print_simulation(args, setup: _SimulationInputs, result) -> None:
+    from ..controller.contact_pattern import describe
+
+    summary, push = result.summary, setup.push
     fell = f"fell at {summary['fall_time']:.3f} s" if summary["fall_time"] is not None \
         else "walked"
-    print(f"{fell}; simulated {summary['simulated_time']:.2f} s in {wall * 1e3:.1f} ms "
-          f"(+{(built - start):.1f} s build); mean speed {summary['mean_speed']:.3f} m/s; "
-          f"tilt {summary['pelvis_tilt_deg']['min']:.1f}..{summary['pelvis_tilt_deg']['max']:.1f} deg")
-    print(f"initial state: {start_from}")
-    print(("unpushed " if push.force else "") + describe(pattern, human))
+    tilt = summary["pelvis_tilt_deg"]
+    print(f"{fell}; simulated {summary['simulated_time']:.2f} s in "
+          f"{summary['wall_time'] * 1e3:.1f} ms (+{summary['build_time']:.1f} s build); mean "
+          f"speed {summary['mean_speed']:.3f} m/s; tilt {tilt['min']:.1f}..{tilt['max']:.1f} deg")
+    print(f"initial state: {setup.start_from}")
+    print(("unpushed " if push.force else "") + describe(result.pattern, result.human))
     if push.force:
         recovery = summary["recovery_time"]
         print(f"push {push.force:g} N: " + ("fell" if summary["fall_time"] is not None else
@@ -148,7 +177,6 @@ def cmd_simulate(args) -> int:
     written = ["metrics.json", "trajectory.npz"] + (["trajectory.csv"] if args.csv else []) \
         + ["motion.mot"] + (["PNG figures"] if args.figures else [])
     print(f"results in {args.out}/ ({', '.join(written)})")
-    return 0
 
 
 def cmd_animate(args) -> int:
