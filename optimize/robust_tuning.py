@@ -29,13 +29,14 @@ Every evaluation is a pure function of its inputs: results do not depend on the 
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
 
-from ..controller.parameters import GAIN_BOUNDS, ParameterLayout
+from ..controller.parameters import GAIN_BOUNDS, ControllerParameters, ParameterLayout
 from ..controller.reference import FourierGait
 from ..controller.results import nominal_bands, recovery_time, tilt_and_speed
 from ..controller.robustness import PAPER_ONSET, PUSH_DURATION, SweepSetup, run_context
@@ -176,3 +177,44 @@ def tune(setup: TuningSetup, evaluations: int = 600, workers: int | None = None,
                      f"({time.perf_counter() - begin:.0f} s)")
     return {"best": best, "start": start, "history": history,
             "wall_time": time.perf_counter() - begin, "objective_scale": scale}
+
+
+@dataclass
+class RobustifyResult:
+    """A robust tuning, ready to write (:func:`~.tuning_output.write_tuning`): the tuned
+    controller (the input file's with the best gains), metrics.json's figures (every push's
+    outcome before and after, J, the search) without the provenance, the controller file's
+    comment lines, and :func:`tune`'s result."""
+
+    tuned: ControllerParameters
+    metrics: dict
+    comments: list[str]
+    search: dict
+
+
+def robustify(setup: TuningSetup, controller: ControllerParameters, evaluations: int = 600,
+              workers: int | None = None, seed: int = 1, name: str | None = None,
+              progress=print) -> RobustifyResult:
+    """Tune the gains of ``controller`` (the file ``setup.params``, named ``name`` in the
+    comments) for push survival: :func:`tune`, then the tuned file's contents."""
+    layout = ParameterLayout(len(controller.kp))
+    result = tune(setup, evaluations, workers, seed, progress=progress)
+    g = np.array(result["best"]["gains"])
+    tuned = dataclasses.replace(controller, kp=g[layout.kp], kd=g[layout.kd],
+                                kp_tilt=float(g[layout.kp_tilt]),
+                                kd_tilt=float(g[layout.kd_tilt]))
+    pushes = ", ".join(f"{force:+g} N" for force in setup.pushes)
+    modes = " and ".join(setup.modes)
+    metrics = {"controller_file": setup.params, "pushes": list(setup.pushes),
+               "onset": setup.onset, "modes": list(setup.modes), "cycles": setup.cycles,
+               "weights_file": setup.weights, "start": result["start"],
+               "tuned": result["best"], "objective_scale": result["objective_scale"],
+               "search": {"method": "CMA-ES (cma), log gains", "seed": seed,
+                          "evaluations": result["history"][-1]["evaluations"],
+                          "wall_time": result["wall_time"], "history": result["history"]}}
+    comments = [f"Gains tuned for push survival by `biogait robustify` from "
+                f"{name or setup.params}:",
+                f"CMA-ES over simulated pushes {pushes} at {setup.onset:g} s ({modes} torques, "
+                f"{setup.cycles:g} cycles, seed {seed}). BDCs, tilt set point, reference and "
+                "start state are the input file's."]
+    return RobustifyResult(tuned, metrics, comments, result)

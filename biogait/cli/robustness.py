@@ -16,16 +16,14 @@ from .common import (CYCLES, EVALUATIONS, SHIPPED_CONTROLLERS, WORKERS, UsageErr
 def cmd_robustify(args) -> int:
     """Tune the gains of a controller file for push survival by CMA-ES over simulations;
     see optimize/robust_tuning.py."""
-    import dataclasses
 
-    import numpy as np
 
     from ..controller.parameters import ParameterLayout, controller_path, load_controller
     from ..controller.reference import RAW_PERIOD
     from ..controller.robustness import PUSH_DURATION
     from ..controller.simulation import DEFAULT_STEPS, MODES
     from ..model import load
-    from ..optimize.robust_tuning import ROBUST_PUSHES, TuningSetup, tune
+    from ..optimize.robust_tuning import ROBUST_PUSHES, TuningSetup, robustify
     from ..optimize.tuning_output import write_tuning
     from ..optimize.weights import DEFAULT_WEIGHTS, load_weights
     from ..provenance import provenance
@@ -49,33 +47,17 @@ def cmd_robustify(args) -> int:
         return 0
     with output:
         setup = TuningSetup(params, pushes, args.onset, modes, args.cycles, weights)
-        layout = ParameterLayout(len(model.actuated))
         print(f"robust tuning of {params}: {len(pushes)} pushes of 0.2 s at {args.onset:g} s "
               f"({', '.join(f'{f:+g} N' for f in pushes)}), {' and '.join(modes)} torques, "
-              f"{args.cycles:g} cycles, CMA-ES over {layout.n_gains} log gains, "
-              f"{args.evaluations} gain sets")
-        result = tune(setup, args.evaluations, args.workers, args.seed)
-        g = np.array(result["best"]["gains"])
-        tuned = dataclasses.replace(controller, kp=g[layout.kp], kd=g[layout.kd],
-                                    kp_tilt=float(g[layout.kp_tilt]),
-                                    kd_tilt=float(g[layout.kd_tilt]))
-        metrics = {"controller_file": params, "pushes": list(pushes), "onset": args.onset,
-                   "modes": list(modes), "cycles": args.cycles, "weights_file": weights,
-                   "start": result["start"], "tuned": result["best"],
-                   "objective_scale": result["objective_scale"],
-                   "search": {"method": "CMA-ES (cma), log gains", "seed": args.seed,
-                              "evaluations": result["history"][-1]["evaluations"],
-                              "wall_time": result["wall_time"], "history": result["history"]}}
-        comments = [f"Gains tuned for push survival by `biogait robustify` from "
-                    f"{args.params or 'baseline'}:",
-                    f"CMA-ES over simulated pushes {', '.join(f'{f:+g} N' for f in pushes)} at "
-                    f"{args.onset:g} s ({' and '.join(modes)} torques, {args.cycles:g} cycles, "
-                    f"seed {args.seed}). BDCs, tilt set point, reference and start state are the "
-                    "input file's."]
-        metrics["provenance"] = provenance({"controller": params_path, "weights": weights}, model,
-                                           step=DEFAULT_STEPS[modes[0]], mode=",".join(modes),
-                                           argv=args.command_line)
-        write_tuning(output.path, tuned, metrics, comments)
+              f"{args.cycles:g} cycles, CMA-ES over {ParameterLayout(len(model.actuated)).n_gains}"
+              f" log gains, {args.evaluations} gain sets")
+        tuning = robustify(setup, controller, args.evaluations, args.workers, args.seed,
+                           args.params or "baseline")
+        tuning.metrics["provenance"] = provenance(
+            {"controller": params_path, "weights": weights}, model,
+            step=DEFAULT_STEPS[modes[0]], mode=",".join(modes), argv=args.command_line)
+        write_tuning(output.path, tuning.tuned, tuning.metrics, tuning.comments)
+        result = tuning.search
     print(f"{'mode':<12}{'push':>8}{'start':>24}{'tuned':>24}")
     for mode in modes:
         before, after = result["start"]["modes"][mode], result["best"]["modes"][mode]
