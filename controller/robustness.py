@@ -217,6 +217,47 @@ def sweep(setup: SweepSetup, amplitudes, onsets, directions, executor: Executor 
     return runs, survivable
 
 
+@dataclass
+class SweepResult:
+    """A push sweep: every run, the largest survivable push per (onset, direction), the
+    paper's Fig. 5 time histories, and metrics.json's figures (``summary``: the sweep's
+    settings, counts and wall time (s), and with the stability measures, which of them
+    tracks the survivable push)."""
+
+    runs: list[dict]
+    survivable: list[dict]
+    histories: list[dict]
+    summary: dict
+
+
+def push_sweep(setup: SweepSetup, amplitudes, onsets, directions: dict[str, float],
+               executor: Executor | None = None, stability: bool = False,
+               progress=print) -> SweepResult:
+    """:func:`sweep` over ``directions`` (name: sign) on ``executor`` (a process pool on
+    every core if None); with ``stability``, the orbit's Floquet multipliers and gait
+    sensitivity norms beside it; and the paper's Fig. 5 pushes at its onset."""
+    import time
+
+    start = time.perf_counter()
+    runs, survivable = sweep(setup, amplitudes, onsets, list(directions.values()), executor)
+    summary = {"controller_file": setup.params, "mode": setup.mode, "cycles": setup.cycles,
+               "amplitudes": list(amplitudes), "onsets": list(onsets),
+               "directions": list(directions), "runs": len(runs),
+               "fell": sum(r["fell"] for r in runs), "survivable": survivable,
+               "wall_time": time.perf_counter() - start}
+    if stability:
+        measures = stability_measures(setup, onsets)
+        summary["stability"] = measures
+        if measures["largest_floquet_multiplier"] is None:
+            progress(f"no periodic orbit found (residual {measures['orbit_residual']:.2g}): "
+                     "no Floquet multipliers or gait sensitivity norms")
+        else:
+            summary["which_tracks_survivable_push"] = which_tracks_survivable(measures,
+                                                                              survivable)
+    histories = time_histories(setup, PAPER_PUSHES, PAPER_ONSET)
+    return SweepResult(runs, survivable, histories, summary)
+
+
 def write_sweep(out, runs: list[dict], survivable: list[dict], summary: dict,
                 histories: list[dict] = ()):
     """``runs.csv``, ``survivable.csv``, ``metrics.json`` and the figures (the

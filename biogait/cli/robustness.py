@@ -4,7 +4,6 @@
 from __future__ import annotations
 
 import sys
-import time
 from pathlib import Path
 
 from ..atomic import ResultFolder
@@ -122,13 +121,9 @@ def cmd_stability(args) -> int:
 
 
 def cmd_robustness(args) -> int:
-    from concurrent.futures import ProcessPoolExecutor
-
     from ..controller.parameters import controller_path, load_controller
     from ..controller.reference import RAW_PERIOD
-    from ..controller.robustness import (PAPER_ONSET, PAPER_PUSHES, PUSH_DURATION, SweepSetup,
-                                         stability_measures, sweep, time_histories,
-                                         which_tracks_survivable, write_sweep)
+    from ..controller.robustness import PAPER_ONSET, PUSH_DURATION, SweepSetup, write_sweep
     from ..controller.simulation import DEFAULT_STEPS
     from ..model import load
     from ..provenance import provenance
@@ -154,40 +149,39 @@ def cmd_robustness(args) -> int:
     if output is None:
         return 0
     setup = SweepSetup(str(params), args.mode, args.cycles)
+    signs = {name: directions[name] for name in chosen}
     with output:
-        start = time.perf_counter()
-        if args.scheduler:
-            from ..controller.robustness import SchedulerError, dask_executor
+        result = _sweep(args, setup, amplitudes, onsets, signs)
+        summary = result.summary
+        summary["provenance"] = provenance({"controller": params}, model,
+                                           step=DEFAULT_STEPS[args.mode], mode=args.mode,
+                                           argv=args.command_line)
+        write_sweep(output.path, result.runs, result.survivable, summary, result.histories)
+    _print_sweep(args, result)
+    return 0
 
-            try:
-                with dask_executor(args.scheduler) as executor:
-                    runs, survivable = sweep(setup, amplitudes, onsets,
-                                             [directions[d] for d in chosen], executor)
-            except SchedulerError as err:
-                raise UsageError(str(err)) from None
-        else:
-            with ProcessPoolExecutor(max_workers=args.workers) as executor:
-                runs, survivable = sweep(setup, amplitudes, onsets,
-                                         [directions[d] for d in chosen], executor)
-        wall = time.perf_counter() - start
-        summary = {"controller_file": str(params), "mode": args.mode, "cycles": args.cycles,
-                   "amplitudes": amplitudes, "onsets": onsets, "directions": chosen,
-                   "runs": len(runs), "fell": sum(r["fell"] for r in runs),
-                   "survivable": survivable, "wall_time": wall,
-                   "provenance": provenance({"controller": params}, model,
-                                            step=DEFAULT_STEPS[args.mode], mode=args.mode,
-                                            argv=args.command_line)}
-        if args.stability:
-            measures = stability_measures(setup, onsets)
-            summary["stability"] = measures
-            if measures["largest_floquet_multiplier"] is None:
-                print(f"no periodic orbit found (residual {measures['orbit_residual']:.2g}): "
-                      "no Floquet multipliers or gait sensitivity norms")
-            else:
-                summary["which_tracks_survivable_push"] = which_tracks_survivable(measures,
-                                                                                  survivable)
-        histories = time_histories(setup, PAPER_PUSHES, PAPER_ONSET)
-        write_sweep(output.path, runs, survivable, summary, histories)
+
+def _sweep(args, setup, amplitudes, onsets, signs):
+    """The sweep on --scheduler's Dask cluster, else on a process pool of --workers."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    from ..controller.robustness import push_sweep
+
+    if args.scheduler:
+        from ..controller.robustness import SchedulerError, dask_executor
+
+        try:
+            with dask_executor(args.scheduler) as executor:
+                return push_sweep(setup, amplitudes, onsets, signs, executor, args.stability)
+        except SchedulerError as err:
+            raise UsageError(str(err)) from None
+    with ProcessPoolExecutor(max_workers=args.workers) as executor:
+        return push_sweep(setup, amplitudes, onsets, signs, executor, args.stability)
+
+
+def _print_sweep(args, result) -> None:
+    runs, survivable, summary = result.runs, result.survivable, result.summary
+    wall = summary["wall_time"]
     print(f"{len(runs)} runs + bisections in {wall:.1f} s ({args.workers or 'all'} workers); "
           f"{summary['fell']} of {len(runs)} fell")
     norms = {g["onset"]: g["norm_per_newton"]
@@ -206,7 +200,6 @@ def cmd_robustness(args) -> int:
                   f"with -max|lambda| {shown['spearman_floquet']}")
     print(f"results in {args.out}/ (runs.csv, survivable.csv, metrics.json, "
           "push_histories.png (Fig. 5), push_amplitude.png (Fig. 6), survivable_push.png)")
-    return 0
 
 
 def _outcome(push: dict) -> str:
