@@ -4,6 +4,8 @@ multipliers' gradients in the controller and the reference."""
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
@@ -192,3 +194,17 @@ def test_damped_newton_converges_where_full_steps_overshoot(model):
     assert orbit.residual < 1e-12
     np.testing.assert_allclose(orbit.states[0][keep], a[keep], atol=1e-12)
     assert orbit.stable and np.allclose(np.abs(orbit.multipliers), 0.0, atol=1e-9)
+
+
+def test_the_command_prints_the_orbits_multipliers(model, baseline_orbit, capsys):
+    """`biogait stability` prints the largest |λ| of the orbit the library finds, and a
+    gait sensitivity norm per push phase."""
+    from biogait.cli import main
+
+    _, _, orbit = baseline_orbit
+    assert main(["stability", "--push-phases", "0.3"]) == 0
+    printed = capsys.readouterr().out
+    assert f"largest |lambda| = {np.abs(orbit.multipliers[0]):.4g}: " in printed
+    assert ("locally stable" in printed) == orbit.stable
+    norm = re.search(r"push at 0\.30 s into the cycle: ([0-9.]+) per N", printed)
+    assert norm is not None and float(norm.group(1)) > 0

@@ -73,7 +73,6 @@ def cmd_robustify(args) -> int:
 def cmd_stability(args) -> int:
     """Floquet multipliers of the periodic gait found by Newton's method from the
     controller file's initial state (or the consistent reference's state)."""
-    import numpy as np
 
     from ..controller.parameters import controller_path, load_controller
     from ..controller.robustness import PUSH_DURATION
@@ -96,11 +95,27 @@ def cmd_stability(args) -> int:
         print("biogait: stability: no periodic orbit found (the gait falls or diverges "
               "from this start)", file=sys.stderr)
         return 1
+    _print_orbit(orbit, controller.source)
+    if args.push_phases:
+        print("gait sensitivity norm (Hobbelen & Wisse 2007) of a 0.2 s horizontal push, "
+              "indicators pelvis tilt (deg) and forward speed (dm/s) per cycle, per newton:")
+        sensitivity = PushSensitivity(model, reference)
+    for phase in args.push_phases:
+        norm = gait_sensitivity_norm(sensitivity, orbit, controller.vector(), phase,
+                                     PUSH_DURATION).norm
+        print(f"  push at {phase:.2f} s into the cycle: {norm:.4f} per N")
+    return 0
+
+
+def _print_orbit(orbit, source: str) -> None:
+    """How Newton found the orbit, its Floquet multipliers and what the largest means."""
+    import numpy as np
+
     print(f"periodic orbit of period {orbit.cycles} cycle(s): Newton on the "
           f"{orbit.cycles}-cycle map, {orbit.iterations} iterations (settling cycles "
           f"included), max |P(x) - x| = {orbit.residual:.2g}")
     moduli = np.abs(orbit.multipliers)
-    print(f"Floquet multipliers of the {orbit.cycles}-cycle map ({controller.source}), "
+    print(f"Floquet multipliers of the {orbit.cycles}-cycle map ({source}), "
           "pelvis tx removed:")
     print("  " + "  ".join(f"{m:.4g}" for m in orbit.multipliers[:8]) +
           (" ..." if len(moduli) > 8 else ""))
@@ -108,16 +123,6 @@ def cmd_stability(args) -> int:
     print(f"largest |lambda| = {moduli[0]:.4g}: " + (
         f"locally stable, a perturbation shrinks to {per_cycle:.3g} of itself per cycle"
         if orbit.stable else f"unstable, a perturbation grows {per_cycle:.3g}x per cycle"))
-    phases = args.push_phases
-    sensitivity = PushSensitivity(model, reference)
-    if phases:
-        print("gait sensitivity norm (Hobbelen & Wisse 2007) of a 0.2 s horizontal push, "
-              "indicators pelvis tilt (deg) and forward speed (dm/s) per cycle, per newton:")
-    for phase in phases:
-        norm = gait_sensitivity_norm(sensitivity, orbit, controller.vector(), phase,
-                                     PUSH_DURATION).norm
-        print(f"  push at {phase:.2f} s into the cycle: {norm:.4f} per N")
-    return 0
 
 
 def cmd_robustness(args) -> int:
