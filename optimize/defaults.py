@@ -16,3 +16,9 @@ PRINT_EVERY = 10  # Ipopt prints one iteration line in this many
 # stalled (the mesh check: a dual infeasibility of 0.1-0.4 with steps of 1e-13; a mesh-100
 # refit: 2,300 iterations without converging); with 1e-4 they reached Solve_Succeeded.
 HELD_PIVTOL = 1e-4
+# the demo: its robust tuning + refit rounds after the refit to the shipped robust gains, and
+# those refits' mesh and trust radius around the tuned controller (on mesh 50 a tuned gain
+# set's refit was a cycle of the mesh alone; docs/collocation.md, Held gains)
+DEMO_ROUNDS = 1
+REFIT_MESH = 100
+REFIT_RADIUS = 1.0

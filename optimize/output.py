@@ -57,3 +57,18 @@ def write_optimization(out: Path, problem: GaitProblem, solution: Solution, metr
                          tau, f, P_u, phase)
     write_json(out / "metrics.json", metrics)
     bdc_figure(out / "bdc_phases.png", problem, solution, P_u, phase)
+
+
+def write_optimize_result(out: Path, result, settings, inputs, argv: list[str]):
+    """Write :func:`~.pipeline.co_optimize`'s ``result`` into the existing folder ``out``
+    with its provenance (the start controller, gains and weights files of ``settings``,
+    ``argv`` the command line that asked for it)."""
+    from ..controller.parameters import controller_path
+    from ..provenance import provenance
+
+    gains = controller_path(settings.gains) if settings.gains else None
+    result.metrics["provenance"] = provenance(
+        {"controller": controller_path(settings.params), "gains": gains,
+         "weights": settings.weights}, inputs.model, step=inputs.data.period / settings.mesh,
+        mode="continuous (Radau collocation)", argv=argv)
+    write_optimization(out, result.problem, result.solution, result.metrics, result.comments)

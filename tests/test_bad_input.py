@@ -59,10 +59,10 @@ def test_simulate_refuses_bad_numbers(options, reason, tmp_path, capsys):
 
 
 ROBUSTNESS_REFUSALS = [
-    (["--onsets", "nan,100"], "finite"), (["--onsets", "1.5,100"], "after the run"),
+    (["--push-starts", "nan,100"], "finite"), (["--push-starts", "1.5,100"], "after the run"),
     (["--workers", "0"], "outside"), (["--cycles", "0"], "outside"),
-    (["--amplitudes", "nan"], "finite"), (["--amplitudes", "-30"], "outside"),
-    (["--directions", "sideways"], "forward"), (["--directions", "forward,forward"], "forward"),
+    (["--push-amplitudes", "nan"], "finite"), (["--push-amplitudes", "-30"], "outside"),
+    (["--push-directions", "sideways"], "forward"), (["--push-directions", "forward,forward"], "forward"),
 ]
 
 
@@ -73,7 +73,7 @@ def test_robustness_refuses_bad_numbers(options, reason, tmp_path, capsys):
 
 
 def test_robustness_takes_both_directions_as_its_message_offers(tmp_path, capsys):
-    assert main(["robustness", "--directions", "both", "--dry-run",
+    assert main(["robustness", "--push-directions", "both", "--dry-run",
                  "--out", str(tmp_path / "o")]) == 0
     assert not (tmp_path / "o").exists()
 
@@ -81,8 +81,8 @@ def test_robustness_takes_both_directions_as_its_message_offers(tmp_path, capsys
 @pytest.mark.parametrize("argv", [
     ["animate", "RUN", "--speed", "nan"], ["animate", "RUN", "--fps", "0"],
     ["optimize", "--mesh", "3"], ["optimize", "--trust-radius", "nan"],
-    ["optimize", "--push-forces", "10,inf"], ["optimize", "--ipopt", "tol=nan"],
-    ["optimize", "--stable-target", "nan"], ["robustify", "--onset", "100"],
+    ["optimize", "--push-amplitudes", "10,inf"], ["optimize", "--ipopt", "tol=nan"],
+    ["optimize", "--stable-target", "nan"], ["robustify", "--push-start", "100"],
     ["robustify", "--pushes", "nan"], ["demo", "--refit-radius", "nan"],
     ["fit-reference", "--sinkage", "nan"], ["stability", "--push-phases", "5"],
     ["bench", "--repeats", "0"], ["example", "--state", "nan"],
@@ -300,8 +300,8 @@ def test_write_json_turns_non_finite_numbers_into_null(tmp_path):
 
 def test_robustness_metrics_name_the_model(tmp_path):
     out = tmp_path / "sweep"
-    assert main(["robustness", "--amplitudes", "0,100", "--onsets", "0.4", "--cycles", "2",
-                 "--directions", "forward", "--no-stability", "--workers", "1",
+    assert main(["robustness", "--push-amplitudes", "0,100", "--push-starts", "0.4", "--cycles", "2",
+                 "--push-directions", "forward", "--no-stability", "--workers", "1",
                  "--out", str(out)]) == 0
     block = json.loads((out / "metrics.json").read_text())["provenance"]
     assert block["model"] == MODEL.name and block["mode"] == "held"

@@ -148,8 +148,8 @@ def test_a_trust_region_refit_stays_in_its_box(model, problem, tmp_path):
     ("--mesh", "2", "--mesh: 2 is outside [4, 1000]"),
     ("--trust-radius", "0", "--trust-radius: 0 is outside (0, 1000]"),
     ("--guess-cycle", "-1", "--guess-cycle: -1 is outside [0, 100]"),
-    ("--push-forces", "10,-5", "--push-forces: '10,-5': -5 is outside (0, 5000]"),
-    ("--push-forces", "10,lots", "--push-forces: '10,lots': 'lots' is not a number")])
+    ("--push-amplitudes", "10,-5", "--push-amplitudes: '10,-5': -5 is outside (0, 5000]"),
+    ("--push-amplitudes", "10,lots", "--push-amplitudes: '10,lots': 'lots' is not a number")])
 def test_bad_optimize_numbers_are_one_line(tmp_path, capsys, option, value, shown):
     assert main(["optimize", option, value, "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err.strip().splitlines()

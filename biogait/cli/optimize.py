@@ -23,10 +23,9 @@ def cmd_optimize(args) -> int:
     """Co-optimize gains, BDCs and the reference by collocation (optimize/pipeline.py)."""
     from ..controller.parameters import controller_path
     from ..controller.simulation import MODES
-    from ..optimize.output import write_optimization
+    from ..optimize.output import write_optimize_result
     from ..optimize.pipeline import OptimizeSettings, SettingsError, co_optimize, load_inputs
     from ..optimize.solve import check_options
-    from ..provenance import provenance
 
     modes = tuple(mode.strip() for mode in args.stable_modes.split(","))
     if not modes or any(mode not in MODES for mode in modes):
@@ -41,7 +40,7 @@ def cmd_optimize(args) -> int:
         weights=Path(args.weights) if args.weights else OptimizeSettings.weights,
         mesh=args.mesh, guess=args.guess, guess_cycle=args.guess_cycle,
         trust_radius=args.trust_radius, hessian=args.hessian, robust=args.robust,
-        push_forces=args.push_forces, push_directions=PUSH_DIRECTIONS[args.push_directions],
+        push_forces=args.push_amplitudes, push_directions=PUSH_DIRECTIONS[args.push_directions],
         balance_gains=parse_balance_gains(args.balance_gains), hold_gains=args.hold_gains,
         tilt_band=parse_tilt_band(args.tilt_band), stabilize=args.stabilize,
         stable_target=args.stable_target, stable_modes=modes, max_iter=args.max_iter,
@@ -66,12 +65,8 @@ def cmd_optimize(args) -> int:
             print(f"biogait: optimize failed: Ipopt {solution.status} after "
                   f"{solution.iterations} iterations; {args.out} left untouched", file=sys.stderr)
             return 1
+        write_optimize_result(output.path, result, settings, inputs, args.command_line)
         metrics = result.metrics
-        metrics["provenance"] = provenance(
-            {"controller": params_path, "gains": gains_path, "weights": settings.weights},
-            inputs.model, step=inputs.data.period / args.mesh,
-            mode="continuous (Radau collocation)", argv=args.command_line)
-        write_optimization(output.path, result.problem, solution, metrics, result.comments)
     print(f"{solution.status}: J = {solution.objective:.5g} (J_TE {solution.tracking:.4g} "
           f"deg^2, J_ME {solution.energy:.4g} W) in {metrics['total_iterations']} Ipopt "
           f"iterations, {metrics['total_ipopt_time']:.1f} s; mean speed "
@@ -170,9 +165,9 @@ def add_parsers(sub) -> None:
                    "from compiled point Hessians)")
     p.add_argument("--robust", action="store_true", help="after the nominal cycle, add push "
                    "scenarios of +-F N at 1.5 s for 0.2 s, back near the cycle 2 cycles later, "
-                   "sharing its controller and reference; F grows over --push-forces, "
+                   "sharing its controller and reference; F grows over --push-amplitudes, "
                    "each stage warm-started from the last (optimize/push_continuation.py)")
-    p.add_argument("--push-forces", type=PUSH_FORCES, default=ROBUST_RAMP, metavar="F,F,..",
+    p.add_argument("--push-amplitudes", type=PUSH_FORCES, default=ROBUST_RAMP, metavar="F,F,..",
                    help=f"the stages of --robust, N (default {ROBUST_RAMP})")
     p.add_argument("--push-directions", choices=tuple(PUSH_DIRECTIONS), default="both",
                    help="the push scenarios of --robust: forward (+F, the paper's push), "

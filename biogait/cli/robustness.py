@@ -37,7 +37,7 @@ def cmd_robustify(args) -> int:
     pushes = ROBUST_PUSHES if args.pushes is None else args.pushes
     run = args.cycles * (controller.reference.period if controller.reference else RAW_PERIOD)
     try:
-        push_inside_run(args.onset, PUSH_DURATION, run, "--onset")
+        push_inside_run(args.push_start, PUSH_DURATION, run, "--push-start")
     except Inconsistent as err:
         raise UsageError(str(err)) from None
     modes = MODES if args.mode == "both" else (args.mode,)
@@ -45,8 +45,9 @@ def cmd_robustify(args) -> int:
     if output is None:
         return 0
     with output:
-        setup = TuningSetup(params, pushes, args.onset, modes, args.cycles, weights)
-        print(f"robust tuning of {params}: {len(pushes)} pushes of 0.2 s at {args.onset:g} s "
+        setup = TuningSetup(params, pushes, args.push_start, modes, args.cycles, weights)
+        print(f"robust tuning of {params}: {len(pushes)} pushes of 0.2 s at "
+              f"{args.push_start:g} s "
               f"({', '.join(f'{f:+g} N' for f in pushes)}), {' and '.join(modes)} torques, "
               f"{args.cycles:g} cycles, CMA-ES over {ParameterLayout(len(model.actuated)).n_gains}"
               f" log gains, {args.evaluations} gain sets")
@@ -133,19 +134,19 @@ def cmd_robustness(args) -> int:
     from ..model import load
     from ..provenance import provenance
 
-    amplitudes, onsets = list(args.amplitudes), list(args.onsets)
+    amplitudes, onsets = list(args.push_amplitudes), list(args.push_starts)
     directions = {"forward": 1.0, "backward": -1.0}
-    chosen = ["forward", "backward"] if args.directions.strip() == "both" else \
-        [d.strip() for d in args.directions.split(",") if d.strip()]
+    chosen = ["forward", "backward"] if args.push_directions.strip() == "both" else \
+        [d.strip() for d in args.push_directions.split(",") if d.strip()]
     if not chosen or any(d not in directions for d in chosen) or len(set(chosen)) < len(chosen):
-        raise UsageError(f"--directions = {args.directions!r}: forward, backward, "
+        raise UsageError(f"--push-directions = {args.push_directions!r}: forward, backward, "
                          "forward,backward or both")
     params = controller_path(args.params)
     model = load()
     controller = load_controller(params, tuple(model.actuated))  # bad files fail here
     controller.start_state(model.coordinates)
     run = args.cycles * (controller.reference.period if controller.reference else RAW_PERIOD)
-    for onset, option in ((max(onsets), "--onsets"), (PAPER_ONSET, "--cycles")):
+    for onset, option in ((max(onsets), "--push-starts"), (PAPER_ONSET, "--cycles")):
         try:  # the sweep's pushes, and the paper's Fig. 5 pushes at 1.5 s
             push_inside_run(onset, PUSH_DURATION, run, option)
         except Inconsistent as err:
@@ -235,7 +236,7 @@ def add_parsers(sub) -> None:
     p.add_argument("--pushes", type=number_list(-MAX_FORCE, MAX_FORCE), metavar="N,N,..",
                    help="push forces, + forward (default: 30, 50 and 100 to 300 N in 50 N "
                    "steps forward, 30, 50, 100 and 150 N backward)")
-    p.add_argument("--onset", type=number(0), default=1.5, help="push start, s (default 1.5, "
+    p.add_argument("--push-start", type=number(0), default=1.5, help="push start, s (default 1.5, "
                    "the paper's); the pushes must end inside the run")
     p.add_argument("--mode", choices=["both", "held", "continuous"], default="both",
                    help="controller modes every gain set is simulated in (default both; "
@@ -274,15 +275,15 @@ def add_parsers(sub) -> None:
                        "largest survivable push by bisection to 5 N, in a process pool.")
     p.add_argument("--params", metavar="FILE|NAME", help="controller file, or a shipped one: "
                    f"{SHIPPED_CONTROLLERS} (default: baseline)")
-    p.add_argument("--amplitudes", type=number_list(0, MAX_FORCE),
+    p.add_argument("--push-amplitudes", type=number_list(0, MAX_FORCE),
                    default="0,30,60,90,120,150,200,250,300", metavar="N,N,..",
-                   help="push forces, N, each 0 to %g (the direction is --directions; "
+                   help="push forces, N, each 0 to %g (the direction is --push-directions; "
                    "default 0,30,60,90,120,150,200,250,300)" % MAX_FORCE)
-    p.add_argument("--onsets", type=number_list(0),
+    p.add_argument("--push-starts", type=number_list(0),
                    default="1.12,1.26,1.4,1.5,1.68,1.82,1.96,2.1", metavar="S,S,..",
                    help="push starts, s; each push must end inside the run (default "
                    "1.12,1.26,1.4,1.5,1.68,1.82,1.96,2.1: the second cycle in steps of 1/8)")
-    p.add_argument("--directions", default="forward,backward", help="forward, backward, "
+    p.add_argument("--push-directions", default="forward,backward", help="forward, backward, "
                    "forward,backward or both (default forward,backward)")
     p.add_argument("--mode", choices=["held", "continuous"], default="held",
                    help="controller updated at 1 kHz with torques held (default), or "
