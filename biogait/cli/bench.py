@@ -11,42 +11,63 @@ from .common import EVALUATIONS, UsageError, add_dry_run_option, checked_output
 
 
 def cmd_bench(args) -> int:
-    import json
-
-    from ..bench import run_model_benchmark
-    from ..bench_optimize import run_optimize_benchmark
-    from ..bench_report import BENCHMARKS, write_report
-    from ..bench_scaling import run_scaling_benchmark
-    from ..bench_simulation import run_simulation_benchmark
-    from ..bench_sweep import run_sweep_benchmark
+    """The benchmarks: rendered from a report (--from-report), run each in a process of its
+    own into a report folder (--out), or run in this process (and --json)."""
+    from ..bench_report import BENCHMARKS
 
     names = [args.only] if args.only else list(BENCHMARKS)
     if args.from_report:
-        if not args.readme:
-            raise UsageError("--from-report needs --readme FILE (the README to update)")
-        try:
-            report = json.loads(Path(args.from_report).read_text())
-        except (OSError, ValueError) as err:
-            raise UsageError(f"--from-report = {args.from_report!r}: cannot be read "
-                             f"({type(err).__name__})") from None
-        _update_readme(Path(args.readme), report)
-        return 0
+        return _bench_from_report(args)
     if args.readme and not args.out:
         raise UsageError("--readme needs --out DIR (the report it is generated from) or "
                          "--from-report FILE")
     if args.out:
-        extra = ["--repeats", str(args.repeats), "--max-iter", str(args.max_iter),
-                 "--evaluations", str(args.evaluations)]
-        output = checked_output(args, ResultFolder)
-        if output is None:
-            return 0
-        with output:
-            report = write_report(output.path, names, extra,
-                                  previous=Path(args.out) if args.only else None)
-        print(f"report in {args.out}/ (bench.md, bench.json)")
-        if args.readme:
-            _update_readme(Path(args.readme), report)
+        return _bench_report(args, names)
+    return _bench_here(args, names)
+
+
+def _bench_from_report(args) -> int:
+    import json
+
+    if not args.readme:
+        raise UsageError("--from-report needs --readme FILE (the README to update)")
+    try:
+        report = json.loads(Path(args.from_report).read_text())
+    except (OSError, ValueError) as err:
+        raise UsageError(f"--from-report = {args.from_report!r}: cannot be read "
+                         f"({type(err).__name__})") from None
+    _update_readme(Path(args.readme), report)
+    return 0
+
+
+def _bench_report(args, names: list[str]) -> int:
+    from ..bench_report import write_report
+
+    extra = ["--repeats", str(args.repeats), "--max-iter", str(args.max_iter),
+             "--evaluations", str(args.evaluations)]
+    output = checked_output(args, ResultFolder)
+    if output is None:
         return 0
+    with output:
+        report = write_report(output.path, names, extra,
+                              previous=Path(args.out) if args.only else None)
+    print(f"report in {args.out}/ (bench.md, bench.json)")
+    if args.readme:
+        _update_readme(Path(args.readme), report)
+    return 0
+
+
+def _bench_here(args, names: list[str]) -> int:
+    import json
+
+    from .. import __version__
+    from ..bench import run_model_benchmark
+    from ..bench_optimize import run_optimize_benchmark
+    from ..bench_scaling import run_scaling_benchmark
+    from ..bench_simulation import run_simulation_benchmark
+    from ..bench_sweep import run_sweep_benchmark
+    from ..provenance import strict
+
     runs = {"model": lambda: run_model_benchmark(repeats=args.repeats),
             "simulation": lambda: run_simulation_benchmark(repeats=args.repeats),
             "scaling": lambda: run_scaling_benchmark(repeats=args.repeats),
@@ -65,9 +86,6 @@ def cmd_bench(args) -> int:
         figures[name] = runs[name]()
         print()
     if output is not None:
-        from .. import __version__
-        from ..provenance import strict
-
         with output:  # the signature, so that a later run may replace the file
             result = {"written_by": f"{SIGNATURE} {__version__}",
                       **(figures[names[0]] if len(names) == 1 else figures)}
