@@ -22,29 +22,10 @@ ROBUST_RAMP = ",".join(f"{force:g}" for force in defaults.ROBUST_RAMP)
 def cmd_optimize(args) -> int:
     """Co-optimize gains, BDCs and the reference by collocation (optimize/pipeline.py)."""
     from ..controller.parameters import controller_path
-    from ..controller.simulation import MODES
     from ..optimize.output import write_optimize_result
-    from ..optimize.pipeline import OptimizeSettings, SettingsError, co_optimize, load_inputs
-    from ..optimize.solve import check_options
+    from ..optimize.pipeline import SettingsError, co_optimize, load_inputs
 
-    modes = tuple(mode.strip() for mode in args.stable_modes.split(","))
-    if not modes or any(mode not in MODES for mode in modes):
-        raise UsageError(f"--stable-modes = {args.stable_modes!r}: a comma-separated list of "
-                         "continuous, held")
-    options = ipopt_options(args.ipopt)
-    complaint = check_options(options)
-    if complaint:
-        raise UsageError(f"--ipopt {' '.join(args.ipopt)}: {complaint}")
-    settings = OptimizeSettings(
-        params=args.params, gains=args.gains,
-        weights=Path(args.weights) if args.weights else OptimizeSettings.weights,
-        mesh=args.mesh, guess=args.guess, guess_cycle=args.guess_cycle,
-        trust_radius=args.trust_radius, hessian=args.hessian, robust=args.robust,
-        push_forces=args.push_amplitudes, push_directions=PUSH_DIRECTIONS[args.push_directions],
-        balance_gains=parse_balance_gains(args.balance_gains), hold_gains=args.hold_gains,
-        tilt_band=parse_tilt_band(args.tilt_band), stabilize=args.stabilize,
-        stable_target=args.stable_target, stable_modes=modes, max_iter=args.max_iter,
-        print_every=args.print_every, ipopt=options)
+    settings = _optimize_settings(args)
     try:
         inputs = load_inputs(settings)
     except SettingsError as err:
@@ -73,6 +54,32 @@ def cmd_optimize(args) -> int:
           f"{metrics['mean_speed']:.3f} m/s")
     print(f"results in {args.out}/ (controller.toml, solution.csv, metrics.json, bdc_phases.png)")
     return 0
+
+
+def _optimize_settings(args):
+    """The command's options as the library's OptimizeSettings, checked."""
+    from ..controller.simulation import MODES
+    from ..optimize.pipeline import OptimizeSettings
+    from ..optimize.solve import check_options
+
+    modes = tuple(mode.strip() for mode in args.stable_modes.split(","))
+    if not modes or any(mode not in MODES for mode in modes):
+        raise UsageError(f"--stable-modes = {args.stable_modes!r}: a comma-separated list of "
+                         "continuous, held")
+    options = ipopt_options(args.ipopt)
+    complaint = check_options(options)
+    if complaint:
+        raise UsageError(f"--ipopt {' '.join(args.ipopt)}: {complaint}")
+    return OptimizeSettings(
+        params=args.params, gains=args.gains,
+        weights=Path(args.weights) if args.weights else OptimizeSettings.weights,
+        mesh=args.mesh, guess=args.guess, guess_cycle=args.guess_cycle,
+        trust_radius=args.trust_radius, hessian=args.hessian, robust=args.robust,
+        push_forces=args.push_amplitudes, push_directions=PUSH_DIRECTIONS[args.push_directions],
+        balance_gains=parse_balance_gains(args.balance_gains), hold_gains=args.hold_gains,
+        tilt_band=parse_tilt_band(args.tilt_band), stabilize=args.stabilize,
+        stable_target=args.stable_target, stable_modes=modes, max_iter=args.max_iter,
+        print_every=args.print_every, ipopt=options)
 
 
 def parse_balance_gains(text: str | None) -> tuple[float, float] | None:

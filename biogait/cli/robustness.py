@@ -57,18 +57,22 @@ def cmd_robustify(args) -> int:
             {"controller": params_path, "weights": weights}, model,
             step=DEFAULT_STEPS[modes[0]], mode=",".join(modes), argv=args.command_line)
         write_tuning(output.path, tuning.tuned, tuning.metrics, tuning.comments)
-        result = tuning.search
+    _print_tuning(tuning.search, setup, args.out)
+    return 0
+
+
+def _print_tuning(result: dict, setup, out: str) -> None:
+    """Each push's outcome per mode, before and after the tuning."""
     print(f"{'mode':<12}{'push':>8}{'start':>24}{'tuned':>24}")
-    for mode in modes:
+    for mode in setup.modes:
         before, after = result["start"]["modes"][mode], result["best"]["modes"][mode]
         print(f"{mode:<12}{'none':>8}{_objective(before):>24}{_objective(after):>24}")
-        for index, force in enumerate(pushes):
+        for index, force in enumerate(setup.pushes):
             cells = [_outcome(e["pushes"][index]) if e["pushes"] else "-"
                      for e in (before, after)]
             print(f"{'':<12}{force:>+7g}N{cells[0]:>24}{cells[1]:>24}")
-    print(f"(J of the unpushed run on the 'none' rows); results in {args.out}/ "
+    print(f"(J of the unpushed run on the 'none' rows); results in {out}/ "
           "(controller.toml, metrics.json, tuning.png)")
-    return 0
 
 
 def cmd_stability(args) -> int:
