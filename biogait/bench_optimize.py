@@ -60,7 +60,8 @@ def time_cma(evaluations: int, seed: int = 1) -> dict:
     from .controller.reference import CONSISTENT_REFERENCE, FourierGait, load_fourier_csv
     from .controller.simulation import ClosedLoop, reference_state
     from .model import load
-    from .optimize.problem import GaitProblem, controller_scale
+    from .optimize.point_functions import controller_scale
+    from .optimize.problem import GaitProblem
     from .optimize.robust_tuning import simulated_objective
     from .optimize.weights import load_weights
 

@@ -34,7 +34,8 @@ from .defaults import (GUESS_CYCLE, GUESSES, HESSIANS, MAX_ITER, PRINT_EVERY, RO
                        STABILIZE, STABLE_MODES, STABLE_TARGET)
 from .guess import simulated_cycle
 from .mesh_check import refined_cycle, simulated_difference
-from .problem import GaitProblem, Weights, held_bound_violations
+from .held_bound import held_bound_violations
+from .problem import GaitProblem, Weights
 from .push_continuation import solve_with_pushes
 from .solve import Solution, solve
 from .stabilize import stabilize

@@ -22,13 +22,10 @@ with the controller's gains, balance coefficients and reference as decision vari
                the controller tracks what it is given; and the held-torque sampling
                bound below, so the paper's 1 kHz controller is stable with the gains.
 
-Held-torque bound. With torques held for Δt = 1 ms, a joint under q̈ = −Λp e − Λd ė is
-stable only if Λp Δt / 2 < Λd < 2 / Δt (the Jury conditions of the sampled double
-integrator). The NLP keeps Λp Δt ≤ Λd ≤ HELD_DAMPING_LIMIT / Δt, and Λd_u likewise (its
-balance term reaches the joints through BDCs ≤ 1); the baseline's largest Λd Δt is 1.94.
+Held-torque bound: :mod:`.held_bound` (the Jury conditions of the gains sampled at 1 kHz).
 
 Compiled parts. Everything nonlinear happens per collocation point, in three CasADi
-functions built once (:class:`PointFunctions`), generated to C, compiled once (cached by
+functions built once (:class:`~.point_functions.PointFunctions`), generated to C, compiled once (cached by
 hash) and mapped over the points: the point's (ẋ, integrands), with its Jacobian for
 CasADi's objective gradient; the Jacobian of what the constraints use of it, scattered
 into Ipopt's ``jac_g`` (:meth:`GaitProblem.jacobian_function`); and the Hessian of the
@@ -39,23 +36,19 @@ point's share of the Lagrangian (about 8 MB of C, compiled at -O1), summed into 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cached_property
 
 import casadi as ca
 import numpy as np
 
-from ..clib import compiled_function
 from ..controller.control_law import reference_rows
 from ..controller.parameters import GAIN_BOUNDS, PHASES, ParameterLayout, carries_balance
-from ..controller.reference import RAW_PERIOD, TILT_OSCILLATION, FourierGait, fourier_basis
-from ..controller.simulation import (CONTROL_PERIOD, TILT_LIMITS, closed_loop_expressions,
-                                     closed_loop_functions, reference_stack)
+from ..controller.reference import RAW_PERIOD, TILT_OSCILLATION, FourierGait
+from ..controller.simulation import TILT_LIMITS, closed_loop_functions
 from ..model import GeneratedModel
-from .collocation import radau
+from .held_bound import held_bound_rows
+from .layout import Layout, Segment, radau_mesh
+from .point_functions import PointFunctions, controller_scale
 
-POWER_SMOOTHING = 1.0  # W, ε of the smoothed |τ q̇|
-GAIN_SCALE = 1e3  # gains are optimized in units of 1000 s⁻² or s⁻¹
-HELD_DAMPING_LIMIT = 1.95  # largest Λd Δt (2 is the edge of stability)
 REFERENCE_RMS_LIMIT = 0.8  # deg, largest RMS distance of a joint from its reference
 REGULARIZATION = 1e-4  # ρ, per squared unit of the scaled controller's distance from the prior
 
@@ -105,188 +98,6 @@ CONFINE_BDC = 0.5
 CONFINE_COEFFICIENT = 0.01
 
 
-@dataclass(frozen=True)
-class Segment:
-    """One collocated trajectory, the nominal cycle or a push scenario, on a Radau mesh."""
-
-    times: np.ndarray  # s, every point: the first boundary, then d points per interval
-    steps: np.ndarray  # s, the length of each collocation point's interval
-    derivative: ca.DM  # X D = (h ẋ at every collocation point) for states X at the points
-    quadrature: np.ndarray  # weight of each collocation point in the cycle mean (0: none)
-    push: np.ndarray  # N, the push force at each collocation point
-
-    @property
-    def n_points(self) -> int:
-        return len(self.times)
-
-
-@dataclass(frozen=True)
-class Layout:
-    """Where each block lives in the decision vector: the nominal cycle's states at every
-    point, the controller vector, the reference coefficients, then each scenario's states."""
-
-    n_state: int
-    n_controller: int
-    coefficient_shape: tuple[int, int]
-    segment_points: tuple[int, ...]  # the nominal cycle's, then each scenario's
-
-    def states(self, i: int = 0) -> slice:
-        start = 0 if i == 0 else (self.coefficients.stop
-                                  + self.n_state * sum(self.segment_points[1:i]))
-        return slice(start, start + self.n_state * self.segment_points[i])
-
-    @property
-    def n_points(self) -> int:
-        return self.segment_points[0]
-
-    @property
-    def controller(self) -> slice:
-        start = self.n_state * self.n_points
-        return slice(start, start + self.n_controller)
-
-    @property
-    def coefficients(self) -> slice:
-        start = self.controller.stop
-        return slice(start, start + self.coefficient_shape[0] * self.coefficient_shape[1])
-
-    @property
-    def parameters(self) -> slice:
-        """The controller vector and the reference coefficients, which every segment shares."""
-        return slice(self.controller.start, self.coefficients.stop)
-
-    @property
-    def size(self) -> int:
-        return max(self.coefficients.stop, self.states(len(self.segment_points) - 1).stop)
-
-    def point_variables(self, i: int) -> np.ndarray:
-        """Decision-vector index of each entry of (x, c, vec r) at each collocation point of
-        segment i, (points − 1) × (n_state + n_controller + coefficients): the variables
-        of the point Hessian, in its order."""
-        k = np.arange(self.segment_points[i] - 1)[:, None]
-        states = self.states(i).start + (k + 1) * self.n_state + np.arange(self.n_state)
-        shared = np.r_[self.parameters]
-        return np.hstack([states, np.broadcast_to(shared, (len(k), len(shared)))])
-
-
-def held_bound_rows(c, n_joints: int):
-    """≤ 0 rows of the held-torque bound on the controller vector ``c`` (physical units;
-    symbolic or numeric): Λp Δt − Λd and Λd Δt − HELD_DAMPING_LIMIT per joint, and the
-    latter for Λd_u."""
-    layout = ParameterLayout(n_joints)
-    kp, kd, kd_tilt = c[layout.kp], c[layout.kd], c[layout.kd_tilt]
-    return ca.vertcat(kp * CONTROL_PERIOD - kd, kd * CONTROL_PERIOD - HELD_DAMPING_LIMIT,
-                      kd_tilt * CONTROL_PERIOD - HELD_DAMPING_LIMIT)
-
-
-def held_bound_violations(gains: np.ndarray, joints: tuple[str, ...]) -> list[str]:
-    """What of the 14 gains (Λp, Λd of ``joints``, Λp_u, Λd_u; s⁻², s⁻¹) breaks
-    :func:`held_bound_rows`, one phrase each (empty if none)."""
-    n_a, layout = len(joints), ParameterLayout(len(joints))
-    kp, kd = gains[layout.kp], gains[layout.kd]
-    top = HELD_DAMPING_LIMIT / CONTROL_PERIOD
-    phrases = ([f"{name} kd {d:g} < kp dt {p * CONTROL_PERIOD:g}"
-                for name, p, d in zip(joints, kp, kd)]
-               + [f"{name} kd {d:g} > {top:g}" for name, d in zip(joints, kd)]
-               + [f"kd_tilt {gains[layout.kd_tilt]:g} > {top:g}"])
-    rows = np.array(held_bound_rows(np.asarray(gains, dtype=float), n_a)).ravel()
-    return [phrase for phrase, row in zip(phrases, rows) if row > 0]
-
-
-def controller_scale(n_joints: int) -> np.ndarray:
-    """Scale of each controller-vector entry (its value = scale × decision variable)."""
-    layout = ParameterLayout(n_joints)
-    scale = np.ones(layout.size)
-    scale[layout.gains] = GAIN_SCALE
-    scale[layout.tilt_target] = 0.1  # rad
-    return scale
-
-
-class PointFunctions:
-    """The closed loop at one collocation point, the Jacobian of what the constraints use
-    of it, and the Hessian of its Lagrangian; each is built on first use (the Hessian is
-    the large one, needed only with ``--hessian exact``), generated to C and compiled if
-    ``compile_c`` (cached by hash), and kept: problems made by :meth:`GaitProblem.alike`
-    share them.
-
-    ``point`` = ``collocation_point(x, t, c, r, push) → (ẋ, tracking integrand deg², power
-    integrand W, squared distance of each joint from its reference deg²)``: c the scaled
-    controller vector (decision-variable units, :func:`controller_scale`), r the reference
-    coefficients (the actuated joints', then θ̃'s if ``tilt_reference``; × 2K+1), push the
-    force on the push point (N).
-
-    ``jacobian`` = ``collocation_point_jacobian(x, t, c, r, push) → ∂(ẋ, distance²)/∂(x,
-    c, vec r)``.
-
-    ``hessian`` = ``collocation_point_hessian(x, t, c, r, push, λ, σ_track, σ_power, μ) →
-    triu ∇²ℓ`` over (x, c, vec r), ℓ = λ·ẋ + σ_track·tracking + σ_power·power +
-    μ·distance²: every term of the NLP's Lagrangian that is not linear, for one point. The
-    point sees r only through ref = (q_ref, q̇_ref, q̈_ref of every row) = T(t) vec r, so ℓ
-    is differentiated twice over (x, c, ref), 75 numbers (78 with θ̃), and the r rows
-    follow by the chain
-    rule (T ref-Hessian Tᵀ)."""
-
-    def __init__(self, model: GeneratedModel, data: FourierGait, harmonics: int,
-                 period: float, compile_c: bool = True, tilt_reference: bool = False):
-        self.compile_c, self.tilt_reference = compile_c, tilt_reference
-        n, n_a = model.n_coordinates, len(model.actuated)
-        x, t = ca.SX.sym("x", 2 * n), ca.SX.sym("t")
-        rows = reference_rows(n_a) if tilt_reference else n_a
-        c, r = ca.SX.sym("c", ParameterLayout(n_a).size), ca.SX.sym("r", rows, 2 * harmonics + 1)
-        push, ref = ca.SX.sym("push"), ca.SX.sym("ref", 3 * rows)
-        rate, tau, *_ = closed_loop_expressions(model, x, c * controller_scale(n_a), ref,
-                                                model.default_parameters, push)
-        d = ca.mtimes(data.select(model.actuated).coefficients,
-                      fourier_basis(t, data.harmonics, data.period, ca)[0])
-        error = (x[model.actuated_index] - d) * (180 / np.pi)
-        own = (x[model.actuated_index] - ref[:n_a]) * (180 / np.pi)
-        power = tau * x[n + model.actuated_index]
-        self._terms = (rate, ca.sumsqr(error),
-                       ca.sum1(ca.sqrt(power ** 2 + POWER_SMOOTHING ** 2) - POWER_SMOOTHING),
-                       own ** 2)
-        self._x, self._c, self._r, self._ref = x, c, r, ref
-        self._reference = reference_stack(t, r, harmonics, period)
-        self._inputs = [x, t, c, r, push]
-        rate_r, tracking_r, power_r, own_r = ca.substitute(
-            list(self._terms), [ref], [self._reference])
-        self.symbolic_point = ca.Function("collocation_point", self._inputs,
-                                          [rate_r, tracking_r, power_r, own_r], {"cse": True})
-        self._constrained = ca.vertcat(rate_r, own_r)
-
-    @cached_property
-    def point(self) -> ca.Function:
-        return (compiled_function(self.symbolic_point, f"biogait_{self.symbolic_point.name()}",
-                                  derivatives=True)
-                if self.compile_c else self.symbolic_point)
-
-    @cached_property
-    def jacobian(self) -> ca.Function:
-        jacobian = ca.Function("collocation_point_jacobian", self._inputs, [ca.jacobian(
-            self._constrained, ca.vertcat(self._x, self._c, ca.vec(self._r)))],
-            {"cse": True})
-        return (compiled_function(jacobian, f"biogait_{jacobian.name()}") if self.compile_c
-                else jacobian)
-
-    @cached_property
-    def hessian(self) -> ca.Function:
-        (rate, tracking, smooth_abs, own_squared), ref = self._terms, self._ref
-        lam, mu = ca.SX.sym("lam", rate.numel()), ca.SX.sym("mu", own_squared.numel())
-        sigma_track, sigma_power = ca.SX.sym("sigma_track"), ca.SX.sym("sigma_power")
-        lagrangian = (ca.dot(lam, rate) + sigma_track * tracking + sigma_power * smooth_abs
-                      + ca.dot(mu, own_squared))
-        local = ca.hessian(lagrangian, ca.vertcat(self._x, self._c, ref))[0]
-        m = self._x.numel() + self._c.numel()
-        T = ca.jacobian(self._reference, ca.vec(self._r))  # constant in r: the basis at t
-        hessian = ca.blockcat([[local[:m, :m], ca.mtimes(local[:m, m:], T)],
-                               [ca.mtimes(T.T, local[m:, :m]),
-                                ca.mtimes([T.T, local[m:, m:], T])]])
-        hessian = ca.substitute(ca.triu(hessian), ref, self._reference)
-        hessian = ca.Function("collocation_point_hessian",
-                              self._inputs + [lam, sigma_track, sigma_power, mu], [hessian],
-                              {"cse": True})
-        return (compiled_function(hessian, f"biogait_{hessian.name()}", "-O1") if self.compile_c
-                else hessian)
-
-
 def scattered(shape: tuple[int, int], rows: np.ndarray, cols: np.ndarray, values) -> ca.MX:
     """The sparse MX matrix with ``values[m]`` added at (rows[m], cols[m]) for every m
     whose row is not negative (dropped); entries landing on one element are summed. The
@@ -298,21 +109,6 @@ def scattered(shape: tuple[int, int], rows: np.ndarray, cols: np.ndarray, values
     summation = ca.DM(ca.Sparsity.triplet(len(keys), len(rows), target.tolist(),
                                           kept.tolist()), 1.0)
     return ca.MX(pattern, ca.mtimes(summation, values))
-
-
-def radau_mesh(boundaries: np.ndarray, degree: int):
-    """Point times (the first boundary, then d Radau points per interval, the last being
-    the interval's end), each collocation point's interval length, and the sparse matrix
-    D such that X D = (h ẋ at every collocation point) for states X at the points."""
-    tau, D, w = radau(degree)
-    h = np.diff(boundaries)
-    times = np.concatenate([[boundaries[0]], (boundaries[:-1, None] + h[:, None] * tau[None, 1:])
-                            .ravel()])
-    n_points = len(times)
-    derivative = np.zeros((n_points, n_points - 1))
-    for k in range(len(h)):
-        derivative[k * degree:(k + 1) * degree + 1, k * degree:(k + 1) * degree] = D[:, 1:]
-    return times, np.repeat(h, degree), ca.sparsify(ca.DM(derivative)), np.tile(w, len(h))
 
 
 class GaitProblem:

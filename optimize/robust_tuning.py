@@ -41,7 +41,7 @@ from ..controller.reference import FourierGait
 from ..controller.results import nominal_bands, recovery_time, tilt_and_speed
 from ..controller.robustness import PAPER_ONSET, PUSH_DURATION, SweepSetup, run_context
 from ..controller.simulation import CONTROL_PERIOD, MODES, Push
-from .problem import HELD_DAMPING_LIMIT
+from .held_bound import HELD_DAMPING_LIMIT
 from .weights import DEFAULT_WEIGHTS, load_weights
 
 # N: the paper's three (forward) pushes with 50 N steps between them, and backward up to

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from biogait.controller.contact_pattern import (ContactPattern, contact_pattern, describe,
+from biogait.controller.contact_pattern import (contact_pattern, describe,
                                                 human_pattern, human_vertical_grf_band)
 from biogait.controller.phases import foot_spheres
 from biogait.controller.reference import load_fourier_csv

@@ -52,7 +52,8 @@ def test_the_workflow_is_a_library_call(tmp_path):
     assert result.metrics["total_iterations"] == 3 and result.metrics["stabilize_steps"] == []
     assert result.comments == [] and result.start_cycle == 4
     # J without the regularization, which is ρ‖(c − c₀)/s‖² from the start controller
-    from biogait.optimize.problem import REGULARIZATION, controller_scale
+    from biogait.optimize.point_functions import controller_scale
+    from biogait.optimize.problem import REGULARIZATION
 
     problem, solution = result.problem, result.solution
     assert solution.objective == pytest.approx(solution.tracking + 0.1 * solution.energy)

@@ -15,8 +15,8 @@ from biogait.controller.reference import (CONSISTENT_REFERENCE, TILT_OSCILLATION
                                           load_fourier_csv)
 from biogait.controller.simulation import closed_loop_functions
 from biogait.optimize.collocation import radau
-from biogait.optimize.problem import (GaitProblem, ParameterCuts, PointFunctions,
-                                      PushScenario, Weights, controller_scale)
+from biogait.optimize.point_functions import PointFunctions, controller_scale
+from biogait.optimize.problem import GaitProblem, ParameterCuts, PushScenario, Weights
 from biogait.optimize.weights import load_weights
 from conftest import random_states
 
@@ -154,7 +154,7 @@ def test_held_gains_fix_the_gains_and_nothing_else(model, tmp_path, capsys):
     θ_set and the BDCs free, and refuses gains the held-torque bound excludes in one line
     that names the file and the gain."""
     from biogait.cli import main
-    from biogait.optimize.problem import held_bound_violations
+    from biogait.optimize.held_bound import held_bound_violations
 
     joints = tuple(model.actuated)
     c = load_controller(BASELINE, joints).vector()

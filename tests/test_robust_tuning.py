@@ -62,7 +62,7 @@ def test_bad_input_is_one_line_and_writes_nothing(tmp_path, capsys, bad):
 
 def test_held_feasible_projects_onto_the_held_torque_bound():
     from biogait.controller.simulation import CONTROL_PERIOD
-    from biogait.optimize.problem import HELD_DAMPING_LIMIT
+    from biogait.optimize.held_bound import HELD_DAMPING_LIMIT
 
     gains = np.r_[[9000.0, 50.0], [3000.0, 4.0], 20000.0, 5000.0]  # 2 joints, then tilt
     kp, kd, kp_tilt, kd_tilt = np.split(held_feasible(gains), [2, 4, 5])

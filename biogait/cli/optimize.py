@@ -87,7 +87,7 @@ def parse_balance_gains(text: str | None) -> tuple[float, float] | None:
     bound."""
     from ..controller.parameters import GAIN_BOUNDS
     from ..controller.simulation import CONTROL_PERIOD
-    from ..optimize.problem import HELD_DAMPING_LIMIT
+    from ..optimize.held_bound import HELD_DAMPING_LIMIT
 
     if text is None:
         return None
