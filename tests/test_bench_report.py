@@ -33,7 +33,8 @@ def test_a_rerun_keeps_the_reports_other_benchmarks(model_report):
     rerun = json.loads((model_report / "bench.json").read_text())["benchmarks"]
     assert set(rerun) == set(committed)
     assert all(rerun[name] == committed[name] for name in committed if name != "model")
-    assert rerun["model"] != committed["model"]  # measured again: the timings differ
+    # measured again, with the rerun's settings (the committed report used more repeats)
+    assert rerun["model"]["repeats"] == 1 != committed["model"]["repeats"]
 
 
 def test_report_of_the_model_benchmark(model_report):
