@@ -34,7 +34,7 @@ def test_a_rerun_keeps_the_reports_other_benchmarks(model_report):
     assert set(rerun) == set(committed)
     assert all(rerun[name] == committed[name] for name in committed if name != "model")
     # measured again, with the rerun's settings (the committed report used more repeats)
-    assert rerun["model"]["repeats"] == 1 != committed["model"]["repeats"]
+    assert rerun["model"]["figures"]["repeats"] == 1 != committed["model"]["figures"]["repeats"]
 
 
 def test_report_of_the_model_benchmark(model_report):
