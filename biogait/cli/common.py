@@ -49,4 +49,20 @@ def progress_line(label: str):
 def add_dry_run_option(p: argparse.ArgumentParser) -> None:
     p.add_argument("--dry-run", action="store_true", help="check the options, the input "
                    "files and the output, then stop: nothing is computed or written")
+
+
+def add_out_option(p: argparse.ArgumentParser, default: str, metavar: str = "DIR") -> None:
+    """``--out``: the command's result folder (or file), written as atomic.py says."""
+    what = "folder" if metavar == "DIR" else "file"
+    p.add_argument("--out", metavar=metavar, default=default,
+                   help=f"the result {what} (default {default}); replaced only if biogait "
+                   "wrote it")
+
+
+def add_model_name_argument(p: argparse.ArgumentParser) -> None:
+    """The optional positional MODEL: a generated model's name."""
+    p.add_argument("model_name", nargs="?", default=DEFAULT_MODEL, metavar="MODEL",
+                   help=f"a generated model's name (default {DEFAULT_MODEL})")
+
+
 SHIPPED_CONTROLLERS = ", ".join(SHIPPED)

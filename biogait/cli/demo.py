@@ -8,7 +8,8 @@ import sys
 from ..atomic import ResultFolder
 from ..checks import number
 from ..optimize import defaults
-from .common import EVALUATIONS, MESH, UsageError, add_dry_run_option, checked_output
+from .common import (EVALUATIONS, MESH, UsageError, add_dry_run_option, add_out_option,
+                     checked_output)
 
 
 
@@ -126,8 +127,7 @@ def add_parsers(sub) -> None:
                        "the baseline, the optimum, the last tuning and the last refit for 6 "
                        "cycles with the paper's 150 N push (held torques and continuous), "
                        "writes every result into DIR and prints a summary table.")
-    p.add_argument("--out", metavar="DIR", default="results/demo",
-                   help="the result folder (default results/demo); replaced only if biogait wrote it")
+    add_out_option(p, "results/demo")
     p.add_argument("--mesh", type=MESH, default=50, help="collocation intervals of the "
                    "optimization and of the first refit (default 50)")
     p.add_argument("--refit-mesh", type=MESH, default=defaults.REFIT_MESH,

@@ -11,7 +11,8 @@ from pathlib import Path
 from ..atomic import ResultFile, ResultFolder
 from ..checks import number
 from ..model import DEFAULT_MODEL, GENERATED_ROOT
-from .common import UsageError, add_dry_run_option, checked_output, model_path
+from .common import (UsageError, add_dry_run_option, add_model_name_argument, checked_output,
+                     model_path)
 
 EXAMPLE_SOURCE = Path(__file__).resolve().parents[1] / "examples" / "model_example.c"
 
@@ -183,28 +184,29 @@ def add_parsers(sub) -> None:
                    "differs from what the generator produces now")
     add_dry_run_option(p)
     p.set_defaults(run=cmd_regenerate)
+
     p = sub.add_parser("build", help="compile a generated model to a shared library",
                        description="Compile generated/<model>/<model>.c with the system C "
                        "compiler into the cache (~/.cache/biogait or $BIOGAIT_CACHE) and print "
                        "the library's path; with --out, install it there for other "
                        "projects: lib/lib<model>.so, include/<model>.h, a pkg-config file "
                        "and a CMake package (target <model>::<model>).")
-    p.add_argument("model_name", nargs="?", default=DEFAULT_MODEL, metavar="MODEL",
-                   help=f"a generated model's name (default {DEFAULT_MODEL})")
+    add_model_name_argument(p)
     p.add_argument("--out", metavar="DIR", help="the install prefix to write (default: "
                    "none, the cached library's path is printed)")
     add_dry_run_option(p)
     p.set_defaults(run=cmd_build)
+
     p = sub.add_parser("example", help="build and run the example C program that links a model",
                        description="Compile biogait/examples/model_example.c against the "
                        "generated C model and run it: prints M(q) and the forward-dynamics "
                        "accelerations at a state (default: all zeros).")
-    p.add_argument("model_name", nargs="?", default=DEFAULT_MODEL, metavar="MODEL",
-                   help=f"a generated model's name (default {DEFAULT_MODEL})")
+    add_model_name_argument(p)
     p.add_argument("--state", nargs="+", type=number(), metavar="X",
                    help="q then qd (2n numbers, SI units)")
     add_dry_run_option(p)
     p.set_defaults(run=cmd_example)
+
     p = sub.add_parser("export-osim", help="write the model as an OpenSim model (.osim)",
                        description="Bodies with mass, centre of mass and inertia, a planar "
                        "joint for the base, pin joints, the contact spheres as "
@@ -216,17 +218,18 @@ def add_parsers(sub) -> None:
                    help="the OpenSim model file to write")
     add_dry_run_option(p)
     p.set_defaults(run=cmd_export_osim)
+
     p = sub.add_parser("export-fmu", help="write an FMI 2.0 model-exchange FMU of the model",
                        description="The passive planar model with its smooth foot contact as "
                        "an FMU (biogait/fmu): states q and qd; inputs the joint torques (N m) "
                        "and a horizontal push on the push point (N); outputs each foot's "
                        "ground reaction force (N) and the pelvis pose; the model file's "
                        "parameters settable. Compiled for linux64 with the system C compiler.")
-    p.add_argument("model_name", nargs="?", default=DEFAULT_MODEL, metavar="MODEL",
-                   help=f"a generated model's name (default {DEFAULT_MODEL})")
+    add_model_name_argument(p)
     p.add_argument("--out", metavar="MODEL.fmu", required=True, help="the FMU file to write")
     add_dry_run_option(p)
     p.set_defaults(run=cmd_export_fmu)
+
     p = sub.add_parser("import-osim", help="turn a planar OpenSim model into a model file",
                        description="Reads the .osim XML: a planar base joint, pin joints, "
                        "contact spheres and markers as points; locked coordinates and welded "

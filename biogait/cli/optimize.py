@@ -11,7 +11,7 @@ from ..atomic import ResultFolder
 from ..checks import number
 from ..optimize import defaults
 from .common import (MESH, PUSH_FORCES, SHIPPED_CONTROLLERS, UsageError, add_dry_run_option,
-                     checked_output)
+                     add_out_option, checked_output)
 
 # the optimizer's defaults (optimize/defaults.py) as the command line spells them
 STABLE_MODES = ",".join(defaults.STABLE_MODES)
@@ -218,7 +218,6 @@ def add_parsers(sub) -> None:
     p.add_argument("--print-every", type=number(1, 1_000_000, integer=True),
                    default=defaults.PRINT_EVERY, metavar="N",
                    help=f"print every Nth Ipopt iteration (default {defaults.PRINT_EVERY})")
-    p.add_argument("--out", metavar="DIR", default="results/optimize",
-                   help="the result folder (default results/optimize); replaced only if biogait wrote it")
+    add_out_option(p, "results/optimize")
     add_dry_run_option(p)
     p.set_defaults(run=cmd_optimize)

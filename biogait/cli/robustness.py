@@ -9,7 +9,7 @@ from pathlib import Path
 from ..atomic import ResultFolder
 from ..checks import MAX_CYCLES, MAX_FORCE, Inconsistent, number, number_list, push_inside_run
 from .common import (CYCLES, EVALUATIONS, SHIPPED_CONTROLLERS, WORKERS, UsageError,
-                     add_dry_run_option, checked_output)
+                     add_dry_run_option, add_out_option, checked_output)
 
 
 def cmd_robustify(args) -> int:
@@ -253,10 +253,10 @@ def add_parsers(sub) -> None:
     p.add_argument("--workers", type=WORKERS, help="processes (default: all cores)")
     p.add_argument("--seed", type=number(0, 2 ** 32 - 1, integer=True), default=1,
                    help="CMA-ES's random seed (default 1)")
-    p.add_argument("--out", metavar="DIR", default="results/robustify",
-                   help="the result folder (default results/robustify); replaced only if biogait wrote it")
+    add_out_option(p, "results/robustify")
     add_dry_run_option(p)
     p.set_defaults(run=cmd_robustify)
+
     p = sub.add_parser("stability", help="Floquet multipliers and gait sensitivity norms of "
                        "a periodic gait",
                        description="Eigenvalues of the monodromy matrix of the one-cycle map "
@@ -273,6 +273,7 @@ def add_parsers(sub) -> None:
                    "0,0.14,...,0.98, eighths of the cycle)")
     add_dry_run_option(p)
     p.set_defaults(run=cmd_stability)
+
     p = sub.add_parser("robustness", help="push sweeps: what the controller survives",
                        description="Simulates one push per run over amplitudes, onsets and "
                        "directions (0.2 s each), and finds for each onset and direction the "
@@ -301,7 +302,6 @@ def add_parsers(sub) -> None:
     p.add_argument("--workers", type=WORKERS, help="processes (default: all cores)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask distributed cluster "
                    "(e.g. tcp://host:8786) instead of local processes")
-    p.add_argument("--out", metavar="DIR", default="results/robustness",
-                   help="the result folder (default results/robustness); replaced only if biogait wrote it")
+    add_out_option(p, "results/robustness")
     add_dry_run_option(p)
     p.set_defaults(run=cmd_robustness)

@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING
 from ..atomic import ResultFile, ResultFolder
 from ..checks import MAX_CYCLES, MAX_FORCE, Inconsistent, number, push_inside_run
 from .common import (CYCLES, SHIPPED_CONTROLLERS, UsageError, add_dry_run_option,
-                     checked_output, progress_line)
+                     add_out_option, checked_output, progress_line)
 
 if TYPE_CHECKING:
     import numpy as np
@@ -285,8 +285,7 @@ def add_parsers(sub) -> None:
     p.add_argument("--sinkage", type=number(0, 0.05), default=0.015, metavar="M",
                    help="initial depth of the lowest contact sphere in the ground, for a "
                    "joints-only reference (default 0.015 m)")
-    p.add_argument("--out", metavar="DIR", default="results/simulate",
-                   help="the result folder (default results/simulate); replaced only if biogait wrote it")
+    add_out_option(p, "results/simulate")
     p.add_argument("--figures", action="store_true",
                    help="also draw gait_cycle.png (the paper's Fig. 4) and, with a push, "
                    "push_response.png (Fig. 5); matplotlib adds about 3 s")
@@ -295,6 +294,7 @@ def add_parsers(sub) -> None:
                    "trajectory.npz)")
     add_dry_run_option(p)
     p.set_defaults(run=cmd_simulate)
+
     p = sub.add_parser("animate", help="stick-figure animation of a simulation run (GIF)",
                        description="Draws the run in RUN_DIR/trajectory.csv as a stick figure "
                        "with the ground reaction forces and the push as arrows; GIF, and MP4 "
@@ -307,6 +307,7 @@ def add_parsers(sub) -> None:
                    help="simulated seconds per second, 0.01 to 100 (default 1)")
     add_dry_run_option(p)
     p.set_defaults(run=cmd_animate)
+
     p = sub.add_parser("fit-reference", help="fit a reference gait consistent with the model",
                        description="Refit the data's Fourier reference (CasADi, Ipopt) as "
                        "close to the data as possible such that the feet meet level ground at "
@@ -324,7 +325,6 @@ def add_parsers(sub) -> None:
     p.add_argument("--samples", type=number(16, 10000, integer=True), default=224,
                    help="samples over the cycle, 16 to 10000 (default "
                    "224, every 5 ms)")
-    p.add_argument("--out", metavar="FILE", default="results/reference_gait_consistent.csv",
-                   help="the result file (default results/reference_gait_consistent.csv); replaced only if biogait wrote it")
+    add_out_option(p, "results/reference_gait_consistent.csv", "FILE")
     add_dry_run_option(p)
     p.set_defaults(run=cmd_fit_reference)
