@@ -271,14 +271,32 @@ def reference_state(model: GeneratedModel, reference: FourierGait, t: float = 0.
     return np.concatenate([q, qd])
 
 
+FILE_START = "the controller file's [initial_state]"
+
+
+def start_state(model: GeneratedModel, controller, reference: FourierGait,
+                speed: float = 1.44877063, sinkage: float = 0.015) -> tuple[np.ndarray, str]:
+    """The state a run of ``controller`` tracking ``reference`` starts from, and where it
+    came from, in words: the controller file's [initial_state] (:data:`FILE_START`), else
+    the reference's own state at t = 0 (when it has a row for every coordinate), else one
+    built from the geometry (:func:`initial_state`) at ``speed`` (m/s; default the
+    reference implementation's) and ``sinkage`` (m)."""
+    x0 = controller.start_state(model.coordinates)
+    if x0 is not None:
+        return x0, FILE_START
+    if reference.has(model.coordinates):
+        return reference_state(model, reference), "the reference's state at t = 0"
+    missing = [c for c in model.coordinates if c not in reference.coordinates]
+    return (initial_state(model, reference, controller.tilt_target, speed, sinkage),
+            f"built from the geometry at {speed:g} m/s and a sinkage of {sinkage:g} m "
+            f"(the reference has no row for {', '.join(missing)})")
+
+
 def tracked_reference_and_start(model: GeneratedModel, controller
                                 ) -> tuple[FourierGait, np.ndarray, bool]:
-    """What a controller file walks by default: the reference it tracks (its own
-    [reference], else the shipped consistent one), its start state (its [initial_state],
-    else the consistent reference's state at t = 0), and whether the start is the file's."""
-    consistent = load_fourier_csv(CONSISTENT_REFERENCE)
-    start = controller.start_state(model.coordinates)
-    own_start = start is not None
-    if not own_start:
-        start = reference_state(model, consistent)
-    return controller.reference or consistent, start, own_start
+    """What a controller file walks by default, as ``biogait simulate`` runs it: the
+    reference it tracks (its own [reference], else the shipped consistent one), its
+    :func:`start_state`, and whether that start is the file's."""
+    reference = controller.reference or load_fourier_csv(CONSISTENT_REFERENCE)
+    x0, source = start_state(model, controller, reference)
+    return reference, x0, source == FILE_START

@@ -46,23 +46,6 @@ def _reference(choice: str, model):
     return path, reference
 
 
-def _start_state(model, controller, reference, speed: float, sinkage: float):
-    """The run's initial state and where it came from: the controller file's
-    [initial_state], else the reference's own (when it has a row for every coordinate),
-    else one built from the geometry at ``speed`` (m/s) and ``sinkage`` (m)."""
-    from ..controller.simulation import initial_state, reference_state
-
-    x0 = controller.start_state(model.coordinates)
-    if x0 is not None:
-        return x0, "the controller file's [initial_state]"
-    if reference.has(model.coordinates):
-        return reference_state(model, reference), "the reference's state at t = 0"
-    missing = [c for c in model.coordinates if c not in reference.coordinates]
-    return (initial_state(model, reference, controller.tilt_target, speed, sinkage),
-            f"built from the geometry at --speed {speed:g} m/s and --sinkage {sinkage:g} m "
-            f"(the reference has no row for {', '.join(missing)})")
-
-
 def cmd_simulate(args) -> int:
     from ..controller.evaluation import simulate_controller
     from ..controller.reference import RAW_REFERENCE
@@ -117,7 +100,7 @@ def _simulation_inputs(args) -> _SimulationInputs:
 
     from ..controller.parameters import controller_path, load_controller
     from ..controller.reference import load_fourier_csv
-    from ..controller.simulation import Push
+    from ..controller.simulation import Push, start_state
     from ..model import load
 
     model = load()
@@ -129,7 +112,7 @@ def _simulation_inputs(args) -> _SimulationInputs:
     else:
         reference_name = args.reference or "consistent"
         reference_path, reference = _reference(reference_name, model)
-    x0, start_from = _start_state(model, controller, reference, args.speed, args.sinkage)
+    x0, start_from = start_state(model, controller, reference, args.speed, args.sinkage)
     if not np.all(np.isfinite(x0)):
         raise UsageError(f"--speed = {args.speed:g}, --sinkage = {args.sinkage:g}: no finite "
                          "initial state")
