@@ -23,9 +23,9 @@ from pathlib import Path
 from ..atomic import ResultFolder
 from ..controller.evaluation import simulate_controller
 from ..controller.parameters import BASELINE, controller_path, load_controller
-from ..controller.reference import load_fourier_csv
+from ..controller.reference import CONSISTENT_REFERENCE, load_fourier_csv
 from ..controller.results import write_results
-from ..controller.simulation import DEFAULT_STEPS, MODES, Push, tracked_reference_and_start
+from ..controller.simulation import DEFAULT_STEPS, MODES, Push, start_state
 from ..model import GeneratedModel, load
 from ..provenance import provenance
 from . import defaults
@@ -177,13 +177,17 @@ def _compare(controllers: dict[str, Path], out: Path, argv) -> dict[str, dict]:
     runs = {}
     for name, path in controllers.items():
         controller = load_controller(path, tuple(model.actuated))
-        reference, x0, _ = tracked_reference_and_start(model, controller)
+        reference = controller.reference or load_fourier_csv(CONSISTENT_REFERENCE)
+        x0, start_from = start_state(model, controller, reference)
+        reference_name = "consistent" if controller.reference is None else f"{name} [reference]"
         for mode in MODES:
             folder = out / (name + ("" if mode == "held" else "-continuous"))
             result = simulate_controller(model, controller, reference, x0, CYCLES, data,
                                          mode, PUSH)
-            result.summary.update({"controller_file": str(path), "provenance": provenance(
-                {"controller": path}, model, step=result.step, mode=mode, argv=argv)})
+            result.summary.update({
+                "reference": reference_name, "controller_file": str(path),
+                "initial_state_from": start_from, "provenance": provenance(
+                    {"controller": path}, model, step=result.step, mode=mode, argv=argv)})
             label = f"{name} controller, {mode} torques"
             with _step_folder(folder, argv) as step:
                 write_results(step.path, result.summary, model, result.run,
