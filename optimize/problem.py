@@ -25,12 +25,13 @@ with the controller's gains, balance coefficients and reference as decision vari
 Held-torque bound: :mod:`.held_bound` (the Jury conditions of the gains sampled at 1 kHz).
 
 Compiled parts. Everything nonlinear happens per collocation point, in three CasADi
-functions built once (:class:`~.point_functions.PointFunctions`), generated to C, compiled once (cached by
-hash) and mapped over the points: the point's (ẋ, integrands), with its Jacobian for
-CasADi's objective gradient; the Jacobian of what the constraints use of it, scattered
-into Ipopt's ``jac_g`` (:meth:`GaitProblem.jacobian_function`); and the Hessian of the
-point's share of the Lagrangian (about 8 MB of C, compiled at -O1), summed into Ipopt's
-``hess_lag`` (:meth:`GaitProblem.hessian_function`). The NLP is built once.
+functions built once (:class:`~.point_functions.PointFunctions`), generated to C, compiled
+once (cached by hash) and mapped over the points: the point's (ẋ, integrands), with its
+Jacobian for CasADi's objective gradient; the Jacobian of what the constraints use of it,
+scattered into Ipopt's ``jac_g`` (:meth:`GaitProblem.jacobian_function`,
+:mod:`.derivatives`); and the Hessian of the point's share of the Lagrangian (about 8 MB of
+C, compiled at -O1), summed into Ipopt's ``hess_lag``
+(:meth:`GaitProblem.hessian_function`). The NLP is built once.
 """
 
 from __future__ import annotations
@@ -45,6 +46,7 @@ from ..controller.parameters import GAIN_BOUNDS, PHASES, ParameterLayout, carrie
 from ..controller.reference import RAW_PERIOD, TILT_OSCILLATION, FourierGait
 from ..controller.simulation import TILT_LIMITS, closed_loop_functions
 from ..model import GeneratedModel
+from .derivatives import assemble_hessian, assemble_jacobian
 from .held_bound import held_bound_rows
 from .layout import Layout, Segment, radau_mesh
 from .point_functions import PointFunctions, controller_scale
@@ -98,19 +100,6 @@ CONFINE_BDC = 0.5
 CONFINE_COEFFICIENT = 0.01
 
 
-def scattered(shape: tuple[int, int], rows: np.ndarray, cols: np.ndarray, values) -> ca.MX:
-    """The sparse MX matrix with ``values[m]`` added at (rows[m], cols[m]) for every m
-    whose row is not negative (dropped); entries landing on one element are summed. The
-    pattern and the summing matrix are built once, here."""
-    kept = np.flatnonzero(rows >= 0)
-    n_rows = shape[0]
-    keys, target = np.unique(cols[kept] * n_rows + rows[kept], return_inverse=True)
-    pattern = ca.Sparsity.triplet(*shape, (keys % n_rows).tolist(), (keys // n_rows).tolist())
-    summation = ca.DM(ca.Sparsity.triplet(len(keys), len(rows), target.tolist(),
-                                          kept.tolist()), 1.0)
-    return ca.MX(pattern, ca.mtimes(summation, values))
-
-
 class GaitProblem:
     """The NLP of one periodic gait cycle on ``mesh`` intervals of Radau ``degree``, with
     optional push-recovery ``scenarios`` sharing its controller and reference.
@@ -123,6 +112,8 @@ class GaitProblem:
     θ_set and the reference are optimized (``balance_gains`` still set the tilt gains).
     ``prior``: a controller vector (physical units) that the objective's regularization
     pulls towards (module docstring); None, no regularization."""
+
+    regularization = REGULARIZATION  # ρ of the objective's prior term
 
     def __init__(self, model: GeneratedModel, data: FourierGait, mesh: int = 50,
                  degree: int = 3, weights: Weights = Weights(), harmonics: int = 8,
@@ -156,8 +147,8 @@ class GaitProblem:
         if point_functions is None or point_functions.tilt_reference != tilt_reference:
             point_functions = PointFunctions(model, data, harmonics, period, compile_c,
                                              tilt_reference)
-        self._point_functions = point_functions
-        self.point = self._point_functions.point
+        self.point_functions = point_functions
+        self.point = self.point_functions.point
         self.outputs = closed_loop_functions(model, harmonics, period)["outputs"]
         self._hessian = self._jacobian = None
 
@@ -165,18 +156,18 @@ class GaitProblem:
         z = ca.MX.sym("z", L.size)
         c, r = z[L.controller], ca.reshape(z[L.coefficients], *L.coefficient_shape)
         outputs = [self.point.map(segment.n_points - 1)(
-            self._states(z, i)[:, 1:], segment.times[None, 1:], c, r, segment.push[None, :])
+            self.segment_states(z, i)[:, 1:], segment.times[None, 1:], c, r, segment.push[None, :])
             for i, segment in enumerate(self.segments)]
         quadrature = self.segments[0].quadrature
         self.tracking = ca.mtimes(outputs[0][1], quadrature)
         self.energy = ca.mtimes(outputs[0][2], quadrature)
         # g is linear in z and in the point outputs it uses (each segment's rates, the
         # nominal cycle's squared reference distances): built once over placeholders
-        self._placeholders = [ca.MX.sym(f"rates_{i}", L.n_state, segment.n_points - 1)
+        self.placeholders = [ca.MX.sym(f"rates_{i}", L.n_state, segment.n_points - 1)
                               for i, segment in enumerate(self.segments)] + [
             ca.MX.sym("own", n_a, self.segments[0].n_points - 1)]
-        self._linear_g = self._constraints(z, self._placeholders[:-1], self._placeholders[-1])
-        constraints = ca.Function("constraints", [z] + self._placeholders, [self._linear_g])
+        self.linear_g = self._constraints(z, self.placeholders[:-1], self.placeholders[-1])
+        constraints = ca.Function("constraints", [z] + self.placeholders, [self.linear_g])
         g = constraints(z, *[output[0] for output in outputs], outputs[0][3])
         objective = weights.tracking * self.tracking + weights.energy * self.energy
         if self.prior is not None:
@@ -204,9 +195,9 @@ class GaitProblem:
 
         tx = model.forward_index
         periodic = [i for i in range(L.n_state) if i != tx]
-        X = self._states(z, 0)
+        X = self.segment_states(z, 0)
         for i, segment in enumerate(self.segments):
-            Y = self._states(z, i)
+            Y = self.segment_states(z, i)
             # collocation: Σ_l D[l, j] Y_{k,l} = h_k ẋ_{k,j}, one sparse matrix for all
             add(("collocation", i), ca.mtimes(Y, segment.derivative)
                 - ca.mtimes(rates[i], ca.diag(ca.DM(segment.steps))))
@@ -243,43 +234,10 @@ class GaitProblem:
         over the points and scattered into place. CasADi's own forward sweeps through the
         mapped points cost about half of each L-BFGS iteration (measured)."""
         if self._jacobian is None:
-            self._jacobian = self._assemble_jacobian()
+            self._jacobian = assemble_jacobian(self)
         return self._jacobian
 
-    def _assemble_jacobian(self) -> ca.Function:
-        L, n_a = self.layout, self.n_joints
-        point_jacobian = self._point_functions.jacobian
-        z, p = self.nlp["x"], ca.MX.sym("p", 0)
-        c, r = z[L.controller], ca.reshape(z[L.coefficients], *L.coefficient_shape)
-        placeholders = ca.vertcat(*[ca.vec(P) for P in self._placeholders])
-        constant = ca.Function("constant", [z] + self._placeholders, [
-            ca.jacobian(self._linear_g, z), ca.jacobian(self._linear_g, placeholders)])
-        linear_z, linear_v = constant(np.zeros(L.size), *[np.zeros(P.shape)
-                                                          for P in self._placeholders])
-        offsets = np.cumsum([0] + [P.numel() for P in self._placeholders])
-        local_rows, local_cols = (np.array(i) for i in
-                                  point_jacobian.sparsity_out(0).get_triplet())
-        rate_entry = local_rows < L.n_state
-        values, rows, cols = [], [], []
-        for i, segment in enumerate(self.segments):
-            k = segment.n_points - 1
-            blocks = point_jacobian.map(k)(self._states(z, i)[:, 1:], segment.times[None, 1:],
-                                           c, r, segment.push[None, :])
-            values.append(blocks.nz[:])
-            point = np.arange(k)[:, None]
-            row = np.where(rate_entry, offsets[i] + point * L.n_state + local_rows,
-                           offsets[-2] + point * n_a + local_rows - L.n_state)
-            kept = np.broadcast_to(rate_entry | (i == 0), row.shape)
-            rows.append(np.where(kept, row, -1).ravel())
-            cols.append(L.point_variables(i)[:, local_cols].ravel())
-        # rows −1: the scenarios' reference distances, which no constraint uses
-        outputs_z = scattered((int(offsets[-1]), L.size), np.concatenate(rows),
-                              np.concatenate(cols), ca.vertcat(*values))
-        jacobian = ca.sparsify(linear_z) + ca.mtimes(ca.sparsify(linear_v), outputs_z)
-        return ca.Function("jac_g", [z, p], [self.nlp["g"], jacobian], ["x", "p"],
-                           ["g", "jac_g_x"])
-
-    def _states(self, z, i: int):
+    def segment_states(self, z, i: int):
         return ca.reshape(z[self.layout.states(i)], self.layout.n_state,
                           self.layout.segment_points[i])
 
@@ -298,41 +256,8 @@ class GaitProblem:
         point Hessians (generated C, compiled once), mapped over every collocation point
         and summed into the NLP's sparsity; the other constraints are linear."""
         if self._hessian is None:
-            self._hessian = self._assemble_hessian()
+            self._hessian = assemble_hessian(self)
         return self._hessian
-
-    def _assemble_hessian(self) -> ca.Function:
-        L, w = self.layout, self.weights
-        point_hessian = self._point_functions.hessian
-        z, p = self.nlp["x"], ca.MX.sym("p", 0)
-        lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", self.nlp["g"].shape[0])
-        c, r = z[L.controller], ca.reshape(z[L.coefficients], *L.coefficient_shape)
-        local_rows, local_cols = point_hessian.sparsity_out(0).get_triplet()
-        values, rows, cols = [], [], []
-        for i, segment in enumerate(self.segments):
-            k = segment.n_points - 1
-            lam = ca.reshape(lam_g[self.rows[("collocation", i)]], L.n_state, k)
-            quadrature = ca.DM(segment.quadrature).T
-            blocks = point_hessian.map(k)(
-                self._states(z, i)[:, 1:], segment.times[None, 1:], c, r,
-                segment.push[None, :],
-                ca.mtimes(lam, ca.diag(ca.DM(-segment.steps))),
-                lam_f * w.tracking * quadrature, lam_f * w.energy * quadrature,
-                ca.mtimes(lam_g[self.rows["own"]], quadrature))
-            values.append(blocks.nz[:])
-            index = L.point_variables(i)
-            first, second = index[:, local_rows], index[:, local_cols]
-            rows.append(np.minimum(first, second).ravel())
-            cols.append(np.maximum(first, second).ravel())
-        # the points' shares of the c and r blocks land on the same elements: summed
-        hessian = scattered((L.size, L.size), np.concatenate(rows), np.concatenate(cols),
-                            ca.vertcat(*values))
-        if self.prior is not None:  # the regularization's 2ρ on the controller's diagonal
-            entries = list(range(L.controller.start, L.controller.stop))
-            hessian += lam_f * ca.DM(ca.Sparsity.triplet(L.size, L.size, entries, entries),
-                                     2 * REGULARIZATION)
-        return ca.Function("hess_lag", [z, p, lam_f, lam_g], [hessian],
-                           ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
 
     def _bdc_sums(self, c):
         """Σ BDC − 1 for each phase (all four: the swing phase is the left leg's stance)."""
@@ -416,7 +341,7 @@ class GaitProblem:
         return GaitProblem(self.model, self.data, mesh=mesh or self.mesh, degree=self.degree,
                            weights=self.weights, harmonics=self.harmonics,
                            period=self.period, compile_c=self.compile_c,
-                           scenarios=scenarios, point_functions=self._point_functions,
+                           scenarios=scenarios, point_functions=self.point_functions,
                            cuts=cuts, balance_gains=balance_gains or self.balance_gains,
                            tilt_band=self.tilt_band, held_gains=self.held_gains,
                            prior=self.prior)
