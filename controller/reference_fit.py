@@ -210,7 +210,7 @@ def fit_reference(model: GeneratedModel, data: FourierGait,
     s = settings
     n, K, period = model.n_coordinates, data.harmonics, data.period
     width = 2 * K + 1
-    tilt_i, x_i, y_i = model.tilt_index, model.forward_index, model.height_index
+    tilt_i, x_i = model.tilt_index, model.forward_index
     a = model.actuated_index
     events, zeni_right = zeni_events(model, data, s.tilt)
     d = data.select(model.actuated)
