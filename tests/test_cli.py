@@ -1,4 +1,4 @@
-"""The command line as a whole: its version."""
+"""The command line as a whole: its version, its help and its choices."""
 
 from __future__ import annotations
 
@@ -30,3 +30,25 @@ def test_every_option_has_help_that_shows_its_default():
             assert action.help, f"{name} {option}: no help"
             if action.default not in (None, False) and not isinstance(action, switches):
                 assert "default" in action.help.lower(), f"{name} {option}: default not shown"
+
+
+def test_the_commands_choices_are_the_librarys():
+    """The command line spells its choices out (so that `--help` loads no CasADi); they are
+    the library's: the controller modes and the plants."""
+    import argparse
+
+    from biogait.cli import build_parser
+    from biogait.controller.evaluation import PLANTS
+    from biogait.controller.simulation import MODES
+
+    commands = [a for a in build_parser()._actions
+                if isinstance(a, argparse._SubParsersAction)][0].choices
+
+    def choices(command, option):
+        return next(tuple(a.choices) for a in commands[command]._actions
+                    if option in a.option_strings)
+
+    assert choices("simulate", "--mode") == MODES
+    assert choices("simulate", "--plant") == PLANTS
+    assert choices("robustness", "--mode") == MODES
+    assert choices("robustify", "--mode") == ("both", *MODES)
