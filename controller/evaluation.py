@@ -17,7 +17,7 @@ from .contact_pattern import (ContactPattern, contact_pattern, describe, human_p
 from .parameters import ControllerParameters
 from .reference import FourierGait
 from .results import metrics
-from .simulation import ClosedLoop, Push, tracked_reference_and_start
+from .simulation import DEFAULT_STEPS, ClosedLoop, Push, tracked_reference_and_start
 
 PLANTS = ("biogait", "opensim")  # the forward dynamics: the compiled model's, or OpenSim's
 
@@ -70,14 +70,19 @@ class SimulationResult:
     """A closed-loop run and its judgement: ``run`` (:meth:`ClosedLoop.run`'s arrays),
     ``summary`` (metrics.json's figures: :func:`~.results.metrics`, the contact pattern of
     the unpushed run beside the human one, the peak joint moments, and the run's settings
-    and times), ``pattern`` and ``human`` (the two contact patterns) and ``step`` (the
-    integrator's step, s)."""
+    and times), ``pattern`` and ``human`` (the two contact patterns), ``step`` (the
+    integrator's step, s), and what the run was of: the model, the reference tracked, the
+    human data and the push."""
 
     run: dict
     summary: dict
     pattern: ContactPattern | None
     human: ContactPattern
     step: float
+    model: GeneratedModel
+    reference: FourierGait
+    data: FourierGait
+    push: Push
 
 
 def simulate_controller(model: GeneratedModel, controller: ControllerParameters,
@@ -97,18 +102,19 @@ def simulate_controller(model: GeneratedModel, controller: ControllerParameters,
     duration = cycles * reference.period
     c = controller.vector()
     start = time.perf_counter()
-    loop = ClosedLoop(model, reference.harmonics, reference.period, mode=mode)
-    built = time.perf_counter()
-    if plant == "opensim":
+    if plant == "opensim":  # the controller compiled in the worker; our loop is not needed
         from .opensim_plant import run_opensim_plant
 
-        run = run_opensim_plant(model, x0, duration, c, reference)
+        built = start
+        run, nominal = run_opensim_plant(model, x0, duration, c, reference), None
     else:
+        loop = ClosedLoop(model, reference.harmonics, reference.period, mode=mode)
+        built = time.perf_counter()
         run = loop.run(x0, duration, c, reference, model.default_parameters, push,
                        progress=progress)
+        nominal = loop.run(x0, duration, c, reference, model.default_parameters) \
+            if push.force else None
     wall = time.perf_counter() - built
-    nominal = loop.run(x0, duration, c, reference, model.default_parameters) \
-        if push.force else None
     summary = metrics(model, run, data, reference, duration, push, nominal)
     pattern, human = contact_pattern(model, nominal or run), human_pattern(model, data)
     summary.update({
@@ -119,4 +125,5 @@ def simulate_controller(model: GeneratedModel, controller: ControllerParameters,
         "cycles": cycles, "push": vars(push), "controller": controller.named(),
         "model": model.name, "model_file_sha256": model.manifest["model_file_sha256"],
         "initial_state": np.asarray(x0).tolist()})
-    return SimulationResult(run, summary, pattern, human, loop.step)
+    return SimulationResult(run, summary, pattern, human, DEFAULT_STEPS[mode], model,
+                            reference, data, push)

@@ -4,13 +4,17 @@ renamed into place: a failed run never leaves a half-written or NaN result)."""
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..provenance import write_json
+from ..provenance import provenance, write_json
 from ..model import GeneratedModel
 from .phases import foot_spheres
-from .reference import FourierGait
+from .reference import RAW_REFERENCE, FourierGait
+
+if TYPE_CHECKING:
+    from .evaluation import SimulationResult
 
 
 def recovery_time(t, signals, bands, push_end: float):
@@ -201,3 +205,22 @@ def write_results(folder: Path, summary: dict, model: GeneratedModel, run: dict,
     write_motion(folder / "motion.mot", model, run)
     if figures is not None:
         figures(folder)
+
+
+def write_simulation(folder: Path, result: SimulationResult, inputs: dict, argv: list[str],
+                     label: str | None = None, csv: bool = False):
+    """:func:`write_results` of a :func:`~.evaluation.simulate_controller` run, with its
+    provenance (``inputs``: the controller and reference files by role, the human data
+    added; ``argv`` the command line) and, given a ``label`` (the figures' titles), its
+    figures."""
+    result.summary["provenance"] = provenance(
+        {**inputs, "data": RAW_REFERENCE}, result.model, step=result.step,
+        mode=result.summary["mode"], argv=argv)
+    figures = None
+    if label is not None:
+        from .figures import draw_run_figures  # matplotlib: about a second
+
+        def figures(out):
+            draw_run_figures(out, result.model, result.run, result.data, result.reference,
+                             label, result.push, result.summary["recovery_time"])
+    write_results(folder, result.summary, result.model, result.run, figures, csv)

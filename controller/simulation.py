@@ -293,10 +293,9 @@ def start_state(model: GeneratedModel, controller, reference: FourierGait,
 
 
 def tracked_reference_and_start(model: GeneratedModel, controller
-                                ) -> tuple[FourierGait, np.ndarray, bool]:
+                                ) -> tuple[FourierGait, np.ndarray, str]:
     """What a controller file walks by default, as ``biogait simulate`` runs it: the
-    reference it tracks (its own [reference], else the shipped consistent one), its
-    :func:`start_state`, and whether that start is the file's."""
+    reference it tracks (its own [reference], else the shipped consistent one) and its
+    :func:`start_state`, with where that came from (:data:`FILE_START`: the file's)."""
     reference = controller.reference or load_fourier_csv(CONSISTENT_REFERENCE)
-    x0, source = start_state(model, controller, reference)
-    return reference, x0, source == FILE_START
+    return (reference, *start_state(model, controller, reference))

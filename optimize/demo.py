@@ -24,15 +24,14 @@ from ..atomic import ResultFolder
 from ..controller.evaluation import simulate_controller
 from ..controller.parameters import BASELINE, controller_path, load_controller
 from ..controller.reference import CONSISTENT_REFERENCE, load_fourier_csv
-from ..controller.results import write_results
-from ..controller.simulation import DEFAULT_STEPS, MODES, Push, start_state
-from ..model import GeneratedModel, load
-from ..provenance import provenance
+from ..controller.results import write_simulation
+from ..controller.simulation import MODES, Push, tracked_reference_and_start
+from ..model import load
 from . import defaults
 from .output import write_optimize_result
 from .pipeline import OptimizeSettings, co_optimize, load_inputs
 from .robust_tuning import TuningSetup, robustify
-from .tuning_output import write_tuning
+from .tuning_output import write_tuning_result
 
 CYCLES = 6  # gait cycles of the comparison's simulations
 PUSH = Push(150.0, 1.5, 0.2)  # the paper's push of the comparison: N forward, at s, for s
@@ -161,11 +160,8 @@ def _robustify(params: Path, evaluations: int, folder: Path, argv, progress
     setup = TuningSetup(str(params))
     progress(f"robust tuning of {params}: {evaluations} gain sets")
     tuning = robustify(setup, controller, evaluations, name=str(params), progress=progress)
-    tuning.metrics["provenance"] = provenance(
-        {"controller": params, "weights": setup.weights}, model,
-        step=DEFAULT_STEPS[setup.modes[0]], mode=",".join(setup.modes), argv=argv)
     with _step_folder(folder, argv) as step:
-        write_tuning(step.path, tuning.tuned, tuning.metrics, tuning.comments)
+        write_tuning_result(step.path, tuning, setup, model, argv)
     return folder / "controller.toml", tuning.metrics
 
 
@@ -177,31 +173,21 @@ def _compare(controllers: dict[str, Path], out: Path, argv) -> dict[str, dict]:
     runs = {}
     for name, path in controllers.items():
         controller = load_controller(path, tuple(model.actuated))
-        reference = controller.reference or load_fourier_csv(CONSISTENT_REFERENCE)
-        x0, start_from = start_state(model, controller, reference)
-        reference_name = "consistent" if controller.reference is None else f"{name} [reference]"
+        reference, x0, start_from = tracked_reference_and_start(model, controller)
+        own = controller.reference is not None
         for mode in MODES:
             folder = out / (name + ("" if mode == "held" else "-continuous"))
             result = simulate_controller(model, controller, reference, x0, CYCLES, data,
                                          mode, PUSH)
             result.summary.update({
-                "reference": reference_name, "controller_file": str(path),
-                "initial_state_from": start_from, "provenance": provenance(
-                    {"controller": path}, model, step=result.step, mode=mode, argv=argv)})
-            label = f"{name} controller, {mode} torques"
+                "reference": f"{name} [reference]" if own else "consistent",
+                "controller_file": str(path), "initial_state_from": start_from})
             with _step_folder(folder, argv) as step:
-                write_results(step.path, result.summary, model, result.run,
-                              _figures(model, result, data, reference, label))
+                write_simulation(step.path, result, {
+                    "controller": path, "reference": path if own else CONSISTENT_REFERENCE},
+                    argv, f"{name} controller, {mode} torques")
             runs[folder.name] = result.summary
     return runs
-
-
-def _figures(model: GeneratedModel, result, data, reference, label: str):
-    """The run's figures, drawn into a folder."""
-    from ..controller.figures import draw_run_figures  # matplotlib
-
-    return lambda folder: draw_run_figures(folder, model, result.run, data, reference, label,
-                                           PUSH, result.summary["recovery_time"])
 
 
 def check_refit_gains(settings: DemoSettings) -> Path | None:

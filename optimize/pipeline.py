@@ -26,7 +26,8 @@ from ..controller.parameters import (ControllerParameters, ParameterLayout, cont
                                      load_controller, with_gains)
 from ..controller.reference import FourierGait, load_fourier_csv
 from ..controller.evaluation import evaluate_walk
-from ..controller.simulation import MODES, TILT_LIMITS, tracked_reference_and_start
+from ..controller.simulation import (FILE_START, MODES, TILT_LIMITS,
+                                     tracked_reference_and_start)
 from ..controller.stability import periodic_orbit
 from ..model import GeneratedModel, load
 from .balance import rebalance
@@ -150,7 +151,8 @@ def co_optimize(settings: OptimizeSettings, inputs: OptimizeInputs,
     start controller falls before its guess cycle."""
 
     model, start_params, data = inputs.model, inputs.start, inputs.data
-    reference, x_start, own_start = tracked_reference_and_start(model, start_params)
+    reference, x_start, start_from = tracked_reference_and_start(model, start_params)
+    own_start = start_from == FILE_START
     layout = ParameterLayout(len(model.actuated))
     c = _guess_controller(start_params, settings)
     begin = time.perf_counter()

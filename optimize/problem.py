@@ -20,7 +20,8 @@ with the controller's gains, balance coefficients and reference as decision vari
                coefficients summing to 1; pelvis tilt inside the fall limits; every
                joint within REFERENCE_RMS_LIMIT (RMS over the cycle) of its reference, so
                the controller tracks what it is given; and the held-torque sampling
-               bound below, so the paper's 1 kHz controller is stable with the gains.
+               bound (:mod:`.held_bound`), so the paper's 1 kHz controller is stable with
+               the gains.
 
 Held-torque bound: :mod:`.held_bound` (the Jury conditions of the gains sampled at 1 kHz).
 

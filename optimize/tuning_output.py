@@ -33,3 +33,16 @@ def write_tuning(out: Path, tuned: ControllerParameters, metrics: dict, comments
                  f"{' and '.join(metrics['modes'])} torques")
     fig.tight_layout()
     fig.savefig(out / "tuning.png", dpi=110)
+
+
+def write_tuning_result(out: Path, tuning, setup, model, argv: list[str]):
+    """Write :func:`~.robust_tuning.robustify`'s ``tuning`` of ``setup`` into the existing
+    folder ``out`` with its provenance (the controller and weights files, the integrator
+    step of the first mode, ``argv`` the command line that asked for it)."""
+    from ..controller.simulation import DEFAULT_STEPS
+    from ..provenance import provenance
+
+    tuning.metrics["provenance"] = provenance(
+        {"controller": setup.params, "weights": setup.weights}, model,
+        step=DEFAULT_STEPS[setup.modes[0]], mode=",".join(setup.modes), argv=argv)
+    write_tuning(out, tuning.tuned, tuning.metrics, tuning.comments)

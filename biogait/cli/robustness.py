@@ -20,12 +20,11 @@ def cmd_robustify(args) -> int:
     from ..controller.parameters import ParameterLayout, controller_path, load_controller
     from ..controller.reference import RAW_PERIOD
     from ..controller.robustness import PUSH_DURATION
-    from ..controller.simulation import DEFAULT_STEPS, MODES
+    from ..controller.simulation import MODES
     from ..model import load
     from ..optimize.robust_tuning import ROBUST_PUSHES, TuningSetup, robustify
-    from ..optimize.tuning_output import write_tuning
+    from ..optimize.tuning_output import write_tuning_result
     from ..optimize.weights import DEFAULT_WEIGHTS, load_weights
-    from ..provenance import provenance
 
     model = load()
     params_path = controller_path(args.params)
@@ -53,10 +52,7 @@ def cmd_robustify(args) -> int:
               f" log gains, {args.evaluations} gain sets")
         tuning = robustify(setup, controller, args.evaluations, args.workers, args.seed,
                            args.params or "baseline")
-        tuning.metrics["provenance"] = provenance(
-            {"controller": params_path, "weights": weights}, model,
-            step=DEFAULT_STEPS[modes[0]], mode=",".join(modes), argv=args.command_line)
-        write_tuning(output.path, tuning.tuned, tuning.metrics, tuning.comments)
+        write_tuning_result(output.path, tuning, setup, model, args.command_line)
     _print_tuning(tuning.search, setup, args.out)
     return 0
 

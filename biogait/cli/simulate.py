@@ -48,9 +48,7 @@ def _reference(choice: str, model):
 
 def cmd_simulate(args) -> int:
     from ..controller.evaluation import simulate_controller
-    from ..controller.reference import RAW_REFERENCE
-    from ..controller.results import write_results
-    from ..provenance import provenance
+    from ..controller.results import write_simulation
 
     if args.plant == "opensim" and (args.push or args.mode != "held"):
         raise UsageError("--plant opensim: held torques only, and no push yet")
@@ -64,16 +62,13 @@ def cmd_simulate(args) -> int:
         result = simulate_controller(setup.model, setup.controller, setup.reference, setup.x0,
                                      args.cycles, setup.data, args.mode, setup.push,
                                      args.plant, progress=progress_line("simulating"))
-        summary = result.summary
-        summary.update({
-            "reference": setup.reference_name, "controller_file": str(setup.params_path),
-            "initial_state_from": setup.start_from,
-            "provenance": provenance({"controller": setup.params_path,
-                                      "reference": setup.reference_path, "data": RAW_REFERENCE},
-                                     setup.model, step=result.step, mode=args.mode,
-                                     argv=args.command_line)})
-        write_results(output.path, summary, setup.model, result.run,
-                      _figures(args, setup, result), csv=args.csv)
+        result.summary.update({"reference": setup.reference_name,
+                               "controller_file": str(setup.params_path),
+                               "initial_state_from": setup.start_from})
+        label = f"{args.params or 'baseline'} controller, {args.mode} torques"
+        write_simulation(output.path, result, {"controller": setup.params_path,
+                                               "reference": setup.reference_path},
+                         args.command_line, label if args.figures else None, args.csv)
     _print_simulation(args, setup, result)
     return 0
 
@@ -126,18 +121,6 @@ def _simulation_inputs(args) -> _SimulationInputs:
     return _SimulationInputs(model, params_path, controller, load_fourier_csv(),
                              reference_name, reference_path, reference, x0, start_from, push,
                              duration)
-
-
-def _figures(args, setup: _SimulationInputs, result):
-    """The --figures drawing of the run into a folder, or None without --figures."""
-    if not args.figures:
-        return None
-    from ..controller.figures import draw_run_figures  # matplotlib: about a second
-
-    label = f"{args.params or 'baseline'} controller, {args.mode} torques"
-    return lambda folder: draw_run_figures(folder, setup.model, result.run, setup.data,
-                                           setup.reference, label, setup.push,
-                                           result.summary["recovery_time"])
 
 
 def _print_simulation(args, setup: _SimulationInputs, result) -> None:
