@@ -145,6 +145,16 @@ def _guess_controller(start: ControllerParameters, settings: OptimizeSettings) -
     return c
 
 
+def nominal_problem(settings: OptimizeSettings, inputs: OptimizeInputs) -> GaitProblem:
+    """The NLP of the workflow's nominal solve, before any push scenario or later stage:
+    regularized towards the start controller, with its gains held for ``hold_gains``."""
+    layout = ParameterLayout(len(inputs.model.actuated))
+    held = _guess_controller(inputs.start, settings)[layout.gains] if settings.hold_gains else None
+    return GaitProblem(inputs.model, inputs.data, mesh=settings.mesh, weights=inputs.weights,
+                       tilt_band=settings.tilt_band, held_gains=held,
+                       prior=inputs.start.vector())
+
+
 def co_optimize(settings: OptimizeSettings, inputs: OptimizeInputs,
                 progress=print) -> OptimizeResult:
     """Run the workflow (module docstring); ``progress`` gets one line per stage. The result's
@@ -157,10 +167,7 @@ def co_optimize(settings: OptimizeSettings, inputs: OptimizeInputs,
     layout = ParameterLayout(len(model.actuated))
     c = _guess_controller(start_params, settings)
     begin = time.perf_counter()
-    problem = GaitProblem(model, data, mesh=settings.mesh, weights=inputs.weights,
-                          tilt_band=settings.tilt_band,
-                          held_gains=c[layout.gains] if settings.hold_gains else None,
-                          prior=start_params.vector())
+    problem = nominal_problem(settings, inputs)
     build = time.perf_counter() - begin
     progress(f"NLP: {problem.layout.size} variables, {problem.nlp['g'].shape[0]} constraints, "
              f"mesh {settings.mesh} x Radau {problem.degree}; built in {build:.1f} s")
