@@ -149,73 +149,79 @@ def add_parsers(sub) -> None:
                        "balance coefficients and reference; objective: tracking of the human "
                        "data plus mechanical energy (optimize/problem.py). Ipopt's progress is "
                        "printed; a failed solve exits 1 and leaves --out untouched.")
-    p.add_argument("--mesh", type=MESH, default=50, help="collocation intervals over the "
+    problem = p.add_argument_group("the problem and its guess")
+    pushes = p.add_argument_group("push scenarios")
+    stages = p.add_argument_group(
+        "refits and later stages", "for gains tuned elsewhere (the demo's refits), and the "
+        "stages after the nominal solve")
+    solver = p.add_argument_group("the solver")
+    problem.add_argument("--mesh", type=MESH, default=50, help="collocation intervals over the "
                    "1.12 s cycle, 4 to 1000 (default 50, Radau degree 3: 22 ms intervals)")
-    p.add_argument("--weights", metavar="FILE", help="objective weights (default: "
+    problem.add_argument("--weights", metavar="FILE", help="objective weights (default: "
                    "optimize/data/weights.toml)")
-    p.add_argument("--params", metavar="FILE|NAME", help="controller to start from, a file or "
+    problem.add_argument("--params", metavar="FILE|NAME", help="controller to start from, a file or "
                    f"{SHIPPED_CONTROLLERS} (default: baseline; its [reference], if any, is the "
                    "starting reference)")
-    p.add_argument("--gains", metavar="FILE|NAME", help="the guess's 12 joint gains and 2 "
+    stages.add_argument("--gains", metavar="FILE|NAME", help="the guess's 12 joint gains and 2 "
                    "tilt gains from this controller file instead (e.g. --hold-gains --gains "
                    "robust: the --params gait refit to the shipped push-tuned gains)")
-    p.add_argument("--guess", choices=defaults.GUESSES, default="default", help="initial guess of the "
+    problem.add_argument("--guess", choices=defaults.GUESSES, default="default", help="initial guess of the "
                    "controller: as given (default), gains halved, or BDCs uniform")
-    p.add_argument("--guess-cycle", type=number(0, 100, integer=True), metavar="K", help="the guess's states: cycle K "
+    problem.add_argument("--guess-cycle", type=number(0, 100, integer=True), metavar="K", help="the guess's states: cycle K "
                    "of a continuous-mode walk of the --params controller from its "
                    "[initial_state] (default 0), or from the consistent reference's state if "
                    f"it has none (default {defaults.GUESS_CYCLE}). A later cycle for a controller "
                    "whose gains changed since its start state was set (`biogait robustify` "
                    "keeps it)")
-    p.add_argument("--hessian", choices=defaults.HESSIANS, default="limited-memory",
+    solver.add_argument("--hessian", choices=defaults.HESSIANS, default="limited-memory",
                    help="Ipopt's Hessian: L-BFGS (default, faster here) or exact (assembled "
                    "from compiled point Hessians)")
-    p.add_argument("--robust", action="store_true", help="after the nominal cycle, add push "
+    pushes.add_argument("--robust", action="store_true", help="after the nominal cycle, add push "
                    "scenarios of +-F N at 1.5 s for 0.2 s, back near the cycle 2 cycles later, "
                    "sharing its controller and reference; F grows over --push-amplitudes, "
                    "each stage warm-started from the last (optimize/push_continuation.py)")
-    p.add_argument("--push-amplitudes", type=PUSH_FORCES, default=ROBUST_RAMP, metavar="F,F,..",
+    pushes.add_argument("--push-amplitudes", type=PUSH_FORCES, default=ROBUST_RAMP, metavar="F,F,..",
                    help=f"the stages of --robust, N (default {ROBUST_RAMP})")
-    p.add_argument("--push-directions", choices=tuple(PUSH_DIRECTIONS), default="both",
+    pushes.add_argument("--push-directions", choices=tuple(PUSH_DIRECTIONS), default="both",
                    help="the push scenarios of --robust: forward (+F, the paper's push), "
                    "backward (-F) or both (default)")
-    p.add_argument("--balance-gains", metavar="KP,KD", help="after the nominal cycle, hold "
+    stages.add_argument("--balance-gains", metavar="KP,KD", help="after the nominal cycle, hold "
                    "the tilt gains at these (1/s^2, 1/s) and free the tilt reference's "
                    "oscillation, which keeps the cycle's balance term: gains for pushes "
                    "without moving the gait (optimize/balance.py; default: the tilt gains "
                    "optimized with a constant set point, as in the paper)")
-    p.add_argument("--hold-gains", action="store_true", help="hold the 12 joint gains and the "
+    stages.add_argument("--hold-gains", action="store_true", help="hold the 12 joint gains and the "
                    "2 tilt gains at the guess's (--params, e.g. from `biogait robustify`) and "
                    "optimize the BDCs, tilt set point and reference for them")
-    p.add_argument("--trust-radius", type=number(0, 1000, open_low=True), metavar="R", help="keep the controller and "
+    stages.add_argument("--trust-radius", type=number(0, 1000, open_low=True), metavar="R", help="keep the controller and "
                    "reference of the nominal solve and of --robust's push stages within R "
                    "times the box of GaitProblem.confine around the guess's (default: no "
                    "box). With --hold-gains, a refit that stays near the gait the gains were "
                    "tuned on (docs/collocation.md, Held gains)")
-    p.add_argument("--tilt-band", metavar="LO,HI", help="keep the cycle's pelvis tilt in "
+    stages.add_argument("--tilt-band", metavar="LO,HI", help="keep the cycle's pelvis tilt in "
                    "[LO, HI] deg, a margin from the fall limits for pushes (default: the "
                    "fall limits, -12,10)")
-    p.add_argument("--stabilize", action=argparse.BooleanOptionalAction,
+    stages.add_argument("--stabilize", action=argparse.BooleanOptionalAction,
                    default=defaults.STABILIZE,
                    help="then cut the simulation's largest Floquet multiplier (in each of "
                    "--stable-modes) down to --stable-target by linear constraints on the "
                    "controller and reference, one re-solve per step (optimize/stabilize.py; "
                    f"default {'on' if defaults.STABILIZE else 'off'})")
-    p.add_argument("--stable-target", type=number(0, 10, open_low=True),
+    stages.add_argument("--stable-target", type=number(0, 10, open_low=True),
                    default=defaults.STABLE_TARGET, metavar="LAMBDA",
                    help="largest |multiplier| --stabilize asks for (default "
                    f"{defaults.STABLE_TARGET}; below 1 is stable)")
-    p.add_argument("--stable-modes", default=STABLE_MODES, metavar="MODES",
+    stages.add_argument("--stable-modes", default=STABLE_MODES, metavar="MODES",
                    help="the controller modes whose orbits --stabilize cuts, comma-separated: "
                    "continuous (the NLP's dynamics) and/or held (1 kHz held torques; its "
                    f"sensitivities cost about 5x); default {STABLE_MODES}")
-    p.add_argument("--max-iter", type=number(1, 1_000_000, integer=True),
+    solver.add_argument("--max-iter", type=number(1, 1_000_000, integer=True),
                    default=defaults.MAX_ITER,
                    help=f"Ipopt's iteration limit (default {defaults.MAX_ITER})")
-    p.add_argument("--ipopt", action="append", default=[], metavar="NAME=VALUE",
+    solver.add_argument("--ipopt", action="append", default=[], metavar="NAME=VALUE",
                    help="an Ipopt option, e.g. --ipopt mu_strategy=monotone (repeatable; "
                    "over the defaults of optimize/solve.py)")
-    p.add_argument("--print-every", type=number(1, 1_000_000, integer=True),
+    solver.add_argument("--print-every", type=number(1, 1_000_000, integer=True),
                    default=defaults.PRINT_EVERY, metavar="N",
                    help=f"print every Nth Ipopt iteration (default {defaults.PRINT_EVERY})")
     add_out_option(p, "results/optimize")
