@@ -25,7 +25,7 @@ import numpy as np
 
 from ..model import GeneratedModel
 from .phases import LOAD_THRESHOLD, SIDES
-from .reference import FourierGait
+from .reference import FourierGait, fourier_basis
 from .reference_fit import FitSettings, zeni_events
 from .results import GRAVITY, body_mass, foot_forces
 
@@ -39,6 +39,7 @@ HUMAN_PEAK_VERTICAL_BW = 1.2  # body weights, level walking (../shared/SPEC.md, 
 # ch. 5; Perry & Burnfield 2010). A sketch from those ranges, not one subject's curve.
 HUMAN_VERTICAL_GRF_KNOTS = ((0.0, 0.0, 0.0), (0.22, 1.1, 1.25), (0.5, 0.7, 0.8),
                             (0.78, 1.1, 1.25), (1.0, 0.0, 0.0))
+HUMAN_GRF_HARMONICS = 24  # of :func:`human_vertical_grf`: within 0.03 BW of the sketch
 
 
 @dataclass(frozen=True)
@@ -86,6 +87,25 @@ def human_vertical_grf_band(stance_fraction: np.ndarray) -> tuple[np.ndarray, np
     inside = (s >= 0) & (s <= 1)
     return tuple(np.where(inside, a[..., k] + (b[..., k] - a[..., k]) * blend, np.nan)
                  for k in (1, 2))
+
+
+def human_vertical_grf(model: GeneratedModel, data: FourierGait,
+                       harmonics: int = HUMAN_GRF_HARMONICS) -> FourierGait:
+    """Each foot's typical human vertical GRF (body weights) over the data's cycle, rows
+    SIDES: the middle of :func:`human_vertical_grf_band` over the foot's stance in the
+    data's contact pattern (:func:`human_pattern`), zero in its swing; a Fourier series of
+    ``harmonics`` fit by least squares to 2,000 samples of the cycle."""
+    human, period = human_pattern(model, data), data.period
+    t = np.linspace(0.0, period, 2000, endpoint=False)
+    rows = []
+    for side in SIDES:
+        heel_strike, toe_off = human.stance_interval(side)
+        fraction = ((t / period - heel_strike) % 1.0) / (toe_off - heel_strike)
+        low, high = human_vertical_grf_band(fraction)
+        rows.append(np.nan_to_num((low + high) / 2))
+    basis = fourier_basis(t, harmonics, period)[0]
+    coefficients = np.linalg.lstsq(basis.T, np.array(rows).T, rcond=None)[0].T
+    return FourierGait(SIDES, coefficients, period)
 
 
 def _swings(loaded: np.ndarray, t: np.ndarray) -> list[tuple[int, int]]:

@@ -76,7 +76,7 @@ def assemble_hessian(problem) -> ca.Function:
             segment.push[None, :],
             ca.mtimes(lam, ca.diag(ca.DM(-segment.steps))),
             lam_f * w.tracking * quadrature, lam_f * w.energy * quadrature,
-            ca.mtimes(lam_g[problem.rows["own"]], quadrature))
+            ca.mtimes(lam_g[problem.rows["own"]], quadrature), lam_f * w.contact * quadrature)
         values.append(blocks.nz[:])
         index = L.point_variables(i)
         first, second = index[:, local_rows], index[:, local_cols]

@@ -32,7 +32,7 @@ class KKTResidual:
     infeasibility: float  # largest distance of g or z outside its bounds (the rows' units)
     complementarity: float  # largest |multiplier| × distance to the bound its sign names
     # (|multiplier| where that bound is infinite), / s_d
-    objective: float  # J = w_track J_TE + w_energy J_ME at z, without the regularization
+    objective: float  # J (:meth:`~.terms.Weights.objective`) at z, without the regularization
 
 
 def kkt_residual(problem: GaitProblem, z: np.ndarray, lam_g: np.ndarray,
@@ -57,13 +57,13 @@ def kkt_residual(problem: GaitProblem, z: np.ndarray, lam_g: np.ndarray,
     (g_low, g_high), x_low, x_high = problem.g_bounds, problem.lbx, problem.ubx
     infeasibility = max(0.0, np.max(g_low - g), np.max(g - g_high), np.max(x_low - z),
                         np.max(z - x_high))
-    tracking, energy = (float(v) for v in problem.terms(z))
+    terms = (float(v) for v in problem.terms(z))
     return KKTResidual(
         stationarity=float(np.abs(dual).max() / max(1.0, np.abs(objective_gradient).max())),
         infeasibility=float(infeasibility),
         complementarity=max(_complementarity(g, g_low, g_high, lam_g),
                             _complementarity(z, x_low, x_high, lam_x)) / s_d,
-        objective=problem.weights.tracking * tracking + problem.weights.energy * energy)
+        objective=problem.weights.objective(*terms))
 
 
 def _complementarity(value, low, high, multiplier) -> float:

@@ -43,7 +43,7 @@ def refined_cycle(problem: GaitProblem, solution: Solution, factor: int = 2) -> 
     names = list(model.actuated) + [model.coordinates[tilt]]
     return {"mesh": refined.mesh, "status": result.status, "iterations": result.iterations,
             "objective": result.objective, "tracking_deg2": result.tracking,
-            "energy_W": result.energy,
+            "energy_W": result.energy, "contact_bw2": result.contact,
             "objective_change": (result.objective - solution.objective) / solution.objective,
             "largest_difference_deg": dict(zip(names, apart.round(4).tolist()))}
 

@@ -272,7 +272,8 @@ def _solution_metrics(settings: OptimizeSettings, inputs: OptimizeInputs, proble
         "wall_time": solution.wall_time, "build_time": solution.build_time,
         "objective": solution.objective, "regularization": solution.regularization,
         "tracking_deg2": solution.tracking,
-        "energy_W": solution.energy, "constraint_violation": solution.constraint_violation,
+        "energy_W": solution.energy, "contact_bw2": solution.contact,
+        "constraint_violation": solution.constraint_violation,
         "weights": vars(weights), "mesh": settings.mesh, "degree": problem.degree,
         "tilt_band_deg": np.rad2deg(problem.tilt_band).round(6).tolist(),
         "hessian": settings.hessian, "guess": settings.guess,
@@ -341,14 +342,16 @@ def _comments(settings: OptimizeSettings, problem: GaitProblem, solution: Soluti
     comments = [
         f"Controller co-optimized by `biogait optimize` (Ipopt {solution.status}, "
         f"{solution.iterations} iterations): mesh {settings.mesh} x Radau {problem.degree}, "
-        f"weights tracking {weights.tracking:g}/deg^2, energy {weights.energy:g}/W;",
+        f"weights tracking {weights.tracking:g}/deg^2, energy {weights.energy:g}/W, contact "
+        f"{weights.contact:g}/BW^2;",
         f"started from {settings.params or 'baseline'}"  # as given: no installation's path
         + (f" with the gains of {settings.gains}" if settings.gains else "")
         + f" ({settings.guess} guess, cycle {cycle} of its walk"
         + (f", within trust radius {settings.trust_radius:g} of it"
            if settings.trust_radius else "")
         + f"). J = {solution.objective:.6g} "
-        f"(J_TE {solution.tracking:.4g} deg^2, J_ME {solution.energy:.4g} W).",
+        f"(J_TE {solution.tracking:.4g} deg^2, J_ME {solution.energy:.4g} W, J_GRF "
+        f"{solution.contact:.3g} BW^2).",
         "Gains as in baseline.toml; [reference] is the optimized reference the controller "
         f"tracks; [initial_state] is {start_on}.",
     ]

@@ -116,6 +116,7 @@ class GaitProblem:
         quadrature = self.segments[0].quadrature
         self.tracking = ca.mtimes(outputs[0][1], quadrature)
         self.energy = ca.mtimes(outputs[0][2], quadrature)
+        self.contact = ca.mtimes(outputs[0][4], quadrature)
         # g is linear in z and in the point outputs it uses (each segment's rates, the
         # nominal cycle's squared reference distances): built once over placeholders
         self.placeholders = [ca.MX.sym(f"rates_{i}", L.n_state, segment.n_points - 1)
@@ -124,12 +125,12 @@ class GaitProblem:
         self.linear_g = self._constraints(z, self.placeholders[:-1], self.placeholders[-1])
         constraints = ca.Function("constraints", [z] + self.placeholders, [self.linear_g])
         g = constraints(z, *[output[0] for output in outputs], outputs[0][3])
-        objective = weights.tracking * self.tracking + weights.energy * self.energy
+        objective = weights.objective(self.tracking, self.energy, self.contact)
         if self.prior is not None:
             objective += REGULARIZATION * ca.sumsqr(
                 z[L.controller] - self.prior / controller_scale(n_a))
         self.nlp = {"x": z, "f": objective, "g": g}
-        self.terms = ca.Function("terms", [z], [self.tracking, self.energy])
+        self.terms = ca.Function("terms", [z], [self.tracking, self.energy, self.contact])
         self.lbx, self.ubx = self._variable_bounds()
 
     def _constraints(self, z, rates: list, own):

@@ -36,9 +36,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..controller.contact_pattern import human_vertical_grf
 from ..controller.parameters import GAIN_BOUNDS, ControllerParameters, ParameterLayout
+from ..controller.phases import SIDES
 from ..controller.reference import FourierGait
-from ..controller.results import nominal_bands, recovery_time, tilt_and_speed
+from ..controller.results import (GRAVITY, body_mass, foot_forces, nominal_bands,
+                                  recovery_time, tilt_and_speed)
 from ..controller.robustness import PAPER_ONSET, PUSH_DURATION, SweepSetup, run_context
 from ..controller.simulation import CONTROL_PERIOD, MODES, Push
 from .held_bound import HELD_DAMPING_LIMIT
@@ -83,15 +86,23 @@ def held_feasible(gains) -> np.ndarray:
 
 
 def simulated_objective(model, run: dict, data: FourierGait, weights, after: float) -> float:
-    """J = w_track · mean Σ_joints (angle − data)² (deg²) + w_energy · mean Σ |τ q̇| (W) of a
-    simulated run from ``after`` s on."""
+    """J = w_track · mean Σ_joints (angle − data)² (deg²) + w_energy · mean Σ |τ q̇| (W)
+    + w_contact · mean Σ_feet (vertical GRF − the human one)² (BW²,
+    :func:`~biogait.controller.contact_pattern.human_vertical_grf`) of a simulated run from
+    ``after`` s on: the collocation's objective (:meth:`~.terms.Weights.objective`)."""
     keep = run["t"] >= after
     joints = model.actuated_index
-    q = run["x"][:, keep]
-    error = np.rad2deg(q[joints] - data.select(model.actuated).sample(run["t"][keep]))
+    t, q = run["t"][keep], run["x"][:, keep]
+    error = np.rad2deg(q[joints] - data.select(model.actuated).sample(t))
     power = np.abs(run["tau"][:, keep] * q[model.n_coordinates + joints])
-    return float(weights.tracking * np.mean(np.sum(error ** 2, axis=0))
-                 + weights.energy * np.mean(np.sum(power, axis=0)))
+    contact = 0.0
+    if weights.contact:
+        vertical = np.array([foot_forces(model, run, side)[1][keep] for side in SIDES])
+        target = human_vertical_grf(model, data).sample(t)
+        contact = np.mean(np.sum((vertical / (body_mass(model) * GRAVITY) - target) ** 2,
+                                 axis=0))
+    return float(weights.objective(np.mean(np.sum(error ** 2, axis=0)),
+                                   np.mean(np.sum(power, axis=0)), contact))
 
 
 def _evaluate_mode(setup: TuningSetup, mode: str, gains: np.ndarray, scale: float) -> dict:

@@ -55,10 +55,12 @@ class Solution:
     function_time: float  # s of wall_time in the NLP's functions and derivatives; the rest
     # is Ipopt's own work, mostly the linear algebra of its KKT systems
     build_time: float  # s
-    objective: float  # J = w_track J_TE + w_energy J_ME, without the regularization
+    objective: float  # J = w_track J_TE + w_energy J_ME + w_contact J_GRF, without the
+    # regularization
     regularization: float  # the NLP's objective minus J (0 without a prior)
     tracking: float  # deg², summed mean-squared joint error from the data
     energy: float  # W, mean absolute joint power
+    contact: float  # BW², summed mean-squared error of the feet's vertical GRF from the human's
     constraint_violation: float
     states: np.ndarray  # 2n × points
     times: np.ndarray  # s, the points
@@ -164,8 +166,8 @@ def solve(problem: GaitProblem, guess: np.ndarray, hessian: str = "limited-memor
     wall = time.perf_counter() - start
     stats = solver.stats()
     z = np.array(result["x"]).ravel()
-    tracking, energy = (float(v) for v in problem.terms(z))
-    objective = problem.weights.tracking * tracking + problem.weights.energy * energy
+    tracking, energy, contact = (float(v) for v in problem.terms(z))
+    objective = problem.weights.objective(tracking, energy, contact)
     g = np.array(result["g"]).ravel()
     violation = float(max(np.max(problem.g_bounds[0] - g), np.max(g - problem.g_bounds[1]), 0))
     states, c, reference = problem.unpack(z)
@@ -175,7 +177,7 @@ def solve(problem: GaitProblem, guess: np.ndarray, hessian: str = "limited-memor
         function_time=sum(value for key, value in stats.items()
                           if key.startswith("t_wall_nlp_")),
         objective=objective, regularization=float(result["f"]) - objective,
-        tracking=tracking, energy=energy,
+        tracking=tracking, energy=energy, contact=contact,
         constraint_violation=violation, states=states, times=problem.times,
         controller=controller_from_vector(problem, c, reference, states, template),
         multipliers=(np.array(result["lam_g"]).ravel(), np.array(result["lam_x"]).ravel()))

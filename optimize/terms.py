@@ -16,10 +16,16 @@ REGULARIZATION = 1e-4  # ρ, per squared unit of the scaled controller's distanc
 @dataclass(frozen=True)
 class Weights:
     """Objective weights: per deg² of summed mean-squared joint error, per W of mean
-    absolute joint power."""
+    absolute joint power, per BW² of summed mean-squared error of the feet's vertical
+    ground reaction forces from the human ones."""
 
     tracking: float = 1.0
     energy: float = 0.1
+    contact: float = 0.0
+
+    def objective(self, tracking: float, energy: float, contact: float) -> float:
+        """J = w_track J_TE + w_energy J_ME + w_contact J_GRF."""
+        return self.tracking * tracking + self.energy * energy + self.contact * contact
 
 
 @dataclass(frozen=True)

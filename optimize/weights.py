@@ -27,7 +27,9 @@ def load_weights(path: Path | str = DEFAULT_WEIGHTS) -> Weights:
     if not isinstance(table, dict):
         raise ControllerFileError(path, "objective", table, "missing section")
     values = {}
-    for key in ("tracking", "energy"):
+    for key in ("tracking", "energy", "contact"):
+        if key == "contact" and key not in table:  # optional: no contact term
+            continue
         value = table.get(key)
         if isinstance(value, bool) or not isinstance(value, (int, float)) or \
                 not math.isfinite(value) or value < 0:

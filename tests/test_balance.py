@@ -42,7 +42,7 @@ def test_rebalanced_controller_walks_the_same_cycle(model, shipped_optimum):
     period, walk = shipped.reference.period, shipped_optimum.walk
     problem = GaitProblem(model, load_fourier_csv(), mesh=50, compile_c=False)
     states = np.array([np.interp(problem.times, walk["t"], row) for row in walk["x"]])
-    cycle = Solution("simulated", True, 0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, states,
+    cycle = Solution("simulated", True, 0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, states,
                      problem.times, shipped, (np.zeros(0), np.zeros(0)))
     gains = (1000.0, 500.0)
     moved = rebalanced_controller(problem, cycle, *gains)

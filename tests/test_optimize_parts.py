@@ -10,9 +10,12 @@ import pytest
 
 from biogait.controller.parameters import (BASELINE, ControllerFileError, ParameterLayout,
                                            load_controller, write_controller)
+from biogait.controller.contact_pattern import human_vertical_grf
 from biogait.controller.control_law import reference_rows
+from biogait.controller.phases import SIDES
 from biogait.controller.reference import (CONSISTENT_REFERENCE, TILT_OSCILLATION, FourierGait,
                                           load_fourier_csv)
+from biogait.controller.results import GRAVITY, body_mass, foot_forces
 from biogait.controller.simulation import closed_loop_functions
 from biogait.optimize.collocation import radau
 from biogait.optimize.point_functions import PointFunctions, controller_scale
@@ -35,7 +38,8 @@ def test_radau_differentiates_and_integrates_polynomials_exactly(degree):
 
 @pytest.mark.parametrize("tilt_reference", [False, True])
 def test_collocation_dynamics_are_the_simulations(model, tilt_reference):
-    """The point function's rates are the simulation's (with a tilt reference, or with
+    """The point function's rates are the simulation's, its contact integrand the feet's
+    vertical GRF against the human one (with a tilt reference, or with
     θ̃ = 0 as the point function without one assumes), its integrands the squared errors
     from the data and from the joints' reference."""
     data = load_fourier_csv()
@@ -48,9 +52,10 @@ def test_collocation_dynamics_are_the_simulations(model, tilt_reference):
                         if tilt_reference else np.zeros(17))
     r = np.vstack([reference.coefficients, tilt_oscillation])  # the simulation's rows
     scaled = c / controller_scale(len(model.actuated))
+    human, weight = human_vertical_grf(model, data), body_mass(model) * GRAVITY
     for (q, qd), t in zip(random_states(model.n_coordinates, 10, seed=3), np.linspace(0, 1.1, 10)):
         x = np.concatenate([q, qd])
-        rate, track, power, own = point(x, t, scaled, r if tilt_reference else r[:-1], 0)
+        rate, track, power, own, contact = point(x, t, scaled, r if tilt_reference else r[:-1], 0)
         expected = functions["rate_continuous"](x, t, c, r, model.default_parameters, [0, 0, 0])
         np.testing.assert_allclose(np.array(rate), np.array(expected), rtol=1e-8, atol=1e-9)  # same expressions, reordered
         error = np.rad2deg(q[model.actuated_index] - data.select(model.actuated).evaluate(t)[0])
@@ -58,14 +63,20 @@ def test_collocation_dynamics_are_the_simulations(model, tilt_reference):
         assert float(power) >= 0
         own_error = np.rad2deg(q[model.actuated_index] - reference.evaluate(t)[0])
         np.testing.assert_allclose(np.array(own).ravel(), own_error ** 2, rtol=1e-10)
+        _, f, _, _ = functions["outputs"](x, t, c, r, model.default_parameters, [0, 0, 0])
+        run = {"f": np.array(f)}
+        vertical = np.array([foot_forces(model, run, side)[1][0] for side in SIDES])
+        target = human.evaluate(t)[0]
+        assert float(contact) == pytest.approx(np.sum((vertical / weight - target) ** 2),
+                                               rel=1e-9, abs=1e-12)
 
 
 @pytest.mark.parametrize("balance_gains", [None, (9000.0, 1500.0)])
 def test_assembled_derivatives_are_casadis(model, balance_gains):
     """The hand-assembled ``jac_g`` and ``hess_lag`` (point derivatives mapped and
     scattered) equal CasADi's Jacobian of g and Hessian of the whole Lagrangian, on a
-    small mesh with a push scenario, two parameter cuts and a prior (the regularization),
-    at a random point with random multipliers; without and with balance gains (θ̃ among
+    small mesh with a push scenario, two parameter cuts, a prior (the regularization) and
+    every objective term weighted, at a random point with random multipliers; without and with balance gains (θ̃ among
     the variables)."""
     import casadi as ca
 
@@ -78,7 +89,8 @@ def test_assembled_derivatives_are_casadis(model, balance_gains):
         0.5, 1.5, len(controller_scale(n_a)))
     problem = GaitProblem(model, load_fourier_csv(), mesh=4, compile_c=False,
                           scenarios=(PushScenario(cycles=1),), cuts=cuts,
-                          balance_gains=balance_gains, prior=prior)
+                          balance_gains=balance_gains, prior=prior,
+                          weights=Weights(tracking=1.0, energy=0.1, contact=30.0))
     assert problem.layout.coefficient_shape == (rows, 17)
     z, g = problem.nlp["x"], problem.nlp["g"]
     lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", g.shape[0])
@@ -272,6 +284,12 @@ def test_weight_files(tmp_path):
     bad.write_text("[objective]\ntracking = 1.0\nenergy = -2\n")
     with pytest.raises(ControllerFileError, match=r"w\.toml: objective\.energy = -2"):
         load_weights(bad)
+    contact = tmp_path / "contact.toml"
+    contact.write_text("[objective]\ntracking = 1.0\nenergy = 0.1\ncontact = 50\n")
+    assert load_weights(contact) == Weights(1.0, 0.1, 50.0)
+    bad.write_text("[objective]\ntracking = 1.0\nenergy = 0.1\ncontact = true\n")
+    with pytest.raises(ControllerFileError, match=r"w\.toml: objective\.contact = True"):
+        load_weights(bad)
 
 
 def test_start_state_needs_every_coordinate(model, tmp_path):
@@ -386,3 +404,27 @@ def test_push_continuation_stops_at_the_first_failed_stage(model):
     np.testing.assert_array_equal(forward.ubx[shared], nominal.ubx[shared])
     box, bounds = (p.ubx[shared] - p.lbx[shared] for p in (nominal, unconfined))
     assert np.all(box <= bounds) and box.sum() < 0.5 * bounds.sum()  # a box, not the bounds
+
+
+def test_simulated_objective_is_the_collocations(model, shipped_optimum):
+    """robustify's J of a simulated run has the collocation's integrands: along the shipped
+    optimum's walk, the tracking and contact terms alone are the means of the point
+    function's, and the energy term its unsmoothed |τ q̇| (at most ε per joint above)."""
+    from biogait.optimize.point_functions import POWER_SMOOTHING
+    from biogait.optimize.robust_tuning import simulated_objective
+
+    data, walk = load_fourier_csv(), shipped_optimum.walk
+    point = PointFunctions(model, data, 8, 1.12, compile_c=False).point
+    scaled = shipped_optimum.c / controller_scale(len(model.actuated))
+    r = shipped_optimum.reference.select(model.actuated).coefficients
+    integrands = np.array([[float(v) for v in point(x, t, scaled, r, 0)[1:3]]
+                           + [float(point(x, t, scaled, r, 0)[4])]
+                           for x, t in zip(walk["x"].T, walk["t"])])
+    tracking, energy, contact = (simulated_objective(model, walk, data, weights, 0.0) for
+                                 weights in (Weights(1, 0, 0), Weights(0, 1, 0),
+                                             Weights(0, 0, 1)))
+    assert tracking == pytest.approx(integrands[:, 0].mean(), rel=1e-9)
+    assert contact == pytest.approx(integrands[:, 2].mean(), rel=1e-9)
+    assert contact > 0.1  # the shipped optimum's left foot is far from the human load
+    smoothed = integrands[:, 1].mean()
+    assert smoothed < energy < smoothed + len(model.actuated) * POWER_SMOOTHING

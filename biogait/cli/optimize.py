@@ -49,7 +49,8 @@ def cmd_optimize(args) -> int:
         write_optimize_result(output.path, result, settings, inputs, args.command_line)
         metrics = result.metrics
     print(f"{solution.status}: J = {solution.objective:.5g} (J_TE {solution.tracking:.4g} "
-          f"deg^2, J_ME {solution.energy:.4g} W) in {metrics['total_iterations']} Ipopt "
+          f"deg^2, J_ME {solution.energy:.4g} W, J_GRF {solution.contact:.3g} BW^2) in "
+          f"{metrics['total_iterations']} Ipopt "
           f"iterations, {metrics['total_ipopt_time']:.1f} s; mean speed "
           f"{metrics['mean_speed']:.3f} m/s")
     print(f"results in {args.out}/ (controller.toml, solution.csv, metrics.json, bdc_phases.png)")
