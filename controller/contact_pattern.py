@@ -39,7 +39,7 @@ HUMAN_PEAK_VERTICAL_BW = 1.2  # body weights, level walking (../shared/SPEC.md, 
 # ch. 5; Perry & Burnfield 2010). A sketch from those ranges, not one subject's curve.
 HUMAN_VERTICAL_GRF_KNOTS = ((0.0, 0.0, 0.0), (0.22, 1.1, 1.25), (0.5, 0.7, 0.8),
                             (0.78, 1.1, 1.25), (1.0, 0.0, 0.0))
-HUMAN_GRF_HARMONICS = 24  # of :func:`human_vertical_grf`: within 0.03 BW of the sketch
+HUMAN_GRF_HARMONICS = 24  # of :func:`human_vertical_grf`: within 0.002 BW of the sketch
 
 
 @dataclass(frozen=True)

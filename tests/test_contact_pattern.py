@@ -6,9 +6,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from biogait.controller.contact_pattern import (contact_pattern, describe,
-                                                human_pattern, human_vertical_grf_band)
-from biogait.controller.phases import foot_spheres
+from biogait.controller.contact_pattern import (contact_pattern, describe, human_pattern,
+                                                human_vertical_grf, human_vertical_grf_band)
+from biogait.controller.phases import SIDES, foot_spheres
 from biogait.controller.reference import load_fourier_csv
 from biogait.controller.results import GRAVITY, body_mass
 
@@ -76,3 +76,21 @@ def test_the_human_vertical_force_band_has_two_humps():
     assert high[first].max() == pytest.approx(1.25) and high[second].max() == pytest.approx(1.25)
     assert low[200:300].min() == pytest.approx(0.7) and high[250] == pytest.approx(0.8)
     assert np.isnan(human_vertical_grf_band(np.array([-0.1, 1.1]))[0]).all()
+
+
+def test_the_human_vertical_force_over_the_cycle_follows_the_datas_stances(model):
+    """The contact term's target: each foot's band middle over its stance in the data's
+    pattern (to 0.002 BW as a Fourier series), zero in its swing."""
+    data = load_fourier_csv()
+    human, target = human_pattern(model, data), human_vertical_grf(model, data)
+    assert target.coordinates == SIDES
+    t = np.linspace(0, data.period, 2240, endpoint=False)
+    values = target.sample(t)
+    for k, side in enumerate(SIDES):
+        heel_strike, toe_off = human.stance_interval(side)
+        fraction = ((t / data.period - heel_strike) % 1.0) / (toe_off - heel_strike)
+        stance = fraction <= 1
+        low, high = human_vertical_grf_band(fraction[stance])
+        np.testing.assert_allclose(values[k, stance], (low + high) / 2, atol=2e-3)
+        np.testing.assert_allclose(values[k, ~stance], 0.0, atol=2e-3)
+        assert values[k].max() == pytest.approx(1.175, abs=2e-3)
