@@ -200,7 +200,8 @@ def add_parsers(sub) -> None:
                    "box). With --hold-gains, a refit that stays near the gait the gains were "
                    "tuned on (docs/collocation.md, Held gains)")
     stages.add_argument("--tilt-band", metavar="LO,HI", help="keep the cycle's pelvis tilt in "
-                   "[LO, HI] deg, a margin from the fall limits for pushes (default: the "
+                   "[LO, HI] deg, a margin from the fall limits for pushes, e.g. "
+                   "--tilt-band=-8,2 (with '=': the value starts with '-'; default: the "
                    "fall limits, -12,10)")
     stages.add_argument("--stabilize", action=argparse.BooleanOptionalAction,
                    default=defaults.STABILIZE,
