@@ -222,6 +222,9 @@ def add_parsers(sub) -> None:
                        "controller on the generated model with smooth foot contact, from a "
                        "state derived from the geometry; stops on a fall (pelvis tilt outside "
                        "[-12, +10] deg, pelvis below 0.5 m, or a non-finite state).")
+    push = p.add_argument_group("a push")
+    start = p.add_argument_group("the start state, for a reference of the joints alone")
+    outputs = p.add_argument_group("more result files")
     p.add_argument("--cycles", type=CYCLES, default=6, help="gait cycles of 1.12 s, 0.1 to "
                    f"{MAX_CYCLES} (default 6)")
     p.add_argument("--params", metavar="FILE|NAME", help="controller file, or a shipped one: "
@@ -238,31 +241,31 @@ def add_parsers(sub) -> None:
     p.add_argument("--plant", choices=["biogait", "opensim"], default="biogait",
                    help="forward dynamics: our compiled model (default) or OpenSim's, the "
                    "controller compiled and called from an OpenSim worker (held torques)")
-    p.add_argument("--push", type=number(-MAX_FORCE, MAX_FORCE), default=0.0, metavar="N",
+    push.add_argument("--push", type=number(-MAX_FORCE, MAX_FORCE), default=0.0, metavar="N",
                    help=f"horizontal push on the trunk point, N (+ forward; |N| <= "
                    f"{MAX_FORCE:g}; default 0, none)")
-    p.add_argument("--push-start", type=number(0), default=1.5, metavar="S",
+    push.add_argument("--push-start", type=number(0), default=1.5, metavar="S",
                    help="push start, s; the push must end inside the run (default 1.5)")
-    p.add_argument("--push-duration", type=number(0, 10, open_low=True), default=0.2,
+    push.add_argument("--push-duration", type=number(0, 10, open_low=True), default=0.2,
                    metavar="S", help="push duration, s (default 0.2)")
-    p.add_argument("--speed", type=number(0, 5), default=1.44877063, metavar="M/S",
+    start.add_argument("--speed", type=number(0, 5), default=1.44877063, metavar="M/S",
                    help="initial forward speed for a joints-only reference such as 'raw' "
                    "(default: the reference implementation's)")
-    p.add_argument("--sinkage", type=number(0, 0.05), default=0.015, metavar="M",
+    start.add_argument("--sinkage", type=number(0, 0.05), default=0.015, metavar="M",
                    help="initial depth of the lowest contact sphere in the ground, for a "
                    "joints-only reference (default 0.015 m)")
     add_out_option(p, "results/simulate")
-    p.add_argument("--figures", action="store_true",
+    outputs.add_argument("--figures", action="store_true",
                    help="also draw gait_cycle.png (the paper's Fig. 4) and, with a push, "
                    "push_response.png (Fig. 5); matplotlib adds about 3 s")
-    p.add_argument("--csv", action="store_true",
+    outputs.add_argument("--csv", action="store_true",
                    help="also write the trajectory as text, trajectory.csv (the columns of "
                    "trajectory.npz)")
     add_dry_run_option(p)
     p.set_defaults(run=cmd_simulate)
 
     p = sub.add_parser("animate", help="stick-figure animation of a simulation run (GIF)",
-                       description="Draws the run in RUN_DIR/trajectory.csv as a stick figure "
+                       description="Draws the run in RUN_DIR/trajectory.npz as a stick figure "
                        "with the ground reaction forces and the push as arrows; GIF, and MP4 "
                        "too where ffmpeg is installed.")
     p.add_argument("run_dir", metavar="RUN_DIR", help="a result folder of biogait simulate")
