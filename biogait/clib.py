@@ -111,27 +111,50 @@ def compiled_function(function, name: str, optimization: str = "-O3",
     return ca.external(function.name(), str(compile_casadi(functions, name, optimization)))
 
 
+def _dense_shapes(library: ctypes.CDLL, symbol: str, kind: str) -> list[tuple[int, int]]:
+    """The (rows, columns) of each input (``kind`` "in") or output ("out") of a function in
+    a library of CasADi's generated C, read from its ``<symbol>_sparsity_<kind>``; each must
+    be dense (CasADi encodes a dense pattern as rows, columns, 1)."""
+    count = getattr(library, f"{symbol}_n_{kind}")
+    count.restype = ctypes.c_longlong
+    pattern_of = getattr(library, f"{symbol}_sparsity_{kind}")
+    pattern_of.restype = ctypes.POINTER(ctypes.c_longlong)
+    shapes = []
+    for i in range(count()):
+        pattern = pattern_of(i)
+        rows, columns = pattern[0], pattern[1]
+        if pattern[2] != 1 and rows * columns:
+            raise ValueError(f"{symbol}: {kind}put {i} is not dense")
+        shapes.append((rows, columns))
+    return shapes
+
+
 class CompiledCall:
     """A CasADi function generated to C, compiled (cached by hash) and called through
     ctypes with numpy buffers: none of CasADi's per-call conversions, which cost more than
     a short function itself. Inputs and outputs must be dense; outputs are written into
-    arrays allocated once and reused by every call (copy what you keep)."""
+    arrays allocated once and reused by every call (copy what you keep).
+    :meth:`from_library` calls one already compiled, without the CasADi function."""
 
     def __init__(self, function, name: str, optimization: str = "-O3"):
-        library = ctypes.CDLL(str(compile_casadi([function], name, optimization)))
-        symbol = function.name()
-        for i in range(function.n_in()):
-            if not function.sparsity_in(i).is_dense():
-                raise ValueError(f"{symbol}: input {function.name_in(i)} is not dense")
-        for i in range(function.n_out()):
-            if not function.sparsity_out(i).is_dense():
-                raise ValueError(f"{symbol}: output {function.name_out(i)} is not dense")
+        self._bind(compile_casadi([function], name, optimization), function.name())
+
+    @classmethod
+    def from_library(cls, path: Path, symbol: str) -> "CompiledCall":
+        call = cls.__new__(cls)
+        call._bind(path, symbol)
+        return call
+
+    def _bind(self, path: Path, symbol: str) -> None:
+        library = ctypes.CDLL(str(path))
+        self.library_path = Path(path)
         self._library = library
+        self._shapes_in = _dense_shapes(library, symbol, "in")
+        shapes_out = _dense_shapes(library, symbol, "out")
         self._function, self._arg, self._res, self._iw, self._w = bind_casadi_symbol(
             library, symbol)
-        self._shapes_in = [function.size_in(i) for i in range(function.n_in())]
         # column-major outputs: stored transposed, returned as transposed views
-        self._outputs = [np.zeros(function.size_out(i)[::-1]) for i in range(function.n_out())]
+        self._outputs = [np.zeros(shape[::-1]) for shape in shapes_out]
         for i, out in enumerate(self._outputs):
             self._res[i] = out.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
         self._name = symbol
@@ -148,6 +171,42 @@ class CompiledCall:
         if self._function(self._arg, self._res, self._iw, self._w, 0) != 0:
             raise RuntimeError(f"{self._name} returned an error")
         return [out.T for out in self._outputs]
+
+
+def source_fingerprint(folders, model: GeneratedModel, *settings) -> bytes:
+    """What a compiled function built by biogait's code depends on, as bytes to hash: the
+    source of every module in ``folders`` (Python packages) and in this module's package,
+    every file of the generated ``model``, CasADi's version and ``settings`` (their repr).
+    Any edit to that code or model changes it."""
+    import casadi as ca
+
+    digest = hashlib.sha256(ca.__version__.encode())
+    folders = sorted({Path(__file__).parent, *map(Path, folders)})
+    for path in [p for folder in folders for p in sorted(folder.glob("*.py"))] + sorted(
+            p for p in model.folder.iterdir() if p.is_file()):
+        digest.update(path.name.encode() + b"\0" + path.read_bytes())
+    digest.update(repr(settings).encode())
+    return digest.digest()
+
+
+def compiled_call_by_inputs(build, name: str, symbol: str, inputs: bytes) -> CompiledCall:
+    """The :class:`CompiledCall` of the CasADi function ``build()`` returns (named
+    ``symbol``), found by ``inputs`` (:func:`source_fingerprint` of everything the function
+    is built from) before it is built: a second process skips building the expression
+    graph and generating its C, which take longer than loading the library. The library is
+    the one :func:`compile_casadi` cached; a file named by the inputs' hash points to it."""
+    pointer = cache_dir() / "by-inputs" / f"{hashlib.sha256(inputs).hexdigest()[:24]}-{name}"
+    if pointer.exists():
+        library = Path(pointer.read_text())
+        if library.exists():
+            return CompiledCall.from_library(library, symbol)
+    call = CompiledCall(build(), name)
+    pointer.parent.mkdir(parents=True, exist_ok=True)
+    fd, temporary = tempfile.mkstemp(prefix=f".{pointer.name}.", dir=pointer.parent)
+    with os.fdopen(fd, "w") as scratch:
+        scratch.write(str(call.library_path))
+    os.replace(temporary, pointer)
+    return call
 
 
 def shared_library(model: GeneratedModel) -> Path:

@@ -13,18 +13,22 @@ runs either
 
 Everything from one control update to the next — and ``updates_per_chunk`` of those — is
 one CasADi function, generated to C and compiled once (cached by hash), so the inner loop
-runs without Python; Python only checks for a fall between chunks.
+runs without Python; Python only checks for a fall between chunks. A later process finds
+the compiled chunk by a fingerprint of what it is built from (this package's source, the
+generated model, the settings; :func:`~biogait.clib.compiled_call_by_inputs`) and skips
+building its expression graph.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import partial
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
 
-from ..clib import CompiledCall
+from .. import clib
 from ..model import GeneratedModel
 from .contact import LevelGround, contact_constants, sphere_wrench
 from .control_law import control_law, reference_rows
@@ -192,12 +196,18 @@ class ClosedLoop:
         self.step, self.control_period, self.substeps = step, control_period, substeps
         self.updates_per_chunk = updates_per_chunk
         self.n_controller = ParameterLayout(len(model.actuated)).size
-        period_fn = control_update(model, harmonics, period, mode, step, substeps)
-        updates = period_fn.mapaccum("updates", updates_per_chunk, [0], [0])
-        inputs = [ca.MX.sym(period_fn.name_in(i), period_fn.size_in(i)) for i in range(6)]
-        inputs[1] = ca.MX.sym("t", 1, updates_per_chunk)  # the only input that varies
-        self._chunk = CompiledCall(ca.Function("chunk", inputs, updates(*inputs)),
-                                   f"biogait_chunk_{mode}")
+
+        def chunk() -> ca.Function:
+            period_fn = control_update(model, harmonics, period, mode, step, substeps)
+            updates = period_fn.mapaccum("updates", updates_per_chunk, [0], [0])
+            inputs = [ca.MX.sym(period_fn.name_in(i), period_fn.size_in(i)) for i in range(6)]
+            inputs[1] = ca.MX.sym("t", 1, updates_per_chunk)  # the only input that varies
+            return ca.Function("chunk", inputs, updates(*inputs))
+
+        inputs = clib.source_fingerprint([Path(__file__).parent], model, harmonics, period,
+                                         mode, step, substeps, updates_per_chunk)
+        self._chunk = clib.compiled_call_by_inputs(chunk, f"biogait_chunk_{mode}", "chunk",
+                                                   inputs)
 
     def run(self, x0, duration: float, c, reference: FourierGait, p, push: Push = Push(),
             progress=None, start_time: float = 0.0):

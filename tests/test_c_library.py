@@ -60,6 +60,43 @@ def test_a_compiled_call_is_casadis_function_and_refuses_sparse_outputs():
                      "biogait_compiled_call_sparse")
 
 
+def test_a_compiled_call_is_found_by_its_inputs_without_building(model, tmp_path,
+                                                                 monkeypatch):
+    """clib.compiled_call_by_inputs: the first call builds and compiles, the next with the
+    same inputs loads the library without building, other inputs build again; the
+    fingerprint changes with any source file of the folders it reads."""
+    import casadi as ca
+
+    from biogait.clib import compiled_call_by_inputs, source_fingerprint
+
+    monkeypatch.setenv("BIOGAIT_CACHE", str(tmp_path / "cache"))
+    built = []
+
+    def build(scale=2.0):
+        built.append(scale)
+        x = ca.SX.sym("x", 2)
+        return ca.Function("by_inputs_test", [x], [scale * x, ca.sumsqr(x)])
+
+    first = compiled_call_by_inputs(build, "biogait_by_inputs_test", "by_inputs_test", b"a")
+    again = compiled_call_by_inputs(build, "biogait_by_inputs_test", "by_inputs_test", b"a")
+    assert built == [2.0]
+    for call in (first, again):
+        doubled, squares = (out.copy() for out in call([3.0, 4.0]))
+        np.testing.assert_array_equal(doubled.ravel(), [6.0, 8.0])
+        assert squares.item() == 25.0
+    compiled_call_by_inputs(lambda: build(3.0), "biogait_by_inputs_test", "by_inputs_test",
+                            b"b")
+    assert built == [2.0, 3.0]
+    package = tmp_path / "package"
+    package.mkdir()
+    (package / "module.py").write_text("X = 1\n")
+    before = source_fingerprint([package], model, 8)
+    assert source_fingerprint([package], model, 8) == before
+    assert source_fingerprint([package], model, 9) != before
+    (package / "module.py").write_text("X = 2\n")
+    assert source_fingerprint([package], model, 8) != before
+
+
 def test_ctypes_matches_casadi_for_every_function(model, clib):
     rng = np.random.default_rng(21)
     for name in model.manifest["functions"]:
