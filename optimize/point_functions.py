@@ -43,21 +43,19 @@ class PointFunctions:
     ``point`` = ``collocation_point(x, t, c, r, push) → (ẋ, tracking integrand deg², power
     integrand W, squared distance of each joint from its reference deg², contact integrand
     BW²: Σ over the feet of (vertical GRF − the human one, :func:`human_vertical_grf`)²)``:
-    c the scaled
-    controller vector (decision-variable units, :func:`controller_scale`), r the reference
-    coefficients (the actuated joints', then θ̃'s if ``tilt_reference``; × 2K+1), push the
-    force on the push point (N).
+    c the scaled controller vector (decision-variable units, :func:`controller_scale`), r
+    the reference coefficients (the actuated joints', then θ̃'s if ``tilt_reference``;
+    × 2K+1), push the force on the push point (N).
 
     ``jacobian`` = ``collocation_point_jacobian(x, t, c, r, push) → ∂(ẋ, distance²)/∂(x,
     c, vec r)``.
 
     ``hessian`` = ``collocation_point_hessian(x, t, c, r, push, λ, σ_track, σ_power, μ,
     σ_contact) → triu ∇²ℓ`` over (x, c, vec r), ℓ = λ·ẋ + σ_track·tracking +
-    σ_power·power + μ·distance² + σ_contact·contact: every term of the NLP's Lagrangian that is not linear, for one point. The
-    point sees r only through ref = (q_ref, q̇_ref, q̈_ref of every row) = T(t) vec r, so ℓ
-    is differentiated twice over (x, c, ref), 75 numbers (78 with θ̃), and the r rows
-    follow by the chain
-    rule (T ref-Hessian Tᵀ)."""
+    σ_power·power + μ·distance² + σ_contact·contact: every term of the NLP's Lagrangian
+    that is not linear, for one point. The point sees r only through ref = (q_ref, q̇_ref,
+    q̈_ref of every row) = T(t) vec r, so ℓ is differentiated twice over (x, c, ref), 75
+    numbers (78 with θ̃), and the r rows follow by the chain rule (T ref-Hessian Tᵀ)."""
 
     def __init__(self, model: GeneratedModel, data: FourierGait, harmonics: int,
                  period: float, compile_c: bool = True, tilt_reference: bool = False):

@@ -36,12 +36,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..controller.contact_pattern import human_vertical_grf
+from ..controller.contact_pattern import human_grf_error
 from ..controller.parameters import GAIN_BOUNDS, ControllerParameters, ParameterLayout
-from ..controller.phases import SIDES
 from ..controller.reference import FourierGait
-from ..controller.results import (GRAVITY, body_mass, foot_forces, nominal_bands,
-                                  recovery_time, tilt_and_speed)
+from ..controller.results import nominal_bands, recovery_time, tilt_and_speed
 from ..controller.robustness import PAPER_ONSET, PUSH_DURATION, SweepSetup, run_context
 from ..controller.simulation import CONTROL_PERIOD, MODES, Push
 from .held_bound import HELD_DAMPING_LIMIT
@@ -92,15 +90,10 @@ def simulated_objective(model, run: dict, data: FourierGait, weights, after: flo
     ``after`` s on: the collocation's objective (:meth:`~.terms.Weights.objective`)."""
     keep = run["t"] >= after
     joints = model.actuated_index
-    t, q = run["t"][keep], run["x"][:, keep]
-    error = np.rad2deg(q[joints] - data.select(model.actuated).sample(t))
+    q = run["x"][:, keep]
+    error = np.rad2deg(q[joints] - data.select(model.actuated).sample(run["t"][keep]))
     power = np.abs(run["tau"][:, keep] * q[model.n_coordinates + joints])
-    contact = 0.0
-    if weights.contact:
-        vertical = np.array([foot_forces(model, run, side)[1][keep] for side in SIDES])
-        target = human_vertical_grf(model, data).sample(t)
-        contact = np.mean(np.sum((vertical / (body_mass(model) * GRAVITY) - target) ** 2,
-                                 axis=0))
+    contact = np.mean(human_grf_error(model, run, data)[keep]) if weights.contact else 0.0
     return float(weights.objective(np.mean(np.sum(error ** 2, axis=0)),
                                    np.mean(np.sum(power, axis=0)), contact))
 
