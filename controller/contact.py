@@ -27,21 +27,9 @@ so it enters the generated ``forward_dynamics`` directly through the point's Jac
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import casadi as ca
 
-
-@dataclass(frozen=True)
-class LevelGround:
-    """Ground of constant height (m). Ground models give, for a point's x, the height of
-    the surface below it and the surface's upward unit normal there."""
-
-    height: float = 0.0
-
-    def surface(self, x):
-        """(height, normal) of the ground below horizontal position x."""
-        return self.height, (0.0, 1.0)
+from .ground import LEVEL
 
 
 CONTACT_CONSTANTS = ("stiffness", "dissipation", "static_friction", "dynamic_friction",
@@ -54,10 +42,11 @@ def contact_constants(manifest: dict) -> dict:
     return {k: manifest["contact"][k] for k in CONTACT_CONSTANTS}
 
 
-def sphere_wrench(center, velocity, omega, radius, constants: dict, ground=LevelGround()):
+def sphere_wrench(center, velocity, omega, radius, constants: dict, ground=LEVEL):
     """Wrench (fx, fy, mz) on a contact sphere, about its centre, in the ground frame (N,
     N m). ``center`` and ``velocity`` are 2-vectors (m, m/s), ``omega`` the angular velocity
-    of the sphere's body (rad/s, counter-clockwise); works on numbers, SX and MX alike."""
+    of the sphere's body (rad/s, counter-clockwise); ``ground`` a ground model
+    (:mod:`.ground`); works on numbers, SX and MX alike."""
     E = constants["stiffness"]
     c = constants["dissipation"]
     mu_s, mu_d = constants["static_friction"], constants["dynamic_friction"]
@@ -89,7 +78,7 @@ def sphere_wrench(center, velocity, omega, radius, constants: dict, ground=Level
     return fx, fy, rx * fy - ry * fx
 
 
-def sphere_wrench_function(constants: dict, ground=LevelGround()) -> ca.Function:
+def sphere_wrench_function(constants: dict, ground=LEVEL) -> ca.Function:
     """``sphere_wrench`` as a CasADi function (center[2], velocity[2], omega, radius) →
     wrench[3], built once."""
     center, velocity = ca.SX.sym("center", 2), ca.SX.sym("velocity", 2)

@@ -17,7 +17,9 @@ from .contact_pattern import (ContactPattern, contact_pattern, describe, human_p
 from .parameters import ControllerParameters
 from .reference import FourierGait
 from .results import metrics
-from .simulation import DEFAULT_STEPS, ClosedLoop, Push, tracked_reference_and_start
+from .ground import LEVEL, GroundModel
+from .simulation import (DEFAULT_STEPS, ClosedLoop, Push, lift_onto,
+                         tracked_reference_and_start)
 
 PLANTS = ("biogait", "opensim")  # the forward dynamics: the compiled model's, or OpenSim's
 
@@ -88,17 +90,19 @@ class SimulationResult:
 def simulate_controller(model: GeneratedModel, controller: ControllerParameters,
                         reference: FourierGait, x0, cycles: float, data: FourierGait,
                         mode: str = "held", push: Push = Push(), plant: str = "biogait",
-                        progress=None) -> SimulationResult:
+                        progress=None, ground: GroundModel = LEVEL) -> SimulationResult:
     """Simulate ``controller`` tracking ``reference`` from state ``x0`` for ``cycles`` gait
     cycles of the reference's period in controller ``mode``, under ``push`` (the unpushed
     run too when there is one: its tilt and speed bands define the recovery, its contact
     pattern is the one reported), on ``plant`` (OpenSim's: held torques without a push
-    only), and judge it against the human ``data``. ``progress(t, duration)`` as for
-    :meth:`ClosedLoop.run`."""
+    only, on level ground), and judge it against the human ``data``. The feet meet
+    ``ground`` (:mod:`.ground`), x0 lifted onto it (:func:`~.simulation.lift_onto`).
+    ``progress(t, duration)`` as for :meth:`ClosedLoop.run`."""
     if plant not in PLANTS:
         raise ValueError(f"plant must be one of {', '.join(PLANTS)}, not {plant!r}")
-    if plant == "opensim" and (push.force or mode != "held"):
-        raise ValueError("the OpenSim plant: held torques only, and no push")
+    if plant == "opensim" and (push.force or mode != "held" or ground != LEVEL):
+        raise ValueError("the OpenSim plant: held torques only, no push, level ground")
+    x0 = lift_onto(model, x0, ground)
     duration = cycles * reference.period
     c = controller.vector()
     start = time.perf_counter()
@@ -108,7 +112,8 @@ def simulate_controller(model: GeneratedModel, controller: ControllerParameters,
         built = start
         run, nominal = run_opensim_plant(model, x0, duration, c, reference), None
     else:
-        loop = ClosedLoop(model, reference.harmonics, reference.period, mode=mode)
+        loop = ClosedLoop(model, reference.harmonics, reference.period, mode=mode,
+                          ground=ground)
         built = time.perf_counter()
         run = loop.run(x0, duration, c, reference, model.default_parameters, push,
                        progress=progress)
@@ -122,7 +127,8 @@ def simulate_controller(model: GeneratedModel, controller: ControllerParameters,
         "human_contact_pattern": human.as_dict(),
         "peak_moment_nm_per_kg": peak_moments(model, run),
         "wall_time": wall, "build_time": built - start, "mode": mode, "plant": plant,
-        "cycles": cycles, "push": vars(push), "controller": controller.named(),
+        "cycles": cycles, "push": vars(push), "ground": ground.spec,
+        "controller": controller.named(),
         "model": model.name, "model_file_sha256": model.manifest["model_file_sha256"],
         "initial_state": np.asarray(x0).tolist()})
     return SimulationResult(run, summary, pattern, human, DEFAULT_STEPS[mode], model,

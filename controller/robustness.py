@@ -17,10 +17,11 @@ from pathlib import Path
 import numpy as np
 
 from ..model import load
+from .ground import LEVEL, GroundModel
 from .parameters import load_controller
 from .reference import load_fourier_csv
 from .results import metrics
-from .simulation import ClosedLoop, Push, tracked_reference_and_start
+from .simulation import ClosedLoop, Push, lift_onto, tracked_reference_and_start
 
 PUSH_DURATION = 0.2  # s, the paper's
 PAPER_PUSHES, PAPER_ONSET = (30.0, 150.0, 300.0), 1.5  # N, s: the paper's Fig. 5
@@ -29,11 +30,13 @@ MAX_PUSH = 1000.0  # N, the bisection's upper end
 
 @dataclass(frozen=True)
 class SweepSetup:
-    """What every run shares: the controller file, mode and length."""
+    """What every run shares: the controller file, mode, length and ground (the start
+    state lifted onto it)."""
 
     params: str
     mode: str = "held"
     cycles: float = 6.0
+    ground: GroundModel = LEVEL
 
 
 _CONTEXTS: dict[SweepSetup, dict] = {}
@@ -46,7 +49,9 @@ def run_context(setup: SweepSetup) -> dict:
         model = load()
         controller = load_controller(setup.params, tuple(model.actuated))
         reference, x0, _ = tracked_reference_and_start(model, controller)
-        loop = ClosedLoop(model, reference.harmonics, reference.period, mode=setup.mode)
+        x0 = lift_onto(model, x0, setup.ground)
+        loop = ClosedLoop(model, reference.harmonics, reference.period, mode=setup.mode,
+                          ground=setup.ground)
         duration = setup.cycles * reference.period
         nominal = loop.run(x0, duration, controller.vector(), reference,
                            model.default_parameters)
@@ -99,12 +104,19 @@ def largest_survivable(setup: SweepSetup, onset: float, direction: float,
     bisection on [0, MAX_PUSH]. Bisection assumes survival is monotone in the force, and it
     is not always: the shipped refit controller survives −150 N in held mode but falls at
     −125 N, and this reports 121 N. Read it as a threshold below which the probes held."""
-    low, high = 0.0, MAX_PUSH
-    if not run_push(setup, direction * high, onset)["fell"]:
+    return bisect_threshold(lambda force: run_push(setup, direction * force, onset)["fell"],
+                            MAX_PUSH, resolution)
+
+
+def bisect_threshold(fails, high: float, resolution: float) -> float:
+    """The largest size in [0, high] at which ``fails(size)`` was False, by bisection to
+    ``resolution``: ``high`` if it holds there, else the last size that held (0 if none)."""
+    low = 0.0
+    if not fails(high):
         return high
     while high - low > resolution:
         middle = 0.5 * (low + high)
-        if run_push(setup, direction * middle, onset)["fell"]:
+        if fails(middle):
             high = middle
         else:
             low = middle

@@ -30,7 +30,8 @@ import numpy as np
 
 from .. import clib
 from ..model import GeneratedModel
-from .contact import LevelGround, contact_constants, sphere_wrench
+from .contact import contact_constants, sphere_wrench
+from .ground import LEVEL, GroundModel
 from .control_law import control_law, reference_rows
 from .parameters import ParameterLayout
 from .reference import (CONSISTENT_REFERENCE, RAW_PERIOD, FourierGait, fourier_basis,
@@ -63,9 +64,9 @@ class Push:
     duration: float = 0.2
 
 
-def point_wrenches(model: GeneratedModel, q, qd, p, push_force, ground=LevelGround()):
+def point_wrenches(model: GeneratedModel, q, qd, p, push_force, ground: GroundModel = LEVEL):
     """Wrenches (fx, fy, mz) on every model point, stacked (3k): contact forces on the
-    spheres, the push on the push point, zero elsewhere."""
+    spheres against ``ground``, the push on the push point, zero elsewhere."""
     constants = contact_constants(model.manifest)
     pos, vel, _, omega = model["points"](q, qd, p)
     wrenches = []
@@ -81,11 +82,13 @@ def point_wrenches(model: GeneratedModel, q, qd, p, push_force, ground=LevelGrou
     return ca.vertcat(*wrenches)
 
 
-def closed_loop_expressions(model: GeneratedModel, x, c, reference, p, push_force):
+def closed_loop_expressions(model: GeneratedModel, x, c, reference, p, push_force,
+                            ground: GroundModel = LEVEL):
     """(ẋ, τ, f, P_u, phase weights) of the closed loop as expressions in symbols of the
     caller: x = (q, q̇); c the controller vector; ``reference`` stacks q_ref, q̇_ref, q̈_ref
     of the controller's rows (the actuated joints, then θ̃, or the joints alone); p the
-    model parameters; ``push_force`` (N, + forward) on the push point. The one place the
+    model parameters; ``push_force`` (N, + forward) on the push point; the feet on
+    ``ground`` (:mod:`.ground`). The one place the
     plant, contact and control law are put together.
 
     The plant is the controller's own model, so ẋ is the reduced closed loop: q̈_a = P and
@@ -93,7 +96,7 @@ def closed_loop_expressions(model: GeneratedModel, x, c, reference, p, push_forc
     computed τ (a test compares them) but without the full mass matrix's factorization."""
     n = model.n_coordinates
     q, qd = x[:n], x[n:]
-    f = point_wrenches(model, q, qd, p, push_force)
+    f = point_wrenches(model, q, qd, p, push_force, ground)
     law = control_law(model, q, qd, f, reference, c, p)
     qdd = [None] * n
     for row, i in enumerate(model.actuated_index):
@@ -110,8 +113,8 @@ def reference_stack(t, r, harmonics: int, period: float):
     return ca.vertcat(*[ca.mtimes(r, b) for b in fourier_basis(t, harmonics, period, ca)])
 
 
-def closed_loop_functions(model: GeneratedModel, harmonics: int, period: float
-                          ) -> dict[str, ca.Function]:
+def closed_loop_functions(model: GeneratedModel, harmonics: int, period: float,
+                          ground: GroundModel = LEVEL) -> dict[str, ca.Function]:
     """The closed loop's SX functions, built once from :func:`closed_loop_expressions`.
 
     * ``rate_held(x, t, tau, p, push) → ẋ``: the plant under given joint torques;
@@ -123,7 +126,7 @@ def closed_loop_functions(model: GeneratedModel, harmonics: int, period: float
 
     x = (q, q̇); c the controller vector; r the reference coefficients (the controller's
     rows, :meth:`~.reference.FourierGait.controller_rows`, × 2K+1); p the model parameters;
-    push = (force N, start s, stop s) on the push point."""
+    push = (force N, start s, stop s) on the push point; the feet on ``ground``."""
     n, n_a = model.n_coordinates, len(model.actuated)
     x, t = ca.SX.sym("x", 2 * n), ca.SX.sym("t")
     c, p = ca.SX.sym("c", ParameterLayout(n_a).size), ca.SX.sym("p", len(model.parameter_names))
@@ -133,7 +136,7 @@ def closed_loop_functions(model: GeneratedModel, harmonics: int, period: float
     q, qd = x[:n], x[n:]
     push_force = push[0] * (t >= push[1]) * (t < push[2])
     rate, tau, f, P_u, weights = closed_loop_expressions(
-        model, x, c, reference_stack(t, r, harmonics, period), p, push_force)
+        model, x, c, reference_stack(t, r, harmonics, period), p, push_force, ground)
     return {
         "rate_held": ca.Function("rate_held", [x, t, tau_in, p, push], [ca.vertcat(
             qd, model["forward_dynamics"](q, qd, tau_in, f, p))], {"cse": True}),
@@ -147,15 +150,15 @@ def closed_loop_functions(model: GeneratedModel, harmonics: int, period: float
 
 
 def control_update(model: GeneratedModel, harmonics: int, period: float, mode: str,
-                   step: float, substeps: int) -> ca.Function:
+                   step: float, substeps: int, ground: GroundModel = LEVEL) -> ca.Function:
     """One control period of the closed loop, ``substeps`` steps of ``step`` s, as an MX
     function (calling the SX functions of :func:`closed_loop_functions`):
     (x, t, c, r, p, push) ↦ (x at t + substeps·step, τ, f, P_u, phase weights at t).
     ``mode`` "held": the torques computed at t are held over the period (the paper's
     controller), ROS2 steps (:func:`~.rosenbrock.ros2_period`); "continuous": the control
-    law is evaluated at every stage of RK4 steps."""
+    law is evaluated at every stage of RK4 steps. The feet on ``ground``."""
     n, n_a = model.n_coordinates, len(model.actuated)
-    functions = closed_loop_functions(model, harmonics, period)
+    functions = closed_loop_functions(model, harmonics, period, ground)
     rate_held, rate_continuous = functions["rate_held"], functions["rate_continuous"]
     X, T = ca.MX.sym("x", 2 * n), ca.MX.sym("t")
     C = ca.MX.sym("c", ParameterLayout(n_a).size)
@@ -163,8 +166,9 @@ def control_update(model: GeneratedModel, harmonics: int, period: float, mode: s
     P, PUSH = ca.MX.sym("p", len(model.parameter_names)), ca.MX.sym("push", 3)
     rate_now, tau_now, f_now, pu_now, w_now = functions["update"](X, T, C, R, P, PUSH)
     if mode == "held":
-        state = ros2_period(model, rate_held, partial(point_wrenches, model), step,
-                            substeps)(X, T, tau_now, P, PUSH, rate_now)
+        wrenches = partial(point_wrenches, model, ground=ground)
+        state = ros2_period(model, rate_held, wrenches, step, substeps)(X, T, tau_now, P, PUSH,
+                                                                         rate_now)
     else:
         state, h = X, step
         for s in range(substeps):
@@ -179,11 +183,12 @@ def control_update(model: GeneratedModel, harmonics: int, period: float, mode: s
 
 
 class ClosedLoop:
-    """The compiled closed loop for one model, reference form and integrator setting."""
+    """The compiled closed loop for one model, reference form, integrator setting and
+    ground (:mod:`.ground`)."""
 
     def __init__(self, model: GeneratedModel, harmonics: int = 8, period: float = RAW_PERIOD,
                  step: float | None = None, control_period: float = CONTROL_PERIOD, mode: str = "held",
-                 updates_per_chunk: int = 100):
+                 updates_per_chunk: int = 100, ground: GroundModel = LEVEL):
         if mode not in MODES:
             raise ValueError(f"mode must be one of {', '.join(MODES)}, not {mode!r}")
         step = DEFAULT_STEPS[mode] if step is None else step
@@ -191,21 +196,22 @@ class ClosedLoop:
         if substeps < 1 or abs(substeps * step - control_period) > 1e-12:
             raise ValueError(f"control period {control_period} s is not a multiple of the "
                              f"step {step} s")
-        self.model, self.mode = model, mode
+        self.model, self.mode, self.ground = model, mode, ground
         self.harmonics, self.period = harmonics, period
         self.step, self.control_period, self.substeps = step, control_period, substeps
         self.updates_per_chunk = updates_per_chunk
         self.n_controller = ParameterLayout(len(model.actuated)).size
 
         def chunk() -> ca.Function:
-            period_fn = control_update(model, harmonics, period, mode, step, substeps)
+            period_fn = control_update(model, harmonics, period, mode, step, substeps,
+                                       ground)
             updates = period_fn.mapaccum("updates", updates_per_chunk, [0], [0])
             inputs = [ca.MX.sym(period_fn.name_in(i), period_fn.size_in(i)) for i in range(6)]
             inputs[1] = ca.MX.sym("t", 1, updates_per_chunk)  # the only input that varies
             return ca.Function("chunk", inputs, updates(*inputs))
 
         inputs = clib.source_fingerprint([Path(__file__).parent], model, harmonics, period,
-                                         mode, step, substeps, updates_per_chunk)
+                                         mode, step, substeps, updates_per_chunk, ground)
         self._chunk = clib.compiled_call_by_inputs(chunk, f"biogait_chunk_{mode}", "chunk",
                                                    inputs)
 
@@ -268,14 +274,30 @@ def initial_state(model: GeneratedModel, reference: FourierGait, tilt: float,
     q[model.actuated_index], qd[model.actuated_index] = angle, velocity
     tilt_i, x_i, y_i = model.tilt_index, model.forward_index, model.height_index
     q[tilt_i], qd[x_i] = tilt, forward_speed
-    p = model.default_parameters
-    radii = np.array([pt["radius"] or np.nan for pt in model.manifest["points"]])
-    pos, vel, _, _ = (np.array(v) for v in model["points"](q, qd, p))
-    bottoms = pos[1] - radii
-    lowest = int(np.nanargmin(bottoms))
+    lowest, pos, vel, bottoms = _lowest_sphere(model, q, qd)
     q[y_i] = -sinkage - bottoms[lowest]
     qd[y_i] = -vel[1, lowest]
     return np.concatenate([q, qd])
+
+
+def _lowest_sphere(model: GeneratedModel, q, qd):
+    """The index of the contact sphere lowest at (q, q̇), and every point's position and
+    velocity (2 × points) and bottom height (m; NaN for points that are not spheres)."""
+    radii = np.array([pt["radius"] or np.nan for pt in model.manifest["points"]])
+    pos, vel, _, _ = (np.array(v) for v in model["points"](q, qd, model.default_parameters))
+    bottoms = pos[1] - radii
+    return int(np.nanargmin(bottoms)), pos, vel, bottoms
+
+
+def lift_onto(model: GeneratedModel, x0, ground: GroundModel) -> np.ndarray:
+    """The state x0 (made for level ground) with the pelvis raised by ``ground``'s height
+    below its lowest contact sphere, so that its feet meet that ground as they met level
+    ground; x0 itself on level ground."""
+    x = np.array(x0, dtype=float)
+    n = model.n_coordinates
+    lowest, pos, _, _ = _lowest_sphere(model, x[:n], x[n:])
+    x[model.height_index] += float(ground.height_at(pos[0, lowest]))
+    return x
 
 
 def reference_state(model: GeneratedModel, reference: FourierGait, t: float = 0.0) -> np.ndarray:

@@ -50,6 +50,9 @@ SIMULATE_REFUSALS = [
     (["--reference", "raw", "--sinkage", "nan"], "finite"),
     (["--reference", "raw", "--sinkage", "1e6"], "outside"),
     (["--cycles", ""], "number"),
+    (["--ground", "slope:90"], "outside"), (["--ground", "step:0.5@3"], "outside"),
+    (["--ground", "hill"], "expected"), (["--ground", "slope:nan"], "not finite"),
+    (["--ground", "slope:5", "--plant", "opensim"], "level ground"),
 ]
 
 

@@ -1,5 +1,6 @@
 """The contact law against OpenSim 4.6's SmoothSphereHalfSpaceForce, computed in a worker
-process (OpenSim and CasADi cannot share one)."""
+process (OpenSim and CasADi cannot share one): on level ground, and on slopes, where
+OpenSim's ContactHalfSpace is rotated by the slope's angle."""
 
 from __future__ import annotations
 
@@ -9,6 +10,7 @@ import numpy as np
 import pytest
 
 from biogait.controller.contact import contact_constants, sphere_wrench_function
+from biogait.controller.ground import Slope
 
 pytestmark = pytest.mark.skipif(importlib.util.find_spec("opensim") is None,
                                 reason="opensim is not installed")
@@ -34,6 +36,33 @@ def test_sphere_contact_matches_opensim(model):
     ours = np.array([np.array(wrench(c["center"], c["velocity"], c["omega"], c["radius"]))
                      .ravel() for c in cases])
     assert np.abs(expected[:, 1]).min() > 1e-3  # every case is in contact
+    relative = np.abs(ours - expected).max(axis=1) / np.abs(expected).max(axis=1)
+    assert relative.max() <= 1e-8
+
+
+@pytest.mark.parametrize("angle", [5.0, -5.0, 12.0])
+def test_sphere_contact_on_a_slope_matches_opensim(model, angle):
+    from biogait.interop.opensim_worker import run_task
+
+    constants = contact_constants(model.manifest)
+    wrench = sphere_wrench_function(constants, Slope(angle))
+    a = np.radians(angle)
+    along, normal = np.array([np.cos(a), np.sin(a)]), np.array([-np.sin(a), np.cos(a)])
+    radii = sorted({pt["radius"] for pt in model.manifest["points"] if pt["radius"]})
+    rng = np.random.default_rng(43)
+    cases = []
+    for i in range(40):
+        radius = radii[i % len(radii)]
+        # the centre (radius - depth) above the plane, the velocity mostly along it
+        center = rng.uniform(-1, 1) * along + (radius - rng.uniform(0.0, 0.03)) * normal
+        velocity = rng.uniform(-1.5, 1.5) * along + rng.uniform(-1.0, 0.25) * normal
+        cases.append({"radius": radius, "angle": rng.uniform(-1, 1), "center": list(center),
+                      "velocity": list(velocity), "omega": rng.uniform(-6, 6)})
+    expected = np.array(run_task("sphere_contact", {"constants": constants, "cases": cases,
+                                                    "slope": angle})["wrenches"])
+    ours = np.array([np.array(wrench(c["center"], c["velocity"], c["omega"], c["radius"]))
+                     .ravel() for c in cases])
+    assert np.abs(expected @ np.r_[normal, 0]).min() > 1e-3  # every case pushed off the plane
     relative = np.abs(ours - expected).max(axis=1) / np.abs(expected).max(axis=1)
     assert relative.max() <= 1e-8
 

@@ -17,6 +17,18 @@ WORKERS = number(1, 256, integer=True)
 EVALUATIONS = number(1, 1_000_000, integer=True)
 MESH = number(4, 1000, integer=True)
 PUSH_FORCES = number_list(0, MAX_FORCE, open_low=True)  # N, the stages of optimize --robust
+
+
+def ground(text: str):
+    """An argparse ``type=``: a ground specification (:func:`~..controller.ground.parse_ground`)."""
+    from ..controller.ground import GroundError, parse_ground
+
+    try:
+        return parse_ground(text)
+    except GroundError as err:
+        raise argparse.ArgumentTypeError(str(err)) from None
+
+
 class UsageError(Exception):
     """Bad input from the user: printed as one line, exit code 2."""
 class Parser(argparse.ArgumentParser):

@@ -208,6 +208,40 @@ def _print_sweep(args, result) -> None:
           "push_histories.png (Fig. 5), push_amplitude.png (Fig. 6), survivable_push.png)")
 
 
+def cmd_steps(args) -> int:
+    """The steps up and down a controller walks over, met in mid-stance
+    (controller/step_survival.py)."""
+    import time
+    from concurrent.futures import ProcessPoolExecutor
+
+    from ..controller.parameters import controller_path, load_controller
+    from ..controller.robustness import SweepSetup
+    from ..controller.simulation import MODES
+    from ..controller.step_survival import step_survival
+    from ..model import load
+    from ..provenance import provenance, write_json
+
+    model = load()
+    params_path = controller_path(args.params)
+    load_controller(params_path, tuple(model.actuated))  # bad files fail here
+    output = checked_output(args, ResultFolder, params_path)
+    if output is None:
+        return 0
+    results = {}
+    with output, ProcessPoolExecutor(max_workers=args.workers) as executor:
+        for mode in MODES if args.mode == "both" else (args.mode,):
+            start = time.perf_counter()
+            survival = step_survival(SweepSetup(str(params_path), mode, args.cycles), executor)
+            results[mode] = {**survival.as_dict(), "wall_time": time.perf_counter() - start}
+            print(survival.describe() + f" ({results[mode]['wall_time']:.0f} s)")
+        write_json(output.path / "steps.json", {
+            "controller_file": str(params_path), "cycles": args.cycles, "modes": results,
+            "provenance": provenance({"controller": params_path}, model,
+                                     argv=args.command_line)})
+    print(f"results in {args.out}/ (steps.json)")
+    return 0
+
+
 def _outcome(push: dict) -> str:
     if push["fall_time"] is not None:
         return f"fell at {push['fall_time']:.2f} s"
@@ -269,6 +303,25 @@ def add_parsers(sub) -> None:
                    "0,0.14,...,0.98, eighths of the cycle)")
     add_dry_run_option(p)
     p.set_defaults(run=cmd_stability)
+
+    p = sub.add_parser("steps", help="the steps up and down in the ground the controller "
+                       "walks over", description="Puts an unexpected step's edge under the "
+                       "right foot in mid-stance of cycle 2 and simulates the controller over "
+                       "it, unchanged: whether it walks over a 2 cm step down and a 1 cm step "
+                       "up, and the largest step up and down it survives, by bisection to "
+                       "2.5 mm on [0, 0.2] m. Each probe compiles the loop for its ground "
+                       "(about 15 s held, 4 s continuous).")
+    p.add_argument("--params", metavar="FILE|NAME", help="controller file, or a shipped one: "
+                   f"{SHIPPED_CONTROLLERS} (default: baseline)")
+    p.add_argument("--mode", choices=["both", "held", "continuous"], default="both",
+                   help="controller modes (default both)")
+    p.add_argument("--cycles", type=CYCLES, default=20, help=f"gait cycles per run, 0.1 to "
+                   f"{MAX_CYCLES} (default 20); a run that walks them survives its step")
+    p.add_argument("--workers", type=WORKERS, help="processes for the bisections up and "
+                   "down (default: all cores; 2 are used)")
+    add_out_option(p, "results/steps")
+    add_dry_run_option(p)
+    p.set_defaults(run=cmd_steps)
 
     p = sub.add_parser("robustness", help="push sweeps: what the controller survives",
                        description="Simulates one push per run over amplitudes, onsets and "

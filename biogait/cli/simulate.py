@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING
 from ..atomic import ResultFile, ResultFolder
 from ..checks import MAX_CYCLES, MAX_FORCE, Inconsistent, number, push_inside_run
 from .common import (CYCLES, SHIPPED_CONTROLLERS, UsageError, add_dry_run_option,
-                     add_out_option, checked_output, progress_line)
+                     add_out_option, checked_output, ground, progress_line)
 
 if TYPE_CHECKING:
     import numpy as np
@@ -50,8 +50,9 @@ def cmd_simulate(args) -> int:
     from ..controller.evaluation import simulate_controller
     from ..controller.results import write_simulation
 
-    if args.plant == "opensim" and (args.push or args.mode != "held"):
-        raise UsageError("--plant opensim: held torques only, and no push yet")
+    if args.plant == "opensim" and (args.push or args.mode != "held"
+                                    or args.ground.spec != "level"):
+        raise UsageError("--plant opensim: held torques only, no push and level ground yet")
     setup = _simulation_inputs(args)
     output = checked_output(args, ResultFolder, setup.params_path, setup.reference_path)
     if output is None:
@@ -61,7 +62,8 @@ def cmd_simulate(args) -> int:
             print(f"OpenSim plant: {setup.duration:.2f} s at 1 kHz in a worker process ...")
         result = simulate_controller(setup.model, setup.controller, setup.reference, setup.x0,
                                      args.cycles, setup.data, args.mode, setup.push,
-                                     args.plant, progress=progress_line("simulating"))
+                                     args.plant, progress=progress_line("simulating"),
+                                     ground=args.ground)
         result.summary.update({"reference": setup.reference_name,
                                "controller_file": str(setup.params_path),
                                "initial_state_from": setup.start_from})
@@ -133,7 +135,8 @@ def _print_simulation(args, setup: _SimulationInputs, result) -> None:
     print(f"{fell}; simulated {summary['simulated_time']:.2f} s in "
           f"{summary['wall_time'] * 1e3:.1f} ms (+{summary['build_time']:.1f} s build); mean "
           f"speed {summary['mean_speed']:.3f} m/s; tilt {tilt['min']:.1f}..{tilt['max']:.1f} deg")
-    print(f"initial state: {setup.start_from}")
+    print(f"initial state: {setup.start_from}"
+          + (f"; ground {args.ground.spec}" if args.ground.spec != "level" else ""))
     print(("unpushed " if push.force else "") + describe(result.pattern, result.human))
     if push.force:
         recovery = summary["recovery_time"]
@@ -238,6 +241,11 @@ def add_parsers(sub) -> None:
     p.add_argument("--mode", choices=["held", "continuous"], default="held",
                    help="controller updated at 1 kHz with torques held (default), or "
                    "evaluated at every integration stage")
+    p.add_argument("--ground", type=ground, default="level", metavar="SPEC",
+                   help="the ground the feet meet: 'level' (default), 'slope:DEG' (+ uphill, "
+                   "|DEG| <= 30) or 'step:RISE@X' (RISE m higher from X m forward on; + up, "
+                   "- down; |RISE| <= 0.2), e.g. slope:5 or step:-0.02@3.0; the start state is "
+                   "lifted onto it")
     p.add_argument("--plant", choices=["biogait", "opensim"], default="biogait",
                    help="forward dynamics: our compiled model (default) or OpenSim's, the "
                    "controller compiled and called from an OpenSim worker (held torques)")

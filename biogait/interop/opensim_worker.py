@@ -7,8 +7,9 @@ passes JSON on stdin and reads JSON from stdout.
 
 Tasks:
   ``sphere_contact``  OpenSim's SmoothSphereHalfSpaceForce on a sphere at given positions
-                      and velocities against level ground (y = 0, solid below): the force
-                      on the sphere (fx, fy) and the moment about its centre (mz).
+                      and velocities against level ground (y = 0, solid below), or a plane
+                      through the origin at ``slope`` deg (+ rising along x): the force on
+                      the sphere (fx, fy) and the moment about its centre (mz).
   ``export_osim``     write a model file as an OpenSim model (.osim), see export_osim.
   ``osim_dynamics``   Simbody's M, bias, point kinematics and contact forces of an .osim
                       model at given states, in biogait's coordinate order.
@@ -46,7 +47,8 @@ def sphere_contact(request: dict) -> dict:
     for radius in sorted({case["radius"] for case in request["cases"]}):
         sphere = osim.ContactSphere(radius, osim.Vec3(0), ball, f"sphere_{len(forces)}")
         model.addContactGeometry(sphere)
-        ground = _ground_half_space(osim, model, f"floor_{len(forces)}")
+        ground = _ground_half_space(osim, model, f"floor_{len(forces)}",
+                                    math.radians(request.get("slope", 0.0)))
         force = osim.SmoothSphereHalfSpaceForce(f"contact_{len(forces)}", sphere, ground)
         for name, value in constants.items():
             getattr(force, f"set_{name}")(value)
@@ -68,10 +70,11 @@ def sphere_contact(request: dict) -> dict:
     return {"wrenches": results, "opensim_version": osim.GetVersion()}
 
 
-def _ground_half_space(osim, model, name: str):
-    """Level ground y = 0, solid below: the half-space's x axis (its outward normal is -x)
-    rotated by -90 deg about z points down."""
-    ground = osim.ContactHalfSpace(osim.Vec3(0), osim.Vec3(0, 0, -0.5 * math.pi),
+def _ground_half_space(osim, model, name: str, slope: float = 0.0):
+    """Ground through the origin rising at ``slope`` rad along x, solid below: the
+    half-space's x axis (its outward normal is -x) rotated by slope - 90 deg about z points
+    into the ground; level ground y = 0 by default."""
+    ground = osim.ContactHalfSpace(osim.Vec3(0), osim.Vec3(0, 0, slope - 0.5 * math.pi),
                                    model.getGround(), name)
     model.addContactGeometry(ground)
     return ground
