@@ -9,6 +9,7 @@ Nothing here derives anything: the functions are loaded from ``generated/<name>/
 
 from __future__ import annotations
 
+import copy
 import json
 from functools import cached_property
 from pathlib import Path
@@ -86,6 +87,25 @@ class GeneratedModel:
                 raise KeyError(f"{self.name}: no parameter {name!r}")
             p[self.parameter_names.index(name)] = value
         return p
+
+    @property
+    def point_radii(self) -> np.ndarray:
+        """Each model point's contact-sphere radius (m) in the default parameter vector; NaN
+        for a point that is not a sphere."""
+        return np.array([self.default_parameters[self.parameter_names.index(
+            f"{pt['name']}.radius")] if pt["radius"] is not None else np.nan
+            for pt in self.manifest["points"]])
+
+    def with_parameters(self, parameters) -> "GeneratedModel":
+        """This model with ``parameters`` (a full parameter vector) as its defaults, e.g. a
+        subject's (:func:`~.anthropometry.subject_model`); the functions are shared."""
+        parameters = np.asarray(parameters, dtype=float)
+        if parameters.shape != self.default_parameters.shape:
+            raise ValueError(f"{self.name}: {parameters.size} parameters, not "
+                             f"{self.default_parameters.size}")
+        other = copy.copy(self)
+        other.default_parameters = parameters
+        return other
 
     def __getitem__(self, function: str) -> ca.Function:
         if function not in self._functions:

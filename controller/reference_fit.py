@@ -160,7 +160,7 @@ def _sphere_bounds(model: GeneratedModel, events: GaitEvents, t: float, period: 
 
 def _sphere_rows(model: GeneratedModel):
     rows = [i for i, pt in enumerate(model.manifest["points"]) if pt["radius"] is not None]
-    return rows, np.array([model.manifest["points"][i]["radius"] for i in rows])
+    return rows, model.point_radii[rows]
 
 
 def _sphere_kinematics(model: GeneratedModel, q, qd):

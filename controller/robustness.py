@@ -111,9 +111,14 @@ def largest_survivable(setup: SweepSetup, onset: float, direction: float,
 def bisect_threshold(fails, high: float, resolution: float) -> float:
     """The largest size in [0, high] at which ``fails(size)`` was False, by bisection to
     ``resolution``: ``high`` if it holds there, else the last size that held (0 if none)."""
-    low = 0.0
     if not fails(high):
         return high
+    return bisect_between(fails, 0.0, high, resolution)
+
+
+def bisect_between(fails, low: float, high: float, resolution: float) -> float:
+    """Bisection to ``resolution`` between a size ``low`` that held and ``high`` that
+    failed: the last size that held."""
     while high - low > resolution:
         middle = 0.5 * (low + high)
         if fails(middle):

@@ -47,6 +47,7 @@ INTEGRATORS = {"held": "ROS2", "continuous": "RK4"}  # the integrator of each mo
 CONTROL_PERIOD = 1e-3  # s, the paper's controller update (1 kHz): held mode's period
 TILT_LIMITS = (np.deg2rad(-12.0), np.deg2rad(10.0))  # rad, outside: a fall
 MIN_PELVIS_HEIGHT = 0.5  # m
+SINKAGE = 0.015  # m, a start state's lowest contact sphere into the ground (the fit's)
 
 
 # The controller's two implementations: torques held over each 1 ms control period (the
@@ -283,10 +284,20 @@ def initial_state(model: GeneratedModel, reference: FourierGait, tilt: float,
 def _lowest_sphere(model: GeneratedModel, q, qd):
     """The index of the contact sphere lowest at (q, q̇), and every point's position and
     velocity (2 × points) and bottom height (m; NaN for points that are not spheres)."""
-    radii = np.array([pt["radius"] or np.nan for pt in model.manifest["points"]])
     pos, vel, _, _ = (np.array(v) for v in model["points"](q, qd, model.default_parameters))
-    bottoms = pos[1] - radii
+    bottoms = pos[1] - model.point_radii
     return int(np.nanargmin(bottoms)), pos, vel, bottoms
+
+
+def settle(model: GeneratedModel, x0, sinkage: float) -> np.ndarray:
+    """x0 with the pelvis raised or lowered so that its lowest contact sphere is ``sinkage``
+    m into level ground, the speeds kept: a state made for one subject as a start for
+    another (:mod:`~biogait.anthropometry`)."""
+    x = np.array(x0, dtype=float)
+    n = model.n_coordinates
+    lowest, _, _, bottoms = _lowest_sphere(model, x[:n], x[n:])
+    x[model.height_index] += -sinkage - bottoms[lowest]
+    return x
 
 
 def lift_onto(model: GeneratedModel, x0, ground: GroundModel) -> np.ndarray:
@@ -312,7 +323,7 @@ FILE_START = "the controller file's [initial_state]"
 
 
 def start_state(model: GeneratedModel, controller, reference: FourierGait,
-                speed: float = 1.44877063, sinkage: float = 0.015) -> tuple[np.ndarray, str]:
+                speed: float = 1.44877063, sinkage: float = SINKAGE) -> tuple[np.ndarray, str]:
     """The state a run of ``controller`` tracking ``reference`` starts from, and where it
     came from, in words: the controller file's [initial_state] (:data:`FILE_START`), else
     the reference's own state at t = 0 (when it has a row for every coordinate), else one

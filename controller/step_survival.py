@@ -5,8 +5,9 @@ cycle STEP_CYCLE of the level-ground run (:func:`mid_stance_position`), so that 
 foot meets it in mid-stance: a step down takes the ground from under its toes, a step up
 lifts them. A run survives a step if it walks its cycles without falling
 (:class:`~.robustness.SweepSetup`'s length; the fall criteria of
-:class:`~.simulation.ClosedLoop`). The largest step up and down are found by bisection on
-[0, MAX_RISE], as the push sweep finds the largest push. Each probe compiles a closed loop
+:class:`~.simulation.ClosedLoop`). The largest step up and down that it survives with
+every lower probe are found from below: the step doubles from FIRST_PROBE to its first
+fall, then a bisection to STEP_RESOLUTION (:func:`largest_step`). Each probe compiles a closed loop
 for its ground (:mod:`.ground`; the ground is part of the compiled function), about 15 s
 with held torques and 4 s continuous.
 """
@@ -22,10 +23,11 @@ from .contact_pattern import STANCE_LOAD
 from .ground import LEVEL, MAX_RISE, Step
 from .phases import SIDES, foot_spheres
 from .results import GRAVITY, body_mass, foot_forces
-from .robustness import SweepSetup, bisect_threshold, run_context
+from .robustness import SweepSetup, bisect_between, run_context
 
 STEP_CYCLE = 2  # the cycle (from 0) in whose right-foot mid-stance the edge lies
 STEP_RESOLUTION = 0.0025  # m, the bisection's
+FIRST_PROBE = 0.005  # m, the first step height tried
 STEP_CHECKS = (-0.02, 0.01)  # m: the step down and the step up every report tries
 
 
@@ -69,11 +71,23 @@ def peak_vertical_grf(setup: SweepSetup, rise: float, at: float) -> float:
 
 def largest_step(setup: SweepSetup, direction: float, at: float,
                  resolution: float = STEP_RESOLUTION) -> float:
-    """The highest step (m; ``direction`` +1 up, −1 down) at ``at`` the run survives, by
-    bisection on [0, MAX_RISE]; like the push sweep's, a threshold below which every probe
-    held, as survival need not be monotone in the height."""
-    return bisect_threshold(lambda rise: not survives_step(setup, direction * rise, at),
-                            MAX_RISE, resolution)
+    """The highest step (m; ``direction`` +1 up, −1 down) at ``at`` that the run survives
+    with every lower probe: the step grows from FIRST_PROBE, doubling, to its first fall
+    (or MAX_RISE), then a bisection between the last height walked over and that one.
+    Survival is not monotone in the height (a gait can fall at 2 cm down and walk over
+    20 cm), so the answer is the first threshold from below, not the largest height that
+    holds."""
+    def fails(rise):
+        return not survives_step(setup, direction * rise, at)
+
+    low, size = 0.0, FIRST_PROBE
+    while size < MAX_RISE and not fails(size):
+        low, size = size, 2 * size
+    if size >= MAX_RISE:
+        size = MAX_RISE
+        if not fails(size):
+            return size
+    return bisect_between(fails, low, size, resolution)
 
 
 @dataclass(frozen=True)

@@ -26,9 +26,10 @@ from ..controller.parameters import (ControllerParameters, ParameterLayout, cont
                                      load_controller, with_gains)
 from ..controller.reference import FourierGait, load_fourier_csv
 from ..controller.evaluation import evaluate_walk
-from ..controller.simulation import (FILE_START, MODES, TILT_LIMITS,
+from ..controller.simulation import (FILE_START, MODES, SINKAGE, TILT_LIMITS, settle,
                                      tracked_reference_and_start)
 from ..controller.stability import periodic_orbit
+from ..anthropometry import Subject, subject_model
 from ..model import GeneratedModel, load
 from .balance import rebalance
 from .defaults import (GUESS_CYCLE, GUESSES, HESSIANS, MAX_ITER, PRINT_EVERY, ROBUST_RAMP,
@@ -55,7 +56,10 @@ class OptimizeSettings:
     """What ``biogait optimize`` takes; the defaults are the command's.
 
     ``params``: the start controller, a file or a shipped controller's name (default the
-    baseline; its gains, BDCs, reference and start state make the guess); ``gains``:
+    baseline; its gains, BDCs, reference and start state make the guess); ``subject``: the
+    subject optimized for (:mod:`~biogait.anthropometry`; default the shipped model's);
+    ``reference``: a reference file the start controller tracks instead of its own, its
+    start state the reference's (e.g. one fitted for the subject); ``gains``:
     another controller whose gains replace its gains; ``guess``: one of
     GUESSES; ``guess_cycle``: the simulated cycle taken as the guess (default 0 from the
     file's own start state, else GUESS_CYCLE from the consistent reference's);
@@ -69,6 +73,8 @@ class OptimizeSettings:
 
     params: str | Path | None = None
     gains: str | Path | None = None
+    subject: Subject | None = None
+    reference: Path | None = None
     weights: Path = DEFAULT_WEIGHTS
     mesh: int = 50
     guess: str = "default"
@@ -122,9 +128,13 @@ def load_inputs(settings: OptimizeSettings) -> OptimizeInputs:
     """Load and check the settings' files, before anything is computed: a controller
     file's problems raise ControllerFileError, gains that the held-torque bound excludes
     with ``hold_gains`` raise SettingsError."""
-    model = load()
+    model = load() if settings.subject is None else subject_model(load(), settings.subject)
     start = load_controller(controller_path(settings.params), tuple(model.actuated))
     start.start_state(model.coordinates)  # an [initial_state] that does not fit fails now
+    if settings.reference is not None:
+        start = replace(start, reference=load_fourier_csv(settings.reference),
+                        initial_state=None, source=f"{start.source} tracking "
+                        f"{settings.reference}")
     if settings.gains is not None:
         start = with_gains(start, load_controller(controller_path(settings.gains),
                                                   tuple(model.actuated)))
@@ -163,6 +173,8 @@ def co_optimize(settings: OptimizeSettings, inputs: OptimizeInputs,
 
     model, start_params, data = inputs.model, inputs.start, inputs.data
     reference, x_start, start_from = tracked_reference_and_start(model, start_params)
+    if settings.subject is not None:  # a start made for the shipped subject, or for this one
+        x_start = settle(model, x_start, SINKAGE)
     own_start = start_from == FILE_START
     layout = ParameterLayout(len(model.actuated))
     c = _guess_controller(start_params, settings)
@@ -286,6 +298,7 @@ def _solution_metrics(settings: OptimizeSettings, inputs: OptimizeInputs, proble
         "reference_from_data_rmse_deg": dict(zip(joints, np.sqrt(np.mean(moved ** 2, axis=1))
                                                  .round(4).tolist())),
         "model": model.name, "model_file_sha256": model.manifest["model_file_sha256"],
+        "subject": settings.subject and vars(settings.subject),
     }
 
 

@@ -53,6 +53,9 @@ SIMULATE_REFUSALS = [
     (["--ground", "slope:90"], "outside"), (["--ground", "step:0.5@3"], "outside"),
     (["--ground", "hill"], "expected"), (["--ground", "slope:nan"], "not finite"),
     (["--ground", "slope:5", "--plant", "opensim"], "level ground"),
+    (["--subject", "height=-1.7,mass=70"], "outside"), (["--subject", "height=1.7,mass=0"],
+                                                         "outside"),
+    (["--subject", "height=1.7,weight=70"], "expected"),
 ]
 
 
@@ -90,9 +93,14 @@ def test_robustness_takes_both_directions_as_its_message_offers(tmp_path, capsys
     ["robustify", "--pushes", "nan"], ["demo", "--refit-radius", "nan"],
     ["fit-reference", "--sinkage", "nan"], ["stability", "--push-phases", "5"],
     ["bench", "--repeats", "0"], ["example", "--state", "nan"],
+    ["optimize", "--subject", "height=-1.7,mass=70"], ["optimize", "--subject", "height=1.7"],
+    ["optimize", "--reference", "RUN/missing.csv"], ["fit-reference", "--subject", "mass=0"],
+    ["fit-reference", "--subject", "height=1.7,mass=0"], ["steps", "--cycles", "nan"],
+    ["steps", "--params", "RUN/missing.toml"],
 ])
 def test_other_commands_refuse_bad_numbers(argv, tmp_path, capsys):
-    argv = [str(tmp_path / "run") if a == "RUN" else a for a in argv]
+    argv = [str(tmp_path / "run") if a == "RUN" else a.replace("RUN/", f"{tmp_path}/run/")
+            for a in argv]
     (tmp_path / "run").mkdir()
     (tmp_path / "run" / "trajectory.npz").write_bytes(b"")
     _refused(capsys, tmp_path, argv)

@@ -29,6 +29,33 @@ def ground(text: str):
         raise argparse.ArgumentTypeError(str(err)) from None
 
 
+def subject(text: str):
+    """An argparse ``type=``: a subject ``height=M,mass=KG``
+    (:func:`~..anthropometry.parse_subject`)."""
+    from ..anthropometry import SubjectError, parse_subject
+
+    try:
+        return parse_subject(text)
+    except SubjectError as err:
+        raise argparse.ArgumentTypeError(str(err)) from None
+
+
+def add_subject_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--subject", type=subject, metavar="height=M,mass=KG",
+                   help="a subject of that height (1.2 to 2.2 m) and mass (30 to 200 kg), "
+                   "its segments from de Leva's table (biogait/anthropometry.py); default: "
+                   "the shipped model's own subject (1.66 m, 66.5 kg)")
+
+
+def load_model(args):
+    """The default model, with ``args.subject``'s parameters if given."""
+    from ..anthropometry import subject_model
+    from ..model import load
+
+    model = load()
+    return model if args.subject is None else subject_model(model, args.subject)
+
+
 class UsageError(Exception):
     """Bad input from the user: printed as one line, exit code 2."""
 class Parser(argparse.ArgumentParser):

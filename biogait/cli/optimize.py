@@ -11,7 +11,7 @@ from ..atomic import ResultFolder
 from ..checks import number
 from ..optimize import defaults
 from .common import (MESH, PUSH_FORCES, SHIPPED_CONTROLLERS, UsageError, add_dry_run_option,
-                     add_out_option, checked_output)
+                     add_out_option, add_subject_option, checked_output)
 
 # the optimizer's defaults (optimize/defaults.py) as the command line spells them
 STABLE_MODES = ",".join(defaults.STABLE_MODES)
@@ -32,7 +32,8 @@ def cmd_optimize(args) -> int:
         raise UsageError(f"--hold-gains: {err}") from None
     params_path = controller_path(args.params)
     gains_path = controller_path(args.gains) if args.gains else None
-    output = checked_output(args, ResultFolder, params_path, gains_path, settings.weights)
+    output = checked_output(args, ResultFolder, params_path, gains_path, settings.weights,
+                            settings.reference)
     if output is None:
         return 0
     with output:
@@ -72,7 +73,8 @@ def _optimize_settings(args):
     if complaint:
         raise UsageError(f"--ipopt {' '.join(args.ipopt)}: {complaint}")
     return OptimizeSettings(
-        params=args.params, gains=args.gains,
+        params=args.params, gains=args.gains, subject=args.subject,
+        reference=Path(args.reference) if args.reference else None,
         weights=Path(args.weights) if args.weights else OptimizeSettings.weights,
         mesh=args.mesh, guess=args.guess, guess_cycle=args.guess_cycle,
         trust_radius=args.trust_radius, hessian=args.hessian, robust=args.robust,
@@ -163,6 +165,11 @@ def add_parsers(sub) -> None:
     problem.add_argument("--params", metavar="FILE|NAME", help="controller to start from, a file or "
                    f"{SHIPPED_CONTROLLERS} (default: baseline; its [reference], if any, is the "
                    "starting reference)")
+    problem.add_argument("--reference", metavar="FILE", help="a reference file (`biogait "
+                   "fit-reference --out FILE`) the start controller tracks instead of its own, "
+                   "its start state the reference's (default: the --params file's [reference], "
+                   "else the shipped consistent reference)")
+    add_subject_option(problem)
     stages.add_argument("--gains", metavar="FILE|NAME", help="the guess's 12 joint gains and 2 "
                    "tilt gains from this controller file instead (e.g. --hold-gains --gains "
                    "robust: the --params gait refit to the shipped push-tuned gains)")

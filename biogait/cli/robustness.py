@@ -308,8 +308,9 @@ def add_parsers(sub) -> None:
                        "walks over", description="Puts an unexpected step's edge under the "
                        "right foot in mid-stance of cycle 2 and simulates the controller over "
                        "it, unchanged: whether it walks over a 2 cm step down and a 1 cm step "
-                       "up, and the largest step up and down it survives, by bisection to "
-                       "2.5 mm on [0, 0.2] m. Each probe compiles the loop for its ground "
+                       "up, and the largest step up and down it survives with every lower "
+                       "probe (the step doubles from 0.5 cm to its first fall, up to 0.2 m, "
+                       "then a bisection to 2.5 mm). Each probe compiles the loop for its ground "
                        "(about 15 s held, 4 s continuous).")
     p.add_argument("--params", metavar="FILE|NAME", help="controller file, or a shipped one: "
                    f"{SHIPPED_CONTROLLERS} (default: baseline)")

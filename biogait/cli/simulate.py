@@ -12,7 +12,8 @@ from typing import TYPE_CHECKING
 from ..atomic import ResultFile, ResultFolder
 from ..checks import MAX_CYCLES, MAX_FORCE, Inconsistent, number, push_inside_run
 from .common import (CYCLES, SHIPPED_CONTROLLERS, UsageError, add_dry_run_option,
-                     add_out_option, checked_output, ground, progress_line)
+                     add_out_option, add_subject_option, checked_output, ground, load_model,
+                     progress_line)
 
 if TYPE_CHECKING:
     import numpy as np
@@ -65,6 +66,7 @@ def cmd_simulate(args) -> int:
                                      args.plant, progress=progress_line("simulating"),
                                      ground=args.ground)
         result.summary.update({"reference": setup.reference_name,
+                               "subject": args.subject and vars(args.subject),
                                "controller_file": str(setup.params_path),
                                "initial_state_from": setup.start_from})
         label = f"{args.params or 'baseline'} controller, {args.mode} torques"
@@ -97,10 +99,9 @@ def _simulation_inputs(args) -> _SimulationInputs:
 
     from ..controller.parameters import controller_path, load_controller
     from ..controller.reference import load_fourier_csv
-    from ..controller.simulation import Push, start_state
-    from ..model import load
+    from ..controller.simulation import Push, settle, start_state
 
-    model = load()
+    model = load_model(args)
     params_path = controller_path(args.params)
     controller = load_controller(params_path, tuple(model.actuated))
     if args.reference is None and controller.reference is not None:
@@ -110,6 +111,9 @@ def _simulation_inputs(args) -> _SimulationInputs:
         reference_name = args.reference or "consistent"
         reference_path, reference = _reference(reference_name, model)
     x0, start_from = start_state(model, controller, reference, args.speed, args.sinkage)
+    if args.subject is not None:
+        x0 = settle(model, x0, args.sinkage)
+        start_from += f", settled {args.sinkage:g} m deep for the subject {args.subject.spec}"
     if not np.all(np.isfinite(x0)):
         raise UsageError(f"--speed = {args.speed:g}, --sinkage = {args.sinkage:g}: no finite "
                          "initial state")
@@ -153,7 +157,6 @@ def cmd_animate(args) -> int:
 
     from ..controller.animation import animate, ffmpeg_executable
     from ..controller.results import TRAJECTORY, read_trajectory
-    from ..model import load
 
     run = Path(args.run_dir)
     trajectory = run / TRAJECTORY
@@ -173,15 +176,31 @@ def cmd_animate(args) -> int:
         if ffmpeg_executable() else None
     if video is not None:
         video.check()
+    model = _run_model(run)
     with gif_output:
         if video is None:
-            animate(load(), run, gif_output.path, args.fps, args.speed)
+            animate(model, run, gif_output.path, args.fps, args.speed)
         else:
             with video:
-                animate(load(), run, gif_output.path, args.fps, args.speed, video.path)
+                animate(model, run, gif_output.path, args.fps, args.speed, video.path)
     print("written " + ", ".join(str(output.target) for output in (gif_output, video)
                                  if output is not None))
     return 0
+
+
+def _run_model(run: Path):
+    """The model a simulate folder ran: the default one, with the subject its metrics.json
+    names (if any)."""
+    import json
+
+    from ..anthropometry import Subject, subject_model
+    from ..model import load
+
+    try:
+        subject = json.loads((run / "metrics.json").read_text()).get("subject")
+    except (OSError, ValueError):
+        subject = None
+    return load() if not subject else subject_model(load(), Subject(**subject))
 
 
 def cmd_fit_reference(args) -> int:
@@ -189,12 +208,11 @@ def cmd_fit_reference(args) -> int:
 
     from ..controller.reference import RAW_REFERENCE, load_fourier_csv, write_fourier_csv
     from ..controller.reference_fit import FitSettings, fit_reference, provenance
-    from ..model import load
 
     output = checked_output(args, ResultFile, RAW_REFERENCE)
     if output is None:
         return 0
-    model = load()
+    model = load_model(args)
     settings = FitSettings(sinkage=args.sinkage, clearance=args.clearance,
                            tilt=np.deg2rad(args.tilt), samples=args.samples)
     with output:
@@ -208,8 +226,11 @@ def cmd_fit_reference(args) -> int:
             print(f"biogait: fit-reference failed: Ipopt {result.status} after "
                   f"{result.iterations} iterations; {args.out} left untouched", file=sys.stderr)
             return 1
+        subject = [] if args.subject is None else [
+            f"Subject: {args.subject.spec} (m, kg), segments from de Leva's table "
+            "(biogait/anthropometry.py)."]
         write_fourier_csv(output.path, result.reference,
-                          provenance(result, model, RAW_REFERENCE))
+                          provenance(result, model, RAW_REFERENCE) + subject)
     print(f"{result.status} in {result.iterations} iterations, {wall:.1f} s; "
           f"mean speed {result.speed:.3f} m/s")
     print("distance from the data (deg):  " + "  ".join(
@@ -261,7 +282,8 @@ def add_parsers(sub) -> None:
                    "(default: the reference implementation's)")
     start.add_argument("--sinkage", type=number(0, 0.05), default=0.015, metavar="M",
                    help="initial depth of the lowest contact sphere in the ground, for a "
-                   "joints-only reference (default 0.015 m)")
+                   "joints-only reference or a --subject (default 0.015 m)")
+    add_subject_option(start)
     add_out_option(p, "results/simulate")
     outputs.add_argument("--figures", action="store_true",
                    help="also draw gait_cycle.png (the paper's Fig. 4) and, with a push, "
@@ -302,6 +324,7 @@ def add_parsers(sub) -> None:
     p.add_argument("--samples", type=number(16, 10000, integer=True), default=224,
                    help="samples over the cycle, 16 to 10000 (default "
                    "224, every 5 ms)")
+    add_subject_option(p)
     add_out_option(p, "results/reference_gait_consistent.csv", "FILE")
     add_dry_run_option(p)
     p.set_defaults(run=cmd_fit_reference)
