@@ -184,27 +184,32 @@ def subject_model(model: GeneratedModel, subject: Subject) -> GeneratedModel:
     return model.with_parameters(subject_parameters(model, subject))
 
 
+def segment_table(model: GeneratedModel) -> dict[str, dict[str, float]]:
+    """Per segment of ``model``'s default parameters: mass (kg), length (m; proximal joint
+    to distal joint, the foot heel to toe tip, none for the HAT), centre of mass distance
+    from the proximal joint (m; the HAT's from the hip) and inertia about the centre of mass
+    (kg m²)."""
+    p = dict(zip(model.parameter_names, model.default_parameters))
+    hip = (p["thigh_r.joint_x"], p["thigh_r.joint_y"])
+    rows = {}
+    for segment, body, distal in (("hat", "hat", None), ("thigh", "thigh_r", "shank_r"),
+                                  ("shank", "shank_r", "foot_r"), ("foot", "foot_r", None)):
+        origin = hip if segment == "hat" else (0.0, 0.0)
+        rows[segment] = {
+            "mass": p[f"{body}.mass"],
+            "length": (math.hypot(p[f"{distal}.joint_x"], p[f"{distal}.joint_y"]) if distal
+                       else p["toe_r.x"] - p["heel_r.x"] if segment == "foot" else math.nan),
+            "centre_of_mass": math.hypot(p[f"{body}.com_x"] - origin[0],
+                                         p[f"{body}.com_y"] - origin[1]),
+            "inertia": p[f"{body}.inertia"]}
+    return rows
+
+
 def shipped_comparison(model: GeneratedModel) -> dict[str, dict[str, float]]:
-    """Per segment (the right side's for the legs) and quantity (mass, centre of mass
-    distance from the proximal joint, inertia, length), the table's value for
-    PAPER_SUBJECT over the shipped model's: how close the table reproduces the shipped
-    subject."""
-    table = dict(zip(model.parameter_names, subject_parameters(model, PAPER_SUBJECT)))
-    shipped = dict(zip(model.parameter_names, model.default_parameters))
-
-    def com(p, body):
-        return math.hypot(p[f"{body}.com_x"] - (p["thigh_r.joint_x"] if body == "hat" else 0),
-                          p[f"{body}.com_y"] - (p["thigh_r.joint_y"] if body == "hat" else 0))
-
-    ratios = {}
-    for body, length in (("hat", None), ("thigh_r", "shank_r.joint_y"),
-                         ("shank_r", "foot_r.joint_y"), ("foot_r", None)):
-        row = {"mass": table[f"{body}.mass"] / shipped[f"{body}.mass"],
-               "centre_of_mass": com(table, body) / com(shipped, body),
-               "inertia": table[f"{body}.inertia"] / shipped[f"{body}.inertia"]}
-        if length is not None:
-            row["length"] = table[length] / shipped[length]
-        ratios[body.removesuffix("_r")] = row
-    ratios["foot"]["length"] = ((table["toe_r.x"] - table["heel_r.x"])
-                                / (shipped["toe_r.x"] - shipped["heel_r.x"]))
-    return ratios
+    """Per segment and quantity of :func:`segment_table`, the table's value for
+    PAPER_SUBJECT over the shipped model's (NaN where the segment has no length): how
+    close the table reproduces the shipped subject."""
+    table = segment_table(subject_model(model, PAPER_SUBJECT))
+    shipped = segment_table(model)
+    return {segment: {quantity: value / shipped[segment][quantity]
+                      for quantity, value in row.items()} for segment, row in table.items()}

@@ -11,8 +11,8 @@ from pathlib import Path
 from ..atomic import ResultFile, ResultFolder
 from ..checks import number
 from ..model import DEFAULT_MODEL, GENERATED_ROOT
-from .common import (UsageError, add_dry_run_option, add_model_name_argument, checked_output,
-                     model_path)
+from .common import (UsageError, add_dry_run_option, add_model_name_argument,
+                     add_subject_option, checked_output, model_path)
 
 EXAMPLE_SOURCE = Path(__file__).resolve().parents[1] / "examples" / "model_example.c"
 
@@ -171,8 +171,38 @@ def cmd_import_osim(args) -> int:
     return 0
 
 
+def cmd_subject(args) -> int:
+    """A subject's segments from de Leva's table beside the shipped model's."""
+    from ..anthropometry import PAPER_SUBJECT, segment_table, subject_model
+    from ..model import load
+
+    model = load()
+    subject = args.subject or PAPER_SUBJECT
+    table, shipped = segment_table(subject_model(model, subject)), segment_table(model)
+    print(f"subject {subject.spec} (m, kg) by de Leva (1996), beside the shipped model "
+          f"({PAPER_SUBJECT.spec}); each leg's segments, the right side's:")
+    print(f"{'segment':<8}{'quantity':<16}{'subject':>12}{'shipped':>12}{'ratio':>8}")
+    units = {"mass": "kg", "length": "m", "centre_of_mass": "m", "inertia": "kg m^2"}
+    for segment, row in table.items():
+        for quantity, value in row.items():
+            if value == value:  # the HAT has no length
+                print(f"{segment:<8}{quantity + ' ' + units[quantity]:<16}{value:>12.4f}"
+                      f"{shipped[segment][quantity]:>12.4f}"
+                      f"{value / shipped[segment][quantity]:>8.3f}")
+    return 0
+
+
 def add_parsers(sub) -> None:
     """Add this module's commands to the subparsers ``sub``."""
+    p = sub.add_parser("subject", help="a subject's segments from de Leva's table",
+                       description="Mass, length, centre of mass (from the proximal joint; "
+                       "the HAT's from the hip) and inertia of each segment for a subject "
+                       "from de Leva's table (biogait/anthropometry.py), beside the shipped "
+                       "model's; with the default subject, how close the table reproduces the "
+                       "shipped one.")
+    add_subject_option(p)
+    p.set_defaults(run=cmd_subject)
+
     p = sub.add_parser("regenerate", help="derive a model's equations and write generated/",
                        description="Derive the equations of motion of a model file with SymPy "
                        "and write its CasADi functions, C code and manifest to "
