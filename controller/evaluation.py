@@ -18,7 +18,7 @@ from .parameters import ControllerParameters
 from .reference import FourierGait
 from .results import metrics
 from .ground import LEVEL, GroundModel
-from .simulation import (DEFAULT_STEPS, ClosedLoop, Push, lift_onto,
+from .simulation import (DEFAULT_STEPS, ClosedLoop, Push, lift_onto, start_ground,
                          tracked_reference_and_start)
 
 PLANTS = ("biogait", "opensim")  # the forward dynamics: the compiled model's, or OpenSim's
@@ -56,10 +56,11 @@ class WalkEvaluation:
 
 def evaluate_walk(model: GeneratedModel, controller: ControllerParameters, data: FourierGait,
                   mode: str, cycles: int = WALK_CYCLES) -> WalkEvaluation:
-    """Simulate ``controller`` from its start state (as ``biogait simulate`` does) and judge
-    the walk."""
-    reference, x0, _ = tracked_reference_and_start(model, controller)
-    loop = ClosedLoop(model, reference.harmonics, reference.period, mode=mode)
+    """Simulate ``controller`` from its start state on the ground it stands on (as ``biogait
+    simulate`` does) and judge the walk."""
+    reference, x0, start_from = tracked_reference_and_start(model, controller)
+    loop = ClosedLoop(model, reference.harmonics, reference.period, mode=mode,
+                      ground=start_ground(controller, start_from))
     run = loop.run(x0, cycles * reference.period, controller.vector(), reference,
                    model.default_parameters)
     rmse = metrics(model, run, data, reference, cycles * reference.period)["rmse_deg"]
@@ -90,19 +91,21 @@ class SimulationResult:
 def simulate_controller(model: GeneratedModel, controller: ControllerParameters,
                         reference: FourierGait, x0, cycles: float, data: FourierGait,
                         mode: str = "held", push: Push = Push(), plant: str = "biogait",
-                        progress=None, ground: GroundModel = LEVEL) -> SimulationResult:
+                        progress=None, ground: GroundModel = LEVEL,
+                        made_for: GroundModel = LEVEL) -> SimulationResult:
     """Simulate ``controller`` tracking ``reference`` from state ``x0`` for ``cycles`` gait
     cycles of the reference's period in controller ``mode``, under ``push`` (the unpushed
     run too when there is one: its tilt and speed bands define the recovery, its contact
     pattern is the one reported), on ``plant`` (OpenSim's: held torques without a push
     only, on level ground), and judge it against the human ``data``. The feet meet
-    ``ground`` (:mod:`.ground`), x0 lifted onto it (:func:`~.simulation.lift_onto`).
+    ``ground`` (:mod:`.ground`), x0 (made for the ground ``made_for``) lifted onto it
+    (:func:`~.simulation.lift_onto`).
     ``progress(t, duration)`` as for :meth:`ClosedLoop.run`."""
     if plant not in PLANTS:
         raise ValueError(f"plant must be one of {', '.join(PLANTS)}, not {plant!r}")
     if plant == "opensim" and (push.force or mode != "held" or ground != LEVEL):
         raise ValueError("the OpenSim plant: held torques only, no push, level ground")
-    x0 = lift_onto(model, x0, ground)
+    x0 = lift_onto(model, x0, ground, made_for)
     duration = cycles * reference.period
     c = controller.vector()
     start = time.perf_counter()

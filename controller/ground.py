@@ -35,7 +35,10 @@ class GroundError(ValueError):
 class GroundModel:
     """What every ground gives: ``surface(x)``, (height m, upward unit normal) of the
     surface below horizontal position x; ``grade(x)``, its dh/dx there; ``spec``, its
-    command-line specification."""
+    command-line specification; ``periodic``, whether a gait on it can repeat (the same
+    surface a step length on, raised by grade × step: level ground and slopes)."""
+
+    periodic = True
 
     def height_at(self, x):
         """The surface's height below x (m)."""
@@ -78,6 +81,8 @@ class Slope(GroundModel):
 @dataclass(frozen=True)
 class Step(GroundModel):
     """Level ground that is ``rise`` m higher (+ up, − down) from ``at`` m forward on."""
+
+    periodic = False
 
     rise: float
     at: float

@@ -59,6 +59,14 @@ class ControllerParameters:
     reference: FourierGait | None = None  # the joints' (and θ̃'s) reference, if given
     initial_state: dict | None = None  # {"q": {coordinate: value}, "qd": {...}}, if given
 
+    @property
+    def start_ground(self):
+        """The ground the [initial_state] stands on (:mod:`.ground`; level by default)."""
+        from .ground import LEVEL, parse_ground
+
+        spec = (self.initial_state or {}).get("ground")
+        return LEVEL if spec is None else parse_ground(spec)
+
     def start_state(self, coordinates) -> np.ndarray | None:
         """x0 = (q, q̇) in the given coordinate order from the file's [initial_state] (None
         if it has none); every coordinate is required, and no other."""
@@ -308,10 +316,22 @@ def _reference_section(table, joints, fail, number) -> FourierGait | None:
 
 
 def _initial_state_section(table, fail, number) -> dict | None:
-    """[initial_state]: tables ``q`` and ``qd`` of coordinate = value (rad, m; per s)."""
+    """[initial_state]: tables ``q`` and ``qd`` of coordinate = value (rad, m; per s), and
+    optionally the ``ground`` the state stands on (a ground specification, default level:
+    :mod:`.ground`)."""
+    from .ground import GroundError, parse_ground
+
     if table is None:
         return None
     state = {}
+    for key in table if isinstance(table, dict) else ():
+        if key not in ("q", "qd", "ground"):
+            fail(f"initial_state.{key}", None, "unknown field (fields: q, qd, ground)")
+    if isinstance(table, dict) and "ground" in table:
+        try:
+            state["ground"] = parse_ground(str(table["ground"])).spec
+        except GroundError as err:
+            fail("initial_state.ground", table["ground"], str(err))
     for key in ("q", "qd"):
         entries = table.get(key) if isinstance(table, dict) else None
         if not isinstance(entries, dict):
@@ -357,6 +377,8 @@ def write_controller(path: Path, params: ControllerParameters, comments: list[st
         lines += [f"{name} = {numbers(row)}" for name, row in zip(names, ref.coefficients)]
     if params.initial_state is not None:
         lines += ["", "[initial_state]"]
+        if params.initial_state.get("ground", "level") != "level":
+            lines.append(f"ground = {params.initial_state['ground']!r}   # it stands on")
         for key in ("q", "qd"):
             entries = ", ".join(f"{name} = {float(v)!r}"
                                 for name, v in params.initial_state[key].items())

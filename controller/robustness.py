@@ -17,11 +17,12 @@ from pathlib import Path
 import numpy as np
 
 from ..model import load
-from .ground import LEVEL, GroundModel
+from .ground import GroundModel
 from .parameters import load_controller
 from .reference import load_fourier_csv
 from .results import metrics
-from .simulation import ClosedLoop, Push, lift_onto, tracked_reference_and_start
+from .simulation import (ClosedLoop, Push, lift_onto, start_ground,
+                         tracked_reference_and_start)
 
 PUSH_DURATION = 0.2  # s, the paper's
 PAPER_PUSHES, PAPER_ONSET = (30.0, 150.0, 300.0), 1.5  # N, s: the paper's Fig. 5
@@ -31,12 +32,12 @@ MAX_PUSH = 1000.0  # N, the bisection's upper end
 @dataclass(frozen=True)
 class SweepSetup:
     """What every run shares: the controller file, mode, length and ground (the start
-    state lifted onto it)."""
+    state lifted onto it; by default the ground the start state stands on)."""
 
     params: str
     mode: str = "held"
     cycles: float = 6.0
-    ground: GroundModel = LEVEL
+    ground: GroundModel | None = None
 
 
 _CONTEXTS: dict[SweepSetup, dict] = {}
@@ -48,10 +49,12 @@ def run_context(setup: SweepSetup) -> dict:
     if setup not in _CONTEXTS:
         model = load()
         controller = load_controller(setup.params, tuple(model.actuated))
-        reference, x0, _ = tracked_reference_and_start(model, controller)
-        x0 = lift_onto(model, x0, setup.ground)
+        reference, x0, start_from = tracked_reference_and_start(model, controller)
+        made_for = start_ground(controller, start_from)
+        ground = setup.ground or made_for
+        x0 = lift_onto(model, x0, ground, made_for)
         loop = ClosedLoop(model, reference.harmonics, reference.period, mode=setup.mode,
-                          ground=setup.ground)
+                          ground=ground)
         duration = setup.cycles * reference.period
         nominal = loop.run(x0, duration, controller.vector(), reference,
                            model.default_parameters)

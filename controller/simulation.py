@@ -300,15 +300,23 @@ def settle(model: GeneratedModel, x0, sinkage: float) -> np.ndarray:
     return x
 
 
-def lift_onto(model: GeneratedModel, x0, ground: GroundModel) -> np.ndarray:
-    """The state x0 (made for level ground) with the pelvis raised by ``ground``'s height
-    below its lowest contact sphere, so that its feet meet that ground as they met level
-    ground; x0 itself on level ground."""
+def lift_onto(model: GeneratedModel, x0, ground: GroundModel,
+              made_for: GroundModel = LEVEL) -> np.ndarray:
+    """The state x0, made for the ground ``made_for``, with the pelvis raised by how much
+    higher ``ground`` is than that below its lowest contact sphere, so that its feet meet
+    ``ground`` as they met the other; x0 itself on the ground it was made for."""
     x = np.array(x0, dtype=float)
     n = model.n_coordinates
     lowest, pos, _, _ = _lowest_sphere(model, x[:n], x[n:])
-    x[model.height_index] += float(ground.height_at(pos[0, lowest]))
+    below = pos[0, lowest]
+    x[model.height_index] += float(ground.height_at(below)) - float(made_for.height_at(below))
     return x
+
+
+def start_ground(controller, start_from: str) -> GroundModel:
+    """The ground a start state stands on: the controller file's (its [initial_state]'s
+    ``ground``) for the file's own state (``start_from`` FILE_START), else level."""
+    return controller.start_ground if start_from == FILE_START else LEVEL
 
 
 def reference_state(model: GeneratedModel, reference: FourierGait, t: float = 0.0) -> np.ndarray:

@@ -35,7 +35,7 @@ def mid_stance_position(setup: SweepSetup) -> float:
     """x (m) of the middle of the right foot's contact spheres at the middle of its stance
     (vertical load over STANCE_LOAD) that contains or follows the start of cycle
     STEP_CYCLE, in ``setup``'s run on level ground."""
-    context = run_context(replace(setup, ground=LEVEL))
+    context = run_context(replace(setup, ground=LEVEL))  # the edge's place on level ground
     model, run = context["model"], context["nominal"]
     t = run["t"]
     loaded = foot_forces(model, run, "r")[1] > STANCE_LOAD

@@ -54,7 +54,8 @@ def simulated_difference(problem: GaitProblem, solution: Solution, start: np.nda
     state ``biogait simulate`` starts from), compared at the collocation points."""
     model, c = problem.model, solution.controller.vector()
     reference = solution.controller.reference
-    loop = ClosedLoop(model, problem.harmonics, problem.period, mode="continuous")
+    loop = ClosedLoop(model, problem.harmonics, problem.period, mode="continuous",
+                      ground=problem.ground)
     run = loop.run(start, problem.period + 2 * loop.control_period, c, reference,
                    model.default_parameters)
     if run["fall_time"] is not None:

@@ -26,6 +26,7 @@ from ..controller.parameters import (ControllerParameters, ParameterLayout, cont
                                      load_controller, with_gains)
 from ..controller.reference import FourierGait, load_fourier_csv
 from ..controller.evaluation import evaluate_walk
+from ..controller.ground import LEVEL, GroundModel
 from ..controller.simulation import (FILE_START, MODES, SINKAGE, TILT_LIMITS, settle,
                                      tracked_reference_and_start)
 from ..controller.stability import periodic_orbit
@@ -59,7 +60,8 @@ class OptimizeSettings:
     baseline; its gains, BDCs, reference and start state make the guess); ``subject``: the
     subject optimized for (:mod:`~biogait.anthropometry`; default the shipped model's);
     ``reference``: a reference file the start controller tracks instead of its own, its
-    start state the reference's (e.g. one fitted for the subject); ``gains``:
+    start state the reference's (e.g. one fitted for the subject); ``ground``: level or a
+    slope (:mod:`~biogait.controller.ground`), the cycle's and the walks'; ``gains``:
     another controller whose gains replace its gains; ``guess``: one of
     GUESSES; ``guess_cycle``: the simulated cycle taken as the guess (default 0 from the
     file's own start state, else GUESS_CYCLE from the consistent reference's);
@@ -75,6 +77,7 @@ class OptimizeSettings:
     gains: str | Path | None = None
     subject: Subject | None = None
     reference: Path | None = None
+    ground: GroundModel = LEVEL
     weights: Path = DEFAULT_WEIGHTS
     mesh: int = 50
     guess: str = "default"
@@ -99,6 +102,9 @@ class OptimizeSettings:
             raise ValueError(f"guess {self.guess!r}: one of {', '.join(GUESSES)}")
         if self.hessian not in HESSIANS:
             raise ValueError(f"hessian {self.hessian!r}: one of {', '.join(HESSIANS)}")
+        if not self.ground.periodic:
+            raise ValueError(f"ground {self.ground.spec}: a periodic gait needs level ground "
+                             "or a slope")
 
 
 @dataclass(frozen=True)
@@ -162,7 +168,7 @@ def nominal_problem(settings: OptimizeSettings, inputs: OptimizeInputs) -> GaitP
     held = _guess_controller(inputs.start, settings)[layout.gains] if settings.hold_gains else None
     return GaitProblem(inputs.model, inputs.data, mesh=settings.mesh, weights=inputs.weights,
                        tilt_band=settings.tilt_band, held_gains=held,
-                       prior=inputs.start.vector())
+                       prior=inputs.start.vector(), ground=settings.ground)
 
 
 def co_optimize(settings: OptimizeSettings, inputs: OptimizeInputs,
@@ -194,6 +200,8 @@ def co_optimize(settings: OptimizeSettings, inputs: OptimizeInputs,
         states = simulated_cycle(problem, start_params.vector(), reference, x_start, cycle)
     except ValueError as err:
         raise SettingsError(str(err)) from None
+    # walked on level ground; on a slope, raised along it as the cycle advances
+    states[model.height_index] += settings.ground.grade(0.0) * states[model.forward_index]
     if settings.guess == "uniform":
         free = problem.free_bdc()
         c[layout.bdc] = (free / free.sum(axis=0)).T.ravel()
@@ -299,6 +307,7 @@ def _solution_metrics(settings: OptimizeSettings, inputs: OptimizeInputs, proble
                                                  .round(4).tolist())),
         "model": model.name, "model_file_sha256": model.manifest["model_file_sha256"],
         "subject": settings.subject and vars(settings.subject),
+        "ground": settings.ground.spec,
     }
 
 
@@ -312,8 +321,10 @@ def _start_on_the_orbit(problem: GaitProblem, solution: Solution, metrics: dict,
     c_opt, ref_opt = solution.controller.vector(), solution.controller.reference
     x_collocated = x_start = solution.states[:, 0]
     on_orbit = False
-    orbit = periodic_orbit(model, x_collocated, c_opt, ref_opt)
-    start_on = "the collocated cycle's start (no periodic orbit of the simulation next to it)"
+    level = problem.ground == LEVEL  # the orbit search runs on level ground
+    orbit = periodic_orbit(model, x_collocated, c_opt, ref_opt) if level else None
+    start_on = ("the collocated cycle's start (no periodic orbit of the simulation next to it)"
+                if level else "the collocated cycle's start")
     if orbit is not None:
         x_star, newton_iterations = orbit.states[0], orbit.iterations
         multipliers = np.abs(orbit.multipliers)
@@ -344,7 +355,8 @@ def _start_on_the_orbit(problem: GaitProblem, solution: Solution, metrics: dict,
     n = model.n_coordinates
     solution.controller = replace(solution.controller, initial_state={
         "q": dict(zip(model.coordinates, x_start[:n].tolist())),
-        "qd": dict(zip(model.coordinates, x_start[n:].tolist()))})
+        "qd": dict(zip(model.coordinates, x_start[n:].tolist())),
+        **({} if level else {"ground": problem.ground.spec})})
     metrics["initial_state"] = "orbit" if on_orbit else "collocated"
     return solution, start_on
 
@@ -366,7 +378,10 @@ def _comments(settings: OptimizeSettings, problem: GaitProblem, solution: Soluti
         f"(J_TE {solution.tracking:.4g} deg^2, J_ME {solution.energy:.4g} W, J_GRF "
         f"{solution.contact:.3g} BW^2).",
         "Gains as in baseline.toml; [reference] is the optimized reference the controller "
-        f"tracks; [initial_state] is {start_on}.",
+        f"tracks; [initial_state] is {start_on}"
+        + (f", on the ground {settings.ground.spec}" if settings.ground != LEVEL else "")
+        + (f"; subject {settings.subject.spec} (m, kg; de Leva's table)"
+           if settings.subject else "") + ".",
     ]
     if steps:
         kept = [step for step in steps if step.kept]

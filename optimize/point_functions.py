@@ -17,6 +17,7 @@ from ..controller.parameters import ParameterLayout
 from ..controller.phases import SIDES, foot_spheres
 from ..controller.reference import FourierGait, fourier_basis
 from ..controller.results import GRAVITY, body_mass
+from ..controller.ground import LEVEL, GroundModel
 from ..controller.simulation import closed_loop_expressions, reference_stack
 from ..model import GeneratedModel
 
@@ -45,7 +46,8 @@ class PointFunctions:
     BW²: Σ over the feet of (vertical GRF − the human one, :func:`human_vertical_grf`)²)``:
     c the scaled controller vector (decision-variable units, :func:`controller_scale`), r
     the reference coefficients (the actuated joints', then θ̃'s if ``tilt_reference``;
-    × 2K+1), push the force on the push point (N).
+    × 2K+1), push the force on the push point (N); the feet on ``ground`` (:mod:`~biogait.
+    controller.ground`).
 
     ``jacobian`` = ``collocation_point_jacobian(x, t, c, r, push) → ∂(ẋ, distance²)/∂(x,
     c, vec r)``.
@@ -58,15 +60,16 @@ class PointFunctions:
     numbers (78 with θ̃), and the r rows follow by the chain rule (T ref-Hessian Tᵀ)."""
 
     def __init__(self, model: GeneratedModel, data: FourierGait, harmonics: int,
-                 period: float, compile_c: bool = True, tilt_reference: bool = False):
-        self.compile_c, self.tilt_reference = compile_c, tilt_reference
+                 period: float, compile_c: bool = True, tilt_reference: bool = False,
+                 ground: GroundModel = LEVEL):
+        self.compile_c, self.tilt_reference, self.ground = compile_c, tilt_reference, ground
         n, n_a = model.n_coordinates, len(model.actuated)
         x, t = ca.SX.sym("x", 2 * n), ca.SX.sym("t")
         rows = reference_rows(n_a) if tilt_reference else n_a
         c, r = ca.SX.sym("c", ParameterLayout(n_a).size), ca.SX.sym("r", rows, 2 * harmonics + 1)
         push, ref = ca.SX.sym("push"), ca.SX.sym("ref", 3 * rows)
         rate, tau, f, *_ = closed_loop_expressions(model, x, c * controller_scale(n_a), ref,
-                                                   model.default_parameters, push)
+                                                   model.default_parameters, push, ground)
         d = ca.mtimes(data.select(model.actuated).coefficients,
                       fourier_basis(t, data.harmonics, data.period, ca)[0])
         error = (x[model.actuated_index] - d) * (180 / np.pi)

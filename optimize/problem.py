@@ -45,6 +45,7 @@ import numpy as np
 from ..controller.control_law import reference_rows
 from ..controller.parameters import GAIN_BOUNDS, PHASES, ParameterLayout, carries_balance
 from ..controller.reference import RAW_PERIOD, TILT_OSCILLATION, FourierGait
+from ..controller.ground import LEVEL, GroundModel
 from ..controller.simulation import TILT_LIMITS, closed_loop_functions
 from ..model import GeneratedModel
 from .derivatives import assemble_hessian, assemble_jacobian
@@ -66,7 +67,9 @@ class GaitProblem:
     s⁻², s⁻¹) held at these values, e.g. gains tuned for pushes, so that only the BDCs,
     θ_set and the reference are optimized (``balance_gains`` still set the tilt gains).
     ``prior``: a controller vector (physical units) that the objective's regularization
-    pulls towards (module docstring); None, no regularization."""
+    pulls towards (module docstring); None, no regularization. ``ground``: what the feet
+    meet, level (the default) or a slope (:mod:`~biogait.controller.ground`), on which
+    periodicity raises pelvis ty by the grade times the cycle's advance."""
 
     regularization = REGULARIZATION  # ρ of the objective's prior term
 
@@ -78,10 +81,14 @@ class GaitProblem:
                  cuts: ParameterCuts | None = None,
                  balance_gains: tuple[float, float] | None = None,
                  tilt_band: tuple[float, float] = TILT_LIMITS,
-                 held_gains: np.ndarray | None = None, prior: np.ndarray | None = None):
+                 held_gains: np.ndarray | None = None, prior: np.ndarray | None = None,
+                 ground: GroundModel = LEVEL):
+        if not ground.periodic:
+            raise ValueError(f"ground {ground.spec}: no periodic gait repeats on it (a "
+                             "periodic cycle needs level ground or a slope)")
         self.model, self.data, self.mesh, self.degree = model, data, mesh, degree
         self.cuts, self.balance_gains = cuts, balance_gains
-        self.tilt_band, self.held_gains = tilt_band, held_gains
+        self.tilt_band, self.held_gains, self.ground = tilt_band, held_gains, ground
         self.prior = None if prior is None else np.asarray(prior, dtype=float)
         self.weights, self.harmonics, self.period = weights, harmonics, period
         self.compile_c = compile_c
@@ -99,12 +106,13 @@ class GaitProblem:
         self.layout = Layout(2 * n, ParameterLayout(n_a).size,
                              (len(self.reference_names), 2 * harmonics + 1),
                              tuple(segment.n_points for segment in self.segments))
-        if point_functions is None or point_functions.tilt_reference != tilt_reference:
+        if point_functions is None or point_functions.tilt_reference != tilt_reference \
+                or point_functions.ground != ground:
             point_functions = PointFunctions(model, data, harmonics, period, compile_c,
-                                             tilt_reference)
+                                             tilt_reference, ground)
         self.point_functions = point_functions
         self.point = self.point_functions.point
-        self.outputs = closed_loop_functions(model, harmonics, period)["outputs"]
+        self.outputs = closed_loop_functions(model, harmonics, period, ground)["outputs"]
         self._hessian = self._jacobian = None
 
         L = self.layout
@@ -149,16 +157,22 @@ class GaitProblem:
             lower.append(np.broadcast_to(low, (expression.numel(),)))
             upper.append(np.broadcast_to(high, (expression.numel(),)))
 
-        tx = model.forward_index
+        tx, ty = model.forward_index, model.height_index
         periodic = [i for i in range(L.n_state) if i != tx]
         X = self.segment_states(z, 0)
+        gap = X[periodic, -1] - X[periodic, 0]
+        grade = self.ground.grade(0.0)
+        if grade:  # on a slope the cycle repeats raised by grade × its step length
+            row = periodic.index(ty)
+            gap = ca.vertcat(gap[:row], gap[row] - grade * (X[tx, -1] - X[tx, 0]),
+                             gap[row + 1:])
         for i, segment in enumerate(self.segments):
             Y = self.segment_states(z, i)
             # collocation: Σ_l D[l, j] Y_{k,l} = h_k ẋ_{k,j}, one sparse matrix for all
             add(("collocation", i), ca.mtimes(Y, segment.derivative)
                 - ca.mtimes(rates[i], ca.diag(ca.DM(segment.steps))))
             if i == 0:
-                add("periodic", X[periodic, -1] - X[periodic, 0])
+                add("periodic", gap)
             else:
                 scenario = self.scenarios[i - 1]
                 start = self._onset_point(scenario, h)
@@ -300,7 +314,7 @@ class GaitProblem:
                            scenarios=scenarios, point_functions=self.point_functions,
                            cuts=cuts, balance_gains=balance_gains or self.balance_gains,
                            tilt_band=self.tilt_band, held_gains=self.held_gains,
-                           prior=self.prior)
+                           prior=self.prior, ground=self.ground)
 
     def confine(self, c: np.ndarray, reference: FourierGait, radius: float):
         """Narrow the bounds of the controller vector and the reference coefficients to a

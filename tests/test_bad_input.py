@@ -96,7 +96,8 @@ def test_robustness_takes_both_directions_as_its_message_offers(tmp_path, capsys
     ["optimize", "--subject", "height=-1.7,mass=70"], ["optimize", "--subject", "height=1.7"],
     ["optimize", "--reference", "RUN/missing.csv"], ["fit-reference", "--subject", "mass=0"],
     ["fit-reference", "--subject", "height=1.7,mass=0"], ["steps", "--cycles", "nan"],
-    ["steps", "--params", "RUN/missing.toml"],
+    ["steps", "--params", "RUN/missing.toml"], ["optimize", "--ground", "step:0.01@3"],
+    ["optimize", "--ground", "slope:40"],
 ])
 def test_other_commands_refuse_bad_numbers(argv, tmp_path, capsys):
     argv = [str(tmp_path / "run") if a == "RUN" else a.replace("RUN/", f"{tmp_path}/run/")

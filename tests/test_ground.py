@@ -87,3 +87,35 @@ def test_a_gait_meets_steps_in_mid_stance():
     assert 1.0 < at < 6.0 * 1.12 * 1.5
     assert survives_step(setup, -0.02, at)
     assert not survives_step(setup, 0.2, at)
+
+
+def test_a_start_state_records_its_ground(tmp_path, shipped_optimum):
+    from dataclasses import replace
+
+    from biogait.controller.parameters import (ControllerFileError, load_controller,
+                                               write_controller)
+
+    controller = shipped_optimum.controller
+    assert controller.start_ground == LEVEL
+    on_slope = replace(controller, initial_state={**controller.initial_state,
+                                                  "ground": "slope:-5"})
+    path = tmp_path / "c.toml"
+    write_controller(path, on_slope, ["a test"])
+    back = load_controller(path, controller.joints)
+    assert back.start_ground == Slope(-5.0)
+    assert back.start_state(list(controller.initial_state["q"])).tolist() == \
+        controller.start_state(list(controller.initial_state["q"])).tolist()
+    path.write_text(path.read_text().replace("'slope:-5'", "'slope:95'"))
+    with pytest.raises(ControllerFileError, match="initial_state.ground"):
+        load_controller(path, controller.joints)
+
+
+def test_a_periodic_gait_needs_level_ground_or_a_slope(model):
+    from biogait.controller.reference import load_fourier_csv
+    from biogait.optimize.pipeline import OptimizeSettings
+    from biogait.optimize.problem import GaitProblem
+
+    with pytest.raises(ValueError, match="periodic"):
+        GaitProblem(model, load_fourier_csv(), mesh=4, compile_c=False, ground=Step(0.01, 1.0))
+    with pytest.raises(ValueError, match="periodic"):
+        OptimizeSettings(ground=Step(-0.02, 3.0))

@@ -11,7 +11,7 @@ from ..atomic import ResultFolder
 from ..checks import number
 from ..optimize import defaults
 from .common import (MESH, PUSH_FORCES, SHIPPED_CONTROLLERS, UsageError, add_dry_run_option,
-                     add_out_option, add_subject_option, checked_output)
+                     add_out_option, add_subject_option, checked_output, ground)
 
 # the optimizer's defaults (optimize/defaults.py) as the command line spells them
 STABLE_MODES = ",".join(defaults.STABLE_MODES)
@@ -68,12 +68,15 @@ def _optimize_settings(args):
     if not modes or any(mode not in MODES for mode in modes):
         raise UsageError(f"--stable-modes = {args.stable_modes!r}: a comma-separated list of "
                          "continuous, held")
+    if not args.ground.periodic:
+        raise UsageError(f"--ground = {args.ground.spec!r}: a periodic gait needs level "
+                         "ground or a slope")
     options = ipopt_options(args.ipopt)
     complaint = check_options(options)
     if complaint:
         raise UsageError(f"--ipopt {' '.join(args.ipopt)}: {complaint}")
     return OptimizeSettings(
-        params=args.params, gains=args.gains, subject=args.subject,
+        params=args.params, gains=args.gains, subject=args.subject, ground=args.ground,
         reference=Path(args.reference) if args.reference else None,
         weights=Path(args.weights) if args.weights else OptimizeSettings.weights,
         mesh=args.mesh, guess=args.guess, guess_cycle=args.guess_cycle,
@@ -170,6 +173,10 @@ def add_parsers(sub) -> None:
                    "its start state the reference's (default: the --params file's [reference], "
                    "else the shipped consistent reference)")
     add_subject_option(problem)
+    problem.add_argument("--ground", type=ground, default="level", metavar="SPEC",
+                   help="the ground the cycle walks on: 'level' (default) or 'slope:DEG' (+ "
+                   "uphill, |DEG| <= 30); the cycle repeats raised by the grade times its "
+                   "advance")
     stages.add_argument("--gains", metavar="FILE|NAME", help="the guess's 12 joint gains and 2 "
                    "tilt gains from this controller file instead (e.g. --hold-gains --gains "
                    "robust: the --params gait refit to the shipped push-tuned gains)")

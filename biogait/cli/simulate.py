@@ -51,10 +51,13 @@ def cmd_simulate(args) -> int:
     from ..controller.evaluation import simulate_controller
     from ..controller.results import write_simulation
 
-    if args.plant == "opensim" and (args.push or args.mode != "held"
-                                    or args.ground.spec != "level"):
-        raise UsageError("--plant opensim: held torques only, no push and level ground yet")
+    from ..controller.simulation import start_ground
+
     setup = _simulation_inputs(args)
+    made_for = start_ground(setup.controller, setup.start_from)
+    ground = args.ground or made_for
+    if args.plant == "opensim" and (args.push or args.mode != "held" or ground.spec != "level"):
+        raise UsageError("--plant opensim: held torques only, no push and level ground yet")
     output = checked_output(args, ResultFolder, setup.params_path, setup.reference_path)
     if output is None:
         return 0
@@ -64,7 +67,7 @@ def cmd_simulate(args) -> int:
         result = simulate_controller(setup.model, setup.controller, setup.reference, setup.x0,
                                      args.cycles, setup.data, args.mode, setup.push,
                                      args.plant, progress=progress_line("simulating"),
-                                     ground=args.ground)
+                                     ground=ground, made_for=made_for)
         result.summary.update({"reference": setup.reference_name,
                                "subject": args.subject and vars(args.subject),
                                "controller_file": str(setup.params_path),
@@ -140,7 +143,7 @@ def _print_simulation(args, setup: _SimulationInputs, result) -> None:
           f"{summary['wall_time'] * 1e3:.1f} ms (+{summary['build_time']:.1f} s build); mean "
           f"speed {summary['mean_speed']:.3f} m/s; tilt {tilt['min']:.1f}..{tilt['max']:.1f} deg")
     print(f"initial state: {setup.start_from}"
-          + (f"; ground {args.ground.spec}" if args.ground.spec != "level" else ""))
+          + (f"; ground {summary['ground']}" if summary["ground"] != "level" else ""))
     print(("unpushed " if push.force else "") + describe(result.pattern, result.human))
     if push.force:
         recovery = summary["recovery_time"]
@@ -262,11 +265,12 @@ def add_parsers(sub) -> None:
     p.add_argument("--mode", choices=["held", "continuous"], default="held",
                    help="controller updated at 1 kHz with torques held (default), or "
                    "evaluated at every integration stage")
-    p.add_argument("--ground", type=ground, default="level", metavar="SPEC",
-                   help="the ground the feet meet: 'level' (default), 'slope:DEG' (+ uphill, "
-                   "|DEG| <= 30) or 'step:RISE@X' (RISE m higher from X m forward on; + up, "
-                   "- down; |RISE| <= 0.2), e.g. slope:5 or step:-0.02@3.0; the start state is "
-                   "lifted onto it")
+    p.add_argument("--ground", type=ground, metavar="SPEC",
+                   help="the ground the feet meet: 'level', 'slope:DEG' (+ uphill, |DEG| <= "
+                   "30) or 'step:RISE@X' (RISE m higher from X m forward on; + up, - down; "
+                   "|RISE| <= 0.2), e.g. slope:5 or step:-0.02@3.0; the start state is lifted "
+                   "onto it (default: the ground the start state stands on, the controller "
+                   "file's [initial_state] ground, else level)")
     p.add_argument("--plant", choices=["biogait", "opensim"], default="biogait",
                    help="forward dynamics: our compiled model (default) or OpenSim's, the "
                    "controller compiled and called from an OpenSim worker (held torques)")
