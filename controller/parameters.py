@@ -67,6 +67,14 @@ class ControllerParameters:
         spec = (self.initial_state or {}).get("ground")
         return LEVEL if spec is None else parse_ground(spec)
 
+    @property
+    def start_subject(self):
+        """The subject the [initial_state] was made for (None: the shipped model's)."""
+        from ..anthropometry import parse_subject
+
+        spec = (self.initial_state or {}).get("subject")
+        return None if spec is None else parse_subject(spec)
+
     def start_state(self, coordinates) -> np.ndarray | None:
         """x0 = (q, q̇) in the given coordinate order from the file's [initial_state] (None
         if it has none); every coordinate is required, and no other."""
@@ -318,20 +326,24 @@ def _reference_section(table, joints, fail, number) -> FourierGait | None:
 def _initial_state_section(table, fail, number) -> dict | None:
     """[initial_state]: tables ``q`` and ``qd`` of coordinate = value (rad, m; per s), and
     optionally the ``ground`` the state stands on (a ground specification, default level:
-    :mod:`.ground`)."""
+    :mod:`.ground`) and the ``subject`` it was made for (``height=M,mass=KG``, default the
+    shipped model's: :mod:`~biogait.anthropometry`)."""
+    from ..anthropometry import SubjectError, parse_subject
     from .ground import GroundError, parse_ground
 
     if table is None:
         return None
     state = {}
     for key in table if isinstance(table, dict) else ():
-        if key not in ("q", "qd", "ground"):
-            fail(f"initial_state.{key}", None, "unknown field (fields: q, qd, ground)")
-    if isinstance(table, dict) and "ground" in table:
-        try:
-            state["ground"] = parse_ground(str(table["ground"])).spec
-        except GroundError as err:
-            fail("initial_state.ground", table["ground"], str(err))
+        if key not in ("q", "qd", "ground", "subject"):
+            fail(f"initial_state.{key}", None, "unknown field (fields: q, qd, ground, subject)")
+    for key, parse, error in (("ground", parse_ground, GroundError),
+                              ("subject", parse_subject, SubjectError)):
+        if isinstance(table, dict) and key in table:
+            try:
+                state[key] = parse(str(table[key])).spec
+            except error as err:
+                fail(f"initial_state.{key}", table[key], str(err))
     for key in ("q", "qd"):
         entries = table.get(key) if isinstance(table, dict) else None
         if not isinstance(entries, dict):
@@ -379,6 +391,8 @@ def write_controller(path: Path, params: ControllerParameters, comments: list[st
         lines += ["", "[initial_state]"]
         if params.initial_state.get("ground", "level") != "level":
             lines.append(f"ground = {params.initial_state['ground']!r}   # it stands on")
+        if "subject" in params.initial_state:
+            lines.append(f"subject = {params.initial_state['subject']!r}   # it was made for")
         for key in ("q", "qd"):
             entries = ", ".join(f"{name} = {float(v)!r}"
                                 for name, v in params.initial_state[key].items())

@@ -16,12 +16,13 @@ from pathlib import Path
 
 import numpy as np
 
+from ..anthropometry import Subject, subject_model
 from ..model import load
 from .ground import GroundModel
 from .parameters import load_controller
 from .reference import load_fourier_csv
 from .results import metrics
-from .simulation import (ClosedLoop, Push, lift_onto, start_ground,
+from .simulation import (ClosedLoop, Push, for_subject, lift_onto, start_ground,
                          tracked_reference_and_start)
 
 PUSH_DURATION = 0.2  # s, the paper's
@@ -31,13 +32,15 @@ MAX_PUSH = 1000.0  # N, the bisection's upper end
 
 @dataclass(frozen=True)
 class SweepSetup:
-    """What every run shares: the controller file, mode, length and ground (the start
-    state lifted onto it; by default the ground the start state stands on)."""
+    """What every run shares: the controller file, mode, length, ground (the start state
+    lifted onto it; by default the ground the start state stands on) and subject (by
+    default the shipped model's; the start state settled for another)."""
 
     params: str
     mode: str = "held"
     cycles: float = 6.0
     ground: GroundModel | None = None
+    subject: Subject | None = None
 
 
 _CONTEXTS: dict[SweepSetup, dict] = {}
@@ -47,9 +50,10 @@ def run_context(setup: SweepSetup) -> dict:
     """The model, loop, controller, reference, start and unpushed run of ``setup``, built
     once per process (and kept for every setup the process has seen)."""
     if setup not in _CONTEXTS:
-        model = load()
+        model = load() if setup.subject is None else subject_model(load(), setup.subject)
         controller = load_controller(setup.params, tuple(model.actuated))
         reference, x0, start_from = tracked_reference_and_start(model, controller)
+        x0 = for_subject(model, controller, start_from, x0, setup.subject)
         made_for = start_ground(controller, start_from)
         ground = setup.ground or made_for
         x0 = lift_onto(model, x0, ground, made_for)

@@ -313,6 +313,14 @@ def lift_onto(model: GeneratedModel, x0, ground: GroundModel,
     return x
 
 
+def for_subject(model: GeneratedModel, controller, start_from: str, x0, subject) -> np.ndarray:
+    """The start state x0 (from ``start_from``, :func:`start_state`) for ``subject`` (None:
+    the shipped model's): settled SINKAGE deep (:func:`settle`) unless it is the controller
+    file's own state made for that subject (its [initial_state]'s ``subject``)."""
+    made_for = controller.start_subject if start_from == FILE_START else None
+    return x0 if made_for == subject else settle(model, x0, SINKAGE)
+
+
 def start_ground(controller, start_from: str) -> GroundModel:
     """The ground a start state stands on: the controller file's (its [initial_state]'s
     ``ground``) for the file's own state (``start_from`` FILE_START), else level."""

@@ -27,7 +27,7 @@ from ..controller.parameters import (ControllerParameters, ParameterLayout, cont
 from ..controller.reference import FourierGait, load_fourier_csv
 from ..controller.evaluation import evaluate_walk
 from ..controller.ground import LEVEL, GroundModel
-from ..controller.simulation import (FILE_START, MODES, SINKAGE, TILT_LIMITS, settle,
+from ..controller.simulation import (FILE_START, MODES, TILT_LIMITS, for_subject,
                                      tracked_reference_and_start)
 from ..controller.stability import periodic_orbit
 from ..anthropometry import Subject, subject_model
@@ -179,8 +179,7 @@ def co_optimize(settings: OptimizeSettings, inputs: OptimizeInputs,
 
     model, start_params, data = inputs.model, inputs.start, inputs.data
     reference, x_start, start_from = tracked_reference_and_start(model, start_params)
-    if settings.subject is not None:  # a start made for the shipped subject, or for this one
-        x_start = settle(model, x_start, SINKAGE)
+    x_start = for_subject(model, start_params, start_from, x_start, settings.subject)
     own_start = start_from == FILE_START
     layout = ParameterLayout(len(model.actuated))
     c = _guess_controller(start_params, settings)
@@ -249,7 +248,8 @@ def co_optimize(settings: OptimizeSettings, inputs: OptimizeInputs,
     if not solution.success:
         return OptimizeResult(problem, solution, solves, [], cycle)
     metrics = _solution_metrics(settings, inputs, problem, solution, cycle, solves)
-    solution, start_on = _start_on_the_orbit(problem, solution, metrics, progress)
+    solution, start_on = _start_on_the_orbit(problem, solution, metrics, progress,
+                                             settings.subject)
     check = refined_cycle(problem, solution)
     metrics["mesh_check"] = check
     worst = max(check["largest_difference_deg"], key=check["largest_difference_deg"].get)
@@ -311,12 +311,14 @@ def _solution_metrics(settings: OptimizeSettings, inputs: OptimizeInputs, proble
     }
 
 
-def _start_on_the_orbit(problem: GaitProblem, solution: Solution, metrics: dict, progress):
+def _start_on_the_orbit(problem: GaitProblem, solution: Solution, metrics: dict, progress,
+                        subject: Subject | None):
     """The solution with its controller's start state on the simulation's own periodic orbit
     next to the collocated cycle, when Newton finds one that the simulation follows to
     ORBIT_MATCH; else on the collocated start. The collocation's discretization error
     (largest at the impacts) leaves its start a little off the orbit. Adds the orbit and
-    the choice to ``metrics``; returns (solution, a phrase saying where it starts)."""
+    the choice to ``metrics``; the start state records the ground and the ``subject`` it
+    was made for. Returns (solution, a phrase saying where it starts)."""
     model = problem.model
     c_opt, ref_opt = solution.controller.vector(), solution.controller.reference
     x_collocated = x_start = solution.states[:, 0]
@@ -356,7 +358,8 @@ def _start_on_the_orbit(problem: GaitProblem, solution: Solution, metrics: dict,
     solution.controller = replace(solution.controller, initial_state={
         "q": dict(zip(model.coordinates, x_start[:n].tolist())),
         "qd": dict(zip(model.coordinates, x_start[n:].tolist())),
-        **({} if level else {"ground": problem.ground.spec})})
+        **({} if level else {"ground": problem.ground.spec}),
+        **({} if subject is None else {"subject": subject.spec})})
     metrics["initial_state"] = "orbit" if on_orbit else "collocated"
     return solution, start_on
 

@@ -22,6 +22,7 @@ NUMERIC_OPTIONS = {
     "animate": ["--fps", "--speed"],
     "stability": ["--push-phases"],
     "robustness": ["--push-amplitudes", "--push-starts", "--cycles", "--workers"],
+    "steps": ["--cycles", "--workers"],
     "demo": ["--mesh", "--refit-mesh", "--refit-radius", "--evaluations", "--rounds"],
     "bench": ["--repeats", "--max-iter", "--evaluations"],
     "example": ["--state"],

@@ -9,7 +9,7 @@ from pathlib import Path
 from ..atomic import ResultFolder
 from ..checks import MAX_CYCLES, MAX_FORCE, Inconsistent, number, number_list, push_inside_run
 from .common import (CYCLES, EVALUATIONS, SHIPPED_CONTROLLERS, WORKERS, UsageError,
-                     add_dry_run_option, add_out_option, checked_output)
+                     add_dry_run_option, add_out_option, add_subject_option, checked_output)
 
 
 def cmd_robustify(args) -> int:
@@ -154,7 +154,7 @@ def cmd_robustness(args) -> int:
     output = checked_output(args, ResultFolder, params)
     if output is None:
         return 0
-    setup = SweepSetup(str(params), args.mode, args.cycles)
+    setup = SweepSetup(str(params), args.mode, args.cycles, subject=args.subject)
     signs = {name: directions[name] for name in chosen}
     with output:
         result = _sweep(args, setup, amplitudes, onsets, signs)
@@ -231,7 +231,8 @@ def cmd_steps(args) -> int:
     with output, ProcessPoolExecutor(max_workers=args.workers) as executor:
         for mode in MODES if args.mode == "both" else (args.mode,):
             start = time.perf_counter()
-            survival = step_survival(SweepSetup(str(params_path), mode, args.cycles), executor)
+            survival = step_survival(SweepSetup(str(params_path), mode, args.cycles,
+                                                subject=args.subject), executor)
             results[mode] = {**survival.as_dict(), "wall_time": time.perf_counter() - start}
             print(survival.describe() + f" ({results[mode]['wall_time']:.0f} s)")
         write_json(output.path / "steps.json", {
@@ -320,6 +321,7 @@ def add_parsers(sub) -> None:
                    f"{MAX_CYCLES} (default 20); a run that walks them survives its step")
     p.add_argument("--workers", type=WORKERS, help="processes for the bisections up and "
                    "down (default: all cores; 2 are used)")
+    add_subject_option(p)
     add_out_option(p, "results/steps")
     add_dry_run_option(p)
     p.set_defaults(run=cmd_steps)
@@ -352,6 +354,7 @@ def add_parsers(sub) -> None:
     p.add_argument("--workers", type=WORKERS, help="processes (default: all cores)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask distributed cluster "
                    "(e.g. tcp://host:8786) instead of local processes")
+    add_subject_option(p)
     add_out_option(p, "results/robustness")
     add_dry_run_option(p)
     p.set_defaults(run=cmd_robustness)

@@ -102,7 +102,7 @@ def _simulation_inputs(args) -> _SimulationInputs:
 
     from ..controller.parameters import controller_path, load_controller
     from ..controller.reference import load_fourier_csv
-    from ..controller.simulation import Push, settle, start_state
+    from ..controller.simulation import Push, for_subject, settle, start_state
 
     model = load_model(args)
     params_path = controller_path(args.params)
@@ -114,9 +114,12 @@ def _simulation_inputs(args) -> _SimulationInputs:
         reference_name = args.reference or "consistent"
         reference_path, reference = _reference(reference_name, model)
     x0, start_from = start_state(model, controller, reference, args.speed, args.sinkage)
-    if args.subject is not None:
-        x0 = settle(model, x0, args.sinkage)
-        start_from += f", settled {args.sinkage:g} m deep for the subject {args.subject.spec}"
+    if args.subject is not None or controller.start_subject is not None:
+        settled = for_subject(model, controller, start_from, x0, args.subject)
+        if settled is not x0:
+            x0 = settle(model, x0, args.sinkage)
+            start_from += (f", settled {args.sinkage:g} m deep for the subject "
+                           f"{args.subject.spec if args.subject else 'shipped'}")
     if not np.all(np.isfinite(x0)):
         raise UsageError(f"--speed = {args.speed:g}, --sinkage = {args.sinkage:g}: no finite "
                          "initial state")
