@@ -34,9 +34,10 @@ class GroundError(ValueError):
 
 class GroundModel:
     """What every ground gives: ``surface(x)``, (height m, upward unit normal) of the
-    surface below horizontal position x; ``grade(x)``, its dh/dx there; ``spec``, its
-    command-line specification; ``periodic``, whether a gait on it can repeat (the same
-    surface a step length on, raised by grade × step: level ground and slopes)."""
+    surface below horizontal position x; ``spec``, its command-line specification (it
+    parses back to the same ground); ``periodic``, whether a gait on it can repeat (the
+    same surface a step length on, raised by ``grade`` × that length: level ground and
+    slopes, which give ``grade(x)``, dh/dx)."""
 
     periodic = True
 
@@ -75,7 +76,7 @@ class Slope(GroundModel):
 
     @property
     def spec(self) -> str:
-        return f"slope:{self.angle:g}"
+        return f"slope:{_text(self.angle)}"
 
 
 @dataclass(frozen=True)
@@ -90,15 +91,18 @@ class Step(GroundModel):
     def surface(self, x):
         return self.rise * (0.5 + 0.5 * ca.tanh((x - self.at) / STEP_EDGE)), (0.0, 1.0)
 
-    def grade(self, x):
-        return 0.5 * self.rise / STEP_EDGE * (1 - ca.tanh((x - self.at) / STEP_EDGE) ** 2)
-
     @property
     def spec(self) -> str:
-        return f"step:{self.rise:g}@{self.at:g}"
+        return f"step:{_text(self.rise)}@{_text(self.at)}"
 
 
 LEVEL = LevelGround()
+
+
+def _text(value: float) -> str:
+    """A number as short as prints back exactly."""
+    short = f"{value:g}"
+    return short if float(short) == value else repr(float(value))
 
 def _finite(text: str, what: str, spec: str) -> float:
     try:

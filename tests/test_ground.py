@@ -19,7 +19,9 @@ from biogait.controller.step_survival import mid_stance_position, survives_step
 @pytest.mark.parametrize("spec, ground", [("level", LEVEL), ("slope:5", Slope(5.0)),
                                           ("slope:-5", Slope(-5.0)),
                                           ("step:-0.02@3.0", Step(-0.02, 3.0)),
-                                          (" step:0.01@2.5 ", Step(0.01, 2.5))])
+                                          (" step:0.01@2.5 ", Step(0.01, 2.5)),
+                                          ("step:-0.02@3.1922025057726113",
+                                           Step(-0.02, 3.1922025057726113))])
 def test_specifications_parse_and_print_back(spec, ground):
     assert parse_ground(spec) == ground
     assert parse_ground(ground.spec) == ground
