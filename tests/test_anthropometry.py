@@ -79,3 +79,23 @@ def test_bad_subjects_are_refused_by_name(spec, reason):
 def test_a_subject_prints_back():
     assert parse_subject("mass=80, height=1.8") == Subject(1.8, 80.0)
     assert parse_subject(Subject(1.8, 80.0).spec) == Subject(1.8, 80.0)
+
+
+def test_a_start_state_is_settled_only_for_another_subject(model, shipped_optimum):
+    from dataclasses import replace
+
+    from biogait.controller.simulation import FILE_START, SINKAGE, for_subject
+
+    tall = Subject(1.90, 95.0)
+    tall_model = subject_model(model, tall)
+    controller, x0 = shipped_optimum.controller, shipped_optimum.start
+    own = replace(controller, initial_state={**controller.initial_state, "subject": tall.spec})
+    assert own.start_subject == tall and controller.start_subject is None
+    assert for_subject(tall_model, own, FILE_START, x0, tall) is x0
+    assert for_subject(model, controller, FILE_START, x0, None) is x0
+    for m, c, subject in ((tall_model, controller, tall), (model, own, None)):
+        settled = for_subject(m, c, FILE_START, x0, subject)
+        n = m.n_coordinates
+        pos = np.array(m["points"](settled[:n], settled[n:], m.default_parameters)[0])
+        assert np.nanmin(pos[1] - m.point_radii) == pytest.approx(-SINKAGE, abs=1e-12)
+        assert np.count_nonzero(settled - x0) == 1  # the pelvis height alone
