@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..controller.ground import LEVEL, GroundModel
 from ..controller.reference import FourierGait
 from ..controller.simulation import ClosedLoop, Push
 from .defaults import GUESS_CYCLE
@@ -16,12 +17,15 @@ from .problem import GaitProblem
 
 
 def simulated_cycle(problem: GaitProblem, c: np.ndarray, reference: FourierGait,
-                    start: np.ndarray, cycle: int = GUESS_CYCLE) -> np.ndarray:
+                    start: np.ndarray, cycle: int = GUESS_CYCLE,
+                    ground: GroundModel = LEVEL) -> np.ndarray:
     """States at the problem's points (2n × points): cycle ``cycle`` of a continuous-mode
-    simulation tracking ``reference``, started from the state ``start`` at t = 0. Raises
-    ValueError if the simulation falls first (then it is no guess)."""
+    simulation tracking ``reference``, started from the state ``start`` at t = 0 on
+    ``ground`` (the one ``start`` stands on), then raised along the problem's ground by
+    the difference of their grades times the advance. Raises ValueError if the simulation
+    falls first (then it is no guess)."""
     model, period = problem.model, problem.period
-    loop = ClosedLoop(model, problem.harmonics, period, mode="continuous")
+    loop = ClosedLoop(model, problem.harmonics, period, mode="continuous", ground=ground)
     run = loop.run(start, (cycle + 1) * period, c, reference, model.default_parameters)
     if run["fall_time"] is not None:
         raise ValueError(f"the guess's simulation fell at {run['fall_time']:.3f} s, before "
@@ -31,6 +35,7 @@ def simulated_cycle(problem: GaitProblem, c: np.ndarray, reference: FourierGait,
     states = np.array([np.interp(times, t, row) for row in x])
     tx = model.forward_index
     states[tx] -= states[tx, 0]
+    states[model.height_index] += (problem.ground.grade(0.0) - ground.grade(0.0)) * states[tx]
     return states
 
 

@@ -27,7 +27,7 @@ from ..controller.parameters import (ControllerParameters, ParameterLayout, cont
 from ..controller.reference import FourierGait, load_fourier_csv
 from ..controller.evaluation import evaluate_walk
 from ..controller.ground import LEVEL, GroundModel
-from ..controller.simulation import (FILE_START, MODES, TILT_LIMITS, for_subject,
+from ..controller.simulation import (FILE_START, MODES, TILT_LIMITS, for_subject, start_ground,
                                      tracked_reference_and_start)
 from ..controller.stability import periodic_orbit
 from ..anthropometry import Subject, subject_model
@@ -195,12 +195,15 @@ def co_optimize(settings: OptimizeSettings, inputs: OptimizeInputs,
         cycle = settings.guess_cycle or 0
     else:
         cycle = GUESS_CYCLE if settings.guess_cycle is None else settings.guess_cycle
+    walked_on = start_ground(start_params, start_from)
+    if not walked_on.periodic:
+        raise SettingsError(f"its [initial_state] stands on {walked_on.spec}: a guess needs "
+                            "level ground or a slope")
     try:
-        states = simulated_cycle(problem, start_params.vector(), reference, x_start, cycle)
+        states = simulated_cycle(problem, start_params.vector(), reference, x_start, cycle,
+                                 walked_on)
     except ValueError as err:
         raise SettingsError(str(err)) from None
-    # walked on level ground; on a slope, raised along it as the cycle advances
-    states[model.height_index] += settings.ground.grade(0.0) * states[model.forward_index]
     if settings.guess == "uniform":
         free = problem.free_bdc()
         c[layout.bdc] = (free / free.sum(axis=0)).T.ravel()
