@@ -32,9 +32,10 @@ STEP_CHECKS = (-0.02, 0.01)  # m: the step down and the step up every report tri
 
 
 def mid_stance_position(setup: SweepSetup) -> float:
-    """x (m) of the middle of the right foot's contact spheres at the middle of its stance
-    (vertical load over STANCE_LOAD) that contains or follows the start of cycle
-    STEP_CYCLE, in ``setup``'s run on level ground."""
+    """x (m) of the middle of the right foot's contact spheres at the middle of its first
+    stance (vertical load over STANCE_LOAD) that begins after STEP_CYCLE − 0.5 cycles (in
+    cycle STEP_CYCLE for a gait whose cycle starts at right heel strike), in ``setup``'s
+    run on level ground."""
     context = run_context(replace(setup, ground=LEVEL))  # the edge's place on level ground
     model, run = context["model"], context["nominal"]
     t = run["t"]
