@@ -42,13 +42,13 @@ import casadi as ca
 import numpy as np
 
 from ..model import GeneratedModel
+from .phases import SIDES
 from .reference import FourierGait, fourier_basis
 
 HEEL_LOADED = 0.55  # fraction of stance the heel carries load from heel strike
 TOE_LOADED = 0.12  # fraction of stance from which the toe carries load, to toe-off
 SWING_RAMP = 0.15  # fraction of swing over which the clearance bound ramps up (and down)
 VELOCITY_WEIGHT = 1e-3  # s² rad⁻², weight of joint-speed errors against angle errors
-SIDES = ("r", "l")
 
 
 @dataclass(frozen=True)
