@@ -22,6 +22,7 @@ from PIL import Image
 
 from ..atomic import SIGNATURE
 from ..model import GeneratedModel
+from .ground import LEVEL, GroundModel
 from .results import TRAJECTORY, read_trajectory
 
 GRF_SCALE = 1 / 2000.0  # m per N
@@ -60,9 +61,11 @@ def ffmpeg_executable() -> str | None:
 
 
 def animate(model: GeneratedModel, run_dir: Path, gif: Path, fps: int = 25,
-            speed: float = 1.0, mp4: Path | None = None) -> list[Path]:
+            speed: float = 1.0, mp4: Path | None = None,
+            ground: GroundModel = LEVEL) -> list[Path]:
     """Write the run as a .gif at ``gif`` and, if ``mp4`` is given (ffmpeg is needed), as
-    an .mp4 there; both carry biogait's signature. Returns the files."""
+    an .mp4 there, the feet on ``ground`` (:mod:`.ground`, the run's); both carry biogait's
+    signature. Returns the files."""
     data = read_trajectory(Path(run_dir) / TRAJECTORY)
     t = data["time"]
     frame_times = np.arange(t[0], t[-1], speed / fps)
@@ -101,7 +104,8 @@ def animate(model: GeneratedModel, run_dir: Path, gif: Path, fps: int = 25,
             fy = sum(data[f"{points[j]['name']}_fy"][i] for j in ids)
             if fy > 1:
                 at = positions[:, ids].mean(axis=1)
-                ax.arrow(at[0], 0, fx * GRF_SCALE, fy * GRF_SCALE, color=color,
+                ax.arrow(at[0], float(ground.height_at(at[0])), fx * GRF_SCALE,
+                         fy * GRF_SCALE, color=color,
                          width=0.005, length_includes_head=True)
         push = next((j for j, pt in enumerate(points) if pt["name"] == "push"), None)
         if push is not None and abs(data["push_fx"][i]) > 0:
@@ -109,10 +113,12 @@ def animate(model: GeneratedModel, run_dir: Path, gif: Path, fps: int = 25,
             ax.arrow(at[0] - data["push_fx"][i] * PUSH_SCALE, at[1],
                      data["push_fx"][i] * PUSH_SCALE, 0, color="C3", width=0.01,
                      length_includes_head=True)
-        ax.axhline(0, color="0.5", lw=1)
         centre = q[model.forward_index]
+        xs = np.linspace(centre - 1.0, centre + 1.0, 201)
+        surface = [float(ground.height_at(x)) for x in xs]
+        ax.plot(xs, surface, color="0.5", lw=1)
         ax.set_xlim(centre - 1.0, centre + 1.0)
-        ax.set_ylim(-0.1, 1.6)
+        ax.set_ylim(min(surface) - 0.1, max(surface) + 1.6)
         ax.set_aspect("equal")
         ax.set_title(f"t = {t[i]:.2f} s")
 

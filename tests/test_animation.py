@@ -34,3 +34,18 @@ def test_animate_writes_a_gif(tmp_path, capsys):
         assert mp4.read_bytes()[4:8] == b"ftyp" and mp4.stat().st_size > 5000
     assert main(["animate", str(tmp_path), "--fps", "10"]) == 2
     assert "no trajectory.npz" in capsys.readouterr().err
+
+
+def test_animate_draws_the_runs_subject_and_ground(tmp_path):
+    from biogait.cli.simulate import _run_model
+    from biogait.controller.ground import Slope
+
+    run = tmp_path / "run"
+    assert main(["simulate", "--cycles", "0.2", "--ground", "slope:5", "--subject",
+                 "height=1.9,mass=95", "--out", str(run)]) == 0
+    model, ground = _run_model(run)
+    assert ground == Slope(5.0)
+    assert model.default_parameters[model.parameter_names.index("thigh_r.mass")] == \
+        np.float64(0.1416 * 95)
+    assert main(["animate", str(run), "--fps", "10"]) == 0
+    assert (run / "animation.gif").stat().st_size > 5000

@@ -182,31 +182,38 @@ def cmd_animate(args) -> int:
         if ffmpeg_executable() else None
     if video is not None:
         video.check()
-    model = _run_model(run)
+    model, ground = _run_model(run)
     with gif_output:
         if video is None:
-            animate(model, run, gif_output.path, args.fps, args.speed)
+            animate(model, run, gif_output.path, args.fps, args.speed, ground=ground)
         else:
             with video:
-                animate(model, run, gif_output.path, args.fps, args.speed, video.path)
+                animate(model, run, gif_output.path, args.fps, args.speed, video.path,
+                        ground)
     print("written " + ", ".join(str(output.target) for output in (gif_output, video)
                                  if output is not None))
     return 0
 
 
 def _run_model(run: Path):
-    """The model a simulate folder ran: the default one, with the subject its metrics.json
-    names (if any)."""
+    """The model and ground a simulate folder ran: the default model with the subject its
+    metrics.json names (if any), on the ground it names (default level)."""
     import json
 
     from ..anthropometry import Subject, subject_model
+    from ..controller.ground import GroundError, parse_ground
     from ..model import load
 
     try:
-        subject = json.loads((run / "metrics.json").read_text()).get("subject")
+        summary = json.loads((run / "metrics.json").read_text())
     except (OSError, ValueError):
-        subject = None
-    return load() if not subject else subject_model(load(), Subject(**subject))
+        summary = {}
+    subject = summary.get("subject")
+    model = load() if not subject else subject_model(load(), Subject(**subject))
+    try:
+        return model, parse_ground(str(summary.get("ground", "level")))
+    except GroundError as err:
+        raise UsageError(f"RUN_DIR = {str(run)!r}: metrics.json: {err}") from None
 
 
 def cmd_fit_reference(args) -> int:
