@@ -177,10 +177,12 @@ def subject_parameters(model: GeneratedModel, subject: Subject) -> np.ndarray:
     return np.array([values[name] for name in model.parameter_names])
 
 
-def subject_model(model: GeneratedModel, subject: Subject) -> GeneratedModel:
+def subject_model(model: GeneratedModel, subject: Subject | None) -> GeneratedModel:
     """``model`` with the table's parameter vector for ``subject`` as its default; every
     workflow given it simulates, fits and optimizes that subject. ``model`` itself keeps
-    the shipped subject's parameters."""
+    the shipped subject's parameters, and is what None (the shipped subject) gives."""
+    if subject is None:
+        return model
     return model.with_parameters(subject_parameters(model, subject))
 
 

@@ -50,7 +50,7 @@ def run_context(setup: SweepSetup) -> dict:
     """The model, loop, controller, reference, start and unpushed run of ``setup``, built
     once per process (and kept for every setup the process has seen)."""
     if setup not in _CONTEXTS:
-        model = load() if setup.subject is None else subject_model(load(), setup.subject)
+        model = subject_model(load(), setup.subject)
         controller = load_controller(setup.params, tuple(model.actuated))
         reference, x0, start_from = tracked_reference_and_start(model, controller)
         x0 = for_subject(model, controller, start_from, x0, setup.subject)

@@ -313,12 +313,14 @@ def lift_onto(model: GeneratedModel, x0, ground: GroundModel,
     return x
 
 
-def for_subject(model: GeneratedModel, controller, start_from: str, x0, subject) -> np.ndarray:
+def for_subject(model: GeneratedModel, controller, start_from: str, x0, subject,
+                sinkage: float = SINKAGE) -> np.ndarray:
     """The start state x0 (from ``start_from``, :func:`start_state`) for ``subject`` (None:
-    the shipped model's): settled SINKAGE deep (:func:`settle`) unless it is the controller
-    file's own state made for that subject (its [initial_state]'s ``subject``)."""
+    the shipped model's): settled ``sinkage`` m deep (:func:`settle`) unless it is the
+    controller file's own state made for that subject (its [initial_state]'s
+    ``subject``), then x0 itself."""
     made_for = controller.start_subject if start_from == FILE_START else None
-    return x0 if made_for == subject else settle(model, x0, SINKAGE)
+    return x0 if made_for == subject else settle(model, x0, sinkage)
 
 
 def start_ground(controller, start_from: str) -> GroundModel:

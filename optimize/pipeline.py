@@ -134,7 +134,7 @@ def load_inputs(settings: OptimizeSettings) -> OptimizeInputs:
     """Load and check the settings' files, before anything is computed: a controller
     file's problems raise ControllerFileError, gains that the held-torque bound excludes
     with ``hold_gains`` raise SettingsError."""
-    model = load() if settings.subject is None else subject_model(load(), settings.subject)
+    model = subject_model(load(), settings.subject)
     start = load_controller(controller_path(settings.params), tuple(model.actuated))
     start.start_state(model.coordinates)  # an [initial_state] that does not fit fails now
     if settings.reference is not None:

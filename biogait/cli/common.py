@@ -52,8 +52,7 @@ def load_model(args):
     from ..anthropometry import subject_model
     from ..model import load
 
-    model = load()
-    return model if args.subject is None else subject_model(model, args.subject)
+    return subject_model(load(), args.subject)
 
 
 class UsageError(Exception):

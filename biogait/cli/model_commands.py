@@ -1,8 +1,9 @@
 """The commands on a model file and its generated code: regenerate, build, example,
-export-osim, export-fmu and import-osim."""
+export-osim, export-fmu and import-osim; and subject, a subject's segments."""
 
 from __future__ import annotations
 
+import math
 import subprocess
 import sys
 import time
@@ -185,7 +186,7 @@ def cmd_subject(args) -> int:
     units = {"mass": "kg", "length": "m", "centre_of_mass": "m", "inertia": "kg m^2"}
     for segment, row in table.items():
         for quantity, value in row.items():
-            if value == value:  # the HAT has no length
+            if not math.isnan(value):  # the HAT has no length
                 print(f"{segment:<8}{quantity + ' ' + units[quantity]:<16}{value:>12.4f}"
                       f"{shipped[segment][quantity]:>12.4f}"
                       f"{value / shipped[segment][quantity]:>8.3f}")

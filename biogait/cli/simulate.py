@@ -102,7 +102,7 @@ def _simulation_inputs(args) -> _SimulationInputs:
 
     from ..controller.parameters import controller_path, load_controller
     from ..controller.reference import load_fourier_csv
-    from ..controller.simulation import Push, for_subject, settle, start_state
+    from ..controller.simulation import Push, for_subject, start_state
 
     model = load_model(args)
     params_path = controller_path(args.params)
@@ -114,12 +114,11 @@ def _simulation_inputs(args) -> _SimulationInputs:
         reference_name = args.reference or "consistent"
         reference_path, reference = _reference(reference_name, model)
     x0, start_from = start_state(model, controller, reference, args.speed, args.sinkage)
-    if args.subject is not None or controller.start_subject is not None:
-        settled = for_subject(model, controller, start_from, x0, args.subject)
-        if settled is not x0:
-            x0 = settle(model, x0, args.sinkage)
-            start_from += (f", settled {args.sinkage:g} m deep for the subject "
-                           f"{args.subject.spec if args.subject else 'shipped'}")
+    settled = for_subject(model, controller, start_from, x0, args.subject, args.sinkage)
+    if settled is not x0:
+        x0 = settled
+        start_from += (f", settled {args.sinkage:g} m deep for the subject "
+                       f"{args.subject.spec if args.subject else 'shipped'}")
     if not np.all(np.isfinite(x0)):
         raise UsageError(f"--speed = {args.speed:g}, --sinkage = {args.sinkage:g}: no finite "
                          "initial state")
@@ -209,7 +208,7 @@ def _run_model(run: Path):
     except (OSError, ValueError):
         summary = {}
     subject = summary.get("subject")
-    model = load() if not subject else subject_model(load(), Subject(**subject))
+    model = subject_model(load(), Subject(**subject) if subject else None)
     try:
         return model, parse_ground(str(summary.get("ground", "level")))
     except GroundError as err:
