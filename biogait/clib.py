@@ -27,7 +27,8 @@ import numpy as np
 from .casadi_c_api import bind_casadi_symbol
 from .model import GeneratedModel
 
-CFLAGS = ("-O3", "-fPIC", "-shared", "-march=native")
+CFLAGS = ("-O3", "-fPIC", "-fno-semantic-interposition", "-fno-math-errno", "-shared",
+          "-march=native")
 
 
 def cache_dir() -> Path:

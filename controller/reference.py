@@ -73,6 +73,18 @@ def fourier_basis(t, harmonics: int, period: float, xp=np):
     return value, first, second
 
 
+def shifted_coefficients(coefficients: np.ndarray, shift: float, period: float) -> np.ndarray:
+    """The coefficients (rows × 2K+1, ordered a0, a1..aK, b1..bK) of τ ↦ f(shift + τ) for
+    the series f of ``coefficients``: each harmonic's (a_k, b_k) turned by k·ω·shift
+    (ω = 2π/period, shift in s). Exact, so a series is summed on a fixed grid of τ for any
+    start time."""
+    harmonics = (coefficients.shape[1] - 1) // 2
+    turn = np.arange(1, harmonics + 1) * (2 * np.pi / period) * shift
+    cos, sin = np.cos(turn), np.sin(turn)
+    a, b = coefficients[:, 1:harmonics + 1], coefficients[:, harmonics + 1:]
+    return np.hstack([coefficients[:, :1], a * cos + b * sin, b * cos - a * sin])
+
+
 @dataclass(frozen=True)
 class FourierGait:
     """Fourier series per coordinate: ``coefficients`` (n × 2K+1: a0, a1..aK, b1..bK),

@@ -35,7 +35,7 @@ from .ground import LEVEL, GroundModel
 from .control_law import control_law, reference_rows
 from .parameters import ParameterLayout
 from .reference import (CONSISTENT_REFERENCE, RAW_PERIOD, FourierGait, fourier_basis,
-                        load_fourier_csv)
+                        load_fourier_csv, shifted_coefficients)
 from .rosenbrock import ros2_period
 
 # The integrator's step (s) per controller mode, ROS2 held and RK4 continuous, from the
@@ -114,6 +114,23 @@ def reference_stack(t, r, harmonics: int, period: float):
     return ca.vertcat(*[ca.mtimes(r, b) for b in fourier_basis(t, harmonics, period, ca)])
 
 
+def reference_samples(r, times, harmonics: int, period: float):
+    """:func:`reference_stack` at many known times (s), one column per time: numeric for a
+    numeric r (3·rows × len(times)), an MX expression for a symbolic one. The loop's
+    functions take these samples, so that the Fourier series is summed once per time in
+    numpy, not at every stage in C."""
+    basis = fourier_basis(np.asarray(times, dtype=float), harmonics, period)
+    if isinstance(r, np.ndarray):
+        return _summed(r, basis)
+    return ca.vertcat(*[ca.mtimes(r, ca.DM(b)) for b in basis])
+
+
+def _summed(r: np.ndarray, basis) -> np.ndarray:
+    """The series of coefficients r on a basis of :func:`~.reference.fourier_basis`: values
+    and derivatives stacked, one column per time."""
+    return np.vstack([r @ b for b in basis])
+
+
 def closed_loop_functions(model: GeneratedModel, harmonics: int, period: float,
                           ground: GroundModel = LEVEL) -> dict[str, ca.Function]:
     """The closed loop's SX functions, built once from :func:`closed_loop_expressions`.
@@ -123,7 +140,10 @@ def closed_loop_functions(model: GeneratedModel, harmonics: int, period: float,
     * ``outputs(x, t, c, r, p, push) → (tau, f, P_u, phase)``: what the controller computes;
     * ``update(x, t, c, r, p, push) → (ẋ, tau, f, P_u, phase)``: both at a control update,
       sharing every subexpression (ẋ there is the same in both modes: the torques held
-      from t are those computed at t).
+      from t are those computed at t);
+    * ``rate_sampled`` and ``update_sampled``: ``rate_continuous`` and ``update`` with the
+      reference's samples at t (:func:`reference_samples`, 3·rows) in place of r: what the
+      compiled loop calls.
 
     x = (q, q̇); c the controller vector; r the reference coefficients (the controller's
     rows, :meth:`~.reference.FourierGait.controller_rows`, × 2K+1); p the model parameters;
@@ -132,40 +152,60 @@ def closed_loop_functions(model: GeneratedModel, harmonics: int, period: float,
     x, t = ca.SX.sym("x", 2 * n), ca.SX.sym("t")
     c, p = ca.SX.sym("c", ParameterLayout(n_a).size), ca.SX.sym("p", len(model.parameter_names))
     r = ca.SX.sym("r", reference_rows(n_a), 2 * harmonics + 1)
+    sample = ca.SX.sym("reference", 3 * reference_rows(n_a))
     push = ca.SX.sym("push", 3)
     tau_in = ca.SX.sym("tau", n_a)
     q, qd = x[:n], x[n:]
     push_force = push[0] * (t >= push[1]) * (t < push[2])
-    rate, tau, f, P_u, weights = closed_loop_expressions(
-        model, x, c, reference_stack(t, r, harmonics, period), p, push_force, ground)
+    rate, tau, f, P_u, weights = closed_loop_expressions(model, x, c, sample, p, push_force,
+                                                         ground)
+    sampled = [x, t, c, sample, p, push]
+    rate_sampled = ca.Function("rate_sampled", sampled, [rate], {"cse": True})
+    update_sampled = ca.Function("update_sampled", sampled, [rate, tau, f, P_u, weights],
+                                 {"cse": True})
+    stack = reference_stack(t, r, harmonics, period)
     return {
         "rate_held": ca.Function("rate_held", [x, t, tau_in, p, push], [ca.vertcat(
             qd, model["forward_dynamics"](q, qd, tau_in, f, p))], {"cse": True}),
-        "rate_continuous": ca.Function("rate_continuous", [x, t, c, r, p, push], [rate],
-                                       {"cse": True}),
-        "outputs": ca.Function("outputs", [x, t, c, r, p, push], [tau, f, P_u, weights],
-                               {"cse": True}),
-        "update": ca.Function("update", [x, t, c, r, p, push], [rate, tau, f, P_u, weights],
-                              {"cse": True}),
+        "rate_continuous": ca.Function("rate_continuous", [x, t, c, r, p, push],
+                                       [rate_sampled(x, t, c, stack, p, push)], {"cse": True}),
+        "outputs": ca.Function("outputs", [x, t, c, r, p, push],
+                               update_sampled(x, t, c, stack, p, push)[1:], {"cse": True}),
+        "update": ca.Function("update", [x, t, c, r, p, push],
+                              update_sampled(x, t, c, stack, p, push), {"cse": True}),
+        "rate_sampled": rate_sampled,
+        "update_sampled": update_sampled,
     }
+
+
+def sample_offsets(mode: str, step: float, substeps: int) -> np.ndarray:
+    """The times (s, from the update's t) at which one control period of ``mode`` reads
+    the reference: the update alone when held; every RK4 stage's time, t + j·step/2 for
+    j = 0 … 2·substeps, when continuous."""
+    if mode == "held":
+        return np.zeros(1)
+    return step / 2 * np.arange(2 * substeps + 1)
 
 
 def control_update(model: GeneratedModel, harmonics: int, period: float, mode: str,
                    step: float, substeps: int, ground: GroundModel = LEVEL) -> ca.Function:
     """One control period of the closed loop, ``substeps`` steps of ``step`` s, as an MX
     function (calling the SX functions of :func:`closed_loop_functions`):
-    (x, t, c, r, p, push) ↦ (x at t + substeps·step, τ, f, P_u, phase weights at t).
-    ``mode`` "held": the torques computed at t are held over the period (the paper's
-    controller), ROS2 steps (:func:`~.rosenbrock.ros2_period`); "continuous": the control
-    law is evaluated at every stage of RK4 steps. The feet on ``ground``."""
+    (x, t, c, samples, p, push) ↦ (x at t + substeps·step, τ, f, P_u, phase weights at t),
+    ``samples`` the reference at t + :func:`sample_offsets` (3·rows × that many;
+    :func:`reference_samples`). ``mode`` "held": the torques computed at t are held over
+    the period (the paper's controller), ROS2 steps (:func:`~.rosenbrock.ros2_period`);
+    "continuous": the control law is evaluated at every stage of RK4 steps. The feet on
+    ``ground``."""
     n, n_a = model.n_coordinates, len(model.actuated)
     functions = closed_loop_functions(model, harmonics, period, ground)
-    rate_held, rate_continuous = functions["rate_held"], functions["rate_continuous"]
+    rate_held, rate_sampled = functions["rate_held"], functions["rate_sampled"]
     X, T = ca.MX.sym("x", 2 * n), ca.MX.sym("t")
     C = ca.MX.sym("c", ParameterLayout(n_a).size)
-    R = ca.MX.sym("r", reference_rows(n_a), 2 * harmonics + 1)
+    S = ca.MX.sym("samples", 3 * reference_rows(n_a), len(sample_offsets(mode, step, substeps)))
     P, PUSH = ca.MX.sym("p", len(model.parameter_names)), ca.MX.sym("push", 3)
-    rate_now, tau_now, f_now, pu_now, w_now = functions["update"](X, T, C, R, P, PUSH)
+    rate_now, tau_now, f_now, pu_now, w_now = functions["update_sampled"](X, T, C, S[:, 0], P,
+                                                                          PUSH)
     if mode == "held":
         wrenches = partial(point_wrenches, model, ground=ground)
         state = ros2_period(model, rate_held, wrenches, step, substeps)(X, T, tau_now, P, PUSH,
@@ -174,12 +214,13 @@ def control_update(model: GeneratedModel, harmonics: int, period: float, mode: s
         state, h = X, step
         for s in range(substeps):
             time = T + s * h
-            k1 = rate_now if s == 0 else rate_continuous(state, time, C, R, P, PUSH)
-            k2 = rate_continuous(state + h / 2 * k1, time + h / 2, C, R, P, PUSH)
-            k3 = rate_continuous(state + h / 2 * k2, time + h / 2, C, R, P, PUSH)
-            k4 = rate_continuous(state + h * k3, time + h, C, R, P, PUSH)
+            start, middle, end = S[:, 2 * s], S[:, 2 * s + 1], S[:, 2 * s + 2]
+            k1 = rate_now if s == 0 else rate_sampled(state, time, C, start, P, PUSH)
+            k2 = rate_sampled(state + h / 2 * k1, time + h / 2, C, middle, P, PUSH)
+            k3 = rate_sampled(state + h / 2 * k2, time + h / 2, C, middle, P, PUSH)
+            k4 = rate_sampled(state + h * k3, time + h, C, end, P, PUSH)
             state = state + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    return ca.Function("control_period", [X, T, C, R, P, PUSH],
+    return ca.Function("control_period", [X, T, C, S, P, PUSH],
                        [state, tau_now, f_now, pu_now, w_now])
 
 
@@ -202,13 +243,22 @@ class ClosedLoop:
         self.step, self.control_period, self.substeps = step, control_period, substeps
         self.updates_per_chunk = updates_per_chunk
         self.n_controller = ParameterLayout(len(model.actuated)).size
+        # the reference's sample times in a chunk from its first update (s), and the basis
+        # there: a chunk's samples are then the coefficients shifted to its start
+        # (:func:`~.reference.shifted_coefficients`) on this basis
+        grid = (control_period * np.arange(updates_per_chunk)[:, None]
+                + sample_offsets(mode, step, substeps)).ravel()
+        self._chunk_basis = fourier_basis(grid, harmonics, period)
 
         def chunk() -> ca.Function:
             period_fn = control_update(model, harmonics, period, mode, step, substeps,
                                        ground)
             updates = period_fn.mapaccum("updates", updates_per_chunk, [0], [0])
             inputs = [ca.MX.sym(period_fn.name_in(i), period_fn.size_in(i)) for i in range(6)]
-            inputs[1] = ca.MX.sym("t", 1, updates_per_chunk)  # the only input that varies
+            # the inputs that vary from update to update: t and the reference's samples
+            inputs[1] = ca.MX.sym("t", 1, updates_per_chunk)
+            inputs[3] = ca.MX.sym("samples", period_fn.size1_in(3),
+                                  period_fn.size2_in(3) * updates_per_chunk)
             return ca.Function("chunk", inputs, updates(*inputs))
 
         inputs = clib.source_fingerprint([Path(__file__).parent], model, harmonics, period,
@@ -239,8 +289,9 @@ class ClosedLoop:
         t0, end = start_time, start_time + duration
         while t0 < end - 1e-12 and fall_time is None:
             times = t0 + self.control_period * np.arange(self.updates_per_chunk)
+            samples = _summed(shifted_coefficients(r, t0, self.period), self._chunk_basis)
             xs, tau, f, pu, w = (v.copy() for v in
-                                 self._chunk(x, times[None, :], c, r, p, push_vector))
+                                 self._chunk(x, times[None, :], c, samples, p, push_vector))
             starts = np.hstack([x[:, None], xs[:, :-1]])
             q_tilt, q_height = starts[tilt], starts[height]
             bad = ~np.isfinite(starts).all(axis=0) | (q_tilt < TILT_LIMITS[0]) | \

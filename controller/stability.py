@@ -32,7 +32,8 @@ from ..clib import compiled_function
 from ..model import GeneratedModel
 from .control_law import reference_rows
 from .reference import FourierGait
-from .simulation import CONTROL_PERIOD, DEFAULT_STEPS, control_update
+from .simulation import (CONTROL_PERIOD, DEFAULT_STEPS, control_update, reference_samples,
+                         sample_offsets)
 
 
 NEWTON_SHORTEST = 1 / 64  # the shortest fraction of a Newton step tried
@@ -69,12 +70,17 @@ def _integration(model: GeneratedModel, reference: FourierGait, cycles: int, mod
     r = ca.MX.sym("r", reference_rows(n_a), 2 * reference.harmonics + 1)
     push = ca.MX.sym("push", 3)
     x, t = ca.MX.sym("x", 2 * n), ca.MX.sym("t")
-    period_end = ca.Function("period_end", [x, t, c, r, push],
-                             [update(x, t, c, r, model.default_parameters, push)[0]])
+    samples = ca.MX.sym("samples", update.size_in(3))
+    period_end = ca.Function("period_end", [x, t, c, samples, push],
+                             [update(x, t, c, samples, model.default_parameters, push)[0]])
     updates = round(cycles * reference.period / CONTROL_PERIOD)
     integrate = period_end.mapaccum("cycles", updates, [0], [0])
     X0 = ca.MX.sym("x0", 2 * n)
-    states = integrate(X0, ca.DM(CONTROL_PERIOD * np.arange(updates)).T, c, r, push)
+    times = CONTROL_PERIOD * np.arange(updates)
+    offsets = sample_offsets(mode, step, substeps)
+    states = integrate(X0, ca.DM(times).T, c,
+                       reference_samples(r, (times[:, None] + offsets).ravel(),
+                                         reference.harmonics, reference.period), push)
     return X0, c, r, push, states[:, -1]
 
 

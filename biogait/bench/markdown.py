@@ -59,7 +59,7 @@ def _simulation(f: dict) -> list[str]:
              *(f"{row['ms_per_cycle'] / runs[peer]['ms_per_cycle']:.2f}" for peer in peers)]
             for name, row in runs.items()]
     lines = ["Closed-loop simulation, 6 gait cycles, ms per simulated gait cycle (median of "
-             "repeats ± half the spread), and time ratios against each MuJoCo run:", ""
+             "rounds that time each simulator once, ± half the spread), and time ratios against each MuJoCo run:", ""
              ] + _table(["simulator", "ms / cycle", "faster than the paper's 120 s",
                          *(f"÷ {peer}" for peer in peers)], rows)
     for command in f.get("commands", []):

@@ -6,8 +6,9 @@ default integrators and steps (those of the convergence check). MuJoCo: the same
 (:mod:`biogait.interop.mujoco_model`) with its own contact and position servos, the same simulated
 time from the same state, stepped in C by ``mujoco.rollout``, at MuJoCo's default 2 ms step
 and at our held-mode step (its implicitfast integrator). Build and compile times are excluded
-from both. Figures are medians of ``repeats`` runs with their spread (max − min); the
-paper's MATLAB + OpenSim simulation took about 120 s per gait cycle.
+from both. The runs are timed in rounds, each simulator once per round
+(:func:`interleaved_times`), so that the machine's drift reaches all of them alike; figures
+are medians over ``repeats`` rounds with their spread (max − min). The paper's MATLAB + OpenSim simulation took about 120 s per gait cycle.
 
 Also the whole command ``biogait simulate --cycles 6 --out DIR`` as a process of its own:
 the interpreter's start, imports, the build (compiled parts cached by the first run), the
@@ -20,6 +21,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -43,37 +45,54 @@ def _median_and_spread(run, repeats: int) -> tuple[float, float]:
     return float(np.median(times)), float(np.max(times) - np.min(times))
 
 
-def time_ours(repeats: int) -> dict:
+def interleaved_times(runs: dict, repeats: int) -> dict:
+    """Median wall time (s) and spread of each of ``runs`` (name → (callable, simulated
+    s)), timed in turn, one of each per round for ``repeats`` rounds: a drift in the
+    machine's speed then reaches every run alike, and the ratios between them hold."""
+    times = {name: [] for name in runs}
+    for _ in range(repeats):
+        for name, (run, _) in runs.items():
+            start = time.perf_counter()
+            run()
+            times[name].append(time.perf_counter() - start)
+    return {name: (float(np.median(t)), float(np.max(t) - np.min(t)), runs[name][1])
+            for name, t in times.items()}
+
+
+def our_runs() -> tuple[dict, np.ndarray]:
+    """Our closed loop in each controller mode, ready to time (name → (callable, simulated
+    s)), after a first run that builds it and checks that the gait walks; and the start
+    state."""
     model = load()
     reference = load_fourier_csv(CONSISTENT_REFERENCE)
     c = load_controller(BASELINE, tuple(model.actuated)).vector()
     x0 = reference_state(model, reference)
     duration = CYCLES * reference.period
-    rows = {}
+    runs = {}
     for mode, step in DEFAULT_STEPS.items():
         loop = ClosedLoop(model, mode=mode)
         result = loop.run(x0, duration, c, reference, model.default_parameters)
         if result["fall_time"] is not None:
             raise RuntimeError(f"benchmark gait fell at {result['fall_time']} s ({mode})")
-        median, spread = _median_and_spread(
-            lambda: loop.run(x0, duration, c, reference, model.default_parameters), repeats)
-        rows[f"biogait {mode}, {INTEGRATORS[mode]} {step * 1e3:g} ms"] = (median, spread,
-                                                                       duration)
-    return rows, x0
+        runs[f"biogait {mode}, {INTEGRATORS[mode]} {step * 1e3:g} ms"] = (
+            partial(loop.run, x0, duration, c, reference, model.default_parameters), duration)
+    return runs, x0
 
 
-def time_mujoco(x0: np.ndarray, repeats: int) -> dict | None:
+def mujoco_runs(x0: np.ndarray) -> dict:
+    """MuJoCo's rollouts of the same model from the same state (name → (callable,
+    simulated s)), after a warm-up that checks they stay finite; empty without MuJoCo."""
     try:
         import mujoco
         from mujoco import rollout
     except ImportError:
-        return None
+        return {}
     from ..codegen.model_file import load_model
 
     description = load_model(model_file())
     gen = load()
     duration = CYCLES * RAW_PERIOD
-    rows = {}
+    runs = {}
     for step in (0.002, DEFAULT_STEPS["held"]):
         mj = mujoco.MjModel.from_xml_string(mjcf(description, step))
         data = mujoco.MjData(mj)
@@ -94,10 +113,9 @@ def time_mujoco(x0: np.ndarray, repeats: int) -> dict | None:
         states, _ = rollout.rollout(mj, data, state[None, :], controls)  # warm-up
         if not np.isfinite(states).all():
             raise RuntimeError(f"MuJoCo diverged at a {step} s step")
-        median, spread = _median_and_spread(
-            lambda: rollout.rollout(mj, data, state[None, :], controls), repeats)
-        rows[f"MuJoCo {mujoco.__version__}, implicitfast {step * 1e3:g} ms"] = (median, spread, duration)
-    return rows
+        runs[f"MuJoCo {mujoco.__version__}, implicitfast {step * 1e3:g} ms"] = (
+            partial(rollout.rollout, mj, data, state[None, :], controls), duration)
+    return runs
 
 
 # the simulate command as a user runs it: by default, and drawing its figures
@@ -122,14 +140,17 @@ def time_command(command: tuple[str, ...], repeats: int) -> tuple[float, float]:
 def run_simulation_benchmark(repeats: int = 5) -> dict:
     """Time both, print the table and return its rows (ms per simulated gait cycle), and
     the whole command's times under ``"commands"``."""
-    ours, x0 = time_ours(repeats)
-    peers = time_mujoco(x0, repeats) or {}
+    our, x0 = our_runs()
+    peer = mujoco_runs(x0)
+    measured = interleaved_times({**our, **peer}, repeats)
+    ours = {name: measured[name] for name in our}
+    peers = {name: measured[name] for name in peer}
     commands = [(command, *time_command(command, max(3, repeats // 2)))
                 for command in COMMANDS]
     cycle = RAW_PERIOD
     table = {}
     print(f"closed-loop simulation, {CYCLES} gait cycles ({CYCLES * cycle:.2f} s simulated), "
-          f"median of {repeats} runs:")
+          f"median of {repeats} rounds, each simulator once per round:")
     header = f"{'simulator':<34}{'ms / cycle':>12}{'spread':>9}{'vs paper':>11}"
     print(header)
     print("-" * len(header))
