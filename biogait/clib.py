@@ -85,11 +85,14 @@ def compile_cached(sources: list[Path], output_name: str, flags: tuple[str, ...]
     return target
 
 
-def compile_casadi(functions, name: str, optimization: str = "-O3") -> Path:
+def compile_casadi(functions, name: str, optimization: str = "-O3",
+                   extra_source: str = "") -> Path:
     """Generate C for CasADi ``functions`` into one file, compile it to a shared library
     (cached by hash) and return its path (load a function back with ``casadi.external``,
     or call it through ctypes with CasADi's C API). ``optimization`` replaces -O3 for
-    very large sources, where gcc's time grows faster than the code gets faster."""
+    very large sources, where gcc's time grows faster than the code gets faster.
+    ``extra_source`` (C) is appended to the generated file: code that calls the functions
+    directly."""
     import casadi as ca
 
     with tempfile.TemporaryDirectory() as scratch:
@@ -97,6 +100,9 @@ def compile_casadi(functions, name: str, optimization: str = "-O3") -> Path:
         for function in functions:
             generator.add(function)
         generator.generate(scratch + "/")
+        if extra_source:
+            with open(Path(scratch) / f"{name}.c", "a") as source:
+                source.write("\n" + extra_source)
         flags = tuple(optimization if flag == "-O3" else flag for flag in CFLAGS)
         return compile_cached([Path(scratch) / f"{name}.c"], f"lib{name}.so", flags + ("-lm",))
 
@@ -190,24 +196,24 @@ def source_fingerprint(folders, model: GeneratedModel, *settings) -> bytes:
     return digest.digest()
 
 
-def compiled_call_by_inputs(build, name: str, symbol: str, inputs: bytes) -> CompiledCall:
-    """The :class:`CompiledCall` of the CasADi function ``build()`` returns (named
-    ``symbol``), found by ``inputs`` (:func:`source_fingerprint` of everything the function
-    is built from) before it is built: a second process skips building the expression
-    graph and generating its C, which take longer than loading the library. The library is
-    the one :func:`compile_casadi` cached; a file named by the inputs' hash points to it."""
+def compiled_library_by_inputs(build, name: str, inputs: bytes, extra_source: str = "") -> Path:
+    """The library of :func:`compile_casadi` for the CasADi function ``build()`` returns
+    (and ``extra_source``), found by ``inputs`` (:func:`source_fingerprint` of everything
+    the function is built from) before it is built: a second process skips building the
+    expression graph and generating its C, which take longer than loading the library. A
+    file named by the inputs' hash points to the cached library."""
     pointer = cache_dir() / "by-inputs" / f"{hashlib.sha256(inputs).hexdigest()[:24]}-{name}"
     if pointer.exists():
         library = Path(pointer.read_text())
         if library.exists():
-            return CompiledCall.from_library(library, symbol)
-    call = CompiledCall(build(), name)
+            return library
+    library = compile_casadi([build()], name, extra_source=extra_source)
     pointer.parent.mkdir(parents=True, exist_ok=True)
     fd, temporary = tempfile.mkstemp(prefix=f".{pointer.name}.", dir=pointer.parent)
     with os.fdopen(fd, "w") as scratch:
-        scratch.write(str(call.library_path))
+        scratch.write(str(library))
     os.replace(temporary, pointer)
-    return call
+    return library
 
 
 def shared_library(model: GeneratedModel) -> Path:

@@ -11,12 +11,12 @@ runs either
 * ``continuous``: evaluated at every stage of classical RK4 (the mode the collocation
   agrees with).
 
-Everything from one control update to the next — and ``updates_per_chunk`` of those — is
-one CasADi function, generated to C and compiled once (cached by hash), so the inner loop
-runs without Python; Python only checks for a fall between chunks. A later process finds
-the compiled chunk by a fingerprint of what it is built from (this package's source, the
-generated model, the settings; :func:`~biogait.clib.compiled_call_by_inputs`) and skips
-building its expression graph.
+One control period is one CasADi function, generated to C and compiled once (cached by
+hash), with a C driver that calls it once per update and stops at the first update that
+starts from a fall (:mod:`.update_loop`), so the loop runs without Python; Python sums the
+reference for a chunk of ``updates_per_chunk`` updates and keeps the records. A later
+process finds the compiled loop by a fingerprint of what it is built from (this package's
+source, the generated model, the settings) and skips building its expression graph.
 """
 
 from __future__ import annotations
@@ -37,6 +37,7 @@ from .parameters import ParameterLayout
 from .reference import (CONSISTENT_REFERENCE, RAW_PERIOD, FourierGait, fourier_basis,
                         load_fourier_csv, shifted_coefficients)
 from .rosenbrock import ros2_period
+from .update_loop import UpdateLoop
 
 # The integrator's step (s) per controller mode, ROS2 held and RK4 continuous, from the
 # convergence check (tests/test_simulation_convergence.py): halving it changes no joint
@@ -230,7 +231,7 @@ class ClosedLoop:
 
     def __init__(self, model: GeneratedModel, harmonics: int = 8, period: float = RAW_PERIOD,
                  step: float | None = None, control_period: float = CONTROL_PERIOD, mode: str = "held",
-                 updates_per_chunk: int = 100, ground: GroundModel = LEVEL):
+                 updates_per_chunk: int = 1000, ground: GroundModel = LEVEL):
         if mode not in MODES:
             raise ValueError(f"mode must be one of {', '.join(MODES)}, not {mode!r}")
         step = DEFAULT_STEPS[mode] if step is None else step
@@ -250,21 +251,12 @@ class ClosedLoop:
                 + sample_offsets(mode, step, substeps)).ravel()
         self._chunk_basis = fourier_basis(grid, harmonics, period)
 
-        def chunk() -> ca.Function:
-            period_fn = control_update(model, harmonics, period, mode, step, substeps,
-                                       ground)
-            updates = period_fn.mapaccum("updates", updates_per_chunk, [0], [0])
-            inputs = [ca.MX.sym(period_fn.name_in(i), period_fn.size_in(i)) for i in range(6)]
-            # the inputs that vary from update to update: t and the reference's samples
-            inputs[1] = ca.MX.sym("t", 1, updates_per_chunk)
-            inputs[3] = ca.MX.sym("samples", period_fn.size1_in(3),
-                                  period_fn.size2_in(3) * updates_per_chunk)
-            return ca.Function("chunk", inputs, updates(*inputs))
+        def one_period() -> ca.Function:
+            return control_update(model, harmonics, period, mode, step, substeps, ground)
 
-        inputs = clib.source_fingerprint([Path(__file__).parent], model, harmonics, period,
-                                         mode, step, substeps, updates_per_chunk, ground)
-        self._chunk = clib.compiled_call_by_inputs(chunk, f"biogait_chunk_{mode}", "chunk",
-                                                   inputs)
+        fingerprint = clib.source_fingerprint([Path(__file__).parent], model, harmonics,
+                                              period, mode, step, substeps, ground)
+        self._loop = UpdateLoop(one_period, f"biogait_loop_{mode}", fingerprint)
 
     def run(self, x0, duration: float, c, reference: FourierGait, p, push: Push = Push(),
             progress=None, start_time: float = 0.0):
@@ -273,39 +265,35 @@ class ClosedLoop:
         tracking ``reference`` (its controller rows; of this loop's harmonics and period).
         Returns a dict of arrays sampled at every control update (t, x, tau, f, P_u, phase)
         and the fall time (None if it walked). ``progress(t, duration)`` is called after
-        every chunk if given."""
+        every chunk of ``updates_per_chunk`` updates if given."""
         if reference.harmonics != self.harmonics or reference.period != self.period:
             raise ValueError(f"reference of {reference.harmonics} harmonics and period "
                              f"{reference.period} s; this loop was built for "
                              f"{self.harmonics} and {self.period} s")
         r = reference.controller_rows(self.model.actuated).coefficients
-        tilt = self.model.tilt_index
-        height = self.model.height_index
-        chunk_time = self.updates_per_chunk * self.control_period
+        fall = (self.model.tilt_index, self.model.height_index, *TILT_LIMITS, MIN_PELVIS_HEIGHT)
+        samples_per_update = len(sample_offsets(self.mode, self.step, self.substeps))
         push_vector = [push.force, push.start, push.start + push.duration]
         x = np.asarray(x0, dtype=float)
         records = {"t": [], "x": [], "tau": [], "f": [], "P_u": [], "phase": []}
         fall_time = None
         t0, end = start_time, start_time + duration
         while t0 < end - 1e-12 and fall_time is None:
-            times = t0 + self.control_period * np.arange(self.updates_per_chunk)
-            samples = _summed(shifted_coefficients(r, t0, self.period), self._chunk_basis)
-            xs, tau, f, pu, w = (v.copy() for v in
-                                 self._chunk(x, times[None, :], c, samples, p, push_vector))
-            starts = np.hstack([x[:, None], xs[:, :-1]])
-            q_tilt, q_height = starts[tilt], starts[height]
-            bad = ~np.isfinite(starts).all(axis=0) | (q_tilt < TILT_LIMITS[0]) | \
-                (q_tilt > TILT_LIMITS[1]) | (q_height < MIN_PELVIS_HEIGHT) | \
-                ~np.isfinite(tau).all(axis=0)
-            keep = min(len(times), int(np.ceil((end - t0) / self.control_period - 1e-9)))
-            first_bad = int(np.argmax(bad)) if bad.any() else None
-            if first_bad is not None and first_bad < keep:
-                fall_time, keep = float(times[first_bad]), first_bad
+            count = min(self.updates_per_chunk,
+                        int(np.ceil((end - t0) / self.control_period - 1e-9)))
+            times = t0 + self.control_period * np.arange(count)
+            basis = [b[:, :count * samples_per_update] for b in self._chunk_basis]
+            samples = _summed(shifted_coefficients(r, t0, self.period), basis)
+            done, (xs, tau, f, pu, w) = self._loop(x, times, c, samples, p, push_vector, fall)
+            if done < count:
+                fall_time = float(times[done])
+            starts = np.hstack([x[:, None], xs[:, :done - 1]]) if done else xs
             for key, value in (("x", starts), ("tau", tau), ("f", f), ("P_u", pu), ("phase", w)):
-                records[key].append(value[:, :keep])
-            records["t"].append(times[:keep])
-            x = xs[:, -1]
-            t0 += chunk_time
+                records[key].append(value.copy())
+            records["t"].append(times[:done])
+            if done:
+                x = xs[:, -1].copy()
+            t0 += count * self.control_period
             if progress is not None:
                 progress(min(t0, end) - start_time, duration)
         result = {k: (np.concatenate(v, axis=-1) if v else np.zeros((0,))) for k, v in

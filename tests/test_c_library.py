@@ -62,12 +62,12 @@ def test_a_compiled_call_is_casadis_function_and_refuses_sparse_outputs():
 
 def test_a_compiled_call_is_found_by_its_inputs_without_building(model, tmp_path,
                                                                  monkeypatch):
-    """clib.compiled_call_by_inputs: the first call builds and compiles, the next with the
+    """clib.compiled_library_by_inputs: the first call builds and compiles, the next with the
     same inputs loads the library without building, other inputs build again; the
     fingerprint changes with any source file of the folders it reads."""
     import casadi as ca
 
-    from biogait.clib import compiled_call_by_inputs, source_fingerprint
+    from biogait.clib import CompiledCall, compiled_library_by_inputs, source_fingerprint
 
     monkeypatch.setenv("BIOGAIT_CACHE", str(tmp_path / "cache"))
     built = []
@@ -77,15 +77,18 @@ def test_a_compiled_call_is_found_by_its_inputs_without_building(model, tmp_path
         x = ca.SX.sym("x", 2)
         return ca.Function("by_inputs_test", [x], [scale * x, ca.sumsqr(x)])
 
-    first = compiled_call_by_inputs(build, "biogait_by_inputs_test", "by_inputs_test", b"a")
-    again = compiled_call_by_inputs(build, "biogait_by_inputs_test", "by_inputs_test", b"a")
+    def call_by_inputs(build, inputs):
+        return CompiledCall.from_library(
+            compiled_library_by_inputs(build, "biogait_by_inputs_test", inputs), "by_inputs_test")
+
+    first = call_by_inputs(build, b"a")
+    again = call_by_inputs(build, b"a")
     assert built == [2.0]
     for call in (first, again):
         doubled, squares = (out.copy() for out in call([3.0, 4.0]))
         np.testing.assert_array_equal(doubled.ravel(), [6.0, 8.0])
         assert squares.item() == 25.0
-    compiled_call_by_inputs(lambda: build(3.0), "biogait_by_inputs_test", "by_inputs_test",
-                            b"b")
+    call_by_inputs(lambda: build(3.0), b"b")
     assert built == [2.0, 3.0]
     package = tmp_path / "package"
     package.mkdir()
