@@ -79,7 +79,9 @@ def run_push(setup: SweepSetup, force: float, onset: float) -> dict:
     steps = run["x"].shape[1]
     deviation = np.abs(run["x"][tilt] - w["nominal"]["x"][tilt, :steps])
     return {"force": force, "onset": onset, "fell": run["fall_time"] is not None,
-            "fall_time": run["fall_time"], "recovery_time": summary["recovery_time"],
+            "fall_time": run["fall_time"],
+            "simulated_seconds": run["t"].size * w["loop"].control_period,
+            "recovery_time": summary["recovery_time"],
             "peak_tilt_deviation_deg": float(np.rad2deg(deviation.max())),
             "mean_tilt_deg": summary["pelvis_tilt_deg"]["mean"],
             "mean_speed": summary["mean_speed"],

@@ -128,11 +128,13 @@ def _optimize(f: dict) -> list[str]:
 def _sweep(f: dict) -> list[str]:
     single = f["1"]["simulations_per_second"]
     rows = [[workers, f"{r['simulations_per_second']:.2f} ± {r['spread'] / 2:.2f}",
-             f"{r['simulations_per_second'] / single:.2f}×", f"{r['warm_up_seconds']:.2f} s"]
+             f"{r['cycles_per_second']:.0f}", f"{r['simulations_per_second'] / single:.2f}×",
+             f"{r['warm_up_seconds']:.2f} s"]
             for workers, r in f.items()]
     return ["Push-sweep throughput (`biogait robustness`'s runs on a process pool, 6 "
-            "held-torque cycles each):", ""] + _table(
-        ["workers", "simulations / s", "speed-up", "warm-up"], rows)
+            "held-torque cycles each, a run that falls stopping at its fall; simulated gait "
+            "cycles per second counted to the fall):", ""] + _table(
+        ["workers", "simulations / s", "simulated cycles / s", "speed-up", "warm-up"], rows)
 
 
 RENDERERS = {"model": _model, "simulation": _simulation, "scaling": _scaling,

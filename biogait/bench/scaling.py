@@ -19,7 +19,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from .model_calls import PEERS, time_c_calls, time_pinocchio
+from .model_calls import PEERS, split_timings, interleaved_calls
 from ..clib import CFLAGS, compiler
 from ..model import load
 
@@ -148,9 +148,11 @@ def _measure(model_text: str, scratch: Path, timeout: float, repeats: int) -> di
     seconds, counts = generated
     model = load(name, scratch / "generated")
     compile_s = _compile_seconds(model.c_source)
-    ours, spread = time_c_calls(model, max(2000, 2_000_000 // counts["forward_dynamics"]),
-                                repeats)
-    peers, peer_spread = time_pinocchio(path, repeats) or ({}, {})
+    c_calls, _, pinocchio = interleaved_calls(
+        model, repeats, path, max(2000, 2_000_000 // counts["forward_dynamics"]),
+        with_casadi=False)
+    ours, spread = split_timings(c_calls)
+    peers, peer_spread = split_timings(pinocchio) if pinocchio else ({}, {})
     return {"derive_seconds": seconds, "instructions": counts, "compile_seconds": compile_s,
             "ns": ours, "spread_ns": spread, "pinocchio_ns": peers,
             "pinocchio_spread_ns": peer_spread}

@@ -16,6 +16,7 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 
 from ..controller.parameters import BASELINE
+from ..controller.reference import RAW_PERIOD
 from ..controller.robustness import PAPER_ONSET, SweepSetup, run_push
 
 PUSHES = tuple(float(f) for f in (30, 60, 90, 120, 150, 180, -30, -60, -90, -120, -150, -180))
@@ -23,19 +24,25 @@ WORKER_COUNTS = (1, 2)
 
 
 def time_sweeps(workers: int, repeats: int) -> dict:
-    """Warm-up seconds, and the median and spread of simulations per second."""
+    """Warm-up seconds, and the median and spread of simulations per second; the median
+    of simulated gait cycles per second (a run that falls stops at its fall)."""
     setup = SweepSetup(str(BASELINE))
     with ProcessPoolExecutor(max_workers=workers) as pool:
         start = time.perf_counter()
         list(pool.map(run_push, [setup] * workers, PUSHES[:workers], [PAPER_ONSET] * workers))
         warm_up = time.perf_counter() - start
-        rates = []
+        rates, cycle_rates = [], []
         for _ in range(repeats):
             start = time.perf_counter()
-            list(pool.map(run_push, [setup] * len(PUSHES), PUSHES, [PAPER_ONSET] * len(PUSHES)))
-            rates.append(len(PUSHES) / (time.perf_counter() - start))
+            outcomes = list(pool.map(run_push, [setup] * len(PUSHES), PUSHES,
+                                     [PAPER_ONSET] * len(PUSHES)))
+            seconds = time.perf_counter() - start
+            rates.append(len(PUSHES) / seconds)
+            simulated = sum(outcome["simulated_seconds"] for outcome in outcomes)
+            cycle_rates.append(simulated / RAW_PERIOD / seconds)
     return {"warm_up_seconds": warm_up, "simulations_per_second": float(np.median(rates)),
-            "spread": float(np.max(rates) - np.min(rates))}
+            "spread": float(np.max(rates) - np.min(rates)),
+            "cycles_per_second": float(np.median(cycle_rates))}
 
 
 def run_sweep_benchmark(repeats: int = 3) -> dict:
@@ -43,11 +50,13 @@ def run_sweep_benchmark(repeats: int = 3) -> dict:
     rows = {workers: time_sweeps(workers, repeats) for workers in WORKER_COUNTS}
     print(f"push-sweep throughput: {len(PUSHES)} pushed runs of 6 held-torque cycles per sweep, "
           f"median of {repeats} sweeps")
-    header = f"{'workers':>8}{'simulations / s':>17}{'spread':>9}{'speed-up':>10}{'warm-up s':>11}"
+    header = (f"{'workers':>8}{'simulations / s':>17}{'spread':>9}{'cycles / s':>12}"
+              f"{'speed-up':>10}{'warm-up s':>11}")
     print(header)
     print("-" * len(header))
     single = rows[WORKER_COUNTS[0]]["simulations_per_second"]
     for workers, row in rows.items():
         print(f"{workers:>8}{row['simulations_per_second']:>17.2f}{row['spread']:>9.2f}"
+              f"{row['cycles_per_second']:>12.1f}"
               f"{row['simulations_per_second'] / single:>9.2f}x{row['warm_up_seconds']:>11.2f}")
     return {str(workers): row for workers, row in rows.items()}
