@@ -27,8 +27,11 @@ import numpy as np
 from .casadi_c_api import bind_casadi_symbol
 from .model import GeneratedModel
 
-CFLAGS = ("-O3", "-fPIC", "-fno-semantic-interposition", "-fno-math-errno", "-shared",
-          "-march=native")
+CFLAGS = ("-O3", "-fPIC", "-shared", "-march=native")
+# With fast_libm (compile_casadi): gcc may inline the generated file's own helpers (sq,
+# copies; otherwise called through the library's symbol table) and sqrt (no errno).
+FAST_LIBM_FLAGS = ("-fno-semantic-interposition", "-fno-math-errno")
+FAST_LIBM_HEADER = Path(__file__).with_name("fast_libm.h")
 
 
 def cache_dir() -> Path:
@@ -86,13 +89,16 @@ def compile_cached(sources: list[Path], output_name: str, flags: tuple[str, ...]
 
 
 def compile_casadi(functions, name: str, optimization: str = "-O3",
-                   extra_source: str = "") -> Path:
+                   extra_source: str = "", fast_libm: bool = False) -> Path:
     """Generate C for CasADi ``functions`` into one file, compile it to a shared library
     (cached by hash) and return its path (load a function back with ``casadi.external``,
     or call it through ctypes with CasADi's C API). ``optimization`` replaces -O3 for
     very large sources, where gcc's time grows faster than the code gets faster.
     ``extra_source`` (C) is appended to the generated file: code that calls the functions
-    directly."""
+    directly. ``fast_libm``: the generated code's ``tanh`` and ``pow`` go to the faster
+    stand-ins of ``fast_libm.h`` (same values to a few units in the last place), compiled
+    with :data:`FAST_LIBM_FLAGS`: for the simulation, whose results are judged by
+    tolerances, not for the collocation, whose Ipopt path follows the last bit."""
     import casadi as ca
 
     with tempfile.TemporaryDirectory() as scratch:
@@ -100,11 +106,17 @@ def compile_casadi(functions, name: str, optimization: str = "-O3",
         for function in functions:
             generator.add(function)
         generator.generate(scratch + "/")
-        if extra_source:
-            with open(Path(scratch) / f"{name}.c", "a") as source:
-                source.write("\n" + extra_source)
+        path = Path(scratch) / f"{name}.c"
+        text = path.read_text()
+        if fast_libm:
+            anchor = "#include <math.h>\n"
+            if anchor not in text:
+                raise RuntimeError(f"{name}.c: CasADi's generated C does not include math.h")
+            text = text.replace(anchor, anchor + FAST_LIBM_HEADER.read_text(), 1)
+        path.write_text(text + ("\n" + extra_source if extra_source else ""))
         flags = tuple(optimization if flag == "-O3" else flag for flag in CFLAGS)
-        return compile_cached([Path(scratch) / f"{name}.c"], f"lib{name}.so", flags + ("-lm",))
+        flags += FAST_LIBM_FLAGS if fast_libm else ()
+        return compile_cached([path], f"lib{name}.so", flags + ("-lm",))
 
 
 def compiled_function(function, name: str, optimization: str = "-O3",
@@ -196,18 +208,23 @@ def source_fingerprint(folders, model: GeneratedModel, *settings) -> bytes:
     return digest.digest()
 
 
-def compiled_library_by_inputs(build, name: str, inputs: bytes, extra_source: str = "") -> Path:
+def compiled_library_by_inputs(build, name: str, inputs: bytes, extra_source: str = "",
+                               fast_libm: bool = False) -> Path:
     """The library of :func:`compile_casadi` for the CasADi function ``build()`` returns
-    (and ``extra_source``), found by ``inputs`` (:func:`source_fingerprint` of everything
-    the function is built from) before it is built: a second process skips building the
-    expression graph and generating its C, which take longer than loading the library. A
-    file named by the inputs' hash points to the cached library."""
-    pointer = cache_dir() / "by-inputs" / f"{hashlib.sha256(inputs).hexdigest()[:24]}-{name}"
+    (with ``extra_source`` and ``fast_libm``), found by ``inputs`` (:func:`source_fingerprint`
+    of everything the function is built from) before it is built: a second process skips
+    building the expression graph and generating its C, which take longer than loading the
+    library. A file named by the hash of the inputs, the extra source and the fast_libm
+    header points to the cached library."""
+    digest = hashlib.sha256(inputs + extra_source.encode())
+    if fast_libm:
+        digest.update(FAST_LIBM_HEADER.read_bytes() + " ".join(FAST_LIBM_FLAGS).encode())
+    pointer = cache_dir() / "by-inputs" / f"{digest.hexdigest()[:24]}-{name}"
     if pointer.exists():
         library = Path(pointer.read_text())
         if library.exists():
             return library
-    library = compile_casadi([build()], name, extra_source=extra_source)
+    library = compile_casadi([build()], name, extra_source=extra_source, fast_libm=fast_libm)
     pointer.parent.mkdir(parents=True, exist_ok=True)
     fd, temporary = tempfile.mkstemp(prefix=f".{pointer.name}.", dir=pointer.parent)
     with os.fdopen(fd, "w") as scratch:

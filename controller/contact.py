@@ -30,7 +30,6 @@ from __future__ import annotations
 import casadi as ca
 
 from .ground import LEVEL
-from .smooth import half_tanh_step, three_quarter_power
 
 
 CONTACT_CONSTANTS = ("stiffness", "dissipation", "static_friction", "dynamic_friction",
@@ -66,10 +65,10 @@ def sphere_wrench(center, velocity, omega, radius, constants: dict, ground=LEVEL
     vtx, vty = vpx + v_normal * nx, vpy + v_normal * ny
 
     k = 0.5 * E ** (2.0 / 3.0)
-    hertz = (4.0 / 3.0) * k * ca.sqrt(radius * k) * three_quarter_power(indentation ** 2 + cf) \
-        * half_tanh_step(b_d * indentation)
+    hertz = (4.0 / 3.0) * k * ca.sqrt(radius * k) * (indentation ** 2 + cf) ** 0.75 \
+        * (0.5 + 0.5 * ca.tanh(b_d * indentation))
     normal = hertz * (1 + 1.5 * c * v_normal) \
-        * half_tanh_step(b_v * (v_normal + 2.0 / (3.0 * c)))
+        * (0.5 + 0.5 * ca.tanh(b_v * (v_normal + 2.0 / (3.0 * c))))
     slip = ca.sqrt(vtx ** 2 + vty ** 2 + cf)
     ratio = slip / v_tr
     friction = normal * (ca.fmin(ratio, 1) * (mu_d + 2 * (mu_s - mu_d) / (1 + ratio ** 2))

@@ -21,7 +21,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .smooth import half_tanh_step
+import casadi as ca
 
 MAX_SLOPE = 30.0  # deg, the steepest slope accepted: well beyond walkable ramps (ADA: 4.8°)
 MAX_RISE = 0.2  # m, the highest step accepted, up or down
@@ -89,7 +89,7 @@ class Step(GroundModel):
     at: float
 
     def surface(self, x):
-        return self.rise * half_tanh_step((x - self.at) / STEP_EDGE), (0.0, 1.0)
+        return self.rise * (0.5 + 0.5 * ca.tanh((x - self.at) / STEP_EDGE)), (0.0, 1.0)
 
     @property
     def spec(self) -> str:

@@ -19,15 +19,13 @@ from __future__ import annotations
 
 import casadi as ca
 
-from .smooth import half_tanh_step
-
 LOAD_THRESHOLD = 20.0  # N
 LOAD_WIDTH = 5.0  # N
 SIDES = ("r", "l")
 
 
 def _loaded(vertical_force):
-    return half_tanh_step((vertical_force - LOAD_THRESHOLD) / LOAD_WIDTH)
+    return 0.5 * (1 + ca.tanh((vertical_force - LOAD_THRESHOLD) / LOAD_WIDTH))
 
 
 def foot_spheres(model, side: str) -> tuple[int, list[int]]:

@@ -34,8 +34,8 @@ class UpdateLoop:
 
     def __init__(self, build, name: str, fingerprint: bytes):
         source = DRIVER_SOURCE.read_text()
-        library = clib.compiled_library_by_inputs(build, name, fingerprint + source.encode(),
-                                                  extra_source=source)
+        library = clib.compiled_library_by_inputs(build, name, fingerprint, extra_source=source,
+                                                  fast_libm=True)
         self._library = ctypes.CDLL(str(library))
         self._run = self._library.biogait_run_updates
         self._run.restype = ctypes.c_longlong
