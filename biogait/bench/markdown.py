@@ -45,8 +45,8 @@ def _model(f: dict) -> list[str]:
         rows.append([f"{name} vs {peer}", _ns(f["c_ns"][name], f["c_spread_ns"][name]),
                      _ns(f["casadi_python_ns"][name], f["casadi_python_spread_ns"][name]),
                      _ns(pin[peer], pin_spread[peer]) if peer in pin else "—", ratio])
-    return [f"Model functions of `{f['model']}` (medians of {f['repeats']} repeats ± half "
-            f"the spread). Regenerate (derive + emit): {f['regenerate_seconds']:.2f} s.", ""
+    return [f"Model functions of `{f['model']}` (medians of {f['repeats']} rounds, each "
+            f"timing every call in turn, ± half the spread). Regenerate (derive + emit): {f['regenerate_seconds']:.2f} s.", ""
             ] + _table(["function", "C loop", "CasADi from Python", "Pinocchio from Python",
                         "Pinocchio / C"], rows)
 
