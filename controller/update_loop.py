@@ -42,15 +42,15 @@ class UpdateLoop:
         self._run.argtypes = ([ctypes.c_longlong] + [_DOUBLES] * 6
                               + [ctypes.c_longlong] * 2 + [ctypes.c_double] * 3
                               + [_DOUBLES] * 5)
-        self._sizes = [self._size(kind, i) for kind, i in
-                       (("out", 0), ("out", 1), ("out", 2), ("out", 3), ("out", 4))]
+        self._sizes = [self._shape("out", i)[0] * self._shape("out", i)[1] for i in range(5)]
+        self._input_shapes = [self._shape("in", i) for i in range(6)]
         self._buffers = {}
 
-    def _size(self, kind: str, index: int) -> int:
+    def _shape(self, kind: str, index: int) -> tuple[int, int]:
         pattern_of = getattr(self._library, f"control_period_sparsity_{kind}")
         pattern_of.restype = ctypes.POINTER(ctypes.c_longlong)
         pattern = pattern_of(index)
-        return pattern[0] * pattern[1]
+        return pattern[0], pattern[1]
 
     def _outputs(self, updates: int) -> list[np.ndarray]:
         """Output buffers for ``updates`` updates, one row per update (C's column-major
@@ -66,9 +66,17 @@ class UpdateLoop:
                   np.asfortranarray(samples, dtype=float),
                   np.ascontiguousarray(p, dtype=float),
                   np.ascontiguousarray(push, dtype=float)]
-        outputs = self._outputs(len(times))
+        count = len(times)
+        expected = [self._input_shapes[0], (1, count), self._input_shapes[2],
+                    (self._input_shapes[3][0], self._input_shapes[3][1] * count),
+                    self._input_shapes[4], self._input_shapes[5]]
+        for name, value, shape in zip(("x0", "times", "c", "samples", "p", "push"), inputs,
+                                      expected):
+            if value.size != shape[0] * shape[1] or (name == "samples" and value.shape != shape):
+                raise ValueError(f"{name}: {value.shape}, expected {shape[0]} x {shape[1]}")
+        outputs = self._outputs(count)
         tilt_index, height_index, tilt_low, tilt_high, min_height = fall
-        done = self._run(len(times), *[a.ctypes.data_as(_DOUBLES) for a in inputs],
+        done = self._run(count, *[a.ctypes.data_as(_DOUBLES) for a in inputs],
                          tilt_index, height_index, tilt_low, tilt_high, min_height,
                          *[o.ctypes.data_as(_DOUBLES) for o in outputs])
         if done < 0:
