@@ -188,6 +188,14 @@ def sample_offsets(mode: str, step: float, substeps: int) -> np.ndarray:
     return step / 2 * np.arange(2 * substeps + 1)
 
 
+def sample_times(update_times, mode: str, step: float, substeps: int) -> np.ndarray:
+    """Every time (s) at which control periods starting at ``update_times`` read the
+    reference, period after period (:func:`sample_offsets` of each): the columns of the
+    samples :func:`control_update` takes, one period's after another's."""
+    return (np.asarray(update_times, dtype=float)[:, None]
+            + sample_offsets(mode, step, substeps)).ravel()
+
+
 def control_update(model: GeneratedModel, harmonics: int, period: float, mode: str,
                    step: float, substeps: int, ground: GroundModel = LEVEL) -> ca.Function:
     """One control period of the closed loop, ``substeps`` steps of ``step`` s, as an MX
@@ -247,8 +255,8 @@ class ClosedLoop:
         # the reference's sample times in a chunk from its first update (s), and the basis
         # there: a chunk's samples are then the coefficients shifted to its start
         # (:func:`~.reference.shifted_coefficients`) on this basis
-        grid = (control_period * np.arange(updates_per_chunk)[:, None]
-                + sample_offsets(mode, step, substeps)).ravel()
+        grid = sample_times(control_period * np.arange(updates_per_chunk), mode, step,
+                            substeps)
         self._chunk_basis = fourier_basis(grid, harmonics, period)
 
         def one_period() -> ca.Function:

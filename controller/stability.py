@@ -33,7 +33,7 @@ from ..model import GeneratedModel
 from .control_law import reference_rows
 from .reference import FourierGait
 from .simulation import (CONTROL_PERIOD, DEFAULT_STEPS, control_update, reference_samples,
-                         sample_offsets)
+                         sample_times)
 
 
 NEWTON_SHORTEST = 1 / 64  # the shortest fraction of a Newton step tried
@@ -77,10 +77,9 @@ def _integration(model: GeneratedModel, reference: FourierGait, cycles: int, mod
     integrate = period_end.mapaccum("cycles", updates, [0], [0])
     X0 = ca.MX.sym("x0", 2 * n)
     times = CONTROL_PERIOD * np.arange(updates)
-    offsets = sample_offsets(mode, step, substeps)
-    states = integrate(X0, ca.DM(times).T, c,
-                       reference_samples(r, (times[:, None] + offsets).ravel(),
-                                         reference.harmonics, reference.period), push)
+    samples = reference_samples(r, sample_times(times, mode, step, substeps),
+                                reference.harmonics, reference.period)
+    states = integrate(X0, ca.DM(times).T, c, samples, push)
     return X0, c, r, push, states[:, -1]
 
 

@@ -6,7 +6,6 @@ shipped controller's outcome by more than the table's rounding fails here."""
 
 from __future__ import annotations
 
-import re
 from pathlib import Path
 
 import numpy as np

@@ -46,7 +46,8 @@ def _model(f: dict) -> list[str]:
                      _ns(f["casadi_python_ns"][name], f["casadi_python_spread_ns"][name]),
                      _ns(pin[peer], pin_spread[peer]) if peer in pin else "—", ratio])
     return [f"Model functions of `{f['model']}` (medians of {f['repeats']} rounds, each "
-            f"timing every call in turn, ± half the spread). Regenerate (derive + emit): {f['regenerate_seconds']:.2f} s.", ""
+            f"timing every call in turn, ± half the spread). Regenerate (derive + emit): "
+            f"{f['regenerate_seconds']:.2f} s.", ""
             ] + _table(["function", "C loop", "CasADi from Python", "Pinocchio from Python",
                         "Pinocchio / C"], rows)
 
@@ -59,7 +60,8 @@ def _simulation(f: dict) -> list[str]:
              *(f"{row['ms_per_cycle'] / runs[peer]['ms_per_cycle']:.2f}" for peer in peers)]
             for name, row in runs.items()]
     lines = ["Closed-loop simulation, 6 gait cycles, ms per simulated gait cycle (median of "
-             "rounds that time each simulator once, ± half the spread), and time ratios against each MuJoCo run:", ""
+             "rounds that time each simulator once, ± half the spread), and time ratios "
+             "against each MuJoCo run:", ""
              ] + _table(["simulator", "ms / cycle", "faster than the paper's 120 s",
                          *(f"÷ {peer}" for peer in peers)], rows)
     for command in f.get("commands", []):

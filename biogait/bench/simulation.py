@@ -8,7 +8,8 @@ time from the same state, stepped in C by ``mujoco.rollout``, at MuJoCo's defaul
 and at our held-mode step (its implicitfast integrator). Build and compile times are excluded
 from both. The runs are timed in rounds, each simulator once per round
 (:func:`interleaved_times`), so that the machine's drift reaches all of them alike; figures
-are medians over ``repeats`` rounds with their spread (max − min). The paper's MATLAB + OpenSim simulation took about 120 s per gait cycle.
+are medians over ``repeats`` rounds with their spread (max − min). The paper's MATLAB +
+OpenSim simulation took about 120 s per gait cycle.
 
 Also the whole command ``biogait simulate --cycles 6 --out DIR`` as a process of its own:
 the interpreter's start, imports, the build (compiled parts cached by the first run), the
