@@ -119,3 +119,20 @@ def test_the_library_run_is_the_commands(model):
     with pytest.raises(ValueError, match="OpenSim plant"):
         simulate_controller(model, controller, reference, x0, 1, data, push=Push(30.0),
                             plant="opensim")
+
+
+def test_a_reader_that_closes_the_pipe_silences_the_output_not_the_command(tmp_path):
+    """`biogait simulate --out DIR | head -0`: the reader is gone before the first line;
+    the command still finishes, writes its results and exits 0, with no traceback."""
+    import subprocess
+    import sys
+
+    out = tmp_path / "run"
+    child = subprocess.Popen([sys.executable, "-m", "biogait.cli", "simulate", "--cycles",
+                              "0.3", "--out", str(out)], stdout=subprocess.PIPE,
+                             stderr=subprocess.PIPE)
+    child.stdout.close()  # the reader leaves
+    stderr = child.stderr.read().decode()
+    assert child.wait(timeout=600) == 0, stderr
+    assert "Traceback" not in stderr and "BrokenPipe" not in stderr, stderr
+    assert json.loads((out / "metrics.json").read_text())["status"] == "walked"

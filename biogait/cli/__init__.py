@@ -3,11 +3,15 @@ calling the library and printing; :mod:`.common` holds what they share.
 
 Exit codes: 0 success, 1 a check failed (e.g. ``regenerate --check`` found stale files),
 2 bad input (one line on stderr naming the file, field and value).
+
+Standard output closed by its reader (``biogait optimize --out DIR | head``) silences the
+rest of the command's printing, not the command: it finishes and writes its results.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 from ..atomic import OutputError
@@ -32,6 +36,15 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run the command line ``argv`` (default: the process's); the exit code."""
+    stdout, sys.stdout = sys.stdout, _ReaderMayClose(sys.stdout)
+    try:
+        return _run(argv)
+    finally:
+        sys.stdout = stdout
+
+
+def _run(argv: list[str] | None) -> int:
     from ..codegen.model_file import ModelFileError
     from ..controller.parameters import ControllerFileError
     from ..input_files import InputFileError
@@ -51,3 +64,33 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("biogait: interrupted; the output was left as it was", file=sys.stderr)
         return 130
+
+
+class _ReaderMayClose:
+    """A text stream that goes quiet, instead of raising, once its reader has closed the
+    pipe: the lines after that are dropped, and the file descriptor is pointed at
+    /dev/null so that no later flush of it fails either."""
+
+    def __init__(self, stream):
+        self._stream = stream
+
+    def write(self, text: str) -> int:
+        try:
+            return self._stream.write(text)
+        except BrokenPipeError:
+            self._silence()
+            return len(text)
+
+    def flush(self) -> None:
+        try:
+            self._stream.flush()
+        except BrokenPipeError:
+            self._silence()
+
+    def _silence(self) -> None:
+        null = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(null, self._stream.fileno())
+        os.close(null)
+
+    def __getattr__(self, name):
+        return getattr(self._stream, name)
