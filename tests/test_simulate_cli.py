@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import csv
 import json
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -124,9 +126,6 @@ def test_the_library_run_is_the_commands(model):
 def test_a_reader_that_closes_the_pipe_silences_the_output_not_the_command(tmp_path):
     """`biogait simulate --out DIR | head -0`: the reader is gone before the first line;
     the command still finishes, writes its results and exits 0, with no traceback."""
-    import subprocess
-    import sys
-
     out = tmp_path / "run"
     child = subprocess.Popen([sys.executable, "-m", "biogait.cli", "simulate", "--cycles",
                               "0.3", "--out", str(out)], stdout=subprocess.PIPE,
