@@ -83,3 +83,17 @@ def test_the_collocation_benchmark_reads_the_library_not_the_output():
     assert 0 < figures["solve_time"] < figures["wall_time"]
     assert 0 < figures["nominal_function_time"] < figures["nominal_solve_time"]
     assert figures["objective"] > 16.6 and figures["peak_memory_mb"] > 50
+
+
+def test_the_collocation_table_gives_the_ratio_to_the_published_peer():
+    """The optimize table reports the workflow's wall time as a multiple of the peer's 21 s
+    (Falisse et al. 2019), computed from the report, not written by hand."""
+    from biogait.bench.markdown import RENDERERS
+    from biogait.bench.optimize import PEER_SOLVE_SECONDS
+
+    report = json.loads(COMMITTED.read_text())["benchmarks"]["optimize"]["figures"]
+    report["collocation"]["wall_time"] = 3.5 * PEER_SOLVE_SECONDS
+    table = "\n".join(RENDERERS["optimize"](report))
+    assert f"÷ the peer's {PEER_SOLVE_SECONDS:g} s" in table
+    row = next(line for line in table.splitlines() if line.startswith("| collocation"))
+    assert row.rstrip(" |").endswith("3.5")

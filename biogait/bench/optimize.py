@@ -20,6 +20,10 @@ import time
 import numpy as np
 
 FALL_PENALTY = 1e4
+# The closest published peer of the collocation: 2-D predictive walking, 10 degrees of
+# freedom and 18 muscles on 50 intervals of 3-point Radau, solved by Ipopt in 21 s from a
+# data-based guess (Falisse et al. 2019, PLOS ONE 14(10): e0217730).
+PEER_SOLVE_SECONDS = 21.0
 
 
 def _co_optimize_quietly(max_iter: int) -> dict:
@@ -141,6 +145,8 @@ def run_optimize_benchmark(max_iter: int = 3000, evaluations: int = 600,
           f"{search['wall_time']:>9.1f}{search['wall_time_spread']:>8.1f}"
           f"{search['peak_memory_mb']:>9.0f}{search['objective']:>11.4g}   "
           f"(start J {search['start_objective']:.4g})")
-    print("(the paper: about 24 h of genetic algorithm; CMA-ES's J is measured on a simulated "
+    print(f"(the collocation's wall time is {colloc['wall_time'] / PEER_SOLVE_SECONDS:.1f} times "
+          f"the {PEER_SOLVE_SECONDS:g} s of Falisse et al. 2019's 2-D predictive walking; the "
+          "paper: about 24 h of genetic algorithm; CMA-ES's J is measured on a simulated "
           "second cycle, the collocation's on its periodic cycle)")
     return {"collocation": colloc, "cma": search}

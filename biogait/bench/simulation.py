@@ -32,8 +32,8 @@ from ..controller.reference import CONSISTENT_REFERENCE, RAW_PERIOD, load_fourie
 from ..controller.simulation import DEFAULT_STEPS, INTEGRATORS, ClosedLoop, reference_state
 from ..model import load, model_file
 from ..interop.mujoco_model import mjcf
+from .markdown import PAPER_SECONDS_PER_CYCLE
 
-PAPER_SECONDS_PER_CYCLE = 120.0
 CYCLES = 6
 
 
