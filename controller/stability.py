@@ -37,6 +37,11 @@ from .simulation import (CONTROL_PERIOD, DEFAULT_STEPS, control_update, referenc
 
 
 NEWTON_SHORTEST = 1 / 64  # the shortest fraction of a Newton step tried
+# Newton gives up where it stalls: when the residual has not halved over the last
+# NEWTON_STALL_ITERATIONS iterations. Near an orbit it converges quadratically (a residual of
+# 0.1 to 1e-13 in three iterations); a search with no orbit nearby crawls, and each iteration
+# costs a few simulated cycles with their Jacobians.
+NEWTON_STALL_ITERATIONS = 3
 
 
 @dataclass(frozen=True)
@@ -164,13 +169,15 @@ def _cycles(cycle, x, c, r, period: int):
 
 
 def _newton(model, cycle, x0, c, r, period: int, tolerance: float, max_iterations: int):
-    """Damped Newton on Pᵏ(x) = x (tx excluded); a PeriodicOrbit, or None on a non-finite
-    or singular step (a multiplier of exactly 1: no isolated orbit there). A step is
-    halved (down to NEWTON_SHORTEST) until it lowers max |Pᵏ(x) − x|; the impacts make the
-    map far from linear a few degrees off the orbit, where full steps overshoot."""
+    """Damped Newton on Pᵏ(x) = x (tx excluded); a PeriodicOrbit (its residual above
+    ``tolerance`` if it ran out of iterations or stalled, NEWTON_STALL_ITERATIONS), or None
+    on a non-finite or singular step (a multiplier of exactly 1: no isolated orbit there). A
+    step is halved (down to NEWTON_SHORTEST) until it lowers max |Pᵏ(x) − x|; the impacts
+    make the map far from linear a few degrees off the orbit, where full steps overshoot."""
     keep = _without_tx(model, len(x0))
     x = np.array(x0, dtype=float)
     states, jacobians, end = _cycles(cycle, x, c, r, period)
+    history = []  # the residual at each iteration
     for iteration in range(max_iterations + 1):
         residual = (end - x)[keep]
         if not np.all(np.isfinite(residual)):
@@ -180,7 +187,10 @@ def _newton(model, cycle, x0, c, r, period: int, tolerance: float, max_iteration
             product = jacobian @ product
         reduced = product[np.ix_(keep, keep)]
         worst = float(np.abs(residual).max())
-        if worst < tolerance or iteration == max_iterations:
+        history.append(worst)
+        stalled = (len(history) > NEWTON_STALL_ITERATIONS
+                   and worst > 0.5 * history[-1 - NEWTON_STALL_ITERATIONS])
+        if worst < tolerance or iteration == max_iterations or stalled:
             multipliers = np.linalg.eigvals(reduced)
             return PeriodicOrbit(np.array(states), tuple(j[np.ix_(keep, keep)] for j in jacobians),
                                  iteration, worst, multipliers[np.argsort(-np.abs(multipliers))])

@@ -200,6 +200,32 @@ def test_damped_newton_converges_where_full_steps_overshoot(model):
     assert orbit.stable and np.allclose(np.abs(orbit.multipliers), 0.0, atol=1e-9)
 
 
+def test_newton_gives_up_where_it_stalls(model):
+    """A map with no fixed point, residual 0.01 (1 + (x − a)²) ≥ 0.01: damped Newton crawls
+    around x = a without getting there, and stops once its residual has not halved over
+    NEWTON_STALL_ITERATIONS iterations, not at its iteration limit; what it returns is no
+    orbit (its residual above the tolerance), as when it runs out of iterations."""
+    import casadi as ca
+    from biogait.controller.stability import NEWTON_STALL_ITERATIONS, _newton
+
+    size = 2 * model.n_coordinates
+    a = np.linspace(-0.5, 0.5, size)
+    x, c, r = ca.SX.sym("x", size), ca.SX.sym("c"), ca.SX.sym("r")
+    end = x + 0.01 * (1 + (x - a) ** 2)
+    function = ca.Function("cycle", [x, c, r], [end, ca.jacobian(end, x)])
+    calls = []
+
+    def cycle(*args):
+        calls.append(1)
+        return function(*args)
+
+    orbit = _newton(model, cycle, a + 3.0, 0.0, 0.0, 1, 1e-12, 30)
+    assert orbit is not None and orbit.residual > 0.0099
+    assert NEWTON_STALL_ITERATIONS < orbit.iterations < 30
+    full_search = 30 * 7  # 30 iterations, each of up to 7 step lengths
+    assert len(calls) < full_search / 2
+
+
 def test_the_command_prints_the_orbits_multipliers(model, baseline_orbit, capsys):
     """`biogait stability` prints the largest |λ| of the orbit the library finds, and a
     gait sensitivity norm per push phase."""
