@@ -20,9 +20,9 @@ import time
 import numpy as np
 
 FALL_PENALTY = 1e4
-# The closest published peer of the collocation: 2-D predictive walking, 10 degrees of
-# freedom and 18 muscles on 50 intervals of 3-point Radau, solved by Ipopt in 21 s from a
-# data-based guess (Falisse et al. 2019, PLOS ONE 14(10): e0217730).
+# The closest published peer of the collocation, and its Ipopt time from a data-based guess
+PEER = ("2-D predictive walking with 10 degrees of freedom and 18 muscles on the same 50 "
+        "intervals of 3-point Radau (Falisse et al. 2019, PLOS ONE 14(10): e0217730)")
 PEER_SOLVE_SECONDS = 21.0
 
 
@@ -146,7 +146,7 @@ def run_optimize_benchmark(max_iter: int = 3000, evaluations: int = 600,
           f"{search['peak_memory_mb']:>9.0f}{search['objective']:>11.4g}   "
           f"(start J {search['start_objective']:.4g})")
     print(f"(the collocation's wall time is {colloc['wall_time'] / PEER_SOLVE_SECONDS:.1f} times "
-          f"the {PEER_SOLVE_SECONDS:g} s of Falisse et al. 2019's 2-D predictive walking; the "
-          "paper: about 24 h of genetic algorithm; CMA-ES's J is measured on a simulated "
-          "second cycle, the collocation's on its periodic cycle)")
+          f"the {PEER_SOLVE_SECONDS:g} s of the peer, {PEER}; the paper: about 24 h of genetic "
+          "algorithm; CMA-ES's J is measured on a simulated second cycle, the collocation's on "
+          "its periodic cycle)")
     return {"collocation": colloc, "cma": search}
