@@ -171,23 +171,17 @@ def nominal_problem(settings: OptimizeSettings, inputs: OptimizeInputs) -> GaitP
                        prior=inputs.start.vector(), ground=settings.ground)
 
 
-def co_optimize(settings: OptimizeSettings, inputs: OptimizeInputs,
-                progress=print) -> OptimizeResult:
-    """Run the workflow (module docstring); ``progress`` gets one line per stage. The result's
-    ``solution.success`` says whether every solve succeeded; raises SettingsError if the
-    start controller falls before its guess cycle."""
-
-    model, start_params, data = inputs.model, inputs.start, inputs.data
+def nominal_guess(settings: OptimizeSettings, inputs: OptimizeInputs, problem: GaitProblem
+                  ) -> tuple[np.ndarray, int]:
+    """The nominal solve's guess (a decision vector of ``problem``: a simulated cycle of the
+    start controller tracking the consistent reference, :func:`.guess.simulated_cycle`)
+    and the number of that cycle; raises SettingsError where no guess can be made."""
+    model, start_params = inputs.model, inputs.start
     reference, x_start, start_from = tracked_reference_and_start(model, start_params)
     x_start = for_subject(model, start_params, start_from, x_start, settings.subject)
     own_start = start_from == FILE_START
     layout = ParameterLayout(len(model.actuated))
     c = _guess_controller(start_params, settings)
-    begin = time.perf_counter()
-    problem = nominal_problem(settings, inputs)
-    build = time.perf_counter() - begin
-    progress(f"NLP: {problem.layout.size} variables, {problem.nlp['g'].shape[0]} constraints, "
-             f"mesh {settings.mesh} x Radau {problem.degree}; built in {build:.1f} s")
     # the guess's cycle: of a walk from the controller file's own start, if it has one
     # (by default its first cycle, the file's own), else from the consistent reference's
     # state (by default cycle GUESS_CYCLE: the baseline needs that to settle)
@@ -210,6 +204,22 @@ def co_optimize(settings: OptimizeSettings, inputs: OptimizeInputs,
     if settings.trust_radius is not None:  # kept by the push stages; the cut steps have their own
         problem.confine(c, reference, settings.trust_radius)
     guess = problem.pack(states, c, reference)
+    return guess, cycle
+
+
+def co_optimize(settings: OptimizeSettings, inputs: OptimizeInputs,
+                progress=print) -> OptimizeResult:
+    """Run the workflow (module docstring); ``progress`` gets one line per stage. The result's
+    ``solution.success`` says whether every solve succeeded; raises SettingsError if the
+    start controller falls before its guess cycle."""
+
+    model, start_params, data = inputs.model, inputs.start, inputs.data
+    begin = time.perf_counter()
+    problem = nominal_problem(settings, inputs)
+    build = time.perf_counter() - begin
+    progress(f"NLP: {problem.layout.size} variables, {problem.nlp['g'].shape[0]} constraints, "
+             f"mesh {settings.mesh} x Radau {problem.degree}; built in {build:.1f} s")
+    guess, cycle = nominal_guess(settings, inputs, problem)
     options = {"ipopt.max_iter": settings.max_iter,
                "ipopt.print_frequency_iter": settings.print_every, **settings.ipopt}
     solution = solve(problem, guess, hessian=settings.hessian, options=options,

@@ -75,7 +75,7 @@ def check_options(options: dict) -> str | None:
     documentation, to the process's stdout; that is captured, and its first line and the
     valid settings or range make the complaint."""
     x = ca.SX.sym("x")
-    with _captured_stdout() as printed:  # print level 1: errors only
+    with captured_stdout() as printed:  # print level 1: errors only
         try:
             check = ca.nlpsol("check", "ipopt", {"x": x, "f": x ** 2},
                               {**options, "ipopt.print_level": 1, "ipopt.sb": "yes",
@@ -108,7 +108,7 @@ def check_options(options: dict) -> str | None:
 
 
 @contextlib.contextmanager
-def _captured_stdout():
+def captured_stdout():
     """A one-element list: after the block, what was printed to stdout inside it, by C
     code (file descriptor 1) or through Python's sys.stdout (where CasADi sends its
     output when sys.stdout is not the terminal's, as under pytest)."""

@@ -97,3 +97,39 @@ def test_the_collocation_table_gives_the_ratio_to_the_published_peer():
     assert f"÷ the peer's {PEER_SOLVE_SECONDS:g} s" in table
     row = next(line for line in table.splitlines() if line.startswith("| collocation"))
     assert row.rstrip(" |").endswith("3.5")
+
+
+def test_the_iteration_profile_is_read_from_ipopts_own_report():
+    """The profile of the nominal solve (on a short mesh here) reads Ipopt's sizes, timers
+    and MUMPS's factor from what Ipopt prints: the counts are the problem's own, the KKT
+    solves are part of Ipopt's time, and the factor holds at least the matrix's nonzeros."""
+    from biogait.bench.ipopt_profile import profile_nominal_solve
+    from biogait.bench.markdown import RENDERERS
+    from biogait.optimize.pipeline import OptimizeSettings, load_inputs, nominal_problem
+
+    profile = profile_nominal_solve(iterations=4, mesh=10)
+    settings = OptimizeSettings(mesh=10)
+    problem = nominal_problem(settings, load_inputs(settings))
+    assert profile["iterations"] == 4 and profile["mesh"] == 10
+    free = problem.lbx < problem.ubx  # Ipopt takes the fixed ones out
+    assert profile["variables"] == int(free.sum()) < problem.layout.size
+    assert profile["equalities"] + profile["inequalities"] == problem.nlp["g"].shape[0]
+    assert profile["hessian_nonzeros"] == 0  # L-BFGS
+    assert 0 < profile["back_solves_seconds"] <= profile["kkt_solves_seconds"]
+    assert profile["kkt_solves_seconds"] < profile["overall_seconds"]
+    assert 0 < profile["functions_seconds"] and profile["fill"] > 1
+    report = json.loads(COMMITTED.read_text())["benchmarks"]["optimize"]["figures"]
+    table = "\n".join(RENDERERS["optimize"](dict(report, profile=profile)))
+    assert f"MUMPS's factor holds {profile['factor_entries']:,} entries" in table
+
+
+def test_a_printout_without_the_factor_size_is_refused():
+    from biogait.bench.ipopt_profile import read_ipopt_output
+
+    with pytest.raises(ValueError, match="MUMPS factor size"):
+        read_ipopt_output("Total number of variables............: 3\n"
+                          "Total number of equality constraints.................: 1\n"
+                          "Total number of inequality constraints...............: 0\n"
+                          "Number of nonzeros in equality constraint Jacobian...: 3\n"
+                          "Number of nonzeros in inequality constraint Jacobian.: 0\n"
+                          "Number of nonzeros in Lagrangian Hessian.............: 0\n")

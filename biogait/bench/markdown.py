@@ -128,7 +128,34 @@ def _optimize(f: dict) -> list[str]:
             f"result files aside):", ""] + _table(
         ["method", "wall time", "peak memory", "final J", "faster than the paper's 24 h",
          f"÷ the peer's {PEER_SOLVE_SECONDS:g} s"], rows) + [
-        "", f"The peer: {PEER}, {PEER_SOLVE_SECONDS:g} s of Ipopt from a data-based guess."]
+        "", f"The peer: {PEER}, {PEER_SOLVE_SECONDS:g} s of Ipopt from a data-based guess."
+    ] + (_iteration_profile(f["profile"]) if "profile" in f else [])
+
+
+def _iteration_profile(p: dict) -> list[str]:
+    """Where an iteration of the nominal solve goes (bench.ipopt_profile)."""
+    per = p["iterations"]
+
+    def row(name, key):
+        seconds = p[f"{key}_seconds"]
+        return [name, f"{seconds / per * 1e3:.1f}", f"{seconds / p['overall_seconds']:.0%}"]
+
+    other = p["overall_seconds"] - p["barrier_update_seconds"] - p["search_direction_seconds"]
+    rows = [row("the barrier update (the adaptive μ oracle's KKT solves)", "barrier_update"),
+            row("the search direction (its KKT solve)", "search_direction"),
+            ["the rest (line search, convergence test, L-BFGS update)",
+             f"{other / per * 1e3:.1f}", f"{other / p['overall_seconds']:.0%}"],
+            row("of all: the KKT solves (factorizations and back-solves)", "kkt_solves"),
+            row("of all: the back-solves alone", "back_solves"),
+            row("of all: the NLP's functions and derivatives", "functions"),
+            row("Ipopt in all", "overall")]
+    return ["", f"Where an iteration of the nominal solve goes (its first {per} iterations "
+            f"from the default guess on mesh {p['mesh']}, Ipopt's timing statistics): the KKT "
+            f"matrix has order {p['kkt_order']:,} and {p['kkt_nonzeros']:,} nonzeros in its "
+            f"lower triangle ({p['equality_jacobian_nonzeros']:,} of them the equality "
+            f"constraints' Jacobian; L-BFGS adds none, its update is applied by extra "
+            f"back-solves), and MUMPS's factor holds {p['factor_entries']:,} entries, a fill "
+            f"of {p['fill']:.1f}:", ""] + _table(["part", "ms per iteration", "share"], rows)
 
 
 def _sweep(f: dict) -> list[str]:

@@ -128,11 +128,17 @@ def _repeated(run, repeats: int) -> dict:
 
 
 def run_optimize_benchmark(max_iter: int = 3000, evaluations: int = 600,
-                           repeats: int = 3, solve_repeats: int = 1) -> dict:
-    """The collocation solve (``solve_repeats`` runs of about 8 minutes) against CMA-ES
-    (``repeats`` runs), wall time including the process start and the problem's build."""
+                           repeats: int = 3, solve_repeats: int = 1,
+                           profile_iterations: int = 60) -> dict:
+    """The collocation solve (``solve_repeats`` runs of about 3 minutes) against CMA-ES
+    (``repeats`` runs), wall time including the process start and the problem's build; and
+    the profile of the nominal solve's first ``profile_iterations`` iterations
+    (:func:`.ipopt_profile.profile_nominal_solve`)."""
+    from .ipopt_profile import profile_nominal_solve
+
     colloc = _repeated(lambda: time_collocation(max_iter), solve_repeats)
     search = _repeated(lambda: time_cma(evaluations), repeats)
+    profile = profile_nominal_solve(profile_iterations)
     print("tuning benchmark (same objective J, same variables, started from the baseline; "
           f"median wall time of {solve_repeats} solves and {repeats} searches):")
     header = f"{'method':<44}{'wall s':>9}{'spread':>8}{'peak MB':>9}{'final J':>11}"
@@ -149,4 +155,10 @@ def run_optimize_benchmark(max_iter: int = 3000, evaluations: int = 600,
           f"the {PEER_SOLVE_SECONDS:g} s of the peer, {PEER}; the paper: about 24 h of genetic "
           "algorithm; CMA-ES's J is measured on a simulated second cycle, the collocation's on "
           "its periodic cycle)")
-    return {"collocation": colloc, "cma": search}
+    print(f"an iteration of the nominal solve (its first {profile['iterations']}): "
+          f"{profile['overall_per_iteration']:.3f} s, {profile['kkt_solves_per_iteration']:.3f} s "
+          f"of it in KKT solves, {profile['functions_per_iteration']:.3f} s in the NLP's "
+          f"functions; the KKT matrix of order {profile['kkt_order']:,} with "
+          f"{profile['kkt_nonzeros']:,} nonzeros, its factor {profile['factor_entries']:,} "
+          f"entries (fill {profile['fill']:.1f})")
+    return {"collocation": colloc, "cma": search, "profile": profile}
