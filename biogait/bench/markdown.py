@@ -141,8 +141,9 @@ def _iteration_profile(p: dict) -> list[str]:
         return [name, f"{seconds / per * 1e3:.1f}", f"{seconds / p['overall_seconds']:.0%}"]
 
     other = p["overall_seconds"] - p["barrier_update_seconds"] - p["search_direction_seconds"]
-    rows = [row("the barrier update (the adaptive μ oracle's KKT solves)", "barrier_update"),
-            row("the search direction (its KKT solve)", "search_direction"),
+    rows = [row("the barrier update: the adaptive μ oracle's KKT solves, the first of them "
+                "factoring the matrix and applying the L-BFGS update", "barrier_update"),
+            row("the search direction: its KKT solve with that factor", "search_direction"),
             ["the rest (line search, convergence test, L-BFGS update)",
              f"{other / per * 1e3:.1f}", f"{other / p['overall_seconds']:.0%}"],
             row("of all: the KKT solves (factorizations and back-solves)", "kkt_solves"),
