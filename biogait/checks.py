@@ -72,9 +72,12 @@ def number_list(low=None, high=None, *, open_low=False, empty=False):
     allowed = Range(low, high, open_low)
 
     def convert(text: str) -> tuple[float, ...]:
-        parts = [part for part in text.split(",") if part.strip()]
+        parts = text.split(",") if text.strip() else []
         if not parts and not empty:
             raise argparse.ArgumentTypeError(f"{text!r}: an empty list")
+        if any(not part.strip() for part in parts):
+            raise argparse.ArgumentTypeError(f"{text!r}: an empty item; separate numbers by "
+                                             "single commas")
         try:
             return tuple(parse_number(part, allowed) for part in parts)
         except ValueError as err:

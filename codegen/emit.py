@@ -23,7 +23,7 @@ from pathlib import Path
 import casadi as ca
 import sympy as sp
 
-from ..atomic import OutputError, ResultFolder, write_text_atomically
+from ..atomic import SCRATCH_MARKER, OutputError, ResultFolder, write_text_atomically
 from .c_api import api_code, prefixed, raw_name
 from .casadi_functions import FUNCTION_NAMES, build_functions
 from .derive import derive
@@ -126,9 +126,12 @@ def _write_outputs(model: Model, model_bytes: bytes, folder: Path,
 
 
 def _comparable(folder: Path) -> dict[str, bytes]:
-    """Every file's bytes, the manifest without its timing entry."""
+    """Every file's bytes, the manifest without its timing entry (a scratch folder's
+    marker left out)."""
     files = {}
     for path in sorted(folder.iterdir()):
+        if path.name == SCRATCH_MARKER:
+            continue
         data = path.read_bytes()
         if path.name == "manifest.json":
             manifest = json.loads(data)
@@ -140,15 +143,23 @@ def _comparable(folder: Path) -> dict[str, bytes]:
 
 class GeneratedFolder(ResultFolder):
     """``generated_root/<model>/`` as a result folder (biogait/atomic.py): biogait's own if
-    its manifest.json is the generator's. It carries no marker file, so that its bytes are
-    the generator's alone."""
+    its manifest.json is the generator's, which names the files it wrote (one ``.casadi``
+    per function, the model's ``.c`` and ``.h``, and itself). It carries no marker file, so
+    that its bytes are the generator's alone."""
 
-    def written_by_biogait(self) -> bool:
+    def own_files(self) -> list[str] | None:
         try:
             manifest = json.loads((self.target / "manifest.json").read_text())
         except (OSError, ValueError):
-            return False
-        return isinstance(manifest, dict) and "generator_sha256" in manifest
+            return None
+        if not isinstance(manifest, dict) or "generator_sha256" not in manifest:
+            return None
+        model = manifest.get("model")
+        functions = manifest.get("functions")
+        if not isinstance(model, str) or not isinstance(functions, dict):
+            return None
+        return ["manifest.json", f"{model}.c", f"{model}.h",
+                *(f"{name}.casadi" for name in functions)]
 
     def _mark(self) -> None:
         pass

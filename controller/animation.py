@@ -60,13 +60,39 @@ def ffmpeg_executable() -> str | None:
     return imageio_ffmpeg.get_ffmpeg_exe()
 
 
+class TrajectoryError(ValueError):
+    """A trajectory that cannot be drawn: what is missing or not finite."""
+
+
+def drawable_trajectory(model: GeneratedModel, data: dict[str, np.ndarray]
+                        ) -> dict[str, np.ndarray]:
+    """The columns of ``data`` that an animation draws (time, the coordinates, each
+    point's force), checked: every column present, time increasing; cut before the first
+    sample with a value that is not finite (a run that diverged). TrajectoryError if fewer
+    than two samples remain."""
+    needed = ["time", *model.coordinates] + [
+        f"{pt['name']}_{axis}" for pt in model.manifest["points"] for axis in ("fx", "fy")]
+    missing = [name for name in needed if name not in data]
+    if missing:
+        raise TrajectoryError(f"no column {missing[0]!r}")
+    table = np.array([data[name] for name in needed], dtype=float)
+    finite = np.all(np.isfinite(table), axis=0)
+    usable = len(finite) if finite.all() else int(np.argmin(finite))
+    if usable < 2:
+        raise TrajectoryError(f"{usable} finite sample(s) before the first that is not "
+                              "finite; nothing to draw")
+    if np.any(np.diff(table[0, :usable]) <= 0):
+        raise TrajectoryError("its time column does not increase")
+    return {name: row[:usable] for name, row in zip(needed, table)}
+
+
 def animate(model: GeneratedModel, run_dir: Path, gif: Path, fps: int = 25,
             speed: float = 1.0, mp4: Path | None = None,
             ground: GroundModel = LEVEL) -> list[Path]:
     """Write the run as a .gif at ``gif`` and, if ``mp4`` is given (ffmpeg is needed), as
     an .mp4 there, the feet on ``ground`` (:mod:`.ground`, the run's); both carry biogait's
     signature. Returns the files."""
-    data = read_trajectory(Path(run_dir) / TRAJECTORY)
+    data = drawable_trajectory(model, read_trajectory(Path(run_dir) / TRAJECTORY))
     t = data["time"]
     frame_times = np.arange(t[0], t[-1], speed / fps)
     rows = np.searchsorted(t, frame_times)

@@ -23,9 +23,25 @@ from dataclasses import dataclass
 
 import casadi as ca
 
+from .limits import MAX_POSITION
+
 MAX_SLOPE = 30.0  # deg, the steepest slope accepted: well beyond walkable ramps (ADA: 4.8°)
 MAX_RISE = 0.2  # m, the highest step accepted, up or down
 STEP_EDGE = 0.002  # m, the half-width of a step's smoothed edge
+MAX_WALKING_SPEED = 3.0  # m/s, faster than any walk: a run of T s reaches at most 3 T m
+
+
+def reach_problem(ground: "GroundModel", duration: float) -> str | None:
+    """Why a run of ``duration`` s cannot meet ``ground``'s step (None if it can, or the
+    ground has none): the step lies beyond what the walker reaches, MAX_WALKING_SPEED ×
+    ``duration`` forward."""
+    at = getattr(ground, "at", None)
+    reach = MAX_WALKING_SPEED * duration
+    if at is None or at <= reach:
+        return None
+    return (f"the step at {at:g} m lies beyond the run's reach ({reach:g} m in "
+            f"{duration:g} s at {MAX_WALKING_SPEED:g} m/s); move it nearer or simulate more "
+            "--cycles")
 
 
 class GroundError(ValueError):
@@ -116,7 +132,8 @@ def _finite(text: str, what: str, spec: str) -> float:
 
 def parse_ground(spec: str) -> GroundModel:
     """The ground of a specification ``level``, ``slope:DEG`` (|DEG| ≤ MAX_SLOPE) or
-    ``step:RISE@X`` (RISE m, |RISE| ≤ MAX_RISE; X m forward); GroundError otherwise."""
+    ``step:RISE@X`` (RISE m, |RISE| ≤ MAX_RISE; X m forward, |X| ≤ MAX_POSITION);
+    GroundError otherwise."""
     kind, _, value = spec.strip().partition(":")
     if kind == "level" and not value:
         return LEVEL
@@ -132,6 +149,9 @@ def parse_ground(spec: str) -> GroundModel:
         if abs(rise) > MAX_RISE:
             raise GroundError(f"ground {spec!r}: the rise {rise:g} m is outside "
                               f"[-{MAX_RISE:g}, {MAX_RISE:g}]")
+        if abs(at) > MAX_POSITION:
+            raise GroundError(f"ground {spec!r}: the position {at:g} m is outside "
+                              f"[-{MAX_POSITION:g}, {MAX_POSITION:g}]")
         return Step(rise, at)
     raise GroundError(f"ground {spec!r}: expected 'level', 'slope:DEG' or 'step:RISE@X' "
                       "(e.g. slope:5, step:-0.02@3.0)")

@@ -15,6 +15,8 @@ import numpy as np
 
 from ..atomic import signature_line, write_text_atomically
 from ..input_files import InputFileError, read_text
+from .limits import (PERIOD_RANGE, SERIES_SAMPLES, TILT_LIMITS, angle_rows_problem,
+                     tilt_set_point_problem)
 from .reference import DATA_DIR, TILT_OSCILLATION, FourierGait
 
 BASELINE = DATA_DIR / "baseline.toml"
@@ -263,6 +265,9 @@ def load_controller(path: Path | str, joints: tuple[str, ...]) -> ControllerPara
             fail(f"gains.{key}", None, "missing")
         scalars[key] = number(gains[key], f"gains.{key}") if key == "tilt_target" \
             else gain(gains[key], f"gains.{key}")
+    problem = tilt_set_point_problem(scalars["tilt_target"])
+    if problem:
+        fail("gains.tilt_target", scalars["tilt_target"], problem)
 
     bdc_table = data.get("bdc")
     if not isinstance(bdc_table, dict):
@@ -289,23 +294,27 @@ def load_controller(path: Path | str, joints: tuple[str, ...]) -> ControllerPara
         total = bdc[:, j].sum()
         if abs(total - 1) > 1e-3:
             fail(f"bdc.{phase}", round(total, 6), "coefficients must sum to 1")
-    reference = _reference_section(data.get("reference"), joints, fail, number)
+    reference = _reference_section(data.get("reference"), joints, fail, number,
+                                   scalars["tilt_target"])
     initial = _initial_state_section(data.get("initial_state"), fail, number)
     return ControllerParameters(joints=tuple(joints), kp=vectors["kp"], kd=vectors["kd"],
                                 bdc=bdc, source=str(path), reference=reference,
                                 initial_state=initial, **scalars)
 
 
-def _reference_section(table, joints, fail, number) -> FourierGait | None:
-    """[reference]: ``period`` (s) and, per joint, its Fourier coefficients a0, a1..aK,
-    b1..bK (rad); optionally the same for TILT_OSCILLATION, θ̃ of the tilt reference."""
+def _reference_section(table, joints, fail, number, tilt_target: float
+                       ) -> FourierGait | None:
+    """[reference]: ``period`` (s, in PERIOD_RANGE) and, per joint, its Fourier coefficients
+    a0, a1..aK, b1..bK (rad; the series within ±MAX_ANGLE); optionally the same for
+    TILT_OSCILLATION, θ̃ of the tilt reference (θ_set + θ̃ inside the fall limits)."""
     if table is None:
         return None
     if not isinstance(table, dict):
         fail("reference", table, "must be a table")
     period = number(table.get("period"), "reference.period")
-    if period <= 0:
-        fail("reference.period", period, "must be positive")
+    if not PERIOD_RANGE[0] <= period <= PERIOD_RANGE[1]:
+        fail("reference.period", period, f"a gait cycle lies in [{PERIOD_RANGE[0]:g}, "
+             f"{PERIOD_RANGE[1]:g}] s")
     for key in sorted(table):
         if key not in ("period", TILT_OSCILLATION) and key not in joints:
             fail(f"reference.{key}", None, f"unknown joint (joints: {', '.join(joints)}; "
@@ -320,7 +329,21 @@ def _reference_section(table, joints, fail, number) -> FourierGait | None:
         if rows and len(values) != len(rows[0]):
             fail(field, len(values), f"coefficients, the other joints have {len(rows[0])}")
         rows.append([number(v, f"{field}[{i}]") for i, v in enumerate(values)])
-    return FourierGait(names, np.array(rows), period)
+    rows = np.array(rows)
+    joint_rows = [i for i, name in enumerate(names) if name != TILT_OSCILLATION]
+    problem = angle_rows_problem([names[i] for i in joint_rows], rows[joint_rows], period)
+    if problem:
+        fail(f"reference.{problem.split(':')[0]}", None, problem.split(": ", 1)[1])
+    if TILT_OSCILLATION in names:
+        tilt = tilt_target + FourierGait((TILT_OSCILLATION,), rows[-1:], period).sample(
+            np.linspace(0, period, SERIES_SAMPLES, endpoint=False))[0]
+        low, high = TILT_LIMITS
+        if tilt.min() <= low or tilt.max() >= high:
+            fail(f"reference.{TILT_OSCILLATION}", None, "the tilt reference tilt_target + "
+                 f"{TILT_OSCILLATION} reaches {np.rad2deg(tilt.min()):.3g} to "
+                 f"{np.rad2deg(tilt.max()):.3g} deg, outside the fall limits "
+                 f"({np.rad2deg(low):g}, {np.rad2deg(high):g}) deg")
+    return FourierGait(names, rows, period)
 
 
 def _initial_state_section(table, fail, number) -> dict | None:

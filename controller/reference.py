@@ -34,6 +34,7 @@ import numpy as np
 
 from ..atomic import signature_line, write_text_atomically
 from ..input_files import InputFileError, read_text
+from .limits import MAX_COEFFICIENT
 
 DATA_DIR = Path(__file__).resolve().parent / "data"
 RAW_REFERENCE = DATA_DIR / "reference_gait_fourier.csv"
@@ -144,7 +145,8 @@ def fourier_header(harmonics: int, rate: bool) -> list[str]:
 def load_fourier_csv(path: Path = RAW_REFERENCE, period: float = RAW_PERIOD) -> FourierGait:
     """Read a Fourier-coefficient file (see the module docstring), checked against its
     header: columns ``coordinate,a0..aK,b1..bK[,rate]`` in that order, one row per
-    coordinate, each named once, every value a finite number. Problems raise
+    coordinate, each named once, every value a finite number of magnitude at most
+    :data:`~.limits.MAX_COEFFICIENT`. Problems raise
     :class:`~biogait.input_files.InputFileError`."""
     lines = [line for line in read_text(path).splitlines() if not line.startswith("#")]
     rows = [row for row in csv.reader(lines) if row]
@@ -173,6 +175,10 @@ def load_fourier_csv(path: Path = RAW_REFERENCE, period: float = RAW_PERIOD) -> 
             raise InputFileError(path, f"row {number} ({name}): not all numbers") from None
         if not all(math.isfinite(v) for v in numbers):
             raise InputFileError(path, f"row {number} ({name}): a value is not finite")
+        if max(abs(v) for v in numbers) > MAX_COEFFICIENT:
+            raise InputFileError(path, f"row {number} ({name}): a value of magnitude "
+                                 f"{max(abs(v) for v in numbers):g}; no number of a gait's "
+                                 f"series exceeds {MAX_COEFFICIENT:g} (rad, m, m/s)")
         names.append(name)
         values.append(numbers)
     values = np.array(values)

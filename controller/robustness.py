@@ -10,7 +10,7 @@ function of its inputs, so the results do not depend on the executor or the orde
 
 from __future__ import annotations
 
-from concurrent.futures import Executor, ProcessPoolExecutor
+from concurrent.futures import Executor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -18,6 +18,7 @@ import numpy as np
 
 from ..anthropometry import Subject, subject_model
 from ..model import load
+from ..workers import process_pool
 from .ground import GroundModel
 from .parameters import load_controller
 from .reference import load_fourier_csv
@@ -228,7 +229,7 @@ def sweep(setup: SweepSetup, amplitudes, onsets, directions, executor: Executor 
           resolution: float = 5.0) -> tuple[list[dict], list[dict]]:
     """Every (amplitude, onset, direction) run, and the bisection per (onset, direction)."""
     own = executor is None
-    executor = executor or ProcessPoolExecutor()
+    executor = executor or process_pool()
     try:
         cases = [(d * a, o) for d in directions for o in onsets for a in amplitudes]
         runs = list(executor.map(run_push, [setup] * len(cases), *zip(*cases)))

@@ -32,6 +32,7 @@ from .. import clib
 from ..model import GeneratedModel
 from .contact import contact_constants, sphere_wrench
 from .ground import LEVEL, GroundModel
+from .limits import MIN_PELVIS_HEIGHT, TILT_LIMITS, start_value_problem
 from .control_law import control_law, reference_rows
 from .parameters import ParameterLayout
 from .reference import (CONSISTENT_REFERENCE, RAW_PERIOD, FourierGait, fourier_basis,
@@ -46,8 +47,6 @@ from .update_loop import UpdateLoop
 DEFAULT_STEPS = {"held": 2.5e-4, "continuous": 1e-3}
 INTEGRATORS = {"held": "ROS2", "continuous": "RK4"}  # the integrator of each mode
 CONTROL_PERIOD = 1e-3  # s, the paper's controller update (1 kHz): held mode's period
-TILT_LIMITS = (np.deg2rad(-12.0), np.deg2rad(10.0))  # rad, outside: a fall
-MIN_PELVIS_HEIGHT = 0.5  # m
 SINKAGE = 0.015  # m, a start state's lowest contact sphere into the ground (the fit's)
 
 
@@ -387,6 +386,27 @@ def reference_state(model: GeneratedModel, reference: FourierGait, t: float = 0.
 FILE_START = "the controller file's [initial_state]"
 
 
+def file_start_state(model: GeneratedModel, controller) -> np.ndarray | None:
+    """The controller file's [initial_state] as x0 = (q, q̇) in the model's order (None if
+    it has none), each value checked against :mod:`.limits`: a ControllerFileError names
+    the first out of its range."""
+    from .parameters import ControllerFileError
+
+    x0 = controller.start_state(model.coordinates)
+    if x0 is None:
+        return None
+    n = model.n_coordinates
+    translations = (model.forward_index, model.height_index)
+    for i, value in enumerate(x0):
+        kind, index = ("q", i) if i < n else ("qd", i - n)
+        problem = start_value_problem(kind, value, index not in translations,
+                                      kind == "q" and index == model.height_index)
+        if problem:
+            raise ControllerFileError(controller.source, f"initial_state.{kind}."
+                                      f"{model.coordinates[index]}", float(value), problem)
+    return x0
+
+
 def start_state(model: GeneratedModel, controller, reference: FourierGait,
                 speed: float = 1.44877063, sinkage: float = SINKAGE) -> tuple[np.ndarray, str]:
     """The state a run of ``controller`` tracking ``reference`` starts from, and where it
@@ -394,7 +414,7 @@ def start_state(model: GeneratedModel, controller, reference: FourierGait,
     the reference's own state at t = 0 (when it has a row for every coordinate), else one
     built from the geometry (:func:`initial_state`) at ``speed`` (m/s; default the
     reference implementation's) and ``sinkage`` (m)."""
-    x0 = controller.start_state(model.coordinates)
+    x0 = file_start_state(model, controller)
     if x0 is not None:
         return x0, FILE_START
     if reference.has(model.coordinates):

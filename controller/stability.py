@@ -32,8 +32,8 @@ from ..clib import compiled_function
 from ..model import GeneratedModel
 from .control_law import reference_rows
 from .reference import FourierGait
-from .simulation import (CONTROL_PERIOD, DEFAULT_STEPS, control_update, reference_samples,
-                         sample_times)
+from .simulation import (CONTROL_PERIOD, DEFAULT_STEPS, ClosedLoop, control_update,
+                         reference_samples, sample_times)
 
 
 NEWTON_SHORTEST = 1 / 64  # the shortest fraction of a Newton step tried
@@ -228,8 +228,9 @@ def periodic_orbit(model: GeneratedModel, x0, c, reference: FourierGait,
     """The gait's periodic orbit near x0 (see the module docstring): Newton for period 1
     from x0; if that fails or is unstable, the simulation walks ``settle_cycles`` cycles
     from x0 and Newton starts again there, for period 1 and then period 2. Returns the
-    first stable orbit found, else the best unstable one, else None. ``iterations``
-    counts the settling cycles too."""
+    first stable orbit found, else the best unstable one, else None; only orbits that the
+    simulation walks (:func:`walks_orbit`) count. ``iterations`` counts the settling cycles
+    too."""
     r = reference.controller_rows(model.actuated).coefficients
     cycle_end, cycle = one_cycle_maps(model, reference)
     keep = _without_tx(model, len(x0))
@@ -237,7 +238,8 @@ def periodic_orbit(model: GeneratedModel, x0, c, reference: FourierGait,
 
     def attempt(start, period, spent):
         orbit = _newton(model, cycle, start, c, r, period, tolerance, max_iterations)
-        if orbit is not None and orbit.residual < tolerance:
+        if orbit is not None and orbit.residual < tolerance and \
+                walks_orbit(model, orbit, c, reference):
             orbit = PeriodicOrbit(orbit.states, orbit.monodromies, orbit.iterations + spent,
                                   orbit.residual, orbit.multipliers)
             found.append(orbit)
@@ -256,6 +258,17 @@ def periodic_orbit(model: GeneratedModel, x0, c, reference: FourierGait,
         if attempt(x, period, walked):
             return found[-1]
     return min(found, key=lambda o: np.abs(o.multipliers[0])) if found else None
+
+
+def walks_orbit(model: GeneratedModel, orbit: PeriodicOrbit, c, reference: FourierGait
+                ) -> bool:
+    """Whether the simulation (continuous mode, with its fall criteria) walks the orbit's
+    k cycles from its first state without a fall: the one-cycle map knows no falls, and a
+    fixed point of it with the pelvis past the tilt limits or under the ground is no gait."""
+    loop = ClosedLoop(model, reference.harmonics, reference.period, mode="continuous")
+    run = loop.run(orbit.states[0], orbit.cycles * reference.period, c, reference,
+                   model.default_parameters)
+    return run["fall_time"] is None
 
 
 def floquet(model: GeneratedModel, x0, c, reference: FourierGait,

@@ -29,6 +29,11 @@ STEP_CYCLE = 2  # the cycle (from 0) in whose right-foot mid-stance the edge lie
 STEP_RESOLUTION = 0.0025  # m, the bisection's
 FIRST_PROBE = 0.005  # m, the first step height tried
 STEP_CHECKS = (-0.02, 0.01)  # m: the step down and the step up every report tries
+MIN_CYCLES = STEP_CYCLE + 2  # a run meets the step in cycle STEP_CYCLE and walks a cycle past
+
+
+class StepSurvivalError(ValueError):
+    """The steps cannot be placed: the level-ground run falls before it reaches them."""
 
 
 def mid_stance_position(setup: SweepSetup) -> float:
@@ -44,8 +49,10 @@ def mid_stance_position(setup: SweepSetup) -> float:
     starts = np.flatnonzero(loaded[1:] & ~loaded[:-1]) + 1
     starts = starts[t[starts] >= begin - 0.5 * context["reference"].period]
     if not len(starts):
-        raise ValueError(f"{setup.params}: no right stance in cycle {STEP_CYCLE} of the "
-                         "level-ground run (it falls first)")
+        fell = run["fall_time"]
+        raise StepSurvivalError(
+            f"{setup.params}: no right stance in cycle {STEP_CYCLE} of the level-ground run"
+            + (f": it falls at {fell:.2f} s" if fell is not None else ""))
     start = starts[0]
     stop = start + int(np.argmin(loaded[start:])) if not loaded[start:].all() else len(t) - 1
     middle = (start + stop) // 2

@@ -31,7 +31,6 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -42,6 +41,7 @@ from ..controller.reference import FourierGait
 from ..controller.results import nominal_bands, recovery_time, tilt_and_speed
 from ..controller.robustness import PAPER_ONSET, PUSH_DURATION, SweepSetup, run_context
 from ..controller.simulation import CONTROL_PERIOD, MODES, Push
+from ..workers import process_pool
 from .held_bound import HELD_DAMPING_LIMIT
 from .weights import DEFAULT_WEIGHTS, load_weights
 
@@ -166,7 +166,7 @@ def tune(setup: TuningSetup, evaluations: int = 600, workers: int | None = None,
         "verbose": -9, "maxfevals": evaluations})
     best, history = start, []
     total = len(setup.modes) * (len(setup.pushes) + 1)
-    with ProcessPoolExecutor(max_workers=workers) as pool:
+    with process_pool(workers) as pool:
         while not search.stop():
             candidates = search.ask()
             results = list(pool.map(evaluate, [setup] * len(candidates),

@@ -14,7 +14,8 @@ from pathlib import Path
 
 import pytest
 
-from biogait.atomic import MARKER, OutputError, ResultFile, ResultFolder, signature_line
+from biogait.atomic import (MARKER, OutputError, ResultFile, ResultFolder, read_manifest,
+                            signature_line)
 from biogait.cli import main
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -44,10 +45,13 @@ def test_a_folder_biogait_did_not_write_is_refused_and_kept(tmp_path):
 def test_an_empty_folder_and_biogaits_own_are_replaced(tmp_path):
     target = tmp_path / "out"
     target.mkdir()
-    _written(target, "first")
+    with ResultFolder(target) as output:
+        (output.path / "result.txt").write_text("first")
+        (output.path / "sub").mkdir()
+        (output.path / "sub" / "stale.txt").write_text("from the first run")
     assert (target / MARKER).is_file() and (target / "result.txt").read_text() == "first"
-    (target / "stale.txt").write_text("from the first run")
-    _written(target, "second")
+    assert read_manifest(target) == ["result.txt", "sub/stale.txt"]
+    _written(target, "second")  # what the first run wrote and the second does not goes
     assert sorted(p.name for p in target.iterdir()) == [MARKER, "result.txt"]
     assert (target / "result.txt").read_text() == "second"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]

@@ -49,10 +49,11 @@ def _co_optimize_quietly(max_iter: int) -> dict:
 
 def time_collocation(max_iter: int) -> dict:
     import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor
+
+    from ..workers import process_pool
 
     start = time.perf_counter()
-    with ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn")) as child:
+    with process_pool(1, multiprocessing.get_context("spawn")) as child:
         figures = child.submit(_co_optimize_quietly, max_iter).result()
     return {"wall_time": time.perf_counter() - start, **figures}
 

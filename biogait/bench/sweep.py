@@ -11,13 +11,13 @@ Figures are medians of ``repeats`` sweeps with their spread (max − min).
 from __future__ import annotations
 
 import time
-from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
 from ..controller.parameters import BASELINE
 from ..controller.reference import RAW_PERIOD
 from ..controller.robustness import PAPER_ONSET, SweepSetup, run_push
+from ..workers import process_pool
 
 PUSHES = tuple(float(f) for f in (30, 60, 90, 120, 150, 180, -30, -60, -90, -120, -150, -180))
 WORKER_COUNTS = (1, 2)
@@ -27,7 +27,7 @@ def time_sweeps(workers: int, repeats: int) -> dict:
     """Warm-up seconds, and the median and spread of simulations per second; the median
     of simulated gait cycles per second (a run that falls stops at its fall)."""
     setup = SweepSetup(str(BASELINE))
-    with ProcessPoolExecutor(max_workers=workers) as pool:
+    with process_pool(workers) as pool:
         start = time.perf_counter()
         list(pool.map(run_push, [setup] * workers, PUSHES[:workers], [PAPER_ONSET] * workers))
         warm_up = time.perf_counter() - start

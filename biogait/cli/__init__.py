@@ -1,8 +1,9 @@
 """The ``biogait`` command: one module per group of subcommands, each parsing its options,
 calling the library and printing; :mod:`.common` holds what they share.
 
-Exit codes: 0 success, 1 a check failed (e.g. ``regenerate --check`` found stale files),
-2 bad input (one line on stderr naming the file, field and value).
+Exit codes: 0 success, 1 a check failed (e.g. ``regenerate --check`` found stale files)
+or the run failed (a solve that did not converge, a full disk: one line on stderr), 2 bad
+input (one line on stderr naming the file, field and value).
 
 Standard output closed by its reader (``biogait optimize --out DIR | head``) silences the
 rest of the command's printing, not the command: it finishes and writes its results.
@@ -61,6 +62,11 @@ def _run(argv: list[str] | None) -> int:
             OutputError, Inconsistent) as err:
         print(f"biogait: error: {err}", file=sys.stderr)
         return 2
+    except OSError as err:  # at run time: a full disk, a folder removed under the run, ...
+        where = f" ({err.filename})" if err.filename else ""
+        print(f"biogait: error: {err.strerror or err}{where}; the output was left as it was",
+              file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         print("biogait: interrupted; the output was left as it was", file=sys.stderr)
         return 130

@@ -57,20 +57,40 @@ def load_model(args):
 
 class UsageError(Exception):
     """Bad input from the user: printed as one line, exit code 2."""
+
+
+def require_extra(module: str, option: str) -> None:
+    """Refuse ``option`` (UsageError) where the optional package ``module`` is not
+    installed, naming the extra of pyproject.toml that installs it."""
+    import importlib.util
+
+    extra = OPTIONAL_PACKAGES[module]
+    try:
+        found = importlib.util.find_spec(module) is not None
+    except (ImportError, ValueError):  # ValueError: a module set to None in sys.modules
+        found = False
+    if not found:
+        raise UsageError(f"{option} needs the optional package {module}: pip install "
+                         f"'biogait[{extra}]'")
+
+
+# The optional packages some options need, with the extra of pyproject.toml that has each.
+OPTIONAL_PACKAGES = {"opensim": "opensim", "distributed": "cluster"}
 class Parser(argparse.ArgumentParser):
     """argparse with a one-line error (the usage is in --help), exit code 2."""
 
     def error(self, message):
         self.exit(2, f"{self.prog}: error: {message}\n")
-def checked_output(args, kind=ResultFolder, *inputs, option="--out", target=None):
+def checked_output(args, kind=ResultFolder, *inputs, option="--out", target=None, **options):
     """The command's output, checked now, before any computation (atomic.py); None on
-    --dry-run, which then says so and writes nothing."""
-    output = kind(args.out if target is None else target, option, inputs)
+    --dry-run, which then says what the run would write and writes nothing. ``options`` go
+    to the output's class (``joins_result`` for a file)."""
+    output = kind(args.out if target is None else target, option, inputs, **options)
     if kind is ResultFolder:
         output.command = " ".join(["biogait", *args.command_line])
-    output.check()
+    plan = output.check()
     if args.dry_run:
-        print(f"dry run: the options and inputs are valid; {output.target} may be written")
+        print(f"dry run: the options and inputs are valid; {plan}")
         return None
     return output
 def model_path(args) -> Path:

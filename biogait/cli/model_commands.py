@@ -13,7 +13,7 @@ from ..atomic import ResultFile, ResultFolder
 from ..checks import number
 from ..model import DEFAULT_MODEL, GENERATED_ROOT
 from .common import (UsageError, add_dry_run_option, add_model_name_argument,
-                     add_subject_option, checked_output, model_path)
+                     add_subject_option, checked_output, model_path, require_extra)
 
 EXAMPLE_SOURCE = Path(__file__).resolve().parents[1] / "examples" / "model_example.c"
 
@@ -121,6 +121,7 @@ def cmd_export_osim(args) -> int:
 
     path = model_path(args)
     load_model(path)  # bad model files fail here, with one line
+    require_extra("opensim", "export-osim")
     output = checked_output(args, ResultFile, path)
     if output is None:
         return 0

@@ -9,7 +9,8 @@ from pathlib import Path
 from ..atomic import ResultFolder
 from ..checks import MAX_CYCLES, MAX_FORCE, Inconsistent, number, number_list, push_inside_run
 from .common import (CYCLES, EVALUATIONS, SHIPPED_CONTROLLERS, WORKERS, UsageError,
-                     add_dry_run_option, add_out_option, add_subject_option, checked_output)
+                     add_dry_run_option, add_out_option, add_subject_option, checked_output,
+                     require_extra)
 
 
 def cmd_robustify(args) -> int:
@@ -20,7 +21,7 @@ def cmd_robustify(args) -> int:
     from ..controller.parameters import ParameterLayout, controller_path, load_controller
     from ..controller.reference import RAW_PERIOD
     from ..controller.robustness import PUSH_DURATION
-    from ..controller.simulation import MODES
+    from ..controller.simulation import MODES, file_start_state
     from ..model import load
     from ..optimize.robust_tuning import ROBUST_PUSHES, TuningSetup, robustify
     from ..optimize.tuning_output import write_tuning_result
@@ -30,7 +31,7 @@ def cmd_robustify(args) -> int:
     params_path = controller_path(args.params)
     params = str(params_path)
     controller = load_controller(params, tuple(model.actuated))  # bad files fail here
-    controller.start_state(model.coordinates)
+    file_start_state(model, controller)
     weights = str(args.weights or DEFAULT_WEIGHTS)
     load_weights(weights)
     pushes = ROBUST_PUSHES if args.pushes is None else args.pushes
@@ -130,27 +131,29 @@ def cmd_robustness(args) -> int:
     from ..controller.parameters import controller_path, load_controller
     from ..controller.reference import RAW_PERIOD
     from ..controller.robustness import PAPER_ONSET, PUSH_DURATION, SweepSetup, write_sweep
-    from ..controller.simulation import DEFAULT_STEPS
+    from ..controller.simulation import DEFAULT_STEPS, file_start_state
     from ..model import load
     from ..provenance import provenance
 
     amplitudes, onsets = list(args.push_amplitudes), list(args.push_starts)
     directions = {"forward": 1.0, "backward": -1.0}
     chosen = ["forward", "backward"] if args.push_directions.strip() == "both" else \
-        [d.strip() for d in args.push_directions.split(",") if d.strip()]
+        [d.strip() for d in args.push_directions.split(",")]
     if not chosen or any(d not in directions for d in chosen) or len(set(chosen)) < len(chosen):
         raise UsageError(f"--push-directions = {args.push_directions!r}: forward, backward, "
                          "forward,backward or both")
     params = controller_path(args.params)
     model = load()
     controller = load_controller(params, tuple(model.actuated))  # bad files fail here
-    controller.start_state(model.coordinates)
+    file_start_state(model, controller)
     run = args.cycles * (controller.reference.period if controller.reference else RAW_PERIOD)
     for onset, option in ((max(onsets), "--push-starts"), (PAPER_ONSET, "--cycles")):
         try:  # the sweep's pushes, and the paper's Fig. 5 pushes at 1.5 s
             push_inside_run(onset, PUSH_DURATION, run, option)
         except Inconsistent as err:
             raise UsageError(str(err)) from None
+    if args.scheduler:
+        require_extra("distributed", "--scheduler")
     output = checked_output(args, ResultFolder, params)
     if output is None:
         return 0
@@ -169,9 +172,8 @@ def cmd_robustness(args) -> int:
 
 def _sweep(args, setup, amplitudes, onsets, signs):
     """The sweep on --scheduler's Dask cluster, else on a process pool of --workers."""
-    from concurrent.futures import ProcessPoolExecutor
-
     from ..controller.robustness import push_sweep
+    from ..workers import process_pool
 
     if args.scheduler:
         from ..controller.robustness import SchedulerError, dask_executor
@@ -181,7 +183,7 @@ def _sweep(args, setup, amplitudes, onsets, signs):
                 return push_sweep(setup, amplitudes, onsets, signs, executor, args.stability)
         except SchedulerError as err:
             raise UsageError(str(err)) from None
-    with ProcessPoolExecutor(max_workers=args.workers) as executor:
+    with process_pool(args.workers) as executor:
         return push_sweep(setup, amplitudes, onsets, signs, executor, args.stability)
 
 
@@ -212,27 +214,36 @@ def cmd_steps(args) -> int:
     """The steps up and down a controller walks over, met in mid-stance
     (controller/step_survival.py)."""
     import time
-    from concurrent.futures import ProcessPoolExecutor
 
     from ..controller.parameters import controller_path, load_controller
     from ..controller.robustness import SweepSetup
     from ..controller.simulation import MODES
-    from ..controller.step_survival import step_survival
+    from ..controller.step_survival import (MIN_CYCLES, STEP_CYCLE, StepSurvivalError,
+                                            step_survival)
     from ..model import load
     from ..provenance import provenance, write_json
+    from ..workers import process_pool
 
     model = load()
     params_path = controller_path(args.params)
     load_controller(params_path, tuple(model.actuated))  # bad files fail here
+    if args.cycles < MIN_CYCLES:
+        raise UsageError(f"--cycles = {args.cycles:g}: the step lies in cycle {STEP_CYCLE + 1}; "
+                         f"a run of at least {MIN_CYCLES} cycles meets it and walks past it")
     output = checked_output(args, ResultFolder, params_path)
     if output is None:
         return 0
     results = {}
-    with output, ProcessPoolExecutor(max_workers=args.workers) as executor:
+    with output, process_pool(args.workers) as executor:
         for mode in MODES if args.mode == "both" else (args.mode,):
             start = time.perf_counter()
-            survival = step_survival(SweepSetup(str(params_path), mode, args.cycles,
-                                                subject=args.subject), executor)
+            try:
+                survival = step_survival(SweepSetup(str(params_path), mode, args.cycles,
+                                                    subject=args.subject), executor)
+            except StepSurvivalError as err:
+                output.discard()
+                print(f"biogait: steps: {err}; {args.out} left as it was", file=sys.stderr)
+                return 1
             results[mode] = {**survival.as_dict(), "wall_time": time.perf_counter() - start}
             print(survival.describe() + f" ({results[mode]['wall_time']:.0f} s)")
         write_json(output.path / "steps.json", {
@@ -317,7 +328,7 @@ def add_parsers(sub) -> None:
                    f"{SHIPPED_CONTROLLERS} (default: baseline)")
     p.add_argument("--mode", choices=["both", "held", "continuous"], default="both",
                    help="controller modes (default both)")
-    p.add_argument("--cycles", type=CYCLES, default=20, help=f"gait cycles per run, 0.1 to "
+    p.add_argument("--cycles", type=CYCLES, default=20, help=f"gait cycles per run, 4 to "
                    f"{MAX_CYCLES} (default 20); a run that walks them survives its step")
     p.add_argument("--workers", type=WORKERS, help="processes for the bisections up and "
                    "down (default: all cores; 2 are used)")

@@ -13,7 +13,7 @@ from ..atomic import ResultFile, ResultFolder
 from ..checks import MAX_CYCLES, MAX_FORCE, Inconsistent, number, push_inside_run
 from .common import (CYCLES, SHIPPED_CONTROLLERS, UsageError, add_dry_run_option,
                      add_out_option, add_subject_option, checked_output, ground, load_model,
-                     progress_line)
+                     progress_line, require_extra)
 
 if TYPE_CHECKING:
     import numpy as np
@@ -28,6 +28,7 @@ def _reference(choice: str, model):
     """The reference the controller tracks: 'consistent' (shipped, fitted), 'raw' (the data)
     or a reference file, checked against the model: its rows are model coordinates (or the
     tilt oscillation), every actuated joint among them."""
+    from ..controller.limits import angle_rows_problem
     from ..controller.reference import (CONSISTENT_REFERENCE, RAW_REFERENCE, TILT_OSCILLATION,
                                         load_fourier_csv)
     from ..input_files import InputFileError
@@ -44,6 +45,13 @@ def _reference(choice: str, model):
     missing = [j for j in model.actuated if j not in reference.coordinates]
     if missing:
         raise UsageError(f"--reference = {choice!r}: no row for {missing[0]}")
+    translations = {model.coordinates[model.forward_index],
+                    model.coordinates[model.height_index]}
+    angles = [name for name in reference.coordinates if name not in translations]
+    problem = angle_rows_problem(angles, reference.select(angles).coefficients,
+                                 reference.period)
+    if problem:
+        raise UsageError(f"--reference = {choice!r}: {problem}")
     return path, reference
 
 
@@ -51,6 +59,7 @@ def cmd_simulate(args) -> int:
     from ..controller.evaluation import simulate_controller
     from ..controller.results import write_simulation
 
+    from ..controller.ground import reach_problem
     from ..controller.simulation import start_ground
 
     setup = _simulation_inputs(args)
@@ -58,6 +67,11 @@ def cmd_simulate(args) -> int:
     ground = args.ground or made_for
     if args.plant == "opensim" and (args.push or args.mode != "held" or ground.spec != "level"):
         raise UsageError("--plant opensim: held torques only, no push and level ground yet")
+    if args.plant == "opensim":
+        require_extra("opensim", "--plant opensim")
+    problem = reach_problem(ground, setup.duration)
+    if problem:
+        raise UsageError(f"--ground = {ground.spec!r}: {problem}")
     output = checked_output(args, ResultFolder, setup.params_path, setup.reference_path)
     if output is None:
         return 0
@@ -160,28 +174,33 @@ def _print_simulation(args, setup: _SimulationInputs, result) -> None:
 def cmd_animate(args) -> int:
     import zipfile
 
-    from ..controller.animation import animate, ffmpeg_executable
+    from ..controller.animation import (TrajectoryError, animate, drawable_trajectory,
+                                        ffmpeg_executable)
     from ..controller.results import TRAJECTORY, read_trajectory
 
     run = Path(args.run_dir)
     trajectory = run / TRAJECTORY
     try:
-        read_trajectory(trajectory)
+        data = read_trajectory(trajectory)
     except (OSError, ValueError, KeyError, zipfile.BadZipFile) as err:
         problem = err.strerror if isinstance(err, OSError) and err.strerror else str(err)
         raise UsageError(f"RUN_DIR = {str(run)!r}: no {TRAJECTORY} to read ({problem}); "
                          "name a `biogait simulate --out` folder") from None
+    model, ground = _run_model(run)
+    try:
+        drawable_trajectory(model, data)
+    except TrajectoryError as err:
+        raise UsageError(f"RUN_DIR = {str(run)!r}: {TRAJECTORY}: {err}") from None
     gif = Path(args.out) if args.out else run / "animation.gif"
     if gif.suffix.lower() != ".gif":
         raise UsageError(f"--out = {str(gif)!r}: name a .gif file (an .mp4 goes beside it)")
-    gif_output = checked_output(args, ResultFile, trajectory, target=gif)
-    if gif_output is None:
-        return 0
-    video = ResultFile(gif.with_suffix(".mp4"), "--out (its .mp4)", [trajectory]) \
-        if ffmpeg_executable() else None
+    gif_output = checked_output(args, ResultFile, trajectory, target=gif, joins_result=True)
+    video = ResultFile(gif.with_suffix(".mp4"), "--out (its .mp4)", [trajectory],
+                       joins_result=True) if ffmpeg_executable() else None
     if video is not None:
         video.check()
-    model, ground = _run_model(run)
+    if gif_output is None:
+        return 0
     with gif_output:
         if video is None:
             animate(model, run, gif_output.path, args.fps, args.speed, ground=ground)
@@ -199,7 +218,7 @@ def _run_model(run: Path):
     metrics.json names (if any), on the ground it names (default level)."""
     import json
 
-    from ..anthropometry import Subject, subject_model
+    from ..anthropometry import SubjectError, parse_subject, subject_model
     from ..controller.ground import GroundError, parse_ground
     from ..model import load
 
@@ -207,8 +226,13 @@ def _run_model(run: Path):
         summary = json.loads((run / "metrics.json").read_text())
     except (OSError, ValueError):
         summary = {}
-    subject = summary.get("subject")
-    model = subject_model(load(), Subject(**subject) if subject else None)
+    subject = summary.get("subject") if isinstance(summary, dict) else None
+    try:
+        model = subject_model(load(), parse_subject(
+            f"height={subject['height']},mass={subject['mass']}") if subject else None)
+    except (TypeError, KeyError, SubjectError) as err:
+        raise UsageError(f"RUN_DIR = {str(run)!r}: metrics.json: subject = {subject!r}: "
+                         f"{err}") from None
     try:
         return model, parse_ground(str(summary.get("ground", "level")))
     except GroundError as err:

@@ -1,0 +1,34 @@
+"""Process pools whose workers die with the process that made them.
+
+A pool's workers outlive a parent that is killed (SIGTERM's handler ends the process at once,
+SIGKILL leaves no handler at all): orphaned under PID 1, they would run on and hold the
+parent's open files, the lock of its result folder among them. Each worker asks Linux to
+kill it when its parent dies (``prctl(PR_SET_PDEATHSIG, SIGKILL)``), and exits at once if
+the parent is already gone by then.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import os
+import signal
+import sys
+from concurrent.futures import ProcessPoolExecutor
+
+_PR_SET_PDEATHSIG = 1  # linux/prctl.h
+
+
+def _die_with_parent(parent: int) -> None:
+    """In a new worker: SIGKILL when the parent dies; exit now if it already has."""
+    if sys.platform.startswith("linux"):
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+    if os.getppid() != parent:
+        os._exit(1)
+
+
+def process_pool(max_workers: int | None = None, mp_context=None) -> ProcessPoolExecutor:
+    """A ProcessPoolExecutor of ``max_workers`` (default: one per core) whose workers die
+    with this process."""
+    return ProcessPoolExecutor(max_workers=max_workers, mp_context=mp_context,
+                               initializer=_die_with_parent, initargs=(os.getpid(),))
