@@ -21,7 +21,8 @@ or :class:`ResultFile` (one file). Both are context managers that do, in this or
    - a parent that is a folder (no dangling link on the way) and may be written.
 2. **Lock** the output (``flock`` on ``.NAME.biogait-lock`` beside it, or beside the result
    folder a file joins): a second run to the same output, or into it, is refused while the
-   first holds it.
+   first holds it. A lock file the run made is removed when it ends; an empty one it found
+   (a killed run's, or anyone's) is used and left.
 3. **Clean stale scratch** of a run that was killed: only folders named as this output's
    scratch that carry :data:`SCRATCH_MARKER` (or nothing, or a complete result of biogait's)
    and the PID of a process that no longer exists.
@@ -67,9 +68,10 @@ _RENAME_EXCHANGE = 2  # linux/fs.h
 NAME_SUFFIX_BYTES = len(f"..{SCRATCH_TAG}-") + 7 + 1 + 8
 # Room kept below the file system's path limit for what a command writes inside its scratch.
 INNER_PATH_BYTES = 160
-# The lock files this process holds, with their descriptors and how many outputs share each
-# (outputs nested in one run, such as an animation's GIF and MP4, share their folder's).
-_HELD_LOCKS: dict[Path, tuple[int, int]] = {}
+# The lock files this process holds: each one's descriptor, how many outputs share it
+# (outputs nested in one run, such as an animation's GIF and MP4, share their folder's) and
+# whether this process made the file (then it removes it on release).
+_HELD_LOCKS: dict[Path, tuple[int, int, bool]] = {}
 
 
 class OutputError(Exception):
@@ -336,8 +338,9 @@ class _Output:
     def _check_names(self) -> None:
         """Every name on the way, and the longest name and path biogait will create, fit
         the file system (NAME_MAX and PATH_MAX, read where the path exists)."""
-        existing = self.target.parent
-        while not existing.exists() and existing != existing.parent:
+        existing = self.target.parent  # (lexists: a path too long is an answer, not an error)
+        while not (os.path.lexists(existing) and os.path.isdir(existing)) and \
+                existing != existing.parent:
             existing = existing.parent
         name_max, path_max = _name_max(existing), _path_max(existing)
         for part in self.target.parent.parts[1:]:
@@ -418,13 +421,20 @@ class _Output:
     def _lock(self) -> None:
         lock = lock_path(self.owner)
         if lock in _HELD_LOCKS:  # this process holds it already: an output nested in its run
-            fd, count = _HELD_LOCKS[lock]
-            _HELD_LOCKS[lock] = (fd, count + 1)
+            fd, count, made = _HELD_LOCKS[lock]
+            _HELD_LOCKS[lock] = (fd, count + 1, made)
             self._lock_fd = fd
             return
         while True:
-            try:
-                fd = os.open(lock, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW, 0o666)
+            try:  # made here, it is removed on release; one found (a killed run's) stays
+                fd = os.open(lock, os.O_RDWR | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW, 0o666)
+                made = True
+            except FileExistsError:
+                made = False
+                try:
+                    fd = os.open(lock, os.O_RDWR | os.O_NOFOLLOW)
+                except FileNotFoundError:
+                    continue  # its holder removed it meanwhile
             except OSError as err:
                 if err.errno == errno.ELOOP:
                     self._refuse(f"{lock} is a symbolic link; biogait keeps its lock there")
@@ -444,7 +454,7 @@ class _Output:
                 same = False
             if same:
                 self._lock_fd = fd
-                _HELD_LOCKS[lock] = (fd, 1)
+                _HELD_LOCKS[lock] = (fd, 1, made)
                 return
             os.close(fd)
 
@@ -452,11 +462,12 @@ class _Output:
         if self._lock_fd is None:
             return
         lock = lock_path(self.owner)
-        fd, count = _HELD_LOCKS.pop(lock, (self._lock_fd, 1))
+        fd, count, made = _HELD_LOCKS.pop(lock, (self._lock_fd, 1, False))
         if count > 1:
-            _HELD_LOCKS[lock] = (fd, count - 1)
+            _HELD_LOCKS[lock] = (fd, count - 1, made)
         else:
-            lock.unlink(missing_ok=True)
+            if made:
+                lock.unlink(missing_ok=True)
             os.close(fd)
         self._lock_fd = None
 

@@ -82,7 +82,8 @@ LONGEST_FIRST = ("test_stability.py", "test_reference_fit.py", "test_optimize_cl
                  "test_readme.py", "test_optimize_parts.py", "test_stabilize.py")
 # Files marked slow (`pytest -m "not slow"` runs the rest, about 2 minutes with a warm
 # compile cache): each spends more than about 30 s solving, fitting or compiling.
-SLOW = LONGEST_FIRST + ("test_articulated_body.py", "test_robustness.py")
+SLOW = LONGEST_FIRST + ("test_articulated_body.py", "test_robustness.py",
+                        "test_data_safety_properties.py")
 
 
 def pytest_collection_modifyitems(items):

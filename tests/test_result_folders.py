@@ -228,7 +228,9 @@ def test_a_killed_writer_leaves_the_old_output_and_its_debris_goes_next_run(
     if signum == signal.SIGTERM:
         assert debris == []  # the scratch was cleaned on the way out
     _written(target, "next")
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
+    # the scratch is gone; a killed run's lock file (empty) stays, as anyone's would
+    left = ["out"] if signum == signal.SIGTERM else [".out.biogait-lock", "out"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == left
     assert (target / "result.txt").read_text() == "next"
 
 

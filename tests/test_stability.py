@@ -238,3 +238,21 @@ def test_the_command_prints_the_orbits_multipliers(model, baseline_orbit, capsys
     assert ("locally stable" in printed) == orbit.stable
     norm = re.search(r"push at 0\.30 s into the cycle: ([0-9.]+) per N", printed)
     assert norm is not None and float(norm.group(1)) > 0
+
+
+def test_an_orbit_the_simulation_does_not_walk_gives_no_verdict(model):
+    """A tilt set point of −6 (degrees typed as radians) falls at 0.19 s, yet the one-cycle
+    map, which knows no falls, has a fixed point with |λ| 0.88 nearby: only orbits that the
+    simulation walks count."""
+    from dataclasses import replace
+
+    from biogait.controller.stability import walks_orbit
+
+    reference = load_fourier_csv(CONSISTENT_REFERENCE)
+    typed_in_degrees = replace(load_controller(BASELINE, tuple(model.actuated)),
+                               tilt_target=-6.0).vector()
+    x0 = reference_state(model, reference)
+    assert periodic_orbit(model, x0, typed_in_degrees, reference) is None
+    baseline = load_controller(BASELINE, tuple(model.actuated)).vector()
+    found = periodic_orbit(model, x0, baseline, reference)
+    assert found is not None and walks_orbit(model, found, baseline, reference)

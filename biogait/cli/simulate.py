@@ -194,9 +194,10 @@ def cmd_animate(args) -> int:
     gif = Path(args.out) if args.out else run / "animation.gif"
     if gif.suffix.lower() != ".gif":
         raise UsageError(f"--out = {str(gif)!r}: name a .gif file (an .mp4 goes beside it)")
-    gif_output = checked_output(args, ResultFile, trajectory, target=gif, joins_result=True)
+    in_run = gif.parent.resolve() == run.resolve()  # joins the run's result, under its lock
+    gif_output = checked_output(args, ResultFile, trajectory, target=gif, joins_result=in_run)
     video = ResultFile(gif.with_suffix(".mp4"), "--out (its .mp4)", [trajectory],
-                       joins_result=True) if ffmpeg_executable() else None
+                       joins_result=in_run) if ffmpeg_executable() else None
     if video is not None:
         video.check()
     if gif_output is None:
