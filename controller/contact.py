@@ -14,12 +14,23 @@ whose body turns at ω (planar, ground frame, x forward, y up):
     F_H      = 4/3 k √(R k) (δ² + cf)^(3/4) (1/2 + 1/2 tanh(b_d δ))           Hertz
     F_N      = F_H (1 + 3/2 c v_n) (1/2 + 1/2 tanh(b_v (v_n + 2/(3 c))))        Hunt–Crossley
     s        = √(|v_t|² + cf),  r = s / v_tr
-    F_f      = F_N (min(r, 1) (μ_d + 2 (μ_s − μ_d)/(1 + r²)) + μ_v s)            friction
+    F_f      = F_N (min_δ(r, 1) (μ_d + 2 (μ_s − μ_d)/(1 + r²)) + μ_v s)          friction
     force on the sphere = F_N n − F_f v_t / s, applied at p
 
 Units: E (``stiffness``) N/m², c (``dissipation``) s/m, b_d 1/m, b_v s/m, cf N, v_tr m/s.
-Everything is C∞ except the friction's min(r, 1), which (as in OpenSim) has a kink in its
-slope at slip speed = transition velocity.
+
+**The one deviation from OpenSim.** OpenSim's friction has min(r, 1), whose slope jumps at
+slip speed = transition velocity: the one kink of the law. It stopped Newton-type solvers
+(the collocation's Ipopt did not converge with it) and made every contact onset a jump in
+an integrator's error. Here min_δ(r, 1) = r − relu_δ(r − 1) with
+
+    relu_δ(u) = ½ (u + √(u² + δ² b(u/δ))),   b(x) = exp(1 − 1/(1 − x²)) for |x| < 1, else 0
+
+(δ = :data:`FRICTION_SMOOTHING`): b is a C∞ bump, so the law is C∞ everywhere, and it is
+exactly OpenSim's wherever |r − 1| ≥ δ. Inside that window min_δ is increasing and lies
+below min(r, 1) by at most δ/2, at r = 1: the friction force is at most μ_d δ/2 of the
+normal force lower there (2 % of it with the model's μ_d = 0.8), at slip speeds within
+δ v_tr of the transition velocity.
 
 The wrench returned is (fx, fy, mz) about the sphere centre, the named point of the model,
 so it enters the generated ``forward_dynamics`` directly through the point's Jacobian.
@@ -27,9 +38,27 @@ so it enters the generated ``forward_dynamics`` directly through the point's Jac
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import casadi as ca
 
 from .ground import LEVEL
+
+
+# δ of the friction's smooth minimum, in units of the slip ratio r = slip / v_tr: the law is
+# OpenSim's exactly where |r − 1| ≥ δ (module docstring)
+FRICTION_SMOOTHING = 0.05
+
+
+def smooth_min_one(r, width: float = FRICTION_SMOOTHING):
+    """min(r, 1), made C∞ within ``width`` of r = 1 and exact outside (module docstring);
+    numbers, SX and MX alike."""
+    u = r - 1
+    x2 = (u / width) ** 2
+    # the bump; its argument floored where exp underflows to 0 anyway (1/w > 709), so that
+    # no derivative divides by zero outside the window
+    bump = ca.exp(1 - 1 / ca.fmax(1 - x2, 1e-3))
+    return r - 0.5 * (u + ca.sqrt(u ** 2 + width ** 2 * bump))
 
 
 CONTACT_CONSTANTS = ("stiffness", "dissipation", "static_friction", "dynamic_friction",
@@ -42,11 +71,36 @@ def contact_constants(manifest: dict) -> dict:
     return {k: manifest["contact"][k] for k in CONTACT_CONSTANTS}
 
 
-def sphere_wrench(center, velocity, omega, radius, constants: dict, ground=LEVEL):
-    """Wrench (fx, fy, mz) on a contact sphere, about its centre, in the ground frame (N,
-    N m). ``center`` and ``velocity`` are 2-vectors (m, m/s), ``omega`` the angular velocity
-    of the sphere's body (rad/s, counter-clockwise); ``ground`` a ground model
-    (:mod:`.ground`); works on numbers, SX and MX alike."""
+@dataclass(frozen=True)
+class SphereContact:
+    """What the law gives for one sphere (ground frame): the wrench (fx, fy, mz) about the
+    sphere centre (N, N m), the normal force F_N (N) and the slip velocity v_t of the
+    contact point along the ground (vx, vy, m/s). The friction dissipates −(f · v_t) ≥ 0
+    watts."""
+
+    fx: object
+    fy: object
+    mz: object
+    normal: object
+    slip_x: object
+    slip_y: object
+
+    @property
+    def wrench(self) -> tuple:
+        return self.fx, self.fy, self.mz
+
+    @property
+    def friction_power(self):
+        """W dissipated by friction: the tangential force against the slip velocity."""
+        return -(self.fx * self.slip_x + self.fy * self.slip_y)
+
+
+def sphere_contact(center, velocity, omega, radius, constants: dict, ground=LEVEL
+                   ) -> SphereContact:
+    """The law for one sphere (:class:`SphereContact`): ``center`` and ``velocity`` are
+    2-vectors (m, m/s), ``omega`` the angular velocity of the sphere's body (rad/s,
+    counter-clockwise); ``ground`` a ground model (:mod:`.ground`); numbers, SX and MX
+    alike."""
     E = constants["stiffness"]
     c = constants["dissipation"]
     mu_s, mu_d = constants["static_friction"], constants["dynamic_friction"]
@@ -71,11 +125,17 @@ def sphere_wrench(center, velocity, omega, radius, constants: dict, ground=LEVEL
         * (0.5 + 0.5 * ca.tanh(b_v * (v_normal + 2.0 / (3.0 * c))))
     slip = ca.sqrt(vtx ** 2 + vty ** 2 + cf)
     ratio = slip / v_tr
-    friction = normal * (ca.fmin(ratio, 1) * (mu_d + 2 * (mu_s - mu_d) / (1 + ratio ** 2))
+    friction = normal * (smooth_min_one(ratio) * (mu_d + 2 * (mu_s - mu_d) / (1 + ratio ** 2))
                          + mu_v * slip)
     fx = normal * nx - friction * vtx / slip
     fy = normal * ny - friction * vty / slip
-    return fx, fy, rx * fy - ry * fx
+    return SphereContact(fx, fy, rx * fy - ry * fx, normal, vtx, vty)
+
+
+def sphere_wrench(center, velocity, omega, radius, constants: dict, ground=LEVEL):
+    """Wrench (fx, fy, mz) on a contact sphere, about its centre, in the ground frame (N,
+    N m) (:func:`sphere_contact`)."""
+    return sphere_contact(center, velocity, omega, radius, constants, ground).wrench
 
 
 def sphere_wrench_function(constants: dict, ground=LEVEL) -> ca.Function:

@@ -64,6 +64,15 @@ class ContactPattern:
         return self.events["LHS"], 1.0 + self.events["LTO"]
 
 
+# Normative healthy walking near 1.1 m/s, symmetric: each foot in stance for 62 % of the
+# cycle, two double supports of 12 % (Perry & Burnfield 2010, ch. 1: stance about 60 % and
+# each double support about 10 % at 1.37 m/s, both longer at slower speeds; Kirtley 2006,
+# ch. 2). The data's own events are asymmetric (left stance about 70 %).
+NORMATIVE_PATTERN = ContactPattern({"r": 0.62, "l": 0.62}, 0.24,
+                                   {"LTO": 0.12, "LHS": 0.50, "RTO": 0.62},
+                                   {"r": None, "l": None}, 0)
+
+
 def human_pattern(model: GeneratedModel, data: FourierGait) -> ContactPattern:
     """The data's contact pattern, its events by Zeni's method on this model."""
     events, _ = zeni_events(model, data, FitSettings().tilt)
@@ -90,12 +99,14 @@ def human_vertical_grf_band(stance_fraction: np.ndarray) -> tuple[np.ndarray, np
 
 
 def human_vertical_grf(model: GeneratedModel, data: FourierGait,
-                       harmonics: int = HUMAN_GRF_HARMONICS) -> FourierGait:
+                       harmonics: int = HUMAN_GRF_HARMONICS,
+                       pattern: ContactPattern | None = None) -> FourierGait:
     """Each foot's typical human vertical GRF (body weights) over the data's cycle, rows
-    SIDES: the middle of :func:`human_vertical_grf_band` over the foot's stance in the
-    data's contact pattern (:func:`human_pattern`), zero in its swing; a Fourier series of
-    ``harmonics`` fit by least squares to 2,000 samples of the cycle."""
-    human, period = human_pattern(model, data), data.period
+    SIDES: the middle of :func:`human_vertical_grf_band` over the foot's stance in
+    ``pattern`` (default the data's own, :func:`human_pattern`), zero in its swing; a
+    Fourier series of ``harmonics`` fit by least squares to 2,000 samples of the cycle."""
+    human = human_pattern(model, data) if pattern is None else pattern
+    period = data.period
     t = np.linspace(0.0, period, 2000, endpoint=False)
     rows = []
     for side in SIDES:

@@ -30,7 +30,7 @@ import numpy as np
 
 from .. import clib
 from ..model import GeneratedModel
-from .contact import contact_constants, sphere_wrench
+from .contact import SphereContact, contact_constants, sphere_contact
 from .ground import LEVEL, GroundModel
 from .limits import MIN_PELVIS_HEIGHT, TILT_LIMITS, start_value_problem
 from .control_law import control_law, reference_rows
@@ -65,17 +65,27 @@ class Push:
     duration: float = 0.2
 
 
-def point_wrenches(model: GeneratedModel, q, qd, p, push_force, ground: GroundModel = LEVEL):
-    """Wrenches (fx, fy, mz) on every model point, stacked (3k): contact forces on the
-    spheres against ``ground``, the push on the push point, zero elsewhere."""
+def sphere_contacts(model: GeneratedModel, q, qd, p, ground: GroundModel = LEVEL
+                    ) -> dict[int, SphereContact]:
+    """The contact law at every contact sphere against ``ground``, by model point index."""
     constants = contact_constants(model.manifest)
     pos, vel, _, omega = model["points"](q, qd, p)
+    return {i: sphere_contact(pos[:, i], vel[:, i], omega[i],
+                              p[model.parameter_names.index(f"{pt['name']}.radius")],
+                              constants, ground)
+            for i, pt in enumerate(model.manifest["points"]) if pt["radius"] is not None}
+
+
+def point_wrenches(model: GeneratedModel, q, qd, p, push_force, ground: GroundModel = LEVEL,
+                   contacts: dict[int, SphereContact] | None = None):
+    """Wrenches (fx, fy, mz) on every model point, stacked (3k): contact forces on the
+    spheres against ``ground`` (``contacts``, if the caller has them), the push on the push
+    point, zero elsewhere."""
+    contacts = sphere_contacts(model, q, qd, p, ground) if contacts is None else contacts
     wrenches = []
     for i, pt in enumerate(model.manifest["points"]):
-        if pt["radius"] is not None:
-            radius = p[model.parameter_names.index(f"{pt['name']}.radius")]
-            wrenches += list(sphere_wrench(pos[:, i], vel[:, i], omega[i], radius, constants,
-                                           ground))
+        if i in contacts:
+            wrenches += list(contacts[i].wrench)
         elif pt["name"] == "push":
             wrenches += [push_force, 0, 0]
         else:

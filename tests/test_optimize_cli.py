@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from biogait.atomic import MARKER
+from biogait.atomic import MARKER, write_manifest
 from biogait.cli import main
 from biogait.controller.parameters import BASELINE, load_controller
 from biogait.controller.reference import CONSISTENT_REFERENCE, load_fourier_csv
@@ -23,8 +23,8 @@ def problem(model):
 def test_failed_solve_exits_1_and_leaves_results_alone(tmp_path, capsys):
     out = tmp_path / "opt"
     out.mkdir()
-    (out / MARKER).write_text("an earlier result folder\n")
     (out / "controller.toml").write_text("earlier result\n")
+    write_manifest(out, "an earlier result folder", ["controller.toml"])
     assert main(["optimize", "--max-iter", "3", "--out", str(out)]) == 1
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "Maximum_Iterations_Exceeded" in err[0]

@@ -262,7 +262,7 @@ def test_controller_file_round_trip_with_reference_and_state(model, tmp_path):
     write_controller(path, replace(base, reference=joints), ["a test"])
     assert TILT_OSCILLATION not in path.read_text()
     reference = FourierGait(joints.coordinates + (TILT_OSCILLATION,), np.vstack(
-        [joints.coefficients, np.r_[0.0, np.linspace(-0.02, 0.02, 16)]]), joints.period)
+        [joints.coefficients, np.r_[0.0, np.linspace(-0.005, 0.005, 16)]]), joints.period)
     state = {"q": dict(zip(model.coordinates, np.linspace(-0.5, 0.9, 9))),
              "qd": dict(zip(model.coordinates, np.linspace(-1, 1, 9)))}
     written = replace(base, reference=reference, initial_state=state)

@@ -1,0 +1,75 @@
+"""What the gait problem asks, apart from how it is transcribed and solved.
+
+One periodic walking cycle of the model (period T, the data's), on a ground, with no
+controller in it: the joint torques are whatever the motion needs, and the base moves only
+as the contact forces let it.
+
+    minimise   J = Σ_terms w[term.weight] (1/T) ∫ term.integrand dt          (:mod:`.terms`)
+    over       the motion q(t) (the states and their accelerations)
+    subject to the base's equations of motion (no force acts on the unactuated pelvis);
+               periodicity of every state but pelvis tx (on a slope pelvis ty rises by
+               the grade times the advance); the pelvis's forward speed within
+               ``speed_band`` times its cycle mean at every instant; the pelvis tilt
+               inside the fall limits and its height above the fall height.
+
+The energy measure's smoothing ε is reached through ``smoothing_stages`` (W): each stage a
+solve warm-started from the last (:mod:`.solve`). The human vertical force target H(t) lies
+over ``contact_pattern``, a normative symmetric one by default.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from ...controller.contact_pattern import (NORMATIVE_PATTERN, ContactPattern,
+                                           human_vertical_grf)
+from ...controller.ground import LEVEL, GroundModel
+from ...controller.reference import FourierGait
+from ...model import GeneratedModel
+from .terms import WEIGHT_KEYS
+
+# The default weights, per unit of each term's cycle mean (:mod:`.terms`; a weights file
+# may set any of them): 1 W of joint power costs as much as 0.1 deg² of summed squared
+# joint error; the contact term and the effort term as the documentation's front gives them
+# (docs/collocation.md).
+DEFAULT_WEIGHTS = {"tracking": 1.0, "energy": 0.1, "contact": 50.0, "effort": 0.5}
+SMOOTHING_STAGES = (30.0, 10.0)  # W, ε of the energy measure, stage by stage
+SPEED_BAND = (0.85, 1.15)  # the pelvis's forward speed over its cycle mean, at every instant
+
+
+@dataclass(frozen=True)
+class GaitProblem:
+    """The gait problem (module docstring): ``model`` (a subject's, if any), the human
+    ``data`` (joint angles, a Fourier series; its period is the cycle's), the ``ground``,
+    the objective ``weights`` by key, the ``contact_pattern`` of the force target, the
+    ``speed_band`` and the ``smoothing_stages``."""
+
+    model: GeneratedModel
+    data: FourierGait
+    ground: GroundModel = LEVEL
+    weights: dict = field(default_factory=lambda: dict(DEFAULT_WEIGHTS))
+    contact_pattern: ContactPattern = NORMATIVE_PATTERN
+    speed_band: tuple[float, float] = SPEED_BAND
+    smoothing_stages: tuple[float, ...] = SMOOTHING_STAGES
+
+    def __post_init__(self):
+        missing = [key for key in WEIGHT_KEYS if key not in self.weights]
+        if missing:
+            raise ValueError(f"no weight for {', '.join(missing)}")
+        if not self.ground.periodic:
+            raise ValueError(f"ground {self.ground.spec}: no periodic gait repeats on it")
+
+    @property
+    def period(self) -> float:
+        return self.data.period
+
+    @property
+    def human_grf(self) -> FourierGait:
+        """H(t): each foot's target vertical force, body weights (rows r, l)."""
+        return human_vertical_grf(self.model, self.data, pattern=self.contact_pattern)
+
+    def point_functions(self, compile_c: bool = True):
+        """The problem's :class:`~.points.PointFunctions`."""
+        from .points import PointFunctions
+
+        return PointFunctions(self.model, self.data, self.human_grf, self.ground, compile_c)
