@@ -64,13 +64,16 @@ class ContactPattern:
         return self.events["LHS"], 1.0 + self.events["LTO"]
 
 
-# Normative healthy walking near 1.1 m/s, symmetric: each foot in stance for 62 % of the
-# cycle, two double supports of 12 % (Perry & Burnfield 2010, ch. 1: stance about 60 % and
-# each double support about 10 % at 1.37 m/s, both longer at slower speeds; Kirtley 2006,
-# ch. 2). The data's own events are asymmetric (left stance about 70 %).
-NORMATIVE_PATTERN = ContactPattern({"r": 0.62, "l": 0.62}, 0.24,
-                                   {"LTO": 0.12, "LHS": 0.50, "RTO": 0.62},
+# Normative healthy walking near 1.1 m/s, symmetric: each foot in stance for 63 % of the
+# cycle, two double supports of 13 % (Perry & Burnfield 2010, ch. 1: stance 60 % and each
+# double support 10 % at 1.37 m/s, both longer the slower the walk; Kirtley 2006, ch. 2).
+# The data's own events are asymmetric (left stance about 70 %).
+NORMATIVE_PATTERN = ContactPattern({"r": 0.63, "l": 0.63}, 0.26,
+                                   {"LTO": 0.13, "LHS": 0.50, "RTO": 0.63},
                                    {"r": None, "l": None}, 0)
+# The human range of each kind of joint's peak moment in level walking, N m per kg of body
+# mass (Winter 2009, ch. 5, natural cadence)
+HUMAN_PEAK_MOMENTS = {"ankle": (1.3, 1.6), "knee": (0.4, 0.8), "hip": (0.6, 1.0)}
 
 
 def human_pattern(model: GeneratedModel, data: FourierGait) -> ContactPattern:

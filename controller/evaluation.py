@@ -59,8 +59,7 @@ def evaluate_walk(model: GeneratedModel, controller: ControllerParameters, data:
     """Simulate ``controller`` from its start state on the ground it stands on (as ``biogait
     simulate`` does) and judge the walk."""
     reference, x0, start_from = tracked_reference_and_start(model, controller)
-    loop = ClosedLoop(model, reference.harmonics, reference.period, mode=mode,
-                      ground=start_ground(controller, start_from))
+    loop = ClosedLoop(model, mode=mode, ground=start_ground(controller, start_from))
     run = loop.run(x0, cycles * reference.period, controller.vector(), reference,
                    model.default_parameters)
     rmse = metrics(model, run, data, reference, cycles * reference.period)["rmse_deg"]
@@ -115,8 +114,7 @@ def simulate_controller(model: GeneratedModel, controller: ControllerParameters,
         built = start
         run, nominal = run_opensim_plant(model, x0, duration, c, reference), None
     else:
-        loop = ClosedLoop(model, reference.harmonics, reference.period, mode=mode,
-                          ground=ground)
+        loop = ClosedLoop(model, mode=mode, ground=ground)
         built = time.perf_counter()
         run = loop.run(x0, duration, c, reference, model.default_parameters, push,
                        progress=progress)

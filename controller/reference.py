@@ -35,6 +35,7 @@ import numpy as np
 from ..atomic import signature_line, write_text_atomically
 from ..input_files import InputFileError, read_text
 from .limits import MAX_COEFFICIENT
+from .spline import interpolating_control_points, spline_basis, spline_values
 
 DATA_DIR = Path(__file__).resolve().parent / "data"
 RAW_REFERENCE = DATA_DIR / "reference_gait_fourier.csv"
@@ -87,9 +88,12 @@ def shifted_coefficients(coefficients: np.ndarray, shift: float, period: float) 
 
 
 @dataclass(frozen=True)
-class FourierGait:
-    """Fourier series per coordinate: ``coefficients`` (n × 2K+1: a0, a1..aK, b1..bK),
-    ``rates`` (n, the linear term r; zeros unless given), period in s."""
+class Reference:
+    """A periodic reference gait, linear in its parameters: per coordinate, ``coefficients``
+    (rows × m) weigh the m functions of :meth:`basis`, plus ``rates`` × t (n, the linear term;
+    zeros unless given); period in s. :class:`FourierGait` and :class:`SplineGait` are its
+    two forms. The controller reads a reference only through :meth:`samples` (values and
+    both derivatives at the times it needs), so either form serves it alike."""
 
     coordinates: tuple[str, ...]
     coefficients: np.ndarray
@@ -100,40 +104,111 @@ class FourierGait:
         if self.rates is None:
             object.__setattr__(self, "rates", np.zeros(len(self.coordinates)))
 
-    @property
-    def harmonics(self) -> int:
-        return (self.coefficients.shape[1] - 1) // 2
+    def basis(self, times):
+        """(value, first, second): the m basis functions and their time derivatives at
+        ``times`` (s), each m × len(times)."""
+        raise NotImplementedError
+
+    def _like(self, coordinates, coefficients, rates) -> "Reference":
+        return type(self)(tuple(coordinates), coefficients, self.period, rates)
 
     def evaluate(self, t: float):
         """(angles, velocities, accelerations) at time t (s), each of length n (rad or m,
         per s, per s²)."""
-        value, first, second = fourier_basis(t, self.harmonics, self.period)
+        value, first, second = (np.asarray(b)[:, 0] for b in self.basis(np.array([t])))
         C = self.coefficients
         return C @ value + self.rates * t, C @ first + self.rates, C @ second
 
     def sample(self, times) -> np.ndarray:
         """Angles at many times (s): an (n × len(times)) array, rad or m."""
         times = np.atleast_1d(np.asarray(times, dtype=float))
-        value = fourier_basis(times, self.harmonics, self.period)[0]
-        return self.coefficients @ value + self.rates[:, None] * times
+        return self.coefficients @ self.basis(times)[0] + self.rates[:, None] * times
 
-    def select(self, coordinates) -> "FourierGait":
+    def samples(self, times) -> np.ndarray:
+        """Values, first and second time derivatives of every row at ``times`` (s),
+        stacked: (3·rows × len(times)), what the control law reads."""
+        times = np.atleast_1d(np.asarray(times, dtype=float))
+        value, first, second = self.basis(times)
+        C, r = self.coefficients, self.rates[:, None]
+        return np.vstack([C @ value + r * times, C @ first + r, C @ second])
+
+    def sampler(self, offsets) -> "callable":
+        """A function t0 ↦ :meth:`samples` at t0 + ``offsets`` (s), for one grid of offsets
+        sampled at many starts (the closed loop's chunks)."""
+        offsets = np.asarray(offsets, dtype=float)
+        return lambda start: self.samples(start + offsets)
+
+    def select(self, coordinates) -> "Reference":
         rows = [self.coordinates.index(c) for c in coordinates]
-        return FourierGait(tuple(coordinates), self.coefficients[rows], self.period,
-                           self.rates[rows])
+        return self._like(coordinates, self.coefficients[rows], self.rates[rows])
 
-    def controller_rows(self, joints) -> "FourierGait":
+    def controller_rows(self, joints) -> "Reference":
         """The rows the controller tracks: the joints', then TILT_OSCILLATION's (zeros if
         this reference has none)."""
         rows = self.select(joints)
         tilt = (self.select([TILT_OSCILLATION]).coefficients if self.has([TILT_OSCILLATION])
                 else np.zeros((1, self.coefficients.shape[1])))
-        return FourierGait(tuple(joints) + (TILT_OSCILLATION,),
-                           np.vstack([rows.coefficients, tilt]), self.period,
-                           np.r_[rows.rates, 0.0])
+        return self._like(tuple(joints) + (TILT_OSCILLATION,),
+                          np.vstack([rows.coefficients, tilt]), np.r_[rows.rates, 0.0])
 
     def has(self, coordinates) -> bool:
         return all(c in self.coordinates for c in coordinates)
+
+
+@dataclass(frozen=True)
+class FourierGait(Reference):
+    """Fourier series per coordinate: ``coefficients`` (n × 2K+1: a0, a1..aK, b1..bK)."""
+
+    @property
+    def harmonics(self) -> int:
+        return (self.coefficients.shape[1] - 1) // 2
+
+    def basis(self, times):
+        return fourier_basis(np.asarray(times, dtype=float), self.harmonics, self.period)
+
+    def sampler(self, offsets):
+        """(The basis on the offsets computed once; each start turns the coefficients,
+        :func:`shifted_coefficients`: the series summed on a fixed grid.)"""
+        offsets = np.asarray(offsets, dtype=float)
+        value, first, second = self.basis(offsets)
+        r = self.rates[:, None]
+
+        def at(start):
+            C = shifted_coefficients(self.coefficients, start, self.period)
+            return np.vstack([C @ value + r * (start + offsets), C @ first + r, C @ second])
+        return at
+
+
+@dataclass(frozen=True)
+class SplineGait(Reference):
+    """Periodic uniform cubic B-spline per coordinate: ``coefficients`` (n × N control
+    points c_j) on knots t_j = j T/N, r(t) = Σ_j c_j β(t N/T − j), β the cubic B-spline
+    (:mod:`.spline`). C², local (four control points at any t), and any periodic motion
+    sampled on the knots is represented to the sampling's accuracy: the form of a reference
+    derived from a collocated gait (:mod:`.derived_reference`)."""
+
+    @property
+    def knots(self) -> int:
+        return self.coefficients.shape[1]
+
+    def basis(self, times):
+        return spline_basis(np.asarray(times, dtype=float), self.knots, self.period)
+
+    def samples(self, times) -> np.ndarray:
+        times = np.atleast_1d(np.asarray(times, dtype=float))
+        return np.vstack(spline_values(self.coefficients, times, self.period)) + np.vstack(
+            [self.rates[:, None] * times, np.broadcast_to(self.rates[:, None], (len(
+                self.rates), len(times))), np.zeros((len(self.rates), len(times)))])
+
+    def sample(self, times) -> np.ndarray:
+        times = np.atleast_1d(np.asarray(times, dtype=float))
+        return spline_values(self.coefficients, times, self.period)[0] \
+            + self.rates[:, None] * times
+
+    @classmethod
+    def through(cls, coordinates, values: np.ndarray, period: float) -> "SplineGait":
+        """The spline through periodic ``values`` (rows × N, at the knots j T/N)."""
+        return cls(tuple(coordinates), interpolating_control_points(values), period)
 
 
 def fourier_header(harmonics: int, rate: bool) -> list[str]:

@@ -58,8 +58,7 @@ def run_context(setup: SweepSetup) -> dict:
         made_for = start_ground(controller, start_from)
         ground = setup.ground or made_for
         x0 = lift_onto(model, x0, ground, made_for)
-        loop = ClosedLoop(model, reference.harmonics, reference.period, mode=setup.mode,
-                          ground=ground)
+        loop = ClosedLoop(model, mode=setup.mode, ground=ground)
         duration = setup.cycles * reference.period
         nominal = loop.run(x0, duration, controller.vector(), reference,
                            model.default_parameters)

@@ -35,8 +35,7 @@ from .ground import LEVEL, GroundModel
 from .limits import MIN_PELVIS_HEIGHT, TILT_LIMITS, start_value_problem
 from .control_law import control_law, reference_rows
 from .parameters import ParameterLayout
-from .reference import (CONSISTENT_REFERENCE, RAW_PERIOD, FourierGait, fourier_basis,
-                        load_fourier_csv, shifted_coefficients)
+from .reference import CONSISTENT_REFERENCE, Reference, load_fourier_csv
 from .rosenbrock import ros2_period
 from .update_loop import UpdateLoop
 
@@ -118,50 +117,36 @@ def closed_loop_expressions(model: GeneratedModel, x, c, reference, p, push_forc
     return rate, law.tau, f, law.P_u, law.weights
 
 
-def reference_stack(t, r, harmonics: int, period: float):
-    """Values, first and second time derivatives of r's rows, stacked, at time t from
-    Fourier coefficients r."""
-    return ca.vertcat(*[ca.mtimes(r, b) for b in fourier_basis(t, harmonics, period, ca)])
+def reference_samples(reference, times):
+    """The controller rows' samples of a reference at many known times (s): values, first
+    and second time derivatives stacked (3·rows × len(times)). ``reference`` is a
+    :class:`~.reference.Reference` (numbers), or a pair (coefficients, reference) whose
+    coefficients are symbolic (an MX expression of them: the reference's basis is known)."""
+    if isinstance(reference, tuple):
+        coefficients, form = reference
+        return ca.vertcat(*[ca.mtimes(coefficients, ca.DM(b))
+                            for b in form.basis(np.asarray(times, dtype=float))])
+    return reference.samples(times)
 
 
-def reference_samples(r, times, harmonics: int, period: float):
-    """:func:`reference_stack` at many known times (s), one column per time: numeric for a
-    numeric r (3·rows × len(times)), an MX expression for a symbolic one. The loop's
-    functions take these samples, so that the Fourier series is summed once per time in
-    numpy, not at every stage in C."""
-    basis = fourier_basis(np.asarray(times, dtype=float), harmonics, period)
-    if isinstance(r, np.ndarray):
-        return _summed(r, basis)
-    return ca.vertcat(*[ca.mtimes(r, ca.DM(b)) for b in basis])
-
-
-def _summed(r: np.ndarray, basis) -> np.ndarray:
-    """The series of coefficients r on a basis of :func:`~.reference.fourier_basis`: values
-    and derivatives stacked, one column per time."""
-    return np.vstack([r @ b for b in basis])
-
-
-def closed_loop_functions(model: GeneratedModel, harmonics: int, period: float,
-                          ground: GroundModel = LEVEL) -> dict[str, ca.Function]:
+def closed_loop_functions(model: GeneratedModel, ground: GroundModel = LEVEL
+                          ) -> dict[str, ca.Function]:
     """The closed loop's SX functions, built once from :func:`closed_loop_expressions`.
 
     * ``rate_held(x, t, tau, p, push) → ẋ``: the plant under given joint torques;
-    * ``rate_continuous(x, t, c, r, p, push) → ẋ``: the plant under the control law;
-    * ``outputs(x, t, c, r, p, push) → (tau, f, P_u, phase)``: what the controller computes;
-    * ``update(x, t, c, r, p, push) → (ẋ, tau, f, P_u, phase)``: both at a control update,
-      sharing every subexpression (ẋ there is the same in both modes: the torques held
-      from t are those computed at t);
-    * ``rate_sampled`` and ``update_sampled``: ``rate_continuous`` and ``update`` with the
-      reference's samples at t (:func:`reference_samples`, 3·rows) in place of r: what the
-      compiled loop calls.
+    * ``rate_sampled(x, t, c, reference, p, push) → ẋ``: the plant under the control law;
+    * ``update_sampled(x, t, c, reference, p, push) → (ẋ, tau, f, P_u, phase)``: both at a
+      control update, sharing every subexpression (ẋ there is the same in both modes: the
+      torques held from t are those computed at t).
 
-    x = (q, q̇); c the controller vector; r the reference coefficients (the controller's
-    rows, :meth:`~.reference.FourierGait.controller_rows`, × 2K+1); p the model parameters;
-    push = (force N, start s, stop s) on the push point; the feet on ``ground``."""
+    x = (q, q̇); c the controller vector; ``reference`` the reference's samples at t (3·rows:
+    values, first and second derivatives of the controller's rows,
+    :meth:`~.reference.Reference.samples`), so that any form of reference is summed once per
+    time outside, not at every stage in C; p the model parameters; push = (force N, start
+    s, stop s) on the push point; the feet on ``ground``."""
     n, n_a = model.n_coordinates, len(model.actuated)
     x, t = ca.SX.sym("x", 2 * n), ca.SX.sym("t")
     c, p = ca.SX.sym("c", ParameterLayout(n_a).size), ca.SX.sym("p", len(model.parameter_names))
-    r = ca.SX.sym("r", reference_rows(n_a), 2 * harmonics + 1)
     sample = ca.SX.sym("reference", 3 * reference_rows(n_a))
     push = ca.SX.sym("push", 3)
     tau_in = ca.SX.sym("tau", n_a)
@@ -170,21 +155,12 @@ def closed_loop_functions(model: GeneratedModel, harmonics: int, period: float,
     rate, tau, f, P_u, weights = closed_loop_expressions(model, x, c, sample, p, push_force,
                                                          ground)
     sampled = [x, t, c, sample, p, push]
-    rate_sampled = ca.Function("rate_sampled", sampled, [rate], {"cse": True})
-    update_sampled = ca.Function("update_sampled", sampled, [rate, tau, f, P_u, weights],
-                                 {"cse": True})
-    stack = reference_stack(t, r, harmonics, period)
     return {
         "rate_held": ca.Function("rate_held", [x, t, tau_in, p, push], [ca.vertcat(
             qd, model["forward_dynamics"](q, qd, tau_in, f, p))], {"cse": True}),
-        "rate_continuous": ca.Function("rate_continuous", [x, t, c, r, p, push],
-                                       [rate_sampled(x, t, c, stack, p, push)], {"cse": True}),
-        "outputs": ca.Function("outputs", [x, t, c, r, p, push],
-                               update_sampled(x, t, c, stack, p, push)[1:], {"cse": True}),
-        "update": ca.Function("update", [x, t, c, r, p, push],
-                              update_sampled(x, t, c, stack, p, push), {"cse": True}),
-        "rate_sampled": rate_sampled,
-        "update_sampled": update_sampled,
+        "rate_sampled": ca.Function("rate_sampled", sampled, [rate], {"cse": True}),
+        "update_sampled": ca.Function("update_sampled", sampled, [rate, tau, f, P_u, weights],
+                                      {"cse": True}),
     }
 
 
@@ -205,8 +181,8 @@ def sample_times(update_times, mode: str, step: float, substeps: int) -> np.ndar
             + sample_offsets(mode, step, substeps)).ravel()
 
 
-def control_update(model: GeneratedModel, harmonics: int, period: float, mode: str,
-                   step: float, substeps: int, ground: GroundModel = LEVEL) -> ca.Function:
+def control_update(model: GeneratedModel, mode: str, step: float, substeps: int,
+                   ground: GroundModel = LEVEL) -> ca.Function:
     """One control period of the closed loop, ``substeps`` steps of ``step`` s, as an MX
     function (calling the SX functions of :func:`closed_loop_functions`):
     (x, t, c, samples, p, push) ↦ (x at t + substeps·step, τ, f, P_u, phase weights at t),
@@ -216,7 +192,7 @@ def control_update(model: GeneratedModel, harmonics: int, period: float, mode: s
     "continuous": the control law is evaluated at every stage of RK4 steps. The feet on
     ``ground``."""
     n, n_a = model.n_coordinates, len(model.actuated)
-    functions = closed_loop_functions(model, harmonics, period, ground)
+    functions = closed_loop_functions(model, ground)
     rate_held, rate_sampled = functions["rate_held"], functions["rate_sampled"]
     X, T = ca.MX.sym("x", 2 * n), ca.MX.sym("t")
     C = ca.MX.sym("c", ParameterLayout(n_a).size)
@@ -243,11 +219,11 @@ def control_update(model: GeneratedModel, harmonics: int, period: float, mode: s
 
 
 class ClosedLoop:
-    """The compiled closed loop for one model, reference form, integrator setting and
-    ground (:mod:`.ground`)."""
+    """The compiled closed loop for one model, controller mode, integrator setting and ground
+    (:mod:`.ground`); any reference (:class:`~.reference.Reference`) runs on it."""
 
-    def __init__(self, model: GeneratedModel, harmonics: int = 8, period: float = RAW_PERIOD,
-                 step: float | None = None, control_period: float = CONTROL_PERIOD, mode: str = "held",
+    def __init__(self, model: GeneratedModel, step: float | None = None,
+                 control_period: float = CONTROL_PERIOD, mode: str = "held",
                  updates_per_chunk: int = 1000, ground: GroundModel = LEVEL):
         if mode not in MODES:
             raise ValueError(f"mode must be one of {', '.join(MODES)}, not {mode!r}")
@@ -257,37 +233,29 @@ class ClosedLoop:
             raise ValueError(f"control period {control_period} s is not a multiple of the "
                              f"step {step} s")
         self.model, self.mode, self.ground = model, mode, ground
-        self.harmonics, self.period = harmonics, period
         self.step, self.control_period, self.substeps = step, control_period, substeps
         self.updates_per_chunk = updates_per_chunk
         self.n_controller = ParameterLayout(len(model.actuated)).size
-        # the reference's sample times in a chunk from its first update (s), and the basis
-        # there: a chunk's samples are then the coefficients shifted to its start
-        # (:func:`~.reference.shifted_coefficients`) on this basis
-        grid = sample_times(control_period * np.arange(updates_per_chunk), mode, step,
-                            substeps)
-        self._chunk_basis = fourier_basis(grid, harmonics, period)
+        # the reference's sample times in a chunk, from its first update (s)
+        self._chunk_grid = sample_times(control_period * np.arange(updates_per_chunk), mode,
+                                        step, substeps)
 
         def one_period() -> ca.Function:
-            return control_update(model, harmonics, period, mode, step, substeps, ground)
+            return control_update(model, mode, step, substeps, ground)
 
-        fingerprint = clib.source_fingerprint([Path(__file__).parent], model, harmonics,
-                                              period, mode, step, substeps, ground)
+        fingerprint = clib.source_fingerprint([Path(__file__).parent], model, mode, step,
+                                              substeps, ground)
         self._loop = UpdateLoop(one_period, f"biogait_loop_{mode}", fingerprint)
 
-    def run(self, x0, duration: float, c, reference: FourierGait, p, push: Push = Push(),
+    def run(self, x0, duration: float, c, reference: Reference, p, push: Push = Push(),
             progress=None, start_time: float = 0.0):
         """Simulate from x0 at ``start_time`` (s; the reference and the push see absolute
-        time) for ``duration`` s or until a fall, the controller
-        tracking ``reference`` (its controller rows; of this loop's harmonics and period).
-        Returns a dict of arrays sampled at every control update (t, x, tau, f, P_u, phase)
-        and the fall time (None if it walked). ``progress(t, duration)`` is called after
-        every chunk of ``updates_per_chunk`` updates if given."""
-        if reference.harmonics != self.harmonics or reference.period != self.period:
-            raise ValueError(f"reference of {reference.harmonics} harmonics and period "
-                             f"{reference.period} s; this loop was built for "
-                             f"{self.harmonics} and {self.period} s")
-        r = reference.controller_rows(self.model.actuated).coefficients
+        time) for ``duration`` s or until a fall, the controller tracking ``reference`` (its
+        controller rows). Returns a dict of arrays sampled at every control update (t, x,
+        tau, f, P_u, phase) and the fall time (None if it walked). ``progress(t,
+        duration)`` is called after every chunk of ``updates_per_chunk`` updates if
+        given."""
+        sampler = reference.controller_rows(self.model.actuated).sampler(self._chunk_grid)
         fall = (self.model.tilt_index, self.model.height_index, *TILT_LIMITS, MIN_PELVIS_HEIGHT)
         samples_per_update = len(sample_offsets(self.mode, self.step, self.substeps))
         push_vector = [push.force, push.start, push.start + push.duration]
@@ -299,8 +267,7 @@ class ClosedLoop:
             count = min(self.updates_per_chunk,
                         int(np.ceil((end - t0) / self.control_period - 1e-9)))
             times = t0 + self.control_period * np.arange(count)
-            basis = [b[:, :count * samples_per_update] for b in self._chunk_basis]
-            samples = _summed(shifted_coefficients(r, t0, self.period), basis)
+            samples = sampler(t0)[:, :count * samples_per_update]
             done, (xs, tau, f, pu, w) = self._loop(x, times, c, samples, p, push_vector, fall)
             if done < count:
                 fall_time = float(times[done])
@@ -319,7 +286,7 @@ class ClosedLoop:
         return result
 
 
-def initial_state(model: GeneratedModel, reference: FourierGait, tilt: float,
+def initial_state(model: GeneratedModel, reference: Reference, tilt: float,
                   forward_speed: float, sinkage: float) -> np.ndarray:
     """A state consistent with the geometry at t = 0 for a reference of the joints only (the
     data): joints on the reference, the given pelvis tilt (rad) and forward speed (m/s), and
@@ -385,7 +352,7 @@ def start_ground(controller, start_from: str) -> GroundModel:
     return controller.start_ground if start_from == FILE_START else LEVEL
 
 
-def reference_state(model: GeneratedModel, reference: FourierGait, t: float = 0.0) -> np.ndarray:
+def reference_state(model: GeneratedModel, reference: Reference, t: float = 0.0) -> np.ndarray:
     """The state (q, q̇) a reference of every coordinate (a fitted one, whose feet meet the
     ground at the contact law's sinkage) gives at time t, pelvis tx shifted to 0."""
     q, qd, _ = reference.select(model.coordinates).evaluate(t)
@@ -417,7 +384,7 @@ def file_start_state(model: GeneratedModel, controller) -> np.ndarray | None:
     return x0
 
 
-def start_state(model: GeneratedModel, controller, reference: FourierGait,
+def start_state(model: GeneratedModel, controller, reference: Reference,
                 speed: float = 1.44877063, sinkage: float = SINKAGE) -> tuple[np.ndarray, str]:
     """The state a run of ``controller`` tracking ``reference`` starts from, and where it
     came from, in words: the controller file's [initial_state] (:data:`FILE_START`), else
@@ -436,7 +403,7 @@ def start_state(model: GeneratedModel, controller, reference: FourierGait,
 
 
 def tracked_reference_and_start(model: GeneratedModel, controller
-                                ) -> tuple[FourierGait, np.ndarray, str]:
+                                ) -> tuple[Reference, np.ndarray, str]:
     """What a controller file walks by default, as ``biogait simulate`` runs it: the
     reference it tracks (its own [reference], else the shipped consistent one) and its
     :func:`start_state`, with where that came from (:data:`FILE_START`: the file's)."""

@@ -30,8 +30,7 @@ import numpy as np
 
 from ..clib import compiled_function
 from ..model import GeneratedModel
-from .control_law import reference_rows
-from .reference import FourierGait
+from .reference import Reference
 from .simulation import (CONTROL_PERIOD, DEFAULT_STEPS, ClosedLoop, control_update,
                          reference_samples, sample_times)
 
@@ -62,17 +61,17 @@ class Floquet:
 SENSITIVITY_FLAGS = {"continuous": "-O1", "held": "-O0"}
 
 
-def _integration(model: GeneratedModel, reference: FourierGait, cycles: int, mode: str):
+def _integration(model: GeneratedModel, reference: Reference, cycles: int, mode: str):
     """Symbols (x0, c, r, push) and x(cycles·T) from t = 0: the simulation's own control
     periods (:func:`~.simulation.control_update`, at DEFAULT_STEPS[mode]) in ``mode``,
     mapped over the cycles (an MX graph; differentiable)."""
     step = DEFAULT_STEPS[mode]
     substeps = round(CONTROL_PERIOD / step)
-    update = control_update(model, reference.harmonics, reference.period, mode, step,
-                            substeps)
+    update = control_update(model, mode, step, substeps)
     n, n_a = model.n_coordinates, len(model.actuated)
     c = ca.MX.sym("c", update.size1_in(2))
-    r = ca.MX.sym("r", reference_rows(n_a), 2 * reference.harmonics + 1)
+    form = reference.controller_rows(model.actuated)
+    r = ca.MX.sym("r", *form.coefficients.shape)
     push = ca.MX.sym("push", 3)
     x, t = ca.MX.sym("x", 2 * n), ca.MX.sym("t")
     samples = ca.MX.sym("samples", update.size_in(3))
@@ -82,13 +81,12 @@ def _integration(model: GeneratedModel, reference: FourierGait, cycles: int, mod
     integrate = period_end.mapaccum("cycles", updates, [0], [0])
     X0 = ca.MX.sym("x0", 2 * n)
     times = CONTROL_PERIOD * np.arange(updates)
-    samples = reference_samples(r, sample_times(times, mode, step, substeps),
-                                reference.harmonics, reference.period)
+    samples = reference_samples((r, form), sample_times(times, mode, step, substeps))
     states = integrate(X0, ca.DM(times).T, c, samples, push)
     return X0, c, r, push, states[:, -1]
 
 
-def one_cycle_maps(model: GeneratedModel, reference: FourierGait,
+def one_cycle_maps(model: GeneratedModel, reference: Reference,
                    mode: str = "continuous") -> tuple[ca.Function, ca.Function]:
     """Two functions of one graph, without a push: x(0), c, r ↦ x(T), and x(0), c, r ↦
     x(T), ∂x(T)/∂x(0) (see the module docstring), the second compiled to C. The first is
@@ -101,13 +99,13 @@ def one_cycle_maps(model: GeneratedModel, reference: FourierGait,
                               SENSITIVITY_FLAGS[mode]))
 
 
-def one_cycle_map(model: GeneratedModel, reference: FourierGait,
+def one_cycle_map(model: GeneratedModel, reference: Reference,
                   mode: str = "continuous") -> ca.Function:
     """x(0), c, r ↦ x(T), ∂x(T)/∂x(0) without a push."""
     return one_cycle_maps(model, reference, mode)[1]
 
 
-def push_map(model: GeneratedModel, reference: FourierGait, cycles: int) -> ca.Function:
+def push_map(model: GeneratedModel, reference: Reference, cycles: int) -> ca.Function:
     """x(0), c, r, onset (s), duration (s) ↦ ∂x(cycles·T)/∂F: how a horizontal push of
     F newtons on the push point, from ``onset`` for ``duration``, moves the state
     ``cycles`` periods later (at F = 0)."""
@@ -210,7 +208,7 @@ def _newton(model, cycle, x0, c, r, period: int, tolerance: float, max_iteration
         x = trial
 
 
-def orbit_of_period(model: GeneratedModel, x0, c, reference: FourierGait, period: int,
+def orbit_of_period(model: GeneratedModel, x0, c, reference: Reference, period: int,
                     tolerance: float = 1e-10, max_iterations: int = 20,
                     mode: str = "continuous",
                     cycle: ca.Function | None = None) -> PeriodicOrbit | None:
@@ -222,7 +220,7 @@ def orbit_of_period(model: GeneratedModel, x0, c, reference: FourierGait, period
     return _newton(model, cycle, x0, c, r, period, tolerance, max_iterations)
 
 
-def periodic_orbit(model: GeneratedModel, x0, c, reference: FourierGait,
+def periodic_orbit(model: GeneratedModel, x0, c, reference: Reference,
                    tolerance: float = 1e-10, max_iterations: int = 20,
                    settle_cycles: int = 8) -> PeriodicOrbit | None:
     """The gait's periodic orbit near x0 (see the module docstring): Newton for period 1
@@ -260,18 +258,18 @@ def periodic_orbit(model: GeneratedModel, x0, c, reference: FourierGait,
     return min(found, key=lambda o: np.abs(o.multipliers[0])) if found else None
 
 
-def walks_orbit(model: GeneratedModel, orbit: PeriodicOrbit, c, reference: FourierGait
+def walks_orbit(model: GeneratedModel, orbit: PeriodicOrbit, c, reference: Reference
                 ) -> bool:
     """Whether the simulation (continuous mode, with its fall criteria) walks the orbit's
     k cycles from its first state without a fall: the one-cycle map knows no falls, and a
     fixed point of it with the pelvis past the tilt limits or under the ground is no gait."""
-    loop = ClosedLoop(model, reference.harmonics, reference.period, mode="continuous")
+    loop = ClosedLoop(model, mode="continuous")
     run = loop.run(orbit.states[0], orbit.cycles * reference.period, c, reference,
                    model.default_parameters)
     return run["fall_time"] is None
 
 
-def floquet(model: GeneratedModel, x0, c, reference: FourierGait,
+def floquet(model: GeneratedModel, x0, c, reference: Reference,
             mode: str = "continuous") -> Floquet:
     """Floquet multipliers of the cycle started at x0 in ``mode`` (see the module
     docstring)."""
@@ -301,7 +299,7 @@ class MultiplierSensitivity:
     orbit's motion. The graph is built once per reference harmonics and period (about
     7 s) and evaluated for any c, r."""
 
-    def __init__(self, model: GeneratedModel, reference: FourierGait,
+    def __init__(self, model: GeneratedModel, reference: Reference,
                  mode: str = "continuous"):
         self.model = model
         X0, c, r, push, end = _integration(model, reference, 1, mode)
@@ -387,7 +385,7 @@ class PushSensitivity:
     :func:`push_map` per number of cycles a push spans, built on first use and reused for
     every onset (the onset is an input of the map)."""
 
-    def __init__(self, model: GeneratedModel, reference: FourierGait):
+    def __init__(self, model: GeneratedModel, reference: Reference):
         self.model, self.reference = model, reference
         self._maps: dict[int, ca.Function] = {}
 

@@ -34,7 +34,7 @@ def shipped_optimum(model):
     shipped = load_controller(controller_path("optimized"), tuple(model.actuated))
     c, reference = shipped.vector(), shipped.reference
     start = shipped.start_state(model.coordinates)
-    loop = ClosedLoop(model, reference.harmonics, reference.period, mode="continuous")
+    loop = ClosedLoop(model, mode="continuous")
     walk = loop.run(start, reference.period + 0.002, c, reference, model.default_parameters)
     return SimpleNamespace(controller=shipped, c=c, reference=reference, start=start,
                            loop=loop, walk=walk)

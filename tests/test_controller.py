@@ -55,11 +55,11 @@ def test_reduced_closed_loop_is_the_forward_dynamics_under_the_computed_torque(m
     random states with the feet in the ground, tilt reference on."""
     from biogait.controller.simulation import closed_loop_functions
 
-    functions = closed_loop_functions(model, 8, 1.12)
-    rate, outputs = functions["rate_continuous"], functions["outputs"]
+    functions = closed_loop_functions(model)
+    rate, update = functions["rate_sampled"], functions["update_sampled"]
     rng = np.random.default_rng(57)
     p = model.default_parameters
-    r = rng.normal(0, 0.3, (reference_rows(len(model.actuated)), 17))
+    samples = rng.normal(0, 0.3, 3 * reference_rows(len(model.actuated)))
     n = model.n_coordinates
     height = model.coordinates.index("pelvis_ty")
     radii = np.array([pt["radius"] or np.nan for pt in model.manifest["points"]])
@@ -69,10 +69,10 @@ def test_reduced_closed_loop_is_the_forward_dynamics_under_the_computed_torque(m
         bottoms = np.array(model["points"](q, qd, p)[0])[1] - radii
         q[height] -= np.nanmin(bottoms) + 0.01  # the lowest sphere 1 cm into the ground
         x, t, push = np.r_[q, qd], rng.uniform(0, 1.12), [120.0, 0.0, 2.0]
-        tau, f, _, _ = outputs(x, t, baseline.vector(), r, p, push)
+        _, tau, f, _, _ = update(x, t, baseline.vector(), samples, p, push)
         loaded += np.array(f).ravel()[1::3].max() > 10  # N
         full = np.array(model["forward_dynamics"](q, qd, tau, f, p)).ravel()
-        reduced = np.array(rate(x, t, baseline.vector(), r, p, push)).ravel()
+        reduced = np.array(rate(x, t, baseline.vector(), samples, p, push)).ravel()
         np.testing.assert_array_equal(reduced[:n], qd)
         worst = max(worst, np.abs(reduced[n:] - full).max() / max(1.0, np.abs(full).max()))
     assert loaded >= 15  # contact is part of the comparison

@@ -93,7 +93,7 @@ def test_the_phases_of_a_simulated_gait(model):
     heel bounces once, about 30 ms after heel strike)."""
     reference = load_fourier_csv(CONSISTENT_REFERENCE)
     controller = load_controller(BASELINE, tuple(model.actuated))
-    loop = ClosedLoop(model, reference.harmonics, reference.period, mode="held")
+    loop = ClosedLoop(model, mode="held")
     run = loop.run(reference_state(model, reference), 4 * reference.period,
                    controller.vector(), reference, model.default_parameters)
     assert run["fall_time"] is None

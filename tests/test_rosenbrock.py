@@ -24,7 +24,7 @@ def _near_the_ground(model, count, seed):
 def test_inverse_dynamics_stiffness_is_the_forward_dynamics_jacobian(model):
     """M⁻¹ [K, D] = ∂q̈/∂(q, q̇) of the plant under held torques, at states in contact."""
     n, n_a = model.n_coordinates, len(model.actuated)
-    rate_held = closed_loop_functions(model, 8, 1.12)["rate_held"]
+    rate_held = closed_loop_functions(model)["rate_held"]
     x, tau = ca.SX.sym("x", 2 * n), ca.SX.sym("tau", n_a)
     p, push = model.default_parameters, ca.DM([0.0, 0.0, 0.0])
     qdd = rate_held(x, 0.0, tau, p, push)[n:]
@@ -59,7 +59,7 @@ def test_lu_solver_solves():
 def test_one_step_is_the_ros2_formula(model):
     """One ROS2 step against the formula with numpy's W = I − γhA, A the exact Jacobian."""
     n, n_a = model.n_coordinates, len(model.actuated)
-    rate_held = closed_loop_functions(model, 8, 1.12)["rate_held"]
+    rate_held = closed_loop_functions(model)["rate_held"]
     p, push, h = model.default_parameters, np.zeros(3), 5e-4
     step = ros2_period(model, rate_held, lambda q, qd, p_, force: point_wrenches(
         model, q, qd, p_, force), h, 1)

@@ -259,7 +259,7 @@ def opensim_plant(request: dict) -> dict:
         coordinate.setSpeedValue(state, x0[n + i])
     controller = CasadiCFunction(request["library"], request["function"],
                                  request["input_sizes"], request["output_sizes"])
-    c, r, p, push = request["c"], request["r"], request["p"], request["push"]
+    c, samples, p, push = request["c"], request["samples"], request["p"], request["push"]
     dt, steps = request["control_period"], request["steps"]
     states, torques = [], []
     fall_time = None
@@ -273,7 +273,7 @@ def opensim_plant(request: dict) -> dict:
                 x[request["height_index"]] < request["min_height"]:
             fall_time = t
             break
-        tau = controller(x, [t], c, r, p, push)[0]
+        tau = controller(x, [t], c, samples[k], p, push)[0]
         states.append(x)
         torques.append(tau)
         for actuator, value in zip(actuators, tau):

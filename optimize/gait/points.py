@@ -8,15 +8,17 @@ inverse dynamics with the contact law's wrenches (the simulation's own,
     Q = M(q) q̈ + h(q, q̇) − J(q)ᵀ f(q, q̇)          generalized forces (N m, N)
     base rows     Q_u / (m g) = 0                   the unactuated base: no force acts there
     joint torques τ = Q_a                           N m, what the joints must produce
+    clearances    each contact sphere's distance from the ground (m, + above it)
 
-and every term's integrand (:mod:`.terms`) from :class:`PointQuantities`.
-:class:`PointFunctions` builds the three functions the NLP maps over its points, each
-generated to C and compiled once (cached by hash):
+and every term's integrand (:mod:`.terms`) from :class:`PointQuantities`. The point's
+constraint rows are the base rows, the clearances (the NLP bounds those of a swinging
+foot) and the joint moments τ/m (N m/kg, bounded by the human range). :class:`PointFunctions` builds the three functions the NLP maps over its points,
+each generated to C and compiled once (cached by hash):
 
-* ``value(x, q̈, t, ε) → (base rows (3), integrands (terms))``;
-* ``first(x, q̈, t, ε, σ) → (∂ base rows / ∂v, ∇_v σ·integrands)``, v = (x, q̈);
-* ``second(x, q̈, t, ε, λ, σ) → triu ∇²_v (λ·base rows + σ·integrands)``: the point's share
-  of the Lagrangian's Hessian (everything else in the NLP is linear).
+* ``value(x, q̈, t, ε) → (constraint rows, integrands (terms))``;
+* ``first(x, q̈, t, ε, σ) → (∂ constraint rows / ∂v, ∇_v σ·integrands)``, v = (x, q̈);
+* ``second(x, q̈, t, ε, λ, σ) → triu ∇²_v (λ·constraint rows + σ·integrands)``: the point's
+  share of the Lagrangian's Hessian (everything else in the NLP is linear).
 """
 
 from __future__ import annotations
@@ -61,8 +63,13 @@ class PointFunctions:
         n = model.n_coordinates
         x, qdd = ca.SX.sym("x", 2 * n), ca.SX.sym("qdd", n)
         t, smoothing = ca.SX.sym("t"), ca.SX.sym("smoothing")
-        self.base_rows, self.quantities = point_equations(model, x, qdd, t, smoothing, data,
-                                                          human_grf, ground)
+        base_rows, clearances, self.quantities = point_equations(
+            model, x, qdd, t, smoothing, data, human_grf, ground)
+        self.n_base = base_rows.numel()
+        self.spheres = tuple(i for i, pt in enumerate(model.manifest["points"])
+                             if pt["radius"] is not None)  # the clearance rows' order
+        self.constraint_rows = ca.vertcat(
+            base_rows, clearances, self.quantities.joint_torque / self.quantities.body_mass)
         self.integrands = ca.vertcat(*[term.integrand(self.quantities) for term in TERMS])
         self.variables = ca.vertcat(x, qdd)
         self.inputs = [x, qdd, t, smoothing]
@@ -77,7 +84,8 @@ class PointFunctions:
     def value(self) -> ca.Function:
         """(With its Jacobian, for what CasADi's Ipopt interface derives itself.)"""
         return self._compiled(ca.Function("gait_point", self.inputs,
-                                          [self.base_rows, self.integrands], {"cse": True}),
+                                          [self.constraint_rows, self.integrands],
+                                          {"cse": True}),
                               derivatives=True)
 
     @cached_property
@@ -85,13 +93,14 @@ class PointFunctions:
         sigma = ca.SX.sym("sigma", len(TERMS))
         return self._compiled(ca.Function(
             "gait_point_first", self.inputs + [sigma],
-            [ca.densify(ca.jacobian(self.base_rows, self.variables)),
+            [ca.densify(ca.jacobian(self.constraint_rows, self.variables)),
              ca.gradient(ca.dot(sigma, self.integrands), self.variables)], {"cse": True}))
 
     @cached_property
     def second(self) -> ca.Function:
-        lam, sigma = ca.SX.sym("lam", self.base_rows.numel()), ca.SX.sym("sigma", len(TERMS))
-        lagrangian = ca.dot(lam, self.base_rows) + ca.dot(sigma, self.integrands)
+        lam = ca.SX.sym("lam", self.constraint_rows.numel())
+        sigma = ca.SX.sym("sigma", len(TERMS))
+        lagrangian = ca.dot(lam, self.constraint_rows) + ca.dot(sigma, self.integrands)
         hessian = ca.triu(ca.hessian(lagrangian, self.variables)[0])
         return self._compiled(ca.Function("gait_point_second", self.inputs + [lam, sigma],
                                           [hessian], {"cse": True}), "-O1")
@@ -99,11 +108,18 @@ class PointFunctions:
 
 def point_equations(model: GeneratedModel, x, qdd, t, smoothing, data: FourierGait,
                     human_grf: FourierGait, ground: GroundModel):
-    """(base rows, :class:`PointQuantities`) at one point, as expressions in the caller's
-    symbols (module docstring)."""
+    """(base rows, sphere clearances, :class:`PointQuantities`) at one point, as
+    expressions in the caller's symbols (module docstring)."""
     n, p = model.n_coordinates, model.default_parameters
     q, qd = x[:n], x[n:]
     contacts = sphere_contacts(model, q, qd, p, ground)
+    positions = model["points"](q, qd, p)[0]
+    clearances = []
+    for i, pt in enumerate(model.manifest["points"]):
+        if pt["radius"] is not None:
+            height, (_, normal_y) = ground.surface(positions[0, i])
+            radius = p[model.parameter_names.index(f"{pt['name']}.radius")]
+            clearances.append((positions[1, i] - height) * normal_y - radius)
     f = point_wrenches(model, q, qd, p, 0.0, ground, contacts)
     Q = model["inverse_dynamics"](q, qd, qdd, f, p)
     mass = body_mass(model)
@@ -121,4 +137,4 @@ def point_equations(model: GeneratedModel, x, qdd, t, smoothing, data: FourierGa
         joint_power=tau * qd[a], smoothing=smoothing,
         friction_power=sum(contact.friction_power for contact in contacts.values()),
         vertical_grf_bw=vertical, human_grf_bw=target, body_mass=mass)
-    return Q[model.unactuated_index] / weight, quantities
+    return Q[model.unactuated_index] / weight, ca.vertcat(*clearances), quantities

@@ -9,8 +9,11 @@ as the contact forces let it.
     subject to the base's equations of motion (no force acts on the unactuated pelvis);
                periodicity of every state but pelvis tx (on a slope pelvis ty rises by
                the grade times the advance); the pelvis's forward speed within
-               ``speed_band`` times its cycle mean at every instant; the pelvis tilt
-               inside the fall limits and its height above the fall height.
+               ``speed_band`` times its cycle mean at every instant; every sphere of a
+               swinging foot ``swing_clearance`` above the ground within the contact
+               pattern's swing, ``swing_margin`` of the cycle in from each end; every
+               joint moment within ``moment_limits`` (N m/kg, by joint kind); the
+               pelvis tilt inside the fall limits and its height above the fall height.
 
 The energy measure's smoothing ε is reached through ``smoothing_stages`` (W): each stage a
 solve warm-started from the last (:mod:`.solve`). The human vertical force target H(t) lies
@@ -21,8 +24,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from ...controller.contact_pattern import (NORMATIVE_PATTERN, ContactPattern,
-                                           human_vertical_grf)
+from ...controller.contact_pattern import (HUMAN_PEAK_MOMENTS, NORMATIVE_PATTERN,
+                                           ContactPattern, human_vertical_grf)
 from ...controller.ground import LEVEL, GroundModel
 from ...controller.reference import FourierGait
 from ...model import GeneratedModel
@@ -32,9 +35,18 @@ from .terms import WEIGHT_KEYS
 # may set any of them): 1 W of joint power costs as much as 0.1 deg² of summed squared
 # joint error; the contact term and the effort term as the documentation's front gives them
 # (docs/collocation.md).
-DEFAULT_WEIGHTS = {"tracking": 1.0, "energy": 0.1, "contact": 50.0, "effort": 0.5}
+DEFAULT_WEIGHTS = {"tracking": 1.0, "energy": 0.1, "friction": 0.1, "contact": 50.0,
+                   "effort": 0.5}
 SMOOTHING_STAGES = (30.0, 10.0)  # W, ε of the energy measure, stage by stage
 SPEED_BAND = (0.85, 1.15)  # the pelvis's forward speed over its cycle mean, at every instant
+# Every sphere of a swinging foot keeps this far (m) above the ground, from ``SWING_MARGIN``
+# of the cycle after the contact pattern's toe-off to as long before its heel strike: the
+# human toe clears the ground by 1 to 2 cm in mid-swing (Winter 1992)
+SWING_CLEARANCE = 0.01
+SWING_MARGIN = 0.02
+# The largest joint moment of each kind of joint, N m per kg of body mass: the top of the
+# human range of peak moments in level walking
+MOMENT_LIMITS = {kind: high for kind, (_, high) in HUMAN_PEAK_MOMENTS.items()}
 
 
 @dataclass(frozen=True)
@@ -51,6 +63,9 @@ class GaitProblem:
     contact_pattern: ContactPattern = NORMATIVE_PATTERN
     speed_band: tuple[float, float] = SPEED_BAND
     smoothing_stages: tuple[float, ...] = SMOOTHING_STAGES
+    swing_clearance: float = SWING_CLEARANCE
+    swing_margin: float = SWING_MARGIN
+    moment_limits: dict = field(default_factory=lambda: dict(MOMENT_LIMITS))
 
     def __post_init__(self):
         missing = [key for key in WEIGHT_KEYS if key not in self.weights]

@@ -42,7 +42,7 @@ TERMS = (
     Term("energy", "energy", "W", "Σ_j √((τ_j q̇_j)² + ε²) − ε: the joints' absolute power, "
          "smoothed", lambda p: ca.sum1(ca.sqrt(p.joint_power ** 2 + p.smoothing ** 2)
                                        - p.smoothing)),
-    Term("friction", "energy", "W", "Σ_spheres −f·v_t: the power the feet's friction "
+    Term("friction", "friction", "W", "Σ_spheres −f·v_t: the power the feet's friction "
          "dissipates", lambda p: p.friction_power),
     Term("contact", "contact", "BW²", "Σ_feet (F_y − H)²: each foot's vertical ground force "
          "against the typical human one over a normative stance",

@@ -38,6 +38,7 @@ import casadi as ca
 import numpy as np
 
 from ...controller.limits import MIN_PELVIS_HEIGHT, TILT_LIMITS
+from ...controller.phases import SIDES, foot_spheres
 from ..collocation import radau
 from .points import PointFunctions
 from .problem import GaitProblem
@@ -85,6 +86,43 @@ class GaitLayout:
         return np.hstack([self.state_index(k + 1), self.acceleration_index(k)])
 
 
+# The unit of each kind of decision variable, (joints, base): Ipopt steps in these units,
+# so that its Hessian regularization δ I weighs them alike. About one standard deviation of
+# each over a walking cycle: joint rates of 2 rad/s, base rates of 0.2 rad/s or m/s, joint
+# accelerations of 40 rad/s², base accelerations of 5. Angles and positions: 1 rad or m.
+VARIABLE_SCALE = {"rate": (2.0, 0.2), "acceleration": (40.0, 5.0)}
+
+
+@dataclass(frozen=True)
+class PointRows:
+    """Which of the mapped point functions' constraint rows (column-major over the points:
+    point k's rows at k·per_point …) are NLP constraints, in g's order, with their bounds;
+    ``blocks`` names each block of them with its size."""
+
+    index: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    blocks: tuple[tuple[str, int], ...]
+    per_point: int
+
+
+def joint_kind(joint: str) -> str:
+    """A joint's kind (ankle, knee, hip), the start of its name."""
+    return joint.split("_")[0].replace("flexion", "")
+
+
+def foot_of(model, sphere: int) -> str:
+    """The side ('r' or 'l') of the foot the contact sphere (a model point index) is on."""
+    return next(side for side in SIDES if sphere in foot_spheres(model, side)[1])
+
+
+def swing_window(pattern, side: str, margin: float) -> tuple[float, float]:
+    """(start, end), fractions of the cycle (end may wrap past 1), of a foot's swing in
+    ``pattern`` shortened by ``margin`` at both ends."""
+    heel_strike, toe_off = pattern.stance_interval(side)
+    return (toe_off + margin) % 1.0, (heel_strike + 1.0 - margin) % 1.0
+
+
 class GaitCollocation:
     """``problem`` on ``mesh`` intervals of Radau ``degree`` (module docstring)."""
 
@@ -104,14 +142,27 @@ class GaitCollocation:
         self.quadrature = np.tile(w, mesh) * h / problem.period
         self._D = D
         self.point_functions = point_functions or problem.point_functions(compile_c)
-        self.weights = np.array(term_weights(problem.weights))
         self._build()
 
     # the NLP ---------------------------------------------------------------------------
+    def _variable_scale(self) -> np.ndarray:
+        """Each decision variable's unit (z = scale ⊙ z̃, Ipopt sees z̃): VARIABLE_SCALE by
+        kind, joints and base apart."""
+        L, model = self.layout, self.problem.model
+        joint = np.isin(np.arange(self.n), model.actuated_index)
+        per_point = np.concatenate([np.ones(self.n), np.where(joint, *VARIABLE_SCALE["rate"])])
+        accelerations = np.where(joint, *VARIABLE_SCALE["acceleration"])
+        return np.concatenate([np.tile(per_point, L.points), np.tile(accelerations,
+                                                                     L.points - 1)])
+
     def _build(self) -> None:
         L, n, model, problem = self.layout, self.n, self.problem.model, self.problem
-        z = ca.MX.sym("z", L.size)
-        self.smoothing = ca.MX.sym("smoothing")  # the NLP's parameter p: ε, W
+        self.scale = self._variable_scale()
+        scaled = ca.MX.sym("z", L.size)  # what Ipopt sees
+        z = scaled * ca.DM(self.scale)
+        # the NLP's parameters p = (ε W, each term's weight): a stage changes them, not the NLP
+        self.parameters = ca.MX.sym("p", 1 + len(TERMS))
+        self.smoothing, self._weights = self.parameters[0], self.parameters[1:]
         X = ca.reshape(z[L.states], L.n_state, L.points)
         A = ca.reshape(z[L.accelerations], n, L.points - 1)
         rows, linear = {}, []
@@ -144,17 +195,24 @@ class GaitCollocation:
         self.linear_rows = linear_g.numel()
 
         value = self.point_functions.value.map(L.points - 1)
-        base, integrands = value(X[:, 1:], A, ca.DM(self.times[None, 1:]), self.smoothing)
-        rows["base"] = slice(self.linear_rows, self.linear_rows + base.numel())
+        point_rows, integrands = value(X[:, 1:], A, ca.DM(self.times[None, 1:]),
+                                       self.smoothing)
+        self.point_rows = self._point_rows()  # which point rows are constraints, and bounds
+        selected = ca.vec(point_rows)[self.point_rows.index.tolist()]
+        start = self.linear_rows
+        for name, size in self.point_rows.blocks:
+            rows[name] = slice(start, start + size)
+            start += size
         self.rows = rows
         self.objective_terms = ca.mtimes(integrands, ca.DM(self.quadrature))  # cycle means
-        f = ca.dot(ca.DM(self.weights), self.objective_terms)
-        g = ca.vertcat(linear_g, ca.vec(base))
-        self.nlp = {"x": z, "p": self.smoothing, "f": f, "g": g}
-        self._z, self._X, self._A = z, X, A
-        self._linear_jacobian = ca.sparsify(ca.Function("linear", [z], [
-            ca.jacobian(linear_g, z)])(np.zeros(L.size)))
-        self.terms_function = ca.Function("terms", [z, self.smoothing], [self.objective_terms])
+        f = ca.dot(self._weights, self.objective_terms)
+        g = ca.vertcat(linear_g, selected)
+        self.nlp = {"x": scaled, "p": self.parameters, "f": f, "g": g}
+        self._z, self._X, self._A = scaled, X, A
+        self._linear_jacobian = ca.sparsify(ca.Function("linear", [scaled], [
+            ca.jacobian(linear_g, scaled)])(np.zeros(L.size)))
+        self.terms_function = ca.Function("terms", [scaled, self.parameters],
+                                          [self.objective_terms])
 
         lo, hi = np.full(L.size, -np.inf), np.full(L.size, np.inf)
         states_lo = lo[L.states].reshape(L.points, L.n_state)
@@ -165,26 +223,61 @@ class GaitCollocation:
         lo[L.states], hi[L.states] = states_lo.ravel(), states_hi.ravel()
         if grade == 0:
             lo[L.state_index(np.arange(L.points))[:, ty]] = MIN_PELVIS_HEIGHT
-        self.lbx, self.ubx = lo, hi
+        self.lbx, self.ubx = lo / self.scale, hi / self.scale
         g_lo = np.zeros(g.numel())
         g_hi = np.zeros(g.numel())
         g_hi[rows["speed"]] = np.inf
+        g_lo[self.linear_rows:], g_hi[self.linear_rows:] = (self.point_rows.lower,
+                                                            self.point_rows.upper)
         self.g_bounds = (g_lo, g_hi)
+
+    def _point_rows(self) -> "PointRows":
+        """The point function's constraint rows the NLP keeps, with their bounds: every
+        point's base rows (= 0); the clearance of each sphere of a foot inside its swing
+        window (the problem's contact pattern, ``swing_margin`` of the cycle in from each
+        end; ≥ ``swing_clearance``); every point's joint moments (within the problem's
+        ``moment_limits``)."""
+        functions, problem, model = self.point_functions, self.problem, self.problem.model
+        per_point = functions.constraint_rows.numel()
+        k = np.arange(self.layout.points - 1)
+        phase = self.times[1:] / problem.period
+        index, lower, upper, names = [], [], [], []
+
+        def keep(name, rows, low, high):
+            index.append(rows)
+            lower.append(np.broadcast_to(low, rows.shape).ravel())
+            upper.append(np.broadcast_to(high, rows.shape).ravel())
+            names.append((name, rows.size))
+
+        keep("base", (k[:, None] * per_point + np.arange(functions.n_base)).ravel(), 0.0, 0.0)
+        clearance = []
+        for row, sphere in enumerate(functions.spheres):
+            side = foot_of(model, sphere)
+            start, end = swing_window(problem.contact_pattern, side, problem.swing_margin)
+            swinging = ((phase - start) % 1.0) <= ((end - start) % 1.0)
+            clearance.append(k[swinging] * per_point + functions.n_base + row)
+        keep("clearance", np.sort(np.concatenate(clearance)), problem.swing_clearance, np.inf)
+        first = functions.n_base + len(functions.spheres)
+        limit = np.array([problem.moment_limits[joint_kind(j)] for j in model.actuated])
+        keep("moments", (k[:, None] * per_point + first + np.arange(len(limit))).ravel(),
+             np.tile(-limit, len(k)), np.tile(limit, len(k)))
+        return PointRows(np.concatenate(index), np.concatenate(lower),
+                         np.concatenate(upper), tuple(names), per_point)
 
     # exact derivatives, each built once --------------------------------------------------
     @cached_property
     def gradient_function(self) -> ca.Function:
         """grad_f(z, p) → (f, ∇f)."""
         L = self.layout
-        sigma = ca.DM(self.weights[:, None] * self.quadrature[None, :])
+        sigma = ca.mtimes(self._weights, ca.DM(self.quadrature[None, :]))
         first = self.point_functions.first.map(L.points - 1)
         _, gradients = first(self._X[:, 1:], self._A, ca.DM(self.times[None, 1:]),
                              self.smoothing, sigma)
-        gradient = _scattered((L.size, 1), L.point_variables().ravel(),
-                              np.zeros(L.point_variables().size, dtype=int),
-                              ca.vec(gradients))
+        variables = L.point_variables().ravel()
+        gradient = _scattered((L.size, 1), variables, np.zeros(variables.size, dtype=int),
+                              ca.vec(gradients) * ca.DM(self.scale[variables]))
         # dense: CasADi's Ipopt interface copies this output's nonzeros as a dense vector
-        return ca.Function("grad_f", [self._z, self.smoothing],
+        return ca.Function("grad_f", [self._z, self.parameters],
                            [self.nlp["f"], ca.densify(gradient)], ["x", "p"], ["f", "grad_f_x"])
 
     @cached_property
@@ -196,19 +289,23 @@ class GaitCollocation:
         sigma = ca.DM.zeros(len(TERMS), L.points - 1)
         blocks, _ = first(self._X[:, 1:], self._A, ca.DM(self.times[None, 1:]),
                           self.smoothing, sigma)
-        n_base = self.point_functions.base_rows.numel()
-        k = np.arange(L.points - 1)
+        per_point = self.point_rows.per_point
         variables = L.point_variables()  # (points − 1) × 3n
-        row = self.linear_rows + k[:, None, None] * n_base + np.arange(n_base)[None, :, None]
-        col = variables[:, None, :]
-        row, col = np.broadcast_arrays(row, col)
-        # the mapped blocks are n_base × 3n each, side by side, column-major: point, then
+        # the g row of each point row (−1: not a constraint)
+        g_row = np.full((L.points - 1) * per_point, -1)
+        g_row[self.point_rows.index] = self.linear_rows + np.arange(len(self.point_rows.index))
+        row = np.broadcast_to(g_row.reshape(L.points - 1, per_point)[:, :, None],
+                              (L.points - 1, per_point, variables.shape[1]))
+        col = np.broadcast_to(variables[:, None, :], row.shape)
+        # the mapped blocks are per_point × 3n each, side by side, column-major: point, then
         # column, then row
         rows, cols = row.transpose(0, 2, 1).ravel(), col.transpose(0, 2, 1).ravel()
-        base = _scattered((self.nlp["g"].numel(), L.size), rows, cols, ca.vec(blocks))
+        kept = np.flatnonzero(rows >= 0)
+        values = ca.vec(blocks)[kept.tolist()] * ca.DM(self.scale[cols[kept]])
+        base = _scattered((self.nlp["g"].numel(), L.size), rows[kept], cols[kept], values)
         linear = ca.vertcat(self._linear_jacobian,
                             ca.DM(self.nlp["g"].numel() - self.linear_rows, L.size))
-        return ca.Function("jac_g", [self._z, self.smoothing],
+        return ca.Function("jac_g", [self._z, self.parameters],
                            [self.nlp["g"], ca.sparsify(linear) + base],
                            ["x", "p"], ["g", "jac_g_x"])
 
@@ -217,9 +314,14 @@ class GaitCollocation:
         """hess_lag(z, p, σ_f, λ_g) → triu ∇²(σ_f f + λ_g·g): the point blocks."""
         L = self.layout
         lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", self.nlp["g"].numel())
-        n_base = self.point_functions.base_rows.numel()
-        lam = ca.reshape(lam_g[self.rows["base"]], n_base, L.points - 1)
-        sigma = lam_f * ca.DM(self.weights[:, None] * self.quadrature[None, :])
+        # each point row's multiplier: its g row's, zero where it is no constraint
+        rows = self.point_rows
+        pick = ca.DM(ca.Sparsity.triplet((L.points - 1) * rows.per_point, lam_g.numel(),
+                                         rows.index.tolist(),
+                                         list(range(self.linear_rows,
+                                                    self.linear_rows + len(rows.index)))), 1.0)
+        lam = ca.reshape(ca.mtimes(pick, lam_g), rows.per_point, L.points - 1)
+        sigma = lam_f * ca.mtimes(self._weights, ca.DM(self.quadrature[None, :]))
         second = self.point_functions.second
         blocks = second.map(L.points - 1)(self._X[:, 1:], self._A,
                                           ca.DM(self.times[None, 1:]), self.smoothing,
@@ -228,24 +330,31 @@ class GaitCollocation:
         variables = L.point_variables()
         first, other = variables[:, local_rows], variables[:, local_cols]
         hessian = _scattered((L.size, L.size), np.minimum(first, other).ravel(),
-                             np.maximum(first, other).ravel(), blocks.nz[:])
-        return ca.Function("hess_lag", [self._z, self.smoothing, lam_f, lam_g], [hessian],
+                             np.maximum(first, other).ravel(),
+                             blocks.nz[:] * ca.DM((self.scale[first] * self.scale[other]).ravel()))
+        return ca.Function("hess_lag", [self._z, self.parameters, lam_f, lam_g], [hessian],
                            ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
 
     # packing -----------------------------------------------------------------------------
     def pack(self, states: np.ndarray, accelerations: np.ndarray) -> np.ndarray:
-        """z from states (2n × points) and accelerations (n × points − 1)."""
-        return np.concatenate([np.asarray(states).T.ravel(), np.asarray(accelerations).T.ravel()])
+        """Ipopt's z̃ from states (2n × points) and accelerations (n × points − 1)."""
+        return np.concatenate([np.asarray(states).T.ravel(),
+                               np.asarray(accelerations).T.ravel()]) / self.scale
 
-    def unpack(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(states 2n × points, accelerations n × points − 1) of z."""
-        L = self.layout
-        return (np.asarray(z[L.states]).reshape(L.points, L.n_state).T,
-                np.asarray(z[L.accelerations]).reshape(L.points - 1, self.n).T)
+    def unpack(self, scaled: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(states 2n × points, accelerations n × points − 1) of Ipopt's z̃."""
+        L, z = self.layout, np.asarray(scaled) * self.scale
+        return (z[L.states].reshape(L.points, L.n_state).T,
+                z[L.accelerations].reshape(L.points - 1, self.n).T)
+
+    def parameter_values(self, smoothing: float, weights: dict[str, float]) -> np.ndarray:
+        """p for a stage: ε (W) and the weights by key (:mod:`.terms`)."""
+        return np.array([smoothing, *term_weights(weights)])
 
     def terms(self, z: np.ndarray, smoothing: float) -> dict[str, float]:
-        """Each term's cycle mean at z (in its unit), by name."""
-        values = np.array(self.terms_function(z, smoothing)).ravel()
+        """Each term's cycle mean at Ipopt's z̃ (in its unit), by name."""
+        values = np.array(self.terms_function(z, self.parameter_values(
+            smoothing, self.problem.weights))).ravel()
         return {term.name: float(v) for term, v in zip(TERMS, values)}
 
     def interpolate(self, states: np.ndarray, times: np.ndarray) -> np.ndarray:

@@ -1,0 +1,100 @@
+"""The reference that makes the closed loop walk a given gait, for any gains and balance
+coefficients.
+
+In continuous mode the control law realizes its commanded accelerations exactly on its own
+model (q̈_a = P, :mod:`.control_law`). With the reference r and the gait q* (a periodic
+motion the model can walk: its base rows hold), q̈*_a = P along q* if and only if e = r − q*_a
+is the periodic solution of
+
+    ë + Λd ė + Λp e = −s Π(t) P_u(t)        per actuated joint
+
+with Π(t) and P_u(t) the balance distribution and the balance term along q* (s =
+BALANCE_SIGN; θ̃ = 0, the paper's constant set point). Each harmonic k of the right side F
+gives one of e by one complex division,
+
+    Ê_k = F̂_k / (Λp − (kω)² + i kω Λd),     ω = 2π / T
+
+so r = q*_a + e is an explicit function of the controller. It is a Fourier series of K
+harmonics: the gait's own series and the correction's, both truncated at K. The gait's
+truncation is what the closed loop then misses of q*; :func:`truncation_error` measures it.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from ..model import GeneratedModel
+from .control_law import BALANCE_SIGN
+from .ground import LEVEL, GroundModel
+from .parameters import ControllerParameters
+from .phases import phase_weights
+from .reference import FourierGait
+from .simulation import point_wrenches
+
+
+class DerivedReferenceError(ValueError):
+    """No periodic reference exists for these gains (a joint's Λp is 0 while its balance
+    term has a mean)."""
+
+
+def fourier_coefficients(samples: np.ndarray, harmonics: int) -> np.ndarray:
+    """Rows × (2K+1) coefficients a0, a1..aK, b1..bK of periodic ``samples`` (rows × m,
+    uniform over one period, the end left out; m > 2K)."""
+    samples = np.atleast_2d(samples)
+    m = samples.shape[1]
+    if m <= 2 * harmonics:
+        raise ValueError(f"{m} samples cannot resolve {harmonics} harmonics")
+    spectrum = np.fft.rfft(samples, axis=1) / m
+    return np.hstack([spectrum[:, :1].real, 2 * spectrum[:, 1:harmonics + 1].real,
+                      -2 * spectrum[:, 1:harmonics + 1].imag])
+
+
+def balance_forcing(model: GeneratedModel, states: np.ndarray, controller: ControllerParameters,
+                    ground: GroundModel = LEVEL) -> np.ndarray:
+    """F(t) = −s Π(t) P_u(t) (rad/s², actuated joints × samples) along ``states`` (2n ×
+    samples): the balance term the reference must cancel."""
+    n = model.n_coordinates
+    q, qd = ca.SX.sym("q", n), ca.SX.sym("qd", n)
+    f = point_wrenches(model, q, qd, model.default_parameters, 0.0, ground)
+    weights = ca.Function("weights", [q, qd], [phase_weights(model, f)]).map(states.shape[1])
+    phases = np.array(weights(states[:n], states[n:]))  # 4 × samples
+    tilt, rate = states[model.tilt_index], states[n + model.tilt_index]
+    P_u = -controller.kd_tilt * rate - controller.kp_tilt * (tilt - controller.tilt_target)
+    Pi = controller.bdc @ phases
+    return -BALANCE_SIGN * Pi * P_u
+
+
+def derived_reference(model: GeneratedModel, states: np.ndarray, period: float,
+                      controller: ControllerParameters, harmonics: int,
+                      ground: GroundModel = LEVEL) -> FourierGait:
+    """The reference (the actuated joints' rows, ``harmonics`` harmonics, ``period`` s) under
+    which ``controller``'s continuous closed loop walks the periodic gait sampled by
+    ``states`` (2n × m, uniform over one period from its start, the end left out), on
+    ``ground`` (module docstring)."""
+    a = model.actuated_index
+    gait = fourier_coefficients(states[a], harmonics)
+    forcing = fourier_coefficients(balance_forcing(model, states, controller, ground),
+                                   harmonics)
+    k = np.arange(harmonics + 1)[None, :] * (2 * np.pi / period)
+    kp, kd = controller.kp[:, None], controller.kd[:, None]
+    response = kp - k ** 2 + 1j * k * kd  # joints × harmonics + 1
+    if np.any(response[:, 0] == 0) and np.any(forcing[response[:, 0] == 0, 0] != 0):
+        joint = model.actuated[int(np.flatnonzero(response[:, 0] == 0)[0])]
+        raise DerivedReferenceError(f"{joint}: Λp = 0 and its balance term has a mean; no "
+                                    "periodic reference holds the gait")
+    F = np.hstack([forcing[:, :1], forcing[:, 1:harmonics + 1]
+                   - 1j * forcing[:, harmonics + 1:]])
+    E = np.divide(F, response, out=np.zeros_like(F), where=response != 0)
+    correction = np.hstack([E[:, :1].real, E[:, 1:].real, -E[:, 1:].imag])
+    return FourierGait(tuple(model.actuated), gait + correction, period)
+
+
+def truncation_error(samples: np.ndarray, harmonics: int) -> np.ndarray:
+    """Each row's largest distance (same unit) between periodic ``samples`` (rows × m,
+    uniform) and their Fourier series of ``harmonics`` harmonics: what a reference of that
+    many harmonics cannot follow."""
+    coefficients = fourier_coefficients(samples, harmonics)
+    m = samples.shape[1]
+    series = FourierGait(tuple(str(i) for i in range(len(samples))), coefficients, 1.0)
+    return np.max(np.abs(series.sample(np.arange(m) / m) - samples), axis=1)

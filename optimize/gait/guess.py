@@ -1,0 +1,63 @@
+"""Starting points for the gait problem: a cycle of a controller's own walk.
+
+The default is cycle :data:`GUESS_CYCLE` of the baseline controller walking in continuous
+mode on the problem's ground (the reference it tracks and its start state as ``biogait
+simulate`` takes them): its states at the collocation's points, shifted to start at pelvis
+tx = 0, and its accelerations there (the closed loop's own q̈). The walk is not exactly
+periodic; the solve makes it so.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ...controller.parameters import ControllerParameters
+from ...controller.reference import FourierGait
+from ...controller.simulation import ClosedLoop, closed_loop_functions, reference_samples
+from .transcription import GaitCollocation
+
+GUESS_CYCLE = 4  # the walk's cycle taken, from 0: the first ones still settle
+
+
+class GuessError(ValueError):
+    """The walk that should give the guess falls before the cycle."""
+
+
+def walked_cycle(collocation: GaitCollocation, controller: ControllerParameters,
+                 reference: FourierGait, start: np.ndarray, cycle: int = GUESS_CYCLE
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """(states 2n × points, accelerations n × points − 1): cycle ``cycle`` of
+    ``controller``'s continuous-mode walk tracking ``reference`` from ``start``, on the
+    problem's ground, at the collocation's points."""
+    problem = collocation.problem
+    model, period = problem.model, problem.period
+    loop = ClosedLoop(model, mode="continuous", ground=problem.ground)
+    c, p = controller.vector(), model.default_parameters
+    run = loop.run(start, (cycle + 1) * period + 1e-3, c, reference, p)
+    if run["fall_time"] is not None:
+        raise GuessError(f"the guess's walk fell at {run['fall_time']:.3f} s, before its "
+                         f"cycle {cycle}")
+    times = cycle * period + collocation.times
+    states = np.array([np.interp(times, run["t"], row) for row in run["x"]])
+    rate = closed_loop_functions(model, problem.ground)["rate_sampled"]
+    samples = reference_samples(reference.controller_rows(model.actuated), times[1:])
+    n = model.n_coordinates
+    accelerations = np.array(rate.map(len(times) - 1)(
+        states[:, 1:], times[None, 1:], c, samples, p, np.zeros(3)))[n:]
+    states[model.forward_index] -= states[model.forward_index, 0]
+    return states, accelerations
+
+
+def perturbed(states: np.ndarray, accelerations: np.ndarray, size: float = 0.02,
+              seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """A guess with every joint angle and rate moved by a smooth periodic random wave of
+    about ``size`` (rad, rad/s ×10) — another start for the same problem."""
+    rng = np.random.default_rng(seed)
+    points = states.shape[1]
+    phase = np.linspace(0, 2 * np.pi, points)
+    waves = sum(rng.normal(size=(states.shape[0], 1)) * np.sin(k * phase[None, :]
+                                                              + rng.uniform(0, 2 * np.pi))
+                for k in (1, 2, 3)) / 3
+    moved = states + size * waves * np.where(np.arange(states.shape[0]) < states.shape[0] // 2,
+                                             1.0, 10.0)[:, None]
+    return moved, accelerations
