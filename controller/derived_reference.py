@@ -14,9 +14,12 @@ gives one of e by one complex division,
 
     Ê_k = F̂_k / (Λp − (kω)² + i kω Λd),     ω = 2π / T
 
-so r = q*_a + e is an explicit function of the controller. It is a Fourier series of K
-harmonics: the gait's own series and the correction's, both truncated at K. The gait's
-truncation is what the closed loop then misses of q*; :func:`truncation_error` measures it.
+so r = q*_a + e is an explicit function of the controller. The reference is a periodic
+cubic spline (:class:`~.reference.SplineGait`) through r at knots every :data:`KNOT_SPACING`:
+the gait is a collocated motion, C¹ with sharp turns at heel strike and toe-off, which no
+Fourier series of a few dozen harmonics holds to a hundredth of a degree, while the spline
+holds it to its sampling; e, the response of a damped filter, is smooth, and its series is
+taken to the knots' Nyquist rate.
 """
 
 from __future__ import annotations
@@ -27,10 +30,13 @@ import numpy as np
 from ..model import GeneratedModel
 from .control_law import BALANCE_SIGN
 from .ground import LEVEL, GroundModel
-from .parameters import ControllerParameters
+from .parameters import MIN_KNOTS, ControllerParameters
 from .phases import phase_weights
-from .reference import FourierGait
+from .reference import FourierGait, SplineGait
 from .simulation import point_wrenches
+
+
+KNOT_SPACING = 0.002  # s, between the derived reference's knots
 
 
 class DerivedReferenceError(ValueError):
@@ -66,28 +72,36 @@ def balance_forcing(model: GeneratedModel, states: np.ndarray, controller: Contr
 
 
 def derived_reference(model: GeneratedModel, states: np.ndarray, period: float,
-                      controller: ControllerParameters, harmonics: int,
-                      ground: GroundModel = LEVEL) -> FourierGait:
-    """The reference (the actuated joints' rows, ``harmonics`` harmonics, ``period`` s) under
+                      controller: ControllerParameters, ground: GroundModel = LEVEL
+                      ) -> SplineGait:
+    """The reference (the actuated joints' rows, a spline on the samples' times) under
     which ``controller``'s continuous closed loop walks the periodic gait sampled by
-    ``states`` (2n × m, uniform over one period from its start, the end left out), on
-    ``ground`` (module docstring)."""
+    ``states`` (2n × N, uniform over one ``period`` from its start, the end left out: the
+    knots), on ``ground`` (module docstring)."""
     a = model.actuated_index
-    gait = fourier_coefficients(states[a], harmonics)
+    harmonics = (states.shape[1] - 1) // 2
     forcing = fourier_coefficients(balance_forcing(model, states, controller, ground),
                                    harmonics)
     k = np.arange(harmonics + 1)[None, :] * (2 * np.pi / period)
     kp, kd = controller.kp[:, None], controller.kd[:, None]
     response = kp - k ** 2 + 1j * k * kd  # joints × harmonics + 1
-    if np.any(response[:, 0] == 0) and np.any(forcing[response[:, 0] == 0, 0] != 0):
-        joint = model.actuated[int(np.flatnonzero(response[:, 0] == 0)[0])]
+    if np.any((response[:, 0] == 0) & (forcing[:, 0] != 0)):
+        joint = model.actuated[int(np.flatnonzero((response[:, 0] == 0)
+                                                  & (forcing[:, 0] != 0))[0])]
         raise DerivedReferenceError(f"{joint}: Λp = 0 and its balance term has a mean; no "
                                     "periodic reference holds the gait")
     F = np.hstack([forcing[:, :1], forcing[:, 1:harmonics + 1]
                    - 1j * forcing[:, harmonics + 1:]])
     E = np.divide(F, response, out=np.zeros_like(F), where=response != 0)
-    correction = np.hstack([E[:, :1].real, E[:, 1:].real, -E[:, 1:].imag])
-    return FourierGait(tuple(model.actuated), gait + correction, period)
+    correction = FourierGait(tuple(model.actuated), np.hstack(
+        [E[:, :1].real, E[:, 1:].real, -E[:, 1:].imag]), period)
+    knots = np.arange(states.shape[1]) * period / states.shape[1]
+    return SplineGait.through(model.actuated, states[a] + correction.sample(knots), period)
+
+
+def knot_count(period: float) -> int:
+    """The derived reference's knots over a cycle of ``period`` s: every KNOT_SPACING."""
+    return max(MIN_KNOTS, int(round(period / KNOT_SPACING)))
 
 
 def truncation_error(samples: np.ndarray, harmonics: int) -> np.ndarray:
@@ -98,3 +112,22 @@ def truncation_error(samples: np.ndarray, harmonics: int) -> np.ndarray:
     m = samples.shape[1]
     series = FourierGait(tuple(str(i) for i in range(len(samples))), coefficients, 1.0)
     return np.max(np.abs(series.sample(np.arange(m) / m) - samples), axis=1)
+
+
+def following_error(model: GeneratedModel, controller: ControllerParameters,
+                    reference, gait, period: float, mode: str = "continuous",
+                    ground: GroundModel = LEVEL) -> dict[str, np.ndarray]:
+    """How far ``controller``'s closed loop in ``mode``, tracking ``reference`` from the
+    gait's start, strays from the gait over its first cycle: {"max", "rms"} per actuated
+    joint (deg) and the fall time (None if it walked the cycle). ``gait(times)`` gives the
+    gait's states (2n × len(times)) at times (s) of its cycle."""
+    from .simulation import ClosedLoop
+
+    loop = ClosedLoop(model, mode=mode, ground=ground)
+    run = loop.run(gait(np.zeros(1))[:, 0], period + 1e-3, controller.vector(), reference,
+                   model.default_parameters)
+    keep = run["t"] <= period
+    a = model.actuated_index
+    error = np.rad2deg(np.abs(run["x"][a][:, keep] - gait(run["t"][keep])[a]))
+    return {"max": error.max(axis=1), "rms": np.sqrt(np.mean(error ** 2, axis=1)),
+            "fall_time": run["fall_time"]}

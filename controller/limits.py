@@ -33,22 +33,13 @@ def tilt_set_point_problem(value: float) -> str | None:
             f"= ({np.rad2deg(low):g}, {np.rad2deg(high):g}) deg; it is in rad")
 
 
-def series_peak(coefficients: np.ndarray, period: float) -> np.ndarray:
-    """Each row's largest |value| of the periodic Fourier series over one cycle (rows ×
-    2K+1 coefficients a0, a1..aK, b1..bK; the rate left out), from SERIES_SAMPLES samples."""
-    from .reference import fourier_basis
-
-    harmonics = (coefficients.shape[1] - 1) // 2
-    times = np.linspace(0.0, period, SERIES_SAMPLES, endpoint=False)
-    values = coefficients @ fourier_basis(times, harmonics, period)[0]
-    return np.max(np.abs(values), axis=1)
-
-
-def angle_rows_problem(names, coefficients: np.ndarray, period: float) -> str | None:
-    """Why the reference rows ``names`` (all angles, rad) describe no gait (None if they
-    may): a row whose series leaves ±MAX_ANGLE over the cycle."""
-    peaks = series_peak(coefficients, period)
-    for name, peak in zip(names, peaks):
+def angle_rows_problem(reference) -> str | None:
+    """Why the rows of ``reference`` (a :class:`~.reference.Reference` of angles, rad)
+    describe no gait (None if they may): a row that leaves ±MAX_ANGLE over the cycle, at
+    SERIES_SAMPLES samples."""
+    times = np.linspace(0.0, reference.period, SERIES_SAMPLES, endpoint=False)
+    peaks = np.max(np.abs(reference.sample(times)), axis=1)
+    for name, peak in zip(reference.coordinates, peaks):
         if not peak <= MAX_ANGLE:
             return (f"{name}: the series reaches {peak:.4g} rad over the cycle; an angle "
                     f"stays within ±{MAX_ANGLE:.4f} rad (±180 deg)")

@@ -17,7 +17,7 @@ from ..atomic import signature_line, write_text_atomically
 from ..input_files import InputFileError, read_text
 from .limits import (PERIOD_RANGE, SERIES_SAMPLES, TILT_LIMITS, angle_rows_problem,
                      tilt_set_point_problem)
-from .reference import DATA_DIR, TILT_OSCILLATION, FourierGait
+from .reference import DATA_DIR, TILT_OSCILLATION, FourierGait, Reference, SplineGait
 
 BASELINE = DATA_DIR / "baseline.toml"
 # Controllers shipped with the package, by name: the paper's baseline, the co-optimized
@@ -30,6 +30,8 @@ PHASES = ("early_stance", "mid_stance", "terminal_stance", "swing")
 # Legs that must carry no BDC in a phase (in swing): the right leg's swing is "swing".
 SWING_LEG = {"mid_stance": "_l", "swing": "_r"}
 GAIN_BOUNDS = (0.0, 1e4)  # the paper's bounds on every gain (1/s^2 or 1/s)
+SPLINE_FORM = "spline"  # [reference] form = "spline": periodic cubic B-spline control points
+MIN_KNOTS = 4  # the fewest control points of a spline reference
 
 
 def carries_balance(joint: str, phase: str) -> bool:
@@ -58,7 +60,7 @@ class ControllerParameters:
     tilt_target: float
     bdc: np.ndarray
     source: str = ""
-    reference: FourierGait | None = None  # the joints' (and θ̃'s) reference, if given
+    reference: Reference | None = None  # the joints' (and θ̃'s) reference, if given
     initial_state: dict | None = None  # {"q": {coordinate: value}, "qd": {...}}, if given
 
     @property
@@ -303,10 +305,12 @@ def load_controller(path: Path | str, joints: tuple[str, ...]) -> ControllerPara
 
 
 def _reference_section(table, joints, fail, number, tilt_target: float
-                       ) -> FourierGait | None:
-    """[reference]: ``period`` (s, in PERIOD_RANGE) and, per joint, its Fourier coefficients
-    a0, a1..aK, b1..bK (rad; the series within ±MAX_ANGLE); optionally the same for
-    TILT_OSCILLATION, θ̃ of the tilt reference (θ_set + θ̃ inside the fall limits)."""
+                       ) -> Reference | None:
+    """[reference]: ``period`` (s, in PERIOD_RANGE), the ``form`` (default Fourier) and, per
+    joint, its Fourier coefficients a0, a1..aK, b1..bK, or with ``form = "spline"`` the N
+    control points of a periodic cubic B-spline (rad; the reference within ±MAX_ANGLE);
+    optionally the same for TILT_OSCILLATION, θ̃ of the tilt reference (θ_set + θ̃ inside
+    the fall limits)."""
     if table is None:
         return None
     if not isinstance(table, dict):
@@ -316,26 +320,33 @@ def _reference_section(table, joints, fail, number, tilt_target: float
         fail("reference.period", period, f"a gait cycle lies in [{PERIOD_RANGE[0]:g}, "
              f"{PERIOD_RANGE[1]:g}] s")
     for key in sorted(table):
-        if key not in ("period", TILT_OSCILLATION) and key not in joints:
+        if key not in ("period", "form", TILT_OSCILLATION) and key not in joints:
             fail(f"reference.{key}", None, f"unknown joint (joints: {', '.join(joints)}; "
                  f"or {TILT_OSCILLATION})")
+    form = table.get("form", "fourier")
+    if form not in ("fourier", SPLINE_FORM):
+        fail("reference.form", form, f"must be 'fourier' (the default) or {SPLINE_FORM!r}")
+    spline = form == SPLINE_FORM
     rows = []
     names = tuple(joints) + ((TILT_OSCILLATION,) if TILT_OSCILLATION in table else ())
     for joint in names:
         values = table.get(joint)
         field = f"reference.{joint}"
-        if not isinstance(values, list) or len(values) % 2 != 1:
+        if spline and (not isinstance(values, list) or len(values) < MIN_KNOTS):
+            fail(field, None if not isinstance(values, list) else len(values),
+                 f"must be a list of at least {MIN_KNOTS} spline control points")
+        if not spline and (not isinstance(values, list) or len(values) % 2 != 1):
             fail(field, values, "must be a list of 2K+1 Fourier coefficients")
         if rows and len(values) != len(rows[0]):
             fail(field, len(values), f"coefficients, the other joints have {len(rows[0])}")
         rows.append([number(v, f"{field}[{i}]") for i, v in enumerate(values)])
-    rows = np.array(rows)
-    joint_rows = [i for i, name in enumerate(names) if name != TILT_OSCILLATION]
-    problem = angle_rows_problem([names[i] for i in joint_rows], rows[joint_rows], period)
+    form = (SplineGait if spline else FourierGait)(names, np.array(rows), period)
+    joint_rows = [name for name in names if name != TILT_OSCILLATION]
+    problem = angle_rows_problem(form.select(joint_rows))
     if problem:
         fail(f"reference.{problem.split(':')[0]}", None, problem.split(": ", 1)[1])
     if TILT_OSCILLATION in names:
-        tilt = tilt_target + FourierGait((TILT_OSCILLATION,), rows[-1:], period).sample(
+        tilt = tilt_target + form.select([TILT_OSCILLATION]).sample(
             np.linspace(0, period, SERIES_SAMPLES, endpoint=False))[0]
         low, high = TILT_LIMITS
         if tilt.min() <= low or tilt.max() >= high:
@@ -343,7 +354,7 @@ def _reference_section(table, joints, fail, number, tilt_target: float
                  f"{TILT_OSCILLATION} reaches {np.rad2deg(tilt.min()):.3g} to "
                  f"{np.rad2deg(tilt.max()):.3g} deg, outside the fall limits "
                  f"({np.rad2deg(low):g}, {np.rad2deg(high):g}) deg")
-    return FourierGait(names, rows, period)
+    return form
 
 
 def _initial_state_section(table, fail, number) -> dict | None:
@@ -405,10 +416,15 @@ def write_controller(path: Path, params: ControllerParameters, comments: list[st
     if params.reference is not None:
         ref = params.reference.controller_rows(joints)
         names = list(joints) + ([TILT_OSCILLATION] if ref.coefficients[-1].any() else [])
-        lines += ["", "# the controller's reference: a0, a1..aK, b1..bK per joint (rad)"
+        spline = isinstance(params.reference, SplineGait)
+        what = (f"the control points of a periodic cubic B-spline on {ref.coefficients.shape[1]}"
+                " knots per joint (rad)" if spline else "a0, a1..aK, b1..bK per joint (rad)")
+        lines += ["", f"# the controller's reference: {what}"
                   + (f"; {TILT_OSCILLATION}: the tilt reference about tilt_target"
                      if len(names) > len(joints) else ""),
                   "[reference]", f"period = {ref.period!r}"]
+        if spline:
+            lines.append(f"form = {SPLINE_FORM!r}")
         lines += [f"{name} = {numbers(row)}" for name, row in zip(names, ref.coefficients)]
     if params.initial_state is not None:
         lines += ["", "[initial_state]"]

@@ -1,43 +1,53 @@
-"""Result files of an optimization, written into a folder atomically: ``controller.toml``
-(loadable by ``biogait simulate --params``), ``solution.csv`` (the collocated cycle),
-``metrics.json`` and ``bdc_phases.png`` (the paper's Fig. 3, :mod:`.figures`)."""
+"""Result files of ``biogait optimize``, written into a folder atomically:
+``controller.toml`` (loadable by ``biogait simulate --params``), ``solution.csv`` (the
+collocated cycle at its points), ``metrics.json`` and ``gait.png`` (the gait beside the
+data and the human force)."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
-from ..controller.parameters import write_controller
-from ..controller.results import write_trajectory_csv
-from ..provenance import write_json
-from .problem import GaitProblem
-from .solve import Solution, collocated_outputs
+import numpy as np
+
+from ..atomic import signature_line
+from ..controller.parameters import controller_path, write_controller
+from ..provenance import provenance, write_json
 
 
-def write_optimization(out: Path, problem: GaitProblem, solution: Solution, metrics: dict,
-                       comments: list[str]):
-    """Write the four result files into the existing folder ``out`` (a
-    :class:`~biogait.atomic.ResultFolder`'s scratch)."""
-    model, out = problem.model, Path(out)
-    write_controller(out / "controller.toml", solution.controller, comments)
-    tau, f, P_u, phase = collocated_outputs(problem, solution)
-    write_trajectory_csv(out / "solution.csv", model, solution.times, solution.states,
-                         tau, f, P_u, phase)
-    write_json(out / "metrics.json", metrics)
-    from .figures import bdc_figure  # matplotlib: about a second
-
-    bdc_figure(out / "bdc_phases.png", problem, solution, P_u, phase)
-
-
-def write_optimize_result(out: Path, result, settings, inputs, argv: list[str]):
-    """Write :func:`~.pipeline.co_optimize`'s ``result`` into the existing folder ``out``
-    with its provenance (the start controller, gains and weights files of ``settings``,
-    ``argv`` the command line that asked for it)."""
-    from ..controller.parameters import controller_path
-    from ..provenance import provenance
-
-    gains = controller_path(settings.gains) if settings.gains else None
+def write_optimize_result(out: Path, result, settings, inputs, argv: list[str]) -> None:
+    """Write :func:`~.pipeline.optimize_gait`'s ``result`` into the existing folder ``out``
+    (a :class:`~biogait.atomic.ResultFolder`'s scratch) with its provenance (the controller
+    and weights files of ``settings``, ``argv`` the command line)."""
+    out = Path(out)
     result.metrics["provenance"] = provenance(
-        {"controller": controller_path(settings.params), "gains": gains,
-         "weights": settings.weights}, inputs.model, step=inputs.data.period / settings.mesh,
-        mode="continuous (Radau collocation)", argv=argv)
-    write_optimization(out, result.problem, result.solution, result.metrics, result.comments)
+        {"controller": controller_path(settings.params), "weights": settings.weights},
+        inputs.model, step=result.problem.period / settings.mesh,
+        mode="the gait alone (Radau collocation)", argv=argv)
+    write_controller(out / "controller.toml", result.controller, result.comments)
+    write_solution_csv(out / "solution.csv", result)
+    write_json(out / "metrics.json", result.metrics)
+    from .gait.figures import gait_figure  # matplotlib: about a second
+
+    gait_figure(out / "gait.png", result.collocation, result.solution)
+
+
+def write_solution_csv(path: Path, result) -> None:
+    """The collocated cycle at its points: time, the states and the accelerations (SI
+    units, angles in rad), one row a point (the start has no accelerations: empty)."""
+    collocation, solution = result.collocation, result.solution
+    model = result.problem.model
+    names = (["time [s]"] + [f"{c} [{_unit(model, c)}]" for c in model.coordinates]
+             + [f"{c}_rate [{_unit(model, c)}/s]" for c in model.coordinates]
+             + [f"{c}_acceleration [{_unit(model, c)}/s^2]" for c in model.coordinates])
+    accelerations = np.hstack([np.full((model.n_coordinates, 1), np.nan),
+                               solution.accelerations])
+    table = np.vstack([collocation.times, solution.states, accelerations]).T
+    lines = [signature_line(), ",".join(names)]
+    lines += [",".join("" if np.isnan(v) else f"{v:.10g}" for v in row) for row in table]
+    path.write_text("\n".join(lines) + "\n")
+
+
+def _unit(model, name: str) -> str:
+    """A coordinate's unit: m for the base's translations, rad for every angle."""
+    base = model.manifest["base"]
+    return "m" if name in (base["x"], base["y"]) else "rad"

@@ -1,34 +1,22 @@
-"""The demo command: optimize, tune for pushes, refit, and compare the controllers."""
+"""The demo command: the gait and its controller, compared under the paper's push."""
 
 from __future__ import annotations
 
-import math
 import sys
 
 from ..atomic import ResultFolder
-from ..checks import number
 from ..optimize import defaults
-from .common import (EVALUATIONS, MESH, UsageError, add_dry_run_option, add_out_option,
-                     checked_output)
+from .common import MESH, add_dry_run_option, add_out_option, checked_output
 
 
 
 def cmd_demo(args) -> int:
     """The demo workflow (optimize/demo.py) into one result folder; the comparison printed."""
-    from ..optimize.demo import DemoFailed, DemoSettings, check_refit_gains, run_demo
+    from ..optimize.demo import DemoFailed, DemoSettings, run_demo
+    from ..optimize.pipeline import OptimizeSettings
 
-    try:
-        settings = DemoSettings(
-            guesses=tuple(guess.strip() for guess in args.guesses.split(",")), mesh=args.mesh,
-            robust=args.robust,
-            refit_gains=None if args.refit_gains == "optimum" else args.refit_gains,
-            rounds=args.rounds, evaluations=args.evaluations, refit_mesh=args.refit_mesh,
-            refit_radius=args.refit_radius)
-    except ValueError:
-        raise UsageError(f"--guesses = {args.guesses!r}: a comma-separated list of "
-                         f"{', '.join(defaults.GUESSES)}") from None
-    refit_gains = check_refit_gains(settings)  # a bad file is refused now, not after solves
-    output = checked_output(args, ResultFolder, refit_gains)
+    settings = DemoSettings(OptimizeSettings(mesh=args.mesh))
+    output = checked_output(args, ResultFolder)
     if output is None:
         return 0
     with output:
@@ -38,30 +26,12 @@ def cmd_demo(args) -> int:
             output.discard()
             print(f"biogait: demo: {failure}; {args.out} left untouched", file=sys.stderr)
             return 1
-    _print_demo(result, settings)
+    solve = result.optimize["solve"]
+    print(f"\nthe gait: {solve['status']} in {solve['iterations']} iterations, "
+          f"{solve['wall_time']:.1f} s, J = {result.optimize['gait']['objective']:.4g}")
+    _print_comparison(result.runs, result.controllers)
     print(f"all figures and metrics in {args.out}/")
     return 0
-
-
-def _print_demo(result, settings) -> None:
-    """The demo's summary: each solve and refit in a line, then the comparison table."""
-    print("\noptimization, per guess: " + "; ".join(
-        f"{guess} {solve['status']}, {solve['total_iterations']} iterations, "
-        f"{solve['total_ipopt_time']:.0f} s, J = {solve['objective']:.4g} "
-        f"({solve['mesh_check']['objective']:.4g} on mesh {solve['mesh_check']['mesh']}), "
-        f"largest Floquet multiplier {_largest_multiplier(solve)}"
-        for guess, solve in result.solves.items()) + f"; kept: {result.best}")
-    first = 0 if settings.refit_gains is not None else 1
-    for k, (tuning, fit) in enumerate(result.rounds, start=first):
-        tuning_text = (f"the gains of {settings.refit_gains}" if tuning is None else
-                       f"robust tuning, {tuning['search']['evaluations']} gain sets in "
-                       f"{tuning['search']['wall_time']:.0f} s")
-        print(f"round {k}: {tuning_text}; the gait refit to those gains, {fit['status']}, "
-              f"{fit['total_iterations']} iterations, J = {fit['objective']:.4g} "
-              f"({fit['mesh_check']['objective_change']:+.1%} on mesh "
-              f"{fit['mesh_check']['mesh']}), {_orbit_agreement(fit)}, largest Floquet "
-              f"multiplier {_largest_multiplier(fit)}")
-    _print_comparison(result.runs, result.controllers)
 
 
 def _print_comparison(summary: dict[str, dict], controllers: tuple[str, ...]) -> None:
@@ -91,67 +61,18 @@ def _print_comparison(summary: dict[str, dict], controllers: tuple[str, ...]) ->
         print(f"{label:<22}" + "".join(f"{cell(name, value):>24}" for name in controllers))
 
 
-def _orbit_agreement(metrics: dict) -> str:
-    """How far the simulation's periodic orbit lies from the collocated cycle, from
-    optimize's metrics."""
-    difference = metrics.get("simulation_vs_collocation_deg")
-    if difference is None:
-        return "no periodic orbit of the simulation found"
-    if "fell_at" in difference:
-        return f"the simulation from its orbit falls at {difference['fell_at']:.2f} s"
-    return f"simulated cycle within {max(difference.values()):.2f} deg of the collocated one"
-
-
-def _largest_multiplier(metrics: dict) -> str:
-    """The simulation's orbits' largest |Floquet multiplier| from optimize's metrics: per
-    controller mode after the stabilization, else the continuous orbit's."""
-    stabilized = metrics.get("stabilized_multipliers")
-    if stabilized:
-        return ", ".join(f"{mode} {value:.3g}" if math.isfinite(value) else f"{mode} (no orbit)"
-                         for mode, value in stabilized.items())
-    orbit = metrics.get("simulated_orbit")
-    return f"{orbit['largest_floquet_multiplier']:.3g}" if orbit else "(no orbit)"
-
-
 def add_parsers(sub) -> None:
     """Add this module's commands to the subparsers ``sub``."""
-    p = sub.add_parser("demo", help="optimize, tune for pushes and refit, then compare "
-                       "under the paper's 150 N push",
-                       description="Runs `biogait optimize` with the defaults from each "
-                       "of --guesses (DIR/optimize-GUESS) and keeps the lowest J. Then refits "
-                       "its gait to --refit-gains (`biogait optimize --hold-gains --gains`, "
-                       "DIR/refit-0), and --rounds times, `biogait robustify` "
-                       "(DIR/robustify-K: gains for pushes) and `biogait optimize "
-                       "--hold-gains --trust-radius` (DIR/refit-K: BDCs, tilt set point and "
-                       "reference refit to those gains, near the tuned gait). Simulates "
-                       "the baseline, the optimum, the last tuning and the last refit for 6 "
-                       "cycles with the paper's 150 N push (held torques and continuous), "
-                       "writes every result into DIR and prints a summary table.")
+    p = sub.add_parser("demo", help="the gait and its controller, then compared under the "
+                       "paper's 150 N push",
+                       description="Runs `biogait optimize` with the defaults "
+                       "(DIR/optimize: the gait, and the reference under which the "
+                       "baseline's gains walk it), then simulates the baseline and that "
+                       "controller for 6 cycles with the paper's 150 N push (held torques "
+                       "and continuous), writes every result into DIR and prints a summary "
+                       "table.")
     add_out_option(p, "results/demo")
-    p.add_argument("--mesh", type=MESH, default=50, help="collocation intervals of the "
-                   "optimization and of the first refit (default 50)")
-    p.add_argument("--refit-mesh", type=MESH, default=defaults.REFIT_MESH,
-                   help="collocation intervals of the refits to the tuned gains, the results "
-                   f"(default {defaults.REFIT_MESH}: on 50 a tuned gain set's refit was a cycle "
-                   "of the mesh alone, docs/collocation.md)")
-    p.add_argument("--refit-radius", type=number(0, 1000), default=defaults.REFIT_RADIUS,
-                   metavar="R", help="trust radius of those refits around the tuned controller "
-                   f"(`optimize --trust-radius`; default {defaults.REFIT_RADIUS:g}; 0: none, the "
-                   "refit moved the gait off the one the gains were tuned on)")
-    p.add_argument("--evaluations", type=EVALUATIONS, default=600, help="gain sets the robust tuning "
-                   "simulates (default 600)")
-    p.add_argument("--guesses", default="default", metavar="G,G,..", help="the guesses "
-                   f"optimized, the lowest J kept: any of {', '.join(defaults.GUESSES)} (default: "
-                   "default; the NLP has nearby local optima)")
-    p.add_argument("--refit-gains", default="robust", metavar="FILE|NAME",
-                   help="gains the optimum's gait is first refit to (DIR/refit-0), where the "
-                   "robust tuning starts: a controller file or a shipped one (default robust, "
-                   "the shipped push-tuned gains; 'optimum': none, the tuning starts from the "
-                   "optimum's own gains)")
-    p.add_argument("--rounds", type=number(0, 100, integer=True), default=defaults.DEMO_ROUNDS,
-                   help="robust tuning + refit rounds after the optimization (default "
-                   f"{defaults.DEMO_ROUNDS}; 0: none)")
-    p.add_argument("--robust", action="store_true", help="optimize with the push scenarios "
-                   "(multi-scenario collocation)")
+    p.add_argument("--mesh", type=MESH, default=defaults.MESH, help="collocation intervals "
+                   f"of the gait (default {defaults.MESH})")
     add_dry_run_option(p)
     p.set_defaults(run=cmd_demo)

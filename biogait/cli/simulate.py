@@ -48,8 +48,7 @@ def _reference(choice: str, model):
     translations = {model.coordinates[model.forward_index],
                     model.coordinates[model.height_index]}
     angles = [name for name in reference.coordinates if name not in translations]
-    problem = angle_rows_problem(angles, reference.select(angles).coefficients,
-                                 reference.period)
+    problem = angle_rows_problem(reference.select(angles))
     if problem:
         raise UsageError(f"--reference = {choice!r}: {problem}")
     return path, reference

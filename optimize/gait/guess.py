@@ -12,24 +12,23 @@ from __future__ import annotations
 import numpy as np
 
 from ...controller.parameters import ControllerParameters
-from ...controller.reference import FourierGait
+from ...controller.reference import Reference
 from ...controller.simulation import ClosedLoop, closed_loop_functions, reference_samples
-from .transcription import GaitCollocation
+from ..defaults import GUESS_CYCLE
+from .problem import GaitProblem
 
-GUESS_CYCLE = 4  # the walk's cycle taken, from 0: the first ones still settle
 
 
 class GuessError(ValueError):
     """The walk that should give the guess falls before the cycle."""
 
 
-def walked_cycle(collocation: GaitCollocation, controller: ControllerParameters,
-                 reference: FourierGait, start: np.ndarray, cycle: int = GUESS_CYCLE
+def walked_cycle(problem: GaitProblem, points: np.ndarray, controller: ControllerParameters,
+                 reference: Reference, start: np.ndarray, cycle: int = GUESS_CYCLE
                  ) -> tuple[np.ndarray, np.ndarray]:
     """(states 2n × points, accelerations n × points − 1): cycle ``cycle`` of
     ``controller``'s continuous-mode walk tracking ``reference`` from ``start``, on the
-    problem's ground, at the collocation's points."""
-    problem = collocation.problem
+    problem's model and ground, at the collocation's ``points`` (s into the cycle)."""
     model, period = problem.model, problem.period
     loop = ClosedLoop(model, mode="continuous", ground=problem.ground)
     c, p = controller.vector(), model.default_parameters
@@ -37,7 +36,7 @@ def walked_cycle(collocation: GaitCollocation, controller: ControllerParameters,
     if run["fall_time"] is not None:
         raise GuessError(f"the guess's walk fell at {run['fall_time']:.3f} s, before its "
                          f"cycle {cycle}")
-    times = cycle * period + collocation.times
+    times = cycle * period + np.asarray(points)
     states = np.array([np.interp(times, run["t"], row) for row in run["x"]])
     rate = closed_loop_functions(model, problem.ground)["rate_sampled"]
     samples = reference_samples(reference.controller_rows(model.actuated), times[1:])

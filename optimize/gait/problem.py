@@ -29,14 +29,9 @@ from ...controller.contact_pattern import (HUMAN_PEAK_MOMENTS, NORMATIVE_PATTERN
 from ...controller.ground import LEVEL, GroundModel
 from ...controller.reference import FourierGait
 from ...model import GeneratedModel
+from ..weights import load_weights
 from .terms import WEIGHT_KEYS
 
-# The default weights, per unit of each term's cycle mean (:mod:`.terms`; a weights file
-# may set any of them): 1 W of joint power costs as much as 0.1 deg² of summed squared
-# joint error; the contact term and the effort term as the documentation's front gives them
-# (docs/collocation.md).
-DEFAULT_WEIGHTS = {"tracking": 1.0, "energy": 0.1, "friction": 0.1, "contact": 50.0,
-                   "effort": 0.5}
 SMOOTHING_STAGES = (30.0, 10.0)  # W, ε of the energy measure, stage by stage
 SPEED_BAND = (0.85, 1.15)  # the pelvis's forward speed over its cycle mean, at every instant
 # Every sphere of a swinging foot keeps this far (m) above the ground, from ``SWING_MARGIN``
@@ -59,7 +54,7 @@ class GaitProblem:
     model: GeneratedModel
     data: FourierGait
     ground: GroundModel = LEVEL
-    weights: dict = field(default_factory=lambda: dict(DEFAULT_WEIGHTS))
+    weights: dict = field(default_factory=lambda: load_weights())  # the shipped file's
     contact_pattern: ContactPattern = NORMATIVE_PATTERN
     speed_band: tuple[float, float] = SPEED_BAND
     smoothing_stages: tuple[float, ...] = SMOOTHING_STAGES

@@ -14,10 +14,10 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from ..solve import captured_stdout
+from ..defaults import MAX_ITER
+from ..ipopt import captured_stdout
 from .transcription import GaitCollocation
 
-MAX_ITER = 1000  # per stage
 # MUMPS's pivot tolerance: its default (1e-6) lets the steps near an optimum lose accuracy
 # (the dual infeasibility stalls at 1e-2 for tens of iterations); 1e-4 does not
 DEFAULT_OPTIONS = {
