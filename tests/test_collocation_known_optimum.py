@@ -1,6 +1,7 @@
-"""The collocation machinery of the gait NLP (the Radau mesh of optimize/layout.py, its
-quadrature and Ipopt with the solver's options) on a problem whose optimum is known in
-closed form: the minimum-effort double integrator.
+"""The collocation machinery of the gait problem (optimize/collocation.py's Radau IIA
+coefficients, the interval layout of optimize/gait/transcription.py, its quadrature, and
+Ipopt with the gait solve's options) on a problem whose optimum is known in closed form: the
+minimum-effort double integrator.
 
     minimise ∫₀¹ u² dt   subject to  ẍ = u,  x(0) = ẋ(0) = 0,  x(1) = 1,  ẋ(1) = 0
 
@@ -13,23 +14,30 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from biogait.optimize.layout import radau_mesh
-from biogait.optimize.solve import DEFAULT_OPTIONS
+from biogait.optimize.collocation import radau
+from biogait.optimize.gait.solve import DEFAULT_OPTIONS
 
 
 @pytest.mark.parametrize("intervals", [5, 20])
 def test_the_double_integrator_reaches_its_known_optimum(intervals):
     degree = 3
-    times, steps, derivative, weights = radau_mesh(np.linspace(0, 1, intervals + 1), degree)
+    tau, D, w = radau(degree)
+    h = 1.0 / intervals
+    times = np.concatenate([[0.0], (h * np.arange(intervals)[:, None] + h * tau[None, 1:])
+                            .ravel()])
     points = len(times)
-    X = ca.MX.sym("X", 2, points)  # (x, ẋ) at every point
+    X = ca.MX.sym("X", 2, points)  # (x, ẋ) at every point: the start, then d per interval
     U = ca.MX.sym("U", 1, points - 1)  # u at every collocation point
-    rates = ca.vertcat(X[1, 1:], U)  # ẋ = v, v̇ = u at the collocation points
-    collocation = ca.mtimes(X, derivative) - ca.mtimes(rates, ca.diag(steps))
-    objective = ca.mtimes(U ** 2, weights * steps)  # Σ h w u² over the collocation points
+    rows = []
+    for k in range(intervals):  # as the gait's: X_interval D[:, 1:] = h ẋ at its points
+        block = X[:, k * degree:(k + 1) * degree + 1]
+        rates = ca.vertcat(X[1, k * degree + 1:(k + 1) * degree + 1],
+                           U[:, k * degree:(k + 1) * degree])
+        rows.append(ca.vec(ca.mtimes(block, ca.DM(D[:, 1:])) - h * rates))
+    objective = ca.mtimes(U ** 2, ca.DM(np.tile(w, intervals) * h))
     boundary = ca.vertcat(X[:, 0], X[0, -1] - 1, X[1, -1])
     nlp = {"x": ca.vertcat(ca.vec(X), ca.vec(U)), "f": objective,
-           "g": ca.vertcat(ca.vec(collocation), boundary)}
+           "g": ca.vertcat(*rows, boundary)}
     options = {k: v for k, v in DEFAULT_OPTIONS.items() if k != "ipopt.mumps_pivot_order"}
     solver = ca.nlpsol("double_integrator", "ipopt", nlp,
                        {**options, "ipopt.print_level": 0, "print_time": False})
