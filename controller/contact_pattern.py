@@ -122,13 +122,15 @@ def human_vertical_grf(model: GeneratedModel, data: FourierGait,
     return FourierGait(SIDES, coefficients, period)
 
 
-def human_grf_error(model: GeneratedModel, run: dict, data: FourierGait) -> np.ndarray:
-    """Σ over the feet of (vertical GRF − :func:`human_vertical_grf`)², BW², at each sample
-    of a ``run`` (``t``, ``f`` as ClosedLoop.run gives them): the collocation's contact
-    integrand, along a simulation."""
+def human_grf_error(model: GeneratedModel, run: dict, data: FourierGait,
+                    pattern: ContactPattern = NORMATIVE_PATTERN) -> np.ndarray:
+    """Σ over the feet of (vertical GRF − :func:`human_vertical_grf` over ``pattern``)², BW²,
+    at each sample of a ``run`` (``t``, ``f`` as ClosedLoop.run gives them): the gait
+    problem's contact integrand, along a simulation."""
     weight = body_mass(model) * GRAVITY
     vertical = np.array([foot_forces(model, run, side)[1] for side in SIDES]) / weight
-    return np.sum((vertical - human_vertical_grf(model, data).sample(run["t"])) ** 2, axis=0)
+    target = human_vertical_grf(model, data, pattern=pattern).sample(run["t"])
+    return np.sum((vertical - target) ** 2, axis=0)
 
 
 def _swings(loaded: np.ndarray, t: np.ndarray) -> list[tuple[int, int]]:

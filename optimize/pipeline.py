@@ -195,7 +195,7 @@ def optimize_gait(settings: OptimizeSettings, inputs: OptimizeInputs,
     walks = {}
     for mode in MODES:
         walk = evaluate_walk(problem.model, controller, inputs.data, mode)
-        progress(f"{mode}: " + walk.describe(human_pattern(problem.model, inputs.data)))
+        progress(walk.describe(human_pattern(problem.model, inputs.data)))
         walks[mode] = walk.as_dict()
     result.metrics.update({
         "derived_reference": {

@@ -1,12 +1,8 @@
-"""Robust tuning of the gains over pushed simulations: the second stage after collocation.
-
-Why a second stage. The collocated optimum walks, but its basin is small: on its periodic
-orbit a 5 N push at 1.5 s already topples it, and the multi-scenario collocation
-(``biogait optimize --robust``) ends on an unstable orbit: its ±150 N optimum survives
-the push in simulation but falls 2.8 s later (see docs/collocation.md). Survival is a property of
-whole nonlinear trajectories with contact changes, so this stage measures it the way the
-paper did, by simulating the pushes, with a derivative-free search (CMA-ES, the
-``cma`` package, instead of the paper's genetic algorithm).
+"""Robust tuning of the gains over pushed simulations: CMA-ES (the ``cma`` package, instead
+of the paper's genetic algorithm) searching the gains that survive a set of pushes and
+recover within 2 s, measured the way the paper measured them, by simulating the pushes.
+Survival is a property of whole nonlinear trajectories with contact changes, which a
+derivative-free search over simulations sees as they are.
 
 Variables: the 12 joint gains and the 2 tilt gains (Λp, Λd of each, 1/s² and 1/s), searched
 in log space within [1, 10000] (the paper's bounds, without exact zeros) and projected onto
@@ -38,7 +34,7 @@ import numpy as np
 from ..controller.contact_pattern import human_grf_error
 from ..controller.parameters import GAIN_BOUNDS, ControllerParameters, ParameterLayout
 from ..controller.reference import FourierGait
-from ..controller.results import nominal_bands, recovery_time, tilt_and_speed
+from ..controller.results import body_mass, nominal_bands, recovery_time, tilt_and_speed
 from ..controller.robustness import PAPER_ONSET, PUSH_DURATION, SweepSetup, run_context
 from ..controller.simulation import CONTROL_PERIOD, MODES, Push
 from ..workers import process_pool
@@ -83,19 +79,23 @@ def held_feasible(gains) -> np.ndarray:
     return np.r_[kp, kd, gains[layout.kp_tilt], kd_tilt]
 
 
-def simulated_objective(model, run: dict, data: FourierGait, weights, after: float) -> float:
-    """J = w_track · mean Σ_joints (angle − data)² (deg²) + w_energy · mean Σ |τ q̇| (W)
-    + w_contact · mean Σ_feet (vertical GRF − the human one)² (BW²,
-    :func:`~biogait.controller.contact_pattern.human_vertical_grf`) of a simulated run from
-    ``after`` s on: the collocation's objective (:meth:`~.terms.Weights.objective`)."""
+def simulated_objective(model, run: dict, data: FourierGait, weights: dict,
+                        after: float) -> float:
+    """The gait problem's J (:mod:`.gait.terms`, ``weights`` by key) of a simulated run from
+    ``after`` s on, of the terms a run gives: the joints against the data (deg²), their
+    exact absolute power (W), each foot's vertical force against the human one (BW²,
+    :func:`~biogait.controller.contact_pattern.human_grf_error`) and the joint moments per
+    body mass ((N m/kg)²); the feet's friction power is left out."""
     keep = run["t"] >= after
     joints = model.actuated_index
     q = run["x"][:, keep]
     error = np.rad2deg(q[joints] - data.select(model.actuated).sample(run["t"][keep]))
     power = np.abs(run["tau"][:, keep] * q[model.n_coordinates + joints])
-    contact = np.mean(human_grf_error(model, run, data)[keep]) if weights.contact else 0.0
-    return float(weights.objective(np.mean(np.sum(error ** 2, axis=0)),
-                                   np.mean(np.sum(power, axis=0)), contact))
+    contact = np.mean(human_grf_error(model, run, data)[keep]) if weights["contact"] else 0.0
+    effort = np.mean(np.sum((run["tau"][:, keep] / body_mass(model)) ** 2, axis=0))
+    return float(weights["tracking"] * np.mean(np.sum(error ** 2, axis=0))
+                 + weights["energy"] * np.mean(np.sum(power, axis=0))
+                 + weights["contact"] * contact + weights["effort"] * effort)
 
 
 def _evaluate_mode(setup: TuningSetup, mode: str, gains: np.ndarray, scale: float) -> dict:

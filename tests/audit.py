@@ -407,8 +407,9 @@ def _cases() -> list[Case]:
         Case("optimize --mesh 3", ["optimize", "--mesh", "3", "--out", out], 2, "outside"),
         Case("optimize with a missing weights file", ["optimize", "--weights", "{d}/w.toml",
                                                       "--out", out], 2, "no such file"),
-        Case("demo --guesses default,,halved", ["demo", "--guesses", "default,,halved",
-                                                "--out", out], 2, "--guesses"),
+        Case("optimize --check-mesh no finer than --mesh", ["optimize", "--mesh", "60",
+                                                             "--check-mesh", "60", "--out",
+                                                             out], 2, "more intervals"),
         # controller files
         Case("tilt_target = -6 (degrees typed as rad)", [*RUN, "--params", "{d}/c.toml",
                                                          "--out", out], 2, "fall limits",

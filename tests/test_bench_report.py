@@ -81,40 +81,46 @@ def test_the_collocation_benchmark_reads_the_library_not_the_output():
     figures = time_collocation(3)
     assert figures["status"] == "Maximum_Iterations_Exceeded" and figures["iterations"] == 3
     assert 0 < figures["solve_time"] < figures["wall_time"]
-    assert 0 < figures["nominal_function_time"] < figures["nominal_solve_time"]
-    assert figures["objective"] > 16.6 and figures["peak_memory_mb"] > 50
+    assert 0 < figures["function_time"] < figures["solve_time"]
+    assert figures["objective"] > 0 and figures["peak_memory_mb"] > 50
+    assert figures["mesh_check"]["status"] is None  # an unfinished solve checks no mesh
 
 
 def test_the_collocation_table_gives_the_ratio_to_the_published_peer():
     """The optimize table reports the workflow's wall time as a multiple of the peer's 21 s
-    (Falisse et al. 2019), computed from the report, not written by hand."""
+    (Falisse et al. 2019), computed from the report, not written by hand, beside the
+    formulation it replaced."""
     from biogait.bench.markdown import RENDERERS
-    from biogait.bench.optimize import PEER_SOLVE_SECONDS
+    from biogait.bench.optimize import PEER_SOLVE_SECONDS, PREVIOUS_FORMULATION
 
     report = json.loads(COMMITTED.read_text())["benchmarks"]["optimize"]["figures"]
     report["collocation"]["wall_time"] = 3.5 * PEER_SOLVE_SECONDS
     table = "\n".join(RENDERERS["optimize"](report))
     assert f"÷ the peer's {PEER_SOLVE_SECONDS:g} s" in table
-    row = next(line for line in table.splitlines() if line.startswith("| collocation"))
+    row = next(line for line in table.splitlines() if line.startswith("| the gait first"))
     assert row.rstrip(" |").endswith("3.5")
+    before = next(line for line in table.splitlines() if "the co-optimization" in line)
+    assert f"| {PREVIOUS_FORMULATION['iterations']} |" in before
 
 
 def test_the_iteration_profile_is_read_from_ipopts_own_report():
-    """The profile of the nominal solve (on a short mesh here) reads Ipopt's sizes, timers
-    and MUMPS's factor from what Ipopt prints: the counts are the problem's own, the KKT
-    solves are part of Ipopt's time, and the factor holds at least the matrix's nonzeros."""
-    from biogait.bench.ipopt_profile import profile_nominal_solve
+    """The profile of the gait solve (on a short mesh here) reads Ipopt's sizes, timers and
+    MUMPS's factor from what Ipopt prints: the counts are the problem's own, the KKT solves
+    are part of Ipopt's time, and the factor holds at least the matrix's nonzeros."""
+    from biogait.bench.ipopt_profile import profile_gait_solve
     from biogait.bench.markdown import RENDERERS
-    from biogait.optimize.pipeline import OptimizeSettings, load_inputs, nominal_problem
+    from biogait.optimize.gait.problem import GaitProblem
+    from biogait.optimize.gait.transcription import GaitCollocation
+    from biogait.optimize.pipeline import OptimizeSettings, load_inputs
 
-    profile = profile_nominal_solve(iterations=4, mesh=10)
-    settings = OptimizeSettings(mesh=10)
-    problem = nominal_problem(settings, load_inputs(settings))
+    profile = profile_gait_solve(iterations=4, mesh=10)
+    inputs = load_inputs(OptimizeSettings(mesh=10))
+    collocation = GaitCollocation(GaitProblem(inputs.model, inputs.data), 10)
     assert profile["iterations"] == 4 and profile["mesh"] == 10
-    free = problem.lbx < problem.ubx  # Ipopt takes the fixed ones out
-    assert profile["variables"] == int(free.sum()) < problem.layout.size
-    assert profile["equalities"] + profile["inequalities"] == problem.nlp["g"].shape[0]
-    assert profile["hessian_nonzeros"] == 0  # L-BFGS
+    free = collocation.lbx < collocation.ubx  # Ipopt takes the fixed ones out
+    assert profile["variables"] == int(free.sum()) < collocation.layout.size
+    assert profile["equalities"] + profile["inequalities"] == collocation.nlp["g"].numel()
+    assert profile["hessian_nonzeros"] > 0  # exact
     assert 0 < profile["back_solves_seconds"] <= profile["kkt_solves_seconds"]
     assert profile["kkt_solves_seconds"] < profile["overall_seconds"]
     assert 0 < profile["functions_seconds"] and profile["fill"] > 1

@@ -114,10 +114,10 @@ def test_a_start_state_records_its_ground(tmp_path, shipped_optimum):
 
 def test_a_periodic_gait_needs_level_ground_or_a_slope(model):
     from biogait.controller.reference import load_fourier_csv
+    from biogait.optimize.gait.problem import GaitProblem
     from biogait.optimize.pipeline import OptimizeSettings
-    from biogait.optimize.problem import GaitProblem
 
     with pytest.raises(ValueError, match="periodic"):
-        GaitProblem(model, load_fourier_csv(), mesh=4, compile_c=False, ground=Step(0.01, 1.0))
+        GaitProblem(model, load_fourier_csv(), ground=Step(0.01, 1.0))
     with pytest.raises(ValueError, match="periodic"):
         OptimizeSettings(ground=Step(-0.02, 3.0))

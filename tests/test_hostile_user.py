@@ -311,8 +311,7 @@ def test_15_empty_list_items_are_refused(tmp_path, capsys):
                  ["robustness", "--push-starts", "1.5,"],
                  ["robustness", "--push-directions", "forward,,backward"],
                  ["robustify", "--pushes", "150,,300"],
-                 ["stability", "--push-phases", ",0.2"],
-                 ["optimize", "--robust", "--push-amplitudes", "150,,300"]):
+                 ["stability", "--push-phases", ",0.2"]):
         argv = argv + (["--out", str(tmp_path / "o")] if argv[0] != "stability" else [])
         err = _one_line_refusal(capsys, argv)
         assert "empty item" in err or "forward, backward" in err

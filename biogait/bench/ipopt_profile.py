@@ -1,13 +1,12 @@
-"""Where an Ipopt iteration of the default nominal solve spends its time, and the size and
-fill of the KKT matrix it factors: the first ``iterations`` iterations of
-``biogait optimize``'s nominal solve (its problem, guess and options), with Ipopt's own
-timing statistics (``print_timing_statistics``) and MUMPS's report of its factor (Ipopt's
-print level 6), read from what Ipopt prints.
+"""Where an Ipopt iteration of the default gait solve spends its time, and the size and fill
+of the KKT matrix it factors: the first ``iterations`` iterations of ``biogait optimize``'s
+first smoothing stage (its problem, guess and options), with Ipopt's own timing statistics
+(``print_timing_statistics``) and MUMPS's report of its factor (Ipopt's print level 6), read
+from what Ipopt prints.
 
 The KKT matrix is Ipopt's augmented system: one row per variable, per inequality's slack and
 per constraint. Its nonzeros here are those of its lower triangle as the problem states
-them: the constraint Jacobians, the Lagrangian Hessian (none with L-BFGS, whose low-rank
-update Ipopt applies by extra solves with the factor) and one diagonal per block. The fill
+them: the constraint Jacobians, the Lagrangian Hessian and one diagonal per block. The fill
 is MUMPS's factor entries (INFO(9)) over those nonzeros.
 """
 
@@ -63,22 +62,25 @@ def read_ipopt_output(printed: str) -> dict:
     return figures
 
 
-def profile_nominal_solve(iterations: int = 60, mesh: int | None = None) -> dict:
+def profile_gait_solve(iterations: int = 60, mesh: int | None = None) -> dict:
     """The figures of :func:`read_ipopt_output` for the first ``iterations`` iterations of
-    the default nominal solve (on ``mesh`` intervals, default the command's), with the
-    iterations run and the seconds per iteration of each timer."""
-    from ..optimize.pipeline import OptimizeSettings, load_inputs, nominal_guess, nominal_problem
-    from ..optimize.solve import captured_stdout, solve
+    the default gait solve's first stage (on ``mesh`` intervals, default the command's),
+    with the iterations run and the seconds per iteration of each timer."""
+    from ..optimize.gait.problem import GaitProblem
+    from ..optimize.gait.solve import quiet_solve
+    from ..optimize.gait.transcription import GaitCollocation
+    from ..optimize.pipeline import OptimizeSettings, gait_guess, load_inputs
 
     settings = OptimizeSettings() if mesh is None else OptimizeSettings(mesh=mesh)
     inputs = load_inputs(settings)
-    problem = nominal_problem(settings, inputs)
-    guess, _ = nominal_guess(settings, inputs, problem)
+    problem = GaitProblem(inputs.model, inputs.data, settings.ground, inputs.weights)
+    collocation = GaitCollocation(problem, settings.mesh)
+    guess, _ = gait_guess(collocation, inputs, settings)
     options = {"ipopt.max_iter": iterations, "ipopt.print_timing_statistics": "yes",
                "ipopt.print_frequency_iter": iterations}
-    with captured_stdout() as printed:
-        solution = solve(problem, guess, options=options, template=inputs.start, print_level=6)
-    figures = read_ipopt_output(printed[0])
+    solution, printed = quiet_solve(collocation, guess, options, print_level=6,
+                                    stages=problem.smoothing_stages[:1])
+    figures = read_ipopt_output(printed)
     figures["iterations"] = solution.iterations
     figures["mesh"] = settings.mesh
     for key in TIMERS:

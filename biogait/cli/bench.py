@@ -7,7 +7,7 @@ from pathlib import Path
 from ..atomic import SIGNATURE, ResultFile, ResultFolder
 from ..checks import number
 from ..optimize import defaults
-from .common import EVALUATIONS, UsageError, add_dry_run_option, checked_output
+from .common import UsageError, add_dry_run_option, checked_output
 
 
 def cmd_bench(args) -> int:
@@ -43,8 +43,7 @@ def _bench_from_report(args) -> int:
 def _bench_report(args, names: list[str]) -> int:
     from ..bench.report import write_report
 
-    extra = ["--repeats", str(args.repeats), "--max-iter", str(args.max_iter),
-             "--evaluations", str(args.evaluations)]
+    extra = ["--repeats", str(args.repeats), "--max-iter", str(args.max_iter)]
     output = checked_output(args, ResultFolder)
     if output is None:
         return 0
@@ -71,8 +70,7 @@ def _bench_here(args, names: list[str]) -> int:
     runs = {"model": lambda: run_model_benchmark(repeats=args.repeats),
             "simulation": lambda: run_simulation_benchmark(repeats=args.repeats),
             "scaling": lambda: run_scaling_benchmark(repeats=args.repeats),
-            "optimize": lambda: run_optimize_benchmark(max_iter=args.max_iter,
-                                                       evaluations=args.evaluations),
+            "optimize": lambda: run_optimize_benchmark(max_iter=args.max_iter),
             "sweep": lambda: run_sweep_benchmark(repeats=max(3, args.repeats // 2))}
     output = checked_output(args, ResultFile, target=args.json, option="--json") if args.json \
         else None
@@ -116,11 +114,12 @@ def add_parsers(sub) -> None:
     p.add_argument("--only", choices=["model", "simulation", "scaling", "optimize", "sweep"],
                    help="run one benchmark: the model functions vs Pinocchio, the "
                    "closed-loop simulation vs MuJoCo, the generator on chains of 5-40 links "
-                   "vs Pinocchio, the collocation solve vs CMA-ES over simulations, or the "
+                   "vs Pinocchio, `biogait optimize`'s workflow and where its iterations go, "
+                   "or the "
                    "push-sweep throughput on 1 and 2 workers (default: all)")
     p.add_argument("--max-iter", type=number(1, 1_000_000, integer=True),
-                   default=defaults.MAX_ITER, help="Ipopt's iteration limit in the collocation "
-                   f"benchmark (default {defaults.MAX_ITER}, the default solve's)")
+                   default=defaults.MAX_ITER, help="Ipopt's iteration limit of each stage in "
+                   f"the collocation benchmark (default {defaults.MAX_ITER}, the command's)")
     p.add_argument("--out", metavar="DIR", help="run each benchmark in a process of its own "
                    "and write one report, DIR/bench.md and DIR/bench.json, with the peak "
                    "memory of each (with --only, the other benchmarks of an existing report "
@@ -131,7 +130,5 @@ def add_parsers(sub) -> None:
                    "report")
     p.add_argument("--from-report", metavar="FILE", help="write no benchmark: render "
                    "FILE (a bench.json) into --readme")
-    p.add_argument("--evaluations", type=EVALUATIONS, default=600, help="simulations of the CMA-ES "
-                   "benchmark (default 600)")
     add_dry_run_option(p)
     p.set_defaults(run=cmd_bench)

@@ -1,0 +1,130 @@
+"""The shipped controllers' key results, as the README's tables give them: each controller in
+each mode, 20 unpushed cycles (the outcome, each joint's RMSE from the data, the peak
+vertical ground reaction force, the contact pattern) and 6 cycles with each of the paper's
+pushes (0.2 s on the trunk at 1.5 s), as ``biogait simulate`` runs them
+(:func:`~.evaluation.simulate_controller`).
+
+``python -m biogait.controller.key_results README.md`` rewrites the README's tables between
+its ``key-results`` markers; tests/test_key_results.py checks that they are what this
+module gives.
+"""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..atomic import write_text_atomically
+from ..model import GeneratedModel, load
+from .contact_pattern import NORMATIVE_PATTERN, human_pattern
+from .evaluation import simulate_controller
+from .parameters import SHIPPED, load_controller
+from .reference import load_fourier_csv
+from .results import GRAVITY, body_mass
+from .simulation import MODES, Push, tracked_reference_and_start
+
+WALK_CYCLES = 20
+PUSH_CYCLES = 6
+PUSHES = (150.0, -150.0, 300.0)  # N, the paper's: + forward
+PUSH_START, PUSH_DURATION = 1.5, 0.2  # s
+BEGIN, END = "<!-- key-results:begin -->", "<!-- key-results:end -->"
+
+
+@dataclass(frozen=True)
+class KeyResult:
+    """One controller in one mode: the walk's outcome ("walks" or "falls"), the joints'
+    RMSE range (deg), the peak vertical force (body weights), the contact pattern (None
+    without a steady cycle) and each push's outcome in words."""
+
+    controller: str
+    mode: str
+    outcome: str
+    rmse_range: tuple[float, float]
+    peak_bw: float
+    contact: object
+    pushes: tuple[str, ...]
+
+
+def push_outcome(summary: dict) -> str:
+    """A pushed run in the table's words."""
+    if summary["fall_time"] is not None:
+        return f"falls at {summary['fall_time']:.2f} s"
+    if summary["recovery_time"] is None:
+        return "survives, not back in its bands"
+    return f"survives, recovers in {summary['recovery_time']:.2f} s"
+
+
+def key_result(model: GeneratedModel, name: str, mode: str) -> KeyResult:
+    """The key result of the shipped controller ``name`` in ``mode``."""
+    controller = load_controller(SHIPPED[name], tuple(model.actuated))
+    reference, x0, _ = tracked_reference_and_start(model, controller)
+    data = load_fourier_csv()
+    walk = simulate_controller(model, controller, reference, x0, WALK_CYCLES, data, mode)
+    rmse = np.array(list(walk.summary["rmse_deg"].values()))
+    peak = max(side["vertical"] for side in walk.summary["peak_grf"].values()) / (
+        body_mass(model) * GRAVITY)
+    pushes = tuple(push_outcome(simulate_controller(
+        model, controller, reference, x0, PUSH_CYCLES, data, mode,
+        Push(force, PUSH_START, PUSH_DURATION)).summary) for force in PUSHES)
+    return KeyResult(name, mode, "walks" if walk.summary["fall_time"] is None else "falls",
+                     (float(rmse.min()), float(rmse.max())), float(peak), walk.pattern,
+                     pushes)
+
+
+def key_results(model: GeneratedModel | None = None) -> list[KeyResult]:
+    """Every shipped controller in every mode."""
+    model = model or load()
+    return [key_result(model, name, mode) for name in SHIPPED for mode in MODES]
+
+
+def markdown(results: list[KeyResult], model: GeneratedModel | None = None) -> str:
+    """The two tables: outcomes and pushes, then the contact patterns beside the data's and
+    the normative one."""
+    model = model or load()
+    rows = ["| controller | mode | 20 cycles | RMSE from the data (deg, the six joints) | "
+            "peak vertical GRF (BW) | " + " | ".join(f"{f:+g} N".replace("-", "−")
+                                                     for f in PUSHES) + " |",
+            "|---|---|---|---|---|" + "---|" * len(PUSHES)]
+    for r in results:
+        rows.append(f"| `{r.controller}` | {r.mode} | {r.outcome} | {r.rmse_range[0]:.2f}–"
+                    f"{r.rmse_range[1]:.2f} | {r.peak_bw:.1f} | " + " | ".join(r.pushes) + " |")
+    human = human_pattern(model, load_fourier_csv())
+    rows += ["", "| controller | mode | right stance (%) | left stance (%) | double support "
+             "(%) | left toe-off | left heel strike | right toe-off | peak vertical GRF, "
+             "right / left (BW) |", "|---|---|---|---|---|---|---|---|---|"]
+    for label, pattern in (("human data", human), ("normative", NORMATIVE_PATTERN)):
+        rows.append(f"| {label} | | " + _pattern_cells(pattern) + " | |")
+    for r in results:
+        cells = (_pattern_cells(r.contact) + " | " + " / ".join(
+            f"{r.contact.peak_vertical_bw[s]:.1f}" for s in ("r", "l"))
+            if r.contact else " | ".join(["—"] * 7))
+        rows.append(f"| `{r.controller}` | {r.mode} | {cells} |")
+    return "\n".join(rows) + "\n"
+
+
+def _pattern_cells(pattern) -> str:
+    return " | ".join(f"{100 * v:.1f}" for v in (
+        pattern.stance["r"], pattern.stance["l"], pattern.double_support,
+        pattern.events["LTO"], pattern.events["LHS"], pattern.events["RTO"]))
+
+
+def readme_section(readme: Path) -> str:
+    """The README's text between the key-results markers."""
+    text = Path(readme).read_text(encoding="utf-8")
+    return text.split(BEGIN, 1)[1].split(END, 1)[0].lstrip("\n")
+
+
+def write_readme(readme: Path, section: str) -> None:
+    """Replace the README's key-results section by ``section``, atomically."""
+    text = Path(readme).read_text(encoding="utf-8")
+    head, rest = text.split(BEGIN, 1)
+    _, tail = rest.split(END, 1)
+    write_text_atomically(Path(readme), f"{head}{BEGIN}\n{section}{END}{tail}")
+
+
+if __name__ == "__main__":
+    write_readme(Path(sys.argv[1]), markdown(key_results()))
+    print(f"key results written into {sys.argv[1]}")
