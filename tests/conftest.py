@@ -40,33 +40,6 @@ def shipped_optimum(model):
                            loop=loop, walk=walk)
 
 
-@pytest.fixture(scope="session")
-def shipped_cycle(model, shipped_optimum):
-    """The shipped optimum's periodic cycle collocated on 50 intervals with its controller
-    held (a square system, solved as the mesh check solves it): (problem, solution)."""
-    from biogait.controller.reference import load_fourier_csv
-    from biogait.optimize.mesh_check import REFINE_OPTIONS
-    from biogait.optimize.problem import GaitProblem
-    from biogait.optimize.solve import solve
-
-    shipped, walk = shipped_optimum, shipped_optimum.walk
-    problem = GaitProblem(model, load_fourier_csv(), mesh=50)
-    problem.hold_controller(shipped.c, shipped.reference)
-    states = np.array([np.interp(problem.times, walk["t"], row) for row in walk["x"]])
-    solution = solve(problem, problem.pack(states, shipped.c, shipped.reference),
-                     print_level=0, options=REFINE_OPTIONS, template=shipped.controller)
-    return problem, solution
-
-
-@pytest.fixture(scope="session")
-def optimized_orbit(model, shipped_optimum):
-    """The shipped optimum's period-1 orbit by Newton from its start state."""
-    from biogait.controller.stability import orbit_of_period
-
-    shipped = shipped_optimum
-    return orbit_of_period(model, shipped.start, shipped.c, shipped.reference, 1)
-
-
 def random_states(n_coordinates: int, count: int, seed: int = 0):
     """``count`` random (q, qd) pairs: angles in ±1.5 rad, base heights near 1 m."""
     rng = np.random.default_rng(seed)

@@ -99,7 +99,7 @@ def test_the_collocation_table_gives_the_ratio_to_the_published_peer():
     assert f"÷ the peer's {PEER_SOLVE_SECONDS:g} s" in table
     row = next(line for line in table.splitlines() if line.startswith("| the gait first"))
     assert row.rstrip(" |").endswith("3.5")
-    before = next(line for line in table.splitlines() if "the co-optimization" in line)
+    before = next(line for line in table.splitlines() if line.startswith("| the co-optim"))
     assert f"| {PREVIOUS_FORMULATION['iterations']} |" in before
 
 

@@ -23,7 +23,7 @@ NUMERIC_OPTIONS = {
     "robustness": ["--push-amplitudes", "--push-starts", "--cycles", "--workers"],
     "steps": ["--cycles", "--workers"],
     "demo": ["--mesh"],
-    "bench": ["--repeats", "--max-iter", "--evaluations"],
+    "bench": ["--repeats", "--max-iter"],
     "example": ["--state"],
 }
 NASTY = ["nan", "-nan", "inf", "-inf", "1e999", "-1e999", "1e308", "-1e308", "0", "-0", "-1",

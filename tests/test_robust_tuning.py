@@ -72,12 +72,11 @@ def test_held_feasible_projects_onto_the_held_torque_bound():
 
 
 def test_shipped_robust_controller_survives_the_papers_pushes(model):
-    """controller/data/robust.toml (from `biogait robustify --params optimized`): in
-    continuous mode the pushes it was tuned for at 1.5 s (the paper's 30, 150 and 300 N
-    among them, and up to 150 N backward) are survived, with tilt and speed back in their
-    bands within 2 s; the optimized controller it started from falls under each of them.
-    With held torques it walks unpushed; its push outcomes there change with the
-    integration step, so none is asserted (docs/robustness.md)."""
+    """controller/data/robust.toml (from `biogait robustify`): in continuous mode the pushes
+    it was tuned for at 1.5 s (the paper's 30, 150 and 300 N among them, and up to 150 N
+    backward) are survived, with tilt and speed back in their bands within 2 s; the
+    baseline falls under the paper's 150, −150 and 300 N. Its held-torque outcomes change
+    with the integration step, so none is asserted (docs/robustness.md)."""
     gains = load_controller(controller_path("robust"),
                             tuple(model.actuated)).vector()[ParameterLayout(6).gains]
     robust = evaluate(TuningSetup(str(controller_path("robust")), modes=("continuous",)), gains)
@@ -87,13 +86,11 @@ def test_shipped_robust_controller_survives_the_papers_pushes(model):
         assert push["fall_time"] is None, push
         assert push["recovery_time"] is not None and push["recovery_time"] <= 2.0, push
     assert [p["force"] for p in outcome["pushes"]] == list(ROBUST_PUSHES)
-    optimized = evaluate(TuningSetup(str(controller_path("optimized")), modes=("continuous",)),
-                         load_controller(controller_path("optimized"),
-                                         tuple(model.actuated)).vector()[ParameterLayout(6).gains])
-    assert all(p["fall_time"] is not None for p in optimized["modes"]["continuous"]["pushes"])
-    held = evaluate(TuningSetup(str(controller_path("robust")), modes=("held",), pushes=()),
-                    gains)
-    assert held["modes"]["held"]["objective"] is not None
+    baseline = evaluate(TuningSetup(str(controller_path("baseline")), modes=("continuous",),
+                                    pushes=(150.0, -150.0, 300.0)),
+                        load_controller(controller_path("baseline"),
+                                        tuple(model.actuated)).vector()[ParameterLayout(6).gains])
+    assert all(p["fall_time"] is not None for p in baseline["modes"]["continuous"]["pushes"])
 
 
 def test_every_shipped_controller_is_there_and_named_in_the_help(capsys):

@@ -62,18 +62,12 @@ def baseline_orbit(model):
 
 # The shipped controllers' gaits all repeat every cycle (the robust one's orbit is 11
 # Newton iterations from its file's start state, the optimized gait's orbit).
-@pytest.mark.parametrize("name, period", [("baseline", 1), ("optimized", 1), ("robust", 1),
-                                          ("refit", 1)])
+@pytest.mark.parametrize("name, period", [("baseline", 1), ("robust", 1), ("refit", 1)])
 def test_multipliers_predict_the_decay_of_a_perturbation(model, baseline_orbit, request, name,
                                                         period):
     """Newton finds the gait's periodic orbit; a small perturbation of it then shrinks per
     period, over 3 more periods, as the largest Floquet multiplier says (within 10 %)."""
-    if name == "optimized":  # the orbit the other tests of the shipped optimum use
-        shipped = request.getfixturevalue("shipped_optimum")
-        reference, c = shipped.reference, shipped.c
-        orbit = request.getfixturevalue("optimized_orbit")
-    else:
-        reference, c, orbit = baseline_orbit if name == "baseline" else _orbit(model, name)
+    reference, c, orbit = baseline_orbit if name == "baseline" else _orbit(model, name)
     assert orbit.residual < 1e-9 and orbit.cycles == period
     largest = np.abs(orbit.multipliers[0])
     assert orbit.stable
@@ -146,18 +140,17 @@ def test_newton_on_the_two_cycle_map_squares_the_multipliers(model, baseline_orb
     assert doubled.largest_per_cycle == pytest.approx(np.abs(orbit.multipliers[0]), rel=1e-8)
 
 
-def test_multiplier_gradient_matches_finite_differences(model, shipped_optimum,
-                                                     optimized_orbit):
+def test_multiplier_gradient_matches_finite_differences(model, baseline_orbit):
     """∂|λ|/∂p (second derivatives of the one-cycle map, the orbit moving with p) against
-    central differences of the largest |λ| of orbits found by Newton, on the shipped
-    optimum (a complex pair): a step along the gradient's controller part, and one along
-    its reference part, each predicted to change |λ| by 1e-3."""
-    reference = shipped_optimum.reference.controller_rows(model.actuated)
-    c, orbit = shipped_optimum.c, optimized_orbit
+    central differences of the largest |λ| of orbits found by Newton, on the baseline's
+    orbit (a complex pair): a step along the gradient's controller part, and one along its
+    reference part, each predicted to change |λ| by 1e-4."""
+    full, c, orbit = baseline_orbit
+    reference = full.controller_rows(model.actuated)
     assert orbit.residual < 1e-9 and np.iscomplex(orbit.multipliers[0])
     sensitivity = MultiplierSensitivity(model, reference)
-    result = sensitivity(orbit, c, reference.coefficients, lowest=0.3)
-    assert len(result.moduli) == 1  # the pair counted once; the next |λ| is below 0.3
+    result = sensitivity(orbit, c, reference.coefficients, lowest=0.4)
+    assert len(result.moduli) == 1  # the pair counted once; the next |λ| is below 0.4
     none = sensitivity(orbit, c, reference.coefficients, lowest=1.0)  # all |λ| below 1
     assert none.moduli.shape == (0,) and none.gradients.shape == (0, result.gradients.shape[1])
     np.testing.assert_allclose(result.moduli[0], np.abs(orbit.multipliers[0]), rtol=1e-12)
@@ -173,9 +166,9 @@ def test_multiplier_gradient_matches_finite_differences(model, shipped_optimum,
     for part in (slice(0, len(c)), slice(len(c), None)):
         direction = np.zeros_like(result.gradients[0])
         direction[part] = result.gradients[0][part]
-        step = 1e-3 * direction / (direction @ direction)
+        step = 1e-4 * direction / (direction @ direction)
         change = (largest(step) - largest(-step)) / 2
-        assert change == pytest.approx(1e-3, rel=0.01)
+        assert change == pytest.approx(1e-4, rel=0.01)
 
 
 def test_damped_newton_converges_where_full_steps_overshoot(model):

@@ -358,8 +358,9 @@ class GaitCollocation:
         return {term.name: float(v) for term, v in zip(TERMS, values)}
 
     def interpolate(self, states: np.ndarray, times: np.ndarray) -> np.ndarray:
-        """The collocated states (2n × points) at other times in the cycle (s), by the
-        interval polynomials (degree d), pelvis tx continued by the cycle's advance."""
+        """The collocated states (2n × points) at other times (s), by the interval
+        polynomials (degree d), each later cycle advanced: pelvis tx by the cycle's advance,
+        pelvis ty by the ground's grade times it."""
         tau, _, _ = radau(self.degree)
         times = np.asarray(times, dtype=float)
         period, tx = self.problem.period, self.problem.model.forward_index
@@ -374,6 +375,8 @@ class GaitCollocation:
         for l in range(self.degree + 1):
             out += states[:, k * self.degree + l] * basis[l]
         out[tx] += cycles * states[tx, -1]
+        out[self.problem.model.height_index] += (cycles * states[tx, -1]
+                                                 * self.problem.ground.grade(0.0))
         return out
 
 
