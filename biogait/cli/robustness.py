@@ -60,12 +60,14 @@ def cmd_robustify(args) -> int:
 
 def _print_tuning(result: dict, setup, out: str) -> None:
     """Each push's outcome per mode, before and after the tuning."""
+    from ..controller.key_results import push_outcome
+
     print(f"{'mode':<12}{'push':>8}{'start':>24}{'tuned':>24}")
     for mode in setup.modes:
         before, after = result["start"]["modes"][mode], result["best"]["modes"][mode]
         print(f"{mode:<12}{'none':>8}{_objective(before):>24}{_objective(after):>24}")
         for index, force in enumerate(setup.pushes):
-            cells = [_outcome(e["pushes"][index]) if e["pushes"] else "-"
+            cells = [push_outcome(e["pushes"][index]) if e["pushes"] else "-"
                      for e in (before, after)]
             print(f"{'':<12}{force:>+7g}N{cells[0]:>24}{cells[1]:>24}")
     print(f"(J of the unpushed run on the 'none' rows); results in {out}/ "
@@ -252,14 +254,6 @@ def cmd_steps(args) -> int:
                                      argv=args.command_line)})
     print(f"results in {args.out}/ (steps.json)")
     return 0
-
-
-def _outcome(push: dict) -> str:
-    if push["fall_time"] is not None:
-        return f"fell at {push['fall_time']:.2f} s"
-    if push["recovery_time"] is None:
-        return "walked, not recovered"
-    return f"recovered in {push['recovery_time']:.2f} s"
 
 
 def _objective(mode_evaluation: dict) -> str:
