@@ -59,9 +59,8 @@ def run_demo(settings: DemoSettings, out: Path, argv: list[str], progress=print
     out = Path(out)
     inputs = load_inputs(settings.optimize)
     result = optimize_gait(settings.optimize, inputs, progress)
-    if not result.solution.success:
-        raise DemoFailed(f"the gait's solve ended {result.solution.status} after "
-                         f"{result.solution.iterations} iterations")
+    if result.failure:
+        raise DemoFailed(f"the gait: {result.failure}")
     with _step_folder(out / "optimize", argv) as step:
         write_optimize_result(step.path, result, settings.optimize, inputs, argv)
     controllers = {"baseline": BASELINE, "optimized": out / "optimize" / "controller.toml"}

@@ -7,8 +7,9 @@
 
 In order: the guess (a cycle of the ``params`` controller's walk, :mod:`.gait.guess`), the
 gait problem's smoothing stages (:mod:`.gait.solve`), the gait's figures
-(:mod:`.gait.report`), the reference that makes the controller walk it
-(:mod:`~biogait.controller.derived_reference`, the controller's gains and balance
+(:mod:`.gait.report`), the exact gait (the base's periodic response to the collocated
+joints, :mod:`~biogait.controller.exact_gait`), the reference that makes the controller walk
+it (:mod:`~biogait.controller.derived_reference`, the controller's gains and balance
 coefficients kept), the mesh check (:mod:`.gait.mesh_check`), how far the closed loop strays
 from the gait over a cycle, and the controller's walk in each mode. Nothing is written:
 :func:`.output.write_optimize_result` writes a result.
@@ -26,9 +27,10 @@ from ..anthropometry import Subject, subject_model
 from ..controller.contact_pattern import human_pattern
 from ..controller.derived_reference import derived_reference, following_error, knot_count
 from ..controller.evaluation import evaluate_walk
+from ..controller.exact_gait import ExactGait, ExactGaitError, exact_gait
 from ..controller.ground import LEVEL, GroundModel
 from ..controller.parameters import ControllerParameters, controller_path, load_controller
-from ..controller.reference import FourierGait, load_fourier_csv
+from ..controller.reference import FourierGait, SplineGait, load_fourier_csv
 from ..controller.simulation import (MODES, file_start_state, for_subject, lift_onto,
                                      start_ground, tracked_reference_and_start)
 from ..model import GeneratedModel, load
@@ -95,16 +97,19 @@ class OptimizeInputs:
 
 @dataclass
 class OptimizeResult:
-    """The problem, its collocation and solution, the gait's figures, the controller with
-    the derived reference and the gait's start, the mesh check (None without one), and
-    metrics.json's figures (all but the provenance) with the controller file's comments."""
+    """The problem, its collocation and solution, the gait's figures, the exact gait, the
+    controller with the derived reference and the gait's start, the mesh check (None
+    without one), metrics.json's figures (all but the provenance) with the controller
+    file's comments, and the failure (None if every step succeeded)."""
 
     problem: GaitProblem
     collocation: GaitCollocation
     solution: GaitSolution
     figures: dict
     controller: ControllerParameters | None = None
+    exact: ExactGait | None = None
     mesh_check: dict | None = None
+    failure: str | None = None  # why no controller came of it (a failed step), in words
     metrics: dict = field(default_factory=dict)
     comments: list[str] = field(default_factory=list)
 
@@ -180,7 +185,16 @@ def optimize_gait(settings: OptimizeSettings, inputs: OptimizeInputs,
     result = OptimizeResult(problem, collocation, solution, figures)
     result.metrics = {"guess": source, "solve": _solve_metrics(solution), "gait": figures}
     if not solution.success:
+        result.failure = (f"Ipopt {solution.status} after {solution.iterations} "
+                          "iterations")
         return result
+    progress("the exact gait: the base's periodic response to the collocated joints")
+    try:
+        result.exact = exact_gait_of(result, inputs.controller)
+    except ExactGaitError as error:
+        result.failure = f"no exact gait near the collocated one: {error}"
+        return result
+    result.metrics["exact_gait"] = exact_gait_figures(result)
     controller = with_derived_reference(result, inputs.controller, settings)
     result.controller = controller
     if settings.check_mesh:
@@ -189,9 +203,9 @@ def optimize_gait(settings: OptimizeSettings, inputs: OptimizeInputs,
                            {**options, "ipopt.print_level": 0}, progress)
         result.mesh_check = check
         result.metrics["mesh_check"] = {k: v for k, v in check.items() if k != "solution"}
-    gait = _gait_at(collocation, solution)
-    following = {mode: following_error(problem.model, controller, controller.reference, gait,
-                                       problem.period, mode, problem.ground) for mode in MODES}
+    following = {mode: following_error(problem.model, controller, controller.reference,
+                                       result.exact.at, problem.period, mode, problem.ground)
+                 for mode in MODES}
     walks = {}
     for mode in MODES:
         walk = evaluate_walk(problem.model, controller, inputs.data, mode)
@@ -209,17 +223,48 @@ def optimize_gait(settings: OptimizeSettings, inputs: OptimizeInputs,
     return result
 
 
-def with_derived_reference(result: OptimizeResult, controller: ControllerParameters,
-                           settings: OptimizeSettings) -> ControllerParameters:
-    """``controller`` with the reference that walks the solution's gait and the gait's
-    start as its [initial_state] (its ground and subject recorded)."""
+def exact_gait_of(result: OptimizeResult, controller: ControllerParameters) -> ExactGait:
+    """The exact periodic motion of the collocated gait (:mod:`~biogait.controller.exact_gait`):
+    its joints the spline through the collocated joints at the derived reference's knots,
+    its base the periodic response to them, started from the collocated base."""
     problem, collocation, solution = result.problem, result.collocation, result.solution
     model, period = problem.model, problem.period
     knots = knot_count(period)
-    states = _gait_at(collocation, solution)(np.arange(knots) * period / knots)
-    reference = derived_reference(model, states, period, controller, problem.ground)
+    states = collocation.interpolate(solution.states, np.arange(knots) * period / knots)
+    joints = SplineGait.through(model.actuated, states[model.actuated_index], period)
+    return exact_gait(model, joints, solution.states[:, 0], controller, problem.ground)
+
+
+def exact_gait_figures(result: OptimizeResult) -> dict:
+    """How far the exact gait is from the collocated one (the largest distance over the
+    cycle: joints and tilt deg, pelvis ty mm, the stride %) and its Newton solve."""
+    exact, model = result.exact, result.problem.model
+    collocated = result.collocation.interpolate(result.solution.states, exact.times)
+    a, tilt, tx, ty = (model.actuated_index, model.tilt_index, model.forward_index,
+                       model.height_index)
+    stride = exact.states[tx, -1] - exact.states[tx, 0]
+    collocated_stride = collocated[tx, -1] - collocated[tx, 0]
+    return {
+        "newton_iterations": exact.iterations, "residual": exact.residual,
+        "base_multipliers": exact.base_multipliers.tolist(),
+        "joints_from_collocated_deg": dict(zip(model.actuated, np.rad2deg(np.abs(
+            exact.states[a] - collocated[a]).max(axis=1)).tolist())),
+        "tilt_from_collocated_deg": float(np.rad2deg(np.abs(
+            exact.states[tilt] - collocated[tilt]).max())),
+        "height_from_collocated_mm": float(1e3 * np.abs(exact.states[ty] - collocated[ty]).max()),
+        "stride_change_percent": float(100 * (stride / collocated_stride - 1))}
+
+
+def with_derived_reference(result: OptimizeResult, controller: ControllerParameters,
+                           settings: OptimizeSettings) -> ControllerParameters:
+    """``controller`` with the reference that walks the exact gait and the gait's start as
+    its [initial_state] (its ground and subject recorded)."""
+    problem, exact = result.problem, result.exact
+    model = problem.model
+    states = exact.knot_states(knot_count(problem.period))
+    reference = derived_reference(model, states, problem.period, controller, problem.ground)
     n = model.n_coordinates
-    start = solution.states[:, 0]
+    start = exact.start
     initial = {"q": dict(zip(model.coordinates, start[:n].tolist())),
                "qd": dict(zip(model.coordinates, start[n:].tolist()))}
     if problem.ground.spec != "level":
@@ -227,10 +272,6 @@ def with_derived_reference(result: OptimizeResult, controller: ControllerParamet
     if settings.subject is not None:
         initial["subject"] = settings.subject.spec
     return replace(controller, reference=reference, initial_state=initial)
-
-
-def _gait_at(collocation: GaitCollocation, solution: GaitSolution):
-    return lambda times: collocation.interpolate(solution.states, np.asarray(times))
 
 
 def _solve_metrics(solution: GaitSolution) -> dict:

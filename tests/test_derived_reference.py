@@ -1,7 +1,8 @@
-"""The derived reference (controller/derived_reference.py): for any gains and balance
-coefficients, the continuous closed loop walks the gait it was derived from; without the
-balance correction it strays. On the stored default gait (tests/test_gait_optimum.py), the
-first cycle, three gain sets that differ by factors of up to 10."""
+"""The derived reference (controller/derived_reference.py) on the exact gait
+(controller/exact_gait.py): for any gains and balance coefficients the continuous closed
+loop walks the gait it was derived from; without the balance correction it strays. On the
+stored default gait (tests/test_gait_optimum.py), the first cycle, three gain sets that
+differ by factors of up to 10."""
 
 from __future__ import annotations
 
@@ -10,15 +11,21 @@ import pytest
 
 from biogait.controller.derived_reference import (derived_reference, fourier_coefficients,
                                                   following_error, knot_count)
+from biogait.controller.exact_gait import exact_gait
 from biogait.controller.parameters import controller_path, load_controller
 from biogait.controller.reference import FourierGait, SplineGait
 from store_gait_optimum import STORED, default_collocation
 
-# deg, the largest distance from the gait over its first cycle, any joint, continuous mode.
-# What remains is the mesh's: the base of the collocated gait is the discretized dynamics',
-# and the simulated base, a little off it, moves the balance term (docs/collocation.md)
-FOLLOWS = 0.6
+# deg, the largest distance from the gait over its first cycle, any joint, continuous mode:
+# the gains' balance term is followed to the integration's accuracy ...
+FOLLOWS = 0.1
+# ... except where the gait's toe-off switches the phase weights: the right toe's force
+# dips under the load threshold and returns within 30 ms, and a state a few µm away
+# stays loaded; balance coefficients that differ between the two phases (the baseline's,
+# at the hips) then move the joints by up to half a degree (docs/collocation.md)
+FOLLOWS_THROUGH_PHASE_SWITCH = 0.6
 STRAYS = 2.5  # deg, the least of the largest distances without the balance correction
+EXACT_RESIDUAL = 1e-10  # the periodicity residual Newton's method reaches
 
 
 @pytest.fixture(scope="module")
@@ -26,24 +33,47 @@ def gait():
     table = np.loadtxt(STORED, delimiter=",")
     collocation, _ = default_collocation()
     states, _ = collocation.unpack(table[:collocation.layout.size, 0])
-    period = collocation.problem.period
+    model, period = collocation.problem.model, collocation.problem.period
     knots = knot_count(period)
-    return (collocation.problem.model, period,
-            lambda t: collocation.interpolate(states, np.asarray(t, dtype=float)),
-            np.arange(knots) * period / knots)
+    collocated = collocation.interpolate(states, np.arange(knots) * period / knots)
+    joints = SplineGait.through(model.actuated, collocated[model.actuated_index], period)
+    baseline = load_controller(controller_path("baseline"), tuple(model.actuated))
+    return model, exact_gait(model, joints, states[:, 0], baseline), knots
 
 
-@pytest.mark.parametrize("name", ["baseline", "refit", "robust"])
-def test_any_gains_walk_the_gait_under_its_derived_reference(gait, name):
-    model, period, at, knots = gait
+def test_the_exact_gait_is_periodic_with_the_joints_on_their_spline(gait):
+    """The base's start closes the cycle (tx advanced), the joints stay on the prescribed
+    spline to the integration's accuracy, and the base's own cycle map is stable here."""
+    model, exact, _ = gait
+    assert exact.residual <= EXACT_RESIDUAL
+    a = model.actuated_index
+    assert np.rad2deg(np.abs(exact.states[a] - exact.joints.sample(exact.times)).max()) < 0.02
+    next_cycle = exact.at(exact.times + exact.period)
+    n, tx = model.n_coordinates, model.forward_index
+    base = [model.tilt_index, model.height_index, n + model.tilt_index, n + tx,
+            n + model.height_index]
+    np.testing.assert_allclose(next_cycle[base, 0], exact.states[base, -1], atol=1e-9)
+    # the joints periodic to the integration's accuracy (RK4 at 1 ms with Λd up to 1,940/s)
+    np.testing.assert_allclose(next_cycle[a, 0], exact.states[a, -1], atol=1e-4)
+    rates = [n + i for i in a]
+    np.testing.assert_allclose(next_cycle[rates, 0], exact.states[rates, -1], atol=0.05)
+    assert next_cycle[tx, 0] == pytest.approx(exact.states[tx, -1])
+    assert exact.states[tx, -1] - exact.states[tx, 0] > 1.0  # m: a stride
+    assert max(exact.base_multipliers) < 1
+
+
+@pytest.mark.parametrize("name, bound", [("baseline", FOLLOWS_THROUGH_PHASE_SWITCH),
+                                         ("refit", FOLLOWS), ("robust", FOLLOWS)])
+def test_any_gains_walk_the_gait_under_its_derived_reference(gait, name, bound):
+    model, exact, knots = gait
     controller = load_controller(controller_path(name), tuple(model.actuated))
-    samples = at(knots)
-    derived = derived_reference(model, samples, period, controller)
-    plain = SplineGait.through(model.actuated, samples[model.actuated_index], period)
-    follows = following_error(model, controller, derived, at, period, "continuous")
-    strays = following_error(model, controller, plain, at, period, "continuous")
+    samples = exact.knot_states(knots)
+    derived = derived_reference(model, samples, exact.period, controller)
+    plain = SplineGait.through(model.actuated, samples[model.actuated_index], exact.period)
+    follows = following_error(model, controller, derived, exact.at, exact.period, "continuous")
+    strays = following_error(model, controller, plain, exact.at, exact.period, "continuous")
     assert follows["fall_time"] is None
-    assert follows["max"].max() <= FOLLOWS
+    assert follows["max"].max() <= bound
     assert strays["max"].max() >= STRAYS
 
 

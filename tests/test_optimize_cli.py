@@ -56,6 +56,7 @@ def test_the_workflow_is_a_library_call():
     assert result.solution.status == "Maximum_Iterations_Exceeded"
     assert result.solution.iterations == 3 and len(result.solution.stages) == 1
     assert result.controller is None and result.mesh_check is None
+    assert result.failure == "Ipopt Maximum_Iterations_Exceeded after 3 iterations"
     assert "walks" not in result.metrics and len(lines) == 2  # the start and the stage
 
 

@@ -26,11 +26,10 @@ def cmd_optimize(args) -> int:
         return 0
     with output:
         result = optimize_gait(settings, inputs, progress=_progress)
-        solution = result.solution
-        if not solution.success:
+        if result.failure:
             output.discard()
-            print(f"biogait: optimize failed: Ipopt {solution.status} after "
-                  f"{solution.iterations} iterations; {args.out} left untouched", file=sys.stderr)
+            print(f"biogait: optimize failed: {result.failure}; {args.out} left untouched",
+                  file=sys.stderr)
             return 1
         write_optimize_result(output.path, result, settings, inputs, args.command_line)
     _print_result(result, args.out)
@@ -53,6 +52,11 @@ def _print_result(result, out: str) -> None:
         print(f"mesh check on {check['mesh']} intervals: {check['status']} in "
               f"{check['iterations']} iterations, J {100 * check['objective_change']:+.2f} %, "
               f"joints up to {worst:.2f} deg apart")
+    exact = result.metrics["exact_gait"]
+    print(f"the exact gait in {exact['newton_iterations']} Newton iterations: the base "
+          f"within {exact['tilt_from_collocated_deg']:.3f} deg of tilt and "
+          f"{exact['height_from_collocated_mm']:.2f} mm of height of the collocated gait, "
+          f"stride {exact['stride_change_percent']:+.2f} %")
     following = result.metrics["derived_reference"]["following_cycle_deg"]
     print("the closed loop on the derived reference, first cycle, largest joint distance "
           "from the gait: " + ", ".join(f"{mode} {max(f['max']):.3f} deg"
