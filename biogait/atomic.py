@@ -21,8 +21,9 @@ or :class:`ResultFile` (one file). Both are context managers that do, in this or
    - a parent that is a folder (no dangling link on the way) and may be written.
 2. **Lock** the output (``flock`` on ``.NAME.biogait-lock`` beside it, or beside the result
    folder a file joins): a second run to the same output, or into it, is refused while the
-   first holds it. A lock file the run made is removed when it ends; an empty one it found
-   (a killed run's, or anyone's) is used and left.
+   first holds it. A lock file the run made (locked under a scratch name before it is
+   linked into place, so no other run can take it) is removed when it ends; an empty one it
+   found (a killed run's, or anyone's) is used and left.
 3. **Clean stale scratch** of a run that was killed: only folders named as this output's
    scratch that carry :data:`SCRATCH_MARKER` (or nothing, or a complete result of biogait's)
    and the PID of a process that no longer exists.
@@ -426,15 +427,15 @@ class _Output:
             self._lock_fd = fd
             return
         while True:
-            try:  # made here, it is removed on release; one found (a killed run's) stays
-                fd = os.open(lock, os.O_RDWR | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW, 0o666)
-                made = True
-            except FileExistsError:
-                made = False
-                try:
-                    fd = os.open(lock, os.O_RDWR | os.O_NOFOLLOW)
-                except FileNotFoundError:
-                    continue  # its holder removed it meanwhile
+            fd = self._new_lock(lock)
+            if fd is not None:
+                self._lock_fd = fd
+                _HELD_LOCKS[lock] = (fd, 1, True)
+                return
+            try:  # one found (a killed run's, or anyone's empty file) is used and left
+                fd = os.open(lock, os.O_RDWR | os.O_NOFOLLOW)
+            except FileNotFoundError:
+                continue  # its holder removed it meanwhile
             except OSError as err:
                 if err.errno == errno.ELOOP:
                     self._refuse(f"{lock} is a symbolic link; biogait keeps its lock there")
@@ -454,9 +455,50 @@ class _Output:
                 same = False
             if same:
                 self._lock_fd = fd
-                _HELD_LOCKS[lock] = (fd, 1, made)
+                _HELD_LOCKS[lock] = (fd, 1, False)
                 return
             os.close(fd)
+
+    def _new_lock(self, lock: Path) -> int | None:
+        """A new lock file at ``lock``, locked before it appears there (made under a scratch
+        name, locked, then hard-linked into place), so that no other run can take a file this
+        one made; its descriptor, or None if ``lock`` exists."""
+        made = lock.with_name(
+            f".{self.owner.name}.{SCRATCH_TAG}-{os.getpid()}-{secrets.token_hex(4)}")
+        fd = os.open(made, os.O_RDWR | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW, 0o666)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)  # a new file: never blocks
+            os.link(made, lock)
+        except FileExistsError:
+            os.close(fd)
+            return None
+        except OSError as err:  # a file system without hard links: create it in place
+            os.close(fd)
+            if err.errno not in (errno.EPERM, errno.EOPNOTSUPP, errno.EXDEV, errno.EMLINK):
+                raise
+            return self._new_lock_in_place(lock)
+        except BaseException:
+            os.close(fd)
+            raise
+        finally:
+            made.unlink(missing_ok=True)
+        return fd
+
+    @staticmethod
+    def _new_lock_in_place(lock: Path) -> int | None:
+        """A new lock file created at ``lock`` and then locked (where hard links are not
+        available: a run that finds it in between may take it); its descriptor, or None if
+        ``lock`` exists or was taken."""
+        try:
+            fd = os.open(lock, os.O_RDWR | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW, 0o666)
+        except FileExistsError:
+            return None
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            os.close(fd)
+            return None
+        return fd
 
     def _unlock(self) -> None:
         if self._lock_fd is None:
@@ -511,12 +553,16 @@ def is_debris(path: Path, name: str) -> bool:
     folder named ``.NAME.biogait-tmp-PID-HEX`` (scratch) or ``.NAME.biogait-old-PID-HEX``
     (a retired result), whose PID is no process now, that holds nothing a user could have
     put there: it is empty, or carries :data:`SCRATCH_MARKER`, or is a complete result of
-    biogait's (its manifest covers everything in it)."""
+    biogait's (its manifest covers everything in it); or an empty regular file named as
+    scratch, the lock file a run was killed making (:meth:`_Output._new_lock`)."""
     pattern = rf"\.{re.escape(name)}\.(?:{SCRATCH_TAG}|{RETIRED_TAG})-(\d+)-[0-9a-f]{{8}}"
     match = re.fullmatch(pattern, path.name)
-    if match is None or path.is_symlink() or not path.is_dir():
+    if match is None or path.is_symlink() or _process_exists(int(match.group(1))):
         return False
-    if _process_exists(int(match.group(1))):
+    if path.is_file():
+        return match.group(0).startswith(f".{name}.{SCRATCH_TAG}") and \
+            path.stat().st_size == 0
+    if not path.is_dir():
         return False
     if _first_entry(path) is None:
         return True

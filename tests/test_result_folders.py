@@ -166,6 +166,56 @@ def _child(*args) -> subprocess.Popen:
                             preexec_fn=_default_signals)
 
 
+HOLDER = textwrap.dedent("""
+    import sys
+    from biogait.atomic import ResultFolder
+    with ResultFolder(sys.argv[1]) as output:
+        (output.path / "result.txt").write_text("holder")
+        print("holding", flush=True)
+        sys.stdin.readline()
+""")
+
+
+def test_a_run_that_loses_the_race_to_its_lock_leaves_no_lock_file(tmp_path, monkeypatch):
+    """Another run arrives between this run's creating its lock file and locking it (the
+    window is forced): this run is refused, and when the other ends no lock file is left
+    (a lock file created unlocked in place was taken by the other, which left it as found)."""
+    import fcntl
+    import biogait.atomic as atomic
+
+    target, holder, flock = tmp_path / "out", [], fcntl.flock
+
+    def late_flock(fd, operation):
+        if not holder:  # the first lock this run takes: let the other run in first
+            holder.append(subprocess.Popen([sys.executable, "-c", HOLDER, str(target)],
+                                           text=True, stdin=subprocess.PIPE,
+                                           stdout=subprocess.PIPE))
+            assert holder[0].stdout.readline().strip() == "holding"
+        return flock(fd, operation)
+
+    monkeypatch.setattr(atomic.fcntl, "flock", late_flock)
+    with pytest.raises(OutputError, match="another biogait run"):
+        _written(target, "mine")
+    holder[0].communicate("done\n", timeout=60)
+    assert holder[0].returncode == 0
+    assert (target / "result.txt").read_text() == "holder"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
+
+
+def test_a_lock_file_a_killed_run_was_making_is_debris(tmp_path):
+    from biogait.atomic import is_debris
+
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
+                          capture_output=True, text=True).stdout.strip()
+    stray = tmp_path / f".out.biogait-tmp-{dead}-0123abcd"
+    stray.write_bytes(b"")
+    assert is_debris(stray, "out")
+    stray.write_text("a user's words")  # not empty: not biogait's
+    assert not is_debris(stray, "out")
+    _written(tmp_path / "out")
+    assert stray.read_text() == "a user's words"
+
+
 def test_two_writers_of_one_output_never_leave_it_missing_or_mixed(tmp_path):
     target = tmp_path / "out"
     _written(target, "seed")
