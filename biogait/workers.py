@@ -18,17 +18,22 @@ from concurrent.futures import ProcessPoolExecutor
 _PR_SET_PDEATHSIG = 1  # linux/prctl.h
 
 
-def _die_with_parent(parent: int) -> None:
-    """In a new worker: SIGKILL when the parent dies; exit now if it already has."""
+def _die_with_parent(parent: int, initializer=None, initargs=()) -> None:
+    """In a new worker: SIGKILL when the parent dies; exit now if it already has; then
+    ``initializer(*initargs)`` if given."""
     if sys.platform.startswith("linux"):
         libc = ctypes.CDLL(None, use_errno=True)
         libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
     if os.getppid() != parent:
         os._exit(1)
+    if initializer is not None:
+        initializer(*initargs)
 
 
-def process_pool(max_workers: int | None = None, mp_context=None) -> ProcessPoolExecutor:
+def process_pool(max_workers: int | None = None, mp_context=None, initializer=None,
+                 initargs=()) -> ProcessPoolExecutor:
     """A ProcessPoolExecutor of ``max_workers`` (default: one per core) whose workers die
-    with this process."""
+    with this process, each running ``initializer(*initargs)`` first if given."""
     return ProcessPoolExecutor(max_workers=max_workers, mp_context=mp_context,
-                               initializer=_die_with_parent, initargs=(os.getpid(),))
+                               initializer=_die_with_parent,
+                               initargs=(os.getpid(), initializer, initargs))

@@ -56,47 +56,64 @@ def fourier_coefficients(samples: np.ndarray, harmonics: int) -> np.ndarray:
                       -2 * spectrum[:, 1:harmonics + 1].imag])
 
 
-def balance_forcing(model: GeneratedModel, states: np.ndarray, controller: ControllerParameters,
-                    ground: GroundModel = LEVEL) -> np.ndarray:
-    """F(t) = −s Π(t) P_u(t) (rad/s², actuated joints × samples) along ``states`` (2n ×
-    samples): the balance term the reference must cancel."""
-    n = model.n_coordinates
-    q, qd = ca.SX.sym("q", n), ca.SX.sym("qd", n)
-    f = point_wrenches(model, q, qd, model.default_parameters, 0.0, ground)
-    weights = ca.Function("weights", [q, qd], [phase_weights(model, f)]).map(states.shape[1])
-    phases = np.array(weights(states[:n], states[n:]))  # 4 × samples
-    tilt, rate = states[model.tilt_index], states[n + model.tilt_index]
-    P_u = -controller.kd_tilt * rate - controller.kp_tilt * (tilt - controller.tilt_target)
-    Pi = controller.bdc @ phases
-    return -BALANCE_SIGN * Pi * P_u
+class GaitBalance:
+    """What the derived reference needs of a gait, computed once: the gait's actuated
+    angles, pelvis tilt and its rate, and the four phase weights Π's columns multiply, at
+    its samples. :meth:`reference` then derives any controller's reference with no CasADi
+    graph built (a search over controllers calls it once a candidate)."""
+
+    def __init__(self, model: GeneratedModel, states: np.ndarray, period: float,
+                 ground: GroundModel = LEVEL):
+        """``states``: 2n × N, uniform over one ``period`` (s) from its start, the end left
+        out (the knots)."""
+        n = model.n_coordinates
+        q, qd = ca.SX.sym("q", n), ca.SX.sym("qd", n)
+        f = point_wrenches(model, q, qd, model.default_parameters, 0.0, ground)
+        weights = ca.Function("weights", [q, qd], [phase_weights(model, f)])
+        self.model, self.period = model, period
+        self.joints = states[model.actuated_index]  # rad, actuated joints × N
+        self.tilt, self.tilt_rate = states[model.tilt_index], states[n + model.tilt_index]
+        self.phases = np.array(weights.map(states.shape[1])(states[:n], states[n:]))  # 4 × N
+
+    def forcing(self, controller: ControllerParameters) -> np.ndarray:
+        """F(t) = −s Π(t) P_u(t) (rad/s², actuated joints × samples): the balance term the
+        reference must cancel."""
+        P_u = -controller.kd_tilt * self.tilt_rate \
+            - controller.kp_tilt * (self.tilt - controller.tilt_target)
+        return -BALANCE_SIGN * (controller.bdc @ self.phases) * P_u
+
+    def reference(self, controller: ControllerParameters) -> SplineGait:
+        """The reference (the actuated joints' rows, a spline on the samples' times) under
+        which ``controller``'s continuous closed loop walks the gait (module docstring)."""
+        model, period = self.model, self.period
+        samples = self.joints.shape[1]
+        harmonics = (samples - 1) // 2
+        forcing = fourier_coefficients(self.forcing(controller), harmonics)
+        k = np.arange(harmonics + 1)[None, :] * (2 * np.pi / period)
+        kp, kd = controller.kp[:, None], controller.kd[:, None]
+        response = kp - k ** 2 + 1j * k * kd  # joints × harmonics + 1
+        singular = (response[:, 0] == 0) & (forcing[:, 0] != 0)
+        if np.any(singular):
+            joint = model.actuated[int(np.flatnonzero(singular)[0])]
+            raise DerivedReferenceError(f"{joint}: Λp = 0 and its balance term has a mean; "
+                                        "no periodic reference holds the gait")
+        F = np.hstack([forcing[:, :1], forcing[:, 1:harmonics + 1]
+                       - 1j * forcing[:, harmonics + 1:]])
+        E = np.divide(F, response, out=np.zeros_like(F), where=response != 0)
+        correction = FourierGait(tuple(model.actuated), np.hstack(
+            [E[:, :1].real, E[:, 1:].real, -E[:, 1:].imag]), period)
+        knots = np.arange(samples) * period / samples
+        return SplineGait.through(model.actuated, self.joints + correction.sample(knots),
+                                  period)
 
 
 def derived_reference(model: GeneratedModel, states: np.ndarray, period: float,
                       controller: ControllerParameters, ground: GroundModel = LEVEL
                       ) -> SplineGait:
-    """The reference (the actuated joints' rows, a spline on the samples' times) under
-    which ``controller``'s continuous closed loop walks the periodic gait sampled by
-    ``states`` (2n × N, uniform over one ``period`` from its start, the end left out: the
-    knots), on ``ground`` (module docstring)."""
-    a = model.actuated_index
-    harmonics = (states.shape[1] - 1) // 2
-    forcing = fourier_coefficients(balance_forcing(model, states, controller, ground),
-                                   harmonics)
-    k = np.arange(harmonics + 1)[None, :] * (2 * np.pi / period)
-    kp, kd = controller.kp[:, None], controller.kd[:, None]
-    response = kp - k ** 2 + 1j * k * kd  # joints × harmonics + 1
-    if np.any((response[:, 0] == 0) & (forcing[:, 0] != 0)):
-        joint = model.actuated[int(np.flatnonzero((response[:, 0] == 0)
-                                                  & (forcing[:, 0] != 0))[0])]
-        raise DerivedReferenceError(f"{joint}: Λp = 0 and its balance term has a mean; no "
-                                    "periodic reference holds the gait")
-    F = np.hstack([forcing[:, :1], forcing[:, 1:harmonics + 1]
-                   - 1j * forcing[:, harmonics + 1:]])
-    E = np.divide(F, response, out=np.zeros_like(F), where=response != 0)
-    correction = FourierGait(tuple(model.actuated), np.hstack(
-        [E[:, :1].real, E[:, 1:].real, -E[:, 1:].imag]), period)
-    knots = np.arange(states.shape[1]) * period / states.shape[1]
-    return SplineGait.through(model.actuated, states[a] + correction.sample(knots), period)
+    """The reference under which ``controller``'s continuous closed loop walks the periodic
+    gait sampled by ``states`` (2n × N, uniform over one ``period`` from its start, the end
+    left out: the knots), on ``ground`` (:class:`GaitBalance`)."""
+    return GaitBalance(model, states, period, ground).reference(controller)
 
 
 def knot_count(period: float) -> int:

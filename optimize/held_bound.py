@@ -9,10 +9,12 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from ..controller.parameters import ParameterLayout
+from ..controller.parameters import GAIN_BOUNDS, ParameterLayout
 from ..controller.simulation import CONTROL_PERIOD
 
 HELD_DAMPING_LIMIT = 1.95  # largest Λd Δt (2 is the edge of stability)
+# the searches' bounds on every gain: the paper's, with a positive floor for a log space
+SEARCH_BOUNDS = (1.0, GAIN_BOUNDS[1])
 
 
 def held_bound_rows(c, n_joints: int):
@@ -37,3 +39,15 @@ def held_bound_violations(gains: np.ndarray, joints: tuple[str, ...]) -> list[st
                + [f"kd_tilt {gains[layout.kd_tilt]:g} > {top:g}"])
     rows = np.array(held_bound_rows(np.asarray(gains, dtype=float), n_a)).ravel()
     return [phrase for phrase, row in zip(phrases, rows) if row > 0]
+
+
+def held_feasible(gains) -> np.ndarray:
+    """The gains clipped into SEARCH_BOUNDS and onto the held-torque bound of
+    :func:`held_bound_rows`: Λd ≤ HELD_DAMPING_LIMIT / Δt for every joint and the tilt, and
+    Λp ≤ Λd / Δt for every joint."""
+    gains = np.clip(np.asarray(gains, dtype=float), *SEARCH_BOUNDS)
+    layout = ParameterLayout((len(gains) - 2) // 2)
+    kd = np.minimum(gains[layout.kd], HELD_DAMPING_LIMIT / CONTROL_PERIOD)
+    kp = np.minimum(gains[layout.kp], np.maximum(kd / CONTROL_PERIOD, SEARCH_BOUNDS[0]))
+    kd_tilt = min(gains[layout.kd_tilt], HELD_DAMPING_LIMIT / CONTROL_PERIOD)
+    return np.r_[kp, kd, gains[layout.kp_tilt], kd_tilt]

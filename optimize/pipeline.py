@@ -34,7 +34,10 @@ from ..controller.reference import FourierGait, SplineGait, load_fourier_csv
 from ..controller.simulation import (MODES, file_start_state, for_subject, lift_onto,
                                      start_ground, tracked_reference_and_start)
 from ..model import GeneratedModel, load
-from .defaults import CHECK_MESH, GUESS_CYCLE, GUESSES, MAX_ITER, MESH, PRINT_EVERY
+from .controller_problem import ControllerProblem
+from .controller_search import ControllerSearch, search_controller
+from .defaults import (CHECK_MESH, EVALUATIONS, GUESS_CYCLE, GUESSES, MAX_ITER, MESH,
+                       PRINT_EVERY, SEED)
 from .gait.guess import GuessError, perturbed, walked_cycle
 from .gait.mesh_check import mesh_check
 from .gait.problem import GaitProblem
@@ -56,7 +59,9 @@ class OptimizeSettings:
     ``guess``: one of GUESSES (the walk's cycle, or it perturbed); ``guess_cycle``: which
     cycle; ``max_iter``: Ipopt's limit per stage; ``ipopt``: more Ipopt options
     ("ipopt.NAME": value); ``print_every``: Ipopt's iteration lines, one per that many (0:
-    none)."""
+    none); ``robust``: then the controller for the gait (:mod:`.controller_problem`), from
+    the ``params`` controller, over ``evaluations`` candidates with ``seed`` on
+    ``workers`` processes (default one per core)."""
 
     params: str | Path | None = None
     subject: Subject | None = None
@@ -69,6 +74,10 @@ class OptimizeSettings:
     max_iter: int = MAX_ITER
     print_every: int = PRINT_EVERY
     ipopt: dict = field(default_factory=dict)
+    robust: bool = False
+    evaluations: int = EVALUATIONS
+    seed: int = SEED
+    workers: int | None = None
 
     def __post_init__(self):
         if self.guess not in GUESSES:
@@ -110,6 +119,7 @@ class OptimizeResult:
     exact: ExactGait | None = None
     mesh_check: dict | None = None
     failure: str | None = None  # why no controller came of it (a failed step), in words
+    search: ControllerSearch | None = None  # the controller search (robust), if run
     metrics: dict = field(default_factory=dict)
     comments: list[str] = field(default_factory=list)
 
@@ -195,7 +205,17 @@ def optimize_gait(settings: OptimizeSettings, inputs: OptimizeInputs,
         result.failure = f"no exact gait near the collocated one: {error}"
         return result
     result.metrics["exact_gait"] = exact_gait_figures(result)
-    controller = with_derived_reference(result, inputs.controller, settings)
+    controller = inputs.controller
+    if settings.robust:
+        progress(f"the controller for the gait: CMA-ES over {settings.evaluations} "
+                 f"controllers from the {_name(settings)} one, each simulated unpushed and "
+                 "pushed in both modes")
+        result.search = search_controller(ControllerProblem(result.exact, controller),
+                                          controller, settings.evaluations,
+                                          settings.workers, settings.seed, progress)
+        result.metrics["controller_search"] = search_figures(result.search)
+        controller = result.search.controller
+    controller = with_derived_reference(result, controller, settings)
     result.controller = controller
     if settings.check_mesh:
         progress(f"the mesh check on {settings.check_mesh} intervals")
@@ -255,6 +275,15 @@ def exact_gait_figures(result: OptimizeResult) -> dict:
         "stride_change_percent": float(100 * (stride / collocated_stride - 1))}
 
 
+def search_figures(search: ControllerSearch) -> dict:
+    """metrics.json's account of a controller search: its budget, seed and time, the
+    start's and the best's evaluations, and the history."""
+    return {"method": "CMA-ES (cma) over simulations, optimize/controller_problem.py",
+            "evaluations": search.evaluations, "seed": search.seed,
+            "wall_time": search.wall_time, "start": search.start, "best": search.best,
+            "history": search.history}
+
+
 def with_derived_reference(result: OptimizeResult, controller: ControllerParameters,
                            settings: OptimizeSettings) -> ControllerParameters:
     """``controller`` with the reference that walks the exact gait and the gait's start as
@@ -285,10 +314,18 @@ def _jsonable(value):
 
 
 def _comments(result: OptimizeResult, settings: OptimizeSettings, source: str) -> list[str]:
-    solution, figures = result.solution, result.figures
+    solution, figures, search = result.solution, result.figures, result.search
+    if search is None:
+        controller = (f"the gains and balance coefficients are the {_name(settings)} "
+                      "controller's")
+    else:
+        controller = (f"the gains, balance coefficients and tilt set point are CMA-ES's best "
+                      f"of {search.evaluations} controllers simulated on that gait, unpushed "
+                      f"and pushed in both modes (optimize/controller_problem.py, from the "
+                      f"{_name(settings)} controller, seed {search.seed})")
     return [
         f"The gait of `biogait optimize` ({solution.status} in {solution.iterations} Ipopt "
         f"iterations over the smoothing stages, mesh {settings.mesh}, from {source}), J = "
-        f"{figures['objective']:.5g}; the gains and balance coefficients are the "
-        f"{_name(settings)} controller's, the [reference] the one under which they walk the "
-        "gait (controller/derived_reference.py), the [initial_state] the gait's start."]
+        f"{figures['objective']:.5g}; {controller}; the [reference] the one under which "
+        "they walk the gait (controller/derived_reference.py), the [initial_state] the "
+        "gait's start."]

@@ -32,13 +32,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..controller.contact_pattern import human_grf_error
-from ..controller.parameters import GAIN_BOUNDS, ControllerParameters, ParameterLayout
+from ..controller.parameters import ControllerParameters, ParameterLayout
 from ..controller.reference import FourierGait
 from ..controller.results import body_mass, nominal_bands, recovery_time, tilt_and_speed
 from ..controller.robustness import PAPER_ONSET, PUSH_DURATION, SweepSetup, run_context
-from ..controller.simulation import CONTROL_PERIOD, MODES, Push
+from ..controller.simulation import MODES, Push
 from ..workers import process_pool
-from .held_bound import HELD_DAMPING_LIMIT
+from .held_bound import SEARCH_BOUNDS, held_feasible
 from .weights import DEFAULT_WEIGHTS, load_weights
 
 # N: the paper's three (forward) pushes with 50 N steps between them, and backward up to
@@ -48,8 +48,6 @@ from .weights import DEFAULT_WEIGHTS, load_weights
 ROBUST_PUSHES = (30.0, 50.0, 100.0, 150.0, 200.0, 250.0, 300.0, -30.0, -50.0, -100.0, -150.0)
 FALL_COST = 100.0
 RECOVERY_LIMIT = 2.0  # s
-# the search's bounds on every gain: the paper's, with a positive floor for the log space
-SEARCH_BOUNDS = (1.0, GAIN_BOUNDS[1])
 
 
 @dataclass(frozen=True)
@@ -65,18 +63,6 @@ class TuningSetup:
 
     def runs(self, mode: str) -> SweepSetup:
         return SweepSetup(self.params, mode, self.cycles)
-
-
-def held_feasible(gains) -> np.ndarray:
-    """The gains clipped into SEARCH_BOUNDS and onto the held-torque bound of
-    :mod:`.problem`: Λd ≤ HELD_DAMPING_LIMIT / Δt for every joint and the tilt, and
-    Λp ≤ Λd / Δt for every joint."""
-    gains = np.clip(np.asarray(gains, dtype=float), *SEARCH_BOUNDS)
-    layout = ParameterLayout((len(gains) - 2) // 2)
-    kd = np.minimum(gains[layout.kd], HELD_DAMPING_LIMIT / CONTROL_PERIOD)
-    kp = np.minimum(gains[layout.kp], np.maximum(kd / CONTROL_PERIOD, SEARCH_BOUNDS[0]))
-    kd_tilt = min(gains[layout.kd_tilt], HELD_DAMPING_LIMIT / CONTROL_PERIOD)
-    return np.r_[kp, kd, gains[layout.kp_tilt], kd_tilt]
 
 
 def simulated_objective(model, run: dict, data: FourierGait, weights: dict,

@@ -24,6 +24,26 @@ def default_collocation() -> tuple[GaitCollocation, OptimizeSettings]:
     return GaitCollocation(problem, settings.mesh), settings
 
 
+def stored_exact_gait():
+    """The exact gait (controller/exact_gait.py) of the stored optimum, as ``biogait
+    optimize`` derives it: the joints' spline through the collocated joints at the derived
+    reference's knots, the base's periodic response from the collocated start."""
+    from biogait.controller.derived_reference import knot_count
+    from biogait.controller.exact_gait import exact_gait
+    from biogait.controller.parameters import controller_path, load_controller
+    from biogait.controller.reference import SplineGait
+
+    table = np.loadtxt(STORED, delimiter=",")
+    collocation, _ = default_collocation()
+    states, _ = collocation.unpack(table[:collocation.layout.size, 0])
+    model, period = collocation.problem.model, collocation.problem.period
+    knots = knot_count(period)
+    collocated = collocation.interpolate(states, np.arange(knots) * period / knots)
+    joints = SplineGait.through(model.actuated, collocated[model.actuated_index], period)
+    baseline = load_controller(controller_path("baseline"), tuple(model.actuated))
+    return exact_gait(model, joints, states[:, 0], baseline)
+
+
 def main() -> None:
     collocation, settings = default_collocation()
     guess, _ = gait_guess(collocation, load_inputs(settings), settings)

@@ -11,10 +11,9 @@ import pytest
 
 from biogait.controller.derived_reference import (derived_reference, fourier_coefficients,
                                                   following_error, knot_count)
-from biogait.controller.exact_gait import exact_gait
 from biogait.controller.parameters import controller_path, load_controller
 from biogait.controller.reference import FourierGait, SplineGait
-from store_gait_optimum import STORED, default_collocation
+from store_gait_optimum import stored_exact_gait
 
 # deg, the largest distance from the gait over its first cycle, any joint, continuous mode:
 # the gains' balance term is followed to the integration's accuracy ...
@@ -30,15 +29,8 @@ EXACT_RESIDUAL = 1e-10  # the periodicity residual Newton's method reaches
 
 @pytest.fixture(scope="module")
 def gait():
-    table = np.loadtxt(STORED, delimiter=",")
-    collocation, _ = default_collocation()
-    states, _ = collocation.unpack(table[:collocation.layout.size, 0])
-    model, period = collocation.problem.model, collocation.problem.period
-    knots = knot_count(period)
-    collocated = collocation.interpolate(states, np.arange(knots) * period / knots)
-    joints = SplineGait.through(model.actuated, collocated[model.actuated_index], period)
-    baseline = load_controller(controller_path("baseline"), tuple(model.actuated))
-    return model, exact_gait(model, joints, states[:, 0], baseline), knots
+    exact = stored_exact_gait()
+    return exact.model, exact, knot_count(exact.period)
 
 
 def test_the_exact_gait_is_periodic_with_the_joints_on_their_spline(gait):

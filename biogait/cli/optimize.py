@@ -9,7 +9,7 @@ from pathlib import Path
 from ..atomic import ResultFolder
 from ..checks import number
 from ..optimize import defaults
-from .common import (MESH, SHIPPED_CONTROLLERS, UsageError, add_dry_run_option,
+from .common import (MESH, SHIPPED_CONTROLLERS, WORKERS, UsageError, add_dry_run_option,
                      add_out_option, add_subject_option, checked_output, ground)
 
 def cmd_optimize(args) -> int:
@@ -52,6 +52,12 @@ def _print_result(result, out: str) -> None:
         print(f"mesh check on {check['mesh']} intervals: {check['status']} in "
               f"{check['iterations']} iterations, J {100 * check['objective_change']:+.2f} %, "
               f"joints up to {worst:.2f} deg apart")
+    search = result.search
+    if search is not None:
+        print(f"the controller search: {search.evaluations} controllers simulated in "
+              f"{search.wall_time:.0f} s; cost {search.start['cost']:.4g} -> "
+              f"{search.best['cost']:.4g}; " + "; ".join(
+                  f"{mode}: {_outcomes(m)}" for mode, m in search.best["modes"].items()))
     exact = result.metrics["exact_gait"]
     print(f"the exact gait in {exact['newton_iterations']} Newton iterations: the base "
           f"within {exact['tilt_from_collocated_deg']:.3f} deg of tilt and "
@@ -62,6 +68,19 @@ def _print_result(result, out: str) -> None:
           "from the gait: " + ", ".join(f"{mode} {max(f['max']):.3f} deg"
                                         for mode, f in following.items()))
     print(f"results in {out}/ (controller.toml, solution.csv, metrics.json, gait.png)")
+
+
+def _outcomes(mode: dict) -> str:
+    """A mode's evaluation in words: each push fell or recovered (s)."""
+    if mode["fall_time"] is not None:
+        return f"falls unpushed at {mode['fall_time']:.2f} s"
+    words = []
+    for push in mode["pushes"]:
+        outcome = ("falls" if push["fall_time"] is not None else
+                   "no recovery" if push["recovery_time"] is None else
+                   f"{push['recovery_time']:.1f} s")
+        words.append(f"{push['force']:+g} N {outcome}")
+    return ", ".join(words)
 
 
 def _optimize_settings(args):
@@ -84,7 +103,8 @@ def _optimize_settings(args):
         weights=Path(args.weights) if args.weights else OptimizeSettings.weights,
         mesh=args.mesh, check_mesh=args.check_mesh, guess=args.guess,
         guess_cycle=args.guess_cycle, max_iter=args.max_iter, print_every=args.print_every,
-        ipopt=options)
+        ipopt=options, robust=args.robust, evaluations=args.evaluations, seed=args.seed,
+        workers=args.workers)
 
 
 def ipopt_options(settings: list[str]) -> dict:
@@ -156,6 +176,20 @@ def add_parsers(sub) -> None:
                         default=defaults.PRINT_EVERY, metavar="N",
                         help=f"print every Nth Ipopt iteration, 0 none (default "
                         f"{defaults.PRINT_EVERY})")
+    search = p.add_argument_group("the controller for the gait (--robust)")
+    search.add_argument("--robust", action="store_true",
+                        help="then choose the gains, balance coefficients and tilt set "
+                        "point for that gait by CMA-ES over simulations, unpushed and "
+                        "pushed (+-30, +-150, +-300 N at 1.5 s) in both modes, from the "
+                        "--params controller (optimize/controller_problem.py)")
+    search.add_argument("--evaluations", type=number(1, 1_000_000, integer=True),
+                        default=defaults.EVALUATIONS, metavar="N",
+                        help=f"controllers the search simulates (default "
+                        f"{defaults.EVALUATIONS})")
+    search.add_argument("--seed", type=number(0, 2 ** 31 - 1, integer=True),
+                        default=defaults.SEED, help=f"the search's seed (default "
+                        f"{defaults.SEED})")
+    search.add_argument("--workers", type=WORKERS, help="processes (default: all cores)")
     add_out_option(p, "results/optimize")
     add_dry_run_option(p)
     p.set_defaults(run=cmd_optimize)

@@ -1,0 +1,196 @@
+"""The controller problem on a fixed gait: gains, balance coefficients and θ_set chosen for
+stability and pushes, once the gait is.
+
+With the gait fixed (the exact gait of :mod:`~biogait.controller.exact_gait`), every
+controller walks it in continuous mode under its own derived reference
+(:class:`~biogait.controller.derived_reference.GaitBalance`): the controller no longer
+shapes the nominal cycle, only what a perturbation does. A candidate is therefore judged by
+simulating it, in both modes, from the gait's start: unpushed (how far it strays from the
+gait), and under each push of :class:`Scenarios` from the unpushed run's state at the push's
+onset (whether it falls, and how long it takes to recover). Survival is a property of whole nonlinear trajectories with contact changes; the
+simulation sees it as the user's ``biogait simulate`` will.
+
+Decision vector z (the order of :class:`ControllerLayout`), n_a actuated joints in the
+model's order:
+
+    z[0 : n_a]          ln Λp of each joint (Λp in 1/s²)
+    z[n_a : 2 n_a]      ln Λd of each joint (1/s)
+    z[2 n_a], +1        ln Λp_u, ln Λd_u (the tilt's)
+    then, per phase of PHASES, the logits of the BDCs of the joints that may carry balance in
+                        it (carries_balance), the first joint's logit fixed at 0 and left
+                        out: Π = softmax(0, logits), so each phase's BDCs are in [0, 1] and
+                        sum to 1 (the paper's bounds and sums)
+    z[-1]               θ_set (rad)
+
+Every decoded gain set is projected onto the held-torque bound (:func:`~.held_bound.
+held_feasible`), so the paper's 1 kHz held torques stay stable with it.
+
+Cost of a candidate, the sum over the modes:
+- an unpushed run that falls: FALL_COST per push and once more, plus the seconds it had
+  left;
+- otherwise FOLLOW_COST per degree by which its largest joint error from the gait over the
+  whole run exceeds FOLLOWING_LIMITS[mode], and for each push: a fall costs FALL_COST plus
+  the seconds left; a survived push costs its recovery beyond RECOVERY_LIMIT (the paper's
+  2 s, :func:`~biogait.controller.results.recovery_time` against the unpushed run's bands)
+  plus RECOVERY_COST per second of recovery.
+Every evaluation is a pure function of z: results do not depend on the workers.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from ..controller.derived_reference import GaitBalance, knot_count
+from ..controller.exact_gait import ExactGait
+from ..controller.parameters import PHASES, ControllerParameters, carries_balance
+from ..controller.results import nominal_bands, recovery_time, tilt_and_speed
+from ..controller.robustness import PAPER_ONSET, PUSH_DURATION
+from ..controller.simulation import MODES, ClosedLoop, Push
+from .held_bound import held_feasible
+
+FALL_COST = 100.0
+RECOVERY_LIMIT = 2.0  # s, the paper's
+RECOVERY_COST = 0.1  # per s of recovery: among survivors, the faster recovery wins
+FOLLOW_COST = 20.0  # per degree of following error beyond the limit
+# deg: the largest joint error from the gait a controller may have unpushed
+FOLLOWING_LIMITS = {"held": 0.3, "continuous": 0.1}
+LOGIT_FLOOR = 1e-4  # the smallest BDC an encoded controller's logit represents
+
+
+@dataclass(frozen=True)
+class Scenarios:
+    """The runs every candidate is simulated through: ``pushes`` (N, forward positive) on
+    the trunk at ``onset`` s for PUSH_DURATION, each ``duration`` s long from the gait's
+    start, in each of ``modes``."""
+
+    pushes: tuple[float, ...] = (30.0, 150.0, 300.0, -30.0, -150.0, -300.0)
+    onset: float = PAPER_ONSET
+    duration: float = 4.2
+    modes: tuple[str, ...] = MODES
+
+
+@dataclass(frozen=True)
+class ControllerLayout:
+    """The decision vector's order (module docstring) for the actuated ``joints``."""
+
+    joints: tuple[str, ...]
+
+    @property
+    def balance_joints(self) -> list[list[int]]:
+        """Per phase, the joints (indices) that may carry its balance coefficients."""
+        return [[j for j, name in enumerate(self.joints) if carries_balance(name, phase)]
+                for phase in PHASES]
+
+    @property
+    def size(self) -> int:
+        return 2 * len(self.joints) + 2 + sum(len(j) - 1 for j in self.balance_joints) + 1
+
+    def encode(self, controller: ControllerParameters) -> np.ndarray:
+        """z of ``controller`` (its gains projected first; BDCs floored at LOGIT_FLOOR)."""
+        gains = held_feasible(np.r_[controller.kp, controller.kd, controller.kp_tilt,
+                                    controller.kd_tilt])
+        z = [np.log(gains)]
+        for j, joints in enumerate(self.balance_joints):
+            share = np.maximum(controller.bdc[joints, j], LOGIT_FLOOR)
+            z.append(np.log(share[1:] / share[0]))
+        return np.concatenate([*z, [controller.tilt_target]])
+
+    def decode(self, z: np.ndarray, template: ControllerParameters) -> ControllerParameters:
+        """The controller of z: ``template`` with z's gains, BDCs and θ_set, no reference."""
+        n = len(self.joints)
+        gains = held_feasible(np.exp(z[:2 * n + 2]))
+        bdc, at = np.zeros((n, len(PHASES))), 2 * n + 2
+        for j, joints in enumerate(self.balance_joints):
+            logits = np.r_[0.0, z[at:at + len(joints) - 1]]
+            at += len(joints) - 1
+            weights = np.exp(logits - logits.max())
+            bdc[joints, j] = weights / weights.sum()
+        return replace(template, kp=gains[:n], kd=gains[n:2 * n], kp_tilt=float(gains[2 * n]),
+                       kd_tilt=float(gains[2 * n + 1]), bdc=bdc, tilt_target=float(z[at]),
+                       reference=None)
+
+
+@dataclass
+class ControllerProblem:
+    """The controller problem on ``gait`` (module docstring): ``template`` gives what z
+    does not (the joints, the source), ``scenarios`` the runs. The loops and the gait's
+    balance samples are built on first use, in each process that evaluates."""
+
+    gait: ExactGait
+    template: ControllerParameters
+    scenarios: Scenarios = Scenarios()
+    _built: dict = field(default_factory=dict, repr=False, compare=False)
+
+    def __getstate__(self):  # a worker builds its own loops
+        return {**self.__dict__, "_built": {}}
+
+    @property
+    def layout(self) -> ControllerLayout:
+        return ControllerLayout(tuple(self.gait.model.actuated))
+
+    def _parts(self) -> dict:
+        if not self._built:
+            model, gait = self.gait.model, self.gait
+            self._built.update(
+                balance=GaitBalance(model, gait.knot_states(knot_count(gait.period)),
+                                    gait.period, gait.ground),
+                loops={mode: ClosedLoop(model, mode=mode, ground=gait.ground)
+                       for mode in self.scenarios.modes})
+        return self._built
+
+    def controller(self, z: np.ndarray) -> ControllerParameters:
+        """The controller of z with the reference under which it walks the gait."""
+        controller = self.layout.decode(np.asarray(z, dtype=float), self.template)
+        return replace(controller, reference=self._parts()["balance"].reference(controller))
+
+    def evaluate(self, z: np.ndarray) -> dict:
+        """z's cost (module docstring) and what went into it: per mode, the unpushed run's
+        fall time and largest following error (deg), and each push's fall time and
+        recovery time (s; None: it did not recover in the run)."""
+        controller = self.controller(z)
+        modes = {mode: self._evaluate_mode(mode, controller) for mode in self.scenarios.modes}
+        return {"cost": float(sum(m["cost"] for m in modes.values())), "modes": modes}
+
+    def _evaluate_mode(self, mode: str, controller: ControllerParameters) -> dict:
+        gait, s = self.gait, self.scenarios
+        model, loop = gait.model, self._parts()["loops"][mode]
+        c, reference, p = controller.vector(), controller.reference, model.default_parameters
+        nominal = loop.run(gait.start, s.duration, c, reference, p)
+        if nominal["fall_time"] is not None:
+            return {"cost": FALL_COST * (len(s.pushes) + 1) + s.duration
+                    - nominal["fall_time"], "fall_time": nominal["fall_time"],
+                    "following_deg": None, "pushes": [], "runs": len(s.pushes) + 1}
+        a = model.actuated_index
+        following = float(np.rad2deg(np.abs(nominal["x"][a] - gait.at(nominal["t"])[a]).max()))
+        cost = FOLLOW_COST * max(0.0, following - FOLLOWING_LIMITS[mode])
+        bands = nominal_bands(model, nominal, gait.period)
+        end, outcomes = s.onset + PUSH_DURATION, []
+        # each push starts from the unpushed run's update before its onset (the same run
+        # as one from the gait's start, to rounding: the integrator's last step before the
+        # onset already sees the push)
+        k = int(np.searchsorted(nominal["t"], s.onset - 1e-9)) - 1
+        x_k, t_k = nominal["x"][:, k], float(nominal["t"][k])
+        for force in s.pushes:
+            run = loop.run(x_k, s.duration - t_k, c, reference, p,
+                           Push(force, s.onset, PUSH_DURATION), start_time=t_k)
+            recovery = None
+            if run["fall_time"] is not None:
+                cost += FALL_COST + s.duration - run["fall_time"]
+            else:
+                recovery = recovery_time(run["t"], tilt_and_speed(model, run["x"]), bands, end)
+                taken = s.duration - end if recovery is None else recovery
+                cost += max(0.0, taken - RECOVERY_LIMIT) + RECOVERY_COST * taken
+            outcomes.append({"force": force, "fall_time": run["fall_time"],
+                             "recovery_time": recovery})
+        return {"cost": float(cost), "fall_time": None, "following_deg": following,
+                "pushes": outcomes, "runs": len(s.pushes) + 1}
+
+
+def falls(evaluation: dict) -> int:
+    """Runs that fell over the modes of an evaluation (a mode whose unpushed run fell: all
+    of its runs, the pushes not simulated)."""
+    return sum(m["runs"] if m["fall_time"] is not None
+               else sum(o["fall_time"] is not None for o in m["pushes"])
+               for m in evaluation["modes"].values())

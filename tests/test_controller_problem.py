@@ -1,0 +1,131 @@
+"""The controller problem on the fixed gait (optimize/controller_problem.py) and its search
+(optimize/controller_search.py), on the stored default gait's exact gait: the decision
+vector's order and bounds, every candidate walking the gait, the pushes started from the
+unpushed run, the cost's terms, and the search."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from biogait.controller.parameters import (PHASES, carries_balance, controller_path,
+                                           load_controller)
+from biogait.controller.simulation import CONTROL_PERIOD, Push
+from biogait.controller.derived_reference import derived_reference, knot_count
+from biogait.optimize.controller_problem import (FALL_COST, FOLLOW_COST, FOLLOWING_LIMITS,
+                                                 ControllerLayout, ControllerProblem, Scenarios,
+                                                 falls)
+from biogait.optimize.controller_search import search_controller
+from biogait.optimize.held_bound import HELD_DAMPING_LIMIT
+from store_gait_optimum import stored_exact_gait
+from test_derived_reference import FOLLOWS_THROUGH_PHASE_SWITCH
+
+SHORT = Scenarios(pushes=(150.0, -300.0), duration=2.6)
+
+
+@pytest.fixture(scope="module")
+def problem():
+    gait = stored_exact_gait()
+    baseline = load_controller(controller_path("baseline"), tuple(gait.model.actuated))
+    return ControllerProblem(gait, baseline, SHORT), baseline
+
+
+def test_the_decision_vector_has_the_documented_order_and_bounds(problem):
+    """23 entries for the six joints: 12 joint gains, 2 tilt gains, 8 BDC logits (the knees
+    and the swing leg carry none; one logit a phase is fixed), θ_set last; every decoded z
+    has BDCs in [0, 1] summing to 1 on the allowed joints and gains inside the held bound."""
+    problem, baseline = problem
+    layout = problem.layout
+    joints = layout.joints
+    assert layout.size == 23
+    z = layout.encode(baseline)
+    assert len(z) == layout.size
+    decoded = layout.decode(z, baseline)
+    np.testing.assert_allclose(decoded.kp, baseline.kp, rtol=1e-12)
+    np.testing.assert_allclose(decoded.kd, baseline.kd, rtol=1e-12)
+    np.testing.assert_allclose(decoded.bdc, baseline.bdc, atol=1e-3)  # logits floored
+    assert decoded.tilt_target == baseline.tilt_target
+    z = z.copy()
+    z[len(joints)] = 50.0  # Λd of the first joint far above the held bound
+    z[14:22] = np.random.default_rng(0).normal(0, 3, 8)
+    z[-1] = 0.2
+    wild = layout.decode(z, baseline)
+    assert wild.kd[0] == pytest.approx(HELD_DAMPING_LIMIT / CONTROL_PERIOD)
+    assert wild.tilt_target == 0.2
+    for j, phase in enumerate(PHASES):
+        allowed = [carries_balance(name, phase) for name in joints]
+        assert wild.bdc[:, j].sum() == pytest.approx(1.0)
+        assert np.all(wild.bdc[:, j] >= 0) and np.all(wild.bdc[~np.array(allowed), j] == 0)
+    assert ControllerLayout(joints).encode(wild)[len(joints)] == \
+        pytest.approx(np.log(HELD_DAMPING_LIMIT / CONTROL_PERIOD))
+
+
+def test_every_candidate_carries_its_own_derived_reference_and_pays_for_straying(problem):
+    """The controller of any z tracks the reference derived for its own gains, BDCs and
+    θ_set (the same as derived_reference's from scratch), and its cost holds FOLLOW_COST per
+    degree its unpushed run strays beyond the mode's limit."""
+    problem, baseline = problem
+    gait, model = problem.gait, problem.gait.model
+    z = problem.layout.encode(baseline)
+    rng = np.random.default_rng(3)
+    candidate = z + np.r_[rng.normal(0, 0.5, len(z) - 1), 0.01]
+    controller = problem.controller(candidate)
+    knots = knot_count(gait.period)
+    scratch = derived_reference(model, gait.knot_states(knots), gait.period,
+                                problem.layout.decode(candidate, baseline), gait.ground)
+    times = np.linspace(0, gait.period, 97)
+    np.testing.assert_allclose(controller.reference.sample(times), scratch.sample(times),
+                               atol=1e-12)
+    evaluation = problem.evaluate(candidate)
+    for mode, outcome in evaluation["modes"].items():
+        assert outcome["fall_time"] is None
+        assert outcome["cost"] >= FOLLOW_COST * max(
+            0.0, outcome["following_deg"] - FOLLOWING_LIMITS[mode]) - 1e-9
+    unchanged = problem.evaluate(z)["modes"]["continuous"]  # the baseline's gains
+    assert unchanged["following_deg"] < FOLLOWS_THROUGH_PHASE_SWITCH
+
+
+def test_a_push_run_from_the_unpushed_run_is_the_run_from_the_start(problem):
+    """The scenario starts from the unpushed run's update before the onset: its fall time
+    is that of the same push simulated from the gait's start, to the millisecond."""
+    problem, baseline = problem
+    evaluation = problem.evaluate(problem.layout.encode(baseline))
+    controller = problem.controller(problem.layout.encode(baseline))
+    gait, model = problem.gait, problem.gait.model
+    for mode, outcome in evaluation["modes"].items():
+        loop = problem._parts()["loops"][mode]
+        for push in outcome["pushes"]:
+            whole = loop.run(gait.start, SHORT.duration, controller.vector(),
+                             controller.reference, model.default_parameters,
+                             Push(push["force"], SHORT.onset, 0.2))
+            if whole["fall_time"] is None:
+                assert push["fall_time"] is None
+            else:
+                assert push["fall_time"] == pytest.approx(whole["fall_time"], abs=2e-3)
+
+
+def test_the_cost_counts_each_fall_at_fall_cost_and_the_time_it_had_left(problem):
+    """Each push that fells a mode costs FALL_COST and the seconds left of the run; the rest
+    of the cost (recoveries, following) is smaller than one fall."""
+    problem, baseline = problem
+    evaluation = problem.evaluate(problem.layout.encode(baseline))
+    fell = [push for m in evaluation["modes"].values() for push in m["pushes"]
+            if push["fall_time"] is not None]
+    assert falls(evaluation) == len(fell) > 0
+    lost = sum(FALL_COST + SHORT.duration - push["fall_time"] for push in fell)
+    assert lost <= evaluation["cost"] < lost + FALL_COST
+
+
+def test_the_search_returns_its_best_and_is_repeatable(problem):
+    """One generation on one worker and again on two: the same best, never worse than the
+    start, and the controller written for it walks the gait under its derived reference."""
+    problem, baseline = problem
+    runs = [search_controller(problem, baseline, 14, workers, seed=5, progress=lambda _: None)
+            for workers in (1, 2)]
+    assert runs[0].best == runs[1].best
+    np.testing.assert_array_equal(runs[0].z, runs[1].z)
+    best = runs[0]
+    assert best.best["cost"] <= best.start["cost"]
+    assert best.evaluations == 14 and len(best.history) == 1
+    assert best.controller.reference is not None
+    assert best.controller.kd[0] == problem.controller(best.z).kd[0]
