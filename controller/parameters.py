@@ -20,12 +20,11 @@ from .limits import (PERIOD_RANGE, SERIES_SAMPLES, TILT_LIMITS, angle_rows_probl
 from .reference import DATA_DIR, TILT_OSCILLATION, FourierGait, Reference, SplineGait
 
 BASELINE = DATA_DIR / "baseline.toml"
-# Controllers shipped with the package, by name: the paper's baseline, the co-optimized
-# controller of `biogait optimize`, its push-tuned gains of `biogait robustify`, and a gait
-# refit to push-tuned gains by `biogait optimize --hold-gains` (each file says how it was
-# made).
+# Controllers shipped with the package, by name: the paper's baseline; the baseline's gains
+# on the gait of `biogait optimize`; and the controller `biogait optimize --robust` chose
+# for that gait (each file says the command that made it).
 SHIPPED = {"baseline": BASELINE, "optimized": DATA_DIR / "optimized.toml",
-           "robust": DATA_DIR / "robust.toml", "refit": DATA_DIR / "refit.toml"}
+           "robust": DATA_DIR / "robust.toml"}
 PHASES = ("early_stance", "mid_stance", "terminal_stance", "swing")
 # Legs that must carry no BDC in a phase (in swing): the right leg's swing is "swing".
 SWING_LEG = {"mid_stance": "_l", "swing": "_r"}

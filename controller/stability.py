@@ -222,22 +222,22 @@ def orbit_of_period(model: GeneratedModel, x0, c, reference: Reference, period: 
 
 def periodic_orbit(model: GeneratedModel, x0, c, reference: Reference,
                    tolerance: float = 1e-10, max_iterations: int = 20,
-                   settle_cycles: int = 8) -> PeriodicOrbit | None:
-    """The gait's periodic orbit near x0 (see the module docstring): Newton for period 1
-    from x0; if that fails or is unstable, the simulation walks ``settle_cycles`` cycles
+                   settle_cycles: int = 8, mode: str = "continuous") -> PeriodicOrbit | None:
+    """The gait's periodic orbit near x0 in ``mode`` (see the module docstring): Newton for
+    period 1 from x0; if that fails or is unstable, the simulation walks ``settle_cycles`` cycles
     from x0 and Newton starts again there, for period 1 and then period 2. Returns the
     first stable orbit found, else the best unstable one, else None; only orbits that the
     simulation walks (:func:`walks_orbit`) count. ``iterations`` counts the settling cycles
     too."""
     r = reference.controller_rows(model.actuated).coefficients
-    cycle_end, cycle = one_cycle_maps(model, reference)
+    cycle_end, cycle = one_cycle_maps(model, reference, mode)
     keep = _without_tx(model, len(x0))
     found = []
 
     def attempt(start, period, spent):
         orbit = _newton(model, cycle, start, c, r, period, tolerance, max_iterations)
         if orbit is not None and orbit.residual < tolerance and \
-                walks_orbit(model, orbit, c, reference):
+                walks_orbit(model, orbit, c, reference, mode):
             orbit = PeriodicOrbit(orbit.states, orbit.monodromies, orbit.iterations + spent,
                                   orbit.residual, orbit.multipliers)
             found.append(orbit)
@@ -258,12 +258,12 @@ def periodic_orbit(model: GeneratedModel, x0, c, reference: Reference,
     return min(found, key=lambda o: np.abs(o.multipliers[0])) if found else None
 
 
-def walks_orbit(model: GeneratedModel, orbit: PeriodicOrbit, c, reference: Reference
-                ) -> bool:
-    """Whether the simulation (continuous mode, with its fall criteria) walks the orbit's
-    k cycles from its first state without a fall: the one-cycle map knows no falls, and a
+def walks_orbit(model: GeneratedModel, orbit: PeriodicOrbit, c, reference: Reference,
+                mode: str = "continuous") -> bool:
+    """Whether the simulation (in ``mode``, with its fall criteria) walks the orbit's k
+    cycles from its first state without a fall: the one-cycle map knows no falls, and a
     fixed point of it with the pelvis past the tilt limits or under the ground is no gait."""
-    loop = ClosedLoop(model, mode="continuous")
+    loop = ClosedLoop(model, mode=mode)
     run = loop.run(orbit.states[0], orbit.cycles * reference.period, c, reference,
                    model.default_parameters)
     return run["fall_time"] is None

@@ -5,7 +5,7 @@ With the gait fixed (the exact gait of :mod:`~biogait.controller.exact_gait`), e
 controller walks it in continuous mode under its own derived reference
 (:class:`~biogait.controller.derived_reference.GaitBalance`): the controller no longer
 shapes the nominal cycle, only what a perturbation does. A candidate is therefore judged by
-simulating it, in both modes, from the gait's start: unpushed (how far it strays from the
+simulating it from the gait's start: unpushed in both modes (how far it strays from the
 gait), and under each push of :class:`Scenarios` from the unpushed run's state at the push's
 onset (whether it falls, and how long it takes to recover). Survival is a property of whole nonlinear trajectories with contact changes; the
 simulation sees it as the user's ``biogait simulate`` will.
@@ -20,19 +20,24 @@ model's order:
                         it (carries_balance), the first joint's logit fixed at 0 and left
                         out: Π = softmax(0, logits), so each phase's BDCs are in [0, 1] and
                         sum to 1 (the paper's bounds and sums)
-    z[-1]               θ_set (rad)
+    z[-1]               θ_set (rad), clipped into the fall limits (TILT_LIMITS, less
+                        TILT_MARGIN), as a controller file's must be
 
 Every decoded gain set is projected onto the held-torque bound (:func:`~.held_bound.
-held_feasible`), so the paper's 1 kHz held torques stay stable with it.
+held_feasible`), so the paper's 1 kHz held torques stay stable with it. A candidate whose
+derived reference leaves the angles a controller file may hold (±MAX_ANGLE: soft gains
+turn a balance term into a correction of radians) is infeasible: it costs more than any
+candidate that falls in every run, by the excess in rad.
 
 Cost of a candidate, the sum over the modes:
-- an unpushed run that falls: FALL_COST per push and once more, plus the seconds it had
-  left;
+- an unpushed run that falls: FALL_COST per pushed run of its mode and once more, plus the
+  seconds it had left;
 - otherwise FOLLOW_COST per degree by which its largest joint error from the gait over the
-  whole run exceeds FOLLOWING_LIMITS[mode], and for each push: a fall costs FALL_COST plus
-  the seconds left; a survived push costs its recovery beyond RECOVERY_LIMIT (the paper's
-  2 s, :func:`~biogait.controller.results.recovery_time` against the unpushed run's bands)
-  plus RECOVERY_COST per second of recovery.
+  whole run exceeds FOLLOWING_LIMITS[mode], and for each pushed run: a fall costs FALL_COST
+  plus the seconds left to the horizon; a survived push costs its recovery beyond
+  RECOVERY_LIMIT (the paper's 2 s, :func:`~biogait.controller.results.recovery_time`
+  against the unpushed run's bands; no recovery: the seconds to the horizon) plus
+  RECOVERY_COST per second of recovery.
 Every evaluation is a pure function of z: results do not depend on the workers.
 """
 
@@ -44,6 +49,7 @@ import numpy as np
 
 from ..controller.derived_reference import GaitBalance, knot_count
 from ..controller.exact_gait import ExactGait
+from ..controller.limits import MAX_ANGLE, SERIES_SAMPLES, TILT_LIMITS
 from ..controller.parameters import PHASES, ControllerParameters, carries_balance
 from ..controller.results import nominal_bands, recovery_time, tilt_and_speed
 from ..controller.robustness import PAPER_ONSET, PUSH_DURATION
@@ -57,18 +63,47 @@ FOLLOW_COST = 20.0  # per degree of following error beyond the limit
 # deg: the largest joint error from the gait a controller may have unpushed
 FOLLOWING_LIMITS = {"held": 0.3, "continuous": 0.1}
 LOGIT_FLOOR = 1e-4  # the smallest BDC an encoded controller's logit represents
+TILT_MARGIN = 1e-3  # rad, θ_set's distance from the fall limits at least
 
 
 @dataclass(frozen=True)
 class Scenarios:
-    """The runs every candidate is simulated through: ``pushes`` (N, forward positive) on
-    the trunk at ``onset`` s for PUSH_DURATION, each ``duration`` s long from the gait's
-    start, in each of ``modes``."""
+    """The runs every candidate is simulated through, from the gait's start.
+
+    Unpushed, in each of ``modes``. The continuous mode's run lasts ``drift_cycles`` gait
+    cycles: its orbit is the exact gait itself, and a loop for which that orbit is unstable
+    (or a phase switch moves it off) drifts from it by up to 1.5 degrees, visibly only after
+    four to six cycles. The held mode settles on an orbit of its own near the gait within
+    two cycles; its run lasts ``held_cycles`` (or as long as its pushes need).
+
+    Pushed, in each of ``push_modes``: each of ``pushes`` (N, forward positive) on the trunk
+    at ``onset`` s for PUSH_DURATION, and ``onset_force`` at each of ``onsets`` (s). A
+    pushed run starts from the unpushed run's state before its onset and ends at a fall, at
+    ``horizon_cycles`` cycles from the start, or once tilt and speed have been back inside
+    the unpushed run's bands for a whole cycle (a loop that recovers so far does not fall
+    later; one that only touches the bands often does, seconds later).
+
+    The pushes are simulated in continuous mode only by default: a push's outcome is the
+    same in the held mode in nearly every case (docs/robustness.md), at twice the cost, and
+    the search's time is its pushes'. The held mode's unpushed run keeps its following
+    error and the 1 kHz loop's stability in the cost; the chosen controller's pushes are
+    then checked in both modes."""
 
     pushes: tuple[float, ...] = (30.0, 150.0, 300.0, -30.0, -150.0, -300.0)
     onset: float = PAPER_ONSET
-    duration: float = 4.2
+    onset_force: float = 150.0
+    onsets: tuple[float, ...] = (1.12, 1.40, 1.68, 1.96)  # s: quarters of the second cycle
+    horizon_cycles: float = 6.0
+    drift_cycles: float = 8.0
+    held_cycles: float = 3.5
     modes: tuple[str, ...] = MODES
+    push_modes: tuple[str, ...] = ("continuous",)
+
+    @property
+    def runs(self) -> list[tuple[float, float]]:
+        """The pushed runs' (force N, onset s), the paper's first."""
+        return [(force, self.onset) for force in self.pushes] + \
+            [(self.onset_force, onset) for onset in self.onsets]
 
 
 @dataclass(frozen=True)
@@ -107,8 +142,9 @@ class ControllerLayout:
             at += len(joints) - 1
             weights = np.exp(logits - logits.max())
             bdc[joints, j] = weights / weights.sum()
+        tilt = float(np.clip(z[at], TILT_LIMITS[0] + TILT_MARGIN, TILT_LIMITS[1] - TILT_MARGIN))
         return replace(template, kp=gains[:n], kd=gains[n:2 * n], kp_tilt=float(gains[2 * n]),
-                       kd_tilt=float(gains[2 * n + 1]), bdc=bdc, tilt_target=float(z[at]),
+                       kd_tilt=float(gains[2 * n + 1]), bdc=bdc, tilt_target=tilt,
                        reference=None)
 
 
@@ -125,6 +161,12 @@ class ControllerProblem:
 
     def __getstate__(self):  # a worker builds its own loops
         return {**self.__dict__, "_built": {}}
+
+    @property
+    def run_count(self) -> int:
+        """The runs a candidate is simulated through, unpushed and pushed, over the modes."""
+        s = self.scenarios
+        return sum(1 + (len(s.runs) if mode in s.push_modes else 0) for mode in s.modes)
 
     @property
     def layout(self) -> ControllerLayout:
@@ -150,6 +192,12 @@ class ControllerProblem:
         fall time and largest following error (deg), and each push's fall time and
         recovery time (s; None: it did not recover in the run)."""
         controller = self.controller(z)
+        times = np.linspace(0.0, self.gait.period, SERIES_SAMPLES, endpoint=False)
+        excess = float(np.abs(controller.reference.sample(times)).max() - MAX_ANGLE)
+        if excess > 0:
+            return {"cost": FALL_COST * (self.run_count + 1) + excess, "modes": {},
+                    "infeasible": f"its derived reference reaches {MAX_ANGLE + excess:.4g} "
+                                  "rad", "runs": self.run_count}
         modes = {mode: self._evaluate_mode(mode, controller) for mode in self.scenarios.modes}
         return {"cost": float(sum(m["cost"] for m in modes.values())), "modes": modes}
 
@@ -157,40 +205,69 @@ class ControllerProblem:
         gait, s = self.gait, self.scenarios
         model, loop = gait.model, self._parts()["loops"][mode]
         c, reference, p = controller.vector(), controller.reference, model.default_parameters
-        nominal = loop.run(gait.start, s.duration, c, reference, p)
+        pushed = s.runs if mode in s.push_modes else []
+        horizon = s.horizon_cycles * gait.period
+        cycles = s.drift_cycles if mode == "continuous" else s.held_cycles
+        length = max(cycles * gait.period, horizon if pushed else 0.0)
+        nominal = loop.run(gait.start, length, c, reference, p)
         if nominal["fall_time"] is not None:
-            return {"cost": FALL_COST * (len(s.pushes) + 1) + s.duration
-                    - nominal["fall_time"], "fall_time": nominal["fall_time"],
-                    "following_deg": None, "pushes": [], "runs": len(s.pushes) + 1}
+            return {"cost": FALL_COST * (len(pushed) + 1) + length - nominal["fall_time"],
+                    "fall_time": nominal["fall_time"], "following_deg": None, "pushes": [],
+                    "runs": len(pushed) + 1}
         a = model.actuated_index
         following = float(np.rad2deg(np.abs(nominal["x"][a] - gait.at(nominal["t"])[a]).max()))
         cost = FOLLOW_COST * max(0.0, following - FOLLOWING_LIMITS[mode])
         bands = nominal_bands(model, nominal, gait.period)
-        end, outcomes = s.onset + PUSH_DURATION, []
-        # each push starts from the unpushed run's update before its onset (the same run
-        # as one from the gait's start, to rounding: the integrator's last step before the
-        # onset already sees the push)
-        k = int(np.searchsorted(nominal["t"], s.onset - 1e-9)) - 1
-        x_k, t_k = nominal["x"][:, k], float(nominal["t"][k])
-        for force in s.pushes:
-            run = loop.run(x_k, s.duration - t_k, c, reference, p,
-                           Push(force, s.onset, PUSH_DURATION), start_time=t_k)
-            recovery = None
-            if run["fall_time"] is not None:
-                cost += FALL_COST + s.duration - run["fall_time"]
+        outcomes = []
+        for force, onset in pushed:
+            fall, recovery = self._pushed_run(loop, nominal, bands, Push(force, onset,
+                                                                          PUSH_DURATION),
+                                              controller, horizon)
+            if fall is not None:
+                cost += FALL_COST + horizon - fall
             else:
-                recovery = recovery_time(run["t"], tilt_and_speed(model, run["x"]), bands, end)
-                taken = s.duration - end if recovery is None else recovery
+                taken = horizon - onset - PUSH_DURATION if recovery is None else recovery
                 cost += max(0.0, taken - RECOVERY_LIMIT) + RECOVERY_COST * taken
-            outcomes.append({"force": force, "fall_time": run["fall_time"],
+            outcomes.append({"force": force, "onset": onset, "fall_time": fall,
                              "recovery_time": recovery})
         return {"cost": float(cost), "fall_time": None, "following_deg": following,
-                "pushes": outcomes, "runs": len(s.pushes) + 1}
+                "pushes": outcomes, "runs": len(pushed) + 1}
+
+    def _pushed_run(self, loop: ClosedLoop, nominal: dict, bands, push: Push,
+                    controller: ControllerParameters, horizon: float):
+        """(fall time, recovery time) of ``push`` (s; None: no fall, no recovery), from the
+        unpushed run's update before the onset (the same run as one from the gait's start,
+        to rounding: the integrator's last step before the onset already sees the push),
+        in segments of half a cycle until the end rule of :class:`Scenarios`."""
+        model, period = self.gait.model, self.gait.period
+        k = int(np.searchsorted(nominal["t"], push.start - 1e-9)) - 1
+        x, t = nominal["x"][:, k], float(nominal["t"][k])
+        end = push.start + push.duration
+        times, signals = [], []
+        stop = min(end + period, horizon)
+        while True:
+            run = loop.run(x, stop - t, controller.vector(), controller.reference,
+                           model.default_parameters, push, start_time=t)
+            if run["fall_time"] is not None:
+                return run["fall_time"], None
+            # the last update's start is the next segment's first
+            times.append(run["t"][:-1])
+            signals.append(np.vstack(tilt_and_speed(model, run["x"][:, :-1])))
+            x, t = run["x"][:, -1], float(run["t"][-1])
+            so_far = np.concatenate(times)
+            recovery = recovery_time(so_far, np.hstack(signals), bands, end)
+            if recovery is not None and so_far[-1] - end - recovery >= period:
+                return None, recovery
+            if stop >= horizon - 1e-9:
+                return None, recovery
+            stop = min(stop + period / 2, horizon)
 
 
 def falls(evaluation: dict) -> int:
     """Runs that fell over the modes of an evaluation (a mode whose unpushed run fell: all
-    of its runs, the pushes not simulated)."""
+    of its runs, the pushes not simulated; an infeasible candidate: every run)."""
+    if "infeasible" in evaluation:
+        return evaluation["runs"]
     return sum(m["runs"] if m["fall_time"] is not None
                else sum(o["fall_time"] is not None for o in m["pushes"])
                for m in evaluation["modes"].values())

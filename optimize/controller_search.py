@@ -66,7 +66,7 @@ def search_controller(problem: ControllerProblem, start: ControllerParameters,
     begin = time.perf_counter()
     z0 = problem.layout.encode(start)
     first = problem.evaluate(z0)
-    total = sum(m["runs"] for m in first["modes"].values())
+    total = problem.run_count
     stds = np.ones(problem.layout.size)
     stds[-1] = TILT_SIGMA / SIGMA
     search = cma.CMAEvolutionStrategy(z0, SIGMA, {

@@ -8,5 +8,5 @@ GUESSES = ("walk", "perturbed")  # a cycle of the controller's walk, or that cyc
 MAX_ITER = 1000  # Ipopt's iteration limit of each stage
 PRINT_EVERY = 10  # Ipopt prints one iteration line in this many
 GUESS_CYCLE = 4  # the walk's cycle taken as the guess, from 0: the first ones still settle
-EVALUATIONS = 1400  # candidates the controller search (--robust) simulates
+EVALUATIONS = 1000  # candidates the controller search (--robust) simulates
 SEED = 1  # the controller search's random seed

@@ -4,8 +4,10 @@ paper's push.
 :func:`run_demo` writes one result folder per step into ``out``, each as its command
 writes it:
 
-1. ``optimize``: :func:`~.pipeline.optimize_gait` with the defaults (the gait, and the
-   reference under which the baseline's gains walk it);
+1. ``optimize``: :func:`~.pipeline.optimize_gait` with the defaults and ``robust`` (the
+   gait, then the controller for it: gains, balance coefficients and tilt set point chosen
+   by simulated pushes, :mod:`.controller_problem`), without the mesh check (``biogait
+   optimize`` runs it);
 2. ``NAME`` and ``NAME-continuous``: the baseline and that controller simulated for
    :data:`CYCLES` cycles under :data:`PUSH`, in both controller modes, with their figures.
 """
@@ -34,7 +36,7 @@ class DemoSettings:
     """What ``biogait demo`` takes; the defaults are the command's: ``optimize``, the
     settings of its optimization."""
 
-    optimize: OptimizeSettings = OptimizeSettings()
+    optimize: OptimizeSettings = OptimizeSettings(robust=True, check_mesh=0)
 
 
 @dataclass
@@ -63,7 +65,7 @@ def run_demo(settings: DemoSettings, out: Path, argv: list[str], progress=print
         raise DemoFailed(f"the gait: {result.failure}")
     with _step_folder(out / "optimize", argv) as step:
         write_optimize_result(step.path, result, settings.optimize, inputs, argv)
-    controllers = {"baseline": BASELINE, "optimized": out / "optimize" / "controller.toml"}
+    controllers = {"baseline": BASELINE, "robust": out / "optimize" / "controller.toml"}
     runs = _compare(controllers, out, argv)
     return DemoResult(result.metrics, runs, tuple(controllers))
 

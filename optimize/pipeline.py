@@ -29,6 +29,7 @@ from ..controller.derived_reference import derived_reference, following_error, k
 from ..controller.evaluation import evaluate_walk
 from ..controller.exact_gait import ExactGait, ExactGaitError, exact_gait
 from ..controller.ground import LEVEL, GroundModel
+from ..controller.limits import angle_rows_problem
 from ..controller.parameters import ControllerParameters, controller_path, load_controller
 from ..controller.reference import FourierGait, SplineGait, load_fourier_csv
 from ..controller.simulation import (MODES, file_start_state, for_subject, lift_onto,
@@ -208,14 +209,18 @@ def optimize_gait(settings: OptimizeSettings, inputs: OptimizeInputs,
     controller = inputs.controller
     if settings.robust:
         progress(f"the controller for the gait: CMA-ES over {settings.evaluations} "
-                 f"controllers from the {_name(settings)} one, each simulated unpushed and "
-                 "pushed in both modes")
+                 f"controllers from the {_name(settings)} one, each simulated unpushed in "
+                 "both modes and pushed")
         result.search = search_controller(ControllerProblem(result.exact, controller),
                                           controller, settings.evaluations,
                                           settings.workers, settings.seed, progress)
         result.metrics["controller_search"] = search_figures(result.search)
         controller = result.search.controller
     controller = with_derived_reference(result, controller, settings)
+    problem_of_reference = angle_rows_problem(controller.reference)
+    if problem_of_reference:  # a file load_controller would refuse: none is written
+        result.failure = f"the derived reference: {problem_of_reference}"
+        return result
     result.controller = controller
     if settings.check_mesh:
         progress(f"the mesh check on {settings.check_mesh} intervals")
@@ -321,7 +326,7 @@ def _comments(result: OptimizeResult, settings: OptimizeSettings, source: str) -
     else:
         controller = (f"the gains, balance coefficients and tilt set point are CMA-ES's best "
                       f"of {search.evaluations} controllers simulated on that gait, unpushed "
-                      f"and pushed in both modes (optimize/controller_problem.py, from the "
+                      f"and pushed (optimize/controller_problem.py, from the "
                       f"{_name(settings)} controller, seed {search.seed})")
     return [
         f"The gait of `biogait optimize` ({solution.status} in {solution.iterations} Ipopt "

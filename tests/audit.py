@@ -382,8 +382,8 @@ def _cases() -> list[Case]:
              "empty item"),
         Case("--push-directions forward,", ["robustness", "--push-directions", "forward,",
                                             "--out", out], 2, "forward, backward"),
-        Case("robustify --pushes ''", ["robustify", "--pushes", "", "--out", out], 2,
-             "empty list"),
+        Case("robustness --push-amplitudes ''", ["robustness", "--push-amplitudes", "", "--out",
+                                                 out], 2, "empty list"),
         Case("stability --push-phases 0.2,,", ["stability", "--push-phases", "0.2,,"], 2,
              "empty item"),
         Case("--ground step:0.01@1e308", ["simulate", "--ground", "step:0.01@1e308", "--out",
@@ -505,7 +505,7 @@ def _rows(amplitude: float) -> str:
 
 
 def _start(d: Path, key: str, name: str, value: str) -> None:
-    text = SHIPPED["refit"].read_text()
+    text = SHIPPED["optimized"].read_text()
     start = text.index("[initial_state")
     line = re.search(rf"^{key} = .*$", text[start:], re.M)
     edited = re.sub(rf"\b{name} = [-0-9.e]+", f"{name} = {value}", line.group(0), count=1)

@@ -51,4 +51,4 @@ def test_the_commands_choices_are_the_librarys():
     assert choices("simulate", "--mode") == MODES
     assert choices("simulate", "--plant") == PLANTS
     assert choices("robustness", "--mode") == MODES
-    assert choices("robustify", "--mode") == ("both", *MODES)
+    assert choices("stability", "--mode") == ("both", *MODES)

@@ -10,7 +10,7 @@ import pytest
 
 from biogait.controller.parameters import (PHASES, carries_balance, controller_path,
                                            load_controller)
-from biogait.controller.simulation import CONTROL_PERIOD, Push
+from biogait.controller.simulation import CONTROL_PERIOD, MODES, Push
 from biogait.controller.derived_reference import derived_reference, knot_count
 from biogait.optimize.controller_problem import (FALL_COST, FOLLOW_COST, FOLLOWING_LIMITS,
                                                  ControllerLayout, ControllerProblem, Scenarios,
@@ -20,7 +20,10 @@ from biogait.optimize.held_bound import HELD_DAMPING_LIMIT
 from store_gait_optimum import stored_exact_gait
 from test_derived_reference import FOLLOWS_THROUGH_PHASE_SWITCH
 
-SHORT = Scenarios(pushes=(150.0, -300.0), duration=2.6)
+# two pushes at 1.5 s and one at 1.2 s, in both modes, to 2.5 cycles
+SHORT = Scenarios(pushes=(150.0, -300.0), onsets=(1.2,), horizon_cycles=2.5, drift_cycles=2.0,
+                  held_cycles=2.0, push_modes=MODES)
+HORIZON = 2.5 * 1.12  # s
 
 
 @pytest.fixture(scope="module")
@@ -48,10 +51,10 @@ def test_the_decision_vector_has_the_documented_order_and_bounds(problem):
     z = z.copy()
     z[len(joints)] = 50.0  # Λd of the first joint far above the held bound
     z[14:22] = np.random.default_rng(0).normal(0, 3, 8)
-    z[-1] = 0.2
+    z[-1] = 0.1
     wild = layout.decode(z, baseline)
     assert wild.kd[0] == pytest.approx(HELD_DAMPING_LIMIT / CONTROL_PERIOD)
-    assert wild.tilt_target == 0.2
+    assert wild.tilt_target == 0.1
     for j, phase in enumerate(PHASES):
         allowed = [carries_balance(name, phase) for name in joints]
         assert wild.bdc[:, j].sum() == pytest.approx(1.0)
@@ -95,9 +98,9 @@ def test_a_push_run_from_the_unpushed_run_is_the_run_from_the_start(problem):
     for mode, outcome in evaluation["modes"].items():
         loop = problem._parts()["loops"][mode]
         for push in outcome["pushes"]:
-            whole = loop.run(gait.start, SHORT.duration, controller.vector(),
+            whole = loop.run(gait.start, HORIZON, controller.vector(),
                              controller.reference, model.default_parameters,
-                             Push(push["force"], SHORT.onset, 0.2))
+                             Push(push["force"], push["onset"], 0.2))
             if whole["fall_time"] is None:
                 assert push["fall_time"] is None
             else:
@@ -112,8 +115,28 @@ def test_the_cost_counts_each_fall_at_fall_cost_and_the_time_it_had_left(problem
     fell = [push for m in evaluation["modes"].values() for push in m["pushes"]
             if push["fall_time"] is not None]
     assert falls(evaluation) == len(fell) > 0
-    lost = sum(FALL_COST + SHORT.duration - push["fall_time"] for push in fell)
+    lost = sum(FALL_COST + HORIZON - push["fall_time"] for push in fell)
     assert lost <= evaluation["cost"] < lost + FALL_COST
+
+
+def test_a_reference_no_file_may_hold_is_infeasible_and_theta_set_stays_inside(problem):
+    """Soft gains turn the balance term into a correction of radians: such a candidate costs
+    more than one that falls in every run, and its reference is what the file loader
+    refuses; θ_set is clipped inside the fall limits, as a file's must be."""
+    from biogait.controller.limits import MAX_ANGLE, TILT_LIMITS, angle_rows_problem
+
+    problem, baseline = problem
+    z = problem.layout.encode(baseline)
+    z[:6] = 0.0  # Λp = 1/s² at every joint
+    soft = problem.evaluate(z)
+    assert "infeasible" in soft and falls(soft) == problem.run_count == 8
+    assert soft["cost"] > FALL_COST * (problem.run_count + 1)
+    assert angle_rows_problem(problem.controller(z).reference) is not None
+    assert np.abs(problem.controller(z).reference.sample(np.linspace(0, 1.1, 50))).max() \
+        > MAX_ANGLE
+    z = problem.layout.encode(baseline)
+    z[-1] = -0.5  # rad: beyond the lower fall limit
+    assert TILT_LIMITS[0] < problem.layout.decode(z, baseline).tilt_target < TILT_LIMITS[1]
 
 
 def test_the_search_returns_its_best_and_is_repeatable(problem):

@@ -1,8 +1,8 @@
 """The derived reference (controller/derived_reference.py) on the exact gait
 (controller/exact_gait.py): for any gains and balance coefficients the continuous closed
 loop walks the gait it was derived from; without the balance correction it strays. On the
-stored default gait (tests/test_gait_optimum.py), the first cycle, three gain sets that
-differ by factors of up to 10."""
+stored default gait (tests/test_gait_optimum.py), the first cycle, the baseline's gains and
+the robust controller's, which differ by factors of up to 30 (and in every BDC and θ_set)."""
 
 from __future__ import annotations
 
@@ -55,7 +55,7 @@ def test_the_exact_gait_is_periodic_with_the_joints_on_their_spline(gait):
 
 
 @pytest.mark.parametrize("name, bound", [("baseline", FOLLOWS_THROUGH_PHASE_SWITCH),
-                                         ("refit", FOLLOWS), ("robust", FOLLOWS)])
+                                         ("robust", FOLLOWS)])
 def test_any_gains_walk_the_gait_under_its_derived_reference(gait, name, bound):
     model, exact, knots = gait
     controller = load_controller(controller_path(name), tuple(model.actuated))

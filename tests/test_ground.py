@@ -81,10 +81,10 @@ def test_lift_onto_a_slope_keeps_the_lowest_sphere_on_its_surface(model, shipped
 
 
 def test_a_gait_meets_steps_in_mid_stance():
-    """The shipped refit controller in continuous mode walks 6 cycles over a 2 cm step
+    """The shipped robust controller in continuous mode walks 6 cycles over a 2 cm step
     down met in mid-stance, and falls on a 20 cm step up; the edge lies under its right
     foot."""
-    setup = SweepSetup(str(controller_path("refit")), "continuous", 6.0)
+    setup = SweepSetup(str(controller_path("robust")), "continuous", 6.0)
     at = mid_stance_position(setup)
     assert 1.0 < at < 6.0 * 1.12 * 1.5
     assert survives_step(setup, -0.02, at)

@@ -296,7 +296,7 @@ def test_13_a_start_state_has_physical_ranges(tmp_path, capsys):
 
     import re
 
-    text = SHIPPED["refit"].read_text()
+    text = SHIPPED["optimized"].read_text()
     start = text.index("[initial_state")
     path = tmp_path / "controller.toml"
     path.write_text(text[:start] + re.sub(r"pelvis_ty = [-0-9.e]+", "pelvis_ty = 30.0",
@@ -310,7 +310,6 @@ def test_15_empty_list_items_are_refused(tmp_path, capsys):
     for argv in (["robustness", "--push-amplitudes", "150,,300"],
                  ["robustness", "--push-starts", "1.5,"],
                  ["robustness", "--push-directions", "forward,,backward"],
-                 ["robustify", "--pushes", "150,,300"],
                  ["stability", "--push-phases", ",0.2"]):
         argv = argv + (["--out", str(tmp_path / "o")] if argv[0] != "stability" else [])
         err = _one_line_refusal(capsys, argv)

@@ -24,7 +24,7 @@ def test_the_quick_start_runs_as_written(tmp_path):
                                 cwd=tmp_path, capture_output=True, text=True, timeout=600)
         assert result.returncode == 0, (command, result.stderr)
         printed.append(result.stdout)
-    baseline, push, refit = printed[:3]
+    baseline, push, robust = printed[:3]
     # what the README says each prints: the first's line as quoted, its time left out
     said = re.search(r"prints `(walked; simulated 6\.72 s in) … ms; (mean\s+speed [^`]+)`",
                      README.read_text())
@@ -32,12 +32,12 @@ def test_the_quick_start_runs_as_written(tmp_path):
     assert baseline.startswith(said[1])
     assert " ".join(said[2].split()) in baseline
     assert "push 150 N: fell" in push
-    assert "push 150 N: tilt and speed back" in refit
+    assert "push 150 N: tilt and speed back" in robust
     results = tmp_path / "results"
     for name in ("metrics.json", "trajectory.npz", "motion.mot", "gait_cycle.png"):
         assert (results / "baseline" / name).is_file()
     assert (results / "push150" / "push_response.png").is_file()
-    assert (results / "refit-push150" / "animation.gif").is_file()
+    assert (results / "robust-push150" / "animation.gif").is_file()
 
 
 def test_the_python_example_runs_as_written(tmp_path):

@@ -249,3 +249,21 @@ def test_an_orbit_the_simulation_does_not_walk_gives_no_verdict(model):
     baseline = load_controller(BASELINE, tuple(model.actuated)).vector()
     found = periodic_orbit(model, x0, baseline, reference)
     assert found is not None and walks_orbit(model, found, baseline, reference)
+
+
+def test_the_held_modes_orbit_is_its_own_and_the_held_simulation_walks_it(model,
+                                                                         baseline_orbit):
+    """``periodic_orbit`` in held mode (``biogait stability --mode held``): Newton on the
+    held loop's one-cycle map finds a stable orbit that the held simulation repeats, near
+    the continuous one but not it (torques held for 1 ms move the gait)."""
+    reference, c, continuous = baseline_orbit
+    held = periodic_orbit(model, continuous.states[0], c, reference, mode="held")
+    assert held is not None and held.residual < 1e-9 and held.stable
+    loop = ClosedLoop(model, mode="held", updates_per_chunk=112)
+    run = loop.run(held.states[0], 1.121, c, reference, model.default_parameters)
+    tx = model.coordinates.index("pelvis_tx")
+    keep = [i for i in range(len(held.states[0])) if i != tx]
+    end = run["x"][:, int(round(1.12 / 1e-3))]
+    np.testing.assert_allclose(end[keep], held.states[0][keep], atol=1e-8)
+    apart = np.abs(held.states[0] - continuous.states[0])[keep].max()
+    assert 1e-6 < apart < 0.05

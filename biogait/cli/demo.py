@@ -3,19 +3,18 @@
 from __future__ import annotations
 
 import sys
+from dataclasses import replace
 
 from ..atomic import ResultFolder
 from ..optimize import defaults
-from .common import MESH, add_dry_run_option, add_out_option, checked_output
-
-
+from .common import EVALUATIONS, MESH, add_dry_run_option, add_out_option, checked_output
 
 def cmd_demo(args) -> int:
     """The demo workflow (optimize/demo.py) into one result folder; the comparison printed."""
     from ..optimize.demo import DemoFailed, DemoSettings, run_demo
-    from ..optimize.pipeline import OptimizeSettings
 
-    settings = DemoSettings(OptimizeSettings(mesh=args.mesh))
+    settings = DemoSettings(replace(DemoSettings.optimize, mesh=args.mesh,
+                                    evaluations=args.evaluations))
     output = checked_output(args, ResultFolder)
     if output is None:
         return 0
@@ -65,14 +64,17 @@ def add_parsers(sub) -> None:
     """Add this module's commands to the subparsers ``sub``."""
     p = sub.add_parser("demo", help="the gait and its controller, then compared under the "
                        "paper's 150 N push",
-                       description="Runs `biogait optimize` with the defaults "
-                       "(DIR/optimize: the gait, and the reference under which the "
-                       "baseline's gains walk it), then simulates the baseline and that "
+                       description="Runs `biogait optimize --robust --check-mesh 0` "
+                       "(DIR/optimize: the gait, then the controller for it, chosen by "
+                       "CMA-ES over simulated pushes), then simulates the baseline and that "
                        "controller for 6 cycles with the paper's 150 N push (held torques "
                        "and continuous), writes every result into DIR and prints a summary "
                        "table.")
     add_out_option(p, "results/demo")
     p.add_argument("--mesh", type=MESH, default=defaults.MESH, help="collocation intervals "
                    f"of the gait (default {defaults.MESH})")
+    p.add_argument("--evaluations", type=EVALUATIONS, default=defaults.EVALUATIONS,
+                   metavar="N", help="controllers the search simulates (default "
+                   f"{defaults.EVALUATIONS})")
     add_dry_run_option(p)
     p.set_defaults(run=cmd_demo)

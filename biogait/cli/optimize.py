@@ -9,8 +9,10 @@ from pathlib import Path
 from ..atomic import ResultFolder
 from ..checks import number
 from ..optimize import defaults
-from .common import (MESH, SHIPPED_CONTROLLERS, WORKERS, UsageError, add_dry_run_option,
-                     add_out_option, add_subject_option, checked_output, ground)
+from .common import (EVALUATIONS, MESH, SHIPPED_CONTROLLERS, WORKERS, UsageError,
+                     add_dry_run_option, add_out_option, add_subject_option, checked_output,
+                     ground)
+
 
 def cmd_optimize(args) -> int:
     """The gait first, then its reference for the --params controller
@@ -56,8 +58,9 @@ def _print_result(result, out: str) -> None:
     if search is not None:
         print(f"the controller search: {search.evaluations} controllers simulated in "
               f"{search.wall_time:.0f} s; cost {search.start['cost']:.4g} -> "
-              f"{search.best['cost']:.4g}; " + "; ".join(
-                  f"{mode}: {_outcomes(m)}" for mode, m in search.best["modes"].items()))
+              f"{search.best['cost']:.4g}; " + ("; ".join(
+                  f"{mode}: {_outcomes(m)}" for mode, m in search.best["modes"].items())
+                  or search.best.get("infeasible", "")))
     exact = result.metrics["exact_gait"]
     print(f"the exact gait in {exact['newton_iterations']} Newton iterations: the base "
           f"within {exact['tilt_from_collocated_deg']:.3f} deg of tilt and "
@@ -74,12 +77,12 @@ def _outcomes(mode: dict) -> str:
     """A mode's evaluation in words: each push fell or recovered (s)."""
     if mode["fall_time"] is not None:
         return f"falls unpushed at {mode['fall_time']:.2f} s"
-    words = []
+    words = [f"unpushed within {mode['following_deg']:.3f} deg of the gait"]
     for push in mode["pushes"]:
         outcome = ("falls" if push["fall_time"] is not None else
                    "no recovery" if push["recovery_time"] is None else
                    f"{push['recovery_time']:.1f} s")
-        words.append(f"{push['force']:+g} N {outcome}")
+        words.append(f"{push['force']:+g} N at {push['onset']:g} s {outcome}")
     return ", ".join(words)
 
 
@@ -179,10 +182,10 @@ def add_parsers(sub) -> None:
     search = p.add_argument_group("the controller for the gait (--robust)")
     search.add_argument("--robust", action="store_true",
                         help="then choose the gains, balance coefficients and tilt set "
-                        "point for that gait by CMA-ES over simulations, unpushed and "
-                        "pushed (+-30, +-150, +-300 N at 1.5 s) in both modes, from the "
-                        "--params controller (optimize/controller_problem.py)")
-    search.add_argument("--evaluations", type=number(1, 1_000_000, integer=True),
+                        "point for that gait by CMA-ES over simulations, unpushed in both "
+                        "modes and pushed (+-30, +-150, +-300 N at 1.5 s) in continuous "
+                        "mode, from the --params controller (optimize/controller_problem.py)")
+    search.add_argument("--evaluations", type=EVALUATIONS,
                         default=defaults.EVALUATIONS, metavar="N",
                         help=f"controllers the search simulates (default "
                         f"{defaults.EVALUATIONS})")

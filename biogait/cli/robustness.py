@@ -1,77 +1,15 @@
-"""The commands on pushes and stability: robustify (tune the gains for pushes), stability
-(Floquet multipliers) and robustness (push sweeps)."""
+"""The commands on pushes and stability: stability (Floquet multipliers), steps (steps in
+the ground) and robustness (push sweeps)."""
 
 from __future__ import annotations
 
 import sys
-from pathlib import Path
 
 from ..atomic import ResultFolder
-from ..checks import MAX_CYCLES, MAX_FORCE, Inconsistent, number, number_list, push_inside_run
-from .common import (CYCLES, EVALUATIONS, SHIPPED_CONTROLLERS, WORKERS, UsageError,
+from ..checks import MAX_CYCLES, MAX_FORCE, Inconsistent, number_list, push_inside_run
+from .common import (CYCLES, SHIPPED_CONTROLLERS, WORKERS, UsageError,
                      add_dry_run_option, add_out_option, add_subject_option, checked_output,
                      require_extra)
-
-
-def cmd_robustify(args) -> int:
-    """Tune the gains of a controller file for push survival by CMA-ES over simulations;
-    see optimize/robust_tuning.py."""
-
-
-    from ..controller.parameters import ParameterLayout, controller_path, load_controller
-    from ..controller.reference import RAW_PERIOD
-    from ..controller.robustness import PUSH_DURATION
-    from ..controller.simulation import MODES, file_start_state
-    from ..model import load
-    from ..optimize.robust_tuning import ROBUST_PUSHES, TuningSetup, robustify
-    from ..optimize.tuning_output import write_tuning_result
-    from ..optimize.weights import DEFAULT_WEIGHTS, load_weights
-
-    model = load()
-    params_path = controller_path(args.params)
-    params = str(params_path)
-    controller = load_controller(params, tuple(model.actuated))  # bad files fail here
-    file_start_state(model, controller)
-    weights = str(args.weights or DEFAULT_WEIGHTS)
-    load_weights(weights)
-    pushes = ROBUST_PUSHES if args.pushes is None else args.pushes
-    run = args.cycles * (controller.reference.period if controller.reference else RAW_PERIOD)
-    try:
-        push_inside_run(args.push_start, PUSH_DURATION, run, "--push-start")
-    except Inconsistent as err:
-        raise UsageError(str(err)) from None
-    modes = MODES if args.mode == "both" else (args.mode,)
-    output = checked_output(args, ResultFolder, params_path, Path(weights))
-    if output is None:
-        return 0
-    with output:
-        setup = TuningSetup(params, pushes, args.push_start, modes, args.cycles, weights)
-        print(f"robust tuning of {params}: {len(pushes)} pushes of 0.2 s at "
-              f"{args.push_start:g} s "
-              f"({', '.join(f'{f:+g} N' for f in pushes)}), {' and '.join(modes)} torques, "
-              f"{args.cycles:g} cycles, CMA-ES over {ParameterLayout(len(model.actuated)).n_gains}"
-              f" log gains, {args.evaluations} gain sets")
-        tuning = robustify(setup, controller, args.evaluations, args.workers, args.seed,
-                           args.params or "baseline")
-        write_tuning_result(output.path, tuning, setup, model, args.command_line)
-    _print_tuning(tuning.search, setup, args.out)
-    return 0
-
-
-def _print_tuning(result: dict, setup, out: str) -> None:
-    """Each push's outcome per mode, before and after the tuning."""
-    from ..controller.key_results import push_outcome
-
-    print(f"{'mode':<12}{'push':>8}{'start':>24}{'tuned':>24}")
-    for mode in setup.modes:
-        before, after = result["start"]["modes"][mode], result["best"]["modes"][mode]
-        print(f"{mode:<12}{'none':>8}{_objective(before):>24}{_objective(after):>24}")
-        for index, force in enumerate(setup.pushes):
-            cells = [push_outcome(e["pushes"][index]) if e["pushes"] else "-"
-                     for e in (before, after)]
-            print(f"{'':<12}{force:>+7g}N{cells[0]:>24}{cells[1]:>24}")
-    print(f"(J of the unpushed run on the 'none' rows); results in {out}/ "
-          "(controller.toml, metrics.json, tuning.png)")
 
 
 def cmd_stability(args) -> int:
@@ -80,7 +18,7 @@ def cmd_stability(args) -> int:
 
     from ..controller.parameters import controller_path, load_controller
     from ..controller.robustness import PUSH_DURATION
-    from ..controller.simulation import tracked_reference_and_start
+    from ..controller.simulation import MODES, tracked_reference_and_start
     from ..controller.stability import PushSensitivity, gait_sensitivity_norm, periodic_orbit
     from ..model import load
 
@@ -94,13 +32,17 @@ def cmd_stability(args) -> int:
     if args.dry_run:
         print("dry run: the options and inputs are valid (stability writes no files)")
         return 0
-    orbit = periodic_orbit(model, x0, controller.vector(), reference)
-    if orbit is None:
-        print("biogait: stability: no periodic orbit found (the gait falls or diverges "
-              "from this start)", file=sys.stderr)
-        return 1
-    _print_orbit(orbit, controller.source)
-    if args.push_phases:
+    modes = MODES if args.mode == "both" else (args.mode,)
+    orbits = {}
+    for mode in modes:
+        orbits[mode] = periodic_orbit(model, x0, controller.vector(), reference, mode=mode)
+        if orbits[mode] is None:
+            print(f"biogait: stability: no periodic orbit found in {mode} mode (the gait "
+                  "falls or diverges from this start)", file=sys.stderr)
+            return 1
+        _print_orbit(orbits[mode], controller.source, mode)
+    orbit = orbits.get("continuous")
+    if args.push_phases and orbit is not None:
         print("gait sensitivity norm (Hobbelen & Wisse 2007) of a 0.2 s horizontal push, "
               "indicators pelvis tilt (deg) and forward speed (dm/s) per cycle, per newton:")
         sensitivity = PushSensitivity(model, reference)
@@ -111,11 +53,11 @@ def cmd_stability(args) -> int:
     return 0
 
 
-def _print_orbit(orbit, source: str) -> None:
+def _print_orbit(orbit, source: str, mode: str) -> None:
     """How Newton found the orbit, its Floquet multipliers and what the largest means."""
     import numpy as np
 
-    print(f"periodic orbit of period {orbit.cycles} cycle(s): Newton on the "
+    print(f"{mode} mode: periodic orbit of period {orbit.cycles} cycle(s): Newton on the "
           f"{orbit.cycles}-cycle map, {orbit.iterations} iterations (settling cycles "
           f"included), max |P(x) - x| = {orbit.residual:.2g}")
     moduli = np.abs(orbit.multipliers)
@@ -256,57 +198,25 @@ def cmd_steps(args) -> int:
     return 0
 
 
-def _objective(mode_evaluation: dict) -> str:
-    if mode_evaluation["objective"] is None:
-        return f"fell at {mode_evaluation['nominal_fall_time']:.2f} s"
-    return f"walked, J = {mode_evaluation['objective']:.4g}"
-
-
 def add_parsers(sub) -> None:
     """Add this module's commands to the subparsers ``sub``."""
-    p = sub.add_parser("robustify", help="tune the gains for push survival (CMA-ES over "
-                       "simulations)",
-                       description="Second stage after `biogait optimize`: search the 14 "
-                       "gains (log space, 1..10000) of a controller file by CMA-ES so that "
-                       "the simulated gait survives a set of pushes and recovers within 2 s, "
-                       "then walks with the least J; the gains are kept inside the held-torque "
-                       "bound. BDCs, tilt set point, reference and start state stay the file's.")
-    p.add_argument("--params", metavar="FILE|NAME", help="controller file, or a shipped one: "
-                   f"{SHIPPED_CONTROLLERS} (default: baseline)")
-    p.add_argument("--pushes", type=number_list(-MAX_FORCE, MAX_FORCE), metavar="N,N,..",
-                   help="push forces, + forward (default: 30, 50 and 100 to 300 N in 50 N "
-                   "steps forward, 30, 50, 100 and 150 N backward)")
-    p.add_argument("--push-start", type=number(0), default=1.5, help="push start, s (default 1.5, "
-                   "the paper's); the pushes must end inside the run")
-    p.add_argument("--mode", choices=["both", "held", "continuous"], default="both",
-                   help="controller modes every gain set is simulated in (default both; "
-                   "their costs add)")
-    p.add_argument("--cycles", type=CYCLES, default=6, help=f"gait cycles per simulation, "
-                   f"0.1 to {MAX_CYCLES} (default 6)")
-    p.add_argument("--weights", metavar="FILE", help="objective weights (default: shipped)")
-    p.add_argument("--evaluations", type=EVALUATIONS, default=600, help="gain sets to "
-                   "simulate (default 600)")
-    p.add_argument("--workers", type=WORKERS, help="processes (default: all cores)")
-    p.add_argument("--seed", type=number(0, 2 ** 32 - 1, integer=True), default=1,
-                   help="CMA-ES's random seed (default 1)")
-    add_out_option(p, "results/robustify")
-    add_dry_run_option(p)
-    p.set_defaults(run=cmd_robustify)
-
     p = sub.add_parser("stability", help="Floquet multipliers and gait sensitivity norms of "
                        "a periodic gait",
                        description="Eigenvalues of the monodromy matrix of the one-cycle map "
-                       "(continuous mode, CasADi forward sensitivities of the simulation's "
-                       "RK4), pelvis tx removed, at the periodic orbit that Newton's method "
+                       "(CasADi forward sensitivities of the simulation's own steps in each "
+                       "--mode), pelvis tx removed, at the periodic orbit that Newton's method "
                        "finds from the controller file's [initial_state] (an optimized cycle) "
                        "or the consistent reference's state.")
     p.add_argument("--params", metavar="FILE|NAME", help="controller file, or a shipped one: "
                    f"{SHIPPED_CONTROLLERS} (default: baseline)")
+    p.add_argument("--mode", choices=["both", "held", "continuous"], default="continuous",
+                   help="controller modes (default continuous; the held mode's one-cycle "
+                   "derivatives take about 2 minutes to compile, once)")
     p.add_argument("--push-phases", type=number_list(0, empty=True),
                    default="0,0.14,0.28,0.42,0.56,0.7,0.84,0.98",
                    metavar="S,S,..", help="also the gait sensitivity norm of a 0.2 s push "
-                   "starting this many seconds into the cycle ('' for none; default "
-                   "0,0.14,...,0.98, eighths of the cycle)")
+                   "starting this many seconds into the cycle, continuous mode ('' for "
+                   "none; default 0,0.14,...,0.98, eighths of the cycle)")
     add_dry_run_option(p)
     p.set_defaults(run=cmd_stability)
 
