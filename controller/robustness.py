@@ -111,8 +111,8 @@ def largest_survivable(setup: SweepSetup, onset: float, direction: float,
                        resolution: float = 5.0) -> float:
     """The largest push (N, magnitude) of that direction and onset the gait survives, by
     bisection on [0, MAX_PUSH]. Bisection assumes survival is monotone in the force, and it
-    is not always: the shipped refit controller survives −150 N in held mode but falls at
-    −125 N, and this reports 121 N. Read it as a threshold below which the probes held."""
+    is not always: the shipped robust controller survives −150 N at 1.5 s in held mode, and
+    this reports 105 N. Read it as a threshold below which the probes held."""
     return bisect_threshold(lambda force: run_push(setup, direction * force, onset)["fell"],
                             MAX_PUSH, resolution)
 

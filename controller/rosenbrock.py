@@ -19,7 +19,7 @@ the period's start. The step is set by what the shipped controllers do with it: 
 0.25 ms the baseline's fall after the paper's −150 N push comes at 2.619 s, as with RK4 at
 0.1 ms (2.620 s), and halving the step changes no joint RMSE by 1 % and the final pelvis
 tx by under 1 mm (tests/test_simulation_convergence.py); at 0.5 ms that fall comes at
-2.41 s, and at 1 ms the push-tuned gains (controller/data/robust.toml) fall unpushed.
+2.41 s.
 
 A comes from the inverse dynamics, not from differentiating the forward dynamics. With
 a = q̈(x₀) held, r(q, q̇) = M(q) a + h(q, q̇) − Jᵀf(q, q̇) − Sᵀτ vanishes along the

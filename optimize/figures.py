@@ -1,5 +1,5 @@
-"""The figure of a robust tuning as a PNG file (matplotlib, no display needed):
-``tuning.png``."""
+"""The figure of a controller search (``biogait optimize --robust``) as a PNG file
+(matplotlib, no display needed): ``search.png``."""
 
 from __future__ import annotations
 
@@ -8,19 +8,20 @@ from pathlib import Path
 from matplotlib.figure import Figure  # no pyplot: no backend to choose, no global state
 
 
-def tuning_figure(path: Path, metrics: dict):
-    """The best cost of a robust tuning (``metrics``: its metrics.json) against the number of
-    simulated gain sets, the start's cost marked."""
-    history = metrics["search"]["history"]
+def search_figure(path: Path, search: dict):
+    """The best cost and the runs that fall against the number of controllers simulated
+    (``search``: metrics.json's ``controller_search``), the start's cost marked."""
+    history = search["history"]
+    evaluations = [h["evaluations"] for h in history]
     fig = Figure(figsize=(7, 4))
-    ax = fig.subplots()
-    ax.semilogy([h["evaluations"] for h in history], [h["best_cost"] for h in history],
-                "k.-")
-    ax.axhline(metrics["start"]["cost"], color="tab:red", lw=0.8, label="start")
-    ax.set_xlabel("simulated gain sets")
-    ax.set_ylabel("best cost (falls, late recoveries, J / J_start)")
-    ax.legend()
-    ax.set_title(f"robust tuning of {Path(metrics['controller_file']).stem}, "
-                 f"{' and '.join(metrics['modes'])} torques")
+    cost, falls = fig.subplots(2, 1, sharex=True)
+    cost.semilogy(evaluations, [h["best_cost"] for h in history], "k.-")
+    cost.axhline(search["start"]["cost"], color="tab:red", lw=0.8, label="start")
+    cost.set_ylabel("best cost")
+    cost.legend()
+    falls.step(evaluations, [h["falls"] for h in history], "k-", where="post")
+    falls.set_ylabel("runs of the best\nthat fall")
+    falls.set_xlabel("controllers simulated")
+    cost.set_title(f"the controller search: CMA-ES, seed {search['seed']}")
     fig.tight_layout()
     fig.savefig(path, dpi=110)

@@ -1,7 +1,7 @@
 """Result files of ``biogait optimize``, written into a folder atomically:
 ``controller.toml`` (loadable by ``biogait simulate --params``), ``solution.csv`` (the
-collocated cycle at its points), ``metrics.json`` and ``gait.png`` (the gait beside the
-data and the human force)."""
+collocated cycle at its points), ``metrics.json``, ``gait.png`` (the gait beside the data
+and the human force) and, with ``--robust``, ``search.png`` (the controller search)."""
 
 from __future__ import annotations
 
@@ -29,6 +29,10 @@ def write_optimize_result(out: Path, result, settings, inputs, argv: list[str]) 
     from .gait.figures import gait_figure  # matplotlib: about a second
 
     gait_figure(out / "gait.png", result.collocation, result.solution)
+    if result.search is not None:
+        from .figures import search_figure
+
+        search_figure(out / "search.png", result.metrics["controller_search"])
 
 
 def write_solution_csv(path: Path, result) -> None:

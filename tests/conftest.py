@@ -52,7 +52,7 @@ def random_states(n_coordinates: int, count: int, seed: int = 0):
 # empty compile cache test_stability.py builds the stability derivatives; test_stabilize.py
 # needs them too, so it comes last, when they are built.
 LONGEST_FIRST = ("test_stability.py", "test_reference_fit.py", "test_optimize_cli.py",
-                 "test_readme.py", "test_optimize_parts.py", "test_stabilize.py")
+                 "test_readme.py")
 # Files marked slow (`pytest -m "not slow"` runs the rest, about 2 minutes with a warm
 # compile cache): each spends more than about 30 s solving, fitting or compiling.
 SLOW = LONGEST_FIRST + ("test_articulated_body.py", "test_robustness.py",

@@ -2,7 +2,7 @@
 (controller/exact_gait.py): for any gains and balance coefficients the continuous closed
 loop walks the gait it was derived from; without the balance correction it strays. On the
 stored default gait (tests/test_gait_optimum.py), the first cycle, the baseline's gains and
-the robust controller's, which differ by factors of up to 30 (and in every BDC and θ_set)."""
+the robust controller's, which differ by factors of up to 36 (and in every BDC and θ_set)."""
 
 from __future__ import annotations
 

@@ -44,6 +44,31 @@ def test_a_run_writes_a_controller_that_walks_the_gait(model, tmp_path):
     assert rows.shape == (1 + 3 * defaults.MESH, 1 + 3 * model.n_coordinates)
 
 
+def test_a_robust_run_writes_the_searched_controller_and_its_figure(model, tmp_path):
+    """--robust on one generation: the search's account in metrics.json, its figure, and a
+    controller file that loads (the best candidate's gains, BDCs and θ_set, its derived
+    reference) and walks the gait; its start's evaluation is the baseline's."""
+    out = tmp_path / "robust"
+    assert main(["optimize", "--robust", "--evaluations", "14", "--workers", "1",
+                 "--check-mesh", "0", "--print-every", "0", "--out", str(out)]) == 0
+    assert sorted(p.name for p in out.iterdir()) == [MARKER, "controller.toml", "gait.png",
+                                                    "metrics.json", "search.png",
+                                                    "solution.csv"]
+    metrics = json.loads((out / "metrics.json").read_text())
+    search = metrics["controller_search"]
+    assert search["evaluations"] == 14 and len(search["history"]) == 1
+    assert search["best"]["cost"] <= search["start"]["cost"]
+    controller = load_controller(out / "controller.toml", tuple(model.actuated))
+    baseline = load_controller(BASELINE, tuple(model.actuated))
+    if search["best"]["cost"] < search["start"]["cost"]:
+        assert not np.array_equal(controller.vector(), baseline.vector())
+    assert np.allclose(controller.bdc.sum(axis=0), 1.0)
+    assert all(walk["fall_time"] is None for walk in metrics["walks"].values())
+    # its first cycle strays no more than the search saw over eight
+    first = max(metrics["derived_reference"]["following_cycle_deg"]["continuous"]["max"])
+    assert first <= search["best"]["modes"]["continuous"]["following_deg"] + 1e-9
+
+
 def test_the_workflow_is_a_library_call():
     """optimize_gait returns the solution and its figures without writing anything; an
     unfinished solve says so (success False) and runs no later step."""

@@ -60,9 +60,8 @@ def baseline_orbit(model):
     return _orbit(model, "baseline")
 
 
-# The shipped controllers' gaits all repeat every cycle (the robust one's orbit is 11
-# Newton iterations from its file's start state, the optimized gait's orbit).
-@pytest.mark.parametrize("name, period", [("baseline", 1), ("robust", 1), ("refit", 1)])
+# The shipped controllers' gaits all repeat every cycle.
+@pytest.mark.parametrize("name, period", [("baseline", 1), ("optimized", 1), ("robust", 1)])
 def test_multipliers_predict_the_decay_of_a_perturbation(model, baseline_orbit, request, name,
                                                         period):
     """Newton finds the gait's periodic orbit; a small perturbation of it then shrinks per

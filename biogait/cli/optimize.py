@@ -70,7 +70,8 @@ def _print_result(result, out: str) -> None:
     print("the closed loop on the derived reference, first cycle, largest joint distance "
           "from the gait: " + ", ".join(f"{mode} {max(f['max']):.3f} deg"
                                         for mode, f in following.items()))
-    print(f"results in {out}/ (controller.toml, solution.csv, metrics.json, gait.png)")
+    print(f"results in {out}/ (controller.toml, solution.csv, metrics.json, gait.png"
+          + (", search.png)" if search is not None else ")"))
 
 
 def _outcomes(mode: dict) -> str:
