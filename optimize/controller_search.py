@@ -57,10 +57,11 @@ def _evaluate(z: np.ndarray) -> dict:
 
 def search_controller(problem: ControllerProblem, start: ControllerParameters,
                       evaluations: int = EVALUATIONS, workers: int | None = None,
-                      seed: int = SEED, progress=print) -> ControllerSearch:
+                      seed: int = SEED, progress=print, started=None) -> ControllerSearch:
     """CMA-ES on ``problem`` from ``start`` (module docstring) over ``evaluations``
     candidates on ``workers`` processes (default one per core); ``progress(text)`` hears of
-    each generation."""
+    each generation; ``started()``, if given, is called once the workers are up (work
+    started there in a thread runs beside the search without being forked into it)."""
     import cma
 
     begin = time.perf_counter()
@@ -75,7 +76,11 @@ def search_controller(problem: ControllerProblem, start: ControllerParameters,
     with process_pool(workers, initializer=_adopt, initargs=(problem,)) as pool:
         while search.countevals < evaluations and not search.stop():
             candidates = search.ask()
-            results = list(pool.map(_evaluate, candidates))
+            pending = pool.map(_evaluate, candidates)  # submitted: the workers are up
+            if started is not None:
+                started()
+                started = None
+            results = list(pending)
             search.tell(candidates, [r["cost"] for r in results])
             for z, result in zip(candidates, results):
                 if result["cost"] < best["cost"]:

@@ -40,7 +40,7 @@ from .controller_search import ControllerSearch, search_controller
 from .defaults import (CHECK_MESH, EVALUATIONS, GUESS_CYCLE, GUESSES, MAX_ITER, MESH,
                        PRINT_EVERY, SEED)
 from .gait.guess import GuessError, perturbed, walked_cycle
-from .gait.mesh_check import mesh_check
+from .gait.mesh_check import MeshCheckThread
 from .gait.problem import GaitProblem
 from .gait.report import gait_figures
 from .gait.solve import GaitSolution, solve_gait
@@ -207,27 +207,31 @@ def optimize_gait(settings: OptimizeSettings, inputs: OptimizeInputs,
         return result
     result.metrics["exact_gait"] = exact_gait_figures(result)
     controller = inputs.controller
+    check = None
+    if settings.check_mesh:
+        progress(f"the mesh check on {settings.check_mesh} intervals"
+                 + (", beside the controller search" if settings.robust else ""))
+        check = MeshCheckThread(collocation, solution, settings.check_mesh,
+                                {**options, "ipopt.print_level": 0}, progress)
     if settings.robust:
         progress(f"the controller for the gait: CMA-ES over {settings.evaluations} "
                  f"controllers from the {_name(settings)} one, each simulated unpushed in "
                  "both modes and pushed")
-        result.search = search_controller(ControllerProblem(result.exact, controller),
-                                          controller, settings.evaluations,
-                                          settings.workers, settings.seed, progress)
+        result.search = search_controller(  # the check's thread starts once the pool is up
+            ControllerProblem(result.exact, controller), controller, settings.evaluations,
+            settings.workers, settings.seed, progress, check.start if check else None)
         result.metrics["controller_search"] = search_figures(result.search)
         controller = result.search.controller
+    if check is not None:
+        result.mesh_check = check.result()  # runs it here if no search ran beside it
+        result.metrics["mesh_check"] = {k: v for k, v in result.mesh_check.items()
+                                        if k != "solution"}
     controller = with_derived_reference(result, controller, settings)
     problem_of_reference = angle_rows_problem(controller.reference)
     if problem_of_reference:  # a file load_controller would refuse: none is written
         result.failure = f"the derived reference: {problem_of_reference}"
         return result
     result.controller = controller
-    if settings.check_mesh:
-        progress(f"the mesh check on {settings.check_mesh} intervals")
-        check = mesh_check(collocation, solution, settings.check_mesh,
-                           {**options, "ipopt.print_level": 0}, progress)
-        result.mesh_check = check
-        result.metrics["mesh_check"] = {k: v for k, v in check.items() if k != "solution"}
     following = {mode: following_error(problem.model, controller, controller.reference,
                                        result.exact.at, problem.period, mode, problem.ground)
                  for mode in MODES}

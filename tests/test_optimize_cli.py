@@ -45,18 +45,22 @@ def test_a_run_writes_a_controller_that_walks_the_gait(model, tmp_path):
 
 
 def test_a_robust_run_writes_the_searched_controller_and_its_figure(model, tmp_path):
-    """--robust on one generation: the search's account in metrics.json, its figure, and a
-    controller file that loads (the best candidate's gains, BDCs and θ_set, its derived
-    reference) and walks the gait; its start's evaluation is the baseline's."""
+    """--robust on one generation, the mesh check (on 60 intervals) in a thread beside it:
+    the search's account in metrics.json, its figure, the check's result, and a controller
+    file that loads (the best candidate's gains, BDCs and θ_set, its derived reference) and
+    walks the gait."""
     out = tmp_path / "robust"
     assert main(["optimize", "--robust", "--evaluations", "14", "--workers", "1",
-                 "--check-mesh", "0", "--print-every", "0", "--out", str(out)]) == 0
+                 "--check-mesh", "60", "--print-every", "0", "--out", str(out)]) == 0
     assert sorted(p.name for p in out.iterdir()) == [MARKER, "controller.toml", "gait.png",
                                                     "metrics.json", "search.png",
                                                     "solution.csv"]
     metrics = json.loads((out / "metrics.json").read_text())
     search = metrics["controller_search"]
     assert search["evaluations"] == 14 and len(search["history"]) == 1
+    assert metrics["mesh_check"]["mesh"] == 60
+    assert metrics["mesh_check"]["status"] == "Solve_Succeeded"
+    assert abs(metrics["mesh_check"]["objective_change"]) < 0.05
     assert search["best"]["cost"] <= search["start"]["cost"]
     controller = load_controller(out / "controller.toml", tuple(model.actuated))
     baseline = load_controller(BASELINE, tuple(model.actuated))

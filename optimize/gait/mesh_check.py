@@ -56,3 +56,40 @@ def mesh_check(coarse: GaitCollocation, solution: GaitSolution, mesh: int,
                                          apart[model.actuated_index].max(axis=1).tolist())),
             "tilt_apart_deg": float(apart[model.tilt_index].max()),
             "events_moved_percent": events, "solution": refined}
+
+
+class MeshCheckThread:
+    """:func:`mesh_check` run in a thread beside other work (the controller search, whose
+    workers are processes: Ipopt releases the GIL, so the check takes a share of the cores
+    instead of minutes of its own), or where :meth:`result` is first asked for.
+
+    Start it only after the CasADi graphs the other work needs are built and after any
+    process pool it uses has forked its workers: CasADi's symbolic objects are not
+    thread-safe, and a process forked while the thread runs may inherit its locks."""
+
+    def __init__(self, coarse: GaitCollocation, solution: GaitSolution, mesh: int,
+                 options: dict | None = None, progress=None):
+        import threading
+
+        self._run = lambda: mesh_check(coarse, solution, mesh, options, progress)
+        self._outcome: dict = {}
+        self._thread = threading.Thread(target=self._target, name="mesh check", daemon=True)
+
+    def _target(self) -> None:
+        try:
+            self._outcome["check"] = self._run()
+        except BaseException as error:  # re-raised by result(), in the caller's thread
+            self._outcome["error"] = error
+
+    def start(self) -> None:
+        self._thread.start()
+
+    def result(self) -> dict:
+        """The check's result (running it now if it was never started); its error raised."""
+        if self._thread.ident is None:
+            self._target()
+        else:
+            self._thread.join()
+        if "error" in self._outcome:
+            raise self._outcome["error"]
+        return self._outcome["check"]
