@@ -32,7 +32,7 @@ from .results import GRAVITY, body_mass, foot_forces
 STANCE_LOAD = LOAD_THRESHOLD  # N
 EVENTS = ("LTO", "LHS", "RTO")
 MIN_SWING = 0.15  # s: a foot unloaded for less is bouncing, not swinging
-HUMAN_PEAK_VERTICAL_BW = 1.2  # body weights, level walking (../shared/SPEC.md, Winter 2009)
+HUMAN_PEAK_VERTICAL_BW = 1.2  # body weights, level walking (Winter 2009, ch. 5)
 # The typical two-humped vertical GRF of level walking at 1.2–1.4 m/s, as a range over
 # the stance (fraction of stance, lowest and highest body weights): peaks of 1.1–1.25 BW
 # at loading response and terminal stance, a mid-stance valley of 0.7–0.8 BW (Winter 2009,
@@ -173,7 +173,8 @@ def contact_pattern(model: GeneratedModel, run: dict, settle: int = 1) -> Contac
 
 def peak_moments(model: GeneratedModel, run: dict) -> dict[str, float]:
     """Largest |joint moment| of each actuated joint over the run, N m per kg of body mass
-    (human walking: about 1.3–1.6 at the ankle, 0.6–1.0 at the hip; ../shared/SPEC.md)."""
+    (human walking: about 1.3–1.6 at the ankle, 0.6–1.0 at the hip; Winter 2009, ch. 5;
+    Perry & Burnfield 2010)."""
     mass = body_mass(model)
     return dict(zip(model.actuated, (np.abs(run["tau"]).max(axis=1) / mass).tolist()))
 

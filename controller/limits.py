@@ -33,13 +33,18 @@ def tilt_set_point_problem(value: float) -> str | None:
             f"= ({np.rad2deg(low):g}, {np.rad2deg(high):g}) deg; it is in rad")
 
 
+def angle_peaks(reference) -> np.ndarray:
+    """Each row's largest |angle| (rad) of ``reference`` (a :class:`~.reference.Reference`
+    of angles) over the cycle, at SERIES_SAMPLES samples: what MAX_ANGLE bounds."""
+    times = np.linspace(0.0, reference.period, SERIES_SAMPLES, endpoint=False)
+    return np.max(np.abs(reference.sample(times)), axis=1)
+
+
 def angle_rows_problem(reference) -> str | None:
     """Why the rows of ``reference`` (a :class:`~.reference.Reference` of angles, rad)
-    describe no gait (None if they may): a row that leaves ±MAX_ANGLE over the cycle, at
-    SERIES_SAMPLES samples."""
-    times = np.linspace(0.0, reference.period, SERIES_SAMPLES, endpoint=False)
-    peaks = np.max(np.abs(reference.sample(times)), axis=1)
-    for name, peak in zip(reference.coordinates, peaks):
+    describe no gait (None if they may): a row that leaves ±MAX_ANGLE over the cycle
+    (:func:`angle_peaks`)."""
+    for name, peak in zip(reference.coordinates, angle_peaks(reference)):
         if not peak <= MAX_ANGLE:
             return (f"{name}: the series reaches {peak:.4g} rad over the cycle; an angle "
                     f"stays within ±{MAX_ANGLE:.4f} rad (±180 deg)")

@@ -3,7 +3,7 @@ the feet meet level ground where and when the gait events say they do.
 
 The data (healthy 3-D gait seen in the sagittal plane) does not fit this planar model on
 level ground: with its joint angles the left foot cannot land when the data says it does
-(SPEC.md, "What a quick prototype showed"). ``fit_reference`` solves one small NLP (CasADi,
+(docs/reference.md). ``fit_reference`` solves one small NLP (CasADi,
 Ipopt) for the Fourier coefficients of all nine coordinates over one cycle:
 
     minimise   (1/N) Σ_k Σ_j w (q_j(t_k) − d_j(t_k))² + w_v (q̇_j(t_k) − ḋ_j(t_k))²

@@ -7,8 +7,9 @@ controller walks it in continuous mode under its own derived reference
 shapes the nominal cycle, only what a perturbation does. A candidate is therefore judged by
 simulating it from the gait's start: unpushed in both modes (how far it strays from the
 gait), and under each push of :class:`Scenarios` from the unpushed run's state at the push's
-onset (whether it falls, and how long it takes to recover). Survival is a property of whole nonlinear trajectories with contact changes; the
-simulation sees it as the user's ``biogait simulate`` will.
+onset (whether it falls, and how long it takes to recover). Survival is a property of whole
+nonlinear trajectories with contact changes; the simulation sees it as the user's
+``biogait simulate`` will.
 
 Decision vector z (the order of :class:`ControllerLayout`), n_a actuated joints in the
 model's order:
@@ -49,7 +50,7 @@ import numpy as np
 
 from ..controller.derived_reference import GaitBalance, knot_count
 from ..controller.exact_gait import ExactGait
-from ..controller.limits import MAX_ANGLE, SERIES_SAMPLES, TILT_LIMITS
+from ..controller.limits import MAX_ANGLE, TILT_LIMITS, angle_peaks
 from ..controller.parameters import PHASES, ControllerParameters, carries_balance
 from ..controller.results import nominal_bands, recovery_time, tilt_and_speed
 from ..controller.robustness import PAPER_ONSET, PUSH_DURATION
@@ -83,11 +84,10 @@ class Scenarios:
     the unpushed run's bands for a whole cycle (a loop that recovers so far does not fall
     later; one that only touches the bands often does, seconds later).
 
-    The pushes are simulated in continuous mode only by default: a push's outcome is the
-    same in the held mode in nearly every case (docs/robustness.md), at twice the cost, and
-    the search's time is its pushes'. The held mode's unpushed run keeps its following
-    error and the 1 kHz loop's stability in the cost; the chosen controller's pushes are
-    then checked in both modes."""
+    The pushes are simulated in continuous mode only by default: the held loop costs twice
+    as much, and the search's time is its pushes'. The price (docs/robustness.md): for the
+    shipped robust controller the held outcome differs in 3 of its 10 pushed runs. The held
+    mode's unpushed run keeps its following error in the cost."""
 
     pushes: tuple[float, ...] = (30.0, 150.0, 300.0, -30.0, -150.0, -300.0)
     onset: float = PAPER_ONSET
@@ -192,8 +192,7 @@ class ControllerProblem:
         fall time and largest following error (deg), and each push's fall time and
         recovery time (s; None: it did not recover in the run)."""
         controller = self.controller(z)
-        times = np.linspace(0.0, self.gait.period, SERIES_SAMPLES, endpoint=False)
-        excess = float(np.abs(controller.reference.sample(times)).max() - MAX_ANGLE)
+        excess = float(angle_peaks(controller.reference).max() - MAX_ANGLE)
         if excess > 0:
             return {"cost": FALL_COST * (self.run_count + 1) + excess, "modes": {},
                     "infeasible": f"its derived reference reaches {MAX_ANGLE + excess:.4g} "

@@ -143,7 +143,7 @@ def test_which_balance_sign_pulls_a_tilted_pelvis_back(model, raw_reference, bas
 
 
 def test_raw_reference_falls_within_one_step(model, raw_reference, baseline):
-    """SPEC's prototype: with the data as the reference, the baseline falls (tilt −12°)
+    """With the data as the reference, the baseline falls (tilt −12°)
     near 1 s. Our compiled closed loop reproduces it."""
     loop = ClosedLoop(model)
     x0 = initial_state(model, raw_reference, REF_TILT, REF_SPEED, 0.015)

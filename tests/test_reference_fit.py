@@ -14,7 +14,8 @@ from biogait.controller.reference_fit import (FitSettings, fit_reference, ground
 from biogait.controller.results import metrics
 from biogait.controller.simulation import ClosedLoop, Push, reference_state
 
-SPEC_EVENTS = {"left toe-off": 0.19, "left heel strike": 0.53, "right toe-off": 0.71}
+# s: the data's events as a first prototype read them by Zeni's method (docs/reference.md)
+PROTOTYPE_EVENTS = {"left toe-off": 0.19, "left heel strike": 0.53, "right toe-off": 0.71}
 
 
 @pytest.fixture(scope="module")
@@ -36,7 +37,7 @@ def test_zeni_events_match_the_prototype_reading(model, data):
     events, zeni_right = zeni_events(model, data, np.deg2rad(-6))
     found = {"left toe-off": events.toe_off["l"], "left heel strike": events.heel_strike["l"],
              "right toe-off": events.toe_off["r"]}
-    for name, expected in SPEC_EVENTS.items():
+    for name, expected in PROTOTYPE_EVENTS.items():
         assert found[name] == pytest.approx(expected, abs=0.006), name
     assert events.heel_strike["r"] == 0.0
     assert abs(zeni_right - 1.12) < 0.05  # Zeni's reading of the data's t = 0 event
@@ -50,7 +51,7 @@ def test_fit_converges_and_is_the_shipped_file(model, data, fitted, shipped, tmp
     assert again.coordinates == shipped.coordinates
     np.testing.assert_allclose(again.coefficients, shipped.coefficients, atol=1e-6)
     np.testing.assert_allclose(again.rates, shipped.rates, atol=1e-6)
-    # close to the data (SPEC's prototype: 2.0-3.1 deg RMSE); the shipped file's pelvis
+    # close to the data (a quick prototype's: 2.0-3.1 deg RMSE); the shipped file's pelvis
     # tilt is constant at the set point over the whole cycle
     assert all(0.5 < v < 5.0 for v in fitted.rmse_deg.values())
     tilt = shipped.select(["pelvis_tilt"]).sample(np.linspace(0, shipped.period, 57))
@@ -79,7 +80,7 @@ def test_baseline_walks_six_cycles_on_the_consistent_reference(model, data, ship
     assert 0.9 < summary["mean_speed"] < 1.3
     assert max(summary["rmse_ref_deg"].values()) < 2.0
     assert all(1.0 < v < 5.0 for v in summary["rmse_deg"].values())
-    # the paper's 150 N push is too much for the baseline (SPEC's prototype: fell at 2.11 s)
+    # the paper's 150 N push is too much for the baseline (a quick prototype's fell at 2.11 s)
     pushed = loop.run(x0, 6 * 1.12, baseline.vector(), shipped, model.default_parameters,
                       Push(150.0))
     assert pushed["fall_time"] is not None and pushed["fall_time"] > 1.5
