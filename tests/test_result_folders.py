@@ -236,7 +236,10 @@ def test_two_writers_of_one_output_never_leave_it_missing_or_mixed(tmp_path):
                     fd = os.open(name, os.O_RDONLY, dir_fd=handle)
                     with os.fdopen(fd) as file:
                         files[name] = file.read()
-                seen.append(files)
+                # still the output after the read: it was not retired (and deleted, file
+                # by file) while being read, so this is what a reader of the output saw
+                if os.stat(target).st_ino == os.fstat(handle).st_ino:
+                    seen.append(files)
             except FileNotFoundError:
                 pass  # this folder was retired and deleted while being read
             finally:
