@@ -29,19 +29,26 @@ from .simulation import (ClosedLoop, Push, for_subject, lift_onto, start_ground,
 PUSH_DURATION = 0.2  # s, the paper's
 PAPER_PUSHES, PAPER_ONSET = (30.0, 150.0, 300.0), 1.5  # N, s: the paper's Fig. 5
 MAX_PUSH = 1000.0  # N, the bisection's upper end
+RESOLUTION = 5.0  # N, the bisection's resolution
+# The default sweep (`biogait robustness`): push sizes (N, each forward and backward) and
+# onsets (s: the second gait cycle of the shipped gaits in steps of 1/8)
+SWEEP_AMPLITUDES = (0.0, 30.0, 60.0, 90.0, 120.0, 150.0, 200.0, 250.0, 300.0)
+SWEEP_ONSETS = (1.12, 1.26, 1.4, 1.5, 1.68, 1.82, 1.96, 2.1)
 
 
 @dataclass(frozen=True)
 class SweepSetup:
     """What every run shares: the controller file, mode, length, ground (the start state
-    lifted onto it; by default the ground the start state stands on) and subject (by
-    default the shipped model's; the start state settled for another)."""
+    lifted onto it; by default the ground the start state stands on), subject (by default
+    the shipped model's; the start state settled for another) and integrator step (s; by
+    default the mode's)."""
 
     params: str
     mode: str = "held"
     cycles: float = 6.0
     ground: GroundModel | None = None
     subject: Subject | None = None
+    step: float | None = None
 
 
 _CONTEXTS: dict[SweepSetup, dict] = {}
@@ -58,7 +65,7 @@ def run_context(setup: SweepSetup) -> dict:
         made_for = start_ground(controller, start_from)
         ground = setup.ground or made_for
         x0 = lift_onto(model, x0, ground, made_for)
-        loop = ClosedLoop(model, mode=setup.mode, ground=ground)
+        loop = ClosedLoop(model, step=setup.step, mode=setup.mode, ground=ground)
         duration = setup.cycles * reference.period
         nominal = loop.run(x0, duration, controller.vector(), reference,
                            model.default_parameters)
@@ -108,7 +115,7 @@ def time_histories(setup: SweepSetup, forces, onset: float) -> list[dict]:
 
 
 def largest_survivable(setup: SweepSetup, onset: float, direction: float,
-                       resolution: float = 5.0) -> float:
+                       resolution: float = RESOLUTION) -> float:
     """The largest push (N, magnitude) of that direction and onset the gait survives, by
     bisection on [0, MAX_PUSH]. Bisection assumes survival is monotone in the force, and it
     is not always: the shipped robust controller survives −150 N at 1.5 s in held mode, and
@@ -225,7 +232,7 @@ def dask_executor(address: str, timeout: float = 10.0):
 
 
 def sweep(setup: SweepSetup, amplitudes, onsets, directions, executor: Executor | None = None,
-          resolution: float = 5.0) -> tuple[list[dict], list[dict]]:
+          resolution: float = RESOLUTION) -> tuple[list[dict], list[dict]]:
     """Every (amplitude, onset, direction) run, and the bisection per (onset, direction)."""
     own = executor is None
     executor = executor or process_pool()

@@ -1,25 +1,32 @@
-"""The held-torque plant's integrator: the linearly implicit two-stage Rosenbrock method
-ROS2 (Verwer, Spee, Blom and Hundsdorfer 1999, SIAM J Sci Comput 20:1456), four steps of
-0.25 ms per control period by default (:data:`~.simulation.DEFAULT_STEPS`).
+"""The held-torque plant's integrator: Rodas3, the four-stage, third-order, stiffly accurate
+Rosenbrock method of Sandu, Verwer, Blom, Spee, Carmichael and Potra (1997, Atmos Environ
+31:3459, "Benchmarking stiff ODE solvers for atmospheric chemistry problems II"), one step
+per 1 ms control period by default (:data:`~.simulation.DEFAULT_STEPS`).
 
 Between two control updates the torques are held, so the plant ẋ = f(x) (x = (q, q̇);
 q̈ the forward dynamics under the held τ, the contact wrenches and the push) is stiff only
 through the contact: the Jacobian's eigenvalues reach about −10⁴ s⁻¹, which limits
-explicit RK4 to steps of about 0.25 ms. ROS2 is L-stable, so the step is set by accuracy
-alone:
+explicit RK4 to steps of about 0.25 ms. Rodas3 is L-stable, so the step is set by accuracy
+alone. With A = ∂f/∂x at the step's start, W = I − γhA and γ = 1/2, its stages are
 
-    W = I − γ h A,   γ = 1 + 1/√2,   A = ∂f/∂x at the step's start
-    W k₁ = f(x₀)
-    W k₂ = f(x₀ + h k₁) − 2 k₁
-    x₁  = x₀ + h (3/2 k₁ + 1/2 k₂)
+    k₁ = γh W⁻¹ f(x₀)
+    k₂ = γh W⁻¹ (f(x₀) + 4 k₁ / h)
+    k₃ = γh W⁻¹ (f(x₀ + 2k₁) + (k₁ − k₂) / h)
+    k₄ = γh W⁻¹ (f(x₀ + 2k₁ + k₃) + (k₁ − k₂ − 8/3 k₃) / h)
+    x₁ = x₀ + 2k₁ + k₃ + k₄
 
-It is second order for any matrix A (a W-method: A cancels from the h² term), so A is
-evaluated once per control period and kept by its steps; this module uses the exact A at
-the period's start. The step is set by what the shipped controllers do with it: at
-0.25 ms the baseline's fall after the paper's −150 N push comes at 2.619 s, as with RK4 at
-0.1 ms (2.620 s), and halving the step changes no joint RMSE by 1 % and the final pelvis
-tx by under 1 mm (tests/test_simulation_convergence.py); at 0.5 ms that fall comes at
-2.41 s.
+(the coefficients as tabulated by KPP, Damian, Sandu et al. 2002, Comput Chem Eng
+26:1567): two new evaluations of f and four solves with one factorization per step. It is a
+Rosenbrock method, not a W-method: third order needs the exact Jacobian, so A is evaluated
+at every step's start. The push is held over a step as the torques are over a period (its
+force at the step's start, so a push edge off the step grid acts from the next step): the
+plant is then autonomous within every step and the method keeps its order through a push's
+edges.
+
+The step is set by what a user of the results sees (tests/test_simulation_convergence.py):
+at 1 ms the baseline's fall after the paper's −150 N push comes at 2.621 s, against 2.620 s
+at 0.5 and at 0.25 ms; halving the step moves no joint RMSE by 0.01° and no walking run's
+final pelvis x by 2 mm.
 
 A comes from the inverse dynamics, not from differentiating the forward dynamics. With
 a = q̈(x₀) held, r(q, q̇) = M(q) a + h(q, q̇) − Jᵀf(q, q̇) − Sᵀτ vanishes along the
@@ -40,7 +47,47 @@ import casadi as ca
 
 from ..model import GeneratedModel
 
-GAMMA = 1 + 2 ** -0.5  # ROS2's γ: L-stable, second order
+GAMMA = 0.5  # Rodas3's γ
+
+
+def rodas3_period(model: GeneratedModel, rate_held: ca.Function, wrenches, step: float,
+                  substeps: int) -> ca.Function:
+    """``rodas3_period(x, t, tau, p, push, xdot) → x(t + substeps·step)``: ``substeps``
+    Rodas3 steps of ``step`` s under the held torques τ, an SX function; ``xdot`` is the
+    plant's ẋ at (x, t), which the caller has from the control update. ``rate_held(x, t,
+    tau, p, push)`` is the plant's ẋ and ``wrenches(q, q̇, p, push_force)`` its point
+    wrenches (push = (force N, start s, stop s), as in
+    :func:`~.simulation.closed_loop_functions`). The Jacobian is evaluated and factorized at
+    every step's start; the push is the one at t over the whole call (module docstring)."""
+    n, n_a = model.n_coordinates, len(model.actuated)
+    x, t = ca.SX.sym("x", 2 * n), ca.SX.sym("t")
+    tau, p = ca.SX.sym("tau", n_a), ca.SX.sym("p", len(model.parameter_names))
+    push, xdot = ca.SX.sym("push", 3), ca.SX.sym("xdot", 2 * n)
+    push_force = push[0] * (t >= push[1]) * (t < push[2])
+    h, gh = step, GAMMA * step
+
+    def f(state):  # the plant's ẋ, the push as at t
+        return rate_held(state, t, tau, p, push)
+
+    state = x
+    for s in range(substeps):
+        f0 = xdot if s == 0 else f(state)
+        q, qd = state[:n], state[n:]
+        K, D = inverse_dynamics_stiffness(model, q, qd, f0[n:], p,
+                                          lambda q_s, qd_s: wrenches(q_s, qd_s, p, push_force))
+        M = model["mass_matrix"](q, p)
+        solve = lu_solver(M - gh * D - gh * gh * K)
+
+        def stage(r):  # γh W⁻¹ r
+            kv = solve(ca.mtimes(M, r[n:]) + gh * ca.mtimes(K, r[:n]))
+            return gh * ca.vertcat(r[:n] + gh * kv, kv)
+
+        k1 = stage(f0)
+        k2 = stage(f0 + 4 / h * k1)
+        k3 = stage(f(state + 2 * k1) + (k1 - k2) / h)
+        k4 = stage(f(state + 2 * k1 + k3) + (k1 - k2 - 8 / 3 * k3) / h)
+        state = state + 2 * k1 + k3 + k4
+    return ca.Function("rodas3_period", [x, t, tau, p, push, xdot], [state], {"cse": True})
 
 
 def lu_solver(S):
@@ -83,41 +130,3 @@ def inverse_dynamics_stiffness(model: GeneratedModel, q, qd, qdd, p, wrenches):
     K = -ca.jacobian(residual, q_s)
     D = -ca.jacobian(residual, qd_s)
     return ca.substitute([K, D], [q_s, qd_s], [q, qd])
-
-
-def ros2_period(model: GeneratedModel, rate_held: ca.Function, wrenches, step: float,
-                substeps: int) -> ca.Function:
-    """``ros2_period(x, t, tau, p, push, xdot) → x(t + substeps·step)``: ``substeps`` ROS2
-    steps of ``step`` s under the held torques τ, an SX function; ``xdot`` is the plant's ẋ
-    at (x, t), which the caller has from the control update. ``rate_held(x, t, tau, p, push)``
-    is the plant's ẋ and ``wrenches(q, q̇, p, push_force)`` its point wrenches (push =
-    (force N, start s, stop s), as in :func:`~.simulation.closed_loop_functions`). The
-    Jacobian is evaluated once, at (x, t), and kept by every step: a W-method stays second
-    order with it. The push is a step in time that the plant sees at each stage's time;
-    the plant has no other time dependence."""
-    n, n_a = model.n_coordinates, len(model.actuated)
-    x, t = ca.SX.sym("x", 2 * n), ca.SX.sym("t")
-    tau, p = ca.SX.sym("tau", n_a), ca.SX.sym("p", len(model.parameter_names))
-    push, xdot = ca.SX.sym("push", 3), ca.SX.sym("xdot", 2 * n)
-    rate = xdot
-    q, qd = x[:n], x[n:]
-    push_force = push[0] * (t >= push[1]) * (t < push[2])
-    K, D = inverse_dynamics_stiffness(model, q, qd, rate[n:], p,
-                                      lambda q_s, qd_s: wrenches(q_s, qd_s, p, push_force))
-    M = model["mass_matrix"](q, p)
-    gh = GAMMA * step
-    solve = lu_solver(M - gh * D - gh * gh * K)
-
-    def w_solve(r):  # W⁻¹ r
-        kv = solve(ca.mtimes(M, r[n:]) + gh * ca.mtimes(K, r[:n]))
-        return ca.vertcat(r[:n] + gh * kv, kv)
-
-    state = x
-    for s in range(substeps):
-        time = t + s * step
-        if s > 0:
-            rate = rate_held(state, time, tau, p, push)
-        k1 = w_solve(rate)
-        k2 = w_solve(rate_held(state + step * k1, time + step, tau, p, push) - 2 * k1)
-        state = state + step * (1.5 * k1 + 0.5 * k2)
-    return ca.Function("ros2_period", [x, t, tau, p, push, xdot], [state], {"cse": True})

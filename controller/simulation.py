@@ -6,8 +6,8 @@ runs either
 
 * ``held``: updated every ``control_period`` (1 ms, as the paper), torques held between
   updates, the contact forces it measures those at the update instant; the plant is
-  integrated by the linearly implicit ROS2 method (:mod:`.rosenbrock`), L-stable against
-  the stiff contact, four steps per period by default; or
+  integrated by the linearly implicit Rodas3 method (:mod:`.rosenbrock`), L-stable against
+  the stiff contact, one step per period by default; or
 * ``continuous``: evaluated at every stage of classical RK4 (the mode the collocation
   agrees with).
 
@@ -36,15 +36,15 @@ from .limits import MIN_PELVIS_HEIGHT, TILT_LIMITS, start_value_problem
 from .control_law import control_law, reference_rows
 from .parameters import ParameterLayout
 from .reference import CONSISTENT_REFERENCE, Reference, load_fourier_csv
-from .rosenbrock import ros2_period
+from .rosenbrock import rodas3_period
 from .update_loop import UpdateLoop
 
-# The integrator's step (s) per controller mode, ROS2 held and RK4 continuous, from the
-# convergence check (tests/test_simulation_convergence.py): halving it changes no joint
-# RMSE by 1 % and the final pelvis tx by 1 mm. (RK4 would need 0.2 ms with held torques:
-# the stiff contact is not cancelled between updates.)
-DEFAULT_STEPS = {"held": 2.5e-4, "continuous": 1e-3}
-INTEGRATORS = {"held": "ROS2", "continuous": "RK4"}  # the integrator of each mode
+# The integrator's step (s) per controller mode, Rodas3 held and RK4 continuous: the
+# control period, the longest step a loop takes. Halving it changes nothing a user of the
+# results sees (tests/test_simulation_convergence.py, docs/performance.md). (RK4 would need
+# 0.2 ms with held torques: the stiff contact is not cancelled between updates.)
+DEFAULT_STEPS = {"held": 1e-3, "continuous": 1e-3}
+INTEGRATORS = {"held": "Rodas3", "continuous": "RK4"}  # the integrator of each mode
 CONTROL_PERIOD = 1e-3  # s, the paper's controller update (1 kHz): held mode's period
 SINKAGE = 0.015  # m, a start state's lowest contact sphere into the ground (the fit's)
 
@@ -188,7 +188,7 @@ def control_update(model: GeneratedModel, mode: str, step: float, substeps: int,
     (x, t, c, samples, p, push) ↦ (x at t + substeps·step, τ, f, P_u, phase weights at t),
     ``samples`` the reference at t + :func:`sample_offsets` (3·rows × that many;
     :func:`reference_samples`). ``mode`` "held": the torques computed at t are held over
-    the period (the paper's controller), ROS2 steps (:func:`~.rosenbrock.ros2_period`);
+    the period (the paper's controller), Rodas3 steps (:func:`~.rosenbrock.rodas3_period`);
     "continuous": the control law is evaluated at every stage of RK4 steps. The feet on
     ``ground``."""
     n, n_a = model.n_coordinates, len(model.actuated)
@@ -202,8 +202,8 @@ def control_update(model: GeneratedModel, mode: str, step: float, substeps: int,
                                                                           PUSH)
     if mode == "held":
         wrenches = partial(point_wrenches, model, ground=ground)
-        state = ros2_period(model, rate_held, wrenches, step, substeps)(X, T, tau_now, P, PUSH,
-                                                                         rate_now)
+        state = rodas3_period(model, rate_held, wrenches, step, substeps)(X, T, tau_now, P,
+                                                                           PUSH, rate_now)
     else:
         state, h = X, step
         for s in range(substeps):

@@ -5,7 +5,7 @@ map P: x(0) ↦ x(T) has the periodic gait as a fixed point (pelvis tx aside, wh
 advances). Its Jacobian, the monodromy matrix Φ = ∂x(T)/∂x(0), comes from CasADi's
 forward sensitivities of the same control periods the simulation runs, in either of its
 modes (continuous: RK4 at 1 ms with the control law at every stage, the default; held:
-torques held for 1 ms over four ROS2 steps, :mod:`.rosenbrock`); the row and column of
+torques held for 1 ms over one Rodas3 step, :mod:`.rosenbrock`); the row and column of
 pelvis tx are removed (tx does not enter the dynamics: a neutral direction with
 multiplier 1). The eigenvalues of the
 rest are the Floquet multipliers: the gait is locally stable if all |λ| < 1, and a small
@@ -55,7 +55,7 @@ class Floquet:
 
 
 # gcc's flags for the one-cycle derivatives, per mode. Continuous: -O1, 20-30 s to compile,
-# then 5-11x faster than CasADi's virtual machine. Held: the derivatives run through ROS2's
+# then 5-11x faster than CasADi's virtual machine. Held: the derivatives run through Rodas3's
 # Jacobian (second derivatives of the inverse dynamics), and -O1 took about 6 minutes on
 # the monodromy alone; -O0 takes about 2 minutes, and a call then takes about 5 s.
 SENSITIVITY_FLAGS = {"continuous": "-O1", "held": "-O0"}

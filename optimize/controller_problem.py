@@ -60,7 +60,9 @@ from .held_bound import held_feasible
 FALL_COST = 100.0
 RECOVERY_LIMIT = 2.0  # s, the paper's
 RECOVERY_COST = 0.1  # per s of recovery: among survivors, the faster recovery wins
-FOLLOW_COST = 20.0  # per degree of following error beyond the limit
+# per degree of following error beyond the limit: 0.1° over costs as much as a fall, so
+# that the search does not buy a survived push with following
+FOLLOW_COST = 1000.0
 # deg: the largest joint error from the gait a controller may have unpushed
 FOLLOWING_LIMITS = {"held": 0.3, "continuous": 0.1}
 LOGIT_FLOOR = 1e-4  # the smallest BDC an encoded controller's logit represents
@@ -236,7 +238,8 @@ class ControllerProblem:
                     controller: ControllerParameters, horizon: float):
         """(fall time, recovery time) of ``push`` (s; None: no fall, no recovery), from the
         unpushed run's update before the onset (the same run as one from the gait's start,
-        to rounding: the integrator's last step before the onset already sees the push),
+        to rounding: in continuous mode the last RK4 step before the onset already sees
+        the push at its last stage),
         in segments of half a cycle until the end rule of :class:`Scenarios`."""
         model, period = self.gait.model, self.gait.period
         k = int(np.searchsorted(nominal["t"], push.start - 1e-9)) - 1

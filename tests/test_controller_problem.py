@@ -108,15 +108,19 @@ def test_a_push_run_from_the_unpushed_run_is_the_run_from_the_start(problem):
 
 
 def test_the_cost_counts_each_fall_at_fall_cost_and_the_time_it_had_left(problem):
-    """Each push that fells a mode costs FALL_COST and the seconds left of the run; the rest
-    of the cost (recoveries, following) is smaller than one fall."""
+    """Each push that fells a mode costs FALL_COST and the seconds left of the run, and an
+    unpushed run's following FOLLOW_COST per degree beyond its limit; the rest of the cost
+    (recoveries) is smaller than one fall."""
     problem, baseline = problem
     evaluation = problem.evaluate(problem.layout.encode(baseline))
     fell = [push for m in evaluation["modes"].values() for push in m["pushes"]
             if push["fall_time"] is not None]
     assert falls(evaluation) == len(fell) > 0
     lost = sum(FALL_COST + HORIZON - push["fall_time"] for push in fell)
-    assert lost <= evaluation["cost"] < lost + FALL_COST
+    strayed = sum(FOLLOW_COST * max(0.0, m["following_deg"] - FOLLOWING_LIMITS[mode])
+                  for mode, m in evaluation["modes"].items())
+    assert strayed > 0  # the baseline's gains follow the gait to 0.5° (docs/collocation.md)
+    assert lost + strayed <= evaluation["cost"] < lost + strayed + FALL_COST
 
 
 def test_a_reference_no_file_may_hold_is_infeasible_and_theta_set_stays_inside(problem):

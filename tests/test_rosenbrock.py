@@ -1,14 +1,16 @@
 """The held-torque integrator's parts (controller/rosenbrock.py): the stiffness from the
-inverse dynamics is the forward dynamics' Jacobian, the LU solve is a solve, and a ROS2
-step is the method's formula."""
+inverse dynamics is the forward dynamics' Jacobian, the LU solve is a solve, a Rodas3 step
+is the method's formula, and the method is third order."""
 
 from __future__ import annotations
 
 import casadi as ca
 import numpy as np
 
-from biogait.controller.rosenbrock import GAMMA, inverse_dynamics_stiffness, lu_solver, ros2_period
-from biogait.controller.simulation import closed_loop_functions, point_wrenches
+from biogait.controller.rosenbrock import (GAMMA, inverse_dynamics_stiffness, lu_solver,
+                                           rodas3_period)
+from biogait.controller.reference import CONSISTENT_REFERENCE, load_fourier_csv
+from biogait.controller.simulation import closed_loop_functions, point_wrenches, reference_state
 from conftest import random_states
 
 
@@ -56,12 +58,12 @@ def test_lu_solver_solves():
                                rtol=1e-12)
 
 
-def test_one_step_is_the_ros2_formula(model):
-    """One ROS2 step against the formula with numpy's W = I − γhA, A the exact Jacobian."""
+def test_one_step_is_the_rodas3_formula(model):
+    """One Rodas3 step against the formula with numpy's W = I − γhA, A the exact Jacobian."""
     n, n_a = model.n_coordinates, len(model.actuated)
     rate_held = closed_loop_functions(model)["rate_held"]
-    p, push, h = model.default_parameters, np.zeros(3), 5e-4
-    step = ros2_period(model, rate_held, lambda q, qd, p_, force: point_wrenches(
+    p, push, h = model.default_parameters, np.zeros(3), 1e-3
+    step = rodas3_period(model, rate_held, lambda q, qd, p_, force: point_wrenches(
         model, q, qd, p_, force), h, 1)
     x = ca.SX.sym("x", 2 * n)
     tau_sym = ca.SX.sym("tau", n_a)
@@ -74,9 +76,37 @@ def test_one_step_is_the_ros2_formula(model):
         def f(state):
             return np.array(rate_held(state, 0.0, tau, p, push)).ravel()
 
-        W = np.eye(2 * n) - GAMMA * h * np.array(jacobian(x0, tau))
+        W = (np.eye(2 * n) - GAMMA * h * np.array(jacobian(x0, tau))) / (GAMMA * h)
         k1 = np.linalg.solve(W, f(x0))
-        k2 = np.linalg.solve(W, f(x0 + h * k1) - 2 * k1)
-        expected = x0 + h * (1.5 * k1 + 0.5 * k2)
+        k2 = np.linalg.solve(W, f(x0) + 4 / h * k1)
+        k3 = np.linalg.solve(W, f(x0 + 2 * k1) + (k1 - k2) / h)
+        k4 = np.linalg.solve(W, f(x0 + 2 * k1 + k3) + (k1 - k2 - 8 / 3 * k3) / h)
+        expected = x0 + 2 * k1 + k3 + k4
         got = np.array(step(x0, 0.0, tau, p, push, f(x0))).ravel()
         np.testing.assert_allclose(got, expected, rtol=0, atol=1e-9 * np.abs(expected).max())
+
+
+def test_rodas3_is_third_order(model):
+    """Halving the step divides the error over 8 ms of held-torque motion by about 2³
+    (against a run at a sixteenth of the step), from the walking start state lifted 0.3 m
+    off the ground (the method's order; in contact the stiff spheres dominate the error)."""
+    n, n_a = model.n_coordinates, len(model.actuated)
+    rate_held = closed_loop_functions(model)["rate_held"]
+    p, push = model.default_parameters, np.zeros(3)
+    x0 = reference_state(model, load_fourier_csv(CONSISTENT_REFERENCE))
+    x0[model.height_index] += 0.3
+    tau = np.random.default_rng(5).normal(0, 30, n_a)
+
+    def run(h):
+        period = rodas3_period(model, rate_held, lambda q_, qd_, p_, force: point_wrenches(
+            model, q_, qd_, p_, force), h, 1)
+        x = x0
+        for _ in range(round(8e-3 / h)):
+            xdot = np.array(rate_held(x, 0.0, tau, p, push)).ravel()
+            x = np.array(period(x, 0.0, tau, p, push, xdot)).ravel()
+        return x
+
+    exact = run(1e-3 / 16)
+    errors = [np.abs(run(h) - exact).max() for h in (1e-3, 5e-4, 2.5e-4)]
+    ratios = np.array(errors[:-1]) / np.array(errors[1:])
+    assert np.all(ratios > 6), (errors, ratios)

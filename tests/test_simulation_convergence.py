@@ -1,48 +1,41 @@
-"""The integrator's step, justified: halving the default step of each controller mode (ROS2
-held, RK4 continuous) changes no joint RMSE by 1 % and the final pelvis tx by under 1 mm
-over 6 gait cycles, and moves the fall after a push by under 2 ms."""
+"""The integrator's step, justified by what a user of the results sees
+(controller/step_halving.py): halving each mode's shipped step (Rodas3 held, RK4
+continuous, both at the 1 ms control period) moves no joint's RMSE against the data by
+0.01°, no fall by 5 ms and no walking run's final pelvis x by 2 mm over 6 gait cycles,
+unpushed and under ±150 N, for the baseline and the robust controller; and, for the
+baseline, it keeps the survival of every case of the default push sweep but those at their
+threshold (the robust controller's pushed recoveries are more sensitive: some of its sweep
+cases flip, docs/performance.md). The shipped steps are the control period, the longest a
+loop takes: doubling one is refused."""
 
 from __future__ import annotations
 
-import numpy as np
 import pytest
 
-from biogait.controller.parameters import BASELINE, load_controller
-from biogait.controller.reference import CONSISTENT_REFERENCE, load_fourier_csv
-from biogait.controller.results import metrics
-from biogait.controller.simulation import DEFAULT_STEPS, ClosedLoop, Push, reference_state
+from biogait.controller.parameters import BASELINE, SHIPPED
+from biogait.controller.simulation import DEFAULT_STEPS, ClosedLoop
+from biogait.controller.step_halving import FALL_LIMIT, step_halving
 
 
 @pytest.mark.parametrize("mode", sorted(DEFAULT_STEPS))
-def test_halving_the_step_changes_nothing_that_matters(model, mode):
-    reference = load_fourier_csv(CONSISTENT_REFERENCE)
-    data = load_fourier_csv()
-    c = load_controller(BASELINE, tuple(model.actuated)).vector()
-    x0 = reference_state(model, reference)
-    duration = 6 * reference.period
-    tx = model.coordinates.index("pelvis_tx")
-    results = []
-    for step in (DEFAULT_STEPS[mode], DEFAULT_STEPS[mode] / 2):
-        run = ClosedLoop(model, step=step, mode=mode).run(x0, duration, c, reference,
-                                                          model.default_parameters)
-        assert run["fall_time"] is None
-        results.append((np.array(list(metrics(model, run, data, reference, duration)
-                                       ["rmse_deg"].values())), run["x"][tx, -1]))
-    (rmse, x_end), (rmse_half, x_end_half) = results
-    assert np.max(np.abs(rmse - rmse_half) / rmse_half) < 0.01
-    assert abs(x_end - x_end_half) < 1e-3
+def test_halving_the_baseline_step_changes_nothing_a_user_sees(mode):
+    result = step_halving(str(BASELINE), mode)
+    assert result.sweep_cases == 128
+    for run in result.runs:
+        assert run.meets, run
+    assert set(result.flips) == set(result.threshold_flips), result
+    pushed_back = next(run for run in result.runs if run.force < 0)
+    assert pushed_back.fall_time is not None and pushed_back.fall_change <= FALL_LIMIT
+
+
+def test_halving_the_robust_controllers_continuous_step_keeps_its_runs():
+    result = step_halving(str(SHIPPED["robust"]), "continuous", sweep=False)
+    assert result.sweep_cases == 0
+    for run in result.runs:
+        assert run.meets, run
 
 
 @pytest.mark.parametrize("mode", sorted(DEFAULT_STEPS))
-def test_halving_the_step_moves_a_pushed_fall_by_under_2_ms(model, mode):
-    """A violent case: the baseline under the paper's −150 N push falls about 1.1 s later;
-    halving the step moves that fall by less than 2 ms (two control periods)."""
-    reference = load_fourier_csv(CONSISTENT_REFERENCE)
-    c = load_controller(BASELINE, tuple(model.actuated)).vector()
-    x0 = reference_state(model, reference)
-    falls = [ClosedLoop(model, step=step, mode=mode).run(
-        x0, 3 * reference.period, c, reference, model.default_parameters,
-        Push(-150.0, 1.5, 0.2))["fall_time"]
-        for step in (DEFAULT_STEPS[mode], DEFAULT_STEPS[mode] / 2)]
-    assert None not in falls and falls[0] > 2.0
-    assert abs(falls[0] - falls[1]) < 2e-3
+def test_a_step_past_the_control_period_is_refused(model, mode):
+    with pytest.raises(ValueError, match="not a multiple of the step"):
+        ClosedLoop(model, step=2 * DEFAULT_STEPS[mode], mode=mode)

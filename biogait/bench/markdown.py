@@ -53,7 +53,7 @@ def _model(f: dict) -> list[str]:
 
 
 def _simulation(f: dict) -> list[str]:
-    runs = {name: row for name, row in f.items() if name != "commands"}
+    runs = {name: row for name, row in f.items() if name not in ("commands", "step_halving")}
     peers = [name for name in runs if name.startswith("MuJoCo")]
     rows = [[name, f"{row['ms_per_cycle']:.2f} ± {row['spread_ms_per_cycle'] / 2:.2f}",
              f"{PAPER_SECONDS_PER_CYCLE * 1e3 / row['ms_per_cycle']:,.0f}×",
@@ -68,7 +68,26 @@ def _simulation(f: dict) -> list[str]:
         lines += ["", f"`{' '.join(command['argv'])}` as a whole process (start, imports, "
                   f"build, simulation, result files): {command['seconds']:.2f} ± "
                   f"{command['spread_seconds'] / 2:.2f} s."]
+    if f.get("step_halving"):
+        lines += ["", "What halving each shipped step changes (controller/step_halving.py: "
+                  "6 cycles unpushed and under ±150 N at 1.5 s, limits 0.01°, 5 ms and "
+                  "2 mm; the default push sweep's cases whose survival flips, and how many "
+                  "of those sit at their threshold):", ""]
+        lines += _table(["controller", "mode", "step", "joint RMSE", "fall", "final pelvis x",
+                         "sweep flips (at threshold)", "criterion"],
+                        [[r["controller"], r["mode"], f"{r['integrator']} {r['step_ms']:g} ms",
+                          f"{r['rmse_change_deg']:.4f}°",
+                          _optional(r["fall_change_ms"], "ms")
+                          + (f", {r['fell_at_one_step_only']} fell at one step only"
+                             if r["fell_at_one_step_only"] else ""),
+                          _optional(r["pelvis_x_change_mm"], "mm"),
+                          f"{r['flips']} of {r['sweep_cases']} ({r['threshold_flips']})",
+                          "met" if r["meets"] else "missed"] for r in f["step_halving"]])
     return lines
+
+
+def _optional(value, unit: str) -> str:
+    return "—" if value is None else f"{value:.2f} {unit}"
 
 
 def _scaling(rows: list[dict]) -> list[str]:

@@ -13,7 +13,9 @@ OpenSim simulation took about 120 s per gait cycle.
 
 Also the whole command ``biogait simulate --cycles 6 --out DIR`` as a process of its own:
 the interpreter's start, imports, the build (compiled parts cached by the first run), the
-simulation, the metrics, the result files and the figures.
+simulation, the metrics, the result files and the figures; and the figures of the
+criterion that sets the shipped steps (:mod:`biogait.controller.step_halving`) for the
+baseline and the robust controller in each mode.
 """
 
 from __future__ import annotations
@@ -27,14 +29,16 @@ from pathlib import Path
 
 import numpy as np
 
-from ..controller.parameters import BASELINE, load_controller
+from ..controller.parameters import BASELINE, SHIPPED, load_controller
 from ..controller.reference import CONSISTENT_REFERENCE, RAW_PERIOD, load_fourier_csv
 from ..controller.simulation import DEFAULT_STEPS, INTEGRATORS, ClosedLoop, reference_state
+from ..controller.step_halving import step_halving
 from ..model import load, model_file
 from ..interop.mujoco_model import mjcf
 from .markdown import PAPER_SECONDS_PER_CYCLE
 
 CYCLES = 6
+HALVING_CONTROLLERS = ("baseline", "robust")  # shipped controllers the criterion is shown for
 
 
 def _median_and_spread(run, repeats: int) -> tuple[float, float]:
@@ -175,4 +179,36 @@ def run_simulation_benchmark(repeats: int = 5) -> dict:
               f"(spread {spread:.2f} s)")
         table["commands"].append({"argv": ["biogait", *command, "--out", "DIR"],
                                   "seconds": seconds, "spread_seconds": spread})
+    table["step_halving"] = step_halving_rows()
     return table
+
+
+def step_halving_rows() -> list[dict]:
+    """The step criterion's figures (:mod:`~biogait.controller.step_halving`) for each of
+    HALVING_CONTROLLERS in each mode at its shipped step, printed and returned as rows."""
+    rows = []
+    print("halving the shipped step (6 cycles; unpushed, +150 N, -150 N at 1.5 s; the "
+          "default push sweep):")
+    for name in HALVING_CONTROLLERS:
+        for mode in DEFAULT_STEPS:
+            result = step_halving(str(SHIPPED[name]), mode)
+            falls = [run.fall_change for run in result.runs
+                     if run.fall_change is not None and np.isfinite(run.fall_change)]
+            x_changes = [run.pelvis_x_change for run in result.runs
+                         if run.pelvis_x_change is not None]
+            row = {"controller": name, "mode": mode, "integrator": INTEGRATORS[mode],
+                   "step_ms": result.step * 1e3,
+                   "rmse_change_deg": max(run.rmse_change for run in result.runs),
+                   "fall_change_ms": max(falls) * 1e3 if falls else None,
+                   "fell_at_one_step_only": sum(run.fall_change == float("inf")
+                                                for run in result.runs),
+                   "pelvis_x_change_mm": max(x_changes) * 1e3 if x_changes else None,
+                   "sweep_cases": result.sweep_cases, "flips": len(result.flips),
+                   "threshold_flips": len(result.threshold_flips), "meets": result.meets}
+            rows.append(row)
+            print(f"  {name} {mode}: RMSE {row['rmse_change_deg']:.4f} deg, fall "
+                  f"{row['fall_change_ms']} ms, pelvis x {row['pelvis_x_change_mm']} mm, "
+                  f"{row['flips']} of {row['sweep_cases']} sweep cases flip "
+                  f"({row['threshold_flips']} at their threshold): "
+                  f"{'meets' if result.meets else 'misses'} the criterion")
+    return rows

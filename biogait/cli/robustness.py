@@ -7,6 +7,7 @@ import sys
 
 from ..atomic import ResultFolder
 from ..checks import MAX_CYCLES, MAX_FORCE, Inconsistent, number_list, push_inside_run
+from ..controller.robustness import SWEEP_AMPLITUDES, SWEEP_ONSETS
 from .common import (CYCLES, SHIPPED_CONTROLLERS, WORKERS, UsageError,
                      add_dry_run_option, add_out_option, add_subject_option, checked_output,
                      require_extra)
@@ -198,6 +199,11 @@ def cmd_steps(args) -> int:
     return 0
 
 
+def _listed(values) -> str:
+    """1.12,1.26,..: a default list as its option is written."""
+    return ",".join(f"{value:g}" for value in values)
+
+
 def add_parsers(sub) -> None:
     """Add this module's commands to the subparsers ``sub``."""
     p = sub.add_parser("stability", help="Floquet multipliers and gait sensitivity norms of "
@@ -248,13 +254,13 @@ def add_parsers(sub) -> None:
     p.add_argument("--params", metavar="FILE|NAME", help="controller file, or a shipped one: "
                    f"{SHIPPED_CONTROLLERS} (default: baseline)")
     p.add_argument("--push-amplitudes", type=number_list(0, MAX_FORCE),
-                   default="0,30,60,90,120,150,200,250,300", metavar="N,N,..",
+                   default=_listed(SWEEP_AMPLITUDES), metavar="N,N,..",
                    help="push forces, N, each 0 to %g (the direction is --push-directions; "
-                   "default 0,30,60,90,120,150,200,250,300)" % MAX_FORCE)
+                   "default %s)" % (MAX_FORCE, _listed(SWEEP_AMPLITUDES)))
     p.add_argument("--push-starts", type=number_list(0),
-                   default="1.12,1.26,1.4,1.5,1.68,1.82,1.96,2.1", metavar="S,S,..",
+                   default=_listed(SWEEP_ONSETS), metavar="S,S,..",
                    help="push starts, s; each push must end inside the run (default "
-                   "1.12,1.26,1.4,1.5,1.68,1.82,1.96,2.1: the second cycle in steps of 1/8)")
+                   f"{_listed(SWEEP_ONSETS)}: the second cycle in steps of 1/8)")
     p.add_argument("--push-directions", default="forward,backward", help="forward, backward, "
                    "forward,backward or both (default forward,backward)")
     p.add_argument("--mode", choices=["held", "continuous"], default="held",
