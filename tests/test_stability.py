@@ -266,3 +266,14 @@ def test_the_held_modes_orbit_is_its_own_and_the_held_simulation_walks_it(model,
     np.testing.assert_allclose(end[keep], held.states[0][keep], atol=1e-8)
     apart = np.abs(held.states[0] - continuous.states[0])[keep].max()
     assert 1e-6 < apart < 0.05
+
+
+def test_stability_in_held_mode_alone_reports_its_orbit_and_no_sensitivity_norm(capsys):
+    """``biogait stability --mode held`` with the default push phases: the held orbit's
+    multipliers, exit 0, and no gait sensitivity norm (a continuous-mode measure)."""
+    from biogait.cli import main
+
+    assert main(["stability", "--mode", "held"]) == 0
+    out = capsys.readouterr().out
+    assert "held mode: periodic orbit" in out and "largest |lambda|" in out
+    assert "gait sensitivity norm" not in out

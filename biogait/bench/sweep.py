@@ -1,8 +1,8 @@
 """Throughput of push sweeps (``biogait robustness``): simulations per second on process
 pools of 1 and 2 workers, in one run.
 
-Each sweep is the same fixed set of pushed runs of the baseline controller (6 held-torque
-gait cycles each), mapped over the pool by :func:`biogait.controller.robustness.sweep`'s
+Each sweep is the same fixed set of 96 pushed runs of the baseline controller (6 held-torque
+gait cycles each: 12 pushes at each of the default sweep's 8 onsets), mapped over the pool by :func:`biogait.controller.robustness.sweep`'s
 worker function. Every pool is warmed up first (each worker builds its compiled loop and
 unpushed run once, which is timed apart), so the figure is the steady rate of a long sweep.
 Figures are medians of ``repeats`` sweeps with their spread (max − min).
@@ -16,10 +16,11 @@ import numpy as np
 
 from ..controller.parameters import BASELINE
 from ..controller.reference import RAW_PERIOD
-from ..controller.robustness import PAPER_ONSET, SweepSetup, run_push
+from ..controller.robustness import PAPER_ONSET, SWEEP_ONSETS, SweepSetup, run_push
 from ..workers import process_pool
 
 PUSHES = tuple(float(f) for f in (30, 60, 90, 120, 150, 180, -30, -60, -90, -120, -150, -180))
+CASES = tuple((force, onset) for onset in SWEEP_ONSETS for force in PUSHES)  # (N, s)
 WORKER_COUNTS = (1, 2)
 
 
@@ -34,10 +35,10 @@ def time_sweeps(workers: int, repeats: int) -> dict:
         rates, cycle_rates = [], []
         for _ in range(repeats):
             start = time.perf_counter()
-            outcomes = list(pool.map(run_push, [setup] * len(PUSHES), PUSHES,
-                                     [PAPER_ONSET] * len(PUSHES)))
+            forces, onsets = zip(*CASES)
+            outcomes = list(pool.map(run_push, [setup] * len(CASES), forces, onsets))
             seconds = time.perf_counter() - start
-            rates.append(len(PUSHES) / seconds)
+            rates.append(len(CASES) / seconds)
             simulated = sum(outcome["simulated_seconds"] for outcome in outcomes)
             cycle_rates.append(simulated / RAW_PERIOD / seconds)
     return {"warm_up_seconds": warm_up, "simulations_per_second": float(np.median(rates)),
@@ -48,7 +49,7 @@ def time_sweeps(workers: int, repeats: int) -> dict:
 def run_sweep_benchmark(repeats: int = 3) -> dict:
     """Time the sweep on each pool size, print the table and return its rows."""
     rows = {workers: time_sweeps(workers, repeats) for workers in WORKER_COUNTS}
-    print(f"push-sweep throughput: {len(PUSHES)} pushed runs of 6 held-torque cycles per sweep, "
+    print(f"push-sweep throughput: {len(CASES)} pushed runs of 6 held-torque cycles per sweep, "
           f"median of {repeats} sweeps")
     header = (f"{'workers':>8}{'simulations / s':>17}{'spread':>9}{'cycles / s':>12}"
               f"{'speed-up':>10}{'warm-up s':>11}")

@@ -43,10 +43,11 @@ def cmd_stability(args) -> int:
             return 1
         _print_orbit(orbits[mode], controller.source, mode)
     orbit = orbits.get("continuous")
-    if args.push_phases and orbit is not None:
-        print("gait sensitivity norm (Hobbelen & Wisse 2007) of a 0.2 s horizontal push, "
-              "indicators pelvis tilt (deg) and forward speed (dm/s) per cycle, per newton:")
-        sensitivity = PushSensitivity(model, reference)
+    if not args.push_phases or orbit is None:  # the norm is the continuous mode's
+        return 0
+    print("gait sensitivity norm (Hobbelen & Wisse 2007) of a 0.2 s horizontal push, "
+          "indicators pelvis tilt (deg) and forward speed (dm/s) per cycle, per newton:")
+    sensitivity = PushSensitivity(model, reference)
     for phase in args.push_phases:
         norm = gait_sensitivity_norm(sensitivity, orbit, controller.vector(), phase,
                                      PUSH_DURATION).norm
@@ -221,8 +222,8 @@ def add_parsers(sub) -> None:
     p.add_argument("--push-phases", type=number_list(0, empty=True),
                    default="0,0.14,0.28,0.42,0.56,0.7,0.84,0.98",
                    metavar="S,S,..", help="also the gait sensitivity norm of a 0.2 s push "
-                   "starting this many seconds into the cycle, continuous mode ('' for "
-                   "none; default 0,0.14,...,0.98, eighths of the cycle)")
+                   "starting this many seconds into the cycle, with --mode continuous or "
+                   "both ('' for none; default 0,0.14,...,0.98, eighths of the cycle)")
     add_dry_run_option(p)
     p.set_defaults(run=cmd_stability)
 
