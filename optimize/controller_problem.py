@@ -86,10 +86,11 @@ class Scenarios:
     the unpushed run's bands for a whole cycle (a loop that recovers so far does not fall
     later; one that only touches the bands often does, seconds later).
 
-    The pushes are simulated in continuous mode only by default: the held loop costs twice
-    as much, and the search's time is its pushes'. The price (docs/robustness.md): for the
-    shipped robust controller the held outcome differs in 3 of its 10 pushed runs. The held
-    mode's unpushed run keeps its following error in the cost."""
+    The pushes are simulated in continuous mode only by default: the held loop costs about
+    1.35 times as much, and the search's time is its pushes'. The price
+    (docs/robustness.md): for the shipped robust controller the held outcome differs in 2 of
+    its 10 pushed runs. The held mode's unpushed run keeps its following error in the
+    cost."""
 
     pushes: tuple[float, ...] = (30.0, 150.0, 300.0, -30.0, -150.0, -300.0)
     onset: float = PAPER_ONSET
