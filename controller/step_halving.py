@@ -93,7 +93,7 @@ def _run_figures(setup: SweepSetup, force: float):
     return run["fall_time"], np.array(list(rmse.values())), run["x"][model.forward_index, -1]
 
 
-def _at_threshold(setups, force: float, onset: float) -> bool:
+def at_threshold(setups, force: float, onset: float) -> bool:
     """Whether the pushes RESOLUTION weaker and stronger than ``force`` (same direction and
     onset) differ in survival at every one of ``setups``' steps."""
     sign, size = np.sign(force), abs(force)
@@ -119,6 +119,6 @@ def step_halving(params: str, mode: str, step: float | None = None,
              for onset in SWEEP_ONSETS for sign in (1.0, -1.0)] if sweep else []
     flips = tuple(case for case in cases
                   if len({run_push(s, *case)["fell"] for s in setups}) > 1)
-    threshold = tuple(case for case in flips if _at_threshold(setups, *case))
+    threshold = tuple(case for case in flips if at_threshold(setups, *case))
     return StepHalving(params, mode, step, tuple(runs), len(cases), flips, threshold)
 

@@ -39,3 +39,19 @@ def test_halving_the_robust_controllers_continuous_step_keeps_its_runs():
 def test_a_step_past_the_control_period_is_refused(model, mode):
     with pytest.raises(ValueError, match="not a multiple of the step"):
         ClosedLoop(model, step=2 * DEFAULT_STEPS[mode], mode=mode)
+
+
+def test_only_a_push_at_its_threshold_is_exempt():
+    """The exemption is narrow: the baseline's −120 N at 1.5 s (held) sits between a −115 N
+    push it survives and a −125 N one that fells it at both steps, and is exempt; the robust
+    controller's +150 N at 1.68 s (continuous) falls with 145 and 155 N at both steps, and
+    is not."""
+    from biogait.controller.robustness import SweepSetup
+    from biogait.controller.step_halving import CYCLES, at_threshold
+
+    def setups(params, mode):
+        return [SweepSetup(str(params), mode, CYCLES, step=h)
+                for h in (DEFAULT_STEPS[mode], DEFAULT_STEPS[mode] / 2)]
+
+    assert at_threshold(setups(BASELINE, "held"), -120.0, 1.5)
+    assert not at_threshold(setups(SHIPPED["robust"], "continuous"), 150.0, 1.68)
