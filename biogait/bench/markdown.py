@@ -90,9 +90,9 @@ def _optional(value, unit: str) -> str:
     return "—" if value is None else f"{value:.2f} {unit}"
 
 
-def _scaling(rows: list[dict]) -> list[str]:
+def _scaling(f: dict) -> list[str]:
     out = []
-    for r in rows:
+    for r in f["models"]:
         if r["derive_seconds"] is None:
             out.append([r["model"], str(r["dof"]), r["method"], "stopped", "", "", "", "", "", ""])
             continue

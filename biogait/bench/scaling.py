@@ -101,10 +101,10 @@ def _compile_seconds(source: Path) -> float:
         return time.perf_counter() - start
 
 
-def run_scaling_benchmark(sizes=CHAIN_SIZES, repeats: int = 5, timeout: float = 120.0) -> list:
+def run_scaling_benchmark(sizes=CHAIN_SIZES, repeats: int = 5, timeout: float = 120.0) -> dict:
     """Derive, compile and time every model of ``scaling_models`` with each method; print
-    the table and return its rows. A model whose derivation exceeds ``timeout`` is
-    recorded as stopped, and larger models of that method are skipped."""
+    the table and return its rows under ``"models"``. A model whose derivation exceeds
+    ``timeout`` is recorded as stopped, and larger models of that method are skipped."""
     rows = []
     header = (f"{'model':<10}{'dof':>5}  {'forward dynamics':<18}{'derive s':>9}"
               f"{'FD instr':>10}{'compile s':>10}"
@@ -133,7 +133,7 @@ def run_scaling_benchmark(sizes=CHAIN_SIZES, repeats: int = 5, timeout: float = 
                       f"{row['compile_seconds']:>10.2f}" + "".join(
                           f"{ours[name]:>20.0f}{peers.get(peer, float('nan')):>22.0f}"
                           for name, peer in PEERS.items()))
-    return rows
+    return {"models": rows}
 
 
 def _measure(model_text: str, scratch: Path, timeout: float, repeats: int) -> dict:
