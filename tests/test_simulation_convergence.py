@@ -2,10 +2,10 @@
 (controller/step_halving.py): halving each mode's shipped step (Rodas3 held, RK4
 continuous, both at the 1 ms control period) moves no joint's RMSE against the data by
 0.01°, no fall by 5 ms and no walking run's final pelvis x by 2 mm over 6 gait cycles,
-unpushed and under ±150 N, for the baseline and the robust controller; and, for the
-baseline, it keeps the survival of every case of the default push sweep but those at their
-threshold (the robust controller's pushed recoveries are more sensitive: some of its sweep
-cases flip, docs/performance.md). The shipped steps are the control period, the longest a
+unpushed and under ±150 N, for the baseline in both modes and the robust controller in
+continuous mode; and, for the baseline, it keeps the survival of every case of the default
+push sweep but those at their threshold (the robust controller misses the criterion with
+held torques, and some of its sweep cases flip in both modes: docs/performance.md). The shipped steps are the control period, the longest a
 loop takes: doubling one is refused."""
 
 from __future__ import annotations

@@ -206,8 +206,12 @@ def step_halving_rows() -> list[dict]:
                    "sweep_cases": result.sweep_cases, "flips": len(result.flips),
                    "threshold_flips": len(result.threshold_flips), "meets": result.meets}
             rows.append(row)
+            fall, x = row["fall_change_ms"], row["pelvis_x_change_mm"]
+            one_step = row["fell_at_one_step_only"]
             print(f"  {name} {mode}: RMSE {row['rmse_change_deg']:.4f} deg, fall "
-                  f"{row['fall_change_ms']} ms, pelvis x {row['pelvis_x_change_mm']} mm, "
+                  f"{'-' if fall is None else f'{fall:.1f}'} ms"
+                  + (f" ({one_step} fell at one step only)" if one_step else "")
+                  + f", pelvis x {'-' if x is None else f'{x:.2f}'} mm, "
                   f"{row['flips']} of {row['sweep_cases']} sweep cases flip "
                   f"({row['threshold_flips']} at their threshold): "
                   f"{'meets' if result.meets else 'misses'} the criterion")

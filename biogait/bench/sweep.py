@@ -2,8 +2,8 @@
 pools of 1 and 2 workers, in one run.
 
 Each sweep is the same fixed set of 96 pushed runs of the baseline controller (6 held-torque
-gait cycles each: 12 pushes at each of the default sweep's 8 onsets), mapped over the pool by :func:`biogait.controller.robustness.sweep`'s
-worker function. Every pool is warmed up first (each worker builds its compiled loop and
+gait cycles each: 12 pushes at each of the default sweep's 8 onsets), mapped over the pool
+by :func:`biogait.controller.robustness.sweep`'s worker function. Every pool is warmed up first (each worker builds its compiled loop and
 unpushed run once, which is timed apart), so the figure is the steady rate of a long sweep.
 Figures are medians of ``repeats`` sweeps with their spread (max − min).
 """
@@ -33,9 +33,9 @@ def time_sweeps(workers: int, repeats: int) -> dict:
         list(pool.map(run_push, [setup] * workers, PUSHES[:workers], [PAPER_ONSET] * workers))
         warm_up = time.perf_counter() - start
         rates, cycle_rates = [], []
+        forces, onsets = zip(*CASES)
         for _ in range(repeats):
             start = time.perf_counter()
-            forces, onsets = zip(*CASES)
             outcomes = list(pool.map(run_push, [setup] * len(CASES), forces, onsets))
             seconds = time.perf_counter() - start
             rates.append(len(CASES) / seconds)
