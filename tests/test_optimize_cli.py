@@ -61,6 +61,9 @@ def test_a_robust_run_writes_the_searched_controller_and_its_figure(model, tmp_p
     assert metrics["mesh_check"]["mesh"] == 60
     assert metrics["mesh_check"]["status"] == "Solve_Succeeded"
     assert abs(metrics["mesh_check"]["objective_change"]) < 0.05
+    apart, rms = (metrics["mesh_check"][key] for key in ("joints_apart_deg",
+                                                          "joints_apart_rms_deg"))
+    assert set(rms) == set(apart) and all(0 <= rms[j] <= apart[j] for j in apart)
     assert search["best"]["cost"] <= search["start"]["cost"]
     controller = load_controller(out / "controller.toml", tuple(model.actuated))
     baseline = load_controller(BASELINE, tuple(model.actuated))

@@ -51,9 +51,10 @@ def _print_result(result, out: str) -> None:
     check = result.mesh_check
     if check:
         worst = max(check["joints_apart_deg"].values())
+        worst_rms = max(check["joints_apart_rms_deg"].values())
         print(f"mesh check on {check['mesh']} intervals: {check['status']} in "
               f"{check['iterations']} iterations, J {100 * check['objective_change']:+.2f} %, "
-              f"joints up to {worst:.2f} deg apart")
+              f"joints up to {worst:.2f} deg apart ({worst_rms:.2f} deg RMS)")
     search = result.search
     if search is not None:
         print(f"the controller search: {search.evaluations} controllers simulated in "

@@ -3,10 +3,11 @@
 The solution on ``mesh`` intervals is interpolated onto a finer mesh (its states by the
 interval polynomials, its accelerations linearly between the collocation points, both
 periodic) and solved again there, the last smoothing stage only. The check compares the two
-optima: J, each joint's largest distance (deg), the pelvis tilt's, and how far the gait
-events moved (% of the cycle) in their contact patterns. (Holding the solution's torques
-instead and collocating the motion they make is no check: with the torques interpolated, the
-open loop has no periodic motion nearby, and Ipopt finds the square system infeasible.)
+optima: J, each joint's largest and root-mean-square distance over the cycle (deg), the
+pelvis tilt's largest, and how far the gait events moved (% of the cycle) in their contact
+patterns. (Holding the solution's torques instead and collocating the motion they make is no
+check: with the torques interpolated, the open loop has no periodic motion nearby, and Ipopt
+finds the square system infeasible.)
 """
 
 from __future__ import annotations
@@ -54,6 +55,8 @@ def mesh_check(coarse: GaitCollocation, solution: GaitSolution, mesh: int,
             "objective_change": after["objective"] / before["objective"] - 1,
             "joints_apart_deg": dict(zip(model.actuated,
                                          apart[model.actuated_index].max(axis=1).tolist())),
+            "joints_apart_rms_deg": dict(zip(
+                model.actuated, np.sqrt((apart[model.actuated_index] ** 2).mean(axis=1)).tolist())),
             "tilt_apart_deg": float(apart[model.tilt_index].max()),
             "events_moved_percent": events, "solution": refined}
 
