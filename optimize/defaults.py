@@ -4,7 +4,8 @@ CLI can show them in its help without loading CasADi's solvers."""
 
 MESH = 50  # collocation intervals of the gait (Radau degree 3: 22 ms intervals at 1.12 s)
 CHECK_MESH = 100  # the mesh check's intervals
-GUESSES = ("walk", "perturbed")  # a cycle of the controller's walk, or that cycle perturbed
+# the start: a cycle of the controller's walk, that cycle perturbed, or the human data's angles
+GUESSES = ("walk", "perturbed", "data")
 MAX_ITER = 1000  # Ipopt's iteration limit of each stage
 PRINT_EVERY = 10  # Ipopt prints one iteration line in this many
 GUESS_CYCLE = 4  # the walk's cycle taken as the guess, from 0: the first ones still settle

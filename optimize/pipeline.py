@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..anthropometry import Subject, subject_model
+from ..anthropometry import PAPER_SUBJECT, Subject, subject_model
 from ..controller.contact_pattern import human_pattern
 from ..controller.derived_reference import derived_reference, following_error, knot_count
 from ..controller.evaluation import evaluate_walk
@@ -31,7 +31,8 @@ from ..controller.exact_gait import ExactGait, ExactGaitError, exact_gait
 from ..controller.ground import LEVEL, GroundModel
 from ..controller.limits import angle_rows_problem
 from ..controller.parameters import ControllerParameters, controller_path, load_controller
-from ..controller.reference import FourierGait, SplineGait, load_fourier_csv
+from ..controller.reference import (CONSISTENT_REFERENCE, FourierGait, SplineGait,
+                                    load_fourier_csv)
 from ..controller.simulation import (MODES, file_start_state, for_subject, lift_onto,
                                      start_ground, tracked_reference_and_start)
 from ..model import GeneratedModel, load
@@ -39,7 +40,7 @@ from .controller_problem import ControllerProblem
 from .controller_search import ControllerSearch, search_controller
 from .defaults import (CHECK_MESH, EVALUATIONS, GUESS_CYCLE, GUESSES, MAX_ITER, MESH,
                        PRINT_EVERY, SEED)
-from .gait.guess import GuessError, perturbed, walked_cycle
+from .gait.guess import GuessError, data_cycle, perturbed, walked_cycle
 from .gait.mesh_check import MeshCheckThread
 from .gait.problem import GaitProblem
 from .gait.report import gait_figures
@@ -142,6 +143,12 @@ def gait_guess(collocation: GaitCollocation, inputs: OptimizeInputs,
     heights and raised along the slope."""
     problem, controller = collocation.problem, inputs.controller
     model, ground = problem.model, problem.ground
+    if settings.guess == "data":
+        base = load_fourier_csv(CONSISTENT_REFERENCE)
+        states, accelerations = _fitted(problem, settings, *data_cycle(
+            replace(problem, model=load(), ground=LEVEL), collocation.times, base))
+        return (collocation.pack(states, accelerations),
+                "the human data's joint angles on the shipped consistent reference's base")
     reference, x0, start_from = tracked_reference_and_start(model, controller)
     x0 = lift_onto(model, for_subject(model, controller, start_from, x0, settings.subject),
                    ground, start_ground(controller, start_from))
@@ -171,7 +178,16 @@ def _shipped_walk(collocation: GaitCollocation, inputs: OptimizeInputs,
     reference, x0, _ = tracked_reference_and_start(shipped.model, controller)
     states, accelerations = walked_cycle(shipped, collocation.times, controller, reference,
                                          x0, settings.guess_cycle)
-    scale = (settings.subject.height / 1.66) if settings.subject else 1.0
+    return _fitted(problem, settings, states, accelerations)
+
+
+def _fitted(problem: GaitProblem, settings: OptimizeSettings, states: np.ndarray,
+            accelerations: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """A motion of the shipped model on level ground made a guess for ``problem``: its
+    translations scaled by the subject's height over the shipped model's, and raised along
+    the problem's slope."""
+    model = problem.model
+    scale = (settings.subject.height / PAPER_SUBJECT.height) if settings.subject else 1.0
     tx, ty, n = model.forward_index, model.height_index, model.n_coordinates
     for row in (tx, ty, n + tx, n + ty):
         states[row] *= scale

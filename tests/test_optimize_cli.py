@@ -16,7 +16,7 @@ from biogait.controller.parameters import BASELINE, load_controller
 from biogait.controller.reference import CONSISTENT_REFERENCE, SplineGait, load_fourier_csv
 from biogait.controller.simulation import reference_state
 from biogait.optimize import defaults
-from biogait.optimize.gait.guess import walked_cycle
+from biogait.optimize.gait.guess import data_cycle, walked_cycle
 from biogait.optimize.gait.problem import GaitProblem
 from biogait.optimize.gait.transcription import GaitCollocation
 
@@ -158,3 +158,29 @@ def test_a_walked_cycle_nearly_satisfies_the_gait_problem(model):
     assert np.median(np.abs(base)) < 1e-3  # body weights
     defects = np.abs(g[collocation.rows["collocation"]])
     assert np.median(defects) < 0.02 * np.median(np.abs(np.diff(states, axis=1)))
+
+
+def test_the_data_guess_is_the_data_on_the_consistent_references_base(model):
+    """--guess data: the actuated joints are the human data's, the pelvis the consistent
+    reference's, tx from 0, and the rates and accelerations are the series' own (the
+    collocation equations nearly hold; the base rows need not)."""
+    import casadi as ca
+
+    collocation = GaitCollocation(GaitProblem(model, load_fourier_csv()), mesh=50)
+    base = load_fourier_csv(CONSISTENT_REFERENCE)
+    times = collocation.times
+    states, accelerations = data_cycle(collocation.problem, times, base)
+    data = collocation.problem.data.select(model.actuated)
+    assert np.allclose(states[model.actuated_index], data.sample(times))
+    joints = len(model.actuated)  # accelerations at the collocation points, after the start
+    assert np.allclose(accelerations[model.actuated_index],
+                       data.samples(times[1:])[2 * joints:])
+    assert np.allclose(states[model.tilt_index], base.select(["pelvis_tilt"]).sample(times)[0])
+    assert states[model.forward_index, 0] == 0.0
+    assert np.allclose(np.diff(states[model.forward_index]),
+                       np.diff(base.select(["pelvis_tx"]).sample(times)[0]))
+    z = collocation.pack(states, accelerations)
+    g = np.array(ca.Function("g", [collocation.nlp["x"], collocation.nlp["p"]],
+                             [collocation.nlp["g"]])(z, 0)).ravel()
+    defects = np.abs(g[collocation.rows["collocation"]])
+    assert np.median(defects) < 0.01 * np.median(np.abs(np.diff(states, axis=1)))

@@ -166,7 +166,8 @@ def add_parsers(sub) -> None:
                          "the grade times its advance")
     problem.add_argument("--guess", choices=defaults.GUESSES, default=defaults.GUESSES[0],
                          help="the start: a cycle of the --params controller's walk "
-                         "(default), or that cycle perturbed")
+                         "(default), that cycle perturbed, or the human data's joint angles "
+                         "on the shipped consistent reference's pelvis motion")
     problem.add_argument("--guess-cycle", type=number(0, 100, integer=True),
                          default=defaults.GUESS_CYCLE, metavar="K",
                          help=f"which cycle of the walk, from 0 (default {defaults.GUESS_CYCLE})")

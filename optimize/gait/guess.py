@@ -1,10 +1,11 @@
-"""Starting points for the gait problem: a cycle of a controller's own walk.
+"""Starting points for the gait problem: a cycle of a controller's own walk, or the data.
 
 The default is cycle :data:`GUESS_CYCLE` of the baseline controller walking in continuous
 mode on the problem's ground (the reference it tracks and its start state as ``biogait
 simulate`` takes them): its states at the collocation's points, shifted to start at pelvis
 tx = 0, and its accelerations there (the closed loop's own q̈). The walk is not exactly
-periodic; the solve makes it so.
+periodic; the solve makes it so. The other start, :func:`data_cycle`, is the human data's
+joint angles on the base motion of a reference of every coordinate: no dynamics in it.
 """
 
 from __future__ import annotations
@@ -45,6 +46,22 @@ def walked_cycle(problem: GaitProblem, points: np.ndarray, controller: Controlle
         states[:, 1:], times[None, 1:], c, samples, p, np.zeros(3)))[n:]
     states[model.forward_index] -= states[model.forward_index, 0]
     return states, accelerations
+
+
+def data_cycle(problem: GaitProblem, points: np.ndarray, base: Reference
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """(states 2n × points, accelerations n × points − 1): the problem's human data for the
+    actuated joints and ``base`` (a reference of every coordinate, the shipped model's
+    consistent one) for the pelvis, with their time derivatives, at ``points`` (s into the
+    cycle), pelvis tx from 0."""
+    model = problem.model
+    rows = {coordinate: (problem.data if coordinate in model.actuated else base)
+            for coordinate in model.coordinates}
+    # each coordinate's value, rate and acceleration at the points: n × 3 × points
+    samples = np.array([rows[c].select([c]).samples(points) for c in model.coordinates])
+    q, qd, qdd = (samples[:, k].copy() for k in range(3))
+    q[model.forward_index] -= q[model.forward_index, 0]
+    return np.vstack([q, qd]), qdd[:, 1:]
 
 
 def perturbed(states: np.ndarray, accelerations: np.ndarray, size: float = 0.02,
