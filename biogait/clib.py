@@ -289,8 +289,9 @@ def pkg_config_text(model: GeneratedModel) -> str:
             "Cflags: -I${includedir}\n")
 
 
-def cmake_config_text(model: GeneratedModel) -> str:
-    """``<model>Config.cmake``: the imported target ``<model>::<model>``, relocatable."""
+def cmake_config_text(model: GeneratedModel, library: str, soname: str) -> str:
+    """``<model>Config.cmake``: the imported target ``<model>::<model>`` of the installed
+    ``lib/<library>`` (its SONAME ``soname``), relocatable."""
     name = model.name
     return (f"# {name}: a biogait model. find_package({name}) then\n"
             f"# target_link_libraries(app PRIVATE {name}::{name}); written by biogait\n"
@@ -299,31 +300,28 @@ def cmake_config_text(model: GeneratedModel) -> str:
             f"if(NOT TARGET {name}::{name})\n"
             f"  add_library({name}::{name} SHARED IMPORTED)\n"
             f"  set_target_properties({name}::{name} PROPERTIES\n"
-            f'    IMPORTED_LOCATION "${{_biogait_prefix}}/lib/lib{name}.so"\n'
-            f'    IMPORTED_SONAME "lib{name}.so"\n'
+            f'    IMPORTED_LOCATION "${{_biogait_prefix}}/lib/{library}"\n'
+            f'    IMPORTED_SONAME "{soname}"\n'
             '    INTERFACE_INCLUDE_DIRECTORIES "${_biogait_prefix}/include"\n'
             "    INTERFACE_LINK_LIBRARIES m)\n"
             "endif()\n"
             f"set({name}_FOUND TRUE)\n")
 
 
-def install_library(model: GeneratedModel, prefix: Path) -> list[Path]:
-    """Write ``lib/lib<model>.so``, ``include/<model>.h``, ``lib/pkgconfig/<model>.pc``
-    and ``lib/cmake/<model>/<model>Config.cmake`` into the existing folder ``prefix`` (a
-    :class:`~biogait.atomic.ResultFolder`'s scratch). Link with ``pkg-config --cflags
-    --libs <model>`` or CMake's ``find_package(<model>)``."""
-    import shutil
-
-    name = model.name
-    library = compile_cached([model.c_source], f"lib{name}.so",
-                             CFLAGS + (f"-Wl,-soname,lib{name}.so", "-lm"))
-    files = {prefix / "lib" / f"lib{name}.so": library.read_bytes(),
-             prefix / "include" / f"{name}.h": (model.folder / f"{name}.h").read_bytes(),
-             prefix / "lib" / "pkgconfig" / f"{name}.pc": pkg_config_text(model).encode(),
-             prefix / "lib" / "cmake" / name / f"{name}Config.cmake":
-                 cmake_config_text(model).encode()}
-    for path, data in files.items():
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_bytes(data)
-    shutil.copymode(library, prefix / "lib" / f"lib{name}.so")
-    return list(files)
+def cmake_version_text(version: str) -> str:
+    """``<model>ConfigVersion.cmake`` for ``version``: a request for the same major.minor
+    and no newer patch is compatible (the ABI is major.minor's); an exact request must
+    match."""
+    major, minor, *_ = version.split(".")
+    return ("# written by biogait: find_package(<model> VERSION) against this install\n"
+            f'set(PACKAGE_VERSION "{version}")\n'
+            "set(PACKAGE_VERSION_COMPATIBLE FALSE)\n"
+            "set(PACKAGE_VERSION_EXACT FALSE)\n"
+            f'if(PACKAGE_FIND_VERSION_MAJOR STREQUAL "{major}" AND '
+            f'PACKAGE_FIND_VERSION_MINOR STREQUAL "{minor}"\n'
+            "   AND NOT PACKAGE_FIND_VERSION VERSION_GREATER PACKAGE_VERSION)\n"
+            "  set(PACKAGE_VERSION_COMPATIBLE TRUE)\n"
+            "endif()\n"
+            "if(PACKAGE_FIND_VERSION VERSION_EQUAL PACKAGE_VERSION)\n"
+            "  set(PACKAGE_VERSION_EXACT TRUE)\n"
+            "endif()\n")

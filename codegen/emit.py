@@ -46,6 +46,37 @@ class Report:
     instructions: dict[str, int]
 
 
+
+# CasADi's header defines casadi_real and casadi_int unless the includer has: the public
+# header defines them for its own declarations only, and restores the includer's
+# (push_macro / pop_macro, which GCC, Clang and MSVC know)
+_CASADI_TYPES = ("casadi_real", "casadi_int")
+_CASADI_DEFAULTS = {"casadi_real": "double", "casadi_int": "long long int"}
+
+
+def public_header(path: Path, name: str, api_header: str) -> str:
+    """The model's header from CasADi's at ``path``, with the convenience API
+    ``api_header`` before its closing ``extern "C"``, an include guard (``<NAME>_H``), and
+    CasADi's type macros defined for its declarations only."""
+    text = path.read_text()
+    closing = '#ifdef __cplusplus\n} /* extern "C" */\n#endif\n'
+    opening = '#ifdef __cplusplus\nextern "C" {\n#endif\n'
+    if not text.endswith(closing) or opening not in text:
+        raise RuntimeError(f"{path}: CasADi's header does not open and end as expected")
+    for macro in _CASADI_TYPES:
+        block = f"#ifndef {macro}\n#define {macro} {_CASADI_DEFAULTS[macro]}\n#endif\n"
+        if block not in text:
+            raise RuntimeError(f"{path}: CasADi's header does not define {macro} as expected")
+        text = text.replace(block, "")
+    guard = f"{name.upper()}_H"
+    types = "".join(f'#pragma push_macro("{m}")\n#undef {m}\n#define {m} {_CASADI_DEFAULTS[m]}\n'
+                    for m in _CASADI_TYPES)
+    restore = "".join(f'#undef {m}\n#pragma pop_macro("{m}")\n' for m in _CASADI_TYPES)
+    head, body = text.split(opening, 1)
+    return (f"{head}#ifndef {guard}\n#define {guard}\n\n{types}\n{opening}"
+            f"\n{body[:-len(closing)].lstrip()}{api_header}{closing}\n{restore}\n"
+            f"#endif /* {guard} */\n")
+
 def generator_hash() -> str:
     """SHA-256 over the generator's sources (file names and bytes, sorted by name)."""
     digest = hashlib.sha256()
@@ -114,11 +145,7 @@ def _write_outputs(model: Model, model_bytes: bytes, folder: Path,
     manifest = _manifest(model, model_bytes, sym, functions, timing)
     api_header, api_source = api_code(model, manifest, functions)
     header = folder / f"{model.name}.h"
-    closing = '#ifdef __cplusplus\n} /* extern "C" */\n#endif\n'
-    text = header.read_text()
-    if not text.endswith(closing):
-        raise RuntimeError(f"{header}: CasADi's header does not end as expected")
-    header.write_text(text[:-len(closing)] + api_header + closing)
+    header.write_text(public_header(header, model.name, api_header))
     with open(folder / f"{model.name}.c", "a") as source:
         source.write(api_source)
     (folder / "manifest.json").write_text(json.dumps(manifest, indent=2) + "\n")

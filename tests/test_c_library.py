@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from biogait import __version__ as biogait_version_text
 from biogait.cli import main
 from biogait.clib import CLibrary
 from conftest import random_states
@@ -138,9 +139,96 @@ def test_c_example_prints_casadi_values(model, capfd):
 
 @pytest.fixture(scope="module")
 def installed(model, tmp_path_factory):
+    """The model installed into a prefix that holds another package's files."""
     prefix = tmp_path_factory.mktemp("install") / "prefix"
+    (prefix / "lib").mkdir(parents=True)
+    (prefix / "lib" / "libother.so").write_text("another package's library")
     assert main(["build", model.name, "--out", str(prefix)]) == 0
     return prefix
+
+
+def test_the_install_is_portable_versioned_and_beside_other_packages(model, installed):
+    """Another package's file stays; the library is readable by all (0755), its SONAME
+    carries the ABI version and the links lead to it; built for the baseline x86-64 (no
+    FMA instructions, which -march=native gives on this machine's CPUs)."""
+    import platform
+    import stat
+
+    from biogait.install import abi_version
+
+    lib = installed / "lib"
+    assert (lib / "libother.so").read_text() == "another package's library"
+    real = lib / f"lib{model.name}.so.{biogait_version_text}"
+    assert stat.S_IMODE(real.stat().st_mode) == 0o755
+    soname = f"lib{model.name}.so.{abi_version()}"
+    dynamic = subprocess.run(["readelf", "-d", str(real)], check=True, capture_output=True,
+                             text=True).stdout
+    assert f"[{soname}]" in dynamic
+    assert os.readlink(lib / soname) == real.name
+    assert os.readlink(lib / f"lib{model.name}.so") == soname
+    if platform.machine() == "x86_64":
+        code = subprocess.run(["objdump", "-d", str(real)], check=True, capture_output=True,
+                              text=True).stdout
+        assert "vfmadd" not in code
+
+
+def test_a_second_model_installs_beside_the_first_and_a_changed_file_is_kept(model, tmp_path):
+    """Two models in one prefix; a re-install replaces its own files; a file of the
+    install's that someone changed, or a user's file at one of its paths, is refused with
+    one line (exit 2) and nothing is written."""
+    from test_regenerate import generate_small_tree
+
+    prefix = tmp_path / "prefix"
+    _, small = generate_small_tree(tmp_path)
+    from biogait.install import library_files, run_install
+
+    run_install(library_files(model, prefix))
+    run_install(library_files(small, prefix))
+    header = prefix / "include" / f"{model.name}.h"
+    assert header.is_file() and (prefix / "include" / f"{small.name}.h").is_file()
+    assert main(["build", model.name, "--out", str(prefix)]) == 0  # its own files: replaced
+    header.write_text(header.read_text() + "/* a user's edit */\n")
+    record = prefix / "share" / "biogait" / f"{model.name}.install.json"
+    before = {p: p.read_bytes() for p in prefix.rglob("*") if p.is_file() and not p.is_symlink()}
+    assert main(["build", model.name, "--out", str(prefix)]) == 2
+    after = {p: p.read_bytes() for p in prefix.rglob("*") if p.is_file() and not p.is_symlink()}
+    assert after == before and record in after
+
+
+def test_the_header_has_a_guard_and_keeps_the_includers_casadi_types(model, tmp_path):
+    """Included twice, in C and C++: CasADi's casadi_real and casadi_int are the header's
+    own while it declares, an includer's definitions come back after it, and none leak."""
+    header = f'#include "{model.name}.h"\n'
+    cases = {"kept.c": "#define casadi_real float\n" + header * 2
+             + '_Static_assert(sizeof(casadi_real) == sizeof(float), "restored");\n'
+             "int main(void) { return 0; }\n",
+             "clean.c": header * 2 + "#ifdef casadi_real\n#error leaked\n#endif\n"
+             "#ifdef casadi_int\n#error leaked\n#endif\nint main(void) { return 0; }\n"}
+    cases["clean.cpp"] = cases["clean.c"]
+    for name, text in cases.items():
+        (tmp_path / name).write_text(text)
+        compiler = "c++" if name.endswith(".cpp") else "cc"
+        result = subprocess.run([compiler, "-fsyntax-only", f"-I{model.folder}",
+                                 str(tmp_path / name)], capture_output=True, text=True)
+        assert result.returncode == 0, result.stderr
+
+
+def test_find_package_takes_the_installed_version(model, installed, tmp_path):
+    """find_package(<model> 0.1) finds the install; a newer minor version is refused."""
+    assert CMAKE, "cmake (the test extra) is not installed"
+    from biogait.install import abi_version
+
+    outcomes = {}
+    for wanted in (abi_version(), "99.0"):
+        project = tmp_path / wanted
+        project.mkdir()
+        (project / "CMakeLists.txt").write_text(
+            "cmake_minimum_required(VERSION 3.16)\nproject(probe C)\n"
+            f"find_package({model.name} {wanted} REQUIRED)\n")
+        outcomes[wanted] = subprocess.run(
+            [CMAKE, "-S", str(project), "-B", str(project / "build"),
+             f"-DCMAKE_PREFIX_PATH={installed}"], capture_output=True, text=True).returncode
+    assert outcomes == {abi_version(): 0, "99.0": 1}
 
 
 def test_the_library_exports_only_prefixed_symbols(model, installed):

@@ -9,7 +9,7 @@ import sys
 import time
 from pathlib import Path
 
-from ..atomic import ResultFile, ResultFolder
+from ..atomic import ResultFile
 from ..checks import number
 from ..model import DEFAULT_MODEL, GENERATED_ROOT
 from .common import (UsageError, add_dry_run_option, add_model_name_argument,
@@ -66,7 +66,8 @@ def cmd_regenerate(args) -> int:
 
 
 def cmd_build(args) -> int:
-    from ..clib import install_library, shared_library
+    from ..clib import shared_library
+    from ..install import check_install, library_files, run_install
 
     model = _generated(args.model_name)
     if args.out is None:
@@ -75,16 +76,16 @@ def cmd_build(args) -> int:
             return 0
         print(shared_library(model))
         return 0
-    output = checked_output(args, ResultFolder, model.c_source)
-    if output is None:
+    prefix = Path(args.out)
+    plan = check_install(library_files(model, prefix, compiled=False))  # before compiling
+    if args.dry_run:
+        print(f"dry run: the options and inputs are valid; {plan}")
         return 0
-    with output:
-        files = install_library(model, output.path)
-    for path in files:
-        print(output.target / path.relative_to(output.path))
+    for path in run_install(library_files(model, prefix, native=args.native)):
+        print(path)
     print(f"link with: pkg-config --cflags --libs {model.name} (PKG_CONFIG_PATH="
-          f"{output.target}/lib/pkgconfig), or CMake's find_package({model.name}) "
-          f"(CMAKE_PREFIX_PATH={output.target}) and {model.name}::{model.name}")
+          f"{prefix}/lib/pkgconfig), or CMake's find_package({model.name}) "
+          f"(CMAKE_PREFIX_PATH={prefix}) and {model.name}::{model.name}")
     return 0
 
 
@@ -220,12 +221,16 @@ def add_parsers(sub) -> None:
     p = sub.add_parser("build", help="compile a generated model to a shared library",
                        description="Compile generated/<model>/<model>.c with the system C "
                        "compiler into the cache (~/.cache/biogait or $BIOGAIT_CACHE) and print "
-                       "the library's path; with --out, install it there for other "
-                       "projects: lib/lib<model>.so, include/<model>.h, a pkg-config file "
-                       "and a CMake package (target <model>::<model>).")
+                       "the library's path; with --out, install it into that prefix for other "
+                       "projects, beside other packages: lib/lib<model>.so.<version> (and "
+                       "its links), include/<model>.h, a pkg-config file and a CMake package "
+                       "(target <model>::<model>), replacing only an earlier install's own, "
+                       "unchanged files.")
     add_model_name_argument(p)
-    p.add_argument("--out", metavar="DIR", help="the install prefix to write (default: "
-                   "none, the cached library's path is printed)")
+    p.add_argument("--out", metavar="PREFIX", help="the install prefix (default: none, the "
+                   "cached library's path is printed)")
+    p.add_argument("--native", action="store_true", help="compile the installed library "
+                   "for this machine's CPU (-march=native; default: portable flags)")
     add_dry_run_option(p)
     p.set_defaults(run=cmd_build)
 

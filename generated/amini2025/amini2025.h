@@ -5,16 +5,18 @@
  *   3) user code: owned by the user
  *
  */
+#ifndef AMINI2025_H
+#define AMINI2025_H
+
+#pragma push_macro("casadi_real")
+#undef casadi_real
+#define casadi_real double
+#pragma push_macro("casadi_int")
+#undef casadi_int
+#define casadi_int long long int
+
 #ifdef __cplusplus
 extern "C" {
-#endif
-
-#ifndef casadi_real
-#define casadi_real double
-#endif
-
-#ifndef casadi_int
-#define casadi_int long long int
 #endif
 
 int amini2025_casadi_mass_matrix(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
@@ -328,3 +330,10 @@ int amini2025_default_parameters(double p[61]);
 #ifdef __cplusplus
 } /* extern "C" */
 #endif
+
+#undef casadi_real
+#pragma pop_macro("casadi_real")
+#undef casadi_int
+#pragma pop_macro("casadi_int")
+
+#endif /* AMINI2025_H */
