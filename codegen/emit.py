@@ -73,7 +73,7 @@ def public_header(path: Path, name: str, api_header: str) -> str:
                     for m in _CASADI_TYPES)
     restore = "".join(f'#undef {m}\n#pragma pop_macro("{m}")\n' for m in _CASADI_TYPES)
     head, body = text.split(opening, 1)
-    return (f"{head}#ifndef {guard}\n#define {guard}\n\n{types}\n{opening}"
+    return (f"{head}#ifndef {guard}\n#define {guard}\n\n#include <stddef.h>\n\n{types}\n{opening}"
             f"\n{body[:-len(closing)].lstrip()}{api_header}{closing}\n{restore}\n"
             f"#endif /* {guard} */\n")
 

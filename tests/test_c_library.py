@@ -332,3 +332,52 @@ def test_parallel_builds_of_one_library_run_the_compiler_once(tmp_path):
     assert all(child.returncode == 0 for child in children)
     assert len(paths) == 1 and Path(paths.pop()).is_file()
     assert log.read_text().split() == ["run"]
+
+
+def test_the_checked_entry_points_report_each_failure(model, clib):
+    """<model>_<function>_checked returns the header's code for a NULL array, a wrong
+    length, a non-finite input, a non-positive mass or radius and a non-finite output, and 0
+    with CasADi's values otherwise; the fast entry point checks nothing."""
+    import ctypes
+
+    header = (model.folder / f"{model.name}.h").read_text()
+    prefix = f"#define {model.name.upper()}_ERROR_"
+    codes = {line.split()[1].split("_ERROR_")[1]: int(line.split()[2])
+             for line in header.splitlines() if line.startswith(prefix)}
+    assert set(codes) == {"NULL", "LENGTH", "NONFINITE_INPUT", "PARAMETERS",
+                          "NONFINITE_OUTPUT", "CASADI"}
+    library = ctypes.CDLL(str(clib.path))
+    checked = getattr(library, f"{model.name}_forward_dynamics_checked")
+    fast = getattr(library, f"{model.name}_forward_dynamics")
+    n, k = model.n_coordinates, len(model.point_names)
+    q, qd = next(random_states(n, 1, seed=25))
+    arrays = {"q": q, "qd": qd, "tau": np.zeros(len(model.actuated)), "f": np.zeros(3 * k),
+              "p": model.default_parameters.copy(), "qdd": np.zeros(n)}
+
+    def call(entry=checked, lengths=None, **changed):
+        values = {name: (changed[name] if name in changed else np.array(value, dtype=float))
+                  for name, value in arrays.items()}
+        args = []
+        for name, value in values.items():
+            args.append(None if value is None else
+                        value.ctypes.data_as(ctypes.POINTER(ctypes.c_double)))
+            if entry is checked:
+                length = (lengths or {}).get(name, 0 if value is None else value.size)
+                args.append(ctypes.c_size_t(length))
+        code = entry(*args)
+        return code, values["qdd"]
+
+    code, qdd = call()
+    expected = np.array(model["forward_dynamics"](q, qd, arrays["tau"], arrays["f"],
+                                                  arrays["p"])).ravel()
+    assert code == 0 and np.allclose(qdd, expected, rtol=1e-12)
+    assert call(q=None)[0] == codes["NULL"] and call(qdd=None)[0] == codes["NULL"]
+    assert call(lengths={"q": n - 1})[0] == codes["LENGTH"]
+    for bad in (np.nan, np.inf, -np.inf):
+        assert call(qd=np.r_[qd[:-1], bad])[0] == codes["NONFINITE_INPUT"]
+        assert call(fast, qd=np.r_[qd[:-1], bad])[0] == 0  # the fast path checks nothing
+    for parameter in ("hat.mass", "heel_r.radius", "foot_l.inertia"):
+        p = arrays["p"].copy()
+        p[model.parameter_names.index(parameter)] = -5.0
+        assert call(p=p)[0] == codes["PARAMETERS"], parameter
+    assert call(qd=np.full(n, 1e200))[0] == codes["NONFINITE_OUTPUT"]

@@ -63,3 +63,44 @@ def test_cvode_follows_our_integration_of_the_same_plant(model, fmu, inputs, par
     assert np.abs(ours[:n] - x0[:n, None]).max() > 0.05  # it moved
     np.testing.assert_allclose(theirs[:n], ours[:n], rtol=0, atol=1e-5)  # rad, m
     np.testing.assert_allclose(theirs[n:], ours[n:], rtol=0, atol=1e-3)  # rad/s, m/s
+
+
+def test_a_fixed_parameter_is_refused_after_initialization_and_an_infinity_is_caught(model, fmu,
+                                                                                     tmp_path):
+    """FMI 2.0's rules for a parameter of variability "fixed": settable until
+    fmi2ExitInitializationMode, refused (fmi2Error) after it, settable again after
+    fmi2Reset; a state of ±Inf makes the derivatives fmi2Discard, as NaN does."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi1 import FMICallException  # FMPy raises it for FMI 2.0 calls too
+    from fmpy.fmi2 import FMU2Model
+
+    description = read_model_description(str(fmu))
+    references = {v.name: v.valueReference for v in description.modelVariables}
+    unzipped = extract(str(fmu), unzipdir=str(tmp_path / "unzipped"))
+    instance = FMU2Model(guid=description.guid, unzipDirectory=unzipped,
+                         modelIdentifier=description.modelExchange.modelIdentifier,
+                         instanceName="probe")
+    instance.instantiate()
+    instance.setupExperiment(startTime=0.0)
+    instance.enterInitializationMode()
+    mass = references["hat.mass"]
+    instance.setReal([mass], [45.0])
+    instance.exitInitializationMode()
+    assert instance.getReal([mass]) == [45.0]
+    with pytest.raises(FMICallException):
+        instance.setReal([mass], [-5.0])
+    assert instance.getReal([mass]) == [45.0]
+    import ctypes
+
+    count = len(_states(model))
+    derivatives = (ctypes.c_double * count)()
+    state = references[_states(model)[-1]]
+    for bad in (np.inf, -np.inf, np.nan):
+        instance.setReal([state], [bad])
+        with pytest.raises(FMICallException):
+            instance.getDerivatives(derivatives, count)
+    instance.reset()
+    instance.setReal([mass], [50.0])
+    assert instance.getReal([mass]) == [50.0]
+    instance.terminate()
+    instance.freeInstance()

@@ -12,6 +12,10 @@
 
 #include MODEL_HEADER
 
+/* CasADi's calling convention's types (the model's header keeps its own to itself) */
+typedef double casadi_real;
+typedef long long int casadi_int;
+
 static double now_ns(void) {
   struct timespec t;
   clock_gettime(CLOCK_MONOTONIC, &t);

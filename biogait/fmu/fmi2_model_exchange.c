@@ -10,6 +10,7 @@
  * fmi2FunctionTypes.h (reals are doubles, booleans ints). No event indicators: the
  * contact is smooth.
  */
+#include <math.h>
 #include <stdarg.h>
 #include <stdlib.h>
 #include <string.h>
@@ -60,6 +61,7 @@ enum { VR_X = 0, VR_XDOT = FMU_NX, VR_U = 2 * FMU_NX, VR_Y = 2 * FMU_NX + FMU_NU
 typedef struct {
   double time, x[FMU_NX], u[FMU_NU], p[FMU_NP], xdot[FMU_NX], y[FMU_NY];
   int current; /* xdot and y belong to (time, x, u, p) */
+  int initialized; /* after fmi2ExitInitializationMode: the fixed parameters are fixed */
   const double **arg;
   double **res, *w;
   casadi_int *iw;
@@ -82,8 +84,14 @@ static fmi2Status evaluate(Instance *m) {
     return fmi2Error;
   }
   for (int i = 0; i < FMU_NX; ++i) {
-    if (m->xdot[i] != m->xdot[i]) {
+    if (!isfinite(m->xdot[i])) {
       say(m, fmi2Discard, "the derivatives are not finite");
+      return fmi2Discard;
+    }
+  }
+  for (int i = 0; i < FMU_NY; ++i) {
+    if (!isfinite(m->y[i])) {
+      say(m, fmi2Discard, "the outputs are not finite");
       return fmi2Discard;
     }
   }
@@ -142,7 +150,10 @@ EXPORT fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tolerance_def
   return fmi2OK;
 }
 EXPORT fmi2Status fmi2EnterInitializationMode(fmi2Component c) { (void)c; return fmi2OK; }
-EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component c) { (void)c; return fmi2OK; }
+EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
+  ((Instance *)c)->initialized = 1;
+  return fmi2OK;
+}
 EXPORT fmi2Status fmi2Terminate(fmi2Component c) { (void)c; return fmi2OK; }
 EXPORT fmi2Status fmi2Reset(fmi2Component c) {
   Instance *m = c;
@@ -151,6 +162,7 @@ EXPORT fmi2Status fmi2Reset(fmi2Component c) {
   memset(m->u, 0, sizeof m->u);
   m->time = 0;
   m->current = 0;
+  m->initialized = 0;
   return fmi2OK;
 }
 
@@ -176,6 +188,10 @@ EXPORT fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], si
     double *v = variable(m, vr[i]);
     if (!v || (vr[i] >= VR_XDOT && vr[i] < VR_U) || (vr[i] >= VR_Y && vr[i] < VR_P)) {
       say(m, fmi2Error, "that variable cannot be set");
+      return fmi2Error;
+    }
+    if (vr[i] >= VR_P && m->initialized) {
+      say(m, fmi2Error, "a fixed parameter cannot be set after initialization");
       return fmi2Error;
     }
     *v = value[i];

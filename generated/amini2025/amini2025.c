@@ -6408,11 +6408,37 @@ CASADI_SYMBOL_EXPORT int amini2025_casadi_default_parameters_work_bytes(casadi_i
 #endif
 
 /* ---- amini2025: the convenience API (biogait codegen/c_api.py) ---- */
+#include <stddef.h>
+
+#define AMINI2025_ERROR_NULL 1  /* an array is NULL */
+#define AMINI2025_ERROR_LENGTH 2  /* an array's length is not the function's */
+#define AMINI2025_ERROR_NONFINITE_INPUT 3  /* an input holds NaN or an infinity */
+#define AMINI2025_ERROR_PARAMETERS 4  /* non-physical parameters: a body's mass or inertia, or a contact sphere's radius, is not positive */
+#define AMINI2025_ERROR_NONFINITE_OUTPUT 5  /* an output holds NaN or an infinity (the outputs are written) */
+#define AMINI2025_ERROR_CASADI 6  /* CasADi's function returned an error */
+
 const char *const amini2025_coordinate_names[9] = {"ankle_angle_r", "knee_angle_r", "hip_flexion_r", "ankle_angle_l", "knee_angle_l", "hip_flexion_l", "pelvis_tilt", "pelvis_tx", "pelvis_ty"};
 const char *const amini2025_actuated_names[6] = {"ankle_angle_r", "knee_angle_r", "hip_flexion_r", "ankle_angle_l", "knee_angle_l", "hip_flexion_l"};
 const char *const amini2025_point_names[7] = {"heel_r", "metatarsal_r", "toe_r", "heel_l", "metatarsal_l", "toe_l", "push"};
 const char *const amini2025_parameter_names[61] = {"gravity", "hat.mass", "hat.com_x", "hat.com_y", "hat.inertia", "thigh_r.mass", "thigh_r.com_x", "thigh_r.com_y", "thigh_r.inertia", "thigh_r.joint_x", "thigh_r.joint_y", "shank_r.mass", "shank_r.com_x", "shank_r.com_y", "shank_r.inertia", "shank_r.joint_x", "shank_r.joint_y", "foot_r.mass", "foot_r.com_x", "foot_r.com_y", "foot_r.inertia", "foot_r.joint_x", "foot_r.joint_y", "thigh_l.mass", "thigh_l.com_x", "thigh_l.com_y", "thigh_l.inertia", "thigh_l.joint_x", "thigh_l.joint_y", "shank_l.mass", "shank_l.com_x", "shank_l.com_y", "shank_l.inertia", "shank_l.joint_x", "shank_l.joint_y", "foot_l.mass", "foot_l.com_x", "foot_l.com_y", "foot_l.inertia", "foot_l.joint_x", "foot_l.joint_y", "heel_r.x", "heel_r.y", "heel_r.radius", "metatarsal_r.x", "metatarsal_r.y", "metatarsal_r.radius", "toe_r.x", "toe_r.y", "toe_r.radius", "heel_l.x", "heel_l.y", "heel_l.radius", "metatarsal_l.x", "metatarsal_l.y", "metatarsal_l.radius", "toe_l.x", "toe_l.y", "toe_l.radius", "push.x", "push.y"};
 const double amini2025_default_parameter_values[61] = {9.81, 40.8318160410619, -0.0711581, 0.3271717, 1.5805268383106403, 8.25393044065955, 0.0, -0.187014, 0.151634, -0.0711581, -0.0665283, 3.28998291749041, 0.0, -0.178461, 0.0414317, -0.0049502, -0.435434, 1.3014400395931052, 0.07461630878221734, -0.01256739893495158, 0.006200689703884618, 0.0, -0.411025, 8.25393044065955, 0.0, -0.187014, 0.151634, -0.0711581, -0.0665283, 3.28998291749041, 0.0, -0.178461, 0.0414317, -0.0049502, -0.435434, 1.3014400395931052, 0.07461630878221734, -0.01256739893495158, 0.006200689703884618, 0.0, -0.411025, -0.0447026, -0.0184514, 0.05, 0.138036, -0.0154955, 0.025, 0.203036, -0.0154955, 0.025, -0.0447026, -0.0184514, 0.05, 0.138036, -0.0154955, 0.025, 0.203036, -0.0154955, 0.025, -0.0711581, 0.5271717};
+
+static int amini2025_check_array(const double *x, size_t length, size_t expected) {
+  if (!x) return AMINI2025_ERROR_NULL;
+  return length == expected ? 0 : AMINI2025_ERROR_LENGTH;
+}
+
+static int amini2025_check_finite(const double *x, size_t length, int code) {
+  for (size_t i = 0; i < length; ++i) if (!isfinite(x[i])) return code;
+  return 0;
+}
+
+static const int amini2025_positive_parameters[20] = {1, 4, 5, 8, 11, 14, 17, 20, 23, 26, 29, 32, 35, 38, 43, 46, 49, 52, 55, 58};
+static int amini2025_check_parameters(const double *p) {
+  for (int i = 0; i < 20; ++i)
+    if (!(p[amini2025_positive_parameters[i]] > 0)) return AMINI2025_ERROR_PARAMETERS;
+  return 0;
+}
 
 int amini2025_mass_matrix(const double q[9], const double p[61], double M[81]) {
   const casadi_real *arg[2];
@@ -6423,6 +6449,19 @@ int amini2025_mass_matrix(const double q[9], const double p[61], double M[81]) {
   arg[1] = p;
   res[0] = M;
   return amini2025_casadi_mass_matrix(arg, res, iw, w, 0);
+}
+
+int amini2025_mass_matrix_checked(const double *q, size_t q_length, const double *p, size_t p_length, double *M, size_t M_length) {
+  int code;
+  if ((code = amini2025_check_array(q, q_length, 9))) return code;
+  if ((code = amini2025_check_array(p, p_length, 61))) return code;
+  if ((code = amini2025_check_array(M, M_length, 81))) return code;
+  if ((code = amini2025_check_finite(q, 9, AMINI2025_ERROR_NONFINITE_INPUT))) return code;
+  if ((code = amini2025_check_finite(p, 61, AMINI2025_ERROR_NONFINITE_INPUT))) return code;
+  if ((code = amini2025_check_parameters(p))) return code;
+  if (amini2025_mass_matrix(q, p, M)) return AMINI2025_ERROR_CASADI;
+  if ((code = amini2025_check_finite(M, 81, AMINI2025_ERROR_NONFINITE_OUTPUT))) return code;
+  return 0;
 }
 
 int amini2025_bias(const double q[9], const double qd[9], const double p[61], double h[9]) {
@@ -6437,6 +6476,21 @@ int amini2025_bias(const double q[9], const double qd[9], const double p[61], do
   return amini2025_casadi_bias(arg, res, iw, w, 0);
 }
 
+int amini2025_bias_checked(const double *q, size_t q_length, const double *qd, size_t qd_length, const double *p, size_t p_length, double *h, size_t h_length) {
+  int code;
+  if ((code = amini2025_check_array(q, q_length, 9))) return code;
+  if ((code = amini2025_check_array(qd, qd_length, 9))) return code;
+  if ((code = amini2025_check_array(p, p_length, 61))) return code;
+  if ((code = amini2025_check_array(h, h_length, 9))) return code;
+  if ((code = amini2025_check_finite(q, 9, AMINI2025_ERROR_NONFINITE_INPUT))) return code;
+  if ((code = amini2025_check_finite(qd, 9, AMINI2025_ERROR_NONFINITE_INPUT))) return code;
+  if ((code = amini2025_check_finite(p, 61, AMINI2025_ERROR_NONFINITE_INPUT))) return code;
+  if ((code = amini2025_check_parameters(p))) return code;
+  if (amini2025_bias(q, qd, p, h)) return AMINI2025_ERROR_CASADI;
+  if ((code = amini2025_check_finite(h, 9, AMINI2025_ERROR_NONFINITE_OUTPUT))) return code;
+  return 0;
+}
+
 int amini2025_coriolis(const double q[9], const double qd[9], const double p[61], double V[9]) {
   const casadi_real *arg[3];
   casadi_real *res[1];
@@ -6449,6 +6503,21 @@ int amini2025_coriolis(const double q[9], const double qd[9], const double p[61]
   return amini2025_casadi_coriolis(arg, res, iw, w, 0);
 }
 
+int amini2025_coriolis_checked(const double *q, size_t q_length, const double *qd, size_t qd_length, const double *p, size_t p_length, double *V, size_t V_length) {
+  int code;
+  if ((code = amini2025_check_array(q, q_length, 9))) return code;
+  if ((code = amini2025_check_array(qd, qd_length, 9))) return code;
+  if ((code = amini2025_check_array(p, p_length, 61))) return code;
+  if ((code = amini2025_check_array(V, V_length, 9))) return code;
+  if ((code = amini2025_check_finite(q, 9, AMINI2025_ERROR_NONFINITE_INPUT))) return code;
+  if ((code = amini2025_check_finite(qd, 9, AMINI2025_ERROR_NONFINITE_INPUT))) return code;
+  if ((code = amini2025_check_finite(p, 61, AMINI2025_ERROR_NONFINITE_INPUT))) return code;
+  if ((code = amini2025_check_parameters(p))) return code;
+  if (amini2025_coriolis(q, qd, p, V)) return AMINI2025_ERROR_CASADI;
+  if ((code = amini2025_check_finite(V, 9, AMINI2025_ERROR_NONFINITE_OUTPUT))) return code;
+  return 0;
+}
+
 int amini2025_gravity(const double q[9], const double p[61], double G[9]) {
   const casadi_real *arg[2];
   casadi_real *res[1];
@@ -6458,6 +6527,19 @@ int amini2025_gravity(const double q[9], const double p[61], double G[9]) {
   arg[1] = p;
   res[0] = G;
   return amini2025_casadi_gravity(arg, res, iw, w, 0);
+}
+
+int amini2025_gravity_checked(const double *q, size_t q_length, const double *p, size_t p_length, double *G, size_t G_length) {
+  int code;
+  if ((code = amini2025_check_array(q, q_length, 9))) return code;
+  if ((code = amini2025_check_array(p, p_length, 61))) return code;
+  if ((code = amini2025_check_array(G, G_length, 9))) return code;
+  if ((code = amini2025_check_finite(q, 9, AMINI2025_ERROR_NONFINITE_INPUT))) return code;
+  if ((code = amini2025_check_finite(p, 61, AMINI2025_ERROR_NONFINITE_INPUT))) return code;
+  if ((code = amini2025_check_parameters(p))) return code;
+  if (amini2025_gravity(q, p, G)) return AMINI2025_ERROR_CASADI;
+  if ((code = amini2025_check_finite(G, 9, AMINI2025_ERROR_NONFINITE_OUTPUT))) return code;
+  return 0;
 }
 
 int amini2025_points(const double q[9], const double qd[9], const double p[61], double pos[14], double vel[14], double angle[7], double omega[7]) {
@@ -6475,6 +6557,27 @@ int amini2025_points(const double q[9], const double qd[9], const double p[61], 
   return amini2025_casadi_points(arg, res, iw, w, 0);
 }
 
+int amini2025_points_checked(const double *q, size_t q_length, const double *qd, size_t qd_length, const double *p, size_t p_length, double *pos, size_t pos_length, double *vel, size_t vel_length, double *angle, size_t angle_length, double *omega, size_t omega_length) {
+  int code;
+  if ((code = amini2025_check_array(q, q_length, 9))) return code;
+  if ((code = amini2025_check_array(qd, qd_length, 9))) return code;
+  if ((code = amini2025_check_array(p, p_length, 61))) return code;
+  if ((code = amini2025_check_array(pos, pos_length, 14))) return code;
+  if ((code = amini2025_check_array(vel, vel_length, 14))) return code;
+  if ((code = amini2025_check_array(angle, angle_length, 7))) return code;
+  if ((code = amini2025_check_array(omega, omega_length, 7))) return code;
+  if ((code = amini2025_check_finite(q, 9, AMINI2025_ERROR_NONFINITE_INPUT))) return code;
+  if ((code = amini2025_check_finite(qd, 9, AMINI2025_ERROR_NONFINITE_INPUT))) return code;
+  if ((code = amini2025_check_finite(p, 61, AMINI2025_ERROR_NONFINITE_INPUT))) return code;
+  if ((code = amini2025_check_parameters(p))) return code;
+  if (amini2025_points(q, qd, p, pos, vel, angle, omega)) return AMINI2025_ERROR_CASADI;
+  if ((code = amini2025_check_finite(pos, 14, AMINI2025_ERROR_NONFINITE_OUTPUT))) return code;
+  if ((code = amini2025_check_finite(vel, 14, AMINI2025_ERROR_NONFINITE_OUTPUT))) return code;
+  if ((code = amini2025_check_finite(angle, 7, AMINI2025_ERROR_NONFINITE_OUTPUT))) return code;
+  if ((code = amini2025_check_finite(omega, 7, AMINI2025_ERROR_NONFINITE_OUTPUT))) return code;
+  return 0;
+}
+
 int amini2025_jacobians(const double q[9], const double p[61], double J[189]) {
   const casadi_real *arg[2];
   casadi_real *res[1];
@@ -6484,6 +6587,19 @@ int amini2025_jacobians(const double q[9], const double p[61], double J[189]) {
   arg[1] = p;
   res[0] = J;
   return amini2025_casadi_jacobians(arg, res, iw, w, 0);
+}
+
+int amini2025_jacobians_checked(const double *q, size_t q_length, const double *p, size_t p_length, double *J, size_t J_length) {
+  int code;
+  if ((code = amini2025_check_array(q, q_length, 9))) return code;
+  if ((code = amini2025_check_array(p, p_length, 61))) return code;
+  if ((code = amini2025_check_array(J, J_length, 189))) return code;
+  if ((code = amini2025_check_finite(q, 9, AMINI2025_ERROR_NONFINITE_INPUT))) return code;
+  if ((code = amini2025_check_finite(p, 61, AMINI2025_ERROR_NONFINITE_INPUT))) return code;
+  if ((code = amini2025_check_parameters(p))) return code;
+  if (amini2025_jacobians(q, p, J)) return AMINI2025_ERROR_CASADI;
+  if ((code = amini2025_check_finite(J, 189, AMINI2025_ERROR_NONFINITE_OUTPUT))) return code;
+  return 0;
 }
 
 int amini2025_forward_dynamics(const double q[9], const double qd[9], const double tau[6], const double f[21], const double p[61], double qdd[9]) {
@@ -6500,6 +6616,25 @@ int amini2025_forward_dynamics(const double q[9], const double qd[9], const doub
   return amini2025_casadi_forward_dynamics(arg, res, iw, w, 0);
 }
 
+int amini2025_forward_dynamics_checked(const double *q, size_t q_length, const double *qd, size_t qd_length, const double *tau, size_t tau_length, const double *f, size_t f_length, const double *p, size_t p_length, double *qdd, size_t qdd_length) {
+  int code;
+  if ((code = amini2025_check_array(q, q_length, 9))) return code;
+  if ((code = amini2025_check_array(qd, qd_length, 9))) return code;
+  if ((code = amini2025_check_array(tau, tau_length, 6))) return code;
+  if ((code = amini2025_check_array(f, f_length, 21))) return code;
+  if ((code = amini2025_check_array(p, p_length, 61))) return code;
+  if ((code = amini2025_check_array(qdd, qdd_length, 9))) return code;
+  if ((code = amini2025_check_finite(q, 9, AMINI2025_ERROR_NONFINITE_INPUT))) return code;
+  if ((code = amini2025_check_finite(qd, 9, AMINI2025_ERROR_NONFINITE_INPUT))) return code;
+  if ((code = amini2025_check_finite(tau, 6, AMINI2025_ERROR_NONFINITE_INPUT))) return code;
+  if ((code = amini2025_check_finite(f, 21, AMINI2025_ERROR_NONFINITE_INPUT))) return code;
+  if ((code = amini2025_check_finite(p, 61, AMINI2025_ERROR_NONFINITE_INPUT))) return code;
+  if ((code = amini2025_check_parameters(p))) return code;
+  if (amini2025_forward_dynamics(q, qd, tau, f, p, qdd)) return AMINI2025_ERROR_CASADI;
+  if ((code = amini2025_check_finite(qdd, 9, AMINI2025_ERROR_NONFINITE_OUTPUT))) return code;
+  return 0;
+}
+
 int amini2025_inverse_dynamics(const double q[9], const double qd[9], const double qdd[9], const double f[21], const double p[61], double Q[9]) {
   const casadi_real *arg[5];
   casadi_real *res[1];
@@ -6512,6 +6647,25 @@ int amini2025_inverse_dynamics(const double q[9], const double qd[9], const doub
   arg[4] = p;
   res[0] = Q;
   return amini2025_casadi_inverse_dynamics(arg, res, iw, w, 0);
+}
+
+int amini2025_inverse_dynamics_checked(const double *q, size_t q_length, const double *qd, size_t qd_length, const double *qdd, size_t qdd_length, const double *f, size_t f_length, const double *p, size_t p_length, double *Q, size_t Q_length) {
+  int code;
+  if ((code = amini2025_check_array(q, q_length, 9))) return code;
+  if ((code = amini2025_check_array(qd, qd_length, 9))) return code;
+  if ((code = amini2025_check_array(qdd, qdd_length, 9))) return code;
+  if ((code = amini2025_check_array(f, f_length, 21))) return code;
+  if ((code = amini2025_check_array(p, p_length, 61))) return code;
+  if ((code = amini2025_check_array(Q, Q_length, 9))) return code;
+  if ((code = amini2025_check_finite(q, 9, AMINI2025_ERROR_NONFINITE_INPUT))) return code;
+  if ((code = amini2025_check_finite(qd, 9, AMINI2025_ERROR_NONFINITE_INPUT))) return code;
+  if ((code = amini2025_check_finite(qdd, 9, AMINI2025_ERROR_NONFINITE_INPUT))) return code;
+  if ((code = amini2025_check_finite(f, 21, AMINI2025_ERROR_NONFINITE_INPUT))) return code;
+  if ((code = amini2025_check_finite(p, 61, AMINI2025_ERROR_NONFINITE_INPUT))) return code;
+  if ((code = amini2025_check_parameters(p))) return code;
+  if (amini2025_inverse_dynamics(q, qd, qdd, f, p, Q)) return AMINI2025_ERROR_CASADI;
+  if ((code = amini2025_check_finite(Q, 9, AMINI2025_ERROR_NONFINITE_OUTPUT))) return code;
+  return 0;
 }
 
 int amini2025_com(const double q[9], const double qd[9], const double p[61], double pos[2], double vel[2]) {
@@ -6527,6 +6681,23 @@ int amini2025_com(const double q[9], const double qd[9], const double p[61], dou
   return amini2025_casadi_com(arg, res, iw, w, 0);
 }
 
+int amini2025_com_checked(const double *q, size_t q_length, const double *qd, size_t qd_length, const double *p, size_t p_length, double *pos, size_t pos_length, double *vel, size_t vel_length) {
+  int code;
+  if ((code = amini2025_check_array(q, q_length, 9))) return code;
+  if ((code = amini2025_check_array(qd, qd_length, 9))) return code;
+  if ((code = amini2025_check_array(p, p_length, 61))) return code;
+  if ((code = amini2025_check_array(pos, pos_length, 2))) return code;
+  if ((code = amini2025_check_array(vel, vel_length, 2))) return code;
+  if ((code = amini2025_check_finite(q, 9, AMINI2025_ERROR_NONFINITE_INPUT))) return code;
+  if ((code = amini2025_check_finite(qd, 9, AMINI2025_ERROR_NONFINITE_INPUT))) return code;
+  if ((code = amini2025_check_finite(p, 61, AMINI2025_ERROR_NONFINITE_INPUT))) return code;
+  if ((code = amini2025_check_parameters(p))) return code;
+  if (amini2025_com(q, qd, p, pos, vel)) return AMINI2025_ERROR_CASADI;
+  if ((code = amini2025_check_finite(pos, 2, AMINI2025_ERROR_NONFINITE_OUTPUT))) return code;
+  if ((code = amini2025_check_finite(vel, 2, AMINI2025_ERROR_NONFINITE_OUTPUT))) return code;
+  return 0;
+}
+
 int amini2025_energy(const double q[9], const double qd[9], const double p[61], double kinetic[1], double potential[1]) {
   const casadi_real *arg[3];
   casadi_real *res[2];
@@ -6540,6 +6711,23 @@ int amini2025_energy(const double q[9], const double qd[9], const double p[61], 
   return amini2025_casadi_energy(arg, res, iw, w, 0);
 }
 
+int amini2025_energy_checked(const double *q, size_t q_length, const double *qd, size_t qd_length, const double *p, size_t p_length, double *kinetic, size_t kinetic_length, double *potential, size_t potential_length) {
+  int code;
+  if ((code = amini2025_check_array(q, q_length, 9))) return code;
+  if ((code = amini2025_check_array(qd, qd_length, 9))) return code;
+  if ((code = amini2025_check_array(p, p_length, 61))) return code;
+  if ((code = amini2025_check_array(kinetic, kinetic_length, 1))) return code;
+  if ((code = amini2025_check_array(potential, potential_length, 1))) return code;
+  if ((code = amini2025_check_finite(q, 9, AMINI2025_ERROR_NONFINITE_INPUT))) return code;
+  if ((code = amini2025_check_finite(qd, 9, AMINI2025_ERROR_NONFINITE_INPUT))) return code;
+  if ((code = amini2025_check_finite(p, 61, AMINI2025_ERROR_NONFINITE_INPUT))) return code;
+  if ((code = amini2025_check_parameters(p))) return code;
+  if (amini2025_energy(q, qd, p, kinetic, potential)) return AMINI2025_ERROR_CASADI;
+  if ((code = amini2025_check_finite(kinetic, 1, AMINI2025_ERROR_NONFINITE_OUTPUT))) return code;
+  if ((code = amini2025_check_finite(potential, 1, AMINI2025_ERROR_NONFINITE_OUTPUT))) return code;
+  return 0;
+}
+
 int amini2025_default_parameters(double p[61]) {
   const casadi_real *arg[1];
   casadi_real *res[1];
@@ -6547,5 +6735,13 @@ int amini2025_default_parameters(double p[61]) {
   casadi_real w[16];
   res[0] = p;
   return amini2025_casadi_default_parameters(arg, res, iw, w, 0);
+}
+
+int amini2025_default_parameters_checked(double *p, size_t p_length) {
+  int code;
+  if ((code = amini2025_check_array(p, p_length, 61))) return code;
+  if (amini2025_default_parameters(p)) return AMINI2025_ERROR_CASADI;
+  if ((code = amini2025_check_finite(p, 61, AMINI2025_ERROR_NONFINITE_OUTPUT))) return code;
+  return 0;
 }
 

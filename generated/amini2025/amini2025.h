@@ -8,6 +8,8 @@
 #ifndef AMINI2025_H
 #define AMINI2025_H
 
+#include <stddef.h>
+
 #pragma push_macro("casadi_real")
 #undef casadi_real
 #define casadi_real double
@@ -222,8 +224,18 @@ int amini2025_casadi_int_size(void);
 int amini2025_casadi_real_size(void);
 
 /* ---- amini2025: the convenience API (biogait codegen/c_api.py) ----
- * Plain dense arrays, column-major; returns 0 on success. Thread-safe: the
- * work arrays are on the caller's stack. */
+ * Plain dense arrays, column-major. Thread-safe: the work arrays are on the
+ * caller's stack. <model>_<function> is the fast path: it checks nothing
+ * (a NULL input reads as zeros, NaN goes through) and returns 0.
+ * <model>_<function>_checked takes every array with its length (in doubles)
+ * and returns 0 on success or the first failure's code: */
+
+#define AMINI2025_ERROR_NULL 1  /* an array is NULL */
+#define AMINI2025_ERROR_LENGTH 2  /* an array's length is not the function's */
+#define AMINI2025_ERROR_NONFINITE_INPUT 3  /* an input holds NaN or an infinity */
+#define AMINI2025_ERROR_PARAMETERS 4  /* non-physical parameters: a body's mass or inertia, or a contact sphere's radius, is not positive */
+#define AMINI2025_ERROR_NONFINITE_OUTPUT 5  /* an output holds NaN or an infinity (the outputs are written) */
+#define AMINI2025_ERROR_CASADI 6  /* CasADi's function returned an error */
 
 #define AMINI2025_N_COORDINATES 9
 #define AMINI2025_N_ACTUATED 6
@@ -243,6 +255,9 @@ extern const double amini2025_default_parameter_values[AMINI2025_N_PARAMETERS];
  */
 int amini2025_mass_matrix(const double q[9], const double p[61], double M[81]);
 
+/* amini2025_mass_matrix, checked: each array with its length; returns 0 or AMINI2025_ERROR_*. */
+int amini2025_mass_matrix_checked(const double *q, size_t q_length, const double *p, size_t p_length, double *M, size_t M_length);
+
 /* amini2025_bias:
  *   q         [9] in: generalized coordinates (rad; m for the base translations), coordinate order
  *   qd        [9] in: generalized velocities (rad/s; m/s)
@@ -250,6 +265,9 @@ int amini2025_mass_matrix(const double q[9], const double p[61], double M[81]);
  *   h         [9] out: bias forces: Coriolis, centrifugal and gravity (N m; N)
  */
 int amini2025_bias(const double q[9], const double qd[9], const double p[61], double h[9]);
+
+/* amini2025_bias, checked: each array with its length; returns 0 or AMINI2025_ERROR_*. */
+int amini2025_bias_checked(const double *q, size_t q_length, const double *qd, size_t qd_length, const double *p, size_t p_length, double *h, size_t h_length);
 
 /* amini2025_coriolis:
  *   q         [9] in: generalized coordinates (rad; m for the base translations), coordinate order
@@ -259,12 +277,18 @@ int amini2025_bias(const double q[9], const double qd[9], const double p[61], do
  */
 int amini2025_coriolis(const double q[9], const double qd[9], const double p[61], double V[9]);
 
+/* amini2025_coriolis, checked: each array with its length; returns 0 or AMINI2025_ERROR_*. */
+int amini2025_coriolis_checked(const double *q, size_t q_length, const double *qd, size_t qd_length, const double *p, size_t p_length, double *V, size_t V_length);
+
 /* amini2025_gravity:
  *   q         [9] in: generalized coordinates (rad; m for the base translations), coordinate order
  *   p         [61] in: model parameters (SI units), parameter order; <model>_default_parameter_values
  *   G         [9] out: gravity forces (N m; N)
  */
 int amini2025_gravity(const double q[9], const double p[61], double G[9]);
+
+/* amini2025_gravity, checked: each array with its length; returns 0 or AMINI2025_ERROR_*. */
+int amini2025_gravity_checked(const double *q, size_t q_length, const double *p, size_t p_length, double *G, size_t G_length);
 
 /* amini2025_points:
  *   q         [9] in: generalized coordinates (rad; m for the base translations), coordinate order
@@ -277,12 +301,18 @@ int amini2025_gravity(const double q[9], const double p[61], double G[9]);
  */
 int amini2025_points(const double q[9], const double qd[9], const double p[61], double pos[14], double vel[14], double angle[7], double omega[7]);
 
+/* amini2025_points, checked: each array with its length; returns 0 or AMINI2025_ERROR_*. */
+int amini2025_points_checked(const double *q, size_t q_length, const double *qd, size_t qd_length, const double *p, size_t p_length, double *pos, size_t pos_length, double *vel, size_t vel_length, double *angle, size_t angle_length, double *omega, size_t omega_length);
+
 /* amini2025_jacobians:
  *   q         [9] in: generalized coordinates (rad; m for the base translations), coordinate order
  *   p         [61] in: model parameters (SI units), parameter order; <model>_default_parameter_values
  *   J         [189] out: point Jacobians: rows (x, y, angle) per point, a column per coordinate
  */
 int amini2025_jacobians(const double q[9], const double p[61], double J[189]);
+
+/* amini2025_jacobians, checked: each array with its length; returns 0 or AMINI2025_ERROR_*. */
+int amini2025_jacobians_checked(const double *q, size_t q_length, const double *p, size_t p_length, double *J, size_t J_length);
 
 /* amini2025_forward_dynamics:
  *   q         [9] in: generalized coordinates (rad; m for the base translations), coordinate order
@@ -294,6 +324,9 @@ int amini2025_jacobians(const double q[9], const double p[61], double J[189]);
  */
 int amini2025_forward_dynamics(const double q[9], const double qd[9], const double tau[6], const double f[21], const double p[61], double qdd[9]);
 
+/* amini2025_forward_dynamics, checked: each array with its length; returns 0 or AMINI2025_ERROR_*. */
+int amini2025_forward_dynamics_checked(const double *q, size_t q_length, const double *qd, size_t qd_length, const double *tau, size_t tau_length, const double *f, size_t f_length, const double *p, size_t p_length, double *qdd, size_t qdd_length);
+
 /* amini2025_inverse_dynamics:
  *   q         [9] in: generalized coordinates (rad; m for the base translations), coordinate order
  *   qd        [9] in: generalized velocities (rad/s; m/s)
@@ -304,6 +337,9 @@ int amini2025_forward_dynamics(const double q[9], const double qd[9], const doub
  */
 int amini2025_inverse_dynamics(const double q[9], const double qd[9], const double qdd[9], const double f[21], const double p[61], double Q[9]);
 
+/* amini2025_inverse_dynamics, checked: each array with its length; returns 0 or AMINI2025_ERROR_*. */
+int amini2025_inverse_dynamics_checked(const double *q, size_t q_length, const double *qd, size_t qd_length, const double *qdd, size_t qdd_length, const double *f, size_t f_length, const double *p, size_t p_length, double *Q, size_t Q_length);
+
 /* amini2025_com:
  *   q         [9] in: generalized coordinates (rad; m for the base translations), coordinate order
  *   qd        [9] in: generalized velocities (rad/s; m/s)
@@ -312,6 +348,9 @@ int amini2025_inverse_dynamics(const double q[9], const double qd[9], const doub
  *   vel       [2] out: centre of mass velocity (m/s), ground frame
  */
 int amini2025_com(const double q[9], const double qd[9], const double p[61], double pos[2], double vel[2]);
+
+/* amini2025_com, checked: each array with its length; returns 0 or AMINI2025_ERROR_*. */
+int amini2025_com_checked(const double *q, size_t q_length, const double *qd, size_t qd_length, const double *p, size_t p_length, double *pos, size_t pos_length, double *vel, size_t vel_length);
 
 /* amini2025_energy:
  *   q         [9] in: generalized coordinates (rad; m for the base translations), coordinate order
@@ -322,10 +361,16 @@ int amini2025_com(const double q[9], const double qd[9], const double p[61], dou
  */
 int amini2025_energy(const double q[9], const double qd[9], const double p[61], double kinetic[1], double potential[1]);
 
+/* amini2025_energy, checked: each array with its length; returns 0 or AMINI2025_ERROR_*. */
+int amini2025_energy_checked(const double *q, size_t q_length, const double *qd, size_t qd_length, const double *p, size_t p_length, double *kinetic, size_t kinetic_length, double *potential, size_t potential_length);
+
 /* amini2025_default_parameters:
  *   p         [61] out: the model file's parameter values (SI units)
  */
 int amini2025_default_parameters(double p[61]);
+
+/* amini2025_default_parameters, checked: each array with its length; returns 0 or AMINI2025_ERROR_*. */
+int amini2025_default_parameters_checked(double *p, size_t p_length);
 
 #ifdef __cplusplus
 } /* extern "C" */
