@@ -104,3 +104,58 @@ def test_a_fixed_parameter_is_refused_after_initialization_and_an_infinity_is_ca
     assert instance.getReal([mass]) == [50.0]
     instance.terminate()
     instance.freeInstance()
+
+
+def test_the_co_simulation_walks_under_biogaits_controller_as_the_held_loop_does(model, fmu):
+    """biogait/examples/fmu_walk.py: FMPy steps the co-simulation FMU (embedded RK4) by
+    1 ms, the robust controller's torques held over each step; it walks a cycle, and its
+    joints stay within 0.2° of biogait's own held-mode run (Rodas3) from the same start."""
+    from biogait.controller.parameters import controller_path, load_controller
+    from biogait.controller.simulation import ClosedLoop, tracked_reference_and_start
+    from biogait.examples.fmu_walk import walk_fmu
+
+    run = walk_fmu(str(fmu), "robust", duration=1.12)
+    assert run.fall_time is None and run.states.shape == (2 * model.n_coordinates, 1120)
+    assert run.states[model.forward_index, -1] - run.states[model.forward_index, 0] > 1.0
+    controller = load_controller(controller_path("robust"), tuple(model.actuated))
+    reference, x0, _ = tracked_reference_and_start(model, controller)
+    ours = ClosedLoop(model, mode="held").run(x0, 1.12, controller.vector(), reference,
+                                              model.default_parameters)
+    apart = np.abs(run.states[model.actuated_index] - ours["x"][model.actuated_index])
+    assert np.rad2deg(apart).max() < 0.2
+
+
+def test_the_description_has_sources_a_default_experiment_and_dependencies(model, fmu,
+                                                                          tmp_path):
+    """What Modelica and SSP tools read: both interfaces with their source files, from
+    which FMPy's build_platform_binary rebuilds a binary that simulates the same; a
+    DefaultExperiment; the joints as outputs; and dependencies: a joint's angle output on
+    its own state only, a speed's derivative on the torques and the push."""
+    from fmpy import read_model_description
+    from fmpy.build import build_platform_binary
+
+    description = read_model_description(str(fmu))
+    assert description.modelExchange and description.coSimulation
+    with zipfile.ZipFile(fmu) as archive:
+        root = ET.fromstring(archive.read("modelDescription.xml"))
+    for interface in ("ModelExchange", "CoSimulation"):
+        files = root.find(interface).find("SourceFiles").findall("File")
+        assert [f.get("name") for f in files] == ["fmi2.c", f"{model.name}_fmu_rate.c"]
+    assert description.defaultExperiment.stopTime == "1.0"
+    unzipped = tmp_path / "unzipped"
+    with zipfile.ZipFile(fmu) as archive:
+        archive.extractall(unzipped)
+    binary = unzipped / "binaries" / "linux64" / f"{model.name}.so"
+    binary.unlink()
+    build_platform_binary(str(unzipped))
+    assert binary.is_file()
+    runs = [simulate_fmu(str(path), fmi_type="CoSimulation", stop_time=0.05,
+                         output=[f"angle_{model.actuated[0]}"]) for path in (fmu, unzipped)]
+    assert np.array_equal(*(run[f"angle_{model.actuated[0]}"] for run in runs))
+    outputs = {o.variable.name: o for o in description.outputs}
+    joint = model.actuated[1]
+    assert [v.name for v in outputs[f"angle_{joint}"].dependencies] == [joint]
+    speed = next(d for d in description.derivatives
+                 if d.variable.name == f"der({joint}_speed)")
+    names = {v.name for v in speed.dependencies}
+    assert {f"tau_{j}" for j in model.actuated} | {"push"} <= names

@@ -150,9 +150,10 @@ def cmd_export_fmu(args) -> int:
         return 0
     with output:
         export_fmu(model, output.path)
-    print(f"{output.target}: FMI 2.0 model exchange, {model.name}: states q and qd, inputs "
-          "the joint torques and the push, outputs the ground reaction forces and the pelvis "
-          "pose, the model's parameters settable")
+    print(f"{output.target}: FMI 2.0 model exchange and co-simulation, {model.name}: states "
+          "q and qd, inputs the joint torques and the push, outputs the ground reaction "
+          "forces, the pelvis pose and the joints' angles and speeds, the model's parameters "
+          "fixed after initialization")
     return 0
 
 
@@ -256,12 +257,16 @@ def add_parsers(sub) -> None:
     add_dry_run_option(p)
     p.set_defaults(run=cmd_export_osim)
 
-    p = sub.add_parser("export-fmu", help="write an FMI 2.0 model-exchange FMU of the model",
+    p = sub.add_parser("export-fmu", help="write an FMI 2.0 FMU of the model (model exchange "
+                       "and co-simulation)",
                        description="The passive planar model with its smooth foot contact as "
-                       "an FMU (biogait/fmu): states q and qd; inputs the joint torques (N m) "
-                       "and a horizontal push on the push point (N); outputs each foot's "
-                       "ground reaction force (N) and the pelvis pose; the model file's "
-                       "parameters settable. Compiled for linux64 with the system C compiler.")
+                       "an FMU (biogait/fmu), for model exchange and co-simulation (an "
+                       "embedded RK4 of 0.1 ms): states q and qd; inputs the joint torques "
+                       "(N m) and a horizontal push on the push point (N); outputs each foot's "
+                       "ground reaction force (N), the pelvis pose and the joints' angles and "
+                       "speeds; the model file's parameters, fixed after initialization. "
+                       "Compiled for linux64 with the system C compiler; the sources ship in "
+                       "the FMU. biogait/examples/fmu_walk.py drives it with a controller.")
     add_model_name_argument(p)
     p.add_argument("--out", metavar="MODEL.fmu", required=True, help="the FMU file to write")
     add_dry_run_option(p)

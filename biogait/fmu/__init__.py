@@ -1,5 +1,5 @@
-"""An FMI 2.0 model-exchange FMU of a generated model: the passive plant with its smooth
-foot contact (:func:`export_fmu`).
+"""An FMI 2.0 FMU of a generated model, for model exchange and co-simulation: the passive
+plant with its smooth foot contact (:func:`export_fmu`).
 
 Variables, by value reference from 0 (``modelDescription.xml`` lists each with its unit
 and description):
@@ -9,13 +9,19 @@ and description):
 * the inputs: the joint torques ``tau_<joint>`` (N m) and the horizontal ``push`` force
   on the model's push point (N, + forward);
 * the outputs: each foot's ground reaction force (``grf_<side>_x``, ``grf_<side>_y``, N,
-  ground frame) and the pelvis pose (the base's rotation and translations);
+  ground frame), the pelvis pose (the base's rotation and translations), and each joint's
+  angle and speed (``angle_<joint>`` rad, ``speed_<joint>`` rad/s), so that a controller
+  can be wired to them;
 * the parameters of the model file, settable before initialization.
 
 The derivatives are ``forward_dynamics(q, q̇, τ, f(q, q̇, push), p)``, the contact wrenches
 f from the Hunt–Crossley law that the simulation uses (``controller/contact.py``): one
-CasADi function generated to C at export time and compiled with the FMI glue
-(``fmi2_model_exchange.c``) into ``binaries/linux64/<model>.so``.
+CasADi function generated to C at export time and compiled with the FMI glue (``fmi2.c``)
+into ``binaries/linux64/<model>.so``; the C sources ship in ``sources/`` and are listed in
+``modelDescription.xml`` (FMPy's ``build_platform_binary`` rebuilds the binary from
+them). Co-simulation steps the same function with an embedded RK4 of
+:data:`CO_SIMULATION_STEP`. ``ModelStructure`` gives each output's and derivative's
+dependencies on the states and inputs, from the sparsity of the function's Jacobian.
 """
 
 from __future__ import annotations
@@ -38,7 +44,9 @@ from ..controller.results import coordinate_unit
 from ..controller.simulation import point_wrenches
 from ..model import GeneratedModel
 
-GLUE = Path(__file__).resolve().parent / "fmi2_model_exchange.c"
+GLUE = Path(__file__).resolve().parent / "fmi2.c"
+CO_SIMULATION_STEP = 1e-4  # s, the embedded RK4's longest step (the contact's stiffness)
+DEFAULT_EXPERIMENT = {"startTime": 0.0, "stopTime": 1.0, "tolerance": 1e-6, "stepSize": 1e-3}
 PARAMETER_UNITS = {"mass": "kg", "inertia": "kg.m2", "radius": "m", "gravity": "m/s2"}
 UNITS = ("rad", "m", "rad/s", "m/s", "rad/s2", "m/s2", "N.m", "N", "kg", "kg.m2", "m/s2")
 SAMPLE_INTERVAL = 1e-3  # s, between the states simulate_plant returns
@@ -58,8 +66,9 @@ def plant_function(model: GeneratedModel) -> ca.Function:
         _, rows = foot_spheres(model, side)
         grf += [sum(f[3 * i] for i in rows), sum(f[3 * i + 1] for i in rows)]
     pose = [q[model.tilt_index], q[model.forward_index], q[model.height_index]]
+    joints = [q[i] for i in model.actuated_index] + [qd[i] for i in model.actuated_index]
     return ca.Function(f"{model.name}_fmu_rate", [x, u, p],
-                       [ca.vertcat(qd, qdd), ca.vertcat(*grf, *pose)],
+                       [ca.vertcat(qd, qdd), ca.vertcat(*grf, *pose, *joints)],
                        ["x", "u", "p"], ["xdot", "y"], {"cse": True})
 
 
@@ -96,6 +105,10 @@ def variables(model: GeneratedModel) -> list[dict]:
     outputs += [{"name": f"pose_{base[key]}", "kind": "output",
                  "unit": coordinate_unit(model, base[key]), "start": None,
                  "description": f"pelvis pose: {base[key]}"} for key in ("rotation", "x", "y")]
+    outputs += [{"name": f"{kind}_{j}", "kind": "output", "unit": unit, "start": None,
+                 "description": f"{what} of joint {j}"}
+                for kind, unit, what in (("angle", "rad", "angle"), ("speed", "rad/s", "speed"))
+                for j in model.actuated]
     parameters = [{"name": name, "kind": "parameter", "start": float(value),
                    "unit": PARAMETER_UNITS.get(name.rsplit(".", 1)[-1], "m"),
                    "description": f"model parameter {name} (the model file's value)"}
@@ -127,10 +140,18 @@ def model_description(model: GeneratedModel, every: list[dict]) -> str:
              f'generationTool="biogait {__version__}" variableNamingConvention="flat" '
              'numberOfEventIndicators="0">',
              f'  <ModelExchange modelIdentifier="{model.name}" canGetAndSetFMUstate="false" '
-             'canSerializeFMUstate="false" providesDirectionalDerivative="false"/>',
+             'canSerializeFMUstate="false" providesDirectionalDerivative="false">',
+             *_source_files(model), "  </ModelExchange>",
+             f'  <CoSimulation modelIdentifier="{model.name}" canHandleVariableCommunicationStepSize'
+             '="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" '
+             'canGetAndSetFMUstate="false" canSerializeFMUstate="false" '
+             'providesDirectionalDerivative="false">',
+             *_source_files(model), "  </CoSimulation>",
              "  <UnitDefinitions>"]
     lines += [f'    <Unit name="{unit}"/>' for unit in sorted(set(UNITS))] + [
-        "  </UnitDefinitions>", "  <ModelVariables>"]
+        "  </UnitDefinitions>",
+        "  <DefaultExperiment " + " ".join(f'{k}="{v!r}"' for k, v in DEFAULT_EXPERIMENT.items())
+        + "/>", "  <ModelVariables>"]
     for vr, var in enumerate(every):
         real = f'unit="{var["unit"]}"'
         if var["start"] is not None:
@@ -141,16 +162,40 @@ def model_description(model: GeneratedModel, every: list[dict]) -> str:
                   f'description={quoteattr(var["description"])} {attributes[var["kind"]]}>',
                   f"      <Real {real}/>", "    </ScalarVariable>"]
     index = {kind: [i + 1 for i, v in enumerate(every) if v["kind"] == kind]
-             for kind in ("derivative", "output")}
+             for kind in ("state", "input", "derivative", "output")}
+    depends = dependencies(model, index)
     lines += ["  </ModelVariables>", "  <ModelStructure>", "    <Outputs>"]
-    lines += [f'      <Unknown index="{i}"/>' for i in index["output"]]
+    lines += [f'      <Unknown index="{i}" dependencies="{depends[i]}"/>' for i in index["output"]]
     lines += ["    </Outputs>", "    <Derivatives>"]
-    lines += [f'      <Unknown index="{i}"/>' for i in index["derivative"]]
+    lines += [f'      <Unknown index="{i}" dependencies="{depends[i]}"/>'
+              for i in index["derivative"]]
     lines += ["    </Derivatives>", "    <InitialUnknowns>"]
     lines += [f'      <Unknown index="{i}"/>' for i in sorted(index["output"]
                                                             + index["derivative"])]
     lines += ["    </InitialUnknowns>", "  </ModelStructure>", "</fmiModelDescription>", ""]
     return "\n".join(lines)
+
+
+def _source_files(model: GeneratedModel) -> list[str]:
+    """``<SourceFiles>`` of the FMU's C sources (the header beside them in sources/)."""
+    return (["    <SourceFiles>"] + [f'      <File name="{name}"/>' for name in (
+        GLUE.name, f"{model.name}_fmu_rate.c")] + ["    </SourceFiles>"])
+
+
+def dependencies(model: GeneratedModel, index: dict[str, list[int]]) -> dict[int, str]:
+    """Each derivative's and output's variable index → the indices (1-based, as
+    ``ModelStructure`` counts) of the states and inputs it depends on, from the sparsity of
+    the plant function's Jacobian; ``index`` lists each kind's variable indices."""
+    rate = plant_function(model)
+    x, u, p = (ca.SX.sym(n, rate.size_in(k)) for k, n in enumerate(("x", "u", "p")))
+    xdot, y = rate(x, u, p)
+    pattern = ca.jacobian(ca.vertcat(xdot, y), ca.vertcat(x, u)).sparsity()
+    knowns = index["state"] + index["input"]
+    unknowns = index["derivative"] + index["output"]
+    rows = {i: [] for i in unknowns}
+    for row, column in zip(*pattern.get_triplet()):
+        rows[unknowns[row]].append(knowns[column])
+    return {i: " ".join(map(str, sorted(known))) for i, known in rows.items()}
 
 
 def _config(model: GeneratedModel, every: list[dict]) -> str:
@@ -165,6 +210,7 @@ def _config(model: GeneratedModel, every: list[dict]) -> str:
         f"#define FMU_NY {count['output']}", f"#define FMU_NP {count['parameter']}",
         f"#define FMU_RATE {model.name}_fmu_rate",
         f"#define FMU_RATE_WORK {model.name}_fmu_rate_work",
+        f"#define FMU_CS_SUBSTEP {CO_SIMULATION_STEP!r}",
         f"#define FMU_DEFAULT_STATES {values('state')}",
         f"#define FMU_DEFAULT_PARAMETERS {values('parameter')}", ""])
 

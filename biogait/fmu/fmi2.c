@@ -1,5 +1,8 @@
-/* FMI 2.0 model exchange for a biogait model: the glue between an FMI importer and one
- * CasADi-generated function rate(x, u, p) -> (xdot, y), written once.
+/* FMI 2.0 model exchange and co-simulation for a biogait model: the glue between an FMI
+ * importer and one CasADi-generated function rate(x, u, p) -> (xdot, y), written once.
+ * Co-simulation integrates the same rate with the embedded fixed-step RK4 of
+ * FMU_CS_SUBSTEP seconds (fmi2DoStep): the contact's stiffness (eigenvalues near -1e4 1/s)
+ * bounds an explicit step, and 0.1 ms matches biogait's own integration of the plant.
  *
  * Compiled by `biogait export-fmu` together with the generated rate function and
  * fmu_config.h, which defines the sizes, the function's name and the value references:
@@ -62,6 +65,8 @@ typedef struct {
   double time, x[FMU_NX], u[FMU_NU], p[FMU_NP], xdot[FMU_NX], y[FMU_NY];
   int current; /* xdot and y belong to (time, x, u, p) */
   int initialized; /* after fmi2ExitInitializationMode: the fixed parameters are fixed */
+  fmi2Type type;
+  double last_successful_time;
   const double **arg;
   double **res, *w;
   casadi_int *iw;
@@ -120,9 +125,11 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String 
                                      fmi2String location, const fmi2CallbackFunctions *functions,
                                      fmi2Boolean visible, fmi2Boolean logging) {
   (void)location; (void)visible; (void)logging;
-  if (type != fmi2ModelExchange || !guid || strcmp(guid, FMU_GUID) != 0) return NULL;
+  if ((type != fmi2ModelExchange && type != fmi2CoSimulation) || !guid ||
+      strcmp(guid, FMU_GUID) != 0) return NULL;
   Instance *m = calloc(1, sizeof(Instance));
   if (!m) return NULL;
+  m->type = type;
   casadi_int sz_arg, sz_res, sz_iw, sz_w;
   FMU_RATE_WORK(&sz_arg, &sz_res, &sz_iw, &sz_w);
   m->arg = calloc(sz_arg + 1, sizeof(double *));
@@ -147,6 +154,7 @@ EXPORT fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tolerance_def
                                       fmi2Real stop) {
   (void)tolerance_defined; (void)tolerance; (void)stop_defined; (void)stop;
   ((Instance *)c)->time = start;
+  ((Instance *)c)->last_successful_time = start;
   return fmi2OK;
 }
 EXPORT fmi2Status fmi2EnterInitializationMode(fmi2Component c) { (void)c; return fmi2OK; }
@@ -302,4 +310,88 @@ EXPORT fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real no
   (void)c;
   for (size_t i = 0; i < n; ++i) nominal[i] = 1.0;
   return fmi2OK;
+}
+
+/* Co-simulation ------------------------------------------------------------------------ */
+/* x <- x + h/6 (k1 + 2 k2 + 2 k3 + k4), the inputs held over the step */
+static fmi2Status rk4_step(Instance *m, double h) {
+  double x0[FMU_NX], k[FMU_NX], sum[FMU_NX];
+  static const double weight[4] = {1.0, 2.0, 2.0, 1.0}, advance[4] = {0.5, 0.5, 1.0, 0.0};
+  memcpy(x0, m->x, sizeof x0);
+  memset(sum, 0, sizeof sum);
+  for (int stage = 0; stage < 4; ++stage) {
+    m->current = 0;
+    fmi2Status status = evaluate(m);
+    if (status != fmi2OK) {
+      memcpy(m->x, x0, sizeof x0);
+      m->current = 0;
+      return status;
+    }
+    memcpy(k, m->xdot, sizeof k);
+    for (int i = 0; i < FMU_NX; ++i) {
+      sum[i] += weight[stage] * k[i];
+      if (stage < 3) m->x[i] = x0[i] + advance[stage] * h * k[i];
+    }
+  }
+  for (int i = 0; i < FMU_NX; ++i) m->x[i] = x0[i] + h / 6.0 * sum[i];
+  m->current = 0;
+  return fmi2OK;
+}
+
+EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_prior) {
+  Instance *m = c;
+  (void)no_prior;
+  if (m->type != fmi2CoSimulation || h < 0) return fmi2Error;
+  int substeps = (int)ceil(h / FMU_CS_SUBSTEP - 1e-9);
+  double step = substeps > 0 ? h / substeps : 0.0;
+  for (int k = 0; k < substeps; ++k) {
+    fmi2Status status = rk4_step(m, step);
+    if (status != fmi2OK) {
+      say(m, status, "the step's derivatives are not finite; the state is the last good one");
+      return status == fmi2Discard ? fmi2Discard : fmi2Error;
+    }
+    m->time = t + (k + 1) * step;
+  }
+  m->time = t + h;
+  m->last_successful_time = m->time;
+  return evaluate(m);
+}
+EXPORT fmi2Status fmi2CancelStep(fmi2Component c) { (void)c; return fmi2Error; }
+EXPORT fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[],
+                                              size_t n, const fmi2Integer order[],
+                                              const fmi2Real value[]) {
+  (void)c; (void)vr; (void)order; (void)value;
+  return n ? fmi2Error : fmi2OK;  /* canInterpolateInputs="false": inputs are held */
+}
+EXPORT fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[],
+                                               size_t n, const fmi2Integer order[],
+                                               fmi2Real value[]) {
+  (void)c; (void)vr; (void)order; (void)value;
+  return n ? fmi2Error : fmi2OK;  /* maxOutputDerivativeOrder="0" */
+}
+EXPORT fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value) {
+  (void)c;
+  if (s != fmi2DoStepStatus) return fmi2Discard;
+  *value = fmi2OK;
+  return fmi2OK;
+}
+EXPORT fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value) {
+  if (s != fmi2LastSuccessfulTime) return fmi2Discard;
+  *value = ((Instance *)c)->last_successful_time;
+  return fmi2OK;
+}
+EXPORT fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s,
+                                       fmi2Integer *value) {
+  (void)c; (void)s; (void)value;
+  return fmi2Discard;
+}
+EXPORT fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s,
+                                       fmi2Boolean *value) {
+  (void)c; (void)s; (void)value;
+  return fmi2Discard;
+}
+EXPORT fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s,
+                                      fmi2String *value) {
+  (void)c; (void)s; (void)value;
+  return fmi2Discard;
 }
