@@ -34,7 +34,6 @@ ERROR_CODES = (
     ("PARAMETERS", "non-physical parameters: a body's mass or inertia, or a contact "
                    "sphere's radius, is not positive"),
     ("NONFINITE_OUTPUT", "an output holds NaN or an infinity (the outputs are written)"),
-    ("CASADI", "CasADi's function returned an error"),
 )
 # Parameters that must be positive, by the end of their name
 POSITIVE_PARAMETERS = (".mass", ".inertia", ".radius")
@@ -155,7 +154,7 @@ def api_code(model, manifest: dict, functions: dict[str, ca.Function]) -> tuple[
         if "p" in [n for n, _ in ins]:
             source += [f"  if ((code = {name}_check_parameters(p))) return code;"]
         call = ", ".join([n for n, _ in ins] + [n for n, _ in outs])
-        source += [f"  if ({name}_{function}({call})) return {upper}_ERROR_CASADI;"]
+        source += [f"  {name}_{function}({call});  /* CasADi's SX code cannot fail: it returns 0 */"]
         source += [f"  if ((code = {name}_check_finite({n}, {s[0] * s[1]}, "
                    f"{upper}_ERROR_NONFINITE_OUTPUT))) return code;" for n, s in outs]
         source += ["  return 0;", "}", ""]

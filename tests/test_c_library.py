@@ -169,30 +169,60 @@ def test_the_install_is_portable_versioned_and_beside_other_packages(model, inst
     if platform.machine() == "x86_64":
         code = subprocess.run(["objdump", "-d", str(real)], check=True, capture_output=True,
                               text=True).stdout
-        assert "vfmadd" not in code
+        assert "vfmadd" not in code and "ymm" not in code  # no FMA, no AVX at all
 
 
-def test_a_second_model_installs_beside_the_first_and_a_changed_file_is_kept(model, tmp_path):
-    """Two models in one prefix; a re-install replaces its own files; a file of the
-    install's that someone changed, or a user's file at one of its paths, is refused with
-    one line (exit 2) and nothing is written."""
-    from test_regenerate import generate_small_tree
+def test_three_models_install_into_one_prefix_and_link_into_one_program(model, tmp_path):
+    """Two models installed into one prefix that holds another package's file, then a
+    third built into it: one program links all three through pkg-config, and each gives
+    its own M(q); the other package's file is untouched. A re-install replaces its own
+    files; one of them that someone changed is refused (exit 2) and nothing is written."""
+    from test_regenerate import SMALL_MODEL, generate_small_tree
+
+    from biogait.install import library_files, run_install
+    from biogait.model import GeneratedModel
 
     prefix = tmp_path / "prefix"
+    (prefix / "include").mkdir(parents=True)
+    (prefix / "include" / "other.h").write_text("/* another package's header */\n")
     _, small = generate_small_tree(tmp_path)
-    from biogait.install import library_files, run_install
-
-    run_install(library_files(model, prefix))
-    run_install(library_files(small, prefix))
-    header = prefix / "include" / f"{model.name}.h"
-    assert header.is_file() and (prefix / "include" / f"{small.name}.h").is_file()
+    twin_file = tmp_path / "small_twin.toml"
+    twin_file.write_text(SMALL_MODEL.replace('name = "small_tree"', 'name = "small_twin"'))
+    assert main(["regenerate", "--model", str(twin_file), "--out", str(tmp_path / "twin")]) == 0
+    twin = GeneratedModel(tmp_path / "twin" / "small_twin")
+    for installed_model in (model, small):
+        run_install(library_files(installed_model, prefix))
+    run_install(library_files(twin, prefix))  # the third build into the shared prefix
+    models = (model, small, twin)
+    calls = "".join(
+        f"  {{ double q[{m.n_coordinates}], M[{m.n_coordinates ** 2}];\n"
+        f"    for (int i = 0; i < {m.n_coordinates}; ++i) q[i] = 0.1 * (i + 1);\n"
+        f"    if ({m.name}_mass_matrix(q, {m.name}_default_parameter_values, M)) return 1;\n"
+        f"    for (int i = 0; i < {m.n_coordinates ** 2}; ++i) printf(\"%.17g \", M[i]);\n"
+        '    printf("\\n"); }\n' for m in models)
+    source = tmp_path / "three.c"
+    source.write_text("#include <stdio.h>\n" + "".join(f'#include "{m.name}.h"\n' for m in models)
+                      + "int main(void) {\n" + calls + "  return 0;\n}\n")
+    flags = subprocess.run(["pkg-config", "--cflags", "--libs", *[m.name for m in models]],
+                           check=True, capture_output=True, text=True,
+                           env={"PKG_CONFIG_PATH": str(prefix / "lib" / "pkgconfig"),
+                                "PATH": "/usr/bin:/bin"}).stdout.split()
+    subprocess.run(["cc", str(source), "-o", str(tmp_path / "three"), *flags], check=True)
+    lines = subprocess.run([str(tmp_path / "three")], check=True, capture_output=True,
+                           text=True).stdout.splitlines()
+    for line, m in zip(lines, models, strict=True):
+        q = 0.1 * np.arange(1, m.n_coordinates + 1)
+        expected = np.array(m["mass_matrix"](q, m.default_parameters)).ravel(order="F")
+        np.testing.assert_allclose(np.array(line.split(), dtype=float), expected, rtol=0,
+                                   atol=1e-12 * np.abs(expected).max())
+    assert (prefix / "include" / "other.h").read_text() == "/* another package's header */\n"
     assert main(["build", model.name, "--out", str(prefix)]) == 0  # its own files: replaced
+    header = prefix / "include" / f"{model.name}.h"
     header.write_text(header.read_text() + "/* a user's edit */\n")
-    record = prefix / "share" / "biogait" / f"{model.name}.install.json"
     before = {p: p.read_bytes() for p in prefix.rglob("*") if p.is_file() and not p.is_symlink()}
     assert main(["build", model.name, "--out", str(prefix)]) == 2
     after = {p: p.read_bytes() for p in prefix.rglob("*") if p.is_file() and not p.is_symlink()}
-    assert after == before and record in after
+    assert after == before
 
 
 def test_the_header_has_a_guard_and_keeps_the_includers_casadi_types(model, tmp_path):
@@ -334,50 +364,68 @@ def test_parallel_builds_of_one_library_run_the_compiler_once(tmp_path):
     assert log.read_text().split() == ["run"]
 
 
-def test_the_checked_entry_points_report_each_failure(model, clib):
-    """<model>_<function>_checked returns the header's code for a NULL array, a wrong
-    length, a non-finite input, a non-positive mass or radius and a non-finite output, and 0
-    with CasADi's values otherwise; the fast entry point checks nothing."""
-    import ctypes
-
-    header = (model.folder / f"{model.name}.h").read_text()
-    prefix = f"#define {model.name.upper()}_ERROR_"
-    codes = {line.split()[1].split("_ERROR_")[1]: int(line.split()[2])
+def test_a_c_program_meets_each_documented_error_code(model, installed, tmp_path):
+    """A C program against the installed library calls <model>_forward_dynamics_checked
+    with a NULL array, a wrong length, NaN and ±Inf inputs, a negative mass, inertia and
+    radius, and inputs whose outputs overflow: each returns the header's code, a good call
+    returns 0 with CasADi's values, and the fast entry point checks nothing."""
+    name, upper = model.name, model.name.upper()
+    header = (installed / "include" / f"{name}.h").read_text()
+    prefix = f"#define {upper}_ERROR_"
+    codes = {line.split()[1][len(prefix) - len("#define "):]: int(line.split()[2])
              for line in header.splitlines() if line.startswith(prefix)}
     assert set(codes) == {"NULL", "LENGTH", "NONFINITE_INPUT", "PARAMETERS",
-                          "NONFINITE_OUTPUT", "CASADI"}
-    library = ctypes.CDLL(str(clib.path))
-    checked = getattr(library, f"{model.name}_forward_dynamics_checked")
-    fast = getattr(library, f"{model.name}_forward_dynamics")
-    n, k = model.n_coordinates, len(model.point_names)
-    q, qd = next(random_states(n, 1, seed=25))
-    arrays = {"q": q, "qd": qd, "tau": np.zeros(len(model.actuated)), "f": np.zeros(3 * k),
-              "p": model.default_parameters.copy(), "qdd": np.zeros(n)}
-
-    def call(entry=checked, lengths=None, **changed):
-        values = {name: (changed[name] if name in changed else np.array(value, dtype=float))
-                  for name, value in arrays.items()}
-        args = []
-        for name, value in values.items():
-            args.append(None if value is None else
-                        value.ctypes.data_as(ctypes.POINTER(ctypes.c_double)))
-            if entry is checked:
-                length = (lengths or {}).get(name, 0 if value is None else value.size)
-                args.append(ctypes.c_size_t(length))
-        code = entry(*args)
-        return code, values["qdd"]
-
-    code, qdd = call()
-    expected = np.array(model["forward_dynamics"](q, qd, arrays["tau"], arrays["f"],
-                                                  arrays["p"])).ravel()
-    assert code == 0 and np.allclose(qdd, expected, rtol=1e-12)
-    assert call(q=None)[0] == codes["NULL"] and call(qdd=None)[0] == codes["NULL"]
-    assert call(lengths={"q": n - 1})[0] == codes["LENGTH"]
-    for bad in (np.nan, np.inf, -np.inf):
-        assert call(qd=np.r_[qd[:-1], bad])[0] == codes["NONFINITE_INPUT"]
-        assert call(fast, qd=np.r_[qd[:-1], bad])[0] == 0  # the fast path checks nothing
-    for parameter in ("hat.mass", "heel_r.radius", "foot_l.inertia"):
-        p = arrays["p"].copy()
-        p[model.parameter_names.index(parameter)] = -5.0
-        assert call(p=p)[0] == codes["PARAMETERS"], parameter
-    assert call(qd=np.full(n, 1e200))[0] == codes["NONFINITE_OUTPUT"]
+                          "NONFINITE_OUTPUT"}
+    n, n_a, k = model.n_coordinates, len(model.actuated), len(model.point_names)
+    n_p = len(model.parameter_names)
+    index = {p: model.parameter_names.index(p)
+             for p in ("hat.mass", "foot_l.inertia", "heel_r.radius")}
+    call = (f"{name}_forward_dynamics_checked(Q, {n}, qd, {n}, tau, {n_a}, f, {3 * k}, p, "
+            f"{n_p}, qdd, {n})")
+    source = f"""#include <math.h>
+#include <stdio.h>
+#include <string.h>
+#include "{name}.h"
+int main(void) {{
+  double q[{n}], qd[{n}], tau[{n_a}] = {{0}}, f[{3 * k}] = {{0}}, p[{n_p}], qdd[{n}];
+  const double *Q = q;
+  for (int i = 0; i < {n}; ++i) {{ q[i] = 0.1 * (i + 1); qd[i] = 0.2 * (i + 1); }}
+  {name}_default_parameters(p);
+  printf("good %d", {call});
+  for (int i = 0; i < {n}; ++i) printf(" %.17g", qdd[i]);
+  printf("\\n");
+  Q = NULL; printf("NULL %d\\n", {call}); Q = q;
+  printf("LENGTH %d\\n", {call.replace(f"Q, {n},", f"Q, {n - 1},")});
+  qd[2] = NAN; printf("NONFINITE_INPUT %d\\n", {call});
+  printf("fast %d\\n", {name}_forward_dynamics(q, qd, tau, f, p, qdd));
+  qd[2] = INFINITY; printf("NONFINITE_INPUT %d\\n", {call});
+  qd[2] = -INFINITY; printf("NONFINITE_INPUT %d\\n", {call}); qd[2] = 0.6;
+  for (int j = 0; j < 3; ++j) {{
+    const int at[3] = {{{index["hat.mass"]}, {index["foot_l.inertia"]}, {index["heel_r.radius"]}}};
+    double kept = p[at[j]]; p[at[j]] = -5.0;
+    printf("PARAMETERS %d\\n", {call}); p[at[j]] = kept;
+  }}
+  for (int i = 0; i < {n}; ++i) qd[i] = 1e200;
+  printf("NONFINITE_OUTPUT %d\\n", {call});
+  return 0;
+}}
+"""
+    (tmp_path / "codes.c").write_text(source)
+    flags = subprocess.run(["pkg-config", "--cflags", "--libs", name], check=True,
+                           capture_output=True, text=True,
+                           env={"PKG_CONFIG_PATH": str(installed / "lib" / "pkgconfig"),
+                                "PATH": "/usr/bin:/bin"}).stdout.split()
+    subprocess.run(["cc", str(tmp_path / "codes.c"), "-o", str(tmp_path / "codes"), *flags],
+                   check=True)
+    lines = subprocess.run([str(tmp_path / "codes")], check=True, capture_output=True,
+                           text=True).stdout.splitlines()
+    good = lines[0].split()
+    assert good[:2] == ["good", "0"]
+    q, qd = 0.1 * np.arange(1, n + 1), 0.2 * np.arange(1, n + 1)
+    expected = np.array(model["forward_dynamics"](q, qd, np.zeros(n_a), np.zeros(3 * k),
+                                                  model.default_parameters)).ravel()
+    np.testing.assert_allclose(np.array(good[2:], dtype=float), expected, rtol=1e-12)
+    seen = [line.split() for line in lines[1:]]
+    assert seen == [[what, str(0 if what == "fast" else codes[what])] for what in (
+        "NULL", "LENGTH", "NONFINITE_INPUT", "fast", "NONFINITE_INPUT", "NONFINITE_INPUT",
+        "PARAMETERS", "PARAMETERS", "PARAMETERS", "NONFINITE_OUTPUT")]

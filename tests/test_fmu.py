@@ -108,21 +108,22 @@ def test_a_fixed_parameter_is_refused_after_initialization_and_an_infinity_is_ca
 
 def test_the_co_simulation_walks_under_biogaits_controller_as_the_held_loop_does(model, fmu):
     """biogait/examples/fmu_walk.py: FMPy steps the co-simulation FMU (embedded RK4) by
-    1 ms, the robust controller's torques held over each step; it walks a cycle, and its
-    joints stay within 0.2° of biogait's own held-mode run (Rodas3) from the same start."""
+    1 ms, the baseline controller's torques held over each step, as an outside loop. It
+    walks the baseline gait for 2 s, and every coordinate stays within 1e-3 (rad or m) of
+    `biogait simulate`'s run (held mode, Rodas3 at 1 ms) from the same start."""
     from biogait.controller.parameters import controller_path, load_controller
     from biogait.controller.simulation import ClosedLoop, tracked_reference_and_start
     from biogait.examples.fmu_walk import walk_fmu
 
-    run = walk_fmu(str(fmu), "robust", duration=1.12)
-    assert run.fall_time is None and run.states.shape == (2 * model.n_coordinates, 1120)
-    assert run.states[model.forward_index, -1] - run.states[model.forward_index, 0] > 1.0
-    controller = load_controller(controller_path("robust"), tuple(model.actuated))
+    run = walk_fmu(str(fmu), "baseline", duration=2.0)
+    assert run.fall_time is None and run.states.shape == (2 * model.n_coordinates, 2000)
+    assert run.states[model.forward_index, -1] - run.states[model.forward_index, 0] > 2.0
+    controller = load_controller(controller_path("baseline"), tuple(model.actuated))
     reference, x0, _ = tracked_reference_and_start(model, controller)
-    ours = ClosedLoop(model, mode="held").run(x0, 1.12, controller.vector(), reference,
+    ours = ClosedLoop(model, mode="held").run(x0, 2.0, controller.vector(), reference,
                                               model.default_parameters)
-    apart = np.abs(run.states[model.actuated_index] - ours["x"][model.actuated_index])
-    assert np.rad2deg(apart).max() < 0.2
+    n = model.n_coordinates
+    assert np.abs(run.states[:n] - ours["x"][:n]).max() < 1e-3
 
 
 def test_the_description_has_sources_a_default_experiment_and_dependencies(model, fmu,

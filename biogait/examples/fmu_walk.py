@@ -9,7 +9,8 @@ At every 1 ms the controller reads the FMU's states, computes the torques as
 ``biogait simulate --mode held`` does (the control law of ``controller/control_law.py``
 at the update's time, the reference sampled there), and sets them as the FMU's inputs
 for the next ``fmi2DoStep``. :func:`walk_fmu` returns the run; the command prints how far
-it walked and the largest distance of its joints from biogait's own held-mode run.
+it walked. (tests/test_fmu.py: the baseline's 2 s stay within 1e-3 rad of ``biogait
+simulate``'s.)
 """
 
 from __future__ import annotations

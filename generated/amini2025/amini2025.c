@@ -6415,7 +6415,6 @@ CASADI_SYMBOL_EXPORT int amini2025_casadi_default_parameters_work_bytes(casadi_i
 #define AMINI2025_ERROR_NONFINITE_INPUT 3  /* an input holds NaN or an infinity */
 #define AMINI2025_ERROR_PARAMETERS 4  /* non-physical parameters: a body's mass or inertia, or a contact sphere's radius, is not positive */
 #define AMINI2025_ERROR_NONFINITE_OUTPUT 5  /* an output holds NaN or an infinity (the outputs are written) */
-#define AMINI2025_ERROR_CASADI 6  /* CasADi's function returned an error */
 
 const char *const amini2025_coordinate_names[9] = {"ankle_angle_r", "knee_angle_r", "hip_flexion_r", "ankle_angle_l", "knee_angle_l", "hip_flexion_l", "pelvis_tilt", "pelvis_tx", "pelvis_ty"};
 const char *const amini2025_actuated_names[6] = {"ankle_angle_r", "knee_angle_r", "hip_flexion_r", "ankle_angle_l", "knee_angle_l", "hip_flexion_l"};
@@ -6459,7 +6458,7 @@ int amini2025_mass_matrix_checked(const double *q, size_t q_length, const double
   if ((code = amini2025_check_finite(q, 9, AMINI2025_ERROR_NONFINITE_INPUT))) return code;
   if ((code = amini2025_check_finite(p, 61, AMINI2025_ERROR_NONFINITE_INPUT))) return code;
   if ((code = amini2025_check_parameters(p))) return code;
-  if (amini2025_mass_matrix(q, p, M)) return AMINI2025_ERROR_CASADI;
+  amini2025_mass_matrix(q, p, M);  /* CasADi's SX code cannot fail: it returns 0 */
   if ((code = amini2025_check_finite(M, 81, AMINI2025_ERROR_NONFINITE_OUTPUT))) return code;
   return 0;
 }
@@ -6486,7 +6485,7 @@ int amini2025_bias_checked(const double *q, size_t q_length, const double *qd, s
   if ((code = amini2025_check_finite(qd, 9, AMINI2025_ERROR_NONFINITE_INPUT))) return code;
   if ((code = amini2025_check_finite(p, 61, AMINI2025_ERROR_NONFINITE_INPUT))) return code;
   if ((code = amini2025_check_parameters(p))) return code;
-  if (amini2025_bias(q, qd, p, h)) return AMINI2025_ERROR_CASADI;
+  amini2025_bias(q, qd, p, h);  /* CasADi's SX code cannot fail: it returns 0 */
   if ((code = amini2025_check_finite(h, 9, AMINI2025_ERROR_NONFINITE_OUTPUT))) return code;
   return 0;
 }
@@ -6513,7 +6512,7 @@ int amini2025_coriolis_checked(const double *q, size_t q_length, const double *q
   if ((code = amini2025_check_finite(qd, 9, AMINI2025_ERROR_NONFINITE_INPUT))) return code;
   if ((code = amini2025_check_finite(p, 61, AMINI2025_ERROR_NONFINITE_INPUT))) return code;
   if ((code = amini2025_check_parameters(p))) return code;
-  if (amini2025_coriolis(q, qd, p, V)) return AMINI2025_ERROR_CASADI;
+  amini2025_coriolis(q, qd, p, V);  /* CasADi's SX code cannot fail: it returns 0 */
   if ((code = amini2025_check_finite(V, 9, AMINI2025_ERROR_NONFINITE_OUTPUT))) return code;
   return 0;
 }
@@ -6537,7 +6536,7 @@ int amini2025_gravity_checked(const double *q, size_t q_length, const double *p,
   if ((code = amini2025_check_finite(q, 9, AMINI2025_ERROR_NONFINITE_INPUT))) return code;
   if ((code = amini2025_check_finite(p, 61, AMINI2025_ERROR_NONFINITE_INPUT))) return code;
   if ((code = amini2025_check_parameters(p))) return code;
-  if (amini2025_gravity(q, p, G)) return AMINI2025_ERROR_CASADI;
+  amini2025_gravity(q, p, G);  /* CasADi's SX code cannot fail: it returns 0 */
   if ((code = amini2025_check_finite(G, 9, AMINI2025_ERROR_NONFINITE_OUTPUT))) return code;
   return 0;
 }
@@ -6570,7 +6569,7 @@ int amini2025_points_checked(const double *q, size_t q_length, const double *qd,
   if ((code = amini2025_check_finite(qd, 9, AMINI2025_ERROR_NONFINITE_INPUT))) return code;
   if ((code = amini2025_check_finite(p, 61, AMINI2025_ERROR_NONFINITE_INPUT))) return code;
   if ((code = amini2025_check_parameters(p))) return code;
-  if (amini2025_points(q, qd, p, pos, vel, angle, omega)) return AMINI2025_ERROR_CASADI;
+  amini2025_points(q, qd, p, pos, vel, angle, omega);  /* CasADi's SX code cannot fail: it returns 0 */
   if ((code = amini2025_check_finite(pos, 14, AMINI2025_ERROR_NONFINITE_OUTPUT))) return code;
   if ((code = amini2025_check_finite(vel, 14, AMINI2025_ERROR_NONFINITE_OUTPUT))) return code;
   if ((code = amini2025_check_finite(angle, 7, AMINI2025_ERROR_NONFINITE_OUTPUT))) return code;
@@ -6597,7 +6596,7 @@ int amini2025_jacobians_checked(const double *q, size_t q_length, const double *
   if ((code = amini2025_check_finite(q, 9, AMINI2025_ERROR_NONFINITE_INPUT))) return code;
   if ((code = amini2025_check_finite(p, 61, AMINI2025_ERROR_NONFINITE_INPUT))) return code;
   if ((code = amini2025_check_parameters(p))) return code;
-  if (amini2025_jacobians(q, p, J)) return AMINI2025_ERROR_CASADI;
+  amini2025_jacobians(q, p, J);  /* CasADi's SX code cannot fail: it returns 0 */
   if ((code = amini2025_check_finite(J, 189, AMINI2025_ERROR_NONFINITE_OUTPUT))) return code;
   return 0;
 }
@@ -6630,7 +6629,7 @@ int amini2025_forward_dynamics_checked(const double *q, size_t q_length, const d
   if ((code = amini2025_check_finite(f, 21, AMINI2025_ERROR_NONFINITE_INPUT))) return code;
   if ((code = amini2025_check_finite(p, 61, AMINI2025_ERROR_NONFINITE_INPUT))) return code;
   if ((code = amini2025_check_parameters(p))) return code;
-  if (amini2025_forward_dynamics(q, qd, tau, f, p, qdd)) return AMINI2025_ERROR_CASADI;
+  amini2025_forward_dynamics(q, qd, tau, f, p, qdd);  /* CasADi's SX code cannot fail: it returns 0 */
   if ((code = amini2025_check_finite(qdd, 9, AMINI2025_ERROR_NONFINITE_OUTPUT))) return code;
   return 0;
 }
@@ -6663,7 +6662,7 @@ int amini2025_inverse_dynamics_checked(const double *q, size_t q_length, const d
   if ((code = amini2025_check_finite(f, 21, AMINI2025_ERROR_NONFINITE_INPUT))) return code;
   if ((code = amini2025_check_finite(p, 61, AMINI2025_ERROR_NONFINITE_INPUT))) return code;
   if ((code = amini2025_check_parameters(p))) return code;
-  if (amini2025_inverse_dynamics(q, qd, qdd, f, p, Q)) return AMINI2025_ERROR_CASADI;
+  amini2025_inverse_dynamics(q, qd, qdd, f, p, Q);  /* CasADi's SX code cannot fail: it returns 0 */
   if ((code = amini2025_check_finite(Q, 9, AMINI2025_ERROR_NONFINITE_OUTPUT))) return code;
   return 0;
 }
@@ -6692,7 +6691,7 @@ int amini2025_com_checked(const double *q, size_t q_length, const double *qd, si
   if ((code = amini2025_check_finite(qd, 9, AMINI2025_ERROR_NONFINITE_INPUT))) return code;
   if ((code = amini2025_check_finite(p, 61, AMINI2025_ERROR_NONFINITE_INPUT))) return code;
   if ((code = amini2025_check_parameters(p))) return code;
-  if (amini2025_com(q, qd, p, pos, vel)) return AMINI2025_ERROR_CASADI;
+  amini2025_com(q, qd, p, pos, vel);  /* CasADi's SX code cannot fail: it returns 0 */
   if ((code = amini2025_check_finite(pos, 2, AMINI2025_ERROR_NONFINITE_OUTPUT))) return code;
   if ((code = amini2025_check_finite(vel, 2, AMINI2025_ERROR_NONFINITE_OUTPUT))) return code;
   return 0;
@@ -6722,7 +6721,7 @@ int amini2025_energy_checked(const double *q, size_t q_length, const double *qd,
   if ((code = amini2025_check_finite(qd, 9, AMINI2025_ERROR_NONFINITE_INPUT))) return code;
   if ((code = amini2025_check_finite(p, 61, AMINI2025_ERROR_NONFINITE_INPUT))) return code;
   if ((code = amini2025_check_parameters(p))) return code;
-  if (amini2025_energy(q, qd, p, kinetic, potential)) return AMINI2025_ERROR_CASADI;
+  amini2025_energy(q, qd, p, kinetic, potential);  /* CasADi's SX code cannot fail: it returns 0 */
   if ((code = amini2025_check_finite(kinetic, 1, AMINI2025_ERROR_NONFINITE_OUTPUT))) return code;
   if ((code = amini2025_check_finite(potential, 1, AMINI2025_ERROR_NONFINITE_OUTPUT))) return code;
   return 0;
@@ -6740,7 +6739,7 @@ int amini2025_default_parameters(double p[61]) {
 int amini2025_default_parameters_checked(double *p, size_t p_length) {
   int code;
   if ((code = amini2025_check_array(p, p_length, 61))) return code;
-  if (amini2025_default_parameters(p)) return AMINI2025_ERROR_CASADI;
+  amini2025_default_parameters(p);  /* CasADi's SX code cannot fail: it returns 0 */
   if ((code = amini2025_check_finite(p, 61, AMINI2025_ERROR_NONFINITE_OUTPUT))) return code;
   return 0;
 }

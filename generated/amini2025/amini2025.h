@@ -235,7 +235,6 @@ int amini2025_casadi_real_size(void);
 #define AMINI2025_ERROR_NONFINITE_INPUT 3  /* an input holds NaN or an infinity */
 #define AMINI2025_ERROR_PARAMETERS 4  /* non-physical parameters: a body's mass or inertia, or a contact sphere's radius, is not positive */
 #define AMINI2025_ERROR_NONFINITE_OUTPUT 5  /* an output holds NaN or an infinity (the outputs are written) */
-#define AMINI2025_ERROR_CASADI 6  /* CasADi's function returned an error */
 
 #define AMINI2025_N_COORDINATES 9
 #define AMINI2025_N_ACTUATED 6
