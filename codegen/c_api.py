@@ -154,7 +154,7 @@ def api_code(model, manifest: dict, functions: dict[str, ca.Function]) -> tuple[
         if "p" in [n for n, _ in ins]:
             source += [f"  if ((code = {name}_check_parameters(p))) return code;"]
         call = ", ".join([n for n, _ in ins] + [n for n, _ in outs])
-        source += [f"  {name}_{function}({call});  /* CasADi's SX code cannot fail: it returns 0 */"]
+        source += [f"  {name}_{function}({call});  /* CasADi's SX code cannot fail */"]
         source += [f"  if ((code = {name}_check_finite({n}, {s[0] * s[1]}, "
                    f"{upper}_ERROR_NONFINITE_OUTPUT))) return code;" for n, s in outs]
         source += ["  return 0;", "}", ""]

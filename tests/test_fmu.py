@@ -160,3 +160,42 @@ def test_the_description_has_sources_a_default_experiment_and_dependencies(model
                  if d.variable.name == f"der({joint}_speed)")
     names = {v.name for v in speed.dependencies}
     assert {f"tau_{j}" for j in model.actuated} | {"push"} <= names
+
+
+def test_directional_derivatives_are_the_plants_jacobian(model, fmu, tmp_path):
+    """fmi2GetDirectionalDerivative of every derivative and output along a random
+    direction of the states and inputs equals the plant function's Jacobian times it (the
+    same CasADi Jacobian, here in Python), at a state with the feet loaded."""
+    import casadi as ca
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Model
+
+    from biogait.fmu import plant_function
+
+    description = read_model_description(str(fmu))
+    kinds = {v.valueReference: v for v in description.modelVariables}
+    every = variables(model)
+    knowns = [vr for vr, v in enumerate(every) if v["kind"] in ("state", "input")]
+    unknowns = [vr for vr, v in enumerate(every) if v["kind"] in ("derivative", "output")]
+    assert {kinds[vr].causality for vr in unknowns} == {"local", "output"}
+    instance = FMU2Model(guid=description.guid, unzipDirectory=extract(
+        str(fmu), unzipdir=str(tmp_path / "unzipped")),
+        modelIdentifier=description.modelExchange.modelIdentifier, instanceName="jacobian")
+    instance.instantiate()
+    instance.setupExperiment(startTime=0.0)
+    instance.enterInitializationMode()
+    instance.exitInitializationMode()
+    rng = np.random.default_rng(41)
+    x = np.array([v["start"] for v in every if v["kind"] == "state"])
+    u = rng.normal(0, 20, len(model.actuated) + 1)
+    instance.setReal([vr for vr in knowns if every[vr]["kind"] == "input"], list(u))
+    direction = rng.normal(size=len(knowns))
+    theirs = np.array(instance.getDirectionalDerivative(unknowns, knowns, list(direction)))
+    rate = plant_function(model)
+    xs, us = ca.SX.sym("x", x.size), ca.SX.sym("u", u.size)
+    J = ca.Function("J", [xs, us], [ca.jacobian(ca.vertcat(*rate(xs, us, model.default_parameters)),
+                                                ca.vertcat(xs, us))])
+    ours = np.array(J(x, u)) @ direction
+    np.testing.assert_allclose(theirs, ours, rtol=1e-12, atol=1e-12 * np.abs(ours).max())
+    instance.terminate()
+    instance.freeInstance()

@@ -21,7 +21,8 @@ into ``binaries/linux64/<model>.so``; the C sources ship in ``sources/`` and are
 ``modelDescription.xml`` (FMPy's ``build_platform_binary`` rebuilds the binary from
 them). Co-simulation steps the same function with an embedded RK4 of
 :data:`CO_SIMULATION_STEP`. ``ModelStructure`` gives each output's and derivative's
-dependencies on the states and inputs, from the sparsity of the function's Jacobian.
+dependencies on the states and inputs, from the sparsity of the function's Jacobian, and
+the directional derivatives come from that Jacobian, generated to C beside it.
 """
 
 from __future__ import annotations
@@ -50,6 +51,17 @@ DEFAULT_EXPERIMENT = {"startTime": 0.0, "stopTime": 1.0, "tolerance": 1e-6, "ste
 PARAMETER_UNITS = {"mass": "kg", "inertia": "kg.m2", "radius": "m", "gravity": "m/s2"}
 UNITS = ("rad", "m", "rad/s", "m/s", "rad/s2", "m/s2", "N.m", "N", "kg", "kg.m2", "m/s2")
 SAMPLE_INTERVAL = 1e-3  # s, between the states simulate_plant returns
+
+
+def jacobian_function(model: GeneratedModel) -> ca.Function:
+    """``<model>_fmu_jacobian(x, u, p) → J``: the dense Jacobian of (ẋ, y) of
+    :func:`plant_function` with respect to (x, u), for the FMU's directional derivatives."""
+    rate = plant_function(model)
+    x, u, p = (ca.SX.sym(n, rate.size_in(k)) for k, n in enumerate(("x", "u", "p")))
+    outputs = ca.vertcat(*rate(x, u, p))
+    return ca.Function(f"{model.name}_fmu_jacobian", [x, u, p],
+                       [ca.densify(ca.jacobian(outputs, ca.vertcat(x, u)))],
+                       ["x", "u", "p"], ["J"], {"cse": True})
 
 
 def plant_function(model: GeneratedModel) -> ca.Function:
@@ -140,12 +152,13 @@ def model_description(model: GeneratedModel, every: list[dict]) -> str:
              f'generationTool="biogait {__version__}" variableNamingConvention="flat" '
              'numberOfEventIndicators="0">',
              f'  <ModelExchange modelIdentifier="{model.name}" canGetAndSetFMUstate="false" '
-             'canSerializeFMUstate="false" providesDirectionalDerivative="false">',
+             'canSerializeFMUstate="false" providesDirectionalDerivative="true">',
              *_source_files(model), "  </ModelExchange>",
-             f'  <CoSimulation modelIdentifier="{model.name}" canHandleVariableCommunicationStepSize'
-             '="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" '
+             f'  <CoSimulation modelIdentifier="{model.name}" '
+             'canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" '
+             'maxOutputDerivativeOrder="0" '
              'canGetAndSetFMUstate="false" canSerializeFMUstate="false" '
-             'providesDirectionalDerivative="false">',
+             'providesDirectionalDerivative="true">',
              *_source_files(model), "  </CoSimulation>",
              "  <UnitDefinitions>"]
     lines += [f'    <Unit name="{unit}"/>' for unit in sorted(set(UNITS))] + [
@@ -188,8 +201,7 @@ def dependencies(model: GeneratedModel, index: dict[str, list[int]]) -> dict[int
     the plant function's Jacobian; ``index`` lists each kind's variable indices."""
     rate = plant_function(model)
     x, u, p = (ca.SX.sym(n, rate.size_in(k)) for k, n in enumerate(("x", "u", "p")))
-    xdot, y = rate(x, u, p)
-    pattern = ca.jacobian(ca.vertcat(xdot, y), ca.vertcat(x, u)).sparsity()
+    pattern = ca.jacobian(ca.vertcat(*rate(x, u, p)), ca.vertcat(x, u)).sparsity()
     knowns = index["state"] + index["input"]
     unknowns = index["derivative"] + index["output"]
     rows = {i: [] for i in unknowns}
@@ -210,6 +222,8 @@ def _config(model: GeneratedModel, every: list[dict]) -> str:
         f"#define FMU_NY {count['output']}", f"#define FMU_NP {count['parameter']}",
         f"#define FMU_RATE {model.name}_fmu_rate",
         f"#define FMU_RATE_WORK {model.name}_fmu_rate_work",
+        f"#define FMU_JACOBIAN {model.name}_fmu_jacobian",
+        f"#define FMU_JACOBIAN_WORK {model.name}_fmu_jacobian_work",
         f"#define FMU_CS_SUBSTEP {CO_SIMULATION_STEP!r}",
         f"#define FMU_DEFAULT_STATES {values('state')}",
         f"#define FMU_DEFAULT_PARAMETERS {values('parameter')}", ""])
@@ -223,6 +237,7 @@ def export_fmu(model: GeneratedModel, out: Path) -> Path:
         folder = Path(scratch)
         generator = ca.CodeGenerator(f"{model.name}_fmu_rate.c")
         generator.add(plant_function(model))
+        generator.add(jacobian_function(model))
         generator.generate(str(folder) + "/")
         (folder / "fmu_config.h").write_text(_config(model, every))
         (folder / GLUE.name).write_bytes(GLUE.read_bytes())

@@ -8,7 +8,10 @@
  * fmu_config.h, which defines the sizes, the function's name and the value references:
  *   FMU_NX states x, then their derivatives, FMU_NU inputs u, FMU_NY outputs y, FMU_NP
  *   parameters p, in that order from value reference 0 (modelDescription.xml says the
- *   same); FMU_RATE, FMU_RATE_WORK the generated function and its work-size query.
+ *   same); FMU_RATE, FMU_RATE_WORK the generated function and its work-size query;
+ *   FMU_JACOBIAN, FMU_JACOBIAN_WORK the generated dense Jacobian of (xdot, y) with respect
+ *   to (x, u), (FMU_NX + FMU_NY) x (FMU_NX + FMU_NU) column-major, for
+ *   fmi2GetDirectionalDerivative.
  * The types are those of the FMI 2.0 standard's fmi2TypesPlatform.h and
  * fmi2FunctionTypes.h (reals are doubles, booleans ints). No event indicators: the
  * contact is smooth.
@@ -54,6 +57,10 @@ typedef struct {
 typedef long long int casadi_int;
 int FMU_RATE(const double **arg, double **res, casadi_int *iw, double *w, int mem);
 int FMU_RATE_WORK(casadi_int *sz_arg, casadi_int *sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int FMU_JACOBIAN(const double **arg, double **res, casadi_int *iw, double *w, int mem);
+int FMU_JACOBIAN_WORK(casadi_int *sz_arg, casadi_int *sz_res, casadi_int *sz_iw,
+                      casadi_int *sz_w);
+enum { JAC_ROWS = FMU_NX + FMU_NY, JAC_COLUMNS = FMU_NX + FMU_NU };
 
 static const double DEFAULT_PARAMETERS[FMU_NP] = FMU_DEFAULT_PARAMETERS;
 static const double DEFAULT_STATES[FMU_NX] = FMU_DEFAULT_STATES;
@@ -63,6 +70,7 @@ enum { VR_X = 0, VR_XDOT = FMU_NX, VR_U = 2 * FMU_NX, VR_Y = 2 * FMU_NX + FMU_NU
 
 typedef struct {
   double time, x[FMU_NX], u[FMU_NU], p[FMU_NP], xdot[FMU_NX], y[FMU_NY];
+  double jacobian[JAC_ROWS * JAC_COLUMNS]; /* d(xdot, y)/d(x, u), column-major */
   int current; /* xdot and y belong to (time, x, u, p) */
   int initialized; /* after fmi2ExitInitializationMode: the fixed parameters are fixed */
   fmi2Type type;
@@ -130,8 +138,13 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String 
   Instance *m = calloc(1, sizeof(Instance));
   if (!m) return NULL;
   m->type = type;
-  casadi_int sz_arg, sz_res, sz_iw, sz_w;
+  casadi_int sz_arg, sz_res, sz_iw, sz_w, jac_arg, jac_res, jac_iw, jac_w;
   FMU_RATE_WORK(&sz_arg, &sz_res, &sz_iw, &sz_w);
+  FMU_JACOBIAN_WORK(&jac_arg, &jac_res, &jac_iw, &jac_w);
+  if (jac_arg > sz_arg) sz_arg = jac_arg;
+  if (jac_res > sz_res) sz_res = jac_res;
+  if (jac_iw > sz_iw) sz_iw = jac_iw;
+  if (jac_w > sz_w) sz_w = jac_w;
   m->arg = calloc(sz_arg + 1, sizeof(double *));
   m->res = calloc(sz_res + 1, sizeof(double *));
   m->iw = calloc(sz_iw + 1, sizeof(casadi_int));
@@ -239,7 +252,7 @@ EXPORT fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], 
   return n ? fmi2Error : fmi2OK;
 }
 
-/* FMU states, directional derivatives: not offered (the model description says so). */
+/* FMU states: not offered (the model description says so). */
 EXPORT fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *s) { (void)c; (void)s; return fmi2Error; }
 EXPORT fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate s) { (void)c; (void)s; return fmi2Error; }
 EXPORT fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *s) { (void)c; (void)s; return fmi2Error; }
@@ -256,11 +269,36 @@ EXPORT fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte b[], s
   (void)c; (void)b; (void)n; (void)s;
   return fmi2Error;
 }
-EXPORT fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference u[],
-                                               size_t nu, const fmi2ValueReference z[], size_t nz,
+/* dz = d(unknowns z)/d(knowns v) dv: the unknowns derivatives or outputs, the knowns
+ * states or inputs, by value reference; one evaluation of the generated Jacobian */
+EXPORT fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference z[],
+                                               size_t nz, const fmi2ValueReference v[], size_t nv,
                                                const fmi2Real dv[], fmi2Real dz[]) {
-  (void)c; (void)u; (void)nu; (void)z; (void)nz; (void)dv; (void)dz;
-  return fmi2Error;
+  Instance *m = c;
+  double *J = m->jacobian;
+  m->arg[0] = m->x; m->arg[1] = m->u; m->arg[2] = m->p;
+  m->res[0] = J;
+  if (FMU_JACOBIAN(m->arg, m->res, m->iw, m->w, 0)) return fmi2Error;
+  m->current = 0; /* the work arrays were the Jacobian's */
+  for (size_t i = 0; i < nz; ++i) {
+    int row = z[i] >= VR_XDOT && z[i] < VR_U ? (int)(z[i] - VR_XDOT)
+              : z[i] >= VR_Y && z[i] < VR_P ? FMU_NX + (int)(z[i] - VR_Y) : -1;
+    if (row < 0) {
+      say(m, fmi2Error, "a directional derivative's unknown is a derivative or an output");
+      return fmi2Error;
+    }
+    dz[i] = 0.0;
+    for (size_t j = 0; j < nv; ++j) {
+      int column = v[j] < VR_XDOT ? (int)v[j]
+                   : v[j] >= VR_U && v[j] < VR_Y ? FMU_NX + (int)(v[j] - VR_U) : -1;
+      if (column < 0) {
+        say(m, fmi2Error, "a directional derivative's known is a state or an input");
+        return fmi2Error;
+      }
+      dz[i] += J[row + (size_t)column * JAC_ROWS] * dv[j];
+    }
+  }
+  return fmi2OK;
 }
 
 EXPORT fmi2Status fmi2EnterEventMode(fmi2Component c) { (void)c; return fmi2OK; }

@@ -6458,7 +6458,7 @@ int amini2025_mass_matrix_checked(const double *q, size_t q_length, const double
   if ((code = amini2025_check_finite(q, 9, AMINI2025_ERROR_NONFINITE_INPUT))) return code;
   if ((code = amini2025_check_finite(p, 61, AMINI2025_ERROR_NONFINITE_INPUT))) return code;
   if ((code = amini2025_check_parameters(p))) return code;
-  amini2025_mass_matrix(q, p, M);  /* CasADi's SX code cannot fail: it returns 0 */
+  amini2025_mass_matrix(q, p, M);  /* CasADi's SX code cannot fail */
   if ((code = amini2025_check_finite(M, 81, AMINI2025_ERROR_NONFINITE_OUTPUT))) return code;
   return 0;
 }
@@ -6485,7 +6485,7 @@ int amini2025_bias_checked(const double *q, size_t q_length, const double *qd, s
   if ((code = amini2025_check_finite(qd, 9, AMINI2025_ERROR_NONFINITE_INPUT))) return code;
   if ((code = amini2025_check_finite(p, 61, AMINI2025_ERROR_NONFINITE_INPUT))) return code;
   if ((code = amini2025_check_parameters(p))) return code;
-  amini2025_bias(q, qd, p, h);  /* CasADi's SX code cannot fail: it returns 0 */
+  amini2025_bias(q, qd, p, h);  /* CasADi's SX code cannot fail */
   if ((code = amini2025_check_finite(h, 9, AMINI2025_ERROR_NONFINITE_OUTPUT))) return code;
   return 0;
 }
@@ -6512,7 +6512,7 @@ int amini2025_coriolis_checked(const double *q, size_t q_length, const double *q
   if ((code = amini2025_check_finite(qd, 9, AMINI2025_ERROR_NONFINITE_INPUT))) return code;
   if ((code = amini2025_check_finite(p, 61, AMINI2025_ERROR_NONFINITE_INPUT))) return code;
   if ((code = amini2025_check_parameters(p))) return code;
-  amini2025_coriolis(q, qd, p, V);  /* CasADi's SX code cannot fail: it returns 0 */
+  amini2025_coriolis(q, qd, p, V);  /* CasADi's SX code cannot fail */
   if ((code = amini2025_check_finite(V, 9, AMINI2025_ERROR_NONFINITE_OUTPUT))) return code;
   return 0;
 }
@@ -6536,7 +6536,7 @@ int amini2025_gravity_checked(const double *q, size_t q_length, const double *p,
   if ((code = amini2025_check_finite(q, 9, AMINI2025_ERROR_NONFINITE_INPUT))) return code;
   if ((code = amini2025_check_finite(p, 61, AMINI2025_ERROR_NONFINITE_INPUT))) return code;
   if ((code = amini2025_check_parameters(p))) return code;
-  amini2025_gravity(q, p, G);  /* CasADi's SX code cannot fail: it returns 0 */
+  amini2025_gravity(q, p, G);  /* CasADi's SX code cannot fail */
   if ((code = amini2025_check_finite(G, 9, AMINI2025_ERROR_NONFINITE_OUTPUT))) return code;
   return 0;
 }
@@ -6569,7 +6569,7 @@ int amini2025_points_checked(const double *q, size_t q_length, const double *qd,
   if ((code = amini2025_check_finite(qd, 9, AMINI2025_ERROR_NONFINITE_INPUT))) return code;
   if ((code = amini2025_check_finite(p, 61, AMINI2025_ERROR_NONFINITE_INPUT))) return code;
   if ((code = amini2025_check_parameters(p))) return code;
-  amini2025_points(q, qd, p, pos, vel, angle, omega);  /* CasADi's SX code cannot fail: it returns 0 */
+  amini2025_points(q, qd, p, pos, vel, angle, omega);  /* CasADi's SX code cannot fail */
   if ((code = amini2025_check_finite(pos, 14, AMINI2025_ERROR_NONFINITE_OUTPUT))) return code;
   if ((code = amini2025_check_finite(vel, 14, AMINI2025_ERROR_NONFINITE_OUTPUT))) return code;
   if ((code = amini2025_check_finite(angle, 7, AMINI2025_ERROR_NONFINITE_OUTPUT))) return code;
@@ -6596,7 +6596,7 @@ int amini2025_jacobians_checked(const double *q, size_t q_length, const double *
   if ((code = amini2025_check_finite(q, 9, AMINI2025_ERROR_NONFINITE_INPUT))) return code;
   if ((code = amini2025_check_finite(p, 61, AMINI2025_ERROR_NONFINITE_INPUT))) return code;
   if ((code = amini2025_check_parameters(p))) return code;
-  amini2025_jacobians(q, p, J);  /* CasADi's SX code cannot fail: it returns 0 */
+  amini2025_jacobians(q, p, J);  /* CasADi's SX code cannot fail */
   if ((code = amini2025_check_finite(J, 189, AMINI2025_ERROR_NONFINITE_OUTPUT))) return code;
   return 0;
 }
@@ -6629,7 +6629,7 @@ int amini2025_forward_dynamics_checked(const double *q, size_t q_length, const d
   if ((code = amini2025_check_finite(f, 21, AMINI2025_ERROR_NONFINITE_INPUT))) return code;
   if ((code = amini2025_check_finite(p, 61, AMINI2025_ERROR_NONFINITE_INPUT))) return code;
   if ((code = amini2025_check_parameters(p))) return code;
-  amini2025_forward_dynamics(q, qd, tau, f, p, qdd);  /* CasADi's SX code cannot fail: it returns 0 */
+  amini2025_forward_dynamics(q, qd, tau, f, p, qdd);  /* CasADi's SX code cannot fail */
   if ((code = amini2025_check_finite(qdd, 9, AMINI2025_ERROR_NONFINITE_OUTPUT))) return code;
   return 0;
 }
@@ -6662,7 +6662,7 @@ int amini2025_inverse_dynamics_checked(const double *q, size_t q_length, const d
   if ((code = amini2025_check_finite(f, 21, AMINI2025_ERROR_NONFINITE_INPUT))) return code;
   if ((code = amini2025_check_finite(p, 61, AMINI2025_ERROR_NONFINITE_INPUT))) return code;
   if ((code = amini2025_check_parameters(p))) return code;
-  amini2025_inverse_dynamics(q, qd, qdd, f, p, Q);  /* CasADi's SX code cannot fail: it returns 0 */
+  amini2025_inverse_dynamics(q, qd, qdd, f, p, Q);  /* CasADi's SX code cannot fail */
   if ((code = amini2025_check_finite(Q, 9, AMINI2025_ERROR_NONFINITE_OUTPUT))) return code;
   return 0;
 }
@@ -6691,7 +6691,7 @@ int amini2025_com_checked(const double *q, size_t q_length, const double *qd, si
   if ((code = amini2025_check_finite(qd, 9, AMINI2025_ERROR_NONFINITE_INPUT))) return code;
   if ((code = amini2025_check_finite(p, 61, AMINI2025_ERROR_NONFINITE_INPUT))) return code;
   if ((code = amini2025_check_parameters(p))) return code;
-  amini2025_com(q, qd, p, pos, vel);  /* CasADi's SX code cannot fail: it returns 0 */
+  amini2025_com(q, qd, p, pos, vel);  /* CasADi's SX code cannot fail */
   if ((code = amini2025_check_finite(pos, 2, AMINI2025_ERROR_NONFINITE_OUTPUT))) return code;
   if ((code = amini2025_check_finite(vel, 2, AMINI2025_ERROR_NONFINITE_OUTPUT))) return code;
   return 0;
@@ -6721,7 +6721,7 @@ int amini2025_energy_checked(const double *q, size_t q_length, const double *qd,
   if ((code = amini2025_check_finite(qd, 9, AMINI2025_ERROR_NONFINITE_INPUT))) return code;
   if ((code = amini2025_check_finite(p, 61, AMINI2025_ERROR_NONFINITE_INPUT))) return code;
   if ((code = amini2025_check_parameters(p))) return code;
-  amini2025_energy(q, qd, p, kinetic, potential);  /* CasADi's SX code cannot fail: it returns 0 */
+  amini2025_energy(q, qd, p, kinetic, potential);  /* CasADi's SX code cannot fail */
   if ((code = amini2025_check_finite(kinetic, 1, AMINI2025_ERROR_NONFINITE_OUTPUT))) return code;
   if ((code = amini2025_check_finite(potential, 1, AMINI2025_ERROR_NONFINITE_OUTPUT))) return code;
   return 0;
@@ -6739,7 +6739,7 @@ int amini2025_default_parameters(double p[61]) {
 int amini2025_default_parameters_checked(double *p, size_t p_length) {
   int code;
   if ((code = amini2025_check_array(p, p_length, 61))) return code;
-  amini2025_default_parameters(p);  /* CasADi's SX code cannot fail: it returns 0 */
+  amini2025_default_parameters(p);  /* CasADi's SX code cannot fail */
   if ((code = amini2025_check_finite(p, 61, AMINI2025_ERROR_NONFINITE_OUTPUT))) return code;
   return 0;
 }
