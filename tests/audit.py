@@ -364,6 +364,7 @@ def _cases() -> list[Case]:
         Case("build into a prefix beside other packages' files", ["build", "--out", "{d}/prefix"],
              0, "link with", lambda d: _write(d / "prefix" / "lib" / "other.so"),
              check=_exists("prefix", "lib", "libamini2025.so")),
+        Case("build into an empty prefix name", ["build", "--out", ""], 2, "names no folder"),
         Case("build over a user's header of the model's name",
              ["build", "--out", "{d}/prefix", "--dry-run"], 2, "was not written by biogait",
              lambda d: _write(d / "prefix" / "include" / "amini2025.h")),

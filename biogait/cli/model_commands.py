@@ -76,6 +76,8 @@ def cmd_build(args) -> int:
             return 0
         print(shared_library(model))
         return 0
+    if not args.out:
+        raise UsageError("--out = '': names no folder")
     prefix = Path(args.out)
     plan = check_install(library_files(model, prefix, compiled=False))  # before compiling
     if args.dry_run:
