@@ -27,7 +27,7 @@ from ..model import GeneratedModel
 from .phases import LOAD_THRESHOLD, SIDES
 from .reference import FourierGait, fourier_basis
 from .reference_fit import FitSettings, zeni_events
-from .results import GRAVITY, body_mass, foot_forces
+from .body import body_mass, body_weight, foot_forces
 
 STANCE_LOAD = LOAD_THRESHOLD  # N
 EVENTS = ("LTO", "LHS", "RTO")
@@ -127,7 +127,7 @@ def human_grf_error(model: GeneratedModel, run: dict, data: FourierGait,
     """Σ over the feet of (vertical GRF − :func:`human_vertical_grf` over ``pattern``)², BW²,
     at each sample of a ``run`` (``t``, ``f`` as ClosedLoop.run gives them): the gait
     problem's contact integrand, along a simulation."""
-    weight = body_mass(model) * GRAVITY
+    weight = body_weight(model)
     vertical = np.array([foot_forces(model, run, side)[1] for side in SIDES]) / weight
     target = human_vertical_grf(model, data, pattern=pattern).sample(run["t"])
     return np.sum((vertical - target) ** 2, axis=0)
@@ -147,7 +147,7 @@ def contact_pattern(model: GeneratedModel, run: dict, settle: int = 1) -> Contac
     them), averaged over its complete cycles after the first ``settle``; None if it has
     none (too short, fallen, or a foot that never leaves the ground)."""
     t = run["t"]
-    weight = body_mass(model) * GRAVITY
+    weight = body_weight(model)
     vertical = {s: foot_forces(model, run, s)[1] for s in SIDES}
     loaded = {s: vertical[s] > STANCE_LOAD for s in SIDES}
     swings = {s: _swings(loaded[s], t) for s in SIDES}

@@ -8,15 +8,17 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
 from ..model import GeneratedModel
+from ..provenance import provenance
 from .contact_pattern import (ContactPattern, contact_pattern, describe, human_pattern,
                               peak_moments)
 from .parameters import ControllerParameters
-from .reference import FourierGait
-from .results import metrics
+from .reference import RAW_REFERENCE, FourierGait
+from .results import metrics, write_results
 from .ground import LEVEL, GroundModel
 from .simulation import (DEFAULT_STEPS, ClosedLoop, Push, lift_onto, start_ground,
                          tracked_reference_and_start)
@@ -109,7 +111,7 @@ def simulate_controller(model: GeneratedModel, controller: ControllerParameters,
     c = controller.vector()
     start = time.perf_counter()
     if plant == "opensim":  # the controller compiled in the worker; our loop is not needed
-        from .opensim_plant import run_opensim_plant
+        from ..interop.opensim_plant import run_opensim_plant
 
         built = start
         run, nominal = run_opensim_plant(model, x0, duration, c, reference), None
@@ -134,3 +136,22 @@ def simulate_controller(model: GeneratedModel, controller: ControllerParameters,
         "initial_state": np.asarray(x0).tolist()})
     return SimulationResult(run, summary, pattern, human, DEFAULT_STEPS[mode], model,
                             reference, data, push)
+
+
+def write_simulation(folder: Path, result: SimulationResult, inputs: dict, argv: list[str],
+                     label: str | None = None, csv: bool = False):
+    """:func:`~.results.write_results` of a :func:`simulate_controller` run, with its
+    provenance (``inputs``: the controller and reference files by role, the human data
+    added; ``argv`` the command line) and, given a ``label`` (the figures' titles), its
+    figures."""
+    result.summary["provenance"] = provenance(
+        {**inputs, "data": RAW_REFERENCE}, result.model, step=result.step,
+        mode=result.summary["mode"], argv=argv)
+    figures = None
+    if label is not None:
+        from .figures import draw_run_figures  # matplotlib: about a second
+
+        def figures(out):
+            draw_run_figures(out, result.model, result.run, result.data, result.reference,
+                             label, result.push, result.summary["recovery_time"])
+    write_results(folder, result.summary, result.model, result.run, figures, csv)

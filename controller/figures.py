@@ -23,7 +23,7 @@ from matplotlib.figure import Figure  # no pyplot: no backend to choose, no glob
 from ..model import GeneratedModel
 from .contact_pattern import human_pattern, human_vertical_grf_band
 from .reference import FourierGait
-from .results import GRAVITY, body_mass, foot_forces
+from .body import body_mass, body_weight, foot_forces
 
 PERCENT = np.linspace(0, 100, 101)  # % of the gait cycle, the figures' abscissa
 
@@ -74,7 +74,7 @@ def gait_cycle_figure(path: Path, model: GeneratedModel, run: dict, data: Fourie
             push.start < (k + 1) * period and push.start + push.duration > k * period
 
     joints = model.actuated
-    mass = body_mass(model)
+    mass, weight = body_mass(model), body_weight(model)
     phase = PERCENT / 100 * period
     data_angles = np.rad2deg(data.select(joints).sample(phase))
     ref_angles = np.rad2deg(tracked.select(joints).sample(phase))
@@ -98,8 +98,8 @@ def gait_cycle_figure(path: Path, model: GeneratedModel, run: dict, data: Fourie
     for col, side in enumerate(("r", "l")):
         ax = fig.add_subplot(grid[2, col * third:(col + 1) * third])
         fx, fy = foot_forces(model, run, side)
-        _band(ax, *_cycles(t, fy / (mass * GRAVITY), period, pushed), "C0", "vertical")
-        _band(ax, *_cycles(t, fx / (mass * GRAVITY), period, pushed), "C3", "horizontal")
+        _band(ax, *_cycles(t, fy / weight, period, pushed), "C0", "vertical")
+        _band(ax, *_cycles(t, fx / weight, period, pushed), "C3", "horizontal")
         strike, toe_off = human.stance_interval(side)
         stance = np.mod(PERCENT / 100 - strike, 1.0) / (toe_off - strike)
         low, high = human_vertical_grf_band(stance)

@@ -23,7 +23,7 @@ from .contact_pattern import NORMATIVE_PATTERN, human_pattern
 from .evaluation import simulate_controller
 from .parameters import SHIPPED, load_controller
 from .reference import load_fourier_csv
-from .results import GRAVITY, body_mass
+from .body import body_weight
 from .simulation import MODES, Push, tracked_reference_and_start
 
 WALK_CYCLES = 20
@@ -65,7 +65,7 @@ def key_result(model: GeneratedModel, name: str, mode: str) -> KeyResult:
     walk = simulate_controller(model, controller, reference, x0, WALK_CYCLES, data, mode)
     rmse = np.array(list(walk.summary["rmse_deg"].values()))
     peak = max(side["vertical"] for side in walk.summary["peak_grf"].values()) / (
-        body_mass(model) * GRAVITY)
+        body_weight(model))
     pushes = tuple(push_outcome(simulate_controller(
         model, controller, reference, x0, PUSH_CYCLES, data, mode,
         Push(force, PUSH_START, PUSH_DURATION)).summary) for force in PUSHES)

@@ -42,6 +42,7 @@ import casadi as ca
 import numpy as np
 
 from ..model import GeneratedModel
+from .defaults import SINKAGE
 from .phases import SIDES
 from .reference import FourierGait, fourier_basis
 
@@ -77,7 +78,7 @@ class GaitEvents:
 class FitSettings:
     """Targets and tolerances of the fit (m, m/s, rad)."""
 
-    sinkage: float = 0.015
+    sinkage: float = SINKAGE
     clearance: float = 0.01
     tilt: float = np.deg2rad(-6.0)  # rad, the controller's tilt set point (baseline −6°)
     samples: int = 224

@@ -4,17 +4,13 @@ renamed into place: a failed run never leaves a half-written or NaN result)."""
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..provenance import provenance, write_json
+from ..provenance import write_json
 from ..model import GeneratedModel
-from .phases import foot_spheres
-from .reference import RAW_REFERENCE, FourierGait
-
-if TYPE_CHECKING:
-    from .evaluation import SimulationResult
+from .body import body_weight, foot_forces
+from .reference import FourierGait
 
 
 def recovery_time(t, signals, bands, push_end: float):
@@ -29,23 +25,6 @@ def recovery_time(t, signals, bands, push_end: float):
     if last_out[-1] == len(t) - 1:
         return None
     return float(t[last_out[-1] + 1] - push_end)
-
-
-GRAVITY = 9.81  # m/s², for body weights and the cost of transport
-
-
-def body_mass(model: GeneratedModel) -> float:
-    """kg: the sum of the model's segment masses (default parameters)."""
-    return float(sum(value for name, value in zip(model.parameter_names,
-                                                  model.default_parameters)
-                     if name.endswith(".mass")))
-
-
-def foot_forces(model: GeneratedModel, run: dict, side: str):
-    """(fx, fy) of one foot's contact spheres summed along a run, N, ground frame."""
-    _, rows = foot_spheres(model, side)
-    return (run["f"][[3 * i for i in rows]].sum(axis=0),
-            run["f"][[3 * i + 1 for i in rows]].sum(axis=0))
 
 
 def tilt_and_speed(model: GeneratedModel, x):
@@ -88,7 +67,7 @@ def metrics(model: GeneratedModel, run: dict, data: FourierGait, tracked: Fourie
     power = np.sum(np.abs(tau * qd), axis=0)
     work = float(np.sum(power) * (t[1] - t[0])) if len(t) > 1 else 0.0
     distance = float(tx[-1] - tx[0]) if len(t) else 0.0
-    total_mass = body_mass(model)
+    weight = body_weight(model)
     peak_grf = {}
     for side in ("r", "l"):
         fx, fy = foot_forces(model, run, side)
@@ -110,7 +89,7 @@ def metrics(model: GeneratedModel, run: dict, data: FourierGait, tracked: Fourie
         "pelvis_tilt_deg": {"mean": float(tilt.mean()), "min": float(tilt.min()),
                             "max": float(tilt.max())},
         "mechanical_work": work,
-        "cost_of_transport": work / (total_mass * GRAVITY * distance) if distance > 0 else None,
+        "cost_of_transport": work / (weight * distance) if distance > 0 else None,
         "peak_grf": peak_grf,
         "recovery_time": recovery,
     }
@@ -205,22 +184,3 @@ def write_results(folder: Path, summary: dict, model: GeneratedModel, run: dict,
     write_motion(folder / "motion.mot", model, run)
     if figures is not None:
         figures(folder)
-
-
-def write_simulation(folder: Path, result: SimulationResult, inputs: dict, argv: list[str],
-                     label: str | None = None, csv: bool = False):
-    """:func:`write_results` of a :func:`~.evaluation.simulate_controller` run, with its
-    provenance (``inputs``: the controller and reference files by role, the human data
-    added; ``argv`` the command line) and, given a ``label`` (the figures' titles), its
-    figures."""
-    result.summary["provenance"] = provenance(
-        {**inputs, "data": RAW_REFERENCE}, result.model, step=result.step,
-        mode=result.summary["mode"], argv=argv)
-    figures = None
-    if label is not None:
-        from .figures import draw_run_figures  # matplotlib: about a second
-
-        def figures(out):
-            draw_run_figures(out, result.model, result.run, result.data, result.reference,
-                             label, result.push, result.summary["recovery_time"])
-    write_results(folder, result.summary, result.model, result.run, figures, csv)

@@ -34,6 +34,7 @@ from .contact import SphereContact, contact_constants, sphere_contact
 from .ground import LEVEL, GroundModel
 from .limits import MIN_PELVIS_HEIGHT, TILT_LIMITS, start_value_problem
 from .control_law import control_law, reference_rows
+from .defaults import PUSH_DURATION, PUSH_START, SINKAGE, START_SPEED
 from .parameters import ParameterLayout
 from .reference import CONSISTENT_REFERENCE, Reference, load_fourier_csv
 from .rosenbrock import rodas3_period
@@ -46,7 +47,6 @@ from .update_loop import UpdateLoop
 DEFAULT_STEPS = {"held": 1e-3, "continuous": 1e-3}
 INTEGRATORS = {"held": "Rodas3", "continuous": "RK4"}  # the integrator of each mode
 CONTROL_PERIOD = 1e-3  # s, the paper's controller update (1 kHz): held mode's period
-SINKAGE = 0.015  # m, a start state's lowest contact sphere into the ground (the fit's)
 
 
 # The controller's two implementations: torques held over each 1 ms control period (the
@@ -60,8 +60,8 @@ class Push:
     ``duration`` seconds."""
 
     force: float = 0.0
-    start: float = 1.5
-    duration: float = 0.2
+    start: float = PUSH_START
+    duration: float = PUSH_DURATION
 
 
 def sphere_contacts(model: GeneratedModel, q, qd, p, ground: GroundModel = LEVEL
@@ -385,7 +385,7 @@ def file_start_state(model: GeneratedModel, controller) -> np.ndarray | None:
 
 
 def start_state(model: GeneratedModel, controller, reference: Reference,
-                speed: float = 1.44877063, sinkage: float = SINKAGE) -> tuple[np.ndarray, str]:
+                speed: float = START_SPEED, sinkage: float = SINKAGE) -> tuple[np.ndarray, str]:
     """The state a run of ``controller`` tracking ``reference`` starts from, and where it
     came from, in words: the controller file's [initial_state] (:data:`FILE_START`), else
     the reference's own state at t = 0 (when it has a row for every coordinate), else one

@@ -22,7 +22,7 @@ import numpy as np
 from .contact_pattern import STANCE_LOAD
 from .ground import LEVEL, MAX_RISE, Step
 from .phases import SIDES, foot_spheres
-from .results import GRAVITY, body_mass, foot_forces
+from .body import body_weight, foot_forces
 from .robustness import SweepSetup, bisect_between, run_context
 
 STEP_CYCLE = 2  # the cycle (from 0) in whose right-foot mid-stance the edge lies
@@ -74,7 +74,7 @@ def peak_vertical_grf(setup: SweepSetup, rise: float, at: float) -> float:
     context = run_context(replace(setup, ground=Step(rise, at)))
     model, run = context["model"], context["nominal"]
     return float(max(foot_forces(model, run, side)[1].max() for side in SIDES)
-                 / (body_mass(model) * GRAVITY))
+                 / body_weight(model))
 
 
 def largest_step(setup: SweepSetup, direction: float, at: float,

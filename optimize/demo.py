@@ -21,7 +21,7 @@ from ..atomic import ResultFolder
 from ..controller.evaluation import simulate_controller
 from ..controller.parameters import BASELINE, load_controller
 from ..controller.reference import CONSISTENT_REFERENCE, load_fourier_csv
-from ..controller.results import write_simulation
+from ..controller.evaluation import write_simulation
 from ..controller.simulation import MODES, Push, tracked_reference_and_start
 from ..model import load
 from .output import write_optimize_result

@@ -9,7 +9,7 @@ import pytest
 from biogait.anthropometry import (DE_LEVA_MALE, PAPER_SUBJECT, Subject, SubjectError,
                                    parse_subject, shipped_comparison, subject_model,
                                    subject_parameters)
-from biogait.controller.results import body_mass
+from biogait.controller.body import body_mass
 from conftest import random_states
 from oracles import PinocchioModel
 

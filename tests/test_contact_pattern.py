@@ -10,7 +10,7 @@ from biogait.controller.contact_pattern import (contact_pattern, describe, human
                                                 human_vertical_grf, human_vertical_grf_band)
 from biogait.controller.phases import SIDES, foot_spheres
 from biogait.controller.reference import load_fourier_csv
-from biogait.controller.results import GRAVITY, body_mass
+from biogait.controller.body import body_weight
 
 
 def test_human_pattern_is_the_datas_zeni_events(model):
@@ -58,7 +58,7 @@ def test_contact_pattern_of_a_known_walk(model):
     assert pattern.events["LTO"] == pytest.approx(0.15, abs=2e-3)
     assert pattern.events["LHS"] == pytest.approx(0.48, abs=2e-3)
     assert pattern.events["RTO"] == pytest.approx(0.62, abs=2e-3)
-    weight = body_mass(model) * GRAVITY
+    weight = body_weight(model)
     assert pattern.peak_vertical_bw["l"] == pytest.approx(600.0 / weight)
     assert "stance right 62.0" in describe(pattern, human_pattern(model, load_fourier_csv()))
     standing = {"t": run["t"], "f": 0 * run["f"] + 300.0}

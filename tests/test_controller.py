@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from biogait.controller.control_law import BALANCE_SIGN, control_function, reference_rows
+from biogait.controller.defaults import SINKAGE, START_SPEED
 from biogait.controller.parameters import (BASELINE, ControllerFileError, ParameterLayout,
                                            load_controller)
 from biogait.controller.reference import load_fourier_csv
@@ -14,7 +15,6 @@ from biogait.controller.simulation import ClosedLoop, initial_state
 from conftest import random_states
 
 REF_TILT = np.deg2rad(-6.0)
-REF_SPEED = 1.44877063  # m/s, the reference implementation's initial forward speed
 
 
 @pytest.fixture(scope="module")
@@ -132,7 +132,7 @@ def test_which_balance_sign_pulls_a_tilted_pelvis_back(model, raw_reference, bas
     loop = ClosedLoop(model, updates_per_chunk=50)
     c = baseline.vector()
     c[ParameterLayout(len(model.actuated)).bdc] *= -sign
-    x0 = initial_state(model, raw_reference, REF_TILT + np.deg2rad(3), REF_SPEED, 0.015)
+    x0 = initial_state(model, raw_reference, REF_TILT + np.deg2rad(3), START_SPEED, SINKAGE)
     run = loop.run(x0, 0.1, c, raw_reference, model.default_parameters)
     tilt = run["x"][model.coordinates.index("pelvis_tilt")]
     error_start, error_end = abs(tilt[0] - REF_TILT), abs(tilt[-1] - REF_TILT)
@@ -146,7 +146,7 @@ def test_raw_reference_falls_within_one_step(model, raw_reference, baseline):
     """With the data as the reference, the baseline falls (tilt −12°)
     near 1 s. Our compiled closed loop reproduces it."""
     loop = ClosedLoop(model)
-    x0 = initial_state(model, raw_reference, REF_TILT, REF_SPEED, 0.015)
+    x0 = initial_state(model, raw_reference, REF_TILT, START_SPEED, SINKAGE)
     run = loop.run(x0, 3.0, baseline.vector(), raw_reference, model.default_parameters)
     assert run["fall_time"] is not None and 0.8 < run["fall_time"] < 1.2
     assert np.isfinite(run["x"]).all()
@@ -154,7 +154,7 @@ def test_raw_reference_falls_within_one_step(model, raw_reference, baseline):
 
 
 def test_initial_state_touches_ground_at_the_sinkage(model, raw_reference):
-    x0 = initial_state(model, raw_reference, REF_TILT, REF_SPEED, 0.015)
+    x0 = initial_state(model, raw_reference, REF_TILT, START_SPEED, SINKAGE)
     n = model.n_coordinates
     pos, vel, _, _ = (np.array(v) for v in model["points"](x0[:n], x0[n:],
                                                            model.default_parameters))

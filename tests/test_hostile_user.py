@@ -224,7 +224,7 @@ def test_10_steps_refuses_too_few_cycles_at_the_dry_run(tmp_path, capsys):
 
 def test_11_a_full_disk_is_one_line_exit_1_and_the_old_result_stays(tmp_path, capsys,
                                                                     monkeypatch):
-    from biogait.controller import results
+    from biogait.controller import evaluation
 
     run = tmp_path / "run"
     _simulated(run, capsys)
@@ -233,7 +233,7 @@ def test_11_a_full_disk_is_one_line_exit_1_and_the_old_result_stays(tmp_path, ca
     def full(*args, **kwargs):
         raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(run / "trajectory.npz"))
 
-    monkeypatch.setattr(results, "write_simulation", full)
+    monkeypatch.setattr(evaluation, "write_simulation", full)
     err = _one_line_refusal(capsys, ["simulate", *CYCLES, "--out", str(run)], code=1)
     assert "No space left on device" in err
     assert _tree(run) == before and sorted(p.name for p in tmp_path.iterdir()) == ["run"]

@@ -8,7 +8,8 @@ import pytest
 
 from biogait.controller.phases import foot_spheres
 from biogait.controller.reference import load_fourier_csv
-from biogait.controller.results import GRAVITY, body_mass, metrics
+from biogait.controller.body import body_weight
+from biogait.controller.results import metrics
 
 
 def made_up_run(model, data, seconds=2.0, dt=1e-3):
@@ -43,7 +44,7 @@ def test_metrics_of_a_made_up_run(model):
     assert summary["mechanical_work"] == pytest.approx(joints * 5.0 * 2.0)  # J over the run
     distance = 1.25 * elapsed
     assert summary["cost_of_transport"] == pytest.approx(
-        joints * 5.0 * 2.0 / (body_mass(model) * GRAVITY * distance))
+        joints * 5.0 * 2.0 / (body_weight(model) * distance))
     assert summary["peak_grf"]["r"] == pytest.approx({"vertical": 900.0, "horizontal": 0.0},
                                                      abs=1e-3)
     assert summary["peak_grf"]["l"] == pytest.approx({"vertical": 300.0, "horizontal": 40.0})

@@ -153,7 +153,7 @@ def test_opensim_as_the_plant_agrees_with_ours(model):
     (held) driving OpenSim's plant and integrator, and driving our compiled plant at a
     converged step of 0.05 ms (the plants are compared here, not the integrators: the
     default step's accuracy is tests/test_simulation_convergence.py's)."""
-    from biogait.controller.opensim_plant import run_opensim_plant
+    from biogait.interop.opensim_plant import run_opensim_plant
     from biogait.controller.parameters import BASELINE, load_controller
     from biogait.controller.reference import CONSISTENT_REFERENCE, load_fourier_csv
     from biogait.controller.simulation import ClosedLoop, reference_state

@@ -11,6 +11,7 @@ from typing import TYPE_CHECKING
 
 from ..atomic import ResultFile, ResultFolder
 from ..checks import MAX_CYCLES, MAX_FORCE, Inconsistent, number, push_inside_run
+from ..controller.defaults import PUSH_DURATION, PUSH_START, SINKAGE, START_SPEED
 from .common import (CYCLES, SHIPPED_CONTROLLERS, UsageError, add_dry_run_option,
                      add_out_option, add_subject_option, checked_output, ground, load_model,
                      progress_line, require_extra)
@@ -56,7 +57,7 @@ def _reference(choice: str, model):
 
 def cmd_simulate(args) -> int:
     from ..controller.evaluation import simulate_controller
-    from ..controller.results import write_simulation
+    from ..controller.evaluation import write_simulation
 
     from ..controller.ground import reach_problem
     from ..controller.simulation import start_ground
@@ -310,16 +311,18 @@ def add_parsers(sub) -> None:
     push.add_argument("--push", type=number(-MAX_FORCE, MAX_FORCE), default=0.0, metavar="N",
                    help=f"horizontal push on the trunk point, N (+ forward; |N| <= "
                    f"{MAX_FORCE:g}; default 0, none)")
-    push.add_argument("--push-start", type=number(0), default=1.5, metavar="S",
-                   help="push start, s; the push must end inside the run (default 1.5)")
-    push.add_argument("--push-duration", type=number(0, 10, open_low=True), default=0.2,
-                   metavar="S", help="push duration, s (default 0.2)")
-    start.add_argument("--speed", type=number(0, 5), default=1.44877063, metavar="M/S",
+    push.add_argument("--push-start", type=number(0), default=PUSH_START, metavar="S",
+                   help="push start, s; the push must end inside the run (default "
+                   f"{PUSH_START:g})")
+    push.add_argument("--push-duration", type=number(0, 10, open_low=True),
+                   default=PUSH_DURATION, metavar="S",
+                   help=f"push duration, s (default {PUSH_DURATION:g})")
+    start.add_argument("--speed", type=number(0, 5), default=START_SPEED, metavar="M/S",
                    help="initial forward speed for a joints-only reference such as 'raw' "
-                   "(default: the reference implementation's)")
-    start.add_argument("--sinkage", type=number(0, 0.05), default=0.015, metavar="M",
+                   f"(default {START_SPEED:g}, the reference implementation's)")
+    start.add_argument("--sinkage", type=number(0, 0.05), default=SINKAGE, metavar="M",
                    help="initial depth of the lowest contact sphere in the ground, for a "
-                   "joints-only reference or a --subject (default 0.015 m)")
+                   f"joints-only reference or a --subject (default {SINKAGE:g} m)")
     add_subject_option(start)
     add_out_option(p, "results/simulate")
     outputs.add_argument("--figures", action="store_true",
@@ -351,9 +354,9 @@ def add_parsers(sub) -> None:
                        "foot clears the ground and the pelvis tilt is at the set point. The "
                        "shipped controller/data/reference_gait_consistent.csv is this "
                        "command's output with the defaults.")
-    p.add_argument("--sinkage", type=number(0, 0.05, open_low=True), default=0.015, metavar="M",
-                   help="depth of the loaded spheres in the ground (default 0.015 m, what the "
-                   "contact law sinks a stance foot)")
+    p.add_argument("--sinkage", type=number(0, 0.05, open_low=True), default=SINKAGE,
+                   metavar="M", help=f"depth of the loaded spheres in the ground (default "
+                   f"{SINKAGE:g} m, what the contact law sinks a stance foot)")
     p.add_argument("--clearance", type=number(0, 0.2, open_low=True), default=0.01, metavar="M",
                    help="least swing-foot clearance (default 0.01 m)")
     p.add_argument("--tilt", type=number(-30, 30), default=-6.0, metavar="DEG",

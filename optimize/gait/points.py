@@ -33,7 +33,7 @@ from ...clib import compiled_function
 from ...controller.ground import GroundModel
 from ...controller.phases import SIDES, foot_spheres
 from ...controller.reference import FourierGait, fourier_basis
-from ...controller.results import GRAVITY, body_mass
+from ...controller.body import body_mass, body_weight
 from ...controller.simulation import point_wrenches, sphere_contacts
 from ...model import GeneratedModel
 from .terms import TERMS
@@ -123,7 +123,7 @@ def point_equations(model: GeneratedModel, x, qdd, t, smoothing, data: FourierGa
     f = point_wrenches(model, q, qd, p, 0.0, ground, contacts)
     Q = model["inverse_dynamics"](q, qd, qdd, f, p)
     mass = body_mass(model)
-    weight = mass * GRAVITY
+    weight = body_weight(model)
     a = model.actuated_index
     tau = Q[a]
     d = ca.mtimes(data.select(model.actuated).coefficients,

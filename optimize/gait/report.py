@@ -19,7 +19,7 @@ import numpy as np
 from ...controller.contact_pattern import HUMAN_PEAK_MOMENTS, STANCE_LOAD, contact_pattern
 from ...controller.ground import GroundModel
 from ...controller.phases import SIDES, foot_spheres
-from ...controller.results import GRAVITY, body_mass
+from ...controller.body import body_mass, body_weight
 from ...controller.simulation import point_wrenches, sphere_contacts
 from ...model import GeneratedModel
 from .terms import TERMS, term_weights
@@ -68,7 +68,7 @@ def gait_figures(collocation, scaled: np.ndarray, smoothing: float) -> dict:
     f, normal, slip = (np.array(v) for v in contact(dense[:n], dense[n:]))
     run = {"t": times, "f": f}
     pattern = contact_pattern(model, run, settle=0)
-    weight = mass * GRAVITY
+    weight = body_weight(model)
     one = times < period
     vertical = {s: f[[3 * i + 1 for i in foot_spheres(model, s)[1]]].sum(axis=0)[one] / weight
                 for s in SIDES}

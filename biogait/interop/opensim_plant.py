@@ -18,11 +18,11 @@ import casadi as ca
 import numpy as np
 
 from ..clib import compile_casadi
+from ..controller.reference import Reference
+from ..controller.simulation import (CONTROL_PERIOD, MIN_PELVIS_HEIGHT, TILT_LIMITS,
+                                     closed_loop_functions, reference_samples)
 from ..model import GeneratedModel, model_file
-from ..interop.opensim_worker import run_task
-from .reference import Reference
-from .simulation import (CONTROL_PERIOD, MIN_PELVIS_HEIGHT, TILT_LIMITS,
-                         closed_loop_functions, reference_samples)
+from .opensim_worker import run_task
 
 ACCURACY = 1e-5  # OpenSim integrator accuracy
 
