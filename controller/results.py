@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..provenance import write_json
+from ..result_files import read_typed, write_typed
 from ..model import GeneratedModel
 from .body import body_weight, foot_forces
 from .reference import FourierGait
@@ -132,6 +132,7 @@ def write_trajectory_csv(path: Path, model: GeneratedModel, t, x, tau, f, P_u, p
 
 
 TRAJECTORY = "trajectory.npz"  # a run folder's full trajectory
+METRICS = "metrics.json"  # a run folder's figures, a "simulation" result file
 
 
 def write_trajectory_npz(path: Path, model: GeneratedModel, t, x, tau, f, P_u, phase):
@@ -177,10 +178,16 @@ def write_results(folder: Path, summary: dict, model: GeneratedModel, run: dict,
     values = [run["x"], run["tau"], run["f"], run["P_u"], run["phase"]]
     if not all(np.isfinite(v).all() for v in values):
         raise ValueError("the run produced non-finite values; nothing written")
-    write_json(folder / "metrics.json", summary)
+    write_typed(folder / METRICS, "simulation", summary)
     write_trajectory_npz(folder / TRAJECTORY, model, run["t"], *values)
     if csv:
         write_trajectory_csv(folder / "trajectory.csv", model, run["t"], *values)
     write_motion(folder / "motion.mot", model, run)
     if figures is not None:
         figures(folder)
+
+
+def read_simulation_metrics(folder: Path) -> dict:
+    """The figures :func:`write_results` wrote into the run folder ``folder``
+    (:class:`~biogait.result_files.ResultFileError` if its metrics.json is not those)."""
+    return read_typed(Path(folder) / METRICS, "simulation")

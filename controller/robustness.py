@@ -301,7 +301,7 @@ def write_sweep(out, runs: list[dict], survivable: list[dict], summary: dict,
     :class:`~biogait.atomic.ResultFolder`'s scratch)."""
     import csv
 
-    from ..provenance import write_json
+    from ..result_files import write_typed
     from .sweep_figures import draw_sweep_figures  # matplotlib
 
     folder = Path(out)
@@ -310,5 +310,13 @@ def write_sweep(out, runs: list[dict], survivable: list[dict], summary: dict,
             writer = csv.DictWriter(handle, fieldnames=list(rows[0]))
             writer.writeheader()
             writer.writerows(rows)
-    write_json(folder / "metrics.json", summary)
+    write_typed(folder / "metrics.json", "robustness", summary)
     draw_sweep_figures(folder, runs, survivable, summary, histories)
+
+
+def read_sweep_metrics(out) -> dict:
+    """The figures :func:`write_sweep` wrote into ``out``'s metrics.json
+    (:class:`~biogait.result_files.ResultFileError` if it holds others)."""
+    from ..result_files import read_typed
+
+    return read_typed(Path(out) / "metrics.json", "robustness")

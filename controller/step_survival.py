@@ -16,13 +16,15 @@ from __future__ import annotations
 
 from concurrent.futures import Executor
 from dataclasses import dataclass, replace
+from pathlib import Path
 
 import numpy as np
 
+from ..result_files import read_typed, write_typed
+from .body import body_weight, foot_forces
 from .contact_pattern import STANCE_LOAD
 from .ground import LEVEL, MAX_RISE, Step
 from .phases import SIDES, foot_spheres
-from .body import body_weight, foot_forces
 from .robustness import SweepSetup, bisect_between, run_context
 
 STEP_CYCLE = 2  # the cycle (from 0) in whose right-foot mid-stance the edge lies
@@ -141,3 +143,19 @@ def step_survival(setup: SweepSetup, executor: Executor | None = None,
                     [executor.submit(largest_step, setup, sign, at, resolution)
                      for sign in (1.0, -1.0)])
     return StepSurvival(setup.mode, at, checks, peaks, up, down)
+
+
+def write_steps(folder: Path, controller_file: Path, cycles: float,
+                modes: dict[str, dict], provenance: dict) -> None:
+    """``steps.json`` (a typed result file, kind "steps") in ``folder``: each mode's
+    :meth:`StepSurvival.as_dict` (with its wall time), the controller file, the run's
+    cycles and the provenance."""
+    write_typed(Path(folder) / "steps.json", "steps", {
+        "controller_file": str(controller_file), "cycles": cycles, "modes": modes,
+        "provenance": provenance})
+
+
+def read_steps(folder: Path) -> dict:
+    """The figures :func:`write_steps` wrote into ``folder``
+    (:class:`~biogait.result_files.ResultFileError` if its steps.json holds others)."""
+    return read_typed(Path(folder) / "steps.json", "steps")

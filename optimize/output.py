@@ -11,7 +11,8 @@ import numpy as np
 
 from ..atomic import signature_line
 from ..controller.parameters import controller_path, write_controller
-from ..provenance import provenance, write_json
+from ..provenance import provenance
+from ..result_files import read_typed, write_typed
 
 
 def write_optimize_result(out: Path, result, settings, inputs, argv: list[str]) -> None:
@@ -25,7 +26,7 @@ def write_optimize_result(out: Path, result, settings, inputs, argv: list[str]) 
         mode="the gait alone (Radau collocation)", argv=argv)
     write_controller(out / "controller.toml", result.controller, result.comments)
     write_solution_csv(out / "solution.csv", result)
-    write_json(out / "metrics.json", result.metrics)
+    write_typed(out / "metrics.json", "optimization", result.metrics)
     from .gait.figures import gait_figure  # matplotlib: about a second
 
     gait_figure(out / "gait.png", result.collocation, result.solution)
@@ -33,6 +34,12 @@ def write_optimize_result(out: Path, result, settings, inputs, argv: list[str]) 
         from .figures import search_figure
 
         search_figure(out / "search.png", result.metrics["controller_search"])
+
+
+def read_optimize_metrics(out: Path) -> dict:
+    """The figures :func:`write_optimize_result` wrote into ``out``'s metrics.json
+    (:class:`~biogait.result_files.ResultFileError` if it holds others)."""
+    return read_typed(Path(out) / "metrics.json", "optimization")
 
 
 def write_solution_csv(path: Path, result) -> None:

@@ -18,6 +18,7 @@ from biogait.controller.simulation import reference_state
 from biogait.optimize import defaults
 from biogait.optimize.gait.guess import data_cycle, walked_cycle
 from biogait.optimize.gait.problem import GaitProblem
+from biogait.optimize.output import read_optimize_metrics
 from biogait.optimize.gait.transcription import GaitCollocation
 
 
@@ -29,7 +30,7 @@ def test_a_run_writes_a_controller_that_walks_the_gait(model, tmp_path):
                  str(out)]) == 0
     assert sorted(p.name for p in out.iterdir()) == [MARKER, "controller.toml", "gait.png",
                                                     "metrics.json", "solution.csv"]
-    metrics = json.loads((out / "metrics.json").read_text())
+    metrics = read_optimize_metrics(out)
     assert metrics["solve"]["status"] == "Solve_Succeeded"
     assert metrics["solve"]["iterations"] == sum(s["iterations"]
                                                  for s in metrics["solve"]["stages"])
@@ -55,7 +56,7 @@ def test_a_robust_run_writes_the_searched_controller_and_its_figure(model, tmp_p
     assert sorted(p.name for p in out.iterdir()) == [MARKER, "controller.toml", "gait.png",
                                                     "metrics.json", "search.png",
                                                     "solution.csv"]
-    metrics = json.loads((out / "metrics.json").read_text())
+    metrics = read_optimize_metrics(out)
     search = metrics["controller_search"]
     assert search["evaluations"] == 14 and len(search["history"]) == 1
     assert metrics["mesh_check"]["mesh"] == 60

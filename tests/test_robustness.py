@@ -36,6 +36,11 @@ def test_sweep_cli_twice_gives_identical_csv(tmp_path):
         assert (outs[0] / name).read_text() == (outs[1] / name).read_text()
     for figure in ("push_amplitude.png", "push_histories.png", "survivable_push.png"):
         assert (outs[0] / figure).stat().st_size > 10_000
+    from biogait.controller.robustness import read_sweep_metrics
+
+    summaries = [read_sweep_metrics(out) for out in outs]  # a "robustness" result file each
+    assert summaries[0]["kind"] == "robustness"
+    assert summaries[0]["survivable"] == summaries[1]["survivable"]
 
 
 def test_bad_sweep_input_is_one_line(tmp_path, capsys):

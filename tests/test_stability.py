@@ -218,18 +218,29 @@ def test_newton_gives_up_where_it_stalls(model):
     assert len(calls) < full_search / 2
 
 
-def test_the_command_prints_the_orbits_multipliers(model, baseline_orbit, capsys):
+def test_the_command_prints_the_orbits_multipliers(model, baseline_orbit, capsys, tmp_path):
     """`biogait stability` prints the largest |λ| of the orbit the library finds, and a
-    gait sensitivity norm per push phase."""
+    gait sensitivity norm per push phase; with --out it writes the same figures as a
+    "stability" result file, which its reader takes back."""
     from biogait.cli import main
+    from biogait.controller.stability_file import read_stability
 
     _, _, orbit = baseline_orbit
-    assert main(["stability", "--push-phases", "0.3"]) == 0
+    out = tmp_path / "stability.json"
+    assert main(["stability", "--push-phases", "0.3", "--out", str(out)]) == 0
     printed = capsys.readouterr().out
     assert f"largest |lambda| = {np.abs(orbit.multipliers[0]):.4g}: " in printed
     assert ("locally stable" in printed) == orbit.stable
     norm = re.search(r"push at 0\.30 s into the cycle: ([0-9.]+) per N", printed)
     assert norm is not None and float(norm.group(1)) > 0
+    figures = read_stability(out)
+    continuous = figures["modes"]["continuous"]
+    assert continuous["largest_multiplier"] == pytest.approx(np.abs(orbit.multipliers[0]))
+    assert continuous["stable"] == orbit.stable and len(continuous["multipliers"]) == len(
+        orbit.multipliers)
+    (gsn,) = figures["gait_sensitivity_norm"]
+    assert gsn["onset"] == 0.3 and f"{gsn['per_newton']:.4f}" == norm.group(1)
+    assert main(["stability", "--push-phases", "", "--out", str(out)]) == 0  # its own file
 
 
 def test_an_orbit_the_simulation_does_not_walk_gives_no_verdict(model):

@@ -50,6 +50,7 @@ def _run(argv: list[str] | None) -> int:
     from ..controller.parameters import ControllerFileError
     from ..input_files import InputFileError
     from ..interop.osim_import import OsimImportError
+    from ..result_files import ResultFileError
 
     try:
         args = build_parser().parse_args(argv)
@@ -59,7 +60,7 @@ def _run(argv: list[str] | None) -> int:
     try:
         return args.run(args)
     except (ModelFileError, ControllerFileError, OsimImportError, InputFileError, UsageError,
-            OutputError, Inconsistent) as err:
+            OutputError, Inconsistent, ResultFileError) as err:
         print(f"biogait: error: {err}", file=sys.stderr)
         return 2
     except OSError as err:  # at run time: a full disk, a folder removed under the run, ...

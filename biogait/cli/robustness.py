@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import sys
 
-from ..atomic import ResultFolder
+from ..atomic import ResultFile, ResultFolder
 from ..checks import MAX_CYCLES, MAX_FORCE, Inconsistent, number_list, push_inside_run
 from ..controller.robustness import SWEEP_AMPLITUDES, SWEEP_ONSETS
 from .common import (CYCLES, SHIPPED_CONTROLLERS, WORKERS, UsageError,
@@ -21,7 +21,9 @@ def cmd_stability(args) -> int:
     from ..controller.robustness import PUSH_DURATION
     from ..controller.simulation import MODES, tracked_reference_and_start
     from ..controller.stability import PushSensitivity, gait_sensitivity_norm, periodic_orbit
+    from ..controller.stability_file import stability_figures, write_stability
     from ..model import load
+    from ..provenance import provenance
 
     model = load()
     controller = load_controller(controller_path(args.params), tuple(model.actuated))
@@ -30,28 +32,39 @@ def cmd_stability(args) -> int:
         if not phase < reference.period:
             raise UsageError(f"--push-phases: {phase:g} is outside one cycle "
                              f"[0, {reference.period:g}) s")
-    if args.dry_run:
-        print("dry run: the options and inputs are valid (stability writes no files)")
+    output = None
+    if args.out is not None:
+        output = checked_output(args, ResultFile, controller_path(args.params))
+        if output is None:
+            return 0
+    elif args.dry_run:
+        print("dry run: the options and inputs are valid (without --out, stability writes "
+              "no files)")
         return 0
     modes = MODES if args.mode == "both" else (args.mode,)
-    orbits = {}
+    orbits, norms = {}, {}
     for mode in modes:
         orbits[mode] = periodic_orbit(model, x0, controller.vector(), reference, mode=mode)
         if orbits[mode] is None:
             print(f"biogait: stability: no periodic orbit found in {mode} mode (the gait "
-                  "falls or diverges from this start)", file=sys.stderr)
+                  "falls or diverges from this start)"
+                  + (f"; {args.out} left as it was" if output else ""), file=sys.stderr)
             return 1
         _print_orbit(orbits[mode], controller.source, mode)
     orbit = orbits.get("continuous")
-    if not args.push_phases or orbit is None:  # the norm is the continuous mode's
-        return 0
-    print("gait sensitivity norm (Hobbelen & Wisse 2007) of a 0.2 s horizontal push, "
-          "indicators pelvis tilt (deg) and forward speed (dm/s) per cycle, per newton:")
-    sensitivity = PushSensitivity(model, reference)
-    for phase in args.push_phases:
-        norm = gait_sensitivity_norm(sensitivity, orbit, controller.vector(), phase,
-                                     PUSH_DURATION).norm
-        print(f"  push at {phase:.2f} s into the cycle: {norm:.4f} per N")
+    if args.push_phases and orbit is not None:  # the norm is the continuous mode's
+        print("gait sensitivity norm (Hobbelen & Wisse 2007) of a 0.2 s horizontal push, "
+              "indicators pelvis tilt (deg) and forward speed (dm/s) per cycle, per newton:")
+        sensitivity = PushSensitivity(model, reference)
+        for phase in args.push_phases:
+            norms[phase] = gait_sensitivity_norm(sensitivity, orbit, controller.vector(),
+                                                 phase, PUSH_DURATION).norm
+            print(f"  push at {phase:.2f} s into the cycle: {norms[phase]:.4f} per N")
+    if output is not None:
+        with output:
+            write_stability(output.path, stability_figures(orbits, norms), provenance(
+                {"controller": controller_path(args.params)}, model, argv=args.command_line))
+        print(f"results in {args.out}")
     return 0
 
 
@@ -165,9 +178,9 @@ def cmd_steps(args) -> int:
     from ..controller.robustness import SweepSetup
     from ..controller.simulation import MODES
     from ..controller.step_survival import (MIN_CYCLES, STEP_CYCLE, StepSurvivalError,
-                                            step_survival)
+                                            step_survival, write_steps)
     from ..model import load
-    from ..provenance import provenance, write_json
+    from ..provenance import provenance
     from ..workers import process_pool
 
     model = load()
@@ -192,10 +205,8 @@ def cmd_steps(args) -> int:
                 return 1
             results[mode] = {**survival.as_dict(), "wall_time": time.perf_counter() - start}
             print(survival.describe() + f" ({results[mode]['wall_time']:.0f} s)")
-        write_json(output.path / "steps.json", {
-            "controller_file": str(params_path), "cycles": args.cycles, "modes": results,
-            "provenance": provenance({"controller": params_path}, model,
-                                     argv=args.command_line)})
+        write_steps(output.path, params_path, args.cycles, results,
+                    provenance({"controller": params_path}, model, argv=args.command_line))
     print(f"results in {args.out}/ (steps.json)")
     return 0
 
@@ -224,6 +235,9 @@ def add_parsers(sub) -> None:
                    metavar="S,S,..", help="also the gait sensitivity norm of a 0.2 s push "
                    "starting this many seconds into the cycle, with --mode continuous or "
                    "both ('' for none; default 0,0.14,...,0.98, eighths of the cycle)")
+    p.add_argument("--out", metavar="FILE.json", help="also write the figures there, a "
+                   "typed result file (default: none, printed only); replaced only if "
+                   "biogait wrote it")
     add_dry_run_option(p)
     p.set_defaults(run=cmd_stability)
 

@@ -217,17 +217,17 @@ def cmd_animate(args) -> int:
 def _run_model(run: Path):
     """The model and ground a simulate folder ran: the default model with the subject its
     metrics.json names (if any), on the ground it names (default level)."""
-    import json
-
     from ..anthropometry import SubjectError, parse_subject, subject_model
     from ..controller.ground import GroundError, parse_ground
+    from ..controller.results import METRICS, read_simulation_metrics
     from ..model import load
+    from ..result_files import ResultFileError
 
     try:
-        summary = json.loads((run / "metrics.json").read_text())
-    except (OSError, ValueError):
-        summary = {}
-    subject = summary.get("subject") if isinstance(summary, dict) else None
+        summary = read_simulation_metrics(run) if (run / METRICS).exists() else {}
+    except ResultFileError as err:
+        raise UsageError(f"RUN_DIR = {str(run)!r}: {err}") from None
+    subject = summary.get("subject")
     try:
         model = subject_model(load(), parse_subject(
             f"height={subject['height']},mass={subject['mass']}") if subject else None)
