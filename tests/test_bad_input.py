@@ -66,9 +66,9 @@ def test_simulate_refuses_bad_numbers(options, reason, tmp_path, capsys):
 
 
 ROBUSTNESS_REFUSALS = [
-    (["--push-starts", "nan,100"], "finite"), (["--push-starts", "1.5,100"], "after the run"),
+    (["--push-start", "nan,100"], "finite"), (["--push-start", "1.5,100"], "after the run"),
     (["--workers", "0"], "outside"), (["--cycles", "0"], "outside"),
-    (["--push-amplitudes", "nan"], "finite"), (["--push-amplitudes", "-30"], "outside"),
+    (["--push", "nan"], "finite"), (["--push", "-30"], "outside"),
     (["--push-directions", "sideways"], "forward"), (["--push-directions", "forward,forward"], "forward"),
 ]
 
@@ -86,12 +86,12 @@ def test_robustness_takes_both_directions_as_its_message_offers(tmp_path, capsys
 
 
 @pytest.mark.parametrize("argv", [
-    ["animate", "RUN", "--speed", "nan"], ["animate", "RUN", "--fps", "0"],
+    ["animate", "RUN", "--playback", "nan"], ["animate", "RUN", "--fps", "0"],
     ["optimize", "--mesh", "3"], ["optimize", "--trust-radius", "nan"],
-    ["optimize", "--push-amplitudes", "10,inf"], ["optimize", "--ipopt", "tol=nan"],
+    ["optimize", "--push", "10,inf"], ["optimize", "--ipopt", "tol=nan"],
     ["optimize", "--stable-target", "nan"], ["optimize", "--robust", "--evaluations", "0"],
     ["optimize", "--seed", "-1"], ["demo", "--refit-radius", "nan"],
-    ["fit-reference", "--sinkage", "nan"], ["stability", "--push-phases", "5"],
+    ["fit-reference", "--sinkage", "nan"], ["stability", "--push-start", "5"],
     ["bench", "--repeats", "0"], ["example", "--state", "nan"],
     ["optimize", "--subject", "height=-1.7,mass=70"], ["optimize", "--subject", "height=1.7"],
     ["optimize", "--reference", "RUN/missing.csv"], ["fit-reference", "--subject", "mass=0"],
@@ -313,7 +313,7 @@ def test_write_json_turns_non_finite_numbers_into_null(tmp_path):
 
 def test_robustness_metrics_name_the_model(tmp_path):
     out = tmp_path / "sweep"
-    assert main(["robustness", "--push-amplitudes", "0,100", "--push-starts", "0.4", "--cycles", "2",
+    assert main(["robustness", "--push", "0,100", "--push-start", "0.4", "--cycles", "2",
                  "--push-directions", "forward", "--no-stability", "--workers", "1",
                  "--out", str(out)]) == 0
     block = json.loads((out / "metrics.json").read_text())["provenance"]

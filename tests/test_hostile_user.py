@@ -307,10 +307,10 @@ def test_13_a_start_state_has_physical_ranges(tmp_path, capsys):
 
 
 def test_15_empty_list_items_are_refused(tmp_path, capsys):
-    for argv in (["robustness", "--push-amplitudes", "150,,300"],
-                 ["robustness", "--push-starts", "1.5,"],
+    for argv in (["robustness", "--push", "150,,300"],
+                 ["robustness", "--push-start", "1.5,"],
                  ["robustness", "--push-directions", "forward,,backward"],
-                 ["stability", "--push-phases", ",0.2"]):
+                 ["stability", "--push-start", ",0.2"]):
         argv = argv + (["--out", str(tmp_path / "o")] if argv[0] != "stability" else [])
         err = _one_line_refusal(capsys, argv)
         assert "empty item" in err or "forward, backward" in err
@@ -359,7 +359,7 @@ def _alive(pid: int) -> bool:
 def test_18_pool_workers_die_with_their_parent(tmp_path):
     parent = subprocess.Popen(
         [sys.executable, "-m", "biogait.cli", "robustness", "--workers", "2", "--cycles", "3",
-         "--push-starts", "1.5", "--push-amplitudes", "30,60", "--out", str(tmp_path / "r")],
+         "--push-start", "1.5", "--push", "30,60", "--out", str(tmp_path / "r")],
         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
         preexec_fn=lambda: signal.signal(signal.SIGTERM, signal.SIG_DFL))
     deadline, workers = time.time() + 120, []

@@ -29,7 +29,7 @@ def test_sweep_is_deterministic_and_executor_independent():
 def test_sweep_cli_twice_gives_identical_csv(tmp_path):
     outs = [tmp_path / "a", tmp_path / "b"]
     for out in outs:
-        assert main(["robustness", "--push-amplitudes", "0,150", "--push-starts", "1.5",
+        assert main(["robustness", "--push", "0,150", "--push-start", "1.5",
                      "--push-directions", "backward", "--cycles", "2.5", "--workers", "2",
                      "--no-stability", "--out", str(out)]) == 0
     for name in ("runs.csv", "survivable.csv"):
@@ -45,7 +45,7 @@ def test_sweep_cli_twice_gives_identical_csv(tmp_path):
 
 def test_bad_sweep_input_is_one_line(tmp_path, capsys):
     out = tmp_path / "r"
-    for bad in (["--push-amplitudes", ""], ["--push-amplitudes", "30,-5"],
+    for bad in (["--push", ""], ["--push", "30,-5"],
                 ["--push-directions", "up"]):
         assert main(["robustness", *bad, "--out", str(out)]) == 2
         assert len(capsys.readouterr().err.strip().splitlines()) == 1
@@ -67,7 +67,7 @@ def test_dask_cluster_gives_the_same_results(tmp_path):
 
 def test_a_scheduler_that_does_not_answer_is_one_line(tmp_path, capsys):
     out = tmp_path / "r"
-    assert main(["robustness", "--push-amplitudes", "0", "--push-starts", "1.5", "--scheduler",
+    assert main(["robustness", "--push", "0", "--push-start", "1.5", "--scheduler",
                  "tcp://127.0.0.1:9", "--out", str(out)]) == 2
     err = capsys.readouterr().err.strip()
     assert "tcp://127.0.0.1:9" in err and len(err.splitlines()) == 1 and not out.exists()

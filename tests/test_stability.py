@@ -227,7 +227,7 @@ def test_the_command_prints_the_orbits_multipliers(model, baseline_orbit, capsys
 
     _, _, orbit = baseline_orbit
     out = tmp_path / "stability.json"
-    assert main(["stability", "--push-phases", "0.3", "--out", str(out)]) == 0
+    assert main(["stability", "--push-start", "0.3", "--out", str(out)]) == 0
     printed = capsys.readouterr().out
     assert f"largest |lambda| = {np.abs(orbit.multipliers[0]):.4g}: " in printed
     assert ("locally stable" in printed) == orbit.stable
@@ -240,7 +240,7 @@ def test_the_command_prints_the_orbits_multipliers(model, baseline_orbit, capsys
         orbit.multipliers)
     (gsn,) = figures["gait_sensitivity_norm"]
     assert gsn["onset"] == 0.3 and f"{gsn['per_newton']:.4f}" == norm.group(1)
-    assert main(["stability", "--push-phases", "", "--out", str(out)]) == 0  # its own file
+    assert main(["stability", "--push-start", "", "--out", str(out)]) == 0  # its own file
 
 
 def test_an_orbit_the_simulation_does_not_walk_gives_no_verdict(model):

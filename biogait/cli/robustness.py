@@ -28,9 +28,9 @@ def cmd_stability(args) -> int:
     model = load()
     controller = load_controller(controller_path(args.params), tuple(model.actuated))
     reference, x0, _ = tracked_reference_and_start(model, controller)
-    for phase in args.push_phases:
+    for phase in args.push_start:
         if not phase < reference.period:
-            raise UsageError(f"--push-phases: {phase:g} is outside one cycle "
+            raise UsageError(f"--push-start: {phase:g} is outside one cycle "
                              f"[0, {reference.period:g}) s")
     output = None
     if args.out is not None:
@@ -52,11 +52,11 @@ def cmd_stability(args) -> int:
             return 1
         _print_orbit(orbits[mode], controller.source, mode)
     orbit = orbits.get("continuous")
-    if args.push_phases and orbit is not None:  # the norm is the continuous mode's
+    if args.push_start and orbit is not None:  # the norm is the continuous mode's
         print("gait sensitivity norm (Hobbelen & Wisse 2007) of a 0.2 s horizontal push, "
               "indicators pelvis tilt (deg) and forward speed (dm/s) per cycle, per newton:")
         sensitivity = PushSensitivity(model, reference)
-        for phase in args.push_phases:
+        for phase in args.push_start:
             norms[phase] = gait_sensitivity_norm(sensitivity, orbit, controller.vector(),
                                                  phase, PUSH_DURATION).norm
             print(f"  push at {phase:.2f} s into the cycle: {norms[phase]:.4f} per N")
@@ -94,7 +94,7 @@ def cmd_robustness(args) -> int:
     from ..model import load
     from ..provenance import provenance
 
-    amplitudes, onsets = list(args.push_amplitudes), list(args.push_starts)
+    amplitudes, onsets = list(args.push), list(args.push_start)
     directions = {"forward": 1.0, "backward": -1.0}
     chosen = ["forward", "backward"] if args.push_directions.strip() == "both" else \
         [d.strip() for d in args.push_directions.split(",")]
@@ -106,7 +106,7 @@ def cmd_robustness(args) -> int:
     controller = load_controller(params, tuple(model.actuated))  # bad files fail here
     file_start_state(model, controller)
     run = args.cycles * (controller.reference.period if controller.reference else RAW_PERIOD)
-    for onset, option in ((max(onsets), "--push-starts"), (PAPER_ONSET, "--cycles")):
+    for onset, option in ((max(onsets), "--push-start"), (PAPER_ONSET, "--cycles")):
         try:  # the sweep's pushes, and the paper's Fig. 5 pushes at 1.5 s
             push_inside_run(onset, PUSH_DURATION, run, option)
         except Inconsistent as err:
@@ -230,7 +230,7 @@ def add_parsers(sub) -> None:
     p.add_argument("--mode", choices=["both", "held", "continuous"], default="continuous",
                    help="controller modes (default continuous; the held mode's one-cycle "
                    "derivatives take about 2 minutes to compile, once)")
-    p.add_argument("--push-phases", type=number_list(0, empty=True),
+    p.add_argument("--push-start", type=number_list(0, empty=True),
                    default="0,0.14,0.28,0.42,0.56,0.7,0.84,0.98",
                    metavar="S,S,..", help="also the gait sensitivity norm of a 0.2 s push "
                    "starting this many seconds into the cycle, with --mode continuous or "
@@ -268,11 +268,11 @@ def add_parsers(sub) -> None:
                        "largest survivable push by bisection to 5 N, in a process pool.")
     p.add_argument("--params", metavar="FILE|NAME", help="controller file, or a shipped one: "
                    f"{SHIPPED_CONTROLLERS} (default: baseline)")
-    p.add_argument("--push-amplitudes", type=number_list(0, MAX_FORCE),
+    p.add_argument("--push", type=number_list(0, MAX_FORCE),
                    default=_listed(SWEEP_AMPLITUDES), metavar="N,N,..",
                    help="push forces, N, each 0 to %g (the direction is --push-directions; "
                    "default %s)" % (MAX_FORCE, _listed(SWEEP_AMPLITUDES)))
-    p.add_argument("--push-starts", type=number_list(0),
+    p.add_argument("--push-start", type=number_list(0),
                    default=_listed(SWEEP_ONSETS), metavar="S,S,..",
                    help="push starts, s; each push must end inside the run (default "
                    f"{_listed(SWEEP_ONSETS)}: the second cycle in steps of 1/8)")

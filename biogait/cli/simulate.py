@@ -204,10 +204,10 @@ def cmd_animate(args) -> int:
         return 0
     with gif_output:
         if video is None:
-            animate(model, run, gif_output.path, args.fps, args.speed, ground=ground)
+            animate(model, run, gif_output.path, args.fps, args.playback, ground=ground)
         else:
             with video:
-                animate(model, run, gif_output.path, args.fps, args.speed, video.path,
+                animate(model, run, gif_output.path, args.fps, args.playback, video.path,
                         ground)
     print("written " + ", ".join(str(output.target) for output in (gif_output, video)
                                  if output is not None))
@@ -342,8 +342,9 @@ def add_parsers(sub) -> None:
     p.add_argument("--out", metavar="FILE.gif", help="default: RUN_DIR/animation.gif")
     p.add_argument("--fps", type=number(1, 120, integer=True), default=25,
                    help="frames per second, 1 to 120 (default 25)")
-    p.add_argument("--speed", type=number(0.01, 100), default=1.0,
-                   help="simulated seconds per second, 0.01 to 100 (default 1)")
+    p.add_argument("--playback", type=number(0.01, 100), default=1.0, metavar="X",
+                   help="playback rate: simulated seconds per second of animation, 0.01 to "
+                   "100 (default 1; --speed is a walking speed elsewhere)")
     add_dry_run_option(p)
     p.set_defaults(run=cmd_animate)
 
