@@ -1,12 +1,12 @@
-"""The shipped controllers' key results, as the README's tables give them: each controller in
-each mode, 20 unpushed cycles (the outcome, each joint's RMSE from the data, the peak
-vertical ground reaction force, the contact pattern) and 6 cycles with each of the paper's
-pushes (0.2 s on the trunk at 1.5 s), as ``biogait simulate`` runs them
+"""The shipped controllers' key results, as docs/key_results.md's tables give them: each
+controller in each mode, 20 unpushed cycles (the outcome, each joint's RMSE from the data,
+the peak vertical ground reaction force, the contact pattern) and 6 cycles with each of the
+paper's pushes (0.2 s on the trunk at 1.5 s), as ``biogait simulate`` runs them
 (:func:`~.evaluation.simulate_controller`).
 
-``python -m biogait.controller.key_results README.md`` rewrites the README's tables between
-its ``key-results`` markers; tests/test_key_results.py checks that they are what this
-module gives.
+``python -m biogait.controller.key_results docs/key_results.md`` rewrites that page's
+tables between its ``key-results`` markers; tests/test_key_results.py checks that they are
+what this module gives.
 """
 
 from __future__ import annotations
@@ -112,13 +112,13 @@ def _pattern_cells(pattern) -> str:
 
 
 def readme_section(readme: Path) -> str:
-    """The README's text between the key-results markers."""
+    """The text of a page (docs/key_results.md) between the key-results markers."""
     text = Path(readme).read_text(encoding="utf-8")
     return text.split(BEGIN, 1)[1].split(END, 1)[0].lstrip("\n")
 
 
 def write_readme(readme: Path, section: str) -> None:
-    """Replace the README's key-results section by ``section``, atomically."""
+    """Replace a page's key-results section by ``section``, atomically."""
     text = Path(readme).read_text(encoding="utf-8")
     head, rest = text.split(BEGIN, 1)
     _, tail = rest.split(END, 1)
