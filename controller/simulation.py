@@ -2,14 +2,15 @@
 
 State x = (q, q̇) (rad, m; rad/s, m/s). Every point with a radius is a contact sphere
 (:mod:`.contact`); the model's ``push`` point takes a horizontal force. The controller
-runs either
+runs in one of :data:`CONTROLLER_MODES` (:mod:`.controller_mode`):
 
-* ``held``: updated every ``control_period`` (1 ms, as the paper), torques held between
-  updates, the contact forces it measures those at the update instant; the plant is
-  integrated by the linearly implicit Rodas3 method (:mod:`.rosenbrock`), L-stable against
-  the stiff contact, one step per period by default; or
-* ``continuous``: evaluated at every stage of classical RK4 (the mode the collocation
-  agrees with).
+* ``held`` (:mod:`.held_mode`): updated every ``control_period`` (1 ms, as the paper),
+  torques held between updates, the contact forces it measures those at the update
+  instant; the plant is integrated by the linearly implicit Rodas3 method
+  (:mod:`.rosenbrock`), L-stable against the stiff contact, one step per period by
+  default; or
+* ``continuous`` (:mod:`.continuous_mode`): evaluated at every stage of classical RK4 (the
+  mode the collocation agrees with).
 
 One control period is one CasADi function, generated to C and compiled once (cached by
 hash), with a C driver that calls it once per update and stops at the first update that
@@ -37,21 +38,20 @@ from .control_law import control_law, reference_rows
 from .defaults import PUSH_DURATION, PUSH_START, SINKAGE, START_SPEED
 from .parameters import ParameterLayout
 from .reference import CONSISTENT_REFERENCE, Reference, load_fourier_csv
-from .rosenbrock import rodas3_period
+from .continuous_mode import CONTINUOUS
+from .controller_mode import PeriodInputs
+from .held_mode import HELD
 from .update_loop import UpdateLoop
 
-# The integrator's step (s) per controller mode, Rodas3 held and RK4 continuous: the
-# control period, the longest step a loop takes. Halving it changes nothing a user of the
-# results sees (tests/test_simulation_convergence.py, docs/performance.md). (RK4 would need
-# 0.2 ms with held torques: the stiff contact is not cancelled between updates.)
-DEFAULT_STEPS = {"held": 1e-3, "continuous": 1e-3}
-INTEGRATORS = {"held": "Rodas3", "continuous": "RK4"}  # the integrator of each mode
 CONTROL_PERIOD = 1e-3  # s, the paper's controller update (1 kHz): held mode's period
 
-
-# The controller's two implementations: torques held over each 1 ms control period (the
-# paper's), or the control law evaluated continuously (the NLP's dynamics).
-MODES = ("held", "continuous")
+# The controller's implementations (:mod:`.controller_mode`): torques held over each 1 ms
+# control period (the paper's), or the control law evaluated continuously (the NLP's
+# dynamics); each mode's integrator and default step are its own file's.
+CONTROLLER_MODES = {mode.name: mode for mode in (HELD, CONTINUOUS)}
+MODES = tuple(CONTROLLER_MODES)
+DEFAULT_STEPS = {name: mode.default_step for name, mode in CONTROLLER_MODES.items()}
+INTEGRATORS = {name: mode.integrator for name, mode in CONTROLLER_MODES.items()}
 
 
 @dataclass(frozen=True)
@@ -166,11 +166,9 @@ def closed_loop_functions(model: GeneratedModel, ground: GroundModel = LEVEL
 
 def sample_offsets(mode: str, step: float, substeps: int) -> np.ndarray:
     """The times (s, from the update's t) at which one control period of ``mode`` reads
-    the reference: the update alone when held; every RK4 stage's time, t + j·step/2 for
-    j = 0 … 2·substeps, when continuous."""
-    if mode == "held":
-        return np.zeros(1)
-    return step / 2 * np.arange(2 * substeps + 1)
+    the reference (the mode's own: the update alone when held, every RK4 stage's time when
+    continuous)."""
+    return CONTROLLER_MODES[mode].offsets(step, substeps)
 
 
 def sample_times(update_times, mode: str, step: float, substeps: int) -> np.ndarray:
@@ -187,33 +185,20 @@ def control_update(model: GeneratedModel, mode: str, step: float, substeps: int,
     function (calling the SX functions of :func:`closed_loop_functions`):
     (x, t, c, samples, p, push) ↦ (x at t + substeps·step, τ, f, P_u, phase weights at t),
     ``samples`` the reference at t + :func:`sample_offsets` (3·rows × that many;
-    :func:`reference_samples`). ``mode`` "held": the torques computed at t are held over
-    the period (the paper's controller), Rodas3 steps (:func:`~.rosenbrock.rodas3_period`);
-    "continuous": the control law is evaluated at every stage of RK4 steps. The feet on
-    ``ground``."""
+    :func:`reference_samples`); the state at the period's end is ``mode``'s
+    (:data:`CONTROLLER_MODES`: Rodas3 under held torques, or RK4 of the control law). The
+    feet on ``ground``."""
     n, n_a = model.n_coordinates, len(model.actuated)
     functions = closed_loop_functions(model, ground)
-    rate_held, rate_sampled = functions["rate_held"], functions["rate_sampled"]
     X, T = ca.MX.sym("x", 2 * n), ca.MX.sym("t")
     C = ca.MX.sym("c", ParameterLayout(n_a).size)
     S = ca.MX.sym("samples", 3 * reference_rows(n_a), len(sample_offsets(mode, step, substeps)))
     P, PUSH = ca.MX.sym("p", len(model.parameter_names)), ca.MX.sym("push", 3)
     rate_now, tau_now, f_now, pu_now, w_now = functions["update_sampled"](X, T, C, S[:, 0], P,
                                                                           PUSH)
-    if mode == "held":
-        wrenches = partial(point_wrenches, model, ground=ground)
-        state = rodas3_period(model, rate_held, wrenches, step, substeps)(X, T, tau_now, P,
-                                                                           PUSH, rate_now)
-    else:
-        state, h = X, step
-        for s in range(substeps):
-            time = T + s * h
-            start, middle, end = S[:, 2 * s], S[:, 2 * s + 1], S[:, 2 * s + 2]
-            k1 = rate_now if s == 0 else rate_sampled(state, time, C, start, P, PUSH)
-            k2 = rate_sampled(state + h / 2 * k1, time + h / 2, C, middle, P, PUSH)
-            k3 = rate_sampled(state + h / 2 * k2, time + h / 2, C, middle, P, PUSH)
-            k4 = rate_sampled(state + h * k3, time + h, C, end, P, PUSH)
-            state = state + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    state = CONTROLLER_MODES[mode].period(PeriodInputs(
+        model, functions, partial(point_wrenches, model, ground=ground), step, substeps,
+        X, T, C, S, P, PUSH, rate_now, tau_now))
     return ca.Function("control_period", [X, T, C, S, P, PUSH],
                        [state, tau_now, f_now, pu_now, w_now])
 
