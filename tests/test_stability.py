@@ -288,3 +288,19 @@ def test_stability_in_held_mode_alone_reports_its_orbit_and_no_sensitivity_norm(
     out = capsys.readouterr().out
     assert "held mode: periodic orbit" in out and "largest |lambda|" in out
     assert "gait sensitivity norm" not in out
+
+
+def test_stability_takes_a_subject(baseline_orbit, tmp_path):
+    """`biogait stability --subject`: the orbit of that subject's model (another largest
+    multiplier than the shipped subject's), the subject named in the --out file."""
+    from biogait.cli import main
+    from biogait.controller.stability_file import read_stability
+
+    _, _, orbit = baseline_orbit
+    out = tmp_path / "subject.json"
+    assert main(["stability", "--subject", "height=1.80,mass=80", "--push-start", "",
+                 "--out", str(out)]) == 0
+    figures = read_stability(out)
+    assert figures["subject"] == "height=1.8,mass=80"
+    largest = figures["modes"]["continuous"]["largest_multiplier"]
+    assert abs(largest - np.abs(orbit.multipliers[0])) > 1e-3

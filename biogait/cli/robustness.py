@@ -19,15 +19,17 @@ def cmd_stability(args) -> int:
 
     from ..controller.parameters import controller_path, load_controller
     from ..controller.robustness import PUSH_DURATION
-    from ..controller.simulation import MODES, tracked_reference_and_start
+    from ..anthropometry import subject_model
+    from ..controller.simulation import MODES, for_subject, tracked_reference_and_start
     from ..controller.stability import PushSensitivity, gait_sensitivity_norm, periodic_orbit
     from ..controller.stability_file import stability_figures, write_stability
     from ..model import load
     from ..provenance import provenance
 
-    model = load()
+    model = subject_model(load(), args.subject)
     controller = load_controller(controller_path(args.params), tuple(model.actuated))
-    reference, x0, _ = tracked_reference_and_start(model, controller)
+    reference, x0, start_from = tracked_reference_and_start(model, controller)
+    x0 = for_subject(model, controller, start_from, x0, args.subject)
     for phase in args.push_start:
         if not phase < reference.period:
             raise UsageError(f"--push-start: {phase:g} is outside one cycle "
@@ -62,7 +64,9 @@ def cmd_stability(args) -> int:
             print(f"  push at {phase:.2f} s into the cycle: {norms[phase]:.4f} per N")
     if output is not None:
         with output:
-            write_stability(output.path, stability_figures(orbits, norms), provenance(
+            figures = {**stability_figures(orbits, norms),
+                       "subject": args.subject.spec if args.subject else None}
+            write_stability(output.path, figures, provenance(
                 {"controller": controller_path(args.params)}, model, argv=args.command_line))
         print(f"results in {args.out}")
     return 0
@@ -235,6 +239,7 @@ def add_parsers(sub) -> None:
                    metavar="S,S,..", help="also the gait sensitivity norm of a 0.2 s push "
                    "starting this many seconds into the cycle, with --mode continuous or "
                    "both ('' for none; default 0,0.14,...,0.98, eighths of the cycle)")
+    add_subject_option(p)
     p.add_argument("--out", metavar="FILE.json", help="also write the figures there, a "
                    "typed result file (default: none, printed only); replaced only if "
                    "biogait wrote it")
