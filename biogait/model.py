@@ -89,6 +89,18 @@ class GeneratedModel:
         return p
 
     @property
+    def sphere_indices(self) -> tuple[int, ...]:
+        """The model points that are contact spheres (those with a radius), by index."""
+        return tuple(i for i, pt in enumerate(self.manifest["points"])
+                     if pt["radius"] is not None)
+
+    @property
+    def push_index(self) -> int | None:
+        """The model point that takes a push (the one named ``push``), if any."""
+        return next((i for i, pt in enumerate(self.manifest["points"])
+                     if pt["name"] == "push"), None)
+
+    @property
     def point_radii(self) -> np.ndarray:
         """Each model point's contact-sphere radius (m) in the default parameter vector; NaN
         for a point that is not a sphere."""

@@ -114,7 +114,7 @@ def animate(model: GeneratedModel, run_dir: Path, gif: Path, fps: int = 25,
                 ax.plot([a[0], b[0]], [a[1], b[1]], "k-", lw=2)
         positions = np.array(model["points"](q, np.zeros_like(q), p)[0])
         for j, pt in enumerate(points):  # the trunk and any other body up to its points
-            if pt["radius"] is None:
+            if j not in model.sphere_indices:
                 origin = frames[pt["body"]][0]
                 ax.plot([origin[0], positions[0, j]], [origin[1], positions[1, j]], "k-",
                         lw=3)
@@ -133,7 +133,7 @@ def animate(model: GeneratedModel, run_dir: Path, gif: Path, fps: int = 25,
                 ax.arrow(at[0], float(ground.height_at(at[0])), fx * GRF_SCALE,
                          fy * GRF_SCALE, color=color,
                          width=0.005, length_includes_head=True)
-        push = next((j for j, pt in enumerate(points) if pt["name"] == "push"), None)
+        push = model.push_index
         if push is not None and abs(data["push_fx"][i]) > 0:
             at = positions[:, push]
             ax.arrow(at[0] - data["push_fx"][i] * PUSH_SCALE, at[1],

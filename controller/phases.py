@@ -33,8 +33,7 @@ def foot_spheres(model, side: str) -> tuple[int, list[int]]:
     contact points on the body moved by the ``ankle_angle_<side>`` joint; the heel is the
     one named ``heel_<side>``."""
     foot = next(b["name"] for b in model.manifest["bodies"] if b["joint"] == f"ankle_angle_{side}")
-    spheres = [i for i, pt in enumerate(model.manifest["points"])
-               if pt["body"] == foot and pt["radius"] is not None]
+    spheres = [i for i in model.sphere_indices if model.manifest["points"][i]["body"] == foot]
     return model.point_names.index(f"heel_{side}"), spheres
 
 

@@ -133,7 +133,7 @@ def _sphere_bounds(model: GeneratedModel, events: GaitEvents, t: float, period: 
     """Lower and upper bounds at time t of each sphere's bottom height and contact-point
     slip speed (NaN-free: unbounded entries are ±inf)."""
     s = settings
-    spheres = [pt for pt in model.manifest["points"] if pt["radius"] is not None]
+    spheres = [model.manifest["points"][i] for i in model.sphere_indices]
     lo_h, hi_h, lo_v, hi_v = [], [], [], []
     for pt in spheres:
         side = pt["name"].rsplit("_", 1)[1]
@@ -160,7 +160,7 @@ def _sphere_bounds(model: GeneratedModel, events: GaitEvents, t: float, period: 
 
 
 def _sphere_rows(model: GeneratedModel):
-    rows = [i for i, pt in enumerate(model.manifest["points"]) if pt["radius"] is not None]
+    rows = list(model.sphere_indices)
     return rows, model.point_radii[rows]
 
 

@@ -70,9 +70,9 @@ def sphere_contacts(model: GeneratedModel, q, qd, p, ground: GroundModel = LEVEL
     constants = contact_constants(model.manifest)
     pos, vel, _, omega = model["points"](q, qd, p)
     return {i: sphere_contact(pos[:, i], vel[:, i], omega[i],
-                              p[model.parameter_names.index(f"{pt['name']}.radius")],
+                              p[model.parameter_names.index(f"{model.point_names[i]}.radius")],
                               constants, ground)
-            for i, pt in enumerate(model.manifest["points"]) if pt["radius"] is not None}
+            for i in model.sphere_indices}
 
 
 def point_wrenches(model: GeneratedModel, q, qd, p, push_force, ground: GroundModel = LEVEL,
@@ -82,10 +82,10 @@ def point_wrenches(model: GeneratedModel, q, qd, p, push_force, ground: GroundMo
     point, zero elsewhere."""
     contacts = sphere_contacts(model, q, qd, p, ground) if contacts is None else contacts
     wrenches = []
-    for i, pt in enumerate(model.manifest["points"]):
+    for i in range(len(model.point_names)):
         if i in contacts:
             wrenches += list(contacts[i].wrench)
-        elif pt["name"] == "push":
+        elif i == model.push_index:
             wrenches += [push_force, 0, 0]
         else:
             wrenches += [0, 0, 0]

@@ -66,8 +66,7 @@ class PointFunctions:
         base_rows, clearances, self.quantities = point_equations(
             model, x, qdd, t, smoothing, data, human_grf, ground)
         self.n_base = base_rows.numel()
-        self.spheres = tuple(i for i, pt in enumerate(model.manifest["points"])
-                             if pt["radius"] is not None)  # the clearance rows' order
+        self.spheres = model.sphere_indices  # the clearance rows' order
         self.constraint_rows = ca.vertcat(
             base_rows, clearances, self.quantities.joint_torque / self.quantities.body_mass)
         self.integrands = ca.vertcat(*[term.integrand(self.quantities) for term in TERMS])
@@ -115,11 +114,10 @@ def point_equations(model: GeneratedModel, x, qdd, t, smoothing, data: FourierGa
     contacts = sphere_contacts(model, q, qd, p, ground)
     positions = model["points"](q, qd, p)[0]
     clearances = []
-    for i, pt in enumerate(model.manifest["points"]):
-        if pt["radius"] is not None:
-            height, (_, normal_y) = ground.surface(positions[0, i])
-            radius = p[model.parameter_names.index(f"{pt['name']}.radius")]
-            clearances.append((positions[1, i] - height) * normal_y - radius)
+    for i in model.sphere_indices:
+        height, (_, normal_y) = ground.surface(positions[0, i])
+        radius = p[model.parameter_names.index(f"{model.point_names[i]}.radius")]
+        clearances.append((positions[1, i] - height) * normal_y - radius)
     f = point_wrenches(model, q, qd, p, 0.0, ground, contacts)
     Q = model["inverse_dynamics"](q, qd, qdd, f, p)
     mass = body_mass(model)
