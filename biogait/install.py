@@ -56,12 +56,14 @@ def abi_version(version: str = __version__) -> str:
 @dataclass(frozen=True)
 class Install:
     """What an install writes into ``prefix``: ``files`` (relative path → bytes, mode) and
-    ``links`` (relative path → the name it points to, in its own folder)."""
+    ``links`` (relative path → the name it points to, in its own folder); ``complete``
+    False for a plan whose library was not compiled (paths only, for a check)."""
 
     model: str
     prefix: Path
     files: dict[str, tuple[bytes, int]] = field(default_factory=dict)
     links: dict[str, str] = field(default_factory=dict)
+    complete: bool = True
 
     @property
     def record(self) -> str:
@@ -95,7 +97,7 @@ def library_files(model: GeneratedModel, prefix: Path, native: bool = False,
              f"lib/cmake/{name}/{name}ConfigVersion.cmake":
                  (cmake_version_text(__version__).encode(), FILE_MODE)}
     links = {f"lib/{soname}": real, f"lib/lib{name}.so": soname}
-    return Install(name, Path(prefix), files, links)
+    return Install(name, Path(prefix), files, links, compiled)
 
 
 def _record_of(prefix: Path, record: str) -> dict[str, list[str]]:
@@ -178,6 +180,9 @@ def _put_link(path: Path, target: str) -> None:
 
 def run_install(install: Install, option: str = "--out") -> list[Path]:
     """Install (module docstring), checked again under the lock; the paths written."""
+    if not install.complete:
+        raise ValueError(f"{install.model}: a plan without its compiled library cannot be "
+                         "installed")
     prefix = install.prefix
     (prefix / install.record).parent.mkdir(parents=True, exist_ok=True)
     lock_path = (prefix / install.record).with_suffix(".lock")
