@@ -190,6 +190,9 @@ def test_three_models_install_into_one_prefix_and_link_into_one_program(model, t
     twin_file.write_text(SMALL_MODEL.replace('name = "small_tree"', 'name = "small_twin"'))
     assert main(["regenerate", "--model", str(twin_file), "--out", str(tmp_path / "twin")]) == 0
     twin = GeneratedModel(tmp_path / "twin" / "small_twin")
+    with pytest.raises(ValueError, match="without its compiled library"):
+        run_install(library_files(model, prefix, compiled=False))  # the dry run's plan
+    assert not (prefix / "lib").exists()
     for installed_model in (model, small):
         run_install(library_files(installed_model, prefix))
     run_install(library_files(twin, prefix))  # the third build into the shared prefix
