@@ -23,6 +23,7 @@ from PIL import Image
 from ..atomic import SIGNATURE
 from ..model import GeneratedModel
 from .ground import LEVEL, GroundModel
+from .legs import foot_body
 from .results import TRAJECTORY, read_trajectory
 
 GRF_SCALE = 1 / 2000.0  # m per N
@@ -119,8 +120,7 @@ def animate(model: GeneratedModel, run_dir: Path, gif: Path, fps: int = 25,
                 ax.plot([origin[0], positions[0, j]], [origin[1], positions[1, j]], "k-",
                         lw=3)
         for side, color in (("r", "C0"), ("l", "C1")):
-            body = next(b["name"] for b in model.manifest["bodies"]
-                        if b["joint"] == f"ankle_angle_{side}")
+            body = foot_body(model, side)
             ids = [j for j, pt in enumerate(points) if pt["body"] == body]
             origin = frames[body][0]
             for j in ids:  # the foot: ankle to each sphere

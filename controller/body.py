@@ -4,7 +4,7 @@ every per-kilogram and body-weight figure."""
 from __future__ import annotations
 
 from ..model import GeneratedModel
-from .phases import foot_spheres
+from .legs import foot_spheres
 
 
 def body_mass(model: GeneratedModel) -> float:

@@ -24,7 +24,8 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from ..model import GeneratedModel
-from .phases import LOAD_THRESHOLD, SIDES
+from .legs import SIDES
+from .phases import LOAD_THRESHOLD
 from .reference import FourierGait, fourier_basis
 from .reference_fit import FitSettings, zeni_events
 from .body import body_mass, body_weight, foot_forces

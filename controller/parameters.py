@@ -15,6 +15,7 @@ import numpy as np
 
 from ..atomic import signature_line, write_text_atomically
 from ..input_files import InputFileError, read_text
+from .legs import joint_kind, side_of
 from .limits import (PERIOD_RANGE, SERIES_SAMPLES, TILT_LIMITS, angle_rows_problem,
                      tilt_set_point_problem)
 from .reference import DATA_DIR, TILT_OSCILLATION, FourierGait, Reference, SplineGait
@@ -27,7 +28,7 @@ SHIPPED = {"baseline": BASELINE, "optimized": DATA_DIR / "optimized.toml",
            "robust": DATA_DIR / "robust.toml"}
 PHASES = ("early_stance", "mid_stance", "terminal_stance", "swing")
 # Legs that must carry no BDC in a phase (in swing): the right leg's swing is "swing".
-SWING_LEG = {"mid_stance": "_l", "swing": "_r"}
+SWING_LEG = {"mid_stance": "l", "swing": "r"}
 GAIN_BOUNDS = (0.0, 1e4)  # the paper's bounds on every gain (1/s^2 or 1/s)
 SPLINE_FORM = "spline"  # [reference] form = "spline": periodic cubic B-spline control points
 MIN_KNOTS = 4  # the fewest control points of a spline reference
@@ -36,8 +37,8 @@ MIN_KNOTS = 4  # the fewest control points of a spline reference
 def carries_balance(joint: str, phase: str) -> bool:
     """Whether ``joint`` may take a balance distribution coefficient in ``phase``: knees
     never do (the paper), nor the joints of a leg in swing."""
-    swinging = phase in SWING_LEG and joint.endswith(SWING_LEG[phase])
-    return not joint.startswith("knee") and not swinging
+    swinging = phase in SWING_LEG and side_of(joint) == SWING_LEG[phase]
+    return joint_kind(joint) != "knee" and not swinging
 
 
 class ControllerFileError(ValueError):

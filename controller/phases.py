@@ -19,22 +19,14 @@ from __future__ import annotations
 
 import casadi as ca
 
+from .legs import SIDES, foot_spheres
+
 LOAD_THRESHOLD = 20.0  # N
 LOAD_WIDTH = 5.0  # N
-SIDES = ("r", "l")
 
 
 def _loaded(vertical_force):
     return 0.5 * (1 + ca.tanh((vertical_force - LOAD_THRESHOLD) / LOAD_WIDTH))
-
-
-def foot_spheres(model, side: str) -> tuple[int, list[int]]:
-    """Indices (into the model's points) of the heel sphere and all spheres of a foot: the
-    contact points on the body moved by the ``ankle_angle_<side>`` joint; the heel is the
-    one named ``heel_<side>``."""
-    foot = next(b["name"] for b in model.manifest["bodies"] if b["joint"] == f"ankle_angle_{side}")
-    spheres = [i for i in model.sphere_indices if model.manifest["points"][i]["body"] == foot]
-    return model.point_names.index(f"heel_{side}"), spheres
 
 
 def phase_weights(model, f):

@@ -43,7 +43,7 @@ import numpy as np
 
 from ..model import GeneratedModel
 from .defaults import SINKAGE
-from .phases import SIDES
+from .legs import SIDES, foot_spheres, side_of, toe_sphere
 from .reference import FourierGait, fourier_basis
 
 HEEL_LOADED = 0.55  # fraction of stance the heel carries load from heel strike
@@ -113,7 +113,7 @@ def zeni_events(model: GeneratedModel, data: FourierGait, tilt: float,
     strike (the data's t = 0 is used for it)."""
     times = np.arange(0.0, data.period, resolution)
     joints = data.select(model.actuated)
-    heel = {s: model.point_names.index(f"heel_{s}") for s in SIDES}
+    heel = {s: foot_spheres(model, s)[0] for s in SIDES}
     toe = {s: model.point_names.index(f"toe_{s}") for s in SIDES}
     q = np.zeros((model.n_coordinates, len(times)))  # the pelvis at the origin
     q[model.actuated_index] = joints.sample(times)
@@ -133,14 +133,13 @@ def _sphere_bounds(model: GeneratedModel, events: GaitEvents, t: float, period: 
     """Lower and upper bounds at time t of each sphere's bottom height and contact-point
     slip speed (NaN-free: unbounded entries are ±inf)."""
     s = settings
-    spheres = [model.manifest["points"][i] for i in model.sphere_indices]
     lo_h, hi_h, lo_v, hi_v = [], [], [], []
-    for pt in spheres:
-        side = pt["name"].rsplit("_", 1)[1]
+    for i in model.sphere_indices:
+        side = side_of(model.point_names[i])
         stance = events.stance_fraction(side, t, period)
         loaded = stance is not None and (
-            (pt["name"] == f"heel_{side}" and stance <= HEEL_LOADED)
-            or (pt["name"] == f"toe_{side}" and stance >= TOE_LOADED))
+            (i == foot_spheres(model, side)[0] and stance <= HEEL_LOADED)
+            or (i == toe_sphere(model, side) and stance >= TOE_LOADED))
         if loaded:
             lo_h.append(-s.sinkage - s.height_tolerance)
             hi_h.append(-s.sinkage + s.height_tolerance)

@@ -8,7 +8,7 @@ import pytest
 
 from biogait.controller.contact_pattern import (contact_pattern, describe, human_pattern,
                                                 human_vertical_grf, human_vertical_grf_band)
-from biogait.controller.phases import SIDES, foot_spheres
+from biogait.controller.legs import SIDES, foot_spheres
 from biogait.controller.reference import load_fourier_csv
 from biogait.controller.body import body_weight
 

@@ -13,7 +13,8 @@ from biogait.controller.parameters import ControllerFileError
 from biogait.controller.reference import load_fourier_csv
 from biogait.optimize.gait.problem import GaitProblem
 from biogait.optimize.gait.terms import TERM_NAMES, TERMS, WEIGHT_KEYS
-from biogait.optimize.gait.transcription import GaitCollocation, joint_kind, swing_window
+from biogait.controller.legs import joint_kind
+from biogait.optimize.gait.transcription import GaitCollocation, swing_window
 from biogait.optimize.weights import DEFAULT_WEIGHTS, load_weights
 
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from biogait.controller.phases import foot_spheres
+from biogait.controller.legs import foot_spheres
 from biogait.controller.reference import load_fourier_csv
 from biogait.controller.body import body_weight
 from biogait.controller.results import metrics

@@ -9,7 +9,8 @@ import pytest
 
 from biogait.controller.contact_pattern import MIN_SWING
 from biogait.controller.parameters import BASELINE, load_controller
-from biogait.controller.phases import LOAD_THRESHOLD, LOAD_WIDTH, foot_spheres, phase_weights
+from biogait.controller.legs import foot_spheres
+from biogait.controller.phases import LOAD_THRESHOLD, LOAD_WIDTH, phase_weights
 from biogait.controller.reference import CONSISTENT_REFERENCE, load_fourier_csv
 from biogait.controller.simulation import CONTROL_PERIOD, ClosedLoop, reference_state
 

@@ -40,7 +40,7 @@ import numpy as np
 
 from ..atomic import SIGNATURE
 from ..clib import compiler
-from ..controller.phases import foot_spheres
+from ..controller.legs import foot_spheres
 from ..controller.results import coordinate_unit
 from ..controller.simulation import point_wrenches
 from ..model import GeneratedModel

@@ -31,7 +31,7 @@ import numpy as np
 
 from ...clib import compiled_function
 from ...controller.ground import GroundModel
-from ...controller.phases import SIDES, foot_spheres
+from ...controller.legs import SIDES, foot_spheres
 from ...controller.reference import FourierGait, fourier_basis
 from ...controller.body import body_mass, body_weight
 from ...controller.simulation import point_wrenches, sphere_contacts

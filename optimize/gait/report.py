@@ -18,12 +18,11 @@ import numpy as np
 
 from ...controller.contact_pattern import HUMAN_PEAK_MOMENTS, STANCE_LOAD, contact_pattern
 from ...controller.ground import GroundModel
-from ...controller.phases import SIDES, foot_spheres
+from ...controller.legs import SIDES, foot_spheres, joint_kind
 from ...controller.body import body_mass, body_weight
 from ...controller.simulation import point_wrenches, sphere_contacts
 from ...model import GeneratedModel
 from .terms import TERMS, term_weights
-from .transcription import joint_kind
 
 SAMPLE = 1e-3  # s
 

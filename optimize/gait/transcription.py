@@ -38,7 +38,7 @@ import casadi as ca
 import numpy as np
 
 from ...controller.limits import MIN_PELVIS_HEIGHT, TILT_LIMITS
-from ...controller.phases import SIDES, foot_spheres
+from ...controller.legs import foot_of, joint_kind
 from ..collocation import radau
 from .points import PointFunctions
 from .problem import GaitProblem
@@ -104,16 +104,6 @@ class PointRows:
     upper: np.ndarray
     blocks: tuple[tuple[str, int], ...]
     per_point: int
-
-
-def joint_kind(joint: str) -> str:
-    """A joint's kind (ankle, knee, hip), the start of its name."""
-    return joint.split("_")[0].replace("flexion", "")
-
-
-def foot_of(model, sphere: int) -> str:
-    """The side ('r' or 'l') of the foot the contact sphere (a model point index) is on."""
-    return next(side for side in SIDES if sphere in foot_spheres(model, side)[1])
 
 
 def swing_window(pattern, side: str, margin: float) -> tuple[float, float]:
