@@ -114,7 +114,7 @@ def zeni_events(model: GeneratedModel, data: FourierGait, tilt: float,
     times = np.arange(0.0, data.period, resolution)
     joints = data.select(model.actuated)
     heel = {s: foot_spheres(model, s)[0] for s in SIDES}
-    toe = {s: model.point_names.index(f"toe_{s}") for s in SIDES}
+    toe = {s: toe_sphere(model, s) for s in SIDES}
     q = np.zeros((model.n_coordinates, len(times)))  # the pelvis at the origin
     q[model.actuated_index] = joints.sample(times)
     q[model.tilt_index] = tilt
