@@ -27,7 +27,9 @@ import numpy as np
 from .casadi_c_api import bind_casadi_symbol
 from .model import GeneratedModel
 
-CFLAGS = ("-O3", "-fPIC", "-shared", "-march=native")
+# For another machine (an installed library, biogait/install.py), and for this one
+PORTABLE_CFLAGS = ("-O3", "-fPIC", "-shared")
+CFLAGS = PORTABLE_CFLAGS + ("-march=native",)
 # With fast_libm (compile_casadi): gcc may inline the generated file's own helpers (sq,
 # copies; otherwise called through the library's symbol table) and sqrt (no errno).
 FAST_LIBM_FLAGS = ("-fno-semantic-interposition", "-fno-math-errno")

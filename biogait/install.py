@@ -38,12 +38,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from . import __version__
-from .atomic import OutputError
+from .atomic import SIGNATURE, OutputError
 from .model import GeneratedModel
 
 RECORD = "share/biogait/{model}.install.json"
-PORTABLE_FLAGS = ("-O3", "-fPIC", "-shared")
-NATIVE_FLAGS = PORTABLE_FLAGS + ("-march=native",)
 LIBRARY_MODE, FILE_MODE = 0o755, 0o644
 
 
@@ -82,12 +80,13 @@ def library_files(model: GeneratedModel, prefix: Path, native: bool = False,
     """The install of ``model`` into ``prefix`` (module docstring), the library compiled
     (cached) with portable flags, or with ``-march=native`` if ``native``; with
     ``compiled`` False its paths only (the library's content empty), for a check."""
-    from .clib import cmake_config_text, cmake_version_text, compile_cached, pkg_config_text
+    from .clib import (CFLAGS, PORTABLE_CFLAGS, cmake_config_text, cmake_version_text,
+                       compile_cached, pkg_config_text)
 
     name, abi = model.name, abi_version()
     soname = f"lib{name}.so.{abi}"
     real = f"lib{name}.so.{__version__}"
-    flags = (NATIVE_FLAGS if native else PORTABLE_FLAGS) + (f"-Wl,-soname,{soname}", "-lm")
+    flags = (CFLAGS if native else PORTABLE_CFLAGS) + (f"-Wl,-soname,{soname}", "-lm")
     library = compile_cached([model.c_source], real, flags).read_bytes() if compiled else b""
     files = {f"lib/{real}": (library, LIBRARY_MODE),
              f"include/{name}.h": ((model.folder / f"{name}.h").read_bytes(), FILE_MODE),
@@ -157,7 +156,7 @@ def check_install(install: Install, option: str = "--out") -> str:
 
 def _write_record(install: Install, entries: dict[str, list[str]]) -> None:
     path = install.prefix / install.record
-    text = json.dumps({"signature": f"written by biogait {__version__}",
+    text = json.dumps({"signature": f"{SIGNATURE} {__version__}",
                        "model": install.model, "files": entries}, indent=1, sort_keys=True)
     _put_file(path, (text + "\n").encode(), FILE_MODE)
 

@@ -19,13 +19,13 @@ from .provenance import write_json
 KINDS = {
     "simulation": (1, "biogait simulate's metrics.json: controller.results.write_results, "
                       "read_simulation_metrics"),
-    "optimization": (1, "biogait optimize's metrics.json: optimize.output.write_outputs, "
+    "optimization": (1, "biogait optimize's metrics.json: optimize.output.write_optimize_result, "
                         "read_optimize_metrics"),
     "robustness": (1, "biogait robustness's metrics.json: controller.robustness.write_sweep, "
                       "read_sweep_metrics"),
     "steps": (1, "biogait steps's steps.json: controller.step_survival.write_steps, "
                  "read_steps"),
-    "stability": (1, "biogait stability --out's file: controller.stability.write_stability, "
+    "stability": (1, "biogait stability --out's file: controller.stability_file.write_stability, "
                      "read_stability"),
 }
 

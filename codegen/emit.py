@@ -50,7 +50,6 @@ class Report:
 # CasADi's header defines casadi_real and casadi_int unless the includer has: the public
 # header defines them for its own declarations only, and restores the includer's
 # (push_macro / pop_macro, which GCC, Clang and MSVC know)
-_CASADI_TYPES = ("casadi_real", "casadi_int")
 _CASADI_DEFAULTS = {"casadi_real": "double", "casadi_int": "long long int"}
 
 
@@ -63,15 +62,15 @@ def public_header(path: Path, name: str, api_header: str) -> str:
     opening = '#ifdef __cplusplus\nextern "C" {\n#endif\n'
     if not text.endswith(closing) or opening not in text:
         raise RuntimeError(f"{path}: CasADi's header does not open and end as expected")
-    for macro in _CASADI_TYPES:
+    for macro in _CASADI_DEFAULTS:
         block = f"#ifndef {macro}\n#define {macro} {_CASADI_DEFAULTS[macro]}\n#endif\n"
         if block not in text:
             raise RuntimeError(f"{path}: CasADi's header does not define {macro} as expected")
         text = text.replace(block, "")
     guard = f"{name.upper()}_H"
     types = "".join(f'#pragma push_macro("{m}")\n#undef {m}\n#define {m} {_CASADI_DEFAULTS[m]}\n'
-                    for m in _CASADI_TYPES)
-    restore = "".join(f'#undef {m}\n#pragma pop_macro("{m}")\n' for m in _CASADI_TYPES)
+                    for m in _CASADI_DEFAULTS)
+    restore = "".join(f'#undef {m}\n#pragma pop_macro("{m}")\n' for m in _CASADI_DEFAULTS)
     head, body = text.split(opening, 1)
     return (f"{head}#ifndef {guard}\n#define {guard}\n\n#include <stddef.h>\n\n{types}\n{opening}"
             f"\n{body[:-len(closing)].lstrip()}{api_header}{closing}\n{restore}\n"

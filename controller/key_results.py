@@ -19,17 +19,17 @@ import numpy as np
 
 from ..atomic import write_text_atomically
 from ..model import GeneratedModel, load
+from .body import body_weight
 from .contact_pattern import NORMATIVE_PATTERN, human_pattern
+from .defaults import PUSH_DURATION, PUSH_START
 from .evaluation import simulate_controller
 from .parameters import SHIPPED, load_controller
 from .reference import load_fourier_csv
-from .body import body_weight
 from .simulation import MODES, Push, tracked_reference_and_start
 
 WALK_CYCLES = 20
 PUSH_CYCLES = 6
 PUSHES = (150.0, -150.0, 300.0)  # N, the paper's: + forward
-PUSH_START, PUSH_DURATION = 1.5, 0.2  # s
 BEGIN, END = "<!-- key-results:begin -->", "<!-- key-results:end -->"
 
 

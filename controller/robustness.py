@@ -19,6 +19,7 @@ import numpy as np
 from ..anthropometry import Subject, subject_model
 from ..model import load
 from ..workers import process_pool
+from .defaults import PUSH_DURATION, PUSH_START
 from .ground import GroundModel
 from .parameters import load_controller
 from .reference import load_fourier_csv
@@ -26,8 +27,7 @@ from .results import metrics
 from .simulation import (ClosedLoop, Push, for_subject, lift_onto, start_ground,
                          tracked_reference_and_start)
 
-PUSH_DURATION = 0.2  # s, the paper's
-PAPER_PUSHES, PAPER_ONSET = (30.0, 150.0, 300.0), 1.5  # N, s: the paper's Fig. 5
+PAPER_PUSHES, PAPER_ONSET = (30.0, 150.0, 300.0), PUSH_START  # N, s: the paper's Fig. 5
 MAX_PUSH = 1000.0  # N, the bisection's upper end
 RESOLUTION = 5.0  # N, the bisection's resolution
 # The default sweep (`biogait robustness`): push sizes (N, each forward and backward) and

@@ -21,9 +21,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .defaults import PUSH_DURATION
 from .results import metrics
-from .robustness import (PAPER_ONSET, PUSH_DURATION, RESOLUTION, SWEEP_AMPLITUDES,
-                         SWEEP_ONSETS, SweepSetup, run_context, run_push)
+from .robustness import (PAPER_ONSET, RESOLUTION, SWEEP_AMPLITUDES, SWEEP_ONSETS, SweepSetup,
+                         run_context, run_push)
 from .simulation import DEFAULT_STEPS, Push
 
 RMSE_LIMIT = 0.01  # deg, a joint's RMSE against the data

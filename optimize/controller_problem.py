@@ -53,7 +53,8 @@ from ..controller.exact_gait import ExactGait
 from ..controller.limits import MAX_ANGLE, TILT_LIMITS, angle_peaks
 from ..controller.parameters import PHASES, ControllerParameters, carries_balance
 from ..controller.results import nominal_bands, recovery_time, tilt_and_speed
-from ..controller.robustness import PAPER_ONSET, PUSH_DURATION
+from ..controller.defaults import PUSH_DURATION
+from ..controller.robustness import PAPER_ONSET
 from ..controller.simulation import MODES, ClosedLoop, Push
 from .held_bound import held_feasible
 

@@ -18,7 +18,7 @@ def cmd_stability(args) -> int:
     controller file's initial state (or the consistent reference's state)."""
 
     from ..controller.parameters import controller_path, load_controller
-    from ..controller.robustness import PUSH_DURATION
+    from ..controller.defaults import PUSH_DURATION
     from ..anthropometry import subject_model
     from ..controller.simulation import MODES, for_subject, tracked_reference_and_start
     from ..controller.stability import PushSensitivity, gait_sensitivity_norm, periodic_orbit
@@ -93,7 +93,8 @@ def _print_orbit(orbit, source: str, mode: str) -> None:
 def cmd_robustness(args) -> int:
     from ..controller.parameters import controller_path, load_controller
     from ..controller.reference import RAW_PERIOD
-    from ..controller.robustness import PAPER_ONSET, PUSH_DURATION, SweepSetup, write_sweep
+    from ..controller.defaults import PUSH_DURATION
+    from ..controller.robustness import PAPER_ONSET, SweepSetup, write_sweep
     from ..controller.simulation import DEFAULT_STEPS, file_start_state
     from ..model import load
     from ..provenance import provenance

@@ -22,6 +22,7 @@ import numpy as np
 
 from biogait.controller.limits import MIN_PELVIS_HEIGHT, TILT_LIMITS
 from biogait.controller.parameters import controller_path, load_controller
+from biogait.controller.reference import RAW_PERIOD
 from biogait.controller.simulation import (CONTROL_PERIOD, closed_loop_functions,
                                            tracked_reference_and_start)
 from biogait.model import load
@@ -39,7 +40,7 @@ class FmuWalk:
     controller: str
 
 
-def walk_fmu(fmu: str, controller: str = "robust", duration: float = 2.24) -> FmuWalk:
+def walk_fmu(fmu: str, controller: str = "robust", duration: float = 2 * RAW_PERIOD) -> FmuWalk:
     """Step the co-simulation FMU ``fmu`` for ``duration`` s under the shipped (or file)
     ``controller``, from the controller's start state (module docstring)."""
     from fmpy import extract, read_model_description
@@ -96,9 +97,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--controller", default="robust",
                         help="a shipped controller's name or a controller file (default robust)")
     parser.add_argument("--cycles", type=float, default=2.0,
-                        help="gait cycles of 1.12 s to walk (default 2)")
+                        help=f"gait cycles of {RAW_PERIOD:g} s to walk (default 2)")
     args = parser.parse_args(argv)
-    run = walk_fmu(args.fmu, args.controller, args.cycles * 1.12)
+    run = walk_fmu(args.fmu, args.controller, args.cycles * RAW_PERIOD)
     model = load()
     walked = run.states[model.forward_index, -1] - run.states[model.forward_index, 0]
     outcome = "walked" if run.fall_time is None else f"fell at {run.fall_time:.3f} s"

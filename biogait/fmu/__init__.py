@@ -53,14 +53,19 @@ UNITS = ("rad", "m", "rad/s", "m/s", "rad/s2", "m/s2", "N.m", "N", "kg", "kg.m2"
 SAMPLE_INTERVAL = 1e-3  # s, between the states simulate_plant returns
 
 
-def jacobian_function(model: GeneratedModel) -> ca.Function:
-    """``<model>_fmu_jacobian(x, u, p) → J``: the dense Jacobian of (ẋ, y) of
-    :func:`plant_function` with respect to (x, u), for the FMU's directional derivatives."""
+def _plant_jacobian(model: GeneratedModel):
+    """Symbols (x, u, p) and the Jacobian of (ẋ, y) of :func:`plant_function` with respect
+    to (x, u), sparse (SX)."""
     rate = plant_function(model)
     x, u, p = (ca.SX.sym(n, rate.size_in(k)) for k, n in enumerate(("x", "u", "p")))
-    outputs = ca.vertcat(*rate(x, u, p))
-    return ca.Function(f"{model.name}_fmu_jacobian", [x, u, p],
-                       [ca.densify(ca.jacobian(outputs, ca.vertcat(x, u)))],
+    return x, u, p, ca.jacobian(ca.vertcat(*rate(x, u, p)), ca.vertcat(x, u))
+
+
+def jacobian_function(model: GeneratedModel) -> ca.Function:
+    """``<model>_fmu_jacobian(x, u, p) → J``: that Jacobian, dense, for the FMU's
+    directional derivatives."""
+    x, u, p, J = _plant_jacobian(model)
+    return ca.Function(f"{model.name}_fmu_jacobian", [x, u, p], [ca.densify(J)],
                        ["x", "u", "p"], ["J"], {"cse": True})
 
 
@@ -199,9 +204,7 @@ def dependencies(model: GeneratedModel, index: dict[str, list[int]]) -> dict[int
     """Each derivative's and output's variable index → the indices (1-based, as
     ``ModelStructure`` counts) of the states and inputs it depends on, from the sparsity of
     the plant function's Jacobian; ``index`` lists each kind's variable indices."""
-    rate = plant_function(model)
-    x, u, p = (ca.SX.sym(n, rate.size_in(k)) for k, n in enumerate(("x", "u", "p")))
-    pattern = ca.jacobian(ca.vertcat(*rate(x, u, p)), ca.vertcat(x, u)).sparsity()
+    pattern = _plant_jacobian(model)[3].sparsity()
     knowns = index["state"] + index["input"]
     unknowns = index["derivative"] + index["output"]
     rows = {i: [] for i in unknowns}
