@@ -88,20 +88,24 @@ def parse_subject(spec: str) -> Subject:
         key, sep, text = part.partition("=")
         key = key.strip()
         if not sep or key not in ("height", "mass") or key in values:
-            raise SubjectError(f"subject {spec!r}: expected 'height=M,mass=KG' "
-                               "(e.g. height=1.80,mass=80)")
+            raise SubjectError(
+                f"subject {spec!r}: expected 'height=M,mass=KG' (e.g. height=1.80,mass=80)"
+            )
         try:
             values[key] = float(text)
         except ValueError:
-            raise SubjectError(f"subject {spec!r}: {key} {text.strip()!r} is not a number") \
-                from None
+            raise SubjectError(
+                f"subject {spec!r}: {key} {text.strip()!r} is not a number"
+            ) from None
     if len(values) != 2:
-        raise SubjectError(f"subject {spec!r}: expected 'height=M,mass=KG' "
-                           "(e.g. height=1.80,mass=80)")
+        raise SubjectError(
+            f"subject {spec!r}: expected 'height=M,mass=KG' (e.g. height=1.80,mass=80)"
+        )
     for key, (low, high), unit in (("height", HEIGHT_RANGE, "m"), ("mass", MASS_RANGE, "kg")):
         if not (math.isfinite(values[key]) and low <= values[key] <= high):
-            raise SubjectError(f"subject {spec!r}: {key} {values[key]:g} {unit} is outside "
-                               f"[{low:g}, {high:g}]")
+            raise SubjectError(
+                f"subject {spec!r}: {key} {values[key]:g} {unit} is outside [{low:g}, {high:g}]"
+            )
     return Subject(values["height"], values["mass"])
 
 
@@ -150,19 +154,28 @@ def subject_parameters(model: GeneratedModel, subject: Subject) -> np.ndarray:
     sole = shipped["heel_r.y"] - shipped["heel_r.radius"]  # the heel's lowest point, m
     hip_height = thigh_length + shank_length - sole * foot_scale
     for side in ("r", "l"):
-        values.update({
-            f"thigh_{side}.mass": thigh_mass, f"thigh_{side}.com_x": 0.0,
-            f"thigh_{side}.com_y": -thigh_com, f"thigh_{side}.inertia": thigh_inertia,
-            f"thigh_{side}.joint_x": shipped[f"thigh_{side}.joint_x"] * scale,
-            f"thigh_{side}.joint_y": shipped[f"thigh_{side}.joint_y"] * scale,
-            f"shank_{side}.mass": shank_mass, f"shank_{side}.com_x": 0.0,
-            f"shank_{side}.com_y": -shank_com, f"shank_{side}.inertia": shank_inertia,
-            f"shank_{side}.joint_x": shipped[f"shank_{side}.joint_x"] * scale,
-            f"shank_{side}.joint_y": -thigh_length,
-            f"foot_{side}.mass": foot_mass, f"foot_{side}.inertia": foot_inertia,
-            f"foot_{side}.joint_x": 0.0, f"foot_{side}.joint_y": -shank_length,
-            f"foot_{side}.com_x": (shipped[f"heel_{side}.x"] * foot_scale + foot_com),
-            f"foot_{side}.com_y": shipped[f"foot_{side}.com_y"] * foot_scale})
+        values.update(
+            {
+                f"thigh_{side}.mass": thigh_mass,
+                f"thigh_{side}.com_x": 0.0,
+                f"thigh_{side}.com_y": -thigh_com,
+                f"thigh_{side}.inertia": thigh_inertia,
+                f"thigh_{side}.joint_x": shipped[f"thigh_{side}.joint_x"] * scale,
+                f"thigh_{side}.joint_y": shipped[f"thigh_{side}.joint_y"] * scale,
+                f"shank_{side}.mass": shank_mass,
+                f"shank_{side}.com_x": 0.0,
+                f"shank_{side}.com_y": -shank_com,
+                f"shank_{side}.inertia": shank_inertia,
+                f"shank_{side}.joint_x": shipped[f"shank_{side}.joint_x"] * scale,
+                f"shank_{side}.joint_y": -thigh_length,
+                f"foot_{side}.mass": foot_mass,
+                f"foot_{side}.inertia": foot_inertia,
+                f"foot_{side}.joint_x": 0.0,
+                f"foot_{side}.joint_y": -shank_length,
+                f"foot_{side}.com_x": (shipped[f"heel_{side}.x"] * foot_scale + foot_com),
+                f"foot_{side}.com_y": shipped[f"foot_{side}.com_y"] * foot_scale,
+            }
+        )
         for sphere in ("heel", "metatarsal", "toe"):
             for field in ("x", "y", "radius"):
                 name = f"{sphere}_{side}.{field}"
@@ -170,10 +183,16 @@ def subject_parameters(model: GeneratedModel, subject: Subject) -> np.ndarray:
     _, hat_com, hat_inertia = _hat(subject, hip_height)  # its mass: what the legs leave
     legs = 2 * (thigh_mass + shank_mass + foot_mass)
     hip_x, hip_y = values["thigh_r.joint_x"], values["thigh_r.joint_y"]
-    values.update({"hat.mass": subject.mass - legs, "hat.com_x": hip_x,
-                   "hat.com_y": hip_y + hat_com,
-                   "hat.inertia": hat_inertia,
-                   "push.x": hip_x, "push.y": hip_y + hat_com + PUSH_ABOVE_HAT})
+    values.update(
+        {
+            "hat.mass": subject.mass - legs,
+            "hat.com_x": hip_x,
+            "hat.com_y": hip_y + hat_com,
+            "hat.inertia": hat_inertia,
+            "push.x": hip_x,
+            "push.y": hip_y + hat_com + PUSH_ABOVE_HAT,
+        }
+    )
     return np.array([values[name] for name in model.parameter_names])
 
 
@@ -194,16 +213,27 @@ def segment_table(model: GeneratedModel) -> dict[str, dict[str, float]]:
     p = dict(zip(model.parameter_names, model.default_parameters))
     hip = (p["thigh_r.joint_x"], p["thigh_r.joint_y"])
     rows = {}
-    for segment, body, distal in (("hat", "hat", None), ("thigh", "thigh_r", "shank_r"),
-                                  ("shank", "shank_r", "foot_r"), ("foot", "foot_r", None)):
+    for segment, body, distal in (
+        ("hat", "hat", None),
+        ("thigh", "thigh_r", "shank_r"),
+        ("shank", "shank_r", "foot_r"),
+        ("foot", "foot_r", None),
+    ):
         origin = hip if segment == "hat" else (0.0, 0.0)
         rows[segment] = {
             "mass": p[f"{body}.mass"],
-            "length": (math.hypot(p[f"{distal}.joint_x"], p[f"{distal}.joint_y"]) if distal
-                       else p["toe_r.x"] - p["heel_r.x"] if segment == "foot" else math.nan),
-            "centre_of_mass": math.hypot(p[f"{body}.com_x"] - origin[0],
-                                         p[f"{body}.com_y"] - origin[1]),
-            "inertia": p[f"{body}.inertia"]}
+            "length": (
+                math.hypot(p[f"{distal}.joint_x"], p[f"{distal}.joint_y"])
+                if distal
+                else p["toe_r.x"] - p["heel_r.x"]
+                if segment == "foot"
+                else math.nan
+            ),
+            "centre_of_mass": math.hypot(
+                p[f"{body}.com_x"] - origin[0], p[f"{body}.com_y"] - origin[1]
+            ),
+            "inertia": p[f"{body}.inertia"],
+        }
     return rows
 
 
@@ -213,5 +243,7 @@ def shipped_comparison(model: GeneratedModel) -> dict[str, dict[str, float]]:
     close the table reproduces the shipped subject."""
     table = segment_table(subject_model(model, PAPER_SUBJECT))
     shipped = segment_table(model)
-    return {segment: {quantity: value / shipped[segment][quantity]
-                      for quantity, value in row.items()} for segment, row in table.items()}
+    return {
+        segment: {quantity: value / shipped[segment][quantity] for quantity, value in row.items()}
+        for segment, row in table.items()
+    }

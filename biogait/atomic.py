@@ -121,8 +121,13 @@ def write_manifest(folder: Path, command: str, files) -> None:
     """Write ``folder``'s :data:`MARKER`: biogait's signature, the command and ``files``."""
     from . import __version__
 
-    text = json.dumps({"signature": f"{SIGNATURE} {__version__}", "command": command,
-                       "files": sorted(files)}, indent=1) + "\n"
+    text = (
+        json.dumps(
+            {"signature": f"{SIGNATURE} {__version__}", "command": command, "files": sorted(files)},
+            indent=1,
+        )
+        + "\n"
+    )
     write_text_atomically(folder / MARKER, text)
 
 
@@ -130,7 +135,7 @@ def files_below(folder: Path) -> list[str]:
     """Every regular file below ``folder`` (hidden ones too), relative and '/'-separated,
     the marker files left out."""
     found = []
-    for root, dirs, files in os.walk(folder):
+    for root, _dirs, files in os.walk(folder):
         base = Path(root).relative_to(folder)
         for name in files:
             relative = (base / name).as_posix()
@@ -161,6 +166,7 @@ def foreign_entry(folder: Path, own) -> str | None:
                     continue
                 return relative
         return None
+
     return walk(folder, "")
 
 
@@ -317,21 +323,28 @@ class _Output:
         if ancestor.is_symlink() and not ancestor.exists():
             self._refuse(f"its parent {ancestor} is a symbolic link to nothing")
         if not ancestor.is_dir() or not os.access(ancestor, os.W_OK | os.X_OK):
-            self._refuse(f"cannot write in {ancestor} (" + (
-                "not a folder" if not ancestor.is_dir() else "no permission") + ")")
+            self._refuse(
+                f"cannot write in {ancestor} ("
+                + ("not a folder" if not ancestor.is_dir() else "no permission")
+                + ")"
+            )
         if lock_path(self.owner) not in _HELD_LOCKS and _lock_is_held(lock_path(self.owner)):
             self._refuse(self._locked_words(self.owner))
         for folder in self.target.parents:
             lock = lock_path(folder)
             if folder != self.owner and lock not in _HELD_LOCKS and _lock_is_held(lock):
-                self._refuse(f"lies inside {folder}, which another biogait run is writing; "
-                             "wait for it or write elsewhere")
+                self._refuse(
+                    f"lies inside {folder}, which another biogait run is writing; "
+                    "wait for it or write elsewhere"
+                )
         return self._plan()
 
     def _locked_words(self, folder: Path) -> str:
-        return ("another biogait run is writing it" if folder == self.target else
-                f"another biogait run is writing {folder}") + \
-            "; wait for it or choose another name"
+        return (
+            "another biogait run is writing it"
+            if folder == self.target
+            else f"another biogait run is writing {folder}"
+        ) + "; wait for it or choose another name"
 
     def _plan(self) -> str:
         raise NotImplementedError
@@ -340,26 +353,39 @@ class _Output:
         """Every name on the way, and the longest name and path biogait will create, fit
         the file system (NAME_MAX and PATH_MAX, read where the path exists)."""
         existing = self.target.parent  # (lexists: a path too long is an answer, not an error)
-        while not (os.path.lexists(existing) and os.path.isdir(existing)) and \
-                existing != existing.parent:
+        while (
+            not (os.path.lexists(existing) and os.path.isdir(existing))
+            and existing != existing.parent
+        ):
             existing = existing.parent
         name_max, path_max = _name_max(existing), _path_max(existing)
         for part in self.target.parent.parts[1:]:
             if len(os.fsencode(part)) > name_max:
-                self._refuse(f"a folder name of {len(os.fsencode(part))} bytes on the way "
-                             f"({part[:24]}...); the file system allows {name_max}")
+                self._refuse(
+                    f"a folder name of {len(os.fsencode(part))} bytes on the way "
+                    f"({part[:24]}...); the file system allows {name_max}"
+                )
         name = len(os.fsencode(self.owner.name))
         if name + NAME_SUFFIX_BYTES > name_max:
-            self._refuse(f"a name of {name} bytes; at most {name_max - NAME_SUFFIX_BYTES} "
-                         f"(the file system allows {name_max}, and biogait's scratch name "
-                         f"adds {NAME_SUFFIX_BYTES})")
-        longest = len(os.fsencode(str(self.target.parent))) + 1 + len(
-            os.fsencode(self.target.name)) + NAME_SUFFIX_BYTES + INNER_PATH_BYTES
+            self._refuse(
+                f"a name of {name} bytes; at most {name_max - NAME_SUFFIX_BYTES} "
+                f"(the file system allows {name_max}, and biogait's scratch name "
+                f"adds {NAME_SUFFIX_BYTES})"
+            )
+        longest = (
+            len(os.fsencode(str(self.target.parent)))
+            + 1
+            + len(os.fsencode(self.target.name))
+            + NAME_SUFFIX_BYTES
+            + INNER_PATH_BYTES
+        )
         if longest >= path_max:
             limit = path_max - 1 - NAME_SUFFIX_BYTES - INNER_PATH_BYTES
-            self._refuse(f"a path of {len(os.fsencode(str(self.target)))} bytes; at most "
-                         f"{limit} (the file system allows {path_max}, and biogait needs "
-                         "room for its scratch)")
+            self._refuse(
+                f"a path of {len(os.fsencode(str(self.target)))} bytes; at most "
+                f"{limit} (the file system allows {path_max}, and biogait needs "
+                "room for its scratch)"
+            )
 
     def _check_place(self) -> None:
         """Not the working folder or an ancestor of it; not inside another result folder."""
@@ -372,8 +398,10 @@ class _Output:
             self._refuse("is the working folder or holds it; name a folder inside it")
         around = result_folder_around(self.target)
         if around is not None and around != self.owner:
-            self._refuse(f"lies inside the biogait result folder {around}, which a re-run "
-                         "of its command would replace; write it elsewhere")
+            self._refuse(
+                f"lies inside the biogait result folder {around}, which a re-run "
+                "of its command would replace; write it elsewhere"
+            )
 
     # the lifecycle --------------------------------------------------------------------
     def __enter__(self):
@@ -387,7 +415,8 @@ class _Output:
             self._clean_stale()
             self.check()  # again under the lock: another run may have written it meanwhile
             self._scratch = self.owner.parent / (
-                f".{self.owner.name}.{SCRATCH_TAG}-{os.getpid()}-{secrets.token_hex(4)}")
+                f".{self.owner.name}.{SCRATCH_TAG}-{os.getpid()}-{secrets.token_hex(4)}"
+            )
             try:
                 os.mkdir(self._scratch, 0o777)  # the umask applies
                 (self._scratch / SCRATCH_MARKER).write_text(f"{SIGNATURE}: pid {os.getpid()}\n")
@@ -464,7 +493,8 @@ class _Output:
         name, locked, then hard-linked into place), so that no other run can take a file this
         one made; its descriptor, or None if ``lock`` exists."""
         made = lock.with_name(
-            f".{self.owner.name}.{SCRATCH_TAG}-{os.getpid()}-{secrets.token_hex(4)}")
+            f".{self.owner.name}.{SCRATCH_TAG}-{os.getpid()}-{secrets.token_hex(4)}"
+        )
         fd = os.open(made, os.O_RDWR | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW, 0o666)
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)  # a new file: never blocks
@@ -535,6 +565,7 @@ class _Output:
                 _remove(self._scratch)
             self._unlock()
             os._exit(128 + signum)
+
         self._old_handler = signal.signal(signal.SIGTERM, abort)
 
     def _restore_sigterm(self) -> None:
@@ -560,15 +591,17 @@ def is_debris(path: Path, name: str) -> bool:
     if match is None or path.is_symlink() or _process_exists(int(match.group(1))):
         return False
     if path.is_file():
-        return match.group(0).startswith(f".{name}.{SCRATCH_TAG}") and \
-            path.stat().st_size == 0
+        return match.group(0).startswith(f".{name}.{SCRATCH_TAG}") and path.stat().st_size == 0
     if not path.is_dir():
         return False
     if _first_entry(path) is None:
         return True
     marker = path / SCRATCH_MARKER
-    if marker.is_file() and not marker.is_symlink() and \
-            marker.read_text(errors="replace").startswith(SIGNATURE):
+    if (
+        marker.is_file()
+        and not marker.is_symlink()
+        and marker.read_text(errors="replace").startswith(SIGNATURE)
+    ):
         return True
     manifest = read_manifest(path)
     return manifest is not None and foreign_entry(path, manifest) is None
@@ -600,14 +633,18 @@ class ResultFolder(_Output):
         if own is None:
             other = _first_entry(self.target)
             if other is not None:
-                self._refuse(f"holds files biogait did not write (e.g. {other!r}); choose "
-                             "another name, or empty or remove the folder yourself")
+                self._refuse(
+                    f"holds files biogait did not write (e.g. {other!r}); choose "
+                    "another name, or empty or remove the folder yourself"
+                )
             return
         other = foreign_entry(self.target, own)
         if other is not None:
-            self._refuse(f"holds {other!r}, which biogait did not write; move it out of the "
-                         "result folder (a re-run replaces the whole folder), or choose "
-                         "another name")
+            self._refuse(
+                f"holds {other!r}, which biogait did not write; move it out of the "
+                "result folder (a re-run replaces the whole folder), or choose "
+                "another name"
+            )
 
     def _plan(self) -> str:
         if not self.target.exists():
@@ -615,8 +652,9 @@ class ResultFolder(_Output):
         own = self.own_files()
         if own is None:
             return f"{self.target} (empty) would be filled"
-        return f"{self.target} would be replaced: it holds only what biogait wrote " \
-            f"({len(own)} files)"
+        return (
+            f"{self.target} would be replaced: it holds only what biogait wrote ({len(own)} files)"
+        )
 
     def _scratch_path(self, scratch: Path) -> Path:
         return scratch  # SCRATCH_MARKER stays in it until the commit
@@ -630,8 +668,9 @@ class ResultFolder(_Output):
         self._check_target()
         if _exchange(self.path, self.target):
             return  # the old folder is at self.path now, deleted by __exit__
-        retired = self.target.parent / (f".{self.target.name}.{RETIRED_TAG}-{os.getpid()}-"
-                                        f"{secrets.token_hex(4)}")
+        retired = self.target.parent / (
+            f".{self.target.name}.{RETIRED_TAG}-{os.getpid()}-{secrets.token_hex(4)}"
+        )
         os.rename(self.target, retired)
         os.rename(self.path, self.target)
         _remove(retired)
@@ -666,8 +705,9 @@ class ResultFile(_Output):
         if not self.target.is_file():
             self._refuse("is not a regular file")
         if not written_by_biogait(self.target):
-            self._refuse("exists and biogait did not write it; choose another name, or "
-                         "remove it yourself")
+            self._refuse(
+                "exists and biogait did not write it; choose another name, or remove it yourself"
+            )
 
     def _plan(self) -> str:
         joins = f", added to the result in {self.owner}" if self.owner != self.target else ""

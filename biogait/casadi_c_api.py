@@ -16,6 +16,10 @@ def bind_casadi_symbol(library: ctypes.CDLL, symbol: str):
     n_arg, n_res, n_iw, n_w = (size.value for size in sizes)
     function = getattr(library, symbol)
     function.restype = ctypes.c_int
-    return (function, (ctypes.POINTER(ctypes.c_double) * max(n_arg, 1))(),
-            (ctypes.POINTER(ctypes.c_double) * max(n_res, 1))(),
-            (ctypes.c_longlong * max(n_iw, 1))(), (ctypes.c_double * max(n_w, 1))())
+    return (
+        function,
+        (ctypes.POINTER(ctypes.c_double) * max(n_arg, 1))(),
+        (ctypes.POINTER(ctypes.c_double) * max(n_res, 1))(),
+        (ctypes.c_longlong * max(n_iw, 1))(),
+        (ctypes.c_double * max(n_w, 1))(),
+    )

@@ -44,8 +44,7 @@ def parse_number(text: str, allowed: Range, integer: bool = False) -> float | in
     try:
         value = int(text) if integer else float(text)
     except ValueError:
-        raise ValueError(f"{text!r} is not {'a whole number' if integer else 'a number'}"
-                         ) from None
+        raise ValueError(f"{text!r} is not {'a whole number' if integer else 'a number'}") from None
     if not math.isfinite(value):
         raise ValueError(f"{text!r} is not a finite number")
     if not allowed.contains(value):
@@ -62,6 +61,7 @@ def number(low=None, high=None, *, integer=False, open_low=False):
             return parse_number(text, allowed, integer)
         except ValueError as err:
             raise argparse.ArgumentTypeError(str(err)) from None
+
     convert.__name__ = "integer" if integer else "number"
     return convert
 
@@ -76,12 +76,14 @@ def number_list(low=None, high=None, *, open_low=False, empty=False):
         if not parts and not empty:
             raise argparse.ArgumentTypeError(f"{text!r}: an empty list")
         if any(not part.strip() for part in parts):
-            raise argparse.ArgumentTypeError(f"{text!r}: an empty item; separate numbers by "
-                                             "single commas")
+            raise argparse.ArgumentTypeError(
+                f"{text!r}: an empty item; separate numbers by single commas"
+            )
         try:
             return tuple(parse_number(part, allowed) for part in parts)
         except ValueError as err:
             raise argparse.ArgumentTypeError(f"{text!r}: {err}") from None
+
     convert.__name__ = "list of numbers"
     return convert
 
@@ -93,6 +95,8 @@ class Inconsistent(ValueError):
 def push_inside_run(start: float, duration: float, run: float, start_option: str) -> None:
     """A push from ``start`` for ``duration`` (s) must end inside a run of ``run`` seconds."""
     if start + duration > run:
-        raise Inconsistent(f"{start_option} = {start:g}: a push of {duration:g} s from there "
-                           f"ends after the run ({run:g} s); push at most at "
-                           f"{max(run - duration, 0):g} s or simulate more --cycles")
+        raise Inconsistent(
+            f"{start_option} = {start:g}: a push of {duration:g} s from there "
+            f"ends after the run ({run:g} s); push at most at "
+            f"{max(run - duration, 0):g} s or simulate more --cycles"
+        )

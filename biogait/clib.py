@@ -46,8 +46,7 @@ def compiler() -> str:
 
 def _compiler_identity() -> bytes:
     try:
-        return subprocess.run([compiler(), "--version"], capture_output=True,
-                              check=True).stdout
+        return subprocess.run([compiler(), "--version"], capture_output=True, check=True).stdout
     except (OSError, subprocess.CalledProcessError) as err:
         raise RuntimeError(f"C compiler {compiler()!r} not usable: {err}") from None
 
@@ -63,8 +62,13 @@ def build_key(sources: list[Path], flags: tuple[str, ...]) -> str:
     return digest.hexdigest()[:16]
 
 
-def compile_cached(sources: list[Path], output_name: str, flags: tuple[str, ...],
-                   include_dirs: tuple[Path, ...] = (), libraries: tuple[str, ...] = ()) -> Path:
+def compile_cached(
+    sources: list[Path],
+    output_name: str,
+    flags: tuple[str, ...],
+    include_dirs: tuple[Path, ...] = (),
+    libraries: tuple[str, ...] = (),
+) -> Path:
     """Compile ``sources`` to ``cache_dir()/<key>/<output_name>`` unless already there."""
     key = build_key(sources, flags + tuple(str(d) for d in include_dirs) + libraries)
     folder = cache_dir() / key
@@ -79,19 +83,28 @@ def compile_cached(sources: list[Path], output_name: str, flags: tuple[str, ...]
             return target
         fd, temporary = tempfile.mkstemp(prefix=f".{output_name}.", dir=folder)
         os.close(fd)
-        command = [compiler(), *flags, *[f"-I{d}" for d in include_dirs], *map(str, sources),
-                   "-o", temporary, *libraries]
+        command = [
+            compiler(),
+            *flags,
+            *[f"-I{d}" for d in include_dirs],
+            *map(str, sources),
+            "-o",
+            temporary,
+            *libraries,
+        ]
         result = subprocess.run(command, capture_output=True, text=True)
         if result.returncode != 0:
             os.unlink(temporary)
-            raise RuntimeError(f"compiling {output_name} failed: {' '.join(command)}\n"
-                               f"{result.stderr}")
+            raise RuntimeError(
+                f"compiling {output_name} failed: {' '.join(command)}\n{result.stderr}"
+            )
         os.replace(temporary, target)
     return target
 
 
-def compile_casadi(functions, name: str, optimization: str = "-O3",
-                   extra_source: str = "", fast_libm: bool = False) -> Path:
+def compile_casadi(
+    functions, name: str, optimization: str = "-O3", extra_source: str = "", fast_libm: bool = False
+) -> Path:
     """Generate C for CasADi ``functions`` into one file, compile it to a shared library
     (cached by hash) and return its path (load a function back with ``casadi.external``,
     or call it through ctypes with CasADi's C API). ``optimization`` replaces -O3 for
@@ -121,8 +134,7 @@ def compile_casadi(functions, name: str, optimization: str = "-O3",
         return compile_cached([path], f"lib{name}.so", flags + ("-lm",))
 
 
-def compiled_function(function, name: str, optimization: str = "-O3",
-                      derivatives: bool = False):
+def compiled_function(function, name: str, optimization: str = "-O3", derivatives: bool = False):
     """``function`` (and its Jacobian if ``derivatives``, for CasADi's first derivatives)
     generated to C as library ``name``, compiled (cached by hash) and loaded back as a
     CasADi function."""
@@ -161,7 +173,7 @@ class CompiledCall:
         self._bind(compile_casadi([function], name, optimization), function.name())
 
     @classmethod
-    def from_library(cls, path: Path, symbol: str) -> "CompiledCall":
+    def from_library(cls, path: Path, symbol: str) -> CompiledCall:
         call = cls.__new__(cls)
         call._bind(path, symbol)
         return call
@@ -173,7 +185,8 @@ class CompiledCall:
         self._shapes_in = _dense_shapes(library, symbol, "in")
         shapes_out = _dense_shapes(library, symbol, "out")
         self._function, self._arg, self._res, self._iw, self._w = bind_casadi_symbol(
-            library, symbol)
+            library, symbol
+        )
         # column-major outputs: stored transposed, returned as transposed views
         self._outputs = [np.zeros(shape[::-1]) for shape in shapes_out]
         for i, out in enumerate(self._outputs):
@@ -182,8 +195,7 @@ class CompiledCall:
 
     def __call__(self, *inputs) -> list[np.ndarray]:
         if len(inputs) != len(self._shapes_in):
-            raise TypeError(f"{self._name} takes {len(self._shapes_in)} inputs, got "
-                            f"{len(inputs)}")
+            raise TypeError(f"{self._name} takes {len(self._shapes_in)} inputs, got {len(inputs)}")
         kept = []  # the column-major copies must outlive the call
         for i, (value, shape) in enumerate(zip(inputs, self._shapes_in)):
             array = np.asfortranarray(np.asarray(value, dtype=float).reshape(shape, order="F"))
@@ -204,14 +216,16 @@ def source_fingerprint(folders, model: GeneratedModel, *settings) -> bytes:
     digest = hashlib.sha256(ca.__version__.encode())
     folders = sorted({Path(__file__).parent, *map(Path, folders)})
     for path in [p for folder in folders for p in sorted(folder.glob("*.py"))] + sorted(
-            p for p in model.folder.iterdir() if p.is_file()):
+        p for p in model.folder.iterdir() if p.is_file()
+    ):
         digest.update(path.name.encode() + b"\0" + path.read_bytes())
     digest.update(repr(settings).encode())
     return digest.digest()
 
 
-def compiled_library_by_inputs(build, name: str, inputs: bytes, extra_source: str = "",
-                               fast_libm: bool = False) -> Path:
+def compiled_library_by_inputs(
+    build, name: str, inputs: bytes, extra_source: str = "", fast_libm: bool = False
+) -> Path:
     """The library of :func:`compile_casadi` for the CasADi function ``build()`` returns
     (with ``extra_source`` and ``fast_libm``), found by ``inputs`` (:func:`source_fingerprint`
     of everything the function is built from) before it is built: a second process skips
@@ -283,31 +297,35 @@ def pkg_config_text(model: GeneratedModel) -> str:
     """A relocatable pkg-config file for the installed library (``${pcfiledir}``)."""
     from . import __version__
 
-    return (f"# {model.name}: a biogait model; written by biogait {__version__}\n"
-            "prefix=${pcfiledir}/../..\nlibdir=${prefix}/lib\nincludedir=${prefix}/include\n\n"
-            f"Name: {model.name}\nDescription: biogait's generated planar multibody model "
-            f"{model.name}\nVersion: {__version__}\n"
-            f"Libs: -L${{libdir}} -Wl,-rpath,${{libdir}} -l{model.name} -lm\n"
-            "Cflags: -I${includedir}\n")
+    return (
+        f"# {model.name}: a biogait model; written by biogait {__version__}\n"
+        "prefix=${pcfiledir}/../..\nlibdir=${prefix}/lib\nincludedir=${prefix}/include\n\n"
+        f"Name: {model.name}\nDescription: biogait's generated planar multibody model "
+        f"{model.name}\nVersion: {__version__}\n"
+        f"Libs: -L${{libdir}} -Wl,-rpath,${{libdir}} -l{model.name} -lm\n"
+        "Cflags: -I${includedir}\n"
+    )
 
 
 def cmake_config_text(model: GeneratedModel, library: str, soname: str) -> str:
     """``<model>Config.cmake``: the imported target ``<model>::<model>`` of the installed
     ``lib/<library>`` (its SONAME ``soname``), relocatable."""
     name = model.name
-    return (f"# {name}: a biogait model. find_package({name}) then\n"
-            f"# target_link_libraries(app PRIVATE {name}::{name}); written by biogait\n"
-            'get_filename_component(_biogait_prefix "${CMAKE_CURRENT_LIST_DIR}/../../.." '
-            "ABSOLUTE)\n"
-            f"if(NOT TARGET {name}::{name})\n"
-            f"  add_library({name}::{name} SHARED IMPORTED)\n"
-            f"  set_target_properties({name}::{name} PROPERTIES\n"
-            f'    IMPORTED_LOCATION "${{_biogait_prefix}}/lib/{library}"\n'
-            f'    IMPORTED_SONAME "{soname}"\n'
-            '    INTERFACE_INCLUDE_DIRECTORIES "${_biogait_prefix}/include"\n'
-            "    INTERFACE_LINK_LIBRARIES m)\n"
-            "endif()\n"
-            f"set({name}_FOUND TRUE)\n")
+    return (
+        f"# {name}: a biogait model. find_package({name}) then\n"
+        f"# target_link_libraries(app PRIVATE {name}::{name}); written by biogait\n"
+        'get_filename_component(_biogait_prefix "${CMAKE_CURRENT_LIST_DIR}/../../.." '
+        "ABSOLUTE)\n"
+        f"if(NOT TARGET {name}::{name})\n"
+        f"  add_library({name}::{name} SHARED IMPORTED)\n"
+        f"  set_target_properties({name}::{name} PROPERTIES\n"
+        f'    IMPORTED_LOCATION "${{_biogait_prefix}}/lib/{library}"\n'
+        f'    IMPORTED_SONAME "{soname}"\n'
+        '    INTERFACE_INCLUDE_DIRECTORIES "${_biogait_prefix}/include"\n'
+        "    INTERFACE_LINK_LIBRARIES m)\n"
+        "endif()\n"
+        f"set({name}_FOUND TRUE)\n"
+    )
 
 
 def cmake_version_text(version: str) -> str:
@@ -315,15 +333,17 @@ def cmake_version_text(version: str) -> str:
     and no newer patch is compatible (the ABI is major.minor's); an exact request must
     match."""
     major, minor, *_ = version.split(".")
-    return ("# written by biogait: find_package(<model> VERSION) against this install\n"
-            f'set(PACKAGE_VERSION "{version}")\n'
-            "set(PACKAGE_VERSION_COMPATIBLE FALSE)\n"
-            "set(PACKAGE_VERSION_EXACT FALSE)\n"
-            f'if(PACKAGE_FIND_VERSION_MAJOR STREQUAL "{major}" AND '
-            f'PACKAGE_FIND_VERSION_MINOR STREQUAL "{minor}"\n'
-            "   AND NOT PACKAGE_FIND_VERSION VERSION_GREATER PACKAGE_VERSION)\n"
-            "  set(PACKAGE_VERSION_COMPATIBLE TRUE)\n"
-            "endif()\n"
-            "if(PACKAGE_FIND_VERSION VERSION_EQUAL PACKAGE_VERSION)\n"
-            "  set(PACKAGE_VERSION_EXACT TRUE)\n"
-            "endif()\n")
+    return (
+        "# written by biogait: find_package(<model> VERSION) against this install\n"
+        f'set(PACKAGE_VERSION "{version}")\n'
+        "set(PACKAGE_VERSION_COMPATIBLE FALSE)\n"
+        "set(PACKAGE_VERSION_EXACT FALSE)\n"
+        f'if(PACKAGE_FIND_VERSION_MAJOR STREQUAL "{major}" AND '
+        f'PACKAGE_FIND_VERSION_MINOR STREQUAL "{minor}"\n'
+        "   AND NOT PACKAGE_FIND_VERSION VERSION_GREATER PACKAGE_VERSION)\n"
+        "  set(PACKAGE_VERSION_COMPATIBLE TRUE)\n"
+        "endif()\n"
+        "if(PACKAGE_FIND_VERSION VERSION_EQUAL PACKAGE_VERSION)\n"
+        "  set(PACKAGE_VERSION_EXACT TRUE)\n"
+        "endif()\n"
+    )

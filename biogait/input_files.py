@@ -9,7 +9,7 @@ import os
 import stat
 from pathlib import Path
 
-MAX_INPUT_BYTES = 16 * 2 ** 20  # model, controller, reference and weights files are KBs
+MAX_INPUT_BYTES = 16 * 2**20  # model, controller, reference and weights files are KBs
 
 
 class InputFileError(ValueError):
@@ -36,8 +36,9 @@ def read_text(path: Path | str) -> str:
     if not stat.S_ISREG(info.st_mode):
         raise InputFileError(path, "is not a regular file (a FIFO, socket or device)")
     if info.st_size > MAX_INPUT_BYTES:
-        raise InputFileError(path, f"{info.st_size} bytes, more than an input file of "
-                             f"{MAX_INPUT_BYTES} bytes can be")
+        raise InputFileError(
+            path, f"{info.st_size} bytes, more than an input file of {MAX_INPUT_BYTES} bytes can be"
+        )
     try:
         data = path.read_bytes()
     except OSError as err:

@@ -69,32 +69,47 @@ class Install:
 
     def entries(self) -> dict[str, str]:
         """Each path's record entry: ``sha256:<hex>`` of a file, ``link:<target>``."""
-        entries = {path: "sha256:" + hashlib.sha256(data).hexdigest()
-                   for path, (data, _) in self.files.items()}
+        entries = {
+            path: "sha256:" + hashlib.sha256(data).hexdigest()
+            for path, (data, _) in self.files.items()
+        }
         entries.update({path: f"link:{target}" for path, target in self.links.items()})
         return entries
 
 
-def library_files(model: GeneratedModel, prefix: Path, native: bool = False,
-                  compiled: bool = True) -> Install:
+def library_files(
+    model: GeneratedModel, prefix: Path, native: bool = False, compiled: bool = True
+) -> Install:
     """The install of ``model`` into ``prefix`` (module docstring), the library compiled
     (cached) with portable flags, or with ``-march=native`` if ``native``; with
     ``compiled`` False its paths only (the library's content empty), for a check."""
-    from .clib import (CFLAGS, PORTABLE_CFLAGS, cmake_config_text, cmake_version_text,
-                       compile_cached, pkg_config_text)
+    from .clib import (
+        CFLAGS,
+        PORTABLE_CFLAGS,
+        cmake_config_text,
+        cmake_version_text,
+        compile_cached,
+        pkg_config_text,
+    )
 
     name, abi = model.name, abi_version()
     soname = f"lib{name}.so.{abi}"
     real = f"lib{name}.so.{__version__}"
     flags = (CFLAGS if native else PORTABLE_CFLAGS) + (f"-Wl,-soname,{soname}", "-lm")
     library = compile_cached([model.c_source], real, flags).read_bytes() if compiled else b""
-    files = {f"lib/{real}": (library, LIBRARY_MODE),
-             f"include/{name}.h": ((model.folder / f"{name}.h").read_bytes(), FILE_MODE),
-             f"lib/pkgconfig/{name}.pc": (pkg_config_text(model).encode(), FILE_MODE),
-             f"lib/cmake/{name}/{name}Config.cmake":
-                 (cmake_config_text(model, real, soname).encode(), FILE_MODE),
-             f"lib/cmake/{name}/{name}ConfigVersion.cmake":
-                 (cmake_version_text(__version__).encode(), FILE_MODE)}
+    files = {
+        f"lib/{real}": (library, LIBRARY_MODE),
+        f"include/{name}.h": ((model.folder / f"{name}.h").read_bytes(), FILE_MODE),
+        f"lib/pkgconfig/{name}.pc": (pkg_config_text(model).encode(), FILE_MODE),
+        f"lib/cmake/{name}/{name}Config.cmake": (
+            cmake_config_text(model, real, soname).encode(),
+            FILE_MODE,
+        ),
+        f"lib/cmake/{name}/{name}ConfigVersion.cmake": (
+            cmake_version_text(__version__).encode(),
+            FILE_MODE,
+        ),
+    }
     links = {f"lib/{soname}": real, f"lib/lib{name}.so": soname}
     return Install(name, Path(prefix), files, links, compiled)
 
@@ -139,25 +154,32 @@ def check_install(install: Install, option: str = "--out") -> str:
             if os.path.lexists(folder) and not folder.is_dir():
                 raise OutputError(f"{where}: {parent.as_posix()} is not a folder")
         found = _entry_on_disk(prefix / relative)
-        if found is not None and relative != install.record and found not in own.get(
-                relative, []):
-            raise OutputError(f"{where}: {relative} was not written by biogait's install of "
-                              f"{install.model} (or was changed since); remove it yourself or "
-                              "choose another prefix")
-        if found == "other" or (relative == install.record and found is not None
-                                and not found.startswith("sha256:")):
+        if found is not None and relative != install.record and found not in own.get(relative, []):
+            raise OutputError(
+                f"{where}: {relative} was not written by biogait's install of "
+                f"{install.model} (or was changed since); remove it yourself or "
+                "choose another prefix"
+            )
+        if found == "other" or (
+            relative == install.record and found is not None and not found.startswith("sha256:")
+        ):
             raise OutputError(f"{where}: {relative} is not a regular file")
     if not os.access(prefix if prefix.exists() else prefix.parent, os.W_OK):
         raise OutputError(f"{where}: not writable")
     replaced = sum(_entry_on_disk(prefix / p) is not None for p in install.entries())
-    return (f"would install {install.model} into {prefix} ({len(install.entries())} files, "
-            f"{replaced} of them replacing an earlier install's)")
+    return (
+        f"would install {install.model} into {prefix} ({len(install.entries())} files, "
+        f"{replaced} of them replacing an earlier install's)"
+    )
 
 
 def _write_record(install: Install, entries: dict[str, list[str]]) -> None:
     path = install.prefix / install.record
-    text = json.dumps({"signature": f"{SIGNATURE} {__version__}",
-                       "model": install.model, "files": entries}, indent=1, sort_keys=True)
+    text = json.dumps(
+        {"signature": f"{SIGNATURE} {__version__}", "model": install.model, "files": entries},
+        indent=1,
+        sort_keys=True,
+    )
     _put_file(path, (text + "\n").encode(), FILE_MODE)
 
 
@@ -180,8 +202,9 @@ def _put_link(path: Path, target: str) -> None:
 def run_install(install: Install, option: str = "--out") -> list[Path]:
     """Install (module docstring), checked again under the lock; the paths written."""
     if not install.complete:
-        raise ValueError(f"{install.model}: a plan without its compiled library cannot be "
-                         "installed")
+        raise ValueError(
+            f"{install.model}: a plan without its compiled library cannot be installed"
+        )
     prefix = install.prefix
     (prefix / install.record).parent.mkdir(parents=True, exist_ok=True)
     lock_path = (prefix / install.record).with_suffix(".lock")
@@ -190,8 +213,13 @@ def run_install(install: Install, option: str = "--out") -> list[Path]:
         check_install(install, option)
         old = _record_of(prefix, install.record)
         new = install.entries()
-        _write_record(install, {path: sorted(set(old.get(path, [])) | {new.get(path, "")} - {""})
-                                for path in {*old, *new}})
+        _write_record(
+            install,
+            {
+                path: sorted(set(old.get(path, [])) | {new.get(path, "")} - {""})
+                for path in {*old, *new}
+            },
+        )
         for relative, (data, mode) in install.files.items():
             (prefix / relative).parent.mkdir(parents=True, exist_ok=True)
             _put_file(prefix / relative, data, mode)

@@ -38,8 +38,9 @@ class GeneratedModel:
         self.folder = Path(folder)
         manifest_path = self.folder / "manifest.json"
         if not manifest_path.exists():
-            raise FileNotFoundError(f"{manifest_path}: no generated model here "
-                                    "(run `biogait regenerate`)")
+            raise FileNotFoundError(
+                f"{manifest_path}: no generated model here (run `biogait regenerate`)"
+            )
         self.manifest = json.loads(manifest_path.read_text())
         self.name: str = self.manifest["model"]
         self.coordinates: list[str] = self.manifest["coordinates"]
@@ -47,8 +48,7 @@ class GeneratedModel:
         self.unactuated: list[str] = self.manifest["unactuated"]
         self.point_names: list[str] = [pt["name"] for pt in self.manifest["points"]]
         self.parameter_names: list[str] = [par["name"] for par in self.manifest["parameters"]]
-        self.default_parameters = np.array([par["default"]
-                                            for par in self.manifest["parameters"]])
+        self.default_parameters = np.array([par["default"] for par in self.manifest["parameters"]])
         self._functions: dict[str, ca.Function] = {}
 
     @property
@@ -91,30 +91,36 @@ class GeneratedModel:
     @property
     def sphere_indices(self) -> tuple[int, ...]:
         """The model points that are contact spheres (those with a radius), by index."""
-        return tuple(i for i, pt in enumerate(self.manifest["points"])
-                     if pt["radius"] is not None)
+        return tuple(i for i, pt in enumerate(self.manifest["points"]) if pt["radius"] is not None)
 
     @property
     def push_index(self) -> int | None:
         """The model point that takes a push (the one named ``push``), if any."""
-        return next((i for i, pt in enumerate(self.manifest["points"])
-                     if pt["name"] == "push"), None)
+        return next(
+            (i for i, pt in enumerate(self.manifest["points"]) if pt["name"] == "push"), None
+        )
 
     @property
     def point_radii(self) -> np.ndarray:
         """Each model point's contact-sphere radius (m) in the default parameter vector; NaN
         for a point that is not a sphere."""
-        return np.array([self.default_parameters[self.parameter_names.index(
-            f"{pt['name']}.radius")] if pt["radius"] is not None else np.nan
-            for pt in self.manifest["points"]])
+        return np.array(
+            [
+                self.default_parameters[self.parameter_names.index(f"{pt['name']}.radius")]
+                if pt["radius"] is not None
+                else np.nan
+                for pt in self.manifest["points"]
+            ]
+        )
 
-    def with_parameters(self, parameters) -> "GeneratedModel":
+    def with_parameters(self, parameters) -> GeneratedModel:
         """This model with ``parameters`` (a full parameter vector) as its defaults, e.g. a
         subject's (:func:`~.anthropometry.subject_model`); the functions are shared."""
         parameters = np.asarray(parameters, dtype=float)
         if parameters.shape != self.default_parameters.shape:
-            raise ValueError(f"{self.name}: {parameters.size} parameters, not "
-                             f"{self.default_parameters.size}")
+            raise ValueError(
+                f"{self.name}: {parameters.size} parameters, not {self.default_parameters.size}"
+            )
         other = copy.copy(self)
         other.default_parameters = parameters
         return other

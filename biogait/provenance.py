@@ -29,20 +29,33 @@ def source_commit() -> str | None:
     """The git commit of the source tree biogait runs from (with ``+dirty`` for uncommitted
     changes), or None outside a checkout."""
     try:
-        commit = subprocess.run(["git", "-C", str(PACKAGE_ROOT), "rev-parse", "HEAD"],
-                                capture_output=True, text=True, timeout=10)
+        commit = subprocess.run(
+            ["git", "-C", str(PACKAGE_ROOT), "rev-parse", "HEAD"],
+            capture_output=True,
+            text=True,
+            timeout=10,
+        )
         if commit.returncode != 0:
             return None
-        dirty = subprocess.run(["git", "-C", str(PACKAGE_ROOT), "status", "--porcelain",
-                                "--untracked-files=no"], capture_output=True, text=True,
-                               timeout=10)
+        dirty = subprocess.run(
+            ["git", "-C", str(PACKAGE_ROOT), "status", "--porcelain", "--untracked-files=no"],
+            capture_output=True,
+            text=True,
+            timeout=10,
+        )
     except (OSError, subprocess.SubprocessError):
         return None
     return commit.stdout.strip() + ("+dirty" if dirty.stdout.strip() else "")
 
 
-def provenance(inputs: dict[str, Path | str | None], model=None, *, step: float | None = None,
-               mode: str | None = None, argv: list[str] | None = None) -> dict:
+def provenance(
+    inputs: dict[str, Path | str | None],
+    model=None,
+    *,
+    step: float | None = None,
+    mode: str | None = None,
+    argv: list[str] | None = None,
+) -> dict:
     """The provenance block of a metrics.json. ``inputs`` maps a role (e.g. "controller")
     to a file; ``step`` is the integration step in s, ``mode`` the controller mode."""
     from . import __version__
@@ -51,8 +64,11 @@ def provenance(inputs: dict[str, Path | str | None], model=None, *, step: float 
         "biogait_version": __version__,
         "commit": source_commit(),
         "command_line": ["biogait", *(sys.argv[1:] if argv is None else argv)],
-        "inputs": {role: {"path": str(Path(path).resolve()), "sha256": sha256(Path(path))}
-                   for role, path in inputs.items() if path is not None},
+        "inputs": {
+            role: {"path": str(Path(path).resolve()), "sha256": sha256(Path(path))}
+            for role, path in inputs.items()
+            if path is not None
+        },
     }
     if model is not None:
         block["model"] = model.name

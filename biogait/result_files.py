@@ -17,16 +17,25 @@ from .provenance import write_json
 
 # kind → (schema version, the file, its writer and reader)
 KINDS = {
-    "simulation": (1, "biogait simulate's metrics.json: controller.results.write_results, "
-                      "read_simulation_metrics"),
-    "optimization": (1, "biogait optimize's metrics.json: optimize.output.write_optimize_result, "
-                        "read_optimize_metrics"),
-    "robustness": (1, "biogait robustness's metrics.json: controller.robustness.write_sweep, "
-                      "read_sweep_metrics"),
-    "steps": (1, "biogait steps's steps.json: controller.step_survival.write_steps, "
-                 "read_steps"),
-    "stability": (1, "biogait stability --out's file: controller.stability_file.write_stability, "
-                     "read_stability"),
+    "simulation": (
+        1,
+        "biogait simulate's metrics.json: controller.results.write_results, "
+        "read_simulation_metrics",
+    ),
+    "optimization": (
+        1,
+        "biogait optimize's metrics.json: optimize.output.write_optimize_result, "
+        "read_optimize_metrics",
+    ),
+    "robustness": (
+        1,
+        "biogait robustness's metrics.json: controller.robustness.write_sweep, read_sweep_metrics",
+    ),
+    "steps": (1, "biogait steps's steps.json: controller.step_survival.write_steps, read_steps"),
+    "stability": (
+        1,
+        "biogait stability --out's file: controller.stability_file.write_stability, read_stability",
+    ),
 }
 
 
@@ -39,8 +48,15 @@ def write_typed(path: Path, kind: str, figures: dict) -> None:
     from . import __version__
 
     version, _ = KINDS[kind]
-    write_json(path, {"kind": kind, "schema_version": version,
-                      "signature": f"{SIGNATURE} {__version__}", **figures})
+    write_json(
+        path,
+        {
+            "kind": kind,
+            "schema_version": version,
+            "signature": f"{SIGNATURE} {__version__}",
+            **figures,
+        },
+    )
 
 
 def read_typed(path: Path, kind: str) -> dict:
@@ -56,6 +72,8 @@ def read_typed(path: Path, kind: str) -> dict:
     if data.get("kind") != kind:
         raise ResultFileError(f"{path}: kind = {data.get('kind')!r}: expected {kind!r}")
     if data.get("schema_version") != version:
-        raise ResultFileError(f"{path}: schema_version = {data.get('schema_version')!r}: this "
-                              f"biogait reads {kind} files of version {version}")
+        raise ResultFileError(
+            f"{path}: schema_version = {data.get('schema_version')!r}: this "
+            f"biogait reads {kind} files of version {version}"
+        )
     return data

@@ -30,10 +30,14 @@ def _die_with_parent(parent: int, initializer=None, initargs=()) -> None:
         initializer(*initargs)
 
 
-def process_pool(max_workers: int | None = None, mp_context=None, initializer=None,
-                 initargs=()) -> ProcessPoolExecutor:
+def process_pool(
+    max_workers: int | None = None, mp_context=None, initializer=None, initargs=()
+) -> ProcessPoolExecutor:
     """A ProcessPoolExecutor of ``max_workers`` (default: one per core) whose workers die
     with this process, each running ``initializer(*initargs)`` first if given."""
-    return ProcessPoolExecutor(max_workers=max_workers, mp_context=mp_context,
-                               initializer=_die_with_parent,
-                               initargs=(os.getpid(), initializer, initargs))
+    return ProcessPoolExecutor(
+        max_workers=max_workers,
+        mp_context=mp_context,
+        initializer=_die_with_parent,
+        initargs=(os.getpid(), initializer, initargs),
+    )

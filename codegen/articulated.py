@@ -26,18 +26,20 @@ def motion_transform(c: ca.SX, s: ca.SX, offset: tuple) -> ca.SX:
     the parent frame) and which is rotated relative to the parent by the angle whose
     cosine and sine are ``c`` and ``s``."""
     rx, ry = offset
-    return ca.vertcat(ca.horzcat(1, 0, 0),
-                      ca.horzcat(-c * ry + s * rx, c, s),
-                      ca.horzcat(s * ry + c * rx, -s, c))
+    return ca.vertcat(
+        ca.horzcat(1, 0, 0), ca.horzcat(-c * ry + s * rx, c, s), ca.horzcat(s * ry + c * rx, -s, c)
+    )
 
 
 def spatial_inertia(mass: ca.SX, com: tuple, inertia: ca.SX) -> ca.SX:
     """Planar spatial inertia (3×3) about the body origin, of a body of ``mass`` (kg) with
     its centre of mass at ``com`` (m, body frame) and ``inertia`` about it (kg m²)."""
     cx, cy = com
-    return ca.vertcat(ca.horzcat(inertia + mass * (cx * cx + cy * cy), -mass * cy, mass * cx),
-                      ca.horzcat(-mass * cy, mass, 0),
-                      ca.horzcat(mass * cx, 0, mass))
+    return ca.vertcat(
+        ca.horzcat(inertia + mass * (cx * cx + cy * cy), -mass * cy, mass * cx),
+        ca.horzcat(-mass * cy, mass, 0),
+        ca.horzcat(mass * cx, 0, mass),
+    )
 
 
 def motion_cross(v: ca.SX, m: ca.SX) -> ca.SX:
@@ -56,8 +58,9 @@ def _force_at(local: tuple, force_x: ca.SX, force_y: ca.SX, moment: ca.SX) -> ca
     return ca.vertcat(moment + local[0] * force_y - local[1] * force_x, force_x, force_y)
 
 
-def articulated_forward_dynamics(model: Model, q: ca.SX, qd: ca.SX, tau: ca.SX, f: ca.SX,
-                                 p: ca.SX, parameter_names: list[str]) -> ca.SX:
+def articulated_forward_dynamics(
+    model: Model, q: ca.SX, qd: ca.SX, tau: ca.SX, f: ca.SX, p: ca.SX, parameter_names: list[str]
+) -> ca.SX:
     """q̈ (n) of ``M q̈ + h = Sᵀτ + Jᵀf`` by the articulated-body algorithm.
 
     ``f`` stacks a ground-frame wrench (fx, fy, mz) per model point, applied at the point;
@@ -77,21 +80,25 @@ def articulated_forward_dynamics(model: Model, q: ca.SX, qd: ca.SX, tau: ca.SX, 
         if b.parent is None:
             c, s = ca.cos(q[rot]), ca.sin(q[rot])
             rotation[b.name] = (c, s)
-            velocity[b.name] = ca.vertcat(qd[rot], c * qd[bx] + s * qd[by],
-                                          -s * qd[bx] + c * qd[by])
+            velocity[b.name] = ca.vertcat(
+                qd[rot], c * qd[bx] + s * qd[by], -s * qd[bx] + c * qd[by]
+            )
         else:
             j = index[b.joint]
             cj, sj = ca.cos(q[j]), ca.sin(q[j])
             cp, sp = rotation[b.parent]
             rotation[b.name] = (cp * cj - sp * sj, sp * cj + cp * sj)
             transform[b.name] = motion_transform(
-                cj, sj, (par[f"{b.name}.joint_x"], par[f"{b.name}.joint_y"]))
+                cj, sj, (par[f"{b.name}.joint_x"], par[f"{b.name}.joint_y"])
+            )
             joint_velocity = ca.vertcat(qd[j], 0, 0)
             velocity[b.name] = ca.mtimes(transform[b.name], velocity[b.parent]) + joint_velocity
             bias_accel[b.name] = motion_cross(velocity[b.name], joint_velocity)
         inertia[b.name] = spatial_inertia(
-            par[f"{b.name}.mass"], (par[f"{b.name}.com_x"], par[f"{b.name}.com_y"]),
-            par[f"{b.name}.inertia"])
+            par[f"{b.name}.mass"],
+            (par[f"{b.name}.com_x"], par[f"{b.name}.com_y"]),
+            par[f"{b.name}.inertia"],
+        )
         bias[b.name] = force_cross(velocity[b.name], ca.mtimes(inertia[b.name], velocity[b.name]))
 
     for k, pt in enumerate(model.points):  # external wrenches, ground frame → body frame
@@ -101,8 +108,10 @@ def articulated_forward_dynamics(model: Model, q: ca.SX, qd: ca.SX, tau: ca.SX, 
         bias[pt.body] = bias[pt.body] - _force_at(local, c * fx + s * fy, -s * fx + c * fy, mz)
     c, s = rotation[base.body]  # generalized forces on the base coordinates
     bias[base.body] = bias[base.body] - ca.vertcat(
-        generalized[rot], c * generalized[bx] + s * generalized[by],
-        -s * generalized[bx] + c * generalized[by])
+        generalized[rot],
+        c * generalized[bx] + s * generalized[by],
+        -s * generalized[bx] + c * generalized[by],
+    )
 
     column, inverse_pivot, residual = {}, {}, {}
     for b in reversed(model.bodies[1:]):  # leaves first: articulated inertias and biases
@@ -111,8 +120,7 @@ def articulated_forward_dynamics(model: Model, q: ca.SX, qd: ca.SX, tau: ca.SX, 
         residual[b.name] = generalized[index[b.joint]] - bias[b.name][0]  # u = τ − Sᵀ pᴬ
         scaled = U * inverse_pivot[b.name]
         reduced = inertia[b.name] - ca.mtimes(scaled, U.T)
-        passed = (bias[b.name] + ca.mtimes(reduced, bias_accel[b.name])
-                  + scaled * residual[b.name])
+        passed = bias[b.name] + ca.mtimes(reduced, bias_accel[b.name]) + scaled * residual[b.name]
         X = transform[b.name]
         inertia[b.parent] = inertia[b.parent] + ca.mtimes([X.T, reduced, X])
         bias[b.parent] = bias[b.parent] + ca.mtimes(X.T, passed)
@@ -123,8 +131,7 @@ def articulated_forward_dynamics(model: Model, q: ca.SX, qd: ca.SX, tau: ca.SX, 
     accel = {base.body: ldl_solve(inertia[base.body], -bias[base.body], [0, 1, 2])}
     for b in model.bodies[1:]:  # parents first: accelerations
         a = ca.mtimes(transform[b.name], accel[b.parent]) + bias_accel[b.name]
-        qdd[index[b.joint]] = ((residual[b.name] - ca.dot(column[b.name], a))
-                               * inverse_pivot[b.name])
+        qdd[index[b.joint]] = (residual[b.name] - ca.dot(column[b.name], a)) * inverse_pivot[b.name]
         accel[b.name] = a + ca.vertcat(qdd[index[b.joint]], 0, 0)
 
     a0, v0 = accel[base.body], velocity[base.body]

@@ -32,8 +32,19 @@ from .articulated import articulated_forward_dynamics
 from .derive import SymbolicModel
 from .ldl import ldl_solve
 
-FUNCTION_NAMES = ("mass_matrix", "bias", "coriolis", "gravity", "points", "jacobians",
-                  "forward_dynamics", "inverse_dynamics", "com", "energy", "default_parameters")
+FUNCTION_NAMES = (
+    "mass_matrix",
+    "bias",
+    "coriolis",
+    "gravity",
+    "points",
+    "jacobians",
+    "forward_dynamics",
+    "inverse_dynamics",
+    "com",
+    "energy",
+    "default_parameters",
+)
 
 
 def _translate(expr: sp.Expr, env: dict) -> ca.SX:
@@ -101,10 +112,17 @@ def build_functions(sym: SymbolicModel) -> dict[str, ca.Function]:
         env[c], env[s] = ca.cos(angle), ca.sin(angle)
 
     groups = {
-        "M": sym.mass_matrix, "V": sym.coriolis, "G": sym.gravity,
-        "pos": sym.point_positions, "vel": sym.point_velocities, "omega": sym.point_omegas,
-        "J": sym.point_jacobians, "com": sym.com_position, "com_vel": sym.com_velocity,
-        "ke": sp.Matrix([sym.kinetic_energy]), "pe": sp.Matrix([sym.potential_energy]),
+        "M": sym.mass_matrix,
+        "V": sym.coriolis,
+        "G": sym.gravity,
+        "pos": sym.point_positions,
+        "vel": sym.point_velocities,
+        "omega": sym.point_omegas,
+        "J": sym.point_jacobians,
+        "com": sym.com_position,
+        "com_vel": sym.com_velocity,
+        "ke": sp.Matrix([sym.kinetic_energy]),
+        "pe": sp.Matrix([sym.potential_energy]),
     }
     flat = [e for m in groups.values() for e in m]  # row-major per matrix
     replacements, reduced = sp.cse(flat, symbols=sp.numbered_symbols("cse"), order="none")
@@ -114,7 +132,7 @@ def build_functions(sym: SymbolicModel) -> dict[str, ca.Function]:
     offset = 0
     for name, m in groups.items():
         rows, cols = m.shape
-        values = [_translate(e, env) for e in reduced[offset:offset + rows * cols]]
+        values = [_translate(e, env) for e in reduced[offset : offset + rows * cols]]
         offset += rows * cols
         sx[name] = ca.SX(rows, cols)
         for i in range(rows):
@@ -135,8 +153,9 @@ def build_functions(sym: SymbolicModel) -> dict[str, ca.Function]:
     generalized_external = ca.mtimes(sx["J"].T, f) if k else ca.SX(n, 1)
     rhs = ca.mtimes(selection, tau) + generalized_external - h
     if model.forward_dynamics_method == "articulated-body":
-        accel = articulated_forward_dynamics(model, q, qd, tau, f, p,
-                                             [par.name for par in sym.parameters])
+        accel = articulated_forward_dynamics(
+            model, q, qd, tau, f, p, [par.name for par in sym.parameters]
+        )
     else:
         accel = ldl_solve(sx["M"], rhs, elimination_order(sym))
     inverse = ca.mtimes(sx["M"], qdd) + h - generalized_external
@@ -148,18 +167,41 @@ def build_functions(sym: SymbolicModel) -> dict[str, ca.Function]:
         F("bias", [q, qd, p], [h], ["q", "qd", "p"], ["h"], opts),
         F("coriolis", [q, qd, p], [sx["V"]], ["q", "qd", "p"], ["V"], opts),
         F("gravity", [q, p], [sx["G"]], ["q", "p"], ["G"], opts),
-        F("points", [q, qd, p], [sx["pos"], sx["vel"], angles, sx["omega"]],
-          ["q", "qd", "p"], ["pos", "vel", "angle", "omega"], opts),
+        F(
+            "points",
+            [q, qd, p],
+            [sx["pos"], sx["vel"], angles, sx["omega"]],
+            ["q", "qd", "p"],
+            ["pos", "vel", "angle", "omega"],
+            opts,
+        ),
         F("jacobians", [q, p], [sx["J"]], ["q", "p"], ["J"], opts),
-        F("forward_dynamics", [q, qd, tau, f, p], [accel],
-          ["q", "qd", "tau", "f", "p"], ["qdd"], opts),
-        F("inverse_dynamics", [q, qd, qdd, f, p], [ca.densify(inverse)],
-          ["q", "qd", "qdd", "f", "p"], ["Q"], opts),
+        F(
+            "forward_dynamics",
+            [q, qd, tau, f, p],
+            [accel],
+            ["q", "qd", "tau", "f", "p"],
+            ["qdd"],
+            opts,
+        ),
+        F(
+            "inverse_dynamics",
+            [q, qd, qdd, f, p],
+            [ca.densify(inverse)],
+            ["q", "qd", "qdd", "f", "p"],
+            ["Q"],
+            opts,
+        ),
         F("com", [q, qd, p], [sx["com"], sx["com_vel"]], ["q", "qd", "p"], ["pos", "vel"], opts),
-        F("energy", [q, qd, p], [sx["ke"], sx["pe"]], ["q", "qd", "p"],
-          ["kinetic", "potential"], opts),
-        F("default_parameters", [], [ca.DM([par.default for par in sym.parameters])],
-          [], ["p"]),
+        F(
+            "energy",
+            [q, qd, p],
+            [sx["ke"], sx["pe"]],
+            ["q", "qd", "p"],
+            ["kinetic", "potential"],
+            opts,
+        ),
+        F("default_parameters", [], [ca.DM([par.default for par in sym.parameters])], [], ["p"]),
     ]
     assert tuple(fn.name() for fn in functions) == FUNCTION_NAMES
     return {fn.name(): fn for fn in functions}

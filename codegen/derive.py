@@ -67,11 +67,17 @@ def parameter_layout(model: Model) -> list[tuple[str, float]]:
     x, y and, for a contact sphere, radius."""
     layout = [("gravity", model.gravity)]
     for b in model.bodies:
-        layout += [(f"{b.name}.mass", b.mass), (f"{b.name}.com_x", b.com[0]),
-                   (f"{b.name}.com_y", b.com[1]), (f"{b.name}.inertia", b.inertia)]
+        layout += [
+            (f"{b.name}.mass", b.mass),
+            (f"{b.name}.com_x", b.com[0]),
+            (f"{b.name}.com_y", b.com[1]),
+            (f"{b.name}.inertia", b.inertia),
+        ]
         if b.joint_in_parent is not None:
-            layout += [(f"{b.name}.joint_x", b.joint_in_parent[0]),
-                       (f"{b.name}.joint_y", b.joint_in_parent[1])]
+            layout += [
+                (f"{b.name}.joint_x", b.joint_in_parent[0]),
+                (f"{b.name}.joint_y", b.joint_in_parent[1]),
+            ]
     for pt in model.points:
         layout += [(f"{pt.name}.x", pt.position[0]), (f"{pt.name}.y", pt.position[1])]
         if pt.radius is not None:
@@ -85,8 +91,10 @@ def derive(model: Model) -> SymbolicModel:
     index = {c: i for i, c in enumerate(model.coordinates)}
     q = [sp.Symbol(f"q_{c}") for c in model.coordinates]
     qd = [sp.Symbol(f"qd_{c}") for c in model.coordinates]
-    parameters = [Parameter(name, sp.Symbol("p_" + name.replace(".", "__")), value)
-                  for name, value in parameter_layout(model)]
+    parameters = [
+        Parameter(name, sp.Symbol("p_" + name.replace(".", "__")), value)
+        for name, value in parameter_layout(model)
+    ]
     par = {p.name: p.symbol for p in parameters}
 
     trig: dict[str, tuple[sp.Symbol, sp.Symbol]] = {}
@@ -177,14 +185,23 @@ def derive(model: Model) -> SymbolicModel:
         rows += [jac[0, :], jac[1, :], sp.Matrix([path[pt.body]])]
 
     return SymbolicModel(
-        model=model, q=q, qd=qd, parameters=parameters, body_trig=trig, body_path=path,
-        mass_matrix=mass_matrix, coriolis=coriolis, gravity=gravity,
+        model=model,
+        q=q,
+        qd=qd,
+        parameters=parameters,
+        body_trig=trig,
+        body_path=path,
+        mass_matrix=mass_matrix,
+        coriolis=coriolis,
+        gravity=gravity,
         point_positions=sp.Matrix(2, n_points, lambda i, k: positions[k][i]),
         point_velocities=sp.Matrix(2, n_points, lambda i, k: velocities[k][i]),
         point_omegas=sp.Matrix(1, n_points, lambda i, k: omegas[k]),
         point_jacobians=sp.Matrix.vstack(*rows) if rows else sp.zeros(0, n),
-        com_position=com_sum / total_mass, com_velocity=com_velocity_sum / total_mass,
-        kinetic_energy=kinetic, potential_energy=potential,
+        com_position=com_sum / total_mass,
+        com_velocity=com_velocity_sum / total_mass,
+        kinetic_energy=kinetic,
+        potential_energy=potential,
     )
 
 

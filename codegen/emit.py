@@ -46,7 +46,6 @@ class Report:
     instructions: dict[str, int]
 
 
-
 # CasADi's header defines casadi_real and casadi_int unless the includer has: the public
 # header defines them for its own declarations only, and restores the includer's
 # (push_macro / pop_macro, which GCC, Clang and MSVC know)
@@ -68,13 +67,18 @@ def public_header(path: Path, name: str, api_header: str) -> str:
             raise RuntimeError(f"{path}: CasADi's header does not define {macro} as expected")
         text = text.replace(block, "")
     guard = f"{name.upper()}_H"
-    types = "".join(f'#pragma push_macro("{m}")\n#undef {m}\n#define {m} {_CASADI_DEFAULTS[m]}\n'
-                    for m in _CASADI_DEFAULTS)
+    types = "".join(
+        f'#pragma push_macro("{m}")\n#undef {m}\n#define {m} {_CASADI_DEFAULTS[m]}\n'
+        for m in _CASADI_DEFAULTS
+    )
     restore = "".join(f'#undef {m}\n#pragma pop_macro("{m}")\n' for m in _CASADI_DEFAULTS)
     head, body = text.split(opening, 1)
-    return (f"{head}#ifndef {guard}\n#define {guard}\n\n#include <stddef.h>\n\n{types}\n{opening}"
-            f"\n{body[:-len(closing)].lstrip()}{api_header}{closing}\n{restore}\n"
-            f"#endif /* {guard} */\n")
+    return (
+        f"{head}#ifndef {guard}\n#define {guard}\n\n#include <stddef.h>\n\n{types}\n{opening}"
+        f"\n{body[: -len(closing)].lstrip()}{api_header}{closing}\n{restore}\n"
+        f"#endif /* {guard} */\n"
+    )
+
 
 def generator_hash() -> str:
     """SHA-256 over the generator's sources (file names and bytes, sorted by name)."""
@@ -91,8 +95,13 @@ def _io(fn: ca.Function, inputs: bool) -> list[dict]:
     return [{"name": name(i), "shape": list(sparsity(i).shape)} for i in range(count)]
 
 
-def _manifest(model: Model, model_bytes: bytes, sym, functions: dict[str, ca.Function],
-              timing: dict[str, float]) -> dict:
+def _manifest(
+    model: Model,
+    model_bytes: bytes,
+    sym,
+    functions: dict[str, ca.Function],
+    timing: dict[str, float],
+) -> dict:
     return {
         "model": model.name,
         "model_file_sha256": hashlib.sha256(model_bytes).hexdigest(),
@@ -102,18 +111,28 @@ def _manifest(model: Model, model_bytes: bytes, sym, functions: dict[str, ca.Fun
         "coordinates": list(model.coordinates),
         "actuated": list(model.actuated),
         "unactuated": list(model.unactuated),
-        "base": {"body": model.base.body, "rotation": model.base.rotation,
-                 "x": model.base.x, "y": model.base.y},
-        "bodies": [{"name": b.name, "parent": b.parent, "joint": b.joint, "length": b.length}
-                   for b in model.bodies],
-        "points": [{"name": pt.name, "body": pt.body, "radius": pt.radius}
-                   for pt in model.points],
+        "base": {
+            "body": model.base.body,
+            "rotation": model.base.rotation,
+            "x": model.base.x,
+            "y": model.base.y,
+        },
+        "bodies": [
+            {"name": b.name, "parent": b.parent, "joint": b.joint, "length": b.length}
+            for b in model.bodies
+        ],
+        "points": [{"name": pt.name, "body": pt.body, "radius": pt.radius} for pt in model.points],
         "contact": None if model.contact is None else dict(sorted(vars(model.contact).items())),
         "parameters": [{"name": par.name, "default": par.default} for par in sym.parameters],
         "functions": {
-            name: {"inputs": _io(fn, True), "outputs": _io(fn, False),
-                   "instructions": fn.n_instructions(), "nodes": fn.n_nodes()}
-            for name, fn in functions.items()},
+            name: {
+                "inputs": _io(fn, True),
+                "outputs": _io(fn, False),
+                "instructions": fn.n_instructions(),
+                "nodes": fn.n_nodes(),
+            }
+            for name, fn in functions.items()
+        },
         "forward_dynamics_method": model.forward_dynamics_method,
         "layout": "dense, column-major; f stacks (fx, fy, mz) per point in the ground frame",
         "c_symbols": {"raw": raw_name(model.name, "FUNCTION"), "api": f"{model.name}_FUNCTION"},
@@ -121,14 +140,17 @@ def _manifest(model: Model, model_bytes: bytes, sym, functions: dict[str, ca.Fun
     }
 
 
-def _write_outputs(model: Model, model_bytes: bytes, folder: Path,
-                   progress=None) -> tuple[dict, dict]:
+def _write_outputs(
+    model: Model, model_bytes: bytes, folder: Path, progress=None
+) -> tuple[dict, dict]:
     """Derive, build and emit every file into ``folder``; ``progress(text)``, if given, is
     told of each stage as it starts."""
     say = progress or (lambda text: None)
     start = time.perf_counter()
-    say(f"deriving {model.name} ({len(model.bodies)} bodies, {len(model.coordinates)} "
-        "coordinates) with SymPy")
+    say(
+        f"deriving {model.name} ({len(model.bodies)} bodies, {len(model.coordinates)} "
+        "coordinates) with SymPy"
+    )
     sym = derive(model)
     say(f"building the CasADi functions ({time.perf_counter() - start:.1f} s so far)")
     functions = build_functions(sym)
@@ -184,8 +206,12 @@ class GeneratedFolder(ResultFolder):
         functions = manifest.get("functions")
         if not isinstance(model, str) or not isinstance(functions, dict):
             return None
-        return ["manifest.json", f"{model}.c", f"{model}.h",
-                *(f"{name}.casadi" for name in functions)]
+        return [
+            "manifest.json",
+            f"{model}.c",
+            f"{model}.h",
+            *(f"{name}.casadi" for name in functions),
+        ]
 
     def _mark(self) -> None:
         pass
@@ -199,10 +225,14 @@ def _package_init_current(generated_root: Path) -> bool:
 def check_package_init(generated_root: Path) -> None:
     """generated_root/__init__.py is replaced only if the generator wrote it."""
     init = generated_root / "__init__.py"
-    if init.is_symlink() or (init.exists() and (
-            not init.is_file() or "biogait regenerate" not in init.read_text(errors="replace"))):
-        raise OutputError(f"--out = {str(generated_root)!r}: its __init__.py is not the "
-                          "generator's; choose another generated root")
+    if init.is_symlink() or (
+        init.exists()
+        and (not init.is_file() or "biogait regenerate" not in init.read_text(errors="replace"))
+    ):
+        raise OutputError(
+            f"--out = {str(generated_root)!r}: its __init__.py is not the "
+            "generator's; choose another generated root"
+        )
 
 
 def differences(model_path: Path, generated_root: Path) -> list[str]:
@@ -213,7 +243,9 @@ def differences(model_path: Path, generated_root: Path) -> list[str]:
     with tempfile.TemporaryDirectory() as scratch:
         _write_outputs(model, Path(model_path).read_bytes(), Path(scratch))
         fresh = _comparable(Path(scratch))
-    problems = [] if _package_init_current(generated_root) else [str(generated_root / "__init__.py")]
+    problems = (
+        [] if _package_init_current(generated_root) else [str(generated_root / "__init__.py")]
+    )
     current = _comparable(target) if target.is_dir() else {}
     for name in sorted(set(fresh) | set(current)):
         if fresh.get(name) != current.get(name):
@@ -238,6 +270,11 @@ def regenerate(model_path: Path, generated_root: Path, progress=None) -> Report:
     if not _package_init_current(generated_root):
         write_text_atomically(generated_root / "__init__.py", PACKAGE_INIT)
     timing = manifest[VOLATILE_KEY]
-    return Report(model=model.name, target=target, changed=changed,
-                  derive_seconds=timing["derive_seconds"], emit_seconds=timing["emit_seconds"],
-                  instructions={n: f.n_instructions() for n, f in functions.items()})
+    return Report(
+        model=model.name,
+        target=target,
+        changed=changed,
+        derive_seconds=timing["derive_seconds"],
+        emit_seconds=timing["emit_seconds"],
+        instructions={n: f.n_instructions() for n, f in functions.items()},
+    )

@@ -190,12 +190,17 @@ class _Reader:
 
     def name(self, value: Any, field: str) -> str:
         if not isinstance(value, str) or not _IDENTIFIER.match(value) or value in _RESERVED:
-            self.fail(field, value, "must be a plain identifier (letters, digits, _; at most "
-                      "64 characters; not starting with a digit; not a C keyword)")
+            self.fail(
+                field,
+                value,
+                "must be a plain identifier (letters, digits, _; at most "
+                "64 characters; not starting with a digit; not a C keyword)",
+            )
         return value
 
-    def number(self, value: Any, field: str, *, positive: bool = False,
-               nonnegative: bool = False) -> float:
+    def number(
+        self, value: Any, field: str, *, positive: bool = False, nonnegative: bool = False
+    ) -> float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             self.fail(field, value, "must be a number")
         if not math.isfinite(value):
@@ -228,20 +233,32 @@ def load_model(path: str | Path) -> Model:
 
 def _parse(data: dict, path: Path) -> Model:
     r = _Reader(path)
-    r.keys(data, "<top>", {"model", "base", "bodies", "points", "contact"},
-           {"model", "base", "bodies"})
+    r.keys(
+        data, "<top>", {"model", "base", "bodies", "points", "contact"}, {"model", "base", "bodies"}
+    )
     header = r.table(data["model"], "model")
-    r.keys(header, "model", {"name", "gravity", "coordinates", "forward_dynamics"},
-           {"name", "gravity", "coordinates"})
+    r.keys(
+        header,
+        "model",
+        {"name", "gravity", "coordinates", "forward_dynamics"},
+        {"name", "gravity", "coordinates"},
+    )
     method = header.get("forward_dynamics", FORWARD_DYNAMICS_METHODS[0])
     if method not in FORWARD_DYNAMICS_METHODS:
-        r.fail("model.forward_dynamics", method,
-               "must be one of " + ", ".join(f'"{m}"' for m in FORWARD_DYNAMICS_METHODS))
+        r.fail(
+            "model.forward_dynamics",
+            method,
+            "must be one of " + ", ".join(f'"{m}"' for m in FORWARD_DYNAMICS_METHODS),
+        )
     name = r.name(header["name"], "model.name")
     if not _MODEL_NAME.match(name) or name in _RESERVED_MODEL_NAMES:
-        r.fail("model.name", name, "must start with a letter and have no double or leading "
-               "underscore, and not be null, jac, hess or a Python keyword (it names the C "
-               "symbols, CasADi functions and the generated folder)")
+        r.fail(
+            "model.name",
+            name,
+            "must start with a letter and have no double or leading "
+            "underscore, and not be null, jac, hess or a Python keyword (it names the C "
+            "symbols, CasADi functions and the generated folder)",
+        )
     gravity = r.number(header["gravity"], "model.gravity", nonnegative=True)
     coordinates = header["coordinates"]
     if not isinstance(coordinates, list) or not coordinates:
@@ -254,8 +271,11 @@ def _parse(data: dict, path: Path) -> Model:
     base = Base(**{k: r.name(base_table[k], f"base.{k}") for k in ("body", "rotation", "x", "y")})
 
     if isinstance(data["bodies"], list) and len(data["bodies"]) > MAX_BODIES:
-        r.fail("bodies", f"{len(data['bodies'])} bodies", f"at most {MAX_BODIES} (the "
-               "generator's stated limit)")
+        r.fail(
+            "bodies",
+            f"{len(data['bodies'])} bodies",
+            f"at most {MAX_BODIES} (the generator's stated limit)",
+        )
     if isinstance(data.get("points"), list) and len(data["points"]) > MAX_POINTS:
         r.fail("points", f"{len(data['points'])} points", f"at most {MAX_POINTS}")
     bodies = _parse_bodies(r, data["bodies"], base)
@@ -283,16 +303,34 @@ def _parse(data: dict, path: Path) -> Model:
     if "contact" in data:
         table = r.table(data["contact"], "contact")
         r.keys(table, "contact", _CONTACT_KEYS, _CONTACT_KEYS)
-        contact = ContactParameters(**{
-            k: r.number(table[k], f"contact.{k}", nonnegative=True) for k in sorted(_CONTACT_KEYS)})
-        for k in ("stiffness", "dissipation", "transition_velocity", "hertz_smoothing",
-                  "hunt_crossley_smoothing", "constant_contact_force"):
+        contact = ContactParameters(
+            **{
+                k: r.number(table[k], f"contact.{k}", nonnegative=True)
+                for k in sorted(_CONTACT_KEYS)
+            }
+        )
+        for k in (
+            "stiffness",
+            "dissipation",
+            "transition_velocity",
+            "hertz_smoothing",
+            "hunt_crossley_smoothing",
+            "constant_contact_force",
+        ):
             if getattr(contact, k) <= 0:
                 r.fail(f"contact.{k}", getattr(contact, k), "must be positive")
 
-    return Model(name=name, gravity=gravity, coordinates=tuple(coordinates), base=base,
-                 bodies=_topological(r, bodies, base), points=tuple(points),
-                 contact=contact, source=str(path), forward_dynamics=method)
+    return Model(
+        name=name,
+        gravity=gravity,
+        coordinates=tuple(coordinates),
+        base=base,
+        bodies=_topological(r, bodies, base),
+        points=tuple(points),
+        contact=contact,
+        source=str(path),
+        forward_dynamics=method,
+    )
 
 
 def _no_duplicates(r: _Reader, names: list[str], field: str):
@@ -321,17 +359,20 @@ def _parse_bodies(r: _Reader, raw: Any, base: Base) -> list[Body]:
                 if key in entry:
                     r.fail(f"{f}.{key}", entry[key], "the base body has no parent joint")
         length = entry.get("length")
-        bodies.append(Body(
-            name=name,
-            mass=r.number(entry["mass"], f"{f}.mass", positive=True),
-            com=r.vector2(entry["com"], f"{f}.com"),
-            inertia=r.number(entry["inertia"], f"{f}.inertia", positive=True),
-            parent=None if is_base else r.name(entry["parent"], f"{f}.parent"),
-            joint=None if is_base else r.name(entry["joint"], f"{f}.joint"),
-            joint_in_parent=None if is_base else r.vector2(entry["joint_in_parent"],
-                                                           f"{f}.joint_in_parent"),
-            length=None if length is None else r.number(length, f"{f}.length", positive=True),
-        ))
+        bodies.append(
+            Body(
+                name=name,
+                mass=r.number(entry["mass"], f"{f}.mass", positive=True),
+                com=r.vector2(entry["com"], f"{f}.com"),
+                inertia=r.number(entry["inertia"], f"{f}.inertia", positive=True),
+                parent=None if is_base else r.name(entry["parent"], f"{f}.parent"),
+                joint=None if is_base else r.name(entry["joint"], f"{f}.joint"),
+                joint_in_parent=None
+                if is_base
+                else r.vector2(entry["joint_in_parent"], f"{f}.joint_in_parent"),
+                length=None if length is None else r.number(length, f"{f}.length", positive=True),
+            )
+        )
     return bodies
 
 
@@ -347,12 +388,14 @@ def _parse_points(r: _Reader, raw: Any, body_names: set[str]) -> list[Point]:
         if body not in body_names:
             r.fail(f"{f}.body", body, "no body of that name")
         radius = entry.get("radius")
-        points.append(Point(
-            name=r.name(entry["name"], f"{f}.name"),
-            body=body,
-            position=r.vector2(entry["position"], f"{f}.position"),
-            radius=None if radius is None else r.number(radius, f"{f}.radius", positive=True),
-        ))
+        points.append(
+            Point(
+                name=r.name(entry["name"], f"{f}.name"),
+                body=body,
+                position=r.vector2(entry["position"], f"{f}.position"),
+                radius=None if radius is None else r.number(radius, f"{f}.radius", positive=True),
+            )
+        )
     return points
 
 
@@ -369,8 +412,11 @@ def _topological(r: _Reader, bodies: list[Body], base: Base) -> tuple[Body, ...]
         chain, node = [], b
         while node.name not in placed:
             if node in chain:
-                r.fail(f"bodies[{index[b.name]}].parent", b.parent,
-                       "the parent chain forms a cycle: " + " -> ".join(c.name for c in chain))
+                r.fail(
+                    f"bodies[{index[b.name]}].parent",
+                    b.parent,
+                    "the parent chain forms a cycle: " + " -> ".join(c.name for c in chain),
+                )
             chain.append(node)
             if node.parent is None:
                 break

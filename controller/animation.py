@@ -65,14 +65,16 @@ class TrajectoryError(ValueError):
     """A trajectory that cannot be drawn: what is missing or not finite."""
 
 
-def drawable_trajectory(model: GeneratedModel, data: dict[str, np.ndarray]
-                        ) -> dict[str, np.ndarray]:
+def drawable_trajectory(
+    model: GeneratedModel, data: dict[str, np.ndarray]
+) -> dict[str, np.ndarray]:
     """The columns of ``data`` that an animation draws (time, the coordinates, each
     point's force), checked: every column present, time increasing; cut before the first
     sample with a value that is not finite (a run that diverged). TrajectoryError if fewer
     than two samples remain."""
     needed = ["time", *model.coordinates] + [
-        f"{pt['name']}_{axis}" for pt in model.manifest["points"] for axis in ("fx", "fy")]
+        f"{pt['name']}_{axis}" for pt in model.manifest["points"] for axis in ("fx", "fy")
+    ]
     missing = [name for name in needed if name not in data]
     if missing:
         raise TrajectoryError(f"no column {missing[0]!r}")
@@ -80,16 +82,23 @@ def drawable_trajectory(model: GeneratedModel, data: dict[str, np.ndarray]
     finite = np.all(np.isfinite(table), axis=0)
     usable = len(finite) if finite.all() else int(np.argmin(finite))
     if usable < 2:
-        raise TrajectoryError(f"{usable} finite sample(s) before the first that is not "
-                              "finite; nothing to draw")
+        raise TrajectoryError(
+            f"{usable} finite sample(s) before the first that is not finite; nothing to draw"
+        )
     if np.any(np.diff(table[0, :usable]) <= 0):
         raise TrajectoryError("its time column does not increase")
     return {name: row[:usable] for name, row in zip(needed, table)}
 
 
-def animate(model: GeneratedModel, run_dir: Path, gif: Path, fps: int = 25,
-            speed: float = 1.0, mp4: Path | None = None,
-            ground: GroundModel = LEVEL) -> list[Path]:
+def animate(
+    model: GeneratedModel,
+    run_dir: Path,
+    gif: Path,
+    fps: int = 25,
+    speed: float = 1.0,
+    mp4: Path | None = None,
+    ground: GroundModel = LEVEL,
+) -> list[Path]:
     """Write the run as a .gif at ``gif`` and, if ``mp4`` is given (ffmpeg is needed), as
     an .mp4 there, the feet on ``ground`` (:mod:`.ground`, the run's); both carry biogait's
     signature. Returns the files."""
@@ -117,28 +126,44 @@ def animate(model: GeneratedModel, run_dir: Path, gif: Path, fps: int = 25,
         for j, pt in enumerate(points):  # the trunk and any other body up to its points
             if j not in model.sphere_indices:
                 origin = frames[pt["body"]][0]
-                ax.plot([origin[0], positions[0, j]], [origin[1], positions[1, j]], "k-",
-                        lw=3)
+                ax.plot([origin[0], positions[0, j]], [origin[1], positions[1, j]], "k-", lw=3)
         for side, color in (("r", "C0"), ("l", "C1")):
             body = foot_body(model, side)
             ids = [j for j, pt in enumerate(points) if pt["body"] == body]
             origin = frames[body][0]
             for j in ids:  # the foot: ankle to each sphere
-                ax.plot([origin[0], positions[0, j]], [origin[1], positions[1, j]], "-",
-                        color=color, lw=2)
+                ax.plot(
+                    [origin[0], positions[0, j]],
+                    [origin[1], positions[1, j]],
+                    "-",
+                    color=color,
+                    lw=2,
+                )
             fx = sum(data[f"{points[j]['name']}_fx"][i] for j in ids)
             fy = sum(data[f"{points[j]['name']}_fy"][i] for j in ids)
             if fy > 1:
                 at = positions[:, ids].mean(axis=1)
-                ax.arrow(at[0], float(ground.height_at(at[0])), fx * GRF_SCALE,
-                         fy * GRF_SCALE, color=color,
-                         width=0.005, length_includes_head=True)
+                ax.arrow(
+                    at[0],
+                    float(ground.height_at(at[0])),
+                    fx * GRF_SCALE,
+                    fy * GRF_SCALE,
+                    color=color,
+                    width=0.005,
+                    length_includes_head=True,
+                )
         push = model.push_index
         if push is not None and abs(data["push_fx"][i]) > 0:
             at = positions[:, push]
-            ax.arrow(at[0] - data["push_fx"][i] * PUSH_SCALE, at[1],
-                     data["push_fx"][i] * PUSH_SCALE, 0, color="C3", width=0.01,
-                     length_includes_head=True)
+            ax.arrow(
+                at[0] - data["push_fx"][i] * PUSH_SCALE,
+                at[1],
+                data["push_fx"][i] * PUSH_SCALE,
+                0,
+                color="C3",
+                width=0.01,
+                length_includes_head=True,
+            )
         centre = q[model.forward_index]
         xs = np.linspace(centre - 1.0, centre + 1.0, 201)
         surface = [float(ground.height_at(x)) for x in xs]
@@ -154,16 +179,48 @@ def animate(model: GeneratedModel, run_dir: Path, gif: Path, fps: int = 25,
         canvas.draw()
         images.append(np.asarray(canvas.buffer_rgba())[:, :, :3].copy())
     frames = [Image.fromarray(image) for image in images]
-    frames[0].save(gif, format="GIF", save_all=True, append_images=frames[1:],
-                   duration=round(1000 / fps), loop=0, comment=SIGNATURE.encode())
+    frames[0].save(
+        gif,
+        format="GIF",
+        save_all=True,
+        append_images=frames[1:],
+        duration=round(1000 / fps),
+        loop=0,
+        comment=SIGNATURE.encode(),
+    )
     written = [Path(gif)]
     if mp4 is not None:
         height, width = images[0].shape[:2]
-        encoder = [ffmpeg_executable(), "-y", "-loglevel", "error", "-f", "rawvideo",
-                   "-pix_fmt", "rgb24", "-s", f"{width}x{height}", "-r", str(fps), "-i", "-",
-                   "-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2", "-pix_fmt", "yuv420p",
-                   "-metadata", f"comment={SIGNATURE}", "-f", "mp4", str(mp4)]
-        subprocess.run(encoder, input=b"".join(image.tobytes() for image in images),
-                       check=True, capture_output=True)
+        encoder = [
+            ffmpeg_executable(),
+            "-y",
+            "-loglevel",
+            "error",
+            "-f",
+            "rawvideo",
+            "-pix_fmt",
+            "rgb24",
+            "-s",
+            f"{width}x{height}",
+            "-r",
+            str(fps),
+            "-i",
+            "-",
+            "-vf",
+            "pad=ceil(iw/2)*2:ceil(ih/2)*2",
+            "-pix_fmt",
+            "yuv420p",
+            "-metadata",
+            f"comment={SIGNATURE}",
+            "-f",
+            "mp4",
+            str(mp4),
+        ]
+        subprocess.run(
+            encoder,
+            input=b"".join(image.tobytes() for image in images),
+            check=True,
+            capture_output=True,
+        )
         written.append(Path(mp4))
     return written

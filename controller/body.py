@@ -9,9 +9,13 @@ from .legs import foot_spheres
 
 def body_mass(model: GeneratedModel) -> float:
     """kg: the sum of the model's segment masses (default parameters)."""
-    return float(sum(value for name, value in zip(model.parameter_names,
-                                                  model.default_parameters)
-                     if name.endswith(".mass")))
+    return float(
+        sum(
+            value
+            for name, value in zip(model.parameter_names, model.default_parameters)
+            if name.endswith(".mass")
+        )
+    )
 
 
 def body_weight(model: GeneratedModel) -> float:
@@ -24,5 +28,7 @@ def body_weight(model: GeneratedModel) -> float:
 def foot_forces(model: GeneratedModel, run: dict, side: str):
     """(fx, fy) of one foot's contact spheres summed along a run, N, ground frame."""
     _, rows = foot_spheres(model, side)
-    return (run["f"][[3 * i for i in rows]].sum(axis=0),
-            run["f"][[3 * i + 1 for i in rows]].sum(axis=0))
+    return (
+        run["f"][[3 * i for i in rows]].sum(axis=0),
+        run["f"][[3 * i + 1 for i in rows]].sum(axis=0),
+    )

@@ -44,7 +44,6 @@ import casadi as ca
 
 from .ground import LEVEL
 
-
 # δ of the friction's smooth minimum, in units of the slip ratio r = slip / v_tr: the law is
 # OpenSim's exactly where |r − 1| ≥ δ (module docstring)
 FRICTION_SMOOTHING = 0.05
@@ -58,12 +57,20 @@ def smooth_min_one(r, width: float = FRICTION_SMOOTHING):
     # the bump; its argument floored where exp underflows to 0 anyway (1/w > 709), so that
     # no derivative divides by zero outside the window
     bump = ca.exp(1 - 1 / ca.fmax(1 - x2, 1e-3))
-    return r - 0.5 * (u + ca.sqrt(u ** 2 + width ** 2 * bump))
+    return r - 0.5 * (u + ca.sqrt(u**2 + width**2 * bump))
 
 
-CONTACT_CONSTANTS = ("stiffness", "dissipation", "static_friction", "dynamic_friction",
-                     "viscous_friction", "transition_velocity", "constant_contact_force",
-                     "hertz_smoothing", "hunt_crossley_smoothing")
+CONTACT_CONSTANTS = (
+    "stiffness",
+    "dissipation",
+    "static_friction",
+    "dynamic_friction",
+    "viscous_friction",
+    "transition_velocity",
+    "constant_contact_force",
+    "hertz_smoothing",
+    "hunt_crossley_smoothing",
+)
 
 
 def contact_constants(manifest: dict) -> dict:
@@ -95,8 +102,7 @@ class SphereContact:
         return -(self.fx * self.slip_x + self.fy * self.slip_y)
 
 
-def sphere_contact(center, velocity, omega, radius, constants: dict, ground=LEVEL
-                   ) -> SphereContact:
+def sphere_contact(center, velocity, omega, radius, constants: dict, ground=LEVEL) -> SphereContact:
     """The law for one sphere (:class:`SphereContact`): ``center`` and ``velocity`` are
     2-vectors (m, m/s), ``omega`` the angular velocity of the sphere's body (rad/s,
     counter-clockwise); ``ground`` a ground model (:mod:`.ground`); numbers, SX and MX
@@ -119,14 +125,21 @@ def sphere_contact(center, velocity, omega, radius, constants: dict, ground=LEVE
     vtx, vty = vpx + v_normal * nx, vpy + v_normal * ny
 
     k = 0.5 * E ** (2.0 / 3.0)
-    hertz = (4.0 / 3.0) * k * ca.sqrt(radius * k) * (indentation ** 2 + cf) ** 0.75 \
+    hertz = (
+        (4.0 / 3.0)
+        * k
+        * ca.sqrt(radius * k)
+        * (indentation**2 + cf) ** 0.75
         * (0.5 + 0.5 * ca.tanh(b_d * indentation))
-    normal = hertz * (1 + 1.5 * c * v_normal) \
-        * (0.5 + 0.5 * ca.tanh(b_v * (v_normal + 2.0 / (3.0 * c))))
-    slip = ca.sqrt(vtx ** 2 + vty ** 2 + cf)
+    )
+    normal = (
+        hertz * (1 + 1.5 * c * v_normal) * (0.5 + 0.5 * ca.tanh(b_v * (v_normal + 2.0 / (3.0 * c))))
+    )
+    slip = ca.sqrt(vtx**2 + vty**2 + cf)
     ratio = slip / v_tr
-    friction = normal * (smooth_min_one(ratio) * (mu_d + 2 * (mu_s - mu_d) / (1 + ratio ** 2))
-                         + mu_v * slip)
+    friction = normal * (
+        smooth_min_one(ratio) * (mu_d + 2 * (mu_s - mu_d) / (1 + ratio**2)) + mu_v * slip
+    )
     fx = normal * nx - friction * vtx / slip
     fy = normal * ny - friction * vty / slip
     return SphereContact(fx, fy, rx * fy - ry * fx, normal, vtx, vty)
@@ -144,5 +157,10 @@ def sphere_wrench_function(constants: dict, ground=LEVEL) -> ca.Function:
     center, velocity = ca.SX.sym("center", 2), ca.SX.sym("velocity", 2)
     omega, radius = ca.SX.sym("omega"), ca.SX.sym("radius")
     wrench = ca.vertcat(*sphere_wrench(center, velocity, omega, radius, constants, ground))
-    return ca.Function("sphere_wrench", [center, velocity, omega, radius], [wrench],
-                       ["center", "velocity", "omega", "radius"], ["wrench"])
+    return ca.Function(
+        "sphere_wrench",
+        [center, velocity, omega, radius],
+        [wrench],
+        ["center", "velocity", "omega", "radius"],
+        ["wrench"],
+    )

@@ -24,11 +24,11 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from ..model import GeneratedModel
+from .body import body_mass, body_weight, foot_forces
 from .legs import SIDES
 from .phases import LOAD_THRESHOLD
 from .reference import FourierGait, fourier_basis
 from .reference_fit import FitSettings, zeni_events
-from .body import body_mass, body_weight, foot_forces
 
 STANCE_LOAD = LOAD_THRESHOLD  # N
 EVENTS = ("LTO", "LHS", "RTO")
@@ -38,8 +38,13 @@ HUMAN_PEAK_VERTICAL_BW = 1.2  # body weights, level walking (Winter 2009, ch. 5)
 # the stance (fraction of stance, lowest and highest body weights): peaks of 1.1–1.25 BW
 # at loading response and terminal stance, a mid-stance valley of 0.7–0.8 BW (Winter 2009,
 # ch. 5; Perry & Burnfield 2010). A sketch from those ranges, not one subject's curve.
-HUMAN_VERTICAL_GRF_KNOTS = ((0.0, 0.0, 0.0), (0.22, 1.1, 1.25), (0.5, 0.7, 0.8),
-                            (0.78, 1.1, 1.25), (1.0, 0.0, 0.0))
+HUMAN_VERTICAL_GRF_KNOTS = (
+    (0.0, 0.0, 0.0),
+    (0.22, 1.1, 1.25),
+    (0.5, 0.7, 0.8),
+    (0.78, 1.1, 1.25),
+    (1.0, 0.0, 0.0),
+)
 HUMAN_GRF_HARMONICS = 24  # of :func:`human_vertical_grf`: within 0.002 BW of the sketch
 
 
@@ -69,9 +74,9 @@ class ContactPattern:
 # cycle, two double supports of 13 % (Perry & Burnfield 2010, ch. 1: stance 60 % and each
 # double support 10 % at 1.37 m/s, both longer the slower the walk; Kirtley 2006, ch. 2).
 # The data's own events are asymmetric (left stance about 70 %).
-NORMATIVE_PATTERN = ContactPattern({"r": 0.63, "l": 0.63}, 0.26,
-                                   {"LTO": 0.13, "LHS": 0.50, "RTO": 0.63},
-                                   {"r": None, "l": None}, 0)
+NORMATIVE_PATTERN = ContactPattern(
+    {"r": 0.63, "l": 0.63}, 0.26, {"LTO": 0.13, "LHS": 0.50, "RTO": 0.63}, {"r": None, "l": None}, 0
+)
 # The human range of each kind of joint's peak moment in level walking, N m per kg of body
 # mass (Winter 2009, ch. 5, natural cadence)
 HUMAN_PEAK_MOMENTS = {"ankle": (1.3, 1.6), "knee": (0.4, 0.8), "hip": (0.6, 1.0)}
@@ -84,8 +89,9 @@ def human_pattern(model: GeneratedModel, data: FourierGait) -> ContactPattern:
     hs, to = events.heel_strike, events.toe_off
     stance = {s: ((to[s] - hs[s]) % T) / T for s in SIDES}
     lto, lhs, rto = to["l"] / T, hs["l"] / T, to["r"] / T
-    return ContactPattern(stance, lto + (rto - lhs), {"LTO": lto, "LHS": lhs, "RTO": rto},
-                          {s: None for s in SIDES}, 0)
+    return ContactPattern(
+        stance, lto + (rto - lhs), {"LTO": lto, "LHS": lhs, "RTO": rto}, {s: None for s in SIDES}, 0
+    )
 
 
 def human_vertical_grf_band(stance_fraction: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -98,13 +104,17 @@ def human_vertical_grf_band(stance_fraction: np.ndarray) -> tuple[np.ndarray, np
     a, b = knots[segment], knots[segment + 1]
     blend = (1 - np.cos(np.pi * (s - a[..., 0]) / (b[..., 0] - a[..., 0]))) / 2
     inside = (s >= 0) & (s <= 1)
-    return tuple(np.where(inside, a[..., k] + (b[..., k] - a[..., k]) * blend, np.nan)
-                 for k in (1, 2))
+    return tuple(
+        np.where(inside, a[..., k] + (b[..., k] - a[..., k]) * blend, np.nan) for k in (1, 2)
+    )
 
 
-def human_vertical_grf(model: GeneratedModel, data: FourierGait,
-                       harmonics: int = HUMAN_GRF_HARMONICS,
-                       pattern: ContactPattern | None = None) -> FourierGait:
+def human_vertical_grf(
+    model: GeneratedModel,
+    data: FourierGait,
+    harmonics: int = HUMAN_GRF_HARMONICS,
+    pattern: ContactPattern | None = None,
+) -> FourierGait:
     """Each foot's typical human vertical GRF (body weights) over the data's cycle, rows
     SIDES: the middle of :func:`human_vertical_grf_band` over the foot's stance in
     ``pattern`` (default the data's own, :func:`human_pattern`), zero in its swing; a
@@ -123,8 +133,9 @@ def human_vertical_grf(model: GeneratedModel, data: FourierGait,
     return FourierGait(SIDES, coefficients, period)
 
 
-def human_grf_error(model: GeneratedModel, run: dict, data: FourierGait,
-                    pattern: ContactPattern = NORMATIVE_PATTERN) -> np.ndarray:
+def human_grf_error(
+    model: GeneratedModel, run: dict, data: FourierGait, pattern: ContactPattern = NORMATIVE_PATTERN
+) -> np.ndarray:
     """Σ over the feet of (vertical GRF − :func:`human_vertical_grf` over ``pattern``)², BW²,
     at each sample of a ``run`` (``t``, ``f`` as ClosedLoop.run gives them): the gait
     problem's contact integrand, along a simulation."""
@@ -139,8 +150,7 @@ def _swings(loaded: np.ndarray, t: np.ndarray) -> list[tuple[int, int]]:
     foot's swings. Shorter ones are bounces, not swings; they count against stance."""
     change = np.diff(np.r_[1, loaded.astype(int), 1])
     offs, ons = np.flatnonzero(change == -1), np.flatnonzero(change == 1)
-    return [(a, b) for a, b in zip(offs, ons)
-            if 0 < a and b < len(t) and t[b] - t[a] >= MIN_SWING]
+    return [(a, b) for a, b in zip(offs, ons) if 0 < a and b < len(t) and t[b] - t[a] >= MIN_SWING]
 
 
 def contact_pattern(model: GeneratedModel, run: dict, settle: int = 1) -> ContactPattern | None:
@@ -167,9 +177,13 @@ def contact_pattern(model: GeneratedModel, run: dict, settle: int = 1) -> Contac
     if not shares:
         return None
     right_share, left_share, double = np.mean(shares, axis=0)
-    return ContactPattern({"r": float(right_share), "l": float(left_share)}, float(double),
-                          dict(zip(EVENTS, np.mean(events, axis=0).tolist())),
-                          dict(zip(SIDES, np.max(peaks, axis=0).tolist())), len(shares))
+    return ContactPattern(
+        {"r": float(right_share), "l": float(left_share)},
+        float(double),
+        dict(zip(EVENTS, np.mean(events, axis=0).tolist())),
+        dict(zip(SIDES, np.max(peaks, axis=0).tolist())),
+        len(shares),
+    )
 
 
 def peak_moments(model: GeneratedModel, run: dict) -> dict[str, float]:
@@ -185,11 +199,14 @@ def describe(pattern: ContactPattern | None, human: ContactPattern) -> str:
     if pattern is None:
         return "contact pattern: no complete steady cycle"
     percent = lambda value: f"{100 * value:.1f}"  # noqa: E731
-    events = ", ".join(f"{e} {percent(pattern.events[e])} ({percent(human.events[e])})"
-                       for e in EVENTS)
-    return (f"contact over {pattern.cycles} cycles, % of the cycle (human): stance right "
-            f"{percent(pattern.stance['r'])} ({percent(human.stance['r'])}), left "
-            f"{percent(pattern.stance['l'])} ({percent(human.stance['l'])}), double support "
-            f"{percent(pattern.double_support)} ({percent(human.double_support)}); {events}; "
-            f"peak vertical GRF right {pattern.peak_vertical_bw['r']:.2f}, left "
-            f"{pattern.peak_vertical_bw['l']:.2f} BW ({HUMAN_PEAK_VERTICAL_BW:g})")
+    events = ", ".join(
+        f"{e} {percent(pattern.events[e])} ({percent(human.events[e])})" for e in EVENTS
+    )
+    return (
+        f"contact over {pattern.cycles} cycles, % of the cycle (human): stance right "
+        f"{percent(pattern.stance['r'])} ({percent(human.stance['r'])}), left "
+        f"{percent(pattern.stance['l'])} ({percent(human.stance['l'])}), double support "
+        f"{percent(pattern.double_support)} ({percent(human.double_support)}); {events}; "
+        f"peak vertical GRF right {pattern.peak_vertical_bw['r']:.2f}, left "
+        f"{pattern.peak_vertical_bw['l']:.2f} BW ({HUMAN_PEAK_VERTICAL_BW:g})"
+    )

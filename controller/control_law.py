@@ -49,8 +49,14 @@ def split_controller_vector(c, n_joints: int):
     controller vector (:class:`~.parameters.ParameterLayout`); symbolic or numeric."""
     layout = ParameterLayout(n_joints)
     bdc = ca.reshape(c[layout.bdc], n_joints, len(PHASES))
-    return (c[layout.kp], c[layout.kd], c[layout.kp_tilt], c[layout.kd_tilt],
-            c[layout.tilt_target], bdc)
+    return (
+        c[layout.kp],
+        c[layout.kd],
+        c[layout.kp_tilt],
+        c[layout.kd_tilt],
+        c[layout.tilt_target],
+        bdc,
+    )
 
 
 @dataclass(frozen=True)
@@ -86,10 +92,12 @@ def control_law(model: GeneratedModel, q, qd, f, reference, c, p) -> ControlLaw:
     kp, kd, kp_tilt, kd_tilt, tilt_target, bdc = split_controller_vector(c, n_a)
     rows = reference.shape[0] // 3
     if rows not in (n_a, reference_rows(n_a)):
-        raise ValueError(f"reference of {reference.shape[0]} entries: 3 x {n_a} joints, or 3 x "
-                         f"{reference_rows(n_a)} with the tilt reference")
-    q_ref, qd_ref = reference[:n_a], reference[rows:rows + n_a]
-    qdd_ref = reference[2 * rows:2 * rows + n_a]
+        raise ValueError(
+            f"reference of {reference.shape[0]} entries: 3 x {n_a} joints, or 3 x "
+            f"{reference_rows(n_a)} with the tilt reference"
+        )
+    q_ref, qd_ref = reference[:n_a], reference[rows : rows + n_a]
+    qdd_ref = reference[2 * rows : 2 * rows + n_a]
 
     M = model["mass_matrix"](q, p)
     g = model["bias"](q, qd, p) - ca.mtimes(model["jacobians"](q, p).T, f)
@@ -103,14 +111,19 @@ def control_law(model: GeneratedModel, q, qd, f, reference, c, p) -> ControlLaw:
         P_u = -kd_tilt * qd[tilt] - kp_tilt * (q[tilt] - tilt_target)
     else:
         tilt_oscillation, tilt_oscillation_rate = reference[n_a], reference[rows + n_a]
-        P_u = (-kd_tilt * (qd[tilt] - tilt_oscillation_rate)
-               - kp_tilt * (q[tilt] - tilt_target - tilt_oscillation))
+        P_u = -kd_tilt * (qd[tilt] - tilt_oscillation_rate) - kp_tilt * (
+            q[tilt] - tilt_target - tilt_oscillation
+        )
     weights = phase_weights(model, f)
     Pi = ca.mtimes(bdc, weights)
     P = P_a + BALANCE_SIGN * Pi * P_u
-    return ControlLaw(tau=ca.mtimes(M_star, P) + b_star, P=P,
-                      base_acceleration=-(ca.mtimes(coupling[:, :n_a], P) + coupling[:, n_a]),
-                      P_u=P_u, weights=weights)
+    return ControlLaw(
+        tau=ca.mtimes(M_star, P) + b_star,
+        P=P,
+        base_acceleration=-(ca.mtimes(coupling[:, :n_a], P) + coupling[:, n_a]),
+        P_u=P_u,
+        weights=weights,
+    )
 
 
 def control_function(model: GeneratedModel) -> ca.Function:
@@ -121,5 +134,10 @@ def control_function(model: GeneratedModel) -> ca.Function:
     c = ca.SX.sym("c", ParameterLayout(n_a).size)
     p = ca.SX.sym("p", len(model.parameter_names))
     law = control_law(model, q, qd, f, reference, c, p)
-    return ca.Function("control", [q, qd, f, reference, c, p], [law.tau, law.P_u, law.weights],
-                       ["q", "qd", "f", "reference", "c", "p"], ["tau", "P_u", "phase"])
+    return ca.Function(
+        "control",
+        [q, qd, f, reference, c, p],
+        [law.tau, law.P_u, law.weights],
+        ["q", "qd", "f", "reference", "c", "p"],
+        ["tau", "P_u", "phase"],
+    )

@@ -10,8 +10,8 @@ file like those and one entry in :data:`~.simulation.CONTROLLER_MODES`.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 

@@ -35,7 +35,6 @@ from .phases import phase_weights
 from .reference import FourierGait, SplineGait
 from .simulation import point_wrenches
 
-
 KNOT_SPACING = 0.002  # s, between the derived reference's knots
 
 
@@ -52,8 +51,13 @@ def fourier_coefficients(samples: np.ndarray, harmonics: int) -> np.ndarray:
     if m <= 2 * harmonics:
         raise ValueError(f"{m} samples cannot resolve {harmonics} harmonics")
     spectrum = np.fft.rfft(samples, axis=1) / m
-    return np.hstack([spectrum[:, :1].real, 2 * spectrum[:, 1:harmonics + 1].real,
-                      -2 * spectrum[:, 1:harmonics + 1].imag])
+    return np.hstack(
+        [
+            spectrum[:, :1].real,
+            2 * spectrum[:, 1 : harmonics + 1].real,
+            -2 * spectrum[:, 1 : harmonics + 1].imag,
+        ]
+    )
 
 
 class GaitBalance:
@@ -62,8 +66,9 @@ class GaitBalance:
     its samples. :meth:`reference` then derives any controller's reference with no CasADi
     graph built (a search over controllers calls it once a candidate)."""
 
-    def __init__(self, model: GeneratedModel, states: np.ndarray, period: float,
-                 ground: GroundModel = LEVEL):
+    def __init__(
+        self, model: GeneratedModel, states: np.ndarray, period: float, ground: GroundModel = LEVEL
+    ):
         """``states``: 2n × N, uniform over one ``period`` (s) from its start, the end left
         out (the knots)."""
         n = model.n_coordinates
@@ -78,8 +83,9 @@ class GaitBalance:
     def forcing(self, controller: ControllerParameters) -> np.ndarray:
         """F(t) = −s Π(t) P_u(t) (rad/s², actuated joints × samples): the balance term the
         reference must cancel."""
-        P_u = -controller.kd_tilt * self.tilt_rate \
-            - controller.kp_tilt * (self.tilt - controller.tilt_target)
+        P_u = -controller.kd_tilt * self.tilt_rate - controller.kp_tilt * (
+            self.tilt - controller.tilt_target
+        )
         return -BALANCE_SIGN * (controller.bdc @ self.phases) * P_u
 
     def reference(self, controller: ControllerParameters) -> SplineGait:
@@ -91,25 +97,32 @@ class GaitBalance:
         forcing = fourier_coefficients(self.forcing(controller), harmonics)
         k = np.arange(harmonics + 1)[None, :] * (2 * np.pi / period)
         kp, kd = controller.kp[:, None], controller.kd[:, None]
-        response = kp - k ** 2 + 1j * k * kd  # joints × harmonics + 1
+        response = kp - k**2 + 1j * k * kd  # joints × harmonics + 1
         singular = (response[:, 0] == 0) & (forcing[:, 0] != 0)
         if np.any(singular):
             joint = model.actuated[int(np.flatnonzero(singular)[0])]
-            raise DerivedReferenceError(f"{joint}: Λp = 0 and its balance term has a mean; "
-                                        "no periodic reference holds the gait")
-        F = np.hstack([forcing[:, :1], forcing[:, 1:harmonics + 1]
-                       - 1j * forcing[:, harmonics + 1:]])
+            raise DerivedReferenceError(
+                f"{joint}: Λp = 0 and its balance term has a mean; "
+                "no periodic reference holds the gait"
+            )
+        F = np.hstack(
+            [forcing[:, :1], forcing[:, 1 : harmonics + 1] - 1j * forcing[:, harmonics + 1 :]]
+        )
         E = np.divide(F, response, out=np.zeros_like(F), where=response != 0)
-        correction = FourierGait(tuple(model.actuated), np.hstack(
-            [E[:, :1].real, E[:, 1:].real, -E[:, 1:].imag]), period)
+        correction = FourierGait(
+            tuple(model.actuated), np.hstack([E[:, :1].real, E[:, 1:].real, -E[:, 1:].imag]), period
+        )
         knots = np.arange(samples) * period / samples
-        return SplineGait.through(model.actuated, self.joints + correction.sample(knots),
-                                  period)
+        return SplineGait.through(model.actuated, self.joints + correction.sample(knots), period)
 
 
-def derived_reference(model: GeneratedModel, states: np.ndarray, period: float,
-                      controller: ControllerParameters, ground: GroundModel = LEVEL
-                      ) -> SplineGait:
+def derived_reference(
+    model: GeneratedModel,
+    states: np.ndarray,
+    period: float,
+    controller: ControllerParameters,
+    ground: GroundModel = LEVEL,
+) -> SplineGait:
     """The reference under which ``controller``'s continuous closed loop walks the periodic
     gait sampled by ``states`` (2n × N, uniform over one ``period`` from its start, the end
     left out: the knots), on ``ground`` (:class:`GaitBalance`)."""
@@ -131,9 +144,15 @@ def truncation_error(samples: np.ndarray, harmonics: int) -> np.ndarray:
     return np.max(np.abs(series.sample(np.arange(m) / m) - samples), axis=1)
 
 
-def following_error(model: GeneratedModel, controller: ControllerParameters,
-                    reference, gait, period: float, mode: str = "continuous",
-                    ground: GroundModel = LEVEL) -> dict[str, np.ndarray]:
+def following_error(
+    model: GeneratedModel,
+    controller: ControllerParameters,
+    reference,
+    gait,
+    period: float,
+    mode: str = "continuous",
+    ground: GroundModel = LEVEL,
+) -> dict[str, np.ndarray]:
     """How far ``controller``'s closed loop in ``mode``, tracking ``reference`` from the
     gait's start, strays from the gait over its first cycle: {"max", "rms"} per actuated
     joint (deg) and the fall time (None if it walked the cycle). ``gait(times)`` gives the
@@ -141,10 +160,18 @@ def following_error(model: GeneratedModel, controller: ControllerParameters,
     from .simulation import ClosedLoop
 
     loop = ClosedLoop(model, mode=mode, ground=ground)
-    run = loop.run(gait(np.zeros(1))[:, 0], period + 1e-3, controller.vector(), reference,
-                   model.default_parameters)
+    run = loop.run(
+        gait(np.zeros(1))[:, 0],
+        period + 1e-3,
+        controller.vector(),
+        reference,
+        model.default_parameters,
+    )
     keep = run["t"] <= period
     a = model.actuated_index
     error = np.rad2deg(np.abs(run["x"][a][:, keep] - gait(run["t"][keep])[a]))
-    return {"max": error.max(axis=1), "rms": np.sqrt(np.mean(error ** 2, axis=1)),
-            "fall_time": run["fall_time"]}
+    return {
+        "max": error.max(axis=1),
+        "rms": np.sqrt(np.mean(error**2, axis=1)),
+        "fall_time": run["fall_time"],
+    }

@@ -14,14 +14,20 @@ import numpy as np
 
 from ..model import GeneratedModel
 from ..provenance import provenance
-from .contact_pattern import (ContactPattern, contact_pattern, describe, human_pattern,
-                              peak_moments)
+from .contact_pattern import ContactPattern, contact_pattern, describe, human_pattern, peak_moments
+from .ground import LEVEL, GroundModel
 from .parameters import ControllerParameters
 from .reference import RAW_REFERENCE, FourierGait
 from .results import metrics, write_results
-from .ground import LEVEL, GroundModel
-from .simulation import (DEFAULT_STEPS, ClosedLoop, Push, lift_onto, start_ground,
-                         tracked_reference_and_start)
+from .simulation import (
+    DEFAULT_STEPS,
+    NO_PUSH,
+    ClosedLoop,
+    Push,
+    lift_onto,
+    start_ground,
+    tracked_reference_and_start,
+)
 
 PLANTS = ("biogait", "opensim")  # the forward dynamics: the compiled model's, or OpenSim's
 
@@ -42,31 +48,47 @@ class WalkEvaluation:
     peak_moment_nm_per_kg: dict[str, float]
 
     def as_dict(self) -> dict:
-        return {"mode": self.mode, "cycles": self.cycles, "fall_time": self.fall_time,
-                "rmse_deg": self.rmse_deg,
-                "contact_pattern": self.contact.as_dict() if self.contact else None,
-                "peak_moment_nm_per_kg": self.peak_moment_nm_per_kg}
+        return {
+            "mode": self.mode,
+            "cycles": self.cycles,
+            "fall_time": self.fall_time,
+            "rmse_deg": self.rmse_deg,
+            "contact_pattern": self.contact.as_dict() if self.contact else None,
+            "peak_moment_nm_per_kg": self.peak_moment_nm_per_kg,
+        }
 
     def describe(self, human: ContactPattern) -> str:
         """One line: walked or fell, the largest RMSE, the contact pattern."""
         worst = max(self.rmse_deg, key=self.rmse_deg.get)
-        walked = (f"fell at {self.fall_time:.2f} s" if self.fall_time is not None
-                  else f"walked {self.cycles} cycles")
-        return (f"{self.mode}: {walked}, RMSE up to {self.rmse_deg[worst]:.2f} deg ({worst}); "
-                + describe(self.contact, human))
+        walked = (
+            f"fell at {self.fall_time:.2f} s"
+            if self.fall_time is not None
+            else f"walked {self.cycles} cycles"
+        )
+        return (
+            f"{self.mode}: {walked}, RMSE up to {self.rmse_deg[worst]:.2f} deg ({worst}); "
+            + describe(self.contact, human)
+        )
 
 
-def evaluate_walk(model: GeneratedModel, controller: ControllerParameters, data: FourierGait,
-                  mode: str, cycles: int = WALK_CYCLES) -> WalkEvaluation:
+def evaluate_walk(
+    model: GeneratedModel,
+    controller: ControllerParameters,
+    data: FourierGait,
+    mode: str,
+    cycles: int = WALK_CYCLES,
+) -> WalkEvaluation:
     """Simulate ``controller`` from its start state on the ground it stands on (as ``biogait
     simulate`` does) and judge the walk."""
     reference, x0, start_from = tracked_reference_and_start(model, controller)
     loop = ClosedLoop(model, mode=mode, ground=start_ground(controller, start_from))
-    run = loop.run(x0, cycles * reference.period, controller.vector(), reference,
-                   model.default_parameters)
+    run = loop.run(
+        x0, cycles * reference.period, controller.vector(), reference, model.default_parameters
+    )
     rmse = metrics(model, run, data, reference, cycles * reference.period)["rmse_deg"]
-    return WalkEvaluation(mode, cycles, run["fall_time"], rmse, contact_pattern(model, run),
-                          peak_moments(model, run))
+    return WalkEvaluation(
+        mode, cycles, run["fall_time"], rmse, contact_pattern(model, run), peak_moments(model, run)
+    )
 
 
 @dataclass
@@ -89,11 +111,20 @@ class SimulationResult:
     push: Push
 
 
-def simulate_controller(model: GeneratedModel, controller: ControllerParameters,
-                        reference: FourierGait, x0, cycles: float, data: FourierGait,
-                        mode: str = "held", push: Push = Push(), plant: str = "biogait",
-                        progress=None, ground: GroundModel = LEVEL,
-                        made_for: GroundModel = LEVEL) -> SimulationResult:
+def simulate_controller(
+    model: GeneratedModel,
+    controller: ControllerParameters,
+    reference: FourierGait,
+    x0,
+    cycles: float,
+    data: FourierGait,
+    mode: str = "held",
+    push: Push = NO_PUSH,
+    plant: str = "biogait",
+    progress=None,
+    ground: GroundModel = LEVEL,
+    made_for: GroundModel = LEVEL,
+) -> SimulationResult:
     """Simulate ``controller`` tracking ``reference`` from state ``x0`` for ``cycles`` gait
     cycles of the reference's period in controller ``mode``, under ``push`` (the unpushed
     run too when there is one: its tilt and speed bands define the recovery, its contact
@@ -118,40 +149,71 @@ def simulate_controller(model: GeneratedModel, controller: ControllerParameters,
     else:
         loop = ClosedLoop(model, mode=mode, ground=ground)
         built = time.perf_counter()
-        run = loop.run(x0, duration, c, reference, model.default_parameters, push,
-                       progress=progress)
-        nominal = loop.run(x0, duration, c, reference, model.default_parameters) \
-            if push.force else None
+        run = loop.run(
+            x0, duration, c, reference, model.default_parameters, push, progress=progress
+        )
+        nominal = (
+            loop.run(x0, duration, c, reference, model.default_parameters) if push.force else None
+        )
     wall = time.perf_counter() - built
     summary = metrics(model, run, data, reference, duration, push, nominal)
     pattern, human = contact_pattern(model, nominal or run), human_pattern(model, data)
-    summary.update({
-        "contact_pattern": pattern.as_dict() if pattern else None,
-        "human_contact_pattern": human.as_dict(),
-        "peak_moment_nm_per_kg": peak_moments(model, run),
-        "wall_time": wall, "build_time": built - start, "mode": mode, "plant": plant,
-        "cycles": cycles, "push": vars(push), "ground": ground.spec,
-        "controller": controller.named(),
-        "model": model.name, "model_file_sha256": model.manifest["model_file_sha256"],
-        "initial_state": np.asarray(x0).tolist()})
-    return SimulationResult(run, summary, pattern, human, DEFAULT_STEPS[mode], model,
-                            reference, data, push)
+    summary.update(
+        {
+            "contact_pattern": pattern.as_dict() if pattern else None,
+            "human_contact_pattern": human.as_dict(),
+            "peak_moment_nm_per_kg": peak_moments(model, run),
+            "wall_time": wall,
+            "build_time": built - start,
+            "mode": mode,
+            "plant": plant,
+            "cycles": cycles,
+            "push": vars(push),
+            "ground": ground.spec,
+            "controller": controller.named(),
+            "model": model.name,
+            "model_file_sha256": model.manifest["model_file_sha256"],
+            "initial_state": np.asarray(x0).tolist(),
+        }
+    )
+    return SimulationResult(
+        run, summary, pattern, human, DEFAULT_STEPS[mode], model, reference, data, push
+    )
 
 
-def write_simulation(folder: Path, result: SimulationResult, inputs: dict, argv: list[str],
-                     label: str | None = None, csv: bool = False):
+def write_simulation(
+    folder: Path,
+    result: SimulationResult,
+    inputs: dict,
+    argv: list[str],
+    label: str | None = None,
+    csv: bool = False,
+):
     """:func:`~.results.write_results` of a :func:`simulate_controller` run, with its
     provenance (``inputs``: the controller and reference files by role, the human data
     added; ``argv`` the command line) and, given a ``label`` (the figures' titles), its
     figures."""
     result.summary["provenance"] = provenance(
-        {**inputs, "data": RAW_REFERENCE}, result.model, step=result.step,
-        mode=result.summary["mode"], argv=argv)
+        {**inputs, "data": RAW_REFERENCE},
+        result.model,
+        step=result.step,
+        mode=result.summary["mode"],
+        argv=argv,
+    )
     figures = None
     if label is not None:
         from .figures import draw_run_figures  # matplotlib: about a second
 
         def figures(out):
-            draw_run_figures(out, result.model, result.run, result.data, result.reference,
-                             label, result.push, result.summary["recovery_time"])
+            draw_run_figures(
+                out,
+                result.model,
+                result.run,
+                result.data,
+                result.reference,
+                label,
+                result.push,
+                result.summary["recovery_time"],
+            )
+
     write_results(folder, result.summary, result.model, result.run, figures, csv)

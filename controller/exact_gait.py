@@ -74,8 +74,9 @@ class ExactGait:
         times = np.asarray(times, dtype=float)
         steps = np.rint(times / CONTROL_PERIOD).astype(int)
         if np.any(np.abs(steps * CONTROL_PERIOD - times) > 1e-9):
-            raise ValueError("the exact gait is sampled on the control grid only "
-                             f"({CONTROL_PERIOD * 1e3:g} ms)")
+            raise ValueError(
+                f"the exact gait is sampled on the control grid only ({CONTROL_PERIOD * 1e3:g} ms)"
+            )
         per_cycle = len(self.times) - 1
         cycles, index = np.divmod(steps, per_cycle)
         out = self.states[:, index].copy()
@@ -93,12 +94,22 @@ class ExactGait:
 
 def _base_unknowns(model: GeneratedModel) -> list[int]:
     n = model.n_coordinates
-    return [model.tilt_index, model.height_index, n + model.tilt_index,
-            n + model.forward_index, n + model.height_index]
+    return [
+        model.tilt_index,
+        model.height_index,
+        n + model.tilt_index,
+        n + model.forward_index,
+        n + model.height_index,
+    ]
 
 
-def exact_gait(model: GeneratedModel, joints: SplineGait, base_start: np.ndarray,
-               controller: ControllerParameters, ground: GroundModel = LEVEL) -> ExactGait:
+def exact_gait(
+    model: GeneratedModel,
+    joints: SplineGait,
+    base_start: np.ndarray,
+    controller: ControllerParameters,
+    ground: GroundModel = LEVEL,
+) -> ExactGait:
     """The exact periodic motion with the joints moving as ``joints`` (a spline over the
     actuated joints, its period the cycle's, a multiple of 2 CONTROL_PERIOD) and the base
     starting near ``base_start`` (2n states, of which the base's are used). ``controller``
@@ -107,27 +118,28 @@ def exact_gait(model: GeneratedModel, joints: SplineGait, base_start: np.ndarray
     period = joints.period
     updates = int(round(period / CONTROL_PERIOD))
     if abs(updates * CONTROL_PERIOD - period) > 1e-9:
-        raise ValueError(f"period {period} s is not a multiple of the control period "
-                         f"{CONTROL_PERIOD} s")
+        raise ValueError(
+            f"period {period} s is not a multiple of the control period {CONTROL_PERIOD} s"
+        )
     a, n = model.actuated_index, model.n_coordinates
     loop = ClosedLoop(model, mode="continuous", ground=ground)
     prescribing = replace(controller, bdc=np.zeros_like(controller.bdc)).vector()
     start = np.asarray(base_start, dtype=float).copy()
     on_joints = joints.samples(np.zeros(1))[:, 0]
-    start[a], start[[n + i for i in a]] = on_joints[:len(a)], on_joints[len(a):2 * len(a)]
+    start[a], start[[n + i for i in a]] = on_joints[: len(a)], on_joints[len(a) : 2 * len(a)]
     unknowns = _base_unknowns(model)
-    tx, ty = model.forward_index, model.height_index
+    tx = model.forward_index
     grade = ground.grade(0.0)
 
     def cycle(base: np.ndarray):
         x = start.copy()
         x[unknowns] = base
-        run = loop.run(x, period + CONTROL_PERIOD, prescribing, joints,
-                       model.default_parameters)
+        run = loop.run(x, period + CONTROL_PERIOD, prescribing, joints, model.default_parameters)
         if run["fall_time"] is not None or run["x"].shape[1] <= updates:
-            raise ExactGaitError(f"with the joints prescribed the base falls at "
-                                 f"{run['fall_time']} s")
-        states = run["x"][:, :updates + 1]
+            raise ExactGaitError(
+                f"with the joints prescribed the base falls at {run['fall_time']} s"
+            )
+        states = run["x"][:, : updates + 1]
         end = states[unknowns, -1].copy()
         end[1] -= grade * (states[tx, -1] - states[tx, 0])  # ty: the rise along the slope
         return end - base, states
@@ -139,14 +151,24 @@ def exact_gait(model: GeneratedModel, joints: SplineGait, base_start: np.ndarray
         if size <= NEWTON_TOLERANCE:
             break
         if iteration == NEWTON_ITERATIONS:
-            raise ExactGaitError(f"Newton's method left a periodicity residual of {size:.3g} "
-                                 f"after {iteration} iterations")
+            raise ExactGaitError(
+                f"Newton's method left a periodicity residual of {size:.3g} "
+                f"after {iteration} iterations"
+            )
         jacobian = _jacobian(cycle, base, residual)
         base = base - np.linalg.solve(jacobian, residual)
     jacobian = _jacobian(cycle, base, residual)
     multipliers = np.sort(np.abs(np.linalg.eigvals(jacobian + np.eye(len(base)))))[::-1]
-    return ExactGait(model, joints, ground, np.arange(updates + 1) * CONTROL_PERIOD, states,
-                     multipliers, iteration, size)
+    return ExactGait(
+        model,
+        joints,
+        ground,
+        np.arange(updates + 1) * CONTROL_PERIOD,
+        states,
+        multipliers,
+        iteration,
+        size,
+    )
 
 
 def _jacobian(cycle, base: np.ndarray, residual: np.ndarray) -> np.ndarray:

@@ -31,7 +31,7 @@ STEP_EDGE = 0.002  # m, the half-width of a step's smoothed edge
 MAX_WALKING_SPEED = 3.0  # m/s, faster than any walk: a run of T s reaches at most 3 T m
 
 
-def reach_problem(ground: "GroundModel", duration: float) -> str | None:
+def reach_problem(ground: GroundModel, duration: float) -> str | None:
     """Why a run of ``duration`` s cannot meet ``ground``'s step (None if it can, or the
     ground has none): the step lies beyond what the walker reaches, MAX_WALKING_SPEED ×
     ``duration`` forward."""
@@ -39,9 +39,11 @@ def reach_problem(ground: "GroundModel", duration: float) -> str | None:
     reach = MAX_WALKING_SPEED * duration
     if at is None or at <= reach:
         return None
-    return (f"the step at {at:g} m lies beyond the run's reach ({reach:g} m in "
-            f"{duration:g} s at {MAX_WALKING_SPEED:g} m/s); move it nearer or simulate more "
-            "--cycles")
+    return (
+        f"the step at {at:g} m lies beyond the run's reach ({reach:g} m in "
+        f"{duration:g} s at {MAX_WALKING_SPEED:g} m/s); move it nearer or simulate more "
+        "--cycles"
+    )
 
 
 class GroundError(ValueError):
@@ -120,6 +122,7 @@ def _text(value: float) -> str:
     short = f"{value:g}"
     return short if float(short) == value else repr(float(value))
 
+
 def _finite(text: str, what: str, spec: str) -> float:
     try:
         value = float(text)
@@ -140,18 +143,25 @@ def parse_ground(spec: str) -> GroundModel:
     if kind == "slope" and value:
         angle = _finite(value, "the angle", spec)
         if abs(angle) > MAX_SLOPE:
-            raise GroundError(f"ground {spec!r}: the angle {angle:g} deg is outside "
-                              f"[-{MAX_SLOPE:g}, {MAX_SLOPE:g}]")
+            raise GroundError(
+                f"ground {spec!r}: the angle {angle:g} deg is outside "
+                f"[-{MAX_SLOPE:g}, {MAX_SLOPE:g}]"
+            )
         return Slope(angle)
     if kind == "step" and "@" in value:
         rise_text, _, at_text = value.partition("@")
         rise, at = _finite(rise_text, "the rise", spec), _finite(at_text, "the position", spec)
         if abs(rise) > MAX_RISE:
-            raise GroundError(f"ground {spec!r}: the rise {rise:g} m is outside "
-                              f"[-{MAX_RISE:g}, {MAX_RISE:g}]")
+            raise GroundError(
+                f"ground {spec!r}: the rise {rise:g} m is outside [-{MAX_RISE:g}, {MAX_RISE:g}]"
+            )
         if abs(at) > MAX_POSITION:
-            raise GroundError(f"ground {spec!r}: the position {at:g} m is outside "
-                              f"[-{MAX_POSITION:g}, {MAX_POSITION:g}]")
+            raise GroundError(
+                f"ground {spec!r}: the position {at:g} m is outside "
+                f"[-{MAX_POSITION:g}, {MAX_POSITION:g}]"
+            )
         return Step(rise, at)
-    raise GroundError(f"ground {spec!r}: expected 'level', 'slope:DEG' or 'step:RISE@X' "
-                      "(e.g. slope:5, step:-0.02@3.0)")
+    raise GroundError(
+        f"ground {spec!r}: expected 'level', 'slope:DEG' or 'step:RISE@X' "
+        "(e.g. slope:5, step:-0.02@3.0)"
+    )

@@ -18,8 +18,8 @@ from .rosenbrock import rodas3_period
 def _held_period(i: PeriodInputs):
     """Rodas3 steps under the torques of the update, from its ẋ."""
     return rodas3_period(i.model, i.functions["rate_held"], i.wrenches, i.step, i.substeps)(
-        i.X, i.T, i.tau_now, i.P, i.PUSH, i.rate_now)
+        i.X, i.T, i.tau_now, i.P, i.PUSH, i.rate_now
+    )
 
 
-HELD = ControllerMode("held", "Rodas3", 1e-3, lambda step, substeps: np.zeros(1),
-                      _held_period)
+HELD = ControllerMode("held", "Rodas3", 1e-3, lambda step, substeps: np.zeros(1), _held_period)

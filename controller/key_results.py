@@ -65,13 +65,32 @@ def key_result(model: GeneratedModel, name: str, mode: str) -> KeyResult:
     walk = simulate_controller(model, controller, reference, x0, WALK_CYCLES, data, mode)
     rmse = np.array(list(walk.summary["rmse_deg"].values()))
     peak = max(side["vertical"] for side in walk.summary["peak_grf"].values()) / (
-        body_weight(model))
-    pushes = tuple(push_outcome(simulate_controller(
-        model, controller, reference, x0, PUSH_CYCLES, data, mode,
-        Push(force, PUSH_START, PUSH_DURATION)).summary) for force in PUSHES)
-    return KeyResult(name, mode, "walks" if walk.summary["fall_time"] is None else "falls",
-                     (float(rmse.min()), float(rmse.max())), float(peak), walk.pattern,
-                     pushes)
+        body_weight(model)
+    )
+    pushes = tuple(
+        push_outcome(
+            simulate_controller(
+                model,
+                controller,
+                reference,
+                x0,
+                PUSH_CYCLES,
+                data,
+                mode,
+                Push(force, PUSH_START, PUSH_DURATION),
+            ).summary
+        )
+        for force in PUSHES
+    )
+    return KeyResult(
+        name,
+        mode,
+        "walks" if walk.summary["fall_time"] is None else "falls",
+        (float(rmse.min()), float(rmse.max())),
+        float(peak),
+        walk.pattern,
+        pushes,
+    )
 
 
 def key_results(model: GeneratedModel | None = None) -> list[KeyResult]:
@@ -84,31 +103,52 @@ def markdown(results: list[KeyResult], model: GeneratedModel | None = None) -> s
     """The two tables: outcomes and pushes, then the contact patterns beside the data's and
     the normative one."""
     model = model or load()
-    rows = ["| controller | mode | 20 cycles | RMSE from the data (deg, the six joints) | "
-            "peak vertical GRF (BW) | " + " | ".join(f"{f:+g} N".replace("-", "−")
-                                                     for f in PUSHES) + " |",
-            "|---|---|---|---|---|" + "---|" * len(PUSHES)]
+    rows = [
+        "| controller | mode | 20 cycles | RMSE from the data (deg, the six joints) | "
+        "peak vertical GRF (BW) | "
+        + " | ".join(f"{f:+g} N".replace("-", "−") for f in PUSHES)
+        + " |",
+        "|---|---|---|---|---|" + "---|" * len(PUSHES),
+    ]
     for r in results:
-        rows.append(f"| `{r.controller}` | {r.mode} | {r.outcome} | {r.rmse_range[0]:.2f}–"
-                    f"{r.rmse_range[1]:.2f} | {r.peak_bw:.1f} | " + " | ".join(r.pushes) + " |")
+        rows.append(
+            f"| `{r.controller}` | {r.mode} | {r.outcome} | {r.rmse_range[0]:.2f}–"
+            f"{r.rmse_range[1]:.2f} | {r.peak_bw:.1f} | " + " | ".join(r.pushes) + " |"
+        )
     human = human_pattern(model, load_fourier_csv())
-    rows += ["", "| controller | mode | right stance (%) | left stance (%) | double support "
-             "(%) | left toe-off | left heel strike | right toe-off | peak vertical GRF, "
-             "right / left (BW) |", "|---|---|---|---|---|---|---|---|---|"]
+    rows += [
+        "",
+        "| controller | mode | right stance (%) | left stance (%) | double support "
+        "(%) | left toe-off | left heel strike | right toe-off | peak vertical GRF, "
+        "right / left (BW) |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
     for label, pattern in (("human data", human), ("normative", NORMATIVE_PATTERN)):
         rows.append(f"| {label} | | " + _pattern_cells(pattern) + " | |")
     for r in results:
-        cells = (_pattern_cells(r.contact) + " | " + " / ".join(
-            f"{r.contact.peak_vertical_bw[s]:.1f}" for s in ("r", "l"))
-            if r.contact else " | ".join(["—"] * 7))
+        cells = (
+            _pattern_cells(r.contact)
+            + " | "
+            + " / ".join(f"{r.contact.peak_vertical_bw[s]:.1f}" for s in ("r", "l"))
+            if r.contact
+            else " | ".join(["—"] * 7)
+        )
         rows.append(f"| `{r.controller}` | {r.mode} | {cells} |")
     return "\n".join(rows) + "\n"
 
 
 def _pattern_cells(pattern) -> str:
-    return " | ".join(f"{100 * v:.1f}" for v in (
-        pattern.stance["r"], pattern.stance["l"], pattern.double_support,
-        pattern.events["LTO"], pattern.events["LHS"], pattern.events["RTO"]))
+    return " | ".join(
+        f"{100 * v:.1f}"
+        for v in (
+            pattern.stance["r"],
+            pattern.stance["l"],
+            pattern.double_support,
+            pattern.events["LTO"],
+            pattern.events["LHS"],
+            pattern.events["RTO"],
+        )
+    )
 
 
 def readme_section(readme: Path) -> str:

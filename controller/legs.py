@@ -24,8 +24,7 @@ def side_of(name: str) -> str:
 
 def foot_body(model, side: str) -> str:
     """The body of a side's foot: the one its ``ankle_angle_<side>`` joint moves."""
-    return next(b["name"] for b in model.manifest["bodies"]
-                if b["joint"] == f"ankle_angle_{side}")
+    return next(b["name"] for b in model.manifest["bodies"] if b["joint"] == f"ankle_angle_{side}")
 
 
 def foot_spheres(model, side: str) -> tuple[int, list[int]]:

@@ -29,8 +29,10 @@ def tilt_set_point_problem(value: float) -> str | None:
     low, high = TILT_LIMITS
     if low < value < high:
         return None
-    return (f"the tilt set point must lie inside the fall limits ({low:.4f}, {high:.4f}) rad "
-            f"= ({np.rad2deg(low):g}, {np.rad2deg(high):g}) deg; it is in rad")
+    return (
+        f"the tilt set point must lie inside the fall limits ({low:.4f}, {high:.4f}) rad "
+        f"= ({np.rad2deg(low):g}, {np.rad2deg(high):g}) deg; it is in rad"
+    )
 
 
 def angle_peaks(reference) -> np.ndarray:
@@ -46,8 +48,10 @@ def angle_rows_problem(reference) -> str | None:
     (:func:`angle_peaks`)."""
     for name, peak in zip(reference.coordinates, angle_peaks(reference)):
         if not peak <= MAX_ANGLE:
-            return (f"{name}: the series reaches {peak:.4g} rad over the cycle; an angle "
-                    f"stays within ±{MAX_ANGLE:.4f} rad (±180 deg)")
+            return (
+                f"{name}: the series reaches {peak:.4g} rad over the cycle; an angle "
+                f"stays within ±{MAX_ANGLE:.4f} rad (±180 deg)"
+            )
     return None
 
 

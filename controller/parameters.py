@@ -16,16 +16,24 @@ import numpy as np
 from ..atomic import signature_line, write_text_atomically
 from ..input_files import InputFileError, read_text
 from .legs import joint_kind, side_of
-from .limits import (PERIOD_RANGE, SERIES_SAMPLES, TILT_LIMITS, angle_rows_problem,
-                     tilt_set_point_problem)
+from .limits import (
+    PERIOD_RANGE,
+    SERIES_SAMPLES,
+    TILT_LIMITS,
+    angle_rows_problem,
+    tilt_set_point_problem,
+)
 from .reference import DATA_DIR, TILT_OSCILLATION, FourierGait, Reference, SplineGait
 
 BASELINE = DATA_DIR / "baseline.toml"
 # Controllers shipped with the package, by name: the paper's baseline; the baseline's gains
 # on the gait of `biogait optimize`; and the controller `biogait optimize --robust` chose
 # for that gait (each file says the command that made it).
-SHIPPED = {"baseline": BASELINE, "optimized": DATA_DIR / "optimized.toml",
-           "robust": DATA_DIR / "robust.toml"}
+SHIPPED = {
+    "baseline": BASELINE,
+    "optimized": DATA_DIR / "optimized.toml",
+    "robust": DATA_DIR / "robust.toml",
+}
 PHASES = ("early_stance", "mid_stance", "terminal_stance", "swing")
 # Legs that must carry no BDC in a phase (in swing): the right leg's swing is "swing".
 SWING_LEG = {"mid_stance": "l", "swing": "r"}
@@ -88,53 +96,73 @@ class ControllerParameters:
         for key in ("q", "qd"):
             for name in self.initial_state[key]:
                 if name not in coordinates:
-                    raise ControllerFileError(self.source, f"initial_state.{key}.{name}", None,
-                                              "not a coordinate of the model (coordinates: "
-                                              f"{', '.join(coordinates)})")
+                    raise ControllerFileError(
+                        self.source,
+                        f"initial_state.{key}.{name}",
+                        None,
+                        f"not a coordinate of the model (coordinates: {', '.join(coordinates)})",
+                    )
             for name in coordinates:
                 if name not in self.initial_state[key]:
-                    raise ControllerFileError(self.source, f"initial_state.{key}.{name}", None,
-                                              "missing")
+                    raise ControllerFileError(
+                        self.source, f"initial_state.{key}.{name}", None, "missing"
+                    )
                 values.append(self.initial_state[key][name])
         return np.array(values)
 
     def named(self) -> dict:
         """The controller as named fields (for metrics.json): gains per joint (1/s², 1/s),
         tilt gains, the tilt set point (rad) and the BDCs per phase and joint."""
-        return {"kp": dict(zip(self.joints, self.kp.tolist())),
-                "kd": dict(zip(self.joints, self.kd.tolist())),
-                "kp_tilt": float(self.kp_tilt), "kd_tilt": float(self.kd_tilt),
-                "tilt_target": float(self.tilt_target),
-                "bdc": {phase: {joint: float(v) for joint, v in zip(self.joints,
-                                                                    self.bdc[:, j]) if v}
-                        for j, phase in enumerate(PHASES)}}
+        return {
+            "kp": dict(zip(self.joints, self.kp.tolist())),
+            "kd": dict(zip(self.joints, self.kd.tolist())),
+            "kp_tilt": float(self.kp_tilt),
+            "kd_tilt": float(self.kd_tilt),
+            "tilt_target": float(self.tilt_target),
+            "bdc": {
+                phase: {joint: float(v) for joint, v in zip(self.joints, self.bdc[:, j]) if v}
+                for j, phase in enumerate(PHASES)
+            },
+        }
 
     def vector(self) -> np.ndarray:
         """The flat controller vector, in the order of :class:`ParameterLayout`."""
-        return np.concatenate([self.kp, self.kd, [self.kp_tilt, self.kd_tilt, self.tilt_target],
-                               self.bdc.T.ravel()])
+        return np.concatenate(
+            [self.kp, self.kd, [self.kp_tilt, self.kd_tilt, self.tilt_target], self.bdc.T.ravel()]
+        )
 
     @classmethod
-    def from_vector(cls, joints: tuple[str, ...], c, **fields) -> "ControllerParameters":
+    def from_vector(cls, joints: tuple[str, ...], c, **fields) -> ControllerParameters:
         """The inverse of :meth:`vector` for the actuated ``joints``; ``fields`` gives the
         rest (source, reference, initial_state)."""
         layout, c = ParameterLayout(len(joints)), np.asarray(c, dtype=float)
         if len(c) != layout.size:
-            raise ValueError(f"a controller vector of {len(c)} entries; {len(joints)} joints "
-                             f"need {layout.size}")
-        return cls(joints=tuple(joints), kp=c[layout.kp].copy(), kd=c[layout.kd].copy(),
-                   kp_tilt=float(c[layout.kp_tilt]), kd_tilt=float(c[layout.kd_tilt]),
-                   tilt_target=float(c[layout.tilt_target]),
-                   bdc=c[layout.bdc].reshape(len(PHASES), len(joints)).T.copy(), **fields)
+            raise ValueError(
+                f"a controller vector of {len(c)} entries; {len(joints)} joints need {layout.size}"
+            )
+        return cls(
+            joints=tuple(joints),
+            kp=c[layout.kp].copy(),
+            kd=c[layout.kd].copy(),
+            kp_tilt=float(c[layout.kp_tilt]),
+            kd_tilt=float(c[layout.kd_tilt]),
+            tilt_target=float(c[layout.tilt_target]),
+            bdc=c[layout.bdc].reshape(len(PHASES), len(joints)).T.copy(),
+            **fields,
+        )
 
 
-def with_gains(params: ControllerParameters, donor: ControllerParameters
-               ) -> ControllerParameters:
+def with_gains(params: ControllerParameters, donor: ControllerParameters) -> ControllerParameters:
     """``params`` with the joint and tilt gains (Λp, Λd, Λp_u, Λd_u) of ``donor``; the tilt
     set point, BDCs, reference and start state stay ``params``'s."""
-    return replace(params, kp=donor.kp, kd=donor.kd, kp_tilt=donor.kp_tilt,
-                   kd_tilt=donor.kd_tilt,
-                   source=f"{params.source} with the gains of {donor.source}")
+    return replace(
+        params,
+        kp=donor.kp,
+        kd=donor.kd,
+        kp_tilt=donor.kp_tilt,
+        kd_tilt=donor.kd_tilt,
+        source=f"{params.source} with the gains of {donor.source}",
+    )
 
 
 def controller_path(name_or_path: str | Path | None) -> Path:
@@ -143,8 +171,12 @@ def controller_path(name_or_path: str | Path | None) -> Path:
     if name_or_path is None:
         return BASELINE
     if str(name_or_path).strip() == "":
-        raise ControllerFileError("''", "file", None, "no controller file named (an empty "
-                                  f"name; shipped: {', '.join(SHIPPED)})")
+        raise ControllerFileError(
+            "''",
+            "file",
+            None,
+            f"no controller file named (an empty name; shipped: {', '.join(SHIPPED)})",
+        )
     return SHIPPED.get(str(name_or_path), Path(name_or_path))
 
 
@@ -228,16 +260,22 @@ def load_controller(path: Path | str, joints: tuple[str, ...]) -> ControllerPara
         fail("gains", gains, "missing section")
 
     def number(value, field):
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or \
-                not math.isfinite(value):
+        if (
+            isinstance(value, bool)
+            or not isinstance(value, (int, float))
+            or not math.isfinite(value)
+        ):
             fail(field, value, "must be a finite number")
         return float(value)
 
     def gain(value, field):
         value = number(value, field)
         if not GAIN_BOUNDS[0] <= value <= GAIN_BOUNDS[1]:
-            fail(field, value, f"gains must lie in [{GAIN_BOUNDS[0]:g}, {GAIN_BOUNDS[1]:g}] "
-                 "(the paper's bounds)")
+            fail(
+                field,
+                value,
+                f"gains must lie in [{GAIN_BOUNDS[0]:g}, {GAIN_BOUNDS[1]:g}] (the paper's bounds)",
+            )
         return value
 
     for key in sorted(gains):
@@ -249,14 +287,21 @@ def load_controller(path: Path | str, joints: tuple[str, ...]) -> ControllerPara
             fail(f"gains.{key}", None, "missing")
         values = gains[key]
         if isinstance(values, list):
-            fail(f"gains.{key}", None, "a list would be matched to the joints by position; "
-                 f"give a table of joint = gain ({', '.join(joints)})")
+            fail(
+                f"gains.{key}",
+                None,
+                "a list would be matched to the joints by position; "
+                f"give a table of joint = gain ({', '.join(joints)})",
+            )
         if not isinstance(values, dict):
             fail(f"gains.{key}", values, f"must be a table of joint = gain ({', '.join(joints)})")
         for joint in values:
             if joint not in joints:
-                fail(f"gains.{key}.{joint}", values[joint], "not an actuated joint of the "
-                     f"model (joints: {', '.join(joints)})")
+                fail(
+                    f"gains.{key}.{joint}",
+                    values[joint],
+                    f"not an actuated joint of the model (joints: {', '.join(joints)})",
+                )
         for joint in joints:
             if joint not in values:
                 fail(f"gains.{key}.{joint}", None, "missing")
@@ -265,8 +310,11 @@ def load_controller(path: Path | str, joints: tuple[str, ...]) -> ControllerPara
     for key in ("kp_tilt", "kd_tilt", "tilt_target"):
         if key not in gains:
             fail(f"gains.{key}", None, "missing")
-        scalars[key] = number(gains[key], f"gains.{key}") if key == "tilt_target" \
+        scalars[key] = (
+            number(gains[key], f"gains.{key}")
+            if key == "tilt_target"
             else gain(gains[key], f"gains.{key}")
+        )
     problem = tilt_set_point_problem(scalars["tilt_target"])
     if problem:
         fail("gains.tilt_target", scalars["tilt_target"], problem)
@@ -290,22 +338,32 @@ def load_controller(path: Path | str, joints: tuple[str, ...]) -> ControllerPara
             if not 0 <= value <= 1:
                 fail(field, value, "must lie in [0, 1]")
             if not carries_balance(joint, phase) and value != 0:
-                fail(field, value, "knees and the joints of a leg in swing get no balance "
-                     "coefficient")
+                fail(
+                    field,
+                    value,
+                    "knees and the joints of a leg in swing get no balance coefficient",
+                )
             bdc[joints.index(joint), j] = value
         total = bdc[:, j].sum()
         if abs(total - 1) > 1e-3:
             fail(f"bdc.{phase}", round(total, 6), "coefficients must sum to 1")
-    reference = _reference_section(data.get("reference"), joints, fail, number,
-                                   scalars["tilt_target"])
+    reference = _reference_section(
+        data.get("reference"), joints, fail, number, scalars["tilt_target"]
+    )
     initial = _initial_state_section(data.get("initial_state"), fail, number)
-    return ControllerParameters(joints=tuple(joints), kp=vectors["kp"], kd=vectors["kd"],
-                                bdc=bdc, source=str(path), reference=reference,
-                                initial_state=initial, **scalars)
+    return ControllerParameters(
+        joints=tuple(joints),
+        kp=vectors["kp"],
+        kd=vectors["kd"],
+        bdc=bdc,
+        source=str(path),
+        reference=reference,
+        initial_state=initial,
+        **scalars,
+    )
 
 
-def _reference_section(table, joints, fail, number, tilt_target: float
-                       ) -> Reference | None:
+def _reference_section(table, joints, fail, number, tilt_target: float) -> Reference | None:
     """[reference]: ``period`` (s, in PERIOD_RANGE), the ``form`` (default Fourier) and, per
     joint, its Fourier coefficients a0, a1..aK, b1..bK, or with ``form = "spline"`` the N
     control points of a periodic cubic B-spline (rad; the reference within ±MAX_ANGLE);
@@ -317,12 +375,18 @@ def _reference_section(table, joints, fail, number, tilt_target: float
         fail("reference", table, "must be a table")
     period = number(table.get("period"), "reference.period")
     if not PERIOD_RANGE[0] <= period <= PERIOD_RANGE[1]:
-        fail("reference.period", period, f"a gait cycle lies in [{PERIOD_RANGE[0]:g}, "
-             f"{PERIOD_RANGE[1]:g}] s")
+        fail(
+            "reference.period",
+            period,
+            f"a gait cycle lies in [{PERIOD_RANGE[0]:g}, {PERIOD_RANGE[1]:g}] s",
+        )
     for key in sorted(table):
         if key not in ("period", "form", TILT_OSCILLATION) and key not in joints:
-            fail(f"reference.{key}", None, f"unknown joint (joints: {', '.join(joints)}; "
-                 f"or {TILT_OSCILLATION})")
+            fail(
+                f"reference.{key}",
+                None,
+                f"unknown joint (joints: {', '.join(joints)}; or {TILT_OSCILLATION})",
+            )
     form = table.get("form", "fourier")
     if form not in ("fourier", SPLINE_FORM):
         fail("reference.form", form, f"must be 'fourier' (the default) or {SPLINE_FORM!r}")
@@ -333,8 +397,11 @@ def _reference_section(table, joints, fail, number, tilt_target: float
         values = table.get(joint)
         field = f"reference.{joint}"
         if spline and (not isinstance(values, list) or len(values) < MIN_KNOTS):
-            fail(field, None if not isinstance(values, list) else len(values),
-                 f"must be a list of at least {MIN_KNOTS} spline control points")
+            fail(
+                field,
+                None if not isinstance(values, list) else len(values),
+                f"must be a list of at least {MIN_KNOTS} spline control points",
+            )
         if not spline and (not isinstance(values, list) or len(values) % 2 != 1):
             fail(field, values, "must be a list of 2K+1 Fourier coefficients")
         if rows and len(values) != len(rows[0]):
@@ -346,14 +413,22 @@ def _reference_section(table, joints, fail, number, tilt_target: float
     if problem:
         fail(f"reference.{problem.split(':')[0]}", None, problem.split(": ", 1)[1])
     if TILT_OSCILLATION in names:
-        tilt = tilt_target + form.select([TILT_OSCILLATION]).sample(
-            np.linspace(0, period, SERIES_SAMPLES, endpoint=False))[0]
+        tilt = (
+            tilt_target
+            + form.select([TILT_OSCILLATION]).sample(
+                np.linspace(0, period, SERIES_SAMPLES, endpoint=False)
+            )[0]
+        )
         low, high = TILT_LIMITS
         if tilt.min() <= low or tilt.max() >= high:
-            fail(f"reference.{TILT_OSCILLATION}", None, "the tilt reference tilt_target + "
-                 f"{TILT_OSCILLATION} reaches {np.rad2deg(tilt.min()):.3g} to "
-                 f"{np.rad2deg(tilt.max()):.3g} deg, outside the fall limits "
-                 f"({np.rad2deg(low):g}, {np.rad2deg(high):g}) deg")
+            fail(
+                f"reference.{TILT_OSCILLATION}",
+                None,
+                "the tilt reference tilt_target + "
+                f"{TILT_OSCILLATION} reaches {np.rad2deg(tilt.min()):.3g} to "
+                f"{np.rad2deg(tilt.max()):.3g} deg, outside the fall limits "
+                f"({np.rad2deg(low):g}, {np.rad2deg(high):g}) deg",
+            )
     return form
 
 
@@ -371,8 +446,10 @@ def _initial_state_section(table, fail, number) -> dict | None:
     for key in table if isinstance(table, dict) else ():
         if key not in ("q", "qd", "ground", "subject"):
             fail(f"initial_state.{key}", None, "unknown field (fields: q, qd, ground, subject)")
-    for key, parse, error in (("ground", parse_ground, GroundError),
-                              ("subject", parse_subject, SubjectError)):
+    for key, parse, error in (
+        ("ground", parse_ground, GroundError),
+        ("subject", parse_subject, SubjectError),
+    ):
         if isinstance(table, dict) and key in table:
             try:
                 state[key] = parse(str(table[key])).spec
@@ -382,8 +459,7 @@ def _initial_state_section(table, fail, number) -> dict | None:
         entries = table.get(key) if isinstance(table, dict) else None
         if not isinstance(entries, dict):
             fail(f"initial_state.{key}", entries, "missing table of coordinate = value")
-        state[key] = {name: number(v, f"initial_state.{key}.{name}") for name, v in
-                      entries.items()}
+        state[key] = {name: number(v, f"initial_state.{key}.{name}") for name, v in entries.items()}
     return state
 
 
@@ -396,19 +472,28 @@ def write_controller(path: Path, params: ControllerParameters, comments: list[st
         return "[" + ", ".join(repr(float(v)) for v in values) + "]"
 
     def by_joint(values):
-        return "{ " + ", ".join(f"{joint} = {float(v)!r}" for joint, v in zip(joints, values)) \
-            + " }"
+        return (
+            "{ " + ", ".join(f"{joint} = {float(v)!r}" for joint, v in zip(joints, values)) + " }"
+        )
 
     def gains(values):
         return np.clip(values, *GAIN_BOUNDS)
 
-    lines = [signature_line()] + [f"# {c}".rstrip() for c in comments] + [
-        "", "[gains]",
-        f"kp = {by_joint(gains(params.kp))}   # Lambda_p^a (1/s^2)",
-        f"kd = {by_joint(gains(params.kd))}   # Lambda_d^a (1/s)",
-        f"kp_tilt = {float(gains(params.kp_tilt))!r}",
-        f"kd_tilt = {float(gains(params.kd_tilt))!r}",
-        f"tilt_target = {float(params.tilt_target)!r}   # rad", "", "[bdc]"]
+    lines = (
+        [signature_line()]
+        + [f"# {c}".rstrip() for c in comments]
+        + [
+            "",
+            "[gains]",
+            f"kp = {by_joint(gains(params.kp))}   # Lambda_p^a (1/s^2)",
+            f"kd = {by_joint(gains(params.kd))}   # Lambda_d^a (1/s)",
+            f"kp_tilt = {float(gains(params.kp_tilt))!r}",
+            f"kd_tilt = {float(gains(params.kd_tilt))!r}",
+            f"tilt_target = {float(params.tilt_target)!r}   # rad",
+            "",
+            "[bdc]",
+        ]
+    )
     for j, phase in enumerate(PHASES):
         column = np.clip(params.bdc[:, j], 0, 1)
         entries = [f"{joint} = {float(v)!r}" for joint, v in zip(joints, column) if v > 0]
@@ -417,12 +502,23 @@ def write_controller(path: Path, params: ControllerParameters, comments: list[st
         ref = params.reference.controller_rows(joints)
         names = list(joints) + ([TILT_OSCILLATION] if ref.coefficients[-1].any() else [])
         spline = isinstance(params.reference, SplineGait)
-        what = (f"the control points of a periodic cubic B-spline on {ref.coefficients.shape[1]}"
-                " knots per joint (rad)" if spline else "a0, a1..aK, b1..bK per joint (rad)")
-        lines += ["", f"# the controller's reference: {what}"
-                  + (f"; {TILT_OSCILLATION}: the tilt reference about tilt_target"
-                     if len(names) > len(joints) else ""),
-                  "[reference]", f"period = {ref.period!r}"]
+        what = (
+            f"the control points of a periodic cubic B-spline on {ref.coefficients.shape[1]}"
+            " knots per joint (rad)"
+            if spline
+            else "a0, a1..aK, b1..bK per joint (rad)"
+        )
+        lines += [
+            "",
+            f"# the controller's reference: {what}"
+            + (
+                f"; {TILT_OSCILLATION}: the tilt reference about tilt_target"
+                if len(names) > len(joints)
+                else ""
+            ),
+            "[reference]",
+            f"period = {ref.period!r}",
+        ]
         if spline:
             lines.append(f"form = {SPLINE_FORM!r}")
         lines += [f"{name} = {numbers(row)}" for name, row in zip(names, ref.coefficients)]
@@ -433,7 +529,8 @@ def write_controller(path: Path, params: ControllerParameters, comments: list[st
         if "subject" in params.initial_state:
             lines.append(f"subject = {params.initial_state['subject']!r}   # it was made for")
         for key in ("q", "qd"):
-            entries = ", ".join(f"{name} = {float(v)!r}"
-                                for name, v in params.initial_state[key].items())
+            entries = ", ".join(
+                f"{name} = {float(v)!r}" for name, v in params.initial_state[key].items()
+            )
             lines.append(f"{key} = {{ {entries} }}")
     write_text_atomically(Path(path), "\n".join(lines) + "\n")

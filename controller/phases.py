@@ -40,5 +40,6 @@ def phase_weights(model, f):
         loads.append(1 - unloaded)
         heels.append(_loaded(f[3 * heel + 1]))
     (R, L), (h_r, h_l) = loads, heels
-    return ca.vertcat(R * L * (1 + h_r - h_l) / 2, R * (1 - L), R * L * (1 - h_r + h_l) / 2,
-                      (1 - R) * L)
+    return ca.vertcat(
+        R * L * (1 + h_r - h_l) / 2, R * (1 - L), R * L * (1 - h_r + h_l) / 2, (1 - R) * L
+    )

@@ -69,9 +69,10 @@ def fourier_basis(t, harmonics: int, period: float, xp=np):
 
         def cat(parts):
             return xp.vertcat(*parts)
+
     value = cat([one, cos, sin])
     first = cat([zero, -rate * sin, rate * cos])
-    second = cat([zero, -rate ** 2 * cos, -rate ** 2 * sin])
+    second = cat([zero, -(rate**2) * cos, -(rate**2) * sin])
     return value, first, second
 
 
@@ -83,7 +84,7 @@ def shifted_coefficients(coefficients: np.ndarray, shift: float, period: float) 
     harmonics = (coefficients.shape[1] - 1) // 2
     turn = np.arange(1, harmonics + 1) * (2 * np.pi / period) * shift
     cos, sin = np.cos(turn), np.sin(turn)
-    a, b = coefficients[:, 1:harmonics + 1], coefficients[:, harmonics + 1:]
+    a, b = coefficients[:, 1 : harmonics + 1], coefficients[:, harmonics + 1 :]
     return np.hstack([coefficients[:, :1], a * cos + b * sin, b * cos - a * sin])
 
 
@@ -109,7 +110,7 @@ class Reference:
         ``times`` (s), each m × len(times)."""
         raise NotImplementedError
 
-    def _like(self, coordinates, coefficients, rates) -> "Reference":
+    def _like(self, coordinates, coefficients, rates) -> Reference:
         return type(self)(tuple(coordinates), coefficients, self.period, rates)
 
     def evaluate(self, t: float):
@@ -132,24 +133,30 @@ class Reference:
         C, r = self.coefficients, self.rates[:, None]
         return np.vstack([C @ value + r * times, C @ first + r, C @ second])
 
-    def sampler(self, offsets) -> "callable":
+    def sampler(self, offsets) -> callable:
         """A function t0 ↦ :meth:`samples` at t0 + ``offsets`` (s), for one grid of offsets
         sampled at many starts (the closed loop's chunks)."""
         offsets = np.asarray(offsets, dtype=float)
         return lambda start: self.samples(start + offsets)
 
-    def select(self, coordinates) -> "Reference":
+    def select(self, coordinates) -> Reference:
         rows = [self.coordinates.index(c) for c in coordinates]
         return self._like(coordinates, self.coefficients[rows], self.rates[rows])
 
-    def controller_rows(self, joints) -> "Reference":
+    def controller_rows(self, joints) -> Reference:
         """The rows the controller tracks: the joints', then TILT_OSCILLATION's (zeros if
         this reference has none)."""
         rows = self.select(joints)
-        tilt = (self.select([TILT_OSCILLATION]).coefficients if self.has([TILT_OSCILLATION])
-                else np.zeros((1, self.coefficients.shape[1])))
-        return self._like(tuple(joints) + (TILT_OSCILLATION,),
-                          np.vstack([rows.coefficients, tilt]), np.r_[rows.rates, 0.0])
+        tilt = (
+            self.select([TILT_OSCILLATION]).coefficients
+            if self.has([TILT_OSCILLATION])
+            else np.zeros((1, self.coefficients.shape[1]))
+        )
+        return self._like(
+            tuple(joints) + (TILT_OSCILLATION,),
+            np.vstack([rows.coefficients, tilt]),
+            np.r_[rows.rates, 0.0],
+        )
 
     def has(self, coordinates) -> bool:
         return all(c in self.coordinates for c in coordinates)
@@ -176,6 +183,7 @@ class FourierGait(Reference):
         def at(start):
             C = shifted_coefficients(self.coefficients, start, self.period)
             return np.vstack([C @ value + r * (start + offsets), C @ first + r, C @ second])
+
         return at
 
 
@@ -197,24 +205,31 @@ class SplineGait(Reference):
     def samples(self, times) -> np.ndarray:
         times = np.atleast_1d(np.asarray(times, dtype=float))
         return np.vstack(spline_values(self.coefficients, times, self.period)) + np.vstack(
-            [self.rates[:, None] * times, np.broadcast_to(self.rates[:, None], (len(
-                self.rates), len(times))), np.zeros((len(self.rates), len(times)))])
+            [
+                self.rates[:, None] * times,
+                np.broadcast_to(self.rates[:, None], (len(self.rates), len(times))),
+                np.zeros((len(self.rates), len(times))),
+            ]
+        )
 
     def sample(self, times) -> np.ndarray:
         times = np.atleast_1d(np.asarray(times, dtype=float))
-        return spline_values(self.coefficients, times, self.period)[0] \
-            + self.rates[:, None] * times
+        return spline_values(self.coefficients, times, self.period)[0] + self.rates[:, None] * times
 
     @classmethod
-    def through(cls, coordinates, values: np.ndarray, period: float) -> "SplineGait":
+    def through(cls, coordinates, values: np.ndarray, period: float) -> SplineGait:
         """The spline through periodic ``values`` (rows × N, at the knots j T/N)."""
         return cls(tuple(coordinates), interpolating_control_points(values), period)
 
 
 def fourier_header(harmonics: int, rate: bool) -> list[str]:
     """The header row of a reference file with K = ``harmonics``."""
-    return (["coordinate"] + [f"a{k}" for k in range(harmonics + 1)]
-            + [f"b{k}" for k in range(1, harmonics + 1)] + (["rate"] if rate else []))
+    return (
+        ["coordinate"]
+        + [f"a{k}" for k in range(harmonics + 1)]
+        + [f"b{k}" for k in range(1, harmonics + 1)]
+        + (["rate"] if rate else [])
+    )
 
 
 def load_fourier_csv(path: Path = RAW_REFERENCE, period: float = RAW_PERIOD) -> FourierGait:
@@ -231,19 +246,22 @@ def load_fourier_csv(path: Path = RAW_REFERENCE, period: float = RAW_PERIOD) -> 
     has_rate = header[-1:] == ["rate"]
     harmonics = (len(header) - 1 - has_rate) // 2
     if header != fourier_header(harmonics, has_rate):
-        raise InputFileError(path, f"header {','.join(header)!r} is not "
-                             "coordinate,a0..aK,b1..bK[,rate]")
+        raise InputFileError(
+            path, f"header {','.join(header)!r} is not coordinate,a0..aK,b1..bK[,rate]"
+        )
     if not body:
         raise InputFileError(path, "no coordinate rows")
     names, values = [], []
     for number, row in enumerate(body, start=2):
         name = row[0].strip()
         if len(row) != len(header):
-            raise InputFileError(path, f"row {number} ({name!r}): {len(row)} columns, the "
-                                 f"header has {len(header)}")
+            raise InputFileError(
+                path, f"row {number} ({name!r}): {len(row)} columns, the header has {len(header)}"
+            )
         if not name or name in names:
-            raise InputFileError(path, f"row {number}: coordinate {name!r} "
-                                 + ("named twice" if name else "unnamed"))
+            raise InputFileError(
+                path, f"row {number}: coordinate {name!r} " + ("named twice" if name else "unnamed")
+            )
         try:
             numbers = [float(v) for v in row[1:]]
         except ValueError:
@@ -251,9 +269,12 @@ def load_fourier_csv(path: Path = RAW_REFERENCE, period: float = RAW_PERIOD) -> 
         if not all(math.isfinite(v) for v in numbers):
             raise InputFileError(path, f"row {number} ({name}): a value is not finite")
         if max(abs(v) for v in numbers) > MAX_COEFFICIENT:
-            raise InputFileError(path, f"row {number} ({name}): a value of magnitude "
-                                 f"{max(abs(v) for v in numbers):g}; no number of a gait's "
-                                 f"series exceeds {MAX_COEFFICIENT:g} (rad, m, m/s)")
+            raise InputFileError(
+                path,
+                f"row {number} ({name}): a value of magnitude "
+                f"{max(abs(v) for v in numbers):g}; no number of a gait's "
+                f"series exceeds {MAX_COEFFICIENT:g} (rad, m, m/s)",
+            )
         names.append(name)
         values.append(numbers)
     values = np.array(values)
@@ -265,8 +286,11 @@ def load_fourier_csv(path: Path = RAW_REFERENCE, period: float = RAW_PERIOD) -> 
 def write_fourier_csv(path: Path, reference: FourierGait, comments: list[str]):
     """Write ``reference`` in the file format above, ``comments`` as its '#' header (after
     biogait's signature), to a temporary name renamed into place."""
-    lines = [signature_line()] + [f"# {c}".rstrip() for c in comments] + [
-        ",".join(fourier_header(reference.harmonics, rate=True))]
+    lines = (
+        [signature_line()]
+        + [f"# {c}".rstrip() for c in comments]
+        + [",".join(fourier_header(reference.harmonics, rate=True))]
+    )
     for name, row, rate in zip(reference.coordinates, reference.coefficients, reference.rates):
         lines.append(",".join([name] + [f"{v:.10g}" for v in row] + [f"{rate:.10g}"]))
     write_text_atomically(Path(path), "\n".join(lines) + "\n")

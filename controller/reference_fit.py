@@ -107,8 +107,9 @@ def _pose(model: GeneratedModel, joint_angles, tilt):
     return q
 
 
-def zeni_events(model: GeneratedModel, data: FourierGait, tilt: float,
-                resolution: float = 1e-3) -> tuple[GaitEvents, float]:
+def zeni_events(
+    model: GeneratedModel, data: FourierGait, tilt: float, resolution: float = 1e-3
+) -> tuple[GaitEvents, float]:
     """Gait events of the data on this model by Zeni's method, and Zeni's own right heel
     strike (the data's t = 0 is used for it)."""
     times = np.arange(0.0, data.period, resolution)
@@ -120,7 +121,8 @@ def zeni_events(model: GeneratedModel, data: FourierGait, tilt: float,
     q[model.tilt_index] = tilt
     points = model["points"].map(len(times))  # every time in one call
     x = np.array(points(q, np.zeros_like(q), model.default_parameters)[0])[0].reshape(
-        len(times), len(model.point_names))
+        len(times), len(model.point_names)
+    )
     strike = {s: float(times[np.argmax(x[:, heel[s]])]) for s in SIDES}
     off = {s: float(times[np.argmin(x[:, toe[s]])]) for s in SIDES}
     zeni_right = strike["r"]
@@ -128,8 +130,9 @@ def zeni_events(model: GeneratedModel, data: FourierGait, tilt: float,
     return GaitEvents(strike, off), zeni_right
 
 
-def _sphere_bounds(model: GeneratedModel, events: GaitEvents, t: float, period: float,
-                   settings: FitSettings):
+def _sphere_bounds(
+    model: GeneratedModel, events: GaitEvents, t: float, period: float, settings: FitSettings
+):
     """Lower and upper bounds at time t of each sphere's bottom height and contact-point
     slip speed (NaN-free: unbounded entries are ±inf)."""
     s = settings
@@ -139,7 +142,8 @@ def _sphere_bounds(model: GeneratedModel, events: GaitEvents, t: float, period: 
         stance = events.stance_fraction(side, t, period)
         loaded = stance is not None and (
             (i == foot_spheres(model, side)[0] and stance <= HEEL_LOADED)
-            or (i == toe_sphere(model, side) and stance >= TOE_LOADED))
+            or (i == toe_sphere(model, side) and stance >= TOE_LOADED)
+        )
         if loaded:
             lo_h.append(-s.sinkage - s.height_tolerance)
             hi_h.append(-s.sinkage + s.height_tolerance)
@@ -175,8 +179,14 @@ def _sphere_kinematics(model: GeneratedModel, q, qd):
     return centre_y - radii, vx + spin * (radii - depth / 2)
 
 
-def _guess(model: GeneratedModel, d: FourierGait, tilt: float, events: GaitEvents,
-           times: np.ndarray, settings: FitSettings):
+def _guess(
+    model: GeneratedModel,
+    d: FourierGait,
+    tilt: float,
+    events: GaitEvents,
+    times: np.ndarray,
+    settings: FitSettings,
+):
     """Initial guess: the data's joint angles, the given tilt, and the pelvis motion that
     puts the lowest loaded sphere at −sinkage (pelvis ty samples), at the pelvis speed that
     makes it roll without slip (m/s)."""
@@ -189,18 +199,23 @@ def _guess(model: GeneratedModel, d: FourierGait, tilt: float, events: GaitEvent
         qd[model.actuated_index] = velocity
         bottoms, slips = _sphere_kinematics(model, q, qd)
         lo, _ = _sphere_bounds(model, events, t, d.period, settings)
-        loaded = np.array(lo[:len(bottoms)]) < -settings.sinkage
-        lowest = np.argmin(np.where(loaded, bottoms, np.inf)) if loaded.any() \
-            else np.argmin(bottoms)
+        loaded = np.array(lo[: len(bottoms)]) < -settings.sinkage
+        lowest = (
+            np.argmin(np.where(loaded, bottoms, np.inf)) if loaded.any() else np.argmin(bottoms)
+        )
         heights.append(-settings.sinkage - bottoms[lowest])
         speeds.append(-slips[lowest])
     # the data's stance feet slip against one another; the median is the robust speed
     return {y_i: np.array(heights)}, float(np.median(speeds))
 
 
-def fit_reference(model: GeneratedModel, data: FourierGait,
-                  settings: FitSettings = FitSettings(), ipopt_options: dict | None = None,
-                  print_level: int = 0) -> FitResult:
+def fit_reference(
+    model: GeneratedModel,
+    data: FourierGait,
+    settings: FitSettings = FitSettings(),
+    ipopt_options: dict | None = None,
+    print_level: int = 0,
+) -> FitResult:
     """Solve the fit (see the module docstring) from the data as the initial guess.
 
     Decision variables: the Fourier coefficients C (n × 2K+1) of every coordinate, the mean
@@ -228,8 +243,9 @@ def fit_reference(model: GeneratedModel, data: FourierGait,
     ground = sample.map(s.samples)(Q, Qd)
     tie_angles = Q - ca.mtimes(C, basis) - ca.mtimes(rates, times[None, :])
     tie_speeds = Qd - ca.mtimes(C, basis_rate) - ca.repmat(rates, 1, s.samples)
-    objective = (ca.sumsqr(Q[a, :] - d_values)
-                 + VELOCITY_WEIGHT * ca.sumsqr(Qd[a, :] - d_speeds)) / s.samples
+    objective = (
+        ca.sumsqr(Q[a, :] - d_values) + VELOCITY_WEIGHT * ca.sumsqr(Qd[a, :] - d_speeds)
+    ) / s.samples
     g = ca.vertcat(ca.vec(tie_angles), ca.vec(tie_speeds), ca.vec(ground))
     lbg, ubg = [0.0] * (2 * n * s.samples), [0.0] * (2 * n * s.samples)
     for tk in times:
@@ -260,14 +276,18 @@ def fit_reference(model: GeneratedModel, data: FourierGait,
     Qd0 = guess @ basis_rate + guess_rates
     x0 = np.concatenate([guess.T.ravel(), [speed0], Q0.T.ravel(), Qd0.T.ravel()])
 
-    options = {"ipopt.print_level": print_level, "print_time": False, "ipopt.tol": 1e-9,
-               "ipopt.max_iter": 500}
+    options = {
+        "ipopt.print_level": print_level,
+        "print_time": False,
+        "ipopt.tol": 1e-9,
+        "ipopt.max_iter": 500,
+    }
     options.update(ipopt_options or {})
     solver = ca.nlpsol("fit_reference", "ipopt", {"x": x, "f": objective, "g": g}, options)
     solution = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
     stats = solver.stats()
     values = np.array(solution["x"]).ravel()
-    coefficients = values[:n * width].reshape(width, n).T
+    coefficients = values[: n * width].reshape(width, n).T
     fitted_speed = float(values[n * width])
     fitted_rates = np.zeros(n)
     fitted_rates[x_i] = fitted_speed
@@ -276,15 +296,26 @@ def fit_reference(model: GeneratedModel, data: FourierGait,
     fine = np.linspace(0, period, 2241)[:-1]
     deviation = np.rad2deg(reference.select(model.actuated).sample(fine) - d.sample(fine))
     return FitResult(
-        reference=reference, events=events, zeni_right_heel_strike=zeni_right, settings=s,
-        status=stats["return_status"], iterations=int(stats["iter_count"]),
-        rmse_deg=dict(zip(model.actuated, np.sqrt(np.mean(deviation ** 2, axis=1)).tolist())),
+        reference=reference,
+        events=events,
+        zeni_right_heel_strike=zeni_right,
+        settings=s,
+        status=stats["return_status"],
+        iterations=int(stats["iter_count"]),
+        rmse_deg=dict(zip(model.actuated, np.sqrt(np.mean(deviation**2, axis=1)).tolist())),
         max_deg=dict(zip(model.actuated, np.abs(deviation).max(axis=1).tolist())),
-        speed=fitted_speed, tilt=float(coefficients[tilt_i, 0]))
+        speed=fitted_speed,
+        tilt=float(coefficients[tilt_i, 0]),
+    )
 
 
-def ground_violations(model: GeneratedModel, reference: FourierGait, events: GaitEvents,
-                      settings: FitSettings, samples: int) -> np.ndarray:
+def ground_violations(
+    model: GeneratedModel,
+    reference: FourierGait,
+    events: GaitEvents,
+    settings: FitSettings,
+    samples: int,
+) -> np.ndarray:
     """Largest violation (m or m/s, ≥ 0) of the fit's bounds at each of ``samples`` times
     of the cycle: a check of a fitted reference between and beyond its fit samples."""
     full = reference.select(model.coordinates)
@@ -305,7 +336,8 @@ def provenance(result: FitResult, model: GeneratedModel, data_path) -> list[str]
     return [
         "Consistent reference gait for biogait: the data's 8-harmonic Fourier form refitted by",
         "`biogait fit-reference` (biogait/controller/reference_fit.py) so that on the model",
-        f"{model.name} (model file sha256 {model.manifest['model_file_sha256'][:16]}...) the feet meet",
+        f"{model.name} (model file sha256 {model.manifest['model_file_sha256'][:16]}...) "
+        "the feet meet",
         "level ground where the gait events say they do. Rows: every model coordinate (rad, m);",
         "pelvis_tx has a rate (the mean speed, m/s). t = 0 is right heel strike; period "
         f"{result.reference.period} s.",

@@ -7,8 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..result_files import read_typed, write_typed
 from ..model import GeneratedModel
+from ..result_files import read_typed, write_typed
 from .body import body_weight, foot_forces
 from .reference import FourierGait
 
@@ -46,8 +46,15 @@ def nominal_bands(model: GeneratedModel, nominal: dict, period: float, margin: f
     return bands
 
 
-def metrics(model: GeneratedModel, run: dict, data: FourierGait, tracked: FourierGait,
-            duration: float, push=None, nominal: dict | None = None) -> dict:
+def metrics(
+    model: GeneratedModel,
+    run: dict,
+    data: FourierGait,
+    tracked: FourierGait,
+    duration: float,
+    push=None,
+    nominal: dict | None = None,
+) -> dict:
     """Gait metrics of a run (angles in degrees, speeds m/s, forces N). With a ``push``
     (force, start, duration) and the ``nominal`` run without it, also the recovery time:
     seconds from the push's end until pelvis tilt and speed are back for good in the
@@ -75,9 +82,12 @@ def metrics(model: GeneratedModel, run: dict, data: FourierGait, tracked: Fourie
     elapsed = float(t[-1] - t[0]) if len(t) > 1 else 0.0
     recovery = None
     if push is not None and push.force != 0 and run["fall_time"] is None and nominal:
-        recovery = recovery_time(t, tilt_and_speed(model, x),
-                                 nominal_bands(model, nominal, data.period),
-                                 push.start + push.duration)
+        recovery = recovery_time(
+            t,
+            tilt_and_speed(model, x),
+            nominal_bands(model, nominal, data.period),
+            push.start + push.duration,
+        )
     return {
         "status": "fell" if run["fall_time"] is not None else "walked",
         "fall_time": run["fall_time"],
@@ -86,8 +96,11 @@ def metrics(model: GeneratedModel, run: dict, data: FourierGait, tracked: Fourie
         "rmse_deg": dict(zip(joints, np.rad2deg(rmse).round(4).tolist())),
         "rmse_ref_deg": dict(zip(joints, np.rad2deg(rmse_ref).round(4).tolist())),
         "mean_speed": distance / elapsed if elapsed else 0.0,
-        "pelvis_tilt_deg": {"mean": float(tilt.mean()), "min": float(tilt.min()),
-                            "max": float(tilt.max())},
+        "pelvis_tilt_deg": {
+            "mean": float(tilt.mean()),
+            "min": float(tilt.min()),
+            "max": float(tilt.max()),
+        },
         "mechanical_work": work,
         "cost_of_transport": work / (weight * distance) if distance > 0 else None,
         "peak_grf": peak_grf,
@@ -97,8 +110,9 @@ def metrics(model: GeneratedModel, run: dict, data: FourierGait, tracked: Fourie
 
 def coordinate_unit(model: GeneratedModel, coordinate: str) -> str:
     """SI unit of a coordinate: m for the base translations, rad for every angle."""
-    return "m" if coordinate in (model.manifest["base"]["x"], model.manifest["base"]["y"]) \
-        else "rad"
+    return (
+        "m" if coordinate in (model.manifest["base"]["x"], model.manifest["base"]["y"]) else "rad"
+    )
 
 
 def trajectory_columns(model: GeneratedModel) -> list[str]:
@@ -106,12 +120,19 @@ def trajectory_columns(model: GeneratedModel) -> list[str]:
     q, q̇ (``_speed``), joint torques, the wrench (fx, fy in the ground frame, mz) at every
     point, P_u and the four phase weights."""
     units = {c: coordinate_unit(model, c) for c in model.coordinates}
-    return (["time [s]"] + [f"{c} [{units[c]}]" for c in model.coordinates]
-            + [f"{c}_speed [{units[c]}/s]" for c in model.coordinates]
-            + [f"tau_{j} [N m]" for j in model.actuated]
-            + [f"{pt}_{axis} [{'N m' if axis == 'mz' else 'N'}]" for pt in model.point_names
-               for axis in ("fx", "fy", "mz")]
-            + ["P_u [rad/s^2]"] + [f"phase_{p} [1]" for p in ("ES", "MS", "TS", "S")])
+    return (
+        ["time [s]"]
+        + [f"{c} [{units[c]}]" for c in model.coordinates]
+        + [f"{c}_speed [{units[c]}/s]" for c in model.coordinates]
+        + [f"tau_{j} [N m]" for j in model.actuated]
+        + [
+            f"{pt}_{axis} [{'N m' if axis == 'mz' else 'N'}]"
+            for pt in model.point_names
+            for axis in ("fx", "fy", "mz")
+        ]
+        + ["P_u [rad/s^2]"]
+        + [f"phase_{p} [1]" for p in ("ES", "MS", "TS", "S")]
+    )
 
 
 def column_name(header: str) -> str:
@@ -127,8 +148,14 @@ def trajectory_table(t, x, tau, f, P_u, phase) -> np.ndarray:
 def write_trajectory_csv(path: Path, model: GeneratedModel, t, x, tau, f, P_u, phase):
     """One row per time, the columns of :func:`trajectory_columns` (SI units, angles in
     rad; motion.mot has degrees, as OpenSim expects)."""
-    np.savetxt(path, trajectory_table(t, x, tau, f, P_u, phase), fmt="%.10g", delimiter=",",
-               header=",".join(trajectory_columns(model)), comments="")
+    np.savetxt(
+        path,
+        trajectory_table(t, x, tau, f, P_u, phase),
+        fmt="%.10g",
+        delimiter=",",
+        header=",".join(trajectory_columns(model)),
+        comments="",
+    )
 
 
 TRAJECTORY = "trajectory.npz"  # a run folder's full trajectory
@@ -141,8 +168,11 @@ def write_trajectory_npz(path: Path, model: GeneratedModel, t, x, tau, f, P_u, p
     ``z = numpy.load(path)``, or into pandas with ``pandas.DataFrame(z["data"],
     columns=z["columns"])``."""
     with open(path, "wb") as handle:
-        np.savez(handle, data=trajectory_table(t, x, tau, f, P_u, phase),
-                 columns=np.array(trajectory_columns(model)))
+        np.savez(
+            handle,
+            data=trajectory_table(t, x, tau, f, P_u, phase),
+            columns=np.array(trajectory_columns(model)),
+        )
 
 
 def read_trajectory(path: Path) -> dict[str, np.ndarray]:
@@ -162,15 +192,24 @@ def write_motion(path: Path, model: GeneratedModel, run: dict):
     for i, name in enumerate(model.coordinates):
         if name not in translations:
             columns[i] = np.rad2deg(columns[i])
-    lines = [path.stem, "version=1", f"nRows={len(run['t'])}", f"nColumns={n + 1}",
-             "inDegrees=yes", "endheader", "\t".join(["time"] + list(model.coordinates))]
-    lines += ["\t".join(f"{v:.8g}" for v in row)
-              for row in np.vstack([run["t"][None, :], columns]).T]
+    lines = [
+        path.stem,
+        "version=1",
+        f"nRows={len(run['t'])}",
+        f"nColumns={n + 1}",
+        "inDegrees=yes",
+        "endheader",
+        "\t".join(["time"] + list(model.coordinates)),
+    ]
+    lines += [
+        "\t".join(f"{v:.8g}" for v in row) for row in np.vstack([run["t"][None, :], columns]).T
+    ]
     path.write_text("\n".join(lines) + "\n")
 
 
-def write_results(folder: Path, summary: dict, model: GeneratedModel, run: dict,
-                  figures=None, csv: bool = False):
+def write_results(
+    folder: Path, summary: dict, model: GeneratedModel, run: dict, figures=None, csv: bool = False
+):
     """Write ``metrics.json``, ``trajectory.npz`` (and ``trajectory.csv`` if ``csv``),
     ``motion.mot`` and the PNGs that ``figures(folder)`` draws into the existing ``folder``
     (a :class:`~biogait.atomic.ResultFolder`'s scratch, which makes the whole atomic)."""

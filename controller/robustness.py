@@ -24,8 +24,14 @@ from .ground import GroundModel
 from .parameters import load_controller
 from .reference import load_fourier_csv
 from .results import metrics
-from .simulation import (ClosedLoop, Push, for_subject, lift_onto, start_ground,
-                         tracked_reference_and_start)
+from .simulation import (
+    ClosedLoop,
+    Push,
+    for_subject,
+    lift_onto,
+    start_ground,
+    tracked_reference_and_start,
+)
 
 PAPER_PUSHES, PAPER_ONSET = (30.0, 150.0, 300.0), PUSH_START  # N, s: the paper's Fig. 5
 MAX_PUSH = 1000.0  # N, the bisection's upper end
@@ -67,11 +73,17 @@ def run_context(setup: SweepSetup) -> dict:
         x0 = lift_onto(model, x0, ground, made_for)
         loop = ClosedLoop(model, step=setup.step, mode=setup.mode, ground=ground)
         duration = setup.cycles * reference.period
-        nominal = loop.run(x0, duration, controller.vector(), reference,
-                           model.default_parameters)
-        _CONTEXTS[setup] = dict(model=model, loop=loop, c=controller.vector(),
-                                reference=reference, x0=x0, duration=duration,
-                                nominal=nominal, data=load_fourier_csv())
+        nominal = loop.run(x0, duration, controller.vector(), reference, model.default_parameters)
+        _CONTEXTS[setup] = dict(
+            model=model,
+            loop=loop,
+            c=controller.vector(),
+            reference=reference,
+            x0=x0,
+            duration=duration,
+            nominal=nominal,
+            data=load_fourier_csv(),
+        )
     return _CONTEXTS[setup]
 
 
@@ -79,20 +91,25 @@ def run_push(setup: SweepSetup, force: float, onset: float) -> dict:
     """One pushed run's outcome (force N signed, onset s)."""
     w = run_context(setup)
     model, push = w["model"], Push(force, onset, PUSH_DURATION)
-    run = w["loop"].run(w["x0"], w["duration"], w["c"], w["reference"],
-                        model.default_parameters, push)
+    run = w["loop"].run(
+        w["x0"], w["duration"], w["c"], w["reference"], model.default_parameters, push
+    )
     summary = metrics(model, run, w["data"], w["reference"], w["duration"], push, w["nominal"])
     tilt = model.tilt_index
     steps = run["x"].shape[1]
     deviation = np.abs(run["x"][tilt] - w["nominal"]["x"][tilt, :steps])
-    return {"force": force, "onset": onset, "fell": run["fall_time"] is not None,
-            "fall_time": run["fall_time"],
-            "simulated_seconds": run["t"].size * w["loop"].control_period,
-            "recovery_time": summary["recovery_time"],
-            "peak_tilt_deviation_deg": float(np.rad2deg(deviation.max())),
-            "mean_tilt_deg": summary["pelvis_tilt_deg"]["mean"],
-            "mean_speed": summary["mean_speed"],
-            "rmse_deg": float(np.mean(list(summary["rmse_deg"].values())))}
+    return {
+        "force": force,
+        "onset": onset,
+        "fell": run["fall_time"] is not None,
+        "fall_time": run["fall_time"],
+        "simulated_seconds": run["t"].size * w["loop"].control_period,
+        "recovery_time": summary["recovery_time"],
+        "peak_tilt_deviation_deg": float(np.rad2deg(deviation.max())),
+        "mean_tilt_deg": summary["pelvis_tilt_deg"]["mean"],
+        "mean_speed": summary["mean_speed"],
+        "rmse_deg": float(np.mean(list(summary["rmse_deg"].values()))),
+    }
 
 
 def time_histories(setup: SweepSetup, forces, onset: float) -> list[dict]:
@@ -104,24 +121,39 @@ def time_histories(setup: SweepSetup, forces, onset: float) -> list[dict]:
     speed = model.n_coordinates + model.forward_index
     histories = []
     for force in forces:
-        run = w["loop"].run(w["x0"], w["duration"], w["c"], w["reference"],
-                            model.default_parameters, Push(force, onset, PUSH_DURATION))
+        run = w["loop"].run(
+            w["x0"],
+            w["duration"],
+            w["c"],
+            w["reference"],
+            model.default_parameters,
+            Push(force, onset, PUSH_DURATION),
+        )
         data = w["data"].select(model.actuated).sample(run["t"])
         error = np.rad2deg(np.abs(run["x"][model.actuated_index] - data)).mean(axis=0)
-        histories.append({"force": force, "t": run["t"], "tilt": np.rad2deg(run["x"][tilt]),
-                          "speed": run["x"][speed], "error": error,
-                          "fall_time": run["fall_time"]})
+        histories.append(
+            {
+                "force": force,
+                "t": run["t"],
+                "tilt": np.rad2deg(run["x"][tilt]),
+                "speed": run["x"][speed],
+                "error": error,
+                "fall_time": run["fall_time"],
+            }
+        )
     return histories
 
 
-def largest_survivable(setup: SweepSetup, onset: float, direction: float,
-                       resolution: float = RESOLUTION) -> float:
+def largest_survivable(
+    setup: SweepSetup, onset: float, direction: float, resolution: float = RESOLUTION
+) -> float:
     """The largest push (N, magnitude) of that direction and onset the gait survives, by
     bisection on [0, MAX_PUSH]. Bisection assumes survival is monotone in the force, and it
     is not always: the shipped robust controller survives −150 N at 1.5 s in held mode, and
     this reports 105 N. Read it as a threshold below which the probes held."""
-    return bisect_threshold(lambda force: run_push(setup, direction * force, onset)["fell"],
-                            MAX_PUSH, resolution)
+    return bisect_threshold(
+        lambda force: run_push(setup, direction * force, onset)["fell"], MAX_PUSH, resolution
+    )
 
 
 def bisect_threshold(fails, high: float, resolution: float) -> float:
@@ -155,18 +187,28 @@ def stability_measures(setup: SweepSetup, onsets) -> dict:
     model, c, reference = w["model"], w["c"], w["reference"]
     orbit = periodic_orbit(model, w["x0"], c, reference)
     if orbit is None:
-        return {"orbit_found": False, "largest_floquet_multiplier": None,
-                "gait_sensitivity_norm": []}
+        return {
+            "orbit_found": False,
+            "largest_floquet_multiplier": None,
+            "gait_sensitivity_norm": [],
+        }
     sensitivity = PushSensitivity(model, reference)
-    norms = [gait_sensitivity_norm(sensitivity, orbit, c, onset % reference.period,
-                                   PUSH_DURATION).norm for onset in onsets]
-    return {"orbit_found": True, "orbit_cycles": orbit.cycles,
-            "orbit_newton_iterations": orbit.iterations, "orbit_residual": orbit.residual,
-            "orbit_stable": orbit.stable,
-            "largest_floquet_multiplier": float(np.abs(orbit.multipliers[0])),
-            "largest_multiplier_per_cycle": orbit.largest_per_cycle,
-            "gait_sensitivity_norm": [{"onset": o, "norm_per_newton": g}
-                                      for o, g in zip(onsets, norms)]}
+    norms = [
+        gait_sensitivity_norm(sensitivity, orbit, c, onset % reference.period, PUSH_DURATION).norm
+        for onset in onsets
+    ]
+    return {
+        "orbit_found": True,
+        "orbit_cycles": orbit.cycles,
+        "orbit_newton_iterations": orbit.iterations,
+        "orbit_residual": orbit.residual,
+        "orbit_stable": orbit.stable,
+        "largest_floquet_multiplier": float(np.abs(orbit.multipliers[0])),
+        "largest_multiplier_per_cycle": orbit.largest_per_cycle,
+        "gait_sensitivity_norm": [
+            {"onset": o, "norm_per_newton": g} for o, g in zip(onsets, norms)
+        ],
+    }
 
 
 def _ranks(values) -> np.ndarray:
@@ -199,10 +241,11 @@ def which_tracks_survivable(measures: dict, survivable: list[dict]) -> dict:
         rows = [s for s in survivable if s["direction"] == direction]
         pushes = [s["largest_survivable_push"] for s in rows]
         result[direction] = {
-            "spearman_gait_sensitivity_norm": spearman([-norm[s["onset"]] for s in rows],
-                                                       pushes),
-            "spearman_floquet": spearman([-measures["largest_floquet_multiplier"]] * len(rows),
-                                         pushes)}
+            "spearman_gait_sensitivity_norm": spearman([-norm[s["onset"]] for s in rows], pushes),
+            "spearman_floquet": spearman(
+                [-measures["largest_floquet_multiplier"]] * len(rows), pushes
+            ),
+        }
     return result
 
 
@@ -222,17 +265,25 @@ def dask_executor(address: str, timeout: float = 10.0):
         try:
             client = Client(address, timeout=timeout)
         except (OSError, TimeoutError) as err:
-            raise SchedulerError(f"--scheduler = {address!r}: no Dask scheduler answers "
-                                 f"({type(err).__name__})") from None
+            raise SchedulerError(
+                f"--scheduler = {address!r}: no Dask scheduler answers ({type(err).__name__})"
+            ) from None
         try:
             yield client.get_executor()
         finally:
             client.close()
+
     return executor()
 
 
-def sweep(setup: SweepSetup, amplitudes, onsets, directions, executor: Executor | None = None,
-          resolution: float = RESOLUTION) -> tuple[list[dict], list[dict]]:
+def sweep(
+    setup: SweepSetup,
+    amplitudes,
+    onsets,
+    directions,
+    executor: Executor | None = None,
+    resolution: float = RESOLUTION,
+) -> tuple[list[dict], list[dict]]:
     """Every (amplitude, onset, direction) run, and the bisection per (onset, direction)."""
     own = executor is None
     executor = executor or process_pool()
@@ -240,13 +291,22 @@ def sweep(setup: SweepSetup, amplitudes, onsets, directions, executor: Executor 
         cases = [(d * a, o) for d in directions for o in onsets for a in amplitudes]
         runs = list(executor.map(run_push, [setup] * len(cases), *zip(*cases)))
         pairs = [(o, d) for d in directions for o in onsets]
-        limits = list(executor.map(largest_survivable, [setup] * len(pairs),
-                                   *zip(*pairs), [resolution] * len(pairs)))
+        limits = list(
+            executor.map(
+                largest_survivable, [setup] * len(pairs), *zip(*pairs), [resolution] * len(pairs)
+            )
+        )
     finally:
         if own:
             executor.shutdown()
-    survivable = [{"onset": o, "direction": "forward" if d > 0 else "backward",
-                   "largest_survivable_push": limit} for (o, d), limit in zip(pairs, limits)]
+    survivable = [
+        {
+            "onset": o,
+            "direction": "forward" if d > 0 else "backward",
+            "largest_survivable_push": limit,
+        }
+        for (o, d), limit in zip(pairs, limits)
+    ]
     return runs, survivable
 
 
@@ -263,9 +323,15 @@ class SweepResult:
     summary: dict
 
 
-def push_sweep(setup: SweepSetup, amplitudes, onsets, directions: dict[str, float],
-               executor: Executor | None = None, stability: bool = False,
-               progress=print) -> SweepResult:
+def push_sweep(
+    setup: SweepSetup,
+    amplitudes,
+    onsets,
+    directions: dict[str, float],
+    executor: Executor | None = None,
+    stability: bool = False,
+    progress=print,
+) -> SweepResult:
     """:func:`sweep` over ``directions`` (name: sign) on ``executor`` (a process pool on
     every core if None); with ``stability``, the orbit's Floquet multipliers and gait
     sensitivity norms beside it; and the paper's Fig. 5 pushes at its onset."""
@@ -273,26 +339,35 @@ def push_sweep(setup: SweepSetup, amplitudes, onsets, directions: dict[str, floa
 
     start = time.perf_counter()
     runs, survivable = sweep(setup, amplitudes, onsets, list(directions.values()), executor)
-    summary = {"controller_file": setup.params, "mode": setup.mode, "cycles": setup.cycles,
-               "amplitudes": list(amplitudes), "onsets": list(onsets),
-               "directions": list(directions), "runs": len(runs),
-               "fell": sum(r["fell"] for r in runs), "survivable": survivable,
-               "wall_time": time.perf_counter() - start}
+    summary = {
+        "controller_file": setup.params,
+        "mode": setup.mode,
+        "cycles": setup.cycles,
+        "amplitudes": list(amplitudes),
+        "onsets": list(onsets),
+        "directions": list(directions),
+        "runs": len(runs),
+        "fell": sum(r["fell"] for r in runs),
+        "survivable": survivable,
+        "wall_time": time.perf_counter() - start,
+    }
     if stability:
         measures = stability_measures(setup, onsets)
         summary["stability"] = measures
         if measures["largest_floquet_multiplier"] is None:
-            progress(f"no periodic orbit found (residual {measures['orbit_residual']:.2g}): "
-                     "no Floquet multipliers or gait sensitivity norms")
+            progress(
+                f"no periodic orbit found (residual {measures['orbit_residual']:.2g}): "
+                "no Floquet multipliers or gait sensitivity norms"
+            )
         else:
-            summary["which_tracks_survivable_push"] = which_tracks_survivable(measures,
-                                                                              survivable)
+            summary["which_tracks_survivable_push"] = which_tracks_survivable(measures, survivable)
     histories = time_histories(setup, PAPER_PUSHES, PAPER_ONSET)
     return SweepResult(runs, survivable, histories, summary)
 
 
-def write_sweep(out, runs: list[dict], survivable: list[dict], summary: dict,
-                histories: list[dict] = ()):
+def write_sweep(
+    out, runs: list[dict], survivable: list[dict], summary: dict, histories: list[dict] = ()
+):
     """``runs.csv``, ``survivable.csv``, ``metrics.json`` and the figures (the
     paper's Fig. 5 from ``histories``: tilt, speed and joint error over time per push; its
     Fig. 6: joint RMSE against amplitude with linear fits and R², mean tilt and speed

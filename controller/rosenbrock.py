@@ -50,8 +50,9 @@ from ..model import GeneratedModel
 GAMMA = 0.5  # Rodas3's γ
 
 
-def rodas3_period(model: GeneratedModel, rate_held: ca.Function, wrenches, step: float,
-                  substeps: int) -> ca.Function:
+def rodas3_period(
+    model: GeneratedModel, rate_held: ca.Function, wrenches, step: float, substeps: int
+) -> ca.Function:
     """``rodas3_period(x, t, tau, p, push, xdot) → x(t + substeps·step)``: ``substeps``
     Rodas3 steps of ``step`` s under the held torques τ, an SX function; ``xdot`` is the
     plant's ẋ at (x, t), which the caller has from the control update. ``rate_held(x, t,
@@ -73,12 +74,13 @@ def rodas3_period(model: GeneratedModel, rate_held: ca.Function, wrenches, step:
     for s in range(substeps):
         f0 = xdot if s == 0 else f(state)
         q, qd = state[:n], state[n:]
-        K, D = inverse_dynamics_stiffness(model, q, qd, f0[n:], p,
-                                          lambda q_s, qd_s: wrenches(q_s, qd_s, p, push_force))
+        K, D = inverse_dynamics_stiffness(
+            model, q, qd, f0[n:], p, lambda q_s, qd_s: wrenches(q_s, qd_s, p, push_force)
+        )
         M = model["mass_matrix"](q, p)
         solve = lu_solver(M - gh * D - gh * gh * K)
 
-        def stage(r):  # γh W⁻¹ r
+        def stage(r, solve=solve, M=M, K=K):  # γh W⁻¹ r
             kv = solve(ca.mtimes(M, r[n:]) + gh * ca.mtimes(K, r[:n]))
             return gh * ca.vertcat(r[:n] + gh * kv, kv)
 

@@ -32,15 +32,15 @@ import numpy as np
 from .. import clib
 from ..model import GeneratedModel
 from .contact import SphereContact, contact_constants, sphere_contact
-from .ground import LEVEL, GroundModel
-from .limits import MIN_PELVIS_HEIGHT, TILT_LIMITS, start_value_problem
+from .continuous_mode import CONTINUOUS
 from .control_law import control_law, reference_rows
+from .controller_mode import PeriodInputs
 from .defaults import PUSH_DURATION, PUSH_START, SINKAGE, START_SPEED
+from .ground import LEVEL, GroundModel
+from .held_mode import HELD
+from .limits import MIN_PELVIS_HEIGHT, TILT_LIMITS, start_value_problem
 from .parameters import ParameterLayout
 from .reference import CONSISTENT_REFERENCE, Reference, load_fourier_csv
-from .continuous_mode import CONTINUOUS
-from .controller_mode import PeriodInputs
-from .held_mode import HELD
 from .update_loop import UpdateLoop
 
 CONTROL_PERIOD = 1e-3  # s, the paper's controller update (1 kHz): held mode's period
@@ -64,19 +64,37 @@ class Push:
     duration: float = PUSH_DURATION
 
 
-def sphere_contacts(model: GeneratedModel, q, qd, p, ground: GroundModel = LEVEL
-                    ) -> dict[int, SphereContact]:
+NO_PUSH = Push()  # the unpushed run's (zero) push
+
+
+def sphere_contacts(
+    model: GeneratedModel, q, qd, p, ground: GroundModel = LEVEL
+) -> dict[int, SphereContact]:
     """The contact law at every contact sphere against ``ground``, by model point index."""
     constants = contact_constants(model.manifest)
     pos, vel, _, omega = model["points"](q, qd, p)
-    return {i: sphere_contact(pos[:, i], vel[:, i], omega[i],
-                              p[model.parameter_names.index(f"{model.point_names[i]}.radius")],
-                              constants, ground)
-            for i in model.sphere_indices}
+    return {
+        i: sphere_contact(
+            pos[:, i],
+            vel[:, i],
+            omega[i],
+            p[model.parameter_names.index(f"{model.point_names[i]}.radius")],
+            constants,
+            ground,
+        )
+        for i in model.sphere_indices
+    }
 
 
-def point_wrenches(model: GeneratedModel, q, qd, p, push_force, ground: GroundModel = LEVEL,
-                   contacts: dict[int, SphereContact] | None = None):
+def point_wrenches(
+    model: GeneratedModel,
+    q,
+    qd,
+    p,
+    push_force,
+    ground: GroundModel = LEVEL,
+    contacts: dict[int, SphereContact] | None = None,
+):
     """Wrenches (fx, fy, mz) on every model point, stacked (3k): contact forces on the
     spheres against ``ground`` (``contacts``, if the caller has them), the push on the push
     point, zero elsewhere."""
@@ -92,8 +110,9 @@ def point_wrenches(model: GeneratedModel, q, qd, p, push_force, ground: GroundMo
     return ca.vertcat(*wrenches)
 
 
-def closed_loop_expressions(model: GeneratedModel, x, c, reference, p, push_force,
-                            ground: GroundModel = LEVEL):
+def closed_loop_expressions(
+    model: GeneratedModel, x, c, reference, p, push_force, ground: GroundModel = LEVEL
+):
     """(ẋ, τ, f, P_u, phase weights) of the closed loop as expressions in symbols of the
     caller: x = (q, q̇); c the controller vector; ``reference`` stacks q_ref, q̇_ref, q̈_ref
     of the controller's rows (the actuated joints, then θ̃, or the joints alone); p the
@@ -124,13 +143,15 @@ def reference_samples(reference, times):
     coefficients are symbolic (an MX expression of them: the reference's basis is known)."""
     if isinstance(reference, tuple):
         coefficients, form = reference
-        return ca.vertcat(*[ca.mtimes(coefficients, ca.DM(b))
-                            for b in form.basis(np.asarray(times, dtype=float))])
+        return ca.vertcat(
+            *[ca.mtimes(coefficients, ca.DM(b)) for b in form.basis(np.asarray(times, dtype=float))]
+        )
     return reference.samples(times)
 
 
-def closed_loop_functions(model: GeneratedModel, ground: GroundModel = LEVEL
-                          ) -> dict[str, ca.Function]:
+def closed_loop_functions(
+    model: GeneratedModel, ground: GroundModel = LEVEL
+) -> dict[str, ca.Function]:
     """The closed loop's SX functions, built once from :func:`closed_loop_expressions`.
 
     * ``rate_held(x, t, tau, p, push) → ẋ``: the plant under given joint torques;
@@ -152,15 +173,19 @@ def closed_loop_functions(model: GeneratedModel, ground: GroundModel = LEVEL
     tau_in = ca.SX.sym("tau", n_a)
     q, qd = x[:n], x[n:]
     push_force = push[0] * (t >= push[1]) * (t < push[2])
-    rate, tau, f, P_u, weights = closed_loop_expressions(model, x, c, sample, p, push_force,
-                                                         ground)
+    rate, tau, f, P_u, weights = closed_loop_expressions(model, x, c, sample, p, push_force, ground)
     sampled = [x, t, c, sample, p, push]
     return {
-        "rate_held": ca.Function("rate_held", [x, t, tau_in, p, push], [ca.vertcat(
-            qd, model["forward_dynamics"](q, qd, tau_in, f, p))], {"cse": True}),
+        "rate_held": ca.Function(
+            "rate_held",
+            [x, t, tau_in, p, push],
+            [ca.vertcat(qd, model["forward_dynamics"](q, qd, tau_in, f, p))],
+            {"cse": True},
+        ),
         "rate_sampled": ca.Function("rate_sampled", sampled, [rate], {"cse": True}),
-        "update_sampled": ca.Function("update_sampled", sampled, [rate, tau, f, P_u, weights],
-                                      {"cse": True}),
+        "update_sampled": ca.Function(
+            "update_sampled", sampled, [rate, tau, f, P_u, weights], {"cse": True}
+        ),
     }
 
 
@@ -175,12 +200,14 @@ def sample_times(update_times, mode: str, step: float, substeps: int) -> np.ndar
     """Every time (s) at which control periods starting at ``update_times`` read the
     reference, period after period (:func:`sample_offsets` of each): the columns of the
     samples :func:`control_update` takes, one period's after another's."""
-    return (np.asarray(update_times, dtype=float)[:, None]
-            + sample_offsets(mode, step, substeps)).ravel()
+    return (
+        np.asarray(update_times, dtype=float)[:, None] + sample_offsets(mode, step, substeps)
+    ).ravel()
 
 
-def control_update(model: GeneratedModel, mode: str, step: float, substeps: int,
-                   ground: GroundModel = LEVEL) -> ca.Function:
+def control_update(
+    model: GeneratedModel, mode: str, step: float, substeps: int, ground: GroundModel = LEVEL
+) -> ca.Function:
     """One control period of the closed loop, ``substeps`` steps of ``step`` s, as an MX
     function (calling the SX functions of :func:`closed_loop_functions`):
     (x, t, c, samples, p, push) ↦ (x at t + substeps·step, τ, f, P_u, phase weights at t),
@@ -194,46 +221,78 @@ def control_update(model: GeneratedModel, mode: str, step: float, substeps: int,
     C = ca.MX.sym("c", ParameterLayout(n_a).size)
     S = ca.MX.sym("samples", 3 * reference_rows(n_a), len(sample_offsets(mode, step, substeps)))
     P, PUSH = ca.MX.sym("p", len(model.parameter_names)), ca.MX.sym("push", 3)
-    rate_now, tau_now, f_now, pu_now, w_now = functions["update_sampled"](X, T, C, S[:, 0], P,
-                                                                          PUSH)
-    state = CONTROLLER_MODES[mode].period(PeriodInputs(
-        model, functions, partial(point_wrenches, model, ground=ground), step, substeps,
-        X, T, C, S, P, PUSH, rate_now, tau_now))
-    return ca.Function("control_period", [X, T, C, S, P, PUSH],
-                       [state, tau_now, f_now, pu_now, w_now])
+    rate_now, tau_now, f_now, pu_now, w_now = functions["update_sampled"](X, T, C, S[:, 0], P, PUSH)
+    state = CONTROLLER_MODES[mode].period(
+        PeriodInputs(
+            model,
+            functions,
+            partial(point_wrenches, model, ground=ground),
+            step,
+            substeps,
+            X,
+            T,
+            C,
+            S,
+            P,
+            PUSH,
+            rate_now,
+            tau_now,
+        )
+    )
+    return ca.Function(
+        "control_period", [X, T, C, S, P, PUSH], [state, tau_now, f_now, pu_now, w_now]
+    )
 
 
 class ClosedLoop:
     """The compiled closed loop for one model, controller mode, integrator setting and ground
     (:mod:`.ground`); any reference (:class:`~.reference.Reference`) runs on it."""
 
-    def __init__(self, model: GeneratedModel, step: float | None = None,
-                 control_period: float = CONTROL_PERIOD, mode: str = "held",
-                 updates_per_chunk: int = 1000, ground: GroundModel = LEVEL):
+    def __init__(
+        self,
+        model: GeneratedModel,
+        step: float | None = None,
+        control_period: float = CONTROL_PERIOD,
+        mode: str = "held",
+        updates_per_chunk: int = 1000,
+        ground: GroundModel = LEVEL,
+    ):
         if mode not in MODES:
             raise ValueError(f"mode must be one of {', '.join(MODES)}, not {mode!r}")
         step = DEFAULT_STEPS[mode] if step is None else step
         substeps = round(control_period / step)
         if substeps < 1 or abs(substeps * step - control_period) > 1e-12:
-            raise ValueError(f"control period {control_period} s is not a multiple of the "
-                             f"step {step} s")
+            raise ValueError(
+                f"control period {control_period} s is not a multiple of the step {step} s"
+            )
         self.model, self.mode, self.ground = model, mode, ground
         self.step, self.control_period, self.substeps = step, control_period, substeps
         self.updates_per_chunk = updates_per_chunk
         self.n_controller = ParameterLayout(len(model.actuated)).size
         # the reference's sample times in a chunk, from its first update (s)
-        self._chunk_grid = sample_times(control_period * np.arange(updates_per_chunk), mode,
-                                        step, substeps)
+        self._chunk_grid = sample_times(
+            control_period * np.arange(updates_per_chunk), mode, step, substeps
+        )
 
         def one_period() -> ca.Function:
             return control_update(model, mode, step, substeps, ground)
 
-        fingerprint = clib.source_fingerprint([Path(__file__).parent], model, mode, step,
-                                              substeps, ground)
+        fingerprint = clib.source_fingerprint(
+            [Path(__file__).parent], model, mode, step, substeps, ground
+        )
         self._loop = UpdateLoop(one_period, f"biogait_loop_{mode}", fingerprint)
 
-    def run(self, x0, duration: float, c, reference: Reference, p, push: Push = Push(),
-            progress=None, start_time: float = 0.0):
+    def run(
+        self,
+        x0,
+        duration: float,
+        c,
+        reference: Reference,
+        p,
+        push: Push = NO_PUSH,
+        progress=None,
+        start_time: float = 0.0,
+    ):
         """Simulate from x0 at ``start_time`` (s; the reference and the push see absolute
         time) for ``duration`` s or until a fall, the controller tracking ``reference`` (its
         controller rows). Returns a dict of arrays sampled at every control update (t, x,
@@ -249,14 +308,15 @@ class ClosedLoop:
         fall_time = None
         t0, end = start_time, start_time + duration
         while t0 < end - 1e-12 and fall_time is None:
-            count = min(self.updates_per_chunk,
-                        int(np.ceil((end - t0) / self.control_period - 1e-9)))
+            count = min(
+                self.updates_per_chunk, int(np.ceil((end - t0) / self.control_period - 1e-9))
+            )
             times = t0 + self.control_period * np.arange(count)
-            samples = sampler(t0)[:, :count * samples_per_update]
+            samples = sampler(t0)[:, : count * samples_per_update]
             done, (xs, tau, f, pu, w) = self._loop(x, times, c, samples, p, push_vector, fall)
             if done < count:
                 fall_time = float(times[done])
-            starts = np.hstack([x[:, None], xs[:, :done - 1]]) if done else xs
+            starts = np.hstack([x[:, None], xs[:, : done - 1]]) if done else xs
             for key, value in (("x", starts), ("tau", tau), ("f", f), ("P_u", pu), ("phase", w)):
                 records[key].append(value.copy())
             records["t"].append(times[:done])
@@ -265,14 +325,16 @@ class ClosedLoop:
             t0 += count * self.control_period
             if progress is not None:
                 progress(min(t0, end) - start_time, duration)
-        result = {k: (np.concatenate(v, axis=-1) if v else np.zeros((0,))) for k, v in
-                  records.items()}
+        result = {
+            k: (np.concatenate(v, axis=-1) if v else np.zeros((0,))) for k, v in records.items()
+        }
         result["fall_time"] = fall_time
         return result
 
 
-def initial_state(model: GeneratedModel, reference: Reference, tilt: float,
-                  forward_speed: float, sinkage: float) -> np.ndarray:
+def initial_state(
+    model: GeneratedModel, reference: Reference, tilt: float, forward_speed: float, sinkage: float
+) -> np.ndarray:
     """A state consistent with the geometry at t = 0 for a reference of the joints only (the
     data): joints on the reference, the given pelvis tilt (rad) and forward speed (m/s), and
     the pelvis height that puts the lowest contact sphere ``sinkage`` m into level ground,
@@ -308,8 +370,9 @@ def settle(model: GeneratedModel, x0, sinkage: float) -> np.ndarray:
     return x
 
 
-def lift_onto(model: GeneratedModel, x0, ground: GroundModel,
-              made_for: GroundModel = LEVEL) -> np.ndarray:
+def lift_onto(
+    model: GeneratedModel, x0, ground: GroundModel, made_for: GroundModel = LEVEL
+) -> np.ndarray:
     """The state x0, made for the ground ``made_for``, with the pelvis raised by how much
     higher ``ground`` is than that below its lowest contact sphere, so that its feet meet
     ``ground`` as they met the other; x0 itself on the ground it was made for."""
@@ -321,8 +384,9 @@ def lift_onto(model: GeneratedModel, x0, ground: GroundModel,
     return x
 
 
-def for_subject(model: GeneratedModel, controller, start_from: str, x0, subject,
-                sinkage: float = SINKAGE) -> np.ndarray:
+def for_subject(
+    model: GeneratedModel, controller, start_from: str, x0, subject, sinkage: float = SINKAGE
+) -> np.ndarray:
     """The start state x0 (from ``start_from``, :func:`start_state`) for ``subject`` (None:
     the shipped model's): settled ``sinkage`` m deep (:func:`settle`) unless it is the
     controller file's own state made for that subject (its [initial_state]'s
@@ -361,16 +425,26 @@ def file_start_state(model: GeneratedModel, controller) -> np.ndarray | None:
     translations = (model.forward_index, model.height_index)
     for i, value in enumerate(x0):
         kind, index = ("q", i) if i < n else ("qd", i - n)
-        problem = start_value_problem(kind, value, index not in translations,
-                                      kind == "q" and index == model.height_index)
+        problem = start_value_problem(
+            kind, value, index not in translations, kind == "q" and index == model.height_index
+        )
         if problem:
-            raise ControllerFileError(controller.source, f"initial_state.{kind}."
-                                      f"{model.coordinates[index]}", float(value), problem)
+            raise ControllerFileError(
+                controller.source,
+                f"initial_state.{kind}.{model.coordinates[index]}",
+                float(value),
+                problem,
+            )
     return x0
 
 
-def start_state(model: GeneratedModel, controller, reference: Reference,
-                speed: float = START_SPEED, sinkage: float = SINKAGE) -> tuple[np.ndarray, str]:
+def start_state(
+    model: GeneratedModel,
+    controller,
+    reference: Reference,
+    speed: float = START_SPEED,
+    sinkage: float = SINKAGE,
+) -> tuple[np.ndarray, str]:
     """The state a run of ``controller`` tracking ``reference`` starts from, and where it
     came from, in words: the controller file's [initial_state] (:data:`FILE_START`), else
     the reference's own state at t = 0 (when it has a row for every coordinate), else one
@@ -382,13 +456,16 @@ def start_state(model: GeneratedModel, controller, reference: Reference,
     if reference.has(model.coordinates):
         return reference_state(model, reference), "the reference's state at t = 0"
     missing = [c for c in model.coordinates if c not in reference.coordinates]
-    return (initial_state(model, reference, controller.tilt_target, speed, sinkage),
-            f"built from the geometry at {speed:g} m/s and a sinkage of {sinkage:g} m "
-            f"(the reference has no row for {', '.join(missing)})")
+    return (
+        initial_state(model, reference, controller.tilt_target, speed, sinkage),
+        f"built from the geometry at {speed:g} m/s and a sinkage of {sinkage:g} m "
+        f"(the reference has no row for {', '.join(missing)})",
+    )
 
 
-def tracked_reference_and_start(model: GeneratedModel, controller
-                                ) -> tuple[Reference, np.ndarray, str]:
+def tracked_reference_and_start(
+    model: GeneratedModel, controller
+) -> tuple[Reference, np.ndarray, str]:
     """What a controller file walks by default, as ``biogait simulate`` runs it: the
     reference it tracks (its own [reference], else the shipped consistent one) and its
     :func:`start_state`, with where that came from (:data:`FILE_START`: the file's)."""

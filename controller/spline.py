@@ -16,10 +16,13 @@ import numpy as np
 
 def _weights(s: np.ndarray):
     """The four B-spline weights and their first and second derivatives in s."""
-    value = [(1 - s) ** 3 / 6, (3 * s ** 3 - 6 * s ** 2 + 4) / 6,
-             (-3 * s ** 3 + 3 * s ** 2 + 3 * s + 1) / 6, s ** 3 / 6]
-    first = [-(1 - s) ** 2 / 2, (3 * s ** 2 - 4 * s) / 2, (-3 * s ** 2 + 2 * s + 1) / 2,
-             s ** 2 / 2]
+    value = [
+        (1 - s) ** 3 / 6,
+        (3 * s**3 - 6 * s**2 + 4) / 6,
+        (-3 * s**3 + 3 * s**2 + 3 * s + 1) / 6,
+        s**3 / 6,
+    ]
+    first = [-((1 - s) ** 2) / 2, (3 * s**2 - 4 * s) / 2, (-3 * s**2 + 2 * s + 1) / 2, s**2 / 2]
     second = [1 - s, 3 * s - 2, 1 - 3 * s, s]
     return value, first, second
 
@@ -37,8 +40,10 @@ def spline_values(control: np.ndarray, times: np.ndarray, period: float):
     ``times`` (s), each rows × len(times)."""
     h, s, index = _locate(times, control.shape[1], period)
     weights = _weights(s)
-    return tuple(sum(control[:, i] * w for i, w in zip(index, ws)) / h ** order
-                 for order, ws in enumerate(weights))
+    return tuple(
+        sum(control[:, i] * w for i, w in zip(index, ws)) / h**order
+        for order, ws in enumerate(weights)
+    )
 
 
 def spline_basis(times: np.ndarray, knots: int, period: float):
@@ -49,9 +54,10 @@ def spline_basis(times: np.ndarray, knots: int, period: float):
     rows = np.concatenate(index)
     out = []
     for order, ws in enumerate(_weights(s)):
-        values = np.concatenate(ws) / h ** order
-        out.append(ca.DM.triplet(rows.tolist(), columns.tolist(), values.tolist(), knots,
-                                 len(times)))
+        values = np.concatenate(ws) / h**order
+        out.append(
+            ca.DM.triplet(rows.tolist(), columns.tolist(), values.tolist(), knots, len(times))
+        )
     return tuple(out)
 
 

@@ -31,9 +31,14 @@ import numpy as np
 from ..clib import compiled_function
 from ..model import GeneratedModel
 from .reference import Reference
-from .simulation import (CONTROL_PERIOD, DEFAULT_STEPS, ClosedLoop, control_update,
-                         reference_samples, sample_times)
-
+from .simulation import (
+    CONTROL_PERIOD,
+    DEFAULT_STEPS,
+    ClosedLoop,
+    control_update,
+    reference_samples,
+    sample_times,
+)
 
 NEWTON_SHORTEST = 1 / 64  # the shortest fraction of a Newton step tried
 # Newton gives up where it stalls: when the residual has not halved over the last
@@ -68,15 +73,18 @@ def _integration(model: GeneratedModel, reference: Reference, cycles: int, mode:
     step = DEFAULT_STEPS[mode]
     substeps = round(CONTROL_PERIOD / step)
     update = control_update(model, mode, step, substeps)
-    n, n_a = model.n_coordinates, len(model.actuated)
+    n = model.n_coordinates
     c = ca.MX.sym("c", update.size1_in(2))
     form = reference.controller_rows(model.actuated)
     r = ca.MX.sym("r", *form.coefficients.shape)
     push = ca.MX.sym("push", 3)
     x, t = ca.MX.sym("x", 2 * n), ca.MX.sym("t")
     samples = ca.MX.sym("samples", update.size_in(3))
-    period_end = ca.Function("period_end", [x, t, c, samples, push],
-                             [update(x, t, c, samples, model.default_parameters, push)[0]])
+    period_end = ca.Function(
+        "period_end",
+        [x, t, c, samples, push],
+        [update(x, t, c, samples, model.default_parameters, push)[0]],
+    )
     updates = round(cycles * reference.period / CONTROL_PERIOD)
     integrate = period_end.mapaccum("cycles", updates, [0], [0])
     X0 = ca.MX.sym("x0", 2 * n)
@@ -86,21 +94,24 @@ def _integration(model: GeneratedModel, reference: Reference, cycles: int, mode:
     return X0, c, r, push, states[:, -1]
 
 
-def one_cycle_maps(model: GeneratedModel, reference: Reference,
-                   mode: str = "continuous") -> tuple[ca.Function, ca.Function]:
+def one_cycle_maps(
+    model: GeneratedModel, reference: Reference, mode: str = "continuous"
+) -> tuple[ca.Function, ca.Function]:
     """Two functions of one graph, without a push: x(0), c, r ↦ x(T), and x(0), c, r ↦
     x(T), ∂x(T)/∂x(0) (see the module docstring), the second compiled to C. The first is
     still cheaper: use it where the Jacobian is not needed."""
     X0, c, r, push, end = _integration(model, reference, 1, mode)
     end = ca.substitute(end, push, ca.DM.zeros(3))
     one_cycle = ca.Function("one_cycle", [X0, c, r], [end, ca.jacobian(end, X0)])
-    return (ca.Function("cycle_end", [X0, c, r], [end]),
-            compiled_function(one_cycle, f"biogait_one_cycle_{mode}",
-                              SENSITIVITY_FLAGS[mode]))
+    return (
+        ca.Function("cycle_end", [X0, c, r], [end]),
+        compiled_function(one_cycle, f"biogait_one_cycle_{mode}", SENSITIVITY_FLAGS[mode]),
+    )
 
 
-def one_cycle_map(model: GeneratedModel, reference: Reference,
-                  mode: str = "continuous") -> ca.Function:
+def one_cycle_map(
+    model: GeneratedModel, reference: Reference, mode: str = "continuous"
+) -> ca.Function:
     """x(0), c, r ↦ x(T), ∂x(T)/∂x(0) without a push."""
     return one_cycle_maps(model, reference, mode)[1]
 
@@ -186,12 +197,19 @@ def _newton(model, cycle, x0, c, r, period: int, tolerance: float, max_iteration
         reduced = product[np.ix_(keep, keep)]
         worst = float(np.abs(residual).max())
         history.append(worst)
-        stalled = (len(history) > NEWTON_STALL_ITERATIONS
-                   and worst > 0.5 * history[-1 - NEWTON_STALL_ITERATIONS])
+        stalled = (
+            len(history) > NEWTON_STALL_ITERATIONS
+            and worst > 0.5 * history[-1 - NEWTON_STALL_ITERATIONS]
+        )
         if worst < tolerance or iteration == max_iterations or stalled:
             multipliers = np.linalg.eigvals(reduced)
-            return PeriodicOrbit(np.array(states), tuple(j[np.ix_(keep, keep)] for j in jacobians),
-                                 iteration, worst, multipliers[np.argsort(-np.abs(multipliers))])
+            return PeriodicOrbit(
+                np.array(states),
+                tuple(j[np.ix_(keep, keep)] for j in jacobians),
+                iteration,
+                worst,
+                multipliers[np.argsort(-np.abs(multipliers))],
+            )
         try:
             step = np.linalg.solve(reduced - np.eye(len(keep)), -residual)
         except np.linalg.LinAlgError:
@@ -208,10 +226,17 @@ def _newton(model, cycle, x0, c, r, period: int, tolerance: float, max_iteration
         x = trial
 
 
-def orbit_of_period(model: GeneratedModel, x0, c, reference: Reference, period: int,
-                    tolerance: float = 1e-10, max_iterations: int = 20,
-                    mode: str = "continuous",
-                    cycle: ca.Function | None = None) -> PeriodicOrbit | None:
+def orbit_of_period(
+    model: GeneratedModel,
+    x0,
+    c,
+    reference: Reference,
+    period: int,
+    tolerance: float = 1e-10,
+    max_iterations: int = 20,
+    mode: str = "continuous",
+    cycle: ca.Function | None = None,
+) -> PeriodicOrbit | None:
     """Newton on the ``period``-cycle map from x0 alone (no settling); None if a step goes
     non-finite. (A period-1 orbit is a period-k orbit too, with multipliers λᵏ.) ``cycle``:
     :func:`one_cycle_map` of this reference and mode, if the caller built it already."""
@@ -220,9 +245,16 @@ def orbit_of_period(model: GeneratedModel, x0, c, reference: Reference, period: 
     return _newton(model, cycle, x0, c, r, period, tolerance, max_iterations)
 
 
-def periodic_orbit(model: GeneratedModel, x0, c, reference: Reference,
-                   tolerance: float = 1e-10, max_iterations: int = 20,
-                   settle_cycles: int = 8, mode: str = "continuous") -> PeriodicOrbit | None:
+def periodic_orbit(
+    model: GeneratedModel,
+    x0,
+    c,
+    reference: Reference,
+    tolerance: float = 1e-10,
+    max_iterations: int = 20,
+    settle_cycles: int = 8,
+    mode: str = "continuous",
+) -> PeriodicOrbit | None:
     """The gait's periodic orbit near x0 in ``mode`` (see the module docstring): Newton for
     period 1 from x0; if that fails or is unstable, the simulation walks ``settle_cycles`` cycles
     from x0 and Newton starts again there, for period 1 and then period 2. Returns the
@@ -236,10 +268,18 @@ def periodic_orbit(model: GeneratedModel, x0, c, reference: Reference,
 
     def attempt(start, period, spent):
         orbit = _newton(model, cycle, start, c, r, period, tolerance, max_iterations)
-        if orbit is not None and orbit.residual < tolerance and \
-                walks_orbit(model, orbit, c, reference, mode):
-            orbit = PeriodicOrbit(orbit.states, orbit.monodromies, orbit.iterations + spent,
-                                  orbit.residual, orbit.multipliers)
+        if (
+            orbit is not None
+            and orbit.residual < tolerance
+            and walks_orbit(model, orbit, c, reference, mode)
+        ):
+            orbit = PeriodicOrbit(
+                orbit.states,
+                orbit.monodromies,
+                orbit.iterations + spent,
+                orbit.residual,
+                orbit.multipliers,
+            )
             found.append(orbit)
             return orbit.stable
         return False
@@ -258,19 +298,22 @@ def periodic_orbit(model: GeneratedModel, x0, c, reference: Reference,
     return min(found, key=lambda o: np.abs(o.multipliers[0])) if found else None
 
 
-def walks_orbit(model: GeneratedModel, orbit: PeriodicOrbit, c, reference: Reference,
-                mode: str = "continuous") -> bool:
+def walks_orbit(
+    model: GeneratedModel, orbit: PeriodicOrbit, c, reference: Reference, mode: str = "continuous"
+) -> bool:
     """Whether the simulation (in ``mode``, with its fall criteria) walks the orbit's k
     cycles from its first state without a fall: the one-cycle map knows no falls, and a
     fixed point of it with the pelvis past the tilt limits or under the ground is no gait."""
     loop = ClosedLoop(model, mode=mode)
-    run = loop.run(orbit.states[0], orbit.cycles * reference.period, c, reference,
-                   model.default_parameters)
+    run = loop.run(
+        orbit.states[0], orbit.cycles * reference.period, c, reference, model.default_parameters
+    )
     return run["fall_time"] is None
 
 
-def floquet(model: GeneratedModel, x0, c, reference: Reference,
-            mode: str = "continuous") -> Floquet:
+def floquet(
+    model: GeneratedModel, x0, c, reference: Reference, mode: str = "continuous"
+) -> Floquet:
     """Floquet multipliers of the cycle started at x0 in ``mode`` (see the module
     docstring)."""
     r = reference.controller_rows(model.actuated).coefficients
@@ -299,20 +342,28 @@ class MultiplierSensitivity:
     orbit's motion. The graph is built once per reference harmonics and period (about
     7 s) and evaluated for any c, r."""
 
-    def __init__(self, model: GeneratedModel, reference: Reference,
-                 mode: str = "continuous"):
+    def __init__(self, model: GeneratedModel, reference: Reference, mode: str = "continuous"):
         self.model = model
         X0, c, r, push, end = _integration(model, reference, 1, mode)
         end = ca.substitute(end, push, ca.DM.zeros(3))
         V, W = ca.MX.sym("V", end.numel(), 2), ca.MX.sym("W", end.numel(), 2)
         curvature = ca.sum1(ca.sum2(W * ca.jtimes(end, X0, V)))  # Σ_k W_kᵀ (∂P/∂x) V_k
-        self._curvature = compiled_function(ca.Function(
-            "multiplier_curvature", [X0, c, r, V, W],
-            [ca.gradient(curvature, X0), ca.gradient(curvature, c), ca.gradient(curvature, r)]),
-            f"biogait_multiplier_curvature_{mode}", SENSITIVITY_FLAGS[mode])
-        self._parameter_jacobian = compiled_function(ca.Function(
-            "cycle_parameter_jacobian", [X0, c, r], [ca.jacobian(end, c), ca.jacobian(end, r)]),
-            f"biogait_cycle_parameter_jacobian_{mode}", SENSITIVITY_FLAGS[mode])
+        self._curvature = compiled_function(
+            ca.Function(
+                "multiplier_curvature",
+                [X0, c, r, V, W],
+                [ca.gradient(curvature, X0), ca.gradient(curvature, c), ca.gradient(curvature, r)],
+            ),
+            f"biogait_multiplier_curvature_{mode}",
+            SENSITIVITY_FLAGS[mode],
+        )
+        self._parameter_jacobian = compiled_function(
+            ca.Function(
+                "cycle_parameter_jacobian", [X0, c, r], [ca.jacobian(end, c), ca.jacobian(end, r)]
+            ),
+            f"biogait_cycle_parameter_jacobian_{mode}",
+            SENSITIVITY_FLAGS[mode],
+        )
 
     def __call__(self, orbit: PeriodicOrbit, c, r, lowest: float) -> MultiplierGradient:
         """The multipliers of ``orbit`` (period 1, tracking coefficients r) whose modulus
@@ -327,8 +378,9 @@ class MultiplierSensitivity:
             return MultiplierGradient(np.zeros(0), np.zeros((0, len(c) + r.size)))
         left_values, left = np.linalg.eig(monodromy.T)
         jacobian_c, jacobian_r = (np.array(j) for j in self._parameter_jacobian(x_star, c, r))
-        orbit_motion = np.linalg.solve(np.eye(len(keep)) - monodromy,
-                                       np.hstack([jacobian_c, jacobian_r])[keep])
+        orbit_motion = np.linalg.solve(
+            np.eye(len(keep)) - monodromy, np.hstack([jacobian_c, jacobian_r])[keep]
+        )
         moduli, gradients, seen = [], [], []
         for k in np.argsort(-np.abs(values)):
             if np.abs(values[k]) < lowest:
@@ -347,15 +399,17 @@ class MultiplierSensitivity:
             for v_parts, w_parts, factor in parts:
                 V = np.column_stack([self._full(u, keep) for u in v_parts])
                 W = np.column_stack([self._full(u, keep) for u in w_parts])
-                g_x, g_c, g_r = (np.array(g).ravel(order="F")
-                                 for g in self._curvature(x_star, c, r, V, W))
+                g_x, g_c, g_r = (
+                    np.array(g).ravel(order="F") for g in self._curvature(x_star, c, r, V, W)
+                )
                 d_x += factor * g_x[keep]
                 d_p += factor * np.r_[g_c, g_r]
             d_value = (d_p + d_x @ orbit_motion) / (w @ v)
             moduli.append(np.abs(values[k]))
             gradients.append(np.real(np.conj(values[k]) * d_value) / np.abs(values[k]))
-        return MultiplierGradient(np.array(moduli),
-                                  np.array(gradients).reshape(len(moduli), len(c) + r.size))
+        return MultiplierGradient(
+            np.array(moduli), np.array(gradients).reshape(len(moduli), len(c) + r.size)
+        )
 
     @staticmethod
     def _full(reduced: np.ndarray, keep: list[int]) -> np.ndarray:
@@ -401,9 +455,14 @@ class PushSensitivity:
         return np.array(self._maps[spanned](x_star, c, r, onset_phase, duration)).ravel()
 
 
-def gait_sensitivity_norm(sensitivity: PushSensitivity, orbit: PeriodicOrbit, c,
-                          onset_phase: float, duration: float,
-                          cycles: int = 40) -> GaitSensitivity:
+def gait_sensitivity_norm(
+    sensitivity: PushSensitivity,
+    orbit: PeriodicOrbit,
+    c,
+    onset_phase: float,
+    duration: float,
+    cycles: int = 40,
+) -> GaitSensitivity:
     """Hobbelen & Wisse's (2007) gait sensitivity norm of a periodic gait for a push of
     ``duration`` s starting ``onset_phase`` s into a cycle.
 
@@ -428,7 +487,7 @@ def gait_sensitivity_norm(sensitivity: PushSensitivity, orbit: PeriodicOrbit, c,
             indicators.append(scales * deviation[rows])
             deviation = orbit.monodromies[(pushed + spanned + k) % orbit.cycles] @ deviation
         indicators = np.array(indicators)
-        norm = float(np.sqrt(np.sum(indicators ** 2)))
+        norm = float(np.sqrt(np.sum(indicators**2)))
         if worst is None or norm > worst.norm:
             worst = GaitSensitivity(onset_phase, norm, indicators)
     return worst

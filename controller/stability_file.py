@@ -18,16 +18,21 @@ def stability_figures(orbits: dict[str, PeriodicOrbit], norms: dict[float, float
     modulus and its per-cycle rate) and the gait sensitivity norm (per N) of a push at each
     onset (s into the cycle; continuous mode's)."""
     return {
-        "modes": {mode: {"cycles": orbit.cycles, "newton_iterations": orbit.iterations,
-                         "residual": orbit.residual,
-                         "multipliers": [[float(m.real), float(m.imag)]
-                                         for m in orbit.multipliers],
-                         "largest_multiplier": float(np.abs(orbit.multipliers[0])),
-                         "largest_per_cycle": orbit.largest_per_cycle,
-                         "stable": orbit.stable}
-                  for mode, orbit in orbits.items()},
-        "gait_sensitivity_norm": [{"onset": onset, "per_newton": norm}
-                                  for onset, norm in norms.items()],
+        "modes": {
+            mode: {
+                "cycles": orbit.cycles,
+                "newton_iterations": orbit.iterations,
+                "residual": orbit.residual,
+                "multipliers": [[float(m.real), float(m.imag)] for m in orbit.multipliers],
+                "largest_multiplier": float(np.abs(orbit.multipliers[0])),
+                "largest_per_cycle": orbit.largest_per_cycle,
+                "stable": orbit.stable,
+            }
+            for mode, orbit in orbits.items()
+        },
+        "gait_sensitivity_norm": [
+            {"onset": onset, "per_newton": norm} for onset, norm in norms.items()
+        ],
     }
 
 

@@ -23,8 +23,15 @@ import numpy as np
 
 from .defaults import PUSH_DURATION
 from .results import metrics
-from .robustness import (PAPER_ONSET, RESOLUTION, SWEEP_AMPLITUDES, SWEEP_ONSETS, SweepSetup,
-                         run_context, run_push)
+from .robustness import (
+    PAPER_ONSET,
+    RESOLUTION,
+    SWEEP_AMPLITUDES,
+    SWEEP_ONSETS,
+    SweepSetup,
+    run_context,
+    run_push,
+)
 from .simulation import DEFAULT_STEPS, Push
 
 RMSE_LIMIT = 0.01  # deg, a joint's RMSE against the data
@@ -57,9 +64,11 @@ class RunChange:
 
     @property
     def meets(self) -> bool:
-        return (self.rmse_change <= RMSE_LIMIT
-                and (self.fall_change is None or self.fall_change <= FALL_LIMIT)
-                and (self.pelvis_x_change is None or self.pelvis_x_change <= PELVIS_X_LIMIT))
+        return (
+            self.rmse_change <= RMSE_LIMIT
+            and (self.fall_change is None or self.fall_change <= FALL_LIMIT)
+            and (self.pelvis_x_change is None or self.pelvis_x_change <= PELVIS_X_LIMIT)
+        )
 
 
 @dataclass(frozen=True)
@@ -78,8 +87,7 @@ class StepHalving:
 
     @property
     def meets(self) -> bool:
-        return all(run.meets for run in self.runs) and set(self.flips) == set(
-            self.threshold_flips)
+        return all(run.meets for run in self.runs) and set(self.flips) == set(self.threshold_flips)
 
 
 def _run_figures(setup: SweepSetup, force: float):
@@ -87,9 +95,18 @@ def _run_figures(setup: SweepSetup, force: float):
     one criterion run."""
     w = run_context(setup)
     model = w["model"]
-    run = w["nominal"] if force == 0 else w["loop"].run(
-        w["x0"], w["duration"], w["c"], w["reference"], model.default_parameters,
-        Push(force, PAPER_ONSET, PUSH_DURATION))
+    run = (
+        w["nominal"]
+        if force == 0
+        else w["loop"].run(
+            w["x0"],
+            w["duration"],
+            w["c"],
+            w["reference"],
+            model.default_parameters,
+            Push(force, PAPER_ONSET, PUSH_DURATION),
+        )
+    )
     rmse = metrics(model, run, w["data"], w["reference"], w["duration"])["rmse_deg"]
     return run["fall_time"], np.array(list(rmse.values())), run["x"][model.forward_index, -1]
 
@@ -98,12 +115,16 @@ def at_threshold(setups, force: float, onset: float) -> bool:
     """Whether the pushes RESOLUTION weaker and stronger than ``force`` (same direction and
     onset) differ in survival at every one of ``setups``' steps."""
     sign, size = np.sign(force), abs(force)
-    return all(run_push(s, sign * max(size - RESOLUTION, 0.0), onset)["fell"]
-               != run_push(s, sign * (size + RESOLUTION), onset)["fell"] for s in setups)
+    return all(
+        run_push(s, sign * max(size - RESOLUTION, 0.0), onset)["fell"]
+        != run_push(s, sign * (size + RESOLUTION), onset)["fell"]
+        for s in setups
+    )
 
 
-def step_halving(params: str, mode: str, step: float | None = None,
-                 sweep: bool = True) -> StepHalving:
+def step_halving(
+    params: str, mode: str, step: float | None = None, sweep: bool = True
+) -> StepHalving:
     """The criterion's figures for the controller file ``params`` in ``mode`` at ``step``
     (s; default the mode's shipped step) against half of it; ``sweep`` False leaves out the
     push sweep (no flips counted)."""
@@ -112,14 +133,29 @@ def step_halving(params: str, mode: str, step: float | None = None,
     runs = []
     for force in CRITERION_PUSHES:
         (fall, rmse, x_end), (fall_half, rmse_half, x_end_half) = (
-            _run_figures(s, force) for s in setups)
+            _run_figures(s, force) for s in setups
+        )
         walked = fall is None and fall_half is None
-        runs.append(RunChange(force, fall, fall_half, float(np.max(np.abs(rmse - rmse_half))),
-                              abs(x_end - x_end_half) if walked else None))
-    cases = [(sign * size, onset) for size in SWEEP_AMPLITUDES if size > 0
-             for onset in SWEEP_ONSETS for sign in (1.0, -1.0)] if sweep else []
-    flips = tuple(case for case in cases
-                  if len({run_push(s, *case)["fell"] for s in setups}) > 1)
+        runs.append(
+            RunChange(
+                force,
+                fall,
+                fall_half,
+                float(np.max(np.abs(rmse - rmse_half))),
+                abs(x_end - x_end_half) if walked else None,
+            )
+        )
+    cases = (
+        [
+            (sign * size, onset)
+            for size in SWEEP_AMPLITUDES
+            if size > 0
+            for onset in SWEEP_ONSETS
+            for sign in (1.0, -1.0)
+        ]
+        if sweep
+        else []
+    )
+    flips = tuple(case for case in cases if len({run_push(s, *case)["fell"] for s in setups}) > 1)
     threshold = tuple(case for case in flips if at_threshold(setups, *case))
     return StepHalving(params, mode, step, tuple(runs), len(cases), flips, threshold)
-

@@ -54,7 +54,8 @@ def mid_stance_position(setup: SweepSetup) -> float:
         fell = run["fall_time"]
         raise StepSurvivalError(
             f"{setup.params}: no right stance in cycle {STEP_CYCLE} of the level-ground run"
-            + (f": it falls at {fell:.2f} s" if fell is not None else ""))
+            + (f": it falls at {fell:.2f} s" if fell is not None else "")
+        )
     start = starts[0]
     stop = start + int(np.argmin(loaded[start:])) if not loaded[start:].all() else len(t) - 1
     middle = (start + stop) // 2
@@ -75,18 +76,19 @@ def peak_vertical_grf(setup: SweepSetup, rise: float, at: float) -> float:
     up to its fall if it falls."""
     context = run_context(replace(setup, ground=Step(rise, at)))
     model, run = context["model"], context["nominal"]
-    return float(max(foot_forces(model, run, side)[1].max() for side in SIDES)
-                 / body_weight(model))
+    return float(max(foot_forces(model, run, side)[1].max() for side in SIDES) / body_weight(model))
 
 
-def largest_step(setup: SweepSetup, direction: float, at: float,
-                 resolution: float = STEP_RESOLUTION) -> float:
+def largest_step(
+    setup: SweepSetup, direction: float, at: float, resolution: float = STEP_RESOLUTION
+) -> float:
     """The highest step (m; ``direction`` +1 up, −1 down) at ``at`` that the run survives
     with every lower probe: the step grows from FIRST_PROBE, doubling, to its first fall
     (or MAX_RISE), then a bisection between the last height walked over and that one.
     Survival is not monotone in the height (a gait can fall at 2 cm down and walk over
     20 cm), so the answer is the first threshold from below, not the largest height that
     holds."""
+
     def fails(rise):
         return not survives_step(setup, direction * rise, at)
 
@@ -114,22 +116,32 @@ class StepSurvival:
     largest_down: float
 
     def as_dict(self) -> dict:
-        return {"mode": self.mode, "edge_position_m": self.at,
-                "walks_over": {f"{rise:+g} m": walked for rise, walked in self.checks.items()},
-                "peak_vertical_grf_bw": {f"{rise:+g} m": peak
-                                         for rise, peak in self.peak_grf_bw.items()},
-                "largest_step_up_m": self.largest_up, "largest_step_down_m": self.largest_down}
+        return {
+            "mode": self.mode,
+            "edge_position_m": self.at,
+            "walks_over": {f"{rise:+g} m": walked for rise, walked in self.checks.items()},
+            "peak_vertical_grf_bw": {
+                f"{rise:+g} m": peak for rise, peak in self.peak_grf_bw.items()
+            },
+            "largest_step_up_m": self.largest_up,
+            "largest_step_down_m": self.largest_down,
+        }
 
     def describe(self) -> str:
-        checks = ", ".join(f"{'walks over' if walked else 'falls at'} {rise * 100:+g} cm "
-                           f"(peak GRF {self.peak_grf_bw[rise]:.1f} BW)"
-                           for rise, walked in self.checks.items())
-        return (f"{self.mode}: edge at {self.at:.3f} m; {checks}; largest step up "
-                f"{self.largest_up * 100:.2f} cm, down {self.largest_down * 100:.2f} cm")
+        checks = ", ".join(
+            f"{'walks over' if walked else 'falls at'} {rise * 100:+g} cm "
+            f"(peak GRF {self.peak_grf_bw[rise]:.1f} BW)"
+            for rise, walked in self.checks.items()
+        )
+        return (
+            f"{self.mode}: edge at {self.at:.3f} m; {checks}; largest step up "
+            f"{self.largest_up * 100:.2f} cm, down {self.largest_down * 100:.2f} cm"
+        )
 
 
-def step_survival(setup: SweepSetup, executor: Executor | None = None,
-                  resolution: float = STEP_RESOLUTION) -> StepSurvival:
+def step_survival(
+    setup: SweepSetup, executor: Executor | None = None, resolution: float = STEP_RESOLUTION
+) -> StepSurvival:
     """The steps of STEP_CHECKS and the largest steps up and down for ``setup``, the edge at
     its :func:`mid_stance_position`; the two bisections on ``executor`` if given (any
     concurrent.futures executor), else one after the other."""
@@ -139,20 +151,31 @@ def step_survival(setup: SweepSetup, executor: Executor | None = None,
     if executor is None:
         up, down = (largest_step(setup, sign, at, resolution) for sign in (1.0, -1.0))
     else:
-        up, down = (future.result() for future in
-                    [executor.submit(largest_step, setup, sign, at, resolution)
-                     for sign in (1.0, -1.0)])
+        up, down = (
+            future.result()
+            for future in [
+                executor.submit(largest_step, setup, sign, at, resolution) for sign in (1.0, -1.0)
+            ]
+        )
     return StepSurvival(setup.mode, at, checks, peaks, up, down)
 
 
-def write_steps(folder: Path, controller_file: Path, cycles: float,
-                modes: dict[str, dict], provenance: dict) -> None:
+def write_steps(
+    folder: Path, controller_file: Path, cycles: float, modes: dict[str, dict], provenance: dict
+) -> None:
     """``steps.json`` (a typed result file, kind "steps") in ``folder``: each mode's
     :meth:`StepSurvival.as_dict` (with its wall time), the controller file, the run's
     cycles and the provenance."""
-    write_typed(Path(folder) / "steps.json", "steps", {
-        "controller_file": str(controller_file), "cycles": cycles, "modes": modes,
-        "provenance": provenance})
+    write_typed(
+        Path(folder) / "steps.json",
+        "steps",
+        {
+            "controller_file": str(controller_file),
+            "cycles": cycles,
+            "modes": modes,
+            "provenance": provenance,
+        },
+    )
 
 
 def read_steps(folder: Path) -> dict:

@@ -12,8 +12,13 @@ import numpy as np
 from matplotlib.figure import Figure  # no pyplot: no backend to choose, no global state
 
 
-def draw_sweep_figures(folder: Path, runs: list[dict], survivable: list[dict],
-                       summary: dict, histories: list[dict] = ()) -> None:
+def draw_sweep_figures(
+    folder: Path,
+    runs: list[dict],
+    survivable: list[dict],
+    summary: dict,
+    histories: list[dict] = (),
+) -> None:
     """The sweep's three figures into ``folder`` (Fig. 5 only with ``histories``)."""
     who = f"{Path(summary['controller_file']).stem} controller, {summary['mode']} torques"
     fig = Figure(figsize=(14, 4))
@@ -26,16 +31,28 @@ def draw_sweep_figures(folder: Path, runs: list[dict], survivable: list[dict],
         for ax, key in zip(axes, ("rmse_deg", "mean_tilt_deg", "mean_speed")):
             y = np.array([r[key] for r in walked])
             ax.plot(a, y, "o", color=color, label=label, alpha=0.6)
-            ax.set_ylabel({"rmse_deg": "RMSE (deg)", "mean_tilt_deg": "tilt (deg)",
-                           "mean_speed": "speed (m/s)"}[key])
+            ax.set_ylabel(
+                {
+                    "rmse_deg": "RMSE (deg)",
+                    "mean_tilt_deg": "tilt (deg)",
+                    "mean_speed": "speed (m/s)",
+                }[key]
+            )
             if key == "rmse_deg" and np.ptp(a) > 0:
                 slope, intercept = np.polyfit(a, y, 1)
                 fit = slope * a + intercept
                 r2 = 1 - np.sum((y - fit) ** 2) / max(np.sum((y - y.mean()) ** 2), 1e-30)
-                ax.plot(np.sort(a), slope * np.sort(a) + intercept, "--", color=color,
-                        label=f"{label} fit, R² = {r2:.2f}")
-    for ax, title in zip(axes, ("joint-angle RMSE (deg, mean of joints)",
-                                "mean pelvis tilt (deg)", "mean speed (m/s)")):
+                ax.plot(
+                    np.sort(a),
+                    slope * np.sort(a) + intercept,
+                    "--",
+                    color=color,
+                    label=f"{label} fit, R² = {r2:.2f}",
+                )
+    for ax, title in zip(
+        axes,
+        ("joint-angle RMSE (deg, mean of joints)", "mean pelvis tilt (deg)", "mean speed (m/s)"),
+    ):
         ax.set_xlabel("push amplitude (N), walked runs")
         ax.set_title(title)
         if ax.get_legend_handles_labels()[0]:
@@ -47,12 +64,12 @@ def draw_sweep_figures(folder: Path, runs: list[dict], survivable: list[dict],
         fig = Figure(figsize=(9, 8))
         axes = fig.subplots(3, 1, sharex=True)
         for h in histories:
-            fate = f"fell at {h['fall_time']:.2f} s" if h["fall_time"] is not None \
-                else "walked"
+            fate = f"fell at {h['fall_time']:.2f} s" if h["fall_time"] is not None else "walked"
             for ax, key in zip(axes, ("error", "tilt", "speed")):
                 ax.plot(h["t"], h[key], lw=0.8, label=f"{h['force']:g} N, {fate}")
-        for ax, label in zip(axes, ("mean |angle - data| (deg)", "pelvis tilt (deg)",
-                                    "forward speed (m/s)")):
+        for ax, label in zip(
+            axes, ("mean |angle - data| (deg)", "pelvis tilt (deg)", "forward speed (m/s)")
+        ):
             ax.set_ylabel(label)
         axes[0].legend(fontsize=7)
         for ax in axes:
@@ -65,21 +82,32 @@ def draw_sweep_figures(folder: Path, runs: list[dict], survivable: list[dict],
     ax = fig.subplots()
     for label in ("forward", "backward"):
         rows = [s for s in survivable if s["direction"] == label]
-        ax.plot([s["onset"] for s in rows], [s["largest_survivable_push"] for s in rows],
-                "o-", label=label)
+        ax.plot(
+            [s["onset"] for s in rows],
+            [s["largest_survivable_push"] for s in rows],
+            "o-",
+            label=label,
+        )
     ax.set_xlabel("push onset (s)")
     ax.set_ylabel("largest survivable push (N)")
     ax.legend(loc="upper left")
     if summary.get("stability", {}).get("largest_floquet_multiplier") is not None:
         norms = summary["stability"]["gait_sensitivity_norm"]
         twin = ax.twinx()
-        twin.plot([g["onset"] for g in norms], [g["norm_per_newton"] for g in norms],
-                  "k--", lw=1, label="gait sensitivity norm")
+        twin.plot(
+            [g["onset"] for g in norms],
+            [g["norm_per_newton"] for g in norms],
+            "k--",
+            lw=1,
+            label="gait sensitivity norm",
+        )
         twin.set_ylabel("gait sensitivity norm (per N)")
         twin.legend(loc="upper right")
-        ax.set_title("largest Floquet multiplier "
-                     f"{summary['stability']['largest_floquet_multiplier']:.3f} at every onset",
-                     fontsize=9)
+        ax.set_title(
+            "largest Floquet multiplier "
+            f"{summary['stability']['largest_floquet_multiplier']:.3f} at every onset",
+            fontsize=9,
+        )
     fig.suptitle(who)
     fig.tight_layout()
     fig.savefig(folder / "survivable_push.png", dpi=110)

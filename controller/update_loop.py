@@ -34,14 +34,19 @@ class UpdateLoop:
 
     def __init__(self, build, name: str, fingerprint: bytes):
         source = DRIVER_SOURCE.read_text()
-        library = clib.compiled_library_by_inputs(build, name, fingerprint, extra_source=source,
-                                                  fast_libm=True)
+        library = clib.compiled_library_by_inputs(
+            build, name, fingerprint, extra_source=source, fast_libm=True
+        )
         self._library = ctypes.CDLL(str(library))
         self._run = self._library.biogait_run_updates
         self._run.restype = ctypes.c_longlong
-        self._run.argtypes = ([ctypes.c_longlong] + [_DOUBLES] * 6
-                              + [ctypes.c_longlong] * 2 + [ctypes.c_double] * 3
-                              + [_DOUBLES] * 5)
+        self._run.argtypes = (
+            [ctypes.c_longlong]
+            + [_DOUBLES] * 6
+            + [ctypes.c_longlong] * 2
+            + [ctypes.c_double] * 3
+            + [_DOUBLES] * 5
+        )
         self._sizes = [self._shape("out", i)[0] * self._shape("out", i)[1] for i in range(5)]
         self._input_shapes = [self._shape("in", i) for i in range(6)]
         self._buffers = {}
@@ -61,24 +66,40 @@ class UpdateLoop:
 
     def __call__(self, x0, times, c, samples, p, push, fall) -> tuple[int, list[np.ndarray]]:
         times = np.ascontiguousarray(times, dtype=float)
-        inputs = [np.ascontiguousarray(x0, dtype=float), times,
-                  np.ascontiguousarray(c, dtype=float),
-                  np.asfortranarray(samples, dtype=float),
-                  np.ascontiguousarray(p, dtype=float),
-                  np.ascontiguousarray(push, dtype=float)]
+        inputs = [
+            np.ascontiguousarray(x0, dtype=float),
+            times,
+            np.ascontiguousarray(c, dtype=float),
+            np.asfortranarray(samples, dtype=float),
+            np.ascontiguousarray(p, dtype=float),
+            np.ascontiguousarray(push, dtype=float),
+        ]
         count = len(times)
-        expected = [self._input_shapes[0], (1, count), self._input_shapes[2],
-                    (self._input_shapes[3][0], self._input_shapes[3][1] * count),
-                    self._input_shapes[4], self._input_shapes[5]]
-        for name, value, shape in zip(("x0", "times", "c", "samples", "p", "push"), inputs,
-                                      expected):
+        expected = [
+            self._input_shapes[0],
+            (1, count),
+            self._input_shapes[2],
+            (self._input_shapes[3][0], self._input_shapes[3][1] * count),
+            self._input_shapes[4],
+            self._input_shapes[5],
+        ]
+        for name, value, shape in zip(
+            ("x0", "times", "c", "samples", "p", "push"), inputs, expected
+        ):
             if value.size != shape[0] * shape[1] or (name == "samples" and value.shape != shape):
                 raise ValueError(f"{name}: {value.shape}, expected {shape[0]} x {shape[1]}")
         outputs = self._outputs(count)
         tilt_index, height_index, tilt_low, tilt_high, min_height = fall
-        done = self._run(count, *[a.ctypes.data_as(_DOUBLES) for a in inputs],
-                         tilt_index, height_index, tilt_low, tilt_high, min_height,
-                         *[o.ctypes.data_as(_DOUBLES) for o in outputs])
+        done = self._run(
+            count,
+            *[a.ctypes.data_as(_DOUBLES) for a in inputs],
+            tilt_index,
+            height_index,
+            tilt_low,
+            tilt_high,
+            min_height,
+            *[o.ctypes.data_as(_DOUBLES) for o in outputs],
+        )
         if done < 0:
             raise RuntimeError(f"the compiled control loop failed ({done})")
         return int(done), [o[:done].T for o in outputs]

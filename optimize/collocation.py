@@ -19,16 +19,16 @@ def radau(degree: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(tau (d+1: 0 and the Radau points), D ((d+1) × (d+1), column j the derivative at
     τ_j of the Lagrange basis polynomials), w (d quadrature weights))."""
     tau = np.array([0.0] + list(ca.collocation_points(degree, "radau")))
-    D = np.array([np.polyder(_lagrange(tau, l))(tau) for l in range(degree + 1)])
+    D = np.array([np.polyder(_lagrange(tau, j))(tau) for j in range(degree + 1)])
     # quadrature: the integrand is known at the Radau points only
-    w = np.array([np.polyint(_lagrange(tau[1:], l))(1.0) for l in range(degree)])
+    w = np.array([np.polyint(_lagrange(tau[1:], j))(1.0) for j in range(degree)])
     return tau, D, w
 
 
-def _lagrange(points: np.ndarray, l: int) -> np.poly1d:
-    """The Lagrange basis polynomial of ``points`` that is 1 at points[l]."""
+def _lagrange(points: np.ndarray, j: int) -> np.poly1d:
+    """The Lagrange basis polynomial of ``points`` that is 1 at points[j]."""
     basis = np.poly1d([1.0])
     for m, point in enumerate(points):
-        if m != l:
-            basis *= np.poly1d([1.0, -point]) / (points[l] - point)
+        if m != j:
+            basis *= np.poly1d([1.0, -point]) / (points[j] - point)
     return basis

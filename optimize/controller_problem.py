@@ -48,12 +48,12 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from ..controller.defaults import PUSH_DURATION
 from ..controller.derived_reference import GaitBalance, knot_count
 from ..controller.exact_gait import ExactGait
 from ..controller.limits import MAX_ANGLE, TILT_LIMITS, angle_peaks
 from ..controller.parameters import PHASES, ControllerParameters, carries_balance
 from ..controller.results import nominal_bands, recovery_time, tilt_and_speed
-from ..controller.defaults import PUSH_DURATION
 from ..controller.robustness import PAPER_ONSET
 from ..controller.simulation import MODES, ClosedLoop, Push
 from .held_bound import held_feasible
@@ -106,8 +106,9 @@ class Scenarios:
     @property
     def runs(self) -> list[tuple[float, float]]:
         """The pushed runs' (force N, onset s), the paper's first."""
-        return [(force, self.onset) for force in self.pushes] + \
-            [(self.onset_force, onset) for onset in self.onsets]
+        return [(force, self.onset) for force in self.pushes] + [
+            (self.onset_force, onset) for onset in self.onsets
+        ]
 
 
 @dataclass(frozen=True)
@@ -119,8 +120,10 @@ class ControllerLayout:
     @property
     def balance_joints(self) -> list[list[int]]:
         """Per phase, the joints (indices) that may carry its balance coefficients."""
-        return [[j for j, name in enumerate(self.joints) if carries_balance(name, phase)]
-                for phase in PHASES]
+        return [
+            [j for j, name in enumerate(self.joints) if carries_balance(name, phase)]
+            for phase in PHASES
+        ]
 
     @property
     def size(self) -> int:
@@ -128,8 +131,9 @@ class ControllerLayout:
 
     def encode(self, controller: ControllerParameters) -> np.ndarray:
         """z of ``controller`` (its gains projected first; BDCs floored at LOGIT_FLOOR)."""
-        gains = held_feasible(np.r_[controller.kp, controller.kd, controller.kp_tilt,
-                                    controller.kd_tilt])
+        gains = held_feasible(
+            np.r_[controller.kp, controller.kd, controller.kp_tilt, controller.kd_tilt]
+        )
         z = [np.log(gains)]
         for j, joints in enumerate(self.balance_joints):
             share = np.maximum(controller.bdc[joints, j], LOGIT_FLOOR)
@@ -139,17 +143,24 @@ class ControllerLayout:
     def decode(self, z: np.ndarray, template: ControllerParameters) -> ControllerParameters:
         """The controller of z: ``template`` with z's gains, BDCs and θ_set, no reference."""
         n = len(self.joints)
-        gains = held_feasible(np.exp(z[:2 * n + 2]))
+        gains = held_feasible(np.exp(z[: 2 * n + 2]))
         bdc, at = np.zeros((n, len(PHASES))), 2 * n + 2
         for j, joints in enumerate(self.balance_joints):
-            logits = np.r_[0.0, z[at:at + len(joints) - 1]]
+            logits = np.r_[0.0, z[at : at + len(joints) - 1]]
             at += len(joints) - 1
             weights = np.exp(logits - logits.max())
             bdc[joints, j] = weights / weights.sum()
         tilt = float(np.clip(z[at], TILT_LIMITS[0] + TILT_MARGIN, TILT_LIMITS[1] - TILT_MARGIN))
-        return replace(template, kp=gains[:n], kd=gains[n:2 * n], kp_tilt=float(gains[2 * n]),
-                       kd_tilt=float(gains[2 * n + 1]), bdc=bdc, tilt_target=tilt,
-                       reference=None)
+        return replace(
+            template,
+            kp=gains[:n],
+            kd=gains[n : 2 * n],
+            kp_tilt=float(gains[2 * n]),
+            kd_tilt=float(gains[2 * n + 1]),
+            bdc=bdc,
+            tilt_target=tilt,
+            reference=None,
+        )
 
 
 @dataclass
@@ -180,10 +191,14 @@ class ControllerProblem:
         if not self._built:
             model, gait = self.gait.model, self.gait
             self._built.update(
-                balance=GaitBalance(model, gait.knot_states(knot_count(gait.period)),
-                                    gait.period, gait.ground),
-                loops={mode: ClosedLoop(model, mode=mode, ground=gait.ground)
-                       for mode in self.scenarios.modes})
+                balance=GaitBalance(
+                    model, gait.knot_states(knot_count(gait.period)), gait.period, gait.ground
+                ),
+                loops={
+                    mode: ClosedLoop(model, mode=mode, ground=gait.ground)
+                    for mode in self.scenarios.modes
+                },
+            )
         return self._built
 
     def controller(self, z: np.ndarray) -> ControllerParameters:
@@ -198,9 +213,12 @@ class ControllerProblem:
         controller = self.controller(z)
         excess = float(angle_peaks(controller.reference).max() - MAX_ANGLE)
         if excess > 0:
-            return {"cost": FALL_COST * (self.run_count + 1) + excess, "modes": {},
-                    "infeasible": f"its derived reference reaches {MAX_ANGLE + excess:.4g} "
-                                  "rad", "runs": self.run_count}
+            return {
+                "cost": FALL_COST * (self.run_count + 1) + excess,
+                "modes": {},
+                "infeasible": f"its derived reference reaches {MAX_ANGLE + excess:.4g} rad",
+                "runs": self.run_count,
+            }
         modes = {mode: self._evaluate_mode(mode, controller) for mode in self.scenarios.modes}
         return {"cost": float(sum(m["cost"] for m in modes.values())), "modes": modes}
 
@@ -214,30 +232,47 @@ class ControllerProblem:
         length = max(cycles * gait.period, horizon if pushed else 0.0)
         nominal = loop.run(gait.start, length, c, reference, p)
         if nominal["fall_time"] is not None:
-            return {"cost": FALL_COST * (len(pushed) + 1) + length - nominal["fall_time"],
-                    "fall_time": nominal["fall_time"], "following_deg": None, "pushes": [],
-                    "runs": len(pushed) + 1}
+            return {
+                "cost": FALL_COST * (len(pushed) + 1) + length - nominal["fall_time"],
+                "fall_time": nominal["fall_time"],
+                "following_deg": None,
+                "pushes": [],
+                "runs": len(pushed) + 1,
+            }
         a = model.actuated_index
         following = float(np.rad2deg(np.abs(nominal["x"][a] - gait.at(nominal["t"])[a]).max()))
         cost = FOLLOW_COST * max(0.0, following - FOLLOWING_LIMITS[mode])
         bands = nominal_bands(model, nominal, gait.period)
         outcomes = []
         for force, onset in pushed:
-            fall, recovery = self._pushed_run(loop, nominal, bands, Push(force, onset,
-                                                                          PUSH_DURATION),
-                                              controller, horizon)
+            fall, recovery = self._pushed_run(
+                loop, nominal, bands, Push(force, onset, PUSH_DURATION), controller, horizon
+            )
             if fall is not None:
                 cost += FALL_COST + horizon - fall
             else:
                 taken = horizon - onset - PUSH_DURATION if recovery is None else recovery
                 cost += max(0.0, taken - RECOVERY_LIMIT) + RECOVERY_COST * taken
-            outcomes.append({"force": force, "onset": onset, "fall_time": fall,
-                             "recovery_time": recovery})
-        return {"cost": float(cost), "fall_time": None, "following_deg": following,
-                "pushes": outcomes, "runs": len(pushed) + 1}
+            outcomes.append(
+                {"force": force, "onset": onset, "fall_time": fall, "recovery_time": recovery}
+            )
+        return {
+            "cost": float(cost),
+            "fall_time": None,
+            "following_deg": following,
+            "pushes": outcomes,
+            "runs": len(pushed) + 1,
+        }
 
-    def _pushed_run(self, loop: ClosedLoop, nominal: dict, bands, push: Push,
-                    controller: ControllerParameters, horizon: float):
+    def _pushed_run(
+        self,
+        loop: ClosedLoop,
+        nominal: dict,
+        bands,
+        push: Push,
+        controller: ControllerParameters,
+        horizon: float,
+    ):
         """(fall time, recovery time) of ``push`` (s; None: no fall, no recovery), from the
         unpushed run's update before the onset (the same run as one from the gait's start,
         to rounding: in continuous mode the last RK4 step before the onset already sees
@@ -250,8 +285,15 @@ class ControllerProblem:
         times, signals = [], []
         stop = min(end + period, horizon)
         while True:
-            run = loop.run(x, stop - t, controller.vector(), controller.reference,
-                           model.default_parameters, push, start_time=t)
+            run = loop.run(
+                x,
+                stop - t,
+                controller.vector(),
+                controller.reference,
+                model.default_parameters,
+                push,
+                start_time=t,
+            )
             if run["fall_time"] is not None:
                 return run["fall_time"], None
             # the last update's start is the next segment's first
@@ -272,6 +314,9 @@ def falls(evaluation: dict) -> int:
     of its runs, the pushes not simulated; an infeasible candidate: every run)."""
     if "infeasible" in evaluation:
         return evaluation["runs"]
-    return sum(m["runs"] if m["fall_time"] is not None
-               else sum(o["fall_time"] is not None for o in m["pushes"])
-               for m in evaluation["modes"].values())
+    return sum(
+        m["runs"]
+        if m["fall_time"] is not None
+        else sum(o["fall_time"] is not None for o in m["pushes"])
+        for m in evaluation["modes"].values()
+    )

@@ -55,9 +55,15 @@ def _evaluate(z: np.ndarray) -> dict:
     return _PROBLEM["problem"].evaluate(z)
 
 
-def search_controller(problem: ControllerProblem, start: ControllerParameters,
-                      evaluations: int = EVALUATIONS, workers: int | None = None,
-                      seed: int = SEED, progress=print, started=None) -> ControllerSearch:
+def search_controller(
+    problem: ControllerProblem,
+    start: ControllerParameters,
+    evaluations: int = EVALUATIONS,
+    workers: int | None = None,
+    seed: int = SEED,
+    progress=print,
+    started=None,
+) -> ControllerSearch:
     """CMA-ES on ``problem`` from ``start`` (module docstring) over ``evaluations``
     candidates on ``workers`` processes (default one per core); ``progress(text)`` hears of
     each generation; ``started()``, if given, is called once the workers are up (work
@@ -70,8 +76,9 @@ def search_controller(problem: ControllerProblem, start: ControllerParameters,
     total = problem.run_count
     stds = np.ones(problem.layout.size)
     stds[-1] = TILT_SIGMA / SIGMA
-    search = cma.CMAEvolutionStrategy(z0, SIGMA, {
-        "seed": seed, "verbose": -9, "popsize": POPULATION, "CMA_stds": stds})
+    search = cma.CMAEvolutionStrategy(
+        z0, SIGMA, {"seed": seed, "verbose": -9, "popsize": POPULATION, "CMA_stds": stds}
+    )
     best, best_z, history = first, z0, []
     with process_pool(workers, initializer=_adopt, initargs=(problem,)) as pool:
         while search.countevals < evaluations and not search.stop():
@@ -85,10 +92,18 @@ def search_controller(problem: ControllerProblem, start: ControllerParameters,
             for z, result in zip(candidates, results):
                 if result["cost"] < best["cost"]:
                     best, best_z = result, np.asarray(z)
-            history.append({"evaluations": int(search.result.evaluations),
-                            "best_cost": best["cost"], "falls": falls(best)})
-            progress(f"  {history[-1]['evaluations']:>5} controllers simulated: best cost "
-                     f"{best['cost']:.4g}, {falls(best)} of {total} runs fall "
-                     f"({time.perf_counter() - begin:.0f} s)")
-    return ControllerSearch(problem.controller(best_z), best_z, best, first, history, seed,
-                            time.perf_counter() - begin)
+            history.append(
+                {
+                    "evaluations": int(search.result.evaluations),
+                    "best_cost": best["cost"],
+                    "falls": falls(best),
+                }
+            )
+            progress(
+                f"  {history[-1]['evaluations']:>5} controllers simulated: best cost "
+                f"{best['cost']:.4g}, {falls(best)} of {total} runs fall "
+                f"({time.perf_counter() - begin:.0f} s)"
+            )
+    return ControllerSearch(
+        problem.controller(best_z), best_z, best, first, history, seed, time.perf_counter() - begin
+    )

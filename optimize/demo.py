@@ -18,10 +18,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..atomic import ResultFolder
-from ..controller.evaluation import simulate_controller
+from ..controller.evaluation import simulate_controller, write_simulation
 from ..controller.parameters import BASELINE, load_controller
 from ..controller.reference import CONSISTENT_REFERENCE, load_fourier_csv
-from ..controller.evaluation import write_simulation
 from ..controller.simulation import MODES, Push, tracked_reference_and_start
 from ..model import load
 from .output import write_optimize_result
@@ -53,8 +52,7 @@ class DemoFailed(RuntimeError):
     """A step of the demo did not succeed; the message names it."""
 
 
-def run_demo(settings: DemoSettings, out: Path, argv: list[str], progress=print
-             ) -> DemoResult:
+def run_demo(settings: DemoSettings, out: Path, argv: list[str], progress=print) -> DemoResult:
     """Run the demo's steps (module docstring) into the existing folder ``out``; ``argv``
     is the command line recorded in every step's provenance. Raises :class:`DemoFailed`
     when the optimization fails."""
@@ -87,14 +85,21 @@ def _compare(controllers: dict[str, Path], out: Path, argv) -> dict[str, dict]:
         own = controller.reference is not None
         for mode in MODES:
             folder = out / (name + ("" if mode == "held" else "-continuous"))
-            result = simulate_controller(model, controller, reference, x0, CYCLES, data,
-                                         mode, PUSH)
-            result.summary.update({
-                "reference": f"{name} [reference]" if own else "consistent",
-                "controller_file": str(path), "initial_state_from": start_from})
+            result = simulate_controller(model, controller, reference, x0, CYCLES, data, mode, PUSH)
+            result.summary.update(
+                {
+                    "reference": f"{name} [reference]" if own else "consistent",
+                    "controller_file": str(path),
+                    "initial_state_from": start_from,
+                }
+            )
             with _step_folder(folder, argv) as step:
-                write_simulation(step.path, result, {
-                    "controller": path, "reference": path if own else CONSISTENT_REFERENCE},
-                    argv, f"{name} controller, {mode} torques")
+                write_simulation(
+                    step.path,
+                    result,
+                    {"controller": path, "reference": path if own else CONSISTENT_REFERENCE},
+                    argv,
+                    f"{name} controller, {mode} torques",
+                )
             runs[folder.name] = result.summary
     return runs

@@ -23,8 +23,11 @@ def held_bound_rows(c, n_joints: int):
     latter for Λd_u."""
     layout = ParameterLayout(n_joints)
     kp, kd, kd_tilt = c[layout.kp], c[layout.kd], c[layout.kd_tilt]
-    return ca.vertcat(kp * CONTROL_PERIOD - kd, kd * CONTROL_PERIOD - HELD_DAMPING_LIMIT,
-                      kd_tilt * CONTROL_PERIOD - HELD_DAMPING_LIMIT)
+    return ca.vertcat(
+        kp * CONTROL_PERIOD - kd,
+        kd * CONTROL_PERIOD - HELD_DAMPING_LIMIT,
+        kd_tilt * CONTROL_PERIOD - HELD_DAMPING_LIMIT,
+    )
 
 
 def held_bound_violations(gains: np.ndarray, joints: tuple[str, ...]) -> list[str]:
@@ -33,10 +36,11 @@ def held_bound_violations(gains: np.ndarray, joints: tuple[str, ...]) -> list[st
     n_a, layout = len(joints), ParameterLayout(len(joints))
     kp, kd = gains[layout.kp], gains[layout.kd]
     top = HELD_DAMPING_LIMIT / CONTROL_PERIOD
-    phrases = ([f"{name} kd {d:g} < kp dt {p * CONTROL_PERIOD:g}"
-                for name, p, d in zip(joints, kp, kd)]
-               + [f"{name} kd {d:g} > {top:g}" for name, d in zip(joints, kd)]
-               + [f"kd_tilt {gains[layout.kd_tilt]:g} > {top:g}"])
+    phrases = (
+        [f"{name} kd {d:g} < kp dt {p * CONTROL_PERIOD:g}" for name, p, d in zip(joints, kp, kd)]
+        + [f"{name} kd {d:g} > {top:g}" for name, d in zip(joints, kd)]
+        + [f"kd_tilt {gains[layout.kd_tilt]:g} > {top:g}"]
+    )
     rows = np.array(held_bound_rows(np.asarray(gains, dtype=float), n_a)).ravel()
     return [phrase for phrase, row in zip(phrases, rows) if row > 0]
 

@@ -22,9 +22,12 @@ def check_options(options: dict) -> str | None:
     x = ca.SX.sym("x")
     with captured_stdout() as printed:  # print level 1: errors only
         try:
-            check = ca.nlpsol("check", "ipopt", {"x": x, "f": x ** 2},
-                              {**options, "ipopt.print_level": 1, "ipopt.sb": "yes",
-                               "print_time": False})
+            check = ca.nlpsol(
+                "check",
+                "ipopt",
+                {"x": x, "f": x**2},
+                {**options, "ipopt.print_level": 1, "ipopt.sb": "yes", "print_time": False},
+            )
             check(x0=1.0)  # a linear solver loads only now; an iteration limit is no error
             status = check.stats()["return_status"]
             failure = status if status == "Invalid_Option" else None
@@ -41,9 +44,11 @@ def check_options(options: dict) -> str | None:
     name = lines[0].rsplit("Option: ", 1)[-1].removesuffix(" Check the option documentation.")
     name = name.rstrip(".")
     if "Valid Settings:" in lines:
-        valid = ", ".join(line.split(" (")[0] for line in
-                          lines[lines.index("Valid Settings:") + 1:]
-                          if not line.startswith("Default"))
+        valid = ", ".join(
+            line.split(" (")[0]
+            for line in lines[lines.index("Valid Settings:") + 1 :]
+            if not line.startswith("Default")
+        )
     else:  # a number's range, "0 < (default) <= +inf"
         ranges = [line for line in lines if "<" in line and "(" in line]
         valid = re.sub(r"\(.*?\)", name, ranges[0]) if ranges else ""

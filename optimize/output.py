@@ -22,8 +22,11 @@ def write_optimize_result(out: Path, result, settings, inputs, argv: list[str]) 
     out = Path(out)
     result.metrics["provenance"] = provenance(
         {"controller": controller_path(settings.params), "weights": settings.weights},
-        inputs.model, step=result.problem.period / settings.mesh,
-        mode="the gait alone (Radau collocation)", argv=argv)
+        inputs.model,
+        step=result.problem.period / settings.mesh,
+        mode="the gait alone (Radau collocation)",
+        argv=argv,
+    )
     write_controller(out / "controller.toml", result.controller, result.comments)
     write_solution_csv(out / "solution.csv", result)
     write_typed(out / "metrics.json", "optimization", result.metrics)
@@ -47,11 +50,13 @@ def write_solution_csv(path: Path, result) -> None:
     units, angles in rad), one row a point (the start has no accelerations: empty)."""
     collocation, solution = result.collocation, result.solution
     model = result.problem.model
-    names = (["time [s]"] + [f"{c} [{_unit(model, c)}]" for c in model.coordinates]
-             + [f"{c}_rate [{_unit(model, c)}/s]" for c in model.coordinates]
-             + [f"{c}_acceleration [{_unit(model, c)}/s^2]" for c in model.coordinates])
-    accelerations = np.hstack([np.full((model.n_coordinates, 1), np.nan),
-                               solution.accelerations])
+    names = (
+        ["time [s]"]
+        + [f"{c} [{_unit(model, c)}]" for c in model.coordinates]
+        + [f"{c}_rate [{_unit(model, c)}/s]" for c in model.coordinates]
+        + [f"{c}_acceleration [{_unit(model, c)}/s^2]" for c in model.coordinates]
+    )
+    accelerations = np.hstack([np.full((model.n_coordinates, 1), np.nan), solution.accelerations])
     table = np.vstack([collocation.times, solution.states, accelerations]).T
     lines = [signature_line(), ",".join(names)]
     lines += [",".join("" if np.isnan(v) else f"{v:.10g}" for v in row) for row in table]

@@ -24,21 +24,31 @@ def load_weights(path: Path | str = DEFAULT_WEIGHTS) -> dict[str, float]:
     except InputFileError as err:
         raise ControllerFileError(err.path, "file", None, err.problem) from None
     except tomllib.TOMLDecodeError as err:
-        raise ControllerFileError(path, "toml", str(err).split("\n")[0],
-                                  "TOML syntax error") from None
+        raise ControllerFileError(
+            path, "toml", str(err).split("\n")[0], "TOML syntax error"
+        ) from None
     table = data.get("objective")
     if not isinstance(table, dict):
         raise ControllerFileError(path, "objective", table, "missing section")
     for key in sorted(table):
         if key not in WEIGHT_KEYS:
-            raise ControllerFileError(path, f"objective.{key}", table[key],
-                                      f"unknown weight (weights: {', '.join(WEIGHT_KEYS)})")
+            raise ControllerFileError(
+                path,
+                f"objective.{key}",
+                table[key],
+                f"unknown weight (weights: {', '.join(WEIGHT_KEYS)})",
+            )
     values = {}
     for key in WEIGHT_KEYS:
         value = table.get(key)
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or \
-                not math.isfinite(value) or value < 0:
-            raise ControllerFileError(path, f"objective.{key}", value,
-                                      "must be a non-negative number")
+        if (
+            isinstance(value, bool)
+            or not isinstance(value, (int, float))
+            or not math.isfinite(value)
+            or value < 0
+        ):
+            raise ControllerFileError(
+                path, f"objective.{key}", value, "must be a non-negative number"
+            )
         values[key] = float(value)
     return values

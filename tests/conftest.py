@@ -36,8 +36,9 @@ def shipped_optimum(model):
     start = shipped.start_state(model.coordinates)
     loop = ClosedLoop(model, mode="continuous")
     walk = loop.run(start, reference.period + 0.002, c, reference, model.default_parameters)
-    return SimpleNamespace(controller=shipped, c=c, reference=reference, start=start,
-                           loop=loop, walk=walk)
+    return SimpleNamespace(
+        controller=shipped, c=c, reference=reference, start=start, loop=loop, walk=walk
+    )
 
 
 def random_states(n_coordinates: int, count: int, seed: int = 0):
@@ -51,12 +52,19 @@ def random_states(n_coordinates: int, count: int, seed: int = 0):
 # worker) end together instead of one waiting on a long file picked up last. With an
 # empty compile cache test_stability.py builds the stability derivatives; test_stabilize.py
 # needs them too, so it comes last, when they are built.
-LONGEST_FIRST = ("test_stability.py", "test_reference_fit.py", "test_optimize_cli.py",
-                 "test_readme.py")
+LONGEST_FIRST = (
+    "test_stability.py",
+    "test_reference_fit.py",
+    "test_optimize_cli.py",
+    "test_readme.py",
+)
 # Files marked slow (`pytest -m "not slow"` runs the rest, about 2 minutes with a warm
 # compile cache): each spends more than about 30 s solving, fitting or compiling.
-SLOW = LONGEST_FIRST + ("test_articulated_body.py", "test_robustness.py",
-                        "test_data_safety_properties.py")
+SLOW = LONGEST_FIRST + (
+    "test_articulated_body.py",
+    "test_robustness.py",
+    "test_data_safety_properties.py",
+)
 
 
 def pytest_collection_modifyitems(items):

@@ -13,12 +13,14 @@ from biogait.controller.contact import FRICTION_SMOOTHING, SphereContact
 def slip_ratio(law: SphereContact, constants: dict) -> float:
     """r = √(|v_t|² + cf) / v_tr of one sphere's contact."""
     slip = np.hypot(float(law.slip_x), float(law.slip_y))
-    return float(np.sqrt(slip ** 2 + constants["constant_contact_force"])
-                 / constants["transition_velocity"])
+    return float(
+        np.sqrt(slip**2 + constants["constant_contact_force"]) / constants["transition_velocity"]
+    )
 
 
-def agrees_with_opensim(law: SphereContact, theirs, constants: dict,
-                        tolerance: float = 1e-8) -> bool:
+def agrees_with_opensim(
+    law: SphereContact, theirs, constants: dict, tolerance: float = 1e-8
+) -> bool:
     """Whether our wrench ``law`` is OpenSim's ``theirs`` (fx, fy, mz): to ``tolerance``
     of its size outside the smoothing's window, within the window's bound inside it."""
     ours = np.array([float(v) for v in law.wrench])

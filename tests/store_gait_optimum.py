@@ -35,7 +35,7 @@ def stored_exact_gait():
 
     table = np.loadtxt(STORED, delimiter=",")
     collocation, _ = default_collocation()
-    states, _ = collocation.unpack(table[:collocation.layout.size, 0])
+    states, _ = collocation.unpack(table[: collocation.layout.size, 0])
     model, period = collocation.problem.model, collocation.problem.period
     knots = knot_count(period)
     collocated = collocation.interpolate(states, np.arange(knots) * period / knots)
@@ -52,11 +52,13 @@ def main() -> None:
     lam_g, lam_x = solution.multipliers
     width = max(len(solution.scaled), len(lam_g))
     table = np.full((width, 3), np.nan)
-    table[:len(solution.scaled), 0], table[:len(lam_x), 1] = solution.scaled, lam_x
-    table[:len(lam_g), 2] = lam_g
-    header = ("written by tests/store_gait_optimum.py: the default gait optimum, "
-              f"{solution.status} in {solution.iterations} iterations at smoothing "
-              f"{solution.smoothing:g} W\nz_scaled,lam_x,lam_g")
+    table[: len(solution.scaled), 0], table[: len(lam_x), 1] = solution.scaled, lam_x
+    table[: len(lam_g), 2] = lam_g
+    header = (
+        "written by tests/store_gait_optimum.py: the default gait optimum, "
+        f"{solution.status} in {solution.iterations} iterations at smoothing "
+        f"{solution.smoothing:g} W\nz_scaled,lam_x,lam_g"
+    )
     np.savetxt(STORED, table, delimiter=",", header=header, fmt="%.17g")
     print(f"written {STORED}")
 

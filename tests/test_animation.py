@@ -4,10 +4,10 @@ writes a GIF of a run and refuses a folder without a trajectory."""
 from __future__ import annotations
 
 import numpy as np
+from conftest import random_states
 
 from biogait.cli import main
 from biogait.controller.animation import body_frames, ffmpeg_executable
-from conftest import random_states
 
 
 def test_stick_figure_kinematics_match_the_model(model):
@@ -19,8 +19,9 @@ def test_stick_figure_kinematics_match_the_model(model):
             origin, angle = frames[pt["body"]]
             c, s = np.cos(angle), np.sin(angle)
             local = np.array([p[f"{pt['name']}.x"], p[f"{pt['name']}.y"]])
-            np.testing.assert_allclose(origin + np.array([[c, -s], [s, c]]) @ local,
-                                       positions[:, j], atol=1e-12)
+            np.testing.assert_allclose(
+                origin + np.array([[c, -s], [s, c]]) @ local, positions[:, j], atol=1e-12
+            )
 
 
 def test_animate_writes_a_gif(tmp_path, capsys):
@@ -41,11 +42,26 @@ def test_animate_draws_the_runs_subject_and_ground(tmp_path):
     from biogait.controller.ground import Slope
 
     run = tmp_path / "run"
-    assert main(["simulate", "--cycles", "0.2", "--ground", "slope:5", "--subject",
-                 "height=1.9,mass=95", "--out", str(run)]) == 0
+    assert (
+        main(
+            [
+                "simulate",
+                "--cycles",
+                "0.2",
+                "--ground",
+                "slope:5",
+                "--subject",
+                "height=1.9,mass=95",
+                "--out",
+                str(run),
+            ]
+        )
+        == 0
+    )
     model, ground = _run_model(run)
     assert ground == Slope(5.0)
-    assert model.default_parameters[model.parameter_names.index("thigh_r.mass")] == \
-        np.float64(0.1416 * 95)
+    assert model.default_parameters[model.parameter_names.index("thigh_r.mass")] == np.float64(
+        0.1416 * 95
+    )
     assert main(["animate", str(run), "--fps", "10"]) == 0
     assert (run / "animation.gif").stat().st_size > 5000

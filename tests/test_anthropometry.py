@@ -5,13 +5,20 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
-from biogait.anthropometry import (DE_LEVA_MALE, PAPER_SUBJECT, Subject, SubjectError,
-                                   parse_subject, shipped_comparison, subject_model,
-                                   subject_parameters)
-from biogait.controller.body import body_mass
 from conftest import random_states
 from oracles import PinocchioModel
+
+from biogait.anthropometry import (
+    DE_LEVA_MALE,
+    PAPER_SUBJECT,
+    Subject,
+    SubjectError,
+    parse_subject,
+    shipped_comparison,
+    subject_model,
+    subject_parameters,
+)
+from biogait.controller.body import body_mass
 
 SUBJECTS = (Subject(1.55, 50.0), Subject(1.75, 70.0), Subject(1.90, 95.0))
 
@@ -21,8 +28,9 @@ def relative_error(a, b):
 
 
 @pytest.mark.parametrize("subject", SUBJECTS)
-def test_subject_dynamics_match_pinocchio_built_from_the_same_numbers(model, model_description,
-                                                                      subject):
+def test_subject_dynamics_match_pinocchio_built_from_the_same_numbers(
+    model, model_description, subject
+):
     p = subject_parameters(model, subject)
     oracle = PinocchioModel(model_description, dict(zip(model.parameter_names, p)))
     shipped = PinocchioModel(model_description)
@@ -36,19 +44,21 @@ def test_subject_dynamics_match_pinocchio_built_from_the_same_numbers(model, mod
 
 def test_the_table_scales_with_height_and_mass(model):
     names = model.parameter_names
-    small, tall = (dict(zip(names, subject_parameters(model, s))) for s in
-                   (Subject(1.60, 60.0), Subject(1.92, 90.0)))
+    small, tall = (
+        dict(zip(names, subject_parameters(model, s)))
+        for s in (Subject(1.60, 60.0), Subject(1.92, 90.0))
+    )
     assert tall["shank_r.joint_y"] / small["shank_r.joint_y"] == pytest.approx(1.92 / 1.60)
     assert tall["toe_r.radius"] / small["toe_r.radius"] == pytest.approx(1.92 / 1.60)
     assert tall["thigh_l.mass"] / small["thigh_l.mass"] == pytest.approx(1.5)
-    assert tall["thigh_r.inertia"] / small["thigh_r.inertia"] == \
-        pytest.approx(1.5 * (1.92 / 1.60) ** 2)
+    assert tall["thigh_r.inertia"] / small["thigh_r.inertia"] == pytest.approx(
+        1.5 * (1.92 / 1.60) ** 2
+    )
     for subject in SUBJECTS:
-        assert body_mass(subject_model(model, subject)) == pytest.approx(subject.mass,
-                                                                         rel=1e-12)
+        assert body_mass(subject_model(model, subject)) == pytest.approx(subject.mass, rel=1e-12)
     assert sum(m for _, m, _, _ in DE_LEVA_MALE.values()) + sum(
-        DE_LEVA_MALE[s][1] for s in ("upper_arm", "forearm", "hand", "thigh", "shank",
-                                     "foot")) == pytest.approx(1.0)
+        DE_LEVA_MALE[s][1] for s in ("upper_arm", "forearm", "hand", "thigh", "shank", "foot")
+    ) == pytest.approx(1.0)
 
 
 def test_the_paper_subject_comes_close_to_the_shipped_parameters(model):
@@ -56,20 +66,31 @@ def test_the_paper_subject_comes_close_to_the_shipped_parameters(model):
     assert set(ratios) == {"hat", "thigh", "shank", "foot"}
     for segment, row in ratios.items():
         for quantity, ratio in row.items():
-            assert segment == "hat" and quantity == "length" or 0.5 < ratio < 1.3, \
-                (segment, quantity, ratio)
+            assert segment == "hat" and quantity == "length" or 0.5 < ratio < 1.3, (
+                segment,
+                quantity,
+                ratio,
+            )
     assert ratios["hat"]["mass"] == pytest.approx(1.0, abs=0.02)
     assert ratios["foot"]["length"] == pytest.approx(1.0, abs=0.01)
     assert subject_model(model, PAPER_SUBJECT).default_parameters is not model.default_parameters
-    assert model.default_parameters[model.parameter_names.index("thigh_r.mass")] == \
-        pytest.approx(8.25393044065955)  # the shipped model is untouched
+    assert model.default_parameters[model.parameter_names.index("thigh_r.mass")] == pytest.approx(
+        8.25393044065955
+    )  # the shipped model is untouched
 
 
-@pytest.mark.parametrize("spec, reason", [
-    ("height=-1.7,mass=70", "outside"), ("height=1.75,mass=0", "outside"),
-    ("height=1.75", "expected"), ("height=1.75,mass=70,mass=71", "expected"),
-    ("height=tall,mass=70", "not a number"), ("height=1.75,mass=nan", "outside"),
-    ("weight=70,height=1.7", "expected")])
+@pytest.mark.parametrize(
+    "spec, reason",
+    [
+        ("height=-1.7,mass=70", "outside"),
+        ("height=1.75,mass=0", "outside"),
+        ("height=1.75", "expected"),
+        ("height=1.75,mass=70,mass=71", "expected"),
+        ("height=tall,mass=70", "not a number"),
+        ("height=1.75,mass=nan", "outside"),
+        ("weight=70,height=1.7", "expected"),
+    ],
+)
 def test_bad_subjects_are_refused_by_name(spec, reason):
     with pytest.raises(SubjectError, match=reason) as err:
         parse_subject(spec)

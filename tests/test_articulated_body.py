@@ -8,12 +8,12 @@ import dataclasses
 
 import numpy as np
 import pytest
+from conftest import random_states
 
 from biogait.bench.scaling import chain_model, humanoid_model
 from biogait.codegen.casadi_functions import build_functions
 from biogait.codegen.derive import derive
 from biogait.codegen.model_file import ModelFileError, load_model
-from conftest import random_states
 
 
 def _functions(path, method):

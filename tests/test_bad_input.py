@@ -12,8 +12,12 @@ import numpy as np
 import pytest
 
 from biogait.cli import main
-from biogait.controller.parameters import (BASELINE, ControllerFileError, controller_path,
-                                           load_controller)
+from biogait.controller.parameters import (
+    BASELINE,
+    ControllerFileError,
+    controller_path,
+    load_controller,
+)
 from biogait.controller.reference import CONSISTENT_REFERENCE, RAW_REFERENCE, load_fourier_csv
 from biogait.controller.simulation import DEFAULT_STEPS
 from biogait.input_files import InputFileError
@@ -35,9 +39,12 @@ def _refused(capsys, tmp_path, argv) -> str:
 
 
 SIMULATE_REFUSALS = [
-    (["--cycles", "nan"], "finite"), (["--cycles", "inf"], "finite"),
-    (["--cycles", "1e9"], "outside"), (["--cycles", "1e-9"], "outside"),
-    (["--push", "nan"], "finite"), (["--push", "inf"], "finite"),
+    (["--cycles", "nan"], "finite"),
+    (["--cycles", "inf"], "finite"),
+    (["--cycles", "1e9"], "outside"),
+    (["--cycles", "1e-9"], "outside"),
+    (["--push", "nan"], "finite"),
+    (["--push", "inf"], "finite"),
     (["--push", "100", "--push-start", "nan"], "finite"),
     (["--push", "100", "--push-start", "100"], "after the run"),
     (["--push", "100", "--push-start", "-5"], "outside"),
@@ -50,11 +57,13 @@ SIMULATE_REFUSALS = [
     (["--reference", "raw", "--sinkage", "nan"], "finite"),
     (["--reference", "raw", "--sinkage", "1e6"], "outside"),
     (["--cycles", ""], "number"),
-    (["--ground", "slope:90"], "outside"), (["--ground", "step:0.5@3"], "outside"),
-    (["--ground", "hill"], "expected"), (["--ground", "slope:nan"], "not finite"),
+    (["--ground", "slope:90"], "outside"),
+    (["--ground", "step:0.5@3"], "outside"),
+    (["--ground", "hill"], "expected"),
+    (["--ground", "slope:nan"], "not finite"),
     (["--ground", "slope:5", "--plant", "opensim"], "level ground"),
-    (["--subject", "height=-1.7,mass=70"], "outside"), (["--subject", "height=1.7,mass=0"],
-                                                         "outside"),
+    (["--subject", "height=-1.7,mass=70"], "outside"),
+    (["--subject", "height=1.7,mass=0"], "outside"),
     (["--subject", "height=1.7,weight=70"], "expected"),
 ]
 
@@ -66,10 +75,14 @@ def test_simulate_refuses_bad_numbers(options, reason, tmp_path, capsys):
 
 
 ROBUSTNESS_REFUSALS = [
-    (["--push-start", "nan,100"], "finite"), (["--push-start", "1.5,100"], "after the run"),
-    (["--workers", "0"], "outside"), (["--cycles", "0"], "outside"),
-    (["--push", "nan"], "finite"), (["--push", "-30"], "outside"),
-    (["--push-directions", "sideways"], "forward"), (["--push-directions", "forward,forward"], "forward"),
+    (["--push-start", "nan,100"], "finite"),
+    (["--push-start", "1.5,100"], "after the run"),
+    (["--workers", "0"], "outside"),
+    (["--cycles", "0"], "outside"),
+    (["--push", "nan"], "finite"),
+    (["--push", "-30"], "outside"),
+    (["--push-directions", "sideways"], "forward"),
+    (["--push-directions", "forward,forward"], "forward"),
 ]
 
 
@@ -80,28 +93,45 @@ def test_robustness_refuses_bad_numbers(options, reason, tmp_path, capsys):
 
 
 def test_robustness_takes_both_directions_as_its_message_offers(tmp_path, capsys):
-    assert main(["robustness", "--push-directions", "both", "--dry-run",
-                 "--out", str(tmp_path / "o")]) == 0
+    assert (
+        main(["robustness", "--push-directions", "both", "--dry-run", "--out", str(tmp_path / "o")])
+        == 0
+    )
     assert not (tmp_path / "o").exists()
 
 
-@pytest.mark.parametrize("argv", [
-    ["animate", "RUN", "--playback", "nan"], ["animate", "RUN", "--fps", "0"],
-    ["optimize", "--mesh", "3"], ["optimize", "--trust-radius", "nan"],
-    ["optimize", "--push", "10,inf"], ["optimize", "--ipopt", "tol=nan"],
-    ["optimize", "--stable-target", "nan"], ["optimize", "--robust", "--evaluations", "0"],
-    ["optimize", "--seed", "-1"], ["demo", "--refit-radius", "nan"],
-    ["fit-reference", "--sinkage", "nan"], ["stability", "--push-start", "5"],
-    ["bench", "--repeats", "0"], ["example", "--state", "nan"],
-    ["optimize", "--subject", "height=-1.7,mass=70"], ["optimize", "--subject", "height=1.7"],
-    ["optimize", "--reference", "RUN/missing.csv"], ["fit-reference", "--subject", "mass=0"],
-    ["fit-reference", "--subject", "height=1.7,mass=0"], ["steps", "--cycles", "nan"],
-    ["steps", "--params", "RUN/missing.toml"], ["optimize", "--ground", "step:0.01@3"],
-    ["optimize", "--ground", "slope:40"],
-])
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["animate", "RUN", "--playback", "nan"],
+        ["animate", "RUN", "--fps", "0"],
+        ["optimize", "--mesh", "3"],
+        ["optimize", "--trust-radius", "nan"],
+        ["optimize", "--push", "10,inf"],
+        ["optimize", "--ipopt", "tol=nan"],
+        ["optimize", "--stable-target", "nan"],
+        ["optimize", "--robust", "--evaluations", "0"],
+        ["optimize", "--seed", "-1"],
+        ["demo", "--refit-radius", "nan"],
+        ["fit-reference", "--sinkage", "nan"],
+        ["stability", "--push-start", "5"],
+        ["bench", "--repeats", "0"],
+        ["example", "--state", "nan"],
+        ["optimize", "--subject", "height=-1.7,mass=70"],
+        ["optimize", "--subject", "height=1.7"],
+        ["optimize", "--reference", "RUN/missing.csv"],
+        ["fit-reference", "--subject", "mass=0"],
+        ["fit-reference", "--subject", "height=1.7,mass=0"],
+        ["steps", "--cycles", "nan"],
+        ["steps", "--params", "RUN/missing.toml"],
+        ["optimize", "--ground", "step:0.01@3"],
+        ["optimize", "--ground", "slope:40"],
+    ],
+)
 def test_other_commands_refuse_bad_numbers(argv, tmp_path, capsys):
-    argv = [str(tmp_path / "run") if a == "RUN" else a.replace("RUN/", f"{tmp_path}/run/")
-            for a in argv]
+    argv = [
+        str(tmp_path / "run") if a == "RUN" else a.replace("RUN/", f"{tmp_path}/run/") for a in argv
+    ]
     (tmp_path / "run").mkdir()
     (tmp_path / "run" / "trajectory.npz").write_bytes(b"")
     _refused(capsys, tmp_path, argv)
@@ -115,10 +145,13 @@ def _controller_text(**changes) -> str:
     return text
 
 
-@pytest.mark.parametrize("content, problem", [
-    (b"\x00\x01\x02\xff" * 10, "not UTF-8"),
-    ("[gains]\n# caf\xe9\n".encode("latin-1"), "not UTF-8"),
-])
+@pytest.mark.parametrize(
+    "content, problem",
+    [
+        (b"\x00\x01\x02\xff" * 10, "not UTF-8"),
+        ("[gains]\n# caf\xe9\n".encode("latin-1"), "not UTF-8"),
+    ],
+)
 def test_binary_and_latin1_controller_files_are_refused(tmp_path, content, problem):
     path = tmp_path / "c.toml"
     path.write_bytes(content)
@@ -137,20 +170,29 @@ def test_a_folder_an_empty_name_and_a_device_are_refused(tmp_path):
 def test_a_fifo_is_refused_without_hanging(tmp_path):
     fifo = tmp_path / "fifo.toml"
     os.mkfifo(fifo)
-    result = subprocess.run([sys.executable, "-m", "biogait.cli", "simulate", "--params",
-                             str(fifo), "--dry-run"], capture_output=True, text=True,
-                            timeout=120)
+    result = subprocess.run(
+        [sys.executable, "-m", "biogait.cli", "simulate", "--params", str(fifo), "--dry-run"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert result.returncode == 2 and "regular file" in result.stderr
 
 
-@pytest.mark.parametrize("old, new, problem", [
-    ("mid_stance      = { ankle_angle_r = 0.5606, hip_flexion_r = 0.4394 }",
-     "mid_stance      = { ankle_angle_r = 0.5606, knee_angle_r = 0.4394 }", "knees"),
-    ("kp_tilt = 277.331957339034", "kp_tilt = 1e300", "paper's bounds"),
-    ("ankle_angle_r = 1778.21967644131", "ankle_angle_r = -1.0", "paper's bounds"),
-    ("ankle_angle_r = 1778.21967644131, ", "", "missing"),
-    ("ankle_angle_r = 1778.21967644131", "ankle_angle_x = 1778.21967644131", "not an actuated"),
-])
+@pytest.mark.parametrize(
+    "old, new, problem",
+    [
+        (
+            "mid_stance      = { ankle_angle_r = 0.5606, hip_flexion_r = 0.4394 }",
+            "mid_stance      = { ankle_angle_r = 0.5606, knee_angle_r = 0.4394 }",
+            "knees",
+        ),
+        ("kp_tilt = 277.331957339034", "kp_tilt = 1e300", "paper's bounds"),
+        ("ankle_angle_r = 1778.21967644131", "ankle_angle_r = -1.0", "paper's bounds"),
+        ("ankle_angle_r = 1778.21967644131, ", "", "missing"),
+        ("ankle_angle_r = 1778.21967644131", "ankle_angle_x = 1778.21967644131", "not an actuated"),
+    ],
+)
 def test_controller_values_outside_the_paper_are_refused(tmp_path, old, new, problem):
     path = tmp_path / "c.toml"
     path.write_text(_controller_text(**{old: new}))
@@ -188,8 +230,9 @@ def test_gains_follow_their_joints_by_name_in_any_model_order():
         assert moved.kp[reordered.index(joint)] == shipped.kp[JOINTS.index(joint)]
         assert moved.kd[reordered.index(joint)] == shipped.kd[JOINTS.index(joint)]
         for phase in range(4):
-            assert moved.bdc[reordered.index(joint), phase] == \
-                shipped.bdc[JOINTS.index(joint), phase]
+            assert (
+                moved.bdc[reordered.index(joint), phase] == shipped.bdc[JOINTS.index(joint), phase]
+            )
 
 
 def _reference_file(tmp_path, edit) -> Path:
@@ -203,31 +246,50 @@ def _rows(lines):
     return [i for i, line in enumerate(lines) if not line.startswith("#")][1:]
 
 
-@pytest.mark.parametrize("edit, problem", [
-    (lambda ls: ls + [ls[_rows(ls)[0]]], "named twice"),
-    (lambda ls: [l.replace("ankle_angle_r,", "ankle_angle_r,nan,", 1)
-                 .rsplit(",", 1)[0] if l.startswith("ankle_angle_r") else l for l in ls],
-     "not finite"),
-    (lambda ls: [l.replace("ankle_angle_r,", "ankle_angle_r,1e999,", 1)
-                 .rsplit(",", 1)[0] if l.startswith("ankle_angle_r") else l for l in ls],
-     "not finite"),
-    (lambda ls: [l.replace(",a1,", ",x1,") for l in ls], "header"),
-    (lambda ls: [l.replace("knee_angle_l", "knee_angel_l") for l in ls], "not a coordinate"),
-    (lambda ls: [l for l in ls if not l.startswith("hip_flexion_l")], "no row for"),
-])
+@pytest.mark.parametrize(
+    "edit, problem",
+    [
+        (lambda ls: ls + [ls[_rows(ls)[0]]], "named twice"),
+        (
+            lambda ls: [
+                line.replace("ankle_angle_r,", "ankle_angle_r,nan,", 1).rsplit(",", 1)[0]
+                if line.startswith("ankle_angle_r")
+                else line
+                for line in ls
+            ],
+            "not finite",
+        ),
+        (
+            lambda ls: [
+                line.replace("ankle_angle_r,", "ankle_angle_r,1e999,", 1).rsplit(",", 1)[0]
+                if line.startswith("ankle_angle_r")
+                else line
+                for line in ls
+            ],
+            "not finite",
+        ),
+        (lambda ls: [line.replace(",a1,", ",x1,") for line in ls], "header"),
+        (
+            lambda ls: [line.replace("knee_angle_l", "knee_angel_l") for line in ls],
+            "not a coordinate",
+        ),
+        (lambda ls: [line for line in ls if not line.startswith("hip_flexion_l")], "no row for"),
+    ],
+)
 def test_bad_reference_files_are_refused(tmp_path, capsys, edit, problem):
     path = _reference_file(tmp_path, edit)
-    err = _refused(capsys, tmp_path, ["simulate", "--reference", str(path), "--out",
-                                      str(tmp_path / "o")])
+    err = _refused(
+        capsys, tmp_path, ["simulate", "--reference", str(path), "--out", str(tmp_path / "o")]
+    )
     assert problem in err
 
 
-def test_a_reference_without_the_base_rows_says_where_the_start_state_comes_from(tmp_path,
-                                                                                 capsys):
-    path = _reference_file(tmp_path, lambda ls: [l for l in ls if not l.startswith("pelvis_t")])
+def test_a_reference_without_the_base_rows_says_where_the_start_state_comes_from(tmp_path, capsys):
+    path = _reference_file(
+        tmp_path, lambda ls: [line for line in ls if not line.startswith("pelvis_t")]
+    )
     out = tmp_path / "run"
-    assert main(["simulate", "--reference", str(path), "--cycles", "0.2", "--out",
-                 str(out)]) == 0
+    assert main(["simulate", "--reference", str(path), "--cycles", "0.2", "--out", str(out)]) == 0
     said = json.loads((out / "metrics.json").read_text())["initial_state_from"]
     assert "geometry" in said and "pelvis_tilt, pelvis_tx, pelvis_ty" in said
     assert said in capsys.readouterr().out
@@ -237,14 +299,15 @@ def test_reference_rows_are_matched_by_name_not_position(tmp_path):
     def permute(lines):
         rows = _rows(lines)
         body = [lines[i] for i in rows][::-1]
-        return lines[:rows[0]] + body
+        return lines[: rows[0]] + body
 
     shuffled = load_fourier_csv(_reference_file(tmp_path, permute))
     shipped = load_fourier_csv(CONSISTENT_REFERENCE)
     assert shuffled.coordinates != shipped.coordinates
     for name in shipped.coordinates:
-        np.testing.assert_array_equal(shuffled.select([name]).coefficients,
-                                      shipped.select([name]).coefficients)
+        np.testing.assert_array_equal(
+            shuffled.select([name]).coefficients, shipped.select([name]).coefficients
+        )
 
 
 def test_a_reference_file_that_is_not_a_table_is_refused(tmp_path):
@@ -261,35 +324,56 @@ def _model_with_name(tmp_path, name: str) -> Path:
     return path
 
 
-@pytest.mark.parametrize("name", ["_leading", "__init__", "jac", "null", "hess", "_Bool",
-                                  "double__underscore", "lambda"])
+@pytest.mark.parametrize(
+    "name", ["_leading", "__init__", "jac", "null", "hess", "_Bool", "double__underscore", "lambda"]
+)
 def test_model_names_casadi_or_c_cannot_take_are_refused(tmp_path, capsys, name):
     path = _model_with_name(tmp_path, name)
-    err = _refused(capsys, tmp_path, ["regenerate", "--model", str(path), "--out",
-                                      str(tmp_path / "gen")])
+    err = _refused(
+        capsys, tmp_path, ["regenerate", "--model", str(path), "--out", str(tmp_path / "gen")]
+    )
     assert "model.name" in err
 
 
 def test_a_huge_model_is_refused_at_the_stated_limit(tmp_path, capsys):
     from biogait.codegen.model_file import MAX_BODIES
 
-    bodies = "".join(f'\n[[bodies]]\nname = "b{i}"\nmass = 1.0\ncom = [0.0, 0.0]\n'
-                     f'inertia = 1.0\nparent = "b{i - 1}"\njoint = "q{i}"\n'
-                     'joint_in_parent = [0.0, -0.1]\n' for i in range(1, 2007))
+    bodies = "".join(
+        f'\n[[bodies]]\nname = "b{i}"\nmass = 1.0\ncom = [0.0, 0.0]\n'
+        f'inertia = 1.0\nparent = "b{i - 1}"\njoint = "q{i}"\n'
+        "joint_in_parent = [0.0, -0.1]\n"
+        for i in range(1, 2007)
+    )
     path = tmp_path / "big.toml"
-    path.write_text('[model]\nname = "big"\ngravity = 9.81\ncoordinates = ["rz", "tx", "ty"]'
-                    '\n[base]\nbody = "b0"\nrotation = "rz"\nx = "tx"\ny = "ty"\n'
-                    '[[bodies]]\nname = "b0"\nmass = 1.0\ncom = [0.0, 0.0]\ninertia = 1.0\n'
-                    + bodies)
-    err = _refused(capsys, tmp_path, ["regenerate", "--model", str(path), "--out",
-                                      str(tmp_path / "gen")])
+    path.write_text(
+        '[model]\nname = "big"\ngravity = 9.81\ncoordinates = ["rz", "tx", "ty"]'
+        '\n[base]\nbody = "b0"\nrotation = "rz"\nx = "tx"\ny = "ty"\n'
+        '[[bodies]]\nname = "b0"\nmass = 1.0\ncom = [0.0, 0.0]\ninertia = 1.0\n' + bodies
+    )
+    err = _refused(
+        capsys, tmp_path, ["regenerate", "--model", str(path), "--out", str(tmp_path / "gen")]
+    )
     assert f"at most {MAX_BODIES}" in err
 
 
 def test_metrics_json_is_strict_and_carries_its_provenance(tmp_path):
     out = tmp_path / "run"
-    assert main(["simulate", "--cycles", "0.3", "--push", "50", "--push-start", "0.05",
-                 "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "simulate",
+                "--cycles",
+                "0.3",
+                "--push",
+                "50",
+                "--push-start",
+                "0.05",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
 
     def no_constants(name):
         raise AssertionError(f"{name} is not JSON")
@@ -313,8 +397,26 @@ def test_write_json_turns_non_finite_numbers_into_null(tmp_path):
 
 def test_robustness_metrics_name_the_model(tmp_path):
     out = tmp_path / "sweep"
-    assert main(["robustness", "--push", "0,100", "--push-start", "0.4", "--cycles", "2",
-                 "--push-directions", "forward", "--no-stability", "--workers", "1",
-                 "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "robustness",
+                "--push",
+                "0,100",
+                "--push-start",
+                "0.4",
+                "--cycles",
+                "2",
+                "--push-directions",
+                "forward",
+                "--no-stability",
+                "--workers",
+                "1",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     block = json.loads((out / "metrics.json").read_text())["provenance"]
     assert block["model"] == MODEL.name and block["mode"] == "held"

@@ -13,7 +13,6 @@ from biogait.atomic import MARKER
 from biogait.bench.markdown import BEGIN, END
 from biogait.cli import main
 
-
 COMMITTED = Path(__file__).resolve().parents[1] / "benchmarks" / "bench.json"
 
 
@@ -51,8 +50,10 @@ def test_report_of_the_model_benchmark(model_report):
 def test_readme_section_is_regenerated_from_the_report(model_report, tmp_path):
     readme = tmp_path / "README.md"
     readme.write_text(f"# title\n\nbefore\n{BEGIN}\nstale figures\n{END}\nafter\n")
-    assert main(["bench", "--from-report", str(model_report / "bench.json"),
-                 "--readme", str(readme)]) == 0
+    assert (
+        main(["bench", "--from-report", str(model_report / "bench.json"), "--readme", str(readme)])
+        == 0
+    )
     text = readme.read_text()
     figures = json.loads((model_report / "bench.json").read_text())["benchmarks"]["model"]
     c_ns = figures["figures"]["c_ns"]["forward_dynamics"]
@@ -61,12 +62,12 @@ def test_readme_section_is_regenerated_from_the_report(model_report, tmp_path):
     assert f"| {c_ns:,.0f} ±" in text and "| function | C loop |" in text
 
 
-def test_readme_without_markers_fails_in_one_line_and_is_left_alone(model_report, tmp_path,
-                                                                    capsys):
+def test_readme_without_markers_fails_in_one_line_and_is_left_alone(model_report, tmp_path, capsys):
     readme = tmp_path / "README.md"
     readme.write_text("# no markers\n")
-    code = main(["bench", "--from-report", str(model_report / "bench.json"),
-                 "--readme", str(readme)])
+    code = main(
+        ["bench", "--from-report", str(model_report / "bench.json"), "--readme", str(readme)]
+    )
     assert code != 0 and readme.read_text() == "# no markers\n"
     err = capsys.readouterr().err.strip()
     assert str(readme) in err and "bench-report:begin" in err and "\n" not in err
@@ -133,9 +134,11 @@ def test_a_printout_without_the_factor_size_is_refused():
     from biogait.bench.ipopt_profile import read_ipopt_output
 
     with pytest.raises(ValueError, match="MUMPS factor size"):
-        read_ipopt_output("Total number of variables............: 3\n"
-                          "Total number of equality constraints.................: 1\n"
-                          "Total number of inequality constraints...............: 0\n"
-                          "Number of nonzeros in equality constraint Jacobian...: 3\n"
-                          "Number of nonzeros in inequality constraint Jacobian.: 0\n"
-                          "Number of nonzeros in Lagrangian Hessian.............: 0\n")
+        read_ipopt_output(
+            "Total number of variables............: 3\n"
+            "Total number of equality constraints.................: 1\n"
+            "Total number of inequality constraints...............: 0\n"
+            "Number of nonzeros in equality constraint Jacobian...: 3\n"
+            "Number of nonzeros in inequality constraint Jacobian.: 0\n"
+            "Number of nonzeros in Lagrangian Hessian.............: 0\n"
+        )

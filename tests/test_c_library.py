@@ -12,16 +12,17 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import random_states
 
 from biogait import __version__ as biogait_version_text
 from biogait.cli import main
 from biogait.clib import CLibrary
-from conftest import random_states
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "biogait" / "examples"
 # cmake from the test extra, installed beside this Python (its bin folder may not be on PATH)
-CMAKE = shutil.which("cmake", path=os.pathsep.join([str(Path(sys.executable).parent),
-                                                   os.environ.get("PATH", "")]))
+CMAKE = shutil.which(
+    "cmake", path=os.pathsep.join([str(Path(sys.executable).parent), os.environ.get("PATH", "")])
+)
 
 
 @pytest.fixture(scope="module")
@@ -31,8 +32,14 @@ def clib(model):
 
 def inputs_for(model, name, q, qd, rng):
     n, k = model.n_coordinates, len(model.point_names)
-    values = {"q": q, "qd": qd, "qdd": rng.normal(0, 5, n), "p": model.default_parameters,
-              "tau": rng.normal(0, 50, len(model.actuated)), "f": rng.normal(0, 100, 3 * k)}
+    values = {
+        "q": q,
+        "qd": qd,
+        "qdd": rng.normal(0, 5, n),
+        "p": model.default_parameters,
+        "tau": rng.normal(0, 50, len(model.actuated)),
+        "f": rng.normal(0, 100, 3 * k),
+    }
     return [values[io["name"]] for io in model.manifest["functions"][name]["inputs"]]
 
 
@@ -57,12 +64,12 @@ def test_a_compiled_call_is_casadis_function_and_refuses_sparse_outputs():
     call(A, -B)
     np.testing.assert_allclose(product.ravel(), -before.ravel(), rtol=1e-14)
     with pytest.raises(ValueError, match="not dense"):
-        CompiledCall(ca.Function("compiled_call_sparse", [b], [ca.diag(b)]),
-                     "biogait_compiled_call_sparse")
+        CompiledCall(
+            ca.Function("compiled_call_sparse", [b], [ca.diag(b)]), "biogait_compiled_call_sparse"
+        )
 
 
-def test_a_compiled_call_is_found_by_its_inputs_without_building(model, tmp_path,
-                                                                 monkeypatch):
+def test_a_compiled_call_is_found_by_its_inputs_without_building(model, tmp_path, monkeypatch):
     """clib.compiled_library_by_inputs: the first call builds and compiles, the next with the
     same inputs loads the library without building, other inputs build again; the
     fingerprint changes with any source file of the folders it reads."""
@@ -80,7 +87,8 @@ def test_a_compiled_call_is_found_by_its_inputs_without_building(model, tmp_path
 
     def call_by_inputs(build, inputs):
         return CompiledCall.from_library(
-            compiled_library_by_inputs(build, "biogait_by_inputs_test", inputs), "by_inputs_test")
+            compiled_library_by_inputs(build, "biogait_by_inputs_test", inputs), "by_inputs_test"
+        )
 
     first = call_by_inputs(build, b"a")
     again = call_by_inputs(build, b"a")
@@ -119,15 +127,17 @@ def check_printed_model(model, out: list[str], q, qd):
     """The example programs' output, M then qdd, against CasADi to 1e-12."""
     n = model.n_coordinates
     m_at = out.index("M")
-    M = np.array([[float(v) for v in line.split()] for line in out[m_at + 1:m_at + 1 + n]])
+    M = np.array([[float(v) for v in line.split()] for line in out[m_at + 1 : m_at + 1 + n]])
     qdd = np.array([float(v) for v in out[out.index("qdd") + 1].split()])
     p = model.default_parameters
     M_expected = np.array(model["mass_matrix"](q, p))
-    qdd_expected = np.array(model["forward_dynamics"](
-        q, qd, np.zeros(len(model.actuated)), np.zeros(3 * len(model.point_names)), p)).ravel()
+    qdd_expected = np.array(
+        model["forward_dynamics"](
+            q, qd, np.zeros(len(model.actuated)), np.zeros(3 * len(model.point_names)), p
+        )
+    ).ravel()
     np.testing.assert_allclose(M, M_expected, rtol=0, atol=1e-12 * np.abs(M_expected).max())
-    np.testing.assert_allclose(qdd, qdd_expected, rtol=0,
-                               atol=1e-12 * np.abs(qdd_expected).max())
+    np.testing.assert_allclose(qdd, qdd_expected, rtol=0, atol=1e-12 * np.abs(qdd_expected).max())
 
 
 def test_c_example_prints_casadi_values(model, capfd):
@@ -161,14 +171,16 @@ def test_the_install_is_portable_versioned_and_beside_other_packages(model, inst
     real = lib / f"lib{model.name}.so.{biogait_version_text}"
     assert stat.S_IMODE(real.stat().st_mode) == 0o755
     soname = f"lib{model.name}.so.{abi_version()}"
-    dynamic = subprocess.run(["readelf", "-d", str(real)], check=True, capture_output=True,
-                             text=True).stdout
+    dynamic = subprocess.run(
+        ["readelf", "-d", str(real)], check=True, capture_output=True, text=True
+    ).stdout
     assert f"[{soname}]" in dynamic
     assert os.readlink(lib / soname) == real.name
     assert os.readlink(lib / f"lib{model.name}.so") == soname
     if platform.machine() == "x86_64":
-        code = subprocess.run(["objdump", "-d", str(real)], check=True, capture_output=True,
-                              text=True).stdout
+        code = subprocess.run(
+            ["objdump", "-d", str(real)], check=True, capture_output=True, text=True
+        ).stdout
         assert "vfmadd" not in code and "ymm" not in code  # no FMA, no AVX at all
 
 
@@ -198,26 +210,41 @@ def test_three_models_install_into_one_prefix_and_link_into_one_program(model, t
     run_install(library_files(twin, prefix))  # the third build into the shared prefix
     models = (model, small, twin)
     calls = "".join(
-        f"  {{ double q[{m.n_coordinates}], M[{m.n_coordinates ** 2}];\n"
+        f"  {{ double q[{m.n_coordinates}], M[{m.n_coordinates**2}];\n"
         f"    for (int i = 0; i < {m.n_coordinates}; ++i) q[i] = 0.1 * (i + 1);\n"
         f"    if ({m.name}_mass_matrix(q, {m.name}_default_parameter_values, M)) return 1;\n"
-        f"    for (int i = 0; i < {m.n_coordinates ** 2}; ++i) printf(\"%.17g \", M[i]);\n"
-        '    printf("\\n"); }\n' for m in models)
+        f'    for (int i = 0; i < {m.n_coordinates**2}; ++i) printf("%.17g ", M[i]);\n'
+        '    printf("\\n"); }\n'
+        for m in models
+    )
     source = tmp_path / "three.c"
-    source.write_text("#include <stdio.h>\n" + "".join(f'#include "{m.name}.h"\n' for m in models)
-                      + "int main(void) {\n" + calls + "  return 0;\n}\n")
-    flags = subprocess.run(["pkg-config", "--cflags", "--libs", *[m.name for m in models]],
-                           check=True, capture_output=True, text=True,
-                           env={"PKG_CONFIG_PATH": str(prefix / "lib" / "pkgconfig"),
-                                "PATH": "/usr/bin:/bin"}).stdout.split()
+    source.write_text(
+        "#include <stdio.h>\n"
+        + "".join(f'#include "{m.name}.h"\n' for m in models)
+        + "int main(void) {\n"
+        + calls
+        + "  return 0;\n}\n"
+    )
+    flags = subprocess.run(
+        ["pkg-config", "--cflags", "--libs", *[m.name for m in models]],
+        check=True,
+        capture_output=True,
+        text=True,
+        env={"PKG_CONFIG_PATH": str(prefix / "lib" / "pkgconfig"), "PATH": "/usr/bin:/bin"},
+    ).stdout.split()
     subprocess.run(["cc", str(source), "-o", str(tmp_path / "three"), *flags], check=True)
-    lines = subprocess.run([str(tmp_path / "three")], check=True, capture_output=True,
-                           text=True).stdout.splitlines()
+    lines = subprocess.run(
+        [str(tmp_path / "three")], check=True, capture_output=True, text=True
+    ).stdout.splitlines()
     for line, m in zip(lines, models, strict=True):
         q = 0.1 * np.arange(1, m.n_coordinates + 1)
         expected = np.array(m["mass_matrix"](q, m.default_parameters)).ravel(order="F")
-        np.testing.assert_allclose(np.array(line.split(), dtype=float), expected, rtol=0,
-                                   atol=1e-12 * np.abs(expected).max())
+        np.testing.assert_allclose(
+            np.array(line.split(), dtype=float),
+            expected,
+            rtol=0,
+            atol=1e-12 * np.abs(expected).max(),
+        )
     assert (prefix / "include" / "other.h").read_text() == "/* another package's header */\n"
     assert main(["build", model.name, "--out", str(prefix)]) == 0  # its own files: replaced
     header = prefix / "include" / f"{model.name}.h"
@@ -232,17 +259,23 @@ def test_the_header_has_a_guard_and_keeps_the_includers_casadi_types(model, tmp_
     """Included twice, in C and C++: CasADi's casadi_real and casadi_int are the header's
     own while it declares, an includer's definitions come back after it, and none leak."""
     header = f'#include "{model.name}.h"\n'
-    cases = {"kept.c": "#define casadi_real float\n" + header * 2
-             + '_Static_assert(sizeof(casadi_real) == sizeof(float), "restored");\n'
-             "int main(void) { return 0; }\n",
-             "clean.c": header * 2 + "#ifdef casadi_real\n#error leaked\n#endif\n"
-             "#ifdef casadi_int\n#error leaked\n#endif\nint main(void) { return 0; }\n"}
+    cases = {
+        "kept.c": "#define casadi_real float\n"
+        + header * 2
+        + '_Static_assert(sizeof(casadi_real) == sizeof(float), "restored");\n'
+        "int main(void) { return 0; }\n",
+        "clean.c": header * 2 + "#ifdef casadi_real\n#error leaked\n#endif\n"
+        "#ifdef casadi_int\n#error leaked\n#endif\nint main(void) { return 0; }\n",
+    }
     cases["clean.cpp"] = cases["clean.c"]
     for name, text in cases.items():
         (tmp_path / name).write_text(text)
         compiler = "c++" if name.endswith(".cpp") else "cc"
-        result = subprocess.run([compiler, "-fsyntax-only", f"-I{model.folder}",
-                                 str(tmp_path / name)], capture_output=True, text=True)
+        result = subprocess.run(
+            [compiler, "-fsyntax-only", f"-I{model.folder}", str(tmp_path / name)],
+            capture_output=True,
+            text=True,
+        )
         assert result.returncode == 0, result.stderr
 
 
@@ -257,17 +290,28 @@ def test_find_package_takes_the_installed_version(model, installed, tmp_path):
         project.mkdir()
         (project / "CMakeLists.txt").write_text(
             "cmake_minimum_required(VERSION 3.16)\nproject(probe C)\n"
-            f"find_package({model.name} {wanted} REQUIRED)\n")
+            f"find_package({model.name} {wanted} REQUIRED)\n"
+        )
         outcomes[wanted] = subprocess.run(
-            [CMAKE, "-S", str(project), "-B", str(project / "build"),
-             f"-DCMAKE_PREFIX_PATH={installed}"], capture_output=True, text=True).returncode
+            [
+                CMAKE,
+                "-S",
+                str(project),
+                "-B",
+                str(project / "build"),
+                f"-DCMAKE_PREFIX_PATH={installed}",
+            ],
+            capture_output=True,
+            text=True,
+        ).returncode
     assert outcomes == {abi_version(): 0, "99.0": 1}
 
 
 def test_the_library_exports_only_prefixed_symbols(model, installed):
     library = installed / "lib" / f"lib{model.name}.so"
-    symbols = subprocess.run(["nm", "-D", "--defined-only", str(library)], check=True,
-                             capture_output=True, text=True).stdout.split("\n")
+    symbols = subprocess.run(
+        ["nm", "-D", "--defined-only", str(library)], check=True, capture_output=True, text=True
+    ).stdout.split("\n")
     names = [line.split()[-1] for line in symbols if line.strip()]
     assert len(names) > 100 and f"{model.name}_mass_matrix" in names
     assert [name for name in names if not name.startswith(f"{model.name}_")] == []
@@ -276,35 +320,47 @@ def test_the_library_exports_only_prefixed_symbols(model, installed):
 def test_a_cpp_program_links_the_cmake_package_and_agrees(model, installed, tmp_path):
     build = tmp_path / "build"
     assert CMAKE, "cmake (the test extra) is not installed"
-    for command in ([CMAKE, "-S", str(EXAMPLES / "cpp"), "-B", str(build),
-                     f"-DCMAKE_PREFIX_PATH={installed}"], [CMAKE, "--build", str(build)]):
+    for command in (
+        [CMAKE, "-S", str(EXAMPLES / "cpp"), "-B", str(build), f"-DCMAKE_PREFIX_PATH={installed}"],
+        [CMAKE, "--build", str(build)],
+    ):
         result = subprocess.run(command, capture_output=True, text=True)
         assert result.returncode == 0, result.stdout + result.stderr
     q, qd = next(random_states(model.n_coordinates, 1, seed=24))
-    run = subprocess.run([str(build / "model_example_cpp"),
-                          *[repr(float(v)) for v in np.concatenate([q, qd])]],
-                         capture_output=True, text=True, check=True)
+    run = subprocess.run(
+        [str(build / "model_example_cpp"), *[repr(float(v)) for v in np.concatenate([q, qd])]],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
     check_printed_model(model, run.stdout.splitlines(), q, qd)
 
 
 def test_a_c_program_links_with_one_pkg_config_line(model, installed, tmp_path):
     source = tmp_path / "one.c"
-    source.write_text(f'#include <stdio.h>\n#include "{model.name}.h"\nint main(void) {{\n'
-                      f"  double p[{len(model.parameter_names)}], q[{model.n_coordinates}] = {{0}},"
-                      f" M[{model.n_coordinates ** 2}];\n"
-                      f"  {model.name}_default_parameters(p);\n"
-                      f"  if ({model.name}_mass_matrix(q, p, M)) return 1;\n"
-                      '  printf("%.17g\\n", M[0]);\n  return 0;\n}\n')
-    flags = subprocess.run(["pkg-config", "--cflags", "--libs", model.name], check=True,
-                           capture_output=True, text=True,
-                           env={"PKG_CONFIG_PATH": str(installed / "lib" / "pkgconfig"),
-                                "PATH": "/usr/bin:/bin"}).stdout.split()
+    source.write_text(
+        f'#include <stdio.h>\n#include "{model.name}.h"\nint main(void) {{\n'
+        f"  double p[{len(model.parameter_names)}], q[{model.n_coordinates}] = {{0}},"
+        f" M[{model.n_coordinates**2}];\n"
+        f"  {model.name}_default_parameters(p);\n"
+        f"  if ({model.name}_mass_matrix(q, p, M)) return 1;\n"
+        '  printf("%.17g\\n", M[0]);\n  return 0;\n}\n'
+    )
+    flags = subprocess.run(
+        ["pkg-config", "--cflags", "--libs", model.name],
+        check=True,
+        capture_output=True,
+        text=True,
+        env={"PKG_CONFIG_PATH": str(installed / "lib" / "pkgconfig"), "PATH": "/usr/bin:/bin"},
+    ).stdout.split()
     subprocess.run(["cc", str(source), "-o", str(tmp_path / "one"), *flags], check=True)
-    printed = float(subprocess.run([str(tmp_path / "one")], check=True, capture_output=True,
-                                   text=True).stdout)
+    printed = float(
+        subprocess.run([str(tmp_path / "one")], check=True, capture_output=True, text=True).stdout
+    )
     q = np.zeros(model.n_coordinates)
-    assert printed == pytest.approx(float(model["mass_matrix"](q, model.default_parameters)[0, 0]),
-                                    rel=1e-14)
+    assert printed == pytest.approx(
+        float(model["mass_matrix"](q, model.default_parameters)[0, 0]), rel=1e-14
+    )
 
 
 def test_two_models_link_into_one_program(model, tmp_path):
@@ -314,26 +370,47 @@ def test_two_models_link_into_one_program(model, tmp_path):
     calls = []
     for other in (model, small):
         n = other.n_coordinates
-        calls.append(f"  {{ double q[{n}], M[{n * n}];\n"
-                     f"    for (int i = 0; i < {n}; ++i) q[i] = 0.1 * (i + 1);\n"
-                     f"    if ({other.name}_mass_matrix(q, {other.name}_default_parameter_values, M))"
-                     " return 1;\n"
-                     f"    for (int i = 0; i < {n * n}; ++i) printf(\"%.17g \", M[i]);\n"
-                     '    printf("\\n"); }\n')
+        calls.append(
+            f"  {{ double q[{n}], M[{n * n}];\n"
+            f"    for (int i = 0; i < {n}; ++i) q[i] = 0.1 * (i + 1);\n"
+            f"    if ({other.name}_mass_matrix(q, {other.name}_default_parameter_values, M))"
+            " return 1;\n"
+            f'    for (int i = 0; i < {n * n}; ++i) printf("%.17g ", M[i]);\n'
+            '    printf("\\n"); }\n'
+        )
     source = tmp_path / "both.c"
-    source.write_text(f'#include <stdio.h>\n#include "{model.name}.h"\n#include "small_tree.h"\n'
-                      "int main(void) {\n" + "".join(calls) + "  return 0;\n}\n")
-    subprocess.run(["cc", "-O1", f"-I{model.folder}", f"-I{small.folder}", str(source),
-                    str(model.c_source), str(small.c_source), "-lm", "-o", str(tmp_path / "both")],
-                   check=True)
-    lines = subprocess.run([str(tmp_path / "both")], check=True, capture_output=True,
-                           text=True).stdout.splitlines()
+    source.write_text(
+        f'#include <stdio.h>\n#include "{model.name}.h"\n#include "small_tree.h"\n'
+        "int main(void) {\n" + "".join(calls) + "  return 0;\n}\n"
+    )
+    subprocess.run(
+        [
+            "cc",
+            "-O1",
+            f"-I{model.folder}",
+            f"-I{small.folder}",
+            str(source),
+            str(model.c_source),
+            str(small.c_source),
+            "-lm",
+            "-o",
+            str(tmp_path / "both"),
+        ],
+        check=True,
+    )
+    lines = subprocess.run(
+        [str(tmp_path / "both")], check=True, capture_output=True, text=True
+    ).stdout.splitlines()
     for line, other in zip(lines, (model, small)):
         n = other.n_coordinates
         q = 0.1 * np.arange(1, n + 1)
         expected = np.array(other["mass_matrix"](q, other.default_parameters)).ravel(order="F")
-        np.testing.assert_allclose(np.array(line.split(), dtype=float), expected, rtol=0,
-                                   atol=1e-12 * np.abs(expected).max())
+        np.testing.assert_allclose(
+            np.array(line.split(), dtype=float),
+            expected,
+            rtol=0,
+            atol=1e-12 * np.abs(expected).max(),
+        )
 
 
 def test_c_example_rejects_wrong_argument_count(model):
@@ -350,17 +427,23 @@ def test_parallel_builds_of_one_library_run_the_compiler_once(tmp_path):
     others wait for it (clib.compile_cached's lock); all three get the same file."""
     log = tmp_path / "compiler.log"
     wrapper = tmp_path / "cc"
-    wrapper.write_text(f"#!/bin/sh\ncase \"$*\" in *--version*) ;; *) echo run >> {log}; "
-                       "sleep 1;; esac\nexec cc \"$@\"\n")
+    wrapper.write_text(
+        f'#!/bin/sh\ncase "$*" in *--version*) ;; *) echo run >> {log}; '
+        'sleep 1;; esac\nexec cc "$@"\n'
+    )
     wrapper.chmod(0o755)
     source = tmp_path / "answer.c"
     source.write_text("int answer(void) { return 42; }\n")
-    script = ("import sys; from pathlib import Path; from biogait.clib import compile_cached; "
-              f"print(compile_cached([Path({str(source)!r})], 'libanswer.so', "
-              "('-O1', '-fPIC', '-shared')))")
+    script = (
+        "import sys; from pathlib import Path; from biogait.clib import compile_cached; "
+        f"print(compile_cached([Path({str(source)!r})], 'libanswer.so', "
+        "('-O1', '-fPIC', '-shared')))"
+    )
     env = {**os.environ, "CC": str(wrapper), "BIOGAIT_CACHE": str(tmp_path / "cache")}
-    children = [subprocess.Popen([sys.executable, "-c", script], env=env,
-                                 stdout=subprocess.PIPE, text=True) for _ in range(3)]
+    children = [
+        subprocess.Popen([sys.executable, "-c", script], env=env, stdout=subprocess.PIPE, text=True)
+        for _ in range(3)
+    ]
     paths = {child.communicate()[0].strip() for child in children}
     assert all(child.returncode == 0 for child in children)
     assert len(paths) == 1 and Path(paths.pop()).is_file()
@@ -375,16 +458,21 @@ def test_a_c_program_meets_each_documented_error_code(model, installed, tmp_path
     name, upper = model.name, model.name.upper()
     header = (installed / "include" / f"{name}.h").read_text()
     prefix = f"#define {upper}_ERROR_"
-    codes = {line.split()[1][len(prefix) - len("#define "):]: int(line.split()[2])
-             for line in header.splitlines() if line.startswith(prefix)}
-    assert set(codes) == {"NULL", "LENGTH", "NONFINITE_INPUT", "PARAMETERS",
-                          "NONFINITE_OUTPUT"}
+    codes = {
+        line.split()[1][len(prefix) - len("#define ") :]: int(line.split()[2])
+        for line in header.splitlines()
+        if line.startswith(prefix)
+    }
+    assert set(codes) == {"NULL", "LENGTH", "NONFINITE_INPUT", "PARAMETERS", "NONFINITE_OUTPUT"}
     n, n_a, k = model.n_coordinates, len(model.actuated), len(model.point_names)
     n_p = len(model.parameter_names)
-    index = {p: model.parameter_names.index(p)
-             for p in ("hat.mass", "foot_l.inertia", "heel_r.radius")}
-    call = (f"{name}_forward_dynamics_checked(Q, {n}, qd, {n}, tau, {n_a}, f, {3 * k}, p, "
-            f"{n_p}, qdd, {n})")
+    index = {
+        p: model.parameter_names.index(p) for p in ("hat.mass", "foot_l.inertia", "heel_r.radius")
+    }
+    call = (
+        f"{name}_forward_dynamics_checked(Q, {n}, qd, {n}, tau, {n_a}, f, {3 * k}, p, "
+        f"{n_p}, qdd, {n})"
+    )
     source = f"""#include <math.h>
 #include <stdio.h>
 #include <string.h>
@@ -414,21 +502,39 @@ int main(void) {{
 }}
 """
     (tmp_path / "codes.c").write_text(source)
-    flags = subprocess.run(["pkg-config", "--cflags", "--libs", name], check=True,
-                           capture_output=True, text=True,
-                           env={"PKG_CONFIG_PATH": str(installed / "lib" / "pkgconfig"),
-                                "PATH": "/usr/bin:/bin"}).stdout.split()
-    subprocess.run(["cc", str(tmp_path / "codes.c"), "-o", str(tmp_path / "codes"), *flags],
-                   check=True)
-    lines = subprocess.run([str(tmp_path / "codes")], check=True, capture_output=True,
-                           text=True).stdout.splitlines()
+    flags = subprocess.run(
+        ["pkg-config", "--cflags", "--libs", name],
+        check=True,
+        capture_output=True,
+        text=True,
+        env={"PKG_CONFIG_PATH": str(installed / "lib" / "pkgconfig"), "PATH": "/usr/bin:/bin"},
+    ).stdout.split()
+    subprocess.run(
+        ["cc", str(tmp_path / "codes.c"), "-o", str(tmp_path / "codes"), *flags], check=True
+    )
+    lines = subprocess.run(
+        [str(tmp_path / "codes")], check=True, capture_output=True, text=True
+    ).stdout.splitlines()
     good = lines[0].split()
     assert good[:2] == ["good", "0"]
     q, qd = 0.1 * np.arange(1, n + 1), 0.2 * np.arange(1, n + 1)
-    expected = np.array(model["forward_dynamics"](q, qd, np.zeros(n_a), np.zeros(3 * k),
-                                                  model.default_parameters)).ravel()
+    expected = np.array(
+        model["forward_dynamics"](q, qd, np.zeros(n_a), np.zeros(3 * k), model.default_parameters)
+    ).ravel()
     np.testing.assert_allclose(np.array(good[2:], dtype=float), expected, rtol=1e-12)
     seen = [line.split() for line in lines[1:]]
-    assert seen == [[what, str(0 if what == "fast" else codes[what])] for what in (
-        "NULL", "LENGTH", "NONFINITE_INPUT", "fast", "NONFINITE_INPUT", "NONFINITE_INPUT",
-        "PARAMETERS", "PARAMETERS", "PARAMETERS", "NONFINITE_OUTPUT")]
+    assert seen == [
+        [what, str(0 if what == "fast" else codes[what])]
+        for what in (
+            "NULL",
+            "LENGTH",
+            "NONFINITE_INPUT",
+            "fast",
+            "NONFINITE_INPUT",
+            "NONFINITE_INPUT",
+            "PARAMETERS",
+            "PARAMETERS",
+            "PARAMETERS",
+            "NONFINITE_OUTPUT",
+        )
+    ]

@@ -18,10 +18,15 @@ def test_every_option_has_help_that_shows_its_default():
 
     from biogait.cli import build_parser
 
-    commands = [a for a in build_parser()._actions
-                if isinstance(a, argparse._SubParsersAction)][0].choices
-    switches = (argparse._StoreTrueAction, argparse._StoreFalseAction,
-                argparse.BooleanOptionalAction, argparse._HelpAction)
+    commands = [a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction)][
+        0
+    ].choices
+    switches = (
+        argparse._StoreTrueAction,
+        argparse._StoreFalseAction,
+        argparse.BooleanOptionalAction,
+        argparse._HelpAction,
+    )
     for name, command in commands.items():
         for action in command._actions:
             if isinstance(action, argparse._HelpAction):
@@ -41,12 +46,14 @@ def test_the_commands_choices_are_the_librarys():
     from biogait.controller.evaluation import PLANTS
     from biogait.controller.simulation import MODES
 
-    commands = [a for a in build_parser()._actions
-                if isinstance(a, argparse._SubParsersAction)][0].choices
+    commands = [a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction)][
+        0
+    ].choices
 
     def choices(command, option):
-        return next(tuple(a.choices) for a in commands[command]._actions
-                    if option in a.option_strings)
+        return next(
+            tuple(a.choices) for a in commands[command]._actions if option in a.option_strings
+        )
 
     assert choices("simulate", "--mode") == MODES
     assert choices("simulate", "--plant") == PLANTS

@@ -6,11 +6,16 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from biogait.controller.contact_pattern import (contact_pattern, describe, human_pattern,
-                                                human_vertical_grf, human_vertical_grf_band)
+from biogait.controller.body import body_weight
+from biogait.controller.contact_pattern import (
+    contact_pattern,
+    describe,
+    human_pattern,
+    human_vertical_grf,
+    human_vertical_grf_band,
+)
 from biogait.controller.legs import SIDES, foot_spheres
 from biogait.controller.reference import load_fourier_csv
-from biogait.controller.body import body_weight
 
 
 def test_human_pattern_is_the_datas_zeni_events(model):

@@ -11,13 +11,14 @@ import importlib.util
 
 import numpy as np
 import pytest
+from opensim_contact import agrees_with_opensim, in_window
 
 from biogait.controller.contact import contact_constants, sphere_contact, sphere_wrench_function
 from biogait.controller.ground import LEVEL, Slope
-from opensim_contact import agrees_with_opensim, in_window
 
-pytestmark = pytest.mark.skipif(importlib.util.find_spec("opensim") is None,
-                                reason="opensim is not installed")
+pytestmark = pytest.mark.skipif(
+    importlib.util.find_spec("opensim") is None, reason="opensim is not installed"
+)
 
 
 def _compare(cases, expected, constants, ground) -> int:
@@ -25,8 +26,9 @@ def _compare(cases, expected, constants, ground) -> int:
     smoothing's window."""
     near = 0
     for case, theirs in zip(cases, expected):
-        law = sphere_contact(case["center"], case["velocity"], case["omega"], case["radius"],
-                             constants, ground)
+        law = sphere_contact(
+            case["center"], case["velocity"], case["omega"], case["radius"], constants, ground
+        )
         assert agrees_with_opensim(law, theirs, constants)
         near += in_window(law, constants)
     return near
@@ -34,9 +36,13 @@ def _compare(cases, expected, constants, ground) -> int:
 
 def _near_transition(rng, radius, along, normal, v_tr):
     """A case sliding at about the transition velocity along the plane."""
-    return {"radius": radius, "angle": rng.uniform(-1, 1),
-            "center": list(rng.uniform(-1, 1) * along + (radius - 0.01) * normal),
-            "velocity": list(v_tr * rng.uniform(0.97, 1.03) * along), "omega": 0.0}
+    return {
+        "radius": radius,
+        "angle": rng.uniform(-1, 1),
+        "center": list(rng.uniform(-1, 1) * along + (radius - 0.01) * normal),
+        "velocity": list(v_tr * rng.uniform(0.97, 1.03) * along),
+        "omega": 0.0,
+    }
 
 
 def test_sphere_contact_matches_opensim(model):
@@ -49,20 +55,37 @@ def test_sphere_contact_matches_opensim(model):
     cases = []
     for i in range(60):
         radius = radii[i % len(radii)]
-        cases.append({"radius": radius, "angle": rng.uniform(-1, 1),
-                      "center": [rng.uniform(-1, 1), radius - rng.uniform(0.0, 0.03)],
-                      # lifting faster than 2/(3 dissipation) = 0.33 m/s, the force is zero
-                      "velocity": [rng.uniform(-1.5, 1.5), rng.uniform(-1.0, 0.25)],
-                      "omega": rng.uniform(-6, 6)})
-    cases += [_near_transition(rng, radii[i % len(radii)], np.array([1.0, 0.0]),
-                               np.array([0.0, 1.0]), constants["transition_velocity"])
-              for i in range(10)]
-    expected = np.array(run_task("sphere_contact",
-                                 {"constants": constants, "cases": cases})["wrenches"])
+        cases.append(
+            {
+                "radius": radius,
+                "angle": rng.uniform(-1, 1),
+                "center": [rng.uniform(-1, 1), radius - rng.uniform(0.0, 0.03)],
+                # lifting faster than 2/(3 dissipation) = 0.33 m/s, the force is zero
+                "velocity": [rng.uniform(-1.5, 1.5), rng.uniform(-1.0, 0.25)],
+                "omega": rng.uniform(-6, 6),
+            }
+        )
+    cases += [
+        _near_transition(
+            rng,
+            radii[i % len(radii)],
+            np.array([1.0, 0.0]),
+            np.array([0.0, 1.0]),
+            constants["transition_velocity"],
+        )
+        for i in range(10)
+    ]
+    expected = np.array(
+        run_task("sphere_contact", {"constants": constants, "cases": cases})["wrenches"]
+    )
     assert np.abs(expected[:, 1]).min() > 1e-3  # every case is in contact
     assert _compare(cases, expected, constants, LEVEL) >= 10
-    ours = np.array([np.array(wrench(c["center"], c["velocity"], c["omega"], c["radius"]))
-                     .ravel() for c in cases])  # the compiled form is the same law
+    ours = np.array(
+        [
+            np.array(wrench(c["center"], c["velocity"], c["omega"], c["radius"])).ravel()
+            for c in cases
+        ]
+    )  # the compiled form is the same law
     assert np.all(np.isfinite(ours))
 
 
@@ -82,16 +105,34 @@ def test_sphere_contact_on_a_slope_matches_opensim(model, angle):
         # the centre (radius - depth) above the plane, the velocity mostly along it
         center = rng.uniform(-1, 1) * along + (radius - rng.uniform(0.0, 0.03)) * normal
         velocity = rng.uniform(-1.5, 1.5) * along + rng.uniform(-1.0, 0.25) * normal
-        cases.append({"radius": radius, "angle": rng.uniform(-1, 1), "center": list(center),
-                      "velocity": list(velocity), "omega": rng.uniform(-6, 6)})
-    cases += [_near_transition(rng, radii[i % len(radii)], along, normal,
-                               constants["transition_velocity"]) for i in range(6)]
-    expected = np.array(run_task("sphere_contact", {"constants": constants, "cases": cases,
-                                                    "slope": angle})["wrenches"])
+        cases.append(
+            {
+                "radius": radius,
+                "angle": rng.uniform(-1, 1),
+                "center": list(center),
+                "velocity": list(velocity),
+                "omega": rng.uniform(-6, 6),
+            }
+        )
+    cases += [
+        _near_transition(
+            rng, radii[i % len(radii)], along, normal, constants["transition_velocity"]
+        )
+        for i in range(6)
+    ]
+    expected = np.array(
+        run_task("sphere_contact", {"constants": constants, "cases": cases, "slope": angle})[
+            "wrenches"
+        ]
+    )
     assert np.abs(expected @ np.r_[normal, 0]).min() > 1e-3  # every case pushed off the plane
     assert _compare(cases, expected, constants, Slope(angle)) >= 6
-    ours = np.array([np.array(wrench(c["center"], c["velocity"], c["omega"], c["radius"]))
-                     .ravel() for c in cases])
+    ours = np.array(
+        [
+            np.array(wrench(c["center"], c["velocity"], c["omega"], c["radius"])).ravel()
+            for c in cases
+        ]
+    )
     assert np.all(np.isfinite(ours))
 
 

@@ -5,14 +5,18 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import random_states
 
 from biogait.controller.control_law import BALANCE_SIGN, control_function, reference_rows
 from biogait.controller.defaults import SINKAGE, START_SPEED
-from biogait.controller.parameters import (BASELINE, ControllerFileError, ParameterLayout,
-                                           load_controller)
+from biogait.controller.parameters import (
+    BASELINE,
+    ControllerFileError,
+    ParameterLayout,
+    load_controller,
+)
 from biogait.controller.reference import load_fourier_csv
 from biogait.controller.simulation import ClosedLoop, initial_state
-from conftest import random_states
 
 REF_TILT = np.deg2rad(-6.0)
 
@@ -42,14 +46,15 @@ def test_perfect_model_without_balance_tracks_P_a_exactly(model, baseline):
         tau, _, _ = control(q, qd, f, reference, c, p)
         qdd = np.array(model["forward_dynamics"](q, qd, tau, f, p)).ravel()
         a = model.actuated_index
-        P_a = reference[2 * rows:2 * rows + n_a] \
-            - baseline.kd * (qd[a] - reference[rows:rows + n_a]) \
+        P_a = (
+            reference[2 * rows : 2 * rows + n_a]
+            - baseline.kd * (qd[a] - reference[rows : rows + n_a])
             - baseline.kp * (q[a] - reference[:n_a])
+        )
         assert np.abs(qdd[a] - P_a).max() <= 1e-9 * max(1, np.abs(P_a).max())
 
 
-def test_reduced_closed_loop_is_the_forward_dynamics_under_the_computed_torque(model,
-                                                                             baseline):
+def test_reduced_closed_loop_is_the_forward_dynamics_under_the_computed_torque(model, baseline):
     """The continuous-mode rate (q̈_a = P, q̈_u from the base rows alone) equals the full
     forward dynamics under the control law's τ and the contact and push it computes, at
     random states with the feet in the ground, tilt reference on."""
@@ -113,13 +118,16 @@ def test_tilt_reference_is_the_set_point_plus_the_oscillation(model, baseline):
     reference = rng.normal(0, 1, 3 * rows)
     _, P_u, _ = control(q, qd, f, reference, c, model.default_parameters)
     tilt = model.coordinates.index("pelvis_tilt")
-    expected = (-baseline.kd_tilt * (qd[tilt] - reference[rows + n_a])
-                - baseline.kp_tilt * (q[tilt] - baseline.tilt_target - reference[n_a]))
+    expected = -baseline.kd_tilt * (qd[tilt] - reference[rows + n_a]) - baseline.kp_tilt * (
+        q[tilt] - baseline.tilt_target - reference[n_a]
+    )
     assert float(P_u) == pytest.approx(expected, rel=1e-12)
     reference[[n_a, rows + n_a]] = 0.0
     _, P_u, _ = control(q, qd, f, reference, c, model.default_parameters)
-    assert float(P_u) == pytest.approx(-baseline.kd_tilt * qd[tilt] - baseline.kp_tilt * (
-        q[tilt] - baseline.tilt_target), rel=1e-12)
+    assert float(P_u) == pytest.approx(
+        -baseline.kd_tilt * qd[tilt] - baseline.kp_tilt * (q[tilt] - baseline.tilt_target),
+        rel=1e-12,
+    )
 
 
 @pytest.mark.parametrize("sign", [-1.0, 1.0])
@@ -156,8 +164,9 @@ def test_raw_reference_falls_within_one_step(model, raw_reference, baseline):
 def test_initial_state_touches_ground_at_the_sinkage(model, raw_reference):
     x0 = initial_state(model, raw_reference, REF_TILT, START_SPEED, SINKAGE)
     n = model.n_coordinates
-    pos, vel, _, _ = (np.array(v) for v in model["points"](x0[:n], x0[n:],
-                                                           model.default_parameters))
+    pos, vel, _, _ = (
+        np.array(v) for v in model["points"](x0[:n], x0[n:], model.default_parameters)
+    )
     radii = np.array([pt["radius"] or np.nan for pt in model.manifest["points"]])
     assert np.nanmin(pos[1] - radii) == pytest.approx(-0.015, abs=1e-12)
     assert 0.88 < x0[model.coordinates.index("pelvis_ty")] < 0.95  # REF's 0.86 is 6 cm low
@@ -175,16 +184,26 @@ def test_reference_derivatives_are_analytic(raw_reference):
 BAD_CONTROLLER = {
     "missing gain": ("kp_tilt = 277.331957339034", "", "gains.kp_tilt"),
     "negative gain": ("kd_tilt = 1137.33093212631", "kd_tilt = -1.0", "gains.kd_tilt"),
-    "bdc above one": ("mid_stance      = { ankle_angle_r = 0.5606, hip_flexion_r = 0.4394 }",
-                      "mid_stance      = { ankle_angle_r = 1.5606, hip_flexion_r = 0.4394 }",
-                      "bdc.mid_stance.ankle_angle_r"),
-    "bdc not summing to one": ("hip_flexion_r = 0.4394 }\nterminal",
-                               "hip_flexion_r = 0.3394 }\nterminal", "bdc.mid_stance"),
-    "unknown joint": ("swing           = { ankle_angle_l", "swing           = { wrist_l",
-                      "bdc.swing.wrist_l"),
-    "swing leg with bdc": ("mid_stance      = { ankle_angle_r = 0.5606, hip_flexion_r = 0.4394 }",
-                           "mid_stance      = { ankle_angle_r = 0.5606, hip_flexion_l = 0.4394 }",
-                           "bdc.mid_stance.hip_flexion_l"),
+    "bdc above one": (
+        "mid_stance      = { ankle_angle_r = 0.5606, hip_flexion_r = 0.4394 }",
+        "mid_stance      = { ankle_angle_r = 1.5606, hip_flexion_r = 0.4394 }",
+        "bdc.mid_stance.ankle_angle_r",
+    ),
+    "bdc not summing to one": (
+        "hip_flexion_r = 0.4394 }\nterminal",
+        "hip_flexion_r = 0.3394 }\nterminal",
+        "bdc.mid_stance",
+    ),
+    "unknown joint": (
+        "swing           = { ankle_angle_l",
+        "swing           = { wrist_l",
+        "bdc.swing.wrist_l",
+    ),
+    "swing leg with bdc": (
+        "mid_stance      = { ankle_angle_r = 0.5606, hip_flexion_r = 0.4394 }",
+        "mid_stance      = { ankle_angle_r = 0.5606, hip_flexion_l = 0.4394 }",
+        "bdc.mid_stance.hip_flexion_l",
+    ),
 }
 
 
@@ -209,16 +228,26 @@ def test_parameter_layout_names_every_entry_of_the_controller_vector(baseline):
     c = baseline.vector()
     assert len(c) == layout.size == 2 * n_a + 3 + 4 * n_a
     covered = np.zeros(layout.size, dtype=int)
-    for part in (layout.kp, layout.kd, layout.kp_tilt, layout.kd_tilt, layout.tilt_target,
-                 layout.bdc):
+    for part in (
+        layout.kp,
+        layout.kd,
+        layout.kp_tilt,
+        layout.kd_tilt,
+        layout.tilt_target,
+        layout.bdc,
+    ):
         covered[part] += 1
     assert np.all(covered == 1)
     np.testing.assert_array_equal(c[layout.kp], baseline.kp)
     np.testing.assert_array_equal(c[layout.kd], baseline.kd)
     assert (c[layout.kp_tilt], c[layout.kd_tilt], c[layout.tilt_target]) == (
-        baseline.kp_tilt, baseline.kd_tilt, baseline.tilt_target)
-    np.testing.assert_array_equal(c[layout.gains], np.r_[baseline.kp, baseline.kd,
-                                                         baseline.kp_tilt, baseline.kd_tilt])
+        baseline.kp_tilt,
+        baseline.kd_tilt,
+        baseline.tilt_target,
+    )
+    np.testing.assert_array_equal(
+        c[layout.gains], np.r_[baseline.kp, baseline.kd, baseline.kp_tilt, baseline.kd_tilt]
+    )
     assert c[layout.bdc_index(2, 1)] == baseline.bdc[2, 1]
     back = type(baseline).from_vector(baseline.joints, c, source="back")
     np.testing.assert_array_equal(back.vector(), c)

@@ -7,22 +7,33 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
-from biogait.controller.parameters import (PHASES, carries_balance, controller_path,
-                                           load_controller)
-from biogait.controller.simulation import CONTROL_PERIOD, MODES, Push
-from biogait.controller.derived_reference import derived_reference, knot_count
-from biogait.optimize.controller_problem import (FALL_COST, FOLLOW_COST, FOLLOWING_LIMITS,
-                                                 ControllerLayout, ControllerProblem, Scenarios,
-                                                 falls)
-from biogait.optimize.controller_search import search_controller
-from biogait.optimize.held_bound import HELD_DAMPING_LIMIT
 from store_gait_optimum import stored_exact_gait
 from test_derived_reference import FOLLOWS_THROUGH_PHASE_SWITCH
 
+from biogait.controller.derived_reference import derived_reference, knot_count
+from biogait.controller.parameters import PHASES, carries_balance, controller_path, load_controller
+from biogait.controller.simulation import CONTROL_PERIOD, MODES, Push
+from biogait.optimize.controller_problem import (
+    FALL_COST,
+    FOLLOW_COST,
+    FOLLOWING_LIMITS,
+    ControllerLayout,
+    ControllerProblem,
+    Scenarios,
+    falls,
+)
+from biogait.optimize.controller_search import search_controller
+from biogait.optimize.held_bound import HELD_DAMPING_LIMIT
+
 # two pushes at 1.5 s and one at 1.2 s, in both modes, to 2.5 cycles
-SHORT = Scenarios(pushes=(150.0, -300.0), onsets=(1.2,), horizon_cycles=2.5, drift_cycles=2.0,
-                  held_cycles=2.0, push_modes=MODES)
+SHORT = Scenarios(
+    pushes=(150.0, -300.0),
+    onsets=(1.2,),
+    horizon_cycles=2.5,
+    drift_cycles=2.0,
+    held_cycles=2.0,
+    push_modes=MODES,
+)
 HORIZON = 2.5 * 1.12  # s
 
 
@@ -59,8 +70,9 @@ def test_the_decision_vector_has_the_documented_order_and_bounds(problem):
         allowed = [carries_balance(name, phase) for name in joints]
         assert wild.bdc[:, j].sum() == pytest.approx(1.0)
         assert np.all(wild.bdc[:, j] >= 0) and np.all(wild.bdc[~np.array(allowed), j] == 0)
-    assert ControllerLayout(joints).encode(wild)[len(joints)] == \
-        pytest.approx(np.log(HELD_DAMPING_LIMIT / CONTROL_PERIOD))
+    assert ControllerLayout(joints).encode(wild)[len(joints)] == pytest.approx(
+        np.log(HELD_DAMPING_LIMIT / CONTROL_PERIOD)
+    )
 
 
 def test_every_candidate_carries_its_own_derived_reference_and_pays_for_straying(problem):
@@ -74,16 +86,24 @@ def test_every_candidate_carries_its_own_derived_reference_and_pays_for_straying
     candidate = z + np.r_[rng.normal(0, 0.5, len(z) - 1), 0.01]
     controller = problem.controller(candidate)
     knots = knot_count(gait.period)
-    scratch = derived_reference(model, gait.knot_states(knots), gait.period,
-                                problem.layout.decode(candidate, baseline), gait.ground)
+    scratch = derived_reference(
+        model,
+        gait.knot_states(knots),
+        gait.period,
+        problem.layout.decode(candidate, baseline),
+        gait.ground,
+    )
     times = np.linspace(0, gait.period, 97)
-    np.testing.assert_allclose(controller.reference.sample(times), scratch.sample(times),
-                               atol=1e-12)
+    np.testing.assert_allclose(
+        controller.reference.sample(times), scratch.sample(times), atol=1e-12
+    )
     evaluation = problem.evaluate(candidate)
     for mode, outcome in evaluation["modes"].items():
         assert outcome["fall_time"] is None
-        assert outcome["cost"] >= FOLLOW_COST * max(
-            0.0, outcome["following_deg"] - FOLLOWING_LIMITS[mode]) - 1e-9
+        assert (
+            outcome["cost"]
+            >= FOLLOW_COST * max(0.0, outcome["following_deg"] - FOLLOWING_LIMITS[mode]) - 1e-9
+        )
     unchanged = problem.evaluate(z)["modes"]["continuous"]  # the baseline's gains
     assert unchanged["following_deg"] < FOLLOWS_THROUGH_PHASE_SWITCH
 
@@ -98,9 +118,14 @@ def test_a_push_run_from_the_unpushed_run_is_the_run_from_the_start(problem):
     for mode, outcome in evaluation["modes"].items():
         loop = problem._parts()["loops"][mode]
         for push in outcome["pushes"]:
-            whole = loop.run(gait.start, HORIZON, controller.vector(),
-                             controller.reference, model.default_parameters,
-                             Push(push["force"], push["onset"], 0.2))
+            whole = loop.run(
+                gait.start,
+                HORIZON,
+                controller.vector(),
+                controller.reference,
+                model.default_parameters,
+                Push(push["force"], push["onset"], 0.2),
+            )
             if whole["fall_time"] is None:
                 assert push["fall_time"] is None
             else:
@@ -113,12 +138,18 @@ def test_the_cost_counts_each_fall_at_fall_cost_and_the_time_it_had_left(problem
     (recoveries) is smaller than one fall."""
     problem, baseline = problem
     evaluation = problem.evaluate(problem.layout.encode(baseline))
-    fell = [push for m in evaluation["modes"].values() for push in m["pushes"]
-            if push["fall_time"] is not None]
+    fell = [
+        push
+        for m in evaluation["modes"].values()
+        for push in m["pushes"]
+        if push["fall_time"] is not None
+    ]
     assert falls(evaluation) == len(fell) > 0
     lost = sum(FALL_COST + HORIZON - push["fall_time"] for push in fell)
-    strayed = sum(FOLLOW_COST * max(0.0, m["following_deg"] - FOLLOWING_LIMITS[mode])
-                  for mode, m in evaluation["modes"].items())
+    strayed = sum(
+        FOLLOW_COST * max(0.0, m["following_deg"] - FOLLOWING_LIMITS[mode])
+        for mode, m in evaluation["modes"].items()
+    )
     assert strayed > 0  # the baseline's gains follow the gait to 0.5° (docs/collocation.md)
     assert lost + strayed <= evaluation["cost"] < lost + strayed + FALL_COST
 
@@ -136,8 +167,7 @@ def test_a_reference_no_file_may_hold_is_infeasible_and_theta_set_stays_inside(p
     assert "infeasible" in soft and falls(soft) == problem.run_count == 8
     assert soft["cost"] > FALL_COST * (problem.run_count + 1)
     assert angle_rows_problem(problem.controller(z).reference) is not None
-    assert np.abs(problem.controller(z).reference.sample(np.linspace(0, 1.1, 50))).max() \
-        > MAX_ANGLE
+    assert np.abs(problem.controller(z).reference.sample(np.linspace(0, 1.1, 50))).max() > MAX_ANGLE
     z = problem.layout.encode(baseline)
     z[-1] = -0.5  # rad: beyond the lower fall limit
     assert TILT_LIMITS[0] < problem.layout.decode(z, baseline).tilt_target < TILT_LIMITS[1]
@@ -147,8 +177,10 @@ def test_the_search_returns_its_best_and_is_repeatable(problem):
     """One generation on one worker and again on two: the same best, never worse than the
     start, and the controller written for it walks the gait under its derived reference."""
     problem, baseline = problem
-    runs = [search_controller(problem, baseline, 14, workers, seed=5, progress=lambda _: None)
-            for workers in (1, 2)]
+    runs = [
+        search_controller(problem, baseline, 14, workers, seed=5, progress=lambda _: None)
+        for workers in (1, 2)
+    ]
     assert runs[0].best == runs[1].best
     np.testing.assert_array_equal(runs[0].z, runs[1].z)
     best = runs[0]

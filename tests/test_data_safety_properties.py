@@ -20,20 +20,48 @@ from hypothesis import strategies as st
 from biogait.atomic import MARKER, SCRATCH_MARKER, SIGNATURE, read_manifest, written_by_biogait
 from biogait.cli import main
 
-NAMES = ["a", "b", "out", "rr", "x.gif", ".out.biogait-lock", ".rr.biogait-tmp-mine",
-         ".a.biogait-tmp-{dead}-0123abcd", ".out.biogait-old-{dead}-89abcdef", MARKER,
-         "metrics.json", "animation.gif"]
-KINDS = ["file", "empty file", "folder", "folder", "result", "result", "user file in result",
-         "user file in result", "link to file", "link to folder", "dangling link",
-         "marked scratch"]  # (folders and results twice: more trees with depth)
-NODES = st.lists(st.tuples(st.integers(0, 40), st.sampled_from(KINDS), st.sampled_from(NAMES)),
-                 min_size=1, max_size=14)
+NAMES = [
+    "a",
+    "b",
+    "out",
+    "rr",
+    "x.gif",
+    ".out.biogait-lock",
+    ".rr.biogait-tmp-mine",
+    ".a.biogait-tmp-{dead}-0123abcd",
+    ".out.biogait-old-{dead}-89abcdef",
+    MARKER,
+    "metrics.json",
+    "animation.gif",
+]
+KINDS = [
+    "file",
+    "empty file",
+    "folder",
+    "folder",
+    "result",
+    "result",
+    "user file in result",
+    "user file in result",
+    "link to file",
+    "link to folder",
+    "dangling link",
+    "marked scratch",
+]  # (folders and results twice: more trees with depth)
+NODES = st.lists(
+    st.tuples(st.integers(0, 40), st.sampled_from(KINDS), st.sampled_from(NAMES)),
+    min_size=1,
+    max_size=14,
+)
 COMMANDS = ["simulate", "animate", "animate into"]
 
 
 def _dead_pid() -> int:
-    return int(subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
-                              capture_output=True, text=True).stdout)
+    return int(
+        subprocess.run(
+            [sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True
+        ).stdout
+    )
 
 
 DEAD = _dead_pid()
@@ -88,12 +116,12 @@ def _build(root: Path, nodes, source: Path) -> list[Path]:
 def _users_bytes(root: Path) -> dict[str, bytes]:
     """Every regular file under ``root`` (links not followed) that biogait did not write."""
     own = set()
-    for folder, dirs, files in os.walk(root):
+    for folder, _dirs, files in os.walk(root):
         if MARKER in files:
             listed = read_manifest(Path(folder)) or []
             own |= {os.path.join(folder, f) for f in listed + [MARKER]}
     found = {}
-    for folder, dirs, files in os.walk(root):
+    for folder, _dirs, files in os.walk(root):
         for name in files:
             path = os.path.join(folder, name)
             if os.path.islink(path) or path in own or written_by_biogait(Path(path)):
@@ -104,12 +132,17 @@ def _users_bytes(root: Path) -> dict[str, bytes]:
     return found
 
 
-RUNS = st.lists(st.tuples(st.integers(0, 60), st.booleans(), st.sampled_from(COMMANDS)),
-                min_size=1, max_size=5)
+RUNS = st.lists(
+    st.tuples(st.integers(0, 60), st.booleans(), st.sampled_from(COMMANDS)), min_size=1, max_size=5
+)
 
 
-@settings(max_examples=80, deadline=None, derandomize=True,
-          suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+@settings(
+    max_examples=80,
+    deadline=None,
+    derandomize=True,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
+)
 @given(nodes=NODES, runs=RUNS)
 # the audit's four cases of data loss, always tried: a user's file in a result; a result
 # nested in a result; writes into a folder another run writes are the next test's; a user's
@@ -117,8 +150,10 @@ RUNS = st.lists(st.tuples(st.integers(0, 60), st.booleans(), st.sampled_from(COM
 @example(nodes=[(0, "user file in result", "rr")], runs=[(1, False, "simulate")])
 @example(nodes=[(0, "result", "rr")], runs=[(1, True, "simulate"), (1, False, "simulate")])
 @example(nodes=[(0, "result", "rr"), (1, "file", "a")], runs=[(1, False, "animate into")])
-@example(nodes=[(0, "folder", ".rr.biogait-tmp-mine"), (1, "file", "a"), (0, "result", "rr")],
-         runs=[(3, False, "simulate")])
+@example(
+    nodes=[(0, "folder", ".rr.biogait-tmp-mine"), (1, "file", "a"), (0, "result", "rr")],
+    runs=[(3, False, "simulate")],
+)
 def test_no_command_removes_a_byte_biogait_did_not_write(nodes, runs):
     with tempfile.TemporaryDirectory() as scratch:
         base = Path(scratch)
@@ -137,8 +172,16 @@ def test_no_command_removes_a_byte_biogait_did_not_write(nodes, runs):
                 if command == "simulate":
                     code = _quiet(["simulate", "--cycles", "0.1", "--out", str(out)])
                 elif command == "animate":
-                    code = _quiet(["animate", str(source), "--fps", "1", "--out",
-                                   str(out.with_suffix(".gif"))])
+                    code = _quiet(
+                        [
+                            "animate",
+                            str(source),
+                            "--fps",
+                            "1",
+                            "--out",
+                            str(out.with_suffix(".gif")),
+                        ]
+                    )
                 else:
                     code = _quiet(["animate", str(out), "--fps", "1"])
                 assert code in (0, 1, 2)

@@ -8,12 +8,16 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from store_gait_optimum import stored_exact_gait
 
-from biogait.controller.derived_reference import (derived_reference, fourier_coefficients,
-                                                  following_error, knot_count)
+from biogait.controller.derived_reference import (
+    derived_reference,
+    following_error,
+    fourier_coefficients,
+    knot_count,
+)
 from biogait.controller.parameters import controller_path, load_controller
 from biogait.controller.reference import FourierGait, SplineGait
-from store_gait_optimum import stored_exact_gait
 
 # deg, the largest distance from the gait over its first cycle, any joint, continuous mode:
 # the gains' balance term is followed to the integration's accuracy ...
@@ -42,8 +46,13 @@ def test_the_exact_gait_is_periodic_with_the_joints_on_their_spline(gait):
     assert np.rad2deg(np.abs(exact.states[a] - exact.joints.sample(exact.times)).max()) < 0.02
     next_cycle = exact.at(exact.times + exact.period)
     n, tx = model.n_coordinates, model.forward_index
-    base = [model.tilt_index, model.height_index, n + model.tilt_index, n + tx,
-            n + model.height_index]
+    base = [
+        model.tilt_index,
+        model.height_index,
+        n + model.tilt_index,
+        n + tx,
+        n + model.height_index,
+    ]
     np.testing.assert_allclose(next_cycle[base, 0], exact.states[base, -1], atol=1e-9)
     # the joints periodic to the integration's accuracy (RK4 at 1 ms with Λd up to 1,940/s)
     np.testing.assert_allclose(next_cycle[a, 0], exact.states[a, -1], atol=1e-4)
@@ -54,8 +63,9 @@ def test_the_exact_gait_is_periodic_with_the_joints_on_their_spline(gait):
     assert max(exact.base_multipliers) < 1
 
 
-@pytest.mark.parametrize("name, bound", [("baseline", FOLLOWS_THROUGH_PHASE_SWITCH),
-                                         ("robust", FOLLOWS)])
+@pytest.mark.parametrize(
+    "name, bound", [("baseline", FOLLOWS_THROUGH_PHASE_SWITCH), ("robust", FOLLOWS)]
+)
 def test_any_gains_walk_the_gait_under_its_derived_reference(gait, name, bound):
     model, exact, knots = gait
     controller = load_controller(controller_path(name), tuple(model.actuated))
@@ -80,7 +90,7 @@ def test_the_correction_solves_the_balance_filter_per_harmonic():
     F = fourier_coefficients(forcing[None, :], 5)
     k = np.arange(6) * omega
     Fh = np.r_[F[0, 0], F[0, 1:6] - 1j * F[0, 6:]]
-    E = Fh / (kp - k ** 2 + 1j * k * kd)
+    E = Fh / (kp - k**2 + 1j * k * kd)
     e = FourierGait(("e",), np.r_[E.real, -E[1:].imag][None, :], period)
     value, rate, acceleration = (e.samples(t)[i] for i in range(3))
     np.testing.assert_allclose(acceleration + kd * rate + kp * value, forcing, atol=1e-9)

@@ -7,9 +7,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import random_states
 
 from biogait.interop.mujoco_model import mjcf
-from conftest import random_states
 
 mujoco = pytest.importorskip("mujoco")
 

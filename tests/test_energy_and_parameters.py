@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import casadi as ca
 import numpy as np
-
 from conftest import random_states
 from oracles import PinocchioModel
 
@@ -19,8 +18,9 @@ def test_free_motion_conserves_energy(model):
     dt = 1e-4
 
     def rate(state):
-        return ca.vertcat(state[n:], fd(state[:n], state[n:], np.zeros(len(model.actuated)),
-                                        np.zeros(3 * k), p))
+        return ca.vertcat(
+            state[n:], fd(state[:n], state[n:], np.zeros(len(model.actuated)), np.zeros(3 * k), p)
+        )
 
     k1 = rate(x)
     k2 = rate(x + dt / 2 * k1)
@@ -35,8 +35,7 @@ def test_free_motion_conserves_energy(model):
     energy = model["energy"]
     e0 = float(sum(energy(q0, qd0, p)))
     history = np.array(one_second(np.concatenate([q0, qd0])))
-    drift = max(abs(float(sum(energy(s[:n], s[n:], p))) - e0)
-                for s in history.T[::500]) / abs(e0)
+    drift = max(abs(float(sum(energy(s[:n], s[n:], p))) - e0) for s in history.T[::500]) / abs(e0)
     assert float(energy(q0, qd0, p)[0]) > 10  # really moving: kinetic energy above 10 J
     assert drift <= 1e-8
 
@@ -61,8 +60,13 @@ def test_doubling_every_mass_scales_M_and_G_by_two(model):
 def test_changed_parameters_change_the_answer_without_regenerating(model, model_description):
     """A longer right thigh, heavier foot and stronger gravity, given only through p, agree
     with a Pinocchio model built with those numbers."""
-    overrides = {"shank_r.joint_y": -0.5, "foot_l.mass": 2.0, "gravity": 9.5,
-                 "toe_r.x": 0.25, "hat.com_y": 0.3}
+    overrides = {
+        "shank_r.joint_y": -0.5,
+        "foot_l.mass": 2.0,
+        "gravity": 9.5,
+        "toe_r.x": 0.25,
+        "hat.com_y": 0.3,
+    }
     p = model.parameters(overrides)
     oracle = PinocchioModel(model_description, overrides)
     default_oracle = PinocchioModel(model_description)

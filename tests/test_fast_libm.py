@@ -14,17 +14,32 @@ def _compiled(expression_of, name):
     z = ca.SX.sym("z")
     function = ca.Function(name, [z], [expression_of(z)])
     library = compile_casadi([function], name, fast_libm=True)
-    imported = subprocess.run(["nm", "-D", "--undefined-only", str(library)],
-                              capture_output=True, text=True, check=True).stdout.split()
+    imported = subprocess.run(
+        ["nm", "-D", "--undefined-only", str(library)], capture_output=True, text=True, check=True
+    ).stdout.split()
     return CompiledCall.from_library(library, name), imported
 
 
 def test_tanh_is_libms_to_3_ulp():
     call, imported = _compiled(ca.tanh, "fast_libm_tanh_test")
     assert "tanh" not in imported and "exp" in imported
-    z = np.r_[0.0, -0.0, 1e-300, -1e-300, 1e-12, -3e-9, np.linspace(-25, 25, 5001),
-              np.linspace(0.06, 0.065, 501), -np.logspace(-8, 0, 500), 400.0, -400.0, 1e4,
-              -1e4, np.inf, -np.inf]
+    z = np.r_[
+        0.0,
+        -0.0,
+        1e-300,
+        -1e-300,
+        1e-12,
+        -3e-9,
+        np.linspace(-25, 25, 5001),
+        np.linspace(0.06, 0.065, 501),
+        -np.logspace(-8, 0, 500),
+        400.0,
+        -400.0,
+        1e4,
+        -1e4,
+        np.inf,
+        -np.inf,
+    ]
     values = np.array([call(v)[0].item() for v in z])
     np.testing.assert_allclose(values, np.tanh(z), rtol=7e-16, atol=0)  # 3 ulp
     assert np.array_equal(np.signbit(values), np.signbit(np.tanh(z)))
@@ -34,8 +49,8 @@ def test_tanh_is_libms_to_3_ulp():
 def test_pow_is_libms_for_the_contact_exponents_and_any_other():
     x = np.r_[0.0, np.logspace(-14, 8, 500)]
     for i, exponent in enumerate((0.75, -0.25, 1.5, 2.0 / 3.0)):
-        call, _ = _compiled(lambda s, e=exponent: s ** e, f"fast_libm_pow_test_{i}")
+        call, _ = _compiled(lambda s, e=exponent: s**e, f"fast_libm_pow_test_{i}")
         values = np.array([call(v)[0].item() for v in x])
         with np.errstate(divide="ignore"):  # 0 ** -0.25 = inf, as libm's
-            expected = x ** exponent
+            expected = x**exponent
         np.testing.assert_allclose(values, expected, rtol=5e-16, atol=0)

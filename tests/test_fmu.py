@@ -43,15 +43,25 @@ def _states(model):
     return [v["name"] for v in variables(model) if v["kind"] == "state"]
 
 
-@pytest.mark.parametrize("inputs, parameters", [
-    ({}, {}),
-    ({"tau_hip_flexion_r": 20.0, "tau_knee_angle_l": -10.0, "push": 80.0}, {"hat.mass": 45.0}),
-])
+@pytest.mark.parametrize(
+    "inputs, parameters",
+    [
+        ({}, {}),
+        ({"tau_hip_flexion_r": 20.0, "tau_knee_angle_l": -10.0, "push": 80.0}, {"hat.mass": 45.0}),
+    ],
+)
 def test_cvode_follows_our_integration_of_the_same_plant(model, fmu, inputs, parameters):
     names = _states(model)
     start = {**parameters, **inputs}
-    result = simulate_fmu(str(fmu), solver="CVode", stop_time=DURATION, output_interval=1e-3,
-                          relative_tolerance=1e-10, start_values=start, output=names)
+    result = simulate_fmu(
+        str(fmu),
+        solver="CVode",
+        stop_time=DURATION,
+        output_interval=1e-3,
+        relative_tolerance=1e-10,
+        start_values=start,
+        output=names,
+    )
     theirs = np.array([result[name] for name in names])
     order = [f"tau_{j}" for j in model.actuated] + ["push"]
     u = np.array([inputs.get(name, 0.0) for name in order])
@@ -65,8 +75,9 @@ def test_cvode_follows_our_integration_of_the_same_plant(model, fmu, inputs, par
     np.testing.assert_allclose(theirs[n:], ours[n:], rtol=0, atol=1e-3)  # rad/s, m/s
 
 
-def test_a_fixed_parameter_is_refused_after_initialization_and_an_infinity_is_caught(model, fmu,
-                                                                                     tmp_path):
+def test_a_fixed_parameter_is_refused_after_initialization_and_an_infinity_is_caught(
+    model, fmu, tmp_path
+):
     """FMI 2.0's rules for a parameter of variability "fixed": settable until
     fmi2ExitInitializationMode, refused (fmi2Error) after it, settable again after
     fmi2Reset; a state of ±Inf makes the derivatives fmi2Discard, as NaN does."""
@@ -77,9 +88,12 @@ def test_a_fixed_parameter_is_refused_after_initialization_and_an_infinity_is_ca
     description = read_model_description(str(fmu))
     references = {v.name: v.valueReference for v in description.modelVariables}
     unzipped = extract(str(fmu), unzipdir=str(tmp_path / "unzipped"))
-    instance = FMU2Model(guid=description.guid, unzipDirectory=unzipped,
-                         modelIdentifier=description.modelExchange.modelIdentifier,
-                         instanceName="probe")
+    instance = FMU2Model(
+        guid=description.guid,
+        unzipDirectory=unzipped,
+        modelIdentifier=description.modelExchange.modelIdentifier,
+        instanceName="probe",
+    )
     instance.instantiate()
     instance.setupExperiment(startTime=0.0)
     instance.enterInitializationMode()
@@ -120,14 +134,14 @@ def test_the_co_simulation_walks_under_biogaits_controller_as_the_held_loop_does
     assert run.states[model.forward_index, -1] - run.states[model.forward_index, 0] > 2.0
     controller = load_controller(controller_path("baseline"), tuple(model.actuated))
     reference, x0, _ = tracked_reference_and_start(model, controller)
-    ours = ClosedLoop(model, mode="held").run(x0, 2.0, controller.vector(), reference,
-                                              model.default_parameters)
+    ours = ClosedLoop(model, mode="held").run(
+        x0, 2.0, controller.vector(), reference, model.default_parameters
+    )
     n = model.n_coordinates
     assert np.abs(run.states[:n] - ours["x"][:n]).max() < 1e-3
 
 
-def test_the_description_has_sources_a_default_experiment_and_dependencies(model, fmu,
-                                                                          tmp_path):
+def test_the_description_has_sources_a_default_experiment_and_dependencies(model, fmu, tmp_path):
     """What Modelica and SSP tools read: both interfaces with their source files, from
     which FMPy's build_platform_binary rebuilds a binary that simulates the same; a
     DefaultExperiment; the joints as outputs; and dependencies: a joint's angle output on
@@ -150,14 +164,20 @@ def test_the_description_has_sources_a_default_experiment_and_dependencies(model
     binary.unlink()
     build_platform_binary(str(unzipped))
     assert binary.is_file()
-    runs = [simulate_fmu(str(path), fmi_type="CoSimulation", stop_time=0.05,
-                         output=[f"angle_{model.actuated[0]}"]) for path in (fmu, unzipped)]
+    runs = [
+        simulate_fmu(
+            str(path),
+            fmi_type="CoSimulation",
+            stop_time=0.05,
+            output=[f"angle_{model.actuated[0]}"],
+        )
+        for path in (fmu, unzipped)
+    ]
     assert np.array_equal(*(run[f"angle_{model.actuated[0]}"] for run in runs))
     outputs = {o.variable.name: o for o in description.outputs}
     joint = model.actuated[1]
     assert [v.name for v in outputs[f"angle_{joint}"].dependencies] == [joint]
-    speed = next(d for d in description.derivatives
-                 if d.variable.name == f"der({joint}_speed)")
+    speed = next(d for d in description.derivatives if d.variable.name == f"der({joint}_speed)")
     names = {v.name for v in speed.dependencies}
     assert {f"tau_{j}" for j in model.actuated} | {"push"} <= names
 
@@ -178,9 +198,12 @@ def test_directional_derivatives_are_the_plants_jacobian(model, fmu, tmp_path):
     knowns = [vr for vr, v in enumerate(every) if v["kind"] in ("state", "input")]
     unknowns = [vr for vr, v in enumerate(every) if v["kind"] in ("derivative", "output")]
     assert {kinds[vr].causality for vr in unknowns} == {"local", "output"}
-    instance = FMU2Model(guid=description.guid, unzipDirectory=extract(
-        str(fmu), unzipdir=str(tmp_path / "unzipped")),
-        modelIdentifier=description.modelExchange.modelIdentifier, instanceName="jacobian")
+    instance = FMU2Model(
+        guid=description.guid,
+        unzipDirectory=extract(str(fmu), unzipdir=str(tmp_path / "unzipped")),
+        modelIdentifier=description.modelExchange.modelIdentifier,
+        instanceName="jacobian",
+    )
     instance.instantiate()
     instance.setupExperiment(startTime=0.0)
     instance.enterInitializationMode()
@@ -193,8 +216,11 @@ def test_directional_derivatives_are_the_plants_jacobian(model, fmu, tmp_path):
     theirs = np.array(instance.getDirectionalDerivative(unknowns, knowns, list(direction)))
     rate = plant_function(model)
     xs, us = ca.SX.sym("x", x.size), ca.SX.sym("u", u.size)
-    J = ca.Function("J", [xs, us], [ca.jacobian(ca.vertcat(*rate(xs, us, model.default_parameters)),
-                                                ca.vertcat(xs, us))])
+    J = ca.Function(
+        "J",
+        [xs, us],
+        [ca.jacobian(ca.vertcat(*rate(xs, us, model.default_parameters)), ca.vertcat(xs, us))],
+    )
     ours = np.array(J(x, u)) @ direction
     np.testing.assert_allclose(theirs, ours, rtol=1e-12, atol=1e-12 * np.abs(ours).max())
     instance.terminate()

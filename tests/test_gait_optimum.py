@@ -7,10 +7,10 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 import pytest
+from store_gait_optimum import STORED, default_collocation
 
 from biogait.controller.contact_pattern import HUMAN_PEAK_MOMENTS
 from biogait.optimize.gait.report import gait_figures
-from store_gait_optimum import STORED, default_collocation
 
 SMOOTHING = 10.0  # W, the default solve's last stage
 
@@ -27,8 +27,7 @@ def _stationarity(collocation, z, lam_x, lam_g, weights) -> float:
     p = collocation.parameter_values(SMOOTHING, weights)
     _, gradient = collocation.gradient_function(z, p)
     _, jacobian = collocation.jacobian_function(z, p)
-    residual = np.array(gradient).ravel() + np.array(ca.mtimes(jacobian.T, lam_g)).ravel() \
-        + lam_x
+    residual = np.array(gradient).ravel() + np.array(ca.mtimes(jacobian.T, lam_g)).ravel() + lam_x
     return float(np.abs(residual).max() / np.abs(np.array(gradient)).max())
 
 

@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 
 from biogait.controller.contact_pattern import NORMATIVE_PATTERN
+from biogait.controller.legs import joint_kind
 from biogait.controller.parameters import ControllerFileError
 from biogait.controller.reference import load_fourier_csv
 from biogait.optimize.gait.problem import GaitProblem
 from biogait.optimize.gait.terms import TERM_NAMES, TERMS, WEIGHT_KEYS
-from biogait.controller.legs import joint_kind
 from biogait.optimize.gait.transcription import GaitCollocation, swing_window
 from biogait.optimize.weights import DEFAULT_WEIGHTS, load_weights
 
@@ -48,11 +48,19 @@ def test_the_exact_derivatives_are_casadis_own(small):
     f, grad = small.gradient_function(z, p)
     g, jac = small.jacobian_function(z, p)
     hess = small.hessian_function(z, p, 0.7, lam)
-    own = ca.Function("own", [z_sym, small.nlp["p"]], [
-        small.nlp["f"], ca.gradient(small.nlp["f"], z_sym), small.nlp["g"],
-        ca.jacobian(small.nlp["g"], z_sym),
-        ca.triu(ca.hessian(0.7 * small.nlp["f"] + ca.dot(ca.DM(lam), small.nlp["g"]),
-                           z_sym)[0])])(z, p)
+    own = ca.Function(
+        "own",
+        [z_sym, small.nlp["p"]],
+        [
+            small.nlp["f"],
+            ca.gradient(small.nlp["f"], z_sym),
+            small.nlp["g"],
+            ca.jacobian(small.nlp["g"], z_sym),
+            ca.triu(
+                ca.hessian(0.7 * small.nlp["f"] + ca.dot(ca.DM(lam), small.nlp["g"]), z_sym)[0]
+            ),
+        ],
+    )(z, p)
     for ours, theirs in zip((f, grad, g, jac, hess), own):
         ours, theirs = ca.DM(ours).full(), ca.DM(theirs).full()
         assert np.abs(ours - theirs).max() <= 1e-9 * max(1.0, np.abs(theirs).max())
@@ -61,8 +69,10 @@ def test_the_exact_derivatives_are_casadis_own(small):
 def test_the_decision_vector_is_states_then_accelerations_point_by_point(small):
     L = small.layout
     rng = np.random.default_rng(2)
-    states, accelerations = rng.normal(size=(L.n_state, L.points)), rng.normal(
-        size=(small.n, L.points - 1))
+    states, accelerations = (
+        rng.normal(size=(L.n_state, L.points)),
+        rng.normal(size=(small.n, L.points - 1)),
+    )
     z = small.pack(states, accelerations) * small.scale
     np.testing.assert_allclose(z[L.state_index(3)], states[:, 3], rtol=1e-15)
     np.testing.assert_allclose(z[L.acceleration_index(2)], accelerations[:, 2], rtol=1e-15)
@@ -79,8 +89,9 @@ def test_the_point_rows_are_base_clearance_and_moments_with_their_bounds(small):
     base = small.rows["base"]
     assert np.all(lower[base] == 0) and np.all(upper[base] == 0)
     moments = small.rows["moments"]
-    limits = np.tile([problem.moment_limits[joint_kind(j)] for j in model.actuated],
-                     small.layout.points - 1)
+    limits = np.tile(
+        [problem.moment_limits[joint_kind(j)] for j in model.actuated], small.layout.points - 1
+    )
     np.testing.assert_allclose(upper[moments], limits)
     np.testing.assert_allclose(lower[moments], -limits)
     clearance = small.rows["clearance"]
@@ -88,12 +99,17 @@ def test_the_point_rows_are_base_clearance_and_moments_with_their_bounds(small):
     # each clearance row lies in its foot's swing window
     functions = small.point_functions
     per_point = rows.per_point
-    for index in rows.index[clearance.start - small.linear_rows:
-                            clearance.stop - small.linear_rows]:
+    for index in rows.index[
+        clearance.start - small.linear_rows : clearance.stop - small.linear_rows
+    ]:
         point, row = divmod(index, per_point)
         sphere = functions.spheres[row - functions.n_base]
-        side = "r" if sphere in [i for i in range(len(model.point_names))
-                                 if model.point_names[i].endswith("_r")] else "l"
+        side = (
+            "r"
+            if sphere
+            in [i for i in range(len(model.point_names)) if model.point_names[i].endswith("_r")]
+            else "l"
+        )
         start, end = swing_window(NORMATIVE_PATTERN, side, problem.swing_margin)
         phase = small.times[point + 1] / problem.period
         assert (phase - start) % 1.0 <= (end - start) % 1.0
@@ -108,12 +124,21 @@ def test_the_registry_names_each_term_once_and_the_weights_file_every_key():
     assert GaitProblem.__dataclass_fields__["weights"].default_factory() == weights
 
 
-@pytest.mark.parametrize("text, field", [
-    ("[objective]\ntracking = 1\n", "objective.energy"),
-    ("[objective]\ntracking = 1\nenergy = -1\nfriction = 1\ncontact = 1\neffort = 1\n",
-     "objective.energy = -1"),
-    ("[objective]\ntracking = 1\nenergy = 1\nfriction = 1\ncontact = 1\neffort = 1\njerk = 2\n",
-     "objective.jerk")])
+@pytest.mark.parametrize(
+    "text, field",
+    [
+        ("[objective]\ntracking = 1\n", "objective.energy"),
+        (
+            "[objective]\ntracking = 1\nenergy = -1\nfriction = 1\ncontact = 1\neffort = 1\n",
+            "objective.energy = -1",
+        ),
+        (
+            "[objective]\ntracking = 1\nenergy = 1\nfriction = 1\ncontact = 1\neffort = 1\n"
+            "jerk = 2\n",
+            "objective.jerk",
+        ),
+    ],
+)
 def test_a_bad_weights_file_is_one_line_naming_the_field(tmp_path, text, field):
     path = tmp_path / "w.toml"
     path.write_text(text)
@@ -126,7 +151,7 @@ def test_the_effort_integrand_is_the_moments_per_body_mass(small, model):
     """One term through the registry: Σ (τ/m)² of the same τ the moment rows bound."""
     functions = small.point_functions
     effort = TERMS[TERM_NAMES.index("effort")].integrand(functions.quantities)
-    moments = functions.constraint_rows[functions.n_base + len(functions.spheres):]
+    moments = functions.constraint_rows[functions.n_base + len(functions.spheres) :]
     check = ca.Function("check", functions.inputs, [effort, ca.sumsqr(moments)])
     z = _a_point(small)
     states, accelerations = small.unpack(z)

@@ -8,30 +8,53 @@ import numpy as np
 import pytest
 
 from biogait.controller.contact import contact_constants, sphere_wrench_function
-from biogait.controller.ground import (LEVEL, MAX_RISE, STEP_EDGE, GroundError, LevelGround,
-                                       Slope, Step, parse_ground)
+from biogait.controller.ground import (
+    LEVEL,
+    MAX_RISE,
+    STEP_EDGE,
+    GroundError,
+    LevelGround,
+    Slope,
+    Step,
+    parse_ground,
+)
 from biogait.controller.parameters import controller_path
 from biogait.controller.robustness import SweepSetup
 from biogait.controller.simulation import lift_onto
 from biogait.controller.step_survival import mid_stance_position, survives_step
 
 
-@pytest.mark.parametrize("spec, ground", [("level", LEVEL), ("slope:5", Slope(5.0)),
-                                          ("slope:-5", Slope(-5.0)),
-                                          ("step:-0.02@3.0", Step(-0.02, 3.0)),
-                                          (" step:0.01@2.5 ", Step(0.01, 2.5)),
-                                          ("step:-0.02@3.1922025057726113",
-                                           Step(-0.02, 3.1922025057726113))])
+@pytest.mark.parametrize(
+    "spec, ground",
+    [
+        ("level", LEVEL),
+        ("slope:5", Slope(5.0)),
+        ("slope:-5", Slope(-5.0)),
+        ("step:-0.02@3.0", Step(-0.02, 3.0)),
+        (" step:0.01@2.5 ", Step(0.01, 2.5)),
+        ("step:-0.02@3.1922025057726113", Step(-0.02, 3.1922025057726113)),
+    ],
+)
 def test_specifications_parse_and_print_back(spec, ground):
     assert parse_ground(spec) == ground
     assert parse_ground(ground.spec) == ground
 
 
-@pytest.mark.parametrize("spec, reason", [
-    ("slope:90", "outside"), ("slope:-31", "outside"), ("slope:nan", "not finite"),
-    ("slope:", "expected"), ("slope:five", "not a number"), ("step:0.5@3", "outside"),
-    ("step:-0.02", "expected"), ("step:0.01@inf", "not finite"), ("hill", "expected"),
-    ("level:2", "expected")])
+@pytest.mark.parametrize(
+    "spec, reason",
+    [
+        ("slope:90", "outside"),
+        ("slope:-31", "outside"),
+        ("slope:nan", "not finite"),
+        ("slope:", "expected"),
+        ("slope:five", "not a number"),
+        ("step:0.5@3", "outside"),
+        ("step:-0.02", "expected"),
+        ("step:0.01@inf", "not finite"),
+        ("hill", "expected"),
+        ("level:2", "expected"),
+    ],
+)
 def test_bad_specifications_are_refused_by_name(spec, reason):
     with pytest.raises(GroundError, match=reason) as err:
         parse_ground(spec)
@@ -43,8 +66,9 @@ def test_surfaces():
     height, normal = slope.surface(2.0)
     assert height == pytest.approx(2.0 * np.tan(np.radians(5.0)))
     assert np.hypot(*normal) == pytest.approx(1.0)
-    assert np.dot(normal, [np.cos(np.radians(5.0)), np.sin(np.radians(5.0))]) == \
-        pytest.approx(0.0, abs=1e-15)  # normal to the surface
+    assert np.dot(normal, [np.cos(np.radians(5.0)), np.sin(np.radians(5.0))]) == pytest.approx(
+        0.0, abs=1e-15
+    )  # normal to the surface
     step = Step(-0.02, 3.0)
     assert float(step.height_at(3.0 - 20 * STEP_EDGE)) == pytest.approx(0.0, abs=1e-12)
     assert float(step.height_at(3.0 + 20 * STEP_EDGE)) == pytest.approx(-0.02, abs=1e-12)
@@ -57,8 +81,7 @@ def test_level_and_zero_slope_are_the_same_contact(model):
     level = sphere_wrench_function(constants, LevelGround())
     flat = sphere_wrench_function(constants, Slope(0.0))
     args = ([0.3, 0.03], [0.8, -0.2], 2.0, 0.035)
-    assert np.array(level(*args)).ravel() == pytest.approx(np.array(flat(*args)).ravel(),
-                                                           rel=1e-14)
+    assert np.array(level(*args)).ravel() == pytest.approx(np.array(flat(*args)).ravel(), rel=1e-14)
     assert np.array(level(*args)).ravel()[1] > 0
 
 
@@ -94,19 +117,19 @@ def test_a_gait_meets_steps_in_mid_stance():
 def test_a_start_state_records_its_ground(tmp_path, shipped_optimum):
     from dataclasses import replace
 
-    from biogait.controller.parameters import (ControllerFileError, load_controller,
-                                               write_controller)
+    from biogait.controller.parameters import ControllerFileError, load_controller, write_controller
 
     controller = shipped_optimum.controller
     assert controller.start_ground == LEVEL
-    on_slope = replace(controller, initial_state={**controller.initial_state,
-                                                  "ground": "slope:-5"})
+    on_slope = replace(controller, initial_state={**controller.initial_state, "ground": "slope:-5"})
     path = tmp_path / "c.toml"
     write_controller(path, on_slope, ["a test"])
     back = load_controller(path, controller.joints)
     assert back.start_ground == Slope(-5.0)
-    assert back.start_state(list(controller.initial_state["q"])).tolist() == \
-        controller.start_state(list(controller.initial_state["q"])).tolist()
+    assert (
+        back.start_state(list(controller.initial_state["q"])).tolist()
+        == controller.start_state(list(controller.initial_state["q"])).tolist()
+    )
     path.write_text(path.read_text().replace("'slope:-5'", "'slope:95'"))
     with pytest.raises(ControllerFileError, match="initial_state.ground"):
         load_controller(path, controller.joints)

@@ -4,7 +4,6 @@ leak), each as the audit ran it: every test here failed before its fix."""
 from __future__ import annotations
 
 import errno
-import json
 import os
 import signal
 import subprocess
@@ -17,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from biogait.atomic import MARKER, SCRATCH_MARKER, read_manifest
+from biogait.atomic import SCRATCH_MARKER, read_manifest
 from biogait.cli import main
 from biogait.controller.parameters import BASELINE
 from biogait.controller.reference import RAW_REFERENCE
@@ -26,8 +25,9 @@ CYCLES = ["--cycles", "0.2"]  # the shortest run that writes every file
 
 
 def _tree(folder: Path) -> dict[str, bytes]:
-    return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*"))
-            if p.is_file()}
+    return {
+        str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()
+    }
 
 
 def _one_line_refusal(capsys, argv, code=2) -> str:
@@ -61,8 +61,9 @@ def test_1_the_dry_run_says_what_a_rerun_replaces(tmp_path, capsys):
     rr = tmp_path / "rr"
     _simulated(rr, capsys)
     assert main(["simulate", "--out", str(rr), "--dry-run"]) == 0
-    assert "would be replaced: it holds only what biogait wrote (3 files)" in \
-        capsys.readouterr().out
+    assert (
+        "would be replaced: it holds only what biogait wrote (3 files)" in capsys.readouterr().out
+    )
 
 
 def test_2_an_output_inside_a_result_is_refused(tmp_path, capsys):
@@ -70,8 +71,7 @@ def test_2_an_output_inside_a_result_is_refused(tmp_path, capsys):
     _simulated(rr2, capsys)
     before = _tree(rr2)
     for extra in (["--dry-run"], []):
-        err = _one_line_refusal(capsys, ["simulate", *CYCLES, "--out", str(rr2 / "inner"),
-                                         *extra])
+        err = _one_line_refusal(capsys, ["simulate", *CYCLES, "--out", str(rr2 / "inner"), *extra])
         assert "inside the biogait result folder" in err
     assert _tree(rr2) == before
 
@@ -90,8 +90,12 @@ HOLDER = textwrap.dedent("""
 def held_folder(tmp_path):
     """A folder another process is writing (it holds the lock until told to finish)."""
     target = tmp_path / "lx"
-    holder = subprocess.Popen([sys.executable, "-c", HOLDER, str(target)], text=True,
-                              stdin=subprocess.PIPE, stdout=subprocess.PIPE)
+    holder = subprocess.Popen(
+        [sys.executable, "-c", HOLDER, str(target)],
+        text=True,
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+    )
     assert holder.stdout.readline().strip() == "holding"
     yield target
     holder.communicate("done\n", timeout=60)
@@ -100,8 +104,9 @@ def held_folder(tmp_path):
 
 def test_3_writes_into_a_locked_folder_are_refused(held_folder, tmp_path, capsys):
     for extra in (["--dry-run"], []):
-        err = _one_line_refusal(capsys, ["simulate", *CYCLES, "--out",
-                                         str(held_folder / "inner"), *extra])
+        err = _one_line_refusal(
+            capsys, ["simulate", *CYCLES, "--out", str(held_folder / "inner"), *extra]
+        )
         assert "another biogait run is writing" in err
     assert not held_folder.exists()
 
@@ -109,8 +114,12 @@ def test_3_writes_into_a_locked_folder_are_refused(held_folder, tmp_path, capsys
 def test_3_animate_takes_the_runs_lock_and_joins_its_manifest(tmp_path, capsys):
     run = tmp_path / "run"
     _simulated(run, capsys)
-    holder = subprocess.Popen([sys.executable, "-c", HOLDER, str(run)], text=True,
-                              stdin=subprocess.PIPE, stdout=subprocess.PIPE)
+    holder = subprocess.Popen(
+        [sys.executable, "-c", HOLDER, str(run)],
+        text=True,
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+    )
     try:
         assert holder.stdout.readline().strip() == "holding"
         for extra in (["--dry-run"], []):
@@ -139,8 +148,9 @@ def test_4_a_users_folder_named_like_scratch_is_kept(tmp_path, capsys):
 
 
 def test_4_only_marked_scratch_of_a_dead_process_is_cleaned(tmp_path, capsys):
-    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
-                          capture_output=True, text=True).stdout.strip()
+    dead = subprocess.run(
+        [sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True
+    ).stdout.strip()
     stale = tmp_path / f".zz.biogait-tmp-{dead}-0123abcd"
     stale.mkdir()
     (stale / SCRATCH_MARKER).write_text("written by biogait: pid\n")
@@ -190,12 +200,14 @@ def _reference_with(tmp_path, value: str) -> Path:
     return path
 
 
-@pytest.mark.parametrize("value, reason", [("1e308", "magnitude"), ("1e6", "magnitude"),
-                                           ("5", "reaches")])
+@pytest.mark.parametrize(
+    "value, reason", [("1e308", "magnitude"), ("1e6", "magnitude"), ("5", "reaches")]
+)
 def test_8_reference_coefficients_have_a_plausible_range(tmp_path, capsys, value, reason):
     path = _reference_with(tmp_path, value)
-    err = _one_line_refusal(capsys, ["simulate", "--reference", str(path), "--out",
-                                     str(tmp_path / "o")])
+    err = _one_line_refusal(
+        capsys, ["simulate", "--reference", str(path), "--out", str(tmp_path / "o")]
+    )
     assert reason in err and "knee_angle_r" in err
 
 
@@ -217,13 +229,13 @@ def test_9_animate_refuses_a_trajectory_it_cannot_draw(tmp_path, capsys, damage)
 
 def test_10_steps_refuses_too_few_cycles_at_the_dry_run(tmp_path, capsys):
     for extra in (["--dry-run"], []):
-        err = _one_line_refusal(capsys, ["steps", "--cycles", "1", "--out",
-                                         str(tmp_path / "s"), *extra])
+        err = _one_line_refusal(
+            capsys, ["steps", "--cycles", "1", "--out", str(tmp_path / "s"), *extra]
+        )
         assert "at least 4 cycles" in err
 
 
-def test_11_a_full_disk_is_one_line_exit_1_and_the_old_result_stays(tmp_path, capsys,
-                                                                    monkeypatch):
+def test_11_a_full_disk_is_one_line_exit_1_and_the_old_result_stays(tmp_path, capsys, monkeypatch):
     from biogait.controller import evaluation
 
     run = tmp_path / "run"
@@ -239,12 +251,17 @@ def test_11_a_full_disk_is_one_line_exit_1_and_the_old_result_stays(tmp_path, ca
     assert _tree(run) == before and sorted(p.name for p in tmp_path.iterdir()) == ["run"]
 
 
-@pytest.mark.parametrize("argv, module, extra", [
-    (["simulate", "--plant", "opensim"], "opensim", "opensim"),
-    (["export-osim", "--out", "{tmp}/m.osim"], "opensim", "opensim"),
-    (["robustness", "--scheduler", "tcp://127.0.0.1:1"], "distributed", "cluster")])
-def test_12_a_missing_optional_package_is_named_at_the_dry_run(tmp_path, capsys, monkeypatch,
-                                                               argv, module, extra):
+@pytest.mark.parametrize(
+    "argv, module, extra",
+    [
+        (["simulate", "--plant", "opensim"], "opensim", "opensim"),
+        (["export-osim", "--out", "{tmp}/m.osim"], "opensim", "opensim"),
+        (["robustness", "--scheduler", "tcp://127.0.0.1:1"], "distributed", "cluster"),
+    ],
+)
+def test_12_a_missing_optional_package_is_named_at_the_dry_run(
+    tmp_path, capsys, monkeypatch, argv, module, extra
+):
     monkeypatch.setitem(sys.modules, module, None)  # as if it were not installed
     argv = [a.format(tmp=tmp_path) for a in argv]
     if "--out" not in argv:
@@ -266,51 +283,85 @@ def _controller_with(tmp_path, old: str, new: str) -> Path:
 
 @pytest.mark.parametrize("value", ["-6", "3.0", "0.2"])
 def test_13_the_tilt_set_point_lies_inside_the_fall_limits(tmp_path, capsys, value):
-    path = _controller_with(tmp_path, "tilt_target = -0.10471975511965977",
-                            f"tilt_target = {value}")
-    err = _one_line_refusal(capsys, ["simulate", "--params", str(path), "--out",
-                                     str(tmp_path / "o")])
+    path = _controller_with(
+        tmp_path, "tilt_target = -0.10471975511965977", f"tilt_target = {value}"
+    )
+    err = _one_line_refusal(
+        capsys, ["simulate", "--params", str(path), "--out", str(tmp_path / "o")]
+    )
     assert "gains.tilt_target" in err and "fall limits" in err
 
 
-@pytest.mark.parametrize("section, field, reason", [
-    ("[reference]\nperiod = 1000.0\n" + "\n".join(
-        f"{j} = [0.0, 0.1, 0.0]" for j in ("ankle_angle_r", "knee_angle_r", "hip_flexion_r",
-                                            "ankle_angle_l", "knee_angle_l", "hip_flexion_l")),
-     "reference.period", "gait cycle"),
-    ("[reference]\nperiod = 1.12\n" + "\n".join(
-        f"{j} = [0.0, {9.0 if j == 'knee_angle_l' else 0.1}, 0.0]"
-        for j in ("ankle_angle_r", "knee_angle_r", "hip_flexion_r", "ankle_angle_l",
-                  "knee_angle_l", "hip_flexion_l")), "reference.knee_angle_l", "reaches")])
-def test_13_a_controllers_reference_has_physical_ranges(tmp_path, capsys, section, field,
-                                                        reason):
+@pytest.mark.parametrize(
+    "section, field, reason",
+    [
+        (
+            "[reference]\nperiod = 1000.0\n"
+            + "\n".join(
+                f"{j} = [0.0, 0.1, 0.0]"
+                for j in (
+                    "ankle_angle_r",
+                    "knee_angle_r",
+                    "hip_flexion_r",
+                    "ankle_angle_l",
+                    "knee_angle_l",
+                    "hip_flexion_l",
+                )
+            ),
+            "reference.period",
+            "gait cycle",
+        ),
+        (
+            "[reference]\nperiod = 1.12\n"
+            + "\n".join(
+                f"{j} = [0.0, {9.0 if j == 'knee_angle_l' else 0.1}, 0.0]"
+                for j in (
+                    "ankle_angle_r",
+                    "knee_angle_r",
+                    "hip_flexion_r",
+                    "ankle_angle_l",
+                    "knee_angle_l",
+                    "hip_flexion_l",
+                )
+            ),
+            "reference.knee_angle_l",
+            "reaches",
+        ),
+    ],
+)
+def test_13_a_controllers_reference_has_physical_ranges(tmp_path, capsys, section, field, reason):
     path = tmp_path / "controller.toml"
     path.write_text(BASELINE.read_text() + "\n" + section + "\n")
-    err = _one_line_refusal(capsys, ["simulate", "--params", str(path), "--out",
-                                     str(tmp_path / "o")])
+    err = _one_line_refusal(
+        capsys, ["simulate", "--params", str(path), "--out", str(tmp_path / "o")]
+    )
     assert field in err and reason in err
 
 
 def test_13_a_start_state_has_physical_ranges(tmp_path, capsys):
-    from biogait.controller.parameters import SHIPPED
-
     import re
+
+    from biogait.controller.parameters import SHIPPED
 
     text = SHIPPED["optimized"].read_text()
     start = text.index("[initial_state")
     path = tmp_path / "controller.toml"
-    path.write_text(text[:start] + re.sub(r"pelvis_ty = [-0-9.e]+", "pelvis_ty = 30.0",
-                                          text[start:], count=1))
-    err = _one_line_refusal(capsys, ["simulate", "--params", str(path), "--out",
-                                     str(tmp_path / "o")])
+    path.write_text(
+        text[:start] + re.sub(r"pelvis_ty = [-0-9.e]+", "pelvis_ty = 30.0", text[start:], count=1)
+    )
+    err = _one_line_refusal(
+        capsys, ["simulate", "--params", str(path), "--out", str(tmp_path / "o")]
+    )
     assert "initial_state.q.pelvis_ty = 30.0" in err
 
 
 def test_15_empty_list_items_are_refused(tmp_path, capsys):
-    for argv in (["robustness", "--push", "150,,300"],
-                 ["robustness", "--push-start", "1.5,"],
-                 ["robustness", "--push-directions", "forward,,backward"],
-                 ["stability", "--push-start", ",0.2"]):
+    for argv in (
+        ["robustness", "--push", "150,,300"],
+        ["robustness", "--push-start", "1.5,"],
+        ["robustness", "--push-directions", "forward,,backward"],
+        ["stability", "--push-start", ",0.2"],
+    ):
         argv = argv + (["--out", str(tmp_path / "o")] if argv[0] != "stability" else [])
         err = _one_line_refusal(capsys, argv)
         assert "empty item" in err or "forward, backward" in err
@@ -320,16 +371,18 @@ def test_16_a_step_beyond_reach_is_refused_without_warnings(tmp_path, capsys):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         for spec, reason in (("step:0.01@1e308", "outside"), ("step:0.01@100", "reach")):
-            err = _one_line_refusal(capsys, ["simulate", "--ground", spec, "--out",
-                                             str(tmp_path / "o")])
+            err = _one_line_refusal(
+                capsys, ["simulate", "--ground", spec, "--out", str(tmp_path / "o")]
+            )
             assert reason in err
 
 
 def test_17_the_dry_run_refuses_a_dangling_link_as_parent(tmp_path, capsys):
     (tmp_path / "gone").symlink_to(tmp_path / "nowhere")
     for extra in (["--dry-run"], []):
-        err = _one_line_refusal(capsys, ["simulate", *CYCLES, "--out",
-                                         str(tmp_path / "gone" / "run"), *extra])
+        err = _one_line_refusal(
+            capsys, ["simulate", *CYCLES, "--out", str(tmp_path / "gone" / "run"), *extra]
+        )
         assert "symbolic link to nothing" in err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["gone"]
 
@@ -358,10 +411,26 @@ def _alive(pid: int) -> bool:
 
 def test_18_pool_workers_die_with_their_parent(tmp_path):
     parent = subprocess.Popen(
-        [sys.executable, "-m", "biogait.cli", "robustness", "--workers", "2", "--cycles", "3",
-         "--push-start", "1.5", "--push", "30,60", "--out", str(tmp_path / "r")],
-        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-        preexec_fn=lambda: signal.signal(signal.SIGTERM, signal.SIG_DFL))
+        [
+            sys.executable,
+            "-m",
+            "biogait.cli",
+            "robustness",
+            "--workers",
+            "2",
+            "--cycles",
+            "3",
+            "--push-start",
+            "1.5",
+            "--push",
+            "30,60",
+            "--out",
+            str(tmp_path / "r"),
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        preexec_fn=lambda: signal.signal(signal.SIGTERM, signal.SIG_DFL),
+    )
     deadline, workers = time.time() + 120, []
     while time.time() < deadline and len(workers) < 2 and parent.poll() is None:
         workers = [pid for pid in _children(parent.pid) if _alive(pid)]

@@ -15,12 +15,11 @@ import importlib.util
 
 import numpy as np
 import pytest
+from conftest import random_states
 
 from biogait.codegen.casadi_functions import build_functions
 from biogait.codegen.derive import derive
 from biogait.codegen.model_file import load_model
-from conftest import random_states
-
 
 MODEL_FILE = """
 [model]
@@ -136,8 +135,11 @@ def _generated(tmp_path):
     path.write_text(MODEL_FILE)
     model = load_model(path)
     derived = derive(model)
-    return (model.coordinates, build_functions(derived),
-            np.array([parameter.default for parameter in derived.parameters]))
+    return (
+        model.coordinates,
+        build_functions(derived),
+        np.array([parameter.default for parameter in derived.parameters]),
+    )
 
 
 def test_a_hand_written_model_matches_pinocchio_from_its_own_urdf(tmp_path):
@@ -156,14 +158,14 @@ def test_a_hand_written_model_matches_pinocchio_from_its_own_urdf(tmp_path):
         h_pin = pinocchio.nonLinearEffects(oracle, data, q_pin, qd_pin)
         M = np.array(functions["mass_matrix"](q, p))
         h = np.array(functions["bias"](q, qd, p)).ravel()
-        np.testing.assert_allclose(M, M_pin[np.ix_(order, order)], rtol=0,
-                                   atol=1e-12 * np.abs(M_pin).max())
+        np.testing.assert_allclose(
+            M, M_pin[np.ix_(order, order)], rtol=0, atol=1e-12 * np.abs(M_pin).max()
+        )
         np.testing.assert_allclose(h, h_pin[order], rtol=0, atol=1e-12 * np.abs(h_pin).max())
 
 
 # only the worker imports OpenSim (it cannot share a process with CasADi); CI installs it
-@pytest.mark.skipif(importlib.util.find_spec("opensim") is None,
-                    reason="opensim is not installed")
+@pytest.mark.skipif(importlib.util.find_spec("opensim") is None, reason="opensim is not installed")
 def test_a_hand_written_model_matches_opensim_from_its_own_osim(tmp_path):
     """M, the bias h and the ankle point's position and velocity against Simbody's, from the
     hand-written .osim (OpenSim's own parse), at 30 random states."""
@@ -173,10 +175,15 @@ def test_a_hand_written_model_matches_opensim_from_its_own_osim(tmp_path):
     osim = tmp_path / "two_links.osim"
     osim.write_text(OSIM)
     states = list(random_states(4, 30, seed=32))
-    answer = run_task("osim_dynamics", {
-        "osim": str(osim), "coordinates": list(coordinates),
-        "points": [{"body": "leg", "position": [0.03, -0.45]}],
-        "states": [(q.tolist(), qd.tolist()) for q, qd in states]})
+    answer = run_task(
+        "osim_dynamics",
+        {
+            "osim": str(osim),
+            "coordinates": list(coordinates),
+            "points": [{"body": "leg", "position": [0.03, -0.45]}],
+            "states": [(q.tolist(), qd.tolist()) for q, qd in states],
+        },
+    )
     for (q, qd), theirs in zip(states, answer["states"]):
         M, M_osim = np.array(functions["mass_matrix"](q, p)), np.array(theirs["M"])
         h, h_osim = np.array(functions["bias"](q, qd, p)).ravel(), np.array(theirs["bias"])

@@ -6,9 +6,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from biogait.controller.body import body_weight
 from biogait.controller.legs import foot_spheres
 from biogait.controller.reference import load_fourier_csv
-from biogait.controller.body import body_weight
 from biogait.controller.results import metrics
 
 
@@ -44,9 +44,11 @@ def test_metrics_of_a_made_up_run(model):
     assert summary["mechanical_work"] == pytest.approx(joints * 5.0 * 2.0)  # J over the run
     distance = 1.25 * elapsed
     assert summary["cost_of_transport"] == pytest.approx(
-        joints * 5.0 * 2.0 / (body_weight(model) * distance))
-    assert summary["peak_grf"]["r"] == pytest.approx({"vertical": 900.0, "horizontal": 0.0},
-                                                     abs=1e-3)
+        joints * 5.0 * 2.0 / (body_weight(model) * distance)
+    )
+    assert summary["peak_grf"]["r"] == pytest.approx(
+        {"vertical": 900.0, "horizontal": 0.0}, abs=1e-3
+    )
     assert summary["peak_grf"]["l"] == pytest.approx({"vertical": 300.0, "horizontal": 40.0})
     assert all(value == pytest.approx(2.0, abs=1e-4) for value in summary["rmse_deg"].values())
     assert summary["recovery_time"] is None  # no push

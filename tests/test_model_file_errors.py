@@ -18,30 +18,58 @@ def edited(old: str, new: str, count: int = 1) -> str:
 
 CASES = {
     "toml syntax error": (edited('name = "amini2025"', 'name = "amini2025'), "toml", None),
-    "unknown parent": (edited('parent = "thigh_r"', 'parent = "thigh_x"'),
-                       "bodies[2].parent", "thigh_x"),
-    "cycle": (edited('parent = "hat"\njoint = "hip_flexion_r"',
-                     'parent = "shank_r"\njoint = "hip_flexion_r"'),
-              "bodies[1].parent", "cycle"),
+    "unknown parent": (
+        edited('parent = "thigh_r"', 'parent = "thigh_x"'),
+        "bodies[2].parent",
+        "thigh_x",
+    ),
+    "cycle": (
+        edited(
+            'parent = "hat"\njoint = "hip_flexion_r"', 'parent = "shank_r"\njoint = "hip_flexion_r"'
+        ),
+        "bodies[1].parent",
+        "cycle",
+    ),
     "duplicate body": (edited('name = "shank_l"', 'name = "shank_r"'), "name", "shank_r"),
-    "duplicate coordinate": (edited('"pelvis_tx", "pelvis_ty"]', '"pelvis_tx", "pelvis_tx"]'),
-                             "model.coordinates", "pelvis_tx"),
+    "duplicate coordinate": (
+        edited('"pelvis_tx", "pelvis_ty"]', '"pelvis_tx", "pelvis_tx"]'),
+        "model.coordinates",
+        "pelvis_tx",
+    ),
     "zero mass": (edited("mass = 8.25393044065955", "mass = 0.0"), "bodies[1].mass", "0.0"),
-    "negative inertia": (edited("inertia = 0.0414317", "inertia = -0.0414317"),
-                         "bodies[2].inertia", "-0.0414317"),
+    "negative inertia": (
+        edited("inertia = 0.0414317", "inertia = -0.0414317"),
+        "bodies[2].inertia",
+        "-0.0414317",
+    ),
     "nan": (edited("mass = 3.28998291749041", "mass = nan"), "bodies[2].mass", "nan"),
     "infinity": (edited("gravity = 9.81", "gravity = inf"), "model.gravity", "inf"),
-    "wrong vector length": (edited("com = [0.0, -0.187014]", "com = [0.0, -0.187014, 0.0]"),
-                            "bodies[1].com", "0.187014"),
-    "point on unknown body": (edited('body = "foot_r"', 'body = "foot_x"'),
-                              "points[0].body", "foot_x"),
-    "name with a quote": (edited('name = "heel_r"', 'name = "heel\\"r"'),
-                          "points[0].name", 'heel"r'),
+    "wrong vector length": (
+        edited("com = [0.0, -0.187014]", "com = [0.0, -0.187014, 0.0]"),
+        "bodies[1].com",
+        "0.187014",
+    ),
+    "point on unknown body": (
+        edited('body = "foot_r"', 'body = "foot_x"'),
+        "points[0].body",
+        "foot_x",
+    ),
+    "name with a quote": (
+        edited('name = "heel_r"', 'name = "heel\\"r"'),
+        "points[0].name",
+        'heel"r',
+    ),
     "name with a space": (edited('name = "toe_l"', 'name = "toe l"'), "points[5].name", "toe l"),
-    "name with comment end": (edited('name = "push"', 'name = "push*/"'),
-                              "points[6].name", "push*/"),
-    "unknown field": (edited("radius = 0.05", "radius = 0.05\nradios = 0.05"),
-                      "points[0].radios", "0.05"),
+    "name with comment end": (
+        edited('name = "push"', 'name = "push*/"'),
+        "points[6].name",
+        "push*/",
+    ),
+    "unknown field": (
+        edited("radius = 0.05", "radius = 0.05\nradios = 0.05"),
+        "points[0].radios",
+        "0.05",
+    ),
     "negative radius": (edited("radius = 0.05", "radius = -0.05"), "points[0].radius", "-0.05"),
     "missing mass": (edited("mass = 1.3014400395931052\n", "", 1), "bodies[6].mass", "missing"),
 }
@@ -57,8 +85,9 @@ def generated_root(tmp_path):
 
 
 def snapshot(root):
-    return {str(p.relative_to(root)): p.read_bytes() for p in sorted(root.rglob("*"))
-            if p.is_file()}
+    return {
+        str(p.relative_to(root)): p.read_bytes() for p in sorted(root.rglob("*")) if p.is_file()
+    }
 
 
 def run_bad(path, root, capsys):

@@ -13,15 +13,34 @@ TESTS = Path(__file__).resolve().parent
 
 def _run(tmp_path, no_skips: bool):
     (tmp_path / "test_skipping.py").write_text(
-        "import pytest\n\n\ndef test_needs_an_oracle():\n    pytest.skip('no oracle')\n")
+        "import pytest\n\n\ndef test_needs_an_oracle():\n    pytest.skip('no oracle')\n"
+    )
     env = {k: v for k, v in os.environ.items() if k != "BIOGAIT_NO_SKIPS"}
     env["PYTHONPATH"] = str(TESTS)
     if no_skips:
         env["BIOGAIT_NO_SKIPS"] = "1"
-    return subprocess.run([sys.executable, "-m", "pytest", "-p", "no_skips", "-n", "0",
-                           "-p", "no:cacheprovider", "-o", "addopts=", "-q",
-                           str(tmp_path / "test_skipping.py")], cwd=tmp_path, env=env,
-                          capture_output=True, text=True, timeout=120)
+    return subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pytest",
+            "-p",
+            "no_skips",
+            "-n",
+            "0",
+            "-p",
+            "no:cacheprovider",
+            "-o",
+            "addopts=",
+            "-q",
+            str(tmp_path / "test_skipping.py"),
+        ],
+        cwd=tmp_path,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
 
 
 def test_a_skip_fails_when_skips_are_refused(tmp_path):

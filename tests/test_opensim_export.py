@@ -7,15 +7,16 @@ import importlib.util
 
 import numpy as np
 import pytest
+from opensim_contact import agrees_with_opensim
 
 from biogait.cli import main
 from biogait.controller.contact import contact_constants, sphere_contact
-from opensim_contact import agrees_with_opensim
 from biogait.interop.opensim_worker import run_task
 
 # only the worker imports OpenSim (it cannot share a process with CasADi); CI installs it
-pytestmark = pytest.mark.skipif(importlib.util.find_spec("opensim") is None,
-                                reason="opensim is not installed")
+pytestmark = pytest.mark.skipif(
+    importlib.util.find_spec("opensim") is None, reason="opensim is not installed"
+)
 
 STATES = 30
 
@@ -53,14 +54,27 @@ def test_export_loads_without_warnings(model, tmp_path, capsys):
 
 def test_simbody_agrees_with_the_generated_model(model, exported):
     p = model.default_parameters
-    points = [{"body": pt["body"], "radius": pt["radius"],
-               "position": [p[model.parameter_names.index(f"{pt['name']}.x")],
-                            p[model.parameter_names.index(f"{pt['name']}.y")]]}
-              for pt in model.manifest["points"]]
+    points = [
+        {
+            "body": pt["body"],
+            "radius": pt["radius"],
+            "position": [
+                p[model.parameter_names.index(f"{pt['name']}.x")],
+                p[model.parameter_names.index(f"{pt['name']}.y")],
+            ],
+        }
+        for pt in model.manifest["points"]
+    ]
     states = _states(model)
-    answer = run_task("osim_dynamics", {
-        "osim": str(exported), "coordinates": model.coordinates, "points": points,
-        "states": [(q.tolist(), qd.tolist()) for q, qd in states]})
+    answer = run_task(
+        "osim_dynamics",
+        {
+            "osim": str(exported),
+            "coordinates": model.coordinates,
+            "points": points,
+            "states": [(q.tolist(), qd.tolist()) for q, qd in states],
+        },
+    )
     constants = contact_constants(model.manifest)
     in_contact = 0
     for (q, qd), theirs in zip(states, answer["states"]):
@@ -71,9 +85,11 @@ def test_simbody_agrees_with_the_generated_model(model, exported):
         pos, vel, _, omega = (np.array(v) for v in model["points"](q, qd, p))
         np.testing.assert_allclose(pos.T, theirs["positions"], atol=1e-12)
         np.testing.assert_allclose(vel.T, theirs["velocities"], atol=1e-12)
-        laws = [sphere_contact(pos[:, i], vel[:, i], omega.ravel()[i], pt["radius"],
-                               constants)
-                for i, pt in enumerate(model.manifest["points"]) if pt["radius"]]
+        laws = [
+            sphere_contact(pos[:, i], vel[:, i], omega.ravel()[i], pt["radius"], constants)
+            for i, pt in enumerate(model.manifest["points"])
+            if pt["radius"]
+        ]
         for law, wrench in zip(laws, theirs["wrenches"]):
             assert agrees_with_opensim(law, wrench, constants, tolerance=1e-9)
         in_contact += max(abs(float(law.fy)) for law in laws) > 10
@@ -108,8 +124,9 @@ def test_welded_body_is_merged_by_the_parallel_axis_theorem(model, exported, tmp
     """Locking the right ankle welds the foot to the shank: one body fewer, same total
     mass, and the merged inertia about the merged centre of mass."""
     text = exported.read_text().replace(
-        '<Coordinate name="ankle_angle_r">', '<Coordinate name="ankle_angle_r">'
-        "<locked>true</locked>")
+        '<Coordinate name="ankle_angle_r">',
+        '<Coordinate name="ankle_angle_r"><locked>true</locked>',
+    )
     locked = tmp_path / "locked.osim"
     locked.write_text(text)
     toml = tmp_path / "locked.toml"
@@ -121,16 +138,18 @@ def test_welded_body_is_merged_by_the_parallel_axis_theorem(model, exported, tmp
     original = load_model(model_file())
     assert len(merged.bodies) == len(original.bodies) - 1
     assert "ankle_angle_r" not in merged.coordinates
-    assert sum(b.mass for b in merged.bodies) == pytest.approx(sum(b.mass for b in
-                                                                   original.bodies))
+    assert sum(b.mass for b in merged.bodies) == pytest.approx(sum(b.mass for b in original.bodies))
     shank = next(b for b in merged.bodies if b.name == "shank_r")
     s, f = (next(b for b in original.bodies if b.name == n) for n in ("shank_r", "foot_r"))
     ox, oy = f.joint_in_parent
-    com = ((s.mass * np.array(s.com) + f.mass * (np.array(f.com) + [ox, oy]))
-           / (s.mass + f.mass))
+    com = (s.mass * np.array(s.com) + f.mass * (np.array(f.com) + [ox, oy])) / (s.mass + f.mass)
     np.testing.assert_allclose(shank.com, com, atol=1e-12)
-    expected = (s.inertia + s.mass * np.sum((np.array(s.com) - com) ** 2) + f.inertia
-                + f.mass * np.sum((np.array(f.com) + [ox, oy] - com) ** 2))
+    expected = (
+        s.inertia
+        + s.mass * np.sum((np.array(s.com) - com) ** 2)
+        + f.inertia
+        + f.mass * np.sum((np.array(f.com) + [ox, oy] - com) ** 2)
+    )
     assert shank.inertia == pytest.approx(expected, rel=1e-12)
 
 
@@ -153,10 +172,10 @@ def test_opensim_as_the_plant_agrees_with_ours(model):
     (held) driving OpenSim's plant and integrator, and driving our compiled plant at a
     converged step of 0.05 ms (the plants are compared here, not the integrators: the
     default step's accuracy is tests/test_simulation_convergence.py's)."""
-    from biogait.interop.opensim_plant import run_opensim_plant
     from biogait.controller.parameters import BASELINE, load_controller
     from biogait.controller.reference import CONSISTENT_REFERENCE, load_fourier_csv
     from biogait.controller.simulation import ClosedLoop, reference_state
+    from biogait.interop.opensim_plant import run_opensim_plant
 
     reference = load_fourier_csv(CONSISTENT_REFERENCE)
     c = load_controller(BASELINE, tuple(model.actuated)).vector()
@@ -177,8 +196,10 @@ def test_opensim_as_the_plant_agrees_with_ours(model):
 def test_kinematic_constraint_fails_naming_it(exported, tmp_path, capsys):
     text = exported.read_text()
     at = text.index("<ForceSet")  # a ConstraintSet is a child of Model, like ForceSet
-    constrained = (text[:at] + '<ConstraintSet name="constraintset"><objects>'
-                   '<PointOnLineConstraint name="rail" /></objects></ConstraintSet>' + text[at:])
+    constrained = (
+        text[:at] + '<ConstraintSet name="constraintset"><objects>'
+        '<PointOnLineConstraint name="rail" /></objects></ConstraintSet>' + text[at:]
+    )
     bad = tmp_path / "rail.osim"
     bad.write_text(constrained)
     assert main(["import-osim", str(bad), "--out", str(tmp_path / "rail.toml")]) == 2

@@ -5,8 +5,6 @@ the gait problem."""
 
 from __future__ import annotations
 
-import json
-
 import numpy as np
 import pytest
 
@@ -18,29 +16,35 @@ from biogait.controller.simulation import reference_state
 from biogait.optimize import defaults
 from biogait.optimize.gait.guess import data_cycle, walked_cycle
 from biogait.optimize.gait.problem import GaitProblem
-from biogait.optimize.output import read_optimize_metrics
 from biogait.optimize.gait.transcription import GaitCollocation
+from biogait.optimize.output import read_optimize_metrics
 
 
 def test_a_run_writes_a_controller_that_walks_the_gait(model, tmp_path):
     """The defaults without the mesh check: every file, the provenance, a spline
     reference, and the written controller walking 10 cycles in both modes."""
     out = tmp_path / "gait"
-    assert main(["optimize", "--check-mesh", "0", "--print-every", "0", "--out",
-                 str(out)]) == 0
-    assert sorted(p.name for p in out.iterdir()) == [MARKER, "controller.toml", "gait.png",
-                                                    "metrics.json", "solution.csv"]
+    assert main(["optimize", "--check-mesh", "0", "--print-every", "0", "--out", str(out)]) == 0
+    assert sorted(p.name for p in out.iterdir()) == [
+        MARKER,
+        "controller.toml",
+        "gait.png",
+        "metrics.json",
+        "solution.csv",
+    ]
     metrics = read_optimize_metrics(out)
     assert metrics["solve"]["status"] == "Solve_Succeeded"
-    assert metrics["solve"]["iterations"] == sum(s["iterations"]
-                                                 for s in metrics["solve"]["stages"])
+    assert metrics["solve"]["iterations"] == sum(
+        s["iterations"] for s in metrics["solve"]["stages"]
+    )
     assert metrics["provenance"]["inputs"]["controller"]["path"] == str(BASELINE)
     assert "mesh_check" not in metrics
     assert all(walk["fall_time"] is None for walk in metrics["walks"].values())
     controller = load_controller(out / "controller.toml", tuple(model.actuated))
     assert isinstance(controller.reference, SplineGait)
-    np.testing.assert_array_equal(controller.vector(),
-                                  load_controller(BASELINE, tuple(model.actuated)).vector())
+    np.testing.assert_array_equal(
+        controller.vector(), load_controller(BASELINE, tuple(model.actuated)).vector()
+    )
     rows = np.genfromtxt(out / "solution.csv", delimiter=",", skip_header=2)
     assert rows.shape == (1 + 3 * defaults.MESH, 1 + 3 * model.n_coordinates)
 
@@ -51,19 +55,42 @@ def test_a_robust_run_writes_the_searched_controller_and_its_figure(model, tmp_p
     file that loads (the best candidate's gains, BDCs and θ_set, its derived reference) and
     walks the gait."""
     out = tmp_path / "robust"
-    assert main(["optimize", "--robust", "--evaluations", "14", "--workers", "1",
-                 "--check-mesh", "60", "--print-every", "0", "--out", str(out)]) == 0
-    assert sorted(p.name for p in out.iterdir()) == [MARKER, "controller.toml", "gait.png",
-                                                    "metrics.json", "search.png",
-                                                    "solution.csv"]
+    assert (
+        main(
+            [
+                "optimize",
+                "--robust",
+                "--evaluations",
+                "14",
+                "--workers",
+                "1",
+                "--check-mesh",
+                "60",
+                "--print-every",
+                "0",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
+    assert sorted(p.name for p in out.iterdir()) == [
+        MARKER,
+        "controller.toml",
+        "gait.png",
+        "metrics.json",
+        "search.png",
+        "solution.csv",
+    ]
     metrics = read_optimize_metrics(out)
     search = metrics["controller_search"]
     assert search["evaluations"] == 14 and len(search["history"]) == 1
     assert metrics["mesh_check"]["mesh"] == 60
     assert metrics["mesh_check"]["status"] == "Solve_Succeeded"
     assert abs(metrics["mesh_check"]["objective_change"]) < 0.05
-    apart, rms = (metrics["mesh_check"][key] for key in ("joints_apart_deg",
-                                                          "joints_apart_rms_deg"))
+    apart, rms = (
+        metrics["mesh_check"][key] for key in ("joints_apart_deg", "joints_apart_rms_deg")
+    )
     assert set(rms) == set(apart) and all(0 <= rms[j] <= apart[j] for j in apart)
     assert search["best"]["cost"] <= search["start"]["cost"]
     controller = load_controller(out / "controller.toml", tuple(model.actuated))
@@ -106,14 +133,18 @@ def test_failed_solve_exits_1_and_leaves_results_alone(tmp_path, capsys):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["opt"]
 
 
-@pytest.mark.parametrize("option, value, shown", [
-    ("--mesh", "2", "--mesh: 2 is outside [4, 1000]"),
-    ("--check-mesh", "50", "--check-mesh = 50: more intervals than --mesh (50)"),
-    ("--check-mesh", "-1", "--check-mesh: -1 is outside [0, 4000]"),
-    ("--guess-cycle", "-1", "--guess-cycle: -1 is outside [0, 100]"),
-    ("--guess", "random", "--guess: invalid choice: 'random'"),
-    ("--ground", "step:0.01@1", "a periodic gait needs level ground or a slope"),
-    ("--weights", "nowhere.toml", "nowhere.toml: file: no such file")])
+@pytest.mark.parametrize(
+    "option, value, shown",
+    [
+        ("--mesh", "2", "--mesh: 2 is outside [4, 1000]"),
+        ("--check-mesh", "50", "--check-mesh = 50: more intervals than --mesh (50)"),
+        ("--check-mesh", "-1", "--check-mesh: -1 is outside [0, 4000]"),
+        ("--guess-cycle", "-1", "--guess-cycle: -1 is outside [0, 100]"),
+        ("--guess", "random", "--guess: invalid choice: 'random'"),
+        ("--ground", "step:0.01@1", "a periodic gait needs level ground or a slope"),
+        ("--weights", "nowhere.toml", "nowhere.toml: file: no such file"),
+    ],
+)
 def test_bad_optimize_options_are_one_line(tmp_path, capsys, option, value, shown):
     assert main(["optimize", option, value, "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
@@ -122,8 +153,7 @@ def test_bad_optimize_options_are_one_line(tmp_path, capsys, option, value, show
 
 
 def test_unknown_ipopt_option_is_one_line(tmp_path, capsys):
-    assert main(["optimize", "--ipopt", "no_such_option=3", "--out",
-                 str(tmp_path / "o")]) == 2
+    assert main(["optimize", "--ipopt", "no_such_option=3", "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "no_such_option" in err[0]
 
@@ -137,8 +167,12 @@ def test_cli_defaults_are_the_libraries():
     args = build_parser().parse_args(["optimize"])
     settings = OptimizeSettings()
     assert (args.mesh, args.check_mesh, args.guess, args.guess_cycle, args.max_iter) == (
-        settings.mesh, settings.check_mesh, settings.guess, settings.guess_cycle,
-        settings.max_iter)
+        settings.mesh,
+        settings.check_mesh,
+        settings.guess,
+        settings.guess_cycle,
+        settings.max_iter,
+    )
 
 
 def test_a_walked_cycle_nearly_satisfies_the_gait_problem(model):
@@ -150,11 +184,17 @@ def test_a_walked_cycle_nearly_satisfies_the_gait_problem(model):
     collocation = GaitCollocation(GaitProblem(model, load_fourier_csv()), mesh=50)
     reference = load_fourier_csv(CONSISTENT_REFERENCE)
     controller = load_controller(BASELINE, tuple(model.actuated))
-    states, accelerations = walked_cycle(collocation.problem, collocation.times, controller,
-                                         reference, reference_state(model, reference))
+    states, accelerations = walked_cycle(
+        collocation.problem,
+        collocation.times,
+        controller,
+        reference,
+        reference_state(model, reference),
+    )
     z = collocation.pack(states, accelerations)
-    g = np.array(ca.Function("g", [collocation.nlp["x"], collocation.nlp["p"]],
-                             [collocation.nlp["g"]])(z, 0)).ravel()
+    g = np.array(
+        ca.Function("g", [collocation.nlp["x"], collocation.nlp["p"]], [collocation.nlp["g"]])(z, 0)
+    ).ravel()
     base = g[collocation.rows["base"]]
     assert np.median(np.abs(base)) < 1e-3  # body weights
     defects = np.abs(g[collocation.rows["collocation"]])
@@ -174,14 +214,15 @@ def test_the_data_guess_is_the_data_on_the_consistent_references_base(model):
     data = collocation.problem.data.select(model.actuated)
     assert np.allclose(states[model.actuated_index], data.sample(times))
     joints = len(model.actuated)  # accelerations at the collocation points, after the start
-    assert np.allclose(accelerations[model.actuated_index],
-                       data.samples(times[1:])[2 * joints:])
+    assert np.allclose(accelerations[model.actuated_index], data.samples(times[1:])[2 * joints :])
     assert np.allclose(states[model.tilt_index], base.select(["pelvis_tilt"]).sample(times)[0])
     assert states[model.forward_index, 0] == 0.0
-    assert np.allclose(np.diff(states[model.forward_index]),
-                       np.diff(base.select(["pelvis_tx"]).sample(times)[0]))
+    assert np.allclose(
+        np.diff(states[model.forward_index]), np.diff(base.select(["pelvis_tx"]).sample(times)[0])
+    )
     z = collocation.pack(states, accelerations)
-    g = np.array(ca.Function("g", [collocation.nlp["x"], collocation.nlp["p"]],
-                             [collocation.nlp["g"]])(z, 0)).ravel()
+    g = np.array(
+        ca.Function("g", [collocation.nlp["x"], collocation.nlp["p"]], [collocation.nlp["g"]])(z, 0)
+    ).ravel()
     defects = np.abs(g[collocation.rows["collocation"]])
     assert np.median(defects) < 0.01 * np.median(np.abs(np.diff(states, axis=1)))

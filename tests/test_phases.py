@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from biogait.controller.contact_pattern import MIN_SWING
-from biogait.controller.parameters import BASELINE, load_controller
 from biogait.controller.legs import foot_spheres
+from biogait.controller.parameters import BASELINE, load_controller
 from biogait.controller.phases import LOAD_THRESHOLD, LOAD_WIDTH, phase_weights
 from biogait.controller.reference import CONSISTENT_REFERENCE, load_fourier_csv
 from biogait.controller.simulation import CONTROL_PERIOD, ClosedLoop, reference_state
@@ -36,8 +36,12 @@ def a_toe(model, side: str) -> str:
 
 @pytest.fixture(scope="module")
 def names(model):
-    return {"heel_r": "heel_r", "heel_l": "heel_l", "toe_r": a_toe(model, "r"),
-            "toe_l": a_toe(model, "l")}
+    return {
+        "heel_r": "heel_r",
+        "heel_l": "heel_l",
+        "toe_r": a_toe(model, "r"),
+        "toe_l": a_toe(model, "l"),
+    }
 
 
 def test_each_contact_configuration_gives_its_phase(model, names):
@@ -65,6 +69,7 @@ def test_flight_has_no_phase_and_both_heels_split_double_support(model, names):
 def test_the_load_threshold_is_the_logistic_midpoint(model, names):
     """MS = R (1 - L), a foot's load 1 - prod(1 - sigma_i) over its spheres, sigma the
     logistic of the vertical force: worked out here with every unloaded sphere's sigma."""
+
     def sigma(force):
         return 0.5 * (1 + np.tanh((force - LOAD_THRESHOLD) / LOAD_WIDTH))
 
@@ -95,16 +100,22 @@ def test_the_phases_of_a_simulated_gait(model):
     reference = load_fourier_csv(CONSISTENT_REFERENCE)
     controller = load_controller(BASELINE, tuple(model.actuated))
     loop = ClosedLoop(model, mode="held")
-    run = loop.run(reference_state(model, reference), 4 * reference.period,
-                   controller.vector(), reference, model.default_parameters)
+    run = loop.run(
+        reference_state(model, reference),
+        4 * reference.period,
+        controller.vector(),
+        reference,
+        model.default_parameters,
+    )
     assert run["fall_time"] is None
     for k in range(0, len(run["t"]), 97):
-        np.testing.assert_allclose(run["phase"][:, k],
-                                   np.array(phase_weights(model, run["f"][:, k])).ravel(),
-                                   atol=1e-12)
+        np.testing.assert_allclose(
+            run["phase"][:, k], np.array(phase_weights(model, run["f"][:, k])).ravel(), atol=1e-12
+        )
     for cycle in (1, 2, 3):
-        inside = (run["t"] >= cycle * reference.period) & \
-            (run["t"] < (cycle + 1) * reference.period)
+        inside = (run["t"] >= cycle * reference.period) & (
+            run["t"] < (cycle + 1) * reference.period
+        )
         swing = np.r_[False, run["phase"][S, inside] > 0.5, False]
         edges = np.flatnonzero(np.diff(swing.astype(int)))
         lengths = sorted((edges[1::2] - edges[::2]) * CONTROL_PERIOD)  # s, each lift

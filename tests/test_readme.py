@@ -20,14 +20,20 @@ def test_the_quick_start_runs_as_written(tmp_path):
     assert len(commands) >= 3 and all(c.startswith("biogait ") for c in commands)
     printed = []
     for command in commands:
-        result = subprocess.run([sys.executable, "-m", "biogait.cli", *command.split()[1:]],
-                                cwd=tmp_path, capture_output=True, text=True, timeout=600)
+        result = subprocess.run(
+            [sys.executable, "-m", "biogait.cli", *command.split()[1:]],
+            cwd=tmp_path,
+            capture_output=True,
+            text=True,
+            timeout=600,
+        )
         assert result.returncode == 0, (command, result.stderr)
         printed.append(result.stdout)
     baseline, push, robust = printed[:3]
     # what the README says each prints: the first's line as quoted, its time left out
-    said = re.search(r"prints `(walked; simulated 6\.72 s in) … ms; (mean\s+speed [^`]+)`",
-                     README.read_text())
+    said = re.search(
+        r"prints `(walked; simulated 6\.72 s in) … ms; (mean\s+speed [^`]+)`", README.read_text()
+    )
     assert said, "the README quotes the first command's line"
     assert baseline.startswith(said[1])
     assert " ".join(said[2].split()) in baseline
@@ -44,8 +50,9 @@ def test_the_python_example_runs_as_written(tmp_path):
     text = README.read_text()
     block = text.split("<!-- python:begin -->")[1].split("<!-- python:end -->")[0]
     code = "\n".join(line[4:] for line in block.splitlines())
-    result = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True,
-                            text=True, timeout=600)
+    result = subprocess.run(
+        [sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=600
+    )
     assert result.returncode == 0, result.stderr
     assert result.stdout.strip() == "fell at None"
     assert list(tmp_path.iterdir()) == []  # the library call writes nothing

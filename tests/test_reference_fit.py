@@ -7,10 +7,13 @@ import numpy as np
 import pytest
 
 from biogait.controller.parameters import BASELINE, load_controller
-from biogait.controller.reference import (CONSISTENT_REFERENCE, load_fourier_csv,
-                                          write_fourier_csv)
-from biogait.controller.reference_fit import (FitSettings, fit_reference, ground_violations,
-                                              zeni_events)
+from biogait.controller.reference import CONSISTENT_REFERENCE, load_fourier_csv, write_fourier_csv
+from biogait.controller.reference_fit import (
+    FitSettings,
+    fit_reference,
+    ground_violations,
+    zeni_events,
+)
 from biogait.controller.results import metrics
 from biogait.controller.simulation import ClosedLoop, Push, reference_state
 
@@ -35,8 +38,11 @@ def fitted(model, data):
 
 def test_zeni_events_match_the_prototype_reading(model, data):
     events, zeni_right = zeni_events(model, data, np.deg2rad(-6))
-    found = {"left toe-off": events.toe_off["l"], "left heel strike": events.heel_strike["l"],
-             "right toe-off": events.toe_off["r"]}
+    found = {
+        "left toe-off": events.toe_off["l"],
+        "left heel strike": events.heel_strike["l"],
+        "right toe-off": events.toe_off["r"],
+    }
     for name, expected in PROTOTYPE_EVENTS.items():
         assert found[name] == pytest.approx(expected, abs=0.006), name
     assert events.heel_strike["r"] == 0.0
@@ -81,8 +87,9 @@ def test_baseline_walks_six_cycles_on_the_consistent_reference(model, data, ship
     assert max(summary["rmse_ref_deg"].values()) < 2.0
     assert all(1.0 < v < 5.0 for v in summary["rmse_deg"].values())
     # the paper's 150 N push is too much for the baseline (a quick prototype's fell at 2.11 s)
-    pushed = loop.run(x0, 6 * 1.12, baseline.vector(), shipped, model.default_parameters,
-                      Push(150.0))
+    pushed = loop.run(
+        x0, 6 * 1.12, baseline.vector(), shipped, model.default_parameters, Push(150.0)
+    )
     assert pushed["fall_time"] is not None and pushed["fall_time"] > 1.5
 
 
@@ -95,5 +102,9 @@ def test_the_command_writes_a_reference_the_simulation_reads(tmp_path, capsys, m
     assert printed.splitlines()[-1] == f"written {out}" and "Solve_Succeeded" in printed
     fitted = load_fourier_csv(out)
     assert fitted.has(model.coordinates)
-    assert main(["simulate", "--reference", str(out), "--cycles", "0.5", "--out",
-                 str(tmp_path / "run")]) == 0
+    assert (
+        main(
+            ["simulate", "--reference", str(out), "--cycles", "0.5", "--out", str(tmp_path / "run")]
+        )
+        == 0
+    )

@@ -12,13 +12,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import random_states
+from oracles import PinocchioModel
 
 from biogait.cli import main
 from biogait.codegen import emit
 from biogait.codegen.model_file import load_model
 from biogait.model import GENERATED_ROOT, GeneratedModel, model_file
-from conftest import random_states
-from oracles import PinocchioModel
 
 # A floating base with a 2-link arm and a 1-link branch, coordinates in an unusual order.
 SMALL_MODEL = """
@@ -92,8 +92,12 @@ def test_regeneration_is_deterministic_across_hash_seeds(tmp_path):
     for seed in ("1", "4242"):
         root = tmp_path / f"seed{seed}"
         env = dict(os.environ, PYTHONHASHSEED=seed)
-        subprocess.run([sys.executable, "-m", "biogait.cli", "regenerate", "--out", str(root)],
-                       check=True, env=env, capture_output=True)
+        subprocess.run(
+            [sys.executable, "-m", "biogait.cli", "regenerate", "--out", str(root)],
+            check=True,
+            env=env,
+            capture_output=True,
+        )
         outputs.append(emit._comparable(root / "amini2025"))
     assert outputs[0] == outputs[1]
     assert outputs[0] == emit._comparable(GENERATED_ROOT / "amini2025")
@@ -131,7 +135,9 @@ def test_manifest_describes_the_contract(model):
     assert [io["name"] for io in fd["inputs"]] == ["q", "qd", "tau", "f", "p"]
     assert fd["inputs"][3]["shape"] == [3 * len(model.point_names), 1]
     assert manifest["functions"]["jacobians"]["outputs"][0]["shape"] == [
-        3 * len(model.point_names), model.n_coordinates]
+        3 * len(model.point_names),
+        model.n_coordinates,
+    ]
     assert manifest["model_file_sha256"] and manifest["generator_sha256"]
     assert manifest["timing"]["derive_seconds"] > 0
 

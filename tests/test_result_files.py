@@ -23,13 +23,16 @@ def test_a_typed_file_is_read_back_and_replaced_only_by_biogait(tmp_path):
     assert written_by_biogait(path)  # so that a later run may replace it
 
 
-@pytest.mark.parametrize("text, field", [
-    ('{"kind": "robustness", "schema_version": 1}', "kind = 'robustness'"),
-    ('{"kind": "steps", "schema_version": 99}', "schema_version = 99"),
-    ('{"cycles": 6}', "kind = None"),
-    ("[1, 2]", "not a JSON object"),
-    ("{not json", "not a readable JSON file"),
-])
+@pytest.mark.parametrize(
+    "text, field",
+    [
+        ('{"kind": "robustness", "schema_version": 1}', "kind = 'robustness'"),
+        ('{"kind": "steps", "schema_version": 99}', "schema_version = 99"),
+        ('{"cycles": 6}', "kind = None"),
+        ("[1, 2]", "not a JSON object"),
+        ("{not json", "not a readable JSON file"),
+    ],
+)
 def test_another_kind_or_version_is_refused_with_one_line(tmp_path, text, field):
     path = tmp_path / "figures.json"
     path.write_text(text)
@@ -45,7 +48,8 @@ def test_every_kind_names_its_writer_and_reader():
 
 
 def test_a_simulation_folder_is_a_simulation_file_and_animate_refuses_another_kind(
-        tmp_path, capsys):
+    tmp_path, capsys
+):
     run = tmp_path / "run"
     assert main(["simulate", "--cycles", "0.2", "--out", str(run)]) == 0
     assert read_simulation_metrics(run)["kind"] == "simulation"

@@ -14,8 +14,14 @@ from pathlib import Path
 
 import pytest
 
-from biogait.atomic import (MARKER, OutputError, ResultFile, ResultFolder, read_manifest,
-                            signature_line)
+from biogait.atomic import (
+    MARKER,
+    OutputError,
+    ResultFile,
+    ResultFolder,
+    read_manifest,
+    signature_line,
+)
 from biogait.cli import main
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -23,8 +29,9 @@ ROOT = Path(__file__).resolve().parent.parent
 
 def _tree(folder: Path) -> dict[str, bytes]:
     """Every file below ``folder`` (hidden ones too) with its bytes."""
-    return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*"))
-            if p.is_file()}
+    return {
+        str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()
+    }
 
 
 def _written(folder: Path, text: str = "new") -> None:
@@ -161,9 +168,13 @@ def _default_signals():
 
 
 def _child(*args) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-c", CHILD, *map(str, args)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            preexec_fn=_default_signals)
+    return subprocess.Popen(
+        [sys.executable, "-c", CHILD, *map(str, args)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=_default_signals,
+    )
 
 
 HOLDER = textwrap.dedent("""
@@ -181,15 +192,21 @@ def test_a_run_that_loses_the_race_to_its_lock_leaves_no_lock_file(tmp_path, mon
     window is forced): this run is refused, and when the other ends no lock file is left
     (a lock file created unlocked in place was taken by the other, which left it as found)."""
     import fcntl
+
     import biogait.atomic as atomic
 
     target, holder, flock = tmp_path / "out", [], fcntl.flock
 
     def late_flock(fd, operation):
         if not holder:  # the first lock this run takes: let the other run in first
-            holder.append(subprocess.Popen([sys.executable, "-c", HOLDER, str(target)],
-                                           text=True, stdin=subprocess.PIPE,
-                                           stdout=subprocess.PIPE))
+            holder.append(
+                subprocess.Popen(
+                    [sys.executable, "-c", HOLDER, str(target)],
+                    text=True,
+                    stdin=subprocess.PIPE,
+                    stdout=subprocess.PIPE,
+                )
+            )
             assert holder[0].stdout.readline().strip() == "holding"
         return flock(fd, operation)
 
@@ -205,8 +222,9 @@ def test_a_run_that_loses_the_race_to_its_lock_leaves_no_lock_file(tmp_path, mon
 def test_a_lock_file_a_killed_run_was_making_is_debris(tmp_path):
     from biogait.atomic import is_debris
 
-    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
-                          capture_output=True, text=True).stdout.strip()
+    dead = subprocess.run(
+        [sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True
+    ).stdout.strip()
     stray = tmp_path / f".out.biogait-tmp-{dead}-0123abcd"
     stray.write_bytes(b"")
     assert is_debris(stray, "out")
@@ -267,7 +285,8 @@ def test_two_writers_of_one_output_never_leave_it_missing_or_mixed(tmp_path):
 @pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGKILL])
 @pytest.mark.parametrize("delay", [0.0, 0.05, 0.3])
 def test_a_killed_writer_leaves_the_old_output_and_its_debris_goes_next_run(
-        tmp_path, signum, delay):
+    tmp_path, signum, delay
+):
     target = tmp_path / "out"
     _written(target, "previous")
     child = _child(target, 1, 0.2, "killed")
@@ -288,7 +307,8 @@ def test_a_killed_writer_leaves_the_old_output_and_its_debris_goes_next_run(
 
 
 def test_simulate_into_a_folder_holding_a_users_file_exits_2_before_computing(
-        tmp_path, capsys, monkeypatch):
+    tmp_path, capsys, monkeypatch
+):
     from biogait.controller.simulation import ClosedLoop
 
     def never(*args, **kwargs):
@@ -362,10 +382,13 @@ def test_a_sigterm_during_simulate_keeps_the_old_result_and_no_scratch(tmp_path)
     out = tmp_path / "run"
     assert main(["simulate", "--cycles", "0.2", "--out", str(out)]) == 0
     before = _tree(out)
-    child = subprocess.Popen([sys.executable, "-m", "biogait.cli", "simulate", "--cycles",
-                              "200", "--out", str(out)], cwd=tmp_path,
-                             stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                             preexec_fn=_default_signals)
+    child = subprocess.Popen(
+        [sys.executable, "-m", "biogait.cli", "simulate", "--cycles", "200", "--out", str(out)],
+        cwd=tmp_path,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        preexec_fn=_default_signals,
+    )
     deadline = time.time() + 120
     while not list(tmp_path.glob(".run.biogait-tmp-*")) and time.time() < deadline:
         time.sleep(0.05)  # the scratch exists: the command is past its checks

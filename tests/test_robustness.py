@@ -29,9 +29,27 @@ def test_sweep_is_deterministic_and_executor_independent():
 def test_sweep_cli_twice_gives_identical_csv(tmp_path):
     outs = [tmp_path / "a", tmp_path / "b"]
     for out in outs:
-        assert main(["robustness", "--push", "0,150", "--push-start", "1.5",
-                     "--push-directions", "backward", "--cycles", "2.5", "--workers", "2",
-                     "--no-stability", "--out", str(out)]) == 0
+        assert (
+            main(
+                [
+                    "robustness",
+                    "--push",
+                    "0,150",
+                    "--push-start",
+                    "1.5",
+                    "--push-directions",
+                    "backward",
+                    "--cycles",
+                    "2.5",
+                    "--workers",
+                    "2",
+                    "--no-stability",
+                    "--out",
+                    str(out),
+                ]
+            )
+            == 0
+        )
     for name in ("runs.csv", "survivable.csv"):
         assert (outs[0] / name).read_text() == (outs[1] / name).read_text()
     for figure in ("push_amplitude.png", "push_histories.png", "survivable_push.png"):
@@ -45,8 +63,7 @@ def test_sweep_cli_twice_gives_identical_csv(tmp_path):
 
 def test_bad_sweep_input_is_one_line(tmp_path, capsys):
     out = tmp_path / "r"
-    for bad in (["--push", ""], ["--push", "30,-5"],
-                ["--push-directions", "up"]):
+    for bad in (["--push", ""], ["--push", "30,-5"], ["--push-directions", "up"]):
         assert main(["robustness", *bad, "--out", str(out)]) == 2
         assert len(capsys.readouterr().err.strip().splitlines()) == 1
     assert not out.exists()
@@ -58,8 +75,9 @@ def test_dask_cluster_gives_the_same_results(tmp_path):
     arguments = (SETUP, [0.0, 300.0], [1.5], [1.0])
     with ProcessPoolExecutor(max_workers=2) as pool:
         local = sweep(*arguments, executor=pool, resolution=100.0)
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  dashboard_address=None) as cluster:
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+    ) as cluster:
         with distributed.Client(cluster) as client:
             remote = sweep(*arguments, executor=client.get_executor(), resolution=100.0)
     assert remote == local
@@ -67,8 +85,22 @@ def test_dask_cluster_gives_the_same_results(tmp_path):
 
 def test_a_scheduler_that_does_not_answer_is_one_line(tmp_path, capsys):
     out = tmp_path / "r"
-    assert main(["robustness", "--push", "0", "--push-start", "1.5", "--scheduler",
-                 "tcp://127.0.0.1:9", "--out", str(out)]) == 2
+    assert (
+        main(
+            [
+                "robustness",
+                "--push",
+                "0",
+                "--push-start",
+                "1.5",
+                "--scheduler",
+                "tcp://127.0.0.1:9",
+                "--out",
+                str(out),
+            ]
+        )
+        == 2
+    )
     err = capsys.readouterr().err.strip()
     assert "tcp://127.0.0.1:9" in err and len(err.splitlines()) == 1 and not out.exists()
 
@@ -85,10 +117,16 @@ def test_spearman_ranks_with_ties_and_constant_inputs():
 def test_floquet_cannot_rank_onsets_and_the_gait_sensitivity_norm_can():
     from biogait.controller.robustness import which_tracks_survivable
 
-    measures = {"largest_floquet_multiplier": 0.46, "gait_sensitivity_norm": [
-        {"onset": o, "norm_per_newton": g} for o, g in ((1.0, 0.03), (1.2, 0.01), (1.4, 0.02))]}
-    survivable = [{"onset": o, "direction": "forward", "largest_survivable_push": f}
-                  for o, f in ((1.0, 50.0), (1.2, 150.0), (1.4, 100.0))]
+    measures = {
+        "largest_floquet_multiplier": 0.46,
+        "gait_sensitivity_norm": [
+            {"onset": o, "norm_per_newton": g} for o, g in ((1.0, 0.03), (1.2, 0.01), (1.4, 0.02))
+        ],
+    }
+    survivable = [
+        {"onset": o, "direction": "forward", "largest_survivable_push": f}
+        for o, f in ((1.0, 50.0), (1.2, 150.0), (1.4, 100.0))
+    ]
     rho = which_tracks_survivable(measures, survivable)["forward"]
     assert rho["spearman_gait_sensitivity_norm"] == pytest.approx(1.0)
     assert rho["spearman_floquet"] is None
@@ -102,13 +140,30 @@ def test_each_sweep_figure_is_drawn_on_its_own_canvas(tmp_path):
 
     from biogait.controller.robustness import write_sweep
 
-    runs = [{"force": f, "onset": 1.5, "fell": False, "rmse_deg": 1 + f / 100,
-             "mean_tilt_deg": -6.0, "mean_speed": 1.0} for f in (0.0, 50.0, -50.0, 100.0)]
-    survivable = [{"onset": 1.5, "direction": d, "largest_survivable_push": 120.0}
-                  for d in ("forward", "backward")]
+    runs = [
+        {
+            "force": f,
+            "onset": 1.5,
+            "fell": False,
+            "rmse_deg": 1 + f / 100,
+            "mean_tilt_deg": -6.0,
+            "mean_speed": 1.0,
+        }
+        for f in (0.0, 50.0, -50.0, 100.0)
+    ]
+    survivable = [
+        {"onset": 1.5, "direction": d, "largest_survivable_push": 120.0}
+        for d in ("forward", "backward")
+    ]
     summary = {"controller_file": "baseline.toml", "mode": "held"}
-    history = {"force": 50.0, "fall_time": None, "t": np.linspace(0, 3, 4),
-               "tilt": np.zeros(4), "speed": np.ones(4), "error": np.zeros(4)}
+    history = {
+        "force": 50.0,
+        "fall_time": None,
+        "t": np.linspace(0, 3, 4),
+        "tilt": np.zeros(4),
+        "speed": np.ones(4),
+        "error": np.zeros(4),
+    }
     sizes = {"push_amplitude.png": (1540, 440), "survivable_push.png": (770, 440)}
     for folder, histories in ((tmp_path / "without", ()), (tmp_path / "with", [history])):
         folder.mkdir()

@@ -6,12 +6,16 @@ from __future__ import annotations
 
 import casadi as ca
 import numpy as np
-
-from biogait.controller.rosenbrock import (GAMMA, inverse_dynamics_stiffness, lu_solver,
-                                           rodas3_period)
-from biogait.controller.reference import CONSISTENT_REFERENCE, load_fourier_csv
-from biogait.controller.simulation import closed_loop_functions, point_wrenches, reference_state
 from conftest import random_states
+
+from biogait.controller.reference import CONSISTENT_REFERENCE, load_fourier_csv
+from biogait.controller.rosenbrock import (
+    GAMMA,
+    inverse_dynamics_stiffness,
+    lu_solver,
+    rodas3_period,
+)
+from biogait.controller.simulation import closed_loop_functions, point_wrenches, reference_state
 
 
 def _near_the_ground(model, count, seed):
@@ -30,18 +34,21 @@ def test_inverse_dynamics_stiffness_is_the_forward_dynamics_jacobian(model):
     x, tau = ca.SX.sym("x", 2 * n), ca.SX.sym("tau", n_a)
     p, push = model.default_parameters, ca.DM([0.0, 0.0, 0.0])
     qdd = rate_held(x, 0.0, tau, p, push)[n:]
-    K, D = inverse_dynamics_stiffness(model, x[:n], x[n:], qdd, p,
-                                      lambda q, qd: point_wrenches(model, q, qd, p, 0.0))
-    ours = ca.Function("ours", [x, tau], [ca.solve(model["mass_matrix"](x[:n], p),
-                                                   ca.horzcat(K, D))])
+    K, D = inverse_dynamics_stiffness(
+        model, x[:n], x[n:], qdd, p, lambda q, qd: point_wrenches(model, q, qd, p, 0.0)
+    )
+    ours = ca.Function(
+        "ours", [x, tau], [ca.solve(model["mass_matrix"](x[:n], p), ca.horzcat(K, D))]
+    )
     exact = ca.Function("exact", [x, tau], [ca.jacobian(qdd, x)])
     rng = np.random.default_rng(5)
     loaded = 0
     for q, qd in _near_the_ground(model, 20, seed=41):
         state, torque = np.r_[q, qd], rng.normal(0, 30, n_a)
         expected = np.array(exact(state, torque))
-        np.testing.assert_allclose(np.array(ours(state, torque)), expected, rtol=0,
-                                   atol=1e-9 * np.abs(expected).max())
+        np.testing.assert_allclose(
+            np.array(ours(state, torque)), expected, rtol=0, atol=1e-9 * np.abs(expected).max()
+        )
         pos = np.array(model["points"](q, qd, p)[0])
         loaded += pos[1].min() < 0.05
     assert loaded >= 10  # the contact's stiffness was in the comparison
@@ -54,8 +61,7 @@ def test_lu_solver_solves():
     symbols = ca.SX.sym("S", 9, 9)
     rhs = ca.SX.sym("b", 9)
     solve = ca.Function("solve", [symbols, rhs], [lu_solver(symbols)(rhs)])
-    np.testing.assert_allclose(np.array(solve(S, b)).ravel(), np.linalg.solve(S, b),
-                               rtol=1e-12)
+    np.testing.assert_allclose(np.array(solve(S, b)).ravel(), np.linalg.solve(S, b), rtol=1e-12)
 
 
 def test_one_step_is_the_rodas3_formula(model):
@@ -63,17 +69,17 @@ def test_one_step_is_the_rodas3_formula(model):
     n, n_a = model.n_coordinates, len(model.actuated)
     rate_held = closed_loop_functions(model)["rate_held"]
     p, push, h = model.default_parameters, np.zeros(3), 1e-3
-    step = rodas3_period(model, rate_held, lambda q, qd, p_, force: point_wrenches(
-        model, q, qd, p_, force), h, 1)
+    step = rodas3_period(
+        model, rate_held, lambda q, qd, p_, force: point_wrenches(model, q, qd, p_, force), h, 1
+    )
     x = ca.SX.sym("x", 2 * n)
     tau_sym = ca.SX.sym("tau", n_a)
-    jacobian = ca.Function("A", [x, tau_sym], [ca.jacobian(rate_held(x, 0.0, tau_sym, p, push),
-                                                          x)])
+    jacobian = ca.Function("A", [x, tau_sym], [ca.jacobian(rate_held(x, 0.0, tau_sym, p, push), x)])
     rng = np.random.default_rng(7)
     for q, qd in _near_the_ground(model, 5, seed=42):
         x0, tau = np.r_[q, qd], rng.normal(0, 30, n_a)
 
-        def f(state):
+        def f(state, tau=tau):
             return np.array(rate_held(state, 0.0, tau, p, push)).ravel()
 
         W = (np.eye(2 * n) - GAMMA * h * np.array(jacobian(x0, tau))) / (GAMMA * h)
@@ -90,7 +96,7 @@ def test_rodas3_is_third_order(model):
     """Halving the step divides the error over 8 ms of held-torque motion by about 2³
     (against a run at a sixteenth of the step), from the walking start state lifted 0.3 m
     off the ground (the method's order; in contact the stiff spheres dominate the error)."""
-    n, n_a = model.n_coordinates, len(model.actuated)
+    n_a = len(model.actuated)
     rate_held = closed_loop_functions(model)["rate_held"]
     p, push = model.default_parameters, np.zeros(3)
     x0 = reference_state(model, load_fourier_csv(CONSISTENT_REFERENCE))
@@ -98,8 +104,13 @@ def test_rodas3_is_third_order(model):
     tau = np.random.default_rng(5).normal(0, 30, n_a)
 
     def run(h):
-        period = rodas3_period(model, rate_held, lambda q_, qd_, p_, force: point_wrenches(
-            model, q_, qd_, p_, force), h, 1)
+        period = rodas3_period(
+            model,
+            rate_held,
+            lambda q_, qd_, p_, force: point_wrenches(model, q_, qd_, p_, force),
+            h,
+            1,
+        )
         x = x0
         for _ in range(round(8e-3 / h)):
             xdot = np.array(rate_held(x, 0.0, tau, p, push)).ravel()

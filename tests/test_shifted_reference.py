@@ -14,8 +14,9 @@ def test_a_sampler_gives_the_reference_at_the_shifted_times():
     row's largest value, for both forms."""
     fourier = load_fourier_csv(CONSISTENT_REFERENCE)
     knots = np.arange(560) * fourier.period / 560
-    periodic = fourier.select([c for c, rate in zip(fourier.coordinates, fourier.rates)
-                               if rate == 0])
+    periodic = fourier.select(
+        [c for c, rate in zip(fourier.coordinates, fourier.rates) if rate == 0]
+    )
     spline = SplineGait.through(periodic.coordinates, periodic.sample(knots), fourier.period)
     grid = np.linspace(0.0, 0.3, 31)
     for reference in (fourier, spline):
@@ -33,8 +34,9 @@ def test_a_spline_through_a_series_is_the_series():
     import casadi as ca
 
     fourier = load_fourier_csv(CONSISTENT_REFERENCE)
-    fourier = fourier.select([c for c, rate in zip(fourier.coordinates, fourier.rates)
-                              if rate == 0])  # the periodic rows
+    fourier = fourier.select(
+        [c for c, rate in zip(fourier.coordinates, fourier.rates) if rate == 0]
+    )  # the periodic rows
     period, rows = fourier.period, len(fourier.coordinates)
     knots = np.arange(560) * period / 560
     spline = SplineGait.through(fourier.coordinates, fourier.sample(knots), period)
@@ -48,5 +50,7 @@ def test_a_spline_through_a_series_is_the_series():
     basis = spline.basis(times)
     for k in range(3):
         product = np.array(ca.mtimes(ca.DM(spline.coefficients), basis[k]))
-        assert np.abs(product - ours[k * rows:(k + 1) * rows]).max() <= 1e-9 * np.abs(
-            ours[k * rows:(k + 1) * rows]).max()
+        assert (
+            np.abs(product - ours[k * rows : (k + 1) * rows]).max()
+            <= 1e-9 * np.abs(ours[k * rows : (k + 1) * rows]).max()
+        )

@@ -17,12 +17,32 @@ from biogait.controller.results import read_trajectory
 
 def test_simulate_writes_metrics_and_trajectory(tmp_path, capsys):
     out = tmp_path / "run"
-    assert main(["simulate", "--cycles", "2", "--reference", "raw", "--csv", "--figures",
-                 "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "simulate",
+                "--cycles",
+                "2",
+                "--reference",
+                "raw",
+                "--csv",
+                "--figures",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     summary = json.loads((out / "metrics.json").read_text())
     assert summary["status"] == "fell" and 0.8 < summary["fall_time"] < 1.2
-    assert set(summary["rmse_deg"]) == {"ankle_angle_r", "knee_angle_r", "hip_flexion_r",
-                                        "ankle_angle_l", "knee_angle_l", "hip_flexion_l"}
+    assert set(summary["rmse_deg"]) == {
+        "ankle_angle_r",
+        "knee_angle_r",
+        "hip_flexion_r",
+        "ankle_angle_l",
+        "knee_angle_l",
+        "hip_flexion_l",
+    }
     assert max(summary["rmse_deg"].values()) < 2.5  # the joints track; the base falls
     with open(out / "trajectory.csv") as handle:
         rows = list(csv.reader(handle))
@@ -39,8 +59,13 @@ def test_simulate_writes_metrics_and_trajectory(tmp_path, capsys):
     np.testing.assert_allclose(columns["time"], table[:, 0], rtol=1e-9)
     assert [p.name for p in tmp_path.iterdir()] == ["run"]
     motion = (out / "motion.mot").read_text().splitlines()
-    assert motion[1:6] == ["version=1", f"nRows={len(table)}", "nColumns=10", "inDegrees=yes",
-                           "endheader"]
+    assert motion[1:6] == [
+        "version=1",
+        f"nRows={len(table)}",
+        "nColumns=10",
+        "inDegrees=yes",
+        "endheader",
+    ]
     assert motion[6].split("\t")[:2] == ["time", "ankle_angle_r"]
     first = np.array(motion[7].split("\t"), dtype=float)
     np.testing.assert_allclose(first[1], np.rad2deg(table[0, 1]), rtol=1e-6)
@@ -52,21 +77,25 @@ def test_simulate_writes_text_and_figures_only_on_request(tmp_path, capsys):
     out = tmp_path / "run"
     assert main(["simulate", "--cycles", "0.5", "--out", str(out)]) == 0
     assert sorted(p.name for p in out.iterdir()) == [
-        ".biogait-result", "metrics.json", "motion.mot", "trajectory.npz"]
+        ".biogait-result",
+        "metrics.json",
+        "motion.mot",
+        "trajectory.npz",
+    ]
     assert "(metrics.json, trajectory.npz, motion.mot)" in capsys.readouterr().out
 
 
 def test_default_reference_walks_and_a_push_reports_recovery(tmp_path, capsys):
     out = tmp_path / "push"
-    assert main(["simulate", "--cycles", "4", "--push", "30", "--figures", "--out",
-                 str(out)]) == 0
+    assert main(["simulate", "--cycles", "4", "--push", "30", "--figures", "--out", str(out)]) == 0
     summary = json.loads((out / "metrics.json").read_text())
     assert summary["status"] == "walked" and summary["reference"] == "consistent"
     assert 0 <= summary["recovery_time"] < 2.5
     # the push acted: the run equals the unpushed one up to 1.5 s and leaves it after
     assert main(["simulate", "--cycles", "4", "--out", str(tmp_path / "none")]) == 0
-    pushed, unpushed = (np.load(folder / "trajectory.npz")["data"]
-                        for folder in (out, tmp_path / "none"))
+    pushed, unpushed = (
+        np.load(folder / "trajectory.npz")["data"] for folder in (out, tmp_path / "none")
+    )
     before = pushed[:, 0] < 1.5
     np.testing.assert_array_equal(pushed[before], unpushed[before])
     assert np.abs(pushed[~before, 1:] - unpushed[~before, 1:]).max() > 1e-3
@@ -110,8 +139,9 @@ def test_the_library_run_is_the_commands(model):
     reference, data = load_fourier_csv(CONSISTENT_REFERENCE), load_fourier_csv()
     x0 = reference_state(model, reference)
     plain = simulate_controller(model, controller, reference, x0, 3, data)
-    pushed = simulate_controller(model, controller, reference, x0, 3, data,
-                                 push=Push(30.0, 1.5, 0.2))
+    pushed = simulate_controller(
+        model, controller, reference, x0, 3, data, push=Push(30.0, 1.5, 0.2)
+    )
     assert plain.summary["status"] == pushed.summary["status"] == "walked"
     assert pushed.summary["recovery_time"] is not None and plain.summary["recovery_time"] is None
     before = plain.run["t"] < 1.5
@@ -119,17 +149,20 @@ def test_the_library_run_is_the_commands(model):
     assert np.abs(pushed.run["x"][:, ~before] - plain.run["x"][:, ~before]).max() > 1e-3
     assert pushed.summary["contact_pattern"] == plain.summary["contact_pattern"]
     with pytest.raises(ValueError, match="OpenSim plant"):
-        simulate_controller(model, controller, reference, x0, 1, data, push=Push(30.0),
-                            plant="opensim")
+        simulate_controller(
+            model, controller, reference, x0, 1, data, push=Push(30.0), plant="opensim"
+        )
 
 
 def test_a_reader_that_closes_the_pipe_silences_the_output_not_the_command(tmp_path):
     """`biogait simulate --out DIR | head -0`: the reader is gone before the first line;
     the command still finishes, writes its results and exits 0, with no traceback."""
     out = tmp_path / "run"
-    child = subprocess.Popen([sys.executable, "-m", "biogait.cli", "simulate", "--cycles",
-                              "0.3", "--out", str(out)], stdout=subprocess.PIPE,
-                             stderr=subprocess.PIPE)
+    child = subprocess.Popen(
+        [sys.executable, "-m", "biogait.cli", "simulate", "--cycles", "0.3", "--out", str(out)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
     child.stdout.close()  # the reader leaves
     stderr = child.stderr.read().decode()
     assert child.wait(timeout=600) == 0, stderr

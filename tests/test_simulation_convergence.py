@@ -5,8 +5,8 @@ continuous, both at the 1 ms control period) moves no joint's RMSE against the d
 unpushed and under ±150 N, for the baseline in both modes and the robust controller in
 continuous mode; and, for the baseline, it keeps the survival of every case of the default
 push sweep but those at their threshold (the robust controller misses the criterion with
-held torques, and some of its sweep cases flip in both modes: docs/performance.md). The shipped steps are the control period, the longest a
-loop takes: doubling one is refused."""
+held torques, and some of its sweep cases flip in both modes: docs/performance.md). The
+shipped steps are the control period, the longest a loop takes: doubling one is refused."""
 
 from __future__ import annotations
 
@@ -50,8 +50,10 @@ def test_only_a_push_at_its_threshold_is_exempt():
     from biogait.controller.step_halving import CYCLES, at_threshold
 
     def setups(params, mode):
-        return [SweepSetup(str(params), mode, CYCLES, step=h)
-                for h in (DEFAULT_STEPS[mode], DEFAULT_STEPS[mode] / 2)]
+        return [
+            SweepSetup(str(params), mode, CYCLES, step=h)
+            for h in (DEFAULT_STEPS[mode], DEFAULT_STEPS[mode] / 2)
+        ]
 
     assert at_threshold(setups(BASELINE, "held"), -120.0, 1.5)
     assert not at_threshold(setups(SHIPPED["robust"], "continuous"), 150.0, 1.68)

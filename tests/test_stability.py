@@ -12,9 +12,14 @@ import pytest
 from biogait.controller.parameters import BASELINE, controller_path, load_controller
 from biogait.controller.reference import CONSISTENT_REFERENCE, FourierGait, load_fourier_csv
 from biogait.controller.simulation import ClosedLoop, Push, reference_state
-from biogait.controller.stability import (MultiplierSensitivity, PushSensitivity, floquet,
-                                          gait_sensitivity_norm, orbit_of_period,
-                                          periodic_orbit)
+from biogait.controller.stability import (
+    MultiplierSensitivity,
+    PushSensitivity,
+    floquet,
+    gait_sensitivity_norm,
+    orbit_of_period,
+    periodic_orbit,
+)
 
 
 @pytest.mark.parametrize("mode", ["continuous", "held"])
@@ -50,8 +55,7 @@ def _orbit(model, name):
     x0 = controller.start_state(model.coordinates)
     if x0 is None:
         x0 = reference_state(model, reference)
-    return reference, controller.vector(), periodic_orbit(model, x0, controller.vector(),
-                                                          reference)
+    return reference, controller.vector(), periodic_orbit(model, x0, controller.vector(), reference)
 
 
 @pytest.fixture(scope="module")
@@ -62,8 +66,9 @@ def baseline_orbit(model):
 
 # The shipped controllers' gaits all repeat every cycle.
 @pytest.mark.parametrize("name, period", [("baseline", 1), ("optimized", 1), ("robust", 1)])
-def test_multipliers_predict_the_decay_of_a_perturbation(model, baseline_orbit, request, name,
-                                                        period):
+def test_multipliers_predict_the_decay_of_a_perturbation(
+    model, baseline_orbit, request, name, period
+):
     """Newton finds the gait's periodic orbit; a small perturbation of it then shrinks per
     period, over 3 more periods, as the largest Floquet multiplier says (within 10 %)."""
     reference, c, orbit = baseline_orbit if name == "baseline" else _orbit(model, name)
@@ -97,20 +102,30 @@ def test_multipliers_predict_the_decay_of_a_perturbation(model, baseline_orbit, 
 # Onsets off the 1 ms step grid (a push starting on a step is on or off by rounding);
 # the second push spans two cycles.
 @pytest.mark.parametrize("onset_phase", [0.38025, 1.00025])
-def test_gait_sensitivity_indicators_match_a_simulated_small_push(model, baseline_orbit,
-                                                                  onset_phase):
+def test_gait_sensitivity_indicators_match_a_simulated_small_push(
+    model, baseline_orbit, onset_phase
+):
     """The linearised push response behind the gait sensitivity norm equals the tilt and
     speed deviations of ±0.1 mN pushes in the simulation (central difference), cycle after
     cycle. (Contact makes the response nonlinear early: at ±0.01 N it is 0.25 % off.)"""
     reference, c, orbit = baseline_orbit
     x_star = orbit.states[0]
-    sensitivity = gait_sensitivity_norm(PushSensitivity(model, reference), orbit, c,
-                                        onset_phase, 0.2)
+    sensitivity = gait_sensitivity_norm(
+        PushSensitivity(model, reference), orbit, c, onset_phase, 0.2
+    )
     loop = ClosedLoop(model, mode="continuous", updates_per_chunk=112)
     cycles = 4
-    forward, backward = (loop.run(x_star, cycles * 1.12 + 1e-3, c, reference,
-                                  model.default_parameters, Push(force, onset_phase, 0.2))
-                         for force in (1e-4, -1e-4))
+    forward, backward = (
+        loop.run(
+            x_star,
+            cycles * 1.12 + 1e-3,
+            c,
+            reference,
+            model.default_parameters,
+            Push(force, onset_phase, 0.2),
+        )
+        for force in (1e-4, -1e-4)
+    )
     first = int(np.ceil((onset_phase + 0.2) / 1.12 - 1e-9))
     tilt = model.coordinates.index("pelvis_tilt")
     speed = model.n_coordinates + model.coordinates.index("pelvis_tx")
@@ -119,7 +134,7 @@ def test_gait_sensitivity_indicators_match_a_simulated_small_push(model, baselin
         i = int(round(k * 1.12 / 1e-3))
         d = (forward["x"][:, i] - backward["x"][:, i]) / 2e-4  # per newton, central
         simulated.append([np.rad2deg(d[tilt]), 10 * d[speed]])
-    expected = sensitivity.indicators[:len(simulated)]
+    expected = sensitivity.indicators[: len(simulated)]
     np.testing.assert_allclose(simulated, expected, rtol=0, atol=1e-3 * np.abs(expected).max())
     assert sensitivity.norm == pytest.approx(np.linalg.norm(sensitivity.indicators), rel=1e-12)
 
@@ -134,8 +149,9 @@ def test_newton_on_the_two_cycle_map_squares_the_multipliers(model, baseline_orb
     tx = model.coordinates.index("pelvis_tx")
     keep = [i for i in range(doubled.states.shape[1]) if i != tx]
     np.testing.assert_allclose(doubled.states[1][keep], orbit.states[0][keep], atol=1e-8)
-    np.testing.assert_allclose(np.sort(np.abs(doubled.multipliers)),
-                               np.sort(np.abs(orbit.multipliers) ** 2), atol=1e-8)
+    np.testing.assert_allclose(
+        np.sort(np.abs(doubled.multipliers)), np.sort(np.abs(orbit.multipliers) ** 2), atol=1e-8
+    )
     assert doubled.largest_per_cycle == pytest.approx(np.abs(orbit.multipliers[0]), rel=1e-8)
 
 
@@ -155,11 +171,15 @@ def test_multiplier_gradient_matches_finite_differences(model, baseline_orbit):
     np.testing.assert_allclose(result.moduli[0], np.abs(orbit.multipliers[0]), rtol=1e-12)
 
     def largest(step):
-        moved = FourierGait(reference.coordinates, reference.coefficients
-                            + step[len(c):].reshape(reference.coefficients.shape, order="F"),
-                            reference.period)
-        found = orbit_of_period(model, orbit.states[0], c + step[:len(c)], moved, 1,
-                                tolerance=1e-12)
+        moved = FourierGait(
+            reference.coordinates,
+            reference.coefficients
+            + step[len(c) :].reshape(reference.coefficients.shape, order="F"),
+            reference.period,
+        )
+        found = orbit_of_period(
+            model, orbit.states[0], c + step[: len(c)], moved, 1, tolerance=1e-12
+        )
         return np.abs(found.multipliers[0])
 
     for part in (slice(0, len(c)), slice(len(c), None)):
@@ -174,6 +194,7 @@ def test_damped_newton_converges_where_full_steps_overshoot(model):
     """A map whose fixed-point residual is −atan(x − a): full Newton steps diverge from
     |x − a| > 1.39 (each overshoots further), the damped ones converge to a."""
     import casadi as ca
+
     from biogait.controller.stability import _newton
 
     size = 2 * model.n_coordinates
@@ -182,7 +203,7 @@ def test_damped_newton_converges_where_full_steps_overshoot(model):
     end = x - ca.atan(x - a)
     cycle = ca.Function("cycle", [x, c, r], [end, ca.jacobian(end, x)])
     start = a + 2.0
-    full_step = start + np.arctan(2.0) * (1 + 2.0 ** 2)  # x − g/g′ with g = −atan(x − a)
+    full_step = start + np.arctan(2.0) * (1 + 2.0**2)  # x − g/g′ with g = −atan(x − a)
     assert np.abs(np.arctan(full_step - a)).max() > np.arctan(2.0)  # the residual grew
     orbit = _newton(model, cycle, start, 0.0, 0.0, 1, 1e-12, 30)
     tx = model.coordinates.index("pelvis_tx")
@@ -198,6 +219,7 @@ def test_newton_gives_up_where_it_stalls(model):
     NEWTON_STALL_ITERATIONS iterations, not at its iteration limit; what it returns is no
     orbit (its residual above the tolerance), as when it runs out of iterations."""
     import casadi as ca
+
     from biogait.controller.stability import NEWTON_STALL_ITERATIONS, _newton
 
     size = 2 * model.n_coordinates
@@ -237,7 +259,8 @@ def test_the_command_prints_the_orbits_multipliers(model, baseline_orbit, capsys
     continuous = figures["modes"]["continuous"]
     assert continuous["largest_multiplier"] == pytest.approx(np.abs(orbit.multipliers[0]))
     assert continuous["stable"] == orbit.stable and len(continuous["multipliers"]) == len(
-        orbit.multipliers)
+        orbit.multipliers
+    )
     (gsn,) = figures["gait_sensitivity_norm"]
     assert gsn["onset"] == 0.3 and f"{gsn['per_newton']:.4f}" == norm.group(1)
     assert main(["stability", "--push-start", "", "--out", str(out)]) == 0  # its own file
@@ -252,8 +275,9 @@ def test_an_orbit_the_simulation_does_not_walk_gives_no_verdict(model):
     from biogait.controller.stability import walks_orbit
 
     reference = load_fourier_csv(CONSISTENT_REFERENCE)
-    typed_in_degrees = replace(load_controller(BASELINE, tuple(model.actuated)),
-                               tilt_target=-6.0).vector()
+    typed_in_degrees = replace(
+        load_controller(BASELINE, tuple(model.actuated)), tilt_target=-6.0
+    ).vector()
     x0 = reference_state(model, reference)
     assert periodic_orbit(model, x0, typed_in_degrees, reference) is None
     baseline = load_controller(BASELINE, tuple(model.actuated)).vector()
@@ -261,8 +285,7 @@ def test_an_orbit_the_simulation_does_not_walk_gives_no_verdict(model):
     assert found is not None and walks_orbit(model, found, baseline, reference)
 
 
-def test_the_held_modes_orbit_is_its_own_and_the_held_simulation_walks_it(model,
-                                                                         baseline_orbit):
+def test_the_held_modes_orbit_is_its_own_and_the_held_simulation_walks_it(model, baseline_orbit):
     """``periodic_orbit`` in held mode (``biogait stability --mode held``): Newton on the
     held loop's one-cycle map finds a stable orbit that the held simulation repeats, near
     the continuous one but not it (torques held for 1 ms move the gait)."""
@@ -298,8 +321,12 @@ def test_stability_takes_a_subject(baseline_orbit, tmp_path):
 
     _, _, orbit = baseline_orbit
     out = tmp_path / "subject.json"
-    assert main(["stability", "--subject", "height=1.80,mass=80", "--push-start", "",
-                 "--out", str(out)]) == 0
+    assert (
+        main(
+            ["stability", "--subject", "height=1.80,mass=80", "--push-start", "", "--out", str(out)]
+        )
+        == 0
+    )
     figures = read_stability(out)
     assert figures["subject"] == "height=1.8,mass=80"
     largest = figures["modes"]["continuous"]["largest_multiplier"]

@@ -7,8 +7,13 @@ import pytest
 
 from biogait.controller.parameters import BASELINE, load_controller
 from biogait.controller.reference import CONSISTENT_REFERENCE, load_fourier_csv
-from biogait.controller.simulation import (CONTROL_PERIOD, MIN_PELVIS_HEIGHT, TILT_LIMITS,
-                                           ClosedLoop, reference_state)
+from biogait.controller.simulation import (
+    CONTROL_PERIOD,
+    MIN_PELVIS_HEIGHT,
+    TILT_LIMITS,
+    ClosedLoop,
+    reference_state,
+)
 
 
 @pytest.fixture(scope="module")
@@ -24,8 +29,12 @@ def test_chunks_are_the_run_in_one_piece(model, walk, mode):
     before the end), the same to rounding (each chunk's reference is shifted to its own
     start)."""
     reference, c, x0 = walk
-    runs = [ClosedLoop(model, mode=mode, updates_per_chunk=n).run(
-        x0, 0.0505, c, reference, model.default_parameters) for n in (7, 1000)]
+    runs = [
+        ClosedLoop(model, mode=mode, updates_per_chunk=n).run(
+            x0, 0.0505, c, reference, model.default_parameters
+        )
+        for n in (7, 1000)
+    ]
     for run in runs:
         assert run["fall_time"] is None and run["x"].shape[1] == 51
         np.testing.assert_allclose(run["t"], CONTROL_PERIOD * np.arange(51), rtol=0, atol=1e-15)
@@ -36,8 +45,11 @@ def test_chunks_are_the_run_in_one_piece(model, walk, mode):
 def test_a_start_in_a_fall_runs_no_update(model, walk):
     reference, c, x0 = walk
     loop = ClosedLoop(model, updates_per_chunk=50)
-    for index, value in ((model.height_index, MIN_PELVIS_HEIGHT - 0.01),
-                         (model.tilt_index, TILT_LIMITS[0] - 0.01), (0, np.nan)):
+    for index, value in (
+        (model.height_index, MIN_PELVIS_HEIGHT - 0.01),
+        (model.tilt_index, TILT_LIMITS[0] - 0.01),
+        (0, np.nan),
+    ):
         start = x0.copy()
         start[index] = value
         run = loop.run(start, 0.2, c, reference, model.default_parameters, start_time=0.3)

@@ -29,7 +29,9 @@ _COUNTS = {
     "equalities": r"Total number of equality constraints\.*:\s*(\d+)",
     "inequalities": r"Total number of inequality constraints\.*:\s*(\d+)",
     "equality_jacobian_nonzeros": r"Number of nonzeros in equality constraint Jacobian\.*:\s*(\d+)",
-    "inequality_jacobian_nonzeros": r"Number of nonzeros in inequality constraint Jacobian\.*:\s*(\d+)",
+    "inequality_jacobian_nonzeros": (
+        r"Number of nonzeros in inequality constraint Jacobian\.*:\s*(\d+)"
+    ),
     "hessian_nonzeros": r"Number of nonzeros in Lagrangian Hessian\.*:\s*(\d+)",
 }
 _FACTOR = r"Number of doubles for MUMPS to hold factorization \(INFO\(9\)\) = (\d+)"
@@ -55,9 +57,13 @@ def read_ipopt_output(printed: str) -> dict:
         figures[f"{key}_seconds"] = float(found.group(1))
     n, m_e, m_i = figures["variables"], figures["equalities"], figures["inequalities"]
     figures["kkt_order"] = n + 2 * m_i + m_e
-    figures["kkt_nonzeros"] = (figures["equality_jacobian_nonzeros"]
-                               + figures["inequality_jacobian_nonzeros"]
-                               + figures["hessian_nonzeros"] + figures["kkt_order"] + m_i)
+    figures["kkt_nonzeros"] = (
+        figures["equality_jacobian_nonzeros"]
+        + figures["inequality_jacobian_nonzeros"]
+        + figures["hessian_nonzeros"]
+        + figures["kkt_order"]
+        + m_i
+    )
     figures["fill"] = figures["factor_entries"] / figures["kkt_nonzeros"]
     return figures
 
@@ -76,10 +82,14 @@ def profile_gait_solve(iterations: int = 60, mesh: int | None = None) -> dict:
     problem = GaitProblem(inputs.model, inputs.data, settings.ground, inputs.weights)
     collocation = GaitCollocation(problem, settings.mesh)
     guess, _ = gait_guess(collocation, inputs, settings)
-    options = {"ipopt.max_iter": iterations, "ipopt.print_timing_statistics": "yes",
-               "ipopt.print_frequency_iter": iterations}
-    solution, printed = quiet_solve(collocation, guess, options, print_level=6,
-                                    stages=problem.smoothing_stages[:1])
+    options = {
+        "ipopt.max_iter": iterations,
+        "ipopt.print_timing_statistics": "yes",
+        "ipopt.print_frequency_iter": iterations,
+    }
+    solution, printed = quiet_solve(
+        collocation, guess, options, print_level=6, stages=problem.smoothing_stages[:1]
+    )
     figures = read_ipopt_output(printed)
     figures["iterations"] = solution.iterations
     figures["mesh"] = settings.mesh

@@ -24,8 +24,9 @@ class ReportError(ValueError):
 
 
 def _table(header: list[str], rows: list[list[str]]) -> list[str]:
-    return (["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-            + ["| " + " | ".join(row) + " |" for row in rows])
+    return ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)] + [
+        "| " + " | ".join(row) + " |" for row in rows
+    ]
 
 
 def _ns(value: float, spread: float | None = None) -> str:
@@ -42,47 +43,97 @@ def _model(f: dict) -> list[str]:
     pin, pin_spread = f["pinocchio_python_ns"] or {}, f["pinocchio_python_spread_ns"] or {}
     for name, peer in PEERS.items():
         ratio = f"{pin[peer] / f['c_ns'][name]:.1f}×" if peer in pin else "—"
-        rows.append([f"{name} vs {peer}", _ns(f["c_ns"][name], f["c_spread_ns"][name]),
-                     _ns(f["casadi_python_ns"][name], f["casadi_python_spread_ns"][name]),
-                     _ns(pin[peer], pin_spread[peer]) if peer in pin else "—", ratio])
-    return [f"Model functions of `{f['model']}` (medians of {f['repeats']} rounds, each "
-            f"timing every call in turn, ± half the spread). Regenerate (derive + emit): "
-            f"{f['regenerate_seconds']:.2f} s.", ""
-            ] + _table(["function", "C loop", "CasADi from Python", "Pinocchio from Python",
-                        "Pinocchio / C"], rows)
+        rows.append(
+            [
+                f"{name} vs {peer}",
+                _ns(f["c_ns"][name], f["c_spread_ns"][name]),
+                _ns(f["casadi_python_ns"][name], f["casadi_python_spread_ns"][name]),
+                _ns(pin[peer], pin_spread[peer]) if peer in pin else "—",
+                ratio,
+            ]
+        )
+    return [
+        f"Model functions of `{f['model']}` (medians of {f['repeats']} rounds, each "
+        f"timing every call in turn, ± half the spread). Regenerate (derive + emit): "
+        f"{f['regenerate_seconds']:.2f} s.",
+        "",
+    ] + _table(
+        ["function", "C loop", "CasADi from Python", "Pinocchio from Python", "Pinocchio / C"], rows
+    )
 
 
 def _simulation(f: dict) -> list[str]:
     runs = {name: row for name, row in f.items() if name not in ("commands", "step_halving")}
     peers = [name for name in runs if name.startswith("MuJoCo")]
-    rows = [[name, f"{row['ms_per_cycle']:.2f} ± {row['spread_ms_per_cycle'] / 2:.2f}",
-             f"{PAPER_SECONDS_PER_CYCLE * 1e3 / row['ms_per_cycle']:,.0f}×",
-             *(f"{row['ms_per_cycle'] / runs[peer]['ms_per_cycle']:.2f}" for peer in peers)]
-            for name, row in runs.items()]
-    lines = ["Closed-loop simulation, 6 gait cycles, ms per simulated gait cycle (median of "
-             "rounds that time each simulator once, ± half the spread), and time ratios "
-             "against each MuJoCo run:", ""
-             ] + _table(["simulator", "ms / cycle", "faster than the paper's 120 s",
-                         *(f"÷ {peer}" for peer in peers)], rows)
+    rows = [
+        [
+            name,
+            f"{row['ms_per_cycle']:.2f} ± {row['spread_ms_per_cycle'] / 2:.2f}",
+            f"{PAPER_SECONDS_PER_CYCLE * 1e3 / row['ms_per_cycle']:,.0f}×",
+            *(f"{row['ms_per_cycle'] / runs[peer]['ms_per_cycle']:.2f}" for peer in peers),
+        ]
+        for name, row in runs.items()
+    ]
+    lines = [
+        "Closed-loop simulation, 6 gait cycles, ms per simulated gait cycle (median of "
+        "rounds that time each simulator once, ± half the spread), and time ratios "
+        "against each MuJoCo run:",
+        "",
+    ] + _table(
+        [
+            "simulator",
+            "ms / cycle",
+            "faster than the paper's 120 s",
+            *(f"÷ {peer}" for peer in peers),
+        ],
+        rows,
+    )
     for command in f.get("commands", []):
-        lines += ["", f"`{' '.join(command['argv'])}` as a whole process (start, imports, "
-                  f"build, simulation, result files): {command['seconds']:.2f} ± "
-                  f"{command['spread_seconds'] / 2:.2f} s."]
+        lines += [
+            "",
+            f"`{' '.join(command['argv'])}` as a whole process (start, imports, "
+            f"build, simulation, result files): {command['seconds']:.2f} ± "
+            f"{command['spread_seconds'] / 2:.2f} s.",
+        ]
     if f.get("step_halving"):
-        lines += ["", "What halving each shipped step changes (controller/step_halving.py: "
-                  "6 cycles unpushed and under ±150 N at 1.5 s, limits 0.01°, 5 ms and "
-                  "2 mm; the default push sweep's cases whose survival flips, and how many "
-                  "of those sit at their threshold):", ""]
-        lines += _table(["controller", "mode", "step", "joint RMSE", "fall", "final pelvis x",
-                         "sweep flips (at threshold)", "criterion"],
-                        [[r["controller"], r["mode"], f"{r['integrator']} {r['step_ms']:g} ms",
-                          f"{r['rmse_change_deg']:.4f}°",
-                          _optional(r["fall_change_ms"], "ms")
-                          + (f", {r['fell_at_one_step_only']} fell at one step only"
-                             if r["fell_at_one_step_only"] else ""),
-                          _optional(r["pelvis_x_change_mm"], "mm"),
-                          f"{r['flips']} of {r['sweep_cases']} ({r['threshold_flips']})",
-                          "met" if r["meets"] else "missed"] for r in f["step_halving"]])
+        lines += [
+            "",
+            "What halving each shipped step changes (controller/step_halving.py: "
+            "6 cycles unpushed and under ±150 N at 1.5 s, limits 0.01°, 5 ms and "
+            "2 mm; the default push sweep's cases whose survival flips, and how many "
+            "of those sit at their threshold):",
+            "",
+        ]
+        lines += _table(
+            [
+                "controller",
+                "mode",
+                "step",
+                "joint RMSE",
+                "fall",
+                "final pelvis x",
+                "sweep flips (at threshold)",
+                "criterion",
+            ],
+            [
+                [
+                    r["controller"],
+                    r["mode"],
+                    f"{r['integrator']} {r['step_ms']:g} ms",
+                    f"{r['rmse_change_deg']:.4f}°",
+                    _optional(r["fall_change_ms"], "ms")
+                    + (
+                        f", {r['fell_at_one_step_only']} fell at one step only"
+                        if r["fell_at_one_step_only"]
+                        else ""
+                    ),
+                    _optional(r["pelvis_x_change_mm"], "mm"),
+                    f"{r['flips']} of {r['sweep_cases']} ({r['threshold_flips']})",
+                    "met" if r["meets"] else "missed",
+                ]
+                for r in f["step_halving"]
+            ],
+        )
     return lines
 
 
@@ -97,56 +148,118 @@ def _scaling(f: dict) -> list[str]:
             out.append([r["model"], str(r["dof"]), r["method"], "stopped", "", "", "", "", "", ""])
             continue
         ns, pin = r["ns"], r["pinocchio_ns"]
-        pair = [f"{ns[name]:,.0f} / {pin[peer]:,.0f}" if peer in pin else f"{ns[name]:,.0f} / —"
-                for name, peer in PEERS.items()]
+        pair = [
+            f"{ns[name]:,.0f} / {pin[peer]:,.0f}" if peer in pin else f"{ns[name]:,.0f} / —"
+            for name, peer in PEERS.items()
+        ]
         ratio = f"{ns['forward_dynamics'] / pin['aba']:.2f}" if "aba" in pin else "—"
-        out.append([r["model"], str(r["dof"]), r["method"], f"{r['derive_seconds']:.2f} s",
-                    f"{r['instructions']['forward_dynamics']:,}",
-                    f"{r['compile_seconds']:.1f} s", *pair, ratio])
-    return ["Generator scaling: planar serial chains and a humanoid tree with arms, each "
-            "with both forward-dynamics methods (C loop ns / Pinocchio ns from Python):", ""
-            ] + _table(["model", "dof", "forward dynamics", "derive + emit", "FD instructions",
-                        "C compile", "mass_matrix / crba", "bias / nle",
-                        "forward_dynamics / aba", "FD ÷ aba"], out)
+        out.append(
+            [
+                r["model"],
+                str(r["dof"]),
+                r["method"],
+                f"{r['derive_seconds']:.2f} s",
+                f"{r['instructions']['forward_dynamics']:,}",
+                f"{r['compile_seconds']:.1f} s",
+                *pair,
+                ratio,
+            ]
+        )
+    return [
+        "Generator scaling: planar serial chains and a humanoid tree with arms, each "
+        "with both forward-dynamics methods (C loop ns / Pinocchio ns from Python):",
+        "",
+    ] + _table(
+        [
+            "model",
+            "dof",
+            "forward dynamics",
+            "derive + emit",
+            "FD instructions",
+            "C compile",
+            "mass_matrix / crba",
+            "bias / nle",
+            "forward_dynamics / aba",
+            "FD ÷ aba",
+        ],
+        out,
+    )
 
 
 def _optimize(f: dict) -> list[str]:
     c, p, before = f["collocation"], f["profile"], f["previous_formulation"]
     pattern = c["contact_pattern"] or {}
-    stance = (f"{100 * pattern['stance']['r']:.1f} / {100 * pattern['stance']['l']:.1f} / "
-              f"{100 * pattern['double_support']:.1f}" if pattern else "—")
+    stance = (
+        f"{100 * pattern['stance']['r']:.1f} / {100 * pattern['stance']['l']:.1f} / "
+        f"{100 * pattern['double_support']:.1f}"
+        if pattern
+        else "—"
+    )
     old = before["contact"]
     check = c["mesh_check"]
-    rows = [["the gait first, exact Hessian", f"{c['iterations']}",
-             f"{c['wall_time']:.1f} s", f"{c['solve_time']:.1f} s",
-             f"{c['solve_time'] / max(c['iterations'], 1):.3f} s",
-             f"{c['function_time'] / max(c['solve_time'], 1e-9):.0%}", f"{p['fill']:.1f}",
-             f"{c['objective']:.4g}", stance,
-             f"{100 * check['objective_change']:+.1f} %" if check["objective_change"]
-             is not None else "—", f"{c['wall_time'] / PEER_SOLVE_SECONDS:.1f}"],
-            ["the co-optimization before, L-BFGS (the committed report's)",
-             f"{before['iterations']}", f"{before['wall_time']:.1f} s",
-             f"{before['solve_time']:.1f} s", f"{before['seconds_per_iteration']:.3f} s",
-             f"{before['functions_share']:.0%}", f"{before['fill']:.1f}",
-             f"{before['objective']:.4g} (another J)",
-             f"{100 * old['stance_r']:.1f} / {100 * old['stance_l']:.1f} / "
-             f"{100 * old['double_support']:.1f}",
-             f"{100 * before['mesh_check_objective_change']:+.1f} %",
-             f"{before['wall_time'] / PEER_SOLVE_SECONDS:.1f}"]]
+    rows = [
+        [
+            "the gait first, exact Hessian",
+            f"{c['iterations']}",
+            f"{c['wall_time']:.1f} s",
+            f"{c['solve_time']:.1f} s",
+            f"{c['solve_time'] / max(c['iterations'], 1):.3f} s",
+            f"{c['function_time'] / max(c['solve_time'], 1e-9):.0%}",
+            f"{p['fill']:.1f}",
+            f"{c['objective']:.4g}",
+            stance,
+            f"{100 * check['objective_change']:+.1f} %"
+            if check["objective_change"] is not None
+            else "—",
+            f"{c['wall_time'] / PEER_SOLVE_SECONDS:.1f}",
+        ],
+        [
+            "the co-optimization before, L-BFGS (the committed report's)",
+            f"{before['iterations']}",
+            f"{before['wall_time']:.1f} s",
+            f"{before['solve_time']:.1f} s",
+            f"{before['seconds_per_iteration']:.3f} s",
+            f"{before['functions_share']:.0%}",
+            f"{before['fill']:.1f}",
+            f"{before['objective']:.4g} (another J)",
+            f"{100 * old['stance_r']:.1f} / {100 * old['stance_l']:.1f} / "
+            f"{100 * old['double_support']:.1f}",
+            f"{100 * before['mesh_check_objective_change']:+.1f} %",
+            f"{before['wall_time'] / PEER_SOLVE_SECONDS:.1f}",
+        ],
+    ]
     terms = ", ".join(f"{name} {value:.4g}" for name, value in c["terms"].items())
-    return [f"`biogait optimize` with the defaults, its whole workflow in a process of its "
+    return (
+        [
+            f"`biogait optimize` with the defaults, its whole workflow in a process of its "
             f"own (process start, imports, the guess's walk, Ipopt over the smoothing stages, "
             f"the derived reference, the mesh check on {check['mesh']} intervals "
             f"({check['iterations']} iterations, {check['wall_time']:.1f} s of its "
             f"wall time), the walks; {c['status']}). J's terms: {terms}; the paper's exact "
             f"energy {c['exact_energy_W']:.1f} W. Stance right / left / double support in % "
             f"of the cycle (the collocated cycle; the co-optimization's from its simulated "
-            f"walk):", ""] + _table(
-        ["formulation", "iterations", "wall time", "Ipopt", "per iteration",
-         "in functions", "KKT fill", "J", "stance r / l / DS", "mesh check J",
-         f"÷ the peer's {PEER_SOLVE_SECONDS:g} s"], rows) + [
-        "", f"The peer: {PEER}, {PEER_SOLVE_SECONDS:g} s of Ipopt from a data-based guess."
-    ] + _iteration_profile(p)
+            f"walk):",
+            "",
+        ]
+        + _table(
+            [
+                "formulation",
+                "iterations",
+                "wall time",
+                "Ipopt",
+                "per iteration",
+                "in functions",
+                "KKT fill",
+                "J",
+                "stance r / l / DS",
+                "mesh check J",
+                f"÷ the peer's {PEER_SOLVE_SECONDS:g} s",
+            ],
+            rows,
+        )
+        + ["", f"The peer: {PEER}, {PEER_SOLVE_SECONDS:g} s of Ipopt from a data-based guess."]
+        + _iteration_profile(p)
+    )
 
 
 def _iteration_profile(p: dict) -> list[str]:
@@ -158,55 +271,89 @@ def _iteration_profile(p: dict) -> list[str]:
         return [name, f"{seconds / per * 1e3:.1f}", f"{seconds / p['overall_seconds']:.0%}"]
 
     other = p["overall_seconds"] - p["barrier_update_seconds"] - p["search_direction_seconds"]
-    rows = [row("the barrier update: the adaptive μ oracle's KKT solves, the first of them "
-                "factoring the matrix", "barrier_update"),
-            row("the search direction: its KKT solve with that factor", "search_direction"),
-            ["the rest (line search, convergence test)",
-             f"{other / per * 1e3:.1f}", f"{other / p['overall_seconds']:.0%}"],
-            row("of all: the KKT solves (factorizations and back-solves)", "kkt_solves"),
-            row("of all: the back-solves alone", "back_solves"),
-            row("of all: the NLP's functions and derivatives", "functions"),
-            row("Ipopt in all", "overall")]
-    return ["", f"Where an iteration of the gait solve goes (its first {per} iterations from "
-            f"the default guess on mesh {p['mesh']}, Ipopt's timing statistics): the KKT "
-            f"matrix has order {p['kkt_order']:,} and {p['kkt_nonzeros']:,} nonzeros in its "
-            f"lower triangle ({p['equality_jacobian_nonzeros']:,} of them the equality "
-            f"constraints' Jacobian, {p['hessian_nonzeros']:,} the Lagrangian's Hessian), "
-            f"and MUMPS's factor holds {p['factor_entries']:,} entries, a fill of "
-            f"{p['fill']:.1f}:", ""] + _table(["part", "ms per iteration", "share"], rows)
+    rows = [
+        row(
+            "the barrier update: the adaptive μ oracle's KKT solves, the first of them "
+            "factoring the matrix",
+            "barrier_update",
+        ),
+        row("the search direction: its KKT solve with that factor", "search_direction"),
+        [
+            "the rest (line search, convergence test)",
+            f"{other / per * 1e3:.1f}",
+            f"{other / p['overall_seconds']:.0%}",
+        ],
+        row("of all: the KKT solves (factorizations and back-solves)", "kkt_solves"),
+        row("of all: the back-solves alone", "back_solves"),
+        row("of all: the NLP's functions and derivatives", "functions"),
+        row("Ipopt in all", "overall"),
+    ]
+    return [
+        "",
+        f"Where an iteration of the gait solve goes (its first {per} iterations from "
+        f"the default guess on mesh {p['mesh']}, Ipopt's timing statistics): the KKT "
+        f"matrix has order {p['kkt_order']:,} and {p['kkt_nonzeros']:,} nonzeros in its "
+        f"lower triangle ({p['equality_jacobian_nonzeros']:,} of them the equality "
+        f"constraints' Jacobian, {p['hessian_nonzeros']:,} the Lagrangian's Hessian), "
+        f"and MUMPS's factor holds {p['factor_entries']:,} entries, a fill of "
+        f"{p['fill']:.1f}:",
+        "",
+    ] + _table(["part", "ms per iteration", "share"], rows)
 
 
 def _sweep(f: dict) -> list[str]:
     single = f["1"]["simulations_per_second"]
-    rows = [[workers, f"{r['simulations_per_second']:.2f} ± {r['spread'] / 2:.2f}",
-             f"{r['cycles_per_second']:.0f}", f"{r['simulations_per_second'] / single:.2f}×",
-             f"{r['warm_up_seconds']:.2f} s"]
-            for workers, r in f.items()]
-    return ["Push-sweep throughput (`biogait robustness`'s runs on a process pool, 6 "
-            "held-torque cycles each, a run that falls stopping at its fall; simulated gait "
-            "cycles per second counted to the fall):", ""] + _table(
-        ["workers", "simulations / s", "simulated cycles / s", "speed-up", "warm-up"], rows)
+    rows = [
+        [
+            workers,
+            f"{r['simulations_per_second']:.2f} ± {r['spread'] / 2:.2f}",
+            f"{r['cycles_per_second']:.0f}",
+            f"{r['simulations_per_second'] / single:.2f}×",
+            f"{r['warm_up_seconds']:.2f} s",
+        ]
+        for workers, r in f.items()
+    ]
+    return [
+        "Push-sweep throughput (`biogait robustness`'s runs on a process pool, 6 "
+        "held-torque cycles each, a run that falls stopping at its fall; simulated gait "
+        "cycles per second counted to the fall):",
+        "",
+    ] + _table(["workers", "simulations / s", "simulated cycles / s", "speed-up", "warm-up"], rows)
 
 
-RENDERERS = {"model": _model, "simulation": _simulation, "scaling": _scaling,
-             "optimize": _optimize, "sweep": _sweep}
+RENDERERS = {
+    "model": _model,
+    "simulation": _simulation,
+    "scaling": _scaling,
+    "optimize": _optimize,
+    "sweep": _sweep,
+}
 
 
 def render(report: dict) -> str:
     """The markdown of every benchmark in ``report``, each table with its process's wall
     time and peak memory."""
     machine = report["machine"]
-    lines = [f"Measured by `biogait bench --out DIR` on {machine['system']}, "
-             f"{machine['cpus']} CPUs, Python {machine['python']}; each benchmark in its own "
-             "process.", ""]
+    lines = [
+        f"Measured by `biogait bench --out DIR` on {machine['system']}, "
+        f"{machine['cpus']} CPUs, Python {machine['python']}; each benchmark in its own "
+        "process.",
+        "",
+    ]
     for name, entry in report["benchmarks"].items():
         try:
             body = RENDERERS[name](entry["figures"])
         except (KeyError, TypeError) as err:
             raise ReportError(f"benchmark report: {name}: missing figure {err}") from None
-        lines += [f"#### {name}", "", *body, "",
-                  f"(benchmark process: {entry['wall_seconds']:.0f} s wall time, "
-                  f"{entry['peak_memory_mb']:.0f} MB peak memory)", ""]
+        lines += [
+            f"#### {name}",
+            "",
+            *body,
+            "",
+            f"(benchmark process: {entry['wall_seconds']:.0f} s wall time, "
+            f"{entry['peak_memory_mb']:.0f} MB peak memory)",
+            "",
+        ]
     return "\n".join(lines)
 
 
@@ -215,8 +362,9 @@ def update_readme(readme: Path, section: str) -> None:
     readme = Path(readme)
     text = readme.read_text(encoding="utf-8")
     if text.count(BEGIN) != 1 or text.count(END) != 1 or text.index(BEGIN) > text.index(END):
-        raise ReportError(f"{readme}: needs exactly one {BEGIN!r} line followed by one "
-                          f"{END!r} line")
+        raise ReportError(
+            f"{readme}: needs exactly one {BEGIN!r} line followed by one {END!r} line"
+        )
     head, rest = text.split(BEGIN)
     _, tail = rest.split(END)
     write_text_atomically(readme, f"{head}{BEGIN}\n{section.rstrip()}\n{END}{tail}")

@@ -41,13 +41,21 @@ def c_loop(model: GeneratedModel):
     """``run(calls)``: ns per call of each benchmarked function, called ``calls`` times in a
     C loop (one batch; the executable compiled once, cached)."""
     flags = tuple(f for f in CFLAGS if f not in ("-shared", "-fPIC")) + (
-        f'-DMODEL_HEADER="{model.name}.h"', f"-DMODEL_RAW={model.name}_casadi_")
-    executable = compile_cached([BENCH_SOURCE, model.c_source], f"{model.name}_bench", flags,
-                                include_dirs=(model.folder,), libraries=("-lm",))
+        f'-DMODEL_HEADER="{model.name}.h"',
+        f"-DMODEL_RAW={model.name}_casadi_",
+    )
+    executable = compile_cached(
+        [BENCH_SOURCE, model.c_source],
+        f"{model.name}_bench",
+        flags,
+        include_dirs=(model.folder,),
+        libraries=("-lm",),
+    )
 
     def run(calls: int) -> dict:
-        out = subprocess.run([str(executable), str(calls), "1"], capture_output=True,
-                             text=True, check=True).stdout
+        out = subprocess.run(
+            [str(executable), str(calls), "1"], capture_output=True, text=True, check=True
+        ).stdout
         return {r[0]: float(r[1]) for r in (line.split() for line in out.splitlines())}
 
     return run
@@ -59,9 +67,11 @@ def casadi_calls(model: GeneratedModel) -> dict:
     n, k = model.n_coordinates, len(model.point_names)
     q, qd, p = rng.uniform(-1, 1, n), rng.uniform(-1, 1, n), model.default_parameters
     tau, f = rng.uniform(-1, 1, len(model.actuated)), np.zeros(3 * k)
-    return {"mass_matrix": lambda: model["mass_matrix"](q, p),
-            "bias": lambda: model["bias"](q, qd, p),
-            "forward_dynamics": lambda: model["forward_dynamics"](q, qd, tau, f, p)}
+    return {
+        "mass_matrix": lambda: model["mass_matrix"](q, p),
+        "bias": lambda: model["bias"](q, qd, p),
+        "forward_dynamics": lambda: model["forward_dynamics"](q, qd, tau, f, p),
+    }
 
 
 def pinocchio_calls(path: Path) -> dict | None:
@@ -78,22 +88,30 @@ def pinocchio_calls(path: Path) -> dict | None:
     data = pm.createData()
     rng = np.random.default_rng(0)
     q, v, tau = (rng.uniform(-1, 1, pm.nv) for _ in range(3))
-    return {"crba": lambda: pin.crba(pm, data, q),
-            "nonLinearEffects": lambda: pin.nonLinearEffects(pm, data, q, v),
-            "aba": lambda: pin.aba(pm, data, q, v, tau)}
+    return {
+        "crba": lambda: pin.crba(pm, data, q),
+        "nonLinearEffects": lambda: pin.nonLinearEffects(pm, data, q, v),
+        "aba": lambda: pin.aba(pm, data, q, v, tau),
+    }
 
 
-def interleaved_calls(model: GeneratedModel, repeats: int, path: Path | None = None,
-                      c_calls: int = 200_000, with_casadi: bool = True
-                      ) -> tuple[dict, dict, dict | None]:
+def interleaved_calls(
+    model: GeneratedModel,
+    repeats: int,
+    path: Path | None = None,
+    c_calls: int = 200_000,
+    with_casadi: bool = True,
+) -> tuple[dict, dict, dict | None]:
     """Per-call ns of the C loop (``c_calls`` per batch), CasADi from Python (if
     ``with_casadi``) and Pinocchio on the model file at ``path`` (default: the model's own),
     each a (median, spread) per function over ``repeats`` rounds that time one batch of
     every call in turn: a drift in the machine's speed reaches them alike, and their ratios
     hold. Pinocchio's is None when it is absent."""
     c_run = c_loop(model)
-    python_calls = {"casadi": (casadi_calls(model) if with_casadi else {}, 2000),
-                    "pinocchio": (pinocchio_calls(path or model_file(model.name)), 20000)}
+    python_calls = {
+        "casadi": (casadi_calls(model) if with_casadi else {}, 2000),
+        "pinocchio": (pinocchio_calls(path or model_file(model.name)), 20000),
+    }
     batches = {"c": {}, "casadi": {}, "pinocchio": {}}
     for _ in range(repeats):
         for name, ns in c_run(c_calls).items():
@@ -101,9 +119,12 @@ def interleaved_calls(model: GeneratedModel, repeats: int, path: Path | None = N
         for group, (calls, number) in python_calls.items():
             for name, call in (calls or {}).items():
                 batches[group].setdefault(name, []).append(
-                    1e9 * timeit.timeit(call, number=number) / number)
-    summary = {group: {name: (float(np.median(v)), float(np.ptp(v))) for name, v in b.items()}
-               for group, b in batches.items()}
+                    1e9 * timeit.timeit(call, number=number) / number
+                )
+    summary = {
+        group: {name: (float(np.median(v)), float(np.ptp(v))) for name, v in b.items()}
+        for group, b in batches.items()
+    }
     return summary["c"], summary["casadi"], summary["pinocchio"] or None
 
 
@@ -120,23 +141,38 @@ def run_model_benchmark(repeats: int = 7, out: Path | None = None) -> dict:
     c_ns, c_spread = split_timings(c_calls)
     casadi_ns, casadi_spread = split_timings(casadi)
     pin_ns, pin_spread = split_timings(pinocchio) if pinocchio else (None, None)
-    result = {"model": model.name, "repeats": repeats, "regenerate_seconds": generation,
-              "regenerate_spread_seconds": generation_spread,
-              "c_ns": c_ns, "c_spread_ns": c_spread,
-              "casadi_python_ns": casadi_ns, "casadi_python_spread_ns": casadi_spread,
-              "pinocchio_python_ns": pin_ns, "pinocchio_python_spread_ns": pin_spread}
-    print(f"model {model.name}: regenerate (derive + emit) {generation:.2f} s "
-          f"(spread {generation_spread:.2f} s over {max(3, repeats // 2)} runs)")
-    header = f"{'function':<18}{'C loop ns':>11}{'CasADi/Python ns':>18}{'Pinocchio':>18}" \
-             f"{'Pinocchio ns':>14}{'Pinocchio / C':>15}"
+    result = {
+        "model": model.name,
+        "repeats": repeats,
+        "regenerate_seconds": generation,
+        "regenerate_spread_seconds": generation_spread,
+        "c_ns": c_ns,
+        "c_spread_ns": c_spread,
+        "casadi_python_ns": casadi_ns,
+        "casadi_python_spread_ns": casadi_spread,
+        "pinocchio_python_ns": pin_ns,
+        "pinocchio_python_spread_ns": pin_spread,
+    }
+    print(
+        f"model {model.name}: regenerate (derive + emit) {generation:.2f} s "
+        f"(spread {generation_spread:.2f} s over {max(3, repeats // 2)} runs)"
+    )
+    header = (
+        f"{'function':<18}{'C loop ns':>11}{'CasADi/Python ns':>18}{'Pinocchio':>18}"
+        f"{'Pinocchio ns':>14}{'Pinocchio / C':>15}"
+    )
     print(header)
     print("-" * len(header))
     for name, peer in PEERS.items():
         peer_ns = pin_ns[peer] if pin_ns else float("nan")
-        print(f"{name:<18}{c_ns[name]:>11.0f}{casadi_ns[name]:>18.0f}{peer:>18}"
-              f"{peer_ns:>14.0f}{peer_ns / c_ns[name]:>14.1f}x")
-    print(f"(medians of {repeats} rounds, each timing every call in turn; Pinocchio is "
-          "called from Python, its times include the binding's overhead)")
+        print(
+            f"{name:<18}{c_ns[name]:>11.0f}{casadi_ns[name]:>18.0f}{peer:>18}"
+            f"{peer_ns:>14.0f}{peer_ns / c_ns[name]:>14.1f}x"
+        )
+    print(
+        f"(medians of {repeats} rounds, each timing every call in turn; Pinocchio is "
+        "called from Python, its times include the binding's overhead)"
+    )
     if out is not None:
         Path(out).write_text(json.dumps(result, indent=2) + "\n")
     return result

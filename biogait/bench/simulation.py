@@ -33,8 +33,8 @@ from ..controller.parameters import BASELINE, SHIPPED, load_controller
 from ..controller.reference import CONSISTENT_REFERENCE, RAW_PERIOD, load_fourier_csv
 from ..controller.simulation import DEFAULT_STEPS, INTEGRATORS, ClosedLoop, reference_state
 from ..controller.step_halving import step_halving
-from ..model import load, model_file
 from ..interop.mujoco_model import mjcf
+from ..model import load, model_file
 from .markdown import PAPER_SECONDS_PER_CYCLE
 
 CYCLES = 6
@@ -60,8 +60,10 @@ def interleaved_times(runs: dict, repeats: int) -> dict:
             start = time.perf_counter()
             run()
             times[name].append(time.perf_counter() - start)
-    return {name: (float(np.median(t)), float(np.max(t) - np.min(t)), runs[name][1])
-            for name, t in times.items()}
+    return {
+        name: (float(np.median(t)), float(np.max(t) - np.min(t)), runs[name][1])
+        for name, t in times.items()
+    }
 
 
 def our_runs() -> tuple[dict, np.ndarray]:
@@ -80,7 +82,9 @@ def our_runs() -> tuple[dict, np.ndarray]:
         if result["fall_time"] is not None:
             raise RuntimeError(f"benchmark gait fell at {result['fall_time']} s ({mode})")
         runs[f"biogait {mode}, {INTEGRATORS[mode]} {step * 1e3:g} ms"] = (
-            partial(loop.run, x0, duration, c, reference, model.default_parameters), duration)
+            partial(loop.run, x0, duration, c, reference, model.default_parameters),
+            duration,
+        )
     return runs, x0
 
 
@@ -119,13 +123,17 @@ def mujoco_runs(x0: np.ndarray) -> dict:
         if not np.isfinite(states).all():
             raise RuntimeError(f"MuJoCo diverged at a {step} s step")
         runs[f"MuJoCo {mujoco.__version__}, implicitfast {step * 1e3:g} ms"] = (
-            partial(rollout.rollout, mj, data, state[None, :], controls), duration)
+            partial(rollout.rollout, mj, data, state[None, :], controls),
+            duration,
+        )
     return runs
 
 
 # the simulate command as a user runs it: by default, and drawing its figures
-COMMANDS = (("simulate", "--cycles", str(CYCLES)),
-            ("simulate", "--cycles", str(CYCLES), "--figures"))
+COMMANDS = (
+    ("simulate", "--cycles", str(CYCLES)),
+    ("simulate", "--cycles", str(CYCLES), "--figures"),
+)
 
 
 def time_command(command: tuple[str, ...], repeats: int) -> tuple[float, float]:
@@ -135,8 +143,11 @@ def time_command(command: tuple[str, ...], repeats: int) -> tuple[float, float]:
         out = Path(scratch) / "run"
 
         def run():
-            subprocess.run([sys.executable, "-m", "biogait.cli", *command, "--out", str(out)],
-                           check=True, capture_output=True)
+            subprocess.run(
+                [sys.executable, "-m", "biogait.cli", *command, "--out", str(out)],
+                check=True,
+                capture_output=True,
+            )
 
         run()
         return _median_and_spread(run, repeats)
@@ -150,35 +161,49 @@ def run_simulation_benchmark(repeats: int = 5) -> dict:
     measured = interleaved_times({**our, **peer}, repeats)
     ours = {name: measured[name] for name in our}
     peers = {name: measured[name] for name in peer}
-    commands = [(command, *time_command(command, max(3, repeats // 2)))
-                for command in COMMANDS]
+    commands = [(command, *time_command(command, max(3, repeats // 2))) for command in COMMANDS]
     cycle = RAW_PERIOD
     table = {}
-    print(f"closed-loop simulation, {CYCLES} gait cycles ({CYCLES * cycle:.2f} s simulated), "
-          f"median of {repeats} rounds, each simulator once per round:")
+    print(
+        f"closed-loop simulation, {CYCLES} gait cycles ({CYCLES * cycle:.2f} s simulated), "
+        f"median of {repeats} rounds, each simulator once per round:"
+    )
     header = f"{'simulator':<34}{'ms / cycle':>12}{'spread':>9}{'vs paper':>11}"
     print(header)
     print("-" * len(header))
     for name, (median, spread, duration) in {**ours, **peers}.items():
         per_cycle = median / (duration / cycle)
-        table[name] = {"ms_per_cycle": per_cycle * 1e3,
-                       "spread_ms_per_cycle": spread / (duration / cycle) * 1e3}
-        print(f"{name:<34}{per_cycle * 1e3:>12.2f}{spread / (duration / cycle) * 1e3:>9.2f}"
-              f"{PAPER_SECONDS_PER_CYCLE / per_cycle:>10.0f}x")
+        table[name] = {
+            "ms_per_cycle": per_cycle * 1e3,
+            "spread_ms_per_cycle": spread / (duration / cycle) * 1e3,
+        }
+        print(
+            f"{name:<34}{per_cycle * 1e3:>12.2f}{spread / (duration / cycle) * 1e3:>9.2f}"
+            f"{PAPER_SECONDS_PER_CYCLE / per_cycle:>10.0f}x"
+        )
     if peers:
         print("ratios, biogait / MuJoCo at the same step and at MuJoCo's default step:")
         for ours_name in ours:
             for peer_name in peers:
                 ratio = table[ours_name]["ms_per_cycle"] / table[peer_name]["ms_per_cycle"]
                 print(f"  {ours_name} / {peer_name}: {ratio:.2f}")
-    print("(MuJoCo runs its own contact and position servos on the same model; biogait runs "
-          "the controller, Hunt-Crossley contact and records every 1 ms.)")
+    print(
+        "(MuJoCo runs its own contact and position servos on the same model; biogait runs "
+        "the controller, Hunt-Crossley contact and records every 1 ms.)"
+    )
     table["commands"] = []
     for command, seconds, spread in commands:
-        print(f"biogait {' '.join(command)} --out DIR, the whole process: {seconds:.2f} s "
-              f"(spread {spread:.2f} s)")
-        table["commands"].append({"argv": ["biogait", *command, "--out", "DIR"],
-                                  "seconds": seconds, "spread_seconds": spread})
+        print(
+            f"biogait {' '.join(command)} --out DIR, the whole process: {seconds:.2f} s "
+            f"(spread {spread:.2f} s)"
+        )
+        table["commands"].append(
+            {
+                "argv": ["biogait", *command, "--out", "DIR"],
+                "seconds": seconds,
+                "spread_seconds": spread,
+            }
+        )
     table["step_halving"] = step_halving_rows()
     return table
 
@@ -187,32 +212,47 @@ def step_halving_rows() -> list[dict]:
     """The step criterion's figures (:mod:`~biogait.controller.step_halving`) for each of
     HALVING_CONTROLLERS in each mode at its shipped step, printed and returned as rows."""
     rows = []
-    print("halving the shipped step (6 cycles; unpushed, +150 N, -150 N at 1.5 s; the "
-          "default push sweep):")
+    print(
+        "halving the shipped step (6 cycles; unpushed, +150 N, -150 N at 1.5 s; the "
+        "default push sweep):"
+    )
     for name in HALVING_CONTROLLERS:
         for mode in DEFAULT_STEPS:
             result = step_halving(str(SHIPPED[name]), mode)
-            falls = [run.fall_change for run in result.runs
-                     if run.fall_change is not None and np.isfinite(run.fall_change)]
-            x_changes = [run.pelvis_x_change for run in result.runs
-                         if run.pelvis_x_change is not None]
-            row = {"controller": name, "mode": mode, "integrator": INTEGRATORS[mode],
-                   "step_ms": result.step * 1e3,
-                   "rmse_change_deg": max(run.rmse_change for run in result.runs),
-                   "fall_change_ms": max(falls) * 1e3 if falls else None,
-                   "fell_at_one_step_only": sum(run.fall_change == float("inf")
-                                                for run in result.runs),
-                   "pelvis_x_change_mm": max(x_changes) * 1e3 if x_changes else None,
-                   "sweep_cases": result.sweep_cases, "flips": len(result.flips),
-                   "threshold_flips": len(result.threshold_flips), "meets": result.meets}
+            falls = [
+                run.fall_change
+                for run in result.runs
+                if run.fall_change is not None and np.isfinite(run.fall_change)
+            ]
+            x_changes = [
+                run.pelvis_x_change for run in result.runs if run.pelvis_x_change is not None
+            ]
+            row = {
+                "controller": name,
+                "mode": mode,
+                "integrator": INTEGRATORS[mode],
+                "step_ms": result.step * 1e3,
+                "rmse_change_deg": max(run.rmse_change for run in result.runs),
+                "fall_change_ms": max(falls) * 1e3 if falls else None,
+                "fell_at_one_step_only": sum(
+                    run.fall_change == float("inf") for run in result.runs
+                ),
+                "pelvis_x_change_mm": max(x_changes) * 1e3 if x_changes else None,
+                "sweep_cases": result.sweep_cases,
+                "flips": len(result.flips),
+                "threshold_flips": len(result.threshold_flips),
+                "meets": result.meets,
+            }
             rows.append(row)
             fall, x = row["fall_change_ms"], row["pelvis_x_change_mm"]
             one_step = row["fell_at_one_step_only"]
-            print(f"  {name} {mode}: RMSE {row['rmse_change_deg']:.4f} deg, fall "
-                  f"{'-' if fall is None else f'{fall:.1f}'} ms"
-                  + (f" ({one_step} fell at one step only)" if one_step else "")
-                  + f", pelvis x {'-' if x is None else f'{x:.2f}'} mm, "
-                  f"{row['flips']} of {row['sweep_cases']} sweep cases flip "
-                  f"({row['threshold_flips']} at their threshold): "
-                  f"{'meets' if result.meets else 'misses'} the criterion")
+            print(
+                f"  {name} {mode}: RMSE {row['rmse_change_deg']:.4f} deg, fall "
+                f"{'-' if fall is None else f'{fall:.1f}'} ms"
+                + (f" ({one_step} fell at one step only)" if one_step else "")
+                + f", pelvis x {'-' if x is None else f'{x:.2f}'} mm, "
+                f"{row['flips']} of {row['sweep_cases']} sweep cases flip "
+                f"({row['threshold_flips']} at their threshold): "
+                f"{'meets' if result.meets else 'misses'} the criterion"
+            )
     return rows

@@ -3,8 +3,9 @@ pools of 1 and 2 workers, in one run.
 
 Each sweep is the same fixed set of 96 pushed runs of the baseline controller (6 held-torque
 gait cycles each: 12 pushes at each of the default sweep's 8 onsets), mapped over the pool
-by :func:`biogait.controller.robustness.sweep`'s worker function. Every pool is warmed up first (each worker builds its compiled loop and
-unpushed run once, which is timed apart), so the figure is the steady rate of a long sweep.
+by :func:`biogait.controller.robustness.sweep`'s worker function. Every pool is warmed up
+first (each worker builds its compiled loop and unpushed run once, which is timed apart), so
+the figure is the steady rate of a long sweep.
 Figures are medians of ``repeats`` sweeps with their spread (max − min).
 """
 
@@ -41,23 +42,32 @@ def time_sweeps(workers: int, repeats: int) -> dict:
             rates.append(len(CASES) / seconds)
             simulated = sum(outcome["simulated_seconds"] for outcome in outcomes)
             cycle_rates.append(simulated / RAW_PERIOD / seconds)
-    return {"warm_up_seconds": warm_up, "simulations_per_second": float(np.median(rates)),
-            "spread": float(np.max(rates) - np.min(rates)),
-            "cycles_per_second": float(np.median(cycle_rates))}
+    return {
+        "warm_up_seconds": warm_up,
+        "simulations_per_second": float(np.median(rates)),
+        "spread": float(np.max(rates) - np.min(rates)),
+        "cycles_per_second": float(np.median(cycle_rates)),
+    }
 
 
 def run_sweep_benchmark(repeats: int = 3) -> dict:
     """Time the sweep on each pool size, print the table and return its rows."""
     rows = {workers: time_sweeps(workers, repeats) for workers in WORKER_COUNTS}
-    print(f"push-sweep throughput: {len(CASES)} pushed runs of 6 held-torque cycles per sweep, "
-          f"median of {repeats} sweeps")
-    header = (f"{'workers':>8}{'simulations / s':>17}{'spread':>9}{'cycles / s':>12}"
-              f"{'speed-up':>10}{'warm-up s':>11}")
+    print(
+        f"push-sweep throughput: {len(CASES)} pushed runs of 6 held-torque cycles per sweep, "
+        f"median of {repeats} sweeps"
+    )
+    header = (
+        f"{'workers':>8}{'simulations / s':>17}{'spread':>9}{'cycles / s':>12}"
+        f"{'speed-up':>10}{'warm-up s':>11}"
+    )
     print(header)
     print("-" * len(header))
     single = rows[WORKER_COUNTS[0]]["simulations_per_second"]
     for workers, row in rows.items():
-        print(f"{workers:>8}{row['simulations_per_second']:>17.2f}{row['spread']:>9.2f}"
-              f"{row['cycles_per_second']:>12.1f}"
-              f"{row['simulations_per_second'] / single:>9.2f}x{row['warm_up_seconds']:>11.2f}")
+        print(
+            f"{workers:>8}{row['simulations_per_second']:>17.2f}{row['spread']:>9.2f}"
+            f"{row['cycles_per_second']:>12.1f}"
+            f"{row['simulations_per_second'] / single:>9.2f}x{row['warm_up_seconds']:>11.2f}"
+        )
     return {str(workers): row for workers, row in rows.items()}

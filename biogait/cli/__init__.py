@@ -28,7 +28,8 @@ def build_parser() -> argparse.ArgumentParser:
     from .. import __version__
 
     parser = Parser(
-        prog="biogait", description="Model-based simulation and optimization of human walking.")
+        prog="biogait", description="Model-based simulation and optimization of human walking."
+    )
     parser.add_argument("--version", action="version", version=f"biogait {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for module in COMMAND_MODULES:
@@ -59,14 +60,24 @@ def _run(argv: list[str] | None) -> int:
     args.command_line = list(sys.argv[1:] if argv is None else argv)
     try:
         return args.run(args)
-    except (ModelFileError, ControllerFileError, OsimImportError, InputFileError, UsageError,
-            OutputError, Inconsistent, ResultFileError) as err:
+    except (
+        ModelFileError,
+        ControllerFileError,
+        OsimImportError,
+        InputFileError,
+        UsageError,
+        OutputError,
+        Inconsistent,
+        ResultFileError,
+    ) as err:
         print(f"biogait: error: {err}", file=sys.stderr)
         return 2
     except OSError as err:  # at run time: a full disk, a folder removed under the run, ...
         where = f" ({err.filename})" if err.filename else ""
-        print(f"biogait: error: {err.strerror or err}{where}; the output was left as it was",
-              file=sys.stderr)
+        print(
+            f"biogait: error: {err.strerror or err}{where}; the output was left as it was",
+            file=sys.stderr,
+        )
         return 1
     except KeyboardInterrupt:
         print("biogait: interrupted; the output was left as it was", file=sys.stderr)

@@ -41,10 +41,14 @@ def subject(text: str):
 
 
 def add_subject_option(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--subject", type=subject, metavar="height=M,mass=KG",
-                   help="a subject of that height (1.2 to 2.2 m) and mass (30 to 200 kg), "
-                   "its segments from de Leva's table (biogait/anthropometry.py); default: "
-                   "the shipped model's own subject (1.66 m, 66.5 kg)")
+    p.add_argument(
+        "--subject",
+        type=subject,
+        metavar="height=M,mass=KG",
+        help="a subject of that height (1.2 to 2.2 m) and mass (30 to 200 kg), "
+        "its segments from de Leva's table (biogait/anthropometry.py); default: "
+        "the shipped model's own subject (1.66 m, 66.5 kg)",
+    )
 
 
 def load_model(args):
@@ -70,17 +74,22 @@ def require_extra(module: str, option: str) -> None:
     except (ImportError, ValueError):  # ValueError: a module set to None in sys.modules
         found = False
     if not found:
-        raise UsageError(f"{option} needs the optional package {module}: pip install "
-                         f"'biogait[{extra}]'")
+        raise UsageError(
+            f"{option} needs the optional package {module}: pip install 'biogait[{extra}]'"
+        )
 
 
 # The optional packages some options need, with the extra of pyproject.toml that has each.
 OPTIONAL_PACKAGES = {"opensim": "opensim", "distributed": "cluster"}
+
+
 class Parser(argparse.ArgumentParser):
     """argparse with a one-line error (the usage is in --help), exit code 2."""
 
     def error(self, message):
         self.exit(2, f"{self.prog}: error: {message}\n")
+
+
 def checked_output(args, kind=ResultFolder, *inputs, option="--out", target=None, **options):
     """The command's output, checked now, before any computation (atomic.py); None on
     --dry-run, which then says what the run would write and writes nothing. ``options`` go
@@ -93,8 +102,12 @@ def checked_output(args, kind=ResultFolder, *inputs, option="--out", target=None
         print(f"dry run: the options and inputs are valid; {plan}")
         return None
     return output
+
+
 def model_path(args) -> Path:
     return Path(args.model) if args.model else model_file(DEFAULT_MODEL)
+
+
 def progress_line(label: str):
     """A progress callback that redraws one line on a terminal (nothing otherwise)."""
     if not sys.stderr.isatty():
@@ -103,24 +116,39 @@ def progress_line(label: str):
     def show(done: float, total: float):
         end = "\n" if done >= total else ""
         print(f"\r{label} {done:6.2f} / {total:.2f} s", end=end, file=sys.stderr, flush=True)
+
     return show
+
+
 def add_dry_run_option(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--dry-run", action="store_true", help="check the options, the input "
-                   "files and the output, then stop: nothing is computed or written")
+    p.add_argument(
+        "--dry-run",
+        action="store_true",
+        help="check the options, the input "
+        "files and the output, then stop: nothing is computed or written",
+    )
 
 
 def add_out_option(p: argparse.ArgumentParser, default: str, metavar: str = "DIR") -> None:
     """``--out``: the command's result folder (or file), written as atomic.py says."""
     what = "folder" if metavar == "DIR" else "file"
-    p.add_argument("--out", metavar=metavar, default=default,
-                   help=f"the result {what} (default {default}); replaced only if biogait "
-                   "wrote it")
+    p.add_argument(
+        "--out",
+        metavar=metavar,
+        default=default,
+        help=f"the result {what} (default {default}); replaced only if biogait wrote it",
+    )
 
 
 def add_model_name_argument(p: argparse.ArgumentParser) -> None:
     """The optional positional MODEL: a generated model's name."""
-    p.add_argument("model_name", nargs="?", default=DEFAULT_MODEL, metavar="MODEL",
-                   help=f"a generated model's name (default {DEFAULT_MODEL})")
+    p.add_argument(
+        "model_name",
+        nargs="?",
+        default=DEFAULT_MODEL,
+        metavar="MODEL",
+        help=f"a generated model's name (default {DEFAULT_MODEL})",
+    )
 
 
 SHIPPED_CONTROLLERS = ", ".join(SHIPPED)

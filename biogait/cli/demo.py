@@ -9,12 +9,14 @@ from ..atomic import ResultFolder
 from ..optimize import defaults
 from .common import EVALUATIONS, MESH, add_dry_run_option, add_out_option, checked_output
 
+
 def cmd_demo(args) -> int:
     """The demo workflow (optimize/demo.py) into one result folder; the comparison printed."""
     from ..optimize.demo import DemoFailed, DemoSettings, run_demo
 
-    settings = DemoSettings(replace(DemoSettings.optimize, mesh=args.mesh,
-                                    evaluations=args.evaluations))
+    settings = DemoSettings(
+        replace(DemoSettings.optimize, mesh=args.mesh, evaluations=args.evaluations)
+    )
     output = checked_output(args, ResultFolder)
     if output is None:
         return 0
@@ -26,8 +28,10 @@ def cmd_demo(args) -> int:
             print(f"biogait: demo: {failure}; {args.out} left untouched", file=sys.stderr)
             return 1
     solve = result.optimize["solve"]
-    print(f"\nthe gait: {solve['status']} in {solve['iterations']} iterations, "
-          f"{solve['wall_time']:.1f} s, J = {result.optimize['gait']['objective']:.4g}")
+    print(
+        f"\nthe gait: {solve['status']} in {solve['iterations']} iterations, "
+        f"{solve['wall_time']:.1f} s, J = {result.optimize['gait']['objective']:.4g}"
+    )
     _print_comparison(result.runs, result.controllers)
     print(f"all figures and metrics in {args.out}/")
     return 0
@@ -36,8 +40,10 @@ def cmd_demo(args) -> int:
 def _print_comparison(summary: dict[str, dict], controllers: tuple[str, ...]) -> None:
     """The comparison's table: each controller's outcome, RMSE, speed, cost of transport
     and recovery, held (continuous in brackets)."""
-    print("6 cycles with the paper's 150 N push (1.5-1.7 s), controller held at 1 kHz "
-          "(continuous in brackets):")
+    print(
+        "6 cycles with the paper's 150 N push (1.5-1.7 s), controller held at 1 kHz "
+        "(continuous in brackets):"
+    )
     joints = list(summary["baseline"]["rmse_deg"])
     header = f"{'':<22}" + "".join(f"{name:>24}" for name in controllers)
     print(header)
@@ -51,30 +57,46 @@ def _print_comparison(summary: dict[str, dict], controllers: tuple[str, ...]) ->
 
     rows = [("outcome", outcome)]
     rows += [(f"RMSE {j} deg", lambda m, j=j: f"{m['rmse_deg'][j]:.2f}") for j in joints]
-    rows += [("mean speed m/s", lambda m: f"{m['mean_speed']:.3f}"),
-             ("cost of transport", lambda m: f"{m['cost_of_transport']:.2f}"
-              if m["cost_of_transport"] else "-"),
-             ("recovery time s", lambda m: f"{m['recovery_time']:.2f}"
-              if m["recovery_time"] is not None else "-")]
+    rows += [
+        ("mean speed m/s", lambda m: f"{m['mean_speed']:.3f}"),
+        (
+            "cost of transport",
+            lambda m: f"{m['cost_of_transport']:.2f}" if m["cost_of_transport"] else "-",
+        ),
+        (
+            "recovery time s",
+            lambda m: f"{m['recovery_time']:.2f}" if m["recovery_time"] is not None else "-",
+        ),
+    ]
     for label, value in rows:
         print(f"{label:<22}" + "".join(f"{cell(name, value):>24}" for name in controllers))
 
 
 def add_parsers(sub) -> None:
     """Add this module's commands to the subparsers ``sub``."""
-    p = sub.add_parser("demo", help="the gait and its controller, then compared under the "
-                       "paper's 150 N push",
-                       description="Runs `biogait optimize --robust --check-mesh 0` "
-                       "(DIR/optimize: the gait, then the controller for it, chosen by "
-                       "CMA-ES over simulated pushes), then simulates the baseline and that "
-                       "controller for 6 cycles with the paper's 150 N push (held torques "
-                       "and continuous), writes every result into DIR and prints a summary "
-                       "table.")
+    p = sub.add_parser(
+        "demo",
+        help="the gait and its controller, then compared under the paper's 150 N push",
+        description="Runs `biogait optimize --robust --check-mesh 0` "
+        "(DIR/optimize: the gait, then the controller for it, chosen by "
+        "CMA-ES over simulated pushes), then simulates the baseline and that "
+        "controller for 6 cycles with the paper's 150 N push (held torques "
+        "and continuous), writes every result into DIR and prints a summary "
+        "table.",
+    )
     add_out_option(p, "results/demo")
-    p.add_argument("--mesh", type=MESH, default=defaults.MESH, help="collocation intervals "
-                   f"of the gait (default {defaults.MESH})")
-    p.add_argument("--evaluations", type=EVALUATIONS, default=defaults.EVALUATIONS,
-                   metavar="N", help="controllers the search simulates (default "
-                   f"{defaults.EVALUATIONS})")
+    p.add_argument(
+        "--mesh",
+        type=MESH,
+        default=defaults.MESH,
+        help=f"collocation intervals of the gait (default {defaults.MESH})",
+    )
+    p.add_argument(
+        "--evaluations",
+        type=EVALUATIONS,
+        default=defaults.EVALUATIONS,
+        metavar="N",
+        help=f"controllers the search simulates (default {defaults.EVALUATIONS})",
+    )
     add_dry_run_option(p)
     p.set_defaults(run=cmd_demo)

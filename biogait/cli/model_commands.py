@@ -12,8 +12,15 @@ from pathlib import Path
 from ..atomic import ResultFile
 from ..checks import number
 from ..model import DEFAULT_MODEL, GENERATED_ROOT
-from .common import (UsageError, add_dry_run_option, add_model_name_argument,
-                     add_subject_option, checked_output, model_path, require_extra)
+from .common import (
+    UsageError,
+    add_dry_run_option,
+    add_model_name_argument,
+    add_subject_option,
+    checked_output,
+    model_path,
+    require_extra,
+)
 
 EXAMPLE_SOURCE = Path(__file__).resolve().parents[1] / "examples" / "model_example.c"
 
@@ -23,8 +30,10 @@ def _generated(name: str):
     from ..model import load
 
     if not (name.isidentifier() and (GENERATED_ROOT / name / "manifest.json").is_file()):
-        raise UsageError(f"MODEL = {name!r}: no generated model of that name in "
-                         f"{GENERATED_ROOT} (run `biogait regenerate --model FILE`)")
+        raise UsageError(
+            f"MODEL = {name!r}: no generated model of that name in "
+            f"{GENERATED_ROOT} (run `biogait regenerate --model FILE`)"
+        )
     return load(name)
 
 
@@ -37,8 +46,11 @@ def cmd_regenerate(args) -> int:
         start = time.perf_counter()
         stale = differences(path, root)
         if stale:
-            print(f"generated/ is stale ({len(stale)} file(s) differ from the generator's "
-                  "output; run `biogait regenerate`):", file=sys.stderr)
+            print(
+                f"generated/ is stale ({len(stale)} file(s) differ from the generator's "
+                "output; run `biogait regenerate`):",
+                file=sys.stderr,
+            )
             for name in stale:
                 print(f"  {name}", file=sys.stderr)
             return 1
@@ -53,13 +65,14 @@ def cmd_regenerate(args) -> int:
         print(f"dry run: {path} is a valid model file; {root} may be written")
         return 0
     start = time.perf_counter()
-    report = regenerate(path, root, progress=lambda text: print(f"  {text} ...",
-                                                                file=sys.stderr))
+    report = regenerate(path, root, progress=lambda text: print(f"  {text} ...", file=sys.stderr))
     total = time.perf_counter() - start
     state = "written" if report.changed else "unchanged (already up to date)"
     print(f"{report.model}: {report.target} {state}")
-    print(f"  derivation {report.derive_seconds:.2f} s, emission {report.emit_seconds:.2f} s, "
-          f"total {total:.2f} s")
+    print(
+        f"  derivation {report.derive_seconds:.2f} s, emission {report.emit_seconds:.2f} s, "
+        f"total {total:.2f} s"
+    )
     for name, count in report.instructions.items():
         print(f"  {name:<20} {count:6d} instructions")
     return 0
@@ -85,9 +98,11 @@ def cmd_build(args) -> int:
         return 0
     for path in run_install(library_files(model, prefix, native=args.native)):
         print(path)
-    print(f"link with: pkg-config --cflags --libs {model.name} (PKG_CONFIG_PATH="
-          f"{prefix}/lib/pkgconfig), or CMake's find_package({model.name}) "
-          f"(CMAKE_PREFIX_PATH={prefix}) and {model.name}::{model.name}")
+    print(
+        f"link with: pkg-config --cflags --libs {model.name} (PKG_CONFIG_PATH="
+        f"{prefix}/lib/pkgconfig), or CMake's find_package({model.name}) "
+        f"(CMAKE_PREFIX_PATH={prefix}) and {model.name}::{model.name}"
+    )
     return 0
 
 
@@ -99,10 +114,17 @@ def cmd_example(args) -> int:
 
     model = _generated(args.model_name)
     executable = compile_cached(
-        [EXAMPLE_SOURCE, model.c_source], f"{model.name}_example",
-        ("-O2", f'-DMODEL_HEADER="{model.name}.h"', f"-DMODEL={model.name}",
-         f"-DMODEL_UPPER={model.name.upper()}"), include_dirs=(model.folder,),
-        libraries=("-lm",))
+        [EXAMPLE_SOURCE, model.c_source],
+        f"{model.name}_example",
+        (
+            "-O2",
+            f'-DMODEL_HEADER="{model.name}.h"',
+            f"-DMODEL={model.name}",
+            f"-DMODEL_UPPER={model.name.upper()}",
+        ),
+        include_dirs=(model.folder,),
+        libraries=("-lm",),
+    )
     n = model.n_coordinates
     state = np.zeros(2 * n) if args.state is None else np.array(args.state, dtype=float)
     if state.size != 2 * n:
@@ -135,8 +157,10 @@ def cmd_export_osim(args) -> int:
     warnings = [line for line in answer["log"] if "[warning]" in line or "[error]" in line]
     for line in warnings:
         print(line, file=sys.stderr)
-    print(f"{output.target}: OpenSim {answer['opensim_version']} model of {path.name}"
-          f"{' (with warnings)' if warnings else ', loads without warnings'}")
+    print(
+        f"{output.target}: OpenSim {answer['opensim_version']} model of {path.name}"
+        f"{' (with warnings)' if warnings else ', loads without warnings'}"
+    )
     return 0
 
 
@@ -152,10 +176,12 @@ def cmd_export_fmu(args) -> int:
         return 0
     with output:
         export_fmu(model, output.path)
-    print(f"{output.target}: FMI 2.0 model exchange and co-simulation, {model.name}: states "
-          "q and qd, inputs the joint torques and the push, outputs the ground reaction "
-          "forces, the pelvis pose and the joints' angles and speeds, the model's parameters "
-          "fixed after initialization")
+    print(
+        f"{output.target}: FMI 2.0 model exchange and co-simulation, {model.name}: states "
+        "q and qd, inputs the joint torques and the push, outputs the ground reaction "
+        "forces, the pelvis pose and the joints' angles and speeds, the model's parameters "
+        "fixed after initialization"
+    )
     return 0
 
 
@@ -171,9 +197,11 @@ def cmd_import_osim(args) -> int:
     with output:
         output.path.write_text(text)
         description = load_model(output.path)  # the generator must accept it
-    print(f"{output.target}: {description.name}, {len(description.bodies)} bodies, "
-          f"{len(description.coordinates)} coordinates, {len(description.points)} points "
-          f"(next: biogait regenerate --model {output.target})")
+    print(
+        f"{output.target}: {description.name}, {len(description.bodies)} bodies, "
+        f"{len(description.coordinates)} coordinates, {len(description.points)} points "
+        f"(next: biogait regenerate --model {output.target})"
+    )
     return 0
 
 
@@ -185,102 +213,140 @@ def cmd_subject(args) -> int:
     model = load()
     subject = args.subject or PAPER_SUBJECT
     table, shipped = segment_table(subject_model(model, subject)), segment_table(model)
-    print(f"subject {subject.spec} (m, kg) by de Leva (1996), beside the shipped model "
-          f"({PAPER_SUBJECT.spec}); each leg's segments, the right side's:")
+    print(
+        f"subject {subject.spec} (m, kg) by de Leva (1996), beside the shipped model "
+        f"({PAPER_SUBJECT.spec}); each leg's segments, the right side's:"
+    )
     print(f"{'segment':<8}{'quantity':<16}{'subject':>12}{'shipped':>12}{'ratio':>8}")
     units = {"mass": "kg", "length": "m", "centre_of_mass": "m", "inertia": "kg m^2"}
     for segment, row in table.items():
         for quantity, value in row.items():
             if not math.isnan(value):  # the HAT has no length
-                print(f"{segment:<8}{quantity + ' ' + units[quantity]:<16}{value:>12.4f}"
-                      f"{shipped[segment][quantity]:>12.4f}"
-                      f"{value / shipped[segment][quantity]:>8.3f}")
+                print(
+                    f"{segment:<8}{quantity + ' ' + units[quantity]:<16}{value:>12.4f}"
+                    f"{shipped[segment][quantity]:>12.4f}"
+                    f"{value / shipped[segment][quantity]:>8.3f}"
+                )
     return 0
 
 
 def add_parsers(sub) -> None:
     """Add this module's commands to the subparsers ``sub``."""
-    p = sub.add_parser("subject", help="a subject's segments from de Leva's table",
-                       description="Mass, length, centre of mass (from the proximal joint; "
-                       "the HAT's from the hip) and inertia of each segment for a subject "
-                       "from de Leva's table (biogait/anthropometry.py), beside the shipped "
-                       "model's; with the default subject, how close the table reproduces the "
-                       "shipped one.")
+    p = sub.add_parser(
+        "subject",
+        help="a subject's segments from de Leva's table",
+        description="Mass, length, centre of mass (from the proximal joint; "
+        "the HAT's from the hip) and inertia of each segment for a subject "
+        "from de Leva's table (biogait/anthropometry.py), beside the shipped "
+        "model's; with the default subject, how close the table reproduces the "
+        "shipped one.",
+    )
     add_subject_option(p)
     p.set_defaults(run=cmd_subject)
 
-    p = sub.add_parser("regenerate", help="derive a model's equations and write generated/",
-                       description="Derive the equations of motion of a model file with SymPy "
-                       "and write its CasADi functions, C code and manifest to "
-                       "generated/<model>/ (atomically; unchanged models are left alone).")
-    p.add_argument("--model", metavar="FILE", help="model file (default: the shipped "
-                   f"{DEFAULT_MODEL}.toml)")
+    p = sub.add_parser(
+        "regenerate",
+        help="derive a model's equations and write generated/",
+        description="Derive the equations of motion of a model file with SymPy "
+        "and write its CasADi functions, C code and manifest to "
+        "generated/<model>/ (atomically; unchanged models are left alone).",
+    )
+    p.add_argument(
+        "--model", metavar="FILE", help=f"model file (default: the shipped {DEFAULT_MODEL}.toml)"
+    )
     p.add_argument("--out", metavar="DIR", help=f"generated root (default: {GENERATED_ROOT})")
-    p.add_argument("--check", action="store_true", help="write nothing; exit 1 if generated/ "
-                   "differs from what the generator produces now")
+    p.add_argument(
+        "--check",
+        action="store_true",
+        help="write nothing; exit 1 if generated/ differs from what the generator produces now",
+    )
     add_dry_run_option(p)
     p.set_defaults(run=cmd_regenerate)
 
-    p = sub.add_parser("build", help="compile a generated model to a shared library",
-                       description="Compile generated/<model>/<model>.c with the system C "
-                       "compiler into the cache (~/.cache/biogait or $BIOGAIT_CACHE) and print "
-                       "the library's path; with --out, install it into that prefix for other "
-                       "projects, beside other packages: lib/lib<model>.so.<version> (and "
-                       "its links), include/<model>.h, a pkg-config file and a CMake package "
-                       "(target <model>::<model>), replacing only an earlier install's own, "
-                       "unchanged files.")
+    p = sub.add_parser(
+        "build",
+        help="compile a generated model to a shared library",
+        description="Compile generated/<model>/<model>.c with the system C "
+        "compiler into the cache (~/.cache/biogait or $BIOGAIT_CACHE) and print "
+        "the library's path; with --out, install it into that prefix for other "
+        "projects, beside other packages: lib/lib<model>.so.<version> (and "
+        "its links), include/<model>.h, a pkg-config file and a CMake package "
+        "(target <model>::<model>), replacing only an earlier install's own, "
+        "unchanged files.",
+    )
     add_model_name_argument(p)
-    p.add_argument("--out", metavar="PREFIX", help="the install prefix (default: none, the "
-                   "cached library's path is printed)")
-    p.add_argument("--native", action="store_true", help="compile the installed library "
-                   "for this machine's CPU (-march=native; default: portable flags)")
+    p.add_argument(
+        "--out",
+        metavar="PREFIX",
+        help="the install prefix (default: none, the cached library's path is printed)",
+    )
+    p.add_argument(
+        "--native",
+        action="store_true",
+        help="compile the installed library "
+        "for this machine's CPU (-march=native; default: portable flags)",
+    )
     add_dry_run_option(p)
     p.set_defaults(run=cmd_build)
 
-    p = sub.add_parser("example", help="build and run the example C program that links a model",
-                       description="Compile biogait/examples/model_example.c against the "
-                       "generated C model and run it: prints M(q) and the forward-dynamics "
-                       "accelerations at a state (default: all zeros).")
+    p = sub.add_parser(
+        "example",
+        help="build and run the example C program that links a model",
+        description="Compile biogait/examples/model_example.c against the "
+        "generated C model and run it: prints M(q) and the forward-dynamics "
+        "accelerations at a state (default: all zeros).",
+    )
     add_model_name_argument(p)
-    p.add_argument("--state", nargs="+", type=number(), metavar="X",
-                   help="q then qd (2n numbers, SI units)")
+    p.add_argument(
+        "--state", nargs="+", type=number(), metavar="X", help="q then qd (2n numbers, SI units)"
+    )
     add_dry_run_option(p)
     p.set_defaults(run=cmd_example)
 
-    p = sub.add_parser("export-osim", help="write the model as an OpenSim model (.osim)",
-                       description="Bodies with mass, centre of mass and inertia, a planar "
-                       "joint for the base, pin joints, the contact spheres as "
-                       "SmoothSphereHalfSpaceForce against a ground half-space and coordinate "
-                       "actuators on the joints; coordinate names and signs as biogait's. "
-                       "Runs OpenSim in a worker process.")
+    p = sub.add_parser(
+        "export-osim",
+        help="write the model as an OpenSim model (.osim)",
+        description="Bodies with mass, centre of mass and inertia, a planar "
+        "joint for the base, pin joints, the contact spheres as "
+        "SmoothSphereHalfSpaceForce against a ground half-space and coordinate "
+        "actuators on the joints; coordinate names and signs as biogait's. "
+        "Runs OpenSim in a worker process.",
+    )
     p.add_argument("--model", metavar="FILE", help="model file (default: the shipped one)")
-    p.add_argument("--out", metavar="MODEL.osim", required=True,
-                   help="the OpenSim model file to write")
+    p.add_argument(
+        "--out", metavar="MODEL.osim", required=True, help="the OpenSim model file to write"
+    )
     add_dry_run_option(p)
     p.set_defaults(run=cmd_export_osim)
 
-    p = sub.add_parser("export-fmu", help="write an FMI 2.0 FMU of the model (model exchange "
-                       "and co-simulation)",
-                       description="The passive planar model with its smooth foot contact as "
-                       "an FMU (biogait/fmu), for model exchange and co-simulation (an "
-                       "embedded RK4 of 0.1 ms): states q and qd; inputs the joint torques "
-                       "(N m) and a horizontal push on the push point (N); outputs each foot's "
-                       "ground reaction force (N), the pelvis pose and the joints' angles and "
-                       "speeds; the model file's parameters, fixed after initialization. "
-                       "Compiled for linux64 with the system C compiler; the sources ship in "
-                       "the FMU. biogait/examples/fmu_walk.py drives it with a controller.")
+    p = sub.add_parser(
+        "export-fmu",
+        help="write an FMI 2.0 FMU of the model (model exchange and co-simulation)",
+        description="The passive planar model with its smooth foot contact as "
+        "an FMU (biogait/fmu), for model exchange and co-simulation (an "
+        "embedded RK4 of 0.1 ms): states q and qd; inputs the joint torques "
+        "(N m) and a horizontal push on the push point (N); outputs each foot's "
+        "ground reaction force (N), the pelvis pose and the joints' angles and "
+        "speeds; the model file's parameters, fixed after initialization. "
+        "Compiled for linux64 with the system C compiler; the sources ship in "
+        "the FMU. biogait/examples/fmu_walk.py drives it with a controller.",
+    )
     add_model_name_argument(p)
     p.add_argument("--out", metavar="MODEL.fmu", required=True, help="the FMU file to write")
     add_dry_run_option(p)
     p.set_defaults(run=cmd_export_fmu)
 
-    p = sub.add_parser("import-osim", help="turn a planar OpenSim model into a model file",
-                       description="Reads the .osim XML: a planar base joint, pin joints, "
-                       "contact spheres and markers as points; locked coordinates and welded "
-                       "bodies are merged into their parents (parallel-axis theorem). A model "
-                       "that cannot be represented fails with one line naming the joint.")
+    p = sub.add_parser(
+        "import-osim",
+        help="turn a planar OpenSim model into a model file",
+        description="Reads the .osim XML: a planar base joint, pin joints, "
+        "contact spheres and markers as points; locked coordinates and welded "
+        "bodies are merged into their parents (parallel-axis theorem). A model "
+        "that cannot be represented fails with one line naming the joint.",
+    )
     p.add_argument("osim", metavar="MODEL.osim", help="the OpenSim model file to read")
-    p.add_argument("--out", metavar="MODEL.toml", required=True,
-                   help="the biogait model file to write")
+    p.add_argument(
+        "--out", metavar="MODEL.toml", required=True, help="the biogait model file to write"
+    )
     add_dry_run_option(p)
     p.set_defaults(run=cmd_import_osim)

@@ -23,8 +23,11 @@ import numpy as np
 from biogait.controller.limits import MIN_PELVIS_HEIGHT, TILT_LIMITS
 from biogait.controller.parameters import controller_path, load_controller
 from biogait.controller.reference import RAW_PERIOD
-from biogait.controller.simulation import (CONTROL_PERIOD, closed_loop_functions,
-                                           tracked_reference_and_start)
+from biogait.controller.simulation import (
+    CONTROL_PERIOD,
+    closed_loop_functions,
+    tracked_reference_and_start,
+)
 from biogait.model import load
 
 
@@ -56,13 +59,17 @@ def walk_fmu(fmu: str, controller: str = "robust", duration: float = 2 * RAW_PER
     description = read_model_description(fmu)
     reference_of = {v.name: v.valueReference for v in description.modelVariables}
     n = model.n_coordinates
-    state_refs = ([reference_of[name] for name in model.coordinates]
-                  + [reference_of[f"{name}_speed"] for name in model.coordinates])
+    state_refs = [reference_of[name] for name in model.coordinates] + [
+        reference_of[f"{name}_speed"] for name in model.coordinates
+    ]
     torque_refs = [reference_of[f"tau_{joint}"] for joint in model.actuated]
     parameter_refs = [reference_of[name] for name in model.parameter_names]
-    slave = FMU2Slave(guid=description.guid, unzipDirectory=extract(fmu),
-                      modelIdentifier=description.coSimulation.modelIdentifier,
-                      instanceName="walk")
+    slave = FMU2Slave(
+        guid=description.guid,
+        unzipDirectory=extract(fmu),
+        modelIdentifier=description.coSimulation.modelIdentifier,
+        instanceName="walk",
+    )
     slave.instantiate()
     try:
         slave.setupExperiment(startTime=0.0)
@@ -75,8 +82,10 @@ def walk_fmu(fmu: str, controller: str = "robust", duration: float = 2 * RAW_PER
         for k in range(round(duration / CONTROL_PERIOD)):
             t = k * CONTROL_PERIOD
             x = np.array(slave.getReal(state_refs))
-            if not (tilt_low <= x[model.tilt_index] <= tilt_high
-                    and x[model.height_index] >= MIN_PELVIS_HEIGHT):
+            if not (
+                tilt_low <= x[model.tilt_index] <= tilt_high
+                and x[model.height_index] >= MIN_PELVIS_HEIGHT
+            ):
                 fall_time = t
                 break
             times.append(t)
@@ -87,24 +96,32 @@ def walk_fmu(fmu: str, controller: str = "robust", duration: float = 2 * RAW_PER
         slave.terminate()
     finally:
         slave.freeInstance()
-    return FmuWalk(np.array(times), np.array(states).T.reshape(2 * n, -1), fall_time,
-                   controller)
+    return FmuWalk(np.array(times), np.array(states).T.reshape(2 * n, -1), fall_time, controller)
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("fmu", help="the FMU biogait export-fmu wrote")
-    parser.add_argument("--controller", default="robust",
-                        help="a shipped controller's name or a controller file (default robust)")
-    parser.add_argument("--cycles", type=float, default=2.0,
-                        help=f"gait cycles of {RAW_PERIOD:g} s to walk (default 2)")
+    parser.add_argument(
+        "--controller",
+        default="robust",
+        help="a shipped controller's name or a controller file (default robust)",
+    )
+    parser.add_argument(
+        "--cycles",
+        type=float,
+        default=2.0,
+        help=f"gait cycles of {RAW_PERIOD:g} s to walk (default 2)",
+    )
     args = parser.parse_args(argv)
     run = walk_fmu(args.fmu, args.controller, args.cycles * RAW_PERIOD)
     model = load()
     walked = run.states[model.forward_index, -1] - run.states[model.forward_index, 0]
     outcome = "walked" if run.fall_time is None else f"fell at {run.fall_time:.3f} s"
-    print(f"the FMU under the {run.controller} controller: {outcome}, {walked:.2f} m in "
-          f"{run.times[-1] + CONTROL_PERIOD:.2f} s")
+    print(
+        f"the FMU under the {run.controller} controller: {outcome}, {walked:.2f} m in "
+        f"{run.times[-1] + CONTROL_PERIOD:.2f} s"
+    )
     return 0
 
 

@@ -65,8 +65,14 @@ def jacobian_function(model: GeneratedModel) -> ca.Function:
     """``<model>_fmu_jacobian(x, u, p) → J``: that Jacobian, dense, for the FMU's
     directional derivatives."""
     x, u, p, J = _plant_jacobian(model)
-    return ca.Function(f"{model.name}_fmu_jacobian", [x, u, p], [ca.densify(J)],
-                       ["x", "u", "p"], ["J"], {"cse": True})
+    return ca.Function(
+        f"{model.name}_fmu_jacobian",
+        [x, u, p],
+        [ca.densify(J)],
+        ["x", "u", "p"],
+        ["J"],
+        {"cse": True},
+    )
 
 
 def plant_function(model: GeneratedModel) -> ca.Function:
@@ -84,9 +90,14 @@ def plant_function(model: GeneratedModel) -> ca.Function:
         grf += [sum(f[3 * i] for i in rows), sum(f[3 * i + 1] for i in rows)]
     pose = [q[model.tilt_index], q[model.forward_index], q[model.height_index]]
     joints = [q[i] for i in model.actuated_index] + [qd[i] for i in model.actuated_index]
-    return ca.Function(f"{model.name}_fmu_rate", [x, u, p],
-                       [ca.vertcat(qd, qdd), ca.vertcat(*grf, *pose, *joints)],
-                       ["x", "u", "p"], ["xdot", "y"], {"cse": True})
+    return ca.Function(
+        f"{model.name}_fmu_rate",
+        [x, u, p],
+        [ca.vertcat(qd, qdd), ca.vertcat(*grf, *pose, *joints)],
+        ["x", "u", "p"],
+        ["xdot", "y"],
+        {"cse": True},
+    )
 
 
 def variables(model: GeneratedModel) -> list[dict]:
@@ -100,44 +111,111 @@ def variables(model: GeneratedModel) -> list[dict]:
     states = []
     for i, c in enumerate(model.coordinates):
         unit = coordinate_unit(model, c)
-        states.append({"name": c, "kind": "state", "unit": unit, "start": float(start[i]),
-                       "description": f"coordinate {c}"})
+        states.append(
+            {
+                "name": c,
+                "kind": "state",
+                "unit": unit,
+                "start": float(start[i]),
+                "description": f"coordinate {c}",
+            }
+        )
     for i, c in enumerate(model.coordinates):
         unit = coordinate_unit(model, c) + "/s"
-        states.append({"name": f"{c}_speed", "kind": "state", "unit": unit,
-                       "start": float(start[n + i]), "description": f"velocity of {c}"})
-    derivatives = [{"name": f"der({s['name']})", "kind": "derivative", "unit": s["unit"] + "/s"
-                    if not s["unit"].endswith("/s") else s["unit"] + "2",
-                    "start": None, "of": k + 1,
-                    "description": f"time derivative of {s['name']}"}
-                   for k, s in enumerate(states)]
-    inputs = [{"name": f"tau_{j}", "kind": "input", "unit": "N.m", "start": 0.0,
-               "description": f"torque of joint {j}"} for j in model.actuated]
-    inputs.append({"name": "push", "kind": "input", "unit": "N", "start": 0.0,
-                   "description": "horizontal force on the push point, + forward"})
+        states.append(
+            {
+                "name": f"{c}_speed",
+                "kind": "state",
+                "unit": unit,
+                "start": float(start[n + i]),
+                "description": f"velocity of {c}",
+            }
+        )
+    derivatives = [
+        {
+            "name": f"der({s['name']})",
+            "kind": "derivative",
+            "unit": s["unit"] + "/s" if not s["unit"].endswith("/s") else s["unit"] + "2",
+            "start": None,
+            "of": k + 1,
+            "description": f"time derivative of {s['name']}",
+        }
+        for k, s in enumerate(states)
+    ]
+    inputs = [
+        {
+            "name": f"tau_{j}",
+            "kind": "input",
+            "unit": "N.m",
+            "start": 0.0,
+            "description": f"torque of joint {j}",
+        }
+        for j in model.actuated
+    ]
+    inputs.append(
+        {
+            "name": "push",
+            "kind": "input",
+            "unit": "N",
+            "start": 0.0,
+            "description": "horizontal force on the push point, + forward",
+        }
+    )
     base = model.manifest["base"]
-    outputs = [{"name": f"grf_{side}_{axis}", "kind": "output", "unit": "N", "start": None,
-                "description": f"{'right' if side == 'r' else 'left'} foot's ground reaction "
-                f"force, {axis} (ground frame)"} for side in ("r", "l") for axis in ("x", "y")]
-    outputs += [{"name": f"pose_{base[key]}", "kind": "output",
-                 "unit": coordinate_unit(model, base[key]), "start": None,
-                 "description": f"pelvis pose: {base[key]}"} for key in ("rotation", "x", "y")]
-    outputs += [{"name": f"{kind}_{j}", "kind": "output", "unit": unit, "start": None,
-                 "description": f"{what} of joint {j}"}
-                for kind, unit, what in (("angle", "rad", "angle"), ("speed", "rad/s", "speed"))
-                for j in model.actuated]
-    parameters = [{"name": name, "kind": "parameter", "start": float(value),
-                   "unit": PARAMETER_UNITS.get(name.rsplit(".", 1)[-1], "m"),
-                   "description": f"model parameter {name} (the model file's value)"}
-                  for name, value in zip(model.parameter_names, model.default_parameters)]
+    outputs = [
+        {
+            "name": f"grf_{side}_{axis}",
+            "kind": "output",
+            "unit": "N",
+            "start": None,
+            "description": f"{'right' if side == 'r' else 'left'} foot's ground reaction "
+            f"force, {axis} (ground frame)",
+        }
+        for side in ("r", "l")
+        for axis in ("x", "y")
+    ]
+    outputs += [
+        {
+            "name": f"pose_{base[key]}",
+            "kind": "output",
+            "unit": coordinate_unit(model, base[key]),
+            "start": None,
+            "description": f"pelvis pose: {base[key]}",
+        }
+        for key in ("rotation", "x", "y")
+    ]
+    outputs += [
+        {
+            "name": f"{kind}_{j}",
+            "kind": "output",
+            "unit": unit,
+            "start": None,
+            "description": f"{what} of joint {j}",
+        }
+        for kind, unit, what in (("angle", "rad", "angle"), ("speed", "rad/s", "speed"))
+        for j in model.actuated
+    ]
+    parameters = [
+        {
+            "name": name,
+            "kind": "parameter",
+            "start": float(value),
+            "unit": PARAMETER_UNITS.get(name.rsplit(".", 1)[-1], "m"),
+            "description": f"model parameter {name} (the model file's value)",
+        }
+        for name, value in zip(model.parameter_names, model.default_parameters)
+    ]
     return states + derivatives + inputs + outputs + parameters
 
 
 def guid(model: GeneratedModel) -> str:
     from .. import __version__
 
-    digest = hashlib.sha256((model.manifest["model_file_sha256"] + model.manifest[
-        "generator_sha256"] + __version__).encode()).hexdigest()
+    digest = hashlib.sha256(
+        (
+            model.manifest["model_file_sha256"] + model.manifest["generator_sha256"] + __version__
+        ).encode()
+    ).hexdigest()
     return "{" + str(uuid.UUID(digest[:32])) + "}"
 
 
@@ -145,59 +223,79 @@ def model_description(model: GeneratedModel, every: list[dict]) -> str:
     """``modelDescription.xml`` of the FMU with its variables ``every`` (:func:`variables`)."""
     from .. import __version__
 
-    attributes = {"state": ('causality="local" variability="continuous" initial="exact"'),
-                  "derivative": 'causality="local" variability="continuous" initial="calculated"',
-                  "input": 'causality="input" variability="continuous"',
-                  "output": 'causality="output" variability="continuous" initial="calculated"',
-                  "parameter": 'causality="parameter" variability="fixed" initial="exact"'}
-    lines = ['<?xml version="1.0" encoding="UTF-8"?>', f"<!-- {SIGNATURE} {__version__} -->",
-             f'<fmiModelDescription fmiVersion="2.0" modelName="{model.name}" '
-             f'guid="{guid(model)}" description="biogait model {model.name}: the passive '
-             'planar plant with smooth foot contact" '
-             f'generationTool="biogait {__version__}" variableNamingConvention="flat" '
-             'numberOfEventIndicators="0">',
-             f'  <ModelExchange modelIdentifier="{model.name}" canGetAndSetFMUstate="false" '
-             'canSerializeFMUstate="false" providesDirectionalDerivative="true">',
-             *_source_files(model), "  </ModelExchange>",
-             f'  <CoSimulation modelIdentifier="{model.name}" '
-             'canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" '
-             'maxOutputDerivativeOrder="0" '
-             'canGetAndSetFMUstate="false" canSerializeFMUstate="false" '
-             'providesDirectionalDerivative="true">',
-             *_source_files(model), "  </CoSimulation>",
-             "  <UnitDefinitions>"]
+    attributes = {
+        "state": ('causality="local" variability="continuous" initial="exact"'),
+        "derivative": 'causality="local" variability="continuous" initial="calculated"',
+        "input": 'causality="input" variability="continuous"',
+        "output": 'causality="output" variability="continuous" initial="calculated"',
+        "parameter": 'causality="parameter" variability="fixed" initial="exact"',
+    }
+    lines = [
+        '<?xml version="1.0" encoding="UTF-8"?>',
+        f"<!-- {SIGNATURE} {__version__} -->",
+        f'<fmiModelDescription fmiVersion="2.0" modelName="{model.name}" '
+        f'guid="{guid(model)}" description="biogait model {model.name}: the passive '
+        'planar plant with smooth foot contact" '
+        f'generationTool="biogait {__version__}" variableNamingConvention="flat" '
+        'numberOfEventIndicators="0">',
+        f'  <ModelExchange modelIdentifier="{model.name}" canGetAndSetFMUstate="false" '
+        'canSerializeFMUstate="false" providesDirectionalDerivative="true">',
+        *_source_files(model),
+        "  </ModelExchange>",
+        f'  <CoSimulation modelIdentifier="{model.name}" '
+        'canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" '
+        'maxOutputDerivativeOrder="0" '
+        'canGetAndSetFMUstate="false" canSerializeFMUstate="false" '
+        'providesDirectionalDerivative="true">',
+        *_source_files(model),
+        "  </CoSimulation>",
+        "  <UnitDefinitions>",
+    ]
     lines += [f'    <Unit name="{unit}"/>' for unit in sorted(set(UNITS))] + [
         "  </UnitDefinitions>",
-        "  <DefaultExperiment " + " ".join(f'{k}="{v!r}"' for k, v in DEFAULT_EXPERIMENT.items())
-        + "/>", "  <ModelVariables>"]
+        "  <DefaultExperiment "
+        + " ".join(f'{k}="{v!r}"' for k, v in DEFAULT_EXPERIMENT.items())
+        + "/>",
+        "  <ModelVariables>",
+    ]
     for vr, var in enumerate(every):
         real = f'unit="{var["unit"]}"'
         if var["start"] is not None:
             real += f' start="{var["start"]!r}"'
         if var["kind"] == "derivative":
             real += f' derivative="{var["of"]}"'
-        lines += [f'    <ScalarVariable name={quoteattr(var["name"])} valueReference="{vr}" '
-                  f'description={quoteattr(var["description"])} {attributes[var["kind"]]}>',
-                  f"      <Real {real}/>", "    </ScalarVariable>"]
-    index = {kind: [i + 1 for i, v in enumerate(every) if v["kind"] == kind]
-             for kind in ("state", "input", "derivative", "output")}
+        lines += [
+            f'    <ScalarVariable name={quoteattr(var["name"])} valueReference="{vr}" '
+            f"description={quoteattr(var['description'])} {attributes[var['kind']]}>",
+            f"      <Real {real}/>",
+            "    </ScalarVariable>",
+        ]
+    index = {
+        kind: [i + 1 for i, v in enumerate(every) if v["kind"] == kind]
+        for kind in ("state", "input", "derivative", "output")
+    }
     depends = dependencies(model, index)
     lines += ["  </ModelVariables>", "  <ModelStructure>", "    <Outputs>"]
     lines += [f'      <Unknown index="{i}" dependencies="{depends[i]}"/>' for i in index["output"]]
     lines += ["    </Outputs>", "    <Derivatives>"]
-    lines += [f'      <Unknown index="{i}" dependencies="{depends[i]}"/>'
-              for i in index["derivative"]]
+    lines += [
+        f'      <Unknown index="{i}" dependencies="{depends[i]}"/>' for i in index["derivative"]
+    ]
     lines += ["    </Derivatives>", "    <InitialUnknowns>"]
-    lines += [f'      <Unknown index="{i}"/>' for i in sorted(index["output"]
-                                                            + index["derivative"])]
+    lines += [
+        f'      <Unknown index="{i}"/>' for i in sorted(index["output"] + index["derivative"])
+    ]
     lines += ["    </InitialUnknowns>", "  </ModelStructure>", "</fmiModelDescription>", ""]
     return "\n".join(lines)
 
 
 def _source_files(model: GeneratedModel) -> list[str]:
     """``<SourceFiles>`` of the FMU's C sources (the header beside them in sources/)."""
-    return (["    <SourceFiles>"] + [f'      <File name="{name}"/>' for name in (
-        GLUE.name, f"{model.name}_fmu_rate.c")] + ["    </SourceFiles>"])
+    return (
+        ["    <SourceFiles>"]
+        + [f'      <File name="{name}"/>' for name in (GLUE.name, f"{model.name}_fmu_rate.c")]
+        + ["    </SourceFiles>"]
+    )
 
 
 def dependencies(model: GeneratedModel, index: dict[str, list[int]]) -> dict[int, str]:
@@ -217,19 +315,27 @@ def _config(model: GeneratedModel, every: list[dict]) -> str:
     def values(kind):
         return "{" + ", ".join(repr(v["start"]) for v in every if v["kind"] == kind) + "}"
 
-    count = {kind: sum(v["kind"] == kind for v in every)
-             for kind in ("state", "input", "output", "parameter")}
-    return "\n".join([
-        f"#define FMU_GUID \"{guid(model)}\"",
-        f"#define FMU_NX {count['state']}", f"#define FMU_NU {count['input']}",
-        f"#define FMU_NY {count['output']}", f"#define FMU_NP {count['parameter']}",
-        f"#define FMU_RATE {model.name}_fmu_rate",
-        f"#define FMU_RATE_WORK {model.name}_fmu_rate_work",
-        f"#define FMU_JACOBIAN {model.name}_fmu_jacobian",
-        f"#define FMU_JACOBIAN_WORK {model.name}_fmu_jacobian_work",
-        f"#define FMU_CS_SUBSTEP {CO_SIMULATION_STEP!r}",
-        f"#define FMU_DEFAULT_STATES {values('state')}",
-        f"#define FMU_DEFAULT_PARAMETERS {values('parameter')}", ""])
+    count = {
+        kind: sum(v["kind"] == kind for v in every)
+        for kind in ("state", "input", "output", "parameter")
+    }
+    return "\n".join(
+        [
+            f'#define FMU_GUID "{guid(model)}"',
+            f"#define FMU_NX {count['state']}",
+            f"#define FMU_NU {count['input']}",
+            f"#define FMU_NY {count['output']}",
+            f"#define FMU_NP {count['parameter']}",
+            f"#define FMU_RATE {model.name}_fmu_rate",
+            f"#define FMU_RATE_WORK {model.name}_fmu_rate_work",
+            f"#define FMU_JACOBIAN {model.name}_fmu_jacobian",
+            f"#define FMU_JACOBIAN_WORK {model.name}_fmu_jacobian_work",
+            f"#define FMU_CS_SUBSTEP {CO_SIMULATION_STEP!r}",
+            f"#define FMU_DEFAULT_STATES {values('state')}",
+            f"#define FMU_DEFAULT_PARAMETERS {values('parameter')}",
+            "",
+        ]
+    )
 
 
 def export_fmu(model: GeneratedModel, out: Path) -> Path:
@@ -245,9 +351,23 @@ def export_fmu(model: GeneratedModel, out: Path) -> Path:
         (folder / "fmu_config.h").write_text(_config(model, every))
         (folder / GLUE.name).write_bytes(GLUE.read_bytes())
         library = folder / f"{model.name}.so"
-        subprocess.run([compiler(), "-O2", "-fPIC", "-shared", f"-I{folder}", str(folder / GLUE.name),
-                        str(folder / f"{model.name}_fmu_rate.c"), "-lm", "-o", str(library)],
-                       check=True, capture_output=True, text=True)
+        subprocess.run(
+            [
+                compiler(),
+                "-O2",
+                "-fPIC",
+                "-shared",
+                f"-I{folder}",
+                str(folder / GLUE.name),
+                str(folder / f"{model.name}_fmu_rate.c"),
+                "-lm",
+                "-o",
+                str(library),
+            ],
+            check=True,
+            capture_output=True,
+            text=True,
+        )
         with zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as archive:
             archive.writestr("modelDescription.xml", model_description(model, every))
             archive.write(library, f"binaries/linux64/{model.name}.so")
@@ -259,9 +379,14 @@ def export_fmu(model: GeneratedModel, out: Path) -> Path:
     return Path(out)
 
 
-def simulate_plant(model: GeneratedModel, x0: np.ndarray, duration: float,
-                   inputs: np.ndarray | None = None, parameters: np.ndarray | None = None,
-                   step: float = 2e-4) -> tuple[np.ndarray, np.ndarray]:
+def simulate_plant(
+    model: GeneratedModel,
+    x0: np.ndarray,
+    duration: float,
+    inputs: np.ndarray | None = None,
+    parameters: np.ndarray | None = None,
+    step: float = 2e-4,
+) -> tuple[np.ndarray, np.ndarray]:
     """biogait's own integration of the FMU's plant: RK4 at ``step`` s of the same
     function, under constant ``inputs`` (τ N m, push N; default zero) and ``parameters``
     (default the model file's); (times s, states 2n × samples) every SAMPLE_INTERVAL."""

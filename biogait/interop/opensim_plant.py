@@ -19,16 +19,28 @@ import numpy as np
 
 from ..clib import compile_casadi
 from ..controller.reference import Reference
-from ..controller.simulation import (CONTROL_PERIOD, MIN_PELVIS_HEIGHT, TILT_LIMITS,
-                                     closed_loop_functions, reference_samples)
+from ..controller.simulation import (
+    CONTROL_PERIOD,
+    MIN_PELVIS_HEIGHT,
+    TILT_LIMITS,
+    closed_loop_functions,
+    reference_samples,
+)
 from ..model import GeneratedModel, model_file
 from .opensim_worker import run_task
 
 ACCURACY = 1e-5  # OpenSim integrator accuracy
 
 
-def run_opensim_plant(model: GeneratedModel, x0, duration: float, c, reference: Reference,
-                      control_period: float = CONTROL_PERIOD, accuracy: float = ACCURACY) -> dict:
+def run_opensim_plant(
+    model: GeneratedModel,
+    x0,
+    duration: float,
+    c,
+    reference: Reference,
+    control_period: float = CONTROL_PERIOD,
+    accuracy: float = ACCURACY,
+) -> dict:
     update = closed_loop_functions(model)["update_sampled"]
     inputs = [ca.SX.sym(update.name_in(i), update.sparsity_in(i)) for i in range(update.n_in())]
     outputs = ca.Function("controller_outputs", inputs, update(*inputs)[1:])
@@ -38,25 +50,46 @@ def run_opensim_plant(model: GeneratedModel, x0, duration: float, c, reference: 
     samples = reference_samples(reference.controller_rows(model.actuated), t)
     with tempfile.TemporaryDirectory() as scratch:
         osim_file = Path(scratch) / f"{model.name}.osim"
-        run_task("export_osim", {"model_file": str(model_file(model.name)),
-                                 "out": str(osim_file)})
-        answer = run_task("opensim_plant", {
-            "osim": str(osim_file), "actuated": model.actuated,
-            "coordinates": model.coordinates, "x0": np.asarray(x0, dtype=float).tolist(),
-            "library": str(library), "function": outputs.name(),
-            "input_sizes": [outputs.numel_in(i) for i in range(outputs.n_in())],
-            "output_sizes": [outputs.numel_out(i) for i in range(outputs.n_out())],
-            "c": np.asarray(c, dtype=float).tolist(), "samples": samples.T.tolist(),
-            "p": model.default_parameters.tolist(), "push": [0.0, 0.0, 0.0],
-            "control_period": control_period, "steps": steps,
-            "accuracy": accuracy, "tilt_index": model.tilt_index,
-            "height_index": model.height_index,
-            "tilt_limits": list(TILT_LIMITS), "min_height": MIN_PELVIS_HEIGHT,
-        }, timeout=max(600.0, 200 * duration))
+        run_task("export_osim", {"model_file": str(model_file(model.name)), "out": str(osim_file)})
+        answer = run_task(
+            "opensim_plant",
+            {
+                "osim": str(osim_file),
+                "actuated": model.actuated,
+                "coordinates": model.coordinates,
+                "x0": np.asarray(x0, dtype=float).tolist(),
+                "library": str(library),
+                "function": outputs.name(),
+                "input_sizes": [outputs.numel_in(i) for i in range(outputs.n_in())],
+                "output_sizes": [outputs.numel_out(i) for i in range(outputs.n_out())],
+                "c": np.asarray(c, dtype=float).tolist(),
+                "samples": samples.T.tolist(),
+                "p": model.default_parameters.tolist(),
+                "push": [0.0, 0.0, 0.0],
+                "control_period": control_period,
+                "steps": steps,
+                "accuracy": accuracy,
+                "tilt_index": model.tilt_index,
+                "height_index": model.height_index,
+                "tilt_limits": list(TILT_LIMITS),
+                "min_height": MIN_PELVIS_HEIGHT,
+            },
+            timeout=max(600.0, 200 * duration),
+        )
     x = np.array(answer["x"]).T
-    t = t[:x.shape[1]]
+    t = t[: x.shape[1]]
     mapped = outputs.map(x.shape[1])
-    tau, f, P_u, phase = (np.array(v) for v in mapped(x, t[None, :], c, samples[:, :len(t)],
-                                                      model.default_parameters, [0, 0, 0]))
-    return {"t": t, "x": x, "tau": tau, "f": f, "P_u": P_u, "phase": phase,
-            "fall_time": answer["fall_time"], "wall_time": answer["wall_time"]}
+    tau, f, P_u, phase = (
+        np.array(v)
+        for v in mapped(x, t[None, :], c, samples[:, : len(t)], model.default_parameters, [0, 0, 0])
+    )
+    return {
+        "t": t,
+        "x": x,
+        "tau": tau,
+        "f": f,
+        "P_u": P_u,
+        "phase": phase,
+        "fall_time": answer["fall_time"],
+        "wall_time": answer["wall_time"],
+    }

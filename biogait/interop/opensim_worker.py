@@ -47,8 +47,9 @@ def sphere_contact(request: dict) -> dict:
     for radius in sorted({case["radius"] for case in request["cases"]}):
         sphere = osim.ContactSphere(radius, osim.Vec3(0), ball, f"sphere_{len(forces)}")
         model.addContactGeometry(sphere)
-        ground = _ground_half_space(osim, model, f"floor_{len(forces)}",
-                                    math.radians(request.get("slope", 0.0)))
+        ground = _ground_half_space(
+            osim, model, f"floor_{len(forces)}", math.radians(request.get("slope", 0.0))
+        )
         force = osim.SmoothSphereHalfSpaceForce(f"contact_{len(forces)}", sphere, ground)
         for name, value in constants.items():
             getattr(force, f"set_{name}")(value)
@@ -59,8 +60,9 @@ def sphere_contact(request: dict) -> dict:
     for case in request["cases"]:
         x, y = case["center"]
         vx, vy = case["velocity"]
-        for coordinate, value, speed in zip(coordinates, (case["angle"], x, y),
-                                            (case["omega"], vx, vy)):
+        for coordinate, value, speed in zip(
+            coordinates, (case["angle"], x, y), (case["omega"], vx, vy)
+        ):
             coordinate.setValue(state, value, False)
             coordinate.setSpeedValue(state, speed)
         model.realizeDynamics(state)
@@ -74,8 +76,9 @@ def _ground_half_space(osim, model, name: str, slope: float = 0.0):
     """Ground through the origin rising at ``slope`` rad along x, solid below: the
     half-space's x axis (its outward normal is -x) rotated by slope - 90 deg about z points
     into the ground; level ground y = 0 by default."""
-    ground = osim.ContactHalfSpace(osim.Vec3(0), osim.Vec3(0, 0, slope - 0.5 * math.pi),
-                                   model.getGround(), name)
+    ground = osim.ContactHalfSpace(
+        osim.Vec3(0), osim.Vec3(0, 0, slope - 0.5 * math.pi), model.getGround(), name
+    )
     model.addContactGeometry(ground)
     return ground
 
@@ -92,8 +95,12 @@ def build_osim(osim, description):
     model.setGravity(osim.Vec3(0, -description.gravity, 0))
     bodies = {}
     for b in description.bodies:
-        body = osim.Body(b.name, b.mass, osim.Vec3(b.com[0], b.com[1], 0),
-                         osim.Inertia(b.inertia, b.inertia, b.inertia))
+        body = osim.Body(
+            b.name,
+            b.mass,
+            osim.Vec3(b.com[0], b.com[1], 0),
+            osim.Inertia(b.inertia, b.inertia, b.inertia),
+        )
         model.addBody(body)
         bodies[b.name] = body
         if b.parent is None:
@@ -103,8 +110,15 @@ def build_osim(osim, description):
                 joint.upd_coordinates(i).setName(name)
         else:
             x, y = b.joint_in_parent
-            joint = osim.PinJoint(f"{b.joint}_joint", bodies[b.parent], osim.Vec3(x, y, 0),
-                                  osim.Vec3(0), body, osim.Vec3(0), osim.Vec3(0))
+            joint = osim.PinJoint(
+                f"{b.joint}_joint",
+                bodies[b.parent],
+                osim.Vec3(x, y, 0),
+                osim.Vec3(0),
+                body,
+                osim.Vec3(0),
+                osim.Vec3(0),
+            )
             joint.upd_coordinates(0).setName(b.joint)
             joint.upd_coordinates(0).setRangeMin(-math.pi)
             joint.upd_coordinates(0).setRangeMax(math.pi)
@@ -113,11 +127,16 @@ def build_osim(osim, description):
         ground = _ground_half_space(osim, model, "ground_contact")
     for pt in description.points:
         if pt.radius is None:  # a plain point (such as the push point): a marker
-            model.addMarker(osim.Marker(pt.name, bodies[pt.body],
-                                        osim.Vec3(pt.position[0], pt.position[1], 0)))
+            model.addMarker(
+                osim.Marker(pt.name, bodies[pt.body], osim.Vec3(pt.position[0], pt.position[1], 0))
+            )
             continue
-        sphere = osim.ContactSphere(pt.radius, osim.Vec3(pt.position[0], pt.position[1], 0),
-                                    bodies[pt.body], f"{pt.name}_sphere")
+        sphere = osim.ContactSphere(
+            pt.radius,
+            osim.Vec3(pt.position[0], pt.position[1], 0),
+            bodies[pt.body],
+            f"{pt.name}_sphere",
+        )
         model.addContactGeometry(sphere)
         force = osim.SmoothSphereHalfSpaceForce(f"{pt.name}_contact", sphere, ground)
         for name, value in vars(description.contact).items():
@@ -164,9 +183,11 @@ def osim_dynamics(request: dict) -> dict:
         coordinate.setSpeedValue(state, 1.0)
         u = state.getU()
         u_index.append(max(range(u.size()), key=lambda i: abs(u.get(i))))
-    contacts = [model.getForceSet().get(i) for i in range(model.getForceSet().getSize())
-                if model.getForceSet().get(i).getConcreteClassName() ==
-                "SmoothSphereHalfSpaceForce"]
+    contacts = [
+        model.getForceSet().get(i)
+        for i in range(model.getForceSet().getSize())
+        if model.getForceSet().get(i).getConcreteClassName() == "SmoothSphereHalfSpaceForce"
+    ]
     points = []
     for point in request["points"]:
         body = model.getBodySet().get(point["body"])
@@ -203,9 +224,15 @@ def osim_dynamics(request: dict) -> dict:
         tau = solver.solve(state, zero)
         for force in contacts:
             force.setAppliesForce(state, True)
-        results.append({"M": mass, "bias": [tau.get(u_index[i]) for i in range(n)],
-                        "positions": positions, "velocities": velocities,
-                        "wrenches": wrenches})
+        results.append(
+            {
+                "M": mass,
+                "bias": [tau.get(u_index[i]) for i in range(n)],
+                "positions": positions,
+                "velocities": velocities,
+                "wrenches": wrenches,
+            }
+        )
     return {"states": results, "opensim_version": osim.GetVersion()}
 
 
@@ -219,7 +246,8 @@ class CasadiCFunction:
         from ..casadi_c_api import bind_casadi_symbol
 
         self.function, self.arg, self.res, self.iw, self.w = bind_casadi_symbol(
-            ctypes.CDLL(library), name)
+            ctypes.CDLL(library), name
+        )
         self.inputs = [(ctypes.c_double * max(n, 1))() for n in input_sizes]
         self.outputs = [(ctypes.c_double * max(n, 1))() for n in output_sizes]
         for i, buffer in enumerate(self.inputs):
@@ -246,8 +274,10 @@ def opensim_plant(request: dict) -> dict:
     osim = _opensim()
     osim.Logger.setLevelString("warn")  # not ten lines per control period
     model = osim.Model(request["osim"])
-    actuators = [osim.CoordinateActuator.safeDownCast(model.getForceSet().get(f"{j}_torque"))
-                 for j in request["actuated"]]
+    actuators = [
+        osim.CoordinateActuator.safeDownCast(model.getForceSet().get(f"{j}_torque"))
+        for j in request["actuated"]
+    ]
     state = model.initSystem()
     for actuator in actuators:
         actuator.overrideActuation(state, True)
@@ -257,8 +287,9 @@ def opensim_plant(request: dict) -> dict:
     for i, coordinate in enumerate(coordinates):
         coordinate.setValue(state, x0[i], False)
         coordinate.setSpeedValue(state, x0[n + i])
-    controller = CasadiCFunction(request["library"], request["function"],
-                                 request["input_sizes"], request["output_sizes"])
+    controller = CasadiCFunction(
+        request["library"], request["function"], request["input_sizes"], request["output_sizes"]
+    )
     c, samples, p, push = request["c"], request["samples"], request["p"], request["push"]
     dt, steps = request["control_period"], request["steps"]
     states, torques = [], []
@@ -266,11 +297,14 @@ def opensim_plant(request: dict) -> dict:
     start = time.perf_counter()
     t = 0.0
     for k in range(steps):
-        x = [co.getValue(state) for co in coordinates] + \
-            [co.getSpeedValue(state) for co in coordinates]
+        x = [co.getValue(state) for co in coordinates] + [
+            co.getSpeedValue(state) for co in coordinates
+        ]
         tilt = x[request["tilt_index"]]
-        if not (request["tilt_limits"][0] <= tilt <= request["tilt_limits"][1]) or \
-                x[request["height_index"]] < request["min_height"]:
+        if (
+            not (request["tilt_limits"][0] <= tilt <= request["tilt_limits"][1])
+            or x[request["height_index"]] < request["min_height"]
+        ):
             fall_time = t
             break
         tau = controller(x, [t], c, samples[k], p, push)[0]
@@ -284,12 +318,21 @@ def opensim_plant(request: dict) -> dict:
         manager.initialize(state)
         t = (k + 1) * dt
         state = osim.State(manager.integrate(t))  # a copy: the manager's dies with it
-    return {"x": states, "tau": torques, "fall_time": fall_time,
-            "wall_time": time.perf_counter() - start, "opensim_version": osim.GetVersion()}
+    return {
+        "x": states,
+        "tau": torques,
+        "fall_time": fall_time,
+        "wall_time": time.perf_counter() - start,
+        "opensim_version": osim.GetVersion(),
+    }
 
 
-TASKS = {"sphere_contact": sphere_contact, "export_osim": export_osim,
-         "osim_dynamics": osim_dynamics, "opensim_plant": opensim_plant}
+TASKS = {
+    "sphere_contact": sphere_contact,
+    "export_osim": export_osim,
+    "osim_dynamics": osim_dynamics,
+    "opensim_plant": opensim_plant,
+}
 
 
 RESULT_MARK = "biogait-result: "
@@ -298,17 +341,24 @@ RESULT_MARK = "biogait-result: "
 def run_task(task: str, request: dict, timeout: float = 300) -> dict:
     """Run ``task`` in a fresh Python process (OpenSim imported there only). The answer's
     ``log`` holds what OpenSim printed."""
-    result = subprocess.run([sys.executable, "-m", "biogait.interop.opensim_worker", task],
-                            input=json.dumps(request), capture_output=True, text=True,
-                            timeout=timeout)
+    result = subprocess.run(
+        [sys.executable, "-m", "biogait.interop.opensim_worker", task],
+        input=json.dumps(request),
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
     if result.returncode != 0:
         raise RuntimeError(f"OpenSim worker task {task!r} failed:\n{result.stderr.strip()}")
     lines = [line for line in result.stdout.splitlines() if line.startswith(RESULT_MARK)]
     if not lines:
         raise RuntimeError(f"OpenSim worker task {task!r} returned nothing:\n{result.stdout}")
-    answer = json.loads(lines[-1][len(RESULT_MARK):])
-    answer["log"] = [line for line in result.stdout.splitlines() + result.stderr.splitlines()
-                     if line and not line.startswith(RESULT_MARK)]
+    answer = json.loads(lines[-1][len(RESULT_MARK) :])
+    answer["log"] = [
+        line
+        for line in result.stdout.splitlines() + result.stderr.splitlines()
+        if line and not line.startswith(RESULT_MARK)
+    ]
     return answer
 
 

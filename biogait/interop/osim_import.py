@@ -18,9 +18,17 @@ from pathlib import Path
 from ..atomic import signature_line
 from ..input_files import InputFileError, read_text
 
-CONTACT_FIELDS = ("stiffness", "dissipation", "static_friction", "dynamic_friction",
-                  "viscous_friction", "transition_velocity", "constant_contact_force",
-                  "hertz_smoothing", "hunt_crossley_smoothing")
+CONTACT_FIELDS = (
+    "stiffness",
+    "dissipation",
+    "static_friction",
+    "dynamic_friction",
+    "viscous_friction",
+    "transition_velocity",
+    "constant_contact_force",
+    "hertz_smoothing",
+    "hunt_crossley_smoothing",
+)
 SUFFIX = "_sphere"  # export-osim names a point's contact sphere <point>_sphere
 
 
@@ -67,16 +75,19 @@ def import_osim(path: Path | str) -> str:
         fail("gravity", f"{gx} {gy} {gz} is not along -y")
     constraints = model.find("ConstraintSet/objects")
     if constraints is not None and len(constraints):
-        fail(f"constraint {constraints[0].get('name')}", f"a {constraints[0].tag} cannot be "
-             "represented (kinematic constraints are not supported)")
+        fail(
+            f"constraint {constraints[0].get('name')}",
+            f"a {constraints[0].tag} cannot be "
+            "represented (kinematic constraints are not supported)",
+        )
 
     bodies = {}
     for element in model.findall("BodySet/objects/Body"):
         inertia = _vector(element.findtext("inertia"), 6)
         cx, cy, cz = _vector(element.findtext("mass_center"))
-        bodies[element.get("name")] = _Body(element.get("name"),
-                                            float(element.findtext("mass")), (cx, cy),
-                                            inertia[2])
+        bodies[element.get("name")] = _Body(
+            element.get("name"), float(element.findtext("mass")), (cx, cy), inertia[2]
+        )
 
     def frame(joint, socket: str):
         """(body name or 'ground', translation (x, y)) of a joint's parent/child frame."""
@@ -87,8 +98,10 @@ def import_osim(path: Path | str) -> str:
             rotation = _vector(offset.findtext("orientation"))
             x, y, z = _vector(offset.findtext("translation"))
             if any(abs(v) > 1e-12 for v in rotation) or abs(z) > 1e-12:
-                fail(f"joint {joint.get('name')}", f"frame {reference} is rotated or out of "
-                     "the x-y plane")
+                fail(
+                    f"joint {joint.get('name')}",
+                    f"frame {reference} is rotated or out of the x-y plane",
+                )
             reference, translation = offset.findtext("socket_parent"), (x, y)
         else:
             translation = (0.0, 0.0)
@@ -104,22 +117,31 @@ def import_osim(path: Path | str) -> str:
             fail(f"joint {name}", "the child frame is offset from the child body's origin")
         if joint.tag == "PlanarJoint":
             if parent != "ground" or parent_offset != (0.0, 0.0):
-                fail(f"joint {name}", "a planar joint must connect ground (at its origin) "
-                     "to the base")
+                fail(
+                    f"joint {name}",
+                    "a planar joint must connect ground (at its origin) to the base",
+                )
             base = (child, [c.get("name") for c in coordinates])
         elif joint.tag == "PinJoint":
             locked = (coordinates[0].findtext("locked") or "false").strip() == "true"
             if locked and abs(float(coordinates[0].findtext("default_value") or 0)) > 1e-12:
                 fail(f"joint {name}", "locked at a nonzero angle")
-            (welds if locked else pins).append((child, parent, parent_offset,
-                                                coordinates[0].get("name")))
+            (welds if locked else pins).append(
+                (child, parent, parent_offset, coordinates[0].get("name"))
+            )
         elif joint.tag == "WeldJoint":
             welds.append((child, parent, parent_offset, None))
         else:
-            free = [c.get("name") for c in coordinates
-                    if (c.findtext("locked") or "false").strip() != "true"]
-            fail(f"joint {name}", f"a {joint.tag} with free coordinates "
-                 f"{', '.join(free) or '(none)'} cannot be represented in the plane")
+            free = [
+                c.get("name")
+                for c in coordinates
+                if (c.findtext("locked") or "false").strip() != "true"
+            ]
+            fail(
+                f"joint {name}",
+                f"a {joint.tag} with free coordinates "
+                f"{', '.join(free) or '(none)'} cannot be represented in the plane",
+            )
     if base is None:
         fail("JointSet", "no PlanarJoint for the base")
     for child, parent, offset, coordinate in pins:
@@ -130,7 +152,7 @@ def import_osim(path: Path | str) -> str:
         name = element.get("name")
         owner = (element.findtext("socket_frame") or "").rsplit("/", 1)[-1]
         x, y, _ = _vector(element.findtext("location"))
-        point = name[:-len(SUFFIX)] if name.endswith(SUFFIX) else name
+        point = name[: -len(SUFFIX)] if name.endswith(SUFFIX) else name
         bodies[owner].points.append((point, (x, y), float(element.findtext("radius"))))
     for element in model.findall("MarkerSet/objects/Marker"):
         owner = (element.findtext("socket_parent_frame") or "").rsplit("/", 1)[-1]
@@ -151,8 +173,12 @@ def _merge(bodies: dict, child: str, parent: str, offset: tuple[float, float]):
     mass = p.mass + c.mass
     cx = (p.mass * p.com[0] + c.mass * (ox + c.com[0])) / mass
     cy = (p.mass * p.com[1] + c.mass * (oy + c.com[1])) / mass
-    inertia = (p.inertia + p.mass * ((p.com[0] - cx) ** 2 + (p.com[1] - cy) ** 2)
-               + c.inertia + c.mass * ((ox + c.com[0] - cx) ** 2 + (oy + c.com[1] - cy) ** 2))
+    inertia = (
+        p.inertia
+        + p.mass * ((p.com[0] - cx) ** 2 + (p.com[1] - cy) ** 2)
+        + c.inertia
+        + c.mass * ((ox + c.com[0] - cx) ** 2 + (oy + c.com[1] - cy) ** 2)
+    )
     p.mass, p.com, p.inertia = mass, (cx, cy), inertia
     p.points += [(n, (ox + x, oy + y), r) for n, (x, y), r in c.points]
     for body in bodies.values():
@@ -169,22 +195,43 @@ def _toml(name, gravity, base, bodies, contact, path) -> str:
         order.append(bodies[current])
         queue += [b.name for b in bodies.values() if b.parent == current]
     joints = [b.joint for b in order if b.parent is not None]
-    lines = [signature_line(), f"# Imported from {Path(path).name} by `biogait import-osim`.", "",
-             "[model]", f'name = "{name}"', f"gravity = {gravity!r}",
-             "coordinates = [" + ", ".join(f'"{c}"' for c in joints + [rotation, x, y]) + "]",
-             "", "[base]", f'body = "{base_body}"', f'rotation = "{rotation}"', f'x = "{x}"',
-             f'y = "{y}"']
+    lines = [
+        signature_line(),
+        f"# Imported from {Path(path).name} by `biogait import-osim`.",
+        "",
+        "[model]",
+        f'name = "{name}"',
+        f"gravity = {gravity!r}",
+        "coordinates = [" + ", ".join(f'"{c}"' for c in joints + [rotation, x, y]) + "]",
+        "",
+        "[base]",
+        f'body = "{base_body}"',
+        f'rotation = "{rotation}"',
+        f'x = "{x}"',
+        f'y = "{y}"',
+    ]
     for b in order:
         lines += ["", "[[bodies]]", f'name = "{b.name}"']
         if b.parent is not None:
-            lines += [f'parent = "{b.parent}"', f'joint = "{b.joint}"',
-                      f"joint_in_parent = [{b.joint_in_parent[0]!r}, {b.joint_in_parent[1]!r}]"]
-        lines += [f"mass = {b.mass!r}", f"com = [{b.com[0]!r}, {b.com[1]!r}]",
-                  f"inertia = {b.inertia!r}"]
+            lines += [
+                f'parent = "{b.parent}"',
+                f'joint = "{b.joint}"',
+                f"joint_in_parent = [{b.joint_in_parent[0]!r}, {b.joint_in_parent[1]!r}]",
+            ]
+        lines += [
+            f"mass = {b.mass!r}",
+            f"com = [{b.com[0]!r}, {b.com[1]!r}]",
+            f"inertia = {b.inertia!r}",
+        ]
     for b in order:
         for point, (px, py), radius in b.points:
-            lines += ["", "[[points]]", f'name = "{point}"', f'body = "{b.name}"',
-                      f"position = [{px!r}, {py!r}]"]
+            lines += [
+                "",
+                "[[points]]",
+                f'name = "{point}"',
+                f'body = "{b.name}"',
+                f"position = [{px!r}, {py!r}]",
+            ]
             if radius is not None:
                 lines.append(f"radius = {radius!r}")
     if contact:

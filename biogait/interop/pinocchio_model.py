@@ -30,21 +30,34 @@ def build_pinocchio(model: Model, overrides: dict[str, float] | None = None) -> 
     joint_of = {model.base.body: joint}
     for b in model.bodies:
         if b.parent is not None:
-            offset = np.array([value(f"{b.name}.joint_x", b.joint_in_parent[0]),
-                               value(f"{b.name}.joint_y", b.joint_in_parent[1]), 0.0])
-            joint_of[b.name] = pm.addJoint(joint_of[b.parent], pin.JointModelRZ(),
-                                           pin.SE3(np.eye(3), offset), b.joint)
-        com = np.array([value(f"{b.name}.com_x", b.com[0]),
-                        value(f"{b.name}.com_y", b.com[1]), 0.0])
+            offset = np.array(
+                [
+                    value(f"{b.name}.joint_x", b.joint_in_parent[0]),
+                    value(f"{b.name}.joint_y", b.joint_in_parent[1]),
+                    0.0,
+                ]
+            )
+            joint_of[b.name] = pm.addJoint(
+                joint_of[b.parent], pin.JointModelRZ(), pin.SE3(np.eye(3), offset), b.joint
+            )
+        com = np.array(
+            [value(f"{b.name}.com_x", b.com[0]), value(f"{b.name}.com_y", b.com[1]), 0.0]
+        )
         inertia = value(f"{b.name}.inertia", b.inertia)
-        pm.appendBodyToJoint(joint_of[b.name],
-                             pin.Inertia(value(f"{b.name}.mass", b.mass), com,
-                                         np.eye(3) * inertia), pin.SE3.Identity())
+        pm.appendBodyToJoint(
+            joint_of[b.name],
+            pin.Inertia(value(f"{b.name}.mass", b.mass), com, np.eye(3) * inertia),
+            pin.SE3.Identity(),
+        )
     for pt in model.points:
-        position = np.array([value(f"{pt.name}.x", pt.position[0]),
-                             value(f"{pt.name}.y", pt.position[1]), 0.0])
-        pm.addFrame(pin.Frame(pt.name, joint_of[pt.body], 0, pin.SE3(np.eye(3), position),
-                              pin.FrameType.OP_FRAME))
+        position = np.array(
+            [value(f"{pt.name}.x", pt.position[0]), value(f"{pt.name}.y", pt.position[1]), 0.0]
+        )
+        pm.addFrame(
+            pin.Frame(
+                pt.name, joint_of[pt.body], 0, pin.SE3(np.eye(3), position), pin.FrameType.OP_FRAME
+            )
+        )
     pm.gravity.linear = np.array([0.0, -value("gravity", model.gravity), 0.0])
     return pm
 
@@ -57,8 +70,9 @@ class PinocchioModel:
         self.pm = build_pinocchio(model, overrides)
         self.data = self.pm.createData()
         # position of each biogait coordinate in Pinocchio's q
-        self.perm = np.array([self.pm.joints[self.pm.getJointId(c)].idx_q
-                              for c in model.coordinates])
+        self.perm = np.array(
+            [self.pm.joints[self.pm.getJointId(c)].idx_q for c in model.coordinates]
+        )
 
     def _to_pin(self, x):
         out = np.zeros(len(self.perm))
@@ -71,14 +85,17 @@ class PinocchioModel:
         return M[np.ix_(self.perm, self.perm)]
 
     def bias(self, q, qd):
-        return pin.nonLinearEffects(self.pm, self.data, self._to_pin(q), self._to_pin(qd))[self.perm]
+        return pin.nonLinearEffects(self.pm, self.data, self._to_pin(q), self._to_pin(qd))[
+            self.perm
+        ]
 
     def gravity(self, q):
         return pin.computeGeneralizedGravity(self.pm, self.data, self._to_pin(q))[self.perm]
 
     def forward_dynamics(self, q, qd, tau_full):
-        return pin.aba(self.pm, self.data, self._to_pin(q), self._to_pin(qd),
-                       self._to_pin(tau_full))[self.perm]
+        return pin.aba(
+            self.pm, self.data, self._to_pin(q), self._to_pin(qd), self._to_pin(tau_full)
+        )[self.perm]
 
     def points(self, q, qd):
         """Positions (2×k), velocities (2×k) and Jacobians (3k×n: rows ẋ, ẏ, ω)."""

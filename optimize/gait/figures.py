@@ -34,5 +34,11 @@ def collocated_run(collocation: GaitCollocation, solution: GaitSolution) -> dict
 def gait_figure(path: Path, collocation: GaitCollocation, solution: GaitSolution) -> None:
     """gait.png (module docstring)."""
     data = collocation.problem.data
-    gait_cycle_figure(path, collocation.problem.model, collocated_run(collocation, solution),
-                      data, data, f"the collocated gait (mesh {collocation.mesh})")
+    gait_cycle_figure(
+        path,
+        collocation.problem.model,
+        collocated_run(collocation, solution),
+        data,
+        data,
+        f"the collocated gait (mesh {collocation.mesh})",
+    )

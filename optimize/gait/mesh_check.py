@@ -19,8 +19,9 @@ from .solve import GaitSolution, solve_gait
 from .transcription import GaitCollocation
 
 
-def refined_guess(coarse: GaitCollocation, solution: GaitSolution,
-                  fine: GaitCollocation) -> np.ndarray:
+def refined_guess(
+    coarse: GaitCollocation, solution: GaitSolution, fine: GaitCollocation
+) -> np.ndarray:
     """Ipopt's z̃ on ``fine`` from ``solution`` on ``coarse``."""
     period = coarse.problem.period
     states = coarse.interpolate(solution.states, fine.times)
@@ -30,35 +31,59 @@ def refined_guess(coarse: GaitCollocation, solution: GaitSolution,
     return fine.pack(states, accelerations)
 
 
-def mesh_check(coarse: GaitCollocation, solution: GaitSolution, mesh: int,
-               options: dict | None = None, progress=None) -> dict:
+def mesh_check(
+    coarse: GaitCollocation,
+    solution: GaitSolution,
+    mesh: int,
+    options: dict | None = None,
+    progress=None,
+) -> dict:
     """The check on ``mesh`` intervals (module docstring), JSON-ready; its solution under
     ``"solution"`` (not JSON)."""
     problem = coarse.problem
     fine = GaitCollocation(problem, mesh, coarse.degree, coarse.point_functions)
-    refined = solve_gait(fine, refined_guess(coarse, solution, fine), options,
-                         stages=(solution.smoothing,), progress=progress)
+    refined = solve_gait(
+        fine,
+        refined_guess(coarse, solution, fine),
+        options,
+        stages=(solution.smoothing,),
+        progress=progress,
+    )
     before = gait_figures(coarse, solution.scaled, solution.smoothing)
     after = gait_figures(fine, refined.scaled, refined.smoothing)
     model = problem.model
     times = np.arange(0.0, problem.period, 1e-3)
-    apart = np.rad2deg(np.abs(coarse.interpolate(solution.states, times)
-                              - fine.interpolate(refined.states, times)))
+    apart = np.rad2deg(
+        np.abs(coarse.interpolate(solution.states, times) - fine.interpolate(refined.states, times))
+    )
     events = {}
     if before["contact_pattern"] and after["contact_pattern"]:
-        events = {event: 100 * (after["contact_pattern"]["events"][event]
-                                - before["contact_pattern"]["events"][event])
-                  for event in before["contact_pattern"]["events"]}
-    return {"mesh": mesh, "status": refined.status, "success": refined.success,
-            "iterations": refined.iterations, "wall_time": refined.wall_time,
-            "objective": after["objective"],
-            "objective_change": after["objective"] / before["objective"] - 1,
-            "joints_apart_deg": dict(zip(model.actuated,
-                                         apart[model.actuated_index].max(axis=1).tolist())),
-            "joints_apart_rms_deg": dict(zip(
-                model.actuated, np.sqrt((apart[model.actuated_index] ** 2).mean(axis=1)).tolist())),
-            "tilt_apart_deg": float(apart[model.tilt_index].max()),
-            "events_moved_percent": events, "solution": refined}
+        events = {
+            event: 100
+            * (
+                after["contact_pattern"]["events"][event]
+                - before["contact_pattern"]["events"][event]
+            )
+            for event in before["contact_pattern"]["events"]
+        }
+    return {
+        "mesh": mesh,
+        "status": refined.status,
+        "success": refined.success,
+        "iterations": refined.iterations,
+        "wall_time": refined.wall_time,
+        "objective": after["objective"],
+        "objective_change": after["objective"] / before["objective"] - 1,
+        "joints_apart_deg": dict(
+            zip(model.actuated, apart[model.actuated_index].max(axis=1).tolist())
+        ),
+        "joints_apart_rms_deg": dict(
+            zip(model.actuated, np.sqrt((apart[model.actuated_index] ** 2).mean(axis=1)).tolist())
+        ),
+        "tilt_apart_deg": float(apart[model.tilt_index].max()),
+        "events_moved_percent": events,
+        "solution": refined,
+    }
 
 
 class MeshCheckThread:
@@ -70,8 +95,14 @@ class MeshCheckThread:
     process pool it uses has forked its workers: CasADi's symbolic objects are not
     thread-safe, and a process forked while the thread runs may inherit its locks."""
 
-    def __init__(self, coarse: GaitCollocation, solution: GaitSolution, mesh: int,
-                 options: dict | None = None, progress=None):
+    def __init__(
+        self,
+        coarse: GaitCollocation,
+        solution: GaitSolution,
+        mesh: int,
+        options: dict | None = None,
+        progress=None,
+    ):
         import threading
 
         self._run = lambda: mesh_check(coarse, solution, mesh, options, progress)

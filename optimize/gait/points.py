@@ -12,8 +12,9 @@ inverse dynamics with the contact law's wrenches (the simulation's own,
 
 and every term's integrand (:mod:`.terms`) from :class:`PointQuantities`. The point's
 constraint rows are the base rows, the clearances (the NLP bounds those of a swinging
-foot) and the joint moments τ/m (N m/kg, bounded by the human range). :class:`PointFunctions` builds the three functions the NLP maps over its points,
-each generated to C and compiled once (cached by hash):
+foot) and the joint moments τ/m (N m/kg, bounded by the human range).
+:class:`PointFunctions` builds the three functions the NLP maps over its points, each
+generated to C and compiled once (cached by hash):
 
 * ``value(x, q̈, t, ε) → (constraint rows, integrands (terms))``;
 * ``first(x, q̈, t, ε, σ) → (∂ constraint rows / ∂v, ∇_v σ·integrands)``, v = (x, q̈);
@@ -30,10 +31,10 @@ import casadi as ca
 import numpy as np
 
 from ...clib import compiled_function
+from ...controller.body import body_mass, body_weight
 from ...controller.ground import GroundModel
 from ...controller.legs import SIDES, foot_spheres
 from ...controller.reference import FourierGait, fourier_basis
-from ...controller.body import body_mass, body_weight
 from ...controller.simulation import point_wrenches, sphere_contacts
 from ...model import GeneratedModel
 from .terms import TERMS
@@ -57,43 +58,64 @@ class PointFunctions:
     """The point functions of a model, data, human force target and ground (module
     docstring); each built on first use and kept."""
 
-    def __init__(self, model: GeneratedModel, data: FourierGait, human_grf: FourierGait,
-                 ground: GroundModel, compile_c: bool = True):
+    def __init__(
+        self,
+        model: GeneratedModel,
+        data: FourierGait,
+        human_grf: FourierGait,
+        ground: GroundModel,
+        compile_c: bool = True,
+    ):
         self.model, self.compile_c = model, compile_c
         n = model.n_coordinates
         x, qdd = ca.SX.sym("x", 2 * n), ca.SX.sym("qdd", n)
         t, smoothing = ca.SX.sym("t"), ca.SX.sym("smoothing")
         base_rows, clearances, self.quantities = point_equations(
-            model, x, qdd, t, smoothing, data, human_grf, ground)
+            model, x, qdd, t, smoothing, data, human_grf, ground
+        )
         self.n_base = base_rows.numel()
         self.spheres = model.sphere_indices  # the clearance rows' order
         self.constraint_rows = ca.vertcat(
-            base_rows, clearances, self.quantities.joint_torque / self.quantities.body_mass)
+            base_rows, clearances, self.quantities.joint_torque / self.quantities.body_mass
+        )
         self.integrands = ca.vertcat(*[term.integrand(self.quantities) for term in TERMS])
         self.variables = ca.vertcat(x, qdd)
         self.inputs = [x, qdd, t, smoothing]
         self.n_variables = self.variables.numel()
 
-    def _compiled(self, function: ca.Function, optimization: str = "-O2",
-                  derivatives: bool = False) -> ca.Function:
-        return (compiled_function(function, f"biogait_{function.name()}", optimization,
-                                  derivatives) if self.compile_c else function)
+    def _compiled(
+        self, function: ca.Function, optimization: str = "-O2", derivatives: bool = False
+    ) -> ca.Function:
+        return (
+            compiled_function(function, f"biogait_{function.name()}", optimization, derivatives)
+            if self.compile_c
+            else function
+        )
 
     @cached_property
     def value(self) -> ca.Function:
         """(With its Jacobian, for what CasADi's Ipopt interface derives itself.)"""
-        return self._compiled(ca.Function("gait_point", self.inputs,
-                                          [self.constraint_rows, self.integrands],
-                                          {"cse": True}),
-                              derivatives=True)
+        return self._compiled(
+            ca.Function(
+                "gait_point", self.inputs, [self.constraint_rows, self.integrands], {"cse": True}
+            ),
+            derivatives=True,
+        )
 
     @cached_property
     def first(self) -> ca.Function:
         sigma = ca.SX.sym("sigma", len(TERMS))
-        return self._compiled(ca.Function(
-            "gait_point_first", self.inputs + [sigma],
-            [ca.densify(ca.jacobian(self.constraint_rows, self.variables)),
-             ca.gradient(ca.dot(sigma, self.integrands), self.variables)], {"cse": True}))
+        return self._compiled(
+            ca.Function(
+                "gait_point_first",
+                self.inputs + [sigma],
+                [
+                    ca.densify(ca.jacobian(self.constraint_rows, self.variables)),
+                    ca.gradient(ca.dot(sigma, self.integrands), self.variables),
+                ],
+                {"cse": True},
+            )
+        )
 
     @cached_property
     def second(self) -> ca.Function:
@@ -101,12 +123,22 @@ class PointFunctions:
         sigma = ca.SX.sym("sigma", len(TERMS))
         lagrangian = ca.dot(lam, self.constraint_rows) + ca.dot(sigma, self.integrands)
         hessian = ca.triu(ca.hessian(lagrangian, self.variables)[0])
-        return self._compiled(ca.Function("gait_point_second", self.inputs + [lam, sigma],
-                                          [hessian], {"cse": True}), "-O1")
+        return self._compiled(
+            ca.Function("gait_point_second", self.inputs + [lam, sigma], [hessian], {"cse": True}),
+            "-O1",
+        )
 
 
-def point_equations(model: GeneratedModel, x, qdd, t, smoothing, data: FourierGait,
-                    human_grf: FourierGait, ground: GroundModel):
+def point_equations(
+    model: GeneratedModel,
+    x,
+    qdd,
+    t,
+    smoothing,
+    data: FourierGait,
+    human_grf: FourierGait,
+    ground: GroundModel,
+):
     """(base rows, sphere clearances, :class:`PointQuantities`) at one point, as
     expressions in the caller's symbols (module docstring)."""
     n, p = model.n_coordinates, model.default_parameters
@@ -124,15 +156,25 @@ def point_equations(model: GeneratedModel, x, qdd, t, smoothing, data: FourierGa
     weight = body_weight(model)
     a = model.actuated_index
     tau = Q[a]
-    d = ca.mtimes(data.select(model.actuated).coefficients,
-                  fourier_basis(t, data.harmonics, data.period, ca)[0])
-    vertical = ca.vertcat(*[sum(contacts[i].fy for i in foot_spheres(model, side)[1])
-                            for side in SIDES]) / weight
-    target = ca.mtimes(human_grf.coefficients,
-                       fourier_basis(t, human_grf.harmonics, human_grf.period, ca)[0])
+    d = ca.mtimes(
+        data.select(model.actuated).coefficients,
+        fourier_basis(t, data.harmonics, data.period, ca)[0],
+    )
+    vertical = (
+        ca.vertcat(*[sum(contacts[i].fy for i in foot_spheres(model, side)[1]) for side in SIDES])
+        / weight
+    )
+    target = ca.mtimes(
+        human_grf.coefficients, fourier_basis(t, human_grf.harmonics, human_grf.period, ca)[0]
+    )
     quantities = PointQuantities(
-        joint_error_deg=(q[a] - d) * (180 / np.pi), joint_torque=tau,
-        joint_power=tau * qd[a], smoothing=smoothing,
+        joint_error_deg=(q[a] - d) * (180 / np.pi),
+        joint_torque=tau,
+        joint_power=tau * qd[a],
+        smoothing=smoothing,
         friction_power=sum(contact.friction_power for contact in contacts.values()),
-        vertical_grf_bw=vertical, human_grf_bw=target, body_mass=mass)
+        vertical_grf_bw=vertical,
+        human_grf_bw=target,
+        body_mass=mass,
+    )
     return Q[model.unactuated_index] / weight, ca.vertcat(*clearances), quantities

@@ -24,8 +24,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from ...controller.contact_pattern import (HUMAN_PEAK_MOMENTS, NORMATIVE_PATTERN,
-                                           ContactPattern, human_vertical_grf)
+from ...controller.contact_pattern import (
+    HUMAN_PEAK_MOMENTS,
+    NORMATIVE_PATTERN,
+    ContactPattern,
+    human_vertical_grf,
+)
 from ...controller.ground import LEVEL, GroundModel
 from ...controller.reference import FourierGait
 from ...model import GeneratedModel

@@ -11,15 +11,15 @@ the inverse dynamics' at the collocation points.
 
 from __future__ import annotations
 
-from functools import lru_cache
+from functools import cache
 
 import casadi as ca
 import numpy as np
 
+from ...controller.body import body_mass, body_weight
 from ...controller.contact_pattern import HUMAN_PEAK_MOMENTS, STANCE_LOAD, contact_pattern
 from ...controller.ground import GroundModel
 from ...controller.legs import SIDES, foot_spheres, joint_kind
-from ...controller.body import body_mass, body_weight
 from ...controller.simulation import point_wrenches, sphere_contacts
 from ...model import GeneratedModel
 from .terms import TERMS, term_weights
@@ -27,7 +27,7 @@ from .terms import TERMS, term_weights
 SAMPLE = 1e-3  # s
 
 
-@lru_cache(maxsize=None)
+@cache
 def contact_function(model: GeneratedModel, ground: GroundModel) -> ca.Function:
     """(q, q̇) ↦ (point wrenches (3k), each sphere's normal force, slip speed |v_t|): the
     contact law of the simulation, one sphere after another in model order."""
@@ -36,7 +36,7 @@ def contact_function(model: GeneratedModel, ground: GroundModel) -> ca.Function:
     contacts = sphere_contacts(model, q, qd, p, ground)
     f = point_wrenches(model, q, qd, p, 0.0, ground, contacts)
     normal = ca.vertcat(*[c.normal for c in contacts.values()])
-    slip = ca.vertcat(*[ca.sqrt(c.slip_x ** 2 + c.slip_y ** 2) for c in contacts.values()])
+    slip = ca.vertcat(*[ca.sqrt(c.slip_x**2 + c.slip_y**2) for c in contacts.values()])
     return ca.Function("contact", [q, qd], [f, normal, slip])
 
 
@@ -52,10 +52,15 @@ def gait_figures(collocation, scaled: np.ndarray, smoothing: float) -> dict:
 
     points = collocation.times[1:]
     q, qd = states[:n, 1:], states[n:, 1:]
-    tau = np.array(model["inverse_dynamics"](
-        q, qd, accelerations,
-        np.array(contact_function(model, problem.ground).map(len(points))(q, qd)[0]),
-        model.default_parameters))[a]
+    tau = np.array(
+        model["inverse_dynamics"](
+            q,
+            qd,
+            accelerations,
+            np.array(contact_function(model, problem.ground).map(len(points))(q, qd)[0]),
+            model.default_parameters,
+        )
+    )[a]
     quadrature = collocation.quadrature
     exact_energy = float(np.sum(np.abs(tau * qd[a]), axis=0) @ quadrature)
     data = problem.data.select(model.actuated).sample(points)
@@ -69,8 +74,10 @@ def gait_figures(collocation, scaled: np.ndarray, smoothing: float) -> dict:
     pattern = contact_pattern(model, run, settle=0)
     weight = body_weight(model)
     one = times < period
-    vertical = {s: f[[3 * i + 1 for i in foot_spheres(model, s)[1]]].sum(axis=0)[one] / weight
-                for s in SIDES}
+    vertical = {
+        s: f[[3 * i + 1 for i in foot_spheres(model, s)[1]]].sum(axis=0)[one] / weight
+        for s in SIDES
+    }
     speed = dense[n + model.forward_index, one]
     mean_speed = float(states[model.forward_index, -1] / period)
     loaded = normal[:, one] > STANCE_LOAD  # a sphere carrying what makes a foot loaded
@@ -79,12 +86,16 @@ def gait_figures(collocation, scaled: np.ndarray, smoothing: float) -> dict:
         rows = [i for i, j in enumerate(model.actuated) if joint_kind(j) == kind]
         moments[kind] = float(np.abs(tau[rows]).max() / mass)
     return {
-        "objective": objective, "terms": terms, "weights": weights,
-        "exact_energy_W": exact_energy, "smoothing_W": smoothing,
+        "objective": objective,
+        "terms": terms,
+        "weights": weights,
+        "exact_energy_W": exact_energy,
+        "smoothing_W": smoothing,
         "rmse_deg": dict(zip(model.actuated, rmse.tolist())),
         "contact_pattern": None if pattern is None else pattern.as_dict(),
-        "vertical_grf_bw": {s: {"peak": float(v.max()), "humps": _humps(v)}
-                            for s, v in vertical.items()},
+        "vertical_grf_bw": {
+            s: {"peak": float(v.max()), "humps": _humps(v)} for s, v in vertical.items()
+        },
         "mean_speed": mean_speed,
         "speed_swing": float(np.max(np.abs(speed - mean_speed)) / mean_speed),
         "peak_moment_n_m_per_kg": moments,

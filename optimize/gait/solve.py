@@ -32,8 +32,10 @@ DEFAULT_OPTIONS = {
     "ipopt.max_iter": MAX_ITER,
 }
 WARM_START_OPTIONS = {
-    "ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-4,
-    "ipopt.warm_start_bound_push": 1e-9, "ipopt.warm_start_mult_bound_push": 1e-9,
+    "ipopt.warm_start_init_point": "yes",
+    "ipopt.mu_init": 1e-4,
+    "ipopt.warm_start_bound_push": 1e-9,
+    "ipopt.warm_start_mult_bound_push": 1e-9,
 }
 
 
@@ -83,10 +85,15 @@ class GaitSolution:
         return self.stages[-1].smoothing
 
 
-def solve_gait(collocation: GaitCollocation, guess: np.ndarray,
-               options: dict | None = None, print_level: int = 0,
-               stages: tuple[float, ...] | None = None, progress=None,
-               multipliers: tuple[np.ndarray, np.ndarray] | None = None) -> GaitSolution:
+def solve_gait(
+    collocation: GaitCollocation,
+    guess: np.ndarray,
+    options: dict | None = None,
+    print_level: int = 0,
+    stages: tuple[float, ...] | None = None,
+    progress=None,
+    multipliers: tuple[np.ndarray, np.ndarray] | None = None,
+) -> GaitSolution:
     """Solve ``collocation`` from ``guess`` (Ipopt's z̃, :meth:`GaitCollocation.pack`) over
     ``stages`` (default the problem's smoothing stages); ``options`` are more Ipopt
     options ("ipopt.NAME": value), over the defaults; ``progress(text)`` hears of each
@@ -94,10 +101,13 @@ def solve_gait(collocation: GaitCollocation, guess: np.ndarray,
     stage's Ipopt printout (``print_level``) goes to the process's stdout."""
     problem = collocation.problem
     stages = problem.smoothing_stages if stages is None else stages
-    base = dict(DEFAULT_OPTIONS, grad_f=collocation.gradient_function,
-                jac_g=collocation.jacobian_function, hess_lag=collocation.hessian_function)
-    base.update({"ipopt.print_level": print_level, "print_time": False,
-                 "ipopt.sb": "yes"})
+    base = dict(
+        DEFAULT_OPTIONS,
+        grad_f=collocation.gradient_function,
+        jac_g=collocation.jacobian_function,
+        hess_lag=collocation.hessian_function,
+    )
+    base.update({"ipopt.print_level": print_level, "print_time": False, "ipopt.sb": "yes"})
     base.update(options or {})
     z, lam = np.asarray(guess, dtype=float), multipliers
     result = GaitSolution(z, *collocation.unpack(z), collocation.times)
@@ -109,21 +119,34 @@ def solve_gait(collocation: GaitCollocation, guess: np.ndarray,
             start = {"lam_g0": lam[0], "lam_x0": lam[1]}
         solver = ca.nlpsol("gait", "ipopt", collocation.nlp, opts)
         clock = time.perf_counter()
-        answer = solver(x0=z, p=collocation.parameter_values(smoothing, problem.weights),
-                        lbx=collocation.lbx, ubx=collocation.ubx,
-                        lbg=collocation.g_bounds[0], ubg=collocation.g_bounds[1], **start)
+        answer = solver(
+            x0=z,
+            p=collocation.parameter_values(smoothing, problem.weights),
+            lbx=collocation.lbx,
+            ubx=collocation.ubx,
+            lbg=collocation.g_bounds[0],
+            ubg=collocation.g_bounds[1],
+            **start,
+        )
         wall = time.perf_counter() - clock
         stats = solver.stats()
         z = np.array(answer["x"]).ravel()
         lam = (np.array(answer["lam_g"]).ravel(), np.array(answer["lam_x"]).ravel())
-        stage = Stage(smoothing, stats["return_status"], bool(stats["success"]),
-                      int(stats["iter_count"]), wall,
-                      sum(v for k, v in stats.items() if k.startswith("t_wall_nlp_")),
-                      float(answer["f"]))
+        stage = Stage(
+            smoothing,
+            stats["return_status"],
+            bool(stats["success"]),
+            int(stats["iter_count"]),
+            wall,
+            sum(v for k, v in stats.items() if k.startswith("t_wall_nlp_")),
+            float(answer["f"]),
+        )
         result.stages.append(stage)
         if progress:
-            progress(f"ε = {smoothing:g} W: {stage.status} in {stage.iterations} iterations, "
-                     f"{stage.wall_time:.1f} s, J = {stage.objective:.4f}")
+            progress(
+                f"ε = {smoothing:g} W: {stage.status} in {stage.iterations} iterations, "
+                f"{stage.wall_time:.1f} s, J = {stage.objective:.4f}"
+            )
         if not stage.success:
             break
     result.scaled = z

@@ -18,8 +18,8 @@ keeps the torques free of impulses that the work term does not see where q̇ ≈
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import casadi as ca
 
@@ -37,18 +37,42 @@ class Term:
 
 
 TERMS = (
-    Term("tracking", "tracking", "deg²", "Σ_j (q_j − d_j)²: the joints against the human data",
-         lambda p: ca.sumsqr(p.joint_error_deg)),
-    Term("energy", "energy", "W", "Σ_j √((τ_j q̇_j)² + ε²) − ε: the joints' absolute power, "
-         "smoothed", lambda p: ca.sum1(ca.sqrt(p.joint_power ** 2 + p.smoothing ** 2)
-                                       - p.smoothing)),
-    Term("friction", "friction", "W", "Σ_spheres −f·v_t: the power the feet's friction "
-         "dissipates", lambda p: p.friction_power),
-    Term("contact", "contact", "BW²", "Σ_feet (F_y − H)²: each foot's vertical ground force "
-         "against the typical human one over a normative stance",
-         lambda p: ca.sumsqr(p.vertical_grf_bw - p.human_grf_bw)),
-    Term("effort", "effort", "(N m/kg)²", "Σ_j (τ_j / m)²: joint moments per body mass",
-         lambda p: ca.sumsqr(p.joint_torque / p.body_mass)),
+    Term(
+        "tracking",
+        "tracking",
+        "deg²",
+        "Σ_j (q_j − d_j)²: the joints against the human data",
+        lambda p: ca.sumsqr(p.joint_error_deg),
+    ),
+    Term(
+        "energy",
+        "energy",
+        "W",
+        "Σ_j √((τ_j q̇_j)² + ε²) − ε: the joints' absolute power, smoothed",
+        lambda p: ca.sum1(ca.sqrt(p.joint_power**2 + p.smoothing**2) - p.smoothing),
+    ),
+    Term(
+        "friction",
+        "friction",
+        "W",
+        "Σ_spheres −f·v_t: the power the feet's friction dissipates",
+        lambda p: p.friction_power,
+    ),
+    Term(
+        "contact",
+        "contact",
+        "BW²",
+        "Σ_feet (F_y − H)²: each foot's vertical ground force "
+        "against the typical human one over a normative stance",
+        lambda p: ca.sumsqr(p.vertical_grf_bw - p.human_grf_bw),
+    ),
+    Term(
+        "effort",
+        "effort",
+        "(N m/kg)²",
+        "Σ_j (τ_j / m)²: joint moments per body mass",
+        lambda p: ca.sumsqr(p.joint_torque / p.body_mass),
+    ),
 )
 TERM_NAMES = tuple(term.name for term in TERMS)
 WEIGHT_KEYS = tuple(dict.fromkeys(term.weight for term in TERMS))  # each key once, in order

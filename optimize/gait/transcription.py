@@ -37,8 +37,8 @@ from functools import cached_property
 import casadi as ca
 import numpy as np
 
-from ...controller.limits import MIN_PELVIS_HEIGHT, TILT_LIMITS
 from ...controller.legs import foot_of, joint_kind
+from ...controller.limits import MIN_PELVIS_HEIGHT, TILT_LIMITS
 from ..collocation import radau
 from .points import PointFunctions
 from .problem import GaitProblem
@@ -116,8 +116,14 @@ def swing_window(pattern, side: str, margin: float) -> tuple[float, float]:
 class GaitCollocation:
     """``problem`` on ``mesh`` intervals of Radau ``degree`` (module docstring)."""
 
-    def __init__(self, problem: GaitProblem, mesh: int = 50, degree: int = 3,
-                 point_functions: PointFunctions | None = None, compile_c: bool = True):
+    def __init__(
+        self,
+        problem: GaitProblem,
+        mesh: int = 50,
+        degree: int = 3,
+        point_functions: PointFunctions | None = None,
+        compile_c: bool = True,
+    ):
         self.problem, self.mesh, self.degree = problem, mesh, degree
         model = problem.model
         n = model.n_coordinates
@@ -125,8 +131,9 @@ class GaitCollocation:
         tau, D, w = radau(degree)
         h = problem.period / mesh
         self.h = h
-        self.times = np.concatenate([[0.0], (h * np.arange(mesh)[:, None]
-                                             + h * tau[None, 1:]).ravel()])
+        self.times = np.concatenate(
+            [[0.0], (h * np.arange(mesh)[:, None] + h * tau[None, 1:]).ravel()]
+        )
         self.layout = GaitLayout(n, len(self.times))
         # each collocation point's weight in the cycle mean (1/T) ∫ · dt
         self.quadrature = np.tile(w, mesh) * h / problem.period
@@ -142,8 +149,7 @@ class GaitCollocation:
         joint = np.isin(np.arange(self.n), model.actuated_index)
         per_point = np.concatenate([np.ones(self.n), np.where(joint, *VARIABLE_SCALE["rate"])])
         accelerations = np.where(joint, *VARIABLE_SCALE["acceleration"])
-        return np.concatenate([np.tile(per_point, L.points), np.tile(accelerations,
-                                                                     L.points - 1)])
+        return np.concatenate([np.tile(per_point, L.points), np.tile(accelerations, L.points - 1)])
 
     def _build(self) -> None:
         L, n, model, problem = self.layout, self.n, self.problem.model, self.problem
@@ -166,9 +172,9 @@ class GaitCollocation:
         d = self.degree
         blocks = []
         for k in range(self.mesh):
-            points = X[:, k * d:(k + 1) * d + 1]
+            points = X[:, k * d : (k + 1) * d + 1]
             slopes = ca.mtimes(points, ca.DM(self._D[:, 1:]))
-            rates = ca.vertcat(X[n:, k * d + 1:(k + 1) * d + 1], A[:, k * d:(k + 1) * d])
+            rates = ca.vertcat(X[n:, k * d + 1 : (k + 1) * d + 1], A[:, k * d : (k + 1) * d])
             blocks.append(ca.vec(slopes - self.h * rates))
         add("collocation", ca.vertcat(*blocks))
         tx, ty = model.forward_index, model.height_index
@@ -185,8 +191,7 @@ class GaitCollocation:
         self.linear_rows = linear_g.numel()
 
         value = self.point_functions.value.map(L.points - 1)
-        point_rows, integrands = value(X[:, 1:], A, ca.DM(self.times[None, 1:]),
-                                       self.smoothing)
+        point_rows, integrands = value(X[:, 1:], A, ca.DM(self.times[None, 1:]), self.smoothing)
         self.point_rows = self._point_rows()  # which point rows are constraints, and bounds
         selected = ca.vec(point_rows)[self.point_rows.index.tolist()]
         start = self.linear_rows
@@ -199,10 +204,12 @@ class GaitCollocation:
         g = ca.vertcat(linear_g, selected)
         self.nlp = {"x": scaled, "p": self.parameters, "f": f, "g": g}
         self._z, self._X, self._A = scaled, X, A
-        self._linear_jacobian = ca.sparsify(ca.Function("linear", [scaled], [
-            ca.jacobian(linear_g, scaled)])(np.zeros(L.size)))
-        self.terms_function = ca.Function("terms", [scaled, self.parameters],
-                                          [self.objective_terms])
+        self._linear_jacobian = ca.sparsify(
+            ca.Function("linear", [scaled], [ca.jacobian(linear_g, scaled)])(np.zeros(L.size))
+        )
+        self.terms_function = ca.Function(
+            "terms", [scaled, self.parameters], [self.objective_terms]
+        )
 
         lo, hi = np.full(L.size, -np.inf), np.full(L.size, np.inf)
         states_lo = lo[L.states].reshape(L.points, L.n_state)
@@ -217,11 +224,13 @@ class GaitCollocation:
         g_lo = np.zeros(g.numel())
         g_hi = np.zeros(g.numel())
         g_hi[rows["speed"]] = np.inf
-        g_lo[self.linear_rows:], g_hi[self.linear_rows:] = (self.point_rows.lower,
-                                                            self.point_rows.upper)
+        g_lo[self.linear_rows :], g_hi[self.linear_rows :] = (
+            self.point_rows.lower,
+            self.point_rows.upper,
+        )
         self.g_bounds = (g_lo, g_hi)
 
-    def _point_rows(self) -> "PointRows":
+    def _point_rows(self) -> PointRows:
         """The point function's constraint rows the NLP keeps, with their bounds: every
         point's base rows (= 0); the clearance of each sphere of a foot inside its swing
         window (the problem's contact pattern, ``swing_margin`` of the cycle in from each
@@ -249,10 +258,19 @@ class GaitCollocation:
         keep("clearance", np.sort(np.concatenate(clearance)), problem.swing_clearance, np.inf)
         first = functions.n_base + len(functions.spheres)
         limit = np.array([problem.moment_limits[joint_kind(j)] for j in model.actuated])
-        keep("moments", (k[:, None] * per_point + first + np.arange(len(limit))).ravel(),
-             np.tile(-limit, len(k)), np.tile(limit, len(k)))
-        return PointRows(np.concatenate(index), np.concatenate(lower),
-                         np.concatenate(upper), tuple(names), per_point)
+        keep(
+            "moments",
+            (k[:, None] * per_point + first + np.arange(len(limit))).ravel(),
+            np.tile(-limit, len(k)),
+            np.tile(limit, len(k)),
+        )
+        return PointRows(
+            np.concatenate(index),
+            np.concatenate(lower),
+            np.concatenate(upper),
+            tuple(names),
+            per_point,
+        )
 
     # exact derivatives, each built once --------------------------------------------------
     @cached_property
@@ -261,14 +279,24 @@ class GaitCollocation:
         L = self.layout
         sigma = ca.mtimes(self._weights, ca.DM(self.quadrature[None, :]))
         first = self.point_functions.first.map(L.points - 1)
-        _, gradients = first(self._X[:, 1:], self._A, ca.DM(self.times[None, 1:]),
-                             self.smoothing, sigma)
+        _, gradients = first(
+            self._X[:, 1:], self._A, ca.DM(self.times[None, 1:]), self.smoothing, sigma
+        )
         variables = L.point_variables().ravel()
-        gradient = _scattered((L.size, 1), variables, np.zeros(variables.size, dtype=int),
-                              ca.vec(gradients) * ca.DM(self.scale[variables]))
+        gradient = _scattered(
+            (L.size, 1),
+            variables,
+            np.zeros(variables.size, dtype=int),
+            ca.vec(gradients) * ca.DM(self.scale[variables]),
+        )
         # dense: CasADi's Ipopt interface copies this output's nonzeros as a dense vector
-        return ca.Function("grad_f", [self._z, self.parameters],
-                           [self.nlp["f"], ca.densify(gradient)], ["x", "p"], ["f", "grad_f_x"])
+        return ca.Function(
+            "grad_f",
+            [self._z, self.parameters],
+            [self.nlp["f"], ca.densify(gradient)],
+            ["x", "p"],
+            ["f", "grad_f_x"],
+        )
 
     @cached_property
     def jacobian_function(self) -> ca.Function:
@@ -277,15 +305,18 @@ class GaitCollocation:
         L = self.layout
         first = self.point_functions.first.map(L.points - 1)
         sigma = ca.DM.zeros(len(TERMS), L.points - 1)
-        blocks, _ = first(self._X[:, 1:], self._A, ca.DM(self.times[None, 1:]),
-                          self.smoothing, sigma)
+        blocks, _ = first(
+            self._X[:, 1:], self._A, ca.DM(self.times[None, 1:]), self.smoothing, sigma
+        )
         per_point = self.point_rows.per_point
         variables = L.point_variables()  # (points − 1) × 3n
         # the g row of each point row (−1: not a constraint)
         g_row = np.full((L.points - 1) * per_point, -1)
         g_row[self.point_rows.index] = self.linear_rows + np.arange(len(self.point_rows.index))
-        row = np.broadcast_to(g_row.reshape(L.points - 1, per_point)[:, :, None],
-                              (L.points - 1, per_point, variables.shape[1]))
+        row = np.broadcast_to(
+            g_row.reshape(L.points - 1, per_point)[:, :, None],
+            (L.points - 1, per_point, variables.shape[1]),
+        )
         col = np.broadcast_to(variables[:, None, :], row.shape)
         # the mapped blocks are per_point × 3n each, side by side, column-major: point, then
         # column, then row
@@ -293,11 +324,16 @@ class GaitCollocation:
         kept = np.flatnonzero(rows >= 0)
         values = ca.vec(blocks)[kept.tolist()] * ca.DM(self.scale[cols[kept]])
         base = _scattered((self.nlp["g"].numel(), L.size), rows[kept], cols[kept], values)
-        linear = ca.vertcat(self._linear_jacobian,
-                            ca.DM(self.nlp["g"].numel() - self.linear_rows, L.size))
-        return ca.Function("jac_g", [self._z, self.parameters],
-                           [self.nlp["g"], ca.sparsify(linear) + base],
-                           ["x", "p"], ["g", "jac_g_x"])
+        linear = ca.vertcat(
+            self._linear_jacobian, ca.DM(self.nlp["g"].numel() - self.linear_rows, L.size)
+        )
+        return ca.Function(
+            "jac_g",
+            [self._z, self.parameters],
+            [self.nlp["g"], ca.sparsify(linear) + base],
+            ["x", "p"],
+            ["g", "jac_g_x"],
+        )
 
     @cached_property
     def hessian_function(self) -> ca.Function:
@@ -306,36 +342,53 @@ class GaitCollocation:
         lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", self.nlp["g"].numel())
         # each point row's multiplier: its g row's, zero where it is no constraint
         rows = self.point_rows
-        pick = ca.DM(ca.Sparsity.triplet((L.points - 1) * rows.per_point, lam_g.numel(),
-                                         rows.index.tolist(),
-                                         list(range(self.linear_rows,
-                                                    self.linear_rows + len(rows.index)))), 1.0)
+        pick = ca.DM(
+            ca.Sparsity.triplet(
+                (L.points - 1) * rows.per_point,
+                lam_g.numel(),
+                rows.index.tolist(),
+                list(range(self.linear_rows, self.linear_rows + len(rows.index))),
+            ),
+            1.0,
+        )
         lam = ca.reshape(ca.mtimes(pick, lam_g), rows.per_point, L.points - 1)
         sigma = lam_f * ca.mtimes(self._weights, ca.DM(self.quadrature[None, :]))
         second = self.point_functions.second
-        blocks = second.map(L.points - 1)(self._X[:, 1:], self._A,
-                                          ca.DM(self.times[None, 1:]), self.smoothing,
-                                          lam, sigma)
+        blocks = second.map(L.points - 1)(
+            self._X[:, 1:], self._A, ca.DM(self.times[None, 1:]), self.smoothing, lam, sigma
+        )
         local_rows, local_cols = (np.array(v) for v in second.sparsity_out(0).get_triplet())
         variables = L.point_variables()
         first, other = variables[:, local_rows], variables[:, local_cols]
-        hessian = _scattered((L.size, L.size), np.minimum(first, other).ravel(),
-                             np.maximum(first, other).ravel(),
-                             blocks.nz[:] * ca.DM((self.scale[first] * self.scale[other]).ravel()))
-        return ca.Function("hess_lag", [self._z, self.parameters, lam_f, lam_g], [hessian],
-                           ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
+        hessian = _scattered(
+            (L.size, L.size),
+            np.minimum(first, other).ravel(),
+            np.maximum(first, other).ravel(),
+            blocks.nz[:] * ca.DM((self.scale[first] * self.scale[other]).ravel()),
+        )
+        return ca.Function(
+            "hess_lag",
+            [self._z, self.parameters, lam_f, lam_g],
+            [hessian],
+            ["x", "p", "lam_f", "lam_g"],
+            ["triu_hess_gamma_x_x"],
+        )
 
     # packing -----------------------------------------------------------------------------
     def pack(self, states: np.ndarray, accelerations: np.ndarray) -> np.ndarray:
         """Ipopt's z̃ from states (2n × points) and accelerations (n × points − 1)."""
-        return np.concatenate([np.asarray(states).T.ravel(),
-                               np.asarray(accelerations).T.ravel()]) / self.scale
+        return (
+            np.concatenate([np.asarray(states).T.ravel(), np.asarray(accelerations).T.ravel()])
+            / self.scale
+        )
 
     def unpack(self, scaled: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(states 2n × points, accelerations n × points − 1) of Ipopt's z̃."""
         L, z = self.layout, np.asarray(scaled) * self.scale
-        return (z[L.states].reshape(L.points, L.n_state).T,
-                z[L.accelerations].reshape(L.points - 1, self.n).T)
+        return (
+            z[L.states].reshape(L.points, L.n_state).T,
+            z[L.accelerations].reshape(L.points - 1, self.n).T,
+        )
 
     def parameter_values(self, smoothing: float, weights: dict[str, float]) -> np.ndarray:
         """p for a stage: ε (W) and the weights by key (:mod:`.terms`)."""
@@ -343,8 +396,9 @@ class GaitCollocation:
 
     def terms(self, z: np.ndarray, smoothing: float) -> dict[str, float]:
         """Each term's cycle mean at Ipopt's z̃ (in its unit), by name."""
-        values = np.array(self.terms_function(z, self.parameter_values(
-            smoothing, self.problem.weights))).ravel()
+        values = np.array(
+            self.terms_function(z, self.parameter_values(smoothing, self.problem.weights))
+        ).ravel()
         return {term.name: float(v) for term, v in zip(TERMS, values)}
 
     def interpolate(self, states: np.ndarray, times: np.ndarray) -> np.ndarray:
@@ -358,15 +412,22 @@ class GaitCollocation:
         local = times - cycles * period
         k = np.minimum((local // self.h).astype(int), self.mesh - 1)
         s = (local - k * self.h) / self.h
-        basis = np.array([np.prod([(s - tau[m]) / (tau[l] - tau[m])
-                                   for m in range(self.degree + 1) if m != l], axis=0)
-                          for l in range(self.degree + 1)])  # (d+1) × len(times)
+        basis = np.array(
+            [
+                np.prod(
+                    [(s - tau[m]) / (tau[j] - tau[m]) for m in range(self.degree + 1) if m != j],
+                    axis=0,
+                )
+                for j in range(self.degree + 1)
+            ]
+        )  # (d+1) × len(times)
         out = np.zeros((states.shape[0], len(times)))
-        for l in range(self.degree + 1):
-            out += states[:, k * self.degree + l] * basis[l]
+        for j in range(self.degree + 1):
+            out += states[:, k * self.degree + j] * basis[j]
         out[tx] += cycles * states[tx, -1]
-        out[self.problem.model.height_index] += (cycles * states[tx, -1]
-                                                 * self.problem.ground.grade(0.0))
+        out[self.problem.model.height_index] += (
+            cycles * states[tx, -1] * self.problem.ground.grade(0.0)
+        )
         return out
 
 
@@ -377,6 +438,8 @@ def _scattered(shape: tuple[int, int], rows: np.ndarray, cols: np.ndarray, value
     n_rows = shape[0]
     keys, target = np.unique(cols * n_rows + rows, return_inverse=True)
     pattern = ca.Sparsity.triplet(*shape, (keys % n_rows).tolist(), (keys // n_rows).tolist())
-    summation = ca.DM(ca.Sparsity.triplet(len(keys), len(rows), target.ravel().tolist(),
-                                          list(range(len(rows)))), 1.0)
+    summation = ca.DM(
+        ca.Sparsity.triplet(len(keys), len(rows), target.ravel().tolist(), list(range(len(rows)))),
+        1.0,
+    )
     return ca.MX(pattern, ca.mtimes(summation, values))
