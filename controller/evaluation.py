@@ -9,6 +9,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Protocol
 
 import numpy as np
 
@@ -29,7 +30,20 @@ from .simulation import (
     tracked_reference_and_start,
 )
 
-PLANTS = ("biogait", "opensim")  # the forward dynamics: the compiled model's, or OpenSim's
+OWN_PLANT = "biogait"  # the forward dynamics of the compiled closed loop (ClosedLoop)
+
+
+class Plant(Protocol):
+    """Forward dynamics other than our compiled loop's, driven by our controller with held
+    torques, without a push, on level ground; e.g.
+    :class:`biogait.interop.opensim_plant.OpenSimPlant`."""
+
+    name: str
+
+    def run(self, model: GeneratedModel, x0, duration: float, c, reference) -> dict:
+        """``duration`` s from the state ``x0`` under the controller vector ``c`` tracking
+        ``reference``, as :meth:`ClosedLoop.run`'s result."""
+
 
 WALK_CYCLES = 10  # gait cycles of an evaluation walk
 
@@ -120,7 +134,7 @@ def simulate_controller(
     data: FourierGait,
     mode: str = "held",
     push: Push = NO_PUSH,
-    plant: str = "biogait",
+    plant: Plant | None = None,
     progress=None,
     ground: GroundModel = LEVEL,
     made_for: GroundModel = LEVEL,
@@ -128,24 +142,20 @@ def simulate_controller(
     """Simulate ``controller`` tracking ``reference`` from state ``x0`` for ``cycles`` gait
     cycles of the reference's period in controller ``mode``, under ``push`` (the unpushed
     run too when there is one: its tilt and speed bands define the recovery, its contact
-    pattern is the one reported), on ``plant`` (OpenSim's: held torques without a push
-    only, on level ground), and judge it against the human ``data``. The feet meet
-    ``ground`` (:mod:`.ground`), x0 (made for the ground ``made_for``) lifted onto it
-    (:func:`~.simulation.lift_onto`).
+    pattern is the one reported), on ``plant`` (None: our compiled loop; another
+    :class:`Plant`: held torques without a push only, on level ground), and judge it against
+    the human ``data``. The feet meet ``ground`` (:mod:`.ground`), x0 (made for the ground
+    ``made_for``) lifted onto it (:func:`~.simulation.lift_onto`).
     ``progress(t, duration)`` as for :meth:`ClosedLoop.run`."""
-    if plant not in PLANTS:
-        raise ValueError(f"plant must be one of {', '.join(PLANTS)}, not {plant!r}")
-    if plant == "opensim" and (push.force or mode != "held" or ground != LEVEL):
-        raise ValueError("the OpenSim plant: held torques only, no push, level ground")
+    if plant is not None and (push.force or mode != "held" or ground != LEVEL):
+        raise ValueError(f"the {plant.name} plant: held torques only, no push, level ground")
     x0 = lift_onto(model, x0, ground, made_for)
     duration = cycles * reference.period
     c = controller.vector()
     start = time.perf_counter()
-    if plant == "opensim":  # the controller compiled in the worker; our loop is not needed
-        from ..interop.opensim_plant import run_opensim_plant
-
+    if plant is not None:  # our loop is not needed
         built = start
-        run, nominal = run_opensim_plant(model, x0, duration, c, reference), None
+        run, nominal = plant.run(model, x0, duration, c, reference), None
     else:
         loop = ClosedLoop(model, mode=mode, ground=ground)
         built = time.perf_counter()
@@ -166,7 +176,7 @@ def simulate_controller(
             "wall_time": wall,
             "build_time": built - start,
             "mode": mode,
-            "plant": plant,
+            "plant": plant.name if plant else OWN_PLANT,
             "cycles": cycles,
             "push": vars(push),
             "ground": ground.spec,

@@ -43,8 +43,9 @@ def test_the_commands_choices_are_the_librarys():
     import argparse
 
     from biogait.cli import build_parser
-    from biogait.controller.evaluation import PLANTS
+    from biogait.controller.evaluation import OWN_PLANT
     from biogait.controller.simulation import MODES
+    from biogait.interop.opensim_plant import OpenSimPlant
 
     commands = [a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction)][
         0
@@ -56,6 +57,6 @@ def test_the_commands_choices_are_the_librarys():
         )
 
     assert choices("simulate", "--mode") == MODES
-    assert choices("simulate", "--plant") == PLANTS
+    assert choices("simulate", "--plant") == (OWN_PLANT, OpenSimPlant.name)
     assert choices("robustness", "--mode") == MODES
     assert choices("stability", "--mode") == ("both", *MODES)

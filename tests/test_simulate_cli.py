@@ -134,6 +134,7 @@ def test_the_library_run_is_the_commands(model):
     from biogait.controller.parameters import load_controller
     from biogait.controller.reference import CONSISTENT_REFERENCE, load_fourier_csv
     from biogait.controller.simulation import Push, reference_state
+    from biogait.interop.opensim_plant import OpenSimPlant
 
     controller = load_controller(BASELINE, tuple(model.actuated))
     reference, data = load_fourier_csv(CONSISTENT_REFERENCE), load_fourier_csv()
@@ -150,7 +151,7 @@ def test_the_library_run_is_the_commands(model):
     assert pushed.summary["contact_pattern"] == plain.summary["contact_pattern"]
     with pytest.raises(ValueError, match="OpenSim plant"):
         simulate_controller(
-            model, controller, reference, x0, 1, data, push=Push(30.0), plant="opensim"
+            model, controller, reference, x0, 1, data, push=Push(30.0), plant=OpenSimPlant()
         )
 
 

@@ -70,9 +70,10 @@ def _reference(choice: str, model):
 
 
 def cmd_simulate(args) -> int:
-    from ..controller.evaluation import simulate_controller, write_simulation
+    from ..controller.evaluation import OWN_PLANT, simulate_controller, write_simulation
     from ..controller.ground import reach_problem
     from ..controller.simulation import start_ground
+    from ..interop.opensim_plant import OpenSimPlant
 
     setup = _simulation_inputs(args)
     made_for = start_ground(setup.controller, setup.start_from)
@@ -99,7 +100,7 @@ def cmd_simulate(args) -> int:
             setup.data,
             args.mode,
             setup.push,
-            args.plant,
+            None if args.plant == OWN_PLANT else OpenSimPlant(),
             progress=progress_line("simulating"),
             ground=ground,
             made_for=made_for,

@@ -12,6 +12,7 @@ phases are recomputed here from the states with the same functions.
 from __future__ import annotations
 
 import tempfile
+from dataclasses import dataclass
 from pathlib import Path
 
 import casadi as ca
@@ -32,6 +33,22 @@ from .opensim_worker import run_task
 ACCURACY = 1e-5  # OpenSim integrator accuracy
 
 
+@dataclass(frozen=True)
+class OpenSimPlant:
+    """OpenSim's forward dynamics under our controller, updated every ``control_period`` s
+    with the torques held in between (a :class:`biogait.controller.evaluation.Plant`)."""
+
+    control_period: float = CONTROL_PERIOD
+    accuracy: float = ACCURACY
+    name: str = "opensim"
+
+    def run(self, model: GeneratedModel, x0, duration: float, c, reference: Reference) -> dict:
+        """:func:`run_opensim_plant` with this plant's settings."""
+        return run_opensim_plant(
+            model, x0, duration, c, reference, self.control_period, self.accuracy
+        )
+
+
 def run_opensim_plant(
     model: GeneratedModel,
     x0,
@@ -41,6 +58,9 @@ def run_opensim_plant(
     control_period: float = CONTROL_PERIOD,
     accuracy: float = ACCURACY,
 ) -> dict:
+    """``duration`` s of OpenSim's forward dynamics from the state ``x0`` (the model's
+    coordinates then their rates) under the controller vector ``c`` tracking ``reference``;
+    the result has :meth:`ClosedLoop.run`'s keys."""
     update = closed_loop_functions(model)["update_sampled"]
     inputs = [ca.SX.sym(update.name_in(i), update.sparsity_in(i)) for i in range(update.n_in())]
     outputs = ca.Function("controller_outputs", inputs, update(*inputs)[1:])
