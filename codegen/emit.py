@@ -122,7 +122,9 @@ def _manifest(
             for b in model.bodies
         ],
         "points": [{"name": pt.name, "body": pt.body, "radius": pt.radius} for pt in model.points],
-        "contact": None if model.contact is None else dict(sorted(vars(model.contact).items())),
+        "contact": None
+        if model.contact is None
+        else {"law": model.contact.law, **dict(sorted(model.contact.constants.items()))},
         "parameters": [{"name": par.name, "default": par.default} for par in sym.parameters],
         "functions": {
             name: {

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from ..contact import CONTACT_LAWS, DEFAULT_LAW
 from ..input_files import InputFileError, read_text
 
 _IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]{0,63}\Z")
@@ -97,18 +98,11 @@ class Base:
 
 @dataclass(frozen=True)
 class ContactParameters:
-    """Constants of the smooth Hunt-Crossley sphere/half-space law (OpenSim's
-    SmoothSphereHalfSpaceForce), shared by every contact sphere."""
+    """The contact law every contact sphere meets the ground by (a module of
+    biogait/contact/, by name) and its constants, by the law's names."""
 
-    stiffness: float  # N/m^2
-    dissipation: float  # s/m
-    static_friction: float
-    dynamic_friction: float
-    viscous_friction: float  # s/m
-    transition_velocity: float  # m/s
-    hertz_smoothing: float  # 1/m
-    hunt_crossley_smoothing: float  # s/m
-    constant_contact_force: float  # N (also smooths the slip speed, m/s)
+    law: str
+    constants: dict[str, float]
 
 
 @dataclass(frozen=True)
@@ -163,7 +157,6 @@ ARTICULATED_BODY_ABOVE = 10
 
 _BODY_KEYS = {"name", "mass", "com", "inertia", "parent", "joint", "joint_in_parent", "length"}
 _POINT_KEYS = {"name", "body", "position", "radius"}
-_CONTACT_KEYS = set(ContactParameters.__dataclass_fields__)
 
 
 class _Reader:
@@ -302,23 +295,16 @@ def _parse(data: dict, path: Path) -> Model:
     contact = None
     if "contact" in data:
         table = r.table(data["contact"], "contact")
-        r.keys(table, "contact", _CONTACT_KEYS, _CONTACT_KEYS)
-        contact = ContactParameters(
-            **{
-                k: r.number(table[k], f"contact.{k}", nonnegative=True)
-                for k in sorted(_CONTACT_KEYS)
-            }
-        )
-        for k in (
-            "stiffness",
-            "dissipation",
-            "transition_velocity",
-            "hertz_smoothing",
-            "hunt_crossley_smoothing",
-            "constant_contact_force",
-        ):
-            if getattr(contact, k) <= 0:
-                r.fail(f"contact.{k}", getattr(contact, k), "must be positive")
+        law_name = table.get("law", DEFAULT_LAW)
+        if not isinstance(law_name, str) or law_name not in CONTACT_LAWS:
+            r.fail("contact.law", law_name, f"is not a contact law ({', '.join(CONTACT_LAWS)})")
+        law = CONTACT_LAWS[law_name]
+        r.keys(table, "contact", set(law.constants) | {"law"}, set(law.constants))
+        constants = {k: r.number(table[k], f"contact.{k}", nonnegative=True) for k in law.constants}
+        for k in sorted(law.positive):
+            if constants[k] <= 0:
+                r.fail(f"contact.{k}", constants[k], "must be positive")
+        contact = ContactParameters(law_name, constants)
 
     return Model(
         name=name,

@@ -2,7 +2,7 @@
 
 A ground model gives, for a horizontal position x (m, ground frame, + forward), the height
 of its surface below x (m, + up) and the surface's upward unit normal there; the contact
-law (:mod:`.contact`) measures a sphere's indentation from the tangent plane below its
+law (:mod:`biogait.contact`) measures a sphere's indentation from the tangent plane below its
 centre. Every method works on numbers, SX and MX alike.
 
 * :class:`LevelGround`: height 0 (the data's and every shipped controller's ground).

@@ -1,8 +1,9 @@
 """Closed-loop forward simulation: generated model + contact + the controller, compiled.
 
-State x = (q, q̇) (rad, m; rad/s, m/s). Every point with a radius is a contact sphere
-(:mod:`.contact`); the model's ``push`` point takes a horizontal force. The controller
-runs in one of :data:`CONTROLLER_MODES` (:mod:`.controller_mode`):
+State x = (q, q̇) (rad, m; rad/s, m/s). Every point with a radius is a contact sphere,
+meeting the ground by the model's contact law (:mod:`biogait.contact`); the model's
+``push`` point takes a horizontal force. The controller runs in one of
+:data:`CONTROLLER_MODES` (:mod:`.controller_mode`):
 
 * ``held`` (:mod:`.held_mode`): updated every ``control_period`` (1 ms, as the paper),
   torques held between updates, the contact forces it measures those at the update
@@ -30,8 +31,8 @@ import casadi as ca
 import numpy as np
 
 from .. import clib
+from ..contact import SphereContact, model_contact
 from ..model import GeneratedModel
-from .contact import SphereContact, contact_constants, sphere_contact
 from .continuous_mode import CONTINUOUS
 from .control_law import control_law, reference_rows
 from .controller_mode import PeriodInputs
@@ -70,11 +71,12 @@ NO_PUSH = Push()  # the unpushed run's (zero) push
 def sphere_contacts(
     model: GeneratedModel, q, qd, p, ground: GroundModel = LEVEL
 ) -> dict[int, SphereContact]:
-    """The contact law at every contact sphere against ``ground``, by model point index."""
-    constants = contact_constants(model.manifest)
+    """The model's contact law at every contact sphere against ``ground``, by model point
+    index."""
+    law, constants = model_contact(model.manifest)
     pos, vel, _, omega = model["points"](q, qd, p)
     return {
-        i: sphere_contact(
+        i: law.sphere(
             pos[:, i],
             vel[:, i],
             omega[i],

@@ -1,13 +1,14 @@
 """How our contact law meets OpenSim's SmoothSphereHalfSpaceForce, for the tests that compare
 them: the same law wherever the slip ratio lies FRICTION_SMOOTHING or more from 1, and within
 that window the friction force at most μ_d δ/2 of the normal force apart
-(controller/contact.py)."""
+(biogait/contact/hunt_crossley.py)."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from biogait.controller.contact import FRICTION_SMOOTHING, SphereContact
+from biogait.contact import SphereContact
+from biogait.contact.hunt_crossley import FRICTION_SMOOTHING
 
 
 def slip_ratio(law: SphereContact, constants: dict) -> float:

@@ -3,7 +3,7 @@ process (OpenSim and CasADi cannot share one): on level ground, and on slopes, w
 OpenSim's ContactHalfSpace is rotated by the slope's angle. The two laws are one wherever the
 slip ratio r = slip / v_tr lies FRICTION_SMOOTHING or more from 1 (to 1e-8); within that
 window ours is C∞ where OpenSim's has a kink, and the friction force differs by at most
-μ_d δ/2 of the normal force (controller/contact.py), which the cases near r = 1 check."""
+μ_d δ/2 of the normal force (biogait/contact/hunt_crossley.py), which the cases near r = 1 check."""
 
 from __future__ import annotations
 
@@ -13,7 +13,8 @@ import numpy as np
 import pytest
 from opensim_contact import agrees_with_opensim, in_window
 
-from biogait.controller.contact import contact_constants, sphere_contact, sphere_wrench_function
+from biogait.contact import model_contact, sphere_wrench_function
+from biogait.contact.hunt_crossley import LAW, sphere_contact
 from biogait.controller.ground import LEVEL, Slope
 
 pytestmark = pytest.mark.skipif(
@@ -48,8 +49,8 @@ def _near_transition(rng, radius, along, normal, v_tr):
 def test_sphere_contact_matches_opensim(model):
     from biogait.interop.opensim_worker import run_task
 
-    constants = contact_constants(model.manifest)
-    wrench = sphere_wrench_function(constants)
+    _, constants = model_contact(model.manifest)
+    wrench = sphere_wrench_function(LAW, constants, LEVEL)
     radii = sorted({pt["radius"] for pt in model.manifest["points"] if pt["radius"]})
     rng = np.random.default_rng(41)
     cases = []
@@ -93,8 +94,8 @@ def test_sphere_contact_matches_opensim(model):
 def test_sphere_contact_on_a_slope_matches_opensim(model, angle):
     from biogait.interop.opensim_worker import run_task
 
-    constants = contact_constants(model.manifest)
-    wrench = sphere_wrench_function(constants, Slope(angle))
+    _, constants = model_contact(model.manifest)
+    wrench = sphere_wrench_function(LAW, constants, Slope(angle))
     a = np.radians(angle)
     along, normal = np.array([np.cos(a), np.sin(a)]), np.array([-np.sin(a), np.cos(a)])
     radii = sorted({pt["radius"] for pt in model.manifest["points"] if pt["radius"]})
@@ -137,8 +138,8 @@ def test_sphere_contact_on_a_slope_matches_opensim(model, angle):
 
 
 def test_contact_pushes_up_and_opposes_slip(model):
-    constants = contact_constants(model.manifest)
-    wrench = sphere_wrench_function(constants)
+    _, constants = model_contact(model.manifest)
+    wrench = sphere_wrench_function(LAW, constants, LEVEL)
     fx, fy, _ = np.array(wrench([0, 0.04], [0.5, 0], 0, 0.05)).ravel()
     assert fy > 0 and fx < 0
     assert np.allclose(np.array(wrench([0, 0.2], [0.5, -1], 3, 0.05)).ravel(), 0, atol=1e-9)

@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from biogait.controller.contact import contact_constants, sphere_wrench_function
+from biogait.contact import model_contact, sphere_wrench_function
 from biogait.controller.ground import (
     LEVEL,
     MAX_RISE,
@@ -77,9 +77,9 @@ def test_surfaces():
 
 
 def test_level_and_zero_slope_are_the_same_contact(model):
-    constants = contact_constants(model.manifest)
-    level = sphere_wrench_function(constants, LevelGround())
-    flat = sphere_wrench_function(constants, Slope(0.0))
+    law, constants = model_contact(model.manifest)
+    level = sphere_wrench_function(law, constants, LevelGround())
+    flat = sphere_wrench_function(law, constants, Slope(0.0))
     args = ([0.3, 0.03], [0.8, -0.2], 2.0, 0.035)
     assert np.array(level(*args)).ravel() == pytest.approx(np.array(flat(*args)).ravel(), rel=1e-14)
     assert np.array(level(*args)).ravel()[1] > 0

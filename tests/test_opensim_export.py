@@ -10,7 +10,8 @@ import pytest
 from opensim_contact import agrees_with_opensim
 
 from biogait.cli import main
-from biogait.controller.contact import contact_constants, sphere_contact
+from biogait.contact import model_contact
+from biogait.controller.ground import LEVEL
 from biogait.interop.opensim_worker import run_task
 
 # only the worker imports OpenSim (it cannot share a process with CasADi); CI installs it
@@ -75,7 +76,7 @@ def test_simbody_agrees_with_the_generated_model(model, exported):
             "states": [(q.tolist(), qd.tolist()) for q, qd in states],
         },
     )
-    constants = contact_constants(model.manifest)
+    contact_law, constants = model_contact(model.manifest)
     in_contact = 0
     for (q, qd), theirs in zip(states, answer["states"]):
         M = np.array(model["mass_matrix"](q, p))
@@ -86,7 +87,9 @@ def test_simbody_agrees_with_the_generated_model(model, exported):
         np.testing.assert_allclose(pos.T, theirs["positions"], atol=1e-12)
         np.testing.assert_allclose(vel.T, theirs["velocities"], atol=1e-12)
         laws = [
-            sphere_contact(pos[:, i], vel[:, i], omega.ravel()[i], pt["radius"], constants)
+            contact_law.sphere(
+                pos[:, i], vel[:, i], omega.ravel()[i], pt["radius"], constants, LEVEL
+            )
             for i, pt in enumerate(model.manifest["points"])
             if pt["radius"]
         ]

@@ -149,7 +149,7 @@ def test_the_library_run_is_the_commands(model):
     np.testing.assert_array_equal(pushed.run["x"][:, before], plain.run["x"][:, before])
     assert np.abs(pushed.run["x"][:, ~before] - plain.run["x"][:, ~before]).max() > 1e-3
     assert pushed.summary["contact_pattern"] == plain.summary["contact_pattern"]
-    with pytest.raises(ValueError, match="OpenSim plant"):
+    with pytest.raises(ValueError, match="opensim plant: held torques only"):
         simulate_controller(
             model, controller, reference, x0, 1, data, push=Push(30.0), plant=OpenSimPlant()
         )

@@ -142,10 +142,16 @@ def cmd_export_osim(args) -> int:
     share one), to a temporary name renamed into place."""
     from ..atomic import SIGNATURE
     from ..codegen.model_file import load_model
+    from ..contact import CONTACT_LAWS
     from ..interop.opensim_worker import run_task
 
     path = model_path(args)
-    load_model(path)  # bad model files fail here, with one line
+    description = load_model(path)  # bad model files fail here, with one line
+    law = description.contact and CONTACT_LAWS[description.contact.law]
+    if law and law.opensim_force is None:
+        raise UsageError(
+            f"--model {path}: OpenSim has no counterpart of the {law.name} contact law"
+        )
     require_extra("opensim", "export-osim")
     output = checked_output(args, ResultFile, path)
     if output is None:

@@ -15,7 +15,7 @@ and description):
 * the parameters of the model file, settable before initialization.
 
 The derivatives are ``forward_dynamics(q, q̇, τ, f(q, q̇, push), p)``, the contact wrenches
-f from the Hunt–Crossley law that the simulation uses (``controller/contact.py``): one
+f from the Hunt–Crossley law that the simulation uses (``biogait/contact/``): one
 CasADi function generated to C at export time and compiled with the FMI glue (``fmi2.c``)
 into ``binaries/linux64/<model>.so``; the C sources ship in ``sources/`` and are listed in
 ``modelDescription.xml`` (FMPy's ``build_platform_binary`` rebuilds the binary from

@@ -23,6 +23,8 @@ import math
 import subprocess
 import sys
 
+from ..contact import CONTACT_LAWS
+
 
 def _opensim():
     """The opensim module, its log file (opensim.log in the working folder) switched off."""
@@ -87,9 +89,9 @@ def build_osim(osim, description):
     """An OpenSim model of a biogait model description (codegen.model_file.Model): bodies
     with mass, centre of mass and inertia (Izz; Ixx = Iyy = Izz, irrelevant in the plane),
     a planar joint for the base, pin joints about z at each body's joint (so angles and
-    signs are biogait's), the contact spheres as SmoothSphereHalfSpaceForce against the
-    ground half-space, every other point as a marker, and a coordinate actuator on every
-    joint."""
+    signs are biogait's), the contact spheres as their law's OpenSim force (the
+    SmoothSphereHalfSpaceForce of the Hunt–Crossley law) against the ground half-space,
+    every other point as a marker, and a coordinate actuator on every joint."""
     model = osim.Model()
     model.setName(description.name)
     model.setGravity(osim.Vec3(0, -description.gravity, 0))
@@ -124,6 +126,9 @@ def build_osim(osim, description):
             joint.upd_coordinates(0).setRangeMax(math.pi)
         model.addJoint(joint)
     if any(pt.radius is not None for pt in description.points):
+        law = CONTACT_LAWS[description.contact.law]
+        if law.opensim_force is None:
+            raise ValueError(f"the {law.name} contact law has no OpenSim counterpart")
         ground = _ground_half_space(osim, model, "ground_contact")
     for pt in description.points:
         if pt.radius is None:  # a plain point (such as the push point): a marker
@@ -138,8 +143,8 @@ def build_osim(osim, description):
             f"{pt.name}_sphere",
         )
         model.addContactGeometry(sphere)
-        force = osim.SmoothSphereHalfSpaceForce(f"{pt.name}_contact", sphere, ground)
-        for name, value in vars(description.contact).items():
+        force = getattr(osim, law.opensim_force)(f"{pt.name}_contact", sphere, ground)
+        for name, value in description.contact.constants.items():
             getattr(force, f"set_{name}")(value)
         model.addForce(force)
     for b in description.bodies:

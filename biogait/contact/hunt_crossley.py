@@ -1,5 +1,5 @@
-"""Smooth Hunt–Crossley foot contact: sphere against ground, written once as a CasADi
-expression so the simulation and the collocation use the same law.
+"""Smooth Hunt–Crossley contact (``law = "hunt_crossley"``, the shipped model's): a sphere
+against the ground.
 
 The law is that of OpenSim's SmoothSphereHalfSpaceForce (Serrancolí et al. 2019, as
 implemented in Simbody), for a sphere of radius R whose centre is at c with velocity v and
@@ -31,18 +31,11 @@ exactly OpenSim's wherever |r − 1| ≥ δ. Inside that window min_δ is increa
 below min(r, 1) by at most δ/2, at r = 1: the friction force is at most μ_d δ/2 of the
 normal force lower there (2 % of it with the model's μ_d = 0.8), at slip speeds within
 δ v_tr of the transition velocity.
-
-The wrench returned is (fx, fy, mz) about the sphere centre, the named point of the model,
-so it enters the generated ``forward_dynamics`` directly through the point's Jacobian.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
-import casadi as ca
-
-from .ground import LEVEL
+from . import ContactLaw, SphereContact
 
 # δ of the friction's smooth minimum, in units of the slip ratio r = slip / v_tr: the law is
 # OpenSim's exactly where |r − 1| ≥ δ (module docstring)
@@ -52,6 +45,8 @@ FRICTION_SMOOTHING = 0.05
 def smooth_min_one(r, width: float = FRICTION_SMOOTHING):
     """min(r, 1), made C∞ within ``width`` of r = 1 and exact outside (module docstring);
     numbers, SX and MX alike."""
+    import casadi as ca
+
     u = r - 1
     x2 = (u / width) ** 2
     # the bump; its argument floored where exp underflows to 0 anyway (1/w > 709), so that
@@ -60,53 +55,10 @@ def smooth_min_one(r, width: float = FRICTION_SMOOTHING):
     return r - 0.5 * (u + ca.sqrt(u**2 + width**2 * bump))
 
 
-CONTACT_CONSTANTS = (
-    "stiffness",
-    "dissipation",
-    "static_friction",
-    "dynamic_friction",
-    "viscous_friction",
-    "transition_velocity",
-    "constant_contact_force",
-    "hertz_smoothing",
-    "hunt_crossley_smoothing",
-)
+def sphere_contact(center, velocity, omega, radius, constants: dict, ground) -> SphereContact:
+    """The law for one sphere (:class:`~biogait.contact.ContactLaw`'s ``sphere``)."""
+    import casadi as ca
 
-
-def contact_constants(manifest: dict) -> dict:
-    """The contact law's constants from a generated model's manifest."""
-    return {k: manifest["contact"][k] for k in CONTACT_CONSTANTS}
-
-
-@dataclass(frozen=True)
-class SphereContact:
-    """What the law gives for one sphere (ground frame): the wrench (fx, fy, mz) about the
-    sphere centre (N, N m), the normal force F_N (N) and the slip velocity v_t of the
-    contact point along the ground (vx, vy, m/s). The friction dissipates −(f · v_t) ≥ 0
-    watts."""
-
-    fx: object
-    fy: object
-    mz: object
-    normal: object
-    slip_x: object
-    slip_y: object
-
-    @property
-    def wrench(self) -> tuple:
-        return self.fx, self.fy, self.mz
-
-    @property
-    def friction_power(self):
-        """W dissipated by friction: the tangential force against the slip velocity."""
-        return -(self.fx * self.slip_x + self.fy * self.slip_y)
-
-
-def sphere_contact(center, velocity, omega, radius, constants: dict, ground=LEVEL) -> SphereContact:
-    """The law for one sphere (:class:`SphereContact`): ``center`` and ``velocity`` are
-    2-vectors (m, m/s), ``omega`` the angular velocity of the sphere's body (rad/s,
-    counter-clockwise); ``ground`` a ground model (:mod:`.ground`); numbers, SX and MX
-    alike."""
     E = constants["stiffness"]
     c = constants["dissipation"]
     mu_s, mu_d = constants["static_friction"], constants["dynamic_friction"]
@@ -145,22 +97,29 @@ def sphere_contact(center, velocity, omega, radius, constants: dict, ground=LEVE
     return SphereContact(fx, fy, rx * fy - ry * fx, normal, vtx, vty)
 
 
-def sphere_wrench(center, velocity, omega, radius, constants: dict, ground=LEVEL):
-    """Wrench (fx, fy, mz) on a contact sphere, about its centre, in the ground frame (N,
-    N m) (:func:`sphere_contact`)."""
-    return sphere_contact(center, velocity, omega, radius, constants, ground).wrench
-
-
-def sphere_wrench_function(constants: dict, ground=LEVEL) -> ca.Function:
-    """``sphere_wrench`` as a CasADi function (center[2], velocity[2], omega, radius) →
-    wrench[3], built once."""
-    center, velocity = ca.SX.sym("center", 2), ca.SX.sym("velocity", 2)
-    omega, radius = ca.SX.sym("omega"), ca.SX.sym("radius")
-    wrench = ca.vertcat(*sphere_wrench(center, velocity, omega, radius, constants, ground))
-    return ca.Function(
-        "sphere_wrench",
-        [center, velocity, omega, radius],
-        [wrench],
-        ["center", "velocity", "omega", "radius"],
-        ["wrench"],
-    )
+LAW = ContactLaw(
+    name="hunt_crossley",
+    constants={
+        "stiffness": "N/m^2",
+        "dissipation": "s/m",
+        "static_friction": "1",
+        "dynamic_friction": "1",
+        "viscous_friction": "s/m",
+        "transition_velocity": "m/s",
+        "constant_contact_force": "N",
+        "hertz_smoothing": "1/m",
+        "hunt_crossley_smoothing": "s/m",
+    },
+    positive=frozenset(
+        {
+            "stiffness",
+            "dissipation",
+            "transition_velocity",
+            "hertz_smoothing",
+            "hunt_crossley_smoothing",
+            "constant_contact_force",
+        }
+    ),
+    sphere=sphere_contact,
+    opensim_force="SmoothSphereHalfSpaceForce",
+)
