@@ -1,7 +1,7 @@
 """The package's import graph, read from the import lines of its source (every import, at
 module level or inside a function): no circle of modules, and no layer importing a higher
 one. The layers, lowest first, follow the pipeline: foundations (files, provenance, the
-C API, worker pools), the generator, the generated model, the controller, the adapters to
+C API, worker pools), the contact laws (the model file names one), the generator, the generated model, the controller, the adapters to
 other engines (some run our controller), the optimizer, and the outward tools (the command
 line, benchmarks, the FMU, the install, the examples)."""
 
@@ -30,6 +30,7 @@ LAYERS = (
         "biogait.workers",
         "biogait.result_files",
     ),
+    ("biogait.contact",),
     ("biogait.codegen",),
     ("biogait.generated", "biogait.model", "biogait.clib", "biogait.anthropometry"),
     ("biogait.controller",),
@@ -73,11 +74,13 @@ def _graph() -> dict[str, set[str]]:
 
 
 def _layer(module: str) -> int:
-    """The index in LAYERS of ``module``'s layer: its longest listed prefix's."""
+    """The index in LAYERS of ``module``'s layer: its longest listed prefix's (the package
+    itself, ``biogait``, stands for its ``__init__`` only)."""
     best, rank = "", None
     for index, layer in enumerate(LAYERS):
         for prefix in layer:
-            if (module == prefix or module.startswith(prefix + ".")) and len(prefix) > len(best):
+            inside = module == prefix or (prefix != "biogait" and module.startswith(prefix + "."))
+            if inside and len(prefix) > len(best):
                 best, rank = prefix, index
     assert rank is not None, f"{module} is in no layer: add it to LAYERS"
     return rank
