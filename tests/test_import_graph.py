@@ -1,9 +1,10 @@
 """The package's import graph, read from the import lines of its source (every import, at
 module level or inside a function): no circle of modules, and no layer importing a higher
 one. The layers, lowest first, follow the pipeline: foundations (files, provenance, the
-C API, worker pools), the contact laws (the model file names one), the generator, the generated model, the controller, the adapters to
-other engines (some run our controller), the optimizer, and the outward tools (the command
-line, benchmarks, the FMU, the install, the examples)."""
+C API, worker pools), the contact laws (the model file names one), the generator, the
+generated model, the controller, the adapters to other engines (some run our controller),
+the optimizer, and the outward tools (the command line, benchmarks, the FMU, the install,
+the examples)."""
 
 from __future__ import annotations
 

@@ -37,13 +37,16 @@ from ...controller.legs import SIDES, foot_spheres
 from ...controller.reference import FourierGait, fourier_basis
 from ...controller.simulation import point_wrenches, sphere_contacts
 from ...model import GeneratedModel
-from .terms import TERMS
+from .terms import TERMS, Term
 
 
 @dataclass(frozen=True)
 class PointQuantities:
     """One point's quantities, as SX expressions: what the terms' integrands read."""
 
+    q: object  # the coordinates (the model's order; rad, m)
+    qd: object  # their rates (rad/s, m/s)
+    qdd: object  # their accelerations (rad/s², m/s²)
     joint_error_deg: object  # q_a − d(t), deg, the actuated joints against the human data
     joint_torque: object  # τ, N m
     joint_power: object  # τ_j q̇_j, W
@@ -64,9 +67,10 @@ class PointFunctions:
         data: FourierGait,
         human_grf: FourierGait,
         ground: GroundModel,
+        terms: tuple[Term, ...] = TERMS,
         compile_c: bool = True,
     ):
-        self.model, self.compile_c = model, compile_c
+        self.model, self.compile_c, self.terms = model, compile_c, terms
         n = model.n_coordinates
         x, qdd = ca.SX.sym("x", 2 * n), ca.SX.sym("qdd", n)
         t, smoothing = ca.SX.sym("t"), ca.SX.sym("smoothing")
@@ -78,7 +82,7 @@ class PointFunctions:
         self.constraint_rows = ca.vertcat(
             base_rows, clearances, self.quantities.joint_torque / self.quantities.body_mass
         )
-        self.integrands = ca.vertcat(*[term.integrand(self.quantities) for term in TERMS])
+        self.integrands = ca.vertcat(*[term.integrand(self.quantities) for term in terms])
         self.variables = ca.vertcat(x, qdd)
         self.inputs = [x, qdd, t, smoothing]
         self.n_variables = self.variables.numel()
@@ -104,7 +108,7 @@ class PointFunctions:
 
     @cached_property
     def first(self) -> ca.Function:
-        sigma = ca.SX.sym("sigma", len(TERMS))
+        sigma = ca.SX.sym("sigma", len(self.terms))
         return self._compiled(
             ca.Function(
                 "gait_point_first",
@@ -120,7 +124,7 @@ class PointFunctions:
     @cached_property
     def second(self) -> ca.Function:
         lam = ca.SX.sym("lam", self.constraint_rows.numel())
-        sigma = ca.SX.sym("sigma", len(TERMS))
+        sigma = ca.SX.sym("sigma", len(self.terms))
         lagrangian = ca.dot(lam, self.constraint_rows) + ca.dot(sigma, self.integrands)
         hessian = ca.triu(ca.hessian(lagrangian, self.variables)[0])
         return self._compiled(
@@ -168,6 +172,9 @@ def point_equations(
         human_grf.coefficients, fourier_basis(t, human_grf.harmonics, human_grf.period, ca)[0]
     )
     quantities = PointQuantities(
+        q=q,
+        qd=qd,
+        qdd=qdd,
         joint_error_deg=(q[a] - d) * (180 / np.pi),
         joint_torque=tau,
         joint_power=tau * qd[a],

@@ -34,7 +34,7 @@ from ...controller.ground import LEVEL, GroundModel
 from ...controller.reference import FourierGait
 from ...model import GeneratedModel
 from ..weights import load_weights
-from .terms import WEIGHT_KEYS
+from .terms import TERMS, Term
 
 SMOOTHING_STAGES = (30.0, 10.0)  # W, ε of the energy measure, stage by stage
 SPEED_BAND = (0.85, 1.15)  # the pelvis's forward speed over its cycle mean, at every instant
@@ -53,7 +53,8 @@ class GaitProblem:
     """The gait problem (module docstring): ``model`` (a subject's, if any), the human
     ``data`` (joint angles, a Fourier series; its period is the cycle's), the ``ground``,
     the objective ``weights`` by key, the ``contact_pattern`` of the force target, the
-    ``speed_band`` and the ``smoothing_stages``."""
+    ``speed_band``, the ``smoothing_stages`` and the objective's ``terms`` (:mod:`.terms`;
+    each term's weight is ``weights[term.weight]``)."""
 
     model: GeneratedModel
     data: FourierGait
@@ -65,9 +66,12 @@ class GaitProblem:
     swing_clearance: float = SWING_CLEARANCE
     swing_margin: float = SWING_MARGIN
     moment_limits: dict = field(default_factory=lambda: dict(MOMENT_LIMITS))
+    terms: tuple[Term, ...] = TERMS
 
     def __post_init__(self):
-        missing = [key for key in WEIGHT_KEYS if key not in self.weights]
+        missing = [
+            key for key in dict.fromkeys(t.weight for t in self.terms) if key not in self.weights
+        ]
         if missing:
             raise ValueError(f"no weight for {', '.join(missing)}")
         if not self.ground.periodic:
@@ -86,4 +90,6 @@ class GaitProblem:
         """The problem's :class:`~.points.PointFunctions`."""
         from .points import PointFunctions
 
-        return PointFunctions(self.model, self.data, self.human_grf, self.ground, compile_c)
+        return PointFunctions(
+            self.model, self.data, self.human_grf, self.ground, self.terms, compile_c
+        )

@@ -22,7 +22,7 @@ from ...controller.ground import GroundModel
 from ...controller.legs import SIDES, foot_spheres, joint_kind
 from ...controller.simulation import point_wrenches, sphere_contacts
 from ...model import GeneratedModel
-from .terms import TERMS, term_weights
+from .terms import term_weights
 
 SAMPLE = 1e-3  # s
 
@@ -47,7 +47,9 @@ def gait_figures(collocation, scaled: np.ndarray, smoothing: float) -> dict:
     n, a = model.n_coordinates, model.actuated_index
     period, mass = problem.period, body_mass(model)
     terms = collocation.terms(scaled, smoothing)
-    weights = dict(zip((term.name for term in TERMS), term_weights(problem.weights)))
+    weights = dict(
+        zip((term.name for term in problem.terms), term_weights(problem.weights, problem.terms))
+    )
     objective = sum(weights[name] * value for name, value in terms.items())
 
     points = collocation.times[1:]

@@ -5,8 +5,9 @@
 Each term names its integrand (a function of one point's :class:`~.points.PointQuantities`),
 the key of its weight in a weights file (``[objective]``), its unit and the name it has in
 reports. The point functions, their derivatives, the weights, the solution's figures and
-metrics.json all iterate over this registry, never over positions: a new term is one more
-entry here.
+metrics.json all iterate over a problem's terms (:attr:`~.problem.GaitProblem.terms`, this
+registry by default), never over positions: a new shipped term is one more entry here, and a
+problem of one's own may add a :class:`Term` of its own (``biogait/examples/custom_term.py``).
 
 The objective is deliberately smooth. The paper's mechanical energy Σ_j |τ_j q̇_j| has a
 kink wherever a joint's power changes sign, which no Newton method resolves; its stand-in
@@ -78,6 +79,6 @@ TERM_NAMES = tuple(term.name for term in TERMS)
 WEIGHT_KEYS = tuple(dict.fromkeys(term.weight for term in TERMS))  # each key once, in order
 
 
-def term_weights(weights: dict[str, float]) -> list[float]:
-    """Each term's weight, in :data:`TERMS`' order, from weights by key."""
-    return [weights[term.weight] for term in TERMS]
+def term_weights(weights: dict[str, float], terms: tuple[Term, ...] = TERMS) -> list[float]:
+    """Each term's weight, in the order of ``terms``, from weights by key."""
+    return [weights[term.weight] for term in terms]

@@ -42,7 +42,7 @@ from ...controller.limits import MIN_PELVIS_HEIGHT, TILT_LIMITS
 from ..collocation import radau
 from .points import PointFunctions
 from .problem import GaitProblem
-from .terms import TERMS, term_weights
+from .terms import term_weights
 
 
 @dataclass(frozen=True)
@@ -157,7 +157,7 @@ class GaitCollocation:
         scaled = ca.MX.sym("z", L.size)  # what Ipopt sees
         z = scaled * ca.DM(self.scale)
         # the NLP's parameters p = (ε W, each term's weight): a stage changes them, not the NLP
-        self.parameters = ca.MX.sym("p", 1 + len(TERMS))
+        self.parameters = ca.MX.sym("p", 1 + len(problem.terms))
         self.smoothing, self._weights = self.parameters[0], self.parameters[1:]
         X = ca.reshape(z[L.states], L.n_state, L.points)
         A = ca.reshape(z[L.accelerations], n, L.points - 1)
@@ -304,7 +304,7 @@ class GaitCollocation:
         rows' point Jacobians."""
         L = self.layout
         first = self.point_functions.first.map(L.points - 1)
-        sigma = ca.DM.zeros(len(TERMS), L.points - 1)
+        sigma = ca.DM.zeros(len(self.problem.terms), L.points - 1)
         blocks, _ = first(
             self._X[:, 1:], self._A, ca.DM(self.times[None, 1:]), self.smoothing, sigma
         )
@@ -392,14 +392,14 @@ class GaitCollocation:
 
     def parameter_values(self, smoothing: float, weights: dict[str, float]) -> np.ndarray:
         """p for a stage: ε (W) and the weights by key (:mod:`.terms`)."""
-        return np.array([smoothing, *term_weights(weights)])
+        return np.array([smoothing, *term_weights(weights, self.problem.terms)])
 
     def terms(self, z: np.ndarray, smoothing: float) -> dict[str, float]:
         """Each term's cycle mean at Ipopt's z̃ (in its unit), by name."""
         values = np.array(
             self.terms_function(z, self.parameter_values(smoothing, self.problem.weights))
         ).ravel()
-        return {term.name: float(v) for term, v in zip(TERMS, values)}
+        return {term.name: float(v) for term, v in zip(self.problem.terms, values)}
 
     def interpolate(self, states: np.ndarray, times: np.ndarray) -> np.ndarray:
         """The collocated states (2n × points) at other times (s), by the interval
