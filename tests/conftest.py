@@ -49,22 +49,17 @@ def random_states(n_coordinates: int, count: int, seed: int = 0):
 
 
 # The longest test files, started first so that the two workers (pytest-xdist, a file per
-# worker) end together instead of one waiting on a long file picked up last. With an
-# empty compile cache test_stability.py builds the stability derivatives; test_stabilize.py
-# needs them too, so it comes last, when they are built.
+# worker) end together instead of one waiting on a long file picked up last (with an
+# empty compile cache test_stability.py also builds the stability derivatives).
 LONGEST_FIRST = (
     "test_stability.py",
     "test_reference_fit.py",
     "test_optimize_cli.py",
     "test_readme.py",
+    "test_examples.py",
 )
-# Files marked slow (`pytest -m "not slow"` runs the rest, about 2 minutes with a warm
-# compile cache): each spends more than about 30 s solving, fitting or compiling.
-SLOW = LONGEST_FIRST + (
-    "test_articulated_body.py",
-    "test_robustness.py",
-    "test_data_safety_properties.py",
-)
+# A test that spends more than about 10 s solving, fitting, compiling or waiting carries
+# `@pytest.mark.slow` in its file; `pytest -m "not slow"` runs the rest.
 
 
 def pytest_collection_modifyitems(items):
@@ -73,6 +68,3 @@ def pytest_collection_modifyitems(items):
         return LONGEST_FIRST.index(name) if name in LONGEST_FIRST else len(LONGEST_FIRST)
 
     items.sort(key=rank)  # stable: each file's own order is kept
-    for item in items:
-        if item.path.name in SLOW:
-            item.add_marker(pytest.mark.slow)

@@ -14,6 +14,7 @@ import sys
 import tempfile
 from pathlib import Path
 
+import pytest
 from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
@@ -137,6 +138,7 @@ RUNS = st.lists(
 )
 
 
+@pytest.mark.slow  # every command, many times
 @settings(
     max_examples=80,
     deadline=None,

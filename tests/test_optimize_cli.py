@@ -20,6 +20,7 @@ from biogait.optimize.gait.transcription import GaitCollocation
 from biogait.optimize.output import read_optimize_metrics
 
 
+@pytest.mark.slow  # a gait solve (and a controller search)
 def test_a_run_writes_a_controller_that_walks_the_gait(model, tmp_path):
     """The defaults without the mesh check: every file, the provenance, a spline
     reference, and the written controller walking 10 cycles in both modes."""
@@ -49,6 +50,7 @@ def test_a_run_writes_a_controller_that_walks_the_gait(model, tmp_path):
     assert rows.shape == (1 + 3 * defaults.MESH, 1 + 3 * model.n_coordinates)
 
 
+@pytest.mark.slow  # a gait solve (and a controller search)
 def test_a_robust_run_writes_the_searched_controller_and_its_figure(model, tmp_path):
     """--robust on one generation, the mesh check (on 60 intervals) in a thread beside it:
     the search's account in metrics.json, its figure, the check's result, and a controller

@@ -6,6 +6,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 README = Path(__file__).resolve().parents[1] / "README.md"
 
 
@@ -15,6 +17,7 @@ def quick_start() -> list[str]:
     return [line.strip() for line in block.splitlines() if line.strip()]
 
 
+@pytest.mark.slow  # four commands, each compiling on an empty cache
 def test_the_quick_start_runs_as_written(tmp_path):
     commands = quick_start()
     assert len(commands) >= 3 and all(c.startswith("biogait ") for c in commands)

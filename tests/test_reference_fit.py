@@ -49,6 +49,7 @@ def test_zeni_events_match_the_prototype_reading(model, data):
     assert abs(zeni_right - 1.12) < 0.05  # Zeni's reading of the data's t = 0 event
 
 
+@pytest.mark.slow  # the reference fit
 def test_fit_converges_and_is_the_shipped_file(model, data, fitted, shipped, tmp_path):
     assert fitted.status == "Solve_Succeeded"
     written = tmp_path / "fit.csv"

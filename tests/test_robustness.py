@@ -83,6 +83,7 @@ def test_dask_cluster_gives_the_same_results(tmp_path):
     assert remote == local
 
 
+@pytest.mark.slow  # waits out the scheduler timeout
 def test_a_scheduler_that_does_not_answer_is_one_line(tmp_path, capsys):
     out = tmp_path / "r"
     assert (

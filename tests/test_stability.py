@@ -22,6 +22,7 @@ from biogait.controller.stability import (
 )
 
 
+@pytest.mark.slow  # orbits in held mode, or gradients
 @pytest.mark.parametrize("mode", ["continuous", "held"])
 def test_monodromy_matches_finite_differences_of_the_simulation(model, mode):
     reference = load_fourier_csv(CONSISTENT_REFERENCE)
@@ -155,6 +156,7 @@ def test_newton_on_the_two_cycle_map_squares_the_multipliers(model, baseline_orb
     assert doubled.largest_per_cycle == pytest.approx(np.abs(orbit.multipliers[0]), rel=1e-8)
 
 
+@pytest.mark.slow  # orbits in held mode, or gradients
 def test_multiplier_gradient_matches_finite_differences(model, baseline_orbit):
     """∂|λ|/∂p (second derivatives of the one-cycle map, the orbit moving with p) against
     central differences of the largest |λ| of orbits found by Newton, on the baseline's
@@ -240,6 +242,7 @@ def test_newton_gives_up_where_it_stalls(model):
     assert len(calls) < full_search / 2
 
 
+@pytest.mark.slow  # orbits in held mode, or gradients
 def test_the_command_prints_the_orbits_multipliers(model, baseline_orbit, capsys, tmp_path):
     """`biogait stability` prints the largest |λ| of the orbit the library finds, and a
     gait sensitivity norm per push phase; with --out it writes the same figures as a
@@ -266,6 +269,7 @@ def test_the_command_prints_the_orbits_multipliers(model, baseline_orbit, capsys
     assert main(["stability", "--push-start", "", "--out", str(out)]) == 0  # its own file
 
 
+@pytest.mark.slow  # orbits in held mode, or gradients
 def test_an_orbit_the_simulation_does_not_walk_gives_no_verdict(model):
     """A tilt set point of −6 (degrees typed as radians) falls at 0.19 s, yet the one-cycle
     map, which knows no falls, has a fixed point with |λ| 0.88 nearby: only orbits that the
@@ -285,6 +289,7 @@ def test_an_orbit_the_simulation_does_not_walk_gives_no_verdict(model):
     assert found is not None and walks_orbit(model, found, baseline, reference)
 
 
+@pytest.mark.slow  # orbits in held mode, or gradients
 def test_the_held_modes_orbit_is_its_own_and_the_held_simulation_walks_it(model, baseline_orbit):
     """``periodic_orbit`` in held mode (``biogait stability --mode held``): Newton on the
     held loop's one-cycle map finds a stable orbit that the held simulation repeats, near
@@ -302,6 +307,7 @@ def test_the_held_modes_orbit_is_its_own_and_the_held_simulation_walks_it(model,
     assert 1e-6 < apart < 0.05
 
 
+@pytest.mark.slow  # orbits in held mode, or gradients
 def test_stability_in_held_mode_alone_reports_its_orbit_and_no_sensitivity_norm(capsys):
     """``biogait stability --mode held`` with the default push phases: the held orbit's
     multipliers, exit 0, and no gait sensitivity norm (a continuous-mode measure)."""
