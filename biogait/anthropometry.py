@@ -41,6 +41,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .legs import SIDES, foot_spheres, heel_sphere, leg_body, toe_sphere
 from .model import GeneratedModel
 
 TABLE_STATURE = 1.741  # m, de Leva's male sample
@@ -140,59 +141,64 @@ def _hat(subject: Subject, hip_height: float) -> tuple[float, float, float]:
 
 
 def subject_parameters(model: GeneratedModel, subject: Subject) -> np.ndarray:
-    """The parameter vector of ``model`` (the amini2025 structure: a HAT, and per side a
-    thigh, shank and foot with heel, metatarsal and toe spheres) for ``subject`` (module
-    docstring)."""
+    """The parameter vector of ``model`` (the amini2025 structure: a HAT, the base body, and
+    per side a thigh, shank and foot with its contact spheres, as its [roles] name them)
+    for ``subject`` (module docstring)."""
     shipped = dict(zip(model.parameter_names, model.default_parameters))
     scale = subject.height / PAPER_SUBJECT.height
     values = dict(shipped)
     thigh_length, thigh_mass, thigh_com, thigh_inertia = _segment("thigh", subject)
     shank_length, shank_mass, shank_com, shank_inertia = _segment("shank", subject)
     foot_length, foot_mass, foot_com, foot_inertia = _segment("foot", subject)
-    shipped_foot = shipped["toe_r.x"] - shipped["heel_r.x"]  # heel to toe tip, m
+    heel, toe = (model.point_names[i] for i in (heel_sphere(model, "r"), toe_sphere(model, "r")))
+    shipped_foot = shipped[f"{toe}.x"] - shipped[f"{heel}.x"]  # heel to toe tip, m
     foot_scale = foot_length / shipped_foot
-    sole = shipped["heel_r.y"] - shipped["heel_r.radius"]  # the heel's lowest point, m
+    sole = shipped[f"{heel}.y"] - shipped[f"{heel}.radius"]  # the heel's lowest point, m
     hip_height = thigh_length + shank_length - sole * foot_scale
-    for side in ("r", "l"):
+    for side in SIDES:
+        thigh, shank, foot = (leg_body(model, side, kind) for kind in ("hip", "knee", "ankle"))
+        heel = model.point_names[heel_sphere(model, side)]
         values.update(
             {
-                f"thigh_{side}.mass": thigh_mass,
-                f"thigh_{side}.com_x": 0.0,
-                f"thigh_{side}.com_y": -thigh_com,
-                f"thigh_{side}.inertia": thigh_inertia,
-                f"thigh_{side}.joint_x": shipped[f"thigh_{side}.joint_x"] * scale,
-                f"thigh_{side}.joint_y": shipped[f"thigh_{side}.joint_y"] * scale,
-                f"shank_{side}.mass": shank_mass,
-                f"shank_{side}.com_x": 0.0,
-                f"shank_{side}.com_y": -shank_com,
-                f"shank_{side}.inertia": shank_inertia,
-                f"shank_{side}.joint_x": shipped[f"shank_{side}.joint_x"] * scale,
-                f"shank_{side}.joint_y": -thigh_length,
-                f"foot_{side}.mass": foot_mass,
-                f"foot_{side}.inertia": foot_inertia,
-                f"foot_{side}.joint_x": 0.0,
-                f"foot_{side}.joint_y": -shank_length,
-                f"foot_{side}.com_x": (shipped[f"heel_{side}.x"] * foot_scale + foot_com),
-                f"foot_{side}.com_y": shipped[f"foot_{side}.com_y"] * foot_scale,
+                f"{thigh}.mass": thigh_mass,
+                f"{thigh}.com_x": 0.0,
+                f"{thigh}.com_y": -thigh_com,
+                f"{thigh}.inertia": thigh_inertia,
+                f"{thigh}.joint_x": shipped[f"{thigh}.joint_x"] * scale,
+                f"{thigh}.joint_y": shipped[f"{thigh}.joint_y"] * scale,
+                f"{shank}.mass": shank_mass,
+                f"{shank}.com_x": 0.0,
+                f"{shank}.com_y": -shank_com,
+                f"{shank}.inertia": shank_inertia,
+                f"{shank}.joint_x": shipped[f"{shank}.joint_x"] * scale,
+                f"{shank}.joint_y": -thigh_length,
+                f"{foot}.mass": foot_mass,
+                f"{foot}.inertia": foot_inertia,
+                f"{foot}.joint_x": 0.0,
+                f"{foot}.joint_y": -shank_length,
+                f"{foot}.com_x": (shipped[f"{heel}.x"] * foot_scale + foot_com),
+                f"{foot}.com_y": shipped[f"{foot}.com_y"] * foot_scale,
             }
         )
-        for sphere in ("heel", "metatarsal", "toe"):
+        for sphere in foot_spheres(model, side)[1]:
             for field in ("x", "y", "radius"):
-                name = f"{sphere}_{side}.{field}"
+                name = f"{model.point_names[sphere]}.{field}"
                 values[name] = shipped[name] * foot_scale
     _, hat_com, hat_inertia = _hat(subject, hip_height)  # its mass: what the legs leave
     legs = 2 * (thigh_mass + shank_mass + foot_mass)
-    hip_x, hip_y = values["thigh_r.joint_x"], values["thigh_r.joint_y"]
+    thigh, hat = leg_body(model, "r", "hip"), model.manifest["base"]["body"]
+    hip_x, hip_y = values[f"{thigh}.joint_x"], values[f"{thigh}.joint_y"]
     values.update(
         {
-            "hat.mass": subject.mass - legs,
-            "hat.com_x": hip_x,
-            "hat.com_y": hip_y + hat_com,
-            "hat.inertia": hat_inertia,
-            "push.x": hip_x,
-            "push.y": hip_y + hat_com + PUSH_ABOVE_HAT,
+            f"{hat}.mass": subject.mass - legs,
+            f"{hat}.com_x": hip_x,
+            f"{hat}.com_y": hip_y + hat_com,
+            f"{hat}.inertia": hat_inertia,
         }
     )
+    if model.push_index is not None:
+        push = model.point_names[model.push_index]
+        values.update({f"{push}.x": hip_x, f"{push}.y": hip_y + hat_com + PUSH_ABOVE_HAT})
     return np.array([values[name] for name in model.parameter_names])
 
 
@@ -211,13 +217,15 @@ def segment_table(model: GeneratedModel) -> dict[str, dict[str, float]]:
     from the proximal joint (m; the HAT's from the hip) and inertia about the centre of mass
     (kg m²)."""
     p = dict(zip(model.parameter_names, model.default_parameters))
-    hip = (p["thigh_r.joint_x"], p["thigh_r.joint_y"])
+    thigh, shank, foot = (leg_body(model, "r", kind) for kind in ("hip", "knee", "ankle"))
+    heel, toe = (model.point_names[i] for i in (heel_sphere(model, "r"), toe_sphere(model, "r")))
+    hip = (p[f"{thigh}.joint_x"], p[f"{thigh}.joint_y"])
     rows = {}
     for segment, body, distal in (
-        ("hat", "hat", None),
-        ("thigh", "thigh_r", "shank_r"),
-        ("shank", "shank_r", "foot_r"),
-        ("foot", "foot_r", None),
+        ("hat", model.manifest["base"]["body"], None),
+        ("thigh", thigh, shank),
+        ("shank", shank, foot),
+        ("foot", foot, None),
     ):
         origin = hip if segment == "hat" else (0.0, 0.0)
         rows[segment] = {
@@ -225,7 +233,7 @@ def segment_table(model: GeneratedModel) -> dict[str, dict[str, float]]:
             "length": (
                 math.hypot(p[f"{distal}.joint_x"], p[f"{distal}.joint_y"])
                 if distal
-                else p["toe_r.x"] - p["heel_r.x"]
+                else p[f"{toe}.x"] - p[f"{heel}.x"]
                 if segment == "foot"
                 else math.nan
             ),

@@ -95,10 +95,9 @@ class GeneratedModel:
 
     @property
     def push_index(self) -> int | None:
-        """The model point that takes a push (the one named ``push``), if any."""
-        return next(
-            (i for i, pt in enumerate(self.manifest["points"]) if pt["name"] == "push"), None
-        )
+        """The model point that takes a push (the model file's ``roles.push``), if any."""
+        push = (self.manifest.get("roles") or {}).get("push")
+        return None if push is None else self.point_names.index(push)
 
     @property
     def point_radii(self) -> np.ndarray:

@@ -125,6 +125,7 @@ def _manifest(
         "contact": None
         if model.contact is None
         else {"law": model.contact.law, **dict(sorted(model.contact.constants.items()))},
+        "roles": None if model.roles is None else vars(model.roles),
         "parameters": [{"name": par.name, "default": par.default} for par in sym.parameters],
         "functions": {
             name: {

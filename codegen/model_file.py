@@ -105,6 +105,23 @@ class ContactParameters:
     constants: dict[str, float]
 
 
+# The roles a model may give its parts ([roles]), for the controller, the gait phases, the
+# human data and the subject scaling; the generator only checks that they name real parts.
+SIDES = ("r", "l")  # the legs, right and left: the side names of every output
+LEG_JOINTS = ("hip", "knee", "ankle")  # a leg's joints by kind, from the trunk down
+FOOT_SPHERES = ("heel", "toe")  # the contact spheres of a foot that the gait phases read
+
+
+@dataclass(frozen=True)
+class Roles:
+    """Which part of a model is what. ``legs[side]`` maps each of LEG_JOINTS to its joint
+    coordinate and each of FOOT_SPHERES to a contact sphere on the foot (the body the
+    ankle moves); ``push`` names the point that pushes are applied at (None: no pushes)."""
+
+    legs: dict[str, dict[str, str]]
+    push: str | None = None
+
+
 @dataclass(frozen=True)
 class Model:
     """A validated planar tree model. ``bodies`` are ordered parents before children."""
@@ -118,6 +135,7 @@ class Model:
     contact: ContactParameters | None
     source: str
     forward_dynamics: str = "auto"  # one of FORWARD_DYNAMICS_METHODS
+    roles: Roles | None = None  # None: a model without legs (the generator needs none)
 
     @property
     def actuated(self) -> tuple[str, ...]:
@@ -227,7 +245,10 @@ def load_model(path: str | Path) -> Model:
 def _parse(data: dict, path: Path) -> Model:
     r = _Reader(path)
     r.keys(
-        data, "<top>", {"model", "base", "bodies", "points", "contact"}, {"model", "base", "bodies"}
+        data,
+        "<top>",
+        {"model", "base", "bodies", "points", "contact", "roles"},
+        {"model", "base", "bodies"},
     )
     header = r.table(data["model"], "model")
     r.keys(
@@ -306,6 +327,7 @@ def _parse(data: dict, path: Path) -> Model:
                 r.fail(f"contact.{k}", constants[k], "must be positive")
         contact = ContactParameters(law_name, constants)
 
+    roles = _parse_roles(r, data["roles"], bodies, points) if "roles" in data else None
     return Model(
         name=name,
         gravity=gravity,
@@ -316,7 +338,40 @@ def _parse(data: dict, path: Path) -> Model:
         contact=contact,
         source=str(path),
         forward_dynamics=method,
+        roles=roles,
     )
+
+
+def _parse_roles(r: _Reader, raw: Any, bodies: list[Body], points: list[Point]) -> Roles:
+    table = r.table(raw, "roles")
+    r.keys(table, "roles", {"legs", "push"}, {"legs"})
+    legs_table = r.table(table["legs"], "roles.legs")
+    r.keys(legs_table, "roles.legs", set(SIDES), set(SIDES))
+    joint_body = {b.joint: b.name for b in bodies if b.joint is not None}
+    spheres = {p.name: p.body for p in points if p.radius is not None}
+    legs, used = {}, set()
+    for side in SIDES:
+        field = f"roles.legs.{side}"
+        leg = r.table(legs_table[side], field)
+        r.keys(leg, field, set(LEG_JOINTS + FOOT_SPHERES), set(LEG_JOINTS + FOOT_SPHERES))
+        leg = {kind: r.name(leg[kind], f"{field}.{kind}") for kind in LEG_JOINTS + FOOT_SPHERES}
+        for kind in LEG_JOINTS:
+            joint = leg[kind]
+            if joint not in joint_body:
+                r.fail(f"{field}.{kind}", joint, "no body's joint of that name")
+            if joint in used:
+                r.fail(f"{field}.{kind}", joint, "already has a role")
+            used.add(joint)
+        foot = joint_body[leg["ankle"]]
+        for kind in FOOT_SPHERES:
+            sphere = leg[kind]
+            if spheres.get(sphere) != foot:
+                r.fail(f"{field}.{kind}", sphere, f"no contact sphere of that name on {foot}")
+        legs[side] = leg
+    push = table.get("push")
+    if push is not None and r.name(push, "roles.push") not in {p.name for p in points}:
+        r.fail("roles.push", push, "no point of that name")
+    return Roles(legs, push)
 
 
 def _no_duplicates(r: _Reader, names: list[str], field: str):

@@ -21,9 +21,9 @@ from matplotlib.figure import Figure  # no pyplot: no backend to choose, no glob
 from PIL import Image
 
 from ..atomic import SIGNATURE
+from ..legs import foot_body
 from ..model import GeneratedModel
 from .ground import LEVEL, GroundModel
-from .legs import foot_body
 from .results import TRAJECTORY, read_trajectory
 
 GRF_SCALE = 1 / 2000.0  # m per N

@@ -3,8 +3,8 @@ every per-kilogram and body-weight figure."""
 
 from __future__ import annotations
 
+from ..legs import foot_spheres
 from ..model import GeneratedModel
-from .legs import foot_spheres
 
 
 def body_mass(model: GeneratedModel) -> float:

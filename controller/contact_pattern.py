@@ -23,9 +23,9 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from ..legs import SIDES
 from ..model import GeneratedModel
 from .body import body_mass, body_weight, foot_forces
-from .legs import SIDES
 from .phases import LOAD_THRESHOLD
 from .reference import FourierGait, fourier_basis
 from .reference_fit import FitSettings, zeni_events

@@ -24,7 +24,7 @@ from .contact_pattern import NORMATIVE_PATTERN, human_pattern
 from .defaults import PUSH_DURATION, PUSH_START
 from .evaluation import simulate_controller
 from .parameters import SHIPPED, load_controller
-from .reference import load_fourier_csv
+from .reference import model_gait
 from .simulation import MODES, Push, tracked_reference_and_start
 
 WALK_CYCLES = 20
@@ -59,9 +59,9 @@ def push_outcome(summary: dict) -> str:
 
 def key_result(model: GeneratedModel, name: str, mode: str) -> KeyResult:
     """The key result of the shipped controller ``name`` in ``mode``."""
-    controller = load_controller(SHIPPED[name], tuple(model.actuated))
+    controller = load_controller(SHIPPED[name], model)
     reference, x0, _ = tracked_reference_and_start(model, controller)
-    data = load_fourier_csv()
+    data = model_gait(model)
     walk = simulate_controller(model, controller, reference, x0, WALK_CYCLES, data, mode)
     rmse = np.array(list(walk.summary["rmse_deg"].values()))
     peak = max(side["vertical"] for side in walk.summary["peak_grf"].values()) / (
@@ -115,7 +115,7 @@ def markdown(results: list[KeyResult], model: GeneratedModel | None = None) -> s
             f"| `{r.controller}` | {r.mode} | {r.outcome} | {r.rmse_range[0]:.2f}–"
             f"{r.rmse_range[1]:.2f} | {r.peak_bw:.1f} | " + " | ".join(r.pushes) + " |"
         )
-    human = human_pattern(model, load_fourier_csv())
+    human = human_pattern(model, model_gait(model))
     rows += [
         "",
         "| controller | mode | right stance (%) | left stance (%) | double support "

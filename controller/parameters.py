@@ -15,7 +15,7 @@ import numpy as np
 
 from ..atomic import signature_line, write_text_atomically
 from ..input_files import InputFileError, read_text
-from .legs import joint_kind, side_of
+from ..legs import joint_kind, joint_side
 from .limits import (
     PERIOD_RANGE,
     SERIES_SAMPLES,
@@ -42,11 +42,11 @@ SPLINE_FORM = "spline"  # [reference] form = "spline": periodic cubic B-spline c
 MIN_KNOTS = 4  # the fewest control points of a spline reference
 
 
-def carries_balance(joint: str, phase: str) -> bool:
-    """Whether ``joint`` may take a balance distribution coefficient in ``phase``: knees
-    never do (the paper), nor the joints of a leg in swing."""
-    swinging = phase in SWING_LEG and side_of(joint) == SWING_LEG[phase]
-    return joint_kind(joint) != "knee" and not swinging
+def carries_balance(model, joint: str, phase: str) -> bool:
+    """Whether ``joint`` of ``model`` may take a balance distribution coefficient in
+    ``phase``: knees never do (the paper), nor the joints of a leg in swing."""
+    swinging = phase in SWING_LEG and joint_side(model, joint) == SWING_LEG[phase]
+    return joint_kind(model, joint) != "knee" and not swinging
 
 
 class ControllerFileError(ValueError):
@@ -239,9 +239,11 @@ class ParameterLayout:
         return self.bdc.start + phase * self.n_joints + joint
 
 
-def load_controller(path: Path | str, joints: tuple[str, ...]) -> ControllerParameters:
-    """Read and validate a controller file for the actuated ``joints`` (model order)."""
+def load_controller(path: Path | str, model) -> ControllerParameters:
+    """Read and validate a controller file for ``model`` (a GeneratedModel: its actuated
+    joints, in its order, and their roles)."""
     path = Path(path)
+    joints = tuple(model.actuated)
 
     def fail(field, value, problem):
         raise ControllerFileError(path, field, value, problem)
@@ -337,7 +339,7 @@ def load_controller(path: Path | str, joints: tuple[str, ...]) -> ControllerPara
             value = number(value, field)
             if not 0 <= value <= 1:
                 fail(field, value, "must lie in [0, 1]")
-            if not carries_balance(joint, phase) and value != 0:
+            if not carries_balance(model, joint, phase) and value != 0:
                 fail(
                     field,
                     value,

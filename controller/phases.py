@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import casadi as ca
 
-from .legs import SIDES, foot_spheres
+from ..legs import SIDES, foot_spheres
 
 LOAD_THRESHOLD = 20.0  # N
 LOAD_WIDTH = 5.0  # N

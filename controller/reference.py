@@ -34,6 +34,7 @@ import numpy as np
 
 from ..atomic import signature_line, write_text_atomically
 from ..input_files import InputFileError, read_text
+from ..legs import data_names
 from .limits import MAX_COEFFICIENT
 from .spline import interpolating_control_points, spline_basis, spline_values
 
@@ -112,6 +113,12 @@ class Reference:
 
     def _like(self, coordinates, coefficients, rates) -> Reference:
         return type(self)(tuple(coordinates), coefficients, self.period, rates)
+
+    def renamed(self, names: dict[str, str]) -> Reference:
+        """This reference with each row ``name`` in ``names`` called ``names[name]``."""
+        return self._like(
+            [names.get(c, c) for c in self.coordinates], self.coefficients, self.rates
+        )
 
     def evaluate(self, t: float):
         """(angles, velocities, accelerations) at time t (s), each of length n (rad or m,
@@ -230,6 +237,14 @@ def fourier_header(harmonics: int, rate: bool) -> list[str]:
         + [f"b{k}" for k in range(1, harmonics + 1)]
         + (["rate"] if rate else [])
     )
+
+
+def model_gait(model, path: Path = RAW_REFERENCE) -> FourierGait:
+    """A Fourier gait file (by default the human data) for ``model``: the shipped files
+    name their rows as the data does (OpenSim's coordinate names), and each such row is
+    renamed to the model's coordinate of that role (:func:`~.legs.data_names`); other rows
+    keep their names."""
+    return load_fourier_csv(path).renamed(data_names(model))
 
 
 def load_fourier_csv(path: Path = RAW_REFERENCE, period: float = RAW_PERIOD) -> FourierGait:

@@ -41,9 +41,9 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
+from ..legs import SIDES, foot_of, foot_spheres, toe_sphere
 from ..model import GeneratedModel
 from .defaults import SINKAGE
-from .legs import SIDES, foot_spheres, side_of, toe_sphere
 from .reference import FourierGait, fourier_basis
 
 HEEL_LOADED = 0.55  # fraction of stance the heel carries load from heel strike
@@ -138,7 +138,7 @@ def _sphere_bounds(
     s = settings
     lo_h, hi_h, lo_v, hi_v = [], [], [], []
     for i in model.sphere_indices:
-        side = side_of(model.point_names[i])
+        side = foot_of(model, i)
         stance = events.stance_fraction(side, t, period)
         loaded = stance is not None and (
             (i == foot_spheres(model, side)[0] and stance <= HEEL_LOADED)

@@ -22,7 +22,7 @@ from ..workers import process_pool
 from .defaults import PUSH_DURATION, PUSH_START
 from .ground import GroundModel
 from .parameters import load_controller
-from .reference import load_fourier_csv
+from .reference import model_gait
 from .results import metrics
 from .simulation import (
     ClosedLoop,
@@ -65,7 +65,7 @@ def run_context(setup: SweepSetup) -> dict:
     once per process (and kept for every setup the process has seen)."""
     if setup not in _CONTEXTS:
         model = subject_model(load(), setup.subject)
-        controller = load_controller(setup.params, tuple(model.actuated))
+        controller = load_controller(setup.params, model)
         reference, x0, start_from = tracked_reference_and_start(model, controller)
         x0 = for_subject(model, controller, start_from, x0, setup.subject)
         made_for = start_ground(controller, start_from)
@@ -82,7 +82,7 @@ def run_context(setup: SweepSetup) -> dict:
             x0=x0,
             duration=duration,
             nominal=nominal,
-            data=load_fourier_csv(),
+            data=model_gait(model),
         )
     return _CONTEXTS[setup]
 

@@ -41,7 +41,7 @@ from .ground import LEVEL, GroundModel
 from .held_mode import HELD
 from .limits import MIN_PELVIS_HEIGHT, TILT_LIMITS, start_value_problem
 from .parameters import ParameterLayout
-from .reference import CONSISTENT_REFERENCE, Reference, load_fourier_csv
+from .reference import CONSISTENT_REFERENCE, Reference, model_gait
 from .update_loop import UpdateLoop
 
 CONTROL_PERIOD = 1e-3  # s, the paper's controller update (1 kHz): held mode's period
@@ -471,5 +471,5 @@ def tracked_reference_and_start(
     """What a controller file walks by default, as ``biogait simulate`` runs it: the
     reference it tracks (its own [reference], else the shipped consistent one) and its
     :func:`start_state`, with where that came from (:data:`FILE_START`: the file's)."""
-    reference = controller.reference or load_fourier_csv(CONSISTENT_REFERENCE)
+    reference = controller.reference or model_gait(model, CONSISTENT_REFERENCE)
     return (reference, *start_state(model, controller, reference))

@@ -20,11 +20,11 @@ from pathlib import Path
 
 import numpy as np
 
+from ..legs import SIDES, foot_spheres
 from ..result_files import read_typed, write_typed
 from .body import body_weight, foot_forces
 from .contact_pattern import STANCE_LOAD
 from .ground import LEVEL, MAX_RISE, Step
-from .legs import SIDES, foot_spheres
 from .robustness import SweepSetup, bisect_between, run_context
 
 STEP_CYCLE = 2  # the cycle (from 0) in whose right-foot mid-stance the edge lies

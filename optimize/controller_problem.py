@@ -56,6 +56,7 @@ from ..controller.parameters import PHASES, ControllerParameters, carries_balanc
 from ..controller.results import nominal_bands, recovery_time, tilt_and_speed
 from ..controller.robustness import PAPER_ONSET
 from ..controller.simulation import MODES, ClosedLoop, Push
+from ..model import GeneratedModel
 from .held_bound import held_feasible
 
 FALL_COST = 100.0
@@ -113,15 +114,20 @@ class Scenarios:
 
 @dataclass(frozen=True)
 class ControllerLayout:
-    """The decision vector's order (module docstring) for the actuated ``joints``."""
+    """The decision vector's order (module docstring) for the actuated joints of
+    ``model``."""
 
-    joints: tuple[str, ...]
+    model: GeneratedModel
+
+    @property
+    def joints(self) -> tuple[str, ...]:
+        return tuple(self.model.actuated)
 
     @property
     def balance_joints(self) -> list[list[int]]:
         """Per phase, the joints (indices) that may carry its balance coefficients."""
         return [
-            [j for j, name in enumerate(self.joints) if carries_balance(name, phase)]
+            [j for j, name in enumerate(self.joints) if carries_balance(self.model, name, phase)]
             for phase in PHASES
         ]
 
@@ -185,7 +191,7 @@ class ControllerProblem:
 
     @property
     def layout(self) -> ControllerLayout:
-        return ControllerLayout(tuple(self.gait.model.actuated))
+        return ControllerLayout(self.gait.model)
 
     def _parts(self) -> dict:
         if not self._built:

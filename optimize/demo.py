@@ -20,7 +20,7 @@ from pathlib import Path
 from ..atomic import ResultFolder
 from ..controller.evaluation import simulate_controller, write_simulation
 from ..controller.parameters import BASELINE, load_controller
-from ..controller.reference import CONSISTENT_REFERENCE, load_fourier_csv
+from ..controller.reference import CONSISTENT_REFERENCE, model_gait
 from ..controller.simulation import MODES, Push, tracked_reference_and_start
 from ..model import load
 from .output import write_optimize_result
@@ -77,10 +77,11 @@ def _compare(controllers: dict[str, Path], out: Path, argv) -> dict[str, dict]:
     """Each controller simulated under :data:`PUSH` in both modes, from its own start
     state, written into ``out/NAME`` (held) and ``out/NAME-continuous``; their metrics by
     folder name."""
-    model, data = load(), load_fourier_csv()
+    model = load()
+    data = model_gait(model)
     runs = {}
     for name, path in controllers.items():
-        controller = load_controller(path, tuple(model.actuated))
+        controller = load_controller(path, model)
         reference, x0, start_from = tracked_reference_and_start(model, controller)
         own = controller.reference is not None
         for mode in MODES:

@@ -31,7 +31,13 @@ from ..controller.exact_gait import ExactGait, ExactGaitError, exact_gait
 from ..controller.ground import LEVEL, GroundModel
 from ..controller.limits import angle_rows_problem
 from ..controller.parameters import ControllerParameters, controller_path, load_controller
-from ..controller.reference import CONSISTENT_REFERENCE, FourierGait, SplineGait, load_fourier_csv
+from ..controller.reference import (
+    CONSISTENT_REFERENCE,
+    FourierGait,
+    SplineGait,
+    load_fourier_csv,
+    model_gait,
+)
 from ..controller.simulation import (
     MODES,
     file_start_state,
@@ -143,9 +149,9 @@ def load_inputs(settings: OptimizeSettings) -> OptimizeInputs:
     """Load and check the settings' files before anything is computed: a bad controller or
     weights file raises a one-line ControllerFileError."""
     model = subject_model(load(), settings.subject)
-    controller = load_controller(controller_path(settings.params), tuple(model.actuated))
+    controller = load_controller(controller_path(settings.params), model)
     file_start_state(model, controller)  # an [initial_state] out of its ranges fails now
-    return OptimizeInputs(model, controller, load_fourier_csv(), load_weights(settings.weights))
+    return OptimizeInputs(model, controller, model_gait(model), load_weights(settings.weights))
 
 
 def gait_guess(

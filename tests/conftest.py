@@ -31,7 +31,7 @@ def shipped_optimum(model):
     from biogait.controller.parameters import controller_path, load_controller
     from biogait.controller.simulation import ClosedLoop
 
-    shipped = load_controller(controller_path("optimized"), tuple(model.actuated))
+    shipped = load_controller(controller_path("optimized"), model)
     c, reference = shipped.vector(), shipped.reference
     start = shipped.start_state(model.coordinates)
     loop = ClosedLoop(model, mode="continuous")

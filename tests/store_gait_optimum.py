@@ -40,7 +40,7 @@ def stored_exact_gait():
     knots = knot_count(period)
     collocated = collocation.interpolate(states, np.arange(knots) * period / knots)
     joints = SplineGait.through(model.actuated, collocated[model.actuated_index], period)
-    baseline = load_controller(controller_path("baseline"), tuple(model.actuated))
+    baseline = load_controller(controller_path("baseline"), model)
     return exact_gait(model, joints, states[:, 0], baseline)
 
 

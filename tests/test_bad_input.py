@@ -156,13 +156,13 @@ def test_binary_and_latin1_controller_files_are_refused(tmp_path, content, probl
     path = tmp_path / "c.toml"
     path.write_bytes(content)
     with pytest.raises(ControllerFileError, match=problem):
-        load_controller(path, JOINTS)
+        load_controller(path, MODEL)
 
 
 def test_a_folder_an_empty_name_and_a_device_are_refused(tmp_path):
     for path, problem in ((tmp_path, "folder"), ("/dev/zero", "regular file")):
         with pytest.raises(ControllerFileError, match=problem):
-            load_controller(path, JOINTS)
+            load_controller(path, MODEL)
     with pytest.raises(ControllerFileError, match="empty"):
         controller_path("")
 
@@ -197,7 +197,7 @@ def test_controller_values_outside_the_paper_are_refused(tmp_path, old, new, pro
     path = tmp_path / "c.toml"
     path.write_text(_controller_text(**{old: new}))
     with pytest.raises(ControllerFileError, match=problem):
-        load_controller(path, JOINTS)
+        load_controller(path, MODEL)
 
 
 def test_gains_as_a_positional_list_are_refused(tmp_path):
@@ -207,7 +207,7 @@ def test_gains_as_a_positional_list_are_refused(tmp_path):
     path = tmp_path / "c.toml"
     path.write_text(text[:start] + "kp = [1, 2, 3, 4, 5, 6]" + text[end:])
     with pytest.raises(ControllerFileError, match="by position"):
-        load_controller(path, JOINTS)
+        load_controller(path, MODEL)
 
 
 def test_unknown_initial_state_coordinates_are_refused(tmp_path):
@@ -216,16 +216,20 @@ def test_unknown_initial_state_coordinates_are_refused(tmp_path):
     path = tmp_path / "c.toml"
     path.write_text(text)
     with pytest.raises(ControllerFileError, match="pelvis_tz"):
-        load_controller(path, JOINTS).start_state(MODEL.coordinates)
+        load_controller(path, MODEL).start_state(MODEL.coordinates)
 
 
 def test_gains_follow_their_joints_by_name_in_any_model_order():
     """A model whose joints come in another order (as after export-osim, import-osim,
     regenerate: hip, knee, ankle) gets each gain on its own joint."""
-    shipped = load_controller(BASELINE, JOINTS)
+    from types import SimpleNamespace
+
+    shipped = load_controller(BASELINE, MODEL)
     reordered = tuple(sorted(JOINTS, key=lambda j: ("hip" not in j, "knee" not in j, j)))
     assert reordered != JOINTS
-    moved = load_controller(BASELINE, reordered)
+    moved = load_controller(
+        BASELINE, SimpleNamespace(name=MODEL.name, manifest=MODEL.manifest, actuated=reordered)
+    )
     for joint in JOINTS:
         assert moved.kp[reordered.index(joint)] == shipped.kp[JOINTS.index(joint)]
         assert moved.kd[reordered.index(joint)] == shipped.kd[JOINTS.index(joint)]

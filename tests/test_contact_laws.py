@@ -133,7 +133,7 @@ def test_the_model_with_the_linear_law_walks(linear_model):
     from biogait.controller.simulation import ClosedLoop, reference_state
 
     m = linear_model
-    controller = load_controller(BASELINE, tuple(m.actuated))
+    controller = load_controller(BASELINE, m)
     reference = load_fourier_csv(CONSISTENT_REFERENCE)
     weight = body_weight(m)
     for mode in ("held", "continuous"):

@@ -14,8 +14,8 @@ from biogait.controller.contact_pattern import (
     human_vertical_grf,
     human_vertical_grf_band,
 )
-from biogait.controller.legs import SIDES, foot_spheres
 from biogait.controller.reference import load_fourier_csv
+from biogait.legs import SIDES, foot_spheres
 
 
 def test_human_pattern_is_the_datas_zeni_events(model):

@@ -23,7 +23,7 @@ REF_TILT = np.deg2rad(-6.0)
 
 @pytest.fixture(scope="module")
 def baseline(model):
-    return load_controller(BASELINE, tuple(model.actuated))
+    return load_controller(BASELINE, model)
 
 
 @pytest.fixture(scope="module")
@@ -215,7 +215,7 @@ def test_bad_controller_file(case, tmp_path, model):
     path = tmp_path / "bad.toml"
     path.write_text(text.replace(old, new))
     with pytest.raises(ControllerFileError) as err:
-        load_controller(path, tuple(model.actuated))
+        load_controller(path, model)
     message = str(err.value)
     assert str(path) in message and field in message and "\n" not in message
 

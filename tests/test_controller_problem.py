@@ -40,7 +40,7 @@ HORIZON = 2.5 * 1.12  # s
 @pytest.fixture(scope="module")
 def problem():
     gait = stored_exact_gait()
-    baseline = load_controller(controller_path("baseline"), tuple(gait.model.actuated))
+    baseline = load_controller(controller_path("baseline"), gait.model)
     return ControllerProblem(gait, baseline, SHORT), baseline
 
 
@@ -49,7 +49,7 @@ def test_the_decision_vector_has_the_documented_order_and_bounds(problem):
     and the swing leg carry none; one logit a phase is fixed), θ_set last; every decoded z
     has BDCs in [0, 1] summing to 1 on the allowed joints and gains inside the held bound."""
     problem, baseline = problem
-    layout = problem.layout
+    layout, model = problem.layout, problem.gait.model
     joints = layout.joints
     assert layout.size == 23
     z = layout.encode(baseline)
@@ -67,10 +67,10 @@ def test_the_decision_vector_has_the_documented_order_and_bounds(problem):
     assert wild.kd[0] == pytest.approx(HELD_DAMPING_LIMIT / CONTROL_PERIOD)
     assert wild.tilt_target == 0.1
     for j, phase in enumerate(PHASES):
-        allowed = [carries_balance(name, phase) for name in joints]
+        allowed = [carries_balance(model, name, phase) for name in joints]
         assert wild.bdc[:, j].sum() == pytest.approx(1.0)
         assert np.all(wild.bdc[:, j] >= 0) and np.all(wild.bdc[~np.array(allowed), j] == 0)
-    assert ControllerLayout(joints).encode(wild)[len(joints)] == pytest.approx(
+    assert ControllerLayout(model).encode(wild)[len(joints)] == pytest.approx(
         np.log(HELD_DAMPING_LIMIT / CONTROL_PERIOD)
     )
 

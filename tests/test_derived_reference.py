@@ -68,7 +68,7 @@ def test_the_exact_gait_is_periodic_with_the_joints_on_their_spline(gait):
 )
 def test_any_gains_walk_the_gait_under_its_derived_reference(gait, name, bound):
     model, exact, knots = gait
-    controller = load_controller(controller_path(name), tuple(model.actuated))
+    controller = load_controller(controller_path(name), model)
     samples = exact.knot_states(knots)
     derived = derived_reference(model, samples, exact.period, controller)
     plain = SplineGait.through(model.actuated, samples[model.actuated_index], exact.period)

@@ -132,7 +132,7 @@ def test_the_co_simulation_walks_under_biogaits_controller_as_the_held_loop_does
     run = walk_fmu(str(fmu), "baseline", duration=2.0)
     assert run.fall_time is None and run.states.shape == (2 * model.n_coordinates, 2000)
     assert run.states[model.forward_index, -1] - run.states[model.forward_index, 0] > 2.0
-    controller = load_controller(controller_path("baseline"), tuple(model.actuated))
+    controller = load_controller(controller_path("baseline"), model)
     reference, x0, _ = tracked_reference_and_start(model, controller)
     ours = ClosedLoop(model, mode="held").run(
         x0, 2.0, controller.vector(), reference, model.default_parameters

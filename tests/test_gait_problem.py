@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 from biogait.controller.contact_pattern import NORMATIVE_PATTERN
-from biogait.controller.legs import joint_kind
 from biogait.controller.parameters import ControllerFileError
 from biogait.controller.reference import load_fourier_csv
+from biogait.legs import joint_kind
 from biogait.optimize.gait.problem import GaitProblem
 from biogait.optimize.gait.terms import TERM_NAMES, TERMS, WEIGHT_KEYS
 from biogait.optimize.gait.transcription import GaitCollocation, swing_window
@@ -90,7 +90,8 @@ def test_the_point_rows_are_base_clearance_and_moments_with_their_bounds(small):
     assert np.all(lower[base] == 0) and np.all(upper[base] == 0)
     moments = small.rows["moments"]
     limits = np.tile(
-        [problem.moment_limits[joint_kind(j)] for j in model.actuated], small.layout.points - 1
+        [problem.moment_limits[joint_kind(model, j)] for j in model.actuated],
+        small.layout.points - 1,
     )
     np.testing.assert_allclose(upper[moments], limits)
     np.testing.assert_allclose(lower[moments], -limits)
@@ -114,7 +115,9 @@ def test_the_point_rows_are_base_clearance_and_moments_with_their_bounds(small):
         phase = small.times[point + 1] / problem.period
         assert (phase - start) % 1.0 <= (end - start) % 1.0
     assert clearance.stop > clearance.start  # the windows hold points
-    assert joint_kind("hip_flexion_l") == "hip" and joint_kind("knee_angle_r") == "knee"
+    assert (
+        joint_kind(model, "hip_flexion_l") == "hip" and joint_kind(model, "knee_angle_r") == "knee"
+    )
 
 
 def test_the_registry_names_each_term_once_and_the_weights_file_every_key():

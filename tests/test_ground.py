@@ -114,7 +114,7 @@ def test_a_gait_meets_steps_in_mid_stance():
     assert not survives_step(setup, 0.2, at)
 
 
-def test_a_start_state_records_its_ground(tmp_path, shipped_optimum):
+def test_a_start_state_records_its_ground(model, tmp_path, shipped_optimum):
     from dataclasses import replace
 
     from biogait.controller.parameters import ControllerFileError, load_controller, write_controller
@@ -124,7 +124,7 @@ def test_a_start_state_records_its_ground(tmp_path, shipped_optimum):
     on_slope = replace(controller, initial_state={**controller.initial_state, "ground": "slope:-5"})
     path = tmp_path / "c.toml"
     write_controller(path, on_slope, ["a test"])
-    back = load_controller(path, controller.joints)
+    back = load_controller(path, model)
     assert back.start_ground == Slope(-5.0)
     assert (
         back.start_state(list(controller.initial_state["q"])).tolist()
@@ -132,7 +132,7 @@ def test_a_start_state_records_its_ground(tmp_path, shipped_optimum):
     )
     path.write_text(path.read_text().replace("'slope:-5'", "'slope:95'"))
     with pytest.raises(ControllerFileError, match="initial_state.ground"):
-        load_controller(path, controller.joints)
+        load_controller(path, model)
 
 
 def test_a_periodic_gait_needs_level_ground_or_a_slope(model):

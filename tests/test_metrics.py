@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from biogait.controller.body import body_weight
-from biogait.controller.legs import foot_spheres
 from biogait.controller.reference import load_fourier_csv
 from biogait.controller.results import metrics
+from biogait.legs import foot_spheres
 
 
 def made_up_run(model, data, seconds=2.0, dt=1e-3):

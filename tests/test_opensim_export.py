@@ -181,7 +181,7 @@ def test_opensim_as_the_plant_agrees_with_ours(model):
     from biogait.interop.opensim_plant import run_opensim_plant
 
     reference = load_fourier_csv(CONSISTENT_REFERENCE)
-    c = load_controller(BASELINE, tuple(model.actuated)).vector()
+    c = load_controller(BASELINE, model).vector()
     x0 = reference_state(model, reference)
     theirs = run_opensim_plant(model, x0, 1.12, c, reference)
     ours = ClosedLoop(model, step=5e-5).run(x0, 1.12, c, reference, model.default_parameters)

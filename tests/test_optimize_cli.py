@@ -41,11 +41,9 @@ def test_a_run_writes_a_controller_that_walks_the_gait(model, tmp_path):
     assert metrics["provenance"]["inputs"]["controller"]["path"] == str(BASELINE)
     assert "mesh_check" not in metrics
     assert all(walk["fall_time"] is None for walk in metrics["walks"].values())
-    controller = load_controller(out / "controller.toml", tuple(model.actuated))
+    controller = load_controller(out / "controller.toml", model)
     assert isinstance(controller.reference, SplineGait)
-    np.testing.assert_array_equal(
-        controller.vector(), load_controller(BASELINE, tuple(model.actuated)).vector()
-    )
+    np.testing.assert_array_equal(controller.vector(), load_controller(BASELINE, model).vector())
     rows = np.genfromtxt(out / "solution.csv", delimiter=",", skip_header=2)
     assert rows.shape == (1 + 3 * defaults.MESH, 1 + 3 * model.n_coordinates)
 
@@ -95,8 +93,8 @@ def test_a_robust_run_writes_the_searched_controller_and_its_figure(model, tmp_p
     )
     assert set(rms) == set(apart) and all(0 <= rms[j] <= apart[j] for j in apart)
     assert search["best"]["cost"] <= search["start"]["cost"]
-    controller = load_controller(out / "controller.toml", tuple(model.actuated))
-    baseline = load_controller(BASELINE, tuple(model.actuated))
+    controller = load_controller(out / "controller.toml", model)
+    baseline = load_controller(BASELINE, model)
     if search["best"]["cost"] < search["start"]["cost"]:
         assert not np.array_equal(controller.vector(), baseline.vector())
     assert np.allclose(controller.bdc.sum(axis=0), 1.0)
@@ -185,7 +183,7 @@ def test_a_walked_cycle_nearly_satisfies_the_gait_problem(model):
 
     collocation = GaitCollocation(GaitProblem(model, load_fourier_csv()), mesh=50)
     reference = load_fourier_csv(CONSISTENT_REFERENCE)
-    controller = load_controller(BASELINE, tuple(model.actuated))
+    controller = load_controller(BASELINE, model)
     states, accelerations = walked_cycle(
         collocation.problem,
         collocation.times,

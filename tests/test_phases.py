@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 
 from biogait.controller.contact_pattern import MIN_SWING
-from biogait.controller.legs import foot_spheres
 from biogait.controller.parameters import BASELINE, load_controller
 from biogait.controller.phases import LOAD_THRESHOLD, LOAD_WIDTH, phase_weights
 from biogait.controller.reference import CONSISTENT_REFERENCE, load_fourier_csv
 from biogait.controller.simulation import CONTROL_PERIOD, ClosedLoop, reference_state
+from biogait.legs import foot_spheres
 
 ES, MS, TS, S = range(4)
 
@@ -98,7 +98,7 @@ def test_the_phases_of_a_simulated_gait(model):
     right foot is a bounce shorter than the contact pattern's MIN_SWING (the baseline's
     heel bounces once, about 30 ms after heel strike)."""
     reference = load_fourier_csv(CONSISTENT_REFERENCE)
-    controller = load_controller(BASELINE, tuple(model.actuated))
+    controller = load_controller(BASELINE, model)
     loop = ClosedLoop(model, mode="held")
     run = loop.run(
         reference_state(model, reference),

@@ -78,7 +78,7 @@ def test_shipped_reference_meets_the_ground(model, data, shipped):
 
 
 def test_baseline_walks_six_cycles_on_the_consistent_reference(model, data, shipped):
-    baseline = load_controller(BASELINE, tuple(model.actuated))
+    baseline = load_controller(BASELINE, model)
     loop = ClosedLoop(model)
     x0 = reference_state(model, shipped)
     run = loop.run(x0, 6 * 1.12, baseline.vector(), shipped, model.default_parameters)

@@ -136,7 +136,7 @@ def test_the_library_run_is_the_commands(model):
     from biogait.controller.simulation import Push, reference_state
     from biogait.interop.opensim_plant import OpenSimPlant
 
-    controller = load_controller(BASELINE, tuple(model.actuated))
+    controller = load_controller(BASELINE, model)
     reference, data = load_fourier_csv(CONSISTENT_REFERENCE), load_fourier_csv()
     x0 = reference_state(model, reference)
     plain = simulate_controller(model, controller, reference, x0, 3, data)

@@ -26,7 +26,7 @@ from biogait.controller.stability import (
 @pytest.mark.parametrize("mode", ["continuous", "held"])
 def test_monodromy_matches_finite_differences_of_the_simulation(model, mode):
     reference = load_fourier_csv(CONSISTENT_REFERENCE)
-    c = load_controller(BASELINE, tuple(model.actuated)).vector()
+    c = load_controller(BASELINE, model).vector()
     x0 = reference_state(model, reference)
     result = floquet(model, x0, c, reference, mode)
     loop = ClosedLoop(model, mode=mode, updates_per_chunk=112)
@@ -51,7 +51,7 @@ def test_monodromy_matches_finite_differences_of_the_simulation(model, mode):
 
 
 def _orbit(model, name):
-    controller = load_controller(controller_path(name), tuple(model.actuated))
+    controller = load_controller(controller_path(name), model)
     reference = controller.reference or load_fourier_csv(CONSISTENT_REFERENCE)
     x0 = controller.start_state(model.coordinates)
     if x0 is None:
@@ -279,12 +279,10 @@ def test_an_orbit_the_simulation_does_not_walk_gives_no_verdict(model):
     from biogait.controller.stability import walks_orbit
 
     reference = load_fourier_csv(CONSISTENT_REFERENCE)
-    typed_in_degrees = replace(
-        load_controller(BASELINE, tuple(model.actuated)), tilt_target=-6.0
-    ).vector()
+    typed_in_degrees = replace(load_controller(BASELINE, model), tilt_target=-6.0).vector()
     x0 = reference_state(model, reference)
     assert periodic_orbit(model, x0, typed_in_degrees, reference) is None
-    baseline = load_controller(BASELINE, tuple(model.actuated)).vector()
+    baseline = load_controller(BASELINE, model).vector()
     found = periodic_orbit(model, x0, baseline, reference)
     assert found is not None and walks_orbit(model, found, baseline, reference)
 

@@ -19,7 +19,7 @@ from biogait.controller.simulation import (
 @pytest.fixture(scope="module")
 def walk(model):
     reference = load_fourier_csv(CONSISTENT_REFERENCE)
-    c = load_controller(BASELINE, tuple(model.actuated)).vector()
+    c = load_controller(BASELINE, model).vector()
     return reference, c, reference_state(model, reference)
 
 

@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from ..controller.parameters import BASELINE, SHIPPED, load_controller
-from ..controller.reference import CONSISTENT_REFERENCE, RAW_PERIOD, load_fourier_csv
+from ..controller.reference import CONSISTENT_REFERENCE, RAW_PERIOD, model_gait
 from ..controller.simulation import DEFAULT_STEPS, INTEGRATORS, ClosedLoop, reference_state
 from ..controller.step_halving import step_halving
 from ..interop.mujoco_model import mjcf
@@ -71,8 +71,8 @@ def our_runs() -> tuple[dict, np.ndarray]:
     s)), after a first run that builds it and checks that the gait walks; and the start
     state."""
     model = load()
-    reference = load_fourier_csv(CONSISTENT_REFERENCE)
-    c = load_controller(BASELINE, tuple(model.actuated)).vector()
+    reference = model_gait(model, CONSISTENT_REFERENCE)
+    c = load_controller(BASELINE, model).vector()
     x0 = reference_state(model, reference)
     duration = CYCLES * reference.period
     runs = {}

@@ -35,7 +35,7 @@ def cmd_stability(args) -> int:
     from ..provenance import provenance
 
     model = subject_model(load(), args.subject)
-    controller = load_controller(controller_path(args.params), tuple(model.actuated))
+    controller = load_controller(controller_path(args.params), model)
     reference, x0, start_from = tracked_reference_and_start(model, controller)
     x0 = for_subject(model, controller, start_from, x0, args.subject)
     for phase in args.push_start:
@@ -145,7 +145,7 @@ def cmd_robustness(args) -> int:
         )
     params = controller_path(args.params)
     model = load()
-    controller = load_controller(params, tuple(model.actuated))  # bad files fail here
+    controller = load_controller(params, model)  # bad files fail here
     file_start_state(model, controller)
     run = args.cycles * (controller.reference.period if controller.reference else RAW_PERIOD)
     for onset, option in ((max(onsets), "--push-start"), (PAPER_ONSET, "--cycles")):
@@ -249,7 +249,7 @@ def cmd_steps(args) -> int:
 
     model = load()
     params_path = controller_path(args.params)
-    load_controller(params_path, tuple(model.actuated))  # bad files fail here
+    load_controller(params_path, model)  # bad files fail here
     if args.cycles < MIN_CYCLES:
         raise UsageError(
             f"--cycles = {args.cycles:g}: the step lies in cycle {STEP_CYCLE + 1}; "

@@ -44,13 +44,13 @@ def _reference(choice: str, model):
         CONSISTENT_REFERENCE,
         RAW_REFERENCE,
         TILT_OSCILLATION,
-        load_fourier_csv,
+        model_gait,
     )
     from ..input_files import InputFileError
 
     path = {"consistent": CONSISTENT_REFERENCE, "raw": RAW_REFERENCE}.get(choice, Path(choice))
     try:
-        reference = load_fourier_csv(path)
+        reference = model_gait(model, path)
     except InputFileError as err:
         raise UsageError(f"--reference = {choice!r}: {err}") from None
     for name in reference.coordinates:
@@ -147,12 +147,12 @@ def _simulation_inputs(args) -> _SimulationInputs:
     import numpy as np
 
     from ..controller.parameters import controller_path, load_controller
-    from ..controller.reference import load_fourier_csv
+    from ..controller.reference import model_gait
     from ..controller.simulation import Push, for_subject, start_state
 
     model = load_model(args)
     params_path = controller_path(args.params)
-    controller = load_controller(params_path, tuple(model.actuated))
+    controller = load_controller(params_path, model)
     if args.reference is None and controller.reference is not None:
         reference_path, reference = params_path, controller.reference
         reference_name = f"{args.params or 'baseline'} [reference]"
@@ -182,7 +182,7 @@ def _simulation_inputs(args) -> _SimulationInputs:
         model,
         params_path,
         controller,
-        load_fourier_csv(),
+        model_gait(model),
         reference_name,
         reference_path,
         reference,
@@ -317,7 +317,7 @@ def _run_model(run: Path):
 def cmd_fit_reference(args) -> int:
     import numpy as np
 
-    from ..controller.reference import RAW_REFERENCE, load_fourier_csv, write_fourier_csv
+    from ..controller.reference import RAW_REFERENCE, model_gait, write_fourier_csv
     from ..controller.reference_fit import FitSettings, fit_reference, provenance
 
     output = checked_output(args, ResultFile, RAW_REFERENCE)
@@ -335,7 +335,7 @@ def cmd_fit_reference(args) -> int:
         start = time.perf_counter()
         result = fit_reference(
             model,
-            load_fourier_csv(),
+            model_gait(model),
             settings,
             print_level=5,
             ipopt_options={"ipopt.print_frequency_iter": 10},

@@ -50,7 +50,7 @@ def walk_fmu(fmu: str, controller: str = "robust", duration: float = 2 * RAW_PER
     from fmpy.fmi2 import FMU2Slave
 
     model = load()
-    parameters = load_controller(controller_path(controller), tuple(model.actuated))
+    parameters = load_controller(controller_path(controller), model)
     reference, x0, _ = tracked_reference_and_start(model, parameters)
     rows = reference.controller_rows(model.actuated)
     update = closed_loop_functions(model)["update_sampled"]

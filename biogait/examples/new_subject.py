@@ -15,7 +15,7 @@ import argparse
 from biogait.anthropometry import Subject, segment_table, subject_model
 from biogait.controller.evaluation import SimulationResult, simulate_controller
 from biogait.controller.parameters import BASELINE, load_controller
-from biogait.controller.reference import load_fourier_csv
+from biogait.controller.reference import model_gait
 from biogait.controller.simulation import for_subject, tracked_reference_and_start
 from biogait.model import load
 
@@ -23,10 +23,10 @@ from biogait.model import load
 def walk_subject(subject: Subject, cycles: float = 4) -> tuple[dict, SimulationResult]:
     """(the subject's segment table, the baseline controller's walk of ``cycles`` cycles)."""
     model = subject_model(load(), subject)
-    controller = load_controller(BASELINE, tuple(model.actuated))
+    controller = load_controller(BASELINE, model)
     reference, x0, start_from = tracked_reference_and_start(model, controller)
     x0 = for_subject(model, controller, start_from, x0, subject)  # settled onto the ground
-    walk = simulate_controller(model, controller, reference, x0, cycles, load_fourier_csv())
+    walk = simulate_controller(model, controller, reference, x0, cycles, model_gait(model))
     return segment_table(model), walk
 
 

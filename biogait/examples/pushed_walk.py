@@ -13,7 +13,7 @@ import argparse
 
 from biogait.controller.evaluation import SimulationResult, simulate_controller
 from biogait.controller.parameters import controller_path, load_controller
-from biogait.controller.reference import load_fourier_csv
+from biogait.controller.reference import model_gait
 from biogait.controller.simulation import MODES, Push, tracked_reference_and_start
 from biogait.model import load
 
@@ -21,9 +21,9 @@ from biogait.model import load
 def pushed_walk(force: float = 150.0, controller: str = "robust", cycles: float = 6):
     """{mode: SimulationResult} of ``cycles`` gait cycles under a ``force`` N push."""
     model = load()
-    params = load_controller(controller_path(controller), tuple(model.actuated))
+    params = load_controller(controller_path(controller), model)
     reference, x0, _ = tracked_reference_and_start(model, params)
-    data = load_fourier_csv()  # the human data the run is judged against
+    data = model_gait(model)  # the human data the run is judged against
     return {
         mode: simulate_controller(
             model, params, reference, x0, cycles, data, mode, Push(force, 1.5, 0.2)

@@ -23,7 +23,7 @@ from biogait.model import load
 def orbits(controller: str = "robust") -> dict[str, PeriodicOrbit | None]:
     """{mode: the periodic orbit (None if Newton found none)} of the shipped ``controller``."""
     model = load()
-    params = load_controller(controller_path(controller), tuple(model.actuated))
+    params = load_controller(controller_path(controller), model)
     reference, x0, _ = tracked_reference_and_start(model, params)
     return {
         mode: periodic_orbit(model, x0, params.vector(), reference, mode=mode) for mode in MODES

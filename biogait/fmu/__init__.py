@@ -40,9 +40,9 @@ import numpy as np
 
 from ..atomic import SIGNATURE
 from ..clib import compiler
-from ..controller.legs import foot_spheres
 from ..controller.results import coordinate_unit
 from ..controller.simulation import point_wrenches
+from ..legs import foot_spheres
 from ..model import GeneratedModel
 
 GLUE = Path(__file__).resolve().parent / "fmi2.c"
@@ -103,11 +103,11 @@ def plant_function(model: GeneratedModel) -> ca.Function:
 def variables(model: GeneratedModel) -> list[dict]:
     """Every FMU variable in value-reference order: name, causality, unit, description,
     start (or None)."""
-    from ..controller.reference import CONSISTENT_REFERENCE, load_fourier_csv
+    from ..controller.reference import CONSISTENT_REFERENCE, model_gait
     from ..controller.simulation import reference_state
 
     n = model.n_coordinates
-    start = reference_state(model, load_fourier_csv(CONSISTENT_REFERENCE))
+    start = reference_state(model, model_gait(model, CONSISTENT_REFERENCE))
     states = []
     for i, c in enumerate(model.coordinates):
         unit = coordinate_unit(model, c)

@@ -33,9 +33,9 @@ import numpy as np
 from ...clib import compiled_function
 from ...controller.body import body_mass, body_weight
 from ...controller.ground import GroundModel
-from ...controller.legs import SIDES, foot_spheres
 from ...controller.reference import FourierGait, fourier_basis
 from ...controller.simulation import point_wrenches, sphere_contacts
+from ...legs import SIDES, foot_spheres
 from ...model import GeneratedModel
 from .terms import TERMS, Term
 

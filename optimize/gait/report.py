@@ -19,8 +19,8 @@ import numpy as np
 from ...controller.body import body_mass, body_weight
 from ...controller.contact_pattern import HUMAN_PEAK_MOMENTS, STANCE_LOAD, contact_pattern
 from ...controller.ground import GroundModel
-from ...controller.legs import SIDES, foot_spheres, joint_kind
 from ...controller.simulation import point_wrenches, sphere_contacts
+from ...legs import SIDES, foot_spheres, joint_kind
 from ...model import GeneratedModel
 from .terms import term_weights
 
@@ -85,7 +85,7 @@ def gait_figures(collocation, scaled: np.ndarray, smoothing: float) -> dict:
     loaded = normal[:, one] > STANCE_LOAD  # a sphere carrying what makes a foot loaded
     moments = {}
     for kind in HUMAN_PEAK_MOMENTS:
-        rows = [i for i, j in enumerate(model.actuated) if joint_kind(j) == kind]
+        rows = [i for i, j in enumerate(model.actuated) if joint_kind(model, j) == kind]
         moments[kind] = float(np.abs(tau[rows]).max() / mass)
     return {
         "objective": objective,

@@ -37,8 +37,8 @@ from functools import cached_property
 import casadi as ca
 import numpy as np
 
-from ...controller.legs import foot_of, joint_kind
 from ...controller.limits import MIN_PELVIS_HEIGHT, TILT_LIMITS
+from ...legs import foot_of, joint_kind
 from ..collocation import radau
 from .points import PointFunctions
 from .problem import GaitProblem
@@ -257,7 +257,7 @@ class GaitCollocation:
             clearance.append(k[swinging] * per_point + functions.n_base + row)
         keep("clearance", np.sort(np.concatenate(clearance)), problem.swing_clearance, np.inf)
         first = functions.n_base + len(functions.spheres)
-        limit = np.array([problem.moment_limits[joint_kind(j)] for j in model.actuated])
+        limit = np.array([problem.moment_limits[joint_kind(model, j)] for j in model.actuated])
         keep(
             "moments",
             (k[:, None] * per_point + first + np.arange(len(limit))).ravel(),
