@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from ..anthropometry import Subject, subject_model
-from ..model import load
+from ..model_spec import load_from
 from ..workers import process_pool
 from .defaults import PUSH_DURATION, PUSH_START
 from .ground import GroundModel
@@ -46,8 +46,9 @@ SWEEP_ONSETS = (1.12, 1.26, 1.4, 1.5, 1.68, 1.82, 1.96, 2.1)
 class SweepSetup:
     """What every run shares: the controller file, mode, length, ground (the start state
     lifted onto it; by default the ground the start state stands on), subject (by default
-    the shipped model's; the start state settled for another) and integrator step (s; by
-    default the mode's)."""
+    the shipped model's; the start state settled for another), integrator step (s; by
+    default the mode's) and model (a name or model file, :func:`~biogait.model_spec.load_from`;
+    by default the default model)."""
 
     params: str
     mode: str = "held"
@@ -55,6 +56,7 @@ class SweepSetup:
     ground: GroundModel | None = None
     subject: Subject | None = None
     step: float | None = None
+    model: str | None = None
 
 
 _CONTEXTS: dict[SweepSetup, dict] = {}
@@ -64,7 +66,7 @@ def run_context(setup: SweepSetup) -> dict:
     """The model, loop, controller, reference, start and unpushed run of ``setup``, built
     once per process (and kept for every setup the process has seen)."""
     if setup not in _CONTEXTS:
-        model = subject_model(load(), setup.subject)
+        model = subject_model(load_from(setup.model), setup.subject)
         controller = load_controller(setup.params, model)
         reference, x0, start_from = tracked_reference_and_start(model, controller)
         x0 = for_subject(model, controller, start_from, x0, setup.subject)

@@ -21,8 +21,7 @@ from ..atomic import ResultFolder
 from ..controller.evaluation import simulate_controller, write_simulation
 from ..controller.parameters import BASELINE, load_controller
 from ..controller.reference import CONSISTENT_REFERENCE, model_gait
-from ..controller.simulation import MODES, Push, tracked_reference_and_start
-from ..model import load
+from ..controller.simulation import MODES, Push, for_subject, tracked_reference_and_start
 from .output import write_optimize_result
 from .pipeline import OptimizeSettings, load_inputs, optimize_gait
 
@@ -64,7 +63,7 @@ def run_demo(settings: DemoSettings, out: Path, argv: list[str], progress=print)
     with _step_folder(out / "optimize", argv) as step:
         write_optimize_result(step.path, result, settings.optimize, inputs, argv)
     controllers = {"baseline": BASELINE, "robust": out / "optimize" / "controller.toml"}
-    runs = _compare(controllers, out, argv)
+    runs = _compare(inputs.model, settings.optimize.subject, controllers, out, argv)
     return DemoResult(result.metrics, runs, tuple(controllers))
 
 
@@ -73,16 +72,16 @@ def _step_folder(path: Path, argv: list[str]) -> ResultFolder:
     return ResultFolder(path, "--out", (), command=" ".join(["biogait", *argv]))
 
 
-def _compare(controllers: dict[str, Path], out: Path, argv) -> dict[str, dict]:
-    """Each controller simulated under :data:`PUSH` in both modes, from its own start
-    state, written into ``out/NAME`` (held) and ``out/NAME-continuous``; their metrics by
-    folder name."""
-    model = load()
+def _compare(model, subject, controllers: dict[str, Path], out: Path, argv) -> dict[str, dict]:
+    """Each controller simulated on ``model`` (``subject``'s, None: the shipped one's) under
+    :data:`PUSH` in both modes, from its own start state, written into ``out/NAME`` (held)
+    and ``out/NAME-continuous``; their metrics by folder name."""
     data = model_gait(model)
     runs = {}
     for name, path in controllers.items():
         controller = load_controller(path, model)
         reference, x0, start_from = tracked_reference_and_start(model, controller)
+        x0 = for_subject(model, controller, start_from, x0, subject)
         own = controller.reference is not None
         for mode in MODES:
             folder = out / (name + ("" if mode == "held" else "-continuous"))

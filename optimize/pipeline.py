@@ -47,6 +47,7 @@ from ..controller.simulation import (
     tracked_reference_and_start,
 )
 from ..model import GeneratedModel, load
+from ..model_spec import load_from
 from .controller_problem import ControllerProblem
 from .controller_search import ControllerSearch, search_controller
 from .defaults import (
@@ -72,19 +73,21 @@ from .weights import DEFAULT_WEIGHTS, load_weights
 class OptimizeSettings:
     """What ``biogait optimize`` takes; the defaults are the command's.
 
-    ``params``: the controller (a file or a shipped controller's name; default the
-    baseline) whose walk is the guess and whose gains and balance coefficients the derived
-    reference is for; ``subject``: the subject (:mod:`~biogait.anthropometry`; default the
-    shipped model's); ``ground``: level or a slope; ``weights``: the objective's weights
-    file; ``mesh``: collocation intervals; ``check_mesh``: the mesh check's (0: none);
-    ``guess``: one of GUESSES (the walk's cycle, or it perturbed); ``guess_cycle``: which
-    cycle; ``max_iter``: Ipopt's limit per stage; ``ipopt``: more Ipopt options
-    ("ipopt.NAME": value); ``print_every``: Ipopt's iteration lines, one per that many (0:
-    none); ``robust``: then the controller for the gait (:mod:`.controller_problem`), from
-    the ``params`` controller, over ``evaluations`` candidates with ``seed`` on
-    ``workers`` processes (default one per core)."""
+    ``params``: the controller (a file or a shipped controller's name; default the baseline)
+    whose walk is the guess and whose gains and balance coefficients the derived reference
+    is for; ``model``: the model (a name or model file,
+    :func:`~biogait.model_spec.load_from`; default the default model); ``subject``: the
+    subject (:mod:`~biogait.anthropometry`; default the shipped model's); ``ground``: level
+    or a slope; ``weights``: the objective's weights file; ``mesh``: collocation intervals;
+    ``check_mesh``: the mesh check's (0: none); ``guess``: one of GUESSES (the walk's cycle,
+    or it perturbed); ``guess_cycle``: which cycle; ``max_iter``: Ipopt's limit per stage;
+    ``ipopt``: more Ipopt options ("ipopt.NAME": value); ``print_every``: Ipopt's iteration
+    lines, one per that many (0: none); ``robust``: then the controller for the gait
+    (:mod:`.controller_problem`), from the ``params`` controller, over ``evaluations``
+    candidates with ``seed`` on ``workers`` processes (default one per core)."""
 
     params: str | Path | None = None
+    model: str | Path | None = None
     subject: Subject | None = None
     ground: GroundModel = LEVEL
     weights: Path = DEFAULT_WEIGHTS
@@ -148,7 +151,7 @@ class OptimizeResult:
 def load_inputs(settings: OptimizeSettings) -> OptimizeInputs:
     """Load and check the settings' files before anything is computed: a bad controller or
     weights file raises a one-line ControllerFileError."""
-    model = subject_model(load(), settings.subject)
+    model = subject_model(load_from(settings.model), settings.subject)
     controller = load_controller(controller_path(settings.params), model)
     file_start_state(model, controller)  # an [initial_state] out of its ranges fails now
     return OptimizeInputs(model, controller, model_gait(model), load_weights(settings.weights))

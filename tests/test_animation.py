@@ -58,7 +58,7 @@ def test_animate_draws_the_runs_subject_and_ground(tmp_path):
         )
         == 0
     )
-    model, ground = _run_model(run)
+    model, ground = _run_model(run, None)
     assert ground == Slope(5.0)
     assert model.default_parameters[model.parameter_names.index("thigh_r.mass")] == np.float64(
         0.1416 * 95

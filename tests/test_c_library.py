@@ -153,7 +153,7 @@ def installed(model, tmp_path_factory):
     prefix = tmp_path_factory.mktemp("install") / "prefix"
     (prefix / "lib").mkdir(parents=True)
     (prefix / "lib" / "libother.so").write_text("another package's library")
-    assert main(["build", model.name, "--out", str(prefix)]) == 0
+    assert main(["build", "--model", model.name, "--out", str(prefix)]) == 0
     return prefix
 
 
@@ -246,11 +246,13 @@ def test_three_models_install_into_one_prefix_and_link_into_one_program(model, t
             atol=1e-12 * np.abs(expected).max(),
         )
     assert (prefix / "include" / "other.h").read_text() == "/* another package's header */\n"
-    assert main(["build", model.name, "--out", str(prefix)]) == 0  # its own files: replaced
+    assert (
+        main(["build", "--model", model.name, "--out", str(prefix)]) == 0
+    )  # its own files: replaced
     header = prefix / "include" / f"{model.name}.h"
     header.write_text(header.read_text() + "/* a user's edit */\n")
     before = {p: p.read_bytes() for p in prefix.rglob("*") if p.is_file() and not p.is_symlink()}
-    assert main(["build", model.name, "--out", str(prefix)]) == 2
+    assert main(["build", "--model", model.name, "--out", str(prefix)]) == 2
     after = {p: p.read_bytes() for p in prefix.rglob("*") if p.is_file() and not p.is_symlink()}
     assert after == before
 

@@ -36,6 +36,7 @@ LAYERS = (
     (
         "biogait.generated",
         "biogait.model",
+        "biogait.model_spec",
         "biogait.legs",
         "biogait.clib",
         "biogait.anthropometry",

@@ -1,5 +1,5 @@
-"""The README's quick start and its Python example run as written, in a fresh folder, and
-print what the README says they print."""
+"""The README: its quick start and its Python example run as written, in a fresh folder, and
+print what the README says they print; it stays a short guide."""
 
 import re
 import subprocess
@@ -59,3 +59,11 @@ def test_the_python_example_runs_as_written(tmp_path):
     assert result.returncode == 0, result.stderr
     assert result.stdout.strip() == "fell at None"
     assert list(tmp_path.iterdir()) == []  # the library call writes nothing
+
+
+def test_the_readme_is_a_short_guide_that_stays_in_the_repository():
+    """At most 200 lines, no session diary, and no file outside the repository named."""
+    text = README.read_text()
+    assert len(text.splitlines()) <= 200
+    for phrase in ("SPEC.md", "../shared", "session ", "design card"):
+        assert phrase not in text, phrase

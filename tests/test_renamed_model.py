@@ -31,22 +31,30 @@ def _renames() -> dict[str, str]:
 
 
 @pytest.fixture(scope="module")
-def renamed(tmp_path_factory):
-    """(the renamed model, the baseline controller for it, the renames)."""
+def renamed_files(tmp_path_factory):
+    """(the renamed model file, the baseline controller file for it, the renames)."""
     folder = tmp_path_factory.mktemp("renamed")
     renames = _renames()
     text = model_file().read_text().replace('name = "amini2025"', 'name = "renamed"', 1)
     text = re.sub(r'"(\w+)"', lambda m: f'"{renames.get(m.group(1), m.group(1))}"', text)
     path = folder / "renamed.toml"
     path.write_text(text)
-    regenerate(path, folder / "generated")
-    model = load("renamed", folder / "generated")
-    assert not set(renames) & set(model.coordinates + model.point_names)
     controller_text = BASELINE.read_text()
     for old in load().actuated:
         controller_text = re.sub(rf"\b{old}\b", renames[old], controller_text)
     controller_path = folder / "baseline.toml"
     controller_path.write_text(controller_text)
+    return path, controller_path, renames
+
+
+@pytest.fixture(scope="module")
+def renamed(renamed_files, tmp_path_factory):
+    """(the renamed model, the baseline controller for it, the renames)."""
+    path, controller_path, renames = renamed_files
+    root = tmp_path_factory.mktemp("generated")
+    regenerate(path, root)
+    model = load("renamed", root)
+    assert not set(renames) & set(model.coordinates + model.point_names)
     return model, load_controller(controller_path, model), renames
 
 
@@ -123,3 +131,23 @@ def test_a_subject_scales_the_renamed_model_as_the_shipped_one(model, renamed):
 
     assert {renamed_parameter(name): value for name, value in ours.items()} == theirs
     assert ours != dict(zip(model.parameter_names, model.default_parameters))
+
+
+def test_the_command_line_takes_the_model_file(renamed_files, renamed, tmp_path):
+    """`biogait simulate --model FILE` generates the file's model into the cache and walks
+    it as the library does; `biogait animate` of that run needs the same --model (the run
+    names a model generated/ does not hold) and refuses another model."""
+    from biogait.cli import main
+    from biogait.controller.results import read_simulation_metrics
+
+    path, controller_path, _ = renamed_files
+    out = tmp_path / "run"
+    argv = ["--params", str(controller_path), "--cycles", "3", "--out", str(out)]
+    assert main(["simulate", "--model", str(path), *argv]) == 0
+    metrics = read_simulation_metrics(out)
+    library = _walk(renamed[0], renamed[1], "held")
+    assert metrics["model"] == "renamed" and metrics["status"] == "walked"
+    assert metrics["rmse_deg"] == pytest.approx(library.summary["rmse_deg"], rel=1e-9)
+    assert main(["animate", str(out), "--dry-run"]) == 2  # renamed is not in generated/
+    assert main(["animate", str(out), "--model", "amini2025", "--dry-run"]) == 2
+    assert main(["animate", str(out), "--model", str(path), "--dry-run"]) == 0

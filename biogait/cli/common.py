@@ -29,6 +29,33 @@ def ground(text: str):
         raise argparse.ArgumentTypeError(str(err)) from None
 
 
+def model_spec(text: str) -> str:
+    """An argparse ``type=``: a model (:func:`~..model_spec.load_from`): a generated model's
+    name, or a model file ending in .toml that exists."""
+    from ..model_spec import generated_models, is_model_file
+
+    if is_model_file(text):
+        if not Path(text).is_file():
+            raise argparse.ArgumentTypeError(f"{text}: no such file")
+    elif text not in generated_models():
+        raise argparse.ArgumentTypeError(
+            f"{text!r}: no generated model of that name ({', '.join(generated_models())}); "
+            "a model file's name ends in .toml"
+        )
+    return text
+
+
+def add_model_option(p, default: str = DEFAULT_MODEL) -> None:
+    """``--model NAME|FILE``: the model a command works on (``default`` in words)."""
+    p.add_argument(
+        "--model",
+        type=model_spec,
+        metavar="NAME|FILE",
+        help="a generated model's name, or a model file (.toml), generated on first use "
+        f"into the cache (default: {default})",
+    )
+
+
 def subject(text: str):
     """An argparse ``type=``: a subject ``height=M,mass=KG``
     (:func:`~..anthropometry.parse_subject`)."""
@@ -52,11 +79,12 @@ def add_subject_option(p: argparse.ArgumentParser) -> None:
 
 
 def load_model(args):
-    """The default model, with ``args.subject``'s parameters if given."""
+    """The model of ``args.model`` (default: the default model), with ``args.subject``'s
+    parameters if the command takes a subject and one is given."""
     from ..anthropometry import subject_model
-    from ..model import load
+    from ..model_spec import load_from
 
-    return subject_model(load(), args.subject)
+    return subject_model(load_from(args.model), getattr(args, "subject", None))
 
 
 class UsageError(Exception):
@@ -105,7 +133,12 @@ def checked_output(args, kind=ResultFolder, *inputs, option="--out", target=None
 
 
 def model_path(args) -> Path:
-    return Path(args.model) if args.model else model_file(DEFAULT_MODEL)
+    """The model file of ``args.model``: the file given, or a shipped model's own."""
+    from ..model_spec import is_model_file
+
+    if args.model and is_model_file(args.model):
+        return Path(args.model)
+    return model_file(args.model or DEFAULT_MODEL)
 
 
 def progress_line(label: str):
@@ -137,17 +170,6 @@ def add_out_option(p: argparse.ArgumentParser, default: str, metavar: str = "DIR
         metavar=metavar,
         default=default,
         help=f"the result {what} (default {default}); replaced only if biogait wrote it",
-    )
-
-
-def add_model_name_argument(p: argparse.ArgumentParser) -> None:
-    """The optional positional MODEL: a generated model's name."""
-    p.add_argument(
-        "model_name",
-        nargs="?",
-        default=DEFAULT_MODEL,
-        metavar="MODEL",
-        help=f"a generated model's name (default {DEFAULT_MODEL})",
     )
 
 

@@ -7,7 +7,15 @@ from dataclasses import replace
 
 from ..atomic import ResultFolder
 from ..optimize import defaults
-from .common import EVALUATIONS, MESH, add_dry_run_option, add_out_option, checked_output
+from .common import (
+    EVALUATIONS,
+    MESH,
+    add_dry_run_option,
+    add_model_option,
+    add_out_option,
+    add_subject_option,
+    checked_output,
+)
 
 
 def cmd_demo(args) -> int:
@@ -15,7 +23,13 @@ def cmd_demo(args) -> int:
     from ..optimize.demo import DemoFailed, DemoSettings, run_demo
 
     settings = DemoSettings(
-        replace(DemoSettings.optimize, mesh=args.mesh, evaluations=args.evaluations)
+        replace(
+            DemoSettings.optimize,
+            mesh=args.mesh,
+            evaluations=args.evaluations,
+            model=args.model,
+            subject=args.subject,
+        )
     )
     output = checked_output(args, ResultFolder)
     if output is None:
@@ -98,5 +112,7 @@ def add_parsers(sub) -> None:
         metavar="N",
         help=f"controllers the search simulates (default {defaults.EVALUATIONS})",
     )
+    add_model_option(p)
+    add_subject_option(p)
     add_dry_run_option(p)
     p.set_defaults(run=cmd_demo)

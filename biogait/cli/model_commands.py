@@ -11,30 +11,19 @@ from pathlib import Path
 
 from ..atomic import ResultFile
 from ..checks import number
-from ..model import DEFAULT_MODEL, GENERATED_ROOT
+from ..model import GENERATED_ROOT
 from .common import (
     UsageError,
     add_dry_run_option,
-    add_model_name_argument,
+    add_model_option,
     add_subject_option,
     checked_output,
+    load_model,
     model_path,
     require_extra,
 )
 
 EXAMPLE_SOURCE = Path(__file__).resolve().parents[1] / "examples" / "model_example.c"
-
-
-def _generated(name: str):
-    """The generated model of that name, or a one-line refusal."""
-    from ..model import load
-
-    if not (name.isidentifier() and (GENERATED_ROOT / name / "manifest.json").is_file()):
-        raise UsageError(
-            f"MODEL = {name!r}: no generated model of that name in "
-            f"{GENERATED_ROOT} (run `biogait regenerate --model FILE`)"
-        )
-    return load(name)
 
 
 def cmd_regenerate(args) -> int:
@@ -82,7 +71,7 @@ def cmd_build(args) -> int:
     from ..clib import shared_library
     from ..install import check_install, library_files, run_install
 
-    model = _generated(args.model_name)
+    model = load_model(args)
     if args.out is None:
         if args.dry_run:
             print(f"dry run: {model.name} would be compiled")
@@ -112,7 +101,7 @@ def cmd_example(args) -> int:
 
     from ..clib import compile_cached
 
-    model = _generated(args.model_name)
+    model = load_model(args)
     executable = compile_cached(
         [EXAMPLE_SOURCE, model.c_source],
         f"{model.name}_example",
@@ -174,7 +163,7 @@ def cmd_export_fmu(args) -> int:
     """Write an FMI 2.0 model-exchange FMU of the passive model with contact."""
     from ..fmu import export_fmu
 
-    model = _generated(args.model_name)
+    model = load_model(args)
     if Path(args.out).suffix != ".fmu":
         raise UsageError(f"--out = {args.out!r}: name a .fmu file")
     output = checked_output(args, ResultFile, model.c_source)
@@ -214,9 +203,9 @@ def cmd_import_osim(args) -> int:
 def cmd_subject(args) -> int:
     """A subject's segments from de Leva's table beside the shipped model's."""
     from ..anthropometry import PAPER_SUBJECT, segment_table, subject_model
-    from ..model import load
+    from ..model_spec import load_from
 
-    model = load()
+    model = load_from(args.model)
     subject = args.subject or PAPER_SUBJECT
     table, shipped = segment_table(subject_model(model, subject)), segment_table(model)
     print(
@@ -247,6 +236,7 @@ def add_parsers(sub) -> None:
         "model's; with the default subject, how close the table reproduces the "
         "shipped one.",
     )
+    add_model_option(p)
     add_subject_option(p)
     p.set_defaults(run=cmd_subject)
 
@@ -257,9 +247,7 @@ def add_parsers(sub) -> None:
         "and write its CasADi functions, C code and manifest to "
         "generated/<model>/ (atomically; unchanged models are left alone).",
     )
-    p.add_argument(
-        "--model", metavar="FILE", help=f"model file (default: the shipped {DEFAULT_MODEL}.toml)"
-    )
+    add_model_option(p)
     p.add_argument("--out", metavar="DIR", help=f"generated root (default: {GENERATED_ROOT})")
     p.add_argument(
         "--check",
@@ -280,7 +268,7 @@ def add_parsers(sub) -> None:
         "(target <model>::<model>), replacing only an earlier install's own, "
         "unchanged files.",
     )
-    add_model_name_argument(p)
+    add_model_option(p)
     p.add_argument(
         "--out",
         metavar="PREFIX",
@@ -302,7 +290,7 @@ def add_parsers(sub) -> None:
         "generated C model and run it: prints M(q) and the forward-dynamics "
         "accelerations at a state (default: all zeros).",
     )
-    add_model_name_argument(p)
+    add_model_option(p)
     p.add_argument(
         "--state", nargs="+", type=number(), metavar="X", help="q then qd (2n numbers, SI units)"
     )
@@ -318,7 +306,7 @@ def add_parsers(sub) -> None:
         "actuators on the joints; coordinate names and signs as biogait's. "
         "Runs OpenSim in a worker process.",
     )
-    p.add_argument("--model", metavar="FILE", help="model file (default: the shipped one)")
+    add_model_option(p)
     p.add_argument(
         "--out", metavar="MODEL.osim", required=True, help="the OpenSim model file to write"
     )
@@ -337,7 +325,7 @@ def add_parsers(sub) -> None:
         "Compiled for linux64 with the system C compiler; the sources ship in "
         "the FMU. biogait/examples/fmu_walk.py drives it with a controller.",
     )
-    add_model_name_argument(p)
+    add_model_option(p)
     p.add_argument("--out", metavar="MODEL.fmu", required=True, help="the FMU file to write")
     add_dry_run_option(p)
     p.set_defaults(run=cmd_export_fmu)

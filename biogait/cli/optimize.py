@@ -16,6 +16,7 @@ from .common import (
     WORKERS,
     UsageError,
     add_dry_run_option,
+    add_model_option,
     add_out_option,
     add_subject_option,
     checked_output,
@@ -137,6 +138,7 @@ def _optimize_settings(args):
         raise UsageError(f"--ipopt {' '.join(args.ipopt)}: {complaint}")
     return OptimizeSettings(
         params=args.params,
+        model=args.model,
         subject=args.subject,
         ground=args.ground,
         weights=Path(args.weights) if args.weights else OptimizeSettings.weights,
@@ -213,11 +215,12 @@ def add_parsers(sub) -> None:
     )
     problem.add_argument(
         "--params",
-        metavar="FILE|NAME",
+        metavar="NAME|FILE",
         help="the controller whose walk "
         "is the guess and whose gains the derived reference is for, a file "
         f"or {SHIPPED_CONTROLLERS} (default: baseline)",
     )
+    add_model_option(problem)
     add_subject_option(problem)
     problem.add_argument(
         "--ground",

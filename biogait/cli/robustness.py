@@ -14,9 +14,11 @@ from .common import (
     WORKERS,
     UsageError,
     add_dry_run_option,
+    add_model_option,
     add_out_option,
     add_subject_option,
     checked_output,
+    load_model,
     require_extra,
 )
 
@@ -25,16 +27,14 @@ def cmd_stability(args) -> int:
     """Floquet multipliers of the periodic gait found by Newton's method from the
     controller file's initial state (or the consistent reference's state)."""
 
-    from ..anthropometry import subject_model
     from ..controller.defaults import PUSH_DURATION
     from ..controller.parameters import controller_path, load_controller
     from ..controller.simulation import MODES, for_subject, tracked_reference_and_start
     from ..controller.stability import PushSensitivity, gait_sensitivity_norm, periodic_orbit
     from ..controller.stability_file import stability_figures, write_stability
-    from ..model import load
     from ..provenance import provenance
 
-    model = subject_model(load(), args.subject)
+    model = load_model(args)
     controller = load_controller(controller_path(args.params), model)
     reference, x0, start_from = tracked_reference_and_start(model, controller)
     x0 = for_subject(model, controller, start_from, x0, args.subject)
@@ -128,7 +128,6 @@ def cmd_robustness(args) -> int:
     from ..controller.reference import RAW_PERIOD
     from ..controller.robustness import PAPER_ONSET, SweepSetup, write_sweep
     from ..controller.simulation import DEFAULT_STEPS, file_start_state
-    from ..model import load
     from ..provenance import provenance
 
     amplitudes, onsets = list(args.push), list(args.push_start)
@@ -144,7 +143,7 @@ def cmd_robustness(args) -> int:
             "forward,backward or both"
         )
     params = controller_path(args.params)
-    model = load()
+    model = load_model(args)
     controller = load_controller(params, model)  # bad files fail here
     file_start_state(model, controller)
     run = args.cycles * (controller.reference.period if controller.reference else RAW_PERIOD)
@@ -158,7 +157,7 @@ def cmd_robustness(args) -> int:
     output = checked_output(args, ResultFolder, params)
     if output is None:
         return 0
-    setup = SweepSetup(str(params), args.mode, args.cycles, subject=args.subject)
+    setup = SweepSetup(str(params), args.mode, args.cycles, subject=args.subject, model=args.model)
     signs = {name: directions[name] for name in chosen}
     with output:
         result = _sweep(args, setup, amplitudes, onsets, signs)
@@ -243,11 +242,10 @@ def cmd_steps(args) -> int:
         step_survival,
         write_steps,
     )
-    from ..model import load
     from ..provenance import provenance
     from ..workers import process_pool
 
-    model = load()
+    model = load_model(args)
     params_path = controller_path(args.params)
     load_controller(params_path, model)  # bad files fail here
     if args.cycles < MIN_CYCLES:
@@ -264,7 +262,10 @@ def cmd_steps(args) -> int:
             start = time.perf_counter()
             try:
                 survival = step_survival(
-                    SweepSetup(str(params_path), mode, args.cycles, subject=args.subject), executor
+                    SweepSetup(
+                        str(params_path), mode, args.cycles, subject=args.subject, model=args.model
+                    ),
+                    executor,
                 )
             except StepSurvivalError as err:
                 output.discard()
@@ -301,7 +302,7 @@ def add_parsers(sub) -> None:
     )
     p.add_argument(
         "--params",
-        metavar="FILE|NAME",
+        metavar="NAME|FILE",
         help=f"controller file, or a shipped one: {SHIPPED_CONTROLLERS} (default: baseline)",
     )
     p.add_argument(
@@ -320,6 +321,7 @@ def add_parsers(sub) -> None:
         "starting this many seconds into the cycle, with --mode continuous or "
         "both ('' for none; default 0,0.14,...,0.98, eighths of the cycle)",
     )
+    add_model_option(p)
     add_subject_option(p)
     p.add_argument(
         "--out",
@@ -344,7 +346,7 @@ def add_parsers(sub) -> None:
     )
     p.add_argument(
         "--params",
-        metavar="FILE|NAME",
+        metavar="NAME|FILE",
         help=f"controller file, or a shipped one: {SHIPPED_CONTROLLERS} (default: baseline)",
     )
     p.add_argument(
@@ -365,6 +367,7 @@ def add_parsers(sub) -> None:
         type=WORKERS,
         help="processes for the bisections up and down (default: all cores; 2 are used)",
     )
+    add_model_option(p)
     add_subject_option(p)
     add_out_option(p, "results/steps")
     add_dry_run_option(p)
@@ -379,7 +382,7 @@ def add_parsers(sub) -> None:
     )
     p.add_argument(
         "--params",
-        metavar="FILE|NAME",
+        metavar="NAME|FILE",
         help=f"controller file, or a shipped one: {SHIPPED_CONTROLLERS} (default: baseline)",
     )
     p.add_argument(
@@ -431,6 +434,7 @@ def add_parsers(sub) -> None:
         metavar="ADDRESS",
         help="run on a Dask distributed cluster (e.g. tcp://host:8786) instead of local processes",
     )
+    add_model_option(p)
     add_subject_option(p)
     add_out_option(p, "results/robustness")
     add_dry_run_option(p)

@@ -17,6 +17,7 @@ from .common import (
     SHIPPED_CONTROLLERS,
     UsageError,
     add_dry_run_option,
+    add_model_option,
     add_out_option,
     add_subject_option,
     checked_output,
@@ -251,7 +252,7 @@ def cmd_animate(args) -> int:
             f"RUN_DIR = {str(run)!r}: no {TRAJECTORY} to read ({problem}); "
             "name a `biogait simulate --out` folder"
         ) from None
-    model, ground = _run_model(run)
+    model, ground = _run_model(run, args.model)
     try:
         drawable_trajectory(model, data)
     except TrajectoryError as err:
@@ -283,23 +284,39 @@ def cmd_animate(args) -> int:
     return 0
 
 
-def _run_model(run: Path):
-    """The model and ground a simulate folder ran: the default model with the subject its
-    metrics.json names (if any), on the ground it names (default level)."""
+def _run_model(run: Path, spec: str | None):
+    """The model and ground a simulate folder ran: the model ``spec`` names (default: the
+    one its metrics.json names), which must be the one it ran, with the subject metrics.json
+    names (if any), on the ground it names (default level)."""
     from ..anthropometry import SubjectError, parse_subject, subject_model
+    from ..codegen.model_file import ModelFileError
     from ..controller.ground import GroundError, parse_ground
     from ..controller.results import METRICS, read_simulation_metrics
-    from ..model import load
+    from ..model import DEFAULT_MODEL
+    from ..model_spec import load_from
     from ..result_files import ResultFileError
 
     try:
         summary = read_simulation_metrics(run) if (run / METRICS).exists() else {}
     except ResultFileError as err:
         raise UsageError(f"RUN_DIR = {str(run)!r}: {err}") from None
+    name = spec or str(summary.get("model", DEFAULT_MODEL))
+    try:
+        base = load_from(name)
+    except (ValueError, ModelFileError) as err:
+        raise UsageError(
+            f"RUN_DIR = {str(run)!r}: its model: {err}; name it with --model"
+        ) from None
+    ran = summary.get("model_file_sha256")
+    if ran and base.manifest["model_file_sha256"] != ran:
+        raise UsageError(
+            f"--model = {name!r}: not the model RUN_DIR = {str(run)!r} ran (its model file's "
+            f"sha256 begins {str(ran)[:12]})"
+        )
     subject = summary.get("subject")
     try:
         model = subject_model(
-            load(),
+            base,
             parse_subject(f"height={subject['height']},mass={subject['mass']}")
             if subject
             else None,
@@ -395,7 +412,7 @@ def add_parsers(sub) -> None:
     )
     p.add_argument(
         "--params",
-        metavar="FILE|NAME",
+        metavar="NAME|FILE",
         help="controller file, or a shipped one: "
         f"{SHIPPED_CONTROLLERS} (default: baseline, the reference "
         "implementation's numbers)",
@@ -470,6 +487,7 @@ def add_parsers(sub) -> None:
         help="initial depth of the lowest contact sphere in the ground, for a "
         f"joints-only reference or a --subject (default {SINKAGE:g} m)",
     )
+    add_model_option(start)
     add_subject_option(start)
     add_out_option(p, "results/simulate")
     outputs.add_argument(
@@ -494,6 +512,7 @@ def add_parsers(sub) -> None:
         "too where ffmpeg is installed.",
     )
     p.add_argument("run_dir", metavar="RUN_DIR", help="a result folder of biogait simulate")
+    add_model_option(p, "the model RUN_DIR ran, as its metrics.json names it")
     p.add_argument("--out", metavar="FILE.gif", help="default: RUN_DIR/animation.gif")
     p.add_argument(
         "--fps",
@@ -550,6 +569,7 @@ def add_parsers(sub) -> None:
         default=224,
         help="samples over the cycle, 16 to 10000 (default 224, every 5 ms)",
     )
+    add_model_option(p)
     add_subject_option(p)
     add_out_option(p, "results/reference_gait_consistent.csv", "FILE")
     add_dry_run_option(p)
