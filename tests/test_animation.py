@@ -4,6 +4,7 @@ writes a GIF of a run and refuses a folder without a trajectory."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from conftest import random_states
 
 from biogait.cli import main
@@ -24,17 +25,28 @@ def test_stick_figure_kinematics_match_the_model(model):
             )
 
 
-def test_animate_writes_a_gif(tmp_path, capsys):
-    run = tmp_path / "run"
+@pytest.fixture(scope="module")
+def animated_run(tmp_path_factory):
+    """A short simulate run, animated at 10 frames per second."""
+    run = tmp_path_factory.mktemp("animated") / "run"
     assert main(["simulate", "--cycles", "0.3", "--out", str(run)]) == 0
     assert main(["animate", str(run), "--fps", "10"]) == 0
-    gif = run / "animation.gif"
+    return run
+
+
+def test_animate_writes_a_gif(animated_run, tmp_path, capsys):
+    gif = animated_run / "animation.gif"
     assert gif.read_bytes()[:6] in (b"GIF89a", b"GIF87a") and gif.stat().st_size > 5000
-    if ffmpeg_executable():  # CI has it (the video extra); it may lack elsewhere
-        mp4 = run / "animation.mp4"
-        assert mp4.read_bytes()[4:8] == b"ftyp" and mp4.stat().st_size > 5000
     assert main(["animate", str(tmp_path), "--fps", "10"]) == 2
     assert "no trajectory.npz" in capsys.readouterr().err
+
+
+def test_animate_writes_an_mp4_beside_the_gif(animated_run):
+    """With ffmpeg (the video extra; CI installs it, and fails this test's skip)."""
+    if not ffmpeg_executable():
+        pytest.skip("no ffmpeg: pip install 'biogait[video]'")
+    mp4 = animated_run / "animation.mp4"
+    assert mp4.read_bytes()[4:8] == b"ftyp" and mp4.stat().st_size > 5000
 
 
 def test_animate_draws_the_runs_subject_and_ground(tmp_path):

@@ -37,14 +37,22 @@ def test_a_rerun_keeps_the_reports_other_benchmarks(model_report):
 
 
 def test_report_of_the_model_benchmark(model_report):
+    """The figures are measurements that order as they must within the run (the compiled C
+    call beats the same function through CasADi's Python call; the forward dynamics, M and
+    the bias and a solve, costs more than M alone), and the markdown prints the JSON's."""
     report = json.loads((model_report / "bench.json").read_text())
     model = report["benchmarks"]["model"]
+    figures = model["figures"]
     assert model["peak_memory_mb"] > 10 and model["wall_seconds"] > 0
-    assert set(model["figures"]["c_ns"]) == {"mass_matrix", "bias", "forward_dynamics"}
-    assert all(v > 0 for v in model["figures"]["c_ns"].values())
-    assert all(v >= 0 for v in model["figures"]["c_spread_ns"].values())
+    assert set(figures["c_ns"]) == {"mass_matrix", "bias", "forward_dynamics"}
+    for name, ns in figures["c_ns"].items():
+        assert 0 < ns < figures["casadi_python_ns"][name], name
+    assert figures["c_ns"]["forward_dynamics"] > figures["c_ns"]["mass_matrix"]
+    assert all(v >= 0 for v in figures["c_spread_ns"].values())
     text = (model_report / "bench.md").read_text()
     assert "#### model" in text and "forward_dynamics vs aba" in text and "peak memory" in text
+    fd = figures["c_ns"]["forward_dynamics"]
+    assert f"| forward_dynamics vs aba | {fd:,.0f} ± " in text
 
 
 def test_readme_section_is_regenerated_from_the_report(model_report, tmp_path):

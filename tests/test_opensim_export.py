@@ -171,25 +171,37 @@ def test_unrepresentable_joint_fails_naming_it(exported, tmp_path, capsys):
 
 
 def test_opensim_as_the_plant_agrees_with_ours(model):
-    """One gait cycle of the baseline on the consistent reference, our controller at 1 kHz
-    (held) driving OpenSim's plant and integrator, and driving our compiled plant at a
-    converged step of 0.05 ms (the plants are compared here, not the integrators: the
-    default step's accuracy is tests/test_simulation_convergence.py's)."""
+    """Two gait cycles of the baseline on the consistent reference, through every heel
+    strike and toe-off, our controller at 1 kHz (held) driving OpenSim's plant and
+    integrator, and driving our compiled plant at a converged step of 0.05 ms (the plants
+    are compared here, not the integrators: the default step's accuracy is
+    tests/test_simulation_convergence.py's): the same contact onsets, the joints within
+    0.01°, the distance within 0.05 %."""
+    from biogait.controller.body import foot_forces
     from biogait.controller.parameters import BASELINE, load_controller
     from biogait.controller.reference import CONSISTENT_REFERENCE, load_fourier_csv
     from biogait.controller.simulation import ClosedLoop, reference_state
     from biogait.interop.opensim_plant import run_opensim_plant
+    from biogait.legs import SIDES
 
     reference = load_fourier_csv(CONSISTENT_REFERENCE)
     c = load_controller(BASELINE, model).vector()
     x0 = reference_state(model, reference)
-    theirs = run_opensim_plant(model, x0, 1.12, c, reference)
-    ours = ClosedLoop(model, step=5e-5).run(x0, 1.12, c, reference, model.default_parameters)
+    duration = 2 * reference.period
+    theirs = run_opensim_plant(model, x0, duration, c, reference)
+    ours = ClosedLoop(model, step=5e-5).run(x0, duration, c, reference, model.default_parameters)
     assert theirs["fall_time"] is None and theirs["x"].shape == ours["x"].shape
+    for side in SIDES:  # each foot's onsets of load (> 50 N), the same updates
+        onsets = [
+            np.flatnonzero(np.diff((foot_forces(model, run, side)[1] > 50).astype(int)) == 1)
+            for run in (ours, theirs)
+        ]
+        assert len(onsets[0]) >= 3 and len(onsets[0]) == len(onsets[1]), side
+        assert np.abs(onsets[0] - onsets[1]).max() <= 2, side
     a = model.actuated_index
-    assert np.rad2deg(np.abs(theirs["x"][a] - ours["x"][a])).max() < 0.05
-    tx = model.coordinates.index("pelvis_tx")
-    assert abs(theirs["x"][tx, -1] / ours["x"][tx, -1] - 1) < 0.005
+    assert np.rad2deg(np.abs(theirs["x"][a] - ours["x"][a])).max() < 0.01
+    tx = model.forward_index
+    assert abs(theirs["x"][tx, -1] / ours["x"][tx, -1] - 1) < 5e-4
     # the torques: within 5 N m but at the few updates where a sphere's slip crosses the
     # friction's transition, where OpenSim's law has its kink and ours its smooth window
     apart = np.abs(theirs["tau"] - ours["tau"])

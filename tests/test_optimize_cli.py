@@ -92,11 +92,10 @@ def test_a_robust_run_writes_the_searched_controller_and_its_figure(model, tmp_p
         metrics["mesh_check"][key] for key in ("joints_apart_deg", "joints_apart_rms_deg")
     )
     assert set(rms) == set(apart) and all(0 <= rms[j] <= apart[j] for j in apart)
-    assert search["best"]["cost"] <= search["start"]["cost"]
+    assert search["best"]["cost"] < search["start"]["cost"]  # the search improved on it
     controller = load_controller(out / "controller.toml", model)
     baseline = load_controller(BASELINE, model)
-    if search["best"]["cost"] < search["start"]["cost"]:
-        assert not np.array_equal(controller.vector(), baseline.vector())
+    assert not np.array_equal(controller.vector(), baseline.vector())
     assert np.allclose(controller.bdc.sum(axis=0), 1.0)
     assert all(walk["fall_time"] is None for walk in metrics["walks"].values())
     # its first cycle strays no more than the search saw over eight
