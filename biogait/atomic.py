@@ -146,8 +146,10 @@ def files_below(folder: Path) -> list[str]:
 
 def foreign_entry(folder: Path, own) -> str | None:
     """The first entry below ``folder`` (in sorted order, relative path) that is not
-    biogait's: not the marker, not a regular file listed in ``own``, and not a folder on
-    the way to one; None if there is none. Symbolic links are never followed."""
+    biogait's: not the marker, not a regular file listed in ``own`` or in the manifest of a
+    result folder nested on the way to one (a part of the result that another command, such
+    as `animate`, added to), and not a folder on the way to one; None if there is none.
+    Symbolic links are never followed."""
     own = set(own)
     parents = {p for f in own for p in _parents(f)}
 
@@ -160,6 +162,9 @@ def foreign_entry(folder: Path, own) -> str | None:
                 if relative in own and entry.is_file(follow_symlinks=False):
                     continue
                 if relative in parents and entry.is_dir(follow_symlinks=False):
+                    nested = read_manifest(Path(entry.path)) or []
+                    own.update(f"{relative}/{name}" for name in nested)
+                    parents.update(p for name in nested for p in _parents(f"{relative}/{name}"))
                     inner = walk(Path(entry.path), relative + "/")
                     if inner is not None:
                         return inner

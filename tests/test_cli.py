@@ -56,10 +56,9 @@ def test_the_commands_choices_are_the_librarys():
             tuple(a.choices) for a in commands[command]._actions if option in a.option_strings
         )
 
-    assert choices("simulate", "--mode") == MODES
     assert choices("simulate", "--plant") == (OWN_PLANT, OpenSimPlant.name)
-    assert choices("robustness", "--mode") == MODES
-    assert choices("stability", "--mode") == ("both", *MODES)
+    for command in ("simulate", "robustness", "stability", "steps"):
+        assert choices(command, "--mode") == ("both", *MODES), command
 
 
 def _commands():
@@ -107,8 +106,8 @@ WITH_SUBJECT = {
 def test_one_spelling_per_concept_across_the_commands():
     """Across every command's options: no retired spelling; every command that loads a
     model takes --model NAME|FILE, every one that simulates or optimizes a subject
-    --subject, every controller --params NAME|FILE; every --mode chooses among held,
-    continuous and both; animate's playback rate is not --speed (m/s elsewhere)."""
+    --subject, every controller --params NAME|FILE; every --mode is held, continuous or
+    both; animate's playback rate is not --speed (m/s elsewhere)."""
     from biogait.controller.simulation import MODES
 
     commands = _commands()
@@ -122,8 +121,7 @@ def test_one_spelling_per_concept_across_the_commands():
         if "--params" in options:
             assert options["--params"].metavar == "NAME|FILE", name
         if "--mode" in options:
-            choices = tuple(options["--mode"].choices)
-            assert set(MODES) <= set(choices) <= {"both", *MODES}, name
+            assert tuple(options["--mode"].choices) == ("both", *MODES), name
     assert "--speed" not in _options(commands["animate"])
     assert "--playback" in _options(commands["animate"])
     assert _options(commands["simulate"])["--speed"].metavar == "M/S"

@@ -172,3 +172,21 @@ def test_each_sweep_figure_is_drawn_on_its_own_canvas(tmp_path):
         expected = dict(sizes, **({"push_histories.png": (990, 880)} if histories else {}))
         drawn = {p.name: Image.open(p).size for p in folder.glob("*.png")}
         assert drawn == expected
+
+
+def test_both_modes_sweep_into_a_folder_each(tmp_path, capsys):
+    """--mode both: each mode's sweep in its own result folder inside --out, its metrics
+    naming its mode; the held and the continuous runs differ."""
+    from biogait.controller.robustness import read_sweep_metrics
+
+    out = tmp_path / "both"
+    argv = ["robustness", "--mode", "both", "--push", "0,150", "--push-start", "1.5"]
+    argv += ["--push-directions", "forward", "--cycles", "2.5", "--workers", "2"]
+    assert main([*argv, "--no-stability", "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    runs = {}
+    for mode in ("held", "continuous"):
+        metrics = read_sweep_metrics(out / mode)
+        assert metrics["provenance"]["mode"] == mode and f"{mode}: " in printed
+        runs[mode] = (out / mode / "runs.csv").read_text()
+    assert runs["held"] != runs["continuous"]

@@ -169,3 +169,25 @@ def test_a_reader_that_closes_the_pipe_silences_the_output_not_the_command(tmp_p
     assert child.wait(timeout=600) == 0, stderr
     assert "Traceback" not in stderr and "BrokenPipe" not in stderr, stderr
     assert json.loads((out / "metrics.json").read_text())["status"] == "walked"
+
+
+def test_both_modes_write_a_result_folder_each(tmp_path, capsys):
+    """--mode both: the held and the continuous run, each in its own result folder inside
+    --out; animate adds to one of them, a re-run replaces both, and a user's file inside
+    one stops the re-run."""
+    from biogait.controller.results import read_simulation_metrics
+
+    out = tmp_path / "both"
+    argv = ["simulate", "--mode", "both", "--cycles", "1", "--out", str(out)]
+    assert main(argv) == 0
+    printed = capsys.readouterr().out
+    for mode in ("held", "continuous"):
+        assert read_simulation_metrics(out / mode)["mode"] == mode
+        assert f"{mode}: walked" in printed and f"results in {out / mode}/" in printed
+    held = read_simulation_metrics(out / "held")["simulated_time"]
+    assert main(["animate", str(out / "held"), "--fps", "5"]) == 0
+    assert main(argv) == 0  # the animation was biogait's, part of the held run's result
+    assert read_simulation_metrics(out / "held")["simulated_time"] == held
+    (out / "continuous" / "notes.txt").write_text("mine")
+    assert main(argv) == 2
+    assert (out / "continuous" / "notes.txt").read_text() == "mine"

@@ -4,6 +4,7 @@ the progress line and the option types."""
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
 from pathlib import Path
 
@@ -43,6 +44,22 @@ def model_spec(text: str) -> str:
             "a model file's name ends in .toml"
         )
     return text
+
+
+# The controller modes (controller.simulation.MODES, spelled out so that --help loads no
+# CasADi; tests/test_cli.py checks they agree), or both, one after the other.
+MODE_CHOICES = ("both", "held", "continuous")
+
+
+def add_mode_option(p, default: str, what: str) -> None:
+    """``--mode held|continuous|both``; ``what`` says what a mode's run gives."""
+    p.add_argument(
+        "--mode",
+        choices=MODE_CHOICES,
+        default=default,
+        help="the controller updated at 1 kHz with torques held, or evaluated at every "
+        f"integration stage (continuous), or both: {what} (default {default})",
+    )
 
 
 def add_model_option(p, default: str = DEFAULT_MODEL) -> None:
@@ -130,6 +147,24 @@ def checked_output(args, kind=ResultFolder, *inputs, option="--out", target=None
         print(f"dry run: the options and inputs are valid; {plan}")
         return None
     return output
+
+
+@contextlib.contextmanager
+def mode_folders(args, output, modes):
+    """For each of ``modes``, the folder its result goes in: ``output``'s own for one mode;
+    for both, ``output``'s subfolder of each mode's name, each a result folder of its own
+    (so that `animate` may add to it, as to any run's)."""
+    if len(modes) == 1:
+        yield {modes[0]: output.path}
+        return
+    command = " ".join(["biogait", *args.command_line])
+    with contextlib.ExitStack() as stack:
+        yield {
+            mode: stack.enter_context(
+                ResultFolder(output.path / mode, "--out", (), command=command)
+            ).path
+            for mode in modes
+        }
 
 
 def model_path(args) -> Path:

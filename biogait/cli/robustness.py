@@ -4,6 +4,7 @@ the ground) and robustness (push sweeps)."""
 from __future__ import annotations
 
 import sys
+from pathlib import Path
 
 from ..atomic import ResultFile, ResultFolder
 from ..checks import MAX_CYCLES, MAX_FORCE, Inconsistent, number_list, push_inside_run
@@ -14,11 +15,13 @@ from .common import (
     WORKERS,
     UsageError,
     add_dry_run_option,
+    add_mode_option,
     add_model_option,
     add_out_option,
     add_subject_option,
     checked_output,
     load_model,
+    mode_folders,
     require_extra,
 )
 
@@ -127,7 +130,7 @@ def cmd_robustness(args) -> int:
     from ..controller.parameters import controller_path, load_controller
     from ..controller.reference import RAW_PERIOD
     from ..controller.robustness import PAPER_ONSET, SweepSetup, write_sweep
-    from ..controller.simulation import DEFAULT_STEPS, file_start_state
+    from ..controller.simulation import DEFAULT_STEPS, MODES, file_start_state
     from ..provenance import provenance
 
     amplitudes, onsets = list(args.push), list(args.push_start)
@@ -157,20 +160,27 @@ def cmd_robustness(args) -> int:
     output = checked_output(args, ResultFolder, params)
     if output is None:
         return 0
-    setup = SweepSetup(str(params), args.mode, args.cycles, subject=args.subject, model=args.model)
     signs = {name: directions[name] for name in chosen}
-    with output:
-        result = _sweep(args, setup, amplitudes, onsets, signs)
-        summary = result.summary
-        summary["provenance"] = provenance(
-            {"controller": params},
-            model,
-            step=DEFAULT_STEPS[args.mode],
-            mode=args.mode,
-            argv=args.command_line,
-        )
-        write_sweep(output.path, result.runs, result.survivable, summary, result.histories)
-    _print_sweep(args, result)
+    modes = MODES if args.mode == "both" else (args.mode,)
+    results = {}
+    with output, mode_folders(args, output, modes) as folders:
+        for mode, folder in folders.items():  # with both, each mode's sweep in its subfolder
+            setup = SweepSetup(
+                str(params), mode, args.cycles, subject=args.subject, model=args.model
+            )
+            result = _sweep(args, setup, amplitudes, onsets, signs)
+            result.summary["provenance"] = provenance(
+                {"controller": params},
+                model,
+                step=DEFAULT_STEPS[mode],
+                mode=mode,
+                argv=args.command_line,
+            )
+            write_sweep(folder, result.runs, result.survivable, result.summary, result.histories)
+            results[mode] = result
+    for mode, result in results.items():
+        where = Path(args.out) / mode if len(results) > 1 else Path(args.out)
+        _print_sweep(args, result, where, mode if len(results) > 1 else None)
     return 0
 
 
@@ -191,11 +201,14 @@ def _sweep(args, setup, amplitudes, onsets, signs):
         return push_sweep(setup, amplitudes, onsets, signs, executor, args.stability)
 
 
-def _print_sweep(args, result) -> None:
+def _print_sweep(args, result, folder: Path, mode: str | None) -> None:
+    """A sweep's summary lines (headed by its ``mode`` when the command ran both), ending
+    with the ``folder`` its results are in."""
     runs, survivable, summary = result.runs, result.survivable, result.summary
     wall = summary["wall_time"]
     print(
-        f"{len(runs)} runs + bisections in {wall:.1f} s ({args.workers or 'all'} workers); "
+        (f"{mode}: " if mode else "")
+        + f"{len(runs)} runs + bisections in {wall:.1f} s ({args.workers or 'all'} workers); "
         f"{summary['fell']} of {len(runs)} fell"
     )
     norms = {
@@ -222,7 +235,7 @@ def _print_sweep(args, result) -> None:
                 f"with -max|lambda| {shown['spearman_floquet']}"
             )
     print(
-        f"results in {args.out}/ (runs.csv, survivable.csv, metrics.json, "
+        f"results in {folder}/ (runs.csv, survivable.csv, metrics.json, "
         "push_histories.png (Fig. 5), push_amplitude.png (Fig. 6), survivable_push.png)"
     )
 
@@ -305,12 +318,11 @@ def add_parsers(sub) -> None:
         metavar="NAME|FILE",
         help=f"controller file, or a shipped one: {SHIPPED_CONTROLLERS} (default: baseline)",
     )
-    p.add_argument(
-        "--mode",
-        choices=["both", "held", "continuous"],
-        default="continuous",
-        help="controller modes (default continuous; the held mode's one-cycle "
-        "derivatives take about 2 minutes to compile, once)",
+    add_mode_option(
+        p,
+        "continuous",
+        "each mode's orbit (the held mode's one-cycle derivatives take about 2 minutes "
+        "to compile, once)",
     )
     p.add_argument(
         "--push-start",
@@ -349,12 +361,7 @@ def add_parsers(sub) -> None:
         metavar="NAME|FILE",
         help=f"controller file, or a shipped one: {SHIPPED_CONTROLLERS} (default: baseline)",
     )
-    p.add_argument(
-        "--mode",
-        choices=["both", "held", "continuous"],
-        default="both",
-        help="controller modes (default both)",
-    )
+    add_mode_option(p, "both", "each mode's largest steps")
     p.add_argument(
         "--cycles",
         type=CYCLES,
@@ -406,13 +413,7 @@ def add_parsers(sub) -> None:
         default="forward,backward",
         help="forward, backward, forward,backward or both (default forward,backward)",
     )
-    p.add_argument(
-        "--mode",
-        choices=["held", "continuous"],
-        default="held",
-        help="controller updated at 1 kHz with torques held (default), or "
-        "evaluated at every integration stage",
-    )
+    add_mode_option(p, "held", "both writes each mode's sweep into DIR/held and DIR/continuous")
     p.add_argument(
         "--cycles",
         type=CYCLES,

@@ -17,12 +17,14 @@ from .common import (
     SHIPPED_CONTROLLERS,
     UsageError,
     add_dry_run_option,
+    add_mode_option,
     add_model_option,
     add_out_option,
     add_subject_option,
     checked_output,
     ground,
     load_model,
+    mode_folders,
     progress_line,
     require_extra,
 )
@@ -73,7 +75,7 @@ def _reference(choice: str, model):
 def cmd_simulate(args) -> int:
     from ..controller.evaluation import OWN_PLANT, simulate_controller, write_simulation
     from ..controller.ground import reach_problem
-    from ..controller.simulation import start_ground
+    from ..controller.simulation import MODES, start_ground
     from ..interop.opensim_plant import OpenSimPlant
 
     setup = _simulation_inputs(args)
@@ -89,41 +91,47 @@ def cmd_simulate(args) -> int:
     output = checked_output(args, ResultFolder, setup.params_path, setup.reference_path)
     if output is None:
         return 0
-    with output:
+    modes = MODES if args.mode == "both" else (args.mode,)
+    results = {}
+    with output, mode_folders(args, output, modes) as folders:
         if args.plant == "opensim":
             print(f"OpenSim plant: {setup.duration:.2f} s at 1 kHz in a worker process ...")
-        result = simulate_controller(
-            setup.model,
-            setup.controller,
-            setup.reference,
-            setup.x0,
-            args.cycles,
-            setup.data,
-            args.mode,
-            setup.push,
-            None if args.plant == OWN_PLANT else OpenSimPlant(),
-            progress=progress_line("simulating"),
-            ground=ground,
-            made_for=made_for,
-        )
-        result.summary.update(
-            {
-                "reference": setup.reference_name,
-                "subject": args.subject and vars(args.subject),
-                "controller_file": str(setup.params_path),
-                "initial_state_from": setup.start_from,
-            }
-        )
-        label = f"{args.params or 'baseline'} controller, {args.mode} torques"
-        write_simulation(
-            output.path,
-            result,
-            {"controller": setup.params_path, "reference": setup.reference_path},
-            args.command_line,
-            label if args.figures else None,
-            args.csv,
-        )
-    _print_simulation(args, setup, result)
+        for mode, folder in folders.items():  # with both, each mode's run in its subfolder
+            result = simulate_controller(
+                setup.model,
+                setup.controller,
+                setup.reference,
+                setup.x0,
+                args.cycles,
+                setup.data,
+                mode,
+                setup.push,
+                None if args.plant == OWN_PLANT else OpenSimPlant(),
+                progress=progress_line(f"simulating ({mode})"),
+                ground=ground,
+                made_for=made_for,
+            )
+            result.summary.update(
+                {
+                    "reference": setup.reference_name,
+                    "subject": args.subject and vars(args.subject),
+                    "controller_file": str(setup.params_path),
+                    "initial_state_from": setup.start_from,
+                }
+            )
+            label = f"{args.params or 'baseline'} controller, {mode} torques"
+            write_simulation(
+                folder,
+                result,
+                {"controller": setup.params_path, "reference": setup.reference_path},
+                args.command_line,
+                label if args.figures else None,
+                args.csv,
+            )
+            results[mode] = result
+    for mode, result in results.items():
+        where = Path(args.out) / mode if len(results) > 1 else Path(args.out)
+        _print_simulation(args, setup, result, where, mode if len(results) > 1 else None)
     return 0
 
 
@@ -194,14 +202,19 @@ def _simulation_inputs(args) -> _SimulationInputs:
     )
 
 
-def _print_simulation(args, setup: _SimulationInputs, result) -> None:
+def _print_simulation(
+    args, setup: _SimulationInputs, result, folder: Path, mode: str | None
+) -> None:
+    """A run's summary lines (headed by its ``mode`` when the command ran both), ending
+    with the ``folder`` its results are in."""
     from ..controller.contact_pattern import describe
 
     summary, push = result.summary, setup.push
     fell = f"fell at {summary['fall_time']:.3f} s" if summary["fall_time"] is not None else "walked"
     tilt = summary["pelvis_tilt_deg"]
+    head = f"{mode}: " if mode else ""
     print(
-        f"{fell}; simulated {summary['simulated_time']:.2f} s in "
+        f"{head}{fell}; simulated {summary['simulated_time']:.2f} s in "
         f"{summary['wall_time'] * 1e3:.1f} ms (+{summary['build_time']:.1f} s build); mean "
         f"speed {summary['mean_speed']:.3f} m/s; tilt {tilt['min']:.1f}..{tilt['max']:.1f} deg"
     )
@@ -228,7 +241,7 @@ def _print_simulation(args, setup: _SimulationInputs, result) -> None:
         + ["motion.mot"]
         + (["PNG figures"] if args.figures else [])
     )
-    print(f"results in {args.out}/ ({', '.join(written)})")
+    print(f"results in {folder}/ ({', '.join(written)})")
 
 
 def cmd_animate(args) -> int:
@@ -425,13 +438,7 @@ def add_parsers(sub) -> None:
         "default unless the --params file has a [reference]), 'raw' (the human "
         "data as given) or a reference file",
     )
-    p.add_argument(
-        "--mode",
-        choices=["held", "continuous"],
-        default="held",
-        help="controller updated at 1 kHz with torques held (default), or "
-        "evaluated at every integration stage",
-    )
+    add_mode_option(p, "held", "both writes each mode's run into DIR/held and DIR/continuous")
     p.add_argument(
         "--ground",
         type=ground,
