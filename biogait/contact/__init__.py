@@ -54,6 +54,47 @@ class SphereContact:
 
 
 @dataclass(frozen=True)
+class ContactPoint:
+    """Where a sphere meets the ground (ground frame): the ``indentation`` δ = R − (c − g)·n
+    (m; g the ground point below the centre c, n = (nx, ny) the ground's upward unit normal
+    there), the lever (rx, ry) from the centre to the contact point (m), the speed
+    ``v_normal`` of that point into the ground (m/s) and its velocity (vtx, vty) along the
+    ground (m/s)."""
+
+    indentation: object
+    nx: object
+    ny: object
+    rx: object
+    ry: object
+    v_normal: object
+    vtx: object
+    vty: object
+
+    def contact(self, normal, friction) -> SphereContact:
+        """The :class:`SphereContact` of a normal force (N, along n) and a friction force of
+        magnitude ``friction`` per m/s of slip (N s/m, against (vtx, vty)), both at the
+        contact point."""
+        fx = normal * self.nx - friction * self.vtx
+        fy = normal * self.ny - friction * self.vty
+        return SphereContact(fx, fy, self.rx * fy - self.ry * fx, normal, self.vtx, self.vty)
+
+
+def contact_point(center, velocity, omega, radius, ground, lever) -> ContactPoint:
+    """The :class:`ContactPoint` of a sphere of ``radius`` (m) centred at ``center`` (m)
+    moving at ``velocity`` (m/s) on a body turning at ``omega`` (rad/s) against ``ground``,
+    its contact point ``lever(δ)`` (m) from the centre along −n."""
+    height, (nx, ny) = ground.surface(center[0])
+    indentation = radius - (center[1] - height) * ny  # distance to the tangent plane
+    length = lever(indentation)
+    rx, ry = -length * nx, -length * ny
+    vpx, vpy = velocity[0] - omega * ry, velocity[1] + omega * rx
+    v_normal = -(vpx * nx + vpy * ny)
+    return ContactPoint(
+        indentation, nx, ny, rx, ry, v_normal, vpx + v_normal * nx, vpy + v_normal * ny
+    )
+
+
+@dataclass(frozen=True)
 class ContactLaw:
     """One contact law. ``sphere(center, velocity, omega, radius, constants, ground)`` is
     the :class:`SphereContact` of a sphere of ``radius`` (m) whose centre is at ``center``

@@ -35,7 +35,7 @@ normal force lower there (2 % of it with the model's μ_d = 0.8), at slip speeds
 
 from __future__ import annotations
 
-from . import ContactLaw, SphereContact
+from . import ContactLaw, SphereContact, contact_point
 
 # δ of the friction's smooth minimum, in units of the slip ratio r = slip / v_tr: the law is
 # OpenSim's exactly where |r − 1| ≥ δ (module docstring)
@@ -67,15 +67,9 @@ def sphere_contact(center, velocity, omega, radius, constants: dict, ground) -> 
     cf = constants["constant_contact_force"]
     b_d, b_v = constants["hertz_smoothing"], constants["hunt_crossley_smoothing"]
 
-    height, (nx, ny) = ground.surface(center[0])
-    indentation = radius - (center[1] - height) * ny  # distance to the tangent plane
-    # lever from the centre to the contact point, and the point's velocity
-    lever = -(radius - indentation / 2)
-    rx, ry = lever * nx, lever * ny
-    vpx, vpy = velocity[0] - omega * ry, velocity[1] + omega * rx
-    v_normal = -(vpx * nx + vpy * ny)
-    vtx, vty = vpx + v_normal * nx, vpy + v_normal * ny
-
+    # the contact point midway into the overlap, R − δ/2 from the centre
+    point = contact_point(center, velocity, omega, radius, ground, lambda d: radius - d / 2)
+    indentation, v_normal = point.indentation, point.v_normal
     k = 0.5 * E ** (2.0 / 3.0)
     hertz = (
         (4.0 / 3.0)
@@ -87,14 +81,12 @@ def sphere_contact(center, velocity, omega, radius, constants: dict, ground) -> 
     normal = (
         hertz * (1 + 1.5 * c * v_normal) * (0.5 + 0.5 * ca.tanh(b_v * (v_normal + 2.0 / (3.0 * c))))
     )
-    slip = ca.sqrt(vtx**2 + vty**2 + cf)
+    slip = ca.sqrt(point.vtx**2 + point.vty**2 + cf)
     ratio = slip / v_tr
     friction = normal * (
         smooth_min_one(ratio) * (mu_d + 2 * (mu_s - mu_d) / (1 + ratio**2)) + mu_v * slip
     )
-    fx = normal * nx - friction * vtx / slip
-    fy = normal * ny - friction * vty / slip
-    return SphereContact(fx, fy, rx * fy - ry * fx, normal, vtx, vty)
+    return point.contact(normal, friction / slip)
 
 
 LAW = ContactLaw(

@@ -19,7 +19,7 @@ the positive part set in. Out of contact F_N falls off as (k w)² / 4|N|.
 
 from __future__ import annotations
 
-from . import ContactLaw, SphereContact
+from . import ContactLaw, SphereContact, contact_point
 
 
 def sphere_contact(center, velocity, omega, radius, constants: dict, ground) -> SphereContact:
@@ -28,18 +28,11 @@ def sphere_contact(center, velocity, omega, radius, constants: dict, ground) -> 
 
     k, d = constants["stiffness"], constants["damping"]
     mu, v_tr, w = constants["friction"], constants["transition_velocity"], constants["smoothing"]
-    height, (nx, ny) = ground.surface(center[0])
-    indentation = radius - (center[1] - height) * ny
-    rx, ry = -radius * nx, -radius * ny  # centre → lowest point
-    vpx, vpy = velocity[0] - omega * ry, velocity[1] + omega * rx
-    v_normal = -(vpx * nx + vpy * ny)
-    vtx, vty = vpx + v_normal * nx, vpy + v_normal * ny
-    push = k * indentation + d * v_normal * 0.5 * (1 + ca.tanh(indentation / w))
+    point = contact_point(center, velocity, omega, radius, ground, lambda _: radius)  # lowest
+    depth, v_in = point.indentation, point.v_normal
+    push = k * depth + d * v_in * 0.5 * (1 + ca.tanh(depth / w))
     normal = 0.5 * (push + ca.sqrt(push**2 + (k * w) ** 2))
-    scale = mu * normal / ca.sqrt(vtx**2 + vty**2 + v_tr**2)
-    fx = normal * nx - scale * vtx
-    fy = normal * ny - scale * vty
-    return SphereContact(fx, fy, rx * fy - ry * fx, normal, vtx, vty)
+    return point.contact(normal, mu * normal / ca.sqrt(point.vtx**2 + point.vty**2 + v_tr**2))
 
 
 LAW = ContactLaw(
