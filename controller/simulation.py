@@ -3,14 +3,14 @@
 State x = (q, q̇) (rad, m; rad/s, m/s). Every point with a radius is a contact sphere,
 meeting the ground by the model's contact law (:mod:`biogait.contact`); the model's
 ``push`` point takes a horizontal force. The controller runs in one of
-:data:`CONTROLLER_MODES` (:mod:`.controller_mode`):
+:data:`CONTROLLER_MODES` (:mod:`.modes`, a module each):
 
-* ``held`` (:mod:`.held_mode`): updated every ``control_period`` (1 ms, as the paper),
+* ``held`` (:mod:`.modes.held`): updated every ``control_period`` (1 ms, as the paper),
   torques held between updates, the contact forces it measures those at the update
   instant; the plant is integrated by the linearly implicit Rodas3 method
   (:mod:`.rosenbrock`), L-stable against the stiff contact, one step per period by
   default; or
-* ``continuous`` (:mod:`.continuous_mode`): evaluated at every stage of classical RK4 (the
+* ``continuous`` (:mod:`.modes.continuous`): evaluated at every stage of classical RK4 (the
   mode the collocation agrees with).
 
 One control period is one CasADi function, generated to C and compiled once (cached by
@@ -33,23 +33,17 @@ import numpy as np
 from .. import clib
 from ..contact import SphereContact, model_contact
 from ..model import GeneratedModel
-from .continuous_mode import CONTINUOUS
 from .control_law import control_law, reference_rows
-from .controller_mode import PeriodInputs
 from .defaults import PUSH_DURATION, PUSH_START, SINKAGE, START_SPEED
 from .ground import LEVEL, GroundModel
-from .held_mode import HELD
 from .limits import MIN_PELVIS_HEIGHT, TILT_LIMITS, start_value_problem
+from .modes import CONTROLLER_MODES, PeriodInputs
 from .parameters import ParameterLayout
 from .reference import CONSISTENT_REFERENCE, Reference, model_gait
 from .update_loop import UpdateLoop
 
 CONTROL_PERIOD = 1e-3  # s, the paper's controller update (1 kHz): held mode's period
 
-# The controller's implementations (:mod:`.controller_mode`): torques held over each 1 ms
-# control period (the paper's), or the control law evaluated continuously (the NLP's
-# dynamics); each mode's integrator and default step are its own file's.
-CONTROLLER_MODES = {mode.name: mode for mode in (HELD, CONTINUOUS)}
 MODES = tuple(CONTROLLER_MODES)
 DEFAULT_STEPS = {name: mode.default_step for name, mode in CONTROLLER_MODES.items()}
 INTEGRATORS = {name: mode.integrator for name, mode in CONTROLLER_MODES.items()}

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .controller_mode import ControllerMode, PeriodInputs
+from . import ControllerMode, PeriodInputs
 
 
 def _stage_offsets(step: float, substeps: int) -> np.ndarray:
@@ -32,4 +32,4 @@ def _continuous_period(i: PeriodInputs):
     return state
 
 
-CONTINUOUS = ControllerMode("continuous", "RK4", 1e-3, _stage_offsets, _continuous_period)
+MODE = ControllerMode("continuous", "RK4", 1e-3, _stage_offsets, _continuous_period)

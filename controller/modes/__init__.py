@@ -1,15 +1,19 @@
-"""The seam for a controller mode: how one control period of the closed loop is integrated.
+"""The controller modes, one module each: how one control period of the closed loop is
+integrated.
 
 A mode names its integrator, its default step and two things the compiled loop asks of it:
 the times in a period at which it reads the reference (``offsets``), and the state at the
-period's end (``period``, an expression built from :class:`PeriodInputs`). The shipped
-modes are :mod:`.held_mode` (the paper's: torques held over the period) and
-:mod:`.continuous_mode` (the control law at every integration stage); a new mode is a new
-file like those and one entry in :data:`~.simulation.CONTROLLER_MODES`.
+period's end (``period``, an expression built from :class:`PeriodInputs`). Each module of
+this package defines ``MODE``, a :class:`ControllerMode` named as the module, and
+:data:`CONTROLLER_MODES` finds them: the shipped ones are :mod:`.held` (the paper's: torques
+held over the period; listed first, the default) and :mod:`.continuous` (the control law at
+every integration stage). A new mode is one new module here.
 """
 
 from __future__ import annotations
 
+import importlib
+import pkgutil
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -50,3 +54,21 @@ class ControllerMode:
     default_step: float  # s
     offsets: Callable[[float, int], np.ndarray]
     period: Callable[[PeriodInputs], object]
+
+
+PAPER_MODE = "held"  # the paper's mode, the default: listed first
+
+
+def _discovered() -> dict[str, ControllerMode]:
+    """Every module of this package's ``MODE``, by name: the paper's first, then the rest
+    by name."""
+    modes = {}
+    for found in pkgutil.iter_modules(__path__):
+        mode = importlib.import_module(f"{__name__}.{found.name}").MODE
+        assert mode.name == found.name, f"{found.name}.MODE is named {mode.name!r}"
+        modes[mode.name] = mode
+    order = sorted(modes, key=lambda name: (name != PAPER_MODE, name))
+    return {name: modes[name] for name in order}
+
+
+CONTROLLER_MODES = _discovered()

@@ -1,5 +1,5 @@
 """The paper's controller mode: the torques computed at each 1 ms update are held over the
-period, and the plant between updates is integrated by Rodas3 (:mod:`.rosenbrock`).
+period, and the plant between updates is integrated by Rodas3 (:mod:`..rosenbrock`).
 
 The default step is the control period, the longest a period takes: halving it changes
 nothing a user of the results sees (tests/test_simulation_convergence.py,
@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .controller_mode import ControllerMode, PeriodInputs
-from .rosenbrock import rodas3_period
+from ..rosenbrock import rodas3_period
+from . import ControllerMode, PeriodInputs
 
 
 def _held_period(i: PeriodInputs):
@@ -22,4 +22,4 @@ def _held_period(i: PeriodInputs):
     )
 
 
-HELD = ControllerMode("held", "Rodas3", 1e-3, lambda step, substeps: np.zeros(1), _held_period)
+MODE = ControllerMode("held", "Rodas3", 1e-3, lambda step, substeps: np.zeros(1), _held_period)
