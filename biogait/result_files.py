@@ -36,6 +36,15 @@ KINDS = {
         1,
         "biogait stability --out's file: controller.stability_file.write_stability, read_stability",
     ),
+    "benchmark": (
+        1,
+        "biogait bench --json's file (one run's figures): bench.report.write_benchmark, "
+        "read_benchmark",
+    ),
+    "bench_report": (
+        1,
+        "biogait bench --out's bench.json: bench.report.write_report_files, read_report",
+    ),
 }
 
 

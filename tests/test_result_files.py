@@ -5,6 +5,7 @@ something that is not a result file with one line naming the file and the field.
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import pytest
 
@@ -42,7 +43,15 @@ def test_another_kind_or_version_is_refused_with_one_line(tmp_path, text, field)
 
 
 def test_every_kind_names_its_writer_and_reader():
-    assert set(KINDS) == {"simulation", "optimization", "robustness", "steps", "stability"}
+    assert set(KINDS) == {
+        "simulation",
+        "optimization",
+        "robustness",
+        "steps",
+        "stability",
+        "benchmark",
+        "bench_report",
+    }
     for version, where in KINDS.values():
         assert version >= 1 and where.count(":") == 1
 
@@ -74,3 +83,18 @@ def test_the_steps_writer_and_reader_agree(tmp_path):
     assert figures["controller_file"] == "controller.toml" and figures["cycles"] == 6.0
     with pytest.raises(ResultFileError, match="expected 'simulation'"):
         read_typed(tmp_path / "steps.json", "simulation")
+
+
+def test_the_benchmark_files_round_trip(tmp_path):
+    """`bench --json`'s figures and the committed report read back through their readers;
+    one read as the other is refused."""
+    from biogait.bench.report import read_benchmark, read_report, write_benchmark
+
+    path = tmp_path / "figures.json"
+    write_benchmark(path, {"c_ns": {"mass_matrix": 93.4}})
+    assert read_benchmark(path) == {"c_ns": {"mass_matrix": 93.4}}
+    committed = Path(__file__).resolve().parents[1] / "benchmarks" / "bench.json"
+    report = read_report(committed)
+    assert set(report) == {"machine", "benchmarks"} and "model" in report["benchmarks"]
+    with pytest.raises(ResultFileError, match="expected 'bench_report'"):
+        read_report(path)

@@ -4,7 +4,6 @@ into ``DIR/bench.json`` and ``DIR/bench.md`` (tables rendered by ``markdown``)."
 
 from __future__ import annotations
 
-import json
 import os
 import platform
 import subprocess
@@ -13,6 +12,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from ..result_files import read_typed, write_typed
 from .markdown import render
 
 BENCHMARKS = ("model", "simulation", "scaling", "optimize", "sweep")
@@ -42,8 +42,7 @@ def run_child(name: str, extra: list[str]) -> dict:
         wall = time.perf_counter() - start
         if os.waitstatus_to_exitcode(status) != 0:
             raise RuntimeError(f"benchmark {name} failed:\n{stderr.read_text().strip()}")
-        table, result = stdout.read_text(), json.loads(figures.read_text())
-        result.pop("written_by", None)
+        table, result = stdout.read_text(), read_benchmark(figures)
     print(table, end="")
     return {
         "table": table,
@@ -67,7 +66,7 @@ def write_report(out: Path, names, extra: list[str], previous: Path | None = Non
     }
     existing = None if previous is None else Path(previous) / "bench.json"
     if existing is not None and existing.is_file():
-        report["benchmarks"] = json.loads(existing.read_text())["benchmarks"]
+        report["benchmarks"] = read_report(existing)["benchmarks"]
     for name in names:
         report["benchmarks"][name] = run_child(name, extra)
     write_report_files(Path(out), report)
@@ -79,8 +78,22 @@ def write_report_files(out: Path, report: dict) -> None:
     lines = ["# biogait benchmark report", "", render(report), "## Printed tables", ""]
     for name, entry in report["benchmarks"].items():
         lines += [f"### {name}", "", "```", entry["table"].rstrip(), "```", ""]
-    for file, text in (
-        ("bench.json", json.dumps(report, indent=2, default=float) + "\n"),
-        ("bench.md", "\n".join(lines)),
-    ):
-        (out / file).write_text(text)
+    write_typed(out / "bench.json", "bench_report", report)
+    (out / "bench.md").write_text("\n".join(lines))
+
+
+def read_report(path: Path) -> dict:
+    """A bench.json's report (:func:`write_report_files`): its machine and benchmarks."""
+    data = read_typed(path, "bench_report")
+    return {key: data[key] for key in ("machine", "benchmarks")}
+
+
+def write_benchmark(path: Path, figures: dict) -> None:
+    """One benchmark run's figures (``biogait bench --json``)."""
+    write_typed(path, "benchmark", figures)
+
+
+def read_benchmark(path: Path) -> dict:
+    """The figures :func:`write_benchmark` wrote, without the file's type fields."""
+    data = read_typed(path, "benchmark")
+    return {k: v for k, v in data.items() if k not in ("kind", "schema_version", "signature")}

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..atomic import SIGNATURE, ResultFile, ResultFolder
+from ..atomic import ResultFile, ResultFolder
 from ..checks import number
 from ..optimize import defaults
 from .common import UsageError, add_dry_run_option, checked_output
@@ -28,16 +28,15 @@ def cmd_bench(args) -> int:
 
 
 def _bench_from_report(args) -> int:
-    import json
+    from ..bench.report import read_report
+    from ..result_files import ResultFileError
 
     if not args.readme:
         raise UsageError("--from-report needs --readme FILE (the README to update)")
     try:
-        report = json.loads(Path(args.from_report).read_text())
-    except (OSError, ValueError) as err:
-        raise UsageError(
-            f"--from-report = {args.from_report!r}: cannot be read ({type(err).__name__})"
-        ) from None
+        report = read_report(Path(args.from_report))
+    except ResultFileError as err:
+        raise UsageError(f"--from-report: {err}") from None
     _update_readme(Path(args.readme), report)
     return 0
 
@@ -60,15 +59,12 @@ def _bench_report(args, names: list[str]) -> int:
 
 
 def _bench_here(args, names: list[str]) -> int:
-    import json
-
-    from .. import __version__
     from ..bench.model_calls import run_model_benchmark
     from ..bench.optimize import run_optimize_benchmark
+    from ..bench.report import write_benchmark
     from ..bench.scaling import run_scaling_benchmark
     from ..bench.simulation import run_simulation_benchmark
     from ..bench.sweep import run_sweep_benchmark
-    from ..provenance import strict
 
     runs = {
         "model": lambda: run_model_benchmark(repeats=args.repeats),
@@ -90,12 +86,8 @@ def _bench_here(args, names: list[str]) -> int:
         figures[name] = runs[name]()
         print()
     if output is not None:
-        with output:  # the signature, so that a later run may replace the file
-            result = {
-                "written_by": f"{SIGNATURE} {__version__}",
-                **(figures[names[0]] if len(names) == 1 else figures),
-            }
-            output.path.write_text(json.dumps(strict(result), indent=2) + "\n")
+        with output:  # signed, so that a later run may replace the file
+            write_benchmark(output.path, figures[names[0]] if len(names) == 1 else figures)
     return 0
 
 
