@@ -70,12 +70,12 @@ class ContactPoint:
     vtx: object
     vty: object
 
-    def contact(self, normal, friction) -> SphereContact:
+    def contact(self, normal, friction, slip) -> SphereContact:
         """The :class:`SphereContact` of a normal force (N, along n) and a friction force of
-        magnitude ``friction`` per m/s of slip (N s/m, against (vtx, vty)), both at the
-        contact point."""
-        fx = normal * self.nx - friction * self.vtx
-        fy = normal * self.ny - friction * self.vty
+        magnitude ``friction`` (N) against the slip direction (vtx, vty) / ``slip`` (``slip``
+        the slip speed, m/s, as the law regularizes it), both at the contact point."""
+        fx = normal * self.nx - friction * self.vtx / slip
+        fy = normal * self.ny - friction * self.vty / slip
         return SphereContact(fx, fy, self.rx * fy - self.ry * fx, normal, self.vtx, self.vty)
 
 
@@ -85,8 +85,8 @@ def contact_point(center, velocity, omega, radius, ground, lever) -> ContactPoin
     its contact point ``lever(δ)`` (m) from the centre along −n."""
     height, (nx, ny) = ground.surface(center[0])
     indentation = radius - (center[1] - height) * ny  # distance to the tangent plane
-    length = lever(indentation)
-    rx, ry = -length * nx, -length * ny
+    outward = -lever(indentation)  # along n, from the centre to the contact point
+    rx, ry = outward * nx, outward * ny
     vpx, vpy = velocity[0] - omega * ry, velocity[1] + omega * rx
     v_normal = -(vpx * nx + vpy * ny)
     return ContactPoint(

@@ -86,7 +86,7 @@ def sphere_contact(center, velocity, omega, radius, constants: dict, ground) -> 
     friction = normal * (
         smooth_min_one(ratio) * (mu_d + 2 * (mu_s - mu_d) / (1 + ratio**2)) + mu_v * slip
     )
-    return point.contact(normal, friction / slip)
+    return point.contact(normal, friction, slip)
 
 
 LAW = ContactLaw(

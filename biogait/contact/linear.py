@@ -32,7 +32,7 @@ def sphere_contact(center, velocity, omega, radius, constants: dict, ground) -> 
     depth, v_in = point.indentation, point.v_normal
     push = k * depth + d * v_in * 0.5 * (1 + ca.tanh(depth / w))
     normal = 0.5 * (push + ca.sqrt(push**2 + (k * w) ** 2))
-    return point.contact(normal, mu * normal / ca.sqrt(point.vtx**2 + point.vty**2 + v_tr**2))
+    return point.contact(normal, mu * normal, ca.sqrt(point.vtx**2 + point.vty**2 + v_tr**2))
 
 
 LAW = ContactLaw(
