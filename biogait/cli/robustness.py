@@ -30,22 +30,20 @@ def cmd_stability(args) -> int:
     """Floquet multipliers of the periodic gait found by Newton's method from the
     controller file's initial state (or the consistent reference's state)."""
 
-    from ..controller.defaults import PUSH_DURATION
     from ..controller.parameters import controller_path, load_controller
-    from ..controller.simulation import MODES, for_subject, tracked_reference_and_start
-    from ..controller.stability import PushSensitivity, gait_sensitivity_norm, periodic_orbit
-    from ..controller.stability_file import stability_figures, write_stability
+    from ..controller.reference import RAW_PERIOD
+    from ..controller.simulation import MODES
+    from ..controller.stability_analysis import analyse_stability
+    from ..controller.stability_file import write_stability
     from ..provenance import provenance
 
     model = load_model(args)
     controller = load_controller(controller_path(args.params), model)
-    reference, x0, start_from = tracked_reference_and_start(model, controller)
-    x0 = for_subject(model, controller, start_from, x0, args.subject)
+    reference = controller.reference
+    period = reference.period if reference is not None else RAW_PERIOD
     for phase in args.push_start:
-        if not phase < reference.period:
-            raise UsageError(
-                f"--push-start: {phase:g} is outside one cycle [0, {reference.period:g}) s"
-            )
+        if not phase < period:
+            raise UsageError(f"--push-start: {phase:g} is outside one cycle [0, {period:g}) s")
     output = None
     if args.out is not None:
         output = checked_output(args, ResultFile, controller_path(args.params))
@@ -56,35 +54,33 @@ def cmd_stability(args) -> int:
             "dry run: the options and inputs are valid (without --out, stability writes no files)"
         )
         return 0
-    modes = MODES if args.mode == "both" else (args.mode,)
-    orbits, norms = {}, {}
-    for mode in modes:
-        orbits[mode] = periodic_orbit(model, x0, controller.vector(), reference, mode=mode)
-        if orbits[mode] is None:
-            print(
-                f"biogait: stability: no periodic orbit found in {mode} mode (the gait "
-                "falls or diverges from this start)"
-                + (f"; {args.out} left as it was" if output else ""),
-                file=sys.stderr,
-            )
-            return 1
-        _print_orbit(orbits[mode], controller.source, mode)
-    orbit = orbits.get("continuous")
-    if args.push_start and orbit is not None:  # the norm is the continuous mode's
+    analysis = analyse_stability(
+        model,
+        controller,
+        MODES if args.mode == "both" else (args.mode,),
+        tuple(args.push_start),
+        args.subject,
+        on_orbit=lambda mode, orbit: _print_orbit(orbit, controller.source, mode),
+    )
+    if analysis.failed_mode:
+        print(
+            f"biogait: stability: no periodic orbit found in {analysis.failed_mode} mode (the "
+            "gait falls or diverges from this start)"
+            + (f"; {args.out} left as it was" if output else ""),
+            file=sys.stderr,
+        )
+        return 1
+    if analysis.norms:  # the norm is the continuous mode's
         print(
             "gait sensitivity norm (Hobbelen & Wisse 2007) of a 0.2 s horizontal push, "
             "indicators pelvis tilt (deg) and forward speed (dm/s) per cycle, per newton:"
         )
-        sensitivity = PushSensitivity(model, reference)
-        for phase in args.push_start:
-            norms[phase] = gait_sensitivity_norm(
-                sensitivity, orbit, controller.vector(), phase, PUSH_DURATION
-            ).norm
-            print(f"  push at {phase:.2f} s into the cycle: {norms[phase]:.4f} per N")
+        for phase, norm in analysis.norms.items():
+            print(f"  push at {phase:.2f} s into the cycle: {norm:.4f} per N")
     if output is not None:
         with output:
             figures = {
-                **stability_figures(orbits, norms),
+                **analysis.figures(),
                 "subject": args.subject.spec if args.subject else None,
             }
             write_stability(

@@ -15,19 +15,18 @@ import argparse
 import numpy as np
 
 from biogait.controller.parameters import controller_path, load_controller
-from biogait.controller.simulation import MODES, tracked_reference_and_start
-from biogait.controller.stability import PeriodicOrbit, periodic_orbit
+from biogait.controller.simulation import MODES
+from biogait.controller.stability import PeriodicOrbit
+from biogait.controller.stability_analysis import analyse_stability
 from biogait.model import load
 
 
 def orbits(controller: str = "robust") -> dict[str, PeriodicOrbit | None]:
     """{mode: the periodic orbit (None if Newton found none)} of the shipped ``controller``."""
     model = load()
-    params = load_controller(controller_path(controller), model)
-    reference, x0, _ = tracked_reference_and_start(model, params)
-    return {
-        mode: periodic_orbit(model, x0, params.vector(), reference, mode=mode) for mode in MODES
-    }
+    return analyse_stability(
+        model, load_controller(controller_path(controller), model), MODES
+    ).orbits
 
 
 def main(argv=None) -> dict[str, PeriodicOrbit | None]:
