@@ -22,6 +22,16 @@ def is_model_file(spec: str | Path) -> bool:
     return str(spec).endswith(".toml")
 
 
+def name_problem(spec: str) -> str | None:
+    """Why ``spec``, not a model file's name, names no generated model; None if it does."""
+    if spec in generated_models():
+        return None
+    return (
+        f"{spec!r}: no generated model of that name ({', '.join(generated_models())}); "
+        "a model file's name ends in .toml"
+    )
+
+
 def load_from(spec: str | Path | None = None) -> GeneratedModel:
     """The model ``spec`` names: None, the default model; a generated model's name (in
     generated/); or a model file (``*.toml``), generated on first use into the compile cache
@@ -30,11 +40,9 @@ def load_from(spec: str | Path | None = None) -> GeneratedModel:
     if spec is None:
         return load()
     if not is_model_file(spec):
-        if str(spec) not in generated_models():
-            raise ValueError(
-                f"{spec!r}: no generated model of that name (generated: "
-                f"{', '.join(generated_models())}); a model file's name ends in .toml"
-            )
+        problem = name_problem(str(spec))
+        if problem:
+            raise ValueError(problem)
         return load(str(spec))
     from .codegen.emit import generator_hash, regenerate
     from .codegen.model_file import load_model

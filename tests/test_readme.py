@@ -62,8 +62,14 @@ def test_the_python_example_runs_as_written(tmp_path):
 
 
 def test_the_readme_is_a_short_guide_that_stays_in_the_repository():
-    """At most 200 lines, no session diary, and no file outside the repository named."""
+    """At most 200 lines; every document it names (a link, or a ``.md`` file in backticks)
+    is a file of the repository, and none lies above it."""
     text = README.read_text()
     assert len(text.splitlines()) <= 200
-    for phrase in ("SPEC.md", "../shared", "session ", "design card"):
-        assert phrase not in text, phrase
+    named = re.findall(r"\]\(([^)#]+)\)", text) + re.findall(r"`([\w./-]+\.md)`", text)
+    assert len(named) >= 10
+    for name in named:
+        if "://" in name:
+            continue
+        assert not name.startswith(".."), name
+        assert (README.parent / name).exists(), name

@@ -33,16 +33,15 @@ def ground(text: str):
 def model_spec(text: str) -> str:
     """An argparse ``type=``: a model (:func:`~..model_spec.load_from`): a generated model's
     name, or a model file ending in .toml that exists."""
-    from ..model_spec import generated_models, is_model_file
+    from ..model_spec import is_model_file, name_problem
 
-    if is_model_file(text):
-        if not Path(text).is_file():
-            raise argparse.ArgumentTypeError(f"{text}: no such file")
-    elif text not in generated_models():
-        raise argparse.ArgumentTypeError(
-            f"{text!r}: no generated model of that name ({', '.join(generated_models())}); "
-            "a model file's name ends in .toml"
-        )
+    problem = (
+        (None if Path(text).is_file() else f"{text}: no such file")
+        if is_model_file(text)
+        else name_problem(text)
+    )
+    if problem:
+        raise argparse.ArgumentTypeError(problem)
     return text
 
 
