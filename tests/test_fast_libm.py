@@ -1,7 +1,8 @@
-"""The simulation's compiled code calls faster stand-ins for libm's tanh and pow
-(biogait/fast_libm.h): they give libm's values to a few units in the last place, and the
-library calls them, not libm's."""
+"""The simulation's compiled code calls faster stand-ins for libm's tanh, pow and exp
+(biogait/fast_libm.h): they give libm's values to a few units in the last place (exp's
+exactly), and the library calls them, not libm's."""
 
+import math
 import subprocess
 
 import casadi as ca
@@ -54,3 +55,12 @@ def test_pow_is_libms_for_the_contact_exponents_and_any_other():
         with np.errstate(divide="ignore"):  # 0 ** -0.25 = inf, as libm's
             expected = x**exponent
         np.testing.assert_allclose(values, expected, rtol=5e-16, atol=0)
+
+
+def test_exp_is_libms_exactly_and_zero_where_it_underflows():
+    call, imported = _compiled(ca.exp, "fast_libm_exp_test")
+    assert "exp" in imported  # libm's, above the cut
+    x = np.r_[np.linspace(-800, 700, 3001), -745.13, -745.14, -746.0, -746.01, -999.0, -np.inf]
+    values = np.array([call(v)[0].item() for v in x])
+    np.testing.assert_array_equal(values, [math.exp(v) for v in x])  # libm's, not numpy's
+    assert values[x < -746].max() == 0.0 and call(-745.0)[0].item() > 0
