@@ -103,7 +103,12 @@ def compile_cached(
 
 
 def compile_casadi(
-    functions, name: str, optimization: str = "-O3", extra_source: str = "", fast_libm: bool = False
+    functions,
+    name: str,
+    optimization: str = "-O3",
+    extra_source: str = "",
+    fast_libm: bool = False,
+    libraries: tuple[str, ...] = (),
 ) -> Path:
     """Generate C for CasADi ``functions`` into one file, compile it to a shared library
     (cached by hash) and return its path (load a function back with ``casadi.external``,
@@ -113,7 +118,8 @@ def compile_casadi(
     directly. ``fast_libm``: the generated code's ``tanh`` and ``pow`` go to the faster
     stand-ins of ``fast_libm.h`` (same values to a few units in the last place), compiled
     with :data:`FAST_LIBM_FLAGS`: for the simulation, whose results are judged by
-    tolerances, not for the collocation, whose Ipopt path follows the last bit."""
+    tolerances, not for the collocation, whose Ipopt path follows the last bit.
+    ``libraries`` (linker flags such as ``-lmvec``) are linked after the source."""
     import casadi as ca
 
     with tempfile.TemporaryDirectory() as scratch:
@@ -131,7 +137,7 @@ def compile_casadi(
         path.write_text(text + ("\n" + extra_source if extra_source else ""))
         flags = tuple(optimization if flag == "-O3" else flag for flag in CFLAGS)
         flags += FAST_LIBM_FLAGS if fast_libm else ()
-        return compile_cached([path], f"lib{name}.so", flags + ("-lm",))
+        return compile_cached([path], f"lib{name}.so", flags, libraries=(*libraries, "-lm"))
 
 
 def compiled_function(function, name: str, optimization: str = "-O3", derivatives: bool = False):
@@ -208,31 +214,38 @@ class CompiledCall:
 
 def source_fingerprint(folders, model: GeneratedModel, *settings) -> bytes:
     """What a compiled function built by biogait's code depends on, as bytes to hash: the
-    source of every module in ``folders`` (Python packages) and in this module's package,
-    every file of the generated ``model``, CasADi's version and ``settings`` (their repr).
-    Any edit to that code or model changes it."""
+    source of every module in ``folders`` (Python packages, their subpackages included) and
+    in this module's package, every file of the generated ``model``, CasADi's version and
+    ``settings`` (their repr). Any edit to that code or model changes it."""
     import casadi as ca
 
     digest = hashlib.sha256(ca.__version__.encode())
-    folders = sorted({Path(__file__).parent, *map(Path, folders)})
-    for path in [p for folder in folders for p in sorted(folder.glob("*.py"))] + sorted(
-        p for p in model.folder.iterdir() if p.is_file()
-    ):
+    for folder in sorted({Path(__file__).parent, *map(Path, folders)}):
+        for path in sorted(folder.rglob("*.py")):
+            digest.update(path.relative_to(folder).as_posix().encode() + b"\0" + path.read_bytes())
+    for path in sorted(p for p in model.folder.iterdir() if p.is_file()):
         digest.update(path.name.encode() + b"\0" + path.read_bytes())
     digest.update(repr(settings).encode())
     return digest.digest()
 
 
 def compiled_library_by_inputs(
-    build, name: str, inputs: bytes, extra_source: str = "", fast_libm: bool = False
+    build,
+    name: str,
+    inputs: bytes,
+    extra_source: str = "",
+    fast_libm: bool = False,
+    emit=None,
+    libraries: tuple[str, ...] = (),
 ) -> Path:
     """The library of :func:`compile_casadi` for the CasADi function ``build()`` returns
-    (with ``extra_source`` and ``fast_libm``), found by ``inputs`` (:func:`source_fingerprint`
-    of everything the function is built from) before it is built: a second process skips
-    building the expression graph and generating its C, which take longer than loading the
-    library. A file named by the hash of the inputs, the extra source and the fast_libm
-    header points to the cached library."""
-    digest = hashlib.sha256(inputs + extra_source.encode())
+    (with ``extra_source``, ``fast_libm`` and ``libraries``; ``emit(function)``, if given,
+    is more C made from the function, put before ``extra_source``), found by ``inputs``
+    (:func:`source_fingerprint` of everything the function is built from) before it is
+    built: a second process skips building the expression graph and generating its C,
+    which take longer than loading the library. A file named by the hash of the inputs, the
+    extra source, the libraries and the fast_libm header points to the cached library."""
+    digest = hashlib.sha256(inputs + extra_source.encode() + " ".join(libraries).encode())
     if fast_libm:
         digest.update(FAST_LIBM_HEADER.read_bytes() + " ".join(FAST_LIBM_FLAGS).encode())
     pointer = cache_dir() / "by-inputs" / f"{digest.hexdigest()[:24]}-{name}"
@@ -240,7 +253,11 @@ def compiled_library_by_inputs(
         library = Path(pointer.read_text())
         if library.exists():
             return library
-    library = compile_casadi([build()], name, extra_source=extra_source, fast_libm=fast_libm)
+    function = build()
+    source = (emit(function) + "\n" if emit else "") + extra_source
+    library = compile_casadi(
+        [function], name, extra_source=source, fast_libm=fast_libm, libraries=libraries
+    )
     pointer.parent.mkdir(parents=True, exist_ok=True)
     fd, temporary = tempfile.mkstemp(prefix=f".{pointer.name}.", dir=pointer.parent)
     with os.fdopen(fd, "w") as scratch:

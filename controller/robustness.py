@@ -19,6 +19,7 @@ import numpy as np
 from ..anthropometry import Subject, subject_model
 from ..model_spec import load_from
 from ..workers import process_pool
+from .batch_loop import LANES
 from .defaults import PUSH_DURATION, PUSH_START
 from .ground import GroundModel
 from .parameters import load_controller
@@ -91,18 +92,40 @@ def run_context(setup: SweepSetup) -> dict:
 
 def run_push(setup: SweepSetup, force: float, onset: float) -> dict:
     """One pushed run's outcome (force N signed, onset s)."""
+    return run_pushes(setup, [(force, onset)])[0]
+
+
+def run_pushes(setup: SweepSetup, cases) -> list[dict]:
+    """The outcome of each pushed run of ``cases`` ((force N signed, onset s) each): one
+    run alone, more in lockstep batches (:meth:`~.simulation.ClosedLoop.run_batch`)."""
     w = run_context(setup)
-    model, push = w["model"], Push(force, onset, PUSH_DURATION)
-    run = w["loop"].run(
-        w["x0"], w["duration"], w["c"], w["reference"], model.default_parameters, push
-    )
+    model = w["model"]
+    pushes = [Push(force, onset, PUSH_DURATION) for force, onset in cases]
+    start = (w["x0"], w["duration"])
+    if len(pushes) == 1:
+        runs = [w["loop"].run(*start, w["c"], w["reference"], model.default_parameters, pushes[0])]
+    else:
+        runs = w["loop"].run_batch(
+            [w["x0"]] * len(pushes),
+            w["duration"],
+            w["c"],
+            w["reference"],
+            model.default_parameters,
+            pushes,
+        )
+    return [_outcome(w, run, push) for run, push in zip(runs, pushes)]
+
+
+def _outcome(w: dict, run: dict, push: Push) -> dict:
+    """A pushed run's figures, against the unpushed run of its context ``w``."""
+    model = w["model"]
     summary = metrics(model, run, w["data"], w["reference"], w["duration"], push, w["nominal"])
     tilt = model.tilt_index
     steps = run["x"].shape[1]
     deviation = np.abs(run["x"][tilt] - w["nominal"]["x"][tilt, :steps])
     return {
-        "force": force,
-        "onset": onset,
+        "force": push.force,
+        "onset": push.start,
         "fell": run["fall_time"] is not None,
         "fall_time": run["fall_time"],
         "simulated_seconds": run["t"].size * w["loop"].control_period,
@@ -146,24 +169,28 @@ def time_histories(setup: SweepSetup, forces, onset: float) -> list[dict]:
     return histories
 
 
-def largest_survivable(
-    setup: SweepSetup, onset: float, direction: float, resolution: float = RESOLUTION
-) -> float:
-    """The largest push (N, magnitude) of that direction and onset the gait survives, by
-    bisection on [0, MAX_PUSH]. Bisection assumes survival is monotone in the force, and it
-    is not always: the shipped robust controller survives −150 N at 1.5 s in held mode, and
-    this reports 105 N. Read it as a threshold below which the probes held."""
-    return bisect_threshold(
-        lambda force: run_push(setup, direction * force, onset)["fell"], MAX_PUSH, resolution
-    )
+def largest_survivable(setup: SweepSetup, pairs, resolution: float = RESOLUTION) -> list[float]:
+    """For each (onset s, direction ±1) of ``pairs``, the largest push (N, magnitude) of that
+    direction and onset the gait survives: MAX_PUSH if it survives that, else the last size
+    that held in a bisection between 0 and MAX_PUSH to ``resolution`` (:func:`bisect_between`),
+    the pairs' probes run in lockstep batches. Bisection assumes
+    survival is monotone in the force, and it is not always: the shipped robust controller
+    survives −150 N at 1.5 s in held mode, and this reports 105 N. Read it as a threshold
+    below which the probes held."""
+    pairs = list(pairs)
 
+    def fell(sizes: dict) -> dict:  # pair index → size probed  ⟶  pair index → fell
+        cases = [(pairs[i][1] * size, pairs[i][0]) for i, size in sizes.items()]
+        return dict(zip(sizes, (run["fell"] for run in run_pushes(setup, cases))))
 
-def bisect_threshold(fails, high: float, resolution: float) -> float:
-    """The largest size in [0, high] at which ``fails(size)`` was False, by bisection to
-    ``resolution``: ``high`` if it holds there, else the last size that held (0 if none)."""
-    if not fails(high):
-        return high
-    return bisect_between(fails, 0.0, high, resolution)
+    first = fell(dict.fromkeys(range(len(pairs)), MAX_PUSH))
+    low = {i: 0.0 for i in first if first[i]}
+    high = dict.fromkeys(low, MAX_PUSH)
+    while open_pairs := [i for i in low if high[i] - low[i] > resolution]:
+        middles = {i: 0.5 * (low[i] + high[i]) for i in open_pairs}
+        for i, failed in fell(middles).items():
+            (high if failed else low)[i] = middles[i]
+    return [low.get(i, MAX_PUSH) for i in range(len(pairs))]
 
 
 def bisect_between(fails, low: float, high: float, resolution: float) -> float:
@@ -291,13 +318,22 @@ def sweep(
     executor = executor or process_pool()
     try:
         cases = [(d * a, o) for d in directions for o in onsets for a in amplitudes]
-        runs = list(executor.map(run_push, [setup] * len(cases), *zip(*cases)))
         pairs = [(o, d) for d in directions for o in onsets]
-        limits = list(
-            executor.map(
-                largest_survivable, [setup] * len(pairs), *zip(*pairs), [resolution] * len(pairs)
+        batches = [cases[i : i + LANES] for i in range(0, len(cases), LANES)]
+        runs = [
+            r for batch in executor.map(run_pushes, [setup] * len(batches), batches) for r in batch
+        ]
+        pair_batches = [pairs[i : i + LANES] for i in range(0, len(pairs), LANES)]
+        limits = [
+            limit
+            for batch in executor.map(
+                largest_survivable,
+                [setup] * len(pair_batches),
+                pair_batches,
+                [resolution] * len(pair_batches),
             )
-        )
+            for limit in batch
+        ]
     finally:
         if own:
             executor.shutdown()

@@ -33,6 +33,7 @@ import numpy as np
 from .. import clib
 from ..contact import SphereContact, model_contact
 from ..model import GeneratedModel
+from .batch_loop import LANES, BatchLoop
 from .control_law import control_law, reference_rows
 from .defaults import PUSH_DURATION, PUSH_START, SINKAGE, START_SPEED
 from .ground import LEVEL, GroundModel
@@ -270,13 +271,13 @@ class ClosedLoop:
             control_period * np.arange(updates_per_chunk), mode, step, substeps
         )
 
-        def one_period() -> ca.Function:
-            return control_update(model, mode, step, substeps, ground)
-
-        fingerprint = clib.source_fingerprint(
+        self._one_period = partial(control_update, model, mode, step, substeps, ground)
+        self._fingerprint = clib.source_fingerprint(
             [Path(__file__).parent], model, mode, step, substeps, ground
         )
-        self._loop = UpdateLoop(one_period, f"biogait_loop_{mode}", fingerprint)
+        self._fall = (model.tilt_index, model.height_index, *TILT_LIMITS, MIN_PELVIS_HEIGHT)
+        self._loop = UpdateLoop(self._one_period, f"biogait_loop_{mode}", self._fingerprint)
+        self._batch = None  # the batch loop (run_batch), compiled on first use
 
     def run(
         self,
@@ -295,36 +296,123 @@ class ClosedLoop:
         tau, f, P_u, phase) and the fall time (None if it walked). ``progress(t,
         duration)`` is called after every chunk of ``updates_per_chunk`` updates if
         given."""
+        record = _Record(x0)
+        push_vector = _push_vector(push)
+        for times, samples in self._chunks(reference, duration, start_time, progress):
+            if record.fall_time is not None:
+                break
+            record.add(times, *self._loop(record.x, times, c, samples, p, push_vector, self._fall))
+        return record.result()
+
+    def run_batch(
+        self,
+        x0s,
+        duration: float,
+        cs,
+        reference: Reference,
+        p,
+        pushes,
+        start_time: float = 0.0,
+    ) -> list[dict]:
+        r""":meth:`run` for many runs in lockstep, :data:`~.batch_loop.LANES` at a time in
+        one compiled loop (:mod:`.batch_loop`): start states ``x0s``, controller vectors
+        ``cs`` and :class:`Push`\ es ``pushes``, one per run (a single c is every run's);
+        the reference, parameters and time shared. Returns :meth:`run`'s dict for each
+        run, in order, equal to its single run's to round-off."""
+        x0s = np.atleast_2d(np.asarray(x0s, dtype=float))
+        cs = np.broadcast_to(np.asarray(cs, dtype=float), (len(x0s), self.n_controller))
+        if len(pushes) != len(x0s):
+            raise ValueError(f"{len(x0s)} start states but {len(pushes)} pushes")
+        records = []
+        for first in range(0, len(x0s), LANES):
+            group = range(first, min(first + LANES, len(x0s)))
+            records += self._run_group(
+                [_Record(x0s[i]) for i in group],
+                duration,
+                cs[group.start : group.stop],
+                reference,
+                p,
+                [_push_vector(pushes[i]) for i in group],
+                start_time,
+            )
+        return [record.result() for record in records]
+
+    def _run_group(self, records, duration, cs, reference, p, pushes, start_time):
+        """Up to LANES runs through the batch loop, chunk by chunk, each chunk's runs those
+        still walking."""
+        if self._batch is None:
+            self._batch = BatchLoop(
+                self._one_period, f"biogait_batch_{self.mode}", self._fingerprint
+            )
+        for times, samples in self._chunks(reference, duration, start_time):
+            walking = [i for i, r in enumerate(records) if r.fall_time is None]
+            if not walking:
+                break
+            outcomes = self._batch(
+                [records[i].x for i in walking],
+                times,
+                cs[walking],
+                samples,
+                p,
+                [pushes[i] for i in walking],
+                self._fall,
+            )
+            for i, (done, outputs) in zip(walking, outcomes):
+                records[i].add(times, done, outputs)
+        return records
+
+    def _chunks(self, reference: Reference, duration: float, start_time: float, progress=None):
+        """(update times, the reference's samples for them) of every chunk of up to
+        ``updates_per_chunk`` updates from ``start_time`` for ``duration`` s, ``progress``
+        called after each."""
         sampler = reference.controller_rows(self.model.actuated).sampler(self._chunk_grid)
-        fall = (self.model.tilt_index, self.model.height_index, *TILT_LIMITS, MIN_PELVIS_HEIGHT)
         samples_per_update = len(sample_offsets(self.mode, self.step, self.substeps))
-        push_vector = [push.force, push.start, push.start + push.duration]
-        x = np.asarray(x0, dtype=float)
-        records = {"t": [], "x": [], "tau": [], "f": [], "P_u": [], "phase": []}
-        fall_time = None
         t0, end = start_time, start_time + duration
-        while t0 < end - 1e-12 and fall_time is None:
+        while t0 < end - 1e-12:
             count = min(
                 self.updates_per_chunk, int(np.ceil((end - t0) / self.control_period - 1e-9))
             )
-            times = t0 + self.control_period * np.arange(count)
-            samples = sampler(t0)[:, : count * samples_per_update]
-            done, (xs, tau, f, pu, w) = self._loop(x, times, c, samples, p, push_vector, fall)
-            if done < count:
-                fall_time = float(times[done])
-            starts = np.hstack([x[:, None], xs[:, : done - 1]]) if done else xs
-            for key, value in (("x", starts), ("tau", tau), ("f", f), ("P_u", pu), ("phase", w)):
-                records[key].append(value.copy())
-            records["t"].append(times[:done])
-            if done:
-                x = xs[:, -1].copy()
+            yield (
+                t0 + self.control_period * np.arange(count),
+                sampler(t0)[:, : count * samples_per_update],
+            )
             t0 += count * self.control_period
             if progress is not None:
                 progress(min(t0, end) - start_time, duration)
+
+
+def _push_vector(push: Push) -> list[float]:
+    """The compiled loop's push: (force N, start s, stop s)."""
+    return [push.force, push.start, push.start + push.duration]
+
+
+class _Record:
+    """One run's records, chunk by chunk (:meth:`ClosedLoop.run`'s dict)."""
+
+    def __init__(self, x0):
+        self.x = np.asarray(x0, dtype=float)
+        self.fall_time = None
+        self._chunks = {"t": [], "x": [], "tau": [], "f": [], "P_u": [], "phase": []}
+
+    def add(self, times, done: int, outputs) -> None:
+        """A chunk's outcome: ``done`` of its updates at ``times`` before a fall, and the
+        loop's outputs of those (states after each update, τ, f, P_u, phase)."""
+        xs, tau, f, pu, w = outputs
+        if done < len(times):
+            self.fall_time = float(times[done])
+        starts = np.hstack([self.x[:, None], xs[:, : done - 1]]) if done else xs
+        for key, value in (("x", starts), ("tau", tau), ("f", f), ("P_u", pu), ("phase", w)):
+            self._chunks[key].append(value.copy())
+        self._chunks["t"].append(times[:done])
+        if done:
+            self.x = xs[:, -1].copy()
+
+    def result(self) -> dict:
         result = {
-            k: (np.concatenate(v, axis=-1) if v else np.zeros((0,))) for k, v in records.items()
+            k: (np.concatenate(v, axis=-1) if v else np.zeros((0,)))
+            for k, v in self._chunks.items()
         }
-        result["fall_time"] = fall_time
+        result["fall_time"] = self.fall_time
         return result
 
 

@@ -107,6 +107,12 @@ def test_a_compiled_call_is_found_by_its_inputs_without_building(model, tmp_path
     assert source_fingerprint([package], model, 9) != before
     (package / "module.py").write_text("X = 2\n")
     assert source_fingerprint([package], model, 8) != before
+    # a subpackage's module too (a controller mode's, controller/modes/)
+    (package / "sub").mkdir()
+    (package / "sub" / "mode.py").write_text("Y = 1\n")
+    with_sub = source_fingerprint([package], model, 8)
+    (package / "sub" / "mode.py").write_text("Y = 2\n")
+    assert source_fingerprint([package], model, 8) != with_sub
 
 
 def test_ctypes_matches_casadi_for_every_function(model, clib):

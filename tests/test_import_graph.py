@@ -39,6 +39,7 @@ LAYERS = (
         "biogait.model_spec",
         "biogait.legs",
         "biogait.clib",
+        "biogait.lane_codegen",
         "biogait.anthropometry",
     ),
     ("biogait.controller",),

@@ -63,7 +63,11 @@ def _model(f: dict) -> list[str]:
 
 
 def _simulation(f: dict) -> list[str]:
-    runs = {name: row for name, row in f.items() if name not in ("commands", "step_halving")}
+    runs = {
+        name: row
+        for name, row in f.items()
+        if name not in ("commands", "step_halving", "batch_speedup")
+    }
     peers = [name for name in runs if name.startswith("MuJoCo")]
     rows = [
         [
@@ -88,6 +92,16 @@ def _simulation(f: dict) -> list[str]:
         ],
         rows,
     )
+    if f.get("batch_speedup"):
+        lines += [
+            "",
+            "Runs in lockstep, per core: "
+            + ", ".join(
+                f"{speedup:.2f}× the single run's simulated cycles per second ({mode})"
+                for mode, speedup in f["batch_speedup"].items()
+            )
+            + ".",
+        ]
     for command in f.get("commands", []):
         lines += [
             "",

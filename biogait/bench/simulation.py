@@ -2,7 +2,10 @@
 
 Ours: the compiled closed loop (:class:`biogait.controller.simulation.ClosedLoop`), baseline
 controller on the consistent reference, 6 gait cycles, in both controller modes at their
-default integrators and steps (those of the convergence check). MuJoCo: the same model
+default integrators and steps (those of the convergence check); and the same runs
+:data:`~biogait.controller.batch_loop.LANES` at a time in lockstep
+(:meth:`~biogait.controller.simulation.ClosedLoop.run_batch`), their time per simulated
+cycle of one run, on the one core the process runs on. MuJoCo: the same model
 (:mod:`biogait.interop.mujoco_model`) with its own contact and position servos, the same simulated
 time from the same state, stepped in C by ``mujoco.rollout``, at MuJoCo's default 2 ms step
 and at our held-mode step (its implicitfast integrator). Build and compile times are excluded
@@ -29,9 +32,16 @@ from pathlib import Path
 
 import numpy as np
 
+from ..controller.batch_loop import LANES
 from ..controller.parameters import BASELINE, SHIPPED, load_controller
 from ..controller.reference import CONSISTENT_REFERENCE, RAW_PERIOD, model_gait
-from ..controller.simulation import DEFAULT_STEPS, INTEGRATORS, ClosedLoop, reference_state
+from ..controller.simulation import (
+    DEFAULT_STEPS,
+    INTEGRATORS,
+    NO_PUSH,
+    ClosedLoop,
+    reference_state,
+)
 from ..controller.step_halving import step_halving
 from ..interop.mujoco_model import mjcf
 from ..model import load, model_file
@@ -75,15 +85,20 @@ def our_runs() -> tuple[dict, np.ndarray]:
     c = load_controller(BASELINE, model).vector()
     x0 = reference_state(model, reference)
     duration = CYCLES * reference.period
+    p = model.default_parameters
     runs = {}
     for mode, step in DEFAULT_STEPS.items():
         loop = ClosedLoop(model, mode=mode)
-        result = loop.run(x0, duration, c, reference, model.default_parameters)
-        if result["fall_time"] is not None:
-            raise RuntimeError(f"benchmark gait fell at {result['fall_time']} s ({mode})")
-        runs[f"biogait {mode}, {INTEGRATORS[mode]} {step * 1e3:g} ms"] = (
-            partial(loop.run, x0, duration, c, reference, model.default_parameters),
-            duration,
+        result = loop.run(x0, duration, c, reference, p)
+        batch = loop.run_batch([x0] * LANES, duration, c, reference, p, [NO_PUSH] * LANES)
+        for run in [result, *batch]:
+            if run["fall_time"] is not None:
+                raise RuntimeError(f"benchmark gait fell at {run['fall_time']} s ({mode})")
+        name = f"biogait {mode}, {INTEGRATORS[mode]} {step * 1e3:g} ms"
+        runs[name] = (partial(loop.run, x0, duration, c, reference, p), duration)
+        runs[f"{name}, {LANES} runs in lockstep"] = (
+            partial(loop.run_batch, [x0] * LANES, duration, c, reference, p, [NO_PUSH] * LANES),
+            LANES * duration,
         )
     return runs, x0
 
@@ -204,6 +219,16 @@ def run_simulation_benchmark(repeats: int = 5) -> dict:
                 "spread_seconds": spread,
             }
         )
+    table["batch_speedup"] = {
+        mode: table[name]["ms_per_cycle"]
+        / table[f"{name}, {LANES} runs in lockstep"]["ms_per_cycle"]
+        for mode, name in (
+            (mode, f"biogait {mode}, {INTEGRATORS[mode]} {step * 1e3:g} ms")
+            for mode, step in DEFAULT_STEPS.items()
+        )
+    }
+    for mode, speedup in table["batch_speedup"].items():
+        print(f"{LANES} runs in lockstep, {mode}: {speedup:.2f}x the cycles per second per core")
     table["step_halving"] = step_halving_rows()
     return table
 

@@ -1,0 +1,122 @@
+"""The compiled loop over control updates for a batch of runs in lockstep: one control
+period (:func:`~.simulation.control_update`) emitted for :data:`LANES` runs side by side in
+the lanes of the machine's vector registers (:mod:`biogait.lane_codegen`), and a C driver
+(``batch_loop.c``) that calls it once per update and stops each run at its fall, as
+:class:`~.update_loop.UpdateLoop` does for one.
+
+The runs share the model, mode, step, ground, reference and parameters and may differ in
+start state, controller vector and push: a push sweep's cases, a search's candidates.
+A run's outputs agree with its single run's to round-off (the lanes call glibc's vector
+exp, sin and cos, within a few units in the last place of the scalar ones), so a run that
+ends at its threshold of falling may end either way, as under any change that small.
+
+The library is cached by a fingerprint of everything it is built from, as the single
+loop's is.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import platform
+from pathlib import Path
+
+import numpy as np
+
+from .. import clib
+from ..lane_codegen import DEFAULT_LANES, LANES_HEADER, lane_source
+
+DRIVER_SOURCE = Path(__file__).with_name("batch_loop.c")
+LANES = DEFAULT_LANES  # runs per call of the compiled period
+_DOUBLES = ctypes.POINTER(ctypes.c_double)
+_OUTPUTS = 5  # states, tau, wrenches, balance, phase: as UpdateLoop's
+
+
+class BatchLoop:
+    """``loop(x0s, times, cs, samples, p, pushes, fall)`` runs control periods for up to
+    :data:`LANES` runs at once: their start states ``x0s`` (runs × 2n), controller vectors
+    ``cs`` (runs × size) and pushes (runs × 3: force N, start s, stop s); the shared
+    ``times`` (s, one per update), reference ``samples`` (rows × S per update, column-major
+    as :class:`~.update_loop.UpdateLoop`'s) and parameters p; ``fall`` as UpdateLoop's.
+    Returns, per run, the updates done before its fall and the outputs of those (states
+    after each update, τ, point wrenches, P_u and phase weights at each update's start),
+    each (size × done), copies."""
+
+    def __init__(self, build, name: str, fingerprint: bytes):
+        library = clib.compiled_library_by_inputs(
+            build,
+            name,
+            fingerprint + LANES_HEADER.read_bytes() + repr(LANES).encode(),
+            extra_source=DRIVER_SOURCE.read_text(),
+            fast_libm=True,
+            emit=lambda function: lane_source(function, LANES),
+            libraries=("-lmvec",) if platform.machine() == "x86_64" else (),
+        )
+        self._library = ctypes.CDLL(str(library))
+        self._run = self._library.biogait_run_batch
+        self._run.restype = ctypes.c_longlong
+        self._run.argtypes = (
+            [ctypes.c_longlong]
+            + [_DOUBLES] * 6
+            + [ctypes.c_longlong] * 2
+            + [ctypes.c_double] * 3
+            + [_DOUBLES] * _OUTPUTS
+            + [ctypes.POINTER(ctypes.c_longlong)]
+        )
+        self._sizes = [self._nnz("out", i) for i in range(_OUTPUTS)]
+        self._input_sizes = [self._nnz("in", i) for i in range(6)]
+
+    def _nnz(self, kind: str, index: int) -> int:
+        pattern_of = getattr(self._library, f"control_period_sparsity_{kind}")
+        pattern_of.restype = ctypes.POINTER(ctypes.c_longlong)
+        pattern = pattern_of(index)
+        return pattern[0] * pattern[1]
+
+    def __call__(self, x0s, times, cs, samples, p, pushes, fall):
+        x0s, cs, pushes = (np.atleast_2d(np.asarray(a, dtype=float)) for a in (x0s, cs, pushes))
+        runs = len(x0s)
+        if not 1 <= runs <= LANES or len(cs) != runs or len(pushes) != runs:
+            raise ValueError(
+                f"1 to {LANES} runs, each with a start, controller and push: got "
+                f"{len(x0s)}, {len(cs)}, {len(pushes)}"
+            )
+        times = np.ascontiguousarray(times, dtype=float)
+        samples = np.asfortranarray(samples, dtype=float)
+        p = np.ascontiguousarray(p, dtype=float)
+        count = len(times)
+        for name, value, size in (
+            ("x0", x0s[0], self._input_sizes[0]),
+            ("c", cs[0], self._input_sizes[2]),
+            ("samples", samples, self._input_sizes[3] * count),
+            ("p", p, self._input_sizes[4]),
+            ("push", pushes[0], self._input_sizes[5]),
+        ):
+            if value.size != size:
+                raise ValueError(f"{name}: {value.size} values, expected {size}")
+        # a batch of fewer runs fills the other lanes with copies of its last run
+        lanes = [min(i, runs - 1) for i in range(LANES)]
+        inputs = [np.ascontiguousarray(a[lanes].T) for a in (x0s, cs, pushes)]
+        outputs = [np.empty((count, size, LANES)) for size in self._sizes]
+        done = np.empty(LANES, dtype=np.longlong)
+        tilt_index, height_index, tilt_low, tilt_high, min_height = fall
+        status = self._run(
+            count,
+            inputs[0].ctypes.data_as(_DOUBLES),
+            times.ctypes.data_as(_DOUBLES),
+            inputs[1].ctypes.data_as(_DOUBLES),
+            samples.ctypes.data_as(_DOUBLES),
+            p.ctypes.data_as(_DOUBLES),
+            inputs[2].ctypes.data_as(_DOUBLES),
+            tilt_index,
+            height_index,
+            tilt_low,
+            tilt_high,
+            min_height,
+            *[o.ctypes.data_as(_DOUBLES) for o in outputs],
+            done.ctypes.data_as(ctypes.POINTER(ctypes.c_longlong)),
+        )
+        if status < 0:
+            raise RuntimeError(f"the compiled batch loop failed ({status})")
+        return [
+            (int(done[lane]), [o[: done[lane], :, lane].T.copy() for o in outputs])
+            for lane in range(runs)
+        ]
