@@ -43,7 +43,24 @@ typedef double lanes_t __attribute__((vector_size(8 * BIOGAIT_LANES)));
 lanes_t LIBMVEC(exp)(lanes_t);
 lanes_t LIBMVEC(sin)(lanes_t);
 lanes_t LIBMVEC(cos)(lanes_t);
-#define LANES_EXP(a) LIBMVEC(exp)(a)
+/* libmvec's exp takes a slow path, lane by lane, for any lane beyond its range (|x| > 700
+ * here), and the contact law's friction bump is exp(-999) outside its window: those lanes
+ * go to the scalar exp of biogait/fast_libm.h instead, which returns 0 at once */
+static inline lanes_t lanes_exp(lanes_t x) {
+  lanes_t safe, r;
+  int beyond = 0;
+  for (int l = 0; l < BIOGAIT_LANES; ++l) {
+    int out = !(fabs(x[l]) <= 700.0);
+    beyond |= out;
+    safe[l] = out ? 0.0 : x[l];
+  }
+  r = LIBMVEC(exp)(safe);
+  if (beyond)
+    for (int l = 0; l < BIOGAIT_LANES; ++l)
+      if (!(fabs(x[l]) <= 700.0)) r[l] = exp(x[l]);
+  return r;
+}
+#define LANES_EXP(a) lanes_exp(a)
 #define LANES_SIN(a) LIBMVEC(sin)(a)
 #define LANES_COS(a) LIBMVEC(cos)(a)
 #else

@@ -39,7 +39,7 @@ class BatchLoop:
     as :class:`~.update_loop.UpdateLoop`'s) and parameters p; ``fall`` as UpdateLoop's.
     Returns, per run, the updates done before its fall and the outputs of those (states
     after each update, τ, point wrenches, P_u and phase weights at each update's start),
-    each (size × done), copies."""
+    each (size × done): views into buffers the next call overwrites, copy what you keep."""
 
     def __init__(self, build, name: str, fingerprint: bytes):
         library = clib.compiled_library_by_inputs(
@@ -64,6 +64,14 @@ class BatchLoop:
         )
         self._sizes = [self._nnz("out", i) for i in range(_OUTPUTS)]
         self._input_sizes = [self._nnz("in", i) for i in range(6)]
+        self._buffers = {}
+
+    def _outputs(self, updates: int) -> list[np.ndarray]:
+        """Output buffers for ``updates`` updates (update × value × lane), reused by calls of
+        the same length."""
+        if updates not in self._buffers:
+            self._buffers = {updates: [np.empty((updates, size, LANES)) for size in self._sizes]}
+        return self._buffers[updates]
 
     def _nnz(self, kind: str, index: int) -> int:
         pattern_of = getattr(self._library, f"control_period_sparsity_{kind}")
@@ -95,7 +103,7 @@ class BatchLoop:
         # a batch of fewer runs fills the other lanes with copies of its last run
         lanes = [min(i, runs - 1) for i in range(LANES)]
         inputs = [np.ascontiguousarray(a[lanes].T) for a in (x0s, cs, pushes)]
-        outputs = [np.empty((count, size, LANES)) for size in self._sizes]
+        outputs = self._outputs(count)
         done = np.empty(LANES, dtype=np.longlong)
         tilt_index, height_index, tilt_low, tilt_high, min_height = fall
         status = self._run(
@@ -117,6 +125,5 @@ class BatchLoop:
         if status < 0:
             raise RuntimeError(f"the compiled batch loop failed ({status})")
         return [
-            (int(done[lane]), [o[: done[lane], :, lane].T.copy() for o in outputs])
-            for lane in range(runs)
+            (int(done[lane]), [o[: done[lane], :, lane].T for o in outputs]) for lane in range(runs)
         ]

@@ -96,24 +96,20 @@ def run_push(setup: SweepSetup, force: float, onset: float) -> dict:
 
 
 def run_pushes(setup: SweepSetup, cases) -> list[dict]:
-    """The outcome of each pushed run of ``cases`` ((force N signed, onset s) each): one
-    run alone, more in lockstep batches (:meth:`~.simulation.ClosedLoop.run_batch`)."""
+    """The outcome of each pushed run of ``cases`` ((force N signed, onset s) each)."""
     w = run_context(setup)
-    model = w["model"]
     pushes = [Push(force, onset, PUSH_DURATION) for force, onset in cases]
-    start = (w["x0"], w["duration"])
+    return [_outcome(w, run, push) for run, push in zip(pushed_runs(setup, pushes), pushes)]
+
+
+def pushed_runs(setup: SweepSetup, pushes: list[Push]) -> list[dict]:
+    """``setup``'s run under each of ``pushes``: one alone, more in lockstep batches
+    (:meth:`~.simulation.ClosedLoop.run_batch`)."""
+    w = run_context(setup)
+    common = (w["duration"], w["c"], w["reference"], w["model"].default_parameters)
     if len(pushes) == 1:
-        runs = [w["loop"].run(*start, w["c"], w["reference"], model.default_parameters, pushes[0])]
-    else:
-        runs = w["loop"].run_batch(
-            [w["x0"]] * len(pushes),
-            w["duration"],
-            w["c"],
-            w["reference"],
-            model.default_parameters,
-            pushes,
-        )
-    return [_outcome(w, run, push) for run, push in zip(runs, pushes)]
+        return [w["loop"].run(w["x0"], *common, pushes[0])]
+    return w["loop"].run_batch([w["x0"]] * len(pushes), *common, pushes)
 
 
 def _outcome(w: dict, run: dict, push: Push) -> dict:
@@ -145,15 +141,8 @@ def time_histories(setup: SweepSetup, forces, onset: float) -> list[dict]:
     tilt = model.tilt_index
     speed = model.n_coordinates + model.forward_index
     histories = []
-    for force in forces:
-        run = w["loop"].run(
-            w["x0"],
-            w["duration"],
-            w["c"],
-            w["reference"],
-            model.default_parameters,
-            Push(force, onset, PUSH_DURATION),
-        )
+    pushes = [Push(force, onset, PUSH_DURATION) for force in forces]
+    for force, run in zip(forces, pushed_runs(setup, pushes)):
         data = w["data"].select(model.actuated).sample(run["t"])
         error = np.rad2deg(np.abs(run["x"][model.actuated_index] - data)).mean(axis=0)
         histories.append(

@@ -31,6 +31,7 @@ from .robustness import (
     SweepSetup,
     run_context,
     run_push,
+    run_pushes,
 )
 from .simulation import DEFAULT_STEPS, Push
 
@@ -156,6 +157,7 @@ def step_halving(
         if sweep
         else []
     )
-    flips = tuple(case for case in cases if len({run_push(s, *case)["fell"] for s in setups}) > 1)
+    outcomes = [[run["fell"] for run in run_pushes(s, cases)] if cases else [] for s in setups]
+    flips = tuple(case for case, *fell in zip(cases, *outcomes) if len(set(fell)) > 1)
     threshold = tuple(case for case in flips if at_threshold(setups, *case))
     return StepHalving(params, mode, step, tuple(runs), len(cases), flips, threshold)

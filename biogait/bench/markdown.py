@@ -11,6 +11,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..atomic import write_text_atomically
+from ..controller.batch_loop import LANES
 from .model_calls import PEERS
 from .optimize import PEER, PEER_SOLVE_SECONDS
 
@@ -328,9 +329,9 @@ def _sweep(f: dict) -> list[str]:
         for workers, r in f.items()
     ]
     return [
-        "Push-sweep throughput (`biogait robustness`'s runs on a process pool, 6 "
-        "held-torque cycles each, a run that falls stopping at its fall; simulated gait "
-        "cycles per second counted to the fall):",
+        "Push-sweep throughput (`biogait robustness`'s runs on a process pool, in batches "
+        f"of {LANES} in lockstep, 6 held-torque cycles each, a run that falls stopping at "
+        "its fall; simulated gait cycles per second counted to the fall):",
         "",
     ] + _table(["workers", "simulations / s", "simulated cycles / s", "speed-up", "warm-up"], rows)
 

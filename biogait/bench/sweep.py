@@ -3,7 +3,9 @@ pools of 1 and 2 workers, in one run.
 
 Each sweep is the same fixed set of 96 pushed runs of the baseline controller (6 held-torque
 gait cycles each: 12 pushes at each of the default sweep's 8 onsets), mapped over the pool
-by :func:`biogait.controller.robustness.sweep`'s worker function. Every pool is warmed up
+as :func:`biogait.controller.robustness.sweep` maps them: in batches of
+:data:`~biogait.controller.batch_loop.LANES` runs in lockstep
+(:func:`~biogait.controller.robustness.run_pushes`). Every pool is warmed up
 first (each worker builds its compiled loop and unpushed run once, which is timed apart), so
 the figure is the steady rate of a long sweep.
 Figures are medians of ``repeats`` sweeps with their spread (max − min).
@@ -15,13 +17,15 @@ import time
 
 import numpy as np
 
+from ..controller.batch_loop import LANES
 from ..controller.parameters import BASELINE
 from ..controller.reference import RAW_PERIOD
-from ..controller.robustness import PAPER_ONSET, SWEEP_ONSETS, SweepSetup, run_push
+from ..controller.robustness import PAPER_ONSET, SWEEP_ONSETS, SweepSetup, run_pushes
 from ..workers import process_pool
 
 PUSHES = tuple(float(f) for f in (30, 60, 90, 120, 150, 180, -30, -60, -90, -120, -150, -180))
 CASES = tuple((force, onset) for onset in SWEEP_ONSETS for force in PUSHES)  # (N, s)
+BATCHES = tuple(CASES[i : i + LANES] for i in range(0, len(CASES), LANES))
 WORKER_COUNTS = (1, 2)
 
 
@@ -31,13 +35,17 @@ def time_sweeps(workers: int, repeats: int) -> dict:
     setup = SweepSetup(str(BASELINE))
     with process_pool(workers) as pool:
         start = time.perf_counter()
-        list(pool.map(run_push, [setup] * workers, PUSHES[:workers], [PAPER_ONSET] * workers))
+        warm = [[(force, PAPER_ONSET)] * LANES for force in PUSHES[:workers]]
+        list(pool.map(run_pushes, [setup] * workers, warm))
         warm_up = time.perf_counter() - start
         rates, cycle_rates = [], []
-        forces, onsets = zip(*CASES)
         for _ in range(repeats):
             start = time.perf_counter()
-            outcomes = list(pool.map(run_push, [setup] * len(CASES), forces, onsets))
+            outcomes = [
+                run
+                for batch in pool.map(run_pushes, [setup] * len(BATCHES), BATCHES)
+                for run in batch
+            ]
             seconds = time.perf_counter() - start
             rates.append(len(CASES) / seconds)
             simulated = sum(outcome["simulated_seconds"] for outcome in outcomes)
