@@ -17,7 +17,9 @@ import sys
 
 from ..atomic import OutputError
 from ..checks import Inconsistent
-from . import bench, demo, model_commands, optimize, robustness, simulate
+
+# _blas_threads first: it must run before numpy is imported
+from . import _blas_threads, bench, demo, model_commands, optimize, robustness, simulate  # noqa: F401
 from .common import Parser, UsageError
 
 # the order of `biogait --help`: the model, one run, the optimization, pushes, the demo, bench
