@@ -1,10 +1,17 @@
-"""Process pools whose workers die with the process that made them.
+"""Process pools whose workers die with the process that made them, one BLAS thread each.
 
 A pool's workers outlive a parent that is killed (SIGTERM's handler ends the process at once,
 SIGKILL leaves no handler at all): orphaned under PID 1, they would run on and hold the
 parent's open files, the lock of its result folder among them. Each worker asks Linux to
 kill it when its parent dies (``prctl(PR_SET_PDEATHSIG, SIGKILL)``), and exits at once if
 the parent is already gone by then.
+
+Each worker also keeps numpy's BLAS to one thread (threadpoolctl): OpenBLAS otherwise starts
+a thread per core for a matrix product and keeps it spinning after each, and the spinning
+threads of one worker took the cores of the others (a push sweep on two workers ran no faster
+than on one; docs/performance.md). A worker's products are small and gain nothing from
+threads, and their results do not depend on the count (the sweep's outcomes are the same to
+the bit). The parent's threads are left as they are.
 """
 
 from __future__ import annotations
@@ -26,6 +33,9 @@ def _die_with_parent(parent: int, initializer=None, initargs=()) -> None:
         libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
     if os.getppid() != parent:
         os._exit(1)
+    from threadpoolctl import threadpool_limits
+
+    threadpool_limits(1, user_api="blas")
     if initializer is not None:
         initializer(*initargs)
 

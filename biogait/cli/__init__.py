@@ -17,9 +17,7 @@ import sys
 
 from ..atomic import OutputError
 from ..checks import Inconsistent
-
-# _blas_threads first: it must run before numpy is imported
-from . import _blas_threads, bench, demo, model_commands, optimize, robustness, simulate  # noqa: F401
+from . import bench, demo, model_commands, optimize, robustness, simulate
 from .common import Parser, UsageError
 
 # the order of `biogait --help`: the model, one run, the optimization, pushes, the demo, bench
