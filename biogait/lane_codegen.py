@@ -24,16 +24,33 @@ import casadi as ca
 # the lanes of a vector: 8 doubles fill an AVX-512 register, two AVX2 ones
 DEFAULT_LANES = 8
 
-_BINARY = {ca.OP_ADD: "+", ca.OP_SUB: "-", ca.OP_MUL: "*", ca.OP_DIV: "/"}
-_COMPARISON = {ca.OP_LT: "<", ca.OP_LE: "<=", ca.OP_EQ: "==", ca.OP_NE: "!="}
-# functions of all lanes at once (the prelude's)
-_VECTOR = {
-    ca.OP_EXP: "LANES_EXP",
-    ca.OP_SIN: "LANES_SIN",
-    ca.OP_COS: "LANES_COS",
-    ca.OP_TANH: "lanes_tanh",
-    ca.OP_FMAX: "FMAX",
-    ca.OP_FMIN: "FMIN",
+# each operation's C on lanes_t operands {0}, {1}: CasADi's own spelling of it
+_TEMPLATES = {
+    ca.OP_ASSIGN: "{0}",
+    ca.OP_ADD: "{0} + {1}",
+    ca.OP_SUB: "{0} - {1}",
+    ca.OP_MUL: "{0} * {1}",
+    ca.OP_DIV: "{0} / {1}",
+    ca.OP_NEG: "-{0}",
+    ca.OP_SQ: "{0} * {0}",
+    ca.OP_TWICE: "2. * {0}",
+    ca.OP_INV: "1. / {0}",
+    ca.OP_LT: "COMPARE(<, {0}, {1})",
+    ca.OP_LE: "COMPARE(<=, {0}, {1})",
+    ca.OP_EQ: "COMPARE(==, {0}, {1})",
+    ca.OP_NE: "COMPARE(!=, {0}, {1})",
+    ca.OP_IF_ELSE_ZERO: "IF_ELSE_ZERO({0}, {1})",
+    ca.OP_NOT: "NOT({0})",
+    ca.OP_AND: "AND({0}, {1})",
+    ca.OP_OR: "OR({0}, {1})",
+    ca.OP_SIGN: "SIGN({0})",
+    # functions of all lanes at once (lanes.h)
+    ca.OP_EXP: "LANES_EXP({0})",
+    ca.OP_SIN: "LANES_SIN({0})",
+    ca.OP_COS: "LANES_COS({0})",
+    ca.OP_TANH: "lanes_tanh({0})",
+    ca.OP_FMAX: "FMAX({0}, {1})",
+    ca.OP_FMIN: "FMIN({0}, {1})",
 }
 # x^c for the constant exponents the contact law uses
 _CONSTANT_POWERS = {0.75: "POW_3_4", -0.25: "POW_M1_4"}
@@ -87,35 +104,12 @@ def _statement(function: ca.Function, k: int, constants: dict) -> str:
     a = [f"w{i}" for i in operands]
     if op == ca.OP_CONST:
         return f"{w} = lanes_fill({_literal(function.instruction_constant(k))});"
-    if op == ca.OP_ASSIGN:
-        return f"{w} = {a[0]};"
-    if op in _BINARY:
-        return f"{w} = {a[0]} {_BINARY[op]} {a[1]};"
-    if op == ca.OP_NEG:
-        return f"{w} = -{a[0]};"
-    if op == ca.OP_SQ:
-        return f"{w} = {a[0]} * {a[0]};"
-    if op == ca.OP_TWICE:
-        return f"{w} = 2. * {a[0]};"
-    if op == ca.OP_INV:
-        return f"{w} = 1. / {a[0]};"
-    if op in _COMPARISON:
-        return f"{w} = COMPARE({_COMPARISON[op]}, {a[0]}, {a[1]});"
-    if op == ca.OP_IF_ELSE_ZERO:
-        return f"{w} = IF_ELSE_ZERO({a[0]}, {a[1]});"
-    if op == ca.OP_NOT:
-        return f"{w} = NOT({a[0]});"
-    if op in (ca.OP_AND, ca.OP_OR):
-        return f"{w} = {'AND' if op == ca.OP_AND else 'OR'}({a[0]}, {a[1]});"
-    if op == ca.OP_SIGN:
-        return f"{w} = SIGN({a[0]});"
-    if op in _VECTOR:
-        return f"{w} = {_VECTOR[op]}({', '.join(a)});"
     if op == ca.OP_CONSTPOW and constants.get(operands[1]) in _CONSTANT_POWERS:
         return f"{w} = {_CONSTANT_POWERS[constants[operands[1]]]}({a[0]});"
+    if op in _TEMPLATES:
+        return f"{w} = {_TEMPLATES[op].format(*a)};"
     if op in _LANEWISE:
-        arity = "2" if len(a) == 2 else "1"
-        return f"{w} = LANEWISE{arity}({_LANEWISE[op]}, {', '.join(a)});"
+        return f"{w} = LANEWISE{len(a)}({_LANEWISE[op]}, {', '.join(a)});"
     raise ValueError(f"{function.name()}: no lane code for CasADi operation {op}")
 
 

@@ -24,11 +24,11 @@ import numpy as np
 
 from .. import clib
 from ..lane_codegen import DEFAULT_LANES, LANES_HEADER, lane_source
+from .update_loop import DRIVER_ARGUMENTS, sparsity_shape
 
 DRIVER_SOURCE = Path(__file__).with_name("batch_loop.c")
 LANES = DEFAULT_LANES  # runs per call of the compiled period
 _DOUBLES = ctypes.POINTER(ctypes.c_double)
-_OUTPUTS = 5  # states, tau, wrenches, balance, phase: as UpdateLoop's
 
 
 class BatchLoop:
@@ -54,16 +54,9 @@ class BatchLoop:
         self._library = ctypes.CDLL(str(library))
         self._run = self._library.biogait_run_batch
         self._run.restype = ctypes.c_longlong
-        self._run.argtypes = (
-            [ctypes.c_longlong]
-            + [_DOUBLES] * 6
-            + [ctypes.c_longlong] * 2
-            + [ctypes.c_double] * 3
-            + [_DOUBLES] * _OUTPUTS
-            + [ctypes.POINTER(ctypes.c_longlong)]
-        )
-        self._sizes = [self._nnz("out", i) for i in range(_OUTPUTS)]
-        self._input_sizes = [self._nnz("in", i) for i in range(6)]
+        self._run.argtypes = DRIVER_ARGUMENTS + [ctypes.POINTER(ctypes.c_longlong)]
+        self._sizes = [int(np.prod(sparsity_shape(self._library, "out", i))) for i in range(5)]
+        self._input_sizes = [int(np.prod(sparsity_shape(self._library, "in", i))) for i in range(6)]
         self._buffers = {}
 
     def _outputs(self, updates: int) -> list[np.ndarray]:
@@ -72,12 +65,6 @@ class BatchLoop:
         if updates not in self._buffers:
             self._buffers = {updates: [np.empty((updates, size, LANES)) for size in self._sizes]}
         return self._buffers[updates]
-
-    def _nnz(self, kind: str, index: int) -> int:
-        pattern_of = getattr(self._library, f"control_period_sparsity_{kind}")
-        pattern_of.restype = ctypes.POINTER(ctypes.c_longlong)
-        pattern = pattern_of(index)
-        return pattern[0] * pattern[1]
 
     def __call__(self, x0s, times, cs, samples, p, pushes, fall):
         x0s, cs, pushes = (np.atleast_2d(np.asarray(a, dtype=float)) for a in (x0s, cs, pushes))

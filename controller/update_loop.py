@@ -20,6 +20,24 @@ from .. import clib
 
 DRIVER_SOURCE = Path(__file__).with_name("update_loop.c")
 _DOUBLES = ctypes.POINTER(ctypes.c_double)
+# the drivers' arguments (update_loop.c, batch_loop.c): the update count, six inputs, the
+# fall's indices and limits, five outputs
+DRIVER_ARGUMENTS = (
+    [ctypes.c_longlong]
+    + [_DOUBLES] * 6
+    + [ctypes.c_longlong] * 2
+    + [ctypes.c_double] * 3
+    + [_DOUBLES] * 5
+)
+
+
+def sparsity_shape(library: ctypes.CDLL, kind: str, index: int) -> tuple[int, int]:
+    """(rows, columns) of the compiled control period's input or output (``kind`` "in" or
+    "out") ``index``."""
+    pattern_of = getattr(library, f"control_period_sparsity_{kind}")
+    pattern_of.restype = ctypes.POINTER(ctypes.c_longlong)
+    pattern = pattern_of(index)
+    return pattern[0], pattern[1]
 
 
 class UpdateLoop:
@@ -40,22 +58,10 @@ class UpdateLoop:
         self._library = ctypes.CDLL(str(library))
         self._run = self._library.biogait_run_updates
         self._run.restype = ctypes.c_longlong
-        self._run.argtypes = (
-            [ctypes.c_longlong]
-            + [_DOUBLES] * 6
-            + [ctypes.c_longlong] * 2
-            + [ctypes.c_double] * 3
-            + [_DOUBLES] * 5
-        )
-        self._sizes = [self._shape("out", i)[0] * self._shape("out", i)[1] for i in range(5)]
-        self._input_shapes = [self._shape("in", i) for i in range(6)]
+        self._run.argtypes = DRIVER_ARGUMENTS
+        self._sizes = [int(np.prod(sparsity_shape(self._library, "out", i))) for i in range(5)]
+        self._input_shapes = [sparsity_shape(self._library, "in", i) for i in range(6)]
         self._buffers = {}
-
-    def _shape(self, kind: str, index: int) -> tuple[int, int]:
-        pattern_of = getattr(self._library, f"control_period_sparsity_{kind}")
-        pattern_of.restype = ctypes.POINTER(ctypes.c_longlong)
-        pattern = pattern_of(index)
-        return pattern[0], pattern[1]
 
     def _outputs(self, updates: int) -> list[np.ndarray]:
         """Output buffers for ``updates`` updates, one row per update (C's column-major
