@@ -15,9 +15,10 @@ def _compiled(expression_of, name):
     z = ca.SX.sym("z")
     function = ca.Function(name, [z], [expression_of(z)])
     library = compile_casadi([function], name, fast_libm=True)
-    imported = subprocess.run(
+    listing = subprocess.run(
         ["nm", "-D", "--undefined-only", str(library)], capture_output=True, text=True, check=True
     ).stdout.split()
+    imported = [symbol.split("@")[0] for symbol in listing]  # exp@GLIBC_2.29: exp
     return CompiledCall.from_library(library, name), imported
 
 
