@@ -250,10 +250,15 @@ class ControllerProblem:
         cost = FOLLOW_COST * max(0.0, following - FOLLOWING_LIMITS[mode])
         bands = nominal_bands(model, nominal, gait.period)
         outcomes = []
-        for force, onset in pushed:
-            fall, recovery = self._pushed_run(
-                loop, nominal, bands, Push(force, onset, PUSH_DURATION), controller, horizon
-            )
+        results = self._pushed_runs(
+            loop,
+            nominal,
+            bands,
+            [Push(force, onset, PUSH_DURATION) for force, onset in pushed],
+            controller,
+            horizon,
+        )
+        for (force, onset), (fall, recovery) in zip(pushed, results):
             if fall is not None:
                 cost += FALL_COST + horizon - fall
             else:
@@ -270,49 +275,76 @@ class ControllerProblem:
             "runs": len(pushed) + 1,
         }
 
-    def _pushed_run(
+    def _pushed_runs(
         self,
         loop: ClosedLoop,
         nominal: dict,
         bands,
-        push: Push,
+        pushes: list[Push],
         controller: ControllerParameters,
         horizon: float,
-    ):
-        """(fall time, recovery time) of ``push`` (s; None: no fall, no recovery), from the
-        unpushed run's update before the onset (the same run as one from the gait's start,
-        to rounding: in continuous mode the last RK4 step before the onset already sees
-        the push at its last stage),
-        in segments of half a cycle until the end rule of :class:`Scenarios`."""
+    ) -> list[tuple]:
+        """(fall time, recovery time) of each of ``pushes`` (s; None: no fall, no recovery),
+        from the unpushed run's update before its onset (the same run as one from the gait's
+        start, to rounding: in continuous mode the last RK4 step before the onset already
+        sees the push at its last stage), in segments of half a cycle until the end rule of
+        :class:`Scenarios`. Pushes of the same onset and duration share their start and
+        their segments, and run in lockstep (:meth:`ClosedLoop.run_batch`)."""
+        results = [None] * len(pushes)
+        groups: dict = {}
+        for i, push in enumerate(pushes):
+            groups.setdefault((push.start, push.duration), []).append(i)
+        for members in groups.values():
+            for i, result in zip(
+                members,
+                self._pushed_group(
+                    loop, nominal, bands, [pushes[i] for i in members], controller, horizon
+                ),
+            ):
+                results[i] = result
+        return results
+
+    def _pushed_group(self, loop, nominal, bands, pushes, controller, horizon) -> list[tuple]:
+        """:meth:`_pushed_runs` for pushes of one onset and duration."""
         model, period = self.gait.model, self.gait.period
-        k = int(np.searchsorted(nominal["t"], push.start - 1e-9)) - 1
-        x, t = nominal["x"][:, k], float(nominal["t"][k])
-        end = push.start + push.duration
-        times, signals = [], []
+        onset, end = pushes[0].start, pushes[0].start + pushes[0].duration
+        k = int(np.searchsorted(nominal["t"], onset - 1e-9)) - 1
+        t = float(nominal["t"][k])
+        states = {i: nominal["x"][:, k] for i in range(len(pushes))}
+        times = {i: [] for i in states}
+        signals = {i: [] for i in states}
+        results = [None] * len(pushes)
+        c, p = controller.vector(), model.default_parameters
         stop = min(end + period, horizon)
-        while True:
-            run = loop.run(
-                x,
-                stop - t,
-                controller.vector(),
-                controller.reference,
-                model.default_parameters,
-                push,
-                start_time=t,
+        while states:
+            live = list(states)
+            common = (stop - t, c, controller.reference, p)
+            runs = (
+                [loop.run(states[live[0]], *common, pushes[live[0]], start_time=t)]
+                if len(live) == 1
+                else loop.run_batch(
+                    [states[i] for i in live], *common, [pushes[i] for i in live], start_time=t
+                )
             )
-            if run["fall_time"] is not None:
-                return run["fall_time"], None
-            # the last update's start is the next segment's first
-            times.append(run["t"][:-1])
-            signals.append(np.vstack(tilt_and_speed(model, run["x"][:, :-1])))
-            x, t = run["x"][:, -1], float(run["t"][-1])
-            so_far = np.concatenate(times)
-            recovery = recovery_time(so_far, np.hstack(signals), bands, end)
-            if recovery is not None and so_far[-1] - end - recovery >= period:
-                return None, recovery
-            if stop >= horizon - 1e-9:
-                return None, recovery
-            stop = min(stop + period / 2, horizon)
+            for i, run in zip(live, runs):
+                if run["fall_time"] is not None:
+                    results[i] = (run["fall_time"], None)
+                    del states[i]
+                    continue
+                next_start = float(run["t"][-1])  # the same for every run that walked
+                # the last update's start is the next segment's first
+                times[i].append(run["t"][:-1])
+                signals[i].append(np.vstack(tilt_and_speed(model, run["x"][:, :-1])))
+                states[i] = run["x"][:, -1]
+                so_far = np.concatenate(times[i])
+                recovery = recovery_time(so_far, np.hstack(signals[i]), bands, end)
+                recovered = recovery is not None and so_far[-1] - end - recovery >= period
+                if recovered or stop >= horizon - 1e-9:
+                    results[i] = (None, recovery)
+                    del states[i]
+            if states:  # each of them walked this segment
+                t, stop = next_start, min(stop + period / 2, horizon)
+        return results
 
 
 def falls(evaluation: dict) -> int:

@@ -132,6 +132,32 @@ def test_a_push_run_from_the_unpushed_run_is_the_run_from_the_start(problem):
                 assert push["fall_time"] == pytest.approx(whole["fall_time"], abs=2e-3)
 
 
+def test_pushes_of_one_onset_in_lockstep_are_each_push_alone(problem):
+    """The pushes of the paper's onset run together (ClosedLoop.run_batch), segment by
+    segment: each ends as it does run alone, the same fall or recovery to the update."""
+    problem, baseline = problem
+    controller = problem.controller(problem.layout.encode(baseline))
+    gait, model = problem.gait, problem.gait.model
+    loop = problem._parts()["loops"]["continuous"]
+    c, p = controller.vector(), model.default_parameters
+    nominal = loop.run(gait.start, HORIZON, c, controller.reference, p)
+    from biogait.controller.results import nominal_bands
+
+    bands = nominal_bands(model, nominal, gait.period)
+    pushes = [Push(force, 1.5, 0.2) for force in (30.0, 150.0, -150.0, -300.0)]
+    together = problem._pushed_runs(loop, nominal, bands, pushes, controller, HORIZON)
+    alone = [
+        problem._pushed_runs(loop, nominal, bands, [push], controller, HORIZON)[0]
+        for push in pushes
+    ]
+    for pair, single in zip(together, alone, strict=True):
+        for value, expected in zip(pair, single):
+            assert (value is None) == (expected is None), (pair, single)
+            if expected is not None:
+                assert value == pytest.approx(expected, abs=CONTROL_PERIOD)
+    assert {fall is None for fall, _ in alone} == {True, False}
+
+
 def test_the_cost_counts_each_fall_at_fall_cost_and_the_time_it_had_left(problem):
     """Each push that fells a mode costs FALL_COST and the seconds left of the run, and an
     unpushed run's following FOLLOW_COST per degree beyond its limit; the rest of the cost
