@@ -4,10 +4,10 @@
  * first update that starts from its fall, as the single run's driver (update_loop.c) does.
  *
  * Per-run arrays are lane-interleaved, BIOGAIT_LANES doubles per value (value j of run l
- * at [j * BIOGAIT_LANES + l]): x0 (2n), c and push (force N, start s, stop s), and every
- * output, one block per update (update k's block at k * size * BIOGAIT_LANES). Shared by
- * the runs: times (one per update), samples (the reference's samples of one period, one
- * column per update, column-major) and p. A fall is a start state that is not finite,
+ * at [j * BIOGAIT_LANES + l]): x0 (2n), c and push (force N, start s, stop s), and, one
+ * block per update (update k's block at k * size * BIOGAIT_LANES), the reference's samples
+ * of one period (size: the samples of one update, column-major) and every output. Shared
+ * by the runs: times (one per update) and p. A fall is a start state that is not finite,
  * whose pelvis tilt (x[tilt_index], rad) leaves [tilt_low, tilt_high], or whose pelvis
  * height (x[height_index], m) is below min_height; or torques that are not finite. A run
  * that has fallen is held at its last state, and its outputs are no longer written.
@@ -44,11 +44,10 @@ long long biogait_run_batch(long long updates, const double *x0, const double *t
   const casadi_int ns = lanes_nnz_in(3), np = lanes_nnz_in(4);
   double *x = malloc(sizeof(double) * (size_t)(nx * L));
   double *t = malloc(sizeof(double) * L);
-  double *s = malloc(sizeof(double) * (size_t)(ns * L));
   double *pl = malloc(sizeof(double) * (size_t)(np * L));
   double *scratch = malloc(sizeof(double) * (size_t)((nx + ntau + nf + nb + nph) * L));
-  if (!x || !t || !s || !pl || !scratch) {
-    free(x); free(t); free(s); free(pl); free(scratch);
+  if (!x || !t || !pl || !scratch) {
+    free(x); free(t); free(pl); free(scratch);
     return -1;
   }
   for (casadi_int j = 0; j < nx * L; ++j) x[j] = x0[j];
@@ -70,11 +69,9 @@ long long biogait_run_batch(long long updates, const double *x0, const double *t
       }
     if (!live) break;
     for (int l = 0; l < L; ++l) t[l] = times[k];
-    for (casadi_int j = 0; j < ns; ++j)
-      for (int l = 0; l < L; ++l) s[j * L + l] = samples[k * ns + j];
     double *out[5] = {scratch, scratch + nx * L, scratch + (nx + ntau) * L,
                       scratch + (nx + ntau + nf) * L, scratch + (nx + ntau + nf + nb) * L};
-    const double *arg[6] = {x, t, c, s, pl, push};
+    const double *arg[6] = {x, t, c, samples + k * ns * L, pl, push};
     control_period_lanes(arg, out);
     const casadi_int sizes[5] = {nx, ntau, nf, nb, nph};
     double *records[5] = {states, tau, wrenches, balance, phase};
@@ -92,6 +89,6 @@ long long biogait_run_batch(long long updates, const double *x0, const double *t
       for (casadi_int j = 0; j < nx; ++j) x[j * L + l] = out[0][j * L + l];
     }
   }
-  free(x); free(t); free(s); free(pl); free(scratch);
+  free(x); free(t); free(pl); free(scratch);
   return 0;
 }

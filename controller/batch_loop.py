@@ -4,8 +4,8 @@ the lanes of the machine's vector registers (:mod:`biogait.lane_codegen`), and a
 (``batch_loop.c``) that calls it once per update and stops each run at its fall, as
 :class:`~.update_loop.UpdateLoop` does for one.
 
-The runs share the model, mode, step, ground, reference and parameters and may differ in
-start state, controller vector and push: a push sweep's cases, a search's candidates.
+The runs share the model, mode, step, ground, parameters and time and may differ in start
+state, controller vector, reference and push: a push sweep's cases, a search's candidates.
 A run's outputs agree with its single run's to round-off (the lanes call glibc's vector
 exp, sin and cos, within a few units in the last place of the scalar ones), so a run that
 ends at its threshold of falling may end either way, as under any change that small.
@@ -34,9 +34,10 @@ _DOUBLES = ctypes.POINTER(ctypes.c_double)
 class BatchLoop:
     """``loop(x0s, times, cs, samples, p, pushes, fall)`` runs control periods for up to
     :data:`LANES` runs at once: their start states ``x0s`` (runs × 2n), controller vectors
-    ``cs`` (runs × size) and pushes (runs × 3: force N, start s, stop s); the shared
-    ``times`` (s, one per update), reference ``samples`` (rows × S per update, column-major
-    as :class:`~.update_loop.UpdateLoop`'s) and parameters p; ``fall`` as UpdateLoop's.
+    ``cs`` (runs × size), reference ``samples`` (runs × rows × S per update, each run's
+    column-major as :class:`~.update_loop.UpdateLoop`'s) and pushes (runs × 3: force N,
+    start s, stop s); the shared ``times`` (s, one per update) and parameters p; ``fall``
+    as UpdateLoop's.
     Returns, per run, the updates done before its fall and the outputs of those (states
     after each update, τ, point wrenches, P_u and phase weights at each update's start),
     each (size × done): views into buffers the next call overwrites, copy what you keep."""
@@ -75,13 +76,14 @@ class BatchLoop:
                 f"{len(x0s)}, {len(cs)}, {len(pushes)}"
             )
         times = np.ascontiguousarray(times, dtype=float)
-        samples = np.asfortranarray(samples, dtype=float)
         p = np.ascontiguousarray(p, dtype=float)
         count = len(times)
+        if len(samples) != runs:
+            raise ValueError(f"{runs} runs but {len(samples)} runs' samples")
         for name, value, size in (
             ("x0", x0s[0], self._input_sizes[0]),
             ("c", cs[0], self._input_sizes[2]),
-            ("samples", samples, self._input_sizes[3] * count),
+            ("samples", np.asarray(samples[0]), self._input_sizes[3] * count),
             ("p", p, self._input_sizes[4]),
             ("push", pushes[0], self._input_sizes[5]),
         ):
@@ -90,6 +92,9 @@ class BatchLoop:
         # a batch of fewer runs fills the other lanes with copies of its last run
         lanes = [min(i, runs - 1) for i in range(LANES)]
         inputs = [np.ascontiguousarray(a[lanes].T) for a in (x0s, cs, pushes)]
+        # update × (one update's samples, column-major) × lane
+        per_update = [np.asarray(samples[i]).T.reshape(count, -1) for i in lanes]
+        lane_samples = np.ascontiguousarray(np.stack(per_update, axis=-1))
         outputs = self._outputs(count)
         done = np.empty(LANES, dtype=np.longlong)
         tilt_index, height_index, tilt_low, tilt_high, min_height = fall
@@ -98,7 +103,7 @@ class BatchLoop:
             inputs[0].ctypes.data_as(_DOUBLES),
             times.ctypes.data_as(_DOUBLES),
             inputs[1].ctypes.data_as(_DOUBLES),
-            samples.ctypes.data_as(_DOUBLES),
+            lane_samples.ctypes.data_as(_DOUBLES),
             p.ctypes.data_as(_DOUBLES),
             inputs[2].ctypes.data_as(_DOUBLES),
             tilt_index,

@@ -309,20 +309,26 @@ class ClosedLoop:
         x0s,
         duration: float,
         cs,
-        reference: Reference,
+        reference,
         p,
         pushes,
         start_time: float = 0.0,
     ) -> list[dict]:
         r""":meth:`run` for many runs in lockstep, :data:`~.batch_loop.LANES` at a time in
         one compiled loop (:mod:`.batch_loop`): start states ``x0s``, controller vectors
-        ``cs`` and :class:`Push`\ es ``pushes``, one per run (a single c is every run's);
-        the reference, parameters and time shared. Returns :meth:`run`'s dict for each
-        run, in order, equal to its single run's to round-off."""
+        ``cs``, references and :class:`Push`\ es ``pushes``, one per run (a single c or
+        :class:`~.reference.Reference` is every run's); the parameters and time shared.
+        Returns :meth:`run`'s dict for each run, in order, equal to its single run's to
+        round-off."""
+        if len(x0s) == 0:
+            return []
         x0s = np.atleast_2d(np.asarray(x0s, dtype=float))
         cs = np.broadcast_to(np.asarray(cs, dtype=float), (len(x0s), self.n_controller))
-        if len(pushes) != len(x0s):
-            raise ValueError(f"{len(x0s)} start states but {len(pushes)} pushes")
+        references = [reference] * len(x0s) if isinstance(reference, Reference) else reference
+        if not len(pushes) == len(references) == len(x0s):
+            raise ValueError(
+                f"{len(x0s)} start states but {len(references)} references and {len(pushes)} pushes"
+            )
         records = []
         for first in range(0, len(x0s), LANES):
             group = range(first, min(first + LANES, len(x0s)))
@@ -330,21 +336,24 @@ class ClosedLoop:
                 [_Record(x0s[i]) for i in group],
                 duration,
                 cs[group.start : group.stop],
-                reference,
+                [references[i] for i in group],
                 p,
                 [_push_vector(pushes[i]) for i in group],
                 start_time,
             )
         return [record.result() for record in records]
 
-    def _run_group(self, records, duration, cs, reference, p, pushes, start_time):
+    def _run_group(self, records, duration, cs, references, p, pushes, start_time):
         """Up to LANES runs through the batch loop, chunk by chunk, each chunk's runs those
         still walking."""
         if self._batch is None:
             self._batch = BatchLoop(
                 self._one_period, f"biogait_batch_{self.mode}", self._fingerprint
             )
-        for times, samples in self._chunks(reference, duration, start_time):
+        distinct = {id(r): self._chunks(r, duration, start_time) for r in references}
+        for chunk in zip(*distinct.values()):
+            by_reference = dict(zip(distinct, chunk))
+            times = chunk[0][0]
             walking = [i for i, r in enumerate(records) if r.fall_time is None]
             if not walking:
                 break
@@ -352,7 +361,7 @@ class ClosedLoop:
                 [records[i].x for i in walking],
                 times,
                 cs[walking],
-                samples,
+                [by_reference[id(references[i])][1] for i in walking],
                 p,
                 [pushes[i] for i in walking],
                 self._fall,

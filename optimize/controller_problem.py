@@ -55,7 +55,7 @@ from ..controller.limits import MAX_ANGLE, TILT_LIMITS, angle_peaks
 from ..controller.parameters import PHASES, ControllerParameters, carries_balance
 from ..controller.results import nominal_bands, recovery_time, tilt_and_speed
 from ..controller.robustness import PAPER_ONSET
-from ..controller.simulation import MODES, ClosedLoop, Push
+from ..controller.simulation import MODES, NO_PUSH, ClosedLoop, Push
 from ..model import GeneratedModel
 from .held_bound import held_feasible
 
@@ -216,27 +216,59 @@ class ControllerProblem:
         """z's cost (module docstring) and what went into it: per mode, the unpushed run's
         fall time and largest following error (deg), and each push's fall time and
         recovery time (s; None: it did not recover in the run)."""
-        controller = self.controller(z)
-        excess = float(angle_peaks(controller.reference).max() - MAX_ANGLE)
-        if excess > 0:
-            return {
-                "cost": FALL_COST * (self.run_count + 1) + excess,
-                "modes": {},
-                "infeasible": f"its derived reference reaches {MAX_ANGLE + excess:.4g} rad",
-                "runs": self.run_count,
-            }
-        modes = {mode: self._evaluate_mode(mode, controller) for mode in self.scenarios.modes}
-        return {"cost": float(sum(m["cost"] for m in modes.values())), "modes": modes}
+        return self.evaluate_many([z])[0]
 
-    def _evaluate_mode(self, mode: str, controller: ControllerParameters) -> dict:
+    def evaluate_many(self, zs) -> list[dict]:
+        """:meth:`evaluate` of each of ``zs``, their unpushed runs in lockstep
+        (:meth:`ClosedLoop.run_batch`, each with its own controller and reference)."""
+        controllers = [self.controller(z) for z in zs]
+        results: list = [None] * len(controllers)
+        feasible = []
+        for i, controller in enumerate(controllers):
+            excess = float(angle_peaks(controller.reference).max() - MAX_ANGLE)
+            if excess > 0:
+                results[i] = {
+                    "cost": FALL_COST * (self.run_count + 1) + excess,
+                    "modes": {},
+                    "infeasible": f"its derived reference reaches {MAX_ANGLE + excess:.4g} rad",
+                    "runs": self.run_count,
+                }
+            else:
+                feasible.append(i)
+        modes = {i: {} for i in feasible}
+        for mode in self.scenarios.modes:
+            nominals = self._nominal_runs(mode, [controllers[i] for i in feasible])
+            for i, nominal in zip(feasible, nominals):
+                modes[i][mode] = self._evaluate_mode(mode, controllers[i], nominal)
+        for i in feasible:
+            cost = float(sum(m["cost"] for m in modes[i].values()))
+            results[i] = {"cost": cost, "modes": modes[i]}
+        return results
+
+    def _run_length(self, mode: str) -> float:
+        """s: the unpushed run of ``mode``, as long as its pushes need (:class:`Scenarios`)."""
+        gait, s = self.gait, self.scenarios
+        cycles = s.drift_cycles if mode == "continuous" else s.held_cycles
+        horizon = s.horizon_cycles * gait.period
+        return max(cycles * gait.period, horizon if mode in s.push_modes else 0.0)
+
+    def _nominal_runs(self, mode: str, controllers: list[ControllerParameters]) -> list[dict]:
+        """The unpushed run of each of ``controllers`` in ``mode`` from the gait's start."""
+        loop, start = self._parts()["loops"][mode], self.gait.start
+        cs = [controller.vector() for controller in controllers]
+        references = [controller.reference for controller in controllers]
+        p, length = self.gait.model.default_parameters, self._run_length(mode)
+        # in lockstep even alone: a run's lane is the same whatever runs beside it, so an
+        # outcome does not depend on how a generation is shared among the workers
+        pushes = [NO_PUSH] * len(controllers)
+        return loop.run_batch([start] * len(controllers), length, cs, references, p, pushes)
+
+    def _evaluate_mode(self, mode: str, controller: ControllerParameters, nominal: dict) -> dict:
         gait, s = self.gait, self.scenarios
         model, loop = gait.model, self._parts()["loops"][mode]
-        c, reference, p = controller.vector(), controller.reference, model.default_parameters
         pushed = s.runs if mode in s.push_modes else []
         horizon = s.horizon_cycles * gait.period
-        cycles = s.drift_cycles if mode == "continuous" else s.held_cycles
-        length = max(cycles * gait.period, horizon if pushed else 0.0)
-        nominal = loop.run(gait.start, length, c, reference, p)
+        length = self._run_length(mode)
         if nominal["fall_time"] is not None:
             return {
                 "cost": FALL_COST * (len(pushed) + 1) + length - nominal["fall_time"],

@@ -4,11 +4,13 @@ package) over the decision vector z, each candidate simulated by the problem.
 CMA-ES starts at the encoded start controller with step SIGMA in every coordinate but θ_set,
 whose step is TILT_SIGMA (rad); it stops after ``evaluations`` candidates (a count, not a
 time, so that a search is a pure function of its inputs and seed on any machine), rounded up
-to whole generations of POPULATION candidates, each generation spread over the workers.
+to whole generations of POPULATION candidates, each generation spread over the workers in
+one share per worker, whose unpushed runs go in lockstep.
 """
 
 from __future__ import annotations
 
+import os
 import time
 from dataclasses import dataclass
 
@@ -51,8 +53,8 @@ def _adopt(problem: ControllerProblem) -> None:
     _PROBLEM["problem"] = problem
 
 
-def _evaluate(z: np.ndarray) -> dict:
-    return _PROBLEM["problem"].evaluate(z)
+def _evaluate(zs: list[np.ndarray]) -> list[dict]:
+    return _PROBLEM["problem"].evaluate_many(zs)
 
 
 def search_controller(
@@ -80,14 +82,19 @@ def search_controller(
         z0, SIGMA, {"seed": seed, "verbose": -9, "popsize": POPULATION, "CMA_stds": stds}
     )
     best, best_z, history = first, z0, []
-    with process_pool(workers, initializer=_adopt, initargs=(problem,)) as pool:
+    pool_size = workers or os.cpu_count() or 1
+    with process_pool(pool_size, initializer=_adopt, initargs=(problem,)) as pool:
         while search.countevals < evaluations and not search.stop():
             candidates = search.ask()
-            pending = pool.map(_evaluate, candidates)  # submitted: the workers are up
-            if started is not None:
+            # one share of the generation per worker, its unpushed runs in lockstep
+            shares = [
+                list(share) for share in np.array_split(np.arange(len(candidates)), pool_size)
+            ]
+            pending = pool.map(_evaluate, [[candidates[i] for i in share] for share in shares])
+            if started is not None:  # submitted: the workers are up
                 started()
                 started = None
-            results = list(pending)
+            results = [result for share in pending for result in share]
             search.tell(candidates, [r["cost"] for r in results])
             for z, result in zip(candidates, results):
                 if result["cost"] < best["cost"]:

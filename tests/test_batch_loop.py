@@ -23,7 +23,12 @@ from biogait.controller.robustness import (
     run_push,
     run_pushes,
 )
-from biogait.controller.simulation import ClosedLoop, Push, reference_state
+from biogait.controller.simulation import (
+    ClosedLoop,
+    Push,
+    reference_state,
+    tracked_reference_and_start,
+)
 from biogait.controller.step_halving import FALL_LIMIT, PELVIS_X_LIMIT
 from biogait.lane_codegen import lane_source
 
@@ -96,27 +101,30 @@ def walk(model):
 @pytest.mark.parametrize("mode", ["held", "continuous"])
 def test_a_batch_is_each_run_alone(model, walk, mode):
     """LANES + 2 runs (two groups, the second filled up) of 3 gait cycles, differing in
-    controller, start and push, some falling: each is its single run, the states within
-    1e-8 until its push; after it as two runs of the same case agree under any change of
-    round-off (controller/step_halving.py's criterion): the same fall or none, the fall
+    controller, reference, start and push, some falling: each is its single run, the states
+    within 1e-8 until its push; after it as two runs of the same case agree under any change
+    of round-off (controller/step_halving.py's criterion): the same fall or none, the fall
     within 5 ms, the final pelvis x within 2 mm."""
     reference, x0 = walk
     loop = ClosedLoop(model, mode=mode)
-    controllers = [load_controller(path, model).vector() for path in (BASELINE, SHIPPED["robust"])]
+    files = [load_controller(path, model) for path in (BASELINE, SHIPPED["robust"])]
     pushes = [
         Push(force, onset) for force in (0.0, 150.0, -150.0, 300.0, -300.0) for onset in (1.5, 2.2)
     ]
     assert len(pushes) == LANES + 2
-    starts = [
-        x0 + 1e-3 * (i % 3) * np.eye(len(x0))[model.n_coordinates] for i in range(len(pushes))
-    ]
-    cs = [controllers[i % 2] for i in range(len(pushes))]
+    # each controller's runs track its own reference from its own start, as simulate runs it
+    walks = [tracked_reference_and_start(model, file)[:2] for file in files]
+    assert walks[1][0] is files[1].reference is not None
+    kick = 1e-3 * np.eye(len(x0))[model.n_coordinates]  # forward speed, m/s
+    starts = [walks[i % 2][1] + (i % 3) * kick for i in range(len(pushes))]
+    cs = [files[i % 2].vector() for i in range(len(pushes))]
+    references = [walks[i % 2][0] for i in range(len(pushes))]
     duration = 3 * reference.period
     p = model.default_parameters
-    batch = loop.run_batch(starts, duration, cs, reference, p, pushes)
+    batch = loop.run_batch(starts, duration, cs, references, p, pushes)
     falls = 0
-    for start, c, push, together in zip(starts, cs, pushes, batch):
-        alone = loop.run(start, duration, c, reference, p, push)
+    for start, c, tracked, push, together in zip(starts, cs, references, pushes, batch):
+        alone = loop.run(start, duration, c, tracked, p, push)
         before = round(push.start / loop.control_period) if push.force else alone["t"].size
         for key in ("x", "tau", "f", "P_u", "phase"):
             scale = max(1.0, np.abs(alone[key]).max())
@@ -137,7 +145,7 @@ def test_a_batch_refuses_runs_that_do_not_pair_up(model, walk):
     reference, x0 = walk
     loop = ClosedLoop(model)
     c = load_controller(BASELINE, model).vector()
-    with pytest.raises(ValueError, match="2 start states but 1 pushes"):
+    with pytest.raises(ValueError, match="2 start states but 2 references and 1 pushes"):
         loop.run_batch([x0, x0], 0.01, c, reference, model.default_parameters, [Push()])
 
 

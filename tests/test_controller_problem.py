@@ -158,6 +158,24 @@ def test_pushes_of_one_onset_in_lockstep_are_each_push_alone(problem):
     assert {fall is None for fall, _ in alone} == {True, False}
 
 
+def test_candidates_evaluated_together_are_each_evaluated_alone(problem):
+    """evaluate_many runs the candidates' unpushed runs in lockstep, each with its own gains
+    and derived reference: each candidate's evaluation is its own, the same falls and the
+    costs to round-off."""
+    problem, baseline = problem
+    z0 = problem.layout.encode(baseline)
+    rng = np.random.default_rng(4)
+    zs = [z0] + [
+        z0 + 0.3 * rng.normal(size=z0.size) * (np.arange(z0.size) < z0.size - 1) for _ in range(3)
+    ]
+    together = problem.evaluate_many(zs)
+    for z, evaluation in zip(zs, together, strict=True):
+        alone = problem.evaluate(z)
+        assert evaluation["cost"] == pytest.approx(alone["cost"], rel=1e-9, abs=1e-9)
+        assert falls(evaluation) == falls(alone)
+    assert len({round(e["cost"], 3) for e in together}) == len(zs)
+
+
 def test_the_cost_counts_each_fall_at_fall_cost_and_the_time_it_had_left(problem):
     """Each push that fells a mode costs FALL_COST and the seconds left of the run, and an
     unpushed run's following FOLLOW_COST per degree beyond its limit; the rest of the cost
