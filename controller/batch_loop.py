@@ -55,16 +55,20 @@ class BatchLoop:
         self._library = ctypes.CDLL(str(library))
         self._run = self._library.biogait_run_batch
         self._run.restype = ctypes.c_longlong
-        self._run.argtypes = DRIVER_ARGUMENTS + [ctypes.POINTER(ctypes.c_longlong)]
+        # the single loop's arguments, with whether the samples are shared after the samples
+        # and the runs' update counts at the end
+        arguments = list(DRIVER_ARGUMENTS)
+        arguments.insert(5, ctypes.c_longlong)
+        self._run.argtypes = arguments + [ctypes.POINTER(ctypes.c_longlong)]
         self._sizes = [int(np.prod(sparsity_shape(self._library, "out", i))) for i in range(5)]
         self._input_sizes = [int(np.prod(sparsity_shape(self._library, "in", i))) for i in range(6)]
         self._buffers = {}
 
     def _outputs(self, updates: int) -> list[np.ndarray]:
-        """Output buffers for ``updates`` updates (update × value × lane), reused by calls of
+        """Output buffers for ``updates`` updates (lane × update × value), reused by calls of
         the same length."""
         if updates not in self._buffers:
-            self._buffers = {updates: [np.empty((updates, size, LANES)) for size in self._sizes]}
+            self._buffers = {updates: [np.empty((LANES, updates, size)) for size in self._sizes]}
         return self._buffers[updates]
 
     def __call__(self, x0s, times, cs, samples, p, pushes, fall):
@@ -92,9 +96,12 @@ class BatchLoop:
         # a batch of fewer runs fills the other lanes with copies of its last run
         lanes = [min(i, runs - 1) for i in range(LANES)]
         inputs = [np.ascontiguousarray(a[lanes].T) for a in (x0s, cs, pushes)]
-        # update × (one update's samples, column-major) × lane
-        per_update = [np.asarray(samples[i]).T.reshape(count, -1) for i in lanes]
-        lane_samples = np.ascontiguousarray(np.stack(per_update, axis=-1))
+        shared = all(s is samples[0] for s in samples)
+        if shared:  # one update's samples after another's, column-major each
+            lane_samples = np.asfortranarray(samples[0], dtype=float)
+        else:  # update × (one update's samples, column-major) × lane
+            per_update = [np.asarray(samples[i]).T.reshape(count, -1) for i in lanes]
+            lane_samples = np.ascontiguousarray(np.stack(per_update, axis=-1))
         outputs = self._outputs(count)
         done = np.empty(LANES, dtype=np.longlong)
         tilt_index, height_index, tilt_low, tilt_high, min_height = fall
@@ -104,6 +111,7 @@ class BatchLoop:
             times.ctypes.data_as(_DOUBLES),
             inputs[1].ctypes.data_as(_DOUBLES),
             lane_samples.ctypes.data_as(_DOUBLES),
+            int(shared),
             p.ctypes.data_as(_DOUBLES),
             inputs[2].ctypes.data_as(_DOUBLES),
             tilt_index,
@@ -117,5 +125,5 @@ class BatchLoop:
         if status < 0:
             raise RuntimeError(f"the compiled batch loop failed ({status})")
         return [
-            (int(done[lane]), [o[: done[lane], :, lane].T for o in outputs]) for lane in range(runs)
+            (int(done[lane]), [o[lane, : done[lane]].T for o in outputs]) for lane in range(runs)
         ]
