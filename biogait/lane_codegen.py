@@ -6,10 +6,12 @@ operation.
 The emitted code follows the function's own instruction list (``Function.instruction_id``
 and its operands), one statement per instruction, in CasADi's order and with CasADi's
 spelling of each operation (x² as x·x, 2x as 2·x, 1/x as 1./x, a comparison as 1 or 0,
-``if_else_zero`` as c ? x : 0), so that lane i gives what the function's own generated C
-gives for input i. Arithmetic and comparisons act on whole vectors; the library functions
-(sin, cos, exp, sqrt, tanh, pow, fmax, ...) are called lane by lane, the same functions
-the scalar code calls.
+``if_else_zero`` as c ? x : 0). Arithmetic and comparisons act on whole vectors; exp, sin
+and cos are glibc's vector versions (libmvec, within 4 units in the last place of the scalar
+ones), tanh and the contact law's powers biogait/fast_libm.h's formulas on whole vectors,
+and the other library functions are called lane by lane (biogait/lanes.h). So lane i gives
+what the function's own generated C gives for input i to round-off, and the same whatever
+the other lanes hold.
 
 Layout: every input and output is lane-interleaved, ``lanes`` doubles per nonzero (nonzero
 j of lane l at ``[j * lanes + l]``, nonzeros in CasADi's column-major order).

@@ -61,7 +61,8 @@ class BatchLoop:
         arguments.insert(5, ctypes.c_longlong)
         self._run.argtypes = arguments + [ctypes.POINTER(ctypes.c_longlong)]
         self._sizes = [int(np.prod(sparsity_shape(self._library, "out", i))) for i in range(5)]
-        self._input_sizes = [int(np.prod(sparsity_shape(self._library, "in", i))) for i in range(6)]
+        self._input_shapes = [sparsity_shape(self._library, "in", i) for i in range(6)]
+        self._input_sizes = [int(np.prod(shape)) for shape in self._input_shapes]
         self._buffers = {}
 
     def _outputs(self, updates: int) -> list[np.ndarray]:
@@ -84,10 +85,15 @@ class BatchLoop:
         count = len(times)
         if len(samples) != runs:
             raise ValueError(f"{runs} runs but {len(samples)} runs' samples")
+        rows, per_update = self._input_shapes[3]
+        for value in samples:
+            if np.shape(value) != (rows, per_update * count):
+                raise ValueError(
+                    f"samples: {np.shape(value)}, expected {rows} x {per_update * count}"
+                )
         for name, value, size in (
             ("x0", x0s[0], self._input_sizes[0]),
             ("c", cs[0], self._input_sizes[2]),
-            ("samples", np.asarray(samples[0]), self._input_sizes[3] * count),
             ("p", p, self._input_sizes[4]),
             ("push", pushes[0], self._input_sizes[5]),
         ):

@@ -162,10 +162,9 @@ def largest_survivable(setup: SweepSetup, pairs, resolution: float = RESOLUTION)
     """For each (onset s, direction ±1) of ``pairs``, the largest push (N, magnitude) of that
     direction and onset the gait survives: MAX_PUSH if it survives that, else the last size
     that held in a bisection between 0 and MAX_PUSH to ``resolution`` (:func:`bisect_between`),
-    the pairs' probes run in lockstep batches. Bisection assumes
-    survival is monotone in the force, and it is not always: the shipped robust controller
-    survives −150 N at 1.5 s in held mode, and this reports 105 N. Read it as a threshold
-    below which the probes held."""
+    the pairs' probes run in lockstep batches. Bisection assumes survival is monotone in the
+    force, and it is not always: the shipped robust controller survives −150 N at 1.5 s in
+    held mode, and this reports 105 N. Read it as a threshold below which the probes held."""
     pairs = list(pairs)
 
     def fell(sizes: dict) -> dict:  # pair index → size probed  ⟶  pair index → fell

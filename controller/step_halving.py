@@ -157,7 +157,7 @@ def step_halving(
         if sweep
         else []
     )
-    outcomes = [[run["fell"] for run in run_pushes(s, cases)] if cases else [] for s in setups]
+    outcomes = [[run["fell"] for run in run_pushes(s, cases)] for s in setups]
     flips = tuple(case for case, *fell in zip(cases, *outcomes) if len(set(fell)) > 1)
     threshold = tuple(case for case in flips if at_threshold(setups, *case))
     return StepHalving(params, mode, step, tuple(runs), len(cases), flips, threshold)

@@ -87,10 +87,7 @@ def search_controller(
         while search.countevals < evaluations and not search.stop():
             candidates = search.ask()
             # one share of the generation per worker, its unpushed runs in lockstep
-            shares = [
-                list(share) for share in np.array_split(np.arange(len(candidates)), pool_size)
-            ]
-            pending = pool.map(_evaluate, [[candidates[i] for i in share] for share in shares])
+            pending = pool.map(_evaluate, np.array_split(np.asarray(candidates), pool_size))
             if started is not None:  # submitted: the workers are up
                 started()
                 started = None
