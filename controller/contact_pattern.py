@@ -145,7 +145,7 @@ def human_grf_error(
     return np.sum((vertical - target) ** 2, axis=0)
 
 
-def _swings(loaded: np.ndarray, t: np.ndarray) -> list[tuple[int, int]]:
+def swings(loaded: np.ndarray, t: np.ndarray) -> list[tuple[int, int]]:
     """(first, end) sample indices of each unloaded run of at least MIN_SWING s: the
     foot's swings. Shorter ones are bounces, not swings; they count against stance."""
     change = np.diff(np.r_[1, loaded.astype(int), 1])
@@ -161,11 +161,11 @@ def contact_pattern(model: GeneratedModel, run: dict, settle: int = 1) -> Contac
     weight = body_weight(model)
     vertical = {s: foot_forces(model, run, s)[1] for s in SIDES}
     loaded = {s: vertical[s] > STANCE_LOAD for s in SIDES}
-    swings = {s: _swings(loaded[s], t) for s in SIDES}
-    right = swings["r"][settle:]
+    spans = {s: swings(loaded[s], t) for s in SIDES}
+    right = spans["r"][settle:]
     shares, events, peaks = [], [], []
     for (_, begin), (rto, end) in zip(right[:-1], right[1:]):
-        left = [swing for swing in swings["l"] if begin < swing[1] < end]
+        left = [swing for swing in spans["l"] if begin < swing[1] < end]
         if not left:
             return None
         lto, lhs = left[0]

@@ -21,6 +21,7 @@ from ..model_spec import load_from
 from ..workers import process_pool
 from .batch_loop import LANES
 from .defaults import PUSH_DURATION, PUSH_START
+from .footfalls import footfalls, pendulum_frequency
 from .ground import GroundModel
 from .parameters import load_controller
 from .reference import model_gait
@@ -41,6 +42,7 @@ RESOLUTION = 5.0  # N, the bisection's resolution
 # onsets (s: the second gait cycle of the shipped gaits in steps of 1/8)
 SWEEP_AMPLITUDES = (0.0, 30.0, 60.0, 90.0, 120.0, 150.0, 200.0, 250.0, 300.0)
 SWEEP_ONSETS = (1.12, 1.26, 1.4, 1.5, 1.68, 1.82, 1.96, 2.1)
+FOOTFALLS_SHOWN = 4  # heel strikes after a push's onset in the sweep's account
 
 
 @dataclass(frozen=True)
@@ -293,6 +295,34 @@ def dask_executor(address: str, timeout: float = 10.0):
     return executor()
 
 
+def paper_push_footfalls(setup: SweepSetup, signs) -> dict:
+    """Where the paper's pushes (PAPER_PUSHES at PAPER_ONSET, each way of ``signs``) put the
+    feet, beside the unpushed run: ω0 (1/s) and per run its force (N, signed; 0 unpushed),
+    fall time (s, None) and its first FOOTFALLS_SHOWN heel strikes from the onset
+    (:mod:`.footfalls`)."""
+    w = run_context(setup)
+    model = w["model"]
+    omega0 = pendulum_frequency(model, w["nominal"], w["reference"].period)
+    forces = [sign * force for sign in signs for force in PAPER_PUSHES]
+    runs = [w["nominal"]] + pushed_runs(
+        setup, [Push(force, PAPER_ONSET, PUSH_DURATION) for force in forces]
+    )
+    return {
+        "omega0": omega0,
+        "runs": [
+            {
+                "force": force,
+                "fall_time": run["fall_time"],
+                "footfalls": [
+                    f.as_dict()
+                    for f in footfalls(model, run, omega0, PAPER_ONSET)[:FOOTFALLS_SHOWN]
+                ],
+            }
+            for force, run in zip([0.0, *forces], runs)
+        ],
+    }
+
+
 def sweep(
     setup: SweepSetup,
     amplitudes,
@@ -340,8 +370,8 @@ def sweep(
 class SweepResult:
     """A push sweep: every run, the largest survivable push per (onset, direction), the
     paper's Fig. 5 time histories, and metrics.json's figures (``summary``: the sweep's
-    settings, counts and wall time (s), and with the stability measures, which of them
-    tracks the survivable push)."""
+    settings, counts and wall time (s), the footfalls after the paper's pushes, and with
+    the stability measures, which of them tracks the survivable push)."""
 
     runs: list[dict]
     survivable: list[dict]
@@ -387,6 +417,7 @@ def push_sweep(
             )
         else:
             summary["which_tracks_survivable_push"] = which_tracks_survivable(measures, survivable)
+    summary["footfalls"] = paper_push_footfalls(setup, list(directions.values()))
     histories = time_histories(setup, PAPER_PUSHES, PAPER_ONSET)
     return SweepResult(runs, survivable, histories, summary)
 

@@ -200,6 +200,8 @@ def _sweep(args, setup, amplitudes, onsets, signs):
 def _print_sweep(args, result, folder: Path, mode: str | None) -> None:
     """A sweep's summary lines (headed by its ``mode`` when the command ran both), ending
     with the ``folder`` its results are in."""
+    from ..controller.robustness import PAPER_ONSET
+
     runs, survivable, summary = result.runs, result.survivable, result.summary
     wall = summary["wall_time"]
     print(
@@ -230,6 +232,15 @@ def _print_sweep(args, result, folder: Path, mode: str | None) -> None:
                 f"  {direction:<8}: with -GSN {shown['spearman_gait_sensitivity_norm']}, "
                 f"with -max|lambda| {shown['spearman_floquet']}"
             )
+    print(
+        f"footfalls from the paper's pushes at {PAPER_ONSET:g} s on (step m / extrapolated COM "
+        "ahead of the new heel m):"
+    )
+    for row in summary["footfalls"]["runs"]:
+        steps = ", ".join(f"{f['step']:.2f} / {f['xcom_ahead']:+.2f}" for f in row["footfalls"])
+        fall = f"; falls at {row['fall_time']:.2f} s" if row["fall_time"] is not None else ""
+        label = f"{row['force']:+.0f} N" if row["force"] else "unpushed"
+        print(f"  {label:>8}: {steps}{fall}")
     print(
         f"results in {folder}/ (runs.csv, survivable.csv, metrics.json, "
         "push_histories.png (Fig. 5), push_amplitude.png (Fig. 6), survivable_push.png)"
