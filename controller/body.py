@@ -3,7 +3,9 @@ every per-kilogram and body-weight figure."""
 
 from __future__ import annotations
 
-from ..legs import foot_spheres
+import numpy as np
+
+from ..legs import SIDES, foot_spheres
 from ..model import GeneratedModel
 
 
@@ -32,3 +34,13 @@ def foot_forces(model: GeneratedModel, run: dict, side: str):
         run["f"][[3 * i for i in rows]].sum(axis=0),
         run["f"][[3 * i + 1 for i in rows]].sum(axis=0),
     )
+
+
+def peak_loads(model: GeneratedModel, run: dict) -> tuple[float, float]:
+    """The largest vertical force on either foot (BW) and the largest |joint moment| (N m
+    per kg of body mass) along a run (ClosedLoop.run's arrays; 0 for an empty run)."""
+    if not run["t"].size:
+        return 0.0, 0.0
+    vertical = max(float(foot_forces(model, run, side)[1].max()) for side in SIDES)
+    moment = float(np.abs(run["tau"]).max())
+    return vertical / body_weight(model), moment / body_mass(model)

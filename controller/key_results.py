@@ -19,7 +19,7 @@ import numpy as np
 
 from ..atomic import write_text_atomically
 from ..model import GeneratedModel, load
-from .body import body_weight
+from .body import body_mass, body_weight
 from .contact_pattern import NORMATIVE_PATTERN, human_pattern
 from .defaults import PUSH_DURATION, PUSH_START
 from .evaluation import simulate_controller
@@ -36,25 +36,37 @@ BEGIN, END = "<!-- key-results:begin -->", "<!-- key-results:end -->"
 @dataclass(frozen=True)
 class KeyResult:
     """One controller in one mode: the walk's outcome ("walks" or "falls"), the joints'
-    RMSE range (deg), the peak vertical force (body weights), the contact pattern (None
-    without a steady cycle) and each push's outcome in words."""
+    RMSE range (deg), the peak vertical force (body weights) and joint moment (N m, the
+    largest over the joints), the contact pattern (None without a steady cycle) and each
+    push's outcome in words."""
 
     controller: str
     mode: str
     outcome: str
     rmse_range: tuple[float, float]
     peak_bw: float
+    peak_moment: float
     contact: object
     pushes: tuple[str, ...]
 
 
-def push_outcome(summary: dict) -> str:
-    """A pushed run in the table's words."""
+def peaks(model: GeneratedModel, summary: dict) -> tuple[float, float]:
+    """A run's peak vertical force of either foot (BW) and largest joint moment (N m)."""
+    force = max(side["vertical"] for side in summary["peak_grf"].values())
+    moment = max(summary["peak_moment_nm_per_kg"].values()) * body_mass(model)
+    return force / body_weight(model), moment
+
+
+def push_outcome(model: GeneratedModel, summary: dict) -> str:
+    """A pushed run in the table's words, with its peak force and moment until the end or
+    the fall."""
+    force, moment = peaks(model, summary)
+    loads = f" ({force:.1f} BW, {moment:,.0f} N m)"
     if summary["fall_time"] is not None:
-        return f"falls at {summary['fall_time']:.2f} s"
+        return f"falls at {summary['fall_time']:.2f} s" + loads
     if summary["recovery_time"] is None:
-        return "survives, not back in its bands"
-    return f"survives, recovers in {summary['recovery_time']:.2f} s"
+        return "survives, not back in its bands" + loads
+    return f"survives, recovers in {summary['recovery_time']:.2f} s" + loads
 
 
 def key_result(model: GeneratedModel, name: str, mode: str) -> KeyResult:
@@ -64,11 +76,9 @@ def key_result(model: GeneratedModel, name: str, mode: str) -> KeyResult:
     data = model_gait(model)
     walk = simulate_controller(model, controller, reference, x0, WALK_CYCLES, data, mode)
     rmse = np.array(list(walk.summary["rmse_deg"].values()))
-    peak = max(side["vertical"] for side in walk.summary["peak_grf"].values()) / (
-        body_weight(model)
-    )
     pushes = tuple(
         push_outcome(
+            model,
             simulate_controller(
                 model,
                 controller,
@@ -78,7 +88,7 @@ def key_result(model: GeneratedModel, name: str, mode: str) -> KeyResult:
                 data,
                 mode,
                 Push(force, PUSH_START, PUSH_DURATION),
-            ).summary
+            ).summary,
         )
         for force in PUSHES
     )
@@ -87,7 +97,7 @@ def key_result(model: GeneratedModel, name: str, mode: str) -> KeyResult:
         mode,
         "walks" if walk.summary["fall_time"] is None else "falls",
         (float(rmse.min()), float(rmse.max())),
-        float(peak),
+        *peaks(model, walk.summary),
         walk.pattern,
         pushes,
     )
@@ -105,15 +115,17 @@ def markdown(results: list[KeyResult], model: GeneratedModel | None = None) -> s
     model = model or load()
     rows = [
         "| controller | mode | 20 cycles | RMSE from the data (deg, the six joints) | "
-        "peak vertical GRF (BW) | "
+        "peak vertical GRF (BW) | peak joint moment (N m) | "
         + " | ".join(f"{f:+g} N".replace("-", "−") for f in PUSHES)
         + " |",
-        "|---|---|---|---|---|" + "---|" * len(PUSHES),
+        "|---|---|---|---|---|---|" + "---|" * len(PUSHES),
     ]
     for r in results:
         rows.append(
             f"| `{r.controller}` | {r.mode} | {r.outcome} | {r.rmse_range[0]:.2f}–"
-            f"{r.rmse_range[1]:.2f} | {r.peak_bw:.1f} | " + " | ".join(r.pushes) + " |"
+            f"{r.rmse_range[1]:.2f} | {r.peak_bw:.1f} | {r.peak_moment:,.0f} | "
+            + " | ".join(r.pushes)
+            + " |"
         )
     human = human_pattern(model, model_gait(model))
     rows += [

@@ -38,7 +38,10 @@ Cost of a candidate, the sum over the modes:
   plus the seconds left to the horizon; a survived push costs its recovery beyond
   RECOVERY_LIMIT (the paper's 2 s, :func:`~biogait.controller.results.recovery_time`
   against the unpushed run's bands; no recovery: the seconds to the horizon) plus
-  RECOVERY_COST per second of recovery.
+  RECOVERY_COST per second of recovery;
+- MULTIPLIER_COST per unit by which the largest Floquet multiplier of a mode exceeds
+  MULTIPLIER_LIMIT, estimated from the unpushed run and its twin started PERTURBATION away
+  (:func:`largest_multiplier`; None, and no cost, if either falls).
 Every evaluation is a pure function of z: results do not depend on the workers.
 """
 
@@ -48,6 +51,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from ..controller.body import peak_loads
 from ..controller.defaults import PUSH_DURATION
 from ..controller.derived_reference import GaitBalance, knot_count
 from ..controller.exact_gait import ExactGait
@@ -67,6 +71,11 @@ RECOVERY_COST = 0.1  # per s of recovery: among survivors, the faster recovery w
 FOLLOW_COST = 1000.0
 # deg: the largest joint error from the gait a controller may have unpushed
 FOLLOWING_LIMITS = {"held": 0.3, "continuous": 0.1}
+# the largest Floquet multiplier a controller may have in either mode (the target), and the
+# cost per unit above it: 0.1 too far costs as much as a fall
+MULTIPLIER_LIMIT = 0.7
+MULTIPLIER_COST = 1000.0
+PERTURBATION = 1e-6  # the perturbed twin's start: this times a fixed unit vector, tx left out
 LOGIT_FLOOR = 1e-4  # the smallest BDC an encoded controller's logit represents
 TILT_MARGIN = 1e-3  # rad, θ_set's distance from the fall limits at least
 
@@ -88,11 +97,9 @@ class Scenarios:
     the unpushed run's bands for a whole cycle (a loop that recovers so far does not fall
     later; one that only touches the bands often does, seconds later).
 
-    The pushes are simulated in continuous mode only by default: the held loop costs about
-    1.35 times as much, and the search's time is its pushes'. The price
-    (docs/robustness.md): for the shipped robust controller the held outcome differs in 2 of
-    its 10 pushed runs. The held mode's unpushed run keeps its following error in the
-    cost."""
+    The pushes are simulated in both modes: in lockstep a candidate's held pushes add about
+    a third to its time, and a controller chosen on continuous pushes alone fell in 2 of its
+    10 pushed runs with held torques where the continuous loop recovered."""
 
     pushes: tuple[float, ...] = (30.0, 150.0, 300.0, -30.0, -150.0, -300.0)
     onset: float = PAPER_ONSET
@@ -102,7 +109,7 @@ class Scenarios:
     drift_cycles: float = 8.0
     held_cycles: float = 3.5
     modes: tuple[str, ...] = MODES
-    push_modes: tuple[str, ...] = ("continuous",)
+    push_modes: tuple[str, ...] = MODES
 
     @property
     def runs(self) -> list[tuple[float, float]]:
@@ -214,8 +221,10 @@ class ControllerProblem:
 
     def evaluate(self, z: np.ndarray) -> dict:
         """z's cost (module docstring) and what went into it: per mode, the unpushed run's
-        fall time and largest following error (deg), and each push's fall time and
-        recovery time (s; None: it did not recover in the run)."""
+        fall time, largest following error (deg), peak vertical force of a foot (BW) and
+        joint moment (N m/kg) and largest Floquet multiplier (estimated; None after a
+        fall), and each push's fall time and recovery time (s; None: it did not recover in
+        the run) and peak loads."""
         return self.evaluate_many([z])[0]
 
     def evaluate_many(self, zs) -> list[dict]:
@@ -237,9 +246,9 @@ class ControllerProblem:
                 feasible.append(i)
         modes = {i: {} for i in feasible}
         for mode in self.scenarios.modes:
-            nominals = self._nominal_runs(mode, [controllers[i] for i in feasible])
-            for i, nominal in zip(feasible, nominals):
-                modes[i][mode] = self._evaluate_mode(mode, controllers[i], nominal)
+            runs = self._nominal_runs(mode, [controllers[i] for i in feasible])
+            for i, (nominal, twin) in zip(feasible, runs):
+                modes[i][mode] = self._evaluate_mode(mode, controllers[i], nominal, twin)
         for i in feasible:
             cost = float(sum(m["cost"] for m in modes[i].values()))
             results[i] = {"cost": cost, "modes": modes[i]}
@@ -252,18 +261,27 @@ class ControllerProblem:
         horizon = s.horizon_cycles * gait.period
         return max(cycles * gait.period, horizon if mode in s.push_modes else 0.0)
 
-    def _nominal_runs(self, mode: str, controllers: list[ControllerParameters]) -> list[dict]:
-        """The unpushed run of each of ``controllers`` in ``mode`` from the gait's start."""
+    def _nominal_runs(
+        self, mode: str, controllers: list[ControllerParameters]
+    ) -> list[tuple[dict, dict]]:
+        """The unpushed run of each of ``controllers`` in ``mode`` from the gait's start, and
+        its twin from the start perturbed by PERTURBATION (:func:`largest_multiplier`)."""
         loop, start = self._parts()["loops"][mode], self.gait.start
-        cs = [controller.vector() for controller in controllers]
-        references = [controller.reference for controller in controllers]
+        twin_start = start + PERTURBATION * perturbation_direction(self.gait.model)
+        n = len(controllers)
+        cs = [controller.vector() for controller in controllers] * 2
+        references = [controller.reference for controller in controllers] * 2
         p, length = self.gait.model.default_parameters, self._run_length(mode)
         # in lockstep even alone: a run's lane is the same whatever runs beside it, so an
         # outcome does not depend on how a generation is shared among the workers
-        pushes = [NO_PUSH] * len(controllers)
-        return loop.run_batch([start] * len(controllers), length, cs, references, p, pushes)
+        runs = loop.run_batch(
+            [start] * n + [twin_start] * n, length, cs, references, p, [NO_PUSH] * (2 * n)
+        )
+        return list(zip(runs[:n], runs[n:]))
 
-    def _evaluate_mode(self, mode: str, controller: ControllerParameters, nominal: dict) -> dict:
+    def _evaluate_mode(
+        self, mode: str, controller: ControllerParameters, nominal: dict, twin: dict
+    ) -> dict:
         gait, s = self.gait, self.scenarios
         model, loop = gait.model, self._parts()["loops"][mode]
         pushed = s.runs if mode in s.push_modes else []
@@ -280,6 +298,10 @@ class ControllerProblem:
         a = model.actuated_index
         following = float(np.rad2deg(np.abs(nominal["x"][a] - gait.at(nominal["t"])[a]).max()))
         cost = FOLLOW_COST * max(0.0, following - FOLLOWING_LIMITS[mode])
+        loads = peak_loads(model, nominal)
+        multiplier = largest_multiplier(model, nominal, twin, gait.period)
+        if multiplier is not None:
+            cost += MULTIPLIER_COST * max(0.0, multiplier - MULTIPLIER_LIMIT)
         bands = nominal_bands(model, nominal, gait.period)
         outcomes = []
         results = self._pushed_runs(
@@ -290,19 +312,29 @@ class ControllerProblem:
             controller,
             horizon,
         )
-        for (force, onset), (fall, recovery) in zip(pushed, results):
+        for (force, onset), (fall, recovery, grf, moment) in zip(pushed, results):
             if fall is not None:
                 cost += FALL_COST + horizon - fall
             else:
                 taken = horizon - onset - PUSH_DURATION if recovery is None else recovery
                 cost += max(0.0, taken - RECOVERY_LIMIT) + RECOVERY_COST * taken
             outcomes.append(
-                {"force": force, "onset": onset, "fall_time": fall, "recovery_time": recovery}
+                {
+                    "force": force,
+                    "onset": onset,
+                    "fall_time": fall,
+                    "recovery_time": recovery,
+                    "peak_grf_bw": grf,
+                    "peak_moment_nm_per_kg": moment,
+                }
             )
         return {
             "cost": float(cost),
             "fall_time": None,
             "following_deg": following,
+            "peak_grf_bw": loads[0],
+            "peak_moment_nm_per_kg": loads[1],
+            "largest_multiplier": multiplier,
             "pushes": outcomes,
             "runs": len(pushed) + 1,
         }
@@ -316,7 +348,8 @@ class ControllerProblem:
         controller: ControllerParameters,
         horizon: float,
     ) -> list[tuple]:
-        """(fall time, recovery time) of each of ``pushes`` (s; None: no fall, no recovery),
+        """(fall time, recovery time, peak vertical force of a foot, peak joint moment) of
+        each of ``pushes`` (s, None: no fall, no recovery; BW; N m/kg, from the onset),
         from the unpushed run's update before its onset (the same run as one from the gait's
         start, to rounding: in continuous mode the last RK4 step before the onset already
         sees the push at its last stage), in segments of half a cycle until the end rule of
@@ -345,6 +378,7 @@ class ControllerProblem:
         states = {i: nominal["x"][:, k] for i in range(len(pushes))}
         times = {i: [] for i in states}
         signals = {i: [] for i in states}
+        loads = {i: (0.0, 0.0) for i in states}
         results = [None] * len(pushes)
         c, p = controller.vector(), model.default_parameters
         stop = min(end + period, horizon)
@@ -359,8 +393,9 @@ class ControllerProblem:
                 )
             )
             for i, run in zip(live, runs):
+                loads[i] = tuple(np.maximum(loads[i], peak_loads(model, run)))
                 if run["fall_time"] is not None:
-                    results[i] = (run["fall_time"], None)
+                    results[i] = (run["fall_time"], None, *loads[i])
                     del states[i]
                     continue
                 next_start = float(run["t"][-1])  # the same for every run that walked
@@ -372,11 +407,40 @@ class ControllerProblem:
                 recovery = recovery_time(so_far, np.hstack(signals[i]), bands, end)
                 recovered = recovery is not None and so_far[-1] - end - recovery >= period
                 if recovered or stop >= horizon - 1e-9:
-                    results[i] = (None, recovery)
+                    results[i] = (None, recovery, *loads[i])
                     del states[i]
             if states:  # each of them walked this segment
                 t, stop = next_start, min(stop + period / 2, horizon)
         return results
+
+
+def perturbation_direction(model: GeneratedModel) -> np.ndarray:
+    """A fixed unit vector over the state with no pelvis tx (a neutral direction): the
+    perturbed twin's, generic enough to excite every mode of the one-cycle map."""
+    direction = np.random.default_rng(0).normal(size=2 * model.n_coordinates)
+    direction[model.forward_index] = 0.0
+    return direction / np.linalg.norm(direction)
+
+
+def largest_multiplier(model: GeneratedModel, run: dict, twin: dict, period: float):
+    """An estimate of the largest Floquet multiplier's modulus from a run and its twin
+    started a small perturbation away: how much their distance (pelvis tx left out) shrank
+    per cycle over the last two whole cycles of the run, the power iteration of the
+    one-cycle map (:mod:`~biogait.controller.stability`, which computes them exactly).
+    None if either fell or the run has fewer than three cycles."""
+    if run["fall_time"] is not None or twin["fall_time"] is not None:
+        return None
+    cycles = int(np.floor(run["t"][-1] / period + 1e-9))
+    if cycles < 3:
+        return None
+    keep = np.ones(run["x"].shape[0], dtype=bool)
+    keep[model.forward_index] = False
+    columns = np.searchsorted(run["t"], [(cycles - 2) * period - 1e-9, cycles * period - 1e-9])
+    distance = [
+        np.linalg.norm(run["x"][keep, k] - twin["x"][keep, k])
+        for k in np.minimum(columns, run["t"].size - 1)
+    ]
+    return float(np.sqrt(distance[1] / distance[0]))
 
 
 def falls(evaluation: dict) -> int:

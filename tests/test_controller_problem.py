@@ -13,10 +13,13 @@ from test_derived_reference import FOLLOWS_THROUGH_PHASE_SWITCH
 from biogait.controller.derived_reference import derived_reference, knot_count
 from biogait.controller.parameters import PHASES, carries_balance, controller_path, load_controller
 from biogait.controller.simulation import CONTROL_PERIOD, MODES, Push
+from biogait.optimize import controller_problem
 from biogait.optimize.controller_problem import (
     FALL_COST,
     FOLLOW_COST,
     FOLLOWING_LIMITS,
+    MULTIPLIER_COST,
+    MULTIPLIER_LIMIT,
     ControllerLayout,
     ControllerProblem,
     Scenarios,
@@ -155,7 +158,7 @@ def test_pushes_of_one_onset_in_lockstep_are_each_push_alone(problem):
             assert (value is None) == (expected is None), (pair, single)
             if expected is not None:
                 assert value == pytest.approx(expected, abs=CONTROL_PERIOD)
-    assert {fall is None for fall, _ in alone} == {True, False}
+    assert {fall is None for fall, *_ in alone} == {True, False}
 
 
 def test_candidates_evaluated_together_are_each_evaluated_alone(problem):
@@ -232,3 +235,64 @@ def test_the_search_returns_its_best_and_is_repeatable(problem):
     assert best.evaluations == 14 and len(best.history) == 1
     assert best.controller.reference is not None
     assert best.controller.kd[0] == problem.controller(best.z).kd[0]
+
+
+def test_each_run_reports_its_peak_loads(problem):
+    """Every run of an evaluation reports its peak vertical force on a foot (BW) and its
+    peak joint moment (N m/kg): the unpushed run's are those of its simulation, and every
+    push reports its own."""
+    from biogait.controller.body import peak_loads
+
+    problem, baseline = problem
+    z = problem.layout.encode(baseline)
+    evaluation = problem.evaluate(z)
+    controller = problem.controller(z)
+    gait, model = problem.gait, problem.gait.model
+    nominal = problem._parts()["loops"]["held"].run(
+        gait.start,
+        problem._run_length("held"),
+        controller.vector(),
+        controller.reference,
+        model.default_parameters,
+    )
+    held = evaluation["modes"]["held"]
+    assert (held["peak_grf_bw"], held["peak_moment_nm_per_kg"]) == pytest.approx(
+        peak_loads(model, nominal), rel=1e-12
+    )
+    assert 1.0 < held["peak_grf_bw"] < 2.0 and held["peak_moment_nm_per_kg"] > 1.0
+    for push in held["pushes"]:
+        assert push["peak_grf_bw"] > 0.5 and push["peak_moment_nm_per_kg"] > 0.5
+
+
+@pytest.mark.parametrize("name", ["baseline", "robust"])
+def test_the_multiplier_estimate_is_the_largest_floquet_multiplier_of_the_run(name, monkeypatch):
+    """The perturbed twin's decay over the run's last two cycles is the per-cycle largest
+    Floquet multiplier of those two cycles (controller/stability.py's monodromy matrices of
+    each from the run's own states, multiplied) to 0.03, for gains whose multipliers
+    differ by a factor of two (the baseline's run alternates two strides); a multiplier
+    above the limit costs MULTIPLIER_COST per unit (the limit lowered below both)."""
+    from biogait.controller.stability import floquet
+
+    gait = stored_exact_gait()
+    start = load_controller(controller_path(name), gait.model)
+    problem = ControllerProblem(gait, start)
+    z = problem.layout.encode(start)
+    controller = problem.controller(z)
+    ((nominal, _),) = problem._nominal_runs("continuous", [controller])
+    cycles = int(np.floor(nominal["t"][-1] / gait.period + 1e-9))
+    maps = []
+    for cycle in (cycles - 2, cycles - 1):
+        k = int(np.searchsorted(nominal["t"], cycle * gait.period - 1e-9))
+        maps.append(
+            floquet(gait.model, nominal["x"][:, k], controller.vector(), controller.reference)
+        )
+    two_cycles = maps[1].monodromy @ maps[0].monodromy
+    largest = float(np.sqrt(np.abs(np.linalg.eigvals(two_cycles)).max()))
+    evaluation = problem.evaluate(z)["modes"]["continuous"]
+    assert evaluation["largest_multiplier"] == pytest.approx(largest, abs=0.03)
+    assert evaluation["largest_multiplier"] <= MULTIPLIER_LIMIT  # both are stable enough
+    monkeypatch.setattr(controller_problem, "MULTIPLIER_LIMIT", 0.2)
+    stricter = problem.evaluate(z)["modes"]["continuous"]
+    assert stricter["cost"] - evaluation["cost"] == pytest.approx(
+        MULTIPLIER_COST * (evaluation["largest_multiplier"] - 0.2), rel=1e-9
+    )

@@ -44,7 +44,7 @@ def test_a_step_past_the_control_period_is_refused(model, mode):
 def test_only_a_push_at_its_threshold_is_exempt():
     """The exemption is narrow: the baseline's −120 N at 1.5 s (held) sits between a −115 N
     push it survives and a −125 N one that fells it at both steps, and is exempt; the robust
-    controller's +150 N at 1.68 s (continuous) falls with 145 and 155 N at both steps, and
+    controller's +150 N at 1.12 s (continuous) falls with 145 and 155 N at both steps, and
     is not."""
     from biogait.controller.robustness import SweepSetup
     from biogait.controller.step_halving import CYCLES, at_threshold
@@ -56,4 +56,4 @@ def test_only_a_push_at_its_threshold_is_exempt():
         ]
 
     assert at_threshold(setups(BASELINE, "held"), -120.0, 1.5)
-    assert not at_threshold(setups(SHIPPED["robust"], "continuous"), 150.0, 1.68)
+    assert not at_threshold(setups(SHIPPED["robust"], "continuous"), 150.0, 1.12)

@@ -108,9 +108,10 @@ def add_parsers(sub) -> None:
     p.add_argument(
         "--evaluations",
         type=EVALUATIONS,
-        default=defaults.EVALUATIONS,
+        default=defaults.DEMO_EVALUATIONS,
         metavar="N",
-        help=f"controllers the search simulates (default {defaults.EVALUATIONS})",
+        help=f"controllers the search simulates (default {defaults.DEMO_EVALUATIONS}: the "
+        "shipped robust controller's)",
     )
     add_model_option(p)
     add_subject_option(p)
