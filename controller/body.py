@@ -23,8 +23,12 @@ def body_mass(model: GeneratedModel) -> float:
 def body_weight(model: GeneratedModel) -> float:
     """N: the body mass times the model file's gravity (default parameters), the unit of
     body weights (BW) and of the cost of transport's denominator."""
-    gravity = model.default_parameters[model.parameter_names.index("gravity")]
-    return body_mass(model) * float(gravity)
+    return body_mass(model) * gravity(model)
+
+
+def gravity(model: GeneratedModel) -> float:
+    """m/s²: the model file's gravity (default parameters)."""
+    return float(model.default_parameters[model.parameter_names.index("gravity")])
 
 
 def foot_forces(model: GeneratedModel, run: dict, side: str):

@@ -25,7 +25,7 @@ import numpy as np
 
 from ..legs import SIDES, foot_spheres
 from ..model import GeneratedModel
-from .body import foot_forces
+from .body import foot_forces, gravity
 from .contact_pattern import STANCE_LOAD, swings
 
 
@@ -44,12 +44,12 @@ class Footfall:
         return asdict(self)
 
 
-def _com(model: GeneratedModel, run: dict, columns) -> tuple[np.ndarray, np.ndarray]:
-    """COM position and velocity (2 × len(columns), m and m/s) at ``columns`` of ``run``."""
+def _at_columns(model: GeneratedModel, function: str, run: dict, columns) -> list[np.ndarray]:
+    """The generated ``function``'s outputs at the states of ``columns`` of ``run`` (default
+    parameters), each sample's output side by side."""
     n, x = model.n_coordinates, run["x"][:, columns]
     parameters = np.tile(np.reshape(model.default_parameters, (-1, 1)), (1, len(columns)))
-    position, velocity = model["com"].map(len(columns))(x[:n], x[n:], parameters)
-    return np.array(position), np.array(velocity)
+    return [np.array(out) for out in model[function].map(len(columns))(x[:n], x[n:], parameters)]
 
 
 def pendulum_frequency(model: GeneratedModel, nominal: dict, period: float) -> float:
@@ -57,9 +57,8 @@ def pendulum_frequency(model: GeneratedModel, nominal: dict, period: float) -> f
     ``period`` s, or over all of it if it is no longer)."""
     keep = nominal["t"] >= period
     keep = keep if keep.any() else np.ones_like(keep)
-    height = _com(model, nominal, np.flatnonzero(keep))[0][1].mean()
-    gravity = model.default_parameters[model.parameter_names.index("gravity")]
-    return float(np.sqrt(gravity / height))
+    height = _at_columns(model, "com", nominal, np.flatnonzero(keep))[0][1].mean()
+    return float(np.sqrt(gravity(model) / height))
 
 
 def footfalls(model: GeneratedModel, run: dict, omega0: float, after: float = 0.0):
@@ -75,12 +74,9 @@ def footfalls(model: GeneratedModel, run: dict, omega0: float, after: float = 0.
     if not strikes:
         return []
     columns = [k for k, _ in strikes]
-    position, velocity = _com(model, run, columns)
-    parameters = np.tile(np.reshape(model.default_parameters, (-1, 1)), (1, len(columns)))
-    n, x = model.n_coordinates, run["x"][:, columns]
-    positions = np.array(model["points"].map(len(columns))(x[:n], x[n:], parameters)[0])
-    # 2 × (strikes · points): each strike's points side by side
-    forward = positions[0].reshape(len(columns), -1)
+    position, velocity = _at_columns(model, "com", run, columns)
+    points = _at_columns(model, "points", run, columns)[0]  # 2 × (strikes · points)
+    forward = points[0].reshape(len(columns), -1)
     heel_x = {side: forward[:, foot_spheres(model, side)[0]] for side in SIDES}
     result, last_heel = [], {}
     for i, (k, side) in enumerate(strikes):

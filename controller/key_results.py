@@ -19,7 +19,7 @@ import numpy as np
 
 from ..atomic import write_text_atomically
 from ..model import GeneratedModel, load
-from .body import body_mass, body_weight
+from .body import body_mass, peak_loads
 from .contact_pattern import NORMATIVE_PATTERN, human_pattern
 from .defaults import PUSH_DURATION, PUSH_START
 from .evaluation import simulate_controller
@@ -50,17 +50,17 @@ class KeyResult:
     pushes: tuple[str, ...]
 
 
-def peaks(model: GeneratedModel, summary: dict) -> tuple[float, float]:
+def peaks(model: GeneratedModel, run: dict) -> tuple[float, float]:
     """A run's peak vertical force of either foot (BW) and largest joint moment (N m)."""
-    force = max(side["vertical"] for side in summary["peak_grf"].values())
-    moment = max(summary["peak_moment_nm_per_kg"].values()) * body_mass(model)
-    return force / body_weight(model), moment
+    force, moment = peak_loads(model, run)
+    return force, moment * body_mass(model)
 
 
-def push_outcome(model: GeneratedModel, summary: dict) -> str:
-    """A pushed run in the table's words, with its peak force and moment until the end or
-    the fall."""
-    force, moment = peaks(model, summary)
+def push_outcome(model: GeneratedModel, result) -> str:
+    """A pushed run (a :class:`~.evaluation.SimulationResult`) in the table's words, with
+    its peak force and moment until the end or the fall."""
+    summary = result.summary
+    force, moment = peaks(model, result.run)
     loads = f" ({force:.1f} BW, {moment:,.0f} N m)"
     if summary["fall_time"] is not None:
         return f"falls at {summary['fall_time']:.2f} s" + loads
@@ -88,7 +88,7 @@ def key_result(model: GeneratedModel, name: str, mode: str) -> KeyResult:
                 data,
                 mode,
                 Push(force, PUSH_START, PUSH_DURATION),
-            ).summary,
+            ),
         )
         for force in PUSHES
     )
@@ -97,7 +97,7 @@ def key_result(model: GeneratedModel, name: str, mode: str) -> KeyResult:
         mode,
         "walks" if walk.summary["fall_time"] is None else "falls",
         (float(rmse.min()), float(rmse.max())),
-        *peaks(model, walk.summary),
+        *peaks(model, walk.run),
         walk.pattern,
         pushes,
     )

@@ -135,16 +135,25 @@ def _outcome(w: dict, run: dict, push: Push) -> dict:
     }
 
 
-def time_histories(setup: SweepSetup, forces, onset: float) -> list[dict]:
+def paper_push_runs(setup: SweepSetup, signs) -> dict[float, dict]:
+    """The runs under the paper's pushes (PAPER_PUSHES at PAPER_ONSET), forward (Fig. 5's)
+    and each way of ``signs``, by signed force (N), in lockstep."""
+    forces = list(dict.fromkeys([*PAPER_PUSHES, *(s * f for s in signs for f in PAPER_PUSHES)]))
+    runs = pushed_runs(setup, [Push(force, PAPER_ONSET, PUSH_DURATION) for force in forces])
+    return dict(zip(forces, runs))
+
+
+def time_histories(setup: SweepSetup, runs: dict[float, dict]) -> list[dict]:
     """Time, pelvis tilt (deg), forward speed (m/s) and mean absolute joint-angle error
-    from the data (deg) of one pushed run per force (the paper's Fig. 5)."""
+    from the data (deg) of the paper's forward pushes (Fig. 5) among ``runs``
+    (:func:`paper_push_runs`)."""
     w = run_context(setup)
     model = w["model"]
     tilt = model.tilt_index
     speed = model.n_coordinates + model.forward_index
     histories = []
-    pushes = [Push(force, onset, PUSH_DURATION) for force in forces]
-    for force, run in zip(forces, pushed_runs(setup, pushes)):
+    for force in PAPER_PUSHES:
+        run = runs[force]
         data = w["data"].select(model.actuated).sample(run["t"])
         error = np.rad2deg(np.abs(run["x"][model.actuated_index] - data)).mean(axis=0)
         histories.append(
@@ -295,18 +304,15 @@ def dask_executor(address: str, timeout: float = 10.0):
     return executor()
 
 
-def paper_push_footfalls(setup: SweepSetup, signs) -> dict:
-    """Where the paper's pushes (PAPER_PUSHES at PAPER_ONSET, each way of ``signs``) put the
-    feet, beside the unpushed run: ω0 (1/s) and per run its force (N, signed; 0 unpushed),
-    fall time (s, None) and its first FOOTFALLS_SHOWN heel strikes from the onset
-    (:mod:`.footfalls`)."""
+def paper_push_footfalls(setup: SweepSetup, runs: dict[float, dict], signs) -> dict:
+    """Where the paper's pushes each way of ``signs`` put the feet (their ``runs``,
+    :func:`paper_push_runs`), beside the unpushed run: ω0 (1/s) and per run its force (N,
+    signed; 0 unpushed), fall time (s, None) and its first FOOTFALLS_SHOWN heel strikes from
+    the onset (:mod:`.footfalls`)."""
     w = run_context(setup)
     model = w["model"]
     omega0 = pendulum_frequency(model, w["nominal"], w["reference"].period)
     forces = [sign * force for sign in signs for force in PAPER_PUSHES]
-    runs = [w["nominal"]] + pushed_runs(
-        setup, [Push(force, PAPER_ONSET, PUSH_DURATION) for force in forces]
-    )
     return {
         "omega0": omega0,
         "runs": [
@@ -318,7 +324,7 @@ def paper_push_footfalls(setup: SweepSetup, signs) -> dict:
                     for f in footfalls(model, run, omega0, PAPER_ONSET)[:FOOTFALLS_SHOWN]
                 ],
             }
-            for force, run in zip([0.0, *forces], runs)
+            for force, run in zip([0.0, *forces], [w["nominal"], *(runs[f] for f in forces)])
         ],
     }
 
@@ -417,8 +423,10 @@ def push_sweep(
             )
         else:
             summary["which_tracks_survivable_push"] = which_tracks_survivable(measures, survivable)
-    summary["footfalls"] = paper_push_footfalls(setup, list(directions.values()))
-    histories = time_histories(setup, PAPER_PUSHES, PAPER_ONSET)
+    signs = list(directions.values())
+    paper = paper_push_runs(setup, signs)
+    summary["footfalls"] = paper_push_footfalls(setup, paper, signs)
+    histories = time_histories(setup, paper)
     return SweepResult(runs, survivable, histories, summary)
 
 

@@ -287,18 +287,21 @@ class ControllerProblem:
         pushed = s.runs if mode in s.push_modes else []
         horizon = s.horizon_cycles * gait.period
         length = self._run_length(mode)
+        loads = peak_loads(model, nominal)
         if nominal["fall_time"] is not None:
             return {
                 "cost": FALL_COST * (len(pushed) + 1) + length - nominal["fall_time"],
                 "fall_time": nominal["fall_time"],
                 "following_deg": None,
+                "peak_grf_bw": loads[0],
+                "peak_moment_nm_per_kg": loads[1],
+                "largest_multiplier": None,
                 "pushes": [],
                 "runs": len(pushed) + 1,
             }
         a = model.actuated_index
         following = float(np.rad2deg(np.abs(nominal["x"][a] - gait.at(nominal["t"])[a]).max()))
         cost = FOLLOW_COST * max(0.0, following - FOLLOWING_LIMITS[mode])
-        loads = peak_loads(model, nominal)
         multiplier = largest_multiplier(model, nominal, twin, gait.period)
         if multiplier is not None:
             cost += MULTIPLIER_COST * max(0.0, multiplier - MULTIPLIER_LIMIT)

@@ -15,6 +15,7 @@ from biogait.controller.robustness import (
     PAPER_PUSHES,
     SweepSetup,
     paper_push_footfalls,
+    paper_push_runs,
     pushed_runs,
     run_context,
 )
@@ -77,7 +78,7 @@ def test_a_forward_push_sends_the_xcom_farther_ahead_of_the_next_heel(walk):
 
 
 def test_the_sweep_reports_the_footfalls_of_the_paper_pushes_each_way():
-    account = paper_push_footfalls(SETUP, [1.0, -1.0])
+    account = paper_push_footfalls(SETUP, paper_push_runs(SETUP, [1.0, -1.0]), [1.0, -1.0])
     forces = [row["force"] for row in account["runs"]]
     assert forces == [0.0, *PAPER_PUSHES, *(-f for f in PAPER_PUSHES)]
     for row in account["runs"]:
