@@ -28,6 +28,7 @@ from __future__ import annotations
 import csv
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -36,7 +37,7 @@ from ..atomic import signature_line, write_text_atomically
 from ..input_files import InputFileError, read_text
 from ..legs import data_names
 from .limits import MAX_COEFFICIENT
-from .spline import interpolating_control_points, spline_basis, spline_values
+from .spline import cubic_pieces, interpolating_control_points, spline_basis, spline_samples
 
 DATA_DIR = Path(__file__).resolve().parent / "data"
 RAW_REFERENCE = DATA_DIR / "reference_gait_fourier.csv"
@@ -209,19 +210,16 @@ class SplineGait(Reference):
     def basis(self, times):
         return spline_basis(np.asarray(times, dtype=float), self.knots, self.period)
 
+    @cached_property
+    def pieces(self) -> np.ndarray:
+        """The cubic of each knot interval (:func:`~.spline.cubic_pieces`), for sampling."""
+        return cubic_pieces(self.coefficients)
+
     def samples(self, times) -> np.ndarray:
-        times = np.atleast_1d(np.asarray(times, dtype=float))
-        return np.vstack(spline_values(self.coefficients, times, self.period)) + np.vstack(
-            [
-                self.rates[:, None] * times,
-                np.broadcast_to(self.rates[:, None], (len(self.rates), len(times))),
-                np.zeros((len(self.rates), len(times))),
-            ]
-        )
+        return spline_samples(self.pieces, self.rates, times, self.period)
 
     def sample(self, times) -> np.ndarray:
-        times = np.atleast_1d(np.asarray(times, dtype=float))
-        return spline_values(self.coefficients, times, self.period)[0] + self.rates[:, None] * times
+        return self.samples(times)[: len(self.coordinates)]
 
     @classmethod
     def through(cls, coordinates, values: np.ndarray, period: float) -> SplineGait:

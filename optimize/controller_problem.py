@@ -228,8 +228,9 @@ class ControllerProblem:
         return self.evaluate_many([z])[0]
 
     def evaluate_many(self, zs) -> list[dict]:
-        """:meth:`evaluate` of each of ``zs``, their unpushed runs in lockstep
-        (:meth:`ClosedLoop.run_batch`, each with its own controller and reference)."""
+        """:meth:`evaluate` of each of ``zs``, their runs in lockstep (:meth:`ClosedLoop.
+        run_batch`, each with its own controller and reference): the unpushed runs of all
+        candidates together, and their pushes of one onset together."""
         controllers = [self.controller(z) for z in zs]
         results: list = [None] * len(controllers)
         feasible = []
@@ -248,7 +249,16 @@ class ControllerProblem:
         for mode in self.scenarios.modes:
             runs = self._nominal_runs(mode, [controllers[i] for i in feasible])
             for i, (nominal, twin) in zip(feasible, runs):
-                modes[i][mode] = self._evaluate_mode(mode, controllers[i], nominal, twin)
+                modes[i][mode] = self._unpushed_outcome(mode, nominal, twin)
+            if mode in self.scenarios.push_modes:
+                self._add_pushes(
+                    mode,
+                    [
+                        (modes[i][mode], controllers[i], nominal)
+                        for i, (nominal, _) in zip(feasible, runs)
+                        if nominal["fall_time"] is None
+                    ],
+                )
         for i in feasible:
             cost = float(sum(m["cost"] for m in modes[i].values()))
             results[i] = {"cost": cost, "modes": modes[i]}
@@ -279,121 +289,118 @@ class ControllerProblem:
         )
         return list(zip(runs[:n], runs[n:]))
 
-    def _evaluate_mode(
-        self, mode: str, controller: ControllerParameters, nominal: dict, twin: dict
-    ) -> dict:
+    def _unpushed_outcome(self, mode: str, nominal: dict, twin: dict) -> dict:
+        """A mode's outcome from its unpushed run and twin: the cost of a fall, or of the
+        following error and the multiplier, with what went into it (the pushes to come:
+        :meth:`_add_pushes`)."""
         gait, s = self.gait, self.scenarios
-        model, loop = gait.model, self._parts()["loops"][mode]
-        pushed = s.runs if mode in s.push_modes else []
-        horizon = s.horizon_cycles * gait.period
-        length = self._run_length(mode)
+        model = gait.model
+        pushed = len(s.runs) if mode in s.push_modes else 0
         loads = peak_loads(model, nominal)
-        if nominal["fall_time"] is not None:
-            return {
-                "cost": FALL_COST * (len(pushed) + 1) + length - nominal["fall_time"],
-                "fall_time": nominal["fall_time"],
-                "following_deg": None,
-                "peak_grf_bw": loads[0],
-                "peak_moment_nm_per_kg": loads[1],
-                "largest_multiplier": None,
-                "pushes": [],
-                "runs": len(pushed) + 1,
-            }
-        a = model.actuated_index
-        following = float(np.rad2deg(np.abs(nominal["x"][a] - gait.at(nominal["t"])[a]).max()))
-        cost = FOLLOW_COST * max(0.0, following - FOLLOWING_LIMITS[mode])
-        multiplier = largest_multiplier(model, nominal, twin, gait.period)
-        if multiplier is not None:
-            cost += MULTIPLIER_COST * max(0.0, multiplier - MULTIPLIER_LIMIT)
-        bands = nominal_bands(model, nominal, gait.period)
-        outcomes = []
-        results = self._pushed_runs(
-            loop,
-            nominal,
-            bands,
-            [Push(force, onset, PUSH_DURATION) for force, onset in pushed],
-            controller,
-            horizon,
-        )
-        for (force, onset), (fall, recovery, grf, moment) in zip(pushed, results):
-            if fall is not None:
-                cost += FALL_COST + horizon - fall
-            else:
-                taken = horizon - onset - PUSH_DURATION if recovery is None else recovery
-                cost += max(0.0, taken - RECOVERY_LIMIT) + RECOVERY_COST * taken
-            outcomes.append(
-                {
-                    "force": force,
-                    "onset": onset,
-                    "fall_time": fall,
-                    "recovery_time": recovery,
-                    "peak_grf_bw": grf,
-                    "peak_moment_nm_per_kg": moment,
-                }
-            )
-        return {
-            "cost": float(cost),
-            "fall_time": None,
-            "following_deg": following,
+        outcome = {
+            "cost": 0.0,
+            "fall_time": nominal["fall_time"],
+            "following_deg": None,
             "peak_grf_bw": loads[0],
             "peak_moment_nm_per_kg": loads[1],
-            "largest_multiplier": multiplier,
-            "pushes": outcomes,
-            "runs": len(pushed) + 1,
+            "largest_multiplier": None,
+            "pushes": [],
+            "runs": pushed + 1,
         }
+        if nominal["fall_time"] is not None:
+            outcome["cost"] = (
+                FALL_COST * (pushed + 1) + self._run_length(mode) - nominal["fall_time"]
+            )
+            return outcome
+        a = model.actuated_index
+        following = float(np.rad2deg(np.abs(nominal["x"][a] - gait.at(nominal["t"])[a]).max()))
+        multiplier = largest_multiplier(model, nominal, twin, gait.period)
+        outcome["cost"] = FOLLOW_COST * max(0.0, following - FOLLOWING_LIMITS[mode])
+        if multiplier is not None:
+            outcome["cost"] += MULTIPLIER_COST * max(0.0, multiplier - MULTIPLIER_LIMIT)
+        outcome.update(following_deg=following, largest_multiplier=multiplier)
+        return outcome
 
-    def _pushed_runs(
-        self,
-        loop: ClosedLoop,
-        nominal: dict,
-        bands,
-        pushes: list[Push],
-        controller: ControllerParameters,
-        horizon: float,
-    ) -> list[tuple]:
+    def _add_pushes(self, mode: str, walkers: list[tuple[dict, ControllerParameters, dict]]):
+        """Each pushed run of :class:`Scenarios` for each (outcome, controller, unpushed run)
+        of ``walkers``, its cost added to the outcome and its figures to the outcome's
+        pushes."""
+        gait, s = self.gait, self.scenarios
+        horizon = s.horizon_cycles * gait.period
+        members = []
+        for _, controller, nominal in walkers:
+            bands = nominal_bands(gait.model, nominal, gait.period)
+            members += [
+                (Push(force, onset, PUSH_DURATION), controller, nominal, bands)
+                for force, onset in s.runs
+            ]
+        results = self._pushed_runs(self._parts()["loops"][mode], members, horizon)
+        for at, (outcome, _, _) in enumerate(walkers):
+            shown = zip(s.runs, results[at * len(s.runs) : (at + 1) * len(s.runs)])
+            for (force, onset), (fall, recovery, grf, moment) in shown:
+                if fall is not None:
+                    outcome["cost"] += FALL_COST + horizon - fall
+                else:
+                    taken = horizon - onset - PUSH_DURATION if recovery is None else recovery
+                    outcome["cost"] += max(0.0, taken - RECOVERY_LIMIT) + RECOVERY_COST * taken
+                outcome["pushes"].append(
+                    {
+                        "force": force,
+                        "onset": onset,
+                        "fall_time": fall,
+                        "recovery_time": recovery,
+                        "peak_grf_bw": grf,
+                        "peak_moment_nm_per_kg": moment,
+                    }
+                )
+            outcome["cost"] = float(outcome["cost"])
+
+    def _pushed_runs(self, loop: ClosedLoop, members: list[tuple], horizon: float) -> list[tuple]:
         """(fall time, recovery time, peak vertical force of a foot, peak joint moment) of
-        each of ``pushes`` (s, None: no fall, no recovery; BW; N m/kg, from the onset),
-        from the unpushed run's update before its onset (the same run as one from the gait's
-        start, to rounding: in continuous mode the last RK4 step before the onset already
-        sees the push at its last stage), in segments of half a cycle until the end rule of
-        :class:`Scenarios`. Pushes of the same onset and duration share their start and
-        their segments, and run in lockstep (:meth:`ClosedLoop.run_batch`)."""
-        results = [None] * len(pushes)
+        each (push, controller, unpushed run, its bands) of ``members`` (s, None: no fall,
+        no recovery; BW; N m/kg, from the onset), from the unpushed run's update before the
+        push's onset (the same run as one from the gait's start, to rounding: in continuous
+        mode the last RK4 step before the onset already sees the push at its last stage),
+        in segments of half a cycle until the end rule of :class:`Scenarios`. Members whose
+        pushes have one onset and duration share their segments, and run in lockstep
+        (:meth:`ClosedLoop.run_batch`, whose lanes do not depend on what runs beside
+        them)."""
+        results = [None] * len(members)
         groups: dict = {}
-        for i, push in enumerate(pushes):
+        for i, (push, *_) in enumerate(members):
             groups.setdefault((push.start, push.duration), []).append(i)
-        for members in groups.values():
-            for i, result in zip(
-                members,
-                self._pushed_group(
-                    loop, nominal, bands, [pushes[i] for i in members], controller, horizon
-                ),
-            ):
+        for indices in groups.values():
+            group = self._pushed_group(loop, [members[i] for i in indices], horizon)
+            for i, result in zip(indices, group):
                 results[i] = result
         return results
 
-    def _pushed_group(self, loop, nominal, bands, pushes, controller, horizon) -> list[tuple]:
-        """:meth:`_pushed_runs` for pushes of one onset and duration."""
+    def _pushed_group(self, loop, members, horizon) -> list[tuple]:
+        """:meth:`_pushed_runs` for members whose pushes have one onset and duration (their
+        unpushed runs on one time grid, from the gait's start)."""
         model, period = self.gait.model, self.gait.period
-        onset, end = pushes[0].start, pushes[0].start + pushes[0].duration
-        k = int(np.searchsorted(nominal["t"], onset - 1e-9)) - 1
-        t = float(nominal["t"][k])
-        states = {i: nominal["x"][:, k] for i in range(len(pushes))}
+        push = members[0][0]
+        onset, end = push.start, push.start + push.duration
+        grid = members[0][2]["t"]
+        k = int(np.searchsorted(grid, onset - 1e-9)) - 1
+        t = float(grid[k])
+        states = {i: nominal["x"][:, k] for i, (_, _, nominal, _) in enumerate(members)}
         times = {i: [] for i in states}
         signals = {i: [] for i in states}
         loads = {i: (0.0, 0.0) for i in states}
-        results = [None] * len(pushes)
-        c, p = controller.vector(), model.default_parameters
+        results = [None] * len(members)
+        p = model.default_parameters
         stop = min(end + period, horizon)
         while states:
             live = list(states)
-            common = (stop - t, c, controller.reference, p)
-            runs = (
-                [loop.run(states[live[0]], *common, pushes[live[0]], start_time=t)]
-                if len(live) == 1
-                else loop.run_batch(
-                    [states[i] for i in live], *common, [pushes[i] for i in live], start_time=t
-                )
+            runs = loop.run_batch(
+                [states[i] for i in live],
+                stop - t,
+                [members[i][1].vector() for i in live],
+                [members[i][1].reference for i in live],
+                p,
+                [members[i][0] for i in live],
+                start_time=t,
             )
             for i, run in zip(live, runs):
                 loads[i] = tuple(np.maximum(loads[i], peak_loads(model, run)))
@@ -407,7 +414,7 @@ class ControllerProblem:
                 signals[i].append(np.vstack(tilt_and_speed(model, run["x"][:, :-1])))
                 states[i] = run["x"][:, -1]
                 so_far = np.concatenate(times[i])
-                recovery = recovery_time(so_far, np.hstack(signals[i]), bands, end)
+                recovery = recovery_time(so_far, np.hstack(signals[i]), members[i][3], end)
                 recovered = recovery is not None and so_far[-1] - end - recovery >= period
                 if recovered or stop >= horizon - 1e-9:
                     results[i] = (None, recovery, *loads[i])

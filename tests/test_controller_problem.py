@@ -136,35 +136,38 @@ def test_a_push_run_from_the_unpushed_run_is_the_run_from_the_start(problem):
 
 
 def test_pushes_of_one_onset_in_lockstep_are_each_push_alone(problem):
-    """The pushes of the paper's onset run together (ClosedLoop.run_batch), segment by
-    segment: each ends as it does run alone, the same fall or recovery to the update."""
-    problem, baseline = problem
-    controller = problem.controller(problem.layout.encode(baseline))
-    gait, model = problem.gait, problem.gait.model
-    loop = problem._parts()["loops"]["continuous"]
-    c, p = controller.vector(), model.default_parameters
-    nominal = loop.run(gait.start, HORIZON, c, controller.reference, p)
+    """The pushes of one onset run together (ClosedLoop.run_batch), segment by segment,
+    those of different candidates too: each ends as it does run alone, to the bit."""
     from biogait.controller.results import nominal_bands
 
-    bands = nominal_bands(model, nominal, gait.period)
-    pushes = [Push(force, 1.5, 0.2) for force in (30.0, 150.0, -150.0, -300.0)]
-    together = problem._pushed_runs(loop, nominal, bands, pushes, controller, HORIZON)
-    alone = [
-        problem._pushed_runs(loop, nominal, bands, [push], controller, HORIZON)[0]
-        for push in pushes
-    ]
-    for pair, single in zip(together, alone, strict=True):
-        for value, expected in zip(pair, single):
-            assert (value is None) == (expected is None), (pair, single)
-            if expected is not None:
-                assert value == pytest.approx(expected, abs=CONTROL_PERIOD)
+    problem, baseline = problem
+    z0 = problem.layout.encode(baseline)
+    softer = z0.copy()
+    softer[: 2 * len(problem.layout.joints)] -= 0.3
+    gait, model = problem.gait, problem.gait.model
+    loop = problem._parts()["loops"]["continuous"]
+    members = []
+    for z in (z0, softer):
+        controller = problem.controller(z)
+        nominal = loop.run(
+            gait.start, HORIZON, controller.vector(), controller.reference, model.default_parameters
+        )
+        bands = nominal_bands(model, nominal, gait.period)
+        members += [
+            (Push(force, 1.5, 0.2), controller, nominal, bands)
+            for force in (30.0, 150.0, -150.0, -300.0)
+        ]
+    together = problem._pushed_runs(loop, members, HORIZON)
+    alone = [problem._pushed_runs(loop, [member], HORIZON)[0] for member in members]
+    assert together == alone  # a lane's arithmetic does not depend on its neighbours
     assert {fall is None for fall, *_ in alone} == {True, False}
+    assert together[:4] != together[4:]  # the candidates' pushes end differently
 
 
 def test_candidates_evaluated_together_are_each_evaluated_alone(problem):
-    """evaluate_many runs the candidates' unpushed runs in lockstep, each with its own gains
-    and derived reference: each candidate's evaluation is its own, the same falls and the
-    costs to round-off."""
+    """evaluate_many runs the candidates' runs in lockstep, each with its own gains and
+    derived reference: each candidate's evaluation is its own, to the bit, so that a search
+    does not depend on how its generations are shared among the workers."""
     problem, baseline = problem
     z0 = problem.layout.encode(baseline)
     rng = np.random.default_rng(4)
@@ -173,9 +176,7 @@ def test_candidates_evaluated_together_are_each_evaluated_alone(problem):
     ]
     together = problem.evaluate_many(zs)
     for z, evaluation in zip(zs, together, strict=True):
-        alone = problem.evaluate(z)
-        assert evaluation["cost"] == pytest.approx(alone["cost"], rel=1e-9, abs=1e-9)
-        assert falls(evaluation) == falls(alone)
+        assert evaluation == problem.evaluate(z)
     assert len({round(e["cost"], 3) for e in together}) == len(zs)
 
 
