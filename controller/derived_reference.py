@@ -32,7 +32,7 @@ from .control_law import BALANCE_SIGN
 from .ground import LEVEL, GroundModel
 from .parameters import MIN_KNOTS, ControllerParameters
 from .phases import phase_weights
-from .reference import FourierGait, SplineGait
+from .reference import FourierGait, SplineGait, fourier_basis
 from .simulation import point_wrenches
 
 KNOT_SPACING = 0.002  # s, between the derived reference's knots
@@ -79,6 +79,11 @@ class GaitBalance:
         self.joints = states[model.actuated_index]  # rad, actuated joints × N
         self.tilt, self.tilt_rate = states[model.tilt_index], states[n + model.tilt_index]
         self.phases = np.array(weights.map(states.shape[1])(states[:n], states[n:]))  # 4 × N
+        samples = states.shape[1]
+        # the Fourier basis of the correction at the knots, 2K + 1 × N
+        self._knot_basis = fourier_basis(
+            np.arange(samples) * period / samples, (samples - 1) // 2, period
+        )[0]
 
     def forcing(self, controller: ControllerParameters) -> np.ndarray:
         """F(t) = −s Π(t) P_u(t) (rad/s², actuated joints × samples): the balance term the
@@ -109,11 +114,8 @@ class GaitBalance:
             [forcing[:, :1], forcing[:, 1 : harmonics + 1] - 1j * forcing[:, harmonics + 1 :]]
         )
         E = np.divide(F, response, out=np.zeros_like(F), where=response != 0)
-        correction = FourierGait(
-            tuple(model.actuated), np.hstack([E[:, :1].real, E[:, 1:].real, -E[:, 1:].imag]), period
-        )
-        knots = np.arange(samples) * period / samples
-        return SplineGait.through(model.actuated, self.joints + correction.sample(knots), period)
+        correction = np.hstack([E[:, :1].real, E[:, 1:].real, -E[:, 1:].imag]) @ self._knot_basis
+        return SplineGait.through(model.actuated, self.joints + correction, period)
 
 
 def derived_reference(

@@ -153,7 +153,18 @@ class Reference:
 
     def controller_rows(self, joints) -> Reference:
         """The rows the controller tracks: the joints', then TILT_OSCILLATION's (zeros if
-        this reference has none)."""
+        this reference has none); made once per ``joints`` (the closed loop asks for them
+        every chunk of updates)."""
+        key = tuple(joints)
+        if key not in self._controller_rows:
+            self._controller_rows[key] = self._made_controller_rows(key)
+        return self._controller_rows[key]
+
+    @cached_property
+    def _controller_rows(self) -> dict:
+        return {}
+
+    def _made_controller_rows(self, joints: tuple[str, ...]) -> Reference:
         rows = self.select(joints)
         tilt = (
             self.select([TILT_OSCILLATION]).coefficients

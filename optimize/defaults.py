@@ -9,8 +9,7 @@ GUESSES = ("walk", "perturbed", "data")
 MAX_ITER = 1000  # Ipopt's iteration limit of each stage
 PRINT_EVERY = 10  # Ipopt prints one iteration line in this many
 GUESS_CYCLE = 4  # the walk's cycle taken as the guess, from 0: the first ones still settle
-EVALUATIONS = 1000  # candidates the controller search (--robust) simulates
-# the demo's search: the shipped robust controller's budget, so that the demo reproduces it
-# (from the baseline, the search's best falls under the paper's +150 N after 1,000)
-DEMO_EVALUATIONS = 3000
+# candidates the controller search (--robust) simulates: the shipped robust controller's
+# budget (from the baseline, the search's best falls under the paper's +150 N after 1,000)
+EVALUATIONS = 3000
 SEED = 1  # the controller search's random seed

@@ -22,7 +22,6 @@ from ..controller.evaluation import simulate_controller, write_simulation
 from ..controller.parameters import BASELINE, load_controller
 from ..controller.reference import CONSISTENT_REFERENCE, model_gait
 from ..controller.simulation import MODES, Push, for_subject, tracked_reference_and_start
-from .defaults import DEMO_EVALUATIONS
 from .output import write_optimize_result
 from .pipeline import OptimizeSettings, load_inputs, optimize_gait
 
@@ -35,9 +34,7 @@ class DemoSettings:
     """What ``biogait demo`` takes; the defaults are the command's: ``optimize``, the
     settings of its optimization."""
 
-    optimize: OptimizeSettings = OptimizeSettings(
-        robust=True, check_mesh=0, evaluations=DEMO_EVALUATIONS
-    )
+    optimize: OptimizeSettings = OptimizeSettings(robust=True, check_mesh=0)
 
 
 @dataclass

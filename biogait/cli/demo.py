@@ -108,10 +108,9 @@ def add_parsers(sub) -> None:
     p.add_argument(
         "--evaluations",
         type=EVALUATIONS,
-        default=defaults.DEMO_EVALUATIONS,
+        default=defaults.EVALUATIONS,
         metavar="N",
-        help=f"controllers the search simulates (default {defaults.DEMO_EVALUATIONS}: the "
-        "shipped robust controller's)",
+        help=f"controllers the search simulates (default {defaults.EVALUATIONS})",
     )
     add_model_option(p)
     add_subject_option(p)

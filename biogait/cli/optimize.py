@@ -272,9 +272,10 @@ def add_parsers(sub) -> None:
         "--robust",
         action="store_true",
         help="then choose the gains, balance coefficients and tilt set "
-        "point for that gait by CMA-ES over simulations, unpushed in both "
-        "modes and pushed (+-30, +-150, +-300 N at 1.5 s) in continuous "
-        "mode, from the --params controller (optimize/controller_problem.py)",
+        "point for that gait by CMA-ES over simulations in both modes, "
+        "unpushed and pushed (+-30, +-150, +-300 N at 1.5 s, 150 N at 4 "
+        "onsets), from the --params controller "
+        "(optimize/controller_problem.py)",
     )
     search.add_argument(
         "--evaluations",
