@@ -54,3 +54,23 @@ def test_a_spline_through_a_series_is_the_series():
             np.abs(product - ours[k * rows : (k + 1) * rows]).max()
             <= 1e-9 * np.abs(ours[k * rows : (k + 1) * rows]).max()
         )
+
+
+def test_a_spline_with_rates_adds_them_and_repeats_before_zero():
+    """The compiled sampling (controller/spline.c) adds each row's rate × t to its values
+    and the rate to its first derivatives, and a periodic spline takes the same values a
+    period earlier, before t = 0 too."""
+    period, knots = 1.1, 40
+    values = np.vstack([np.sin(2 * np.pi * np.arange(knots) / knots), np.zeros(knots)])
+    plain = SplineGait.through(("a", "b"), values, period)
+    rates = np.array([0.5, -2.0])
+    moving = SplineGait(plain.coordinates, plain.coefficients, period, rates)
+    times = np.linspace(-2.3, 1.7, 401)
+    base, shifted = moving.samples(times), moving.samples(times - period)
+    expected = plain.samples(times)
+    expected[:2] += rates[:, None] * times
+    expected[2:4] += rates[:, None]
+    assert np.allclose(base, expected, rtol=0, atol=1e-12)
+    assert np.allclose(shifted[:2] + rates[:, None] * period, base[:2], rtol=0, atol=1e-12)
+    assert np.allclose(shifted[2:], base[2:], rtol=0, atol=1e-9)
+    assert np.allclose(moving.sample(times), base[:2], rtol=0, atol=0)
