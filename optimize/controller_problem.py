@@ -336,8 +336,8 @@ class ControllerProblem:
             ]
         results = self._pushed_runs(self._parts()["loops"][mode], members, horizon)
         for at, (outcome, _, _) in enumerate(walkers):
-            shown = zip(s.runs, results[at * len(s.runs) : (at + 1) * len(s.runs)])
-            for (force, onset), (fall, recovery, grf, moment) in shown:
+            its_runs = zip(s.runs, results[at * len(s.runs) : (at + 1) * len(s.runs)])
+            for (force, onset), (fall, recovery, grf, moment) in its_runs:
                 if fall is not None:
                     outcome["cost"] += FALL_COST + horizon - fall
                 else:
