@@ -417,12 +417,17 @@ class _Record:
             self.x = xs[:, -1].copy()
 
     def result(self) -> dict:
-        result = {
-            k: (np.concatenate(v, axis=-1) if v else np.zeros((0,)))
-            for k, v in self._chunks.items()
-        }
+        result = {key: _joined(chunks) for key, chunks in self._chunks.items()}
         result["fall_time"] = self.fall_time
         return result
+
+
+def _joined(chunks: list[np.ndarray]) -> np.ndarray:
+    """A record's chunks one after another along the last axis (one chunk: itself, a copy
+    already)."""
+    if len(chunks) == 1:
+        return chunks[0]
+    return np.concatenate(chunks, axis=-1) if chunks else np.zeros((0,))
 
 
 def initial_state(
