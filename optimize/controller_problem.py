@@ -94,8 +94,10 @@ class Scenarios:
     at ``onset`` s for PUSH_DURATION, and ``onset_force`` at each of ``onsets`` (s). A
     pushed run starts from the unpushed run's state before its onset and ends at a fall, at
     ``horizon_cycles`` cycles from the start, or once tilt and speed have been back inside
-    the unpushed run's bands for a whole cycle (a loop that recovers so far does not fall
-    later; one that only touches the bands often does, seconds later).
+    the unpushed run's bands for ``settled_cycles`` cycles. One that only touches the bands
+    often falls seconds later, and a loop that stayed a whole cycle inside them still left
+    them again (the +150 N held run of a controller so chosen: back for good only 3.5 s
+    after the push, against 1.7 s when its run ended); two cycles cost a fifth more time.
 
     The pushes are simulated in both modes: in lockstep a candidate's held pushes add about
     a third to its time, and a controller chosen on continuous pushes alone fell in 2 of its
@@ -106,6 +108,7 @@ class Scenarios:
     onset_force: float = 150.0
     onsets: tuple[float, ...] = (1.12, 1.40, 1.68, 1.96)  # s: quarters of the second cycle
     horizon_cycles: float = 6.0
+    settled_cycles: float = 2.0
     drift_cycles: float = 8.0
     held_cycles: float = 3.5
     modes: tuple[str, ...] = MODES
@@ -390,6 +393,7 @@ class ControllerProblem:
         loads = {i: (0.0, 0.0) for i in states}
         results = [None] * len(members)
         p = model.default_parameters
+        settled = self.scenarios.settled_cycles * period
         stop = min(end + period, horizon)
         while states:
             live = list(states)
@@ -415,7 +419,7 @@ class ControllerProblem:
                 states[i] = run["x"][:, -1]
                 so_far = np.concatenate(times[i])
                 recovery = recovery_time(so_far, np.hstack(signals[i]), members[i][3], end)
-                recovered = recovery is not None and so_far[-1] - end - recovery >= period
+                recovered = recovery is not None and so_far[-1] - end - recovery >= settled
                 if recovered or stop >= horizon - 1e-9:
                     results[i] = (None, recovery, *loads[i])
                     del states[i]
@@ -436,7 +440,9 @@ def largest_multiplier(model: GeneratedModel, run: dict, twin: dict, period: flo
     """An estimate of the largest Floquet multiplier's modulus from a run and its twin
     started a small perturbation away: how much their distance (pelvis tx left out) shrank
     per cycle over the last two whole cycles of the run, the power iteration of the
-    one-cycle map (:mod:`~biogait.controller.stability`, which computes them exactly).
+    one-cycle map (:mod:`~biogait.controller.stability`, which computes them exactly). In
+    effect a lower bound: a mode the twin's fixed direction excites weakly has not yet
+    emerged after a few cycles (the shipped robust controller: 0.19 held against 0.36).
     None if either fell or the run has fewer than three cycles."""
     if run["fall_time"] is not None or twin["fall_time"] is not None:
         return None

@@ -10,6 +10,7 @@ MAX_ITER = 1000  # Ipopt's iteration limit of each stage
 PRINT_EVERY = 10  # Ipopt prints one iteration line in this many
 GUESS_CYCLE = 4  # the walk's cycle taken as the guess, from 0: the first ones still settle
 # candidates the controller search (--robust) simulates: the shipped robust controller's
-# budget (from the baseline, the search's best falls under the paper's +150 N after 1,000)
-EVALUATIONS = 3000
+# budget (from the baseline, the search's best recovers from the paper's +150 N in 3.4 s
+# with held torques after 1,000, in 1.7 s after 2,500, and barely changes after that)
+EVALUATIONS = 2500
 SEED = 1  # the controller search's random seed

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 import biogait.examples
+from biogait.optimize.controller_problem import MULTIPLIER_LIMIT
 
 FOLDER = Path(biogait.examples.__file__).parent
 ELSEWHERE = {"fmu_walk": "tests/test_fmu.py"}  # needs an exported FMU
@@ -71,5 +72,5 @@ def test_stability_analysis(capsys):
     orbits = main(["--controller", "robust"])
     for mode, orbit in orbits.items():
         assert orbit is not None and orbit.stable, mode
-        assert np.abs(orbit.multipliers[0]) < 0.5, mode
+        assert np.abs(orbit.multipliers[0]) <= MULTIPLIER_LIMIT, mode
     assert capsys.readouterr().out.count("(stable)") == 2
